@@ -1,1 +1,35 @@
+//! The surfpack runtime: plays packs built by `surfpack` into buffers the caller owns.
+//!
+//! Rules (see ARCHITECTURE.md): `no_std`; no allocation after a pack is opened; all state is
+//! plain data of bounded size; time is advanced by the caller; the same inputs give the same
+//! frames, bit for bit.
+//!
+//! ```no_run
+//! # #[cfg(feature = "std")] {
+//! use surfpack_runtime::{ClipPlayer, MappedPack};
+//! let mapped = MappedPack::open("demo.pack").unwrap();
+//! let pack = mapped.pack();
+//! let mut player = ClipPlayer::new(&pack, 0).unwrap();
+//! let mut positions = vec![[0.0f32; 3]; pack.vertex_count()];
+//! player.advance(1.0 / 60.0);
+//! player.sample(&pack, &mut positions).unwrap();
+//! # }
+//! ```
+#![no_std]
 
+#[cfg(feature = "std")]
+extern crate std;
+
+#[cfg(feature = "std")]
+mod mapped;
+mod normals;
+mod pack;
+mod playback;
+
+#[cfg(feature = "std")]
+pub use mapped::{MappedPack, OpenError};
+pub use normals::vertex_normals;
+pub use pack::{ClipView, Pack};
+pub use playback::{ClipPlayer, EndMode, SampleError};
+pub use surfpack_formats as formats;
+pub use surfpack_formats::{PackError, RootKey};

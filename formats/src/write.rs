@@ -1,0 +1,166 @@
+//! Building a pack: quantizing f32 frames, serializing, framing with the header, and (with
+//! `std`) writing the file atomically.
+
+use crate::header::Header;
+use crate::pack::{Clip, PackV1, PositionEncoding, QuantizedPositions, RootKey};
+use alloc::string::String;
+use alloc::vec::Vec;
+
+/// Why a clip cannot be encoded.
+#[derive(Debug, Clone, PartialEq)]
+pub enum EncodeError {
+    /// A coordinate is NaN or infinite.
+    NonFinite { clip: String, frame: usize, vertex: usize },
+    /// A frame has the wrong number of vertices.
+    WrongVertexCount { clip: String, frame: usize, found: usize, expected: usize },
+    /// The clip has no frames.
+    Empty { clip: String },
+    /// The frame rate is not a positive number.
+    BadFrameRate { clip: String, fps: f32 },
+    /// Root motion does not have one key per frame.
+    RootMotionLength { clip: String, keys: usize, frames: usize },
+}
+
+impl core::fmt::Display for EncodeError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            EncodeError::NonFinite { clip, frame, vertex } => {
+                write!(f, "clip '{clip}': frame {frame}, vertex {vertex} has a NaN or infinite coordinate")
+            }
+            EncodeError::WrongVertexCount { clip, frame, found, expected } => {
+                write!(f, "clip '{clip}': frame {frame} has {found} vertices, expected {expected}")
+            }
+            EncodeError::Empty { clip } => write!(f, "clip '{clip}' has no frames"),
+            EncodeError::BadFrameRate { clip, fps } => {
+                write!(f, "clip '{clip}': frame rate {fps} is not a positive number")
+            }
+            EncodeError::RootMotionLength { clip, keys, frames } => {
+                write!(f, "clip '{clip}': {keys} root-motion keys for {frames} frames")
+            }
+        }
+    }
+}
+
+impl core::error::Error for EncodeError {}
+
+/// A quantized clip and the largest error quantization introduced.
+#[derive(Debug, Clone)]
+pub struct EncodedClip {
+    pub clip: Clip,
+    /// Largest |decoded - source| over all coordinates.
+    pub max_error: f32,
+}
+
+/// Quantizes `frames` (each `vertex_count` positions) to u16 against the clip's bounds.
+pub fn quantize_clip(
+    name: &str,
+    fps: f32,
+    looping: bool,
+    vertex_count: usize,
+    frames: &[&[[f32; 3]]],
+    root_motion: Option<&[RootKey]>,
+) -> Result<EncodedClip, EncodeError> {
+    let clip_name = || String::from(name);
+    if !(fps.is_finite() && fps > 0.0) {
+        return Err(EncodeError::BadFrameRate { clip: clip_name(), fps });
+    }
+    if frames.is_empty() {
+        return Err(EncodeError::Empty { clip: clip_name() });
+    }
+    if let Some(keys) = root_motion {
+        if keys.len() != frames.len() {
+            return Err(EncodeError::RootMotionLength { clip: clip_name(), keys: keys.len(), frames: frames.len() });
+        }
+    }
+    let mut min = [f32::INFINITY; 3];
+    let mut max = [f32::NEG_INFINITY; 3];
+    for (f, frame) in frames.iter().enumerate() {
+        if frame.len() != vertex_count {
+            return Err(EncodeError::WrongVertexCount {
+                clip: clip_name(),
+                frame: f,
+                found: frame.len(),
+                expected: vertex_count,
+            });
+        }
+        for (v, p) in frame.iter().enumerate() {
+            if !p.iter().all(|c| c.is_finite()) {
+                return Err(EncodeError::NonFinite { clip: clip_name(), frame: f, vertex: v });
+            }
+            for a in 0..3 {
+                min[a] = min[a].min(p[a]);
+                max[a] = max[a].max(p[a]);
+            }
+        }
+    }
+    let step: [f32; 3] = core::array::from_fn(|a| (max[a] - min[a]) / 65535.0);
+    let mut data = Vec::with_capacity(frames.len() * vertex_count * 3);
+    let mut max_error = 0.0f32;
+    for frame in frames {
+        for p in frame.iter() {
+            for a in 0..3 {
+                let q = if step[a] > 0.0 { ((p[a] - min[a]) / step[a] + 0.5) as u32 } else { 0 };
+                let q = q.min(65535) as u16;
+                max_error = max_error.max((min[a] + q as f32 * step[a] - p[a]).abs());
+                data.push(q);
+            }
+        }
+    }
+    Ok(EncodedClip {
+        clip: Clip {
+            name: clip_name(),
+            fps,
+            frame_count: frames.len() as u32,
+            looping,
+            root_motion: root_motion.map(|k| k.to_vec()),
+            positions: PositionEncoding::QuantizedU16(QuantizedPositions { min, step, data }),
+        },
+        max_error,
+    })
+}
+
+/// Serializes `pack` and frames it with a header: the bytes of a pack file.
+///
+/// Does not check the contents; a reader's [`crate::validate`] does. Tests use that to build
+/// inconsistent packs on purpose.
+pub fn encode_pack(pack: &PackV1) -> Vec<u8> {
+    let payload = rkyv::to_bytes::<rkyv::rancor::Error>(pack).expect("serializing into memory cannot fail");
+    frame_payload(&payload)
+}
+
+/// Prepends the header to an archive payload.
+pub fn frame_payload(payload: &[u8]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(crate::HEADER_LEN + payload.len());
+    out.extend_from_slice(&Header::for_payload(payload).to_bytes());
+    out.extend_from_slice(payload);
+    out
+}
+
+/// Copies pack bytes into a 16-byte aligned buffer, as [`crate::validate`] needs.
+pub fn aligned_copy(bytes: &[u8]) -> rkyv::util::AlignedVec<16> {
+    let mut v = rkyv::util::AlignedVec::<16>::with_capacity(bytes.len());
+    v.extend_from_slice(bytes);
+    v
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file in the same folder, fsync, rename,
+/// then fsync of the folder. A crash leaves either the old file or the new one, never a mix,
+/// and a reader that has the old file mapped keeps a valid mapping (rename does not touch the
+/// old inode).
+#[cfg(feature = "std")]
+pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> std::io::Result<()> {
+    use std::io::Write;
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => std::path::Path::new("."),
+    };
+    let mut tmp = tempfile::Builder::new().prefix(".surfpack-").suffix(".tmp").tempfile_in(dir)?;
+    tmp.write_all(bytes)?;
+    tmp.as_file().sync_all()?;
+    tmp.persist(path).map_err(|e| e.error)?;
+    // Make the rename itself durable.
+    if let Ok(d) = std::fs::File::open(dir) {
+        let _ = d.sync_all();
+    }
+    Ok(())
+}

@@ -1,0 +1,133 @@
+//! A validated, zero-copy view of a pack.
+
+use surfpack_formats::{ArchivedClip, ArchivedPackV1, ArchivedQuantizedPositions, Checksum, PackError, RootKey};
+
+/// A pack whose bytes passed validation. Cheap to copy; borrows the bytes.
+#[derive(Clone, Copy)]
+pub struct Pack<'a> {
+    root: &'a ArchivedPackV1,
+    byte_len: usize,
+}
+
+impl<'a> Pack<'a> {
+    /// Validates `bytes` (header, checksum, archive, semantics). The slice must be 16-byte
+    /// aligned; a memory map is.
+    pub fn from_bytes(bytes: &'a [u8]) -> Result<Self, PackError> {
+        Self::from_bytes_with(bytes, Checksum::Verify)
+    }
+
+    /// Like [`Pack::from_bytes`], choosing whether to hash the payload.
+    pub fn from_bytes_with(bytes: &'a [u8], checksum: Checksum) -> Result<Self, PackError> {
+        let root = surfpack_formats::validate(bytes, checksum)?;
+        Ok(Pack { root, byte_len: bytes.len() })
+    }
+
+    /// # Safety
+    /// `bytes` must have passed [`Pack::from_bytes`] and be unchanged since.
+    pub(crate) unsafe fn from_validated(bytes: &'a [u8]) -> Self {
+        // SAFETY: forwarded from the caller.
+        let root = unsafe { surfpack_formats::access_validated(bytes) };
+        Pack { root, byte_len: bytes.len() }
+    }
+
+    /// The archived root, for tools that need every field.
+    pub fn archive(&self) -> &'a ArchivedPackV1 {
+        self.root
+    }
+
+    /// The character's name.
+    pub fn name(&self) -> &'a str {
+        self.root.name.as_str()
+    }
+
+    /// Size of the pack file in bytes.
+    pub fn byte_len(&self) -> usize {
+        self.byte_len
+    }
+
+    pub fn vertex_count(&self) -> usize {
+        self.root.topology.vertex_count.to_native() as usize
+    }
+
+    pub fn triangle_count(&self) -> usize {
+        self.root.topology.triangles.len()
+    }
+
+    /// Triangle `i` as vertex indices (all below [`Pack::vertex_count`]).
+    #[inline]
+    pub fn triangle(&self, i: usize) -> [u32; 3] {
+        self.root.topology.triangles[i].map(|v| v.to_native())
+    }
+
+    /// All triangles as vertex indices.
+    pub fn triangles(&self) -> impl ExactSizeIterator<Item = [u32; 3]> + 'a {
+        self.root.topology.triangles.iter().map(|t| t.map(|v| v.to_native()))
+    }
+
+    /// Texture coordinate of vertex `v`, when the pack has them.
+    pub fn uv(&self, v: usize) -> Option<[f32; 2]> {
+        let uvs = self.root.topology.uvs.as_ref()?;
+        uvs.get(v).map(|uv| uv.map(|c| c.to_native()))
+    }
+
+    pub fn clip_count(&self) -> usize {
+        self.root.clips.len()
+    }
+
+    /// Clip `index`, if there is one.
+    pub fn clip(&self, index: usize) -> Option<ClipView<'a>> {
+        self.root.clips.get(index).map(|clip| ClipView { clip })
+    }
+
+    /// The index of the clip called `name`.
+    pub fn find_clip(&self, name: &str) -> Option<usize> {
+        self.root.clips.iter().position(|c| c.name.as_str() == name)
+    }
+}
+
+/// One clip of a validated pack.
+#[derive(Clone, Copy)]
+pub struct ClipView<'a> {
+    clip: &'a ArchivedClip,
+}
+
+impl<'a> ClipView<'a> {
+    pub fn name(&self) -> &'a str {
+        self.clip.name.as_str()
+    }
+    pub fn fps(&self) -> f32 {
+        self.clip.fps.to_native()
+    }
+    pub fn frame_count(&self) -> usize {
+        self.clip.frame_count.to_native() as usize
+    }
+    pub fn looping(&self) -> bool {
+        self.clip.looping
+    }
+    /// Seconds as played (a looping clip includes the wrap from the last frame to the first).
+    pub fn duration(&self) -> f32 {
+        self.clip.duration()
+    }
+    /// Root placement at a stored frame, when the clip has root motion.
+    pub fn root_key(&self, frame: usize) -> Option<RootKey> {
+        self.clip.root_key(frame)
+    }
+    pub fn has_root_motion(&self) -> bool {
+        self.clip.root_motion.is_some()
+    }
+    /// The quantized positions.
+    pub fn positions(&self) -> &'a ArchivedQuantizedPositions {
+        self.clip.quantized()
+    }
+    /// Bounds of the clip's positions: (min, max) per axis.
+    pub fn bounds(&self) -> ([f32; 3], [f32; 3]) {
+        let q = self.positions();
+        let min = q.min.map(|v| v.to_native());
+        let step = q.step.map(|v| v.to_native());
+        (min, core::array::from_fn(|a| min[a] + step[a] * 65535.0))
+    }
+    /// Decodes stored frame `frame` into `out` (one entry per vertex).
+    pub fn decode_frame(&self, frame: usize, out: &mut [[f32; 3]]) {
+        crate::playback::blend_frames(self.positions(), out.len(), frame, frame, 0.0, out);
+    }
+}

@@ -1,0 +1,163 @@
+//! Playing one clip: time, rate, loop or hold, and linear interpolation between stored frames.
+
+use crate::Pack;
+use surfpack_formats::ArchivedQuantizedPositions;
+
+/// What happens at the end of a clip.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EndMode {
+    /// Wrap around; the last frame blends into the first.
+    Loop,
+    /// Stop on the last frame (or the first, playing backwards).
+    Hold,
+}
+
+/// Why a frame could not be sampled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SampleError {
+    /// The pack has no clip with this index (the player was made for another pack).
+    NoSuchClip { clip: usize },
+    /// The output buffer does not have one entry per vertex.
+    WrongBufferLength { found: usize, expected: usize },
+}
+
+impl core::fmt::Display for SampleError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            SampleError::NoSuchClip { clip } => write!(f, "the pack has no clip {clip}"),
+            SampleError::WrongBufferLength { found, expected } => {
+                write!(f, "output buffer holds {found} vertices, the pack has {expected}")
+            }
+        }
+    }
+}
+
+impl core::error::Error for SampleError {}
+
+/// Playback state of one clip: 40 bytes of plain data.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClipPlayer {
+    clip: u32,
+    frame_count: u32,
+    fps: f32,
+    rate: f32,
+    end: EndMode,
+    /// Seconds since the clip's first frame, within `0..=duration`.
+    time: f64,
+}
+
+impl ClipPlayer {
+    /// Plays clip `clip` of `pack` from its start at rate 1, looping if the clip loops.
+    pub fn new(pack: &Pack<'_>, clip: usize) -> Option<ClipPlayer> {
+        let view = pack.clip(clip)?;
+        Some(ClipPlayer {
+            clip: clip as u32,
+            frame_count: view.frame_count() as u32,
+            fps: view.fps(),
+            rate: 1.0,
+            end: if view.looping() { EndMode::Loop } else { EndMode::Hold },
+            time: 0.0,
+        })
+    }
+
+    pub fn clip(&self) -> usize {
+        self.clip as usize
+    }
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+    pub fn rate(&self) -> f32 {
+        self.rate
+    }
+    pub fn end_mode(&self) -> EndMode {
+        self.end
+    }
+    /// Seconds as played in the current end mode.
+    pub fn duration(&self) -> f64 {
+        let frames = match self.end {
+            EndMode::Loop => self.frame_count,
+            EndMode::Hold => self.frame_count - 1,
+        };
+        frames as f64 / self.fps as f64
+    }
+    /// Playback speed; negative plays backwards.
+    pub fn set_rate(&mut self, rate: f32) {
+        self.rate = if rate.is_finite() { rate } else { 0.0 };
+    }
+    pub fn set_end_mode(&mut self, end: EndMode) {
+        self.end = end;
+        self.set_time(self.time);
+    }
+    /// Jumps to `time` seconds (wrapped or clamped by the end mode).
+    pub fn set_time(&mut self, time: f64) {
+        let d = self.duration();
+        self.time = if !time.is_finite() || d <= 0.0 {
+            0.0
+        } else {
+            match self.end {
+                EndMode::Loop => {
+                    let t = time - libm::floor(time / d) * d;
+                    // Rounding can land exactly on d; keep time in [0, d).
+                    if t >= d { 0.0 } else { t }
+                }
+                EndMode::Hold => time.clamp(0.0, d),
+            }
+        };
+    }
+    /// Moves time by `dt` seconds of wall time, scaled by the rate.
+    pub fn advance(&mut self, dt: f32) {
+        self.set_time(self.time + dt as f64 * self.rate as f64);
+    }
+    /// The current position in stored frames (fractional).
+    pub fn frame_position(&self) -> f64 {
+        self.time * self.fps as f64
+    }
+    /// The two stored frames around the current time and the weight of the second.
+    pub fn frame_pair(&self) -> (usize, usize, f32) {
+        let n = self.frame_count as usize;
+        let f = self.frame_position();
+        let i0 = (libm::floor(f) as usize).min(n - 1);
+        let t = (f - i0 as f64).clamp(0.0, 1.0) as f32;
+        let i1 = match self.end {
+            EndMode::Loop => (i0 + 1) % n,
+            EndMode::Hold => (i0 + 1).min(n - 1),
+        };
+        (i0, i1, t)
+    }
+    /// Writes the current frame (interpolated between the two nearest stored frames) into
+    /// `out`, one entry per vertex.
+    pub fn sample(&self, pack: &Pack<'_>, out: &mut [[f32; 3]]) -> Result<(), SampleError> {
+        let clip = pack.clip(self.clip as usize).ok_or(SampleError::NoSuchClip { clip: self.clip as usize })?;
+        let n = pack.vertex_count();
+        if out.len() != n {
+            return Err(SampleError::WrongBufferLength { found: out.len(), expected: n });
+        }
+        let (i0, i1, t) = self.frame_pair();
+        blend_frames(clip.positions(), n, i0, i1, t, out);
+        Ok(())
+    }
+}
+
+/// `out = (1 - t) * frame a + t * frame b`, decoded from u16. The per-frame hot loop: one
+/// multiply-add per coordinate and frame, no branches.
+pub(crate) fn blend_frames(
+    q: &ArchivedQuantizedPositions,
+    vertex_count: usize,
+    a: usize,
+    b: usize,
+    t: f32,
+    out: &mut [[f32; 3]],
+) {
+    let len = vertex_count * 3;
+    let fa = &q.data[a * len..(a + 1) * len];
+    let fb = &q.data[b * len..(b + 1) * len];
+    let min = q.min.map(|v| v.to_native());
+    let step = q.step.map(|v| v.to_native());
+    let wa = step.map(|s| s * (1.0 - t));
+    let wb = step.map(|s| s * t);
+    for ((o, qa), qb) in out.iter_mut().zip(fa.chunks_exact(3)).zip(fb.chunks_exact(3)) {
+        for axis in 0..3 {
+            o[axis] = min[axis] + qa[axis].to_native() as f32 * wa[axis] + qb[axis].to_native() as f32 * wb[axis];
+        }
+    }
+}
