@@ -55,7 +55,11 @@ impl core::fmt::Display for PackError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {
             PackError::BadMagic { found, len } => {
-                write!(f, "bad magic: not a surfpack pack (starts with {:02x?}, expected \"SURFPACK\")", &found[..*len])
+                write!(
+                    f,
+                    "bad magic: not a surfpack pack (starts with {:02x?}, expected \"SURFPACK\")",
+                    &found[..*len]
+                )
             }
             PackError::UnsupportedVersion { found, supported } => {
                 write!(f, "unsupported version {found}, this build reads {supported}")
@@ -68,10 +72,16 @@ impl core::fmt::Display for PackError {
                 write!(f, "trailing bytes: expected {expected} bytes, found {found}")
             }
             PackError::Misaligned { offset } => {
-                write!(f, "payload is not 16-byte aligned in memory (off by {offset}); copy it into an aligned buffer")
+                write!(
+                    f,
+                    "payload is not 16-byte aligned in memory (off by {offset}); copy it into an aligned buffer"
+                )
             }
             PackError::ChecksumMismatch { stored, computed } => {
-                write!(f, "checksum mismatch: header says {stored:016x}, payload hashes to {computed:016x}")
+                write!(
+                    f,
+                    "checksum mismatch: header says {stored:016x}, payload hashes to {computed:016x}"
+                )
             }
             PackError::InvalidArchive { reason } => write!(f, "invalid archive: {reason}"),
             PackError::InconsistentTopology { reason } => write!(f, "inconsistent topology: {reason}"),

@@ -35,11 +35,8 @@ pub fn validate(bytes: &[u8], checksum: Checksum) -> Result<&ArchivedPackV1, Pac
             });
         }
     }
-    let root = rkyv::access::<ArchivedPackV1, rkyv::rancor::Error>(payload).map_err(|e| {
-        PackError::InvalidArchive {
-            reason: e.to_string(),
-        }
-    })?;
+    let root = rkyv::access::<ArchivedPackV1, rkyv::rancor::Error>(payload)
+        .map_err(|e| PackError::InvalidArchive { reason: e.to_string() })?;
     check_semantics(root)?;
     Ok(root)
 }
@@ -89,7 +86,9 @@ fn check_topology(t: &ArchivedTopology) -> Result<(), PackError> {
     }
     if let Some(map) = t.source_vertices.as_ref() {
         if let Some((i, v)) = map.iter().map(|v| v.to_native()).enumerate().find(|&(_, v)| v >= n) {
-            return bad(format!("source vertex {i} maps to vertex {v}, but there are {n} vertices"));
+            return bad(format!(
+                "source vertex {i} maps to vertex {v}, but there are {n} vertices"
+            ));
         }
     }
     Ok(())

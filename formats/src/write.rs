@@ -12,7 +12,12 @@ pub enum EncodeError {
     /// A coordinate is NaN or infinite.
     NonFinite { clip: String, frame: usize, vertex: usize },
     /// A frame has the wrong number of vertices.
-    WrongVertexCount { clip: String, frame: usize, found: usize, expected: usize },
+    WrongVertexCount {
+        clip: String,
+        frame: usize,
+        found: usize,
+        expected: usize,
+    },
     /// The clip has no frames.
     Empty { clip: String },
     /// The frame rate is not a positive number.
@@ -25,10 +30,21 @@ impl core::fmt::Display for EncodeError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {
             EncodeError::NonFinite { clip, frame, vertex } => {
-                write!(f, "clip '{clip}': frame {frame}, vertex {vertex} has a NaN or infinite coordinate")
+                write!(
+                    f,
+                    "clip '{clip}': frame {frame}, vertex {vertex} has a NaN or infinite coordinate"
+                )
             }
-            EncodeError::WrongVertexCount { clip, frame, found, expected } => {
-                write!(f, "clip '{clip}': frame {frame} has {found} vertices, expected {expected}")
+            EncodeError::WrongVertexCount {
+                clip,
+                frame,
+                found,
+                expected,
+            } => {
+                write!(
+                    f,
+                    "clip '{clip}': frame {frame} has {found} vertices, expected {expected}"
+                )
             }
             EncodeError::Empty { clip } => write!(f, "clip '{clip}' has no frames"),
             EncodeError::BadFrameRate { clip, fps } => {
@@ -69,7 +85,11 @@ pub fn quantize_clip(
     }
     if let Some(keys) = root_motion {
         if keys.len() != frames.len() {
-            return Err(EncodeError::RootMotionLength { clip: clip_name(), keys: keys.len(), frames: frames.len() });
+            return Err(EncodeError::RootMotionLength {
+                clip: clip_name(),
+                keys: keys.len(),
+                frames: frames.len(),
+            });
         }
     }
     let mut min = [f32::INFINITY; 3];
@@ -85,7 +105,11 @@ pub fn quantize_clip(
         }
         for (v, p) in frame.iter().enumerate() {
             if !p.iter().all(|c| c.is_finite()) {
-                return Err(EncodeError::NonFinite { clip: clip_name(), frame: f, vertex: v });
+                return Err(EncodeError::NonFinite {
+                    clip: clip_name(),
+                    frame: f,
+                    vertex: v,
+                });
             }
             for a in 0..3 {
                 min[a] = min[a].min(p[a]);
@@ -99,7 +123,11 @@ pub fn quantize_clip(
     for frame in frames {
         for p in frame.iter() {
             for a in 0..3 {
-                let q = if step[a] > 0.0 { ((p[a] - min[a]) / step[a] + 0.5) as u32 } else { 0 };
+                let q = if step[a] > 0.0 {
+                    ((p[a] - min[a]) / step[a] + 0.5) as u32
+                } else {
+                    0
+                };
                 let q = q.min(65535) as u16;
                 max_error = max_error.max((min[a] + q as f32 * step[a] - p[a]).abs());
                 data.push(q);
@@ -154,7 +182,10 @@ pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> std::io::Result<()>
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => std::path::Path::new("."),
     };
-    let mut tmp = tempfile::Builder::new().prefix(".surfpack-").suffix(".tmp").tempfile_in(dir)?;
+    let mut tmp = tempfile::Builder::new()
+        .prefix(".surfpack-")
+        .suffix(".tmp")
+        .tempfile_in(dir)?;
     tmp.write_all(bytes)?;
     tmp.as_file().sync_all()?;
     tmp.persist(path).map_err(|e| e.error)?;

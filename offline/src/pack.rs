@@ -27,15 +27,25 @@ pub fn encode_character(character: &Character) -> Result<(Vec<u8>, PackReport)> 
         .enumerate()
         .find(|(_, t)| t.iter().any(|&v| v as usize >= n))
     {
-        bail!("character '{}': triangle {i} {t:?} indexes past {n} vertices", character.name);
+        bail!(
+            "character '{}': triangle {i} {t:?} indexes past {n} vertices",
+            character.name
+        );
     }
     let mut clips = Vec::with_capacity(character.sequences.len());
     let mut max_error = 0.0f32;
     let mut frames = 0;
     for seq in &character.sequences {
         let frame_refs: Vec<&[[f32; 3]]> = seq.frames.iter().map(|f| f.as_slice()).collect();
-        let encoded = write::quantize_clip(&seq.name, seq.fps, seq.looping, n, &frame_refs, seq.root_motion.as_deref())
-            .with_context(|| format!("character '{}'", character.name))?;
+        let encoded = write::quantize_clip(
+            &seq.name,
+            seq.fps,
+            seq.looping,
+            n,
+            &frame_refs,
+            seq.root_motion.as_deref(),
+        )
+        .with_context(|| format!("character '{}'", character.name))?;
         max_error = max_error.max(encoded.max_error);
         frames += seq.frames.len();
         clips.push(encoded.clip);

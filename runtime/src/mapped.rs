@@ -33,12 +33,18 @@ impl MappedPack {
     /// Maps `path` and validates it (header, checksum, archive, semantics).
     pub fn open(path: impl AsRef<Path>) -> Result<Self, OpenError> {
         let path = path.as_ref();
-        let io = |error| OpenError::Io { path: path.to_owned(), error };
+        let io = |error| OpenError::Io {
+            path: path.to_owned(),
+            error,
+        };
         let file = std::fs::File::open(path).map_err(io)?;
         // SAFETY: the builder never rewrites a pack in place (it writes a new file and renames
         // it over the old one), so the mapped bytes do not change under us.
         let map = unsafe { memmap2::Mmap::map(&file) }.map_err(io)?;
-        Pack::from_bytes(&map).map_err(|error| OpenError::Invalid { path: path.to_owned(), error })?;
+        Pack::from_bytes(&map).map_err(|error| OpenError::Invalid {
+            path: path.to_owned(),
+            error,
+        })?;
         Ok(MappedPack { map })
     }
 

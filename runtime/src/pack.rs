@@ -19,7 +19,10 @@ impl<'a> Pack<'a> {
     /// Like [`Pack::from_bytes`], choosing whether to hash the payload.
     pub fn from_bytes_with(bytes: &'a [u8], checksum: Checksum) -> Result<Self, PackError> {
         let root = surfpack_formats::validate(bytes, checksum)?;
-        Ok(Pack { root, byte_len: bytes.len() })
+        Ok(Pack {
+            root,
+            byte_len: bytes.len(),
+        })
     }
 
     /// # Safety
@@ -27,7 +30,10 @@ impl<'a> Pack<'a> {
     pub(crate) unsafe fn from_validated(bytes: &'a [u8]) -> Self {
         // SAFETY: forwarded from the caller.
         let root = unsafe { surfpack_formats::access_validated(bytes) };
-        Pack { root, byte_len: bytes.len() }
+        Pack {
+            root,
+            byte_len: bytes.len(),
+        }
     }
 
     /// The archived root, for tools that need every field.

@@ -98,7 +98,11 @@ impl ClipPlayer {
                 EndMode::Loop => {
                     let t = time - libm::floor(time / d) * d;
                     // Rounding can land exactly on d; keep time in [0, d).
-                    if t >= d { 0.0 } else { t }
+                    if t >= d {
+                        0.0
+                    } else {
+                        t
+                    }
                 }
                 EndMode::Hold => time.clamp(0.0, d),
             }
@@ -127,10 +131,15 @@ impl ClipPlayer {
     /// Writes the current frame (interpolated between the two nearest stored frames) into
     /// `out`, one entry per vertex.
     pub fn sample(&self, pack: &Pack<'_>, out: &mut [[f32; 3]]) -> Result<(), SampleError> {
-        let clip = pack.clip(self.clip as usize).ok_or(SampleError::NoSuchClip { clip: self.clip as usize })?;
+        let clip = pack.clip(self.clip as usize).ok_or(SampleError::NoSuchClip {
+            clip: self.clip as usize,
+        })?;
         let n = pack.vertex_count();
         if out.len() != n {
-            return Err(SampleError::WrongBufferLength { found: out.len(), expected: n });
+            return Err(SampleError::WrongBufferLength {
+                found: out.len(),
+                expected: n,
+            });
         }
         let (i0, i1, t) = self.frame_pair();
         blend_frames(clip.positions(), n, i0, i1, t, out);
