@@ -12,6 +12,7 @@ use rkyv::{Archive, Deserialize, Serialize};
 
 /// The root of a version-1 pack.
 #[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[rkyv(derive(Debug))]
 pub struct PackV1 {
     /// The character's name.
     pub name: String,
@@ -21,6 +22,7 @@ pub struct PackV1 {
 
 /// The triangle topology shared by every frame of every clip.
 #[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[rkyv(derive(Debug))]
 pub struct Topology {
     pub vertex_count: u32,
     /// Counter-clockwise triangles, indices below `vertex_count`.
@@ -34,6 +36,7 @@ pub struct Topology {
 
 /// One playable clip.
 #[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[rkyv(derive(Debug))]
 pub struct Clip {
     pub name: String,
     /// Frames per second, finite and positive.
@@ -50,6 +53,7 @@ pub struct Clip {
 /// Where the character's root is at one frame: ground-plane translation and heading (radians
 /// about +Y).
 #[derive(Archive, Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Default)]
+#[rkyv(derive(Debug))]
 pub struct RootKey {
     pub translation: [f32; 3],
     pub yaw: f32,
@@ -58,6 +62,7 @@ pub struct RootKey {
 /// How a clip's vertex positions are stored. New encodings are new variants (and a new format
 /// version).
 #[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[rkyv(derive(Debug))]
 pub enum PositionEncoding {
     /// Each coordinate quantized to u16 against the clip's bounds.
     QuantizedU16(QuantizedPositions),
@@ -66,11 +71,21 @@ pub enum PositionEncoding {
 /// `value = min[axis] + q * step[axis]`, `q` in `0..=65535`. Frame-major: frame `f`, vertex `v`,
 /// axis `a` is `data[(f * vertex_count + v) * 3 + a]`.
 #[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[rkyv(derive(Debug))]
 pub struct QuantizedPositions {
     pub min: [f32; 3],
     /// `(max - min) / 65535` per axis; finite and non-negative.
     pub step: [f32; 3],
     pub data: Vec<u16>,
+}
+
+impl Clip {
+    /// Largest quantization step of the clip's positions.
+    pub fn max_step(&self) -> f32 {
+        match &self.positions {
+            PositionEncoding::QuantizedU16(q) => q.max_step(),
+        }
+    }
 }
 
 impl QuantizedPositions {

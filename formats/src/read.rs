@@ -21,7 +21,7 @@ pub enum Checksum {
 pub fn validate(bytes: &[u8], checksum: Checksum) -> Result<&ArchivedPackV1, PackError> {
     let header = Header::parse(bytes)?;
     let payload = &bytes[HEADER_LEN..];
-    if (payload.as_ptr() as usize) % PAYLOAD_ALIGN != 0 {
+    if !(payload.as_ptr() as usize).is_multiple_of(PAYLOAD_ALIGN) {
         return Err(PackError::Misaligned {
             offset: (payload.as_ptr() as usize % PAYLOAD_ALIGN) as u8,
         });

@@ -164,8 +164,11 @@ pub fn frame_payload(payload: &[u8]) -> Vec<u8> {
     out
 }
 
-/// Copies pack bytes into a 16-byte aligned buffer, as [`crate::validate`] needs.
-pub fn aligned_copy(bytes: &[u8]) -> rkyv::util::AlignedVec<16> {
+/// A heap buffer whose start is 16-byte aligned, as [`crate::validate`] needs.
+pub type AlignedBytes = rkyv::util::AlignedVec<16>;
+
+/// Copies pack bytes into a 16-byte aligned buffer.
+pub fn aligned_copy(bytes: &[u8]) -> AlignedBytes {
     let mut v = rkyv::util::AlignedVec::<16>::with_capacity(bytes.len());
     v.extend_from_slice(bytes);
     v

@@ -34,7 +34,7 @@ impl core::fmt::Display for SampleError {
 
 impl core::error::Error for SampleError {}
 
-/// Playback state of one clip: 40 bytes of plain data.
+/// Playback state of one clip: 32 bytes of plain data (`Copy`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ClipPlayer {
     clip: u32,

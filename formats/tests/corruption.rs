@@ -1,0 +1,282 @@
+//! Every damaged pack is refused with an `Err`: never a panic, never `Ok` with other data.
+
+use surfpack_formats::write::{aligned_copy, encode_pack, frame_payload, quantize_clip};
+use surfpack_formats::{validate, Checksum, PackError, PackV1, RootKey, Topology, FORMAT_VERSION, HEADER_LEN};
+
+/// A small but complete pack: a tetrahedron with UVs, a weld map and two clips, one with root
+/// motion.
+fn small_pack() -> PackV1 {
+    let rest = [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    let frames: Vec<Vec<[f32; 3]>> = (0..3)
+        .map(|f| {
+            rest.iter()
+                .map(|p| [p[0] + f as f32 * 0.1, p[1], p[2] * (1.0 + f as f32)])
+                .collect()
+        })
+        .collect();
+    let refs: Vec<&[[f32; 3]]> = frames.iter().map(|f| f.as_slice()).collect();
+    let root: Vec<RootKey> = (0..3)
+        .map(|f| RootKey {
+            translation: [f as f32, 0.0, 0.0],
+            yaw: 0.1,
+        })
+        .collect();
+    let walk = quantize_clip("walk", 30.0, true, 4, &refs, Some(&root)).unwrap().clip;
+    let wave = quantize_clip("wave", 24.0, false, 4, &refs[..2], None).unwrap().clip;
+    PackV1 {
+        name: "tetra".into(),
+        topology: Topology {
+            vertex_count: 4,
+            triangles: vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
+            uvs: Some(vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]]),
+            source_vertices: Some(vec![0, 1, 2, 3, 1]),
+        },
+        clips: vec![walk, wave],
+    }
+}
+
+/// splitmix64: a tiny deterministic generator, so failures reproduce.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n as u64) as usize
+    }
+}
+
+#[test]
+fn the_intact_pack_is_accepted_and_reads_back() {
+    let pack = small_pack();
+    let bytes = aligned_copy(&encode_pack(&pack));
+    let root = validate(&bytes, Checksum::Verify).expect("intact pack");
+    let back: PackV1 = rkyv::deserialize::<PackV1, rkyv::rancor::Error>(root).unwrap();
+    assert_eq!(back, pack);
+}
+
+#[test]
+fn every_truncation_is_refused() {
+    let bytes = encode_pack(&small_pack());
+    let buf = aligned_copy(&bytes);
+    for len in 0..bytes.len() {
+        let err = validate(&buf[..len], Checksum::Verify).expect_err("truncated pack accepted");
+        if len >= HEADER_LEN {
+            assert_eq!(
+                err,
+                PackError::Truncated {
+                    expected: bytes.len() as u64,
+                    found: len as u64
+                },
+                "length {len}"
+            );
+        }
+    }
+}
+
+#[test]
+fn every_single_byte_flip_is_refused() {
+    let bytes = encode_pack(&small_pack());
+    for i in 0..bytes.len() {
+        for mask in [0x01u8, 0x80, 0xff] {
+            let mut damaged = bytes.clone();
+            damaged[i] ^= mask;
+            let buf = aligned_copy(&damaged);
+            assert!(
+                validate(&buf, Checksum::Verify).is_err(),
+                "byte {i} ^ {mask:#x} accepted"
+            );
+        }
+    }
+}
+
+#[test]
+fn random_multi_byte_corruptions_are_refused() {
+    let bytes = encode_pack(&small_pack());
+    let mut rng = Rng(0x5eed);
+    for case in 0..20_000 {
+        let mut damaged = bytes.clone();
+        let count = 2 + rng.below(16);
+        let mut changed = false;
+        for _ in 0..count {
+            let i = rng.below(damaged.len());
+            let v = rng.next() as u8;
+            changed |= damaged[i] != v;
+            damaged[i] = v;
+        }
+        // Sometimes also cut or extend the file.
+        match rng.below(8) {
+            0 => damaged.truncate(rng.below(damaged.len())),
+            1 => damaged.extend((0..1 + rng.below(64)).map(|_| rng.next() as u8)),
+            _ => {}
+        }
+        if !changed && damaged.len() == bytes.len() {
+            continue;
+        }
+        let buf = aligned_copy(&damaged);
+        assert!(validate(&buf, Checksum::Verify).is_err(), "case {case} accepted");
+    }
+}
+
+#[test]
+fn bad_magic_is_named() {
+    let mut bytes = encode_pack(&small_pack());
+    bytes[0] = b'X';
+    let err = validate(&aligned_copy(&bytes), Checksum::Verify).unwrap_err();
+    assert!(matches!(err, PackError::BadMagic { .. }), "{err:?}");
+    assert!(err.to_string().starts_with("bad magic"), "{err}");
+}
+
+#[test]
+fn a_future_version_is_refused_with_both_versions() {
+    let mut bytes = encode_pack(&small_pack());
+    bytes[8..12].copy_from_slice(&7u32.to_le_bytes());
+    let err = validate(&aligned_copy(&bytes), Checksum::Verify).unwrap_err();
+    assert_eq!(
+        err,
+        PackError::UnsupportedVersion {
+            found: 7,
+            supported: FORMAT_VERSION
+        }
+    );
+    let msg = err.to_string();
+    assert_eq!(msg, format!("unsupported version 7, this build reads {FORMAT_VERSION}"));
+}
+
+#[test]
+fn truncation_reports_both_lengths() {
+    let bytes = encode_pack(&small_pack());
+    let buf = aligned_copy(&bytes);
+    let err = validate(&buf[..bytes.len() - 5], Checksum::Verify).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        format!("truncated: expected {} bytes, found {}", bytes.len(), bytes.len() - 5)
+    );
+}
+
+#[test]
+fn a_flipped_payload_byte_is_a_checksum_mismatch() {
+    let mut bytes = encode_pack(&small_pack());
+    let last = bytes.len() - 1;
+    bytes[last] ^= 0x10;
+    let err = validate(&aligned_copy(&bytes), Checksum::Verify).unwrap_err();
+    assert!(matches!(err, PackError::ChecksumMismatch { .. }), "{err:?}");
+    assert!(err.to_string().starts_with("checksum mismatch"));
+}
+
+#[test]
+fn garbage_with_a_valid_checksum_is_an_invalid_archive() {
+    // Random payload, honestly checksummed: only archive validation can catch it.
+    let mut rng = Rng(42);
+    let mut invalid = 0;
+    for _ in 0..200 {
+        let payload: Vec<u8> = (0..64 + rng.below(512)).map(|_| rng.next() as u8).collect();
+        let buf = aligned_copy(&frame_payload(&payload));
+        match validate(&buf, Checksum::Verify) {
+            Err(PackError::InvalidArchive { reason }) => {
+                assert!(!reason.is_empty());
+                invalid += 1;
+            }
+            other => panic!("garbage payload gave {other:?}"),
+        }
+    }
+    assert_eq!(invalid, 200);
+    let err = validate(&aligned_copy(&frame_payload(&[0u8; 3])), Checksum::Verify).unwrap_err();
+    assert!(err.to_string().starts_with("invalid archive: "), "{err}");
+}
+
+#[test]
+fn inconsistent_clips_are_named() {
+    let mut pack = small_pack();
+    let surfpack_formats::PositionEncoding::QuantizedU16(q) = &mut pack.clips[1].positions;
+    q.data.pop();
+    let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
+    assert!(
+        matches!(err, PackError::InconsistentClip { ref clip, .. } if clip == "wave"),
+        "{err:?}"
+    );
+    assert_eq!(
+        err.to_string(),
+        "inconsistent clip 'wave': 23 quantized values, expected 24 (2 frames x 4 vertices x 3)"
+    );
+
+    let mut pack = small_pack();
+    pack.clips[0].root_motion.as_mut().unwrap().pop();
+    let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "inconsistent clip 'walk': 2 root-motion keys for 3 frames"
+    );
+
+    let mut pack = small_pack();
+    pack.clips[1].fps = f32::NAN;
+    let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
+    assert!(err.to_string().contains("frame rate NaN"), "{err}");
+
+    let mut pack = small_pack();
+    pack.clips[1].name = "walk".into();
+    let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
+    assert!(err.to_string().contains("two clips have this name"), "{err}");
+}
+
+#[test]
+fn out_of_range_indices_are_inconsistent_topology() {
+    let mut pack = small_pack();
+    pack.topology.triangles[2] = [0, 4, 2];
+    let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "inconsistent topology: triangle 2 uses vertex 4, but there are 4 vertices"
+    );
+
+    let mut pack = small_pack();
+    pack.topology.source_vertices = Some(vec![0, 9]);
+    let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
+    assert!(matches!(err, PackError::InconsistentTopology { .. }), "{err:?}");
+
+    let mut pack = small_pack();
+    pack.topology.uvs.as_mut().unwrap().pop();
+    let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "inconsistent topology: 3 texture coordinates for 4 vertices"
+    );
+}
+
+#[test]
+fn header_flags_and_trailing_bytes_are_refused() {
+    let mut bytes = encode_pack(&small_pack());
+    bytes[12] = 1;
+    let err = validate(&aligned_copy(&bytes), Checksum::Verify).unwrap_err();
+    assert_eq!(err, PackError::UnknownFlags { flags: 1 });
+
+    let mut bytes = encode_pack(&small_pack());
+    bytes.push(0);
+    let err = validate(&aligned_copy(&bytes), Checksum::Verify).unwrap_err();
+    assert!(matches!(err, PackError::TrailingBytes { .. }), "{err:?}");
+}
+
+#[test]
+fn a_misaligned_buffer_is_refused_not_read() {
+    let bytes = encode_pack(&small_pack());
+    let mut buf = rkyv::util::AlignedVec::<16>::new();
+    buf.push(0);
+    buf.extend_from_slice(&bytes);
+    let err = validate(&buf[1..], Checksum::Verify).unwrap_err();
+    assert_eq!(err, PackError::Misaligned { offset: 1 });
+}
+
+#[test]
+fn quantization_refuses_non_finite_coordinates() {
+    let frames = [vec![[0.0f32; 3]; 3], vec![[0.0, f32::NAN, 0.0]; 3]];
+    let refs: Vec<&[[f32; 3]]> = frames.iter().map(|f| f.as_slice()).collect();
+    let err = quantize_clip("bad", 30.0, false, 3, &refs, None).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "clip 'bad': frame 1, vertex 0 has a NaN or infinite coordinate"
+    );
+}

@@ -1,0 +1,66 @@
+//! The per-frame path allocates nothing: a counting global allocator watches 10,000 frames.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use surfpack_formats::write::{aligned_copy, encode_pack, quantize_clip};
+use surfpack_formats::{PackV1, Topology};
+use surfpack_runtime::{vertex_normals, ClipPlayer, Pack};
+
+struct Counting;
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn ten_thousand_frames_allocate_nothing() {
+    let n = 300;
+    let frames: Vec<Vec<[f32; 3]>> = (0..8)
+        .map(|f| (0..n).map(|v| [v as f32, (f * v) as f32 * 0.01, f as f32]).collect())
+        .collect();
+    let refs: Vec<&[[f32; 3]]> = frames.iter().map(|f| f.as_slice()).collect();
+    let clip = quantize_clip("c", 30.0, true, n, &refs, None).unwrap().clip;
+    let pack = PackV1 {
+        name: "alloc".into(),
+        topology: Topology {
+            vertex_count: n as u32,
+            triangles: (0..n as u32 - 2).map(|i| [i, i + 1, i + 2]).collect(),
+            uvs: None,
+            source_vertices: None,
+        },
+        clips: vec![clip],
+    };
+    let bytes = aligned_copy(&encode_pack(&pack));
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    let mut player = ClipPlayer::new(&pack, 0).unwrap();
+    player.set_rate(1.3);
+    let mut positions = vec![[0.0f32; 3]; n];
+    let mut normals = vec![[0.0f32; 3]; n];
+
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let mut checksum = 0.0f32;
+    for _ in 0..10_000 {
+        player.advance(1.0 / 60.0);
+        player.sample(&pack, &mut positions).unwrap();
+        vertex_normals(&positions, pack.triangles(), &mut normals);
+        checksum += positions[7][1] + normals[7][0];
+    }
+    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    assert!(checksum.is_finite());
+    assert_eq!(after - before, 0, "the per-frame path allocated");
+    assert!(core::mem::size_of::<ClipPlayer>() <= 64, "player state grew");
+}
