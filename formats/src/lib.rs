@@ -12,6 +12,8 @@ extern crate alloc;
 #[cfg(feature = "std")]
 extern crate std;
 
+pub use rkyv;
+
 pub mod header;
 pub mod pack;
 mod read;

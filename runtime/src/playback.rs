@@ -147,8 +147,9 @@ impl ClipPlayer {
     }
 }
 
-/// `out = (1 - t) * frame a + t * frame b`, decoded from u16. The per-frame hot loop: one
-/// multiply-add per coordinate and frame, no branches.
+/// `out = (1 - t) * frame a + t * frame b`, decoded from u16. The per-frame hot loop: two
+/// multiply-adds per coordinate, no branches. It walks 12 coordinates (4 vertices) at a time so
+/// the per-axis weights line up with SIMD lanes; the compiler vectorizes the fixed-size body.
 pub(crate) fn blend_frames(
     q: &ArchivedQuantizedPositions,
     vertex_count: usize,
@@ -157,16 +158,37 @@ pub(crate) fn blend_frames(
     t: f32,
     out: &mut [[f32; 3]],
 ) {
+    const LANES: usize = 12;
     let len = vertex_count * 3;
-    let fa = &q.data[a * len..(a + 1) * len];
-    let fb = &q.data[b * len..(b + 1) * len];
-    let min = q.min.map(|v| v.to_native());
-    let step = q.step.map(|v| v.to_native());
-    let wa = step.map(|s| s * (1.0 - t));
-    let wb = step.map(|s| s * t);
-    for ((o, qa), qb) in out.iter_mut().zip(fa.chunks_exact(3)).zip(fb.chunks_exact(3)) {
-        for axis in 0..3 {
-            o[axis] = min[axis] + qa[axis].to_native() as f32 * wa[axis] + qb[axis].to_native() as f32 * wb[axis];
+    let data = native_u16(q.data.as_slice());
+    let fa = &data[a * len..(a + 1) * len];
+    let fb = &data[b * len..(b + 1) * len];
+    let out = out.as_flattened_mut();
+    let min: [f32; LANES] = core::array::from_fn(|i| q.min[i % 3].to_native());
+    let wa: [f32; LANES] = core::array::from_fn(|i| q.step[i % 3].to_native() * (1.0 - t));
+    let wb: [f32; LANES] = core::array::from_fn(|i| q.step[i % 3].to_native() * t);
+    let mut o = out.chunks_exact_mut(LANES);
+    let mut ca = fa.chunks_exact(LANES);
+    let mut cb = fb.chunks_exact(LANES);
+    for ((o, qa), qb) in (&mut o).zip(&mut ca).zip(&mut cb) {
+        // Fixed-size views drop the bounds checks, which lets the loop vectorize.
+        let (o, qa, qb): (&mut [f32; LANES], &[u16; LANES], &[u16; LANES]) =
+            (o.try_into().unwrap(), qa.try_into().unwrap(), qb.try_into().unwrap());
+        for i in 0..LANES {
+            o[i] = min[i] + qa[i] as f32 * wa[i] + qb[i] as f32 * wb[i];
         }
     }
+    // The last vertices (vertex_count % 4); chunks start at multiples of 12, so lane i is axis i % 3.
+    let (o, qa, qb) = (o.into_remainder(), ca.remainder(), cb.remainder());
+    for i in 0..o.len() {
+        o[i] = min[i] + qa[i] as f32 * wa[i] + qb[i] as f32 * wb[i];
+    }
+}
+
+/// Views archived little-endian u16s as native u16s.
+#[cfg(target_endian = "little")]
+fn native_u16(data: &[surfpack_formats::rkyv::rend::u16_le]) -> &[u16] {
+    // SAFETY: on a little-endian target `u16_le` is a transparent wrapper of `u16` with the same
+    // size and alignment, so the slice reinterprets in place.
+    unsafe { core::slice::from_raw_parts(data.as_ptr().cast::<u16>(), data.len()) }
 }

@@ -1,6 +1,7 @@
 //! The per-frame path allocates nothing: a counting global allocator watches 10,000 frames.
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use surfpack_formats::write::{aligned_copy, encode_pack, quantize_clip};
 use surfpack_formats::{PackV1, Topology};
@@ -9,16 +10,27 @@ use surfpack_runtime::{vertex_normals, ClipPlayer, Pack};
 struct Counting;
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    // Only the test's own thread counts: the harness allocates on other threads at any time.
+    static WATCHED: Cell<bool> = const { Cell::new(false) };
+}
+
+fn count() {
+    if WATCHED.with(|w| w.get()) {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+    }
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -51,6 +63,12 @@ fn ten_thousand_frames_allocate_nothing() {
     let mut positions = vec![[0.0f32; 3]; n];
     let mut normals = vec![[0.0f32; 3]; n];
 
+    // The counter works: a deliberate allocation on this thread is seen.
+    WATCHED.with(|w| w.set(true));
+    let probe = ALLOCATIONS.load(Ordering::SeqCst);
+    drop(std::hint::black_box(vec![0u8; 16]));
+    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), probe + 1);
+
     let before = ALLOCATIONS.load(Ordering::SeqCst);
     let mut checksum = 0.0f32;
     for _ in 0..10_000 {
@@ -60,6 +78,7 @@ fn ten_thousand_frames_allocate_nothing() {
         checksum += positions[7][1] + normals[7][0];
     }
     let after = ALLOCATIONS.load(Ordering::SeqCst);
+    WATCHED.with(|w| w.set(false));
     assert!(checksum.is_finite());
     assert_eq!(after - before, 0, "the per-frame path allocated");
     assert!(core::mem::size_of::<ClipPlayer>() <= 64, "player state grew");
