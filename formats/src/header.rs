@@ -4,7 +4,7 @@
 //! offset size field
 //!      0    8 magic          b"SURFPACK"
 //!      8    4 version        u32, FORMAT_VERSION
-//!     12    4 flags          u32, must be 0 in version 1
+//!     12    4 flags          u32, must be 0 (none defined yet)
 //!     16    8 payload_len    u64, bytes of the rkyv archive that follows
 //!     24    8 checksum       u64, xxh3-64 (seed 0) of the payload
 //! ```
@@ -16,7 +16,7 @@ use crate::PackError;
 /// The eight bytes every pack starts with.
 pub const MAGIC: [u8; 8] = *b"SURFPACK";
 /// The only format version this build reads and writes.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 /// Size of the header in bytes (a multiple of 16).
 pub const HEADER_LEN: usize = 32;
 /// Alignment the payload must have in memory.
@@ -32,7 +32,7 @@ pub struct Header {
 }
 
 impl Header {
-    /// A version-1 header for `payload`.
+    /// A header of the current version for `payload`.
     pub fn for_payload(payload: &[u8]) -> Header {
         Header {
             version: FORMAT_VERSION,

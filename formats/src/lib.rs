@@ -21,8 +21,10 @@ pub mod write;
 
 pub use header::{Header, FORMAT_VERSION, HEADER_LEN, MAGIC, PAYLOAD_ALIGN};
 pub use pack::{
-    ArchivedClip, ArchivedPackV1, ArchivedQuantizedPositions, ArchivedTopology, Clip, PackV1, PositionEncoding,
-    QuantizedPositions, RootKey, Topology,
+    ArchivedBlendCorrections, ArchivedClip, ArchivedLearnedBasis, ArchivedMotion, ArchivedPackContents,
+    ArchivedParametricSpace, ArchivedQuantizedPositions, ArchivedTopology, ArchivedTransition, BlendCorrections, Clip,
+    LearnedBasis, Motion, PackContents, ParameterAxis, ParametricSpace, PositionEncoding, QuantizedPositions, RootKey,
+    Topology, Transition,
 };
 pub use read::{access_validated, validate, Checksum};
 
@@ -45,12 +47,14 @@ pub enum PackError {
     Misaligned { offset: u8 },
     /// The payload's xxh3-64 differs from the header's.
     ChecksumMismatch { stored: u64, computed: u64 },
-    /// The archive is not a well-formed version-1 pack.
+    /// The archive is not a well-formed pack of this version.
     InvalidArchive { reason: String },
     /// The topology contradicts itself.
     InconsistentTopology { reason: String },
     /// A clip contradicts itself or the topology.
     InconsistentClip { clip: String, reason: String },
+    /// A learned basis, parametric space or transition contradicts the rest of the pack.
+    InconsistentSection { section: String, reason: String },
 }
 
 impl core::fmt::Display for PackError {
@@ -88,6 +92,7 @@ impl core::fmt::Display for PackError {
             PackError::InvalidArchive { reason } => write!(f, "invalid archive: {reason}"),
             PackError::InconsistentTopology { reason } => write!(f, "inconsistent topology: {reason}"),
             PackError::InconsistentClip { clip, reason } => write!(f, "inconsistent clip '{clip}': {reason}"),
+            PackError::InconsistentSection { section, reason } => write!(f, "inconsistent {section}: {reason}"),
         }
     }
 }

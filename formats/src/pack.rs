@@ -1,27 +1,33 @@
-//! The pack's contents, version 1. The owned types here are what the builder fills in; rkyv
-//! derives the `Archived*` twins the runtime reads in place.
+//! The pack's contents (format version 2). The owned types here are what the builder fills in;
+//! rkyv derives the `Archived*` twins the runtime reads in place.
 //!
 //! Versioning rule: a change to any type in this file changes the archive layout, so it bumps
-//! [`crate::FORMAT_VERSION`]. Later sections (learned bases, parametric spaces, the transition
-//! graph) arrive as new optional fields of [`PackV1`]'s successor; a reader refuses versions it
-//! does not know, naming both.
+//! [`crate::FORMAT_VERSION`]; a reader refuses versions it does not know, naming both.
+//! Version 2 added the optional sections after `clips` (learned bases, parametric spaces,
+//! transitions); each is a list that is empty when the pack has none.
 
 use alloc::string::String;
 use alloc::vec::Vec;
 use rkyv::{Archive, Deserialize, Serialize};
 
-/// The root of a version-1 pack.
-#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+/// The root of a pack.
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq, Default)]
 #[rkyv(derive(Debug))]
-pub struct PackV1 {
+pub struct PackContents {
     /// The character's name.
     pub name: String,
     pub topology: Topology,
     pub clips: Vec<Clip>,
+    /// Learned deformation bases the builder used, so tools can edit again without recomputing.
+    pub bases: Vec<LearnedBasis>,
+    /// Parametric motion spaces: related clips blended by a high-level parameter.
+    pub spaces: Vec<ParametricSpace>,
+    /// Precomputed transition points between motions (clips and spaces).
+    pub transitions: Vec<Transition>,
 }
 
 /// The triangle topology shared by every frame of every clip.
-#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq, Default)]
 #[rkyv(derive(Debug))]
 pub struct Topology {
     pub vertex_count: u32,
@@ -79,6 +85,114 @@ pub struct QuantizedPositions {
     pub data: Vec<u16>,
 }
 
+/// A learned deformation space (paper eq. 5-6): differential coordinates of any pose of the
+/// character, relative to a reference frame, are about `mean + sum_k r_k * component_k`.
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[rkyv(derive(Debug))]
+pub struct LearnedBasis {
+    /// The reference frame: clip index and frame.
+    pub clip: u32,
+    pub frame: u32,
+    /// Fraction of the example variance the kept components explain.
+    pub variance_kept: f32,
+    /// Mean differential coordinates, `3 * vertex_count` values: all x, then all y, then all z.
+    pub mean: Vec<f32>,
+    /// Per component: value = `scale[k] * q / 32767`.
+    pub scale: Vec<f32>,
+    /// Components (orthonormal before quantization), each `3 * vertex_count` i16, laid out like
+    /// `mean`, one after another.
+    pub components: Vec<i16>,
+}
+
+/// Which motion a transition leaves or enters.
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
+#[rkyv(derive(Debug, Clone, Copy, PartialEq, Eq))]
+pub enum Motion {
+    /// A clip, by index.
+    Clip(u32),
+    /// A parametric space, by index.
+    Space(u32),
+}
+
+/// One axis of a space's high-level parameter (e.g. speed in m/s).
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[rkyv(derive(Debug))]
+pub struct ParameterAxis {
+    pub name: String,
+    /// The range the space covers; requests outside it are clamped.
+    pub min: f32,
+    pub max: f32,
+}
+
+/// Related clips blended by a parameter (paper section IV). Sources lie on a `grid[0]` x
+/// `grid[1]` lattice (a 1-D space has `grid[1] == 1`); the blend coordinate `u` is a point in
+/// `[0, grid[0]-1] x [0, grid[1]-1]` and weights the (up to four) surrounding sources
+/// bilinearly. All sources are time-aligned to one common cycle, the phase.
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[rkyv(derive(Debug))]
+pub struct ParametricSpace {
+    pub name: String,
+    /// Clip index of each source, row-major on the grid.
+    pub sources: Vec<u32>,
+    pub grid: [u32; 2],
+    /// One axis for a 1-D space, two for a 2-D space.
+    pub parameters: Vec<ParameterAxis>,
+    /// Number of phase samples `P` of the common cycle.
+    pub phase_samples: u32,
+    /// Per source, `P + 1` fractional frame positions: where the source is at phase `p / P`
+    /// (the last entry closes the cycle). Increasing.
+    pub phase_to_frame: Vec<f32>,
+    /// Per source, seconds per cycle. The blend's cycle lasts the weighted sum.
+    pub cycle_duration: Vec<f32>,
+    /// Per source, `P + 1` root placements along the cycle relative to its start; blended by
+    /// the weights and accumulated by the runtime.
+    pub root_path: Vec<RootKey>,
+    /// Inverse parameter map on a regular grid over the parameter axes: `inverse_grid[0]` x
+    /// `inverse_grid[1]` entries, each the blend coordinate `u` that gives that parameter value.
+    pub inverse_grid: [u32; 2],
+    pub inverse_map: Vec<[f32; 2]>,
+    /// Differences between the full nonlinear blend and the linear one at sample points, for the
+    /// runtime's hybrid blend. `None`: the space blends linearly.
+    pub corrections: Option<BlendCorrections>,
+}
+
+/// Nonlinear-minus-linear blend differences on a regular lattice: `samples_per_cell`
+/// subdivisions per grid cell and axis (10 = weight step 0.1), at `phase_keys` evenly spaced
+/// phases. Sample `s` (row-major over the lattice), key `k`: `3 * vertex_count` i16 values
+/// (xyz interleaved per vertex), scaled by `scale[s * phase_keys + k] / 32767`.
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[rkyv(derive(Debug))]
+pub struct BlendCorrections {
+    pub samples_per_cell: u32,
+    pub phase_keys: u32,
+    pub scale: Vec<f32>,
+    pub data: Vec<i16>,
+}
+
+/// A precomputed transition point (paper section V-B).
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[rkyv(derive(Debug))]
+pub struct Transition {
+    pub from: Motion,
+    pub to: Motion,
+    /// Where in the source the transition starts, as a phase in `[0, 1)` of its cycle (a clip's
+    /// phase is time over duration).
+    pub source_phase: f32,
+    /// The source's blend coordinate range `[min_u, max_u]` per axis for which this point holds.
+    pub source_u_min: [f32; 2],
+    pub source_u_max: [f32; 2],
+    /// Where the target starts (phase) and at which blend coordinate (spaces only).
+    pub target_phase: f32,
+    pub target_u: [f32; 2],
+    /// Blend length in frames.
+    pub window: u32,
+    /// Dissimilarity of the two poses, 0 = identical; lower is better.
+    pub cost: f32,
+    /// Heading (radians about +Y) added to the target's root so its pose lines up with the
+    /// source's at the transition.
+    pub align_yaw: f32,
+}
+
 impl Clip {
     /// Largest quantization step of the clip's positions.
     pub fn max_step(&self) -> f32 {
@@ -117,7 +231,7 @@ impl ArchivedClip {
         }
     }
 
-    /// The quantized positions (the only encoding of version 1).
+    /// The quantized positions (the only encoding so far).
     pub fn quantized(&self) -> &ArchivedQuantizedPositions {
         match &self.positions {
             ArchivedPositionEncoding::QuantizedU16(q) => q,

@@ -3,7 +3,10 @@
 //! and cannot go out of bounds.
 
 use crate::header::{Header, HEADER_LEN, PAYLOAD_ALIGN};
-use crate::pack::{ArchivedClip, ArchivedPackV1, ArchivedTopology};
+use crate::pack::{
+    ArchivedClip, ArchivedLearnedBasis, ArchivedMotion, ArchivedPackContents, ArchivedParametricSpace,
+    ArchivedTopology, ArchivedTransition,
+};
 use crate::PackError;
 use alloc::format;
 use alloc::string::{String, ToString};
@@ -18,7 +21,7 @@ pub enum Checksum {
 }
 
 /// Checks `bytes` (a whole pack file) and returns its archived root.
-pub fn validate(bytes: &[u8], checksum: Checksum) -> Result<&ArchivedPackV1, PackError> {
+pub fn validate(bytes: &[u8], checksum: Checksum) -> Result<&ArchivedPackContents, PackError> {
     let header = Header::parse(bytes)?;
     let payload = &bytes[HEADER_LEN..];
     if !(payload.as_ptr() as usize).is_multiple_of(PAYLOAD_ALIGN) {
@@ -35,7 +38,7 @@ pub fn validate(bytes: &[u8], checksum: Checksum) -> Result<&ArchivedPackV1, Pac
             });
         }
     }
-    let root = rkyv::access::<ArchivedPackV1, rkyv::rancor::Error>(payload)
+    let root = rkyv::access::<ArchivedPackContents, rkyv::rancor::Error>(payload)
         .map_err(|e| PackError::InvalidArchive { reason: e.to_string() })?;
     check_semantics(root)?;
     Ok(root)
@@ -45,12 +48,12 @@ pub fn validate(bytes: &[u8], checksum: Checksum) -> Result<&ArchivedPackV1, Pac
 ///
 /// # Safety
 /// `bytes` must be exactly a slice that `validate` returned `Ok` for, unchanged since.
-pub unsafe fn access_validated(bytes: &[u8]) -> &ArchivedPackV1 {
+pub unsafe fn access_validated(bytes: &[u8]) -> &ArchivedPackContents {
     // SAFETY: the caller guarantees these bytes passed full validation.
-    unsafe { rkyv::access_unchecked::<ArchivedPackV1>(&bytes[HEADER_LEN..]) }
+    unsafe { rkyv::access_unchecked::<ArchivedPackContents>(&bytes[HEADER_LEN..]) }
 }
 
-fn check_semantics(root: &ArchivedPackV1) -> Result<(), PackError> {
+fn check_semantics(root: &ArchivedPackContents) -> Result<(), PackError> {
     check_topology(&root.topology)?;
     let vertex_count = root.topology.vertex_count.to_native() as u64;
     for (i, clip) in root.clips.iter().enumerate() {
@@ -64,6 +67,168 @@ fn check_semantics(root: &ArchivedPackV1) -> Result<(), PackError> {
                 reason: "two clips have this name".into(),
             });
         }
+    }
+    let section = |kind: &str, index: usize, name: &str, reason: String| PackError::InconsistentSection {
+        section: if name.is_empty() {
+            format!("{kind} {index}")
+        } else {
+            format!("{kind} {index} '{name}'")
+        },
+        reason,
+    };
+    for (i, basis) in root.bases.iter().enumerate() {
+        check_basis(root, basis).map_err(|r| section("learned basis", i, "", r))?;
+    }
+    for (i, space) in root.spaces.iter().enumerate() {
+        check_space(root, space).map_err(|r| section("parametric space", i, space.name.as_str(), r))?;
+    }
+    for (i, t) in root.transitions.iter().enumerate() {
+        check_transition(root, t).map_err(|r| section("transition", i, "", r))?;
+    }
+    Ok(())
+}
+
+fn all_finite<'a>(values: impl IntoIterator<Item = &'a rkyv::rend::f32_le>) -> bool {
+    values.into_iter().all(|v| v.to_native().is_finite())
+}
+
+fn expect_len(what: &str, found: usize, expected: u64) -> Result<(), String> {
+    if found as u64 == expected {
+        Ok(())
+    } else {
+        Err(format!("{what} has {found} entries, expected {expected}"))
+    }
+}
+
+fn check_basis(root: &ArchivedPackContents, b: &ArchivedLearnedBasis) -> Result<(), String> {
+    let n3 = root.topology.vertex_count.to_native() as u64 * 3;
+    let clip = root
+        .clips
+        .get(b.clip.to_native() as usize)
+        .ok_or(format!("reference clip {} does not exist", b.clip))?;
+    if b.frame.to_native() >= clip.frame_count.to_native() {
+        return Err(format!(
+            "reference frame {} is past the end of clip '{}'",
+            b.frame, clip.name
+        ));
+    }
+    expect_len("mean", b.mean.len(), n3)?;
+    expect_len("components", b.components.len(), b.scale.len() as u64 * n3)?;
+    if !(all_finite(b.mean.iter()) && all_finite(b.scale.iter()) && all_finite([&b.variance_kept])) {
+        return Err("non-finite values".into());
+    }
+    Ok(())
+}
+
+fn check_space(root: &ArchivedPackContents, s: &ArchivedParametricSpace) -> Result<(), String> {
+    let [g0, g1] = s.grid.map(|g| g.to_native() as u64);
+    if g0 == 0 || g1 == 0 || g0 * g1 != s.sources.len() as u64 {
+        return Err(format!(
+            "grid {g0} x {g1} does not hold its {} sources",
+            s.sources.len()
+        ));
+    }
+    let dims = if g1 > 1 { 2 } else { 1 };
+    if s.parameters.len() != dims {
+        return Err(format!("{} parameter axes for a {dims}-D space", s.parameters.len()));
+    }
+    for axis in s.parameters.iter() {
+        let (min, max) = (axis.min.to_native(), axis.max.to_native());
+        if !(min.is_finite() && max.is_finite() && min <= max) {
+            return Err(format!("parameter '{}' has range [{min}, {max}]", axis.name));
+        }
+    }
+    let n = s.sources.len() as u64;
+    let p1 = s.phase_samples.to_native() as u64 + 1;
+    if p1 < 2 {
+        return Err("no phase samples".into());
+    }
+    expect_len("phase_to_frame", s.phase_to_frame.len(), n * p1)?;
+    expect_len("cycle_duration", s.cycle_duration.len(), n)?;
+    expect_len("root_path", s.root_path.len(), n * p1)?;
+    for (i, &clip) in s.sources.iter().enumerate() {
+        let clip = root
+            .clips
+            .get(clip.to_native() as usize)
+            .ok_or(format!("source {i} is clip {clip}, which does not exist"))?;
+        let frames = clip.frame_count.to_native() as f32;
+        let table = &s.phase_to_frame[i * p1 as usize..(i + 1) * p1 as usize];
+        if !table.iter().all(|f| (0.0..=frames).contains(&f.to_native())) {
+            return Err(format!(
+                "phase table of source {i} leaves clip '{}' ({frames} frames)",
+                clip.name
+            ));
+        }
+        if table.windows(2).any(|w| w[1].to_native() < w[0].to_native()) {
+            return Err(format!("phase table of source {i} goes backwards"));
+        }
+        let d = s.cycle_duration[i].to_native();
+        if !(d.is_finite() && d > 0.0) {
+            return Err(format!("source {i} has cycle duration {d}"));
+        }
+    }
+    let root_finite = s
+        .root_path
+        .iter()
+        .all(|k| k.yaw.to_native().is_finite() && all_finite(k.translation.iter()));
+    if !root_finite {
+        return Err("root path holds a non-finite value".into());
+    }
+    let [i0, i1] = s.inverse_grid.map(|g| g.to_native() as u64);
+    if i0 < 2 || i1 == 0 || (dims == 1 && i1 != 1) || (dims == 2 && i1 < 2) {
+        return Err(format!("inverse grid {i0} x {i1} does not fit a {dims}-D space"));
+    }
+    expect_len("inverse_map", s.inverse_map.len(), i0 * i1)?;
+    let u_max = [(g0 - 1) as f32, (g1 - 1) as f32];
+    let in_grid = |u: &[rkyv::rend::f32_le; 2]| (0..2).all(|a| (0.0..=u_max[a]).contains(&u[a].to_native()));
+    if !s.inverse_map.iter().all(in_grid) {
+        return Err("inverse parameter map leaves the source grid".into());
+    }
+    if let Some(c) = s.corrections.as_ref() {
+        let spc = c.samples_per_cell.to_native() as u64;
+        let keys = c.phase_keys.to_native() as u64;
+        if spc == 0 || keys == 0 {
+            return Err("corrections need at least one sample per cell and one phase key".into());
+        }
+        let samples = ((g0 - 1) * spc + 1) * ((g1 - 1) * spc + 1);
+        expect_len("correction scales", c.scale.len(), samples * keys)?;
+        let n3 = root.topology.vertex_count.to_native() as u64 * 3;
+        expect_len("correction data", c.data.len(), samples * keys * n3)?;
+        if !all_finite(c.scale.iter()) {
+            return Err("non-finite correction scale".into());
+        }
+    }
+    Ok(())
+}
+
+fn check_transition(root: &ArchivedPackContents, t: &ArchivedTransition) -> Result<(), String> {
+    let exists = |m: &ArchivedMotion| match m {
+        ArchivedMotion::Clip(i) => (i.to_native() as usize) < root.clips.len(),
+        ArchivedMotion::Space(i) => (i.to_native() as usize) < root.spaces.len(),
+    };
+    if !exists(&t.from) || !exists(&t.to) {
+        return Err(format!(
+            "connects {:?} to {:?}, which are not both in the pack",
+            t.from, t.to
+        ));
+    }
+    let phases = [t.source_phase.to_native(), t.target_phase.to_native()];
+    if !phases.iter().all(|p| (0.0..=1.0).contains(p)) {
+        return Err(format!("phases {phases:?} are not in [0, 1]"));
+    }
+    let values = [
+        &t.cost,
+        &t.align_yaw,
+        &t.target_u[0],
+        &t.target_u[1],
+        &t.source_u_min[0],
+        &t.source_u_max[1],
+    ];
+    if !all_finite(values) || !all_finite(t.source_u_min.iter().chain(t.source_u_max.iter())) {
+        return Err("non-finite values".into());
+    }
+    if t.window.to_native() == 0 {
+        return Err("a blend window of 0 frames".into());
     }
     Ok(())
 }

@@ -2,7 +2,7 @@
 //! `std`) writing the file atomically.
 
 use crate::header::Header;
-use crate::pack::{Clip, PackV1, PositionEncoding, QuantizedPositions, RootKey};
+use crate::pack::{Clip, PackContents, PositionEncoding, QuantizedPositions, RootKey};
 use alloc::string::String;
 use alloc::vec::Vec;
 
@@ -151,7 +151,7 @@ pub fn quantize_clip(
 ///
 /// Does not check the contents; a reader's [`crate::validate`] does. Tests use that to build
 /// inconsistent packs on purpose.
-pub fn encode_pack(pack: &PackV1) -> Vec<u8> {
+pub fn encode_pack(pack: &PackContents) -> Vec<u8> {
     let payload = rkyv::to_bytes::<rkyv::rancor::Error>(pack).expect("serializing into memory cannot fail");
     frame_payload(&payload)
 }

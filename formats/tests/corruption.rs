@@ -1,11 +1,11 @@
 //! Every damaged pack is refused with an `Err`: never a panic, never `Ok` with other data.
 
 use surfpack_formats::write::{aligned_copy, encode_pack, frame_payload, quantize_clip};
-use surfpack_formats::{validate, Checksum, PackError, PackV1, RootKey, Topology, FORMAT_VERSION, HEADER_LEN};
+use surfpack_formats::{validate, Checksum, PackContents, PackError, RootKey, Topology, FORMAT_VERSION, HEADER_LEN};
 
 /// A small but complete pack: a tetrahedron with UVs, a weld map and two clips, one with root
 /// motion.
-fn small_pack() -> PackV1 {
+fn small_pack() -> PackContents {
     let rest = [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
     let frames: Vec<Vec<[f32; 3]>> = (0..3)
         .map(|f| {
@@ -23,7 +23,7 @@ fn small_pack() -> PackV1 {
         .collect();
     let walk = quantize_clip("walk", 30.0, true, 4, &refs, Some(&root)).unwrap().clip;
     let wave = quantize_clip("wave", 24.0, false, 4, &refs[..2], None).unwrap().clip;
-    PackV1 {
+    PackContents {
         name: "tetra".into(),
         topology: Topology {
             vertex_count: 4,
@@ -32,6 +32,7 @@ fn small_pack() -> PackV1 {
             source_vertices: Some(vec![0, 1, 2, 3, 1]),
         },
         clips: vec![walk, wave],
+        ..Default::default()
     }
 }
 
@@ -55,7 +56,7 @@ fn the_intact_pack_is_accepted_and_reads_back() {
     let pack = small_pack();
     let bytes = aligned_copy(&encode_pack(&pack));
     let root = validate(&bytes, Checksum::Verify).expect("intact pack");
-    let back: PackV1 = rkyv::deserialize::<PackV1, rkyv::rancor::Error>(root).unwrap();
+    let back: PackContents = rkyv::deserialize::<PackContents, rkyv::rancor::Error>(root).unwrap();
     assert_eq!(back, pack);
 }
 
@@ -278,5 +279,84 @@ fn quantization_refuses_non_finite_coordinates() {
     assert_eq!(
         err.to_string(),
         "clip 'bad': frame 1, vertex 0 has a NaN or infinite coordinate"
+    );
+}
+
+/// A minimal valid 1-D space over the two clips of `small_pack`, and a transition into it.
+fn pack_with_space() -> PackContents {
+    use surfpack_formats::{Motion, ParameterAxis, ParametricSpace, Transition};
+    let mut pack = small_pack();
+    pack.spaces.push(ParametricSpace {
+        name: "loco".into(),
+        sources: vec![0, 1],
+        grid: [2, 1],
+        parameters: vec![ParameterAxis {
+            name: "speed".into(),
+            min: 1.0,
+            max: 3.0,
+        }],
+        phase_samples: 2,
+        phase_to_frame: vec![0.0, 1.5, 3.0, 0.0, 0.5, 1.0],
+        cycle_duration: vec![0.1, 0.08],
+        root_path: vec![RootKey::default(); 6],
+        inverse_grid: [2, 1],
+        inverse_map: vec![[0.0, 0.0], [1.0, 0.0]],
+        corrections: None,
+    });
+    pack.transitions.push(Transition {
+        from: Motion::Clip(1),
+        to: Motion::Space(0),
+        source_phase: 0.5,
+        source_u_min: [0.0; 2],
+        source_u_max: [0.0; 2],
+        target_phase: 0.25,
+        target_u: [0.5, 0.0],
+        window: 5,
+        cost: 0.1,
+        align_yaw: 0.0,
+    });
+    pack
+}
+
+#[test]
+fn sections_are_checked_against_the_pack() {
+    let ok = pack_with_space();
+    assert!(validate(&aligned_copy(&encode_pack(&ok)), Checksum::Verify).is_ok());
+
+    let mut pack = ok.clone();
+    pack.spaces[0].sources[1] = 7;
+    let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "inconsistent parametric space 0 'loco': source 1 is clip 7, which does not exist"
+    );
+
+    let mut pack = ok.clone();
+    pack.spaces[0].phase_to_frame[4] = 9.0;
+    let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
+    assert!(
+        err.to_string().contains("phase table of source 1 leaves clip 'wave'"),
+        "{err}"
+    );
+
+    let mut pack = ok.clone();
+    pack.transitions[0].to = surfpack_formats::Motion::Space(3);
+    let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
+    assert!(matches!(err, PackError::InconsistentSection { .. }), "{err:?}");
+    assert!(err.to_string().starts_with("inconsistent transition 0:"), "{err}");
+
+    let mut pack = ok;
+    pack.bases.push(surfpack_formats::LearnedBasis {
+        clip: 0,
+        frame: 1,
+        variance_kept: 0.95,
+        mean: vec![0.0; 12],
+        scale: vec![1.0],
+        components: vec![0; 11],
+    });
+    let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "inconsistent learned basis 0: components has 11 entries, expected 12"
     );
 }

@@ -4,18 +4,22 @@
 use core::mem::{align_of, offset_of, size_of};
 use surfpack_formats::pack::*;
 use surfpack_formats::write::{encode_pack, quantize_clip};
-use surfpack_formats::{PackV1, Topology, HEADER_LEN};
+use surfpack_formats::{PackContents, Topology, HEADER_LEN};
 
 #[test]
 fn archived_layout_is_the_documented_one() {
-    assert_eq!((size_of::<ArchivedPackV1>(), align_of::<ArchivedPackV1>()), (52, 4));
+    type Root = ArchivedPackContents;
+    assert_eq!((size_of::<Root>(), align_of::<Root>()), (76, 4));
     assert_eq!(
         [
-            offset_of!(ArchivedPackV1, name),
-            offset_of!(ArchivedPackV1, topology),
-            offset_of!(ArchivedPackV1, clips)
+            offset_of!(Root, name),
+            offset_of!(Root, topology),
+            offset_of!(Root, clips),
+            offset_of!(Root, bases),
+            offset_of!(Root, spaces),
+            offset_of!(Root, transitions)
         ],
-        [0, 8, 44]
+        [0, 8, 44, 52, 60, 68]
     );
     assert_eq!(size_of::<ArchivedTopology>(), 36);
     assert_eq!(
@@ -52,12 +56,77 @@ fn archived_layout_is_the_documented_one() {
     );
 }
 
+#[test]
+fn section_layouts_are_the_documented_ones() {
+    type B = ArchivedLearnedBasis;
+    assert_eq!(size_of::<B>(), 36);
+    assert_eq!(
+        [
+            offset_of!(B, clip),
+            offset_of!(B, frame),
+            offset_of!(B, variance_kept),
+            offset_of!(B, mean),
+            offset_of!(B, scale),
+            offset_of!(B, components)
+        ],
+        [0, 4, 8, 12, 20, 28]
+    );
+    assert_eq!(size_of::<ArchivedMotion>(), 8);
+    assert_eq!(size_of::<ArchivedParameterAxis>(), 16);
+    type S = ArchivedParametricSpace;
+    assert_eq!(size_of::<S>(), 104);
+    assert_eq!(
+        [
+            offset_of!(S, name),
+            offset_of!(S, sources),
+            offset_of!(S, grid),
+            offset_of!(S, parameters),
+            offset_of!(S, phase_samples),
+            offset_of!(S, phase_to_frame),
+            offset_of!(S, cycle_duration),
+            offset_of!(S, root_path),
+            offset_of!(S, inverse_grid),
+            offset_of!(S, inverse_map),
+            offset_of!(S, corrections)
+        ],
+        [0, 8, 16, 24, 32, 36, 44, 52, 60, 68, 76]
+    );
+    type C = ArchivedBlendCorrections;
+    assert_eq!(size_of::<C>(), 24);
+    assert_eq!(
+        [
+            offset_of!(C, samples_per_cell),
+            offset_of!(C, phase_keys),
+            offset_of!(C, scale),
+            offset_of!(C, data)
+        ],
+        [0, 4, 8, 16]
+    );
+    type T = ArchivedTransition;
+    assert_eq!(size_of::<T>(), 60);
+    assert_eq!(
+        [
+            offset_of!(T, from),
+            offset_of!(T, to),
+            offset_of!(T, source_phase),
+            offset_of!(T, source_u_min),
+            offset_of!(T, source_u_max),
+            offset_of!(T, target_phase),
+            offset_of!(T, target_u),
+            offset_of!(T, window),
+            offset_of!(T, cost),
+            offset_of!(T, align_yaw)
+        ],
+        [0, 8, 16, 20, 28, 36, 40, 48, 52, 56]
+    );
+}
+
 /// Reads a pack the way docs/FORMAT.md tells a foreign reader to: raw offsets, no rkyv.
 #[test]
 fn a_reader_following_the_spec_finds_the_data() {
     let frames = [vec![[0.0f32, 1.0, 2.0]; 3], vec![[1.0f32, 1.0, 2.0]; 3]];
     let refs: Vec<&[[f32; 3]]> = frames.iter().map(|f| f.as_slice()).collect();
-    let bytes = encode_pack(&PackV1 {
+    let bytes = encode_pack(&PackContents {
         name: "a character name longer than eight bytes".into(),
         topology: Topology {
             vertex_count: 3,
@@ -66,6 +135,7 @@ fn a_reader_following_the_spec_finds_the_data() {
             source_vertices: None,
         },
         clips: vec![quantize_clip("walk", 30.0, true, 3, &refs, None).unwrap().clip],
+        ..Default::default()
     });
     let p = &bytes[HEADER_LEN..];
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
@@ -85,7 +155,7 @@ fn a_reader_following_the_spec_finds_the_data() {
             String::from_utf8(p[start..start + len].to_vec()).unwrap()
         }
     };
-    let root = p.len() - 52;
+    let root = p.len() - 76;
     assert_eq!(string_at(root), "a character name longer than eight bytes");
     assert_eq!(u32_at(root + 8), 3); // vertex_count
     assert_eq!(u32_at(root + 8 + 4 + 4), 1); // triangles.len
@@ -104,6 +174,7 @@ fn a_reader_following_the_spec_finds_the_data() {
     assert_eq!(f32_at(q), 0.0); // min x
     assert_eq!(f32_at(q + 12), 1.0 / 65535.0); // step x
     assert_eq!(u32_at(q + 24 + 4), 18); // 2 frames x 3 vertices x 3
+    assert_eq!(u32_at(root + 52 + 4), 0); // no bases
     let data = target(q + 24);
     let x_of_frame1 = u16::from_le_bytes([p[data + 18], p[data + 19]]);
     assert_eq!(x_of_frame1, 65535);

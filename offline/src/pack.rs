@@ -3,7 +3,7 @@
 use crate::character::Character;
 use anyhow::{bail, Context, Result};
 use std::path::Path;
-use surfpack_formats::{write, PackV1, Topology};
+use surfpack_formats::{write, PackContents, Topology};
 
 /// Figures about a pack just encoded.
 #[derive(Debug, Clone, PartialEq)]
@@ -50,7 +50,7 @@ pub fn encode_character(character: &Character) -> Result<(Vec<u8>, PackReport)> 
         frames += seq.frames.len();
         clips.push(encoded.clip);
     }
-    let pack = PackV1 {
+    let pack = PackContents {
         name: character.name.clone(),
         topology: Topology {
             vertex_count: n as u32,
@@ -59,6 +59,7 @@ pub fn encode_character(character: &Character) -> Result<(Vec<u8>, PackReport)> 
             source_vertices: character.source_vertices.clone(),
         },
         clips,
+        ..Default::default()
     };
     let bytes = write::encode_pack(&pack);
     // Never write a pack the runtime would refuse.

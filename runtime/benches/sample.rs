@@ -6,7 +6,7 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 use surfpack_formats::write::{aligned_copy, encode_pack, quantize_clip, write_atomic};
-use surfpack_formats::{Checksum, PackV1, Topology};
+use surfpack_formats::{Checksum, PackContents, Topology};
 use surfpack_runtime::{vertex_normals, ClipPlayer, MappedPack, Pack};
 
 const VERTICES: usize = 10_000;
@@ -34,7 +34,7 @@ fn grid_pack(frames: usize) -> Vec<u8> {
             triangles.push([i + 1, i + side as u32, i + side as u32 + 1]);
         }
     }
-    encode_pack(&PackV1 {
+    encode_pack(&PackContents {
         name: "grid".into(),
         topology: Topology {
             vertex_count: VERTICES as u32,
@@ -43,6 +43,7 @@ fn grid_pack(frames: usize) -> Vec<u8> {
             source_vertices: None,
         },
         clips: vec![quantize_clip("ripple", 30.0, true, VERTICES, &refs, None).unwrap().clip],
+        ..Default::default()
     })
 }
 

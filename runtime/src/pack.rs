@@ -1,11 +1,11 @@
 //! A validated, zero-copy view of a pack.
 
-use surfpack_formats::{ArchivedClip, ArchivedPackV1, ArchivedQuantizedPositions, Checksum, PackError, RootKey};
+use surfpack_formats::{ArchivedClip, ArchivedPackContents, ArchivedQuantizedPositions, Checksum, PackError, RootKey};
 
 /// A pack whose bytes passed validation. Cheap to copy; borrows the bytes.
 #[derive(Clone, Copy)]
 pub struct Pack<'a> {
-    root: &'a ArchivedPackV1,
+    root: &'a ArchivedPackContents,
     byte_len: usize,
 }
 
@@ -37,7 +37,7 @@ impl<'a> Pack<'a> {
     }
 
     /// The archived root, for tools that need every field.
-    pub fn archive(&self) -> &'a ArchivedPackV1 {
+    pub fn archive(&self) -> &'a ArchivedPackContents {
         self.root
     }
 

@@ -1,13 +1,13 @@
 //! Opening pack files by memory map, and atomic replacement under a live mapping.
 
 use surfpack_formats::write::{encode_pack, quantize_clip, write_atomic};
-use surfpack_formats::{PackV1, Topology};
+use surfpack_formats::{PackContents, Topology};
 use surfpack_runtime::{MappedPack, OpenError, Pack};
 
 fn pack_named(name: &str, frames: usize) -> Vec<u8> {
     let data: Vec<Vec<[f32; 3]>> = (0..frames).map(|f| vec![[f as f32, 1.0, 2.0]; 3]).collect();
     let refs: Vec<&[[f32; 3]]> = data.iter().map(|f| f.as_slice()).collect();
-    encode_pack(&PackV1 {
+    encode_pack(&PackContents {
         name: name.into(),
         topology: Topology {
             vertex_count: 3,
@@ -16,6 +16,7 @@ fn pack_named(name: &str, frames: usize) -> Vec<u8> {
             source_vertices: None,
         },
         clips: vec![quantize_clip("c", 10.0, false, 3, &refs, None).unwrap().clip],
+        ..Default::default()
     })
 }
 

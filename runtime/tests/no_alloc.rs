@@ -4,7 +4,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use surfpack_formats::write::{aligned_copy, encode_pack, quantize_clip};
-use surfpack_formats::{PackV1, Topology};
+use surfpack_formats::{PackContents, Topology};
 use surfpack_runtime::{vertex_normals, ClipPlayer, Pack};
 
 struct Counting;
@@ -46,7 +46,7 @@ fn ten_thousand_frames_allocate_nothing() {
         .collect();
     let refs: Vec<&[[f32; 3]]> = frames.iter().map(|f| f.as_slice()).collect();
     let clip = quantize_clip("c", 30.0, true, n, &refs, None).unwrap().clip;
-    let pack = PackV1 {
+    let pack = PackContents {
         name: "alloc".into(),
         topology: Topology {
             vertex_count: n as u32,
@@ -55,6 +55,7 @@ fn ten_thousand_frames_allocate_nothing() {
             source_vertices: None,
         },
         clips: vec![clip],
+        ..Default::default()
     };
     let bytes = aligned_copy(&encode_pack(&pack));
     let pack = Pack::from_bytes(&bytes).unwrap();

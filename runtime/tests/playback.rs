@@ -1,7 +1,7 @@
 //! Round trip through the pack and the player: what is written is what plays.
 
 use surfpack_formats::write::{aligned_copy, encode_pack, quantize_clip, AlignedBytes};
-use surfpack_formats::{PackV1, Topology};
+use surfpack_formats::{PackContents, Topology};
 use surfpack_runtime::{vertex_normals, ClipPlayer, EndMode, Pack};
 
 const VERTICES: usize = 500;
@@ -36,7 +36,7 @@ fn build(looping: bool) -> (AlignedBytes, f32) {
     let refs: Vec<&[[f32; 3]]> = frames.iter().map(|f| f.as_slice()).collect();
     let encoded = quantize_clip("wobble", FPS, looping, VERTICES, &refs, None).unwrap();
     let half_step = encoded.clip.max_step() * 0.5;
-    let pack = PackV1 {
+    let pack = PackContents {
         name: "strip".into(),
         topology: Topology {
             vertex_count: VERTICES as u32,
@@ -45,6 +45,7 @@ fn build(looping: bool) -> (AlignedBytes, f32) {
             source_vertices: None,
         },
         clips: vec![encoded.clip],
+        ..Default::default()
     };
     (aligned_copy(&encode_pack(&pack)), half_step)
 }
