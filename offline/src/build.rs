@@ -1,0 +1,240 @@
+//! From a manifest to a pack: import every clip, check they share one topology, weld, encode,
+//! check the decoded pack against the source, and write the file atomically.
+//!
+//! The stages run in order in [`build_character`]; a later manifest section (edits, parametric
+//! spaces, transitions) is one more stage there, working on the [`Character`].
+
+use crate::character::Character;
+use crate::import::{self, gltf::GltfOptions, weld::WeldReport};
+use crate::manifest::{ClipEntry, Manifest, Source};
+use crate::pack::{encode_character, PackReport};
+use anyhow::{bail, Context, Result};
+use std::path::Path;
+use surfpack_formats::write;
+use surfpack_runtime::Pack;
+
+/// Reports the progress of long steps (the command line draws bars; tests stay silent).
+pub trait Progress {
+    /// A new stage of `total` steps begins.
+    fn stage(&self, label: &str, total: usize);
+    /// One step of the current stage is done.
+    fn step(&self, message: &str);
+    /// The current stage is over.
+    fn finish(&self);
+}
+
+/// A [`Progress`] that shows nothing.
+pub struct Silent;
+
+impl Progress for Silent {
+    fn stage(&self, _: &str, _: usize) {}
+    fn step(&self, _: &str) {}
+    fn finish(&self) {}
+}
+
+/// What a build produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BuildSummary {
+    pub report: PackReport,
+    /// Present when the manifest welds.
+    pub weld: Option<WeldReport>,
+    pub clips: Vec<ClipSummary>,
+}
+
+/// One clip of a built pack.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClipSummary {
+    pub name: String,
+    pub frames: usize,
+    pub fps: f32,
+    pub looping: bool,
+    /// Largest |decoded by the runtime - source| over every coordinate of the clip.
+    pub max_error: f32,
+}
+
+/// Builds the pack `manifest` describes and writes it to `out`. On any error `out` is left as
+/// it was.
+pub fn build_manifest(manifest: &Manifest, out: &Path, progress: &dyn Progress) -> Result<BuildSummary> {
+    let (character, weld) = build_character(manifest, progress)?;
+    progress.stage("encode", 1);
+    let (bytes, report) = encode_character(&character)?;
+    let clips = decoded_errors(&character, &bytes)?;
+    progress.step("encoded");
+    progress.finish();
+    write::write_atomic(out, &bytes).with_context(|| format!("writing {}", out.display()))?;
+    Ok(BuildSummary { report, weld, clips })
+}
+
+/// Runs every stage up to encoding: the character the pack will hold.
+pub fn build_character(manifest: &Manifest, progress: &dyn Progress) -> Result<(Character, Option<WeldReport>)> {
+    let mut character = import_clips(manifest, progress)?;
+    let weld = if manifest.weld() {
+        progress.stage("weld", 1);
+        let tolerance = manifest
+            .character
+            .weld_tolerance
+            .unwrap_or_else(|| import::weld::default_tolerance(&character));
+        let report = import::weld::weld(&mut character, tolerance);
+        progress.step(&format!(
+            "{} -> {} vertices",
+            report.vertices_before, report.vertices_after
+        ));
+        progress.finish();
+        Some(report)
+    } else {
+        None
+    };
+    Ok((character, weld))
+}
+
+/// Imports every `[[clip]]` into one character and checks that they agree on topology and hold
+/// only finite coordinates.
+pub fn import_clips(manifest: &Manifest, progress: &dyn Progress) -> Result<Character> {
+    progress.stage("import", manifest.clips.len());
+    let mut merged: Option<(Character, String)> = None;
+    for (i, entry) in manifest.clips.iter().enumerate() {
+        let label = format!(
+            "[[clip]] #{} ({}, source '{}')",
+            i + 1,
+            entry.label(),
+            entry.source.path()
+        );
+        let clip = import_clip(manifest, entry).with_context(|| label.clone())?;
+        check_finite(&clip).with_context(|| label.clone())?;
+        progress.step(&label);
+        match &mut merged {
+            None => merged = Some((clip, entry.source.path().to_string())),
+            Some((character, first_source)) => {
+                check_same_topology(character, &clip)
+                    .with_context(|| format!("{label} does not match the topology of '{first_source}'"))?;
+                for seq in clip.sequences {
+                    if character.sequence(&seq.name).is_some() {
+                        bail!("{label}: a clip named '{}' already exists", seq.name);
+                    }
+                    character.sequences.push(seq);
+                }
+                if character.uvs.is_none() {
+                    character.uvs = clip.uvs;
+                }
+            }
+        }
+    }
+    progress.finish();
+    let (mut character, _) = merged.context("the manifest has no clips")?;
+    character.name = manifest.character.name.clone();
+    Ok(character)
+}
+
+fn import_clip(manifest: &Manifest, entry: &ClipEntry) -> Result<Character> {
+    let written = entry.source.path();
+    let path = manifest.resolve(written);
+    let mut character = match &entry.source {
+        Source::Obj { .. } => {
+            let is_glob = written.contains(['*', '?', '[']);
+            if !is_glob && !path.exists() {
+                bail!("'{written}' not found (looked for {})", path.display());
+            }
+            let name = entry.name.as_deref().unwrap_or_default();
+            import::obj::load_sequence(&path, name, entry.fps(), entry.looping)?
+        }
+        Source::Gltf { animation, .. } => {
+            if !path.is_file() {
+                bail!("'{written}' not found (looked for {})", path.display());
+            }
+            let options = GltfOptions {
+                fps: entry.fps(),
+                looping: entry.looping,
+                meshes: manifest.character.meshes.clone(),
+                animation: animation.clone(),
+            };
+            let mut c = import::gltf::load(&path, &options)?;
+            if let Some(name) = &entry.name {
+                if c.sequences.len() != 1 {
+                    let names: Vec<&str> = c.sequences.iter().map(|s| s.name.as_str()).collect();
+                    bail!(
+                        "name = '{name}' needs one animation, but the file has {} ({}); add animation = \"...\" or drop the name",
+                        names.len(),
+                        names.join(", ")
+                    );
+                }
+                c.sequences[0].name = name.clone();
+            }
+            c
+        }
+    };
+    if let Some([first, last]) = entry.frames {
+        for seq in &mut character.sequences {
+            let n = seq.frames.len();
+            if last >= n {
+                bail!(
+                    "frames = [{first}, {last}], but clip '{}' has {n} frames (0..={})",
+                    seq.name,
+                    n - 1
+                );
+            }
+            seq.frames = seq.frames[first..=last].to_vec();
+            if let Some(root) = &mut seq.root_motion {
+                *root = root[first..=last].to_vec();
+            }
+        }
+    }
+    Ok(character)
+}
+
+/// Refuses NaN or infinite coordinates, naming the sequence, frame and vertex.
+pub fn check_finite(character: &Character) -> Result<()> {
+    for seq in &character.sequences {
+        for (f, frame) in seq.frames.iter().enumerate() {
+            if let Some(v) = frame.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+                bail!(
+                    "clip '{}': frame {f}, vertex {v} has a NaN or infinite coordinate {:?}",
+                    seq.name,
+                    frame[v]
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+fn check_same_topology(a: &Character, b: &Character) -> Result<()> {
+    if a.vertex_count != b.vertex_count {
+        bail!("{} vertices, expected {}", b.vertex_count, a.vertex_count);
+    }
+    if a.triangles.len() != b.triangles.len() {
+        bail!("{} triangles, expected {}", b.triangles.len(), a.triangles.len());
+    }
+    if let Some(t) = (0..a.triangles.len()).find(|&t| a.triangles[t] != b.triangles[t]) {
+        bail!("triangle {t} is {:?}, expected {:?}", b.triangles[t], a.triangles[t]);
+    }
+    Ok(())
+}
+
+/// Opens the encoded pack with the runtime and measures, per clip, how far the decoded frames
+/// are from the source frames: the error of what will actually play.
+fn decoded_errors(character: &Character, bytes: &[u8]) -> Result<Vec<ClipSummary>> {
+    let aligned = write::aligned_copy(bytes);
+    let pack = Pack::from_bytes(&aligned).map_err(|e| anyhow::anyhow!("internal error: pack does not open: {e}"))?;
+    let mut decoded = vec![[0.0f32; 3]; pack.vertex_count()];
+    let mut out = Vec::new();
+    for (i, seq) in character.sequences.iter().enumerate() {
+        let clip = pack.clip(i).context("internal error: clip missing from pack")?;
+        let mut max_error = 0.0f32;
+        for (f, frame) in seq.frames.iter().enumerate() {
+            clip.decode_frame(f, &mut decoded);
+            for (d, s) in decoded.iter().zip(frame) {
+                for a in 0..3 {
+                    max_error = max_error.max((d[a] - s[a]).abs());
+                }
+            }
+        }
+        out.push(ClipSummary {
+            name: seq.name.clone(),
+            frames: seq.frames.len(),
+            fps: seq.fps,
+            looping: seq.looping,
+            max_error,
+        });
+    }
+    Ok(out)
+}

@@ -1,0 +1,129 @@
+//! `surfpack inspect PACK [--json]`
+
+use anyhow::Result;
+use serde_json::json;
+use std::path::PathBuf;
+use surfpack_formats::{Header, MAGIC};
+use surfpack_runtime::MappedPack;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The pack file.
+    pack: PathBuf,
+    /// Print one JSON document instead of text (for scripts).
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let mapped = MappedPack::open(&args.pack)?;
+    let pack = mapped.pack();
+    let header = Header::parse(mapped.bytes())?;
+    let topology = &pack.archive().topology;
+    let uv_count = topology.uvs.as_ref().map_or(0, |u| u.len());
+    let source_count = topology.source_vertices.as_ref().map(|s| s.len());
+    // Sizes of the arrays each section holds (the archive adds a little framing around them).
+    let mut sections = vec![
+        ("header".to_string(), surfpack_formats::HEADER_LEN),
+        ("triangles".to_string(), pack.triangle_count() * 12),
+        ("uvs".to_string(), uv_count * 8),
+        ("source_vertices".to_string(), source_count.unwrap_or(0) * 4),
+    ];
+    let mut clips = Vec::new();
+    for i in 0..pack.clip_count() {
+        let clip = pack.clip(i).expect("index below clip_count");
+        let positions = clip.positions().data.len() * 2;
+        let root = if clip.has_root_motion() {
+            clip.frame_count() * 16
+        } else {
+            0
+        };
+        sections.push((format!("clip '{}'", clip.name()), positions + root));
+        let (min, max) = clip.bounds();
+        let max_step = clip
+            .positions()
+            .step
+            .iter()
+            .map(|s| s.to_native())
+            .fold(0.0f32, f32::max);
+        clips.push(json!({
+            "name": clip.name(),
+            "frames": clip.frame_count(),
+            "fps": clip.fps(),
+            "looping": clip.looping(),
+            "duration": clip.duration(),
+            "root_motion": clip.has_root_motion(),
+            "bounds": { "min": min, "max": max },
+            "max_quantization_step": max_step,
+            "bytes": positions + root,
+        }));
+    }
+    if args.json {
+        let doc = json!({
+            "file": args.pack.display().to_string(),
+            "format_version": header.version,
+            "flags": header.flags,
+            "payload_bytes": header.payload_len,
+            "checksum": format!("{:016x}", header.checksum),
+            "name": pack.name(),
+            "bytes": pack.byte_len(),
+            "vertex_count": pack.vertex_count(),
+            "triangle_count": pack.triangle_count(),
+            "has_uvs": uv_count > 0,
+            "source_vertex_count": source_count,
+            "sections": sections.iter().map(|(n, b)| json!({ "name": n, "bytes": b })).collect::<Vec<_>>(),
+            "clips": clips,
+        });
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+        return Ok(());
+    }
+    println!("{}", args.pack.display());
+    println!(
+        "  header   magic {:?}, version {}, flags {:#x}",
+        String::from_utf8_lossy(&MAGIC),
+        header.version,
+        header.flags
+    );
+    println!(
+        "           payload {} bytes, xxh3-64 {:016x}",
+        header.payload_len, header.checksum
+    );
+    println!("  name     {}", pack.name());
+    println!("  bytes    {}", pack.byte_len());
+    println!("  vertices {}", pack.vertex_count());
+    println!("  triangles {}", pack.triangle_count());
+    match source_count {
+        Some(n) => println!("  welded   from {n} source vertices"),
+        None => println!("  welded   no"),
+    }
+    println!("  sections");
+    for (name, bytes) in &sections {
+        println!("    {name:<28} {bytes:>10} bytes");
+    }
+    println!("  clips");
+    for c in &clips {
+        println!(
+            "    {:<20} {:>5} frames  {:>6.2} fps  {:>6.3} s  loop {:<5}  bounds {} .. {}",
+            c["name"].as_str().unwrap_or_default(),
+            c["frames"],
+            c["fps"].as_f64().unwrap_or_default(),
+            c["duration"].as_f64().unwrap_or_default(),
+            c["looping"],
+            fmt_vec(&c["bounds"]["min"]),
+            fmt_vec(&c["bounds"]["max"]),
+        );
+    }
+    Ok(())
+}
+
+fn fmt_vec(v: &serde_json::Value) -> String {
+    let parts: Vec<String> = v
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .map(|x| format!("{:.3}", x.as_f64().unwrap_or(f64::NAN)))
+                .collect()
+        })
+        .unwrap_or_default();
+    format!("[{}]", parts.join(", "))
+}

@@ -1,0 +1,51 @@
+//! The `surfpack` subcommands, one file each. Adding a subcommand: a file with `Args`
+//! (clap `Args` derive, doc comments become `--help`) and `run(args) -> Result<()>`, plus one
+//! variant in [`Command`] and one arm in [`main`].
+
+mod build;
+mod export;
+mod inspect;
+mod verify;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// surfpack: compact animation packs of captured surface motion.
+#[derive(Debug, Parser)]
+#[command(name = "surfpack", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Build a pack from a TOML manifest.
+    Build(build::Args),
+    /// Show a pack's header, sections and clips.
+    Inspect(inspect::Args),
+    /// Check a pack (header, checksum, archive, semantics); exit 0 when sound.
+    Verify(verify::Args),
+    /// Write a clip's frames as OBJ files, decoded through the runtime.
+    Export(export::Args),
+}
+
+/// Parses the command line, runs the subcommand, and turns an error into one line on stderr and
+/// a non-zero exit status.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Build(args) => build::run(args),
+        Command::Inspect(args) => inspect::run(args),
+        Command::Verify(args) => verify::run(args),
+        Command::Export(args) => export::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            // `{:#}` joins the context chain on one line: "outer: inner: cause".
+            eprintln!("error: {}", format!("{e:#}").replace('\n', " "));
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,268 @@
+//! OBJ sequences: one Wavefront OBJ file per frame, every file with the same faces.
+//!
+//! Only geometry is read: `v` (positions), `vt` (texture coordinates) and `f` (polygons, fan
+//! triangulated). Normals, groups, materials and smoothing are ignored; anything else that does
+//! not parse is an error naming the file and line.
+
+use super::natural_cmp;
+use crate::character::{Character, Sequence};
+use anyhow::{bail, Context, Result};
+use std::path::{Path, PathBuf};
+
+/// One OBJ file's geometry.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObjMesh {
+    pub positions: Vec<[f32; 3]>,
+    /// Counter-clockwise triangles (polygons fan-triangulated in file order).
+    pub triangles: Vec<[u32; 3]>,
+    /// One texture coordinate per position, when every corner of a position uses the same one.
+    pub uvs: Option<Vec<[f32; 2]>>,
+}
+
+/// Reads one OBJ file.
+pub fn load_frame(path: &Path) -> Result<ObjMesh> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    parse(&text).with_context(|| path.display().to_string())
+}
+
+/// Parses OBJ text. Errors name the (1-based) line.
+pub fn parse(text: &str) -> Result<ObjMesh> {
+    let mut positions = Vec::new();
+    let mut tex = Vec::new();
+    let mut triangles = Vec::new();
+    // Per position: the texture coordinate its corners use (None = not seen, Some(None) = conflict).
+    let mut corner_uv: Vec<Option<Option<usize>>> = Vec::new();
+    let mut any_uv = false;
+    for (i, line) in text.lines().enumerate() {
+        let line_no = i + 1;
+        let line = line.split('#').next().unwrap_or("").trim();
+        let mut words = line.split_ascii_whitespace();
+        let Some(keyword) = words.next() else { continue };
+        let at = || format!("line {line_no}");
+        match keyword {
+            "v" => {
+                let p = parse_floats::<3>(&mut words, 3).with_context(at)?;
+                if let Some(a) = p.iter().position(|c| !c.is_finite()) {
+                    bail!(
+                        "line {line_no}: vertex {} has a non-finite coordinate ({} = {})",
+                        positions.len(),
+                        ["x", "y", "z"][a],
+                        p[a]
+                    );
+                }
+                positions.push(p);
+                corner_uv.push(None);
+            }
+            "vt" => {
+                let t = parse_floats::<2>(&mut words, 1).with_context(at)?;
+                tex.push(t);
+            }
+            "f" => {
+                let mut corners = Vec::new();
+                for word in words {
+                    let corner = parse_corner(word, positions.len(), tex.len()).with_context(at)?;
+                    corners.push(corner);
+                }
+                if corners.len() < 3 {
+                    bail!(
+                        "line {line_no}: a face needs at least 3 vertices, found {}",
+                        corners.len()
+                    );
+                }
+                for &(v, t) in &corners {
+                    any_uv |= t.is_some();
+                    corner_uv[v] = match corner_uv[v] {
+                        None => Some(t),
+                        Some(prev) if prev == t => Some(prev),
+                        Some(_) => Some(None),
+                    };
+                }
+                for k in 1..corners.len() - 1 {
+                    triangles.push([corners[0].0 as u32, corners[k].0 as u32, corners[k + 1].0 as u32]);
+                }
+            }
+            "vn" | "vp" | "o" | "g" | "s" | "usemtl" | "mtllib" | "l" | "p" => {}
+            other => bail!("line {line_no}: unknown OBJ statement '{other}'"),
+        }
+    }
+    if positions.is_empty() {
+        bail!("no vertices ('v' lines)");
+    }
+    if triangles.is_empty() {
+        bail!("no faces ('f' lines)");
+    }
+    let uvs = if any_uv {
+        corner_uv
+            .iter()
+            .map(|c| match c {
+                Some(Some(t)) => Some(tex[*t]),
+                _ => None,
+            })
+            .collect::<Option<Vec<_>>>()
+    } else {
+        None
+    };
+    Ok(ObjMesh {
+        positions,
+        triangles,
+        uvs,
+    })
+}
+
+fn parse_floats<'a, const N: usize>(words: &mut impl Iterator<Item = &'a str>, required: usize) -> Result<[f32; N]> {
+    let mut out = [0.0f32; N];
+    for (k, slot) in out.iter_mut().enumerate() {
+        match words.next() {
+            Some(w) => *slot = w.parse().map_err(|_| anyhow::anyhow!("'{w}' is not a number"))?,
+            None if k >= required => break,
+            None => bail!("expected {N} numbers, found {k}"),
+        }
+    }
+    Ok(out)
+}
+
+/// `v`, `v/t`, `v//n` or `v/t/n`, 1-based or negative (relative to the end).
+fn parse_corner(word: &str, positions: usize, tex: usize) -> Result<(usize, Option<usize>)> {
+    let mut parts = word.split('/');
+    let v = resolve_index(parts.next().unwrap_or(""), positions, "vertex", word)?;
+    let t = match parts.next() {
+        Some("") | None => None,
+        Some(t) => Some(resolve_index(t, tex, "texture coordinate", word)?),
+    };
+    Ok((v, t))
+}
+
+fn resolve_index(s: &str, count: usize, what: &str, word: &str) -> Result<usize> {
+    let i: i64 = s
+        .parse()
+        .map_err(|_| anyhow::anyhow!("face corner '{word}': '{s}' is not an index"))?;
+    let resolved = if i > 0 { i - 1 } else { count as i64 + i };
+    if i == 0 || resolved < 0 || resolved >= count as i64 {
+        bail!("face corner '{word}': {what} index {i} is out of range (defined so far: {count})");
+    }
+    Ok(resolved as usize)
+}
+
+/// The frame files of a sequence: every `*.obj` in `source` when it is a folder, otherwise the
+/// files matching the glob `source`, in natural order (`frame2` before `frame10`).
+pub fn list_frames(source: &Path) -> Result<Vec<PathBuf>> {
+    let pattern = if source.is_dir() {
+        source.join("*.obj")
+    } else {
+        source.to_path_buf()
+    };
+    let pattern_text = pattern.to_string_lossy().into_owned();
+    let mut files: Vec<PathBuf> = glob::glob(&pattern_text)
+        .with_context(|| format!("bad glob pattern '{pattern_text}'"))?
+        .filter_map(|entry| entry.ok())
+        .filter(|p| p.is_file())
+        .collect();
+    files.sort_by(|a, b| natural_cmp(&a.to_string_lossy(), &b.to_string_lossy()));
+    if files.is_empty() {
+        bail!("no OBJ files match {}", source.display());
+    }
+    Ok(files)
+}
+
+/// Loads an OBJ sequence (see [`list_frames`]) as a character with one sequence `name`. Every
+/// frame must have the same vertex count and faces as the first; the first that differs is
+/// reported with how.
+pub fn load_sequence(source: &Path, name: &str, fps: f32, looping: bool) -> Result<Character> {
+    let files = list_frames(source)?;
+    let first = load_frame(&files[0]).context("frame 0")?;
+    let mut frames = Vec::with_capacity(files.len());
+    frames.push(first.positions.clone());
+    for (f, file) in files.iter().enumerate().skip(1) {
+        let mesh = load_frame(file).with_context(|| format!("frame {f}"))?;
+        check_same_topology(&first, &mesh).with_context(|| {
+            format!(
+                "frame {f} ({}) differs from frame 0 ({})",
+                file.display(),
+                files[0].display()
+            )
+        })?;
+        frames.push(mesh.positions);
+    }
+    Ok(Character {
+        name: name.to_string(),
+        vertex_count: first.positions.len(),
+        triangles: first.triangles,
+        uvs: first.uvs,
+        source_vertices: None,
+        sequences: vec![Sequence {
+            name: name.to_string(),
+            fps,
+            looping,
+            frames,
+            root_motion: None,
+        }],
+    })
+}
+
+fn check_same_topology(first: &ObjMesh, other: &ObjMesh) -> Result<()> {
+    if other.positions.len() != first.positions.len() {
+        bail!(
+            "it has {} vertices, frame 0 has {}",
+            other.positions.len(),
+            first.positions.len()
+        );
+    }
+    if other.triangles.len() != first.triangles.len() {
+        bail!(
+            "it has {} triangles, frame 0 has {}",
+            other.triangles.len(),
+            first.triangles.len()
+        );
+    }
+    if let Some((t, (a, b))) = first
+        .triangles
+        .iter()
+        .zip(&other.triangles)
+        .enumerate()
+        .find(|(_, (a, b))| a != b)
+    {
+        bail!(
+            "triangle {t} is {:?}, in frame 0 it is {:?} (1-based OBJ indices)",
+            b.map(|v| v + 1),
+            a.map(|v| v + 1)
+        );
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_and_triangulates_polygons() {
+        let m =
+            parse("# quad\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3 4/4\n")
+                .unwrap();
+        assert_eq!(m.positions.len(), 4);
+        assert_eq!(m.triangles, vec![[0, 1, 2], [0, 2, 3]]);
+        assert_eq!(m.uvs.unwrap()[2], [1.0, 1.0]);
+    }
+
+    #[test]
+    fn negative_indices_and_normals() {
+        let m = parse("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf -3//1 -2//1 -1//1\n").unwrap();
+        assert_eq!(m.triangles, vec![[0, 1, 2]]);
+        assert!(m.uvs.is_none());
+    }
+
+    #[test]
+    fn errors_name_the_line() {
+        let err = format!("{:#}", parse("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n").unwrap_err());
+        assert!(err.contains("line 4") && err.contains("index 7"), "{err}");
+        let err = format!("{:#}", parse("v 0 0 0\nv 1 zero 0\n").unwrap_err());
+        assert!(err.contains("line 2") && err.contains("'zero'"), "{err}");
+        let err = format!("{:#}", parse("v 0 0 0\nv 1 nan 0\n").unwrap_err());
+        assert!(
+            err.contains("line 2") && err.contains("vertex 1") && err.contains("non-finite"),
+            "{err}"
+        );
+        let err = format!("{:#}", parse("v 0 0 0\ncurv 1 2\n").unwrap_err());
+        assert!(err.contains("line 2") && err.contains("'curv'"), "{err}");
+    }
+}

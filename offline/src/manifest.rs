@@ -1,0 +1,302 @@
+//! The build manifest: a TOML file naming a character and the clips to put in its pack.
+//!
+//! ```toml
+//! [character]
+//! name = "horse"
+//! weld = true                      # optional (default: on for glTF sources, off for OBJ)
+//!
+//! [[clip]]
+//! name = "gallop"
+//! source = { gltf = "Horse.glb", animation = "horse_A_" }   # or { obj = "frames/*.obj" }
+//! fps = 30                         # bake / playback rate (default 30)
+//! loop = true                      # default false
+//! frames = [0, 47]                 # optional inclusive range of baked frames
+//! ```
+//!
+//! Unknown keys are errors naming the key. Relative paths are resolved against the manifest's
+//! folder ([`Manifest::resolve`]), but error messages quote them as written.
+//!
+//! Extending: a later section (`[[edit]]`, `[[space]]`, `[transitions]`) is one new field of
+//! [`Manifest`] with `#[serde(default)]` and its own type in the module that implements it, plus
+//! one stage in [`crate::build`].
+
+use anyhow::{bail, Context, Result};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// Frame rate used when a clip does not give one.
+pub const DEFAULT_FPS: f32 = 30.0;
+
+/// A parsed manifest, with the folder its relative paths resolve against.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    pub character: CharacterSection,
+    /// The clips, in pack order.
+    #[serde(rename = "clip", default)]
+    pub clips: Vec<ClipEntry>,
+    /// Folder of the manifest file (empty for a manifest parsed from a string).
+    #[serde(skip)]
+    pub base_dir: PathBuf,
+}
+
+/// `[character]`: what the pack is called and how its topology is prepared.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CharacterSection {
+    pub name: String,
+    /// Weld coincident positions into one vertex. Default: on when any clip comes from glTF.
+    pub weld: Option<bool>,
+    /// Largest distance (in the source's units, after node transforms) between two vertices
+    /// that are welded, in every frame. Default: 1e-5 of the bounding-box diagonal.
+    pub weld_tolerance: Option<f32>,
+    /// glTF only: the meshes (by name) that form the character. Default: every mesh of the scene.
+    pub meshes: Option<Vec<String>>,
+}
+
+/// One `[[clip]]` entry.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClipEntry {
+    /// Clip name in the pack. For a glTF source it defaults to the animation's name.
+    pub name: Option<String>,
+    #[serde(rename = "source")]
+    pub source_spec: SourceSpec,
+    /// The checked source (filled in by [`Manifest::parse`]).
+    #[serde(skip, default = "placeholder_source")]
+    pub source: Source,
+    /// Playback rate, and the rate glTF animations are baked at.
+    pub fps: Option<f32>,
+    #[serde(rename = "loop", default)]
+    pub looping: bool,
+    /// Inclusive range of frames to keep (after baking).
+    pub frames: Option<[usize; 2]>,
+}
+
+/// Where a clip's frames come from, as written: `{ obj = "frames/*.obj" }` or
+/// `{ gltf = "file.glb", animation = "name" }`. [`SourceSpec::kind`] checks the combination.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SourceSpec {
+    /// A directory of OBJ files or a glob pattern; one file per frame in natural order.
+    pub obj: Option<String>,
+    /// A glTF 2.0 file (`.gltf` or `.glb`).
+    pub gltf: Option<String>,
+    /// glTF only: the animation to bake. Without it every animation of the file becomes a clip
+    /// named after the animation.
+    pub animation: Option<String>,
+}
+
+/// A checked clip source.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Source {
+    Obj { obj: String },
+    Gltf { gltf: String, animation: Option<String> },
+}
+
+impl SourceSpec {
+    /// The source this spec describes, or why it is not one.
+    pub fn kind(&self) -> Result<Source> {
+        match (&self.obj, &self.gltf) {
+            (Some(obj), None) => {
+                if self.animation.is_some() {
+                    bail!("source key 'animation' only applies to a gltf source");
+                }
+                Ok(Source::Obj { obj: obj.clone() })
+            }
+            (None, Some(gltf)) => Ok(Source::Gltf {
+                gltf: gltf.clone(),
+                animation: self.animation.clone(),
+            }),
+            (Some(_), Some(_)) => bail!("a source has either 'obj' or 'gltf', not both"),
+            (None, None) => bail!("a source needs 'obj' (a folder or glob of OBJ files) or 'gltf' (a .gltf/.glb file)"),
+        }
+    }
+}
+
+impl Source {
+    /// The path as written in the manifest.
+    pub fn path(&self) -> &str {
+        match self {
+            Source::Obj { obj } => obj,
+            Source::Gltf { gltf, .. } => gltf,
+        }
+    }
+}
+
+impl ClipEntry {
+    pub fn fps(&self) -> f32 {
+        self.fps.unwrap_or(DEFAULT_FPS)
+    }
+
+    /// A label for error messages: the name, or the source path.
+    pub fn label(&self) -> String {
+        match &self.name {
+            Some(n) => format!("clip '{n}'"),
+            None => format!("clip from '{}'", self.source.path()),
+        }
+    }
+}
+
+impl Manifest {
+    /// Reads and checks a manifest file.
+    pub fn load(path: &Path) -> Result<Manifest> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read manifest {}", path.display()))?;
+        let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Manifest::parse(&text, &base).with_context(|| format!("manifest {}", path.display()))
+    }
+
+    /// Parses manifest text; relative paths will resolve against `base_dir`.
+    pub fn parse(text: &str, base_dir: &Path) -> Result<Manifest> {
+        let mut manifest: Manifest = toml::from_str(text).map_err(|e| anyhow::anyhow!("{e}"))?;
+        manifest.base_dir = base_dir.to_path_buf();
+        manifest.check()?;
+        Ok(manifest)
+    }
+
+    /// Resolves a path written in the manifest against the manifest's folder.
+    pub fn resolve(&self, written: &str) -> PathBuf {
+        let p = Path::new(written);
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.base_dir.join(p)
+        }
+    }
+
+    /// Whether positions get welded: the explicit setting, else on when any clip is glTF.
+    pub fn weld(&self) -> bool {
+        self.character
+            .weld
+            .unwrap_or_else(|| self.clips.iter().any(|c| matches!(c.source, Source::Gltf { .. })))
+    }
+
+    fn check(&mut self) -> Result<()> {
+        if self.character.name.trim().is_empty() {
+            bail!("[character] name is empty");
+        }
+        if self.clips.is_empty() {
+            bail!("no [[clip]] entries: a pack needs at least one clip");
+        }
+        if let Some(t) = self.character.weld_tolerance {
+            if !(t.is_finite() && t >= 0.0) {
+                bail!("[character] weld_tolerance = {t} must be a finite number >= 0");
+            }
+        }
+        for (i, clip) in self.clips.iter_mut().enumerate() {
+            let label = || format!("[[clip]] #{}", i + 1);
+            clip.source = clip.source_spec.kind().with_context(label)?;
+            let label = format!("{} ({})", label(), clip.label());
+            if let Some(fps) = clip.fps {
+                if !(fps.is_finite() && fps > 0.0) {
+                    bail!("{label}: fps = {fps} must be a positive number");
+                }
+            }
+            if let Some([a, b]) = clip.frames {
+                if a > b {
+                    bail!("{label}: frames = [{a}, {b}] is empty (first > last)");
+                }
+            }
+            if clip.name.is_none() && matches!(clip.source, Source::Obj { .. }) {
+                bail!("{label}: an OBJ clip needs a name");
+            }
+            if clip.name.as_deref().is_some_and(|n| n.trim().is_empty()) {
+                bail!("{label}: name is empty");
+            }
+        }
+        Ok(())
+    }
+}
+
+fn placeholder_source() -> Source {
+    Source::Obj { obj: String::new() }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+[character]
+name = "horse"
+weld = true
+
+[[clip]]
+name = "gallop"
+source = { gltf = "Horse.glb", animation = "horse_A_" }
+fps = 30
+loop = true
+frames = [0, 47]
+
+[[clip]]
+name = "walk"
+source = { obj = "frames/*.obj" }
+"#;
+
+    #[test]
+    fn parses_the_documented_example() {
+        let m = Manifest::parse(GOOD, Path::new("/data")).unwrap();
+        assert_eq!(m.character.name, "horse");
+        assert_eq!(m.clips.len(), 2);
+        assert_eq!(m.clips[0].frames, Some([0, 47]));
+        assert!(m.clips[0].looping);
+        assert!(!m.clips[1].looping);
+        assert_eq!(m.clips[1].fps(), DEFAULT_FPS);
+        assert_eq!(
+            m.clips[0].source,
+            Source::Gltf {
+                gltf: "Horse.glb".into(),
+                animation: Some("horse_A_".into())
+            }
+        );
+        assert_eq!(m.resolve("frames/*.obj"), Path::new("/data/frames/*.obj"));
+        assert_eq!(m.resolve("/abs/x.obj"), Path::new("/abs/x.obj"));
+    }
+
+    #[test]
+    fn unknown_keys_are_named() {
+        let text = GOOD.replace("weld = true", "weld = true\nwled_tolerance = 2");
+        let err = Manifest::parse(&text, Path::new("")).unwrap_err().to_string();
+        assert!(err.contains("wled_tolerance"), "{err}");
+        let text = GOOD.replace("loop = true", "looping = true");
+        let err = Manifest::parse(&text, Path::new("")).unwrap_err().to_string();
+        assert!(err.contains("looping"), "{err}");
+        let text = format!("{GOOD}\n[transitionz]\nx = 1\n");
+        let err = Manifest::parse(&text, Path::new("")).unwrap_err().to_string();
+        assert!(err.contains("transitionz"), "{err}");
+    }
+
+    #[test]
+    fn bad_source_names_the_key() {
+        let text = GOOD.replace("{ obj = \"frames/*.obj\" }", "{ fbx = \"walk.fbx\" }");
+        let err = Manifest::parse(&text, Path::new("")).unwrap_err().to_string();
+        assert!(err.contains("fbx"), "{err}");
+        let text = GOOD.replace("{ obj = \"frames/*.obj\" }", "{ obj = \"f/\", animation = \"x\" }");
+        let err = format!("{:#}", Manifest::parse(&text, Path::new("")).unwrap_err());
+        assert!(err.contains("'animation' only applies to a gltf source"), "{err}");
+    }
+
+    #[test]
+    fn bad_values_are_refused() {
+        let err = Manifest::parse(&GOOD.replace("fps = 30", "fps = -2"), Path::new(""))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("fps = -2"), "{err}");
+        let err = Manifest::parse(&GOOD.replace("[0, 47]", "[9, 3]"), Path::new(""))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("frames = [9, 3]"), "{err}");
+        let err = Manifest::parse("[character]\nname = \"x\"\n", Path::new(""))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("no [[clip]]"), "{err}");
+    }
+
+    #[test]
+    fn weld_defaults_on_for_gltf_only() {
+        let obj_only = "[character]\nname = \"x\"\n[[clip]]\nname = \"a\"\nsource = { obj = \"f/\" }\n";
+        assert!(!Manifest::parse(obj_only, Path::new("")).unwrap().weld());
+        let gltf = "[character]\nname = \"x\"\n[[clip]]\nsource = { gltf = \"Fox.glb\" }\n";
+        assert!(Manifest::parse(gltf, Path::new("")).unwrap().weld());
+    }
+}
