@@ -20,16 +20,22 @@
 #[cfg(feature = "std")]
 extern crate std;
 
+mod controller;
+mod decode;
 #[cfg(feature = "std")]
 mod mapped;
 mod normals;
 mod pack;
 mod playback;
+pub mod root;
+mod space;
 
+pub use controller::{Controller, ControllerConfig, Event, MotionState, EVENT_CAPACITY};
 #[cfg(feature = "std")]
 pub use mapped::{MappedPack, OpenError};
 pub use normals::vertex_normals;
-pub use pack::{ClipView, Pack};
+pub use pack::{motion_of, ClipView, Pack};
 pub use playback::{ClipPlayer, EndMode, SampleError};
+pub use space::{SpaceView, Weights};
 pub use surfpack_formats as formats;
-pub use surfpack_formats::{PackError, RootKey};
+pub use surfpack_formats::{Motion, PackError, RootKey};

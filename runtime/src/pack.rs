@@ -1,6 +1,10 @@
 //! A validated, zero-copy view of a pack.
 
-use surfpack_formats::{ArchivedClip, ArchivedPackContents, ArchivedQuantizedPositions, Checksum, PackError, RootKey};
+use crate::SpaceView;
+use surfpack_formats::{
+    ArchivedClip, ArchivedMotion, ArchivedPackContents, ArchivedQuantizedPositions, ArchivedTransition, Checksum,
+    Motion, PackError, RootKey,
+};
 
 /// A pack whose bytes passed validation. Cheap to copy; borrows the bytes.
 #[derive(Clone, Copy)]
@@ -89,6 +93,57 @@ impl<'a> Pack<'a> {
     pub fn find_clip(&self, name: &str) -> Option<usize> {
         self.root.clips.iter().position(|c| c.name.as_str() == name)
     }
+
+    pub fn space_count(&self) -> usize {
+        self.root.spaces.len()
+    }
+
+    /// Parametric space `index`, if there is one.
+    pub fn space(&self, index: usize) -> Option<SpaceView<'a>> {
+        self.root
+            .spaces
+            .get(index)
+            .map(|space| SpaceView { space, pack: *self })
+    }
+
+    /// The motion called `name`: a parametric space first, then a clip.
+    pub fn find_motion(&self, name: &str) -> Option<Motion> {
+        if let Some(i) = self.root.spaces.iter().position(|s| s.name.as_str() == name) {
+            return Some(Motion::Space(i as u32));
+        }
+        self.find_clip(name).map(|i| Motion::Clip(i as u32))
+    }
+
+    /// The name of a motion of this pack.
+    pub fn motion_name(&self, motion: Motion) -> &'a str {
+        match motion {
+            Motion::Clip(i) => self.root.clips.get(i as usize).map_or("?", |c| c.name.as_str()),
+            Motion::Space(i) => self.root.spaces.get(i as usize).map_or("?", |s| s.name.as_str()),
+        }
+    }
+
+    /// Every motion of the pack: spaces, then clips.
+    pub fn motions(&self) -> impl Iterator<Item = Motion> + 'a {
+        let (s, c) = (self.root.spaces.len() as u32, self.root.clips.len() as u32);
+        (0..s).map(Motion::Space).chain((0..c).map(Motion::Clip))
+    }
+
+    pub fn transition_count(&self) -> usize {
+        self.root.transitions.len()
+    }
+
+    /// Transition `index` (the archived record; `from`/`to` convert with [`motion_of`]).
+    pub fn transition(&self, index: usize) -> Option<&'a ArchivedTransition> {
+        self.root.transitions.get(index)
+    }
+}
+
+/// The owned [`Motion`] of an archived one.
+pub fn motion_of(m: &ArchivedMotion) -> Motion {
+    match m {
+        ArchivedMotion::Clip(i) => Motion::Clip(i.to_native()),
+        ArchivedMotion::Space(i) => Motion::Space(i.to_native()),
+    }
 }
 
 /// One clip of a validated pack.
@@ -134,6 +189,6 @@ impl<'a> ClipView<'a> {
     }
     /// Decodes stored frame `frame` into `out` (one entry per vertex).
     pub fn decode_frame(&self, frame: usize, out: &mut [[f32; 3]]) {
-        crate::playback::blend_frames(self.positions(), out.len(), frame, frame, 0.0, out);
+        crate::decode::blend_frames::<false>(self.positions(), out.len(), frame, frame, 0.0, 1.0, out);
     }
 }

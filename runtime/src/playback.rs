@@ -1,7 +1,7 @@
 //! Playing one clip: time, rate, loop or hold, and linear interpolation between stored frames.
 
+use crate::decode::blend_frames;
 use crate::Pack;
-use surfpack_formats::ArchivedQuantizedPositions;
 
 /// What happens at the end of a clip.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -142,53 +142,7 @@ impl ClipPlayer {
             });
         }
         let (i0, i1, t) = self.frame_pair();
-        blend_frames(clip.positions(), n, i0, i1, t, out);
+        blend_frames::<false>(clip.positions(), n, i0, i1, t, 1.0, out);
         Ok(())
     }
-}
-
-/// `out = (1 - t) * frame a + t * frame b`, decoded from u16. The per-frame hot loop: two
-/// multiply-adds per coordinate, no branches. It walks 12 coordinates (4 vertices) at a time so
-/// the per-axis weights line up with SIMD lanes; the compiler vectorizes the fixed-size body.
-pub(crate) fn blend_frames(
-    q: &ArchivedQuantizedPositions,
-    vertex_count: usize,
-    a: usize,
-    b: usize,
-    t: f32,
-    out: &mut [[f32; 3]],
-) {
-    const LANES: usize = 12;
-    let len = vertex_count * 3;
-    let data = native_u16(q.data.as_slice());
-    let fa = &data[a * len..(a + 1) * len];
-    let fb = &data[b * len..(b + 1) * len];
-    let out = out.as_flattened_mut();
-    let min: [f32; LANES] = core::array::from_fn(|i| q.min[i % 3].to_native());
-    let wa: [f32; LANES] = core::array::from_fn(|i| q.step[i % 3].to_native() * (1.0 - t));
-    let wb: [f32; LANES] = core::array::from_fn(|i| q.step[i % 3].to_native() * t);
-    let mut o = out.chunks_exact_mut(LANES);
-    let mut ca = fa.chunks_exact(LANES);
-    let mut cb = fb.chunks_exact(LANES);
-    for ((o, qa), qb) in (&mut o).zip(&mut ca).zip(&mut cb) {
-        // Fixed-size views drop the bounds checks, which lets the loop vectorize.
-        let (o, qa, qb): (&mut [f32; LANES], &[u16; LANES], &[u16; LANES]) =
-            (o.try_into().unwrap(), qa.try_into().unwrap(), qb.try_into().unwrap());
-        for i in 0..LANES {
-            o[i] = min[i] + qa[i] as f32 * wa[i] + qb[i] as f32 * wb[i];
-        }
-    }
-    // The last vertices (vertex_count % 4); chunks start at multiples of 12, so lane i is axis i % 3.
-    let (o, qa, qb) = (o.into_remainder(), ca.remainder(), cb.remainder());
-    for i in 0..o.len() {
-        o[i] = min[i] + qa[i] as f32 * wa[i] + qb[i] as f32 * wb[i];
-    }
-}
-
-/// Views archived little-endian u16s as native u16s.
-#[cfg(target_endian = "little")]
-fn native_u16(data: &[surfpack_formats::rkyv::rend::u16_le]) -> &[u16] {
-    // SAFETY: on a little-endian target `u16_le` is a transparent wrapper of `u16` with the same
-    // size and alignment, so the slice reinterprets in place.
-    unsafe { core::slice::from_raw_parts(data.as_ptr().cast::<u16>(), data.len()) }
 }

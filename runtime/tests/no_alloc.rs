@@ -1,11 +1,13 @@
 //! The per-frame path allocates nothing: a counting global allocator watches 10,000 frames.
 
+mod common;
+
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use surfpack_formats::write::{aligned_copy, encode_pack, quantize_clip};
 use surfpack_formats::{PackContents, Topology};
-use surfpack_runtime::{vertex_normals, ClipPlayer, Pack};
+use surfpack_runtime::{vertex_normals, ClipPlayer, Controller, ControllerConfig, Motion, Pack};
 
 struct Counting;
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
@@ -83,4 +85,41 @@ fn ten_thousand_frames_allocate_nothing() {
     assert!(checksum.is_finite());
     assert_eq!(after - before, 0, "the per-frame path allocated");
     assert!(core::mem::size_of::<ClipPlayer>() <= 64, "player state grew");
+}
+
+#[test]
+fn ten_thousand_controller_frames_with_transitions_allocate_nothing() {
+    let bytes = common::pack_bytes(true);
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    let mut c = Controller::new(&pack, Motion::Space(0), ControllerConfig::default()).unwrap();
+    let mut out = vec![[0.0f32; 3]; common::VERTICES];
+    let mut scratch = vec![[0.0f32; 3]; common::VERTICES];
+    let jump = pack.find_motion("jump").unwrap();
+
+    WATCHED.with(|w| w.set(true));
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let mut started = 0;
+    for frame in 0..10_000 {
+        if frame % 50 == 0 {
+            c.set_parameter([1.2 + (frame % 300) as f32 / 100.0, 0.0]);
+        }
+        if frame % 90 == 0 {
+            let to = if c.current().motion == jump {
+                Motion::Space(0)
+            } else {
+                jump
+            };
+            c.request(&pack, to);
+        }
+        c.advance(&pack, 1.0 / 60.0);
+        c.sample(&pack, &mut out, &mut scratch).unwrap();
+        while let Some(e) = c.poll_event() {
+            started += matches!(e, surfpack_runtime::Event::Started { .. }) as u32;
+        }
+    }
+    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    WATCHED.with(|w| w.set(false));
+    assert_eq!(after - before, 0, "the controller allocated");
+    assert!(started > 50, "only {started} transitions ran");
+    println!("controller state: {} bytes", core::mem::size_of::<Controller>());
 }

@@ -1,0 +1,536 @@
+//! The motion controller: plays one motion (a clip or a parametric space), follows a smoothed,
+//! rate-limited parameter, and moves to other motions through the pack's precomputed
+//! transition points, blending over the transition's window while keeping the world root
+//! continuous. Plain data of bounded size; no allocation; deterministic.
+
+use crate::decode::blend_frames;
+use crate::pack::motion_of;
+use crate::{root, Pack, SampleError};
+use heapless::Deque;
+use surfpack_formats::{Motion, RootKey};
+
+/// Capacity of the event queue; the oldest event is dropped when it is full.
+pub const EVENT_CAPACITY: usize = 16;
+
+/// Tuning of a [`Controller`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControllerConfig {
+    /// Time constant (seconds) of the exponential smoothing toward the requested parameter.
+    pub parameter_smoothing: f32,
+    /// Largest change of the parameter per second, in parameter units.
+    pub parameter_rate: f32,
+    /// Seconds of extra waiting a candidate may cost per unit of transition cost: the
+    /// controller picks the reachable transition with the least `wait + cost_weight * cost`.
+    pub cost_weight: f32,
+}
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        ControllerConfig {
+            parameter_smoothing: 0.25,
+            parameter_rate: 2.0,
+            cost_weight: 0.5,
+        }
+    }
+}
+
+/// What happened inside the controller, for HUDs, logs and tests.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Event {
+    /// A request was accepted: transition `transition` will start in about `wait` seconds.
+    Scheduled { to: Motion, transition: u16, wait: f32 },
+    /// No transition leads from the current motion to `to` (at the current parameter).
+    Rejected { to: Motion },
+    /// The blend into `to` began.
+    Started { from: Motion, to: Motion, transition: u16 },
+    /// The blend finished; `to` plays alone.
+    Finished { to: Motion },
+}
+
+/// Where one motion is: which motion, phase in its cycle, blend coordinate and world root.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MotionState {
+    pub motion: Motion,
+    /// Phase in `[0, 1)` (a clip's phase is time over duration; a held clip stops at 1).
+    pub phase: f64,
+    /// Blend coordinate in the source grid (spaces only).
+    pub u: [f32; 2],
+    /// World placement of the motion's root now.
+    pub world: RootKey,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Blend {
+    from: MotionState,
+    /// Progress in `[0, 1]` over the window.
+    progress: f32,
+    /// Window length in seconds.
+    seconds: f32,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Pending {
+    to: Motion,
+    /// The chosen transition, or `None` while a blend is still running (chosen after it).
+    transition: Option<u16>,
+}
+
+/// The controller's whole state.
+#[derive(Debug, Clone)]
+pub struct Controller {
+    config: ControllerConfig,
+    current: MotionState,
+    blend: Option<Blend>,
+    pending: Option<Pending>,
+    parameter_target: [f32; 2],
+    parameter: [f32; 2],
+    rate: f32,
+    events: Deque<Event, EVENT_CAPACITY>,
+    dropped_events: u32,
+}
+
+fn wrap01(x: f64) -> f64 {
+    x - libm::floor(x)
+}
+
+impl Controller {
+    /// Starts playing `motion` at phase 0 with the world root at the origin. A space starts at
+    /// the middle of its parameter range.
+    pub fn new(pack: &Pack<'_>, motion: Motion, config: ControllerConfig) -> Option<Controller> {
+        let parameter = match motion {
+            Motion::Space(i) => {
+                let s = pack.space(i as usize)?;
+                core::array::from_fn(|a| s.parameter(a).map_or(0.0, |(_, lo, hi)| 0.5 * (lo + hi)))
+            }
+            Motion::Clip(i) => {
+                pack.clip(i as usize)?;
+                [0.0; 2]
+            }
+        };
+        let mut c = Controller {
+            config,
+            current: MotionState {
+                motion,
+                phase: 0.0,
+                u: [0.0; 2],
+                world: RootKey::default(),
+            },
+            blend: None,
+            pending: None,
+            parameter_target: parameter,
+            parameter,
+            rate: 1.0,
+            events: Deque::new(),
+            dropped_events: 0,
+        };
+        c.current.u = c.u_for(pack, motion);
+        Some(c)
+    }
+
+    pub fn current(&self) -> &MotionState {
+        &self.current
+    }
+    /// The motion being left during a blend.
+    pub fn blending_from(&self) -> Option<&MotionState> {
+        self.blend.as_ref().map(|b| &b.from)
+    }
+    /// Progress of the active blend in `[0, 1]`.
+    pub fn blend_progress(&self) -> Option<f32> {
+        self.blend.map(|b| b.progress)
+    }
+    /// The motion a request is waiting for, if any.
+    pub fn pending(&self) -> Option<Motion> {
+        self.pending.map(|p| p.to)
+    }
+    /// The smoothed parameter value now.
+    pub fn parameter(&self) -> [f32; 2] {
+        self.parameter
+    }
+    pub fn parameter_target(&self) -> [f32; 2] {
+        self.parameter_target
+    }
+    /// Events dropped because the queue was full.
+    pub fn dropped_events(&self) -> u32 {
+        self.dropped_events
+    }
+    /// Playback speed multiplier (1 = as captured).
+    pub fn set_rate(&mut self, rate: f32) {
+        self.rate = if rate.is_finite() { rate.max(0.0) } else { 0.0 };
+    }
+    pub fn rate(&self) -> f32 {
+        self.rate
+    }
+
+    /// Requests parameter value `value` (e.g. speed in m/s). The controller moves toward it
+    /// smoothly; values outside the space's range are clamped when used.
+    pub fn set_parameter(&mut self, value: [f32; 2]) {
+        if value.iter().all(|v| v.is_finite()) {
+            self.parameter_target = value;
+        }
+    }
+
+    /// Takes the next event, oldest first.
+    pub fn poll_event(&mut self) -> Option<Event> {
+        self.events.pop_front()
+    }
+
+    fn emit(&mut self, e: Event) {
+        if self.events.is_full() {
+            self.events.pop_front();
+            self.dropped_events += 1;
+        }
+        let _ = self.events.push_back(e);
+    }
+
+    /// Asks to move to `to`. The controller keeps playing until the best reachable transition
+    /// point, then blends. A request while a blend runs is remembered and served after it.
+    pub fn request(&mut self, pack: &Pack<'_>, to: Motion) {
+        if self.blend.is_some() {
+            self.pending = Some(Pending { to, transition: None });
+            return;
+        }
+        if to == self.current.motion {
+            self.pending = None;
+            return;
+        }
+        match self.choose_transition(pack, to) {
+            Some((index, wait)) => {
+                self.pending = Some(Pending {
+                    to,
+                    transition: Some(index),
+                });
+                self.emit(Event::Scheduled {
+                    to,
+                    transition: index,
+                    wait,
+                });
+            }
+            None => {
+                self.pending = None;
+                self.emit(Event::Rejected { to });
+            }
+        }
+    }
+
+    /// The reachable transition from the current state to `to` with the least
+    /// `wait + cost_weight * cost`, and its wait in seconds.
+    fn choose_transition(&self, pack: &Pack<'_>, to: Motion) -> Option<(u16, f32)> {
+        let state = &self.current;
+        let duration = motion_duration(pack, state) as f64;
+        let looping = motion_loops(pack, state.motion);
+        let mut best: Option<(u16, f32, f32)> = None;
+        for i in 0..pack.transition_count() {
+            let t = pack.transition(i)?;
+            if motion_of(&t.from) != state.motion || motion_of(&t.to) != to {
+                continue;
+            }
+            let inside = (0..2).all(|a| {
+                let u = state.u[a];
+                u >= t.source_u_min[a].to_native() - 1e-3 && u <= t.source_u_max[a].to_native() + 1e-3
+            });
+            if matches!(state.motion, Motion::Space(_)) && !inside {
+                continue;
+            }
+            let ahead = t.source_phase.to_native() as f64 - state.phase;
+            let ahead = if looping {
+                wrap01(ahead)
+            } else if ahead >= -1e-9 {
+                ahead.max(0.0)
+            } else {
+                continue; // already passed in a clip that does not come round again
+            };
+            let wait = (ahead * duration) as f32;
+            let score = wait + self.config.cost_weight * t.cost.to_native();
+            if best.is_none_or(|(_, _, s)| score < s) {
+                best = Some((i as u16, wait, score));
+            }
+        }
+        best.map(|(i, w, _)| (i, w))
+    }
+
+    fn u_for(&self, pack: &Pack<'_>, motion: Motion) -> [f32; 2] {
+        match motion {
+            Motion::Space(i) => pack.space(i as usize).map_or([0.0; 2], |s| s.u_for(self.parameter)),
+            Motion::Clip(_) => [0.0; 2],
+        }
+    }
+
+    /// Moves time on by `dt` seconds.
+    pub fn advance(&mut self, pack: &Pack<'_>, dt: f32) {
+        let dt = if dt.is_finite() { dt.max(0.0) * self.rate } else { 0.0 };
+        // Parameter: exponential smoothing, then a rate limit.
+        let alpha = 1.0 - libm::expf(-dt / self.config.parameter_smoothing.max(1e-6));
+        let max_step = self.config.parameter_rate * dt;
+        for a in 0..2 {
+            let step = (self.parameter_target[a] - self.parameter[a]) * alpha;
+            self.parameter[a] += step.clamp(-max_step, max_step);
+        }
+        if let Some(space) = match self.current.motion {
+            Motion::Space(i) => pack.space(i as usize),
+            Motion::Clip(_) => None,
+        } {
+            // Keep the smoothed parameter inside the space's range so it never winds up.
+            for a in 0..space.dimensions() {
+                if let Some((_, lo, hi)) = space.parameter(a) {
+                    self.parameter[a] = self.parameter[a].clamp(lo, hi);
+                }
+            }
+        }
+        self.current.u = self.u_for(pack, self.current.motion);
+
+        let before = self.current.phase;
+        step_state(pack, &mut self.current, dt);
+
+        if let Some(mut blend) = self.blend {
+            step_state(pack, &mut blend.from, dt);
+            blend.progress = (blend.progress + dt / blend.seconds).min(1.0);
+            if blend.progress >= 1.0 {
+                self.blend = None;
+                self.emit(Event::Finished {
+                    to: self.current.motion,
+                });
+                if let Some(p) = self.pending.take() {
+                    self.request(pack, p.to);
+                }
+            } else {
+                self.blend = Some(blend);
+            }
+            return;
+        }
+
+        // A scheduled transition starts when the phase passes its source point.
+        let Some(Pending {
+            to,
+            transition: Some(index),
+        }) = self.pending
+        else {
+            return;
+        };
+        let Some(t) = pack.transition(index as usize) else {
+            self.pending = None;
+            return;
+        };
+        let target = t.source_phase.to_native() as f64;
+        let after = self.current.phase;
+        let reached = if after >= before {
+            before <= target && target <= after
+        } else {
+            target >= before || target <= after
+        };
+        let held_at_end = !motion_loops(pack, self.current.motion) && after >= 1.0 && target >= 1.0 - 1e-6;
+        if !(reached || held_at_end) {
+            return;
+        }
+        let from = self.current;
+        let mut next = MotionState {
+            motion: to,
+            phase: t.target_phase.to_native() as f64,
+            u: [t.target_u[0].to_native(), t.target_u[1].to_native()],
+            world: root::compose(
+                from.world,
+                RootKey {
+                    translation: [0.0; 3],
+                    yaw: t.align_yaw.to_native(),
+                },
+            ),
+        };
+        if let Motion::Space(i) = to {
+            // Take over the space at the transition's blend coordinate: set the parameter that
+            // gives it, so the target does not drift from the pose the transition was made for.
+            if let Some(space) = pack.space(i as usize) {
+                self.parameter = parameter_at(&space, next.u);
+                self.parameter_target = self.parameter;
+                next.u = space.u_for(self.parameter);
+            }
+        }
+        let fps = motion_fps(pack, to);
+        self.current = next;
+        self.blend = Some(Blend {
+            from,
+            progress: 0.0,
+            seconds: t.window.to_native() as f32 / fps,
+        });
+        self.pending = None;
+        self.emit(Event::Started {
+            from: from.motion,
+            to,
+            transition: index,
+        });
+    }
+
+    /// The world placement of the character's root now (blended during a transition).
+    pub fn world_root(&self) -> RootKey {
+        match self.blend {
+            Some(b) => root::lerp(b.from.world, self.current.world, b.progress),
+            None => self.current.world,
+        }
+    }
+
+    /// Writes the current frame in world space (root motion applied) into `out`, using
+    /// `scratch` (same length) for the motion being left during a blend.
+    pub fn sample(&self, pack: &Pack<'_>, out: &mut [[f32; 3]], scratch: &mut [[f32; 3]]) -> Result<(), SampleError> {
+        let n = pack.vertex_count();
+        for buffer in [out.len(), scratch.len()] {
+            if buffer != n {
+                return Err(SampleError::WrongBufferLength {
+                    found: buffer,
+                    expected: n,
+                });
+            }
+        }
+        sample_state(pack, &self.current, out)?;
+        to_world(self.current.world, out);
+        if let Some(b) = self.blend {
+            sample_state(pack, &b.from, scratch)?;
+            to_world(b.from.world, scratch);
+            let a = b.progress;
+            for (o, s) in out.iter_mut().zip(scratch.iter()) {
+                for k in 0..3 {
+                    o[k] = s[k] + (o[k] - s[k]) * a;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn to_world(world: RootKey, points: &mut [[f32; 3]]) {
+    for p in points.iter_mut() {
+        *p = root::transform_point(world, *p);
+    }
+}
+
+/// The parameter value at blend coordinate `u` of a space: the inverse of its inverse map,
+/// found by bisection per axis on the monotone map (a handful of lookups).
+fn parameter_at(space: &crate::SpaceView<'_>, u: [f32; 2]) -> [f32; 2] {
+    let mut p = [0.0f32; 2];
+    for a in 0..space.dimensions() {
+        let Some((_, lo, hi)) = space.parameter(a) else {
+            continue;
+        };
+        let (mut l, mut h) = (lo, hi);
+        for _ in 0..24 {
+            let mid = 0.5 * (l + h);
+            let mut probe = p;
+            probe[a] = mid;
+            if space.u_for(probe)[a] < u[a] {
+                l = mid;
+            } else {
+                h = mid;
+            }
+        }
+        p[a] = 0.5 * (l + h);
+    }
+    p
+}
+
+fn motion_loops(pack: &Pack<'_>, m: Motion) -> bool {
+    match m {
+        Motion::Space(_) => true,
+        Motion::Clip(i) => pack.clip(i as usize).is_some_and(|c| c.looping()),
+    }
+}
+
+/// Frames per second a motion was captured at (a space: its first source's).
+fn motion_fps(pack: &Pack<'_>, m: Motion) -> f32 {
+    let clip = match m {
+        Motion::Clip(i) => pack.clip(i as usize),
+        Motion::Space(i) => pack.space(i as usize).and_then(|s| pack.clip(s.source_clip(0))),
+    };
+    clip.map_or(30.0, |c| c.fps())
+}
+
+/// Seconds per cycle of the motion in its current state.
+fn motion_duration(pack: &Pack<'_>, s: &MotionState) -> f32 {
+    let d = match s.motion {
+        Motion::Clip(i) => pack.clip(i as usize).map_or(1.0, |c| c.duration()),
+        Motion::Space(i) => pack
+            .space(i as usize)
+            .map_or(1.0, |sp| sp.cycle_duration(&sp.weights(s.u))),
+    };
+    if d > 1e-6 {
+        d
+    } else {
+        1.0 / motion_fps(pack, s.motion)
+    }
+}
+
+/// Local root placement of a motion at `phase` (relative to its cycle start).
+fn local_root(pack: &Pack<'_>, s: &MotionState, phase: f64) -> RootKey {
+    match s.motion {
+        Motion::Clip(i) => pack.clip(i as usize).map_or(RootKey::default(), |c| {
+            let span = if c.looping() {
+                c.frame_count()
+            } else {
+                c.frame_count() - 1
+            } as f64;
+            root::clip_root(&c, phase * span)
+        }),
+        Motion::Space(i) => pack
+            .space(i as usize)
+            .map_or(RootKey::default(), |sp| sp.root_at(&sp.weights(s.u), phase as f32)),
+    }
+}
+
+/// Advances one motion state by `dt` seconds: phase, and the world root by the local root's
+/// movement over that phase interval (across the cycle seam for looping motions).
+fn step_state(pack: &Pack<'_>, s: &mut MotionState, dt: f32) {
+    let duration = motion_duration(pack, s) as f64;
+    let from = s.phase;
+    // A huge dt (a stalled caller) plays at most a few cycles rather than looping for long.
+    let to = from + (dt as f64 / duration).min(8.0);
+    let delta = if motion_loops(pack, s.motion) {
+        let mut delta = RootKey::default();
+        let (mut a, b) = (from, to);
+        // Whole cycles and the seam: root at 1 continues from root at 0.
+        while libm::floor(a) < libm::floor(b) {
+            let end = local_root(pack, s, 1.0);
+            delta = root::compose(delta, root::relative(local_root(pack, s, wrap01(a)), end));
+            a = libm::floor(a) + 1.0;
+        }
+        root::compose(
+            delta,
+            root::relative(local_root(pack, s, wrap01(a)), local_root(pack, s, b - libm::floor(b))),
+        )
+    } else {
+        let b = to.min(1.0);
+        let d = root::relative(local_root(pack, s, from), local_root(pack, s, b));
+        s.phase = b;
+        s.world = root::compose(s.world, d);
+        return;
+    };
+    s.phase = wrap01(to);
+    s.world = root::compose(s.world, delta);
+}
+
+/// Root-relative positions of one motion state.
+fn sample_state(pack: &Pack<'_>, s: &MotionState, out: &mut [[f32; 3]]) -> Result<(), SampleError> {
+    match s.motion {
+        Motion::Clip(i) => {
+            let clip = pack
+                .clip(i as usize)
+                .ok_or(SampleError::NoSuchClip { clip: i as usize })?;
+            let n = clip.frame_count();
+            let f = if clip.looping() {
+                s.phase * n as f64
+            } else {
+                s.phase * (n - 1) as f64
+            };
+            let i0 = (libm::floor(f) as usize).min(n - 1);
+            let t = (f - i0 as f64).clamp(0.0, 1.0) as f32;
+            let i1 = if clip.looping() {
+                (i0 + 1) % n
+            } else {
+                (i0 + 1).min(n - 1)
+            };
+            blend_frames::<false>(clip.positions(), pack.vertex_count(), i0, i1, t, 1.0, out);
+        }
+        Motion::Space(i) => {
+            let space = pack
+                .space(i as usize)
+                .ok_or(SampleError::NoSuchClip { clip: i as usize })?;
+            space.sample(s.u, s.phase as f32, out);
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,213 @@
+//! Parametric spaces at run time: parameter to blend coordinate, blend weights, the hybrid
+//! blend (linear blend of time-aligned sources plus precomputed nonlinear corrections), cycle
+//! duration and root path.
+
+use crate::decode::{add_scaled_i16, blend_frames};
+use crate::{root, Pack};
+use surfpack_formats::{ArchivedParametricSpace, RootKey};
+
+/// Up to four weighted sources (bilinear on the source grid).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Weights {
+    /// Source index within the space (not the clip index).
+    pub sources: [u16; 4],
+    pub weights: [f32; 4],
+    pub count: u8,
+}
+
+impl Weights {
+    pub fn iter(&self) -> impl Iterator<Item = (usize, f32)> + '_ {
+        (0..self.count as usize).map(|i| (self.sources[i] as usize, self.weights[i]))
+    }
+}
+
+/// One parametric space of a validated pack.
+#[derive(Clone, Copy)]
+pub struct SpaceView<'a> {
+    pub(crate) space: &'a ArchivedParametricSpace,
+    pub(crate) pack: Pack<'a>,
+}
+
+/// Splits `x` in `[0, cells]` into a cell index and the fraction inside it.
+fn cell(x: f32, cells: usize) -> (usize, f32) {
+    if cells == 0 {
+        return (0, 0.0);
+    }
+    let x = x.clamp(0.0, cells as f32);
+    let i = (libm::floorf(x) as usize).min(cells - 1);
+    (i, x - i as f32)
+}
+
+impl<'a> SpaceView<'a> {
+    pub fn name(&self) -> &'a str {
+        self.space.name.as_str()
+    }
+    /// 1 or 2.
+    pub fn dimensions(&self) -> usize {
+        self.space.parameters.len()
+    }
+    /// Name and range of parameter `axis`.
+    pub fn parameter(&self, axis: usize) -> Option<(&'a str, f32, f32)> {
+        let p = self.space.parameters.get(axis)?;
+        Some((p.name.as_str(), p.min.to_native(), p.max.to_native()))
+    }
+    pub fn grid(&self) -> [usize; 2] {
+        self.space.grid.map(|g| g.to_native() as usize)
+    }
+    pub fn source_count(&self) -> usize {
+        self.space.sources.len()
+    }
+    /// Clip index of source `i`.
+    pub fn source_clip(&self, i: usize) -> usize {
+        self.space.sources[i].to_native() as usize
+    }
+
+    /// The blend coordinate that gives parameter value `p` (clamped to the ranges), read from
+    /// the inverse map by (bi)linear interpolation.
+    pub fn u_for(&self, p: [f32; 2]) -> [f32; 2] {
+        let [n0, n1] = self.space.inverse_grid.map(|g| g.to_native() as usize);
+        let frac = |axis: usize, cells: usize| -> (usize, f32) {
+            match self.parameter(axis) {
+                Some((_, min, max)) if max > min => cell((p[axis] - min) / (max - min) * cells as f32, cells),
+                _ => (0, 0.0),
+            }
+        };
+        let (i, a) = frac(0, n0 - 1);
+        let (j, b) = if n1 > 1 { frac(1, n1 - 1) } else { (0, 0.0) };
+        let at = |i: usize, j: usize| self.space.inverse_map[j.min(n1 - 1) * n0 + i.min(n0 - 1)].map(|v| v.to_native());
+        let (u00, u10, u01, u11) = (at(i, j), at(i + 1, j), at(i, j + 1), at(i + 1, j + 1));
+        core::array::from_fn(|k| {
+            let lo = u00[k] + (u10[k] - u00[k]) * a;
+            let hi = u01[k] + (u11[k] - u01[k]) * a;
+            lo + (hi - lo) * b
+        })
+    }
+
+    /// Bilinear source weights at blend coordinate `u`.
+    pub fn weights(&self, u: [f32; 2]) -> Weights {
+        let [g0, g1] = self.grid();
+        let (i, a) = cell(u[0], g0 - 1);
+        let (j, b) = cell(u[1], g1 - 1);
+        let mut w = Weights::default();
+        let corners = [
+            (i, j, (1.0 - a) * (1.0 - b)),
+            (i + 1, j, a * (1.0 - b)),
+            (i, j + 1, (1.0 - a) * b),
+            (i + 1, j + 1, a * b),
+        ];
+        for (ci, cj, weight) in corners {
+            if weight > 0.0 && ci < g0 && cj < g1 {
+                let n = w.count as usize;
+                w.sources[n] = (cj * g0 + ci) as u16;
+                w.weights[n] = weight;
+                w.count += 1;
+            }
+        }
+        if w.count == 0 {
+            // u on a corner exactly with zero weights cannot happen, but stay total.
+            w.count = 1;
+            w.weights[0] = 1.0;
+        }
+        w
+    }
+
+    /// Seconds per cycle of the blend.
+    pub fn cycle_duration(&self, w: &Weights) -> f32 {
+        w.iter()
+            .map(|(s, wt)| self.space.cycle_duration[s].to_native() * wt)
+            .sum()
+    }
+
+    fn phase_samples(&self) -> usize {
+        self.space.phase_samples.to_native() as usize
+    }
+
+    /// Blended root placement at `phase` in `[0, 1]`, relative to the cycle start.
+    pub fn root_at(&self, w: &Weights, phase: f32) -> RootKey {
+        let p = self.phase_samples();
+        let (k, t) = cell(phase * p as f32, p);
+        let mut out = RootKey::default();
+        for (s, wt) in w.iter() {
+            let path = &self.space.root_path[s * (p + 1)..(s + 1) * (p + 1)];
+            let key = |e: usize| RootKey {
+                translation: path[e].translation.map(|v| v.to_native()),
+                yaw: path[e].yaw.to_native(),
+            };
+            let r = root::lerp(key(k), key(k + 1), t);
+            for a in 0..3 {
+                out.translation[a] += r.translation[a] * wt;
+            }
+            out.yaw += r.yaw * wt;
+        }
+        out
+    }
+
+    /// Where source `s` is at `phase`: two stored frames and the weight of the second.
+    fn source_frames(&self, s: usize, phase: f32) -> (usize, usize, f32) {
+        let p = self.phase_samples();
+        let table = &self.space.phase_to_frame[s * (p + 1)..(s + 1) * (p + 1)];
+        let (k, t) = cell(phase * p as f32, p);
+        let f = table[k].to_native() + (table[k + 1].to_native() - table[k].to_native()) * t;
+        let clip = self.pack.clip(self.source_clip(s)).expect("validated source clip");
+        let n = clip.frame_count();
+        let i0 = libm::floorf(f).max(0.0) as usize;
+        let t = (f - i0 as f32).clamp(0.0, 1.0);
+        if clip.looping() {
+            (i0 % n, (i0 + 1) % n, t)
+        } else {
+            (i0.min(n - 1), (i0 + 1).min(n - 1), t)
+        }
+    }
+
+    /// The hybrid blend at blend coordinate `u` and `phase`, root-relative, into `out`.
+    pub fn sample(&self, u: [f32; 2], phase: f32, out: &mut [[f32; 3]]) {
+        let n = self.pack.vertex_count();
+        let w = self.weights(u);
+        for (i, (s, wt)) in w.iter().enumerate() {
+            let (f0, f1, t) = self.source_frames(s, phase);
+            let q = self
+                .pack
+                .clip(self.source_clip(s))
+                .expect("validated source clip")
+                .positions();
+            if i == 0 {
+                blend_frames::<false>(q, n, f0, f1, t, wt, out);
+            } else {
+                blend_frames::<true>(q, n, f0, f1, t, wt, out);
+            }
+        }
+        let Some(c) = self.space.corrections.as_ref() else {
+            return;
+        };
+        let [g0, g1] = self.grid();
+        let spc = c.samples_per_cell.to_native() as usize;
+        let keys = c.phase_keys.to_native() as usize;
+        let columns = (g0 - 1) * spc + 1;
+        let rows = (g1 - 1) * spc + 1;
+        let (si, a) = cell(u[0] * spc as f32, columns - 1);
+        let (sj, b) = cell(u[1] * spc as f32, rows - 1);
+        let kx = (phase - libm::floorf(phase)) * keys as f32;
+        let k0 = (libm::floorf(kx) as usize).min(keys - 1);
+        let g = kx - k0 as f32;
+        let k1 = (k0 + 1) % keys;
+        let samples = [
+            (si, sj, (1.0 - a) * (1.0 - b)),
+            (si + 1, sj, a * (1.0 - b)),
+            (si, sj + 1, (1.0 - a) * b),
+            (si + 1, sj + 1, a * b),
+        ];
+        for (ci, cj, ws) in samples {
+            if ws <= 0.0 || ci >= columns || cj >= rows {
+                continue;
+            }
+            let sample = cj * columns + ci;
+            for (k, wk) in [(k0, 1.0 - g), (k1, g)] {
+                let index = sample * keys + k;
+                let factor = ws * wk * c.scale[index].to_native() / 32767.0;
+                if factor != 0.0 {
+                    add_scaled_i16(&c.data[index * 3 * n..(index + 1) * 3 * n], factor, out);
+                }
+            }
+        }
+    }
+}
