@@ -4,23 +4,25 @@ mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use surfpack_formats::write::{aligned_copy, encode_pack, quantize_clip};
 use surfpack_formats::{PackContents, Topology};
 use surfpack_runtime::{vertex_normals, ClipPlayer, Controller, ControllerConfig, Motion, Pack};
 
 struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
 thread_local! {
-    // Only the test's own thread counts: the harness allocates on other threads at any time.
+    // Counted per thread: the harness and the other test allocate on other threads at any time.
     static WATCHED: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<usize> = const { Cell::new(0) };
 }
 
 fn count() {
     if WATCHED.with(|w| w.get()) {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        COUNT.with(|c| c.set(c.get() + 1));
     }
+}
+
+fn allocations() -> usize {
+    COUNT.with(|c| c.get())
 }
 
 unsafe impl GlobalAlloc for Counting {
@@ -68,11 +70,11 @@ fn ten_thousand_frames_allocate_nothing() {
 
     // The counter works: a deliberate allocation on this thread is seen.
     WATCHED.with(|w| w.set(true));
-    let probe = ALLOCATIONS.load(Ordering::SeqCst);
+    let probe = allocations();
     drop(std::hint::black_box(vec![0u8; 16]));
-    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), probe + 1);
+    assert_eq!(allocations(), probe + 1);
 
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = allocations();
     let mut checksum = 0.0f32;
     for _ in 0..10_000 {
         player.advance(1.0 / 60.0);
@@ -80,7 +82,7 @@ fn ten_thousand_frames_allocate_nothing() {
         vertex_normals(&positions, pack.triangles(), &mut normals);
         checksum += positions[7][1] + normals[7][0];
     }
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    let after = allocations();
     WATCHED.with(|w| w.set(false));
     assert!(checksum.is_finite());
     assert_eq!(after - before, 0, "the per-frame path allocated");
@@ -97,7 +99,7 @@ fn ten_thousand_controller_frames_with_transitions_allocate_nothing() {
     let jump = pack.find_motion("jump").unwrap();
 
     WATCHED.with(|w| w.set(true));
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = allocations();
     let mut started = 0;
     for frame in 0..10_000 {
         if frame % 50 == 0 {
@@ -117,7 +119,7 @@ fn ten_thousand_controller_frames_with_transitions_allocate_nothing() {
             started += matches!(e, surfpack_runtime::Event::Started { .. }) as u32;
         }
     }
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    let after = allocations();
     WATCHED.with(|w| w.set(false));
     assert_eq!(after - before, 0, "the controller allocated");
     assert!(started > 50, "only {started} transitions ran");
