@@ -8,10 +8,12 @@
 //! - [`build`]: manifest -> character -> pack file.
 //! - [`pack`]: encoding a [`Character`] into pack bytes.
 
+pub mod alignment;
 pub mod build;
 pub mod character;
 pub mod import;
 pub mod manifest;
 pub mod pack;
+pub mod pose_distance;
 
 pub use character::{Character, Sequence};
