@@ -7,6 +7,7 @@
 use crate::character::Character;
 use crate::import::{self, gltf::GltfOptions, weld::WeldReport};
 use crate::manifest::{ClipEntry, Manifest, Source};
+use crate::motion_build::{encode_with_motion, MotionSummary};
 use crate::pack::{encode_character, PackReport};
 use anyhow::{bail, Context, Result};
 use std::path::Path;
@@ -39,6 +40,8 @@ pub struct BuildSummary {
     /// Present when the manifest welds.
     pub weld: Option<WeldReport>,
     pub clips: Vec<ClipSummary>,
+    /// Present when the manifest has parametric spaces or transitions.
+    pub motion: Option<MotionSummary>,
 }
 
 /// One clip of a built pack.
@@ -55,14 +58,26 @@ pub struct ClipSummary {
 /// Builds the pack `manifest` describes and writes it to `out`. On any error `out` is left as
 /// it was.
 pub fn build_manifest(manifest: &Manifest, out: &Path, progress: &dyn Progress) -> Result<BuildSummary> {
-    let (character, weld) = build_character(manifest, progress)?;
-    progress.stage("encode", 1);
-    let (bytes, report) = encode_character(&character)?;
+    let (mut character, weld) = build_character(manifest, progress)?;
+    let (bytes, report, motion) = if manifest.spaces.is_empty() && manifest.transitions.is_none() {
+        progress.stage("encode", 1);
+        let (bytes, report) = encode_character(&character)?;
+        progress.step("encoded");
+        progress.finish();
+        (bytes, report, None)
+    } else {
+        // Spaces and transitions are computed on the pack as it will play.
+        let (bytes, report, motion) = encode_with_motion(&mut character, manifest, progress)?;
+        (bytes, report, Some(motion))
+    };
     let clips = decoded_errors(&character, &bytes)?;
-    progress.step("encoded");
-    progress.finish();
     write::write_atomic(out, &bytes).with_context(|| format!("writing {}", out.display()))?;
-    Ok(BuildSummary { report, weld, clips })
+    Ok(BuildSummary {
+        report,
+        weld,
+        clips,
+        motion,
+    })
 }
 
 /// Runs every stage up to encoding: the character the pack will hold.

@@ -9,11 +9,18 @@
 //! - [`pack`]: encoding a [`Character`] into pack bytes.
 
 pub mod alignment;
+pub mod blend_table;
 pub mod build;
 pub mod character;
+pub mod control_script;
 pub mod import;
 pub mod manifest;
+pub mod manifest_motion;
+pub mod motion_build;
 pub mod pack;
+pub mod parameter_map;
+pub mod parametric_space;
 pub mod pose_distance;
+pub mod transitions;
 
 pub use character::{Character, Sequence};

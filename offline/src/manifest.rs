@@ -21,6 +21,7 @@
 //! one stage in [`crate::build`].
 
 use anyhow::{bail, Context, Result};
+use crate::manifest_motion::{SpaceEntry, TransitionsSection};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -35,6 +36,12 @@ pub struct Manifest {
     /// The clips, in pack order.
     #[serde(rename = "clip", default)]
     pub clips: Vec<ClipEntry>,
+    /// Parametric spaces (`[[space]]`, see [`crate::manifest_motion`]).
+    #[serde(rename = "space", default)]
+    pub spaces: Vec<SpaceEntry>,
+    /// Transition settings (`[transitions]`); without it the pack has no transitions.
+    #[serde(default)]
+    pub transitions: Option<TransitionsSection>,
     /// Folder of the manifest file (empty for a manifest parsed from a string).
     #[serde(skip)]
     pub base_dir: PathBuf,
@@ -203,6 +210,17 @@ impl Manifest {
             if clip.name.as_deref().is_some_and(|n| n.trim().is_empty()) {
                 bail!("{label}: name is empty");
             }
+        }
+        // Clip names are known here only when every clip names itself.
+        let names: Option<Vec<String>> = self.clips.iter().map(|c| c.name.clone()).collect();
+        for space in &self.spaces {
+            space.check(names.as_deref())?;
+        }
+        if let Some(i) = (1..self.spaces.len()).find(|&i| self.spaces[..i].iter().any(|s| s.name == self.spaces[i].name)) {
+            bail!("two [[space]] entries are named '{}'", self.spaces[i].name);
+        }
+        if let Some(t) = &self.transitions {
+            t.check()?;
         }
         Ok(())
     }

@@ -3,7 +3,7 @@
 use crate::character::Character;
 use anyhow::{bail, Context, Result};
 use std::path::Path;
-use surfpack_formats::{write, PackContents, Topology};
+use surfpack_formats::{write, Clip, PackContents, ParametricSpace, Topology, Transition};
 
 /// Figures about a pack just encoded.
 #[derive(Debug, Clone, PartialEq)]
@@ -20,6 +20,20 @@ pub struct PackReport {
 /// Encodes every sequence of `character` as a clip. Refuses inconsistent topology and
 /// non-finite coordinates with a message naming the clip, frame and vertex.
 pub fn encode_character(character: &Character) -> Result<(Vec<u8>, PackReport)> {
+    let clips = quantize_character(character)?;
+    encode_pack_contents(character, clips, Vec::new(), Vec::new())
+}
+
+/// The clips of `character`, quantized, and the largest quantization error.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QuantizedClips {
+    pub clips: Vec<Clip>,
+    pub max_error: f32,
+}
+
+/// Quantizes every sequence of `character` (the expensive part of encoding, done once when a
+/// build assembles several packs from the same clips).
+pub fn quantize_character(character: &Character) -> Result<QuantizedClips> {
     let n = character.vertex_count;
     if let Some((i, t)) = character
         .triangles
@@ -34,7 +48,6 @@ pub fn encode_character(character: &Character) -> Result<(Vec<u8>, PackReport)> 
     }
     let mut clips = Vec::with_capacity(character.sequences.len());
     let mut max_error = 0.0f32;
-    let mut frames = 0;
     for seq in &character.sequences {
         let frame_refs: Vec<&[[f32; 3]]> = seq.frames.iter().map(|f| f.as_slice()).collect();
         let encoded = write::quantize_clip(
@@ -47,9 +60,20 @@ pub fn encode_character(character: &Character) -> Result<(Vec<u8>, PackReport)> 
         )
         .with_context(|| format!("character '{}'", character.name))?;
         max_error = max_error.max(encoded.max_error);
-        frames += seq.frames.len();
         clips.push(encoded.clip);
     }
+    Ok(QuantizedClips { clips, max_error })
+}
+
+/// Assembles a pack from `character`'s topology, its quantized clips and the motion sections
+/// (parametric spaces, transitions), and checks that the runtime would accept it.
+pub fn encode_pack_contents(
+    character: &Character,
+    clips: QuantizedClips,
+    spaces: Vec<ParametricSpace>,
+    transitions: Vec<Transition>,
+) -> Result<(Vec<u8>, PackReport)> {
+    let n = character.vertex_count;
     let pack = PackContents {
         name: character.name.clone(),
         topology: Topology {
@@ -58,7 +82,9 @@ pub fn encode_character(character: &Character) -> Result<(Vec<u8>, PackReport)> 
             uvs: character.uvs.clone(),
             source_vertices: character.source_vertices.clone(),
         },
-        clips,
+        clips: clips.clips,
+        spaces,
+        transitions,
         ..Default::default()
     };
     let bytes = write::encode_pack(&pack);
@@ -68,10 +94,10 @@ pub fn encode_character(character: &Character) -> Result<(Vec<u8>, PackReport)> 
     let report = PackReport {
         bytes: bytes.len(),
         clips: character.sequences.len(),
-        frames,
+        frames: character.sequences.iter().map(|s| s.frames.len()).sum(),
         vertices: n,
         triangles: character.triangles.len(),
-        max_quantization_error: max_error,
+        max_quantization_error: clips.max_error,
     };
     Ok((bytes, report))
 }

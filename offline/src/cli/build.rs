@@ -58,6 +58,45 @@ pub fn run(args: Args) -> Result<()> {
         );
     }
     println!("{:<24} {:>12}", "bytes", r.bytes);
+    if let Some(m) = &summary.motion {
+        for s in &m.spaces {
+            println!();
+            println!("space '{}': {} phase samples", s.name, s.phase_samples);
+            let durations: Vec<String> = s.cycle_durations.iter().map(|d| format!("{d:.3} s")).collect();
+            println!("  cycle durations      {}", durations.join(", "));
+            let ranges: Vec<String> = s.map.ranges.iter().map(|(a, b)| format!("[{a:.3}, {b:.3}]")).collect();
+            println!(
+                "  parameter range      {} (inverse map error {:.2e})",
+                ranges.join(" x "),
+                s.map.max_inversion_error
+            );
+            if let Some(c) = &s.corrections {
+                println!(
+                    "  corrections          {} per cell x {} phase keys, {} bytes; hybrid error {:.2e} (linear {:.2e}) of the diagonal{}",
+                    c.samples_per_cell,
+                    c.phase_keys,
+                    c.bytes,
+                    c.max_error,
+                    c.max_linear_error,
+                    if c.converged { "" } else { " (refinement limit reached)" }
+                );
+            }
+        }
+        if !m.pairs.is_empty() {
+            println!();
+            println!("{:<24} {:<24} {:>6} {:>11}", "from", "to", "points", "similarity");
+            for p in &m.pairs {
+                println!(
+                    "{:<24} {:<24} {:>6} {:>11.3}",
+                    format!("{:?}", p.from),
+                    format!("{:?}", p.to),
+                    p.kept,
+                    p.best_similarity
+                );
+            }
+        }
+        println!();
+    }
     let worst = summary.clips.iter().map(|c| c.max_error).fold(0.0f32, f32::max);
     println!("{:<24} {:>12.3e}", "largest quant. error", worst);
     Ok(())

@@ -5,6 +5,7 @@
 mod build;
 mod export;
 mod inspect;
+mod play;
 mod verify;
 
 use clap::{Parser, Subcommand};
@@ -28,6 +29,8 @@ enum Command {
     Verify(verify::Args),
     /// Write a clip's frames as OBJ files, decoded through the runtime.
     Export(export::Args),
+    /// Run the motion controller on a control script and write every world-space frame.
+    Play(play::Args),
 }
 
 /// Parses the command line, runs the subcommand, and turns an error into one line on stderr and
@@ -39,6 +42,7 @@ pub fn main() -> ExitCode {
         Command::Inspect(args) => inspect::run(args),
         Command::Verify(args) => verify::run(args),
         Command::Export(args) => export::run(args),
+        Command::Play(args) => play::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,331 @@
+//! Blend tables for the runtime's hybrid blend (METHOD.md section 5): the full nonlinear blend
+//! precomputed on a lattice of blend coordinates (`samples_per_cell` per grid cell and axis,
+//! 10 = weight step 0.1) at `phase_keys` evenly spaced phases, stored as its difference from the
+//! runtime's linear blend at the same point (small numbers, i16 with one scale per sample and
+//! key). The runtime adds the interpolated differences to its linear blend.
+//!
+//! The lattice is refined (step halved in the blend coordinate, or phase keys doubled, whichever
+//! the error points at) until the hybrid blend is within a tolerance of the full nonlinear blend
+//! at probe points between the samples: cell midpoints, mid-key phases and random points.
+
+use anyhow::{bail, Result};
+use surfpack_formats::BlendCorrections;
+use surfpack_runtime::{Pack, SpaceView, Weights};
+
+/// A full (offline) nonlinear blend of time-aligned source meshes.
+pub trait NonlinearBlend {
+    /// Prepares blending of `sources` (one mesh per source of the space, all at one phase):
+    /// whatever can be shared by every weight at that phase (e.g. a factorisation).
+    fn prepare(&self, sources: &[Vec<[f32; 3]>]) -> Result<Box<dyn PreparedBlend + '_>>;
+}
+
+/// Blends of one set of source meshes.
+pub trait PreparedBlend {
+    /// The blend at `weights` (pairs of source index and weight, summing to 1).
+    fn blend(&self, weights: &[(usize, f32)]) -> Result<Vec<[f32; 3]>>;
+}
+
+/// How a table came out.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TableReport {
+    pub samples_per_cell: u32,
+    pub phase_keys: u32,
+    /// The tolerance, in units of the bounding-box diagonal.
+    pub tolerance: f32,
+    /// Largest vertex distance between the hybrid and the full nonlinear blend at the probe
+    /// points, in units of the bounding-box diagonal.
+    pub max_error: f32,
+    /// Same for the plain linear blend (what the corrections buy).
+    pub max_linear_error: f32,
+    /// Largest correction, in units of the bounding-box diagonal.
+    pub max_correction: f32,
+    /// Bytes of correction data.
+    pub bytes: usize,
+    /// Whether the tolerance was met before the refinement limits.
+    pub converged: bool,
+}
+
+/// Limits of the refinement: the lattice stays small enough to ship.
+const MAX_SAMPLES_PER_CELL: u32 = 40;
+const MAX_PHASE_KEYS: u32 = 128;
+
+fn distance(a: &[f32; 3], b: &[f32; 3]) -> f32 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+fn bbox_diagonal(points: &[[f32; 3]]) -> f32 {
+    let mut lo = [f32::INFINITY; 3];
+    let mut hi = [f32::NEG_INFINITY; 3];
+    for p in points {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    distance(&lo, &hi).max(f32::MIN_POSITIVE)
+}
+
+/// The source meshes of a space at `phase`, through the runtime (a source's corner of the grid
+/// gives exactly that source, time-aligned).
+pub fn source_meshes(space: &SpaceView<'_>, phase: f32, vertex_count: usize) -> Vec<Vec<[f32; 3]>> {
+    let [g0, _] = space.grid();
+    (0..space.source_count())
+        .map(|s| {
+            let mut out = vec![[0.0f32; 3]; vertex_count];
+            space.sample([(s % g0) as f32, (s / g0) as f32], phase, &mut out);
+            out
+        })
+        .collect()
+}
+
+fn weight_pairs(w: &Weights) -> Vec<(usize, f32)> {
+    w.iter().collect()
+}
+
+/// The full nonlinear blend of a space at `(u, phase)`.
+pub fn nonlinear_at(
+    space: &SpaceView<'_>,
+    blender: &dyn NonlinearBlend,
+    u: [f32; 2],
+    phase: f32,
+    vertex_count: usize,
+) -> Result<Vec<[f32; 3]>> {
+    let sources = source_meshes(space, phase, vertex_count);
+    blender.prepare(&sources)?.blend(&weight_pairs(&space.weights(u)))
+}
+
+/// A correction lattice in f32 while it is being refined.
+struct Table {
+    spc: usize,
+    keys: usize,
+    columns: usize,
+    rows: usize,
+    /// `[sample * keys + key]` -> `3n` values.
+    diffs: Vec<Vec<f32>>,
+}
+
+impl Table {
+    /// Hybrid = linear + corrections interpolated exactly as the runtime does.
+    fn add_to(&self, u: [f32; 2], phase: f32, out: &mut [[f32; 3]]) {
+        let cell = |x: f32, cells: usize| -> (usize, f32) {
+            if cells == 0 {
+                return (0, 0.0);
+            }
+            let x = x.clamp(0.0, cells as f32);
+            let i = (x.floor() as usize).min(cells - 1);
+            (i, x - i as f32)
+        };
+        let (si, a) = cell(u[0] * self.spc as f32, self.columns - 1);
+        let (sj, b) = cell(u[1] * self.spc as f32, self.rows - 1);
+        let kx = (phase - phase.floor()) * self.keys as f32;
+        let k0 = (kx.floor() as usize).min(self.keys - 1);
+        let g = kx - k0 as f32;
+        let k1 = (k0 + 1) % self.keys;
+        for (ci, cj, ws) in [
+            (si, sj, (1.0 - a) * (1.0 - b)),
+            (si + 1, sj, a * (1.0 - b)),
+            (si, sj + 1, (1.0 - a) * b),
+            (si + 1, sj + 1, a * b),
+        ] {
+            if ws <= 0.0 || ci >= self.columns || cj >= self.rows {
+                continue;
+            }
+            for (k, wk) in [(k0, 1.0 - g), (k1, g)] {
+                let d = &self.diffs[(cj * self.columns + ci) * self.keys + k];
+                let f = ws * wk;
+                if f == 0.0 {
+                    continue;
+                }
+                for (o, c) in out.iter_mut().zip(d.chunks_exact(3)) {
+                    for i in 0..3 {
+                        o[i] += f * c[i];
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Builds the corrections of space `index` of `pack` (which must not have corrections yet: the
+/// runtime's blend there is the linear one) with `blender`, refined until the hybrid blend is
+/// within `tolerance` (fraction of the bounding-box diagonal) of the nonlinear one.
+pub fn build_corrections(
+    pack: &Pack<'_>,
+    index: usize,
+    blender: &dyn NonlinearBlend,
+    tolerance: f32,
+) -> Result<(BlendCorrections, TableReport)> {
+    let Some(space) = pack.space(index) else {
+        bail!("no space {index}");
+    };
+    if pack.archive().spaces[index].corrections.is_some() {
+        bail!("internal error: space '{}' already has corrections", space.name());
+    }
+    let n = pack.vertex_count();
+    let [g0, g1] = space.grid();
+    let diag = bbox_diagonal(&source_meshes(&space, 0.0, n)[0]);
+    let mut spc = 10usize;
+    let phase_frames = {
+        let w = space.weights([0.0, 0.0]);
+        let fps = pack.clip(space.source_clip(0)).map_or(30.0, |c| c.fps());
+        (space.cycle_duration(&w) * fps).round().max(4.0) as usize
+    };
+    // Start with a key every other frame of the first source's cycle.
+    let mut keys = phase_frames.div_ceil(2).max(4);
+    let mut linear = vec![[0.0f32; 3]; n];
+    loop {
+        let columns = (g0 - 1) * spc + 1;
+        let rows = (g1 - 1) * spc + 1;
+        let mut diffs = vec![Vec::new(); columns * rows * keys];
+        for k in 0..keys {
+            let phase = k as f32 / keys as f32;
+            let prepared = blender.prepare(&source_meshes(&space, phase, n))?;
+            for j in 0..rows {
+                for i in 0..columns {
+                    let u = [i as f32 / spc as f32, j as f32 / spc as f32];
+                    let full = prepared.blend(&weight_pairs(&space.weights(u)))?;
+                    space.sample(u, phase, &mut linear);
+                    diffs[(j * columns + i) * keys + k] = full
+                        .iter()
+                        .zip(&linear)
+                        .flat_map(|(f, l)| [f[0] - l[0], f[1] - l[1], f[2] - l[2]])
+                        .collect();
+                }
+            }
+        }
+        let table = Table {
+            spc,
+            keys,
+            columns,
+            rows,
+            diffs,
+        };
+        let errors = probe(&space, blender, &table, n)?;
+        let (u_err, phase_err, random_err, linear_err) = (
+            errors.u / diag,
+            errors.phase / diag,
+            errors.random / diag,
+            errors.linear / diag,
+        );
+        let worst = u_err.max(phase_err).max(random_err);
+        let can_refine_u = (spc as u32) < MAX_SAMPLES_PER_CELL;
+        let can_refine_phase = (keys as u32) < MAX_PHASE_KEYS;
+        let converged = worst <= tolerance;
+        if !converged && ((u_err > tolerance && can_refine_u) || (phase_err.max(random_err) > tolerance && can_refine_phase)) {
+            if u_err > tolerance && can_refine_u && (u_err >= phase_err || !can_refine_phase) {
+                spc *= 2;
+            } else {
+                keys *= 2;
+            }
+            continue;
+        }
+        return Ok(quantize(table, diag, tolerance, worst, linear_err, converged));
+    }
+}
+
+struct ProbeErrors {
+    /// At cell midpoints of the blend coordinate, at key phases.
+    u: f32,
+    /// At lattice samples, between key phases.
+    phase: f32,
+    /// At pseudo-random points.
+    random: f32,
+    /// Of the linear blend, over all probes.
+    linear: f32,
+}
+
+fn max_distance(a: &[[f32; 3]], b: &[[f32; 3]]) -> f32 {
+    a.iter().zip(b).map(|(p, q)| distance(p, q)).fold(0.0, f32::max)
+}
+
+/// Hybrid-vs-nonlinear errors at probe points between the table's samples.
+fn probe(space: &SpaceView<'_>, blender: &dyn NonlinearBlend, table: &Table, n: usize) -> Result<ProbeErrors> {
+    let [g0, g1] = space.grid();
+    let mut errors = ProbeErrors {
+        u: 0.0,
+        phase: 0.0,
+        random: 0.0,
+        linear: 0.0,
+    };
+    let mut hybrid = vec![[0.0f32; 3]; n];
+    let mut check = |u: [f32; 2], phase: f32, prepared: &dyn PreparedBlend, slot: &mut f32, linear: &mut f32| -> Result<()> {
+        let full = prepared.blend(&weight_pairs(&space.weights(u)))?;
+        space.sample(u, phase, &mut hybrid);
+        *linear = linear.max(max_distance(&full, &hybrid));
+        table.add_to(u, phase, &mut hybrid);
+        *slot = slot.max(max_distance(&full, &hybrid));
+        Ok(())
+    };
+    let probe_keys = table.keys.min(6);
+    let step = 1.0 / table.spc as f32;
+    // Blend-coordinate midpoints at a few key phases.
+    for q in 0..probe_keys {
+        let k = q * table.keys / probe_keys;
+        let phase = k as f32 / table.keys as f32;
+        let prepared = blender.prepare(&source_meshes(space, phase, n))?;
+        for j in 0..table.rows.max(2) - 1 {
+            for i in 0..table.columns - 1 {
+                let v = if g1 > 1 { (j as f32 + 0.5) * step } else { 0.0 };
+                check([(i as f32 + 0.5) * step, v], phase, prepared.as_ref(), &mut errors.u, &mut errors.linear)?;
+            }
+        }
+    }
+    // Mid-key phases at a few lattice samples (including the middle of the grid).
+    for q in 0..probe_keys {
+        let k = q * table.keys / probe_keys;
+        let phase = (k as f32 + 0.5) / table.keys as f32;
+        let prepared = blender.prepare(&source_meshes(space, phase, n))?;
+        for (i, j) in [(table.columns / 2, table.rows / 2), (table.columns / 4, table.rows / 4)] {
+            let u = [i as f32 * step, j as f32 * step];
+            check(u, phase, prepared.as_ref(), &mut errors.phase, &mut errors.linear)?;
+        }
+    }
+    // Pseudo-random points (a fixed sequence: builds are deterministic).
+    let mut seed = 0x9e37_79b9_u32;
+    let mut next = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 17;
+        seed ^= seed << 5;
+        (seed >> 8) as f32 / (1u32 << 24) as f32
+    };
+    for _ in 0..6 {
+        let u = [next() * (g0 - 1) as f32, next() * (g1 - 1) as f32];
+        let phase = next();
+        let prepared = blender.prepare(&source_meshes(space, phase, n))?;
+        check(u, phase, prepared.as_ref(), &mut errors.random, &mut errors.linear)?;
+    }
+    Ok(errors)
+}
+
+fn quantize(table: Table, diag: f32, tolerance: f32, worst: f32, linear: f32, converged: bool) -> (BlendCorrections, TableReport) {
+    let mut scale = Vec::with_capacity(table.diffs.len());
+    let mut data = Vec::with_capacity(table.diffs.len() * table.diffs.first().map_or(0, Vec::len));
+    let mut largest = 0.0f32;
+    for d in &table.diffs {
+        let m = d.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+        largest = largest.max(m);
+        scale.push(m);
+        let inv = if m > 0.0 { 32767.0 / m } else { 0.0 };
+        data.extend(d.iter().map(|v| (v * inv).round().clamp(-32767.0, 32767.0) as i16));
+    }
+    let bytes = data.len() * 2 + scale.len() * 4;
+    let report = TableReport {
+        samples_per_cell: table.spc as u32,
+        phase_keys: table.keys as u32,
+        tolerance,
+        max_error: worst,
+        max_linear_error: linear,
+        max_correction: largest / diag,
+        bytes,
+        converged,
+    };
+    (
+        BlendCorrections {
+            samples_per_cell: table.spc as u32,
+            phase_keys: table.keys as u32,
+            scale,
+            data,
+        },
+        report,
+    )
+}

@@ -1,0 +1,163 @@
+//! The motion stage of a build: parametric spaces (alignment, corrections, parameter map) and
+//! the transition graph, each computed on the pack as the runtime will play it. Called by
+//! [`crate::build`] when the manifest has `[[space]]` or `[transitions]`.
+
+use crate::character::Character;
+use crate::manifest::Manifest;
+use crate::manifest_motion::{SpaceEntry, TransitionsSection};
+use crate::pack::{encode_pack_contents, quantize_character, PackReport, QuantizedClips};
+use crate::parameter_map::{build_parameter_map, ParameterMap};
+use crate::parametric_space::{prepare_space, PreparedSpace};
+use crate::pose_distance::DEFAULT_VELOCITY_WEIGHT;
+use crate::transitions::{find_transitions, PairReport, TransitionSettings};
+use anyhow::{bail, Context, Result};
+use surfpack_formats::{write, Motion, ParametricSpace, Transition};
+use surfpack_runtime::Pack;
+
+/// What the motion stage built.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotionSummary {
+    pub spaces: Vec<SpaceSummary>,
+    pub pairs: Vec<PairReport>,
+    pub transitions: usize,
+}
+
+/// One parametric space of a build.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpaceSummary {
+    pub name: String,
+    pub phase_samples: u32,
+    pub cycle_durations: Vec<f32>,
+    /// Mean DTW cost per step of each source against the first.
+    pub warp_costs: Vec<f32>,
+    pub map: ParameterMap,
+    /// Correction lattice (samples per cell, phase keys) and the largest hybrid-vs-nonlinear
+    /// error measured, when the space has corrections.
+    pub corrections: Option<crate::blend_table::TableReport>,
+}
+
+fn open(bytes: &[u8]) -> Result<write::AlignedBytes> {
+    Ok(write::aligned_copy(bytes))
+}
+
+fn encode(
+    character: &Character,
+    clips: &QuantizedClips,
+    spaces: &[ParametricSpace],
+    transitions: &[Transition],
+) -> Result<(Vec<u8>, PackReport)> {
+    encode_pack_contents(character, clips.clone(), spaces.to_vec(), transitions.to_vec())
+}
+
+/// Builds the spaces and transitions `manifest` asks for and encodes the whole pack.
+/// `character`'s looping space sources may be rotated to the common cycle start.
+pub fn encode_with_motion(
+    character: &mut Character,
+    manifest: &Manifest,
+    progress: &dyn crate::build::Progress,
+) -> Result<(Vec<u8>, PackReport, MotionSummary)> {
+    encode_motion_sections(character, &manifest.spaces, manifest.transitions.as_ref(), progress)
+}
+
+/// [`encode_with_motion`] with the sections given directly (no manifest file).
+pub fn encode_motion_sections(
+    character: &mut Character,
+    space_entries: &[SpaceEntry],
+    transition_section: Option<&TransitionsSection>,
+    progress: &dyn crate::build::Progress,
+) -> Result<(Vec<u8>, PackReport, MotionSummary)> {
+    for entry in space_entries {
+        entry.check(None)?;
+    }
+    if let Some(t) = transition_section {
+        t.check()?;
+    }
+    progress.stage("spaces", space_entries.len());
+    let mut prepared: Vec<PreparedSpace> = Vec::new();
+    for entry in space_entries {
+        prepared.push(prepare_space(character, entry)?);
+    }
+    let clips = quantize_character(character)?;
+    let mut spaces: Vec<ParametricSpace> = prepared.iter().map(|p| p.space.clone()).collect();
+    let mut summaries = Vec::new();
+    for (i, (entry, prep)) in space_entries.iter().zip(&prepared).enumerate() {
+        let label = format!("[[space]] '{}'", entry.name);
+        let corrections: Option<crate::blend_table::TableReport> = None;
+        let (bytes, _) = encode(character, &clips, &spaces, &[])?;
+        let aligned = open(&bytes)?;
+        let pack = Pack::from_bytes(&aligned).map_err(|e| anyhow::anyhow!("internal error: {e}"))?;
+        let space = pack.space(i).context("internal error: space missing")?;
+        let map = build_parameter_map(&space, &prep.measures, character.vertex_count).with_context(|| label.clone())?;
+        for (axis, &(lo, hi)) in spaces[i].parameters.iter_mut().zip(&map.ranges) {
+            axis.min = lo;
+            axis.max = hi;
+        }
+        spaces[i].inverse_grid = map.inverse_grid;
+        spaces[i].inverse_map = map.inverse_map.clone();
+        summaries.push(SpaceSummary {
+            name: entry.name.clone(),
+            phase_samples: prep.alignment.phase_samples,
+            cycle_durations: prep.alignment.sources.iter().map(|s| s.cycle_duration).collect(),
+            warp_costs: prep.alignment.sources.iter().map(|s| s.warp_cost).collect(),
+            map,
+            corrections,
+        });
+        progress.step(&entry.name);
+    }
+    progress.finish();
+    let mut transitions = Vec::new();
+    let mut pairs = Vec::new();
+    if let Some(section) = transition_section {
+        progress.stage("transitions", 1);
+        let (bytes, _) = encode(character, &clips, &spaces, &[])?;
+        let aligned = open(&bytes)?;
+        let pack = Pack::from_bytes(&aligned).map_err(|e| anyhow::anyhow!("internal error: {e}"))?;
+        let motions = match &section.motions {
+            Some(names) => names
+                .iter()
+                .map(|n| {
+                    pack.find_motion(n)
+                        .with_context(|| format!("[transitions] motions: no clip or space named '{n}'"))
+                })
+                .collect::<Result<Vec<Motion>>>()?,
+            None => default_motions(&pack),
+        };
+        if motions.len() < 2 {
+            bail!("[transitions]: needs at least two motions to connect, found {}", motions.len());
+        }
+        let settings = TransitionSettings {
+            window: section.window,
+            candidates: section.candidates,
+            velocity_weight: section.velocity_weight.unwrap_or(DEFAULT_VELOCITY_WEIGHT),
+            ..Default::default()
+        };
+        let (t, p) = find_transitions(&pack, &motions, &settings)?;
+        transitions = t;
+        pairs = p;
+        progress.step("transitions");
+        progress.finish();
+    }
+    let (bytes, report) = encode(character, &clips, &spaces, &transitions)?;
+    let summary = MotionSummary {
+        spaces: summaries,
+        transitions: transitions.len(),
+        pairs,
+    };
+    Ok((bytes, report, summary))
+}
+
+/// Every space, and every clip that is not a source of a space.
+pub fn default_motions(pack: &Pack<'_>) -> Vec<Motion> {
+    let mut sources = Vec::new();
+    for s in 0..pack.space_count() {
+        let space = pack.space(s).expect("space in range");
+        sources.extend((0..space.source_count()).map(|k| space.source_clip(k)));
+    }
+    let mut motions: Vec<Motion> = (0..pack.space_count() as u32).map(Motion::Space).collect();
+    motions.extend(
+        (0..pack.clip_count())
+            .filter(|c| !sources.contains(c))
+            .map(|c| Motion::Clip(c as u32)),
+    );
+    motions
+}

@@ -1,0 +1,368 @@
+//! Transition points between motions (paper section V-B, METHOD.md section 6): the shape +
+//! velocity similarity ([`crate::pose_distance`]) between every state of the source motion (every
+//! frame of a clip; a space's blend-coordinate lattice at step 0.1 times its phases) and every
+//! state of the target, after removing the heading. Per pair, and per lattice point of a source
+//! space, several good, well-spread points are kept rather than only the best, so a request does
+//! not wait a whole cycle.
+//!
+//! Everything is evaluated on the runtime's own output (the pack opened with the runtime), so
+//! transitions are found on exactly what plays.
+
+use crate::pose_distance::{pose_distance, PoseFeature, DEFAULT_VELOCITY_WEIGHT};
+use anyhow::{bail, Result};
+use surfpack_formats::{Motion, RootKey, Transition};
+use surfpack_runtime::{root, Pack, SpaceView};
+
+/// Settings of the transition search.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TransitionSettings {
+    /// Blend window in frames.
+    pub window: u32,
+    /// Transition points kept per pair (and per source lattice point of a space).
+    pub candidates: u32,
+    /// Velocity weight of the pose distance (seconds squared).
+    pub velocity_weight: f32,
+    /// Lattice step of a space's blend coordinate.
+    pub space_step: f32,
+    /// Largest number of vertices the distance looks at (an even subsample beyond).
+    pub max_vertices: usize,
+}
+
+impl Default for TransitionSettings {
+    fn default() -> Self {
+        TransitionSettings {
+            window: 5,
+            candidates: 4,
+            velocity_weight: DEFAULT_VELOCITY_WEIGHT,
+            space_step: 0.1,
+            max_vertices: 1024,
+        }
+    }
+}
+
+/// What the search found for one ordered pair of motions.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PairReport {
+    pub from: Motion,
+    pub to: Motion,
+    /// Similarity `1 - d / max d` of the best point (1 = identical poses).
+    pub best_similarity: f32,
+    /// Transition points kept.
+    pub kept: usize,
+    /// Index in the returned list of the pair's best transition.
+    pub best: usize,
+}
+
+/// One state of a motion: where it is, and its pose.
+struct State {
+    phase: f32,
+    u: [f32; 2],
+    feature: PoseFeature,
+}
+
+fn subsample(points: &[[f32; 3]], stride: usize) -> Vec<[f32; 3]> {
+    points.iter().step_by(stride).copied().collect()
+}
+
+/// Root movement of a space between two phases of one cycle (across the seam when `from > to`).
+fn space_root_step(space: &SpaceView<'_>, u: [f32; 2], from: f32, to: f32) -> RootKey {
+    let w = space.weights(u);
+    if from <= to {
+        root::relative(space.root_at(&w, from), space.root_at(&w, to))
+    } else {
+        let tail = root::relative(space.root_at(&w, from), space.root_at(&w, 1.0));
+        root::compose(tail, space.root_at(&w, to))
+    }
+}
+
+/// Frames per second a motion plays at (a space: its first source's).
+fn fps_of(pack: &Pack<'_>, m: Motion) -> f32 {
+    match m {
+        Motion::Clip(i) => pack.clip(i as usize).map_or(30.0, |c| c.fps()),
+        Motion::Space(i) => pack
+            .space(i as usize)
+            .and_then(|s| pack.clip(s.source_clip(0)))
+            .map_or(30.0, |c| c.fps()),
+    }
+}
+
+/// Frames per cycle of a motion (a space: at the middle of its grid).
+fn frames_per_cycle(pack: &Pack<'_>, m: Motion) -> f32 {
+    match m {
+        Motion::Clip(i) => pack.clip(i as usize).map_or(1.0, |c| {
+            if c.looping() {
+                c.frame_count() as f32
+            } else {
+                (c.frame_count() as f32 - 1.0).max(1.0)
+            }
+        }),
+        Motion::Space(i) => pack.space(i as usize).map_or(1.0, |s| {
+            let g = s.grid();
+            let w = s.weights([(g[0] - 1) as f32 * 0.5, (g[1] - 1) as f32 * 0.5]);
+            s.cycle_duration(&w) * fps_of(pack, m)
+        }),
+    }
+}
+
+fn loops(pack: &Pack<'_>, m: Motion) -> bool {
+    match m {
+        Motion::Clip(i) => pack.clip(i as usize).is_some_and(|c| c.looping()),
+        Motion::Space(_) => true,
+    }
+}
+
+/// The states of a motion the search compares.
+fn states(pack: &Pack<'_>, m: Motion, settings: &TransitionSettings) -> Result<Vec<State>> {
+    let n = pack.vertex_count();
+    let stride = n.div_ceil(settings.max_vertices.max(1)).max(1);
+    let (mut now, mut prev) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
+    let mut out = Vec::new();
+    match m {
+        Motion::Clip(i) => {
+            let Some(clip) = pack.clip(i as usize) else {
+                bail!("no clip {i}");
+            };
+            let frames = clip.frame_count();
+            let dt = 1.0 / clip.fps();
+            let key = |f: usize| clip.root_key(f).unwrap_or_default();
+            for f in 0..frames {
+                clip.decode_frame(f, &mut now);
+                let (p, step) = if f > 0 {
+                    (f - 1, root::relative(key(f - 1), key(f)))
+                } else if clip.looping() && frames >= 2 {
+                    (frames - 1, root::relative(key(frames.saturating_sub(2)), key(frames - 1)))
+                } else {
+                    (f, RootKey::default())
+                };
+                clip.decode_frame(p, &mut prev);
+                let feature = PoseFeature::new(&subsample(&now, stride), &subsample(&prev, stride), step, dt);
+                let span = if clip.looping() {
+                    frames as f32
+                } else {
+                    (frames as f32 - 1.0).max(1.0)
+                };
+                out.push(State {
+                    phase: f as f32 / span,
+                    u: [0.0; 2],
+                    feature,
+                });
+            }
+        }
+        Motion::Space(i) => {
+            let Some(space) = pack.space(i as usize) else {
+                bail!("no space {i}");
+            };
+            let [g0, g1] = space.grid();
+            let cells = |g: usize| ((g - 1) as f32 / settings.space_step).round().max(1.0) as usize;
+            let (c0, c1) = (cells(g0), if g1 > 1 { cells(g1) } else { 0 });
+            // About one state per frame of the cycle.
+            let phases = (frames_per_cycle(pack, m).round() as usize).max(8);
+            let dt = 1.0 / fps_of(pack, m);
+            for j in 0..=c1 {
+                for i in 0..=c0 {
+                    let u = [
+                        i as f32 / c0 as f32 * (g0 - 1) as f32,
+                        if c1 > 0 { j as f32 / c1 as f32 * (g1 - 1) as f32 } else { 0.0 },
+                    ];
+                    let duration = space.cycle_duration(&space.weights(u)).max(1e-6);
+                    for k in 0..phases {
+                        let phase = k as f32 / phases as f32;
+                        let back = phase - dt / duration;
+                        let back = back - back.floor();
+                        space.sample(u, phase, &mut now);
+                        space.sample(u, back, &mut prev);
+                        let step = space_root_step(&space, u, back, phase);
+                        let feature = PoseFeature::new(&subsample(&now, stride), &subsample(&prev, stride), step, dt);
+                        out.push(State { phase, u, feature });
+                    }
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Cyclic (or plain) distance between two phases.
+fn phase_gap(a: f32, b: f32, cyclic: bool) -> f32 {
+    let d = (a - b).abs();
+    if cyclic {
+        d.min(1.0 - d)
+    } else {
+        d
+    }
+}
+
+/// Finds transitions for every ordered pair of `motions`. Returns the transitions (grouped by
+/// pair) and a report per pair.
+pub fn find_transitions(
+    pack: &Pack<'_>,
+    motions: &[Motion],
+    settings: &TransitionSettings,
+) -> Result<(Vec<Transition>, Vec<PairReport>)> {
+    let all: Vec<Vec<State>> = motions
+        .iter()
+        .map(|&m| states(pack, m, settings))
+        .collect::<Result<_>>()?;
+    let mut transitions = Vec::new();
+    let mut reports = Vec::new();
+    for (a, &from) in motions.iter().enumerate() {
+        for (b, &to) in motions.iter().enumerate() {
+            if a == b {
+                continue;
+            }
+            let (src, dst) = (&all[a], &all[b]);
+            // Best target state per source state.
+            let best: Vec<(usize, f32, f32)> = src
+                .iter()
+                .map(|s| {
+                    dst.iter()
+                        .enumerate()
+                        .map(|(j, t)| {
+                            let d = pose_distance(&s.feature, &t.feature, settings.velocity_weight, true);
+                            (j, d.distance, d.yaw)
+                        })
+                        .min_by(|x, y| x.1.total_cmp(&y.1))
+                        .expect("target has states")
+                })
+                .collect();
+            // Normalise by the largest distance of the pair (the paper's similarity).
+            let max_d = src
+                .iter()
+                .step_by((src.len() / 64).max(1))
+                .flat_map(|s| {
+                    dst.iter()
+                        .step_by((dst.len() / 64).max(1))
+                        .map(|t| pose_distance(&s.feature, &t.feature, settings.velocity_weight, true).distance)
+                })
+                .chain(best.iter().map(|b| b.1))
+                .fold(f32::MIN_POSITIVE, f32::max);
+            let groups = group_by_u(src);
+            let first = transitions.len();
+            let mut pair_best = (f32::INFINITY, first);
+            for (_, range, members) in groups {
+                let picked = pick_spread(&members, &best, src, max_d, settings.candidates as usize, loops(pack, from));
+                for i in picked {
+                    let (j, d, yaw) = best[i];
+                    let cost = d / max_d;
+                    let t = make_transition(pack, from, to, &src[i], &dst[j], range, cost, yaw, settings.window);
+                    if cost < pair_best.0 {
+                        pair_best = (cost, transitions.len());
+                    }
+                    transitions.push(t);
+                }
+            }
+            reports.push(PairReport {
+                from,
+                to,
+                best_similarity: 1.0 - pair_best.0,
+                kept: transitions.len() - first,
+                best: pair_best.1,
+            });
+        }
+    }
+    Ok((transitions, reports))
+}
+
+/// Source states grouped by blend coordinate, with the coordinate range each group covers.
+#[allow(clippy::type_complexity)]
+fn group_by_u(states: &[State]) -> Vec<([f32; 2], ([f32; 2], [f32; 2]), Vec<usize>)> {
+    let mut groups: Vec<([f32; 2], Vec<usize>)> = Vec::new();
+    for (i, s) in states.iter().enumerate() {
+        match groups.iter_mut().find(|g| g.0 == s.u) {
+            Some(g) => g.1.push(i),
+            None => groups.push((s.u, vec![i])),
+        }
+    }
+    // Each group holds for the coordinates nearer to it than to its lattice neighbours.
+    let coords: [Vec<f32>; 2] = core::array::from_fn(|a| {
+        let mut c: Vec<f32> = groups.iter().map(|g| g.0[a]).collect();
+        c.sort_by(f32::total_cmp);
+        c.dedup();
+        c
+    });
+    groups
+        .into_iter()
+        .map(|(u, members)| {
+            let range = |a: usize| {
+                let c = &coords[a];
+                let k = c.iter().position(|&x| x == u[a]).unwrap_or(0);
+                let lo = if k > 0 { 0.5 * (c[k - 1] + c[k]) } else { c[k] };
+                let hi = if k + 1 < c.len() { 0.5 * (c[k] + c[k + 1]) } else { c[k] };
+                (lo, hi)
+            };
+            let (r0, r1) = (range(0), range(1));
+            (u, ([r0.0, r1.0], [r0.1, r1.1]), members)
+        })
+        .collect()
+}
+
+/// Up to `count` good source states of `members`, spread over the phase: greedy by cost, each
+/// at least `1 / (2 count)` of a cycle from the ones already taken, and no worse than twice the
+/// best cost (plus a little), so a far-off point is not kept only for being far.
+fn pick_spread(
+    members: &[usize],
+    best: &[(usize, f32, f32)],
+    src: &[State],
+    max_d: f32,
+    count: usize,
+    cyclic: bool,
+) -> Vec<usize> {
+    let mut order = members.to_vec();
+    order.sort_by(|&x, &y| best[x].1.total_cmp(&best[y].1));
+    let Some(&first) = order.first() else {
+        return Vec::new();
+    };
+    let best_cost = best[first].1 / max_d;
+    let limit = (2.0 * best_cost).max(best_cost + 0.1);
+    let gap = 0.5 / count as f32;
+    let mut picked: Vec<usize> = Vec::new();
+    for i in order {
+        if picked.len() >= count || best[i].1 / max_d > limit {
+            break;
+        }
+        if picked
+            .iter()
+            .all(|&p| phase_gap(src[p].phase, src[i].phase, cyclic) >= gap)
+        {
+            picked.push(i);
+        }
+    }
+    picked
+}
+
+/// A transition whose blend window is centred on the matched poses: it starts half a window
+/// before them in both motions.
+#[allow(clippy::too_many_arguments)]
+fn make_transition(
+    pack: &Pack<'_>,
+    from: Motion,
+    to: Motion,
+    s: &State,
+    t: &State,
+    range: ([f32; 2], [f32; 2]),
+    cost: f32,
+    yaw: f32,
+    window: u32,
+) -> Transition {
+    let half = window as f32 * 0.5;
+    let back = |phase: f32, m: Motion| {
+        let p = phase - half / frames_per_cycle(pack, m);
+        if loops(pack, m) {
+            p - p.floor()
+        } else {
+            p.max(0.0)
+        }
+    };
+    Transition {
+        from,
+        to,
+        source_phase: back(s.phase, from).min(1.0),
+        source_u_min: range.0,
+        source_u_max: range.1,
+        target_phase: back(t.phase, to).min(1.0),
+        target_u: t.u,
+        window,
+        cost,
+        align_yaw: yaw,
+    }
+}
