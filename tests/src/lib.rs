@@ -1,1 +1,62 @@
+//! Shared helpers for surfpack's end-to-end tests (the tests themselves are in `tests/tests/`).
+//!
+//! - [`shared_data`] / [`repo_data`]: where test files live.
+//! - [`reference`]: an independent evaluator of glTF animations, written separately from the
+//!   importer, so baked frames can be checked against the source.
+//! - [`synthetic`]: writes small glTF files (morph targets with every interpolation, a rigid part
+//!   under an animated node) for tests that must run on a fresh clone.
 
+pub mod reference;
+pub mod synthetic;
+
+use std::path::{Path, PathBuf};
+
+/// A file under `shared/data/` (third-party data beside the repository), searching upward from
+/// this crate so it works from the main checkout and from worktrees. `None` (with a printed
+/// note) when absent: such tests skip.
+pub fn shared_data(relative: &str) -> Option<PathBuf> {
+    let mut dir: Option<&Path> = Some(Path::new(env!("CARGO_MANIFEST_DIR")));
+    while let Some(d) = dir {
+        let candidate = d.join("shared/data").join(relative);
+        if candidate.is_file() {
+            return Some(candidate);
+        }
+        dir = d.parent();
+    }
+    eprintln!("note: shared/data/{relative} not found; skipping the part of this test that needs it");
+    None
+}
+
+/// A file in this crate's `data/` folder (small redistributable files, always present).
+pub fn repo_data(relative: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("data").join(relative)
+}
+
+/// Diagonal of the bounding box of `points`.
+pub fn diagonal(points: &[[f32; 3]]) -> f32 {
+    let mut min = [f32::INFINITY; 3];
+    let mut max = [f32::NEG_INFINITY; 3];
+    for p in points {
+        for a in 0..3 {
+            min[a] = min[a].min(p[a]);
+            max[a] = max[a].max(p[a]);
+        }
+    }
+    (0..3).map(|a| (max[a] - min[a]).powi(2)).sum::<f32>().sqrt()
+}
+
+/// Largest coordinate difference between `baked` (welded vertices) and `source` (the file's own
+/// vertices), through the weld map when there is one.
+pub fn max_difference(baked: &[[f32; 3]], source: &[[f32; 3]], map: Option<&[u32]>) -> f32 {
+    let mut worst = 0.0f32;
+    for (s, p) in source.iter().enumerate() {
+        let b = match map {
+            Some(m) => baked[m[s] as usize],
+            None => baked[s],
+        };
+        for a in 0..3 {
+            worst = worst.max((b[a] - p[a]).abs());
+        }
+    }
+    worst
+}

@@ -1,7 +1,8 @@
 //! glTF 2.0 (`.gltf` and `.glb`): morph-target and skinned animations baked to vertex frames.
 //!
 //! Every mesh primitive of the scene (or of the meshes picked by name) is merged into one
-//! topology, in node order. Each frame evaluates the node hierarchy at time `t`:
+//! topology, nodes taken depth-first in scene order, primitives in mesh order. Each frame
+//! evaluates the node hierarchy at time `t`:
 //! 1. animated node transforms (translation, rotation, scale; LINEAR, STEP or CUBICSPLINE),
 //! 2. morph targets: `base + sum_k weight_k * delta_k` at the interpolated weights,
 //! 3. skinned primitives: linear blend skinning with `world(joint) * inverse_bind`; the mesh
@@ -196,11 +197,14 @@ impl Scene {
             .default_scene()
             .or_else(|| gltf.scenes().next())
             .ok_or_else(|| anyhow!("the file has no scene"))?;
-        let mut in_scene = vec![false; node_count];
+        // Meshes are taken depth-first in scene order (roots as listed, children in order).
+        let mut scene_order = Vec::new();
         let mut stack: Vec<gltf::Node> = scene.nodes().collect();
+        stack.reverse();
         while let Some(n) = stack.pop() {
-            in_scene[n.index()] = true;
-            stack.extend(n.children());
+            scene_order.push(n.index());
+            let children: Vec<gltf::Node> = n.children().collect();
+            stack.extend(children.into_iter().rev());
         }
         if let Some(wanted) = &options.meshes {
             let available: Vec<&str> = gltf.meshes().filter_map(|m| m.name()).collect();
@@ -215,7 +219,7 @@ impl Scene {
         let mut triangles = Vec::new();
         let mut uvs: Vec<Option<[f32; 2]>> = Vec::new();
         let mut used_skins: Vec<usize> = Vec::new();
-        for &n in order.iter().filter(|&&n| in_scene[n]) {
+        for &n in &scene_order {
             let node = &nodes[n];
             let Some(mesh) = node.mesh() else { continue };
             if let Some(wanted) = &options.meshes {
