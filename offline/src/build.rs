@@ -93,12 +93,10 @@ pub fn import_clips(manifest: &Manifest, progress: &dyn Progress) -> Result<Char
     progress.stage("import", manifest.clips.len());
     let mut merged: Option<(Character, String)> = None;
     for (i, entry) in manifest.clips.iter().enumerate() {
-        let label = format!(
-            "[[clip]] #{} ({}, source '{}')",
-            i + 1,
-            entry.label(),
-            entry.source.path()
-        );
+        let label = match &entry.name {
+            Some(name) => format!("[[clip]] #{} (clip '{name}', source '{}')", i + 1, entry.source.path()),
+            None => format!("[[clip]] #{} (source '{}')", i + 1, entry.source.path()),
+        };
         let clip = import_clip(manifest, entry).with_context(|| label.clone())?;
         check_finite(&clip).with_context(|| label.clone())?;
         progress.step(&label);

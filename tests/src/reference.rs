@@ -28,9 +28,7 @@ impl Reference {
             buffers.push(match b.source() {
                 gltf::buffer::Source::Bin => gltf.blob.clone().unwrap(),
                 gltf::buffer::Source::Uri(uri) => match uri.find(";base64,") {
-                    Some(i) => base64::engine::general_purpose::STANDARD
-                        .decode(&uri[i + 8..])
-                        .unwrap(),
+                    Some(i) => base64::engine::general_purpose::STANDARD.decode(&uri[i + 8..]).unwrap(),
                     None => std::fs::read(path.parent().unwrap().join(uri)).unwrap(),
                 },
             });
@@ -41,11 +39,7 @@ impl Reference {
                 parent[c.index()] = Some(n.index());
             }
         }
-        Reference {
-            gltf,
-            buffers,
-            parent,
-        }
+        Reference { gltf, buffers, parent }
     }
 
     /// Index of the animation called `name`.
@@ -54,6 +48,14 @@ impl Reference {
             .animations()
             .position(|a| a.name() == Some(name))
             .unwrap_or_else(|| panic!("no animation {name}"))
+    }
+
+    /// Names of the animations, in file order.
+    pub fn animation_names(&self) -> Vec<String> {
+        self.gltf
+            .animations()
+            .map(|a| a.name().unwrap_or_default().to_string())
+            .collect()
     }
 
     /// First and last key time over all channels of animation `a`.
@@ -186,7 +188,8 @@ impl Reference {
     fn weights(&self, node: &gltf::Node, anim: Option<usize>, t: f32) -> Vec<f32> {
         if let Some(a) = anim {
             for ch in self.gltf.animations().nth(a).unwrap().channels() {
-                if ch.target().node().index() == node.index() && ch.target().property() == Property::MorphTargetWeights {
+                if ch.target().node().index() == node.index() && ch.target().property() == Property::MorphTargetWeights
+                {
                     return self.sample(&ch, t);
                 }
             }
@@ -227,7 +230,11 @@ impl Reference {
         match interp {
             Interpolation::Step => value(k),
             Interpolation::Linear if rotation => slerp(&value(k), &value(k + 1), s),
-            Interpolation::Linear => value(k).iter().zip(value(k + 1)).map(|(a, b)| a * (1.0 - s) + b * s).collect(),
+            Interpolation::Linear => value(k)
+                .iter()
+                .zip(value(k + 1))
+                .map(|(a, b)| a * (1.0 - s) + b * s)
+                .collect(),
             Interpolation::CubicSpline => {
                 let (p0, m0, p1, m1) = (value(k), get(k, 2), value(k + 1), get(k + 1, 0));
                 let mut r: Vec<f32> = (0..width)
@@ -250,7 +257,10 @@ impl Reference {
     /// An accessor's components as f32 (float or normalized integer), ignoring sparse storage
     /// (none of the test files use it).
     fn floats(&self, acc: &gltf::Accessor) -> Vec<f32> {
-        assert!(acc.sparse().is_none(), "reference evaluator does not read sparse accessors");
+        assert!(
+            acc.sparse().is_none(),
+            "reference evaluator does not read sparse accessors"
+        );
         let view = acc.view().unwrap();
         let data = &self.buffers[view.buffer().index()];
         let comps = acc.dimensions().multiplicity();

@@ -55,10 +55,11 @@ impl Buffer {
     }
 
     fn view(&mut self, bytes: &[u8]) -> usize {
-        while self.bytes.len() % 4 != 0 {
+        while !self.bytes.len().is_multiple_of(4) {
             self.bytes.push(0);
         }
-        self.views.push(json!({ "buffer": 0, "byteOffset": self.bytes.len(), "byteLength": bytes.len() }));
+        self.views
+            .push(json!({ "buffer": 0, "byteOffset": self.bytes.len(), "byteLength": bytes.len() }));
         self.bytes.extend_from_slice(bytes);
         self.views.len() - 1
     }
@@ -83,11 +84,16 @@ pub fn document() -> Value {
     let quad = b.floats(&[0., 0., 0., 1., 0., 0., 0., 1., 0., 1., 1., 0.], "VEC3");
     // Mesh 2 "strip": a column of 6 vertices over two bones, 4 triangles.
     let col = b.floats(
-        &[0., 0., 0., 0.2, 0., 0., 0., 1., 0., 0.2, 1., 0., 0., 2., 0., 0.2, 2., 0.],
+        &[
+            0., 0., 0., 0.2, 0., 0., 0., 1., 0., 0.2, 1., 0., 0., 2., 0., 0.2, 2., 0.,
+        ],
         "VEC3",
     );
     let col_idx = b.u16s(&[0, 1, 2, 1, 3, 2, 2, 3, 4, 3, 5, 4], "SCALAR");
-    let joints = b.u16s(&[0, 1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0], "VEC4");
+    let joints = b.u16s(
+        &[0, 1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0],
+        "VEC4",
+    );
     let weights = b.floats(
         &[
             1., 0., 0., 0., 1., 0., 0., 0., 0.5, 0.5, 0., 0., 0.4, 0.6, 0., 0., 1., 0., 0., 0., 1., 0., 0., 0.,
@@ -127,7 +133,12 @@ pub fn document() -> Value {
     ]
     .concat();
     let rot_cub = b.floats(&rot_cub, "VEC4");
-    let tr_cub = b.floats(&[0., 0., 0., 0., 1., 0., 1., 0., 0., 0., -1., 0., 0.3, 1.2, 0., 0., 0., 0.], "VEC3");
+    let tr_cub = b.floats(
+        &[
+            0., 0., 0., 0., 1., 0., 1., 0., 0., 0., -1., 0., 0.3, 1.2, 0., 0., 0., 0.,
+        ],
+        "VEC3",
+    );
 
     let uri = format!(
         "data:application/octet-stream;base64,{}",

@@ -130,24 +130,37 @@ fn synthetic_scene_matches_reference_and_hand_values() {
         // Frames are 1/30 s apart starting at the first key.
         let start = if seq == "linear" { 0.0 } else { 0.1 };
         let f = ((t - start) * 30.0).round() as usize;
-        s.frames[f]
-            .iter()
-            .map(|p| glam::Vec3::from(*p))
-            .collect::<Vec<_>>()
+        s.frames[f].iter().map(|p| glam::Vec3::from(*p)).collect::<Vec<_>>()
     };
     let close = |a: glam::Vec3, b: glam::Vec3| (a - b).length() < 1e-5;
     // STEP at t = 0.5: weights [1, 0] -> tetra vertex 1 = body (1,0,0) + (1,0,0) + 1 * (0.5,0,0).
-    assert!(close(at("step", 0.5)[7], glam::vec3(2.5, 0.0, 0.0)), "{:?}", at("step", 0.5)[7]);
+    assert!(
+        close(at("step", 0.5)[7], glam::vec3(2.5, 0.0, 0.0)),
+        "{:?}",
+        at("step", 0.5)[7]
+    );
     // LINEAR at t = 0.5 (a key): bone1 bent by -0.9 rad about Z; strip vertex 4 (0,2,0) follows
     // bone1 only; the skinned node's own translation (9,9,9) is ignored.
     let (s, co) = (0.9f32.sin(), 0.9f32.cos());
-    assert!(close(at("linear", 0.5)[4], glam::vec3(-2.0 + s, 1.0 + co, 0.0)), "{:?}", at("linear", 0.5)[4]);
+    assert!(
+        close(at("linear", 0.5)[4], glam::vec3(-2.0 + s, 1.0 + co, 0.0)),
+        "{:?}",
+        at("linear", 0.5)[4]
+    );
     // LINEAR at t = 1: the rigid box under the arm (rotated 0.4 rad about X): quad corner (1,1,0).
     let (s, co) = (0.4f32.sin(), 0.4f32.cos());
-    assert!(close(at("linear", 1.0)[16], glam::vec3(1.5, 1.0 + co, s)), "{:?}", at("linear", 1.0)[16]);
+    assert!(
+        close(at("linear", 1.0)[16], glam::vec3(1.5, 1.0 + co, s)),
+        "{:?}",
+        at("linear", 1.0)[16]
+    );
     // CUBICSPLINE at the end key: weights [0.5, 0.5] -> tetra vertex 2 = (0,1,0) + 0.5*(0,0.7,0),
     // arm translation at its end value (0.3, 1.2, 0) does not move the blob.
-    assert!(close(at("cubic", 0.9)[8], glam::vec3(1.0, 1.35, 0.0)), "{:?}", at("cubic", 0.9)[8]);
+    assert!(
+        close(at("cubic", 0.9)[8], glam::vec3(1.0, 1.35, 0.0)),
+        "{:?}",
+        at("cubic", 0.9)[8]
+    );
 }
 
 #[test]

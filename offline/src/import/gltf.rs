@@ -136,10 +136,13 @@ struct Scene {
 
 impl Scene {
     fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<Scene> {
-        let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| anyhow!("not a valid glTF 2.0 file: {e}"))?;
-        if let Some(ext) = gltf.extensions_required().next() {
+        // Name an unsupported required extension before validation calls it merely invalid.
+        let unchecked =
+            gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| anyhow!("not a valid glTF 2.0 file: {e}"))?;
+        if let Some(ext) = unchecked.extensions_required().next() {
             bail!("unsupported glTF feature: required extension {ext}");
         }
+        let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| anyhow!("not a valid glTF 2.0 file: {e}"))?;
         let buffers = load_buffers(&gltf, base_dir)?;
         let get = |b: gltf::Buffer| buffers.get(b.index()).map(|v| v.as_slice());
 

@@ -1,0 +1,259 @@
+//! The `surfpack` binary: help on every subcommand, build/inspect/verify/export on the in-repo
+//! Fox, corrupt packs refused by `verify` with one line, failed builds leaving the output alone.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn surfpack(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_surfpack"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn fox() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data/Fox.glb")
+}
+
+/// Builds the Fox (Walk and Run) into `dir/fox.pack`.
+fn build_fox(dir: &Path) -> PathBuf {
+    let manifest = dir.join("fox.toml");
+    std::fs::write(
+        &manifest,
+        format!(
+            "[character]\nname = \"fox\"\n[[clip]]\nname = \"walk\"\nsource = {{ gltf = {:?}, animation = \"Walk\" }}\nloop = true\n[[clip]]\nsource = {{ gltf = {:?}, animation = \"Run\" }}\nfps = 24\n",
+            fox().display().to_string(),
+            fox().display().to_string()
+        ),
+    )
+    .unwrap();
+    let out = dir.join("fox.pack");
+    let o = surfpack(&["build", manifest.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    out
+}
+
+#[test]
+fn every_subcommand_has_help() {
+    for sub in ["build", "inspect", "verify", "export"] {
+        let o = surfpack(&[sub, "--help"]);
+        assert!(o.status.success(), "{sub}: {}", stderr(&o));
+        let text = stdout(&o);
+        assert!(text.contains("Usage: surfpack") && text.contains(sub), "{sub}: {text}");
+    }
+    let o = surfpack(&["--help"]);
+    assert!(stdout(&o).contains("build") && stdout(&o).contains("export"));
+}
+
+#[test]
+fn build_prints_a_summary_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let manifest = dir.path().join("fox.toml");
+    std::fs::write(
+        &manifest,
+        format!(
+            "[character]\nname = \"fox\"\n[[clip]]\nsource = {{ gltf = {:?} }}\nloop = true\n",
+            fox().display().to_string()
+        ),
+    )
+    .unwrap();
+    let out = dir.path().join("fox.pack");
+    let o = surfpack(&["build", manifest.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    for needle in [
+        "Survey",
+        "Walk",
+        "Run",
+        "vertices",
+        "triangles",
+        "bytes",
+        "largest quant. error",
+    ] {
+        assert!(text.contains(needle), "missing {needle}: {text}");
+    }
+    let bytes = std::fs::metadata(&out).unwrap().len();
+    assert!(text.contains(&bytes.to_string()), "{text}");
+}
+
+#[test]
+fn inspect_json_has_the_documented_keys() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = build_fox(dir.path());
+    let o = surfpack(&["inspect", pack.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(doc["format_version"], 1);
+    assert_eq!(doc["bytes"], std::fs::metadata(&pack).unwrap().len());
+    assert_eq!(doc["triangle_count"], 576);
+    assert!(doc["vertex_count"].as_u64().unwrap() < 400);
+    let clips = doc["clips"].as_array().unwrap();
+    assert_eq!(clips.len(), 2);
+    assert_eq!(clips[0]["name"], "walk");
+    assert_eq!(clips[0]["looping"], true);
+    assert_eq!(clips[0]["fps"], 30.0);
+    assert_eq!(clips[0]["frames"], 21);
+    assert_eq!(clips[1]["name"], "Run");
+    assert_eq!(clips[1]["looping"], false);
+    assert_eq!(clips[1]["fps"], 24.0);
+    let text = stdout(&surfpack(&["inspect", pack.to_str().unwrap()]));
+    assert!(
+        text.contains("walk") && text.contains("sections") && text.contains("bounds"),
+        "{text}"
+    );
+}
+
+#[test]
+fn verify_accepts_a_sound_pack_and_rejects_corrupt_ones_in_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = build_fox(dir.path());
+    let o = surfpack(&["verify", pack.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).starts_with("ok: "));
+
+    let bytes = std::fs::read(&pack).unwrap();
+    let bad = dir.path().join("bad.pack");
+    let mut cases: Vec<(Vec<u8>, &str)> = vec![
+        (bytes[..bytes.len() - 1].to_vec(), "truncated"),
+        (bytes[..20].to_vec(), "truncated"),
+        (Vec::new(), "bad magic"),
+    ];
+    for offset in [40, bytes.len() / 2, bytes.len() - 3] {
+        let mut flipped = bytes.clone();
+        flipped[offset] ^= 0x10;
+        cases.push((flipped, "checksum mismatch"));
+    }
+    let mut version = bytes.clone();
+    version[8] = 9;
+    cases.push((version, "unsupported version 9"));
+    for (content, reason) in cases {
+        std::fs::write(&bad, &content).unwrap();
+        let o = surfpack(&["verify", bad.to_str().unwrap()]);
+        assert!(!o.status.success(), "{reason}: accepted");
+        let err = stderr(&o);
+        assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+        assert!(err.contains(reason) && err.contains("bad.pack"), "{reason}: {err}");
+    }
+    let o = surfpack(&["verify", dir.path().join("missing.pack").to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("missing.pack"));
+}
+
+#[test]
+fn export_writes_what_plays_within_the_quantization_bound() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack_path = build_fox(dir.path());
+    let out = dir.path().join("frames");
+    let o = surfpack(&[
+        "export",
+        pack_path.to_str().unwrap(),
+        "--clip",
+        "walk",
+        "--out",
+        out.to_str().unwrap(),
+        "--frames",
+        "3..6",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut files: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    files.sort();
+    assert_eq!(files, ["walk_0003.obj", "walk_0004.obj", "walk_0005.obj"]);
+
+    // Compare with the source, baked independently of the pack (importer + weld, no encoding).
+    let mut source = surfpack_offline::import::gltf::load(
+        &fox(),
+        &surfpack_offline::import::gltf::GltfOptions {
+            fps: 30.0,
+            looping: true,
+            meshes: None,
+            animation: Some("Walk".into()),
+        },
+    )
+    .unwrap();
+    let tolerance = surfpack_offline::import::weld::default_tolerance(&source);
+    surfpack_offline::import::weld::weld(&mut source, tolerance);
+    let bytes = std::fs::read(&pack_path).unwrap();
+    let aligned = surfpack_formats::write::aligned_copy(&bytes);
+    let pack = surfpack_runtime::Pack::from_bytes(&aligned).unwrap();
+    let clip = pack.clip(0).unwrap();
+    let step = clip
+        .positions()
+        .step
+        .iter()
+        .map(|s| s.to_native())
+        .fold(0.0f32, f32::max);
+    // Half a step, plus f32 rounding at coordinates below 100 and the OBJ text's shortest
+    // round-trip printing (exact).
+    let bound = 0.5 * step + 4.0 * f32::EPSILON * 100.0;
+    for f in 3..6 {
+        let mesh = surfpack_offline::import::obj::load_frame(&out.join(format!("walk_{f:04}.obj"))).unwrap();
+        assert_eq!(mesh.positions.len(), pack.vertex_count());
+        assert_eq!(mesh.triangles.len(), 576);
+        assert!(mesh.uvs.is_some());
+        let frame = &source.sequences[0].frames[f];
+        let err = mesh
+            .positions
+            .iter()
+            .zip(frame)
+            .flat_map(|(a, b)| (0..3).map(move |k| (a[k] - b[k]).abs()))
+            .fold(0.0f32, f32::max);
+        assert!(err <= bound, "frame {f}: {err} > {bound}");
+    }
+
+    let o = surfpack(&[
+        "export",
+        pack_path.to_str().unwrap(),
+        "--clip",
+        "trot",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("no clip 'trot' (clips: walk, Run)"),
+        "{}",
+        stderr(&o)
+    );
+    let o = surfpack(&[
+        "export",
+        pack_path.to_str().unwrap(),
+        "--clip",
+        "walk",
+        "--out",
+        out.to_str().unwrap(),
+        "--frames",
+        "0..99",
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("0..21"), "{}", stderr(&o));
+}
+
+#[test]
+fn failed_build_exits_non_zero_and_keeps_the_old_pack() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = build_fox(dir.path());
+    let before = std::fs::read(&pack).unwrap();
+    let manifest = dir.path().join("broken.toml");
+    std::fs::write(
+        &manifest,
+        "[character]\nname = \"fox\"\n[[clip]]\nsource = { gltf = \"nowhere/Fox.glb\" }\n",
+    )
+    .unwrap();
+    let o = surfpack(&["build", manifest.to_str().unwrap(), "-o", pack.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(err.contains("'nowhere/Fox.glb' not found"), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert_eq!(std::fs::read(&pack).unwrap(), before);
+}
