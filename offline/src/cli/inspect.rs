@@ -29,6 +29,30 @@ pub fn run(args: Args) -> Result<()> {
         ("uvs".to_string(), uv_count * 8),
         ("source_vertices".to_string(), source_count.unwrap_or(0) * 4),
     ];
+    // Optional sections other stages add (learned bases, parametric spaces, transitions).
+    let archive = pack.archive();
+    let bases_bytes: usize = archive
+        .bases
+        .iter()
+        .map(|b| b.mean.len() * 4 + b.scale.len() * 4 + b.components.len() * 2)
+        .sum();
+    let spaces_bytes: usize = archive
+        .spaces
+        .iter()
+        .map(|s| {
+            let corrections = s
+                .corrections
+                .as_ref()
+                .map_or(0, |c| c.scale.len() * 4 + c.data.len() * 2);
+            s.phase_to_frame.len() * 4 + s.root_path.len() * 16 + s.inverse_map.len() * 8 + corrections
+        })
+        .sum();
+    sections.push((format!("bases ({})", archive.bases.len()), bases_bytes));
+    sections.push((format!("spaces ({})", archive.spaces.len()), spaces_bytes));
+    sections.push((
+        format!("transitions ({})", archive.transitions.len()),
+        archive.transitions.len() * std::mem::size_of::<surfpack_formats::Transition>(),
+    ));
     let mut clips = Vec::new();
     for i in 0..pack.clip_count() {
         let clip = pack.clip(i).expect("index below clip_count");
@@ -71,6 +95,9 @@ pub fn run(args: Args) -> Result<()> {
             "triangle_count": pack.triangle_count(),
             "has_uvs": uv_count > 0,
             "source_vertex_count": source_count,
+            "bases": archive.bases.len(),
+            "spaces": archive.spaces.iter().map(|s| s.name.as_str()).collect::<Vec<_>>(),
+            "transitions": archive.transitions.len(),
             "sections": sections.iter().map(|(n, b)| json!({ "name": n, "bytes": b })).collect::<Vec<_>>(),
             "clips": clips,
         });
