@@ -241,6 +241,84 @@ fn export_writes_what_plays_within_the_quantization_bound() {
 }
 
 #[test]
+fn export_in_the_source_layout_restores_the_unwelded_vertices() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack_path = build_fox(dir.path());
+    let out = dir.path().join("source");
+    let o = surfpack(&[
+        "export",
+        pack_path.to_str().unwrap(),
+        "--clip",
+        "walk",
+        "--out",
+        out.to_str().unwrap(),
+        "--frames",
+        "7",
+        "--source-layout",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mesh = surfpack_offline::import::obj::load_frame(&out.join("walk_0007.obj")).unwrap();
+    // The file's own 1728 vertices (triangle soup), in the file's order, not welded.
+    let source = surfpack_offline::import::gltf::load(
+        &fox(),
+        &surfpack_offline::import::gltf::GltfOptions {
+            looping: true,
+            animation: Some("Walk".into()),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(mesh.positions.len(), 1728);
+    assert_eq!(mesh.triangles.len(), 576);
+    let bytes = std::fs::read(&pack_path).unwrap();
+    let aligned = surfpack_formats::write::aligned_copy(&bytes);
+    let pack = surfpack_runtime::Pack::from_bytes(&aligned).unwrap();
+    let step = pack
+        .clip(0)
+        .unwrap()
+        .positions()
+        .step
+        .iter()
+        .map(|s| s.to_native())
+        .fold(0.0f32, f32::max);
+    let weld_tolerance = surfpack_offline::import::weld::default_tolerance(&source);
+    let bound = 0.5 * step + weld_tolerance + 4.0 * f32::EPSILON * 100.0;
+    let frame = &source.sequences[0].frames[7];
+    for (s, (a, b)) in mesh.positions.iter().zip(frame).enumerate() {
+        for k in 0..3 {
+            assert!((a[k] - b[k]).abs() <= bound, "source vertex {s}: {a:?} vs {b:?}");
+        }
+    }
+    // An OBJ-built (unwelded) pack has no map to restore.
+    let obj_dir = dir.path().join("objs");
+    std::fs::create_dir(&obj_dir).unwrap();
+    std::fs::write(obj_dir.join("a.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    let manifest = dir.path().join("tri.toml");
+    std::fs::write(
+        &manifest,
+        "[character]\nname = \"t\"\n[[clip]]\nname = \"a\"\nsource = { obj = \"objs\" }\n",
+    )
+    .unwrap();
+    let tri = dir.path().join("tri.pack");
+    assert!(
+        surfpack(&["build", manifest.to_str().unwrap(), "-o", tri.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let o = surfpack(&[
+        "export",
+        tri.to_str().unwrap(),
+        "--clip",
+        "a",
+        "--out",
+        out.to_str().unwrap(),
+        "--source-layout",
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("no source vertex map"), "{}", stderr(&o));
+}
+
+#[test]
 fn failed_build_exits_non_zero_and_keeps_the_old_pack() {
     let dir = tempfile::tempdir().unwrap();
     let pack = build_fox(dir.path());

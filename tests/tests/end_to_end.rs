@@ -204,3 +204,14 @@ fn obj_sequence_end_to_end_in_natural_order() {
         assert!(err <= bound, "frame {f}: {err} > {bound}");
     }
 }
+
+#[test]
+fn the_example_manifest_builds() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/fox.toml");
+    let manifest = Manifest::load(&path).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let summary = build_manifest(&manifest, &dir.path().join("fox.pack"), &Silent).unwrap();
+    let names: Vec<&str> = summary.clips.iter().map(|c| c.name.as_str()).collect();
+    assert_eq!(names, ["walk", "run", "survey"]);
+    assert!(summary.weld.is_some());
+}

@@ -202,3 +202,25 @@ fn parrot_cubic_spline_weights_when_present() {
         check_against_reference(&path, 30.0, true);
     }
 }
+
+#[test]
+fn meshes_can_be_picked_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("synthetic.gltf");
+    synthetic::write(&path, &synthetic::document());
+    let all = load(&path, &GltfOptions::default()).unwrap();
+    let options = GltfOptions {
+        meshes: Some(vec!["box".into(), "strip".into()]),
+        ..GltfOptions::default()
+    };
+    let picked = load(&path, &options).unwrap();
+    // Scene order is kept: strip (vertices 0..6 of the full scene), then box (13..17).
+    assert_eq!(picked.vertex_count, 10);
+    assert_eq!(picked.triangles.len(), 4 + 2);
+    for (seq_all, seq_picked) in all.sequences.iter().zip(&picked.sequences) {
+        for (fa, fp) in seq_all.frames.iter().zip(&seq_picked.frames) {
+            assert_eq!(fp[..6], fa[..6]);
+            assert_eq!(fp[6..], fa[13..17]);
+        }
+    }
+}

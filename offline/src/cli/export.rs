@@ -21,6 +21,11 @@ pub struct Args {
     /// File format.
     #[arg(long, value_enum, default_value_t = Format::Obj)]
     format: Format,
+    /// Write the source file's vertex layout (one vertex per vertex before welding, in the
+    /// source's order) instead of the pack's welded vertices. Faces use, for each welded vertex,
+    /// the first source vertex welded into it.
+    #[arg(long)]
+    source_layout: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -50,6 +55,15 @@ pub fn run(args: Args) -> Result<()> {
         Some(text) => parse_range(text, count)?,
         None => 0..count,
     };
+    let layout = match args.source_layout {
+        false => None,
+        true => Some(SourceLayout::of(&pack).with_context(|| {
+            format!(
+                "{}: the pack has no source vertex map (it was not welded)",
+                args.pack.display()
+            )
+        })?),
+    };
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let mut positions = vec![[0.0f32; 3]; pack.vertex_count()];
     let written = range.len();
@@ -57,7 +71,12 @@ pub fn run(args: Args) -> Result<()> {
         clip.decode_frame(f, &mut positions);
         let path = args.out.join(format!("{}_{f:04}.obj", sanitize(clip.name())));
         let text = match args.format {
-            Format::Obj => obj_text(&pack, &positions, &format!("{} frame {f}", clip.name())),
+            Format::Obj => obj_text(
+                &pack,
+                &positions,
+                layout.as_ref(),
+                &format!("{} frame {f}", clip.name()),
+            ),
         };
         std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
     }
@@ -99,21 +118,51 @@ fn sanitize(name: &str) -> String {
         .collect()
 }
 
-fn obj_text(pack: &Pack, positions: &[[f32; 3]], title: &str) -> String {
-    let mut s = String::with_capacity(positions.len() * 40 + pack.triangle_count() * 30);
+/// The source's vertex order: `map[s]` is the pack vertex of source vertex `s`, and
+/// `first[v]` the first source vertex that maps to pack vertex `v`.
+struct SourceLayout {
+    map: Vec<u32>,
+    first: Vec<u32>,
+}
+
+impl SourceLayout {
+    fn of(pack: &Pack) -> Option<SourceLayout> {
+        let map: Vec<u32> = pack
+            .archive()
+            .topology
+            .source_vertices
+            .as_ref()?
+            .iter()
+            .map(|v| v.to_native())
+            .collect();
+        let mut first = vec![u32::MAX; pack.vertex_count()];
+        for (s, &v) in map.iter().enumerate().rev() {
+            first[v as usize] = s as u32;
+        }
+        Some(SourceLayout { map, first })
+    }
+}
+
+fn obj_text(pack: &Pack, positions: &[[f32; 3]], layout: Option<&SourceLayout>, title: &str) -> String {
+    // Vertex `i` of the file is pack vertex `vertex(i)`; a pack vertex `v` is file vertex `index(v)`.
+    let count = layout.map_or(positions.len(), |l| l.map.len());
+    let vertex = |i: usize| layout.map_or(i, |l| l.map[i] as usize);
+    let index = |v: u32| layout.map_or(v, |l| l.first[v as usize]) + 1;
+    let mut s = String::with_capacity(count * 40 + pack.triangle_count() * 30);
     let _ = writeln!(s, "# surfpack export: {} {title}", pack.name());
-    for p in positions {
+    for i in 0..count {
+        let p = positions[vertex(i)];
         let _ = writeln!(s, "v {} {} {}", p[0], p[1], p[2]);
     }
     let has_uv = pack.uv(0).is_some();
     if has_uv {
-        for v in 0..positions.len() {
-            let t = pack.uv(v).unwrap_or_default();
+        for i in 0..count {
+            let t = pack.uv(vertex(i)).unwrap_or_default();
             let _ = writeln!(s, "vt {} {}", t[0], t[1]);
         }
     }
     for t in pack.triangles() {
-        let [a, b, c] = t.map(|v| v + 1);
+        let [a, b, c] = t.map(index);
         if has_uv {
             let _ = writeln!(s, "f {a}/{a} {b}/{b} {c}/{c}");
         } else {
