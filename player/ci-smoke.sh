@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Windowed smoke test of surfpack-player under Xvfb: a window opens and frames are presented.
+# Installs Xvfb when it is missing (Debian/Ubuntu). Run from anywhere: player/ci-smoke.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+if ! command -v xvfb-run >/dev/null; then
+    sudo=""
+    [ "$(id -u)" -ne 0 ] && sudo="sudo"
+    $sudo apt-get update -qq
+    $sudo apt-get install -y -qq xvfb xauth libx11-6 libxcursor1 >/dev/null
+fi
+
+frames=60
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+cargo build -q -p surfpack-player --bin surfpack-player --example sphere_pack
+cargo run -q -p surfpack-player --example sphere_pack -- "$tmp/smoke.pack" >/dev/null
+out=$(timeout 120 xvfb-run -a -s "-screen 0 1024x768x24" \
+    cargo run -q -p surfpack-player -- "$tmp/smoke.pack" --size 640x360 --smoke-frames "$frames" 2>&1) || {
+    echo "$out"
+    echo "ci-smoke: the player failed under Xvfb" >&2
+    exit 1
+}
+echo "$out"
+if ! grep -q "^window opened, presented $frames frames$" <<<"$out"; then
+    echo "ci-smoke: expected a window with $frames presented frames" >&2
+    exit 1
+fi
+echo "ci-smoke: ok"

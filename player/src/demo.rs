@@ -1,0 +1,29 @@
+//! The demo pack: what `surfpack-player` plays when it is given no pack.
+
+use std::path::PathBuf;
+
+/// Where the demo pack lives: `$SURFPACK_DEMO_PACK` if set, else
+/// `$XDG_CACHE_HOME/surfpack/demo.pack` (or `~/.cache/surfpack/demo.pack`).
+pub fn demo_pack_path() -> PathBuf {
+    if let Some(p) = std::env::var_os("SURFPACK_DEMO_PACK") {
+        return PathBuf::from(p);
+    }
+    let cache = std::env::var_os("XDG_CACHE_HOME")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache")))
+        .unwrap_or_else(std::env::temp_dir);
+    cache.join("surfpack").join("demo.pack")
+}
+
+/// The demo pack's path, building it first if it is missing.
+pub fn ensure_demo_pack() -> anyhow::Result<PathBuf> {
+    let path = demo_pack_path();
+    if path.exists() {
+        return Ok(path);
+    }
+    anyhow::bail!(
+        "no demo pack at {} and this build has no demo generator yet (surfpack-offline performer::demo); \
+         pass a pack instead: surfpack-player PACK",
+        path.display()
+    )
+}

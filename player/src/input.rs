@@ -1,0 +1,177 @@
+//! Every control of the player in one place: the keys it knows, what each key does, and the
+//! input events that scripts, recordings and the window all feed into the app.
+//!
+//! A later version (parametric control and transitions) changes what the keys do by editing
+//! [`action_for`] and [`BINDINGS`] only.
+
+use serde::{Deserialize, Serialize};
+
+/// A key the player reacts to, independent of the windowing library (scripts and recordings
+/// name keys with these).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Key {
+    Space,
+    Left,
+    Right,
+    Up,
+    Down,
+    Tab,
+    /// A digit key, 0..=9.
+    Digit(u8),
+    H,
+    Question,
+    W,
+    G,
+    R,
+    Escape,
+    Q,
+}
+
+/// What the player does in response to a key.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Action {
+    TogglePause,
+    /// Pause and move one stored frame forwards.
+    StepForward,
+    /// Pause and move one stored frame backwards.
+    StepBack,
+    RateUp,
+    RateDown,
+    /// Play clip `n` (0-based).
+    SelectClip(usize),
+    NextClip,
+    ToggleHelp,
+    ToggleWireframe,
+    ToggleGround,
+    ResetCamera,
+    Quit,
+}
+
+/// An input event: what the window produces each frame, what script lines become, and what a
+/// recording stores.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Input {
+    Key(Key),
+    /// Play the clip with this name.
+    Clip(String),
+    /// Turn the camera by degrees.
+    Orbit {
+        yaw: f32,
+        pitch: f32,
+    },
+    /// Zoom by wheel notches (positive is closer).
+    Zoom(f32),
+}
+
+/// The controls as shown by the help overlay: keys, then what they do.
+pub const BINDINGS: &[(&str, &str)] = &[
+    ("space", "pause / play"),
+    ("left right", "step one frame"),
+    ("up down", "playback rate"),
+    ("1-9, tab", "choose clip / next clip"),
+    ("mouse drag", "orbit camera"),
+    ("wheel", "zoom"),
+    ("w", "wireframe overlay"),
+    ("g", "ground and shadow"),
+    ("r", "reset camera"),
+    ("h or ?", "this help"),
+    ("esc or q", "quit"),
+];
+
+/// The action a key triggers.
+pub fn action_for(key: Key) -> Option<Action> {
+    Some(match key {
+        Key::Space => Action::TogglePause,
+        Key::Right => Action::StepForward,
+        Key::Left => Action::StepBack,
+        Key::Up => Action::RateUp,
+        Key::Down => Action::RateDown,
+        Key::Tab => Action::NextClip,
+        Key::Digit(0) => return None,
+        Key::Digit(d) => Action::SelectClip(d as usize - 1),
+        Key::H | Key::Question => Action::ToggleHelp,
+        Key::W => Action::ToggleWireframe,
+        Key::G => Action::ToggleGround,
+        Key::R => Action::ResetCamera,
+        Key::Escape | Key::Q => Action::Quit,
+    })
+}
+
+impl Key {
+    /// Parses a key name as written in scripts: `Space`, `Left`, `Up`, `Tab`, `3`, `H`, `?`
+    /// (case-insensitive).
+    pub fn parse(name: &str) -> Option<Key> {
+        let lower = name.to_ascii_lowercase();
+        Some(match lower.as_str() {
+            "space" => Key::Space,
+            "left" => Key::Left,
+            "right" => Key::Right,
+            "up" => Key::Up,
+            "down" => Key::Down,
+            "tab" => Key::Tab,
+            "h" => Key::H,
+            "?" | "question" => Key::Question,
+            "w" => Key::W,
+            "g" => Key::G,
+            "r" => Key::R,
+            "escape" | "esc" => Key::Escape,
+            "q" => Key::Q,
+            d if d.len() == 1 && d.as_bytes()[0].is_ascii_digit() => Key::Digit(d.as_bytes()[0] - b'0'),
+            _ => return None,
+        })
+    }
+
+    /// The key of a minifb key code, if the player uses it. `?` is shift + slash.
+    pub fn from_minifb(key: minifb::Key, shift: bool) -> Option<Key> {
+        use minifb::Key as K;
+        Some(match key {
+            K::Space => Key::Space,
+            K::Left => Key::Left,
+            K::Right => Key::Right,
+            K::Up => Key::Up,
+            K::Down => Key::Down,
+            K::Tab => Key::Tab,
+            K::H => Key::H,
+            K::Slash if shift => Key::Question,
+            K::W => Key::W,
+            K::G => Key::G,
+            K::R => Key::R,
+            K::Escape => Key::Escape,
+            K::Q => Key::Q,
+            K::Key0 | K::NumPad0 => Key::Digit(0),
+            K::Key1 | K::NumPad1 => Key::Digit(1),
+            K::Key2 | K::NumPad2 => Key::Digit(2),
+            K::Key3 | K::NumPad3 => Key::Digit(3),
+            K::Key4 | K::NumPad4 => Key::Digit(4),
+            K::Key5 | K::NumPad5 => Key::Digit(5),
+            K::Key6 | K::NumPad6 => Key::Digit(6),
+            K::Key7 | K::NumPad7 => Key::Digit(7),
+            K::Key8 | K::NumPad8 => Key::Digit(8),
+            K::Key9 | K::NumPad9 => Key::Digit(9),
+            _ => return None,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn key_names_parse() {
+        assert_eq!(Key::parse("Up"), Some(Key::Up));
+        assert_eq!(Key::parse("space"), Some(Key::Space));
+        assert_eq!(Key::parse("7"), Some(Key::Digit(7)));
+        assert_eq!(Key::parse("?"), Some(Key::Question));
+        assert_eq!(Key::parse("F13"), None);
+        assert_eq!(Key::parse("12"), None);
+    }
+
+    #[test]
+    fn number_keys_choose_clips_from_one() {
+        assert_eq!(action_for(Key::Digit(1)), Some(Action::SelectClip(0)));
+        assert_eq!(action_for(Key::Digit(9)), Some(Action::SelectClip(8)));
+        assert_eq!(action_for(Key::Digit(0)), None);
+        assert_eq!(action_for(Key::Question), action_for(Key::H));
+    }
+}

@@ -1,0 +1,275 @@
+//! Headless rendering against known answers: silhouette areas of a cube and a sphere,
+//! byte-identical output for one script, scripts and recordings that drive the player,
+//! non-empty frames of an animated pack, and the command line's messages.
+
+use glam::camera::rh::{proj::directx::perspective, view::look_at_mat4};
+use glam::{Mat4, Vec3};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use surfpack_player::headless::{self, Control, HeadlessOptions};
+use surfpack_player::raster::{rgb, Rasterizer, Shading};
+use surfpack_player::record::Recording;
+use surfpack_player::script::Script;
+use surfpack_player::shapes::{self, Mesh};
+use surfpack_player::App;
+use surfpack_runtime::{vertex_normals, Pack};
+
+/// A fresh, empty folder under the system temp dir.
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("surfpack-player-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Pixels a mesh covers seen from `eye` looking at the origin (60 degree vertical fov).
+fn covered_pixels(mesh: &Mesh, eye: Vec3, size: usize) -> usize {
+    let mut image = Rasterizer::new(size, size);
+    let background = rgb(0, 0, 0);
+    image.clear_to(background);
+    let view_proj = perspective(60f32.to_radians(), 1.0, 0.1, 100.0) * look_at_mat4(eye, Vec3::ZERO, Vec3::Y);
+    let mut normals = vec![[0.0; 3]; mesh.positions.len()];
+    vertex_normals(&mesh.positions, mesh.triangles.iter().copied(), &mut normals);
+    // Full ambient so no lit pixel can come out black.
+    let shading = Shading {
+        ambient: 1.0,
+        ..Shading::default()
+    };
+    image.draw_mesh(
+        &view_proj,
+        &Mat4::IDENTITY,
+        &mesh.positions,
+        &normals,
+        &mesh.triangles,
+        &shading,
+        false,
+    );
+    image.count_pixels_not(background)
+}
+
+#[test]
+fn cube_silhouette_matches_the_projected_front_face() {
+    // Looking straight at a face: the silhouette is that face, a square of side
+    // 2a / (d - a) in view units, times (H / 2) / tan(fov / 2) pixels per unit.
+    let (a, d, size) = (0.5f32, 3.0f32, 800usize);
+    let pixels_per_unit = (size as f32 / 2.0) / 30f32.to_radians().tan();
+    let side = 2.0 * a / (d - a) * pixels_per_unit;
+    let expected = side * side;
+    let drawn = covered_pixels(&shapes::cube(a), Vec3::new(0.0, 0.0, d), size) as f32;
+    let error = (drawn - expected).abs() / expected;
+    println!(
+        "cube: drawn {drawn} px, analytic {expected:.0} px, error {:.3}%",
+        error * 100.0
+    );
+    assert!(error < 0.01, "cube: drawn {drawn}, expected {expected}");
+}
+
+#[test]
+fn sphere_silhouette_matches_the_analytic_disc() {
+    // A sphere of radius r at distance d on the view axis projects to a disc of angular
+    // radius asin(r / d).
+    let (r, d, size) = (1.0f32, 4.0f32, 400usize);
+    let pixels_per_unit = (size as f32 / 2.0) / 30f32.to_radians().tan();
+    let radius_px = (r / d).asin().tan() * pixels_per_unit;
+    let expected = std::f32::consts::PI * radius_px * radius_px;
+    let mesh = shapes::uv_sphere(r, 64, 128);
+    for eye in [
+        Vec3::new(0.0, 0.0, d),
+        Vec3::new(d * 0.6, d * 0.0, d * 0.8),
+        Vec3::new(0.0, d * 0.6, d * 0.8),
+    ] {
+        let drawn = covered_pixels(&mesh, eye, size) as f32;
+        let error = (drawn - expected).abs() / expected;
+        println!(
+            "sphere from {eye}: drawn {drawn} px, analytic {expected:.0} px, error {:.3}%",
+            error * 100.0
+        );
+        assert!(error < 0.015, "sphere from {eye}: drawn {drawn}, expected {expected}");
+    }
+}
+
+/// An animated sphere pack with clips "pulse" and "wave", written to `dir/NAME.pack`.
+fn write_test_pack(dir: &Path) -> PathBuf {
+    let bytes = shapes::animated_pack("test sphere", &shapes::uv_sphere(0.6, 16, 32), 24);
+    let path = dir.join("sphere.pack");
+    std::fs::write(&path, bytes).unwrap();
+    path
+}
+
+fn options(out: &Path, frames: usize) -> HeadlessOptions {
+    HeadlessOptions {
+        frames,
+        out_dir: out.to_path_buf(),
+        width: 160,
+        height: 120,
+        fps: 30.0,
+    }
+}
+
+fn read_all(paths: &[PathBuf]) -> Vec<Vec<u8>> {
+    paths.iter().map(|p| std::fs::read(p).unwrap()).collect()
+}
+
+const SCRIPT: &str = "\
+0.1 key Up
+0.2 orbit 40 10
+0.3 key W
+0.4 clip wave
+0.5 key Space
+0.6 key Right
+0.7 key Space
+0.8 zoom 1.5
+";
+
+fn render_script(
+    pack_path: &Path,
+    out: &Path,
+    script: &Script,
+    frames: usize,
+) -> (headless::HeadlessReport, Vec<Vec<u8>>) {
+    let mapped = surfpack_runtime::MappedPack::open(pack_path).unwrap();
+    let mut app = App::new(mapped.pack()).unwrap();
+    let report = headless::render(&mut app, &options(out, frames), Control::Script(script), None).unwrap();
+    let mut bytes = read_all(&report.frames);
+    bytes.push(std::fs::read(&report.contact_sheet).unwrap());
+    (report, bytes)
+}
+
+#[test]
+fn one_script_gives_identical_bytes_on_every_run() {
+    let dir = temp_dir("determinism");
+    let pack = write_test_pack(&dir);
+    let script = Script::parse(SCRIPT).unwrap();
+    let (report, first) = render_script(&pack, &dir.join("a"), &script, 30);
+    let (_, second) = render_script(&pack, &dir.join("b"), &script, 30);
+    assert_eq!(first.len(), 31);
+    assert!(first == second, "two runs of one script differ");
+    // The script changed something: frames differ from an unscripted run.
+    let (_, plain) = render_script(&pack, &dir.join("c"), &Script::default(), 30);
+    assert_eq!(first[0], plain[0], "frame 0 comes before the first event");
+    assert_ne!(first[29], plain[29]);
+    // The animation moves: consecutive frames differ.
+    assert_ne!(first[1], first[2]);
+    assert!(report.contact_sheet.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_replayed_recording_reproduces_the_scripted_run() {
+    let dir = temp_dir("replay");
+    let pack_path = write_test_pack(&dir);
+    let mapped = surfpack_runtime::MappedPack::open(&pack_path).unwrap();
+    let script = Script::parse(SCRIPT).unwrap();
+    let mut recording = Recording::default();
+    let mut app = App::new(mapped.pack()).unwrap();
+    let scripted = headless::render(
+        &mut app,
+        &options(&dir.join("s"), 25),
+        Control::Script(&script),
+        Some(&mut recording),
+    )
+    .unwrap();
+    let file = dir.join("session.rec");
+    recording.save(&file).unwrap();
+    let loaded = Recording::load(&file).unwrap();
+    assert_eq!(loaded.frames.len(), 25);
+    let mut app = App::new(mapped.pack()).unwrap();
+    let replayed = headless::render(&mut app, &options(&dir.join("r"), 25), Control::Replay(&loaded), None).unwrap();
+    assert!(read_all(&scripted.frames) == read_all(&replayed.frames));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_animated_pack_renders_non_empty_frames() {
+    // Until the demo generator lands this uses a generated mesh sequence (a deforming
+    // sphere in two clips); the character must cover a visible part of every frame.
+    let bytes = surfpack_formats::write::aligned_copy(&shapes::animated_pack("t", &shapes::uv_sphere(0.6, 16, 32), 24));
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    let mut app = App::new(pack).unwrap();
+    app.view.ground = false;
+    let dir = temp_dir("nonempty");
+    let report = headless::render(&mut app, &options(&dir, 12), Control::None, None).unwrap();
+    let total = 160 * 120;
+    for (i, &n) in report.drawn_pixels.iter().enumerate() {
+        assert!(n > total / 20 && n < total, "frame {i}: {n} of {total} pixels drawn");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn player() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_surfpack-player"))
+}
+
+#[test]
+fn a_malformed_script_file_is_refused_with_its_line() {
+    let dir = temp_dir("badscript");
+    let pack = write_test_pack(&dir);
+    let script = dir.join("bad.script");
+    std::fs::write(&script, "0.0 key Up\n# fine so far\n1.0 key Sideways\n").unwrap();
+    let out = player()
+        .arg(&pack)
+        .args(["--headless", "--frames", "2", "--out"])
+        .arg(dir.join("frames"))
+        .arg("--script")
+        .arg(&script)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(stderr.contains("bad.script:3: unknown key 'Sideways'"), "{stderr}");
+    assert!(!dir.join("frames").exists(), "nothing rendered for a bad script");
+    // A clip the pack does not have is caught before rendering too, with its line.
+    std::fs::write(&script, "\n0.5 clip sprint\n").unwrap();
+    let out = player()
+        .arg(&pack)
+        .arg("--headless")
+        .arg("--script")
+        .arg(&script)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("bad.script:2: the pack has no clip 'sprint' (clips: pulse, wave)"),
+        "{stderr}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn without_a_display_the_player_says_so_and_renders_headless() {
+    let dir = temp_dir("nodisplay");
+    let pack = write_test_pack(&dir);
+    let frames = dir.join("frames");
+    let out = player()
+        .arg(&pack)
+        .args(["--frames", "3", "--size", "64x48", "--out"])
+        .arg(&frames)
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let first = stdout.lines().next().unwrap_or("");
+    assert!(first.starts_with("no display available"), "{stdout}");
+    assert!(stdout.contains(&frames.display().to_string()), "{stdout}");
+    assert!(frames.join("frame_00002.png").exists() && frames.join("contact_sheet.png").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_corrupt_pack_is_named_in_the_error() {
+    let dir = temp_dir("corrupt");
+    let path = dir.join("broken.pack");
+    std::fs::write(&path, b"SURFPACK but not really a pack").unwrap();
+    let out = player().arg(&path).arg("--headless").output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(stderr.contains("broken.pack"), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
