@@ -273,3 +273,70 @@ fn a_corrupt_pack_is_named_in_the_error() {
     assert!(!stderr.contains("panicked"), "{stderr}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn root_motion_carries_on_across_loops_and_clip_changes() {
+    // A cube that walks +X at 1 m/s in clip "walk" (looping, 10 frames at 10 fps) and turns
+    // in place in clip "turn".
+    let mesh = shapes::cube(0.2);
+    let n = mesh.positions.len();
+    let frames: Vec<&[[f32; 3]]> = (0..10).map(|_| mesh.positions.as_slice()).collect();
+    let walk_root: Vec<surfpack_formats::RootKey> = (0..10)
+        .map(|f| surfpack_formats::RootKey {
+            translation: [f as f32 * 0.1, 0.0, 0.0],
+            yaw: 0.0,
+        })
+        .collect();
+    let turn_root: Vec<surfpack_formats::RootKey> = (0..10)
+        .map(|f| surfpack_formats::RootKey {
+            translation: [0.0; 3],
+            yaw: f as f32 * 0.1,
+        })
+        .collect();
+    let clip = |name: &str, root: &[surfpack_formats::RootKey]| {
+        surfpack_formats::write::quantize_clip(name, 10.0, true, n, &frames, Some(root))
+            .unwrap()
+            .clip
+    };
+    let pack = surfpack_formats::PackV1 {
+        name: "walker".into(),
+        topology: surfpack_formats::Topology {
+            vertex_count: n as u32,
+            triangles: mesh.triangles.clone(),
+            uvs: None,
+            source_vertices: None,
+        },
+        clips: vec![clip("walk", &walk_root), clip("turn", &turn_root)],
+    };
+    let bytes = surfpack_formats::write::aligned_copy(&surfpack_formats::write::encode_pack(&pack));
+    let mut app = App::new(Pack::from_bytes(&bytes).unwrap()).unwrap();
+    let dt = 1.0 / 30.0;
+    let mut previous = app.world_root().translation;
+    // 2.5 s of walking spans two loop wraps; the root moves 1/30 m every step, no jumps.
+    for step in 0..75 {
+        app.tick(dt);
+        let now = app.world_root().translation;
+        let moved = now.x - previous.x;
+        assert!((moved - dt).abs() < 1e-3, "step {step}: moved {moved}");
+        previous = now;
+    }
+    assert!((previous.x - 2.5).abs() < 1e-2, "{previous}");
+    // Switching clips keeps the character where it stands, then it turns in place.
+    app.apply(&surfpack_player::input::Input::Clip("turn".into()));
+    let after = app.world_root();
+    assert!(
+        (after.translation - previous).length() < 1e-4,
+        "{} vs {previous}",
+        after.translation
+    );
+    for _ in 0..45 {
+        app.tick(dt);
+    }
+    let turned = app.world_root();
+    assert!((turned.translation - previous).length() < 1e-3);
+    assert!(
+        (turned.yaw - after.yaw - 1.5).abs() < 1e-2,
+        "turned {}",
+        turned.yaw - after.yaw
+    );
+}
