@@ -2,7 +2,7 @@
 //! `std`) writing the file atomically.
 
 use crate::header::Header;
-use crate::pack::{Clip, PackV1, PositionEncoding, QuantizedPositions, RootKey};
+use crate::pack::{Clip, PackContents, PositionEncoding, QuantizedPositions, RootKey};
 use alloc::string::String;
 use alloc::vec::Vec;
 
@@ -151,7 +151,7 @@ pub fn quantize_clip(
 ///
 /// Does not check the contents; a reader's [`crate::validate`] does. Tests use that to build
 /// inconsistent packs on purpose.
-pub fn encode_pack(pack: &PackV1) -> Vec<u8> {
+pub fn encode_pack(pack: &PackContents) -> Vec<u8> {
     let payload = rkyv::to_bytes::<rkyv::rancor::Error>(pack).expect("serializing into memory cannot fail");
     frame_payload(&payload)
 }
@@ -164,8 +164,11 @@ pub fn frame_payload(payload: &[u8]) -> Vec<u8> {
     out
 }
 
-/// Copies pack bytes into a 16-byte aligned buffer, as [`crate::validate`] needs.
-pub fn aligned_copy(bytes: &[u8]) -> rkyv::util::AlignedVec<16> {
+/// A heap buffer whose start is 16-byte aligned, as [`crate::validate`] needs.
+pub type AlignedBytes = rkyv::util::AlignedVec<16>;
+
+/// Copies pack bytes into a 16-byte aligned buffer.
+pub fn aligned_copy(bytes: &[u8]) -> AlignedBytes {
     let mut v = rkyv::util::AlignedVec::<16>::with_capacity(bytes.len());
     v.extend_from_slice(bytes);
     v

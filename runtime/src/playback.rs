@@ -1,7 +1,7 @@
 //! Playing one clip: time, rate, loop or hold, and linear interpolation between stored frames.
 
+use crate::decode::blend_frames;
 use crate::Pack;
-use surfpack_formats::ArchivedQuantizedPositions;
 
 /// What happens at the end of a clip.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -34,7 +34,7 @@ impl core::fmt::Display for SampleError {
 
 impl core::error::Error for SampleError {}
 
-/// Playback state of one clip: 40 bytes of plain data.
+/// Playback state of one clip: 32 bytes of plain data (`Copy`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ClipPlayer {
     clip: u32,
@@ -142,31 +142,7 @@ impl ClipPlayer {
             });
         }
         let (i0, i1, t) = self.frame_pair();
-        blend_frames(clip.positions(), n, i0, i1, t, out);
+        blend_frames::<false>(clip.positions(), n, i0, i1, t, 1.0, out);
         Ok(())
-    }
-}
-
-/// `out = (1 - t) * frame a + t * frame b`, decoded from u16. The per-frame hot loop: one
-/// multiply-add per coordinate and frame, no branches.
-pub(crate) fn blend_frames(
-    q: &ArchivedQuantizedPositions,
-    vertex_count: usize,
-    a: usize,
-    b: usize,
-    t: f32,
-    out: &mut [[f32; 3]],
-) {
-    let len = vertex_count * 3;
-    let fa = &q.data[a * len..(a + 1) * len];
-    let fb = &q.data[b * len..(b + 1) * len];
-    let min = q.min.map(|v| v.to_native());
-    let step = q.step.map(|v| v.to_native());
-    let wa = step.map(|s| s * (1.0 - t));
-    let wb = step.map(|s| s * t);
-    for ((o, qa), qb) in out.iter_mut().zip(fa.chunks_exact(3)).zip(fb.chunks_exact(3)) {
-        for axis in 0..3 {
-            o[axis] = min[axis] + qa[axis].to_native() as f32 * wa[axis] + qb[axis].to_native() as f32 * wb[axis];
-        }
     }
 }
