@@ -1,6 +1,6 @@
 //! Known meshes for tests and benchmarks (a UV sphere, a cube) and packs built from them.
 
-use surfpack_formats::{write, PackV1, Topology};
+use surfpack_formats::{write, PackContents, Topology};
 
 /// A mesh: positions and counter-clockwise (outward-facing) triangles.
 #[derive(Debug, Clone, PartialEq)]
@@ -95,7 +95,7 @@ pub fn animated_pack(name: &str, mesh: &Mesh, frames: usize) -> Vec<u8> {
                 .clip
         })
         .collect();
-    let pack = PackV1 {
+    let pack = PackContents {
         name: name.to_string(),
         topology: Topology {
             vertex_count: n as u32,
@@ -104,6 +104,7 @@ pub fn animated_pack(name: &str, mesh: &Mesh, frames: usize) -> Vec<u8> {
             source_vertices: None,
         },
         clips,
+        ..PackContents::default()
     };
     write::encode_pack(&pack)
 }

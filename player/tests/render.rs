@@ -298,7 +298,7 @@ fn root_motion_carries_on_across_loops_and_clip_changes() {
             .unwrap()
             .clip
     };
-    let pack = surfpack_formats::PackV1 {
+    let pack = surfpack_formats::PackContents {
         name: "walker".into(),
         topology: surfpack_formats::Topology {
             vertex_count: n as u32,
@@ -307,6 +307,7 @@ fn root_motion_carries_on_across_loops_and_clip_changes() {
             source_vertices: None,
         },
         clips: vec![clip("walk", &walk_root), clip("turn", &turn_root)],
+        ..surfpack_formats::PackContents::default()
     };
     let bytes = surfpack_formats::write::aligned_copy(&surfpack_formats::write::encode_pack(&pack));
     let mut app = App::new(Pack::from_bytes(&bytes).unwrap()).unwrap();
