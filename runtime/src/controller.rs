@@ -5,6 +5,7 @@
 
 use crate::decode::blend_frames;
 use crate::pack::motion_of;
+use crate::playback::frame_pair;
 use crate::{root, Pack, SampleError};
 use heapless::Deque;
 use surfpack_formats::{Motion, RootKey};
@@ -511,18 +512,8 @@ fn sample_state(pack: &Pack<'_>, s: &MotionState, out: &mut [[f32; 3]]) -> Resul
                 .clip(i as usize)
                 .ok_or(SampleError::NoSuchClip { clip: i as usize })?;
             let n = clip.frame_count();
-            let f = if clip.looping() {
-                s.phase * n as f64
-            } else {
-                s.phase * (n - 1) as f64
-            };
-            let i0 = (libm::floor(f) as usize).min(n - 1);
-            let t = (f - i0 as f64).clamp(0.0, 1.0) as f32;
-            let i1 = if clip.looping() {
-                (i0 + 1) % n
-            } else {
-                (i0 + 1).min(n - 1)
-            };
+            let span = if clip.looping() { n } else { n - 1 };
+            let (i0, i1, t) = frame_pair(n, clip.looping(), s.phase * span as f64);
             blend_frames::<false>(clip.positions(), pack.vertex_count(), i0, i1, t, 1.0, out);
         }
         Motion::Space(i) => {

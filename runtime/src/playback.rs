@@ -118,15 +118,11 @@ impl ClipPlayer {
     }
     /// The two stored frames around the current time and the weight of the second.
     pub fn frame_pair(&self) -> (usize, usize, f32) {
-        let n = self.frame_count as usize;
-        let f = self.frame_position();
-        let i0 = (libm::floor(f) as usize).min(n - 1);
-        let t = (f - i0 as f64).clamp(0.0, 1.0) as f32;
-        let i1 = match self.end {
-            EndMode::Loop => (i0 + 1) % n,
-            EndMode::Hold => (i0 + 1).min(n - 1),
-        };
-        (i0, i1, t)
+        frame_pair(
+            self.frame_count as usize,
+            self.end == EndMode::Loop,
+            self.frame_position(),
+        )
     }
     /// Writes the current frame (interpolated between the two nearest stored frames) into
     /// `out`, one entry per vertex.
@@ -144,5 +140,20 @@ impl ClipPlayer {
         let (i0, i1, t) = self.frame_pair();
         blend_frames::<false>(clip.positions(), n, i0, i1, t, 1.0, out);
         Ok(())
+    }
+}
+
+/// The two stored frames around fractional frame `f` of a clip with `n` frames, and the weight
+/// of the second: a looping clip wraps from its last frame to its first, a held one clamps.
+pub(crate) fn frame_pair(n: usize, looping: bool, f: f64) -> (usize, usize, f32) {
+    let f = f.max(0.0);
+    let i0 = libm::floor(f) as usize;
+    let t = (f - i0 as f64).clamp(0.0, 1.0) as f32;
+    if looping {
+        (i0 % n, (i0 + 1) % n, t)
+    } else if i0 >= n - 1 {
+        (n - 1, n - 1, 0.0)
+    } else {
+        (i0, i0 + 1, t)
     }
 }

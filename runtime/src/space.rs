@@ -149,14 +149,7 @@ impl<'a> SpaceView<'a> {
         let (k, t) = cell(phase * p as f32, p);
         let f = table[k].to_native() + (table[k + 1].to_native() - table[k].to_native()) * t;
         let clip = self.pack.clip(self.source_clip(s)).expect("validated source clip");
-        let n = clip.frame_count();
-        let i0 = libm::floorf(f).max(0.0) as usize;
-        let t = (f - i0 as f32).clamp(0.0, 1.0);
-        if clip.looping() {
-            (i0 % n, (i0 + 1) % n, t)
-        } else {
-            (i0.min(n - 1), (i0 + 1).min(n - 1), t)
-        }
+        crate::playback::frame_pair(clip.frame_count(), clip.looping(), f as f64)
     }
 
     /// The hybrid blend at blend coordinate `u` and `phase`, root-relative, into `out`.
