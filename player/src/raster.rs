@@ -181,14 +181,19 @@ impl Rasterizer {
             let lambert = Vec3::from_array(*n).dot(to_light).max(0.0);
             self.light[i] = shading.ambient + diffuse * lambert;
         }
-        let albedo = shading.albedo.map(|c| c * 255.0);
+        // One colour per intensity level, so a pixel costs one multiply and a lookup.
+        let albedo = shading.albedo.map(|c| c.clamp(0.0, 1.0) * 255.0);
+        let mut palette = [0 as Rgb; 256];
+        for (level, entry) in palette.iter_mut().enumerate() {
+            let i = level as f32 / 255.0;
+            *entry = rgb((albedo[0] * i) as u8, (albedo[1] * i) as u8, (albedo[2] * i) as u8);
+        }
         for t in triangles {
             let [a, b, c] = t.map(|v| self.clip_vertex(v as usize));
             self.fill_clipped([a, b, c], Facing::Front, |color, depth, z, i| {
                 if z < *depth {
                     *depth = z;
-                    let i = i.min(1.0);
-                    *color = rgb((albedo[0] * i) as u8, (albedo[1] * i) as u8, (albedo[2] * i) as u8);
+                    *color = palette[((i * 255.0 + 0.5) as usize).min(255)];
                 }
             });
         }
@@ -394,21 +399,40 @@ impl Rasterizer {
         let inv_area = 1.0 / area;
         let (za, zb, zc) = (a.z * inv_area, b.z * inv_area, c.z * inv_area);
         let (aa, ab, ac) = (a.a * inv_area, b.a * inv_area, c.a * inv_area);
-        let width = self.width;
+        let (width, span_max) = (self.width, (x1 - x0) as f32);
         for y in y0..y1 {
-            let mut w = row;
-            let start = y * width;
-            let colors = &mut self.color[start + x0..start + x1];
-            let depths = &mut self.depth[start + x0..start + x1];
-            for (color, depth) in colors.iter_mut().zip(depths.iter_mut()) {
-                if w[0] >= 0.0 && w[1] >= 0.0 && w[2] >= 0.0 {
-                    let z = w[0] * za + w[1] * zb + w[2] * zc;
-                    let attr = w[0] * aa + w[1] * ab + w[2] * ac;
-                    shade(color, depth, z, attr);
+            // Each edge function is linear along the row: solve for the pixels where all three
+            // are >= 0, padded by one pixel against rounding (the per-pixel test stays exact).
+            let (mut lo, mut hi) = (0.0f32, span_max);
+            for e in 0..3 {
+                if dx[e] > 0.0 {
+                    lo = lo.max(-row[e] / dx[e]);
+                } else if dx[e] < 0.0 {
+                    hi = hi.min(row[e] / -dx[e]);
+                } else if row[e] < 0.0 {
+                    hi = -1.0;
                 }
-                w[0] += dx[0];
-                w[1] += dx[1];
-                w[2] += dx[2];
+            }
+            if lo <= hi {
+                // lo and hi are >= 0 here, so `as` truncation is floor (and cheap, unlike
+                // floorf without SSE4.1).
+                let k0 = (lo as usize).saturating_sub(1);
+                let k1 = (hi.min(span_max) as usize + 2).min(x1 - x0);
+                let k = k0 as f32;
+                let mut w = [row[0] + dx[0] * k, row[1] + dx[1] * k, row[2] + dx[2] * k];
+                let start = y * width + x0;
+                let colors = &mut self.color[start + k0..start + k1];
+                let depths = &mut self.depth[start + k0..start + k1];
+                for (color, depth) in colors.iter_mut().zip(depths.iter_mut()) {
+                    if w[0] >= 0.0 && w[1] >= 0.0 && w[2] >= 0.0 {
+                        let z = w[0] * za + w[1] * zb + w[2] * zc;
+                        let attr = w[0] * aa + w[1] * ab + w[2] * ac;
+                        shade(color, depth, z, attr);
+                    }
+                    w[0] += dx[0];
+                    w[1] += dx[1];
+                    w[2] += dx[2];
+                }
             }
             row[0] += dy[0];
             row[1] += dy[1];
