@@ -200,20 +200,28 @@ impl<'p> App<'p> {
         self.player = next;
     }
 
-    /// Moves clip time by `delta` seconds, carrying the root over a loop's wrap. (One tick
-    /// never spans more than one loop at sensible rates and frame times.)
+    /// Moves clip time by `delta` seconds, carrying the root over each wrap of a loop.
     fn move_time(&mut self, delta: f64) {
         let before = self.player.time();
         self.player.set_time(before + delta);
-        let after = self.player.time();
         let clip = self.clip_view();
-        if self.player.end_mode() == EndMode::Loop && clip.has_root_motion() {
-            let (start, end) = (clip_start(&clip), clip_end(&clip));
-            if delta > 0.0 && after < before {
-                self.offset = self.offset.then(&end).then(&start.inverse());
-            } else if delta < 0.0 && after > before {
-                self.offset = self.offset.then(&start).then(&end.inverse());
-            }
+        let duration = self.player.duration();
+        if self.player.end_mode() != EndMode::Loop || !clip.has_root_motion() || duration <= 0.0 {
+            return;
+        }
+        // How many times the clock passed the loop point (negative when playing backwards).
+        let wraps = ((before + delta) / duration).floor();
+        if !wraps.is_finite() || wraps == 0.0 {
+            return;
+        }
+        let (start, end) = (clip_start(&clip), clip_end(&clip));
+        let (one_loop, count) = if wraps > 0.0 {
+            (end.then(&start.inverse()), wraps)
+        } else {
+            (start.then(&end.inverse()), -wraps)
+        };
+        for _ in 0..(count as u32).min(1000) {
+            self.offset = self.offset.then(&one_loop);
         }
     }
 

@@ -322,7 +322,18 @@ fn root_motion_carries_on_across_loops_and_clip_changes() {
         previous = now;
     }
     assert!((previous.x - 2.5).abs() < 1e-2, "{previous}");
-    // Switching clips keeps the character where it stands, then it turns in place.
+    // One long step spanning several loops (rate 4, a 0.9 s stall) moves 3.6 m, not less.
+    app.apply(&surfpack_player::input::Input::Key(surfpack_player::input::Key::Up));
+    for _ in 0..11 {
+        app.apply(&surfpack_player::input::Input::Key(surfpack_player::input::Key::Up));
+    }
+    assert_eq!(app.player().rate(), 4.0);
+    app.tick(0.9);
+    let far = app.world_root().translation;
+    assert!((far.x - previous.x - 3.6).abs() < 1e-2, "moved {}", far.x - previous.x);
+    previous = far;
+    // Switching clips keeps the character where it stands (and the rate), then it turns in
+    // place.
     app.apply(&surfpack_player::input::Input::Clip("turn".into()));
     let after = app.world_root();
     assert!(
@@ -335,8 +346,9 @@ fn root_motion_carries_on_across_loops_and_clip_changes() {
     }
     let turned = app.world_root();
     assert!((turned.translation - previous).length() < 1e-3);
+    // 1 rad/s for 1.5 s at the kept rate of 4.
     assert!(
-        (turned.yaw - after.yaw - 1.5).abs() < 1e-2,
+        (turned.yaw - after.yaw - 6.0).abs() < 1e-2,
         "turned {}",
         turned.yaw - after.yaw
     );
