@@ -353,3 +353,32 @@ fn root_motion_carries_on_across_loops_and_clip_changes() {
         turned.yaw - after.yaw
     );
 }
+
+#[test]
+fn two_processes_running_one_script_write_identical_files() {
+    let dir = temp_dir("processes");
+    let pack = write_test_pack(&dir);
+    let script = dir.join("s.script");
+    std::fs::write(&script, SCRIPT).unwrap();
+    let run = |out: &str| {
+        let status = player()
+            .arg(&pack)
+            .args(["--headless", "--frames", "12", "--size", "120x90", "--out"])
+            .arg(dir.join(out))
+            .arg("--script")
+            .arg(&script)
+            .status()
+            .unwrap();
+        assert!(status.success());
+        let mut names: Vec<_> = std::fs::read_dir(dir.join(out))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        names.sort();
+        names.iter().map(|p| std::fs::read(p).unwrap()).collect::<Vec<_>>()
+    };
+    let (a, b) = (run("a"), run("b"));
+    assert_eq!(a.len(), 13);
+    assert!(a == b, "two processes wrote different bytes");
+    let _ = std::fs::remove_dir_all(&dir);
+}
