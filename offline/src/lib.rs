@@ -1,13 +1,26 @@
 //! surfpack-offline: the builder. Turns captured or generated surface motion into packs.
 //!
-//! The library comes first; the `surfpack` command line (src/main.rs) is a thin layer over it.
+//! The library comes first; the `surfpack` command line (src/main.rs, src/cli/) is a thin layer
+//! over it.
+//!
+//! - [`import`]: OBJ sequences and glTF 2.0 into a [`Character`]; position welding.
+//! - [`manifest`]: the TOML build manifest.
+//! - [`build`]: manifest -> character -> pack file.
+//! - [`pack`]: encoding a [`Character`] into pack bytes.
+//! - Geometry and editing (paper section III): [`laplacian`] (G, A, L, differential coordinates),
+//!   [`basis`] (learned deformation space), [`laplacian_edit`] (eq. 4), [`learned_edit`] (eq. 7),
+//!   [`selection`], [`propagate`] (space-time propagation), [`sequence_edit`] (both together),
+//!   [`polar`], [`measures`], and [`limb`] (a synthetic flexing limb for tests and benches).
 
 pub mod basis;
+pub mod build;
 pub mod character;
+pub mod import;
 pub mod laplacian;
 pub mod laplacian_edit;
 pub mod learned_edit;
 pub mod limb;
+pub mod manifest;
 pub mod measures;
 pub mod pack;
 pub mod polar;
