@@ -1,7 +1,7 @@
 //! Playing one clip: time, rate, loop or hold, and linear interpolation between stored frames.
 
+use crate::decode::blend_frames;
 use crate::Pack;
-use surfpack_formats::ArchivedQuantizedPositions;
 
 /// What happens at the end of a clip.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -118,15 +118,11 @@ impl ClipPlayer {
     }
     /// The two stored frames around the current time and the weight of the second.
     pub fn frame_pair(&self) -> (usize, usize, f32) {
-        let n = self.frame_count as usize;
-        let f = self.frame_position();
-        let i0 = (libm::floor(f) as usize).min(n - 1);
-        let t = (f - i0 as f64).clamp(0.0, 1.0) as f32;
-        let i1 = match self.end {
-            EndMode::Loop => (i0 + 1) % n,
-            EndMode::Hold => (i0 + 1).min(n - 1),
-        };
-        (i0, i1, t)
+        frame_pair(
+            self.frame_count as usize,
+            self.end == EndMode::Loop,
+            self.frame_position(),
+        )
     }
     /// Writes the current frame (interpolated between the two nearest stored frames) into
     /// `out`, one entry per vertex.
@@ -142,53 +138,22 @@ impl ClipPlayer {
             });
         }
         let (i0, i1, t) = self.frame_pair();
-        blend_frames(clip.positions(), n, i0, i1, t, out);
+        blend_frames::<false>(clip.positions(), n, i0, i1, t, 1.0, out);
         Ok(())
     }
 }
 
-/// `out = (1 - t) * frame a + t * frame b`, decoded from u16. The per-frame hot loop: two
-/// multiply-adds per coordinate, no branches. It walks 12 coordinates (4 vertices) at a time so
-/// the per-axis weights line up with SIMD lanes; the compiler vectorizes the fixed-size body.
-pub(crate) fn blend_frames(
-    q: &ArchivedQuantizedPositions,
-    vertex_count: usize,
-    a: usize,
-    b: usize,
-    t: f32,
-    out: &mut [[f32; 3]],
-) {
-    const LANES: usize = 12;
-    let len = vertex_count * 3;
-    let data = native_u16(q.data.as_slice());
-    let fa = &data[a * len..(a + 1) * len];
-    let fb = &data[b * len..(b + 1) * len];
-    let out = out.as_flattened_mut();
-    let min: [f32; LANES] = core::array::from_fn(|i| q.min[i % 3].to_native());
-    let wa: [f32; LANES] = core::array::from_fn(|i| q.step[i % 3].to_native() * (1.0 - t));
-    let wb: [f32; LANES] = core::array::from_fn(|i| q.step[i % 3].to_native() * t);
-    let mut o = out.chunks_exact_mut(LANES);
-    let mut ca = fa.chunks_exact(LANES);
-    let mut cb = fb.chunks_exact(LANES);
-    for ((o, qa), qb) in (&mut o).zip(&mut ca).zip(&mut cb) {
-        // Fixed-size views drop the bounds checks, which lets the loop vectorize.
-        let (o, qa, qb): (&mut [f32; LANES], &[u16; LANES], &[u16; LANES]) =
-            (o.try_into().unwrap(), qa.try_into().unwrap(), qb.try_into().unwrap());
-        for i in 0..LANES {
-            o[i] = min[i] + qa[i] as f32 * wa[i] + qb[i] as f32 * wb[i];
-        }
+/// The two stored frames around fractional frame `f` of a clip with `n` frames, and the weight
+/// of the second: a looping clip wraps from its last frame to its first, a held one clamps.
+pub(crate) fn frame_pair(n: usize, looping: bool, f: f64) -> (usize, usize, f32) {
+    let f = f.max(0.0);
+    let i0 = libm::floor(f) as usize;
+    let t = (f - i0 as f64).clamp(0.0, 1.0) as f32;
+    if looping {
+        (i0 % n, (i0 + 1) % n, t)
+    } else if i0 >= n - 1 {
+        (n - 1, n - 1, 0.0)
+    } else {
+        (i0, i0 + 1, t)
     }
-    // The last vertices (vertex_count % 4); chunks start at multiples of 12, so lane i is axis i % 3.
-    let (o, qa, qb) = (o.into_remainder(), ca.remainder(), cb.remainder());
-    for i in 0..o.len() {
-        o[i] = min[i] + qa[i] as f32 * wa[i] + qb[i] as f32 * wb[i];
-    }
-}
-
-/// Views archived little-endian u16s as native u16s.
-#[cfg(target_endian = "little")]
-fn native_u16(data: &[surfpack_formats::rkyv::rend::u16_le]) -> &[u16] {
-    // SAFETY: on a little-endian target `u16_le` is a transparent wrapper of `u16` with the same
-    // size and alignment, so the slice reinterprets in place.
-    unsafe { core::slice::from_raw_parts(data.as_ptr().cast::<u16>(), data.len()) }
 }
