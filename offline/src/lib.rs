@@ -7,11 +7,25 @@
 //! - [`manifest`]: the TOML build manifest.
 //! - [`build`]: manifest -> character -> pack file.
 //! - [`pack`]: encoding a [`Character`] into pack bytes.
+//! - Geometry and editing (paper section III): [`laplacian`] (G, A, L, differential coordinates),
+//!   [`basis`] (learned deformation space), [`laplacian_edit`] (eq. 4), [`learned_edit`] (eq. 7),
+//!   [`selection`], [`propagate`] (space-time propagation), [`sequence_edit`] (both together),
+//!   [`polar`], [`measures`], and [`limb`] (a synthetic flexing limb for tests and benches).
 
+pub mod basis;
 pub mod build;
 pub mod character;
 pub mod import;
+pub mod laplacian;
+pub mod laplacian_edit;
+pub mod learned_edit;
+pub mod limb;
 pub mod manifest;
+pub mod measures;
 pub mod pack;
+pub mod polar;
+pub mod propagate;
+pub mod selection;
+pub mod sequence_edit;
 
 pub use character::{Character, Sequence};
