@@ -60,10 +60,6 @@ pub struct CharacterSection {
 pub struct ClipEntry {
     /// Clip name in the pack. For a glTF source it defaults to the animation's name.
     pub name: Option<String>,
-    #[serde(rename = "source")]
-    pub source_spec: SourceSpec,
-    /// The checked source (filled in by [`Manifest::parse`]).
-    #[serde(skip, default = "placeholder_source")]
     pub source: Source,
     /// Playback rate, and the rate glTF animations are baked at.
     pub fps: Option<f32>,
@@ -73,43 +69,46 @@ pub struct ClipEntry {
     pub frames: Option<[usize; 2]>,
 }
 
-/// Where a clip's frames come from, as written: `{ obj = "frames/*.obj" }` or
-/// `{ gltf = "file.glb", animation = "name" }`. [`SourceSpec::kind`] checks the combination.
+/// A clip source as written: `{ obj = "frames/*.obj" }` or `{ gltf = "file.glb", animation =
+/// "name" }`. Parsed as this table first so an unknown key is named, then checked into a
+/// [`Source`].
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct SourceSpec {
+struct SourceSpec {
     /// A directory of OBJ files or a glob pattern; one file per frame in natural order.
-    pub obj: Option<String>,
-    /// A glTF 2.0 file (`.gltf` or `.glb`).
-    pub gltf: Option<String>,
-    /// glTF only: the animation to bake. Without it every animation of the file becomes a clip
-    /// named after the animation.
-    pub animation: Option<String>,
+    obj: Option<String>,
+    gltf: Option<String>,
+    animation: Option<String>,
 }
 
-/// A checked clip source.
-#[derive(Debug, Clone, PartialEq)]
+/// Where a clip's frames come from.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(try_from = "SourceSpec")]
 pub enum Source {
+    /// A folder of OBJ files or a glob pattern; one file per frame in natural order.
     Obj { obj: String },
+    /// A glTF 2.0 file (`.gltf` or `.glb`). Without `animation` every animation of the file
+    /// becomes a clip named after it.
     Gltf { gltf: String, animation: Option<String> },
 }
 
-impl SourceSpec {
-    /// The source this spec describes, or why it is not one.
-    pub fn kind(&self) -> Result<Source> {
-        match (&self.obj, &self.gltf) {
-            (Some(obj), None) => {
-                if self.animation.is_some() {
-                    bail!("source key 'animation' only applies to a gltf source");
-                }
-                Ok(Source::Obj { obj: obj.clone() })
+impl TryFrom<SourceSpec> for Source {
+    type Error = String;
+
+    fn try_from(spec: SourceSpec) -> Result<Source, String> {
+        match (spec.obj, spec.gltf) {
+            (Some(_), None) if spec.animation.is_some() => {
+                Err("source key 'animation' only applies to a gltf source".into())
             }
+            (Some(obj), None) => Ok(Source::Obj { obj }),
             (None, Some(gltf)) => Ok(Source::Gltf {
-                gltf: gltf.clone(),
-                animation: self.animation.clone(),
+                gltf,
+                animation: spec.animation,
             }),
-            (Some(_), Some(_)) => bail!("a source has either 'obj' or 'gltf', not both"),
-            (None, None) => bail!("a source needs 'obj' (a folder or glob of OBJ files) or 'gltf' (a .gltf/.glb file)"),
+            (Some(_), Some(_)) => Err("a source has either 'obj' or 'gltf', not both".into()),
+            (None, None) => {
+                Err("a source needs 'obj' (a folder or glob of OBJ files) or 'gltf' (a .gltf/.glb file)".into())
+            }
         }
     }
 }
@@ -171,7 +170,7 @@ impl Manifest {
             .unwrap_or_else(|| self.clips.iter().any(|c| matches!(c.source, Source::Gltf { .. })))
     }
 
-    fn check(&mut self) -> Result<()> {
+    fn check(&self) -> Result<()> {
         if self.character.name.trim().is_empty() {
             bail!("[character] name is empty");
         }
@@ -183,10 +182,8 @@ impl Manifest {
                 bail!("[character] weld_tolerance = {t} must be a finite number >= 0");
             }
         }
-        for (i, clip) in self.clips.iter_mut().enumerate() {
-            let label = || format!("[[clip]] #{}", i + 1);
-            clip.source = clip.source_spec.kind().with_context(label)?;
-            let label = format!("{} ({})", label(), clip.label());
+        for (i, clip) in self.clips.iter().enumerate() {
+            let label = format!("[[clip]] #{} ({})", i + 1, clip.label());
             if let Some(fps) = clip.fps {
                 if !(fps.is_finite() && fps > 0.0) {
                     bail!("{label}: fps = {fps} must be a positive number");
@@ -206,10 +203,6 @@ impl Manifest {
         }
         Ok(())
     }
-}
-
-fn placeholder_source() -> Source {
-    Source::Obj { obj: String::new() }
 }
 
 #[cfg(test)]

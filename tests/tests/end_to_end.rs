@@ -3,7 +3,7 @@
 
 use std::path::Path;
 use surfpack_offline::build::{build_manifest, Silent};
-use surfpack_offline::manifest::Manifest;
+use surfpack_offline::manifest::{Manifest, Source};
 use surfpack_runtime::{ClipPlayer, MappedPack};
 use surfpack_tests::reference::Reference;
 use surfpack_tests::{diagonal, max_difference, quantization_bound, repo_data, shared_data, synthetic};
@@ -38,9 +38,9 @@ fn build_and_compare(dir: &Path, manifest_text: &str, source: &Path, fps: f32) -
         .iter()
         .flat_map(|entry| {
             let first = entry.frames.map_or(0, |f| f[0]);
-            match &entry.source_spec.animation {
-                Some(a) => vec![(a.clone(), first)],
-                None => reference.animation_names().into_iter().map(|a| (a, first)).collect(),
+            match &entry.source {
+                Source::Gltf { animation: Some(a), .. } => vec![(a.clone(), first)],
+                _ => reference.animation_names().into_iter().map(|a| (a, first)).collect(),
             }
         })
         .collect();

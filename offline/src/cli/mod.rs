@@ -43,8 +43,9 @@ pub fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            // `{:#}` joins the context chain on one line: "outer: inner: cause".
-            eprintln!("error: {}", format!("{e:#}").replace('\n', " "));
+            // `{:#}` joins the context chain on one line: "outer: inner: cause". (Only a TOML
+            // parse error spans lines: it quotes the manifest line and marks the key.)
+            eprintln!("error: {e:#}");
             ExitCode::FAILURE
         }
     }
