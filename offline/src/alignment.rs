@@ -102,9 +102,18 @@ pub fn detect_cycle(seq: &Sequence) -> Cycle {
 
 /// Root-relative poses of a cycle and their velocities per cycle (frame differences times the
 /// cycle length), the curves DTW aligns. `start` may be any frame of a looping source.
-fn cycle_curve(seq: &Sequence, start: usize, length: usize) -> Vec<(Vec<[f32; 3]>, Vec<[f32; 3]>)> {
+/// Poses and velocities of a cycle, one pair per frame.
+type Curve = Vec<(Vec<[f32; 3]>, Vec<[f32; 3]>)>;
+
+fn cycle_curve(seq: &Sequence, start: usize, length: usize) -> Curve {
     let n = seq.frames.len();
-    let frame = |k: usize| &seq.frames[if seq.looping { (start + k) % n } else { (start + k).min(n - 1) }];
+    let frame = |k: usize| {
+        &seq.frames[if seq.looping {
+            (start + k) % n
+        } else {
+            (start + k).min(n - 1)
+        }]
+    };
     (0..=length)
         .map(|k| {
             let now = frame(k);
@@ -199,7 +208,11 @@ pub fn align(sources: &[&Sequence], phase_samples: Option<u32>) -> Result<Alignm
     };
     for s in sources {
         if s.frames.len() < 2 {
-            bail!("source '{}' has {} frame(s); a space needs at least 2", s.name, s.frames.len());
+            bail!(
+                "source '{}' has {} frame(s); a space needs at least 2",
+                s.name,
+                s.frames.len()
+            );
         }
     }
     let cycles: Vec<Cycle> = sources.iter().map(|s| detect_cycle(s)).collect();
@@ -223,7 +236,8 @@ pub fn align(sources: &[&Sequence], phase_samples: Option<u32>) -> Result<Alignm
             } else {
                 (0..n - t).collect()
             };
-            let mut best: Option<(usize, Vec<(usize, usize)>, f64)> = None;
+            type Warp = (usize, Vec<(usize, usize)>, f64);
+            let mut best: Option<Warp> = None;
             for s in starts {
                 let curve = cycle_curve(seq, s, t);
                 let cost = |i: usize, j: usize| {
@@ -331,7 +345,11 @@ mod tests {
                 (0..12)
                     .map(|v| {
                         let h = v as f32 * 0.15;
-                        [0.3 * (phase + h).sin(), h + 0.05 * (2.0 * phase).cos(), 0.1 * (v % 2) as f32]
+                        [
+                            0.3 * (phase + h).sin(),
+                            h + 0.05 * (2.0 * phase).cos(),
+                            0.1 * (v % 2) as f32,
+                        ]
                     })
                     .collect()
             })

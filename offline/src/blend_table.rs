@@ -211,7 +211,9 @@ pub fn build_corrections(
         let can_refine_u = (spc as u32) < MAX_SAMPLES_PER_CELL;
         let can_refine_phase = (keys as u32) < MAX_PHASE_KEYS;
         let converged = worst <= tolerance;
-        if !converged && ((u_err > tolerance && can_refine_u) || (phase_err.max(random_err) > tolerance && can_refine_phase)) {
+        if !converged
+            && ((u_err > tolerance && can_refine_u) || (phase_err.max(random_err) > tolerance && can_refine_phase))
+        {
             if u_err > tolerance && can_refine_u && (u_err >= phase_err || !can_refine_phase) {
                 spc *= 2;
             } else {
@@ -248,14 +250,15 @@ fn probe(space: &SpaceView<'_>, blender: &dyn NonlinearBlend, table: &Table, n: 
         linear: 0.0,
     };
     let mut hybrid = vec![[0.0f32; 3]; n];
-    let mut check = |u: [f32; 2], phase: f32, prepared: &dyn PreparedBlend, slot: &mut f32, linear: &mut f32| -> Result<()> {
-        let full = prepared.blend(&weight_pairs(&space.weights(u)))?;
-        space.sample(u, phase, &mut hybrid);
-        *linear = linear.max(max_distance(&full, &hybrid));
-        table.add_to(u, phase, &mut hybrid);
-        *slot = slot.max(max_distance(&full, &hybrid));
-        Ok(())
-    };
+    let mut check =
+        |u: [f32; 2], phase: f32, prepared: &dyn PreparedBlend, slot: &mut f32, linear: &mut f32| -> Result<()> {
+            let full = prepared.blend(&weight_pairs(&space.weights(u)))?;
+            space.sample(u, phase, &mut hybrid);
+            *linear = linear.max(max_distance(&full, &hybrid));
+            table.add_to(u, phase, &mut hybrid);
+            *slot = slot.max(max_distance(&full, &hybrid));
+            Ok(())
+        };
     let probe_keys = table.keys.min(6);
     let step = 1.0 / table.spc as f32;
     // Blend-coordinate midpoints at a few key phases.
@@ -266,7 +269,13 @@ fn probe(space: &SpaceView<'_>, blender: &dyn NonlinearBlend, table: &Table, n: 
         for j in 0..table.rows.max(2) - 1 {
             for i in 0..table.columns - 1 {
                 let v = if g1 > 1 { (j as f32 + 0.5) * step } else { 0.0 };
-                check([(i as f32 + 0.5) * step, v], phase, prepared.as_ref(), &mut errors.u, &mut errors.linear)?;
+                check(
+                    [(i as f32 + 0.5) * step, v],
+                    phase,
+                    prepared.as_ref(),
+                    &mut errors.u,
+                    &mut errors.linear,
+                )?;
             }
         }
     }
@@ -297,7 +306,14 @@ fn probe(space: &SpaceView<'_>, blender: &dyn NonlinearBlend, table: &Table, n: 
     Ok(errors)
 }
 
-fn quantize(table: Table, diag: f32, tolerance: f32, worst: f32, linear: f32, converged: bool) -> (BlendCorrections, TableReport) {
+fn quantize(
+    table: Table,
+    diag: f32,
+    tolerance: f32,
+    worst: f32,
+    linear: f32,
+    converged: bool,
+) -> (BlendCorrections, TableReport) {
     let mut scale = Vec::with_capacity(table.diffs.len());
     let mut data = Vec::with_capacity(table.diffs.len() * table.diffs.first().map_or(0, Vec::len));
     let mut largest = 0.0f32;

@@ -115,7 +115,10 @@ pub fn run_script(
     let motion = |line: usize, name: &str| -> Result<Motion> {
         pack.find_motion(name).with_context(|| {
             let names: Vec<&str> = pack.motions().map(|m| pack.motion_name(m)).collect();
-            format!("line {line}: no motion named '{name}' in the pack (it has: {})", names.join(", "))
+            format!(
+                "line {line}: no motion named '{name}' in the pack (it has: {})",
+                names.join(", ")
+            )
         })
     };
     // Check every name before playing anything.
@@ -182,8 +185,9 @@ mod tests {
 
     #[test]
     fn parses_the_documented_example() {
-        let s = parse_script("# demo\n0.0 play locomotion\n1.0 param speed 2.5  # faster\n\n3.0 goto jump\n4 rate 0.5\n")
-            .unwrap();
+        let s =
+            parse_script("# demo\n0.0 play locomotion\n1.0 param speed 2.5  # faster\n\n3.0 goto jump\n4 rate 0.5\n")
+                .unwrap();
         assert_eq!(s.len(), 4);
         assert_eq!(s[1].command, Command::Param("speed".into(), 2.5));
         assert_eq!((s[2].line, s[2].time), (5, 3.0));
@@ -197,7 +201,10 @@ mod tests {
             ("0 play a\nsoon goto b\n", "line 2: 'soon' is not a time"),
             ("0 play a\n2 goto b\n1 goto c\n", "line 3: time 1 is before"),
             ("0 play a\n1 param speed fast\n", "line 2: 'fast' is not a number"),
-            ("1 play a\n", "line 1: the first command must be 'play MOTION' at time 0"),
+            (
+                "1 play a\n",
+                "line 1: the first command must be 'play MOTION' at time 0",
+            ),
             ("0 play a\n1 play b\n", "line 2: 'play' starts the script"),
             ("0 play a b\n", "line 1: 'play' takes one motion name"),
             ("# nothing\n", "no commands"),

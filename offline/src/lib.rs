@@ -19,6 +19,7 @@
 
 pub mod alignment;
 pub mod basis;
+pub mod blend;
 pub mod blend_table;
 pub mod build;
 pub mod character;

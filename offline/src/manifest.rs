@@ -20,8 +20,8 @@
 //! [`Manifest`] with `#[serde(default)]` and its own type in the module that implements it, plus
 //! one stage in [`crate::build`].
 
-use anyhow::{bail, Context, Result};
 use crate::manifest_motion::{SpaceEntry, TransitionsSection};
+use anyhow::{bail, Context, Result};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -213,7 +213,9 @@ impl Manifest {
         for space in &self.spaces {
             space.check(names.as_deref())?;
         }
-        if let Some(i) = (1..self.spaces.len()).find(|&i| self.spaces[..i].iter().any(|s| s.name == self.spaces[i].name)) {
+        if let Some(i) =
+            (1..self.spaces.len()).find(|&i| self.spaces[..i].iter().any(|s| s.name == self.spaces[i].name))
+        {
             bail!("two [[space]] entries are named '{}'", self.spaces[i].name);
         }
         if let Some(t) = &self.transitions {

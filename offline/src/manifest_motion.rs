@@ -8,6 +8,7 @@
 //! values = [1.2, 3.5]          # optional: declared per clip (clips that play in place)
 //! grid = [2, 1]                # optional: sources on a grid, row-major (default: a line)
 //! tolerance = 0.002            # optional: hybrid blend error bound, fraction of the bbox diagonal
+//! nonlinear = true             # optional: nonlinear corrections for the hybrid blend (default)
 //!
 //! [transitions]
 //! window = 5                   # blend frames
@@ -39,6 +40,14 @@ pub struct SpaceEntry {
     /// Phase samples of the common cycle (default: twice the longest cycle in frames).
     pub phase_samples: Option<u32>,
     pub tolerance: Option<f32>,
+    /// Precompute nonlinear corrections for the hybrid blend (default true); off: the space
+    /// blends linearly.
+    #[serde(default = "yes")]
+    pub nonlinear: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 /// A value or a pair of values.
@@ -123,15 +132,14 @@ impl SpaceEntry {
         let dims = if g1 > 1 { 2 } else { 1 };
         let params = self.parameter.to_vec();
         if params.len() != dims {
-            bail!("{label}: a {dims}-D space needs {dims} parameter name(s), has {}", params.len());
+            bail!(
+                "{label}: a {dims}-D space needs {dims} parameter name(s), has {}",
+                params.len()
+            );
         }
         if let Some(values) = &self.values {
             if values.len() != self.clips.len() {
-                bail!(
-                    "{label}: {} values for {} clips",
-                    values.len(),
-                    self.clips.len()
-                );
+                bail!("{label}: {} values for {} clips", values.len(), self.clips.len());
             }
             if let Some(v) = values.iter().find(|v| v.to_vec().len() != dims) {
                 bail!("{label}: value {v:?} does not have {dims} component(s)");
@@ -140,7 +148,9 @@ impl SpaceEntry {
                 bail!("{label}: values must be finite numbers");
             }
         } else if let Some(p) = params.iter().find(|p| !matches!(p.as_str(), "speed" | "height")) {
-            bail!("{label}: parameter '{p}' cannot be measured (only 'speed' and 'height' can); declare values = [...]");
+            bail!(
+                "{label}: parameter '{p}' cannot be measured (only 'speed' and 'height' can); declare values = [...]"
+            );
         }
         if let Some(t) = self.tolerance {
             if !(t.is_finite() && t > 0.0) {
@@ -179,5 +189,61 @@ impl TransitionsSection {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::manifest::Manifest;
+    use std::path::Path;
+
+    const BASE: &str = "[character]\nname = \"fox\"\n[[clip]]\nname = \"walk\"\nsource = { obj = \"w/\" }\n[[clip]]\nname = \"run\"\nsource = { obj = \"r/\" }\n";
+
+    #[test]
+    fn parses_the_issue_example() {
+        let text = format!(
+            "{BASE}[[space]]\nname = \"locomotion\"\nclips = [\"walk\", \"run\"]\nparameter = \"speed\"\nvalues = [1.2, 3.5]\n[transitions]\nwindow = 5\ncandidates = 4\nseamless_below = 0.8\n"
+        );
+        let m = Manifest::parse(&text, Path::new("")).unwrap();
+        assert_eq!(m.spaces.len(), 1);
+        assert_eq!(m.spaces[0].grid(), [2, 1]);
+        assert!(m.spaces[0].nonlinear);
+        let t = m.transitions.unwrap();
+        assert_eq!((t.window, t.candidates, t.seamless_below), (5, 4, 0.8));
+    }
+
+    #[test]
+    fn mistakes_are_named() {
+        let cases = [
+            (
+                "clips = [\"walk\", \"swim\"]\nparameter = \"speed\"",
+                "no [[clip]] named 'swim'",
+            ),
+            ("clips = [\"walk\"]\nparameter = \"speed\"", "needs at least 2 clips"),
+            (
+                "clips = [\"walk\", \"run\"]\nparameter = \"mood\"",
+                "parameter 'mood' cannot be measured",
+            ),
+            (
+                "clips = [\"walk\", \"run\"]\nparameter = \"speed\"\nvalues = [1.0]",
+                "1 values for 2 clips",
+            ),
+            (
+                "clips = [\"walk\", \"run\"]\nparameter = \"speed\"\ngrid = [3, 1]",
+                "grid = [3, 1]",
+            ),
+            (
+                "clips = [\"walk\", \"run\"]\nparameter = \"speed\"\nspeeed = 1",
+                "speeed",
+            ),
+        ];
+        for (body, expected) in cases {
+            let text = format!("{BASE}[[space]]\nname = \"s\"\n{body}\n");
+            let err = format!("{:#}", Manifest::parse(&text, Path::new("")).unwrap_err());
+            assert!(err.contains(expected), "{body}: {err}");
+        }
+        let text = format!("{BASE}[transitions]\nwindow = 0\n");
+        let err = format!("{:#}", Manifest::parse(&text, Path::new("")).unwrap_err());
+        assert!(err.contains("window must be at least 1"), "{err}");
     }
 }

@@ -2,6 +2,8 @@
 //! the transition graph, each computed on the pack as the runtime will play it. Called by
 //! [`crate::build`] when the manifest has `[[space]]` or `[transitions]`.
 
+use crate::blend::PoissonBlend;
+use crate::blend_table::build_corrections;
 use crate::character::Character;
 use crate::manifest::Manifest;
 use crate::manifest_motion::{SpaceEntry, TransitionsSection};
@@ -82,7 +84,18 @@ pub fn encode_motion_sections(
     let mut summaries = Vec::new();
     for (i, (entry, prep)) in space_entries.iter().zip(&prepared).enumerate() {
         let label = format!("[[space]] '{}'", entry.name);
-        let corrections: Option<crate::blend_table::TableReport> = None;
+        let corrections = if entry.nonlinear {
+            let (bytes, _) = encode(character, &clips, &spaces, &[])?;
+            let aligned = open(&bytes)?;
+            let pack = Pack::from_bytes(&aligned).map_err(|e| anyhow::anyhow!("internal error: {e}"))?;
+            let tolerance = entry.tolerance.unwrap_or(crate::manifest_motion::DEFAULT_TOLERANCE);
+            let blender = PoissonBlend::new(character.vertex_count, &character.triangles)?;
+            let (table, report) = build_corrections(&pack, i, &blender, tolerance).with_context(|| label.clone())?;
+            spaces[i].corrections = Some(table);
+            Some(report)
+        } else {
+            None
+        };
         let (bytes, _) = encode(character, &clips, &spaces, &[])?;
         let aligned = open(&bytes)?;
         let pack = Pack::from_bytes(&aligned).map_err(|e| anyhow::anyhow!("internal error: {e}"))?;
@@ -123,7 +136,10 @@ pub fn encode_motion_sections(
             None => default_motions(&pack),
         };
         if motions.len() < 2 {
-            bail!("[transitions]: needs at least two motions to connect, found {}", motions.len());
+            bail!(
+                "[transitions]: needs at least two motions to connect, found {}",
+                motions.len()
+            );
         }
         let settings = TransitionSettings {
             window: section.window,

@@ -156,9 +156,13 @@ fn build_2d(space: &SpaceView<'_>, measures: &[Measure], scratch: &mut [[f32; 3]
     for axis in 0..2 {
         let (mut lo, mut hi) = (f32::NEG_INFINITY, f32::INFINITY);
         let lines: Vec<Vec<f32>> = if axis == 0 {
-            (0..=m1).map(|j| (0..=m0).map(|i| table[j * (m0 + 1) + i][0]).collect()).collect()
+            (0..=m1)
+                .map(|j| (0..=m0).map(|i| table[j * (m0 + 1) + i][0]).collect())
+                .collect()
         } else {
-            (0..=m0).map(|i| (0..=m1).map(|j| table[j * (m0 + 1) + i][1]).collect()).collect()
+            (0..=m0)
+                .map(|i| (0..=m1).map(|j| table[j * (m0 + 1) + i][1]).collect())
+                .collect()
         };
         for line in lines {
             let (a, b) = line
@@ -167,7 +171,7 @@ fn build_2d(space: &SpaceView<'_>, measures: &[Measure], scratch: &mut [[f32; 3]
             lo = lo.max(a);
             hi = hi.min(b);
         }
-        if !(lo < hi) {
+        if lo.partial_cmp(&hi) != Some(std::cmp::Ordering::Less) {
             bail!(
                 "space '{}': parameter axis {axis} has no common range over the grid",
                 space.name()
@@ -220,10 +224,7 @@ fn build_2d(space: &SpaceView<'_>, measures: &[Measure], scratch: &mut [[f32; 3]
                     (j[1][1] * r[0] - j[0][1] * r[1]) / det,
                     (-j[1][0] * r[0] + j[0][0] * r[1]) / det,
                 ];
-                u = [
-                    (u[0] + du[0]).clamp(0.0, u_max[0]),
-                    (u[1] + du[1]).clamp(0.0, u_max[1]),
-                ];
+                u = [(u[0] + du[0]).clamp(0.0, u_max[0]), (u[1] + du[1]).clamp(0.0, u_max[1])];
             }
             worst = worst.max(err(interp(u)).sqrt());
             inverse_map.push(u);

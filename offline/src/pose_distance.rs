@@ -122,10 +122,7 @@ mod tests {
     fn heading_is_removed_and_recovered() {
         let a = [[1.0, 0.0, 0.0], [0.0, 1.0, 2.0], [-0.5, 0.3, 0.1]];
         let yaw = 0.7f32;
-        let b: Vec<[f32; 3]> = a
-            .iter()
-            .map(|p| root::rotate_y(-yaw, *p))
-            .collect();
+        let b: Vec<[f32; 3]> = a.iter().map(|p| root::rotate_y(-yaw, *p)).collect();
         let d = pose_distance(&pose(&a), &pose(&b), 0.0, true);
         assert!(d.distance < 1e-10, "{d:?}");
         assert!((d.yaw - yaw).abs() < 1e-5, "{d:?}");

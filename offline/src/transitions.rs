@@ -130,7 +130,10 @@ fn states(pack: &Pack<'_>, m: Motion, settings: &TransitionSettings) -> Result<V
                 let (p, step) = if f > 0 {
                     (f - 1, root::relative(key(f - 1), key(f)))
                 } else if clip.looping() && frames >= 2 {
-                    (frames - 1, root::relative(key(frames.saturating_sub(2)), key(frames - 1)))
+                    (
+                        frames - 1,
+                        root::relative(key(frames.saturating_sub(2)), key(frames - 1)),
+                    )
                 } else {
                     (f, RootKey::default())
                 };
@@ -162,7 +165,11 @@ fn states(pack: &Pack<'_>, m: Motion, settings: &TransitionSettings) -> Result<V
                 for i in 0..=c0 {
                     let u = [
                         i as f32 / c0 as f32 * (g0 - 1) as f32,
-                        if c1 > 0 { j as f32 / c1 as f32 * (g1 - 1) as f32 } else { 0.0 },
+                        if c1 > 0 {
+                            j as f32 / c1 as f32 * (g1 - 1) as f32
+                        } else {
+                            0.0
+                        },
                     ];
                     let duration = space.cycle_duration(&space.weights(u)).max(1e-6);
                     for k in 0..phases {
@@ -240,11 +247,28 @@ pub fn find_transitions(
             let first = transitions.len();
             let mut pair_best = (f32::INFINITY, first);
             for (_, range, members) in groups {
-                let picked = pick_spread(&members, &best, src, max_d, settings.candidates as usize, loops(pack, from));
-                for i in picked {
+                let mut picked = pick_spread(
+                    &members,
+                    &best,
+                    src,
+                    max_d,
+                    settings.candidates as usize,
+                    loops(pack, from),
+                );
+                // A clip that ends (does not loop) can always leave from its last frame, so a
+                // request after every other point has passed is still served.
+                let last = members.last().copied();
+                let ends = !loops(pack, from);
+                if let (true, Some(last)) = (ends, last) {
+                    picked.retain(|&i| i != last);
+                }
+                for (k, i) in picked.iter().copied().chain(last.filter(|_| ends)).enumerate() {
                     let (j, d, yaw) = best[i];
                     let cost = d / max_d;
-                    let t = make_transition(pack, from, to, &src[i], &dst[j], range, cost, yaw, settings.window);
+                    let mut t = make_transition(pack, from, to, &src[i], &dst[j], range, cost, yaw, settings.window);
+                    if ends && k == picked.len() {
+                        t.source_phase = 1.0;
+                    }
                     if cost < pair_best.0 {
                         pair_best = (cost, transitions.len());
                     }

@@ -47,14 +47,21 @@ pub fn run(args: Args) -> Result<()> {
         Format::Obj => "obj",
         Format::Bin => "bin",
     };
-    let events = run_script(&pack, &script, args.fps, args.frames, ControllerConfig::default(), |f, positions, _| {
-        let path = args.out.join(format!("{f:05}.{ext}"));
-        let bytes = match args.format {
-            Format::Obj => obj_text(&pack, positions, f).into_bytes(),
-            Format::Bin => positions.iter().flatten().flat_map(|v| v.to_le_bytes()).collect(),
-        };
-        std::fs::write(&path, bytes).with_context(|| format!("writing {}", path.display()))
-    })
+    let events = run_script(
+        &pack,
+        &script,
+        args.fps,
+        args.frames,
+        ControllerConfig::default(),
+        |f, positions, _| {
+            let path = args.out.join(format!("{f:05}.{ext}"));
+            let bytes = match args.format {
+                Format::Obj => obj_text(&pack, positions, f).into_bytes(),
+                Format::Bin => positions.iter().flatten().flat_map(|v| v.to_le_bytes()).collect(),
+            };
+            std::fs::write(&path, bytes).with_context(|| format!("writing {}", path.display()))
+        },
+    )
     .with_context(|| format!("script {}", args.script.display()))?;
     for e in &events {
         println!("frame {:>6}  {:?}", e.frame, e.event);

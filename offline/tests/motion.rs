@@ -1,0 +1,463 @@
+//! Parametric spaces and transitions end to end, on a small synthetic character: a bending tube
+//! (an inextensible rod with rings around it) that "walks" and "runs" with root motion, plus a
+//! jump. Built with the offline motion stage, played with the runtime controller.
+
+use surfpack_formats::write::aligned_copy;
+use surfpack_offline::blend::PoissonBlend;
+use surfpack_offline::blend_table::nonlinear_at;
+use surfpack_offline::build::Silent;
+use surfpack_offline::control_script::{parse_script, run_script, LoggedEvent};
+use surfpack_offline::manifest_motion::{OneOrTwo, SpaceEntry, TransitionsSection};
+use surfpack_offline::motion_build::{encode_motion_sections, MotionSummary};
+use surfpack_offline::{Character, Sequence};
+use surfpack_runtime::{ControllerConfig, Event, Motion, Pack, RootKey};
+
+const RINGS: usize = 24;
+const SEGMENTS: usize = 12;
+const LENGTH: f32 = 1.8;
+const FPS: f32 = 30.0;
+
+/// The tube bent by `amplitude * sin(phase)` (radians at the top), rings perpendicular to the
+/// centre line, lifted by `lift`.
+fn tube(amplitude: f32, phase: f32, lift: f32) -> Vec<[f32; 3]> {
+    let bend = amplitude * phase.sin();
+    let dh = LENGTH / (RINGS - 1) as f32;
+    let mut centre = [0.0f32, lift];
+    let mut out = Vec::with_capacity(RINGS * SEGMENTS);
+    for r in 0..RINGS {
+        let angle = bend * r as f32 / (RINGS - 1) as f32;
+        if r > 0 {
+            centre[0] += angle.sin() * dh;
+            centre[1] += angle.cos() * dh;
+        }
+        // Ring in the plane perpendicular to the tangent (sin a, cos a, 0).
+        let normal = [angle.cos(), -angle.sin()];
+        for s in 0..SEGMENTS {
+            let t = s as f32 / SEGMENTS as f32 * std::f32::consts::TAU;
+            let (c, z) = (0.15 * t.cos(), 0.15 * t.sin());
+            out.push([centre[0] + normal[0] * c, centre[1] + normal[1] * c, z]);
+        }
+    }
+    out
+}
+
+fn triangles() -> Vec<[u32; 3]> {
+    let mut t = Vec::new();
+    for r in 0..RINGS - 1 {
+        for s in 0..SEGMENTS {
+            let a = (r * SEGMENTS + s) as u32;
+            let b = (r * SEGMENTS + (s + 1) % SEGMENTS) as u32;
+            let (c, d) = (a + SEGMENTS as u32, b + SEGMENTS as u32);
+            t.push([a, b, d]);
+            t.push([a, d, c]);
+        }
+    }
+    t
+}
+
+/// One looping gait cycle: `frames` frames, bend `amplitude`, forward `speed` m/s, starting at
+/// gait phase `offset` (in cycles).
+pub fn gait(name: &str, frames: usize, amplitude: f32, speed: f32, offset: f32) -> Sequence {
+    Sequence {
+        name: name.into(),
+        fps: FPS,
+        looping: true,
+        frames: (0..frames)
+            .map(|f| {
+                tube(
+                    amplitude,
+                    (f as f32 / frames as f32 + offset) * std::f32::consts::TAU,
+                    0.0,
+                )
+            })
+            .collect(),
+        root_motion: Some(
+            (0..frames)
+                .map(|f| RootKey {
+                    translation: [0.0, 0.0, speed * f as f32 / FPS],
+                    yaw: 0.0,
+                })
+                .collect(),
+        ),
+    }
+}
+
+fn jump() -> Sequence {
+    let frames = 24;
+    Sequence {
+        name: "jump".into(),
+        fps: FPS,
+        looping: false,
+        frames: (0..frames)
+            .map(|f| {
+                let t = f as f32 / (frames - 1) as f32;
+                tube(0.3, t * std::f32::consts::TAU, 0.4 * (t * std::f32::consts::PI).sin())
+            })
+            .collect(),
+        root_motion: Some(
+            (0..frames)
+                .map(|f| RootKey {
+                    translation: [0.0, 0.0, 1.5 * f as f32 / FPS],
+                    yaw: 0.0,
+                })
+                .collect(),
+        ),
+    }
+}
+
+pub fn character() -> Character {
+    Character {
+        name: "tube".into(),
+        vertex_count: RINGS * SEGMENTS,
+        triangles: triangles(),
+        uvs: None,
+        source_vertices: None,
+        // The run starts a quarter cycle later than the walk: alignment must find it.
+        sequences: vec![gait("walk", 30, 0.5, 1.2, 0.0), gait("run", 20, 1.2, 3.5, 0.25), jump()],
+    }
+}
+
+fn space_entry() -> SpaceEntry {
+    SpaceEntry {
+        name: "locomotion".into(),
+        clips: vec!["walk".into(), "run".into()],
+        parameter: OneOrTwo::One("speed".into()),
+        values: None,
+        grid: None,
+        phase_samples: None,
+        tolerance: None,
+        nonlinear: true,
+    }
+}
+
+fn build(candidates: u32) -> (Vec<u8>, MotionSummary) {
+    let mut c = character();
+    let transitions = TransitionsSection {
+        candidates,
+        ..Default::default()
+    };
+    let (bytes, _, summary) = encode_motion_sections(&mut c, &[space_entry()], Some(&transitions), &Silent).unwrap();
+    (bytes, summary)
+}
+
+fn largest_step(a: &[[f32; 3]], b: &[[f32; 3]]) -> f32 {
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt())
+        .fold(0.0, f32::max)
+}
+
+fn play(pack: &Pack<'_>, script: &str, frames: usize) -> (Vec<Vec<[f32; 3]>>, Vec<LoggedEvent>) {
+    let script = parse_script(script).unwrap();
+    let mut out = Vec::new();
+    let events = run_script(pack, &script, FPS, frames, ControllerConfig::default(), |_, p, _| {
+        out.push(p.to_vec());
+        Ok(())
+    })
+    .unwrap();
+    (out, events)
+}
+
+fn centroid(p: &[[f32; 3]]) -> [f32; 3] {
+    let n = p.len() as f32;
+    let s = p
+        .iter()
+        .fold([0.0f32; 3], |a, q| [a[0] + q[0], a[1] + q[1], a[2] + q[2]]);
+    [s[0] / n, s[1] / n, s[2] / n]
+}
+
+#[test]
+fn the_hybrid_blend_reproduces_sources_and_follows_the_nonlinear_blend() {
+    let (bytes, summary) = build(4);
+    let bytes = aligned_copy(&bytes);
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    let space = pack.space(0).unwrap();
+    let s = &summary.spaces[0];
+    let table = s.corrections.as_ref().expect("nonlinear corrections");
+    println!(
+        "space: cycles {:?} s, speed range {:?}, table {} per cell x {} keys ({} bytes), probe error {:.2e} (linear {:.2e}) of the diagonal",
+        s.cycle_durations, s.map.ranges, table.samples_per_cell, table.phase_keys, table.bytes, table.max_error, table.max_linear_error
+    );
+    assert!(table.converged, "{table:?}");
+    assert!((s.cycle_durations[0] - 1.0).abs() < 1e-6 && (s.cycle_durations[1] - 20.0 / 30.0).abs() < 1e-6);
+    let n = pack.vertex_count();
+    let blender = PoissonBlend::new(n, &triangles()).unwrap();
+    let diag = 1.9f32;
+    let (mut hybrid, mut source) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
+    // At a source's weights the blend is that source: the clip frame its phase table names.
+    for (u, clip) in [(0.0f32, 0usize), (1.0, 1)] {
+        let c = pack.clip(clip).unwrap();
+        for k in 0..8 {
+            let phase = k as f32 / 8.0;
+            space.sample([u, 0.0], phase, &mut hybrid);
+            let table = &pack.archive().spaces[0].phase_to_frame;
+            let p = pack.archive().spaces[0].phase_samples.to_native() as usize;
+            let x = phase * p as f32;
+            let (i, w) = (x.floor() as usize, x - x.floor());
+            let entry = |e: usize| table[clip * (p + 1) + e].to_native();
+            let f = entry(i) + (entry(i + 1) - entry(i)) * w;
+            let (i0, t) = (f.floor() as usize, f - f.floor());
+            let mut next = vec![[0.0f32; 3]; n];
+            c.decode_frame(i0 % c.frame_count(), &mut source);
+            c.decode_frame((i0 + 1) % c.frame_count(), &mut next);
+            for (s, q) in source.iter_mut().zip(&next) {
+                for a in 0..3 {
+                    s[a] += (q[a] - s[a]) * t;
+                }
+            }
+            let err = largest_step(&hybrid, &source);
+            assert!(err < 1e-3 * diag, "source {clip} phase {phase}: {err}");
+        }
+    }
+    // At pseudo-random weights and phases the runtime's hybrid blend is within the tolerance of
+    // the full nonlinear blend; the linear blend is not.
+    let mut worst = (0.0f32, 0.0f32);
+    let mut seed = 12345u32;
+    let mut rand = || {
+        seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
+        (seed >> 8) as f32 / (1u32 << 24) as f32
+    };
+    for _ in 0..12 {
+        let (u, phase) = (rand(), rand());
+        space.sample([u, 0.0], phase, &mut hybrid);
+        let full = nonlinear_at(&space, &blender, [u, 0.0], phase, n).unwrap();
+        worst.0 = worst.0.max(largest_step(&hybrid, &full) / diag);
+        let mut linear = vec![[0.0f32; 3]; n];
+        linear_blend(&pack, u, phase, &mut linear);
+        worst.1 = worst.1.max(largest_step(&linear, &full) / diag);
+    }
+    println!(
+        "random weights: hybrid vs nonlinear {:.2e}, linear vs nonlinear {:.2e} (of the diagonal)",
+        worst.0, worst.1
+    );
+    assert!(worst.0 <= 1.5 * table.tolerance, "{worst:?}");
+    assert!(worst.1 > 3.0 * worst.0, "{worst:?}");
+}
+
+/// The linear blend of the space's sources (what the runtime plays without corrections).
+fn linear_blend(pack: &Pack<'_>, u: f32, phase: f32, out: &mut [[f32; 3]]) {
+    let space = pack.space(0).unwrap();
+    let n = pack.vertex_count();
+    let (mut a, mut b) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
+    space.sample([0.0, 0.0], phase, &mut a);
+    space.sample([1.0, 0.0], phase, &mut b);
+    for ((o, p), q) in out.iter_mut().zip(&a).zip(&b) {
+        for k in 0..3 {
+            o[k] = p[k] * (1.0 - u) + q[k] * u;
+        }
+    }
+}
+
+#[test]
+fn played_speed_matches_the_request() {
+    let (bytes, _) = build(4);
+    let bytes = aligned_copy(&bytes);
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    for speed in [1.5f32, 2.5, 3.2] {
+        let (frames, _) = play(&pack, &format!("0 play locomotion\n0 param speed {speed}\n"), 300);
+        // Over the last 4 s, whole cycles or not, the centroid travels at the speed.
+        let (a, b) = (centroid(&frames[180]), centroid(&frames[299]));
+        let measured = ((b[0] - a[0]).powi(2) + (b[2] - a[2]).powi(2)).sqrt() / (119.0 / FPS);
+        println!("requested {speed} m/s, played {measured:.3} m/s");
+        assert!(
+            (measured - speed).abs() < 0.05 * speed,
+            "requested {speed}, played {measured}"
+        );
+    }
+}
+
+/// Plays `script` and also returns the world root of every frame.
+fn play_with_roots(
+    pack: &Pack<'_>,
+    script: &str,
+    frames: usize,
+) -> (Vec<Vec<[f32; 3]>>, Vec<RootKey>, Vec<LoggedEvent>) {
+    let script = parse_script(script).unwrap();
+    let (mut out, mut roots) = (Vec::new(), Vec::new());
+    let events = run_script(pack, &script, FPS, frames, ControllerConfig::default(), |_, p, c| {
+        out.push(p.to_vec());
+        roots.push(c.world_root());
+        Ok(())
+    })
+    .unwrap();
+    (out, roots, events)
+}
+
+fn max_step_over(frames: &[Vec<[f32; 3]>]) -> f32 {
+    frames
+        .windows(2)
+        .map(|w| largest_step(&w[0], &w[1]))
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn transitions_are_smooth_where_a_naive_cut_jumps() {
+    let (bytes, summary) = build(4);
+    let bytes = aligned_copy(&bytes);
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    for p in &summary.pairs {
+        println!(
+            "{:?} -> {:?}: {} points, best similarity {:.3}",
+            p.from, p.to, p.kept, p.best_similarity
+        );
+    }
+    let jump_clip = 2usize;
+    // Inside the source clips: the space at the speed used, and the jump, both in the world.
+    let (walking, _, _) = play_with_roots(&pack, "0 play locomotion\n0 param speed 2.0\n", 90);
+    let (jumping, _, _) = play_with_roots(&pack, "0 play jump\n", 24);
+    let inside = max_step_over(&walking[30..]).max(max_step_over(&jumping));
+    for (request, target) in [(2.0f32, "jump"), (2.4, "jump")] {
+        let script = format!("0 play locomotion\n0 param speed 2.0\n{request} goto {target}\n3.6 goto locomotion\n");
+        let (frames, roots, events) = play_with_roots(&pack, &script, 160);
+        let started: Vec<usize> = events
+            .iter()
+            .filter(|e| matches!(e.event, Event::Started { .. }))
+            .map(|e| e.frame)
+            .collect();
+        let finished: Vec<usize> = events
+            .iter()
+            .filter(|e| matches!(e.event, Event::Finished { .. }))
+            .map(|e| e.frame)
+            .collect();
+        assert_eq!(started.len(), 2, "{events:?}");
+        assert_eq!(finished.len(), 2, "{events:?}");
+        let mut across = 0.0f32;
+        for (s, f) in started.iter().zip(&finished) {
+            across = across.max(max_step_over(&frames[s - 1..(f + 2).min(frames.len())]));
+        }
+        // A naive cut at the request: the jump's first frame, placed at the character's root.
+        let r = (request * FPS).round() as usize;
+        let mut first = vec![[0.0f32; 3]; pack.vertex_count()];
+        pack.clip(jump_clip).unwrap().decode_frame(0, &mut first);
+        let cut: Vec<[f32; 3]> = first
+            .iter()
+            .map(|p| surfpack_runtime::root::transform_point(roots[r], *p))
+            .collect();
+        let naive = largest_step(&frames[r - 1], &cut);
+        println!(
+            "request at {request} s: largest per-vertex step across the transitions {across:.4} m, inside the clips {inside:.4} m, naive cut {naive:.4} m"
+        );
+        assert!(across <= 2.0 * inside, "across {across} inside {inside}");
+        assert!(
+            naive > 2.0 * across && naive > 2.0 * inside,
+            "naive {naive} across {across} inside {inside}"
+        );
+    }
+}
+
+#[test]
+fn identical_scripts_give_identical_frames() {
+    let (bytes, _) = build(4);
+    let bytes = aligned_copy(&bytes);
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    let script = "0 play locomotion\n0.5 param speed 3.0\n1.2 goto jump\n2.5 goto locomotion\n3 param speed 1.4\n";
+    let (a, ea) = play(&pack, script, 120);
+    let (b, eb) = play(&pack, script, 120);
+    assert_eq!(ea, eb);
+    assert!(a.iter().zip(&b).all(|(x, y)| x
+        .iter()
+        .flatten()
+        .map(|v| v.to_bits())
+        .eq(y.iter().flatten().map(|v| v.to_bits()))));
+    // And the build itself is deterministic.
+    assert_eq!(build(4).0, build(4).0);
+}
+
+/// Average seconds from a request to the transition's start, over requests spread evenly over
+/// two seconds of locomotion.
+fn average_wait(pack: &Pack<'_>, to: Motion) -> f32 {
+    let dt = 1.0 / 60.0;
+    let mut total = 0.0;
+    let requests = 40;
+    for k in 0..requests {
+        let mut c = surfpack_runtime::Controller::new(pack, Motion::Space(0), ControllerConfig::default()).unwrap();
+        c.set_parameter([2.0, 0.0]);
+        for _ in 0..(60 + k * 3) {
+            c.advance(pack, dt);
+        }
+        while c.poll_event().is_some() {}
+        c.request(pack, to);
+        let mut waited = 0.0;
+        'outer: for _ in 0..600 {
+            c.advance(pack, dt);
+            waited += dt;
+            while let Some(e) = c.poll_event() {
+                if matches!(e, Event::Started { .. }) {
+                    break 'outer;
+                }
+            }
+        }
+        total += waited;
+    }
+    total / requests as f32
+}
+
+#[test]
+fn several_candidates_per_pair_shorten_the_wait() {
+    let waits: Vec<f32> = [1u32, 4]
+        .iter()
+        .map(|&k| {
+            let (bytes, _) = build(k);
+            let bytes = aligned_copy(&bytes);
+            let pack = Pack::from_bytes(&bytes).unwrap();
+            average_wait(&pack, Motion::Clip(2))
+        })
+        .collect();
+    println!(
+        "average wait from request to transition start: 1 candidate {:.3} s, 4 candidates {:.3} s",
+        waits[0], waits[1]
+    );
+    assert!(waits[1] < 0.75 * waits[0], "{waits:?}");
+}
+
+#[test]
+fn surfpack_play_writes_world_frames_and_names_bad_lines() {
+    let dir = tempfile::tempdir().unwrap();
+    let (bytes, _) = build(2);
+    let pack_path = dir.path().join("tube.pack");
+    std::fs::write(&pack_path, &bytes).unwrap();
+    let script = dir.path().join("run.txt");
+    std::fs::write(&script, "0.0 play locomotion\n0.2 param speed 3.0\n0.5 goto jump\n").unwrap();
+    let out = dir.path().join("frames");
+    let run = |format: &str, out: &std::path::Path| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_surfpack"))
+            .args([
+                "play",
+                pack_path.to_str().unwrap(),
+                "--script",
+                script.to_str().unwrap(),
+            ])
+            .args([
+                "--fps",
+                "30",
+                "--frames",
+                "40",
+                "--out",
+                out.to_str().unwrap(),
+                "--format",
+                format,
+            ])
+            .output()
+            .unwrap()
+    };
+    let result = run("obj", &out);
+    assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+    let stdout = String::from_utf8_lossy(&result.stdout);
+    assert!(stdout.contains("Started"), "{stdout}");
+    let first = std::fs::read_to_string(out.join("00000.obj")).unwrap();
+    assert_eq!(first.lines().filter(|l| l.starts_with("v ")).count(), RINGS * SEGMENTS);
+    assert!(out.join("00039.obj").is_file() && !out.join("00040.obj").exists());
+    // Binary frames: 12 bytes per vertex, world space (the character has moved forward).
+    let bin = dir.path().join("bin");
+    assert!(run("bin", &bin).status.success());
+    let last = std::fs::read(bin.join("00039.bin")).unwrap();
+    assert_eq!(last.len(), RINGS * SEGMENTS * 12);
+    let z = f32::from_le_bytes(last[8..12].try_into().unwrap());
+    assert!(z > 1.0, "the character should have walked forward, z = {z}");
+    // A bad line is named.
+    std::fs::write(&script, "0 play locomotion\n1 goto nowhere\n").unwrap();
+    let result = run("obj", &out);
+    assert!(!result.status.success());
+    let err = String::from_utf8_lossy(&result.stderr);
+    assert!(err.contains("line 2") && err.contains("nowhere"), "{err}");
+}
