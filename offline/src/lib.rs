@@ -3,6 +3,8 @@
 //! The library comes first; the `surfpack` command line (src/main.rs) is a thin layer over it.
 
 pub mod character;
+pub mod import;
 pub mod pack;
+pub mod performer;
 
 pub use character::{Character, Sequence};

@@ -1,0 +1,217 @@
+//! The synthetic performer: a deterministic generator of surface captures with non-rigid motion,
+//! used as ground truth by tests and as the built-in demo.
+//!
+//! One part per file: [`skeleton`] (joints, rest pose, BVH name map), [`surface`] (the body as an
+//! implicit surface, meshed once), [`weights`] (bone-heat skinning weights), [`motion`] (gait,
+//! jump, idle), [`retarget`] (BVH clips onto the skeleton), [`dynamics`] (the loose coat tail and soft
+//! tissue), [`demo`] (the built-in demo pack). [`Performer`] ties them together:
+//!
+//! ```no_run
+//! use surfpack_offline::performer::{Performer, Motion, CaptureOptions};
+//! let performer = Performer::new(5000).unwrap();
+//! let walk = performer.capture("walk", &Motion::Gait { speed: 1.4 }, &CaptureOptions::default());
+//! let character = performer.character("performer", vec![walk]);
+//! ```
+//!
+//! Everything is computed sequentially in f64, so the same inputs give the same bits.
+
+pub mod demo;
+pub mod dynamics;
+pub mod motion;
+pub mod obj;
+pub mod retarget;
+pub mod skeleton;
+pub mod surface;
+pub mod weights;
+
+pub use dynamics::SecondaryMotion;
+pub use motion::{Motion, MotionSample};
+pub use skeleton::{Pose, Skeleton};
+
+use crate::character::{Character, RootKey, Sequence};
+use anyhow::Result;
+use glam::{DQuat, DVec3};
+use std::path::PathBuf;
+use surface::{BodyShape, SurfaceMesh};
+use weights::SkinWeights;
+
+/// The performer: skeleton, body mesh in the rest pose, skinning weights and secondary motion.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Performer {
+    pub skeleton: Skeleton,
+    pub shape: BodyShape,
+    /// Rest-pose mesh (world metres, Y up, facing +Z).
+    pub mesh: SurfaceMesh,
+    pub weights: SkinWeights,
+    pub secondary: SecondaryMotion,
+}
+
+/// How to capture a motion.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CaptureOptions {
+    /// Capture rate, frames per second.
+    pub fps: f64,
+    /// Run the secondary dynamics (coat tail, soft tissue). Off: linear blend skinning only.
+    pub dynamics: bool,
+    /// Seconds simulated before the first captured frame of a looping motion, so its springs have
+    /// settled into the cycle and the captured cycle loops.
+    pub warmup: f64,
+}
+
+impl Default for CaptureOptions {
+    fn default() -> Self {
+        CaptureOptions {
+            fps: 30.0,
+            dynamics: true,
+            warmup: 4.0,
+        }
+    }
+}
+
+impl Performer {
+    /// Builds the performer with about `target_vertices` vertices (2,000 to 20,000 is the useful
+    /// range; the count lands within about 10% of the target).
+    pub fn new(target_vertices: usize) -> Result<Performer> {
+        let skeleton = Skeleton::humanoid();
+        let shape = BodyShape::performer(&skeleton);
+        let mesh = surface::mesh_performer(&shape, target_vertices)?;
+        let bones: Vec<(DVec3, DVec3)> = skeleton.joints.iter().map(|j| (j.rest, j.tail)).collect();
+        let mut weights = weights::bone_heat_weights(&mesh.positions, &mesh.triangles, &bones);
+        let secondary = SecondaryMotion::for_performer(&shape, &mesh.positions);
+        // The coat tail hangs from the hips: blend its weights to the hips where it leaves the body.
+        let rigid_to_hips: Vec<f64> = mesh
+            .positions
+            .iter()
+            .map(|&p| {
+                if shape.garment_field(p) < 0.02 {
+                    motion::smoothstep(0.0, 0.08, shape.body_field(p))
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        weights.blend_toward(skeleton::HIPS, &rigid_to_hips);
+        Ok(Performer {
+            skeleton,
+            shape,
+            mesh,
+            weights,
+            secondary,
+        })
+    }
+
+    pub fn vertex_count(&self) -> usize {
+        self.mesh.positions.len()
+    }
+
+    pub fn triangles(&self) -> &[[u32; 3]] {
+        &self.mesh.triangles
+    }
+
+    /// Vertices that are mostly garment (garment share above one half).
+    pub fn garment_vertices(&self) -> Vec<usize> {
+        (0..self.vertex_count())
+            .filter(|&v| self.secondary.garment[v] > 0.5)
+            .collect()
+    }
+
+    /// Skinned world positions of the mesh in `pose`.
+    pub fn skin(&self, pose: &Pose) -> Vec<DVec3> {
+        self.weights.skin(&self.skeleton, &self.mesh.positions, pose)
+    }
+
+    /// Captures `motion` as a sequence: one loop of a looping motion, the whole of a jump.
+    pub fn capture(&self, name: &str, motion: &Motion, options: &CaptureOptions) -> Sequence {
+        let fps = options.fps;
+        let frames = motion.frame_count(&self.skeleton, fps);
+        let warmup = if motion.looping() && options.dynamics {
+            (options.warmup * fps).ceil() as i64
+        } else {
+            0
+        };
+        let samples: Vec<MotionSample> = (-warmup..frames as i64)
+            .map(|f| motion.sample(&self.skeleton, fps, f as f64 / fps))
+            .collect();
+        self.capture_samples(name, &samples, warmup as usize, fps, motion.looping(), options.dynamics)
+    }
+
+    /// Captures given samples (one per frame at `fps`), dropping the first `skip` frames after
+    /// the dynamics have run over them. Frames are stored relative to each frame's root.
+    pub fn capture_samples(
+        &self,
+        name: &str,
+        samples: &[MotionSample],
+        skip: usize,
+        fps: f64,
+        looping: bool,
+        dynamics: bool,
+    ) -> Sequence {
+        let skinned: Vec<Vec<DVec3>> = samples.iter().map(|s| self.skin(&s.pose)).collect();
+        let world = if dynamics {
+            self.secondary.simulate(&skinned, fps)
+        } else {
+            skinned
+        };
+        let frames = world
+            .iter()
+            .zip(samples)
+            .skip(skip)
+            .map(|(positions, s)| {
+                let to_root = DQuat::from_rotation_y(-s.root_yaw);
+                positions
+                    .iter()
+                    .map(|&p| {
+                        let local = to_root * (p - s.root_translation);
+                        [local.x as f32, local.y as f32, local.z as f32]
+                    })
+                    .collect()
+            })
+            .collect();
+        let root_motion = samples
+            .iter()
+            .skip(skip)
+            .map(|s| RootKey {
+                translation: [
+                    s.root_translation.x as f32,
+                    s.root_translation.y as f32,
+                    s.root_translation.z as f32,
+                ],
+                yaw: s.root_yaw as f32,
+            })
+            .collect();
+        Sequence {
+            name: name.to_string(),
+            fps: fps as f32,
+            looping,
+            frames,
+            root_motion: Some(root_motion),
+        }
+    }
+
+    /// A character with the performer's topology and the given sequences.
+    pub fn character(&self, name: &str, sequences: Vec<Sequence>) -> Character {
+        Character {
+            name: name.to_string(),
+            vertex_count: self.vertex_count(),
+            triangles: self.mesh.triangles.clone(),
+            uvs: None,
+            source_vertices: None,
+            sequences,
+        }
+    }
+}
+
+/// The `shared/data` folder of third-party test files, searched upwards from this crate (it sits
+/// beside the repository both in the main checkout and in worktrees). `None` on a fresh clone.
+pub fn shared_data_dir() -> Option<PathBuf> {
+    let mut dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    loop {
+        let candidate = dir.join("shared").join("data");
+        if candidate.is_dir() {
+            return Some(candidate);
+        }
+        if !dir.pop() {
+            return None;
+        }
+    }
+}

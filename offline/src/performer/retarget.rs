@@ -1,0 +1,1 @@
+//! Retargeting BVH clips onto the performer (placeholder, filled in next).

@@ -1,0 +1,269 @@
+//! The synthetic performer's guarantees: one sound closed surface, the same topology in every
+//! frame, bit-for-bit determinism, real non-rigid motion (and none when it is switched off), gait
+//! speed measured from the root, loops that close. Low resolution (about 2,000 vertices) keeps
+//! these fast.
+
+use glam::DVec3;
+use std::sync::OnceLock;
+use surfpack_offline::pack::encode_character;
+use surfpack_offline::performer::surface::MeshCheck;
+use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
+use surfpack_offline::Sequence;
+
+fn performer() -> &'static Performer {
+    static P: OnceLock<Performer> = OnceLock::new();
+    P.get_or_init(|| Performer::new(2000).unwrap())
+}
+
+fn rigid() -> CaptureOptions {
+    CaptureOptions {
+        dynamics: false,
+        ..CaptureOptions::default()
+    }
+}
+
+fn to_d(p: [f32; 3]) -> DVec3 {
+    DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)
+}
+
+/// World position of vertex `v` at frame `f` (root translation plus yaw).
+fn world(seq: &Sequence, f: usize, v: usize) -> DVec3 {
+    let root = seq.root_motion.as_ref().unwrap()[f];
+    let p = to_d(seq.frames[f][v]);
+    glam::DQuat::from_rotation_y(root.yaw as f64) * p + to_d(root.translation)
+}
+
+#[test]
+fn mesh_is_one_closed_manifold_surface_without_degenerate_triangles() {
+    let p = performer();
+    let check = MeshCheck::of(&p.mesh.positions, p.triangles());
+    assert!(check.is_closed_manifold(), "{check:?}");
+    assert_eq!(check.components, 1, "{check:?}");
+    assert_eq!(check.degenerate_triangles, 0, "{check:?}");
+    assert!(check.min_angle_degrees > 5.0, "{check:?}");
+    // Genus 0 (Euler characteristic 2), triangles facing out.
+    let edges = check.triangles * 3 / 2;
+    assert_eq!(check.vertices as i64 - edges as i64 + check.triangles as i64, 2);
+    assert!(check.volume > 0.05 && check.volume < 0.2, "volume {} m^3", check.volume);
+    let h = p.mesh.cell_size * 1e-3;
+    for t in p.triangles() {
+        let [a, b, c] = t.map(|i| p.mesh.positions[i as usize]);
+        let centre = (a + b + c) / 3.0;
+        let grad = DVec3::new(
+            p.shape.field(centre + DVec3::X * h) - p.shape.field(centre - DVec3::X * h),
+            p.shape.field(centre + DVec3::Y * h) - p.shape.field(centre - DVec3::Y * h),
+            p.shape.field(centre + DVec3::Z * h) - p.shape.field(centre - DVec3::Z * h),
+        );
+        assert!((b - a).cross(c - a).dot(grad) > 0.0, "triangle {t:?} faces inwards");
+    }
+    // About the requested resolution, and about 1.75 m tall standing on the ground.
+    assert!((1800..=2300).contains(&check.vertices), "{} vertices", check.vertices);
+    let lo = p.mesh.positions.iter().fold(DVec3::MAX, |m, v| m.min(*v));
+    let hi = p.mesh.positions.iter().fold(DVec3::MIN, |m, v| m.max(*v));
+    assert!(lo.y.abs() < 0.02 && (hi.y - 1.76).abs() < 0.03, "{lo} {hi}");
+}
+
+#[test]
+fn every_frame_has_the_topology_and_stays_in_one_piece() {
+    let p = performer();
+    let rest_edges: Vec<(usize, usize, f64)> = p
+        .triangles()
+        .iter()
+        .map(|t| {
+            (
+                t[0] as usize,
+                t[1] as usize,
+                p.mesh.positions[t[0] as usize].distance(p.mesh.positions[t[1] as usize]),
+            )
+        })
+        .collect();
+    for motion in [
+        Motion::Gait { speed: 1.4 },
+        Motion::Gait { speed: 3.5 },
+        Motion::Jump { height: 0.5 },
+        Motion::Idle,
+    ] {
+        let seq = p.capture("m", &motion, &CaptureOptions::default());
+        assert_eq!(seq.root_motion.as_ref().unwrap().len(), seq.frames.len());
+        for (f, frame) in seq.frames.iter().enumerate() {
+            assert_eq!(frame.len(), p.vertex_count(), "{motion:?} frame {f}");
+            assert!(frame.iter().flatten().all(|c| c.is_finite()));
+            // Nothing tears or collapses: every edge stays between 5% and 4 times its rest length.
+            // (Linear blend skinning itself squeezes the back of a deeply bent knee to about 10%,
+            // and the tucked legs of the jump stretch the seat under the coat tail about 3 times.)
+            for &(a, b, rest) in &rest_edges {
+                let len = to_d(frame[a]).distance(to_d(frame[b]));
+                assert!(
+                    len < 4.0 * rest && len > 0.05 * rest,
+                    "{motion:?} frame {f}: edge {a}-{b} at {} {rest} -> {len}",
+                    p.mesh.positions[a]
+                );
+            }
+        }
+    }
+    let character = p.character(
+        "performer",
+        vec![p.capture("walk", &Motion::Gait { speed: 1.4 }, &rigid())],
+    );
+    let (_, report) = encode_character(&character).unwrap();
+    assert_eq!(report.vertices, p.vertex_count());
+}
+
+#[test]
+fn generation_is_bit_for_bit_deterministic() {
+    let build = || {
+        let p = Performer::new(2000).unwrap();
+        let seqs = vec![
+            p.capture("run", &Motion::Gait { speed: 3.2 }, &CaptureOptions::default()),
+            p.capture("jump", &Motion::Jump { height: 0.3 }, &CaptureOptions::default()),
+        ];
+        encode_character(&p.character("performer", seqs)).unwrap().0
+    };
+    let a = build();
+    let b = build();
+    assert!(a == b, "two generations differ");
+    // And the parameter matters.
+    let p = performer();
+    let x = p.capture("g", &Motion::Gait { speed: 1.5 }, &rigid());
+    let y = p.capture("g", &Motion::Gait { speed: 1.6 }, &rigid());
+    assert_ne!(x.frames[3], y.frames[3]);
+}
+
+#[test]
+fn garment_dynamics_are_real_and_off_means_skinning_only() {
+    let p = performer();
+    let garment = p.garment_vertices();
+    assert!(
+        garment.len() > p.vertex_count() / 20,
+        "{} garment vertices",
+        garment.len()
+    );
+    let lo = garment.iter().fold(DVec3::MAX, |m, &v| m.min(p.mesh.positions[v]));
+    let hi = garment.iter().fold(DVec3::MIN, |m, &v| m.max(p.mesh.positions[v]));
+    let size = (hi - lo).length();
+    for (motion, min_fraction) in [
+        (Motion::Gait { speed: 1.4 }, 0.03),
+        (Motion::Gait { speed: 3.0 }, 0.03),
+        (Motion::Jump { height: 0.4 }, 0.03),
+    ] {
+        let dynamic = p.capture("m", &motion, &CaptureOptions::default());
+        let skinned = p.capture("m", &motion, &rigid());
+        let mut sum = 0.0;
+        for (a, b) in dynamic.frames.iter().zip(&skinned.frames) {
+            for &v in &garment {
+                sum += to_d(a[v]).distance_squared(to_d(b[v]));
+            }
+        }
+        let rms = (sum / (garment.len() * dynamic.frames.len()) as f64).sqrt();
+        eprintln!(
+            "{motion:?}: garment RMS {:.1} mm = {:.1}% of the garment's size {:.2} m",
+            rms * 1e3,
+            100.0 * rms / size,
+            size
+        );
+        assert!(
+            rms > min_fraction * size,
+            "{motion:?}: garment RMS {rms} m vs size {size} m"
+        );
+        // Rigid vertices are untouched by the dynamics.
+        for (a, b) in dynamic.frames.iter().zip(&skinned.frames) {
+            for v in (0..p.vertex_count()).filter(|&v| p.secondary.amount[v] == 0.0) {
+                assert_eq!(a[v], b[v]);
+            }
+        }
+    }
+    // Without dynamics the output is exactly linear blend skinning of the motion.
+    let motion = Motion::Jump { height: 0.4 };
+    let skinned = p.capture("m", &motion, &rigid());
+    let f = 40;
+    let direct = p.skin(&motion.sample(&p.skeleton, 30.0, f as f64 / 30.0).pose);
+    for (v, q) in direct.iter().enumerate() {
+        assert_eq!(skinned.frames[f][v], [q.x as f32, q.y as f32, q.z as f32]);
+    }
+}
+
+#[test]
+fn jump_garment_swings_then_settles() {
+    let p = performer();
+    let motion = Motion::Jump { height: 0.5 };
+    let dynamic = p.capture("m", &motion, &CaptureOptions::default());
+    let skinned = p.capture("m", &motion, &rigid());
+    let garment = p.garment_vertices();
+    let deviation: Vec<f64> = dynamic
+        .frames
+        .iter()
+        .zip(&skinned.frames)
+        .map(|(a, b)| {
+            garment
+                .iter()
+                .map(|&v| to_d(a[v]).distance(to_d(b[v])))
+                .fold(0.0, f64::max)
+        })
+        .collect();
+    let peak = deviation.iter().cloned().fold(0.0, f64::max);
+    let last = *deviation.last().unwrap();
+    eprintln!(
+        "jump: garment deviation peak {:.1} mm, at the end {:.2} mm",
+        peak * 1e3,
+        last * 1e3
+    );
+    assert!(deviation[0] == 0.0, "starts at rest");
+    assert!(peak > 0.05, "the skirt should swing by centimetres, got {peak}");
+    assert!(last < 0.1 * peak, "the skirt should settle: {last} of {peak}");
+}
+
+#[test]
+fn gait_speed_from_root_and_body_within_five_percent() {
+    let p = performer();
+    for fps in [30.0, 60.0] {
+        for speed in [1.0, 1.4, 1.8, 2.5, 3.0, 4.0] {
+            let seq = p.capture("g", &Motion::Gait { speed }, &CaptureOptions { fps, ..rigid() });
+            let roots = seq.root_motion.as_ref().unwrap();
+            let n = seq.frames.len();
+            let span = (n - 1) as f64 / fps;
+            let from_root = to_d(roots[n - 1].translation).distance(to_d(roots[0].translation)) / span;
+            // The body's own travel: centroid in world space over the cycle.
+            let centroid =
+                |f: usize| (0..p.vertex_count()).map(|v| world(&seq, f, v)).sum::<DVec3>() / p.vertex_count() as f64;
+            let from_body = (centroid(n - 1) - centroid(0)).z / span;
+            assert!(
+                (from_root - speed).abs() < 0.05 * speed,
+                "fps {fps} speed {speed}: root {from_root}"
+            );
+            assert!(
+                (from_body - speed).abs() < 0.05 * speed,
+                "fps {fps} speed {speed}: body {from_body}"
+            );
+        }
+    }
+}
+
+#[test]
+fn looping_captures_close_the_loop() {
+    let p = performer();
+    for motion in [Motion::Gait { speed: 1.4 }, Motion::Gait { speed: 3.0 }, Motion::Idle] {
+        let seq = p.capture("m", &motion, &CaptureOptions::default());
+        let n = seq.frames.len();
+        let step = |a: usize, b: usize| {
+            (0..p.vertex_count())
+                .map(|v| world(&seq, a, v).distance(world(&seq, b, v)))
+                .fold(0.0, f64::max)
+        };
+        let inside = (0..n - 1).map(|f| step(f, f + 1)).fold(0.0, f64::max);
+        // The wrap from the last frame to the first, in root space (root motion continues).
+        let wrap = (0..p.vertex_count())
+            .map(|v| to_d(seq.frames[n - 1][v]).distance(to_d(seq.frames[0][v])))
+            .fold(0.0, f64::max);
+        let inside_local = (0..n - 1)
+            .map(|f| {
+                (0..p.vertex_count())
+                    .map(|v| to_d(seq.frames[f][v]).distance(to_d(seq.frames[f + 1][v])))
+                    .fold(0.0, f64::max)
+            })
+            .fold(0.0, f64::max);
+        assert!(
+            wrap <= 1.5 * inside_local,
+            "{motion:?}: wrap {wrap} vs largest step {inside_local} (world {inside})"
+        );
+    }
+}
