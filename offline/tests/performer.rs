@@ -267,3 +267,30 @@ fn looping_captures_close_the_loop() {
         );
     }
 }
+
+#[test]
+fn demo_pack_builds_and_validates() {
+    use surfpack_offline::performer::demo;
+    let dir = tempfile::tempdir().unwrap();
+    let report = demo::build_demo_with(dir.path(), 2000).unwrap();
+    let names: Vec<&str> = report.clips.iter().map(|c| c.0.as_str()).collect();
+    assert_eq!(names, ["walk", "run", "jump", "idle"]);
+    let mapped = surfpack_runtime::MappedPack::open(&report.path).unwrap();
+    let pack = mapped.pack();
+    assert_eq!(pack.vertex_count(), report.vertices);
+    assert_eq!(pack.clip_count(), 4);
+    let clip = |name: &str| pack.clip(pack.find_clip(name).unwrap()).unwrap();
+    assert!(clip("walk").looping() && !clip("jump").looping());
+    assert!(format!("{report}").contains(&report.path.display().to_string()));
+    // ensure_demo_pack keeps a sound pack and rebuilds a broken one.
+    assert!(!demo::ensure_demo_pack(&report.path).unwrap());
+    let broken = dir.path().join("broken.pack");
+    std::fs::write(&broken, b"not a pack").unwrap();
+    assert!(demo::ensure_demo_pack(&broken).unwrap());
+    let bytes = std::fs::read(&broken).unwrap();
+    surfpack_formats::validate(
+        &surfpack_formats::write::aligned_copy(&bytes),
+        surfpack_formats::Checksum::Verify,
+    )
+    .unwrap();
+}

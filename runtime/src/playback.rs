@@ -1,7 +1,7 @@
 //! Playing one clip: time, rate, loop or hold, and linear interpolation between stored frames.
 
+use crate::decode::blend_frames;
 use crate::Pack;
-use surfpack_formats::ArchivedQuantizedPositions;
 
 /// What happens at the end of a clip.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -34,7 +34,7 @@ impl core::fmt::Display for SampleError {
 
 impl core::error::Error for SampleError {}
 
-/// Playback state of one clip: 40 bytes of plain data.
+/// Playback state of one clip: 32 bytes of plain data (`Copy`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ClipPlayer {
     clip: u32,
@@ -118,15 +118,11 @@ impl ClipPlayer {
     }
     /// The two stored frames around the current time and the weight of the second.
     pub fn frame_pair(&self) -> (usize, usize, f32) {
-        let n = self.frame_count as usize;
-        let f = self.frame_position();
-        let i0 = (libm::floor(f) as usize).min(n - 1);
-        let t = (f - i0 as f64).clamp(0.0, 1.0) as f32;
-        let i1 = match self.end {
-            EndMode::Loop => (i0 + 1) % n,
-            EndMode::Hold => (i0 + 1).min(n - 1),
-        };
-        (i0, i1, t)
+        frame_pair(
+            self.frame_count as usize,
+            self.end == EndMode::Loop,
+            self.frame_position(),
+        )
     }
     /// Writes the current frame (interpolated between the two nearest stored frames) into
     /// `out`, one entry per vertex.
@@ -142,31 +138,22 @@ impl ClipPlayer {
             });
         }
         let (i0, i1, t) = self.frame_pair();
-        blend_frames(clip.positions(), n, i0, i1, t, out);
+        blend_frames::<false>(clip.positions(), n, i0, i1, t, 1.0, out);
         Ok(())
     }
 }
 
-/// `out = (1 - t) * frame a + t * frame b`, decoded from u16. The per-frame hot loop: one
-/// multiply-add per coordinate and frame, no branches.
-pub(crate) fn blend_frames(
-    q: &ArchivedQuantizedPositions,
-    vertex_count: usize,
-    a: usize,
-    b: usize,
-    t: f32,
-    out: &mut [[f32; 3]],
-) {
-    let len = vertex_count * 3;
-    let fa = &q.data[a * len..(a + 1) * len];
-    let fb = &q.data[b * len..(b + 1) * len];
-    let min = q.min.map(|v| v.to_native());
-    let step = q.step.map(|v| v.to_native());
-    let wa = step.map(|s| s * (1.0 - t));
-    let wb = step.map(|s| s * t);
-    for ((o, qa), qb) in out.iter_mut().zip(fa.chunks_exact(3)).zip(fb.chunks_exact(3)) {
-        for axis in 0..3 {
-            o[axis] = min[axis] + qa[axis].to_native() as f32 * wa[axis] + qb[axis].to_native() as f32 * wb[axis];
-        }
+/// The two stored frames around fractional frame `f` of a clip with `n` frames, and the weight
+/// of the second: a looping clip wraps from its last frame to its first, a held one clamps.
+pub(crate) fn frame_pair(n: usize, looping: bool, f: f64) -> (usize, usize, f32) {
+    let f = f.max(0.0);
+    let i0 = libm::floor(f) as usize;
+    let t = (f - i0 as f64).clamp(0.0, 1.0) as f32;
+    if looping {
+        (i0 % n, (i0 + 1) % n, t)
+    } else if i0 >= n - 1 {
+        (n - 1, n - 1, 0.0)
+    } else {
+        (i0, i0 + 1, t)
     }
 }

@@ -60,12 +60,17 @@ pub fn build_demo(out_dir: &Path) -> Result<DemoReport> {
 
 /// [`build_demo`] at a chosen resolution.
 pub fn build_demo_with(out_dir: &Path, target_vertices: usize) -> Result<DemoReport> {
+    Ok(build_demo_character(out_dir, target_vertices)?.1)
+}
+
+/// [`build_demo_with`], also handing back the character that was packed.
+pub fn build_demo_character(out_dir: &Path, target_vertices: usize) -> Result<(Character, DemoReport)> {
     let start = Instant::now();
     std::fs::create_dir_all(out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
     let character = demo_character(target_vertices)?;
     let path = out_dir.join(DEMO_PACK_FILE);
     let pack = write_character(&character, &path)?;
-    Ok(DemoReport {
+    let report = DemoReport {
         path,
         vertices: character.vertex_count,
         triangles: character.triangles.len(),
@@ -76,7 +81,8 @@ pub fn build_demo_with(out_dir: &Path, target_vertices: usize) -> Result<DemoRep
             .collect(),
         pack,
         seconds: start.elapsed().as_secs_f64(),
-    })
+    };
+    Ok((character, report))
 }
 
 /// Makes sure a valid demo pack exists at `path` (for the player's first run): keeps a pack that
