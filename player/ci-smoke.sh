@@ -14,10 +14,11 @@ fi
 frames=60
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-cargo build -q -p surfpack-player --bin surfpack-player --example sphere_pack
-cargo run -q -p surfpack-player --example sphere_pack -- "$tmp/smoke.pack" >/dev/null
-out=$(timeout 120 xvfb-run -a -s "-screen 0 1024x768x24" \
-    cargo run -q -p surfpack-player -- "$tmp/smoke.pack" --size 640x360 --smoke-frames "$frames" 2>&1) || {
+cargo build -q -p surfpack-player --bin surfpack-player
+# The README's demo command: no pack given, so the demo pack is built on first run (here in
+# a temporary folder) and played in a window.
+out=$(SURFPACK_DEMO_PACK="$tmp/demo.pack" timeout 300 xvfb-run -a -s "-screen 0 1024x768x24" \
+    cargo run -q -p surfpack-player -- --size 640x360 --smoke-frames "$frames" 2>&1) || {
     echo "$out"
     echo "ci-smoke: the player failed under Xvfb" >&2
     exit 1

@@ -36,7 +36,7 @@ impl OrbitCamera {
             target: center,
             yaw: 0.5,
             pitch: 0.3,
-            distance: radius / (fov_y * 0.5).sin() * 1.1,
+            distance: radius / (fov_y * 0.5).sin() * 1.35,
             fov_y,
         }
     }

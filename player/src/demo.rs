@@ -15,15 +15,18 @@ pub fn demo_pack_path() -> PathBuf {
     cache.join("surfpack").join("demo.pack")
 }
 
-/// The demo pack's path, building it first if it is missing.
+/// The demo pack's path, building it first if it is missing or unreadable (the synthetic
+/// performer of `surfpack-offline`: walk, run, jump, idle).
 pub fn ensure_demo_pack() -> anyhow::Result<PathBuf> {
     let path = demo_pack_path();
-    if path.exists() {
-        return Ok(path);
+    if !path.exists() {
+        println!("building the demo pack at {} (first run)", path.display());
     }
-    anyhow::bail!(
-        "no demo pack at {} and this build has no demo generator yet (surfpack-offline performer::demo); \
-         pass a pack instead: surfpack-player PACK",
-        path.display()
-    )
+    let started = std::time::Instant::now();
+    let built = surfpack_offline::performer::demo::ensure_demo_pack(&path)
+        .map_err(|e| anyhow::anyhow!("cannot build the demo pack at {}: {e:#}", path.display()))?;
+    if built {
+        println!("built {} in {:.1} s", path.display(), started.elapsed().as_secs_f64());
+    }
+    Ok(path)
 }

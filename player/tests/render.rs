@@ -181,8 +181,8 @@ fn a_replayed_recording_reproduces_the_scripted_run() {
 
 #[test]
 fn an_animated_pack_renders_non_empty_frames() {
-    // Until the demo generator lands this uses a generated mesh sequence (a deforming
-    // sphere in two clips); the character must cover a visible part of every frame.
+    // A generated mesh sequence (a deforming sphere in two clips): the mesh must cover a
+    // visible part of every frame.
     let bytes = surfpack_formats::write::aligned_copy(&shapes::animated_pack("t", &shapes::uv_sphere(0.6, 16, 32), 24));
     let pack = Pack::from_bytes(&bytes).unwrap();
     let mut app = App::new(pack).unwrap();
@@ -193,6 +193,40 @@ fn an_animated_pack_renders_non_empty_frames() {
     for (i, &n) in report.drawn_pixels.iter().enumerate() {
         assert!(n > total / 20 && n < total, "frame {i}: {n} of {total} pixels drawn");
     }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_demo_pack_renders_non_empty_frames_in_every_clip() {
+    // The demo character (the synthetic performer), at a low resolution to keep the test fast.
+    let character = surfpack_offline::performer::demo::demo_character(2000).unwrap();
+    let (bytes, _) = surfpack_offline::pack::encode_character(&character).unwrap();
+    let bytes = surfpack_formats::write::aligned_copy(&bytes);
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    assert!(pack.clip_count() >= 4, "walk, run, jump, idle");
+    let mut app = App::new(pack).unwrap();
+    app.view.ground = false;
+    let dir = temp_dir("demo");
+    // Tab moves to the next clip every 20 frames (0.67 s at 30 fps).
+    let script: String = (1..pack.clip_count())
+        .map(|c| format!("{:.3} key Tab\n", c as f64 * 20.0 / 30.0))
+        .collect();
+    let script = Script::parse(&script).unwrap();
+    let frames = 20 * pack.clip_count();
+    let report = headless::render(&mut app, &options(&dir, frames), Control::Script(&script), None).unwrap();
+    let total = 160 * 120;
+    for (i, &n) in report.drawn_pixels.iter().enumerate() {
+        assert!(
+            n > total / 100 && n < total / 2,
+            "frame {i} (clip {}): {n} of {total} pixels drawn",
+            i / 20
+        );
+    }
+    assert_eq!(
+        app.player().clip(),
+        pack.clip_count() - 1,
+        "the script reached the last clip"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
