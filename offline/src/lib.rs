@@ -16,6 +16,8 @@
 //!   [`blend_table`] (corrections for the hybrid blend), [`parameter_map`], [`parametric_space`],
 //!   [`transitions`], [`motion_build`] (the build stage), [`manifest_motion`] (`[[space]]`,
 //!   `[transitions]`) and [`control_script`] (scripts for `surfpack play`).
+//! - [`performer`]: the synthetic performer (ground-truth captures with non-rigid motion, the
+//!   built-in demo).
 
 pub mod alignment;
 pub mod basis;
@@ -36,6 +38,7 @@ pub mod motion_build;
 pub mod pack;
 pub mod parameter_map;
 pub mod parametric_space;
+pub mod performer;
 pub mod polar;
 pub mod pose_distance;
 pub mod propagate;

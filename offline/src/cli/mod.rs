@@ -3,6 +3,7 @@
 //! variant in [`Command`] and one arm in [`main`].
 
 mod build;
+mod demo;
 mod export;
 mod inspect;
 mod play;
@@ -31,6 +32,8 @@ enum Command {
     Export(export::Args),
     /// Run the motion controller on a control script and write every world-space frame.
     Play(play::Args),
+    /// Generate the synthetic performer's walk, run, jump and idle and build the demo pack.
+    Demo(demo::Args),
 }
 
 /// Parses the command line, runs the subcommand, and turns an error into one line on stderr and
@@ -43,6 +46,7 @@ pub fn main() -> ExitCode {
         Command::Verify(args) => verify::run(args),
         Command::Export(args) => export::run(args),
         Command::Play(args) => play::run(args),
+        Command::Demo(args) => demo::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
