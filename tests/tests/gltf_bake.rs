@@ -224,3 +224,31 @@ fn meshes_can_be_picked_by_name() {
         }
     }
 }
+
+#[test]
+fn external_buffer_files_are_read_relative_to_the_gltf() {
+    use base64::Engine as _;
+    let dir = tempfile::tempdir().unwrap();
+    let mut doc = synthetic::document();
+    let embedded = dir.path().join("embedded.gltf");
+    synthetic::write(&embedded, &doc);
+    let uri = doc["buffers"][0]["uri"].as_str().unwrap().to_string();
+    let bytes = base64::engine::general_purpose::STANDARD
+        .decode(uri.split_once(";base64,").unwrap().1)
+        .unwrap();
+    std::fs::create_dir(dir.path().join("sub")).unwrap();
+    std::fs::write(dir.path().join("sub/scene data.bin"), &bytes).unwrap();
+    doc["buffers"][0]["uri"] = "scene%20data.bin".into();
+    let external = dir.path().join("sub/external.gltf");
+    synthetic::write(&external, &doc);
+    let a = load(&embedded, &GltfOptions::default()).unwrap();
+    let b = load(&external, &GltfOptions::default()).unwrap();
+    assert_eq!(a.sequences, b.sequences);
+
+    std::fs::remove_file(dir.path().join("sub/scene data.bin")).unwrap();
+    let err = format!("{:#}", load(&external, &GltfOptions::default()).unwrap_err());
+    assert!(
+        err.contains("buffer 0: cannot read 'scene%20data.bin'") && err.contains("external.gltf"),
+        "{err}"
+    );
+}
