@@ -11,6 +11,8 @@
 //!   [`basis`] (learned deformation space), [`laplacian_edit`] (eq. 4), [`learned_edit`] (eq. 7),
 //!   [`selection`], [`propagate`] (space-time propagation), [`sequence_edit`] (both together),
 //!   [`polar`], [`measures`], and [`limb`] (a synthetic flexing limb for tests and benches).
+//! - [`performer`]: the synthetic performer (ground-truth captures with non-rigid motion, the
+//!   built-in demo).
 
 pub mod basis;
 pub mod build;
@@ -23,6 +25,7 @@ pub mod limb;
 pub mod manifest;
 pub mod measures;
 pub mod pack;
+pub mod performer;
 pub mod polar;
 pub mod propagate;
 pub mod selection;

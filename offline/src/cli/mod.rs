@@ -3,6 +3,7 @@
 //! variant in [`Command`] and one arm in [`main`].
 
 mod build;
+mod demo;
 mod export;
 mod inspect;
 mod verify;
@@ -28,6 +29,8 @@ enum Command {
     Verify(verify::Args),
     /// Write a clip's frames as OBJ files, decoded through the runtime.
     Export(export::Args),
+    /// Generate the synthetic performer's walk, run, jump and idle and build the demo pack.
+    Demo(demo::Args),
 }
 
 /// Parses the command line, runs the subcommand, and turns an error into one line on stderr and
@@ -39,6 +42,7 @@ pub fn main() -> ExitCode {
         Command::Inspect(args) => inspect::run(args),
         Command::Verify(args) => verify::run(args),
         Command::Export(args) => export::run(args),
+        Command::Demo(args) => demo::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
