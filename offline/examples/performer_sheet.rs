@@ -21,17 +21,30 @@ fn main() -> anyhow::Result<()> {
         ("jump 0.4 m", Motion::Jump { height: 0.4 }),
         ("idle", Motion::Idle),
     ];
+    let mut captures: Vec<surfpack_offline::Sequence> = motions
+        .iter()
+        .map(|(name, motion)| performer.capture(name, motion, &options))
+        .collect();
+    // Retargeted BVH clips too, when the shared data is there.
+    if let Some(data) = surfpack_offline::performer::shared_data_dir() {
+        for file in [
+            "bandai-namco-motion-1/dataset-1_run_happy_001.bvh",
+            "cmu-mocap-bvh/131_03.bvh",
+        ] {
+            let bvh = surfpack_offline::import::bvh::Bvh::load(&data.join(file))?;
+            captures.push(performer.capture_bvh(file, &bvh, &options)?);
+        }
+    }
     let columns = 6;
     let views = [
         DMat3::from_rotation_y(std::f64::consts::FRAC_PI_2),
         DMat3::from_rotation_y(0.5),
     ];
     let width = CELL * columns;
-    let height = CELL * motions.len() * views.len();
+    let height = CELL * captures.len() * views.len();
     let mut image = vec![[255u8, 255, 255]; width * height];
     let garment = &performer.secondary.garment;
-    for (row, (_, motion)) in motions.iter().enumerate() {
-        let seq = performer.capture("m", motion, &options);
+    for (row, seq) in captures.iter().enumerate() {
         for col in 0..columns {
             let f = col * (seq.frames.len() - 1) / (columns - 1);
             let frame: Vec<DVec3> = seq.frames[f]

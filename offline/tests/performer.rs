@@ -294,3 +294,38 @@ fn demo_pack_builds_and_validates() {
     )
     .unwrap();
 }
+
+#[test]
+fn bvh_clips_become_captures_when_present() {
+    let Some(data) = surfpack_offline::performer::shared_data_dir() else {
+        eprintln!("note: shared/data not found, skipping BVH captures");
+        return;
+    };
+    let p = performer();
+    let bvh = surfpack_offline::import::bvh::Bvh::load(&data.join("cmu-mocap-bvh/02_01.bvh")).unwrap();
+    let seq = p.capture_bvh("cmu_walk", &bvh, &CaptureOptions::default()).unwrap();
+    let rigid_seq = p.capture_bvh("cmu_walk", &bvh, &rigid()).unwrap();
+    // 343 frames at 120 fps = 2.85 s, resampled to 30 fps.
+    assert_eq!(seq.frames.len(), 86);
+    assert!(!seq.looping);
+    // The subject walks about 3.6 m (CMU units scaled to the performer's legs: roughly 3 to 4 m).
+    let roots = seq.root_motion.as_ref().unwrap();
+    let travel = to_d(roots[roots.len() - 1].translation).distance(to_d(roots[0].translation));
+    assert!(travel > 2.5 && travel < 4.5, "travelled {travel} m");
+    // The coat tail moves non-rigidly here too, and not at all without dynamics.
+    let garment = p.garment_vertices();
+    let moved = seq
+        .frames
+        .iter()
+        .zip(&rigid_seq.frames)
+        .map(|(a, b)| {
+            garment
+                .iter()
+                .map(|&v| to_d(a[v]).distance(to_d(b[v])))
+                .fold(0.0, f64::max)
+        })
+        .fold(0.0, f64::max);
+    assert!(moved > 0.02, "garment moved {moved} m");
+    let character = p.character("performer", vec![seq]);
+    encode_character(&character).unwrap();
+}

@@ -135,6 +135,21 @@ impl Performer {
         self.capture_samples(name, &samples, warmup as usize, fps, motion.looping(), options.dynamics)
     }
 
+    /// Captures a BVH clip retargeted onto the performer (see [`retarget`]), at `options.fps`.
+    /// The dynamics start from the first pose held still for `options.warmup` seconds, so the
+    /// garment has settled when the clip begins. Not looping.
+    pub fn capture_bvh(&self, name: &str, bvh: &crate::import::bvh::Bvh, options: &CaptureOptions) -> Result<Sequence> {
+        let retargeted = retarget::retarget(bvh, &self.skeleton, options.fps)?;
+        let hold = if options.dynamics {
+            (options.warmup * options.fps).ceil() as usize
+        } else {
+            0
+        };
+        let mut samples = vec![retargeted.samples[0].clone(); hold];
+        samples.extend(retargeted.samples);
+        Ok(self.capture_samples(name, &samples, hold, options.fps, false, options.dynamics))
+    }
+
     /// Captures given samples (one per frame at `fps`), dropping the first `skip` frames after
     /// the dynamics have run over them. Frames are stored relative to each frame's root.
     pub fn capture_samples(

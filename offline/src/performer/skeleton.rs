@@ -228,17 +228,18 @@ pub fn aim(parent_rotation: DQuat, rest_dir: DVec3, target_dir: DVec3) -> DQuat 
 }
 
 /// World rotation that maps the rest frame (`rest_up`, `rest_side`) onto (`up`, `side`): `up` is
-/// matched exactly, `side` as closely as possible.
-pub fn frame_rotation(rest_up: DVec3, rest_side: DVec3, up: DVec3, side: DVec3) -> DQuat {
+/// matched exactly, `side` as closely as possible. `None` when a pair is degenerate (zero or
+/// parallel vectors).
+pub fn frame_rotation(rest_up: DVec3, rest_side: DVec3, up: DVec3, side: DVec3) -> Option<DQuat> {
     let basis = |u: DVec3, s: DVec3| {
-        let u = u.normalize();
-        let f = s.cross(u).normalize(); // forward = side x up
+        let u = u.try_normalize()?;
+        let f = s.cross(u).try_normalize()?; // forward = side x up
         let s = u.cross(f);
-        glam::DMat3::from_cols(s, u, f)
+        Some(glam::DMat3::from_cols(s, u, f))
     };
-    let rest = basis(rest_up, rest_side);
-    let posed = basis(up, side);
-    DQuat::from_mat3(&(posed * rest.transpose())).normalize()
+    let rest = basis(rest_up, rest_side)?;
+    let posed = basis(up, side)?;
+    Some(DQuat::from_mat3(&(posed * rest.transpose())).normalize())
 }
 
 fn right_name(stem: &str) -> &'static str {
@@ -272,7 +273,7 @@ const JOINT_MAP: [(&str, &str, &str); 21] = [
     ("Hips", "Hips", "Hips"),
     ("Spine", "Spine", "Chest"),
     ("Chest", "Spine1", "Chest2"),
-    ("Neck", "Neck", "Neck"),
+    ("Neck", "Neck1", "Neck"), // CMU's "Neck" (MotionBuilder) sits on Spine1 itself
     ("Head", "Head", "Head"),
     ("Shoulder_L", "LeftShoulder", "LeftCollar"),
     ("UpperArm_L", "LeftArm", "LeftShoulder"),
@@ -360,8 +361,9 @@ mod tests {
     fn aim_and_frame_rotation() {
         let q = aim(DQuat::IDENTITY, DVec3::Y, DVec3::new(0.0, 0.0, 2.0));
         assert!((q * DVec3::Y - DVec3::Z).length() < 1e-12);
-        let q = frame_rotation(DVec3::Y, DVec3::X, DVec3::Y, DVec3::new(0.0, 0.1, -1.0));
+        let q = frame_rotation(DVec3::Y, DVec3::X, DVec3::Y, DVec3::new(0.0, 0.1, -1.0)).unwrap();
         assert!((q * DVec3::Y - DVec3::Y).length() < 1e-12);
         assert!((q * DVec3::X - DVec3::NEG_Z).length() < 1e-12);
+        assert_eq!(frame_rotation(DVec3::Y, DVec3::X, DVec3::ZERO, DVec3::X), None);
     }
 }
