@@ -5,7 +5,7 @@
 
 use std::f64::consts::PI;
 
-use glam::DVec3;
+use glam::{DQuat, DVec3};
 
 use crate::character::{Character, Sequence};
 
@@ -64,50 +64,55 @@ pub fn elbow_angle(spec: &LimbSpec, frame: usize) -> f64 {
     spec.max_angle * 0.5 * (1.0 - (2.0 * PI * frame as f64 / spec.frames as f64).cos())
 }
 
-/// Centre, tangent-normal (in the bending plane) of the centre line at arc length s.
-fn centre_line(s: f64, angle: f64) -> (DVec3, DVec3) {
-    let straight = |s: f64| (DVec3::new(0.0, s, 0.0), DVec3::X);
+/// Centre of the centre line at arc length s, and the rotation of the cross-section there, for
+/// an elbow bent by `angle` toward the horizontal direction `bend` (unit, perpendicular to +Y).
+fn centre_line(s: f64, angle: f64, bend: DVec3) -> (DVec3, DQuat) {
     if s <= ELBOW_START || angle.abs() < 1e-9 {
-        return straight(s);
+        return (DVec3::new(0.0, s, 0.0), DQuat::IDENTITY);
     }
+    // The elbow is an arc of radius rho in the plane of +Y and `bend`.
     let rho = ELBOW_ARC / angle;
+    let axis = DVec3::Y.cross(bend).normalize();
     let arc = |phi: f64| {
-        let c = DVec3::new(rho * (1.0 - phi.cos()), ELBOW_START + rho * phi.sin(), 0.0);
-        (c, DVec3::new(phi.cos(), -phi.sin(), 0.0))
+        (
+            bend * (rho * (1.0 - phi.cos())) + DVec3::Y * (ELBOW_START + rho * phi.sin()),
+            DQuat::from_axis_angle(axis, phi),
+        )
     };
     if s <= ELBOW_START + ELBOW_ARC {
         return arc(angle * (s - ELBOW_START) / ELBOW_ARC);
     }
-    let (end, normal) = arc(angle);
-    let tangent = DVec3::new(angle.sin(), angle.cos(), 0.0);
-    (end + tangent * (s - ELBOW_START - ELBOW_ARC), normal)
+    let (end, rotation) = arc(angle);
+    (end + rotation * DVec3::Y * (s - ELBOW_START - ELBOW_ARC), rotation)
 }
 
-/// Vertex positions of the limb bent by `angle`, with `bulge` in [0, 1] scaling the muscle.
-pub fn limb_positions(spec: &LimbSpec, angle: f64, bulge: f64) -> Vec<DVec3> {
+/// Vertex positions of the limb with the elbow bent by `angle` toward the horizontal direction
+/// at `direction` radians about +Y from +X; `bulge` in [0, 1] scales the muscle.
+pub fn limb_positions(spec: &LimbSpec, angle: f64, direction: f64, bulge: f64) -> Vec<DVec3> {
+    let bend = DVec3::new(direction.cos(), 0.0, -direction.sin());
     let mut out = Vec::with_capacity(spec.vertex_count());
     for i in 0..spec.rings {
         let s = LENGTH * i as f64 / (spec.rings - 1) as f64;
-        let (c, normal) = centre_line(s, angle);
+        let (c, rotation) = centre_line(s, angle, bend);
         // Ends are rounded a little so the caps are not flat discs.
         let end_taper = (1.0 - ((s - LENGTH / 2.0).abs() / (LENGTH / 2.0)).powi(8))
             .max(0.0)
             .sqrt()
             .max(0.35);
-        // The muscle sits on the inner (+normal) side of the upper arm.
+        // The muscle sits on the inner side of the upper arm.
         let muscle = 0.45 * bulge * (-((s - 0.55) / 0.2).powi(2)).exp();
         for a in 0..spec.segments {
             let alpha = 2.0 * PI * a as f64 / spec.segments as f64;
-            let inner = alpha.cos().max(0.0).powi(2);
+            let radial = DVec3::new(alpha.cos(), 0.0, alpha.sin());
+            let inner = radial.dot(bend).max(0.0).powi(2);
             let r = RADIUS * end_taper * (1.0 + muscle * inner);
-            out.push(c + (normal * alpha.cos() + DVec3::Z * alpha.sin()) * r);
+            out.push(c + rotation * radial * r);
         }
     }
-    let (first, _) = centre_line(0.0, angle);
-    let (last, _) = centre_line(LENGTH, angle);
-    let tip_dir = DVec3::new(angle.sin(), angle.cos(), 0.0);
+    let (first, _) = centre_line(0.0, angle, bend);
+    let (last, rotation) = centre_line(LENGTH, angle, bend);
     out.push(first - DVec3::Y * 0.02);
-    out.push(last + tip_dir * 0.02);
+    out.push(last + rotation * DVec3::Y * 0.02);
     out
 }
 
@@ -128,36 +133,44 @@ pub fn limb_triangles(spec: &LimbSpec) -> Vec<[u32; 3]> {
         tris.push([top, v(rings - 1, a + 1), v(rings - 1, a)]);
     }
     // Orient outward whatever the winding convention above produced.
-    let rest = limb_positions(spec, 0.0, 0.0);
+    let rest = limb_positions(spec, 0.0, 0.0, 0.0);
     if crate::measures::volume(&rest, &tris) < 0.0 {
         tris.iter_mut().for_each(|t| t.swap(1, 2));
     }
     tris
 }
 
-/// A character with one looping sequence `flex`: the elbow bends from 0 to `max_angle` and
-/// back, the muscle bulging with the bend.
+/// A character with two looping sequences: `flex` bends the elbow from 0 to `max_angle` toward
+/// +X and back, `reach` bends it to 0.7 of that toward a direction that turns from +Z to -X.
+/// The muscle bulges with the bend.
 pub fn limb_character(spec: &LimbSpec) -> Character {
-    let frames = (0..spec.frames)
+    let flex = (0..spec.frames)
         .map(|f| {
             let angle = elbow_angle(spec, f);
-            let bulge = angle / spec.max_angle;
-            crate::laplacian::to_f32_frame(&limb_positions(spec, angle, bulge))
+            crate::laplacian::to_f32_frame(&limb_positions(spec, angle, 0.0, angle / spec.max_angle))
         })
         .collect();
+    let reach = (0..spec.frames)
+        .map(|f| {
+            let angle = 0.7 * elbow_angle(spec, f);
+            let direction = 0.5 * PI + 0.5 * PI * f as f64 / spec.frames as f64;
+            crate::laplacian::to_f32_frame(&limb_positions(spec, angle, direction, angle / spec.max_angle))
+        })
+        .collect();
+    let sequence = |name: &str, frames| Sequence {
+        name: name.into(),
+        fps: 24.0,
+        looping: true,
+        frames,
+        root_motion: None,
+    };
     Character {
         name: "limb".into(),
         vertex_count: spec.vertex_count(),
         triangles: limb_triangles(spec),
         uvs: None,
         source_vertices: None,
-        sequences: vec![Sequence {
-            name: "flex".into(),
-            fps: 24.0,
-            looping: true,
-            frames,
-            root_motion: None,
-        }],
+        sequences: vec![sequence("flex", flex), sequence("reach", reach)],
     }
 }
 
