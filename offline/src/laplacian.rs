@@ -118,16 +118,74 @@ impl TriangleGradients {
     /// The sparsity pattern depends only on the topology, so every frame of a character gives
     /// the same pattern and symbolic factorisations can be shared.
     pub fn laplacian(&self, triangles: &[[u32; 3]], vertex_count: usize) -> SparseMatrix {
+        LaplacianPattern::new(triangles, vertex_count).assemble(self)
+    }
+
+    /// The local stiffness `A_j G_j^T G_j` of triangle j (3x3 over its corners).
+    pub fn stiffness(&self, j: usize) -> DMat3 {
+        self.blocks[j].transpose() * self.blocks[j] * self.areas[j]
+    }
+}
+
+/// The sparsity pattern of the Laplacian of one topology, with the slot of every triangle
+/// corner pair, so that assembling a frame's L is a scatter without sorting.
+#[derive(Debug, Clone)]
+pub struct LaplacianPattern {
+    symbolic: faer::sparse::SymbolicSparseColMat<usize>,
+    /// Per triangle, the value index of corner pair (a, b) at `3 * b + a`.
+    slots: Vec<[usize; 9]>,
+}
+
+impl LaplacianPattern {
+    /// Analyses the topology (every edge and every vertex of a triangle gets a slot).
+    pub fn new(triangles: &[[u32; 3]], vertex_count: usize) -> Self {
         let mut entries = Vec::with_capacity(9 * triangles.len());
-        for (j, t) in triangles.iter().enumerate() {
-            let local = self.blocks[j].transpose() * self.blocks[j] * self.areas[j];
-            for (a, &va) in t.iter().enumerate() {
-                for (b, &vb) in t.iter().enumerate() {
-                    entries.push(Triplet::new(va as usize, vb as usize, local.col(b)[a]));
+        for t in triangles {
+            for &va in t {
+                for &vb in t {
+                    entries.push(Triplet::new(va as usize, vb as usize, 0.0));
                 }
             }
         }
-        SparseMatrix::try_new_from_triplets(vertex_count, vertex_count, &entries).expect("laplacian triplets in range")
+        let matrix = SparseMatrix::try_new_from_triplets(vertex_count, vertex_count, &entries)
+            .expect("laplacian triplets in range");
+        let symbolic = matrix.symbolic().to_owned().expect("pattern copy");
+        let col_ptr = symbolic.col_ptr();
+        let row_idx = symbolic.row_idx();
+        let slot = |row: usize, col: usize| {
+            let range = col_ptr[col]..col_ptr[col + 1];
+            range.start + row_idx[range].binary_search(&row).expect("entry in pattern")
+        };
+        let slots = triangles
+            .iter()
+            .map(|t| {
+                let mut s = [0; 9];
+                for (a, &va) in t.iter().enumerate() {
+                    for (b, &vb) in t.iter().enumerate() {
+                        s[3 * b + a] = slot(va as usize, vb as usize);
+                    }
+                }
+                s
+            })
+            .collect();
+        Self { symbolic, slots }
+    }
+
+    /// Number of vertices.
+    pub fn vertex_count(&self) -> usize {
+        self.symbolic.nrows()
+    }
+
+    /// `L = G^T A G` of one geometry of this topology.
+    pub fn assemble(&self, gradients: &TriangleGradients) -> SparseMatrix {
+        let mut values = vec![0.0; self.symbolic.row_idx().len()];
+        for (j, slots) in self.slots.iter().enumerate() {
+            let local = gradients.stiffness(j).to_cols_array();
+            for (slot, value) in slots.iter().zip(local) {
+                values[*slot] += value;
+            }
+        }
+        SparseMatrix::new(self.symbolic.clone(), values)
     }
 }
 

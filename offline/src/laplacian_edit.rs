@@ -5,14 +5,15 @@
 //! `(L^2 + Wc^2) x = L delta + Wc^2 xc`: one n x n matrix for x, y and z, factored once per
 //! constraint set (sparse Cholesky, AMD ordering) and reused for every right-hand side.
 
-use faer::linalg::solvers::Solve;
 use faer::sparse::linalg::matmul::sparse_sparse_matmul;
-use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
-use faer::{MatMut, Par, Side};
+use faer::{MatMut, Par};
 use glam::{DMat3, DVec3};
 
 use crate::basis::{stack, unstack};
-use crate::laplacian::{self, SparseMatrix, TriangleGradients};
+use crate::cholesky::{SparseCholesky, SymbolicFactor};
+use std::collections::HashMap;
+
+use crate::laplacian::{self, LaplacianPattern, SparseMatrix, TriangleGradients};
 use crate::polar;
 
 /// Errors of the editing solvers.
@@ -89,7 +90,7 @@ impl Constraints {
 }
 
 /// Which normal equations a [`ConstrainedSystem`] holds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum SystemKind {
     /// `L^2 + Wc^2`: eq. 4 and eq. 7.
     Biharmonic,
@@ -103,8 +104,7 @@ pub struct ConstrainedSystem {
     pub laplacian: SparseMatrix,
     pub constraints: Constraints,
     kind: SystemKind,
-    llt: Llt<usize, f64>,
-    symbolic: SymbolicLlt<usize>,
+    factor: SparseCholesky,
 }
 
 impl ConstrainedSystem {
@@ -114,23 +114,30 @@ impl ConstrainedSystem {
     }
 
     /// As [`new`](Self::new), reusing the symbolic factorisation (ordering and fill pattern) of a
-    /// system of the same topology, kind and constrained vertex set: only the numbers change.
+    /// system of the same topology and kind (any constraint set): only the numbers change.
     pub fn with_symbolic_of(
         other: &Self,
         laplacian: SparseMatrix,
         constraints: &Constraints,
     ) -> Result<Self, EditError> {
-        if other.constraints.vertices != constraints.vertices || other.laplacian.nrows() != laplacian.nrows() {
-            return Self::build(laplacian, constraints, other.kind, None);
-        }
-        Self::build(laplacian, constraints, other.kind, Some(other.symbolic.clone()))
+        Self::build(
+            laplacian,
+            constraints,
+            other.kind,
+            Some(other.factor.symbolic().clone()),
+        )
+    }
+
+    /// Which normal equations this is.
+    pub fn kind(&self) -> SystemKind {
+        self.kind
     }
 
     fn build(
         laplacian: SparseMatrix,
         constraints: &Constraints,
         kind: SystemKind,
-        symbolic: Option<SymbolicLlt<usize>>,
+        symbolic: Option<SymbolicFactor>,
     ) -> Result<Self, EditError> {
         constraints.check(laplacian.nrows())?;
         let mut matrix = match kind {
@@ -147,18 +154,15 @@ impl ConstrainedSystem {
             }
         }
         let symbolic = match symbolic {
-            Some(s) => s,
-            None => SymbolicLlt::try_new(matrix.symbolic(), Side::Lower)
-                .map_err(|e| EditError::Singular(format!("{e:?}")))?,
+            Some(s) if s.fits(&matrix) => s,
+            _ => SymbolicFactor::analyse(&matrix).map_err(EditError::Singular)?,
         };
-        let llt = Llt::try_new_with_symbolic(symbolic.clone(), matrix.as_ref(), Side::Lower)
-            .map_err(|e| EditError::Singular(format!("{e:?}")))?;
+        let factor = SparseCholesky::factor(&symbolic, &matrix).map_err(EditError::Singular)?;
         Ok(Self {
             laplacian,
             constraints: constraints.clone(),
             kind,
-            llt,
-            symbolic,
+            factor,
         })
     }
 
@@ -170,7 +174,7 @@ impl ConstrainedSystem {
     /// Solves in place for `columns` stacked right-hand sides of n entries each.
     pub fn solve_in_place(&self, rhs: &mut [f64], columns: usize) {
         let n = self.vertex_count();
-        self.llt
+        self.factor
             .solve_in_place(MatMut::from_column_major_slice_mut(rhs, n, columns));
     }
 
@@ -211,6 +215,46 @@ impl ConstrainedSystem {
     }
 }
 
+/// Analysis shared by every frame and every edit of one topology: the Laplacian's pattern and
+/// the symbolic factorisations (ordering, fill) per system kind. The constraint weights only
+/// add to the diagonal, which is always in the pattern, so one analysis serves every constraint
+/// set, and editing only refactors numbers.
+#[derive(Debug, Clone)]
+pub struct SharedAnalysis {
+    pattern: LaplacianPattern,
+    symbolic: HashMap<SystemKind, SymbolicFactor>,
+}
+
+impl SharedAnalysis {
+    /// Analyses a topology.
+    pub fn new(triangles: &[[u32; 3]], vertex_count: usize) -> Self {
+        Self {
+            pattern: LaplacianPattern::new(triangles, vertex_count),
+            symbolic: HashMap::new(),
+        }
+    }
+
+    /// `L = G^T A G` of one geometry.
+    pub fn laplacian(&self, gradients: &TriangleGradients) -> SparseMatrix {
+        self.pattern.assemble(gradients)
+    }
+
+    /// Builds and factors a system, reusing the symbolic factorisation of an earlier system of
+    /// the same kind.
+    pub fn system(
+        &mut self,
+        laplacian: SparseMatrix,
+        constraints: &Constraints,
+        kind: SystemKind,
+    ) -> Result<ConstrainedSystem, EditError> {
+        let system = ConstrainedSystem::build(laplacian, constraints, kind, self.symbolic.get(&kind).cloned())?;
+        self.symbolic
+            .entry(kind)
+            .or_insert_with(|| system.factor.symbolic().clone());
+        Ok(system)
+    }
+}
+
 /// Default number of rotation updates after the first solve.
 pub const DEFAULT_ROTATION_ITERATIONS: usize = 4;
 
@@ -230,10 +274,25 @@ pub struct LaplacianEditor {
 impl LaplacianEditor {
     /// Factors the system of mesh `rest` for one constraint set.
     pub fn new(rest: &[DVec3], triangles: &[[u32; 3]], constraints: &Constraints) -> Result<Self, EditError> {
+        Self::new_shared(
+            rest,
+            triangles,
+            constraints,
+            &mut SharedAnalysis::new(triangles, rest.len()),
+        )
+    }
+
+    /// As [`new`](Self::new), reusing the analysis of other frames of the same topology.
+    pub fn new_shared(
+        rest: &[DVec3],
+        triangles: &[[u32; 3]],
+        constraints: &Constraints,
+        analysis: &mut SharedAnalysis,
+    ) -> Result<Self, EditError> {
         let gradients = TriangleGradients::new(rest, triangles);
-        let lap = gradients.laplacian(triangles, rest.len());
+        let lap = analysis.laplacian(&gradients);
         let delta = laplacian::differential_coordinates(&lap, rest);
-        let system = ConstrainedSystem::new(lap, constraints, SystemKind::Biharmonic)?;
+        let system = analysis.system(lap, constraints, SystemKind::Biharmonic)?;
         let rest_frames = triangle_frames(rest, triangles);
         let rest_coordinate_gradients = triangles
             .iter()

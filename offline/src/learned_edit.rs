@@ -17,8 +17,8 @@ use faer::{Accum, Mat, MatMut, MatRef, Par, Side};
 use glam::DVec3;
 
 use crate::basis::{unstack, LearnedBasis};
-use crate::laplacian::{self, SparseMatrix};
-use crate::laplacian_edit::{ConstrainedSystem, Constraints, EditError, SystemKind};
+use crate::laplacian::{self, SparseMatrix, TriangleGradients};
+use crate::laplacian_edit::{ConstrainedSystem, Constraints, EditError, SharedAnalysis, SystemKind};
 
 /// A learned-space editor for one reference geometry, basis and constraint set.
 #[derive(Debug)]
@@ -43,8 +43,25 @@ impl LearnedEditor {
         basis: Arc<LearnedBasis>,
         constraints: &Constraints,
     ) -> Result<Self, EditError> {
-        let lap = laplacian::laplacian(reference, triangles);
-        let system = ConstrainedSystem::new(lap, constraints, SystemKind::Biharmonic)?;
+        Self::new_shared(
+            reference,
+            triangles,
+            basis,
+            constraints,
+            &mut SharedAnalysis::new(triangles, reference.len()),
+        )
+    }
+
+    /// As [`new`](Self::new), reusing the analysis of other frames of the same topology.
+    pub fn new_shared(
+        reference: &[DVec3],
+        triangles: &[[u32; 3]],
+        basis: Arc<LearnedBasis>,
+        constraints: &Constraints,
+        analysis: &mut SharedAnalysis,
+    ) -> Result<Self, EditError> {
+        let lap = analysis.laplacian(&TriangleGradients::new(reference, triangles));
+        let system = analysis.system(lap, constraints, SystemKind::Biharmonic)?;
         Self::with_system(system, basis)
     }
 

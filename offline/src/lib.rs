@@ -10,11 +10,12 @@
 //! - Geometry and editing (paper section III): [`laplacian`] (G, A, L, differential coordinates),
 //!   [`basis`] (learned deformation space), [`laplacian_edit`] (eq. 4), [`learned_edit`] (eq. 7),
 //!   [`selection`], [`propagate`] (space-time propagation), [`sequence_edit`] (both together),
-//!   [`polar`], [`measures`], and [`limb`] (a synthetic flexing limb for tests and benches).
+//!   [`cholesky`], [`polar`], [`measures`], and [`limb`] (a synthetic flexing limb for tests and benches).
 
 pub mod basis;
 pub mod build;
 pub mod character;
+pub mod cholesky;
 pub mod import;
 pub mod laplacian;
 pub mod laplacian_edit;

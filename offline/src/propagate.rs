@@ -9,12 +9,14 @@
 //! - [`Propagation::Linear`] (eq. 8-9): add the weighted key-frame displacement.
 //! - [`Propagation::Nonlinear`] (eq. 10-13): per triangle, the key edit's transform `T = R S`
 //!   (polar decomposition) is interpolated (slerp of R from identity, linear blend of S from I),
-//!   applied to that triangle's gradients in frame i, and the triangles are stitched back with a
-//!   Poisson solve on frame i's Laplacian. The edit's fixed vertices (or, with none, the least
+//!   applied to that triangle in frame i, and the triangles are stitched back with a Poisson
+//!   solve (weights of the key frame, factored once per window). The edit's fixed vertices (or, with none, the least
 //!   moved vertex) are pinned at their linearly propagated positions to fix the translation.
 //! - [`Propagation::Constraint`] (III-C2c): the constrained vertices follow their nonlinearly
 //!   propagated paths, and every frame of the window is re-solved with those positions as
 //!   constraints and that frame as reference (eq. 7, through a caller-given solver).
+
+use std::collections::HashMap;
 
 use glam::{DMat3, DQuat, DVec3};
 
@@ -133,7 +135,7 @@ pub fn propagate(
                 .iter()
                 .map(|k| key_transforms(&laplacian::to_dvec3(&frames[k.frame]), &k.edited, triangles))
                 .collect();
-            let mut previous: Option<ConstrainedSystem> = None;
+            let mut stitchers: HashMap<(usize, Vec<usize>), Stitcher> = HashMap::new();
             for f in 0..frame_count {
                 if influence[f].is_empty() {
                     continue;
@@ -142,15 +144,20 @@ pub fn propagate(
                 let lin = linear(f);
                 let pins = pin_set(keys, &influence[f], &displacements, pin_weight);
                 let targets: Vec<DVec3> = pins.vertices.iter().map(|&v| lin[v]).collect();
-                let x = stitch(
-                    &base,
-                    triangles,
-                    &transforms,
-                    &influence[f],
-                    &pins,
-                    &targets,
-                    &mut previous,
-                )?;
+                // The most influential key frame lends its cotangent weights to the stitch.
+                let &(k, _) = influence[f]
+                    .iter()
+                    .max_by(|a, b| a.1.total_cmp(&b.1))
+                    .expect("influenced");
+                let stitcher = match stitchers.entry((k, pins.vertices.clone())) {
+                    std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
+                    std::collections::hash_map::Entry::Vacant(e) => e.insert(Stitcher::new(
+                        &laplacian::to_dvec3(&frames[keys[k].frame]),
+                        triangles,
+                        &pins,
+                    )?),
+                };
+                let x = stitcher.stitch(&base, triangles, &transforms, &influence[f], &targets)?;
                 if method == Propagation::Nonlinear {
                     out[f] = laplacian::to_f32_frame(&x);
                 } else {
@@ -191,36 +198,46 @@ fn blended_transform(transforms: &[Vec<(DQuat, DMat3)>], influence: &[(usize, f6
     DMat3::from_quat(q.normalize()) * s
 }
 
-/// Applies the blended transforms to frame `base`'s triangle gradients and stitches them with a
-/// Poisson solve, pinning `pins` at `targets`. Reuses the symbolic factorisation of the previous
-/// frame's system when the pins are the same.
-fn stitch(
-    base: &[DVec3],
-    triangles: &[[u32; 3]],
-    transforms: &[Vec<(DQuat, DMat3)>],
-    influence: &[(usize, f64)],
-    pins: &Constraints,
-    targets: &[DVec3],
-    previous: &mut Option<ConstrainedSystem>,
-) -> Result<Vec<DVec3>, EditError> {
-    let gradients = TriangleGradients::new(base, triangles);
-    let g: Vec<DMat3> = triangles
-        .iter()
-        .enumerate()
-        .map(|(j, t)| {
-            let rest = gradients.coordinate_gradients(j, t.map(|v| base[v as usize]));
-            rest * blended_transform(transforms, influence, j).transpose()
-        })
-        .collect();
-    let divergence = gradients.divergence(triangles, &g, base.len());
-    let lap = gradients.laplacian(triangles, base.len());
-    let system = match previous.as_ref() {
-        Some(p) => ConstrainedSystem::with_symbolic_of(p, lap, pins)?,
-        None => ConstrainedSystem::new(lap, pins, SystemKind::Poisson)?,
-    };
-    let x = system.solve(&divergence, targets)?;
-    *previous = Some(system);
-    Ok(x)
+/// Stitches transformed triangles back into a mesh: `min sum_j A_j |G_j x - G_j (T_j p_j)|^2`
+/// plus soft pins, a Poisson solve. The weights (cotangent weights, areas) come from one key
+/// frame for the whole window, so the system is factored once; the targets `T_j p_j` are frame
+/// i's triangles transformed, so a compatible target is reproduced exactly whatever the weights.
+struct Stitcher {
+    gradients: TriangleGradients,
+    system: ConstrainedSystem,
+}
+
+impl Stitcher {
+    fn new(weights_from: &[DVec3], triangles: &[[u32; 3]], pins: &Constraints) -> Result<Self, EditError> {
+        let gradients = TriangleGradients::new(weights_from, triangles);
+        let lap = gradients.laplacian(triangles, weights_from.len());
+        let system = ConstrainedSystem::new(lap, pins, SystemKind::Poisson)?;
+        Ok(Self { gradients, system })
+    }
+
+    /// Applies the blended transforms to frame `base`'s triangles and stitches them, pinning the
+    /// pins at `targets`.
+    fn stitch(
+        &self,
+        base: &[DVec3],
+        triangles: &[[u32; 3]],
+        transforms: &[Vec<(DQuat, DMat3)>],
+        influence: &[(usize, f64)],
+        targets: &[DVec3],
+    ) -> Result<Vec<DVec3>, EditError> {
+        // Right-hand side: every triangle's stiffness times its transformed corners.
+        let mut divergence = vec![DVec3::ZERO; base.len()];
+        for (j, t) in triangles.iter().enumerate() {
+            let transform = blended_transform(transforms, influence, j);
+            let corners = t.map(|v| transform * base[v as usize]);
+            let k = self.gradients.stiffness(j);
+            for (a, &va) in t.iter().enumerate() {
+                divergence[va as usize] +=
+                    corners[0] * k.col(0)[a] + corners[1] * k.col(1)[a] + corners[2] * k.col(2)[a];
+            }
+        }
+        self.system.solve(&divergence, targets)
+    }
 }
 
 /// The fixed vertices of the influencing keys; with none, the least displaced vertex of the

@@ -6,7 +6,7 @@ use glam::DVec3;
 use crate::basis::{BasisCache, BasisError};
 use crate::character::Character;
 use crate::laplacian;
-use crate::laplacian_edit::{Constraints, EditError, LaplacianEditor, DEFAULT_ROTATION_ITERATIONS};
+use crate::laplacian_edit::{Constraints, EditError, LaplacianEditor, SharedAnalysis, DEFAULT_ROTATION_ITERATIONS};
 use crate::learned_edit::LearnedEditor;
 use crate::propagate::{self, EditedKey, Propagation};
 
@@ -78,29 +78,56 @@ pub enum SequenceEditError {
     Basis { frame: usize, source: BasisError },
 }
 
-/// Solves one frame of `sequence` for a constraint set: learned (frame as reference, basis from
-/// the cache) or plain Laplacian editing.
-pub fn solve_frame(
-    character: &Character,
+/// Solves frames of one sequence for constraint sets: learned editing (the frame as reference,
+/// its basis from the cache) or plain Laplacian editing. Frames share one topology analysis, so
+/// each new frame only refactors numbers.
+pub struct FrameSolver<'a> {
+    character: &'a Character,
     sequence: usize,
-    frame: usize,
-    constraints: &Constraints,
-    targets: &[DVec3],
-    settings: &EditSettings,
-    cache: &mut BasisCache,
-) -> Result<Vec<DVec3>, SequenceEditError> {
-    let reference = laplacian::to_dvec3(&character.sequences[sequence].frames[frame]);
-    let edit = |source| SequenceEditError::Edit { frame, source };
-    if settings.learned {
-        let basis = cache
-            .get(character, sequence, frame)
-            .map_err(|source| SequenceEditError::Basis { frame, source })?;
-        let editor = LearnedEditor::new(&reference, &character.triangles, basis, constraints).map_err(edit)?;
-        editor.solve(targets).map_err(edit)
-    } else {
-        let mut editor = LaplacianEditor::new(&reference, &character.triangles, constraints).map_err(edit)?;
-        editor.rotation_iterations = settings.rotation_iterations;
-        editor.solve(targets).map_err(edit)
+    settings: EditSettings,
+    bases: &'a mut BasisCache,
+    analysis: SharedAnalysis,
+}
+
+impl<'a> FrameSolver<'a> {
+    /// A solver for `sequence` of `character`.
+    pub fn new(character: &'a Character, sequence: usize, settings: &EditSettings, bases: &'a mut BasisCache) -> Self {
+        let analysis = SharedAnalysis::new(&character.triangles, character.vertex_count);
+        Self {
+            character,
+            sequence,
+            settings: *settings,
+            bases,
+            analysis,
+        }
+    }
+
+    /// Deforms frame `frame` so the constrained vertices move toward `targets`.
+    pub fn solve(
+        &mut self,
+        frame: usize,
+        constraints: &Constraints,
+        targets: &[DVec3],
+    ) -> Result<Vec<DVec3>, SequenceEditError> {
+        let character = self.character;
+        let reference = laplacian::to_dvec3(&character.sequences[self.sequence].frames[frame]);
+        let edit = |source| SequenceEditError::Edit { frame, source };
+        if self.settings.learned {
+            let basis = self
+                .bases
+                .get(character, self.sequence, frame)
+                .map_err(|source| SequenceEditError::Basis { frame, source })?;
+            let editor =
+                LearnedEditor::new_shared(&reference, &character.triangles, basis, constraints, &mut self.analysis)
+                    .map_err(edit)?;
+            editor.solve(targets).map_err(edit)
+        } else {
+            let mut editor =
+                LaplacianEditor::new_shared(&reference, &character.triangles, constraints, &mut self.analysis)
+                    .map_err(edit)?;
+            editor.rotation_iterations = self.settings.rotation_iterations;
+            editor.solve(targets).map_err(edit)
+        }
     }
 }
 
@@ -163,6 +190,7 @@ pub fn edit_sequence(
         .get(sequence)
         .ok_or(SequenceEditError::Sequence(sequence))?;
     let frame_count = seq.frames.len();
+    let mut solver = FrameSolver::new(character, sequence, settings, cache);
     let mut edited = Vec::with_capacity(keys.len());
     for (i, key) in keys.iter().enumerate() {
         if key.frame >= frame_count {
@@ -176,7 +204,7 @@ pub fn edit_sequence(
         }
         let positions = laplacian::to_dvec3(&seq.frames[key.frame]);
         let (constraints, targets) = key_constraints(key, &positions, settings)?;
-        let result = solve_frame(character, sequence, key.frame, &constraints, &targets, settings, cache)?;
+        let result = solver.solve(key.frame, &constraints, &targets)?;
         edited.push(EditedKey {
             frame: key.frame,
             window: key.window,
@@ -187,7 +215,7 @@ pub fn edit_sequence(
     }
     let mut failure = None;
     let mut solve = |frame: usize, constraints: &Constraints, targets: &[DVec3]| {
-        solve_frame(character, sequence, frame, constraints, targets, settings, cache).map_err(|e| {
+        solver.solve(frame, constraints, targets).map_err(|e| {
             let message = e.to_string();
             failure = Some(e);
             EditError::Singular(message)

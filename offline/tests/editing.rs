@@ -375,9 +375,9 @@ fn frames_outside_the_window_are_untouched_and_key_frame_is_the_edit() {
         let positions = frame(&c, 10);
         let (constraints, targets) =
             surfpack_offline::sequence_edit::key_constraints(&key, &positions, &settings).unwrap();
-        let alone =
-            surfpack_offline::sequence_edit::solve_frame(&c, 0, 10, &constraints, &targets, &settings, &mut cache)
-                .unwrap();
+        let alone = surfpack_offline::sequence_edit::FrameSolver::new(&c, 0, &settings, &mut cache)
+            .solve(10, &constraints, &targets)
+            .unwrap();
         assert_eq!(
             frames[10],
             laplacian::to_f32_frame(&alone),
