@@ -181,8 +181,8 @@ fn a_replayed_recording_reproduces_the_scripted_run() {
 
 #[test]
 fn an_animated_pack_renders_non_empty_frames() {
-    // Until the demo generator lands this uses a generated mesh sequence (a deforming
-    // sphere in two clips); the character must cover a visible part of every frame.
+    // A generated mesh sequence (a deforming sphere in two clips): the mesh must cover a
+    // visible part of every frame.
     let bytes = surfpack_formats::write::aligned_copy(&shapes::animated_pack("t", &shapes::uv_sphere(0.6, 16, 32), 24));
     let pack = Pack::from_bytes(&bytes).unwrap();
     let mut app = App::new(pack).unwrap();
@@ -193,6 +193,40 @@ fn an_animated_pack_renders_non_empty_frames() {
     for (i, &n) in report.drawn_pixels.iter().enumerate() {
         assert!(n > total / 20 && n < total, "frame {i}: {n} of {total} pixels drawn");
     }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_demo_pack_renders_non_empty_frames_in_every_clip() {
+    // The demo character (the synthetic performer), at a low resolution to keep the test fast.
+    let character = surfpack_offline::performer::demo::demo_character(2000).unwrap();
+    let (bytes, _) = surfpack_offline::pack::encode_character(&character).unwrap();
+    let bytes = surfpack_formats::write::aligned_copy(&bytes);
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    assert!(pack.clip_count() >= 4, "walk, run, jump, idle");
+    let mut app = App::new(pack).unwrap();
+    app.view.ground = false;
+    let dir = temp_dir("demo");
+    // Tab moves to the next clip every 20 frames (0.67 s at 30 fps).
+    let script: String = (1..pack.clip_count())
+        .map(|c| format!("{:.3} key Tab\n", c as f64 * 20.0 / 30.0))
+        .collect();
+    let script = Script::parse(&script).unwrap();
+    let frames = 20 * pack.clip_count();
+    let report = headless::render(&mut app, &options(&dir, frames), Control::Script(&script), None).unwrap();
+    let total = 160 * 120;
+    for (i, &n) in report.drawn_pixels.iter().enumerate() {
+        assert!(
+            n > total / 100 && n < total / 2,
+            "frame {i} (clip {}): {n} of {total} pixels drawn",
+            i / 20
+        );
+    }
+    assert_eq!(
+        app.player().clip(),
+        pack.clip_count() - 1,
+        "the script reached the last clip"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -322,7 +356,18 @@ fn root_motion_carries_on_across_loops_and_clip_changes() {
         previous = now;
     }
     assert!((previous.x - 2.5).abs() < 1e-2, "{previous}");
-    // Switching clips keeps the character where it stands, then it turns in place.
+    // One long step spanning several loops (rate 4, a 0.9 s stall) moves 3.6 m, not less.
+    app.apply(&surfpack_player::input::Input::Key(surfpack_player::input::Key::Up));
+    for _ in 0..11 {
+        app.apply(&surfpack_player::input::Input::Key(surfpack_player::input::Key::Up));
+    }
+    assert_eq!(app.player().rate(), 4.0);
+    app.tick(0.9);
+    let far = app.world_root().translation;
+    assert!((far.x - previous.x - 3.6).abs() < 1e-2, "moved {}", far.x - previous.x);
+    previous = far;
+    // Switching clips keeps the character where it stands (and the rate), then it turns in
+    // place.
     app.apply(&surfpack_player::input::Input::Clip("turn".into()));
     let after = app.world_root();
     assert!(
@@ -335,9 +380,39 @@ fn root_motion_carries_on_across_loops_and_clip_changes() {
     }
     let turned = app.world_root();
     assert!((turned.translation - previous).length() < 1e-3);
+    // 1 rad/s for 1.5 s at the kept rate of 4.
     assert!(
-        (turned.yaw - after.yaw - 1.5).abs() < 1e-2,
+        (turned.yaw - after.yaw - 6.0).abs() < 1e-2,
         "turned {}",
         turned.yaw - after.yaw
     );
+}
+
+#[test]
+fn two_processes_running_one_script_write_identical_files() {
+    let dir = temp_dir("processes");
+    let pack = write_test_pack(&dir);
+    let script = dir.join("s.script");
+    std::fs::write(&script, SCRIPT).unwrap();
+    let run = |out: &str| {
+        let status = player()
+            .arg(&pack)
+            .args(["--headless", "--frames", "12", "--size", "120x90", "--out"])
+            .arg(dir.join(out))
+            .arg("--script")
+            .arg(&script)
+            .status()
+            .unwrap();
+        assert!(status.success());
+        let mut names: Vec<_> = std::fs::read_dir(dir.join(out))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        names.sort();
+        names.iter().map(|p| std::fs::read(p).unwrap()).collect::<Vec<_>>()
+    };
+    let (a, b) = (run("a"), run("b"));
+    assert_eq!(a.len(), 13);
+    assert!(a == b, "two processes wrote different bytes");
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -202,3 +202,53 @@ fn parrot_cubic_spline_weights_when_present() {
         check_against_reference(&path, 30.0, true);
     }
 }
+
+#[test]
+fn meshes_can_be_picked_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("synthetic.gltf");
+    synthetic::write(&path, &synthetic::document());
+    let all = load(&path, &GltfOptions::default()).unwrap();
+    let options = GltfOptions {
+        meshes: Some(vec!["box".into(), "strip".into()]),
+        ..GltfOptions::default()
+    };
+    let picked = load(&path, &options).unwrap();
+    // Scene order is kept: strip (vertices 0..6 of the full scene), then box (13..17).
+    assert_eq!(picked.vertex_count, 10);
+    assert_eq!(picked.triangles.len(), 4 + 2);
+    for (seq_all, seq_picked) in all.sequences.iter().zip(&picked.sequences) {
+        for (fa, fp) in seq_all.frames.iter().zip(&seq_picked.frames) {
+            assert_eq!(fp[..6], fa[..6]);
+            assert_eq!(fp[6..], fa[13..17]);
+        }
+    }
+}
+
+#[test]
+fn external_buffer_files_are_read_relative_to_the_gltf() {
+    use base64::Engine as _;
+    let dir = tempfile::tempdir().unwrap();
+    let mut doc = synthetic::document();
+    let embedded = dir.path().join("embedded.gltf");
+    synthetic::write(&embedded, &doc);
+    let uri = doc["buffers"][0]["uri"].as_str().unwrap().to_string();
+    let bytes = base64::engine::general_purpose::STANDARD
+        .decode(uri.split_once(";base64,").unwrap().1)
+        .unwrap();
+    std::fs::create_dir(dir.path().join("sub")).unwrap();
+    std::fs::write(dir.path().join("sub/scene data.bin"), &bytes).unwrap();
+    doc["buffers"][0]["uri"] = "scene%20data.bin".into();
+    let external = dir.path().join("sub/external.gltf");
+    synthetic::write(&external, &doc);
+    let a = load(&embedded, &GltfOptions::default()).unwrap();
+    let b = load(&external, &GltfOptions::default()).unwrap();
+    assert_eq!(a.sequences, b.sequences);
+
+    std::fs::remove_file(dir.path().join("sub/scene data.bin")).unwrap();
+    let err = format!("{:#}", load(&external, &GltfOptions::default()).unwrap_err());
+    assert!(
+        err.contains("buffer 0: cannot read 'scene%20data.bin'") && err.contains("external.gltf"),
+        "{err}"
+    );
+}

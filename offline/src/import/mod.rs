@@ -3,7 +3,9 @@
 //! - [`obj`]: a folder or glob of per-frame OBJ files (one frame per file, same faces in each).
 //! - [`gltf`]: glTF 2.0 morph-target and skinned animations, baked to frames.
 //! - [`weld`]: merges coincident vertices (UV seams, triangle soup) and keeps the map back.
+//! - [`bvh`]: BVH motion capture (skeleton hierarchy and channels), for the performer's retargeting.
 
+pub mod bvh;
 pub mod gltf;
 pub mod obj;
 pub mod weld;
