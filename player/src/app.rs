@@ -274,9 +274,10 @@ impl<'p> App<'p> {
         if self.view.ground {
             let (lo, hi) = self.local_bounds();
             let size = (hi - lo).max_element().max(1e-3);
-            let foot = root.transform_point(Vec3::new((lo.x + hi.x) * 0.5, self.ground_y, (lo.z + hi.z) * 0.5));
+            // Root keys move on the ground plane, so the ground stays at the clips' lowest point.
+            let below = root.transform_point(Vec3::new((lo.x + hi.x) * 0.5, 0.0, (lo.z + hi.z) * 0.5));
             let ground = Ground {
-                center: Vec3::new(foot.x, self.ground_y + root.translation.y, foot.z),
+                center: Vec3::new(below.x, self.ground_y, below.z),
                 half_extent: size * 4.0,
                 spacing: grid_spacing(size),
             };

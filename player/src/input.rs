@@ -121,6 +121,11 @@ impl Key {
         })
     }
 
+    /// Whether holding the key down repeats it (stepping and rate do; toggles do not).
+    pub fn repeats(&self) -> bool {
+        matches!(self, Key::Left | Key::Right | Key::Up | Key::Down)
+    }
+
     /// The key of a minifb key code, if the player uses it. `?` is shift + slash.
     pub fn from_minifb(key: minifb::Key, shift: bool) -> Option<Key> {
         use minifb::Key as K;

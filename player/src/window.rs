@@ -129,7 +129,9 @@ fn live_inputs(window: &Window, last_mouse: &mut Option<(f32, f32)>, inputs: &mu
     let shift = window.is_key_down(minifb::Key::LeftShift) || window.is_key_down(minifb::Key::RightShift);
     for key in window.get_keys_pressed(KeyRepeat::Yes) {
         if let Some(k) = Key::from_minifb(key, shift) {
-            inputs.push(Input::Key(k));
+            if k.repeats() || window.is_key_pressed(key, KeyRepeat::No) {
+                inputs.push(Input::Key(k));
+            }
         }
     }
     let mouse = window.get_mouse_pos(MouseMode::Pass);
