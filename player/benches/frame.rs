@@ -1,7 +1,8 @@
-//! Frame time of the player for a 10,000-triangle mesh at 640x480, split into the stages the
+//! Frame time of the player at 640x480 for about 10,000 triangles, split into the stages the
 //! HUD shows: sample (runtime decode + interpolation), normals, raster (clear, ground, shadow,
 //! mesh). Each stage is timed inside real frames (`App::render`), so the split adds up to the
-//! whole frame.
+//! whole frame. Two meshes: a UV sphere of exactly 10,000 triangles, and the demo performer
+//! (walk clip, 5,000-vertex target, about 10,300 triangles).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::time::Duration;
@@ -10,16 +11,17 @@ use surfpack_player::raster::Rasterizer;
 use surfpack_player::shapes;
 use surfpack_runtime::Pack;
 
-fn frame(c: &mut Criterion) {
-    // 2 * 100 * (51 - 1) = 10,000 triangles, 5,002 vertices.
-    let mesh = shapes::uv_sphere(1.0, 51, 100);
-    assert_eq!(mesh.triangles.len(), 10_000);
-    let bytes = surfpack_formats::write::aligned_copy(&shapes::animated_pack("bench", &mesh, 30));
+fn bench_pack(c: &mut Criterion, group_name: &str, pack_bytes: &[u8]) {
+    let bytes = surfpack_formats::write::aligned_copy(pack_bytes);
     let pack = Pack::from_bytes(&bytes).expect("generated pack validates");
     let mut app = App::new(pack).expect("pack has clips");
     let mut image = Rasterizer::new(640, 480);
-
-    let mut group = c.benchmark_group("frame_640x480_10k_triangles");
+    println!(
+        "{group_name}: {} vertices, {} triangles, 640x480",
+        pack.vertex_count(),
+        pack.triangle_count()
+    );
+    let mut group = c.benchmark_group(group_name);
     type Pick = fn(&StageTimes) -> Duration;
     let stages: [(&str, Pick); 4] = [
         ("sample", |s| s.sample),
@@ -40,6 +42,18 @@ fn frame(c: &mut Criterion) {
         });
     }
     group.finish();
+}
+
+fn frame(c: &mut Criterion) {
+    // 2 * 100 * (51 - 1) = 10,000 triangles, 5,002 vertices.
+    let mesh = shapes::uv_sphere(1.0, 51, 100);
+    assert_eq!(mesh.triangles.len(), 10_000);
+    bench_pack(c, "sphere_10k_triangles", &shapes::animated_pack("bench", &mesh, 30));
+
+    let character = surfpack_offline::performer::demo::demo_character(surfpack_offline::performer::demo::DEMO_VERTICES)
+        .expect("demo performer builds");
+    let (bytes, _) = surfpack_offline::pack::encode_character(&character).expect("demo encodes");
+    bench_pack(c, "demo_performer", &bytes);
 }
 
 criterion_group!(benches, frame);
