@@ -1,7 +1,7 @@
 //! The player's state and its frame: apply inputs, move time, sample the runtime, compute
 //! normals, rasterize, draw the HUD. The window and the headless renderer both drive this.
 
-use crate::camera::OrbitCamera;
+use crate::camera::{smooth_towards, OrbitCamera};
 use crate::hud;
 use crate::input::{action_for, Action, Input, BINDINGS};
 use crate::raster::{Ground, Rasterizer, Shading};
@@ -61,6 +61,8 @@ pub struct App<'p> {
     offset: Placement,
     /// Ground height in the character's root space (lowest point over all clips).
     ground_y: f32,
+    /// What the camera looks at, in the character's root space.
+    focus_local: Vec3,
     pub camera: OrbitCamera,
     pub view: ViewOptions,
     pub shading: Shading,
@@ -90,6 +92,7 @@ impl<'p> App<'p> {
             paused: false,
             offset: Placement::IDENTITY,
             ground_y: min.y,
+            focus_local: Vec3::ZERO,
             camera: OrbitCamera::framing((min + max) * 0.5, (max - min).length() * 0.5),
             view: ViewOptions {
                 wireframe: false,
@@ -231,15 +234,12 @@ impl<'p> App<'p> {
         if !self.paused {
             self.move_time(dt as f64 * self.player.rate() as f64);
         }
-        let goal = self.focus_point();
-        self.camera.follow(goal, dt);
-    }
-
-    /// The point the camera looks at: the centre of the current frame's bounding box in the
-    /// world (using the positions sampled last).
-    fn focus_point(&self) -> Vec3 {
+        // The camera looks at the centre of the character's bounding box: smoothed in root
+        // space (poses and clip changes move it gently), then placed by the exact root, so a
+        // running character stays centred instead of trailing behind.
         let (lo, hi) = self.local_bounds();
-        self.world_root().transform_point((lo + hi) * 0.5)
+        self.focus_local = smooth_towards(self.focus_local, (lo + hi) * 0.5, dt);
+        self.camera.target = self.world_root().transform_point(self.focus_local);
     }
 
     fn local_bounds(&self) -> (Vec3, Vec3) {
@@ -251,7 +251,8 @@ impl<'p> App<'p> {
 
     fn reset_camera(&mut self) {
         let (lo, hi) = self.local_bounds();
-        let center = self.world_root().transform_point((lo + hi) * 0.5);
+        self.focus_local = (lo + hi) * 0.5;
+        let center = self.world_root().transform_point(self.focus_local);
         self.camera = OrbitCamera::framing(center, (hi - lo).length() * 0.5);
     }
 

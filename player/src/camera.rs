@@ -6,7 +6,7 @@ use glam::{Mat4, Vec3};
 /// A camera on a sphere around `target`, looking at it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OrbitCamera {
-    /// Where the camera looks (smoothly follows the character).
+    /// Where the camera looks (the app keeps it on the character).
     pub target: Vec3,
     /// Angle around +Y, radians (0 looks along -Z, from +Z).
     pub yaw: f32,
@@ -20,7 +20,7 @@ pub struct OrbitCamera {
 
 const MIN_PITCH: f32 = -0.2;
 const MAX_PITCH: f32 = 1.5;
-/// How quickly the target catches up with the character (1/s).
+/// How quickly a followed point catches up (1/s).
 const FOLLOW_RATE: f32 = 6.0;
 
 impl OrbitCamera {
@@ -70,13 +70,13 @@ impl OrbitCamera {
             self.distance = (self.distance * 0.9f32.powf(steps)).clamp(0.05, 1000.0);
         }
     }
+}
 
-    /// Moves the target towards `goal` over `dt` seconds (exponential smoothing, so the
-    /// camera trails a moving character without jitter).
-    pub fn follow(&mut self, goal: Vec3, dt: f32) {
-        let k = 1.0 - (-FOLLOW_RATE * dt.max(0.0)).exp();
-        self.target += (goal - self.target) * k;
-    }
+/// Moves `current` towards `goal` over `dt` seconds (exponential smoothing, so a followed
+/// point changes without jitter or jumps).
+pub fn smooth_towards(current: Vec3, goal: Vec3, dt: f32) -> Vec3 {
+    let k = 1.0 - (-FOLLOW_RATE * dt.max(0.0)).exp();
+    current + (goal - current) * k
 }
 
 #[cfg(test)]
@@ -97,9 +97,10 @@ mod tests {
         let mut cam = OrbitCamera::framing(Vec3::ZERO, 1.0);
         cam.orbit(0.0, 1000.0);
         assert_eq!(cam.pitch, MAX_PITCH);
+        let mut p = Vec3::ZERO;
         for _ in 0..300 {
-            cam.follow(Vec3::new(5.0, 0.0, 0.0), 1.0 / 60.0);
+            p = smooth_towards(p, Vec3::new(5.0, 0.0, 0.0), 1.0 / 60.0);
         }
-        assert!((cam.target.x - 5.0).abs() < 1e-3);
+        assert!((p.x - 5.0).abs() < 1e-3);
     }
 }
