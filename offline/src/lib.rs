@@ -10,7 +10,8 @@
 //! - Geometry and editing (paper section III): [`laplacian`] (G, A, L, differential coordinates),
 //!   [`basis`] (learned deformation space), [`laplacian_edit`] (eq. 4), [`learned_edit`] (eq. 7),
 //!   [`selection`], [`propagate`] (space-time propagation), [`sequence_edit`] (both together),
-//!   [`polar`], [`measures`], and [`limb`] (a synthetic flexing limb for tests and benches).
+//!   [`cholesky`], [`polar`], [`measures`], and [`limb`] (a synthetic flexing limb for tests and
+//!   benches).
 //! - Parametric control and transitions (paper sections IV, V-B): [`pose_distance`],
 //!   [`alignment`] (cycles, DTW, phase tables), [`blend`] (nonlinear mesh blending),
 //!   [`blend_table`] (corrections for the hybrid blend), [`parameter_map`], [`parametric_space`],
@@ -25,6 +26,7 @@ pub mod blend;
 pub mod blend_table;
 pub mod build;
 pub mod character;
+pub mod cholesky;
 pub mod control_script;
 pub mod import;
 pub mod laplacian;
