@@ -223,8 +223,8 @@ mod tests {
     fn reproduces_each_source_and_keeps_limbs_long() {
         let spec = LimbSpec::with_vertex_count(600, 1);
         let triangles = limb_triangles(&spec);
-        let straight = limb_positions(&spec, 0.0, 0.0);
-        let bent = limb_positions(&spec, 150f64.to_radians(), 0.0);
+        let straight = limb_positions(&spec, 0.0, 0.0, 0.0);
+        let bent = limb_positions(&spec, 150f64.to_radians(), 0.0, 0.0);
         let sources = vec![f32s(&straight), f32s(&bent)];
         let blender = PoissonBlend::new(straight.len(), &triangles).unwrap();
         let prepared = blender.prepare(&sources).unwrap();
@@ -240,7 +240,7 @@ mod tests {
         let half = to_dvec3(&prepared.blend(&[(0, 0.5), (1, 0.5)]).unwrap());
         let linear: Vec<DVec3> = straight.iter().zip(&bent).map(|(a, b)| (*a + *b) * 0.5).collect();
         // Against the limb truly bent halfway (75 degrees): edge lengths and vertex error.
-        let truth = limb_positions(&spec, 75f64.to_radians(), 0.0);
+        let truth = limb_positions(&spec, 75f64.to_radians(), 0.0, 0.0);
         let (mean_nl, max_nl) = edge_length_change(&truth, &half, &triangles);
         let (mean_lin, max_lin) = edge_length_change(&truth, &linear, &triangles);
         let (_, rms_nl) = vertex_error(&half, &truth);
