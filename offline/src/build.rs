@@ -21,6 +21,8 @@ pub trait Progress {
     fn step(&self, message: &str);
     /// The current stage is over.
     fn finish(&self);
+    /// Progress inside the current step (e.g. "frame 37/400"); ignored by default.
+    fn detail(&self, _message: &str) {}
 }
 
 /// A [`Progress`] that shows nothing.
@@ -97,7 +99,7 @@ pub fn import_clips(manifest: &Manifest, progress: &dyn Progress) -> Result<Char
             Some(name) => format!("[[clip]] #{} (clip '{name}', source '{}')", i + 1, entry.source.path()),
             None => format!("[[clip]] #{} (source '{}')", i + 1, entry.source.path()),
         };
-        let clip = import_clip(manifest, entry).with_context(|| label.clone())?;
+        let clip = import_clip(manifest, entry, progress).with_context(|| label.clone())?;
         check_finite(&clip).with_context(|| label.clone())?;
         progress.step(&label);
         match &mut merged {
@@ -123,7 +125,7 @@ pub fn import_clips(manifest: &Manifest, progress: &dyn Progress) -> Result<Char
     Ok(character)
 }
 
-fn import_clip(manifest: &Manifest, entry: &ClipEntry) -> Result<Character> {
+fn import_clip(manifest: &Manifest, entry: &ClipEntry, progress: &dyn Progress) -> Result<Character> {
     let written = entry.source.path();
     let path = manifest.resolve(written);
     let mut character = match &entry.source {
@@ -133,7 +135,8 @@ fn import_clip(manifest: &Manifest, entry: &ClipEntry) -> Result<Character> {
                 bail!("'{written}' not found (looked for {})", path.display());
             }
             let name = entry.name.as_deref().unwrap_or_default();
-            import::obj::load_sequence(&path, name, entry.fps(), entry.looping)?
+            let mut on_frame = |done, total| progress.detail(&format!("{written}: frame {done}/{total}"));
+            import::obj::load_sequence_with_progress(&path, name, entry.fps(), entry.looping, &mut on_frame)?
         }
         Source::Gltf { animation, .. } => {
             if !path.is_file() {

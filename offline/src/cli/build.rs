@@ -89,6 +89,11 @@ impl Progress for Bars {
             bar.inc(1);
         }
     }
+    fn detail(&self, message: &str) {
+        if let Some(bar) = self.current.borrow().as_ref() {
+            bar.set_message(message.to_string());
+        }
+    }
     fn finish(&self) {
         if let Some(bar) = self.current.borrow_mut().take() {
             bar.finish();

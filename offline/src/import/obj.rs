@@ -146,17 +146,21 @@ fn resolve_index(s: &str, count: usize, what: &str, word: &str) -> Result<usize>
 /// The frame files of a sequence: every `*.obj` in `source` when it is a folder, otherwise the
 /// files matching the glob `source`, in natural order (`frame2` before `frame10`).
 pub fn list_frames(source: &Path) -> Result<Vec<PathBuf>> {
-    let pattern = if source.is_dir() {
-        source.join("*.obj")
+    let mut files: Vec<PathBuf> = if source.is_dir() {
+        // Read the folder directly: its name may hold glob metacharacters such as `[`.
+        std::fs::read_dir(source)
+            .with_context(|| format!("cannot list {}", source.display()))?
+            .filter_map(|entry| entry.ok().map(|e| e.path()))
+            .filter(|p| p.is_file() && p.extension().is_some_and(|e| e.eq_ignore_ascii_case("obj")))
+            .collect()
     } else {
-        source.to_path_buf()
+        let pattern = source.to_string_lossy().into_owned();
+        glob::glob(&pattern)
+            .with_context(|| format!("bad glob pattern '{pattern}'"))?
+            .filter_map(|entry| entry.ok())
+            .filter(|p| p.is_file())
+            .collect()
     };
-    let pattern_text = pattern.to_string_lossy().into_owned();
-    let mut files: Vec<PathBuf> = glob::glob(&pattern_text)
-        .with_context(|| format!("bad glob pattern '{pattern_text}'"))?
-        .filter_map(|entry| entry.ok())
-        .filter(|p| p.is_file())
-        .collect();
     files.sort_by(|a, b| natural_cmp(&a.to_string_lossy(), &b.to_string_lossy()));
     if files.is_empty() {
         bail!("no OBJ files match {}", source.display());
@@ -168,10 +172,22 @@ pub fn list_frames(source: &Path) -> Result<Vec<PathBuf>> {
 /// frame must have the same vertex count and faces as the first; the first that differs is
 /// reported with how.
 pub fn load_sequence(source: &Path, name: &str, fps: f32, looping: bool) -> Result<Character> {
+    load_sequence_with_progress(source, name, fps, looping, &mut |_, _| {})
+}
+
+/// [`load_sequence`], calling `on_frame(done, total)` after each file.
+pub fn load_sequence_with_progress(
+    source: &Path,
+    name: &str,
+    fps: f32,
+    looping: bool,
+    on_frame: &mut dyn FnMut(usize, usize),
+) -> Result<Character> {
     let files = list_frames(source)?;
     let first = load_frame(&files[0]).context("frame 0")?;
     let mut frames = Vec::with_capacity(files.len());
     frames.push(first.positions.clone());
+    on_frame(1, files.len());
     for (f, file) in files.iter().enumerate().skip(1) {
         let mesh = load_frame(file).with_context(|| format!("frame {f}"))?;
         check_same_topology(&first, &mesh).with_context(|| {
@@ -182,6 +198,7 @@ pub fn load_sequence(source: &Path, name: &str, fps: f32, looping: bool) -> Resu
             )
         })?;
         frames.push(mesh.positions);
+        on_frame(f + 1, files.len());
     }
     Ok(Character {
         name: name.to_string(),
@@ -249,6 +266,24 @@ mod tests {
         let m = parse("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf -3//1 -2//1 -1//1\n").unwrap();
         assert_eq!(m.triangles, vec![[0, 1, 2]]);
         assert!(m.uvs.is_none());
+    }
+
+    #[test]
+    fn folders_list_obj_files_in_natural_order() {
+        let dir = tempfile::tempdir().unwrap();
+        let folder = dir.path().join("take [2]");
+        std::fs::create_dir(&folder).unwrap();
+        for name in ["f10.obj", "f2.OBJ", "f1.obj", "notes.txt"] {
+            std::fs::write(folder.join(name), "").unwrap();
+        }
+        let names: Vec<String> = list_frames(&folder)
+            .unwrap()
+            .iter()
+            .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, ["f1.obj", "f2.OBJ", "f10.obj"]);
+        let err = list_frames(&dir.path().join("*.obj")).unwrap_err().to_string();
+        assert!(err.contains("no OBJ files match"), "{err}");
     }
 
     #[test]
