@@ -252,3 +252,42 @@ fn external_buffer_files_are_read_relative_to_the_gltf() {
         "{err}"
     );
 }
+
+#[test]
+fn sparse_morph_target_accessors_read_like_dense_ones() {
+    use base64::Engine as _;
+    let dir = tempfile::tempdir().unwrap();
+    let dense = synthetic::document();
+    let mut sparse = dense.clone();
+    // Accessor 3 is the tetrahedron's second morph target: non-zero at vertices 2 and 3 only.
+    let uri = sparse["buffers"][0]["uri"].as_str().unwrap().to_string();
+    let mut bytes = base64::engine::general_purpose::STANDARD
+        .decode(uri.split_once(";base64,").unwrap().1)
+        .unwrap();
+    let indices_at = bytes.len();
+    bytes.extend([2u16, 3].iter().flat_map(|i| i.to_le_bytes()));
+    let values_at = bytes.len();
+    bytes.extend([0.0f32, 0.7, 0.0, 0.0, 0.0, -0.3].iter().flat_map(|v| v.to_le_bytes()));
+    let views = sparse["bufferViews"].as_array_mut().unwrap();
+    views.push(serde_json::json!({ "buffer": 0, "byteOffset": indices_at, "byteLength": 4 }));
+    views.push(serde_json::json!({ "buffer": 0, "byteOffset": values_at, "byteLength": 24 }));
+    let (iv, vv) = (views.len() - 2, views.len() - 1);
+    let accessor = &mut sparse["accessors"][3];
+    accessor.as_object_mut().unwrap().remove("bufferView");
+    accessor["sparse"] = serde_json::json!({
+        "count": 2,
+        "indices": { "bufferView": iv, "componentType": 5123 },
+        "values": { "bufferView": vv },
+    });
+    sparse["buffers"][0]["byteLength"] = bytes.len().into();
+    sparse["buffers"][0]["uri"] = format!(
+        "data:application/octet-stream;base64,{}",
+        base64::engine::general_purpose::STANDARD.encode(&bytes)
+    )
+    .into();
+    synthetic::write(&dir.path().join("dense.gltf"), &dense);
+    synthetic::write(&dir.path().join("sparse.gltf"), &sparse);
+    let a = load(&dir.path().join("dense.gltf"), &GltfOptions::default()).unwrap();
+    let b = load(&dir.path().join("sparse.gltf"), &GltfOptions::default()).unwrap();
+    assert_eq!(a.sequences, b.sequences);
+}
