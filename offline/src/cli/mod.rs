@@ -6,6 +6,7 @@ mod build;
 mod demo;
 mod export;
 mod inspect;
+mod play;
 mod verify;
 
 use clap::{Parser, Subcommand};
@@ -29,6 +30,8 @@ enum Command {
     Verify(verify::Args),
     /// Write a clip's frames as OBJ files, decoded through the runtime.
     Export(export::Args),
+    /// Run the motion controller on a control script and write every world-space frame.
+    Play(play::Args),
     /// Generate the synthetic performer's walk, run, jump and idle and build the demo pack.
     Demo(demo::Args),
 }
@@ -42,6 +45,7 @@ pub fn main() -> ExitCode {
         Command::Inspect(args) => inspect::run(args),
         Command::Verify(args) => verify::run(args),
         Command::Export(args) => export::run(args),
+        Command::Play(args) => play::run(args),
         Command::Demo(args) => demo::run(args),
     };
     match result {
