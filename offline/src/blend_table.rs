@@ -35,6 +35,8 @@ pub struct TableReport {
     /// Largest vertex distance between the hybrid and the full nonlinear blend at the probe
     /// points, in units of the bounding-box diagonal.
     pub max_error: f32,
+    /// The error at blend-coordinate midpoints, at mid-key phases and at random points.
+    pub probe_errors: [f32; 3],
     /// Same for the plain linear blend (what the corrections buy).
     pub max_linear_error: f32,
     /// Largest correction, in units of the bounding-box diagonal.
@@ -208,8 +210,8 @@ pub fn build_corrections(
             errors.linear / diag,
         );
         let worst = u_err.max(phase_err).max(random_err);
-        let can_refine_u = (spc as u32) < MAX_SAMPLES_PER_CELL;
-        let can_refine_phase = (keys as u32) < MAX_PHASE_KEYS;
+        let can_refine_u = 2 * spc as u32 <= MAX_SAMPLES_PER_CELL;
+        let can_refine_phase = 2 * keys as u32 <= MAX_PHASE_KEYS;
         let converged = worst <= tolerance;
         if !converged
             && ((u_err > tolerance && can_refine_u) || (phase_err.max(random_err) > tolerance && can_refine_phase))
@@ -221,7 +223,8 @@ pub fn build_corrections(
             }
             continue;
         }
-        return Ok(quantize(table, diag, tolerance, worst, linear_err, converged));
+        let probes = [u_err, phase_err, random_err];
+        return Ok(quantize(table, diag, tolerance, probes, linear_err, converged));
     }
 }
 
@@ -310,7 +313,7 @@ fn quantize(
     table: Table,
     diag: f32,
     tolerance: f32,
-    worst: f32,
+    probes: [f32; 3],
     linear: f32,
     converged: bool,
 ) -> (BlendCorrections, TableReport) {
@@ -329,7 +332,8 @@ fn quantize(
         samples_per_cell: table.spc as u32,
         phase_keys: table.keys as u32,
         tolerance,
-        max_error: worst,
+        max_error: probes[0].max(probes[1]).max(probes[2]),
+        probe_errors: probes,
         max_linear_error: linear,
         max_correction: largest / diag,
         bytes,

@@ -72,11 +72,14 @@ pub fn run(args: Args) -> Result<()> {
             );
             if let Some(c) = &s.corrections {
                 println!(
-                    "  corrections          {} per cell x {} phase keys, {} bytes; hybrid error {:.2e} (linear {:.2e}) of the diagonal{}",
+                    "  corrections          {} per cell x {} phase keys, {} bytes; hybrid error {:.2e} (weights {:.1e}, phase {:.1e}, random {:.1e}; linear {:.2e}) of the diagonal{}",
                     c.samples_per_cell,
                     c.phase_keys,
                     c.bytes,
                     c.max_error,
+                    c.probe_errors[0],
+                    c.probe_errors[1],
+                    c.probe_errors[2],
                     c.max_linear_error,
                     if c.converged { "" } else { " (refinement limit reached)" }
                 );

@@ -1,0 +1,116 @@
+//! The parametric space against ground truth: the synthetic performer captured walking at 1.2 m/s
+//! and running at 3.5 m/s, blended to an intermediate speed, compared with the performer
+//! captured at that speed. About 2,000 vertices.
+
+use surfpack_formats::write::aligned_copy;
+use surfpack_offline::alignment::{align, rotate_loop};
+use surfpack_offline::build::Silent;
+use surfpack_offline::manifest_motion::{OneOrTwo, SpaceEntry};
+use surfpack_offline::motion_build::encode_motion_sections;
+use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
+use surfpack_offline::Sequence;
+use surfpack_runtime::Pack;
+
+/// The frame of `seq` at fractional frame `f` (looping), linearly interpolated.
+fn frame_at(seq: &Sequence, f: f32) -> Vec<[f32; 3]> {
+    let n = seq.frames.len();
+    let i = f.floor() as usize;
+    let t = f - i as f32;
+    let (a, b) = (&seq.frames[i % n], &seq.frames[(i + 1) % n]);
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| core::array::from_fn(|k| p[k] + (q[k] - p[k]) * t))
+        .collect()
+}
+
+fn rms(a: &[[f32; 3]], b: &[[f32; 3]]) -> f64 {
+    let s: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(p, q)| (0..3).map(|k| ((p[k] - q[k]) as f64).powi(2)).sum::<f64>())
+        .sum();
+    (s / a.len() as f64).sqrt()
+}
+
+#[test]
+fn the_blend_at_an_intermediate_speed_is_closer_to_the_performer_than_either_source() {
+    let performer = Performer::new(2000).unwrap();
+    let options = CaptureOptions {
+        dynamics: false,
+        ..CaptureOptions::default()
+    };
+    let walk = performer.capture("walk", &Motion::Gait { speed: 1.2 }, &options);
+    let run = performer.capture("run", &Motion::Gait { speed: 3.5 }, &options);
+    let mut character = performer.character("performer", vec![walk, run]);
+    let entry = SpaceEntry {
+        name: "locomotion".into(),
+        clips: vec!["walk".into(), "run".into()],
+        parameter: OneOrTwo::One("speed".into()),
+        values: None,
+        grid: None,
+        phase_samples: None,
+        tolerance: None,
+        nonlinear: true,
+    };
+    let (bytes, _, summary) = encode_motion_sections(&mut character, &[entry], None, &Silent).unwrap();
+    let s = &summary.spaces[0];
+    println!(
+        "performer space: cycles {:?} s, speed range {:?}, corrections {:?}",
+        s.cycle_durations, s.map.ranges, s.corrections
+    );
+    assert!((s.map.ranges[0].0 - 1.2).abs() < 0.02 && (s.map.ranges[0].1 - 3.5).abs() < 0.02);
+    let bytes = aligned_copy(&bytes);
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    let space = pack.space(0).unwrap();
+    let n = pack.vertex_count();
+    let diag = {
+        let f = &character.sequences[0].frames[0];
+        let lo = f
+            .iter()
+            .fold([f32::MAX; 3], |m, p| core::array::from_fn(|k| m[k].min(p[k])));
+        let hi = f
+            .iter()
+            .fold([f32::MIN; 3], |m, p| core::array::from_fn(|k| m[k].max(p[k])));
+        ((0..3).map(|k| ((hi[k] - lo[k]) as f64).powi(2)).sum::<f64>()).sqrt()
+    };
+    let mut results = Vec::new();
+    for speed in [1.5f32, 1.8, 2.35, 2.9, 3.2] {
+        // Ground truth at that speed, put on the space's common phase (aligned to the walk).
+        let mut truth = performer.capture("truth", &Motion::Gait { speed: speed as f64 }, &options);
+        let alignment = align(&[&character.sequences[0], &truth], None).unwrap();
+        rotate_loop(&mut truth, alignment.sources[1].rotate_by);
+        let table = &alignment.sources[1].phase_to_frame;
+        let p = alignment.phase_samples as usize;
+        let u = space.u_for([speed, 0.0]);
+        let (mut blend, mut walk, mut run) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
+        let (mut e_blend, mut e_walk, mut e_run) = (0.0, 0.0, 0.0);
+        let phases = 24;
+        for k in 0..phases {
+            let phase = k as f32 / phases as f32;
+            let x = phase * p as f32;
+            let (i, t) = (x.floor() as usize, x - x.floor());
+            let target = frame_at(&truth, table[i] + (table[i + 1] - table[i]) * t);
+            space.sample(u, phase, &mut blend);
+            space.sample([0.0, 0.0], phase, &mut walk);
+            space.sample([1.0, 0.0], phase, &mut run);
+            e_blend += rms(&blend, &target).powi(2);
+            e_walk += rms(&walk, &target).powi(2);
+            e_run += rms(&run, &target).powi(2);
+        }
+        let norm = |e: f64| (e / phases as f64).sqrt() / diag;
+        let (b, w, r) = (norm(e_blend), norm(e_walk), norm(e_run));
+        println!(
+            "speed {speed} m/s (u = {:.3}): RMS vertex error vs the performer, of the bbox diagonal: blend {b:.4}, walk {w:.4}, run {r:.4}",
+            u[0]
+        );
+        results.push((speed, b, w, r));
+    }
+    // Between the styles (the performer walks up to about 1.8 m/s and runs from about 2.5) the
+    // blend beats both sources. In the walking regime (1.5, 1.8 m/s) the walk source itself is
+    // closer: the performer keeps its walking style there, which a walk-run blend cannot know.
+    for (speed, b, w, r) in results {
+        if speed >= 2.3 {
+            assert!(b < w && b < r, "speed {speed}: blend {b}, walk {w}, run {r}");
+        }
+    }
+}
