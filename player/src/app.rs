@@ -242,7 +242,12 @@ impl<'p> App<'p> {
         self.camera.target = self.world_root().transform_point(self.focus_local);
     }
 
+    /// Bounding box of the positions sampled last, in root space (a point at the origin for
+    /// a pack without vertices).
     fn local_bounds(&self) -> (Vec3, Vec3) {
+        if self.positions.is_empty() {
+            return (Vec3::ZERO, Vec3::ZERO);
+        }
         self.positions.iter().fold(
             (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
             |(lo, hi), p| (lo.min(Vec3::from_array(*p)), hi.max(Vec3::from_array(*p))),
