@@ -103,6 +103,10 @@ pub fn run(
             .map_err(|e| anyhow::anyhow!("presenting a frame failed: {e}"))?;
         presented += 1;
         if options.max_frames.is_some_and(|n| presented >= n) {
+            // The last frame is recorded too (no time passes after it).
+            if let Some(r) = record.as_deref_mut() {
+                r.push(inputs, 0.0);
+            }
             break;
         }
         let now = Instant::now();
