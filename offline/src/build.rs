@@ -163,7 +163,9 @@ fn import_clip(manifest: &Manifest, entry: &ClipEntry, progress: &dyn Progress) 
                 meshes: manifest.character.meshes.clone(),
                 animation: animation.clone(),
             };
-            let mut c = import::gltf::load(&path, &options)?;
+            let mut on_frame =
+                |anim: &str, done, total| progress.detail(&format!("{written} '{anim}': frame {done}/{total}"));
+            let mut c = import::gltf::load_with_progress(&path, &options, &mut on_frame)?;
             if let Some(name) = &entry.name {
                 if c.sequences.len() != 1 {
                     let names: Vec<&str> = c.sequences.iter().map(|s| s.name.as_str()).collect();

@@ -215,3 +215,39 @@ fn the_example_manifest_builds() {
     assert_eq!(names, ["walk", "run", "survey"]);
     assert!(summary.weld.is_some());
 }
+
+/// Records what a build reports, to check the command line has something to draw.
+#[derive(Default)]
+struct Recorder(std::cell::RefCell<Vec<String>>);
+
+impl surfpack_offline::build::Progress for Recorder {
+    fn stage(&self, label: &str, total: usize) {
+        self.0.borrow_mut().push(format!("stage {label} {total}"));
+    }
+    fn step(&self, message: &str) {
+        self.0.borrow_mut().push(format!("step {message}"));
+    }
+    fn finish(&self) {
+        self.0.borrow_mut().push("finish".into());
+    }
+    fn detail(&self, message: &str) {
+        self.0.borrow_mut().push(format!("detail {message}"));
+    }
+}
+
+#[test]
+fn builds_report_stages_and_per_frame_progress() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/fox.toml");
+    let manifest = Manifest::load(&path).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let recorder = Recorder::default();
+    build_manifest(&manifest, &dir.path().join("fox.pack"), &recorder).unwrap();
+    let events = recorder.0.into_inner();
+    let stages: Vec<&String> = events.iter().filter(|e| e.starts_with("stage")).collect();
+    assert_eq!(stages, ["stage import 3", "stage weld 1", "stage encode 1"]);
+    assert!(
+        events.contains(&"detail ../tests/data/Fox.glb 'Walk': frame 21/21".to_string()),
+        "{events:?}"
+    );
+    assert_eq!(events.iter().filter(|e| e.starts_with("step")).count(), 3 + 1 + 1);
+}

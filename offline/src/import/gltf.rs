@@ -47,6 +47,15 @@ impl Default for GltfOptions {
 /// Loads `path` and bakes its animations (see the module docs). The character is not welded;
 /// see [`super::weld`].
 pub fn load(path: &Path, options: &GltfOptions) -> Result<Character> {
+    load_with_progress(path, options, &mut |_, _, _| {})
+}
+
+/// [`load`], calling `on_frame(animation, done, total)` as frames are baked.
+pub fn load_with_progress(
+    path: &Path,
+    options: &GltfOptions,
+    on_frame: &mut dyn FnMut(&str, usize, usize),
+) -> Result<Character> {
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
     let scene = Scene::parse(&bytes, path.parent().unwrap_or(Path::new("")), options)
         .with_context(|| format!("glTF {}", path.display()))?;
@@ -55,7 +64,7 @@ pub fn load(path: &Path, options: &GltfOptions) -> Result<Character> {
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
     scene
-        .bake(&name, options)
+        .bake(&name, options, on_frame)
         .with_context(|| format!("glTF {}", path.display()))
 }
 
@@ -321,7 +330,12 @@ impl Scene {
         })
     }
 
-    fn bake(&self, name: &str, options: &GltfOptions) -> Result<Character> {
+    fn bake(
+        &self,
+        name: &str,
+        options: &GltfOptions,
+        on_frame: &mut dyn FnMut(&str, usize, usize),
+    ) -> Result<Character> {
         let mut sequences = Vec::new();
         if self.animations.is_empty() {
             sequences.push(Sequence {
@@ -334,7 +348,11 @@ impl Scene {
         }
         for (i, anim) in self.animations.iter().enumerate() {
             let times = bake_times(anim.start, anim.end, options.fps, options.looping);
-            let frames = times.iter().map(|&t| self.evaluate(Some(i), t)).collect();
+            let mut frames = Vec::with_capacity(times.len());
+            for (f, &t) in times.iter().enumerate() {
+                frames.push(self.evaluate(Some(i), t));
+                on_frame(&anim.name, f + 1, times.len());
+            }
             sequences.push(Sequence {
                 name: anim.name.clone(),
                 fps: options.fps,
