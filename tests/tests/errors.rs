@@ -264,3 +264,17 @@ fn a_failed_build_leaves_the_existing_pack_byte_identical() {
         .collect();
     assert!(leftovers.is_empty(), "{leftovers:?}");
 }
+
+#[test]
+fn a_node_hierarchy_that_is_not_a_tree_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut doc = synthetic::document();
+    // bone1 (node 5) also becomes a child of arm (node 1): two parents.
+    doc["nodes"][1]["children"] = serde_json::json!([2, 5]);
+    synthetic::write(&dir.path().join("x.gltf"), &doc);
+    let err = build_error(
+        dir.path(),
+        "[character]\nname = \"c\"\n[[clip]]\nsource = { gltf = \"x.gltf\" }\n",
+    );
+    assert!(err.contains("not a tree"), "{err}");
+}

@@ -177,7 +177,7 @@ impl Scene {
             );
         }
         if order.len() != node_count {
-            bail!("the node hierarchy has a cycle");
+            bail!("the node hierarchy is not a tree (a cycle, or a node with two parents)");
         }
         let rest = nodes
             .iter()
