@@ -278,3 +278,19 @@ fn a_node_hierarchy_that_is_not_a_tree_is_refused() {
     );
     assert!(err.contains("not a tree"), "{err}");
 }
+
+#[test]
+fn two_clips_with_one_name_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let fox = repo_data("Fox.glb").display().to_string();
+    let err = build_error(
+        dir.path(),
+        &format!(
+            "[character]\nname = \"c\"\n[[clip]]\nsource = {{ gltf = {fox:?} }}\n[[clip]]\nsource = {{ gltf = {fox:?}, animation = \"Run\" }}\n"
+        ),
+    );
+    assert!(
+        err.contains("[[clip]] #2") && err.contains("a clip named 'Run' already exists"),
+        "{err}"
+    );
+}
