@@ -1,0 +1,216 @@
+//! One runtime frame of the motion controller on a 10,000-vertex character: the hybrid
+//! parametric blend (two sources plus interpolated nonlinear corrections) and an active
+//! transition into a clip, against a plain copy of the same number of bytes in the same run.
+//! Also prints the average wait from a request to the transition's start with 4 candidate points
+//! per pair against 1, on this character and on the Fox (examples/fox_motion.toml).
+//!
+//! `cargo bench -p surfpack-offline --bench motion_frame`
+//!
+//! Bytes touched per frame: the pack data read (2 sources x 2 frames and 2 lattice samples x 2
+//! phase keys of corrections, 6 bytes per vertex each; the target clip's 2 frames) plus the two
+//! f32 output buffers written (12 bytes per vertex each).
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use std::hint::black_box;
+use std::path::Path;
+use surfpack_formats::write::aligned_copy;
+use surfpack_offline::build::{build_manifest, Silent};
+use surfpack_offline::manifest::Manifest;
+use surfpack_offline::manifest_motion::{OneOrTwo, SpaceEntry, TransitionsSection};
+use surfpack_offline::motion_build::encode_motion_sections;
+use surfpack_offline::{Character, Sequence};
+use surfpack_runtime::{Controller, ControllerConfig, Event, Motion, Pack, RootKey};
+
+const RINGS: usize = 100;
+const SEGMENTS: usize = 100;
+const FPS: f32 = 30.0;
+
+/// A bending tube of 10,000 vertices (see offline/tests/motion.rs for the small version).
+fn tube(amplitude: f32, phase: f32, lift: f32) -> Vec<[f32; 3]> {
+    let bend = amplitude * phase.sin();
+    let dh = 1.8 / (RINGS - 1) as f32;
+    let mut centre = [0.0f32, lift];
+    let mut out = Vec::with_capacity(RINGS * SEGMENTS);
+    for r in 0..RINGS {
+        let angle = bend * r as f32 / (RINGS - 1) as f32;
+        if r > 0 {
+            centre[0] += angle.sin() * dh;
+            centre[1] += angle.cos() * dh;
+        }
+        for s in 0..SEGMENTS {
+            let t = s as f32 / SEGMENTS as f32 * std::f32::consts::TAU;
+            let (c, z) = (0.15 * t.cos(), 0.15 * t.sin());
+            out.push([centre[0] + angle.cos() * c, centre[1] - angle.sin() * c, z]);
+        }
+    }
+    out
+}
+
+fn sequence(name: &str, frames: usize, amplitude: f32, speed: f32, looping: bool, lift: f32) -> Sequence {
+    Sequence {
+        name: name.into(),
+        fps: FPS,
+        looping,
+        frames: (0..frames)
+            .map(|f| {
+                let t = f as f32 / frames as f32;
+                tube(
+                    amplitude,
+                    t * std::f32::consts::TAU,
+                    lift * (t * std::f32::consts::PI).sin(),
+                )
+            })
+            .collect(),
+        root_motion: Some(
+            (0..frames)
+                .map(|f| RootKey {
+                    translation: [0.0, 0.0, speed * f as f32 / FPS],
+                    yaw: 0.0,
+                })
+                .collect(),
+        ),
+    }
+}
+
+fn character() -> Character {
+    let mut triangles = Vec::new();
+    for r in 0..RINGS - 1 {
+        for s in 0..SEGMENTS {
+            let a = (r * SEGMENTS + s) as u32;
+            let b = (r * SEGMENTS + (s + 1) % SEGMENTS) as u32;
+            let (c, d) = (a + SEGMENTS as u32, b + SEGMENTS as u32);
+            triangles.push([a, b, d]);
+            triangles.push([a, d, c]);
+        }
+    }
+    Character {
+        name: "tube10k".into(),
+        vertex_count: RINGS * SEGMENTS,
+        triangles,
+        uvs: None,
+        source_vertices: None,
+        sequences: vec![
+            sequence("walk", 30, 0.5, 1.2, true, 0.0),
+            sequence("run", 20, 1.2, 3.5, true, 0.0),
+            sequence("jump", 24, 0.3, 1.5, false, 0.4),
+        ],
+    }
+}
+
+fn build(candidates: u32) -> Vec<u8> {
+    let mut c = character();
+    let space = SpaceEntry {
+        name: "locomotion".into(),
+        clips: vec!["walk".into(), "run".into()],
+        parameter: OneOrTwo::One("speed".into()),
+        values: None,
+        grid: None,
+        phase_samples: None,
+        // Loose: the table stays at step 0.1 and the first phase keys, enough for timing.
+        tolerance: Some(0.05),
+        nonlinear: true,
+    };
+    let transitions = TransitionsSection {
+        candidates,
+        ..Default::default()
+    };
+    encode_motion_sections(&mut c, &[space], Some(&transitions), &Silent)
+        .unwrap()
+        .0
+}
+
+/// Average seconds from a request (spread over two seconds of locomotion at `speed`) to the
+/// transition's start.
+fn average_wait(pack: &Pack<'_>, speed: f32, to: Motion) -> f32 {
+    let dt = 1.0 / 60.0;
+    let requests = 40;
+    let mut total = 0.0;
+    for k in 0..requests {
+        let mut c = Controller::new(pack, Motion::Space(0), ControllerConfig::default()).unwrap();
+        c.set_parameter([speed, 0.0]);
+        for _ in 0..(60 + k * 3) {
+            c.advance(pack, dt);
+        }
+        while c.poll_event().is_some() {}
+        c.request(pack, to);
+        let mut waited = 0.0;
+        'wait: for _ in 0..600 {
+            c.advance(pack, dt);
+            waited += dt;
+            while let Some(e) = c.poll_event() {
+                if matches!(e, Event::Started { .. }) {
+                    break 'wait;
+                }
+            }
+        }
+        total += waited;
+    }
+    total / requests as f32
+}
+
+fn fox_waits() {
+    let manifest_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/fox_motion.toml");
+    let text = std::fs::read_to_string(&manifest_path).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let mut waits = Vec::new();
+    for k in [1, 4] {
+        let manifest = Manifest::parse(
+            &text.replace("candidates = 4", &format!("candidates = {k}")),
+            manifest_path.parent().unwrap(),
+        )
+        .unwrap();
+        let out = dir.path().join(format!("fox{k}.pack"));
+        build_manifest(&manifest, &out, &Silent).unwrap();
+        let bytes = aligned_copy(&std::fs::read(&out).unwrap());
+        let pack = Pack::from_bytes(&bytes).unwrap();
+        waits.push(average_wait(&pack, 180.0, Motion::Clip(2)));
+    }
+    println!(
+        "Fox: average wait from request to transition start (locomotion -> survey): 1 candidate {:.3} s, 4 candidates {:.3} s",
+        waits[0], waits[1]
+    );
+}
+
+fn frame(c: &mut Criterion) {
+    let bytes = aligned_copy(&build(4));
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    let one = aligned_copy(&build(1));
+    let pack_one = Pack::from_bytes(&one).unwrap();
+    println!(
+        "tube10k: average wait from request to transition start (locomotion -> jump): 1 candidate {:.3} s, 4 candidates {:.3} s",
+        average_wait(&pack_one, 2.0, Motion::Clip(2)),
+        average_wait(&pack, 2.0, Motion::Clip(2))
+    );
+    fox_waits();
+
+    // A controller in the middle of a transition from the space (between lattice samples and
+    // between phase keys) into the jump.
+    let n = pack.vertex_count();
+    let mut controller = Controller::new(&pack, Motion::Space(0), ControllerConfig::default()).unwrap();
+    controller.set_parameter([2.17, 0.0]);
+    for _ in 0..90 {
+        controller.advance(&pack, 1.0 / 60.0);
+    }
+    controller.request(&pack, Motion::Clip(2));
+    while controller.blend_progress().is_none() {
+        controller.advance(&pack, 1.0 / 60.0);
+    }
+    controller.advance(&pack, 1.0 / 60.0);
+    assert!(controller.blend_progress().is_some_and(|p| p > 0.0 && p < 1.0));
+    let (mut out, mut scratch) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
+    let touched = n * (2 * 2 * 6 + 2 * 2 * 6 + 2 * 6 + 2 * 12);
+    let mut group = c.benchmark_group("motion frame, 10,000 vertices");
+    group.throughput(Throughput::Bytes(touched as u64));
+    group.bench_function("controller sample: hybrid blend + active transition", |b| {
+        b.iter(|| controller.sample(&pack, black_box(&mut out), &mut scratch).unwrap())
+    });
+    let source = vec![1u8; touched];
+    let mut target = vec![0u8; touched];
+    group.bench_function("plain copy of the same bytes", |b| {
+        b.iter(|| target.copy_from_slice(black_box(&source)))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, frame);
+criterion_main!(benches);
