@@ -189,6 +189,15 @@ pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> std::io::Result<()>
         .prefix(".surfpack-")
         .suffix(".tmp")
         .tempfile_in(dir)?;
+    // Temporary files are private (0600); a pack takes over the old file's permissions, or
+    // gets the usual 0644 when it is new.
+    let permissions = std::fs::metadata(path)
+        .map(|old| old.permissions())
+        .ok()
+        .or_else(default_permissions);
+    if let Some(permissions) = permissions {
+        tmp.as_file().set_permissions(permissions)?;
+    }
     tmp.write_all(bytes)?;
     tmp.as_file().sync_all()?;
     tmp.persist(path).map_err(|e| e.error)?;
@@ -197,4 +206,16 @@ pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> std::io::Result<()>
         let _ = d.sync_all();
     }
     Ok(())
+}
+
+#[cfg(all(feature = "std", unix))]
+fn default_permissions() -> Option<std::fs::Permissions> {
+    use std::os::unix::fs::PermissionsExt;
+    Some(std::fs::Permissions::from_mode(0o644))
+}
+
+/// Elsewhere a new file's default permissions are already the usual ones.
+#[cfg(all(feature = "std", not(unix)))]
+fn default_permissions() -> Option<std::fs::Permissions> {
+    None
 }

@@ -62,3 +62,16 @@ fn open_errors_name_the_file() {
         "{err}"
     );
 }
+
+#[cfg(unix)]
+#[test]
+fn a_new_pack_is_world_readable_and_a_replaced_one_keeps_its_mode() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("p.pack");
+    write_atomic(&path, &pack_named("a", 2)).unwrap();
+    assert_eq!(std::fs::metadata(&path).unwrap().permissions().mode() & 0o777, 0o644);
+    std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o640)).unwrap();
+    write_atomic(&path, &pack_named("b", 2)).unwrap();
+    assert_eq!(std::fs::metadata(&path).unwrap().permissions().mode() & 0o777, 0o640);
+}
