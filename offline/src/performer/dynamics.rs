@@ -37,9 +37,8 @@ pub const SOFT_DAMPING: f64 = 0.3;
 pub const SUBSTEPS: usize = 8;
 
 impl SecondaryMotion {
-    /// Looseness of the performer's rest vertices: garment where the coat tail stands off the body
-    /// beneath it (the further, the looser: its end swings, where it grows out of the back is tight), soft tissue
-    /// in a few smooth spots.
+    /// Looseness of the performer's rest vertices: garment on the coat tail (the lower, the looser:
+    /// its end swings, where it grows out of the back is tight), soft tissue in a few smooth spots.
     pub fn for_performer(shape: &BodyShape, rest: &[DVec3]) -> SecondaryMotion {
         let v = DVec3::new;
         // (centre, radius, strength) of the soft spots.
@@ -63,8 +62,10 @@ impl SecondaryMotion {
         };
         for (i, &p) in rest.iter().enumerate() {
             let on_garment = shape.garment_field(p) < 0.02;
+            // Looseness grows down the tail, the same on its front and back faces (so the tail
+            // keeps its thickness when it lags), and fades where it touches the body.
             let garment = if on_garment {
-                smoothstep(0.012, 0.09, shape.body_field(p))
+                smoothstep(0.0, 0.03, shape.body_field(p)) * smoothstep(1.0, 0.55, p.y)
             } else {
                 0.0
             };

@@ -1,5 +1,10 @@
 //! The performer's body surface: an implicit surface (smooth union of tapered capsules around the
-//! bones, plus a coat tail) meshed once in the rest pose with surface nets.
+//! bones, plus a coat tail) meshed once in the rest pose with surface nets, then relaxed.
+//!
+//! Surface nets makes non-manifold spots wherever the grid cannot tell two sheets apart (a face
+//! with a checkerboard of signs, or a cell whose inside or outside corners fall in two pieces).
+//! Before meshing, such cells get their nearest outside sample moved just inside, which makes
+//! the mesh a closed 2-manifold at any resolution.
 //!
 //! The garment is part of the one closed surface: a coat tail that grows out of the small of the
 //! back and hangs behind the legs. The whole performer is therefore one connected, closed,
@@ -72,9 +77,9 @@ impl BodyShape {
                 (SHOULDER_R, UPPER_ARM_R, LOWER_ARM_R, HAND_R)
             };
             body.push(cone(j(shoulder), j(upper_arm), 0.065, 0.055));
-            body.push(cone(j(upper_arm), j(lower_arm), 0.052, 0.04));
-            body.push(cone(j(lower_arm), j(hand), 0.04, 0.03));
-            body.push(cone(j(hand), j(hand) + (t(hand) - j(hand)) * 0.6, 0.037, 0.032));
+            body.push(cone(j(upper_arm), j(lower_arm), 0.055, 0.045));
+            body.push(cone(j(lower_arm), j(hand), 0.045, 0.037));
+            body.push(cone(j(hand), j(hand) + (t(hand) - j(hand)) * 0.6, 0.04, 0.035));
             let (upper_leg, lower_leg, foot, toes) = if side > 0.0 {
                 (UPPER_LEG_L, LOWER_LEG_L, FOOT_L, TOES_L)
             } else {
@@ -83,19 +88,29 @@ impl BodyShape {
             body.push(cone(j(upper_leg), j(lower_leg), 0.08, 0.055));
             body.push(cone(j(lower_leg), j(foot), 0.052, 0.038));
             body.push(cone(j(foot) + v(0.0, -0.01, -0.03), j(toes), 0.045, 0.035));
-            body.push(cone(j(toes), t(toes), 0.035, 0.03));
+            body.push(cone(j(toes), t(toes), 0.036, 0.033));
         }
         body.push(cone(v(0.0, 1.43, -0.03), v(0.0, 1.58, -0.01), 0.055, 0.047));
         body.push(cone(v(0.0, 1.61, 0.0), v(0.0, 1.67, 0.01), 0.09, 0.088));
         body.push(cone(v(0.0, 1.57, 0.02), v(0.0, 1.6, 0.05), 0.05, 0.045)); // jaw
                                                                              // The garment: a coat tail hanging from the small of the back, resting on the seat and
                                                                              // then free behind the legs. Legs never pass through it, so the surface never folds.
-        let garment = vec![Shape::Plate {
-            a: v(0.0, 1.06, -0.11),
-            b: v(0.0, 0.42, -0.26),
-            half_width: 0.15,
-            radius: 0.035,
-        }];
+        let garment = vec![
+            // Out of the small of the back at a steep angle (no thin slit against the body) ...
+            Shape::Plate {
+                a: v(0.0, 1.06, -0.06),
+                b: v(0.0, 0.94, -0.21),
+                half_width: 0.15,
+                radius: 0.04,
+            },
+            // ... then hanging free behind the legs.
+            Shape::Plate {
+                a: v(0.0, 0.94, -0.21),
+                b: v(0.0, 0.42, -0.27),
+                half_width: 0.15,
+                radius: 0.04,
+            },
+        ];
         BodyShape {
             body,
             garment,
@@ -119,7 +134,11 @@ impl BodyShape {
 
     /// Signed field of the garment alone.
     pub fn garment_field(&self, p: DVec3) -> f64 {
-        self.garment.iter().map(|s| s.distance(p)).fold(f64::INFINITY, f64::min)
+        self.garment
+            .iter()
+            .map(|s| s.distance(p))
+            .reduce(|a, b| smooth_min(a, b, self.blend))
+            .unwrap_or(f64::INFINITY)
     }
 
     /// A box that contains the solid with a margin of `margin`.
@@ -229,6 +248,7 @@ pub fn surface_nets(field: &dyn Fn(DVec3) -> f64, bounds: (DVec3, DVec3), cell: 
             }
         }
     }
+    make_unambiguous(&mut values, (nx, ny, nz), cell);
     let inside = |i: usize, j: usize, k: usize| values[idx(i, j, k)] < 0.0;
 
     // Cell vertices.
@@ -380,6 +400,98 @@ pub fn vertex_neighbours(vertex_count: usize, triangles: &[[u32; 3]]) -> Vec<Vec
         r.dedup();
     }
     ring
+}
+
+/// Cube corners as (x, y, z) offsets, indexed by bits x=1, y=2, z=4.
+const CORNERS: [(usize, usize, usize); 8] = [
+    (0, 0, 0),
+    (1, 0, 0),
+    (0, 1, 0),
+    (1, 1, 0),
+    (0, 0, 1),
+    (1, 0, 1),
+    (0, 1, 1),
+    (1, 1, 1),
+];
+/// The six faces of a cube as corner cycles.
+const FACES: [[usize; 4]; 6] = [
+    [0, 1, 3, 2],
+    [4, 5, 7, 6],
+    [0, 1, 5, 4],
+    [2, 3, 7, 6],
+    [0, 2, 6, 4],
+    [1, 3, 7, 5],
+];
+
+/// Whether a cell's corner signs (bit c set = corner c inside) give one disc of surface: no face
+/// with a checkerboard of signs, and inside and outside corners each connected along cube edges.
+/// Only then is the surface nets mesh a manifold around the cell.
+fn cell_is_simple(inside: u8) -> bool {
+    if inside == 0 || inside == 0xff {
+        return true;
+    }
+    let bit = |c: usize| inside >> c & 1 == 1;
+    if FACES
+        .iter()
+        .any(|f| bit(f[0]) == bit(f[2]) && bit(f[1]) == bit(f[3]) && bit(f[0]) != bit(f[1]))
+    {
+        return false;
+    }
+    let connected = |set: u8| {
+        let start = set.trailing_zeros() as usize;
+        let mut seen = 1u8 << start;
+        let mut stack = vec![start];
+        while let Some(c) = stack.pop() {
+            for axis in [1, 2, 4] {
+                let n = c ^ axis;
+                if set >> n & 1 == 1 && seen >> n & 1 == 0 {
+                    seen |= 1 << n;
+                    stack.push(n);
+                }
+            }
+        }
+        seen == set
+    };
+    connected(inside) && connected(!inside)
+}
+
+/// Moves samples just inside the surface until every cell is simple (see [`cell_is_simple`]):
+/// in a cell that is not, the outside corner nearest the surface is taken in. Samples only ever
+/// go from outside to inside, so this ends; it thickens features thinner than a cell and closes
+/// slits narrower than one, which the grid cannot resolve anyway.
+fn make_unambiguous(values: &mut [f64], (nx, ny, nz): (usize, usize, usize), cell: f64) {
+    let idx = |i: usize, j: usize, k: usize| (k * ny + j) * nx + i;
+    let just_inside = -1e-4 * cell;
+    loop {
+        let mut changed = false;
+        for k in 0..nz - 1 {
+            for j in 0..ny - 1 {
+                for i in 0..nx - 1 {
+                    loop {
+                        let corners = CORNERS.map(|(a, b, c)| idx(i + a, j + b, k + c));
+                        let mask = corners
+                            .iter()
+                            .enumerate()
+                            .fold(0u8, |m, (c, &at)| if values[at] < 0.0 { m | 1 << c } else { m });
+                        if cell_is_simple(mask) {
+                            break;
+                        }
+                        let nearest = corners
+                            .iter()
+                            .copied()
+                            .filter(|&at| values[at] >= 0.0)
+                            .min_by(|&a, &b| values[a].total_cmp(&values[b]).then(a.cmp(&b)))
+                            .expect("a mixed cell has an outside corner");
+                        values[nearest] = just_inside;
+                        changed = true;
+                    }
+                }
+            }
+        }
+        if !changed {
+            return;
+        }
+    }
 }
 
 /// Topological and geometric soundness of a triangle mesh.
@@ -598,6 +710,41 @@ mod tests {
             "{} vs {exact}",
             check.volume
         );
+    }
+
+    #[test]
+    fn simple_cells() {
+        assert!(cell_is_simple(0) && cell_is_simple(0xff));
+        assert!(cell_is_simple(0b0000_0001)); // one corner
+        assert!(cell_is_simple(0b0000_0011)); // an edge
+        assert!(cell_is_simple(0b0000_1111)); // a face
+        assert!(!cell_is_simple(0b0000_1001)); // a face diagonal: checkerboard face
+        assert!(!cell_is_simple(0b1000_0001)); // opposite corners: two pieces
+        assert!(!cell_is_simple(!0b1000_0001u8)); // and its complement
+    }
+
+    #[test]
+    fn features_thinner_than_a_cell_still_mesh_as_manifolds() {
+        // Two spheres half a cell apart, and a plate 0.6 cells thick, tilted against the grid.
+        let cell = 0.05;
+        let spheres = |p: DVec3| {
+            (p - DVec3::new(-0.2125, 0.0, 0.0))
+                .length()
+                .min((p - DVec3::new(0.2125, 0.01, 0.0)).length())
+                - 0.2
+        };
+        let plate = |p: DVec3| {
+            let n = DVec3::new(0.3, 1.0, 0.2).normalize();
+            (p.dot(n).abs() - 0.015).max(p.length() - 0.4)
+        };
+        for (name, field) in [("spheres", &spheres as &dyn Fn(DVec3) -> f64), ("plate", &plate)] {
+            for k in 0..5 {
+                let shift = DVec3::new(0.13, 0.29, 0.41) * (k as f64 * 0.2) * cell;
+                let mesh = surface_nets(field, (DVec3::splat(-0.5), DVec3::splat(0.5)), cell, shift);
+                let check = MeshCheck::of(&mesh.positions, &mesh.triangles);
+                assert!(check.is_closed_manifold(), "{name} shift {k}: {check:?}");
+            }
+        }
     }
 
     #[test]
