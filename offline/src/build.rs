@@ -7,6 +7,7 @@
 use crate::character::Character;
 use crate::import::{self, gltf::GltfOptions, weld::WeldReport};
 use crate::manifest::{ClipEntry, Manifest, Source};
+use crate::motion_build::{encode_with_motion, MotionSummary};
 use crate::pack::{encode_character, PackReport};
 use anyhow::{bail, Context, Result};
 use std::path::Path;
@@ -21,6 +22,8 @@ pub trait Progress {
     fn step(&self, message: &str);
     /// The current stage is over.
     fn finish(&self);
+    /// Progress inside the current step (e.g. "frame 37/400"); ignored by default.
+    fn detail(&self, _message: &str) {}
 }
 
 /// A [`Progress`] that shows nothing.
@@ -39,6 +42,8 @@ pub struct BuildSummary {
     /// Present when the manifest welds.
     pub weld: Option<WeldReport>,
     pub clips: Vec<ClipSummary>,
+    /// Present when the manifest has parametric spaces or transitions.
+    pub motion: Option<MotionSummary>,
 }
 
 /// One clip of a built pack.
@@ -55,14 +60,26 @@ pub struct ClipSummary {
 /// Builds the pack `manifest` describes and writes it to `out`. On any error `out` is left as
 /// it was.
 pub fn build_manifest(manifest: &Manifest, out: &Path, progress: &dyn Progress) -> Result<BuildSummary> {
-    let (character, weld) = build_character(manifest, progress)?;
-    progress.stage("encode", 1);
-    let (bytes, report) = encode_character(&character)?;
+    let (mut character, weld) = build_character(manifest, progress)?;
+    let (bytes, report, motion) = if manifest.spaces.is_empty() && manifest.transitions.is_none() {
+        progress.stage("encode", 1);
+        let (bytes, report) = encode_character(&character)?;
+        progress.step("encoded");
+        progress.finish();
+        (bytes, report, None)
+    } else {
+        // Spaces and transitions are computed on the pack as it will play.
+        let (bytes, report, motion) = encode_with_motion(&mut character, manifest, progress)?;
+        (bytes, report, Some(motion))
+    };
     let clips = decoded_errors(&character, &bytes)?;
-    progress.step("encoded");
-    progress.finish();
     write::write_atomic(out, &bytes).with_context(|| format!("writing {}", out.display()))?;
-    Ok(BuildSummary { report, weld, clips })
+    Ok(BuildSummary {
+        report,
+        weld,
+        clips,
+        motion,
+    })
 }
 
 /// Runs every stage up to encoding: the character the pack will hold.
@@ -97,7 +114,7 @@ pub fn import_clips(manifest: &Manifest, progress: &dyn Progress) -> Result<Char
             Some(name) => format!("[[clip]] #{} (clip '{name}', source '{}')", i + 1, entry.source.path()),
             None => format!("[[clip]] #{} (source '{}')", i + 1, entry.source.path()),
         };
-        let clip = import_clip(manifest, entry).with_context(|| label.clone())?;
+        let clip = import_clip(manifest, entry, progress).with_context(|| label.clone())?;
         check_finite(&clip).with_context(|| label.clone())?;
         progress.step(&label);
         match &mut merged {
@@ -123,7 +140,7 @@ pub fn import_clips(manifest: &Manifest, progress: &dyn Progress) -> Result<Char
     Ok(character)
 }
 
-fn import_clip(manifest: &Manifest, entry: &ClipEntry) -> Result<Character> {
+fn import_clip(manifest: &Manifest, entry: &ClipEntry, progress: &dyn Progress) -> Result<Character> {
     let written = entry.source.path();
     let path = manifest.resolve(written);
     let mut character = match &entry.source {
@@ -133,7 +150,8 @@ fn import_clip(manifest: &Manifest, entry: &ClipEntry) -> Result<Character> {
                 bail!("'{written}' not found (looked for {})", path.display());
             }
             let name = entry.name.as_deref().unwrap_or_default();
-            import::obj::load_sequence(&path, name, entry.fps(), entry.looping)?
+            let mut on_frame = |done, total| progress.detail(&format!("{written}: frame {done}/{total}"));
+            import::obj::load_sequence_with_progress(&path, name, entry.fps(), entry.looping, &mut on_frame)?
         }
         Source::Gltf { animation, .. } => {
             if !path.is_file() {
