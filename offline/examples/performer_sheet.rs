@@ -2,7 +2,9 @@
 //! from the side and three-quarter front, with the garment tinted. A tiny orthographic z-buffer
 //! rasterizer (the player has the real one).
 //!
-//! `cargo run --release -p surfpack-offline --example performer_sheet -- [OUT.png] [VERTICES]`
+//! `cargo run --release -p surfpack-offline --example performer_sheet -- [OUT.png] [VERTICES] [--compact]`
+//!
+//! `--compact`: one view, the four procedural motions only (the picture in docs/PERFORMER.md).
 
 use glam::{DMat3, DVec3};
 use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
@@ -13,6 +15,7 @@ fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     let out = args.get(1).cloned().unwrap_or_else(|| "performer_sheet.png".into());
     let vertices: usize = args.get(2).map(|s| s.parse()).transpose()?.unwrap_or(5000);
+    let compact = args.iter().any(|a| a == "--compact");
     let performer = Performer::new(vertices)?;
     let options = CaptureOptions::default();
     let motions = [
@@ -26,7 +29,7 @@ fn main() -> anyhow::Result<()> {
         .map(|(name, motion)| performer.capture(name, motion, &options))
         .collect();
     // Retargeted BVH clips too, when the shared data is there.
-    if let Some(data) = surfpack_offline::performer::shared_data_dir() {
+    if let Some(data) = surfpack_offline::performer::shared_data_dir().filter(|_| !compact) {
         for file in [
             "bandai-namco-motion-1/dataset-1_run_happy_001.bvh",
             "cmu-mocap-bvh/131_03.bvh",
@@ -36,10 +39,8 @@ fn main() -> anyhow::Result<()> {
         }
     }
     let columns = 6;
-    let views = [
-        DMat3::from_rotation_y(std::f64::consts::FRAC_PI_2),
-        DMat3::from_rotation_y(0.5),
-    ];
+    let all_views = [DMat3::from_rotation_y(std::f64::consts::FRAC_PI_2), DMat3::from_rotation_y(0.5)];
+    let views = if compact { &all_views[1..] } else { &all_views[..] };
     let width = CELL * columns;
     let height = CELL * captures.len() * views.len();
     let mut image = vec![[255u8, 255, 255]; width * height];
@@ -70,6 +71,7 @@ fn main() -> anyhow::Result<()> {
     let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), width as u32, height as u32);
     encoder.set_color(png::ColorType::Rgb);
     encoder.set_depth(png::BitDepth::Eight);
+    encoder.set_compression(png::Compression::High);
     let mut writer = encoder.write_header()?;
     writer.write_image_data(&image.concat())?;
     println!(
@@ -113,7 +115,8 @@ fn draw(
         if normal.z <= 0.0 {
             continue; // facing away (camera looks along -Z)
         }
-        let shade = 0.25 + 0.75 * (normal.normalize().dot(light)).max(0.0);
+        // Shading in 24 steps keeps the PNG small.
+        let shade = 0.25 + 0.75 * ((normal.normalize().dot(light)).max(0.0) * 24.0).round() / 24.0;
         let g = t.iter().map(|&i| garment[i as usize]).sum::<f64>() / 3.0;
         let base = DVec3::new(0.85, 0.75, 0.65).lerp(DVec3::new(0.3, 0.45, 0.9), g);
         let color = (base * shade * 255.0).min(DVec3::splat(255.0));
