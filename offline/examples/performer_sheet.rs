@@ -39,8 +39,11 @@ fn main() -> anyhow::Result<()> {
         }
     }
     let columns = 6;
-    let all_views = [DMat3::from_rotation_y(std::f64::consts::FRAC_PI_2), DMat3::from_rotation_y(0.5)];
-    let views = if compact { &all_views[1..] } else { &all_views[..] };
+    let all_views = [
+        DMat3::from_rotation_y(std::f64::consts::FRAC_PI_2),
+        DMat3::from_rotation_y(0.5),
+    ];
+    let views = if compact { &all_views[..1] } else { &all_views[..] };
     let width = CELL * columns;
     let height = CELL * captures.len() * views.len();
     let mut image = vec![[255u8, 255, 255]; width * height];
