@@ -32,11 +32,12 @@ pub struct LearnedBasis {
     /// E, 3n x l, column-major and contiguous: column k is `vectors[k * 3n..(k + 1) * 3n]`.
     /// The columns are orthonormal.
     pub vectors: Vec<f64>,
-    /// Singular values of the centred data matrix for the kept components, largest first.
+    /// Singular values of the centred data matrix for the kept components, largest first
+    /// (empty for a basis read back from a pack, which does not store them).
     pub singular_values: Vec<f64>,
     /// Fraction of the total variance the kept components hold.
     pub kept_variance: f64,
-    /// How many example frames the basis was learned from.
+    /// How many example frames the basis was learned from (0 when read from a pack).
     pub example_count: usize,
 }
 
@@ -157,6 +158,20 @@ impl LearnedBasis {
         })
     }
 
+    /// A basis from stored parts (`vectors` orthonormal, 3n x l column-major).
+    pub fn from_parts(vertex_count: usize, mean: Vec<f64>, vectors: Vec<f64>, kept_variance: f64) -> Self {
+        assert_eq!(mean.len(), 3 * vertex_count, "mean must have 3n values");
+        assert_eq!(vectors.len() % mean.len().max(1), 0, "components must be 3n long");
+        Self {
+            vertex_count,
+            mean,
+            vectors,
+            singular_values: Vec::new(),
+            kept_variance,
+            example_count: 0,
+        }
+    }
+
     /// Number of vertices of the meshes the basis describes.
     pub fn vertex_count(&self) -> usize {
         self.vertex_count
@@ -164,12 +179,12 @@ impl LearnedBasis {
 
     /// Number of kept components l.
     pub fn len(&self) -> usize {
-        self.singular_values.len()
+        self.vectors.len() / (3 * self.vertex_count).max(1)
     }
 
     /// Whether no component was kept (all examples have the same differential coordinates).
     pub fn is_empty(&self) -> bool {
-        self.singular_values.is_empty()
+        self.vectors.is_empty()
     }
 
     /// E as a 3n x l matrix view.

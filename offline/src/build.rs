@@ -7,7 +7,7 @@
 use crate::character::Character;
 use crate::import::{self, gltf::GltfOptions, weld::WeldReport};
 use crate::manifest::{ClipEntry, Manifest, Source};
-use crate::pack::{encode_character, PackReport};
+use crate::pack::{encode_character_with_bases, PackReport};
 use anyhow::{bail, Context, Result};
 use std::path::Path;
 use surfpack_formats::write;
@@ -55,9 +55,14 @@ pub struct ClipSummary {
 /// Builds the pack `manifest` describes and writes it to `out`. On any error `out` is left as
 /// it was.
 pub fn build_manifest(manifest: &Manifest, out: &Path, progress: &dyn Progress) -> Result<BuildSummary> {
-    let (character, weld) = build_character(manifest, progress)?;
+    let (mut character, weld) = build_character(manifest, progress)?;
+    let bases = crate::manifest_edit::apply_edits(&mut character, &manifest.edits, progress)?;
+    let bases = bases
+        .iter()
+        .map(|b| crate::basis_store::to_pack(b.clip, b.frame, &b.basis))
+        .collect();
     progress.stage("encode", 1);
-    let (bytes, report) = encode_character(&character)?;
+    let (bytes, report) = encode_character_with_bases(&character, bases)?;
     let clips = decoded_errors(&character, &bytes)?;
     progress.step("encoded");
     progress.finish();
@@ -65,7 +70,7 @@ pub fn build_manifest(manifest: &Manifest, out: &Path, progress: &dyn Progress) 
     Ok(BuildSummary { report, weld, clips })
 }
 
-/// Runs every stage up to encoding: the character the pack will hold.
+/// Imports and welds: the character before the `[[edit]]` stage ([`crate::manifest_edit`]).
 pub fn build_character(manifest: &Manifest, progress: &dyn Progress) -> Result<(Character, Option<WeldReport>)> {
     let mut character = import_clips(manifest, progress)?;
     let weld = if manifest.weld() {

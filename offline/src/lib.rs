@@ -8,13 +8,14 @@
 //! - [`build`]: manifest -> character -> pack file.
 //! - [`pack`]: encoding a [`Character`] into pack bytes.
 //! - Geometry and editing (paper section III): [`laplacian`] (G, A, L, differential coordinates),
-//!   [`basis`] (learned deformation space), [`laplacian_edit`] (eq. 4), [`learned_edit`] (eq. 7),
+//!   [`basis`] (learned deformation space; [`basis_store`] to and from packs), [`laplacian_edit`] (eq. 4), [`learned_edit`] (eq. 7),
 //!   [`selection`], [`propagate`] (space-time propagation), [`sequence_edit`] (both together),
 //!   [`cholesky`], [`polar`], [`measures`], and [`limb`] (a synthetic flexing limb for tests and benches).
 //! - [`performer`]: the synthetic performer (ground-truth captures with non-rigid motion, the
 //!   built-in demo).
 
 pub mod basis;
+pub mod basis_store;
 pub mod build;
 pub mod character;
 pub mod cholesky;
@@ -24,6 +25,7 @@ pub mod laplacian_edit;
 pub mod learned_edit;
 pub mod limb;
 pub mod manifest;
+pub mod manifest_edit;
 pub mod measures;
 pub mod pack;
 pub mod performer;

@@ -35,6 +35,9 @@ pub struct Manifest {
     /// The clips, in pack order.
     #[serde(rename = "clip", default)]
     pub clips: Vec<ClipEntry>,
+    /// Space-time edits producing new clips ([`crate::manifest_edit`]).
+    #[serde(rename = "edit", default)]
+    pub edits: Vec<crate::manifest_edit::EditEntry>,
     /// Folder of the manifest file (empty for a manifest parsed from a string).
     #[serde(skip)]
     pub base_dir: PathBuf,
@@ -201,7 +204,7 @@ impl Manifest {
                 bail!("{label}: name is empty");
             }
         }
-        Ok(())
+        crate::manifest_edit::check_entries(&self.edits)
     }
 }
 

@@ -20,6 +20,15 @@ pub struct PackReport {
 /// Encodes every sequence of `character` as a clip. Refuses inconsistent topology and
 /// non-finite coordinates with a message naming the clip, frame and vertex.
 pub fn encode_character(character: &Character) -> Result<(Vec<u8>, PackReport)> {
+    encode_character_with_bases(character, Vec::new())
+}
+
+/// As [`encode_character`], storing learned deformation bases (see [`crate::basis_store`]) in the
+/// pack's optional bases section.
+pub fn encode_character_with_bases(
+    character: &Character,
+    bases: Vec<surfpack_formats::LearnedBasis>,
+) -> Result<(Vec<u8>, PackReport)> {
     let n = character.vertex_count;
     if let Some((i, t)) = character
         .triangles
@@ -59,6 +68,7 @@ pub fn encode_character(character: &Character) -> Result<(Vec<u8>, PackReport)> 
             source_vertices: character.source_vertices.clone(),
         },
         clips,
+        bases,
         ..Default::default()
     };
     let bytes = write::encode_pack(&pack);

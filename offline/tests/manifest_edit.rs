@@ -1,0 +1,154 @@
+//! `[[edit]]` manifest entries end to end: OBJ frames of the synthetic limb -> manifest with an
+//! edit -> pack with the edited clip and the learned basis it used.
+
+use std::path::Path;
+
+use surfpack_offline::build::{build_manifest, Silent};
+use surfpack_offline::limb::{self, LimbSpec};
+use surfpack_offline::manifest::Manifest;
+use surfpack_offline::performer::obj::write_obj_sequence;
+use surfpack_runtime::Pack;
+
+fn limb_dir(dir: &Path) -> surfpack_offline::Character {
+    let spec = LimbSpec {
+        rings: 24,
+        segments: 12,
+        frames: 16,
+        ..LimbSpec::default()
+    };
+    let c = limb::limb_character(&spec);
+    write_obj_sequence(&c, &c.sequences[0], &dir.join("flex")).unwrap();
+    c
+}
+
+const MANIFEST: &str = r#"
+[character]
+name = "limb"
+
+[[clip]]
+name = "flex"
+source = { obj = "flex" }
+fps = 24
+loop = true
+
+[[edit]]
+clip = "flex"
+output = "flex_moved"
+frame = 4
+fixed = [{ box = { min = [-1, -1, -1], max = [1, 0.15, 1] } }]
+handle = [{ sphere = { center = HAND, radius = 0.3 } }]
+offset = [0.0, 0.0, 0.4]
+window = 3
+method = "nonlinear"
+"#;
+
+fn manifest(c: &surfpack_offline::Character, extra: &str) -> String {
+    // The hand: the tip cap centre at the key frame.
+    let hand = c.sequences[0].frames[4][c.vertex_count - 1];
+    MANIFEST.replace("HAND", &format!("[{}, {}, {}]", hand[0], hand[1], hand[2])) + extra
+}
+
+#[test]
+fn an_edit_entry_adds_an_edited_clip_and_its_basis() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = limb_dir(dir.path());
+    let m = Manifest::parse(&manifest(&c, ""), dir.path()).unwrap();
+    let out = dir.path().join("limb.surf");
+    build_manifest(&m, &out, &Silent).unwrap();
+    let bytes = surfpack_formats::write::aligned_copy(&std::fs::read(&out).unwrap());
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    assert_eq!(pack.clip_count(), 2);
+    let (source, edited) = (
+        pack.clip(0).unwrap(),
+        pack.clip(pack.find_clip("flex_moved").unwrap()).unwrap(),
+    );
+    assert_eq!(edited.frame_count(), source.frame_count());
+    let n = pack.vertex_count();
+    let (mut a, mut b) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
+    for f in 0..source.frame_count() {
+        source.decode_frame(f, &mut a);
+        edited.decode_frame(f, &mut b);
+        let moved = a
+            .iter()
+            .zip(&b)
+            .map(|(p, q)| (0..3).map(|i| (p[i] - q[i]).abs()).fold(0.0, f32::max))
+            .fold(0.0, f32::max);
+        if f.abs_diff(4) > 3 {
+            assert!(moved < 1e-3, "frame {f} outside the window moved by {moved}");
+        } else {
+            assert!(moved > 0.05, "frame {f} inside the window moved only {moved}");
+        }
+    }
+    // The hand moved by about the offset at the key frame.
+    source.decode_frame(4, &mut a);
+    edited.decode_frame(4, &mut b);
+    let tip = n - 1;
+    assert!(
+        (b[tip][2] - a[tip][2] - 0.4).abs() < 0.02,
+        "hand moved {:?} -> {:?}",
+        a[tip],
+        b[tip]
+    );
+    // The basis of the key frame is stored.
+    let contents = surfpack_formats::validate(&bytes, surfpack_formats::Checksum::Verify).unwrap();
+    assert_eq!(contents.bases.len(), 1);
+    assert_eq!(
+        (contents.bases[0].clip.to_native(), contents.bases[0].frame.to_native()),
+        (0, 4)
+    );
+}
+
+#[test]
+fn bad_edits_are_errors_naming_the_edit() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = limb_dir(dir.path());
+    let out = dir.path().join("limb.surf");
+    std::fs::write(&out, b"old pack").unwrap();
+    let cases = [
+        (
+            manifest(&c, "").replace("center = [", "center = [50, 50, 50], c0 = ["),
+            "unexpected keys in table: c0",
+        ),
+        (
+            manifest(&c, "").replace(
+                "{ sphere = { center = ",
+                "{ sphere = { center = [9.0, 9.0, 9.0], radius = 0.01 } }]\n#",
+            ),
+            "'flex_moved': handle selection is empty",
+        ),
+        (
+            manifest(&c, "").replace("{ sphere = { center", "{ vertices = [100000] }, { sphere = { center"),
+            "vertex 100000",
+        ),
+        (
+            manifest(&c, "").replace("clip = \"flex\"\noutput", "clip = \"walk\"\noutput"),
+            "clip 'walk' not found",
+        ),
+        (
+            manifest(&c, "").replace("frame = 4", "frame = 40"),
+            "key frame 40 is past the end",
+        ),
+        (
+            manifest(&c, "").replace("offset = [0.0, 0.0, 0.4]", ""),
+            "exactly one of 'offset' or 'targets'",
+        ),
+        (
+            manifest(&c, "").replace("method = \"nonlinear\"", "method = \"cubic\""),
+            "cubic",
+        ),
+        (
+            manifest(&c, "").replace("output = \"flex_moved\"", "output = \"flex\""),
+            "already exists",
+        ),
+    ];
+    for (text, expected) in cases {
+        let result = Manifest::parse(&text, dir.path()).and_then(|m| build_manifest(&m, &out, &Silent).map(|_| ()));
+        let err = format!("{:#}", result.expect_err(expected));
+        assert!(err.contains(expected), "expected '{expected}' in: {err}");
+        assert_eq!(
+            std::fs::read(&out).unwrap(),
+            b"old pack",
+            "a failed build touched the pack"
+        );
+    }
+}
