@@ -20,6 +20,7 @@
 //! [`Manifest`] with `#[serde(default)]` and its own type in the module that implements it, plus
 //! one stage in [`crate::build`].
 
+use crate::manifest_motion::{SpaceEntry, TransitionsSection};
 use anyhow::{bail, Context, Result};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -38,6 +39,12 @@ pub struct Manifest {
     /// Space-time edits producing new clips ([`crate::manifest_edit`]).
     #[serde(rename = "edit", default)]
     pub edits: Vec<crate::manifest_edit::EditEntry>,
+    /// Parametric spaces (`[[space]]`, see [`crate::manifest_motion`]).
+    #[serde(rename = "space", default)]
+    pub spaces: Vec<SpaceEntry>,
+    /// Transition settings (`[transitions]`); without it the pack has no transitions.
+    #[serde(default)]
+    pub transitions: Option<TransitionsSection>,
     /// Folder of the manifest file (empty for a manifest parsed from a string).
     #[serde(skip)]
     pub base_dir: PathBuf,
@@ -204,7 +211,26 @@ impl Manifest {
                 bail!("{label}: name is empty");
             }
         }
-        crate::manifest_edit::check_entries(&self.edits)
+        crate::manifest_edit::check_entries(&self.edits)?;
+        // Clip names are known here only when every clip names itself.
+        let names: Option<Vec<String>> = self.clips.iter().map(|c| c.name.clone()).collect();
+        // Edited clips can be space sources too.
+        let names = names.map(|mut n| {
+            n.extend(self.edits.iter().map(|e| e.output.clone()));
+            n
+        });
+        for space in &self.spaces {
+            space.check(names.as_deref())?;
+        }
+        if let Some(i) =
+            (1..self.spaces.len()).find(|&i| self.spaces[..i].iter().any(|s| s.name == self.spaces[i].name))
+        {
+            bail!("two [[space]] entries are named '{}'", self.spaces[i].name);
+        }
+        if let Some(t) = &self.transitions {
+            t.check()?;
+        }
+        Ok(())
     }
 }
 
