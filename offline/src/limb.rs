@@ -86,15 +86,9 @@ fn centre_line(s: f64, angle: f64, bend: DVec3) -> (DVec3, DQuat) {
     (end + rotation * DVec3::Y * (s - ELBOW_START - ELBOW_ARC), rotation)
 }
 
-/// Vertex positions of the limb with the elbow bent by `angle` toward +X; `bulge` in [0, 1]
-/// scales the muscle.
-pub fn limb_positions(spec: &LimbSpec, angle: f64, bulge: f64) -> Vec<DVec3> {
-    limb_positions_toward(spec, angle, 0.0, bulge)
-}
-
-/// As [`limb_positions`], bending toward the horizontal direction at `direction` radians about
-/// +Y from +X.
-pub fn limb_positions_toward(spec: &LimbSpec, angle: f64, direction: f64, bulge: f64) -> Vec<DVec3> {
+/// Vertex positions of the limb with the elbow bent by `angle` toward the horizontal direction
+/// at `direction` radians about +Y from +X; `bulge` in [0, 1] scales the muscle.
+pub fn limb_positions(spec: &LimbSpec, angle: f64, direction: f64, bulge: f64) -> Vec<DVec3> {
     let bend = DVec3::new(direction.cos(), 0.0, -direction.sin());
     let mut out = Vec::with_capacity(spec.vertex_count());
     for i in 0..spec.rings {
@@ -139,7 +133,7 @@ pub fn limb_triangles(spec: &LimbSpec) -> Vec<[u32; 3]> {
         tris.push([top, v(rings - 1, a + 1), v(rings - 1, a)]);
     }
     // Orient outward whatever the winding convention above produced.
-    let rest = limb_positions(spec, 0.0, 0.0);
+    let rest = limb_positions(spec, 0.0, 0.0, 0.0);
     if crate::measures::volume(&rest, &tris) < 0.0 {
         tris.iter_mut().for_each(|t| t.swap(1, 2));
     }
@@ -153,14 +147,14 @@ pub fn limb_character(spec: &LimbSpec) -> Character {
     let flex = (0..spec.frames)
         .map(|f| {
             let angle = elbow_angle(spec, f);
-            crate::laplacian::to_f32_frame(&limb_positions(spec, angle, angle / spec.max_angle))
+            crate::laplacian::to_f32_frame(&limb_positions(spec, angle, 0.0, angle / spec.max_angle))
         })
         .collect();
     let reach = (0..spec.frames)
         .map(|f| {
             let angle = 0.7 * elbow_angle(spec, f);
             let direction = 0.5 * PI + 0.5 * PI * f as f64 / spec.frames as f64;
-            crate::laplacian::to_f32_frame(&limb_positions_toward(spec, angle, direction, angle / spec.max_angle))
+            crate::laplacian::to_f32_frame(&limb_positions(spec, angle, direction, angle / spec.max_angle))
         })
         .collect();
     let sequence = |name: &str, frames| Sequence {
