@@ -102,6 +102,26 @@ pub fn encode_pack_contents(
     Ok((bytes, report))
 }
 
+/// Adds learned deformation bases (see [`crate::basis_store`]) to the optional bases section of
+/// an encoded pack: the pack is read back, extended and encoded again, so every other stage can
+/// stay unaware of bases.
+pub fn add_bases(bytes: &[u8], bases: Vec<surfpack_formats::LearnedBasis>) -> Result<Vec<u8>> {
+    if bases.is_empty() {
+        return Ok(bytes.to_vec());
+    }
+    use surfpack_formats::rkyv;
+    let aligned = write::aligned_copy(bytes);
+    let archived = surfpack_formats::validate(&aligned, surfpack_formats::Checksum::Verify)
+        .map_err(|e| anyhow::anyhow!("internal error: encoded pack does not validate: {e}"))?;
+    let mut contents = rkyv::deserialize::<PackContents, rkyv::rancor::Error>(archived)
+        .map_err(|e| anyhow::anyhow!("internal error: pack does not read back: {e}"))?;
+    contents.bases.extend(bases);
+    let bytes = write::encode_pack(&contents);
+    surfpack_formats::validate(&write::aligned_copy(&bytes), surfpack_formats::Checksum::Verify)
+        .map_err(|e| anyhow::anyhow!("internal error: pack with bases does not validate: {e}"))?;
+    Ok(bytes)
+}
+
 /// Encodes `character` and writes it to `path` atomically (the old file, if any, stays intact
 /// on any error).
 pub fn write_character(character: &Character, path: &Path) -> Result<PackReport> {
