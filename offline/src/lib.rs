@@ -8,7 +8,7 @@
 //! - [`build`]: manifest -> character -> pack file.
 //! - [`pack`]: encoding a [`Character`] into pack bytes.
 //! - Geometry and editing (paper section III): [`laplacian`] (G, A, L, differential coordinates),
-//!   [`basis`] (learned deformation space), [`laplacian_edit`] (eq. 4), [`learned_edit`] (eq. 7),
+//!   [`basis`] (learned deformation space; [`basis_store`] to and from packs), [`laplacian_edit`] (eq. 4), [`learned_edit`] (eq. 7),
 //!   [`selection`], [`propagate`] (space-time propagation), [`sequence_edit`] (both together),
 //!   [`cholesky`], [`polar`], [`measures`], and [`limb`] (a synthetic flexing limb for tests and
 //!   benches).
@@ -22,6 +22,7 @@
 
 pub mod alignment;
 pub mod basis;
+pub mod basis_store;
 pub mod blend;
 pub mod blend_table;
 pub mod build;
@@ -34,6 +35,7 @@ pub mod laplacian_edit;
 pub mod learned_edit;
 pub mod limb;
 pub mod manifest;
+pub mod manifest_edit;
 pub mod manifest_motion;
 pub mod measures;
 pub mod motion_build;

@@ -36,6 +36,9 @@ pub struct Manifest {
     /// The clips, in pack order.
     #[serde(rename = "clip", default)]
     pub clips: Vec<ClipEntry>,
+    /// Space-time edits producing new clips ([`crate::manifest_edit`]).
+    #[serde(rename = "edit", default)]
+    pub edits: Vec<crate::manifest_edit::EditEntry>,
     /// Parametric spaces (`[[space]]`, see [`crate::manifest_motion`]).
     #[serde(rename = "space", default)]
     pub spaces: Vec<SpaceEntry>,
@@ -208,8 +211,14 @@ impl Manifest {
                 bail!("{label}: name is empty");
             }
         }
+        crate::manifest_edit::check_entries(&self.edits)?;
         // Clip names are known here only when every clip names itself.
         let names: Option<Vec<String>> = self.clips.iter().map(|c| c.name.clone()).collect();
+        // Edited clips can be space sources too.
+        let names = names.map(|mut n| {
+            n.extend(self.edits.iter().map(|e| e.output.clone()));
+            n
+        });
         for space in &self.spaces {
             space.check(names.as_deref())?;
         }
