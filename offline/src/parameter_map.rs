@@ -208,12 +208,14 @@ fn build_2d(space: &SpaceView<'_>, measures: &[Measure], scratch: &mut [[f32; 3]
             let mut u = u_of(start % (m0 + 1), start / (m0 + 1));
             for _ in 0..20 {
                 let f = interp(u);
-                let h = 1e-3;
-                let fx = interp([u[0] + h, u[1]]);
-                let fy = interp([u[0], u[1] + h]);
+                // Forward differences, backward at the upper edge of the grid.
+                let h = |a: usize| if u[a] + 1e-3 > u_max[a] { -1e-3 } else { 1e-3 };
+                let (hx, hy) = (h(0), h(1));
+                let fx = interp([u[0] + hx, u[1]]);
+                let fy = interp([u[0], u[1] + hy]);
                 let j = [
-                    [(fx[0] - f[0]) / h, (fy[0] - f[0]) / h],
-                    [(fx[1] - f[1]) / h, (fy[1] - f[1]) / h],
+                    [(fx[0] - f[0]) / hx, (fy[0] - f[0]) / hy],
+                    [(fx[1] - f[1]) / hx, (fy[1] - f[1]) / hy],
                 ];
                 let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
                 if det.abs() < 1e-12 {

@@ -461,3 +461,53 @@ fn surfpack_play_writes_world_frames_and_names_bad_lines() {
     let err = String::from_utf8_lossy(&result.stderr);
     assert!(err.contains("line 2") && err.contains("nowhere"), "{err}");
 }
+
+#[test]
+fn a_two_parameter_space_builds_maps_and_blends() {
+    // Speed along the first axis, a declared "bend" along the second (sources bend 0.5 / 1.0
+    // more at the same speed).
+    let mut c = character();
+    c.sequences.push(gait("walk_bent", 30, 1.0, 1.2, 0.0));
+    c.sequences.push(gait("run_bent", 20, 1.7, 3.5, 0.25));
+    let entry = SpaceEntry {
+        name: "grid".into(),
+        clips: vec!["walk".into(), "run".into(), "walk_bent".into(), "run_bent".into()],
+        parameter: OneOrTwo::Two(["speed".into(), "bend".into()]),
+        values: Some(vec![
+            OneOrTwo::Two([1.2, 0.0]),
+            OneOrTwo::Two([3.5, 0.0]),
+            OneOrTwo::Two([1.2, 1.0]),
+            OneOrTwo::Two([3.5, 1.0]),
+        ]),
+        grid: Some([2, 2]),
+        phase_samples: None,
+        tolerance: Some(0.005),
+        nonlinear: true,
+    };
+    let (bytes, _, summary) = encode_motion_sections(&mut c, &[entry], None, &Silent).unwrap();
+    let s = &summary.spaces[0];
+    println!(
+        "2-D space: ranges {:?}, inversion error {:.2e}, table {:?}",
+        s.map.ranges, s.map.max_inversion_error, s.corrections
+    );
+    assert_eq!(s.map.ranges.len(), 2);
+    assert!(s.map.max_inversion_error < 0.02, "{}", s.map.max_inversion_error);
+    let bytes = aligned_copy(&bytes);
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    let space = pack.space(0).unwrap();
+    // The corners of the parameter rectangle map to the corners of the grid.
+    let u = space.u_for([1.2, 0.0]);
+    assert!(u[0].abs() < 0.02 && u[1].abs() < 0.02, "{u:?}");
+    let u = space.u_for([3.5, 1.0]);
+    assert!((u[0] - 1.0).abs() < 0.02 && (u[1] - 1.0).abs() < 0.02, "{u:?}");
+    // Hybrid within the tolerance of the nonlinear blend at an interior point.
+    let n = pack.vertex_count();
+    let blender = PoissonBlend::new(n, &triangles()).unwrap();
+    let mut hybrid = vec![[0.0f32; 3]; n];
+    let (uu, phase) = ([0.37, 0.61], 0.29);
+    space.sample(uu, phase, &mut hybrid);
+    let full = nonlinear_at(&space, &blender, uu, phase, n).unwrap();
+    let err = largest_step(&hybrid, &full) / 1.9;
+    println!("2-D hybrid vs nonlinear at {uu:?}: {err:.2e} of the diagonal");
+    assert!(err < 1.5 * 0.005, "{err}");
+}
