@@ -1,5 +1,6 @@
-//! Editing speed against the paper's Table I and section III-C3, on the synthetic limb at about
-//! 2,900, 5,600 and 8,400 vertices with Table I-like constraint counts (250, 1,500, 6,753):
+//! Editing speed against the paper's Table I and section III-C3, on the synthetic limb and the
+//! synthetic performer at about 2,900, 5,600 and 8,400 vertices with Table I-like constraint
+//! counts (250, 1,500, 6,753):
 //! factorisation, time per edit once factored, a whole key-frame edit, and propagation over a
 //! 17-frame window (T_k = 8) with the three methods.
 //!
@@ -14,9 +15,11 @@ use criterion::Criterion;
 use glam::DVec3;
 use surfpack_offline::basis::{BasisCache, LearnedBasis};
 use surfpack_offline::laplacian::to_dvec3;
-use surfpack_offline::laplacian_edit::{Constraints, SharedAnalysis};
+use surfpack_offline::laplacian_edit::{Constraints, LaplacianEditor, SharedAnalysis};
 use surfpack_offline::learned_edit::LearnedEditor;
 use surfpack_offline::limb::{self, LimbSpec};
+use surfpack_offline::measures::vertex_error;
+use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
 use surfpack_offline::propagate::Propagation;
 use surfpack_offline::sequence_edit::{edit_sequence, key_constraints, EditSettings, HandleMotion, KeyEdit};
 use surfpack_offline::Character;
@@ -31,6 +34,8 @@ struct Scenario {
     label: String,
     character: Character,
     key: KeyEdit,
+    /// The captured frame the handle targets come from.
+    goal: usize,
 }
 
 /// Flex frame 0 with the forearm dragged to its pose at frame 12 (a 108 degree elbow); fixed
@@ -54,7 +59,64 @@ fn scenario(vertices: usize, constraints: usize) -> Scenario {
         handles,
         motion: HandleMotion::Targets(targets),
     };
-    Scenario { label, character, key }
+    Scenario {
+        label,
+        character,
+        key,
+        goal: 12,
+    }
+}
+
+/// The synthetic performer at about `vertices` vertices with a walk and a run; walk frame 0 is
+/// edited toward walk frame 8 (the arms swing the other way): fixed, the lowest vertices (feet);
+/// handles, the vertices nearest the right hand; together about `constraints` vertices, their
+/// targets taken from frame 8, as in Table I's real-data edits.
+fn performer_scenario(vertices: usize, constraints: usize) -> Scenario {
+    let performer = Performer::new(vertices).expect("performer builds");
+    let options = CaptureOptions::default();
+    let walk = performer.capture("walk", &Motion::Gait { speed: 1.4 }, &options);
+    let run = performer.capture("run", &Motion::Gait { speed: 3.0 }, &options);
+    let character = performer.character("performer", vec![walk, run]);
+    let key_frame = &character.sequences[0].frames[0];
+    let other = &character.sequences[0].frames[8];
+    let n = character.vertex_count;
+    let mut by_height: Vec<usize> = (0..n).collect();
+    by_height.sort_by(|&a, &b| key_frame[a][1].total_cmp(&key_frame[b][1]));
+    let hand = (0..n)
+        .max_by(|&a, &b| key_frame[a][0].total_cmp(&key_frame[b][0]))
+        .unwrap();
+    let mut by_hand: Vec<usize> = (0..n).collect();
+    let d = |v: usize| {
+        (0..3)
+            .map(|i| (key_frame[v][i] - key_frame[hand][i]).powi(2))
+            .sum::<f32>()
+    };
+    by_hand.sort_by(|&a, &b| d(a).total_cmp(&d(b)));
+    let handles: Vec<usize> = by_hand[..constraints / 2].to_vec();
+    let fixed: Vec<usize> = by_height
+        .iter()
+        .copied()
+        .filter(|v| !handles.contains(v))
+        .take(constraints - handles.len())
+        .collect();
+    let targets = handles
+        .iter()
+        .map(|&v| DVec3::from(other[v].map(|x| x as f64)))
+        .collect();
+    let label = format!("performer {n} v / {} c", fixed.len() + handles.len());
+    let key = KeyEdit {
+        frame: 0,
+        window: WINDOW,
+        fixed,
+        handles,
+        motion: HandleMotion::Targets(targets),
+    };
+    Scenario {
+        label,
+        character,
+        key,
+        goal: 8,
+    }
 }
 
 fn basis(s: &Scenario) -> Arc<LearnedBasis> {
@@ -163,7 +225,7 @@ fn summary(scenarios: &[Scenario]) {
         "paper: Tejera et al. 2013, Table I (per key-frame edit) and section III-C3 (propagation, 8,431 vertices)"
     );
     let ms = |(wall, cpu): (f64, f64)| format!("{:.2} [{:.2}] ms", cpu * 1e3, wall * 1e3);
-    for (s, &(_, _, paper_edit)) in scenarios.iter().zip(&SIZES) {
+    for (s, &(_, _, paper_edit)) in scenarios.iter().zip(SIZES.iter().chain(&SIZES)) {
         let b = basis(s);
         let basis_time = median(3, || drop(black_box(basis(s))));
         let factorise = median(5, || drop(black_box(editor(s, &b, &mut analysis(s)))));
@@ -173,7 +235,25 @@ fn summary(scenarios: &[Scenario]) {
         let edit = median(21, || drop(black_box(ed.solve(&targets).unwrap())));
         let key_edit = (factorise.0 + edit.0, factorise.1 + edit.1);
         println!("{}:", s.label);
-        println!("  basis (one reference frame, 48 examples): {}", ms(basis_time));
+        println!(
+            "  basis (one reference frame, {} example frames, {} components): {}",
+            b.example_count,
+            b.len(),
+            ms(basis_time)
+        );
+        let goal = to_dvec3(&s.character.sequences[0].frames[s.goal]);
+        let settings = EditSettings::default();
+        let key_positions = to_dvec3(&s.character.sequences[0].frames[s.key.frame]);
+        let (constraints, _) = key_constraints(&s.key, &key_positions, &settings).unwrap();
+        // Every constrained vertex (fixed ones too) at its position in the goal frame.
+        let targets: Vec<DVec3> = constraints.vertices.iter().map(|&v| goal[v]).collect();
+        let (_, learned_rms) = vertex_error(&editor(s, &b, &mut analysis(s)).0.solve(&targets).unwrap(), &goal);
+        let plain = LaplacianEditor::new(&key_positions, &s.character.triangles, &constraints).unwrap();
+        let (_, plain_rms) = vertex_error(&plain.solve(&targets).unwrap(), &goal);
+        println!(
+            "  reconstruction of frame {} from the constrained vertices' positions there, rms / bbox diagonal: learned {learned_rms:.4}, plain Laplacian {plain_rms:.4}",
+            s.goal
+        );
         println!(
             "  factorise (L, L^2 + Wc^2, Cholesky, S^-1 B, capacitance): {}",
             ms(factorise)
@@ -209,7 +289,8 @@ fn main() {
     if std::env::var_os("EDIT_BENCH_PAR").is_none() {
         faer::set_global_parallelism(faer::Par::Seq);
     }
-    let scenarios: Vec<Scenario> = SIZES.iter().map(|&(v, c, _)| scenario(v, c)).collect();
+    let mut scenarios: Vec<Scenario> = SIZES.iter().map(|&(v, c, _)| scenario(v, c)).collect();
+    scenarios.extend(SIZES.iter().map(|&(v, c, _)| performer_scenario(v, c)));
     let quick = std::env::args().any(|a| a == "--quick-summary");
     if !quick {
         let mut c = Criterion::default().configure_from_args();

@@ -181,6 +181,17 @@ pub fn check_entries(edits: &[EditEntry]) -> Result<()> {
 /// Runs every edit on `character`, appending the new clips, and returns the learned bases the
 /// edits used (one per reference frame), for the pack.
 pub fn apply_edits(character: &mut Character, edits: &[EditEntry], progress: &dyn Progress) -> Result<Vec<UsedBasis>> {
+    apply_edits_with(character, edits, progress, &[])
+}
+
+/// As [`apply_edits`], starting from bases learned earlier (e.g. read from a pack); they serve
+/// edits that use the default variance.
+pub fn apply_edits_with(
+    character: &mut Character,
+    edits: &[EditEntry],
+    progress: &dyn Progress,
+    stored: &[UsedBasis],
+) -> Result<Vec<UsedBasis>> {
     if edits.is_empty() {
         return Ok(Vec::new());
     }
@@ -189,6 +200,14 @@ pub fn apply_edits(character: &mut Character, edits: &[EditEntry], progress: &dy
     // Bases come from the imported clips only, whatever the edits add.
     let imported = character.clone();
     let mut caches: HashMap<u64, BasisCache> = HashMap::new();
+    let mut preloaded = BasisCache::new(DEFAULT_VARIANCE);
+    for b in stored
+        .iter()
+        .filter(|b| b.basis.vertex_count() == character.vertex_count)
+    {
+        preloaded.insert(b.clip, b.frame, b.basis.clone());
+    }
+    caches.insert(DEFAULT_VARIANCE.to_bits(), preloaded);
     for edit in edits {
         let label = edit.label();
         let sequence = imported

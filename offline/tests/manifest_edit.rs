@@ -152,3 +152,62 @@ fn bad_edits_are_errors_naming_the_edit() {
         );
     }
 }
+
+#[test]
+fn surfpack_edit_writes_the_edited_window_and_reads_stored_bases() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = limb_dir(dir.path());
+    let m = Manifest::parse(&manifest(&c, ""), dir.path()).unwrap();
+    let pack = dir.path().join("limb.surf");
+    build_manifest(&m, &pack, &Silent).unwrap();
+    // The same edit again, on the built pack, as a stand-alone edit file.
+    let text = manifest(&c, "");
+    let edits = dir.path().join("edits.toml");
+    std::fs::write(
+        &edits,
+        text[text.find("[[edit]]").unwrap()..].replace("flex_moved", "flex_again"),
+    )
+    .unwrap();
+    let out = dir.path().join("objs");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_surfpack"))
+        .args([
+            "edit",
+            pack.to_str().unwrap(),
+            edits.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(run.status.success(), "{stdout}{}", String::from_utf8_lossy(&run.stderr));
+    assert!(stdout.contains("1 stored basis(es)"), "{stdout}");
+    let mut files: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    files.sort();
+    let expected: Vec<String> = (1..=7).map(|f| format!("flex_again_{f:04}.obj")).collect();
+    assert_eq!(files, expected);
+    // An edit naming a missing clip fails with the edit's name and leaves a clear message.
+    std::fs::write(
+        &edits,
+        "[[edit]]\nclip = \"walk\"\noutput = \"x\"\nframe = 1\nhandle = [{ vertices = [0] }]\noffset = [0, 0, 1]\n",
+    )
+    .unwrap();
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_surfpack"))
+        .args([
+            "edit",
+            pack.to_str().unwrap(),
+            edits.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        !run.status.success() && stderr.contains("clip 'walk' not found"),
+        "{stderr}"
+    );
+}

@@ -4,6 +4,7 @@
 
 mod build;
 mod demo;
+mod edit;
 mod export;
 mod inspect;
 mod play;
@@ -30,6 +31,8 @@ enum Command {
     Verify(verify::Args),
     /// Write a clip's frames as OBJ files, decoded through the runtime.
     Export(export::Args),
+    /// Try `[[edit]]` tables on a pack's clips and write the edited windows as OBJ files.
+    Edit(edit::Args),
     /// Run the motion controller on a control script and write every world-space frame.
     Play(play::Args),
     /// Generate the synthetic performer's walk, run, jump and idle and build the demo pack.
@@ -45,6 +48,7 @@ pub fn main() -> ExitCode {
         Command::Inspect(args) => inspect::run(args),
         Command::Verify(args) => verify::run(args),
         Command::Export(args) => export::run(args),
+        Command::Edit(args) => edit::run(args),
         Command::Play(args) => play::run(args),
         Command::Demo(args) => demo::run(args),
     };
