@@ -61,6 +61,7 @@ pub struct ClipSummary {
 /// it was.
 pub fn build_manifest(manifest: &Manifest, out: &Path, progress: &dyn Progress) -> Result<BuildSummary> {
     let (mut character, weld) = build_character(manifest, progress)?;
+    let bases = crate::manifest_edit::apply_edits(&mut character, &manifest.edits, progress)?;
     let (bytes, report, motion) = if manifest.spaces.is_empty() && manifest.transitions.is_none() {
         progress.stage("encode", 1);
         let (bytes, report) = encode_character(&character)?;
@@ -72,6 +73,11 @@ pub fn build_manifest(manifest: &Manifest, out: &Path, progress: &dyn Progress) 
         let (bytes, report, motion) = encode_with_motion(&mut character, manifest, progress)?;
         (bytes, report, Some(motion))
     };
+    let bases = bases
+        .iter()
+        .map(|b| crate::basis_store::to_pack(b.clip, b.frame, &b.basis))
+        .collect();
+    let bytes = crate::pack::add_bases(&bytes, bases)?;
     let clips = decoded_errors(&character, &bytes)?;
     write::write_atomic(out, &bytes).with_context(|| format!("writing {}", out.display()))?;
     Ok(BuildSummary {
@@ -82,7 +88,7 @@ pub fn build_manifest(manifest: &Manifest, out: &Path, progress: &dyn Progress) 
     })
 }
 
-/// Runs every stage up to encoding: the character the pack will hold.
+/// Imports and welds: the character before the `[[edit]]` stage ([`crate::manifest_edit`]).
 pub fn build_character(manifest: &Manifest, progress: &dyn Progress) -> Result<(Character, Option<WeldReport>)> {
     let mut character = import_clips(manifest, progress)?;
     let weld = if manifest.weld() {
