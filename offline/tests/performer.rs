@@ -85,14 +85,18 @@ fn every_frame_has_the_topology_and_stays_in_one_piece() {
     ] {
         let seq = p.capture("m", &motion, &CaptureOptions::default());
         assert_eq!(seq.root_motion.as_ref().unwrap().len(), seq.frames.len());
+        let (mut shortest, mut longest) = (f64::MAX, 0.0f64);
         for (f, frame) in seq.frames.iter().enumerate() {
             assert_eq!(frame.len(), p.vertex_count(), "{motion:?} frame {f}");
             assert!(frame.iter().flatten().all(|c| c.is_finite()));
             // Nothing tears or collapses: every edge stays between 5% and 4 times its rest length.
-            // (Linear blend skinning itself squeezes the back of a deeply bent knee to about 10%,
-            // and the tucked legs of the jump stretch the seat under the coat tail about 3 times.)
+            // (Measured at 2,000 vertices: walk 0.31..2.2, run 0.22..3.0, jump 0.09..3.4, idle
+            // 0.51..1.7; linear blend skinning squeezes the back of a bent knee and stretches the
+            // armpits as the arms come down from the A-pose.)
             for &(a, b, rest) in &rest_edges {
                 let len = to_d(frame[a]).distance(to_d(frame[b]));
+                shortest = shortest.min(len / rest);
+                longest = longest.max(len / rest);
                 assert!(
                     len < 4.0 * rest && len > 0.05 * rest,
                     "{motion:?} frame {f}: edge {a}-{b} at {} {rest} -> {len}",
@@ -100,6 +104,7 @@ fn every_frame_has_the_topology_and_stays_in_one_piece() {
                 );
             }
         }
+        eprintln!("{motion:?}: edges between {shortest:.3} and {longest:.3} of their rest length");
     }
     let character = p.character(
         "performer",
