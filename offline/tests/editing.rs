@@ -470,3 +470,51 @@ fn constraint_interpolation_keeps_constraints_on_their_paths() {
         "constrained vertices leave their interpolated paths by {worst}"
     );
 }
+
+#[test]
+fn learned_editing_on_the_horse_gallop() {
+    // Real third-party data (three.js Horse, CC BY-NC-SA, testing only): skipped when absent.
+    let Some(data) = surfpack_offline::performer::shared_data_dir() else {
+        println!("note: shared/data not found, horse test skipped");
+        return;
+    };
+    let path = data.join("threejs-horse-morph/Horse.glb");
+    if !path.is_file() {
+        println!("note: {} not found, horse test skipped", path.display());
+        return;
+    }
+    let options = surfpack_offline::import::gltf::GltfOptions {
+        fps: 30.0,
+        looping: true,
+        meshes: None,
+        animation: None,
+    };
+    let mut horse = surfpack_offline::import::gltf::load(&path, &options).unwrap();
+    let tolerance = surfpack_offline::import::weld::default_tolerance(&horse);
+    surfpack_offline::import::weld::weld(&mut horse, tolerance);
+    let frames = horse.sequences[0].frames.len();
+    let (k, g) = (0, frames / 2);
+    let (key, goal) = (frame(&horse, k), frame(&horse, g));
+    // Constraints from the other frame: every 12th vertex.
+    let vertices: Vec<usize> = (0..horse.vertex_count).step_by(12).collect();
+    let constraints = Constraints::new(&vertices, 10.0, &[], 10.0);
+    let targets: Vec<DVec3> = vertices.iter().map(|&v| goal[v]).collect();
+    let basis = BasisCache::new(0.95).get(&horse, 0, k).unwrap();
+    let components = basis.len();
+    let learned = LearnedEditor::new(&key, &horse.triangles, basis, &constraints)
+        .unwrap()
+        .solve(&targets)
+        .unwrap();
+    let plain = LaplacianEditor::new(&key, &horse.triangles, &constraints)
+        .unwrap()
+        .solve(&targets)
+        .unwrap();
+    let (l_max, l_rms) = vertex_error(&learned, &goal);
+    let (p_max, p_rms) = vertex_error(&plain, &goal);
+    println!(
+        "horse ({} vertices, {frames} frames): frame {g} from frame {k} with {} constraints: learned ({components} components) rms {l_rms:.4} max {l_max:.4}; plain Laplacian rms {p_rms:.4} max {p_max:.4}",
+        horse.vertex_count,
+        constraints.len()
+    );
+    assert!(l_rms < 0.5 * p_rms, "learned editing is not closer on the horse");
+}
