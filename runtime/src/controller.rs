@@ -396,8 +396,33 @@ impl Controller {
 }
 
 fn to_world(world: RootKey, points: &mut [[f32; 3]]) {
+    // `root::transform_point` per point, with the heading's sine and cosine computed once (same
+    // operations in the same order, so the same bits).
+    let (s, c) = libm::sincosf(world.yaw);
+    let t = world.translation;
     for p in points.iter_mut() {
-        *p = root::transform_point(world, *p);
+        let v = *p;
+        *p = [c * v[0] + s * v[2] + t[0], v[1] + t[1], -s * v[0] + c * v[2] + t[2]];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn to_world_matches_transform_point_bit_for_bit() {
+        let world = surfpack_formats::RootKey {
+            translation: [1.5, -0.25, 3.0],
+            yaw: 0.7,
+        };
+        let points: [[f32; 3]; 3] = [[0.3, 1.0, -2.0], [-1.0, 0.0, 0.5], [1e-3, 2.0, 7.0]];
+        let mut moved = points;
+        super::to_world(world, &mut moved);
+        for (m, p) in moved.iter().zip(&points) {
+            assert_eq!(
+                m.map(f32::to_bits),
+                super::root::transform_point(world, *p).map(f32::to_bits)
+            );
+        }
     }
 }
 
