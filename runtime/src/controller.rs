@@ -406,26 +406,6 @@ fn to_world(world: RootKey, points: &mut [[f32; 3]]) {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn to_world_matches_transform_point_bit_for_bit() {
-        let world = surfpack_formats::RootKey {
-            translation: [1.5, -0.25, 3.0],
-            yaw: 0.7,
-        };
-        let points: [[f32; 3]; 3] = [[0.3, 1.0, -2.0], [-1.0, 0.0, 0.5], [1e-3, 2.0, 7.0]];
-        let mut moved = points;
-        super::to_world(world, &mut moved);
-        for (m, p) in moved.iter().zip(&points) {
-            assert_eq!(
-                m.map(f32::to_bits),
-                super::root::transform_point(world, *p).map(f32::to_bits)
-            );
-        }
-    }
-}
-
 /// The parameter value at blend coordinate `u` of a space: the inverse of its inverse map,
 /// found by bisection per axis on the monotone map (a handful of lookups).
 fn parameter_at(space: &crate::SpaceView<'_>, u: [f32; 2]) -> [f32; 2] {
@@ -549,4 +529,24 @@ fn sample_state(pack: &Pack<'_>, s: &MotionState, out: &mut [[f32; 3]]) -> Resul
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn to_world_matches_transform_point_bit_for_bit() {
+        let world = surfpack_formats::RootKey {
+            translation: [1.5, -0.25, 3.0],
+            yaw: 0.7,
+        };
+        let points: [[f32; 3]; 3] = [[0.3, 1.0, -2.0], [-1.0, 0.0, 0.5], [1e-3, 2.0, 7.0]];
+        let mut moved = points;
+        super::to_world(world, &mut moved);
+        for (m, p) in moved.iter().zip(&points) {
+            assert_eq!(
+                m.map(f32::to_bits),
+                super::root::transform_point(world, *p).map(f32::to_bits)
+            );
+        }
+    }
 }
