@@ -45,6 +45,9 @@ impl Default for TransitionSettings {
 pub struct PairReport {
     pub from: Motion,
     pub to: Motion,
+    /// The motions' names in the pack.
+    pub from_name: String,
+    pub to_name: String,
     /// Similarity `1 - d / max d` of the best point (1 = identical poses).
     pub best_similarity: f32,
     /// Transition points kept.
@@ -278,6 +281,8 @@ pub fn find_transitions(
             reports.push(PairReport {
                 from,
                 to,
+                from_name: pack.motion_name(from).to_string(),
+                to_name: pack.motion_name(to).to_string(),
                 best_similarity: 1.0 - pair_best.0,
                 kept: transitions.len() - first,
                 best: pair_best.1,

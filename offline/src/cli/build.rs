@@ -91,10 +91,7 @@ pub fn run(args: Args) -> Result<()> {
             for p in &m.pairs {
                 println!(
                     "{:<24} {:<24} {:>6} {:>11.3}",
-                    format!("{:?}", p.from),
-                    format!("{:?}", p.to),
-                    p.kept,
-                    p.best_similarity
+                    p.from_name, p.to_name, p.kept, p.best_similarity
                 );
             }
         }
