@@ -255,16 +255,7 @@ pub fn surface_nets(field: &dyn Fn(DVec3) -> f64, bounds: (DVec3, DVec3), cell: 
     const NONE: u32 = u32::MAX;
     let mut cell_vertex = vec![NONE; nx * ny * nz];
     let mut positions = Vec::new();
-    let corners: [(usize, usize, usize); 8] = [
-        (0, 0, 0),
-        (1, 0, 0),
-        (0, 1, 0),
-        (1, 1, 0),
-        (0, 0, 1),
-        (1, 0, 1),
-        (0, 1, 1),
-        (1, 1, 1),
-    ];
+    let corners = CORNERS;
     const EDGES: [(usize, usize); 12] = [
         (0, 1),
         (2, 3),
