@@ -4,6 +4,15 @@
 //! weighted geodesic mean for more), scale/shear linearly; the blended transforms are applied to
 //! the reference's triangle gradients and stitched back into one mesh by a Poisson solve.
 //!
+//! A triangle's rotation is not taken from its own transform alone but from the area-weighted
+//! sum of the transforms over its one-ring (the triangles sharing a corner), and its
+//! scale/shear is what remains (`R^T T`, not symmetric in general; `R S` still gives the source
+//! back exactly). Real captures and skinned characters have triangles that fold over or collapse
+//! at creases: such a triangle alone turns by close to 180 degrees between sources, where slerp's
+//! shortest path switches sides as the pose changes, so the blend would jump from one phase to
+//! the next (and a collapsed reference triangle has no well-defined rotation at all). Its
+//! neighbours' rotation is well defined and varies smoothly, so the blend does too.
+//!
 //! The reference is the first source at the same phase, so its factorisation is shared by every
 //! weight at that phase. Translation is fixed per connected piece of the mesh: its mean equals
 //! the linear blend's, so root motion and placement stay those of the linear blend.
@@ -25,6 +34,10 @@ pub struct PoissonBlend {
     pieces: usize,
     /// One pinned vertex per piece.
     pins: Vec<usize>,
+    /// Per triangle, the triangles sharing a corner with it (itself included), as
+    /// `ring[ring_start[j]..ring_start[j + 1]]`.
+    ring_start: Vec<usize>,
+    ring: Vec<u32>,
 }
 
 impl PoissonBlend {
@@ -63,12 +76,15 @@ impl PoissonBlend {
             }
             *piece = label[r];
         }
+        let (ring_start, ring) = one_rings(vertex_count, triangles);
         Ok(PoissonBlend {
             triangles: triangles.to_vec(),
             vertex_count,
             pieces: pins.len(),
             piece,
             pins,
+            ring_start,
+            ring,
         })
     }
 
@@ -76,6 +92,27 @@ impl PoissonBlend {
     pub fn blend(&self, sources: &[Vec<[f32; 3]>], weights: &[(usize, f32)]) -> Result<Vec<[f32; 3]>> {
         self.prepare(sources)?.blend(weights)
     }
+}
+
+/// Per triangle, the triangles that share a corner with it (itself included), in CSR form.
+fn one_rings(vertex_count: usize, triangles: &[[u32; 3]]) -> (Vec<usize>, Vec<u32>) {
+    let mut at_vertex = vec![Vec::new(); vertex_count];
+    for (j, t) in triangles.iter().enumerate() {
+        for &v in t {
+            at_vertex[v as usize].push(j as u32);
+        }
+    }
+    let mut start = Vec::with_capacity(triangles.len() + 1);
+    let mut ring = Vec::new();
+    start.push(0);
+    for t in triangles {
+        let mut around: Vec<u32> = t.iter().flat_map(|&v| at_vertex[v as usize].iter().copied()).collect();
+        around.sort_unstable();
+        around.dedup();
+        ring.extend(around);
+        start.push(ring.len());
+    }
+    (start, ring)
 }
 
 struct Prepared<'a> {
@@ -111,17 +148,34 @@ impl NonlinearBlend for PoissonBlend {
             .iter()
             .map(|s| {
                 let frames = triangle_frames(s, &self.triangles);
-                reference_frames
+                // Deformation gradients; a degenerate reference triangle carries no gradient
+                // (and no weight in its neighbours' rotation).
+                let full: Vec<DMat3> = reference_frames
                     .iter()
                     .zip(&frames)
                     .zip(&gradients.areas)
                     .map(|((r, f), &area)| {
                         if area <= 0.0 {
-                            // A degenerate reference triangle carries no gradient anyway.
+                            DMat3::IDENTITY
+                        } else {
+                            polar::deformation_gradient(r, f)
+                        }
+                    })
+                    .collect();
+                (0..self.triangles.len())
+                    .map(|j| {
+                        if gradients.areas[j] <= 0.0 {
                             return (DQuat::IDENTITY, DMat3::IDENTITY);
                         }
-                        let (rot, stretch) = polar::polar_decomposition(&polar::deformation_gradient(r, f));
-                        (DQuat::from_mat3(&rot).normalize(), stretch)
+                        let around = &self.ring[self.ring_start[j]..self.ring_start[j + 1]];
+                        let mut sum = DMat3::ZERO;
+                        for &k in around {
+                            sum += full[k as usize] * gradients.areas[k as usize];
+                        }
+                        // The nearest proper rotation, continuous even where folded triangles
+                        // outweigh the rest of the ring (det <= 0, no polar rotation).
+                        let rot = polar::closest_rotation(&sum);
+                        (rot, DMat3::from_quat(rot).transpose() * full[j])
                     })
                     .collect()
             })

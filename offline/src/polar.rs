@@ -1,8 +1,8 @@
 //! Polar decomposition `T = R S` of a 3x3 matrix (R a rotation, S symmetric), used to split
 //! per-triangle deformation gradients into rotation and scale/shear (eq. 10-13 and the rotation
-//! update of plain Laplacian editing).
+//! update of plain Laplacian editing), and the rotation nearest to any 3x3 matrix.
 
-use glam::DMat3;
+use glam::{DMat3, DQuat};
 
 /// Per-triangle deformation gradient: the linear map taking the rest triangle frame
 /// (`triangle_frame` rows: two edges and the unit normal) to the deformed one.
@@ -37,6 +37,78 @@ pub fn polar_decomposition(t: &DMat3) -> (DMat3, DMat3) {
     (r, s)
 }
 
+/// The rotation `R` maximising `trace(R^T M)`: the polar rotation of `M` when `det M > 0`,
+/// and still a proper rotation, varying continuously with `M`, when `det M <= 0` (where the
+/// polar factor jumps to a reflection). Horn's method: the eigenvector of the largest
+/// eigenvalue of a symmetric 4x4 matrix, by Jacobi rotations. Returned with `w >= 0`.
+pub fn closest_rotation(m: &DMat3) -> DQuat {
+    // s[i][j] = m[j][i] in row/column terms: Horn's S = sum a b^T for M = sum b a^T.
+    let c = m.to_cols_array_2d(); // c[col][row]
+    let s = |i: usize, j: usize| c[i][j];
+    let (sxx, sxy, sxz) = (s(0, 0), s(0, 1), s(0, 2));
+    let (syx, syy, syz) = (s(1, 0), s(1, 1), s(1, 2));
+    let (szx, szy, szz) = (s(2, 0), s(2, 1), s(2, 2));
+    let mut n = [
+        [sxx + syy + szz, syz - szy, szx - sxz, sxy - syx],
+        [syz - szy, sxx - syy - szz, sxy + syx, szx + sxz],
+        [szx - sxz, sxy + syx, -sxx + syy - szz, syz + szy],
+        [sxy - syx, szx + sxz, syz + szy, -sxx - syy + szz],
+    ];
+    let mut v = [[0.0f64; 4]; 4];
+    for (i, row) in v.iter_mut().enumerate() {
+        row[i] = 1.0;
+    }
+    let scale: f64 = n.iter().flatten().map(|x| x * x).sum::<f64>().sqrt();
+    if !(scale.is_finite() && scale > 0.0) {
+        return DQuat::IDENTITY;
+    }
+    for _ in 0..32 {
+        let off: f64 = (0..4)
+            .flat_map(|p| (p + 1..4).map(move |q| (p, q)))
+            .map(|(p, q)| n[p][q] * n[p][q])
+            .sum();
+        if off.sqrt() <= 1e-15 * scale {
+            break;
+        }
+        for p in 0..4 {
+            for q in p + 1..4 {
+                if n[p][q].abs() <= 1e-300 {
+                    continue;
+                }
+                // Zero n[p][q] with a plane rotation (Golub & Van Loan, symmetric Schur).
+                let theta = (n[q][q] - n[p][p]) / (2.0 * n[p][q]);
+                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                let t = if theta == 0.0 { 1.0 } else { t };
+                let cs = 1.0 / (t * t + 1.0).sqrt();
+                let sn = t * cs;
+                for k in 0..4 {
+                    let (a, b) = (n[k][p], n[k][q]);
+                    n[k][p] = cs * a - sn * b;
+                    n[k][q] = sn * a + cs * b;
+                }
+                for k in 0..4 {
+                    let (a, b) = (n[p][k], n[q][k]);
+                    n[p][k] = cs * a - sn * b;
+                    n[q][k] = sn * a + cs * b;
+                }
+                for row in v.iter_mut() {
+                    let (a, b) = (row[p], row[q]);
+                    row[p] = cs * a - sn * b;
+                    row[q] = sn * a + cs * b;
+                }
+            }
+        }
+    }
+    let best = (0..4).max_by(|&a, &b| n[a][a].total_cmp(&n[b][b])).unwrap_or(0);
+    let (w, x, y, z) = (v[0][best], v[1][best], v[2][best], v[3][best]);
+    let q = DQuat::from_xyzw(x, y, z, w).normalize();
+    if q.w < 0.0 {
+        -q
+    } else {
+        q
+    }
+}
+
 fn frobenius(m: &DMat3) -> f64 {
     (m.x_axis.length_squared() + m.y_axis.length_squared() + m.z_axis.length_squared()).sqrt()
 }
@@ -44,7 +116,37 @@ fn frobenius(m: &DMat3) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use glam::{DQuat, DVec3};
+    use glam::DVec3;
+
+    #[test]
+    fn closest_rotation_is_the_polar_rotation_and_stays_proper_through_a_fold() {
+        let rot = DQuat::from_axis_angle(DVec3::new(1.0, 2.0, -0.5).normalize(), 2.9);
+        let stretch = DMat3::from_cols(
+            DVec3::new(2.0, 0.3, 0.0),
+            DVec3::new(0.3, 0.7, 0.1),
+            DVec3::new(0.0, 0.1, 1.1),
+        );
+        let m = DMat3::from_quat(rot) * stretch;
+        let (polar, _) = polar_decomposition(&m);
+        let q = closest_rotation(&m);
+        assert!(q.dot(DQuat::from_mat3(&polar)).abs() > 1.0 - 1e-12, "{q:?} vs {polar:?}");
+        assert!(q.dot(rot).abs() > 1.0 - 1e-12, "{q:?} vs {rot:?}");
+        // Squash the third axis through zero: det M changes sign, the polar factor becomes a
+        // reflection, the nearest rotation moves continuously (here: not at all).
+        let mut previous = None;
+        for k in -10..=10 {
+            let squash = DMat3::from_diagonal(DVec3::new(1.5, 1.0, k as f64 * 0.05));
+            let q = closest_rotation(&(DMat3::from_quat(rot) * squash));
+            assert!((DMat3::from_quat(q).determinant() - 1.0).abs() < 1e-9);
+            assert!(q.dot(rot).abs() > 1.0 - 1e-9, "squash {k}: {q:?}");
+            if let Some(p) = previous {
+                assert!(q.dot(p).abs() > 1.0 - 1e-9);
+            }
+            previous = Some(q);
+        }
+        let (reflection, _) = polar_decomposition(&(DMat3::from_quat(rot) * DMat3::from_diagonal(DVec3::new(1.5, 1.0, -0.5))));
+        assert!(reflection.determinant() < 0.0, "the polar factor of a folded map is a reflection");
+    }
 
     #[test]
     fn recovers_rotation_and_stretch() {
