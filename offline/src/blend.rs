@@ -309,6 +309,68 @@ mod tests {
         assert!(rms_nl < 0.7 * rms_lin, "{rms_nl} vs {rms_lin}");
     }
 
+    type Sheet = (Vec<[u32; 3]>, Vec<[f32; 3]>, Vec<[f32; 3]>);
+
+    /// A flat sheet and the same sheet with one vertex pushed past its neighbours, so that the
+    /// triangles around it fold over, lifted by `lift` out of the plane.
+    fn folded_sheet(lift: f64) -> Sheet {
+        let side = 7u32;
+        let mut triangles = Vec::new();
+        for y in 0..side - 1 {
+            for x in 0..side - 1 {
+                let v = y * side + x;
+                triangles.push([v, v + 1, v + side + 1]);
+                triangles.push([v, v + side + 1, v + side]);
+            }
+        }
+        let flat: Vec<[f32; 3]> = (0..side * side)
+            .map(|v| [(v % side) as f32, (v / side) as f32, 0.0])
+            .collect();
+        let mut folded = flat.clone();
+        let centre = (3 * side + 3) as usize;
+        folded[centre] = [4.3, 3.6, lift as f32];
+        (triangles, flat, folded)
+    }
+
+    #[test]
+    fn blend_is_continuous_through_a_fold() {
+        // Each folded triangle alone turns by almost exactly 180 degrees about an axis in the
+        // sheet, and which way round depends on the sign of the lift: blended halfway from its
+        // own rotation, it would tip up or down depending on that sign, a jump of about a
+        // triangle's size for an infinitesimal change of the source. Its one-ring's rotation is
+        // well defined, so the blend moves with the lift.
+        let blend_at = |lift: f64| {
+            let (triangles, flat, folded) = folded_sheet(lift);
+            let blender = PoissonBlend::new(flat.len(), &triangles).unwrap();
+            blender.blend(&[flat, folded], &[(0, 0.5), (1, 0.5)]).unwrap()
+        };
+        let gap = |a: &[[f32; 3]], b: &[[f32; 3]]| {
+            a.iter()
+                .zip(b)
+                .map(|(p, q)| (0..3).map(|i| (p[i] - q[i]).powi(2)).sum::<f32>().sqrt())
+                .fold(0.0, f32::max)
+        };
+        let (triangles, flat, folded) = folded_sheet(0.0);
+        let normal = |p: &[[f32; 3]], t: &[u32; 3]| {
+            let [a, b, c] = t.map(|v| DVec3::from_array(p[v as usize].map(f64::from)));
+            (b - a).cross(c - a).z
+        };
+        let flipped = triangles
+            .iter()
+            .filter(|t| normal(&folded, t) * normal(&flat, t) < 0.0)
+            .count();
+        assert!(flipped >= 1, "the sheet must fold");
+        let h = 1e-3;
+        let across = gap(&blend_at(-h), &blend_at(h));
+        let beside = gap(&blend_at(h), &blend_at(3.0 * h));
+        println!("{flipped} folded triangles; halfway blend moves {across:.2e} as the lift crosses zero by {:.0e}, {beside:.2e} for the same change beside it (grid spacing 1)", 2.0 * h);
+        assert!(
+            across < 10.0 * 2.0 * h as f32,
+            "the blend jumps by {across} across the fold"
+        );
+        assert!(across < 5.0 * beside.max(1e-5), "across {across} vs beside {beside}");
+    }
+
     #[test]
     fn rotation_mean_is_slerp_for_two() {
         let a = DQuat::from_rotation_y(0.2);

@@ -81,15 +81,15 @@ pub fn closest_rotation(m: &DMat3) -> DQuat {
                 let t = if theta == 0.0 { 1.0 } else { t };
                 let cs = 1.0 / (t * t + 1.0).sqrt();
                 let sn = t * cs;
-                for k in 0..4 {
-                    let (a, b) = (n[k][p], n[k][q]);
-                    n[k][p] = cs * a - sn * b;
-                    n[k][q] = sn * a + cs * b;
+                for row in n.iter_mut() {
+                    let (a, b) = (row[p], row[q]);
+                    row[p] = cs * a - sn * b;
+                    row[q] = sn * a + cs * b;
                 }
+                let (np, nq) = (n[p], n[q]);
                 for k in 0..4 {
-                    let (a, b) = (n[p][k], n[q][k]);
-                    n[p][k] = cs * a - sn * b;
-                    n[q][k] = sn * a + cs * b;
+                    n[p][k] = cs * np[k] - sn * nq[k];
+                    n[q][k] = sn * np[k] + cs * nq[k];
                 }
                 for row in v.iter_mut() {
                     let (a, b) = (row[p], row[q]);
@@ -129,7 +129,10 @@ mod tests {
         let m = DMat3::from_quat(rot) * stretch;
         let (polar, _) = polar_decomposition(&m);
         let q = closest_rotation(&m);
-        assert!(q.dot(DQuat::from_mat3(&polar)).abs() > 1.0 - 1e-12, "{q:?} vs {polar:?}");
+        assert!(
+            q.dot(DQuat::from_mat3(&polar)).abs() > 1.0 - 1e-12,
+            "{q:?} vs {polar:?}"
+        );
         assert!(q.dot(rot).abs() > 1.0 - 1e-12, "{q:?} vs {rot:?}");
         // Squash the third axis through zero: det M changes sign, the polar factor becomes a
         // reflection, the nearest rotation moves continuously (here: not at all).
@@ -144,8 +147,12 @@ mod tests {
             }
             previous = Some(q);
         }
-        let (reflection, _) = polar_decomposition(&(DMat3::from_quat(rot) * DMat3::from_diagonal(DVec3::new(1.5, 1.0, -0.5))));
-        assert!(reflection.determinant() < 0.0, "the polar factor of a folded map is a reflection");
+        let (reflection, _) =
+            polar_decomposition(&(DMat3::from_quat(rot) * DMat3::from_diagonal(DVec3::new(1.5, 1.0, -0.5))));
+        assert!(
+            reflection.determinant() < 0.0,
+            "the polar factor of a folded map is a reflection"
+        );
     }
 
     #[test]
