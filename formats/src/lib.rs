@@ -21,10 +21,10 @@ pub mod write;
 
 pub use header::{Header, FORMAT_VERSION, HEADER_LEN, MAGIC, PAYLOAD_ALIGN};
 pub use pack::{
-    ArchivedBlendCorrections, ArchivedClip, ArchivedLearnedBasis, ArchivedMotion, ArchivedPackContents,
-    ArchivedParametricSpace, ArchivedQuantizedPositions, ArchivedTopology, ArchivedTransition, BlendCorrections, Clip,
-    LearnedBasis, Motion, PackContents, ParameterAxis, ParametricSpace, PositionEncoding, QuantizedPositions, RootKey,
-    Topology, Transition,
+    ArchivedBlendCorrections, ArchivedBridge, ArchivedClip, ArchivedLearnedBasis, ArchivedMotion, ArchivedPackContents,
+    ArchivedParametricSpace, ArchivedQuantizedPositions, ArchivedTopology, ArchivedTransition, BlendCorrections,
+    Bridge, Clip, LearnedBasis, Motion, PackContents, ParameterAxis, ParametricSpace, PositionEncoding,
+    QuantizedPositions, RootKey, Topology, Transition,
 };
 pub use read::{access_validated, validate, Checksum};
 

@@ -1,4 +1,4 @@
-//! The pack's contents (format version 2). The owned types here are what the builder fills in;
+//! The pack's contents (format version 3). The owned types here are what the builder fills in;
 //! rkyv derives the `Archived*` twins the runtime reads in place.
 //!
 //! Versioning rule: a change to any type in this file changes the archive layout, so it bumps
@@ -191,6 +191,25 @@ pub struct Transition {
     /// Heading (radians about +Y) added to the target's root so its pose lines up with the
     /// source's at the transition.
     pub align_yaw: f32,
+    /// The seamless variant (paper section V-C): when the best point of a pair is not similar
+    /// enough, the target is space-time edited offline so that it starts in the source's pose;
+    /// the edit is stored as displacements added to the target while they last.
+    pub bridge: Option<Bridge>,
+}
+
+/// Displacements that turn the first frames of a transition's target into its space-time
+/// edited, seamless variant. Frame `k` applies `k / fps` seconds after the transition starts,
+/// interpolated linearly, in the target's root-relative coordinates; after the last frame the
+/// displacement is zero (the edit has faded out, so the target plays unchanged).
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[rkyv(derive(Debug))]
+pub struct Bridge {
+    pub fps: f32,
+    pub frame_count: u32,
+    /// Per frame, the value of the largest displacement component.
+    pub scale: Vec<f32>,
+    /// `frame_count * 3n` values, xyz interleaved per vertex; displacement = `scale * q / 32767`.
+    pub data: Vec<i16>,
 }
 
 impl Clip {

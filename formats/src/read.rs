@@ -230,6 +230,19 @@ fn check_transition(root: &ArchivedPackContents, t: &ArchivedTransition) -> Resu
     if t.window.to_native() == 0 {
         return Err("a blend window of 0 frames".into());
     }
+    if let Some(b) = t.bridge.as_ref() {
+        let frames = b.frame_count.to_native() as u64;
+        let fps = b.fps.to_native();
+        if frames == 0 || !(fps.is_finite() && fps > 0.0) {
+            return Err(format!("bridge of {frames} frames at {fps} fps"));
+        }
+        expect_len("bridge scales", b.scale.len(), frames)?;
+        let n3 = root.topology.vertex_count.to_native() as u64 * 3;
+        expect_len("bridge data", b.data.len(), frames * n3)?;
+        if !all_finite(b.scale.iter()) {
+            return Err("non-finite bridge scale".into());
+        }
+    }
     Ok(())
 }
 

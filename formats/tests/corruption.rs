@@ -314,6 +314,7 @@ fn pack_with_space() -> PackContents {
         window: 5,
         cost: 0.1,
         align_yaw: 0.0,
+        bridge: None,
     });
     pack
 }
@@ -344,6 +345,37 @@ fn sections_are_checked_against_the_pack() {
     let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
     assert!(matches!(err, PackError::InconsistentSection { .. }), "{err:?}");
     assert!(err.to_string().starts_with("inconsistent transition 0:"), "{err}");
+
+    let mut pack = ok.clone();
+    let n3 = pack.topology.vertex_count as usize * 3;
+    pack.transitions[0].bridge = Some(surfpack_formats::Bridge {
+        fps: 30.0,
+        frame_count: 2,
+        scale: vec![0.1, 0.05],
+        data: vec![0; 2 * n3],
+    });
+    assert!(validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).is_ok());
+    pack.transitions[0].bridge.as_mut().unwrap().data.pop();
+    let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        format!(
+            "inconsistent transition 0: bridge data has {} entries, expected {}",
+            2 * n3 - 1,
+            2 * n3
+        )
+    );
+    pack.transitions[0].bridge = Some(surfpack_formats::Bridge {
+        fps: 0.0,
+        frame_count: 1,
+        scale: vec![0.1],
+        data: vec![0; n3],
+    });
+    let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "inconsistent transition 0: bridge of 1 frames at 0 fps"
+    );
 
     let mut pack = ok;
     pack.bases.push(surfpack_formats::LearnedBasis {

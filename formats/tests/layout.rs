@@ -103,7 +103,7 @@ fn section_layouts_are_the_documented_ones() {
         [0, 4, 8, 16]
     );
     type T = ArchivedTransition;
-    assert_eq!(size_of::<T>(), 60);
+    assert_eq!(size_of::<T>(), 88);
     assert_eq!(
         [
             offset_of!(T, from),
@@ -115,9 +115,21 @@ fn section_layouts_are_the_documented_ones() {
             offset_of!(T, target_u),
             offset_of!(T, window),
             offset_of!(T, cost),
-            offset_of!(T, align_yaw)
+            offset_of!(T, align_yaw),
+            offset_of!(T, bridge)
         ],
-        [0, 8, 16, 20, 28, 36, 40, 48, 52, 56]
+        [0, 8, 16, 20, 28, 36, 40, 48, 52, 56, 60]
+    );
+    type Br = ArchivedBridge;
+    assert_eq!(size_of::<Br>(), 24);
+    assert_eq!(
+        [
+            offset_of!(Br, fps),
+            offset_of!(Br, frame_count),
+            offset_of!(Br, scale),
+            offset_of!(Br, data)
+        ],
+        [0, 4, 8, 16]
     );
 }
 

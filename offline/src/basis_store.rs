@@ -1,4 +1,4 @@
-//! Learned bases to and from the pack's optional bases section (format version 2): the mean in
+//! Learned bases to and from the pack's optional bases section (since format version 2): the mean in
 //! f32, each component quantized to i16 against its largest magnitude (`value = scale * q /
 //! 32767`). Reading re-orthonormalises the components, which quantization leaves very slightly
 //! off, so eq. 7's closed form holds exactly for the stored space.

@@ -15,7 +15,7 @@
 //! - Parametric control and transitions (paper sections IV, V-B): [`pose_distance`],
 //!   [`alignment`] (cycles, DTW, phase tables), [`blend`] (nonlinear mesh blending),
 //!   [`blend_table`] (corrections for the hybrid blend), [`parameter_map`], [`parametric_space`],
-//!   [`transitions`], [`motion_build`] (the build stage), [`manifest_motion`] (`[[space]]`,
+//!   [`transitions`], [`seamless`] (space-time edited transition targets), [`motion_build`] (the build stage), [`manifest_motion`] (`[[space]]`,
 //!   `[transitions]`) and [`control_script`] (scripts for `surfpack play`).
 //! - [`performer`]: the synthetic performer (ground-truth captures with non-rigid motion, the
 //!   built-in demo).
@@ -46,6 +46,7 @@ pub mod performer;
 pub mod polar;
 pub mod pose_distance;
 pub mod propagate;
+pub mod seamless;
 pub mod selection;
 pub mod sequence_edit;
 pub mod transitions;

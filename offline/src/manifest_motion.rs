@@ -14,6 +14,7 @@
 //! window = 5                   # blend frames
 //! candidates = 4               # transition points kept per pair
 //! seamless_below = 0.8         # similarity under which the target is space-time edited
+//! seamless_frames = 10         # optional: frames the edit fades out over (default 2 * window)
 //! ```
 //!
 //! For a 2-D space, `parameter = ["speed", "turn"]` and `values = [[1.2, 0.0], ...]`, one pair
@@ -77,6 +78,8 @@ pub struct TransitionsSection {
     pub candidates: u32,
     #[serde(default = "default_seamless")]
     pub seamless_below: f32,
+    /// Frames over which a seamless edit fades out. Default: twice the window.
+    pub seamless_frames: Option<u32>,
     /// Weight of the velocity term of the pose distance, in seconds squared.
     pub velocity_weight: Option<f32>,
     /// The motions (clip or space names) joined by transitions. Default: every space and every
@@ -100,6 +103,7 @@ impl Default for TransitionsSection {
             window: default_window(),
             candidates: default_candidates(),
             seamless_below: default_seamless(),
+            seamless_frames: None,
             velocity_weight: None,
             motions: None,
         }
@@ -182,6 +186,9 @@ impl TransitionsSection {
                 "[transitions] seamless_below = {} must be in [0, 1]",
                 self.seamless_below
             );
+        }
+        if self.seamless_frames == Some(0) {
+            bail!("[transitions] seamless_frames must be at least 1 frame");
         }
         if let Some(w) = self.velocity_weight {
             if !(w.is_finite() && w >= 0.0) {

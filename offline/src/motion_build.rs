@@ -11,6 +11,7 @@ use crate::pack::{encode_pack_contents, quantize_character, PackReport, Quantize
 use crate::parameter_map::{build_parameter_map, ParameterMap};
 use crate::parametric_space::{prepare_space, PreparedSpace};
 use crate::pose_distance::DEFAULT_VELOCITY_WEIGHT;
+use crate::seamless::{add_bridges, BridgeReport, SeamlessSettings};
 use crate::transitions::{find_transitions, PairReport, TransitionSettings};
 use anyhow::{bail, Context, Result};
 use surfpack_formats::{write, Motion, ParametricSpace, Transition};
@@ -22,6 +23,8 @@ pub struct MotionSummary {
     pub spaces: Vec<SpaceSummary>,
     pub pairs: Vec<PairReport>,
     pub transitions: usize,
+    /// The transitions given a seamless variant (pairs below `seamless_below`).
+    pub bridges: Vec<BridgeReport>,
 }
 
 /// One parametric space of a build.
@@ -120,8 +123,9 @@ pub fn encode_motion_sections(
     progress.finish();
     let mut transitions = Vec::new();
     let mut pairs = Vec::new();
+    let mut bridges = Vec::new();
     if let Some(section) = transition_section {
-        progress.stage("transitions", 1);
+        progress.stage("transitions", 2);
         let (bytes, _) = encode(character, &clips, &spaces, &[])?;
         let aligned = open(&bytes)?;
         let pack = Pack::from_bytes(&aligned).map_err(|e| anyhow::anyhow!("internal error: {e}"))?;
@@ -150,7 +154,13 @@ pub fn encode_motion_sections(
         let (t, p) = find_transitions(&pack, &motions, &settings)?;
         transitions = t;
         pairs = p;
-        progress.step("transitions");
+        progress.step("transition points");
+        let seamless = SeamlessSettings {
+            below: section.seamless_below,
+            frames: section.seamless_frames.unwrap_or(2 * section.window) as usize,
+        };
+        bridges = add_bridges(&pack, &character.triangles, &mut transitions, &pairs, &seamless)?;
+        progress.step("seamless variants");
         progress.finish();
     }
     let (bytes, report) = encode(character, &clips, &spaces, &transitions)?;
@@ -158,6 +168,7 @@ pub fn encode_motion_sections(
         spaces: summaries,
         transitions: transitions.len(),
         pairs,
+        bridges,
     };
     Ok((bytes, report, summary))
 }

@@ -48,12 +48,24 @@ pub struct PairReport {
     /// The motions' names in the pack.
     pub from_name: String,
     pub to_name: String,
-    /// Similarity `1 - d / max d` of the best point (1 = identical poses).
+    /// Similarity of the best point on the root-mean-square scale, `1 - sqrt(d / max d)` (1 =
+    /// identical poses; 0.8 = the poses differ by a fifth of the pair's largest RMS difference).
+    /// The paper's `1 - d / max d` uses squared distances, which puts nearly every pair above
+    /// 0.9 and makes a threshold such as `seamless_below` hard to set.
     pub best_similarity: f32,
+    /// Index in the returned list of the pair's first transition; the pair's are contiguous.
+    pub first: usize,
     /// Transition points kept.
     pub kept: usize,
     /// Index in the returned list of the pair's best transition.
     pub best: usize,
+}
+
+impl PairReport {
+    /// Indices of the pair's transitions in the returned list.
+    pub fn transitions(&self) -> std::ops::Range<usize> {
+        self.first..self.first + self.kept
+    }
 }
 
 /// One state of a motion: where it is, and its pose.
@@ -283,7 +295,8 @@ pub fn find_transitions(
                 to,
                 from_name: pack.motion_name(from).to_string(),
                 to_name: pack.motion_name(to).to_string(),
-                best_similarity: 1.0 - pair_best.0,
+                best_similarity: 1.0 - pair_best.0.sqrt(),
+                first,
                 kept: transitions.len() - first,
                 best: pair_best.1,
             });
@@ -393,5 +406,6 @@ fn make_transition(
         window,
         cost,
         align_yaw: yaw,
+        bridge: None,
     }
 }

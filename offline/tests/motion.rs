@@ -283,6 +283,20 @@ fn play_with_roots(
     (out, roots, events)
 }
 
+/// Largest per-vertex second difference `|x(t+1) - 2 x(t) + x(t-1)|` over consecutive frames:
+/// what shows as a pop even when the motion itself is fast.
+fn max_acceleration(frames: &[Vec<[f32; 3]>]) -> f32 {
+    frames
+        .windows(3)
+        .flat_map(|w| {
+            (0..w[0].len()).map(move |v| {
+                let d: [f32; 3] = core::array::from_fn(|k| w[2][v][k] - 2.0 * w[1][v][k] + w[0][v][k]);
+                (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
+            })
+        })
+        .fold(0.0, f32::max)
+}
+
 fn max_step_over(frames: &[Vec<[f32; 3]>]) -> f32 {
     frames
         .windows(2)
@@ -510,4 +524,101 @@ fn a_two_parameter_space_builds_maps_and_blends() {
     let err = largest_step(&hybrid, &full) / 1.9;
     println!("2-D hybrid vs nonlinear at {uu:?}: {err:.2e} of the diagonal");
     assert!(err < 1.5 * 0.005, "{err}");
+}
+
+/// The tube character plus a "bow": the tube bent hard the other way, swaying a little, a pose
+/// no frame of the locomotion comes near.
+fn character_with_bow() -> Character {
+    let mut c = character();
+    let frames = 30;
+    c.sequences.push(Sequence {
+        name: "bow".into(),
+        fps: FPS,
+        looping: false,
+        frames: (0..frames)
+            .map(|f| {
+                let t = f as f32 / (frames - 1) as f32;
+                tube(
+                    -1.3 - 0.2 * (t * std::f32::consts::PI).sin(),
+                    std::f32::consts::FRAC_PI_2,
+                    0.0,
+                )
+            })
+            .collect(),
+        root_motion: None,
+    });
+    c
+}
+
+fn build_bow(seamless_below: f32) -> (Vec<u8>, MotionSummary) {
+    let mut c = character_with_bow();
+    let transitions = TransitionsSection {
+        seamless_below,
+        ..Default::default()
+    };
+    let (bytes, _, summary) = encode_motion_sections(&mut c, &[space_entry()], Some(&transitions), &Silent).unwrap();
+    (bytes, summary)
+}
+
+#[test]
+fn seamless_variants_remove_the_jump_into_a_dissimilar_target() {
+    let (plain_bytes, plain_summary) = build_bow(0.0);
+    let (bridged_bytes, summary) = build_bow(0.9);
+    assert!(plain_summary.bridges.is_empty());
+    let into_bow = summary
+        .pairs
+        .iter()
+        .find(|p| p.to_name == "bow" && p.from_name == "locomotion")
+        .unwrap();
+    println!("locomotion -> bow: best similarity {:.3}", into_bow.best_similarity);
+    assert!(into_bow.best_similarity < 0.9);
+    // Every point of a pair below the threshold is bridged, and no other.
+    let bridged: Vec<usize> = summary.bridges.iter().map(|b| b.transition).collect();
+    for p in &summary.pairs {
+        let all = p.transitions().all(|t| bridged.contains(&t));
+        let none = p.transitions().all(|t| !bridged.contains(&t));
+        assert!(if p.best_similarity < 0.9 { all } else { none }, "{p:?}");
+    }
+
+    let plain_bytes = aligned_copy(&plain_bytes);
+    let bridged_bytes = aligned_copy(&bridged_bytes);
+    let plain = Pack::from_bytes(&plain_bytes).unwrap();
+    let pack = Pack::from_bytes(&bridged_bytes).unwrap();
+    let script = "0 play locomotion\n0 param speed 2.0\n1.0 goto bow\n";
+    let (a, roots_a, events_a) = play_with_roots(&plain, script, 90);
+    let (b, roots_b, events_b) = play_with_roots(&pack, script, 90);
+    assert_eq!(events_a, events_b, "bridges must not change which transition is taken");
+    let start = events_b
+        .iter()
+        .find(|e| matches!(e.event, Event::Started { .. }))
+        .expect("the transition starts")
+        .frame;
+    let (walking, _, _) = play_with_roots(&pack, "0 play locomotion\n0 param speed 2.0\n", 60);
+    let (bowing, _, _) = play_with_roots(&pack, "0 play bow\n", 30);
+    let inside = max_step_over(&walking[30..]).max(max_step_over(&bowing));
+    let bridge_frames = 2 * 5 + 1;
+    let across_plain = max_step_over(&a[start - 1..start + bridge_frames + 1]);
+    let across = max_step_over(&b[start - 1..start + bridge_frames + 1]);
+    println!(
+        "largest per-vertex step: across the plain transition {across_plain:.4} m, across the seamless one {across:.4} m, inside the clips {inside:.4} m"
+    );
+    let accel_inside = max_acceleration(&walking[30..]).max(max_acceleration(&bowing));
+    let accel_plain = max_acceleration(&a[start - 2..start + bridge_frames + 1]);
+    let accel = max_acceleration(&b[start - 2..start + bridge_frames + 1]);
+    println!(
+        "largest per-vertex acceleration (second difference): plain {accel_plain:.4} m, seamless {accel:.4} m, inside the clips {accel_inside:.4} m"
+    );
+    // Steps stay within the clips' own; the pop (second difference) of the plain blend is gone.
+    assert!(
+        across <= inside && across < across_plain,
+        "across {across} plain {across_plain} inside {inside}"
+    );
+    assert!(accel <= 1.25 * accel_inside, "seamless {accel} inside {accel_inside}");
+    assert!(accel_plain > 1.5 * accel, "plain {accel_plain} seamless {accel}");
+    // Once the edit has faded out the target plays unchanged: the same bits as without bridges.
+    assert_eq!(roots_a, roots_b);
+    for f in start + bridge_frames..a.len() {
+        assert_eq!(a[f], b[f], "frame {f}");
+    }
+    assert_ne!(a[start + 1], b[start + 1]);
 }

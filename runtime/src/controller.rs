@@ -1,9 +1,11 @@
 //! The motion controller: plays one motion (a clip or a parametric space), follows a smoothed,
 //! rate-limited parameter, and moves to other motions through the pack's precomputed
 //! transition points, blending over the transition's window while keeping the world root
-//! continuous. Plain data of bounded size; no allocation; deterministic.
+//! continuous. A transition with a seamless variant (a bridge) also adds the target's offline
+//! space-time edit while it lasts, so the target starts in the source's pose. Plain data of
+//! bounded size; no allocation; deterministic.
 
-use crate::decode::blend_frames;
+use crate::decode::{add_scaled_i16, blend_frames};
 use crate::pack::motion_of;
 use crate::playback::frame_pair;
 use crate::{root, Pack, SampleError};
@@ -60,9 +62,18 @@ pub struct MotionState {
     pub world: RootKey,
 }
 
+/// A transition's bridge being played: seconds since the transition started.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ActiveBridge {
+    transition: u16,
+    elapsed: f32,
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Blend {
     from: MotionState,
+    /// The bridge the motion being left was still playing, if any.
+    from_bridge: Option<ActiveBridge>,
     /// Progress in `[0, 1]` over the window.
     progress: f32,
     /// Window length in seconds.
@@ -81,6 +92,8 @@ struct Pending {
 pub struct Controller {
     config: ControllerConfig,
     current: MotionState,
+    /// The bridge added to `current`, while it lasts.
+    bridge: Option<ActiveBridge>,
     blend: Option<Blend>,
     pending: Option<Pending>,
     parameter_target: [f32; 2],
@@ -116,6 +129,7 @@ impl Controller {
                 u: [0.0; 2],
                 world: RootKey::default(),
             },
+            bridge: None,
             blend: None,
             pending: None,
             parameter_target: parameter,
@@ -138,6 +152,10 @@ impl Controller {
     /// Progress of the active blend in `[0, 1]`.
     pub fn blend_progress(&self) -> Option<f32> {
         self.blend.map(|b| b.progress)
+    }
+    /// Whether the current motion is still playing the seamless edit of the transition into it.
+    pub fn bridging(&self) -> bool {
+        self.bridge.is_some()
     }
     /// The motion a request is waiting for, if any.
     pub fn pending(&self) -> Option<Motion> {
@@ -281,9 +299,11 @@ impl Controller {
 
         let before = self.current.phase;
         step_state(pack, &mut self.current, dt);
+        self.bridge = step_bridge(pack, self.bridge, dt);
 
         if let Some(mut blend) = self.blend {
             step_state(pack, &mut blend.from, dt);
+            blend.from_bridge = step_bridge(pack, blend.from_bridge, dt);
             blend.progress = (blend.progress + dt / blend.seconds).min(1.0);
             if blend.progress >= 1.0 {
                 self.blend = None;
@@ -348,8 +368,13 @@ impl Controller {
         self.current = next;
         self.blend = Some(Blend {
             from,
+            from_bridge: self.bridge.take(),
             progress: 0.0,
             seconds: t.window.to_native() as f32 / fps,
+        });
+        self.bridge = t.bridge.is_some().then_some(ActiveBridge {
+            transition: index,
+            elapsed: 0.0,
         });
         self.pending = None;
         self.emit(Event::Started {
@@ -380,9 +405,11 @@ impl Controller {
             }
         }
         sample_state(pack, &self.current, out)?;
+        add_bridge(pack, self.bridge, out);
         to_world(self.current.world, out);
         if let Some(b) = self.blend {
             sample_state(pack, &b.from, scratch)?;
+            add_bridge(pack, b.from_bridge, scratch);
             to_world(b.from.world, scratch);
             let a = b.progress;
             for (o, s) in out.iter_mut().zip(scratch.iter()) {
@@ -507,6 +534,34 @@ fn step_state(pack: &Pack<'_>, s: &mut MotionState, dt: f32) {
     };
     s.phase = wrap01(to);
     s.world = root::compose(s.world, delta);
+}
+
+/// Moves a bridge on by `dt` seconds; `None` once its displacements have faded out.
+fn step_bridge(pack: &Pack<'_>, bridge: Option<ActiveBridge>, dt: f32) -> Option<ActiveBridge> {
+    let mut b = bridge?;
+    let data = pack.transition(b.transition as usize)?.bridge.as_ref()?;
+    b.elapsed += dt;
+    (b.elapsed * data.fps.to_native() < data.frame_count.to_native() as f32).then_some(b)
+}
+
+/// Adds a bridge's displacement at its current time to root-relative positions `out`,
+/// interpolating linearly between its frames (and into zero after the last).
+fn add_bridge(pack: &Pack<'_>, bridge: Option<ActiveBridge>, out: &mut [[f32; 3]]) {
+    let Some(b) = bridge else { return };
+    let Some(data) = pack.transition(b.transition as usize).and_then(|t| t.bridge.as_ref()) else {
+        return;
+    };
+    let frames = data.frame_count.to_native() as usize;
+    let n3 = out.len() * 3;
+    let x = (b.elapsed * data.fps.to_native()).max(0.0);
+    let i0 = x as usize;
+    let t = x - i0 as f32;
+    for (i, w) in [(i0, 1.0 - t), (i0 + 1, t)] {
+        if i < frames && w > 0.0 {
+            let factor = data.scale[i].to_native() * w / 32767.0;
+            add_scaled_i16(&data.data[i * n3..(i + 1) * n3], factor, out);
+        }
+    }
 }
 
 /// Root-relative positions of one motion state.

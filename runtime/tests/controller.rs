@@ -224,3 +224,74 @@ fn identical_inputs_give_identical_frames() {
     };
     assert_eq!(run(&pack), run(&pack));
 }
+
+#[test]
+fn a_bridge_adds_its_displacement_while_it_lasts_and_nothing_after() {
+    let (plain_bytes, bridged_bytes) = (pack_bytes(false), with_bridges(pack_contents(false)));
+    let (plain, bridged) = (
+        Pack::from_bytes(&plain_bytes).unwrap(),
+        Pack::from_bytes(&bridged_bytes).unwrap(),
+    );
+    let jump = plain.find_motion("jump").unwrap();
+    let mut a = Controller::new(&plain, Motion::Space(0), ControllerConfig::default()).unwrap();
+    let mut b = Controller::new(&bridged, Motion::Space(0), ControllerConfig::default()).unwrap();
+    for c in [&mut a, &mut b] {
+        c.set_parameter([2.0, 0.0]);
+    }
+    let (mut pa, mut pb, mut scratch) = (
+        vec![[0.0f32; 3]; VERTICES],
+        vec![[0.0f32; 3]; VERTICES],
+        vec![[0.0f32; 3]; VERTICES],
+    );
+    let mut since_start = None;
+    let mut bridged_frames = 0u32;
+    for frame in 0..150 {
+        if frame == 20 {
+            a.request(&plain, jump);
+            b.request(&bridged, jump);
+        }
+        a.advance(&plain, DT);
+        b.advance(&bridged, DT);
+        while let Some(e) = b.poll_event() {
+            if let Event::Started { .. } = e {
+                since_start = Some(0.0f32);
+            }
+        }
+        a.sample(&plain, &mut pa, &mut scratch).unwrap();
+        b.sample(&bridged, &mut pb, &mut scratch).unwrap();
+        assert_eq!(a.world_root(), b.world_root(), "frame {frame}");
+        // Expected difference: the bridge at its time, weighted by the blend into the target.
+        let expected = |v: usize| -> [f32; 3] {
+            let Some(t) = since_start.filter(|_| b.bridging()) else {
+                return [0.0; 3];
+            };
+            let x = t * FPS;
+            let (k, f) = (x as usize, x.fract());
+            let at = |k: usize| {
+                if k < BRIDGE_FRAMES {
+                    bridge_displacement(k, v)
+                } else {
+                    [0.0; 3]
+                }
+            };
+            let weight = b.blend_progress().unwrap_or(1.0);
+            core::array::from_fn(|i| weight * (at(k)[i] * (1.0 - f) + at(k + 1)[i] * f))
+        };
+        for v in 0..VERTICES {
+            let e = expected(v);
+            for i in 0..3 {
+                let d = pb[v][i] - pa[v][i];
+                assert!((d - e[i]).abs() < 2e-5, "frame {frame} vertex {v}: {d} vs {}", e[i]);
+            }
+        }
+        if b.bridging() {
+            bridged_frames += 1;
+        }
+        if let Some(t) = since_start.as_mut() {
+            *t += DT;
+        }
+    }
+    // 4 bridge frames at 30 fps last 2/15 s: 8 frames at 60 Hz.
+    assert!(since_start.is_some(), "the transition never started");
+    assert!(bridged_frames.abs_diff(8) <= 1, "bridged for {bridged_frames} frames");
+}

@@ -91,7 +91,8 @@ fn ten_thousand_frames_allocate_nothing() {
 
 #[test]
 fn ten_thousand_controller_frames_with_transitions_allocate_nothing() {
-    let bytes = common::pack_bytes(true);
+    // Every transition has a bridge (a seamless variant), so the bridge path runs too.
+    let bytes = common::with_bridges(common::pack_contents(true));
     let pack = Pack::from_bytes(&bytes).unwrap();
     let mut c = Controller::new(&pack, Motion::Space(0), ControllerConfig::default()).unwrap();
     let mut out = vec![[0.0f32; 3]; common::VERTICES];
@@ -100,7 +101,7 @@ fn ten_thousand_controller_frames_with_transitions_allocate_nothing() {
 
     WATCHED.with(|w| w.set(true));
     let before = allocations();
-    let mut started = 0;
+    let (mut started, mut bridged) = (0, 0);
     for frame in 0..10_000 {
         if frame % 50 == 0 {
             c.set_parameter([1.2 + (frame % 300) as f32 / 100.0, 0.0]);
@@ -115,6 +116,7 @@ fn ten_thousand_controller_frames_with_transitions_allocate_nothing() {
         }
         c.advance(&pack, 1.0 / 60.0);
         c.sample(&pack, &mut out, &mut scratch).unwrap();
+        bridged += c.bridging() as u32;
         while let Some(e) = c.poll_event() {
             started += matches!(e, surfpack_runtime::Event::Started { .. }) as u32;
         }
@@ -123,5 +125,6 @@ fn ten_thousand_controller_frames_with_transitions_allocate_nothing() {
     WATCHED.with(|w| w.set(false));
     assert_eq!(after - before, 0, "the controller allocated");
     assert!(started > 50, "only {started} transitions ran");
+    assert!(bridged > 50 * 4, "bridges played in only {bridged} frames");
     println!("controller state: {} bytes", core::mem::size_of::<Controller>());
 }

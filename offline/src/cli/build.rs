@@ -87,11 +87,19 @@ pub fn run(args: Args) -> Result<()> {
         }
         if !m.pairs.is_empty() {
             println!();
-            println!("{:<24} {:<24} {:>6} {:>11}", "from", "to", "points", "similarity");
+            println!(
+                "{:<24} {:<24} {:>6} {:>11} {:>9}",
+                "from", "to", "points", "similarity", "seamless"
+            );
             for p in &m.pairs {
+                let bridged = m
+                    .bridges
+                    .iter()
+                    .filter(|b| p.transitions().contains(&b.transition))
+                    .count();
                 println!(
-                    "{:<24} {:<24} {:>6} {:>11.3}",
-                    p.from_name, p.to_name, p.kept, p.best_similarity
+                    "{:<24} {:<24} {:>6} {:>11.3} {:>9}",
+                    p.from_name, p.to_name, p.kept, p.best_similarity, bridged
                 );
             }
         }

@@ -51,6 +51,39 @@ pub fn clip_frames(name: &str) -> Vec<Vec<[f32; 3]>> {
 }
 
 pub fn pack_bytes(with_corrections: bool) -> AlignedBytes {
+    aligned_copy(&encode_pack(&pack_contents(with_corrections)))
+}
+
+/// The displacement of bridge frame `k` at vertex `v` (see [`with_bridges`]).
+pub fn bridge_displacement(k: usize, v: usize) -> [f32; 3] {
+    let fade = 1.0 - k as f32 / BRIDGE_FRAMES as f32;
+    [0.05 * fade, -0.02 * fade * (v % 3) as f32, 0.0]
+}
+pub const BRIDGE_FRAMES: usize = 4;
+
+/// The pack with a bridge on every transition: [`bridge_displacement`], quantized.
+pub fn with_bridges(mut pack: PackContents) -> AlignedBytes {
+    for t in &mut pack.transitions {
+        let values: Vec<f32> = (0..BRIDGE_FRAMES)
+            .flat_map(|k| (0..VERTICES).flat_map(move |v| bridge_displacement(k, v)))
+            .collect();
+        let scale: Vec<f32> = (0..BRIDGE_FRAMES).map(|k| bridge_displacement(k, 0)[0]).collect();
+        let data = values
+            .chunks(VERTICES * 3)
+            .zip(&scale)
+            .flat_map(|(frame, s)| frame.iter().map(move |x| (x / s * 32767.0).round() as i16))
+            .collect();
+        t.bridge = Some(surfpack_formats::Bridge {
+            fps: FPS,
+            frame_count: BRIDGE_FRAMES as u32,
+            scale,
+            data,
+        });
+    }
+    aligned_copy(&encode_pack(&pack))
+}
+
+pub fn pack_contents(with_corrections: bool) -> PackContents {
     let mut clips = Vec::new();
     for (name, speed, looping) in [("walk", WALK, true), ("run", RUN, true), ("jump", 0.0, false)] {
         let f = clip_frames(name);
@@ -125,13 +158,14 @@ pub fn pack_bytes(with_corrections: bool) -> AlignedBytes {
         window: 5,
         cost: 0.1,
         align_yaw: 0.0,
+        bridge: None,
     };
     let transitions = vec![
         transition(Motion::Space(0), Motion::Clip(2), 0.25, 0.0),
         transition(Motion::Space(0), Motion::Clip(2), 0.75, 0.0),
         transition(Motion::Clip(2), Motion::Space(0), 1.0, 0.0),
     ];
-    let pack = PackContents {
+    PackContents {
         name: "column".into(),
         topology: Topology {
             vertex_count: VERTICES as u32,
@@ -143,6 +177,5 @@ pub fn pack_bytes(with_corrections: bool) -> AlignedBytes {
         spaces: vec![space],
         transitions,
         ..Default::default()
-    };
-    aligned_copy(&encode_pack(&pack))
+    }
 }
