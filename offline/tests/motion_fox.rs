@@ -112,3 +112,126 @@ fn fox_walk_run_space_with_survey_builds_and_plays() {
     println!("Fox: largest per-vertex step across the transitions {across:.2}, elsewhere {inside:.2} (units)");
     assert!(across <= 2.0 * inside, "across {across}, inside {inside}");
 }
+
+/// Builds `manifest` into `dir/name.pack`, plays `script` for `frames` frames at 30 fps, and
+/// returns the build report, the play log and the frames.
+fn build_and_play(
+    dir: &Path,
+    name: &str,
+    manifest: &Path,
+    script: &str,
+    frames: usize,
+) -> (String, String, Vec<Vec<[f32; 3]>>) {
+    let pack = dir.join(format!("{name}.pack"));
+    let built = surfpack(&["build", manifest.to_str().unwrap(), "-o", pack.to_str().unwrap(), "-q"]);
+    assert!(built.status.success(), "{}", String::from_utf8_lossy(&built.stderr));
+    let script_path = dir.join(format!("{name}.script"));
+    std::fs::write(&script_path, script).unwrap();
+    let out = dir.join(format!("{name}-frames"));
+    let played = surfpack(&[
+        "play",
+        pack.to_str().unwrap(),
+        "--script",
+        script_path.to_str().unwrap(),
+        "--fps",
+        "30",
+        "--frames",
+        &frames.to_string(),
+        "--out",
+        out.to_str().unwrap(),
+        "--format",
+        "bin",
+    ]);
+    assert!(played.status.success(), "{}", String::from_utf8_lossy(&played.stderr));
+    let frames = (0..frames)
+        .map(|f| read_bin(&out.join(format!("{f:05}.bin"))))
+        .collect();
+    (
+        String::from_utf8_lossy(&built.stdout).into_owned(),
+        String::from_utf8_lossy(&played.stdout).into_owned(),
+        frames,
+    )
+}
+
+/// Largest per-vertex second difference over `frames[range]`.
+fn max_acceleration(frames: &[Vec<[f32; 3]>]) -> f32 {
+    frames
+        .windows(3)
+        .flat_map(|w| {
+            (0..w[0].len()).map(move |v| {
+                let d: [f32; 3] = core::array::from_fn(|k| w[2][v][k] - 2.0 * w[1][v][k] + w[0][v][k]);
+                (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
+            })
+        })
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn fox_seamless_transitions_remove_the_pop_into_survey() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let dir = tempfile::tempdir().unwrap();
+    // The example as shipped (seamless below 0.8), and the same without seamless variants.
+    let text = std::fs::read_to_string(root.join("examples/fox_motion.toml"))
+        .unwrap()
+        .replace(
+            "../tests/data/Fox.glb",
+            root.join("tests/data/Fox.glb").to_str().unwrap(),
+        );
+    assert!(text.contains("seamless_below = 0.8"));
+    let manifests = [
+        ("seamless", text.clone()),
+        ("plain", text.replace("seamless_below = 0.8", "seamless_below = 0.0")),
+    ];
+    let script = "0 play locomotion\n0 param speed 180\n3.0 goto survey\n6.0 goto locomotion\n";
+    let mut results = Vec::new();
+    for (name, text) in &manifests {
+        let manifest = dir.path().join(format!("{name}.toml"));
+        std::fs::write(&manifest, text).unwrap();
+        results.push(build_and_play(dir.path(), name, &manifest, script, 270));
+    }
+    let (report, log, seamless) = &results[0];
+    let (_, plain_log, plain) = &results[1];
+    let events = |log: &str| -> Vec<String> {
+        log.lines()
+            .filter(|l| l.starts_with("frame"))
+            .map(String::from)
+            .collect()
+    };
+    assert_eq!(
+        events(log),
+        events(plain_log),
+        "bridges must not change which transitions are taken"
+    );
+    // The build reports the bridged points per pair: every point of both pairs.
+    let bridged: Vec<(usize, usize)> = report
+        .lines()
+        .filter_map(|l| {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            let names = w.get(..2)?;
+            let pair = w.len() == 5 && (names == ["locomotion", "survey"] || names == ["survey", "locomotion"]);
+            pair.then(|| (w[2].parse().unwrap(), w[4].parse().unwrap()))
+        })
+        .collect();
+    assert_eq!(bridged.len(), 2, "{report}");
+    assert!(
+        bridged
+            .iter()
+            .all(|&(points, seamless)| points == seamless && points > 0),
+        "{report}"
+    );
+    let starts: Vec<usize> = log
+        .lines()
+        .filter(|l| l.contains("Started"))
+        .map(|l| l.split_whitespace().nth(1).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(starts.len(), 2, "{log}");
+    // Centred on each frame from the transition's start (the last unblended frame) through the
+    // blend and the edit's fade-out (2 x window frames); and inside the walk.
+    let span = |f: &[Vec<[f32; 3]>], s: usize| max_acceleration(&f[s - 1..(s + 14).min(f.len())]);
+    let inside = max_acceleration(&seamless[30..starts[0] - 2]);
+    for (k, &s) in starts.iter().enumerate() {
+        let (a, b) = (span(plain, s), span(seamless, s));
+        println!("Fox transition {k}: largest per-vertex acceleration plain {a:.2}, seamless {b:.2}, walking {inside:.2} (units/frame^2)");
+        assert!(b < a, "transition {k}: seamless {b} plain {a}");
+    }
+}

@@ -49,9 +49,19 @@ pub fn run(args: Args) -> Result<()> {
         .sum();
     sections.push((format!("bases ({})", archive.bases.len()), bases_bytes));
     sections.push((format!("spaces ({})", archive.spaces.len()), spaces_bytes));
+    let bridges: Vec<usize> = archive
+        .transitions
+        .iter()
+        .filter_map(|t| t.bridge.as_ref().map(|b| b.scale.len() * 4 + b.data.len() * 2))
+        .collect();
     sections.push((
-        format!("transitions ({})", archive.transitions.len()),
-        archive.transitions.len() * std::mem::size_of::<surfpack_formats::Transition>(),
+        format!(
+            "transitions ({}, {} seamless)",
+            archive.transitions.len(),
+            bridges.len()
+        ),
+        archive.transitions.len() * std::mem::size_of::<surfpack_formats::ArchivedTransition>()
+            + bridges.iter().sum::<usize>(),
     ));
     let mut clips = Vec::new();
     for i in 0..pack.clip_count() {
@@ -98,6 +108,7 @@ pub fn run(args: Args) -> Result<()> {
             "bases": archive.bases.len(),
             "spaces": archive.spaces.iter().map(|s| s.name.as_str()).collect::<Vec<_>>(),
             "transitions": archive.transitions.len(),
+            "seamless_transitions": bridges.len(),
             "sections": sections.iter().map(|(n, b)| json!({ "name": n, "bytes": b })).collect::<Vec<_>>(),
             "clips": clips,
         });
