@@ -98,6 +98,11 @@ fn character() -> Character {
 }
 
 fn build(candidates: u32) -> Vec<u8> {
+    build_with(candidates, 0.0)
+}
+
+/// `seamless_below = 1` gives every transition a seamless variant (a bridge).
+fn build_with(candidates: u32, seamless_below: f32) -> Vec<u8> {
     let mut c = character();
     let space = SpaceEntry {
         name: "locomotion".into(),
@@ -112,6 +117,7 @@ fn build(candidates: u32) -> Vec<u8> {
     };
     let transitions = TransitionsSection {
         candidates,
+        seamless_below,
         ..Default::default()
     };
     encode_motion_sections(&mut c, &[space], Some(&transitions), &Silent)
@@ -183,20 +189,8 @@ fn frame(c: &mut Criterion) {
     );
     fox_waits();
 
-    // A controller in the middle of a transition from the space (between lattice samples and
-    // between phase keys) into the jump.
     let n = pack.vertex_count();
-    let mut controller = Controller::new(&pack, Motion::Space(0), ControllerConfig::default()).unwrap();
-    controller.set_parameter([2.17, 0.0]);
-    for _ in 0..90 {
-        controller.advance(&pack, 1.0 / 60.0);
-    }
-    controller.request(&pack, Motion::Clip(2));
-    while controller.blend_progress().is_none() {
-        controller.advance(&pack, 1.0 / 60.0);
-    }
-    controller.advance(&pack, 1.0 / 60.0);
-    assert!(controller.blend_progress().is_some_and(|p| p > 0.0 && p < 1.0));
+    let controller = mid_transition(&pack);
     let (mut out, mut scratch) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
     let touched = n * (2 * 2 * 6 + 2 * 2 * 6 + 2 * 6 + 2 * 12);
     let mut group = c.benchmark_group("motion frame, 10,000 vertices");
@@ -210,6 +204,36 @@ fn frame(c: &mut Criterion) {
         b.iter(|| target.copy_from_slice(black_box(&source)))
     });
     group.finish();
+
+    // The same with the transition's seamless variant: two bridge frames (i16) more to read.
+    let seamless = aligned_copy(&build_with(4, 1.0));
+    let seamless = Pack::from_bytes(&seamless).unwrap();
+    let controller = mid_transition(&seamless);
+    assert!(controller.bridging());
+    let touched_seamless = touched + n * 2 * 6;
+    let mut group = c.benchmark_group("motion frame, 10,000 vertices, seamless");
+    group.throughput(Throughput::Bytes(touched_seamless as u64));
+    group.bench_function("controller sample: hybrid blend + active seamless transition", |b| {
+        b.iter(|| controller.sample(&seamless, black_box(&mut out), &mut scratch).unwrap())
+    });
+    group.finish();
+}
+
+/// A controller in the middle of a transition from the space (between lattice samples and
+/// between phase keys) into the jump.
+fn mid_transition(pack: &Pack<'_>) -> Controller {
+    let mut controller = Controller::new(pack, Motion::Space(0), ControllerConfig::default()).unwrap();
+    controller.set_parameter([2.17, 0.0]);
+    for _ in 0..90 {
+        controller.advance(pack, 1.0 / 60.0);
+    }
+    controller.request(pack, Motion::Clip(2));
+    while controller.blend_progress().is_none() {
+        controller.advance(pack, 1.0 / 60.0);
+    }
+    controller.advance(pack, 1.0 / 60.0);
+    assert!(controller.blend_progress().is_some_and(|p| p > 0.0 && p < 1.0));
+    controller
 }
 
 criterion_group!(benches, frame);
