@@ -2,6 +2,9 @@
 //! (an inextensible rod with rings around it) that "walks" and "runs" with root motion, plus a
 //! jump. Built with the offline motion stage, played with the runtime controller.
 
+mod common;
+
+use common::{centroid, largest_step, max_acceleration, max_step_over};
 use surfpack_formats::write::aligned_copy;
 use surfpack_offline::blend::PoissonBlend;
 use surfpack_offline::blend_table::nonlinear_at;
@@ -131,20 +134,18 @@ fn space_entry() -> SpaceEntry {
 }
 
 fn build(candidates: u32) -> (Vec<u8>, MotionSummary) {
-    let mut c = character();
     let transitions = TransitionsSection {
         candidates,
         ..Default::default()
     };
-    let (bytes, _, summary) = encode_motion_sections(&mut c, &[space_entry()], Some(&transitions), &Silent).unwrap();
-    (bytes, summary)
+    build_from(character(), &transitions)
 }
 
-fn largest_step(a: &[[f32; 3]], b: &[[f32; 3]]) -> f32 {
-    a.iter()
-        .zip(b)
-        .map(|(p, q)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt())
-        .fold(0.0, f32::max)
+/// The locomotion space of `character` and transitions as `transitions` says.
+fn build_from(mut character: Character, transitions: &TransitionsSection) -> (Vec<u8>, MotionSummary) {
+    let (bytes, _, summary) =
+        encode_motion_sections(&mut character, &[space_entry()], Some(transitions), &Silent).unwrap();
+    (bytes, summary)
 }
 
 fn play(pack: &Pack<'_>, script: &str, frames: usize) -> (Vec<Vec<[f32; 3]>>, Vec<LoggedEvent>) {
@@ -156,14 +157,6 @@ fn play(pack: &Pack<'_>, script: &str, frames: usize) -> (Vec<Vec<[f32; 3]>>, Ve
     })
     .unwrap();
     (out, events)
-}
-
-fn centroid(p: &[[f32; 3]]) -> [f32; 3] {
-    let n = p.len() as f32;
-    let s = p
-        .iter()
-        .fold([0.0f32; 3], |a, q| [a[0] + q[0], a[1] + q[1], a[2] + q[2]]);
-    [s[0] / n, s[1] / n, s[2] / n]
 }
 
 #[test]
@@ -281,27 +274,6 @@ fn play_with_roots(
     })
     .unwrap();
     (out, roots, events)
-}
-
-/// Largest per-vertex second difference `|x(t+1) - 2 x(t) + x(t-1)|` over consecutive frames:
-/// what shows as a pop even when the motion itself is fast.
-fn max_acceleration(frames: &[Vec<[f32; 3]>]) -> f32 {
-    frames
-        .windows(3)
-        .flat_map(|w| {
-            (0..w[0].len()).map(move |v| {
-                let d: [f32; 3] = core::array::from_fn(|k| w[2][v][k] - 2.0 * w[1][v][k] + w[0][v][k]);
-                (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
-            })
-        })
-        .fold(0.0, f32::max)
-}
-
-fn max_step_over(frames: &[Vec<[f32; 3]>]) -> f32 {
-    frames
-        .windows(2)
-        .map(|w| largest_step(&w[0], &w[1]))
-        .fold(0.0, f32::max)
 }
 
 #[test]
@@ -551,13 +523,11 @@ fn character_with_bow() -> Character {
 }
 
 fn build_bow(seamless_below: f32) -> (Vec<u8>, MotionSummary) {
-    let mut c = character_with_bow();
     let transitions = TransitionsSection {
         seamless_below,
         ..Default::default()
     };
-    let (bytes, _, summary) = encode_motion_sections(&mut c, &[space_entry()], Some(&transitions), &Silent).unwrap();
-    (bytes, summary)
+    build_from(character_with_bow(), &transitions)
 }
 
 #[test]

@@ -2,6 +2,9 @@
 //! (examples/fox_motion.toml, on the repository's copy of Fox.glb), built and played through
 //! `surfpack play`.
 
+mod common;
+
+use common::{centroid, largest_step, max_acceleration};
 use std::path::Path;
 use std::process::Command;
 
@@ -20,71 +23,34 @@ fn read_bin(path: &Path) -> Vec<[f32; 3]> {
         .collect()
 }
 
-fn centroid(p: &[[f32; 3]]) -> [f32; 3] {
-    let n = p.len() as f32;
-    let s = p
-        .iter()
-        .fold([0.0f32; 3], |a, q| [a[0] + q[0], a[1] + q[1], a[2] + q[2]]);
-    [s[0] / n, s[1] / n, s[2] / n]
-}
-
 #[test]
 fn fox_walk_run_space_with_survey_builds_and_plays() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let manifest = root.join("examples/fox_motion.toml");
     let dir = tempfile::tempdir().unwrap();
-    let pack = dir.path().join("fox_motion.pack");
-    let built = surfpack(&["build", manifest.to_str().unwrap(), "-o", pack.to_str().unwrap(), "-q"]);
-    let report = String::from_utf8_lossy(&built.stdout);
-    assert!(built.status.success(), "{}", String::from_utf8_lossy(&built.stderr));
+    // Speed up from walk to run, stop to survey, go on: both transitions happen.
+    let script = "0 play locomotion\n0 param speed 180\n3.0 goto survey\n5.0 goto locomotion\n";
+    let (report, log, frames) = build_and_play(
+        dir.path(),
+        "fox_motion",
+        &root.join("examples/fox_motion.toml"),
+        script,
+        240,
+    );
     println!("{report}");
     assert!(
         report.contains("space 'locomotion'") && report.contains("corrections"),
         "{report}"
     );
-    // Speed up from walk to run, stop to survey, go on: both transitions happen.
-    let script = dir.path().join("play.script");
-    std::fs::write(
-        &script,
-        "0 play locomotion\n0 param speed 180\n3.0 goto survey\n5.0 goto locomotion\n",
-    )
-    .unwrap();
-    let out = dir.path().join("frames");
-    let played = surfpack(&[
-        "play",
-        pack.to_str().unwrap(),
-        "--script",
-        script.to_str().unwrap(),
-        "--fps",
-        "30",
-        "--frames",
-        "240",
-        "--out",
-        out.to_str().unwrap(),
-        "--format",
-        "bin",
-    ]);
-    let log = String::from_utf8_lossy(&played.stdout);
-    assert!(played.status.success(), "{}", String::from_utf8_lossy(&played.stderr));
     println!("{log}");
     assert_eq!(log.matches("Started").count(), 2, "{log}");
     assert_eq!(log.matches("Finished").count(), 2, "{log}");
     // Before the first transition the Fox moves at the requested speed (after the smoothing).
-    let a = centroid(&read_bin(&out.join("00030.bin")));
-    let b = centroid(&read_bin(&out.join("00080.bin")));
+    let (a, b) = (centroid(&frames[30]), centroid(&frames[80]));
     let speed = ((b[0] - a[0]).powi(2) + (b[2] - a[2]).powi(2)).sqrt() / (50.0 / 30.0);
     println!("Fox: requested 180 units/s, played {speed:.1}");
     assert!((speed - 180.0).abs() < 0.05 * 180.0, "played {speed}");
     // Every frame is finite; the largest per-vertex step across the blends against inside them.
-    let frames: Vec<Vec<[f32; 3]>> = (0..240).map(|f| read_bin(&out.join(format!("{f:05}.bin")))).collect();
     assert!(frames.iter().flatten().flatten().all(|v| v.is_finite()));
-    let step = |f: usize| {
-        frames[f]
-            .iter()
-            .zip(&frames[f + 1])
-            .map(|(p, q)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt())
-            .fold(0.0f32, f32::max)
-    };
     let frame_of = |word: &str, nth: usize| -> usize {
         log.lines()
             .filter(|l| l.contains(word))
@@ -102,11 +68,11 @@ fn fox_walk_run_space_with_survey_builds_and_plays() {
         .map(|k| (frame_of("Started", k), frame_of("Finished", k)))
         .collect();
     for f in 0..239 {
-        let in_blend = blends.iter().any(|&(s, e)| f + 1 >= s && f <= e);
-        if in_blend {
-            across = across.max(step(f));
+        let step = largest_step(&frames[f], &frames[f + 1]);
+        if blends.iter().any(|&(s, e)| f + 1 >= s && f <= e) {
+            across = across.max(step);
         } else {
-            inside = inside.max(step(f));
+            inside = inside.max(step);
         }
     }
     println!("Fox: largest per-vertex step across the transitions {across:.2}, elsewhere {inside:.2} (units)");
@@ -151,19 +117,6 @@ fn build_and_play(
         String::from_utf8_lossy(&played.stdout).into_owned(),
         frames,
     )
-}
-
-/// Largest per-vertex second difference over `frames[range]`.
-fn max_acceleration(frames: &[Vec<[f32; 3]>]) -> f32 {
-    frames
-        .windows(3)
-        .flat_map(|w| {
-            (0..w[0].len()).map(move |v| {
-                let d: [f32; 3] = core::array::from_fn(|k| w[2][v][k] - 2.0 * w[1][v][k] + w[0][v][k]);
-                (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
-            })
-        })
-        .fold(0.0, f32::max)
 }
 
 #[test]

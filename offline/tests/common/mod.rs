@@ -1,0 +1,40 @@
+//! Measures on played frames shared by the motion tests.
+#![allow(dead_code)]
+
+/// Largest per-vertex distance between two frames.
+pub fn largest_step(a: &[[f32; 3]], b: &[[f32; 3]]) -> f32 {
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt())
+        .fold(0.0, f32::max)
+}
+
+/// Largest per-vertex step between consecutive frames.
+pub fn max_step_over(frames: &[Vec<[f32; 3]>]) -> f32 {
+    frames
+        .windows(2)
+        .map(|w| largest_step(&w[0], &w[1]))
+        .fold(0.0, f32::max)
+}
+
+/// Largest per-vertex second difference `|x(t+1) - 2 x(t) + x(t-1)|` over consecutive frames:
+/// what shows as a pop even when the motion itself is fast.
+pub fn max_acceleration(frames: &[Vec<[f32; 3]>]) -> f32 {
+    frames
+        .windows(3)
+        .flat_map(|w| {
+            (0..w[0].len()).map(move |v| {
+                let d: [f32; 3] = core::array::from_fn(|k| w[2][v][k] - 2.0 * w[1][v][k] + w[0][v][k]);
+                (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
+            })
+        })
+        .fold(0.0, f32::max)
+}
+
+pub fn centroid(p: &[[f32; 3]]) -> [f32; 3] {
+    let n = p.len() as f32;
+    let s = p
+        .iter()
+        .fold([0.0f32; 3], |a, q| [a[0] + q[0], a[1] + q[1], a[2] + q[2]]);
+    [s[0] / n, s[1] / n, s[2] / n]
+}
