@@ -19,6 +19,20 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// `surfpack export PACK --clip CLIP --out OUT EXTRA...`
+fn export(pack: &Path, clip: &str, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "export",
+        pack.to_str().unwrap(),
+        "--clip",
+        clip,
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    surfpack(&args)
+}
+
 fn fox() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data/Fox.glb")
 }
@@ -153,16 +167,7 @@ fn export_writes_what_plays_within_the_quantization_bound() {
     let dir = tempfile::tempdir().unwrap();
     let pack_path = build_fox(dir.path());
     let out = dir.path().join("frames");
-    let o = surfpack(&[
-        "export",
-        pack_path.to_str().unwrap(),
-        "--clip",
-        "walk",
-        "--out",
-        out.to_str().unwrap(),
-        "--frames",
-        "3..6",
-    ]);
+    let o = export(&pack_path, "walk", &out, &["--frames", "3..6"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let mut files: Vec<String> = std::fs::read_dir(&out)
         .unwrap()
@@ -212,30 +217,14 @@ fn export_writes_what_plays_within_the_quantization_bound() {
         assert!(err <= bound, "frame {f}: {err} > {bound}");
     }
 
-    let o = surfpack(&[
-        "export",
-        pack_path.to_str().unwrap(),
-        "--clip",
-        "trot",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = export(&pack_path, "trot", &out, &[]);
     assert!(!o.status.success());
     assert!(
         stderr(&o).contains("no clip 'trot' (clips: walk, Run)"),
         "{}",
         stderr(&o)
     );
-    let o = surfpack(&[
-        "export",
-        pack_path.to_str().unwrap(),
-        "--clip",
-        "walk",
-        "--out",
-        out.to_str().unwrap(),
-        "--frames",
-        "0..99",
-    ]);
+    let o = export(&pack_path, "walk", &out, &["--frames", "0..99"]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("0..21"), "{}", stderr(&o));
 }
@@ -245,17 +234,7 @@ fn export_in_the_source_layout_restores_the_unwelded_vertices() {
     let dir = tempfile::tempdir().unwrap();
     let pack_path = build_fox(dir.path());
     let out = dir.path().join("source");
-    let o = surfpack(&[
-        "export",
-        pack_path.to_str().unwrap(),
-        "--clip",
-        "walk",
-        "--out",
-        out.to_str().unwrap(),
-        "--frames",
-        "7",
-        "--source-layout",
-    ]);
+    let o = export(&pack_path, "walk", &out, &["--frames", "7", "--source-layout"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let mesh = surfpack_offline::import::obj::load_frame(&out.join("walk_0007.obj")).unwrap();
     // The file's own 1728 vertices (triangle soup), in the file's order, not welded.
@@ -305,15 +284,7 @@ fn export_in_the_source_layout_restores_the_unwelded_vertices() {
             .status
             .success()
     );
-    let o = surfpack(&[
-        "export",
-        tri.to_str().unwrap(),
-        "--clip",
-        "a",
-        "--out",
-        out.to_str().unwrap(),
-        "--source-layout",
-    ]);
+    let o = export(&tri, "a", &out, &["--source-layout"]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("no source vertex map"), "{}", stderr(&o));
 }
