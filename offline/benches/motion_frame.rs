@@ -18,83 +18,17 @@ use surfpack_offline::build::{build_manifest, Silent};
 use surfpack_offline::manifest::Manifest;
 use surfpack_offline::manifest_motion::{OneOrTwo, SpaceEntry, TransitionsSection};
 use surfpack_offline::motion_build::encode_motion_sections;
-use surfpack_offline::{Character, Sequence};
-use surfpack_runtime::{Controller, ControllerConfig, Event, Motion, Pack, RootKey};
-
-const RINGS: usize = 100;
-const SEGMENTS: usize = 100;
-const FPS: f32 = 30.0;
-
-/// A bending tube of 10,000 vertices (see offline/tests/motion.rs for the small version).
-fn tube(amplitude: f32, phase: f32, lift: f32) -> Vec<[f32; 3]> {
-    let bend = amplitude * phase.sin();
-    let dh = 1.8 / (RINGS - 1) as f32;
-    let mut centre = [0.0f32, lift];
-    let mut out = Vec::with_capacity(RINGS * SEGMENTS);
-    for r in 0..RINGS {
-        let angle = bend * r as f32 / (RINGS - 1) as f32;
-        if r > 0 {
-            centre[0] += angle.sin() * dh;
-            centre[1] += angle.cos() * dh;
-        }
-        for s in 0..SEGMENTS {
-            let t = s as f32 / SEGMENTS as f32 * std::f32::consts::TAU;
-            let (c, z) = (0.15 * t.cos(), 0.15 * t.sin());
-            out.push([centre[0] + angle.cos() * c, centre[1] - angle.sin() * c, z]);
-        }
-    }
-    out
-}
-
-fn sequence(name: &str, frames: usize, amplitude: f32, speed: f32, looping: bool, lift: f32) -> Sequence {
-    Sequence {
-        name: name.into(),
-        fps: FPS,
-        looping,
-        frames: (0..frames)
-            .map(|f| {
-                let t = f as f32 / frames as f32;
-                tube(
-                    amplitude,
-                    t * std::f32::consts::TAU,
-                    lift * (t * std::f32::consts::PI).sin(),
-                )
-            })
-            .collect(),
-        root_motion: Some(
-            (0..frames)
-                .map(|f| RootKey {
-                    translation: [0.0, 0.0, speed * f as f32 / FPS],
-                    yaw: 0.0,
-                })
-                .collect(),
-        ),
-    }
-}
+use surfpack_offline::transitions::average_wait;
+use surfpack_offline::tube::Tube;
+use surfpack_offline::Character;
+use surfpack_runtime::{Controller, ControllerConfig, Motion, Pack};
 
 fn character() -> Character {
-    let mut triangles = Vec::new();
-    for r in 0..RINGS - 1 {
-        for s in 0..SEGMENTS {
-            let a = (r * SEGMENTS + s) as u32;
-            let b = (r * SEGMENTS + (s + 1) % SEGMENTS) as u32;
-            let (c, d) = (a + SEGMENTS as u32, b + SEGMENTS as u32);
-            triangles.push([a, b, d]);
-            triangles.push([a, d, c]);
-        }
+    Tube {
+        rings: 100,
+        segments: 100,
     }
-    Character {
-        name: "tube10k".into(),
-        vertex_count: RINGS * SEGMENTS,
-        triangles,
-        uvs: None,
-        source_vertices: None,
-        sequences: vec![
-            sequence("walk", 30, 0.5, 1.2, true, 0.0),
-            sequence("run", 20, 1.2, 3.5, true, 0.0),
-            sequence("jump", 24, 0.3, 1.5, false, 0.4),
-        ],
-    }
+    .character("tube10k")
 }
 
 fn build(candidates: u32) -> Vec<u8> {
@@ -125,35 +59,6 @@ fn build_with(candidates: u32, seamless_below: f32) -> Vec<u8> {
         .0
 }
 
-/// Average seconds from a request (spread over two seconds of locomotion at `speed`) to the
-/// transition's start.
-fn average_wait(pack: &Pack<'_>, speed: f32, to: Motion) -> f32 {
-    let dt = 1.0 / 60.0;
-    let requests = 40;
-    let mut total = 0.0;
-    for k in 0..requests {
-        let mut c = Controller::new(pack, Motion::Space(0), ControllerConfig::default()).unwrap();
-        c.set_parameter([speed, 0.0]);
-        for _ in 0..(60 + k * 3) {
-            c.advance(pack, dt);
-        }
-        while c.poll_event().is_some() {}
-        c.request(pack, to);
-        let mut waited = 0.0;
-        'wait: for _ in 0..600 {
-            c.advance(pack, dt);
-            waited += dt;
-            while let Some(e) = c.poll_event() {
-                if matches!(e, Event::Started { .. }) {
-                    break 'wait;
-                }
-            }
-        }
-        total += waited;
-    }
-    total / requests as f32
-}
-
 fn fox_waits() {
     let manifest_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/fox_motion.toml");
     let text = std::fs::read_to_string(&manifest_path).unwrap();
@@ -169,7 +74,7 @@ fn fox_waits() {
         build_manifest(&manifest, &out, &Silent).unwrap();
         let bytes = aligned_copy(&std::fs::read(&out).unwrap());
         let pack = Pack::from_bytes(&bytes).unwrap();
-        waits.push(average_wait(&pack, 180.0, Motion::Clip(2)));
+        waits.push(average_wait(&pack, Motion::Space(0), [180.0, 0.0], Motion::Clip(2), 40));
     }
     println!(
         "Fox: average wait from request to transition start (locomotion -> survey): 1 candidate {:.3} s, 4 candidates {:.3} s",
@@ -184,8 +89,8 @@ fn frame(c: &mut Criterion) {
     let pack_one = Pack::from_bytes(&one).unwrap();
     println!(
         "tube10k: average wait from request to transition start (locomotion -> jump): 1 candidate {:.3} s, 4 candidates {:.3} s",
-        average_wait(&pack_one, 2.0, Motion::Clip(2)),
-        average_wait(&pack, 2.0, Motion::Clip(2))
+        average_wait(&pack_one, Motion::Space(0), [2.0, 0.0], Motion::Clip(2), 40),
+        average_wait(&pack, Motion::Space(0), [2.0, 0.0], Motion::Clip(2), 40)
     );
     fox_waits();
 

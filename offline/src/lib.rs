@@ -11,7 +11,7 @@
 //!   [`basis`] (learned deformation space; [`basis_store`] to and from packs), [`laplacian_edit`] (eq. 4), [`learned_edit`] (eq. 7),
 //!   [`selection`], [`propagate`] (space-time propagation), [`sequence_edit`] (both together),
 //!   [`cholesky`], [`polar`], [`measures`], and [`limb`] (a synthetic flexing limb for tests and
-//!   benches).
+//!   benches; [`tube`] is its walking counterpart for the motion stage).
 //! - Parametric control and transitions (paper sections IV, V-B): [`pose_distance`],
 //!   [`alignment`] (cycles, DTW, phase tables), [`blend`] (nonlinear mesh blending),
 //!   [`blend_table`] (corrections for the hybrid blend), [`parameter_map`], [`parametric_space`],
@@ -50,5 +50,6 @@ pub mod seamless;
 pub mod selection;
 pub mod sequence_edit;
 pub mod transitions;
+pub mod tube;
 
 pub use character::{Character, Sequence};

@@ -409,3 +409,35 @@ fn make_transition(
         bridge: None,
     }
 }
+
+/// Average seconds the runtime controller waits from a request to `to` until the transition
+/// starts, over `requests` requests spread evenly over two seconds of playing `from` at
+/// `parameter` (after one second of settling). The figure several candidates per pair shorten.
+pub fn average_wait(pack: &Pack<'_>, from: Motion, parameter: [f32; 2], to: Motion, requests: usize) -> f32 {
+    use surfpack_runtime::{Controller, ControllerConfig, Event};
+    let dt = 1.0 / 60.0;
+    let mut total = 0.0;
+    for k in 0..requests {
+        let Some(mut c) = Controller::new(pack, from, ControllerConfig::default()) else {
+            return f32::NAN;
+        };
+        c.set_parameter(parameter);
+        for _ in 0..60 + k * 120 / requests.max(1) {
+            c.advance(pack, dt);
+        }
+        while c.poll_event().is_some() {}
+        c.request(pack, to);
+        let mut waited = 0.0;
+        'wait: for _ in 0..600 {
+            c.advance(pack, dt);
+            waited += dt;
+            while let Some(e) = c.poll_event() {
+                if matches!(e, Event::Started { .. }) {
+                    break 'wait;
+                }
+            }
+        }
+        total += waited;
+    }
+    total / requests.max(1) as f32
+}

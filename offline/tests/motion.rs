@@ -12,112 +12,19 @@ use surfpack_offline::build::Silent;
 use surfpack_offline::control_script::{parse_script, run_script, LoggedEvent};
 use surfpack_offline::manifest_motion::{OneOrTwo, SpaceEntry, TransitionsSection};
 use surfpack_offline::motion_build::{encode_motion_sections, MotionSummary};
+use surfpack_offline::transitions::average_wait;
+use surfpack_offline::tube::{Tube, FPS};
 use surfpack_offline::{Character, Sequence};
 use surfpack_runtime::{ControllerConfig, Event, Motion, Pack, RootKey};
 
-const RINGS: usize = 24;
-const SEGMENTS: usize = 12;
-const LENGTH: f32 = 1.8;
-const FPS: f32 = 30.0;
+/// The small tube (288 vertices).
+const TUBE: Tube = Tube {
+    rings: 24,
+    segments: 12,
+};
 
-/// The tube bent by `amplitude * sin(phase)` (radians at the top), rings perpendicular to the
-/// centre line, lifted by `lift`.
-fn tube(amplitude: f32, phase: f32, lift: f32) -> Vec<[f32; 3]> {
-    let bend = amplitude * phase.sin();
-    let dh = LENGTH / (RINGS - 1) as f32;
-    let mut centre = [0.0f32, lift];
-    let mut out = Vec::with_capacity(RINGS * SEGMENTS);
-    for r in 0..RINGS {
-        let angle = bend * r as f32 / (RINGS - 1) as f32;
-        if r > 0 {
-            centre[0] += angle.sin() * dh;
-            centre[1] += angle.cos() * dh;
-        }
-        // Ring in the plane perpendicular to the tangent (sin a, cos a, 0).
-        let normal = [angle.cos(), -angle.sin()];
-        for s in 0..SEGMENTS {
-            let t = s as f32 / SEGMENTS as f32 * std::f32::consts::TAU;
-            let (c, z) = (0.15 * t.cos(), 0.15 * t.sin());
-            out.push([centre[0] + normal[0] * c, centre[1] + normal[1] * c, z]);
-        }
-    }
-    out
-}
-
-fn triangles() -> Vec<[u32; 3]> {
-    let mut t = Vec::new();
-    for r in 0..RINGS - 1 {
-        for s in 0..SEGMENTS {
-            let a = (r * SEGMENTS + s) as u32;
-            let b = (r * SEGMENTS + (s + 1) % SEGMENTS) as u32;
-            let (c, d) = (a + SEGMENTS as u32, b + SEGMENTS as u32);
-            t.push([a, b, d]);
-            t.push([a, d, c]);
-        }
-    }
-    t
-}
-
-/// One looping gait cycle: `frames` frames, bend `amplitude`, forward `speed` m/s, starting at
-/// gait phase `offset` (in cycles).
-pub fn gait(name: &str, frames: usize, amplitude: f32, speed: f32, offset: f32) -> Sequence {
-    Sequence {
-        name: name.into(),
-        fps: FPS,
-        looping: true,
-        frames: (0..frames)
-            .map(|f| {
-                tube(
-                    amplitude,
-                    (f as f32 / frames as f32 + offset) * std::f32::consts::TAU,
-                    0.0,
-                )
-            })
-            .collect(),
-        root_motion: Some(
-            (0..frames)
-                .map(|f| RootKey {
-                    translation: [0.0, 0.0, speed * f as f32 / FPS],
-                    yaw: 0.0,
-                })
-                .collect(),
-        ),
-    }
-}
-
-fn jump() -> Sequence {
-    let frames = 24;
-    Sequence {
-        name: "jump".into(),
-        fps: FPS,
-        looping: false,
-        frames: (0..frames)
-            .map(|f| {
-                let t = f as f32 / (frames - 1) as f32;
-                tube(0.3, t * std::f32::consts::TAU, 0.4 * (t * std::f32::consts::PI).sin())
-            })
-            .collect(),
-        root_motion: Some(
-            (0..frames)
-                .map(|f| RootKey {
-                    translation: [0.0, 0.0, 1.5 * f as f32 / FPS],
-                    yaw: 0.0,
-                })
-                .collect(),
-        ),
-    }
-}
-
-pub fn character() -> Character {
-    Character {
-        name: "tube".into(),
-        vertex_count: RINGS * SEGMENTS,
-        triangles: triangles(),
-        uvs: None,
-        source_vertices: None,
-        // The run starts a quarter cycle later than the walk: alignment must find it.
-        sequences: vec![gait("walk", 30, 0.5, 1.2, 0.0), gait("run", 20, 1.2, 3.5, 0.25), jump()],
-    }
+fn character() -> Character {
+    TUBE.character("tube")
 }
 
 fn space_entry() -> SpaceEntry {
@@ -174,7 +81,7 @@ fn the_hybrid_blend_reproduces_sources_and_follows_the_nonlinear_blend() {
     assert!(table.converged, "{table:?}");
     assert!((s.cycle_durations[0] - 1.0).abs() < 1e-6 && (s.cycle_durations[1] - 20.0 / 30.0).abs() < 1e-6);
     let n = pack.vertex_count();
-    let blender = PoissonBlend::new(n, &triangles()).unwrap();
+    let blender = PoissonBlend::new(n, &TUBE.triangles()).unwrap();
     let diag = 1.9f32;
     let (mut hybrid, mut source) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
     // At a source's weights the blend is that source: the clip frame its phase table names.
@@ -349,35 +256,6 @@ fn identical_scripts_give_identical_frames() {
     assert_eq!(build(4).0, build(4).0);
 }
 
-/// Average seconds from a request to the transition's start, over requests spread evenly over
-/// two seconds of locomotion.
-fn average_wait(pack: &Pack<'_>, to: Motion) -> f32 {
-    let dt = 1.0 / 60.0;
-    let mut total = 0.0;
-    let requests = 40;
-    for k in 0..requests {
-        let mut c = surfpack_runtime::Controller::new(pack, Motion::Space(0), ControllerConfig::default()).unwrap();
-        c.set_parameter([2.0, 0.0]);
-        for _ in 0..(60 + k * 3) {
-            c.advance(pack, dt);
-        }
-        while c.poll_event().is_some() {}
-        c.request(pack, to);
-        let mut waited = 0.0;
-        'outer: for _ in 0..600 {
-            c.advance(pack, dt);
-            waited += dt;
-            while let Some(e) = c.poll_event() {
-                if matches!(e, Event::Started { .. }) {
-                    break 'outer;
-                }
-            }
-        }
-        total += waited;
-    }
-    total / requests as f32
-}
-
 #[test]
 fn several_candidates_per_pair_shorten_the_wait() {
     let waits: Vec<f32> = [1u32, 4]
@@ -386,7 +264,7 @@ fn several_candidates_per_pair_shorten_the_wait() {
             let (bytes, _) = build(k);
             let bytes = aligned_copy(&bytes);
             let pack = Pack::from_bytes(&bytes).unwrap();
-            average_wait(&pack, Motion::Clip(2))
+            average_wait(&pack, Motion::Space(0), [2.0, 0.0], Motion::Clip(2), 40)
         })
         .collect();
     println!(
@@ -431,13 +309,16 @@ fn surfpack_play_writes_world_frames_and_names_bad_lines() {
     let stdout = String::from_utf8_lossy(&result.stdout);
     assert!(stdout.contains("Started"), "{stdout}");
     let first = std::fs::read_to_string(out.join("00000.obj")).unwrap();
-    assert_eq!(first.lines().filter(|l| l.starts_with("v ")).count(), RINGS * SEGMENTS);
+    assert_eq!(
+        first.lines().filter(|l| l.starts_with("v ")).count(),
+        TUBE.vertex_count()
+    );
     assert!(out.join("00039.obj").is_file() && !out.join("00040.obj").exists());
     // Binary frames: 12 bytes per vertex, world space (the character has moved forward).
     let bin = dir.path().join("bin");
     assert!(run("bin", &bin).status.success());
     let last = std::fs::read(bin.join("00039.bin")).unwrap();
-    assert_eq!(last.len(), RINGS * SEGMENTS * 12);
+    assert_eq!(last.len(), TUBE.vertex_count() * 12);
     let z = f32::from_le_bytes(last[8..12].try_into().unwrap());
     assert!(z > 1.0, "the character should have walked forward, z = {z}");
     // A bad line is named.
@@ -453,8 +334,8 @@ fn a_two_parameter_space_builds_maps_and_blends() {
     // Speed along the first axis, a declared "bend" along the second (sources bend 0.5 / 1.0
     // more at the same speed).
     let mut c = character();
-    c.sequences.push(gait("walk_bent", 30, 1.0, 1.2, 0.0));
-    c.sequences.push(gait("run_bent", 20, 1.7, 3.5, 0.25));
+    c.sequences.push(TUBE.gait("walk_bent", 30, 1.0, 1.2, 0.0));
+    c.sequences.push(TUBE.gait("run_bent", 20, 1.7, 3.5, 0.25));
     let entry = SpaceEntry {
         name: "grid".into(),
         clips: vec!["walk".into(), "run".into(), "walk_bent".into(), "run_bent".into()],
@@ -488,7 +369,7 @@ fn a_two_parameter_space_builds_maps_and_blends() {
     assert!((u[0] - 1.0).abs() < 0.02 && (u[1] - 1.0).abs() < 0.02, "{u:?}");
     // Hybrid within the tolerance of the nonlinear blend at an interior point.
     let n = pack.vertex_count();
-    let blender = PoissonBlend::new(n, &triangles()).unwrap();
+    let blender = PoissonBlend::new(n, &TUBE.triangles()).unwrap();
     let mut hybrid = vec![[0.0f32; 3]; n];
     let (uu, phase) = ([0.37, 0.61], 0.29);
     space.sample(uu, phase, &mut hybrid);
@@ -510,7 +391,7 @@ fn character_with_bow() -> Character {
         frames: (0..frames)
             .map(|f| {
                 let t = f as f32 / (frames - 1) as f32;
-                tube(
+                TUBE.frame(
                     -1.3 - 0.2 * (t * std::f32::consts::PI).sin(),
                     std::f32::consts::FRAC_PI_2,
                     0.0,
