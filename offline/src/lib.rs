@@ -14,7 +14,8 @@
 //!   benches; [`tube`] is its walking counterpart for the motion stage).
 //! - Parametric control and transitions (paper sections IV, V-B): [`pose_distance`],
 //!   [`alignment`] (cycles, DTW, phase tables), [`blend`] (nonlinear mesh blending),
-//!   [`blend_table`] (corrections for the hybrid blend), [`parameter_map`], [`parametric_space`],
+//!   [`blend_table`] (corrections for the hybrid blend), [`parameter_map`] ([`ground_speed`] for clips
+//!   that play in place), [`parametric_space`],
 //!   [`transitions`], [`seamless`] (space-time edited transition targets), [`motion_build`] (the build stage), [`manifest_motion`] (`[[space]]`,
 //!   `[transitions]`) and [`control_script`] (scripts for `surfpack play`).
 //! - [`performer`]: the synthetic performer (ground-truth captures with non-rigid motion, the
@@ -29,6 +30,7 @@ pub mod build;
 pub mod character;
 pub mod cholesky;
 pub mod control_script;
+pub mod ground_speed;
 pub mod import;
 pub mod laplacian;
 pub mod laplacian_edit;

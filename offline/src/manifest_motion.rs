@@ -4,8 +4,9 @@
 //! [[space]]
 //! name = "locomotion"
 //! clips = ["walk", "run"]
-//! parameter = "speed"          # "speed" (m/s, from root motion), "height" (jump apex), or any name
-//! values = [1.2, 3.5]          # optional: declared per clip (clips that play in place)
+//! parameter = "speed"          # "speed" (from root motion, or from the feet of clips that play
+//!                              # in place), "height" (jump apex), or any name
+//! values = [1.2, 3.5]          # optional: declared per clip, instead of measured
 //! grid = [2, 1]                # optional: sources on a grid, row-major (default: a line)
 //! tolerance = 0.002            # optional: hybrid blend error bound, fraction of the bbox diagonal
 //! nonlinear = true             # optional: nonlinear corrections for the hybrid blend (default)

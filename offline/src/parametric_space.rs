@@ -5,6 +5,7 @@
 
 use crate::alignment::{self, Alignment};
 use crate::character::{Character, RootKey};
+use crate::ground_speed;
 use crate::manifest_motion::SpaceEntry;
 use crate::parameter_map::Measure;
 use anyhow::{bail, Result};
@@ -55,6 +56,7 @@ pub fn prepare_space(character: &mut Character, entry: &SpaceEntry) -> Result<Pr
             (other, None) => bail!("{label}: parameter '{other}' needs declared values"),
         });
     }
+    let speed_axis = measures.iter().position(|m| *m == Measure::Speed);
     let p = alignment.phase_samples;
     let mut phase_to_frame = Vec::new();
     let mut root_path = Vec::new();
@@ -63,25 +65,46 @@ pub fn prepare_space(character: &mut Character, entry: &SpaceEntry) -> Result<Pr
         let seq = &character.sequences[s];
         phase_to_frame.extend_from_slice(&a.phase_to_frame);
         cycle_duration.push(a.cycle_duration);
-        let path = if seq.root_motion.is_some() {
-            alignment::root_path(seq, &a.phase_to_frame)
-        } else if measures.contains(&Measure::Speed) {
-            // A clip that plays in place: walk it forward (+Z, the glTF facing) at its declared
-            // speed, so the space moves like the capture would have.
-            let axis = measures.iter().position(|m| *m == Measure::Speed).unwrap_or(0);
-            let Some(values) = &declared else {
-                bail!(
-                    "{label}: clip '{}' has no root motion to measure speed from; declare values = [...]",
-                    seq.name
-                );
-            };
-            let speed = values[k][axis];
-            (0..=p)
-                .map(|i| RootKey {
-                    translation: [0.0, 0.0, speed * a.cycle_duration * i as f32 / p as f32],
-                    yaw: 0.0,
+        // Walking in place at `speed` along `forward`: the root follows the clip's own time
+        // (its phase table), so the feet stay where the space plays them.
+        let table = &a.phase_to_frame;
+        let walk = |speed: f32, forward: [f32; 2]| -> Vec<RootKey> {
+            table
+                .iter()
+                .map(|&f| {
+                    let d = speed * (f - table[0]) / seq.fps;
+                    RootKey {
+                        translation: [forward[0] * d, 0.0, forward[1] * d],
+                        yaw: 0.0,
+                    }
                 })
                 .collect()
+        };
+        let path = if seq.root_motion.is_some() {
+            alignment::root_path(seq, &a.phase_to_frame)
+        } else if let Some(axis) = speed_axis {
+            // A clip that plays in place walks forward at its declared speed (+Z, the glTF
+            // facing), or at its feet's ground speed in the direction they push, so the space
+            // moves like the capture would have.
+            match &declared {
+                Some(values) => walk(values[k][axis], [0.0, 1.0]),
+                None => {
+                    // The clip's cycle in its own time (the phase table is warped to the
+                    // first source's).
+                    let (first, last) = (table[0], table[p as usize]);
+                    let mut sample = |t: f32, out: &mut [[f32; 3]]| {
+                        ground_speed::frame_at(&seq.frames, seq.looping, first + (last - first) * t, out);
+                    };
+                    let g = ground_speed::ground_speed(&mut sample, (last - first) / seq.fps, character.vertex_count)
+                        .map_err(|e| {
+                            anyhow::anyhow!(
+                                "{label}: clip '{}' has no root motion to measure speed from, and its feet give none: {e}; declare values = [...]",
+                                seq.name
+                            )
+                        })?;
+                    walk(g.speed, g.forward)
+                }
+            }
         } else {
             vec![RootKey::default(); p as usize + 1]
         };

@@ -473,3 +473,29 @@ fn seamless_variants_remove_the_jump_into_a_dissimilar_target() {
     }
     assert_ne!(a[start + 1], b[start + 1]);
 }
+
+#[test]
+fn in_place_clips_without_feet_on_the_ground_are_refused_by_name() {
+    // Without root motion, and its base sliding round in a circle: nothing is planted on the
+    // ground to measure a speed from.
+    let mut character = character();
+    for seq in &mut character.sequences {
+        seq.root_motion = None;
+        let n = seq.frames.len() as f32;
+        for (f, frame) in seq.frames.iter_mut().enumerate() {
+            let a = std::f32::consts::TAU * f as f32 / n;
+            for p in frame.iter_mut() {
+                p[0] += 0.3 * a.cos();
+                p[2] += 0.3 * a.sin();
+            }
+        }
+    }
+    let err = encode_motion_sections(&mut character, &[space_entry()], None, &Silent).unwrap_err();
+    let message = format!("{err:#}");
+    println!("{message}");
+    assert!(
+        message.contains("[[space]] 'locomotion': clip 'walk' has no root motion")
+            && message.contains("declare values"),
+        "{message}"
+    );
+}

@@ -255,3 +255,24 @@ fn fox_seamless_transitions_remove_the_pop_into_survey() {
         assert!(b < a, "transition {k}: seamless {b} plain {a}");
     }
 }
+
+/// The Fox's clips play in place and the example declares no speeds: they come from the paws.
+#[test]
+fn fox_speeds_are_measured_from_the_feet() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/fox_motion.toml");
+    let manifest = Manifest::load(&path).unwrap();
+    assert!(
+        manifest.spaces[0].values.is_none(),
+        "the example should not declare speeds"
+    );
+    let (mut character, _) = build_character(&manifest, &Silent).unwrap();
+    assert!(character.sequences.iter().all(|s| s.root_motion.is_none()));
+    let mut entry = manifest.spaces[0].clone();
+    entry.nonlinear = false;
+    let (_, _, summary) = encode_motion_sections(&mut character, &[entry], None, &Silent).unwrap();
+    let (walk, run) = summary.spaces[0].map.ranges[0];
+    println!("Fox ground speeds from the paws: walk {walk:.1}, run {run:.1} units/s (body about 170 units long)");
+    // A walk of about 0.7 body lengths per second, a run at least half again as fast.
+    assert!((80.0..160.0).contains(&walk), "walk {walk}");
+    assert!((180.0..350.0).contains(&run) && run > 1.5 * walk, "run {run}");
+}

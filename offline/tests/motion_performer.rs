@@ -5,6 +5,7 @@
 use surfpack_formats::write::aligned_copy;
 use surfpack_offline::alignment::{align, rotate_loop};
 use surfpack_offline::build::Silent;
+use surfpack_offline::ground_speed as feet;
 use surfpack_offline::manifest_motion::{OneOrTwo, SpaceEntry};
 use surfpack_offline::motion_build::encode_motion_sections;
 use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
@@ -112,5 +113,75 @@ fn the_blend_at_an_intermediate_speed_is_closer_to_the_performer_than_either_sou
         if speed >= 2.3 {
             assert!(b < w && b < r, "speed {speed}: blend {b}, walk {w}, run {r}");
         }
+    }
+}
+
+/// The performer with its root motion stripped plays in place: its speed comes from its feet.
+#[test]
+fn in_place_speed_is_measured_from_the_feet() {
+    let performer = Performer::new(2000).unwrap();
+    let options = CaptureOptions {
+        dynamics: false,
+        ..CaptureOptions::default()
+    };
+    let mut clips = Vec::new();
+    for (name, speed) in [("walk", 1.2f32), ("run", 3.5)] {
+        let mut clip = performer.capture(name, &Motion::Gait { speed: speed as f64 }, &options);
+        clip.root_motion = None;
+        let n = clip.frames.len() as f32;
+        let g = feet::ground_speed(
+            &mut |phase, out| feet::frame_at(&clip.frames, true, phase * n, out),
+            clip.duration(),
+            performer.vertex_count(),
+        )
+        .unwrap();
+        println!("performer {name} in place: ground speed {:.3} m/s (true {speed}), forward {:?}, contact {:.0}% of the cycle, {:.0}% of it agreeing", g.speed, g.forward, 100.0 * g.contact_share, 100.0 * g.agreeing_share);
+        assert!((g.speed - speed).abs() < 0.05 * speed, "{name}: {g:?}");
+        assert!(g.forward[1] > 0.99, "{name}: {g:?}");
+        clips.push(clip);
+    }
+    // As a space without declared values: the parameter range is the feet's speeds.
+    let mut character = performer.character("performer", clips);
+    let entry = SpaceEntry {
+        name: "locomotion".into(),
+        clips: vec!["walk".into(), "run".into()],
+        parameter: OneOrTwo::One("speed".into()),
+        values: None,
+        grid: None,
+        phase_samples: None,
+        tolerance: None,
+        nonlinear: false,
+    };
+    let (bytes, _, summary) = encode_motion_sections(&mut character, &[entry], None, &Silent).unwrap();
+    let range = summary.spaces[0].map.ranges[0];
+    println!("in-place performer space: speed range {range:?}");
+    assert!(
+        (range.0 - 1.2).abs() < 0.05 * 1.2 && (range.1 - 3.5).abs() < 0.05 * 3.5,
+        "{range:?}"
+    );
+    // On blends: the feet of the blend the map gives for a speed move at about that speed.
+    let bytes = aligned_copy(&bytes);
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    let space = pack.space(0).unwrap();
+    let mut previous = range.0;
+    for speed in [1.8f32, 2.35, 2.9] {
+        let u = space.u_for([speed, 0.0]);
+        let g = feet::ground_speed(
+            &mut |phase, out| space.sample(u, phase, out),
+            space.cycle_duration(&space.weights(u)),
+            pack.vertex_count(),
+        )
+        .unwrap();
+        println!(
+            "  blend for {speed} m/s (u = {:.3}): feet move at {:.3} m/s",
+            u[0], g.speed
+        );
+        // Between the sources' and faster with the speed; a little slower than the root (a
+        // blend of a walk and a run slides its feet somewhat).
+        assert!(
+            g.speed > previous && g.speed < range.1 && g.speed > 0.8 * speed,
+            "{speed}: {g:?}"
+        );
+        previous = g.speed;
     }
 }
