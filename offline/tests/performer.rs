@@ -286,18 +286,56 @@ fn demo_pack_builds_and_validates() {
     assert_eq!(pack.clip_count(), 4);
     let clip = |name: &str| pack.clip(pack.find_clip(name).unwrap()).unwrap();
     assert!(clip("walk").looping() && !clip("jump").looping());
-    assert!(format!("{report}").contains(&report.path.display().to_string()));
-    // ensure_demo_pack keeps a sound pack and rebuilds a broken one.
+    // The locomotion space blends walk and run by their measured speeds; transitions join it
+    // with the jump and the idle both ways.
+    let space = pack.space(0).expect("a parametric space");
+    assert_eq!(space.name(), demo::DEMO_SPACE);
+    let (name, lo, hi) = space.parameter(0).unwrap();
+    assert_eq!(name, "speed");
+    assert!(
+        (lo - demo::DEMO_WALK_SPEED as f32).abs() < 0.05 && (hi - demo::DEMO_RUN_SPEED as f32).abs() < 0.05,
+        "speed range {lo}..{hi}"
+    );
+    let locomotion = pack.find_motion(demo::DEMO_SPACE).unwrap();
+    let mut pairs: Vec<(String, String)> = (0..pack.transition_count())
+        .map(|i| {
+            let t = pack.transition(i).unwrap();
+            let name = |m| pack.motion_name(surfpack_runtime::motion_of(m)).to_string();
+            (name(&t.from), name(&t.to))
+        })
+        .collect();
+    pairs.dedup();
+    for other in ["jump", "idle"] {
+        let other_motion = pack.find_motion(other).unwrap();
+        assert_ne!(other_motion, locomotion);
+        for pair in [(demo::DEMO_SPACE, other), (other, demo::DEMO_SPACE)] {
+            assert!(
+                pairs.iter().any(|(a, b)| (a.as_str(), b.as_str()) == pair),
+                "no transition {pair:?} in {pairs:?}"
+            );
+        }
+    }
+    let shown = format!("{report}");
+    assert!(shown.contains(&report.path.display().to_string()));
+    assert!(
+        shown.contains("space locomotion") && shown.contains(&format!("{} transitions", pack.transition_count())),
+        "{shown}"
+    );
+    // ensure_demo_pack keeps a current pack, rebuilds a broken one and an old cache that holds the
+    // clips only (what earlier versions built).
     assert!(!demo::ensure_demo_pack(&report.path).unwrap());
     let broken = dir.path().join("broken.pack");
     std::fs::write(&broken, b"not a pack").unwrap();
     assert!(demo::ensure_demo_pack(&broken).unwrap());
     let bytes = std::fs::read(&broken).unwrap();
-    surfpack_formats::validate(
-        &surfpack_formats::write::aligned_copy(&bytes),
-        surfpack_formats::Checksum::Verify,
-    )
-    .unwrap();
+    let aligned = surfpack_formats::write::aligned_copy(&bytes);
+    let rebuilt = surfpack_runtime::Pack::from_bytes(&aligned).unwrap();
+    assert!(rebuilt.space_count() == 1 && rebuilt.transition_count() > 0);
+    let old = dir.path().join("old.pack");
+    let character = demo::demo_character(2000).unwrap();
+    surfpack_offline::pack::write_character(&character, &old).unwrap();
+    assert!(demo::ensure_demo_pack(&old).unwrap(), "a clips-only cache is rebuilt");
+    assert!(!demo::ensure_demo_pack(&old).unwrap());
 }
 
 #[test]

@@ -1,9 +1,15 @@
 //! The built-in demo: the performer's walk, run, jump and idle captured and written as one pack,
-//! so `surfpack demo` and the player work on a fresh clone with no data files.
+//! so `surfpack demo` and the player work on a fresh clone with no data files. The pack also holds
+//! a parametric locomotion space (walk and run blended by speed, measured from root motion) and
+//! the transition graph between locomotion, jump and idle, so the player drives the motion
+//! controller out of the box.
 
 use super::{CaptureOptions, Motion, Performer};
+use crate::build::Silent;
 use crate::character::Character;
-use crate::pack::{write_character, PackReport};
+use crate::manifest_motion::{OneOrTwo, SpaceEntry, TransitionsSection};
+use crate::motion_build::{encode_motion_sections, MotionSummary};
+use crate::pack::PackReport;
 use anyhow::{Context, Result};
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -17,6 +23,11 @@ pub const DEMO_VERTICES: usize = 5000;
 pub const DEMO_WALK_SPEED: f64 = 1.4;
 pub const DEMO_RUN_SPEED: f64 = 3.0;
 pub const DEMO_JUMP_HEIGHT: f64 = 0.4;
+/// Name of the demo's parametric space (walk and run by speed).
+pub const DEMO_SPACE: &str = "locomotion";
+/// Hybrid blend tolerance of the demo space, as a fraction of the bounding-box diagonal: looser
+/// than a production build's default so the demo builds in seconds.
+pub const DEMO_TOLERANCE: f32 = 0.005;
 
 /// What the demo built.
 #[derive(Debug, Clone, PartialEq)]
@@ -26,6 +37,8 @@ pub struct DemoReport {
     pub triangles: usize,
     /// (name, frames, fps, looping) per clip.
     pub clips: Vec<(String, usize, f32, bool)>,
+    /// The parametric spaces and transition graph built.
+    pub motion: MotionSummary,
     pub pack: PackReport,
     /// Wall-clock seconds to generate and write.
     pub seconds: f64,
@@ -63,13 +76,36 @@ pub fn build_demo_with(out_dir: &Path, target_vertices: usize) -> Result<DemoRep
     Ok(build_demo_character(out_dir, target_vertices)?.1)
 }
 
+/// The demo's motion sections: the locomotion space and transitions between every motion.
+pub fn demo_motion_sections() -> (Vec<SpaceEntry>, TransitionsSection) {
+    let space = SpaceEntry {
+        name: DEMO_SPACE.into(),
+        clips: vec!["walk".into(), "run".into()],
+        parameter: OneOrTwo::One("speed".into()),
+        values: None,
+        grid: None,
+        phase_samples: None,
+        tolerance: Some(DEMO_TOLERANCE),
+        nonlinear: true,
+    };
+    (vec![space], TransitionsSection::default())
+}
+
+/// Encodes the demo character with its motion sections (its walk and run may be rotated to a
+/// common cycle start).
+pub fn encode_demo(character: &mut Character) -> Result<(Vec<u8>, PackReport, MotionSummary)> {
+    let (spaces, transitions) = demo_motion_sections();
+    encode_motion_sections(character, &spaces, Some(&transitions), &Silent).context("demo motion sections")
+}
+
 /// [`build_demo_with`], also handing back the character that was packed.
 pub fn build_demo_character(out_dir: &Path, target_vertices: usize) -> Result<(Character, DemoReport)> {
     let start = Instant::now();
     std::fs::create_dir_all(out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
-    let character = demo_character(target_vertices)?;
+    let mut character = demo_character(target_vertices)?;
     let path = out_dir.join(DEMO_PACK_FILE);
-    let pack = write_character(&character, &path)?;
+    let (bytes, pack, motion) = encode_demo(&mut character)?;
+    surfpack_formats::write::write_atomic(&path, &bytes).with_context(|| format!("writing {}", path.display()))?;
     let report = DemoReport {
         path,
         vertices: character.vertex_count,
@@ -79,28 +115,36 @@ pub fn build_demo_character(out_dir: &Path, target_vertices: usize) -> Result<(C
             .iter()
             .map(|s| (s.name.clone(), s.frames.len(), s.fps, s.looping))
             .collect(),
+        motion,
         pack,
         seconds: start.elapsed().as_secs_f64(),
     };
     Ok((character, report))
 }
 
-/// Makes sure a valid demo pack exists at `path` (for the player's first run): keeps a pack that
-/// opens and validates, otherwise builds one there. Returns whether it built.
+/// Whether `bytes` are a demo pack as this version builds it: it validates and has the
+/// locomotion space and a transition graph (an older cache with plain clips does not).
+fn is_current_demo(bytes: &[u8]) -> bool {
+    let aligned = surfpack_formats::write::aligned_copy(bytes);
+    surfpack_formats::validate(&aligned, surfpack_formats::Checksum::Verify)
+        .is_ok_and(|root| root.spaces.iter().any(|s| s.name.as_str() == DEMO_SPACE) && !root.transitions.is_empty())
+}
+
+/// Makes sure a current demo pack exists at `path` (for the player's first run): keeps a pack
+/// that validates and has the demo's space and transitions, otherwise builds one there. Returns
+/// whether it built.
 pub fn ensure_demo_pack(path: &Path) -> Result<bool> {
-    if let Ok(bytes) = std::fs::read(path) {
-        let aligned = surfpack_formats::write::aligned_copy(&bytes);
-        if surfpack_formats::validate(&aligned, surfpack_formats::Checksum::Verify).is_ok() {
-            return Ok(false);
-        }
+    if std::fs::read(path).is_ok_and(|bytes| is_current_demo(&bytes)) {
+        return Ok(false);
     }
     let dir = path
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let character = demo_character(DEMO_VERTICES)?;
-    write_character(&character, path)?;
+    let mut character = demo_character(DEMO_VERTICES)?;
+    let (bytes, _, _) = encode_demo(&mut character)?;
+    surfpack_formats::write::write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))?;
     Ok(true)
 }
 
@@ -112,6 +156,39 @@ impl fmt::Display for DemoReport {
             let kind = if *looping { "loop" } else { "once" };
             writeln!(f, "  {name:<6} {frames:>4} frames at {fps} fps ({kind})")?;
         }
+        for space in &self.motion.spaces {
+            let ranges: Vec<String> = space
+                .map
+                .ranges
+                .iter()
+                .map(|(lo, hi)| format!("{lo:.2}..{hi:.2}"))
+                .collect();
+            write!(
+                f,
+                "  space {}: {} sources, parameter {}",
+                space.name,
+                space.cycle_durations.len(),
+                ranges.join(" x ")
+            )?;
+            match &space.corrections {
+                Some(t) => writeln!(
+                    f,
+                    ", corrections {} per cell x {} keys ({:.1} MB), error {:.1e} of the diagonal (linear {:.1e})",
+                    t.samples_per_cell,
+                    t.phase_keys,
+                    t.bytes as f64 / 1e6,
+                    t.max_error,
+                    t.max_linear_error
+                )?,
+                None => writeln!(f, ", linear")?,
+            }
+        }
+        writeln!(
+            f,
+            "  {} transitions between {} motion pairs",
+            self.motion.transitions,
+            self.motion.pairs.len()
+        )?;
         writeln!(
             f,
             "{} bytes, largest quantization error {:.2} mm, built in {:.2} s",
