@@ -1,24 +1,43 @@
 //! The player's state and its frame: apply inputs, move time, sample the runtime, compute
 //! normals, rasterize, draw the HUD. The window and the headless renderer both drive this.
+//!
+//! A pack with parametric spaces or transitions plays through the runtime's [`Controller`]: it
+//! follows the requested parameter, moves between motions at the pack's transition points,
+//! keeps the world root continuous and reports events. A pack of plain clips plays through a
+//! [`ClipPlayer`], whose root motion the app carries across loops and clip switches with the
+//! runtime's root math.
 
 use crate::camera::{smooth_towards, OrbitCamera};
 use crate::hud;
 use crate::input::{action_for, Action, Input, BINDINGS};
 use crate::raster::{Ground, Rasterizer, Shading};
-use crate::root::{clip_end, clip_root, clip_start, Placement};
-use glam::Vec3;
+use glam::{Mat4, Quat, Vec3};
+use std::collections::VecDeque;
 use std::fmt::Write as _;
 use std::time::{Duration, Instant};
-use surfpack_runtime::{vertex_normals, ClipPlayer, EndMode, Pack};
+use surfpack_runtime::root::{clip_root, compose, inverse, transform_point};
+use surfpack_runtime::{
+    motion_of, vertex_normals, ClipPlayer, Controller, ControllerConfig, EndMode, Event, Motion, Pack, RootKey,
+};
 
-/// Playback rate change per Up/Down press, and its limits.
+/// Playback rate change per Up/Down press in a pack of plain clips, and its limits.
 const RATE_STEP: f32 = 0.25;
 const MAX_RATE: f32 = 4.0;
+/// Up/Down move a space's parameter by its range divided by this.
+pub const PARAMETER_STEPS: f32 = 10.0;
+/// Controller states kept for stepping back (one per tick or frame step).
+const HISTORY: usize = 64;
+/// Controller events the app keeps for the HUD and its callers.
+pub const RECENT_EVENTS: usize = 8;
+/// Events listed on the HUD.
+const HUD_EVENTS: usize = 3;
+const HUD_LINES: usize = 6;
+const HUD_LINE_CAPACITY: usize = 256;
 
 /// Time spent in each stage of one rendered frame.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct StageTimes {
-    /// Decoding and interpolating the frame from the pack (runtime `sample`).
+    /// Decoding, blending and interpolating the frame from the pack (runtime `sample`).
     pub sample: Duration,
     /// Vertex normals (runtime `vertex_normals`).
     pub normals: Duration,
@@ -49,16 +68,50 @@ pub struct ViewOptions {
     pub hud: bool,
 }
 
+/// A controller event as the app saw it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AppEvent {
+    /// Events before this one since the app started (0, 1, 2, ...).
+    pub index: u64,
+    /// Playback clock (seconds of motion time) when it was reported.
+    pub time: f64,
+    pub event: Event,
+}
+
+/// The motion controller and what the app keeps around it.
+struct Controlled {
+    controller: Controller,
+    /// Second buffer for `Controller::sample` (the motion being left during a blend).
+    scratch: Vec<[f32; 3]>,
+    /// Earlier states and clocks, newest last, for stepping back.
+    history: VecDeque<(Controller, f64)>,
+}
+
+enum Playback {
+    /// Plain clips. `offset` places the clip's first frame in the world.
+    Clips {
+        player: ClipPlayer,
+        offset: RootKey,
+    },
+    Controlled(Box<Controlled>),
+}
+
 /// One pack being played.
 pub struct App<'p> {
     pack: Pack<'p>,
     triangles: Vec<[u32; 3]>,
+    /// The frame sampled last: root space for clips, world space under the controller (see
+    /// [`App::model_root`]).
     positions: Vec<[f32; 3]>,
     normals: Vec<[f32; 3]>,
-    player: ClipPlayer,
+    /// Bounding box of `positions` in the character's root space.
+    bounds: (Vec3, Vec3),
+    playback: Playback,
+    /// Seconds of playback time so far (event times).
+    clock: f64,
     paused: bool,
-    /// World placement of the current clip's root space (carried across loops and clips).
-    offset: Placement,
+    events: VecDeque<AppEvent>,
+    event_count: u64,
     /// Ground height in the character's root space (lowest point over all clips).
     ground_y: f32,
     /// What the camera looks at, in the character's root space.
@@ -67,15 +120,65 @@ pub struct App<'p> {
     pub view: ViewOptions,
     pub shading: Shading,
     quit: bool,
-    hud_lines: [String; 4],
+    hud_lines: [String; HUD_LINES],
+    hud_used: usize,
+}
+
+/// `p` placed by `root`.
+fn place(root: RootKey, p: Vec3) -> Vec3 {
+    Vec3::from_array(transform_point(root, p.to_array()))
+}
+
+fn placement_matrix(root: RootKey) -> Mat4 {
+    Mat4::from_rotation_translation(Quat::from_rotation_y(root.yaw), Vec3::from_array(root.translation))
+}
+
+/// Frames per second of a motion (a space: its first source's).
+fn motion_fps(pack: &Pack<'_>, motion: Motion) -> f32 {
+    let clip = match motion {
+        Motion::Clip(i) => pack.clip(i as usize),
+        Motion::Space(i) => pack.space(i as usize).and_then(|s| pack.clip(s.source_clip(0))),
+    };
+    clip.map_or(30.0, |c| c.fps())
+}
+
+/// Whether the pack has a transition from `from` to `to`.
+fn reachable(pack: &Pack<'_>, from: Motion, to: Motion) -> bool {
+    (0..pack.transition_count()).any(|i| {
+        pack.transition(i)
+            .is_some_and(|t| motion_of(&t.from) == from && motion_of(&t.to) == to)
+    })
+}
+
+/// The parameter axis called `name` in any space of the pack.
+pub fn axis_named(pack: &Pack<'_>, name: &str) -> Option<usize> {
+    (0..pack.space_count()).find_map(|s| {
+        let space = pack.space(s)?;
+        (0..space.dimensions()).find(|&a| space.parameter(a).is_some_and(|(n, _, _)| n == name))
+    })
 }
 
 impl<'p> App<'p> {
-    /// Starts playing clip 0 of `pack`. Fails if the pack has no clips.
+    /// Starts playing `pack`: under the motion controller from its first motion when the pack
+    /// has parametric spaces or transitions, else clip 0. Fails if there is nothing to play.
     pub fn new(pack: Pack<'p>) -> anyhow::Result<App<'p>> {
-        let player =
-            ClipPlayer::new(&pack, 0).ok_or_else(|| anyhow::anyhow!("pack '{}' has no clips to play", pack.name()))?;
         let n = pack.vertex_count();
+        let nothing = || anyhow::anyhow!("pack '{}' has no clips to play", pack.name());
+        let playback = if pack.space_count() > 0 || pack.transition_count() > 0 {
+            let first = pack.motions().next().ok_or_else(nothing)?;
+            let controller = Controller::new(&pack, first, ControllerConfig::default())
+                .ok_or_else(|| anyhow::anyhow!("pack '{}': cannot start the motion controller", pack.name()))?;
+            Playback::Controlled(Box::new(Controlled {
+                controller,
+                scratch: vec![[0.0; 3]; n],
+                history: VecDeque::with_capacity(HISTORY),
+            }))
+        } else {
+            Playback::Clips {
+                player: ClipPlayer::new(&pack, 0).ok_or_else(nothing)?,
+                offset: RootKey::default(),
+            }
+        };
         let mut min = Vec3::splat(f32::INFINITY);
         let mut max = Vec3::splat(f32::NEG_INFINITY);
         for c in 0..pack.clip_count() {
@@ -88,9 +191,12 @@ impl<'p> App<'p> {
             triangles: pack.triangles().collect(),
             positions: vec![[0.0; 3]; n],
             normals: vec![[0.0; 3]; n],
-            player,
+            bounds: (Vec3::ZERO, Vec3::ZERO),
+            playback,
+            clock: 0.0,
             paused: false,
-            offset: Placement::IDENTITY,
+            events: VecDeque::with_capacity(RECENT_EVENTS),
+            event_count: 0,
             ground_y: min.y,
             focus_local: Vec3::ZERO,
             camera: OrbitCamera::framing((min + max) * 0.5, (max - min).length() * 0.5),
@@ -102,7 +208,9 @@ impl<'p> App<'p> {
             },
             shading: Shading::default(),
             quit: false,
-            hud_lines: Default::default(),
+            // Room for the longest lines, so the HUD does not allocate frame after frame.
+            hud_lines: std::array::from_fn(|_| String::with_capacity(HUD_LINE_CAPACITY)),
+            hud_used: 0,
         };
         app.sample_positions();
         app.reset_camera();
@@ -113,8 +221,20 @@ impl<'p> App<'p> {
         &self.pack
     }
 
-    pub fn player(&self) -> &ClipPlayer {
-        &self.player
+    /// The clip player, for a pack of plain clips.
+    pub fn player(&self) -> Option<&ClipPlayer> {
+        match &self.playback {
+            Playback::Clips { player, .. } => Some(player),
+            Playback::Controlled(_) => None,
+        }
+    }
+
+    /// The motion controller, for a pack with spaces or transitions.
+    pub fn controller(&self) -> Option<&Controller> {
+        match &self.playback {
+            Playback::Clips { .. } => None,
+            Playback::Controlled(c) => Some(&c.controller),
+        }
     }
 
     pub fn paused(&self) -> bool {
@@ -126,15 +246,51 @@ impl<'p> App<'p> {
         self.quit
     }
 
-    /// Where the character's root is in the world now.
-    pub fn world_root(&self) -> Placement {
-        self.offset.then(&clip_root(&self.clip_view(), &self.player))
+    /// Seconds of playback so far.
+    pub fn clock(&self) -> f64 {
+        self.clock
     }
 
-    fn clip_view(&self) -> surfpack_runtime::ClipView<'p> {
-        self.pack
-            .clip(self.player.clip())
-            .expect("the player plays a clip of this pack")
+    /// The controller's most recent events (at most [`RECENT_EVENTS`]), oldest first.
+    pub fn recent_events(&self) -> impl ExactSizeIterator<Item = &AppEvent> + '_ {
+        self.events.iter()
+    }
+
+    /// Events reported since the app started.
+    pub fn event_count(&self) -> u64 {
+        self.event_count
+    }
+
+    /// The HUD text drawn last, one entry per line.
+    pub fn hud_text(&self) -> impl Iterator<Item = &str> + '_ {
+        self.hud_lines[..self.hud_used].iter().map(String::as_str)
+    }
+
+    /// Where the character's root is in the world now.
+    pub fn world_root(&self) -> RootKey {
+        match &self.playback {
+            Playback::Clips { player, offset } => {
+                let clip = self
+                    .pack
+                    .clip(player.clip())
+                    .expect("the player plays a clip of this pack");
+                compose(*offset, clip_root(&clip, player.frame_position()))
+            }
+            Playback::Controlled(c) => c.controller.world_root(),
+        }
+    }
+
+    /// The frame sampled last, and the placement that puts it in the world: the world root for
+    /// clips (sampled in root space), none under the controller (it samples in world space).
+    pub fn positions(&self) -> &[[f32; 3]] {
+        &self.positions
+    }
+
+    pub fn model_root(&self) -> RootKey {
+        match &self.playback {
+            Playback::Clips { .. } => self.world_root(),
+            Playback::Controlled(_) => RootKey::default(),
+        }
     }
 
     /// Applies one input event.
@@ -145,9 +301,20 @@ impl<'p> App<'p> {
                     self.perform(action);
                 }
             }
-            Input::Clip(name) => {
-                if let Some(index) = self.pack.find_clip(name) {
-                    self.select_clip(index);
+            Input::Clip(name) | Input::Goto(name) => {
+                if let Some(motion) = self.pack.find_motion(name) {
+                    self.go_to(motion);
+                }
+            }
+            Input::Param { name, value } => {
+                let axis = match name {
+                    None => Some(0),
+                    Some(n) => axis_named(&self.pack, n),
+                };
+                if let (Some(axis), Playback::Controlled(c)) = (axis, &mut self.playback) {
+                    let mut p = c.controller.parameter_target();
+                    p[axis] = *value;
+                    c.controller.set_parameter(p);
                 }
             }
             Input::Orbit { yaw, pitch } => self.camera.orbit(*yaw, *pitch),
@@ -161,19 +328,20 @@ impl<'p> App<'p> {
             Action::TogglePause => self.paused = !self.paused,
             Action::StepForward | Action::StepBack => {
                 self.paused = true;
-                let fps = self.clip_view().fps() as f64;
-                let pos = self.player.frame_position();
-                let target = if action == Action::StepForward {
-                    (pos + 1e-6).floor() + 1.0
-                } else {
-                    (pos - 1e-6).ceil() - 1.0
-                };
-                self.move_time(target / fps - self.player.time());
+                self.step(action == Action::StepForward);
             }
-            Action::RateUp => self.set_rate(self.player.rate() + RATE_STEP),
-            Action::RateDown => self.set_rate(self.player.rate() - RATE_STEP),
-            Action::SelectClip(index) => self.select_clip(index),
-            Action::NextClip => self.select_clip((self.player.clip() + 1) % self.pack.clip_count()),
+            Action::Increase => self.nudge(1.0),
+            Action::Decrease => self.nudge(-1.0),
+            Action::SelectMotion(index) => {
+                if let Some(motion) = self.pack.motions().nth(index) {
+                    self.go_to(motion);
+                }
+            }
+            Action::NextMotion => {
+                if let Some(motion) = self.next_motion() {
+                    self.go_to(motion);
+                }
+            }
             Action::ToggleHelp => self.view.help = !self.view.help,
             Action::ToggleWireframe => self.view.wireframe = !self.view.wireframe,
             Action::ToggleGround => self.view.ground = !self.view.ground,
@@ -182,34 +350,124 @@ impl<'p> App<'p> {
         }
     }
 
-    fn set_rate(&mut self, rate: f32) {
-        // Round to the step so repeated presses land on exact values.
-        let rate = ((rate / RATE_STEP).round() * RATE_STEP).clamp(-MAX_RATE, MAX_RATE);
-        self.player.set_rate(rate);
+    /// One frame forwards or back. Clips: to the next or previous stored frame. Controller:
+    /// forwards by one frame period of the motion playing, back to the state before the last
+    /// tick or step (up to [`HISTORY`] of them).
+    fn step(&mut self, forward: bool) {
+        match &mut self.playback {
+            Playback::Clips { player, .. } => {
+                let fps = self.pack.clip(player.clip()).map_or(30.0, |c| c.fps()) as f64;
+                let pos = player.frame_position();
+                let target = if forward {
+                    (pos + 1e-6).floor() + 1.0
+                } else {
+                    (pos - 1e-6).ceil() - 1.0
+                };
+                let delta = target / fps - player.time();
+                self.move_clip_time(delta);
+            }
+            Playback::Controlled(c) if forward => {
+                let dt = 1.0 / motion_fps(&self.pack, c.controller.current().motion);
+                self.advance_controller(dt);
+            }
+            Playback::Controlled(c) => {
+                if let Some((state, clock)) = c.history.pop_back() {
+                    c.controller = state;
+                    self.clock = clock;
+                }
+            }
+        }
+    }
+
+    /// Up/Down: the first parameter of the space playing by a tenth of its range, clamped to the
+    /// range (nothing while a clip plays); the playback rate for plain clips.
+    fn nudge(&mut self, sign: f32) {
+        match &mut self.playback {
+            Playback::Clips { player, .. } => {
+                // Round to the step so repeated presses land on exact values.
+                let rate = player.rate() + sign * RATE_STEP;
+                player.set_rate(((rate / RATE_STEP).round() * RATE_STEP).clamp(-MAX_RATE, MAX_RATE));
+            }
+            Playback::Controlled(c) => {
+                let Motion::Space(s) = c.controller.current().motion else {
+                    return;
+                };
+                if let Some((_, lo, hi)) = self.pack.space(s as usize).and_then(|s| s.parameter(0)) {
+                    let mut p = c.controller.parameter_target();
+                    p[0] = (p[0].clamp(lo, hi) + sign * (hi - lo) / PARAMETER_STEPS).clamp(lo, hi);
+                    c.controller.set_parameter(p);
+                }
+            }
+        }
+    }
+
+    /// Plays `motion`: a clip switch for plain clips, a transition request under the controller.
+    fn go_to(&mut self, motion: Motion) {
+        match (&mut self.playback, motion) {
+            (Playback::Clips { .. }, Motion::Clip(i)) => self.select_clip(i as usize),
+            (Playback::Clips { .. }, Motion::Space(_)) => {}
+            (Playback::Controlled(c), _) => {
+                c.controller.request(&self.pack, motion);
+                self.drain_events();
+            }
+        }
+    }
+
+    /// Tab: the next clip; under the controller, the next motion after the one playing (or the
+    /// one requested) that a transition from the motion playing reaches.
+    fn next_motion(&self) -> Option<Motion> {
+        let count = self.pack.space_count() + self.pack.clip_count();
+        let (from, after) = match &self.playback {
+            Playback::Clips { player, .. } => {
+                let c = Motion::Clip(player.clip() as u32);
+                (c, c)
+            }
+            Playback::Controlled(c) => {
+                let current = c.controller.current().motion;
+                (current, c.controller.pending().unwrap_or(current))
+            }
+        };
+        let start = self.pack.motions().position(|m| m == after)?;
+        (1..count)
+            .map(|k| {
+                self.pack
+                    .motions()
+                    .nth((start + k) % count)
+                    .expect("index below the count")
+            })
+            .find(|&m| self.controller().is_none() || reachable(&self.pack, from, m))
     }
 
     fn select_clip(&mut self, index: usize) {
-        if index >= self.pack.clip_count() || index == self.player.clip() {
+        let here = self.world_root();
+        let Playback::Clips { player, offset } = &mut self.playback else {
+            return;
+        };
+        if index == player.clip() {
             return;
         }
         let Some(mut next) = ClipPlayer::new(&self.pack, index) else {
             return;
         };
-        next.set_rate(self.player.rate());
-        // Keep the world root where it is: the new clip starts where the old one stands.
-        let here = self.world_root();
-        let start = clip_start(&self.pack.clip(index).expect("index checked"));
-        self.offset = here.then(&start.inverse());
-        self.player = next;
+        next.set_rate(player.rate());
+        // Keep the world root where it is: the new clip's first frame starts there.
+        *offset = here;
+        *player = next;
     }
 
     /// Moves clip time by `delta` seconds, carrying the root over each wrap of a loop.
-    fn move_time(&mut self, delta: f64) {
-        let before = self.player.time();
-        self.player.set_time(before + delta);
-        let clip = self.clip_view();
-        let duration = self.player.duration();
-        if self.player.end_mode() != EndMode::Loop || !clip.has_root_motion() || duration <= 0.0 {
+    fn move_clip_time(&mut self, delta: f64) {
+        let Playback::Clips { player, offset } = &mut self.playback else {
+            return;
+        };
+        let before = player.time();
+        player.set_time(before + delta);
+        let clip = self
+            .pack
+            .clip(player.clip())
+            .expect("the player plays a clip of this pack");
+        let duration = player.duration();
+        if player.end_mode() != EndMode::Loop || !clip.has_root_motion() || duration <= 0.0 {
             return;
         }
         // How many times the clock passed the loop point (negative when playing backwards).
@@ -217,14 +475,47 @@ impl<'p> App<'p> {
         if !wraps.is_finite() || wraps == 0.0 {
             return;
         }
-        let (start, end) = (clip_start(&clip), clip_end(&clip));
-        let (one_loop, count) = if wraps > 0.0 {
-            (end.then(&start.inverse()), wraps)
+        // The root's movement over one whole loop: the end of the cycle relative to its start.
+        let one_loop = clip_root(&clip, clip.frame_count() as f64);
+        let (step, count) = if wraps > 0.0 {
+            (one_loop, wraps)
         } else {
-            (start.then(&end.inverse()), -wraps)
+            (inverse(one_loop), -wraps)
         };
         for _ in 0..(count as u32).min(1000) {
-            self.offset = self.offset.then(&one_loop);
+            *offset = compose(*offset, step);
+        }
+    }
+
+    /// Moves the controller on by `dt` seconds, keeping the state before for stepping back.
+    fn advance_controller(&mut self, dt: f32) {
+        let Playback::Controlled(c) = &mut self.playback else {
+            return;
+        };
+        if c.history.len() == HISTORY {
+            c.history.pop_front();
+        }
+        c.history.push_back((c.controller.clone(), self.clock));
+        c.controller.advance(&self.pack, dt);
+        self.clock += dt as f64;
+        self.drain_events();
+    }
+
+    /// Moves the controller's new events into the app's recent events.
+    fn drain_events(&mut self) {
+        let Playback::Controlled(c) = &mut self.playback else {
+            return;
+        };
+        while let Some(event) = c.controller.poll_event() {
+            if self.events.len() == RECENT_EVENTS {
+                self.events.pop_front();
+            }
+            self.events.push_back(AppEvent {
+                index: self.event_count,
+                time: self.clock,
+                event,
+            });
+            self.event_count += 1;
         }
     }
 
@@ -232,14 +523,21 @@ impl<'p> App<'p> {
     /// the camera catching up).
     pub fn tick(&mut self, dt: f32) {
         if !self.paused {
-            self.move_time(dt as f64 * self.player.rate() as f64);
+            match self.player().map(|p| p.rate()) {
+                Some(rate) => {
+                    let delta = dt as f64 * rate as f64;
+                    self.move_clip_time(delta);
+                    self.clock += delta.abs();
+                }
+                None => self.advance_controller(dt),
+            }
         }
         // The camera looks at the centre of the character's bounding box: smoothed in root
-        // space (poses and clip changes move it gently), then placed by the exact root, so a
+        // space (poses and motion changes move it gently), then placed by the exact root, so a
         // running character stays centred instead of trailing behind.
-        let (lo, hi) = self.local_bounds();
+        let (lo, hi) = self.bounds;
         self.focus_local = smooth_towards(self.focus_local, (lo + hi) * 0.5, dt);
-        self.camera.target = self.world_root().transform_point(self.focus_local);
+        self.camera.target = place(self.world_root(), self.focus_local);
     }
 
     /// Bounding box of the positions sampled last, in root space (a point at the origin for
@@ -248,22 +546,38 @@ impl<'p> App<'p> {
         if self.positions.is_empty() {
             return (Vec3::ZERO, Vec3::ZERO);
         }
+        // Under the controller the positions are in world space: undo the root.
+        let to_local = match &self.playback {
+            Playback::Clips { .. } => RootKey::default(),
+            Playback::Controlled(_) => inverse(self.world_root()),
+        };
         self.positions.iter().fold(
             (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-            |(lo, hi), p| (lo.min(Vec3::from_array(*p)), hi.max(Vec3::from_array(*p))),
+            |(lo, hi), p| {
+                let q = Vec3::from_array(transform_point(to_local, *p));
+                (lo.min(q), hi.max(q))
+            },
         )
     }
 
     fn reset_camera(&mut self) {
-        let (lo, hi) = self.local_bounds();
+        let (lo, hi) = self.bounds;
         self.focus_local = (lo + hi) * 0.5;
-        let center = self.world_root().transform_point(self.focus_local);
+        let center = place(self.world_root(), self.focus_local);
         self.camera = OrbitCamera::framing(center, (hi - lo).length() * 0.5);
     }
 
     fn sample_positions(&mut self) {
-        // Cannot fail: the buffer has one entry per vertex and the clip index is the pack's.
-        let _ = self.player.sample(&self.pack, &mut self.positions);
+        // Cannot fail: the buffers have one entry per vertex and the motions are the pack's.
+        match &mut self.playback {
+            Playback::Clips { player, .. } => {
+                let _ = player.sample(&self.pack, &mut self.positions);
+            }
+            Playback::Controlled(c) => {
+                let _ = c.controller.sample(&self.pack, &mut self.positions, &mut c.scratch);
+            }
+        }
+        self.bounds = self.local_bounds();
     }
 
     /// Renders the current state into `image` and returns the time of each stage.
@@ -278,10 +592,10 @@ impl<'p> App<'p> {
         let root = self.world_root();
         image.clear();
         if self.view.ground {
-            let (lo, hi) = self.local_bounds();
+            let (lo, hi) = self.bounds;
             let size = (hi - lo).max_element().max(1e-3);
             // Root keys move on the ground plane, so the ground stays at the clips' lowest point.
-            let below = root.transform_point(Vec3::new((lo.x + hi.x) * 0.5, 0.0, (lo.z + hi.z) * 0.5));
+            let below = place(root, Vec3::new((lo.x + hi.x) * 0.5, 0.0, (lo.z + hi.z) * 0.5));
             let ground = Ground {
                 center: Vec3::new(below.x, self.ground_y, below.z),
                 half_extent: size * 4.0,
@@ -293,7 +607,7 @@ impl<'p> App<'p> {
         }
         image.draw_mesh(
             &view_proj,
-            &root.to_mat4(),
+            &placement_matrix(self.model_root()),
             &self.positions,
             &self.normals,
             &self.triangles,
@@ -314,43 +628,149 @@ impl<'p> App<'p> {
         if !self.view.hud {
             return;
         }
-        let clip = self.clip_view();
-        let [l0, l1, l2, l3] = &mut self.hud_lines;
-        for l in [&mut *l0, &mut *l1, &mut *l2, &mut *l3] {
+        self.write_hud(live, frame);
+        let scale = hud::scale_for(image.height());
+        let lines: [&str; HUD_LINES] = std::array::from_fn(|i| self.hud_lines[i].as_str());
+        hud::draw_panel(image, &lines[..self.hud_used], scale);
+        if self.view.help {
+            let mut lines: Vec<String> = vec!["controls".to_string()];
+            lines.extend(BINDINGS.iter().map(|(keys, what)| format!("{keys:<11} {what}")));
+            let refs: Vec<&str> = lines.iter().map(String::as_str).collect();
+            let y = (self.hud_used + 1) * hud::CELL_HEIGHT * scale + 16;
+            hud::draw_panel_at(image, 4, y, &refs, scale);
+        }
+    }
+
+    /// Fills the HUD lines (reusing their buffers).
+    fn write_hud(&mut self, live: Option<LiveStats>, frame: u64) {
+        for l in &mut self.hud_lines {
             l.clear();
         }
+        let pack = self.pack;
+        let paused = if self.paused { "  PAUSED" } else { "" };
+        let state_bytes = match &self.playback {
+            Playback::Clips { .. } => core::mem::size_of::<ClipPlayer>(),
+            Playback::Controlled(_) => core::mem::size_of::<Controller>(),
+        };
+        let mut lines = self.hud_lines.iter_mut();
+        let mut next = || lines.next().expect("enough HUD lines");
         let _ = write!(
-            l0,
+            next(),
             "{}  pack {:.1} KB  {} verts {} tris  state {} B",
-            self.pack.name(),
-            self.pack.byte_len() as f64 / 1024.0,
-            self.pack.vertex_count(),
+            pack.name(),
+            pack.byte_len() as f64 / 1024.0,
+            pack.vertex_count(),
             self.triangles.len(),
-            core::mem::size_of::<ClipPlayer>(),
+            state_bytes,
         );
-        let (i0, _, _) = self.player.frame_pair();
-        let _ = write!(
-            l1,
-            "clip {}/{} {}  t {:.2}/{:.2} s  frame {}/{}",
-            self.player.clip() + 1,
-            self.pack.clip_count(),
-            clip.name(),
-            self.player.time(),
-            self.player.duration(),
-            i0,
-            clip.frame_count(),
-        );
-        let _ = write!(
-            l2,
-            "rate {:+.2}x{}",
-            self.player.rate(),
-            if self.paused { "  PAUSED" } else { "" }
-        );
+        let mut used = 1;
+        match &self.playback {
+            Playback::Clips { player, .. } => {
+                let clip = pack.clip(player.clip()).expect("the player plays a clip of this pack");
+                let (i0, _, _) = player.frame_pair();
+                let _ = write!(
+                    next(),
+                    "clip {}/{} {}  t {:.2}/{:.2} s  frame {}/{}",
+                    player.clip() + 1,
+                    pack.clip_count(),
+                    clip.name(),
+                    player.time(),
+                    player.duration(),
+                    i0,
+                    clip.frame_count(),
+                );
+                let _ = write!(next(), "rate {:+.2}x{paused}", player.rate());
+                used += 2;
+            }
+            Playback::Controlled(c) => {
+                let c = &c.controller;
+                let current = c.current();
+                let index = pack.motions().position(|m| m == current.motion).map_or(0, |i| i + 1);
+                let _ = write!(
+                    next(),
+                    "motion {index}/{} {}  phase {:.2}{paused}",
+                    pack.space_count() + pack.clip_count(),
+                    pack.motion_name(current.motion),
+                    current.phase,
+                );
+                let line = next();
+                match current.motion {
+                    Motion::Space(s) => {
+                        let space = pack
+                            .space(s as usize)
+                            .expect("the controller plays a space of this pack");
+                        let (value, target) = (c.parameter(), c.parameter_target());
+                        for axis in 0..space.dimensions() {
+                            if let Some((name, lo, hi)) = space.parameter(axis) {
+                                let _ = write!(
+                                    line,
+                                    "{}{name} {:.2} -> {:.2} ({lo:.2}..{hi:.2})",
+                                    if axis > 0 { "  " } else { "" },
+                                    value[axis],
+                                    target[axis],
+                                );
+                            }
+                        }
+                        let _ = write!(line, "  up/down {:.2}", space_step(&space));
+                    }
+                    Motion::Clip(i) => {
+                        let clip = pack.clip(i as usize).expect("the controller plays a clip of this pack");
+                        let span = if clip.looping() {
+                            clip.frame_count()
+                        } else {
+                            clip.frame_count() - 1
+                        };
+                        let _ = write!(
+                            line,
+                            "clip frame {}/{}  (no parameter)",
+                            (current.phase * span as f64) as usize,
+                            clip.frame_count()
+                        );
+                    }
+                }
+                let line = next();
+                if let (Some(from), Some(progress)) = (c.blending_from(), c.blend_progress()) {
+                    let _ = write!(
+                        line,
+                        "blend {} -> {} {:.0}%  ",
+                        pack.motion_name(from.motion),
+                        pack.motion_name(current.motion),
+                        progress * 100.0
+                    );
+                }
+                match c.pending() {
+                    Some(to) => {
+                        let _ = write!(line, "pending {}", pack.motion_name(to));
+                        // The wait the controller announced, less the time since.
+                        let scheduled = self.events.iter().rev().find_map(|e| match e.event {
+                            Event::Scheduled { to: t, wait, .. } if t == to => Some(e.time + wait as f64),
+                            _ => None,
+                        });
+                        if let Some(at) = scheduled {
+                            let _ = write!(line, " in {:.2} s", (at - self.clock).max(0.0));
+                        }
+                    }
+                    None if c.blending_from().is_none() => {
+                        let _ = write!(line, "no transition pending");
+                    }
+                    None => {}
+                }
+                let line = next();
+                let _ = write!(line, "events:");
+                let skip = self.events.len().saturating_sub(HUD_EVENTS);
+                for e in self.events.iter().skip(skip) {
+                    let _ = write!(line, "  {:.2} ", e.time);
+                    describe_event(&pack, &e.event, line);
+                }
+                used += 4;
+            }
+        }
+        let line = next();
         match live {
             Some(s) => {
                 let ms = |d: Duration| d.as_secs_f64() * 1000.0;
                 let _ = write!(
-                    l3,
+                    line,
                     "{:.0} fps  {:.2} ms: sample {:.2} normals {:.2} raster {:.2}",
                     s.fps,
                     ms(s.stages.total()),
@@ -360,19 +780,29 @@ impl<'p> App<'p> {
                 );
             }
             None => {
-                let _ = write!(l3, "headless frame {frame}   h: controls");
+                let _ = write!(line, "headless frame {frame}   h: controls");
             }
         }
-        let scale = hud::scale_for(image.height());
-        hud::draw_panel(image, &[l0.as_str(), l1.as_str(), l2.as_str(), l3.as_str()], scale);
-        if self.view.help {
-            let mut lines: Vec<String> = vec!["controls".to_string()];
-            lines.extend(BINDINGS.iter().map(|(keys, what)| format!("{keys:<11} {what}")));
-            let refs: Vec<&str> = lines.iter().map(String::as_str).collect();
-            let y = 5 * hud::CELL_HEIGHT * scale + 16;
-            hud::draw_panel_at(image, 4, y, &refs, scale);
-        }
+        self.hud_used = used + 1;
     }
+}
+
+/// What Up/Down add to a space's first parameter.
+fn space_step(space: &surfpack_runtime::SpaceView<'_>) -> f32 {
+    space
+        .parameter(0)
+        .map_or(0.0, |(_, lo, hi)| (hi - lo) / PARAMETER_STEPS)
+}
+
+/// A controller event in a few words.
+fn describe_event(pack: &Pack<'_>, event: &Event, out: &mut String) {
+    let name = |m: Motion| pack.motion_name(m);
+    let _ = match *event {
+        Event::Scheduled { to, wait, .. } => write!(out, "scheduled {} in {wait:.2} s", name(to)),
+        Event::Rejected { to } => write!(out, "no transition to {}", name(to)),
+        Event::Started { from, to, .. } => write!(out, "started {} -> {}", name(from), name(to)),
+        Event::Finished { to } => write!(out, "finished, {} plays", name(to)),
+    };
 }
 
 /// A round grid spacing (1, 2 or 5 times a power of ten) giving a few lines per character.
@@ -399,5 +829,15 @@ mod tests {
         assert_eq!(grid_spacing(1.7), 0.5);
         assert_eq!(grid_spacing(3.0), 1.0);
         assert!((grid_spacing(170.0) - 50.0).abs() < 1e-3);
+    }
+
+    #[test]
+    fn placement_matrix_matches_the_runtime_transform() {
+        let root = RootKey {
+            translation: [1.0, 0.5, -2.0],
+            yaw: 0.7,
+        };
+        let p = Vec3::new(0.3, 1.0, 0.2);
+        assert!((placement_matrix(root).transform_point3(p) - place(root, p)).length() < 1e-5);
     }
 }

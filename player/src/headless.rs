@@ -2,7 +2,7 @@
 //! The clock advances exactly `1 / fps` per frame and the HUD shows no timings, so the same
 //! pack and script give the same bytes on every run.
 
-use crate::app::App;
+use crate::app::{App, AppEvent};
 use crate::input::Input;
 use crate::raster::Rasterizer;
 use crate::record::Recording;
@@ -37,6 +37,11 @@ pub struct HeadlessReport {
     pub contact_sheet: PathBuf,
     /// Pixels that are not background, per frame (a frame with 0 shows nothing).
     pub drawn_pixels: Vec<usize>,
+    /// The HUD text of each frame, lines joined by newlines (empty with the HUD off).
+    pub hud_text: Vec<String>,
+    /// Every controller event, with the frame it was reported before (the inputs of that frame
+    /// and the clock step before it).
+    pub events: Vec<(usize, AppEvent)>,
 }
 
 /// Thumbnails on the contact sheet: at most this many, in this many columns.
@@ -74,7 +79,10 @@ pub fn render(
         frames: Vec::with_capacity(options.frames),
         contact_sheet: dir.join("contact_sheet.png"),
         drawn_pixels: Vec::with_capacity(options.frames),
+        hud_text: Vec::with_capacity(options.frames),
+        events: Vec::new(),
     };
+    let mut seen = app.event_count();
     let mut rgb = Vec::new();
     for frame in 0..options.frames {
         let time = frame as f64 / options.fps as f64;
@@ -92,9 +100,20 @@ pub fn render(
         for input in &inputs {
             app.apply(input);
         }
+        // Events since the last frame (the step before it and this frame's inputs); the app
+        // keeps the last few, which is more than one frame makes.
+        report
+            .events
+            .extend(app.recent_events().filter(|e| e.index >= seen).map(|e| (frame, *e)));
+        seen = app.event_count();
         app.render(&mut image);
         report.drawn_pixels.push(count_changed(&image, &background));
         app.draw_hud(&mut image, None, frame as u64);
+        report.hud_text.push(if app.view.hud {
+            app.hud_text().collect::<Vec<_>>().join("\n")
+        } else {
+            String::new()
+        });
         image.write_rgb8(&mut rgb);
         let path = dir.join(format!("frame_{frame:05}.png"));
         write_png(&path, options.width, options.height, &rgb)?;

@@ -1,8 +1,10 @@
 //! Every control of the player in one place: the keys it knows, what each key does, and the
 //! input events that scripts, recordings and the window all feed into the app.
 //!
-//! A later version (parametric control and transitions) changes what the keys do by editing
-//! [`action_for`] and [`BINDINGS`] only.
+//! The same keys drive both kinds of pack: a pack with parametric spaces or transitions plays
+//! through the runtime's motion controller (up/down set the parameter, number keys request
+//! transitions), a pack of plain clips through a clip player (up/down set the rate, number keys
+//! switch clips). What an [`Action`] means in each is decided in `app.rs`.
 
 use serde::{Deserialize, Serialize};
 
@@ -31,15 +33,20 @@ pub enum Key {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Action {
     TogglePause,
-    /// Pause and move one stored frame forwards.
+    /// Pause and move one frame forwards.
     StepForward,
-    /// Pause and move one stored frame backwards.
+    /// Pause and move one frame backwards.
     StepBack,
-    RateUp,
-    RateDown,
-    /// Play clip `n` (0-based).
-    SelectClip(usize),
-    NextClip,
+    /// Raise the parameter of the space playing by a tenth of its range (plain clips: the
+    /// playback rate by 0.25).
+    Increase,
+    /// Lower the parameter, or the playback rate.
+    Decrease,
+    /// Go to motion `n` (0-based, in `Pack::motions()` order: spaces, then clips): a transition
+    /// request under the controller, a clip switch in a pack of plain clips.
+    SelectMotion(usize),
+    /// Go to the next motion (under the controller: the next one a transition reaches).
+    NextMotion,
     ToggleHelp,
     ToggleWireframe,
     ToggleGround,
@@ -48,11 +55,11 @@ pub enum Action {
 }
 
 /// An input event: what the window produces each frame, what script lines become, and what a
-/// recording stores.
+/// recording stores. New variants go at the end, so older recordings still decode.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Input {
     Key(Key),
-    /// Play the clip with this name.
+    /// Play the clip with this name (under the controller: request it, like [`Input::Goto`]).
     Clip(String),
     /// Turn the camera by degrees.
     Orbit {
@@ -61,14 +68,22 @@ pub enum Input {
     },
     /// Zoom by wheel notches (positive is closer).
     Zoom(f32),
+    /// Go to the motion (space or clip) with this name.
+    Goto(String),
+    /// Request a parameter value: the axis called `name` (any space's), or with `None` the
+    /// first axis of the space playing.
+    Param {
+        name: Option<String>,
+        value: f32,
+    },
 }
 
 /// The controls as shown by the help overlay: keys, then what they do.
 pub const BINDINGS: &[(&str, &str)] = &[
     ("space", "pause / play"),
     ("left right", "step one frame"),
-    ("up down", "playback rate"),
-    ("1-9, tab", "choose clip / next clip"),
+    ("up down", "parameter (clips: rate)"),
+    ("1-9, tab", "go to motion / next"),
     ("mouse drag", "orbit camera"),
     ("wheel", "zoom"),
     ("w", "wireframe overlay"),
@@ -84,11 +99,11 @@ pub fn action_for(key: Key) -> Option<Action> {
         Key::Space => Action::TogglePause,
         Key::Right => Action::StepForward,
         Key::Left => Action::StepBack,
-        Key::Up => Action::RateUp,
-        Key::Down => Action::RateDown,
-        Key::Tab => Action::NextClip,
+        Key::Up => Action::Increase,
+        Key::Down => Action::Decrease,
+        Key::Tab => Action::NextMotion,
         Key::Digit(0) => return None,
-        Key::Digit(d) => Action::SelectClip(d as usize - 1),
+        Key::Digit(d) => Action::SelectMotion(d as usize - 1),
         Key::H | Key::Question => Action::ToggleHelp,
         Key::W => Action::ToggleWireframe,
         Key::G => Action::ToggleGround,
@@ -121,7 +136,7 @@ impl Key {
         })
     }
 
-    /// Whether holding the key down repeats it (stepping and rate do; toggles do not).
+    /// Whether holding the key down repeats it (stepping and the parameter do; toggles do not).
     pub fn repeats(&self) -> bool {
         matches!(self, Key::Left | Key::Right | Key::Up | Key::Down)
     }
@@ -173,9 +188,9 @@ mod tests {
     }
 
     #[test]
-    fn number_keys_choose_clips_from_one() {
-        assert_eq!(action_for(Key::Digit(1)), Some(Action::SelectClip(0)));
-        assert_eq!(action_for(Key::Digit(9)), Some(Action::SelectClip(8)));
+    fn number_keys_choose_motions_from_one() {
+        assert_eq!(action_for(Key::Digit(1)), Some(Action::SelectMotion(0)));
+        assert_eq!(action_for(Key::Digit(9)), Some(Action::SelectMotion(8)));
         assert_eq!(action_for(Key::Digit(0)), None);
         assert_eq!(action_for(Key::Question), action_for(Key::H));
     }

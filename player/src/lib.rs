@@ -3,8 +3,9 @@
 //! One file per concern: [`raster`] (software rasterizer), [`camera`] (orbit camera),
 //! [`hud`] (bitmap-font overlay), [`input`] (every key binding), [`script`] (timed control
 //! events), [`record`] (input recording and replay), [`headless`] (PNG frames and contact
-//! sheet), [`window`] (minifb), [`app`] (the player state and its frame), [`root`] (root
-//! motion in the world), [`demo`] (the demo pack), [`shapes`] (known meshes for tests).
+//! sheet), [`window`] (minifb), [`app`] (the player state and its frame, over the runtime's
+//! motion controller or clip player), [`demo`] (the demo pack), [`shapes`] (known meshes for
+//! tests).
 
 pub mod app;
 pub mod camera;
@@ -14,7 +15,6 @@ pub mod hud;
 pub mod input;
 pub mod raster;
 pub mod record;
-pub mod root;
 pub mod script;
 pub mod shapes;
 pub mod window;

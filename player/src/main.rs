@@ -31,7 +31,7 @@ struct Args {
     /// Headless frame rate (clock step per frame).
     #[arg(long, default_value_t = 30.0)]
     fps: f32,
-    /// Timed control events, one per line (e.g. `1.5 key Up`, `2.0 clip run`).
+    /// Timed control events, one per line (e.g. `1.5 key Up`, `2.0 goto jump`, `3 param 2.5`).
     #[arg(long, conflicts_with = "replay")]
     script: Option<PathBuf>,
     /// Record every frame's inputs and time step to this file.
@@ -81,7 +81,7 @@ fn run(args: Args) -> anyhow::Result<()> {
     let script = match &args.script {
         Some(path) => {
             let s = Script::load(path)?;
-            s.check_clips(&pack)
+            s.check(&pack)
                 .map_err(|e| anyhow::anyhow!("{}:{}: {}", path.display(), e.line, e.message))?;
             Some(s)
         }

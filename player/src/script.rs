@@ -8,10 +8,14 @@
 //! 2.0  clip run         # play the clip called "run"
 //! 2.5  orbit 30 -10     # turn the camera: yaw and pitch in degrees
 //! 3.0  zoom 2           # wheel notches, positive is closer
+//! 3.5  goto jump        # go to a motion (space or clip): a transition under the controller
+//! 4.0  param 2.5        # request the first parameter of the space playing ...
+//! 4.5  param speed 1.6  # ... or a parameter by its name
 //! ```
 //!
 //! Times are seconds from the start and must not decrease. `#` starts a comment.
 
+use crate::app::axis_named;
 use crate::input::{Input, Key};
 use std::fmt;
 use std::path::Path;
@@ -73,7 +77,9 @@ impl Script {
             }
             last_time = time;
             let Some(&command) = words.get(1) else {
-                return Err(err("missing event after the time (key, clip, orbit or zoom)".into()));
+                return Err(err(
+                    "missing event after the time (key, clip, goto, param, orbit or zoom)".into(),
+                ));
             };
             let args = &words[2..];
             let want = |count: usize, usage: &str| {
@@ -114,9 +120,24 @@ impl Script {
                     want(1, "zoom NOTCHES")?;
                     Input::Zoom(number(args[0])?)
                 }
+                "goto" => {
+                    want(1, "goto MOTION")?;
+                    Input::Goto(args[0].to_string())
+                }
+                "param" => match args {
+                    [value] => Input::Param {
+                        name: None,
+                        value: number(value)?,
+                    },
+                    [name, value] => Input::Param {
+                        name: Some(name.to_string()),
+                        value: number(value)?,
+                    },
+                    _ => return Err(err("'param' takes VALUE or NAME VALUE, e.g. param speed 2.5".into())),
+                },
                 other => {
                     return Err(err(format!(
-                        "unknown event '{other}' (expected key, clip, orbit or zoom)"
+                        "unknown event '{other}' (expected key, clip, goto, param, orbit or zoom)"
                     )))
                 }
             };
@@ -132,20 +153,45 @@ impl Script {
         Script::parse(&text).map_err(|e| anyhow::anyhow!("{}:{}: {}", path.display(), e.line, e.message))
     }
 
-    /// Checks that every clip the script names exists in `pack`.
-    pub fn check_clips(&self, pack: &Pack<'_>) -> Result<(), ScriptError> {
+    /// Checks the names the script uses against `pack`: every `clip` is a clip, every `goto` a
+    /// motion, every `param` an axis of a space (and a `param` needs a space at all).
+    pub fn check(&self, pack: &Pack<'_>) -> Result<(), ScriptError> {
         for event in &self.events {
-            if let Input::Clip(name) = &event.input {
-                if pack.find_clip(name).is_none() {
+            let fail = |message: String| {
+                Err(ScriptError {
+                    line: event.line,
+                    message,
+                })
+            };
+            match &event.input {
+                Input::Clip(name) if pack.find_clip(name).is_none() => {
                     let names: Vec<&str> = (0..pack.clip_count())
                         .filter_map(|c| pack.clip(c))
                         .map(|c| c.name())
                         .collect();
-                    return Err(ScriptError {
-                        line: event.line,
-                        message: format!("the pack has no clip '{name}' (clips: {})", names.join(", ")),
-                    });
+                    return fail(format!("the pack has no clip '{name}' (clips: {})", names.join(", ")));
                 }
+                Input::Goto(name) if pack.find_motion(name).is_none() => {
+                    let names: Vec<&str> = pack.motions().map(|m| pack.motion_name(m)).collect();
+                    return fail(format!(
+                        "the pack has no motion '{name}' (motions: {})",
+                        names.join(", ")
+                    ));
+                }
+                Input::Param { .. } if pack.space_count() == 0 => {
+                    return fail("'param' needs a parametric space, and the pack has none".into());
+                }
+                Input::Param { name: Some(name), .. } if axis_named(pack, name).is_none() => {
+                    let names: Vec<&str> = (0..pack.space_count())
+                        .filter_map(|s| pack.space(s))
+                        .flat_map(|s| (0..s.dimensions()).filter_map(move |a| s.parameter(a).map(|p| p.0)))
+                        .collect();
+                    return fail(format!(
+                        "no space of the pack has a parameter '{name}' (parameters: {})",
+                        names.join(", ")
+                    ));
+                }
+                _ => {}
             }
         }
         Ok(())
@@ -186,7 +232,7 @@ mod tests {
     #[test]
     fn parses_every_event_kind() {
         let s =
-            Script::parse("# demo\n\n0.5 key Space\n1.5 key Up # faster\n2 clip run\n2.5 orbit 30 -10\n3 zoom -1.5\n")
+            Script::parse("# demo\n\n0.5 key Space\n1.5 key Up # faster\n2 clip run\n2.5 orbit 30 -10\n3 zoom -1.5\n3.5 goto jump\n4 param 2.5\n4.5 param speed 1.6\n")
                 .unwrap();
         let inputs: Vec<_> = s.events.iter().map(|e| (e.time, e.input.clone(), e.line)).collect();
         assert_eq!(
@@ -204,6 +250,16 @@ mod tests {
                     6
                 ),
                 (3.0, Input::Zoom(-1.5), 7),
+                (3.5, Input::Goto("jump".into()), 8),
+                (4.0, Input::Param { name: None, value: 2.5 }, 9),
+                (
+                    4.5,
+                    Input::Param {
+                        name: Some("speed".into()),
+                        value: 1.6
+                    },
+                    10
+                ),
             ]
         );
     }
@@ -221,6 +277,10 @@ mod tests {
             ("\n\n\n-1 key Up\n", 4, ">= 0"),
             ("0 key Up\n2.0\n", 2, "missing event"),
             ("nan key Up\n", 1, "finite"),
+            ("0 goto\n", 1, "'goto' takes 1 argument"),
+            ("0 param\n", 1, "'param' takes VALUE or NAME VALUE"),
+            ("0 param speed fast\n", 1, "'fast' is not a number"),
+            ("0 param a b c\n", 1, "'param' takes"),
         ];
         for (text, line, needle) in cases {
             let e = Script::parse(text).expect_err(text);

@@ -1,5 +1,6 @@
-//! A player frame (tick, sample, normals, raster incl. ground, shadow and wireframe)
-//! allocates nothing once the app and image exist: a counting global allocator watches.
+//! A player frame (tick, sample, normals, raster incl. ground, shadow and wireframe) allocates
+//! nothing once the app and image exist, for plain clips and under the motion controller with
+//! transitions, requests, frame steps and the HUD: a counting global allocator watches.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -57,4 +58,54 @@ fn rendering_frames_allocates_nothing() {
     let allocations = COUNT.with(|c| c.get());
     assert_eq!(allocations, 0, "{allocations} allocations in 300 frames");
     assert!(image.count_pixels_not(0) > 0);
+}
+
+#[test]
+fn frames_under_the_controller_with_transitions_allocate_nothing() {
+    // The demo pack (locomotion space, jump, idle, transitions) at a low resolution.
+    let mut character = surfpack_offline::performer::demo::demo_character(2000).unwrap();
+    let (bytes, _, _) = surfpack_offline::performer::demo::encode_demo(&mut character).unwrap();
+    let bytes = surfpack_formats::write::aligned_copy(&bytes);
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    let mut app = App::new(pack).unwrap();
+    app.apply(&Input::Key(Key::W));
+    let mut image = Rasterizer::new(200, 150);
+    app.render(&mut image);
+    app.draw_hud(&mut image, None, 0);
+    let digit = |name: &str| Key::Digit(pack.motions().position(|m| pack.motion_name(m) == name).unwrap() as u8 + 1);
+    let (locomotion, jump, idle) = (digit("locomotion"), digit("jump"), digit("idle"));
+    let (mut blending, mut pending) = (0, 0);
+    let events_before = app.event_count();
+    WATCHED.with(|w| w.set(true));
+    for frame in 0..600 {
+        // A request every 40 frames, the parameter up and down, a pause with frame steps.
+        match frame % 120 {
+            0 => app.apply(&Input::Key(jump)),
+            40 => app.apply(&Input::Key(locomotion)),
+            60 => app.apply(&Input::Key(Key::Up)),
+            80 => app.apply(&Input::Key(idle)),
+            90 => app.apply(&Input::Key(Key::Down)),
+            100 => app.apply(&Input::Key(Key::Tab)),
+            110 | 113 => app.apply(&Input::Key(Key::Space)),
+            111 => app.apply(&Input::Key(Key::Right)),
+            112 => app.apply(&Input::Key(Key::Left)),
+            _ => {}
+        }
+        app.tick(1.0 / 30.0);
+        app.apply(&Input::Orbit { yaw: 2.0, pitch: 0.1 });
+        app.render(&mut image);
+        app.draw_hud(&mut image, None, frame);
+        let c = app.controller().unwrap();
+        blending += c.blend_progress().is_some() as usize;
+        pending += c.pending().is_some() as usize;
+    }
+    WATCHED.with(|w| w.set(false));
+    let allocations = COUNT.with(|c| c.get());
+    assert_eq!(allocations, 0, "{allocations} allocations in 600 controller frames");
+    let events = app.event_count() - events_before;
+    println!("600 frames: {blending} blending, {pending} with a request pending, {events} events");
+    assert!(
+        blending >= 20 && pending >= 5 && events >= 20,
+        "{blending} {pending} {events}"
+    );
 }

@@ -223,7 +223,7 @@ fn the_demo_pack_renders_non_empty_frames_in_every_clip() {
         );
     }
     assert_eq!(
-        app.player().clip(),
+        app.player().expect("plain clips play without the controller").clip(),
         pack.clip_count() - 1,
         "the script reached the last clip"
     );
@@ -345,12 +345,13 @@ fn root_motion_carries_on_across_loops_and_clip_changes() {
     };
     let bytes = surfpack_formats::write::aligned_copy(&surfpack_formats::write::encode_pack(&pack));
     let mut app = App::new(Pack::from_bytes(&bytes).unwrap()).unwrap();
+    let at = |app: &App<'_>| Vec3::from_array(app.world_root().translation);
     let dt = 1.0 / 30.0;
-    let mut previous = app.world_root().translation;
+    let mut previous = at(&app);
     // 2.5 s of walking spans two loop wraps; the root moves 1/30 m every step, no jumps.
     for step in 0..75 {
         app.tick(dt);
-        let now = app.world_root().translation;
+        let now = at(&app);
         let moved = now.x - previous.x;
         assert!((moved - dt).abs() < 1e-3, "step {step}: moved {moved}");
         previous = now;
@@ -361,9 +362,9 @@ fn root_motion_carries_on_across_loops_and_clip_changes() {
     for _ in 0..11 {
         app.apply(&surfpack_player::input::Input::Key(surfpack_player::input::Key::Up));
     }
-    assert_eq!(app.player().rate(), 4.0);
+    assert_eq!(app.player().unwrap().rate(), 4.0);
     app.tick(0.9);
-    let far = app.world_root().translation;
+    let far = at(&app);
     assert!((far.x - previous.x - 3.6).abs() < 1e-2, "moved {}", far.x - previous.x);
     previous = far;
     // Switching clips keeps the character where it stands (and the rate), then it turns in
@@ -371,15 +372,15 @@ fn root_motion_carries_on_across_loops_and_clip_changes() {
     app.apply(&surfpack_player::input::Input::Clip("turn".into()));
     let after = app.world_root();
     assert!(
-        (after.translation - previous).length() < 1e-4,
-        "{} vs {previous}",
+        (Vec3::from_array(after.translation) - previous).length() < 1e-4,
+        "{:?} vs {previous}",
         after.translation
     );
     for _ in 0..45 {
         app.tick(dt);
     }
     let turned = app.world_root();
-    assert!((turned.translation - previous).length() < 1e-3);
+    assert!((Vec3::from_array(turned.translation) - previous).length() < 1e-3);
     // 1 rad/s for 1.5 s at the kept rate of 4.
     assert!(
         (turned.yaw - after.yaw - 6.0).abs() < 1e-2,

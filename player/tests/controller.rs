@@ -1,0 +1,289 @@
+//! The player over the runtime's motion controller, on the demo pack (locomotion space, jump,
+//! idle, transitions): keys raise the parameter and the character's speed, number keys request
+//! transitions that the HUD and the events follow, stepping back restores the exact state, and
+//! one script gives the same bytes on every run.
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+use surfpack_formats::write::AlignedBytes;
+use surfpack_player::app::AppEvent;
+use surfpack_player::headless::{self, Control, HeadlessOptions};
+use surfpack_player::input::{Input, Key};
+use surfpack_player::raster::Rasterizer;
+use surfpack_player::script::Script;
+use surfpack_player::App;
+use surfpack_runtime::root::transform_point;
+use surfpack_runtime::{Event, Motion, Pack};
+
+const FPS: f32 = 30.0;
+
+/// The demo pack at a low resolution (built once per test binary).
+fn demo() -> Pack<'static> {
+    static BYTES: OnceLock<AlignedBytes> = OnceLock::new();
+    let bytes = BYTES.get_or_init(|| {
+        let mut character = surfpack_offline::performer::demo::demo_character(2000).unwrap();
+        let (bytes, _, _) = surfpack_offline::performer::demo::encode_demo(&mut character).unwrap();
+        surfpack_formats::write::aligned_copy(&bytes)
+    });
+    Pack::from_bytes(bytes).unwrap()
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("surfpack-player-ctl-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn options(out: &Path, frames: usize) -> HeadlessOptions {
+    HeadlessOptions {
+        frames,
+        out_dir: out.to_path_buf(),
+        width: 160,
+        height: 120,
+        fps: FPS,
+    }
+}
+
+/// Centroid of the frame rendered last, in the world.
+fn world_centroid(app: &App<'_>) -> [f32; 3] {
+    let root = app.model_root();
+    let mut sum = [0.0f64; 3];
+    for p in app.positions() {
+        let q = transform_point(root, *p);
+        for k in 0..3 {
+            sum[k] += q[k] as f64;
+        }
+    }
+    let n = app.positions().len() as f64;
+    sum.map(|s| (s / n) as f32)
+}
+
+fn ground_distance(a: [f32; 3], b: [f32; 3]) -> f32 {
+    ((a[0] - b[0]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+#[test]
+fn the_demo_pack_plays_under_the_controller_from_locomotion() {
+    let pack = demo();
+    let app = App::new(pack).unwrap();
+    let c = app
+        .controller()
+        .expect("a pack with a space plays under the controller");
+    assert!(app.player().is_none());
+    assert_eq!(pack.motion_name(c.current().motion), "locomotion");
+    let (_, lo, hi) = pack.space(0).unwrap().parameter(0).unwrap();
+    assert!((c.parameter()[0] - 0.5 * (lo + hi)).abs() < 1e-6);
+}
+
+#[test]
+fn up_keys_raise_the_parameter_and_the_rendered_speed() {
+    let pack = demo();
+    let (name, lo, hi) = pack.space(0).unwrap().parameter(0).unwrap();
+    assert_eq!(name, "speed");
+    // Down to the slowest, then after 4 s up to the fastest, by key presses.
+    let mut script = String::new();
+    for k in 0..6 {
+        script += &format!("{:.2} key Down\n", 0.1 + k as f64 * 0.05);
+    }
+    for k in 0..11 {
+        script += &format!("{:.2} key Up\n", 4.0 + k as f64 * 0.05);
+    }
+    let script = Script::parse(&script).unwrap();
+    script.check(&pack).unwrap();
+    let mut app = App::new(pack).unwrap();
+    let mut image = Rasterizer::new(96, 64);
+    let mut cursor = script.cursor();
+    let (mut centroids, mut targets, mut values) = (Vec::new(), Vec::new(), Vec::new());
+    for frame in 0..=240 {
+        for e in cursor.due(frame as f64 / FPS as f64) {
+            app.apply(&e.input);
+        }
+        app.render(&mut image);
+        centroids.push(world_centroid(&app));
+        let c = app.controller().unwrap();
+        targets.push(c.parameter_target()[0]);
+        values.push(c.parameter()[0]);
+        app.tick(1.0 / FPS);
+    }
+    assert_eq!(targets[100], lo, "six Down presses from the middle reach the bottom");
+    assert_eq!(targets[239], hi, "eleven Up presses reach the top");
+    // Each press moved the target by a tenth of the range (clamped at the ends).
+    let step = (hi - lo) / surfpack_player::app::PARAMETER_STEPS;
+    assert!((targets[4] - (0.5 * (lo + hi) - step)).abs() < 1e-5, "{}", targets[4]);
+    // The smoothed parameter follows the target.
+    assert!(
+        (values[119] - lo).abs() < 0.02 && (values[239] - hi).abs() < 0.02,
+        "{} {}",
+        values[119],
+        values[239]
+    );
+    // The character moves at the speed asked for, measured on the rendered frames (whole
+    // seconds, so the gait's sway within a cycle averages out).
+    let speed = |a: usize, b: usize| ground_distance(centroids[a], centroids[b]) / ((b - a) as f32 / FPS);
+    let (slow, fast) = (speed(60, 120), speed(180, 240));
+    println!("speed {lo:.2} m/s requested: played {slow:.3}; {hi:.2} requested: played {fast:.3}");
+    assert!((slow - lo).abs() < 0.05 * lo, "slow: played {slow}, asked {lo}");
+    assert!((fast - hi).abs() < 0.05 * hi, "fast: played {fast}, asked {hi}");
+}
+
+fn find(events: &[(usize, AppEvent)], pred: impl Fn(&Event) -> bool) -> Option<usize> {
+    events.iter().find(|(_, e)| pred(&e.event)).map(|(f, _)| *f)
+}
+
+#[test]
+fn a_number_key_schedules_starts_and_finishes_a_transition() {
+    let pack = demo();
+    let jump = pack.find_motion("jump").unwrap();
+    let walk = pack.find_motion("walk").unwrap();
+    let locomotion = pack.find_motion("locomotion").unwrap();
+    let digit = |m: Motion| pack.motions().position(|x| x == m).unwrap() + 1;
+    // The walk is a source of the space, not a node of the graph: its request is refused.
+    let script = format!("0.5 key {}\n1.0 key {}\n", digit(walk), digit(jump));
+    let script = Script::parse(&script).unwrap();
+    let dir = temp_dir("transition");
+    let mut app = App::new(pack).unwrap();
+    let report = headless::render(&mut app, &options(&dir, 75), Control::Script(&script), None).unwrap();
+    let events = &report.events;
+    for (frame, e) in events {
+        println!("frame {frame}: {:?}", e.event);
+    }
+    let rejected = find(events, |e| *e == Event::Rejected { to: walk }).expect("walk refused");
+    let scheduled = find(events, |e| matches!(e, Event::Scheduled { to, .. } if *to == jump)).expect("scheduled");
+    let started = find(
+        events,
+        |e| matches!(e, Event::Started { from, to, .. } if (*from, *to) == (locomotion, jump)),
+    )
+    .expect("started");
+    let finished = find(events, |e| *e == Event::Finished { to: jump }).expect("finished");
+    assert_eq!(
+        (rejected, scheduled),
+        (15, 30),
+        "requests are answered in the frame of the key"
+    );
+    assert!(
+        scheduled <= started && started < finished,
+        "{scheduled} {started} {finished}"
+    );
+    // The blend lasts the transition's window (5 frames at 30 fps).
+    assert!((5..=6).contains(&(finished - started)), "{started}..{finished}");
+    let hud = &report.hud_text;
+    assert!(hud[rejected].contains("no transition to walk"), "{}", hud[rejected]);
+    if started > scheduled {
+        assert!(hud[scheduled].contains("pending jump"), "{}", hud[scheduled]);
+    }
+    assert!(
+        hud[started + 2].contains("blend locomotion -> jump"),
+        "{}",
+        hud[started + 2]
+    );
+    assert!(
+        hud[finished].contains("motion 4/5 jump") && hud[finished].contains("finished, jump plays"),
+        "{}",
+        hud[finished]
+    );
+    assert!(
+        hud[0].contains("motion 1/5 locomotion") && hud[0].contains("speed"),
+        "{}",
+        hud[0]
+    );
+    assert_eq!(app.controller().unwrap().current().motion, jump);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn stepping_back_restores_the_exact_frame() {
+    let pack = demo();
+    let mut app = App::new(pack).unwrap();
+    let mut image = Rasterizer::new(64, 48);
+    for _ in 0..20 {
+        app.tick(1.0 / FPS);
+    }
+    app.apply(&Input::Goto("idle".into()));
+    app.apply(&Input::Key(Key::Space));
+    assert!(app.paused());
+    app.render(&mut image);
+    let before: Vec<[f32; 3]> = app.positions().to_vec();
+    let clock = app.clock();
+    // Paused: ticks change nothing; Right steps one frame of the motion, Left undoes it.
+    app.tick(1.0 / FPS);
+    app.render(&mut image);
+    assert!(app.positions() == before.as_slice());
+    for _ in 0..12 {
+        app.apply(&Input::Key(Key::Right));
+    }
+    app.render(&mut image);
+    assert!((app.clock() - clock - 12.0 / FPS as f64).abs() < 1e-6);
+    assert!(app.positions() != before.as_slice());
+    for _ in 0..12 {
+        app.apply(&Input::Key(Key::Left));
+    }
+    app.render(&mut image);
+    assert_eq!(app.clock(), clock);
+    assert!(
+        app.positions() == before.as_slice(),
+        "twelve steps forward and back return to the same frame"
+    );
+}
+
+const SCRIPT: &str = "\
+0.1 key Up
+0.2 key Up
+0.3 orbit 30 5
+0.5 key 4
+1.2 param speed 1.6
+1.4 goto locomotion
+1.6 key Space
+1.7 key Right
+1.8 key Left
+1.9 key Space
+2.0 key Tab
+2.2 param 2.8
+";
+
+#[test]
+fn one_script_on_the_demo_gives_identical_bytes() {
+    let pack = demo();
+    let script = Script::parse(SCRIPT).unwrap();
+    script.check(&pack).unwrap();
+    let dir = temp_dir("determinism");
+    let run = |out: &str| {
+        let mut app = App::new(pack).unwrap();
+        let report = headless::render(&mut app, &options(&dir.join(out), 80), Control::Script(&script), None).unwrap();
+        let mut bytes: Vec<Vec<u8>> = report.frames.iter().map(|p| std::fs::read(p).unwrap()).collect();
+        bytes.push(std::fs::read(&report.contact_sheet).unwrap());
+        (report, bytes)
+    };
+    let (report, a) = run("a");
+    let (_, b) = run("b");
+    assert!(a == b, "two runs of one script differ");
+    // The script did something: transitions happened, and frames move.
+    let started = report
+        .events
+        .iter()
+        .filter(|(_, e)| matches!(e.event, Event::Started { .. }))
+        .count();
+    assert!(started >= 2, "{:?}", report.events);
+    assert_ne!(a[10], a[11]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn scripts_naming_what_the_pack_lacks_are_refused_with_their_line() {
+    let pack = demo();
+    let cases = [
+        (
+            "0 goto fly\n",
+            "the pack has no motion 'fly' (motions: locomotion, walk, run, jump, idle)",
+        ),
+        (
+            "\n0.5 param turn 1\n",
+            "no space of the pack has a parameter 'turn' (parameters: speed)",
+        ),
+    ];
+    for (text, message) in cases {
+        let e = Script::parse(text).unwrap().check(&pack).unwrap_err();
+        assert_eq!(e.message, message);
+        assert_eq!(e.line, text.lines().count());
+    }
+}
