@@ -2,6 +2,9 @@
 //! (examples/fox_motion.toml, on the repository's copy of Fox.glb), built and played through
 //! `surfpack play`.
 
+mod common;
+
+use common::{centroid, largest_step, max_acceleration};
 use std::path::Path;
 use std::process::Command;
 
@@ -20,71 +23,34 @@ fn read_bin(path: &Path) -> Vec<[f32; 3]> {
         .collect()
 }
 
-fn centroid(p: &[[f32; 3]]) -> [f32; 3] {
-    let n = p.len() as f32;
-    let s = p
-        .iter()
-        .fold([0.0f32; 3], |a, q| [a[0] + q[0], a[1] + q[1], a[2] + q[2]]);
-    [s[0] / n, s[1] / n, s[2] / n]
-}
-
 #[test]
 fn fox_walk_run_space_with_survey_builds_and_plays() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let manifest = root.join("examples/fox_motion.toml");
     let dir = tempfile::tempdir().unwrap();
-    let pack = dir.path().join("fox_motion.pack");
-    let built = surfpack(&["build", manifest.to_str().unwrap(), "-o", pack.to_str().unwrap(), "-q"]);
-    let report = String::from_utf8_lossy(&built.stdout);
-    assert!(built.status.success(), "{}", String::from_utf8_lossy(&built.stderr));
+    // Speed up from walk to run, stop to survey, go on: both transitions happen.
+    let script = "0 play locomotion\n0 param speed 180\n3.0 goto survey\n5.0 goto locomotion\n";
+    let (report, log, frames) = build_and_play(
+        dir.path(),
+        "fox_motion",
+        &root.join("examples/fox_motion.toml"),
+        script,
+        240,
+    );
     println!("{report}");
     assert!(
         report.contains("space 'locomotion'") && report.contains("corrections"),
         "{report}"
     );
-    // Speed up from walk to run, stop to survey, go on: both transitions happen.
-    let script = dir.path().join("play.script");
-    std::fs::write(
-        &script,
-        "0 play locomotion\n0 param speed 180\n3.0 goto survey\n5.0 goto locomotion\n",
-    )
-    .unwrap();
-    let out = dir.path().join("frames");
-    let played = surfpack(&[
-        "play",
-        pack.to_str().unwrap(),
-        "--script",
-        script.to_str().unwrap(),
-        "--fps",
-        "30",
-        "--frames",
-        "240",
-        "--out",
-        out.to_str().unwrap(),
-        "--format",
-        "bin",
-    ]);
-    let log = String::from_utf8_lossy(&played.stdout);
-    assert!(played.status.success(), "{}", String::from_utf8_lossy(&played.stderr));
     println!("{log}");
     assert_eq!(log.matches("Started").count(), 2, "{log}");
     assert_eq!(log.matches("Finished").count(), 2, "{log}");
     // Before the first transition the Fox moves at the requested speed (after the smoothing).
-    let a = centroid(&read_bin(&out.join("00030.bin")));
-    let b = centroid(&read_bin(&out.join("00080.bin")));
+    let (a, b) = (centroid(&frames[30]), centroid(&frames[80]));
     let speed = ((b[0] - a[0]).powi(2) + (b[2] - a[2]).powi(2)).sqrt() / (50.0 / 30.0);
     println!("Fox: requested 180 units/s, played {speed:.1}");
     assert!((speed - 180.0).abs() < 0.05 * 180.0, "played {speed}");
     // Every frame is finite; the largest per-vertex step across the blends against inside them.
-    let frames: Vec<Vec<[f32; 3]>> = (0..240).map(|f| read_bin(&out.join(format!("{f:05}.bin")))).collect();
     assert!(frames.iter().flatten().flatten().all(|v| v.is_finite()));
-    let step = |f: usize| {
-        frames[f]
-            .iter()
-            .zip(&frames[f + 1])
-            .map(|(p, q)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt())
-            .fold(0.0f32, f32::max)
-    };
     let frame_of = |word: &str, nth: usize| -> usize {
         log.lines()
             .filter(|l| l.contains(word))
@@ -102,13 +68,123 @@ fn fox_walk_run_space_with_survey_builds_and_plays() {
         .map(|k| (frame_of("Started", k), frame_of("Finished", k)))
         .collect();
     for f in 0..239 {
-        let in_blend = blends.iter().any(|&(s, e)| f + 1 >= s && f <= e);
-        if in_blend {
-            across = across.max(step(f));
+        let step = largest_step(&frames[f], &frames[f + 1]);
+        if blends.iter().any(|&(s, e)| f + 1 >= s && f <= e) {
+            across = across.max(step);
         } else {
-            inside = inside.max(step(f));
+            inside = inside.max(step);
         }
     }
     println!("Fox: largest per-vertex step across the transitions {across:.2}, elsewhere {inside:.2} (units)");
     assert!(across <= 2.0 * inside, "across {across}, inside {inside}");
+}
+
+/// Builds `manifest` into `dir/name.pack`, plays `script` for `frames` frames at 30 fps, and
+/// returns the build report, the play log and the frames.
+fn build_and_play(
+    dir: &Path,
+    name: &str,
+    manifest: &Path,
+    script: &str,
+    frames: usize,
+) -> (String, String, Vec<Vec<[f32; 3]>>) {
+    let pack = dir.join(format!("{name}.pack"));
+    let built = surfpack(&["build", manifest.to_str().unwrap(), "-o", pack.to_str().unwrap(), "-q"]);
+    assert!(built.status.success(), "{}", String::from_utf8_lossy(&built.stderr));
+    let script_path = dir.join(format!("{name}.script"));
+    std::fs::write(&script_path, script).unwrap();
+    let out = dir.join(format!("{name}-frames"));
+    let played = surfpack(&[
+        "play",
+        pack.to_str().unwrap(),
+        "--script",
+        script_path.to_str().unwrap(),
+        "--fps",
+        "30",
+        "--frames",
+        &frames.to_string(),
+        "--out",
+        out.to_str().unwrap(),
+        "--format",
+        "bin",
+    ]);
+    assert!(played.status.success(), "{}", String::from_utf8_lossy(&played.stderr));
+    let frames = (0..frames)
+        .map(|f| read_bin(&out.join(format!("{f:05}.bin"))))
+        .collect();
+    (
+        String::from_utf8_lossy(&built.stdout).into_owned(),
+        String::from_utf8_lossy(&played.stdout).into_owned(),
+        frames,
+    )
+}
+
+#[test]
+fn fox_seamless_transitions_remove_the_pop_into_survey() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let dir = tempfile::tempdir().unwrap();
+    // The example as shipped (seamless below 0.8), and the same without seamless variants.
+    let text = std::fs::read_to_string(root.join("examples/fox_motion.toml"))
+        .unwrap()
+        .replace(
+            "../tests/data/Fox.glb",
+            root.join("tests/data/Fox.glb").to_str().unwrap(),
+        );
+    assert!(text.contains("seamless_below = 0.8"));
+    let manifests = [
+        ("seamless", text.clone()),
+        ("plain", text.replace("seamless_below = 0.8", "seamless_below = 0.0")),
+    ];
+    let script = "0 play locomotion\n0 param speed 180\n3.0 goto survey\n6.0 goto locomotion\n";
+    let mut results = Vec::new();
+    for (name, text) in &manifests {
+        let manifest = dir.path().join(format!("{name}.toml"));
+        std::fs::write(&manifest, text).unwrap();
+        results.push(build_and_play(dir.path(), name, &manifest, script, 270));
+    }
+    let (report, log, seamless) = &results[0];
+    let (_, plain_log, plain) = &results[1];
+    let events = |log: &str| -> Vec<String> {
+        log.lines()
+            .filter(|l| l.starts_with("frame"))
+            .map(String::from)
+            .collect()
+    };
+    assert_eq!(
+        events(log),
+        events(plain_log),
+        "bridges must not change which transitions are taken"
+    );
+    // The build reports the bridged points per pair: every point of both pairs.
+    let bridged: Vec<(usize, usize)> = report
+        .lines()
+        .filter_map(|l| {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            let names = w.get(..2)?;
+            let pair = w.len() == 5 && (names == ["locomotion", "survey"] || names == ["survey", "locomotion"]);
+            pair.then(|| (w[2].parse().unwrap(), w[4].parse().unwrap()))
+        })
+        .collect();
+    assert_eq!(bridged.len(), 2, "{report}");
+    assert!(
+        bridged
+            .iter()
+            .all(|&(points, seamless)| points == seamless && points > 0),
+        "{report}"
+    );
+    let starts: Vec<usize> = log
+        .lines()
+        .filter(|l| l.contains("Started"))
+        .map(|l| l.split_whitespace().nth(1).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(starts.len(), 2, "{log}");
+    // Centred on each frame from the transition's start (the last unblended frame) through the
+    // blend and the edit's fade-out (2 x window frames); and inside the walk.
+    let span = |f: &[Vec<[f32; 3]>], s: usize| max_acceleration(&f[s - 1..(s + 14).min(f.len())]);
+    let inside = max_acceleration(&seamless[30..starts[0] - 2]);
+    for (k, &s) in starts.iter().enumerate() {
+        let (a, b) = (span(plain, s), span(seamless, s));
+        println!("Fox transition {k}: largest per-vertex acceleration plain {a:.2}, seamless {b:.2}, walking {inside:.2} (units/frame^2)");
+        assert!(b < a, "transition {k}: seamless {b} plain {a}");
+    }
 }
