@@ -738,6 +738,9 @@ impl<'p> App<'p> {
                         progress * 100.0
                     );
                 }
+                if c.bridging() {
+                    let _ = write!(line, "seamless edit  ");
+                }
                 match c.pending() {
                     Some(to) => {
                         let _ = write!(line, "pending {}", pack.motion_name(to));
@@ -750,7 +753,7 @@ impl<'p> App<'p> {
                             let _ = write!(line, " in {:.2} s", (at - self.clock).max(0.0));
                         }
                     }
-                    None if c.blending_from().is_none() => {
+                    None if c.blending_from().is_none() && !c.bridging() => {
                         let _ = write!(line, "no transition pending");
                     }
                     None => {}

@@ -185,9 +185,10 @@ impl fmt::Display for DemoReport {
         }
         writeln!(
             f,
-            "  {} transitions between {} motion pairs",
+            "  {} transitions between {} motion pairs, {} seamless",
             self.motion.transitions,
-            self.motion.pairs.len()
+            self.motion.pairs.len(),
+            self.motion.bridges.len()
         )?;
         writeln!(
             f,
