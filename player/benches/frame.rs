@@ -1,17 +1,20 @@
 //! Frame time of the player at 640x480 for about 10,000 triangles, split into the stages the
 //! HUD shows: sample (runtime decode + interpolation), normals, raster (clear, ground, shadow,
 //! mesh). Each stage is timed inside real frames (`App::render`), so the split adds up to the
-//! whole frame. Two meshes: a UV sphere of exactly 10,000 triangles, and the demo performer
-//! (walk clip, 5,000-vertex target, about 10,300 triangles).
+//! whole frame. Three runs: a UV sphere of exactly 10,000 triangles, the demo performer's
+//! walk clip (5,000-vertex target, about 10,300 triangles), and the demo pack under the motion
+//! controller (locomotion space, a transition requested every 20 frames, so about a quarter of
+//! the frames blend two motions).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::time::Duration;
 use surfpack_player::app::{App, StageTimes};
+use surfpack_player::input::{Input, Key};
 use surfpack_player::raster::Rasterizer;
 use surfpack_player::shapes;
 use surfpack_runtime::Pack;
 
-fn bench_pack(c: &mut Criterion, group_name: &str, pack_bytes: &[u8]) {
+fn bench_pack(c: &mut Criterion, group_name: &str, pack_bytes: &[u8], request_every: Option<u64>) {
     let bytes = surfpack_formats::write::aligned_copy(pack_bytes);
     let pack = Pack::from_bytes(&bytes).expect("generated pack validates");
     let mut app = App::new(pack).expect("pack has clips");
@@ -33,7 +36,10 @@ fn bench_pack(c: &mut Criterion, group_name: &str, pack_bytes: &[u8]) {
         group.bench_function(name, |b| {
             b.iter_custom(|iters| {
                 let mut sum = Duration::ZERO;
-                for _ in 0..iters {
+                for i in 0..iters {
+                    if request_every.is_some_and(|n| i % n == 0) {
+                        app.apply(&Input::Key(Key::Tab));
+                    }
                     app.tick(1.0 / 60.0);
                     sum += pick(&app.render(&mut image));
                 }
@@ -48,12 +54,19 @@ fn frame(c: &mut Criterion) {
     // 2 * 100 * (51 - 1) = 10,000 triangles, 5,002 vertices.
     let mesh = shapes::uv_sphere(1.0, 51, 100);
     assert_eq!(mesh.triangles.len(), 10_000);
-    bench_pack(c, "sphere_10k_triangles", &shapes::animated_pack("bench", &mesh, 30));
+    bench_pack(
+        c,
+        "sphere_10k_triangles",
+        &shapes::animated_pack("bench", &mesh, 30),
+        None,
+    );
 
-    let character = surfpack_offline::performer::demo::demo_character(surfpack_offline::performer::demo::DEMO_VERTICES)
-        .expect("demo performer builds");
+    use surfpack_offline::performer::demo;
+    let mut character = demo::demo_character(demo::DEMO_VERTICES).expect("demo performer builds");
     let (bytes, _) = surfpack_offline::pack::encode_character(&character).expect("demo encodes");
-    bench_pack(c, "demo_performer", &bytes);
+    bench_pack(c, "demo_performer", &bytes, None);
+    let (bytes, _, _) = demo::encode_demo(&mut character).expect("demo with motion encodes");
+    bench_pack(c, "demo_controller", &bytes, Some(20));
 }
 
 criterion_group!(benches, frame);
