@@ -201,15 +201,21 @@ pub struct Transition {
 /// edited, seamless variant. Frame `k` applies `k / fps` seconds after the transition starts,
 /// interpolated linearly, in the target's root-relative coordinates; after the last frame the
 /// displacement is zero (the edit has faded out, so the target plays unchanged).
+///
+/// The frames are stored as a few displacement modes (the leading singular vectors of the
+/// frames' displacements) and per-frame mode weights: frame `k` is
+/// `sum_j weights[k * r + j] * mode_scale[j] * modes[j] / 32767`.
 #[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
 #[rkyv(derive(Debug))]
 pub struct Bridge {
     pub fps: f32,
     pub frame_count: u32,
-    /// Per frame, the value of the largest displacement component.
-    pub scale: Vec<f32>,
-    /// `frame_count * 3n` values, xyz interleaved per vertex; displacement = `scale * q / 32767`.
-    pub data: Vec<i16>,
+    /// Per mode, the value of its largest component (`r` entries).
+    pub mode_scale: Vec<f32>,
+    /// `r * 3n` values, xyz interleaved per vertex.
+    pub modes: Vec<i16>,
+    /// `frame_count * r` mode weights.
+    pub weights: Vec<f32>,
 }
 
 impl Clip {

@@ -236,11 +236,12 @@ fn check_transition(root: &ArchivedPackContents, t: &ArchivedTransition) -> Resu
         if frames == 0 || !(fps.is_finite() && fps > 0.0) {
             return Err(format!("bridge of {frames} frames at {fps} fps"));
         }
-        expect_len("bridge scales", b.scale.len(), frames)?;
+        let rank = b.mode_scale.len() as u64;
         let n3 = root.topology.vertex_count.to_native() as u64 * 3;
-        expect_len("bridge data", b.data.len(), frames * n3)?;
-        if !all_finite(b.scale.iter()) {
-            return Err("non-finite bridge scale".into());
+        expect_len("bridge modes", b.modes.len(), rank * n3)?;
+        expect_len("bridge weights", b.weights.len(), frames * rank)?;
+        if !all_finite(b.mode_scale.iter().chain(b.weights.iter())) {
+            return Err("non-finite bridge scale or weight".into());
         }
     }
     Ok(())

@@ -350,26 +350,40 @@ fn sections_are_checked_against_the_pack() {
     let n3 = pack.topology.vertex_count as usize * 3;
     pack.transitions[0].bridge = Some(surfpack_formats::Bridge {
         fps: 30.0,
-        frame_count: 2,
-        scale: vec![0.1, 0.05],
-        data: vec![0; 2 * n3],
+        frame_count: 3,
+        mode_scale: vec![0.1, 0.05],
+        modes: vec![0; 2 * n3],
+        weights: vec![1.0, 0.5, 0.5, 0.25, 0.2, 0.0],
     });
     assert!(validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).is_ok());
-    pack.transitions[0].bridge.as_mut().unwrap().data.pop();
+    pack.transitions[0].bridge.as_mut().unwrap().modes.pop();
     let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
     assert_eq!(
         err.to_string(),
         format!(
-            "inconsistent transition 0: bridge data has {} entries, expected {}",
+            "inconsistent transition 0: bridge modes has {} entries, expected {}",
             2 * n3 - 1,
             2 * n3
         )
     );
     pack.transitions[0].bridge = Some(surfpack_formats::Bridge {
+        fps: 30.0,
+        frame_count: 3,
+        mode_scale: vec![0.1],
+        modes: vec![0; n3],
+        weights: vec![1.0, f32::NAN, 0.0],
+    });
+    let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "inconsistent transition 0: non-finite bridge scale or weight"
+    );
+    pack.transitions[0].bridge = Some(surfpack_formats::Bridge {
         fps: 0.0,
         frame_count: 1,
-        scale: vec![0.1],
-        data: vec![0; n3],
+        mode_scale: vec![0.1],
+        modes: vec![0; n3],
+        weights: vec![1.0],
     });
     let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
     assert_eq!(

@@ -103,7 +103,7 @@ fn section_layouts_are_the_documented_ones() {
         [0, 4, 8, 16]
     );
     type T = ArchivedTransition;
-    assert_eq!(size_of::<T>(), 88);
+    assert_eq!(size_of::<T>(), 96);
     assert_eq!(
         [
             offset_of!(T, from),
@@ -121,15 +121,16 @@ fn section_layouts_are_the_documented_ones() {
         [0, 8, 16, 20, 28, 36, 40, 48, 52, 56, 60]
     );
     type Br = ArchivedBridge;
-    assert_eq!(size_of::<Br>(), 24);
+    assert_eq!(size_of::<Br>(), 32);
     assert_eq!(
         [
             offset_of!(Br, fps),
             offset_of!(Br, frame_count),
-            offset_of!(Br, scale),
-            offset_of!(Br, data)
+            offset_of!(Br, mode_scale),
+            offset_of!(Br, modes),
+            offset_of!(Br, weights)
         ],
-        [0, 4, 8, 16]
+        [0, 4, 8, 16, 24]
     );
 }
 

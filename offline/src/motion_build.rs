@@ -158,6 +158,7 @@ pub fn encode_motion_sections(
         let seamless = SeamlessSettings {
             below: section.seamless_below,
             frames: section.seamless_frames.unwrap_or(2 * section.window) as usize,
+            tolerance: crate::seamless::DEFAULT_BRIDGE_TOLERANCE,
         };
         bridges = add_bridges(&pack, &character.triangles, &mut transitions, &pairs, &seamless)?;
         progress.step("seamless variants");

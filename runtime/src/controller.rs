@@ -552,14 +552,23 @@ fn add_bridge(pack: &Pack<'_>, bridge: Option<ActiveBridge>, out: &mut [[f32; 3]
         return;
     };
     let frames = data.frame_count.to_native() as usize;
+    let rank = data.mode_scale.len();
     let n3 = out.len() * 3;
     let x = (b.elapsed * data.fps.to_native()).max(0.0);
     let i0 = x as usize;
     let t = x - i0 as f32;
-    for (i, w) in [(i0, 1.0 - t), (i0 + 1, t)] {
-        if i < frames && w > 0.0 {
-            let factor = data.scale[i].to_native() * w / 32767.0;
-            add_scaled_i16(&data.data[i * n3..(i + 1) * n3], factor, out);
+    let weight = |k: usize, j: usize| {
+        if k < frames {
+            data.weights[k * rank + j].to_native()
+        } else {
+            0.0
+        }
+    };
+    for j in 0..rank {
+        let w = weight(i0, j) * (1.0 - t) + weight(i0 + 1, j) * t;
+        if w != 0.0 {
+            let factor = w * data.mode_scale[j].to_native() / 32767.0;
+            add_scaled_i16(&data.modes[j * n3..(j + 1) * n3], factor, out);
         }
     }
 }

@@ -102,6 +102,17 @@ pub fn run(args: Args) -> Result<()> {
                     p.from_name, p.to_name, p.kept, p.best_similarity, bridged
                 );
             }
+            if !m.bridges.is_empty() {
+                let ranks = m.bridges.iter().map(|b| b.rank);
+                let (lo, hi) = (ranks.clone().min().unwrap_or(0), ranks.max().unwrap_or(0));
+                let error = m.bridges.iter().map(|b| b.max_error).fold(0.0f32, f32::max);
+                let edit = m.bridges.iter().map(|b| b.largest_edit).fold(0.0f32, f32::max);
+                println!(
+                    "seamless variants: {} over {} frames, {lo}..{hi} modes each, largest edit {edit:.3e}, largest stored error {error:.3e}",
+                    m.bridges.len(),
+                    m.bridges[0].frames
+                );
+            }
         }
         println!();
     }

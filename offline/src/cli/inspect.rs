@@ -52,7 +52,11 @@ pub fn run(args: Args) -> Result<()> {
     let bridges: Vec<usize> = archive
         .transitions
         .iter()
-        .filter_map(|t| t.bridge.as_ref().map(|b| b.scale.len() * 4 + b.data.len() * 2))
+        .filter_map(|t| {
+            t.bridge
+                .as_ref()
+                .map(|b| b.mode_scale.len() * 4 + b.modes.len() * 2 + b.weights.len() * 4)
+        })
         .collect();
     sections.push((
         format!(

@@ -54,30 +54,40 @@ pub fn pack_bytes(with_corrections: bool) -> AlignedBytes {
     aligned_copy(&encode_pack(&pack_contents(with_corrections)))
 }
 
-/// The displacement of bridge frame `k` at vertex `v` (see [`with_bridges`]).
-pub fn bridge_displacement(k: usize, v: usize) -> [f32; 3] {
-    let fade = 1.0 - k as f32 / BRIDGE_FRAMES as f32;
-    [0.05 * fade, -0.02 * fade * (v % 3) as f32, 0.0]
-}
 pub const BRIDGE_FRAMES: usize = 4;
 
-/// The pack with a bridge on every transition: [`bridge_displacement`], quantized.
+/// The two displacement modes of the test bridges at vertex `v`, and their largest components.
+fn bridge_modes(v: usize) -> [[f32; 3]; 2] {
+    [[0.05, -0.02 * (v % 3) as f32, 0.0], [0.0, 0.0, 0.03 * (v % 2) as f32]]
+}
+const MODE_SCALE: [f32; 2] = [0.05, 0.03];
+
+/// The mode weights of bridge frame `k`: a linear and a quadratic fade.
+fn bridge_weights(k: usize) -> [f32; 2] {
+    let fade = 1.0 - k as f32 / BRIDGE_FRAMES as f32;
+    [fade, fade * fade]
+}
+
+/// The displacement of bridge frame `k` at vertex `v` (see [`with_bridges`]).
+pub fn bridge_displacement(k: usize, v: usize) -> [f32; 3] {
+    let (m, w) = (bridge_modes(v), bridge_weights(k));
+    core::array::from_fn(|i| w[0] * m[0][i] + w[1] * m[1][i])
+}
+
+/// The pack with a bridge on every transition: [`bridge_displacement`], as two quantized modes.
 pub fn with_bridges(mut pack: PackContents) -> AlignedBytes {
+    let modes: Vec<i16> = (0..2)
+        .flat_map(|j| {
+            (0..VERTICES).flat_map(move |v| bridge_modes(v)[j].map(|x| (x / MODE_SCALE[j] * 32767.0).round() as i16))
+        })
+        .collect();
     for t in &mut pack.transitions {
-        let values: Vec<f32> = (0..BRIDGE_FRAMES)
-            .flat_map(|k| (0..VERTICES).flat_map(move |v| bridge_displacement(k, v)))
-            .collect();
-        let scale: Vec<f32> = (0..BRIDGE_FRAMES).map(|k| bridge_displacement(k, 0)[0]).collect();
-        let data = values
-            .chunks(VERTICES * 3)
-            .zip(&scale)
-            .flat_map(|(frame, s)| frame.iter().map(move |x| (x / s * 32767.0).round() as i16))
-            .collect();
         t.bridge = Some(surfpack_formats::Bridge {
             fps: FPS,
             frame_count: BRIDGE_FRAMES as u32,
-            scale,
-            data,
+            mode_scale: MODE_SCALE.to_vec(),
+            modes: modes.clone(),
+            weights: (0..BRIDGE_FRAMES).flat_map(bridge_weights).collect(),
         });
     }
     aligned_copy(&encode_pack(&pack))
