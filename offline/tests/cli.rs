@@ -307,3 +307,19 @@ fn failed_build_exits_non_zero_and_keeps_the_old_pack() {
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     assert_eq!(std::fs::read(&pack).unwrap(), before);
 }
+
+#[test]
+fn output_into_a_closed_pipe_is_not_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = build_fox(dir.path());
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_surfpack"))
+        .args(["inspect", pack.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Close the reading end before the child writes, as `surfpack inspect x.pack | head -0` does.
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+}

@@ -42,6 +42,13 @@ enum Command {
 /// Parses the command line, runs the subcommand, and turns an error into one line on stderr and
 /// a non-zero exit status.
 pub fn main() -> ExitCode {
+    // Like other Unix tools, stop quietly when the reader of our output goes away
+    // (`surfpack inspect x.pack | head`) instead of panicking on a broken pipe.
+    #[cfg(unix)]
+    // SAFETY: restoring the default action of one signal, before any thread is started.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Build(args) => build::run(args),
