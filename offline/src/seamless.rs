@@ -313,7 +313,10 @@ mod tests {
             let decoded = decode(&bridge, k, n * 3);
             for (i, d) in decoded.iter().enumerate() {
                 let expected = edited[k][i / 3][i % 3] - original[k][i / 3][i % 3];
-                assert!((d - expected).abs() <= 1e-3 + 1e-6, "frame {k} value {i}: {d} vs {expected}");
+                assert!(
+                    (d - expected).abs() <= 1e-3 + 1e-6,
+                    "frame {k} value {i}: {d} vs {expected}"
+                );
             }
         }
     }
