@@ -8,7 +8,8 @@
 //!
 //! Bytes touched per frame: the pack data read (2 sources x 2 frames and 2 lattice samples x 2
 //! phase keys of corrections, 6 bytes per vertex each; the target clip's 2 frames) plus the two
-//! f32 output buffers written (12 bytes per vertex each).
+//! f32 output buffers written (12 bytes per vertex each). A seamless transition also reads its
+//! bridge's displacement modes (6 bytes per vertex each).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use std::hint::black_box;
@@ -21,7 +22,7 @@ use surfpack_offline::motion_build::encode_motion_sections;
 use surfpack_offline::transitions::average_wait;
 use surfpack_offline::tube::Tube;
 use surfpack_offline::Character;
-use surfpack_runtime::{Controller, ControllerConfig, Motion, Pack};
+use surfpack_runtime::{Controller, ControllerConfig, Event, Motion, Pack};
 
 fn character() -> Character {
     Tube {
@@ -95,7 +96,7 @@ fn frame(c: &mut Criterion) {
     fox_waits();
 
     let n = pack.vertex_count();
-    let controller = mid_transition(&pack);
+    let (controller, _) = mid_transition(&pack);
     let (mut out, mut scratch) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
     let touched = n * (2 * 2 * 6 + 2 * 2 * 6 + 2 * 6 + 2 * 12);
     let mut group = c.benchmark_group("motion frame, 10,000 vertices");
@@ -110,12 +111,21 @@ fn frame(c: &mut Criterion) {
     });
     group.finish();
 
-    // The same with the transition's seamless variant: two bridge frames (i16) more to read.
+    // The same with the transition's seamless variant: its displacement modes (i16) to read too.
     let seamless = aligned_copy(&build_with(4, 1.0));
     let seamless = Pack::from_bytes(&seamless).unwrap();
-    let controller = mid_transition(&seamless);
+    let (controller, transition) = mid_transition(&seamless);
     assert!(controller.bridging());
-    let touched_seamless = touched + n * 2 * 6;
+    let rank = seamless
+        .transition(transition)
+        .unwrap()
+        .bridge
+        .as_ref()
+        .unwrap()
+        .mode_scale
+        .len();
+    println!("seamless transition {transition}: a bridge of {rank} modes");
+    let touched_seamless = touched + n * rank * 6;
     let mut group = c.benchmark_group("motion frame, 10,000 vertices, seamless");
     group.throughput(Throughput::Bytes(touched_seamless as u64));
     group.bench_function("controller sample: hybrid blend + active seamless transition", |b| {
@@ -126,19 +136,25 @@ fn frame(c: &mut Criterion) {
 
 /// A controller in the middle of a transition from the space (between lattice samples and
 /// between phase keys) into the jump.
-fn mid_transition(pack: &Pack<'_>) -> Controller {
+fn mid_transition(pack: &Pack<'_>) -> (Controller, usize) {
     let mut controller = Controller::new(pack, Motion::Space(0), ControllerConfig::default()).unwrap();
     controller.set_parameter([2.17, 0.0]);
     for _ in 0..90 {
         controller.advance(pack, 1.0 / 60.0);
     }
     controller.request(pack, Motion::Clip(2));
-    while controller.blend_progress().is_none() {
+    let mut started = None;
+    while started.is_none() {
         controller.advance(pack, 1.0 / 60.0);
+        while let Some(e) = controller.poll_event() {
+            if let Event::Started { transition, .. } = e {
+                started = Some(transition as usize);
+            }
+        }
     }
     controller.advance(pack, 1.0 / 60.0);
     assert!(controller.blend_progress().is_some_and(|p| p > 0.0 && p < 1.0));
-    controller
+    (controller, started.unwrap())
 }
 
 criterion_group!(benches, frame);
