@@ -165,7 +165,7 @@ impl<'p> App<'p> {
         let n = pack.vertex_count();
         let nothing = || anyhow::anyhow!("pack '{}' has no clips to play", pack.name());
         let playback = if pack.space_count() > 0 || pack.transition_count() > 0 {
-            let first = pack.motions().next().ok_or_else(nothing)?;
+            let first = pack.graph_motions().next().ok_or_else(nothing)?;
             let controller = Controller::new(&pack, first, ControllerConfig::default())
                 .ok_or_else(|| anyhow::anyhow!("pack '{}': cannot start the motion controller", pack.name()))?;
             Playback::Controlled(Box::new(Controlled {
@@ -333,7 +333,7 @@ impl<'p> App<'p> {
             Action::Increase => self.nudge(1.0),
             Action::Decrease => self.nudge(-1.0),
             Action::SelectMotion(index) => {
-                if let Some(motion) = self.pack.motions().nth(index) {
+                if let Some(motion) = self.pack.graph_motions().nth(index) {
                     self.go_to(motion);
                 }
             }
@@ -416,7 +416,7 @@ impl<'p> App<'p> {
     /// Tab: the next clip; under the controller, the next motion after the one playing (or the
     /// one requested) that a transition from the motion playing reaches.
     fn next_motion(&self) -> Option<Motion> {
-        let count = self.pack.space_count() + self.pack.clip_count();
+        let count = self.pack.graph_motions().count();
         let (from, after) = match &self.playback {
             Playback::Clips { player, .. } => {
                 let c = Motion::Clip(player.clip() as u32);
@@ -427,11 +427,11 @@ impl<'p> App<'p> {
                 (current, c.controller.pending().unwrap_or(current))
             }
         };
-        let start = self.pack.motions().position(|m| m == after)?;
+        let start = self.pack.graph_motions().position(|m| m == after)?;
         (1..count)
             .map(|k| {
                 self.pack
-                    .motions()
+                    .graph_motions()
                     .nth((start + k) % count)
                     .expect("index below the count")
             })
@@ -685,11 +685,14 @@ impl<'p> App<'p> {
             Playback::Controlled(c) => {
                 let c = &c.controller;
                 let current = c.current();
-                let index = pack.motions().position(|m| m == current.motion).map_or(0, |i| i + 1);
+                let index = pack
+                    .graph_motions()
+                    .position(|m| m == current.motion)
+                    .map_or(0, |i| i + 1);
                 let _ = write!(
                     next(),
                     "motion {index}/{} {}  phase {:.2}{paused}",
-                    pack.space_count() + pack.clip_count(),
+                    pack.graph_motions().count(),
                     pack.motion_name(current.motion),
                     current.phase,
                 );

@@ -42,8 +42,9 @@ pub enum Action {
     Increase,
     /// Lower the parameter, or the playback rate.
     Decrease,
-    /// Go to motion `n` (0-based, in `Pack::motions()` order: spaces, then clips): a transition
-    /// request under the controller, a clip switch in a pack of plain clips.
+    /// Go to motion `n` (0-based, in `Pack::graph_motions()` order: the spaces and clips the
+    /// transitions join): a transition request under the controller, a clip switch in a pack of
+    /// plain clips.
     SelectMotion(usize),
     /// Go to the next motion (under the controller: the next one a transition reaches).
     NextMotion,

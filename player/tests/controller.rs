@@ -137,9 +137,12 @@ fn a_number_key_schedules_starts_and_finishes_a_transition() {
     let jump = pack.find_motion("jump").unwrap();
     let walk = pack.find_motion("walk").unwrap();
     let locomotion = pack.find_motion("locomotion").unwrap();
-    let digit = |m: Motion| pack.motions().position(|x| x == m).unwrap() + 1;
-    // The walk is a source of the space, not a node of the graph: its request is refused.
-    let script = format!("0.5 key {}\n1.0 key {}\n", digit(walk), digit(jump));
+    let digit = |m: Motion| pack.graph_motions().position(|x| x == m).unwrap() + 1;
+    // The number keys reach the graph's motions only: locomotion, jump, idle.
+    assert_eq!(pack.graph_motions().count(), 3);
+    assert!(!pack.graph_motions().any(|m| m == walk));
+    // The walk is a source of the space, not a node of the graph: a request for it is refused.
+    let script = format!("0.5 goto walk\n1.0 key {}\n", digit(jump));
     let script = Script::parse(&script).unwrap();
     let dir = temp_dir("transition");
     let mut app = App::new(pack).unwrap();
@@ -178,12 +181,12 @@ fn a_number_key_schedules_starts_and_finishes_a_transition() {
         hud[started + 2]
     );
     assert!(
-        hud[finished].contains("motion 4/5 jump") && hud[finished].contains("finished, jump plays"),
+        hud[finished].contains("motion 2/3 jump") && hud[finished].contains("finished, jump plays"),
         "{}",
         hud[finished]
     );
     assert!(
-        hud[0].contains("motion 1/5 locomotion") && hud[0].contains("speed"),
+        hud[0].contains("motion 1/3 locomotion") && hud[0].contains("speed"),
         "{}",
         hud[0]
     );
@@ -230,7 +233,7 @@ const SCRIPT: &str = "\
 0.1 key Up
 0.2 key Up
 0.3 orbit 30 5
-0.5 key 4
+0.5 key 2
 1.2 param speed 1.6
 1.4 goto locomotion
 1.6 key Space

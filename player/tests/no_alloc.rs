@@ -72,7 +72,8 @@ fn frames_under_the_controller_with_transitions_allocate_nothing() {
     let mut image = Rasterizer::new(200, 150);
     app.render(&mut image);
     app.draw_hud(&mut image, None, 0);
-    let digit = |name: &str| Key::Digit(pack.motions().position(|m| pack.motion_name(m) == name).unwrap() as u8 + 1);
+    let digit =
+        |name: &str| Key::Digit(pack.graph_motions().position(|m| pack.motion_name(m) == name).unwrap() as u8 + 1);
     let (locomotion, jump, idle) = (digit("locomotion"), digit("jump"), digit("idle"));
     let (mut blending, mut pending) = (0, 0);
     let events_before = app.event_count();

@@ -128,6 +128,19 @@ impl<'a> Pack<'a> {
         (0..s).map(Motion::Space).chain((0..c).map(Motion::Clip))
     }
 
+    /// The motions a user steps between: those the transition graph joins (a transition leaves
+    /// or enters them), in [`Pack::motions`] order. A space's source clips that no transition
+    /// reaches are left out. Without transitions, every motion.
+    pub fn graph_motions(&self) -> impl Iterator<Item = Motion> + 'a {
+        let transitions = &self.root.transitions;
+        self.motions().filter(move |&m| {
+            transitions.is_empty()
+                || transitions
+                    .iter()
+                    .any(|t| motion_of(&t.from) == m || motion_of(&t.to) == m)
+        })
+    }
+
     pub fn transition_count(&self) -> usize {
         self.root.transitions.len()
     }

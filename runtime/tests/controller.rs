@@ -295,3 +295,21 @@ fn a_bridge_adds_its_displacement_while_it_lasts_and_nothing_after() {
     assert!(since_start.is_some(), "the transition never started");
     assert!(bridged_frames.abs_diff(8) <= 1, "bridged for {bridged_frames} frames");
 }
+
+#[test]
+fn the_graph_motions_are_those_transitions_join() {
+    let bytes = pack_bytes(false);
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    // Walk and run are the space's sources; only the space and the jump are joined.
+    let graph: Vec<Motion> = pack.graph_motions().collect();
+    assert_eq!(graph, [Motion::Space(0), Motion::Clip(2)]);
+    assert_eq!(pack.motions().count(), 4);
+    let mut contents = pack_contents(false);
+    contents.transitions.clear();
+    let bytes = surfpack_formats::write::aligned_copy(&surfpack_formats::write::encode_pack(&contents));
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    assert_eq!(
+        pack.graph_motions().collect::<Vec<_>>(),
+        pack.motions().collect::<Vec<_>>()
+    );
+}
