@@ -17,7 +17,7 @@ use std::path::Path;
 use surfpack_formats::write::aligned_copy;
 use surfpack_offline::build::{build_manifest, Silent};
 use surfpack_offline::manifest::Manifest;
-use surfpack_offline::manifest_motion::{OneOrTwo, SpaceEntry, TransitionsSection};
+use surfpack_offline::manifest_motion::{SpaceEntry, TransitionsSection};
 use surfpack_offline::motion_build::encode_motion_sections;
 use surfpack_offline::transitions::average_wait;
 use surfpack_offline::tube::Tube;
@@ -40,15 +40,9 @@ fn build(candidates: u32) -> Vec<u8> {
 fn build_with(candidates: u32, seamless_below: f32) -> Vec<u8> {
     let mut c = character();
     let space = SpaceEntry {
-        name: "locomotion".into(),
-        clips: vec!["walk".into(), "run".into()],
-        parameter: OneOrTwo::One("speed".into()),
-        values: None,
-        grid: None,
-        phase_samples: None,
         // Loose: the table stays at step 0.1 and the first phase keys, enough for timing.
         tolerance: Some(0.05),
-        nonlinear: true,
+        ..SpaceEntry::new("locomotion", &["walk", "run"], "speed")
     };
     let transitions = TransitionsSection {
         candidates,

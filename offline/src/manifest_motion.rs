@@ -112,6 +112,21 @@ impl Default for TransitionsSection {
 }
 
 impl SpaceEntry {
+    /// A 1-D space over `clips` with the manifest's defaults: the parameter measured (not
+    /// declared), the sources on a line, nonlinear corrections at the default tolerance.
+    pub fn new(name: &str, clips: &[&str], parameter: &str) -> SpaceEntry {
+        SpaceEntry {
+            name: name.into(),
+            clips: clips.iter().map(|c| c.to_string()).collect(),
+            parameter: OneOrTwo::One(parameter.into()),
+            values: None,
+            grid: None,
+            phase_samples: None,
+            tolerance: None,
+            nonlinear: true,
+        }
+    }
+
     /// The grid the sources lie on.
     pub fn grid(&self) -> [u32; 2] {
         self.grid.unwrap_or([self.clips.len() as u32, 1])

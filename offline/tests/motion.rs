@@ -28,16 +28,7 @@ fn character() -> Character {
 }
 
 fn space_entry() -> SpaceEntry {
-    SpaceEntry {
-        name: "locomotion".into(),
-        clips: vec!["walk".into(), "run".into()],
-        parameter: OneOrTwo::One("speed".into()),
-        values: None,
-        grid: None,
-        phase_samples: None,
-        tolerance: None,
-        nonlinear: true,
-    }
+    SpaceEntry::new("locomotion", &["walk", "run"], "speed")
 }
 
 fn build(candidates: u32) -> (Vec<u8>, MotionSummary) {

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{centroid, largest_step, max_acceleration};
+use common::{centroid, diagonal, largest_step, max_acceleration};
 use std::path::Path;
 use std::process::Command;
 use surfpack_formats::write::aligned_copy;
@@ -106,16 +106,7 @@ fn fox_blend_table_meets_its_tolerance_and_the_blend_is_continuous_in_phase() {
     let space = pack.space(0).unwrap();
     let n = pack.vertex_count();
     let blender = PoissonBlend::new(n, &character.triangles).unwrap();
-    let diag = {
-        let f = &character.sequences[0].frames[0];
-        let lo = f
-            .iter()
-            .fold([f32::MAX; 3], |m, p| core::array::from_fn(|k| m[k].min(p[k])));
-        let hi = f
-            .iter()
-            .fold([f32::MIN; 3], |m, p| core::array::from_fn(|k| m[k].max(p[k])));
-        largest_step(&[lo], &[hi])
-    };
+    let diag = diagonal(&character.sequences[0].frames[0]);
     // Its difference from the linear blend (what the table stores), over the cycle in steps
     // of 1/1024: continuous, so the steps are small everywhere.
     let correction = |phase: f32| -> Vec<[f32; 3]> {

@@ -2,11 +2,14 @@
 //! and running at 3.5 m/s, blended to an intermediate speed, compared with the performer
 //! captured at that speed. About 2,000 vertices.
 
+mod common;
+
+use common::diagonal;
 use surfpack_formats::write::aligned_copy;
 use surfpack_offline::alignment::{align, rotate_loop};
 use surfpack_offline::build::Silent;
 use surfpack_offline::ground_speed as feet;
-use surfpack_offline::manifest_motion::{OneOrTwo, SpaceEntry};
+use surfpack_offline::manifest_motion::SpaceEntry;
 use surfpack_offline::motion_build::encode_motion_sections;
 use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
 use surfpack_offline::Sequence;
@@ -43,16 +46,7 @@ fn the_blend_at_an_intermediate_speed_is_closer_to_the_performer_than_either_sou
     let walk = performer.capture("walk", &Motion::Gait { speed: 1.2 }, &options);
     let run = performer.capture("run", &Motion::Gait { speed: 3.5 }, &options);
     let mut character = performer.character("performer", vec![walk, run]);
-    let entry = SpaceEntry {
-        name: "locomotion".into(),
-        clips: vec!["walk".into(), "run".into()],
-        parameter: OneOrTwo::One("speed".into()),
-        values: None,
-        grid: None,
-        phase_samples: None,
-        tolerance: None,
-        nonlinear: true,
-    };
+    let entry = SpaceEntry::new("locomotion", &["walk", "run"], "speed");
     let (bytes, _, summary) = encode_motion_sections(&mut character, &[entry], None, &Silent).unwrap();
     let s = &summary.spaces[0];
     println!(
@@ -64,16 +58,7 @@ fn the_blend_at_an_intermediate_speed_is_closer_to_the_performer_than_either_sou
     let pack = Pack::from_bytes(&bytes).unwrap();
     let space = pack.space(0).unwrap();
     let n = pack.vertex_count();
-    let diag = {
-        let f = &character.sequences[0].frames[0];
-        let lo = f
-            .iter()
-            .fold([f32::MAX; 3], |m, p| core::array::from_fn(|k| m[k].min(p[k])));
-        let hi = f
-            .iter()
-            .fold([f32::MIN; 3], |m, p| core::array::from_fn(|k| m[k].max(p[k])));
-        ((0..3).map(|k| ((hi[k] - lo[k]) as f64).powi(2)).sum::<f64>()).sqrt()
-    };
+    let diag = diagonal(&character.sequences[0].frames[0]) as f64;
     let mut results = Vec::new();
     for speed in [1.5f32, 1.8, 2.35, 2.9, 3.2] {
         // Ground truth at that speed, put on the space's common phase (aligned to the walk).
@@ -143,14 +128,8 @@ fn in_place_speed_is_measured_from_the_feet() {
     // As a space without declared values: the parameter range is the feet's speeds.
     let mut character = performer.character("performer", clips);
     let entry = SpaceEntry {
-        name: "locomotion".into(),
-        clips: vec!["walk".into(), "run".into()],
-        parameter: OneOrTwo::One("speed".into()),
-        values: None,
-        grid: None,
-        phase_samples: None,
-        tolerance: None,
         nonlinear: false,
+        ..SpaceEntry::new("locomotion", &["walk", "run"], "speed")
     };
     let (bytes, _, summary) = encode_motion_sections(&mut character, &[entry], None, &Silent).unwrap();
     let range = summary.spaces[0].map.ranges[0];

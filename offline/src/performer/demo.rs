@@ -7,7 +7,7 @@
 use super::{CaptureOptions, Motion, Performer};
 use crate::build::Silent;
 use crate::character::Character;
-use crate::manifest_motion::{OneOrTwo, SpaceEntry, TransitionsSection};
+use crate::manifest_motion::{SpaceEntry, TransitionsSection};
 use crate::motion_build::{encode_motion_sections, MotionSummary};
 use crate::pack::PackReport;
 use anyhow::{Context, Result};
@@ -79,14 +79,8 @@ pub fn build_demo_with(out_dir: &Path, target_vertices: usize) -> Result<DemoRep
 /// The demo's motion sections: the locomotion space and transitions between every motion.
 pub fn demo_motion_sections() -> (Vec<SpaceEntry>, TransitionsSection) {
     let space = SpaceEntry {
-        name: DEMO_SPACE.into(),
-        clips: vec!["walk".into(), "run".into()],
-        parameter: OneOrTwo::One("speed".into()),
-        values: None,
-        grid: None,
-        phase_samples: None,
         tolerance: Some(DEMO_TOLERANCE),
-        nonlinear: true,
+        ..SpaceEntry::new(DEMO_SPACE, &["walk", "run"], "speed")
     };
     (vec![space], TransitionsSection::default())
 }

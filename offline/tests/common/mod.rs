@@ -38,3 +38,14 @@ pub fn centroid(p: &[[f32; 3]]) -> [f32; 3] {
         .fold([0.0f32; 3], |a, q| [a[0] + q[0], a[1] + q[1], a[2] + q[2]]);
     [s[0] / n, s[1] / n, s[2] / n]
 }
+
+/// Bounding-box diagonal of one frame.
+pub fn diagonal(frame: &[[f32; 3]]) -> f32 {
+    let lo = frame
+        .iter()
+        .fold([f32::MAX; 3], |m, p| core::array::from_fn(|k| m[k].min(p[k])));
+    let hi = frame
+        .iter()
+        .fold([f32::MIN; 3], |m, p| core::array::from_fn(|k| m[k].max(p[k])));
+    largest_step(&[lo], &[hi])
+}
