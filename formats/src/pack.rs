@@ -122,6 +122,8 @@ pub struct ParameterAxis {
     /// The range the space covers; requests outside it are clamped.
     pub min: f32,
     pub max: f32,
+    /// The unit of the values for display (`m/s`), empty when not known.
+    pub unit: String,
 }
 
 /// Related clips blended by a parameter (paper section IV). Sources lie on a `grid[0]` x

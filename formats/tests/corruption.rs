@@ -294,6 +294,7 @@ fn pack_with_space() -> PackContents {
             name: "speed".into(),
             min: 1.0,
             max: 3.0,
+            unit: "m/s".into(),
         }],
         phase_samples: 2,
         phase_to_frame: vec![0.0, 1.5, 3.0, 0.0, 0.5, 1.0],

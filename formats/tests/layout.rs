@@ -72,7 +72,17 @@ fn section_layouts_are_the_documented_ones() {
         [0, 4, 8, 12, 20, 28]
     );
     assert_eq!(size_of::<ArchivedMotion>(), 8);
-    assert_eq!(size_of::<ArchivedParameterAxis>(), 16);
+    type P = ArchivedParameterAxis;
+    assert_eq!(size_of::<P>(), 24);
+    assert_eq!(
+        [
+            offset_of!(P, name),
+            offset_of!(P, min),
+            offset_of!(P, max),
+            offset_of!(P, unit)
+        ],
+        [0, 8, 12, 16]
+    );
     type S = ArchivedParametricSpace;
     assert_eq!(size_of::<S>(), 104);
     assert_eq!(

@@ -7,6 +7,7 @@
 //! parameter = "speed"          # "speed" (from root motion, or from the feet of clips that play
 //!                              # in place), "height" (jump apex), or any name
 //! values = [1.2, 3.5]          # optional: declared per clip, instead of measured
+//! unit = "m/s"                 # optional: for display (players' HUDs); one per parameter
 //! grid = [2, 1]                # optional: sources on a grid, row-major (default: a line)
 //! tolerance = 0.002            # optional: hybrid blend error bound, fraction of the bbox diagonal
 //! nonlinear = true             # optional: nonlinear corrections for the hybrid blend (default)
@@ -42,6 +43,8 @@ pub struct SpaceEntry {
     /// Phase samples of the common cycle (default: twice the longest cycle in frames).
     pub phase_samples: Option<u32>,
     pub tolerance: Option<f32>,
+    /// Units of the parameters for display, one per parameter.
+    pub unit: Option<OneOrTwo<String>>,
     /// Precompute nonlinear corrections for the hybrid blend (default true); off: the space
     /// blends linearly.
     #[serde(default = "yes")]
@@ -123,6 +126,7 @@ impl SpaceEntry {
             grid: None,
             phase_samples: None,
             tolerance: None,
+            unit: None,
             nonlinear: true,
         }
     }
@@ -156,6 +160,11 @@ impl SpaceEntry {
                 "{label}: a {dims}-D space needs {dims} parameter name(s), has {}",
                 params.len()
             );
+        }
+        if let Some(units) = &self.unit {
+            if units.to_vec().len() != dims {
+                bail!("{label}: unit {units:?} does not have {dims} entry(s), one per parameter");
+            }
         }
         if let Some(values) = &self.values {
             if values.len() != self.clips.len() {
@@ -225,14 +234,16 @@ mod tests {
     #[test]
     fn parses_the_issue_example() {
         let text = format!(
-            "{BASE}[[space]]\nname = \"locomotion\"\nclips = [\"walk\", \"run\"]\nparameter = \"speed\"\nvalues = [1.2, 3.5]\n[transitions]\nwindow = 5\ncandidates = 4\nseamless_below = 0.8\n"
+            "{BASE}[[space]]\nname = \"locomotion\"\nclips = [\"walk\", \"run\"]\nparameter = \"speed\"\nvalues = [1.2, 3.5]\nunit = \"m/s\"\n[transitions]\nwindow = 5\ncandidates = 4\nseamless_below = 0.8\nseamless_frames = 8\n"
         );
         let m = Manifest::parse(&text, Path::new("")).unwrap();
         assert_eq!(m.spaces.len(), 1);
         assert_eq!(m.spaces[0].grid(), [2, 1]);
         assert!(m.spaces[0].nonlinear);
+        assert_eq!(m.spaces[0].unit, Some(super::OneOrTwo::One("m/s".to_string())));
         let t = m.transitions.unwrap();
         assert_eq!((t.window, t.candidates, t.seamless_below), (5, 4, 0.8));
+        assert_eq!(t.seamless_frames, Some(8));
     }
 
     #[test]
@@ -259,6 +270,10 @@ mod tests {
                 "clips = [\"walk\", \"run\"]\nparameter = \"speed\"\nspeeed = 1",
                 "speeed",
             ),
+            (
+                "clips = [\"walk\", \"run\"]\nparameter = \"speed\"\nunit = [\"m/s\", \"deg\"]",
+                "does not have 1 entry(s), one per parameter",
+            ),
         ];
         for (body, expected) in cases {
             let text = format!("{BASE}[[space]]\nname = \"s\"\n{body}\n");
@@ -268,5 +283,8 @@ mod tests {
         let text = format!("{BASE}[transitions]\nwindow = 0\n");
         let err = format!("{:#}", Manifest::parse(&text, Path::new("")).unwrap_err());
         assert!(err.contains("window must be at least 1"), "{err}");
+        let text = format!("{BASE}[transitions]\nseamless_frames = 0\n");
+        let err = format!("{:#}", Manifest::parse(&text, Path::new("")).unwrap_err());
+        assert!(err.contains("seamless_frames must be at least 1"), "{err}");
     }
 }

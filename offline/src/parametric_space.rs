@@ -118,10 +118,12 @@ pub fn prepare_space(character: &mut Character, entry: &SpaceEntry) -> Result<Pr
         grid,
         parameters: names
             .iter()
-            .map(|n| ParameterAxis {
+            .enumerate()
+            .map(|(axis, n)| ParameterAxis {
                 name: n.clone(),
                 min: 0.0,
                 max: 1.0,
+                unit: entry.unit.as_ref().map_or(String::new(), |u| u.to_vec()[axis].clone()),
             })
             .collect(),
         phase_samples: p,

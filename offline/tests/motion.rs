@@ -340,6 +340,7 @@ fn a_two_parameter_space_builds_maps_and_blends() {
         grid: Some([2, 2]),
         phase_samples: None,
         tolerance: Some(0.005),
+        unit: None,
         nonlinear: true,
     };
     let (bytes, _, summary) = encode_motion_sections(&mut c, &[entry], None, &Silent).unwrap();

@@ -705,12 +705,14 @@ impl<'p> App<'p> {
                         let (value, target) = (c.parameter(), c.parameter_target());
                         for axis in 0..space.dimensions() {
                             if let Some((name, lo, hi)) = space.parameter(axis) {
+                                let unit = space.parameter_unit(axis).unwrap_or("");
                                 let _ = write!(
                                     line,
-                                    "{}{name} {:.2} -> {:.2} ({lo:.2}..{hi:.2})",
+                                    "{}{name} {:.2} -> {:.2}{}{unit} ({lo:.2}..{hi:.2})",
                                     if axis > 0 { "  " } else { "" },
                                     value[axis],
                                     target[axis],
+                                    if unit.is_empty() { "" } else { " " },
                                 );
                             }
                         }

@@ -186,7 +186,7 @@ fn a_number_key_schedules_starts_and_finishes_a_transition() {
         hud[finished]
     );
     assert!(
-        hud[0].contains("motion 1/3 locomotion") && hud[0].contains("speed"),
+        hud[0].contains("motion 1/3 locomotion") && hud[0].contains("speed") && hud[0].contains(" m/s "),
         "{}",
         hud[0]
     );

@@ -51,6 +51,10 @@ impl<'a> SpaceView<'a> {
         let p = self.space.parameters.get(axis)?;
         Some((p.name.as_str(), p.min.to_native(), p.max.to_native()))
     }
+    /// The unit of parameter `axis` for display (`m/s`); empty when the build did not say.
+    pub fn parameter_unit(&self, axis: usize) -> Option<&'a str> {
+        self.space.parameters.get(axis).map(|p| p.unit.as_str())
+    }
     pub fn grid(&self) -> [usize; 2] {
         self.space.grid.map(|g| g.to_native() as usize)
     }

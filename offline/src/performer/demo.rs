@@ -7,7 +7,7 @@
 use super::{CaptureOptions, Motion, Performer};
 use crate::build::Silent;
 use crate::character::Character;
-use crate::manifest_motion::{SpaceEntry, TransitionsSection};
+use crate::manifest_motion::{OneOrTwo, SpaceEntry, TransitionsSection};
 use crate::motion_build::{encode_motion_sections, MotionSummary};
 use crate::pack::PackReport;
 use anyhow::{Context, Result};
@@ -80,6 +80,7 @@ pub fn build_demo_with(out_dir: &Path, target_vertices: usize) -> Result<DemoRep
 pub fn demo_motion_sections() -> (Vec<SpaceEntry>, TransitionsSection) {
     let space = SpaceEntry {
         tolerance: Some(DEMO_TOLERANCE),
+        unit: Some(OneOrTwo::One("m/s".into())),
         ..SpaceEntry::new(DEMO_SPACE, &["walk", "run"], "speed")
     };
     (vec![space], TransitionsSection::default())

@@ -148,6 +148,7 @@ pub fn pack_contents(with_corrections: bool) -> PackContents {
             name: "speed".into(),
             min: WALK,
             max: RUN,
+            unit: "m/s".into(),
         }],
         phase_samples: p,
         phase_to_frame,
