@@ -3,7 +3,7 @@
 //! - [`header`]: magic, version, flags, payload length and xxh3-64 checksum.
 //! - [`pack`]: the archived contents (topology, clips, quantized positions).
 //! - [`validate`]: checks any `&[u8]` once and hands back the zero-copy root.
-//! - [`write`]: quantizes frames, serializes and (with `std`) writes files atomically.
+//! - [`write`](mod@write): quantizes frames, serializes and (with `std`) writes files atomically.
 //!
 //! `docs/FORMAT.md` at the repository root specifies the bytes for readers in other languages.
 #![no_std]

@@ -258,7 +258,7 @@ impl SharedAnalysis {
 /// Default number of rotation updates after the first solve.
 pub const DEFAULT_ROTATION_ITERATIONS: usize = 4;
 
-/// Plain Laplacian editing of one mesh (eq. 4) with the iterative rotation update ([41]).
+/// Plain Laplacian editing of one mesh (eq. 4) with the iterative rotation update (paper ref. 41).
 #[derive(Debug, Clone)]
 pub struct LaplacianEditor {
     triangles: Vec<[u32; 3]>,

@@ -1,7 +1,7 @@
 //! Shared helpers for surfpack's end-to-end tests (the tests themselves are in `tests/tests/`).
 //!
 //! - [`shared_data`] / [`repo_data`]: where test files live.
-//! - [`reference`]: an independent evaluator of glTF animations, written separately from the
+//! - [`reference`](mod@reference): an independent evaluator of glTF animations, written separately from the
 //!   importer, so baked frames can be checked against the source.
 //! - [`synthetic`]: writes small glTF files (morph targets with every interpolation, a rigid part
 //!   under an animated node) for tests that must run on a fresh clone.
