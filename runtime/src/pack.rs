@@ -31,6 +31,7 @@ impl<'a> Pack<'a> {
 
     /// # Safety
     /// `bytes` must have passed [`Pack::from_bytes`] and be unchanged since.
+    #[cfg(feature = "std")]
     pub(crate) unsafe fn from_validated(bytes: &'a [u8]) -> Self {
         // SAFETY: forwarded from the caller.
         let root = unsafe { surfpack_formats::access_validated(bytes) };
