@@ -2,43 +2,15 @@
 //! nothing once the app and image exist, for plain clips and under the motion controller with
 //! transitions, requests, frame steps and the HUD: a counting global allocator watches.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+#[path = "../../runtime/tests/support/counting_alloc.rs"]
+mod counting_alloc;
+
+use counting_alloc::allocations_during;
 use surfpack_player::app::App;
 use surfpack_player::input::{Input, Key};
 use surfpack_player::raster::Rasterizer;
 use surfpack_player::shapes;
 use surfpack_runtime::Pack;
-
-struct Counting;
-thread_local! {
-    // Per thread: the test harness allocates on other threads at any time.
-    static WATCHED: Cell<bool> = const { Cell::new(false) };
-    static COUNT: Cell<usize> = const { Cell::new(0) };
-}
-
-fn count() {
-    if WATCHED.with(|w| w.get()) {
-        COUNT.with(|c| c.set(c.get() + 1));
-    }
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
 
 #[test]
 fn rendering_frames_allocates_nothing() {
@@ -48,14 +20,13 @@ fn rendering_frames_allocates_nothing() {
     app.apply(&Input::Key(Key::W));
     let mut image = Rasterizer::new(200, 150);
     app.render(&mut image);
-    WATCHED.with(|w| w.set(true));
-    for _ in 0..300 {
-        app.tick(1.0 / 30.0);
-        app.apply(&Input::Orbit { yaw: 2.0, pitch: 0.1 });
-        app.render(&mut image);
-    }
-    WATCHED.with(|w| w.set(false));
-    let allocations = COUNT.with(|c| c.get());
+    let ((), allocations) = allocations_during(|| {
+        for _ in 0..300 {
+            app.tick(1.0 / 30.0);
+            app.apply(&Input::Orbit { yaw: 2.0, pitch: 0.1 });
+            app.render(&mut image);
+        }
+    });
     assert_eq!(allocations, 0, "{allocations} allocations in 300 frames");
     assert!(image.count_pixels_not(0) > 0);
 }
@@ -77,31 +48,30 @@ fn frames_under_the_controller_with_transitions_allocate_nothing() {
     let (locomotion, jump, idle) = (digit("locomotion"), digit("jump"), digit("idle"));
     let (mut blending, mut pending) = (0, 0);
     let events_before = app.event_count();
-    WATCHED.with(|w| w.set(true));
-    for frame in 0..600 {
-        // A request every 40 frames, the parameter up and down, a pause with frame steps.
-        match frame % 120 {
-            0 => app.apply(&Input::Key(jump)),
-            40 => app.apply(&Input::Key(locomotion)),
-            60 => app.apply(&Input::Key(Key::Up)),
-            80 => app.apply(&Input::Key(idle)),
-            90 => app.apply(&Input::Key(Key::Down)),
-            100 => app.apply(&Input::Key(Key::Tab)),
-            110 | 113 => app.apply(&Input::Key(Key::Space)),
-            111 => app.apply(&Input::Key(Key::Right)),
-            112 => app.apply(&Input::Key(Key::Left)),
-            _ => {}
+    let ((), allocations) = allocations_during(|| {
+        for frame in 0..600 {
+            // A request every 40 frames, the parameter up and down, a pause with frame steps.
+            match frame % 120 {
+                0 => app.apply(&Input::Key(jump)),
+                40 => app.apply(&Input::Key(locomotion)),
+                60 => app.apply(&Input::Key(Key::Up)),
+                80 => app.apply(&Input::Key(idle)),
+                90 => app.apply(&Input::Key(Key::Down)),
+                100 => app.apply(&Input::Key(Key::Tab)),
+                110 | 113 => app.apply(&Input::Key(Key::Space)),
+                111 => app.apply(&Input::Key(Key::Right)),
+                112 => app.apply(&Input::Key(Key::Left)),
+                _ => {}
+            }
+            app.tick(1.0 / 30.0);
+            app.apply(&Input::Orbit { yaw: 2.0, pitch: 0.1 });
+            app.render(&mut image);
+            app.draw_hud(&mut image, None, frame);
+            let c = app.controller().unwrap();
+            blending += c.blend_progress().is_some() as usize;
+            pending += c.pending().is_some() as usize;
         }
-        app.tick(1.0 / 30.0);
-        app.apply(&Input::Orbit { yaw: 2.0, pitch: 0.1 });
-        app.render(&mut image);
-        app.draw_hud(&mut image, None, frame);
-        let c = app.controller().unwrap();
-        blending += c.blend_progress().is_some() as usize;
-        pending += c.pending().is_some() as usize;
-    }
-    WATCHED.with(|w| w.set(false));
-    let allocations = COUNT.with(|c| c.get());
+    });
     assert_eq!(allocations, 0, "{allocations} allocations in 600 controller frames");
     let events = app.event_count() - events_before;
     println!("600 frames: {blending} blending, {pending} with a request pending, {events} events");

@@ -1,46 +1,13 @@
 //! The per-frame path allocates nothing: a counting global allocator watches 10,000 frames.
 
 mod common;
+#[path = "support/counting_alloc.rs"]
+mod counting_alloc;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+use counting_alloc::allocations_during;
 use surfpack_formats::write::{aligned_copy, encode_pack, quantize_clip};
 use surfpack_formats::{PackContents, Topology};
 use surfpack_runtime::{vertex_normals, ClipPlayer, Controller, ControllerConfig, Motion, Pack};
-
-struct Counting;
-thread_local! {
-    // Counted per thread: the harness and the other test allocate on other threads at any time.
-    static WATCHED: Cell<bool> = const { Cell::new(false) };
-    static COUNT: Cell<usize> = const { Cell::new(0) };
-}
-
-fn count() {
-    if WATCHED.with(|w| w.get()) {
-        COUNT.with(|c| c.set(c.get() + 1));
-    }
-}
-
-fn allocations() -> usize {
-    COUNT.with(|c| c.get())
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
 
 #[test]
 fn ten_thousand_frames_allocate_nothing() {
@@ -69,23 +36,21 @@ fn ten_thousand_frames_allocate_nothing() {
     let mut normals = vec![[0.0f32; 3]; n];
 
     // The counter works: a deliberate allocation on this thread is seen.
-    WATCHED.with(|w| w.set(true));
-    let probe = allocations();
-    drop(std::hint::black_box(vec![0u8; 16]));
-    assert_eq!(allocations(), probe + 1);
+    let ((), probe) = allocations_during(|| drop(std::hint::black_box(vec![0u8; 16])));
+    assert_eq!(probe, 1);
 
-    let before = allocations();
-    let mut checksum = 0.0f32;
-    for _ in 0..10_000 {
-        player.advance(1.0 / 60.0);
-        player.sample(&pack, &mut positions).unwrap();
-        vertex_normals(&positions, pack.triangles(), &mut normals);
-        checksum += positions[7][1] + normals[7][0];
-    }
-    let after = allocations();
-    WATCHED.with(|w| w.set(false));
+    let (checksum, allocations) = allocations_during(|| {
+        let mut checksum = 0.0f32;
+        for _ in 0..10_000 {
+            player.advance(1.0 / 60.0);
+            player.sample(&pack, &mut positions).unwrap();
+            vertex_normals(&positions, pack.triangles(), &mut normals);
+            checksum += positions[7][1] + normals[7][0];
+        }
+        checksum
+    });
     assert!(checksum.is_finite());
-    assert_eq!(after - before, 0, "the per-frame path allocated");
+    assert_eq!(allocations, 0, "the per-frame path allocated");
     assert!(core::mem::size_of::<ClipPlayer>() <= 64, "player state grew");
 }
 
@@ -99,31 +64,29 @@ fn ten_thousand_controller_frames_with_transitions_allocate_nothing() {
     let mut scratch = vec![[0.0f32; 3]; common::VERTICES];
     let jump = pack.find_motion("jump").unwrap();
 
-    WATCHED.with(|w| w.set(true));
-    let before = allocations();
     let (mut started, mut bridged) = (0, 0);
-    for frame in 0..10_000 {
-        if frame % 50 == 0 {
-            c.set_parameter([1.2 + (frame % 300) as f32 / 100.0, 0.0]);
+    let ((), allocations) = allocations_during(|| {
+        for frame in 0..10_000 {
+            if frame % 50 == 0 {
+                c.set_parameter([1.2 + (frame % 300) as f32 / 100.0, 0.0]);
+            }
+            if frame % 90 == 0 {
+                let to = if c.current().motion == jump {
+                    Motion::Space(0)
+                } else {
+                    jump
+                };
+                c.request(&pack, to);
+            }
+            c.advance(&pack, 1.0 / 60.0);
+            c.sample(&pack, &mut out, &mut scratch).unwrap();
+            bridged += c.bridging() as u32;
+            while let Some(e) = c.poll_event() {
+                started += matches!(e, surfpack_runtime::Event::Started { .. }) as u32;
+            }
         }
-        if frame % 90 == 0 {
-            let to = if c.current().motion == jump {
-                Motion::Space(0)
-            } else {
-                jump
-            };
-            c.request(&pack, to);
-        }
-        c.advance(&pack, 1.0 / 60.0);
-        c.sample(&pack, &mut out, &mut scratch).unwrap();
-        bridged += c.bridging() as u32;
-        while let Some(e) = c.poll_event() {
-            started += matches!(e, surfpack_runtime::Event::Started { .. }) as u32;
-        }
-    }
-    let after = allocations();
-    WATCHED.with(|w| w.set(false));
-    assert_eq!(after - before, 0, "the controller allocated");
+    });
+    assert_eq!(allocations, 0, "the controller allocated");
     assert!(started > 50, "only {started} transitions ran");
     assert!(bridged > 50 * 4, "bridges played in only {bridged} frames");
     println!("controller state: {} bytes", core::mem::size_of::<Controller>());
