@@ -46,12 +46,17 @@ fn scenario(vertices: usize, constraints: usize) -> Scenario {
     let share = (constraints as f64 / spec.vertex_count() as f64).min(0.9) / 2.0;
     let fixed = limb::ring_vertices(&spec, 0.0, share);
     let handles = limb::ring_vertices(&spec, 1.0 - share, 1.0);
-    let goal = &character.sequences[0].frames[12];
+    let label = format!("{} v / {} c", spec.vertex_count(), fixed.len() + handles.len());
+    edit_toward(label, character, fixed, handles, 12)
+}
+
+/// Frame 0 of the first clip edited toward frame `goal`: `handles` go to their positions there.
+fn edit_toward(label: String, character: Character, fixed: Vec<usize>, handles: Vec<usize>, goal: usize) -> Scenario {
+    let goal_frame = &character.sequences[0].frames[goal];
     let targets = handles
         .iter()
-        .map(|&v| DVec3::from(goal[v].map(|x| x as f64)))
+        .map(|&v| DVec3::from(goal_frame[v].map(|x| x as f64)))
         .collect();
-    let label = format!("{} v / {} c", spec.vertex_count(), fixed.len() + handles.len());
     let key = KeyEdit {
         frame: 0,
         window: WINDOW,
@@ -63,7 +68,7 @@ fn scenario(vertices: usize, constraints: usize) -> Scenario {
         label,
         character,
         key,
-        goal: 12,
+        goal,
     }
 }
 
@@ -78,7 +83,6 @@ fn performer_scenario(vertices: usize, constraints: usize) -> Scenario {
     let run = performer.capture("run", &Motion::Gait { speed: 3.0 }, &options);
     let character = performer.character("performer", vec![walk, run]);
     let key_frame = &character.sequences[0].frames[0];
-    let other = &character.sequences[0].frames[8];
     let n = character.vertex_count;
     let mut by_height: Vec<usize> = (0..n).collect();
     by_height.sort_by(|&a, &b| key_frame[a][1].total_cmp(&key_frame[b][1]));
@@ -99,24 +103,8 @@ fn performer_scenario(vertices: usize, constraints: usize) -> Scenario {
         .filter(|v| !handles.contains(v))
         .take(constraints - handles.len())
         .collect();
-    let targets = handles
-        .iter()
-        .map(|&v| DVec3::from(other[v].map(|x| x as f64)))
-        .collect();
     let label = format!("performer {n} v / {} c", fixed.len() + handles.len());
-    let key = KeyEdit {
-        frame: 0,
-        window: WINDOW,
-        fixed,
-        handles,
-        motion: HandleMotion::Targets(targets),
-    };
-    Scenario {
-        label,
-        character,
-        key,
-        goal: 8,
-    }
+    edit_toward(label, character, fixed, handles, 8)
 }
 
 fn basis(s: &Scenario) -> Arc<LearnedBasis> {
