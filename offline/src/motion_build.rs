@@ -36,6 +36,8 @@ pub struct SpaceSummary {
     /// Mean DTW cost per step of each source against the first.
     pub warp_costs: Vec<f32>,
     pub map: ParameterMap,
+    /// The parameter at each source (its clip name and value per axis), as measured or declared.
+    pub source_values: Vec<(String, [f32; 2])>,
     /// Correction lattice (samples per cell, phase keys) and the largest hybrid-vs-nonlinear
     /// error measured, when the space has corrections.
     pub corrections: Option<crate::blend_table::TableReport>,
@@ -110,12 +112,22 @@ pub fn encode_motion_sections(
         }
         spaces[i].inverse_grid = map.inverse_grid;
         spaces[i].inverse_map = map.inverse_map.clone();
+        let [g0, _] = space.grid();
+        let mut scratch = vec![[0.0f32; 3]; character.vertex_count];
+        let source_values = (0..space.source_count())
+            .map(|k| {
+                let u = [(k % g0) as f32, (k / g0) as f32];
+                let value = crate::parameter_map::measure(&space, &prep.measures, u, &mut scratch);
+                (character.sequences[space.source_clip(k)].name.clone(), value)
+            })
+            .collect();
         summaries.push(SpaceSummary {
             name: entry.name.clone(),
             phase_samples: prep.alignment.phase_samples,
             cycle_durations: prep.alignment.sources.iter().map(|s| s.cycle_duration).collect(),
             warp_costs: prep.alignment.sources.iter().map(|s| s.warp_cost).collect(),
             map,
+            source_values,
             corrections,
         });
         progress.step(&entry.name);

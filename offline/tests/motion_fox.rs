@@ -48,6 +48,12 @@ fn fox_walk_run_space_with_survey_builds_and_plays() {
         report.contains("space 'locomotion'") && report.contains("corrections"),
         "{report}"
     );
+    // The report gives the speed measured at each source.
+    let sources = report
+        .lines()
+        .find(|l| l.contains("at the sources"))
+        .expect("source values");
+    assert!(sources.contains("walk ") && sources.contains("run "), "{sources}");
     println!("{log}");
     assert_eq!(log.matches("Started").count(), 2, "{log}");
     assert_eq!(log.matches("Finished").count(), 2, "{log}");

@@ -70,6 +70,16 @@ pub fn run(args: Args) -> Result<()> {
                 ranges.join(" x "),
                 s.map.max_inversion_error
             );
+            let dims = s.map.ranges.len();
+            let sources: Vec<String> = s
+                .source_values
+                .iter()
+                .map(|(name, v)| {
+                    let v: Vec<String> = v[..dims].iter().map(|x| format!("{x:.3}")).collect();
+                    format!("{name} {}", v.join(" x "))
+                })
+                .collect();
+            println!("  at the sources       {}", sources.join(", "));
             if let Some(c) = &s.corrections {
                 println!(
                     "  corrections          {} per cell x {} phase keys, {} bytes; hybrid error {:.2e} (weights {:.1e}, phase {:.1e}, random {:.1e}; linear {:.2e}) of the diagonal{}",
