@@ -237,6 +237,12 @@ impl QuantizedPositions {
 }
 
 impl ArchivedQuantizedPositions {
+    /// Largest quantization step of the three axes, as [`QuantizedPositions::max_step`].
+    pub fn max_step(&self) -> f32 {
+        let s = self.step.map(|v| v.to_native());
+        s[0].max(s[1]).max(s[2])
+    }
+
     /// Decodes one position.
     #[inline]
     pub fn decode(&self, index: usize) -> [f32; 3] {

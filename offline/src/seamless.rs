@@ -23,7 +23,7 @@ use surfpack_runtime::{root, ClipPlayer, Pack};
 use crate::laplacian::to_dvec3;
 use crate::laplacian_edit::Constraints;
 use crate::propagate::{propagate, EditedKey, Propagation};
-use crate::transitions::PairReport;
+use crate::transitions::{fps_of, loops, PairReport};
 
 /// Which transitions get a seamless variant, and how long the edit lasts.
 #[derive(Debug, Clone, PartialEq)]
@@ -97,17 +97,13 @@ fn pose(pack: &Pack<'_>, motion: Motion, phase: f64, u: [f32; 2], out: &mut [[f3
     Ok(())
 }
 
-/// Seconds per cycle of `motion` (at `u` for a space) and its frame rate.
-fn timing(pack: &Pack<'_>, motion: Motion, u: [f32; 2]) -> Result<(f64, f32)> {
+/// Seconds per cycle of `motion` (at `u` for a space).
+fn cycle_seconds(pack: &Pack<'_>, motion: Motion, u: [f32; 2]) -> Result<f64> {
     Ok(match motion {
-        Motion::Clip(i) => {
-            let clip = pack.clip(i as usize).context("no such clip")?;
-            (clip.duration() as f64, clip.fps())
-        }
+        Motion::Clip(i) => pack.clip(i as usize).context("no such clip")?.duration() as f64,
         Motion::Space(i) => {
             let space = pack.space(i as usize).context("no such space")?;
-            let fps = pack.clip(space.source_clip(0)).context("no such clip")?.fps();
-            (space.cycle_duration(&space.weights(u)) as f64, fps)
+            space.cycle_duration(&space.weights(u)) as f64
         }
     })
 }
@@ -116,11 +112,7 @@ fn timing(pack: &Pack<'_>, motion: Motion, u: [f32; 2]) -> Result<(f64, f32)> {
 /// at the end of a clip that does not loop.
 fn target_phase(pack: &Pack<'_>, t: &Transition, k: usize, duration: f64, fps: f32) -> f64 {
     let phase = t.target_phase as f64 + k as f64 / fps as f64 / duration.max(1e-9);
-    let loops = match t.to {
-        Motion::Clip(i) => pack.clip(i as usize).is_some_and(|c| c.looping()),
-        Motion::Space(_) => true,
-    };
-    if loops {
+    if loops(pack, t.to) {
         phase - phase.floor()
     } else {
         phase.min(1.0)
@@ -143,7 +135,7 @@ fn make_bridge(
 ) -> Result<(Bridge, f32, f32)> {
     let frames = settings.frames;
     let n = pack.vertex_count();
-    let (duration, fps) = timing(pack, t.to, t.target_u)?;
+    let (duration, fps) = (cycle_seconds(pack, t.to, t.target_u)?, fps_of(pack, t.to));
     // The target's frames over the edit window, as the runtime plays them.
     let mut target = Vec::with_capacity(frames + 1);
     for k in 0..=frames {

@@ -91,7 +91,7 @@ fn space_root_step(space: &SpaceView<'_>, u: [f32; 2], from: f32, to: f32) -> Ro
 }
 
 /// Frames per second a motion plays at (a space: its first source's).
-fn fps_of(pack: &Pack<'_>, m: Motion) -> f32 {
+pub(crate) fn fps_of(pack: &Pack<'_>, m: Motion) -> f32 {
     match m {
         Motion::Clip(i) => pack.clip(i as usize).map_or(30.0, |c| c.fps()),
         Motion::Space(i) => pack
@@ -119,7 +119,8 @@ fn frames_per_cycle(pack: &Pack<'_>, m: Motion) -> f32 {
     }
 }
 
-fn loops(pack: &Pack<'_>, m: Motion) -> bool {
+/// Whether a motion comes round again (a space always does).
+pub(crate) fn loops(pack: &Pack<'_>, m: Motion) -> bool {
     match m {
         Motion::Clip(i) => pack.clip(i as usize).is_some_and(|c| c.looping()),
         Motion::Space(_) => true,

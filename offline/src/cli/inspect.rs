@@ -78,12 +78,7 @@ pub fn run(args: Args) -> Result<()> {
         };
         sections.push((format!("clip '{}'", clip.name()), positions + root));
         let (min, max) = clip.bounds();
-        let max_step = clip
-            .positions()
-            .step
-            .iter()
-            .map(|s| s.to_native())
-            .fold(0.0f32, f32::max);
+        let max_step = clip.positions().max_step();
         clips.push(json!({
             "name": clip.name(),
             "frames": clip.frame_count(),
