@@ -22,6 +22,14 @@ fn rigid() -> CaptureOptions {
     }
 }
 
+/// Linear blend skinning only: no dynamics, no pose-dependent shape.
+fn skinning_only() -> CaptureOptions {
+    CaptureOptions {
+        pose_shape: false,
+        ..rigid()
+    }
+}
+
 fn to_d(p: [f32; 3]) -> DVec3 {
     DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)
 }
@@ -89,16 +97,16 @@ fn every_frame_has_the_topology_and_stays_in_one_piece() {
         for (f, frame) in seq.frames.iter().enumerate() {
             assert_eq!(frame.len(), p.vertex_count(), "{motion:?} frame {f}");
             assert!(frame.iter().flatten().all(|c| c.is_finite()));
-            // Nothing tears or collapses: every edge stays between 5% and 4 times its rest length.
-            // (Measured at 2,000 vertices: walk 0.31..2.2, run 0.22..3.0, jump 0.09..3.4, idle
-            // 0.51..1.7; linear blend skinning squeezes the back of a bent knee and stretches the
-            // armpits as the arms come down from the A-pose.)
+            // Nothing tears or collapses to a point: every edge stays between 2% and 4 times its
+            // rest length. Skin folds where a joint bends deeply: skinning alone squeezed edges to
+            // 9% (tucked legs of the jump); on the posed body the shoulder top of the jump's
+            // raised arms folds to 4%. See docs/PERFORMER.md for the ranges per motion.
             for &(a, b, rest) in &rest_edges {
                 let len = to_d(frame[a]).distance(to_d(frame[b]));
                 shortest = shortest.min(len / rest);
                 longest = longest.max(len / rest);
                 assert!(
-                    len < 4.0 * rest && len > 0.05 * rest,
+                    len < 4.0 * rest && len > 0.02 * rest,
                     "{motion:?} frame {f}: edge {a}-{b} at {} {rest} -> {len}",
                     p.mesh.positions[a]
                 );
@@ -177,9 +185,9 @@ fn garment_dynamics_are_real_and_off_means_skinning_only() {
             }
         }
     }
-    // Without dynamics the output is exactly linear blend skinning of the motion.
+    // Without dynamics and pose shape the output is exactly linear blend skinning of the motion.
     let motion = Motion::Jump { height: 0.4 };
-    let skinned = p.capture("m", &motion, &rigid());
+    let skinned = p.capture("m", &motion, &skinning_only());
     let f = 40;
     let direct = p.skin(&motion.sample(&p.skeleton, 30.0, f as f64 / 30.0).pose);
     for (v, q) in direct.iter().enumerate() {
@@ -371,4 +379,60 @@ fn bvh_clips_become_captures_when_present() {
     assert!(moved > 0.02, "garment moved {moved} m");
     let character = p.character("performer", vec![seq]);
     encode_character(&character).unwrap();
+}
+
+/// The skeleton's rest pose with one knee and one elbow bent by `degrees`.
+fn bent(p: &Performer, degrees: f64) -> surfpack_offline::performer::Pose {
+    use surfpack_offline::performer::skeleton::*;
+    let mut local = vec![glam::DQuat::IDENTITY; p.skeleton.len()];
+    let angle = degrees.to_radians();
+    // The knee folds the shin backwards (the performer faces +Z), the elbow the forearm forwards.
+    local[LOWER_LEG_L] = glam::DQuat::from_rotation_x(angle);
+    let forearm = p.skeleton.rest_direction(LOWER_ARM_L);
+    local[LOWER_ARM_L] = glam::DQuat::from_axis_angle(forearm.cross(DVec3::Z).normalize(), angle);
+    p.skeleton.pose_from_local(p.skeleton.joints[HIPS].rest, &local)
+}
+
+#[test]
+fn posed_body_keeps_the_joint_volume_that_skinning_loses() {
+    use surfpack_offline::performer::pose_shape::{joint_region, region_volume};
+    use surfpack_offline::performer::skeleton::*;
+    let p = performer();
+    // The rest pose gives the rest mesh back.
+    let rest = p.body(&p.skeleton.rest_pose());
+    let moved = rest
+        .iter()
+        .zip(&p.mesh.positions)
+        .map(|(a, b)| a.distance(*b))
+        .fold(0.0, f64::max);
+    assert!(moved < 1e-9, "rest pose moves a vertex by {moved} m");
+    for (joint, radius) in [(LOWER_LEG_L, 0.11), (LOWER_ARM_L, 0.08)] {
+        let centre = p.skeleton.joints[joint].rest;
+        let region = joint_region(&p.mesh.positions, p.triangles(), centre, radius);
+        assert!(region.len() > 30, "{} triangles around joint {joint}", region.len());
+        let rest_volume = region_volume(&p.mesh.positions, p.triangles(), &region, centre);
+        for degrees in [30.0, 60.0, 90.0, 120.0] {
+            let pose = bent(p, degrees);
+            let at = pose.positions[joint];
+            let body = region_volume(&p.body(&pose), p.triangles(), &region, at) / rest_volume;
+            let skinned = region_volume(&p.skin(&pose), p.triangles(), &region, at) / rest_volume;
+            eprintln!(
+                "{} bent {degrees}: volume around it, posed body {:.1}%, skinning {:.1}% of rest",
+                p.skeleton.joints[joint].name,
+                100.0 * body,
+                100.0 * skinned
+            );
+            // Measured at 2,036 vertices: up to 90 degrees the posed body keeps 85% to 101%,
+            // skinning 57% to 95%; at 120 degrees the fold pinches (body 55% to 75%, skinning 36%
+            // to 44%).
+            let least = if degrees <= 90.0 { 0.8 } else { 0.5 };
+            assert!(body > least && body < 1.1, "posed body at {degrees} degrees: {body}");
+            if degrees >= 60.0 {
+                assert!(
+                    skinned < body - 0.12,
+                    "skinning at {degrees} degrees: {skinned} vs {body}"
+                );
+            }
+        }
+    }
 }

@@ -2,9 +2,11 @@
 //! used as ground truth by tests and as the built-in demo.
 //!
 //! One part per file: [`skeleton`] (joints, rest pose, BVH name map), [`surface`] (the body as an
-//! implicit surface, meshed once), [`weights`] (bone-heat skinning weights), [`motion`] (gait,
-//! jump, idle), [`retarget`] (BVH clips onto the skeleton), [`dynamics`] (the loose coat tail and soft
-//! tissue), [`demo`] (the built-in demo pack). [`Performer`] ties them together:
+//! implicit surface, meshed once), [`weights`] (bone-heat skinning weights), [`pose_shape`] (the
+//! skinned mesh moved onto the posed implicit body: shape that skinning cannot produce),
+//! [`motion`] (gait, jump, idle), [`retarget`] (BVH clips onto the skeleton), [`dynamics`] (the
+//! loose coat tail and soft tissue), [`demo`] (the built-in demo pack). [`Performer`] ties them
+//! together:
 //!
 //! ```no_run
 //! use surfpack_offline::performer::{Performer, Motion, CaptureOptions};
@@ -19,6 +21,7 @@ pub mod demo;
 pub mod dynamics;
 pub mod motion;
 pub mod obj;
+pub mod pose_shape;
 pub mod retarget;
 pub mod skeleton;
 pub mod surface;
@@ -31,6 +34,7 @@ pub use skeleton::{Pose, Skeleton};
 use crate::character::{Character, RootKey, Sequence};
 use anyhow::Result;
 use glam::{DQuat, DVec3};
+use pose_shape::PoseShape;
 use std::path::PathBuf;
 use surface::{BodyShape, SurfaceMesh};
 use weights::SkinWeights;
@@ -44,6 +48,8 @@ pub struct Performer {
     pub mesh: SurfaceMesh,
     pub weights: SkinWeights,
     pub secondary: SecondaryMotion,
+    /// How skinned vertices move onto the posed body.
+    pub pose_shape: PoseShape,
 }
 
 /// How to capture a motion.
@@ -51,8 +57,11 @@ pub struct Performer {
 pub struct CaptureOptions {
     /// Capture rate, frames per second.
     pub fps: f64,
-    /// Run the secondary dynamics (coat tail, soft tissue). Off: linear blend skinning only.
+    /// Run the secondary dynamics (coat tail, soft tissue).
     pub dynamics: bool,
+    /// Move the skinned vertices onto the posed body ([`pose_shape`]). With this and `dynamics`
+    /// off, the output is linear blend skinning only.
+    pub pose_shape: bool,
     /// Seconds simulated before the first captured frame of a looping motion, so its springs have
     /// settled into the cycle and the captured cycle loops.
     pub warmup: f64,
@@ -63,6 +72,7 @@ impl Default for CaptureOptions {
         CaptureOptions {
             fps: 30.0,
             dynamics: true,
+            pose_shape: true,
             warmup: 4.0,
         }
     }
@@ -91,12 +101,14 @@ impl Performer {
             })
             .collect();
         weights.blend_toward(skeleton::HIPS, &rigid_to_hips);
+        let pose_shape = PoseShape::new(&shape, &mesh.positions, &mesh.triangles, &weights, &secondary.garment);
         Ok(Performer {
             skeleton,
             shape,
             mesh,
             weights,
             secondary,
+            pose_shape,
         })
     }
 
@@ -120,6 +132,14 @@ impl Performer {
         self.weights.skin(&self.skeleton, &self.mesh.positions, pose)
     }
 
+    /// World positions of the mesh in `pose` on the posed body: skinning, then [`pose_shape`]
+    /// (what a capture gives before its dynamics).
+    pub fn body(&self, pose: &Pose) -> Vec<DVec3> {
+        let mut positions = self.skin(pose);
+        self.pose_shape.apply(&self.shape, &self.skeleton, pose, &mut positions);
+        positions
+    }
+
     /// Captures `motion` as a sequence: one loop of a looping motion, the whole of a jump.
     pub fn capture(&self, name: &str, motion: &Motion, options: &CaptureOptions) -> Sequence {
         let fps = options.fps;
@@ -132,7 +152,7 @@ impl Performer {
         let samples: Vec<MotionSample> = (-warmup..frames as i64)
             .map(|f| motion.sample(&self.skeleton, fps, f as f64 / fps))
             .collect();
-        self.capture_samples(name, &samples, warmup as usize, fps, motion.looping(), options.dynamics)
+        self.capture_samples(name, &samples, warmup as usize, motion.looping(), options)
     }
 
     /// Captures a BVH clip retargeted onto the performer (see [`retarget`]), at `options.fps`.
@@ -147,22 +167,31 @@ impl Performer {
         };
         let mut samples = vec![retargeted.samples[0].clone(); hold];
         samples.extend(retargeted.samples);
-        Ok(self.capture_samples(name, &samples, hold, options.fps, false, options.dynamics))
+        Ok(self.capture_samples(name, &samples, hold, false, options))
     }
 
-    /// Captures given samples (one per frame at `fps`), dropping the first `skip` frames after
-    /// the dynamics have run over them. Frames are stored relative to each frame's root.
+    /// Captures given samples (one per frame at `options.fps`), dropping the first `skip` frames
+    /// after the dynamics have run over them. Frames are stored relative to each frame's root.
     pub fn capture_samples(
         &self,
         name: &str,
         samples: &[MotionSample],
         skip: usize,
-        fps: f64,
         looping: bool,
-        dynamics: bool,
+        options: &CaptureOptions,
     ) -> Sequence {
-        let skinned: Vec<Vec<DVec3>> = samples.iter().map(|s| self.skin(&s.pose)).collect();
-        let world = if dynamics {
+        let fps = options.fps;
+        let skinned: Vec<Vec<DVec3>> = samples
+            .iter()
+            .map(|s| {
+                if options.pose_shape {
+                    self.body(&s.pose)
+                } else {
+                    self.skin(&s.pose)
+                }
+            })
+            .collect();
+        let world = if options.dynamics {
             self.secondary.simulate(&skinned, fps)
         } else {
             skinned

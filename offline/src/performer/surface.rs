@@ -13,22 +13,35 @@
 //! around the legs was tried first: where the legs leave its hem, the surface crumples whenever a
 //! thigh swings.)
 
-use super::skeleton::{self, Skeleton};
+use super::skeleton::{self, Pose, Skeleton};
 use anyhow::{bail, Result};
-use glam::DVec3;
+use glam::{DQuat, DVec3};
 
-/// A solid primitive of the implicit surface.
+/// A solid primitive of the implicit surface, attached to the skeleton so that it can be posed
+/// (see [`BodyShape::posed`]).
 #[derive(Debug, Clone, PartialEq)]
 enum Shape {
-    /// A capsule whose radius goes linearly from `ra` at `a` to `rb` at `b`.
-    RoundCone { a: DVec3, b: DVec3, ra: f64, rb: f64 },
+    /// A capsule whose radius goes linearly from `ra` at `a` to `rb` at `b`. End `a` moves with
+    /// joint `bones[0]`, end `b` with joint `bones[1]`; with `swell = Some((joint, gain))` both
+    /// radii grow by `gain` times the flexion of `joint` (a muscle bulging as its limb folds).
+    RoundCone {
+        a: DVec3,
+        b: DVec3,
+        ra: f64,
+        rb: f64,
+        bones: [usize; 2],
+        swell: Option<(usize, f64)>,
+    },
     /// A plate with rounded edges: the segment `a`-`b` (in a plane of constant x) widened to
-    /// `half_width` along X, thickened by `radius`.
+    /// `half_width` along X, thickened by `radius`, rigidly attached to joint `bone`. `to_rest`
+    /// maps a world point into the rest-pose frame the plate is defined in.
     Plate {
         a: DVec3,
         b: DVec3,
         half_width: f64,
         radius: f64,
+        bone: usize,
+        to_rest: (DQuat, DVec3),
     },
 }
 
@@ -36,15 +49,81 @@ impl Shape {
     /// Signed distance (negative inside).
     fn distance(&self, p: DVec3) -> f64 {
         match *self {
-            Shape::RoundCone { a, b, ra, rb } => round_cone(p, a, b, ra, rb),
+            Shape::RoundCone { a, b, ra, rb, .. } => round_cone(p, a, b, ra, rb),
             Shape::Plate {
                 a,
                 b,
                 half_width,
                 radius,
-            } => plate(p, a, b, half_width, radius),
+                to_rest,
+                ..
+            } => plate(to_rest.0 * p + to_rest.1, a, b, half_width, radius),
         }
     }
+
+    /// Whether the primitive moves with `joint`.
+    fn follows(&self, joint: usize) -> bool {
+        match *self {
+            Shape::RoundCone { bones, .. } => bones.contains(&joint),
+            Shape::Plate { bone, .. } => bone == joint,
+        }
+    }
+
+    /// The primitive in `pose` (made from the rest-pose primitive).
+    fn posed(&self, skeleton: &Skeleton, pose: &Pose) -> Shape {
+        match *self {
+            Shape::RoundCone {
+                a,
+                b,
+                ra,
+                rb,
+                bones,
+                swell,
+            } => {
+                let scale = swell.map_or(1.0, |(joint, gain)| 1.0 + gain * flexion(skeleton, pose, joint));
+                Shape::RoundCone {
+                    a: pose.transform_point(skeleton, bones[0], a),
+                    b: pose.transform_point(skeleton, bones[1], b),
+                    ra: ra * scale,
+                    rb: rb * scale,
+                    bones,
+                    swell,
+                }
+            }
+            Shape::Plate {
+                a,
+                b,
+                half_width,
+                radius,
+                bone,
+                ..
+            } => {
+                let inverse = pose.rotations[bone].inverse();
+                Shape::Plate {
+                    a,
+                    b,
+                    half_width,
+                    radius,
+                    bone,
+                    to_rest: (inverse, skeleton.joints[bone].rest - inverse * pose.positions[bone]),
+                }
+            }
+        }
+    }
+}
+
+/// How far `joint` is folded against its parent beyond its rest angle, in right angles, capped
+/// at 1.5.
+pub fn flexion(skeleton: &Skeleton, pose: &Pose, joint: usize) -> f64 {
+    let Some(parent) = skeleton.joints[joint].parent else {
+        return 0.0;
+    };
+    let direction = |j: usize, rotation: DQuat| rotation * skeleton.rest_direction(j);
+    let rest = skeleton
+        .rest_direction(parent)
+        .angle_between(skeleton.rest_direction(joint));
+    let posed = direction(parent, pose.rotations[parent]).angle_between(direction(joint, pose.rotations[joint]));
+    ((posed - rest).max(0.0) / std::f64::consts::FRAC_PI_2).min(1.5)
 }
 
 /// The performer's solid: body primitives and garment primitives.
@@ -63,58 +142,175 @@ impl BodyShape {
         let v = DVec3::new;
         let j = |i: usize| skeleton.joints[i].rest;
         let t = |i: usize| skeleton.joints[i].tail;
-        let cone = |a: DVec3, b: DVec3, ra: f64, rb: f64| Shape::RoundCone { a, b, ra, rb };
+        let cone = |a: DVec3, b: DVec3, ra: f64, rb: f64, bones: [usize; 2]| Shape::RoundCone {
+            a,
+            b,
+            ra,
+            rb,
+            bones,
+            swell: None,
+        };
+        let swelling = |shape: Shape, joint: usize, gain: f64| match shape {
+            Shape::RoundCone {
+                a, b, ra, rb, bones, ..
+            } => Shape::RoundCone {
+                a,
+                b,
+                ra,
+                rb,
+                bones,
+                swell: Some((joint, gain)),
+            },
+            plate => plate,
+        };
         let mut body = Vec::new();
         for side in [1.0, -1.0] {
             let m = |p: DVec3| v(p.x * side, p.y, p.z);
             // Torso as two parallel capsule chains: an oval cross-section, wider than deep.
-            body.push(cone(m(v(0.07, 0.88, 0.0)), m(v(0.055, 1.05, -0.01)), 0.105, 0.095));
-            body.push(cone(m(v(0.055, 1.05, -0.01)), m(v(0.065, 1.25, 0.0)), 0.095, 0.11));
-            body.push(cone(m(v(0.065, 1.25, 0.0)), m(v(0.07, 1.39, -0.03)), 0.11, 0.095));
+            body.push(cone(
+                m(v(0.07, 0.88, 0.0)),
+                m(v(0.055, 1.05, -0.01)),
+                0.105,
+                0.095,
+                [HIPS, SPINE],
+            ));
+            body.push(cone(
+                m(v(0.055, 1.05, -0.01)),
+                m(v(0.065, 1.25, 0.0)),
+                0.095,
+                0.11,
+                [SPINE, CHEST],
+            ));
+            body.push(cone(
+                m(v(0.065, 1.25, 0.0)),
+                m(v(0.07, 1.39, -0.03)),
+                0.11,
+                0.095,
+                [CHEST, CHEST],
+            ));
             let (shoulder, upper_arm, lower_arm, hand) = if side > 0.0 {
                 (SHOULDER_L, UPPER_ARM_L, LOWER_ARM_L, HAND_L)
             } else {
                 (SHOULDER_R, UPPER_ARM_R, LOWER_ARM_R, HAND_R)
             };
-            body.push(cone(j(shoulder), j(upper_arm), 0.065, 0.055));
-            body.push(cone(j(upper_arm), j(lower_arm), 0.055, 0.045));
-            body.push(cone(j(lower_arm), j(hand), 0.045, 0.037));
-            body.push(cone(j(hand), j(hand) + (t(hand) - j(hand)) * 0.6, 0.04, 0.035));
+            body.push(cone(j(shoulder), j(upper_arm), 0.065, 0.055, [shoulder, upper_arm]));
+            // The biceps swells as the elbow bends.
+            let upper = cone(j(upper_arm), j(lower_arm), 0.055, 0.045, [upper_arm, lower_arm]);
+            body.push(swelling(upper, lower_arm, 0.15));
+            body.push(cone(j(lower_arm), j(hand), 0.045, 0.037, [lower_arm, hand]));
+            body.push(cone(
+                j(hand),
+                j(hand) + (t(hand) - j(hand)) * 0.6,
+                0.04,
+                0.035,
+                [hand, hand],
+            ));
             let (upper_leg, lower_leg, foot, toes) = if side > 0.0 {
                 (UPPER_LEG_L, LOWER_LEG_L, FOOT_L, TOES_L)
             } else {
                 (UPPER_LEG_R, LOWER_LEG_R, FOOT_R, TOES_R)
             };
-            body.push(cone(j(upper_leg), j(lower_leg), 0.08, 0.055));
-            body.push(cone(j(lower_leg), j(foot), 0.052, 0.038));
-            body.push(cone(j(foot) + v(0.0, -0.01, -0.03), j(toes), 0.045, 0.035));
-            body.push(cone(j(toes), t(toes), 0.036, 0.033));
+            // Thigh and calf bulge as the knee folds (muscle pressed against muscle).
+            let thigh = cone(j(upper_leg), j(lower_leg), 0.08, 0.055, [upper_leg, lower_leg]);
+            body.push(swelling(thigh, lower_leg, 0.06));
+            let calf = cone(j(lower_leg), j(foot), 0.052, 0.038, [lower_leg, foot]);
+            body.push(swelling(calf, lower_leg, 0.08));
+            body.push(cone(
+                j(foot) + v(0.0, -0.01, -0.03),
+                j(toes),
+                0.045,
+                0.035,
+                [foot, toes],
+            ));
+            body.push(cone(j(toes), t(toes), 0.036, 0.033, [toes, toes]));
         }
-        body.push(cone(v(0.0, 1.43, -0.03), v(0.0, 1.58, -0.01), 0.055, 0.047));
-        body.push(cone(v(0.0, 1.61, 0.0), v(0.0, 1.67, 0.01), 0.09, 0.088));
-        body.push(cone(v(0.0, 1.57, 0.02), v(0.0, 1.6, 0.05), 0.05, 0.045)); // jaw
-                                                                             // The garment: a coat tail hanging from the small of the back, resting on the seat and
-                                                                             // then free behind the legs. Legs never pass through it, so the surface never folds.
+        body.push(cone(
+            v(0.0, 1.43, -0.03),
+            v(0.0, 1.58, -0.01),
+            0.055,
+            0.047,
+            [CHEST, HEAD],
+        ));
+        body.push(cone(v(0.0, 1.61, 0.0), v(0.0, 1.67, 0.01), 0.09, 0.088, [HEAD, HEAD]));
+        body.push(cone(v(0.0, 1.57, 0.02), v(0.0, 1.6, 0.05), 0.05, 0.045, [HEAD, HEAD])); // jaw
+
+        // The garment: a coat tail hanging from the small of the back, resting on the seat and
+        // then free behind the legs. Legs never pass through it, so the surface never folds.
+        let plate = |a: DVec3, b: DVec3| Shape::Plate {
+            a,
+            b,
+            half_width: 0.15,
+            radius: 0.04,
+            bone: HIPS,
+            to_rest: (DQuat::IDENTITY, DVec3::ZERO),
+        };
         let garment = vec![
             // Out of the small of the back at a steep angle (no thin slit against the body) ...
-            Shape::Plate {
-                a: v(0.0, 1.06, -0.06),
-                b: v(0.0, 0.94, -0.21),
-                half_width: 0.15,
-                radius: 0.04,
-            },
+            plate(v(0.0, 1.06, -0.06), v(0.0, 0.94, -0.21)),
             // ... then hanging free behind the legs.
-            Shape::Plate {
-                a: v(0.0, 0.94, -0.21),
-                b: v(0.0, 0.42, -0.27),
-                half_width: 0.15,
-                radius: 0.04,
-            },
+            plate(v(0.0, 0.94, -0.21), v(0.0, 0.42, -0.27)),
         ];
         BodyShape {
             body,
             garment,
             blend: 0.035,
+        }
+    }
+
+    /// The solid in `pose`: every primitive carried by its joints (capsules stretch between
+    /// their two joints, so limbs stay whole at bent knees and elbows), muscles swollen by how
+    /// far their joint folds. The rest pose gives the rest solid back.
+    pub fn posed(&self, skeleton: &Skeleton, pose: &Pose) -> BodyShape {
+        BodyShape {
+            body: self.body.iter().map(|s| s.posed(skeleton, pose)).collect(),
+            garment: self.garment.iter().map(|s| s.posed(skeleton, pose)).collect(),
+            blend: self.blend,
+        }
+    }
+
+    /// Number of primitives (body, then garment); [`field_of`](Self::field_of) selects them by
+    /// bit.
+    pub fn primitive_count(&self) -> usize {
+        self.body.len() + self.garment.len()
+    }
+
+    /// Bit mask of the primitives that move with any of `joints`.
+    pub fn primitives_following(&self, joints: impl Iterator<Item = usize> + Clone) -> u64 {
+        self.body
+            .iter()
+            .chain(&self.garment)
+            .enumerate()
+            .filter(|(_, s)| joints.clone().any(|j| s.follows(j)))
+            .fold(0, |m, (i, _)| m | 1 << i)
+    }
+
+    /// Bit mask of the primitives nearer to `p` than `distance`.
+    pub fn primitives_near(&self, p: DVec3, distance: f64) -> u64 {
+        self.body
+            .iter()
+            .chain(&self.garment)
+            .enumerate()
+            .filter(|(_, s)| s.distance(p) < distance)
+            .fold(0, |m, (i, _)| m | 1 << i)
+    }
+
+    /// The field of the primitives in `mask` only (bit i = primitive i, body first).
+    pub fn field_of(&self, p: DVec3, mask: u64) -> f64 {
+        let union = |shapes: &[Shape], first: usize| {
+            shapes
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| mask >> (first + i) & 1 == 1)
+                .map(|(_, s)| s.distance(p))
+                .reduce(|a, b| smooth_min(a, b, self.blend))
+                .unwrap_or(f64::INFINITY)
+        };
+        let body = union(&self.body, 0);
+        let garment = union(&self.garment, self.body.len());
+        if garment.is_finite() {
+            smooth_min(body, garment, self.blend)
+        } else {
+            body
         }
     }
 
@@ -147,12 +343,13 @@ impl BodyShape {
         let mut hi = DVec3::splat(f64::NEG_INFINITY);
         for s in self.body.iter().chain(&self.garment) {
             let (a, b, r) = match *s {
-                Shape::RoundCone { a, b, ra, rb } => (a, b, ra.max(rb)),
+                Shape::RoundCone { a, b, ra, rb, .. } => (a, b, ra.max(rb)),
                 Shape::Plate {
                     a,
                     b,
                     half_width,
                     radius,
+                    ..
                 } => (a, b, half_width + radius),
             };
             lo = lo.min(a.min(b) - DVec3::splat(r));
