@@ -18,6 +18,8 @@
 //!   that play in place), [`parametric_space`],
 //!   [`transitions`], [`seamless`] (space-time edited transition targets), [`motion_build`] (the build stage), [`manifest_motion`] (`[[space]]`,
 //!   `[transitions]`) and [`control_script`] (scripts for `surfpack play`).
+//! - [`rig`]: a character's rig (reference mesh, skeleton, bone-heat weights), retargeting of
+//!   MoCap clips onto it, skinning (paper section V-A).
 //! - [`performer`]: the synthetic performer (ground-truth captures with non-rigid motion, the
 //!   built-in demo).
 
@@ -48,6 +50,7 @@ pub mod performer;
 pub mod polar;
 pub mod pose_distance;
 pub mod propagate;
+pub mod rig;
 pub mod seamless;
 pub mod selection;
 pub mod sequence_edit;

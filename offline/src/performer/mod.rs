@@ -1,8 +1,8 @@
 //! The synthetic performer: a deterministic generator of surface captures with non-rigid motion,
 //! used as ground truth by tests and as the built-in demo.
 //!
-//! One part per file: [`skeleton`] (joints, rest pose, BVH name map), [`surface`] (the body as an
-//! implicit surface, meshed once), [`weights`] (bone-heat skinning weights), [`pose_shape`] (the
+//! One part per file: [`skeleton`] (joints, rest pose), [`surface`] (the body as an implicit
+//! surface, meshed once), skinning weights by bone heat ([`crate::rig::weights`]), [`pose_shape`] (the
 //! skinned mesh moved onto the posed implicit body: shape that skinning cannot produce),
 //! [`motion`] (gait, jump, idle), [`retarget`] (BVH clips onto the skeleton), [`dynamics`] (the
 //! loose coat tail and soft tissue), [`demo`] (the built-in demo pack). [`Performer`] ties them
@@ -25,19 +25,18 @@ pub mod pose_shape;
 pub mod retarget;
 pub mod skeleton;
 pub mod surface;
-pub mod weights;
 
 pub use dynamics::SecondaryMotion;
 pub use motion::{Motion, MotionSample};
 pub use skeleton::{Pose, Skeleton};
 
 use crate::character::{Character, RootKey, Sequence};
+use crate::rig::weights::{self, SkinWeights};
 use anyhow::Result;
 use glam::{DQuat, DVec3};
 use pose_shape::PoseShape;
 use std::path::PathBuf;
 use surface::{BodyShape, SurfaceMesh};
-use weights::SkinWeights;
 
 /// The performer: skeleton, body mesh in the rest pose, skinning weights and secondary motion.
 #[derive(Debug, Clone, PartialEq)]

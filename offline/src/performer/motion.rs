@@ -29,14 +29,7 @@ pub enum Motion {
 pub const IDLE_PERIOD: f64 = 4.0;
 
 /// The performer at one instant: its world pose and its root on the ground plane.
-#[derive(Debug, Clone, PartialEq)]
-pub struct MotionSample {
-    pub pose: Pose,
-    /// Root on the ground (y = 0) under the hips' travel.
-    pub root_translation: DVec3,
-    /// Heading about +Y, radians.
-    pub root_yaw: f64,
-}
+pub use crate::rig::skeleton::MotionSample;
 
 impl Motion {
     /// Whether the motion loops.

@@ -15,7 +15,7 @@
 
 use super::skeleton::{Pose, Skeleton};
 use super::surface::{vertex_neighbours, BodyShape};
-use super::weights::{SkinWeights, MAX_INFLUENCES};
+use crate::rig::weights::{SkinWeights, MAX_INFLUENCES};
 use glam::DVec3;
 
 /// Newton steps per vertex and frame.

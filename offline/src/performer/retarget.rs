@@ -1,184 +1,30 @@
-//! Retargeting a BVH clip onto the performer through the joint map.
-//!
-//! Skeletons differ in proportions, rest poses and joint frames (Bandai Namco bones run along
-//! local X with a zero pose lying on its side; CMU's stand upright), so rotations are not copied.
-//! Instead each performer bone is turned to point where the corresponding source segment points
-//! in the world (joint to mapped child joint), with the least twist from its parent; hips and chest
-//! take their full orientation from two directions (up the spine, across the hips or shoulders).
-//! The hips are placed so that the hip joints sit where the source's are, scaled by the ratio of
-//! leg lengths. This works for any rest pose and rotation order.
+//! Retargeting a BVH clip onto the performer: the rig's retargeting ([`crate::rig::retarget`])
+//! with the performer's skeleton as target (its joints are the humanoid roles, in order).
 
-use super::motion::MotionSample;
-use super::skeleton::{self, BvhNaming, Skeleton};
+use super::skeleton::Skeleton;
 use crate::import::bvh::Bvh;
-use anyhow::{bail, Result};
-use glam::{DQuat, DVec3};
+use crate::rig::retarget::{self as rig_retarget, Retargeted};
+use crate::rig::{RigError, RoleMap};
 
-/// A BVH clip mapped onto the performer.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Retargeted {
-    pub samples: Vec<MotionSample>,
-    pub fps: f64,
-    pub naming: BvhNaming,
-    /// Metres per source unit (performer leg length over source leg length).
-    pub scale: f64,
-}
-
-/// Source joint index for every performer joint.
-fn joint_map(bvh: &Bvh) -> Result<(BvhNaming, Vec<usize>)> {
-    let names = bvh.joints.iter().map(|j| j.name.as_str());
-    let Some(naming) = BvhNaming::detect(names) else {
-        // Name what is missing for the convention that matches best.
-        let (naming, missing) = BvhNaming::ALL
-            .into_iter()
-            .map(|n| {
-                let missing: Vec<&str> = (0..skeleton::TOES_R + 1)
-                    .map(|j| n.joint_name(j))
-                    .filter(|name| bvh.joint(name).is_none())
-                    .collect();
-                (n, missing)
-            })
-            .min_by_key(|(_, m)| m.len())
-            .expect("three conventions");
-        bail!(
-            "BVH joint names match no known convention; closest is {naming:?}, missing {}",
-            missing.join(", ")
-        );
-    };
-    let map = (0..=skeleton::TOES_R)
-        .map(|j| bvh.joint(naming.joint_name(j)).expect("detected"))
-        .collect();
-    Ok((naming, map))
-}
-
-/// Retargets `bvh` onto `skeleton`, resampled to `fps` (linear interpolation of the source joint
-/// positions between its frames).
-pub fn retarget(bvh: &Bvh, skeleton: &Skeleton, fps: f64) -> Result<Retargeted> {
-    use skeleton::*;
-    if bvh.frame_count() == 0 {
-        bail!("BVH clip has no frames");
-    }
-    let (naming, map) = joint_map(bvh)?;
-    // World positions of every source joint, plus the tip below each (first child, else end site).
-    let tips: Vec<Option<usize>> = (0..bvh.joints.len())
-        .map(|j| bvh.joints.iter().position(|c| c.parent == Some(j)))
-        .collect();
-    let positions_at = |frame: usize| -> (Vec<DVec3>, Vec<DVec3>) {
-        let transforms = bvh.world_transforms(frame);
-        let joints: Vec<DVec3> = transforms.iter().map(|t| t.translation).collect();
-        let tip = (0..bvh.joints.len())
-            .map(|j| match (bvh.end_site_position(&transforms, j), tips[j]) {
-                (Some(end), _) => end,
-                (None, Some(child)) => joints[child],
-                (None, None) => joints[j],
-            })
-            .collect();
-        (joints, tip)
-    };
-    let (first, _) = positions_at(0);
-    let leg =
-        |a: usize, b: usize, c: usize| first[map[a]].distance(first[map[b]]) + first[map[b]].distance(first[map[c]]);
-    let source_leg = 0.5 * (leg(UPPER_LEG_L, LOWER_LEG_L, FOOT_L) + leg(UPPER_LEG_R, LOWER_LEG_R, FOOT_R));
-    let j = &skeleton.joints;
-    let our_leg = j[UPPER_LEG_L].rest.distance(j[LOWER_LEG_L].rest) + j[LOWER_LEG_L].rest.distance(j[FOOT_L].rest);
-    if source_leg <= 1e-9 {
-        bail!("BVH legs have zero length");
-    }
-    let scale = our_leg / source_leg;
-
-    let duration = (bvh.frame_count() - 1) as f64 * bvh.frame_time;
-    // Frame times in files are rounded (0.0333333): allow for it when counting frames.
-    let frames = (duration * fps + 1e-3).floor() as usize + 1;
-    let mut samples = Vec::with_capacity(frames);
-    for k in 0..frames {
-        let at = k as f64 / fps / bvh.frame_time;
-        let f0 = (at.floor() as usize).min(bvh.frame_count() - 1);
-        let f1 = (f0 + 1).min(bvh.frame_count() - 1);
-        let u = at - f0 as f64;
-        let (j0, t0) = positions_at(f0);
-        let (j1, t1) = positions_at(f1);
-        let joint = |i: usize| j0[map[i]].lerp(j1[map[i]], u) * scale;
-        let tip = |i: usize| t0[map[i]].lerp(t1[map[i]], u) * scale;
-        samples.push(pose_from_source(skeleton, &joint, &tip));
-    }
-    Ok(Retargeted {
-        samples,
-        fps,
-        naming,
-        scale,
-    })
-}
-
-/// The performer's pose from the (scaled) world positions of the mapped source joints.
-fn pose_from_source(skeleton: &Skeleton, joint: &dyn Fn(usize) -> DVec3, tip: &dyn Fn(usize) -> DVec3) -> MotionSample {
-    use skeleton::*;
-    let rest = |i: usize| skeleton.joints[i].rest;
-    let n = skeleton.len();
-    let mut rot = vec![DQuat::IDENTITY; n];
-    let hip_mid = (joint(UPPER_LEG_L) + joint(UPPER_LEG_R)) * 0.5;
-    let rest_hip_mid = (rest(UPPER_LEG_L) + rest(UPPER_LEG_R)) * 0.5;
-    rot[HIPS] = frame_rotation(
-        rest(SPINE) - rest_hip_mid,
-        rest(UPPER_LEG_L) - rest(UPPER_LEG_R),
-        joint(SPINE) - hip_mid,
-        joint(UPPER_LEG_L) - joint(UPPER_LEG_R),
-    )
-    .unwrap_or(DQuat::IDENTITY);
-    let aim_to = |rot: &[DQuat], i: usize, target: DVec3| {
-        let parent = skeleton.joints[i].parent.expect("not the hips");
-        aim(rot[parent], skeleton.rest_direction(i), target - joint(i))
-    };
-    rot[SPINE] = aim_to(&rot, SPINE, joint(CHEST));
-    rot[CHEST] = frame_rotation(
-        rest(NECK) - rest(CHEST),
-        rest(UPPER_ARM_L) - rest(UPPER_ARM_R),
-        joint(NECK) - joint(CHEST),
-        joint(UPPER_ARM_L) - joint(UPPER_ARM_R),
-    )
-    .unwrap_or(rot[SPINE]);
-    rot[NECK] = aim_to(&rot, NECK, joint(HEAD));
-    rot[HEAD] = aim_to(&rot, HEAD, tip(HEAD));
-    for (chain, last) in [
-        ([SHOULDER_L, UPPER_ARM_L, LOWER_ARM_L, HAND_L], HAND_L),
-        ([SHOULDER_R, UPPER_ARM_R, LOWER_ARM_R, HAND_R], HAND_R),
-        ([UPPER_LEG_L, LOWER_LEG_L, FOOT_L, TOES_L], TOES_L),
-        ([UPPER_LEG_R, LOWER_LEG_R, FOOT_R, TOES_R], TOES_R),
-    ] {
-        for w in chain.windows(2) {
-            rot[w[0]] = aim_to(&rot, w[0], joint(w[1]));
-        }
-        rot[last] = aim_to(&rot, last, tip(last));
-    }
-    // Place the hips so the hip joints land where the source's are; then forward kinematics.
-    let hips = hip_mid - rot[HIPS] * (rest_hip_mid - rest(HIPS));
-    let mut positions = vec![DVec3::ZERO; n];
-    positions[HIPS] = hips;
-    for i in 1..n {
-        let p = skeleton.joints[i].parent.expect("not the hips");
-        positions[i] = positions[p] + rot[p] * skeleton.rest_offset(i);
-    }
-    let heading = rot[HIPS] * DVec3::Z;
-    MotionSample {
-        pose: Pose {
-            rotations: rot,
-            positions,
-        },
-        root_translation: DVec3::new(hips.x, 0.0, hips.z),
-        root_yaw: heading.x.atan2(heading.z),
-    }
+/// Retargets `bvh` onto `skeleton`, resampled to `fps` (see [`crate::rig::retarget::retarget`]).
+pub fn retarget(bvh: &Bvh, skeleton: &Skeleton, fps: f64) -> Result<Retargeted, RigError> {
+    rig_retarget::retarget(bvh, &[], &skeleton.to_rig(), &RoleMap::identity(), fps)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::rig::humanoid::Convention;
+    use crate::rig::RoleMap;
+    use glam::DVec3;
     use std::fmt::Write as _;
 
     /// A BVH of the performer's own skeleton under `naming`'s joint names (offsets in
     /// centimetres, Bandai-style six channels on the root, three elsewhere), whose frames bend the
     /// left knee and turn the whole body.
-    fn own_skeleton_bvh(skeleton: &Skeleton, naming: BvhNaming) -> String {
+    fn own_skeleton_bvh(skeleton: &Skeleton, naming: Convention) -> String {
         let mut text = String::from("HIERARCHY\n");
-        fn write_joint(s: &Skeleton, naming: BvhNaming, j: usize, depth: usize, text: &mut String) {
+        fn write_joint(s: &Skeleton, naming: Convention, j: usize, depth: usize, text: &mut String) {
             let pad = "\t".repeat(depth);
             let kind = if j == 0 { "ROOT" } else { "JOINT" };
             let off = s.rest_offset(j) * 100.0;
@@ -228,15 +74,21 @@ mod tests {
         }
         text
     }
-    use skeleton::*;
+    use crate::performer::skeleton::*;
 
     #[test]
     fn own_skeleton_round_trips_through_every_naming() {
         let skeleton = Skeleton::humanoid();
-        for naming in BvhNaming::ALL {
+        for naming in [
+            Convention::BandaiNamco,
+            Convention::CmuMotionBuilder,
+            Convention::Cmu3dsMax,
+            Convention::Mixamo,
+            Convention::Reallusion,
+        ] {
             let bvh = Bvh::parse(&own_skeleton_bvh(&skeleton, naming)).unwrap();
             let r = retarget(&bvh, &skeleton, 60.0).unwrap();
-            assert_eq!(r.naming, naming);
+            assert_eq!(r.convention, Some(naming));
             assert!((r.scale - 0.01).abs() < 1e-9, "scale {}", r.scale);
             assert_eq!(r.samples.len(), 5, "2 source frames at 30 fps resampled to 60");
             // Every performer joint lands where the source joint is (same proportions).
@@ -267,11 +119,14 @@ mod tests {
             );
             assert!((last.root_translation - DVec3::new(0.2, 0.0, 0.0)).length() < 1e-9);
         }
-        let renamed = own_skeleton_bvh(&skeleton, BvhNaming::BandaiNamco).replace("UpperLeg_L", "Thigh_L");
+        let renamed = own_skeleton_bvh(&skeleton, Convention::BandaiNamco).replace("UpperLeg_L", "Thigh_L");
         let e = retarget(&Bvh::parse(&renamed).unwrap(), &skeleton, 30.0)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("BandaiNamco") && e.contains("missing UpperLeg_L"), "{e}");
+        assert!(
+            e.contains("BandaiNamco") && e.contains("upper_leg_l (UpperLeg_L)"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -284,17 +139,17 @@ mod tests {
         let cases = [
             (
                 "bandai-namco-motion-1/dataset-1_walk_normal_001.bvh",
-                BvhNaming::BandaiNamco,
+                Convention::BandaiNamco,
             ),
-            ("cmu-mocap-bvh/02_01.bvh", BvhNaming::CmuMotionBuilder),
-            ("cmu-mocap-bvh/131_03.bvh", BvhNaming::Cmu3dsMax),
+            ("cmu-mocap-bvh/02_01.bvh", Convention::CmuMotionBuilder),
+            ("cmu-mocap-bvh/131_03.bvh", Convention::Cmu3dsMax),
         ];
         for (file, naming) in cases {
             let bvh = Bvh::load(&data.join(file)).unwrap();
             let r = retarget(&bvh, &skeleton, 30.0).unwrap();
-            assert_eq!(r.naming, naming, "{file}");
-            let (map_naming, map) = joint_map(&bvh).unwrap();
-            assert_eq!(map_naming, naming);
+            assert_eq!(r.convention, Some(naming), "{file}");
+            let names: Vec<&str> = bvh.joints.iter().map(|j| j.name.as_str()).collect();
+            let map = RoleMap::new(&names, &[]).unwrap().joints;
             // Bones point where the source segments point (limbs: within a degree).
             let mut lowest_ankle = f64::MAX;
             for (k, s) in r.samples.iter().enumerate().step_by(7) {

@@ -1,11 +1,12 @@
 //! The performer's skeleton: a humanoid with conventional joint names, its rest pose, forward
-//! kinematics, and the map from its joints to the joint names of BVH files (Bandai Namco, and the
-//! two CMU conversions).
+//! kinematics. Its joints are the humanoid roles of [`crate::rig::humanoid`], in order.
 //!
 //! Units are metres. Y is up, the performer faces +Z, so its left is +X (the glTF convention).
 //! The rest pose is an A-pose (arms 45 degrees down) so that arms and torso stay apart when the
 //! body surface is meshed.
 
+pub use crate::rig::skeleton::{aim, frame_rotation, Pose};
+use crate::rig::skeleton::{JointRest, RigJoint, RigSkeleton};
 use glam::{DQuat, DVec3};
 
 /// One joint: where it sits in the rest pose and where its bone ends.
@@ -23,14 +24,6 @@ pub struct Joint {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Skeleton {
     pub joints: Vec<Joint>,
-}
-
-/// A posed skeleton: world rotation and position of every joint. The rest pose has identity
-/// rotations (rest orientations are world-aligned).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Pose {
-    pub rotations: Vec<DQuat>,
-    pub positions: Vec<DVec3>,
 }
 
 pub const HIPS: usize = 0;
@@ -149,6 +142,23 @@ impl Skeleton {
         self.joints.len()
     }
 
+    /// The skeleton as a rig's: the same joints, in the same order (so the humanoid roles map
+    /// to themselves).
+    pub fn to_rig(&self) -> RigSkeleton {
+        RigSkeleton {
+            joints: self
+                .joints
+                .iter()
+                .map(|j| RigJoint {
+                    name: j.name.to_string(),
+                    parent: j.parent,
+                    rest: j.rest,
+                    tail: j.tail,
+                })
+                .collect(),
+        }
+    }
+
     pub fn is_empty(&self) -> bool {
         self.joints.is_empty()
     }
@@ -210,36 +220,10 @@ impl Skeleton {
     }
 }
 
-impl Pose {
-    /// Where a point attached rigidly to `joint` in the rest pose goes in this pose.
-    pub fn transform_point(&self, skeleton: &Skeleton, joint: usize, rest_point: DVec3) -> DVec3 {
-        self.positions[joint] + self.rotations[joint] * (rest_point - skeleton.joints[joint].rest)
+impl JointRest for Skeleton {
+    fn joint_rest(&self, joint: usize) -> DVec3 {
+        self.joints[joint].rest
     }
-}
-
-/// World rotation of a bone whose rest direction is `rest_dir`, turned so that it points along
-/// `target_dir`, with the least twist relative to its parent's world rotation.
-pub fn aim(parent_rotation: DQuat, rest_dir: DVec3, target_dir: DVec3) -> DQuat {
-    let from = parent_rotation * rest_dir;
-    match target_dir.try_normalize() {
-        Some(to) => (DQuat::from_rotation_arc(from.normalize(), to) * parent_rotation).normalize(),
-        None => parent_rotation,
-    }
-}
-
-/// World rotation that maps the rest frame (`rest_up`, `rest_side`) onto (`up`, `side`): `up` is
-/// matched exactly, `side` as closely as possible. `None` when a pair is degenerate (zero or
-/// parallel vectors).
-pub fn frame_rotation(rest_up: DVec3, rest_side: DVec3, up: DVec3, side: DVec3) -> Option<DQuat> {
-    let basis = |u: DVec3, s: DVec3| {
-        let u = u.try_normalize()?;
-        let f = s.cross(u).try_normalize()?; // forward = side x up
-        let s = u.cross(f);
-        Some(glam::DMat3::from_cols(s, u, f))
-    };
-    let rest = basis(rest_up, rest_side)?;
-    let posed = basis(up, side)?;
-    Some(DQuat::from_mat3(&(posed * rest.transpose())).normalize())
 }
 
 fn right_name(stem: &str) -> &'static str {
@@ -256,68 +240,6 @@ fn right_name(stem: &str) -> &'static str {
     }
 }
 
-/// Joint naming conventions of BVH files.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum BvhNaming {
-    /// Bandai Namco Research motion dataset (`Hips`, `UpperLeg_L`, ...).
-    BandaiNamco,
-    /// CMU, MotionBuilder-friendly conversion (`LeftUpLeg`, `LeftArm`, ...).
-    CmuMotionBuilder,
-    /// CMU, 3ds Max-friendly conversion (`LeftHip`, `LeftShoulder` = upper arm, ...).
-    Cmu3dsMax,
-}
-
-/// For each performer joint (by index), its name in each convention:
-/// (Bandai Namco, CMU MotionBuilder, CMU 3ds Max).
-const JOINT_MAP: [(&str, &str, &str); 21] = [
-    ("Hips", "Hips", "Hips"),
-    ("Spine", "Spine", "Chest"),
-    ("Chest", "Spine1", "Chest2"),
-    ("Neck", "Neck1", "Neck"), // CMU's "Neck" (MotionBuilder) sits on Spine1 itself
-    ("Head", "Head", "Head"),
-    ("Shoulder_L", "LeftShoulder", "LeftCollar"),
-    ("UpperArm_L", "LeftArm", "LeftShoulder"),
-    ("LowerArm_L", "LeftForeArm", "LeftElbow"),
-    ("Hand_L", "LeftHand", "LeftWrist"),
-    ("Shoulder_R", "RightShoulder", "RightCollar"),
-    ("UpperArm_R", "RightArm", "RightShoulder"),
-    ("LowerArm_R", "RightForeArm", "RightElbow"),
-    ("Hand_R", "RightHand", "RightWrist"),
-    ("UpperLeg_L", "LeftUpLeg", "LeftHip"),
-    ("LowerLeg_L", "LeftLeg", "LeftKnee"),
-    ("Foot_L", "LeftFoot", "LeftAnkle"),
-    ("Toes_L", "LeftToeBase", "LeftToe"),
-    ("UpperLeg_R", "RightUpLeg", "RightHip"),
-    ("LowerLeg_R", "RightLeg", "RightKnee"),
-    ("Foot_R", "RightFoot", "RightAnkle"),
-    ("Toes_R", "RightToeBase", "RightToe"),
-];
-
-impl BvhNaming {
-    pub const ALL: [BvhNaming; 3] = [
-        BvhNaming::BandaiNamco,
-        BvhNaming::CmuMotionBuilder,
-        BvhNaming::Cmu3dsMax,
-    ];
-
-    /// Name of performer joint `joint` in this convention.
-    pub fn joint_name(self, joint: usize) -> &'static str {
-        let (bandai, cmu_mb, cmu_max) = JOINT_MAP[joint];
-        match self {
-            BvhNaming::BandaiNamco => bandai,
-            BvhNaming::CmuMotionBuilder => cmu_mb,
-            BvhNaming::Cmu3dsMax => cmu_max,
-        }
-    }
-
-    /// The convention whose names all occur in `names`, if any.
-    pub fn detect<'a>(names: impl Iterator<Item = &'a str> + Clone) -> Option<BvhNaming> {
-        BvhNaming::ALL
-            .into_iter()
-            .find(|n| (0..JOINT_MAP.len()).all(|j| names.clone().any(|name| name == n.joint_name(j))))
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -325,9 +247,14 @@ mod tests {
     #[test]
     fn humanoid_is_consistent_and_symmetric() {
         let s = Skeleton::humanoid();
-        assert_eq!(s.len(), JOINT_MAP.len());
+        assert_eq!(s.len(), crate::rig::humanoid::ROLES.len());
         for (i, j) in s.joints.iter().enumerate() {
             assert_eq!(s.index(j.name), Some(i));
+            assert_eq!(
+                crate::rig::humanoid::ROLES[i],
+                j.name,
+                "the joints are the humanoid roles"
+            );
             if let Some(p) = j.parent {
                 assert!(p < i, "{} before its parent", j.name);
             }
@@ -346,24 +273,5 @@ mod tests {
         for (p, j) in pose.positions.iter().zip(&s.joints) {
             assert!((*p - j.rest).length() < 1e-12);
         }
-    }
-
-    #[test]
-    fn naming_is_detected() {
-        for naming in BvhNaming::ALL {
-            let names: Vec<&str> = (0..21).map(|j| naming.joint_name(j)).chain(["Extra"]).collect();
-            assert_eq!(BvhNaming::detect(names.iter().copied()), Some(naming));
-        }
-        assert_eq!(BvhNaming::detect(["Hips", "Spine"].into_iter()), None);
-    }
-
-    #[test]
-    fn aim_and_frame_rotation() {
-        let q = aim(DQuat::IDENTITY, DVec3::Y, DVec3::new(0.0, 0.0, 2.0));
-        assert!((q * DVec3::Y - DVec3::Z).length() < 1e-12);
-        let q = frame_rotation(DVec3::Y, DVec3::X, DVec3::Y, DVec3::new(0.0, 0.1, -1.0)).unwrap();
-        assert!((q * DVec3::Y - DVec3::Y).length() < 1e-12);
-        assert!((q * DVec3::X - DVec3::NEG_Z).length() < 1e-12);
-        assert_eq!(frame_rotation(DVec3::Y, DVec3::X, DVec3::ZERO, DVec3::X), None);
     }
 }

@@ -7,7 +7,7 @@
 //! `p_b` marks the vertices whose nearest bone is `b`. The weights of all bones sum to one by
 //! construction; we keep the four largest per vertex and renormalise.
 
-use super::skeleton::{Pose, Skeleton};
+use super::skeleton::{JointRest, Pose};
 use glam::DVec3;
 
 /// Influences per vertex kept after diffusion.
@@ -108,7 +108,7 @@ impl SkinWeights {
     }
 
     /// Linear blend skinning of rest positions into `pose`.
-    pub fn skin(&self, skeleton: &Skeleton, rest: &[DVec3], pose: &Pose) -> Vec<DVec3> {
+    pub fn skin(&self, skeleton: &impl JointRest, rest: &[DVec3], pose: &Pose) -> Vec<DVec3> {
         rest.iter()
             .zip(&self.influences)
             .map(|(&p, inf)| {
@@ -249,8 +249,8 @@ fn cotangent_laplacian(positions: &[DVec3], triangles: &[[u32; 3]]) -> (Csr, Vec
 
 #[cfg(test)]
 mod tests {
-    use super::super::surface::{surface_nets, SurfaceMesh};
     use super::*;
+    use crate::performer::surface::{surface_nets, SurfaceMesh};
 
     /// A capsule along Y meshed coarsely, with two bones (lower and upper half).
     fn capsule() -> SurfaceMesh {

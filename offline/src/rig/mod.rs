@@ -1,0 +1,84 @@
+//! The rig of a character (paper section V-A, step 1): a reference mesh, a skeleton placed in it,
+//! and skinning weights; and what drives it: retargeted MoCap clips, linear blend skinning.
+//!
+//! One part per file: [`skeleton`] (joints, poses, a skeleton from BVH), [`humanoid`] (roles and
+//! the joint names of common conventions), [`retarget`] (a BVH clip onto the rig's skeleton),
+//! [`weights`] (bone-heat skinning weights, linear blend skinning), [`fit`] (does the skeleton
+//! fit the mesh).
+
+pub mod fit;
+pub mod humanoid;
+pub mod retarget;
+pub mod skeleton;
+pub mod weights;
+
+pub use humanoid::{Convention, RoleMap};
+pub use skeleton::{MotionSample, Pose, RigSkeleton};
+pub use weights::SkinWeights;
+
+use glam::DVec3;
+
+/// Errors of rigging and retargeting.
+#[derive(Debug, thiserror::Error)]
+pub enum RigError {
+    #[error("the BVH clip has no frames")]
+    NoFrames,
+    #[error("frame rate {0} must be positive")]
+    FrameRate(f64),
+    #[error("skeleton: {0}")]
+    Skeleton(String),
+    #[error("joints for roles {} are missing (closest naming convention: {convention}); map them with map = {{ \"joint\" = \"role\" }}", missing.join(", "))]
+    Unmapped { convention: String, missing: Vec<String> },
+    #[error("the joint map names joint '{joint}', which the skeleton does not have (it has {})", known.join(", "))]
+    MapJoint { joint: String, known: Vec<String> },
+    #[error("the joint map names role '{role}'; roles are {}", humanoid::ROLES.join(", "))]
+    MapRole { role: String },
+    #[error(
+        "the skeleton is {ratio:.2} times the mesh's height ({skeleton:.3} vs {mesh:.3} units): wrong units or scale?"
+    )]
+    Scale { ratio: f64, skeleton: f64, mesh: f64 },
+    #[error("{} of the skeleton's {joints} joints lie outside the mesh ({}): the skeleton is not placed in the mesh", outside.len(), outside.join(", "))]
+    Outside { outside: Vec<String>, joints: usize },
+    #[error("the reference mesh has {found} vertices, the character {expected}")]
+    VertexCount { expected: usize, found: usize },
+}
+
+/// A rigged reference mesh.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rig {
+    /// The reference mesh (world units, the skeleton's coordinates).
+    pub reference: Vec<DVec3>,
+    pub triangles: Vec<[u32; 3]>,
+    pub skeleton: RigSkeleton,
+    /// Which joint plays each humanoid role.
+    pub roles: RoleMap,
+    pub weights: SkinWeights,
+}
+
+impl Rig {
+    /// Rigs `reference` with `skeleton` (its joints mapped to roles with `overrides` first, see
+    /// [`RoleMap::new`]) and bone-heat weights. A skeleton that does not fit the mesh is an error.
+    pub fn new(
+        reference: Vec<DVec3>,
+        triangles: Vec<[u32; 3]>,
+        skeleton: RigSkeleton,
+        overrides: &[(String, String)],
+    ) -> Result<Rig, RigError> {
+        let names: Vec<&str> = skeleton.joints.iter().map(|j| j.name.as_str()).collect();
+        let roles = RoleMap::new(&names, overrides)?;
+        fit::check_fit(&reference, &triangles, &skeleton)?;
+        let weights = weights::bone_heat_weights(&reference, &triangles, &skeleton.bones());
+        Ok(Rig {
+            reference,
+            triangles,
+            skeleton,
+            roles,
+            weights,
+        })
+    }
+
+    /// Linear blend skinning of the reference mesh into `pose`.
+    pub fn skin(&self, pose: &Pose) -> Vec<DVec3> {
+        self.weights.skin(&self.skeleton, &self.reference, pose)
+    }
+}

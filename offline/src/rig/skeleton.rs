@@ -1,0 +1,204 @@
+//! A character's skeleton: named joints with rest positions in the reference mesh's coordinates,
+//! world poses, forward kinematics, and reading one from a BVH hierarchy.
+//!
+//! Rest orientations are world-aligned (identity), as in a BVH zero pose: a pose's rotation of a
+//! joint is its world rotation relative to the rest pose.
+
+use super::RigError;
+use crate::import::bvh::Bvh;
+use glam::{DQuat, DVec3};
+
+/// One joint: where it sits in the rest pose and where its bone ends.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RigJoint {
+    pub name: String,
+    pub parent: Option<usize>,
+    /// World position of the joint in the rest pose.
+    pub rest: DVec3,
+    /// World position of the bone's far end in the rest pose (the main child, an end site, or
+    /// the joint itself for a bone of no length).
+    pub tail: DVec3,
+}
+
+/// A skeleton, parents before children.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RigSkeleton {
+    pub joints: Vec<RigJoint>,
+}
+
+/// Anything that knows where its joints sit in the rest pose (the rig's skeleton, the
+/// performer's).
+pub trait JointRest {
+    /// Rest position of `joint`.
+    fn joint_rest(&self, joint: usize) -> DVec3;
+}
+
+impl JointRest for RigSkeleton {
+    fn joint_rest(&self, joint: usize) -> DVec3 {
+        self.joints[joint].rest
+    }
+}
+
+/// A posed skeleton: world rotation (relative to the rest pose) and world position of every
+/// joint.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pose {
+    pub rotations: Vec<DQuat>,
+    pub positions: Vec<DVec3>,
+}
+
+impl Pose {
+    /// Where a point attached rigidly to `joint` in the rest pose goes in this pose.
+    pub fn transform_point(&self, skeleton: &impl JointRest, joint: usize, rest_point: DVec3) -> DVec3 {
+        self.positions[joint] + self.rotations[joint] * (rest_point - skeleton.joint_rest(joint))
+    }
+}
+
+/// A pose with the root's place on the ground: what a motion gives at one instant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotionSample {
+    pub pose: Pose,
+    /// Root on the ground (y = 0) under the hips' travel.
+    pub root_translation: DVec3,
+    /// Heading about +Y, radians.
+    pub root_yaw: f64,
+}
+
+impl RigSkeleton {
+    pub fn len(&self) -> usize {
+        self.joints.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.joints.is_empty()
+    }
+
+    /// Index of the joint called `name`.
+    pub fn index(&self, name: &str) -> Option<usize> {
+        self.joints.iter().position(|j| j.name == name)
+    }
+
+    /// Rest offset of `joint` from its parent.
+    pub fn rest_offset(&self, joint: usize) -> DVec3 {
+        let j = &self.joints[joint];
+        j.rest - j.parent.map_or(DVec3::ZERO, |p| self.joints[p].rest)
+    }
+
+    /// Unit direction of the bone in the rest pose (+Y for a bone of no length).
+    pub fn rest_direction(&self, joint: usize) -> DVec3 {
+        let j = &self.joints[joint];
+        (j.tail - j.rest).try_normalize().unwrap_or(DVec3::Y)
+    }
+
+    pub fn rest_pose(&self) -> Pose {
+        Pose {
+            rotations: vec![DQuat::IDENTITY; self.len()],
+            positions: self.joints.iter().map(|j| j.rest).collect(),
+        }
+    }
+
+    /// Bone segments (rest, tail) per joint, for skinning weights.
+    pub fn bones(&self) -> Vec<(DVec3, DVec3)> {
+        self.joints.iter().map(|j| (j.rest, j.tail)).collect()
+    }
+
+    /// The skeleton of a BVH hierarchy in its zero pose (offsets only, no rotation), scaled by
+    /// `scale` (metres per file unit). A joint's tail is its end site, or its only child, or of
+    /// several children the one continuing the chain (most nearly along the joint's own offset;
+    /// for the root, most nearly up).
+    pub fn from_bvh(bvh: &Bvh, scale: f64) -> Result<RigSkeleton, RigError> {
+        if bvh.joints.is_empty() {
+            return Err(RigError::Skeleton("the BVH hierarchy has no joints".into()));
+        }
+        let mut rest: Vec<DVec3> = Vec::with_capacity(bvh.joints.len());
+        for j in &bvh.joints {
+            let offset = j.offset * scale;
+            rest.push(j.parent.map_or(offset, |p| rest[p] + offset));
+        }
+        let joints = bvh
+            .joints
+            .iter()
+            .enumerate()
+            .map(|(i, j)| {
+                let children: Vec<usize> = (0..bvh.joints.len())
+                    .filter(|&c| bvh.joints[c].parent == Some(i))
+                    .collect();
+                let along = j.parent.and_then(|_| (j.offset).try_normalize()).unwrap_or(DVec3::Y);
+                let tail = match (j.end_site, children.as_slice()) {
+                    (Some(end), _) => rest[i] + end * scale,
+                    (None, []) => rest[i],
+                    (None, [only]) => rest[*only],
+                    (None, many) => {
+                        let score = |c: usize| bvh.joints[c].offset.try_normalize().map_or(-2.0, |d| d.dot(along));
+                        let best = many
+                            .iter()
+                            .copied()
+                            .max_by(|&a, &b| score(a).total_cmp(&score(b)).then(b.cmp(&a)))
+                            .expect("several children");
+                        rest[best]
+                    }
+                };
+                RigJoint {
+                    name: j.name.clone(),
+                    parent: j.parent,
+                    rest: rest[i],
+                    tail,
+                }
+            })
+            .collect();
+        Ok(RigSkeleton { joints })
+    }
+}
+
+/// World rotation of a bone whose rest direction is `rest_dir`, turned so that it points along
+/// `target_dir`, with the least twist relative to its parent's world rotation.
+pub fn aim(parent_rotation: DQuat, rest_dir: DVec3, target_dir: DVec3) -> DQuat {
+    let from = parent_rotation * rest_dir;
+    match target_dir.try_normalize() {
+        Some(to) => (DQuat::from_rotation_arc(from.normalize(), to) * parent_rotation).normalize(),
+        None => parent_rotation,
+    }
+}
+
+/// World rotation that maps the rest frame (`rest_up`, `rest_side`) onto (`up`, `side`): `up` is
+/// matched exactly, `side` as closely as possible. `None` when a pair is degenerate (zero or
+/// parallel vectors).
+pub fn frame_rotation(rest_up: DVec3, rest_side: DVec3, up: DVec3, side: DVec3) -> Option<DQuat> {
+    let basis = |u: DVec3, s: DVec3| {
+        let u = u.try_normalize()?;
+        let f = s.cross(u).try_normalize()?; // forward = side x up
+        let s = u.cross(f);
+        Some(glam::DMat3::from_cols(s, u, f))
+    };
+    let rest = basis(rest_up, rest_side)?;
+    let posed = basis(up, side)?;
+    Some(DQuat::from_mat3(&(posed * rest.transpose())).normalize())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bvh_zero_pose_gives_rest_positions_and_chain_tails() {
+        let text = "HIERARCHY\nROOT Hips\n{\n OFFSET 0 90 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n JOINT Spine\n {\n  OFFSET 0 10 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 5 0\n  }\n }\n JOINT Leg\n {\n  OFFSET 10 -5 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 -40 0\n  }\n }\n}\nMOTION\nFrames: 1\nFrame Time: 0.0333333\n0 90 0 0 0 0 0 0 0 0 0 0\n";
+        let bvh = Bvh::parse(text).unwrap();
+        let s = RigSkeleton::from_bvh(&bvh, 0.01).unwrap();
+        assert_eq!(s.len(), 3);
+        assert!((s.joints[0].rest - DVec3::new(0.0, 0.9, 0.0)).length() < 1e-12);
+        // The root's tail is the child most nearly up: the spine, not the leg.
+        assert!((s.joints[0].tail - s.joints[1].rest).length() < 1e-12);
+        assert!((s.joints[2].tail - DVec3::new(0.1, 0.45, 0.0)).length() < 1e-12);
+        assert_eq!(s.index("Leg"), Some(2));
+    }
+
+    #[test]
+    fn aim_and_frame_rotation() {
+        let q = aim(DQuat::IDENTITY, DVec3::Y, DVec3::new(0.0, 0.0, 2.0));
+        assert!((q * DVec3::Y - DVec3::Z).length() < 1e-12);
+        let q = frame_rotation(DVec3::Y, DVec3::X, DVec3::Y, DVec3::new(0.0, 0.1, -1.0)).unwrap();
+        assert!((q * DVec3::Y - DVec3::Y).length() < 1e-12);
+        assert!((q * DVec3::X - DVec3::NEG_Z).length() < 1e-12);
+        assert_eq!(frame_rotation(DVec3::Y, DVec3::X, DVec3::ZERO, DVec3::X), None);
+    }
+}
