@@ -80,7 +80,6 @@ impl LearnedBasis {
             return Err(BasisError::Variance(variance));
         }
         let n = lap.nrows();
-        let dim = 3 * n;
         // Rows of M: the differential coordinates of every example w.r.t. the reference.
         let mut rows: Vec<Vec<f64>> = Vec::new();
         for (f, frame) in examples.into_iter().enumerate() {
@@ -93,6 +92,23 @@ impl LearnedBasis {
             }
             let delta = laplacian::differential_coordinates(lap, &laplacian::to_dvec3(frame));
             rows.push(stack(&delta));
+        }
+        Self::from_coordinates(n, rows, variance)
+    }
+
+    /// The space of given stacked differential coordinates (one 3n row per example), keeping
+    /// `variance` of it.
+    pub fn from_coordinates(n: usize, rows: Vec<Vec<f64>>, variance: f64) -> Result<Self, BasisError> {
+        if !(variance > 0.0 && variance <= 1.0) {
+            return Err(BasisError::Variance(variance));
+        }
+        let dim = 3 * n;
+        if let Some((frame, row)) = rows.iter().enumerate().find(|(_, r)| r.len() != dim) {
+            return Err(BasisError::VertexCount {
+                frame,
+                found: row.len() / 3,
+                expected: n,
+            });
         }
         let frames = rows.len();
         if frames == 0 {

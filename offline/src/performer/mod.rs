@@ -5,7 +5,8 @@
 //! surface, meshed once), skinning weights by bone heat ([`crate::rig::weights`]), [`pose_shape`] (the
 //! skinned mesh moved onto the posed implicit body: shape that skinning cannot produce),
 //! [`motion`] (gait, jump, idle), [`retarget`] (BVH clips onto the skeleton), [`dynamics`] (the
-//! loose coat tail and soft tissue), [`demo`] (the built-in demo pack). [`Performer`] ties them
+//! loose coat tail and soft tissue), [`demo`] (the built-in demo pack), [`evaluate`] (its rig,
+//! and skeleton-driven clips measured against its ground truth). [`Performer`] ties them
 //! together:
 //!
 //! ```no_run
@@ -19,6 +20,7 @@
 
 pub mod demo;
 pub mod dynamics;
+pub mod evaluate;
 pub mod motion;
 pub mod obj;
 pub mod pose_shape;

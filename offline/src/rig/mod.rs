@@ -4,10 +4,14 @@
 //! One part per file: [`skeleton`] (joints, poses, a skeleton from BVH), [`humanoid`] (roles and
 //! the joint names of common conventions), [`retarget`] (a BVH clip onto the rig's skeleton),
 //! [`weights`] (bone-heat skinning weights, linear blend skinning), [`fit`] (does the skeleton
-//! fit the mesh).
+//! fit the mesh), [`local_basis`] (the learned space in per-vertex local frames), [`constraints`] (where skinning is trustworthy), [`drive`] (skeleton-driven
+//! deformation: learned eq. 7, plain Laplacian, or skinning alone).
 
+pub mod constraints;
+pub mod drive;
 pub mod fit;
 pub mod humanoid;
+pub mod local_basis;
 pub mod retarget;
 pub mod skeleton;
 pub mod weights;

@@ -150,6 +150,55 @@ impl RigSkeleton {
     }
 }
 
+impl RigSkeleton {
+    /// The skeleton as BVH text, in its own units: the hierarchy with rest offsets (the root's is
+    /// its rest position, so the zero pose is the rest pose; an end site at every leaf's tail),
+    /// six channels on the root and three rotations elsewhere, and one frame, the rest pose. [`RigSkeleton::from_bvh`] reads it back (tails of joints with
+    /// several children are the chain-continuing child's, as there).
+    pub fn to_bvh(&self) -> String {
+        use std::fmt::Write as _;
+        fn joint(s: &RigSkeleton, j: usize, depth: usize, text: &mut String) {
+            let pad = "\t".repeat(depth);
+            let kind = if depth == 0 { "ROOT" } else { "JOINT" };
+            let offset = s.rest_offset(j); // the root's: its rest position
+            let _ = writeln!(
+                text,
+                "{pad}{kind} {}\n{pad}{{\n{pad}\tOFFSET {:.9} {:.9} {:.9}",
+                s.joints[j].name, offset.x, offset.y, offset.z
+            );
+            let channels = if depth == 0 {
+                "6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"
+            } else {
+                "3 Zrotation Xrotation Yrotation"
+            };
+            let _ = writeln!(text, "{pad}\tCHANNELS {channels}");
+            let children: Vec<usize> = (0..s.len()).filter(|&c| s.joints[c].parent == Some(j)).collect();
+            for &c in &children {
+                joint(s, c, depth + 1, text);
+            }
+            if children.is_empty() {
+                let t = s.joints[j].tail - s.joints[j].rest;
+                let _ = writeln!(
+                    text,
+                    "{pad}\tEnd Site\n{pad}\t{{\n{pad}\t\tOFFSET {:.9} {:.9} {:.9}\n{pad}\t}}",
+                    t.x, t.y, t.z
+                );
+            }
+            let _ = writeln!(text, "{pad}}}");
+        }
+        let mut text = String::from("HIERARCHY\n");
+        for root in (0..self.len()).filter(|&j| self.joints[j].parent.is_none()).take(1) {
+            joint(self, root, 0, &mut text);
+        }
+        let root = self.joints[0].rest;
+        let mut row = vec![root.x, root.y, root.z];
+        row.resize(6 + 3 * (self.len() - 1), 0.0);
+        let row: Vec<String> = row.iter().map(|v| format!("{v:.9}")).collect();
+        let _ = writeln!(text, "MOTION\nFrames: 1\nFrame Time: 0.0333333\n{}", row.join(" "));
+        text
+    }
+}
+
 /// World rotation of a bone whose rest direction is `rest_dir`, turned so that it points along
 /// `target_dir`, with the least twist relative to its parent's world rotation.
 pub fn aim(parent_rotation: DQuat, rest_dir: DVec3, target_dir: DVec3) -> DQuat {
@@ -190,6 +239,21 @@ mod tests {
         assert!((s.joints[0].tail - s.joints[1].rest).length() < 1e-12);
         assert!((s.joints[2].tail - DVec3::new(0.1, 0.45, 0.0)).length() < 1e-12);
         assert_eq!(s.index("Leg"), Some(2));
+    }
+
+    #[test]
+    fn bvh_text_round_trips() {
+        let text = "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0.9 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n JOINT Spine\n {\n  OFFSET 0 0.1 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 0.05 0\n  }\n }\n JOINT Leg\n {\n  OFFSET 0.1 -0.05 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 -0.4 0\n  }\n }\n}\nMOTION\nFrames: 1\nFrame Time: 0.0333333\n0 0.9 0 0 0 0 0 0 0 0 0 0\n";
+        let original = RigSkeleton::from_bvh(&Bvh::parse(text).unwrap(), 1.0).unwrap();
+        let bvh = Bvh::parse(&original.to_bvh()).unwrap();
+        let back = RigSkeleton::from_bvh(&bvh, 1.0).unwrap();
+        let frame0 = bvh.world_transforms(0);
+        for (i, j) in original.joints.iter().enumerate() {
+            assert_eq!(back.joints[i].name, j.name);
+            assert!((frame0[i].translation - j.rest).length() < 1e-8);
+            assert!((back.joints[i].rest - j.rest).length() < 1e-8);
+            assert!((back.joints[i].tail - back.joints[i].rest - (j.tail - j.rest)).length() < 1e-8);
+        }
     }
 
     #[test]

@@ -1,0 +1,208 @@
+//! Skeleton-driven deformation of the reference mesh (paper section V-A, steps 2 to 5).
+//!
+//! Per frame: linear blend skinning of the reference mesh into the (root-relative) pose, then,
+//! for `learned`, eq. 7 toward the skinned positions of the constraint vertices in the space
+//! learned from the character's captured clips (reference = the rig's reference mesh), in
+//! per-vertex local frames ([`super::local_basis`]); for `learned-world`, eq. 7 with the space as
+//! the paper learns it, in world orientation; for `laplacian`, plain Laplacian editing (eq. 4
+//! with rotation updates) toward the same targets. The constraint set is fixed for a clip, so the
+//! sparse system is factored once ([`SkeletonDriver::new`]; for `learned-world` the Woodbury
+//! terms too); per frame `learned` recomputes only its rank-l Woodbury terms (3l solves with the
+//! factor), then every method costs one solve.
+
+use std::sync::Arc;
+
+use glam::{DQuat, DVec3};
+
+use super::local_basis::LocalFrameBasis;
+use super::skeleton::{MotionSample, Pose};
+use super::Rig;
+use crate::basis::{BasisError, LearnedBasis};
+use crate::character::{RootKey, Sequence};
+use crate::laplacian;
+use crate::laplacian_edit::{ConstrainedSystem, Constraints, EditError, LaplacianEditor, SystemKind};
+use crate::learned_edit::LearnedEditor;
+
+/// How a skeleton-driven clip deforms the reference mesh.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Deform {
+    /// Eq. 7 in the learned space of the captured clips, in per-vertex local frames.
+    #[default]
+    Learned,
+    /// Eq. 7 in the learned space as the paper builds it (world orientation).
+    LearnedWorld,
+    /// Plain Laplacian editing toward the constraints (eq. 4, with rotation updates).
+    Laplacian,
+    /// Linear blend skinning alone.
+    Lbs,
+}
+
+impl Deform {
+    /// The manifest's name of the method.
+    pub fn name(self) -> &'static str {
+        match self {
+            Deform::Learned => "learned",
+            Deform::LearnedWorld => "learned-world",
+            Deform::Laplacian => "laplacian",
+            Deform::Lbs => "lbs",
+        }
+    }
+}
+
+/// Default weight of the constraint vertices (the diagonal of Wc).
+pub const DEFAULT_CONSTRAINT_WEIGHT: f64 = 10.0;
+
+/// The learned spaces of a character's captured clips relative to the rig's reference mesh.
+#[derive(Debug, Clone)]
+pub struct CapturedSpace {
+    /// As eq. 5-6 build it (world orientation).
+    pub world: Arc<LearnedBasis>,
+    /// In per-vertex local frames.
+    pub local: LocalFrameBasis,
+}
+
+impl CapturedSpace {
+    /// Learns both spaces from `examples` (every frame of every captured clip), keeping
+    /// `variance` of each.
+    pub fn learn<'e, I>(rig: &Rig, examples: I, variance: f64) -> Result<Self, BasisError>
+    where
+        I: IntoIterator<Item = &'e [[f32; 3]]> + Clone,
+    {
+        Ok(CapturedSpace {
+            world: Arc::new(LearnedBasis::learn(
+                &rig.reference,
+                &rig.triangles,
+                examples.clone(),
+                variance,
+            )?),
+            local: LocalFrameBasis::learn(&rig.reference, &rig.triangles, examples, variance)?,
+        })
+    }
+}
+
+enum Solver {
+    Learned {
+        system: ConstrainedSystem,
+        local: LocalFrameBasis,
+    },
+    LearnedWorld(LearnedEditor),
+    Laplacian(Box<LaplacianEditor>),
+    Lbs,
+}
+
+/// A factored skeleton-driven deformer for one rig, method and constraint set.
+pub struct SkeletonDriver<'a> {
+    rig: &'a Rig,
+    constraints: Vec<usize>,
+    solver: Solver,
+}
+
+impl<'a> SkeletonDriver<'a> {
+    /// Factors the system once. `space` (learned relative to `rig.reference`) is needed for the
+    /// learned methods only.
+    pub fn new(
+        rig: &'a Rig,
+        deform: Deform,
+        space: Option<&CapturedSpace>,
+        constraint_vertices: &[usize],
+        weight: f64,
+    ) -> Result<Self, EditError> {
+        let no_space = || EditError::Singular("learned deformation needs the captured clips' space".into());
+        let constraints = Constraints::new(constraint_vertices, weight, &[], weight);
+        let solver = match deform {
+            Deform::Lbs => Solver::Lbs,
+            Deform::Laplacian => Solver::Laplacian(Box::new(LaplacianEditor::new(
+                &rig.reference,
+                &rig.triangles,
+                &constraints,
+            )?)),
+            Deform::LearnedWorld => Solver::LearnedWorld(LearnedEditor::new(
+                &rig.reference,
+                &rig.triangles,
+                space.ok_or_else(no_space)?.world.clone(),
+                &constraints,
+            )?),
+            Deform::Learned => Solver::Learned {
+                system: ConstrainedSystem::new(
+                    laplacian::laplacian(&rig.reference, &rig.triangles),
+                    &constraints,
+                    SystemKind::Biharmonic,
+                )?,
+                local: space.ok_or_else(no_space)?.local.clone(),
+            },
+        };
+        Ok(SkeletonDriver {
+            rig,
+            constraints: constraints.vertices,
+            solver,
+        })
+    }
+
+    /// The constrained vertices, in the solver's order.
+    pub fn constraints(&self) -> &[usize] {
+        &self.constraints
+    }
+
+    /// The mesh in `pose` (same coordinates as the pose).
+    pub fn frame(&self, pose: &Pose) -> Result<Vec<DVec3>, EditError> {
+        let skinned = self.rig.skin(pose);
+        let targets: Vec<DVec3> = self.constraints.iter().map(|&v| skinned[v]).collect();
+        match &self.solver {
+            Solver::Lbs => Ok(skinned),
+            Solver::Laplacian(editor) => editor.solve(&targets),
+            Solver::LearnedWorld(editor) => editor.solve(&targets),
+            Solver::Learned { system, local } => {
+                // The space turned into the skinned mesh's local rotations.
+                let turned = local.turned(&local.vertex_rotations(&skinned));
+                LearnedEditor::with_system(system.clone(), Arc::new(turned))?.solve(&targets)
+            }
+        }
+    }
+
+    /// A clip of `samples` at `fps`: each frame deformed in its root's space (the pose moved by
+    /// the inverse of its root translation and heading), with the roots as root motion.
+    pub fn clip(&self, name: &str, samples: &[MotionSample], fps: f64) -> Result<Sequence, EditError> {
+        let mut frames = Vec::with_capacity(samples.len());
+        for s in samples {
+            let positions = self.frame(&root_relative(s))?;
+            frames.push(positions.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect());
+        }
+        let root_motion = samples
+            .iter()
+            .map(|s| RootKey {
+                translation: [
+                    s.root_translation.x as f32,
+                    s.root_translation.y as f32,
+                    s.root_translation.z as f32,
+                ],
+                yaw: s.root_yaw as f32,
+            })
+            .collect();
+        Ok(Sequence {
+            name: name.to_string(),
+            fps: fps as f32,
+            looping: false,
+            frames,
+            root_motion: Some(root_motion),
+        })
+    }
+}
+
+/// The sample's pose in its root's space (what a clip stores).
+pub fn root_relative(sample: &MotionSample) -> Pose {
+    let to_root = DQuat::from_rotation_y(-sample.root_yaw);
+    Pose {
+        rotations: sample
+            .pose
+            .rotations
+            .iter()
+            .map(|&q| (to_root * q).normalize())
+            .collect(),
+        positions: sample
+            .pose
+            .positions
+            .iter()
+            .map(|&p| to_root * (p - sample.root_translation))
+            .collect(),
+    }
+}

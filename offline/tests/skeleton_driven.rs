@@ -1,0 +1,188 @@
+//! Skeleton-driven animation with the learned space (paper section V-A) on the synthetic
+//! performer: a MoCap clip the performer was never captured doing, driven through its rig by
+//! linear blend skinning, plain Laplacian editing and learned Laplacian editing (eq. 7), each
+//! measured against the performer's own ground truth of that clip.
+
+use std::sync::OnceLock;
+use surfpack_offline::import::bvh::Bvh;
+use surfpack_offline::performer::evaluate::driven_errors;
+use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
+use surfpack_offline::rig::constraints::{select_constraints, ConstraintRule};
+use surfpack_offline::rig::drive::{root_relative, CapturedSpace, Deform, SkeletonDriver, DEFAULT_CONSTRAINT_WEIGHT};
+use surfpack_offline::rig::retarget::retarget;
+
+fn performer() -> &'static Performer {
+    static P: OnceLock<Performer> = OnceLock::new();
+    P.get_or_init(|| Performer::new(2000).unwrap())
+}
+
+/// The captured library: walk, run, jump, idle.
+fn captures(p: &Performer) -> Vec<surfpack_offline::Sequence> {
+    let options = CaptureOptions::default();
+    vec![
+        p.capture("walk", &Motion::Gait { speed: 1.4 }, &options),
+        p.capture("run", &Motion::Gait { speed: 3.0 }, &options),
+        p.capture("jump", &Motion::Jump { height: 0.4 }, &options),
+        p.capture("idle", &Motion::Idle, &options),
+    ]
+}
+
+/// Errors of one method on one clip: over the body (coat tail excluded) and over all vertices.
+struct Row {
+    body: surfpack_offline::performer::evaluate::DrivenErrors,
+    all: surfpack_offline::performer::evaluate::DrivenErrors,
+}
+
+#[test]
+fn learned_deformation_on_clips_never_captured() {
+    let Some(data) = surfpack_offline::performer::shared_data_dir() else {
+        eprintln!("note: shared/data not found, skipping skeleton-driven clips from real MoCap");
+        return;
+    };
+    let p = performer();
+    let rig = p.rig().unwrap();
+    let library = captures(p);
+    let space = CapturedSpace::learn(
+        &rig,
+        library.iter().flat_map(|s| s.frames.iter().map(|f| f.as_slice())),
+        0.95,
+    )
+    .unwrap();
+    let constraints = select_constraints(&rig, &ConstraintRule::default());
+    eprintln!(
+        "{} vertices, local basis of {} components, world basis of {}, {} constraints",
+        rig.reference.len(),
+        space.local.basis.len(),
+        space.world.len(),
+        constraints.len()
+    );
+    assert!(
+        constraints.len() > rig.reference.len() / 10,
+        "{} constraints",
+        constraints.len()
+    );
+    let all: Vec<usize> = (0..p.vertex_count()).collect();
+    let body: Vec<usize> = (0..p.vertex_count())
+        .filter(|&v| p.secondary.garment[v] < 0.5)
+        .collect();
+    let methods = [Deform::Lbs, Deform::Laplacian, Deform::LearnedWorld, Deform::Learned];
+    // Two walks (near the captured gaits), a kick and a hop (far from them); two conventions.
+    for (file, far_from_captures) in [
+        ("cmu-mocap-bvh/02_01.bvh", false),
+        ("bandai-namco-motion-1/dataset-1_walk-left_normal_001.bvh", false),
+        ("bandai-namco-motion-1/dataset-1_kick_normal_001.bvh", true),
+        ("cmu-mocap-bvh/131_03.bvh", true),
+    ] {
+        let bvh = Bvh::load(&data.join(file)).unwrap();
+        let truth = p.capture_bvh("truth", &bvh, &CaptureOptions::default()).unwrap();
+        let retargeted = retarget(&bvh, &[], &rig.skeleton, &rig.roles, 30.0).unwrap();
+        let poses: Vec<_> = retargeted.samples.iter().map(root_relative).collect();
+        let mut rows = Vec::new();
+        for deform in methods {
+            let started = std::time::Instant::now();
+            let driver =
+                SkeletonDriver::new(&rig, deform, Some(&space), &constraints, DEFAULT_CONSTRAINT_WEIGHT).unwrap();
+            let factored = started.elapsed();
+            let clip = driver.clip("driven", &retargeted.samples, 30.0).unwrap();
+            assert_eq!(clip.frames.len(), truth.frames.len(), "{file}");
+            let per_frame = (started.elapsed() - factored) / clip.frames.len() as u32;
+            let row = Row {
+                body: driven_errors(p, &truth, &clip, &poses, &body),
+                all: driven_errors(p, &truth, &clip, &poses, &all),
+            };
+            eprintln!(
+                "{file} {:13}: body RMS {:.3}% max {:.2}% | all RMS {:.3}% max {:.2}% of the diagonal | knee/elbow volume loss {:.1}% ({} bent) | factor {:?}, {:?}/frame",
+                deform.name(),
+                100.0 * row.body.rms,
+                100.0 * row.body.max,
+                100.0 * row.all.rms,
+                100.0 * row.all.max,
+                100.0 * row.all.volume_loss,
+                row.all.bent_samples,
+                factored,
+                per_frame
+            );
+            rows.push(row);
+        }
+        let [lbs, laplacian, world, learned] = [&rows[0], &rows[1], &rows[2], &rows[3]];
+        // Learned editing in local frames beats plain Laplacian editing and the world-oriented
+        // learned space everywhere (measured at 2,036 vertices: body RMS 0.73% to 1.27% against
+        // 1.33% to 1.77% and 1.32% to 2.11%).
+        assert!(learned.body.rms < 0.9 * laplacian.body.rms, "{file}");
+        assert!(learned.body.rms < 0.9 * world.body.rms, "{file}");
+        if far_from_captures {
+            // Far from the captured motions it also beats skinning's worst error (11.4% vs 15.3%,
+            // 10.1% vs 12.0%) and does not lose to its RMS.
+            assert!(learned.body.max < 0.9 * lbs.body.max, "{file}");
+            assert!(learned.body.rms < 1.02 * lbs.body.rms, "{file}");
+        }
+    }
+}
+
+#[test]
+fn a_rig_that_does_not_fit_and_bad_clips_are_refused_by_name() {
+    use surfpack_offline::rig::{Rig, RigSkeleton};
+    let p = performer();
+    let bvh = Bvh::parse(&p.rig_bvh()).unwrap();
+    let skeleton = RigSkeleton::from_bvh(&bvh, 1.0).unwrap();
+    let rig = |s: RigSkeleton, map: &[(String, String)]| {
+        Rig::new(p.mesh.positions.clone(), p.mesh.triangles.clone(), s, map).map(|_| ())
+    };
+    rig(skeleton.clone(), &[]).unwrap();
+    // Centimetres for metres.
+    let e = rig(RigSkeleton::from_bvh(&bvh, 100.0).unwrap(), &[])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("97.43 times the mesh's height"), "{e}");
+    // Placed beside the mesh.
+    let mut beside = skeleton.clone();
+    for j in &mut beside.joints {
+        j.rest.x += 1.0;
+        j.tail.x += 1.0;
+    }
+    let e = rig(beside, &[]).unwrap_err().to_string();
+    assert!(
+        e.contains("21 of the skeleton's 21 joints lie outside") && e.contains("hips"),
+        "{e}"
+    );
+    // A map naming a joint the skeleton lacks, and one naming an unknown role.
+    let e = rig(skeleton.clone(), &[("LeftUpLeg".into(), "upper_leg_l".into())])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("'LeftUpLeg'") && e.contains("upper_leg_l"), "{e}");
+    let e = rig(skeleton.clone(), &[("hips".into(), "pelvis".into())])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("role 'pelvis'"), "{e}");
+    // A clip whose joints match no convention, and one without frames.
+    let built = Rig::new(p.mesh.positions.clone(), p.mesh.triangles.clone(), skeleton, &[]).unwrap();
+    let renamed = Bvh::parse(&p.rig_bvh().replace("upper_leg_l", "thigh_left")).unwrap();
+    let e = retarget(&renamed, &[], &built.skeleton, &built.roles, 30.0)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("upper_leg_l") && e.contains("Surfpack"), "{e}");
+    let map = [("thigh_left".to_string(), "upper_leg_l".to_string())];
+    assert!(retarget(&renamed, &map, &built.skeleton, &built.roles, 30.0).is_ok());
+    let empty = Bvh::parse(
+        &p.rig_bvh()
+            .replace("Frames: 1", "Frames: 0")
+            .lines()
+            .take_while(|l| !l.starts_with("Frame Time"))
+            .chain(["Frame Time: 0.0333333"])
+            .collect::<Vec<_>>()
+            .join("\n"),
+    )
+    .unwrap();
+    let e = retarget(&empty, &[], &built.skeleton, &built.roles, 30.0)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("no frames"), "{e}");
+    // A truncated file names itself.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cut.bvh");
+    let text = p.rig_bvh();
+    let cut = text[..text.len() / 2].rfind('\n').unwrap() + 1;
+    std::fs::write(&path, &text[..cut]).unwrap();
+    let e = format!("{:#}", Bvh::load(&path).unwrap_err());
+    assert!(e.contains("cut.bvh") && e.contains("unexpected end of file"), "{e}");
+}
