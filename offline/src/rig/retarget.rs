@@ -16,6 +16,9 @@ use super::RigError;
 use crate::import::bvh::Bvh;
 use glam::{DQuat, DVec3};
 
+/// World positions of every source joint and of the tip below each, at one frame.
+type JointsAndTips = (Vec<DVec3>, Vec<DVec3>);
+
 /// A BVH clip mapped onto a skeleton.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Retargeted {
@@ -51,7 +54,7 @@ pub fn retarget(
     let tips: Vec<Option<usize>> = (0..bvh.joints.len())
         .map(|j| bvh.joints.iter().position(|c| c.parent == Some(j)))
         .collect();
-    let positions_at = |frame: usize| -> (Vec<DVec3>, Vec<DVec3>) {
+    let positions_at = |frame: usize| -> JointsAndTips {
         let transforms = bvh.world_transforms(frame);
         let joints: Vec<DVec3> = transforms.iter().map(|t| t.translation).collect();
         let tip = (0..bvh.joints.len())
@@ -82,7 +85,7 @@ pub fn retarget(
     // Frame times in files are rounded (0.0333333): allow for it when counting frames.
     let frames = (duration * fps + 1e-3).floor() as usize + 1;
     let mut samples = Vec::with_capacity(frames);
-    let mut cached: Option<(usize, (Vec<DVec3>, Vec<DVec3>), (Vec<DVec3>, Vec<DVec3>))> = None;
+    let mut cached: Option<(usize, JointsAndTips, JointsAndTips)> = None;
     for k in 0..frames {
         let at = k as f64 / fps / bvh.frame_time;
         let f0 = (at.floor() as usize).min(bvh.frame_count() - 1);
