@@ -6,11 +6,12 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
-use surfpack_offline::build::{build_manifest, Silent};
+use surfpack_offline::build::build_manifest;
+use surfpack_offline::build::manifest::Manifest;
+use surfpack_offline::encode::encode_character;
 use surfpack_offline::import::gltf::{load, GltfOptions};
 use surfpack_offline::import::weld::{default_tolerance, weld};
-use surfpack_offline::manifest::Manifest;
-use surfpack_offline::pack::encode_character;
+use surfpack_offline::progress::Silent;
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")

@@ -13,15 +13,15 @@ use std::time::{Duration, Instant};
 
 use criterion::Criterion;
 use glam::DVec3;
-use surfpack_offline::basis::{BasisCache, LearnedBasis};
-use surfpack_offline::laplacian::to_dvec3;
-use surfpack_offline::laplacian_edit::{Constraints, LaplacianEditor, SharedAnalysis};
-use surfpack_offline::learned_edit::LearnedEditor;
-use surfpack_offline::limb::{self, LimbSpec};
-use surfpack_offline::measures::vertex_error;
+use surfpack_offline::edit::basis::{BasisCache, LearnedBasis};
+use surfpack_offline::edit::laplacian_edit::{Constraints, LaplacianEditor, SharedAnalysis};
+use surfpack_offline::edit::learned_edit::LearnedEditor;
+use surfpack_offline::edit::propagate::Propagation;
+use surfpack_offline::edit::sequence_edit::{edit_sequence, key_constraints, EditSettings, HandleMotion, KeyEdit};
+use surfpack_offline::fixtures::limb::{self, LimbSpec};
+use surfpack_offline::geometry::laplacian::to_dvec3;
+use surfpack_offline::geometry::measures::vertex_error;
 use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
-use surfpack_offline::propagate::Propagation;
-use surfpack_offline::sequence_edit::{edit_sequence, key_constraints, EditSettings, HandleMotion, KeyEdit};
 use surfpack_offline::Character;
 
 /// (vertices, constraints, the paper's seconds per key-frame edit at that size).

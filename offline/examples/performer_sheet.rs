@@ -29,7 +29,7 @@ fn main() -> anyhow::Result<()> {
         .map(|(name, motion)| performer.capture(name, motion, &options))
         .collect();
     // Retargeted BVH clips too, when the shared data is there.
-    if let Some(data) = surfpack_offline::performer::shared_data_dir().filter(|_| !compact) {
+    if let Some(data) = surfpack_offline::fixtures::shared_data_dir().filter(|_| !compact) {
         for file in [
             "bandai-namco-motion-1/dataset-1_run_happy_001.bvh",
             "cmu-mocap-bvh/131_03.bvh",

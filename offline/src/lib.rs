@@ -1,57 +1,44 @@
 //! surfpack-offline: the builder. Turns captured or generated surface motion into packs.
 //!
-//! The library comes first; the `surfpack` command line (src/main.rs, src/cli/) is a thin layer
-//! over it.
+//! The library comes first; the `surfpack` command line (src/main.rs, [`cli`]) is a thin layer
+//! over it (the binary's `cli` module, not part of the library). The folders are the stages of the data flow, and each only uses the ones listed
+//! before it (ARCHITECTURE.md states the rule):
 //!
-//! - [`import`]: OBJ sequences and glTF 2.0 into a [`Character`]; position welding.
-//! - [`manifest`]: the TOML build manifest.
-//! - [`build`]: manifest -> character -> pack file.
-//! - [`pack`]: encoding a [`Character`] into pack bytes.
-//! - Geometry and editing (paper section III): [`laplacian`] (G, A, L, differential coordinates),
-//!   [`basis`] (learned deformation space; [`basis_store`] to and from packs), [`laplacian_edit`] (eq. 4), [`learned_edit`] (eq. 7),
-//!   [`selection`], [`propagate`] (space-time propagation), [`sequence_edit`] (both together),
-//!   [`cholesky`], [`polar`], [`measures`], and [`limb`] (a synthetic flexing limb for tests and
-//!   benches; [`tube`] is its walking counterpart for the motion stage).
-//! - Parametric control and transitions (paper sections IV, V-B): [`pose_distance`],
-//!   [`alignment`] (cycles, DTW, phase tables), [`blend`] (nonlinear mesh blending),
-//!   [`blend_table`] (corrections for the hybrid blend), [`parameter_map`] ([`ground_speed`] for clips
-//!   that play in place), [`parametric_space`],
-//!   [`transitions`], [`seamless`] (space-time edited transition targets), [`motion_build`] (the build stage), [`manifest_motion`] (`[[space]]`,
-//!   `[transitions]`) and [`control_script`] (scripts for `surfpack play`).
-//! - [`performer`]: the synthetic performer (ground-truth captures with non-rigid motion, the
-//!   built-in demo).
+//! - [`character`], [`progress`]: the in-memory sequence type every stage exchanges; progress
+//!   reporting for long steps.
+//! - [`import`]: OBJ sequences, glTF 2.0 and BVH into a [`Character`]; position welding.
+//! - [`export`]: a [`Character`] or frames back out as files (OBJ).
+//! - [`encode`]: a [`Character`] (plus optional sections) into pack bytes.
+//! - [`geometry`]: the Laplacian (paper section III-A), sparse Cholesky, polar decomposition,
+//!   vertex selections, error measures.
+//! - [`performer`]: the synthetic performer (ground-truth captures with non-rigid motion).
+//! - [`edit`]: learned deformation bases and space-time editing (paper section III): plain
+//!   Laplacian editing (eq. 4), the learned space (eq. 5-6), learned editing (eq. 7),
+//!   propagation (eq. 8-13), and the `[[edit]]` stage.
+//! - [`motion`]: parametric control and transitions (paper sections IV, V-B, V-C): time
+//!   alignment, nonlinear blending, blend tables, parameter maps, pose distance, transition
+//!   points, seamless transitions, the `[[space]]`/`[transitions]` stage and control scripts.
+//! - [`build`]: the manifest (which aggregates each stage's schema), the build pipeline, the
+//!   learned bases in packs, and the built-in demo.
+//! - `fixtures` (feature `fixtures`, for tests and benches only): small synthetic characters and
+//!   the shared test-data lookup.
 
-pub mod alignment;
-pub mod basis;
-pub mod basis_store;
-pub mod blend;
-pub mod blend_table;
-pub mod build;
 pub mod character;
-pub mod cholesky;
-pub mod control_script;
-pub mod ground_speed;
+pub mod progress;
+
+pub mod encode;
+pub mod export;
 pub mod import;
-pub mod laplacian;
-pub mod laplacian_edit;
-pub mod learned_edit;
-pub mod limb;
-pub mod manifest;
-pub mod manifest_edit;
-pub mod manifest_motion;
-pub mod measures;
-pub mod motion_build;
-pub mod pack;
-pub mod parameter_map;
-pub mod parametric_space;
+
+pub mod geometry;
 pub mod performer;
-pub mod polar;
-pub mod pose_distance;
-pub mod propagate;
-pub mod seamless;
-pub mod selection;
-pub mod sequence_edit;
-pub mod transitions;
-pub mod tube;
+
+pub mod edit;
+pub mod motion;
+
+pub mod build;
+
+#[cfg(any(test, feature = "fixtures"))]
+pub mod fixtures;
 
 pub use character::{Character, Sequence};

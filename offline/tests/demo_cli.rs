@@ -2,8 +2,8 @@
 //! on request that read back as the same surface, and refuses a bad resolution with a reason.
 
 use std::process::{Command, Output};
+use surfpack_offline::build::demo;
 use surfpack_offline::import::obj;
-use surfpack_offline::performer::demo;
 
 fn surfpack(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_surfpack"))

@@ -6,14 +6,14 @@ use std::sync::Arc;
 use faer::prelude::Solve;
 
 use glam::DVec3;
-use surfpack_offline::basis::{stack, BasisCache, LearnedBasis};
-use surfpack_offline::laplacian::{self, to_dvec3, TriangleGradients};
-use surfpack_offline::laplacian_edit::{Constraints, LaplacianEditor};
-use surfpack_offline::learned_edit::LearnedEditor;
-use surfpack_offline::limb::{self, LimbSpec};
-use surfpack_offline::measures::{edge_length_change, vertex_error, volume_change};
-use surfpack_offline::propagate::Propagation;
-use surfpack_offline::sequence_edit::{edit_sequence, EditSettings, HandleMotion, KeyEdit};
+use surfpack_offline::edit::basis::{stack, BasisCache, LearnedBasis};
+use surfpack_offline::edit::laplacian_edit::{Constraints, LaplacianEditor};
+use surfpack_offline::edit::learned_edit::LearnedEditor;
+use surfpack_offline::edit::propagate::Propagation;
+use surfpack_offline::edit::sequence_edit::{edit_sequence, EditSettings, HandleMotion, KeyEdit};
+use surfpack_offline::fixtures::limb::{self, LimbSpec};
+use surfpack_offline::geometry::laplacian::{self, to_dvec3, TriangleGradients};
+use surfpack_offline::geometry::measures::{edge_length_change, vertex_error, volume_change};
 use surfpack_offline::Character;
 
 fn limb() -> (LimbSpec, Character) {
@@ -374,8 +374,8 @@ fn frames_outside_the_window_are_untouched_and_key_frame_is_the_edit() {
         // The key frame is exactly the single-frame edit.
         let positions = frame(&c, 10);
         let (constraints, targets) =
-            surfpack_offline::sequence_edit::key_constraints(&key, &positions, &settings).unwrap();
-        let alone = surfpack_offline::sequence_edit::FrameSolver::new(&c, 0, &settings, &mut cache)
+            surfpack_offline::edit::sequence_edit::key_constraints(&key, &positions, &settings).unwrap();
+        let alone = surfpack_offline::edit::sequence_edit::FrameSolver::new(&c, 0, &settings, &mut cache)
             .solve(10, &constraints, &targets)
             .unwrap();
         assert_eq!(
@@ -452,7 +452,7 @@ fn constraint_interpolation_keeps_constraints_on_their_paths() {
     // The interpolated paths are the nonlinearly propagated positions of the constrained vertices.
     let paths = run(Propagation::Nonlinear);
     let constrained = run(Propagation::Constraint);
-    let diag = surfpack_offline::measures::bbox_diagonal(&frame(&c, 0));
+    let diag = surfpack_offline::geometry::measures::bbox_diagonal(&frame(&c, 0));
     let mut worst: f64 = 0.0;
     let mut moved: f64 = 0.0;
     for f in (1..=5).chain(19..24) {
@@ -474,7 +474,7 @@ fn constraint_interpolation_keeps_constraints_on_their_paths() {
 #[test]
 fn learned_editing_on_the_horse_gallop() {
     // Real third-party data (three.js Horse, CC BY-NC-SA, testing only): skipped when absent.
-    let Some(data) = surfpack_offline::performer::shared_data_dir() else {
+    let Some(data) = surfpack_offline::fixtures::shared_data_dir() else {
         println!("note: shared/data not found, horse test skipped");
         return;
     };

@@ -3,10 +3,11 @@
 
 use std::path::Path;
 
-use surfpack_offline::build::{build_manifest, Silent};
-use surfpack_offline::limb::{self, LimbSpec};
-use surfpack_offline::manifest::Manifest;
-use surfpack_offline::performer::obj::write_obj_sequence;
+use surfpack_offline::build::build_manifest;
+use surfpack_offline::build::manifest::Manifest;
+use surfpack_offline::export::obj::write_obj_sequence;
+use surfpack_offline::fixtures::limb::{self, LimbSpec};
+use surfpack_offline::progress::Silent;
 use surfpack_runtime::Pack;
 
 fn limb_dir(dir: &Path) -> surfpack_offline::Character {

@@ -6,14 +6,14 @@ mod common;
 
 use common::{centroid, largest_step, max_acceleration, max_step_over};
 use surfpack_formats::write::aligned_copy;
-use surfpack_offline::blend::PoissonBlend;
-use surfpack_offline::blend_table::nonlinear_at;
-use surfpack_offline::build::Silent;
-use surfpack_offline::control_script::{parse_script, run_script, LoggedEvent};
-use surfpack_offline::manifest_motion::{OneOrTwo, SpaceEntry, TransitionsSection};
-use surfpack_offline::motion_build::{encode_motion_sections, MotionSummary};
-use surfpack_offline::transitions::average_wait;
-use surfpack_offline::tube::{Tube, FPS};
+use surfpack_offline::fixtures::tube::{Tube, FPS};
+use surfpack_offline::motion::blend::PoissonBlend;
+use surfpack_offline::motion::blend_table::nonlinear_at;
+use surfpack_offline::motion::script::{parse_script, run_script, LoggedEvent};
+use surfpack_offline::motion::spec::{OneOrTwo, SpaceEntry, TransitionsSection};
+use surfpack_offline::motion::stage::{encode_motion_sections, MotionSummary};
+use surfpack_offline::motion::transitions::average_wait;
+use surfpack_offline::progress::Silent;
 use surfpack_offline::{Character, Sequence};
 use surfpack_runtime::{ControllerConfig, Event, Motion, Pack, RootKey};
 

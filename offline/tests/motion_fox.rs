@@ -8,11 +8,12 @@ use common::{centroid, diagonal, largest_step, max_acceleration};
 use std::path::Path;
 use std::process::Command;
 use surfpack_formats::write::aligned_copy;
-use surfpack_offline::blend::PoissonBlend;
-use surfpack_offline::blend_table::{source_meshes, NonlinearBlend};
-use surfpack_offline::build::{build_character, Silent};
-use surfpack_offline::manifest::Manifest;
-use surfpack_offline::motion_build::encode_motion_sections;
+use surfpack_offline::build::build_character;
+use surfpack_offline::build::manifest::Manifest;
+use surfpack_offline::motion::blend::PoissonBlend;
+use surfpack_offline::motion::blend_table::{source_meshes, NonlinearBlend};
+use surfpack_offline::motion::stage::encode_motion_sections;
+use surfpack_offline::progress::Silent;
 use surfpack_runtime::Pack;
 
 fn surfpack(args: &[&str]) -> std::process::Output {

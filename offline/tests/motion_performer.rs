@@ -6,12 +6,12 @@ mod common;
 
 use common::diagonal;
 use surfpack_formats::write::aligned_copy;
-use surfpack_offline::alignment::{align, rotate_loop};
-use surfpack_offline::build::Silent;
-use surfpack_offline::ground_speed as feet;
-use surfpack_offline::manifest_motion::SpaceEntry;
-use surfpack_offline::motion_build::encode_motion_sections;
+use surfpack_offline::motion::alignment::{align, rotate_loop};
+use surfpack_offline::motion::ground_speed as feet;
+use surfpack_offline::motion::spec::SpaceEntry;
+use surfpack_offline::motion::stage::encode_motion_sections;
 use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
+use surfpack_offline::progress::Silent;
 use surfpack_offline::Sequence;
 use surfpack_runtime::Pack;
 

@@ -5,7 +5,7 @@
 
 use glam::DVec3;
 use std::sync::OnceLock;
-use surfpack_offline::pack::encode_character;
+use surfpack_offline::encode::encode_character;
 use surfpack_offline::performer::surface::MeshCheck;
 use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
 use surfpack_offline::Sequence;
@@ -275,7 +275,7 @@ fn looping_captures_close_the_loop() {
 
 #[test]
 fn demo_pack_builds_and_validates() {
-    use surfpack_offline::performer::demo;
+    use surfpack_offline::build::demo;
     let dir = tempfile::tempdir().unwrap();
     let report = demo::build_demo_with(dir.path(), 2000).unwrap();
     let names: Vec<&str> = report.clips.iter().map(|c| c.0.as_str()).collect();
@@ -333,14 +333,14 @@ fn demo_pack_builds_and_validates() {
     assert!(rebuilt.space_count() == 1 && rebuilt.transition_count() > 0);
     let old = dir.path().join("old.pack");
     let character = demo::demo_character(2000).unwrap();
-    surfpack_offline::pack::write_character(&character, &old).unwrap();
+    surfpack_offline::encode::write_character(&character, &old).unwrap();
     assert!(demo::ensure_demo_pack(&old).unwrap(), "a clips-only cache is rebuilt");
     assert!(!demo::ensure_demo_pack(&old).unwrap());
 }
 
 #[test]
 fn bvh_clips_become_captures_when_present() {
-    let Some(data) = surfpack_offline::performer::shared_data_dir() else {
+    let Some(data) = surfpack_offline::fixtures::shared_data_dir() else {
         eprintln!("note: shared/data not found, skipping BVH captures");
         return;
     };

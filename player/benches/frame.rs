@@ -61,9 +61,9 @@ fn frame(c: &mut Criterion) {
         None,
     );
 
-    use surfpack_offline::performer::demo;
+    use surfpack_offline::build::demo;
     let mut character = demo::demo_character(demo::DEMO_VERTICES).expect("demo performer builds");
-    let (bytes, _) = surfpack_offline::pack::encode_character(&character).expect("demo encodes");
+    let (bytes, _) = surfpack_offline::encode::encode_character(&character).expect("demo encodes");
     bench_pack(c, "demo_performer", &bytes, None);
     let (bytes, _, _) = demo::encode_demo(&mut character).expect("demo with motion encodes");
     bench_pack(c, "demo_controller", &bytes, Some(20));

@@ -6,11 +6,11 @@
 //! `cargo run --release -p surfpack-player --example edit_pictures -- [OUT.png]`
 
 use glam::{Mat4, Vec3};
-use surfpack_offline::basis::BasisCache;
-use surfpack_offline::laplacian::{to_dvec3, to_f32_frame};
-use surfpack_offline::laplacian_edit::{Constraints, LaplacianEditor};
-use surfpack_offline::learned_edit::LearnedEditor;
-use surfpack_offline::limb::{self, LimbSpec};
+use surfpack_offline::edit::basis::BasisCache;
+use surfpack_offline::edit::laplacian_edit::{Constraints, LaplacianEditor};
+use surfpack_offline::edit::learned_edit::LearnedEditor;
+use surfpack_offline::fixtures::limb::{self, LimbSpec};
+use surfpack_offline::geometry::laplacian::{to_dvec3, to_f32_frame};
 use surfpack_player::camera::OrbitCamera;
 use surfpack_player::headless::write_png;
 use surfpack_player::raster::{Rasterizer, Shading};

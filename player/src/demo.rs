@@ -23,7 +23,7 @@ pub fn ensure_demo_pack() -> anyhow::Result<PathBuf> {
         println!("building the demo pack at {} (first run)", path.display());
     }
     let started = std::time::Instant::now();
-    let built = surfpack_offline::performer::demo::ensure_demo_pack(&path)
+    let built = surfpack_offline::build::demo::ensure_demo_pack(&path)
         .map_err(|e| anyhow::anyhow!("cannot build the demo pack at {}: {e:#}", path.display()))?;
     if built {
         println!("built {} in {:.1} s", path.display(), started.elapsed().as_secs_f64());

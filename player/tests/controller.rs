@@ -21,8 +21,8 @@ const FPS: f32 = 30.0;
 fn demo() -> Pack<'static> {
     static BYTES: OnceLock<AlignedBytes> = OnceLock::new();
     let bytes = BYTES.get_or_init(|| {
-        let mut character = surfpack_offline::performer::demo::demo_character(2000).unwrap();
-        let (bytes, _, _) = surfpack_offline::performer::demo::encode_demo(&mut character).unwrap();
+        let mut character = surfpack_offline::build::demo::demo_character(2000).unwrap();
+        let (bytes, _, _) = surfpack_offline::build::demo::encode_demo(&mut character).unwrap();
         surfpack_formats::write::aligned_copy(&bytes)
     });
     Pack::from_bytes(bytes).unwrap()

@@ -34,8 +34,8 @@ fn rendering_frames_allocates_nothing() {
 #[test]
 fn frames_under_the_controller_with_transitions_allocate_nothing() {
     // The demo pack (locomotion space, jump, idle, transitions) at a low resolution.
-    let mut character = surfpack_offline::performer::demo::demo_character(2000).unwrap();
-    let (bytes, _, _) = surfpack_offline::performer::demo::encode_demo(&mut character).unwrap();
+    let mut character = surfpack_offline::build::demo::demo_character(2000).unwrap();
+    let (bytes, _, _) = surfpack_offline::build::demo::encode_demo(&mut character).unwrap();
     let bytes = surfpack_formats::write::aligned_copy(&bytes);
     let pack = Pack::from_bytes(&bytes).unwrap();
     let mut app = App::new(pack).unwrap();

@@ -199,8 +199,8 @@ fn an_animated_pack_renders_non_empty_frames() {
 #[test]
 fn the_demo_pack_renders_non_empty_frames_in_every_clip() {
     // The demo character (the synthetic performer), at a low resolution to keep the test fast.
-    let character = surfpack_offline::performer::demo::demo_character(2000).unwrap();
-    let (bytes, _) = surfpack_offline::pack::encode_character(&character).unwrap();
+    let character = surfpack_offline::build::demo::demo_character(2000).unwrap();
+    let (bytes, _) = surfpack_offline::encode::encode_character(&character).unwrap();
     let bytes = surfpack_formats::write::aligned_copy(&bytes);
     let pack = Pack::from_bytes(&bytes).unwrap();
     assert!(pack.clip_count() >= 4, "walk, run, jump, idle");

@@ -2,8 +2,9 @@
 //! positions, compared with the source: the independent glTF evaluation, or the OBJ files.
 
 use std::path::Path;
-use surfpack_offline::build::{build_manifest, Silent};
-use surfpack_offline::manifest::{Manifest, Source};
+use surfpack_offline::build::build_manifest;
+use surfpack_offline::build::manifest::{Manifest, Source};
+use surfpack_offline::progress::Silent;
 use surfpack_runtime::{ClipPlayer, MappedPack};
 use surfpack_tests::reference::Reference;
 use surfpack_tests::{diagonal, max_difference, quantization_bound, repo_data, shared_data, synthetic};
@@ -220,7 +221,7 @@ fn the_example_manifest_builds() {
 #[derive(Default)]
 struct Recorder(std::cell::RefCell<Vec<String>>);
 
-impl surfpack_offline::build::Progress for Recorder {
+impl surfpack_offline::progress::Progress for Recorder {
     fn stage(&self, label: &str, total: usize) {
         self.0.borrow_mut().push(format!("stage {label} {total}"));
     }

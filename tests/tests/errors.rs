@@ -3,8 +3,9 @@
 
 use base64::Engine as _;
 use std::path::Path;
-use surfpack_offline::build::{build_manifest, Silent};
-use surfpack_offline::manifest::Manifest;
+use surfpack_offline::build::build_manifest;
+use surfpack_offline::build::manifest::Manifest;
+use surfpack_offline::progress::Silent;
 use surfpack_tests::{repo_data, synthetic};
 
 const TRIANGLE: &str = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";

@@ -5,7 +5,7 @@
 
 use surfpack_formats::{ArchivedLearnedBasis, LearnedBasis as PackedBasis};
 
-use crate::basis::LearnedBasis;
+use crate::edit::basis::LearnedBasis;
 
 const Q: f64 = 32767.0;
 
@@ -69,8 +69,8 @@ fn orthonormalise(vectors: &mut [f64], dim: usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::laplacian::to_dvec3;
-    use crate::limb::{self, LimbSpec};
+    use crate::fixtures::limb::{self, LimbSpec};
+    use crate::geometry::laplacian::to_dvec3;
     use surfpack_formats::{write, PackContents, Topology};
 
     #[test]

@@ -4,12 +4,12 @@
 //! the transition graph between locomotion, jump and idle, so the player drives the motion
 //! controller out of the box.
 
-use super::{CaptureOptions, Motion, Performer};
-use crate::build::Silent;
 use crate::character::Character;
-use crate::manifest_motion::{OneOrTwo, SpaceEntry, TransitionsSection};
-use crate::motion_build::{encode_motion_sections, MotionSummary};
-use crate::pack::PackReport;
+use crate::encode::PackReport;
+use crate::motion::spec::{OneOrTwo, SpaceEntry, TransitionsSection};
+use crate::motion::stage::{encode_motion_sections, MotionSummary};
+use crate::performer::{CaptureOptions, Motion, Performer};
+use crate::progress::Silent;
 use anyhow::{Context, Result};
 use std::fmt;
 use std::path::{Path, PathBuf};

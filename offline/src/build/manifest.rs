@@ -20,7 +20,7 @@
 //! [`Manifest`] with `#[serde(default)]` and its own type in the module that implements it, plus
 //! one stage in [`crate::build`].
 
-use crate::manifest_motion::{SpaceEntry, TransitionsSection};
+use crate::motion::spec::{SpaceEntry, TransitionsSection};
 use anyhow::{bail, Context, Result};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -36,10 +36,10 @@ pub struct Manifest {
     /// The clips, in pack order.
     #[serde(rename = "clip", default)]
     pub clips: Vec<ClipEntry>,
-    /// Space-time edits producing new clips ([`crate::manifest_edit`]).
+    /// Space-time edits producing new clips ([`crate::edit::spec`]).
     #[serde(rename = "edit", default)]
-    pub edits: Vec<crate::manifest_edit::EditEntry>,
-    /// Parametric spaces (`[[space]]`, see [`crate::manifest_motion`]).
+    pub edits: Vec<crate::edit::spec::EditEntry>,
+    /// Parametric spaces (`[[space]]`, see [`crate::motion::spec`]).
     #[serde(rename = "space", default)]
     pub spaces: Vec<SpaceEntry>,
     /// Transition settings (`[transitions]`); without it the pack has no transitions.
@@ -211,7 +211,7 @@ impl Manifest {
                 bail!("{label}: name is empty");
             }
         }
-        crate::manifest_edit::check_entries(&self.edits)?;
+        crate::edit::spec::check_entries(&self.edits)?;
         // Clip names are known here only when every clip names itself.
         let names: Option<Vec<String>> = self.clips.iter().map(|c| c.name.clone()).collect();
         // Edited clips can be space sources too.
@@ -320,5 +320,72 @@ source = { obj = "frames/*.obj" }
         assert!(!Manifest::parse(obj_only, Path::new("")).unwrap().weld());
         let gltf = "[character]\nname = \"x\"\n[[clip]]\nsource = { gltf = \"Fox.glb\" }\n";
         assert!(Manifest::parse(gltf, Path::new("")).unwrap().weld());
+    }
+}
+
+#[cfg(test)]
+/// The `[[space]]` and `[transitions]` sections (`crate::motion::spec`) as the manifest reads them.
+mod motion_sections {
+    use super::Manifest;
+    use crate::motion::spec::OneOrTwo;
+    use std::path::Path;
+
+    const BASE: &str = "[character]\nname = \"fox\"\n[[clip]]\nname = \"walk\"\nsource = { obj = \"w/\" }\n[[clip]]\nname = \"run\"\nsource = { obj = \"r/\" }\n";
+
+    #[test]
+    fn parses_the_issue_example() {
+        let text = format!(
+            "{BASE}[[space]]\nname = \"locomotion\"\nclips = [\"walk\", \"run\"]\nparameter = \"speed\"\nvalues = [1.2, 3.5]\nunit = \"m/s\"\n[transitions]\nwindow = 5\ncandidates = 4\nseamless_below = 0.8\nseamless_frames = 8\n"
+        );
+        let m = Manifest::parse(&text, Path::new("")).unwrap();
+        assert_eq!(m.spaces.len(), 1);
+        assert_eq!(m.spaces[0].grid(), [2, 1]);
+        assert!(m.spaces[0].nonlinear);
+        assert_eq!(m.spaces[0].unit, Some(OneOrTwo::One("m/s".to_string())));
+        let t = m.transitions.unwrap();
+        assert_eq!((t.window, t.candidates, t.seamless_below), (5, 4, 0.8));
+        assert_eq!(t.seamless_frames, Some(8));
+    }
+
+    #[test]
+    fn mistakes_are_named() {
+        let cases = [
+            (
+                "clips = [\"walk\", \"swim\"]\nparameter = \"speed\"",
+                "no [[clip]] named 'swim'",
+            ),
+            ("clips = [\"walk\"]\nparameter = \"speed\"", "needs at least 2 clips"),
+            (
+                "clips = [\"walk\", \"run\"]\nparameter = \"mood\"",
+                "parameter 'mood' cannot be measured",
+            ),
+            (
+                "clips = [\"walk\", \"run\"]\nparameter = \"speed\"\nvalues = [1.0]",
+                "1 values for 2 clips",
+            ),
+            (
+                "clips = [\"walk\", \"run\"]\nparameter = \"speed\"\ngrid = [3, 1]",
+                "grid = [3, 1]",
+            ),
+            (
+                "clips = [\"walk\", \"run\"]\nparameter = \"speed\"\nspeeed = 1",
+                "speeed",
+            ),
+            (
+                "clips = [\"walk\", \"run\"]\nparameter = \"speed\"\nunit = [\"m/s\", \"deg\"]",
+                "does not have 1 entry(s), one per parameter",
+            ),
+        ];
+        for (body, expected) in cases {
+            let text = format!("{BASE}[[space]]\nname = \"s\"\n{body}\n");
+            let err = format!("{:#}", Manifest::parse(&text, Path::new("")).unwrap_err());
+            assert!(err.contains(expected), "{body}: {err}");
+        }
+        let text = format!("{BASE}[transitions]\nwindow = 0\n");
+        let err = format!("{:#}", Manifest::parse(&text, Path::new("")).unwrap_err());
+        assert!(err.contains("window must be at least 1"), "{err}");
+        let text = format!("{BASE}[transitions]\nseamless_frames = 0\n");
+        let err = format!("{:#}", Manifest::parse(&text, Path::new("")).unwrap_err());
+        assert!(err.contains("seamless_frames must be at least 1"), "{err}");
     }
 }

@@ -4,36 +4,16 @@
 //! The stages run in order in [`build_character`]; a later manifest section (edits, parametric
 //! spaces, transitions) is one more stage there, working on the [`Character`].
 
+use crate::build::manifest::{ClipEntry, Manifest, Source};
 use crate::character::Character;
+use crate::encode::{encode_character, PackReport};
 use crate::import::{self, gltf::GltfOptions, weld::WeldReport};
-use crate::manifest::{ClipEntry, Manifest, Source};
-use crate::motion_build::{encode_with_motion, MotionSummary};
-use crate::pack::{encode_character, PackReport};
+use crate::motion::stage::{encode_motion_sections, MotionSummary};
+use crate::progress::Progress;
 use anyhow::{bail, Context, Result};
 use std::path::Path;
 use surfpack_formats::write;
 use surfpack_runtime::Pack;
-
-/// Reports the progress of long steps (the command line draws bars; tests stay silent).
-pub trait Progress {
-    /// A new stage of `total` steps begins.
-    fn stage(&self, label: &str, total: usize);
-    /// One step of the current stage is done.
-    fn step(&self, message: &str);
-    /// The current stage is over.
-    fn finish(&self);
-    /// Progress inside the current step (e.g. "frame 37/400"); ignored by default.
-    fn detail(&self, _message: &str) {}
-}
-
-/// A [`Progress`] that shows nothing.
-pub struct Silent;
-
-impl Progress for Silent {
-    fn stage(&self, _: &str, _: usize) {}
-    fn step(&self, _: &str) {}
-    fn finish(&self) {}
-}
 
 /// What a build produced.
 #[derive(Debug, Clone, PartialEq)]
@@ -61,7 +41,7 @@ pub struct ClipSummary {
 /// it was.
 pub fn build_manifest(manifest: &Manifest, out: &Path, progress: &dyn Progress) -> Result<BuildSummary> {
     let (mut character, weld) = build_character(manifest, progress)?;
-    let bases = crate::manifest_edit::apply_edits(&mut character, &manifest.edits, progress)?;
+    let bases = crate::edit::stage::apply_edits(&mut character, &manifest.edits, progress)?;
     let (bytes, report, motion) = if manifest.spaces.is_empty() && manifest.transitions.is_none() {
         progress.stage("encode", 1);
         let (bytes, report) = encode_character(&character)?;
@@ -70,14 +50,19 @@ pub fn build_manifest(manifest: &Manifest, out: &Path, progress: &dyn Progress) 
         (bytes, report, None)
     } else {
         // Spaces and transitions are computed on the pack as it will play.
-        let (bytes, report, motion) = encode_with_motion(&mut character, manifest, progress)?;
+        let (bytes, report, motion) = encode_motion_sections(
+            &mut character,
+            &manifest.spaces,
+            manifest.transitions.as_ref(),
+            progress,
+        )?;
         (bytes, report, Some(motion))
     };
     let bases = bases
         .iter()
-        .map(|b| crate::basis_store::to_pack(b.clip, b.frame, &b.basis))
+        .map(|b| crate::build::bases::to_pack(b.clip, b.frame, &b.basis))
         .collect();
-    let bytes = crate::pack::add_bases(&bytes, bases)?;
+    let bytes = crate::encode::add_bases(&bytes, bases)?;
     let clips = decoded_errors(&character, &bytes)?;
     write::write_atomic(out, &bytes).with_context(|| format!("writing {}", out.display()))?;
     Ok(BuildSummary {
@@ -88,7 +73,7 @@ pub fn build_manifest(manifest: &Manifest, out: &Path, progress: &dyn Progress) 
     })
 }
 
-/// Imports and welds: the character before the `[[edit]]` stage ([`crate::manifest_edit`]).
+/// Imports and welds: the character before the `[[edit]]` stage ([`crate::edit::stage`]).
 pub fn build_character(manifest: &Manifest, progress: &dyn Progress) -> Result<(Character, Option<WeldReport>)> {
     let mut character = import_clips(manifest, progress)?;
     let weld = if manifest.weld() {

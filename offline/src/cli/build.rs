@@ -5,8 +5,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::cell::RefCell;
 use std::path::PathBuf;
 use std::time::Instant;
-use surfpack_offline::build::{build_manifest, Progress};
-use surfpack_offline::manifest::Manifest;
+use surfpack_offline::build::build_manifest;
+use surfpack_offline::build::manifest::Manifest;
+use surfpack_offline::progress::Progress;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {

@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use std::path::PathBuf;
-use surfpack_offline::performer::demo;
+use surfpack_offline::build::demo;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -25,7 +25,7 @@ pub fn run(args: Args) -> Result<()> {
         let dir = args.out.join("obj");
         let mut files = 0;
         for seq in &character.sequences {
-            files += surfpack_offline::performer::obj::write_obj_sequence(&character, seq, &dir)?.len();
+            files += surfpack_offline::export::obj::write_obj_sequence(&character, seq, &dir)?.len();
         }
         println!("{files} OBJ frames in {}", dir.display());
     }

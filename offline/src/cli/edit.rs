@@ -5,15 +5,16 @@
 
 use anyhow::{Context, Result};
 use serde::Deserialize;
-use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
+use surfpack_offline::export::obj::{self, ObjFrame};
 use surfpack_runtime::MappedPack;
 
-use surfpack_offline::build::Silent;
 use surfpack_offline::character::{Character, Sequence};
-use surfpack_offline::manifest_edit::{apply_edits_with, EditEntry, UsedBasis};
-use surfpack_offline::propagate::frame_distance;
+use surfpack_offline::edit::propagate::frame_distance;
+use surfpack_offline::edit::spec::EditEntry;
+use surfpack_offline::edit::stage::{apply_edits_with, UsedBasis};
+use surfpack_offline::progress::Silent;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -56,14 +57,22 @@ pub fn run(args: Args) -> Result<()> {
         let keys = edit.keys()?;
         let mut written = 0;
         for (f, frame) in sequence.frames.iter().enumerate() {
-            let reach = |k: &surfpack_offline::manifest_edit::KeyEntry| {
-                let window = k.window.unwrap_or(surfpack_offline::manifest_edit::DEFAULT_WINDOW);
+            let reach = |k: &surfpack_offline::edit::spec::KeyEntry| {
+                let window = k.window.unwrap_or(surfpack_offline::edit::spec::DEFAULT_WINDOW);
                 frame_distance(f, k.frame, sequence.frames.len(), sequence.looping) <= window
             };
             if keys.iter().any(reach) {
                 let path = args.out.join(format!("{}_{f:04}.obj", sequence.name));
-                std::fs::write(&path, obj_text(&character, frame))
-                    .with_context(|| format!("writing {}", path.display()))?;
+                std::fs::write(
+                    &path,
+                    obj::obj_text(&ObjFrame {
+                        title: &format!("surfpack edit: {} frame {f}", sequence.name),
+                        positions: frame,
+                        uvs: None,
+                        triangles: &character.triangles,
+                    }),
+                )
+                .with_context(|| format!("writing {}", path.display()))?;
                 written += 1;
             }
         }
@@ -116,19 +125,8 @@ fn character_from_pack(mapped: &MappedPack) -> Result<(Character, Vec<UsedBasis>
         .map(|b| UsedBasis {
             clip: b.clip.to_native() as usize,
             frame: b.frame.to_native() as usize,
-            basis: std::sync::Arc::new(surfpack_offline::basis_store::from_pack(b, n)),
+            basis: std::sync::Arc::new(surfpack_offline::build::bases::from_pack(b, n)),
         })
         .collect();
     Ok((character, stored))
-}
-
-fn obj_text(character: &Character, frame: &[[f32; 3]]) -> String {
-    let mut text = String::with_capacity(frame.len() * 32 + character.triangles.len() * 24);
-    for p in frame {
-        let _ = writeln!(text, "v {} {} {}", p[0], p[1], p[2]);
-    }
-    for t in &character.triangles {
-        let _ = writeln!(text, "f {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1);
-    }
-    text
 }

@@ -1,8 +1,8 @@
 //! `surfpack export PACK --clip NAME --out DIR [--frames A..B] [--format obj]`
 
 use anyhow::{bail, Context, Result};
-use std::fmt::Write as _;
 use std::path::PathBuf;
+use surfpack_offline::export::obj::{self, ObjFrame};
 use surfpack_runtime::{MappedPack, Pack};
 
 #[derive(Debug, clap::Args)]
@@ -56,14 +56,15 @@ pub fn run(args: Args) -> Result<()> {
         None => 0..count,
     };
     let layout = match args.source_layout {
-        false => None,
-        true => Some(SourceLayout::of(&pack).with_context(|| {
+        false => FileLayout::pack_order(&pack),
+        true => FileLayout::source_order(&pack).with_context(|| {
             format!(
                 "{}: the pack has no source vertex map (it was not welded)",
                 args.pack.display()
             )
-        })?),
+        })?,
     };
+    let mut scratch = Vec::new();
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let mut positions = vec![[0.0f32; 3]; pack.vertex_count()];
     let written = range.len();
@@ -71,11 +72,10 @@ pub fn run(args: Args) -> Result<()> {
         clip.decode_frame(f, &mut positions);
         let path = args.out.join(format!("{}_{f:04}.obj", sanitize(clip.name())));
         let text = match args.format {
-            Format::Obj => obj_text(
-                &pack,
+            Format::Obj => layout.obj_text(
                 &positions,
-                layout.as_ref(),
-                &format!("{} frame {f}", clip.name()),
+                &format!("surfpack export: {} {} frame {f}", pack.name(), clip.name()),
+                &mut scratch,
             ),
         };
         std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
@@ -118,15 +118,23 @@ fn sanitize(name: &str) -> String {
         .collect()
 }
 
-/// The source's vertex order: `map[s]` is the pack vertex of source vertex `s`, and
-/// `first[v]` the first source vertex that maps to pack vertex `v`.
-struct SourceLayout {
-    map: Vec<u32>,
-    first: Vec<u32>,
+/// The mesh in the order the files list it: the pack's vertex order, or the source's (before
+/// welding, where one pack vertex stands for several source vertices).
+struct FileLayout {
+    /// File vertex `i` is pack vertex `vertex[i]`.
+    vertex: Vec<u32>,
+    /// Triangles in file vertex indices (0-based).
+    triangles: Vec<[u32; 3]>,
+    uvs: Option<Vec<[f32; 2]>>,
 }
 
-impl SourceLayout {
-    fn of(pack: &Pack) -> Option<SourceLayout> {
+impl FileLayout {
+    fn pack_order(pack: &Pack) -> FileLayout {
+        FileLayout::new(pack, (0..pack.vertex_count() as u32).collect(), |v| v)
+    }
+
+    /// `None` when the pack has no source vertex map (it was not welded).
+    fn source_order(pack: &Pack) -> Option<FileLayout> {
         let map: Vec<u32> = pack
             .archive()
             .topology
@@ -135,41 +143,35 @@ impl SourceLayout {
             .iter()
             .map(|v| v.to_native())
             .collect();
+        // A pack vertex is written as the first source vertex that maps to it.
         let mut first = vec![u32::MAX; pack.vertex_count()];
         for (s, &v) in map.iter().enumerate().rev() {
             first[v as usize] = s as u32;
         }
-        Some(SourceLayout { map, first })
+        Some(FileLayout::new(pack, map, |v| first[v as usize]))
     }
-}
 
-fn obj_text(pack: &Pack, positions: &[[f32; 3]], layout: Option<&SourceLayout>, title: &str) -> String {
-    // Vertex `i` of the file is pack vertex `vertex(i)`; a pack vertex `v` is file vertex `index(v)`.
-    let count = layout.map_or(positions.len(), |l| l.map.len());
-    let vertex = |i: usize| layout.map_or(i, |l| l.map[i] as usize);
-    let index = |v: u32| layout.map_or(v, |l| l.first[v as usize]) + 1;
-    let mut s = String::with_capacity(count * 40 + pack.triangle_count() * 30);
-    let _ = writeln!(s, "# surfpack export: {} {title}", pack.name());
-    for i in 0..count {
-        let p = positions[vertex(i)];
-        let _ = writeln!(s, "v {} {} {}", p[0], p[1], p[2]);
+    fn new(pack: &Pack, vertex: Vec<u32>, file_index: impl Fn(u32) -> u32) -> FileLayout {
+        let uvs = pack.uv(0).map(|_| {
+            vertex
+                .iter()
+                .map(|&v| pack.uv(v as usize).unwrap_or_default())
+                .collect()
+        });
+        let triangles = pack.triangles().map(|t| t.map(&file_index)).collect();
+        FileLayout { vertex, triangles, uvs }
     }
-    let has_uv = pack.uv(0).is_some();
-    if has_uv {
-        for i in 0..count {
-            let t = pack.uv(vertex(i)).unwrap_or_default();
-            let _ = writeln!(s, "vt {} {}", t[0], t[1]);
-        }
+
+    fn obj_text(&self, positions: &[[f32; 3]], title: &str, scratch: &mut Vec<[f32; 3]>) -> String {
+        scratch.clear();
+        scratch.extend(self.vertex.iter().map(|&v| positions[v as usize]));
+        obj::obj_text(&ObjFrame {
+            title,
+            positions: scratch,
+            uvs: self.uvs.as_deref(),
+            triangles: &self.triangles,
+        })
     }
-    for t in pack.triangles() {
-        let [a, b, c] = t.map(index);
-        if has_uv {
-            let _ = writeln!(s, "f {a}/{a} {b}/{b} {c}/{c}");
-        } else {
-            let _ = writeln!(s, "f {a} {b} {c}");
-        }
-    }
-    s
 }
 
 #[cfg(test)]

@@ -1,10 +1,10 @@
 //! `surfpack play PACK --script FILE --fps F --frames N --out DIR [--format obj|bin]`
 
 use anyhow::{Context, Result};
-use std::fmt::Write as _;
 use std::path::PathBuf;
-use surfpack_offline::control_script::{parse_script, run_script};
-use surfpack_runtime::{ControllerConfig, MappedPack, Pack};
+use surfpack_offline::export::obj::{self, ObjFrame};
+use surfpack_offline::motion::script::{parse_script, run_script};
+use surfpack_runtime::{ControllerConfig, MappedPack};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -47,6 +47,7 @@ pub fn run(args: Args) -> Result<()> {
         Format::Obj => "obj",
         Format::Bin => "bin",
     };
+    let triangles: Vec<[u32; 3]> = pack.triangles().collect();
     let events = run_script(
         &pack,
         &script,
@@ -56,7 +57,13 @@ pub fn run(args: Args) -> Result<()> {
         |f, positions, _| {
             let path = args.out.join(format!("{f:05}.{ext}"));
             let bytes = match args.format {
-                Format::Obj => obj_text(&pack, positions, f).into_bytes(),
+                Format::Obj => obj::obj_text(&ObjFrame {
+                    title: &format!("surfpack play: {} frame {f}", pack.name()),
+                    positions,
+                    uvs: None,
+                    triangles: &triangles,
+                })
+                .into_bytes(),
                 Format::Bin => positions.iter().flatten().flat_map(|v| v.to_le_bytes()).collect(),
             };
             std::fs::write(&path, bytes).with_context(|| format!("writing {}", path.display()))
@@ -68,17 +75,4 @@ pub fn run(args: Args) -> Result<()> {
     }
     println!("wrote {} frames to {}", args.frames, args.out.display());
     Ok(())
-}
-
-fn obj_text(pack: &Pack, positions: &[[f32; 3]], frame: usize) -> String {
-    let mut s = String::with_capacity(positions.len() * 40 + pack.triangle_count() * 24);
-    let _ = writeln!(s, "# surfpack play: {} frame {frame}", pack.name());
-    for p in positions {
-        let _ = writeln!(s, "v {} {} {}", p[0], p[1], p[2]);
-    }
-    for t in pack.triangles() {
-        let [a, b, c] = t.map(|v| v + 1);
-        let _ = writeln!(s, "f {a} {b} {c}");
-    }
-    s
 }

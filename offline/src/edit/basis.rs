@@ -17,7 +17,7 @@ use faer::{Accum, Mat, MatMut, MatRef, Par, Side};
 use glam::DVec3;
 
 use crate::character::Character;
-use crate::laplacian::{self, SparseMatrix};
+use crate::geometry::laplacian::{self, SparseMatrix};
 
 /// Default fraction of the example variance the basis keeps (the paper's 95%).
 pub const DEFAULT_VARIANCE: f64 = 0.95;

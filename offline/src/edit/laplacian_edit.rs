@@ -9,12 +9,12 @@ use faer::sparse::linalg::matmul::sparse_sparse_matmul;
 use faer::{MatMut, Par};
 use glam::{DMat3, DVec3};
 
-use crate::basis::{stack, unstack};
-use crate::cholesky::{SparseCholesky, SymbolicFactor};
+use crate::edit::basis::{stack, unstack};
+use crate::geometry::cholesky::{SparseCholesky, SymbolicFactor};
 use std::collections::HashMap;
 
-use crate::laplacian::{self, LaplacianPattern, SparseMatrix, TriangleGradients};
-use crate::polar;
+use crate::geometry::laplacian::{self, LaplacianPattern, SparseMatrix, TriangleGradients};
+use crate::geometry::polar;
 
 /// Errors of the editing solvers.
 #[derive(Debug, thiserror::Error)]

@@ -16,9 +16,9 @@ use faer::linalg::solvers::Solve;
 use faer::{Accum, Mat, MatMut, MatRef, Par, Side};
 use glam::DVec3;
 
-use crate::basis::{unstack, LearnedBasis};
-use crate::laplacian::{self, SparseMatrix, TriangleGradients};
-use crate::laplacian_edit::{ConstrainedSystem, Constraints, EditError, SharedAnalysis, SystemKind};
+use crate::edit::basis::{unstack, LearnedBasis};
+use crate::edit::laplacian_edit::{ConstrainedSystem, Constraints, EditError, SharedAnalysis, SystemKind};
+use crate::geometry::laplacian::{self, SparseMatrix, TriangleGradients};
 
 /// A learned-space editor for one reference geometry, basis and constraint set.
 #[derive(Debug)]
@@ -177,7 +177,7 @@ impl LearnedEditor {
 
     /// The weights r of the solution in the learned space, `E^T (L X - delta_bar)`.
     pub fn coefficients(&self, positions: &[DVec3]) -> Vec<f64> {
-        let delta = crate::basis::stack(&laplacian::differential_coordinates(&self.system.laplacian, positions));
+        let delta = crate::edit::basis::stack(&laplacian::differential_coordinates(&self.system.laplacian, positions));
         let dim = delta.len();
         (0..self.basis.len())
             .map(|k| {

@@ -20,9 +20,9 @@ use std::collections::HashMap;
 
 use glam::{DMat3, DQuat, DVec3};
 
-use crate::laplacian::{self, TriangleGradients};
-use crate::laplacian_edit::{triangle_frames, ConstrainedSystem, Constraints, EditError, SystemKind};
-use crate::polar;
+use crate::edit::laplacian_edit::{triangle_frames, ConstrainedSystem, Constraints, EditError, SystemKind};
+use crate::geometry::laplacian::{self, TriangleGradients};
+use crate::geometry::polar;
 
 /// How an edit spreads over its window.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]

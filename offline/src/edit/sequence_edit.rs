@@ -3,12 +3,14 @@
 
 use glam::DVec3;
 
-use crate::basis::{BasisCache, BasisError};
 use crate::character::Character;
-use crate::laplacian;
-use crate::laplacian_edit::{Constraints, EditError, LaplacianEditor, SharedAnalysis, DEFAULT_ROTATION_ITERATIONS};
-use crate::learned_edit::LearnedEditor;
-use crate::propagate::{self, EditedKey, Propagation};
+use crate::edit::basis::{BasisCache, BasisError};
+use crate::edit::laplacian_edit::{
+    Constraints, EditError, LaplacianEditor, SharedAnalysis, DEFAULT_ROTATION_ITERATIONS,
+};
+use crate::edit::learned_edit::LearnedEditor;
+use crate::edit::propagate::{self, EditedKey, Propagation};
+use crate::geometry::laplacian;
 
 /// Where the handles go.
 #[derive(Debug, Clone, PartialEq)]

@@ -102,7 +102,7 @@ pub fn encode_pack_contents(
     Ok((bytes, report))
 }
 
-/// Adds learned deformation bases (see [`crate::basis_store`]) to the optional bases section of
+/// Adds learned deformation bases (see [`crate::build::bases`]) to the optional bases section of
 /// an encoded pack: the pack is read back, extended and encoded again, so every other stage can
 /// stay unaware of bases.
 pub fn add_bases(bytes: &[u8], bases: Vec<surfpack_formats::LearnedBasis>) -> Result<Vec<u8>> {

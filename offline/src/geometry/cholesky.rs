@@ -12,7 +12,7 @@ use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, LltRef, SymbolicCholesky};
 use faer::{Conj, MatMut, Par, Side};
 
-use crate::laplacian::SparseMatrix;
+use crate::geometry::laplacian::SparseMatrix;
 
 /// The symbolic analysis of one sparsity pattern, shareable between factorisations.
 #[derive(Debug, Clone)]

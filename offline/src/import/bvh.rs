@@ -361,7 +361,7 @@ mod tests {
 
     #[test]
     fn real_files_parse_when_present() {
-        let Some(data) = crate::performer::shared_data_dir() else {
+        let Some(data) = crate::fixtures::shared_data_dir() else {
             eprintln!("note: shared/data not found, skipping real BVH files");
             return;
         };

@@ -17,10 +17,10 @@
 //! weight at that phase. Translation is fixed per connected piece of the mesh: its mean equals
 //! the linear blend's, so root motion and placement stay those of the linear blend.
 
-use crate::blend_table::{NonlinearBlend, PreparedBlend};
-use crate::laplacian::{to_dvec3, TriangleGradients};
-use crate::laplacian_edit::{triangle_frames, ConstrainedSystem, Constraints, SystemKind};
-use crate::polar;
+use crate::edit::laplacian_edit::{triangle_frames, ConstrainedSystem, Constraints, SystemKind};
+use crate::geometry::laplacian::{to_dvec3, TriangleGradients};
+use crate::geometry::polar;
+use crate::motion::blend_table::{NonlinearBlend, PreparedBlend};
 use anyhow::{bail, Result};
 use glam::{DMat3, DQuat, DVec3};
 
@@ -266,8 +266,8 @@ impl PreparedBlend for Prepared<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::limb::{limb_positions, limb_triangles, LimbSpec};
-    use crate::measures::{edge_length_change, vertex_error};
+    use crate::fixtures::limb::{limb_positions, limb_triangles, LimbSpec};
+    use crate::geometry::measures::{edge_length_change, vertex_error};
 
     fn f32s(p: &[DVec3]) -> Vec<[f32; 3]> {
         p.iter().map(|v| [v.x as f32, v.y as f32, v.z as f32]).collect()

@@ -2,7 +2,7 @@
 //! point of a pair is not similar enough, the target is space-time edited offline so that it
 //! starts in the source's pose. The key frame (the target's first frame of the transition) is
 //! replaced by the source's pose, expressed in the target's root frame, and the change is
-//! propagated nonlinearly ([`crate::propagate`], per-triangle rotations and scale/shear, Poisson
+//! propagated nonlinearly ([`crate::edit::propagate`], per-triangle rotations and scale/shear, Poisson
 //! stitch) over the next frames, fading out to the unedited target.
 //!
 //! The target itself is shared by every transition into it, so the edit is not baked into it:
@@ -20,10 +20,10 @@ use glam::DVec3;
 use surfpack_formats::{Bridge, Motion, Transition};
 use surfpack_runtime::{root, ClipPlayer, Pack};
 
-use crate::laplacian::to_dvec3;
-use crate::laplacian_edit::Constraints;
-use crate::propagate::{propagate, EditedKey, Propagation};
-use crate::transitions::{fps_of, loops, PairReport};
+use crate::edit::laplacian_edit::Constraints;
+use crate::edit::propagate::{propagate, EditedKey, Propagation};
+use crate::geometry::laplacian::to_dvec3;
+use crate::motion::transitions::{fps_of, loops, PairReport};
 
 /// Which transitions get a seamless variant, and how long the edit lasts.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,15 +1,33 @@
-//! Assembling a parametric space (paper section IV) from a manifest `[[space]]` entry: time
-//! alignment ([`crate::alignment`]), root paths, the parameter map
-//! ([`crate::parameter_map`]) measured on what the runtime plays, and (through
-//! [`crate::blend_table`]) the nonlinear corrections.
+//! Assembling a parametric space (paper section IV) from its definition: time
+//! alignment ([`crate::motion::alignment`]), root paths, the parameter map
+//! ([`crate::motion::parameter_map`]) measured on what the runtime plays, and (through
+//! [`crate::motion::blend_table`]) the nonlinear corrections.
 
-use crate::alignment::{self, Alignment};
 use crate::character::{Character, RootKey};
-use crate::ground_speed;
-use crate::manifest_motion::SpaceEntry;
-use crate::parameter_map::Measure;
+use crate::motion::alignment::{self, Alignment};
+use crate::motion::ground_speed;
+use crate::motion::parameter_map::Measure;
 use anyhow::{bail, Result};
 use surfpack_formats::{ParameterAxis, ParametricSpace};
+
+/// What a parametric space is made of (the manifest's `[[space]]` entry gives it, see
+/// [`crate::motion::spec::SpaceEntry::definition`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpaceDefinition {
+    pub name: String,
+    /// Source clips by name, row-major on the grid.
+    pub clips: Vec<String>,
+    /// One parameter name per axis.
+    pub parameters: Vec<String>,
+    /// Declared parameter values, one vector (a component per axis) per clip.
+    pub values: Option<Vec<Vec<f32>>>,
+    /// The grid the sources lie on.
+    pub grid: [u32; 2],
+    /// Phase samples of the common cycle (default: twice the longest cycle in frames).
+    pub phase_samples: Option<u32>,
+    /// Display unit per axis (empty when none).
+    pub units: Vec<String>,
+}
 
 /// A space whose tables are built but whose parameter map and corrections are still to come.
 #[derive(Debug, Clone, PartialEq)]
@@ -24,8 +42,8 @@ pub struct PreparedSpace {
 
 /// Aligns the entry's sources, rotates looping sources to the common cycle start (in
 /// `character`), and fills the space's phase tables, durations and root paths. The parameter map
-/// is a placeholder (straight line) until [`crate::parameter_map::build_parameter_map`] runs.
-pub fn prepare_space(character: &mut Character, entry: &SpaceEntry) -> Result<PreparedSpace> {
+/// is a placeholder (straight line) until [`crate::motion::parameter_map::build_parameter_map`] runs.
+pub fn prepare_space(character: &mut Character, entry: &SpaceDefinition) -> Result<PreparedSpace> {
     let label = format!("[[space]] '{}'", entry.name);
     let mut sources = Vec::new();
     for name in &entry.clips {
@@ -42,8 +60,8 @@ pub fn prepare_space(character: &mut Character, entry: &SpaceEntry) -> Result<Pr
     for (&s, a) in sources.iter().zip(&alignment.sources) {
         alignment::rotate_loop(&mut character.sequences[s], a.rotate_by);
     }
-    let names = entry.parameter.to_vec();
-    let declared: Option<Vec<Vec<f32>>> = entry.values.as_ref().map(|v| v.iter().map(|x| x.to_vec()).collect());
+    let names = &entry.parameters;
+    let declared = &entry.values;
     let mut measures = Vec::new();
     for (axis, name) in names.iter().enumerate() {
         let values = declared
@@ -110,7 +128,7 @@ pub fn prepare_space(character: &mut Character, entry: &SpaceEntry) -> Result<Pr
         };
         root_path.extend(path);
     }
-    let grid = entry.grid();
+    let grid = entry.grid;
     let dims = if grid[1] > 1 { 2 } else { 1 };
     let space = ParametricSpace {
         name: entry.name.clone(),
@@ -123,7 +141,7 @@ pub fn prepare_space(character: &mut Character, entry: &SpaceEntry) -> Result<Pr
                 name: n.clone(),
                 min: 0.0,
                 max: 1.0,
-                unit: entry.unit.as_ref().map_or(String::new(), |u| u.to_vec()[axis].clone()),
+                unit: entry.units.get(axis).cloned().unwrap_or_default(),
             })
             .collect(),
         phase_samples: p,

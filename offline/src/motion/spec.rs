@@ -25,6 +25,8 @@
 use anyhow::{bail, Result};
 use serde::Deserialize;
 
+use crate::motion::space::SpaceDefinition;
+
 /// Default hybrid blend tolerance: 0.2% of the character's bounding-box diagonal.
 pub const DEFAULT_TOLERANCE: f32 = 0.002;
 
@@ -131,6 +133,19 @@ impl SpaceEntry {
         }
     }
 
+    /// What the space is made of, for [`crate::motion::space::prepare_space`].
+    pub fn definition(&self) -> SpaceDefinition {
+        SpaceDefinition {
+            name: self.name.clone(),
+            clips: self.clips.clone(),
+            parameters: self.parameter.to_vec(),
+            values: self.values.as_ref().map(|v| v.iter().map(|x| x.to_vec()).collect()),
+            grid: self.grid(),
+            phase_samples: self.phase_samples,
+            units: self.unit.as_ref().map_or(Vec::new(), |u| u.to_vec()),
+        }
+    }
+
     /// The grid the sources lie on.
     pub fn grid(&self) -> [u32; 2] {
         self.grid.unwrap_or([self.clips.len() as u32, 1])
@@ -221,70 +236,5 @@ impl TransitionsSection {
             }
         }
         Ok(())
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use crate::manifest::Manifest;
-    use std::path::Path;
-
-    const BASE: &str = "[character]\nname = \"fox\"\n[[clip]]\nname = \"walk\"\nsource = { obj = \"w/\" }\n[[clip]]\nname = \"run\"\nsource = { obj = \"r/\" }\n";
-
-    #[test]
-    fn parses_the_issue_example() {
-        let text = format!(
-            "{BASE}[[space]]\nname = \"locomotion\"\nclips = [\"walk\", \"run\"]\nparameter = \"speed\"\nvalues = [1.2, 3.5]\nunit = \"m/s\"\n[transitions]\nwindow = 5\ncandidates = 4\nseamless_below = 0.8\nseamless_frames = 8\n"
-        );
-        let m = Manifest::parse(&text, Path::new("")).unwrap();
-        assert_eq!(m.spaces.len(), 1);
-        assert_eq!(m.spaces[0].grid(), [2, 1]);
-        assert!(m.spaces[0].nonlinear);
-        assert_eq!(m.spaces[0].unit, Some(super::OneOrTwo::One("m/s".to_string())));
-        let t = m.transitions.unwrap();
-        assert_eq!((t.window, t.candidates, t.seamless_below), (5, 4, 0.8));
-        assert_eq!(t.seamless_frames, Some(8));
-    }
-
-    #[test]
-    fn mistakes_are_named() {
-        let cases = [
-            (
-                "clips = [\"walk\", \"swim\"]\nparameter = \"speed\"",
-                "no [[clip]] named 'swim'",
-            ),
-            ("clips = [\"walk\"]\nparameter = \"speed\"", "needs at least 2 clips"),
-            (
-                "clips = [\"walk\", \"run\"]\nparameter = \"mood\"",
-                "parameter 'mood' cannot be measured",
-            ),
-            (
-                "clips = [\"walk\", \"run\"]\nparameter = \"speed\"\nvalues = [1.0]",
-                "1 values for 2 clips",
-            ),
-            (
-                "clips = [\"walk\", \"run\"]\nparameter = \"speed\"\ngrid = [3, 1]",
-                "grid = [3, 1]",
-            ),
-            (
-                "clips = [\"walk\", \"run\"]\nparameter = \"speed\"\nspeeed = 1",
-                "speeed",
-            ),
-            (
-                "clips = [\"walk\", \"run\"]\nparameter = \"speed\"\nunit = [\"m/s\", \"deg\"]",
-                "does not have 1 entry(s), one per parameter",
-            ),
-        ];
-        for (body, expected) in cases {
-            let text = format!("{BASE}[[space]]\nname = \"s\"\n{body}\n");
-            let err = format!("{:#}", Manifest::parse(&text, Path::new("")).unwrap_err());
-            assert!(err.contains(expected), "{body}: {err}");
-        }
-        let text = format!("{BASE}[transitions]\nwindow = 0\n");
-        let err = format!("{:#}", Manifest::parse(&text, Path::new("")).unwrap_err());
-        assert!(err.contains("window must be at least 1"), "{err}");
-        let text = format!("{BASE}[transitions]\nseamless_frames = 0\n");
-        let err = format!("{:#}", Manifest::parse(&text, Path::new("")).unwrap_err());
-        assert!(err.contains("seamless_frames must be at least 1"), "{err}");
     }
 }

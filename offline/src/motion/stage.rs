@@ -1,18 +1,17 @@
 //! The motion stage of a build: parametric spaces (alignment, corrections, parameter map) and
 //! the transition graph, each computed on the pack as the runtime will play it. Called by
-//! [`crate::build`] when the manifest has `[[space]]` or `[transitions]`.
+//! [`crate::build::pipeline`] when the manifest has `[[space]]` or `[transitions]`.
 
-use crate::blend::PoissonBlend;
-use crate::blend_table::build_corrections;
 use crate::character::Character;
-use crate::manifest::Manifest;
-use crate::manifest_motion::{SpaceEntry, TransitionsSection};
-use crate::pack::{encode_pack_contents, quantize_character, PackReport, QuantizedClips};
-use crate::parameter_map::{build_parameter_map, ParameterMap};
-use crate::parametric_space::{prepare_space, PreparedSpace};
-use crate::pose_distance::DEFAULT_VELOCITY_WEIGHT;
-use crate::seamless::{add_bridges, BridgeReport, SeamlessSettings};
-use crate::transitions::{find_transitions, PairReport, TransitionSettings};
+use crate::encode::{encode_pack_contents, quantize_character, PackReport, QuantizedClips};
+use crate::motion::blend::PoissonBlend;
+use crate::motion::blend_table::build_corrections;
+use crate::motion::parameter_map::{build_parameter_map, ParameterMap};
+use crate::motion::pose_distance::DEFAULT_VELOCITY_WEIGHT;
+use crate::motion::seamless::{add_bridges, BridgeReport, SeamlessSettings};
+use crate::motion::space::{prepare_space, PreparedSpace};
+use crate::motion::spec::{SpaceEntry, TransitionsSection};
+use crate::motion::transitions::{find_transitions, PairReport, TransitionSettings};
 use anyhow::{bail, Context, Result};
 use surfpack_formats::{write, Motion, ParametricSpace, Transition};
 use surfpack_runtime::Pack;
@@ -40,7 +39,7 @@ pub struct SpaceSummary {
     pub source_values: Vec<(String, [f32; 2])>,
     /// Correction lattice (samples per cell, phase keys) and the largest hybrid-vs-nonlinear
     /// error measured, when the space has corrections.
-    pub corrections: Option<crate::blend_table::TableReport>,
+    pub corrections: Option<crate::motion::blend_table::TableReport>,
 }
 
 fn open(bytes: &[u8]) -> Result<write::AlignedBytes> {
@@ -56,22 +55,14 @@ fn encode(
     encode_pack_contents(character, clips.clone(), spaces.to_vec(), transitions.to_vec())
 }
 
-/// Builds the spaces and transitions `manifest` asks for and encodes the whole pack.
-/// `character`'s looping space sources may be rotated to the common cycle start.
-pub fn encode_with_motion(
-    character: &mut Character,
-    manifest: &Manifest,
-    progress: &dyn crate::build::Progress,
-) -> Result<(Vec<u8>, PackReport, MotionSummary)> {
-    encode_motion_sections(character, &manifest.spaces, manifest.transitions.as_ref(), progress)
-}
-
-/// [`encode_with_motion`] with the sections given directly (no manifest file).
+/// Builds the spaces and transitions the `[[space]]` entries and `[transitions]` section ask
+/// for and encodes the whole pack. `character`'s looping space sources may be rotated to the
+/// common cycle start.
 pub fn encode_motion_sections(
     character: &mut Character,
     space_entries: &[SpaceEntry],
     transition_section: Option<&TransitionsSection>,
-    progress: &dyn crate::build::Progress,
+    progress: &dyn crate::progress::Progress,
 ) -> Result<(Vec<u8>, PackReport, MotionSummary)> {
     for entry in space_entries {
         entry.check(None)?;
@@ -82,7 +73,7 @@ pub fn encode_motion_sections(
     progress.stage("spaces", space_entries.len());
     let mut prepared: Vec<PreparedSpace> = Vec::new();
     for entry in space_entries {
-        prepared.push(prepare_space(character, entry)?);
+        prepared.push(prepare_space(character, &entry.definition())?);
     }
     let clips = quantize_character(character)?;
     let mut spaces: Vec<ParametricSpace> = prepared.iter().map(|p| p.space.clone()).collect();
@@ -93,7 +84,7 @@ pub fn encode_motion_sections(
             let (bytes, _) = encode(character, &clips, &spaces, &[])?;
             let aligned = open(&bytes)?;
             let pack = Pack::from_bytes(&aligned).map_err(|e| anyhow::anyhow!("internal error: {e}"))?;
-            let tolerance = entry.tolerance.unwrap_or(crate::manifest_motion::DEFAULT_TOLERANCE);
+            let tolerance = entry.tolerance.unwrap_or(crate::motion::spec::DEFAULT_TOLERANCE);
             let blender = PoissonBlend::new(character.vertex_count, &character.triangles)?;
             let (table, report) = build_corrections(&pack, i, &blender, tolerance).with_context(|| label.clone())?;
             spaces[i].corrections = Some(table);
@@ -117,7 +108,7 @@ pub fn encode_motion_sections(
         let source_values = (0..space.source_count())
             .map(|k| {
                 let u = [(k % g0) as f32, (k / g0) as f32];
-                let value = crate::parameter_map::measure(&space, &prep.measures, u, &mut scratch);
+                let value = crate::motion::parameter_map::measure(&space, &prep.measures, u, &mut scratch);
                 (character.sequences[space.source_clip(k)].name.clone(), value)
             })
             .collect();
@@ -170,7 +161,7 @@ pub fn encode_motion_sections(
         let seamless = SeamlessSettings {
             below: section.seamless_below,
             frames: section.seamless_frames.unwrap_or(2 * section.window) as usize,
-            tolerance: crate::seamless::DEFAULT_BRIDGE_TOLERANCE,
+            tolerance: crate::motion::seamless::DEFAULT_BRIDGE_TOLERANCE,
         };
         bridges = add_bridges(&pack, &character.triangles, &mut transitions, &pairs, &seamless)?;
         progress.step("seamless variants");

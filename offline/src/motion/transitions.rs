@@ -1,5 +1,5 @@
 //! Transition points between motions (paper section V-B, METHOD.md section 6): the shape +
-//! velocity similarity ([`crate::pose_distance`]) between every state of the source motion (every
+//! velocity similarity ([`crate::motion::pose_distance`]) between every state of the source motion (every
 //! frame of a clip; a space's blend-coordinate lattice at step 0.1 times its phases) and every
 //! state of the target, after removing the heading. Per pair, and per lattice point of a source
 //! space, several good, well-spread points are kept rather than only the best, so a request does
@@ -8,7 +8,7 @@
 //! Everything is evaluated on the runtime's own output (the pack opened with the runtime), so
 //! transitions are found on exactly what plays.
 
-use crate::pose_distance::{pose_distance, PoseFeature, DEFAULT_VELOCITY_WEIGHT};
+use crate::motion::pose_distance::{pose_distance, PoseFeature, DEFAULT_VELOCITY_WEIGHT};
 use anyhow::{bail, Result};
 use surfpack_formats::{Motion, RootKey, Transition};
 use surfpack_runtime::{root, Pack, SpaceView};

@@ -4,7 +4,7 @@
 //! One part per file: [`skeleton`] (joints, rest pose, BVH name map), [`surface`] (the body as an
 //! implicit surface, meshed once), [`weights`] (bone-heat skinning weights), [`motion`] (gait,
 //! jump, idle), [`retarget`] (BVH clips onto the skeleton), [`dynamics`] (the loose coat tail and soft
-//! tissue), [`demo`] (the built-in demo pack). [`Performer`] ties them together:
+//! tissue). [`Performer`] ties them together:
 //!
 //! ```no_run
 //! use surfpack_offline::performer::{Performer, Motion, CaptureOptions};
@@ -15,10 +15,8 @@
 //!
 //! Everything is computed sequentially in f64, so the same inputs give the same bits.
 
-pub mod demo;
 pub mod dynamics;
 pub mod motion;
-pub mod obj;
 pub mod retarget;
 pub mod skeleton;
 pub mod surface;
@@ -31,7 +29,6 @@ pub use skeleton::{Pose, Skeleton};
 use crate::character::{Character, RootKey, Sequence};
 use anyhow::Result;
 use glam::{DQuat, DVec3};
-use std::path::PathBuf;
 use surface::{BodyShape, SurfaceMesh};
 use weights::SkinWeights;
 
@@ -212,21 +209,6 @@ impl Performer {
             uvs: None,
             source_vertices: None,
             sequences,
-        }
-    }
-}
-
-/// The `shared/data` folder of third-party test files, searched upwards from this crate (it sits
-/// beside the repository both in the main checkout and in worktrees). `None` on a fresh clone.
-pub fn shared_data_dir() -> Option<PathBuf> {
-    let mut dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    loop {
-        let candidate = dir.join("shared").join("data");
-        if candidate.is_dir() {
-            return Some(candidate);
-        }
-        if !dir.pop() {
-            return None;
         }
     }
 }

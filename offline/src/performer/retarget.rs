@@ -276,7 +276,7 @@ mod tests {
 
     #[test]
     fn real_clips_retarget_when_present() {
-        let Some(data) = super::super::shared_data_dir() else {
+        let Some(data) = crate::fixtures::shared_data_dir() else {
             eprintln!("note: shared/data not found, skipping real BVH retargeting");
             return;
         };

@@ -1,0 +1,6 @@
+//! A [`Character`](crate::Character) (plus the optional motion and basis sections) into pack
+//! bytes, in the layout `docs/FORMAT.md` specifies.
+
+mod pack;
+
+pub use pack::*;

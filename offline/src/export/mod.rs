@@ -1,0 +1,3 @@
+//! Frames back out as files for other tools.
+
+pub mod obj;

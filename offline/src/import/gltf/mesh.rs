@@ -1,0 +1,82 @@
+//! One mesh primitive's positions, morph targets, skin influences, triangles and UVs.
+
+use super::scene::Part;
+use anyhow::{anyhow, bail, Result};
+use glam::Vec3;
+use gltf::mesh::Mode;
+
+pub(super) type Primitive = (Part, Vec<[u32; 3]>, Option<Vec<[f32; 2]>>);
+
+pub(super) fn read_primitive<'a, 's, F>(node: &gltf::Node, primitive: &'a gltf::Primitive, get: &F) -> Result<Primitive>
+where
+    F: Clone + Fn(gltf::Buffer<'a>) -> Option<&'s [u8]>,
+{
+    let reader = primitive.reader(get.clone());
+    let positions: Vec<Vec3> = reader
+        .read_positions()
+        .ok_or_else(|| anyhow!("no POSITION attribute"))?
+        .map(Vec3::from)
+        .collect();
+    let n = positions.len();
+    let indices: Vec<u32> = match reader.read_indices() {
+        Some(i) => i.into_u32().collect(),
+        None => (0..n as u32).collect(),
+    };
+    if let Some(&bad) = indices.iter().find(|&&i| i as usize >= n) {
+        bail!("index {bad} is out of range ({n} vertices)");
+    }
+    let triangles = match primitive.mode() {
+        Mode::Triangles => indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+        Mode::TriangleStrip => (2..indices.len())
+            .map(|i| {
+                if i % 2 == 0 {
+                    [indices[i - 2], indices[i - 1], indices[i]]
+                } else {
+                    [indices[i - 1], indices[i - 2], indices[i]]
+                }
+            })
+            .collect(),
+        Mode::TriangleFan => (2..indices.len())
+            .map(|i| [indices[0], indices[i - 1], indices[i]])
+            .collect(),
+        other => bail!("unsupported glTF feature: primitive mode {other:?} (only triangles, strips and fans)"),
+    };
+    let uvs = reader.read_tex_coords(0).map(|t| t.into_f32().collect::<Vec<_>>());
+    if uvs.as_ref().is_some_and(|u| u.len() != n) {
+        bail!("TEXCOORD_0 has a different count than POSITION");
+    }
+    let mut targets = Vec::new();
+    for (k, (deltas, _, _)) in reader.read_morph_targets().enumerate() {
+        let deltas: Vec<Vec3> = deltas.map(|d| d.map(Vec3::from).collect()).unwrap_or_default();
+        if !deltas.is_empty() && deltas.len() != n {
+            bail!("morph target {k} has {} positions for {n} vertices", deltas.len());
+        }
+        targets.push(deltas);
+    }
+    let skin = node.skin().map(|s| s.index());
+    let mut influences = vec![Vec::new(); if skin.is_some() { n } else { 0 }];
+    if skin.is_some() {
+        let mut set = 0;
+        while let (Some(joints), Some(weights)) = (reader.read_joints(set), reader.read_weights(set)) {
+            for (v, (j, w)) in joints.into_u16().zip(weights.into_f32()).enumerate().take(n) {
+                for c in 0..4 {
+                    if w[c] != 0.0 {
+                        influences[v].push((j[c] as usize, w[c]));
+                    }
+                }
+            }
+            set += 1;
+        }
+        if set == 0 {
+            bail!("the node has a skin but the primitive has no JOINTS_0/WEIGHTS_0");
+        }
+    }
+    let part = Part {
+        node: node.index(),
+        skin,
+        positions,
+        targets,
+        influences,
+    };
+    Ok((part, triangles, uvs))
+}

@@ -1,0 +1,351 @@
+//! The node hierarchy, morph targets and skins of a file, evaluated at any time and baked to
+//! frames.
+
+use super::animation::{bake_times, read_animation, sample, Animation};
+use super::buffers::load_buffers;
+use super::mesh::read_primitive;
+use super::{animation_name, GltfOptions};
+use crate::character::{Character, Sequence};
+use anyhow::{anyhow, bail, Context, Result};
+use glam::{Mat4, Quat, Vec3};
+use gltf::animation::Property;
+use std::path::Path;
+
+/// A node's rest transform.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Trs {
+    pub(super) translation: Vec3,
+    pub(super) rotation: Quat,
+    pub(super) scale: Vec3,
+}
+
+impl Trs {
+    fn matrix(&self) -> Mat4 {
+        Mat4::from_scale_rotation_translation(self.scale, self.rotation, self.translation)
+    }
+}
+
+/// One primitive's geometry, with where its vertices land in the merged topology.
+pub(super) struct Part {
+    pub(super) node: usize,
+    pub(super) skin: Option<usize>,
+    pub(super) positions: Vec<Vec3>,
+    /// Position deltas per morph target (empty vectors for targets without positions).
+    pub(super) targets: Vec<Vec<Vec3>>,
+    /// Per vertex: the (joint slot, weight) influences with non-zero weight.
+    pub(super) influences: Vec<Vec<(usize, f32)>>,
+}
+
+pub(super) struct Skin {
+    pub(super) joints: Vec<usize>,
+    pub(super) inverse_bind: Vec<Mat4>,
+}
+
+/// Everything needed to evaluate the file at any time.
+pub(super) struct Scene {
+    pub(super) rest: Vec<Trs>,
+    pub(super) parent: Vec<Option<usize>>,
+    /// Nodes ordered so that a parent comes before its children.
+    pub(super) order: Vec<usize>,
+    /// Default morph weights per node (node weights, else mesh weights, else zeros).
+    pub(super) rest_weights: Vec<Vec<f32>>,
+    pub(super) parts: Vec<Part>,
+    pub(super) skins: Vec<Skin>,
+    pub(super) triangles: Vec<[u32; 3]>,
+    pub(super) uvs: Option<Vec<[f32; 2]>>,
+    pub(super) animations: Vec<Animation>,
+}
+
+impl Scene {
+    pub(super) fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<Scene> {
+        // Name an unsupported required extension before validation calls it merely invalid.
+        let unchecked =
+            gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| anyhow!("not a valid glTF 2.0 file: {e}"))?;
+        if let Some(ext) = unchecked.extensions_required().next() {
+            bail!("unsupported glTF feature: required extension {ext}");
+        }
+        let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| anyhow!("not a valid glTF 2.0 file: {e}"))?;
+        let buffers = load_buffers(&gltf, base_dir)?;
+        let get = |b: gltf::Buffer| buffers.get(b.index()).map(|v| v.as_slice());
+
+        let node_count = gltf.nodes().count();
+        let mut parent = vec![None; node_count];
+        for node in gltf.nodes() {
+            for child in node.children() {
+                parent[child.index()] = Some(node.index());
+            }
+        }
+        let mut order = Vec::with_capacity(node_count);
+        let mut stack: Vec<usize> = (0..node_count).filter(|&n| parent[n].is_none()).rev().collect();
+        let nodes: Vec<gltf::Node> = gltf.nodes().collect();
+        while let Some(n) = stack.pop() {
+            order.push(n);
+            stack.extend(
+                nodes[n]
+                    .children()
+                    .map(|c| c.index())
+                    .collect::<Vec<_>>()
+                    .into_iter()
+                    .rev(),
+            );
+        }
+        if order.len() != node_count {
+            bail!("the node hierarchy is not a tree (a cycle, or a node with two parents)");
+        }
+        let rest = nodes
+            .iter()
+            .map(|n| {
+                let (t, r, s) = n.transform().decomposed();
+                Trs {
+                    translation: Vec3::from(t),
+                    rotation: Quat::from_array(r).normalize(),
+                    scale: Vec3::from(s),
+                }
+            })
+            .collect();
+        let rest_weights = nodes
+            .iter()
+            .map(|n| {
+                let targets = n
+                    .mesh()
+                    .and_then(|m| m.primitives().map(|p| p.morph_targets().len()).max())
+                    .unwrap_or(0);
+                let w = n.weights().or_else(|| n.mesh().and_then(|m| m.weights()));
+                let mut w = w.map(|w| w.to_vec()).unwrap_or_default();
+                w.resize(targets.max(w.len()), 0.0);
+                w
+            })
+            .collect();
+
+        // The scene's nodes, in hierarchy order.
+        let scene = gltf
+            .default_scene()
+            .or_else(|| gltf.scenes().next())
+            .ok_or_else(|| anyhow!("the file has no scene"))?;
+        // Meshes are taken depth-first in scene order (roots as listed, children in order).
+        let mut scene_order = Vec::new();
+        let mut stack: Vec<gltf::Node> = scene.nodes().collect();
+        stack.reverse();
+        while let Some(n) = stack.pop() {
+            scene_order.push(n.index());
+            let children: Vec<gltf::Node> = n.children().collect();
+            stack.extend(children.into_iter().rev());
+        }
+        if let Some(wanted) = &options.meshes {
+            let available: Vec<&str> = gltf.meshes().filter_map(|m| m.name()).collect();
+            for w in wanted {
+                if !available.contains(&w.as_str()) {
+                    bail!("no mesh named '{w}' (meshes: {})", available.join(", "));
+                }
+            }
+        }
+
+        let mut parts = Vec::new();
+        let mut triangles = Vec::new();
+        let mut uvs: Vec<Option<[f32; 2]>> = Vec::new();
+        let mut used_skins: Vec<usize> = Vec::new();
+        for &n in &scene_order {
+            let node = &nodes[n];
+            let Some(mesh) = node.mesh() else { continue };
+            if let Some(wanted) = &options.meshes {
+                if !mesh.name().is_some_and(|name| wanted.iter().any(|w| w == name)) {
+                    continue;
+                }
+            }
+            let mesh_label = mesh
+                .name()
+                .map(|s| format!("'{s}'"))
+                .unwrap_or_else(|| format!("#{}", mesh.index()));
+            for primitive in mesh.primitives() {
+                let label = format!("mesh {mesh_label} primitive {}", primitive.index());
+                let offset = uvs.len() as u32;
+                let (part, prim_triangles, prim_uvs) =
+                    read_primitive(node, &primitive, &get).with_context(|| label.clone())?;
+                if let Some(s) = part.skin {
+                    if !used_skins.contains(&s) {
+                        used_skins.push(s);
+                    }
+                }
+                triangles.extend(prim_triangles.into_iter().map(|t| t.map(|v| v + offset)));
+                match prim_uvs {
+                    Some(t) => uvs.extend(t.into_iter().map(Some)),
+                    None => uvs.extend(std::iter::repeat_n(None, part.positions.len())),
+                }
+                parts.push(part);
+            }
+        }
+        if parts.is_empty() {
+            bail!("the scene has no mesh to import");
+        }
+
+        let mut skins = Vec::new();
+        for skin in gltf.skins() {
+            let joints: Vec<usize> = skin.joints().map(|j| j.index()).collect();
+            let inverse_bind = match skin.reader(get).read_inverse_bind_matrices() {
+                Some(m) => m.map(|m| Mat4::from_cols_array_2d(&m)).collect(),
+                None => vec![Mat4::IDENTITY; joints.len()],
+            };
+            if inverse_bind.len() < joints.len() {
+                bail!(
+                    "skin {}: {} inverse bind matrices for {} joints",
+                    skin.index(),
+                    inverse_bind.len(),
+                    joints.len()
+                );
+            }
+            skins.push(Skin { joints, inverse_bind });
+        }
+        for part in &parts {
+            if let Some(s) = part.skin {
+                let joints = skins[s].joints.len();
+                if let Some(bad) = part.influences.iter().flatten().find(|(j, _)| *j >= joints) {
+                    bail!(
+                        "skin {s}: a vertex uses joint {} but the skin has {joints} joints",
+                        bad.0
+                    );
+                }
+            }
+        }
+
+        let mut animations = Vec::new();
+        for a in gltf.animations() {
+            let name = animation_name(&a);
+            if options.animation.as_ref().is_some_and(|w| *w != name) {
+                continue;
+            }
+            animations.push(read_animation(&a, &get, name.clone()).with_context(|| format!("animation '{name}'"))?);
+        }
+        if let Some(wanted) = &options.animation {
+            if animations.is_empty() {
+                let names: Vec<String> = gltf.animations().map(|a| animation_name(&a)).collect();
+                bail!(
+                    "no animation named '{wanted}' (animations: {})",
+                    if names.is_empty() {
+                        "none".into()
+                    } else {
+                        names.join(", ")
+                    }
+                );
+            }
+        }
+
+        let uvs = uvs.iter().copied().collect::<Option<Vec<_>>>();
+        Ok(Scene {
+            rest,
+            parent,
+            order,
+            rest_weights,
+            parts,
+            skins,
+            triangles,
+            uvs,
+            animations,
+        })
+    }
+
+    pub(super) fn bake(
+        &self,
+        name: &str,
+        options: &GltfOptions,
+        on_frame: &mut dyn FnMut(&str, usize, usize),
+    ) -> Result<Character> {
+        let mut sequences = Vec::new();
+        if self.animations.is_empty() {
+            sequences.push(Sequence {
+                name: "rest".into(),
+                fps: options.fps,
+                looping: options.looping,
+                frames: vec![self.evaluate(None, 0.0)],
+                root_motion: None,
+            });
+        }
+        for (i, anim) in self.animations.iter().enumerate() {
+            let times = bake_times(anim.start, anim.end, options.fps, options.looping);
+            let mut frames = Vec::with_capacity(times.len());
+            for (f, &t) in times.iter().enumerate() {
+                frames.push(self.evaluate(Some(i), t));
+                on_frame(&anim.name, f + 1, times.len());
+            }
+            sequences.push(Sequence {
+                name: anim.name.clone(),
+                fps: options.fps,
+                looping: options.looping,
+                frames,
+                root_motion: None,
+            });
+        }
+        Ok(Character {
+            name: name.to_string(),
+            vertex_count: self.parts.iter().map(|p| p.positions.len()).sum(),
+            triangles: self.triangles.clone(),
+            uvs: self.uvs.clone(),
+            source_vertices: None,
+            sequences,
+        })
+    }
+
+    /// All vertex positions at time `t` of animation `anim` (`None`: the rest pose).
+    fn evaluate(&self, anim: Option<usize>, t: f32) -> Vec<[f32; 3]> {
+        let mut trs = self.rest.clone();
+        let mut weights = self.rest_weights.clone();
+        if let Some(a) = anim {
+            let mut value = Vec::new();
+            for ch in &self.animations[a].channels {
+                sample(ch, t, &mut value);
+                let node = &mut trs[ch.node];
+                match ch.property {
+                    Property::Translation => node.translation = Vec3::from_slice(&value),
+                    Property::Rotation => node.rotation = Quat::from_slice(&value).normalize(),
+                    Property::Scale => node.scale = Vec3::from_slice(&value),
+                    Property::MorphTargetWeights => {
+                        let w = &mut weights[ch.node];
+                        w.resize(w.len().max(value.len()), 0.0);
+                        w[..value.len()].copy_from_slice(&value);
+                    }
+                }
+            }
+        }
+        let mut world = vec![Mat4::IDENTITY; self.rest.len()];
+        for &n in &self.order {
+            let local = trs[n].matrix();
+            world[n] = match self.parent[n] {
+                Some(p) => world[p] * local,
+                None => local,
+            };
+        }
+        let joint_matrices: Vec<Vec<Mat4>> = self
+            .skins
+            .iter()
+            .map(|s| {
+                s.joints
+                    .iter()
+                    .zip(&s.inverse_bind)
+                    .map(|(&j, ibm)| world[j] * *ibm)
+                    .collect()
+            })
+            .collect();
+
+        let mut out = Vec::with_capacity(self.parts.iter().map(|p| p.positions.len()).sum());
+        for part in &self.parts {
+            let w = &weights[part.node];
+            for (v, &base) in part.positions.iter().enumerate() {
+                let mut p = base;
+                for (k, delta) in part.targets.iter().enumerate() {
+                    let wk = w.get(k).copied().unwrap_or(0.0);
+                    if wk != 0.0 && !delta.is_empty() {
+                        p += wk * delta[v];
+                    }
+                }
+                let placed = match part.skin {
+                    Some(s) => part.influences[v]
+                        .iter()
+                        .map(|&(j, wj)| wj * joint_matrices[s][j].transform_point3(p))
+                        .sum(),
+                    None => world[part.node].transform_point3(p),
+                };
+                out.push(placed.to_array());
+            }
+        }
+        out
+    }
+}
