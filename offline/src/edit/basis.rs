@@ -1,5 +1,5 @@
-//! The learned deformation space of a character relative to one reference frame (paper eq. 5-6,
-//! METHOD.md section 2).
+//! The learned deformation space of a character relative to one reference frame (paper section III-B,
+//! eq. 5-6).
 //!
 //! With `L_i` the Laplacian of reference frame i, every example frame f contributes the row
 //! `[L_i x_f; L_i y_f; L_i z_f]` (3n) to the data matrix M. After centring, the leading right

@@ -1,4 +1,4 @@
-//! Plain Laplacian editing (paper eq. 4, METHOD.md section 1) with the iterative rotation update,
+//! Plain Laplacian editing (paper section III-A, eq. 4) with the iterative rotation update,
 //! and the factored constrained system both editors share.
 //!
 //! `min ||L x - delta||^2 + ||Wc (x - xc)||^2` has the normal equations

@@ -1,4 +1,4 @@
-//! Laplacian editing in a learned deformation space (paper eq. 7, METHOD.md section 3), solved
+//! Laplacian editing in a learned deformation space (paper section III-B, eq. 7), solved
 //! exactly.
 //!
 //! `min over r, X of ||L X - delta_bar - E r||^2 + ||Wc (X - Xc)||^2`. The best r for a given X

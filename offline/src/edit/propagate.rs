@@ -1,5 +1,5 @@
-//! Space-time propagation of key-frame edits over a window `t_k +/- T_k` (paper section III-C2,
-//! METHOD.md section 4).
+//! Space-time propagation of key-frame edits over a window `t_k +/- T_k` (paper section III-C,
+//! eq. 8-13 and the constraint interpolation of III-C2c).
 //!
 //! Weights `lambda` are 1 at the key frame and fall smoothly (smoothstep) to 0 just past the
 //! window, so frames outside every window are untouched (bit for bit) and key frames are exactly

@@ -1,5 +1,5 @@
 //! Discrete gradient, area weights and the Laplace-Beltrami operator of a triangle mesh (paper
-//! eq. 1-3, METHOD.md section 1), and the differential coordinates `delta = L x`.
+//! section III-A, eq. 1-3), and the differential coordinates `delta = L x`.
 //!
 //! Per triangle j the 3x3 block `G_j` maps the values of a function at the three corners to its
 //! (constant) gradient on the triangle. Stacking the blocks gives G (3m x n); A repeats each

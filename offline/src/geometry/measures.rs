@@ -1,4 +1,4 @@
-//! Measures for editing results (METHOD.md section 8): vertex error against a reference in units
+//! Measures for editing results (as the paper reports them in section VI): vertex error against a reference in units
 //! of the bounding-box diagonal, relative edge-length change, enclosed volume.
 
 use glam::DVec3;

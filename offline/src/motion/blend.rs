@@ -1,4 +1,4 @@
-//! Nonlinear mesh blending (paper section IV, METHOD.md section 5): per triangle, the transform
+//! Nonlinear mesh blending (paper section IV): per triangle, the transform
 //! from a reference mesh to each source is split into rotation and scale/shear (polar
 //! decomposition); rotations are averaged on the sphere of rotations (slerp for two sources, the
 //! weighted geodesic mean for more), scale/shear linearly; the blended transforms are applied to

@@ -1,4 +1,4 @@
-//! Blend tables for the runtime's hybrid blend (METHOD.md section 5): the full nonlinear blend
+//! Blend tables for the runtime's hybrid blend (paper section IV): the full nonlinear blend
 //! precomputed on a lattice of blend coordinates (`samples_per_cell` per grid cell and axis,
 //! 10 = weight step 0.1) at `phase_keys` evenly spaced phases, stored as its difference from the
 //! runtime's linear blend at the same point (small numbers, i16 with one scale per sample and

@@ -1,4 +1,4 @@
-//! Parameter mapping (METHOD.md section 5): the high-level parameter is measured on the blends
+//! Parameter mapping (paper section IV): the high-level parameter is measured on the blends
 //! the runtime will play, over a fine lattice of blend coordinates, and the table is inverted
 //! onto the regular parameter grid the pack stores (`inverse_map`), so users set a speed in m/s,
 //! not a weight.

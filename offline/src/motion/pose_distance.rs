@@ -1,4 +1,4 @@
-//! Shape + velocity distance between two poses (paper section V-B, METHOD.md section 6):
+//! Shape + velocity distance between two poses (paper sections IV and V-B):
 //! `d = (||X_i - X_j||^2 + lambda ||V_i - V_j||^2) / N_v`, compared after removing the root's
 //! ground-plane translation and heading.
 //!

@@ -1,4 +1,4 @@
-//! Seamless transitions (paper section V-C, METHOD.md section 6): where even the best transition
+//! Seamless transitions (paper section V-C): where even the best transition
 //! point of a pair is not similar enough, the target is space-time edited offline so that it
 //! starts in the source's pose. The key frame (the target's first frame of the transition) is
 //! replaced by the source's pose, expressed in the target's root frame, and the change is

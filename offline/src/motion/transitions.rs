@@ -1,4 +1,4 @@
-//! Transition points between motions (paper section V-B, METHOD.md section 6): the shape +
+//! Transition points between motions (paper sections IV and V-B): the shape +
 //! velocity similarity ([`crate::motion::pose_distance`]) between every state of the source motion (every
 //! frame of a clip; a space's blend-coordinate lattice at step 0.1 times its phases) and every
 //! state of the target, after removing the heading. Per pair, and per lattice point of a source
