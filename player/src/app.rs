@@ -133,15 +133,6 @@ fn placement_matrix(root: RootKey) -> Mat4 {
     Mat4::from_rotation_translation(Quat::from_rotation_y(root.yaw), Vec3::from_array(root.translation))
 }
 
-/// Frames per second of a motion (a space: its first source's).
-fn motion_fps(pack: &Pack<'_>, motion: Motion) -> f32 {
-    let clip = match motion {
-        Motion::Clip(i) => pack.clip(i as usize),
-        Motion::Space(i) => pack.space(i as usize).and_then(|s| pack.clip(s.source_clip(0))),
-    };
-    clip.map_or(30.0, |c| c.fps())
-}
-
 /// Whether the pack has a transition from `from` to `to`.
 fn reachable(pack: &Pack<'_>, from: Motion, to: Motion) -> bool {
     (0..pack.transition_count()).any(|i| {
@@ -367,7 +358,8 @@ impl<'p> App<'p> {
                 self.move_clip_time(delta);
             }
             Playback::Controlled(c) if forward => {
-                let dt = 1.0 / motion_fps(&self.pack, c.controller.current().motion);
+                let motion = self.pack.motion(c.controller.current().motion);
+                let dt = 1.0 / motion.map_or(30.0, |m| m.fps());
                 self.advance_controller(dt);
             }
             Playback::Controlled(c) => {
@@ -476,7 +468,7 @@ impl<'p> App<'p> {
             return;
         }
         // The root's movement over one whole loop: the end of the cycle relative to its start.
-        let one_loop = clip_root(&clip, clip.frame_count() as f64);
+        let one_loop = clip_root(&clip, clip.frame_at(1.0));
         let (step, count) = if wraps > 0.0 {
             (one_loop, wraps)
         } else {
@@ -720,15 +712,10 @@ impl<'p> App<'p> {
                     }
                     Motion::Clip(i) => {
                         let clip = pack.clip(i as usize).expect("the controller plays a clip of this pack");
-                        let span = if clip.looping() {
-                            clip.frame_count()
-                        } else {
-                            clip.frame_count() - 1
-                        };
                         let _ = write!(
                             line,
                             "clip frame {}/{}  (no parameter)",
-                            (current.phase * span as f64) as usize,
+                            clip.frame_at(current.phase) as usize,
                             clip.frame_count()
                         );
                     }

@@ -5,12 +5,11 @@
 //! space-time edit while it lasts, so the target starts in the source's pose. Plain data of
 //! bounded size; no allocation; deterministic.
 
-use crate::decode::{add_scaled_i16, blend_frames};
+use crate::decode::add_scaled_i16;
 use crate::pack::motion_of;
-use crate::playback::frame_pair;
-use crate::{root, Pack, SampleError};
+use crate::{root, MotionView, Pack, SampleError};
 use heapless::Deque;
-use surfpack_formats::{Motion, RootKey};
+use surfpack_formats::{ArchivedTransition, Motion, RootKey};
 
 /// Capacity of the event queue; the oldest event is dropped when it is full.
 pub const EVENT_CAPACITY: usize = 16;
@@ -111,15 +110,9 @@ impl Controller {
     /// Starts playing `motion` at phase 0 with the world root at the origin. A space starts at
     /// the middle of its parameter range.
     pub fn new(pack: &Pack<'_>, motion: Motion, config: ControllerConfig) -> Option<Controller> {
-        let parameter = match motion {
-            Motion::Space(i) => {
-                let s = pack.space(i as usize)?;
-                core::array::from_fn(|a| s.parameter(a).map_or(0.0, |(_, lo, hi)| 0.5 * (lo + hi)))
-            }
-            Motion::Clip(i) => {
-                pack.clip(i as usize)?;
-                [0.0; 2]
-            }
+        let parameter = match pack.motion(motion)? {
+            MotionView::Space(s) => core::array::from_fn(|a| s.parameter(a).map_or(0.0, |(_, lo, hi)| 0.5 * (lo + hi))),
+            MotionView::Clip(_) => [0.0; 2],
         };
         let mut c = Controller {
             config,
@@ -235,8 +228,9 @@ impl Controller {
     /// `wait + cost_weight * cost`, and its wait in seconds.
     fn choose_transition(&self, pack: &Pack<'_>, to: Motion) -> Option<(u16, f32)> {
         let state = &self.current;
-        let duration = motion_duration(pack, state) as f64;
-        let looping = motion_loops(pack, state.motion);
+        let motion = pack.motion(state.motion)?;
+        let duration = motion.cycle_duration(state.u) as f64;
+        let looping = motion.loops();
         let mut best: Option<(u16, f32, f32)> = None;
         for i in 0..pack.transition_count() {
             let t = pack.transition(i)?;
@@ -274,10 +268,23 @@ impl Controller {
         }
     }
 
-    /// Moves time on by `dt` seconds.
+    /// Moves time on by `dt` seconds: the parameter follows its target, every motion state
+    /// steps, then a running blend may finish or, without one, a scheduled transition start.
     pub fn advance(&mut self, pack: &Pack<'_>, dt: f32) {
         let dt = if dt.is_finite() { dt.max(0.0) * self.rate } else { 0.0 };
-        // Parameter: exponential smoothing, then a rate limit.
+        self.smooth_parameter(pack, dt);
+        let before = self.current.phase;
+        self.step_states(pack, dt);
+        if self.blend.is_some() {
+            self.finish_blend_if_done(pack);
+        } else {
+            self.start_transition_if_due(pack, before);
+        }
+    }
+
+    /// Moves the parameter toward its target (exponential smoothing, then a rate limit), keeps
+    /// it inside the space's range and updates the blend coordinate it gives.
+    fn smooth_parameter(&mut self, pack: &Pack<'_>, dt: f32) {
         let alpha = 1.0 - libm::expf(-dt / self.config.parameter_smoothing.max(1e-6));
         let max_step = self.config.parameter_rate * dt;
         for a in 0..2 {
@@ -296,30 +303,38 @@ impl Controller {
             }
         }
         self.current.u = self.u_for(pack, self.current.motion);
+    }
 
-        let before = self.current.phase;
+    /// Steps the current motion, the motion being left and their bridges by `dt`, and the blend
+    /// on over its window.
+    fn step_states(&mut self, pack: &Pack<'_>, dt: f32) {
         step_state(pack, &mut self.current, dt);
         self.bridge = step_bridge(pack, self.bridge, dt);
-
-        if let Some(mut blend) = self.blend {
+        if let Some(blend) = &mut self.blend {
             step_state(pack, &mut blend.from, dt);
             blend.from_bridge = step_bridge(pack, blend.from_bridge, dt);
             blend.progress = (blend.progress + dt / blend.seconds).min(1.0);
-            if blend.progress >= 1.0 {
-                self.blend = None;
-                self.emit(Event::Finished {
-                    to: self.current.motion,
-                });
-                if let Some(p) = self.pending.take() {
-                    self.request(pack, p.to);
-                }
-            } else {
-                self.blend = Some(blend);
-            }
+        }
+    }
+
+    /// Ends the blend once its window is over, then serves a request that waited for it.
+    fn finish_blend_if_done(&mut self, pack: &Pack<'_>) {
+        if self.blend.is_none_or(|b| b.progress < 1.0) {
             return;
         }
+        self.blend = None;
+        self.emit(Event::Finished {
+            to: self.current.motion,
+        });
+        if let Some(p) = self.pending.take() {
+            self.request(pack, p.to);
+        }
+    }
 
-        // A scheduled transition starts when the phase passes its source point.
+    /// Starts the scheduled transition when the phase has just passed its source point
+    /// (`before` is the phase before this step), or when a held clip waits at its end for a
+    /// point there.
+    fn start_transition_if_due(&mut self, pack: &Pack<'_>, before: f64) {
         let Some(Pending {
             to,
             transition: Some(index),
@@ -338,10 +353,17 @@ impl Controller {
         } else {
             target >= before || target <= after
         };
-        let held_at_end = !motion_loops(pack, self.current.motion) && after >= 1.0 && target >= 1.0 - 1e-6;
-        if !(reached || held_at_end) {
-            return;
+        let loops = pack.motion(self.current.motion).is_some_and(|m| m.loops());
+        let held_at_end = !loops && after >= 1.0 && target >= 1.0 - 1e-6;
+        if reached || held_at_end {
+            self.start_transition(pack, index, t, to);
         }
+    }
+
+    /// Leaves the current motion through transition `index` into `to`: the target starts at
+    /// the transition's phase and blend coordinate with its root turned to line up with the
+    /// source's, and the blend over the transition's window begins (paper section V-B).
+    fn start_transition(&mut self, pack: &Pack<'_>, index: u16, t: &ArchivedTransition, to: Motion) {
         let from = self.current;
         let mut next = MotionState {
             motion: to,
@@ -364,7 +386,7 @@ impl Controller {
                 next.u = space.u_for(self.parameter);
             }
         }
-        let fps = motion_fps(pack, to);
+        let fps = pack.motion(to).map_or(30.0, |m| m.fps());
         self.current = next;
         self.blend = Some(Blend {
             from,
@@ -457,81 +479,32 @@ fn parameter_at(space: &crate::SpaceView<'_>, u: [f32; 2]) -> [f32; 2] {
     p
 }
 
-fn motion_loops(pack: &Pack<'_>, m: Motion) -> bool {
-    match m {
-        Motion::Space(_) => true,
-        Motion::Clip(i) => pack.clip(i as usize).is_some_and(|c| c.looping()),
-    }
-}
-
-/// Frames per second a motion was captured at (a space: its first source's).
-fn motion_fps(pack: &Pack<'_>, m: Motion) -> f32 {
-    let clip = match m {
-        Motion::Clip(i) => pack.clip(i as usize),
-        Motion::Space(i) => pack.space(i as usize).and_then(|s| pack.clip(s.source_clip(0))),
-    };
-    clip.map_or(30.0, |c| c.fps())
-}
-
-/// Seconds per cycle of the motion in its current state.
-fn motion_duration(pack: &Pack<'_>, s: &MotionState) -> f32 {
-    let d = match s.motion {
-        Motion::Clip(i) => pack.clip(i as usize).map_or(1.0, |c| c.duration()),
-        Motion::Space(i) => pack
-            .space(i as usize)
-            .map_or(1.0, |sp| sp.cycle_duration(&sp.weights(s.u))),
-    };
-    if d > 1e-6 {
-        d
-    } else {
-        1.0 / motion_fps(pack, s.motion)
-    }
-}
-
-/// Local root placement of a motion at `phase` (relative to its cycle start).
-fn local_root(pack: &Pack<'_>, s: &MotionState, phase: f64) -> RootKey {
-    match s.motion {
-        Motion::Clip(i) => pack.clip(i as usize).map_or(RootKey::default(), |c| {
-            let span = if c.looping() {
-                c.frame_count()
-            } else {
-                c.frame_count() - 1
-            } as f64;
-            root::clip_root(&c, phase * span)
-        }),
-        Motion::Space(i) => pack
-            .space(i as usize)
-            .map_or(RootKey::default(), |sp| sp.root_at(&sp.weights(s.u), phase as f32)),
-    }
-}
-
 /// Advances one motion state by `dt` seconds: phase, and the world root by the local root's
 /// movement over that phase interval (across the cycle seam for looping motions).
 fn step_state(pack: &Pack<'_>, s: &mut MotionState, dt: f32) {
-    let duration = motion_duration(pack, s) as f64;
+    let Some(motion) = pack.motion(s.motion) else {
+        return;
+    };
+    let root_at = |phase: f64| motion.root_at(s.u, phase);
+    let duration = motion.cycle_duration(s.u) as f64;
     let from = s.phase;
     // A huge dt (a stalled caller) plays at most a few cycles rather than looping for long.
     let to = from + (dt as f64 / duration).min(8.0);
-    let delta = if motion_loops(pack, s.motion) {
-        let mut delta = RootKey::default();
-        let (mut a, b) = (from, to);
-        // Whole cycles and the seam: root at 1 continues from root at 0.
-        while libm::floor(a) < libm::floor(b) {
-            let end = local_root(pack, s, 1.0);
-            delta = root::compose(delta, root::relative(local_root(pack, s, wrap01(a)), end));
-            a = libm::floor(a) + 1.0;
-        }
-        root::compose(
-            delta,
-            root::relative(local_root(pack, s, wrap01(a)), local_root(pack, s, b - libm::floor(b))),
-        )
-    } else {
+    if !motion.loops() {
         let b = to.min(1.0);
-        let d = root::relative(local_root(pack, s, from), local_root(pack, s, b));
+        let d = root::relative(root_at(from), root_at(b));
         s.phase = b;
         s.world = root::compose(s.world, d);
         return;
-    };
+    }
+    let mut delta = RootKey::default();
+    let (mut a, b) = (from, to);
+    // Whole cycles and the seam: root at 1 continues from root at 0.
+    while libm::floor(a) < libm::floor(b) {
+        delta = root::compose(delta, root::relative(root_at(wrap01(a)), root_at(1.0)));
+        a = libm::floor(a) + 1.0;
+    }
+    let delta = root::compose(delta, root::relative(root_at(wrap01(a)), root_at(b - libm::floor(b))));
     s.phase = wrap01(to);
     s.world = root::compose(s.world, delta);
 }
@@ -575,23 +548,12 @@ fn add_bridge(pack: &Pack<'_>, bridge: Option<ActiveBridge>, out: &mut [[f32; 3]
 
 /// Root-relative positions of one motion state.
 fn sample_state(pack: &Pack<'_>, s: &MotionState, out: &mut [[f32; 3]]) -> Result<(), SampleError> {
-    match s.motion {
-        Motion::Clip(i) => {
-            let clip = pack
-                .clip(i as usize)
-                .ok_or(SampleError::NoSuchClip { clip: i as usize })?;
-            let n = clip.frame_count();
-            let span = if clip.looping() { n } else { n - 1 };
-            let (i0, i1, t) = frame_pair(n, clip.looping(), s.phase * span as f64);
-            blend_frames::<false>(clip.positions(), pack.vertex_count(), i0, i1, t, 1.0, out);
-        }
-        Motion::Space(i) => {
-            let space = pack
-                .space(i as usize)
-                .ok_or(SampleError::NoSuchClip { clip: i as usize })?;
-            space.sample(s.u, s.phase as f32, out);
-        }
-    }
+    let motion = pack.motion(s.motion).ok_or(SampleError::NoSuchClip {
+        clip: match s.motion {
+            Motion::Clip(i) | Motion::Space(i) => i as usize,
+        },
+    })?;
+    motion.sample(s.u, s.phase, out);
     Ok(())
 }
 

@@ -24,6 +24,7 @@ mod controller;
 mod decode;
 #[cfg(feature = "std")]
 mod mapped;
+mod motion;
 mod normals;
 mod pack;
 mod playback;
@@ -33,6 +34,7 @@ mod space;
 pub use controller::{Controller, ControllerConfig, Event, MotionState, EVENT_CAPACITY};
 #[cfg(feature = "std")]
 pub use mapped::{MappedPack, OpenError};
+pub use motion::MotionView;
 pub use normals::vertex_normals;
 pub use pack::{motion_of, ClipView, Pack};
 pub use playback::{ClipPlayer, EndMode, SampleError};

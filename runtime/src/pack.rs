@@ -1,6 +1,6 @@
 //! A validated, zero-copy view of a pack.
 
-use crate::SpaceView;
+use crate::{MotionView, SpaceView};
 use surfpack_formats::{
     ArchivedClip, ArchivedMotion, ArchivedPackContents, ArchivedQuantizedPositions, ArchivedTransition, Checksum,
     Motion, PackError, RootKey,
@@ -107,6 +107,14 @@ impl<'a> Pack<'a> {
             .map(|space| SpaceView { space, pack: *self })
     }
 
+    /// Motion `motion` (a clip or a space), if the pack has it.
+    pub fn motion(&self, motion: Motion) -> Option<MotionView<'a>> {
+        match motion {
+            Motion::Clip(i) => self.clip(i as usize).map(MotionView::Clip),
+            Motion::Space(i) => self.space(i as usize).map(MotionView::Space),
+        }
+    }
+
     /// The motion called `name`: a parametric space first, then a clip.
     pub fn find_motion(&self, name: &str) -> Option<Motion> {
         if let Some(i) = self.root.spaces.iter().position(|s| s.name.as_str() == name) {
@@ -117,10 +125,7 @@ impl<'a> Pack<'a> {
 
     /// The name of a motion of this pack.
     pub fn motion_name(&self, motion: Motion) -> &'a str {
-        match motion {
-            Motion::Clip(i) => self.root.clips.get(i as usize).map_or("?", |c| c.name.as_str()),
-            Motion::Space(i) => self.root.spaces.get(i as usize).map_or("?", |s| s.name.as_str()),
-        }
+        self.motion(motion).map_or("?", |m| m.name())
     }
 
     /// Every motion of the pack: spaces, then clips.
@@ -182,6 +187,20 @@ impl<'a> ClipView<'a> {
     /// Seconds as played (a looping clip includes the wrap from the last frame to the first).
     pub fn duration(&self) -> f32 {
         self.clip.duration()
+    }
+    /// Stored frames one pass over the clip covers: all `n` of a looping clip (its last frame
+    /// blends back into the first), `n - 1` of one that holds its last frame.
+    pub fn span(&self) -> usize {
+        let n = self.frame_count();
+        if self.looping() {
+            n
+        } else {
+            n - 1
+        }
+    }
+    /// The fractional stored frame at `phase` in `[0, 1]` of the clip.
+    pub fn frame_at(&self, phase: f64) -> f64 {
+        phase * self.span() as f64
     }
     /// Root placement at a stored frame, when the clip has root motion.
     pub fn root_key(&self, frame: usize) -> Option<RootKey> {

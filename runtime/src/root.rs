@@ -64,7 +64,7 @@ pub fn clip_root(clip: &crate::ClipView<'_>, f: f64) -> RootKey {
         return RootKey::default();
     };
     let key = |i: usize| clip.root_key(i).unwrap_or(first);
-    let end = if clip.looping() { n as f64 } else { (n - 1) as f64 };
+    let end = clip.span() as f64;
     let f = f.clamp(0.0, end);
     let i0 = (libm::floor(f) as usize).min(n - 1);
     let t = (f - i0 as f64) as f32;

@@ -38,6 +38,24 @@ fn cell(x: f32, cells: usize) -> (usize, f32) {
     (i, x - i as f32)
 }
 
+/// Bilinear interpolation at point `x` (in lattice units, clamped) of a `size[0]` x `size[1]`
+/// lattice: the row-major index and weight of each of the (up to four) surrounding lattice
+/// points with a positive weight.
+fn bilinear(x: [f32; 2], size: [usize; 2]) -> impl Iterator<Item = (usize, f32)> {
+    let (i, a) = cell(x[0], size[0] - 1);
+    let (j, b) = cell(x[1], size[1] - 1);
+    let corners = [
+        (i, j, (1.0 - a) * (1.0 - b)),
+        (i + 1, j, a * (1.0 - b)),
+        (i, j + 1, (1.0 - a) * b),
+        (i + 1, j + 1, a * b),
+    ];
+    corners
+        .into_iter()
+        .filter(move |&(ci, cj, w)| w > 0.0 && ci < size[0] && cj < size[1])
+        .map(move |(ci, cj, w)| (cj * size[0] + ci, w))
+}
+
 impl<'a> SpaceView<'a> {
     pub fn name(&self) -> &'a str {
         self.space.name.as_str()
@@ -90,22 +108,12 @@ impl<'a> SpaceView<'a> {
     /// Bilinear source weights at blend coordinate `u`.
     pub fn weights(&self, u: [f32; 2]) -> Weights {
         let [g0, g1] = self.grid();
-        let (i, a) = cell(u[0], g0 - 1);
-        let (j, b) = cell(u[1], g1 - 1);
         let mut w = Weights::default();
-        let corners = [
-            (i, j, (1.0 - a) * (1.0 - b)),
-            (i + 1, j, a * (1.0 - b)),
-            (i, j + 1, (1.0 - a) * b),
-            (i + 1, j + 1, a * b),
-        ];
-        for (ci, cj, weight) in corners {
-            if weight > 0.0 && ci < g0 && cj < g1 {
-                let n = w.count as usize;
-                w.sources[n] = (cj * g0 + ci) as u16;
-                w.weights[n] = weight;
-                w.count += 1;
-            }
+        for (source, weight) in bilinear(u, [g0, g1]) {
+            let n = w.count as usize;
+            w.sources[n] = source as u16;
+            w.weights[n] = weight;
+            w.count += 1;
         }
         if w.count == 0 {
             // u on a corner exactly with zero weights cannot happen, but stay total.
@@ -156,7 +164,17 @@ impl<'a> SpaceView<'a> {
         crate::playback::frame_pair(clip.frame_count(), clip.looping(), f as f64)
     }
 
-    /// The hybrid blend at blend coordinate `u` and `phase`, root-relative, into `out`.
+    /// Frames per second of the space's first source, the rate its timeline is stepped at.
+    pub fn fps(&self) -> f32 {
+        self.pack
+            .clip(self.source_clip(0))
+            .expect("validated source clip")
+            .fps()
+    }
+
+    /// The hybrid blend at blend coordinate `u` and `phase`, root-relative, into `out` (paper
+    /// section IV, after its refs. [9], [10]): the linear blend of the time-aligned sources plus
+    /// the stored nonlinear-minus-linear correction there.
     pub fn sample(&self, u: [f32; 2], phase: f32, out: &mut [[f32; 3]]) {
         let n = self.pack.vertex_count();
         let w = self.weights(u);
@@ -173,31 +191,25 @@ impl<'a> SpaceView<'a> {
                 blend_frames::<true>(q, n, f0, f1, t, wt, out);
             }
         }
+        self.add_correction(u, phase, out);
+    }
+
+    /// Adds the correction at blend coordinate `u` and `phase` to `out`: bilinear over the
+    /// correction lattice, linear between the two nearest phase keys (wrapping round the cycle).
+    fn add_correction(&self, u: [f32; 2], phase: f32, out: &mut [[f32; 3]]) {
         let Some(c) = self.space.corrections.as_ref() else {
             return;
         };
+        let n = self.pack.vertex_count();
         let [g0, g1] = self.grid();
         let spc = c.samples_per_cell.to_native() as usize;
         let keys = c.phase_keys.to_native() as usize;
-        let columns = (g0 - 1) * spc + 1;
-        let rows = (g1 - 1) * spc + 1;
-        let (si, a) = cell(u[0] * spc as f32, columns - 1);
-        let (sj, b) = cell(u[1] * spc as f32, rows - 1);
+        let lattice = [(g0 - 1) * spc + 1, (g1 - 1) * spc + 1];
         let kx = (phase - libm::floorf(phase)) * keys as f32;
         let k0 = (libm::floorf(kx) as usize).min(keys - 1);
         let g = kx - k0 as f32;
         let k1 = (k0 + 1) % keys;
-        let samples = [
-            (si, sj, (1.0 - a) * (1.0 - b)),
-            (si + 1, sj, a * (1.0 - b)),
-            (si, sj + 1, (1.0 - a) * b),
-            (si + 1, sj + 1, a * b),
-        ];
-        for (ci, cj, ws) in samples {
-            if ws <= 0.0 || ci >= columns || cj >= rows {
-                continue;
-            }
-            let sample = cj * columns + ci;
+        for (sample, ws) in bilinear([u[0] * spc as f32, u[1] * spc as f32], lattice) {
             for (k, wk) in [(k0, 1.0 - g), (k1, g)] {
                 let index = sample * keys + k;
                 let factor = ws * wk * c.scale[index].to_native() / 32767.0;
