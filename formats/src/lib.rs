@@ -7,6 +7,7 @@
 //!
 //! `docs/FORMAT.md` at the repository root specifies the bytes for readers in other languages.
 #![no_std]
+#![forbid(unsafe_code)]
 
 extern crate alloc;
 #[cfg(feature = "std")]
@@ -26,7 +27,7 @@ pub use pack::{
     Bridge, Clip, LearnedBasis, Motion, PackContents, ParameterAxis, ParametricSpace, PositionEncoding,
     QuantizedPositions, RootKey, Topology, Transition,
 };
-pub use read::{access_validated, validate, Checksum};
+pub use read::{validate, Checksum};
 
 use alloc::string::String;
 

@@ -44,15 +44,6 @@ pub fn validate(bytes: &[u8], checksum: Checksum) -> Result<&ArchivedPackContent
     Ok(root)
 }
 
-/// Returns the archived root of bytes that [`validate`] already accepted.
-///
-/// # Safety
-/// `bytes` must be exactly a slice that `validate` returned `Ok` for, unchanged since.
-pub unsafe fn access_validated(bytes: &[u8]) -> &ArchivedPackContents {
-    // SAFETY: the caller guarantees these bytes passed full validation.
-    unsafe { rkyv::access_unchecked::<ArchivedPackContents>(&bytes[HEADER_LEN..]) }
-}
-
 fn check_semantics(root: &ArchivedPackContents) -> Result<(), PackError> {
     check_topology(&root.topology)?;
     let vertex_count = root.topology.vertex_count.to_native() as u64;

@@ -6,6 +6,7 @@
 //! sheet), [`window`] (minifb), [`app`] (the player state and its frame, over the runtime's
 //! motion controller or clip player), [`demo`] (the demo pack), [`shapes`] (known meshes for
 //! tests).
+#![forbid(unsafe_code)]
 
 pub mod app;
 pub mod camera;

@@ -1,4 +1,5 @@
 //! `surfpack-player [PACK]`: plays a pack in a window, or renders it headless to PNG frames.
+#![forbid(unsafe_code)]
 
 use anyhow::Context;
 use clap::Parser;

@@ -16,6 +16,7 @@
 //! # }
 //! ```
 #![no_std]
+#![deny(clippy::undocumented_unsafe_blocks)]
 
 #[cfg(feature = "std")]
 extern crate std;

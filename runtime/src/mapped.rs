@@ -6,9 +6,18 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 use surfpack_formats::PackError;
 
+self_cell::self_cell!(
+    /// The map, and the pack validated from it that borrows it.
+    struct MappedCell {
+        owner: memmap2::Mmap,
+        #[covariant]
+        dependent: Pack,
+    }
+);
+
 /// A pack file mapped read-only into memory and validated once.
 pub struct MappedPack {
-    map: memmap2::Mmap,
+    cell: MappedCell,
 }
 
 /// Why a pack file could not be opened.
@@ -30,7 +39,14 @@ impl fmt::Display for OpenError {
 impl std::error::Error for OpenError {}
 
 impl MappedPack {
-    /// Maps `path` and validates it (header, checksum, archive, semantics).
+    /// Maps `path` read-only and validates it once (header, checksum, archive, semantics); the
+    /// pack then reads the file's pages in place for as long as it lives.
+    ///
+    /// The file must not change while it is mapped. Replacing it is fine: surfpack's own builds
+    /// write a new file and rename it over the old one, so an open map keeps reading the old,
+    /// still valid pack. Rewriting it in place from another process is not: the bytes change
+    /// under a pack that was validated, and if the file is truncated, reading a page past its
+    /// new end raises SIGBUS on Linux, which ends the process instead of returning an error.
     pub fn open(path: impl AsRef<Path>) -> Result<Self, OpenError> {
         let path = path.as_ref();
         let io = |error| OpenError::Io {
@@ -38,24 +54,24 @@ impl MappedPack {
             error,
         };
         let file = std::fs::File::open(path).map_err(io)?;
-        // SAFETY: the builder never rewrites a pack in place (it writes a new file and renames
-        // it over the old one), so the mapped bytes do not change under us.
+        // SAFETY: a map is only sound while no one modifies or truncates the file. surfpack never
+        // rewrites a pack in place (builds write a new file and rename it over the old one);
+        // what another process may do is the caller's to rule out, as the rustdoc above says.
         let map = unsafe { memmap2::Mmap::map(&file) }.map_err(io)?;
-        Pack::from_bytes(&map).map_err(|error| OpenError::Invalid {
+        let cell = MappedCell::try_new(map, |map| Pack::from_bytes(map)).map_err(|error| OpenError::Invalid {
             path: path.to_owned(),
             error,
         })?;
-        Ok(MappedPack { map })
+        Ok(MappedPack { cell })
     }
 
     /// The validated pack.
     pub fn pack(&self) -> Pack<'_> {
-        // SAFETY: `open` validated exactly these bytes, and a read-only map does not change.
-        unsafe { Pack::from_validated(&self.map) }
+        *self.cell.borrow_dependent()
     }
 
     /// The raw bytes of the file.
     pub fn bytes(&self) -> &[u8] {
-        &self.map
+        self.cell.borrow_owner()
     }
 }

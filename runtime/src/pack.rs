@@ -29,18 +29,6 @@ impl<'a> Pack<'a> {
         })
     }
 
-    /// # Safety
-    /// `bytes` must have passed [`Pack::from_bytes`] and be unchanged since.
-    #[cfg(feature = "std")]
-    pub(crate) unsafe fn from_validated(bytes: &'a [u8]) -> Self {
-        // SAFETY: forwarded from the caller.
-        let root = unsafe { surfpack_formats::access_validated(bytes) };
-        Pack {
-            root,
-            byte_len: bytes.len(),
-        }
-    }
-
     /// The archived root, for tools that need every field.
     pub fn archive(&self) -> &'a ArchivedPackContents {
         self.root

@@ -2,6 +2,8 @@
 //! (`#[path]`-included by each `no_alloc.rs`, which makes it that test binary's allocator).
 //! Counts per thread: the test harness and other tests allocate on other threads at any time.
 
+#![deny(clippy::undocumented_unsafe_blocks)]
+
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
@@ -18,16 +20,23 @@ fn count() {
     }
 }
 
+// SAFETY: every call is forwarded unchanged to `System`, which upholds `GlobalAlloc`'s
+// contract; counting only touches thread-local cells, whose `const` initialisers never allocate
+// (so the allocator does not re-enter itself).
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         count();
+        // SAFETY: the caller's guarantees for `alloc` (a non-zero-size layout) pass on as given.
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: `ptr` came from this allocator, i.e. from `System`, with this `layout`.
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
         count();
+        // SAFETY: `ptr` came from `System` with `layout`, and the caller's guarantees for
+        // `new_size` pass on as given.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
