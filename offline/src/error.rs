@@ -37,7 +37,8 @@ pub struct Error {
     message: String,
     /// Outermost last: each [`Context::context`] pushes one.
     context: Vec<String>,
-    source: Option<Box<dyn std::error::Error + Send + Sync + 'static>>,
+    /// The I/O error of [`ErrorKind::Io`].
+    source: Option<Box<std::io::Error>>,
 }
 
 /// The library's result type.
@@ -79,21 +80,18 @@ impl Error {
         Error::new(ErrorKind::Solve, message)
     }
 
-    /// A pack that could not be encoded, opened or checked; `source` is the reader's error.
-    pub fn pack(source: impl std::error::Error + Send + Sync + 'static) -> Error {
-        Error {
-            message: source.to_string(),
-            source: Some(Box::new(source)),
-            ..Error::new(ErrorKind::Pack, "")
-        }
+    /// A pack that could not be encoded, opened or checked (the reader's error, as a message).
+    pub fn pack(reader_error: impl fmt::Display) -> Error {
+        Error::new(ErrorKind::Pack, reader_error.to_string())
     }
 
-    /// `what` failed on `path` (e.g. "cannot read", "cannot write").
+    /// `what` failed on `path` (e.g. "cannot read", "cannot write"). The I/O error is the
+    /// [`source`](std::error::Error::source): `{:#}` in `anyhow` and the `surfpack` command
+    /// print it after the message.
     pub fn io(what: &str, path: &Path, source: std::io::Error) -> Error {
         Error {
-            message: format!("{what} {}: {source}", path.display()),
             source: Some(Box::new(source)),
-            ..Error::new(ErrorKind::Io, "")
+            ..Error::new(ErrorKind::Io, format!("{what} {}", path.display()))
         }
     }
 
@@ -102,7 +100,8 @@ impl Error {
         self.kind
     }
 
-    /// The innermost message, without the context.
+    /// The innermost message, without the context (and without the I/O error of
+    /// [`ErrorKind::Io`], which is the source).
     pub fn message(&self) -> &str {
         &self.message
     }
@@ -126,18 +125,30 @@ impl fmt::Display for Error {
 
 impl std::error::Error for Error {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        self.source.as_deref().map(|e| e as _)
+        self.source.as_deref().map(|e| e as &(dyn std::error::Error + 'static))
     }
 }
 
-impl From<surfpack_formats::Error> for Error {
-    fn from(e: surfpack_formats::Error) -> Error {
+impl From<surfpack_formats::PackError> for Error {
+    fn from(e: surfpack_formats::PackError) -> Error {
         Error::pack(e)
     }
 }
 
-impl From<surfpack_runtime::Error> for Error {
-    fn from(e: surfpack_runtime::Error) -> Error {
+impl From<surfpack_formats::write::EncodeError> for Error {
+    fn from(e: surfpack_formats::write::EncodeError) -> Error {
+        Error::pack(e)
+    }
+}
+
+impl From<surfpack_runtime::SampleError> for Error {
+    fn from(e: surfpack_runtime::SampleError) -> Error {
+        Error::pack(e)
+    }
+}
+
+impl From<surfpack_runtime::OpenError> for Error {
+    fn from(e: surfpack_runtime::OpenError) -> Error {
         Error::pack(e)
     }
 }
@@ -150,23 +161,38 @@ pub trait Context<T> {
     fn with_context<C: Into<String>>(self, f: impl FnOnce() -> C) -> Result<T>;
 }
 
-impl<T> Context<T> for Result<T> {
+impl<T, E: Into<Error>> Context<T> for Result<T, E> {
     fn context(self, context: impl Into<String>) -> Result<T> {
-        self.map_err(|e| e.context(context))
+        self.map_err(|e| e.into().context(context))
     }
 
     fn with_context<C: Into<String>>(self, f: impl FnOnce() -> C) -> Result<T> {
-        self.map_err(|e| e.context(f()))
+        self.map_err(|e| e.into().context(f()))
     }
 }
 
-/// Returns early with an [`Error`] of the given kind: `fail!(invalid, "window = {w} ...")`.
-#[macro_export]
-#[doc(hidden)]
-macro_rules! fail {
-    ($kind:ident, $($arg:tt)+) => {
-        return Err($crate::error::Error::$kind(format!($($arg)+)))
-    };
+/// Names the file of an I/O failure: `std::fs::read(path).at("cannot read", path)?`.
+pub trait IoContext<T> {
+    /// `what` failed on `path`.
+    fn at(self, what: &str, path: &Path) -> Result<T>;
+}
+
+impl<T> IoContext<T> for std::io::Result<T> {
+    fn at(self, what: &str, path: &Path) -> Result<T> {
+        self.map_err(|e| Error::io(what, path, e))
+    }
+}
+
+/// An absent value as an error of a kind: `pack.clip(i).or_fail(Error::inconsistent, "...")`.
+pub trait OrFail<T> {
+    /// `make(message)` when `None`.
+    fn or_fail(self, make: fn(String) -> Error, message: impl Into<String>) -> Result<T>;
+}
+
+impl<T> OrFail<T> for Option<T> {
+    fn or_fail(self, make: fn(String) -> Error, message: impl Into<String>) -> Result<T> {
+        self.ok_or_else(|| make(message.into()))
+    }
 }
 
 #[cfg(test)]
@@ -178,7 +204,10 @@ mod tests {
         let e: Result<()> = Err(Error::invalid("window must be at least 1"));
         let e = e.context("[transitions]").context("manifest fox.toml").unwrap_err();
         assert_eq!(e.kind(), ErrorKind::Invalid);
-        assert_eq!(e.to_string(), "manifest fox.toml: [transitions]: window must be at least 1");
+        assert_eq!(
+            e.to_string(),
+            "manifest fox.toml: [transitions]: window must be at least 1"
+        );
         assert_eq!(e.message(), "window must be at least 1");
     }
 
@@ -187,7 +216,8 @@ mod tests {
         let cause = std::io::Error::new(std::io::ErrorKind::NotFound, "gone");
         let e = Error::io("cannot read", Path::new("a/b.obj"), cause);
         assert_eq!(e.kind(), ErrorKind::Io);
-        assert!(e.to_string().contains("a/b.obj"), "{e}");
-        assert!(std::error::Error::source(&e).is_some());
+        assert_eq!(e.to_string(), "cannot read a/b.obj");
+        let cause = std::error::Error::source(&e).unwrap();
+        assert_eq!(cause.to_string(), "gone");
     }
 }

@@ -4,8 +4,8 @@
 //! over it (the binary's `cli` module, not part of the library). The folders are the stages of the data flow, and each only uses the ones listed
 //! before it (ARCHITECTURE.md states the rule):
 //!
-//! - [`character`], [`progress`]: the in-memory sequence type every stage exchanges; progress
-//!   reporting for long steps.
+//! - [`character`], [`error`], [`progress`]: the in-memory sequence type every stage exchanges;
+//!   the error type (a kind to match, a message, the context); progress reporting for long steps.
 //! - [`import`]: OBJ sequences, glTF 2.0 and BVH into a [`Character`]; position welding.
 //! - [`export`]: a [`Character`] or frames back out as files (OBJ).
 //! - [`encode`]: a [`Character`] (plus optional sections) into pack bytes.
@@ -24,6 +24,7 @@
 //!   the shared test-data lookup.
 
 pub mod character;
+pub mod error;
 pub mod progress;
 
 pub mod encode;
@@ -42,3 +43,4 @@ pub mod build;
 pub mod fixtures;
 
 pub use character::{Character, Sequence};
+pub use error::{Error, ErrorKind, Result};

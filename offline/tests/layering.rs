@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 /// The stages in order; a module may use its own folder and any stage of a lower layer.
 const LAYERS: &[&[&str]] = &[
-    &["character", "progress"],
+    &["character", "error", "progress"],
     &["import", "export", "encode"],
     &["geometry"],
     &["performer"],

@@ -6,11 +6,11 @@
 
 use crate::character::Character;
 use crate::encode::PackReport;
+use crate::error::{Context, IoContext, Result};
 use crate::motion::spec::{OneOrTwo, SpaceEntry, TransitionsSection};
 use crate::motion::stage::{encode_motion_sections, MotionSummary};
 use crate::performer::{CaptureOptions, Motion, Performer};
 use crate::progress::Silent;
-use anyhow::{Context, Result};
 use std::fmt;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -96,11 +96,11 @@ pub fn encode_demo(character: &mut Character) -> Result<(Vec<u8>, PackReport, Mo
 /// [`build_demo_with`], also handing back the character that was packed.
 pub fn build_demo_character(out_dir: &Path, target_vertices: usize) -> Result<(Character, DemoReport)> {
     let start = Instant::now();
-    std::fs::create_dir_all(out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
+    std::fs::create_dir_all(out_dir).at("cannot create", out_dir)?;
     let mut character = demo_character(target_vertices)?;
     let path = out_dir.join(DEMO_PACK_FILE);
     let (bytes, pack, motion) = encode_demo(&mut character)?;
-    surfpack_formats::write::write_atomic(&path, &bytes).with_context(|| format!("writing {}", path.display()))?;
+    surfpack_formats::write::write_atomic(&path, &bytes).at("cannot write", &path)?;
     let report = DemoReport {
         path,
         vertices: character.vertex_count,
@@ -136,10 +136,10 @@ pub fn ensure_demo_pack(path: &Path) -> Result<bool> {
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    std::fs::create_dir_all(dir).at("cannot create", dir)?;
     let mut character = demo_character(DEMO_VERTICES)?;
     let (bytes, _, _) = encode_demo(&mut character)?;
-    surfpack_formats::write::write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))?;
+    surfpack_formats::write::write_atomic(path, &bytes).at("cannot write", path)?;
     Ok(true)
 }
 

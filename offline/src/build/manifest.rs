@@ -20,8 +20,8 @@
 //! [`Manifest`] with `#[serde(default)]` and its own type in the module that implements it, plus
 //! one stage in [`crate::build`].
 
+use crate::error::{Context, Error, IoContext, Result};
 use crate::motion::spec::{SpaceEntry, TransitionsSection};
-use anyhow::{bail, Context, Result};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -150,14 +150,14 @@ impl ClipEntry {
 impl Manifest {
     /// Reads and checks a manifest file.
     pub fn load(path: &Path) -> Result<Manifest> {
-        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read manifest {}", path.display()))?;
+        let text = std::fs::read_to_string(path).at("cannot read manifest", path)?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Manifest::parse(&text, &base).with_context(|| format!("manifest {}", path.display()))
     }
 
     /// Parses manifest text; relative paths will resolve against `base_dir`.
     pub fn parse(text: &str, base_dir: &Path) -> Result<Manifest> {
-        let mut manifest: Manifest = toml::from_str(text).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let mut manifest: Manifest = toml::from_str(text).map_err(|e| Error::invalid(format!("{e}")))?;
         manifest.base_dir = base_dir.to_path_buf();
         manifest.check()?;
         Ok(manifest)
@@ -182,33 +182,39 @@ impl Manifest {
 
     fn check(&self) -> Result<()> {
         if self.character.name.trim().is_empty() {
-            bail!("[character] name is empty");
+            return Err(Error::invalid("[character] name is empty"));
         }
         if self.clips.is_empty() {
-            bail!("no [[clip]] entries: a pack needs at least one clip");
+            return Err(Error::invalid("no [[clip]] entries: a pack needs at least one clip"));
         }
         if let Some(t) = self.character.weld_tolerance {
             if !(t.is_finite() && t >= 0.0) {
-                bail!("[character] weld_tolerance = {t} must be a finite number >= 0");
+                return Err(Error::invalid(format!(
+                    "[character] weld_tolerance = {t} must be a finite number >= 0"
+                )));
             }
         }
         for (i, clip) in self.clips.iter().enumerate() {
             let label = format!("[[clip]] #{} ({})", i + 1, clip.label());
             if let Some(fps) = clip.fps {
                 if !(fps.is_finite() && fps > 0.0) {
-                    bail!("{label}: fps = {fps} must be a positive number");
+                    return Err(Error::invalid(format!(
+                        "{label}: fps = {fps} must be a positive number"
+                    )));
                 }
             }
             if let Some([a, b]) = clip.frames {
                 if a > b {
-                    bail!("{label}: frames = [{a}, {b}] is empty (first > last)");
+                    return Err(Error::invalid(format!(
+                        "{label}: frames = [{a}, {b}] is empty (first > last)"
+                    )));
                 }
             }
             if clip.name.is_none() && matches!(clip.source, Source::Obj { .. }) {
-                bail!("{label}: an OBJ clip needs a name");
+                return Err(Error::invalid(format!("{label}: an OBJ clip needs a name")));
             }
             if clip.name.as_deref().is_some_and(|n| n.trim().is_empty()) {
-                bail!("{label}: name is empty");
+                return Err(Error::invalid(format!("{label}: name is empty")));
             }
         }
         crate::edit::spec::check_entries(&self.edits)?;
@@ -225,7 +231,10 @@ impl Manifest {
         if let Some(i) =
             (1..self.spaces.len()).find(|&i| self.spaces[..i].iter().any(|s| s.name == self.spaces[i].name))
         {
-            bail!("two [[space]] entries are named '{}'", self.spaces[i].name);
+            return Err(Error::invalid(format!(
+                "two [[space]] entries are named '{}'",
+                self.spaces[i].name
+            )));
         }
         if let Some(t) = &self.transitions {
             t.check()?;
@@ -278,7 +287,9 @@ source = { obj = "frames/*.obj" }
     #[test]
     fn unknown_keys_are_named() {
         let text = GOOD.replace("weld = true", "weld = true\nwled_tolerance = 2");
-        let err = Manifest::parse(&text, Path::new("")).unwrap_err().to_string();
+        let err = Manifest::parse(&text, Path::new("")).unwrap_err();
+        assert_eq!(err.kind(), crate::ErrorKind::Invalid);
+        let err = err.to_string();
         assert!(err.contains("wled_tolerance"), "{err}");
         let text = GOOD.replace("loop = true", "looping = true");
         let err = Manifest::parse(&text, Path::new("")).unwrap_err().to_string();
@@ -300,9 +311,9 @@ source = { obj = "frames/*.obj" }
 
     #[test]
     fn bad_values_are_refused() {
-        let err = Manifest::parse(&GOOD.replace("fps = 30", "fps = -2"), Path::new(""))
-            .unwrap_err()
-            .to_string();
+        let err = Manifest::parse(&GOOD.replace("fps = 30", "fps = -2"), Path::new("")).unwrap_err();
+        assert_eq!(err.kind(), crate::ErrorKind::Invalid);
+        let err = err.to_string();
         assert!(err.contains("fps = -2"), "{err}");
         let err = Manifest::parse(&GOOD.replace("[0, 47]", "[9, 3]"), Path::new(""))
             .unwrap_err()

@@ -7,10 +7,10 @@
 use crate::build::manifest::{ClipEntry, Manifest, Source};
 use crate::character::Character;
 use crate::encode::{encode_character, PackReport};
+use crate::error::{Context, Error, IoContext, OrFail, Result};
 use crate::import::{self, gltf::GltfOptions, weld::WeldReport};
 use crate::motion::stage::{encode_motion_sections, MotionSummary};
 use crate::progress::Progress;
-use anyhow::{bail, Context, Result};
 use std::path::Path;
 use surfpack_formats::write;
 use surfpack_runtime::Pack;
@@ -64,7 +64,7 @@ pub fn build_manifest(manifest: &Manifest, out: &Path, progress: &dyn Progress) 
         .collect();
     let bytes = crate::encode::add_bases(&bytes, bases)?;
     let clips = decoded_errors(&character, &bytes)?;
-    write::write_atomic(out, &bytes).with_context(|| format!("writing {}", out.display()))?;
+    write::write_atomic(out, &bytes).at("cannot write", out)?;
     Ok(BuildSummary {
         report,
         weld,
@@ -115,7 +115,10 @@ pub fn import_clips(manifest: &Manifest, progress: &dyn Progress) -> Result<Char
                     .with_context(|| format!("{label} does not match the topology of '{first_source}'"))?;
                 for seq in clip.sequences {
                     if character.sequence(&seq.name).is_some() {
-                        bail!("{label}: a clip named '{}' already exists", seq.name);
+                        return Err(Error::inconsistent(format!(
+                            "{label}: a clip named '{}' already exists",
+                            seq.name
+                        )));
                     }
                     character.sequences.push(seq);
                 }
@@ -126,7 +129,7 @@ pub fn import_clips(manifest: &Manifest, progress: &dyn Progress) -> Result<Char
         }
     }
     progress.finish();
-    let (mut character, _) = merged.context("the manifest has no clips")?;
+    let (mut character, _) = merged.or_fail(Error::invalid, "the manifest has no clips")?;
     character.name = manifest.character.name.clone();
     Ok(character)
 }
@@ -138,7 +141,10 @@ fn import_clip(manifest: &Manifest, entry: &ClipEntry, progress: &dyn Progress) 
         Source::Obj { .. } => {
             let is_glob = written.contains(['*', '?', '[']);
             if !is_glob && !path.exists() {
-                bail!("'{written}' not found (looked for {})", path.display());
+                return Err(Error::inconsistent(format!(
+                    "'{written}' not found (looked for {})",
+                    path.display()
+                )));
             }
             let name = entry.name.as_deref().unwrap_or_default();
             let mut on_frame = |done, total| progress.detail(&format!("{written}: frame {done}/{total}"));
@@ -146,7 +152,10 @@ fn import_clip(manifest: &Manifest, entry: &ClipEntry, progress: &dyn Progress) 
         }
         Source::Gltf { animation, .. } => {
             if !path.is_file() {
-                bail!("'{written}' not found (looked for {})", path.display());
+                return Err(Error::inconsistent(format!(
+                    "'{written}' not found (looked for {})",
+                    path.display()
+                )));
             }
             let options = GltfOptions {
                 fps: entry.fps(),
@@ -160,11 +169,11 @@ fn import_clip(manifest: &Manifest, entry: &ClipEntry, progress: &dyn Progress) 
             if let Some(name) = &entry.name {
                 if c.sequences.len() != 1 {
                     let names: Vec<&str> = c.sequences.iter().map(|s| s.name.as_str()).collect();
-                    bail!(
+                    return Err(Error::inconsistent(format!(
                         "name = '{name}' needs one animation, but the file has {} ({}); add animation = \"...\" or drop the name",
                         names.len(),
                         names.join(", ")
-                    );
+                    )));
                 }
                 c.sequences[0].name = name.clone();
             }
@@ -175,11 +184,11 @@ fn import_clip(manifest: &Manifest, entry: &ClipEntry, progress: &dyn Progress) 
         for seq in &mut character.sequences {
             let n = seq.frames.len();
             if last >= n {
-                bail!(
+                return Err(Error::inconsistent(format!(
                     "frames = [{first}, {last}], but clip '{}' has {n} frames (0..={})",
                     seq.name,
                     n - 1
-                );
+                )));
             }
             seq.frames = seq.frames[first..=last].to_vec();
             if let Some(root) = &mut seq.root_motion {
@@ -195,11 +204,10 @@ pub fn check_finite(character: &Character) -> Result<()> {
     for seq in &character.sequences {
         for (f, frame) in seq.frames.iter().enumerate() {
             if let Some(v) = frame.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
-                bail!(
+                return Err(Error::inconsistent(format!(
                     "clip '{}': frame {f}, vertex {v} has a NaN or infinite coordinate {:?}",
-                    seq.name,
-                    frame[v]
-                );
+                    seq.name, frame[v]
+                )));
             }
         }
     }
@@ -208,13 +216,23 @@ pub fn check_finite(character: &Character) -> Result<()> {
 
 fn check_same_topology(a: &Character, b: &Character) -> Result<()> {
     if a.vertex_count != b.vertex_count {
-        bail!("{} vertices, expected {}", b.vertex_count, a.vertex_count);
+        return Err(Error::inconsistent(format!(
+            "{} vertices, expected {}",
+            b.vertex_count, a.vertex_count
+        )));
     }
     if a.triangles.len() != b.triangles.len() {
-        bail!("{} triangles, expected {}", b.triangles.len(), a.triangles.len());
+        return Err(Error::inconsistent(format!(
+            "{} triangles, expected {}",
+            b.triangles.len(),
+            a.triangles.len()
+        )));
     }
     if let Some(t) = (0..a.triangles.len()).find(|&t| a.triangles[t] != b.triangles[t]) {
-        bail!("triangle {t} is {:?}, expected {:?}", b.triangles[t], a.triangles[t]);
+        return Err(Error::inconsistent(format!(
+            "triangle {t} is {:?}, expected {:?}",
+            b.triangles[t], a.triangles[t]
+        )));
     }
     Ok(())
 }
@@ -223,11 +241,14 @@ fn check_same_topology(a: &Character, b: &Character) -> Result<()> {
 /// are from the source frames: the error of what will actually play.
 fn decoded_errors(character: &Character, bytes: &[u8]) -> Result<Vec<ClipSummary>> {
     let aligned = write::aligned_copy(bytes);
-    let pack = Pack::from_bytes(&aligned).map_err(|e| anyhow::anyhow!("internal error: pack does not open: {e}"))?;
+    let pack = Pack::from_bytes(&aligned)
+        .map_err(|e| Error::inconsistent(format!("internal error: pack does not open: {e}")))?;
     let mut decoded = vec![[0.0f32; 3]; pack.vertex_count()];
     let mut out = Vec::new();
     for (i, seq) in character.sequences.iter().enumerate() {
-        let clip = pack.clip(i).context("internal error: clip missing from pack")?;
+        let clip = pack
+            .clip(i)
+            .or_fail(Error::inconsistent, "internal error: clip missing from pack")?;
         let mut max_error = 0.0f32;
         for (f, frame) in seq.frames.iter().enumerate() {
             clip.decode_frame(f, &mut decoded);

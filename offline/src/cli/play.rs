@@ -2,6 +2,7 @@
 
 use anyhow::{Context, Result};
 use std::path::PathBuf;
+use surfpack_offline::error::IoContext;
 use surfpack_offline::export::obj::{self, ObjFrame};
 use surfpack_offline::motion::script::{parse_script, run_script};
 use surfpack_runtime::{ControllerConfig, MappedPack};
@@ -66,7 +67,7 @@ pub fn run(args: Args) -> Result<()> {
                 .into_bytes(),
                 Format::Bin => positions.iter().flatten().flat_map(|v| v.to_le_bytes()).collect(),
             };
-            std::fs::write(&path, bytes).with_context(|| format!("writing {}", path.display()))
+            std::fs::write(&path, bytes).at("cannot write", &path)
         },
     )
     .with_context(|| format!("script {}", args.script.display()))?;

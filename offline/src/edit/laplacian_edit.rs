@@ -347,3 +347,9 @@ pub fn triangle_frames(positions: &[DVec3], triangles: &[[u32; 3]]) -> Vec<DMat3
         })
         .collect()
 }
+
+impl From<EditError> for crate::error::Error {
+    fn from(e: EditError) -> crate::error::Error {
+        crate::error::Error::solve(e.to_string())
+    }
+}

@@ -22,7 +22,7 @@
 //! an empty selection or an out-of-range vertex is an error naming the edit. Edits apply to the
 //! imported clips; the bases they learn come from the imported clips only.
 
-use anyhow::{bail, Context, Result};
+use crate::error::{Context, Error, OrFail, Result};
 use serde::Deserialize;
 
 use crate::edit::basis::DEFAULT_VARIANCE;
@@ -94,14 +94,20 @@ impl EditEntry {
             || s.window.is_some();
         match (inline, self.key.is_empty()) {
             (true, false) => {
-                bail!("give the key frame inline (frame, handle, ...) or as [[edit.key]] tables, not both")
+                return Err(Error::invalid(
+                    "give the key frame inline (frame, handle, ...) or as [[edit.key]] tables, not both",
+                ))
             }
-            (false, true) => bail!("no key frame: give frame and handle, or [[edit.key]] tables"),
+            (false, true) => {
+                return Err(Error::invalid(
+                    "no key frame: give frame and handle, or [[edit.key]] tables",
+                ))
+            }
             (false, false) => Ok(self.key.clone()),
             (true, true) => Ok(vec![KeyEntry {
-                frame: s.frame.context("'frame' is missing")?,
+                frame: s.frame.or_fail(Error::invalid, "'frame' is missing")?,
                 fixed: s.fixed.clone(),
-                handle: s.handle.clone().context("'handle' is missing")?,
+                handle: s.handle.clone().or_fail(Error::invalid, "'handle' is missing")?,
                 offset: s.offset,
                 targets: s.targets.clone(),
                 window: s.window,
@@ -115,7 +121,7 @@ impl EditEntry {
         let weight = |w: Option<f64>, name: &str, default: f64| -> Result<f64> {
             let w = w.unwrap_or(default);
             if !(w.is_finite() && w > 0.0) {
-                bail!("{name} = {w} must be a positive number");
+                return Err(Error::invalid(format!("{name} = {w} must be a positive number")));
             }
             Ok(w)
         };
@@ -132,7 +138,7 @@ impl EditEntry {
     pub fn variance(&self) -> Result<f64> {
         let v = self.variance.unwrap_or(DEFAULT_VARIANCE);
         if !(v > 0.0 && v <= 1.0) {
-            bail!("variance = {v} must be in (0, 1]");
+            return Err(Error::invalid(format!("variance = {v} must be in (0, 1]")));
         }
         Ok(v)
     }
@@ -143,21 +149,25 @@ pub fn check_entries(edits: &[EditEntry]) -> Result<()> {
     for (i, e) in edits.iter().enumerate() {
         let label = || format!("[[edit]] #{} ('{}')", i + 1, e.output);
         if e.output.trim().is_empty() {
-            bail!("[[edit]] #{}: output is empty", i + 1);
+            return Err(Error::invalid(format!("[[edit]] #{}: output is empty", i + 1)));
         }
         if edits[..i].iter().any(|o| o.output == e.output) {
-            bail!("{}: another edit already writes clip '{}'", label(), e.output);
+            return Err(Error::invalid(format!(
+                "{}: another edit already writes clip '{}'",
+                label(),
+                e.output
+            )));
         }
         let keys = e.keys().with_context(label)?;
         e.settings().with_context(label)?;
         e.variance().with_context(label)?;
         for k in &keys {
             if k.offset.is_some() == k.targets.is_some() {
-                bail!(
+                return Err(Error::invalid(format!(
                     "{}: key frame {} needs exactly one of 'offset' or 'targets'",
                     label(),
                     k.frame
-                );
+                )));
             }
         }
     }

@@ -4,7 +4,7 @@
 use std::collections::HashMap;
 use std::sync::Arc;
 
-use anyhow::{bail, Context, Result};
+use crate::error::{Context, Error, Result};
 use glam::DVec3;
 
 use crate::character::{Character, Sequence};
@@ -58,14 +58,17 @@ pub fn apply_edits_with(
             .sequences
             .iter()
             .position(|s| s.name == edit.clip)
-            .with_context(|| {
-                format!(
+            .ok_or_else(|| {
+                Error::invalid(format!(
                     "{label}: clip '{}' not found (edits apply to imported clips)",
                     edit.clip
-                )
+                ))
             })?;
         if character.sequence(&edit.output).is_some() {
-            bail!("{label}: a clip named '{}' already exists", edit.output);
+            return Err(Error::invalid(format!(
+                "{label}: a clip named '{}' already exists",
+                edit.output
+            )));
         }
         let source = &imported.sequences[sequence];
         let keys = edit
@@ -106,13 +109,13 @@ pub fn apply_edits_with(
 fn key_edit(edit: &EditEntry, key: &KeyEntry, source: &Sequence) -> Result<KeyEdit> {
     let name = edit.output.as_str();
     let Some(positions) = source.frames.get(key.frame) else {
-        bail!(
+        return Err(Error::invalid(format!(
             "{}: key frame {} is past the end of clip '{}' ({} frames)",
             edit.label(),
             key.frame,
             source.name,
             source.frames.len()
-        );
+        )));
     };
     let fixed = match &key.fixed {
         Some(shapes) => selection::select(shapes, positions, name, "fixed")?,
@@ -124,21 +127,23 @@ fn key_edit(edit: &EditEntry, key: &KeyEntry, source: &Sequence) -> Result<KeyEd
         (Some(o), None) => HandleMotion::Offset(to_d(o)),
         (None, Some(t)) => {
             if t.len() != handles.len() {
-                bail!(
+                return Err(Error::invalid(format!(
                     "{}: key frame {}: {} targets for {} handle vertices",
                     edit.label(),
                     key.frame,
                     t.len(),
                     handles.len()
-                );
+                )));
             }
             HandleMotion::Targets(t.iter().map(to_d).collect())
         }
-        _ => bail!(
-            "{}: key frame {} needs exactly one of 'offset' or 'targets'",
-            edit.label(),
-            key.frame
-        ),
+        _ => {
+            return Err(Error::invalid(format!(
+                "{}: key frame {} needs exactly one of 'offset' or 'targets'",
+                edit.label(),
+                key.frame
+            )))
+        }
     };
     Ok(KeyEdit {
         frame: key.frame,

@@ -1,7 +1,7 @@
 //! Encoding a [`Character`] into pack bytes and writing the pack file.
 
 use crate::character::Character;
-use anyhow::{bail, Context, Result};
+use crate::error::{Context, Error, IoContext, Result};
 use std::path::Path;
 use surfpack_formats::{write, Clip, PackContents, ParametricSpace, Topology, Transition};
 
@@ -41,10 +41,10 @@ pub fn quantize_character(character: &Character) -> Result<QuantizedClips> {
         .enumerate()
         .find(|(_, t)| t.iter().any(|&v| v as usize >= n))
     {
-        bail!(
+        return Err(Error::invalid(format!(
             "character '{}': triangle {i} {t:?} indexes past {n} vertices",
             character.name
-        );
+        )));
     }
     let mut clips = Vec::with_capacity(character.sequences.len());
     let mut max_error = 0.0f32;
@@ -90,7 +90,7 @@ pub fn encode_pack_contents(
     let bytes = write::encode_pack(&pack);
     // Never write a pack the runtime would refuse.
     surfpack_formats::validate(&write::aligned_copy(&bytes), surfpack_formats::Checksum::Verify)
-        .map_err(|e| anyhow::anyhow!("internal error: encoded pack does not validate: {e}"))?;
+        .map_err(|e| Error::invalid(format!("internal error: encoded pack does not validate: {e}")))?;
     let report = PackReport {
         bytes: bytes.len(),
         clips: character.sequences.len(),
@@ -112,13 +112,13 @@ pub fn add_bases(bytes: &[u8], bases: Vec<surfpack_formats::LearnedBasis>) -> Re
     use surfpack_formats::rkyv;
     let aligned = write::aligned_copy(bytes);
     let archived = surfpack_formats::validate(&aligned, surfpack_formats::Checksum::Verify)
-        .map_err(|e| anyhow::anyhow!("internal error: encoded pack does not validate: {e}"))?;
+        .map_err(|e| Error::invalid(format!("internal error: encoded pack does not validate: {e}")))?;
     let mut contents = rkyv::deserialize::<PackContents, rkyv::rancor::Error>(archived)
-        .map_err(|e| anyhow::anyhow!("internal error: pack does not read back: {e}"))?;
+        .map_err(|e| Error::invalid(format!("internal error: pack does not read back: {e}")))?;
     contents.bases.extend(bases);
     let bytes = write::encode_pack(&contents);
     surfpack_formats::validate(&write::aligned_copy(&bytes), surfpack_formats::Checksum::Verify)
-        .map_err(|e| anyhow::anyhow!("internal error: pack with bases does not validate: {e}"))?;
+        .map_err(|e| Error::invalid(format!("internal error: pack with bases does not validate: {e}")))?;
     Ok(bytes)
 }
 
@@ -126,6 +126,6 @@ pub fn add_bases(bytes: &[u8], bases: Vec<surfpack_formats::LearnedBasis>) -> Re
 /// on any error).
 pub fn write_character(character: &Character, path: &Path) -> Result<PackReport> {
     let (bytes, report) = encode_character(character)?;
-    write::write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))?;
+    write::write_atomic(path, &bytes).at("cannot write", path)?;
     Ok(report)
 }

@@ -2,7 +2,7 @@
 //! (`DIR/NAME_0000.obj`, ...), for other tools.
 
 use crate::character::{Character, Sequence};
-use anyhow::{Context, Result};
+use crate::error::{IoContext, Result};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -44,7 +44,7 @@ pub fn obj_text(frame: &ObjFrame) -> String {
 /// Writes every frame of `sequence` (in world space when it has root motion, so the files show
 /// the travel) to `dir`, creating it. Returns the paths written.
 pub fn write_obj_sequence(character: &Character, sequence: &Sequence, dir: &Path) -> Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    std::fs::create_dir_all(dir).at("cannot create", dir)?;
     let mut paths = Vec::with_capacity(sequence.frames.len());
     let mut world = Vec::with_capacity(character.vertex_count);
     for (f, frame) in sequence.frames.iter().enumerate() {
@@ -67,7 +67,7 @@ pub fn write_obj_sequence(character: &Character, sequence: &Sequence, dir: &Path
             triangles: &character.triangles,
         });
         let path = dir.join(format!("{}_{f:04}.obj", sequence.name));
-        std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+        std::fs::write(&path, text).at("cannot write", &path)?;
         paths.push(path);
     }
     Ok(paths)

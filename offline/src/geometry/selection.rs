@@ -92,6 +92,12 @@ pub fn select(shapes: &[Shape], positions: &[[f32; 3]], edit: &str, what: &str) 
     Ok(vertices)
 }
 
+impl From<SelectionError> for crate::error::Error {
+    fn from(e: SelectionError) -> crate::error::Error {
+        crate::error::Error::inconsistent(e.to_string())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -5,7 +5,7 @@
 //! numbers like `.0083333`, six channels on every joint (Bandai Namco), and any rotation order per
 //! joint (CMU mixes ZXY and ZYX). Position channels, where a joint has them, replace its offset.
 
-use anyhow::{bail, Context, Result};
+use crate::error::{Context, Error, IoContext, Result};
 use glam::{DQuat, DVec3};
 use std::path::Path;
 
@@ -55,7 +55,7 @@ pub struct JointTransform {
 impl Bvh {
     /// Reads and parses a BVH file; errors name the file and the line.
     pub fn load(path: &Path) -> Result<Bvh> {
-        let text = std::fs::read_to_string(path).with_context(|| format!("reading BVH file {}", path.display()))?;
+        let text = std::fs::read_to_string(path).at("cannot read BVH file", path)?;
         Bvh::parse(&text).with_context(|| format!("parsing BVH file {}", path.display()))
     }
 
@@ -67,42 +67,49 @@ impl Bvh {
         let mut channel_count = 0;
         let (line, word) = tokens.next_word()?;
         if word != "ROOT" {
-            bail!("line {line}: expected ROOT, found '{word}'");
+            return Err(Error::malformed(format!("line {line}: expected ROOT, found '{word}'")));
         }
         parse_joint(&mut tokens, None, &mut joints, &mut channel_count)?;
         let (line, word) = tokens.next_word()?;
         if word != "MOTION" {
-            bail!("line {line}: expected MOTION after the hierarchy (only one ROOT is supported), found '{word}'");
+            return Err(Error::malformed(format!(
+                "line {line}: expected MOTION after the hierarchy (only one ROOT is supported), found '{word}'"
+            )));
         }
         tokens.expect("Frames:")?;
         let (line, frames) = tokens.next_word()?;
         let frame_count: usize = frames
             .parse()
-            .map_err(|_| anyhow::anyhow!("line {line}: frame count '{frames}' is not a whole number"))?;
+            .map_err(|_| Error::malformed(format!("line {line}: frame count '{frames}' is not a whole number")))?;
         tokens.expect("Frame")?;
         tokens.expect("Time:")?;
         let frame_time = tokens.number()?;
         if !(frame_time > 0.0 && frame_time.is_finite()) {
-            bail!("line {}: frame time {frame_time} must be positive", tokens.line);
+            return Err(Error::malformed(format!(
+                "line {}: frame time {frame_time} must be positive",
+                tokens.line
+            )));
         }
         let expected = frame_count * channel_count;
         let mut motion = Vec::with_capacity(expected);
         while let Some((line, word)) = tokens.try_next_word() {
             let value: f64 = word
                 .parse()
-                .map_err(|_| anyhow::anyhow!("line {line}: motion value '{word}' is not a number"))?;
+                .map_err(|_| Error::malformed(format!("line {line}: motion value '{word}' is not a number")))?;
             if !value.is_finite() {
-                bail!("line {line}: motion value '{word}' is not finite");
+                return Err(Error::malformed(format!(
+                    "line {line}: motion value '{word}' is not finite"
+                )));
             }
             motion.push(value);
         }
         if motion.len() != expected {
-            bail!(
+            return Err(Error::malformed(format!(
                 "motion has {} values but {frame_count} frames x {channel_count} channels need {expected} \
                  (frame {} is incomplete or extra data follows)",
                 motion.len(),
                 motion.len() / channel_count.max(1)
-            );
+            )));
         }
         Ok(Bvh {
             joints,
@@ -187,7 +194,7 @@ fn parse_joint(
 ) -> Result<()> {
     let (line, name) = tokens.next_word()?;
     if name == "{" {
-        bail!("line {line}: joint has no name");
+        return Err(Error::malformed(format!("line {line}: joint has no name")));
     }
     let index = joints.len();
     joints.push(BvhJoint {
@@ -207,9 +214,11 @@ fn parse_joint(
                 let (line, n) = tokens.next_word()?;
                 let n: usize = n
                     .parse()
-                    .map_err(|_| anyhow::anyhow!("line {line}: channel count '{n}' is not a whole number"))?;
+                    .map_err(|_| Error::malformed(format!("line {line}: channel count '{n}' is not a whole number")))?;
                 if n > 6 {
-                    bail!("line {line}: joint '{name}' declares {n} channels (at most 6)");
+                    return Err(Error::malformed(format!(
+                        "line {line}: joint '{name}' declares {n} channels (at most 6)"
+                    )));
                 }
                 let mut channels = Vec::with_capacity(n);
                 for _ in 0..n {
@@ -221,7 +230,11 @@ fn parse_joint(
                         "xrotation" => Channel::Xrotation,
                         "yrotation" => Channel::Yrotation,
                         "zrotation" => Channel::Zrotation,
-                        _ => bail!("line {line}: unknown channel '{c}' on joint '{name}'"),
+                        _ => {
+                            return Err(Error::malformed(format!(
+                                "line {line}: unknown channel '{c}' on joint '{name}'"
+                            )))
+                        }
                     });
                 }
                 joints[index].first_channel = *channel_count;
@@ -237,7 +250,11 @@ fn parse_joint(
                 tokens.expect("}")?;
             }
             "}" => return Ok(()),
-            other => bail!("line {line}: unexpected '{other}' in joint '{name}'"),
+            other => {
+                return Err(Error::malformed(format!(
+                    "line {line}: unexpected '{other}' in joint '{name}'"
+                )))
+            }
         }
     }
 }
@@ -265,13 +282,15 @@ impl<'a> Tokens<'a> {
     fn next_word(&mut self) -> Result<(usize, &'a str)> {
         let line = self.line;
         self.try_next_word()
-            .ok_or_else(|| anyhow::anyhow!("line {line}: unexpected end of file"))
+            .ok_or_else(|| Error::malformed(format!("line {line}: unexpected end of file")))
     }
 
     fn expect(&mut self, word: &str) -> Result<()> {
         let (line, found) = self.next_word()?;
         if found != word {
-            bail!("line {line}: expected '{word}', found '{found}'");
+            return Err(Error::malformed(format!(
+                "line {line}: expected '{word}', found '{found}'"
+            )));
         }
         Ok(())
     }
@@ -280,9 +299,9 @@ impl<'a> Tokens<'a> {
         let (line, word) = self.next_word()?;
         let v: f64 = word
             .parse()
-            .map_err(|_| anyhow::anyhow!("line {line}: '{word}' is not a number"))?;
+            .map_err(|_| Error::malformed(format!("line {line}: '{word}' is not a number")))?;
         if !v.is_finite() {
-            bail!("line {line}: '{word}' is not finite");
+            return Err(Error::malformed(format!("line {line}: '{word}' is not finite")));
         }
         Ok(v)
     }
@@ -343,7 +362,9 @@ mod tests {
     #[test]
     fn errors_name_the_line() {
         let bad = SMALL.replace("OFFSET 0 10 0", "OFFSET 0 ten 0");
-        let e = Bvh::parse(&bad).unwrap_err().to_string();
+        let e = Bvh::parse(&bad).unwrap_err();
+        assert_eq!(e.kind(), crate::ErrorKind::Malformed);
+        let e = e.to_string();
         assert!(e.contains("line 8") && e.contains("'ten'"), "{e}");
         let short = SMALL.replace("1 90 2 0 0 90 0 0 0\n", "1 90 2 0\n");
         let e = Bvh::parse(&short).unwrap_err().to_string();
@@ -356,7 +377,8 @@ mod tests {
         .to_string();
         assert!(e.contains("unknown channel 'Wrotation'"), "{e}");
         let e = Bvh::load(Path::new("/nonexistent/x.bvh")).unwrap_err();
-        assert!(format!("{e:#}").contains("/nonexistent/x.bvh"));
+        assert_eq!(e.kind(), crate::ErrorKind::Io);
+        assert!(e.to_string().contains("/nonexistent/x.bvh"), "{e}");
     }
 
     #[test]

@@ -6,7 +6,7 @@
 
 use super::natural_cmp;
 use crate::character::{Character, Sequence};
-use anyhow::{bail, Context, Result};
+use crate::error::{Context, Error, IoContext, Result};
 use std::path::{Path, PathBuf};
 
 /// One OBJ file's geometry.
@@ -21,7 +21,7 @@ pub struct ObjMesh {
 
 /// Reads one OBJ file.
 pub fn load_frame(path: &Path) -> Result<ObjMesh> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let text = std::fs::read_to_string(path).at("cannot read", path)?;
     parse(&text).with_context(|| path.display().to_string())
 }
 
@@ -43,12 +43,12 @@ pub fn parse(text: &str) -> Result<ObjMesh> {
             "v" => {
                 let p = parse_floats::<3>(&mut words, 3).with_context(at)?;
                 if let Some(a) = p.iter().position(|c| !c.is_finite()) {
-                    bail!(
+                    return Err(Error::malformed(format!(
                         "line {line_no}: vertex {} has a non-finite coordinate ({} = {})",
                         positions.len(),
                         ["x", "y", "z"][a],
                         p[a]
-                    );
+                    )));
                 }
                 positions.push(p);
                 corner_uv.push(None);
@@ -64,10 +64,10 @@ pub fn parse(text: &str) -> Result<ObjMesh> {
                     corners.push(corner);
                 }
                 if corners.len() < 3 {
-                    bail!(
+                    return Err(Error::malformed(format!(
                         "line {line_no}: a face needs at least 3 vertices, found {}",
                         corners.len()
-                    );
+                    )));
                 }
                 for &(v, t) in &corners {
                     any_uv |= t.is_some();
@@ -82,14 +82,18 @@ pub fn parse(text: &str) -> Result<ObjMesh> {
                 }
             }
             "vn" | "vp" | "o" | "g" | "s" | "usemtl" | "mtllib" | "l" | "p" => {}
-            other => bail!("line {line_no}: unknown OBJ statement '{other}'"),
+            other => {
+                return Err(Error::malformed(format!(
+                    "line {line_no}: unknown OBJ statement '{other}'"
+                )))
+            }
         }
     }
     if positions.is_empty() {
-        bail!("no vertices ('v' lines)");
+        return Err(Error::malformed("no vertices ('v' lines)"));
     }
     if triangles.is_empty() {
-        bail!("no faces ('f' lines)");
+        return Err(Error::malformed("no faces ('f' lines)"));
     }
     let uvs = if any_uv {
         corner_uv
@@ -113,9 +117,13 @@ fn parse_floats<'a, const N: usize>(words: &mut impl Iterator<Item = &'a str>, r
     let mut out = [0.0f32; N];
     for (k, slot) in out.iter_mut().enumerate() {
         match words.next() {
-            Some(w) => *slot = w.parse().map_err(|_| anyhow::anyhow!("'{w}' is not a number"))?,
+            Some(w) => {
+                *slot = w
+                    .parse()
+                    .map_err(|_| Error::malformed(format!("'{w}' is not a number")))?
+            }
             None if k >= required => break,
-            None => bail!("expected {N} numbers, found {k}"),
+            None => return Err(Error::malformed(format!("expected {N} numbers, found {k}"))),
         }
     }
     Ok(out)
@@ -135,10 +143,12 @@ fn parse_corner(word: &str, positions: usize, tex: usize) -> Result<(usize, Opti
 fn resolve_index(s: &str, count: usize, what: &str, word: &str) -> Result<usize> {
     let i: i64 = s
         .parse()
-        .map_err(|_| anyhow::anyhow!("face corner '{word}': '{s}' is not an index"))?;
+        .map_err(|_| Error::malformed(format!("face corner '{word}': '{s}' is not an index")))?;
     let resolved = if i > 0 { i - 1 } else { count as i64 + i };
     if i == 0 || resolved < 0 || resolved >= count as i64 {
-        bail!("face corner '{word}': {what} index {i} is out of range (defined so far: {count})");
+        return Err(Error::malformed(format!(
+            "face corner '{word}': {what} index {i} is out of range (defined so far: {count})"
+        )));
     }
     Ok(resolved as usize)
 }
@@ -149,21 +159,21 @@ pub fn list_frames(source: &Path) -> Result<Vec<PathBuf>> {
     let mut files: Vec<PathBuf> = if source.is_dir() {
         // Read the folder directly: its name may hold glob metacharacters such as `[`.
         std::fs::read_dir(source)
-            .with_context(|| format!("cannot list {}", source.display()))?
+            .at("cannot list", source)?
             .filter_map(|entry| entry.ok().map(|e| e.path()))
             .filter(|p| p.is_file() && p.extension().is_some_and(|e| e.eq_ignore_ascii_case("obj")))
             .collect()
     } else {
         let pattern = source.to_string_lossy().into_owned();
         glob::glob(&pattern)
-            .with_context(|| format!("bad glob pattern '{pattern}'"))?
+            .map_err(|e| Error::invalid(format!("bad glob pattern '{pattern}': {e}")))?
             .filter_map(|entry| entry.ok())
             .filter(|p| p.is_file())
             .collect()
     };
     files.sort_by(|a, b| natural_cmp(&a.to_string_lossy(), &b.to_string_lossy()));
     if files.is_empty() {
-        bail!("no OBJ files match {}", source.display());
+        return Err(Error::malformed(format!("no OBJ files match {}", source.display())));
     }
     Ok(files)
 }
@@ -218,18 +228,18 @@ pub fn load_sequence_with_progress(
 
 fn check_same_topology(first: &ObjMesh, other: &ObjMesh) -> Result<()> {
     if other.positions.len() != first.positions.len() {
-        bail!(
+        return Err(Error::malformed(format!(
             "it has {} vertices, frame 0 has {}",
             other.positions.len(),
             first.positions.len()
-        );
+        )));
     }
     if other.triangles.len() != first.triangles.len() {
-        bail!(
+        return Err(Error::malformed(format!(
             "it has {} triangles, frame 0 has {}",
             other.triangles.len(),
             first.triangles.len()
-        );
+        )));
     }
     if let Some((t, (a, b))) = first
         .triangles
@@ -238,11 +248,11 @@ fn check_same_topology(first: &ObjMesh, other: &ObjMesh) -> Result<()> {
         .enumerate()
         .find(|(_, (a, b))| a != b)
     {
-        bail!(
+        return Err(Error::malformed(format!(
             "triangle {t} is {:?}, in frame 0 it is {:?} (1-based OBJ indices)",
             b.map(|v| v + 1),
             a.map(|v| v + 1)
-        );
+        )));
     }
     Ok(())
 }
@@ -288,7 +298,9 @@ mod tests {
 
     #[test]
     fn errors_name_the_line() {
-        let err = format!("{:#}", parse("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n").unwrap_err());
+        let err = parse("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n").unwrap_err();
+        assert_eq!(err.kind(), crate::ErrorKind::Malformed);
+        let err = err.to_string();
         assert!(err.contains("line 4") && err.contains("index 7"), "{err}");
         let err = format!("{:#}", parse("v 0 0 0\nv 1 zero 0\n").unwrap_err());
         assert!(err.contains("line 2") && err.contains("'zero'"), "{err}");

@@ -9,7 +9,7 @@
 //! clip as the pack requires.
 
 use crate::character::{RootKey, Sequence};
-use anyhow::{bail, Result};
+use crate::error::{Error, Result};
 use surfpack_runtime::root;
 
 /// Where one source's cycle is, in whole frames: frames `start..=start + length` (the last one
@@ -204,22 +204,22 @@ fn warp_function(path: &[(usize, usize)], rows: usize) -> Vec<f64> {
 /// `phase_samples` samples (default: twice the longest cycle in frames, at least 16).
 pub fn align(sources: &[&Sequence], phase_samples: Option<u32>) -> Result<Alignment> {
     let Some(reference) = sources.first() else {
-        bail!("a parametric space needs at least one source");
+        return Err(Error::solve("a parametric space needs at least one source"));
     };
     for s in sources {
         if s.frames.len() < 2 {
-            bail!(
+            return Err(Error::solve(format!(
                 "source '{}' has {} frame(s); a space needs at least 2",
                 s.name,
                 s.frames.len()
-            );
+            )));
         }
     }
     let cycles: Vec<Cycle> = sources.iter().map(|s| detect_cycle(s)).collect();
     let longest = cycles.iter().map(|c| c.length).max().unwrap_or(1);
     let p = phase_samples.unwrap_or(((2 * longest) as u32).max(16));
     if p == 0 {
-        bail!("phase_samples must be at least 1");
+        return Err(Error::solve("phase_samples must be at least 1"));
     }
     let ref_cycle = cycles[0];
     let ref_curve = cycle_curve(reference, ref_cycle.start, ref_cycle.length);

@@ -18,10 +18,10 @@
 //! the linear blend's, so root motion and placement stay those of the linear blend.
 
 use crate::edit::laplacian_edit::{triangle_frames, ConstrainedSystem, Constraints, SystemKind};
+use crate::error::{Error, Result};
 use crate::geometry::laplacian::{to_dvec3, TriangleGradients};
 use crate::geometry::polar;
 use crate::motion::blend_table::{NonlinearBlend, PreparedBlend};
-use anyhow::{bail, Result};
 use glam::{DMat3, DQuat, DVec3};
 
 /// Nonlinear blending for one topology.
@@ -43,7 +43,9 @@ pub struct PoissonBlend {
 impl PoissonBlend {
     pub fn new(vertex_count: usize, triangles: &[[u32; 3]]) -> Result<PoissonBlend> {
         if let Some(t) = triangles.iter().find(|t| t.iter().any(|&v| v as usize >= vertex_count)) {
-            bail!("triangle {t:?} indexes past {vertex_count} vertices");
+            return Err(Error::solve(format!(
+                "triangle {t:?} indexes past {vertex_count} vertices"
+            )));
         }
         // Union-find over the triangles' edges.
         let mut parent: Vec<usize> = (0..vertex_count).collect();
@@ -129,10 +131,14 @@ struct Prepared<'a> {
 impl NonlinearBlend for PoissonBlend {
     fn prepare(&self, sources: &[Vec<[f32; 3]>]) -> Result<Box<dyn PreparedBlend + '_>> {
         let Some(first) = sources.first() else {
-            bail!("nothing to blend");
+            return Err(Error::solve("nothing to blend"));
         };
         if let Some(s) = sources.iter().find(|s| s.len() != self.vertex_count) {
-            bail!("a source has {} vertices, the topology {}", s.len(), self.vertex_count);
+            return Err(Error::solve(format!(
+                "a source has {} vertices, the topology {}",
+                s.len(),
+                self.vertex_count
+            )));
         }
         let sources: Vec<Vec<DVec3>> = sources.iter().map(|s| to_dvec3(s)).collect();
         let reference = to_dvec3(first);
@@ -183,7 +189,7 @@ impl NonlinearBlend for PoissonBlend {
         let laplacian = gradients.laplacian(&self.triangles, self.vertex_count);
         let constraints = Constraints::new(&self.pins, 1.0, &[], 1.0);
         let system = ConstrainedSystem::new(laplacian, &constraints, SystemKind::Poisson)
-            .map_err(|e| anyhow::anyhow!("nonlinear blend: {e}"))?;
+            .map_err(|e| Error::solve(format!("nonlinear blend: {e}")))?;
         Ok(Box::new(Prepared {
             owner: self,
             sources,
@@ -223,11 +229,14 @@ impl PreparedBlend for Prepared<'_> {
     fn blend(&self, weights: &[(usize, f32)]) -> Result<Vec<[f32; 3]>> {
         let owner = self.owner;
         if let Some(&(s, _)) = weights.iter().find(|(s, _)| *s >= self.sources.len()) {
-            bail!("weight for source {s}, but there are {}", self.sources.len());
+            return Err(Error::solve(format!(
+                "weight for source {s}, but there are {}",
+                self.sources.len()
+            )));
         }
         let total: f64 = weights.iter().map(|w| w.1 as f64).sum();
         if total.is_nan() || total <= 0.0 {
-            bail!("blend weights sum to {total}");
+            return Err(Error::solve(format!("blend weights sum to {total}")));
         }
         let weights: Vec<(usize, f64)> = weights.iter().map(|&(s, w)| (s, w as f64 / total)).collect();
         let g: Vec<DMat3> = (0..owner.triangles.len())
@@ -247,7 +256,7 @@ impl PreparedBlend for Prepared<'_> {
         let mut x = self
             .system
             .solve(&divergence, &targets)
-            .map_err(|e| anyhow::anyhow!("nonlinear blend: {e}"))?;
+            .map_err(|e| Error::solve(format!("nonlinear blend: {e}")))?;
         // Each piece keeps the linear blend's mean position.
         let mut shift = vec![DVec3::ZERO; owner.pieces];
         let mut count = vec![0usize; owner.pieces];

@@ -8,7 +8,7 @@
 //! the error points at) until the hybrid blend is within a tolerance of the full nonlinear blend
 //! at probe points between the samples: cell midpoints, mid-key phases and random points.
 
-use anyhow::{bail, Result};
+use crate::error::{Error, Result};
 use surfpack_formats::BlendCorrections;
 use surfpack_runtime::{Pack, SpaceView, Weights};
 
@@ -158,10 +158,13 @@ pub fn build_corrections(
     tolerance: f32,
 ) -> Result<(BlendCorrections, TableReport)> {
     let Some(space) = pack.space(index) else {
-        bail!("no space {index}");
+        return Err(Error::solve(format!("no space {index}")));
     };
     if pack.archive().spaces[index].corrections.is_some() {
-        bail!("internal error: space '{}' already has corrections", space.name());
+        return Err(Error::solve(format!(
+            "internal error: space '{}' already has corrections",
+            space.name()
+        )));
     }
     let n = pack.vertex_count();
     let [g0, g1] = space.grid();

@@ -10,7 +10,7 @@
 //! horizontal velocities, and the speed is the weighted median of those velocities along it: a
 //! swing foot skimming the ground or a heel peeling off are outvoted by the planted sole.
 
-use anyhow::{bail, Result};
+use crate::error::{Error, Result};
 
 /// Contact: within this fraction of the body's height of the lowest point (of the phase for
 /// contact vertices, of the cycle for contact phases).
@@ -49,7 +49,9 @@ pub fn ground_speed(
     vertex_count: usize,
 ) -> Result<GroundSpeed> {
     if vertex_count == 0 || !(cycle_duration.is_finite() && cycle_duration > 0.0) {
-        bail!("no ground speed: empty mesh or cycle of {cycle_duration} s");
+        return Err(Error::solve(format!(
+            "no ground speed: empty mesh or cycle of {cycle_duration} s"
+        )));
     }
     let frames: Vec<Vec<[f32; 3]>> = (0..=SAMPLES)
         .map(|k| {
@@ -66,7 +68,7 @@ pub fn ground_speed(
     let top = frames[0].iter().map(|p| p[1]).fold(f32::NEG_INFINITY, f32::max);
     let height = top - lowest[0];
     if !(height.is_finite() && height > 0.0) {
-        bail!("no ground speed: the mesh has no height");
+        return Err(Error::solve("no ground speed: the mesh has no height"));
     }
     let band = CONTACT_BAND * height;
     let dt = cycle_duration / SAMPLES as f32;
@@ -97,11 +99,11 @@ pub fn ground_speed(
     }
     let contact_share = contact_phases as f32 / (SAMPLES + 1) as f32;
     if contact_share < MIN_CONTACT_SHARE {
-        bail!(
+        return Err(Error::solve(format!(
             "no ground contact: the lowest point is on the ground for {:.0}% of the cycle, at least {:.0}% needed",
             100.0 * contact_share,
             100.0 * MIN_CONTACT_SHARE
-        );
+        )));
     }
     let ground_velocity = [
         weighted_median(contacts.iter().map(|c| (c.0, c.2)).collect()),
@@ -136,11 +138,11 @@ pub fn ground_speed(
     // (`abs`: an empty float sum is -0.)
     let agreeing_share = (agreeing / total).abs();
     if agreeing_share < MIN_AGREEING_SHARE {
-        bail!(
+        return Err(Error::solve(format!(
             "no planted feet: only {:.0}% of the ground contact moves with the median ground velocity, at least {:.0}% needed",
             100.0 * agreeing_share,
             100.0 * MIN_AGREEING_SHARE
-        );
+        )));
     }
     Ok(GroundSpeed {
         speed,

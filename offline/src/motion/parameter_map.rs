@@ -8,7 +8,7 @@
 //!   included) over the cycle;
 //! - any other name: declared per source, interpolated with the blend weights.
 
-use anyhow::{bail, Result};
+use crate::error::{Error, Result};
 use surfpack_runtime::SpaceView;
 
 /// How one parameter axis gets its values.
@@ -83,12 +83,12 @@ pub fn build_parameter_map(space: &SpaceView<'_>, measures: &[Measure], vertex_c
         let increasing = values.windows(2).all(|w| w[1] > w[0]);
         let decreasing = values.windows(2).all(|w| w[1] < w[0]);
         if !(increasing || decreasing) {
-            bail!(
+            return Err(Error::solve(format!(
                 "space '{}': the measured parameter is not monotone along the sources ({:.3} .. {:.3}); order the clips by it or declare values",
                 space.name(),
                 values[0],
                 values[m]
-            );
+            )));
         }
         let (lo, hi) = (values[0].min(values[m]), values[0].max(values[m]));
         let inverse_map: Vec<[f32; 2]> = (0..INVERSE_ENTRIES)
@@ -110,11 +110,11 @@ pub fn build_parameter_map(space: &SpaceView<'_>, measures: &[Measure], vertex_c
         });
     }
     if measures.len() != 2 || g1 < 2 {
-        bail!(
+        return Err(Error::solve(format!(
             "space '{}': {} parameter(s) for a {g0} x {g1} grid",
             space.name(),
             measures.len()
-        );
+        )));
     }
     build_2d(space, measures, &mut scratch)
 }
@@ -172,10 +172,10 @@ fn build_2d(space: &SpaceView<'_>, measures: &[Measure], scratch: &mut [[f32; 3]
             hi = hi.min(b);
         }
         if lo.partial_cmp(&hi) != Some(std::cmp::Ordering::Less) {
-            bail!(
+            return Err(Error::solve(format!(
                 "space '{}': parameter axis {axis} has no common range over the grid",
                 space.name()
-            );
+            )));
         }
         ranges.push((lo, hi));
     }

@@ -11,7 +11,7 @@
 //!
 //! Blank lines and `#` comments are ignored. Times never decrease. Errors name the line.
 
-use anyhow::{bail, Context, Result};
+use crate::error::{Error, OrFail, Result};
 use surfpack_runtime::{Controller, ControllerConfig, Event, Motion, Pack};
 
 /// One command of a script.
@@ -41,7 +41,9 @@ pub fn parse_script(text: &str) -> Result<Vec<TimedCommand>> {
             continue;
         }
         let words: Vec<&str> = body.split_whitespace().collect();
-        let fail = |why: String| -> Result<Vec<TimedCommand>> { bail!("line {line}: {why} (in '{}')", raw.trim()) };
+        let fail = |why: String| -> Result<Vec<TimedCommand>> {
+            return Err(Error::invalid(format!("line {line}: {why} (in '{}')", raw.trim())));
+        };
         let time: f64 = match words[0].parse() {
             Ok(t) if f64::is_finite(t) && t >= 0.0 => t,
             _ => return fail(format!("'{}' is not a time in seconds", words[0])),
@@ -78,7 +80,9 @@ pub fn parse_script(text: &str) -> Result<Vec<TimedCommand>> {
         out.push(TimedCommand { line, time, command });
     }
     if out.is_empty() {
-        bail!("the script has no commands (it must start with '0 play MOTION')");
+        return Err(Error::invalid(
+            "the script has no commands (it must start with '0 play MOTION')",
+        ));
     }
     Ok(out)
 }
@@ -110,15 +114,15 @@ pub fn run_script(
     mut frame: impl FnMut(usize, &[[f32; 3]], &Controller) -> Result<()>,
 ) -> Result<Vec<LoggedEvent>> {
     if !(fps.is_finite() && fps > 0.0) {
-        bail!("fps = {fps} must be a positive number");
+        return Err(Error::invalid(format!("fps = {fps} must be a positive number")));
     }
     let motion = |line: usize, name: &str| -> Result<Motion> {
-        pack.find_motion(name).with_context(|| {
+        pack.find_motion(name).ok_or_else(|| {
             let names: Vec<&str> = pack.motions().map(|m| pack.motion_name(m)).collect();
-            format!(
+            Error::invalid(format!(
                 "line {line}: no motion named '{name}' in the pack (it has: {})",
                 names.join(", ")
-            )
+            ))
         })
     };
     // Check every name before playing anything.
@@ -129,7 +133,10 @@ pub fn run_script(
             }
             Command::Param(n, _) => {
                 if axis_of(pack, n).is_none() {
-                    bail!("line {}: no parameter named '{n}' in any space of the pack", c.line);
+                    return Err(Error::invalid(format!(
+                        "line {}: no parameter named '{n}' in any space of the pack",
+                        c.line
+                    )));
                 }
             }
             Command::Rate(_) => {}
@@ -141,9 +148,10 @@ pub fn run_script(
         ..
     }) = script.first()
     else {
-        bail!("the script must start with 'play'");
+        return Err(Error::invalid("the script must start with 'play'"));
     };
-    let mut controller = Controller::new(pack, motion(*line, first)?, config).context("cannot start the controller")?;
+    let mut controller =
+        Controller::new(pack, motion(*line, first)?, config).or_fail(Error::invalid, "cannot start the controller")?;
     let mut parameter = controller.parameter_target();
     let n = pack.vertex_count();
     let (mut out, mut scratch) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
@@ -169,7 +177,7 @@ pub fn run_script(
         }
         controller
             .sample(pack, &mut out, &mut scratch)
-            .map_err(|e| anyhow::anyhow!("frame {f}: {e:?}"))?;
+            .map_err(|e| Error::invalid(format!("frame {f}: {e:?}")))?;
         frame(f, &out, &controller)?;
         controller.advance(pack, 1.0 / fps);
         while let Some(event) = controller.poll_event() {

@@ -14,7 +14,7 @@
 //!
 //! Everything is computed on the runtime's own output, as the transition search is.
 
-use anyhow::{Context, Result};
+use crate::error::{Context, Error, OrFail, Result};
 use faer::Mat;
 use glam::DVec3;
 use surfpack_formats::{Bridge, Motion, Transition};
@@ -85,13 +85,13 @@ pub fn add_bridges(
 fn pose(pack: &Pack<'_>, motion: Motion, phase: f64, u: [f32; 2], out: &mut [[f32; 3]]) -> Result<()> {
     match motion {
         Motion::Clip(i) => {
-            let mut player = ClipPlayer::new(pack, i as usize).context("no such clip")?;
+            let mut player = ClipPlayer::new(pack, i as usize).or_fail(Error::inconsistent, "no such clip")?;
             player.set_time(phase * player.duration());
             player.sample(pack, out)?;
         }
         Motion::Space(i) => pack
             .space(i as usize)
-            .context("no such space")?
+            .or_fail(Error::inconsistent, "no such space")?
             .sample(u, phase as f32, out),
     }
     Ok(())
@@ -100,9 +100,12 @@ fn pose(pack: &Pack<'_>, motion: Motion, phase: f64, u: [f32; 2], out: &mut [[f3
 /// Seconds per cycle of `motion` (at `u` for a space).
 fn cycle_seconds(pack: &Pack<'_>, motion: Motion, u: [f32; 2]) -> Result<f64> {
     Ok(match motion {
-        Motion::Clip(i) => pack.clip(i as usize).context("no such clip")?.duration() as f64,
+        Motion::Clip(i) => pack
+            .clip(i as usize)
+            .or_fail(Error::inconsistent, "no such clip")?
+            .duration() as f64,
         Motion::Space(i) => {
-            let space = pack.space(i as usize).context("no such space")?;
+            let space = pack.space(i as usize).or_fail(Error::inconsistent, "no such space")?;
             space.cycle_duration(&space.weights(u)) as f64
         }
     })
@@ -209,7 +212,7 @@ fn compress(edited: &[Vec<[f32; 3]>], original: &[Vec<[f32; 3]>], fps: f32, tole
     });
     let svd = d
         .thin_svd()
-        .map_err(|e| anyhow::anyhow!("SVD of the displacements: {e:?}"))?;
+        .map_err(|e| Error::solve(format!("SVD of the displacements: {e:?}")))?;
     let (u, s, v) = (svd.U(), svd.S().column_vector(), svd.V());
     let mut bridge = Bridge {
         fps,

@@ -4,10 +4,10 @@
 //! [`crate::motion::blend_table`]) the nonlinear corrections.
 
 use crate::character::{Character, RootKey};
+use crate::error::{Error, Result};
 use crate::motion::alignment::{self, Alignment};
 use crate::motion::ground_speed;
 use crate::motion::parameter_map::Measure;
-use anyhow::{bail, Result};
 use surfpack_formats::{ParameterAxis, ParametricSpace};
 
 /// What a parametric space is made of (the manifest's `[[space]]` entry gives it, see
@@ -49,14 +49,22 @@ pub fn prepare_space(character: &mut Character, entry: &SpaceDefinition) -> Resu
     for name in &entry.clips {
         match character.sequences.iter().position(|s| &s.name == name) {
             Some(i) => sources.push(i),
-            None => bail!("{label}: no clip named '{name}' in the character"),
+            None => {
+                return Err(Error::invalid(format!(
+                    "{label}: no clip named '{name}' in the character"
+                )))
+            }
         }
     }
     if let Some(i) = (1..sources.len()).find(|&i| sources[..i].contains(&sources[i])) {
-        bail!("{label}: clip '{}' is listed twice", entry.clips[i]);
+        return Err(Error::invalid(format!(
+            "{label}: clip '{}' is listed twice",
+            entry.clips[i]
+        )));
     }
     let refs: Vec<&crate::Sequence> = sources.iter().map(|&i| &character.sequences[i]).collect();
-    let alignment = alignment::align(&refs, entry.phase_samples).map_err(|e| anyhow::anyhow!("{label}: {e}"))?;
+    let alignment =
+        alignment::align(&refs, entry.phase_samples).map_err(|e| Error::invalid(format!("{label}: {e}")))?;
     for (&s, a) in sources.iter().zip(&alignment.sources) {
         alignment::rotate_loop(&mut character.sequences[s], a.rotate_by);
     }
@@ -71,7 +79,11 @@ pub fn prepare_space(character: &mut Character, entry: &SpaceDefinition) -> Resu
             ("speed", _) => Measure::Speed,
             ("height", None) => Measure::Height,
             (_, Some(values)) => Measure::Declared(values),
-            (other, None) => bail!("{label}: parameter '{other}' needs declared values"),
+            (other, None) => {
+                return Err(Error::invalid(format!(
+                    "{label}: parameter '{other}' needs declared values"
+                )))
+            }
         });
     }
     let speed_axis = measures.iter().position(|m| *m == Measure::Speed);
@@ -115,10 +127,10 @@ pub fn prepare_space(character: &mut Character, entry: &SpaceDefinition) -> Resu
                     };
                     let g = ground_speed::ground_speed(&mut sample, (last - first) / seq.fps, character.vertex_count)
                         .map_err(|e| {
-                            anyhow::anyhow!(
+                            Error::invalid(format!(
                                 "{label}: clip '{}' has no root motion to measure speed from, and its feet give none: {e}; declare values = [...]",
                                 seq.name
-                            )
+                            ))
                         })?;
                     walk(g.speed, g.forward)
                 }

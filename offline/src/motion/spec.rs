@@ -22,7 +22,7 @@
 //! For a 2-D space, `parameter = ["speed", "turn"]` and `values = [[1.2, 0.0], ...]`, one pair
 //! per clip.
 
-use anyhow::{bail, Result};
+use crate::error::{Error, Result};
 use serde::Deserialize;
 
 use crate::motion::space::SpaceDefinition;
@@ -156,57 +156,70 @@ impl SpaceEntry {
     pub fn check(&self, clip_names: Option<&[String]>) -> Result<()> {
         let label = format!("[[space]] '{}'", self.name);
         if self.name.trim().is_empty() {
-            bail!("[[space]]: name is empty");
+            return Err(Error::invalid("[[space]]: name is empty"));
         }
         if self.clips.len() < 2 {
-            bail!("{label}: needs at least 2 clips, has {}", self.clips.len());
+            return Err(Error::invalid(format!(
+                "{label}: needs at least 2 clips, has {}",
+                self.clips.len()
+            )));
         }
         let [g0, g1] = self.grid();
         if g0 < 2 || g1 == 0 || (g0 * g1) as usize != self.clips.len() {
-            bail!(
+            return Err(Error::invalid(format!(
                 "{label}: grid = [{g0}, {g1}] does not hold its {} clips",
                 self.clips.len()
-            );
+            )));
         }
         let dims = if g1 > 1 { 2 } else { 1 };
         let params = self.parameter.to_vec();
         if params.len() != dims {
-            bail!(
+            return Err(Error::invalid(format!(
                 "{label}: a {dims}-D space needs {dims} parameter name(s), has {}",
                 params.len()
-            );
+            )));
         }
         if let Some(units) = &self.unit {
             if units.to_vec().len() != dims {
-                bail!("{label}: unit {units:?} does not have {dims} entry(s), one per parameter");
+                return Err(Error::invalid(format!(
+                    "{label}: unit {units:?} does not have {dims} entry(s), one per parameter"
+                )));
             }
         }
         if let Some(values) = &self.values {
             if values.len() != self.clips.len() {
-                bail!("{label}: {} values for {} clips", values.len(), self.clips.len());
+                return Err(Error::invalid(format!(
+                    "{label}: {} values for {} clips",
+                    values.len(),
+                    self.clips.len()
+                )));
             }
             if let Some(v) = values.iter().find(|v| v.to_vec().len() != dims) {
-                bail!("{label}: value {v:?} does not have {dims} component(s)");
+                return Err(Error::invalid(format!(
+                    "{label}: value {v:?} does not have {dims} component(s)"
+                )));
             }
             if values.iter().flat_map(|v| v.to_vec()).any(|v| !v.is_finite()) {
-                bail!("{label}: values must be finite numbers");
+                return Err(Error::invalid(format!("{label}: values must be finite numbers")));
             }
         } else if let Some(p) = params.iter().find(|p| !matches!(p.as_str(), "speed" | "height")) {
-            bail!(
+            return Err(Error::invalid(format!(
                 "{label}: parameter '{p}' cannot be measured (only 'speed' and 'height' can); declare values = [...]"
-            );
+            )));
         }
         if let Some(t) = self.tolerance {
             if !(t.is_finite() && t > 0.0) {
-                bail!("{label}: tolerance = {t} must be a positive number");
+                return Err(Error::invalid(format!(
+                    "{label}: tolerance = {t} must be a positive number"
+                )));
             }
         }
         if self.phase_samples == Some(0) {
-            bail!("{label}: phase_samples must be at least 1");
+            return Err(Error::invalid(format!("{label}: phase_samples must be at least 1")));
         }
         if let Some(names) = clip_names {
             if let Some(c) = self.clips.iter().find(|c| !names.contains(c)) {
-                bail!("{label}: no [[clip]] named '{c}'");
+                return Err(Error::invalid(format!("{label}: no [[clip]] named '{c}'")));
             }
         }
         Ok(())
@@ -216,23 +229,25 @@ impl SpaceEntry {
 impl TransitionsSection {
     pub fn check(&self) -> Result<()> {
         if self.window == 0 {
-            bail!("[transitions] window must be at least 1 frame");
+            return Err(Error::invalid("[transitions] window must be at least 1 frame"));
         }
         if self.candidates == 0 {
-            bail!("[transitions] candidates must be at least 1");
+            return Err(Error::invalid("[transitions] candidates must be at least 1"));
         }
         if !(0.0..=1.0).contains(&self.seamless_below) {
-            bail!(
+            return Err(Error::invalid(format!(
                 "[transitions] seamless_below = {} must be in [0, 1]",
                 self.seamless_below
-            );
+            )));
         }
         if self.seamless_frames == Some(0) {
-            bail!("[transitions] seamless_frames must be at least 1 frame");
+            return Err(Error::invalid("[transitions] seamless_frames must be at least 1 frame"));
         }
         if let Some(w) = self.velocity_weight {
             if !(w.is_finite() && w >= 0.0) {
-                bail!("[transitions] velocity_weight = {w} must be a finite number >= 0");
+                return Err(Error::invalid(format!(
+                    "[transitions] velocity_weight = {w} must be a finite number >= 0"
+                )));
             }
         }
         Ok(())

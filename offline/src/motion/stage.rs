@@ -4,6 +4,7 @@
 
 use crate::character::Character;
 use crate::encode::{encode_pack_contents, quantize_character, PackReport, QuantizedClips};
+use crate::error::{Context, Error, OrFail, Result};
 use crate::motion::blend::PoissonBlend;
 use crate::motion::blend_table::build_corrections;
 use crate::motion::parameter_map::{build_parameter_map, ParameterMap};
@@ -12,7 +13,6 @@ use crate::motion::seamless::{add_bridges, BridgeReport, SeamlessSettings};
 use crate::motion::space::{prepare_space, PreparedSpace};
 use crate::motion::spec::{SpaceEntry, TransitionsSection};
 use crate::motion::transitions::{find_transitions, PairReport, TransitionSettings};
-use anyhow::{bail, Context, Result};
 use surfpack_formats::{write, Motion, ParametricSpace, Transition};
 use surfpack_runtime::Pack;
 
@@ -83,7 +83,7 @@ pub fn encode_motion_sections(
         let corrections = if entry.nonlinear {
             let (bytes, _) = encode(character, &clips, &spaces, &[])?;
             let aligned = open(&bytes)?;
-            let pack = Pack::from_bytes(&aligned).map_err(|e| anyhow::anyhow!("internal error: {e}"))?;
+            let pack = Pack::from_bytes(&aligned).map_err(|e| Error::invalid(format!("internal error: {e}")))?;
             let tolerance = entry.tolerance.unwrap_or(crate::motion::spec::DEFAULT_TOLERANCE);
             let blender = PoissonBlend::new(character.vertex_count, &character.triangles)?;
             let (table, report) = build_corrections(&pack, i, &blender, tolerance).with_context(|| label.clone())?;
@@ -94,8 +94,10 @@ pub fn encode_motion_sections(
         };
         let (bytes, _) = encode(character, &clips, &spaces, &[])?;
         let aligned = open(&bytes)?;
-        let pack = Pack::from_bytes(&aligned).map_err(|e| anyhow::anyhow!("internal error: {e}"))?;
-        let space = pack.space(i).context("internal error: space missing")?;
+        let pack = Pack::from_bytes(&aligned).map_err(|e| Error::invalid(format!("internal error: {e}")))?;
+        let space = pack
+            .space(i)
+            .or_fail(Error::inconsistent, "internal error: space missing")?;
         let map = build_parameter_map(&space, &prep.measures, character.vertex_count).with_context(|| label.clone())?;
         for (axis, &(lo, hi)) in spaces[i].parameters.iter_mut().zip(&map.ranges) {
             axis.min = lo;
@@ -131,22 +133,24 @@ pub fn encode_motion_sections(
         progress.stage("transitions", 2);
         let (bytes, _) = encode(character, &clips, &spaces, &[])?;
         let aligned = open(&bytes)?;
-        let pack = Pack::from_bytes(&aligned).map_err(|e| anyhow::anyhow!("internal error: {e}"))?;
+        let pack = Pack::from_bytes(&aligned).map_err(|e| Error::invalid(format!("internal error: {e}")))?;
         let motions = match &section.motions {
             Some(names) => names
                 .iter()
                 .map(|n| {
-                    pack.find_motion(n)
-                        .with_context(|| format!("[transitions] motions: no clip or space named '{n}'"))
+                    pack.find_motion(n).or_fail(
+                        Error::invalid,
+                        format!("[transitions] motions: no clip or space named '{n}'"),
+                    )
                 })
                 .collect::<Result<Vec<Motion>>>()?,
             None => default_motions(&pack),
         };
         if motions.len() < 2 {
-            bail!(
+            return Err(Error::invalid(format!(
                 "[transitions]: needs at least two motions to connect, found {}",
                 motions.len()
-            );
+            )));
         }
         let settings = TransitionSettings {
             window: section.window,

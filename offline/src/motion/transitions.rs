@@ -8,8 +8,8 @@
 //! Everything is evaluated on the runtime's own output (the pack opened with the runtime), so
 //! transitions are found on exactly what plays.
 
+use crate::error::{Error, Result};
 use crate::motion::pose_distance::{pose_distance, PoseFeature, DEFAULT_VELOCITY_WEIGHT};
-use anyhow::{bail, Result};
 use surfpack_formats::{Motion, RootKey, Transition};
 use surfpack_runtime::{root, Pack, SpaceView};
 
@@ -136,7 +136,7 @@ fn states(pack: &Pack<'_>, m: Motion, settings: &TransitionSettings) -> Result<V
     match m {
         Motion::Clip(i) => {
             let Some(clip) = pack.clip(i as usize) else {
-                bail!("no clip {i}");
+                return Err(Error::solve(format!("no clip {i}")));
             };
             let frames = clip.frame_count();
             let dt = 1.0 / clip.fps();
@@ -169,7 +169,7 @@ fn states(pack: &Pack<'_>, m: Motion, settings: &TransitionSettings) -> Result<V
         }
         Motion::Space(i) => {
             let Some(space) = pack.space(i as usize) else {
-                bail!("no space {i}");
+                return Err(Error::solve(format!("no space {i}")));
             };
             let [g0, g1] = space.grid();
             let cells = |g: usize| ((g - 1) as f32 / settings.space_step).round().max(1.0) as usize;

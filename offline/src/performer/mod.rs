@@ -29,7 +29,7 @@ pub use motion::{Motion, MotionSample};
 pub use skeleton::{Pose, Skeleton};
 
 use crate::character::{Character, RootKey, Sequence};
-use anyhow::Result;
+use crate::error::Result;
 use glam::{DQuat, DVec3};
 use pose_shape::PoseShape;
 use surface::{BodyShape, SurfaceMesh};

@@ -10,8 +10,8 @@
 
 use super::motion::MotionSample;
 use super::skeleton::{self, BvhNaming, Skeleton};
+use crate::error::{Error, Result};
 use crate::import::bvh::Bvh;
-use anyhow::{bail, Result};
 use glam::{DQuat, DVec3};
 
 /// A BVH clip mapped onto the performer.
@@ -40,10 +40,10 @@ fn joint_map(bvh: &Bvh) -> Result<(BvhNaming, Vec<usize>)> {
             })
             .min_by_key(|(_, m)| m.len())
             .expect("three conventions");
-        bail!(
+        return Err(Error::invalid(format!(
             "BVH joint names match no known convention; closest is {naming:?}, missing {}",
             missing.join(", ")
-        );
+        )));
     };
     let map = (0..=skeleton::TOES_R)
         .map(|j| bvh.joint(naming.joint_name(j)).expect("detected"))
@@ -56,7 +56,7 @@ fn joint_map(bvh: &Bvh) -> Result<(BvhNaming, Vec<usize>)> {
 pub fn retarget(bvh: &Bvh, skeleton: &Skeleton, fps: f64) -> Result<Retargeted> {
     use skeleton::*;
     if bvh.frame_count() == 0 {
-        bail!("BVH clip has no frames");
+        return Err(Error::invalid("BVH clip has no frames"));
     }
     let (naming, map) = joint_map(bvh)?;
     // World positions of every source joint, plus the tip below each (first child, else end site).
@@ -82,7 +82,7 @@ pub fn retarget(bvh: &Bvh, skeleton: &Skeleton, fps: f64) -> Result<Retargeted> 
     let j = &skeleton.joints;
     let our_leg = j[UPPER_LEG_L].rest.distance(j[LOWER_LEG_L].rest) + j[LOWER_LEG_L].rest.distance(j[FOOT_L].rest);
     if source_leg <= 1e-9 {
-        bail!("BVH legs have zero length");
+        return Err(Error::invalid("BVH legs have zero length"));
     }
     let scale = our_leg / source_leg;
 

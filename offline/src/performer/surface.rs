@@ -14,7 +14,7 @@
 //! thigh swings.)
 
 use super::skeleton::{self, Pose, Skeleton};
-use anyhow::{bail, Result};
+use crate::error::{Error, Result};
 use glam::{DQuat, DVec3};
 
 /// A solid primitive of the implicit surface, attached to the skeleton so that it can be posed
@@ -377,7 +377,9 @@ pub struct SurfaceMesh {
 /// non-manifold spot (two sheets within one cell), the grid is shifted and meshed again.
 pub fn mesh_performer(shape: &BodyShape, target_vertices: usize) -> Result<SurfaceMesh> {
     if !(500..=200_000).contains(&target_vertices) {
-        bail!("performer resolution {target_vertices} vertices is outside 500..=200000");
+        return Err(Error::solve(format!(
+            "performer resolution {target_vertices} vertices is outside 500..=200000"
+        )));
     }
     let field = |p: DVec3| shape.field(p);
     // Vertex count scales with 1/cell^2: calibrate on a coarse mesh.
@@ -403,7 +405,9 @@ pub fn mesh_performer(shape: &BodyShape, target_vertices: usize) -> Result<Surfa
         }
         last_problem = format!("{check:?}, {inverted} triangles facing inwards");
     }
-    bail!("could not mesh the performer at {target_vertices} vertices as one closed manifold: {last_problem}")
+    return Err(Error::solve(format!(
+        "could not mesh the performer at {target_vertices} vertices as one closed manifold: {last_problem}"
+    )));
 }
 
 /// Smallest triangle angle [`mesh_performer`] accepts.

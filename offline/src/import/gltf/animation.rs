@@ -1,6 +1,6 @@
 //! Animation channels: reading them, and sampling them at any time (LINEAR, STEP, CUBICSPLINE).
 
-use anyhow::{anyhow, bail, Result};
+use crate::error::{Error, Result};
 use glam::Quat;
 use gltf::animation::{Interpolation, Property};
 
@@ -94,7 +94,7 @@ where
         let reader = ch.reader(get.clone());
         let times: Vec<f32> = reader
             .read_inputs()
-            .ok_or_else(|| anyhow!("channel {}: no input times", ch.index()))?
+            .ok_or_else(|| Error::malformed(format!("channel {}: no input times", ch.index())))?
             .collect();
         let (values, width): (Vec<f32>, usize) = match reader.read_outputs() {
             Some(ReadOutputs::Translations(it)) => (it.flatten().collect(), 3),
@@ -108,23 +108,26 @@ where
                     times.len()
                 };
                 if per_key == 0 || !values.len().is_multiple_of(per_key) {
-                    bail!(
+                    return Err(Error::malformed(format!(
                         "channel {}: {} weights for {} keys",
                         ch.index(),
                         values.len(),
                         times.len()
-                    );
+                    )));
                 }
                 let width = values.len() / per_key;
                 (values, width)
             }
-            None => bail!("channel {}: no output values", ch.index()),
+            None => return Err(Error::malformed(format!("channel {}: no output values", ch.index()))),
         };
         if times.is_empty() {
-            bail!("channel {}: no keys", ch.index());
+            return Err(Error::malformed(format!("channel {}: no keys", ch.index())));
         }
         if times.windows(2).any(|w| w[1] < w[0]) || times.iter().any(|t| !t.is_finite()) {
-            bail!("channel {}: key times are not increasing", ch.index());
+            return Err(Error::malformed(format!(
+                "channel {}: key times are not increasing",
+                ch.index()
+            )));
         }
         let interpolation = ch.sampler().interpolation();
         let per_key = if interpolation == Interpolation::CubicSpline {
@@ -133,12 +136,12 @@ where
             1
         };
         if values.len() != times.len() * per_key * width {
-            bail!(
+            return Err(Error::malformed(format!(
                 "channel {}: {} output values for {} keys of width {width}",
                 ch.index(),
                 values.len(),
                 times.len()
-            );
+            )));
         }
         channels.push(Channel {
             node: ch.target().node().index(),
@@ -150,7 +153,7 @@ where
         });
     }
     if channels.is_empty() {
-        bail!("no channels");
+        return Err(Error::malformed("no channels"));
     }
     let start = channels.iter().map(|c| c.times[0]).fold(f32::INFINITY, f32::min);
     let end = channels

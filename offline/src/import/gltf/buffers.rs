@@ -1,6 +1,6 @@
 //! The file's buffers: the GLB binary chunk, data URIs and files beside the glTF.
 
-use anyhow::{anyhow, bail, Context, Result};
+use crate::error::{Error, IoContext, Result};
 use base64::Engine as _;
 use std::path::Path;
 
@@ -10,35 +10,34 @@ pub(super) fn load_buffers(gltf: &gltf::Gltf, base_dir: &Path) -> Result<Vec<Vec
     for buffer in gltf.buffers() {
         let data = match buffer.source() {
             gltf::buffer::Source::Bin => gltf.blob.clone().ok_or_else(|| {
-                anyhow!(
+                Error::malformed(format!(
                     "buffer {} refers to the GLB binary chunk, which is missing",
                     buffer.index()
-                )
+                ))
             })?,
             gltf::buffer::Source::Uri(uri) if uri.starts_with("data:") => {
                 let (_, payload) = uri.split_once(";base64,").ok_or_else(|| {
-                    anyhow!(
+                    Error::malformed(format!(
                         "unsupported glTF feature: buffer {} data URI is not base64",
                         buffer.index()
-                    )
+                    ))
                 })?;
                 base64::engine::general_purpose::STANDARD
                     .decode(payload)
-                    .map_err(|e| anyhow!("buffer {}: bad base64 data: {e}", buffer.index()))?
+                    .map_err(|e| Error::malformed(format!("buffer {}: bad base64 data: {e}", buffer.index())))?
             }
             gltf::buffer::Source::Uri(uri) => {
                 let file = base_dir.join(percent_decode(uri));
-                std::fs::read(&file)
-                    .with_context(|| format!("buffer {}: cannot read '{uri}' ({})", buffer.index(), file.display()))?
+                std::fs::read(&file).at(&format!("buffer {}: cannot read '{uri}' as", buffer.index()), &file)?
             }
         };
         if data.len() < buffer.length() {
-            bail!(
+            return Err(Error::malformed(format!(
                 "buffer {} has {} bytes, the file declares {}",
                 buffer.index(),
                 data.len(),
                 buffer.length()
-            );
+            )));
         }
         out.push(data);
     }

@@ -1,9 +1,19 @@
 //! One mesh primitive's positions, morph targets, skin influences, triangles and UVs.
 
-use super::scene::Part;
-use anyhow::{anyhow, bail, Result};
+use crate::error::{Error, Result};
 use glam::Vec3;
 use gltf::mesh::Mode;
+
+/// One primitive's geometry, with where its vertices land in the merged topology.
+pub(super) struct Part {
+    pub(super) node: usize,
+    pub(super) skin: Option<usize>,
+    pub(super) positions: Vec<Vec3>,
+    /// Position deltas per morph target (empty vectors for targets without positions).
+    pub(super) targets: Vec<Vec<Vec3>>,
+    /// Per vertex: the (joint slot, weight) influences with non-zero weight.
+    pub(super) influences: Vec<Vec<(usize, f32)>>,
+}
 
 pub(super) type Primitive = (Part, Vec<[u32; 3]>, Option<Vec<[f32; 2]>>);
 
@@ -14,7 +24,7 @@ where
     let reader = primitive.reader(get.clone());
     let positions: Vec<Vec3> = reader
         .read_positions()
-        .ok_or_else(|| anyhow!("no POSITION attribute"))?
+        .ok_or_else(|| Error::malformed("no POSITION attribute"))?
         .map(Vec3::from)
         .collect();
     let n = positions.len();
@@ -23,7 +33,7 @@ where
         None => (0..n as u32).collect(),
     };
     if let Some(&bad) = indices.iter().find(|&&i| i as usize >= n) {
-        bail!("index {bad} is out of range ({n} vertices)");
+        return Err(Error::malformed(format!("index {bad} is out of range ({n} vertices)")));
     }
     let triangles = match primitive.mode() {
         Mode::Triangles => indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
@@ -39,17 +49,24 @@ where
         Mode::TriangleFan => (2..indices.len())
             .map(|i| [indices[0], indices[i - 1], indices[i]])
             .collect(),
-        other => bail!("unsupported glTF feature: primitive mode {other:?} (only triangles, strips and fans)"),
+        other => {
+            return Err(Error::malformed(format!(
+                "unsupported glTF feature: primitive mode {other:?} (only triangles, strips and fans)"
+            )))
+        }
     };
     let uvs = reader.read_tex_coords(0).map(|t| t.into_f32().collect::<Vec<_>>());
     if uvs.as_ref().is_some_and(|u| u.len() != n) {
-        bail!("TEXCOORD_0 has a different count than POSITION");
+        return Err(Error::malformed("TEXCOORD_0 has a different count than POSITION"));
     }
     let mut targets = Vec::new();
     for (k, (deltas, _, _)) in reader.read_morph_targets().enumerate() {
         let deltas: Vec<Vec3> = deltas.map(|d| d.map(Vec3::from).collect()).unwrap_or_default();
         if !deltas.is_empty() && deltas.len() != n {
-            bail!("morph target {k} has {} positions for {n} vertices", deltas.len());
+            return Err(Error::malformed(format!(
+                "morph target {k} has {} positions for {n} vertices",
+                deltas.len()
+            )));
         }
         targets.push(deltas);
     }
@@ -68,7 +85,9 @@ where
             set += 1;
         }
         if set == 0 {
-            bail!("the node has a skin but the primitive has no JOINTS_0/WEIGHTS_0");
+            return Err(Error::malformed(
+                "the node has a skin but the primitive has no JOINTS_0/WEIGHTS_0",
+            ));
         }
     }
     let part = Part {

@@ -20,7 +20,7 @@ mod scene;
 pub use animation::bake_times;
 
 use crate::character::Character;
-use anyhow::{Context, Result};
+use crate::error::{Context, Error, IoContext, Result};
 use scene::Scene;
 use std::path::Path;
 
@@ -60,7 +60,7 @@ pub fn load_with_progress(
     options: &GltfOptions,
     on_frame: &mut dyn FnMut(&str, usize, usize),
 ) -> Result<Character> {
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let bytes = std::fs::read(path).at("cannot read", path)?;
     let scene = Scene::parse(&bytes, path.parent().unwrap_or(Path::new("")), options)
         .with_context(|| format!("glTF {}", path.display()))?;
     let name = path
@@ -74,8 +74,9 @@ pub fn load_with_progress(
 
 /// The names of the animations in a glTF file, in file order (unnamed ones as `animation<i>`).
 pub fn animation_names(path: &Path) -> Result<Vec<String>> {
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let gltf = gltf::Gltf::from_slice(&bytes).with_context(|| format!("{} is not valid glTF", path.display()))?;
+    let bytes = std::fs::read(path).at("cannot read", path)?;
+    let gltf = gltf::Gltf::from_slice(&bytes)
+        .map_err(|e| Error::malformed(format!("{} is not valid glTF: {e}", path.display())))?;
     Ok(gltf.animations().map(|a| animation_name(&a)).collect())
 }
 

@@ -3,10 +3,10 @@
 
 use super::animation::{bake_times, read_animation, sample, Animation};
 use super::buffers::load_buffers;
-use super::mesh::read_primitive;
+use super::mesh::{read_primitive, Part};
 use super::{animation_name, GltfOptions};
 use crate::character::{Character, Sequence};
-use anyhow::{anyhow, bail, Context, Result};
+use crate::error::{Context, Error, Result};
 use glam::{Mat4, Quat, Vec3};
 use gltf::animation::Property;
 use std::path::Path;
@@ -23,17 +23,6 @@ impl Trs {
     fn matrix(&self) -> Mat4 {
         Mat4::from_scale_rotation_translation(self.scale, self.rotation, self.translation)
     }
-}
-
-/// One primitive's geometry, with where its vertices land in the merged topology.
-pub(super) struct Part {
-    pub(super) node: usize,
-    pub(super) skin: Option<usize>,
-    pub(super) positions: Vec<Vec3>,
-    /// Position deltas per morph target (empty vectors for targets without positions).
-    pub(super) targets: Vec<Vec<Vec3>>,
-    /// Per vertex: the (joint slot, weight) influences with non-zero weight.
-    pub(super) influences: Vec<Vec<(usize, f32)>>,
 }
 
 pub(super) struct Skin {
@@ -59,12 +48,15 @@ pub(super) struct Scene {
 impl Scene {
     pub(super) fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<Scene> {
         // Name an unsupported required extension before validation calls it merely invalid.
-        let unchecked =
-            gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| anyhow!("not a valid glTF 2.0 file: {e}"))?;
+        let unchecked = gltf::Gltf::from_slice_without_validation(bytes)
+            .map_err(|e| Error::malformed(format!("not a valid glTF 2.0 file: {e}")))?;
         if let Some(ext) = unchecked.extensions_required().next() {
-            bail!("unsupported glTF feature: required extension {ext}");
+            return Err(Error::malformed(format!(
+                "unsupported glTF feature: required extension {ext}"
+            )));
         }
-        let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| anyhow!("not a valid glTF 2.0 file: {e}"))?;
+        let gltf =
+            gltf::Gltf::from_slice(bytes).map_err(|e| Error::malformed(format!("not a valid glTF 2.0 file: {e}")))?;
         let buffers = load_buffers(&gltf, base_dir)?;
         let get = |b: gltf::Buffer| buffers.get(b.index()).map(|v| v.as_slice());
 
@@ -90,7 +82,9 @@ impl Scene {
             );
         }
         if order.len() != node_count {
-            bail!("the node hierarchy is not a tree (a cycle, or a node with two parents)");
+            return Err(Error::malformed(
+                "the node hierarchy is not a tree (a cycle, or a node with two parents)",
+            ));
         }
         let rest = nodes
             .iter()
@@ -121,7 +115,7 @@ impl Scene {
         let scene = gltf
             .default_scene()
             .or_else(|| gltf.scenes().next())
-            .ok_or_else(|| anyhow!("the file has no scene"))?;
+            .ok_or_else(|| Error::malformed("the file has no scene"))?;
         // Meshes are taken depth-first in scene order (roots as listed, children in order).
         let mut scene_order = Vec::new();
         let mut stack: Vec<gltf::Node> = scene.nodes().collect();
@@ -135,7 +129,10 @@ impl Scene {
             let available: Vec<&str> = gltf.meshes().filter_map(|m| m.name()).collect();
             for w in wanted {
                 if !available.contains(&w.as_str()) {
-                    bail!("no mesh named '{w}' (meshes: {})", available.join(", "));
+                    return Err(Error::malformed(format!(
+                        "no mesh named '{w}' (meshes: {})",
+                        available.join(", ")
+                    )));
                 }
             }
         }
@@ -175,7 +172,7 @@ impl Scene {
             }
         }
         if parts.is_empty() {
-            bail!("the scene has no mesh to import");
+            return Err(Error::malformed("the scene has no mesh to import"));
         }
 
         let mut skins = Vec::new();
@@ -186,12 +183,12 @@ impl Scene {
                 None => vec![Mat4::IDENTITY; joints.len()],
             };
             if inverse_bind.len() < joints.len() {
-                bail!(
+                return Err(Error::malformed(format!(
                     "skin {}: {} inverse bind matrices for {} joints",
                     skin.index(),
                     inverse_bind.len(),
                     joints.len()
-                );
+                )));
             }
             skins.push(Skin { joints, inverse_bind });
         }
@@ -199,10 +196,10 @@ impl Scene {
             if let Some(s) = part.skin {
                 let joints = skins[s].joints.len();
                 if let Some(bad) = part.influences.iter().flatten().find(|(j, _)| *j >= joints) {
-                    bail!(
+                    return Err(Error::malformed(format!(
                         "skin {s}: a vertex uses joint {} but the skin has {joints} joints",
                         bad.0
-                    );
+                    )));
                 }
             }
         }
@@ -218,14 +215,14 @@ impl Scene {
         if let Some(wanted) = &options.animation {
             if animations.is_empty() {
                 let names: Vec<String> = gltf.animations().map(|a| animation_name(&a)).collect();
-                bail!(
+                return Err(Error::malformed(format!(
                     "no animation named '{wanted}' (animations: {})",
                     if names.is_empty() {
                         "none".into()
                     } else {
                         names.join(", ")
                     }
-                );
+                )));
             }
         }
 
