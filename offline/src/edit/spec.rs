@@ -93,16 +93,12 @@ impl EditEntry {
             || s.targets.is_some()
             || s.window.is_some();
         match (inline, self.key.is_empty()) {
-            (true, false) => {
-                return Err(Error::invalid(
-                    "give the key frame inline (frame, handle, ...) or as [[edit.key]] tables, not both",
-                ))
-            }
-            (false, true) => {
-                return Err(Error::invalid(
-                    "no key frame: give frame and handle, or [[edit.key]] tables",
-                ))
-            }
+            (true, false) => Err(Error::invalid(
+                "give the key frame inline (frame, handle, ...) or as [[edit.key]] tables, not both",
+            )),
+            (false, true) => Err(Error::invalid(
+                "no key frame: give frame and handle, or [[edit.key]] tables",
+            )),
             (false, false) => Ok(self.key.clone()),
             (true, true) => Ok(vec![KeyEntry {
                 frame: s.frame.or_fail(Error::invalid, "'frame' is missing")?,

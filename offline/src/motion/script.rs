@@ -42,7 +42,7 @@ pub fn parse_script(text: &str) -> Result<Vec<TimedCommand>> {
         }
         let words: Vec<&str> = body.split_whitespace().collect();
         let fail = |why: String| -> Result<Vec<TimedCommand>> {
-            return Err(Error::invalid(format!("line {line}: {why} (in '{}')", raw.trim())));
+            Err(Error::invalid(format!("line {line}: {why} (in '{}')", raw.trim())))
         };
         let time: f64 = match words[0].parse() {
             Ok(t) if f64::is_finite(t) && t >= 0.0 => t,

@@ -405,9 +405,9 @@ pub fn mesh_performer(shape: &BodyShape, target_vertices: usize) -> Result<Surfa
         }
         last_problem = format!("{check:?}, {inverted} triangles facing inwards");
     }
-    return Err(Error::solve(format!(
+    Err(Error::solve(format!(
         "could not mesh the performer at {target_vertices} vertices as one closed manifold: {last_problem}"
-    )));
+    )))
 }
 
 /// Smallest triangle angle [`mesh_performer`] accepts.
