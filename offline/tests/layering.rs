@@ -163,3 +163,22 @@ fn no_module_imports_another_in_a_circle() {
         }
     }
 }
+
+#[test]
+fn the_library_returns_typed_errors() {
+    // `anyhow` is for the command line (src/cli/); the library returns `crate::error::Error`, whose
+    // `ErrorKind` a caller can match.
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut files = Vec::new();
+    sources(&src, &mut files);
+    let offenders: Vec<String> = files
+        .iter()
+        .filter(|f| !f.starts_with(src.join("cli")) && f.as_path() != src.join("main.rs"))
+        .filter(|f| code_of(&std::fs::read_to_string(f).unwrap()).contains("anyhow"))
+        .map(|f| f.strip_prefix(&src).unwrap().display().to_string())
+        .collect();
+    assert!(
+        offenders.is_empty(),
+        "library files use anyhow (use crate::error::{{Error, Result}} instead): {offenders:?}"
+    );
+}
