@@ -4,11 +4,11 @@
 //! measured against the performer's own ground truth of that clip.
 
 use std::sync::OnceLock;
+use surfpack_offline::drive::{root_relative, CapturedSpace, Deform, SkeletonDriver, DEFAULT_CONSTRAINT_WEIGHT};
+use surfpack_offline::drive::{select_constraints, ConstraintRule};
 use surfpack_offline::import::bvh::Bvh;
 use surfpack_offline::performer::evaluate::driven_errors;
 use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
-use surfpack_offline::rig::constraints::{select_constraints, ConstraintRule};
-use surfpack_offline::rig::drive::{root_relative, CapturedSpace, Deform, SkeletonDriver, DEFAULT_CONSTRAINT_WEIGHT};
 use surfpack_offline::rig::retarget::retarget;
 
 fn performer() -> &'static Performer {
@@ -35,7 +35,7 @@ struct Row {
 
 #[test]
 fn learned_deformation_on_clips_never_captured() {
-    let Some(data) = surfpack_offline::performer::shared_data_dir() else {
+    let Some(data) = surfpack_offline::fixtures::shared_data_dir() else {
         eprintln!("note: shared/data not found, skipping skeleton-driven clips from real MoCap");
         return;
     };

@@ -5,9 +5,8 @@
 //! surface, meshed once), skinning weights by bone heat ([`crate::rig::weights`]), [`pose_shape`] (the
 //! skinned mesh moved onto the posed implicit body: shape that skinning cannot produce),
 //! [`motion`] (gait, jump, idle), [`retarget`] (BVH clips onto the skeleton), [`dynamics`] (the
-//! loose coat tail and soft tissue), [`demo`] (the built-in demo pack), [`evaluate`] (its rig,
-//! and skeleton-driven clips measured against its ground truth). [`Performer`] ties them
-//! together:
+//! loose coat tail and soft tissue), [`evaluate`] (its rig, and skeleton-driven clips measured
+//! against its ground truth). [`Performer`] ties them together:
 //!
 //! ```no_run
 //! use surfpack_offline::performer::{Performer, Motion, CaptureOptions};
@@ -18,11 +17,9 @@
 //!
 //! Everything is computed sequentially in f64, so the same inputs give the same bits.
 
-pub mod demo;
 pub mod dynamics;
 pub mod evaluate;
 pub mod motion;
-pub mod obj;
 pub mod pose_shape;
 pub mod retarget;
 pub mod skeleton;
@@ -33,11 +30,10 @@ pub use motion::{Motion, MotionSample};
 pub use skeleton::{Pose, Skeleton};
 
 use crate::character::{Character, RootKey, Sequence};
+use crate::error::Result;
 use crate::rig::weights::{self, SkinWeights};
-use anyhow::Result;
 use glam::{DQuat, DVec3};
 use pose_shape::PoseShape;
-use std::path::PathBuf;
 use surface::{BodyShape, SurfaceMesh};
 
 /// The performer: skeleton, body mesh in the rest pose, skinning weights and secondary motion.
@@ -242,21 +238,6 @@ impl Performer {
             uvs: None,
             source_vertices: None,
             sequences,
-        }
-    }
-}
-
-/// The `shared/data` folder of third-party test files, searched upwards from this crate (it sits
-/// beside the repository both in the main checkout and in worktrees). `None` on a fresh clone.
-pub fn shared_data_dir() -> Option<PathBuf> {
-    let mut dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    loop {
-        let candidate = dir.join("shared").join("data");
-        if candidate.is_dir() {
-            return Some(candidate);
-        }
-        if !dir.pop() {
-            return None;
         }
     }
 }

@@ -7,11 +7,8 @@
 //! fit the mesh), [`local_basis`] (the learned space in per-vertex local frames), [`constraints`] (where skinning is trustworthy), [`drive`] (skeleton-driven
 //! deformation: learned eq. 7, plain Laplacian, or skinning alone).
 
-pub mod constraints;
-pub mod drive;
 pub mod fit;
 pub mod humanoid;
-pub mod local_basis;
 pub mod retarget;
 pub mod skeleton;
 pub mod weights;
@@ -45,6 +42,18 @@ pub enum RigError {
     Outside { outside: Vec<String>, joints: usize },
     #[error("the reference mesh has {found} vertices, the character {expected}")]
     VertexCount { expected: usize, found: usize },
+}
+
+impl From<RigError> for crate::error::Error {
+    fn from(e: RigError) -> Self {
+        use crate::error::{Error, ErrorKind};
+        let kind = match e {
+            RigError::Skeleton(_) => ErrorKind::Malformed,
+            RigError::Scale { .. } | RigError::Outside { .. } | RigError::VertexCount { .. } => ErrorKind::Inconsistent,
+            _ => ErrorKind::Invalid,
+        };
+        Error::new(kind, e.to_string())
+    }
 }
 
 /// A rigged reference mesh.

@@ -1,0 +1,131 @@
+//! Encoding a [`Character`] into pack bytes and writing the pack file.
+
+use crate::character::Character;
+use crate::error::{Context, Error, IoContext, Result};
+use std::path::Path;
+use surfpack_formats::{write, Clip, PackContents, ParametricSpace, Topology, Transition};
+
+/// Figures about a pack just encoded.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PackReport {
+    pub bytes: usize,
+    pub clips: usize,
+    pub frames: usize,
+    pub vertices: usize,
+    pub triangles: usize,
+    /// Largest |decoded - source| over every coordinate of every clip.
+    pub max_quantization_error: f32,
+}
+
+/// Encodes every sequence of `character` as a clip. Refuses inconsistent topology and
+/// non-finite coordinates with a message naming the clip, frame and vertex.
+pub fn encode_character(character: &Character) -> Result<(Vec<u8>, PackReport)> {
+    let clips = quantize_character(character)?;
+    encode_pack_contents(character, clips, Vec::new(), Vec::new())
+}
+
+/// The clips of `character`, quantized, and the largest quantization error.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QuantizedClips {
+    pub clips: Vec<Clip>,
+    pub max_error: f32,
+}
+
+/// Quantizes every sequence of `character` (the expensive part of encoding, done once when a
+/// build assembles several packs from the same clips).
+pub fn quantize_character(character: &Character) -> Result<QuantizedClips> {
+    let n = character.vertex_count;
+    if let Some((i, t)) = character
+        .triangles
+        .iter()
+        .enumerate()
+        .find(|(_, t)| t.iter().any(|&v| v as usize >= n))
+    {
+        return Err(Error::invalid(format!(
+            "character '{}': triangle {i} {t:?} indexes past {n} vertices",
+            character.name
+        )));
+    }
+    let mut clips = Vec::with_capacity(character.sequences.len());
+    let mut max_error = 0.0f32;
+    for seq in &character.sequences {
+        let frame_refs: Vec<&[[f32; 3]]> = seq.frames.iter().map(|f| f.as_slice()).collect();
+        let encoded = write::quantize_clip(
+            &seq.name,
+            seq.fps,
+            seq.looping,
+            n,
+            &frame_refs,
+            seq.root_motion.as_deref(),
+        )
+        .with_context(|| format!("character '{}'", character.name))?;
+        max_error = max_error.max(encoded.max_error);
+        clips.push(encoded.clip);
+    }
+    Ok(QuantizedClips { clips, max_error })
+}
+
+/// Assembles a pack from `character`'s topology, its quantized clips and the motion sections
+/// (parametric spaces, transitions), and checks that the runtime would accept it.
+pub fn encode_pack_contents(
+    character: &Character,
+    clips: QuantizedClips,
+    spaces: Vec<ParametricSpace>,
+    transitions: Vec<Transition>,
+) -> Result<(Vec<u8>, PackReport)> {
+    let n = character.vertex_count;
+    let pack = PackContents {
+        name: character.name.clone(),
+        topology: Topology {
+            vertex_count: n as u32,
+            triangles: character.triangles.clone(),
+            uvs: character.uvs.clone(),
+            source_vertices: character.source_vertices.clone(),
+        },
+        clips: clips.clips,
+        spaces,
+        transitions,
+        ..Default::default()
+    };
+    let bytes = write::encode_pack(&pack);
+    // Never write a pack the runtime would refuse.
+    surfpack_formats::validate(&write::aligned_copy(&bytes), surfpack_formats::Checksum::Verify)
+        .map_err(|e| Error::invalid(format!("internal error: encoded pack does not validate: {e}")))?;
+    let report = PackReport {
+        bytes: bytes.len(),
+        clips: character.sequences.len(),
+        frames: character.sequences.iter().map(|s| s.frames.len()).sum(),
+        vertices: n,
+        triangles: character.triangles.len(),
+        max_quantization_error: clips.max_error,
+    };
+    Ok((bytes, report))
+}
+
+/// Adds learned deformation bases (see [`crate::build::bases`]) to the optional bases section of
+/// an encoded pack: the pack is read back, extended and encoded again, so every other stage can
+/// stay unaware of bases.
+pub fn add_bases(bytes: &[u8], bases: Vec<surfpack_formats::LearnedBasis>) -> Result<Vec<u8>> {
+    if bases.is_empty() {
+        return Ok(bytes.to_vec());
+    }
+    use surfpack_formats::rkyv;
+    let aligned = write::aligned_copy(bytes);
+    let archived = surfpack_formats::validate(&aligned, surfpack_formats::Checksum::Verify)
+        .map_err(|e| Error::invalid(format!("internal error: encoded pack does not validate: {e}")))?;
+    let mut contents = rkyv::deserialize::<PackContents, rkyv::rancor::Error>(archived)
+        .map_err(|e| Error::invalid(format!("internal error: pack does not read back: {e}")))?;
+    contents.bases.extend(bases);
+    let bytes = write::encode_pack(&contents);
+    surfpack_formats::validate(&write::aligned_copy(&bytes), surfpack_formats::Checksum::Verify)
+        .map_err(|e| Error::invalid(format!("internal error: pack with bases does not validate: {e}")))?;
+    Ok(bytes)
+}
+
+/// Encodes `character` and writes it to `path` atomically (the old file, if any, stays intact
+/// on any error).
+pub fn write_character(character: &Character, path: &Path) -> Result<PackReport> {
+    let (bytes, report) = encode_character(character)?;
+    write::write_atomic(path, &bytes).at("cannot write", path)?;
+    Ok(report)
+}
