@@ -311,3 +311,92 @@ fn output_into_a_closed_pipe_is_not_a_panic() {
     let o = child.wait_with_output().unwrap();
     assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
 }
+
+#[test]
+fn performer_writes_a_rig_its_captures_and_the_ground_truth_of_a_bvh_clip() {
+    use surfpack_offline::import::bvh::Bvh;
+    use surfpack_offline::rig::{Rig, RigSkeleton};
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("perf");
+    let o = surfpack(&["performer", "--out", out.to_str().unwrap(), "--vertices", "2000"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for (clip, frames) in [("walk", 30), ("run", 20), ("jump", 85), ("idle", 120)] {
+        let count = std::fs::read_dir(out.join(clip)).unwrap().count();
+        assert_eq!(count, frames, "{clip}");
+        assert!(out.join(clip).join("0000.obj").is_file());
+    }
+    // rig.bvh and rest.obj make a rig that fits (its skeleton in the mesh's coordinates).
+    let bvh = Bvh::load(&out.join("rig.bvh")).unwrap();
+    assert_eq!(bvh.frame_count(), 1);
+    let rest = std::fs::read_to_string(out.join("rest.obj")).unwrap();
+    let vertex = |l: &str| -> Option<glam::DVec3> {
+        let mut w = l
+            .strip_prefix("v ")?
+            .split_whitespace()
+            .map(|x| x.parse::<f64>().unwrap());
+        Some(glam::DVec3::new(w.next()?, w.next()?, w.next()?))
+    };
+    let positions: Vec<glam::DVec3> = rest.lines().filter_map(vertex).collect();
+    let triangles: Vec<[u32; 3]> = rest
+        .lines()
+        .filter_map(|l| l.strip_prefix("f "))
+        .map(|l| {
+            let v: Vec<u32> = l.split_whitespace().map(|x| x.parse::<u32>().unwrap() - 1).collect();
+            [v[0], v[1], v[2]]
+        })
+        .collect();
+    let skeleton = RigSkeleton::from_bvh(&bvh, 1.0).unwrap();
+    Rig::new(positions, triangles, skeleton, &[]).unwrap();
+    // A MoCap clip (here the rig itself, one frame) becomes ground-truth frames under its name.
+    let rig_bvh = out.join("rig.bvh");
+    let o = surfpack(&[
+        "performer",
+        "--out",
+        out.to_str().unwrap(),
+        "--vertices",
+        "2000",
+        "--bvh",
+        rig_bvh.to_str().unwrap(),
+        "--name",
+        "still",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.join("still").join("0000.obj").is_file());
+    // Mismatched and clashing names, and a bad file, are refused before anything is written.
+    let o = surfpack(&[
+        "performer",
+        "--out",
+        out.to_str().unwrap(),
+        "--bvh",
+        rig_bvh.to_str().unwrap(),
+    ]);
+    assert!(
+        !o.status.success() && stderr(&o).contains("one --name per --bvh"),
+        "{}",
+        stderr(&o)
+    );
+    let o = surfpack(&[
+        "performer",
+        "--out",
+        out.to_str().unwrap(),
+        "--bvh",
+        rig_bvh.to_str().unwrap(),
+        "--name",
+        "walk",
+    ]);
+    assert!(!o.status.success() && stderr(&o).contains("'walk'"), "{}", stderr(&o));
+    let bad = dir.path().join("bad.bvh");
+    std::fs::write(&bad, "HIERARCHY\nROOT Hips\n{\n").unwrap();
+    let fresh = dir.path().join("fresh");
+    let o = surfpack(&[
+        "performer",
+        "--out",
+        fresh.to_str().unwrap(),
+        "--bvh",
+        bad.to_str().unwrap(),
+        "--name",
+        "x",
+    ]);
+    assert!(!o.status.success() && stderr(&o).contains("bad.bvh"), "{}", stderr(&o));
+    assert!(!fresh.exists(), "nothing written for a bad clip");
+}

@@ -7,6 +7,7 @@ mod demo;
 mod edit;
 mod export;
 mod inspect;
+mod performer;
 mod play;
 mod verify;
 
@@ -37,6 +38,9 @@ enum Command {
     Play(play::Args),
     /// Generate the synthetic performer's walk, run, jump and idle and build the demo pack.
     Demo(demo::Args),
+    /// Write the synthetic performer as test data for skeleton-driven clips: rest mesh, rig.bvh,
+    /// its own captures and its ground truth of MoCap clips, as OBJ frames.
+    Performer(performer::Args),
 }
 
 /// Parses the command line, runs the subcommand, and turns an error into one line on stderr and
@@ -58,6 +62,7 @@ pub fn main() -> ExitCode {
         Command::Edit(args) => edit::run(args),
         Command::Play(args) => play::run(args),
         Command::Demo(args) => demo::run(args),
+        Command::Performer(args) => performer::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

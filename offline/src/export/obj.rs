@@ -42,8 +42,18 @@ pub fn obj_text(frame: &ObjFrame) -> String {
 }
 
 /// Writes every frame of `sequence` (in world space when it has root motion, so the files show
-/// the travel) to `dir`, creating it. Returns the paths written.
+/// the travel) to `dir`, creating it, as `NAME_0000.obj`, .... Returns the paths written.
 pub fn write_obj_sequence(character: &Character, sequence: &Sequence, dir: &Path) -> Result<Vec<PathBuf>> {
+    write_obj_frames(character, sequence, dir, &|f| format!("{}_{f:04}.obj", sequence.name))
+}
+
+/// As [`write_obj_sequence`], the files named by `file_name(frame)` (e.g. `0000.obj`).
+pub fn write_obj_frames(
+    character: &Character,
+    sequence: &Sequence,
+    dir: &Path,
+    file_name: &dyn Fn(usize) -> String,
+) -> Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir).at("cannot create", dir)?;
     let mut paths = Vec::with_capacity(sequence.frames.len());
     let mut world = Vec::with_capacity(character.vertex_count);
@@ -66,7 +76,7 @@ pub fn write_obj_sequence(character: &Character, sequence: &Sequence, dir: &Path
             uvs: None,
             triangles: &character.triangles,
         });
-        let path = dir.join(format!("{}_{f:04}.obj", sequence.name));
+        let path = dir.join(file_name(f));
         std::fs::write(&path, text).at("cannot write", &path)?;
         paths.push(path);
     }
