@@ -1,7 +1,8 @@
 //! The surfpack pack format: a 32-byte header, then an rkyv archive read in place.
 //!
 //! - [`header`]: magic, version, flags, payload length and xxh3-64 checksum.
-//! - [`pack`]: the archived contents (topology, clips, quantized positions).
+//! - [`pack`]: the archived contents (topology, clips, quantized or coded positions).
+//! - [`coding`]: residuals, alphabet and rANS stream of coded positions, shared by coder and decoder.
 //! - [`validate`]: checks any `&[u8]` once and hands back the zero-copy root.
 //! - [`write`](mod@write): quantizes frames, serializes and (with `std`) writes files atomically.
 //!
@@ -14,6 +15,7 @@ extern crate std;
 
 pub use rkyv;
 
+pub mod coding;
 pub mod header;
 pub mod pack;
 mod read;
@@ -22,9 +24,10 @@ pub mod write;
 pub use header::{Header, FORMAT_VERSION, HEADER_LEN, MAGIC, PAYLOAD_ALIGN};
 pub use pack::{
     ArchivedBlendCorrections, ArchivedBridge, ArchivedClip, ArchivedLearnedBasis, ArchivedMotion, ArchivedPackContents,
-    ArchivedParametricSpace, ArchivedQuantizedPositions, ArchivedTopology, ArchivedTransition, BlendCorrections,
-    Bridge, Clip, LearnedBasis, Motion, PackContents, ParameterAxis, ParametricSpace, PositionEncoding,
-    QuantizedPositions, RootKey, Topology, Transition,
+    ArchivedParametricSpace, ArchivedPositionEncoding, ArchivedPredictivePositions, ArchivedQuantizedPositions,
+    ArchivedTopology, ArchivedTransition, BlendCorrections, Bridge, Clip, LearnedBasis, Motion, PackContents,
+    ParameterAxis, ParametricSpace, PositionEncoding, PredictivePositions, QuantizedPositions, RootKey, Topology,
+    Transition,
 };
 pub use read::{access_validated, validate, Checksum};
 

@@ -1,4 +1,4 @@
-//! The pack's contents (format version 3). The owned types here are what the builder fills in;
+//! The pack's contents (format version 4). The owned types here are what the builder fills in;
 //! rkyv derives the `Archived*` twins the runtime reads in place.
 //!
 //! Versioning rule: a change to any type in this file changes the archive layout, so it bumps
@@ -72,6 +72,8 @@ pub struct RootKey {
 pub enum PositionEncoding {
     /// Each coordinate quantized to u16 against the clip's bounds.
     QuantizedU16(QuantizedPositions),
+    /// Quantized to an error bound, predicted and entropy coded (see [`crate::coding`]).
+    Predictive(PredictivePositions),
 }
 
 /// `value = min[axis] + q * step[axis]`, `q` in `0..=65535`. Frame-major: frame `f`, vertex `v`,
@@ -82,6 +84,38 @@ pub struct QuantizedPositions {
     pub min: [f32; 3],
     /// `(max - min) / 65535` per axis; finite and non-negative.
     pub step: [f32; 3],
+    pub data: Vec<u16>,
+}
+
+/// Positions on a uniform grid (`value = origin[a] + q * step`, `q` an integer), coded frame by
+/// frame: a key frame every `key_interval` frames stands alone, the frames after it are
+/// predicted from the frame before. Each frame's prediction residuals are rANS coded
+/// (four interleaved states) with the clip's static frequency tables. [`crate::coding`] gives
+/// the residuals, alphabet and stream precisely; `docs/FORMAT.md` repeats it for other readers.
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[rkyv(derive(Debug))]
+pub struct PredictivePositions {
+    /// Bounds of the clip's positions (for culling and cameras; decoding does not use them).
+    pub min: [f32; 3],
+    pub max: [f32; 3],
+    pub origin: [f32; 3],
+    /// Grid step, the same on every axis; finite and positive. The decoding error is at most
+    /// `step / 2` per coordinate.
+    pub step: f32,
+    /// Frames `0, K, 2K, ...` are key frames; at least 1.
+    pub key_interval: u32,
+    /// Bit 0: inter frames also predict each vertex's motion from the vertex before it
+    /// ([`crate::coding::FLAG_NEIGHBOUR`]).
+    pub flags: u32,
+    /// Frequencies of the [`crate::coding::SYMBOLS`] symbols in key frames, summing to
+    /// `1 << SCALE_BITS`.
+    pub key_frequencies: Vec<u16>,
+    /// The same for the other frames (inter frames).
+    pub inter_frequencies: Vec<u16>,
+    /// Frame `f`'s stream is `data[frame_offsets[f]..frame_offsets[f + 1]]` (`frame_count + 1`
+    /// entries, from 0 to `data.len()`).
+    pub frame_offsets: Vec<u32>,
+    /// The streams, 16-bit words.
     pub data: Vec<u16>,
 }
 
@@ -225,6 +259,7 @@ impl Clip {
     pub fn max_step(&self) -> f32 {
         match &self.positions {
             PositionEncoding::QuantizedU16(q) => q.max_step(),
+            PositionEncoding::Predictive(p) => p.step,
         }
     }
 }
@@ -264,10 +299,12 @@ impl ArchivedClip {
         }
     }
 
-    /// The quantized positions (the only encoding so far).
-    pub fn quantized(&self) -> &ArchivedQuantizedPositions {
+    /// Largest quantization step of the clip's positions: the decoding error is at most half of
+    /// it per coordinate.
+    pub fn max_step(&self) -> f32 {
         match &self.positions {
-            ArchivedPositionEncoding::QuantizedU16(q) => q,
+            ArchivedPositionEncoding::QuantizedU16(q) => q.max_step(),
+            ArchivedPositionEncoding::Predictive(p) => p.step.to_native(),
         }
     }
 

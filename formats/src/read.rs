@@ -2,10 +2,12 @@
 //! semantic checks, in that order. After [`validate`] succeeds every later access is zero-copy
 //! and cannot go out of bounds.
 
+use crate::coding;
 use crate::header::{Header, HEADER_LEN, PAYLOAD_ALIGN};
 use crate::pack::{
     ArchivedClip, ArchivedLearnedBasis, ArchivedMotion, ArchivedPackContents, ArchivedParametricSpace,
-    ArchivedTopology, ArchivedTransition,
+    ArchivedPositionEncoding, ArchivedPredictivePositions, ArchivedQuantizedPositions, ArchivedTopology,
+    ArchivedTransition,
 };
 use crate::PackError;
 use alloc::format;
@@ -293,7 +295,13 @@ fn check_clip(clip: &ArchivedClip, vertex_count: u64) -> Result<(), String> {
             return Err("root motion holds a non-finite value".into());
         }
     }
-    let q = clip.quantized();
+    match &clip.positions {
+        ArchivedPositionEncoding::QuantizedU16(q) => check_quantized(q, frames, vertex_count),
+        ArchivedPositionEncoding::Predictive(p) => check_predictive(p, frames),
+    }
+}
+
+fn check_quantized(q: &ArchivedQuantizedPositions, frames: u64, vertex_count: u64) -> Result<(), String> {
     let axes_ok = (0..3).all(|a| {
         let (min, step) = (q.min[a].to_native(), q.step[a].to_native());
         min.is_finite() && step.is_finite() && step >= 0.0
@@ -306,6 +314,50 @@ fn check_clip(clip: &ArchivedClip, vertex_count: u64) -> Result<(), String> {
         return Err(format!(
             "{} quantized values, expected {expected} ({frames} frames x {vertex_count} vertices x 3)",
             q.data.len()
+        ));
+    }
+    Ok(())
+}
+
+/// The coded streams themselves are not parsed here: the decoder reads any bytes without
+/// leaving a frame's stream (a corrupt stream decodes to wrong positions, never out of bounds),
+/// and the checksum catches corruption.
+fn check_predictive(p: &ArchivedPredictivePositions, frames: u64) -> Result<(), String> {
+    let step = p.step.to_native();
+    if !all_finite(p.min.iter().chain(p.max.iter())) {
+        return Err("clip bounds are not finite".into());
+    }
+    if !(all_finite(p.origin.iter()) && step.is_finite() && step > 0.0) {
+        return Err(format!("grid origin or step {step} is not finite and positive"));
+    }
+    if p.key_interval.to_native() == 0 {
+        return Err("key frame interval 0".into());
+    }
+    if p.flags.to_native() & !coding::FLAG_NEIGHBOUR != 0 {
+        return Err(format!("unknown coding flags {:#x}", p.flags.to_native()));
+    }
+    for (name, table) in [("key", &p.key_frequencies), ("inter", &p.inter_frequencies)] {
+        if !coding::valid_table(table.iter().map(|f| f.to_native())) {
+            return Err(format!(
+                "{name} frequency table has {} entries or does not sum to {}",
+                table.len(),
+                1u32 << coding::SCALE_BITS
+            ));
+        }
+    }
+    expect_len("frame offsets", p.frame_offsets.len(), frames + 1)?;
+    let offsets = &p.frame_offsets;
+    let words = p.data.len() as u64;
+    if offsets[0].to_native() != 0 || offsets[frames as usize].to_native() as u64 != words {
+        return Err(format!("frame offsets do not run from 0 to the {words} stream words"));
+    }
+    if let Some(f) = offsets
+        .windows(2)
+        .position(|w| w[1].to_native() < w[0].to_native() + 2 * coding::STATES as u32)
+    {
+        return Err(format!(
+            "frame {f}'s stream is shorter than its {} states",
+            coding::STATES
         ));
     }
     Ok(())

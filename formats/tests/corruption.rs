@@ -193,7 +193,9 @@ fn garbage_with_a_valid_checksum_is_an_invalid_archive() {
 #[test]
 fn inconsistent_clips_are_named() {
     let mut pack = small_pack();
-    let surfpack_formats::PositionEncoding::QuantizedU16(q) = &mut pack.clips[1].positions;
+    let surfpack_formats::PositionEncoding::QuantizedU16(q) = &mut pack.clips[1].positions else {
+        panic!("small_pack's clips are on the u16 grid");
+    };
     q.data.pop();
     let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
     assert!(

@@ -92,11 +92,16 @@ fn frame(c: &mut Criterion) {
     let n = pack.vertex_count();
     let (controller, _) = mid_transition(&pack);
     let (mut out, mut scratch) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
+    let mut decode = surfpack_runtime::ScratchBuffer::new(n);
     let touched = n * (2 * 2 * 6 + 2 * 2 * 6 + 2 * 6 + 2 * 12);
     let mut group = c.benchmark_group("motion frame, 10,000 vertices");
     group.throughput(Throughput::Bytes(touched as u64));
     group.bench_function("controller sample: hybrid blend + active transition", |b| {
-        b.iter(|| controller.sample(&pack, black_box(&mut out), &mut scratch).unwrap())
+        b.iter(|| {
+            controller
+                .sample(&pack, black_box(&mut out), &mut scratch, &mut decode.get())
+                .unwrap()
+        })
     });
     let source = vec![1u8; touched];
     let mut target = vec![0u8; touched];
@@ -123,7 +128,11 @@ fn frame(c: &mut Criterion) {
     let mut group = c.benchmark_group("motion frame, 10,000 vertices, seamless");
     group.throughput(Throughput::Bytes(touched_seamless as u64));
     group.bench_function("controller sample: hybrid blend + active seamless transition", |b| {
-        b.iter(|| controller.sample(&seamless, black_box(&mut out), &mut scratch).unwrap())
+        b.iter(|| {
+            controller
+                .sample(&seamless, black_box(&mut out), &mut scratch, &mut decode.get())
+                .unwrap()
+        })
     });
     group.finish();
 }

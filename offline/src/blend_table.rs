@@ -10,7 +10,7 @@
 
 use anyhow::{bail, Result};
 use surfpack_formats::BlendCorrections;
-use surfpack_runtime::{Pack, SpaceView, Weights};
+use surfpack_runtime::{Pack, ScratchBuffer, SpaceView, Weights};
 
 /// A full (offline) nonlinear blend of time-aligned source meshes.
 pub trait NonlinearBlend {
@@ -71,10 +71,13 @@ fn bbox_diagonal(points: &[[f32; 3]]) -> f32 {
 /// gives exactly that source, time-aligned).
 pub fn source_meshes(space: &SpaceView<'_>, phase: f32, vertex_count: usize) -> Vec<Vec<[f32; 3]>> {
     let [g0, _] = space.grid();
+    let mut scratch = ScratchBuffer::new(vertex_count);
     (0..space.source_count())
         .map(|s| {
             let mut out = vec![[0.0f32; 3]; vertex_count];
-            space.sample([(s % g0) as f32, (s / g0) as f32], phase, &mut out);
+            space
+                .sample([(s % g0) as f32, (s / g0) as f32], phase, &mut scratch.get(), &mut out)
+                .expect("buffers sized for the pack");
             out
         })
         .collect()
@@ -175,6 +178,7 @@ pub fn build_corrections(
     // Start with a key every other frame of the first source's cycle.
     let mut keys = phase_frames.div_ceil(2).max(4);
     let mut linear = vec![[0.0f32; 3]; n];
+    let mut scratch = ScratchBuffer::for_pack(pack);
     loop {
         let columns = (g0 - 1) * spc + 1;
         let rows = (g1 - 1) * spc + 1;
@@ -186,7 +190,7 @@ pub fn build_corrections(
                 for i in 0..columns {
                     let u = [i as f32 / spc as f32, j as f32 / spc as f32];
                     let full = prepared.blend(&weight_pairs(&space.weights(u)))?;
-                    space.sample(u, phase, &mut linear);
+                    space.sample(u, phase, &mut scratch.get(), &mut linear)?;
                     diffs[(j * columns + i) * keys + k] = full
                         .iter()
                         .zip(&linear)
@@ -253,10 +257,11 @@ fn probe(space: &SpaceView<'_>, blender: &dyn NonlinearBlend, table: &Table, n: 
         linear: 0.0,
     };
     let mut hybrid = vec![[0.0f32; 3]; n];
+    let mut scratch = ScratchBuffer::new(n);
     let mut check =
         |u: [f32; 2], phase: f32, prepared: &dyn PreparedBlend, slot: &mut f32, linear: &mut f32| -> Result<()> {
             let full = prepared.blend(&weight_pairs(&space.weights(u)))?;
-            space.sample(u, phase, &mut hybrid);
+            space.sample(u, phase, &mut scratch.get(), &mut hybrid)?;
             *linear = linear.max(max_distance(&full, &hybrid));
             table.add_to(u, phase, &mut hybrid);
             *slot = slot.max(max_distance(&full, &hybrid));

@@ -8,11 +8,11 @@ use crate::character::Character;
 use crate::import::{self, gltf::GltfOptions, weld::WeldReport};
 use crate::manifest::{ClipEntry, Manifest, Source};
 use crate::motion_build::{encode_with_motion, MotionSummary};
-use crate::pack::{encode_character, PackReport};
+use crate::pack::{encode_character_with, PackReport};
 use anyhow::{bail, Context, Result};
 use std::path::Path;
 use surfpack_formats::write;
-use surfpack_runtime::Pack;
+use surfpack_runtime::{Pack, ScratchBuffer};
 
 /// Reports the progress of long steps (the command line draws bars; tests stay silent).
 pub trait Progress {
@@ -64,7 +64,7 @@ pub fn build_manifest(manifest: &Manifest, out: &Path, progress: &dyn Progress) 
     let bases = crate::manifest_edit::apply_edits(&mut character, &manifest.edits, progress)?;
     let (bytes, report, motion) = if manifest.spaces.is_empty() && manifest.transitions.is_none() {
         progress.stage("encode", 1);
-        let (bytes, report) = encode_character(&character)?;
+        let (bytes, report) = encode_character_with(&character, manifest.tolerance())?;
         progress.step("encoded");
         progress.finish();
         (bytes, report, None)
@@ -240,12 +240,14 @@ fn decoded_errors(character: &Character, bytes: &[u8]) -> Result<Vec<ClipSummary
     let aligned = write::aligned_copy(bytes);
     let pack = Pack::from_bytes(&aligned).map_err(|e| anyhow::anyhow!("internal error: pack does not open: {e}"))?;
     let mut decoded = vec![[0.0f32; 3]; pack.vertex_count()];
+    let mut scratch = ScratchBuffer::for_pack(&pack);
     let mut out = Vec::new();
     for (i, seq) in character.sequences.iter().enumerate() {
         let clip = pack.clip(i).context("internal error: clip missing from pack")?;
         let mut max_error = 0.0f32;
         for (f, frame) in seq.frames.iter().enumerate() {
-            clip.decode_frame(f, &mut decoded);
+            clip.decode_frame(f, &mut scratch.get(), &mut decoded)
+                .map_err(|e| anyhow::anyhow!("internal error: clip '{}' frame {f}: {e}", seq.name))?;
             for (d, s) in decoded.iter().zip(frame) {
                 for a in 0..3 {
                     max_error = max_error.max((d[a] - s[a]).abs());

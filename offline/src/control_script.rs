@@ -147,6 +147,7 @@ pub fn run_script(
     let mut parameter = controller.parameter_target();
     let n = pack.vertex_count();
     let (mut out, mut scratch) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
+    let mut decode = surfpack_runtime::ScratchBuffer::for_pack(pack);
     let mut next = 1;
     let mut events = Vec::new();
     for f in 0..frames {
@@ -168,7 +169,7 @@ pub fn run_script(
             events.push(LoggedEvent { frame: f, event });
         }
         controller
-            .sample(pack, &mut out, &mut scratch)
+            .sample(pack, &mut out, &mut scratch, &mut decode.get())
             .map_err(|e| anyhow::anyhow!("frame {f}: {e:?}"))?;
         frame(f, &out, &controller)?;
         controller.advance(pack, 1.0 / fps);

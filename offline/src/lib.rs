@@ -6,7 +6,7 @@
 //! - [`import`]: OBJ sequences and glTF 2.0 into a [`Character`]; position welding.
 //! - [`manifest`]: the TOML build manifest.
 //! - [`build`]: manifest -> character -> pack file.
-//! - [`pack`]: encoding a [`Character`] into pack bytes.
+//! - [`pack`]: encoding a [`Character`] into pack bytes; [`codec`]: the clip codec it uses.
 //! - Geometry and editing (paper section III): [`laplacian`] (G, A, L, differential coordinates),
 //!   [`basis`] (learned deformation space; [`basis_store`] to and from packs), [`laplacian_edit`] (eq. 4), [`learned_edit`] (eq. 7),
 //!   [`selection`], [`propagate`] (space-time propagation), [`sequence_edit`] (both together),
@@ -29,6 +29,7 @@ pub mod blend_table;
 pub mod build;
 pub mod character;
 pub mod cholesky;
+pub mod codec;
 pub mod control_script;
 pub mod ground_speed;
 pub mod import;

@@ -62,6 +62,9 @@ pub struct CharacterSection {
     pub weld_tolerance: Option<f32>,
     /// glTF only: the meshes (by name) that form the character. Default: every mesh of the scene.
     pub meshes: Option<Vec<String>>,
+    /// Largest vertex error of the packed clips as a fraction of the bounding-box diagonal of
+    /// all frames; 0 keeps the lossless u16 grid. Default: [`crate::codec::DEFAULT_TOLERANCE`].
+    pub tolerance: Option<f32>,
 }
 
 /// One `[[clip]]` entry.
@@ -180,6 +183,11 @@ impl Manifest {
             .unwrap_or_else(|| self.clips.iter().any(|c| matches!(c.source, Source::Gltf { .. })))
     }
 
+    /// The clips' error tolerance: the explicit setting, else [`crate::codec::DEFAULT_TOLERANCE`].
+    pub fn tolerance(&self) -> f32 {
+        self.character.tolerance.unwrap_or(crate::codec::DEFAULT_TOLERANCE)
+    }
+
     fn check(&self) -> Result<()> {
         if self.character.name.trim().is_empty() {
             bail!("[character] name is empty");
@@ -190,6 +198,11 @@ impl Manifest {
         if let Some(t) = self.character.weld_tolerance {
             if !(t.is_finite() && t >= 0.0) {
                 bail!("[character] weld_tolerance = {t} must be a finite number >= 0");
+            }
+        }
+        if let Some(t) = self.character.tolerance {
+            if !(t.is_finite() && (0.0..0.1).contains(&t)) {
+                bail!("[character] tolerance = {t} must be a number in [0, 0.1) (a fraction of the bounding-box diagonal)");
             }
         }
         for (i, clip) in self.clips.iter().enumerate() {

@@ -63,14 +63,34 @@ pub fn encode_with_motion(
     manifest: &Manifest,
     progress: &dyn crate::build::Progress,
 ) -> Result<(Vec<u8>, PackReport, MotionSummary)> {
-    encode_motion_sections(character, &manifest.spaces, manifest.transitions.as_ref(), progress)
+    encode_motion_sections_at(
+        character,
+        &manifest.spaces,
+        manifest.transitions.as_ref(),
+        manifest.tolerance(),
+        progress,
+    )
 }
 
-/// [`encode_with_motion`] with the sections given directly (no manifest file).
+/// [`encode_with_motion`] with the sections given directly (no manifest file), clips at the
+/// default tolerance.
 pub fn encode_motion_sections(
     character: &mut Character,
     space_entries: &[SpaceEntry],
     transition_section: Option<&TransitionsSection>,
+    progress: &dyn crate::build::Progress,
+) -> Result<(Vec<u8>, PackReport, MotionSummary)> {
+    let tolerance = crate::codec::DEFAULT_TOLERANCE;
+    encode_motion_sections_at(character, space_entries, transition_section, tolerance, progress)
+}
+
+/// [`encode_motion_sections`] with the clips coded at `tolerance` (see
+/// [`crate::pack::encode_character_with`]).
+pub fn encode_motion_sections_at(
+    character: &mut Character,
+    space_entries: &[SpaceEntry],
+    transition_section: Option<&TransitionsSection>,
+    tolerance: f32,
     progress: &dyn crate::build::Progress,
 ) -> Result<(Vec<u8>, PackReport, MotionSummary)> {
     for entry in space_entries {
@@ -84,7 +104,7 @@ pub fn encode_motion_sections(
     for entry in space_entries {
         prepared.push(prepare_space(character, entry)?);
     }
-    let clips = quantize_character(character)?;
+    let clips = quantize_character(character, tolerance)?;
     let mut spaces: Vec<ParametricSpace> = prepared.iter().map(|p| p.space.clone()).collect();
     let mut summaries = Vec::new();
     for (i, (entry, prep)) in space_entries.iter().zip(&prepared).enumerate() {

@@ -3,7 +3,7 @@
 use crate::character::Character;
 use anyhow::{bail, Context, Result};
 use std::path::Path;
-use surfpack_formats::{write, Clip, PackContents, ParametricSpace, Topology, Transition};
+use surfpack_formats::{write, Clip, PackContents, ParametricSpace, PositionEncoding, Topology, Transition};
 
 /// Figures about a pack just encoded.
 #[derive(Debug, Clone, PartialEq)]
@@ -17,10 +17,17 @@ pub struct PackReport {
     pub max_quantization_error: f32,
 }
 
-/// Encodes every sequence of `character` as a clip. Refuses inconsistent topology and
-/// non-finite coordinates with a message naming the clip, frame and vertex.
+/// Encodes every sequence of `character` as a clip at the default tolerance
+/// ([`crate::codec::DEFAULT_TOLERANCE`]). Refuses inconsistent topology and non-finite
+/// coordinates with a message naming the clip, frame and vertex.
 pub fn encode_character(character: &Character) -> Result<(Vec<u8>, PackReport)> {
-    let clips = quantize_character(character)?;
+    encode_character_with(character, crate::codec::DEFAULT_TOLERANCE)
+}
+
+/// [`encode_character`] at `tolerance` (largest vertex error over the bounding-box diagonal of
+/// all frames; 0 keeps the lossless u16 grid).
+pub fn encode_character_with(character: &Character, tolerance: f32) -> Result<(Vec<u8>, PackReport)> {
+    let clips = quantize_character(character, tolerance)?;
     encode_pack_contents(character, clips, Vec::new(), Vec::new())
 }
 
@@ -31,9 +38,17 @@ pub struct QuantizedClips {
     pub max_error: f32,
 }
 
-/// Quantizes every sequence of `character` (the expensive part of encoding, done once when a
-/// build assembles several packs from the same clips).
-pub fn quantize_character(character: &Character) -> Result<QuantizedClips> {
+/// Quantizes every sequence of `character` to `tolerance` (see [`encode_character_with`]) and
+/// codes it (the expensive part of encoding, done once when a build assembles several packs
+/// from the same clips). Each clip keeps the u16 grid where that is smaller.
+pub fn quantize_character(character: &Character, tolerance: f32) -> Result<QuantizedClips> {
+    if !(tolerance.is_finite() && tolerance >= 0.0) {
+        bail!(
+            "character '{}': tolerance {tolerance} is not a number >= 0",
+            character.name
+        );
+    }
+    let grid = crate::codec::grid(character, tolerance);
     let n = character.vertex_count;
     if let Some((i, t)) = character
         .triangles
@@ -59,8 +74,18 @@ pub fn quantize_character(character: &Character) -> Result<QuantizedClips> {
             seq.root_motion.as_deref(),
         )
         .with_context(|| format!("character '{}'", character.name))?;
-        max_error = max_error.max(encoded.max_error);
-        clips.push(encoded.clip);
+        let mut clip = encoded.clip;
+        let mut clip_error = encoded.max_error;
+        if let Some(grid) = &grid {
+            let (coded, error) = crate::codec::encode_clip(seq, grid, crate::codec::DEFAULT_KEY_INTERVAL);
+            let coded = PositionEncoding::Predictive(coded);
+            if crate::codec::encoded_bytes(&coded) < crate::codec::encoded_bytes(&clip.positions) {
+                clip.positions = coded;
+                clip_error = error;
+            }
+        }
+        max_error = max_error.max(clip_error);
+        clips.push(clip);
     }
     Ok(QuantizedClips { clips, max_error })
 }

@@ -9,7 +9,7 @@
 //! - any other name: declared per source, interpolated with the blend weights.
 
 use anyhow::{bail, Result};
-use surfpack_runtime::SpaceView;
+use surfpack_runtime::{ScratchBuffer, SpaceView};
 
 /// How one parameter axis gets its values.
 #[derive(Debug, Clone, PartialEq)]
@@ -52,9 +52,12 @@ pub fn measure(space: &SpaceView<'_>, measures: &[Measure], u: [f32; 2], scratch
                 let samples = 64;
                 let mut low = f32::INFINITY;
                 let mut high = f32::NEG_INFINITY;
+                let mut decode = ScratchBuffer::new(scratch.len());
                 for k in 0..samples {
                     let phase = k as f32 / samples as f32;
-                    space.sample(u, phase, scratch);
+                    space
+                        .sample(u, phase, &mut decode.get(), scratch)
+                        .expect("buffers sized for the pack");
                     let lowest = scratch.iter().map(|p| p[1]).fold(f32::INFINITY, f32::min);
                     let y = lowest + space.root_at(&w, phase).translation[1];
                     low = low.min(y);

@@ -18,7 +18,7 @@ use anyhow::{Context, Result};
 use faer::Mat;
 use glam::DVec3;
 use surfpack_formats::{Bridge, Motion, Transition};
-use surfpack_runtime::{root, ClipPlayer, Pack};
+use surfpack_runtime::{root, ClipPlayer, Pack, ScratchBuffer};
 
 use crate::laplacian::to_dvec3;
 use crate::laplacian_edit::Constraints;
@@ -87,12 +87,14 @@ fn pose(pack: &Pack<'_>, motion: Motion, phase: f64, u: [f32; 2], out: &mut [[f3
         Motion::Clip(i) => {
             let mut player = ClipPlayer::new(pack, i as usize).context("no such clip")?;
             player.set_time(phase * player.duration());
-            player.sample(pack, out)?;
+            player.sample(pack, &mut ScratchBuffer::for_pack(pack).get(), out)?;
         }
-        Motion::Space(i) => pack
-            .space(i as usize)
-            .context("no such space")?
-            .sample(u, phase as f32, out),
+        Motion::Space(i) => pack.space(i as usize).context("no such space")?.sample(
+            u,
+            phase as f32,
+            &mut ScratchBuffer::for_pack(pack).get(),
+            out,
+        )?,
     }
     Ok(())
 }

@@ -11,7 +11,7 @@
 use crate::pose_distance::{pose_distance, PoseFeature, DEFAULT_VELOCITY_WEIGHT};
 use anyhow::{bail, Result};
 use surfpack_formats::{Motion, RootKey, Transition};
-use surfpack_runtime::{root, Pack, SpaceView};
+use surfpack_runtime::{root, Pack, ScratchBuffer, SpaceView};
 
 /// Settings of the transition search.
 #[derive(Debug, Clone, PartialEq)]
@@ -132,6 +132,8 @@ fn states(pack: &Pack<'_>, m: Motion, settings: &TransitionSettings) -> Result<V
     let n = pack.vertex_count();
     let stride = n.div_ceil(settings.max_vertices.max(1)).max(1);
     let (mut now, mut prev) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
+    // One decoding cache per sequence of samples, so each moves forward frame by frame.
+    let (mut scratch_now, mut scratch_prev) = (ScratchBuffer::for_pack(pack), ScratchBuffer::for_pack(pack));
     let mut out = Vec::new();
     match m {
         Motion::Clip(i) => {
@@ -142,7 +144,7 @@ fn states(pack: &Pack<'_>, m: Motion, settings: &TransitionSettings) -> Result<V
             let dt = 1.0 / clip.fps();
             let key = |f: usize| clip.root_key(f).unwrap_or_default();
             for f in 0..frames {
-                clip.decode_frame(f, &mut now);
+                clip.decode_frame(f, &mut scratch_now.get(), &mut now)?;
                 let (p, step) = if f > 0 {
                     (f - 1, root::relative(key(f - 1), key(f)))
                 } else if clip.looping() && frames >= 2 {
@@ -153,7 +155,7 @@ fn states(pack: &Pack<'_>, m: Motion, settings: &TransitionSettings) -> Result<V
                 } else {
                     (f, RootKey::default())
                 };
-                clip.decode_frame(p, &mut prev);
+                clip.decode_frame(p, &mut scratch_prev.get(), &mut prev)?;
                 let feature = PoseFeature::new(&subsample(&now, stride), &subsample(&prev, stride), step, dt);
                 let span = if clip.looping() {
                     frames as f32
@@ -192,8 +194,8 @@ fn states(pack: &Pack<'_>, m: Motion, settings: &TransitionSettings) -> Result<V
                         let phase = k as f32 / phases as f32;
                         let back = phase - dt / duration;
                         let back = back - back.floor();
-                        space.sample(u, phase, &mut now);
-                        space.sample(u, back, &mut prev);
+                        space.sample(u, phase, &mut scratch_now.get(), &mut now)?;
+                        space.sample(u, back, &mut scratch_prev.get(), &mut prev)?;
                         let step = space_root_step(&space, u, back, phase);
                         let feature = PoseFeature::new(&subsample(&now, stride), &subsample(&prev, stride), step, dt);
                         out.push(State { phase, u, feature });

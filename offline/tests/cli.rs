@@ -193,7 +193,7 @@ fn export_writes_what_plays_within_the_quantization_bound() {
     let aligned = surfpack_formats::write::aligned_copy(&bytes);
     let pack = surfpack_runtime::Pack::from_bytes(&aligned).unwrap();
     let clip = pack.clip(0).unwrap();
-    let step = clip.positions().max_step();
+    let step = clip.max_step();
     // Half a step, plus f32 rounding at coordinates below 100 and the OBJ text's shortest
     // round-trip printing (exact).
     let bound = 0.5 * step + 4.0 * f32::EPSILON * 100.0;
@@ -247,7 +247,7 @@ fn export_in_the_source_layout_restores_the_unwelded_vertices() {
     let bytes = std::fs::read(&pack_path).unwrap();
     let aligned = surfpack_formats::write::aligned_copy(&bytes);
     let pack = surfpack_runtime::Pack::from_bytes(&aligned).unwrap();
-    let step = pack.clip(0).unwrap().positions().max_step();
+    let step = pack.clip(0).unwrap().max_step();
     let weld_tolerance = surfpack_offline::import::weld::default_tolerance(&source);
     let bound = 0.5 * step + weld_tolerance + 4.0 * f32::EPSILON * 100.0;
     let frame = &source.sequences[0].frames[7];

@@ -2,6 +2,7 @@
 //! edit -> pack with the edited clip and the learned basis it used.
 
 use std::path::Path;
+use surfpack_runtime::ScratchBuffer;
 
 use surfpack_offline::build::{build_manifest, Silent};
 use surfpack_offline::limb::{self, LimbSpec};
@@ -66,8 +67,12 @@ fn an_edit_entry_adds_an_edited_clip_and_its_basis() {
     let n = pack.vertex_count();
     let (mut a, mut b) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
     for f in 0..source.frame_count() {
-        source.decode_frame(f, &mut a);
-        edited.decode_frame(f, &mut b);
+        source
+            .decode_frame(f, &mut ScratchBuffer::new(a.len()).get(), &mut a)
+            .unwrap();
+        edited
+            .decode_frame(f, &mut ScratchBuffer::new(b.len()).get(), &mut b)
+            .unwrap();
         let moved = a
             .iter()
             .zip(&b)
@@ -80,8 +85,12 @@ fn an_edit_entry_adds_an_edited_clip_and_its_basis() {
         }
     }
     // The hand moved by about the offset at the key frame.
-    source.decode_frame(4, &mut a);
-    edited.decode_frame(4, &mut b);
+    source
+        .decode_frame(4, &mut ScratchBuffer::new(a.len()).get(), &mut a)
+        .unwrap();
+    edited
+        .decode_frame(4, &mut ScratchBuffer::new(b.len()).get(), &mut b)
+        .unwrap();
     let tip = n - 1;
     assert!(
         (b[tip][2] - a[tip][2] - 0.4).abs() < 0.02,

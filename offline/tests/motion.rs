@@ -15,6 +15,7 @@ use surfpack_offline::motion_build::{encode_motion_sections, MotionSummary};
 use surfpack_offline::transitions::average_wait;
 use surfpack_offline::tube::{Tube, FPS};
 use surfpack_offline::{Character, Sequence};
+use surfpack_runtime::ScratchBuffer;
 use surfpack_runtime::{ControllerConfig, Event, Motion, Pack, RootKey};
 
 /// The small tube (288 vertices).
@@ -80,7 +81,14 @@ fn the_hybrid_blend_reproduces_sources_and_follows_the_nonlinear_blend() {
         let c = pack.clip(clip).unwrap();
         for k in 0..8 {
             let phase = k as f32 / 8.0;
-            space.sample([u, 0.0], phase, &mut hybrid);
+            space
+                .sample(
+                    [u, 0.0],
+                    phase,
+                    &mut ScratchBuffer::new(hybrid.len()).get(),
+                    &mut hybrid,
+                )
+                .unwrap();
             let table = &pack.archive().spaces[0].phase_to_frame;
             let p = pack.archive().spaces[0].phase_samples.to_native() as usize;
             let x = phase * p as f32;
@@ -89,8 +97,18 @@ fn the_hybrid_blend_reproduces_sources_and_follows_the_nonlinear_blend() {
             let f = entry(i) + (entry(i + 1) - entry(i)) * w;
             let (i0, t) = (f.floor() as usize, f - f.floor());
             let mut next = vec![[0.0f32; 3]; n];
-            c.decode_frame(i0 % c.frame_count(), &mut source);
-            c.decode_frame((i0 + 1) % c.frame_count(), &mut next);
+            c.decode_frame(
+                i0 % c.frame_count(),
+                &mut ScratchBuffer::new(source.len()).get(),
+                &mut source,
+            )
+            .unwrap();
+            c.decode_frame(
+                (i0 + 1) % c.frame_count(),
+                &mut ScratchBuffer::new(next.len()).get(),
+                &mut next,
+            )
+            .unwrap();
             for (s, q) in source.iter_mut().zip(&next) {
                 for a in 0..3 {
                     s[a] += (q[a] - s[a]) * t;
@@ -110,7 +128,14 @@ fn the_hybrid_blend_reproduces_sources_and_follows_the_nonlinear_blend() {
     };
     for _ in 0..12 {
         let (u, phase) = (rand(), rand());
-        space.sample([u, 0.0], phase, &mut hybrid);
+        space
+            .sample(
+                [u, 0.0],
+                phase,
+                &mut ScratchBuffer::new(hybrid.len()).get(),
+                &mut hybrid,
+            )
+            .unwrap();
         let full = nonlinear_at(&space, &blender, [u, 0.0], phase, n).unwrap();
         worst.0 = worst.0.max(largest_step(&hybrid, &full) / diag);
         let mut linear = vec![[0.0f32; 3]; n];
@@ -130,8 +155,12 @@ fn linear_blend(pack: &Pack<'_>, u: f32, phase: f32, out: &mut [[f32; 3]]) {
     let space = pack.space(0).unwrap();
     let n = pack.vertex_count();
     let (mut a, mut b) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
-    space.sample([0.0, 0.0], phase, &mut a);
-    space.sample([1.0, 0.0], phase, &mut b);
+    space
+        .sample([0.0, 0.0], phase, &mut ScratchBuffer::new(a.len()).get(), &mut a)
+        .unwrap();
+    space
+        .sample([1.0, 0.0], phase, &mut ScratchBuffer::new(b.len()).get(), &mut b)
+        .unwrap();
     for ((o, p), q) in out.iter_mut().zip(&a).zip(&b) {
         for k in 0..3 {
             o[k] = p[k] * (1.0 - u) + q[k] * u;
@@ -212,7 +241,10 @@ fn transitions_are_smooth_where_a_naive_cut_jumps() {
         // A naive cut at the request: the jump's first frame, placed at the character's root.
         let r = (request * FPS).round() as usize;
         let mut first = vec![[0.0f32; 3]; pack.vertex_count()];
-        pack.clip(jump_clip).unwrap().decode_frame(0, &mut first);
+        pack.clip(jump_clip)
+            .unwrap()
+            .decode_frame(0, &mut ScratchBuffer::new(first.len()).get(), &mut first)
+            .unwrap();
         let cut: Vec<[f32; 3]> = first
             .iter()
             .map(|p| surfpack_runtime::root::transform_point(roots[r], *p))
@@ -364,7 +396,9 @@ fn a_two_parameter_space_builds_maps_and_blends() {
     let blender = PoissonBlend::new(n, &TUBE.triangles()).unwrap();
     let mut hybrid = vec![[0.0f32; 3]; n];
     let (uu, phase) = ([0.37, 0.61], 0.29);
-    space.sample(uu, phase, &mut hybrid);
+    space
+        .sample(uu, phase, &mut ScratchBuffer::new(hybrid.len()).get(), &mut hybrid)
+        .unwrap();
     let full = nonlinear_at(&space, &blender, uu, phase, n).unwrap();
     let err = largest_step(&hybrid, &full) / 1.9;
     println!("2-D hybrid vs nonlinear at {uu:?}: {err:.2e} of the diagonal");

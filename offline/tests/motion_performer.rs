@@ -14,6 +14,7 @@ use surfpack_offline::motion_build::encode_motion_sections;
 use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
 use surfpack_offline::Sequence;
 use surfpack_runtime::Pack;
+use surfpack_runtime::ScratchBuffer;
 
 /// The frame of `seq` at fractional frame `f` (looping), linearly interpolated.
 fn frame_at(seq: &Sequence, f: f32) -> Vec<[f32; 3]> {
@@ -76,9 +77,15 @@ fn the_blend_at_an_intermediate_speed_is_closer_to_the_performer_than_either_sou
             let x = phase * p as f32;
             let (i, t) = (x.floor() as usize, x - x.floor());
             let target = frame_at(&truth, table[i] + (table[i + 1] - table[i]) * t);
-            space.sample(u, phase, &mut blend);
-            space.sample([0.0, 0.0], phase, &mut walk);
-            space.sample([1.0, 0.0], phase, &mut run);
+            space
+                .sample(u, phase, &mut ScratchBuffer::new(blend.len()).get(), &mut blend)
+                .unwrap();
+            space
+                .sample([0.0, 0.0], phase, &mut ScratchBuffer::new(walk.len()).get(), &mut walk)
+                .unwrap();
+            space
+                .sample([1.0, 0.0], phase, &mut ScratchBuffer::new(run.len()).get(), &mut run)
+                .unwrap();
             e_blend += rms(&blend, &target).powi(2);
             e_walk += rms(&walk, &target).powi(2);
             e_run += rms(&run, &target).powi(2);
@@ -143,10 +150,11 @@ fn in_place_speed_is_measured_from_the_feet() {
     let pack = Pack::from_bytes(&bytes).unwrap();
     let space = pack.space(0).unwrap();
     let mut previous = range.0;
+    let mut scratch = ScratchBuffer::for_pack(&pack);
     for speed in [1.8f32, 2.35, 2.9] {
         let u = space.u_for([speed, 0.0]);
         let g = feet::ground_speed(
-            &mut |phase, out| space.sample(u, phase, out),
+            &mut |phase, out| space.sample(u, phase, &mut scratch.get(), out).unwrap(),
             space.cycle_duration(&space.weights(u)),
             pack.vertex_count(),
         )

@@ -16,6 +16,7 @@ use std::collections::VecDeque;
 use std::fmt::Write as _;
 use std::time::{Duration, Instant};
 use surfpack_runtime::root::{clip_root, compose, inverse, transform_point};
+use surfpack_runtime::ScratchBuffer;
 use surfpack_runtime::{
     motion_of, vertex_normals, ClipPlayer, Controller, ControllerConfig, EndMode, Event, Motion, Pack, RootKey,
 };
@@ -571,10 +572,19 @@ impl<'p> App<'p> {
         // Cannot fail: the buffers have one entry per vertex and the motions are the pack's.
         match &mut self.playback {
             Playback::Clips { player, .. } => {
-                let _ = player.sample(&self.pack, &mut self.positions);
+                let _ = player.sample(
+                    &self.pack,
+                    &mut ScratchBuffer::for_pack(&self.pack).get(),
+                    &mut self.positions,
+                );
             }
             Playback::Controlled(c) => {
-                let _ = c.controller.sample(&self.pack, &mut self.positions, &mut c.scratch);
+                let _ = c.controller.sample(
+                    &self.pack,
+                    &mut self.positions,
+                    &mut c.scratch,
+                    &mut ScratchBuffer::for_pack(&self.pack).get(),
+                );
             }
         }
         self.bounds = self.local_bounds();

@@ -7,7 +7,7 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 use surfpack_formats::write::{aligned_copy, encode_pack, quantize_clip, write_atomic};
 use surfpack_formats::{Checksum, PackContents, Topology};
-use surfpack_runtime::{vertex_normals, ClipPlayer, MappedPack, Pack};
+use surfpack_runtime::{vertex_normals, ClipPlayer, MappedPack, Pack, Scratch};
 
 const VERTICES: usize = 10_000;
 
@@ -70,7 +70,11 @@ fn sample_vs_copy(c: &mut Criterion) {
     let mut group = c.benchmark_group("sample_10k_vertices");
     group.throughput(Throughput::Elements(VERTICES as u64));
     group.bench_function("sample", |b| {
-        b.iter(|| player.sample(&pack, black_box(&mut out)).unwrap())
+        b.iter(|| {
+            player
+                .sample(&pack, &mut Scratch::empty(), black_box(&mut out))
+                .unwrap()
+        })
     });
     group.bench_function("copy_same_output_bytes", |b| {
         b.iter(|| black_box(&mut out).copy_from_slice(&source))
@@ -82,7 +86,11 @@ fn sample_vs_copy(c: &mut Criterion) {
 
     // The ratio, measured side by side in this run.
     let budget = Duration::from_millis(500);
-    let sample = time_per_call(budget, || player.sample(&pack, black_box(&mut out)).unwrap());
+    let sample = time_per_call(budget, || {
+        player
+            .sample(&pack, &mut Scratch::empty(), black_box(&mut out))
+            .unwrap()
+    });
     let copy = time_per_call(budget, || black_box(&mut out).copy_from_slice(black_box(&source)));
     let rate = |d: Duration| VERTICES as f64 / d.as_secs_f64() / 1e6;
     println!(

@@ -5,10 +5,11 @@
 //! space-time edit while it lasts, so the target starts in the source's pose. Plain data of
 //! bounded size; no allocation; deterministic.
 
-use crate::decode::{add_scaled_i16, blend_frames};
+use crate::codec::MAX_SOURCES;
+use crate::decode::add_scaled_i16;
 use crate::pack::motion_of;
 use crate::playback::frame_pair;
-use crate::{root, Pack, SampleError};
+use crate::{root, Pack, SampleError, Scratch};
 use heapless::Deque;
 use surfpack_formats::{Motion, RootKey};
 
@@ -393,8 +394,16 @@ impl Controller {
     }
 
     /// Writes the current frame in world space (root motion applied) into `out`, using
-    /// `scratch` (same length) for the motion being left during a blend.
-    pub fn sample(&self, pack: &Pack<'_>, out: &mut [[f32; 3]], scratch: &mut [[f32; 3]]) -> Result<(), SampleError> {
+    /// `scratch` (same length) for the motion being left during a blend. Coded clips decode
+    /// through `decode` ([`Pack::scratch_len`] words: the current motion's sources use slots
+    /// 0-3, the motion being left 4-7).
+    pub fn sample(
+        &self,
+        pack: &Pack<'_>,
+        out: &mut [[f32; 3]],
+        scratch: &mut [[f32; 3]],
+        decode: &mut Scratch<'_>,
+    ) -> Result<(), SampleError> {
         let n = pack.vertex_count();
         for buffer in [out.len(), scratch.len()] {
             if buffer != n {
@@ -404,11 +413,11 @@ impl Controller {
                 });
             }
         }
-        sample_state(pack, &self.current, out)?;
+        sample_state(pack, &self.current, decode, 0, out)?;
         add_bridge(pack, self.bridge, out);
         to_world(self.current.world, out);
         if let Some(b) = self.blend {
-            sample_state(pack, &b.from, scratch)?;
+            sample_state(pack, &b.from, decode, MAX_SOURCES / 2, scratch)?;
             add_bridge(pack, b.from_bridge, scratch);
             to_world(b.from.world, scratch);
             let a = b.progress;
@@ -574,7 +583,13 @@ fn add_bridge(pack: &Pack<'_>, bridge: Option<ActiveBridge>, out: &mut [[f32; 3]
 }
 
 /// Root-relative positions of one motion state.
-fn sample_state(pack: &Pack<'_>, s: &MotionState, out: &mut [[f32; 3]]) -> Result<(), SampleError> {
+fn sample_state(
+    pack: &Pack<'_>,
+    s: &MotionState,
+    decode: &mut Scratch<'_>,
+    first_slot: usize,
+    out: &mut [[f32; 3]],
+) -> Result<(), SampleError> {
     match s.motion {
         Motion::Clip(i) => {
             let clip = pack
@@ -582,14 +597,14 @@ fn sample_state(pack: &Pack<'_>, s: &MotionState, out: &mut [[f32; 3]]) -> Resul
                 .ok_or(SampleError::NoSuchClip { clip: i as usize })?;
             let n = clip.frame_count();
             let span = if clip.looping() { n } else { n - 1 };
-            let (i0, i1, t) = frame_pair(n, clip.looping(), s.phase * span as f64);
-            blend_frames::<false>(clip.positions(), pack.vertex_count(), i0, i1, t, 1.0, out);
+            let frames = frame_pair(n, clip.looping(), s.phase * span as f64);
+            clip.blend::<false>(frames, 1.0, decode, first_slot, out)?;
         }
         Motion::Space(i) => {
             let space = pack
                 .space(i as usize)
                 .ok_or(SampleError::NoSuchClip { clip: i as usize })?;
-            space.sample(s.u, s.phase as f32, out);
+            space.sample_from_slot(s.u, s.phase as f32, decode, first_slot, out)?;
         }
     }
     Ok(())

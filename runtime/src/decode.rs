@@ -1,6 +1,6 @@
-//! The streaming kernels of the per-frame path: decoding quantized frames and adding
-//! corrections. They walk 12 coordinates (4 vertices) at a time so per-axis constants line up
-//! with SIMD lanes; fixed-size views drop bounds checks and the compiler vectorizes the body.
+//! The streaming kernels of the per-frame path: decoding quantized frames (u16 or decoded
+//! integer grid) and adding corrections. They walk 12 coordinates (4 vertices) at a time so
+//! per-axis constants line up with SIMD lanes; fixed-size views drop bounds checks and the compiler vectorizes the body.
 
 use surfpack_formats::rkyv::rend::{i16_le, u16_le};
 use surfpack_formats::ArchivedQuantizedPositions;
@@ -44,6 +44,39 @@ pub(crate) fn blend_frames<const ACCUMULATE: bool>(
     let (o, qa, qb) = (o.into_remainder(), ca.remainder(), cb.remainder());
     for i in 0..o.len() {
         let v = min[i] + qa[i] as f32 * wa[i] + qb[i] as f32 * wb[i];
+        o[i] = if ACCUMULATE { o[i] + v } else { v };
+    }
+}
+
+/// `out (+)= weight * (origin + step * ((1 - t) * a + t * b))` over frames of integer grid
+/// coordinates (xyz interleaved), as decoded from a predictive clip.
+pub(crate) fn blend_grid<const ACCUMULATE: bool>(
+    fa: &[i32],
+    fb: &[i32],
+    origin: [f32; 3],
+    step: f32,
+    t: f32,
+    weight: f32,
+    out: &mut [[f32; 3]],
+) {
+    let len = fa.len().min(fb.len());
+    let out = &mut out.as_flattened_mut()[..len];
+    let min: [f32; LANES] = core::array::from_fn(|i| origin[i % 3] * weight);
+    let (wa, wb) = (step * (1.0 - t) * weight, step * t * weight);
+    let mut o = out.chunks_exact_mut(LANES);
+    let mut ca = fa[..len].chunks_exact(LANES);
+    let mut cb = fb[..len].chunks_exact(LANES);
+    for ((o, qa), qb) in (&mut o).zip(&mut ca).zip(&mut cb) {
+        let (o, qa, qb): (&mut [f32; LANES], &[i32; LANES], &[i32; LANES]) =
+            (o.try_into().unwrap(), qa.try_into().unwrap(), qb.try_into().unwrap());
+        for i in 0..LANES {
+            let v = min[i] + qa[i] as f32 * wa + qb[i] as f32 * wb;
+            o[i] = if ACCUMULATE { o[i] + v } else { v };
+        }
+    }
+    let (o, qa, qb) = (o.into_remainder(), ca.remainder(), cb.remainder());
+    for i in 0..o.len() {
+        let v = min[i] + qa[i] as f32 * wa + qb[i] as f32 * wb;
         o[i] = if ACCUMULATE { o[i] + v } else { v };
     }
 }

@@ -20,6 +20,7 @@
 #[cfg(feature = "std")]
 extern crate std;
 
+mod codec;
 mod controller;
 mod decode;
 #[cfg(feature = "std")]
@@ -30,6 +31,9 @@ mod playback;
 pub mod root;
 mod space;
 
+#[cfg(feature = "std")]
+pub use codec::ScratchBuffer;
+pub use codec::{Scratch, MAX_SOURCES};
 pub use controller::{Controller, ControllerConfig, Event, MotionState, EVENT_CAPACITY};
 #[cfg(feature = "std")]
 pub use mapped::{MappedPack, OpenError};

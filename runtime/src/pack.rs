@@ -1,9 +1,11 @@
 //! A validated, zero-copy view of a pack.
 
+use crate::codec::{blend_clip, scratch_words, Scratch, MAX_SOURCES};
+use crate::SampleError;
 use crate::SpaceView;
 use surfpack_formats::{
-    ArchivedClip, ArchivedMotion, ArchivedPackContents, ArchivedQuantizedPositions, ArchivedTransition, Checksum,
-    Motion, PackError, RootKey,
+    ArchivedClip, ArchivedMotion, ArchivedPackContents, ArchivedPositionEncoding, ArchivedTransition, Checksum, Motion,
+    PackError, RootKey,
 };
 
 /// A pack whose bytes passed validation. Cheap to copy; borrows the bytes.
@@ -11,6 +13,8 @@ use surfpack_formats::{
 pub struct Pack<'a> {
     root: &'a ArchivedPackContents,
     byte_len: usize,
+    /// The header's payload checksum (with the root's address it tells packs apart).
+    checksum: u64,
 }
 
 impl<'a> Pack<'a> {
@@ -26,6 +30,7 @@ impl<'a> Pack<'a> {
         Ok(Pack {
             root,
             byte_len: bytes.len(),
+            checksum: surfpack_formats::Header::parse(bytes)?.checksum,
         })
     }
 
@@ -38,6 +43,7 @@ impl<'a> Pack<'a> {
         Pack {
             root,
             byte_len: bytes.len(),
+            checksum: surfpack_formats::Header::parse(bytes).map_or(0, |h| h.checksum),
         }
     }
 
@@ -87,7 +93,31 @@ impl<'a> Pack<'a> {
 
     /// Clip `index`, if there is one.
     pub fn clip(&self, index: usize) -> Option<ClipView<'a>> {
-        self.root.clips.get(index).map(|clip| ClipView { clip })
+        self.root.clips.get(index).map(|clip| ClipView {
+            clip,
+            index,
+            pack: *self,
+        })
+    }
+
+    /// `u32` words of [`Scratch`] to sample any motion of this pack, transitions included
+    /// ([`MAX_SOURCES`] sources at once); 0 when every clip is on the plain u16 grid.
+    pub fn scratch_len(&self) -> usize {
+        let coded = self
+            .root
+            .clips
+            .iter()
+            .any(|c| matches!(c.positions, ArchivedPositionEncoding::Predictive(_)));
+        if coded {
+            scratch_words(self.vertex_count(), MAX_SOURCES)
+        } else {
+            0
+        }
+    }
+
+    /// Identifies the archive, so scratch caches of another pack are not reused.
+    pub(crate) fn identity(&self) -> u64 {
+        (self.root as *const ArchivedPackContents as usize as u64) ^ self.checksum
     }
 
     /// The index of the clip called `name`.
@@ -164,6 +194,8 @@ pub fn motion_of(m: &ArchivedMotion) -> Motion {
 #[derive(Clone, Copy)]
 pub struct ClipView<'a> {
     clip: &'a ArchivedClip,
+    index: usize,
+    pack: Pack<'a>,
 }
 
 impl<'a> ClipView<'a> {
@@ -190,19 +222,60 @@ impl<'a> ClipView<'a> {
     pub fn has_root_motion(&self) -> bool {
         self.clip.root_motion.is_some()
     }
-    /// The quantized positions.
-    pub fn positions(&self) -> &'a ArchivedQuantizedPositions {
-        self.clip.quantized()
+    /// How the positions are stored (for tools; sampling goes through [`ClipView::blend`]).
+    pub fn encoding(&self) -> &'a ArchivedPositionEncoding {
+        &self.clip.positions
+    }
+    /// Largest grid step of the positions: the decoding error is at most half of it per
+    /// coordinate.
+    pub fn max_step(&self) -> f32 {
+        self.clip.max_step()
     }
     /// Bounds of the clip's positions: (min, max) per axis.
     pub fn bounds(&self) -> ([f32; 3], [f32; 3]) {
-        let q = self.positions();
-        let min = q.min.map(|v| v.to_native());
-        let step = q.step.map(|v| v.to_native());
-        (min, core::array::from_fn(|a| min[a] + step[a] * 65535.0))
+        match &self.clip.positions {
+            ArchivedPositionEncoding::QuantizedU16(q) => {
+                let min = q.min.map(|v| v.to_native());
+                let step = q.step.map(|v| v.to_native());
+                (min, core::array::from_fn(|a| min[a] + step[a] * 65535.0))
+            }
+            ArchivedPositionEncoding::Predictive(p) => (p.min.map(|v| v.to_native()), p.max.map(|v| v.to_native())),
+        }
     }
     /// Decodes stored frame `frame` into `out` (one entry per vertex).
-    pub fn decode_frame(&self, frame: usize, out: &mut [[f32; 3]]) {
-        crate::decode::blend_frames::<false>(self.positions(), out.len(), frame, frame, 0.0, 1.0, out);
+    pub fn decode_frame(
+        &self,
+        frame: usize,
+        scratch: &mut Scratch<'_>,
+        out: &mut [[f32; 3]],
+    ) -> Result<(), SampleError> {
+        self.blend::<false>((frame, frame, 0.0), 1.0, scratch, 0, out)
+    }
+    /// `out (+)= weight * ((1 - t) * frame a + t * frame b)` for `(a, b, t)`, decoding through
+    /// scratch slot `source` when the clip is coded.
+    pub(crate) fn blend<const ACCUMULATE: bool>(
+        &self,
+        frames: (usize, usize, f32),
+        weight: f32,
+        scratch: &mut Scratch<'_>,
+        source: usize,
+        out: &mut [[f32; 3]],
+    ) -> Result<(), SampleError> {
+        let n = self.pack.vertex_count();
+        if out.len() != n {
+            return Err(SampleError::WrongBufferLength {
+                found: out.len(),
+                expected: n,
+            });
+        }
+        let count = self.frame_count();
+        if frames.0 >= count || frames.1 >= count {
+            return Err(SampleError::NoSuchFrame {
+                frame: frames.0.max(frames.1),
+                frames: count,
+            });
+        }
+        scratch.bind(self.pack.identity());
+        blend_clip::<ACCUMULATE>(self.index, self.clip, n, frames, weight, scratch, source, out)
     }
 }

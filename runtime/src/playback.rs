@@ -1,7 +1,6 @@
 //! Playing one clip: time, rate, loop or hold, and linear interpolation between stored frames.
 
-use crate::decode::blend_frames;
-use crate::Pack;
+use crate::{Pack, Scratch};
 
 /// What happens at the end of a clip.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -19,6 +18,10 @@ pub enum SampleError {
     NoSuchClip { clip: usize },
     /// The output buffer does not have one entry per vertex.
     WrongBufferLength { found: usize, expected: usize },
+    /// A stored frame past the end of its clip.
+    NoSuchFrame { frame: usize, frames: usize },
+    /// The scratch holds no slot for this pack's coded clips ([`crate::Pack::scratch_len`]).
+    ScratchTooSmall { found: usize, expected: usize },
 }
 
 impl core::fmt::Display for SampleError {
@@ -28,6 +31,11 @@ impl core::fmt::Display for SampleError {
             SampleError::WrongBufferLength { found, expected } => {
                 write!(f, "output buffer holds {found} vertices, the pack has {expected}")
             }
+            SampleError::NoSuchFrame { frame, frames } => write!(f, "frame {frame} of a clip of {frames} frames"),
+            SampleError::ScratchTooSmall { found, expected } => write!(
+                f,
+                "scratch of {found} words holds no decoding slot ({expected} words each for this pack)"
+            ),
         }
     }
 }
@@ -125,21 +133,12 @@ impl ClipPlayer {
         )
     }
     /// Writes the current frame (interpolated between the two nearest stored frames) into
-    /// `out`, one entry per vertex.
-    pub fn sample(&self, pack: &Pack<'_>, out: &mut [[f32; 3]]) -> Result<(), SampleError> {
+    /// `out`, one entry per vertex. Coded clips decode through `scratch` (one slot).
+    pub fn sample(&self, pack: &Pack<'_>, scratch: &mut Scratch<'_>, out: &mut [[f32; 3]]) -> Result<(), SampleError> {
         let clip = pack.clip(self.clip as usize).ok_or(SampleError::NoSuchClip {
             clip: self.clip as usize,
         })?;
-        let n = pack.vertex_count();
-        if out.len() != n {
-            return Err(SampleError::WrongBufferLength {
-                found: out.len(),
-                expected: n,
-            });
-        }
-        let (i0, i1, t) = self.frame_pair();
-        blend_frames::<false>(clip.positions(), n, i0, i1, t, 1.0, out);
-        Ok(())
+        clip.blend::<false>(self.frame_pair(), 1.0, scratch, 0, out)
     }
 }
 

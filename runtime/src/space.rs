@@ -2,8 +2,8 @@
 //! blend (linear blend of time-aligned sources plus precomputed nonlinear corrections), cycle
 //! duration and root path.
 
-use crate::decode::{add_scaled_i16, blend_frames};
-use crate::{root, Pack};
+use crate::decode::add_scaled_i16;
+use crate::{root, Pack, SampleError, Scratch};
 use surfpack_formats::{ArchivedParametricSpace, RootKey};
 
 /// Up to four weighted sources (bilinear on the source grid).
@@ -156,25 +156,40 @@ impl<'a> SpaceView<'a> {
         crate::playback::frame_pair(clip.frame_count(), clip.looping(), f as f64)
     }
 
-    /// The hybrid blend at blend coordinate `u` and `phase`, root-relative, into `out`.
-    pub fn sample(&self, u: [f32; 2], phase: f32, out: &mut [[f32; 3]]) {
+    /// The hybrid blend at blend coordinate `u` and `phase`, root-relative, into `out`. Coded
+    /// sources decode through `scratch` (source `s` of the space in slot `s`).
+    pub fn sample(
+        &self,
+        u: [f32; 2],
+        phase: f32,
+        scratch: &mut Scratch<'_>,
+        out: &mut [[f32; 3]],
+    ) -> Result<(), SampleError> {
+        self.sample_from_slot(u, phase, scratch, 0, out)
+    }
+
+    /// [`SpaceView::sample`] with source `s` decoding in slot `first_slot + s`.
+    pub(crate) fn sample_from_slot(
+        &self,
+        u: [f32; 2],
+        phase: f32,
+        scratch: &mut Scratch<'_>,
+        first_slot: usize,
+        out: &mut [[f32; 3]],
+    ) -> Result<(), SampleError> {
         let n = self.pack.vertex_count();
         let w = self.weights(u);
         for (i, (s, wt)) in w.iter().enumerate() {
-            let (f0, f1, t) = self.source_frames(s, phase);
-            let q = self
-                .pack
-                .clip(self.source_clip(s))
-                .expect("validated source clip")
-                .positions();
+            let frames = self.source_frames(s, phase);
+            let clip = self.pack.clip(self.source_clip(s)).expect("validated source clip");
             if i == 0 {
-                blend_frames::<false>(q, n, f0, f1, t, wt, out);
+                clip.blend::<false>(frames, wt, scratch, first_slot + s, out)?;
             } else {
-                blend_frames::<true>(q, n, f0, f1, t, wt, out);
+                clip.blend::<true>(frames, wt, scratch, first_slot + s, out)?;
             }
         }
         let Some(c) = self.space.corrections.as_ref() else {
-            return;
+            return Ok(());
         };
         let [g0, g1] = self.grid();
         let spc = c.samples_per_cell.to_native() as usize;
@@ -206,5 +221,6 @@ impl<'a> SpaceView<'a> {
                 }
             }
         }
+        Ok(())
     }
 }

@@ -3,6 +3,7 @@
 mod common;
 
 use common::*;
+use surfpack_runtime::ScratchBuffer;
 use surfpack_runtime::{Controller, ControllerConfig, Event, Motion, Pack};
 
 const DT: f32 = 1.0 / 60.0;
@@ -22,16 +23,39 @@ fn at_a_source_weight_the_blend_is_that_source() {
     let (mut blend, mut source) = (vec![[0.0f32; 3]; VERTICES], vec![[0.0f32; 3]; VERTICES]);
     for (u, clip) in [(0.0, 0), (1.0, 1)] {
         for k in 0..CYCLE_FRAMES {
-            space.sample([u, 0.0], k as f32 / CYCLE_FRAMES as f32, &mut blend);
-            pack.clip(clip).unwrap().decode_frame(k, &mut source);
+            space
+                .sample(
+                    [u, 0.0],
+                    k as f32 / CYCLE_FRAMES as f32,
+                    &mut ScratchBuffer::new(blend.len()).get(),
+                    &mut blend,
+                )
+                .unwrap();
+            pack.clip(clip)
+                .unwrap()
+                .decode_frame(k, &mut ScratchBuffer::new(source.len()).get(), &mut source)
+                .unwrap();
             assert!(largest_jump(&blend, &source) < 1e-5, "u {u} frame {k}");
         }
     }
     // Halfway, without corrections, the blend is the mean of the two sources.
     let (mut walk, mut run) = (vec![[0.0f32; 3]; VERTICES], vec![[0.0f32; 3]; VERTICES]);
-    pack.clip(0).unwrap().decode_frame(6, &mut walk);
-    pack.clip(1).unwrap().decode_frame(6, &mut run);
-    space.sample([0.5, 0.0], 6.0 / CYCLE_FRAMES as f32, &mut blend);
+    pack.clip(0)
+        .unwrap()
+        .decode_frame(6, &mut ScratchBuffer::new(walk.len()).get(), &mut walk)
+        .unwrap();
+    pack.clip(1)
+        .unwrap()
+        .decode_frame(6, &mut ScratchBuffer::new(run.len()).get(), &mut run)
+        .unwrap();
+    space
+        .sample(
+            [0.5, 0.0],
+            6.0 / CYCLE_FRAMES as f32,
+            &mut ScratchBuffer::new(blend.len()).get(),
+            &mut blend,
+        )
+        .unwrap();
     let mean: Vec<[f32; 3]> = walk
         .iter()
         .zip(&run)
@@ -48,8 +72,14 @@ fn corrections_are_added_at_their_sample_points_and_interpolated_between() {
     let (mut pa, mut pb) = (vec![[0.0f32; 3]; VERTICES], vec![[0.0f32; 3]; VERTICES]);
     // Sample 3 (u = 0.3) adds 0.003 to x; u = 0.35 sits between samples 3 and 4: 0.0035.
     for (u, dx) in [(0.3f32, 0.003f32), (0.35, 0.0035), (0.0, 0.0)] {
-        a.space(0).unwrap().sample([u, 0.0], 0.4, &mut pa);
-        b.space(0).unwrap().sample([u, 0.0], 0.4, &mut pb);
+        a.space(0)
+            .unwrap()
+            .sample([u, 0.0], 0.4, &mut ScratchBuffer::new(pa.len()).get(), &mut pa)
+            .unwrap();
+        b.space(0)
+            .unwrap()
+            .sample([u, 0.0], 0.4, &mut ScratchBuffer::new(pb.len()).get(), &mut pb)
+            .unwrap();
         for (p, q) in pa.iter().zip(&pb) {
             assert!((q[0] - p[0] - dx).abs() < 2e-6, "u {u}: {} vs {dx}", q[0] - p[0]);
             assert_eq!((p[1], p[2]), (q[1], q[2]));
@@ -145,12 +175,19 @@ fn a_request_waits_for_a_transition_point_then_blends_without_a_jump() {
         vec![[0.0f32; 3]; VERTICES],
         vec![[0.0f32; 3]; VERTICES],
     );
-    c.sample(&pack, &mut prev, &mut scratch).unwrap();
+    c.sample(
+        &pack,
+        &mut prev,
+        &mut scratch,
+        &mut ScratchBuffer::for_pack(&pack).get(),
+    )
+    .unwrap();
     // Frames outside the blend play one source alone: walk/run before, the jump after.
     let (mut started, mut finished, mut largest_in_transition, mut largest_alone) = (None, None, 0.0f32, 0.0f32);
     for frame in 0..120 {
         c.advance(&pack, DT);
-        c.sample(&pack, &mut out, &mut scratch).unwrap();
+        c.sample(&pack, &mut out, &mut scratch, &mut ScratchBuffer::for_pack(&pack).get())
+            .unwrap();
         let jump_size = largest_jump(&out, &prev);
         if started.is_some() && finished.is_none() {
             largest_in_transition = largest_in_transition.max(jump_size);
@@ -217,7 +254,8 @@ fn identical_inputs_give_identical_frames() {
                 c.request(pack, target);
             }
             c.advance(pack, DT);
-            c.sample(pack, &mut out, &mut scratch).unwrap();
+            c.sample(pack, &mut out, &mut scratch, &mut ScratchBuffer::for_pack(pack).get())
+                .unwrap();
             all.extend(out.iter().flat_map(|p| p.map(f32::to_bits)));
         }
         all
@@ -257,8 +295,20 @@ fn a_bridge_adds_its_displacement_while_it_lasts_and_nothing_after() {
                 since_start = Some(0.0f32);
             }
         }
-        a.sample(&plain, &mut pa, &mut scratch).unwrap();
-        b.sample(&bridged, &mut pb, &mut scratch).unwrap();
+        a.sample(
+            &plain,
+            &mut pa,
+            &mut scratch,
+            &mut ScratchBuffer::for_pack(&plain).get(),
+        )
+        .unwrap();
+        b.sample(
+            &bridged,
+            &mut pb,
+            &mut scratch,
+            &mut ScratchBuffer::for_pack(&bridged).get(),
+        )
+        .unwrap();
         assert_eq!(a.world_root(), b.world_root(), "frame {frame}");
         // Expected difference: the bridge at its time, weighted by the blend into the target.
         let expected = |v: usize| -> [f32; 3] {

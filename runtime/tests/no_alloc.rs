@@ -7,6 +7,7 @@ mod counting_alloc;
 use counting_alloc::allocations_during;
 use surfpack_formats::write::{aligned_copy, encode_pack, quantize_clip};
 use surfpack_formats::{PackContents, Topology};
+use surfpack_runtime::ScratchBuffer;
 use surfpack_runtime::{vertex_normals, ClipPlayer, Controller, ControllerConfig, Motion, Pack};
 
 #[test]
@@ -43,7 +44,9 @@ fn ten_thousand_frames_allocate_nothing() {
         let mut checksum = 0.0f32;
         for _ in 0..10_000 {
             player.advance(1.0 / 60.0);
-            player.sample(&pack, &mut positions).unwrap();
+            player
+                .sample(&pack, &mut ScratchBuffer::for_pack(&pack).get(), &mut positions)
+                .unwrap();
             vertex_normals(&positions, pack.triangles(), &mut normals);
             checksum += positions[7][1] + normals[7][0];
         }
@@ -79,7 +82,8 @@ fn ten_thousand_controller_frames_with_transitions_allocate_nothing() {
                 c.request(&pack, to);
             }
             c.advance(&pack, 1.0 / 60.0);
-            c.sample(&pack, &mut out, &mut scratch).unwrap();
+            c.sample(&pack, &mut out, &mut scratch, &mut ScratchBuffer::for_pack(&pack).get())
+                .unwrap();
             bridged += c.bridging() as u32;
             while let Some(e) = c.poll_event() {
                 started += matches!(e, surfpack_runtime::Event::Started { .. }) as u32;

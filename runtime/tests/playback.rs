@@ -2,6 +2,7 @@
 
 use surfpack_formats::write::{aligned_copy, encode_pack, quantize_clip, AlignedBytes};
 use surfpack_formats::{PackContents, Topology};
+use surfpack_runtime::ScratchBuffer;
 use surfpack_runtime::{vertex_normals, ClipPlayer, EndMode, Pack};
 
 const VERTICES: usize = 500;
@@ -59,7 +60,9 @@ fn every_stored_frame_plays_back_within_half_a_quantization_step() {
     let mut out = vec![[0.0f32; 3]; VERTICES];
     for (f, frame) in source.iter().enumerate() {
         player.set_time(f as f64 / FPS as f64);
-        player.sample(&pack, &mut out).unwrap();
+        player
+            .sample(&pack, &mut ScratchBuffer::for_pack(&pack).get(), &mut out)
+            .unwrap();
         for (v, (got, want)) in out.iter().zip(frame).enumerate() {
             for a in 0..3 {
                 let err = (got[a] - want[a]).abs();
@@ -83,11 +86,15 @@ fn halfway_between_two_frames_is_their_mean() {
     );
     let mut player = ClipPlayer::new(&pack, 0).unwrap();
     for f in 0..FRAMES - 1 {
-        clip.decode_frame(f, &mut a);
-        clip.decode_frame(f + 1, &mut b);
+        clip.decode_frame(f, &mut ScratchBuffer::new(a.len()).get(), &mut a)
+            .unwrap();
+        clip.decode_frame(f + 1, &mut ScratchBuffer::new(b.len()).get(), &mut b)
+            .unwrap();
         player.set_time((f as f64 + 0.5) / FPS as f64);
         assert_eq!(player.frame_pair(), (f, f + 1, 0.5));
-        player.sample(&pack, &mut mid).unwrap();
+        player
+            .sample(&pack, &mut ScratchBuffer::for_pack(&pack).get(), &mut mid)
+            .unwrap();
         for v in 0..VERTICES {
             for ax in 0..3 {
                 let mean = 0.5 * (a[v][ax] + b[v][ax]);
@@ -137,8 +144,13 @@ fn hold_clamps_at_both_ends() {
     assert_eq!(player.frame_pair(), (FRAMES - 1, FRAMES - 1, 0.0));
     let mut out = vec![[0.0f32; 3]; VERTICES];
     let mut last = vec![[0.0f32; 3]; VERTICES];
-    player.sample(&pack, &mut out).unwrap();
-    pack.clip(0).unwrap().decode_frame(FRAMES - 1, &mut last);
+    player
+        .sample(&pack, &mut ScratchBuffer::for_pack(&pack).get(), &mut out)
+        .unwrap();
+    pack.clip(0)
+        .unwrap()
+        .decode_frame(FRAMES - 1, &mut ScratchBuffer::new(last.len()).get(), &mut last)
+        .unwrap();
     assert_eq!(out, last);
     player.set_rate(-2.0);
     player.advance(100.0);
@@ -152,7 +164,9 @@ fn a_wrong_buffer_or_clip_is_an_error_not_a_panic() {
     let pack = Pack::from_bytes(&bytes).unwrap();
     let player = ClipPlayer::new(&pack, 0).unwrap();
     let mut short = vec![[0.0f32; 3]; VERTICES - 1];
-    assert!(player.sample(&pack, &mut short).is_err());
+    assert!(player
+        .sample(&pack, &mut ScratchBuffer::for_pack(&pack).get(), &mut short)
+        .is_err());
     assert!(ClipPlayer::new(&pack, 1).is_none());
 }
 

@@ -65,7 +65,7 @@ pub fn max_difference(baked: &[[f32; 3]], source: &[[f32; 3]], map: Option<&[u32
 /// rounding of `min + q * step` at the clip's largest coordinate.
 pub fn quantization_bound(clip: &surfpack_runtime::ClipView) -> f32 {
     let (min, max) = clip.bounds();
-    let step = clip.positions().max_step();
+    let step = clip.max_step();
     let largest = min.iter().chain(&max).fold(0.0f32, |m, v| m.max(v.abs()));
     0.5 * step + 4.0 * f32::EPSILON * largest
 }

@@ -4,6 +4,7 @@
 use std::path::Path;
 use surfpack_offline::build::{build_manifest, Silent};
 use surfpack_offline::manifest::{Manifest, Source};
+use surfpack_runtime::ScratchBuffer;
 use surfpack_runtime::{ClipPlayer, MappedPack};
 use surfpack_tests::reference::Reference;
 use surfpack_tests::{diagonal, max_difference, quantization_bound, repo_data, shared_data, synthetic};
@@ -56,7 +57,9 @@ fn build_and_compare(dir: &Path, manifest_text: &str, source: &Path, fps: f32) -
         let mut player = ClipPlayer::new(&pack, c).unwrap();
         for f in 0..clip.frame_count() {
             player.set_time(f as f64 / clip.fps() as f64);
-            player.sample(&pack, &mut positions).unwrap();
+            player
+                .sample(&pack, &mut ScratchBuffer::for_pack(&pack).get(), &mut positions)
+                .unwrap();
             let t = start + ((first + f) as f32 / fps).min(end - start);
             let err = max_difference(&positions, &reference.positions(Some(a), t), Some(&map));
             // Quantization (half a step) plus the weld tolerance and f32 noise.
@@ -199,7 +202,9 @@ fn obj_sequence_end_to_end_in_natural_order() {
     let mut player = ClipPlayer::new(&pack, 0).unwrap();
     for f in 0..12 {
         player.set_time(f as f64 / 24.0);
-        player.sample(&pack, &mut out).unwrap();
+        player
+            .sample(&pack, &mut ScratchBuffer::for_pack(&pack).get(), &mut out)
+            .unwrap();
         let err = max_difference(&out, &frame(f), None);
         assert!(err <= bound, "frame {f}: {err} > {bound}");
     }

@@ -9,6 +9,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
 use surfpack_runtime::MappedPack;
+use surfpack_runtime::ScratchBuffer;
 
 use surfpack_offline::build::Silent;
 use surfpack_offline::character::{Character, Sequence};
@@ -86,7 +87,8 @@ fn character_from_pack(mapped: &MappedPack) -> Result<(Character, Vec<UsedBasis>
         let frames = (0..clip.frame_count())
             .map(|f| {
                 let mut out = vec![[0.0f32; 3]; n];
-                clip.decode_frame(f, &mut out);
+                clip.decode_frame(f, &mut ScratchBuffer::new(out.len()).get(), &mut out)
+                    .unwrap();
                 out
             })
             .collect();

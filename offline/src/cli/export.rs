@@ -3,6 +3,7 @@
 use anyhow::{bail, Context, Result};
 use std::fmt::Write as _;
 use std::path::PathBuf;
+use surfpack_runtime::ScratchBuffer;
 use surfpack_runtime::{MappedPack, Pack};
 
 #[derive(Debug, clap::Args)]
@@ -68,7 +69,8 @@ pub fn run(args: Args) -> Result<()> {
     let mut positions = vec![[0.0f32; 3]; pack.vertex_count()];
     let written = range.len();
     for f in range {
-        clip.decode_frame(f, &mut positions);
+        clip.decode_frame(f, &mut ScratchBuffer::new(positions.len()).get(), &mut positions)
+            .unwrap();
         let path = args.out.join(format!("{}_{f:04}.obj", sanitize(clip.name())));
         let text = match args.format {
             Format::Obj => obj_text(

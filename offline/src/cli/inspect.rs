@@ -3,7 +3,7 @@
 use anyhow::Result;
 use serde_json::json;
 use std::path::PathBuf;
-use surfpack_formats::{Header, MAGIC};
+use surfpack_formats::{ArchivedPositionEncoding, Header, MAGIC};
 use surfpack_runtime::MappedPack;
 
 #[derive(Debug, clap::Args)]
@@ -70,7 +70,15 @@ pub fn run(args: Args) -> Result<()> {
     let mut clips = Vec::new();
     for i in 0..pack.clip_count() {
         let clip = pack.clip(i).expect("index below clip_count");
-        let positions = clip.positions().data.len() * 2;
+        let (encoding, positions) = match clip.encoding() {
+            ArchivedPositionEncoding::QuantizedU16(q) => ("u16 grid".to_string(), q.data.len() * 2),
+            ArchivedPositionEncoding::Predictive(p) => (
+                format!("predictive, key every {}", p.key_interval),
+                p.data.len() * 2
+                    + p.frame_offsets.len() * 4
+                    + (p.key_frequencies.len() + p.inter_frequencies.len()) * 2,
+            ),
+        };
         let root = if clip.has_root_motion() {
             clip.frame_count() * 16
         } else {
@@ -78,7 +86,7 @@ pub fn run(args: Args) -> Result<()> {
         };
         sections.push((format!("clip '{}'", clip.name()), positions + root));
         let (min, max) = clip.bounds();
-        let max_step = clip.positions().max_step();
+        let max_step = clip.max_step();
         clips.push(json!({
             "name": clip.name(),
             "frames": clip.frame_count(),
@@ -88,6 +96,7 @@ pub fn run(args: Args) -> Result<()> {
             "root_motion": clip.has_root_motion(),
             "bounds": { "min": min, "max": max },
             "max_quantization_step": max_step,
+            "encoding": encoding,
             "bytes": positions + root,
         }));
     }
@@ -101,6 +110,7 @@ pub fn run(args: Args) -> Result<()> {
             "name": pack.name(),
             "bytes": pack.byte_len(),
             "vertex_count": pack.vertex_count(),
+            "scratch_bytes": pack.scratch_len() * 4,
             "triangle_count": pack.triangle_count(),
             "has_uvs": uv_count > 0,
             "source_vertex_count": source_count,
@@ -128,6 +138,11 @@ pub fn run(args: Args) -> Result<()> {
     println!("  name     {}", pack.name());
     println!("  bytes    {}", pack.byte_len());
     println!("  vertices {}", pack.vertex_count());
+    println!(
+        "  scratch  {} bytes to decode (Pack::scratch_len: {} u32 words)",
+        pack.scratch_len() * 4,
+        pack.scratch_len()
+    );
     println!("  triangles {}", pack.triangle_count());
     match source_count {
         Some(n) => println!("  welded   from {n} source vertices"),
@@ -140,7 +155,7 @@ pub fn run(args: Args) -> Result<()> {
     println!("  clips");
     for c in &clips {
         println!(
-            "    {:<20} {:>5} frames  {:>6.2} fps  {:>6.3} s  loop {:<5}  bounds {} .. {}",
+            "    {:<20} {:>5} frames  {:>6.2} fps  {:>6.3} s  loop {:<5}  bounds {} .. {}  {}",
             c["name"].as_str().unwrap_or_default(),
             c["frames"],
             c["fps"].as_f64().unwrap_or_default(),
@@ -148,6 +163,7 @@ pub fn run(args: Args) -> Result<()> {
             c["looping"],
             fmt_vec(&c["bounds"]["min"]),
             fmt_vec(&c["bounds"]["max"]),
+            c["encoding"].as_str().unwrap_or_default(),
         );
     }
     Ok(())

@@ -3,6 +3,7 @@
 use anyhow::Result;
 use std::path::PathBuf;
 use surfpack_runtime::MappedPack;
+use surfpack_runtime::ScratchBuffer;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -20,7 +21,8 @@ pub fn run(args: Args) -> Result<()> {
     for i in 0..pack.clip_count() {
         let clip = pack.clip(i).expect("index below clip_count");
         for f in 0..clip.frame_count() {
-            clip.decode_frame(f, &mut frame);
+            clip.decode_frame(f, &mut ScratchBuffer::new(frame.len()).get(), &mut frame)
+                .unwrap();
             if let Some(v) = frame.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
                 anyhow::bail!(
                     "{}: clip '{}' frame {f} vertex {v} decodes to a non-finite position",

@@ -1,0 +1,111 @@
+//! The definitions the predictive position coder and its decoder share (format version 4):
+//! residuals, their alphabet and the rANS stream. The encoder lives in the builder
+//! (`offline/src/codec/`), the decoder in the runtime (`runtime/src/codec.rs`).
+//!
+//! Positions sit on a uniform grid, `value = origin[a] + q * step`. Frame `f`'s integer
+//! coordinates `q_f[v][a]` become one residual per coordinate, in the order `c = 3 v + a`:
+//!
+//! - key frame (`f % key_interval == 0`): `r = q_f[v][a] - q_f[v - 1][a]` (0 for `v = 0`);
+//! - other frames: with `d[v][a] = q_f[v][a] - q_{f-1}[v][a]`, `r = d[v][a] - d[v - 1][a]` when
+//!   [`FLAG_NEIGHBOUR`] is set (0 for `v = 0`), else `r = d[v][a]`.
+//!
+//! All arithmetic is on wrapping 32-bit integers. A residual is zigzag mapped (`z = 2r` for
+//! `r >= 0`, `-2r - 1` otherwise) and coded as a symbol plus extra bits ([`symbol_of`]). Each
+//! frame is one rANS stream of 16-bit words with [`STATES`] interleaved 32-bit states: the
+//! symbol and extra bits of coordinate `c` use state `c % STATES`.
+
+/// Symbols below this are zigzag values themselves.
+pub const DIRECT_SYMBOLS: u32 = 16;
+/// Alphabet size: the direct symbols, then one per bit length 5..=32 of larger values.
+pub const SYMBOLS: usize = DIRECT_SYMBOLS as usize + 28;
+/// Frequencies of a table sum to `1 << SCALE_BITS`.
+pub const SCALE_BITS: u32 = 12;
+/// Interleaved rANS states per frame stream.
+pub const STATES: usize = 4;
+/// Lower bound of a normalized rANS state; states live in `[RANS_L, 2^32)`.
+pub const RANS_L: u32 = 1 << 16;
+/// Extra bits are coded in chunks of at most this many bits, the lowest chunk first.
+pub const EXTRA_CHUNK_BITS: u32 = 16;
+/// Flag bit of [`crate::PredictivePositions::flags`]: inter frames predict a vertex's motion
+/// from the motion of the vertex before it.
+pub const FLAG_NEIGHBOUR: u32 = 1;
+
+/// Zigzag: 0, -1, 1, -2, 2, ... to 0, 1, 2, 3, 4, ...
+#[inline]
+pub fn zigzag(r: i32) -> u32 {
+    ((r << 1) ^ (r >> 31)) as u32
+}
+
+/// The inverse of [`zigzag`].
+#[inline]
+pub fn unzigzag(z: u32) -> i32 {
+    ((z >> 1) as i32) ^ -((z & 1) as i32)
+}
+
+/// The symbol of zigzag value `z` and its extra bits `(symbol, count, bits)`: values below
+/// [`DIRECT_SYMBOLS`] are their own symbol with no extra bits; a larger value of bit length `b`
+/// is symbol `DIRECT_SYMBOLS + b - 5` followed by its `b - 1` low bits (the top bit is implied).
+#[inline]
+pub fn symbol_of(z: u32) -> (u32, u32, u32) {
+    if z < DIRECT_SYMBOLS {
+        (z, 0, 0)
+    } else {
+        let b = 32 - z.leading_zeros();
+        (DIRECT_SYMBOLS + b - 5, b - 1, z & ((1u32 << (b - 1)) - 1))
+    }
+}
+
+/// Number of extra bits after `symbol`.
+#[inline]
+pub fn extra_bits(symbol: u32) -> u32 {
+    if symbol < DIRECT_SYMBOLS {
+        0
+    } else {
+        symbol - DIRECT_SYMBOLS + 4
+    }
+}
+
+/// The zigzag value of `symbol` with extra bits `bits`.
+#[inline]
+pub fn value_of(symbol: u32, bits: u32) -> u32 {
+    if symbol < DIRECT_SYMBOLS {
+        symbol
+    } else {
+        let count = extra_bits(symbol);
+        (1u32 << count) | bits
+    }
+}
+
+/// Whether `frequencies` is a usable table: [`SYMBOLS`] entries summing to `1 << SCALE_BITS`.
+pub fn valid_table(frequencies: impl IntoIterator<Item = u16>) -> bool {
+    let mut count = 0usize;
+    let mut sum = 0u32;
+    for f in frequencies {
+        count += 1;
+        sum += f as u32;
+    }
+    count == SYMBOLS && sum == 1 << SCALE_BITS
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn zigzag_round_trips_at_the_extremes() {
+        for r in [0, 1, -1, 2, -2, 1000, -1000, i32::MAX, i32::MIN] {
+            assert_eq!(unzigzag(zigzag(r)), r);
+        }
+        assert_eq!([0, -1, 1, -2].map(zigzag), [0, 1, 2, 3]);
+    }
+
+    #[test]
+    fn every_value_has_a_symbol_that_gives_it_back() {
+        for z in (0..70_000u32).chain([u32::MAX, u32::MAX - 1, 1 << 31, (1 << 31) - 1]) {
+            let (s, count, bits) = symbol_of(z);
+            assert!((s as usize) < SYMBOLS, "{z}");
+            assert_eq!(count, extra_bits(s));
+            assert_eq!(value_of(s, bits), z);
+        }
+    }
+}

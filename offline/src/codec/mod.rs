@@ -1,0 +1,167 @@
+//! The clip codec (issue 12): positions quantized to an error bound, predicted, and entropy
+//! coded, decoded by the runtime with bounded work per frame. The bytes are specified in
+//! `surfpack_formats::coding` and `docs/FORMAT.md`.
+//!
+//! - Quantization: one uniform grid for the whole character, step `2 e / sqrt(3)` for a
+//!   tolerance `e` on the vertex distance, so every vertex decodes within `e` of its source.
+//! - Prediction: key frames every `key_interval` frames from the previous vertex, the other
+//!   frames from the previous frame, optionally with the previous vertex's motion
+//!   ([`coding::FLAG_NEIGHBOUR`]); the encoder keeps whichever is smaller for the clip.
+//! - Entropy coding: [`rans`], static per-clip tables for key and inter frames.
+//!
+//! The encoding is chosen per clip: the plain u16 grid stays where it is smaller.
+
+pub mod rans;
+
+use crate::character::{Character, Sequence};
+use rans::Table;
+use surfpack_formats::coding::{self, zigzag, SYMBOLS};
+use surfpack_formats::{PositionEncoding, PredictivePositions};
+
+/// The default tolerance: the largest vertex error as a fraction of the bounding-box diagonal
+/// of all frames. Below what gltfpack's default quantization gives on the shared test data
+/// (1.4e-4 to 4.7e-4), and about 1/100 of a pixel of a character filling a 1080p screen.
+pub const DEFAULT_TOLERANCE: f32 = 1e-4;
+/// Frames between key frames: the most a jump to an arbitrary frame decodes.
+pub const DEFAULT_KEY_INTERVAL: u32 = 32;
+
+/// The character-wide grid: `value = origin + q * step`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Grid {
+    pub origin: [f32; 3],
+    pub step: f32,
+    /// The error bound it was made for (absolute, a vertex distance).
+    pub max_error: f32,
+}
+
+/// Diagonal of the bounding box of every frame of every sequence, and its min corner.
+pub fn bounds(character: &Character) -> ([f32; 3], f32) {
+    let mut min = [f32::INFINITY; 3];
+    let mut max = [f32::NEG_INFINITY; 3];
+    for p in character.sequences.iter().flat_map(|s| s.frames.iter().flatten()) {
+        for a in 0..3 {
+            min[a] = min[a].min(p[a]);
+            max[a] = max[a].max(p[a]);
+        }
+    }
+    let diagonal = (0..3).map(|a| (max[a] - min[a]).powi(2)).sum::<f32>().sqrt();
+    (min, diagonal)
+}
+
+/// The grid for `tolerance` (a fraction of the diagonal), or `None` when the tolerance is 0
+/// (lossless u16 grid) or the character has no extent.
+pub fn grid(character: &Character, tolerance: f32) -> Option<Grid> {
+    let (origin, diagonal) = bounds(character);
+    let max_error = tolerance * diagonal;
+    // Per-axis rounding error of step/2 on three axes gives a vertex distance of sqrt(3)/2
+    // step; a hair under, so float rounding cannot push a vertex over the bound.
+    let step = 2.0 * max_error / 3f32.sqrt() * 0.999;
+    (tolerance > 0.0 && step.is_finite() && step > 0.0 && origin.iter().all(|o| o.is_finite())).then_some(Grid {
+        origin,
+        step,
+        max_error,
+    })
+}
+
+/// A clip's frames on the grid, xyz interleaved per vertex, the largest coordinate error, and
+/// the bounds of the decoded positions.
+fn quantize(seq: &Sequence, grid: &Grid) -> (Vec<Vec<i32>>, f32, [[f32; 3]; 2]) {
+    let mut max_error = 0.0f32;
+    let mut bounds = [[f32::INFINITY; 3], [f32::NEG_INFINITY; 3]];
+    let frames = seq
+        .frames
+        .iter()
+        .map(|frame| {
+            let mut q = Vec::with_capacity(frame.len() * 3);
+            for p in frame {
+                for a in 0..3 {
+                    let v = ((p[a] - grid.origin[a]) / grid.step).round() as i32;
+                    let decoded = grid.origin[a] + v as f32 * grid.step;
+                    max_error = max_error.max((decoded - p[a]).abs());
+                    bounds[0][a] = bounds[0][a].min(decoded);
+                    bounds[1][a] = bounds[1][a].max(decoded);
+                    q.push(v);
+                }
+            }
+            q
+        })
+        .collect();
+    (frames, max_error, bounds)
+}
+
+/// The zigzag residuals of frame `f` (see `surfpack_formats::coding`).
+fn residuals(q: &[Vec<i32>], f: usize, key_interval: usize, neighbour: bool, out: &mut Vec<u32>) {
+    out.clear();
+    let frame = &q[f];
+    if f % key_interval == 0 {
+        let mut previous = [0i32; 3];
+        for (c, &v) in frame.iter().enumerate() {
+            out.push(zigzag(v.wrapping_sub(previous[c % 3])));
+            previous[c % 3] = v;
+        }
+    } else {
+        let before = &q[f - 1];
+        let mut motion = [0i32; 3];
+        for (c, (&v, &b)) in frame.iter().zip(before).enumerate() {
+            let d = v.wrapping_sub(b);
+            let predicted = if neighbour { motion[c % 3] } else { 0 };
+            out.push(zigzag(d.wrapping_sub(predicted)));
+            motion[c % 3] = d;
+        }
+    }
+}
+
+/// Codes `seq` on `grid` with key frames every `key_interval` frames, trying both inter
+/// predictors and keeping the smaller. Also returns the largest coordinate error.
+pub fn encode_clip(seq: &Sequence, grid: &Grid, key_interval: u32) -> (PredictivePositions, f32) {
+    let (q, max_error, [min, max]) = quantize(seq, grid);
+    let k = key_interval.max(1) as usize;
+    let best = [true, false]
+        .into_iter()
+        .map(|neighbour| encode_with(&q, grid, k, neighbour))
+        .min_by_key(|p| p.data.len())
+        .expect("two candidates");
+    (PredictivePositions { min, max, ..best }, max_error)
+}
+
+fn encode_with(q: &[Vec<i32>], grid: &Grid, k: usize, neighbour: bool) -> PredictivePositions {
+    let mut key_counts = [0u64; SYMBOLS];
+    let mut inter_counts = [0u64; SYMBOLS];
+    let mut values = Vec::new();
+    for f in 0..q.len() {
+        residuals(q, f, k, neighbour, &mut values);
+        let counts = if f % k == 0 { &mut key_counts } else { &mut inter_counts };
+        rans::count(&values, counts);
+    }
+    let key = Table::from_counts(&key_counts);
+    let inter = Table::from_counts(&inter_counts);
+    let mut data = Vec::new();
+    let mut frame_offsets = vec![0u32];
+    for f in 0..q.len() {
+        residuals(q, f, k, neighbour, &mut values);
+        rans::encode_frame(&values, if f % k == 0 { &key } else { &inter }, &mut data);
+        frame_offsets.push(data.len() as u32);
+    }
+    PredictivePositions {
+        min: grid.origin,
+        max: grid.origin,
+        origin: grid.origin,
+        step: grid.step,
+        key_interval: k as u32,
+        flags: if neighbour { coding::FLAG_NEIGHBOUR } else { 0 },
+        key_frequencies: key.frequencies.to_vec(),
+        inter_frequencies: inter.frequencies.to_vec(),
+        frame_offsets,
+        data,
+    }
+}
+
+/// Bytes an encoding takes in a pack (its arrays; the fixed fields are the same for all).
+pub fn encoded_bytes(encoding: &PositionEncoding) -> usize {
+    match encoding {
+        PositionEncoding::QuantizedU16(q) => q.data.len() * 2,
+        PositionEncoding::Predictive(p) => {
+            p.data.len() * 2 + p.frame_offsets.len() * 4 + (p.key_frequencies.len() + p.inter_frequencies.len()) * 2
+        }
+    }
+}

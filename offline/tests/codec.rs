@@ -1,0 +1,161 @@
+//! The clip codec (issue 12) end to end: encoded by the builder, decoded by the runtime.
+
+use surfpack_formats::write::aligned_copy;
+use surfpack_formats::{Checksum, PackContents, PositionEncoding};
+use surfpack_offline::character::Character;
+use surfpack_offline::codec;
+use surfpack_offline::limb::{limb_character, LimbSpec};
+use surfpack_offline::pack::encode_character_with;
+use surfpack_runtime::{ClipPlayer, Pack, Scratch, ScratchBuffer};
+
+/// The flexing limb with a teleport in the middle of its clip (large residuals: the escape
+/// symbols and their extra bits).
+fn limb() -> Character {
+    let mut c = limb_character(&LimbSpec::with_vertex_count(600, 70));
+    let frames = &mut c.sequences[0].frames;
+    for frame in frames[40..45].iter_mut() {
+        for p in frame.iter_mut() {
+            p[0] += 3.0;
+        }
+    }
+    c
+}
+
+fn distance(a: [f32; 3], b: [f32; 3]) -> f32 {
+    (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f32>().sqrt()
+}
+
+fn contents(bytes: &[u8]) -> PackContents {
+    let aligned = aligned_copy(bytes);
+    let archived = surfpack_formats::validate(&aligned, Checksum::Verify).unwrap();
+    surfpack_formats::rkyv::deserialize::<PackContents, surfpack_formats::rkyv::rancor::Error>(archived).unwrap()
+}
+
+#[test]
+fn every_frame_decodes_within_the_tolerance_and_smaller_than_the_u16_grid() {
+    let character = limb();
+    let (_, diagonal) = codec::bounds(&character);
+    let tolerance = 1e-4;
+    let (coded, _) = encode_character_with(&character, tolerance).unwrap();
+    let (raw, _) = encode_character_with(&character, 0.0).unwrap();
+    assert!(
+        matches!(contents(&coded).clips[0].positions, PositionEncoding::Predictive(_)),
+        "the limb is not coded"
+    );
+    assert!(matches!(
+        contents(&raw).clips[0].positions,
+        PositionEncoding::QuantizedU16(_)
+    ));
+    println!("limb: {} bytes coded, {} on the u16 grid", coded.len(), raw.len());
+    assert!(coded.len() * 3 < raw.len(), "{} vs {}", coded.len(), raw.len());
+
+    let aligned = aligned_copy(&coded);
+    let pack = Pack::from_bytes(&aligned).unwrap();
+    let mut scratch = ScratchBuffer::for_pack(&pack);
+    let mut out = vec![[0.0f32; 3]; pack.vertex_count()];
+    let mut worst = 0.0f32;
+    for (f, frame) in character.sequences[0].frames.iter().enumerate() {
+        pack.clip(0)
+            .unwrap()
+            .decode_frame(f, &mut scratch.get(), &mut out)
+            .unwrap();
+        for (d, s) in out.iter().zip(frame) {
+            worst = worst.max(distance(*d, *s));
+        }
+    }
+    println!("largest error {:.3e} of the diagonal", worst / diagonal);
+    assert!(worst <= tolerance * diagonal, "{worst} > {}", tolerance * diagonal);
+    // Not far below either: the grid is as coarse as the tolerance allows.
+    assert!(worst > 0.3 * tolerance * diagonal, "{worst} is far below the tolerance");
+}
+
+#[test]
+fn any_order_of_access_gives_the_same_bits_as_playing_forwards() {
+    let character = limb();
+    let (bytes, _) = encode_character_with(&character, 2e-4).unwrap();
+    let aligned = aligned_copy(&bytes);
+    let pack = Pack::from_bytes(&aligned).unwrap();
+    let clip = pack.clip(0).unwrap();
+    let frames = clip.frame_count();
+    let n = pack.vertex_count();
+    let mut forwards = Vec::new();
+    let mut scratch = ScratchBuffer::for_pack(&pack);
+    let mut out = vec![[0.0f32; 3]; n];
+    for f in 0..frames {
+        clip.decode_frame(f, &mut scratch.get(), &mut out).unwrap();
+        forwards.push(out.clone());
+    }
+    // Backwards, in jumps, and with a fresh scratch each time.
+    let order: Vec<usize> = (0..frames).rev().chain((0..frames).map(|i| i * 37 % frames)).collect();
+    for &f in &order {
+        clip.decode_frame(f, &mut scratch.get(), &mut out).unwrap();
+        assert!(out == forwards[f], "frame {f} differs");
+        clip.decode_frame(f, &mut ScratchBuffer::for_pack(&pack).get(), &mut out)
+            .unwrap();
+        assert!(out == forwards[f], "frame {f} differs from a fresh scratch");
+    }
+    // A player between two frames, looping over the end, interpolates the decoded frames.
+    let mut player = ClipPlayer::new(&pack, 0).unwrap();
+    for time in [0.5, frames as f64 - 0.25, 33.75] {
+        player.set_time(time / clip.fps() as f64);
+        let (a, b, t) = player.frame_pair();
+        player.sample(&pack, &mut scratch.get(), &mut out).unwrap();
+        for v in 0..n {
+            for k in 0..3 {
+                let want = forwards[a][v][k] * (1.0 - t) + forwards[b][v][k] * t;
+                assert!((out[v][k] - want).abs() <= 1e-5 * want.abs().max(1.0), "time {time}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_coded_pack_needs_scratch_and_a_raw_one_none() {
+    let (bytes, _) = encode_character_with(&limb(), 1e-4).unwrap();
+    let aligned = aligned_copy(&bytes);
+    let pack = Pack::from_bytes(&aligned).unwrap();
+    let mut out = vec![[0.0f32; 3]; pack.vertex_count()];
+    let err = pack
+        .clip(0)
+        .unwrap()
+        .decode_frame(3, &mut Scratch::empty(), &mut out)
+        .unwrap_err();
+    assert!(err.to_string().contains("scratch"), "{err}");
+    assert!(pack.scratch_len() > 0);
+    let (raw, _) = encode_character_with(&limb(), 0.0).unwrap();
+    let raw = aligned_copy(&raw);
+    assert_eq!(Pack::from_bytes(&raw).unwrap().scratch_len(), 0);
+}
+
+#[test]
+fn a_corrupt_stream_decodes_to_something_without_panicking() {
+    let (bytes, _) = encode_character_with(&limb(), 1e-4).unwrap();
+    let mut contents = contents(&bytes);
+    let PositionEncoding::Predictive(p) = &mut contents.clips[0].positions else {
+        panic!("not coded");
+    };
+    let mut seed = 12345u32;
+    for w in p.data.iter_mut() {
+        seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
+        if seed >> 28 == 0 {
+            *w = (seed >> 8) as u16;
+        }
+    }
+    // Shorter streams than the frames need: the decoder reads zeros past the end.
+    let cut = p.frame_offsets[2] as usize;
+    p.data.drain(cut - 3..cut);
+    for o in p.frame_offsets[2..].iter_mut() {
+        *o -= 3;
+    }
+    let bytes = surfpack_formats::write::encode_pack(&contents);
+    let aligned = aligned_copy(&bytes);
+    let pack = Pack::from_bytes(&aligned).unwrap();
+    let mut scratch = ScratchBuffer::for_pack(&pack);
+    let mut out = vec![[0.0f32; 3]; pack.vertex_count()];
+    for f in 0..pack.clip(0).unwrap().frame_count() {
+        pack.clip(0)
+            .unwrap()
+            .decode_frame(f, &mut scratch.get(), &mut out)
+            .unwrap();
+    }
+}

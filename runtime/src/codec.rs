@@ -1,0 +1,418 @@
+//! Decoding predictive clips (format version 4, `surfpack_formats::coding`) into caller
+//! scratch, and the scratch itself.
+//!
+//! Each source being sampled gets a slot of scratch: the rANS symbol tables of its clip and two
+//! decoded frames (integer grid coordinates). Sampling frames `i0, i0 + 1` after `i0 - 1, i0`
+//! decodes one frame; a jump decodes from the key frame before it, at most `key_interval`
+//! frames. Nothing is allocated; a corrupt stream decodes to wrong positions, never out of
+//! bounds.
+
+use crate::SampleError;
+use surfpack_formats::coding::{self, unzigzag, value_of, EXTRA_CHUNK_BITS, RANS_L, SCALE_BITS, STATES, SYMBOLS};
+use surfpack_formats::rkyv::rend::u16_le;
+use surfpack_formats::{ArchivedClip, ArchivedPositionEncoding, ArchivedPredictivePositions};
+
+/// Sources a [`crate::Controller`] samples at once at most: two motions (during a blend) of up
+/// to four sources each. [`crate::Pack::scratch_len`] is sized for this many.
+pub const MAX_SOURCES: usize = 8;
+
+const SLOTS_PER_TABLE: usize = 1 << SCALE_BITS;
+/// Slot header: clip + 1 (0 = empty), the frame in each buffer (`u32::MAX` = none), spare.
+const HEADER_WORDS: usize = 4;
+const TABLE_WORDS: usize = SLOTS_PER_TABLE / 4;
+const NO_FRAME: u32 = u32::MAX;
+
+/// `u32` words of scratch one source needs for a pack of `vertex_count` vertices.
+pub(crate) const fn slot_words(vertex_count: usize) -> usize {
+    HEADER_WORDS + 2 * TABLE_WORDS + 6 * vertex_count
+}
+
+/// Words in front of the slots: the identity of the pack the cached frames belong to.
+const IDENTITY_WORDS: usize = 2;
+
+/// `u32` words of scratch for `sources` sources of a pack of `vertex_count` vertices.
+pub(crate) const fn scratch_words(vertex_count: usize, sources: usize) -> usize {
+    IDENTITY_WORDS + sources * slot_words(vertex_count)
+}
+
+/// Caller-owned memory the runtime decodes coded clips into: one slot per source sampled at
+/// once, each holding its clip's symbol tables and two decoded frames. A view of a `u32`
+/// buffer of [`crate::Pack::scratch_len`] words (fewer give fewer slots: still correct, slower
+/// when sources share a slot); the cache lives in the buffer, so a new view of the same buffer
+/// keeps it. A pack without coded clips needs none ([`Scratch::empty`]).
+#[derive(Debug)]
+pub struct Scratch<'s> {
+    words: &'s mut [u32],
+    slot_words: usize,
+}
+
+impl<'s> Scratch<'s> {
+    /// Scratch in `words` for packs of `vertex_count` vertices.
+    pub fn new(vertex_count: usize, words: &'s mut [u32]) -> Scratch<'s> {
+        Scratch {
+            words,
+            slot_words: slot_words(vertex_count),
+        }
+    }
+
+    /// No scratch, for packs whose clips are all on the plain grid.
+    pub fn empty() -> Scratch<'static> {
+        Scratch {
+            words: &mut [],
+            slot_words: 0,
+        }
+    }
+
+    /// How many sources can keep their own decoded frames.
+    pub fn slots(&self) -> usize {
+        self.words
+            .len()
+            .saturating_sub(IDENTITY_WORDS)
+            .checked_div(self.slot_words)
+            .unwrap_or(0)
+    }
+
+    /// Forgets cached frames if they belong to another pack.
+    pub(crate) fn bind(&mut self, pack: u64) {
+        if self.slots() == 0 {
+            return;
+        }
+        let stored = self.words[0] as u64 | (self.words[1] as u64) << 32;
+        if stored != pack {
+            self.words[0] = pack as u32;
+            self.words[1] = (pack >> 32) as u32;
+            for slot in self.words[IDENTITY_WORDS..].chunks_exact_mut(self.slot_words) {
+                slot[0] = 0;
+            }
+        }
+    }
+
+    /// The cache of source `source` (sources beyond [`Scratch::slots`] share slots).
+    fn slot(&mut self, source: usize, vertex_count: usize) -> Result<&mut [u32], SampleError> {
+        let slots = self.slots();
+        if slots == 0 || self.slot_words != slot_words(vertex_count) {
+            return Err(SampleError::ScratchTooSmall {
+                found: self.words.len(),
+                expected: scratch_words(vertex_count, 1),
+            });
+        }
+        let at = IDENTITY_WORDS + (source % slots) * self.slot_words;
+        Ok(&mut self.words[at..at + self.slot_words])
+    }
+}
+
+/// A scratch buffer sized for one pack ([`crate::Pack::scratch_len`]), for callers with a heap.
+#[cfg(feature = "std")]
+#[derive(Debug, Clone)]
+pub struct ScratchBuffer {
+    words: std::vec::Vec<u32>,
+    vertex_count: usize,
+}
+
+#[cfg(feature = "std")]
+impl ScratchBuffer {
+    /// Enough scratch to sample any motion of `pack`.
+    pub fn for_pack(pack: &crate::Pack<'_>) -> ScratchBuffer {
+        ScratchBuffer {
+            words: std::vec![0; pack.scratch_len()],
+            vertex_count: pack.vertex_count(),
+        }
+    }
+
+    /// Scratch for [`MAX_SOURCES`] sources of any pack of `vertex_count` vertices.
+    pub fn new(vertex_count: usize) -> ScratchBuffer {
+        ScratchBuffer {
+            words: std::vec![0; scratch_words(vertex_count, MAX_SOURCES)],
+            vertex_count,
+        }
+    }
+
+    /// The scratch view (its cache persists across views).
+    pub fn get(&mut self) -> Scratch<'_> {
+        Scratch::new(self.vertex_count, &mut self.words)
+    }
+}
+
+/// `out (+)= weight * ((1 - t) * frame a + t * frame b)` of `clip`, whatever its encoding.
+/// `source` picks the scratch slot.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn blend_clip<const ACCUMULATE: bool>(
+    clip_index: usize,
+    clip: &ArchivedClip,
+    vertex_count: usize,
+    (a, b, t): (usize, usize, f32),
+    weight: f32,
+    scratch: &mut Scratch<'_>,
+    source: usize,
+    out: &mut [[f32; 3]],
+) -> Result<(), SampleError> {
+    match &clip.positions {
+        ArchivedPositionEncoding::QuantizedU16(q) => {
+            crate::decode::blend_frames::<ACCUMULATE>(q, vertex_count, a, b, t, weight, out);
+        }
+        ArchivedPositionEncoding::Predictive(p) => {
+            let slot = scratch.slot(source, vertex_count)?;
+            let (header, rest) = slot.split_at_mut(HEADER_WORDS);
+            let (tables, frames) = rest.split_at_mut(2 * TABLE_WORDS);
+            if header[0] != clip_index as u32 + 1 {
+                build_table(p.key_frequencies.as_slice(), &mut tables[..TABLE_WORDS]);
+                build_table(p.inter_frequencies.as_slice(), &mut tables[TABLE_WORDS..]);
+                header[0] = clip_index as u32 + 1;
+                header[1] = NO_FRAME;
+                header[2] = NO_FRAME;
+            }
+            let mut cache = Cache {
+                header,
+                tables,
+                frames,
+                len: vertex_count * 3,
+            };
+            let ia = cache.ensure(p, a, None);
+            let ib = cache.ensure(p, b, Some(ia));
+            let step = p.step.to_native();
+            let origin = p.origin.map(|o| o.to_native());
+            let (fa, fb) = (cache.buffer(ia), cache.buffer(ib));
+            crate::decode::blend_grid::<ACCUMULATE>(fa, fb, origin, step, t, weight, out);
+        }
+    }
+    Ok(())
+}
+
+/// A slot's tables and two frame buffers.
+struct Cache<'a> {
+    header: &'a mut [u32],
+    tables: &'a mut [u32],
+    frames: &'a mut [u32],
+    len: usize,
+}
+
+impl Cache<'_> {
+    fn buffer(&self, i: usize) -> &[i32] {
+        as_i32(&self.frames[i * self.len..(i + 1) * self.len])
+    }
+
+    /// Makes frame `f` one of the two buffers and returns which. With `keep` (the buffer of
+    /// the pair's first frame `a`), `f` is `a + 1` or a key frame, as [`crate::playback`]'s
+    /// frame pairs are, and buffer `keep` is not overwritten.
+    fn ensure(&mut self, p: &ArchivedPredictivePositions, f: usize, keep: Option<usize>) -> usize {
+        let cached = |c: &Self, i: usize| c.header[1 + i] as usize;
+        if let Some(i) = (0..2).find(|&i| self.header[1 + i] != NO_FRAME && cached(self, i) == f) {
+            return i;
+        }
+        let key = f - f % p.key_interval.to_native() as usize;
+        if let Some(kept) = keep {
+            let follows = self.header[1 + kept] != NO_FRAME && cached(self, kept) + 1 == f;
+            if f != key && follows {
+                self.decode(p, f, Some(kept), 1 - kept);
+                return 1 - kept;
+            }
+            debug_assert!(f == key, "frame {f} is neither a key frame nor after the kept one");
+        }
+        // Start from the latest cached frame between the key frame and f, else decode the key.
+        let start = (0..2)
+            .filter(|&i| self.header[1 + i] != NO_FRAME && (key..f).contains(&cached(self, i)))
+            .map(|i| (cached(self, i), i))
+            .max();
+        let (mut g, mut i) = match start {
+            Some(found) if keep.is_none() => found,
+            _ => {
+                let i = keep.map_or(0, |kept| 1 - kept);
+                self.decode(p, key, None, i);
+                (key, i)
+            }
+        };
+        while g < f {
+            g += 1;
+            self.decode(p, g, Some(i), 1 - i);
+            i = 1 - i;
+        }
+        i
+    }
+
+    /// Decodes frame `f` into buffer `into`, from the frame in buffer `previous` (inter frames).
+    fn decode(&mut self, p: &ArchivedPredictivePositions, f: usize, previous: Option<usize>, into: usize) {
+        let offsets = &p.frame_offsets;
+        let words = &p.data.as_slice()[offsets[f].to_native() as usize..offsets[f + 1].to_native() as usize];
+        let is_key = f % p.key_interval.to_native() as usize == 0;
+        let (table, frequencies) = if is_key {
+            (&self.tables[..TABLE_WORDS], p.key_frequencies.as_slice())
+        } else {
+            (&self.tables[TABLE_WORDS..], p.inter_frequencies.as_slice())
+        };
+        let mut model = Model::new(as_bytes(table), frequencies);
+        let mut reader = Reader::new(words);
+        let len = self.len;
+        let (lo, hi) = self.frames.split_at_mut(len);
+        let (prev, out): (&[u32], &mut [u32]) = if into == 0 { (hi, lo) } else { (lo, hi) };
+        let out = as_i32_mut(&mut out[..len]);
+        match previous {
+            Some(_) if !is_key => {
+                let prev = as_i32(&prev[..len]);
+                if p.flags.to_native() & coding::FLAG_NEIGHBOUR != 0 {
+                    decode_inter::<true>(&mut reader, &mut model, prev, out);
+                } else {
+                    decode_inter::<false>(&mut reader, &mut model, prev, out);
+                }
+            }
+            _ => decode_key(&mut reader, &mut model, out),
+        }
+        self.header[1 + into] = f as u32;
+    }
+}
+
+/// A frame's stream: the states, then the renormalization words, read in order.
+struct Reader<'a> {
+    words: &'a [u16_le],
+    next: usize,
+    states: [u32; STATES],
+}
+
+impl<'a> Reader<'a> {
+    fn new(words: &'a [u16_le]) -> Self {
+        let word = |i: usize| words.get(i).map_or(0, |w| w.to_native() as u32);
+        Reader {
+            words,
+            next: 2 * STATES,
+            states: core::array::from_fn(|j| word(2 * j) | (word(2 * j + 1) << 16)),
+        }
+    }
+
+    #[inline(always)]
+    fn renormalize(&mut self, s: usize) {
+        if self.states[s] < RANS_L {
+            let w = self.words.get(self.next).map_or(0, |w| w.to_native() as u32);
+            self.next += 1;
+            self.states[s] = (self.states[s] << 16) | w;
+        }
+    }
+
+    /// The zigzag value of the next coordinate, coded with state `s`.
+    #[inline(always)]
+    fn value(&mut self, s: usize, model: &Model<'_>) -> u32 {
+        let x = self.states[s];
+        let slot = x & ((1 << SCALE_BITS) - 1);
+        let symbol = model.symbol[slot as usize] as usize % SYMBOLS;
+        self.states[s] = model.frequency[symbol]
+            .wrapping_mul(x >> SCALE_BITS)
+            .wrapping_add(slot)
+            .wrapping_sub(model.start[symbol]);
+        self.renormalize(s);
+        let count = coding::extra_bits(symbol as u32);
+        if count == 0 {
+            return symbol as u32;
+        }
+        value_of(symbol as u32, self.extra(s, count))
+    }
+
+    #[cold]
+    fn extra(&mut self, s: usize, count: u32) -> u32 {
+        let mut bits = 0;
+        let mut shift = 0;
+        while shift < count {
+            let k = (count - shift).min(EXTRA_CHUNK_BITS);
+            let x = self.states[s];
+            bits |= (x & ((1 << k) - 1)) << shift;
+            self.states[s] = x >> k;
+            self.renormalize(s);
+            shift += k;
+        }
+        bits
+    }
+}
+
+/// A frequency table ready for decoding: slot to symbol (in scratch), frequency and start.
+struct Model<'a> {
+    symbol: &'a [u8],
+    frequency: [u32; SYMBOLS],
+    start: [u32; SYMBOLS],
+}
+
+impl<'a> Model<'a> {
+    fn new(symbol: &'a [u8], frequencies: &[u16_le]) -> Self {
+        let mut frequency = [0u32; SYMBOLS];
+        let mut start = [0u32; SYMBOLS];
+        let mut sum = 0;
+        for (s, f) in frequencies.iter().take(SYMBOLS).enumerate() {
+            frequency[s] = f.to_native() as u32;
+            start[s] = sum;
+            sum += frequency[s];
+        }
+        Model {
+            symbol,
+            frequency,
+            start,
+        }
+    }
+}
+
+/// Fills the slot-to-symbol table of a (validated) frequency table.
+fn build_table(frequencies: &[u16_le], table: &mut [u32]) {
+    let table = as_bytes_mut(table);
+    let mut at = 0usize;
+    for (s, f) in frequencies.iter().enumerate() {
+        let end = (at + f.to_native() as usize).min(table.len());
+        table[at..end].fill(s as u8);
+        at = end;
+    }
+    table[at..].fill(0);
+}
+
+/// Key frame: each coordinate predicted from the same axis of the vertex before.
+fn decode_key(reader: &mut Reader<'_>, model: &mut Model<'_>, out: &mut [i32]) {
+    let mut previous = [0i32; 3];
+    let mut blocks = out.chunks_exact_mut(12);
+    for block in &mut blocks {
+        for i in 0..12 {
+            let q = previous[i % 3].wrapping_add(unzigzag(reader.value(i % STATES, model)));
+            block[i] = q;
+            previous[i % 3] = q;
+        }
+    }
+    for (i, o) in blocks.into_remainder().iter_mut().enumerate() {
+        let q = previous[i % 3].wrapping_add(unzigzag(reader.value(i % STATES, model)));
+        *o = q;
+        previous[i % 3] = q;
+    }
+}
+
+/// Inter frame: each coordinate's motion since the previous frame, predicted (with
+/// `NEIGHBOUR`) from the motion of the same axis of the vertex before.
+fn decode_inter<const NEIGHBOUR: bool>(reader: &mut Reader<'_>, model: &mut Model<'_>, prev: &[i32], out: &mut [i32]) {
+    let mut motion = [0i32; 3];
+    let mut blocks = out.chunks_exact_mut(12);
+    let mut before = prev.chunks_exact(12);
+    for (block, old) in (&mut blocks).zip(&mut before) {
+        for i in 0..12 {
+            let r = unzigzag(reader.value(i % STATES, model));
+            let d = if NEIGHBOUR { motion[i % 3].wrapping_add(r) } else { r };
+            block[i] = old[i].wrapping_add(d);
+            motion[i % 3] = d;
+        }
+    }
+    for (i, (o, old)) in blocks.into_remainder().iter_mut().zip(before.remainder()).enumerate() {
+        let r = unzigzag(reader.value(i % STATES, model));
+        let d = if NEIGHBOUR { motion[i % 3].wrapping_add(r) } else { r };
+        *o = old.wrapping_add(d);
+        motion[i % 3] = d;
+    }
+}
+
+fn as_i32(words: &[u32]) -> &[i32] {
+    // SAFETY: i32 and u32 have the same size and alignment and every bit pattern is valid.
+    unsafe { core::slice::from_raw_parts(words.as_ptr().cast(), words.len()) }
+}
+
+fn as_i32_mut(words: &mut [u32]) -> &mut [i32] {
+    // SAFETY: as for `as_i32`; the borrow is unique.
+    unsafe { core::slice::from_raw_parts_mut(words.as_mut_ptr().cast(), words.len()) }
+}
+
+fn as_bytes(words: &[u32]) -> &[u8] {
+    // SAFETY: u8 has alignment 1 and every bit pattern is valid; the length is in bytes.
+    unsafe { core::slice::from_raw_parts(words.as_ptr().cast(), words.len() * 4) }
+}
+
+fn as_bytes_mut(words: &mut [u32]) -> &mut [u8] {
+    // SAFETY: as for `as_bytes`; the borrow is unique.
+    unsafe { core::slice::from_raw_parts_mut(words.as_mut_ptr().cast(), words.len() * 4) }
+}
