@@ -149,6 +149,15 @@ fn a_future_version_is_refused_with_both_versions() {
 }
 
 #[test]
+fn a_version_3_pack_is_refused_naming_both_versions() {
+    // Version 3 had no coded clips; its packs are rebuilt, not read (docs/FORMAT.md).
+    let mut bytes = encode_pack(&small_pack());
+    bytes[8..12].copy_from_slice(&3u32.to_le_bytes());
+    let err = validate(&aligned_copy(&bytes), Checksum::Verify).unwrap_err();
+    assert_eq!(err.to_string(), "unsupported version 3, this build reads 4");
+}
+
+#[test]
 fn truncation_reports_both_lengths() {
     let bytes = encode_pack(&small_pack());
     let buf = aligned_copy(&bytes);

@@ -31,7 +31,7 @@ fn archived_layout_is_the_documented_one() {
         ],
         [0, 4, 12, 24]
     );
-    assert_eq!(size_of::<ArchivedClip>(), 68);
+    assert_eq!(size_of::<ArchivedClip>(), 116);
     assert_eq!(
         [
             offset_of!(ArchivedClip, name),
@@ -44,7 +44,7 @@ fn archived_layout_is_the_documented_one() {
         [0, 8, 12, 16, 20, 32]
     );
     assert_eq!(size_of::<ArchivedRootKey>(), 16);
-    assert_eq!(size_of::<ArchivedPositionEncoding>(), 36);
+    assert_eq!(size_of::<ArchivedPositionEncoding>(), 84);
     assert_eq!(size_of::<ArchivedQuantizedPositions>(), 32);
     assert_eq!(
         [
@@ -53,6 +53,23 @@ fn archived_layout_is_the_documented_one() {
             offset_of!(ArchivedQuantizedPositions, data)
         ],
         [0, 12, 24]
+    );
+    type Pp = ArchivedPredictivePositions;
+    assert_eq!((size_of::<Pp>(), align_of::<Pp>()), (80, 4));
+    assert_eq!(
+        [
+            offset_of!(Pp, min),
+            offset_of!(Pp, max),
+            offset_of!(Pp, origin),
+            offset_of!(Pp, step),
+            offset_of!(Pp, key_interval),
+            offset_of!(Pp, flags),
+            offset_of!(Pp, key_frequencies),
+            offset_of!(Pp, inter_frequencies),
+            offset_of!(Pp, frame_offsets),
+            offset_of!(Pp, data)
+        ],
+        [0, 12, 24, 36, 40, 44, 48, 56, 64, 72]
     );
 }
 
@@ -201,4 +218,129 @@ fn a_reader_following_the_spec_finds_the_data() {
     let data = target(q + 24);
     let x_of_frame1 = u16::from_le_bytes([p[data + 18], p[data + 19]]);
     assert_eq!(x_of_frame1, 65535);
+}
+
+/// The fixture's source positions (offline/tests/codec.rs has the same formula and writes
+/// tests/data/coded.pack from it at tolerance 1e-3).
+fn fixture_position(f: usize, v: usize) -> [f32; 3] {
+    let (f, v) = (f as f32, v as f32);
+    let jump = if f == 3.0 && v == 2.0 { 40.0 } else { 0.0 };
+    [v + 0.1 * f, (v * 0.7 + f * 0.3).sin() + jump, 0.05 * f * v]
+}
+
+/// Decodes the predictive clip of tests/data/coded.pack the way docs/FORMAT.md describes, with
+/// raw offsets and no code of this crate.
+#[test]
+fn a_reader_following_the_spec_decodes_predictive_positions() {
+    let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/coded.pack")).unwrap();
+    assert_eq!(&bytes[0..8], b"SURFPACK");
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 4);
+    let p = &bytes[HEADER_LEN..];
+    let u16_at = |o: usize| u16::from_le_bytes(p[o..o + 2].try_into().unwrap());
+    let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
+    let i32_at = |o: usize| i32::from_le_bytes(p[o..o + 4].try_into().unwrap());
+    let f32_at = |o: usize| f32::from_le_bytes(p[o..o + 4].try_into().unwrap());
+    let target = |o: usize| (o as i64 + i32_at(o) as i64) as usize;
+    // A Vec field at `o`: (first element, length).
+    let vec_at = |o: usize| (target(o), u32_at(o + 4) as usize);
+    let root = p.len() - 76;
+    let n = u32_at(root + 8) as usize;
+    assert_eq!(n, 40);
+    let clip = target(root + 44);
+    let frames = u32_at(clip + 12) as usize;
+    assert_eq!(frames, 40);
+    assert_eq!(u32_at(clip + 36 + 40), 32, "frames 0 and 32 are key frames");
+    assert_eq!(p[clip + 32], 1, "Predictive");
+    let e = clip + 36;
+    let origin = [f32_at(e + 24), f32_at(e + 28), f32_at(e + 32)];
+    let step = f32_at(e + 36);
+    let key_interval = u32_at(e + 40) as usize;
+    let neighbour = u32_at(e + 44) & 1 == 1;
+    let table = |o: usize| {
+        let (at, len) = vec_at(o);
+        assert_eq!(len, 44);
+        (0..len).map(|s| u16_at(at + 2 * s) as u32).collect::<Vec<u32>>()
+    };
+    let (key_table, inter_table) = (table(e + 48), table(e + 56));
+    let (offsets, offsets_len) = vec_at(e + 64);
+    assert_eq!(offsets_len, frames + 1);
+    let (data, _) = vec_at(e + 72);
+
+    let mut q = vec![vec![0i32; 3 * n]; frames];
+    for f in 0..frames {
+        let (first, end) = (u32_at(offsets + 4 * f) as usize, u32_at(offsets + 4 * f + 4) as usize);
+        let word = |i: usize| {
+            if first + i < end {
+                u16_at(data + 2 * (first + i)) as u32
+            } else {
+                0
+            }
+        };
+        let freq = if f % key_interval == 0 {
+            &key_table
+        } else {
+            &inter_table
+        };
+        let mut x: Vec<u32> = (0..4).map(|j| word(2 * j) | (word(2 * j + 1) << 16)).collect();
+        let mut cursor = 8;
+        let mut next = |x: &mut u32| {
+            if *x < 65536 {
+                *x = (*x << 16) | word(cursor);
+                cursor += 1;
+            }
+        };
+        let mut residuals = Vec::new();
+        for c in 0..3 * n {
+            let x = &mut x[c % 4];
+            let slot = *x & 4095;
+            let (mut s, mut start) = (0, 0);
+            while slot >= start + freq[s] {
+                start += freq[s];
+                s += 1;
+            }
+            *x = freq[s] * (*x >> 12) + slot - start;
+            next(x);
+            let z = if s < 16 {
+                s as u32
+            } else {
+                let b = s as u32 - 12;
+                let mut extra = 0;
+                let mut shift = 0;
+                while shift < b {
+                    let k = (b - shift).min(16);
+                    extra |= (*x & ((1 << k) - 1)) << shift;
+                    *x >>= k;
+                    next(x);
+                    shift += k;
+                }
+                (1 << b) | extra
+            };
+            residuals.push(((z >> 1) as i32) ^ -((z & 1) as i32));
+        }
+        let mut d = [0i32; 3];
+        for c in 0..3 * n {
+            let (v, a) = (c / 3, c % 3);
+            q[f][c] = if f % key_interval == 0 {
+                (if v == 0 { 0 } else { q[f][c - 3] }).wrapping_add(residuals[c])
+            } else {
+                let motion = residuals[c].wrapping_add(if neighbour { d[a] } else { 0 });
+                d[a] = motion;
+                q[f - 1][c].wrapping_add(motion)
+            };
+        }
+    }
+    // Every coordinate within half a step of the source (plus float rounding).
+    for (f, frame) in q.iter().enumerate() {
+        for v in 0..n {
+            let want = fixture_position(f, v);
+            for a in 0..3 {
+                let got = origin[a] + frame[3 * v + a] as f32 * step;
+                assert!(
+                    (got - want[a]).abs() <= 0.5 * step * 1.001,
+                    "frame {f} vertex {v} axis {a}: {got} vs {}",
+                    want[a]
+                );
+            }
+        }
+    }
 }

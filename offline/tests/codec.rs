@@ -159,3 +159,53 @@ fn a_corrupt_stream_decodes_to_something_without_panicking() {
             .unwrap();
     }
 }
+
+/// The small coded pack `formats/tests/layout.rs` decodes with its reference reader (written
+/// from docs/FORMAT.md alone): 40 vertices, 40 frames (two key frames), vertex 2 jumping far
+/// at frame 3 (escape symbols). `layout.rs` has the same formula.
+fn fixture_character() -> Character {
+    let frames = (0..40)
+        .map(|f| {
+            (0..40)
+                .map(|v| {
+                    let (f, v) = (f as f32, v as f32);
+                    let jump = if f == 3.0 && v == 2.0 { 40.0 } else { 0.0 };
+                    [v + 0.1 * f, (v * 0.7 + f * 0.3).sin() + jump, 0.05 * f * v]
+                })
+                .collect()
+        })
+        .collect();
+    Character {
+        name: "fixture".into(),
+        vertex_count: 40,
+        triangles: (0..38).map(|i| [i, i + 1, i + 2]).collect(),
+        uvs: None,
+        source_vertices: None,
+        sequences: vec![surfpack_offline::Sequence {
+            name: "wave".into(),
+            fps: 30.0,
+            looping: false,
+            frames,
+            root_motion: None,
+        }],
+    }
+}
+
+#[test]
+fn the_reference_reader_fixture_is_what_the_encoder_writes() {
+    let (bytes, _) = encode_character_with(&fixture_character(), 1e-3).unwrap();
+    assert!(matches!(
+        contents(&bytes).clips[0].positions,
+        PositionEncoding::Predictive(_)
+    ));
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../formats/tests/data/coded.pack");
+    if std::env::var_os("SURFPACK_WRITE_FIXTURES").is_some() {
+        std::fs::write(&path, &bytes).unwrap();
+    }
+    let stored = std::fs::read(&path).unwrap();
+    assert!(
+        stored == bytes,
+        "{} is not what the encoder writes now; rerun with SURFPACK_WRITE_FIXTURES=1 and check layout.rs",
+        path.display()
+    );
+}

@@ -105,6 +105,8 @@ pub struct App<'p> {
     /// [`App::model_root`]).
     positions: Vec<[f32; 3]>,
     normals: Vec<[f32; 3]>,
+    /// Where coded clips decode (`Pack::scratch_len` words), kept across frames.
+    decode: ScratchBuffer,
     /// Bounding box of `positions` in the character's root space.
     bounds: (Vec3, Vec3),
     playback: Playback,
@@ -192,6 +194,7 @@ impl<'p> App<'p> {
             triangles: pack.triangles().collect(),
             positions: vec![[0.0; 3]; n],
             normals: vec![[0.0; 3]; n],
+            decode: ScratchBuffer::for_pack(&pack),
             bounds: (Vec3::ZERO, Vec3::ZERO),
             playback,
             clock: 0.0,
@@ -572,19 +575,12 @@ impl<'p> App<'p> {
         // Cannot fail: the buffers have one entry per vertex and the motions are the pack's.
         match &mut self.playback {
             Playback::Clips { player, .. } => {
-                let _ = player.sample(
-                    &self.pack,
-                    &mut ScratchBuffer::for_pack(&self.pack).get(),
-                    &mut self.positions,
-                );
+                let _ = player.sample(&self.pack, &mut self.decode.get(), &mut self.positions);
             }
             Playback::Controlled(c) => {
-                let _ = c.controller.sample(
-                    &self.pack,
-                    &mut self.positions,
-                    &mut c.scratch,
-                    &mut ScratchBuffer::for_pack(&self.pack).get(),
-                );
+                let _ = c
+                    .controller
+                    .sample(&self.pack, &mut self.positions, &mut c.scratch, &mut self.decode.get());
             }
         }
         self.bounds = self.local_bounds();

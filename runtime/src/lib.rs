@@ -6,13 +6,16 @@
 //!
 //! ```no_run
 //! # #[cfg(feature = "std")] {
-//! use surfpack_runtime::{ClipPlayer, MappedPack};
+//! use surfpack_runtime::{ClipPlayer, MappedPack, Scratch};
 //! let mapped = MappedPack::open("demo.pack").unwrap();
 //! let pack = mapped.pack();
 //! let mut player = ClipPlayer::new(&pack, 0).unwrap();
 //! let mut positions = vec![[0.0f32; 3]; pack.vertex_count()];
+//! // Coded clips decode into caller scratch of the size the pack states (0 for u16 grids).
+//! let mut words = vec![0u32; pack.scratch_len()];
+//! let mut scratch = Scratch::new(pack.vertex_count(), &mut words);
 //! player.advance(1.0 / 60.0);
-//! player.sample(&pack, &mut positions).unwrap();
+//! player.sample(&pack, &mut scratch, &mut positions).unwrap();
 //! # }
 //! ```
 #![no_std]

@@ -1,0 +1,95 @@
+//! One clip frame at 10,000 vertices, decode included: the coded clip (the default tolerance)
+//! against the same clip on the u16 grid (`tolerance = 0`, today's raw path) and a plain copy of
+//! the same output bytes, in the same run. Playing at 60 Hz a 30 fps clip decodes a stored frame
+//! every other output frame; at 30 Hz every output frame (the worst steady case). Also prints
+//! the bytes of both packs.
+//!
+//! `cargo bench -p surfpack-offline --bench codec`
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+use surfpack_formats::write::aligned_copy;
+use surfpack_offline::pack::encode_character_with;
+use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
+use surfpack_runtime::{ClipPlayer, Pack, ScratchBuffer};
+
+const VERTICES: usize = 10_000;
+
+/// Mean time per call of `f` over about `budget`.
+fn time_per_call(budget: Duration, mut f: impl FnMut()) -> Duration {
+    let start = Instant::now();
+    let mut calls = 0u32;
+    while start.elapsed() < budget {
+        f();
+        calls += 1;
+    }
+    start.elapsed() / calls
+}
+
+fn clip_frame(c: &mut Criterion) {
+    let performer = Performer::new(VERTICES).unwrap();
+    let walk = performer.capture("walk", &Motion::Gait { speed: 1.4 }, &CaptureOptions::default());
+    let character = performer.character("performer", vec![walk]);
+    let n = character.vertex_count;
+    let coded = aligned_copy(
+        &encode_character_with(&character, surfpack_offline::codec::DEFAULT_TOLERANCE)
+            .unwrap()
+            .0,
+    );
+    let raw = aligned_copy(&encode_character_with(&character, 0.0).unwrap().0);
+    println!(
+        "\n{n} vertices, {} frames: coded pack {} bytes, u16 grid pack {} bytes ({:.2}x)",
+        character.sequences[0].frames.len(),
+        coded.len(),
+        raw.len(),
+        coded.len() as f64 / raw.len() as f64
+    );
+    let coded = Pack::from_bytes(&coded).unwrap();
+    let raw = Pack::from_bytes(&raw).unwrap();
+    let mut scratch = ScratchBuffer::for_pack(&coded);
+    let mut none = ScratchBuffer::for_pack(&raw);
+    let mut out = vec![[0.0f32; 3]; n];
+    let source = vec![[1.0f32; 3]; n];
+
+    let mut group = c.benchmark_group(format!("clip frame, {n} vertices"));
+    group.throughput(Throughput::Elements(n as u64));
+    for (label, dt) in [("60 Hz", 1.0 / 60.0), ("30 Hz", 1.0 / 30.0)] {
+        for (name, pack, scratch) in [("u16 grid", &raw, &mut none), ("coded", &coded, &mut scratch)] {
+            let mut player = ClipPlayer::new(pack, 0).unwrap();
+            group.bench_function(format!("{name}, advancing at {label}"), |b| {
+                b.iter(|| {
+                    player.advance(dt);
+                    player.sample(pack, &mut scratch.get(), black_box(&mut out)).unwrap()
+                })
+            });
+        }
+    }
+    group.bench_function("plain copy of the output bytes", |b| {
+        b.iter(|| black_box(&mut out).copy_from_slice(black_box(&source)))
+    });
+    group.finish();
+
+    // The ratios, side by side in this run.
+    let budget = Duration::from_millis(700);
+    let copy = time_per_call(budget, || black_box(&mut out).copy_from_slice(black_box(&source)));
+    for (label, dt) in [("60 Hz", 1.0f32 / 60.0), ("30 Hz", 1.0 / 30.0)] {
+        let mut time = |pack: &Pack<'_>, scratch: &mut ScratchBuffer| {
+            let mut player = ClipPlayer::new(pack, 0).unwrap();
+            time_per_call(budget, || {
+                player.advance(dt);
+                player.sample(pack, &mut scratch.get(), black_box(&mut out)).unwrap()
+            })
+        };
+        let (grid, code) = (time(&raw, &mut none), time(&coded, &mut scratch));
+        println!(
+            "{label}: u16 grid {grid:?}, coded {code:?} per frame ({:.2}x the grid), plain copy {copy:?} (grid {:.2}x, coded {:.2}x the copy)",
+            code.as_secs_f64() / grid.as_secs_f64(),
+            grid.as_secs_f64() / copy.as_secs_f64(),
+            code.as_secs_f64() / copy.as_secs_f64()
+        );
+    }
+}
+
+criterion_group!(benches, clip_frame);
+criterion_main!(benches);
