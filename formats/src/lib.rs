@@ -8,6 +8,7 @@
 //!
 //! `docs/FORMAT.md` at the repository root specifies the bytes for readers in other languages.
 #![no_std]
+#![forbid(unsafe_code)]
 
 extern crate alloc;
 #[cfg(feature = "std")]
@@ -29,7 +30,7 @@ pub use pack::{
     ParameterAxis, ParametricSpace, PositionEncoding, PredictivePositions, QuantizedPositions, RootKey, Topology,
     Transition,
 };
-pub use read::{access_validated, validate, Checksum};
+pub use read::{validate, Checksum};
 
 use alloc::string::String;
 

@@ -19,6 +19,7 @@
 //! # }
 //! ```
 #![no_std]
+#![deny(clippy::undocumented_unsafe_blocks)]
 
 #[cfg(feature = "std")]
 extern crate std;
@@ -28,6 +29,7 @@ mod controller;
 mod decode;
 #[cfg(feature = "std")]
 mod mapped;
+mod motion;
 mod normals;
 mod pack;
 mod playback;
@@ -40,6 +42,7 @@ pub use codec::{Scratch, MAX_SOURCES};
 pub use controller::{Controller, ControllerConfig, Event, MotionState, EVENT_CAPACITY};
 #[cfg(feature = "std")]
 pub use mapped::{MappedPack, OpenError};
+pub use motion::MotionView;
 pub use normals::vertex_normals;
 pub use pack::{motion_of, ClipView, Pack};
 pub use playback::{ClipPlayer, EndMode, SampleError};

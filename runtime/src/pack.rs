@@ -1,8 +1,7 @@
 //! A validated, zero-copy view of a pack.
 
 use crate::codec::{blend_clip, scratch_words, Scratch, MAX_SOURCES};
-use crate::SampleError;
-use crate::SpaceView;
+use crate::{MotionView, SampleError, SpaceView};
 use surfpack_formats::{
     ArchivedClip, ArchivedMotion, ArchivedPackContents, ArchivedPositionEncoding, ArchivedTransition, Checksum, Motion,
     PackError, RootKey,
@@ -32,19 +31,6 @@ impl<'a> Pack<'a> {
             byte_len: bytes.len(),
             checksum: surfpack_formats::Header::parse(bytes)?.checksum,
         })
-    }
-
-    /// # Safety
-    /// `bytes` must have passed [`Pack::from_bytes`] and be unchanged since.
-    #[cfg(feature = "std")]
-    pub(crate) unsafe fn from_validated(bytes: &'a [u8]) -> Self {
-        // SAFETY: forwarded from the caller.
-        let root = unsafe { surfpack_formats::access_validated(bytes) };
-        Pack {
-            root,
-            byte_len: bytes.len(),
-            checksum: surfpack_formats::Header::parse(bytes).map_or(0, |h| h.checksum),
-        }
     }
 
     /// The archived root, for tools that need every field.
@@ -137,6 +123,14 @@ impl<'a> Pack<'a> {
             .map(|space| SpaceView { space, pack: *self })
     }
 
+    /// Motion `motion` (a clip or a space), if the pack has it.
+    pub fn motion(&self, motion: Motion) -> Option<MotionView<'a>> {
+        match motion {
+            Motion::Clip(i) => self.clip(i as usize).map(MotionView::Clip),
+            Motion::Space(i) => self.space(i as usize).map(MotionView::Space),
+        }
+    }
+
     /// The motion called `name`: a parametric space first, then a clip.
     pub fn find_motion(&self, name: &str) -> Option<Motion> {
         if let Some(i) = self.root.spaces.iter().position(|s| s.name.as_str() == name) {
@@ -147,10 +141,7 @@ impl<'a> Pack<'a> {
 
     /// The name of a motion of this pack.
     pub fn motion_name(&self, motion: Motion) -> &'a str {
-        match motion {
-            Motion::Clip(i) => self.root.clips.get(i as usize).map_or("?", |c| c.name.as_str()),
-            Motion::Space(i) => self.root.spaces.get(i as usize).map_or("?", |s| s.name.as_str()),
-        }
+        self.motion(motion).map_or("?", |m| m.name())
     }
 
     /// Every motion of the pack: spaces, then clips.
@@ -214,6 +205,20 @@ impl<'a> ClipView<'a> {
     /// Seconds as played (a looping clip includes the wrap from the last frame to the first).
     pub fn duration(&self) -> f32 {
         self.clip.duration()
+    }
+    /// Stored frames one pass over the clip covers: all `n` of a looping clip (its last frame
+    /// blends back into the first), `n - 1` of one that holds its last frame.
+    pub fn span(&self) -> usize {
+        let n = self.frame_count();
+        if self.looping() {
+            n
+        } else {
+            n - 1
+        }
+    }
+    /// The fractional stored frame at `phase` in `[0, 1]` of the clip.
+    pub fn frame_at(&self, phase: f64) -> f64 {
+        phase * self.span() as f64
     }
     /// Root placement at a stored frame, when the clip has root motion.
     pub fn root_key(&self, frame: usize) -> Option<RootKey> {
