@@ -233,7 +233,7 @@ impl Cache<'_> {
     fn decode(&mut self, p: &ArchivedPredictivePositions, f: usize, previous: Option<usize>, into: usize) {
         let offsets = &p.frame_offsets;
         let words = &p.data.as_slice()[offsets[f].to_native() as usize..offsets[f + 1].to_native() as usize];
-        let is_key = f % p.key_interval.to_native() as usize == 0;
+        let is_key = f.is_multiple_of(p.key_interval.to_native() as usize);
         let (table, frequencies) = if is_key {
             (&self.tables[..TABLE_WORDS], p.key_frequencies.as_slice())
         } else {

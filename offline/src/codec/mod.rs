@@ -93,7 +93,7 @@ fn quantize(seq: &Sequence, grid: &Grid) -> (Vec<Vec<i32>>, f32, [[f32; 3]; 2]) 
 fn residuals(q: &[Vec<i32>], f: usize, key_interval: usize, neighbour: bool, out: &mut Vec<u32>) {
     out.clear();
     let frame = &q[f];
-    if f % key_interval == 0 {
+    if f.is_multiple_of(key_interval) {
         let mut previous = [0i32; 3];
         for (c, &v) in frame.iter().enumerate() {
             out.push(zigzag(v.wrapping_sub(previous[c % 3])));
@@ -130,7 +130,7 @@ fn encode_with(q: &[Vec<i32>], grid: &Grid, k: usize, neighbour: bool) -> Predic
     let mut values = Vec::new();
     for f in 0..q.len() {
         residuals(q, f, k, neighbour, &mut values);
-        let counts = if f % k == 0 { &mut key_counts } else { &mut inter_counts };
+        let counts = if f.is_multiple_of(k) { &mut key_counts } else { &mut inter_counts };
         rans::count(&values, counts);
     }
     let key = Table::from_counts(&key_counts);
@@ -139,7 +139,7 @@ fn encode_with(q: &[Vec<i32>], grid: &Grid, k: usize, neighbour: bool) -> Predic
     let mut frame_offsets = vec![0u32];
     for f in 0..q.len() {
         residuals(q, f, k, neighbour, &mut values);
-        rans::encode_frame(&values, if f % k == 0 { &key } else { &inter }, &mut data);
+        rans::encode_frame(&values, if f.is_multiple_of(k) { &key } else { &inter }, &mut data);
         frame_offsets.push(data.len() as u32);
     }
     PredictivePositions {

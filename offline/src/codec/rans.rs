@@ -18,14 +18,14 @@ impl Table {
         let total: u64 = counts.iter().sum();
         let scale = 1u64 << SCALE_BITS;
         let mut frequencies = [0u16; SYMBOLS];
+        for (f, &c) in frequencies.iter_mut().zip(counts) {
+            if let Some(share) = (c * scale).checked_div(total).filter(|_| c > 0) {
+                *f = (share as u16).max(1);
+            }
+        }
         if total == 0 {
             frequencies[0] = scale as u16;
         } else {
-            for (f, &c) in frequencies.iter_mut().zip(counts) {
-                if c > 0 {
-                    *f = ((c * scale / total) as u16).max(1);
-                }
-            }
             // Rounding: take from or give to the most frequent symbols until the sum is exact.
             let mut sum: i64 = frequencies.iter().map(|&f| f as i64).sum();
             while sum != scale as i64 {
