@@ -130,7 +130,11 @@ fn encode_with(q: &[Vec<i32>], grid: &Grid, k: usize, neighbour: bool) -> Predic
     let mut values = Vec::new();
     for f in 0..q.len() {
         residuals(q, f, k, neighbour, &mut values);
-        let counts = if f.is_multiple_of(k) { &mut key_counts } else { &mut inter_counts };
+        let counts = if f.is_multiple_of(k) {
+            &mut key_counts
+        } else {
+            &mut inter_counts
+        };
         rans::count(&values, counts);
     }
     let key = Table::from_counts(&key_counts);
