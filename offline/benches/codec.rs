@@ -10,7 +10,7 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 use surfpack_formats::write::aligned_copy;
-use surfpack_offline::pack::encode_character_with;
+use surfpack_offline::encode::encode_character_with;
 use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
 use surfpack_runtime::{ClipPlayer, Pack, ScratchBuffer};
 

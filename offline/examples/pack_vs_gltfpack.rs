@@ -72,8 +72,7 @@ fn main() -> Result<()> {
             gltfpack: gp,
         });
     }
-    let performer =
-        surfpack_offline::performer::demo::demo_character(surfpack_offline::performer::demo::DEMO_VERTICES)?;
+    let performer = surfpack_offline::build::demo::demo_character(surfpack_offline::build::demo::DEMO_VERTICES)?;
     let diagonal = diagonal(&performer);
     let (pack_bytes, pack_error) = measure_pack(&performer, diagonal, surfpack_offline::codec::DEFAULT_TOLERANCE)?;
     rows.push(Row {
@@ -111,7 +110,7 @@ fn load(path: &Path) -> Result<Character> {
         looping: true,
         ..GltfOptions::default()
     };
-    import::gltf::load(path, &options)
+    Ok(import::gltf::load(path, &options)?)
 }
 
 /// Diagonal of the bounding box of every frame of every sequence.
@@ -138,7 +137,7 @@ fn measure_pack(source: &Character, diagonal: f64, tolerance: f32) -> Result<(us
     let mut welded = source.clone();
     let weld_tolerance = import::weld::default_tolerance(&welded);
     import::weld::weld(&mut welded, weld_tolerance);
-    let (bytes, _) = surfpack_offline::pack::encode_character_with(&welded, tolerance)?;
+    let (bytes, _) = surfpack_offline::encode::encode_character_with(&welded, tolerance)?;
     let aligned = aligned_copy(&bytes);
     let pack = Pack::from_bytes(&aligned).map_err(|e| anyhow::anyhow!("{e}"))?;
     let identity: Vec<u32> = (0..source.vertex_count as u32).collect();

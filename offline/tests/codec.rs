@@ -4,8 +4,8 @@ use surfpack_formats::write::aligned_copy;
 use surfpack_formats::{Checksum, PackContents, PositionEncoding};
 use surfpack_offline::character::Character;
 use surfpack_offline::codec;
-use surfpack_offline::limb::{limb_character, LimbSpec};
-use surfpack_offline::pack::encode_character_with;
+use surfpack_offline::encode::encode_character_with;
+use surfpack_offline::fixtures::limb::{limb_character, LimbSpec};
 use surfpack_runtime::{ClipPlayer, Pack, Scratch, ScratchBuffer};
 
 /// The flexing limb with a teleport in the middle of its clip (large residuals: the escape

@@ -1,0 +1,417 @@
+//! The build manifest: a TOML file naming a character and the clips to put in its pack.
+//!
+//! ```toml
+//! [character]
+//! name = "horse"
+//! weld = true                      # optional (default: on for glTF sources, off for OBJ)
+//!
+//! [[clip]]
+//! name = "gallop"
+//! source = { gltf = "Horse.glb", animation = "horse_A_" }   # or { obj = "frames/*.obj" }
+//! fps = 30                         # bake / playback rate (default 30)
+//! loop = true                      # default false
+//! frames = [0, 47]                 # optional inclusive range of baked frames
+//! ```
+//!
+//! Unknown keys are errors naming the key. Relative paths are resolved against the manifest's
+//! folder ([`Manifest::resolve`]), but error messages quote them as written.
+//!
+//! Extending: a later section (`[[edit]]`, `[[space]]`, `[transitions]`) is one new field of
+//! [`Manifest`] with `#[serde(default)]` and its own type in the module that implements it, plus
+//! one stage in [`crate::build`].
+
+use crate::error::{Context, Error, IoContext, Result};
+use crate::motion::spec::{SpaceEntry, TransitionsSection};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// Frame rate used when a clip does not give one.
+pub const DEFAULT_FPS: f32 = 30.0;
+
+/// A parsed manifest, with the folder its relative paths resolve against.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    pub character: CharacterSection,
+    /// The clips, in pack order.
+    #[serde(rename = "clip", default)]
+    pub clips: Vec<ClipEntry>,
+    /// Space-time edits producing new clips ([`crate::edit::spec`]).
+    #[serde(rename = "edit", default)]
+    pub edits: Vec<crate::edit::spec::EditEntry>,
+    /// Parametric spaces (`[[space]]`, see [`crate::motion::spec`]).
+    #[serde(rename = "space", default)]
+    pub spaces: Vec<SpaceEntry>,
+    /// Transition settings (`[transitions]`); without it the pack has no transitions.
+    #[serde(default)]
+    pub transitions: Option<TransitionsSection>,
+    /// Folder of the manifest file (empty for a manifest parsed from a string).
+    #[serde(skip)]
+    pub base_dir: PathBuf,
+}
+
+/// `[character]`: what the pack is called and how its topology is prepared.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CharacterSection {
+    pub name: String,
+    /// Weld coincident positions into one vertex. Default: on when any clip comes from glTF.
+    pub weld: Option<bool>,
+    /// Largest distance (in the source's units, after node transforms) between two vertices
+    /// that are welded, in every frame. Default: 1e-5 of the bounding-box diagonal.
+    pub weld_tolerance: Option<f32>,
+    /// glTF only: the meshes (by name) that form the character. Default: every mesh of the scene.
+    pub meshes: Option<Vec<String>>,
+    /// Largest vertex error of the packed clips as a fraction of the bounding-box diagonal of
+    /// all frames; 0 keeps the lossless u16 grid. Default: [`crate::codec::DEFAULT_TOLERANCE`].
+    pub tolerance: Option<f32>,
+}
+
+/// One `[[clip]]` entry.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClipEntry {
+    /// Clip name in the pack. For a glTF source it defaults to the animation's name.
+    pub name: Option<String>,
+    pub source: Source,
+    /// Playback rate, and the rate glTF animations are baked at.
+    pub fps: Option<f32>,
+    #[serde(rename = "loop", default)]
+    pub looping: bool,
+    /// Inclusive range of frames to keep (after baking).
+    pub frames: Option<[usize; 2]>,
+}
+
+/// A clip source as written: `{ obj = "frames/*.obj" }` or `{ gltf = "file.glb", animation =
+/// "name" }`. Parsed as this table first so an unknown key is named, then checked into a
+/// [`Source`].
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SourceSpec {
+    /// A directory of OBJ files or a glob pattern; one file per frame in natural order.
+    obj: Option<String>,
+    gltf: Option<String>,
+    animation: Option<String>,
+}
+
+/// Where a clip's frames come from.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(try_from = "SourceSpec")]
+pub enum Source {
+    /// A folder of OBJ files or a glob pattern; one file per frame in natural order.
+    Obj { obj: String },
+    /// A glTF 2.0 file (`.gltf` or `.glb`). Without `animation` every animation of the file
+    /// becomes a clip named after it.
+    Gltf { gltf: String, animation: Option<String> },
+}
+
+impl TryFrom<SourceSpec> for Source {
+    type Error = String;
+
+    fn try_from(spec: SourceSpec) -> Result<Source, String> {
+        match (spec.obj, spec.gltf) {
+            (Some(_), None) if spec.animation.is_some() => {
+                Err("source key 'animation' only applies to a gltf source".into())
+            }
+            (Some(obj), None) => Ok(Source::Obj { obj }),
+            (None, Some(gltf)) => Ok(Source::Gltf {
+                gltf,
+                animation: spec.animation,
+            }),
+            (Some(_), Some(_)) => Err("a source has either 'obj' or 'gltf', not both".into()),
+            (None, None) => {
+                Err("a source needs 'obj' (a folder or glob of OBJ files) or 'gltf' (a .gltf/.glb file)".into())
+            }
+        }
+    }
+}
+
+impl Source {
+    /// The path as written in the manifest.
+    pub fn path(&self) -> &str {
+        match self {
+            Source::Obj { obj } => obj,
+            Source::Gltf { gltf, .. } => gltf,
+        }
+    }
+}
+
+impl ClipEntry {
+    pub fn fps(&self) -> f32 {
+        self.fps.unwrap_or(DEFAULT_FPS)
+    }
+
+    /// A label for error messages: the name, or the source path.
+    pub fn label(&self) -> String {
+        match &self.name {
+            Some(n) => format!("clip '{n}'"),
+            None => format!("clip from '{}'", self.source.path()),
+        }
+    }
+}
+
+impl Manifest {
+    /// Reads and checks a manifest file.
+    pub fn load(path: &Path) -> Result<Manifest> {
+        let text = std::fs::read_to_string(path).at("cannot read manifest", path)?;
+        let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Manifest::parse(&text, &base).with_context(|| format!("manifest {}", path.display()))
+    }
+
+    /// Parses manifest text; relative paths will resolve against `base_dir`.
+    pub fn parse(text: &str, base_dir: &Path) -> Result<Manifest> {
+        let mut manifest: Manifest = toml::from_str(text).map_err(|e| Error::invalid(format!("{e}")))?;
+        manifest.base_dir = base_dir.to_path_buf();
+        manifest.check()?;
+        Ok(manifest)
+    }
+
+    /// Resolves a path written in the manifest against the manifest's folder.
+    pub fn resolve(&self, written: &str) -> PathBuf {
+        let p = Path::new(written);
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.base_dir.join(p)
+        }
+    }
+
+    /// Whether positions get welded: the explicit setting, else on when any clip is glTF.
+    pub fn weld(&self) -> bool {
+        self.character
+            .weld
+            .unwrap_or_else(|| self.clips.iter().any(|c| matches!(c.source, Source::Gltf { .. })))
+    }
+
+    /// The clips' error tolerance: the explicit setting, else [`crate::codec::DEFAULT_TOLERANCE`].
+    pub fn tolerance(&self) -> f32 {
+        self.character.tolerance.unwrap_or(crate::codec::DEFAULT_TOLERANCE)
+    }
+
+    fn check(&self) -> Result<()> {
+        if self.character.name.trim().is_empty() {
+            return Err(Error::invalid("[character] name is empty"));
+        }
+        if self.clips.is_empty() {
+            return Err(Error::invalid("no [[clip]] entries: a pack needs at least one clip"));
+        }
+        if let Some(t) = self.character.weld_tolerance {
+            if !(t.is_finite() && t >= 0.0) {
+                return Err(Error::invalid(format!(
+                    "[character] weld_tolerance = {t} must be a finite number >= 0"
+                )));
+            }
+        }
+        if let Some(t) = self.character.tolerance {
+            if !(t.is_finite() && (0.0..0.1).contains(&t)) {
+                return Err(Error::invalid(format!(
+                    "[character] tolerance = {t} must be a number in [0, 0.1) (a fraction of the bounding-box diagonal)"
+                )));
+            }
+        }
+        for (i, clip) in self.clips.iter().enumerate() {
+            let label = format!("[[clip]] #{} ({})", i + 1, clip.label());
+            if let Some(fps) = clip.fps {
+                if !(fps.is_finite() && fps > 0.0) {
+                    return Err(Error::invalid(format!(
+                        "{label}: fps = {fps} must be a positive number"
+                    )));
+                }
+            }
+            if let Some([a, b]) = clip.frames {
+                if a > b {
+                    return Err(Error::invalid(format!(
+                        "{label}: frames = [{a}, {b}] is empty (first > last)"
+                    )));
+                }
+            }
+            if clip.name.is_none() && matches!(clip.source, Source::Obj { .. }) {
+                return Err(Error::invalid(format!("{label}: an OBJ clip needs a name")));
+            }
+            if clip.name.as_deref().is_some_and(|n| n.trim().is_empty()) {
+                return Err(Error::invalid(format!("{label}: name is empty")));
+            }
+        }
+        crate::edit::spec::check_entries(&self.edits)?;
+        // Clip names are known here only when every clip names itself.
+        let names: Option<Vec<String>> = self.clips.iter().map(|c| c.name.clone()).collect();
+        // Edited clips can be space sources too.
+        let names = names.map(|mut n| {
+            n.extend(self.edits.iter().map(|e| e.output.clone()));
+            n
+        });
+        for space in &self.spaces {
+            space.check(names.as_deref())?;
+        }
+        if let Some(i) =
+            (1..self.spaces.len()).find(|&i| self.spaces[..i].iter().any(|s| s.name == self.spaces[i].name))
+        {
+            return Err(Error::invalid(format!(
+                "two [[space]] entries are named '{}'",
+                self.spaces[i].name
+            )));
+        }
+        if let Some(t) = &self.transitions {
+            t.check()?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+[character]
+name = "horse"
+weld = true
+
+[[clip]]
+name = "gallop"
+source = { gltf = "Horse.glb", animation = "horse_A_" }
+fps = 30
+loop = true
+frames = [0, 47]
+
+[[clip]]
+name = "walk"
+source = { obj = "frames/*.obj" }
+"#;
+
+    #[test]
+    fn parses_the_documented_example() {
+        let m = Manifest::parse(GOOD, Path::new("/data")).unwrap();
+        assert_eq!(m.character.name, "horse");
+        assert_eq!(m.clips.len(), 2);
+        assert_eq!(m.clips[0].frames, Some([0, 47]));
+        assert!(m.clips[0].looping);
+        assert!(!m.clips[1].looping);
+        assert_eq!(m.clips[1].fps(), DEFAULT_FPS);
+        assert_eq!(
+            m.clips[0].source,
+            Source::Gltf {
+                gltf: "Horse.glb".into(),
+                animation: Some("horse_A_".into())
+            }
+        );
+        assert_eq!(m.resolve("frames/*.obj"), Path::new("/data/frames/*.obj"));
+        assert_eq!(m.resolve("/abs/x.obj"), Path::new("/abs/x.obj"));
+    }
+
+    #[test]
+    fn unknown_keys_are_named() {
+        let text = GOOD.replace("weld = true", "weld = true\nwled_tolerance = 2");
+        let err = Manifest::parse(&text, Path::new("")).unwrap_err();
+        assert_eq!(err.kind(), crate::ErrorKind::Invalid);
+        let err = err.to_string();
+        assert!(err.contains("wled_tolerance"), "{err}");
+        let text = GOOD.replace("loop = true", "looping = true");
+        let err = Manifest::parse(&text, Path::new("")).unwrap_err().to_string();
+        assert!(err.contains("looping"), "{err}");
+        let text = format!("{GOOD}\n[transitionz]\nx = 1\n");
+        let err = Manifest::parse(&text, Path::new("")).unwrap_err().to_string();
+        assert!(err.contains("transitionz"), "{err}");
+    }
+
+    #[test]
+    fn bad_source_names_the_key() {
+        let text = GOOD.replace("{ obj = \"frames/*.obj\" }", "{ fbx = \"walk.fbx\" }");
+        let err = Manifest::parse(&text, Path::new("")).unwrap_err().to_string();
+        assert!(err.contains("fbx"), "{err}");
+        let text = GOOD.replace("{ obj = \"frames/*.obj\" }", "{ obj = \"f/\", animation = \"x\" }");
+        let err = format!("{:#}", Manifest::parse(&text, Path::new("")).unwrap_err());
+        assert!(err.contains("'animation' only applies to a gltf source"), "{err}");
+    }
+
+    #[test]
+    fn bad_values_are_refused() {
+        let err = Manifest::parse(&GOOD.replace("fps = 30", "fps = -2"), Path::new("")).unwrap_err();
+        assert_eq!(err.kind(), crate::ErrorKind::Invalid);
+        let err = err.to_string();
+        assert!(err.contains("fps = -2"), "{err}");
+        let err = Manifest::parse(&GOOD.replace("[0, 47]", "[9, 3]"), Path::new(""))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("frames = [9, 3]"), "{err}");
+        let err = Manifest::parse("[character]\nname = \"x\"\n", Path::new(""))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("no [[clip]]"), "{err}");
+    }
+
+    #[test]
+    fn weld_defaults_on_for_gltf_only() {
+        let obj_only = "[character]\nname = \"x\"\n[[clip]]\nname = \"a\"\nsource = { obj = \"f/\" }\n";
+        assert!(!Manifest::parse(obj_only, Path::new("")).unwrap().weld());
+        let gltf = "[character]\nname = \"x\"\n[[clip]]\nsource = { gltf = \"Fox.glb\" }\n";
+        assert!(Manifest::parse(gltf, Path::new("")).unwrap().weld());
+    }
+}
+
+#[cfg(test)]
+/// The `[[space]]` and `[transitions]` sections (`crate::motion::spec`) as the manifest reads them.
+mod motion_sections {
+    use super::Manifest;
+    use crate::motion::spec::OneOrTwo;
+    use std::path::Path;
+
+    const BASE: &str = "[character]\nname = \"fox\"\n[[clip]]\nname = \"walk\"\nsource = { obj = \"w/\" }\n[[clip]]\nname = \"run\"\nsource = { obj = \"r/\" }\n";
+
+    #[test]
+    fn parses_the_issue_example() {
+        let text = format!(
+            "{BASE}[[space]]\nname = \"locomotion\"\nclips = [\"walk\", \"run\"]\nparameter = \"speed\"\nvalues = [1.2, 3.5]\nunit = \"m/s\"\n[transitions]\nwindow = 5\ncandidates = 4\nseamless_below = 0.8\nseamless_frames = 8\n"
+        );
+        let m = Manifest::parse(&text, Path::new("")).unwrap();
+        assert_eq!(m.spaces.len(), 1);
+        assert_eq!(m.spaces[0].grid(), [2, 1]);
+        assert!(m.spaces[0].nonlinear);
+        assert_eq!(m.spaces[0].unit, Some(OneOrTwo::One("m/s".to_string())));
+        let t = m.transitions.unwrap();
+        assert_eq!((t.window, t.candidates, t.seamless_below), (5, 4, 0.8));
+        assert_eq!(t.seamless_frames, Some(8));
+    }
+
+    #[test]
+    fn mistakes_are_named() {
+        let cases = [
+            (
+                "clips = [\"walk\", \"swim\"]\nparameter = \"speed\"",
+                "no [[clip]] named 'swim'",
+            ),
+            ("clips = [\"walk\"]\nparameter = \"speed\"", "needs at least 2 clips"),
+            (
+                "clips = [\"walk\", \"run\"]\nparameter = \"mood\"",
+                "parameter 'mood' cannot be measured",
+            ),
+            (
+                "clips = [\"walk\", \"run\"]\nparameter = \"speed\"\nvalues = [1.0]",
+                "1 values for 2 clips",
+            ),
+            (
+                "clips = [\"walk\", \"run\"]\nparameter = \"speed\"\ngrid = [3, 1]",
+                "grid = [3, 1]",
+            ),
+            (
+                "clips = [\"walk\", \"run\"]\nparameter = \"speed\"\nspeeed = 1",
+                "speeed",
+            ),
+            (
+                "clips = [\"walk\", \"run\"]\nparameter = \"speed\"\nunit = [\"m/s\", \"deg\"]",
+                "does not have 1 entry(s), one per parameter",
+            ),
+        ];
+        for (body, expected) in cases {
+            let text = format!("{BASE}[[space]]\nname = \"s\"\n{body}\n");
+            let err = format!("{:#}", Manifest::parse(&text, Path::new("")).unwrap_err());
+            assert!(err.contains(expected), "{body}: {err}");
+        }
+        let text = format!("{BASE}[transitions]\nwindow = 0\n");
+        let err = format!("{:#}", Manifest::parse(&text, Path::new("")).unwrap_err());
+        assert!(err.contains("window must be at least 1"), "{err}");
+        let text = format!("{BASE}[transitions]\nseamless_frames = 0\n");
+        let err = format!("{:#}", Manifest::parse(&text, Path::new("")).unwrap_err());
+        assert!(err.contains("seamless_frames must be at least 1"), "{err}");
+    }
+}
