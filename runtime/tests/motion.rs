@@ -5,7 +5,7 @@ mod common;
 
 use common::*;
 use surfpack_formats::write::{aligned_copy, quantize_clip};
-use surfpack_runtime::{Motion, MotionView, Pack};
+use surfpack_runtime::{Motion, MotionView, Pack, Scratch};
 
 /// The controller test character, with a run whose cycle is shorter than the walk's (so the
 /// space's cycle depends on the blend) and a clip of one still frame.
@@ -89,8 +89,9 @@ fn the_root_path_and_pose_follow_the_phase() {
     };
     // At the phase of a stored frame the pose is that frame.
     let (mut posed, mut stored) = (vec![[0.0f32; 3]; VERTICES], vec![[0.0f32; 3]; VERTICES]);
-    jump.sample([0.0; 2], 7.0 / 19.0, &mut posed);
-    jump_clip.decode_frame(7, &mut stored);
+    jump.sample([0.0; 2], 7.0 / 19.0, &mut Scratch::empty(), &mut posed)
+        .unwrap();
+    jump_clip.decode_frame(7, &mut Scratch::empty(), &mut stored).unwrap();
     let error = posed
         .iter()
         .zip(&stored)
@@ -102,8 +103,10 @@ fn the_root_path_and_pose_follow_the_phase() {
     let MotionView::Clip(run) = motion(&pack, "run") else {
         panic!("run is a clip");
     };
-    space.sample([1.0, 0.0], 0.0, &mut posed);
-    run.decode_frame(0, &mut stored);
+    space
+        .sample([1.0, 0.0], 0.0, &mut Scratch::empty(), &mut posed)
+        .unwrap();
+    run.decode_frame(0, &mut Scratch::empty(), &mut stored).unwrap();
     assert_eq!(posed, stored);
 }
 

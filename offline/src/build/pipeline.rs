@@ -6,14 +6,14 @@
 
 use crate::build::manifest::{ClipEntry, Manifest, Source};
 use crate::character::Character;
-use crate::encode::{encode_character, PackReport};
+use crate::encode::{encode_character_with, PackReport};
 use crate::error::{Context, Error, IoContext, OrFail, Result};
 use crate::import::{self, gltf::GltfOptions, weld::WeldReport};
-use crate::motion::stage::{encode_motion_sections, MotionSummary};
+use crate::motion::stage::{encode_motion_sections_at, MotionSummary};
 use crate::progress::Progress;
 use std::path::Path;
 use surfpack_formats::write;
-use surfpack_runtime::Pack;
+use surfpack_runtime::{Pack, ScratchBuffer};
 
 /// What a build produced.
 #[derive(Debug, Clone, PartialEq)]
@@ -44,16 +44,17 @@ pub fn build_manifest(manifest: &Manifest, out: &Path, progress: &dyn Progress) 
     let bases = crate::edit::stage::apply_edits(&mut character, &manifest.edits, progress)?;
     let (bytes, report, motion) = if manifest.spaces.is_empty() && manifest.transitions.is_none() {
         progress.stage("encode", 1);
-        let (bytes, report) = encode_character(&character)?;
+        let (bytes, report) = encode_character_with(&character, manifest.tolerance())?;
         progress.step("encoded");
         progress.finish();
         (bytes, report, None)
     } else {
         // Spaces and transitions are computed on the pack as it will play.
-        let (bytes, report, motion) = encode_motion_sections(
+        let (bytes, report, motion) = encode_motion_sections_at(
             &mut character,
             &manifest.spaces,
             manifest.transitions.as_ref(),
+            manifest.tolerance(),
             progress,
         )?;
         (bytes, report, Some(motion))
@@ -244,6 +245,7 @@ fn decoded_errors(character: &Character, bytes: &[u8]) -> Result<Vec<ClipSummary
     let pack = Pack::from_bytes(&aligned)
         .map_err(|e| Error::inconsistent(format!("internal error: pack does not open: {e}")))?;
     let mut decoded = vec![[0.0f32; 3]; pack.vertex_count()];
+    let mut scratch = ScratchBuffer::for_pack(&pack);
     let mut out = Vec::new();
     for (i, seq) in character.sequences.iter().enumerate() {
         let clip = pack
@@ -251,7 +253,8 @@ fn decoded_errors(character: &Character, bytes: &[u8]) -> Result<Vec<ClipSummary
             .or_fail(Error::inconsistent, "internal error: clip missing from pack")?;
         let mut max_error = 0.0f32;
         for (f, frame) in seq.frames.iter().enumerate() {
-            clip.decode_frame(f, &mut decoded);
+            clip.decode_frame(f, &mut scratch.get(), &mut decoded)
+                .map_err(|e| Error::inconsistent(format!("internal error: clip '{}' frame {f}: {e}", seq.name)))?;
             for (d, s) in decoded.iter().zip(frame) {
                 for a in 0..3 {
                     max_error = max_error.max((d[a] - s[a]).abs());

@@ -9,6 +9,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 use surfpack_offline::export::obj::{self, ObjFrame};
 use surfpack_runtime::MappedPack;
+use surfpack_runtime::ScratchBuffer;
 
 use surfpack_offline::character::{Character, Sequence};
 use surfpack_offline::edit::propagate::frame_distance;
@@ -95,7 +96,8 @@ fn character_from_pack(mapped: &MappedPack) -> Result<(Character, Vec<UsedBasis>
         let frames = (0..clip.frame_count())
             .map(|f| {
                 let mut out = vec![[0.0f32; 3]; n];
-                clip.decode_frame(f, &mut out);
+                clip.decode_frame(f, &mut ScratchBuffer::new(out.len()).get(), &mut out)
+                    .unwrap();
                 out
             })
             .collect();

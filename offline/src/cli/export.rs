@@ -3,6 +3,7 @@
 use anyhow::{bail, Context, Result};
 use std::path::PathBuf;
 use surfpack_offline::export::obj::{self, ObjFrame};
+use surfpack_runtime::ScratchBuffer;
 use surfpack_runtime::{MappedPack, Pack};
 
 #[derive(Debug, clap::Args)]
@@ -69,7 +70,8 @@ pub fn run(args: Args) -> Result<()> {
     let mut positions = vec![[0.0f32; 3]; pack.vertex_count()];
     let written = range.len();
     for f in range {
-        clip.decode_frame(f, &mut positions);
+        clip.decode_frame(f, &mut ScratchBuffer::new(positions.len()).get(), &mut positions)
+            .unwrap();
         let path = args.out.join(format!("{}_{f:04}.obj", sanitize(clip.name())));
         let text = match args.format {
             Format::Obj => layout.obj_text(
