@@ -6,7 +6,9 @@
 //! coordinates `q_f[v][a]` become one residual per coordinate, in the order `c = 3 v + a`:
 //!
 //! - key frame (`f % key_interval == 0`): `r = q_f[v][a] - q_f[v - 1][a]` (0 for `v = 0`);
-//! - other frames: with `d[v][a] = q_f[v][a] - q_{f-1}[v][a]`, `r = d[v][a] - d[v - 1][a]` when
+//! - other frames: the motion `m = q_{f-1}[v][a] - q_{f-2}[v][a]` is predicted to continue when
+//!   [`FLAG_ORDER2`] is set and `f % key_interval >= 2` (else `m = 0`); with
+//!   `d[v][a] = q_f[v][a] - q_{f-1}[v][a] - m`, `r = d[v][a] - d[v - 1][a]` when
 //!   [`FLAG_NEIGHBOUR`] is set (0 for `v = 0`), else `r = d[v][a]`.
 //!
 //! All arithmetic is on wrapping 32-bit integers. A residual is zigzag mapped (`z = 2r` for
@@ -29,6 +31,11 @@ pub const EXTRA_CHUNK_BITS: u32 = 16;
 /// Flag bit of [`crate::PredictivePositions::flags`]: inter frames predict a vertex's motion
 /// from the motion of the vertex before it.
 pub const FLAG_NEIGHBOUR: u32 = 1;
+/// Flag bit of [`crate::PredictivePositions::flags`]: inter frames two or more after their key
+/// frame predict each vertex to keep its previous motion (constant velocity).
+pub const FLAG_ORDER2: u32 = 2;
+/// Every flag bit defined.
+pub const FLAGS: u32 = FLAG_NEIGHBOUR | FLAG_ORDER2;
 
 /// Zigzag: 0, -1, 1, -2, 2, ... to 0, 1, 2, 3, 4, ...
 #[inline]

@@ -105,7 +105,8 @@ pub struct PredictivePositions {
     /// Frames `0, K, 2K, ...` are key frames; at least 1.
     pub key_interval: u32,
     /// Bit 0: inter frames also predict each vertex's motion from the vertex before it
-    /// ([`crate::coding::FLAG_NEIGHBOUR`]).
+    /// ([`crate::coding::FLAG_NEIGHBOUR`]); bit 1: from the vertex's own previous motion
+    /// ([`crate::coding::FLAG_ORDER2`]).
     pub flags: u32,
     /// Frequencies of the [`crate::coding::SYMBOLS`] symbols in key frames, summing to
     /// `1 << SCALE_BITS`.

@@ -324,7 +324,7 @@ fn check_predictive(p: &ArchivedPredictivePositions, frames: u64) -> Result<(), 
     if p.key_interval.to_native() == 0 {
         return Err("key frame interval 0".into());
     }
-    if p.flags.to_native() & !coding::FLAG_NEIGHBOUR != 0 {
+    if p.flags.to_native() & !coding::FLAGS != 0 {
         return Err(format!("unknown coding flags {:#x}", p.flags.to_native()));
     }
     for (name, table) in [("key", &p.key_frequencies), ("inter", &p.inter_frequencies)] {

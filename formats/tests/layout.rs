@@ -256,6 +256,7 @@ fn a_reader_following_the_spec_decodes_predictive_positions() {
     let step = f32_at(e + 36);
     let key_interval = u32_at(e + 40) as usize;
     let neighbour = u32_at(e + 44) & 1 == 1;
+    let order2 = u32_at(e + 44) & 2 == 2;
     let table = |o: usize| {
         let (at, len) = vec_at(o);
         assert_eq!(len, 44);
@@ -325,7 +326,12 @@ fn a_reader_following_the_spec_decodes_predictive_positions() {
             } else {
                 let motion = residuals[c].wrapping_add(if neighbour { d[a] } else { 0 });
                 d[a] = motion;
-                q[f - 1][c].wrapping_add(motion)
+                let m = if order2 && f % key_interval >= 2 {
+                    q[f - 1][c].wrapping_sub(q[f - 2][c])
+                } else {
+                    0
+                };
+                q[f - 1][c].wrapping_add(m).wrapping_add(motion)
             };
         }
     }

@@ -17,14 +17,18 @@ use surfpack_formats::{ArchivedClip, ArchivedPositionEncoding, ArchivedPredictiv
 pub const MAX_SOURCES: usize = 8;
 
 const SLOTS_PER_TABLE: usize = 1 << SCALE_BITS;
-/// Slot header: clip + 1 (0 = empty), the frame in each buffer (`u32::MAX` = none), spare.
+/// Slot header: clip + 1 (0 = empty), the frame in each of the three buffers (`u32::MAX` =
+/// none).
 const HEADER_WORDS: usize = 4;
+/// Decoded frames kept per source: the pair being interpolated and the one before (for
+/// [`coding::FLAG_ORDER2`]).
+const BUFFERS: usize = 3;
 const TABLE_WORDS: usize = SLOTS_PER_TABLE / 4;
 const NO_FRAME: u32 = u32::MAX;
 
 /// `u32` words of scratch one source needs for a pack of `vertex_count` vertices.
 pub(crate) const fn slot_words(vertex_count: usize) -> usize {
-    HEADER_WORDS + 2 * TABLE_WORDS + 6 * vertex_count
+    HEADER_WORDS + 2 * TABLE_WORDS + BUFFERS * 3 * vertex_count
 }
 
 /// Words in front of the slots: the identity of the pack the cached frames belong to.
@@ -36,7 +40,7 @@ pub(crate) const fn scratch_words(vertex_count: usize, sources: usize) -> usize 
 }
 
 /// Caller-owned memory the runtime decodes coded clips into: one slot per source sampled at
-/// once, each holding its clip's symbol tables and two decoded frames. A view of a `u32`
+/// once, each holding its clip's symbol tables and three decoded frames. A view of a `u32`
 /// buffer of [`crate::Pack::scratch_len`] words (fewer give fewer slots: still correct, slower
 /// when sources share a slot); the cache lives in the buffer, so a new view of the same buffer
 /// keeps it. A pack without coded clips needs none ([`Scratch::empty`]).
@@ -158,8 +162,7 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
                 build_table(p.key_frequencies.as_slice(), &mut tables[..TABLE_WORDS]);
                 build_table(p.inter_frequencies.as_slice(), &mut tables[TABLE_WORDS..]);
                 header[0] = clip_index as u32 + 1;
-                header[1] = NO_FRAME;
-                header[2] = NO_FRAME;
+                header[1..].fill(NO_FRAME);
             }
             let mut cache = Cache {
                 header,
@@ -169,6 +172,7 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
             };
             let ia = cache.ensure(p, a, None);
             let ib = cache.ensure(p, b, Some(ia));
+            debug_assert!(cache.find(a) == Some(ia), "frame {a} was overwritten");
             let step = p.step.to_native();
             let origin = p.origin.map(|o| o.to_native());
             let (fa, fb) = (cache.buffer(ia), cache.buffer(ib));
@@ -178,7 +182,7 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
     Ok(())
 }
 
-/// A slot's tables and two frame buffers.
+/// A slot's tables and three frame buffers.
 struct Cache<'a> {
     header: &'a mut [u32],
     tables: &'a mut [u32],
@@ -191,46 +195,64 @@ impl Cache<'_> {
         as_i32(&self.frames[i * self.len..(i + 1) * self.len])
     }
 
-    /// Makes frame `f` one of the two buffers and returns which. With `keep` (the buffer of
-    /// the pair's first frame `a`), `f` is `a + 1` or a key frame, as [`crate::playback`]'s
-    /// frame pairs are, and buffer `keep` is not overwritten.
+    /// The buffer holding frame `f`, if any.
+    fn find(&self, f: usize) -> Option<usize> {
+        (0..BUFFERS).find(|&i| self.header[1 + i] != NO_FRAME && self.header[1 + i] as usize == f)
+    }
+
+    /// A buffer none of `used` names.
+    fn free(used: [Option<usize>; 3]) -> usize {
+        (0..BUFFERS).find(|&i| !used.contains(&Some(i))).unwrap_or(0)
+    }
+
+    /// Makes frame `f` one of the buffers and returns which, never overwriting buffer `keep`.
+    /// With `keep` (the buffer of the pair's first frame `a`), `f` is `a + 1` or a key frame, as
+    /// [`crate::playback`]'s frame pairs are.
     fn ensure(&mut self, p: &ArchivedPredictivePositions, f: usize, keep: Option<usize>) -> usize {
-        let cached = |c: &Self, i: usize| c.header[1 + i] as usize;
-        if let Some(i) = (0..2).find(|&i| self.header[1 + i] != NO_FRAME && cached(self, i) == f) {
+        if let Some(i) = self.find(f) {
             return i;
         }
         let key = f - f % p.key_interval.to_native() as usize;
-        if let Some(kept) = keep {
-            let follows = self.header[1 + kept] != NO_FRAME && cached(self, kept) + 1 == f;
-            if f != key && follows {
-                self.decode(p, f, Some(kept), 1 - kept);
-                return 1 - kept;
+        let order2 = p.flags.to_native() & coding::FLAG_ORDER2 != 0;
+        // The frames f is predicted from: f - 1, and f - 2 unless f - 1 is the key frame.
+        if f != key {
+            if let Some(prev) = self.find(f - 1) {
+                let needs_two = order2 && f - 1 != key;
+                let prev2 = if needs_two { self.find(f - 2) } else { None };
+                if !needs_two || prev2.is_some() {
+                    let into = Self::free([Some(prev), prev2, keep]);
+                    self.decode(p, f, Some(prev), prev2, into);
+                    return into;
+                }
             }
-            debug_assert!(f == key, "frame {f} is neither a key frame nor after the kept one");
         }
-        // Start from the latest cached frame between the key frame and f, else decode the key.
-        let start = (0..2)
-            .filter(|&i| self.header[1 + i] != NO_FRAME && (key..f).contains(&cached(self, i)))
-            .map(|i| (cached(self, i), i))
-            .max();
-        let (mut g, mut i) = match start {
-            Some(found) if keep.is_none() => found,
-            _ => {
-                let i = keep.map_or(0, |kept| 1 - kept);
-                self.decode(p, key, None, i);
-                (key, i)
-            }
-        };
-        while g < f {
-            g += 1;
-            self.decode(p, g, Some(i), 1 - i);
-            i = 1 - i;
+        debug_assert!(
+            keep.is_none() || f == key,
+            "frame {f} is neither a key frame nor after the kept one"
+        );
+        // From the key frame forwards: at most `key_interval` frames.
+        let mut last = Self::free([keep, None, None]);
+        self.decode(p, key, None, None, last);
+        let mut before = None;
+        for g in key + 1..=f {
+            let into = Self::free([Some(last), before, None]);
+            self.decode(p, g, Some(last), before.filter(|_| order2), into);
+            before = Some(last);
+            last = into;
         }
-        i
+        last
     }
 
-    /// Decodes frame `f` into buffer `into`, from the frame in buffer `previous` (inter frames).
-    fn decode(&mut self, p: &ArchivedPredictivePositions, f: usize, previous: Option<usize>, into: usize) {
+    /// Decodes frame `f` into buffer `into` from the frames before it in buffers `previous` and
+    /// `before` (inter frames).
+    fn decode(
+        &mut self,
+        p: &ArchivedPredictivePositions,
+        f: usize,
+        previous: Option<usize>,
+        before: Option<usize>,
+        into: usize,
+    ) {
         let offsets = &p.frame_offsets;
         let words = &p.data.as_slice()[offsets[f].to_native() as usize..offsets[f + 1].to_native() as usize];
         let is_key = f.is_multiple_of(p.key_interval.to_native() as usize);
@@ -242,16 +264,33 @@ impl Cache<'_> {
         let mut model = Model::new(as_bytes(table), frequencies);
         let mut reader = Reader::new(words);
         let len = self.len;
-        let (lo, hi) = self.frames.split_at_mut(len);
-        let (prev, out): (&[u32], &mut [u32]) = if into == 0 { (hi, lo) } else { (lo, hi) };
-        let out = as_i32_mut(&mut out[..len]);
-        match previous {
-            Some(_) if !is_key => {
-                let prev = as_i32(&prev[..len]);
-                if p.flags.to_native() & coding::FLAG_NEIGHBOUR != 0 {
-                    decode_inter::<true>(&mut reader, &mut model, prev, out);
+        let (b0, rest) = self.frames.split_at_mut(len);
+        let (b1, b2) = rest.split_at_mut(len);
+        let b2 = &mut b2[..len];
+        let (out, others): (&mut [u32], [(usize, &[u32]); 2]) = match into {
+            0 => (b0, [(1, b1), (2, b2)]),
+            1 => (b1, [(0, b0), (2, b2)]),
+            _ => (b2, [(0, b0), (1, b1)]),
+        };
+        let view = |i: Option<usize>| {
+            i.and_then(|i| others.iter().find(|(j, _)| *j == i))
+                .map(|(_, s)| as_i32(s))
+        };
+        let out = as_i32_mut(out);
+        let neighbour = p.flags.to_native() & coding::FLAG_NEIGHBOUR != 0;
+        match (is_key, view(previous), view(before)) {
+            (false, Some(prev), Some(prev2)) if p.flags.to_native() & coding::FLAG_ORDER2 != 0 => {
+                if neighbour {
+                    decode_inter::<true, true>(&mut reader, &mut model, prev, prev2, out);
                 } else {
-                    decode_inter::<false>(&mut reader, &mut model, prev, out);
+                    decode_inter::<false, true>(&mut reader, &mut model, prev, prev2, out);
+                }
+            }
+            (false, Some(prev), _) => {
+                if neighbour {
+                    decode_inter::<true, false>(&mut reader, &mut model, prev, prev, out);
+                } else {
+                    decode_inter::<false, false>(&mut reader, &mut model, prev, prev, out);
                 }
             }
             _ => decode_key(&mut reader, &mut model, out),
@@ -375,24 +414,35 @@ fn decode_key(reader: &mut Reader<'_>, model: &mut Model<'_>, out: &mut [i32]) {
     }
 }
 
-/// Inter frame: each coordinate's motion since the previous frame, predicted (with
-/// `NEIGHBOUR`) from the motion of the same axis of the vertex before.
-fn decode_inter<const NEIGHBOUR: bool>(reader: &mut Reader<'_>, model: &mut Model<'_>, prev: &[i32], out: &mut [i32]) {
+/// Inter frame: each coordinate's motion since the previous frame beyond the predicted one
+/// (`ORDER2`: the motion from `prev2` to `prev` continues), itself predicted (`NEIGHBOUR`) from
+/// the same axis of the vertex before.
+fn decode_inter<const NEIGHBOUR: bool, const ORDER2: bool>(
+    reader: &mut Reader<'_>,
+    model: &mut Model<'_>,
+    prev: &[i32],
+    prev2: &[i32],
+    out: &mut [i32],
+) {
     let mut motion = [0i32; 3];
     let mut blocks = out.chunks_exact_mut(12);
-    let mut before = prev.chunks_exact(12);
-    for (block, old) in (&mut blocks).zip(&mut before) {
+    let mut before = prev.chunks_exact(12).zip(prev2.chunks_exact(12));
+    for (block, (old, older)) in (&mut blocks).zip(&mut before) {
         for i in 0..12 {
             let r = unzigzag(reader.value(i % STATES, model));
             let d = if NEIGHBOUR { motion[i % 3].wrapping_add(r) } else { r };
-            block[i] = old[i].wrapping_add(d);
+            let m = if ORDER2 { old[i].wrapping_sub(older[i]) } else { 0 };
+            block[i] = old[i].wrapping_add(m).wrapping_add(d);
             motion[i % 3] = d;
         }
     }
-    for (i, (o, old)) in blocks.into_remainder().iter_mut().zip(before.remainder()).enumerate() {
+    let done = out.len() - out.len() % 12;
+    for (i, o) in out[done..].iter_mut().enumerate() {
         let r = unzigzag(reader.value(i % STATES, model));
         let d = if NEIGHBOUR { motion[i % 3].wrapping_add(r) } else { r };
-        *o = old.wrapping_add(d);
+        let (old, older) = (prev[done + i], prev2[done + i]);
+        let m = if ORDER2 { old.wrapping_sub(older) } else { 0 };
+        *o = old.wrapping_add(m).wrapping_add(d);
         motion[i % 3] = d;
     }
 }

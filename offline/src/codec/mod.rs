@@ -5,8 +5,9 @@
 //! - Quantization: one uniform grid for the whole character, step `2 e / sqrt(3)` for a
 //!   tolerance `e` on the vertex distance, so every vertex decodes within `e` of its source.
 //! - Prediction: key frames every `key_interval` frames from the previous vertex, the other
-//!   frames from the previous frame, optionally with the previous vertex's motion
-//!   ([`coding::FLAG_NEIGHBOUR`]); the encoder keeps whichever is smaller for the clip.
+//!   frames from the previous frame, optionally continuing its motion
+//!   ([`coding::FLAG_ORDER2`]) and with the previous vertex's motion
+//!   ([`coding::FLAG_NEIGHBOUR`]); the encoder keeps whichever is smallest for the clip.
 //! - Entropy coding: [`rans`], static per-clip tables for key and inter frames.
 //!
 //! The encoding is chosen per clip: the plain u16 grid stays where it is smaller.
@@ -90,7 +91,7 @@ fn quantize(seq: &Sequence, grid: &Grid) -> (Vec<Vec<i32>>, f32, [[f32; 3]; 2]) 
 }
 
 /// The zigzag residuals of frame `f` (see `surfpack_formats::coding`).
-fn residuals(q: &[Vec<i32>], f: usize, key_interval: usize, neighbour: bool, out: &mut Vec<u32>) {
+fn residuals(q: &[Vec<i32>], f: usize, key_interval: usize, (neighbour, order2): (bool, bool), out: &mut Vec<u32>) {
     out.clear();
     let frame = &q[f];
     if f.is_multiple_of(key_interval) {
@@ -101,9 +102,12 @@ fn residuals(q: &[Vec<i32>], f: usize, key_interval: usize, neighbour: bool, out
         }
     } else {
         let before = &q[f - 1];
+        // Constant velocity needs the frame before that inside the same run from the key frame.
+        let older = (order2 && f % key_interval >= 2).then(|| &q[f - 2]);
         let mut motion = [0i32; 3];
         for (c, (&v, &b)) in frame.iter().zip(before).enumerate() {
-            let d = v.wrapping_sub(b);
+            let m = older.map_or(0, |o| b.wrapping_sub(o[c]));
+            let d = v.wrapping_sub(b).wrapping_sub(m);
             let predicted = if neighbour { motion[c % 3] } else { 0 };
             out.push(zigzag(d.wrapping_sub(predicted)));
             motion[c % 3] = d;
@@ -111,25 +115,26 @@ fn residuals(q: &[Vec<i32>], f: usize, key_interval: usize, neighbour: bool, out
     }
 }
 
-/// Codes `seq` on `grid` with key frames every `key_interval` frames, trying both inter
-/// predictors and keeping the smaller. Also returns the largest coordinate error.
+/// Codes `seq` on `grid` with key frames every `key_interval` frames, trying the inter
+/// predictors (with and without the neighbour, with and without constant velocity) and keeping
+/// the smallest. Also returns the largest coordinate error.
 pub fn encode_clip(seq: &Sequence, grid: &Grid, key_interval: u32) -> (PredictivePositions, f32) {
     let (q, max_error, [min, max]) = quantize(seq, grid);
     let k = key_interval.max(1) as usize;
-    let best = [true, false]
+    let best = [(true, true), (true, false), (false, true), (false, false)]
         .into_iter()
-        .map(|neighbour| encode_with(&q, grid, k, neighbour))
+        .map(|predictor| encode_with(&q, grid, k, predictor))
         .min_by_key(|p| p.data.len())
         .expect("two candidates");
     (PredictivePositions { min, max, ..best }, max_error)
 }
 
-fn encode_with(q: &[Vec<i32>], grid: &Grid, k: usize, neighbour: bool) -> PredictivePositions {
+fn encode_with(q: &[Vec<i32>], grid: &Grid, k: usize, predictor: (bool, bool)) -> PredictivePositions {
     let mut key_counts = [0u64; SYMBOLS];
     let mut inter_counts = [0u64; SYMBOLS];
     let mut values = Vec::new();
     for f in 0..q.len() {
-        residuals(q, f, k, neighbour, &mut values);
+        residuals(q, f, k, predictor, &mut values);
         let counts = if f.is_multiple_of(k) {
             &mut key_counts
         } else {
@@ -142,7 +147,7 @@ fn encode_with(q: &[Vec<i32>], grid: &Grid, k: usize, neighbour: bool) -> Predic
     let mut data = Vec::new();
     let mut frame_offsets = vec![0u32];
     for f in 0..q.len() {
-        residuals(q, f, k, neighbour, &mut values);
+        residuals(q, f, k, predictor, &mut values);
         rans::encode_frame(&values, if f.is_multiple_of(k) { &key } else { &inter }, &mut data);
         frame_offsets.push(data.len() as u32);
     }
@@ -152,7 +157,7 @@ fn encode_with(q: &[Vec<i32>], grid: &Grid, k: usize, neighbour: bool) -> Predic
         origin: grid.origin,
         step: grid.step,
         key_interval: k as u32,
-        flags: if neighbour { coding::FLAG_NEIGHBOUR } else { 0 },
+        flags: if predictor.0 { coding::FLAG_NEIGHBOUR } else { 0 } | if predictor.1 { coding::FLAG_ORDER2 } else { 0 },
         key_frequencies: key.frequencies.to_vec(),
         inter_frequencies: inter.frequencies.to_vec(),
         frame_offsets,
