@@ -56,15 +56,12 @@ pub fn lerp(a: RootKey, b: RootKey, t: f32) -> RootKey {
     }
 }
 
-/// Root placement of a clip at fractional frame `f` relative to its first frame. A looping clip
-/// continues past its last frame by repeating its last step, so the path has no seam.
-pub fn clip_root(clip: &crate::ClipView<'_>, f: f64) -> RootKey {
-    let n = clip.frame_count();
-    let Some(first) = clip.root_key(0) else {
-        return RootKey::default();
-    };
-    let key = |i: usize| clip.root_key(i).unwrap_or(first);
-    let end = clip.span() as f64;
+/// Placement at fractional frame `f` of a path of `n` keys (`key(i)` for `i < n`), linear
+/// between keys and clamped to the path. A looping path continues past its last key by
+/// repeating its last step, so one cycle ends at `f = n` without a seam; a held one ends at
+/// `n - 1`.
+pub fn path_at(n: usize, looping: bool, key: impl Fn(usize) -> RootKey, f: f64) -> RootKey {
+    let end = if looping { n } else { n - 1 } as f64;
     let f = f.clamp(0.0, end);
     let i0 = (libm::floor(f) as usize).min(n - 1);
     let t = (f - i0 as f64) as f32;
@@ -75,5 +72,15 @@ pub fn clip_root(clip: &crate::ClipView<'_>, f: f64) -> RootKey {
     } else {
         key(0)
     };
-    relative(first, lerp(key(i0), next, t))
+    lerp(key(i0), next, t)
+}
+
+/// Root placement of a clip at fractional frame `f` relative to its first frame ([`path_at`]
+/// over its root keys); the origin for a clip without root motion.
+pub fn clip_root(clip: &crate::ClipView<'_>, f: f64) -> RootKey {
+    let Some(first) = clip.root_key(0) else {
+        return RootKey::default();
+    };
+    let key = |i: usize| clip.root_key(i).unwrap_or(first);
+    relative(first, path_at(clip.frame_count(), clip.looping(), key, f))
 }
