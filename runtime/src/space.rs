@@ -173,7 +173,7 @@ impl<'a> SpaceView<'a> {
     }
 
     /// The hybrid blend at blend coordinate `u` and `phase`, root-relative, into `out` (paper
-    /// section IV, after its refs. [9], [10]): the linear blend of the time-aligned sources plus
+    /// section IV, after its refs. 9 and 10): the linear blend of the time-aligned sources plus
     /// the stored nonlinear-minus-linear correction there.
     pub fn sample(&self, u: [f32; 2], phase: f32, out: &mut [[f32; 3]]) {
         let n = self.pack.vertex_count();
