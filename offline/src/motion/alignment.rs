@@ -299,19 +299,7 @@ pub fn rotate_loop(seq: &mut Sequence, start: usize) {
 }
 
 fn root_at_frame_of(keys: &[RootKey], looping: bool, f: f64) -> RootKey {
-    let n = keys.len();
-    let end = if looping { n as f64 } else { (n - 1) as f64 };
-    let f = f.clamp(0.0, end);
-    let i0 = (f.floor() as usize).min(n - 1);
-    let t = (f - i0 as f64) as f32;
-    let next = if i0 + 1 < n {
-        keys[i0 + 1]
-    } else if n >= 2 {
-        root::compose(keys[n - 1], root::relative(keys[n - 2], keys[n - 1]))
-    } else {
-        keys[0]
-    };
-    root::lerp(keys[i0], next, t)
+    root::path_at(keys.len(), looping, |i| keys[i], f)
 }
 
 /// The root placement of `seq` at fractional frame `f` (a looping sequence continues one step

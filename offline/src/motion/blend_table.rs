@@ -10,7 +10,7 @@
 
 use crate::error::{Error, Result};
 use surfpack_formats::BlendCorrections;
-use surfpack_runtime::{Pack, SpaceView, Weights};
+use surfpack_runtime::{MotionView, Pack, SpaceView, Weights};
 
 /// A full (offline) nonlinear blend of time-aligned source meshes.
 pub trait NonlinearBlend {
@@ -170,11 +170,7 @@ pub fn build_corrections(
     let [g0, g1] = space.grid();
     let diag = bbox_diagonal(&source_meshes(&space, 0.0, n)[0]);
     let mut spc = 10usize;
-    let phase_frames = {
-        let w = space.weights([0.0, 0.0]);
-        let fps = pack.clip(space.source_clip(0)).map_or(30.0, |c| c.fps());
-        (space.cycle_duration(&w) * fps).round().max(4.0) as usize
-    };
+    let phase_frames = (MotionView::Space(space).frames_per_cycle([0.0, 0.0]).round() as usize).max(4);
     // Start with a key every other frame of the first source's cycle.
     let mut keys = phase_frames.div_ceil(2).max(4);
     let mut linear = vec![[0.0f32; 3]; n];

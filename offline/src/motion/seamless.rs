@@ -14,16 +14,16 @@
 //!
 //! Everything is computed on the runtime's own output, as the transition search is.
 
-use crate::error::{Context, Error, OrFail, Result};
+use crate::error::{Context, Error, Result};
 use faer::Mat;
 use glam::DVec3;
-use surfpack_formats::{Bridge, Motion, Transition};
-use surfpack_runtime::{root, ClipPlayer, Pack};
+use surfpack_formats::{Bridge, Transition};
+use surfpack_runtime::{root, MotionView, Pack};
 
 use crate::edit::laplacian_edit::Constraints;
 use crate::edit::propagate::{propagate, EditedKey, Propagation};
 use crate::geometry::laplacian::to_dvec3;
-use crate::motion::transitions::{fps_of, loops, PairReport};
+use crate::motion::transitions::{motion_view, PairReport};
 
 /// Which transitions get a seamless variant, and how long the edit lasts.
 #[derive(Debug, Clone, PartialEq)]
@@ -81,41 +81,12 @@ pub fn add_bridges(
     Ok(reports)
 }
 
-/// The root-relative pose of `motion` at `phase` (and blend coordinate `u` for a space).
-fn pose(pack: &Pack<'_>, motion: Motion, phase: f64, u: [f32; 2], out: &mut [[f32; 3]]) -> Result<()> {
-    match motion {
-        Motion::Clip(i) => {
-            let mut player = ClipPlayer::new(pack, i as usize).or_fail(Error::inconsistent, "no such clip")?;
-            player.set_time(phase * player.duration());
-            player.sample(pack, out)?;
-        }
-        Motion::Space(i) => pack
-            .space(i as usize)
-            .or_fail(Error::inconsistent, "no such space")?
-            .sample(u, phase as f32, out),
-    }
-    Ok(())
-}
-
-/// Seconds per cycle of `motion` (at `u` for a space).
-fn cycle_seconds(pack: &Pack<'_>, motion: Motion, u: [f32; 2]) -> Result<f64> {
-    Ok(match motion {
-        Motion::Clip(i) => pack
-            .clip(i as usize)
-            .or_fail(Error::inconsistent, "no such clip")?
-            .duration() as f64,
-        Motion::Space(i) => {
-            let space = pack.space(i as usize).or_fail(Error::inconsistent, "no such space")?;
-            space.cycle_duration(&space.weights(u)) as f64
-        }
-    })
-}
-
 /// Where a transition's target plays `k` frames after the transition starts: its phase, held
 /// at the end of a clip that does not loop.
-fn target_phase(pack: &Pack<'_>, t: &Transition, k: usize, duration: f64, fps: f32) -> f64 {
-    let phase = t.target_phase as f64 + k as f64 / fps as f64 / duration.max(1e-9);
-    if loops(pack, t.to) {
+fn target_phase(target: &MotionView<'_>, t: &Transition, k: usize) -> f64 {
+    let duration = target.cycle_duration(t.target_u) as f64;
+    let phase = t.target_phase as f64 + k as f64 / target.fps() as f64 / duration;
+    if target.loops() {
         phase - phase.floor()
     } else {
         phase.min(1.0)
@@ -138,24 +109,19 @@ fn make_bridge(
 ) -> Result<(Bridge, f32, f32)> {
     let frames = settings.frames;
     let n = pack.vertex_count();
-    let (duration, fps) = (cycle_seconds(pack, t.to, t.target_u)?, fps_of(pack, t.to));
+    let (to, from) = (motion_view(pack, t.to)?, motion_view(pack, t.from)?);
+    let fps = to.fps();
     // The target's frames over the edit window, as the runtime plays them.
     let mut target = Vec::with_capacity(frames + 1);
     for k in 0..=frames {
         let mut out = vec![[0.0f32; 3]; n];
-        pose(
-            pack,
-            t.to,
-            target_phase(pack, t, k, duration, fps),
-            t.target_u,
-            &mut out,
-        )?;
+        to.sample(t.target_u, target_phase(&to, t, k), &mut out);
         target.push(out);
     }
     // The key frame: the source's pose where the blend starts, in the target's root frame (the
     // runtime places the target at the source's root turned by `align_yaw`).
     let mut source = vec![[0.0f32; 3]; n];
-    pose(pack, t.from, t.source_phase as f64, source_u(t), &mut source)?;
+    from.sample(source_u(t), t.source_phase as f64, &mut source);
     let edited: Vec<DVec3> = source
         .iter()
         .map(|&p| DVec3::from(root::rotate_y(-t.align_yaw, p).map(f64::from)))

@@ -11,7 +11,7 @@
 use crate::error::{Error, Result};
 use crate::motion::pose_distance::{pose_distance, PoseFeature, DEFAULT_VELOCITY_WEIGHT};
 use surfpack_formats::{Motion, RootKey, Transition};
-use surfpack_runtime::{root, Pack, SpaceView};
+use surfpack_runtime::{root, MotionView, Pack, SpaceView};
 
 /// Settings of the transition search.
 #[derive(Debug, Clone, PartialEq)]
@@ -90,41 +90,26 @@ fn space_root_step(space: &SpaceView<'_>, u: [f32; 2], from: f32, to: f32) -> Ro
     }
 }
 
-/// Frames per second a motion plays at (a space: its first source's).
-pub(crate) fn fps_of(pack: &Pack<'_>, m: Motion) -> f32 {
-    match m {
-        Motion::Clip(i) => pack.clip(i as usize).map_or(30.0, |c| c.fps()),
-        Motion::Space(i) => pack
-            .space(i as usize)
-            .and_then(|s| pack.clip(s.source_clip(0)))
-            .map_or(30.0, |c| c.fps()),
-    }
+/// Motion `m` of the pack, or an error naming the one it lacks.
+pub(crate) fn motion_view<'a>(pack: &Pack<'a>, m: Motion) -> Result<MotionView<'a>> {
+    pack.motion(m).ok_or_else(|| {
+        Error::solve(match m {
+            Motion::Clip(i) => format!("no clip {i}"),
+            Motion::Space(i) => format!("no space {i}"),
+        })
+    })
 }
 
-/// Frames per cycle of a motion (a space: at the middle of its grid).
-fn frames_per_cycle(pack: &Pack<'_>, m: Motion) -> f32 {
-    match m {
-        Motion::Clip(i) => pack.clip(i as usize).map_or(1.0, |c| {
-            if c.looping() {
-                c.frame_count() as f32
-            } else {
-                (c.frame_count() as f32 - 1.0).max(1.0)
-            }
-        }),
-        Motion::Space(i) => pack.space(i as usize).map_or(1.0, |s| {
+/// Frames per cycle of a motion, a space's at the middle of its grid.
+fn frames_per_cycle_at_centre(motion: &MotionView<'_>) -> f32 {
+    let centre = match motion {
+        MotionView::Space(s) => {
             let g = s.grid();
-            let w = s.weights([(g[0] - 1) as f32 * 0.5, (g[1] - 1) as f32 * 0.5]);
-            s.cycle_duration(&w) * fps_of(pack, m)
-        }),
-    }
-}
-
-/// Whether a motion comes round again (a space always does).
-pub(crate) fn loops(pack: &Pack<'_>, m: Motion) -> bool {
-    match m {
-        Motion::Clip(i) => pack.clip(i as usize).is_some_and(|c| c.looping()),
-        Motion::Space(_) => true,
-    }
+            [(g[0] - 1) as f32 * 0.5, (g[1] - 1) as f32 * 0.5]
+        }
+        MotionView::Clip(_) => [0.0; 2],
+    };
+    motion.frames_per_cycle(centre)
 }
 
 /// The states of a motion the search compares.
@@ -133,12 +118,11 @@ fn states(pack: &Pack<'_>, m: Motion, settings: &TransitionSettings) -> Result<V
     let stride = n.div_ceil(settings.max_vertices.max(1)).max(1);
     let (mut now, mut prev) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
     let mut out = Vec::new();
-    match m {
-        Motion::Clip(i) => {
-            let Some(clip) = pack.clip(i as usize) else {
-                return Err(Error::solve(format!("no clip {i}")));
-            };
+    let motion = motion_view(pack, m)?;
+    match motion {
+        MotionView::Clip(clip) => {
             let frames = clip.frame_count();
+            let span = motion.frames_per_cycle([0.0; 2]);
             let dt = 1.0 / clip.fps();
             let key = |f: usize| clip.root_key(f).unwrap_or_default();
             for f in 0..frames {
@@ -155,11 +139,6 @@ fn states(pack: &Pack<'_>, m: Motion, settings: &TransitionSettings) -> Result<V
                 };
                 clip.decode_frame(p, &mut prev);
                 let feature = PoseFeature::new(&subsample(&now, stride), &subsample(&prev, stride), step, dt);
-                let span = if clip.looping() {
-                    frames as f32
-                } else {
-                    (frames as f32 - 1.0).max(1.0)
-                };
                 out.push(State {
                     phase: f as f32 / span,
                     u: [0.0; 2],
@@ -167,16 +146,13 @@ fn states(pack: &Pack<'_>, m: Motion, settings: &TransitionSettings) -> Result<V
                 });
             }
         }
-        Motion::Space(i) => {
-            let Some(space) = pack.space(i as usize) else {
-                return Err(Error::solve(format!("no space {i}")));
-            };
+        MotionView::Space(space) => {
             let [g0, g1] = space.grid();
             let cells = |g: usize| ((g - 1) as f32 / settings.space_step).round().max(1.0) as usize;
             let (c0, c1) = (cells(g0), if g1 > 1 { cells(g1) } else { 0 });
             // About one state per frame of the cycle.
-            let phases = (frames_per_cycle(pack, m).round() as usize).max(8);
-            let dt = 1.0 / fps_of(pack, m);
+            let phases = (frames_per_cycle_at_centre(&motion).round() as usize).max(8);
+            let dt = 1.0 / motion.fps();
             for j in 0..=c1 {
                 for i in 0..=c0 {
                     let u = [
@@ -187,7 +163,7 @@ fn states(pack: &Pack<'_>, m: Motion, settings: &TransitionSettings) -> Result<V
                             0.0
                         },
                     ];
-                    let duration = space.cycle_duration(&space.weights(u)).max(1e-6);
+                    let duration = motion.cycle_duration(u);
                     for k in 0..phases {
                         let phase = k as f32 / phases as f32;
                         let back = phase - dt / duration;
@@ -222,6 +198,7 @@ pub fn find_transitions(
     motions: &[Motion],
     settings: &TransitionSettings,
 ) -> Result<(Vec<Transition>, Vec<PairReport>)> {
+    let views: Vec<MotionView<'_>> = motions.iter().map(|&m| motion_view(pack, m)).collect::<Result<_>>()?;
     let all: Vec<Vec<State>> = motions
         .iter()
         .map(|&m| states(pack, m, settings))
@@ -269,19 +246,28 @@ pub fn find_transitions(
                     src,
                     max_d,
                     settings.candidates as usize,
-                    loops(pack, from),
+                    views[a].loops(),
                 );
                 // A clip that ends (does not loop) can always leave from its last frame, so a
                 // request after every other point has passed is still served.
                 let last = members.last().copied();
-                let ends = !loops(pack, from);
+                let ends = !views[a].loops();
                 if let (true, Some(last)) = (ends, last) {
                     picked.retain(|&i| i != last);
                 }
                 for (k, i) in picked.iter().copied().chain(last.filter(|_| ends)).enumerate() {
                     let (j, d, yaw) = best[i];
                     let cost = d / max_d;
-                    let mut t = make_transition(pack, from, to, &src[i], &dst[j], range, cost, yaw, settings.window);
+                    let mut t = make_transition(
+                        (from, &views[a]),
+                        (to, &views[b]),
+                        &src[i],
+                        &dst[j],
+                        range,
+                        cost,
+                        yaw,
+                        settings.window,
+                    );
                     if ends && k == picked.len() {
                         t.source_phase = 1.0;
                     }
@@ -377,9 +363,8 @@ fn pick_spread(
 /// before them in both motions.
 #[allow(clippy::too_many_arguments)]
 fn make_transition(
-    pack: &Pack<'_>,
-    from: Motion,
-    to: Motion,
+    (from, source): (Motion, &MotionView<'_>),
+    (to, target): (Motion, &MotionView<'_>),
     s: &State,
     t: &State,
     range: ([f32; 2], [f32; 2]),
@@ -388,9 +373,9 @@ fn make_transition(
     window: u32,
 ) -> Transition {
     let half = window as f32 * 0.5;
-    let back = |phase: f32, m: Motion| {
-        let p = phase - half / frames_per_cycle(pack, m);
-        if loops(pack, m) {
+    let back = |phase: f32, m: &MotionView<'_>| {
+        let p = phase - half / frames_per_cycle_at_centre(m);
+        if m.loops() {
             p - p.floor()
         } else {
             p.max(0.0)
@@ -399,10 +384,10 @@ fn make_transition(
     Transition {
         from,
         to,
-        source_phase: back(s.phase, from).min(1.0),
+        source_phase: back(s.phase, source).min(1.0),
         source_u_min: range.0,
         source_u_max: range.1,
-        target_phase: back(t.phase, to).min(1.0),
+        target_phase: back(t.phase, target).min(1.0),
         target_u: t.u,
         window,
         cost,
