@@ -6,6 +6,7 @@
 //!
 //! - [`character`], [`error`], [`progress`]: the in-memory sequence type every stage exchanges;
 //!   the error type (a kind to match, a message, the context); progress reporting for long steps.
+//! - [`codec`]: the clip codec (positions quantized to a tolerance, predicted, rANS coded).
 //! - [`import`]: OBJ sequences, glTF 2.0 and BVH into a [`Character`]; position welding.
 //! - [`export`]: a [`Character`] or frames back out as files (OBJ).
 //! - [`encode`]: a [`Character`] (plus optional sections) into pack bytes.
@@ -26,6 +27,8 @@
 pub mod character;
 pub mod error;
 pub mod progress;
+
+pub mod codec;
 
 pub mod encode;
 pub mod export;

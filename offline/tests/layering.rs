@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 /// The stages in order; a module may use its own folder and any stage of a lower layer.
 const LAYERS: &[&[&str]] = &[
     &["character", "error", "progress"],
+    &["codec"],
     &["import", "export", "encode"],
     &["geometry"],
     &["performer"],

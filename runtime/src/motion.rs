@@ -3,9 +3,8 @@
 //! its pose at a phase. The one place these facts are computed; the controller, the player and
 //! the offline transition search all ask it.
 
-use crate::decode::blend_frames;
 use crate::playback::frame_pair;
-use crate::{root, ClipView, SpaceView};
+use crate::{root, ClipView, SampleError, Scratch, SpaceView};
 use surfpack_formats::RootKey;
 
 /// One motion of a validated pack, from [`crate::Pack::motion`]. Its timeline is the phase in
@@ -76,14 +75,32 @@ impl<'a> MotionView<'a> {
     }
 
     /// Root-relative positions at `phase` (and blend coordinate `u` for a space) into `out`, one
-    /// entry per vertex.
-    pub fn sample(&self, u: [f32; 2], phase: f64, out: &mut [[f32; 3]]) {
+    /// entry per vertex. Coded clips decode through `scratch` (slots 0-3).
+    pub fn sample(
+        &self,
+        u: [f32; 2],
+        phase: f64,
+        scratch: &mut Scratch<'_>,
+        out: &mut [[f32; 3]],
+    ) -> Result<(), SampleError> {
+        self.sample_from_slot(u, phase, scratch, 0, out)
+    }
+
+    /// [`MotionView::sample`] decoding in scratch slots from `first_slot` on.
+    pub(crate) fn sample_from_slot(
+        &self,
+        u: [f32; 2],
+        phase: f64,
+        scratch: &mut Scratch<'_>,
+        first_slot: usize,
+        out: &mut [[f32; 3]],
+    ) -> Result<(), SampleError> {
         match self {
             MotionView::Clip(c) => {
-                let (i0, i1, t) = frame_pair(c.frame_count(), c.looping(), c.frame_at(phase));
-                blend_frames::<false>(c.positions(), out.len(), i0, i1, t, 1.0, out);
+                let frames = frame_pair(c.frame_count(), c.looping(), c.frame_at(phase));
+                c.blend::<false>(frames, 1.0, scratch, first_slot, out)
             }
-            MotionView::Space(s) => s.sample(u, phase as f32, out),
+            MotionView::Space(s) => s.sample_from_slot(u, phase as f32, scratch, first_slot, out),
         }
     }
 }

@@ -18,7 +18,7 @@ use crate::error::{Context, Error, Result};
 use faer::Mat;
 use glam::DVec3;
 use surfpack_formats::{Bridge, Transition};
-use surfpack_runtime::{root, MotionView, Pack};
+use surfpack_runtime::{root, MotionView, Pack, ScratchBuffer};
 
 use crate::edit::laplacian_edit::Constraints;
 use crate::edit::propagate::{propagate, EditedKey, Propagation};
@@ -113,15 +113,21 @@ fn make_bridge(
     let fps = to.fps();
     // The target's frames over the edit window, as the runtime plays them.
     let mut target = Vec::with_capacity(frames + 1);
+    let mut scratch = ScratchBuffer::for_pack(pack);
     for k in 0..=frames {
         let mut out = vec![[0.0f32; 3]; n];
-        to.sample(t.target_u, target_phase(&to, t, k), &mut out);
+        to.sample(t.target_u, target_phase(&to, t, k), &mut scratch.get(), &mut out)?;
         target.push(out);
     }
     // The key frame: the source's pose where the blend starts, in the target's root frame (the
     // runtime places the target at the source's root turned by `align_yaw`).
     let mut source = vec![[0.0f32; 3]; n];
-    from.sample(source_u(t), t.source_phase as f64, &mut source);
+    from.sample(
+        source_u(t),
+        t.source_phase as f64,
+        &mut ScratchBuffer::for_pack(pack).get(),
+        &mut source,
+    )?;
     let edited: Vec<DVec3> = source
         .iter()
         .map(|&p| DVec3::from(root::rotate_y(-t.align_yaw, p).map(f64::from)))
