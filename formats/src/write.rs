@@ -178,6 +178,11 @@ pub fn aligned_copy(bytes: &[u8]) -> AlignedBytes {
 /// then fsync of the folder. A crash leaves either the old file or the new one, never a mix,
 /// and a reader that has the old file mapped keeps a valid mapping (rename does not touch the
 /// old inode).
+///
+/// The temporary file (`.surfpack-*.tmp`) is locked while it is written. A killed writer's lock
+/// goes with it, so the next write into the same folder removes every unlocked temporary file
+/// older than [`STALE_AFTER`] (the age keeps a file another writer has created but not yet
+/// locked).
 #[cfg(feature = "std")]
 pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> std::io::Result<()> {
     use std::io::Write;
@@ -186,9 +191,11 @@ pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> std::io::Result<()>
         _ => std::path::Path::new("."),
     };
     let mut tmp = tempfile::Builder::new()
-        .prefix(".surfpack-")
-        .suffix(".tmp")
+        .prefix(TEMP_PREFIX)
+        .suffix(TEMP_SUFFIX)
         .tempfile_in(dir)?;
+    tmp.as_file().lock()?;
+    remove_stale_temporaries(dir, tmp.path());
     // Temporary files are private (0600); a pack takes over the old file's permissions, or
     // gets the usual 0644 when it is new.
     let permissions = std::fs::metadata(path)
@@ -206,6 +213,42 @@ pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> std::io::Result<()>
         let _ = d.sync_all();
     }
     Ok(())
+}
+
+#[cfg(feature = "std")]
+const TEMP_PREFIX: &str = ".surfpack-";
+#[cfg(feature = "std")]
+const TEMP_SUFFIX: &str = ".tmp";
+
+/// How old an unlocked temporary file must be before [`write_atomic`] removes it.
+#[cfg(feature = "std")]
+pub const STALE_AFTER: std::time::Duration = std::time::Duration::from_secs(10);
+
+/// Removes the temporary files of killed writers in `dir` (see [`write_atomic`]); best effort.
+#[cfg(feature = "std")]
+fn remove_stale_temporaries(dir: &std::path::Path, own: &std::path::Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for entry in entries.flatten() {
+        let path = entry.path();
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        if path == own || !name.starts_with(TEMP_PREFIX) || !name.ends_with(TEMP_SUFFIX) {
+            continue;
+        }
+        let old = entry
+            .metadata()
+            .and_then(|m| m.modified())
+            .is_ok_and(|t| t.elapsed().is_ok_and(|age| age >= STALE_AFTER));
+        if !old || !entry.file_type().is_ok_and(|t| t.is_file()) {
+            continue;
+        }
+        // A live writer holds the lock; only a dead one's file can be locked here.
+        if let Ok(file) = std::fs::File::open(&path) {
+            if file.try_lock().is_ok() {
+                let _ = std::fs::remove_file(&path);
+            }
+        }
+    }
 }
 
 #[cfg(all(feature = "std", unix))]

@@ -184,6 +184,7 @@ fn export_writes_what_plays_within_the_quantization_bound() {
             looping: true,
             meshes: None,
             animation: Some("Walk".into()),
+            ..Default::default()
         },
     )
     .unwrap();

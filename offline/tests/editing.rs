@@ -488,6 +488,7 @@ fn learned_editing_on_the_horse_gallop() {
         looping: true,
         meshes: None,
         animation: None,
+        ..Default::default()
     };
     let mut horse = surfpack_offline::import::gltf::load(&path, &options).unwrap();
     let tolerance = surfpack_offline::import::weld::default_tolerance(&horse);

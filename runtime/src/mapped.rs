@@ -53,6 +53,14 @@ impl MappedPack {
             path: path.to_owned(),
             error,
         };
+        // Opening a FIFO would block until a writer comes, and a device has no fixed length to map.
+        let meta = std::fs::metadata(path).map_err(io)?;
+        if !meta.is_file() {
+            return Err(io(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                "not a regular file",
+            )));
+        }
         let file = std::fs::File::open(path).map_err(io)?;
         // SAFETY: a map is only sound while no one modifies or truncates the file. surfpack never
         // rewrites a pack in place (builds write a new file and rename it over the old one);

@@ -75,3 +75,25 @@ fn a_new_pack_is_world_readable_and_a_replaced_one_keeps_its_mode() {
     write_atomic(&path, &pack_named("b", 2)).unwrap();
     assert_eq!(std::fs::metadata(&path).unwrap().permissions().mode() & 0o777, 0o640);
 }
+
+/// A FIFO would block `open` until a writer comes (forever, for `surfpack verify`), and a folder
+/// cannot be mapped: both are refused at once, naming the path.
+#[cfg(unix)]
+#[test]
+fn a_fifo_or_a_folder_is_refused_without_blocking() {
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("pipe.pack");
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+    if made.is_ok_and(|s| s.success()) {
+        let err = MappedPack::open(&fifo).err().unwrap();
+        assert!(matches!(err, OpenError::Io { .. }));
+        assert!(
+            err.to_string().contains("pipe.pack") && err.to_string().contains("not a regular file"),
+            "{err}"
+        );
+    } else {
+        println!("note: mkfifo is not available; the FIFO case is skipped");
+    }
+    let err = MappedPack::open(dir.path()).err().unwrap();
+    assert!(err.to_string().contains("not a regular file"), "{err}");
+}

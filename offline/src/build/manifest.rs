@@ -20,13 +20,17 @@
 //! [`Manifest`] with `#[serde(default)]` and its own type in the module that implements it, plus
 //! one stage in [`crate::build`].
 
-use crate::error::{Context, Error, IoContext, Result};
+use crate::error::{Context, Error, Result};
+use crate::import::Limits;
 use crate::motion::spec::{SpaceEntry, TransitionsSection};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
 /// Frame rate used when a clip does not give one.
 pub const DEFAULT_FPS: f32 = 30.0;
+
+/// Highest frame rate a clip may ask for (a glTF bake at 1e9 fps would allocate without end).
+pub const MAX_FPS: f32 = 1000.0;
 
 /// A parsed manifest, with the folder its relative paths resolve against.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -45,6 +49,9 @@ pub struct Manifest {
     /// Transition settings (`[transitions]`); without it the pack has no transitions.
     #[serde(default)]
     pub transitions: Option<TransitionsSection>,
+    /// What one source may make the build allocate (`[limits]`; defaults in [`Limits`]).
+    #[serde(default)]
+    pub limits: Limits,
     /// Folder of the manifest file (empty for a manifest parsed from a string).
     #[serde(skip)]
     pub base_dir: PathBuf,
@@ -150,7 +157,7 @@ impl ClipEntry {
 impl Manifest {
     /// Reads and checks a manifest file.
     pub fn load(path: &Path) -> Result<Manifest> {
-        let text = std::fs::read_to_string(path).at("cannot read manifest", path)?;
+        let text = crate::import::read_text(path).context("cannot read the manifest")?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Manifest::parse(&text, &base).with_context(|| format!("manifest {}", path.display()))
     }
@@ -197,9 +204,9 @@ impl Manifest {
         for (i, clip) in self.clips.iter().enumerate() {
             let label = format!("[[clip]] #{} ({})", i + 1, clip.label());
             if let Some(fps) = clip.fps {
-                if !(fps.is_finite() && fps > 0.0) {
+                if !(fps.is_finite() && fps > 0.0 && fps <= MAX_FPS) {
                     return Err(Error::invalid(format!(
-                        "{label}: fps = {fps} must be a positive number"
+                        "{label}: fps = {fps} must be a positive number of at most {MAX_FPS}"
                     )));
                 }
             }
@@ -227,6 +234,13 @@ impl Manifest {
         });
         for space in &self.spaces {
             space.check(names.as_deref())?;
+            // Motions are requested by name: a space and a clip may not share one.
+            if names.as_ref().is_some_and(|n| n.contains(&space.name)) {
+                return Err(Error::invalid(format!(
+                    "[[space]] '{}' has the name of a clip; motions are requested by name, so each needs its own",
+                    space.name
+                )));
+            }
         }
         if let Some(i) =
             (1..self.spaces.len()).find(|&i| self.spaces[..i].iter().any(|s| s.name == self.spaces[i].name))
@@ -398,5 +412,61 @@ mod motion_sections {
         let text = format!("{BASE}[transitions]\nseamless_frames = 0\n");
         let err = format!("{:#}", Manifest::parse(&text, Path::new("")).unwrap_err());
         assert!(err.contains("seamless_frames must be at least 1"), "{err}");
+    }
+}
+
+/// Limits the manifest enforces before anything is imported or allocated.
+#[cfg(test)]
+mod limits {
+    use super::Manifest;
+    use crate::ErrorKind;
+    use std::path::Path;
+
+    const BASE: &str = "[character]\nname = \"c\"\n[[clip]]\nname = \"walk\"\nsource = { obj = \"w/\" }\n";
+
+    fn refused(text: &str, says: &str) {
+        let err = Manifest::parse(text, Path::new("")).unwrap_err();
+        assert_eq!(err.kind(), ErrorKind::Invalid, "{err}");
+        assert!(err.to_string().contains(says), "expected '{says}' in: {err}");
+    }
+
+    #[test]
+    fn absurd_rates_and_windows_are_refused() {
+        refused(
+            &BASE.replace("name = \"walk\"", "name = \"walk\"\nfps = 1e9"),
+            "at most 1000",
+        );
+        refused(
+            &format!("{BASE}[transitions]\nwindow = 100000\n"),
+            "window = 100000 is more than 1000",
+        );
+        refused(
+            &format!("{BASE}[transitions]\ncandidates = 100000\n"),
+            "candidates = 100000",
+        );
+    }
+
+    #[test]
+    fn a_space_may_not_take_a_clips_name() {
+        let text = format!(
+            "{BASE}[[clip]]\nname = \"run\"\nsource = {{ obj = \"r/\" }}\n[[space]]\nname = \"walk\"\nclips = [\"walk\", \"run\"]\nparameter = \"speed\"\n"
+        );
+        refused(&text, "has the name of a clip");
+    }
+
+    #[test]
+    fn an_edit_with_a_nan_offset_is_refused_by_the_one_edit_check() {
+        // `surfpack edit` and `build` both run `check_entries`.
+        let text = format!("{BASE}[[edit]]\nclip = \"walk\"\noutput = \"lifted\"\nframe = 0\nhandle = [{{ vertices = [0] }}]\noffset = [nan, 0.0, 0.0]\n");
+        refused(&text, "must be finite numbers");
+    }
+
+    #[test]
+    fn limits_can_be_raised_and_name_their_key() {
+        let m = Manifest::parse(&format!("{BASE}[limits]\nframes = 10\n"), Path::new("")).unwrap();
+        assert_eq!(m.limits.frames, 10);
+        let err = m.limits.check_clip("clip 'walk'", 11, 100).unwrap_err();
+        assert!(err.to_string().contains("raise [limits] frames"), "{err}");
+        refused(&format!("{BASE}[limits]\nframez = 10\n"), "framez");
     }
 }

@@ -162,6 +162,7 @@ fn import_clip(manifest: &Manifest, entry: &ClipEntry, progress: &dyn Progress) 
                 looping: entry.looping,
                 meshes: manifest.character.meshes.clone(),
                 animation: animation.clone(),
+                limits: manifest.limits,
             };
             let mut on_frame =
                 |anim: &str, done, total| progress.detail(&format!("{written} '{anim}': frame {done}/{total}"));

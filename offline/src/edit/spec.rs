@@ -30,6 +30,9 @@ use crate::edit::propagate::Propagation;
 use crate::edit::sequence_edit::EditSettings;
 use crate::geometry::selection::Shape;
 
+/// Longest T_k an edit may ask for.
+pub const MAX_EDIT_WINDOW: usize = 10_000;
+
 /// Default T_k when an edit gives no window.
 pub const DEFAULT_WINDOW: usize = 6;
 
@@ -158,6 +161,27 @@ pub fn check_entries(edits: &[EditEntry]) -> Result<()> {
         e.settings().with_context(label)?;
         e.variance().with_context(label)?;
         for k in &keys {
+            let finite = k
+                .offset
+                .iter()
+                .flatten()
+                .chain(k.targets.iter().flatten().flatten())
+                .all(|v| v.is_finite());
+            if !finite {
+                return Err(Error::invalid(format!(
+                    "{}: key frame {}: offset and targets must be finite numbers",
+                    label(),
+                    k.frame
+                )));
+            }
+            if k.window.is_some_and(|w| w > MAX_EDIT_WINDOW) {
+                return Err(Error::invalid(format!(
+                    "{}: key frame {}: window = {} is more than {MAX_EDIT_WINDOW} frames",
+                    label(),
+                    k.frame,
+                    k.window.unwrap_or(0)
+                )));
+            }
             if k.offset.is_some() == k.targets.is_some() {
                 return Err(Error::invalid(format!(
                     "{}: key frame {} needs exactly one of 'offset' or 'targets'",

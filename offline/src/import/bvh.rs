@@ -5,7 +5,7 @@
 //! numbers like `.0083333`, six channels on every joint (Bandai Namco), and any rotation order per
 //! joint (CMU mixes ZXY and ZYX). Position channels, where a joint has them, replace its offset.
 
-use crate::error::{Context, Error, IoContext, Result};
+use crate::error::{Context, Error, Result};
 use glam::{DQuat, DVec3};
 use std::path::Path;
 
@@ -55,7 +55,7 @@ pub struct JointTransform {
 impl Bvh {
     /// Reads and parses a BVH file; errors name the file and the line.
     pub fn load(path: &Path) -> Result<Bvh> {
-        let text = std::fs::read_to_string(path).at("cannot read BVH file", path)?;
+        let text = super::read_text(path)?;
         Bvh::parse(&text).with_context(|| format!("parsing BVH file {}", path.display()))
     }
 

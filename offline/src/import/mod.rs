@@ -10,7 +10,70 @@ pub mod gltf;
 pub mod obj;
 pub mod weld;
 
+use crate::error::{Error, Result};
+use serde::Deserialize;
 use std::cmp::Ordering;
+
+/// Reads a whole source file, refusing anything that is not a regular file (a FIFO would block
+/// forever, a device or `/proc` file could be endless).
+pub fn read_file(path: &std::path::Path) -> Result<Vec<u8>> {
+    let meta = std::fs::metadata(path).map_err(|e| Error::io("cannot read", path, e))?;
+    if !meta.is_file() {
+        return Err(Error::invalid(format!("{} is not a regular file", path.display())));
+    }
+    std::fs::read(path).map_err(|e| Error::io("cannot read", path, e))
+}
+
+/// [`read_file`] as UTF-8 text.
+pub fn read_text(path: &std::path::Path) -> Result<String> {
+    String::from_utf8(read_file(path)?).map_err(|_| Error::malformed(format!("{} is not UTF-8 text", path.display())))
+}
+
+/// Upper bounds on what one source may make the builder allocate (the manifest's `[limits]`).
+/// A source that would need more is refused before anything is allocated, with the key to raise.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Limits {
+    /// Frames of one clip.
+    pub frames: u64,
+    /// Vertices of the character.
+    pub vertices: u64,
+    /// Bytes of one clip's frames in memory (12 per vertex per frame).
+    pub bytes: u64,
+}
+
+impl Default for Limits {
+    fn default() -> Limits {
+        // A 42k-vertex capture of 400 frames is 200 MB; ten minutes at 60 fps is 36,000 frames.
+        Limits {
+            frames: 100_000,
+            vertices: 4_000_000,
+            bytes: 4 << 30,
+        }
+    }
+}
+
+impl Limits {
+    /// Checks a clip of `frames` frames of `vertices` vertices, named `what` in the error.
+    pub fn check_clip(&self, what: &str, frames: u64, vertices: u64) -> Result<()> {
+        let bytes = frames.saturating_mul(vertices).saturating_mul(12);
+        let over = |key: &str, need: u64, limit: u64| {
+            Error::invalid(format!(
+                "{what} needs {need} {key} (limit {limit}); raise [limits] {key} to import it"
+            ))
+        };
+        if frames > self.frames {
+            return Err(over("frames", frames, self.frames));
+        }
+        if vertices > self.vertices {
+            return Err(over("vertices", vertices, self.vertices));
+        }
+        if bytes > self.bytes {
+            return Err(over("bytes", bytes, self.bytes));
+        }
+        Ok(())
+    }
+}
 
 /// Orders strings the way people number files: `frame2` before `frame10`. Runs of digits compare
 /// by value, everything else by character.

@@ -21,7 +21,7 @@ pub struct ObjMesh {
 
 /// Reads one OBJ file.
 pub fn load_frame(path: &Path) -> Result<ObjMesh> {
-    let text = std::fs::read_to_string(path).at("cannot read", path)?;
+    let text = super::read_text(path)?;
     parse(&text).with_context(|| path.display().to_string())
 }
 

@@ -27,6 +27,13 @@ use serde::Deserialize;
 
 use crate::motion::space::SpaceDefinition;
 
+/// Longest transition blend and seamless edit, in frames (the search's work and memory grow with
+/// it; 1000 frames is half a minute at 30 fps).
+pub const MAX_WINDOW: u32 = 1000;
+
+/// Most transition points kept per ordered pair of motions.
+pub const MAX_CANDIDATES: u32 = 64;
+
 /// Default hybrid blend tolerance: 0.2% of the character's bounding-box diagonal.
 pub const DEFAULT_TOLERANCE: f32 = 0.002;
 
@@ -230,6 +237,24 @@ impl TransitionsSection {
     pub fn check(&self) -> Result<()> {
         if self.window == 0 {
             return Err(Error::invalid("[transitions] window must be at least 1 frame"));
+        }
+        if self.window > MAX_WINDOW {
+            return Err(Error::invalid(format!(
+                "[transitions] window = {} is more than {MAX_WINDOW} frames",
+                self.window
+            )));
+        }
+        if self.candidates > MAX_CANDIDATES {
+            return Err(Error::invalid(format!(
+                "[transitions] candidates = {} is more than {MAX_CANDIDATES}",
+                self.candidates
+            )));
+        }
+        if self.seamless_frames.is_some_and(|f| f > MAX_WINDOW) {
+            return Err(Error::invalid(format!(
+                "[transitions] seamless_frames = {} is more than {MAX_WINDOW} frames",
+                self.seamless_frames.unwrap_or(0)
+            )));
         }
         if self.candidates == 0 {
             return Err(Error::invalid("[transitions] candidates must be at least 1"));

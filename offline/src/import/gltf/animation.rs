@@ -25,9 +25,19 @@ pub(super) struct Animation {
 /// `end` (the loop returns to the start), a non-looping one includes `end`.
 pub fn bake_times(start: f32, end: f32, fps: f32, looping: bool) -> Vec<f32> {
     let duration = (end - start).max(0.0);
-    let steps = (duration * fps).round() as usize;
-    let count = if looping { steps.max(1) } else { steps + 1 };
+    let count = bake_count(start, end, fps, looping) as usize;
     (0..count).map(|i| start + (i as f32 / fps).min(duration)).collect()
+}
+
+/// How many frames [`bake_times`] gives, without allocating them (saturating for absurd spans).
+pub fn bake_count(start: f32, end: f32, fps: f32, looping: bool) -> u64 {
+    let duration = (end - start).max(0.0) as f64;
+    let steps = (duration * fps as f64).round().min(u64::MAX as f64 / 2.0) as u64;
+    if looping {
+        steps.max(1)
+    } else {
+        steps + 1
+    }
 }
 
 /// The value of `ch` at time `t`, clamped to the first and last keys.

@@ -1,6 +1,6 @@
 //! The file's buffers: the GLB binary chunk, data URIs and files beside the glTF.
 
-use crate::error::{Error, IoContext, Result};
+use crate::error::{Context, Error, Result};
 use base64::Engine as _;
 use std::path::Path;
 
@@ -27,8 +27,12 @@ pub(super) fn load_buffers(gltf: &gltf::Gltf, base_dir: &Path) -> Result<Vec<Vec
                     .map_err(|e| Error::malformed(format!("buffer {}: bad base64 data: {e}", buffer.index())))?
             }
             gltf::buffer::Source::Uri(uri) => {
-                let file = base_dir.join(percent_decode(uri));
-                std::fs::read(&file).at(&format!("buffer {}: cannot read '{uri}' as", buffer.index()), &file)?
+                let file =
+                    base_dir
+                        .join(relative_uri(uri).map_err(|why| {
+                            Error::malformed(format!("buffer {}: uri '{uri}' {why}", buffer.index()))
+                        })?);
+                crate::import::read_file(&file).with_context(|| format!("buffer {} (uri '{uri}')", buffer.index()))?
             }
         };
         if data.len() < buffer.length() {
@@ -42,6 +46,30 @@ pub(super) fn load_buffers(gltf: &gltf::Gltf, base_dir: &Path) -> Result<Vec<Vec
         out.push(data);
     }
     Ok(out)
+}
+
+/// The path a buffer URI names inside the glTF's folder. A glTF names its files relative to
+/// itself; an absolute path, a scheme (`file:`, `http:`) or `..` reaching outside the folder would
+/// let a file read anything on the machine, so they are refused.
+pub(super) fn relative_uri(uri: &str) -> std::result::Result<std::path::PathBuf, &'static str> {
+    let decoded = percent_decode(uri);
+    if decoded.contains(':') {
+        return Err("has a scheme or drive (only data: URIs and paths inside the glTF's folder are read)");
+    }
+    let path = Path::new(&decoded);
+    let mut depth = 0i32;
+    for part in path.components() {
+        match part {
+            std::path::Component::Normal(_) => depth += 1,
+            std::path::Component::CurDir => {}
+            std::path::Component::ParentDir => depth -= 1,
+            _ => return Err("is an absolute path (only paths inside the glTF's folder are read)"),
+        }
+        if depth < 0 {
+            return Err("leaves the glTF's folder (only paths inside it are read)");
+        }
+    }
+    Ok(path.to_path_buf())
 }
 
 /// Decodes `%20`-style escapes in a relative URI.

@@ -16,11 +16,14 @@ mod animation;
 mod buffers;
 mod mesh;
 mod scene;
+mod validate;
+
+pub use validate::MAX_ELEMENTS;
 
 pub use animation::bake_times;
 
 use crate::character::Character;
-use crate::error::{Context, Error, IoContext, Result};
+use crate::error::{Context, Error, Result};
 use scene::Scene;
 use std::path::Path;
 
@@ -35,6 +38,8 @@ pub struct GltfOptions {
     pub meshes: Option<Vec<String>>,
     /// The animation to bake; `None` bakes every animation as its own sequence.
     pub animation: Option<String>,
+    /// What one animation may bake to.
+    pub limits: super::Limits,
 }
 
 impl Default for GltfOptions {
@@ -44,6 +49,7 @@ impl Default for GltfOptions {
             looping: false,
             meshes: None,
             animation: None,
+            limits: super::Limits::default(),
         }
     }
 }
@@ -60,7 +66,7 @@ pub fn load_with_progress(
     options: &GltfOptions,
     on_frame: &mut dyn FnMut(&str, usize, usize),
 ) -> Result<Character> {
-    let bytes = std::fs::read(path).at("cannot read", path)?;
+    let bytes = super::read_file(path)?;
     let scene = Scene::parse(&bytes, path.parent().unwrap_or(Path::new("")), options)
         .with_context(|| format!("glTF {}", path.display()))?;
     let name = path
@@ -74,7 +80,7 @@ pub fn load_with_progress(
 
 /// The names of the animations in a glTF file, in file order (unnamed ones as `animation<i>`).
 pub fn animation_names(path: &Path) -> Result<Vec<String>> {
-    let bytes = std::fs::read(path).at("cannot read", path)?;
+    let bytes = super::read_file(path)?;
     let gltf = gltf::Gltf::from_slice(&bytes)
         .map_err(|e| Error::malformed(format!("{} is not valid glTF: {e}", path.display())))?;
     Ok(gltf.animations().map(|a| animation_name(&a)).collect())

@@ -1,9 +1,10 @@
 //! The node hierarchy, morph targets and skins of a file, evaluated at any time and baked to
 //! frames.
 
-use super::animation::{bake_times, read_animation, sample, Animation};
+use super::animation::{bake_count, bake_times, read_animation, sample, Animation};
 use super::buffers::load_buffers;
 use super::mesh::{read_primitive, Part};
+use super::validate::check_document;
 use super::{animation_name, GltfOptions};
 use crate::character::{Character, Sequence};
 use crate::error::{Context, Error, Result};
@@ -51,10 +52,11 @@ impl Scene {
         let unchecked = gltf::Gltf::from_slice_without_validation(bytes)
             .map_err(|e| Error::malformed(format!("not a valid glTF 2.0 file: {e}")))?;
         if let Some(ext) = unchecked.extensions_required().next() {
-            return Err(Error::malformed(format!(
+            return Err(Error::unsupported(format!(
                 "unsupported glTF feature: required extension {ext}"
             )));
         }
+        check_document(unchecked.document.as_json())?;
         let gltf =
             gltf::Gltf::from_slice(bytes).map_err(|e| Error::malformed(format!("not a valid glTF 2.0 file: {e}")))?;
         let buffers = load_buffers(&gltf, base_dir)?;
@@ -256,6 +258,14 @@ impl Scene {
                 root_motion: None,
             });
         }
+        for anim in &self.animations {
+            let frames = bake_count(anim.start, anim.end, options.fps, options.looping);
+            let what = format!(
+                "animation '{}' ({:.3} s to {:.3} s at {} fps)",
+                anim.name, anim.start, anim.end, options.fps
+            );
+            options.limits.check_clip(&what, frames, self.vertex_count() as u64)?;
+        }
         for (i, anim) in self.animations.iter().enumerate() {
             let times = bake_times(anim.start, anim.end, options.fps, options.looping);
             let mut frames = Vec::with_capacity(times.len());
@@ -282,6 +292,10 @@ impl Scene {
     }
 
     /// All vertex positions at time `t` of animation `anim` (`None`: the rest pose).
+    fn vertex_count(&self) -> usize {
+        self.parts.iter().map(|p| p.positions.len()).sum()
+    }
+
     fn evaluate(&self, anim: Option<usize>, t: f32) -> Vec<[f32; 3]> {
         let mut trs = self.rest.clone();
         let mut weights = self.rest_weights.clone();
