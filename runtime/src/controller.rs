@@ -5,9 +5,10 @@
 //! space-time edit while it lasts, so the target starts in the source's pose. Plain data of
 //! bounded size; no allocation; deterministic.
 
+use crate::codec::MAX_SOURCES;
 use crate::decode::add_scaled_i16;
 use crate::pack::motion_of;
-use crate::{root, MotionView, Pack, SampleError};
+use crate::{root, MotionView, Pack, SampleError, Scratch};
 use heapless::Deque;
 use surfpack_formats::{ArchivedTransition, Motion, RootKey};
 
@@ -415,8 +416,16 @@ impl Controller {
     }
 
     /// Writes the current frame in world space (root motion applied) into `out`, using
-    /// `scratch` (same length) for the motion being left during a blend.
-    pub fn sample(&self, pack: &Pack<'_>, out: &mut [[f32; 3]], scratch: &mut [[f32; 3]]) -> Result<(), SampleError> {
+    /// `scratch` (same length) for the motion being left during a blend. Coded clips decode
+    /// through `decode` ([`Pack::scratch_len`] words: the current motion's sources use slots
+    /// 0-3, the motion being left 4-7).
+    pub fn sample(
+        &self,
+        pack: &Pack<'_>,
+        out: &mut [[f32; 3]],
+        scratch: &mut [[f32; 3]],
+        decode: &mut Scratch<'_>,
+    ) -> Result<(), SampleError> {
         let n = pack.vertex_count();
         for buffer in [out.len(), scratch.len()] {
             if buffer != n {
@@ -426,11 +435,11 @@ impl Controller {
                 });
             }
         }
-        sample_state(pack, &self.current, out)?;
+        sample_state(pack, &self.current, decode, 0, out)?;
         add_bridge(pack, self.bridge, out);
         to_world(self.current.world, out);
         if let Some(b) = self.blend {
-            sample_state(pack, &b.from, scratch)?;
+            sample_state(pack, &b.from, decode, MAX_SOURCES / 2, scratch)?;
             add_bridge(pack, b.from_bridge, scratch);
             to_world(b.from.world, scratch);
             let a = b.progress;
@@ -547,13 +556,19 @@ fn add_bridge(pack: &Pack<'_>, bridge: Option<ActiveBridge>, out: &mut [[f32; 3]
 }
 
 /// Root-relative positions of one motion state.
-fn sample_state(pack: &Pack<'_>, s: &MotionState, out: &mut [[f32; 3]]) -> Result<(), SampleError> {
+fn sample_state(
+    pack: &Pack<'_>,
+    s: &MotionState,
+    decode: &mut Scratch<'_>,
+    first_slot: usize,
+    out: &mut [[f32; 3]],
+) -> Result<(), SampleError> {
     let motion = pack.motion(s.motion).ok_or(SampleError::NoSuchClip {
         clip: match s.motion {
             Motion::Clip(i) | Motion::Space(i) => i as usize,
         },
     })?;
-    motion.sample(s.u, s.phase, out);
+    motion.sample_from_slot(s.u, s.phase, decode, first_slot, out)?;
     Ok(())
 }
 

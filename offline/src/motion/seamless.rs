@@ -18,7 +18,7 @@ use crate::error::{Context, Error, OrFail, Result};
 use faer::Mat;
 use glam::DVec3;
 use surfpack_formats::{Bridge, Motion, Transition};
-use surfpack_runtime::{root, ClipPlayer, Pack};
+use surfpack_runtime::{root, ClipPlayer, Pack, ScratchBuffer};
 
 use crate::edit::laplacian_edit::Constraints;
 use crate::edit::propagate::{propagate, EditedKey, Propagation};
@@ -87,12 +87,13 @@ fn pose(pack: &Pack<'_>, motion: Motion, phase: f64, u: [f32; 2], out: &mut [[f3
         Motion::Clip(i) => {
             let mut player = ClipPlayer::new(pack, i as usize).or_fail(Error::inconsistent, "no such clip")?;
             player.set_time(phase * player.duration());
-            player.sample(pack, out)?;
+            player.sample(pack, &mut ScratchBuffer::for_pack(pack).get(), out)?;
         }
         Motion::Space(i) => pack
             .space(i as usize)
             .or_fail(Error::inconsistent, "no such space")?
-            .sample(u, phase as f32, out),
+            .sample(u, phase as f32, &mut ScratchBuffer::for_pack(pack).get(), out)
+            .map_err(|e| Error::inconsistent(e.to_string()))?,
     }
     Ok(())
 }

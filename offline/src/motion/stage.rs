@@ -56,12 +56,25 @@ fn encode(
 }
 
 /// Builds the spaces and transitions the `[[space]]` entries and `[transitions]` section ask
-/// for and encodes the whole pack. `character`'s looping space sources may be rotated to the
-/// common cycle start.
+/// for and encodes the whole pack, clips at the default tolerance. `character`'s looping space
+/// sources may be rotated to the common cycle start.
 pub fn encode_motion_sections(
     character: &mut Character,
     space_entries: &[SpaceEntry],
     transition_section: Option<&TransitionsSection>,
+    progress: &dyn crate::progress::Progress,
+) -> Result<(Vec<u8>, PackReport, MotionSummary)> {
+    let tolerance = crate::codec::DEFAULT_TOLERANCE;
+    encode_motion_sections_at(character, space_entries, transition_section, tolerance, progress)
+}
+
+/// [`encode_motion_sections`] with the clips coded at `tolerance` (see
+/// [`crate::encode::encode_character_with`]).
+pub fn encode_motion_sections_at(
+    character: &mut Character,
+    space_entries: &[SpaceEntry],
+    transition_section: Option<&TransitionsSection>,
+    tolerance: f32,
     progress: &dyn crate::progress::Progress,
 ) -> Result<(Vec<u8>, PackReport, MotionSummary)> {
     for entry in space_entries {
@@ -75,7 +88,7 @@ pub fn encode_motion_sections(
     for entry in space_entries {
         prepared.push(prepare_space(character, &entry.definition())?);
     }
-    let clips = quantize_character(character)?;
+    let clips = quantize_character(character, tolerance)?;
     let mut spaces: Vec<ParametricSpace> = prepared.iter().map(|p| p.space.clone()).collect();
     let mut summaries = Vec::new();
     for (i, (entry, prep)) in space_entries.iter().zip(&prepared).enumerate() {
