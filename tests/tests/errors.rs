@@ -277,7 +277,10 @@ fn a_node_hierarchy_that_is_not_a_tree_is_refused() {
         dir.path(),
         "[character]\nname = \"c\"\n[[clip]]\nsource = { gltf = \"x.gltf\" }\n",
     );
-    assert!(err.contains("not a tree"), "{err}");
+    assert!(
+        err.contains("nodes[5] is a child of both nodes[1] and nodes[4]"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -248,7 +248,7 @@ fn external_buffer_files_are_read_relative_to_the_gltf() {
     std::fs::remove_file(dir.path().join("sub/scene data.bin")).unwrap();
     let err = format!("{:#}", load(&external, &GltfOptions::default()).unwrap_err());
     assert!(
-        err.contains("buffer 0: cannot read 'scene%20data.bin'") && err.contains("external.gltf"),
+        err.contains("buffer 0 (uri 'scene%20data.bin'): cannot read") && err.contains("external.gltf"),
         "{err}"
     );
 }
