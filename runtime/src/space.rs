@@ -173,7 +173,7 @@ impl<'a> SpaceView<'a> {
     }
 
     /// The hybrid blend at blend coordinate `u` and `phase`, root-relative, into `out` (paper
-    /// section IV, after its refs. [9], [10]): the linear blend of the time-aligned sources plus
+    /// section IV, after its refs. 9 and 10): the linear blend of the time-aligned sources plus
     /// the stored nonlinear-minus-linear correction there. Coded sources decode through
     /// `scratch` (source `s` of the space in slot `s`).
     pub fn sample(
