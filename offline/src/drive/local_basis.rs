@@ -12,6 +12,7 @@
 //! r, so eq. 7 keeps its exact solution; only its Woodbury terms change per frame (the sparse
 //! factor does not).
 
+use crate::geometry::laplacian::vertex_neighbours;
 use glam::{DMat3, DQuat, DVec3};
 
 use crate::edit::basis::{stack, unstack, BasisError, LearnedBasis};
@@ -99,22 +100,6 @@ impl LocalFrameBasis {
         }
         LearnedBasis::from_parts(n, mean, vectors, self.basis.kept_variance)
     }
-}
-
-/// Sorted, distinct neighbours of every vertex.
-fn vertex_neighbours(vertex_count: usize, triangles: &[[u32; 3]]) -> Vec<Vec<u32>> {
-    let mut ring: Vec<Vec<u32>> = vec![Vec::new(); vertex_count];
-    for t in triangles {
-        for e in 0..3 {
-            ring[t[e] as usize].push(t[(e + 1) % 3]);
-            ring[t[e] as usize].push(t[(e + 2) % 3]);
-        }
-    }
-    for r in &mut ring {
-        r.sort_unstable();
-        r.dedup();
-    }
-    ring
 }
 
 /// `a b^T`.

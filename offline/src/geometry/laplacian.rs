@@ -251,3 +251,19 @@ pub fn apply(laplacian: &SparseMatrix, values: &[f64]) -> Vec<f64> {
     }
     out
 }
+
+/// Sorted, distinct one-ring neighbours of every vertex.
+pub fn vertex_neighbours(vertex_count: usize, triangles: &[[u32; 3]]) -> Vec<Vec<u32>> {
+    let mut ring: Vec<Vec<u32>> = vec![Vec::new(); vertex_count];
+    for t in triangles {
+        for e in 0..3 {
+            ring[t[e] as usize].push(t[(e + 1) % 3]);
+            ring[t[e] as usize].push(t[(e + 2) % 3]);
+        }
+    }
+    for r in &mut ring {
+        r.sort_unstable();
+        r.dedup();
+    }
+    ring
+}

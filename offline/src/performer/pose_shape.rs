@@ -14,7 +14,8 @@
 //! mesh exactly. The coat tail (garment share g) keeps `g` of its skinned position.
 
 use super::skeleton::{Pose, Skeleton};
-use super::surface::{vertex_neighbours, BodyShape};
+use super::surface::BodyShape;
+use crate::geometry::laplacian::vertex_neighbours;
 use crate::rig::weights::{SkinWeights, MAX_INFLUENCES};
 use glam::DVec3;
 

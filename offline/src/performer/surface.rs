@@ -15,6 +15,7 @@
 
 use super::skeleton::{self, Pose, Skeleton};
 use crate::error::{Error, Result};
+use crate::geometry::laplacian::vertex_neighbours;
 use glam::{DQuat, DVec3};
 
 /// A solid primitive of the implicit surface, attached to the skeleton so that it can be posed
@@ -576,22 +577,6 @@ pub fn relax_onto_surface(mesh: &mut SurfaceMesh, field: &dyn Fn(DVec3) -> f64, 
             .collect();
         mesh.positions = smoothed;
     }
-}
-
-/// Sorted, distinct neighbours of every vertex.
-pub fn vertex_neighbours(vertex_count: usize, triangles: &[[u32; 3]]) -> Vec<Vec<u32>> {
-    let mut ring: Vec<Vec<u32>> = vec![Vec::new(); vertex_count];
-    for t in triangles {
-        for e in 0..3 {
-            ring[t[e] as usize].push(t[(e + 1) % 3]);
-            ring[t[e] as usize].push(t[(e + 2) % 3]);
-        }
-    }
-    for r in &mut ring {
-        r.sort_unstable();
-        r.dedup();
-    }
-    ring
 }
 
 /// Cube corners as (x, y, z) offsets, indexed by bits x=1, y=2, z=4.
