@@ -8,24 +8,17 @@
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use std::hint::black_box;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 use surfpack_formats::write::aligned_copy;
 use surfpack_offline::encode::encode_character_with;
 use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
 use surfpack_runtime::{ClipPlayer, Pack, ScratchBuffer};
+use timing::time_per_call;
 
 const VERTICES: usize = 10_000;
 
-/// Mean time per call of `f` over about `budget`.
-fn time_per_call(budget: Duration, mut f: impl FnMut()) -> Duration {
-    let start = Instant::now();
-    let mut calls = 0u32;
-    while start.elapsed() < budget {
-        f();
-        calls += 1;
-    }
-    start.elapsed() / calls
-}
+#[path = "../../runtime/benches/support/timing.rs"]
+mod timing;
 
 fn clip_frame(c: &mut Criterion) {
     let performer = Performer::new(VERTICES).unwrap();

@@ -110,6 +110,13 @@ fn inspect_json_has_the_documented_keys() {
     assert_eq!(doc["bytes"], std::fs::metadata(&pack).unwrap().len());
     assert_eq!(doc["triangle_count"], 576);
     assert!(doc["vertex_count"].as_u64().unwrap() < 400);
+    let memory = &doc["runtime_memory"];
+    assert_eq!(memory["scratch"], doc["scratch_bytes"]);
+    assert_eq!(memory["vertex_buffers"], doc["vertex_count"].as_u64().unwrap() * 24);
+    let parts = ["controller_state", "scratch", "vertex_buffers"].map(|k| memory[k].as_u64().unwrap());
+    assert_eq!(memory["total"], parts.iter().sum::<u64>());
+    let touched = memory["touched_per_frame"].as_u64().unwrap();
+    assert!(touched > 0 && touched < doc["bytes"].as_u64().unwrap(), "{memory}");
     let clips = doc["clips"].as_array().unwrap();
     assert_eq!(clips.len(), 2);
     assert_eq!(clips[0]["name"], "walk");
@@ -121,7 +128,7 @@ fn inspect_json_has_the_documented_keys() {
     assert_eq!(clips[1]["fps"], 24.0);
     let text = stdout(&surfpack(&["inspect", pack.to_str().unwrap()]));
     assert!(
-        text.contains("walk") && text.contains("sections") && text.contains("bounds"),
+        text.contains("walk") && text.contains("sections") && text.contains("bounds") && text.contains("runtime "),
         "{text}"
     );
 }

@@ -107,6 +107,23 @@ fn any_order_of_access_gives_the_same_bits_as_playing_forwards() {
             }
         }
     }
+    // Between frames: playing on decodes the next frame and blends in one pass, playing
+    // backwards blends frames already decoded; the bits are the same.
+    let times: Vec<f64> = (0..frames - 1).map(|f| (f as f64 + 0.3) / clip.fps() as f64).collect();
+    let mut fresh = ScratchBuffer::for_pack(&pack);
+    let ahead: Vec<Vec<[f32; 3]>> = times
+        .iter()
+        .map(|&time| {
+            player.set_time(time);
+            player.sample(&pack, &mut fresh.get(), &mut out).unwrap();
+            out.clone()
+        })
+        .collect();
+    for (i, &time) in times.iter().enumerate().rev() {
+        player.set_time(time);
+        player.sample(&pack, &mut fresh.get(), &mut out).unwrap();
+        assert!(out == ahead[i], "time {time} differs played backwards");
+    }
 }
 
 #[test]
@@ -124,7 +141,22 @@ fn a_coded_pack_needs_scratch_and_a_raw_one_none() {
     assert!(pack.scratch_len() > 0);
     let (raw, _) = encode_character_with(&limb(), 0.0).unwrap();
     let raw = aligned_copy(&raw);
-    assert_eq!(Pack::from_bytes(&raw).unwrap().scratch_len(), 0);
+    let raw = Pack::from_bytes(&raw).unwrap();
+    assert_eq!(raw.scratch_len(), 0);
+    // The footprint: scratch as stated, a u16 clip reads two frames of 6 bytes per vertex per
+    // source (twice during a blend), a coded one its largest frame stream.
+    let (coded, plain) = (pack.footprint(), raw.footprint());
+    let n = pack.vertex_count();
+    assert_eq!(coded.scratch_bytes, pack.scratch_len() * 4);
+    assert_eq!(plain.scratch_bytes, 0);
+    assert_eq!(plain.touched_per_frame, 2 * 2 * 6 * n);
+    assert!(coded.touched_per_frame > 0 && coded.touched_per_frame < plain.touched_per_frame);
+    assert_eq!(coded.vertex_buffer_bytes, 2 * 12 * n);
+    assert_eq!(
+        coded.runtime_bytes(),
+        coded.controller_bytes + coded.scratch_bytes + coded.vertex_buffer_bytes
+    );
+    assert_eq!(coded.pack_bytes, aligned.len());
 }
 
 #[test]

@@ -1,5 +1,5 @@
 //! `[[edit]]` manifest entries end to end: OBJ frames of the synthetic limb -> manifest with an
-//! edit -> pack with the edited clip and the learned basis it used.
+//! edit -> pack with the edited clip (and the learned basis it used with `keep_bases`).
 
 use std::path::Path;
 use surfpack_runtime::ScratchBuffer;
@@ -44,6 +44,11 @@ window = 3
 method = "nonlinear"
 "#;
 
+/// The manifest, storing the edits' bases.
+fn manifest_keeping_bases(c: &surfpack_offline::Character) -> String {
+    manifest(c, "").replace("name = \"limb\"\n", "name = \"limb\"\nkeep_bases = true\n")
+}
+
 fn manifest(c: &surfpack_offline::Character, extra: &str) -> String {
     // The hand: the tip cap centre at the key frame.
     let hand = c.sequences[0].frames[4][c.vertex_count - 1];
@@ -54,7 +59,7 @@ fn manifest(c: &surfpack_offline::Character, extra: &str) -> String {
 fn an_edit_entry_adds_an_edited_clip_and_its_basis() {
     let dir = tempfile::tempdir().unwrap();
     let c = limb_dir(dir.path());
-    let m = Manifest::parse(&manifest(&c, ""), dir.path()).unwrap();
+    let m = Manifest::parse(&manifest_keeping_bases(&c), dir.path()).unwrap();
     let out = dir.path().join("limb.surf");
     build_manifest(&m, &out, &Silent).unwrap();
     let bytes = surfpack_formats::write::aligned_copy(&std::fs::read(&out).unwrap());
@@ -99,13 +104,26 @@ fn an_edit_entry_adds_an_edited_clip_and_its_basis() {
         a[tip],
         b[tip]
     );
-    // The basis of the key frame is stored.
+    // The basis of the key frame is stored, as asked.
     let contents = surfpack_formats::validate(&bytes, surfpack_formats::Checksum::Verify).unwrap();
     assert_eq!(contents.bases.len(), 1);
     assert_eq!(
         (contents.bases[0].clip.to_native(), contents.bases[0].frame.to_native()),
         (0, 4)
     );
+    // Not asked: the same clips, no bases, fewer bytes.
+    let plain = dir.path().join("plain.surf");
+    build_manifest(
+        &Manifest::parse(&manifest(&c, ""), dir.path()).unwrap(),
+        &plain,
+        &Silent,
+    )
+    .unwrap();
+    let plain = surfpack_formats::write::aligned_copy(&std::fs::read(&plain).unwrap());
+    let without = surfpack_formats::validate(&plain, surfpack_formats::Checksum::Verify).unwrap();
+    assert!(without.bases.is_empty());
+    assert_eq!(without.clips.len(), 2);
+    assert!(plain.len() < bytes.len(), "{} vs {} bytes", plain.len(), bytes.len());
 }
 
 #[test]
@@ -167,7 +185,7 @@ fn bad_edits_are_errors_naming_the_edit() {
 fn surfpack_edit_writes_the_edited_window_and_reads_stored_bases() {
     let dir = tempfile::tempdir().unwrap();
     let c = limb_dir(dir.path());
-    let m = Manifest::parse(&manifest(&c, ""), dir.path()).unwrap();
+    let m = Manifest::parse(&manifest_keeping_bases(&c), dir.path()).unwrap();
     let pack = dir.path().join("limb.surf");
     build_manifest(&m, &pack, &Silent).unwrap();
     // The same edit again, on the built pack, as a stand-alone edit file.

@@ -4,10 +4,11 @@
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use std::hint::black_box;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 use surfpack_formats::write::{aligned_copy, encode_pack, quantize_clip, write_atomic};
 use surfpack_formats::{Checksum, PackContents, Topology};
 use surfpack_runtime::{vertex_normals, ClipPlayer, MappedPack, Pack, Scratch};
+use timing::time_per_call;
 
 const VERTICES: usize = 10_000;
 
@@ -47,16 +48,8 @@ fn grid_pack(frames: usize) -> Vec<u8> {
     })
 }
 
-/// Mean time per call of `f` over about `budget`.
-fn time_per_call(budget: Duration, mut f: impl FnMut()) -> Duration {
-    let start = Instant::now();
-    let mut calls = 0u32;
-    while start.elapsed() < budget {
-        f();
-        calls += 1;
-    }
-    start.elapsed() / calls
-}
+#[path = "support/timing.rs"]
+mod timing;
 
 fn sample_vs_copy(c: &mut Criterion) {
     let bytes = aligned_copy(&grid_pack(60));

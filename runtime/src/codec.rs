@@ -1,14 +1,16 @@
 //! Decoding predictive clips (format version 4, `surfpack_formats::coding`) into caller
 //! scratch, and the scratch itself.
 //!
-//! Each source being sampled gets a slot of scratch: the rANS symbol tables of its clip and two
-//! decoded frames (integer grid coordinates). Sampling frames `i0, i0 + 1` after `i0 - 1, i0`
-//! decodes one frame; a jump decodes from the key frame before it, at most `key_interval`
-//! frames. Nothing is allocated; a corrupt stream decodes to wrong positions, never out of
-//! bounds.
+//! Each source being sampled gets a slot of scratch: the rANS decoding tables of its clip (one
+//! `u32` per slot of the `1 << SCALE_BITS` range: symbol, frequency and the slot's offset from
+//! the symbol's start, so a symbol costs one table read) and three decoded frames (integer grid
+//! coordinates). Sampling frames `i0, i0 + 1` after `i0 - 1, i0` decodes one frame; a jump
+//! decodes from the key frame before it, at most `key_interval` frames. Nothing is allocated; a
+//! corrupt stream decodes to wrong positions, never out of bounds.
 
+use crate::decode::GridWeights;
 use crate::SampleError;
-use surfpack_formats::coding::{self, unzigzag, value_of, EXTRA_CHUNK_BITS, RANS_L, SCALE_BITS, STATES, SYMBOLS};
+use surfpack_formats::coding::{self, unzigzag, value_of, EXTRA_CHUNK_BITS, RANS_L, SCALE_BITS, STATES};
 use surfpack_formats::rkyv::rend::u16_le;
 use surfpack_formats::{ArchivedClip, ArchivedPositionEncoding, ArchivedPredictivePositions};
 
@@ -23,7 +25,8 @@ const HEADER_WORDS: usize = 4;
 /// Decoded frames kept per source: the pair being interpolated and the one before (for
 /// [`coding::FLAG_ORDER2`]).
 const BUFFERS: usize = 3;
-const TABLE_WORDS: usize = SLOTS_PER_TABLE / 4;
+/// One decoding entry per slot (see [`build_table`]).
+const TABLE_WORDS: usize = SLOTS_PER_TABLE;
 const NO_FRAME: u32 = u32::MAX;
 
 /// `u32` words of scratch one source needs for a pack of `vertex_count` vertices.
@@ -48,6 +51,9 @@ pub(crate) const fn scratch_words(vertex_count: usize, sources: usize) -> usize 
 pub struct Scratch<'s> {
     words: &'s mut [u32],
     slot_words: usize,
+    /// Slot of source 0: a controller samples the motion it leaves from slot
+    /// `MAX_SOURCES / 2` on ([`Scratch::from_slot`]).
+    first_slot: usize,
 }
 
 impl<'s> Scratch<'s> {
@@ -56,6 +62,7 @@ impl<'s> Scratch<'s> {
         Scratch {
             words,
             slot_words: slot_words(vertex_count),
+            first_slot: 0,
         }
     }
 
@@ -64,6 +71,7 @@ impl<'s> Scratch<'s> {
         Scratch {
             words: &mut [],
             slot_words: 0,
+            first_slot: 0,
         }
     }
 
@@ -74,6 +82,16 @@ impl<'s> Scratch<'s> {
             .saturating_sub(IDENTITY_WORDS)
             .checked_div(self.slot_words)
             .unwrap_or(0)
+    }
+
+    /// The same scratch with source 0 in slot `first` (relative to this view's), so a second
+    /// motion sampled at the same time keeps its own decoded frames.
+    pub(crate) fn from_slot(&mut self, first: usize) -> Scratch<'_> {
+        Scratch {
+            words: self.words,
+            slot_words: self.slot_words,
+            first_slot: self.first_slot + first,
+        }
     }
 
     /// Forgets cached frames if they belong to another pack.
@@ -100,7 +118,7 @@ impl<'s> Scratch<'s> {
                 expected: scratch_words(vertex_count, 1),
             });
         }
-        let at = IDENTITY_WORDS + (source % slots) * self.slot_words;
+        let at = IDENTITY_WORDS + ((self.first_slot + source) % slots) * self.slot_words;
         Ok(&mut self.words[at..at + self.slot_words])
     }
 }
@@ -171,12 +189,21 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
                 len: vertex_count * 3,
             };
             let ia = cache.ensure(p, a, None);
+            let weights = GridWeights::new(p.origin.map(|o| o.to_native()), p.step.to_native(), t, weight);
+            let out = &mut out.as_flattened_mut()[..vertex_count * 3];
+            // Playing on, `b = a + 1` is new: decode it and blend in the same pass.
+            if cache.find(b).is_none() && b == a + 1 {
+                if let Some((prev, prev2)) = cache.predecessors(p, b) {
+                    let into = Cache::free([Some(prev), prev2, None]);
+                    let mut sink = BlendInto::<ACCUMULATE> { out, weights };
+                    cache.decode(p, b, Some(prev), prev2, into, &mut sink);
+                    return Ok(());
+                }
+            }
             let ib = cache.ensure(p, b, Some(ia));
             debug_assert!(cache.find(a) == Some(ia), "frame {a} was overwritten");
-            let step = p.step.to_native();
-            let origin = p.origin.map(|o| o.to_native());
             let (fa, fb) = (cache.buffer(ia), cache.buffer(ib));
-            crate::decode::blend_grid::<ACCUMULATE>(fa, fb, origin, step, t, weight, out);
+            crate::decode::blend_grid::<ACCUMULATE>(fa, fb, &weights, out);
         }
     }
     Ok(())
@@ -205,6 +232,23 @@ impl Cache<'_> {
         (0..BUFFERS).find(|&i| !used.contains(&Some(i))).unwrap_or(0)
     }
 
+    /// The buffers of the frames inter frame `f` is predicted from, when they are cached:
+    /// `f - 1`, and `f - 2` unless `f - 1` is the key frame (order 2 only). `None` for a key
+    /// frame.
+    fn predecessors(&self, p: &ArchivedPredictivePositions, f: usize) -> Option<(usize, Option<usize>)> {
+        let key = f - f % p.key_interval.to_native() as usize;
+        if f == key {
+            return None;
+        }
+        let prev = self.find(f - 1)?;
+        let order2 = p.flags.to_native() & coding::FLAG_ORDER2 != 0;
+        if order2 && f - 1 != key {
+            Some((prev, Some(self.find(f - 2)?)))
+        } else {
+            Some((prev, None))
+        }
+    }
+
     /// Makes frame `f` one of the buffers and returns which, never overwriting buffer `keep`.
     /// With `keep` (the buffer of the pair's first frame `a`), `f` is `a + 1` or a key frame, as
     /// [`crate::playback`]'s frame pairs are.
@@ -214,17 +258,10 @@ impl Cache<'_> {
         }
         let key = f - f % p.key_interval.to_native() as usize;
         let order2 = p.flags.to_native() & coding::FLAG_ORDER2 != 0;
-        // The frames f is predicted from: f - 1, and f - 2 unless f - 1 is the key frame.
-        if f != key {
-            if let Some(prev) = self.find(f - 1) {
-                let needs_two = order2 && f - 1 != key;
-                let prev2 = if needs_two { self.find(f - 2) } else { None };
-                if !needs_two || prev2.is_some() {
-                    let into = Self::free([Some(prev), prev2, keep]);
-                    self.decode(p, f, Some(prev), prev2, into);
-                    return into;
-                }
-            }
+        if let Some((prev, prev2)) = self.predecessors(p, f) {
+            let into = Self::free([Some(prev), prev2, keep]);
+            self.decode(p, f, Some(prev), prev2, into, &mut Keep);
+            return into;
         }
         debug_assert!(
             keep.is_none() || f == key,
@@ -232,11 +269,11 @@ impl Cache<'_> {
         );
         // From the key frame forwards: at most `key_interval` frames.
         let mut last = Self::free([keep, None, None]);
-        self.decode(p, key, None, None, last);
+        self.decode(p, key, None, None, last, &mut Keep);
         let mut before = None;
         for g in key + 1..=f {
             let into = Self::free([Some(last), before, None]);
-            self.decode(p, g, Some(last), before.filter(|_| order2), into);
+            self.decode(p, g, Some(last), before.filter(|_| order2), into, &mut Keep);
             before = Some(last);
             last = into;
         }
@@ -244,7 +281,7 @@ impl Cache<'_> {
     }
 
     /// Decodes frame `f` into buffer `into` from the frames before it in buffers `previous` and
-    /// `before` (inter frames).
+    /// `before` (inter frames), handing each decoded block of an inter frame to `sink`.
     fn decode(
         &mut self,
         p: &ArchivedPredictivePositions,
@@ -252,17 +289,18 @@ impl Cache<'_> {
         previous: Option<usize>,
         before: Option<usize>,
         into: usize,
+        sink: &mut impl Sink,
     ) {
         let offsets = &p.frame_offsets;
         let words = &p.data.as_slice()[offsets[f].to_native() as usize..offsets[f + 1].to_native() as usize];
         let is_key = f.is_multiple_of(p.key_interval.to_native() as usize);
-        let (table, frequencies) = if is_key {
-            (&self.tables[..TABLE_WORDS], p.key_frequencies.as_slice())
+        let table = if is_key {
+            &self.tables[..TABLE_WORDS]
         } else {
-            (&self.tables[TABLE_WORDS..], p.inter_frequencies.as_slice())
+            &self.tables[TABLE_WORDS..]
         };
-        let mut model = Model::new(as_bytes(table), frequencies);
-        let mut reader = Reader::new(words);
+        let table: &Table = table.first_chunk().expect("a slot holds two tables");
+        let mut reader = Reader::new(crate::decode::native_u16(words));
         let len = self.len;
         let (b0, rest) = self.frames.split_at_mut(len);
         let (b1, b2) = rest.split_at_mut(len);
@@ -278,22 +316,17 @@ impl Cache<'_> {
         };
         let out = as_i32_mut(out);
         let neighbour = p.flags.to_native() & coding::FLAG_NEIGHBOUR != 0;
+        let order2 = p.flags.to_native() & coding::FLAG_ORDER2 != 0;
         match (is_key, view(previous), view(before)) {
-            (false, Some(prev), Some(prev2)) if p.flags.to_native() & coding::FLAG_ORDER2 != 0 => {
-                if neighbour {
-                    decode_inter::<true, true>(&mut reader, &mut model, prev, prev2, out);
-                } else {
-                    decode_inter::<false, true>(&mut reader, &mut model, prev, prev2, out);
-                }
-            }
-            (false, Some(prev), _) => {
-                if neighbour {
-                    decode_inter::<true, false>(&mut reader, &mut model, prev, prev, out);
-                } else {
-                    decode_inter::<false, false>(&mut reader, &mut model, prev, prev, out);
-                }
-            }
-            _ => decode_key(&mut reader, &mut model, out),
+            (false, Some(prev), Some(prev2)) if order2 => match neighbour {
+                true => decode_inter::<true, true>(&mut reader, table, prev, prev2, out, sink),
+                false => decode_inter::<false, true>(&mut reader, table, prev, prev2, out, sink),
+            },
+            (false, Some(prev), _) => match neighbour {
+                true => decode_inter::<true, false>(&mut reader, table, prev, prev, out, sink),
+                false => decode_inter::<false, false>(&mut reader, table, prev, prev, out, sink),
+            },
+            _ => decode_key(&mut reader, table, out),
         }
         self.header[1 + into] = f as u32;
     }
@@ -301,14 +334,14 @@ impl Cache<'_> {
 
 /// A frame's stream: the states, then the renormalization words, read in order.
 struct Reader<'a> {
-    words: &'a [u16_le],
+    words: &'a [u16],
     next: usize,
     states: [u32; STATES],
 }
 
 impl<'a> Reader<'a> {
-    fn new(words: &'a [u16_le]) -> Self {
-        let word = |i: usize| words.get(i).map_or(0, |w| w.to_native() as u32);
+    fn new(words: &'a [u16]) -> Self {
+        let word = |i: usize| words.get(i).map_or(0, |&w| w as u32);
         Reader {
             words,
             next: 2 * STATES,
@@ -316,101 +349,129 @@ impl<'a> Reader<'a> {
         }
     }
 
+    /// `x` brought back to `[RANS_L, 2^32)` with the next word if it fell below. Without a
+    /// branch: whether a state renormalizes is close to random, a branch would mispredict.
     #[inline(always)]
-    fn renormalize(&mut self, s: usize) {
-        if self.states[s] < RANS_L {
-            let w = self.words.get(self.next).map_or(0, |w| w.to_native() as u32);
-            self.next += 1;
-            self.states[s] = (self.states[s] << 16) | w;
+    fn renormalized(&mut self, x: u32) -> u32 {
+        let w = self.words.get(self.next).map_or(0, |&w| w as u32);
+        let low = x < RANS_L;
+        self.next += low as usize;
+        if low {
+            (x << 16) | w
+        } else {
+            x
         }
+    }
+
+    /// The next symbol of state `s`: one table read, one multiply.
+    #[inline(always)]
+    fn symbol(&mut self, s: usize, table: &Table) -> u32 {
+        let x = self.states[s];
+        let entry = table[(x & SLOT_MASK) as usize];
+        let x = (entry >> FREQUENCY_SHIFT) * (x >> SCALE_BITS) + ((entry >> OFFSET_SHIFT) & SLOT_MASK);
+        self.states[s] = self.renormalized(x);
+        entry & SYMBOL_MASK
     }
 
     /// The zigzag value of the next coordinate, coded with state `s`.
     #[inline(always)]
-    fn value(&mut self, s: usize, model: &Model<'_>) -> u32 {
-        let x = self.states[s];
-        let slot = x & ((1 << SCALE_BITS) - 1);
-        let symbol = model.symbol[slot as usize] as usize % SYMBOLS;
-        self.states[s] = model.frequency[symbol]
-            .wrapping_mul(x >> SCALE_BITS)
-            .wrapping_add(slot)
-            .wrapping_sub(model.start[symbol]);
-        self.renormalize(s);
-        let count = coding::extra_bits(symbol as u32);
-        if count == 0 {
-            return symbol as u32;
+    fn value(&mut self, s: usize, table: &Table) -> u32 {
+        let symbol = self.symbol(s, table);
+        if symbol < coding::DIRECT_SYMBOLS {
+            symbol
+        } else {
+            self.escaped(s, symbol)
         }
-        value_of(symbol as u32, self.extra(s, count))
     }
 
+    /// A value beyond the direct symbols: its extra bits, lowest chunk first.
     #[cold]
-    fn extra(&mut self, s: usize, count: u32) -> u32 {
+    #[inline(never)]
+    fn escaped(&mut self, s: usize, symbol: u32) -> u32 {
+        let count = coding::extra_bits(symbol);
         let mut bits = 0;
         let mut shift = 0;
         while shift < count {
             let k = (count - shift).min(EXTRA_CHUNK_BITS);
             let x = self.states[s];
             bits |= (x & ((1 << k) - 1)) << shift;
-            self.states[s] = x >> k;
-            self.renormalize(s);
+            self.states[s] = self.renormalized(x >> k);
             shift += k;
         }
-        bits
+        value_of(symbol, bits)
     }
 }
 
-/// A frequency table ready for decoding: slot to symbol (in scratch), frequency and start.
-struct Model<'a> {
-    symbol: &'a [u8],
-    frequency: [u32; SYMBOLS],
-    start: [u32; SYMBOLS],
-}
+/// A decoding table: entry `slot` of a symbol of frequency `f` starting at `start` is
+/// `f << FREQUENCY_SHIFT | (slot - start) << OFFSET_SHIFT | symbol`, so that decoding state `x`
+/// becomes `f * (x >> SCALE_BITS) + slot - start` from one read.
+type Table = [u32; TABLE_WORDS];
+const SLOT_MASK: u32 = (1 << SCALE_BITS) - 1;
+const SYMBOL_MASK: u32 = 63;
+const OFFSET_SHIFT: u32 = 6;
+/// Frequencies reach `1 << SCALE_BITS` (a table of one symbol): 13 bits above the offset.
+const FREQUENCY_SHIFT: u32 = OFFSET_SHIFT + SCALE_BITS;
+const _: () = assert!(coding::SYMBOLS <= SYMBOL_MASK as usize + 1 && FREQUENCY_SHIFT + SCALE_BITS < 32);
 
-impl<'a> Model<'a> {
-    fn new(symbol: &'a [u8], frequencies: &[u16_le]) -> Self {
-        let mut frequency = [0u32; SYMBOLS];
-        let mut start = [0u32; SYMBOLS];
-        let mut sum = 0;
-        for (s, f) in frequencies.iter().take(SYMBOLS).enumerate() {
-            frequency[s] = f.to_native() as u32;
-            start[s] = sum;
-            sum += frequency[s];
-        }
-        Model {
-            symbol,
-            frequency,
-            start,
-        }
-    }
-}
-
-/// Fills the slot-to-symbol table of a (validated) frequency table.
+/// Fills the decoding table of a (validated) frequency table. Slots past the frequencies' sum
+/// (none in a valid pack) get frequency 0: a corrupt stream decodes to wrong values, in bounds.
 fn build_table(frequencies: &[u16_le], table: &mut [u32]) {
-    let table = as_bytes_mut(table);
     let mut at = 0usize;
     for (s, f) in frequencies.iter().enumerate() {
-        let end = (at + f.to_native() as usize).min(table.len());
-        table[at..end].fill(s as u8);
+        let f = f.to_native() as usize;
+        let end = (at + f).min(table.len());
+        for (offset, entry) in table[at..end].iter_mut().enumerate() {
+            *entry = (f as u32) << FREQUENCY_SHIFT | (offset as u32) << OFFSET_SHIFT | s as u32;
+        }
         at = end;
     }
     table[at..].fill(0);
 }
 
 /// Key frame: each coordinate predicted from the same axis of the vertex before.
-fn decode_key(reader: &mut Reader<'_>, model: &mut Model<'_>, out: &mut [i32]) {
+fn decode_key(reader: &mut Reader<'_>, table: &Table, out: &mut [i32]) {
     let mut previous = [0i32; 3];
     let mut blocks = out.chunks_exact_mut(12);
     for block in &mut blocks {
         for i in 0..12 {
-            let q = previous[i % 3].wrapping_add(unzigzag(reader.value(i % STATES, model)));
+            let q = previous[i % 3].wrapping_add(unzigzag(reader.value(i % STATES, table)));
             block[i] = q;
             previous[i % 3] = q;
         }
     }
     for (i, o) in blocks.into_remainder().iter_mut().enumerate() {
-        let q = previous[i % 3].wrapping_add(unzigzag(reader.value(i % STATES, model)));
+        let q = previous[i % 3].wrapping_add(unzigzag(reader.value(i % STATES, table)));
         *o = q;
         previous[i % 3] = q;
+    }
+}
+
+/// Where an inter frame's decoded coordinates go besides their buffer: called once per block of
+/// 12 coordinates (4 vertices; the last block shorter) with the previous frame's values.
+trait Sink {
+    fn block(&mut self, at: usize, previous: &[i32], decoded: &[i32]);
+}
+
+/// Decoding only.
+struct Keep;
+
+impl Sink for Keep {
+    #[inline(always)]
+    fn block(&mut self, _: usize, _: &[i32], _: &[i32]) {}
+}
+
+/// Decoding frame `a + 1` and blending it with frame `a` in the same pass
+/// ([`crate::decode::blend_grid`]'s arithmetic, so the same bits).
+struct BlendInto<'o, const ACCUMULATE: bool> {
+    out: &'o mut [f32],
+    weights: GridWeights,
+}
+
+impl<const ACCUMULATE: bool> Sink for BlendInto<'_, ACCUMULATE> {
+    #[inline(always)]
+    fn block(&mut self, at: usize, previous: &[i32], decoded: &[i32]) {
+        let out = &mut self.out[at..at + decoded.len()];
+        self.weights.blend::<ACCUMULATE>(previous, decoded, out);
     }
 }
 
@@ -419,32 +480,41 @@ fn decode_key(reader: &mut Reader<'_>, model: &mut Model<'_>, out: &mut [i32]) {
 /// the same axis of the vertex before.
 fn decode_inter<const NEIGHBOUR: bool, const ORDER2: bool>(
     reader: &mut Reader<'_>,
-    model: &mut Model<'_>,
+    table: &Table,
     prev: &[i32],
     prev2: &[i32],
     out: &mut [i32],
+    sink: &mut impl Sink,
 ) {
     let mut motion = [0i32; 3];
     let mut blocks = out.chunks_exact_mut(12);
     let mut before = prev.chunks_exact(12).zip(prev2.chunks_exact(12));
-    for (block, (old, older)) in (&mut blocks).zip(&mut before) {
+    for (at, (block, (old, older))) in (&mut blocks).zip(&mut before).enumerate() {
+        let (block, old, older): (&mut [i32; 12], &[i32; 12], &[i32; 12]) = (
+            block.try_into().unwrap(),
+            old.try_into().unwrap(),
+            older.try_into().unwrap(),
+        );
         for i in 0..12 {
-            let r = unzigzag(reader.value(i % STATES, model));
+            let r = unzigzag(reader.value(i % STATES, table));
             let d = if NEIGHBOUR { motion[i % 3].wrapping_add(r) } else { r };
             let m = if ORDER2 { old[i].wrapping_sub(older[i]) } else { 0 };
             block[i] = old[i].wrapping_add(m).wrapping_add(d);
             motion[i % 3] = d;
         }
+        sink.block(at * 12, old, block);
     }
     let done = out.len() - out.len() % 12;
-    for (i, o) in out[done..].iter_mut().enumerate() {
-        let r = unzigzag(reader.value(i % STATES, model));
+    let tail = &mut out[done..];
+    for (i, o) in tail.iter_mut().enumerate() {
+        let r = unzigzag(reader.value(i % STATES, table));
         let d = if NEIGHBOUR { motion[i % 3].wrapping_add(r) } else { r };
         let (old, older) = (prev[done + i], prev2[done + i]);
         let m = if ORDER2 { old.wrapping_sub(older) } else { 0 };
         *o = old.wrapping_add(m).wrapping_add(d);
         motion[i % 3] = d;
     }
+    sink.block(done, &prev[done..done + tail.len()], tail);
 }
 
 fn as_i32(words: &[u32]) -> &[i32] {
@@ -455,14 +525,4 @@ fn as_i32(words: &[u32]) -> &[i32] {
 fn as_i32_mut(words: &mut [u32]) -> &mut [i32] {
     // SAFETY: as for `as_i32`; the borrow is unique.
     unsafe { core::slice::from_raw_parts_mut(words.as_mut_ptr().cast(), words.len()) }
-}
-
-fn as_bytes(words: &[u32]) -> &[u8] {
-    // SAFETY: u8 has alignment 1 and every bit pattern is valid; the length is in bytes.
-    unsafe { core::slice::from_raw_parts(words.as_ptr().cast(), words.len() * 4) }
-}
-
-fn as_bytes_mut(words: &mut [u32]) -> &mut [u8] {
-    // SAFETY: as for `as_bytes`; the borrow is unique.
-    unsafe { core::slice::from_raw_parts_mut(words.as_mut_ptr().cast(), words.len() * 4) }
 }

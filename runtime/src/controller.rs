@@ -435,11 +435,11 @@ impl Controller {
                 });
             }
         }
-        sample_state(pack, &self.current, decode, 0, out)?;
+        sample_state(pack, &self.current, decode, out)?;
         add_bridge(pack, self.bridge, out);
         to_world(self.current.world, out);
         if let Some(b) = self.blend {
-            sample_state(pack, &b.from, decode, MAX_SOURCES / 2, scratch)?;
+            sample_state(pack, &b.from, &mut decode.from_slot(MAX_SOURCES / 2), scratch)?;
             add_bridge(pack, b.from_bridge, scratch);
             to_world(b.from.world, scratch);
             let a = b.progress;
@@ -560,7 +560,6 @@ fn sample_state(
     pack: &Pack<'_>,
     s: &MotionState,
     decode: &mut Scratch<'_>,
-    first_slot: usize,
     out: &mut [[f32; 3]],
 ) -> Result<(), SampleError> {
     let motion = pack.motion(s.motion).ok_or(SampleError::NoSuchClip {
@@ -568,7 +567,7 @@ fn sample_state(
             Motion::Clip(i) | Motion::Space(i) => i as usize,
         },
     })?;
-    motion.sample_from_slot(s.u, s.phase, decode, first_slot, out)?;
+    motion.sample(s.u, s.phase, decode, out)?;
     Ok(())
 }
 

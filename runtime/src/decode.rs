@@ -48,36 +48,53 @@ pub(crate) fn blend_frames<const ACCUMULATE: bool>(
     }
 }
 
-/// `out (+)= weight * (origin + step * ((1 - t) * a + t * b))` over frames of integer grid
-/// coordinates (xyz interleaved), as decoded from a predictive clip.
-pub(crate) fn blend_grid<const ACCUMULATE: bool>(
-    fa: &[i32],
-    fb: &[i32],
-    origin: [f32; 3],
-    step: f32,
-    t: f32,
-    weight: f32,
-    out: &mut [[f32; 3]],
-) {
-    let len = fa.len().min(fb.len());
-    let out = &mut out.as_flattened_mut()[..len];
-    let min: [f32; LANES] = core::array::from_fn(|i| origin[i % 3] * weight);
-    let (wa, wb) = (step * (1.0 - t) * weight, step * t * weight);
-    let mut o = out.chunks_exact_mut(LANES);
-    let mut ca = fa[..len].chunks_exact(LANES);
-    let mut cb = fb[..len].chunks_exact(LANES);
-    for ((o, qa), qb) in (&mut o).zip(&mut ca).zip(&mut cb) {
-        let (o, qa, qb): (&mut [f32; LANES], &[i32; LANES], &[i32; LANES]) =
-            (o.try_into().unwrap(), qa.try_into().unwrap(), qb.try_into().unwrap());
-        for i in 0..LANES {
-            let v = min[i] + qa[i] as f32 * wa + qb[i] as f32 * wb;
-            o[i] = if ACCUMULATE { o[i] + v } else { v };
+/// The blend of two grid frames `weight * (origin + step * ((1 - t) * a + t * b))` as
+/// `base + a * wa + b * wb` per coordinate, lane `i` of a 12-coordinate block being axis `i % 3`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct GridWeights {
+    base: [f32; LANES],
+    wa: f32,
+    wb: f32,
+}
+
+impl GridWeights {
+    pub(crate) fn new(origin: [f32; 3], step: f32, t: f32, weight: f32) -> Self {
+        GridWeights {
+            base: core::array::from_fn(|i| origin[i % 3] * weight),
+            wa: step * (1.0 - t) * weight,
+            wb: step * t * weight,
         }
     }
-    let (o, qa, qb) = (o.into_remainder(), ca.remainder(), cb.remainder());
-    for i in 0..o.len() {
-        let v = min[i] + qa[i] as f32 * wa + qb[i] as f32 * wb;
-        o[i] = if ACCUMULATE { o[i] + v } else { v };
+
+    /// `out (+)=` the blend of one block (at most 12 coordinates, starting at a multiple of 12).
+    #[inline(always)]
+    pub(crate) fn blend<const ACCUMULATE: bool>(&self, qa: &[i32], qb: &[i32], out: &mut [f32]) {
+        if let (Ok(o), Ok(qa), Ok(qb)) = (
+            <&mut [f32; LANES]>::try_from(&mut *out),
+            <&[i32; LANES]>::try_from(qa),
+            <&[i32; LANES]>::try_from(qb),
+        ) {
+            // Full block: fixed-size views, no bounds checks, vectorized.
+            for i in 0..LANES {
+                let v = self.base[i] + qa[i] as f32 * self.wa + qb[i] as f32 * self.wb;
+                o[i] = if ACCUMULATE { o[i] + v } else { v };
+            }
+            return;
+        }
+        for ((o, &qa), (&qb, &base)) in out.iter_mut().zip(qa).zip(qb.iter().zip(&self.base)) {
+            let v = base + qa as f32 * self.wa + qb as f32 * self.wb;
+            *o = if ACCUMULATE { *o + v } else { v };
+        }
+    }
+}
+
+/// `out (+)= weight * (origin + step * ((1 - t) * a + t * b))` over frames of integer grid
+/// coordinates (xyz interleaved), as decoded from a predictive clip.
+pub(crate) fn blend_grid<const ACCUMULATE: bool>(fa: &[i32], fb: &[i32], weights: &GridWeights, out: &mut [f32]) {
+    let len = fa.len().min(fb.len()).min(out.len());
+    let mut o = out[..len].chunks_mut(LANES);
+    for ((o, qa), qb) in (&mut o).zip(fa[..len].chunks(LANES)).zip(fb[..len].chunks(LANES)) {
+        weights.blend::<ACCUMULATE>(qa, qb, o);
     }
 }
 
@@ -99,7 +116,7 @@ pub(crate) fn add_scaled_i16(data: &[i16_le], factor: f32, out: &mut [[f32; 3]])
 }
 
 /// Views archived little-endian u16s as native u16s.
-fn native_u16(data: &[u16_le]) -> &[u16] {
+pub(crate) fn native_u16(data: &[u16_le]) -> &[u16] {
     // SAFETY: on a little-endian target (enforced above) `u16_le` is a transparent wrapper of
     // `u16` with the same size and alignment, so the slice reinterprets in place.
     unsafe { core::slice::from_raw_parts(data.as_ptr().cast::<u16>(), data.len()) }

@@ -29,6 +29,7 @@ mod controller;
 mod decode;
 #[cfg(feature = "std")]
 mod mapped;
+mod memory;
 mod motion;
 mod normals;
 mod pack;
@@ -42,6 +43,7 @@ pub use codec::{Scratch, MAX_SOURCES};
 pub use controller::{Controller, ControllerConfig, Event, MotionState, EVENT_CAPACITY};
 #[cfg(feature = "std")]
 pub use mapped::{MappedPack, OpenError};
+pub use memory::Footprint;
 pub use motion::MotionView;
 pub use normals::vertex_normals;
 pub use pack::{motion_of, ClipView, Pack};

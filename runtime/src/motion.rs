@@ -83,24 +83,12 @@ impl<'a> MotionView<'a> {
         scratch: &mut Scratch<'_>,
         out: &mut [[f32; 3]],
     ) -> Result<(), SampleError> {
-        self.sample_from_slot(u, phase, scratch, 0, out)
-    }
-
-    /// [`MotionView::sample`] decoding in scratch slots from `first_slot` on.
-    pub(crate) fn sample_from_slot(
-        &self,
-        u: [f32; 2],
-        phase: f64,
-        scratch: &mut Scratch<'_>,
-        first_slot: usize,
-        out: &mut [[f32; 3]],
-    ) -> Result<(), SampleError> {
         match self {
             MotionView::Clip(c) => {
                 let frames = frame_pair(c.frame_count(), c.looping(), c.frame_at(phase));
-                c.blend::<false>(frames, 1.0, scratch, first_slot, out)
+                c.blend::<false>(frames, 1.0, scratch, 0, out)
             }
-            MotionView::Space(s) => s.sample_from_slot(u, phase as f32, scratch, first_slot, out),
+            MotionView::Space(s) => s.sample(u, phase as f32, scratch, out),
         }
     }
 }

@@ -183,26 +183,14 @@ impl<'a> SpaceView<'a> {
         scratch: &mut Scratch<'_>,
         out: &mut [[f32; 3]],
     ) -> Result<(), SampleError> {
-        self.sample_from_slot(u, phase, scratch, 0, out)
-    }
-
-    /// [`SpaceView::sample`] with source `s` decoding in slot `first_slot + s`.
-    pub(crate) fn sample_from_slot(
-        &self,
-        u: [f32; 2],
-        phase: f32,
-        scratch: &mut Scratch<'_>,
-        first_slot: usize,
-        out: &mut [[f32; 3]],
-    ) -> Result<(), SampleError> {
         let w = self.weights(u);
         for (i, (s, wt)) in w.iter().enumerate() {
             let frames = self.source_frames(s, phase);
             let clip = self.pack.clip(self.source_clip(s)).expect("validated source clip");
             if i == 0 {
-                clip.blend::<false>(frames, wt, scratch, first_slot + s, out)?;
+                clip.blend::<false>(frames, wt, scratch, s, out)?;
             } else {
-                clip.blend::<true>(frames, wt, scratch, first_slot + s, out)?;
+                clip.blend::<true>(frames, wt, scratch, s, out)?;
             }
         }
         self.add_correction(u, phase, out);

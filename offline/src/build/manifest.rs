@@ -72,6 +72,9 @@ pub struct CharacterSection {
     /// Largest vertex error of the packed clips as a fraction of the bounding-box diagonal of
     /// all frames; 0 keeps the lossless u16 grid. Default: [`crate::codec::DEFAULT_TOLERANCE`].
     pub tolerance: Option<f32>,
+    /// Store the learned bases the `[[edit]]` entries used in the pack, for `surfpack edit` to
+    /// reuse later. Default false: the runtime never reads them.
+    pub keep_bases: Option<bool>,
 }
 
 /// One `[[clip]]` entry.
@@ -193,6 +196,11 @@ impl Manifest {
     /// The clips' error tolerance: the explicit setting, else [`crate::codec::DEFAULT_TOLERANCE`].
     pub fn tolerance(&self) -> f32 {
         self.character.tolerance.unwrap_or(crate::codec::DEFAULT_TOLERANCE)
+    }
+
+    /// Whether the edits' learned bases go into the pack (default no).
+    pub fn keep_bases(&self) -> bool {
+        self.character.keep_bases.unwrap_or(false)
     }
 
     fn check(&self) -> Result<()> {

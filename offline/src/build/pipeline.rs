@@ -59,11 +59,16 @@ pub fn build_manifest(manifest: &Manifest, out: &Path, progress: &dyn Progress) 
         )?;
         (bytes, report, Some(motion))
     };
-    let bases = bases
-        .iter()
-        .map(|b| crate::build::bases::to_pack(b.clip, b.frame, &b.basis))
-        .collect();
-    let bytes = crate::encode::add_bases(&bytes, bases)?;
+    // Bases are only for later offline edits (`surfpack edit`): stored when asked.
+    let bytes = if manifest.keep_bases() {
+        let bases = bases
+            .iter()
+            .map(|b| crate::build::bases::to_pack(b.clip, b.frame, &b.basis))
+            .collect();
+        crate::encode::add_bases(&bytes, bases)?
+    } else {
+        bytes
+    };
     let clips = decoded_errors(&character, &bytes)?;
     write::write_atomic(out, &bytes).at("cannot write", out)?;
     Ok(BuildSummary {

@@ -4,7 +4,7 @@ use anyhow::Result;
 use serde_json::json;
 use std::path::PathBuf;
 use surfpack_formats::{ArchivedPositionEncoding, Header, MAGIC};
-use surfpack_runtime::MappedPack;
+use surfpack_runtime::{Footprint, MappedPack};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -111,6 +111,7 @@ pub fn run(args: Args) -> Result<()> {
             "bytes": pack.byte_len(),
             "vertex_count": pack.vertex_count(),
             "scratch_bytes": pack.scratch_len() * 4,
+            "runtime_memory": footprint_json(&pack.footprint()),
             "triangle_count": pack.triangle_count(),
             "has_uvs": uv_count > 0,
             "source_vertex_count": source_count,
@@ -143,6 +144,7 @@ pub fn run(args: Args) -> Result<()> {
         pack.scratch_len() * 4,
         pack.scratch_len()
     );
+    print_footprint(&pack.footprint());
     println!("  triangles {}", pack.triangle_count());
     match source_count {
         Some(n) => println!("  welded   from {n} source vertices"),
@@ -167,6 +169,32 @@ pub fn run(args: Args) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// The runtime memory next to the pack's size, as text.
+fn print_footprint(f: &Footprint) {
+    println!(
+        "  runtime  {} bytes besides the pack's {}: controller state {} (a clip player {}), scratch {}, vertex buffers {}",
+        f.runtime_bytes(),
+        f.pack_bytes,
+        f.controller_bytes,
+        f.clip_player_bytes,
+        f.scratch_bytes,
+        f.vertex_buffer_bytes
+    );
+    println!("           reads at most {} pack bytes per frame", f.touched_per_frame);
+}
+
+/// The runtime memory as JSON (all in bytes).
+fn footprint_json(f: &Footprint) -> serde_json::Value {
+    json!({
+        "total": f.runtime_bytes(),
+        "controller_state": f.controller_bytes,
+        "clip_player_state": f.clip_player_bytes,
+        "scratch": f.scratch_bytes,
+        "vertex_buffers": f.vertex_buffer_bytes,
+        "touched_per_frame": f.touched_per_frame,
+    })
 }
 
 fn fmt_vec(v: &serde_json::Value) -> String {

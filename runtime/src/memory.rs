@@ -1,0 +1,92 @@
+//! The runtime memory a pack needs next to its bytes: what a player keeps (state), what it
+//! lends the decoder (scratch), the vertex buffers it samples into, and how many pack bytes one
+//! frame reads at most (what a streaming reader pages in).
+
+use crate::codec::MAX_SOURCES;
+use crate::{ClipPlayer, Controller, Pack};
+use surfpack_formats::ArchivedPositionEncoding;
+
+/// Bytes of memory playing a pack takes, besides the pack itself ([`Pack::footprint`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Footprint {
+    /// The pack's size.
+    pub pack_bytes: usize,
+    /// A [`Controller`] (motions, spaces and transitions); a lone [`ClipPlayer`] is less.
+    pub controller_bytes: usize,
+    /// A [`ClipPlayer`].
+    pub clip_player_bytes: usize,
+    /// [`Pack::scratch_len`] in bytes: coded clips' decoding tables and frames.
+    pub scratch_bytes: usize,
+    /// The two vertex buffers [`Controller::sample`] writes (output and the motion being left).
+    pub vertex_buffer_bytes: usize,
+    /// Pack bytes one controller frame reads at most in steady playback (output rate at least
+    /// the clips' rate, so at most one new stored frame per source): per source its two u16
+    /// frames or one coded frame's stream, a space's eight correction samples, a bridge's
+    /// modes; twice that during a transition's blend. A jump back to a key frame reads up to
+    /// `key_interval` coded frames per source once.
+    pub touched_per_frame: usize,
+}
+
+impl Footprint {
+    /// State, scratch and vertex buffers: the runtime's own memory (the pack aside).
+    pub fn runtime_bytes(&self) -> usize {
+        self.controller_bytes + self.scratch_bytes + self.vertex_buffer_bytes
+    }
+}
+
+impl Pack<'_> {
+    /// The memory playing this pack takes ([`Footprint`]).
+    pub fn footprint(&self) -> Footprint {
+        let n = self.vertex_count();
+        let root = self.archive();
+        let frame_bytes = |clip: usize| -> usize {
+            match root.clips.get(clip).map(|c| &c.positions) {
+                Some(ArchivedPositionEncoding::QuantizedU16(_)) => 2 * 6 * n,
+                Some(ArchivedPositionEncoding::Predictive(p)) => {
+                    let offsets = p.frame_offsets.as_slice();
+                    let largest = offsets
+                        .windows(2)
+                        .map(|w| w[1].to_native().saturating_sub(w[0].to_native()) as usize)
+                        .max()
+                        .unwrap_or(0);
+                    2 * largest
+                }
+                None => 0,
+            }
+        };
+        let clips = (0..root.clips.len()).map(frame_bytes).max().unwrap_or(0);
+        let spaces = root
+            .spaces
+            .iter()
+            .map(|s| {
+                // The bilinear blend samples at most four sources: the four largest bound it.
+                let mut largest = [0usize; MAX_SOURCES / 2];
+                for &c in s.sources.iter() {
+                    let bytes = frame_bytes(c.to_native() as usize);
+                    if let Some(smallest) = largest.iter_mut().min().filter(|m| **m < bytes) {
+                        *smallest = bytes;
+                    }
+                }
+                let blended: usize = largest.iter().sum();
+                let corrections = s.corrections.as_ref().map_or(0, |_| 8 * 6 * n);
+                blended + corrections
+            })
+            .max()
+            .unwrap_or(0);
+        let bridge = root
+            .transitions
+            .iter()
+            .filter_map(|t| t.bridge.as_ref())
+            .map(|b| b.modes.len() * 2 + b.mode_scale.len() * 4 + 2 * b.mode_scale.len() * 4)
+            .max()
+            .unwrap_or(0);
+        Footprint {
+            pack_bytes: self.byte_len(),
+            controller_bytes: core::mem::size_of::<Controller>(),
+            clip_player_bytes: core::mem::size_of::<ClipPlayer>(),
+            scratch_bytes: self.scratch_len() * 4,
+            vertex_buffer_bytes: 2 * 12 * n,
+            touched_per_frame: 2 * (clips.max(spaces) + bridge),
+        }
+    }
+}
