@@ -300,7 +300,8 @@ impl Cache<'_> {
             &self.tables[TABLE_WORDS..]
         };
         let table: &Table = table.first_chunk().expect("a slot holds two tables");
-        let mut reader = Reader::new(crate::decode::native_u16(words));
+        // By value into the decoding loops: a local reader keeps its states in registers.
+        let reader = Reader::new(crate::decode::native_u16(words));
         let len = self.len;
         let (b0, rest) = self.frames.split_at_mut(len);
         let (b1, b2) = rest.split_at_mut(len);
@@ -319,14 +320,14 @@ impl Cache<'_> {
         let order2 = p.flags.to_native() & coding::FLAG_ORDER2 != 0;
         match (is_key, view(previous), view(before)) {
             (false, Some(prev), Some(prev2)) if order2 => match neighbour {
-                true => decode_inter::<true, true>(&mut reader, table, prev, prev2, out, sink),
-                false => decode_inter::<false, true>(&mut reader, table, prev, prev2, out, sink),
+                true => decode_inter::<true, true>(reader, table, prev, prev2, out, sink),
+                false => decode_inter::<false, true>(reader, table, prev, prev2, out, sink),
             },
             (false, Some(prev), _) => match neighbour {
-                true => decode_inter::<true, false>(&mut reader, table, prev, prev, out, sink),
-                false => decode_inter::<false, false>(&mut reader, table, prev, prev, out, sink),
+                true => decode_inter::<true, false>(reader, table, prev, prev, out, sink),
+                false => decode_inter::<false, false>(reader, table, prev, prev, out, sink),
             },
-            _ => decode_key(&mut reader, table, out),
+            _ => decode_key(reader, table, out),
         }
         self.header[1 + into] = f as u32;
     }
@@ -373,20 +374,29 @@ impl<'a> Reader<'a> {
         entry & SYMBOL_MASK
     }
 
-    /// The zigzag value of the next coordinate, coded with state `s`.
+    /// The zigzag value of the next coordinate, coded with state `s`. Fine grids make values
+    /// beyond the direct symbols common, so up to [`EXTRA_CHUNK_BITS`] extra bits are read
+    /// without a branch (none for a direct symbol).
     #[inline(always)]
     fn value(&mut self, s: usize, table: &Table) -> u32 {
         let symbol = self.symbol(s, table);
-        if symbol < coding::DIRECT_SYMBOLS {
+        let direct = symbol < coding::DIRECT_SYMBOLS;
+        let count = if direct { 0 } else { coding::extra_bits(symbol) };
+        if count > EXTRA_CHUNK_BITS {
+            return self.escaped(s, symbol);
+        }
+        let x = self.states[s];
+        let bits = x & ((1 << count) - 1);
+        self.states[s] = self.renormalized(x >> count);
+        if direct {
             symbol
         } else {
-            self.escaped(s, symbol)
+            (1 << count) | bits
         }
     }
 
-    /// A value beyond the direct symbols: its extra bits, lowest chunk first.
-    #[cold]
-    #[inline(never)]
+    /// A value of more than [`EXTRA_CHUNK_BITS`] extra bits, read lowest chunk first.
+    #[inline(always)]
     fn escaped(&mut self, s: usize, symbol: u32) -> u32 {
         let count = coding::extra_bits(symbol);
         let mut bits = 0;
@@ -428,16 +438,31 @@ fn build_table(frequencies: &[u16_le], table: &mut [u32]) {
     table[at..].fill(0);
 }
 
+/// `body` for `i` = 0 to 11 written out: constant indices keep the four rANS states and the
+/// per-axis predictions in registers (a loop indexes them in memory).
+macro_rules! unrolled {
+    (|$i:ident| $body:block) => {{
+        unrolled!(@ $i $body; 0 1 2 3 4 5 6 7 8 9 10 11)
+    }};
+    (@ $i:ident $body:block; $($n:literal)*) => {{
+        $({
+            #[allow(non_upper_case_globals)]
+            const $i: usize = $n;
+            $body
+        })*
+    }};
+}
+
 /// Key frame: each coordinate predicted from the same axis of the vertex before.
-fn decode_key(reader: &mut Reader<'_>, table: &Table, out: &mut [i32]) {
+fn decode_key(mut reader: Reader<'_>, table: &Table, out: &mut [i32]) {
     let mut previous = [0i32; 3];
     let mut blocks = out.chunks_exact_mut(12);
     for block in &mut blocks {
-        for i in 0..12 {
+        unrolled!(|i| {
             let q = previous[i % 3].wrapping_add(unzigzag(reader.value(i % STATES, table)));
             block[i] = q;
             previous[i % 3] = q;
-        }
+        });
     }
     for (i, o) in blocks.into_remainder().iter_mut().enumerate() {
         let q = previous[i % 3].wrapping_add(unzigzag(reader.value(i % STATES, table)));
@@ -479,7 +504,7 @@ impl<const ACCUMULATE: bool> Sink for BlendInto<'_, ACCUMULATE> {
 /// (`ORDER2`: the motion from `prev2` to `prev` continues), itself predicted (`NEIGHBOUR`) from
 /// the same axis of the vertex before.
 fn decode_inter<const NEIGHBOUR: bool, const ORDER2: bool>(
-    reader: &mut Reader<'_>,
+    mut reader: Reader<'_>,
     table: &Table,
     prev: &[i32],
     prev2: &[i32],
@@ -495,13 +520,13 @@ fn decode_inter<const NEIGHBOUR: bool, const ORDER2: bool>(
             old.try_into().unwrap(),
             older.try_into().unwrap(),
         );
-        for i in 0..12 {
+        unrolled!(|i| {
             let r = unzigzag(reader.value(i % STATES, table));
             let d = if NEIGHBOUR { motion[i % 3].wrapping_add(r) } else { r };
             let m = if ORDER2 { old[i].wrapping_sub(older[i]) } else { 0 };
             block[i] = old[i].wrapping_add(m).wrapping_add(d);
             motion[i % 3] = d;
-        }
+        });
         sink.block(at * 12, old, block);
     }
     let done = out.len() - out.len() % 12;
