@@ -32,7 +32,7 @@ const HISTORY: usize = 64;
 pub const RECENT_EVENTS: usize = 8;
 /// Events listed on the HUD.
 const HUD_EVENTS: usize = 3;
-const HUD_LINES: usize = 6;
+const HUD_LINES: usize = 7;
 const HUD_LINE_CAPACITY: usize = 256;
 
 /// Time spent in each stage of one rendered frame.
@@ -67,6 +67,42 @@ pub struct ViewOptions {
     pub ground: bool,
     pub help: bool,
     pub hud: bool,
+}
+
+/// What the player keeps when it switches to a rebuilt pack (`--watch`): the view, not the
+/// motion (the new pack may not have it).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Carry {
+    camera: OrbitCamera,
+    view: ViewOptions,
+    shading: Shading,
+    notice: Option<String>,
+}
+
+impl Carry {
+    /// The view of `app`.
+    pub fn of(app: &App<'_>) -> Carry {
+        Carry {
+            camera: app.camera,
+            view: app.view,
+            shading: app.shading,
+            notice: app.notice.clone(),
+        }
+    }
+
+    /// The same, with this line on the HUD.
+    pub fn with_notice(mut self, notice: String) -> Carry {
+        self.notice = Some(notice);
+        self
+    }
+
+    /// Gives `app` the carried view.
+    pub fn restore(&self, app: &mut App<'_>) {
+        app.camera = self.camera;
+        app.view = self.view;
+        app.shading = self.shading;
+        app.notice.clone_from(&self.notice);
+    }
 }
 
 /// A controller event as the app saw it.
@@ -123,6 +159,8 @@ pub struct App<'p> {
     pub view: ViewOptions,
     pub shading: Shading,
     quit: bool,
+    /// A line for the HUD from outside the app (a reloaded or refused pack).
+    notice: Option<String>,
     hud_lines: [String; HUD_LINES],
     hud_used: usize,
 }
@@ -203,6 +241,7 @@ impl<'p> App<'p> {
             },
             shading: Shading::default(),
             quit: false,
+            notice: None,
             // Room for the longest lines, so the HUD does not allocate frame after frame.
             hud_lines: std::array::from_fn(|_| String::with_capacity(HUD_LINE_CAPACITY)),
             hud_used: 0,
@@ -234,6 +273,15 @@ impl<'p> App<'p> {
 
     pub fn paused(&self) -> bool {
         self.paused
+    }
+
+    /// Sets (or clears) the notice line the HUD shows last.
+    pub fn set_notice(&mut self, notice: Option<String>) {
+        self.notice = notice;
+    }
+
+    pub fn notice(&self) -> Option<&str> {
+        self.notice.as_deref()
     }
 
     /// Whether an input asked to quit.
@@ -314,7 +362,38 @@ impl<'p> App<'p> {
             }
             Input::Orbit { yaw, pitch } => self.camera.orbit(*yaw, *pitch),
             Input::Zoom(steps) => self.camera.zoom(*steps),
+            Input::Play(name) => {
+                if let Some(motion) = self.pack.find_motion(name) {
+                    self.start(motion);
+                }
+            }
+            Input::Rate(rate) => match &mut self.playback {
+                Playback::Clips { player, .. } => player.set_rate(*rate),
+                Playback::Controlled(c) => c.controller.set_rate(*rate),
+            },
         }
+    }
+
+    /// Starts `motion` afresh, a cut rather than a transition (script `play`): as if the player
+    /// had just started on it (a new controller at the world origin, a space at the middle of its
+    /// range, rate 1), or the clip from its first frame at the origin.
+    pub fn start(&mut self, motion: Motion) {
+        match (&mut self.playback, motion) {
+            (Playback::Clips { player, offset }, Motion::Clip(i)) => {
+                if let Some(next) = ClipPlayer::new(&self.pack, i as usize) {
+                    *player = next;
+                    *offset = RootKey::default();
+                }
+            }
+            (Playback::Clips { .. }, Motion::Space(_)) => {}
+            (Playback::Controlled(c), _) => {
+                if let Some(controller) = Controller::new(&self.pack, motion, ControllerConfig::default()) {
+                    c.controller = controller;
+                    c.history.clear();
+                }
+            }
+        }
+        self.sample_positions();
     }
 
     /// Carries out one control action.
@@ -338,6 +417,7 @@ impl<'p> App<'p> {
                 }
             }
             Action::ToggleHelp => self.view.help = !self.view.help,
+            Action::ToggleHud => self.view.hud = !self.view.hud,
             Action::ToggleWireframe => self.view.wireframe = !self.view.wireframe,
             Action::ToggleGround => self.view.ground = !self.view.ground,
             Action::ResetCamera => self.reset_camera(),
@@ -784,7 +864,12 @@ impl<'p> App<'p> {
                 let _ = write!(line, "headless frame {frame}   h: controls");
             }
         }
-        self.hud_used = used + 1;
+        used += 1;
+        if let Some(notice) = &self.notice {
+            next().push_str(notice);
+            used += 1;
+        }
+        self.hud_used = used;
     }
 }
 

@@ -17,6 +17,7 @@ pub fn demo_pack_path() -> PathBuf {
 
 /// The demo pack's path, building it first if it is missing or unreadable (the synthetic
 /// performer of `surfpack-offline`: walk, run, jump, idle).
+#[cfg(feature = "demo-builder")]
 pub fn ensure_demo_pack() -> anyhow::Result<PathBuf> {
     let path = demo_pack_path();
     if !path.exists() {
@@ -28,5 +29,19 @@ pub fn ensure_demo_pack() -> anyhow::Result<PathBuf> {
     if built {
         println!("built {} in {:.1} s", path.display(), started.elapsed().as_secs_f64());
     }
+    Ok(path)
+}
+
+/// The demo pack's path if it was built before: this lean player (built without the
+/// `demo-builder` feature) links no builder to make it.
+#[cfg(not(feature = "demo-builder"))]
+pub fn ensure_demo_pack() -> anyhow::Result<PathBuf> {
+    let path = demo_pack_path();
+    anyhow::ensure!(
+        path.is_file(),
+        "no pack given and no demo pack at {}: this player was built without the demo builder \
+         (feature `demo-builder`); pass a pack, or make one with `surfpack demo`",
+        path.display()
+    );
     Ok(path)
 }

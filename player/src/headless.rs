@@ -1,14 +1,20 @@
 //! Rendering without a display: PNG frames at a fixed frame rate plus a contact sheet.
 //! The clock advances exactly `1 / fps` per frame and the HUD shows no timings, so the same
 //! pack and script give the same bytes on every run.
+//!
+//! [`render`] plays one app; [`play`] opens a pack file and, with a [`PackWatcher`], switches to
+//! a rebuilt pack between two frames (a refused one leaves the old pack playing).
 
-use crate::app::{App, AppEvent};
+use crate::antialias::FrameTarget;
+use crate::app::{App, AppEvent, Carry};
 use crate::input::Input;
+use crate::kiosk::{Director, PackWatcher, ScriptMode};
 use crate::raster::Rasterizer;
 use crate::record::Recording;
 use crate::script::Script;
 use anyhow::Context;
 use std::path::{Path, PathBuf};
+use surfpack_runtime::MappedPack;
 
 /// What to render and where.
 #[derive(Debug, Clone, PartialEq)]
@@ -19,6 +25,25 @@ pub struct HeadlessOptions {
     pub height: usize,
     /// Frames per second of the output (the clock step).
     pub fps: f32,
+    /// Supersampling factor for anti-aliased edges (1: none).
+    pub antialias: usize,
+    /// Looping and attract mode of a script.
+    pub script_mode: ScriptMode,
+}
+
+impl HeadlessOptions {
+    /// `frames` frames of `width` x `height` at 30 fps into `out_dir`, no anti-aliasing.
+    pub fn new(frames: usize, out_dir: &Path, width: usize, height: usize) -> HeadlessOptions {
+        HeadlessOptions {
+            frames,
+            out_dir: out_dir.to_path_buf(),
+            width,
+            height,
+            fps: 30.0,
+            antialias: 1,
+            script_mode: ScriptMode::default(),
+        }
+    }
 }
 
 /// Where the inputs come from.
@@ -28,6 +53,15 @@ pub enum Control<'a> {
     Script(&'a Script),
     /// Recorded inputs and time steps, frame by frame (then no inputs at `1 / fps`).
     Replay(&'a Recording),
+}
+
+/// A pack the player switched to, or refused, while it played (`--watch`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reload {
+    /// The first frame that saw the new file.
+    pub frame: usize,
+    /// `Ok` with the new pack's name, or why it was refused (the old pack kept playing).
+    pub outcome: Result<String, String>,
 }
 
 /// What a headless run wrote.
@@ -42,12 +76,168 @@ pub struct HeadlessReport {
     /// Every controller event, with the frame it was reported before (the inputs of that frame
     /// and the clock step before it).
     pub events: Vec<(usize, AppEvent)>,
+    /// Packs switched to or refused (`--watch`).
+    pub reloads: Vec<Reload>,
 }
 
 /// Thumbnails on the contact sheet: at most this many, in this many columns.
 const SHEET_FRAMES: usize = 16;
 const SHEET_COLUMNS: usize = 4;
 const THUMB_WIDTH: usize = 160;
+
+/// Called after each frame with its index and the app (tests watch states through it).
+pub type Observer<'o> = &'o mut dyn FnMut(usize, &App<'_>);
+
+/// A headless run in progress: it can go on with another app (a reloaded pack).
+struct Run<'a> {
+    options: &'a HeadlessOptions,
+    control: Control<'a>,
+    director: Option<Director<'a>>,
+    target: FrameTarget,
+    background: Rasterizer,
+    chosen: Vec<usize>,
+    thumbs: Vec<Thumb>,
+    report: HeadlessReport,
+    rgb: Vec<u8>,
+    frame: usize,
+}
+
+impl<'a> Run<'a> {
+    fn new(options: &'a HeadlessOptions, control: Control<'a>) -> anyhow::Result<Run<'a>> {
+        anyhow::ensure!(options.frames > 0, "--frames must be at least 1");
+        anyhow::ensure!(
+            options.fps.is_finite() && options.fps > 0.0,
+            "--fps must be positive, got {}",
+            options.fps
+        );
+        let dir = &options.out_dir;
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create output folder {}", dir.display()))?;
+        let director = match control {
+            Control::Script(s) => Some(Director::new(s, options.script_mode)?),
+            _ => None,
+        };
+        Ok(Run {
+            options,
+            control,
+            director,
+            target: FrameTarget::new(options.width, options.height, options.antialias),
+            background: Rasterizer::new(options.width, options.height),
+            chosen: sheet_frames(options.frames),
+            thumbs: Vec::new(),
+            report: HeadlessReport {
+                frames: Vec::with_capacity(options.frames),
+                contact_sheet: dir.join("contact_sheet.png"),
+                drawn_pixels: Vec::with_capacity(options.frames),
+                hud_text: Vec::with_capacity(options.frames),
+                events: Vec::new(),
+                reloads: Vec::new(),
+            },
+            rgb: Vec::new(),
+            frame: 0,
+        })
+    }
+
+    /// Renders frames of `app` until all are done (`None`) or `watch` finds a valid new pack
+    /// (returned; the caller goes on with an app over it).
+    fn run(
+        &mut self,
+        app: &mut App<'_>,
+        mut watch: Option<&mut PackWatcher>,
+        mut record: Option<&mut Recording>,
+        observer: &mut Option<Observer<'_>>,
+    ) -> anyhow::Result<Option<MappedPack>> {
+        let options = self.options;
+        let step = 1.0 / options.fps;
+        let mut seen = app.event_count();
+        while self.frame < options.frames {
+            let frame = self.frame;
+            if let Some(w) = watch.as_deref_mut() {
+                match w.poll(|pack| acceptable(pack, self.control)) {
+                    None => {}
+                    Some(Ok(mapped)) => {
+                        self.report.reloads.push(Reload {
+                            frame,
+                            outcome: Ok(mapped.pack().name().to_string()),
+                        });
+                        return Ok(Some(mapped));
+                    }
+                    Some(Err(why)) => {
+                        app.set_notice(Some(format!("new pack refused, still playing the old one: {why}")));
+                        self.report.reloads.push(Reload {
+                            frame,
+                            outcome: Err(why),
+                        });
+                    }
+                }
+            }
+            let (inputs, dt): (Vec<Input>, f32) = match self.control {
+                Control::None => (Vec::new(), step),
+                Control::Script(_) => {
+                    let mut due = Vec::new();
+                    self.director.as_mut().expect("a script has a director").due(false, &mut due);
+                    (due, step)
+                }
+                Control::Replay(r) => match r.frames.get(frame) {
+                    Some(f) => (f.inputs.clone(), f.dt),
+                    None => (Vec::new(), step),
+                },
+            };
+            for input in &inputs {
+                app.apply(input);
+            }
+            // Events since the last frame (the step before it and this frame's inputs); the app
+            // keeps the last few, which is more than one frame makes.
+            self.report
+                .events
+                .extend(app.recent_events().filter(|e| e.index >= seen).map(|e| (frame, *e)));
+            seen = app.event_count();
+            self.target.render(app);
+            let image = self.target.image_mut();
+            self.report.drawn_pixels.push(count_changed(image, &self.background));
+            app.draw_hud(image, None, frame as u64);
+            self.report.hud_text.push(if app.view.hud {
+                app.hud_text().collect::<Vec<_>>().join("\n")
+            } else {
+                String::new()
+            });
+            image.write_rgb8(&mut self.rgb);
+            let path = options.out_dir.join(format!("frame_{frame:05}.png"));
+            write_png(&path, options.width, options.height, &self.rgb)?;
+            self.report.frames.push(path);
+            if self.chosen.contains(&frame) {
+                self.thumbs.push(thumbnail(&self.rgb, options.width, options.height));
+            }
+            if let Some(r) = record.as_deref_mut() {
+                r.push(inputs, dt);
+            }
+            if let Some(observe) = observer.as_mut() {
+                observe(frame, app);
+            }
+            app.tick(dt);
+            if let Some(d) = self.director.as_mut() {
+                d.advance(dt as f64);
+            }
+            self.frame += 1;
+        }
+        Ok(None)
+    }
+
+    fn finish(self) -> anyhow::Result<HeadlessReport> {
+        write_contact_sheet(&self.report.contact_sheet, &self.thumbs)?;
+        Ok(self.report)
+    }
+}
+
+/// Whether the player can switch to `pack`: it has clips, and a script's names are in it.
+pub(crate) fn acceptable(pack: &surfpack_runtime::Pack<'_>, control: Control<'_>) -> Result<(), String> {
+    if pack.clip_count() == 0 {
+        return Err("it has no clips".into());
+    }
+    if let Control::Script(script) = control {
+        script.check(pack).map_err(|e| format!("the script does not fit it: {e}"))?;
+    }
+    Ok(())
+}
 
 /// Renders `options.frames` frames of `app` into `options.out_dir` (created if missing) as
 /// `frame_00000.png`, ..., and `contact_sheet.png`. With `record`, the inputs and steps are
@@ -56,78 +246,47 @@ pub fn render(
     app: &mut App<'_>,
     options: &HeadlessOptions,
     control: Control<'_>,
-    mut record: Option<&mut Recording>,
+    record: Option<&mut Recording>,
 ) -> anyhow::Result<HeadlessReport> {
-    anyhow::ensure!(options.frames > 0, "--frames must be at least 1");
-    anyhow::ensure!(
-        options.fps.is_finite() && options.fps > 0.0,
-        "--fps must be positive, got {}",
-        options.fps
-    );
-    let dir = &options.out_dir;
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create output folder {}", dir.display()))?;
-    let mut image = Rasterizer::new(options.width, options.height);
-    let background = Rasterizer::new(options.width, options.height);
-    let step = 1.0 / options.fps;
-    let mut cursor = match control {
-        Control::Script(s) => Some(s.cursor()),
-        _ => None,
-    };
-    let chosen = sheet_frames(options.frames);
-    let mut thumbs = Vec::new();
-    let mut report = HeadlessReport {
-        frames: Vec::with_capacity(options.frames),
-        contact_sheet: dir.join("contact_sheet.png"),
-        drawn_pixels: Vec::with_capacity(options.frames),
-        hud_text: Vec::with_capacity(options.frames),
-        events: Vec::new(),
-    };
-    let mut seen = app.event_count();
-    let mut rgb = Vec::new();
-    for frame in 0..options.frames {
-        let time = frame as f64 / options.fps as f64;
-        let (inputs, dt): (Vec<Input>, f32) = match control {
-            Control::None => (Vec::new(), step),
-            Control::Script(_) => {
-                let due = cursor.as_mut().expect("script cursor").due(time);
-                (due.iter().map(|e| e.input.clone()).collect(), step)
+    let mut run = Run::new(options, control)?;
+    run.run(app, None, record, &mut None)?;
+    run.finish()
+}
+
+/// Plays the pack file `path` headless like [`render`]; with `watch`, a rebuilt pack is
+/// opened between two frames and, when valid, played from then on (camera, view and HUD kept);
+/// a refused one is reported and the old pack goes on. `observer` sees every frame.
+pub fn play(
+    path: &Path,
+    watch: bool,
+    options: &HeadlessOptions,
+    control: Control<'_>,
+    mut record: Option<&mut Recording>,
+    observer: Option<Observer<'_>>,
+    prepare: &dyn Fn(&mut App<'_>),
+) -> anyhow::Result<HeadlessReport> {
+    let mut observer = observer;
+    let mut mapped = MappedPack::open(path)?;
+    let mut watcher = watch.then(|| PackWatcher::new(path));
+    let mut run = Run::new(options, control)?;
+    let mut carry: Option<Carry> = None;
+    loop {
+        let mut app = App::new(mapped.pack()).with_context(|| format!("{}", path.display()))?;
+        match &carry {
+            Some(c) => c.restore(&mut app),
+            None => prepare(&mut app),
+        }
+        match run.run(&mut app, watcher.as_mut(), record.as_deref_mut(), &mut observer)? {
+            None => break,
+            Some(next) => {
+                let name = next.pack().name().to_string();
+                carry = Some(Carry::of(&app).with_notice(format!("switched to the rebuilt pack '{name}'")));
+                drop(app);
+                mapped = next;
             }
-            Control::Replay(r) => match r.frames.get(frame) {
-                Some(f) => (f.inputs.clone(), f.dt),
-                None => (Vec::new(), step),
-            },
-        };
-        for input in &inputs {
-            app.apply(input);
         }
-        // Events since the last frame (the step before it and this frame's inputs); the app
-        // keeps the last few, which is more than one frame makes.
-        report
-            .events
-            .extend(app.recent_events().filter(|e| e.index >= seen).map(|e| (frame, *e)));
-        seen = app.event_count();
-        app.render(&mut image);
-        report.drawn_pixels.push(count_changed(&image, &background));
-        app.draw_hud(&mut image, None, frame as u64);
-        report.hud_text.push(if app.view.hud {
-            app.hud_text().collect::<Vec<_>>().join("\n")
-        } else {
-            String::new()
-        });
-        image.write_rgb8(&mut rgb);
-        let path = dir.join(format!("frame_{frame:05}.png"));
-        write_png(&path, options.width, options.height, &rgb)?;
-        report.frames.push(path);
-        if chosen.contains(&frame) {
-            thumbs.push(thumbnail(&rgb, options.width, options.height));
-        }
-        if let Some(r) = record.as_deref_mut() {
-            r.push(inputs, dt);
-        }
-        app.tick(dt);
     }
-    write_contact_sheet(&report.contact_sheet, &thumbs)?;
-    Ok(report)
+    run.finish()
 }
 
 fn count_changed(image: &Rasterizer, background: &Rasterizer) -> usize {

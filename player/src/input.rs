@@ -27,6 +27,7 @@ pub enum Key {
     R,
     Escape,
     Q,
+    I,
 }
 
 /// What the player does in response to a key.
@@ -49,6 +50,8 @@ pub enum Action {
     /// Go to the next motion (under the controller: the next one a transition reaches).
     NextMotion,
     ToggleHelp,
+    /// Show or hide the HUD (kiosks start without it: `--no-hud`).
+    ToggleHud,
     ToggleWireframe,
     ToggleGround,
     ResetCamera,
@@ -77,6 +80,10 @@ pub enum Input {
         name: Option<String>,
         value: f32,
     },
+    /// Start the motion with this name afresh (script `play`): a cut, not a transition.
+    Play(String),
+    /// Playback speed multiplier.
+    Rate(f32),
 }
 
 /// The controls as shown by the help overlay: keys, then what they do.
@@ -91,6 +98,7 @@ pub const BINDINGS: &[(&str, &str)] = &[
     ("g", "ground and shadow"),
     ("r", "reset camera"),
     ("h or ?", "this help"),
+    ("i", "HUD on / off"),
     ("esc or q", "quit"),
 ];
 
@@ -106,6 +114,7 @@ pub fn action_for(key: Key) -> Option<Action> {
         Key::Digit(0) => return None,
         Key::Digit(d) => Action::SelectMotion(d as usize - 1),
         Key::H | Key::Question => Action::ToggleHelp,
+        Key::I => Action::ToggleHud,
         Key::W => Action::ToggleWireframe,
         Key::G => Action::ToggleGround,
         Key::R => Action::ResetCamera,
@@ -126,6 +135,7 @@ impl Key {
             "down" => Key::Down,
             "tab" => Key::Tab,
             "h" => Key::H,
+            "i" => Key::I,
             "?" | "question" => Key::Question,
             "w" => Key::W,
             "g" => Key::G,
@@ -153,6 +163,7 @@ impl Key {
             K::Down => Key::Down,
             K::Tab => Key::Tab,
             K::H => Key::H,
+            K::I => Key::I,
             K::Slash if shift => Key::Question,
             K::W => Key::W,
             K::G => Key::G,

@@ -5,15 +5,18 @@
 //! events), [`record`] (input recording and replay), [`headless`] (PNG frames and contact
 //! sheet), [`window`] (minifb), [`app`] (the player state and its frame, over the runtime's
 //! motion controller or clip player), [`demo`] (the demo pack), [`shapes`] (known meshes for
-//! tests).
+//! tests), [`kiosk`] (looping and attract-mode scripts, watching the pack file),
+//! [`antialias`] (supersampled edges).
 #![forbid(unsafe_code)]
 
+pub mod antialias;
 pub mod app;
 pub mod camera;
 pub mod demo;
 pub mod headless;
 pub mod hud;
 pub mod input;
+pub mod kiosk;
 pub mod raster;
 pub mod record;
 pub mod script;

@@ -1,14 +1,14 @@
 //! `surfpack-player [PACK]`: plays a pack in a window, or renders it headless to PNG frames.
 #![forbid(unsafe_code)]
 
-use anyhow::Context;
 use clap::Parser;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use surfpack_player::headless::{self, Control, HeadlessOptions};
 use surfpack_player::record::Recording;
 use surfpack_player::script::Script;
-use surfpack_player::{demo, window, App};
+use surfpack_player::kiosk::ScriptMode;
+use surfpack_player::{demo, window};
 use surfpack_runtime::MappedPack;
 
 /// Plays a surfpack pack: software-rendered in a window, or headless to PNG frames.
@@ -32,9 +32,31 @@ struct Args {
     /// Headless frame rate (clock step per frame).
     #[arg(long, default_value_t = 30.0)]
     fps: f32,
-    /// Timed control events, one per line (e.g. `1.5 key Up`, `2.0 goto jump`, `3 param 2.5`).
+    /// Timed control events, one per line, in the dialect `surfpack play` reads too
+    /// (`0 play locomotion`, `1.5 key Up`, `2.0 goto jump`, `3 param speed 2.5`, `9 end`).
     #[arg(long, conflicts_with = "replay")]
     script: Option<PathBuf>,
+    /// Start the script again after its end (its `end` line, else its last event).
+    #[arg(long = "loop", requires = "script")]
+    looping: bool,
+    /// Attract mode: keyboard or mouse input takes over from the script; after SECONDS without
+    /// input the script starts again (and loops).
+    #[arg(long, value_name = "SECONDS", requires = "script")]
+    attract: Option<f64>,
+    /// Open a borderless window on top at --size (give it the screen's size, e.g. 1920x1080).
+    #[arg(long)]
+    fullscreen: bool,
+    /// Start with the HUD hidden (the `i` key shows it).
+    #[arg(long)]
+    no_hud: bool,
+    /// Re-open the pack when it is rebuilt; a bad new pack keeps the old one playing and the
+    /// HUD and stderr say why.
+    #[arg(long)]
+    watch: bool,
+    /// Anti-aliased edges: FACTOR x FACTOR samples per pixel (1 = off; the raster costs about
+    /// FACTOR^2 times as much).
+    #[arg(long, value_name = "FACTOR", default_value_t = 2, value_parser = clap::value_parser!(u8).range(1..=4))]
+    aa: u8,
     /// Record every frame's inputs and time step to this file.
     #[arg(long)]
     record: Option<PathBuf>,
@@ -77,12 +99,11 @@ fn run(args: Args) -> anyhow::Result<()> {
         Some(p) => p.clone(),
         None => demo::ensure_demo_pack()?,
     };
-    let mapped = MappedPack::open(&pack_path)?;
-    let pack = mapped.pack();
     let script = match &args.script {
         Some(path) => {
             let s = Script::load(path)?;
-            s.check(&pack)
+            let mapped = MappedPack::open(&pack_path)?;
+            s.check(&mapped.pack())
                 .map_err(|e| anyhow::anyhow!("{}:{}: {}", path.display(), e.line, e.message))?;
             Some(s)
         }
@@ -94,7 +115,12 @@ fn run(args: Args) -> anyhow::Result<()> {
         (_, Some(r)) => Control::Replay(r),
         _ => Control::None,
     };
-    let mut app = App::new(pack).with_context(|| format!("{}", pack_path.display()))?;
+    let script_mode = ScriptMode {
+        looping: args.looping,
+        attract_after: args.attract,
+    };
+    let hud = !args.no_hud;
+    let prepare = move |app: &mut surfpack_player::App<'_>| app.view.hud = hud;
     let mut recording = args.record.as_ref().map(|_| Recording::default());
     let (width, height) = args.size;
     let frames = args
@@ -107,21 +133,38 @@ fn run(args: Args) -> anyhow::Result<()> {
         width,
         height,
         fps: args.fps,
+        antialias: args.aa as usize,
+        script_mode,
     };
     let default_out = || std::env::temp_dir().join("surfpack-player-frames");
+    let headless = |options: &HeadlessOptions, recording: Option<&mut Recording>| {
+        headless::play(&pack_path, args.watch, options, control, recording, None, &prepare)
+            .map(|report| print_headless(options, &report))
+    };
 
     if args.headless {
-        let options = headless_options(args.out.clone().unwrap_or_else(default_out));
-        let report = headless::render(&mut app, &options, control, recording.as_mut())?;
-        print_headless(&options, &report);
+        headless(&headless_options(args.out.clone().unwrap_or_else(default_out)), recording.as_mut())?;
     } else {
-        match window::open("surfpack player", width, height) {
+        let style = window::WindowStyle {
+            fullscreen: args.fullscreen,
+        };
+        match window::open("surfpack player", width, height, style) {
             Ok(mut win) => {
                 let run_options = window::RunOptions {
                     max_frames: args.smoke_frames,
                     screenshot: args.screenshot.clone(),
+                    antialias: args.aa as usize,
+                    script_mode,
                 };
-                let report = window::run(&mut app, &mut win, control, &run_options, recording.as_mut())?;
+                let report = window::play(
+                    &pack_path,
+                    args.watch,
+                    &mut win,
+                    control,
+                    &run_options,
+                    recording.as_mut(),
+                    &prepare,
+                )?;
                 if args.smoke_frames.is_some() {
                     println!("window opened, presented {} frames", report.presented);
                 }
@@ -132,8 +175,7 @@ fn run(args: Args) -> anyhow::Result<()> {
                     "no display available ({reason}); rendering {} frames headless instead",
                     options.frames
                 );
-                let report = headless::render(&mut app, &options, control, recording.as_mut())?;
-                print_headless(&options, &report);
+                headless(&options, recording.as_mut())?;
             }
         }
     }
@@ -145,6 +187,12 @@ fn run(args: Args) -> anyhow::Result<()> {
 }
 
 fn print_headless(options: &HeadlessOptions, report: &headless::HeadlessReport) {
+    for r in &report.reloads {
+        match &r.outcome {
+            Ok(name) => println!("frame {}: switched to the rebuilt pack '{name}'", r.frame),
+            Err(why) => println!("frame {}: new pack refused, kept the old one: {why}", r.frame),
+        }
+    }
     println!(
         "wrote {} frames ({}x{}) to {} (contact sheet: {})",
         report.frames.len(),

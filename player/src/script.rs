@@ -1,24 +1,25 @@
-//! Control scripts: timed input events, one per line.
+//! Control scripts for the player: the runtime's script dialect ([`surfpack_runtime::script`],
+//! the same one `surfpack play` reads; docs/SCRIPTS.md) turned into player [`Input`]s.
 //!
 //! ```text
 //! # seconds  event
+//! 0.0  play locomotion  # start a motion afresh
 //! 0.5  key Space        # any key name the player knows (input::Key::parse)
-//! 1.0  key Space
-//! 1.5  key Up
 //! 2.0  clip run         # play the clip called "run"
 //! 2.5  orbit 30 -10     # turn the camera: yaw and pitch in degrees
 //! 3.0  zoom 2           # wheel notches, positive is closer
 //! 3.5  goto jump        # go to a motion (space or clip): a transition under the controller
 //! 4.0  param 2.5        # request the first parameter of the space playing ...
 //! 4.5  param speed 1.6  # ... or a parameter by its name
+//! 5.0  rate 0.5         # playback speed
+//! 9.0  end              # the script's length (`--loop` starts it again here)
 //! ```
-//!
-//! Times are seconds from the start and must not decrease. `#` starts a comment.
 
 use crate::app::axis_named;
 use crate::input::{Input, Key};
 use std::fmt;
 use std::path::Path;
+use surfpack_runtime::script::{self, ScriptEvent};
 use surfpack_runtime::Pack;
 
 /// One event of a script.
@@ -35,6 +36,8 @@ pub struct TimedInput {
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Script {
     pub events: Vec<TimedInput>,
+    /// The time of its `end` line, if it has one.
+    pub end: Option<f64>,
 }
 
 /// What is wrong with a script, and where.
@@ -56,94 +59,48 @@ impl std::error::Error for ScriptError {}
 impl Script {
     /// Parses script text.
     pub fn parse(text: &str) -> Result<Script, ScriptError> {
-        let mut events = Vec::new();
-        let mut last_time = 0.0f64;
-        for (i, raw) in text.lines().enumerate() {
-            let line = i + 1;
-            let err = |message: String| ScriptError { line, message };
-            let content = raw.split('#').next().unwrap_or("").trim();
-            if content.is_empty() {
-                continue;
-            }
-            let words: Vec<&str> = content.split_whitespace().collect();
-            let time: f64 = words[0]
-                .parse()
-                .map_err(|_| err(format!("'{}' is not a time in seconds", words[0])))?;
-            if !time.is_finite() || time < 0.0 {
-                return Err(err(format!("time {time} must be a finite number of seconds >= 0")));
-            }
-            if time < last_time {
-                return Err(err(format!("time {time} is before the previous event's {last_time}")));
-            }
-            last_time = time;
-            let Some(&command) = words.get(1) else {
-                return Err(err(
-                    "missing event after the time (key, clip, goto, param, orbit or zoom)".into(),
-                ));
-            };
-            let args = &words[2..];
-            let want = |count: usize, usage: &str| {
-                if args.len() == count {
-                    Ok(())
-                } else {
-                    Err(err(format!("'{command}' takes {count} argument(s): {usage}")))
-                }
-            };
-            let number = |s: &str| {
-                s.parse::<f32>()
-                    .ok()
-                    .filter(|v| v.is_finite())
-                    .ok_or_else(|| err(format!("'{s}' is not a number")))
-            };
-            let input = match command {
-                "key" => {
-                    want(1, "key NAME, e.g. key Up")?;
-                    Input::Key(Key::parse(args[0]).ok_or_else(|| {
-                        err(format!(
-                            "unknown key '{}' (known: Space Left Right Up Down Tab 0-9 H ? W G R Escape Q)",
-                            args[0]
-                        ))
-                    })?)
-                }
-                "clip" => {
-                    want(1, "clip NAME")?;
-                    Input::Clip(args[0].to_string())
-                }
-                "orbit" => {
-                    want(2, "orbit YAW_DEGREES PITCH_DEGREES")?;
-                    Input::Orbit {
-                        yaw: number(args[0])?,
-                        pitch: number(args[1])?,
-                    }
-                }
-                "zoom" => {
-                    want(1, "zoom NOTCHES")?;
-                    Input::Zoom(number(args[0])?)
-                }
-                "goto" => {
-                    want(1, "goto MOTION")?;
-                    Input::Goto(args[0].to_string())
-                }
-                "param" => match args {
-                    [value] => Input::Param {
-                        name: None,
-                        value: number(value)?,
-                    },
-                    [name, value] => Input::Param {
-                        name: Some(name.to_string()),
-                        value: number(value)?,
-                    },
-                    _ => return Err(err("'param' takes VALUE or NAME VALUE, e.g. param speed 2.5".into())),
+        let mut out = Script::default();
+        for parsed in script::parse(text) {
+            let l = parsed.map_err(|e| ScriptError {
+                line: e.line,
+                message: e.kind.to_string(),
+            })?;
+            let input = match l.event {
+                ScriptEvent::Play(name) => Input::Play(name.to_string()),
+                ScriptEvent::Goto(name) => Input::Goto(name.to_string()),
+                ScriptEvent::Clip(name) => Input::Clip(name.to_string()),
+                ScriptEvent::Param { name, value } => Input::Param {
+                    name: name.map(str::to_string),
+                    value,
                 },
-                other => {
-                    return Err(err(format!(
-                        "unknown event '{other}' (expected key, clip, goto, param, orbit or zoom)"
-                    )))
+                ScriptEvent::Rate(rate) => Input::Rate(rate),
+                ScriptEvent::Key(name) => Input::Key(Key::parse(name).ok_or_else(|| ScriptError {
+                    line: l.line,
+                    message: format!(
+                        "unknown key '{name}' (known: Space Left Right Up Down Tab 0-9 H ? I W G R Escape Q)"
+                    ),
+                })?),
+                ScriptEvent::Orbit { yaw, pitch } => Input::Orbit { yaw, pitch },
+                ScriptEvent::Zoom(notches) => Input::Zoom(notches),
+                ScriptEvent::End => {
+                    out.end = Some(l.time);
+                    continue;
                 }
             };
-            events.push(TimedInput { time, input, line });
+            out.events.push(TimedInput {
+                time: l.time,
+                input,
+                line: l.line,
+            });
         }
-        Ok(Script { events })
+        Ok(out)
+    }
+
+    /// How long one pass of the script lasts: its `end` time, else its last event's time.
+    pub fn length(&self) -> f64 {
+        self.end
+            .or(self.events.last().map(|e| e.time))
+            .unwrap_or(0.0)
     }
 
     /// Reads and parses a script file; errors name the file and line.
@@ -171,7 +128,7 @@ impl Script {
                         .collect();
                     return fail(format!("the pack has no clip '{name}' (clips: {})", names.join(", ")));
                 }
-                Input::Goto(name) if pack.find_motion(name).is_none() => {
+                Input::Goto(name) | Input::Play(name) if pack.find_motion(name).is_none() => {
                     let names: Vec<&str> = pack.motions().map(|m| pack.motion_name(m)).collect();
                     return fail(format!(
                         "the pack has no motion '{name}' (motions: {})",
@@ -265,28 +222,28 @@ mod tests {
     }
 
     #[test]
-    fn malformed_lines_report_their_line_number() {
+    fn player_errors_name_the_line() {
+        // The dialect's own errors are tested in the runtime; these are the player's.
         let cases = [
             ("0 key Space\nabc key Up\n", 2, "not a time"),
-            ("1.0 key Space\n\n0.5 key Up\n", 3, "before the previous"),
             ("0 key F13\n", 1, "unknown key 'F13'"),
-            ("0 key\n", 1, "takes 1 argument"),
             ("# c\n0 jump\n", 2, "unknown event 'jump'"),
-            ("0 orbit 10\n", 1, "takes 2 argument"),
-            ("0 zoom lots\n", 1, "'lots' is not a number"),
-            ("\n\n\n-1 key Up\n", 4, ">= 0"),
-            ("0 key Up\n2.0\n", 2, "missing event"),
-            ("nan key Up\n", 1, "finite"),
-            ("0 goto\n", 1, "'goto' takes 1 argument"),
-            ("0 param\n", 1, "'param' takes VALUE or NAME VALUE"),
-            ("0 param speed fast\n", 1, "'fast' is not a number"),
-            ("0 param a b c\n", 1, "'param' takes"),
         ];
         for (text, line, needle) in cases {
             let e = Script::parse(text).expect_err(text);
             assert_eq!(e.line, line, "{text:?}: {e}");
             assert!(e.message.contains(needle), "{text:?}: {e}");
         }
+    }
+
+    #[test]
+    fn play_rate_and_end_map_to_inputs_and_length() {
+        let s = Script::parse("0 play idle\n1 rate 0.5\n2 goto jump\n").unwrap();
+        assert_eq!(s.events[0].input, Input::Play("idle".into()));
+        assert_eq!(s.events[1].input, Input::Rate(0.5));
+        assert_eq!((s.end, s.length()), (None, 2.0));
+        let s = Script::parse("0 play idle\n2 goto jump\n7.5 end\n").unwrap();
+        assert_eq!((s.events.len(), s.end, s.length()), (2, Some(7.5), 7.5));
     }
 
     #[test]

@@ -42,6 +42,8 @@ fn options(out: &Path, frames: usize) -> HeadlessOptions {
         width: 160,
         height: 120,
         fps: FPS,
+        antialias: 1,
+        script_mode: Default::default(),
     }
 }
 

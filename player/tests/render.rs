@@ -103,6 +103,8 @@ fn options(out: &Path, frames: usize) -> HeadlessOptions {
         width: 160,
         height: 120,
         fps: 30.0,
+        antialias: 1,
+        script_mode: Default::default(),
     }
 }
 

@@ -34,6 +34,7 @@ mod normals;
 mod pack;
 mod playback;
 pub mod root;
+pub mod script;
 mod space;
 
 #[cfg(feature = "std")]

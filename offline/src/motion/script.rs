@@ -1,24 +1,30 @@
-//! Control scripts for the runtime's motion controller: one timed command per line, for
-//! `surfpack play`, tests and pipelines.
+//! Control scripts for the runtime's motion controller, for `surfpack play`, tests and
+//! pipelines. The dialect is the runtime's ([`surfpack_runtime::script`], the one the player
+//! reads too; docs/SCRIPTS.md):
 //!
 //! ```text
-//! # time (s)  command
-//! 0.0 play locomotion        # start playing a motion (first line, at time 0)
-//! 1.0 param speed 2.5        # set a parameter by its axis name
-//! 3.0 goto jump              # request a transition
+//! # time (s)  event
+//! 0.0 play locomotion        # start a motion afresh (default: the pack's first motion)
+//! 1.0 param speed 2.5        # set a parameter by its axis name (or `param 2.5`: the first axis)
+//! 3.0 goto jump              # request a transition (`clip NAME` does the same)
 //! 4.0 rate 0.5               # playback speed multiplier
+//! 4.5 orbit 30 -10           # camera events (orbit, zoom) and `end` do not move the motion
 //! ```
 //!
-//! Blank lines and `#` comments are ignored. Times never decrease. Errors name the line.
+//! `key` events press the interactive player's keys and are refused here: use the events above.
 
 use crate::error::{Error, OrFail, Result};
+use surfpack_runtime::script::{self, ScriptEvent};
 use surfpack_runtime::{Controller, ControllerConfig, Event, Motion, Pack};
 
-/// One command of a script.
+/// One command of a script that moves the motion.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Command {
+    /// Start a motion afresh (a cut): a new controller at the world origin.
     Play(String),
-    Param(String, f32),
+    /// Set a parameter: the axis with this name, or with `None` the first axis.
+    Param(Option<String>, f32),
+    /// Request a transition (script `goto` or `clip`).
     Goto(String),
     Rate(f32),
 }
@@ -31,58 +37,31 @@ pub struct TimedCommand {
     pub command: Command,
 }
 
-/// Parses a script. The first command must be `play` at time 0.
+/// Parses a script into the commands that move the motion (camera events and `end` are
+/// skipped; `key` is refused).
 pub fn parse_script(text: &str) -> Result<Vec<TimedCommand>> {
-    let mut out: Vec<TimedCommand> = Vec::new();
-    for (i, raw) in text.lines().enumerate() {
-        let line = i + 1;
-        let body = raw.split('#').next().unwrap_or("").trim();
-        if body.is_empty() {
-            continue;
-        }
-        let words: Vec<&str> = body.split_whitespace().collect();
-        let fail = |why: String| -> Result<Vec<TimedCommand>> {
-            Err(Error::invalid(format!("line {line}: {why} (in '{}')", raw.trim())))
-        };
-        let time: f64 = match words[0].parse() {
-            Ok(t) if f64::is_finite(t) && t >= 0.0 => t,
-            _ => return fail(format!("'{}' is not a time in seconds", words[0])),
-        };
-        if let Some(prev) = out.last() {
-            if time < prev.time {
-                return fail(format!("time {time} is before the previous command's {}", prev.time));
+    let mut out = Vec::new();
+    for parsed in script::parse(text) {
+        let l = parsed.map_err(|e| Error::invalid(e.to_string()))?;
+        let command = match l.event {
+            ScriptEvent::Play(name) => Command::Play(name.to_string()),
+            ScriptEvent::Goto(name) | ScriptEvent::Clip(name) => Command::Goto(name.to_string()),
+            ScriptEvent::Param { name, value } => Command::Param(name.map(str::to_string), value),
+            ScriptEvent::Rate(rate) => Command::Rate(rate),
+            ScriptEvent::Key(key) => {
+                return Err(Error::invalid(format!(
+                    "line {}: 'key {key}' presses a key of the interactive player; here use play, \
+                     goto, clip, param or rate",
+                    l.line
+                )))
             }
-        }
-        let number = |w: &str| -> Option<f32> { w.parse::<f32>().ok().filter(|v| v.is_finite()) };
-        let command = match (words.get(1).copied(), &words[2..]) {
-            (Some("play"), [name]) => Command::Play(name.to_string()),
-            (Some("goto"), [name]) => Command::Goto(name.to_string()),
-            (Some("param"), [name, value]) => match number(value) {
-                Some(v) => Command::Param(name.to_string(), v),
-                None => return fail(format!("'{value}' is not a number")),
-            },
-            (Some("rate"), [value]) => match number(value) {
-                Some(v) if v >= 0.0 => Command::Rate(v),
-                _ => return fail(format!("'{value}' is not a rate >= 0")),
-            },
-            (Some(c @ ("play" | "goto")), _) => return fail(format!("'{c}' takes one motion name")),
-            (Some("param"), _) => return fail("'param' takes a parameter name and a value".into()),
-            (Some("rate"), _) => return fail("'rate' takes one number".into()),
-            (Some(other), _) => return fail(format!("unknown command '{other}' (play, param, goto, rate)")),
-            (None, _) => return fail("a time needs a command".into()),
+            ScriptEvent::Orbit { .. } | ScriptEvent::Zoom(_) | ScriptEvent::End => continue,
         };
-        if out.is_empty() && !(matches!(command, Command::Play(_)) && time == 0.0) {
-            return fail("the first command must be 'play MOTION' at time 0".into());
-        }
-        if !out.is_empty() && matches!(command, Command::Play(_)) {
-            return fail("'play' starts the script; use 'goto' to change motion".into());
-        }
-        out.push(TimedCommand { line, time, command });
-    }
-    if out.is_empty() {
-        return Err(Error::invalid(
-            "the script has no commands (it must start with '0 play MOTION')",
-        ));
+        out.push(TimedCommand {
+            line: l.line,
+            time: l.time,
+            command,
+        });
     }
     Ok(out)
 }
@@ -131,7 +110,7 @@ pub fn run_script(
             Command::Play(n) | Command::Goto(n) => {
                 motion(c.line, n)?;
             }
-            Command::Param(n, _) => {
+            Command::Param(Some(n), _) => {
                 if axis_of(pack, n).is_none() {
                     return Err(Error::invalid(format!(
                         "line {}: no parameter named '{n}' in any space of the pack",
@@ -139,24 +118,30 @@ pub fn run_script(
                     )));
                 }
             }
-            Command::Rate(_) => {}
+            Command::Param(None, _) if pack.space_count() == 0 => {
+                return Err(Error::invalid(format!(
+                    "line {}: 'param' needs a parametric space, and the pack has none",
+                    c.line
+                )));
+            }
+            Command::Param(..) | Command::Rate(_) => {}
         }
     }
-    let Some(TimedCommand {
-        command: Command::Play(first),
-        line,
-        ..
-    }) = script.first()
-    else {
-        return Err(Error::invalid("the script must start with 'play'"));
+    // Like the player: the pack's first motion unless the script starts with `play` at time 0.
+    let first = pack
+        .graph_motions()
+        .next()
+        .or_else(|| pack.motions().next())
+        .ok_or_else(|| Error::invalid(format!("pack '{}' has no motion to play", pack.name())))?;
+    let start = |m: Motion| {
+        Controller::new(pack, m, config).or_fail(Error::invalid, "cannot start the controller")
     };
-    let mut controller =
-        Controller::new(pack, motion(*line, first)?, config).or_fail(Error::invalid, "cannot start the controller")?;
+    let mut controller = start(first)?;
     let mut parameter = controller.parameter_target();
     let n = pack.vertex_count();
     let (mut out, mut scratch) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
     let mut decode = surfpack_runtime::ScratchBuffer::for_pack(pack);
-    let mut next = 1;
+    let mut next = 0;
     let mut events = Vec::new();
     for f in 0..frames {
         let t = f as f64 / fps as f64;
@@ -165,11 +150,14 @@ pub fn run_script(
             match &c.command {
                 Command::Goto(name) => controller.request(pack, motion(c.line, name)?),
                 Command::Param(name, v) => {
-                    parameter[axis_of(pack, name).unwrap_or(0)] = *v;
+                    parameter[name.as_deref().and_then(|n| axis_of(pack, n)).unwrap_or(0)] = *v;
                     controller.set_parameter(parameter);
                 }
                 Command::Rate(r) => controller.set_rate(*r),
-                Command::Play(_) => unreachable!("parse_script allows one play, first"),
+                Command::Play(name) => {
+                    controller = start(motion(c.line, name)?)?;
+                    parameter = controller.parameter_target();
+                }
             }
             next += 1;
         }
@@ -194,29 +182,27 @@ mod tests {
 
     #[test]
     fn parses_the_documented_example() {
-        let s =
-            parse_script("# demo\n0.0 play locomotion\n1.0 param speed 2.5  # faster\n\n3.0 goto jump\n4 rate 0.5\n")
-                .unwrap();
-        assert_eq!(s.len(), 4);
-        assert_eq!(s[1].command, Command::Param("speed".into(), 2.5));
+        let s = parse_script(
+            "# demo\n0.0 play locomotion\n1.0 param speed 2.5  # faster\n\n3.0 goto jump\n3.5 orbit 3 4\n4 rate 0.5\n5 clip run\n6 param 1\n9 end\n",
+        )
+        .unwrap();
+        assert_eq!(s.len(), 6);
+        assert_eq!(s[1].command, Command::Param(Some("speed".into()), 2.5));
         assert_eq!((s[2].line, s[2].time), (5, 3.0));
         assert_eq!(s[3].command, Command::Rate(0.5));
+        assert_eq!(s[4].command, Command::Goto("run".into()));
+        assert_eq!(s[5].command, Command::Param(None, 1.0));
     }
 
     #[test]
     fn errors_name_the_line() {
         let cases = [
-            ("0 play a\n1 jump b\n", "line 2: unknown command 'jump'"),
+            ("0 play a\n1 jump b\n", "line 2: unknown event 'jump'"),
             ("0 play a\nsoon goto b\n", "line 2: 'soon' is not a time"),
             ("0 play a\n2 goto b\n1 goto c\n", "line 3: time 1 is before"),
             ("0 play a\n1 param speed fast\n", "line 2: 'fast' is not a number"),
-            (
-                "1 play a\n",
-                "line 1: the first command must be 'play MOTION' at time 0",
-            ),
-            ("0 play a\n1 play b\n", "line 2: 'play' starts the script"),
             ("0 play a b\n", "line 1: 'play' takes one motion name"),
-            ("# nothing\n", "no commands"),
+            ("0 play a\n1 key Up\n", "line 2: 'key Up' presses a key of the interactive player"),
         ];
         for (text, expected) in cases {
             let err = parse_script(text).unwrap_err().to_string();
