@@ -106,7 +106,8 @@ fn inspect_json_has_the_documented_keys() {
     assert!(o.status.success(), "{}", stderr(&o));
     let doc: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     assert_eq!(doc["format_version"], surfpack_formats::FORMAT_VERSION);
-    assert_eq!(doc["transitions"], 0);
+    assert_eq!(doc["transitions"], serde_json::json!([]));
+    assert_eq!(doc["spaces"], serde_json::json!([]));
     assert_eq!(doc["bytes"], std::fs::metadata(&pack).unwrap().len());
     assert_eq!(doc["triangle_count"], 576);
     assert!(doc["vertex_count"].as_u64().unwrap() < 400);

@@ -17,7 +17,7 @@ fn demo_builds_a_pack_that_verifies_and_obj_frames_that_read_back() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("demo out");
     let out_str = out.to_str().unwrap();
-    let run = surfpack(&["demo", "--out", out_str, "--vertices", "2000", "--obj"]);
+    let run = surfpack(&["demo", "--out", out_str, "--vertices", "2000", "--obj", "--json"]);
     let stdout = String::from_utf8_lossy(&run.stdout);
     assert!(
         run.status.success(),
@@ -25,10 +25,18 @@ fn demo_builds_a_pack_that_verifies_and_obj_frames_that_read_back() {
         String::from_utf8_lossy(&run.stderr)
     );
     let pack = out.join(demo::DEMO_PACK_FILE);
-    assert!(stdout.contains(pack.to_str().unwrap()), "{stdout}");
-    for clip in ["walk", "run", "jump", "idle"] {
-        assert!(stdout.contains(clip), "{stdout}");
-    }
+    let doc: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(doc["pack"]["file"].as_str(), pack.to_str());
+    let clips: Vec<&str> = doc["pack"]["clips"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(clips, ["walk", "run", "jump", "idle"]);
+    assert_eq!(doc["pack"]["spaces"][0]["parameters"][0]["unit"], "m/s");
+    assert!(doc["obj_files"].as_u64().unwrap() > 0);
+    assert!(doc["seconds"].as_f64().unwrap() > 0.0);
     let verify = surfpack(&["verify", pack.to_str().unwrap()]);
     assert!(verify.status.success(), "{}", String::from_utf8_lossy(&verify.stderr));
 

@@ -4,10 +4,12 @@
 //! whole frame. Three runs: a UV sphere of exactly 10,000 triangles, the demo performer's
 //! walk clip (5,000-vertex target, about 10,300 triangles), and the demo pack under the motion
 //! controller (locomotion space, a transition requested every 20 frames, so about a quarter of
-//! the frames blend two motions).
+//! the frames blend two motions). Then the whole frame of the demo under the controller at
+//! 960x540 and 1920x1080, without anti-aliasing and with 2x2 supersampling (`--aa 2`).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::time::Duration;
+use surfpack_player::antialias::FrameTarget;
 use surfpack_player::app::{App, StageTimes};
 use surfpack_player::input::{Input, Key};
 use surfpack_player::raster::Rasterizer;
@@ -50,6 +52,34 @@ fn bench_pack(c: &mut Criterion, group_name: &str, pack_bytes: &[u8], request_ev
     group.finish();
 }
 
+/// Whole frames (sample, normals, raster and the anti-aliasing resolve) at kiosk sizes.
+fn bench_sizes(c: &mut Criterion, pack_bytes: &[u8]) {
+    let bytes = surfpack_formats::write::aligned_copy(pack_bytes);
+    let pack = Pack::from_bytes(&bytes).expect("generated pack validates");
+    let mut app = App::new(pack).expect("pack has clips");
+    let mut group = c.benchmark_group("demo_controller_sizes");
+    for (width, height) in [(960, 540), (1920, 1080)] {
+        for factor in [1, 2] {
+            let mut target = FrameTarget::new(width, height, factor);
+            let name = format!("{width}x{height}_aa{factor}");
+            group.bench_function(name, |b| {
+                b.iter_custom(|iters| {
+                    let mut sum = Duration::ZERO;
+                    for i in 0..iters {
+                        if i % 20 == 0 {
+                            app.apply(&Input::Key(Key::Tab));
+                        }
+                        app.tick(1.0 / 60.0);
+                        sum += target.render(&mut app).total();
+                    }
+                    sum
+                })
+            });
+        }
+    }
+    group.finish();
+}
+
 fn frame(c: &mut Criterion) {
     // 2 * 100 * (51 - 1) = 10,000 triangles, 5,002 vertices.
     let mesh = shapes::uv_sphere(1.0, 51, 100);
@@ -67,6 +97,7 @@ fn frame(c: &mut Criterion) {
     bench_pack(c, "demo_performer", &bytes, None);
     let (bytes, _, _) = demo::encode_demo(&mut character).expect("demo with motion encodes");
     bench_pack(c, "demo_controller", &bytes, Some(20));
+    bench_sizes(c, &bytes);
 }
 
 criterion_group!(benches, frame);

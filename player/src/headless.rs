@@ -174,7 +174,10 @@ impl<'a> Run<'a> {
                 Control::None => (Vec::new(), step),
                 Control::Script(_) => {
                     let mut due = Vec::new();
-                    self.director.as_mut().expect("a script has a director").due(false, &mut due);
+                    self.director
+                        .as_mut()
+                        .expect("a script has a director")
+                        .due(false, &mut due);
                     (due, step)
                 }
                 Control::Replay(r) => match r.frames.get(frame) {
@@ -234,7 +237,9 @@ pub(crate) fn acceptable(pack: &surfpack_runtime::Pack<'_>, control: Control<'_>
         return Err("it has no clips".into());
     }
     if let Control::Script(script) = control {
-        script.check(pack).map_err(|e| format!("the script does not fit it: {e}"))?;
+        script
+            .check(pack)
+            .map_err(|e| format!("the script does not fit it: {e}"))?;
     }
     Ok(())
 }

@@ -5,9 +5,9 @@ use clap::Parser;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use surfpack_player::headless::{self, Control, HeadlessOptions};
+use surfpack_player::kiosk::ScriptMode;
 use surfpack_player::record::Recording;
 use surfpack_player::script::Script;
-use surfpack_player::kiosk::ScriptMode;
 use surfpack_player::{demo, window};
 use surfpack_runtime::MappedPack;
 
@@ -143,7 +143,10 @@ fn run(args: Args) -> anyhow::Result<()> {
     };
 
     if args.headless {
-        headless(&headless_options(args.out.clone().unwrap_or_else(default_out)), recording.as_mut())?;
+        headless(
+            &headless_options(args.out.clone().unwrap_or_else(default_out)),
+            recording.as_mut(),
+        )?;
     } else {
         let style = window::WindowStyle {
             fullscreen: args.fullscreen,

@@ -98,9 +98,7 @@ impl Script {
 
     /// How long one pass of the script lasts: its `end` time, else its last event's time.
     pub fn length(&self) -> f64 {
-        self.end
-            .or(self.events.last().map(|e| e.time))
-            .unwrap_or(0.0)
+        self.end.or(self.events.last().map(|e| e.time)).unwrap_or(0.0)
     }
 
     /// Reads and parses a script file; errors name the file and line.

@@ -126,7 +126,10 @@ impl Session<'_> {
             match self.control {
                 Control::Script(_) => {
                     let mut due = Vec::new();
-                    self.director.as_mut().expect("a script has a director").due(live, &mut due);
+                    self.director
+                        .as_mut()
+                        .expect("a script has a director")
+                        .due(live, &mut due);
                     // Script events first, then the visitor's.
                     due.append(&mut inputs);
                     inputs = due;
@@ -228,7 +231,10 @@ pub fn play(
             None => break,
             Some(next) => {
                 let name = next.pack().name().to_string();
-                eprintln!("surfpack-player: switched to the rebuilt pack '{name}' ({})", path.display());
+                eprintln!(
+                    "surfpack-player: switched to the rebuilt pack '{name}' ({})",
+                    path.display()
+                );
                 carry = Some(Carry::of(&app).with_notice(format!("switched to the rebuilt pack '{name}'")));
                 drop(app);
                 mapped = next;

@@ -165,5 +165,9 @@ fn watch_switches_to_a_valid_rebuild_and_keeps_playing_through_a_corrupt_one() {
     assert_ne!(vertices("first"), vertices("second"));
     // The HUD says what happened.
     assert!(report.hud_text[12].contains("switched to the rebuilt pack 'second'"));
-    assert!(report.hud_text[25].contains("new pack refused"), "{}", report.hud_text[25]);
+    assert!(
+        report.hud_text[25].contains("new pack refused"),
+        "{}",
+        report.hud_text[25]
+    );
 }

@@ -286,7 +286,14 @@ mod tests {
                 (7, 2.0, ScriptEvent::Goto("jump")),
                 (8, 2.5, ScriptEvent::Clip("run")),
                 (9, 3.0, ScriptEvent::Rate(0.5)),
-                (10, 3.5, ScriptEvent::Orbit { yaw: 30.0, pitch: -10.0 }),
+                (
+                    10,
+                    3.5,
+                    ScriptEvent::Orbit {
+                        yaw: 30.0,
+                        pitch: -10.0
+                    }
+                ),
                 (11, 4.0, ScriptEvent::Zoom(-1.5)),
                 (12, 9.0, ScriptEvent::End),
             ]

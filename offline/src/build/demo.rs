@@ -10,7 +10,7 @@ use crate::error::{Context, IoContext, Result};
 use crate::motion::spec::{OneOrTwo, SpaceEntry, TransitionsSection};
 use crate::motion::stage::{encode_motion_sections, MotionSummary};
 use crate::performer::{CaptureOptions, Motion, Performer};
-use crate::progress::Silent;
+use crate::progress::{Progress, Silent};
 use std::fmt;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -46,6 +46,11 @@ pub struct DemoReport {
 
 /// The demo clips of a performer with about `target_vertices` vertices.
 pub fn demo_character(target_vertices: usize) -> Result<Character> {
+    demo_character_with(target_vertices, &Silent)
+}
+
+/// [`demo_character`], reporting one step per captured clip.
+pub fn demo_character_with(target_vertices: usize, progress: &dyn Progress) -> Result<Character> {
     let performer = Performer::new(target_vertices)?;
     let options = CaptureOptions::default();
     let clips = [
@@ -59,10 +64,16 @@ pub fn demo_character(target_vertices: usize) -> Result<Character> {
         ),
         ("idle", Motion::Idle),
     ];
+    progress.stage("capture", clips.len());
     let sequences = clips
         .iter()
-        .map(|(name, motion)| performer.capture(name, motion, &options))
+        .map(|(name, motion)| {
+            let sequence = performer.capture(name, motion, &options);
+            progress.step(name);
+            sequence
+        })
         .collect();
+    progress.finish();
     Ok(performer.character("performer", sequences))
 }
 
@@ -89,17 +100,34 @@ pub fn demo_motion_sections() -> (Vec<SpaceEntry>, TransitionsSection) {
 /// Encodes the demo character with its motion sections (its walk and run may be rotated to a
 /// common cycle start).
 pub fn encode_demo(character: &mut Character) -> Result<(Vec<u8>, PackReport, MotionSummary)> {
+    encode_demo_with(character, &Silent)
+}
+
+/// [`encode_demo`], reporting the motion stages' progress.
+pub fn encode_demo_with(
+    character: &mut Character,
+    progress: &dyn Progress,
+) -> Result<(Vec<u8>, PackReport, MotionSummary)> {
     let (spaces, transitions) = demo_motion_sections();
-    encode_motion_sections(character, &spaces, Some(&transitions), &Silent).context("demo motion sections")
+    encode_motion_sections(character, &spaces, Some(&transitions), progress).context("demo motion sections")
 }
 
 /// [`build_demo_with`], also handing back the character that was packed.
 pub fn build_demo_character(out_dir: &Path, target_vertices: usize) -> Result<(Character, DemoReport)> {
+    build_demo_reporting(out_dir, target_vertices, &Silent)
+}
+
+/// [`build_demo_character`], reporting progress (capture, then the motion stages).
+pub fn build_demo_reporting(
+    out_dir: &Path,
+    target_vertices: usize,
+    progress: &dyn Progress,
+) -> Result<(Character, DemoReport)> {
     let start = Instant::now();
     std::fs::create_dir_all(out_dir).at("cannot create", out_dir)?;
-    let mut character = demo_character(target_vertices)?;
+    let mut character = demo_character_with(target_vertices, progress)?;
     let path = out_dir.join(DEMO_PACK_FILE);
-    let (bytes, pack, motion) = encode_demo(&mut character)?;
+    let (bytes, pack, motion) = encode_demo_with(&mut character, progress)?;
     surfpack_formats::write::write_atomic(&path, &bytes).at("cannot write", &path)?;
     let report = DemoReport {
         path,

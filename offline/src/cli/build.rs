@@ -1,13 +1,13 @@
 //! `surfpack build MANIFEST -o OUT.pack`
 
+use super::bars::Bars;
+use super::describe::BuildDescription;
 use anyhow::Result;
-use indicatif::{ProgressBar, ProgressStyle};
-use std::cell::RefCell;
 use std::path::PathBuf;
 use std::time::Instant;
 use surfpack_offline::build::build_manifest;
 use surfpack_offline::build::manifest::Manifest;
-use surfpack_offline::progress::Progress;
+use surfpack_runtime::MappedPack;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -19,16 +19,23 @@ pub struct Args {
     /// Print no progress bars.
     #[arg(short, long)]
     quiet: bool,
+    /// Print one JSON document (the build's figures and the pack's description) instead of
+    /// text; no progress bars.
+    #[arg(long)]
+    json: bool,
 }
 
 pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
     let manifest = Manifest::load(&args.manifest)?;
-    let bars = Bars {
-        quiet: args.quiet,
-        current: RefCell::new(None),
-    };
+    let bars = Bars::new(args.quiet || args.json);
     let summary = build_manifest(&manifest, &args.out, &bars)?;
+    if args.json {
+        let mapped = MappedPack::open(&args.out)?;
+        let d = BuildDescription::of(&args.out, &mapped, &summary, start.elapsed().as_secs_f64())?;
+        println!("{}", serde_json::to_string_pretty(&d)?);
+        return Ok(());
+    }
     let r = &summary.report;
     println!("built {} in {:.2} s", args.out.display(), start.elapsed().as_secs_f64());
     println!();
@@ -130,42 +137,4 @@ pub fn run(args: Args) -> Result<()> {
     let worst = summary.clips.iter().map(|c| c.max_error).fold(0.0f32, f32::max);
     println!("{:<24} {:>12.3e}", "largest quant. error", worst);
     Ok(())
-}
-
-/// Draws one indicatif bar per build stage (hidden when stderr is not a terminal).
-struct Bars {
-    quiet: bool,
-    current: RefCell<Option<ProgressBar>>,
-}
-
-impl Progress for Bars {
-    fn stage(&self, label: &str, total: usize) {
-        if self.quiet {
-            return;
-        }
-        let bar = ProgressBar::new(total as u64);
-        bar.set_style(
-            ProgressStyle::with_template("{prefix:>8} [{bar:30}] {pos}/{len} {wide_msg}")
-                .expect("valid template")
-                .progress_chars("=> "),
-        );
-        bar.set_prefix(label.to_string());
-        *self.current.borrow_mut() = Some(bar);
-    }
-    fn step(&self, message: &str) {
-        if let Some(bar) = self.current.borrow().as_ref() {
-            bar.set_message(message.to_string());
-            bar.inc(1);
-        }
-    }
-    fn detail(&self, message: &str) {
-        if let Some(bar) = self.current.borrow().as_ref() {
-            bar.set_message(message.to_string());
-        }
-    }
-    fn finish(&self) {
-        if let Some(bar) = self.current.borrow_mut().take() {
-            bar.finish();
-        }
-    }
 }

@@ -1,8 +1,12 @@
-//! `surfpack demo [--out DIR] [--vertices N] [--obj]`
+//! `surfpack demo [--out DIR] [--vertices N] [--obj] [--json]`
 
+use super::bars::Bars;
+use super::describe::PackDescription;
 use anyhow::Result;
+use serde::Serialize;
 use std::path::PathBuf;
 use surfpack_offline::build::demo;
+use surfpack_runtime::MappedPack;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -15,19 +19,56 @@ pub struct Args {
     /// Also write every clip as OBJ frames into OUT/obj/.
     #[arg(long)]
     obj: bool,
+    /// Print no progress bars.
+    #[arg(short, long)]
+    quiet: bool,
+    /// Print one JSON document (the build's figures and the pack's description) instead of
+    /// text; no progress bars.
+    #[arg(long)]
+    json: bool,
+}
+
+/// What `surfpack demo --json` prints.
+#[derive(Debug, Serialize)]
+struct DemoDescription {
+    /// Wall-clock seconds to generate and write the pack.
+    seconds: f64,
+    /// Largest quantization error of the clips, scene units (metres).
+    largest_quantization_error: f32,
+    /// OBJ frames written with --obj.
+    obj_files: Option<usize>,
+    pack: PackDescription,
 }
 
 /// Generates the synthetic performer's walk, run, jump and idle captures and packs them.
 pub fn run(args: Args) -> Result<()> {
-    let (character, report) = demo::build_demo_character(&args.out, args.vertices)?;
-    print!("{report}");
+    let bars = Bars::new(args.quiet || args.json);
+    let (character, report) = demo::build_demo_reporting(&args.out, args.vertices, &bars)?;
+    if !args.json {
+        print!("{report}");
+    }
+    let mut obj_files = None;
     if args.obj {
         let dir = args.out.join("obj");
         let mut files = 0;
         for seq in &character.sequences {
             files += surfpack_offline::export::obj::write_obj_sequence(&character, seq, &dir)?.len();
         }
-        println!("{files} OBJ frames in {}", dir.display());
+        if !args.json {
+            println!("{files} OBJ frames in {}", dir.display());
+        }
+        obj_files = Some(files);
+    }
+    if args.json {
+        let mapped = MappedPack::open(&report.path)?;
+        let d = DemoDescription {
+            seconds: report.seconds,
+            largest_quantization_error: report.pack.max_quantization_error,
+            obj_files,
+            pack: PackDescription::of(&report.path, &mapped)?,
+        };
+        println!("{}", serde_json::to_string_pretty(&d)?);
+        return Ok(());
     }
     println!("try: surfpack verify {}", report.path.display());
     Ok(())

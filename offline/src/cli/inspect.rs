@@ -1,182 +1,122 @@
 //! `surfpack inspect PACK [--json]`
 
+use super::describe::PackDescription;
 use anyhow::Result;
-use serde_json::json;
 use std::path::PathBuf;
-use surfpack_formats::{ArchivedPositionEncoding, Header, MAGIC};
+use surfpack_formats::MAGIC;
 use surfpack_runtime::MappedPack;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// The pack file.
     pack: PathBuf,
-    /// Print one JSON document instead of text (for scripts).
+    /// Print one JSON document instead of text (for scripts; fields in docs/CLI.md).
     #[arg(long)]
     json: bool,
 }
 
 pub fn run(args: Args) -> Result<()> {
     let mapped = MappedPack::open(&args.pack)?;
-    let pack = mapped.pack();
-    let header = Header::parse(mapped.bytes())?;
-    let topology = &pack.archive().topology;
-    let uv_count = topology.uvs.as_ref().map_or(0, |u| u.len());
-    let source_count = topology.source_vertices.as_ref().map(|s| s.len());
-    // Sizes of the arrays each section holds (the archive adds a little framing around them).
-    let mut sections = vec![
-        ("header".to_string(), surfpack_formats::HEADER_LEN),
-        ("triangles".to_string(), pack.triangle_count() * 12),
-        ("uvs".to_string(), uv_count * 8),
-        ("source_vertices".to_string(), source_count.unwrap_or(0) * 4),
-    ];
-    // Optional sections other stages add (learned bases, parametric spaces, transitions).
-    let archive = pack.archive();
-    let bases_bytes: usize = archive
-        .bases
-        .iter()
-        .map(|b| b.mean.len() * 4 + b.scale.len() * 4 + b.components.len() * 2)
-        .sum();
-    let spaces_bytes: usize = archive
-        .spaces
-        .iter()
-        .map(|s| {
-            let corrections = s
-                .corrections
-                .as_ref()
-                .map_or(0, |c| c.scale.len() * 4 + c.data.len() * 2);
-            s.phase_to_frame.len() * 4 + s.root_path.len() * 16 + s.inverse_map.len() * 8 + corrections
-        })
-        .sum();
-    sections.push((format!("bases ({})", archive.bases.len()), bases_bytes));
-    sections.push((format!("spaces ({})", archive.spaces.len()), spaces_bytes));
-    let bridges: Vec<usize> = archive
-        .transitions
-        .iter()
-        .filter_map(|t| {
-            t.bridge
-                .as_ref()
-                .map(|b| b.mode_scale.len() * 4 + b.modes.len() * 2 + b.weights.len() * 4)
-        })
-        .collect();
-    sections.push((
-        format!(
-            "transitions ({}, {} seamless)",
-            archive.transitions.len(),
-            bridges.len()
-        ),
-        archive.transitions.len() * std::mem::size_of::<surfpack_formats::ArchivedTransition>()
-            + bridges.iter().sum::<usize>(),
-    ));
-    let mut clips = Vec::new();
-    for i in 0..pack.clip_count() {
-        let clip = pack.clip(i).expect("index below clip_count");
-        let (encoding, positions) = match clip.encoding() {
-            ArchivedPositionEncoding::QuantizedU16(q) => ("u16 grid".to_string(), q.data.len() * 2),
-            ArchivedPositionEncoding::Predictive(p) => (
-                format!("predictive, key every {}", p.key_interval),
-                p.data.len() * 2
-                    + p.frame_offsets.len() * 4
-                    + (p.key_frequencies.len() + p.inter_frequencies.len()) * 2,
-            ),
-        };
-        let root = if clip.has_root_motion() {
-            clip.frame_count() * 16
-        } else {
-            0
-        };
-        sections.push((format!("clip '{}'", clip.name()), positions + root));
-        let (min, max) = clip.bounds();
-        let max_step = clip.max_step();
-        clips.push(json!({
-            "name": clip.name(),
-            "frames": clip.frame_count(),
-            "fps": clip.fps(),
-            "looping": clip.looping(),
-            "duration": clip.duration(),
-            "root_motion": clip.has_root_motion(),
-            "bounds": { "min": min, "max": max },
-            "max_quantization_step": max_step,
-            "encoding": encoding,
-            "bytes": positions + root,
-        }));
-    }
+    let d = PackDescription::of(&args.pack, &mapped)?;
     if args.json {
-        let doc = json!({
-            "file": args.pack.display().to_string(),
-            "format_version": header.version,
-            "flags": header.flags,
-            "payload_bytes": header.payload_len,
-            "checksum": format!("{:016x}", header.checksum),
-            "name": pack.name(),
-            "bytes": pack.byte_len(),
-            "vertex_count": pack.vertex_count(),
-            "scratch_bytes": pack.scratch_len() * 4,
-            "triangle_count": pack.triangle_count(),
-            "has_uvs": uv_count > 0,
-            "source_vertex_count": source_count,
-            "bases": archive.bases.len(),
-            "spaces": archive.spaces.iter().map(|s| s.name.as_str()).collect::<Vec<_>>(),
-            "transitions": archive.transitions.len(),
-            "seamless_transitions": bridges.len(),
-            "sections": sections.iter().map(|(n, b)| json!({ "name": n, "bytes": b })).collect::<Vec<_>>(),
-            "clips": clips,
-        });
-        println!("{}", serde_json::to_string_pretty(&doc)?);
+        println!("{}", serde_json::to_string_pretty(&d)?);
         return Ok(());
     }
-    println!("{}", args.pack.display());
+    print_text(&d);
+    Ok(())
+}
+
+fn print_text(d: &PackDescription) {
+    println!("{}", d.file);
     println!(
         "  header   magic {:?}, version {}, flags {:#x}",
         String::from_utf8_lossy(&MAGIC),
-        header.version,
-        header.flags
+        d.format_version,
+        d.flags
     );
-    println!(
-        "           payload {} bytes, xxh3-64 {:016x}",
-        header.payload_len, header.checksum
-    );
-    println!("  name     {}", pack.name());
-    println!("  bytes    {}", pack.byte_len());
-    println!("  vertices {}", pack.vertex_count());
+    println!("           payload {} bytes, xxh3-64 {}", d.payload_bytes, d.checksum);
+    println!("  name     {}", d.name);
+    println!("  bytes    {}", d.bytes);
+    println!("  vertices {}", d.vertex_count);
     println!(
         "  scratch  {} bytes to decode (Pack::scratch_len: {} u32 words)",
-        pack.scratch_len() * 4,
-        pack.scratch_len()
+        d.scratch_bytes,
+        d.scratch_bytes / 4
     );
-    println!("  triangles {}", pack.triangle_count());
-    match source_count {
+    println!("  triangles {}", d.triangle_count);
+    match d.source_vertex_count {
         Some(n) => println!("  welded   from {n} source vertices"),
         None => println!("  welded   no"),
     }
     println!("  sections");
-    for (name, bytes) in &sections {
-        println!("    {name:<28} {bytes:>10} bytes");
+    for s in &d.sections {
+        let label = match (&s.name, s.count) {
+            (Some(name), _) => format!("{} '{name}'", s.kind),
+            (None, Some(count)) => format!("{} ({count})", s.kind),
+            (None, None) => s.kind.clone(),
+        };
+        println!("    {label:<28} {:>10} bytes", s.bytes);
     }
     println!("  clips");
-    for c in &clips {
+    for c in &d.clips {
+        let encoding = match c.key_interval {
+            Some(k) => format!("{}, key every {k}", c.encoding),
+            None => c.encoding.clone(),
+        };
         println!(
-            "    {:<20} {:>5} frames  {:>6.2} fps  {:>6.3} s  loop {:<5}  bounds {} .. {}  {}",
-            c["name"].as_str().unwrap_or_default(),
-            c["frames"],
-            c["fps"].as_f64().unwrap_or_default(),
-            c["duration"].as_f64().unwrap_or_default(),
-            c["looping"],
-            fmt_vec(&c["bounds"]["min"]),
-            fmt_vec(&c["bounds"]["max"]),
-            c["encoding"].as_str().unwrap_or_default(),
+            "    {:<20} {:>5} frames  {:>6.2} fps  {:>6.3} s  loop {:<5}  bounds {} .. {}  {encoding}",
+            c.name,
+            c.frames,
+            c.fps,
+            c.duration,
+            c.looping,
+            fmt_vec(&c.bounds.min),
+            fmt_vec(&c.bounds.max),
         );
     }
-    Ok(())
+    if !d.spaces.is_empty() {
+        println!("  spaces");
+        for s in &d.spaces {
+            let parameters: Vec<String> = s
+                .parameters
+                .iter()
+                .map(|p| {
+                    let unit = if p.unit.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" {}", p.unit)
+                    };
+                    format!("{} {:.3}..{:.3}{unit}", p.name, p.min, p.max)
+                })
+                .collect();
+            println!(
+                "    {:<20} blends {}  parameter {}{}",
+                s.name,
+                s.sources.join(", "),
+                parameters.join(" x "),
+                if s.has_corrections {
+                    "  (nonlinear corrections)"
+                } else {
+                    ""
+                }
+            );
+        }
+    }
+    if !d.transitions.is_empty() {
+        println!("  transitions");
+        println!(
+            "    {:<20} {:<20} {:>6} {:>15} {:>9}",
+            "from", "to", "points", "best similarity", "seamless"
+        );
+        for e in &d.transitions {
+            println!(
+                "    {:<20} {:<20} {:>6} {:>15.3} {:>9}",
+                e.from, e.to, e.points, e.best_similarity, e.seamless
+            );
+        }
+    }
 }
 
-fn fmt_vec(v: &serde_json::Value) -> String {
-    let parts: Vec<String> = v
-        .as_array()
-        .map(|a| {
-            a.iter()
-                .map(|x| format!("{:.3}", x.as_f64().unwrap_or(f64::NAN)))
-                .collect()
-        })
-        .unwrap_or_default();
-    format!("[{}]", parts.join(", "))
+fn fmt_vec(v: &[f32; 3]) -> String {
+    format!("[{:.3}, {:.3}, {:.3}]", v[0], v[1], v[2])
 }

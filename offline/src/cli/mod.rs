@@ -2,8 +2,11 @@
 //! (clap `Args` derive, doc comments become `--help`) and `run(args) -> Result<()>`, plus one
 //! variant in [`Command`] and one arm in [`main`].
 
+mod bars;
 mod build;
+mod completions;
 mod demo;
+mod describe;
 mod edit;
 mod export;
 mod inspect;
@@ -41,6 +44,8 @@ enum Command {
     /// Write the synthetic performer as test data for skeleton-driven clips: rest mesh, rig.bvh,
     /// its own captures and its ground truth of MoCap clips, as OBJ frames.
     Performer(performer::Args),
+    /// Print a shell completion script: `surfpack completions bash > ~/.local/share/bash-completion/completions/surfpack`.
+    Completions(completions::Args),
 }
 
 /// Parses the command line, runs the subcommand, and turns an error into one line on stderr and
@@ -63,6 +68,7 @@ pub fn main() -> ExitCode {
         Command::Play(args) => play::run(args),
         Command::Demo(args) => demo::run(args),
         Command::Performer(args) => performer::run(args),
+        Command::Completions(args) => completions::run::<Cli>(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

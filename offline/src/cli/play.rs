@@ -1,6 +1,8 @@
-//! `surfpack play PACK --script FILE --fps F --frames N --out DIR [--format obj|bin]`
+//! `surfpack play PACK --script FILE --fps F --frames N --out DIR [--format obj|bin] [--json]`
 
+use super::describe::NamedEvent;
 use anyhow::{Context, Result};
+use serde::Serialize;
 use std::path::PathBuf;
 use surfpack_offline::error::IoContext;
 use surfpack_offline::export::obj::{self, ObjFrame};
@@ -11,8 +13,9 @@ use surfpack_runtime::{ControllerConfig, MappedPack};
 pub struct Args {
     /// The pack file.
     pack: PathBuf,
-    /// The control script: one `TIME COMMAND` per line (`0.0 play locomotion`,
-    /// `1.0 param speed 2.5`, `3.0 goto jump`, `4.0 rate 0.5`).
+    /// The control script, in the dialect the player reads too (docs/SCRIPTS.md): one
+    /// `TIME EVENT` per line (`0.0 play locomotion`, `1.0 param speed 2.5`, `3.0 goto jump`,
+    /// `4.0 rate 0.5`; camera events and `end` do not move the motion).
     #[arg(long, value_name = "FILE")]
     script: PathBuf,
     /// Output frames per second.
@@ -27,6 +30,25 @@ pub struct Args {
     /// File format.
     #[arg(long, value_enum, default_value_t = Format::Obj)]
     format: Format,
+    /// Print one JSON document (the run and every controller event, with motion names) instead
+    /// of text.
+    #[arg(long)]
+    json: bool,
+}
+
+/// What `surfpack play --json` prints.
+#[derive(Debug, Serialize)]
+struct PlayDescription {
+    pack: String,
+    script: String,
+    fps: f32,
+    frames: usize,
+    out: String,
+    format: &'static str,
+    events: Vec<NamedEvent>,
+    /// The motion playing after the last frame, and its phase.
+    final_motion: String,
+    final_phase: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -49,13 +71,15 @@ pub fn run(args: Args) -> Result<()> {
         Format::Bin => "bin",
     };
     let triangles: Vec<[u32; 3]> = pack.triangles().collect();
+    let mut last = None;
     let events = run_script(
         &pack,
         &script,
         args.fps,
         args.frames,
         ControllerConfig::default(),
-        |f, positions, _| {
+        |f, positions, controller| {
+            last = Some(*controller.current());
             let path = args.out.join(format!("{f:05}.{ext}"));
             let bytes = match args.format {
                 Format::Obj => obj::obj_text(&ObjFrame {
@@ -71,8 +95,28 @@ pub fn run(args: Args) -> Result<()> {
         },
     )
     .with_context(|| format!("script {}", args.script.display()))?;
+    let events: Vec<NamedEvent> = events
+        .iter()
+        .map(|e| NamedEvent::of(&pack, e.frame, &e.event))
+        .collect();
+    if args.json {
+        let last = last.context("no frames were played (--frames 0)")?;
+        let d = PlayDescription {
+            pack: args.pack.display().to_string(),
+            script: args.script.display().to_string(),
+            fps: args.fps,
+            frames: args.frames,
+            out: args.out.display().to_string(),
+            format: ext,
+            events,
+            final_motion: pack.motion_name(last.motion).to_string(),
+            final_phase: last.phase,
+        };
+        println!("{}", serde_json::to_string_pretty(&d)?);
+        return Ok(());
+    }
     for e in &events {
-        println!("frame {:>6}  {:?}", e.frame, e.event);
+        println!("frame {:>6}  {e}", e.frame);
     }
     println!("wrote {} frames to {}", args.frames, args.out.display());
     Ok(())

@@ -133,9 +133,7 @@ pub fn run_script(
         .next()
         .or_else(|| pack.motions().next())
         .ok_or_else(|| Error::invalid(format!("pack '{}' has no motion to play", pack.name())))?;
-    let start = |m: Motion| {
-        Controller::new(pack, m, config).or_fail(Error::invalid, "cannot start the controller")
-    };
+    let start = |m: Motion| Controller::new(pack, m, config).or_fail(Error::invalid, "cannot start the controller");
     let mut controller = start(first)?;
     let mut parameter = controller.parameter_target();
     let n = pack.vertex_count();
@@ -202,7 +200,10 @@ mod tests {
             ("0 play a\n2 goto b\n1 goto c\n", "line 3: time 1 is before"),
             ("0 play a\n1 param speed fast\n", "line 2: 'fast' is not a number"),
             ("0 play a b\n", "line 1: 'play' takes one motion name"),
-            ("0 play a\n1 key Up\n", "line 2: 'key Up' presses a key of the interactive player"),
+            (
+                "0 play a\n1 key Up\n",
+                "line 2: 'key Up' presses a key of the interactive player",
+            ),
         ];
         for (text, expected) in cases {
             let err = parse_script(text).unwrap_err().to_string();
