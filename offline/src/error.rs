@@ -39,6 +39,9 @@ pub struct Error {
     context: Vec<String>,
     /// The I/O error of [`ErrorKind::Io`].
     source: Option<Box<std::io::Error>>,
+    /// The typed error this one was made from ([`Error::wrap`]), for [`Error::downcast_ref`].
+    /// Its text is the message already, so it is not reported again as the `source()`.
+    typed: Option<Box<dyn std::error::Error + Send + Sync + 'static>>,
 }
 
 /// The library's result type.
@@ -52,7 +55,36 @@ impl Error {
             message: message.into(),
             context: Vec::new(),
             source: None,
+            typed: None,
         }
+    }
+
+    /// An error of `kind` made from a module's typed error: its text is the message, and the
+    /// error itself stays inspectable with [`Error::downcast_ref`].
+    pub fn wrap(kind: ErrorKind, typed: impl std::error::Error + Send + Sync + 'static) -> Error {
+        Error {
+            typed: Some(Box::new(typed)),
+            ..Error::new(kind, String::new())
+        }
+        .with_typed_message()
+    }
+
+    fn with_typed_message(mut self) -> Error {
+        if let Some(t) = &self.typed {
+            self.message = t.to_string();
+        }
+        self
+    }
+
+    /// The typed error this one was made from (e.g. a [`crate::geometry::selection::SelectionError`]
+    /// or the I/O error), if it is an `E`.
+    pub fn downcast_ref<E: std::error::Error + 'static>(&self) -> Option<&E> {
+        if let Some(t) = &self.typed {
+            return t.downcast_ref::<E>();
+        }
+        self.source
+            .as_deref()
+            .and_then(|e| (e as &(dyn std::error::Error + 'static)).downcast_ref::<E>())
     }
 
     /// A malformed source file.
@@ -131,25 +163,25 @@ impl std::error::Error for Error {
 
 impl From<surfpack_formats::PackError> for Error {
     fn from(e: surfpack_formats::PackError) -> Error {
-        Error::pack(e)
+        Error::wrap(ErrorKind::Pack, e)
     }
 }
 
 impl From<surfpack_formats::write::EncodeError> for Error {
     fn from(e: surfpack_formats::write::EncodeError) -> Error {
-        Error::pack(e)
+        Error::wrap(ErrorKind::Pack, e)
     }
 }
 
 impl From<surfpack_runtime::SampleError> for Error {
     fn from(e: surfpack_runtime::SampleError) -> Error {
-        Error::pack(e)
+        Error::wrap(ErrorKind::Pack, e)
     }
 }
 
 impl From<surfpack_runtime::OpenError> for Error {
     fn from(e: surfpack_runtime::OpenError) -> Error {
-        Error::pack(e)
+        Error::wrap(ErrorKind::Pack, e)
     }
 }
 
@@ -219,5 +251,26 @@ mod tests {
         assert_eq!(e.to_string(), "cannot read a/b.obj");
         let cause = std::error::Error::source(&e).unwrap();
         assert_eq!(cause.to_string(), "gone");
+        assert_eq!(
+            e.downcast_ref::<std::io::Error>().unwrap().kind(),
+            std::io::ErrorKind::NotFound
+        );
+    }
+
+    #[test]
+    fn wrapped_errors_keep_the_typed_error_and_print_once() {
+        use crate::geometry::selection::SelectionError;
+        let empty = || SelectionError::Empty {
+            edit: "lift".into(),
+            what: "handle".into(),
+        };
+        let e: Error = empty().into();
+        assert_eq!(e.kind(), ErrorKind::Inconsistent);
+        assert!(
+            matches!(e.downcast_ref::<SelectionError>(), Some(SelectionError::Empty { edit, .. }) if edit == "lift")
+        );
+        assert_eq!(e.to_string(), empty().to_string());
+        assert!(std::error::Error::source(&e).is_none());
+        assert!(e.downcast_ref::<std::io::Error>().is_none());
     }
 }

@@ -350,6 +350,6 @@ pub fn triangle_frames(positions: &[DVec3], triangles: &[[u32; 3]]) -> Vec<DMat3
 
 impl From<EditError> for crate::error::Error {
     fn from(e: EditError) -> crate::error::Error {
-        crate::error::Error::solve(e.to_string())
+        crate::error::Error::wrap(crate::error::ErrorKind::Solve, e)
     }
 }

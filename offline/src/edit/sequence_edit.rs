@@ -244,6 +244,6 @@ pub fn edit_sequence(
 
 impl From<SequenceEditError> for crate::error::Error {
     fn from(e: SequenceEditError) -> crate::error::Error {
-        crate::error::Error::solve(e.to_string())
+        crate::error::Error::wrap(crate::error::ErrorKind::Solve, e)
     }
 }

@@ -94,7 +94,7 @@ pub fn select(shapes: &[Shape], positions: &[[f32; 3]], edit: &str, what: &str) 
 
 impl From<SelectionError> for crate::error::Error {
     fn from(e: SelectionError) -> crate::error::Error {
-        crate::error::Error::inconsistent(e.to_string())
+        crate::error::Error::wrap(crate::error::ErrorKind::Inconsistent, e)
     }
 }
 

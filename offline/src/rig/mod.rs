@@ -52,7 +52,7 @@ impl From<RigError> for crate::error::Error {
             RigError::Scale { .. } | RigError::Outside { .. } | RigError::VertexCount { .. } => ErrorKind::Inconsistent,
             _ => ErrorKind::Invalid,
         };
-        Error::new(kind, e.to_string())
+        Error::wrap(kind, e)
     }
 }
 
