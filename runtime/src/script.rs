@@ -215,28 +215,28 @@ fn parse_line(body: &str, previous: f64, ended: bool) -> Result<(f64, ScriptEven
     let extra = count > MAX_WORDS;
     let usage = |event: &'static str, usage: &'static str| ScriptErrorKind::Arguments { event, usage };
     let event = match (keyword, args, extra) {
-        ("play", [name], false) => ScriptEvent::Play(*name),
-        ("goto", [name], false) => ScriptEvent::Goto(*name),
-        ("clip", [name], false) => ScriptEvent::Clip(*name),
-        ("key", [name], false) => ScriptEvent::Key(*name),
-        ("param", [value], false) => ScriptEvent::Param {
+        ("play", &[name], false) => ScriptEvent::Play(name),
+        ("goto", &[name], false) => ScriptEvent::Goto(name),
+        ("clip", &[name], false) => ScriptEvent::Clip(name),
+        ("key", &[name], false) => ScriptEvent::Key(name),
+        ("param", &[value], false) => ScriptEvent::Param {
             name: None,
-            value: number(*value)?,
+            value: number(value)?,
         },
-        ("param", [name, value], false) => ScriptEvent::Param {
-            name: Some(*name),
-            value: number(*value)?,
+        ("param", &[name, value], false) => ScriptEvent::Param {
+            name: Some(name),
+            value: number(value)?,
         },
-        ("rate", [value], false) => match number(*value)? {
+        ("rate", &[value], false) => match number(value)? {
             r if r >= 0.0 => ScriptEvent::Rate(r),
             r => return Err(ScriptErrorKind::NegativeRate(r)),
         },
-        ("orbit", [yaw, pitch], false) => ScriptEvent::Orbit {
-            yaw: number(*yaw)?,
-            pitch: number(*pitch)?,
+        ("orbit", &[yaw, pitch], false) => ScriptEvent::Orbit {
+            yaw: number(yaw)?,
+            pitch: number(pitch)?,
         },
-        ("zoom", [notches], false) => ScriptEvent::Zoom(number(*notches)?),
-        ("end", [], false) => ScriptEvent::End,
+        ("zoom", &[notches], false) => ScriptEvent::Zoom(number(notches)?),
+        ("end", &[], false) => ScriptEvent::End,
         ("play", ..) => return Err(usage("play", "one motion name: play MOTION")),
         ("goto", ..) => return Err(usage("goto", "one motion name: goto MOTION")),
         ("clip", ..) => return Err(usage("clip", "one clip name: clip NAME")),
