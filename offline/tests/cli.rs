@@ -363,6 +363,11 @@ fn performer_writes_a_rig_its_captures_and_the_ground_truth_of_a_bvh_clip() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(out.join("still").join("0000.obj").is_file());
+    // Beside it, the clip itself, for a manifest's source = { bvh = "still.bvh" }.
+    assert_eq!(
+        std::fs::read(out.join("still.bvh")).unwrap(),
+        std::fs::read(&rig_bvh).unwrap()
+    );
     // Mismatched and clashing names, and a bad file, are refused before anything is written.
     let o = surfpack(&[
         "performer",

@@ -13,6 +13,9 @@
 //! frames = [0, 47]                 # optional inclusive range of baked frames
 //! ```
 //!
+//! A clip may also be a MoCap clip driving the character's rig (`source = { bvh = "dance.bvh" }`,
+//! `deform = "learned"`, with a `[rig]` section; schema in [`crate::drive::spec`]).
+//!
 //! Unknown keys are errors naming the key. Relative paths are resolved against the manifest's
 //! folder ([`Manifest::resolve`]), but error messages quote them as written.
 //!
@@ -20,6 +23,8 @@
 //! [`Manifest`] with `#[serde(default)]` and its own type in the module that implements it, plus
 //! one stage in [`crate::build`].
 
+use crate::drive::spec::{BvhSource, RigSection};
+use crate::drive::Deform;
 use crate::error::{Context, Error, Result};
 use crate::import::Limits;
 use crate::motion::spec::{SpaceEntry, TransitionsSection};
@@ -40,6 +45,9 @@ pub struct Manifest {
     /// The clips, in pack order.
     #[serde(rename = "clip", default)]
     pub clips: Vec<ClipEntry>,
+    /// The character's rig, for skeleton-driven clips ([`crate::drive::spec`]).
+    #[serde(default)]
+    pub rig: Option<RigSection>,
     /// Space-time edits producing new clips ([`crate::edit::spec`]).
     #[serde(rename = "edit", default)]
     pub edits: Vec<crate::edit::spec::EditEntry>,
@@ -87,6 +95,8 @@ pub struct ClipEntry {
     pub looping: bool,
     /// Inclusive range of frames to keep (after baking).
     pub frames: Option<[usize; 2]>,
+    /// How a skeleton-driven clip deforms the reference mesh (BVH sources only; default learned).
+    pub deform: Option<Deform>,
 }
 
 /// A clip source as written: `{ obj = "frames/*.obj" }` or `{ gltf = "file.glb", animation =
@@ -99,6 +109,9 @@ struct SourceSpec {
     obj: Option<String>,
     gltf: Option<String>,
     animation: Option<String>,
+    /// A MoCap clip driving the `[rig]`.
+    bvh: Option<String>,
+    map: Option<std::collections::BTreeMap<String, String>>,
 }
 
 /// Where a clip's frames come from.
@@ -110,12 +123,26 @@ pub enum Source {
     /// A glTF 2.0 file (`.gltf` or `.glb`). Without `animation` every animation of the file
     /// becomes a clip named after it.
     Gltf { gltf: String, animation: Option<String> },
+    /// A BVH MoCap clip retargeted onto the `[rig]` and driving it (paper section V-A).
+    Bvh(BvhSource),
 }
 
 impl TryFrom<SourceSpec> for Source {
     type Error = String;
 
     fn try_from(spec: SourceSpec) -> Result<Source, String> {
+        if let Some(bvh) = spec.bvh {
+            if spec.obj.is_some() || spec.gltf.is_some() || spec.animation.is_some() {
+                return Err("a bvh source has only 'bvh' and 'map'".into());
+            }
+            return Ok(Source::Bvh(BvhSource {
+                bvh,
+                map: spec.map.unwrap_or_default(),
+            }));
+        }
+        if spec.map.is_some() {
+            return Err("source key 'map' only applies to a bvh source".into());
+        }
         match (spec.obj, spec.gltf) {
             (Some(_), None) if spec.animation.is_some() => {
                 Err("source key 'animation' only applies to a gltf source".into())
@@ -127,7 +154,7 @@ impl TryFrom<SourceSpec> for Source {
             }),
             (Some(_), Some(_)) => Err("a source has either 'obj' or 'gltf', not both".into()),
             (None, None) => {
-                Err("a source needs 'obj' (a folder or glob of OBJ files) or 'gltf' (a .gltf/.glb file)".into())
+                Err("a source needs 'obj' (a folder or glob of OBJ files), 'gltf' (a .gltf/.glb file) or 'bvh' (a MoCap clip for the [rig])".into())
             }
         }
     }
@@ -139,7 +166,13 @@ impl Source {
         match self {
             Source::Obj { obj } => obj,
             Source::Gltf { gltf, .. } => gltf,
+            Source::Bvh(b) => &b.bvh,
         }
+    }
+
+    /// Whether the clip is skeleton-driven.
+    pub fn is_bvh(&self) -> bool {
+        matches!(self, Source::Bvh(_))
     }
 }
 
@@ -235,9 +268,30 @@ impl Manifest {
             if clip.name.is_none() && matches!(clip.source, Source::Obj { .. }) {
                 return Err(Error::invalid(format!("{label}: an OBJ clip needs a name")));
             }
+            if clip.source.is_bvh() {
+                if clip.name.is_none() {
+                    return Err(Error::invalid(format!("{label}: a bvh clip needs a name")));
+                }
+                if self.rig.is_none() {
+                    return Err(Error::invalid(format!(
+                        "{label}: a bvh clip drives the character's rig, and the manifest has no [rig] section"
+                    )));
+                }
+            } else if let Some(deform) = clip.deform {
+                return Err(Error::invalid(format!(
+                    "{label}: deform = \"{}\" applies to bvh clips only",
+                    deform.name()
+                )));
+            }
             if clip.name.as_deref().is_some_and(|n| n.trim().is_empty()) {
                 return Err(Error::invalid(format!("{label}: name is empty")));
             }
+        }
+        if let Some(rig) = &self.rig {
+            // Captured clips' names are known when every one names itself.
+            let captured: Option<Vec<String>> =
+                self.clips.iter().filter(|c| !c.source.is_bvh()).map(|c| c.name.clone()).collect();
+            rig.check(captured.as_deref())?;
         }
         crate::edit::spec::check_entries(&self.edits)?;
         // Clip names are known here only when every clip names itself.

@@ -6,6 +6,8 @@
 
 use crate::build::manifest::{ClipEntry, Manifest, Source};
 use crate::character::Character;
+use crate::drive::spec::ReferenceSpec;
+use crate::drive::stage::{DriveJob, DriveSummary};
 use crate::encode::{encode_character_with, PackReport};
 use crate::error::{Context, Error, IoContext, OrFail, Result};
 use crate::import::{self, gltf::GltfOptions, weld::WeldReport};
@@ -24,6 +26,8 @@ pub struct BuildSummary {
     pub clips: Vec<ClipSummary>,
     /// Present when the manifest has parametric spaces or transitions.
     pub motion: Option<MotionSummary>,
+    /// Present when the manifest has skeleton-driven clips.
+    pub driven: Option<DriveSummary>,
 }
 
 /// One clip of a built pack.
@@ -40,7 +44,7 @@ pub struct ClipSummary {
 /// Builds the pack `manifest` describes and writes it to `out`. On any error `out` is left as
 /// it was.
 pub fn build_manifest(manifest: &Manifest, out: &Path, progress: &dyn Progress) -> Result<BuildSummary> {
-    let (mut character, weld) = build_character(manifest, progress)?;
+    let (mut character, weld, driven) = build_character_with(manifest, progress)?;
     let bases = crate::edit::stage::apply_edits(&mut character, &manifest.edits, progress)?;
     let (bytes, report, motion) = if manifest.spaces.is_empty() && manifest.transitions.is_none() {
         progress.stage("encode", 1);
@@ -71,12 +75,23 @@ pub fn build_manifest(manifest: &Manifest, out: &Path, progress: &dyn Progress) 
         weld,
         clips,
         motion,
+        driven,
     })
 }
 
-/// Imports and welds: the character before the `[[edit]]` stage ([`crate::edit::stage`]).
+/// Imports, welds and drives the skeleton-driven clips ([`crate::drive::stage`]): the
+/// character before the `[[edit]]` stage ([`crate::edit::stage`]), its clips in manifest order.
 pub fn build_character(manifest: &Manifest, progress: &dyn Progress) -> Result<(Character, Option<WeldReport>)> {
-    let mut character = import_clips(manifest, progress)?;
+    build_character_with(manifest, progress).map(|(c, w, _)| (c, w))
+}
+
+/// [`build_character`], with what the skeleton-driven stage made (when the manifest has any
+/// bvh clip).
+pub fn build_character_with(
+    manifest: &Manifest,
+    progress: &dyn Progress,
+) -> Result<(Character, Option<WeldReport>, Option<DriveSummary>)> {
+    let (mut character, slots) = import_clips(manifest, progress)?;
     let weld = if manifest.weld() {
         progress.stage("weld", 1);
         let tolerance = manifest
@@ -93,19 +108,79 @@ pub fn build_character(manifest: &Manifest, progress: &dyn Progress) -> Result<(
     } else {
         None
     };
-    Ok((character, weld))
+    let driven = drive_clips(manifest, &mut character, &slots, progress)?;
+    Ok((character, weld, driven))
 }
 
-/// Imports every `[[clip]]` into one character and checks that they agree on topology and hold
-/// only finite coordinates.
-pub fn import_clips(manifest: &Manifest, progress: &dyn Progress) -> Result<Character> {
+/// The skeleton-driven stage: makes every bvh clip and inserts it at its place in the manifest's
+/// order (`slots[k]`: how many sequences come before the k-th bvh clip).
+fn drive_clips(
+    manifest: &Manifest,
+    character: &mut Character,
+    slots: &[usize],
+    progress: &dyn Progress,
+) -> Result<Option<DriveSummary>> {
+    let Some(rig) = &manifest.rig else {
+        return Ok(None);
+    };
+    let jobs: Vec<DriveJob> = manifest
+        .clips
+        .iter()
+        .enumerate()
+        .filter_map(|(i, entry)| match &entry.source {
+            Source::Bvh(source) => Some(DriveJob {
+                label: clip_label(i, entry),
+                name: entry.name.clone().unwrap_or_default(),
+                source: source.clone(),
+                path: manifest.resolve(&source.bvh),
+                deform: entry.deform.unwrap_or_default(),
+                fps: entry.fps(),
+                looping: entry.looping,
+                frames: entry.frames,
+            }),
+            _ => None,
+        })
+        .collect();
+    if jobs.is_empty() {
+        return Ok(None);
+    }
+    for job in &jobs {
+        if character.sequence(&job.name).is_some() {
+            return Err(Error::inconsistent(format!(
+                "{}: a clip named '{}' already exists",
+                job.label, job.name
+            )));
+        }
+    }
+    let resolve = |written: &str| manifest.resolve(written);
+    let (sequences, summary) = crate::drive::stage::drive_clips(rig, character, &resolve, &jobs, progress)?;
+    for (k, seq) in sequences.into_iter().enumerate().rev() {
+        character.sequences.insert(slots[k], seq);
+    }
+    Ok(Some(summary))
+}
+
+fn clip_label(i: usize, entry: &ClipEntry) -> String {
+    match &entry.name {
+        Some(name) => format!("[[clip]] #{} (clip '{name}', source '{}')", i + 1, entry.source.path()),
+        None => format!("[[clip]] #{} (source '{}')", i + 1, entry.source.path()),
+    }
+}
+
+/// Imports every captured `[[clip]]` (OBJ, glTF) into one character and checks that they agree
+/// on topology and hold only finite coordinates. Also returns, per bvh clip, how many sequences
+/// come before it (where the skeleton-driven stage inserts it).
+pub fn import_clips(manifest: &Manifest, progress: &dyn Progress) -> Result<(Character, Vec<usize>)> {
     progress.stage("import", manifest.clips.len());
     let mut merged: Option<(Character, String)> = None;
+    let mut slots = Vec::new();
     for (i, entry) in manifest.clips.iter().enumerate() {
-        let label = match &entry.name {
-            Some(name) => format!("[[clip]] #{} (clip '{name}', source '{}')", i + 1, entry.source.path()),
-            None => format!("[[clip]] #{} (source '{}')", i + 1, entry.source.path()),
-        };
+        if entry.source.is_bvh() {
+            let before = merged.as_ref().map_or(0, |(c, _)| c.sequences.len()) + slots.len();
+            slots.push(before);
+            continue;
+        }
+        let label = clip_label(i, entry);
         let clip = import_clip(manifest, entry, progress).with_context(|| label.clone())?;
         check_finite(&clip).with_context(|| label.clone())?;
         progress.step(&label);
@@ -130,9 +205,31 @@ pub fn import_clips(manifest: &Manifest, progress: &dyn Progress) -> Result<Char
         }
     }
     progress.finish();
-    let (mut character, _) = merged.or_fail(Error::invalid, "the manifest has no clips")?;
+    let mut character = match merged {
+        Some((character, _)) => character,
+        None => character_of_reference(manifest)?,
+    };
     character.name = manifest.character.name.clone();
-    Ok(character)
+    Ok((character, slots))
+}
+
+/// Only skeleton-driven clips: the topology is the rig's reference OBJ, no sequence yet.
+fn character_of_reference(manifest: &Manifest) -> Result<Character> {
+    let reference = manifest.rig.as_ref().map(|r| &r.reference);
+    let Some(ReferenceSpec::Obj { obj }) = reference else {
+        return Err(Error::invalid(
+            "the manifest has no captured clip (OBJ or glTF): [rig] reference must then be { obj = \"...\" }",
+        ));
+    };
+    let mesh = import::obj::load_frame(&manifest.resolve(obj)).with_context(|| format!("[rig] reference '{obj}'"))?;
+    Ok(Character {
+        name: String::new(),
+        vertex_count: mesh.positions.len(),
+        triangles: mesh.triangles,
+        uvs: mesh.uvs,
+        source_vertices: None,
+        sequences: Vec::new(),
+    })
 }
 
 fn import_clip(manifest: &Manifest, entry: &ClipEntry, progress: &dyn Progress) -> Result<Character> {
@@ -150,6 +247,11 @@ fn import_clip(manifest: &Manifest, entry: &ClipEntry, progress: &dyn Progress) 
             let name = entry.name.as_deref().unwrap_or_default();
             let mut on_frame = |done, total| progress.detail(&format!("{written}: frame {done}/{total}"));
             import::obj::load_sequence_with_progress(&path, name, entry.fps(), entry.looping, &mut on_frame)?
+        }
+        Source::Bvh(_) => {
+            return Err(Error::invalid(
+                "internal error: a bvh clip is made by the skeleton-driven stage, not imported",
+            ))
         }
         Source::Gltf { animation, .. } => {
             if !path.is_file() {

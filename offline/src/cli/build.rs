@@ -59,6 +59,23 @@ pub fn run(args: Args) -> Result<()> {
         );
     }
     println!("{:<24} {:>12}", "bytes", r.bytes);
+    if let Some(d) = &summary.driven {
+        println!();
+        println!(
+            "skeleton-driven: {} constraints, learned space of {} components",
+            d.constraints, d.components
+        );
+        for c in &d.clips {
+            let convention = c.convention.map_or("explicit map".to_string(), |n| format!("{n:?}"));
+            println!(
+                "  {:<22} {:>5} frames  {:<13} joints as {convention}, {:.1} ms/frame",
+                c.name,
+                c.frames,
+                c.deform.name(),
+                1e3 * c.seconds_per_frame
+            );
+        }
+    }
     if let Some(m) = &summary.motion {
         for s in &m.spaces {
             println!();

@@ -1,6 +1,7 @@
 //! `surfpack performer --out DIR [--vertices N] [--bvh FILE --name NAME]...`: test data for
 //! skeleton-driven clips (docs/SKELETON.md): the synthetic performer's rest mesh, its skeleton
-//! as BVH, its own captures, and its ground truth of MoCap clips.
+//! as BVH, its own captures, and its ground truth of MoCap clips (with a copy of each clip
+//! beside it, for a manifest's `source = { bvh = ... }`).
 
 use anyhow::{bail, Context, Result};
 use std::path::PathBuf;
@@ -29,7 +30,7 @@ const OWN: [&str; 4] = ["walk", "run", "jump", "idle"];
 
 /// Writes OUT/rest.obj (the reference mesh), OUT/rig.bvh (the skeleton in the mesh's
 /// coordinates, rest pose as frame 0), OUT/{walk,run,jump,idle}/NNNN.obj (world space, 30 fps)
-/// and OUT/NAME/NNNN.obj per --bvh.
+/// and per --bvh OUT/NAME/NNNN.obj and OUT/NAME.bvh (a copy of the clip).
 pub fn run(args: Args) -> Result<()> {
     if args.bvh.len() != args.name.len() {
         bail!(
@@ -43,8 +44,8 @@ pub fn run(args: Args) -> Result<()> {
         if !valid {
             bail!("--name '{name}': use letters, digits, '_' and '-' only");
         }
-        if OWN.contains(&name.as_str()) || name == "rest" || args.name[..i].contains(name) {
-            bail!("--name '{name}' is used twice (walk, run, jump, idle and rest are the performer's own)");
+        if OWN.contains(&name.as_str()) || name == "rest" || name == "rig" || args.name[..i].contains(name) {
+            bail!("--name '{name}' is used twice (walk, run, jump, idle, rest and rig are the performer's own)");
         }
     }
     // Read every clip before writing anything.
@@ -97,6 +98,8 @@ pub fn run(args: Args) -> Result<()> {
             .capture_bvh(name, bvh, &options)
             .with_context(|| format!("retargeting {}", path.display()))?;
         sequences.push(seq);
+        let copy = args.out.join(format!("{name}.bvh"));
+        std::fs::copy(path, &copy).with_context(|| format!("cannot copy {} to {}", path.display(), copy.display()))?;
     }
     let character = performer.character("performer", sequences);
     for seq in &character.sequences {

@@ -99,8 +99,9 @@ pub fn encode_frame(values: &[u32], table: &Table, out: &mut Vec<u16>) {
 
 fn put_symbol(x: &mut u32, frequency: u32, start: u32, words: &mut Vec<u16>) {
     debug_assert!(frequency > 0, "coding a symbol of frequency 0");
-    let x_max = ((RANS_L >> SCALE_BITS) << 16) * frequency;
-    if *x >= x_max {
+    // In u64: a table of one symbol has frequency 1 << SCALE_BITS, and x_max is then 2^32.
+    let x_max = (((RANS_L >> SCALE_BITS) as u64) << 16) * frequency as u64;
+    if *x as u64 >= x_max {
         words.push(*x as u16);
         *x >>= 16;
     }

@@ -9,6 +9,7 @@
 //! farthest-point sampling over the rest mesh picks [`ConstraintRule::fraction`] of the vertex
 //! count, so every limb gets its share and none crowds. Deterministic.
 
+use crate::geometry::selection::farthest_points;
 use crate::rig::Rig;
 
 /// The automatic constraint rule.
@@ -49,32 +50,10 @@ pub fn trustworthy_vertices(rig: &Rig, rule: &ConstraintRule) -> Vec<usize> {
         .collect()
 }
 
-/// The constraint vertices by the rule: trustworthy vertices, farthest-point sampled. Fewer when
-/// fewer qualify.
+/// The constraint vertices by the rule: trustworthy vertices, farthest-point sampled from the
+/// one nearest the root joint. Fewer when fewer qualify.
 pub fn select_constraints(rig: &Rig, rule: &ConstraintRule) -> Vec<usize> {
     let candidates = trustworthy_vertices(rig, rule);
-    let count = ((rule.fraction * rig.reference.len() as f64).round() as usize).min(candidates.len());
-    if count == 0 {
-        return Vec::new();
-    }
-    let p = |i: usize| rig.reference[candidates[i]];
-    // Start from the candidate nearest the first joint (the root), then always take the one
-    // farthest from those taken.
-    let root = rig.skeleton.joints[0].rest;
-    let first = (0..candidates.len())
-        .min_by(|&a, &b| p(a).distance(root).total_cmp(&p(b).distance(root)))
-        .expect("candidates");
-    let mut nearest: Vec<f64> = (0..candidates.len()).map(|i| p(i).distance(p(first))).collect();
-    let mut chosen = vec![candidates[first]];
-    while chosen.len() < count {
-        let next = (0..candidates.len())
-            .max_by(|&a, &b| nearest[a].total_cmp(&nearest[b]).then(b.cmp(&a)))
-            .expect("candidates");
-        chosen.push(candidates[next]);
-        for (i, d) in nearest.iter_mut().enumerate() {
-            *d = d.min(p(i).distance(p(next)));
-        }
-    }
-    chosen.sort_unstable();
-    chosen
+    let count = (rule.fraction * rig.reference.len() as f64).round() as usize;
+    farthest_points(&rig.reference, &candidates, count, rig.skeleton.joints[0].rest)
 }

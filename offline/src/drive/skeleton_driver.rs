@@ -23,8 +23,9 @@ use crate::geometry::laplacian;
 use crate::rig::skeleton::{MotionSample, Pose};
 use crate::rig::Rig;
 
-/// How a skeleton-driven clip deforms the reference mesh.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// How a skeleton-driven clip deforms the reference mesh (the manifest's `deform`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum Deform {
     /// Eq. 7 in the learned space of the captured clips, in per-vertex local frames.
     #[default]

@@ -34,6 +34,33 @@ pub enum SelectionError {
     InvalidShape { edit: String, what: String, reason: String },
 }
 
+/// `count` of the `candidates` (vertex indices into `points`) spread evenly over the surface by
+/// farthest-point sampling: first the candidate nearest `start`, then always the one farthest
+/// from those taken. Sorted; all candidates when there are no more than `count`. Deterministic.
+pub fn farthest_points(points: &[glam::DVec3], candidates: &[usize], count: usize, start: glam::DVec3) -> Vec<usize> {
+    let count = count.min(candidates.len());
+    if count == 0 {
+        return Vec::new();
+    }
+    let p = |i: usize| points[candidates[i]];
+    let first = (0..candidates.len())
+        .min_by(|&a, &b| p(a).distance(start).total_cmp(&p(b).distance(start)))
+        .unwrap_or(0);
+    let mut nearest: Vec<f64> = (0..candidates.len()).map(|i| p(i).distance(p(first))).collect();
+    let mut chosen = vec![candidates[first]];
+    while chosen.len() < count {
+        let next = (0..candidates.len())
+            .max_by(|&a, &b| nearest[a].total_cmp(&nearest[b]).then(b.cmp(&a)))
+            .unwrap_or(0);
+        chosen.push(candidates[next]);
+        for (i, d) in nearest.iter_mut().enumerate() {
+            *d = d.min(p(i).distance(p(next)));
+        }
+    }
+    chosen.sort_unstable();
+    chosen
+}
+
 /// The sorted, de-duplicated vertices the shapes select on `positions`. `edit` and `what`
 /// (e.g. "fixed", "handle") name the selection in errors.
 pub fn select(shapes: &[Shape], positions: &[[f32; 3]], edit: &str, what: &str) -> Result<Vec<usize>, SelectionError> {

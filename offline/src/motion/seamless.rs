@@ -1,8 +1,11 @@
 //! Seamless transitions (paper section V-C): where even the best transition
 //! point of a pair is not similar enough, the target is space-time edited offline so that it
 //! starts in the source's pose. The key frame (the target's first frame of the transition) is
-//! replaced by the source's pose, expressed in the target's root frame, and the change is
-//! propagated nonlinearly ([`crate::edit::propagate`], per-triangle rotations and scale/shear, Poisson
+//! edited with learned Laplacian editing (eq. 7) in the target motion's own learned space,
+//! constrained to the source's vertex positions (expressed in the target's root frame) at a set
+//! of vertices spread over the surface ([`SeamlessEdit::Learned`], as the paper does; or simply
+//! replaced by the source's pose, [`SeamlessEdit::Replace`]), and the change is propagated
+//! nonlinearly ([`crate::edit::propagate`], per-triangle rotations and scale/shear, Poisson
 //! stitch) over the next frames, fading out to the unedited target.
 //!
 //! The target itself is shared by every transition into it, so the edit is not baked into it:
@@ -20,9 +23,12 @@ use glam::DVec3;
 use surfpack_formats::{Bridge, Transition};
 use surfpack_runtime::{root, MotionView, Pack, ScratchBuffer};
 
+use crate::edit::basis::{LearnedBasis, DEFAULT_VARIANCE};
 use crate::edit::laplacian_edit::Constraints;
+use crate::edit::learned_edit::LearnedEditor;
 use crate::edit::propagate::{propagate, EditedKey, Propagation};
 use crate::geometry::laplacian::to_dvec3;
+use crate::geometry::selection::farthest_points;
 use crate::motion::transitions::{motion_view, PairReport};
 
 /// Which transitions get a seamless variant, and how long the edit lasts.
@@ -35,7 +41,30 @@ pub struct SeamlessSettings {
     /// Largest error of the stored displacements, as a fraction of the target's bounding-box
     /// diagonal.
     pub tolerance: f32,
+    /// How the key frame is edited toward the source pose.
+    pub edit: SeamlessEdit,
 }
+
+/// How a seamless transition's key frame is made (the manifest's `seamless_edit`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SeamlessEdit {
+    /// Eq. 7 in the target's learned space toward the source's positions at
+    /// [`KEY_CONSTRAINT_FRACTION`] of the vertices (section V-C).
+    #[default]
+    Learned,
+    /// The source's pose itself.
+    Replace,
+}
+
+/// Fraction of the vertices that constrain a learned key-frame edit (farthest-point sampled).
+pub const KEY_CONSTRAINT_FRACTION: f64 = 0.05;
+
+/// Frames of the target motion its learned space is learned from (evenly over its cycle).
+const KEY_EXAMPLES: usize = 48;
+
+/// Weight of the key-frame constraints (the diagonal of Wc in eq. 7).
+const KEY_CONSTRAINT_WEIGHT: f64 = 10.0;
 
 /// Default [`SeamlessSettings::tolerance`]: a quarter of the hybrid blend's default tolerance.
 pub const DEFAULT_BRIDGE_TOLERANCE: f32 = 5e-4;
@@ -128,10 +157,14 @@ fn make_bridge(
         &mut ScratchBuffer::for_pack(pack).get(),
         &mut source,
     )?;
-    let edited: Vec<DVec3> = source
+    let source: Vec<DVec3> = source
         .iter()
         .map(|&p| DVec3::from(root::rotate_y(-t.align_yaw, p).map(f64::from)))
         .collect();
+    let edited = match settings.edit {
+        SeamlessEdit::Replace => source,
+        SeamlessEdit::Learned => learned_key(pack, &to, t, triangles, &target[0], &source)?,
+    };
     let largest_edit = edited
         .iter()
         .zip(to_dvec3(&target[0]))
@@ -161,6 +194,38 @@ fn make_bridge(
     let tolerance = settings.tolerance * diagonal(&target);
     let (bridge, max_error) = compress(&edited_frames, &target, fps, tolerance)?;
     Ok((bridge, largest_edit, max_error))
+}
+
+/// The key frame by eq. 7: `reference` (the target's frame) deformed in the space learned from
+/// the target motion's frames (relative to it) so that a spread set of vertices moves to the
+/// source's positions; the rest follows as the target motion's own deformations allow.
+fn learned_key(
+    pack: &Pack<'_>,
+    to: &MotionView<'_>,
+    t: &Transition,
+    triangles: &[[u32; 3]],
+    reference: &[[f32; 3]],
+    source: &[DVec3],
+) -> Result<Vec<DVec3>> {
+    let n = reference.len();
+    let mut scratch = ScratchBuffer::for_pack(pack);
+    let count = if to.loops() { KEY_EXAMPLES } else { KEY_EXAMPLES + 1 };
+    let mut examples = Vec::with_capacity(count);
+    for k in 0..count {
+        let mut out = vec![[0.0f32; 3]; n];
+        to.sample(t.target_u, k as f64 / KEY_EXAMPLES as f64, &mut scratch.get(), &mut out)?;
+        examples.push(out);
+    }
+    let reference = to_dvec3(reference);
+    let basis = LearnedBasis::learn(&reference, triangles, examples.iter().map(|f| f.as_slice()), DEFAULT_VARIANCE)
+        .map_err(|e| Error::solve(format!("learning the target's space: {e}")))?;
+    let all: Vec<usize> = (0..n).collect();
+    let count = ((KEY_CONSTRAINT_FRACTION * n as f64).round() as usize).max(1);
+    let vertices = farthest_points(&reference, &all, count, reference[0]);
+    let constraints = Constraints::new(&vertices, KEY_CONSTRAINT_WEIGHT, &[], KEY_CONSTRAINT_WEIGHT);
+    let editor = LearnedEditor::new(&reference, triangles, std::sync::Arc::new(basis), &constraints)?;
+    let targets: Vec<DVec3> = constraints.vertices.iter().map(|&v| source[v]).collect();
+    Ok(editor.solve(&targets)?)
 }
 
 /// Bounding-box diagonal over all `frames`.

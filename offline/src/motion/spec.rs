@@ -17,6 +17,8 @@
 //! candidates = 4               # transition points kept per pair
 //! seamless_below = 0.8         # similarity under which the target is space-time edited
 //! seamless_frames = 10         # optional: frames the edit fades out over (default 2 * window)
+//! seamless_edit = "learned"    # optional: the key frame by eq. 7 in the target's learned space
+//!                              # (default), or "replace"d by the source pose
 //! ```
 //!
 //! For a 2-D space, `parameter = ["speed", "turn"]` and `values = [[1.2, 0.0], ...]`, one pair
@@ -93,6 +95,9 @@ pub struct TransitionsSection {
     pub seamless_below: f32,
     /// Frames over which a seamless edit fades out. Default: twice the window.
     pub seamless_frames: Option<u32>,
+    /// How a seamless transition's key frame is edited toward the source pose.
+    #[serde(default)]
+    pub seamless_edit: crate::motion::seamless::SeamlessEdit,
     /// Weight of the velocity term of the pose distance, in seconds squared.
     pub velocity_weight: Option<f32>,
     /// The motions (clip or space names) joined by transitions. Default: every space and every
@@ -117,6 +122,7 @@ impl Default for TransitionsSection {
             candidates: default_candidates(),
             seamless_below: default_seamless(),
             seamless_frames: None,
+            seamless_edit: Default::default(),
             velocity_weight: None,
             motions: None,
         }

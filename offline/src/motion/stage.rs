@@ -179,6 +179,7 @@ pub fn encode_motion_sections_at(
             below: section.seamless_below,
             frames: section.seamless_frames.unwrap_or(2 * section.window) as usize,
             tolerance: crate::motion::seamless::DEFAULT_BRIDGE_TOLERANCE,
+            edit: section.seamless_edit,
         };
         bridges = add_bridges(&pack, &character.triangles, &mut transitions, &pairs, &seamless)?;
         progress.step("seamless variants");

@@ -17,6 +17,17 @@ impl Performer {
         self.skeleton.to_rig().to_bvh()
     }
 
+    /// One capture of `motion` (see [`Performer::capture`]) as MoCap of the performer's
+    /// skeleton: a BVH clip of the skeleton of [`rig_bvh`](Self::rig_bvh), at `fps`, world
+    /// space. Retargeted onto the performer it gives back the motion's poses.
+    pub fn motion_bvh(&self, motion: &super::Motion, fps: f64) -> String {
+        let frames = motion.frame_count(&self.skeleton, fps);
+        let poses: Vec<crate::rig::Pose> = (0..frames)
+            .map(|f| motion.sample(&self.skeleton, fps, f as f64 / fps).pose)
+            .collect();
+        self.skeleton.to_rig().to_bvh_motion(&poses, 1.0 / fps)
+    }
+
     /// A rig of the rest mesh from [`rig_bvh`](Self::rig_bvh), as a user would make it: read
     /// back from the BVH text, bone-heat weights on the rest mesh (knowing nothing of the coat
     /// tail, the pose-dependent shape or the dynamics).

@@ -153,11 +153,21 @@ impl RigSkeleton {
 impl RigSkeleton {
     /// The skeleton as BVH text, in its own units: the hierarchy with rest offsets (the root's is
     /// its rest position, so the zero pose is the rest pose; an end site at every leaf's tail),
-    /// six channels on the root and three rotations elsewhere, and one frame, the rest pose. [`RigSkeleton::from_bvh`] reads it back (tails of joints with
-    /// several children are the chain-continuing child's, as there).
+    /// six channels on the root and three rotations elsewhere, and one frame, the rest pose.
+    /// [`RigSkeleton::from_bvh`] reads it back (tails of joints with several children are the
+    /// chain-continuing child's, as there).
     pub fn to_bvh(&self) -> String {
+        self.to_bvh_motion(&[self.rest_pose()], 1.0 / 30.0)
+    }
+
+    /// The skeleton as BVH text (as [`RigSkeleton::to_bvh`]) with `poses` as its frames, one
+    /// every `frame_time` seconds: the root's position, every joint's rotation relative to its
+    /// parent as Z, X, Y Euler angles in degrees. Reading it back and running forward
+    /// kinematics gives the poses' joint positions.
+    pub fn to_bvh_motion(&self, poses: &[Pose], frame_time: f64) -> String {
         use std::fmt::Write as _;
-        fn joint(s: &RigSkeleton, j: usize, depth: usize, text: &mut String) {
+        fn joint(s: &RigSkeleton, j: usize, depth: usize, text: &mut String, order: &mut Vec<usize>) {
+            order.push(j);
             let pad = "\t".repeat(depth);
             let kind = if depth == 0 { "ROOT" } else { "JOINT" };
             let offset = s.rest_offset(j); // the root's: its rest position
@@ -174,7 +184,7 @@ impl RigSkeleton {
             let _ = writeln!(text, "{pad}\tCHANNELS {channels}");
             let children: Vec<usize> = (0..s.len()).filter(|&c| s.joints[c].parent == Some(j)).collect();
             for &c in &children {
-                joint(s, c, depth + 1, text);
+                joint(s, c, depth + 1, text, order);
             }
             if children.is_empty() {
                 let t = s.joints[j].tail - s.joints[j].rest;
@@ -187,14 +197,33 @@ impl RigSkeleton {
             let _ = writeln!(text, "{pad}}}");
         }
         let mut text = String::from("HIERARCHY\n");
-        for root in (0..self.len()).filter(|&j| self.joints[j].parent.is_none()).take(1) {
-            joint(self, root, 0, &mut text);
+        // Joints in file order (depth first), which a frame row follows.
+        let mut order = Vec::with_capacity(self.len());
+        if let Some(root) = (0..self.len()).find(|&j| self.joints[j].parent.is_none()) {
+            joint(self, root, 0, &mut text, &mut order);
         }
-        let root = self.joints[0].rest;
-        let mut row = vec![root.x, root.y, root.z];
-        row.resize(6 + 3 * (self.len() - 1), 0.0);
-        let row: Vec<String> = row.iter().map(|v| format!("{v:.9}")).collect();
-        let _ = writeln!(text, "MOTION\nFrames: 1\nFrame Time: 0.0333333\n{}", row.join(" "));
+        let _ = writeln!(
+            text,
+            "MOTION\nFrames: {}\nFrame Time: {frame_time:.9}",
+            poses.len()
+        );
+        for pose in poses {
+            let mut row = Vec::with_capacity(6 + 3 * order.len());
+            for (k, &j) in order.iter().enumerate() {
+                if k == 0 {
+                    row.extend(pose.positions[j].to_array());
+                }
+                let local = match self.joints[j].parent {
+                    Some(p) => pose.rotations[p].inverse() * pose.rotations[j],
+                    None => pose.rotations[j],
+                };
+                // `T * Rz * Rx * Ry`, as the channels are declared.
+                let (z, x, y) = local.normalize().to_euler(glam::EulerRot::ZXY);
+                row.extend([z.to_degrees(), x.to_degrees(), y.to_degrees()]);
+            }
+            let row: Vec<String> = row.iter().map(|v| format!("{v:.9}")).collect();
+            let _ = writeln!(text, "{}", row.join(" "));
+        }
         text
     }
 }
@@ -253,6 +282,53 @@ mod tests {
             assert!((frame0[i].translation - j.rest).length() < 1e-8);
             assert!((back.joints[i].rest - j.rest).length() < 1e-8);
             assert!((back.joints[i].tail - back.joints[i].rest - (j.tail - j.rest)).length() < 1e-8);
+        }
+    }
+
+    #[test]
+    fn bvh_motion_round_trips_joint_positions() {
+        let text = "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0.9 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n JOINT Leg\n {\n  OFFSET 0.1 -0.05 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  JOINT Shin\n  {\n   OFFSET 0 -0.4 0\n   CHANNELS 3 Zrotation Xrotation Yrotation\n   End Site\n   {\n    OFFSET 0 -0.4 0\n   }\n  }\n }\n JOINT Spine\n {\n  OFFSET 0 0.1 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 0.05 0\n  }\n }\n}\nMOTION\nFrames: 1\nFrame Time: 0.0333333\n0 0.9 0 0 0 0 0 0 0 0 0 0 0 0 0\n";
+        let read = RigSkeleton::from_bvh(&Bvh::parse(text).unwrap(), 1.0).unwrap();
+        // Hips, Leg, Spine, Shin: parents first but not depth first, unlike the file's order.
+        let mut joints: Vec<RigJoint> = [0, 1, 3, 2].iter().map(|&i| read.joints[i].clone()).collect();
+        joints[3].parent = Some(1);
+        joints[2].parent = Some(0);
+        let skeleton = RigSkeleton { joints };
+        // World poses by forward kinematics from arbitrary local rotations.
+        let pose = |t: f64| {
+            let local = [
+                DQuat::from_euler(glam::EulerRot::YXZ, t, 0.3 * t, -0.2),
+                DQuat::from_rotation_x(-0.9 * t) * DQuat::from_rotation_z(0.4),
+                DQuat::from_rotation_x(1.3 * t),
+                DQuat::from_rotation_y(0.7) * DQuat::from_rotation_x(0.2 * t),
+            ];
+            let mut rotations: Vec<DQuat> = Vec::new();
+            let mut positions: Vec<DVec3> = Vec::new();
+            for (i, j) in skeleton.joints.iter().enumerate() {
+                match j.parent {
+                    None => {
+                        rotations.push(local[i]);
+                        positions.push(DVec3::new(t, 0.9, -t));
+                    }
+                    Some(p) => {
+                        rotations.push(rotations[p] * local[i]);
+                        positions.push(positions[p] + rotations[p] * skeleton.rest_offset(i));
+                    }
+                }
+            }
+            Pose { rotations, positions }
+        };
+        let poses: Vec<Pose> = (0..4).map(|f| pose(0.4 * f as f64)).collect();
+        let bvh = Bvh::parse(&skeleton.to_bvh_motion(&poses, 0.04)).unwrap();
+        assert_eq!(bvh.frame_count(), 4);
+        assert!((bvh.frame_time - 0.04).abs() < 1e-9);
+        for (f, expected) in poses.iter().enumerate() {
+            let world = bvh.world_transforms(f);
+            for (i, j) in skeleton.joints.iter().enumerate() {
+                let b = bvh.joint(&j.name).unwrap();
+                assert!((world[b].translation - expected.positions[i]).length() < 1e-6, "frame {f} {}", j.name);
+                assert!(world[b].rotation.dot(expected.rotations[i]).abs() > 1.0 - 1e-9, "frame {f} {}", j.name);
+            }
         }
     }
 

@@ -1,0 +1,244 @@
+//! The manifest's schema for skeleton-driven clips (paper section V-A): the `[rig]` section and
+//! a clip's `source = { bvh = ... }` and `deform`.
+//!
+//! ```toml
+//! [rig]
+//! reference = { obj = "perf/rest.obj" }     # or { clip = "walk", frame = 0 }
+//! skeleton = { bvh = "perf/rig.bvh" }       # its zero pose placed in the reference mesh;
+//!                                           # optional scale = 0.01 (mesh units per BVH unit)
+//! weights = "bone-heat"                     # the only kind so far
+//! map = { "Hip" = "hips" }                  # optional: skeleton joint -> humanoid role
+//! variance = 0.95                           # optional: of the captured clips' space kept
+//! constraints = { fraction = 0.15, min_weight = 0.9, bone_margin = 0.2, weight = 10.0 }  # optional
+//!
+//! [[clip]]
+//! name = "dance"
+//! source = { bvh = "dance.bvh" }            # optional: map = { "LeftUpLeg" = "upper_leg_l" }
+//! deform = "learned"                        # "learned" (default) | "laplacian" | "lbs" | "learned-world"
+//! fps = 30
+//! ```
+//!
+//! Every other `[[clip]]` (OBJ or glTF) is a captured clip of the character: the learned space
+//! comes from all of their frames.
+
+use std::collections::BTreeMap;
+
+use serde::Deserialize;
+
+use super::constraints::ConstraintRule;
+use super::skeleton_driver::DEFAULT_CONSTRAINT_WEIGHT;
+use crate::edit::basis::DEFAULT_VARIANCE;
+use crate::error::{Error, Result};
+
+/// The `[rig]` section.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RigSection {
+    pub reference: ReferenceSpec,
+    pub skeleton: SkeletonSpec,
+    #[serde(default)]
+    pub weights: WeightsSpec,
+    /// Skeleton joint name -> humanoid role, ahead of the automatic conventions.
+    #[serde(default)]
+    pub map: BTreeMap<String, String>,
+    /// Fraction of the captured clips' variance the learned space keeps.
+    pub variance: Option<f64>,
+    #[serde(default)]
+    pub constraints: ConstraintSpec,
+}
+
+/// The reference mesh: an OBJ file, or one frame of a captured clip.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(try_from = "ReferenceKeys")]
+pub enum ReferenceSpec {
+    Obj { obj: String },
+    Clip { clip: String, frame: usize },
+}
+
+/// `reference` as written, checked into a [`ReferenceSpec`] so a wrong key is named.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ReferenceKeys {
+    obj: Option<String>,
+    clip: Option<String>,
+    frame: Option<usize>,
+}
+
+impl TryFrom<ReferenceKeys> for ReferenceSpec {
+    type Error = String;
+
+    fn try_from(k: ReferenceKeys) -> Result<ReferenceSpec, String> {
+        match (k.obj, k.clip, k.frame) {
+            (Some(obj), None, None) => Ok(ReferenceSpec::Obj { obj }),
+            (None, Some(clip), frame) => Ok(ReferenceSpec::Clip {
+                clip,
+                frame: frame.unwrap_or(0),
+            }),
+            _ => Err("reference is { obj = \"rest.obj\" } or { clip = \"name\", frame = N }".into()),
+        }
+    }
+}
+
+/// The rig's skeleton: a BVH file whose zero pose sits in the reference mesh.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SkeletonSpec {
+    pub bvh: String,
+    /// Mesh units per BVH unit (default 1).
+    pub scale: Option<f64>,
+}
+
+/// Where the skinning weights come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WeightsSpec {
+    /// Bone-heat weights on the reference mesh ([`crate::rig::weights`]).
+    #[default]
+    BoneHeat,
+}
+
+/// Overrides of the automatic constraint rule ([`ConstraintRule`]) and the constraints' weight.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConstraintSpec {
+    pub fraction: Option<f64>,
+    pub min_weight: Option<f64>,
+    pub bone_margin: Option<f64>,
+    pub weight: Option<f64>,
+}
+
+/// A clip source `{ bvh = "dance.bvh", map = { ... } }`: a MoCap clip retargeted onto the rig.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct BvhSource {
+    pub bvh: String,
+    /// Source joint name -> humanoid role, ahead of the automatic conventions.
+    pub map: BTreeMap<String, String>,
+}
+
+impl BvhSource {
+    /// The map as (joint, role) pairs.
+    pub fn overrides(&self) -> Vec<(String, String)> {
+        pairs(&self.map)
+    }
+}
+
+fn pairs(map: &BTreeMap<String, String>) -> Vec<(String, String)> {
+    map.iter().map(|(j, r)| (j.clone(), r.clone())).collect()
+}
+
+impl RigSection {
+    /// The skeleton map as (joint, role) pairs.
+    pub fn overrides(&self) -> Vec<(String, String)> {
+        pairs(&self.map)
+    }
+
+    pub fn variance(&self) -> f64 {
+        self.variance.unwrap_or(DEFAULT_VARIANCE)
+    }
+
+    pub fn rule(&self) -> ConstraintRule {
+        let d = ConstraintRule::default();
+        let c = &self.constraints;
+        ConstraintRule {
+            min_weight: c.min_weight.unwrap_or(d.min_weight),
+            bone_margin: c.bone_margin.unwrap_or(d.bone_margin),
+            fraction: c.fraction.unwrap_or(d.fraction),
+        }
+    }
+
+    pub fn constraint_weight(&self) -> f64 {
+        self.constraints.weight.unwrap_or(DEFAULT_CONSTRAINT_WEIGHT)
+    }
+
+    /// Checks the settings' ranges; `captured` are the names of the captured clips when known.
+    pub fn check(&self, captured: Option<&[String]>) -> Result<()> {
+        let bad = |what: String| Err(Error::invalid(format!("[rig] {what}")));
+        if let Some(s) = self.skeleton.scale {
+            if !(s.is_finite() && s > 0.0) {
+                return bad(format!("skeleton scale = {s} must be a positive number"));
+            }
+        }
+        if let Some(v) = self.variance {
+            if !(v > 0.0 && v <= 1.0) {
+                return bad(format!("variance = {v} must be in (0, 1]"));
+            }
+        }
+        let c = &self.constraints;
+        let ranges = [
+            ("fraction", c.fraction, 0.0, 1.0),
+            ("min_weight", c.min_weight, 0.0, 1.0),
+            ("bone_margin", c.bone_margin, 0.0, 0.5),
+        ];
+        for (key, value, low, high) in ranges {
+            if let Some(v) = value {
+                if !(v > low && v <= high) {
+                    return bad(format!("constraints {key} = {v} must be in ({low}, {high}]"));
+                }
+            }
+        }
+        if let Some(w) = c.weight {
+            if !(w.is_finite() && w > 0.0) {
+                return bad(format!("constraints weight = {w} must be a positive number"));
+            }
+        }
+        if let (ReferenceSpec::Clip { clip, .. }, Some(names)) = (&self.reference, captured) {
+            if !names.contains(clip) {
+                return bad(format!(
+                    "reference = {{ clip = \"{clip}\" }}: no captured [[clip]] (OBJ or glTF) has that name"
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_both_references_and_the_overrides() {
+        let rig: RigSection = toml::from_str(
+            "reference = { obj = \"rest.obj\" }\nskeleton = { bvh = \"rig.bvh\", scale = 0.01 }\nmap = { Hip = \"hips\" }\nconstraints = { fraction = 0.2 }\n",
+        )
+        .unwrap();
+        assert_eq!(rig.reference, ReferenceSpec::Obj { obj: "rest.obj".into() });
+        assert_eq!(rig.skeleton.scale, Some(0.01));
+        assert_eq!(rig.weights, WeightsSpec::BoneHeat);
+        assert_eq!(rig.overrides(), [("Hip".to_string(), "hips".to_string())]);
+        assert_eq!(rig.rule().fraction, 0.2);
+        assert_eq!(rig.rule().min_weight, ConstraintRule::default().min_weight);
+        rig.check(None).unwrap();
+        let rig: RigSection =
+            toml::from_str("reference = { clip = \"walk\", frame = 3 }\nskeleton = { bvh = \"rig.bvh\" }\n").unwrap();
+        assert_eq!(
+            rig.reference,
+            ReferenceSpec::Clip {
+                clip: "walk".into(),
+                frame: 3
+            }
+        );
+        let e = rig.check(Some(&["run".to_string()])).unwrap_err().to_string();
+        assert!(e.contains("no captured [[clip]]"), "{e}");
+    }
+
+    #[test]
+    fn bad_settings_are_named() {
+        let base = "skeleton = { bvh = \"rig.bvh\" }\n";
+        for (extra, says) in [
+            ("weights = \"gltf\"", "unknown variant `gltf`"),
+            ("variance = 1.5", "variance = 1.5"),
+            ("constraints = { fraction = 0 }", "fraction = 0"),
+            ("constraints = { weigth = 3 }", "weigth"),
+            ("reference = { obj = \"a.obj\", frame = 2 }", "reference is { obj"),
+        ] {
+            let reference = if extra.starts_with("reference") { "" } else { "reference = { obj = \"rest.obj\" }\n" };
+            let text = format!("{base}{reference}{extra}\n");
+            let e = match toml::from_str::<RigSection>(&text) {
+                Ok(rig) => rig.check(None).unwrap_err().to_string(),
+                Err(e) => e.to_string(),
+            };
+            assert!(e.contains(says), "{extra}: {e}");
+        }
+    }
+}

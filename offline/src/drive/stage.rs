@@ -1,0 +1,213 @@
+//! The skeleton-driven stage of a build (paper section V-A): rigs the reference mesh
+//! ([`crate::drive::spec::RigSection`]), learns the space of the captured clips, and turns each
+//! `source = { bvh = ... }` clip into frames of the character, so every later stage (edits,
+//! spaces, transitions, encoding, export) treats it like any clip.
+//!
+//! Everything that can be refused is checked before the first clip is driven: the rig (reference
+//! mesh, skeleton, fit), every BVH file (readable, frames, joints mapped).
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use glam::DVec3;
+
+use super::constraints::select_constraints;
+use super::skeleton_driver::{CapturedSpace, Deform, SkeletonDriver};
+use super::spec::{BvhSource, ReferenceSpec, RigSection};
+use crate::character::{Character, Sequence};
+use crate::error::{Context, Error, Result};
+use crate::import::bvh::Bvh;
+use crate::progress::Progress;
+use crate::rig::retarget::retarget;
+use crate::rig::{Convention, Rig, RigSkeleton};
+
+/// One skeleton-driven clip to make.
+#[derive(Debug, Clone)]
+pub struct DriveJob {
+    /// How errors name the clip (e.g. "[[clip]] #3 (clip 'dance', source 'dance.bvh')").
+    pub label: String,
+    pub name: String,
+    pub source: BvhSource,
+    /// `source.bvh` resolved against the manifest's folder.
+    pub path: PathBuf,
+    pub deform: Deform,
+    pub fps: f32,
+    pub looping: bool,
+    /// Inclusive range of frames to keep (after resampling to `fps`).
+    pub frames: Option<[usize; 2]>,
+}
+
+/// What the stage made of one clip.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DrivenSummary {
+    pub name: String,
+    pub frames: usize,
+    pub deform: Deform,
+    /// The naming convention the BVH's joints were recognised by.
+    pub convention: Option<Convention>,
+    /// Wall-clock seconds per frame, after the once-per-clip factorisation.
+    pub seconds_per_frame: f64,
+}
+
+/// What the stage built.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DriveSummary {
+    pub constraints: usize,
+    /// Components of the learned space (0 when no clip uses it).
+    pub components: usize,
+    pub clips: Vec<DrivenSummary>,
+}
+
+/// Reads the rig of `section` for `character` (its captured clips; may have none when the
+/// reference is an OBJ). `resolve` turns a path as written into one to open.
+pub fn load_rig(section: &RigSection, character: &Character, resolve: &dyn Fn(&str) -> PathBuf) -> Result<Rig> {
+    let (reference, triangles) = match &section.reference {
+        ReferenceSpec::Obj { obj } => {
+            let mesh = crate::import::obj::load_frame(&resolve(obj)).with_context(|| format!("[rig] reference '{obj}'"))?;
+            if !character.sequences.is_empty()
+                && (mesh.positions.len() != character.vertex_count || mesh.triangles != character.triangles)
+            {
+                return Err(Error::inconsistent(format!(
+                    "[rig] reference '{obj}' ({} vertices, {} triangles) does not have the captured clips' topology ({} vertices, {} triangles)",
+                    mesh.positions.len(),
+                    mesh.triangles.len(),
+                    character.vertex_count,
+                    character.triangles.len()
+                )));
+            }
+            (mesh.positions, mesh.triangles)
+        }
+        ReferenceSpec::Clip { clip, frame } => {
+            let seq = character.sequence(clip).ok_or_else(|| {
+                Error::invalid(format!("[rig] reference = {{ clip = \"{clip}\" }}: no captured clip has that name"))
+            })?;
+            let positions = seq.frames.get(*frame).ok_or_else(|| {
+                Error::invalid(format!(
+                    "[rig] reference = {{ clip = \"{clip}\", frame = {frame} }}: the clip has {} frames",
+                    seq.frames.len()
+                ))
+            })?;
+            (positions.clone(), character.triangles.clone())
+        }
+    };
+    let written = &section.skeleton.bvh;
+    let bvh = Bvh::load(&resolve(written)).with_context(|| format!("[rig] skeleton '{written}'"))?;
+    let skeleton = RigSkeleton::from_bvh(&bvh, section.skeleton.scale.unwrap_or(1.0))
+        .map_err(Error::from)
+        .with_context(|| format!("[rig] skeleton '{written}'"))?;
+    let reference: Vec<DVec3> = reference.iter().map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)).collect();
+    Rig::new(reference, triangles, skeleton, &section.overrides())
+        .map_err(Error::from)
+        .with_context(|| format!("[rig] skeleton '{written}' in the reference mesh"))
+}
+
+/// Makes the frames of every job with the rig of `section`, learning the space from every frame
+/// of `character`'s (captured) sequences. Returns the sequences in job order.
+pub fn drive_clips(
+    section: &RigSection,
+    character: &Character,
+    resolve: &dyn Fn(&str) -> PathBuf,
+    jobs: &[DriveJob],
+    progress: &dyn Progress,
+) -> Result<(Vec<Sequence>, DriveSummary)> {
+    let rig = load_rig(section, character, resolve)?;
+    // Every source is read and retargeted before any clip is driven.
+    let mut motions = Vec::with_capacity(jobs.len());
+    for job in jobs {
+        let bvh = Bvh::load(&job.path).with_context(|| job.label.clone())?;
+        let retargeted = retarget(&bvh, &job.source.overrides(), &rig.skeleton, &rig.roles, job.fps as f64)
+            .map_err(Error::from)
+            .with_context(|| format!("{}: BVH file {}", job.label, job.path.display()))?;
+        let mut samples = retargeted.samples;
+        if let Some([first, last]) = job.frames {
+            if last >= samples.len() {
+                return Err(Error::invalid(format!(
+                    "{}: frames = [{first}, {last}], but the clip has {} frames at {} fps (0..={})",
+                    job.label,
+                    samples.len(),
+                    job.fps,
+                    samples.len() - 1
+                )));
+            }
+            samples = samples[first..=last].to_vec();
+        }
+        motions.push((samples, retargeted.convention));
+    }
+    let learned = jobs
+        .iter()
+        .any(|j| matches!(j.deform, Deform::Learned | Deform::LearnedWorld));
+    let space = if learned {
+        let frames: Vec<&[[f32; 3]]> = character
+            .sequences
+            .iter()
+            .flat_map(|s| s.frames.iter().map(|f| f.as_slice()))
+            .collect();
+        if frames.is_empty() {
+            let job = jobs.iter().find(|j| matches!(j.deform, Deform::Learned | Deform::LearnedWorld));
+            return Err(Error::invalid(format!(
+                "{}: deform = \"{}\" learns from the captured clips, and the manifest has none (add OBJ or glTF clips, or use deform = \"lbs\" or \"laplacian\")",
+                job.map_or("", |j| j.label.as_str()),
+                job.map_or("learned", |j| j.deform.name())
+            )));
+        }
+        progress.stage("learn", 1);
+        let space = CapturedSpace::learn(&rig, frames.iter().copied(), section.variance())
+            .map_err(|e| Error::solve(format!("learning the captured clips' space: {e}")))?;
+        progress.step(&format!("{} frames, {} components", frames.len(), space.local.basis.len()));
+        progress.finish();
+        Some(space)
+    } else {
+        None
+    };
+    let constraints = select_constraints(&rig, &section.rule());
+    if constraints.is_empty() {
+        return Err(Error::inconsistent(
+            "[rig]: no vertex qualifies as a constraint (none is dominated by one bone away from its joints); lower constraints min_weight or bone_margin",
+        ));
+    }
+    progress.stage("drive", jobs.len());
+    let mut sequences = Vec::with_capacity(jobs.len());
+    let mut clips = Vec::with_capacity(jobs.len());
+    for (job, (samples, convention)) in jobs.iter().zip(motions) {
+        let driver = SkeletonDriver::new(
+            &rig,
+            job.deform,
+            space.as_ref(),
+            &constraints,
+            section.constraint_weight(),
+        )
+        .map_err(Error::from)
+        .with_context(|| job.label.clone())?;
+        let started = Instant::now();
+        let mut seq = driver
+            .clip(&job.name, &samples, job.fps as f64)
+            .map_err(Error::from)
+            .with_context(|| job.label.clone())?;
+        let seconds = started.elapsed().as_secs_f64();
+        seq.looping = job.looping;
+        progress.step(&format!(
+            "{}: {} frames, {}, {:.1} ms/frame",
+            job.name,
+            seq.frames.len(),
+            job.deform.name(),
+            1e3 * seconds / seq.frames.len().max(1) as f64
+        ));
+        clips.push(DrivenSummary {
+            name: job.name.clone(),
+            frames: seq.frames.len(),
+            deform: job.deform,
+            convention,
+            seconds_per_frame: seconds / seq.frames.len().max(1) as f64,
+        });
+        sequences.push(seq);
+    }
+    progress.finish();
+    Ok((
+        sequences,
+        DriveSummary {
+            constraints: constraints.len(),
+            components: space.as_ref().map_or(0, |s| s.local.basis.len()),
+            clips,
+        },
+    ))
+}
