@@ -133,7 +133,11 @@ fn a_bvh_clip_in_the_manifest_becomes_a_clip_like_any_other() {
     let p = performer();
     // The hop as the performer would have been captured doing it (its ground truth).
     let truth = p
-        .capture_bvh("hop", &Bvh::load(&dir.path().join("hop.bvh")).unwrap(), &CaptureOptions::default())
+        .capture_bvh(
+            "hop",
+            &Bvh::load(&dir.path().join("hop.bvh")).unwrap(),
+            &CaptureOptions::default(),
+        )
         .unwrap();
     let mut errors = Vec::new();
     for deform in ["lbs", "learned"] {
@@ -201,7 +205,10 @@ fn bad_rigs_and_bad_bvh_files_are_refused_by_name_and_the_pack_stays() {
         format!("{}MOTION\nFrames: 0\nFrame Time: 0.0333333\n", &hop_text[..header_end]),
     )
     .unwrap();
-    refused(&manifest("lbs").replace("hop.bvh", "empty.bvh"), &["empty.bvh", "no frames"]);
+    refused(
+        &manifest("lbs").replace("hop.bvh", "empty.bvh"),
+        &["empty.bvh", "no frames"],
+    );
     // Joints no convention knows, then mapped by hand; a map naming a joint the file lacks.
     std::fs::write(d.join("renamed.bvh"), hop_text.replace("lower_leg_l", "shin_left")).unwrap();
     let renamed = manifest("lbs").replace("hop.bvh", "renamed.bvh");
@@ -219,7 +226,10 @@ fn bad_rigs_and_bad_bvh_files_are_refused_by_name_and_the_pack_stays() {
         &["hop.bvh", "'LeftUpLeg'", "does not have"],
     );
     // A missing clip file.
-    refused(&manifest("lbs").replace("hop.bvh", "none.bvh"), &["clip 'hop'", "none.bvh"]);
+    refused(
+        &manifest("lbs").replace("hop.bvh", "none.bvh"),
+        &["clip 'hop'", "none.bvh"],
+    );
     // Bad rigs: the skeleton in centimetres, a reference of another topology, no [rig] at all.
     refused(
         &manifest("lbs").replace("{ bvh = \"rig.bvh\" }", "{ bvh = \"rig.bvh\", scale = 100 }"),

@@ -46,6 +46,6 @@ pub use motion::MotionView;
 pub use normals::vertex_normals;
 pub use pack::{motion_of, ClipView, Pack};
 pub use playback::{ClipPlayer, EndMode, SampleError};
-pub use space::{SpaceView, Weights};
+pub use space::{correction_key_phase, correction_keys, SpaceView, Weights};
 pub use surfpack_formats as formats;
 pub use surfpack_formats::{Motion, PackError, RootKey};

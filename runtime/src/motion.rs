@@ -32,12 +32,12 @@ impl<'a> MotionView<'a> {
         }
     }
 
-    /// Whether it comes round again after its cycle: a looping clip, or any space (its sources
-    /// are cycles).
+    /// Whether it comes round again after its cycle: a looping clip, or a space whose sources
+    /// loop ([`SpaceView::looping`]). One that does not plays once and holds its last frame.
     pub fn loops(&self) -> bool {
         match self {
             MotionView::Clip(c) => c.looping(),
-            MotionView::Space(_) => true,
+            MotionView::Space(s) => s.looping(),
         }
     }
 

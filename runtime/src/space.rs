@@ -56,6 +56,31 @@ fn bilinear(x: [f32; 2], size: [usize; 2]) -> impl Iterator<Item = (usize, f32)>
         .map(move |(ci, cj, w)| (cj * size[0] + ci, w))
 }
 
+/// The two correction keys around `phase` and the weight of the second, for `keys` phase keys
+/// (at least 1). A looping space's keys sit at `k / keys` and wrap from the last to the first; a
+/// space that plays once has them at `k / (keys - 1)`, first at its start and last at its end,
+/// and does not wrap.
+pub fn correction_keys(phase: f32, keys: usize, looping: bool) -> (usize, usize, f32) {
+    if looping || keys < 2 {
+        let kx = (phase - libm::floorf(phase)) * keys as f32;
+        let k0 = (libm::floorf(kx) as usize).min(keys.saturating_sub(1));
+        (k0, (k0 + 1) % keys.max(1), kx - k0 as f32)
+    } else {
+        let kx = phase.clamp(0.0, 1.0) * (keys - 1) as f32;
+        let k0 = (libm::floorf(kx) as usize).min(keys - 2);
+        (k0, k0 + 1, kx - k0 as f32)
+    }
+}
+
+/// The phase of correction key `k` of `keys` (see [`correction_keys`]).
+pub fn correction_key_phase(k: usize, keys: usize, looping: bool) -> f32 {
+    if looping || keys < 2 {
+        k as f32 / keys.max(1) as f32
+    } else {
+        k as f32 / (keys - 1) as f32
+    }
+}
+
 impl<'a> SpaceView<'a> {
     pub fn name(&self) -> &'a str {
         self.space.name.as_str()
@@ -82,6 +107,13 @@ impl<'a> SpaceView<'a> {
     /// Clip index of source `i`.
     pub fn source_clip(&self, i: usize) -> usize {
         self.space.sources[i].to_native() as usize
+    }
+
+    /// Whether the space comes round again after its cycle: when its sources loop. A space of
+    /// clips that play once (jumps of several heights) plays once, from its first phase to its
+    /// last.
+    pub fn looping(&self) -> bool {
+        (0..self.source_count()).all(|s| self.pack.clip(self.source_clip(s)).is_some_and(|c| c.looping()))
     }
 
     /// The blend coordinate that gives parameter value `p` (clamped to the ranges), read from
@@ -210,7 +242,8 @@ impl<'a> SpaceView<'a> {
     }
 
     /// Adds the correction at blend coordinate `u` and `phase` to `out`: bilinear over the
-    /// correction lattice, linear between the two nearest phase keys (wrapping round the cycle).
+    /// correction lattice, linear between the two nearest phase keys (wrapping round the cycle
+    /// of a looping space only, [`correction_keys`]).
     fn add_correction(&self, u: [f32; 2], phase: f32, out: &mut [[f32; 3]]) {
         let Some(c) = self.space.corrections.as_ref() else {
             return;
@@ -220,10 +253,7 @@ impl<'a> SpaceView<'a> {
         let spc = c.samples_per_cell.to_native() as usize;
         let keys = c.phase_keys.to_native() as usize;
         let lattice = [(g0 - 1) * spc + 1, (g1 - 1) * spc + 1];
-        let kx = (phase - libm::floorf(phase)) * keys as f32;
-        let k0 = (libm::floorf(kx) as usize).min(keys - 1);
-        let g = kx - k0 as f32;
-        let k1 = (k0 + 1) % keys;
+        let (k0, k1, g) = correction_keys(phase, keys, self.looping());
         for (sample, ws) in bilinear([u[0] * spc as f32, u[1] * spc as f32], lattice) {
             for (k, wk) in [(k0, 1.0 - g), (k1, g)] {
                 let index = sample * keys + k;

@@ -289,8 +289,12 @@ impl Manifest {
         }
         if let Some(rig) = &self.rig {
             // Captured clips' names are known when every one names itself.
-            let captured: Option<Vec<String>> =
-                self.clips.iter().filter(|c| !c.source.is_bvh()).map(|c| c.name.clone()).collect();
+            let captured: Option<Vec<String>> = self
+                .clips
+                .iter()
+                .filter(|c| !c.source.is_bvh())
+                .map(|c| c.name.clone())
+                .collect();
             rig.check(captured.as_deref())?;
         }
         crate::edit::spec::check_entries(&self.edits)?;

@@ -232,7 +232,11 @@ mod tests {
             ("constraints = { weigth = 3 }", "weigth"),
             ("reference = { obj = \"a.obj\", frame = 2 }", "reference is { obj"),
         ] {
-            let reference = if extra.starts_with("reference") { "" } else { "reference = { obj = \"rest.obj\" }\n" };
+            let reference = if extra.starts_with("reference") {
+                ""
+            } else {
+                "reference = { obj = \"rest.obj\" }\n"
+            };
             let text = format!("{base}{reference}{extra}\n");
             let e = match toml::from_str::<RigSection>(&text) {
                 Ok(rig) => rig.check(None).unwrap_err().to_string(),

@@ -63,7 +63,8 @@ pub struct DriveSummary {
 pub fn load_rig(section: &RigSection, character: &Character, resolve: &dyn Fn(&str) -> PathBuf) -> Result<Rig> {
     let (reference, triangles) = match &section.reference {
         ReferenceSpec::Obj { obj } => {
-            let mesh = crate::import::obj::load_frame(&resolve(obj)).with_context(|| format!("[rig] reference '{obj}'"))?;
+            let mesh =
+                crate::import::obj::load_frame(&resolve(obj)).with_context(|| format!("[rig] reference '{obj}'"))?;
             if !character.sequences.is_empty()
                 && (mesh.positions.len() != character.vertex_count || mesh.triangles != character.triangles)
             {
@@ -79,7 +80,9 @@ pub fn load_rig(section: &RigSection, character: &Character, resolve: &dyn Fn(&s
         }
         ReferenceSpec::Clip { clip, frame } => {
             let seq = character.sequence(clip).ok_or_else(|| {
-                Error::invalid(format!("[rig] reference = {{ clip = \"{clip}\" }}: no captured clip has that name"))
+                Error::invalid(format!(
+                    "[rig] reference = {{ clip = \"{clip}\" }}: no captured clip has that name"
+                ))
             })?;
             let positions = seq.frames.get(*frame).ok_or_else(|| {
                 Error::invalid(format!(
@@ -95,7 +98,10 @@ pub fn load_rig(section: &RigSection, character: &Character, resolve: &dyn Fn(&s
     let skeleton = RigSkeleton::from_bvh(&bvh, section.skeleton.scale.unwrap_or(1.0))
         .map_err(Error::from)
         .with_context(|| format!("[rig] skeleton '{written}'"))?;
-    let reference: Vec<DVec3> = reference.iter().map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)).collect();
+    let reference: Vec<DVec3> = reference
+        .iter()
+        .map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
+        .collect();
     Rig::new(reference, triangles, skeleton, &section.overrides())
         .map_err(Error::from)
         .with_context(|| format!("[rig] skeleton '{written}' in the reference mesh"))
@@ -143,7 +149,9 @@ pub fn drive_clips(
             .flat_map(|s| s.frames.iter().map(|f| f.as_slice()))
             .collect();
         if frames.is_empty() {
-            let job = jobs.iter().find(|j| matches!(j.deform, Deform::Learned | Deform::LearnedWorld));
+            let job = jobs
+                .iter()
+                .find(|j| matches!(j.deform, Deform::Learned | Deform::LearnedWorld));
             return Err(Error::invalid(format!(
                 "{}: deform = \"{}\" learns from the captured clips, and the manifest has none (add OBJ or glTF clips, or use deform = \"lbs\" or \"laplacian\")",
                 job.map_or("", |j| j.label.as_str()),
@@ -153,7 +161,11 @@ pub fn drive_clips(
         progress.stage("learn", 1);
         let space = CapturedSpace::learn(&rig, frames.iter().copied(), section.variance())
             .map_err(|e| Error::solve(format!("learning the captured clips' space: {e}")))?;
-        progress.step(&format!("{} frames, {} components", frames.len(), space.local.basis.len()));
+        progress.step(&format!(
+            "{} frames, {} components",
+            frames.len(),
+            space.local.basis.len()
+        ));
         progress.finish();
         Some(space)
     } else {

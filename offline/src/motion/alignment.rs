@@ -215,7 +215,31 @@ pub fn align(sources: &[&Sequence], phase_samples: Option<u32>) -> Result<Alignm
             )));
         }
     }
-    let cycles: Vec<Cycle> = sources.iter().map(|s| detect_cycle(s)).collect();
+    // Loop or not comes from the clips: a space of looping clips loops; one of clips that play
+    // once (jumps of several heights) plays once, each source whole, first frame to last.
+    let once = !reference.looping;
+    if let Some(odd) = sources.iter().find(|s| s.looping == once) {
+        return Err(Error::solve(format!(
+            "source '{}' {} but '{}' {}: a space's sources either all loop (it loops) or none does (it plays once)",
+            odd.name,
+            if odd.looping { "loops" } else { "does not loop" },
+            reference.name,
+            if reference.looping { "does" } else { "does not" }
+        )));
+    }
+    let cycles: Vec<Cycle> = sources
+        .iter()
+        .map(|s| {
+            if once {
+                Cycle {
+                    start: 0,
+                    length: s.frames.len() - 1,
+                }
+            } else {
+                detect_cycle(s)
+            }
+        })
+        .collect();
     let longest = cycles.iter().map(|c| c.length).max().unwrap_or(1);
     let p = phase_samples.unwrap_or(((2 * longest) as u32).max(16));
     if p == 0 {

@@ -10,7 +10,7 @@
 
 use crate::error::{Error, Result};
 use surfpack_formats::BlendCorrections;
-use surfpack_runtime::{MotionView, Pack, ScratchBuffer, SpaceView, Weights};
+use surfpack_runtime::{correction_key_phase, correction_keys, MotionView, Pack, ScratchBuffer, SpaceView, Weights};
 
 /// A full (offline) nonlinear blend of time-aligned source meshes.
 pub trait NonlinearBlend {
@@ -103,6 +103,8 @@ pub fn nonlinear_at(
 struct Table {
     spc: usize,
     keys: usize,
+    /// Whether the keys wrap round the cycle (the space loops).
+    looping: bool,
     columns: usize,
     rows: usize,
     /// `[sample * keys + key]` -> `3n` values.
@@ -122,10 +124,7 @@ impl Table {
         };
         let (si, a) = cell(u[0] * self.spc as f32, self.columns - 1);
         let (sj, b) = cell(u[1] * self.spc as f32, self.rows - 1);
-        let kx = (phase - phase.floor()) * self.keys as f32;
-        let k0 = (kx.floor() as usize).min(self.keys - 1);
-        let g = kx - k0 as f32;
-        let k1 = (k0 + 1) % self.keys;
+        let (k0, k1, g) = correction_keys(phase, self.keys, self.looping);
         for (ci, cj, ws) in [
             (si, sj, (1.0 - a) * (1.0 - b)),
             (si + 1, sj, a * (1.0 - b)),
@@ -173,6 +172,8 @@ pub fn build_corrections(
     let [g0, g1] = space.grid();
     let diag = bbox_diagonal(&source_meshes(&space, 0.0, n)[0]);
     let mut spc = 10usize;
+    // A space that plays once has keys at both ends of its phase range, which do not wrap.
+    let looping = space.looping();
     let phase_frames = (MotionView::Space(space).frames_per_cycle([0.0, 0.0]).round() as usize).max(4);
     // Start with a key every other frame of the first source's cycle.
     let mut keys = phase_frames.div_ceil(2).max(4);
@@ -183,7 +184,7 @@ pub fn build_corrections(
         let rows = (g1 - 1) * spc + 1;
         let mut diffs = vec![Vec::new(); columns * rows * keys];
         for k in 0..keys {
-            let phase = k as f32 / keys as f32;
+            let phase = correction_key_phase(k, keys, looping);
             let prepared = blender.prepare(&source_meshes(&space, phase, n))?;
             for j in 0..rows {
                 for i in 0..columns {
@@ -201,6 +202,7 @@ pub fn build_corrections(
         let table = Table {
             spc,
             keys,
+            looping,
             columns,
             rows,
             diffs,
@@ -271,7 +273,7 @@ fn probe(space: &SpaceView<'_>, blender: &dyn NonlinearBlend, table: &Table, n: 
     // Blend-coordinate midpoints at a few key phases.
     for q in 0..probe_keys {
         let k = q * table.keys / probe_keys;
-        let phase = k as f32 / table.keys as f32;
+        let phase = correction_key_phase(k, table.keys, table.looping);
         let prepared = blender.prepare(&source_meshes(space, phase, n))?;
         for j in 0..table.rows.max(2) - 1 {
             for i in 0..table.columns - 1 {
@@ -289,7 +291,13 @@ fn probe(space: &SpaceView<'_>, blender: &dyn NonlinearBlend, table: &Table, n: 
     // Mid-key phases at a few lattice samples (including the middle of the grid).
     for q in 0..probe_keys {
         let k = q * table.keys / probe_keys;
-        let phase = (k as f32 + 0.5) / table.keys as f32;
+        let phase = if table.looping {
+            (k as f32 + 0.5) / table.keys as f32
+        } else {
+            // Between key k and the next, the last key being the space's end.
+            let k = k.min(table.keys - 2);
+            (k as f32 + 0.5) / (table.keys - 1) as f32
+        };
         let prepared = blender.prepare(&source_meshes(space, phase, n))?;
         for (i, j) in [(table.columns / 2, table.rows / 2), (table.columns / 4, table.rows / 4)] {
             let u = [i as f32 * step, j as f32 * step];

@@ -217,8 +217,13 @@ fn learned_key(
         examples.push(out);
     }
     let reference = to_dvec3(reference);
-    let basis = LearnedBasis::learn(&reference, triangles, examples.iter().map(|f| f.as_slice()), DEFAULT_VARIANCE)
-        .map_err(|e| Error::solve(format!("learning the target's space: {e}")))?;
+    let basis = LearnedBasis::learn(
+        &reference,
+        triangles,
+        examples.iter().map(|f| f.as_slice()),
+        DEFAULT_VARIANCE,
+    )
+    .map_err(|e| Error::solve(format!("learning the target's space: {e}")))?;
     let all: Vec<usize> = (0..n).collect();
     let count = ((KEY_CONSTRAINT_FRACTION * n as f64).round() as usize).max(1);
     let vertices = farthest_points(&reference, &all, count, reference[0]);

@@ -202,11 +202,7 @@ impl RigSkeleton {
         if let Some(root) = (0..self.len()).find(|&j| self.joints[j].parent.is_none()) {
             joint(self, root, 0, &mut text, &mut order);
         }
-        let _ = writeln!(
-            text,
-            "MOTION\nFrames: {}\nFrame Time: {frame_time:.9}",
-            poses.len()
-        );
+        let _ = writeln!(text, "MOTION\nFrames: {}\nFrame Time: {frame_time:.9}", poses.len());
         for pose in poses {
             let mut row = Vec::with_capacity(6 + 3 * order.len());
             for (k, &j) in order.iter().enumerate() {
@@ -326,8 +322,16 @@ mod tests {
             let world = bvh.world_transforms(f);
             for (i, j) in skeleton.joints.iter().enumerate() {
                 let b = bvh.joint(&j.name).unwrap();
-                assert!((world[b].translation - expected.positions[i]).length() < 1e-6, "frame {f} {}", j.name);
-                assert!(world[b].rotation.dot(expected.rotations[i]).abs() > 1.0 - 1e-9, "frame {f} {}", j.name);
+                assert!(
+                    (world[b].translation - expected.positions[i]).length() < 1e-6,
+                    "frame {f} {}",
+                    j.name
+                );
+                assert!(
+                    world[b].rotation.dot(expected.rotations[i]).abs() > 1.0 - 1e-9,
+                    "frame {f} {}",
+                    j.name
+                );
             }
         }
     }
