@@ -83,8 +83,11 @@ fn build(mut character: Character, seamless_below: f32, edit: SeamlessEdit) -> (
     (aligned_copy(&bytes).to_vec(), summary)
 }
 
+/// Played world frames.
+type Frames = Vec<Vec<[f32; 3]>>;
+
 /// World frames of `script`, and the frames where transitions start and finish.
-fn play(pack: &Pack<'_>, script: &str, frames: usize) -> (Vec<Vec<[f32; 3]>>, Vec<(usize, usize)>) {
+fn play(pack: &Pack<'_>, script: &str, frames: usize) -> (Frames, Vec<(usize, usize)>) {
     let script = parse_script(script).unwrap();
     let mut out = Vec::new();
     let events = run_script(pack, &script, FPS, frames, ControllerConfig::default(), |_, p, c| {
