@@ -52,7 +52,7 @@ pub struct Scratch<'s> {
     words: &'s mut [u32],
     slot_words: usize,
     /// Slot of source 0: a controller samples the motion it leaves from slot
-    /// `MAX_SOURCES / 2` on ([`Scratch::from_slot`]).
+    /// `MAX_SOURCES / 2` on ([`Scratch::starting_at_slot`]).
     first_slot: usize,
 }
 
@@ -86,7 +86,7 @@ impl<'s> Scratch<'s> {
 
     /// The same scratch with source 0 in slot `first` (relative to this view's), so a second
     /// motion sampled at the same time keeps its own decoded frames.
-    pub(crate) fn from_slot(&mut self, first: usize) -> Scratch<'_> {
+    pub(crate) fn starting_at_slot(&mut self, first: usize) -> Scratch<'_> {
         Scratch {
             words: self.words,
             slot_words: self.slot_words,

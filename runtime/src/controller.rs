@@ -439,7 +439,7 @@ impl Controller {
         add_bridge(pack, self.bridge, out);
         to_world(self.current.world, out);
         if let Some(b) = self.blend {
-            sample_state(pack, &b.from, &mut decode.from_slot(MAX_SOURCES / 2), scratch)?;
+            sample_state(pack, &b.from, &mut decode.starting_at_slot(MAX_SOURCES / 2), scratch)?;
             add_bridge(pack, b.from_bridge, scratch);
             to_world(b.from.world, scratch);
             let a = b.progress;
