@@ -59,7 +59,13 @@ fn main() {
             library.iter().map(|s| s.frames.len()).sum::<usize>(),
             started.elapsed().as_secs_f64()
         );
-        for deform in [Deform::Lbs, Deform::Laplacian, Deform::LearnedWorld, Deform::Learned] {
+        for deform in [
+            Deform::Lbs,
+            Deform::Laplacian,
+            Deform::LearnedWorld,
+            Deform::Learned,
+            Deform::LearnedSkinned,
+        ] {
             let t = Instant::now();
             let driver = SkeletonDriver::new(&rig, deform, Some(&space), &constraints, 10.0).unwrap();
             let factor = ms(t);

@@ -65,7 +65,13 @@ fn learned_deformation_on_clips_never_captured() {
     let body: Vec<usize> = (0..p.vertex_count())
         .filter(|&v| p.secondary.garment[v] < 0.5)
         .collect();
-    let methods = [Deform::Lbs, Deform::Laplacian, Deform::LearnedWorld, Deform::Learned];
+    let methods = [
+        Deform::Lbs,
+        Deform::Laplacian,
+        Deform::LearnedWorld,
+        Deform::Learned,
+        Deform::LearnedSkinned,
+    ];
     // Two walks (near the captured gaits), a kick and a hop (far from them); two conventions.
     for (file, far_from_captures) in [
         ("cmu-mocap-bvh/02_01.bvh", false),

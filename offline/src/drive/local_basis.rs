@@ -38,31 +38,17 @@ impl LocalFrameBasis {
     ) -> Result<Self, BasisError> {
         let lap: SparseMatrix = laplacian::laplacian(reference, triangles);
         let n = reference.len();
-        let neighbours = vertex_neighbours(n, triangles);
         let mut local = LocalFrameBasis {
             reference: reference.to_vec(),
-            neighbours,
+            neighbours: vertex_neighbours(n, triangles),
             basis: LearnedBasis::from_parts(n, vec![0.0; 3 * n], Vec::new(), 1.0),
         };
-        let mut rows = Vec::new();
-        for (frame, example) in examples.into_iter().enumerate() {
-            if example.len() != n {
-                return Err(BasisError::VertexCount {
-                    frame,
-                    found: example.len(),
-                    expected: n,
-                });
-            }
-            let positions = laplacian::to_dvec3(example);
-            let rotations = local.vertex_rotations(&positions);
-            let delta = laplacian::differential_coordinates(&lap, &positions);
-            let turned: Vec<DVec3> = delta.iter().zip(&rotations).map(|(d, r)| r.transpose() * *d).collect();
-            rows.push(stack(&turned));
-        }
-        if rows.is_empty() {
-            return Err(BasisError::NoExamples);
-        }
-        local.basis = LearnedBasis::from_coordinates(n, rows, variance)?;
+        // Each example's coordinates turned back by its one-ring rotations.
+        let basis = LearnedBasis::learn_mapped(&lap, examples, variance, |positions, delta| {
+            let rotations = local.vertex_rotations(positions);
+            delta.iter().zip(&rotations).map(|(d, r)| r.transpose() * *d).collect()
+        })?;
+        local.basis = basis;
         Ok(local)
     }
 

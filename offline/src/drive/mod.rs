@@ -7,6 +7,7 @@
 pub mod constraints;
 pub mod local_basis;
 pub mod skeleton_driver;
+pub mod skinned_frames;
 pub mod spec;
 pub mod stage;
 

@@ -15,6 +15,7 @@ use std::sync::Arc;
 use glam::{DQuat, DVec3};
 
 use super::local_basis::LocalFrameBasis;
+use super::skinned_frames::SkinnedFrameSolver;
 use crate::character::{RootKey, Sequence};
 use crate::edit::basis::{BasisError, LearnedBasis};
 use crate::edit::laplacian_edit::{ConstrainedSystem, Constraints, EditError, LaplacianEditor, SystemKind};
@@ -32,6 +33,10 @@ pub enum Deform {
     Learned,
     /// Eq. 7 in the learned space as the paper builds it (world orientation).
     LearnedWorld,
+    /// As `Learned`, with skinning's own frames (the blend of the bones' rotations) instead of
+    /// each one-ring's fitted rotation: the Woodbury solves are made once per clip
+    /// ([`super::skinned_frames`]).
+    LearnedSkinned,
     /// Plain Laplacian editing toward the constraints (eq. 4, with rotation updates).
     Laplacian,
     /// Linear blend skinning alone.
@@ -39,11 +44,17 @@ pub enum Deform {
 }
 
 impl Deform {
+    /// Whether the method uses the captured clips' learned space.
+    pub fn learns(self) -> bool {
+        matches!(self, Deform::Learned | Deform::LearnedWorld | Deform::LearnedSkinned)
+    }
+
     /// The manifest's name of the method.
     pub fn name(self) -> &'static str {
         match self {
             Deform::Learned => "learned",
             Deform::LearnedWorld => "learned-world",
+            Deform::LearnedSkinned => "learned-skinned",
             Deform::Laplacian => "laplacian",
             Deform::Lbs => "lbs",
         }
@@ -87,6 +98,7 @@ enum Solver {
         local: LocalFrameBasis,
     },
     LearnedWorld(LearnedEditor),
+    LearnedSkinned(Box<SkinnedFrameSolver>),
     Laplacian(Box<LaplacianEditor>),
     Lbs,
 }
@@ -123,6 +135,11 @@ impl<'a> SkeletonDriver<'a> {
                 space.ok_or_else(no_space)?.world.clone(),
                 &constraints,
             )?),
+            Deform::LearnedSkinned => Solver::LearnedSkinned(Box::new(SkinnedFrameSolver::new(
+                rig,
+                &space.ok_or_else(no_space)?.local,
+                &constraints,
+            )?)),
             Deform::Learned => Solver::Learned {
                 system: ConstrainedSystem::new(
                     laplacian::laplacian(&rig.reference, &rig.triangles),
@@ -152,6 +169,7 @@ impl<'a> SkeletonDriver<'a> {
             Solver::Lbs => Ok(skinned),
             Solver::Laplacian(editor) => editor.solve(&targets),
             Solver::LearnedWorld(editor) => editor.solve(&targets),
+            Solver::LearnedSkinned(solver) => solver.solve(pose, &targets),
             Solver::Learned { system, local } => {
                 // The space turned into the skinned mesh's local rotations.
                 let turned = local.turned(&local.vertex_rotations(&skinned));

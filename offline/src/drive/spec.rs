@@ -14,7 +14,7 @@
 //! [[clip]]
 //! name = "dance"
 //! source = { bvh = "dance.bvh" }            # optional: map = { "LeftUpLeg" = "upper_leg_l" }
-//! deform = "learned"                        # "learned" (default) | "laplacian" | "lbs" | "learned-world"
+//! deform = "learned"                        # "learned" (default) | "laplacian" | "lbs" | "learned-world" | "learned-skinned"
 //! fps = 30
 //! ```
 //!

@@ -139,9 +139,7 @@ pub fn drive_clips(
         }
         motions.push((samples, retargeted.convention));
     }
-    let learned = jobs
-        .iter()
-        .any(|j| matches!(j.deform, Deform::Learned | Deform::LearnedWorld));
+    let learned = jobs.iter().any(|j| j.deform.learns());
     let space = if learned {
         let frames: Vec<&[[f32; 3]]> = character
             .sequences
@@ -149,9 +147,7 @@ pub fn drive_clips(
             .flat_map(|s| s.frames.iter().map(|f| f.as_slice()))
             .collect();
         if frames.is_empty() {
-            let job = jobs
-                .iter()
-                .find(|j| matches!(j.deform, Deform::Learned | Deform::LearnedWorld));
+            let job = jobs.iter().find(|j| j.deform.learns());
             return Err(Error::invalid(format!(
                 "{}: deform = \"{}\" learns from the captured clips, and the manifest has none (add OBJ or glTF clips, or use deform = \"lbs\" or \"laplacian\")",
                 job.map_or("", |j| j.label.as_str()),

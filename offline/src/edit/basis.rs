@@ -76,6 +76,18 @@ impl LearnedBasis {
         examples: impl IntoIterator<Item = &'a [[f32; 3]]>,
         variance: f64,
     ) -> Result<Self, BasisError> {
+        Self::learn_mapped(lap, examples, variance, |_, delta| delta)
+    }
+
+    /// As [`learn_with_laplacian`](Self::learn_with_laplacian), with each example's differential
+    /// coordinates passed through `map(positions, coordinates)` before they are learned (e.g.
+    /// turned into per-vertex local frames, as the skeleton-driven space is).
+    pub fn learn_mapped<'a>(
+        lap: &SparseMatrix,
+        examples: impl IntoIterator<Item = &'a [[f32; 3]]>,
+        variance: f64,
+        mut map: impl FnMut(&[DVec3], Vec<DVec3>) -> Vec<DVec3>,
+    ) -> Result<Self, BasisError> {
         if !(variance > 0.0 && variance <= 1.0) {
             return Err(BasisError::Variance(variance));
         }
@@ -90,8 +102,9 @@ impl LearnedBasis {
                     expected: n,
                 });
             }
-            let delta = laplacian::differential_coordinates(lap, &laplacian::to_dvec3(frame));
-            rows.push(stack(&delta));
+            let positions = laplacian::to_dvec3(frame);
+            let delta = laplacian::differential_coordinates(lap, &positions);
+            rows.push(stack(&map(&positions, delta)));
         }
         Self::from_coordinates(n, rows, variance)
     }

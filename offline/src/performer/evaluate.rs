@@ -14,7 +14,7 @@ impl Performer {
     /// The performer's skeleton as a BVH file in the rest mesh's coordinates (metres), rest pose
     /// as frame 0: what `surfpack performer` writes as `rig.bvh`.
     pub fn rig_bvh(&self) -> String {
-        self.skeleton.to_rig().to_bvh()
+        self.skeleton.to_bvh()
     }
 
     /// One capture of `motion` (see [`Performer::capture`]) as MoCap of the performer's
@@ -25,7 +25,7 @@ impl Performer {
         let poses: Vec<crate::rig::Pose> = (0..frames)
             .map(|f| motion.sample(&self.skeleton, fps, f as f64 / fps).pose)
             .collect();
-        self.skeleton.to_rig().to_bvh_motion(&poses, 1.0 / fps)
+        self.skeleton.to_bvh_motion(&poses, 1.0 / fps)
     }
 
     /// A rig of the rest mesh from [`rig_bvh`](Self::rig_bvh), as a user would make it: read

@@ -8,7 +8,7 @@ use crate::rig::{RigError, RoleMap};
 
 /// Retargets `bvh` onto `skeleton`, resampled to `fps` (see [`crate::rig::retarget::retarget`]).
 pub fn retarget(bvh: &Bvh, skeleton: &Skeleton, fps: f64) -> Result<Retargeted, RigError> {
-    rig_retarget::retarget(bvh, &[], &skeleton.to_rig(), &RoleMap::identity(), fps)
+    rig_retarget::retarget(bvh, &[], skeleton, &RoleMap::identity(), fps)
 }
 
 #[cfg(test)]

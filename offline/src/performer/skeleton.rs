@@ -5,48 +5,15 @@
 //! The rest pose is an A-pose (arms 45 degrees down) so that arms and torso stay apart when the
 //! body surface is meshed.
 
+pub use crate::rig::humanoid::{
+    CHEST, FOOT_L, FOOT_R, HAND_L, HAND_R, HEAD, HIPS, LOWER_ARM_L, LOWER_ARM_R, LOWER_LEG_L, LOWER_LEG_R, NECK,
+    SHOULDER_L, SHOULDER_R, SPINE, TOES_L, TOES_R, UPPER_ARM_L, UPPER_ARM_R, UPPER_LEG_L, UPPER_LEG_R,
+};
 pub use crate::rig::skeleton::{aim, frame_rotation, Pose};
-use crate::rig::skeleton::{JointRest, RigJoint, RigSkeleton};
-use glam::{DQuat, DVec3};
-
-/// One joint: where it sits in the rest pose and where its bone ends.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Joint {
-    pub name: &'static str,
-    pub parent: Option<usize>,
-    /// World position of the joint in the rest pose.
-    pub rest: DVec3,
-    /// World position of the bone's far end in the rest pose (the main child, or the tip).
-    pub tail: DVec3,
-}
-
-/// A skeleton, parents before children.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Skeleton {
-    pub joints: Vec<Joint>,
-}
-
-pub const HIPS: usize = 0;
-pub const SPINE: usize = 1;
-pub const CHEST: usize = 2;
-pub const NECK: usize = 3;
-pub const HEAD: usize = 4;
-pub const SHOULDER_L: usize = 5;
-pub const UPPER_ARM_L: usize = 6;
-pub const LOWER_ARM_L: usize = 7;
-pub const HAND_L: usize = 8;
-pub const SHOULDER_R: usize = 9;
-pub const UPPER_ARM_R: usize = 10;
-pub const LOWER_ARM_R: usize = 11;
-pub const HAND_R: usize = 12;
-pub const UPPER_LEG_L: usize = 13;
-pub const LOWER_LEG_L: usize = 14;
-pub const FOOT_L: usize = 15;
-pub const TOES_L: usize = 16;
-pub const UPPER_LEG_R: usize = 17;
-pub const LOWER_LEG_R: usize = 18;
-pub const FOOT_R: usize = 19;
-pub const TOES_R: usize = 20;
+/// The performer's skeleton is a rig skeleton ([`crate::rig::skeleton`]) whose joints are the
+/// humanoid roles, in order.
+pub use crate::rig::skeleton::{RigJoint as Joint, RigSkeleton as Skeleton};
+use glam::DVec3;
 
 /// Mirror partner of each joint (left <-> right; centre joints map to themselves).
 pub fn mirror(joint: usize) -> usize {
@@ -80,31 +47,31 @@ impl Skeleton {
         ];
         let mut joints = vec![
             Joint {
-                name: "hips",
+                name: "hips".into(),
                 parent: None,
                 rest: v(0.0, 0.95, 0.0),
                 tail: v(0.0, 1.07, -0.01),
             },
             Joint {
-                name: "spine",
+                name: "spine".into(),
                 parent: Some(HIPS),
                 rest: v(0.0, 1.07, -0.01),
                 tail: v(0.0, 1.25, -0.01),
             },
             Joint {
-                name: "chest",
+                name: "chest".into(),
                 parent: Some(SPINE),
                 rest: v(0.0, 1.25, -0.01),
                 tail: v(0.0, 1.47, -0.03),
             },
             Joint {
-                name: "neck",
+                name: "neck".into(),
                 parent: Some(CHEST),
                 rest: v(0.0, 1.47, -0.03),
                 tail: v(0.0, 1.57, -0.01),
             },
             Joint {
-                name: "head",
+                name: "head".into(),
                 parent: Some(NECK),
                 rest: v(0.0, 1.57, -0.01),
                 tail: v(0.0, 1.75, 0.0),
@@ -124,7 +91,7 @@ impl Skeleton {
                     (name, parent, rest, tail)
                 };
                 joints.push(Joint {
-                    name,
+                    name: name.to_string(),
                     parent: Some(parent),
                     rest,
                     tail,
@@ -136,93 +103,6 @@ impl Skeleton {
         push(&mut joints, 4..8, false);
         push(&mut joints, 4..8, true);
         Skeleton { joints }
-    }
-
-    pub fn len(&self) -> usize {
-        self.joints.len()
-    }
-
-    /// The skeleton as a rig's: the same joints, in the same order (so the humanoid roles map
-    /// to themselves).
-    pub fn to_rig(&self) -> RigSkeleton {
-        RigSkeleton {
-            joints: self
-                .joints
-                .iter()
-                .map(|j| RigJoint {
-                    name: j.name.to_string(),
-                    parent: j.parent,
-                    rest: j.rest,
-                    tail: j.tail,
-                })
-                .collect(),
-        }
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.joints.is_empty()
-    }
-
-    /// Index of the joint called `name`.
-    pub fn index(&self, name: &str) -> Option<usize> {
-        self.joints.iter().position(|j| j.name == name)
-    }
-
-    /// Rest offset of `joint` from its parent.
-    pub fn rest_offset(&self, joint: usize) -> DVec3 {
-        let j = &self.joints[joint];
-        j.rest - j.parent.map_or(DVec3::ZERO, |p| self.joints[p].rest)
-    }
-
-    /// Unit direction of the bone in the rest pose.
-    pub fn rest_direction(&self, joint: usize) -> DVec3 {
-        let j = &self.joints[joint];
-        (j.tail - j.rest).normalize()
-    }
-
-    pub fn rest_pose(&self) -> Pose {
-        Pose {
-            rotations: vec![DQuat::IDENTITY; self.len()],
-            positions: self.joints.iter().map(|j| j.rest).collect(),
-        }
-    }
-
-    /// Forward kinematics: world pose from the hips position and every joint's rotation relative
-    /// to its parent.
-    pub fn pose_from_local(&self, hips_position: DVec3, local: &[DQuat]) -> Pose {
-        let mut rotations = Vec::with_capacity(self.len());
-        let mut positions = Vec::with_capacity(self.len());
-        for (i, joint) in self.joints.iter().enumerate() {
-            match joint.parent {
-                None => {
-                    rotations.push(local[i].normalize());
-                    positions.push(hips_position);
-                }
-                Some(p) => {
-                    rotations.push((rotations[p] * local[i]).normalize());
-                    positions.push(positions[p] + rotations[p] * self.rest_offset(i));
-                }
-            }
-        }
-        Pose { rotations, positions }
-    }
-
-    /// Local rotations (relative to the parent) of a world pose.
-    pub fn local_rotations(&self, pose: &Pose) -> Vec<DQuat> {
-        self.joints
-            .iter()
-            .enumerate()
-            .map(|(i, j)| match j.parent {
-                None => pose.rotations[i],
-                Some(p) => (pose.rotations[p].inverse() * pose.rotations[i]).normalize(),
-            })
-            .collect()
-    }
-}
-
-impl JointRest for Skeleton {
-    fn joint_rest(&self, joint: usize) -> DVec3 {
-        self.joints[joint].rest
     }
 }
 
@@ -243,13 +123,14 @@ fn right_name(stem: &str) -> &'static str {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use glam::DQuat;
 
     #[test]
     fn humanoid_is_consistent_and_symmetric() {
         let s = Skeleton::humanoid();
         assert_eq!(s.len(), crate::rig::humanoid::ROLES.len());
         for (i, j) in s.joints.iter().enumerate() {
-            assert_eq!(s.index(j.name), Some(i));
+            assert_eq!(s.index(&j.name), Some(i));
             assert_eq!(
                 crate::rig::humanoid::ROLES[i],
                 j.name,

@@ -97,6 +97,38 @@ impl RigSkeleton {
         }
     }
 
+    /// Forward kinematics: world pose from the root's position and every joint's rotation
+    /// relative to its parent.
+    pub fn pose_from_local(&self, root_position: DVec3, local: &[DQuat]) -> Pose {
+        let mut rotations: Vec<DQuat> = Vec::with_capacity(self.len());
+        let mut positions: Vec<DVec3> = Vec::with_capacity(self.len());
+        for (i, joint) in self.joints.iter().enumerate() {
+            match joint.parent {
+                None => {
+                    rotations.push(local[i].normalize());
+                    positions.push(root_position);
+                }
+                Some(p) => {
+                    rotations.push((rotations[p] * local[i]).normalize());
+                    positions.push(positions[p] + rotations[p] * self.rest_offset(i));
+                }
+            }
+        }
+        Pose { rotations, positions }
+    }
+
+    /// Local rotations (relative to the parent) of a world pose.
+    pub fn local_rotations(&self, pose: &Pose) -> Vec<DQuat> {
+        self.joints
+            .iter()
+            .enumerate()
+            .map(|(i, j)| match j.parent {
+                None => pose.rotations[i],
+                Some(p) => (pose.rotations[p].inverse() * pose.rotations[i]).normalize(),
+            })
+            .collect()
+    }
+
     /// Bone segments (rest, tail) per joint, for skinning weights.
     pub fn bones(&self) -> Vec<(DVec3, DVec3)> {
         self.joints.iter().map(|j| (j.rest, j.tail)).collect()
