@@ -11,27 +11,32 @@ use std::time::Instant;
 pub const MAX_FACTOR: usize = 4;
 
 /// Averages each `factor` x `factor` block of `src` into one pixel of `dst`
-/// (`src` must be `factor` times `dst`'s size).
-pub fn downsample(src: &Rasterizer, factor: usize, dst: &mut Rasterizer) {
-    let (w, h) = (dst.width(), dst.height());
-    debug_assert_eq!((src.width(), src.height()), (w * factor, h * factor));
-    let sw = src.width();
-    let pixels = src.pixels();
+/// (`src` must be `factor` times `dst`'s size). `sums` is a row of channel sums, kept by the
+/// caller so that frames do not allocate.
+pub fn downsample(src: &Rasterizer, factor: usize, dst: &mut Rasterizer, sums: &mut Vec<[u32; 3]>) {
+    let w = dst.width();
+    debug_assert_eq!((src.width(), src.height()), (w * factor, dst.height() * factor));
+    sums.resize(w, [0; 3]);
     let samples = (factor * factor) as u32;
-    for (y, row) in dst.pixels_mut().chunks_exact_mut(w).enumerate() {
-        for (x, out) in row.iter_mut().enumerate() {
-            let (mut r, mut g, mut b) = (0u32, 0u32, 0u32);
-            for sy in 0..factor {
-                let start = (y * factor + sy) * sw + x * factor;
-                for &p in &pixels[start..start + factor] {
-                    r += (p >> 16) & 0xff;
-                    g += (p >> 8) & 0xff;
-                    b += p & 0xff;
+    // One block is `factor` source rows of `w * factor` pixels.
+    let blocks = src.pixels().chunks_exact(w * factor * factor);
+    for (out_row, block) in dst.pixels_mut().chunks_exact_mut(w).zip(blocks) {
+        sums.fill([0; 3]);
+        // Row by row through the block, `factor` samples per output pixel: straight-line
+        // loops over slices the compiler can check once.
+        for row in block.chunks_exact(w * factor) {
+            for (sum, px) in sums.iter_mut().zip(row.chunks_exact(factor)) {
+                for &p in px {
+                    sum[0] += (p >> 16) & 0xff;
+                    sum[1] += (p >> 8) & 0xff;
+                    sum[2] += p & 0xff;
                 }
             }
+        }
+        for (out, sum) in out_row.iter_mut().zip(sums.iter()) {
             // Rounded averages.
-            let avg = |sum: u32| (sum + samples / 2) / samples;
-            *out = (avg(r) << 16 | avg(g) << 8 | avg(b)) as Rgb;
+            let avg = |s: u32| (s + samples / 2) / samples;
+            *out = (avg(sum[0]) << 16 | avg(sum[1]) << 8 | avg(sum[2])) as Rgb;
         }
     }
 }
@@ -42,6 +47,8 @@ pub struct FrameTarget {
     image: Rasterizer,
     /// `factor` times the image's size (`None` for factor 1).
     supersampled: Option<Rasterizer>,
+    /// Channel sums of one output row, for [`downsample`].
+    sums: Vec<[u32; 3]>,
 }
 
 impl FrameTarget {
@@ -53,6 +60,7 @@ impl FrameTarget {
             factor,
             image: Rasterizer::new(width, height),
             supersampled: (factor > 1).then(|| Rasterizer::new(width * factor, height * factor)),
+            sums: Vec::with_capacity(width),
         }
     }
 
@@ -83,7 +91,7 @@ impl FrameTarget {
             Some(big) => {
                 let mut times = app.render(big);
                 let t = Instant::now();
-                downsample(big, self.factor, &mut self.image);
+                downsample(big, self.factor, &mut self.image, &mut self.sums);
                 times.raster += t.elapsed();
                 times
             }
@@ -106,7 +114,7 @@ mod tests {
             big.pixels_mut()[i] = rgb(200, 0, 0);
         }
         let mut small = Rasterizer::new(2, 1);
-        downsample(&big, 2, &mut small);
+        downsample(&big, 2, &mut small, &mut Vec::new());
         assert_eq!(small.pixels(), &[rgb(64, 64, 64), rgb(200, 0, 0)]);
     }
 }

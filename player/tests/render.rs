@@ -419,3 +419,60 @@ fn two_processes_running_one_script_write_identical_files() {
     assert!(a == b, "two processes wrote different bytes");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Summed difference from the background over the image, per channel (how much ink).
+fn ink(image: &Rasterizer, background: &Rasterizer) -> f64 {
+    let channel = |p: u32, shift: u32| ((p >> shift) & 0xff) as f64;
+    image
+        .pixels()
+        .iter()
+        .zip(background.pixels())
+        .map(|(&a, &b)| (0..3).map(|k| (channel(a, k * 8) - channel(b, k * 8)).abs()).sum::<f64>())
+        .sum()
+}
+
+#[test]
+fn supersampling_blends_edge_pixels_and_keeps_the_coverage() {
+    use surfpack_player::antialias::FrameTarget;
+    let bytes = surfpack_formats::write::aligned_copy(&shapes::animated_pack(
+        "sphere",
+        &shapes::uv_sphere(0.6, 24, 48),
+        4,
+    ));
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    let (w, h) = (160, 120);
+    let background = Rasterizer::new(w, h);
+    let render = |factor: usize| {
+        let mut app = App::new(pack).unwrap();
+        app.view.ground = false;
+        let mut target = FrameTarget::new(w, h, factor);
+        target.render(&mut app);
+        target.image().pixels().to_vec()
+    };
+    let (plain, smooth) = (render(1), render(2));
+    let as_image = |pixels: &[u32]| {
+        let mut r = Rasterizer::new(w, h);
+        r.pixels_mut().copy_from_slice(pixels);
+        r
+    };
+    let (plain, smooth) = (as_image(&plain), as_image(&smooth));
+    // Without AA a silhouette pixel is the mesh's colour or the background's; with it, most
+    // pixels along the edge (mesh pixels next to background) take a mix of the two.
+    let bg = background.pixels()[0];
+    let at = |r: &Rasterizer, x: usize, y: usize| r.pixels()[y * w + x];
+    let (mut edge, mut mixed) = (0, 0);
+    for y in 1..h - 1 {
+        for x in 1..w - 1 {
+            let next_to_background =
+                [(x - 1, y), (x + 1, y), (x, y - 1), (x, y + 1)].iter().any(|&(i, j)| at(&plain, i, j) == bg);
+            if at(&plain, x, y) != bg && next_to_background {
+                edge += 1;
+                mixed += usize::from(at(&smooth, x, y) != at(&plain, x, y));
+            }
+        }
+    }
+    assert!(edge > 100 && mixed * 2 > edge, "{mixed} of {edge} edge pixels blended");
+    // The coverage is the same: the total ink differs by a few percent at most.
+    let (a, b) = (ink(&plain, &background), ink(&smooth, &background));
+    assert!(a > 0.0 && (a - b).abs() < 0.05 * a, "ink {a} vs {b}");
+}

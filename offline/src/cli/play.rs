@@ -72,6 +72,17 @@ pub fn run(args: Args) -> Result<()> {
     };
     let triangles: Vec<[u32; 3]> = pack.triangles().collect();
     let mut last = None;
+    // A bar for long runs (stderr, drawn only on a terminal; none with --json).
+    let bar = if args.json {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(args.frames as u64)
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("    play [{bar:30}] {pos}/{len} frames {elapsed:>3}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
     let events = run_script(
         &pack,
         &script,
@@ -80,6 +91,7 @@ pub fn run(args: Args) -> Result<()> {
         ControllerConfig::default(),
         |f, positions, controller| {
             last = Some(*controller.current());
+            bar.inc(1);
             let path = args.out.join(format!("{f:05}.{ext}"));
             let bytes = match args.format {
                 Format::Obj => obj::obj_text(&ObjFrame {
@@ -95,6 +107,7 @@ pub fn run(args: Args) -> Result<()> {
         },
     )
     .with_context(|| format!("script {}", args.script.display()))?;
+    bar.finish_and_clear();
     let events: Vec<NamedEvent> = events
         .iter()
         .map(|e| NamedEvent::of(&pack, e.frame, &e.event))
