@@ -4,22 +4,31 @@
 //! - [`pack`]: the archived contents (topology, clips, quantized or coded positions).
 //! - [`coding`]: residuals, alphabet and rANS stream of coded positions, shared by coder and decoder.
 //! - [`validate`]: checks any `&[u8]` once and hands back the zero-copy root.
-//! - [`write`](mod@write): quantizes frames, serializes and (with `std`) writes files atomically.
+//! - [`write`](mod@write) (with `alloc`): quantizes frames, serializes and (with `std`) writes
+//!   files atomically.
+//! - [`message`]: error text in fixed buffers, so rejections are explained without an allocator.
 //!
+//! Features: `std` (default) adds file writing and implies `alloc`, which adds the owned types'
+//! contents and serialization. With neither, reading and validation need no allocator at all.
 //! `docs/FORMAT.md` at the repository root specifies the bytes for readers in other languages.
 #![no_std]
 #![forbid(unsafe_code)]
 
+#[cfg(feature = "alloc")]
 extern crate alloc;
 #[cfg(feature = "std")]
 extern crate std;
 
 pub use rkyv;
 
+#[cfg(not(feature = "alloc"))]
+mod absent;
 pub mod coding;
 pub mod header;
+pub mod message;
 pub mod pack;
 mod read;
+#[cfg(feature = "alloc")]
 pub mod write;
 
 pub use header::{Header, FORMAT_VERSION, HEADER_LEN, MAGIC, PAYLOAD_ALIGN};
@@ -30,9 +39,8 @@ pub use pack::{
     ParameterAxis, ParametricSpace, PositionEncoding, PredictivePositions, QuantizedPositions, RootKey, Topology,
     Transition,
 };
-pub use read::{validate, Checksum};
-
-use alloc::string::String;
+pub use message::{ArchiveError, Message};
+pub use read::{validate, Checksum, MAX_ANGLE, MAX_FPS, MAX_MAGNITUDE, MAX_SECONDS, MIN_FPS};
 
 /// Everything that can be wrong with a pack's bytes.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -51,14 +59,16 @@ pub enum PackError {
     Misaligned { offset: u8 },
     /// The payload's xxh3-64 differs from the header's.
     ChecksumMismatch { stored: u64, computed: u64 },
-    /// The archive is not a well-formed pack of this version.
-    InvalidArchive { reason: String },
+    /// The archive is not a well-formed pack of this version; `reason` names the failed check
+    /// and the path to it (fields, indices), innermost first.
+    InvalidArchive { reason: Message },
     /// The topology contradicts itself.
-    InconsistentTopology { reason: String },
-    /// A clip contradicts itself or the topology.
-    InconsistentClip { clip: String, reason: String },
-    /// A learned basis, parametric space or transition contradicts the rest of the pack.
-    InconsistentSection { section: String, reason: String },
+    InconsistentTopology { reason: Message },
+    /// A clip contradicts itself or the topology, or holds a value outside the bounds.
+    InconsistentClip { clip: Message, reason: Message },
+    /// A learned basis, parametric space or transition contradicts the rest of the pack, or
+    /// holds a value outside the bounds.
+    InconsistentSection { section: Message, reason: Message },
 }
 
 impl core::fmt::Display for PackError {

@@ -6,12 +6,17 @@
 //! Version 2 added the optional sections after `clips` (learned bases, parametric spaces,
 //! transitions); each is a list that is empty when the pack has none.
 
-use alloc::string::String;
-use alloc::vec::Vec;
-use rkyv::{Archive, Deserialize, Serialize};
+#[cfg(not(feature = "alloc"))]
+use crate::absent::{String, Vec};
+#[cfg(feature = "alloc")]
+use alloc::{string::String, vec::Vec};
+use rkyv::Archive;
+#[cfg(feature = "alloc")]
+use rkyv::{Deserialize, Serialize};
 
 /// The root of a pack.
-#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq, Default)]
+#[derive(Archive)]
+#[cfg_attr(feature = "alloc", derive(Serialize, Deserialize, Debug, Clone, PartialEq, Default))]
 #[rkyv(derive(Debug))]
 pub struct PackContents {
     /// The character's name.
@@ -27,7 +32,8 @@ pub struct PackContents {
 }
 
 /// The triangle topology shared by every frame of every clip.
-#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq, Default)]
+#[derive(Archive)]
+#[cfg_attr(feature = "alloc", derive(Serialize, Deserialize, Debug, Clone, PartialEq, Default))]
 #[rkyv(derive(Debug))]
 pub struct Topology {
     pub vertex_count: u32,
@@ -41,7 +47,8 @@ pub struct Topology {
 }
 
 /// One playable clip.
-#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[derive(Archive)]
+#[cfg_attr(feature = "alloc", derive(Serialize, Deserialize, Debug, Clone, PartialEq))]
 #[rkyv(derive(Debug))]
 pub struct Clip {
     pub name: String,
@@ -58,7 +65,8 @@ pub struct Clip {
 
 /// Where the character's root is at one frame: ground-plane translation and heading (radians
 /// about +Y).
-#[derive(Archive, Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Archive, Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "alloc", derive(Serialize, Deserialize))]
 #[rkyv(derive(Debug))]
 pub struct RootKey {
     pub translation: [f32; 3],
@@ -67,7 +75,8 @@ pub struct RootKey {
 
 /// How a clip's vertex positions are stored. New encodings are new variants (and a new format
 /// version).
-#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[derive(Archive)]
+#[cfg_attr(feature = "alloc", derive(Serialize, Deserialize, Debug, Clone, PartialEq))]
 #[rkyv(derive(Debug))]
 pub enum PositionEncoding {
     /// Each coordinate quantized to u16 against the clip's bounds.
@@ -78,7 +87,8 @@ pub enum PositionEncoding {
 
 /// `value = min[axis] + q * step[axis]`, `q` in `0..=65535`. Frame-major: frame `f`, vertex `v`,
 /// axis `a` is `data[(f * vertex_count + v) * 3 + a]`.
-#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[derive(Archive)]
+#[cfg_attr(feature = "alloc", derive(Serialize, Deserialize, Debug, Clone, PartialEq))]
 #[rkyv(derive(Debug))]
 pub struct QuantizedPositions {
     pub min: [f32; 3],
@@ -92,7 +102,8 @@ pub struct QuantizedPositions {
 /// predicted from the frame before. Each frame's prediction residuals are rANS coded
 /// (four interleaved states) with the clip's static frequency tables. [`crate::coding`] gives
 /// the residuals, alphabet and stream precisely; `docs/FORMAT.md` repeats it for other readers.
-#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[derive(Archive)]
+#[cfg_attr(feature = "alloc", derive(Serialize, Deserialize, Debug, Clone, PartialEq))]
 #[rkyv(derive(Debug))]
 pub struct PredictivePositions {
     /// Bounds of the clip's positions (for culling and cameras; decoding does not use them).
@@ -122,7 +133,8 @@ pub struct PredictivePositions {
 
 /// A learned deformation space (paper eq. 5-6): differential coordinates of any pose of the
 /// character, relative to a reference frame, are about `mean + sum_k r_k * component_k`.
-#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[derive(Archive)]
+#[cfg_attr(feature = "alloc", derive(Serialize, Deserialize, Debug, Clone, PartialEq))]
 #[rkyv(derive(Debug))]
 pub struct LearnedBasis {
     /// The reference frame: clip index and frame.
@@ -140,7 +152,8 @@ pub struct LearnedBasis {
 }
 
 /// Which motion a transition leaves or enters.
-#[derive(Archive, Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Archive, Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "alloc", derive(Serialize, Deserialize))]
 #[rkyv(derive(Debug, Clone, Copy, PartialEq, Eq))]
 pub enum Motion {
     /// A clip, by index.
@@ -150,7 +163,8 @@ pub enum Motion {
 }
 
 /// One axis of a space's high-level parameter (e.g. speed in m/s).
-#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[derive(Archive)]
+#[cfg_attr(feature = "alloc", derive(Serialize, Deserialize, Debug, Clone, PartialEq))]
 #[rkyv(derive(Debug))]
 pub struct ParameterAxis {
     pub name: String,
@@ -165,7 +179,8 @@ pub struct ParameterAxis {
 /// `grid[1]` lattice (a 1-D space has `grid[1] == 1`); the blend coordinate `u` is a point in
 /// `[0, grid[0]-1] x [0, grid[1]-1]` and weights the (up to four) surrounding sources
 /// bilinearly. All sources are time-aligned to one common cycle, the phase.
-#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[derive(Archive)]
+#[cfg_attr(feature = "alloc", derive(Serialize, Deserialize, Debug, Clone, PartialEq))]
 #[rkyv(derive(Debug))]
 pub struct ParametricSpace {
     pub name: String,
@@ -197,7 +212,8 @@ pub struct ParametricSpace {
 /// subdivisions per grid cell and axis (10 = weight step 0.1), at `phase_keys` evenly spaced
 /// phases. Sample `s` (row-major over the lattice), key `k`: `3 * vertex_count` i16 values
 /// (xyz interleaved per vertex), scaled by `scale[s * phase_keys + k] / 32767`.
-#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[derive(Archive)]
+#[cfg_attr(feature = "alloc", derive(Serialize, Deserialize, Debug, Clone, PartialEq))]
 #[rkyv(derive(Debug))]
 pub struct BlendCorrections {
     pub samples_per_cell: u32,
@@ -207,7 +223,8 @@ pub struct BlendCorrections {
 }
 
 /// A precomputed transition point (paper section V-B).
-#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[derive(Archive)]
+#[cfg_attr(feature = "alloc", derive(Serialize, Deserialize, Debug, Clone, PartialEq))]
 #[rkyv(derive(Debug))]
 pub struct Transition {
     pub from: Motion,
@@ -242,7 +259,8 @@ pub struct Transition {
 /// The frames are stored as a few displacement modes (the leading singular vectors of the
 /// frames' displacements) and per-frame mode weights: frame `k` is
 /// `sum_j weights[k * r + j] * mode_scale[j] * modes[j] / 32767`.
-#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[derive(Archive)]
+#[cfg_attr(feature = "alloc", derive(Serialize, Deserialize, Debug, Clone, PartialEq))]
 #[rkyv(derive(Debug))]
 pub struct Bridge {
     pub fps: f32,

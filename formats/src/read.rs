@@ -1,17 +1,33 @@
 //! Reading a pack from any `&[u8]`: header, length, checksum, archive validation (bytecheck) and
 //! semantic checks, in that order. After [`validate`] succeeds every later access is zero-copy
-//! and cannot go out of bounds.
+//! and cannot go out of bounds, and every number the runtime computes with is within the
+//! bounds below, so that what opens plays finite (`docs/FORMAT.md`, "What opens, plays
+//! finite"). Nothing here allocates.
 
 use crate::coding;
 use crate::header::{Header, HEADER_LEN, PAYLOAD_ALIGN};
+use crate::message::{message, ArchiveError, Message};
 use crate::pack::{
     ArchivedClip, ArchivedLearnedBasis, ArchivedMotion, ArchivedPackContents, ArchivedParametricSpace,
-    ArchivedPositionEncoding, ArchivedPredictivePositions, ArchivedQuantizedPositions, ArchivedTopology,
-    ArchivedTransition,
+    ArchivedPositionEncoding, ArchivedPredictivePositions, ArchivedQuantizedPositions, ArchivedRootKey,
+    ArchivedTopology, ArchivedTransition,
 };
 use crate::PackError;
-use alloc::format;
-use alloc::string::{String, ToString};
+use rkyv::rend::f32_le;
+
+/// Largest magnitude of any length a pack stores or decodes to, in the pack's units: vertex
+/// positions (every value a clip can decode to), root translations, the space parameter ranges,
+/// texture coordinates, correction and bridge displacements.
+pub const MAX_MAGNITUDE: f32 = 1.0e6;
+/// Largest magnitude of a stored heading, in radians: root paths and a transition's
+/// `align_yaw` (1,600 turns).
+pub const MAX_ANGLE: f32 = 1.0e4;
+/// Frame rates of clips and bridges lie in `[MIN_FPS, MAX_FPS]`.
+pub const MIN_FPS: f32 = 1.0e-3;
+/// See [`MIN_FPS`].
+pub const MAX_FPS: f32 = 1.0e4;
+/// Cycle durations of space sources lie in `(0, MAX_SECONDS]`.
+pub const MAX_SECONDS: f32 = 1.0e6;
 
 /// Whether to hash the payload. Validation proves memory safety either way; only the checksum
 /// catches corruption that still forms a well-typed archive.
@@ -40,32 +56,32 @@ pub fn validate(bytes: &[u8], checksum: Checksum) -> Result<&ArchivedPackContent
             });
         }
     }
-    let root = rkyv::access::<ArchivedPackContents, rkyv::rancor::Error>(payload)
-        .map_err(|e| PackError::InvalidArchive { reason: e.to_string() })?;
+    let root = rkyv::api::low::access::<ArchivedPackContents, ArchiveError>(payload)
+        .map_err(|e| PackError::InvalidArchive { reason: e.0 })?;
     check_semantics(root)?;
     Ok(root)
 }
 
+type Check = Result<(), Message>;
+
 fn check_semantics(root: &ArchivedPackContents) -> Result<(), PackError> {
-    check_topology(&root.topology)?;
+    check_topology(&root.topology).map_err(|reason| PackError::InconsistentTopology { reason })?;
     let vertex_count = root.topology.vertex_count.to_native() as u64;
     for (i, clip) in root.clips.iter().enumerate() {
-        check_clip(clip, vertex_count).map_err(|reason| PackError::InconsistentClip {
-            clip: clip.name.as_str().into(),
+        let named = |reason| PackError::InconsistentClip {
+            clip: message!("{}", clip.name.as_str()),
             reason,
-        })?;
+        };
+        check_clip(clip, vertex_count).map_err(named)?;
         if root.clips[..i].iter().any(|c| c.name == clip.name) {
-            return Err(PackError::InconsistentClip {
-                clip: clip.name.as_str().into(),
-                reason: "two clips have this name".into(),
-            });
+            return Err(named(message!("two clips have this name")));
         }
     }
-    let section = |kind: &str, index: usize, name: &str, reason: String| PackError::InconsistentSection {
+    let section = |kind: &str, index: usize, name: &str, reason: Message| PackError::InconsistentSection {
         section: if name.is_empty() {
-            format!("{kind} {index}")
+            message!("{kind} {index}")
         } else {
-            format!("{kind} {index} '{name}'")
+            message!("{kind} {index} '{name}'")
         },
         reason,
     };
@@ -73,7 +89,11 @@ fn check_semantics(root: &ArchivedPackContents) -> Result<(), PackError> {
         check_basis(root, basis).map_err(|r| section("learned basis", i, "", r))?;
     }
     for (i, space) in root.spaces.iter().enumerate() {
-        check_space(root, space).map_err(|r| section("parametric space", i, space.name.as_str(), r))?;
+        let name = space.name.as_str();
+        check_space(root, space).map_err(|r| section("parametric space", i, name, r))?;
+        if root.spaces[..i].iter().any(|s| s.name == space.name) {
+            return Err(section("parametric space", i, name, message!("two spaces have this name")));
+        }
     }
     for (i, t) in root.transitions.iter().enumerate() {
         check_transition(root, t).map_err(|r| section("transition", i, "", r))?;
@@ -81,60 +101,109 @@ fn check_semantics(root: &ArchivedPackContents) -> Result<(), PackError> {
     Ok(())
 }
 
-fn all_finite<'a>(values: impl IntoIterator<Item = &'a rkyv::rend::f32_le>) -> bool {
-    values.into_iter().all(|v| v.to_native().is_finite())
+/// The index and value of the first entry that is not finite or has a magnitude above `limit`.
+fn first_out_of_bounds<'a>(values: impl IntoIterator<Item = &'a f32_le>, limit: f32) -> Option<(usize, f32)> {
+    values
+        .into_iter()
+        .map(|v| v.to_native())
+        .enumerate()
+        .find(|(_, v)| !(v.abs() <= limit))
 }
 
-fn expect_len(what: &str, found: usize, expected: u64) -> Result<(), String> {
+/// Every value finite with a magnitude of at most `limit`, or an error naming `what`, the entry
+/// and its value.
+fn bounded<'a>(what: &str, values: impl IntoIterator<Item = &'a f32_le>, limit: f32) -> Check {
+    match first_out_of_bounds(values, limit) {
+        None => Ok(()),
+        Some((i, v)) => Err(message!("{what}[{i}] = {v:e} is not finite with magnitude at most {limit:e}")),
+    }
+}
+
+fn all_finite<'a>(what: &str, values: impl IntoIterator<Item = &'a f32_le>) -> Check {
+    match first_out_of_bounds(values, f32::MAX) {
+        None => Ok(()),
+        Some((i, v)) => Err(message!("{what}[{i}] = {v} is not finite")),
+    }
+}
+
+fn expect_len(what: &str, found: usize, expected: u64) -> Check {
     if found as u64 == expected {
         Ok(())
     } else {
-        Err(format!("{what} has {found} entries, expected {expected}"))
+        Err(message!("{what} has {found} entries, expected {expected}"))
     }
 }
 
-fn check_basis(root: &ArchivedPackContents, b: &ArchivedLearnedBasis) -> Result<(), String> {
-    let n3 = root.topology.vertex_count.to_native() as u64 * 3;
-    let clip = root
-        .clips
-        .get(b.clip.to_native() as usize)
-        .ok_or(format!("reference clip {} does not exist", b.clip))?;
-    if b.frame.to_native() >= clip.frame_count.to_native() {
-        return Err(format!(
-            "reference frame {} is past the end of clip '{}'",
-            b.frame, clip.name
-        ));
+fn check_fps(what: &str, fps: f32) -> Check {
+    if (MIN_FPS..=MAX_FPS).contains(&fps) {
+        Ok(())
+    } else {
+        Err(message!("{what} {fps} is not in [{MIN_FPS}, {MAX_FPS}]"))
     }
-    expect_len("mean", b.mean.len(), n3)?;
-    expect_len("components", b.components.len(), b.scale.len() as u64 * n3)?;
-    if !(all_finite(b.mean.iter()) && all_finite(b.scale.iter()) && all_finite([&b.variance_kept])) {
-        return Err("non-finite values".into());
+}
+
+/// Root placements: translations of at most [`MAX_MAGNITUDE`], headings of at most [`MAX_ANGLE`].
+fn check_root_keys<'a>(what: &str, keys: impl IntoIterator<Item = &'a ArchivedRootKey>) -> Check {
+    for (i, k) in keys.into_iter().enumerate() {
+        let yaw = k.yaw.to_native();
+        if !(yaw.abs() <= MAX_ANGLE) {
+            return Err(message!("{what}[{i}].yaw = {yaw:e} is not within +-{MAX_ANGLE:e} radians"));
+        }
+        if let Some((a, v)) = first_out_of_bounds(k.translation.iter(), MAX_MAGNITUDE) {
+            return Err(message!(
+                "{what}[{i}].translation[{a}] = {v:e} is not finite with magnitude at most {MAX_MAGNITUDE:e}"
+            ));
+        }
     }
     Ok(())
 }
 
-fn check_space(root: &ArchivedPackContents, s: &ArchivedParametricSpace) -> Result<(), String> {
+fn check_basis(root: &ArchivedPackContents, b: &ArchivedLearnedBasis) -> Check {
+    let n3 = root.topology.vertex_count.to_native() as u64 * 3;
+    let clip = root
+        .clips
+        .get(b.clip.to_native() as usize)
+        .ok_or_else(|| message!("reference clip {} does not exist", b.clip))?;
+    if b.frame.to_native() >= clip.frame_count.to_native() {
+        return Err(message!(
+            "reference frame {} is past the end of clip '{}'",
+            b.frame,
+            clip.name.as_str()
+        ));
+    }
+    expect_len("mean", b.mean.len(), n3)?;
+    expect_len("components", b.components.len(), b.scale.len() as u64 * n3)?;
+    all_finite("mean", b.mean.iter())?;
+    all_finite("scale", b.scale.iter())?;
+    all_finite("variance_kept", [&b.variance_kept])
+}
+
+fn check_space(root: &ArchivedPackContents, s: &ArchivedParametricSpace) -> Check {
     let [g0, g1] = s.grid.map(|g| g.to_native() as u64);
     if g0 == 0 || g1 == 0 || g0 * g1 != s.sources.len() as u64 {
-        return Err(format!(
+        return Err(message!(
             "grid {g0} x {g1} does not hold its {} sources",
             s.sources.len()
         ));
     }
     let dims = if g1 > 1 { 2 } else { 1 };
     if s.parameters.len() != dims {
-        return Err(format!("{} parameter axes for a {dims}-D space", s.parameters.len()));
+        return Err(message!("{} parameter axes for a {dims}-D space", s.parameters.len()));
     }
     for axis in s.parameters.iter() {
         let (min, max) = (axis.min.to_native(), axis.max.to_native());
-        if !(min.is_finite() && max.is_finite() && min <= max) {
-            return Err(format!("parameter '{}' has range [{min}, {max}]", axis.name));
+        let bounded = min.abs() <= MAX_MAGNITUDE && max.abs() <= MAX_MAGNITUDE;
+        if !(bounded && min <= max) {
+            return Err(message!(
+                "parameter '{}' has range [{min:e}, {max:e}], not an ordered range within +-{MAX_MAGNITUDE:e}",
+                axis.name.as_str()
+            ));
         }
     }
     let n = s.sources.len() as u64;
     let p1 = s.phase_samples.to_native() as u64 + 1;
     if p1 < 2 {
-        return Err("no phase samples".into());
+        return Err(message!("no phase samples"));
     }
     expect_len("phase_to_frame", s.phase_to_frame.len(), n * p1)?;
     expect_len("cycle_duration", s.cycle_duration.len(), n)?;
@@ -143,122 +212,149 @@ fn check_space(root: &ArchivedPackContents, s: &ArchivedParametricSpace) -> Resu
         let clip = root
             .clips
             .get(clip.to_native() as usize)
-            .ok_or(format!("source {i} is clip {clip}, which does not exist"))?;
+            .ok_or_else(|| message!("source {i} is clip {clip}, which does not exist"))?;
         let frames = clip.frame_count.to_native() as f32;
         let table = &s.phase_to_frame[i * p1 as usize..(i + 1) * p1 as usize];
         if !table.iter().all(|f| (0.0..=frames).contains(&f.to_native())) {
-            return Err(format!(
+            return Err(message!(
                 "phase table of source {i} leaves clip '{}' ({frames} frames)",
-                clip.name
+                clip.name.as_str()
             ));
         }
         if table.windows(2).any(|w| w[1].to_native() < w[0].to_native()) {
-            return Err(format!("phase table of source {i} goes backwards"));
+            return Err(message!("phase table of source {i} goes backwards"));
         }
         let d = s.cycle_duration[i].to_native();
-        if !(d.is_finite() && d > 0.0) {
-            return Err(format!("source {i} has cycle duration {d}"));
+        if !(d > 0.0 && d <= MAX_SECONDS) {
+            return Err(message!("source {i} has cycle duration {d:e}, not in (0, {MAX_SECONDS:e}] s"));
         }
     }
-    let root_finite = s
-        .root_path
-        .iter()
-        .all(|k| k.yaw.to_native().is_finite() && all_finite(k.translation.iter()));
-    if !root_finite {
-        return Err("root path holds a non-finite value".into());
-    }
+    check_root_keys("root_path", s.root_path.iter())?;
     let [i0, i1] = s.inverse_grid.map(|g| g.to_native() as u64);
     if i0 < 2 || i1 == 0 || (dims == 1 && i1 != 1) || (dims == 2 && i1 < 2) {
-        return Err(format!("inverse grid {i0} x {i1} does not fit a {dims}-D space"));
+        return Err(message!("inverse grid {i0} x {i1} does not fit a {dims}-D space"));
     }
     expect_len("inverse_map", s.inverse_map.len(), i0 * i1)?;
     let u_max = [(g0 - 1) as f32, (g1 - 1) as f32];
-    let in_grid = |u: &[rkyv::rend::f32_le; 2]| (0..2).all(|a| (0.0..=u_max[a]).contains(&u[a].to_native()));
-    if !s.inverse_map.iter().all(in_grid) {
-        return Err("inverse parameter map leaves the source grid".into());
+    let in_grid = |u: &[f32_le; 2]| (0..2).all(|a| (0.0..=u_max[a]).contains(&u[a].to_native()));
+    if let Some(e) = s.inverse_map.iter().position(|u| !in_grid(u)) {
+        let u = s.inverse_map[e].map(|v| v.to_native());
+        return Err(message!("inverse_map[{e}] = {u:?} leaves the source grid"));
     }
     if let Some(c) = s.corrections.as_ref() {
         let spc = c.samples_per_cell.to_native() as u64;
         let keys = c.phase_keys.to_native() as u64;
         if spc == 0 || keys == 0 {
-            return Err("corrections need at least one sample per cell and one phase key".into());
+            return Err(message!(
+                "corrections need at least one sample per cell and one phase key"
+            ));
         }
         let samples = ((g0 - 1) * spc + 1) * ((g1 - 1) * spc + 1);
         expect_len("correction scales", c.scale.len(), samples * keys)?;
         let n3 = root.topology.vertex_count.to_native() as u64 * 3;
         expect_len("correction data", c.data.len(), samples * keys * n3)?;
-        if !all_finite(c.scale.iter()) {
-            return Err("non-finite correction scale".into());
-        }
+        // A correction is a convex mix of stored ones, each at most its scale in magnitude.
+        bounded("correction scale", c.scale.iter(), MAX_MAGNITUDE)?;
     }
     Ok(())
 }
 
-fn check_transition(root: &ArchivedPackContents, t: &ArchivedTransition) -> Result<(), String> {
+fn check_transition(root: &ArchivedPackContents, t: &ArchivedTransition) -> Check {
     let exists = |m: &ArchivedMotion| match m {
         ArchivedMotion::Clip(i) => (i.to_native() as usize) < root.clips.len(),
         ArchivedMotion::Space(i) => (i.to_native() as usize) < root.spaces.len(),
     };
     if !exists(&t.from) || !exists(&t.to) {
-        return Err(format!(
+        return Err(message!(
             "connects {:?} to {:?}, which are not both in the pack",
-            t.from, t.to
+            t.from,
+            t.to
         ));
     }
     let phases = [t.source_phase.to_native(), t.target_phase.to_native()];
     if !phases.iter().all(|p| (0.0..=1.0).contains(p)) {
-        return Err(format!("phases {phases:?} are not in [0, 1]"));
+        return Err(message!("phases {phases:?} are not in [0, 1]"));
     }
-    let values = [
-        &t.cost,
-        &t.align_yaw,
-        &t.target_u[0],
-        &t.target_u[1],
-        &t.source_u_min[0],
-        &t.source_u_max[1],
-    ];
-    if !all_finite(values) || !all_finite(t.source_u_min.iter().chain(t.source_u_max.iter())) {
-        return Err("non-finite values".into());
+    all_finite("cost", [&t.cost])?;
+    let yaw = t.align_yaw.to_native();
+    if !(yaw.abs() <= MAX_ANGLE) {
+        return Err(message!("align_yaw = {yaw:e} is not within +-{MAX_ANGLE:e} radians"));
+    }
+    // Blend coordinates: inside the target's source grid (a clip has none: 0); the source's
+    // range only ever compares, but stays finite.
+    all_finite("source_u_min", t.source_u_min.iter())?;
+    all_finite("source_u_max", t.source_u_max.iter())?;
+    let u_max = match &t.to {
+        ArchivedMotion::Space(i) => root.spaces[i.to_native() as usize]
+            .grid
+            .map(|g| (g.to_native() - 1) as f32),
+        ArchivedMotion::Clip(_) => [f32::MAX; 2],
+    };
+    for (a, u) in t.target_u.iter().enumerate() {
+        let u = u.to_native();
+        if !(u.abs() <= MAX_MAGNITUDE && (matches!(t.to, ArchivedMotion::Clip(_)) || (0.0..=u_max[a]).contains(&u))) {
+            return Err(message!("target_u[{a}] = {u:e} is outside the target's source grid"));
+        }
     }
     if t.window.to_native() == 0 {
-        return Err("a blend window of 0 frames".into());
+        return Err(message!("a blend window of 0 frames"));
     }
     if let Some(b) = t.bridge.as_ref() {
         let frames = b.frame_count.to_native() as u64;
-        let fps = b.fps.to_native();
-        if frames == 0 || !(fps.is_finite() && fps > 0.0) {
-            return Err(format!("bridge of {frames} frames at {fps} fps"));
+        if frames == 0 {
+            return Err(message!("bridge of 0 frames"));
         }
+        check_fps("bridge frame rate", b.fps.to_native())?;
         let rank = b.mode_scale.len() as u64;
         let n3 = root.topology.vertex_count.to_native() as u64 * 3;
         expect_len("bridge modes", b.modes.len(), rank * n3)?;
         expect_len("bridge weights", b.weights.len(), frames * rank)?;
-        if !all_finite(b.mode_scale.iter().chain(b.weights.iter())) {
-            return Err("non-finite bridge scale or weight".into());
+        all_finite("bridge mode_scale", b.mode_scale.iter())?;
+        all_finite("bridge weights", b.weights.iter())?;
+        // Frame k displaces a coordinate by at most sum_j |weight[k, j] * mode_scale[j]|
+        // (modes are i16 / 32767); frames between are convex mixes of two.
+        if rank > 0 {
+            for (k, w) in b.weights.chunks_exact(rank as usize).enumerate() {
+                let largest: f64 = w
+                    .iter()
+                    .zip(b.mode_scale.iter())
+                    .map(|(w, s)| (w.to_native() as f64 * s.to_native() as f64).abs())
+                    .sum();
+                if !(largest <= MAX_MAGNITUDE as f64) {
+                    return Err(message!(
+                        "bridge frame {k} can displace a vertex by {largest:.4e}, more than {MAX_MAGNITUDE:e}"
+                    ));
+                }
+            }
         }
     }
     Ok(())
 }
 
-fn check_topology(t: &ArchivedTopology) -> Result<(), PackError> {
+fn check_topology(t: &ArchivedTopology) -> Check {
     let n = t.vertex_count.to_native();
-    let bad = |reason: String| Err(PackError::InconsistentTopology { reason });
     if n == 0 {
-        return bad("vertex count is 0".into());
+        return Err(message!("vertex count is 0"));
     }
     for (i, tri) in t.triangles.iter().enumerate() {
         if let Some(v) = tri.iter().map(|v| v.to_native()).find(|&v| v >= n) {
-            return bad(format!("triangle {i} uses vertex {v}, but there are {n} vertices"));
+            return Err(message!("triangle {i} uses vertex {v}, but there are {n} vertices"));
         }
     }
     if let Some(uvs) = t.uvs.as_ref() {
         if uvs.len() as u64 != n as u64 {
-            return bad(format!("{} texture coordinates for {n} vertices", uvs.len()));
+            return Err(message!("{} texture coordinates for {n} vertices", uvs.len()));
         }
+        bounded("uvs", uvs.iter().flat_map(|uv| uv.iter()), MAX_MAGNITUDE)?;
     }
     if let Some(map) = t.source_vertices.as_ref() {
+        if map.is_empty() {
+            return Err(message!(
+                "source_vertices is present but empty (absent means the pack's own layout)"
+            ));
+        }
         if let Some((i, v)) = map.iter().map(|v| v.to_native()).enumerate().find(|&(_, v)| v >= n) {
-            return bad(format!(
+            return Err(message!(
                 "source vertex {i} maps to vertex {v}, but there are {n} vertices"
             ));
         }
@@ -266,25 +362,17 @@ fn check_topology(t: &ArchivedTopology) -> Result<(), PackError> {
     Ok(())
 }
 
-fn check_clip(clip: &ArchivedClip, vertex_count: u64) -> Result<(), String> {
-    let fps = clip.fps.to_native();
-    if !(fps.is_finite() && fps > 0.0) {
-        return Err(format!("frame rate {fps} is not a positive number"));
-    }
+fn check_clip(clip: &ArchivedClip, vertex_count: u64) -> Check {
+    check_fps("frame rate", clip.fps.to_native())?;
     let frames = clip.frame_count.to_native() as u64;
     if frames == 0 {
-        return Err("no frames".into());
+        return Err(message!("no frames"));
     }
     if let Some(keys) = clip.root_motion.as_ref() {
         if keys.len() as u64 != frames {
-            return Err(format!("{} root-motion keys for {frames} frames", keys.len()));
+            return Err(message!("{} root-motion keys for {frames} frames", keys.len()));
         }
-        let finite = keys
-            .iter()
-            .all(|k| k.yaw.to_native().is_finite() && k.translation.iter().all(|v| v.to_native().is_finite()));
-        if !finite {
-            return Err("root motion holds a non-finite value".into());
-        }
+        check_root_keys("root_motion", keys.iter())?;
     }
     match &clip.positions {
         ArchivedPositionEncoding::QuantizedU16(q) => check_quantized(q, frames, vertex_count),
@@ -292,17 +380,21 @@ fn check_clip(clip: &ArchivedClip, vertex_count: u64) -> Result<(), String> {
     }
 }
 
-fn check_quantized(q: &ArchivedQuantizedPositions, frames: u64, vertex_count: u64) -> Result<(), String> {
-    let axes_ok = (0..3).all(|a| {
+/// Every value the grid can decode to, `min + q * step` for `q` in `0..=65535`, within
+/// [`MAX_MAGNITUDE`].
+fn check_quantized(q: &ArchivedQuantizedPositions, frames: u64, vertex_count: u64) -> Check {
+    for a in 0..3 {
         let (min, step) = (q.min[a].to_native(), q.step[a].to_native());
-        min.is_finite() && step.is_finite() && step >= 0.0
-    });
-    if !axes_ok {
-        return Err("quantization bounds are not finite".into());
+        let top = min as f64 + 65535.0 * step as f64;
+        if !(min.abs() <= MAX_MAGNITUDE && step >= 0.0 && top.abs() <= MAX_MAGNITUDE as f64) {
+            return Err(message!(
+                "axis {a}: grid min {min:e} step {step:e} reaches {top:.4e}, outside +-{MAX_MAGNITUDE:e}"
+            ));
+        }
     }
     let expected = frames * vertex_count * 3;
     if q.data.len() as u64 != expected {
-        return Err(format!(
+        return Err(message!(
             "{} quantized values, expected {expected} ({frames} frames x {vertex_count} vertices x 3)",
             q.data.len()
         ));
@@ -311,25 +403,33 @@ fn check_quantized(q: &ArchivedQuantizedPositions, frames: u64, vertex_count: u6
 }
 
 /// The coded streams themselves are not parsed here: the decoder reads any bytes without
-/// leaving a frame's stream (a corrupt stream decodes to wrong positions, never out of bounds),
-/// and the checksum catches corruption.
-fn check_predictive(p: &ArchivedPredictivePositions, frames: u64) -> Result<(), String> {
+/// leaving a frame's stream and clamps what it decodes to the clip's bounds (a corrupt stream
+/// decodes to wrong positions inside the bounds, never out of bounds), and the checksum catches
+/// corruption.
+fn check_predictive(p: &ArchivedPredictivePositions, frames: u64) -> Check {
     let step = p.step.to_native();
-    if !all_finite(p.min.iter().chain(p.max.iter())) {
-        return Err("clip bounds are not finite".into());
+    bounded("min", p.min.iter(), MAX_MAGNITUDE)?;
+    bounded("max", p.max.iter(), MAX_MAGNITUDE)?;
+    bounded("origin", p.origin.iter(), MAX_MAGNITUDE)?;
+    if let Some(a) = (0..3).find(|&a| p.min[a].to_native() > p.max[a].to_native()) {
+        return Err(message!(
+            "bounds on axis {a} run backwards: min {:e} > max {:e}",
+            p.min[a].to_native(),
+            p.max[a].to_native()
+        ));
     }
-    if !(all_finite(p.origin.iter()) && step.is_finite() && step > 0.0) {
-        return Err(format!("grid origin or step {step} is not finite and positive"));
+    if !(step > 0.0 && step <= MAX_MAGNITUDE) {
+        return Err(message!("grid step {step:e} is not in (0, {MAX_MAGNITUDE:e}]"));
     }
     if p.key_interval.to_native() == 0 {
-        return Err("key frame interval 0".into());
+        return Err(message!("key frame interval 0"));
     }
     if p.flags.to_native() & !coding::FLAGS != 0 {
-        return Err(format!("unknown coding flags {:#x}", p.flags.to_native()));
+        return Err(message!("unknown coding flags {:#x}", p.flags.to_native()));
     }
     for (name, table) in [("key", &p.key_frequencies), ("inter", &p.inter_frequencies)] {
         if !coding::valid_table(table.iter().map(|f| f.to_native())) {
-            return Err(format!(
+            return Err(message!(
                 "{name} frequency table has {} entries or does not sum to {}",
                 table.len(),
                 1u32 << coding::SCALE_BITS
@@ -340,13 +440,13 @@ fn check_predictive(p: &ArchivedPredictivePositions, frames: u64) -> Result<(), 
     let offsets = &p.frame_offsets;
     let words = p.data.len() as u64;
     if offsets[0].to_native() != 0 || offsets[frames as usize].to_native() as u64 != words {
-        return Err(format!("frame offsets do not run from 0 to the {words} stream words"));
+        return Err(message!("frame offsets do not run from 0 to the {words} stream words"));
     }
     if let Some(f) = offsets
         .windows(2)
-        .position(|w| w[1].to_native() < w[0].to_native() + 2 * coding::STATES as u32)
+        .position(|w| (w[1].to_native() as u64) < w[0].to_native() as u64 + 2 * coding::STATES as u64)
     {
-        return Err(format!(
+        return Err(message!(
             "frame {f}'s stream is shorter than its {} states",
             coding::STATES
         ));

@@ -388,7 +388,7 @@ fn sections_are_checked_against_the_pack() {
     let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
     assert_eq!(
         err.to_string(),
-        "inconsistent transition 0: non-finite bridge scale or weight"
+        "inconsistent transition 0: bridge weights[1] = NaN is not finite"
     );
     pack.transitions[0].bridge = Some(surfpack_formats::Bridge {
         fps: 0.0,
@@ -400,7 +400,7 @@ fn sections_are_checked_against_the_pack() {
     let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
     assert_eq!(
         err.to_string(),
-        "inconsistent transition 0: bridge of 1 frames at 0 fps"
+        "inconsistent transition 0: bridge frame rate 0 is not in [0.001, 10000]"
     );
 
     let mut pack = ok;

@@ -175,11 +175,24 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
             debug_assert!(cache.find(a) == Some(ia), "frame {a} was overwritten");
             let step = p.step.to_native();
             let origin = p.origin.map(|o| o.to_native());
+            // Grid coordinates clamp to the clip's bounds (one step of slack): a stream that
+            // decodes to garbage still gives positions inside them (docs/FORMAT.md).
+            let range = GridRange {
+                lo: core::array::from_fn(|a| libm::floorf((p.min[a].to_native() - origin[a]) / step) - 1.0),
+                hi: core::array::from_fn(|a| libm::ceilf((p.max[a].to_native() - origin[a]) / step) + 1.0),
+            };
             let (fa, fb) = (cache.buffer(ia), cache.buffer(ib));
-            crate::decode::blend_grid::<ACCUMULATE>(fa, fb, origin, step, t, weight, out);
+            crate::decode::blend_grid::<ACCUMULATE>(fa, fb, origin, step, range, t, weight, out);
         }
     }
     Ok(())
+}
+
+/// The grid coordinates a clip's positions may take, per axis (as `f32`).
+#[derive(Clone, Copy)]
+pub(crate) struct GridRange {
+    pub lo: [f32; 3],
+    pub hi: [f32; 3],
 }
 
 /// A slot's tables and three frame buffers.

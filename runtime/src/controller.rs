@@ -8,9 +8,14 @@
 use crate::codec::MAX_SOURCES;
 use crate::decode::add_scaled_i16;
 use crate::pack::motion_of;
-use crate::{root, MotionView, Pack, SampleError, Scratch};
+use crate::root::{self, World};
+use crate::{MotionView, Pack, SampleError, Scratch};
 use heapless::Deque;
-use surfpack_formats::{ArchivedTransition, Motion, RootKey};
+use surfpack_formats::{ArchivedTransition, Motion, RootKey, MAX_MAGNITUDE};
+
+/// Longest step [`Controller::advance`] takes at once, in seconds (after the rate): a stalled
+/// caller's huge `dt` plays at most this much.
+pub const MAX_STEP_SECONDS: f32 = 3600.0;
 
 /// Capacity of the event queue; the oldest event is dropped when it is full.
 pub const EVENT_CAPACITY: usize = 16;
@@ -25,6 +30,20 @@ pub struct ControllerConfig {
     /// Seconds of extra waiting a candidate may cost per unit of transition cost: the
     /// controller picks the reachable transition with the least `wait + cost_weight * cost`.
     pub cost_weight: f32,
+}
+
+impl ControllerConfig {
+    /// The configuration with every value usable: a non-finite or negative field takes its
+    /// default, so no tuning can make the controller produce NaN.
+    pub fn sanitized(self) -> ControllerConfig {
+        let d = ControllerConfig::default();
+        let pick = |v: f32, default: f32| if v.is_finite() && v >= 0.0 { v } else { default };
+        ControllerConfig {
+            parameter_smoothing: pick(self.parameter_smoothing, d.parameter_smoothing),
+            parameter_rate: pick(self.parameter_rate, d.parameter_rate),
+            cost_weight: pick(self.cost_weight, d.cost_weight),
+        }
+    }
 }
 
 impl Default for ControllerConfig {
@@ -58,8 +77,8 @@ pub struct MotionState {
     pub phase: f64,
     /// Blend coordinate in the source grid (spaces only).
     pub u: [f32; 2],
-    /// World placement of the motion's root now.
-    pub world: RootKey,
+    /// World placement of the motion's root now (`f64`, heading wrapped: precise for weeks).
+    pub world: World,
 }
 
 /// A transition's bridge being played: seconds since the transition started.
@@ -116,12 +135,12 @@ impl Controller {
             MotionView::Clip(_) => [0.0; 2],
         };
         let mut c = Controller {
-            config,
+            config: config.sanitized(),
             current: MotionState {
                 motion,
                 phase: 0.0,
                 u: [0.0; 2],
-                world: RootKey::default(),
+                world: World::default(),
             },
             bridge: None,
             blend: None,
@@ -168,17 +187,18 @@ impl Controller {
     }
     /// Playback speed multiplier (1 = as captured).
     pub fn set_rate(&mut self, rate: f32) {
-        self.rate = if rate.is_finite() { rate.max(0.0) } else { 0.0 };
+        self.rate = if rate.is_finite() { rate.clamp(0.0, 1e6) } else { 0.0 };
     }
     pub fn rate(&self) -> f32 {
         self.rate
     }
 
     /// Requests parameter value `value` (e.g. speed in m/s). The controller moves toward it
-    /// smoothly; values outside the space's range are clamped when used.
+    /// smoothly; values outside the space's range are clamped when used. A non-finite request
+    /// is ignored; magnitudes are clamped to the pack bounds ([`MAX_MAGNITUDE`]).
     pub fn set_parameter(&mut self, value: [f32; 2]) {
         if value.iter().all(|v| v.is_finite()) {
-            self.parameter_target = value;
+            self.parameter_target = value.map(|v| v.clamp(-MAX_MAGNITUDE, MAX_MAGNITUDE));
         }
     }
 
@@ -272,7 +292,11 @@ impl Controller {
     /// Moves time on by `dt` seconds: the parameter follows its target, every motion state
     /// steps, then a running blend may finish or, without one, a scheduled transition start.
     pub fn advance(&mut self, pack: &Pack<'_>, dt: f32) {
-        let dt = if dt.is_finite() { dt.max(0.0) * self.rate } else { 0.0 };
+        let dt = if dt.is_finite() {
+            (dt.max(0.0) * self.rate).min(MAX_STEP_SECONDS)
+        } else {
+            0.0
+        };
         self.smooth_parameter(pack, dt);
         let before = self.current.phase;
         self.step_states(pack, dt);
@@ -370,13 +394,10 @@ impl Controller {
             motion: to,
             phase: t.target_phase.to_native() as f64,
             u: [t.target_u[0].to_native(), t.target_u[1].to_native()],
-            world: root::compose(
-                from.world,
-                RootKey {
-                    translation: [0.0; 3],
-                    yaw: t.align_yaw.to_native(),
-                },
-            ),
+            world: from.world.then(RootKey {
+                translation: [0.0; 3],
+                yaw: t.align_yaw.to_native(),
+            }),
         };
         if let Motion::Space(i) = to {
             // Take over the space at the transition's blend coordinate: set the parameter that
@@ -407,10 +428,18 @@ impl Controller {
         });
     }
 
-    /// The world placement of the character's root now (blended during a transition).
+    /// The world placement of the character's root now (blended during a transition), in
+    /// `f32`: loses precision far from the world's origin; see [`Controller::world`].
     pub fn world_root(&self) -> RootKey {
+        self.world().to_root_key()
+    }
+
+    /// The world placement of the character's root now, in `f64` (precise after weeks of
+    /// walking). A camera that follows the character rebases its origin near it and samples
+    /// with [`Controller::sample_relative_to`].
+    pub fn world(&self) -> World {
         match self.blend {
-            Some(b) => root::lerp(b.from.world, self.current.world, b.progress),
+            Some(b) => World::lerp(b.from.world, self.current.world, b.progress),
             None => self.current.world,
         }
     }
@@ -418,9 +447,23 @@ impl Controller {
     /// Writes the current frame in world space (root motion applied) into `out`, using
     /// `scratch` (same length) for the motion being left during a blend. Coded clips decode
     /// through `decode` ([`Pack::scratch_len`] words: the current motion's sources use slots
-    /// 0-3, the motion being left 4-7).
+    /// 0-3, the motion being left 4-7). `f32` world coordinates: far from the world's origin
+    /// use [`Controller::sample_relative_to`].
     pub fn sample(
         &self,
+        pack: &Pack<'_>,
+        out: &mut [[f32; 3]],
+        scratch: &mut [[f32; 3]],
+        decode: &mut Scratch<'_>,
+    ) -> Result<(), SampleError> {
+        self.sample_relative_to([0.0; 3], pack, out, scratch, decode)
+    }
+
+    /// [`Controller::sample`] with positions relative to `origin` (a world point near the
+    /// character, e.g. the camera's rebased origin): precise wherever the character is.
+    pub fn sample_relative_to(
+        &self,
+        origin: [f64; 3],
         pack: &Pack<'_>,
         out: &mut [[f32; 3]],
         scratch: &mut [[f32; 3]],
@@ -437,11 +480,11 @@ impl Controller {
         }
         sample_state(pack, &self.current, decode, 0, out)?;
         add_bridge(pack, self.bridge, out);
-        to_world(self.current.world, out);
+        to_world(self.current.world.relative_to(origin), out);
         if let Some(b) = self.blend {
             sample_state(pack, &b.from, decode, MAX_SOURCES / 2, scratch)?;
             add_bridge(pack, b.from_bridge, scratch);
-            to_world(b.from.world, scratch);
+            to_world(b.from.world.relative_to(origin), scratch);
             let a = b.progress;
             for (o, s) in out.iter_mut().zip(scratch.iter()) {
                 for k in 0..3 {
@@ -495,6 +538,7 @@ fn step_state(pack: &Pack<'_>, s: &mut MotionState, dt: f32) {
         return;
     };
     let root_at = |phase: f64| motion.root_at(s.u, phase);
+    let mut world = s.world;
     let duration = motion.cycle_duration(s.u) as f64;
     let from = s.phase;
     // A huge dt (a stalled caller) plays at most a few cycles rather than looping for long.
@@ -503,19 +547,19 @@ fn step_state(pack: &Pack<'_>, s: &mut MotionState, dt: f32) {
         let b = to.min(1.0);
         let d = root::relative(root_at(from), root_at(b));
         s.phase = b;
-        s.world = root::compose(s.world, d);
+        s.world = world.then(d);
         return;
     }
-    let mut delta = RootKey::default();
     let (mut a, b) = (from, to);
-    // Whole cycles and the seam: root at 1 continues from root at 0.
+    // Whole cycles and the seam: root at 1 continues from root at 0. Each piece goes straight
+    // into the f64 world placement, so long steps lose nothing either.
     while libm::floor(a) < libm::floor(b) {
-        delta = root::compose(delta, root::relative(root_at(wrap01(a)), root_at(1.0)));
+        world = world.then(root::relative(root_at(wrap01(a)), root_at(1.0)));
         a = libm::floor(a) + 1.0;
     }
-    let delta = root::compose(delta, root::relative(root_at(wrap01(a)), root_at(b - libm::floor(b))));
+    world = world.then(root::relative(root_at(wrap01(a)), root_at(b - libm::floor(b))));
     s.phase = wrap01(to);
-    s.world = root::compose(s.world, delta);
+    s.world = world;
 }
 
 /// Moves a bridge on by `dt` seconds; `None` once its displacements have faded out.

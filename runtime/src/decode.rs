@@ -49,12 +49,15 @@ pub(crate) fn blend_frames<const ACCUMULATE: bool>(
 }
 
 /// `out (+)= weight * (origin + step * ((1 - t) * a + t * b))` over frames of integer grid
-/// coordinates (xyz interleaved), as decoded from a predictive clip.
+/// coordinates (xyz interleaved), as decoded from a predictive clip, each coordinate first
+/// clamped to `range`.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn blend_grid<const ACCUMULATE: bool>(
     fa: &[i32],
     fb: &[i32],
     origin: [f32; 3],
     step: f32,
+    range: crate::codec::GridRange,
     t: f32,
     weight: f32,
     out: &mut [[f32; 3]],
@@ -62,6 +65,8 @@ pub(crate) fn blend_grid<const ACCUMULATE: bool>(
     let len = fa.len().min(fb.len());
     let out = &mut out.as_flattened_mut()[..len];
     let min: [f32; LANES] = core::array::from_fn(|i| origin[i % 3] * weight);
+    let lo: [f32; LANES] = core::array::from_fn(|i| range.lo[i % 3]);
+    let hi: [f32; LANES] = core::array::from_fn(|i| range.hi[i % 3]);
     let (wa, wb) = (step * (1.0 - t) * weight, step * t * weight);
     let mut o = out.chunks_exact_mut(LANES);
     let mut ca = fa[..len].chunks_exact(LANES);
@@ -70,13 +75,15 @@ pub(crate) fn blend_grid<const ACCUMULATE: bool>(
         let (o, qa, qb): (&mut [f32; LANES], &[i32; LANES], &[i32; LANES]) =
             (o.try_into().unwrap(), qa.try_into().unwrap(), qb.try_into().unwrap());
         for i in 0..LANES {
-            let v = min[i] + qa[i] as f32 * wa + qb[i] as f32 * wb;
+            let (a, b) = ((qa[i] as f32).max(lo[i]).min(hi[i]), (qb[i] as f32).max(lo[i]).min(hi[i]));
+            let v = min[i] + a * wa + b * wb;
             o[i] = if ACCUMULATE { o[i] + v } else { v };
         }
     }
     let (o, qa, qb) = (o.into_remainder(), ca.remainder(), cb.remainder());
     for i in 0..o.len() {
-        let v = min[i] + qa[i] as f32 * wa + qb[i] as f32 * wb;
+        let (a, b) = ((qa[i] as f32).max(lo[i]).min(hi[i]), (qb[i] as f32).max(lo[i]).min(hi[i]));
+        let v = min[i] + a * wa + b * wb;
         o[i] = if ACCUMULATE { o[i] + v } else { v };
     }
 }

@@ -145,7 +145,13 @@ impl ClipPlayer {
 /// The two stored frames around fractional frame `f` of a clip with `n` frames, and the weight
 /// of the second: a looping clip wraps from its last frame to its first, a held one clamps.
 pub(crate) fn frame_pair(n: usize, looping: bool, f: f64) -> (usize, usize, f32) {
+    // NaN counts as 0; a looping clip wraps first, so any huge or infinite f stays in range.
     let f = f.max(0.0);
+    let f = match (looping, f.is_finite()) {
+        (true, true) => libm::fmod(f, n as f64),
+        (true, false) => 0.0,
+        (false, _) => f.min(n as f64),
+    };
     let i0 = libm::floor(f) as usize;
     let t = (f - i0 as f64).clamp(0.0, 1.0) as f32;
     if looping {

@@ -62,7 +62,7 @@ pub fn lerp(a: RootKey, b: RootKey, t: f32) -> RootKey {
 /// `n - 1`.
 pub fn path_at(n: usize, looping: bool, key: impl Fn(usize) -> RootKey, f: f64) -> RootKey {
     let end = if looping { n } else { n - 1 } as f64;
-    let f = f.clamp(0.0, end);
+    let f = if f.is_nan() { 0.0 } else { f.clamp(0.0, end) };
     let i0 = (libm::floor(f) as usize).min(n - 1);
     let t = (f - i0 as f64) as f32;
     let next = if i0 + 1 < n {
@@ -83,4 +83,68 @@ pub fn clip_root(clip: &crate::ClipView<'_>, f: f64) -> RootKey {
     };
     let key = |i: usize| clip.root_key(i).unwrap_or(first);
     relative(first, path_at(clip.frame_count(), clip.looping(), key, f))
+}
+
+/// `yaw` wrapped into `[-pi, pi)`.
+pub fn wrap_angle(yaw: f64) -> f64 {
+    use core::f64::consts::{PI, TAU};
+    let w = yaw - TAU * libm::floor((yaw + PI) / TAU);
+    if !w.is_finite() {
+        0.0
+    } else if (-PI..PI).contains(&w) {
+        w
+    } else {
+        -PI // rounding at the seam
+    }
+}
+
+/// A world placement kept in `f64` with its heading wrapped into `[-pi, pi)`, so that a
+/// character that walks for weeks (millions of units from where it started) still moves by
+/// every frame's few millimetres and turns smoothly: `f32` would round a 2.5 cm step away at
+/// 4e5 units, and its `sin`/`cos` lose the heading after thousands of turns.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct World {
+    pub translation: [f64; 3],
+    /// Radians about +Y, in `[-pi, pi)`.
+    pub yaw: f64,
+}
+
+impl World {
+    /// This placement moved on by `local`, a placement in its own frame (as [`compose`]).
+    pub fn then(self, local: RootKey) -> World {
+        let (s, c) = libm::sincos(self.yaw);
+        let t = local.translation.map(f64::from);
+        World {
+            translation: [
+                self.translation[0] + c * t[0] + s * t[2],
+                self.translation[1] + t[1],
+                self.translation[2] - s * t[0] + c * t[2],
+            ],
+            yaw: wrap_angle(self.yaw + local.yaw as f64),
+        }
+    }
+
+    /// Interpolates translation linearly and heading the short way round.
+    pub fn lerp(a: World, b: World, t: f32) -> World {
+        let t = t as f64;
+        World {
+            translation: core::array::from_fn(|i| a.translation[i] + (b.translation[i] - a.translation[i]) * t),
+            yaw: wrap_angle(a.yaw + wrap_angle(b.yaw - a.yaw) * t),
+        }
+    }
+
+    /// The placement in `f32` (exact near the origin; see [`World::relative_to`] far away).
+    pub fn to_root_key(self) -> RootKey {
+        self.relative_to([0.0; 3])
+    }
+
+    /// The placement seen from `origin` (a point in the world, e.g. where a camera's frame of
+    /// reference was last rebased), in `f32`: precise as long as the character is near `origin`
+    /// however far both are from the world's origin.
+    pub fn relative_to(self, origin: [f64; 3]) -> RootKey {
+        RootKey {
+            translation: core::array::from_fn(|i| (self.translation[i] - origin[i]) as f32),
+            yaw: self.yaw as f32,
+        }
+    }
 }

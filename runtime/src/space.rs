@@ -28,9 +28,10 @@ pub struct SpaceView<'a> {
     pub(crate) pack: Pack<'a>,
 }
 
-/// Splits `x` in `[0, cells]` into a cell index and the fraction inside it.
+/// Splits `x` in `[0, cells]` (clamped; NaN counts as 0) into a cell index and the fraction
+/// inside it.
 fn cell(x: f32, cells: usize) -> (usize, f32) {
-    if cells == 0 {
+    if cells == 0 || x.is_nan() {
         return (0, 0.0);
     }
     let x = x.clamp(0.0, cells as f32);
@@ -220,7 +221,8 @@ impl<'a> SpaceView<'a> {
         let spc = c.samples_per_cell.to_native() as usize;
         let keys = c.phase_keys.to_native() as usize;
         let lattice = [(g0 - 1) * spc + 1, (g1 - 1) * spc + 1];
-        let kx = (phase - libm::floorf(phase)) * keys as f32;
+        let cycle = phase - libm::floorf(phase);
+        let kx = if cycle.is_finite() { cycle * keys as f32 } else { 0.0 };
         let k0 = (libm::floorf(kx) as usize).min(keys - 1);
         let g = kx - k0 as f32;
         let k1 = (k0 + 1) % keys;

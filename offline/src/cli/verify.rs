@@ -3,7 +3,6 @@
 use anyhow::Result;
 use std::path::PathBuf;
 use surfpack_runtime::MappedPack;
-use surfpack_runtime::ScratchBuffer;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -11,28 +10,16 @@ pub struct Args {
     pack: PathBuf,
 }
 
-/// Opening validates everything (header, exact length, checksum, archive, semantic checks);
-/// then every frame of every clip is decoded once as a last check that playback works.
+/// Opening validates everything (header, exact length, checksum, archive, semantic checks and
+/// the bounds that make every frame finite: docs/FORMAT.md, "What opens, plays finite"), so
+/// `verify` opens the pack and reports; there is no check beyond what every reader makes.
 pub fn run(args: Args) -> Result<()> {
     let mapped = MappedPack::open(&args.pack)?;
     let pack = mapped.pack();
-    let mut frame = vec![[0.0f32; 3]; pack.vertex_count()];
-    let mut frames = 0;
-    for i in 0..pack.clip_count() {
-        let clip = pack.clip(i).expect("index below clip_count");
-        for f in 0..clip.frame_count() {
-            clip.decode_frame(f, &mut ScratchBuffer::new(frame.len()).get(), &mut frame)
-                .unwrap();
-            if let Some(v) = frame.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
-                anyhow::bail!(
-                    "{}: clip '{}' frame {f} vertex {v} decodes to a non-finite position",
-                    args.pack.display(),
-                    clip.name()
-                );
-            }
-            frames += 1;
-        }
-    }
+    let frames: usize = (0..pack.clip_count())
+        .filter_map(|i| pack.clip(i))
+        .map(|c| c.frame_count())
+        .sum();
     println!(
         "ok: {} ({} bytes, {} clips, {frames} frames, {} vertices)",
         args.pack.display(),

@@ -1,0 +1,168 @@
+//! The runtime on a target with no heap: a static library with no global allocator that opens
+//! a pack from bytes, plays it through the [`Controller`] and reports errors as text in a
+//! caller buffer. `.ci/run` builds it for `thumbv7em-none-eabihf` (a Cortex-M4F); rustc refuses
+//! to produce a static library without a `#[global_allocator]` if anything it links uses
+//! `alloc`, so the build itself shows that opening, validating (error messages included) and
+//! playing need no allocator. On the host it is an ordinary library with a test.
+#![cfg_attr(target_os = "none", no_std)]
+
+use core::fmt::Write;
+use surfpack_runtime::{Controller, ControllerConfig, Pack, SampleError, Scratch};
+
+#[cfg(target_os = "none")]
+#[panic_handler]
+fn panic(_: &core::panic::PanicInfo<'_>) -> ! {
+    loop {}
+}
+
+/// Why [`play`] stopped.
+#[derive(Debug)]
+pub enum BareError {
+    Pack(surfpack_runtime::PackError),
+    Sample(SampleError),
+    /// The pack has no motion to play.
+    Empty,
+}
+
+impl core::fmt::Display for BareError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            BareError::Pack(e) => write!(f, "{e}"),
+            BareError::Sample(e) => write!(f, "{e}"),
+            BareError::Empty => f.write_str("the pack has no motion"),
+        }
+    }
+}
+
+/// Opens `bytes` (a whole pack, 16-byte aligned), plays its first motion for `frames` frames at
+/// 60 fps, asking for every other motion in turn, and leaves the last frame in `out` (world
+/// space; `blend` is the controller's second buffer, `words` its decoding scratch of
+/// [`Pack::scratch_len`] words). Returns the largest coordinate magnitude seen.
+pub fn play(
+    bytes: &[u8],
+    frames: u32,
+    out: &mut [[f32; 3]],
+    blend: &mut [[f32; 3]],
+    words: &mut [u32],
+) -> Result<f32, BareError> {
+    let pack = Pack::from_bytes(bytes).map_err(BareError::Pack)?;
+    let first = pack.motions().next().ok_or(BareError::Empty)?;
+    let mut controller = Controller::new(&pack, first, ControllerConfig::default()).ok_or(BareError::Empty)?;
+    let mut scratch = Scratch::new(pack.vertex_count(), words);
+    let motions = pack.motions().count() as u32;
+    let mut largest = 0.0f32;
+    for frame in 0..frames {
+        if frame % 120 == 0 {
+            let next = pack.motions().nth(((frame / 120) % motions) as usize).unwrap_or(first);
+            controller.request(&pack, next);
+        }
+        controller.advance(&pack, 1.0 / 60.0);
+        controller
+            .sample(&pack, out, blend, &mut scratch)
+            .map_err(BareError::Sample)?;
+        largest = out.iter().flatten().fold(largest, |m, c| m.max(c.abs()));
+    }
+    Ok(largest)
+}
+
+/// Writes `error` into `buffer` as UTF-8 (cut to fit), returning the bytes written.
+fn write_error(error: &BareError, buffer: &mut [u8]) -> usize {
+    struct Cursor<'a>(&'a mut [u8], usize);
+    impl Write for Cursor<'_> {
+        fn write_str(&mut self, s: &str) -> core::fmt::Result {
+            let n = s.len().min(self.0.len() - self.1);
+            self.0[self.1..self.1 + n].copy_from_slice(&s.as_bytes()[..n]);
+            self.1 += n;
+            Ok(())
+        }
+    }
+    let mut cursor = Cursor(buffer, 0);
+    let _ = write!(cursor, "{error}");
+    cursor.1
+}
+
+/// C entry point of [`play`]: returns the number of error bytes written to `error` (0 on
+/// success) and the largest coordinate magnitude in `*largest`.
+///
+/// # Safety
+/// Every pointer must be valid for its length (`out` and `blend` for `3 * vertices` floats);
+/// `pack` must be 16-byte aligned.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn surfpack_bare_play(
+    pack: *const u8,
+    pack_len: usize,
+    frames: u32,
+    out: *mut f32,
+    blend: *mut f32,
+    vertices: usize,
+    words: *mut u32,
+    words_len: usize,
+    largest: *mut f32,
+    error: *mut u8,
+    error_len: usize,
+) -> usize {
+    // SAFETY: the caller promises each pointer is valid for the given length.
+    let (bytes, out, blend, words, error) = unsafe {
+        (
+            core::slice::from_raw_parts(pack, pack_len),
+            core::slice::from_raw_parts_mut(out.cast::<[f32; 3]>(), vertices),
+            core::slice::from_raw_parts_mut(blend.cast::<[f32; 3]>(), vertices),
+            core::slice::from_raw_parts_mut(words, words_len),
+            core::slice::from_raw_parts_mut(error, error_len),
+        )
+    };
+    match play(bytes, frames, out, blend, words) {
+        Ok(m) => {
+            // SAFETY: as above.
+            unsafe { *largest = m };
+            0
+        }
+        Err(e) => write_error(&e, error),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[repr(C, align(16))]
+    struct Aligned<T: ?Sized>(T);
+
+    static CODED: &Aligned<[u8]> = &Aligned(*include_bytes!("../../../formats/tests/data/coded.pack"));
+
+    #[test]
+    fn plays_the_fixture_and_explains_a_damaged_copy() {
+        let bytes = &CODED.0;
+        let pack = Pack::from_bytes(bytes).unwrap();
+        let n = pack.vertex_count();
+        let (mut out, mut blend) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
+        let mut words = vec![0u32; pack.scratch_len()];
+        let largest = play(bytes, 600, &mut out, &mut blend, &mut words).unwrap();
+        assert!(largest.is_finite() && largest > 0.0, "{largest}");
+
+        let mut damaged = Aligned([0u8; 4096]);
+        damaged.0[..bytes.len()].copy_from_slice(bytes);
+        damaged.0[8] = 99; // the version
+        let mut text = [0u8; 128];
+        let mut m = 0.0;
+        // SAFETY: every pointer is valid for its length; the buffer is 16-byte aligned.
+        let written = unsafe {
+            surfpack_bare_play(
+                damaged.0.as_ptr(),
+                bytes.len(),
+                10,
+                out.as_mut_ptr().cast(),
+                blend.as_mut_ptr().cast(),
+                n,
+                words.as_mut_ptr(),
+                words.len(),
+                &mut m,
+                text.as_mut_ptr(),
+                text.len(),
+            )
+        };
+        let text = core::str::from_utf8(&text[..written]).unwrap();
+        assert!(text.starts_with("unsupported version 99, this build reads"), "{text}");
+    }
+}

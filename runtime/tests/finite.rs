@@ -1,0 +1,252 @@
+//! One rule for packs: what opens, plays finite. Every value the runtime computes with is
+//! bounded at open (the findings of issue 14, items 3, 4 and 7, each refused here with the field
+//! named), and no caller input (any dt, parameter, rate, configuration or request) gives a
+//! non-finite or absurd coordinate.
+
+mod common;
+
+use common::*;
+use surfpack_formats::write::{aligned_copy, encode_pack};
+use surfpack_formats::{Checksum, PackContents, PositionEncoding, MAX_MAGNITUDE};
+use surfpack_runtime::{ClipPlayer, Controller, ControllerConfig, Motion, Pack, ScratchBuffer};
+
+/// The error opening `pack` gives; panics (naming `what`) when it opens.
+fn refused(pack: &PackContents, what: &str) -> String {
+    let bytes = aligned_copy(&encode_pack(pack));
+    match Pack::from_bytes_with(&bytes, Checksum::Verify) {
+        Ok(_) => panic!("{what}: the pack opened"),
+        Err(e) => e.to_string(),
+    }
+}
+
+fn assert_refused(pack: &PackContents, what: &str, expected: &str) {
+    let message = refused(pack, what);
+    assert!(message.contains(expected), "{what}: {message}");
+}
+
+fn with_bridges_contents() -> PackContents {
+    let bytes = with_bridges(pack_contents(true));
+    let root = surfpack_formats::validate(&bytes, Checksum::Verify).unwrap();
+    surfpack_formats::rkyv::deserialize::<PackContents, surfpack_formats::rkyv::rancor::Error>(root).unwrap()
+}
+
+#[test]
+fn a_space_parameter_range_of_3e38_is_refused() {
+    // Issue 14 item 4: `min = -3e38` played NaN in 165 of 240 frames.
+    let mut pack = pack_contents(true);
+    pack.spaces[0].parameters[0].min = -3e38;
+    assert_refused(
+        &pack,
+        "space min",
+        "parametric space 0 'locomotion': parameter 'speed' has range [-3e38, 3.5e0]",
+    );
+    let mut pack = pack_contents(true);
+    pack.spaces[0].parameters[0].max = 1e30;
+    assert_refused(&pack, "space max", "not an ordered range within +-1e6");
+}
+
+#[test]
+fn an_align_yaw_of_3e38_is_refused() {
+    // Item 4: `align_yaw = -3e38` played NaN in 47 of 240 frames.
+    let mut pack = pack_contents(true);
+    pack.transitions[1].align_yaw = -3e38;
+    assert_refused(
+        &pack,
+        "align_yaw",
+        "transition 1: align_yaw = -3e38 is not within +-1e4 radians",
+    );
+}
+
+#[test]
+fn root_paths_of_1e30_are_refused() {
+    // Item 4: root paths of 1e30 passed and placed the character near 1e30.
+    let mut pack = pack_contents(true);
+    pack.spaces[0].root_path[3].translation[2] = 1e30;
+    assert_refused(&pack, "space root path", "root_path[3].translation[2] = 1e30");
+    let mut pack = pack_contents(true);
+    pack.clips[0].root_motion.as_mut().unwrap()[2].translation[0] = -1e30;
+    assert_refused(&pack, "clip root motion", "clip 'walk': root_motion[2].translation[0] = -1e30");
+    let mut pack = pack_contents(true);
+    pack.clips[1].root_motion.as_mut().unwrap()[0].yaw = 1e30;
+    assert_refused(&pack, "clip root heading", "root_motion[0].yaw = 1e30");
+}
+
+#[test]
+fn bridge_weights_and_mode_scales_of_1e30_are_refused() {
+    // Item 4: bridge weights or mode scales of 1e30 gave coordinates near 1e30.
+    let ok = with_bridges_contents();
+    let mut pack = ok.clone();
+    pack.transitions[0].bridge.as_mut().unwrap().weights[1] = 1e30;
+    assert_refused(&pack, "bridge weight", "transition 0: bridge frame 0 can displace a vertex by 3.0000e28");
+    let mut pack = ok.clone();
+    pack.transitions[2].bridge.as_mut().unwrap().mode_scale[0] = 1e30;
+    assert_refused(&pack, "mode scale", "transition 2: bridge frame 0 can displace a vertex by 1.");
+    let mut pack = ok;
+    pack.transitions[2].bridge.as_mut().unwrap().fps = 1e30;
+    assert_refused(&pack, "bridge fps", "bridge frame rate 1000000000000000000000000000000 is not in");
+}
+
+#[test]
+fn correction_scales_of_1e30_are_refused() {
+    let mut pack = pack_contents(true);
+    pack.spaces[0].corrections.as_mut().unwrap().scale[5] = 1e30;
+    assert_refused(&pack, "correction scale", "correction scale[5] = 1e30");
+}
+
+#[test]
+fn a_clip_grid_that_overflows_is_refused_at_open() {
+    // Item 3: a step of 1e38 (min + 65535 * step overflows) was refused by `verify` only; every
+    // other tool opened it and wrote inf/NaN. Now opening refuses it.
+    for (step, expected) in [
+        (1e38, "clip 'jump': axis 1: grid min 0e0 step 1e38 reaches 6.5535e42"),
+        // Finite but absurd: 1e3 * 65535 reaches 6.5e7.
+        (1e3, "reaches 6.5535e7, outside +-1e6"),
+    ] {
+        let mut pack = pack_contents(true);
+        let PositionEncoding::QuantizedU16(q) = &mut pack.clips[2].positions else {
+            panic!("u16 clip")
+        };
+        q.step[1] = step;
+        assert_refused(&pack, "step", expected);
+    }
+}
+
+#[test]
+fn an_empty_source_vertex_map_is_refused() {
+    // Item 7: an empty `source_vertices` passed and `export --source-layout` wrote an OBJ of
+    // faces `f 0/0 0/0 0/0` and no vertices.
+    let mut pack = pack_contents(true);
+    pack.topology.source_vertices = Some(vec![]);
+    assert_refused(&pack, "empty source_vertices", "inconsistent topology: source_vertices is present but empty");
+}
+
+#[test]
+fn a_space_may_not_share_its_name_with_another_space() {
+    let mut pack = pack_contents(true);
+    let copy = pack.spaces[0].clone();
+    pack.spaces.push(copy);
+    assert_refused(&pack, "duplicate space", "parametric space 1 'locomotion': two spaces have this name");
+}
+
+/// Largest coordinate magnitude, or infinity when any coordinate is not finite.
+fn largest(points: &[[f32; 3]]) -> f32 {
+    points
+        .iter()
+        .flatten()
+        .map(|c| if c.is_finite() { c.abs() } else { f32::INFINITY })
+        .fold(0.0, f32::max)
+}
+
+/// splitmix64, so failures reproduce.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    /// A hostile float: NaN, infinities, huge, tiny, negative, or an ordinary value.
+    fn hostile(&mut self) -> f32 {
+        const SPECIAL: [f32; 10] = [
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::MAX,
+            -f32::MAX,
+            3e38,
+            -1e30,
+            1e-40,
+            0.0,
+            -0.0,
+        ];
+        match self.next() % 4 {
+            0 => SPECIAL[(self.next() % SPECIAL.len() as u64) as usize],
+            1 => f32::from_bits(self.next() as u32),
+            _ => (self.next() % 2000) as f32 / 100.0 - 5.0,
+        }
+    }
+}
+
+#[test]
+fn no_caller_input_makes_the_controller_leave_the_bounds() {
+    let bytes = with_bridges(pack_contents(true));
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    let mut rng = Rng(14);
+    let (mut out, mut scratch) = (vec![[0.0f32; 3]; VERTICES], vec![[0.0f32; 3]; VERTICES]);
+    let mut decode = ScratchBuffer::for_pack(&pack);
+    let motions = [Motion::Space(0), Motion::Clip(0), Motion::Clip(2), Motion::Space(9), Motion::Clip(77)];
+    for run in 0..20 {
+        let config = ControllerConfig {
+            parameter_smoothing: rng.hostile(),
+            parameter_rate: rng.hostile(),
+            cost_weight: rng.hostile(),
+        };
+        let mut c = Controller::new(&pack, Motion::Space(0), config).unwrap();
+        for frame in 0..400 {
+            match rng.next() % 8 {
+                0 => c.set_parameter([rng.hostile(), rng.hostile()]),
+                1 => c.request(&pack, motions[(rng.next() % motions.len() as u64) as usize]),
+                2 => c.set_rate(rng.hostile()),
+                _ => {}
+            }
+            let dt = if rng.next() % 3 == 0 { rng.hostile() } else { 1.0 / 60.0 };
+            c.advance(&pack, dt);
+            c.sample(&pack, &mut out, &mut scratch, &mut decode.get()).unwrap();
+            let root = c.world();
+            assert!(
+                root.translation.iter().all(|t| t.is_finite()) && root.yaw.abs() <= std::f64::consts::PI,
+                "run {run} frame {frame}: root {root:?}"
+            );
+            // The walk covers at most a few metres per second of play; each hostile dt is at most
+            // an hour, so after 400 steps the character is within 1e7 m.
+            let far = root.translation.iter().fold(0.0f64, |m, t| m.max(t.abs())) as f32;
+            assert!(far < 1e7, "run {run} frame {frame}: root at {far}");
+            let extent = largest(&out);
+            assert!(extent <= far + 2.0 * MAX_MAGNITUDE, "run {run} frame {frame}: {extent}");
+            assert!(c.parameter().iter().all(|p| p.is_finite()), "run {run} frame {frame}");
+        }
+    }
+}
+
+#[test]
+fn no_caller_input_makes_a_clip_player_leave_the_bounds() {
+    let bytes = pack_bytes(true);
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    let mut rng = Rng(7);
+    let mut out = vec![[0.0f32; 3]; VERTICES];
+    for clip in 0..pack.clip_count() {
+        let mut p = ClipPlayer::new(&pack, clip).unwrap();
+        for _ in 0..2000 {
+            match rng.next() % 6 {
+                0 => p.set_rate(rng.hostile()),
+                1 => p.set_time(rng.hostile() as f64),
+                _ => {}
+            }
+            p.advance(rng.hostile());
+            p.sample(&pack, &mut ScratchBuffer::for_pack(&pack).get(), &mut out).unwrap();
+            assert!(largest(&out) <= 10.0, "clip {clip}: {}", largest(&out));
+            assert!(p.time().is_finite());
+        }
+    }
+}
+
+#[test]
+fn views_take_any_phase_and_blend_coordinate() {
+    let bytes = pack_bytes(true);
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    let mut rng = Rng(3);
+    let mut out = vec![[0.0f32; 3]; VERTICES];
+    for motion in pack.motions() {
+        let view = pack.motion(motion).unwrap();
+        for _ in 0..500 {
+            let (u, phase) = ([rng.hostile(), rng.hostile()], rng.hostile() as f64);
+            view.sample(u, phase, &mut ScratchBuffer::for_pack(&pack).get(), &mut out).unwrap();
+            assert!(largest(&out) <= 10.0, "{motion:?} u {u:?} phase {phase}");
+            let r = view.root_at(u, phase);
+            assert!(r.translation.iter().chain([&r.yaw]).all(|v| v.is_finite()), "{motion:?} {u:?} {phase}");
+            assert!(view.cycle_duration(u).is_finite() && view.cycle_duration(u) > 0.0);
+        }
+    }
+}
