@@ -12,6 +12,8 @@
 //! contents and serialization. With neither, reading and validation need no allocator at all.
 //! `docs/FORMAT.md` at the repository root specifies the bytes for readers in other languages.
 #![no_std]
+// Errors carry their text in fixed buffers (no allocator), a few hundred bytes on the error path.
+#![allow(clippy::result_large_err)]
 #![forbid(unsafe_code)]
 
 #[cfg(feature = "alloc")]
@@ -32,6 +34,7 @@ mod read;
 pub mod write;
 
 pub use header::{Header, FORMAT_VERSION, HEADER_LEN, MAGIC, PAYLOAD_ALIGN};
+pub use message::{ArchiveError, Message};
 pub use pack::{
     ArchivedBlendCorrections, ArchivedBridge, ArchivedClip, ArchivedLearnedBasis, ArchivedMotion, ArchivedPackContents,
     ArchivedParametricSpace, ArchivedPositionEncoding, ArchivedPredictivePositions, ArchivedQuantizedPositions,
@@ -39,7 +42,6 @@ pub use pack::{
     ParameterAxis, ParametricSpace, PositionEncoding, PredictivePositions, QuantizedPositions, RootKey, Topology,
     Transition,
 };
-pub use message::{ArchiveError, Message};
 pub use read::{validate, Checksum, MAX_ANGLE, MAX_FPS, MAX_MAGNITUDE, MAX_SECONDS, MIN_FPS};
 
 /// Everything that can be wrong with a pack's bytes.

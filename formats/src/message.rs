@@ -74,7 +74,7 @@ impl fmt::Write for Message {
             keep -= 1;
         }
         let mut at = len.min(room);
-        while at > 0 && !core::str::from_utf8(&self.bytes[..at]).is_ok() {
+        while at > 0 && core::str::from_utf8(&self.bytes[..at]).is_err() {
             at -= 1;
         }
         self.bytes[at..at + keep].copy_from_slice(&s.as_bytes()[..keep]);

@@ -92,7 +92,12 @@ fn check_semantics(root: &ArchivedPackContents) -> Result<(), PackError> {
         let name = space.name.as_str();
         check_space(root, space).map_err(|r| section("parametric space", i, name, r))?;
         if root.spaces[..i].iter().any(|s| s.name == space.name) {
-            return Err(section("parametric space", i, name, message!("two spaces have this name")));
+            return Err(section(
+                "parametric space",
+                i,
+                name,
+                message!("two spaces have this name"),
+            ));
         }
     }
     for (i, t) in root.transitions.iter().enumerate() {
@@ -101,13 +106,18 @@ fn check_semantics(root: &ArchivedPackContents) -> Result<(), PackError> {
     Ok(())
 }
 
+/// Whether `v` is finite (not NaN) with a magnitude of at most `limit`.
+fn within(v: f32, limit: f32) -> bool {
+    v.abs() <= limit
+}
+
 /// The index and value of the first entry that is not finite or has a magnitude above `limit`.
 fn first_out_of_bounds<'a>(values: impl IntoIterator<Item = &'a f32_le>, limit: f32) -> Option<(usize, f32)> {
     values
         .into_iter()
         .map(|v| v.to_native())
         .enumerate()
-        .find(|(_, v)| !(v.abs() <= limit))
+        .find(|(_, v)| !within(*v, limit))
 }
 
 /// Every value finite with a magnitude of at most `limit`, or an error naming `what`, the entry
@@ -115,7 +125,9 @@ fn first_out_of_bounds<'a>(values: impl IntoIterator<Item = &'a f32_le>, limit: 
 fn bounded<'a>(what: &str, values: impl IntoIterator<Item = &'a f32_le>, limit: f32) -> Check {
     match first_out_of_bounds(values, limit) {
         None => Ok(()),
-        Some((i, v)) => Err(message!("{what}[{i}] = {v:e} is not finite with magnitude at most {limit:e}")),
+        Some((i, v)) => Err(message!(
+            "{what}[{i}] = {v:e} is not finite with magnitude at most {limit:e}"
+        )),
     }
 }
 
@@ -146,8 +158,10 @@ fn check_fps(what: &str, fps: f32) -> Check {
 fn check_root_keys<'a>(what: &str, keys: impl IntoIterator<Item = &'a ArchivedRootKey>) -> Check {
     for (i, k) in keys.into_iter().enumerate() {
         let yaw = k.yaw.to_native();
-        if !(yaw.abs() <= MAX_ANGLE) {
-            return Err(message!("{what}[{i}].yaw = {yaw:e} is not within +-{MAX_ANGLE:e} radians"));
+        if !within(yaw, MAX_ANGLE) {
+            return Err(message!(
+                "{what}[{i}].yaw = {yaw:e} is not within +-{MAX_ANGLE:e} radians"
+            ));
         }
         if let Some((a, v)) = first_out_of_bounds(k.translation.iter(), MAX_MAGNITUDE) {
             return Err(message!(
@@ -226,7 +240,9 @@ fn check_space(root: &ArchivedPackContents, s: &ArchivedParametricSpace) -> Chec
         }
         let d = s.cycle_duration[i].to_native();
         if !(d > 0.0 && d <= MAX_SECONDS) {
-            return Err(message!("source {i} has cycle duration {d:e}, not in (0, {MAX_SECONDS:e}] s"));
+            return Err(message!(
+                "source {i} has cycle duration {d:e}, not in (0, {MAX_SECONDS:e}] s"
+            ));
         }
     }
     check_root_keys("root_path", s.root_path.iter())?;
@@ -277,7 +293,7 @@ fn check_transition(root: &ArchivedPackContents, t: &ArchivedTransition) -> Chec
     }
     all_finite("cost", [&t.cost])?;
     let yaw = t.align_yaw.to_native();
-    if !(yaw.abs() <= MAX_ANGLE) {
+    if !within(yaw, MAX_ANGLE) {
         return Err(message!("align_yaw = {yaw:e} is not within +-{MAX_ANGLE:e} radians"));
     }
     // Blend coordinates: inside the target's source grid (a clip has none: 0); the source's
@@ -320,7 +336,7 @@ fn check_transition(root: &ArchivedPackContents, t: &ArchivedTransition) -> Chec
                     .zip(b.mode_scale.iter())
                     .map(|(w, s)| (w.to_native() as f64 * s.to_native() as f64).abs())
                     .sum();
-                if !(largest <= MAX_MAGNITUDE as f64) {
+                if largest.is_nan() || largest > MAX_MAGNITUDE as f64 {
                     return Err(message!(
                         "bridge frame {k} can displace a vertex by {largest:.4e}, more than {MAX_MAGNITUDE:e}"
                     ));

@@ -75,14 +75,20 @@ pub(crate) fn blend_grid<const ACCUMULATE: bool>(
         let (o, qa, qb): (&mut [f32; LANES], &[i32; LANES], &[i32; LANES]) =
             (o.try_into().unwrap(), qa.try_into().unwrap(), qb.try_into().unwrap());
         for i in 0..LANES {
-            let (a, b) = ((qa[i] as f32).max(lo[i]).min(hi[i]), (qb[i] as f32).max(lo[i]).min(hi[i]));
+            let (a, b) = (
+                (qa[i] as f32).max(lo[i]).min(hi[i]),
+                (qb[i] as f32).max(lo[i]).min(hi[i]),
+            );
             let v = min[i] + a * wa + b * wb;
             o[i] = if ACCUMULATE { o[i] + v } else { v };
         }
     }
     let (o, qa, qb) = (o.into_remainder(), ca.remainder(), cb.remainder());
     for i in 0..o.len() {
-        let (a, b) = ((qa[i] as f32).max(lo[i]).min(hi[i]), (qb[i] as f32).max(lo[i]).min(hi[i]));
+        let (a, b) = (
+            (qa[i] as f32).max(lo[i]).min(hi[i]),
+            (qb[i] as f32).max(lo[i]).min(hi[i]),
+        );
         let v = min[i] + a * wa + b * wb;
         o[i] = if ACCUMULATE { o[i] + v } else { v };
     }

@@ -19,6 +19,8 @@
 //! # }
 //! ```
 #![no_std]
+// Errors carry their text in fixed buffers (no allocator), a few hundred bytes on the error path.
+#![allow(clippy::result_large_err)]
 #![deny(clippy::undocumented_unsafe_blocks)]
 
 #[cfg(feature = "std")]

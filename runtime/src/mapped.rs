@@ -2,6 +2,7 @@
 
 use crate::Pack;
 use std::borrow::ToOwned;
+use std::boxed::Box;
 use std::fmt;
 use std::path::{Path, PathBuf};
 use surfpack_formats::PackError;
@@ -23,8 +24,15 @@ pub struct MappedPack {
 /// Why a pack file could not be opened.
 #[derive(Debug)]
 pub enum OpenError {
-    Io { path: PathBuf, error: std::io::Error },
-    Invalid { path: PathBuf, error: PackError },
+    Io {
+        path: PathBuf,
+        error: std::io::Error,
+    },
+    /// (Boxed: the error's text lives in fixed buffers, hundreds of bytes.)
+    Invalid {
+        path: PathBuf,
+        error: Box<PackError>,
+    },
 }
 
 impl fmt::Display for OpenError {
@@ -68,7 +76,7 @@ impl MappedPack {
         let map = unsafe { memmap2::Mmap::map(&file) }.map_err(io)?;
         let cell = MappedCell::try_new(map, |map| Pack::from_bytes(map)).map_err(|error| OpenError::Invalid {
             path: path.to_owned(),
-            error,
+            error: Box::new(error),
         })?;
         Ok(MappedPack { cell })
     }

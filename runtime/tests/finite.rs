@@ -65,7 +65,11 @@ fn root_paths_of_1e30_are_refused() {
     assert_refused(&pack, "space root path", "root_path[3].translation[2] = 1e30");
     let mut pack = pack_contents(true);
     pack.clips[0].root_motion.as_mut().unwrap()[2].translation[0] = -1e30;
-    assert_refused(&pack, "clip root motion", "clip 'walk': root_motion[2].translation[0] = -1e30");
+    assert_refused(
+        &pack,
+        "clip root motion",
+        "clip 'walk': root_motion[2].translation[0] = -1e30",
+    );
     let mut pack = pack_contents(true);
     pack.clips[1].root_motion.as_mut().unwrap()[0].yaw = 1e30;
     assert_refused(&pack, "clip root heading", "root_motion[0].yaw = 1e30");
@@ -77,13 +81,25 @@ fn bridge_weights_and_mode_scales_of_1e30_are_refused() {
     let ok = with_bridges_contents();
     let mut pack = ok.clone();
     pack.transitions[0].bridge.as_mut().unwrap().weights[1] = 1e30;
-    assert_refused(&pack, "bridge weight", "transition 0: bridge frame 0 can displace a vertex by 3.0000e28");
+    assert_refused(
+        &pack,
+        "bridge weight",
+        "transition 0: bridge frame 0 can displace a vertex by 3.0000e28",
+    );
     let mut pack = ok.clone();
     pack.transitions[2].bridge.as_mut().unwrap().mode_scale[0] = 1e30;
-    assert_refused(&pack, "mode scale", "transition 2: bridge frame 0 can displace a vertex by 1.");
+    assert_refused(
+        &pack,
+        "mode scale",
+        "transition 2: bridge frame 0 can displace a vertex by 1.",
+    );
     let mut pack = ok;
     pack.transitions[2].bridge.as_mut().unwrap().fps = 1e30;
-    assert_refused(&pack, "bridge fps", "bridge frame rate 1000000000000000000000000000000 is not in");
+    assert_refused(
+        &pack,
+        "bridge fps",
+        "bridge frame rate 1000000000000000000000000000000 is not in",
+    );
 }
 
 #[test]
@@ -117,7 +133,11 @@ fn an_empty_source_vertex_map_is_refused() {
     // faces `f 0/0 0/0 0/0` and no vertices.
     let mut pack = pack_contents(true);
     pack.topology.source_vertices = Some(vec![]);
-    assert_refused(&pack, "empty source_vertices", "inconsistent topology: source_vertices is present but empty");
+    assert_refused(
+        &pack,
+        "empty source_vertices",
+        "inconsistent topology: source_vertices is present but empty",
+    );
 }
 
 #[test]
@@ -125,7 +145,11 @@ fn a_space_may_not_share_its_name_with_another_space() {
     let mut pack = pack_contents(true);
     let copy = pack.spaces[0].clone();
     pack.spaces.push(copy);
-    assert_refused(&pack, "duplicate space", "parametric space 1 'locomotion': two spaces have this name");
+    assert_refused(
+        &pack,
+        "duplicate space",
+        "parametric space 1 'locomotion': two spaces have this name",
+    );
 }
 
 /// Largest coordinate magnitude, or infinity when any coordinate is not finite.
@@ -176,7 +200,13 @@ fn no_caller_input_makes_the_controller_leave_the_bounds() {
     let mut rng = Rng(14);
     let (mut out, mut scratch) = (vec![[0.0f32; 3]; VERTICES], vec![[0.0f32; 3]; VERTICES]);
     let mut decode = ScratchBuffer::for_pack(&pack);
-    let motions = [Motion::Space(0), Motion::Clip(0), Motion::Clip(2), Motion::Space(9), Motion::Clip(77)];
+    let motions = [
+        Motion::Space(0),
+        Motion::Clip(0),
+        Motion::Clip(2),
+        Motion::Space(9),
+        Motion::Clip(77),
+    ];
     for run in 0..20 {
         let config = ControllerConfig {
             parameter_smoothing: rng.hostile(),
@@ -191,7 +221,11 @@ fn no_caller_input_makes_the_controller_leave_the_bounds() {
                 2 => c.set_rate(rng.hostile()),
                 _ => {}
             }
-            let dt = if rng.next() % 3 == 0 { rng.hostile() } else { 1.0 / 60.0 };
+            let dt = if rng.next().is_multiple_of(3) {
+                rng.hostile()
+            } else {
+                1.0 / 60.0
+            };
             c.advance(&pack, dt);
             c.sample(&pack, &mut out, &mut scratch, &mut decode.get()).unwrap();
             let root = c.world();
@@ -225,7 +259,8 @@ fn no_caller_input_makes_a_clip_player_leave_the_bounds() {
                 _ => {}
             }
             p.advance(rng.hostile());
-            p.sample(&pack, &mut ScratchBuffer::for_pack(&pack).get(), &mut out).unwrap();
+            p.sample(&pack, &mut ScratchBuffer::for_pack(&pack).get(), &mut out)
+                .unwrap();
             assert!(largest(&out) <= 10.0, "clip {clip}: {}", largest(&out));
             assert!(p.time().is_finite());
         }
@@ -242,10 +277,14 @@ fn views_take_any_phase_and_blend_coordinate() {
         let view = pack.motion(motion).unwrap();
         for _ in 0..500 {
             let (u, phase) = ([rng.hostile(), rng.hostile()], rng.hostile() as f64);
-            view.sample(u, phase, &mut ScratchBuffer::for_pack(&pack).get(), &mut out).unwrap();
+            view.sample(u, phase, &mut ScratchBuffer::for_pack(&pack).get(), &mut out)
+                .unwrap();
             assert!(largest(&out) <= 10.0, "{motion:?} u {u:?} phase {phase}");
             let r = view.root_at(u, phase);
-            assert!(r.translation.iter().chain([&r.yaw]).all(|v| v.is_finite()), "{motion:?} {u:?} {phase}");
+            assert!(
+                r.translation.iter().chain([&r.yaw]).all(|v| v.is_finite()),
+                "{motion:?} {u:?} {phase}"
+            );
             assert!(view.cycle_duration(u).is_finite() && view.cycle_duration(u) > 0.0);
         }
     }

@@ -5,6 +5,7 @@
 //! `alloc`, so the build itself shows that opening, validating (error messages included) and
 //! playing need no allocator. On the host it is an ordinary library with a test.
 #![cfg_attr(target_os = "none", no_std)]
+#![allow(clippy::result_large_err)]
 
 use core::fmt::Write;
 use surfpack_runtime::{Controller, ControllerConfig, Pack, SampleError, Scratch};
@@ -15,8 +16,9 @@ fn panic(_: &core::panic::PanicInfo<'_>) -> ! {
     loop {}
 }
 
-/// Why [`play`] stopped.
+/// Why [`play`] stopped (no heap to box the pack error in).
 #[derive(Debug)]
+#[allow(clippy::large_enum_variant)]
 pub enum BareError {
     Pack(surfpack_runtime::PackError),
     Sample(SampleError),
