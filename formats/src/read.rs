@@ -352,6 +352,15 @@ fn check_topology(t: &ArchivedTopology) -> Check {
     if n == 0 {
         return Err(message!("vertex count is 0"));
     }
+    // Every vertex can be a corner of a triangle, so the file's own bytes bound what a reader
+    // must allocate for a frame (coded clips do not otherwise tie the count to their size).
+    let corners = 3 * t.triangles.len() as u64;
+    if n as u64 > corners {
+        return Err(message!(
+            "vertex count {n} is more than the {corners} corners of its {} triangles",
+            t.triangles.len()
+        ));
+    }
     for (i, tri) in t.triangles.iter().enumerate() {
         if let Some(v) = tri.iter().map(|v| v.to_native()).find(|&v| v >= n) {
             return Err(message!("triangle {i} uses vertex {v}, but there are {n} vertices"));

@@ -172,7 +172,9 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
             };
             let ia = cache.ensure(p, a, None);
             let ib = cache.ensure(p, b, Some(ia));
-            debug_assert!(cache.find(a) == Some(ia), "frame {a} was overwritten");
+            // Decoding `b` from its key frame (when `a` was cached but the frame before it was
+            // not) decodes `a` again on the way, possibly into another buffer.
+            let ia = cache.find(a).unwrap_or(ia);
             let step = p.step.to_native();
             let origin = p.origin.map(|o| o.to_native());
             // Grid coordinates clamp to the clip's bounds (one step of slack): a stream that
@@ -218,9 +220,10 @@ impl Cache<'_> {
         (0..BUFFERS).find(|&i| !used.contains(&Some(i))).unwrap_or(0)
     }
 
-    /// Makes frame `f` one of the buffers and returns which, never overwriting buffer `keep`.
-    /// With `keep` (the buffer of the pair's first frame `a`), `f` is `a + 1` or a key frame, as
-    /// [`crate::playback`]'s frame pairs are.
+    /// Makes frame `f` one of the buffers and returns which. With `keep` (the buffer of the
+    /// pair's first frame `a`), `f` is `a + 1` or a key frame, as [`crate::playback`]'s frame
+    /// pairs are, and frame `a` stays in some buffer (`keep`, or the one before the last when
+    /// `f` had to be decoded from its key frame).
     fn ensure(&mut self, p: &ArchivedPredictivePositions, f: usize, keep: Option<usize>) -> usize {
         if let Some(i) = self.find(f) {
             return i;
@@ -239,11 +242,9 @@ impl Cache<'_> {
                 }
             }
         }
-        debug_assert!(
-            keep.is_none() || f == key,
-            "frame {f} is neither a key frame nor after the kept one"
-        );
-        // From the key frame forwards: at most `key_interval` frames.
+        // From the key frame forwards: at most `key_interval` frames. With `keep` (frame `a` =
+        // `f - 1`, whose predecessor is gone) the chain passes through `a` again and leaves it
+        // in the buffer before the last.
         let mut last = Self::free([keep, None, None]);
         self.decode(p, key, None, None, last);
         let mut before = None;

@@ -164,6 +164,17 @@ fn key_counts_component_types_and_index_counts_are_checked() {
         ErrorKind::Malformed,
         "sparse.count = 5",
     );
+    // Index values: accessor 2 has 2 elements; bufferView 3 holds the u16s 0, 1, 2, 0.
+    refused(
+        |d| d["accessors"][2]["sparse"] = json!({ "count": 1, "indices": { "bufferView": 3, "byteOffset": 4, "componentType": 5123 }, "values": { "bufferView": 2 } }),
+        ErrorKind::Malformed,
+        "accessors[2].sparse.indices[0] = 2, but the accessor has 2 elements",
+    );
+    refused(
+        |d| d["accessors"][2]["sparse"] = json!({ "count": 2, "indices": { "bufferView": 3, "byteOffset": 2, "componentType": 5123 }, "values": { "bufferView": 2 } }),
+        ErrorKind::Malformed,
+        "accessors[2].sparse.indices[1] = 2, but the accessor has 2 elements",
+    );
     refused(
         |d| d["accessors"][0]["count"] = json!(1000),
         ErrorKind::Malformed,

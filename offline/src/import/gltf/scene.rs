@@ -4,7 +4,7 @@
 use super::animation::{bake_count, bake_times, read_animation, sample, Animation};
 use super::buffers::load_buffers;
 use super::mesh::{read_primitive, Part};
-use super::validate::check_document;
+use super::validate::{check_document, check_sparse_indices};
 use super::{animation_name, GltfOptions};
 use crate::character::{Character, Sequence};
 use crate::error::{Context, Error, Result};
@@ -60,6 +60,7 @@ impl Scene {
         let gltf =
             gltf::Gltf::from_slice(bytes).map_err(|e| Error::malformed(format!("not a valid glTF 2.0 file: {e}")))?;
         let buffers = load_buffers(&gltf, base_dir)?;
+        check_sparse_indices(unchecked.document.as_json(), &buffers)?;
         let get = |b: gltf::Buffer| buffers.get(b.index()).map(|v| v.as_slice());
 
         let node_count = gltf.nodes().count();
