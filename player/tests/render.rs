@@ -427,18 +427,19 @@ fn ink(image: &Rasterizer, background: &Rasterizer) -> f64 {
         .pixels()
         .iter()
         .zip(background.pixels())
-        .map(|(&a, &b)| (0..3).map(|k| (channel(a, k * 8) - channel(b, k * 8)).abs()).sum::<f64>())
+        .map(|(&a, &b)| {
+            (0..3)
+                .map(|k| (channel(a, k * 8) - channel(b, k * 8)).abs())
+                .sum::<f64>()
+        })
         .sum()
 }
 
 #[test]
 fn supersampling_blends_edge_pixels_and_keeps_the_coverage() {
     use surfpack_player::antialias::FrameTarget;
-    let bytes = surfpack_formats::write::aligned_copy(&shapes::animated_pack(
-        "sphere",
-        &shapes::uv_sphere(0.6, 24, 48),
-        4,
-    ));
+    let bytes =
+        surfpack_formats::write::aligned_copy(&shapes::animated_pack("sphere", &shapes::uv_sphere(0.6, 24, 48), 4));
     let pack = Pack::from_bytes(&bytes).unwrap();
     let (w, h) = (160, 120);
     let background = Rasterizer::new(w, h);
@@ -457,15 +458,17 @@ fn supersampling_blends_edge_pixels_and_keeps_the_coverage() {
     };
     let (plain, smooth) = (as_image(&plain), as_image(&smooth));
     // Without AA a silhouette pixel is the mesh's colour or the background's; with it, most
-    // pixels along the edge (mesh pixels next to background) take a mix of the two.
-    let bg = background.pixels()[0];
+    // pixels along the edge (mesh pixels next to background) take a mix of the two. The
+    // background is the sky gradient, compared pixel by pixel.
     let at = |r: &Rasterizer, x: usize, y: usize| r.pixels()[y * w + x];
+    let is_background = |x: usize, y: usize| at(&plain, x, y) == at(&background, x, y);
     let (mut edge, mut mixed) = (0, 0);
     for y in 1..h - 1 {
         for x in 1..w - 1 {
-            let next_to_background =
-                [(x - 1, y), (x + 1, y), (x, y - 1), (x, y + 1)].iter().any(|&(i, j)| at(&plain, i, j) == bg);
-            if at(&plain, x, y) != bg && next_to_background {
+            let next_to_background = [(x - 1, y), (x + 1, y), (x, y - 1), (x, y + 1)]
+                .iter()
+                .any(|&(i, j)| is_background(i, j));
+            if !is_background(x, y) && next_to_background {
                 edge += 1;
                 mixed += usize::from(at(&smooth, x, y) != at(&plain, x, y));
             }

@@ -189,7 +189,14 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
                 len: vertex_count * 3,
             };
             let ia = cache.ensure(p, a, None);
-            let weights = GridWeights::new(p.origin.map(|o| o.to_native()), p.step.to_native(), t, weight);
+            let (origin, step) = (p.origin.map(|o| o.to_native()), p.step.to_native());
+            // Grid coordinates clamp to the clip's bounds (one step of slack): a stream that
+            // decodes to garbage still gives positions inside them (docs/FORMAT.md).
+            let range = GridRange {
+                lo: core::array::from_fn(|a| libm::floorf((p.min[a].to_native() - origin[a]) / step) - 1.0),
+                hi: core::array::from_fn(|a| libm::ceilf((p.max[a].to_native() - origin[a]) / step) + 1.0),
+            };
+            let weights = GridWeights::new(origin, step, range, t, weight);
             let out = &mut out.as_flattened_mut()[..vertex_count * 3];
             // Playing on, `b = a + 1` is new: decode it and blend in the same pass.
             if cache.find(b).is_none() && b == a + 1 {
@@ -201,12 +208,21 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
                 }
             }
             let ib = cache.ensure(p, b, Some(ia));
-            debug_assert!(cache.find(a) == Some(ia), "frame {a} was overwritten");
+            // Decoding `b` from its key frame (when `a` was cached but the frame before it was
+            // not) decodes `a` again on the way, possibly into another buffer.
+            let ia = cache.find(a).unwrap_or(ia);
             let (fa, fb) = (cache.buffer(ia), cache.buffer(ib));
             crate::decode::blend_grid::<ACCUMULATE>(fa, fb, &weights, out);
         }
     }
     Ok(())
+}
+
+/// The grid coordinates a clip's positions may take, per axis (as `f32`).
+#[derive(Clone, Copy)]
+pub(crate) struct GridRange {
+    pub lo: [f32; 3],
+    pub hi: [f32; 3],
 }
 
 /// A slot's tables and three frame buffers.
@@ -249,9 +265,10 @@ impl Cache<'_> {
         }
     }
 
-    /// Makes frame `f` one of the buffers and returns which, never overwriting buffer `keep`.
-    /// With `keep` (the buffer of the pair's first frame `a`), `f` is `a + 1` or a key frame, as
-    /// [`crate::playback`]'s frame pairs are.
+    /// Makes frame `f` one of the buffers and returns which. With `keep` (the buffer of the
+    /// pair's first frame `a`), `f` is `a + 1` or a key frame, as [`crate::playback`]'s frame
+    /// pairs are, and frame `a` stays in some buffer (`keep`, or the one before the last when
+    /// `f` had to be decoded from its key frame).
     fn ensure(&mut self, p: &ArchivedPredictivePositions, f: usize, keep: Option<usize>) -> usize {
         if let Some(i) = self.find(f) {
             return i;
@@ -263,11 +280,9 @@ impl Cache<'_> {
             self.decode(p, f, Some(prev), prev2, into, &mut Keep);
             return into;
         }
-        debug_assert!(
-            keep.is_none() || f == key,
-            "frame {f} is neither a key frame nor after the kept one"
-        );
-        // From the key frame forwards: at most `key_interval` frames.
+        // From the key frame forwards: at most `key_interval` frames. With `keep` (frame `a` =
+        // `f - 1`, whose predecessor is gone) the chain passes through `a` again and leaves it
+        // in the buffer before the last.
         let mut last = Self::free([keep, None, None]);
         self.decode(p, key, None, None, last, &mut Keep);
         let mut before = None;

@@ -50,17 +50,23 @@ pub(crate) fn blend_frames<const ACCUMULATE: bool>(
 
 /// The blend of two grid frames `weight * (origin + step * ((1 - t) * a + t * b))` as
 /// `base + a * wa + b * wb` per coordinate, lane `i` of a 12-coordinate block being axis `i % 3`.
+/// Grid coordinates are first clamped to the clip's range, so that a stream that decodes to
+/// garbage still gives positions inside the clip's bounds (docs/FORMAT.md).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct GridWeights {
     base: [f32; LANES],
+    lo: [f32; LANES],
+    hi: [f32; LANES],
     wa: f32,
     wb: f32,
 }
 
 impl GridWeights {
-    pub(crate) fn new(origin: [f32; 3], step: f32, t: f32, weight: f32) -> Self {
+    pub(crate) fn new(origin: [f32; 3], step: f32, range: crate::codec::GridRange, t: f32, weight: f32) -> Self {
         GridWeights {
             base: core::array::from_fn(|i| origin[i % 3] * weight),
+            lo: core::array::from_fn(|i| range.lo[i % 3]),
+            hi: core::array::from_fn(|i| range.hi[i % 3]),
             wa: step * (1.0 - t) * weight,
             wb: step * t * weight,
         }
@@ -76,13 +82,17 @@ impl GridWeights {
         ) {
             // Full block: fixed-size views, no bounds checks, vectorized.
             for i in 0..LANES {
-                let v = self.base[i] + qa[i] as f32 * self.wa + qb[i] as f32 * self.wb;
+                let a = (qa[i] as f32).max(self.lo[i]).min(self.hi[i]);
+                let b = (qb[i] as f32).max(self.lo[i]).min(self.hi[i]);
+                let v = self.base[i] + a * self.wa + b * self.wb;
                 o[i] = if ACCUMULATE { o[i] + v } else { v };
             }
             return;
         }
-        for ((o, &qa), (&qb, &base)) in out.iter_mut().zip(qa).zip(qb.iter().zip(&self.base)) {
-            let v = base + qa as f32 * self.wa + qb as f32 * self.wb;
+        for (i, ((o, &qa), &qb)) in out.iter_mut().zip(qa).zip(qb).enumerate() {
+            let a = (qa as f32).max(self.lo[i]).min(self.hi[i]);
+            let b = (qb as f32).max(self.lo[i]).min(self.hi[i]);
+            let v = self.base[i] + a * self.wa + b * self.wb;
             *o = if ACCUMULATE { *o + v } else { v };
         }
     }

@@ -28,9 +28,10 @@ pub struct SpaceView<'a> {
     pub(crate) pack: Pack<'a>,
 }
 
-/// Splits `x` in `[0, cells]` into a cell index and the fraction inside it.
+/// Splits `x` in `[0, cells]` (clamped; NaN counts as 0) into a cell index and the fraction
+/// inside it.
 fn cell(x: f32, cells: usize) -> (usize, f32) {
-    if cells == 0 {
+    if cells == 0 || x.is_nan() {
         return (0, 0.0);
     }
     let x = x.clamp(0.0, cells as f32);
@@ -61,8 +62,11 @@ fn bilinear(x: [f32; 2], size: [usize; 2]) -> impl Iterator<Item = (usize, f32)>
 /// space that plays once has them at `k / (keys - 1)`, first at its start and last at its end,
 /// and does not wrap.
 pub fn correction_keys(phase: f32, keys: usize, looping: bool) -> (usize, usize, f32) {
+    // NaN counts as 0 and an infinite phase as the cycle's start, so no phase gives NaN weights.
+    let phase = if phase.is_nan() { 0.0 } else { phase };
     if looping || keys < 2 {
-        let kx = (phase - libm::floorf(phase)) * keys as f32;
+        let cycle = phase - libm::floorf(phase);
+        let kx = if cycle.is_finite() { cycle } else { 0.0 } * keys as f32;
         let k0 = (libm::floorf(kx) as usize).min(keys.saturating_sub(1));
         (k0, (k0 + 1) % keys.max(1), kx - k0 as f32)
     } else {

@@ -3,10 +3,14 @@
 //! - [`shared_data`] / [`repo_data`]: where test files live.
 //! - [`reference`](mod@reference): an independent evaluator of glTF animations, written separately from the
 //!   importer, so baked frames can be checked against the source.
+//! - [`fuzz`]: mutated packs and sources, in-process, with panic, hang and bounds checks.
+//! - [`soak`](mod@soak): the controller for simulated weeks: finite, bounded and precise far away.
 //! - [`synthetic`]: writes small glTF files (morph targets with every interpolation, a rigid part
 //!   under an animated node) for tests that must run on a fresh clone.
 
+pub mod fuzz;
 pub mod reference;
+pub mod soak;
 pub mod synthetic;
 
 use std::path::{Path, PathBuf};

@@ -42,6 +42,55 @@ pub(super) fn check_document(root: &Root) -> Result<()> {
     Ok(())
 }
 
+/// Checks the index values of every sparse accessor in `buffers` (the document passed
+/// [`check_document`], so every range is inside its buffer): each below the accessor's count and
+/// strictly increasing, as the spec requires. The error names the accessor, entry and value.
+pub(super) fn check_sparse_indices(root: &Root, buffers: &[Vec<u8>]) -> Result<()> {
+    for (a, acc) in root.accessors.iter().enumerate() {
+        let Some(sparse) = &acc.sparse else { continue };
+        let Checked::Valid(ic) = sparse.indices.component_type else {
+            unreachable!("checked by check_accessors");
+        };
+        let view = &root.buffer_views[sparse.indices.buffer_view.value()];
+        let Some(data) = buffers.get(view.buffer.value()) else {
+            return Err(Error::malformed(format!(
+                "accessors[{a}].sparse.indices: buffer {} was not loaded",
+                view.buffer.value()
+            )));
+        };
+        let size = component_size(ic.0) as usize;
+        let start = (view.byte_offset.map_or(0, |o| o.0) + sparse.indices.byte_offset.0) as usize;
+        let mut previous = None;
+        for k in 0..sparse.count.0 as usize {
+            let at = start + k * size;
+            let Some(bytes) = data.get(at..at + size) else {
+                return Err(Error::malformed(format!(
+                    "accessors[{a}].sparse.indices[{k}] is past the end of buffer {}",
+                    view.buffer.value()
+                )));
+            };
+            let index = match size {
+                1 => bytes[0] as u64,
+                2 => u16::from_le_bytes([bytes[0], bytes[1]]) as u64,
+                _ => u32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]) as u64,
+            };
+            if index >= acc.count.0 {
+                return Err(Error::malformed(format!(
+                    "accessors[{a}].sparse.indices[{k}] = {index}, but the accessor has {} elements",
+                    acc.count.0
+                )));
+            }
+            if previous.is_some_and(|p| index <= p) {
+                return Err(Error::malformed(format!(
+                    "accessors[{a}].sparse.indices[{k}] = {index} does not increase (the spec requires strictly increasing indices)"
+                )));
+            }
+            previous = Some(index);
+        }
+    }
+    Ok(())
+}
+
 fn in_range(index: usize, len: usize, path: impl FnOnce() -> String, what: &str) -> Result<()> {
     if index >= len {
         return Err(Error::malformed(format!(
