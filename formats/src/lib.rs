@@ -26,8 +26,8 @@ pub use header::{Header, FORMAT_VERSION, HEADER_LEN, MAGIC, PAYLOAD_ALIGN};
 pub use pack::{
     ArchivedBlendCorrections, ArchivedBridge, ArchivedClip, ArchivedLearnedBasis, ArchivedMotion, ArchivedPackContents,
     ArchivedParametricSpace, ArchivedPositionEncoding, ArchivedPredictivePositions, ArchivedQuantizedPositions,
-    ArchivedTopology, ArchivedTransition, BlendCorrections, Bridge, Clip, LearnedBasis, Motion, PackContents,
-    ParameterAxis, ParametricSpace, PositionEncoding, PredictivePositions, QuantizedPositions, RootKey, Topology,
+    ArchivedRenderLayout, ArchivedTexture, ArchivedTopology, ArchivedTransition, BlendCorrections, Bridge, Clip, LearnedBasis, Motion, PackContents,
+    ParameterAxis, ParametricSpace, PositionEncoding, PredictivePositions, QuantizedPositions, RenderLayout, RootKey, Texture, Topology,
     Transition,
 };
 pub use read::{validate, Checksum};

@@ -1,10 +1,12 @@
-//! The pack's contents (format version 4). The owned types here are what the builder fills in;
+//! The pack's contents (format version 5). The owned types here are what the builder fills in;
 //! rkyv derives the `Archived*` twins the runtime reads in place.
 //!
 //! Versioning rule: a change to any type in this file changes the archive layout, so it bumps
 //! [`crate::FORMAT_VERSION`]; a reader refuses versions it does not know, naming both.
 //! Version 2 added the optional sections after `clips` (learned bases, parametric spaces,
-//! transitions); each is a list that is empty when the pack has none.
+//! transitions); each is a list that is empty when the pack has none. Version 5 replaced the
+//! per-vertex `uvs` and the `source_vertices` map by the [`RenderLayout`]: split render vertices
+//! with texture coordinates, colours and a base-colour texture, kept exactly as the source had them.
 
 use alloc::string::String;
 use alloc::vec::Vec;
@@ -33,11 +35,39 @@ pub struct Topology {
     pub vertex_count: u32,
     /// Counter-clockwise triangles, indices below `vertex_count`.
     pub triangles: Vec<[u32; 3]>,
-    /// Optional texture coordinates, one per vertex.
+    /// How the source drew the surface: its own vertices (split at UV and colour seams) with
+    /// their attributes. `None` when the source had no attributes and was not welded.
+    pub render: Option<RenderLayout>,
+}
+
+/// The source's vertex layout, kept beside the welded topology the algorithms use: render
+/// vertex `r` shows position vertex `position[r]` with its own texture coordinate and colour,
+/// so seams and colours come back out exactly.
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq, Default)]
+#[rkyv(derive(Debug))]
+pub struct RenderLayout {
+    /// Per render vertex, the position vertex it shows (below `vertex_count`).
+    pub position: Vec<u32>,
+    /// Triangle `i` of [`Topology::triangles`] drawn with render vertices: the same count, and
+    /// corner `c` shows position `Topology::triangles[i][c]`.
+    pub triangles: Vec<[u32; 3]>,
+    /// Texture coordinates per render vertex (glTF convention: `v = 0` is the image's top row).
     pub uvs: Option<Vec<[f32; 2]>>,
-    /// Optional map from the source file's vertices (before welding) to pack vertices, so an
-    /// export can restore the original layout. Entries are below `vertex_count`.
-    pub source_vertices: Option<Vec<u32>>,
+    /// Linear RGBA colour per render vertex, each channel in `0..=1`.
+    pub colors: Option<Vec<[f32; 4]>>,
+    /// Linear RGBA factor the surface colour is multiplied by (glTF `baseColorFactor`).
+    pub base_color: [f32; 4],
+    /// The base-colour image as the source stored it (PNG or JPEG bytes), sampled at `uvs`.
+    pub texture: Option<Texture>,
+}
+
+/// An encoded image, kept as it came (decoding is the player's business, not the runtime's).
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq, Default)]
+#[rkyv(derive(Debug))]
+pub struct Texture {
+    /// `image/png` or `image/jpeg`.
+    pub mime_type: String,
+    pub data: Vec<u8>,
 }
 
 /// One playable clip.

@@ -6,7 +6,7 @@ use crate::coding;
 use crate::header::{Header, HEADER_LEN, PAYLOAD_ALIGN};
 use crate::pack::{
     ArchivedClip, ArchivedLearnedBasis, ArchivedMotion, ArchivedPackContents, ArchivedParametricSpace,
-    ArchivedPositionEncoding, ArchivedPredictivePositions, ArchivedQuantizedPositions, ArchivedTopology,
+    ArchivedPositionEncoding, ArchivedPredictivePositions, ArchivedQuantizedPositions, ArchivedRenderLayout, ArchivedTopology,
     ArchivedTransition,
 };
 use crate::PackError;
@@ -251,16 +251,63 @@ fn check_topology(t: &ArchivedTopology) -> Result<(), PackError> {
             return bad(format!("triangle {i} uses vertex {v}, but there are {n} vertices"));
         }
     }
-    if let Some(uvs) = t.uvs.as_ref() {
-        if uvs.len() as u64 != n as u64 {
-            return bad(format!("{} texture coordinates for {n} vertices", uvs.len()));
+    if let Some(render) = t.render.as_ref() {
+        check_render(t, render).map_err(|reason| PackError::InconsistentTopology {
+            reason: format!("render layout: {reason}"),
+        })?;
+    }
+    Ok(())
+}
+
+/// The render layout agrees with the topology corner by corner, and every attribute a player
+/// reads is finite (colours in `0..=1`).
+fn check_render(t: &ArchivedTopology, r: &ArchivedRenderLayout) -> Result<(), String> {
+    let n = t.vertex_count.to_native();
+    let count = r.position.len() as u64;
+    if let Some((i, v)) = r.position.iter().map(|v| v.to_native()).enumerate().find(|&(_, v)| v >= n) {
+        return Err(format!("render vertex {i} shows vertex {v}, but there are {n} vertices"));
+    }
+    expect_len("render triangles", r.triangles.len(), t.triangles.len() as u64)?;
+    for (i, (rt, tri)) in r.triangles.iter().zip(t.triangles.iter()).enumerate() {
+        for c in 0..3 {
+            let rv = rt[c].to_native() as u64;
+            if rv >= count {
+                return Err(format!("triangle {i} uses render vertex {rv}, but there are {count}"));
+            }
+            if r.position[rv as usize] != tri[c] {
+                return Err(format!(
+                    "triangle {i} corner {c}: render vertex {rv} shows vertex {}, the triangle has {}",
+                    r.position[rv as usize].to_native(),
+                    tri[c].to_native()
+                ));
+            }
         }
     }
-    if let Some(map) = t.source_vertices.as_ref() {
-        if let Some((i, v)) = map.iter().map(|v| v.to_native()).enumerate().find(|&(_, v)| v >= n) {
-            return bad(format!(
-                "source vertex {i} maps to vertex {v}, but there are {n} vertices"
-            ));
+    if let Some(uvs) = r.uvs.as_ref() {
+        expect_len("texture coordinates", uvs.len(), count)?;
+        if !all_finite(uvs.iter().flatten()) {
+            return Err("a texture coordinate is not finite".into());
+        }
+    }
+    let unit = |v: &rkyv::rend::f32_le| (0.0..=1.0).contains(&v.to_native());
+    if let Some(colors) = r.colors.as_ref() {
+        expect_len("colours", colors.len(), count)?;
+        if !colors.iter().flatten().all(unit) {
+            return Err("a colour channel is outside 0..=1".into());
+        }
+    }
+    if !r.base_color.iter().all(unit) {
+        return Err("a base colour channel is outside 0..=1".into());
+    }
+    if let Some(texture) = r.texture.as_ref() {
+        if !matches!(texture.mime_type.as_str(), "image/png" | "image/jpeg") {
+            return Err(format!("texture type '{}' is not image/png or image/jpeg", texture.mime_type));
+        }
+        if texture.data.is_empty() {
+            return Err("the texture has no bytes".into());
+        }
+        if r.uvs.is_none() {
+            return Err("a texture without texture coordinates".into());
         }
     }
     Ok(())

@@ -1,7 +1,9 @@
 //! Every damaged pack is refused with an `Err`: never a panic, never `Ok` with other data.
 
 use surfpack_formats::write::{aligned_copy, encode_pack, frame_payload, quantize_clip};
-use surfpack_formats::{validate, Checksum, PackContents, PackError, RootKey, Topology, FORMAT_VERSION, HEADER_LEN};
+use surfpack_formats::{
+    validate, Checksum, PackContents, PackError, RenderLayout, RootKey, Texture, Topology, FORMAT_VERSION, HEADER_LEN,
+};
 
 /// A small but complete pack: a tetrahedron with UVs, a weld map and two clips, one with root
 /// motion.
@@ -28,8 +30,18 @@ fn small_pack() -> PackContents {
         topology: Topology {
             vertex_count: 4,
             triangles: vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
-            uvs: Some(vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]]),
-            source_vertices: Some(vec![0, 1, 2, 3, 1]),
+            // Vertex 1 is split at a seam: render vertices 1 and 4 show it.
+            render: Some(RenderLayout {
+                position: vec![0, 1, 2, 3, 1],
+                triangles: vec![[0, 2, 1], [0, 4, 3], [0, 3, 2], [4, 2, 3]],
+                uvs: Some(vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0], [0.5, 0.5]]),
+                colors: Some(vec![[1.0, 0.5, 0.0, 1.0]; 5]),
+                base_color: [1.0; 4],
+                texture: Some(Texture {
+                    mime_type: "image/png".into(),
+                    data: b"\x89PNG".to_vec(),
+                }),
+            }),
         },
         clips: vec![walk, wave],
         ..Default::default()
@@ -149,12 +161,15 @@ fn a_future_version_is_refused_with_both_versions() {
 }
 
 #[test]
-fn a_version_3_pack_is_refused_naming_both_versions() {
-    // Version 3 had no coded clips; its packs are rebuilt, not read (docs/FORMAT.md).
-    let mut bytes = encode_pack(&small_pack());
-    bytes[8..12].copy_from_slice(&3u32.to_le_bytes());
-    let err = validate(&aligned_copy(&bytes), Checksum::Verify).unwrap_err();
-    assert_eq!(err.to_string(), "unsupported version 3, this build reads 4");
+fn version_3_and_4_packs_are_refused_naming_both_versions() {
+    // Version 3 had no coded clips, version 4 no render layout; their packs are rebuilt, not
+    // read (docs/FORMAT.md).
+    for old in [3u32, 4] {
+        let mut bytes = encode_pack(&small_pack());
+        bytes[8..12].copy_from_slice(&old.to_le_bytes());
+        let err = validate(&aligned_copy(&bytes), Checksum::Verify).unwrap_err();
+        assert_eq!(err.to_string(), format!("unsupported version {old}, this build reads 5"));
+    }
 }
 
 #[test]
@@ -245,18 +260,40 @@ fn out_of_range_indices_are_inconsistent_topology() {
         "inconsistent topology: triangle 2 uses vertex 4, but there are 4 vertices"
     );
 
-    let mut pack = small_pack();
-    pack.topology.source_vertices = Some(vec![0, 9]);
-    let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
-    assert!(matches!(err, PackError::InconsistentTopology { .. }), "{err:?}");
-
-    let mut pack = small_pack();
-    pack.topology.uvs.as_mut().unwrap().pop();
-    let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
+    let render_err = |edit: &dyn Fn(&mut RenderLayout)| {
+        let mut pack = small_pack();
+        edit(pack.topology.render.as_mut().unwrap());
+        validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify)
+            .unwrap_err()
+            .to_string()
+    };
     assert_eq!(
-        err.to_string(),
-        "inconsistent topology: 3 texture coordinates for 4 vertices"
+        render_err(&|r| r.position[1] = 9),
+        "inconsistent topology: render layout: render vertex 1 shows vertex 9, but there are 4 vertices"
     );
+    assert_eq!(
+        render_err(&|r| {
+            r.uvs.as_mut().unwrap().pop();
+        }),
+        "inconsistent topology: render layout: texture coordinates has 4 entries, expected 5"
+    );
+    assert_eq!(
+        render_err(&|r| r.triangles[1] = [0, 2, 3]),
+        "inconsistent topology: render layout: triangle 1 corner 1: render vertex 2 shows vertex 2, the triangle has 1"
+    );
+    assert_eq!(
+        render_err(&|r| r.triangles[3] = [7, 2, 3]),
+        "inconsistent topology: render layout: triangle 3 uses render vertex 7, but there are 5"
+    );
+    assert!(render_err(&|r| r.uvs.as_mut().unwrap()[2][0] = f32::NAN).contains("not finite"));
+    assert!(render_err(&|r| r.colors.as_mut().unwrap()[0][3] = 1.5).contains("outside 0..=1"));
+    assert!(render_err(&|r| r.base_color[0] = f32::INFINITY).contains("base colour"));
+    assert!(render_err(&|r| r.texture.as_mut().unwrap().mime_type = "image/gif".into()).contains("image/gif"));
+    assert!(render_err(&|r| r.uvs = None).contains("without texture coordinates"));
+    assert!(render_err(&|r| {
+        r.triangles.pop();
+    })
+    .contains("render triangles has 3 entries, expected 4"));
 }
 
 #[test]

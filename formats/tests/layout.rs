@@ -9,7 +9,7 @@ use surfpack_formats::{PackContents, Topology, HEADER_LEN};
 #[test]
 fn archived_layout_is_the_documented_one() {
     type Root = ArchivedPackContents;
-    assert_eq!((size_of::<Root>(), align_of::<Root>()), (76, 4));
+    assert_eq!((size_of::<Root>(), align_of::<Root>()), (132, 4));
     assert_eq!(
         [
             offset_of!(Root, name),
@@ -19,17 +19,34 @@ fn archived_layout_is_the_documented_one() {
             offset_of!(Root, spaces),
             offset_of!(Root, transitions)
         ],
-        [0, 8, 44, 52, 60, 68]
+        [0, 8, 100, 108, 116, 124]
     );
-    assert_eq!(size_of::<ArchivedTopology>(), 36);
+    assert_eq!(size_of::<ArchivedTopology>(), 92);
     assert_eq!(
         [
             offset_of!(ArchivedTopology, vertex_count),
             offset_of!(ArchivedTopology, triangles),
-            offset_of!(ArchivedTopology, uvs),
-            offset_of!(ArchivedTopology, source_vertices)
+            offset_of!(ArchivedTopology, render)
         ],
-        [0, 4, 12, 24]
+        [0, 4, 12]
+    );
+    type R = ArchivedRenderLayout;
+    assert_eq!((size_of::<R>(), align_of::<R>()), (76, 4));
+    assert_eq!(
+        [
+            offset_of!(R, position),
+            offset_of!(R, triangles),
+            offset_of!(R, uvs),
+            offset_of!(R, colors),
+            offset_of!(R, base_color),
+            offset_of!(R, texture)
+        ],
+        [0, 8, 16, 28, 40, 56]
+    );
+    assert_eq!(size_of::<ArchivedTexture>(), 16);
+    assert_eq!(
+        [offset_of!(ArchivedTexture, mime_type), offset_of!(ArchivedTexture, data)],
+        [0, 8]
     );
     assert_eq!(size_of::<ArchivedClip>(), 116);
     assert_eq!(
@@ -171,8 +188,17 @@ fn a_reader_following_the_spec_finds_the_data() {
         topology: Topology {
             vertex_count: 3,
             triangles: vec![[0, 1, 2]],
-            uvs: None,
-            source_vertices: None,
+            render: Some(RenderLayout {
+                position: vec![0, 1, 2, 2],
+                triangles: vec![[0, 1, 3]],
+                uvs: Some(vec![[0.0, 0.0], [1.0, 0.0], [0.5, 1.0], [0.25, 0.75]]),
+                colors: None,
+                base_color: [1.0, 0.5, 0.25, 1.0],
+                texture: Some(Texture {
+                    mime_type: "image/png".into(),
+                    data: vec![0x89, b'P', b'N', b'G'],
+                }),
+            }),
         },
         clips: vec![quantize_clip("walk", 30.0, true, 3, &refs, None).unwrap().clip],
         ..Default::default()
@@ -195,15 +221,29 @@ fn a_reader_following_the_spec_finds_the_data() {
             String::from_utf8(p[start..start + len].to_vec()).unwrap()
         }
     };
-    let root = p.len() - 76;
+    let root = p.len() - 132;
     assert_eq!(string_at(root), "a character name longer than eight bytes");
     assert_eq!(u32_at(root + 8), 3); // vertex_count
     assert_eq!(u32_at(root + 8 + 4 + 4), 1); // triangles.len
     let tris = target(root + 8 + 4);
     assert_eq!([u32_at(tris), u32_at(tris + 4), u32_at(tris + 8)], [0, 1, 2]);
-    assert_eq!(p[root + 8 + 12], 0); // uvs: None
-    assert_eq!(u32_at(root + 44 + 4), 1); // clips.len
-    let clip = target(root + 44);
+    let render = root + 8 + 16;
+    assert_eq!(p[root + 8 + 12], 1); // render: Some
+    assert_eq!(u32_at(render + 4), 4); // position.len
+    assert_eq!(u32_at(target(render) + 12), 2); // render vertex 3 shows vertex 2
+    let rt = target(render + 8);
+    assert_eq!([u32_at(rt), u32_at(rt + 4), u32_at(rt + 8)], [0, 1, 3]);
+    assert_eq!(p[render + 16], 1); // uvs: Some
+    let uvs = target(render + 20);
+    assert_eq!([f32_at(uvs + 24), f32_at(uvs + 28)], [0.25, 0.75]);
+    assert_eq!(p[render + 28], 0); // colors: None
+    assert_eq!(f32_at(render + 40 + 4), 0.5); // base colour green
+    assert_eq!(p[render + 56], 1); // texture: Some
+    assert_eq!(string_at(render + 60), "image/png");
+    assert_eq!(u32_at(render + 60 + 8 + 4), 4); // texture bytes
+    assert_eq!(p[target(render + 68) + 1], b'P');
+    assert_eq!(u32_at(root + 100 + 4), 1); // clips.len
+    let clip = target(root + 100);
     assert_eq!(string_at(clip), "walk");
     assert_eq!(f32_at(clip + 8), 30.0);
     assert_eq!(u32_at(clip + 12), 2);
@@ -214,7 +254,7 @@ fn a_reader_following_the_spec_finds_the_data() {
     assert_eq!(f32_at(q), 0.0); // min x
     assert_eq!(f32_at(q + 12), 1.0 / 65535.0); // step x
     assert_eq!(u32_at(q + 24 + 4), 18); // 2 frames x 3 vertices x 3
-    assert_eq!(u32_at(root + 52 + 4), 0); // no bases
+    assert_eq!(u32_at(root + 108 + 4), 0); // no bases
     let data = target(q + 24);
     let x_of_frame1 = u16::from_le_bytes([p[data + 18], p[data + 19]]);
     assert_eq!(x_of_frame1, 65535);
@@ -234,7 +274,7 @@ fn fixture_position(f: usize, v: usize) -> [f32; 3] {
 fn a_reader_following_the_spec_decodes_predictive_positions() {
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/coded.pack")).unwrap();
     assert_eq!(&bytes[0..8], b"SURFPACK");
-    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 4);
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 5);
     let p = &bytes[HEADER_LEN..];
     let u16_at = |o: usize| u16::from_le_bytes(p[o..o + 2].try_into().unwrap());
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
@@ -243,10 +283,10 @@ fn a_reader_following_the_spec_decodes_predictive_positions() {
     let target = |o: usize| (o as i64 + i32_at(o) as i64) as usize;
     // A Vec field at `o`: (first element, length).
     let vec_at = |o: usize| (target(o), u32_at(o + 4) as usize);
-    let root = p.len() - 76;
+    let root = p.len() - 132;
     let n = u32_at(root + 8) as usize;
     assert_eq!(n, 40);
-    let clip = target(root + 44);
+    let clip = target(root + 100);
     let frames = u32_at(clip + 12) as usize;
     assert_eq!(frames, 40);
     assert_eq!(u32_at(clip + 36 + 40), 32, "frames 0 and 32 are key frames");

@@ -141,7 +141,7 @@ fn measure_pack(source: &Character, diagonal: f64, tolerance: f32) -> Result<(us
     let aligned = aligned_copy(&bytes);
     let pack = Pack::from_bytes(&aligned).map_err(|e| anyhow::anyhow!("{e}"))?;
     let identity: Vec<u32> = (0..source.vertex_count as u32).collect();
-    let map = welded.source_vertices.as_deref().unwrap_or(&identity);
+    let map = welded.render.as_ref().map_or(&identity[..], |r| &r.position[..]);
     let mut decoded = vec![[0.0f32; 3]; pack.vertex_count()];
     let mut scratch = surfpack_runtime::ScratchBuffer::for_pack(&pack);
     let mut worst = 0.0f64;

@@ -6,6 +6,9 @@
 /// heading). Positions stored in a [`Sequence`] with root motion are relative to this root.
 pub use surfpack_formats::RootKey;
 
+/// The source's render vertices and their attributes (see [`Character::render`]).
+pub use surfpack_formats::{RenderLayout, Texture};
+
 /// A character: topology plus named sequences of frames.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Character {
@@ -13,11 +16,11 @@ pub struct Character {
     pub vertex_count: usize,
     /// Counter-clockwise triangles (indices into the vertex arrays).
     pub triangles: Vec<[u32; 3]>,
-    /// Optional per-vertex texture coordinates.
-    pub uvs: Option<Vec<[f32; 2]>>,
-    /// For each vertex of the source files before welding, the vertex it was welded into. Lets
-    /// exports restore the original vertex layout.
-    pub source_vertices: Option<Vec<u32>>,
+    /// How the source drew the surface: its vertices as split at UV and colour seams, each
+    /// showing one of the (welded) vertices above, with texture coordinates, colours and a
+    /// base-colour texture. Welding keeps it in step, so exports give the source's attributes
+    /// back exactly. `None` when the source had none and was not welded.
+    pub render: Option<RenderLayout>,
     pub sequences: Vec<Sequence>,
 }
 
@@ -52,5 +55,25 @@ impl Sequence {
         } else {
             (n - 1.0).max(0.0) / self.fps
         }
+    }
+}
+
+impl Character {
+    /// The render layout, or one render vertex per vertex without attributes when the character
+    /// has none (what an export writes for a synthetic character).
+    pub fn render_or_identity(&self) -> RenderLayout {
+        self.render.clone().unwrap_or_else(|| identity_layout(self.vertex_count, &self.triangles))
+    }
+}
+
+/// One render vertex per vertex, no attributes, base colour white.
+pub fn identity_layout(vertex_count: usize, triangles: &[[u32; 3]]) -> RenderLayout {
+    RenderLayout {
+        position: (0..vertex_count as u32).collect(),
+        triangles: triangles.to_vec(),
+        uvs: None,
+        colors: None,
+        base_color: [1.0; 4],
+        texture: None,
     }
 }

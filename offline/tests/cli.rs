@@ -202,7 +202,7 @@ fn export_writes_what_plays_within_the_quantization_bound() {
         let mesh = surfpack_offline::import::obj::load_frame(&out.join(format!("walk_{f:04}.obj"))).unwrap();
         assert_eq!(mesh.positions.len(), pack.vertex_count());
         assert_eq!(mesh.triangles.len(), 576);
-        assert!(mesh.uvs.is_some());
+        assert!(mesh.render.as_ref().is_some_and(|r| r.uvs.is_some()));
         let frame = &source.sequences[0].frames[f];
         let err = mesh
             .positions

@@ -179,8 +179,7 @@ fn fixture_character() -> Character {
         name: "fixture".into(),
         vertex_count: 40,
         triangles: (0..38).map(|i| [i, i + 1, i + 2]).collect(),
-        uvs: None,
-        source_vertices: None,
+        render: None,
         sequences: vec![surfpack_offline::Sequence {
             name: "wave".into(),
             fps: 30.0,

@@ -100,8 +100,7 @@ pub fn animated_pack(name: &str, mesh: &Mesh, frames: usize) -> Vec<u8> {
         topology: Topology {
             vertex_count: n as u32,
             triangles: mesh.triangles.clone(),
-            uvs: None,
-            source_vertices: None,
+            render: None,
         },
         clips,
         ..PackContents::default()

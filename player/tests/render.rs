@@ -337,8 +337,7 @@ fn root_motion_carries_on_across_loops_and_clip_changes() {
         topology: surfpack_formats::Topology {
             vertex_count: n as u32,
             triangles: mesh.triangles.clone(),
-            uvs: None,
-            source_vertices: None,
+            render: None,
         },
         clips: vec![clip("walk", &walk_root), clip("turn", &turn_root)],
         ..surfpack_formats::PackContents::default()

@@ -39,8 +39,7 @@ fn grid_pack(frames: usize) -> Vec<u8> {
         topology: Topology {
             vertex_count: VERTICES as u32,
             triangles,
-            uvs: None,
-            source_vertices: None,
+            render: None,
         },
         clips: vec![quantize_clip("ripple", 30.0, true, VERTICES, &refs, None).unwrap().clip],
         ..Default::default()

@@ -33,6 +33,7 @@ mod motion;
 mod normals;
 mod pack;
 mod playback;
+mod render;
 pub mod root;
 mod space;
 
@@ -46,6 +47,7 @@ pub use motion::MotionView;
 pub use normals::vertex_normals;
 pub use pack::{motion_of, ClipView, Pack};
 pub use playback::{ClipPlayer, EndMode, SampleError};
+pub use render::RenderView;
 pub use space::{SpaceView, Weights};
 pub use surfpack_formats as formats;
 pub use surfpack_formats::{Motion, PackError, RootKey};

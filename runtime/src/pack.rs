@@ -67,10 +67,11 @@ impl<'a> Pack<'a> {
         self.root.topology.triangles.iter().map(|t| t.map(|v| v.to_native()))
     }
 
-    /// Texture coordinate of vertex `v`, when the pack has them.
-    pub fn uv(&self, v: usize) -> Option<[f32; 2]> {
-        let uvs = self.root.topology.uvs.as_ref()?;
-        uvs.get(v).map(|uv| uv.map(|c| c.to_native()))
+    /// The source's render layout (split vertices with texture coordinates and colours), when
+    /// the pack keeps one.
+    pub fn render(&self) -> Option<crate::RenderView<'a>> {
+        let layout = self.root.topology.render.as_ref()?;
+        Some(crate::RenderView { layout })
     }
 
     pub fn clip_count(&self) -> usize {

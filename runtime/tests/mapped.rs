@@ -12,8 +12,7 @@ fn pack_named(name: &str, frames: usize) -> Vec<u8> {
         topology: Topology {
             vertex_count: 3,
             triangles: vec![[0, 1, 2]],
-            uvs: None,
-            source_vertices: None,
+            render: None,
         },
         clips: vec![quantize_clip("c", 10.0, false, 3, &refs, None).unwrap().clip],
         ..Default::default()

@@ -23,8 +23,7 @@ fn ten_thousand_frames_allocate_nothing() {
         topology: Topology {
             vertex_count: n as u32,
             triangles: (0..n as u32 - 2).map(|i| [i, i + 1, i + 2]).collect(),
-            uvs: None,
-            source_vertices: None,
+            render: None,
         },
         clips: vec![clip],
         ..Default::default()

@@ -42,8 +42,7 @@ fn build(looping: bool) -> (AlignedBytes, f32) {
         topology: Topology {
             vertex_count: VERTICES as u32,
             triangles: strip_triangles(),
-            uvs: None,
-            source_vertices: None,
+            render: None,
         },
         clips: vec![encoded.clip],
         ..Default::default()

@@ -27,9 +27,10 @@ fn build_and_compare(dir: &Path, manifest_text: &str, source: &Path, fps: f32) -
     let map: Vec<u32> = pack
         .archive()
         .topology
-        .source_vertices
+        .render
         .as_ref()
         .expect("glTF builds weld by default")
+        .position
         .iter()
         .map(|v| v.to_native())
         .collect();
@@ -113,7 +114,7 @@ fps = 30
     assert!(pack.clip(0).unwrap().looping());
     assert!(!pack.clip(2).unwrap().looping());
     assert!(pack.vertex_count() < 400, "welded by default");
-    assert!(pack.uv(0).is_some());
+    assert!(pack.render().is_some_and(|r| r.uv(0).is_some()));
 }
 
 #[test]
@@ -192,7 +193,7 @@ fn obj_sequence_end_to_end_in_natural_order() {
     assert_eq!(pack.vertex_count(), 16);
     assert_eq!(pack.triangle_count(), 18, "quads are triangulated");
     assert!(
-        pack.archive().topology.source_vertices.is_none(),
+        pack.render().is_none_or(|r| r.vertex_count() == 16),
         "OBJ is not welded by default"
     );
     let clip = pack.clip(0).unwrap();

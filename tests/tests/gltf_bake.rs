@@ -25,7 +25,7 @@ fn check_against_reference(path: &Path, fps: f32, looping: bool) -> Character {
     let mut welded = baked.clone();
     let tolerance = default_tolerance(&welded);
     weld(&mut welded, tolerance);
-    let map = welded.source_vertices.clone().unwrap();
+    let map = welded.render.clone().unwrap().position;
     let mut worst = 0.0f32;
     for (seq, wseq) in baked.sequences.iter().zip(&welded.sequences) {
         let a = reference.animation(&seq.name);
@@ -71,7 +71,7 @@ fn fox_in_repo_matches_independent_skinning() {
     assert_eq!(names, ["Survey", "Walk", "Run"], "several animations = several clips");
     assert_eq!(fox.vertex_count, 1728);
     assert_eq!(fox.triangles.len(), 576);
-    assert!(fox.uvs.is_some());
+    assert!(fox.render.as_ref().is_some_and(|r| r.uvs.is_some()));
     // The animation really moves the mesh (so the comparison above is not of static frames).
     let walk = &fox.sequences[1];
     let moved = max_difference(&walk.frames[0], &walk.frames[walk.frames.len() / 2], None);

@@ -94,8 +94,7 @@ mod tests {
             topology: Topology {
                 vertex_count: c.vertex_count as u32,
                 triangles: c.triangles.clone(),
-                uvs: None,
-                source_vertices: None,
+                render: None,
             },
             clips: vec![clip],
             bases: vec![to_pack(0, 3, &basis)],

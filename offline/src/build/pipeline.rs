@@ -123,8 +123,8 @@ pub fn import_clips(manifest: &Manifest, progress: &dyn Progress) -> Result<Char
                     }
                     character.sequences.push(seq);
                 }
-                if character.uvs.is_none() {
-                    character.uvs = clip.uvs;
+                if character.render.is_none() {
+                    character.render = clip.render;
                 }
             }
         }

@@ -116,8 +116,7 @@ fn character_from_pack(mapped: &MappedPack) -> Result<(Character, Vec<UsedBasis>
         name: pack.name().to_string(),
         vertex_count: n,
         triangles: pack.triangles().collect(),
-        uvs: None,
-        source_vertices: None,
+        render: None,
         sequences,
     };
     let stored = pack

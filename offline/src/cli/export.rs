@@ -1,10 +1,9 @@
-//! `surfpack export PACK --clip NAME --out DIR [--frames A..B] [--format obj]`
+//! `surfpack export PACK --clip NAME --out PATH [--frames A..B] [--format obj|glb|pc2]`
 
 use anyhow::{bail, Context, Result};
-use std::path::PathBuf;
-use surfpack_offline::export::obj::{self, ObjFrame};
-use surfpack_runtime::ScratchBuffer;
-use surfpack_runtime::{MappedPack, Pack};
+use std::path::{Path, PathBuf};
+use surfpack_offline::export::{glb, obj, pc2, DecodedClip};
+use surfpack_runtime::MappedPack;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -13,8 +12,9 @@ pub struct Args {
     /// The clip to export.
     #[arg(long)]
     clip: String,
-    /// Folder for the files (created if missing): DIR/CLIP_0000.obj, ...
-    #[arg(long, value_name = "DIR")]
+    /// Where to write: a folder for OBJ (DIR/CLIP_0000.obj, ...); for glb and pc2 a file
+    /// (`walk.glb`), or a folder to write CLIP.glb / CLIP.pc2 in.
+    #[arg(long, value_name = "PATH")]
     out: PathBuf,
     /// Frames to export: `A..B` (B excluded), `A..=B`, `A..`, `..B` or one frame `N`. Default: all.
     #[arg(long, value_name = "A..B")]
@@ -22,17 +22,21 @@ pub struct Args {
     /// File format.
     #[arg(long, value_enum, default_value_t = Format::Obj)]
     format: Format,
-    /// Write the source file's vertex layout (one vertex per vertex before welding, in the
-    /// source's order) instead of the pack's welded vertices. Faces use, for each welded vertex,
-    /// the first source vertex welded into it.
+    /// OBJ and PC2: one vertex per vertex of the source file (split at UV seams, as the source
+    /// had them) instead of one per pack vertex. Implied for OBJ when the pack has vertex colours.
     #[arg(long)]
     source_layout: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 enum Format {
-    /// Wavefront OBJ: positions, texture coordinates when the pack has them, triangles.
+    /// Wavefront OBJ per frame: positions, normals, texture coordinates per corner (v up), colours.
     Obj,
+    /// glTF 2.0 binary: one morph target per frame and an animation that plays them (three.js,
+    /// Blender, engines), with the source's UVs, colours and base-colour texture.
+    Glb,
+    /// PC2 point cache (Blender's Mesh Cache modifier), in the vertex order of the OBJ export.
+    Pc2,
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -56,34 +60,55 @@ pub fn run(args: Args) -> Result<()> {
         Some(text) => parse_range(text, count)?,
         None => 0..count,
     };
-    let layout = match args.source_layout {
-        false => FileLayout::pack_order(&pack),
-        true => FileLayout::source_order(&pack).with_context(|| {
-            format!(
-                "{}: the pack has no source vertex map (it was not welded)",
-                args.pack.display()
-            )
-        })?,
-    };
-    let mut scratch = Vec::new();
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
-    let mut positions = vec![[0.0f32; 3]; pack.vertex_count()];
-    let written = range.len();
-    for f in range {
-        clip.decode_frame(f, &mut ScratchBuffer::new(positions.len()).get(), &mut positions)
-            .unwrap();
-        let path = args.out.join(format!("{}_{f:04}.obj", sanitize(clip.name())));
-        let text = match args.format {
-            Format::Obj => layout.obj_text(
-                &positions,
-                &format!("surfpack export: {} {} frame {f}", pack.name(), clip.name()),
-                &mut scratch,
-            ),
-        };
-        std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+    let decoded = DecodedClip::decode(&pack, index, range.clone()).with_context(|| args.pack.display().to_string())?;
+    if args.source_layout && !decoded.has_render_layout {
+        bail!(
+            "{}: the pack keeps no source vertex layout (it was not welded and has no UVs or colours)",
+            args.pack.display()
+        );
     }
-    println!("wrote {written} frames of '{}' to {}", clip.name(), args.out.display());
+    let export = decoded.as_export();
+    let frames = &decoded.frames;
+    let render = &decoded.render;
+    let layout = obj::layout_for(&export, args.source_layout);
+    let name = sanitize(clip.name());
+    match args.format {
+        Format::Obj => {
+            let start = range.start;
+            obj::write_clip(&export, layout, 0..frames.len(), &args.out, &|f| format!("{name}_{:04}.obj", start + f))?;
+            println!("wrote {} frames of '{}' to {}", frames.len(), clip.name(), args.out.display());
+        }
+        Format::Glb => {
+            let path = file_path(&args.out, &name, "glb")?;
+            glb::write_glb(&export, &path)?;
+            println!("wrote {} frames of '{}' to {}", frames.len(), clip.name(), path.display());
+        }
+        Format::Pc2 => {
+            let path = file_path(&args.out, &name, "pc2")?;
+            pc2::write_pc2(&export, layout, 0..frames.len(), &path)?;
+            println!(
+                "wrote {} frames of '{}' to {} ({} points, the vertex order of `export --format obj{}`)",
+                frames.len(),
+                clip.name(),
+                path.display(),
+                match layout {
+                    surfpack_offline::export::VertexLayout::Welded => pack.vertex_count(),
+                    surfpack_offline::export::VertexLayout::Render => render.position.len(),
+                },
+                if args.source_layout { " --source-layout" } else { "" }
+            );
+        }
+    }
     Ok(())
+}
+
+/// `out` itself when it names a file with extension `ext`, else `out/NAME.ext` (creating `out`).
+fn file_path(out: &Path, name: &str, ext: &str) -> Result<PathBuf> {
+    if out.extension().is_some_and(|e| e.eq_ignore_ascii_case(ext)) && !out.is_dir() {
+        return Ok(out.to_path_buf());
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    Ok(out.join(format!("{name}.{ext}")))
 }
 
 /// `A..B`, `A..=B`, `A..`, `..B`, `N` against a clip of `count` frames.
@@ -118,62 +143,6 @@ fn sanitize(name: &str) -> String {
             }
         })
         .collect()
-}
-
-/// The mesh in the order the files list it: the pack's vertex order, or the source's (before
-/// welding, where one pack vertex stands for several source vertices).
-struct FileLayout {
-    /// File vertex `i` is pack vertex `vertex[i]`.
-    vertex: Vec<u32>,
-    /// Triangles in file vertex indices (0-based).
-    triangles: Vec<[u32; 3]>,
-    uvs: Option<Vec<[f32; 2]>>,
-}
-
-impl FileLayout {
-    fn pack_order(pack: &Pack) -> FileLayout {
-        FileLayout::new(pack, (0..pack.vertex_count() as u32).collect(), |v| v)
-    }
-
-    /// `None` when the pack has no source vertex map (it was not welded).
-    fn source_order(pack: &Pack) -> Option<FileLayout> {
-        let map: Vec<u32> = pack
-            .archive()
-            .topology
-            .source_vertices
-            .as_ref()?
-            .iter()
-            .map(|v| v.to_native())
-            .collect();
-        // A pack vertex is written as the first source vertex that maps to it.
-        let mut first = vec![u32::MAX; pack.vertex_count()];
-        for (s, &v) in map.iter().enumerate().rev() {
-            first[v as usize] = s as u32;
-        }
-        Some(FileLayout::new(pack, map, |v| first[v as usize]))
-    }
-
-    fn new(pack: &Pack, vertex: Vec<u32>, file_index: impl Fn(u32) -> u32) -> FileLayout {
-        let uvs = pack.uv(0).map(|_| {
-            vertex
-                .iter()
-                .map(|&v| pack.uv(v as usize).unwrap_or_default())
-                .collect()
-        });
-        let triangles = pack.triangles().map(|t| t.map(&file_index)).collect();
-        FileLayout { vertex, triangles, uvs }
-    }
-
-    fn obj_text(&self, positions: &[[f32; 3]], title: &str, scratch: &mut Vec<[f32; 3]>) -> String {
-        scratch.clear();
-        scratch.extend(self.vertex.iter().map(|&v| positions[v as usize]));
-        obj::obj_text(&ObjFrame {
-            title,
-            positions: scratch,
-            uvs: self.uvs.as_deref(),
-            triangles: &self.triangles,
-        })
-    }
 }
 
 #[cfg(test)]

@@ -20,14 +20,22 @@ pub fn run(args: Args) -> Result<()> {
     let pack = mapped.pack();
     let header = Header::parse(mapped.bytes())?;
     let topology = &pack.archive().topology;
-    let uv_count = topology.uvs.as_ref().map_or(0, |u| u.len());
-    let source_count = topology.source_vertices.as_ref().map(|s| s.len());
+    let render = topology.render.as_ref();
+    let uv_count = render.and_then(|r| r.uvs.as_ref()).map_or(0, |u| u.len());
+    let color_count = render.and_then(|r| r.colors.as_ref()).map_or(0, |c| c.len());
+    let texture_bytes = render.and_then(|r| r.texture.as_ref()).map_or(0, |t| t.data.len());
+    let source_count = render.map(|r| r.position.len());
     // Sizes of the arrays each section holds (the archive adds a little framing around them).
     let mut sections = vec![
         ("header".to_string(), surfpack_formats::HEADER_LEN),
         ("triangles".to_string(), pack.triangle_count() * 12),
         ("uvs".to_string(), uv_count * 8),
-        ("source_vertices".to_string(), source_count.unwrap_or(0) * 4),
+        ("colors".to_string(), color_count * 16),
+        ("texture".to_string(), texture_bytes),
+        (
+            "render_vertices".to_string(),
+            source_count.unwrap_or(0) * 4 + render.map_or(0, |r| r.triangles.len() * 12),
+        ),
     ];
     // Optional sections other stages add (learned bases, parametric spaces, transitions).
     let archive = pack.archive();
@@ -113,6 +121,8 @@ pub fn run(args: Args) -> Result<()> {
             "scratch_bytes": pack.scratch_len() * 4,
             "triangle_count": pack.triangle_count(),
             "has_uvs": uv_count > 0,
+            "has_colors": color_count > 0,
+            "has_texture": texture_bytes > 0,
             "source_vertex_count": source_count,
             "bases": archive.bases.len(),
             "spaces": archive.spaces.iter().map(|s| s.name.as_str()).collect::<Vec<_>>(),

@@ -104,8 +104,7 @@ pub fn encode_pack_contents(
         topology: Topology {
             vertex_count: n as u32,
             triangles: character.triangles.clone(),
-            uvs: character.uvs.clone(),
-            source_vertices: character.source_vertices.clone(),
+            render: character.render.clone(),
         },
         clips: clips.clips,
         spaces,

@@ -1,6 +1,13 @@
 //! The one OBJ writer: a frame as Wavefront OBJ text, and a sequence as numbered OBJ files
 //! (`DIR/NAME_0000.obj`, ...), for other tools.
+//!
+//! [`clip_obj_text`] writes a clip's frame with its attributes: normals (`vn`, one per
+//! position), texture coordinates per corner (`vt`, with `v` flipped back to OBJ's bottom-up
+//! convention) and vertex colours as the common `v x y z r g b` extension (Blender, MeshLab and
+//! others read it; OBJ has no alpha). Colours belong to `v` lines, so a clip with colours is
+//! written in the render layout (one `v` per render vertex).
 
+use super::{ExportClip, VertexLayout};
 use crate::character::{Character, Sequence};
 use crate::error::{IoContext, Result};
 use std::fmt::Write as _;
@@ -39,6 +46,97 @@ pub fn obj_text(frame: &ObjFrame) -> String {
         }
     }
     s
+}
+
+/// The layout an OBJ export of `clip` uses: `Render` when asked for or when the clip has
+/// colours (OBJ keeps them per `v` line), else `Welded`.
+pub fn layout_for(clip: &ExportClip, source_layout: bool) -> VertexLayout {
+    if source_layout || clip.render.colors.is_some() {
+        VertexLayout::Render
+    } else {
+        VertexLayout::Welded
+    }
+}
+
+/// The file positions of frame `f` (world space) in `layout`.
+pub fn layout_positions(clip: &ExportClip, f: usize, layout: VertexLayout) -> Vec<[f32; 3]> {
+    let world = clip.world_frame(f);
+    match layout {
+        VertexLayout::Welded => world,
+        VertexLayout::Render => clip.render.position.iter().map(|&v| world[v as usize]).collect(),
+    }
+}
+
+/// Frame `f` of `clip` as OBJ text in `layout` (see the module docs).
+pub fn clip_obj_text(clip: &ExportClip, f: usize, layout: VertexLayout) -> String {
+    let world = clip.world_frame(f);
+    let normals = super::normals(&world, clip.triangles);
+    let render = clip.render;
+    let (positions, normals, triangles): (Vec<[f32; 3]>, Vec<[f32; 3]>, &[[u32; 3]]) = match layout {
+        VertexLayout::Welded => (world, normals, clip.triangles),
+        VertexLayout::Render => (
+            render.position.iter().map(|&v| world[v as usize]).collect(),
+            render.position.iter().map(|&v| normals[v as usize]).collect(),
+            &render.triangles,
+        ),
+    };
+    let colors = match layout {
+        VertexLayout::Render => render.colors.as_deref(),
+        VertexLayout::Welded => None,
+    };
+    let mut s = String::with_capacity(positions.len() * 80 + triangles.len() * 40);
+    let _ = writeln!(s, "# {} / {} frame {f} (surfpack export)", clip.character, clip.name);
+    for (i, p) in positions.iter().enumerate() {
+        match colors {
+            Some(c) => {
+                let c = c[i];
+                let _ = writeln!(s, "v {} {} {} {} {} {}", p[0], p[1], p[2], c[0], c[1], c[2]);
+            }
+            None => {
+                let _ = writeln!(s, "v {} {} {}", p[0], p[1], p[2]);
+            }
+        }
+    }
+    for n in &normals {
+        let _ = writeln!(s, "vn {} {} {}", n[0], n[1], n[2]);
+    }
+    if let Some(uvs) = &render.uvs {
+        for t in uvs {
+            // The pack's v runs down from the image's top (glTF); OBJ's runs up.
+            let _ = writeln!(s, "vt {} {}", t[0], 1.0 - t[1]);
+        }
+        for (t, rt) in triangles.iter().zip(&render.triangles) {
+            let [a, b, c] = t.map(|v| v + 1);
+            let [ta, tb, tc] = rt.map(|v| v + 1);
+            let _ = writeln!(s, "f {a}/{ta}/{a} {b}/{tb}/{b} {c}/{tc}/{c}");
+        }
+    } else {
+        for t in triangles {
+            let [a, b, c] = t.map(|v| v + 1);
+            let _ = writeln!(s, "f {a}//{a} {b}//{b} {c}//{c}");
+        }
+    }
+    s
+}
+
+/// Writes frames `frames` of `clip` to `dir` (created if missing) as `file_name(f)`, each file
+/// atomically. Returns the paths written.
+pub fn write_clip(
+    clip: &ExportClip,
+    layout: VertexLayout,
+    frames: std::ops::Range<usize>,
+    dir: &Path,
+    file_name: &dyn Fn(usize) -> String,
+) -> Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir).at("cannot create", dir)?;
+    let mut paths = Vec::with_capacity(frames.len());
+    for f in frames {
+        let path = dir.join(file_name(f));
+        surfpack_formats::write::write_atomic(&path, clip_obj_text(clip, f, layout).as_bytes())
+            .at("cannot write", &path)?;
+        paths.push(path);
+    }
+    Ok(paths)
 }
 
 /// Writes every frame of `sequence` (in world space when it has root motion, so the files show

@@ -1,11 +1,16 @@
 //! OBJ sequences: one Wavefront OBJ file per frame, every file with the same faces.
 //!
-//! Only geometry is read: `v` (positions), `vt` (texture coordinates) and `f` (polygons, fan
-//! triangulated). Normals, groups, materials and smoothing are ignored; anything else that does
+//! Only geometry is read: `v` (positions, with a colour as `v x y z r g b`, the common
+//! extension), `vt` (texture coordinates) and `f` (polygons, fan triangulated). Normals, groups, materials and smoothing are ignored; anything else that does
 //! not parse is an error naming the file and line.
+//!
+//! Texture coordinates belong to face corners in OBJ (`f v/vt`), so a position on a UV seam has
+//! several. They become render vertices, one per distinct (position, texture coordinate) pair,
+//! with `v` flipped to the pack's glTF convention (`v = 0` at the image's top).
 
 use super::natural_cmp;
-use crate::character::{Character, Sequence};
+use crate::character::{Character, RenderLayout, Sequence};
+use std::collections::HashMap;
 use crate::error::{Context, Error, IoContext, Result};
 use std::path::{Path, PathBuf};
 
@@ -15,8 +20,8 @@ pub struct ObjMesh {
     pub positions: Vec<[f32; 3]>,
     /// Counter-clockwise triangles (polygons fan-triangulated in file order).
     pub triangles: Vec<[u32; 3]>,
-    /// One texture coordinate per position, when every corner of a position uses the same one.
-    pub uvs: Option<Vec<[f32; 2]>>,
+    /// The corners' texture coordinates as render vertices, when the file has any `vt`.
+    pub render: Option<RenderLayout>,
 }
 
 /// Reads one OBJ file.
@@ -30,9 +35,10 @@ pub fn parse(text: &str) -> Result<ObjMesh> {
     let mut positions = Vec::new();
     let mut tex = Vec::new();
     let mut triangles = Vec::new();
-    // Per position: the texture coordinate its corners use (None = not seen, Some(None) = conflict).
-    let mut corner_uv: Vec<Option<Option<usize>>> = Vec::new();
+    // Per triangle corner: the texture coordinate it uses.
+    let mut corner_tex: Vec<[Option<usize>; 3]> = Vec::new();
     let mut any_uv = false;
+    let mut colors: Vec<[f32; 4]> = Vec::new();
     for (i, line) in text.lines().enumerate() {
         let line_no = i + 1;
         let line = line.split('#').next().unwrap_or("").trim();
@@ -41,7 +47,18 @@ pub fn parse(text: &str) -> Result<ObjMesh> {
         let at = || format!("line {line_no}");
         match keyword {
             "v" => {
-                let p = parse_floats::<3>(&mut words, 3).with_context(at)?;
+                let rest: Vec<&str> = words.collect();
+                if rest.len() == 6 {
+                    let c = parse_floats::<3>(&mut rest[3..].iter().copied(), 3).with_context(at)?;
+                    if c.iter().any(|v| !(0.0..=1.0).contains(v)) {
+                        return Err(Error::malformed(format!(
+                            "line {line_no}: vertex colour {c:?} is outside 0..1"
+                        )));
+                    }
+                    colors.resize(positions.len(), [1.0; 4]);
+                    colors.push([c[0], c[1], c[2], 1.0]);
+                }
+                let p = parse_floats::<3>(&mut rest.iter().copied(), 3).with_context(at)?;
                 if let Some(a) = p.iter().position(|c| !c.is_finite()) {
                     return Err(Error::malformed(format!(
                         "line {line_no}: vertex {} has a non-finite coordinate ({} = {})",
@@ -51,7 +68,6 @@ pub fn parse(text: &str) -> Result<ObjMesh> {
                     )));
                 }
                 positions.push(p);
-                corner_uv.push(None);
             }
             "vt" => {
                 let t = parse_floats::<2>(&mut words, 1).with_context(at)?;
@@ -69,16 +85,11 @@ pub fn parse(text: &str) -> Result<ObjMesh> {
                         corners.len()
                     )));
                 }
-                for &(v, t) in &corners {
-                    any_uv |= t.is_some();
-                    corner_uv[v] = match corner_uv[v] {
-                        None => Some(t),
-                        Some(prev) if prev == t => Some(prev),
-                        Some(_) => Some(None),
-                    };
-                }
+                any_uv |= corners.iter().any(|c| c.1.is_some());
                 for k in 1..corners.len() - 1 {
-                    triangles.push([corners[0].0 as u32, corners[k].0 as u32, corners[k + 1].0 as u32]);
+                    let [a, b, c] = [corners[0], corners[k], corners[k + 1]];
+                    triangles.push([a.0 as u32, b.0 as u32, c.0 as u32]);
+                    corner_tex.push([a.1, b.1, c.1]);
                 }
             }
             "vn" | "vp" | "o" | "g" | "s" | "usemtl" | "mtllib" | "l" | "p" => {}
@@ -95,22 +106,54 @@ pub fn parse(text: &str) -> Result<ObjMesh> {
     if triangles.is_empty() {
         return Err(Error::malformed("no faces ('f' lines)"));
     }
-    let uvs = if any_uv {
-        corner_uv
-            .iter()
-            .map(|c| match c {
-                Some(Some(t)) => Some(tex[*t]),
-                _ => None,
-            })
-            .collect::<Option<Vec<_>>>()
-    } else {
-        None
-    };
+    let render = (any_uv || !colors.is_empty()).then(|| {
+        let mut layout = render_layout(&triangles, &corner_tex, &tex, any_uv);
+        if !colors.is_empty() {
+            colors.resize(positions.len(), [1.0; 4]);
+            layout.colors = Some(layout.position.iter().map(|&v| colors[v as usize]).collect());
+        }
+        layout
+    });
     Ok(ObjMesh {
         positions,
         triangles,
-        uvs,
+        render,
     })
+}
+
+/// One render vertex per distinct (position, texture coordinate) corner, in order of first use;
+/// a corner without `vt` gets `(0, 0)`.
+fn render_layout(
+    triangles: &[[u32; 3]],
+    corner_tex: &[[Option<usize>; 3]],
+    tex: &[[f32; 2]],
+    any_uv: bool,
+) -> RenderLayout {
+    let mut index: HashMap<(u32, Option<usize>), u32> = HashMap::new();
+    let mut position = Vec::new();
+    let mut uvs = Vec::new();
+    let render_triangles = triangles
+        .iter()
+        .zip(corner_tex)
+        .map(|(t, ct)| {
+            std::array::from_fn(|k| {
+                *index.entry((t[k], ct[k])).or_insert_with(|| {
+                    position.push(t[k]);
+                    // OBJ's v runs up from the image's bottom; the pack's (glTF's) down from its top.
+                    uvs.push(ct[k].map_or([0.0, 0.0], |i| [tex[i][0], 1.0 - tex[i][1]]));
+                    position.len() as u32 - 1
+                })
+            })
+        })
+        .collect();
+    RenderLayout {
+        position,
+        triangles: render_triangles,
+        uvs: any_uv.then_some(uvs),
+        colors: None,
+        base_color: [1.0; 4],
+        texture: None,
+    }
 }
 
 fn parse_floats<'a, const N: usize>(words: &mut impl Iterator<Item = &'a str>, required: usize) -> Result<[f32; N]> {
@@ -214,8 +257,7 @@ pub fn load_sequence_with_progress(
         name: name.to_string(),
         vertex_count: first.positions.len(),
         triangles: first.triangles,
-        uvs: first.uvs,
-        source_vertices: None,
+        render: first.render,
         sequences: vec![Sequence {
             name: name.to_string(),
             fps,
@@ -268,14 +310,40 @@ mod tests {
                 .unwrap();
         assert_eq!(m.positions.len(), 4);
         assert_eq!(m.triangles, vec![[0, 1, 2], [0, 2, 3]]);
-        assert_eq!(m.uvs.unwrap()[2], [1.0, 1.0]);
+        let render = m.render.unwrap();
+        assert_eq!(render.triangles, vec![[0, 1, 2], [0, 2, 3]]);
+        assert_eq!(render.uvs.unwrap()[2], [1.0, 0.0], "v flipped to the top-down convention");
+    }
+
+    #[test]
+    fn vertex_colours_follow_their_position() {
+        let m = parse("v 0 0 0 1 0 0\nv 1 0 0 0 1 0\nv 0 1 0 0 0 1\nf 1 2 3\n").unwrap();
+        let render = m.render.unwrap();
+        assert!(render.uvs.is_none());
+        assert_eq!(render.colors.unwrap()[1], [0.0, 1.0, 0.0, 1.0]);
+        let err = parse("v 0 0 0 2 0 0\n").unwrap_err().to_string();
+        assert!(err.contains("line 1") && err.contains("outside"), "{err}");
+    }
+
+    #[test]
+    fn uv_seams_split_render_vertices() {
+        // Two triangles share the edge 1-3; position 1 has a different vt on each side.
+        let m = parse("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 0.5 0\nvt 0.5 1\nvt 0.75 0.25\nvt 1 1\nf 1/1 2/2 4/3\nf 2/4 3/5 4/3\n")
+            .unwrap();
+        assert_eq!(m.positions.len(), 4);
+        let render = m.render.unwrap();
+        assert_eq!(render.position, vec![0, 1, 3, 1, 2]);
+        assert_eq!(render.triangles, vec![[0, 1, 2], [3, 4, 2]]);
+        let uvs = render.uvs.unwrap();
+        assert_eq!(uvs[1], [0.5, 1.0]);
+        assert_eq!(uvs[3], [0.75, 0.75]);
     }
 
     #[test]
     fn negative_indices_and_normals() {
         let m = parse("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf -3//1 -2//1 -1//1\n").unwrap();
         assert_eq!(m.triangles, vec![[0, 1, 2]]);
-        assert!(m.uvs.is_none());
+        assert!(m.render.is_none());
     }
 
     #[test]

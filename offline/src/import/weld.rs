@@ -3,8 +3,9 @@
 //! Real files split vertices at UV seams or are plain triangle soup (three vertices per
 //! triangle), so neighbouring triangles do not share vertices and every surface algorithm
 //! (Laplacian, gradients, normals) sees a cloud of loose triangles. Welding restores the
-//! connectivity; the map in [`Character::source_vertices`] lets exports restore the original
-//! vertex layout.
+//! connectivity for the algorithms, while [`Character::render`] keeps the file's own vertices
+//! (with their texture coordinates and colours) mapped to the welded ones, so exports give the
+//! file's layout and attributes back exactly.
 //!
 //! Two vertices weld only when they are within the tolerance in *every* frame of every
 //! sequence, so vertices that coincide at rest but move apart (lips, eyelids) stay separate.
@@ -44,9 +45,9 @@ pub fn default_tolerance(character: &Character) -> f32 {
 
 /// Welds `character` in place with `tolerance` (a distance in the character's units).
 ///
-/// The first vertex of each group (in index order) represents it; texture coordinates are the
-/// representative's. `source_vertices` maps every original vertex (of the file, composing any
-/// earlier map) to its new vertex.
+/// The first vertex of each group (in index order) represents it. The render layout (created
+/// with one render vertex per original vertex when there is none) maps every render vertex to
+/// its new vertex, and drops the render triangles of dropped degenerate triangles.
 pub fn weld(character: &mut Character, tolerance: f32) -> WeldReport {
     let n = character.vertex_count;
     let frames: Vec<&Vec<[f32; 3]>> = character.sequences.iter().flat_map(|s| s.frames.iter()).collect();
@@ -104,24 +105,20 @@ pub fn weld(character: &mut Character, tolerance: f32) -> WeldReport {
     }
 
     let before_triangles = character.triangles.len();
-    character.triangles = character
-        .triangles
-        .iter()
-        .map(|t| t.map(|v| new_index[v as usize]))
-        .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
-        .collect();
+    let mut render = character.render_or_identity();
+    let welded: Vec<[u32; 3]> = character.triangles.iter().map(|t| t.map(|v| new_index[v as usize])).collect();
+    let keep: Vec<bool> = welded.iter().map(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2]).collect();
+    character.triangles = welded.into_iter().zip(&keep).filter(|(_, &k)| k).map(|(t, _)| t).collect();
+    render.triangles = render.triangles.into_iter().zip(&keep).filter(|(_, &k)| k).map(|(t, _)| t).collect();
+    for p in &mut render.position {
+        *p = new_index[*p as usize];
+    }
+    character.render = Some(render);
     for seq in &mut character.sequences {
         for frame in &mut seq.frames {
             *frame = representatives.iter().map(|&r| frame[r]).collect();
         }
     }
-    if let Some(uvs) = &character.uvs {
-        character.uvs = Some(representatives.iter().map(|&r| uvs[r]).collect());
-    }
-    character.source_vertices = Some(match &character.source_vertices {
-        Some(map) => map.iter().map(|&v| new_index[v as usize]).collect(),
-        None => new_index,
-    });
     character.vertex_count = representatives.len();
     WeldReport {
         vertices_before: n,
@@ -151,8 +148,7 @@ mod tests {
             name: "soup".into(),
             vertex_count: 6,
             triangles: vec![[0, 1, 2], [3, 4, 5]],
-            uvs: None,
-            source_vertices: None,
+            render: None,
             sequences: vec![Sequence {
                 name: "s".into(),
                 fps: 30.0,
@@ -170,12 +166,35 @@ mod tests {
         assert_eq!(r.vertices_after, 4);
         assert_eq!(c.vertex_count, 4);
         assert_eq!(c.triangles, vec![[0, 1, 2], [0, 2, 3]]);
-        let map = c.source_vertices.as_ref().unwrap();
-        assert_eq!(map, &vec![0, 1, 2, 0, 2, 3]);
+        let render = c.render.as_ref().unwrap();
+        assert_eq!(render.position, vec![0, 1, 2, 0, 2, 3]);
+        assert_eq!(render.triangles, vec![[0, 1, 2], [3, 4, 5]], "the file's corners stay");
         let original = soup(0.0);
-        for (s, &w) in map.iter().enumerate() {
+        for (s, &w) in render.position.iter().enumerate() {
             assert_eq!(c.sequences[0].frames[1][w as usize], original.sequences[0].frames[1][s]);
         }
+    }
+
+    #[test]
+    fn uvs_and_colours_survive_welding_per_corner() {
+        let mut c = soup(0.0);
+        let uvs: Vec<[f32; 2]> = (0..6).map(|i| [i as f32 / 8.0, 1.0 - i as f32 / 8.0]).collect();
+        let colors: Vec<[f32; 4]> = (0..6).map(|i| [i as f32 / 6.0, 0.5, 0.25, 1.0]).collect();
+        let mut layout = crate::character::identity_layout(6, &c.triangles);
+        layout.uvs = Some(uvs.clone());
+        layout.colors = Some(colors.clone());
+        c.render = Some(layout);
+        weld(&mut c, 1e-6);
+        let render = c.render.as_ref().unwrap();
+        for (t, rt) in c.triangles.iter().zip(&render.triangles) {
+            for k in 0..3 {
+                assert_eq!(render.position[rt[k] as usize], t[k]);
+            }
+        }
+        // Vertex 3 welded into 0 but keeps its own attributes on its corner.
+        assert_eq!(render.uvs.as_ref().unwrap(), &uvs);
+        assert_eq!(render.colors.as_ref().unwrap(), &colors);
+        assert_eq!(render.triangles[1], [3, 4, 5]);
     }
 
     #[test]

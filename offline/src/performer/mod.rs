@@ -235,8 +235,7 @@ impl Performer {
             name: name.to_string(),
             vertex_count: self.vertex_count(),
             triangles: self.mesh.triangles.clone(),
-            uvs: None,
-            source_vertices: None,
+            render: None,
             sequences,
         }
     }

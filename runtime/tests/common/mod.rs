@@ -181,8 +181,7 @@ pub fn pack_contents(with_corrections: bool) -> PackContents {
         topology: Topology {
             vertex_count: VERTICES as u32,
             triangles: (0..VERTICES as u32 - 2).map(|i| [i, i + 1, i + 2]).collect(),
-            uvs: None,
-            source_vertices: None,
+            render: None,
         },
         clips,
         spaces: vec![space],

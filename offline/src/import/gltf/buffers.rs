@@ -1,4 +1,4 @@
-//! The file's buffers: the GLB binary chunk, data URIs and files beside the glTF.
+//! The file's buffers (the GLB binary chunk, data URIs and files beside the glTF) and images.
 
 use crate::error::{Context, Error, Result};
 use base64::Engine as _;
@@ -46,6 +46,54 @@ pub(super) fn load_buffers(gltf: &gltf::Gltf, base_dir: &Path) -> Result<Vec<Vec
         out.push(data);
     }
     Ok(out)
+}
+
+/// An image's encoded bytes, as stored: from a buffer view, a `data:` URI or a file beside the
+/// glTF. Only PNG and JPEG (the core spec's types) are taken.
+pub(super) fn load_image(image: &gltf::Image, buffers: &[Vec<u8>], base_dir: &Path) -> Result<crate::character::Texture> {
+    let (data, declared) = match image.source() {
+        gltf::image::Source::View { view, mime_type } => {
+            let buffer = buffers
+                .get(view.buffer().index())
+                .ok_or_else(|| Error::malformed(format!("image {}: no buffer {}", image.index(), view.buffer().index())))?;
+            let bytes = buffer
+                .get(view.offset()..view.offset() + view.length())
+                .ok_or_else(|| Error::malformed(format!("image {}: its buffer view runs past its buffer", image.index())))?;
+            (bytes.to_vec(), Some(mime_type.to_string()))
+        }
+        gltf::image::Source::Uri { uri, mime_type } if uri.starts_with("data:") => {
+            let (head, payload) = uri
+                .split_once(";base64,")
+                .ok_or_else(|| Error::malformed(format!("image {}: data URI is not base64", image.index())))?;
+            let bytes = base64::engine::general_purpose::STANDARD
+                .decode(payload)
+                .map_err(|e| Error::malformed(format!("image {}: bad base64 data: {e}", image.index())))?;
+            (bytes, mime_type.map(str::to_string).or_else(|| head.strip_prefix("data:").map(str::to_string)))
+        }
+        gltf::image::Source::Uri { uri, mime_type } => {
+            let file = base_dir.join(
+                relative_uri(uri).map_err(|why| Error::malformed(format!("image {}: uri '{uri}' {why}", image.index())))?,
+            );
+            let bytes = crate::import::read_file(&file).with_context(|| format!("image {} (uri '{uri}')", image.index()))?;
+            (bytes, mime_type.map(str::to_string))
+        }
+    };
+    // The bytes decide: a file's declared type can be missing or wrong.
+    let mime_type = if data.starts_with(b"\x89PNG\r\n\x1a\n") {
+        "image/png"
+    } else if data.starts_with(&[0xFF, 0xD8, 0xFF]) {
+        "image/jpeg"
+    } else {
+        return Err(Error::unsupported(format!(
+            "image {} is not PNG or JPEG (declared {})",
+            image.index(),
+            declared.as_deref().unwrap_or("no type")
+        )));
+    };
+    Ok(crate::character::Texture {
+        mime_type: mime_type.into(),
+        data,
+    })
 }
 
 /// The path a buffer URI names inside the glTF's folder. A glTF names its files relative to

@@ -1,4 +1,4 @@
-//! One mesh primitive's positions, morph targets, skin influences, triangles and UVs.
+//! One mesh primitive's positions, morph targets, skin influences, triangles, UVs and colours.
 
 use crate::error::{Error, Result};
 use glam::Vec3;
@@ -15,7 +15,13 @@ pub(super) struct Part {
     pub(super) influences: Vec<Vec<(usize, f32)>>,
 }
 
-pub(super) type Primitive = (Part, Vec<[u32; 3]>, Option<Vec<[f32; 2]>>);
+/// A primitive's render attributes: `TEXCOORD_0` and `COLOR_0` (linear RGBA).
+pub(super) struct Attributes {
+    pub(super) uvs: Option<Vec<[f32; 2]>>,
+    pub(super) colors: Option<Vec<[f32; 4]>>,
+}
+
+pub(super) type Primitive = (Part, Vec<[u32; 3]>, Attributes);
 
 pub(super) fn read_primitive<'a, 's, F>(node: &gltf::Node, primitive: &'a gltf::Primitive, get: &F) -> Result<Primitive>
 where
@@ -59,6 +65,16 @@ where
     if uvs.as_ref().is_some_and(|u| u.len() != n) {
         return Err(Error::malformed("TEXCOORD_0 has a different count than POSITION"));
     }
+    let colors = reader.read_colors(0).map(|c| c.into_rgba_f32().collect::<Vec<_>>());
+    if colors.as_ref().is_some_and(|c| c.len() != n) {
+        return Err(Error::malformed("COLOR_0 has a different count than POSITION"));
+    }
+    if let Some(bad) = colors.iter().flatten().flatten().find(|c| !(0.0..=1.0).contains(*c)) {
+        return Err(Error::malformed(format!("COLOR_0 has a channel {bad} outside 0..1")));
+    }
+    if uvs.iter().flatten().flatten().any(|c| !c.is_finite()) {
+        return Err(Error::malformed("TEXCOORD_0 has a non-finite coordinate"));
+    }
     let mut targets = Vec::new();
     for (k, (deltas, _, _)) in reader.read_morph_targets().enumerate() {
         let deltas: Vec<Vec3> = deltas.map(|d| d.map(Vec3::from).collect()).unwrap_or_default();
@@ -97,5 +113,5 @@ where
         targets,
         influences,
     };
-    Ok((part, triangles, uvs))
+    Ok((part, triangles, Attributes { uvs, colors }))
 }

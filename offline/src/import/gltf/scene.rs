@@ -6,7 +6,7 @@ use super::buffers::load_buffers;
 use super::mesh::{read_primitive, Part};
 use super::validate::check_document;
 use super::{animation_name, GltfOptions};
-use crate::character::{Character, Sequence};
+use crate::character::{Character, RenderLayout, Sequence};
 use crate::error::{Context, Error, Result};
 use glam::{Mat4, Quat, Vec3};
 use gltf::animation::Property;
@@ -42,7 +42,8 @@ pub(super) struct Scene {
     pub(super) parts: Vec<Part>,
     pub(super) skins: Vec<Skin>,
     pub(super) triangles: Vec<[u32; 3]>,
-    pub(super) uvs: Option<Vec<[f32; 2]>>,
+    /// One render vertex per vertex of the file, with its attributes and the material's base colour.
+    pub(super) render: RenderLayout,
     pub(super) animations: Vec<Animation>,
 }
 
@@ -142,6 +143,8 @@ impl Scene {
         let mut parts = Vec::new();
         let mut triangles = Vec::new();
         let mut uvs: Vec<Option<[f32; 2]>> = Vec::new();
+        let mut colors: Vec<Option<[f32; 4]>> = Vec::new();
+        let mut material: Option<gltf::Material> = None;
         let mut used_skins: Vec<usize> = Vec::new();
         for &n in &scene_order {
             let node = &nodes[n];
@@ -158,17 +161,25 @@ impl Scene {
             for primitive in mesh.primitives() {
                 let label = format!("mesh {mesh_label} primitive {}", primitive.index());
                 let offset = uvs.len() as u32;
-                let (part, prim_triangles, prim_uvs) =
+                let (part, prim_triangles, attributes) =
                     read_primitive(node, &primitive, &get).with_context(|| label.clone())?;
+                if material.is_none() && primitive.material().index().is_some() {
+                    material = Some(primitive.material());
+                }
                 if let Some(s) = part.skin {
                     if !used_skins.contains(&s) {
                         used_skins.push(s);
                     }
                 }
                 triangles.extend(prim_triangles.into_iter().map(|t| t.map(|v| v + offset)));
-                match prim_uvs {
+                let count = part.positions.len();
+                match attributes.uvs {
                     Some(t) => uvs.extend(t.into_iter().map(Some)),
-                    None => uvs.extend(std::iter::repeat_n(None, part.positions.len())),
+                    None => uvs.extend(std::iter::repeat_n(None, count)),
+                }
+                match attributes.colors {
+                    Some(c) => colors.extend(c.into_iter().map(Some)),
+                    None => colors.extend(std::iter::repeat_n(None, count)),
                 }
                 parts.push(part);
             }
@@ -228,7 +239,24 @@ impl Scene {
             }
         }
 
-        let uvs = uvs.iter().copied().collect::<Option<Vec<_>>>();
+        // A primitive without an attribute that others have gets a neutral value for it.
+        let any_uvs = uvs.iter().any(Option::is_some);
+        let any_colors = colors.iter().any(Option::is_some);
+        let mut render = crate::character::identity_layout(uvs.len(), &triangles);
+        render.uvs = any_uvs.then(|| uvs.iter().map(|t| t.unwrap_or([0.0, 0.0])).collect());
+        render.colors = any_colors.then(|| colors.iter().map(|c| c.unwrap_or([1.0; 4])).collect());
+        if let Some(material) = material {
+            let pbr = material.pbr_metallic_roughness();
+            render.base_color = pbr.base_color_factor().map(|c| c.clamp(0.0, 1.0));
+            if let (Some(info), true) = (pbr.base_color_texture(), any_uvs) {
+                if info.tex_coord() == 0 {
+                    render.texture = Some(
+                        super::buffers::load_image(&info.texture().source(), &buffers, base_dir)
+                            .with_context(|| format!("material {} base colour texture", material.index().unwrap_or(0)))?,
+                    );
+                }
+            }
+        }
         Ok(Scene {
             rest,
             parent,
@@ -237,7 +265,7 @@ impl Scene {
             parts,
             skins,
             triangles,
-            uvs,
+            render,
             animations,
         })
     }
@@ -285,8 +313,7 @@ impl Scene {
             name: name.to_string(),
             vertex_count: self.parts.iter().map(|p| p.positions.len()).sum(),
             triangles: self.triangles.clone(),
-            uvs: self.uvs.clone(),
-            source_vertices: None,
+            render: Some(self.render.clone()),
             sequences,
         })
     }
