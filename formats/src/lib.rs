@@ -26,9 +26,9 @@ pub use header::{Header, FORMAT_VERSION, HEADER_LEN, MAGIC, PAYLOAD_ALIGN};
 pub use pack::{
     ArchivedBlendCorrections, ArchivedBridge, ArchivedClip, ArchivedLearnedBasis, ArchivedMotion, ArchivedPackContents,
     ArchivedParametricSpace, ArchivedPositionEncoding, ArchivedPredictivePositions, ArchivedQuantizedPositions,
-    ArchivedRenderLayout, ArchivedTexture, ArchivedTopology, ArchivedTransition, BlendCorrections, Bridge, Clip, LearnedBasis, Motion, PackContents,
-    ParameterAxis, ParametricSpace, PositionEncoding, PredictivePositions, QuantizedPositions, RenderLayout, RootKey, Texture, Topology,
-    Transition,
+    ArchivedRenderLayout, ArchivedTexture, ArchivedTopology, ArchivedTransition, BlendCorrections, Bridge, Clip,
+    LearnedBasis, Motion, PackContents, ParameterAxis, ParametricSpace, PositionEncoding, PredictivePositions,
+    QuantizedPositions, RenderLayout, RootKey, Texture, Topology, Transition,
 };
 pub use read::{validate, Checksum};
 

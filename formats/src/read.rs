@@ -6,8 +6,8 @@ use crate::coding;
 use crate::header::{Header, HEADER_LEN, PAYLOAD_ALIGN};
 use crate::pack::{
     ArchivedClip, ArchivedLearnedBasis, ArchivedMotion, ArchivedPackContents, ArchivedParametricSpace,
-    ArchivedPositionEncoding, ArchivedPredictivePositions, ArchivedQuantizedPositions, ArchivedRenderLayout, ArchivedTopology,
-    ArchivedTransition,
+    ArchivedPositionEncoding, ArchivedPredictivePositions, ArchivedQuantizedPositions, ArchivedRenderLayout,
+    ArchivedTopology, ArchivedTransition,
 };
 use crate::PackError;
 use alloc::format;
@@ -264,8 +264,16 @@ fn check_topology(t: &ArchivedTopology) -> Result<(), PackError> {
 fn check_render(t: &ArchivedTopology, r: &ArchivedRenderLayout) -> Result<(), String> {
     let n = t.vertex_count.to_native();
     let count = r.position.len() as u64;
-    if let Some((i, v)) = r.position.iter().map(|v| v.to_native()).enumerate().find(|&(_, v)| v >= n) {
-        return Err(format!("render vertex {i} shows vertex {v}, but there are {n} vertices"));
+    if let Some((i, v)) = r
+        .position
+        .iter()
+        .map(|v| v.to_native())
+        .enumerate()
+        .find(|&(_, v)| v >= n)
+    {
+        return Err(format!(
+            "render vertex {i} shows vertex {v}, but there are {n} vertices"
+        ));
     }
     expect_len("render triangles", r.triangles.len(), t.triangles.len() as u64)?;
     for (i, (rt, tri)) in r.triangles.iter().zip(t.triangles.iter()).enumerate() {
@@ -301,7 +309,10 @@ fn check_render(t: &ArchivedTopology, r: &ArchivedRenderLayout) -> Result<(), St
     }
     if let Some(texture) = r.texture.as_ref() {
         if !matches!(texture.mime_type.as_str(), "image/png" | "image/jpeg") {
-            return Err(format!("texture type '{}' is not image/png or image/jpeg", texture.mime_type));
+            return Err(format!(
+                "texture type '{}' is not image/png or image/jpeg",
+                texture.mime_type
+            ));
         }
         if texture.data.is_empty() {
             return Err("the texture has no bytes".into());

@@ -168,7 +168,10 @@ fn version_3_and_4_packs_are_refused_naming_both_versions() {
         let mut bytes = encode_pack(&small_pack());
         bytes[8..12].copy_from_slice(&old.to_le_bytes());
         let err = validate(&aligned_copy(&bytes), Checksum::Verify).unwrap_err();
-        assert_eq!(err.to_string(), format!("unsupported version {old}, this build reads 5"));
+        assert_eq!(
+            err.to_string(),
+            format!("unsupported version {old}, this build reads 5")
+        );
     }
 }
 

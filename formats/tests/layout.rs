@@ -45,7 +45,10 @@ fn archived_layout_is_the_documented_one() {
     );
     assert_eq!(size_of::<ArchivedTexture>(), 16);
     assert_eq!(
-        [offset_of!(ArchivedTexture, mime_type), offset_of!(ArchivedTexture, data)],
+        [
+            offset_of!(ArchivedTexture, mime_type),
+            offset_of!(ArchivedTexture, data)
+        ],
         [0, 8]
     );
     assert_eq!(size_of::<ArchivedClip>(), 116);

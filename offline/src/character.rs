@@ -62,7 +62,9 @@ impl Character {
     /// The render layout, or one render vertex per vertex without attributes when the character
     /// has none (what an export writes for a synthetic character).
     pub fn render_or_identity(&self) -> RenderLayout {
-        self.render.clone().unwrap_or_else(|| identity_layout(self.vertex_count, &self.triangles))
+        self.render
+            .clone()
+            .unwrap_or_else(|| identity_layout(self.vertex_count, &self.triangles))
     }
 }
 

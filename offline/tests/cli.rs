@@ -275,7 +275,7 @@ fn export_in_the_source_layout_restores_the_unwelded_vertices() {
     );
     let o = export(&tri, "a", &out, &["--source-layout"]);
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("no source vertex map"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no source vertex layout"), "{}", stderr(&o));
 }
 
 #[test]
@@ -405,4 +405,59 @@ fn performer_writes_a_rig_its_captures_and_the_ground_truth_of_a_bvh_clip() {
     ]);
     assert!(!o.status.success() && stderr(&o).contains("bad.bvh"), "{}", stderr(&o));
     assert!(!fresh.exists(), "nothing written for a bad clip");
+}
+
+#[test]
+fn one_shot_build_of_a_glb_then_export_to_glb_and_pc2() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = dir.path().join("fox.pack");
+    let o = surfpack(&[
+        "build",
+        fox().to_str().unwrap(),
+        "-o",
+        pack.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(&pack).unwrap();
+    let aligned = surfpack_formats::write::aligned_copy(&bytes);
+    let p = surfpack_runtime::Pack::from_bytes(&aligned).unwrap();
+    let names: Vec<&str> = (0..p.clip_count()).map(|i| p.clip(i).unwrap().name()).collect();
+    assert_eq!(
+        names,
+        ["Survey", "Walk", "Run"],
+        "one clip per animation, in file order"
+    );
+    assert_eq!(p.name(), "Fox");
+    assert!(p.vertex_count() < 1728, "welded, as a glTF manifest is by default");
+    let render = p.render().expect("the render layout");
+    assert_eq!(render.vertex_count(), 1728);
+    assert!(render.texture().is_some_and(|(mime, _)| mime == "image/png"));
+
+    let glb = dir.path().join("walk.glb");
+    let o = export(&pack, "Walk", &glb, &["--format", "glb"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let file = std::fs::read(&glb).unwrap();
+    let gltf = gltf::Gltf::from_slice(&file).unwrap();
+    let frames = p.clip(1).unwrap().frame_count();
+    let prim = gltf.meshes().next().unwrap().primitives().next().unwrap();
+    assert_eq!(prim.morph_targets().count(), frames);
+    assert_eq!(gltf.animations().next().unwrap().name(), Some("Walk"));
+
+    let o = export(&pack, "Walk", dir.path(), &["--format", "pc2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let cache = std::fs::read(dir.path().join("Walk.pc2")).unwrap();
+    let (_, _, points) = surfpack_offline::export::pc2::read_pc2(&cache).unwrap();
+    assert_eq!((points.len(), points[0].len()), (frames, p.vertex_count()));
+
+    let o = surfpack(&[
+        "build",
+        dir.path().join("nothing.txt").to_str().unwrap(),
+        "-o",
+        "x.pack",
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("not a manifest"), "{}", stderr(&o));
+    let o = surfpack(&["build", "--help"]);
+    assert!(stdout(&o).contains("FILE.glb"), "{}", stdout(&o));
 }

@@ -95,11 +95,17 @@ fn check_validator_rules(bytes: &[u8]) {
     assert_eq!(bin_at + 8 + bin_len, bytes.len());
     let bin = &bytes[bin_at + 8..];
     let buffer_len = doc["buffers"][0]["byteLength"].as_u64().unwrap() as usize;
-    assert!(buffer_len <= bin_len && bin_len - buffer_len < 4, "buffer length vs BIN chunk");
+    assert!(
+        buffer_len <= bin_len && bin_len - buffer_len < 4,
+        "buffer length vs BIN chunk"
+    );
     assert_eq!(doc["asset"]["version"], "2.0");
     let views = doc["bufferViews"].as_array().unwrap();
     for (i, v) in views.iter().enumerate() {
-        let (offset, len) = (v["byteOffset"].as_u64().unwrap() as usize, v["byteLength"].as_u64().unwrap() as usize);
+        let (offset, len) = (
+            v["byteOffset"].as_u64().unwrap() as usize,
+            v["byteLength"].as_u64().unwrap() as usize,
+        );
         assert_eq!(offset % 4, 0, "bufferViews[{i}] aligned");
         assert!(offset + len <= buffer_len, "bufferViews[{i}] inside the buffer");
         assert!(len > 0);
@@ -118,7 +124,10 @@ fn check_validator_rules(bytes: &[u8]) {
         let view = &views[acc["bufferView"].as_u64().unwrap() as usize];
         let start = view["byteOffset"].as_u64().unwrap() as usize + acc["byteOffset"].as_u64().unwrap_or(0) as usize;
         let count = acc["count"].as_u64().unwrap() as usize;
-        assert!(count * width * 4 <= view["byteLength"].as_u64().unwrap() as usize, "accessor {a} inside its view");
+        assert!(
+            count * width * 4 <= view["byteLength"].as_u64().unwrap() as usize,
+            "accessor {a} inside its view"
+        );
         let values = (0..count * width)
             .map(|k| f32::from_le_bytes(bin[start + 4 * k..start + 4 * k + 4].try_into().unwrap()))
             .collect();
@@ -132,8 +141,16 @@ fn check_validator_rules(bytes: &[u8]) {
         };
         let (values, width) = floats_of(a);
         for k in 0..width {
-            let lo = values.iter().skip(k).step_by(width).fold(f32::INFINITY, |m, &v| m.min(v));
-            let hi = values.iter().skip(k).step_by(width).fold(f32::NEG_INFINITY, |m, &v| m.max(v));
+            let lo = values
+                .iter()
+                .skip(k)
+                .step_by(width)
+                .fold(f32::INFINITY, |m, &v| m.min(v));
+            let hi = values
+                .iter()
+                .skip(k)
+                .step_by(width)
+                .fold(f32::NEG_INFINITY, |m, &v| m.max(v));
             // The validator compares in f32 (serde_json's default float parsing is not
             // correctly rounded in f64, so compare as the validator does).
             assert_eq!(min[k].as_f64().unwrap() as f32, lo, "{what} min[{k}]");
@@ -144,7 +161,10 @@ fn check_validator_rules(bytes: &[u8]) {
         for prim in mesh["primitives"].as_array().unwrap() {
             check_bounds(prim["attributes"]["POSITION"].as_u64().unwrap() as usize, "POSITION");
             for (t, target) in prim["targets"].as_array().into_iter().flatten().enumerate() {
-                check_bounds(target["POSITION"].as_u64().unwrap() as usize, &format!("target {t} POSITION"));
+                check_bounds(
+                    target["POSITION"].as_u64().unwrap() as usize,
+                    &format!("target {t} POSITION"),
+                );
             }
         }
     }
@@ -267,7 +287,11 @@ fn an_obj_sequence_with_uv_seams_and_colours_comes_back_per_corner_in_obj_and_gl
     let mut source = import::obj::load_sequence(&src, "bend", 24.0, false).unwrap();
     assert_eq!(source.vertex_count, 8);
     let source_render = source.render.clone().expect("the OBJ has vt and colours");
-    assert_eq!(source_render.position.len(), 24, "one render vertex per (v, vt) corner pair");
+    assert_eq!(
+        source_render.position.len(),
+        24,
+        "one render vertex per (v, vt) corner pair"
+    );
     let tolerance = import::weld::default_tolerance(&source);
     import::weld::weld(&mut source, tolerance);
     let (bytes, quant) = pack_bytes(&source);
@@ -302,7 +326,10 @@ fn an_obj_sequence_with_uv_seams_and_colours_comes_back_per_corner_in_obj_and_gl
         assert_eq!(uvs.len(), raw_source_vts.len());
         for (c, (a, b)) in uvs.iter().zip(&raw_source_vts).enumerate() {
             for k in 0..2 {
-                assert!((a[k] - b[k]).abs() <= FLIP_ROUNDING, "frame {f} corner {c}: {a:?} vs {b:?}");
+                assert!(
+                    (a[k] - b[k]).abs() <= FLIP_ROUNDING,
+                    "frame {f} corner {c}: {a:?} vs {b:?}"
+                );
             }
         }
         let colors: Vec<[f32; 4]> = render
@@ -319,7 +346,12 @@ fn an_obj_sequence_with_uv_seams_and_colours_comes_back_per_corner_in_obj_and_gl
         };
         let err = max_diff(
             &corner_pos(&back.triangles, &back.positions),
-            &corner_pos(&import::obj::parse(&std::fs::read_to_string(src.join(format!("cube_{f:02}.obj"))).unwrap()).unwrap().triangles, &src_pos),
+            &corner_pos(
+                &import::obj::parse(&std::fs::read_to_string(src.join(format!("cube_{f:02}.obj"))).unwrap())
+                    .unwrap()
+                    .triangles,
+                &src_pos,
+            ),
         );
         assert!(err <= quant + 1e-6, "frame {f}: {err} > {quant}");
     }
@@ -338,12 +370,23 @@ fn an_obj_sequence_with_uv_seams_and_colours_comes_back_per_corner_in_obj_and_gl
     let glb_bytes = glb::glb_bytes(&clip).unwrap();
     check_validator_rules(&glb_bytes);
     let read = read_glb(&glb_bytes);
-    let uvs: Vec<[f32; 2]> = read.indices.iter().map(|&i| read.uvs.as_ref().unwrap()[i as usize]).collect();
+    let uvs: Vec<[f32; 2]> = read
+        .indices
+        .iter()
+        .map(|&i| read.uvs.as_ref().unwrap()[i as usize])
+        .collect();
     assert_eq!(uvs, source_uvs, "the pack's UVs per corner, exactly");
     for (a, b) in uvs.iter().zip(&raw_source_vts) {
-        assert!(a[0] == b[0] && (1.0 - a[1] - b[1]).abs() <= FLIP_ROUNDING, "{a:?} is {b:?} with v flipped");
+        assert!(
+            a[0] == b[0] && (1.0 - a[1] - b[1]).abs() <= FLIP_ROUNDING,
+            "{a:?} is {b:?} with v flipped"
+        );
     }
-    let colors: Vec<[f32; 4]> = read.indices.iter().map(|&i| read.colors.as_ref().unwrap()[i as usize]).collect();
+    let colors: Vec<[f32; 4]> = read
+        .indices
+        .iter()
+        .map(|&i| read.colors.as_ref().unwrap()[i as usize])
+        .collect();
     assert_eq!(colors, source_colors);
     assert_eq!(read.frames.len(), 4);
     for f in 0..4 {
@@ -370,14 +413,20 @@ fn an_obj_sequence_with_uv_seams_and_colours_comes_back_per_corner_in_obj_and_gl
     let pc2_bytes = pc2::pc2_bytes(&clip, layout, 0..4).unwrap();
     let (start, rate, frames) = pc2::read_pc2(&pc2_bytes).unwrap();
     assert_eq!((start, rate, frames.len()), (0.0, 1.0, 4));
-    let obj_positions = import::obj::parse(&std::fs::read_to_string(&files[3]).unwrap()).unwrap().positions;
+    let obj_positions = import::obj::parse(&std::fs::read_to_string(&files[3]).unwrap())
+        .unwrap()
+        .positions;
     assert_eq!(frames[3], obj_positions, "the cache's points are the OBJ's vertices");
-    assert!(pc2::read_pc2(&pc2_bytes[..40]).unwrap_err().to_string().contains("bytes"));
+    assert!(pc2::read_pc2(&pc2_bytes[..40])
+        .unwrap_err()
+        .to_string()
+        .contains("bytes"));
 }
 
 #[test]
 fn a_looping_clip_with_root_motion_keys_back_to_frame_0_and_moves_the_node() {
-    let mut c = surfpack_offline::fixtures::limb::limb_character(&surfpack_offline::fixtures::limb::LimbSpec::default());
+    let mut c =
+        surfpack_offline::fixtures::limb::limb_character(&surfpack_offline::fixtures::limb::LimbSpec::default());
     let seq: &mut Sequence = &mut c.sequences[0];
     seq.looping = true;
     let n = seq.frames.len();
@@ -403,7 +452,9 @@ fn a_looping_clip_with_root_motion_keys_back_to_frame_0_and_moves_the_node() {
     let mut paths = Vec::new();
     for ch in anim.channels() {
         paths.push(format!("{:?}", ch.target().property()));
-        if let Some(gltf::animation::util::ReadOutputs::Rotations(r)) = ch.reader(|_| Some(blob.as_slice())).read_outputs() {
+        if let Some(gltf::animation::util::ReadOutputs::Rotations(r)) =
+            ch.reader(|_| Some(blob.as_slice())).read_outputs()
+        {
             let q: Vec<[f32; 4]> = r.into_f32().collect();
             let yaw: f32 = 2.0 * q[n - 1][1].atan2(q[n - 1][3]);
             assert!((yaw - 0.05 * (n - 1) as f32).abs() < 1e-5f32);
@@ -454,7 +505,11 @@ fn the_fox_comes_back_with_every_uv_and_its_texture_in_glb_and_obj() {
     let glb_bytes = glb::glb_bytes(&clip).unwrap();
     check_validator_rules(&glb_bytes);
     let read = read_glb(&glb_bytes);
-    let corner_uvs_out: Vec<[f32; 2]> = read.indices.iter().map(|&i| read.uvs.as_ref().unwrap()[i as usize]).collect();
+    let corner_uvs_out: Vec<[f32; 2]> = read
+        .indices
+        .iter()
+        .map(|&i| read.uvs.as_ref().unwrap()[i as usize])
+        .collect();
     // Non-indexed source: corner k is vertex k.
     assert_eq!(corner_uvs_out, src_uvs, "every UV of the Fox, per corner, exactly");
     assert_eq!(read.image.as_deref(), Some(src_image.as_slice()), "the PNG as it came");
@@ -502,7 +557,11 @@ fn the_horse_keeps_its_vertex_colours_through_the_pack() {
     assert!(render.has_colors());
     let decoded = DecodedClip::decode(&pack, 0, 0..2).unwrap();
     let read = read_glb(&glb::glb_bytes(&decoded.as_export()).unwrap());
-    let out: Vec<[f32; 4]> = read.indices.iter().map(|&i| read.colors.as_ref().unwrap()[i as usize]).collect();
+    let out: Vec<[f32; 4]> = read
+        .indices
+        .iter()
+        .map(|&i| read.colors.as_ref().unwrap()[i as usize])
+        .collect();
     let want: Vec<[f32; 4]> = src_indices
         .iter()
         .filter(|_| true)

@@ -198,6 +198,35 @@ impl Manifest {
         Manifest::parse(&text, &base).with_context(|| format!("manifest {}", path.display()))
     }
 
+    /// The manifest a source file or folder stands for on its own (`surfpack build Fox.glb`): the
+    /// character named after the file, and one clip per animation of a glTF (`.gltf`, `.glb`)
+    /// or one clip of a folder or glob of OBJ frames, with every other setting at its default.
+    pub fn for_source(source: &Path) -> Result<Manifest> {
+        let name = source
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .filter(|s| !s.is_empty())
+            .unwrap_or_else(|| "character".into());
+        let ext = source.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
+        let quoted = |s: &str| toml::Value::String(s.to_string()).to_string();
+        let path = source.to_string_lossy();
+        let clip = match ext.as_deref() {
+            Some("glb" | "gltf") => format!("source = {{ gltf = {} }}", quoted(&path)),
+            _ if source.is_dir() || path.contains(['*', '?', '[']) => {
+                format!("name = {}\nsource = {{ obj = {} }}", quoted(&name), quoted(&path))
+            }
+            _ => {
+                return Err(Error::invalid(format!(
+                    "{} is not a manifest (.toml), a glTF file (.glb, .gltf) or a folder of OBJ frames",
+                    source.display()
+                )))
+            }
+        };
+        let text = format!("[character]\nname = {}\n\n[[clip]]\n{clip}\n", quoted(&name));
+        let base = std::env::current_dir().unwrap_or_default();
+        Manifest::parse(&text, &base).with_context(|| format!("the one-shot manifest of {}", source.display()))
+    }
+
     /// Parses manifest text; relative paths will resolve against `base_dir`.
     pub fn parse(text: &str, base_dir: &Path) -> Result<Manifest> {
         let mut manifest: Manifest = toml::from_str(text).map_err(|e| Error::invalid(format!("{e}")))?;

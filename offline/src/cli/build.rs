@@ -1,4 +1,4 @@
-//! `surfpack build MANIFEST -o OUT.pack`
+//! `surfpack build MANIFEST -o OUT.pack`, or one-shot `surfpack build Fox.glb -o fox.pack`
 
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -11,7 +11,10 @@ use surfpack_offline::progress::Progress;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The TOML manifest describing the character and its clips.
+    /// The TOML manifest describing the character and its clips; or, one-shot, a glTF file
+    /// (`Fox.glb`: one clip per animation) or a folder of OBJ frames (one clip), built with the
+    /// defaults a manifest naming only that source would get.
+    #[arg(value_name = "MANIFEST.toml | FILE.glb | OBJ_DIR")]
     manifest: PathBuf,
     /// Where to write the pack. Written atomically: on any error an existing file stays as it was.
     #[arg(short, long, value_name = "OUT.pack")]
@@ -23,7 +26,15 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
-    let manifest = Manifest::load(&args.manifest)?;
+    let is_manifest = args
+        .manifest
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
+    let manifest = if is_manifest {
+        Manifest::load(&args.manifest)?
+    } else {
+        Manifest::for_source(&args.manifest)?
+    };
     let bars = Bars {
         quiet: args.quiet,
         current: RefCell::new(None),

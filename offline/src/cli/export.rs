@@ -75,13 +75,25 @@ pub fn run(args: Args) -> Result<()> {
     match args.format {
         Format::Obj => {
             let start = range.start;
-            obj::write_clip(&export, layout, 0..frames.len(), &args.out, &|f| format!("{name}_{:04}.obj", start + f))?;
-            println!("wrote {} frames of '{}' to {}", frames.len(), clip.name(), args.out.display());
+            obj::write_clip(&export, layout, 0..frames.len(), &args.out, &|f| {
+                format!("{name}_{:04}.obj", start + f)
+            })?;
+            println!(
+                "wrote {} frames of '{}' to {}",
+                frames.len(),
+                clip.name(),
+                args.out.display()
+            );
         }
         Format::Glb => {
             let path = file_path(&args.out, &name, "glb")?;
             glb::write_glb(&export, &path)?;
-            println!("wrote {} frames of '{}' to {}", frames.len(), clip.name(), path.display());
+            println!(
+                "wrote {} frames of '{}' to {}",
+                frames.len(),
+                clip.name(),
+                path.display()
+            );
         }
         Format::Pc2 => {
             let path = file_path(&args.out, &name, "pc2")?;

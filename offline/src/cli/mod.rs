@@ -24,7 +24,7 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Build a pack from a TOML manifest.
+    /// Build a pack from a TOML manifest, or one-shot from a glTF file (one clip per animation) or a folder of OBJ frames.
     Build(build::Args),
     /// Show a pack's header, sections and clips.
     Inspect(inspect::Args),

@@ -92,15 +92,22 @@ pub fn glb_bytes(clip: &ExportClip) -> Result<Vec<u8>> {
         return Err(Error::invalid(format!("clip '{}' has no frames", clip.name)));
     }
     if !(clip.fps.is_finite() && clip.fps > 0.0) {
-        return Err(Error::invalid(format!("clip '{}': fps {} is not positive", clip.name, clip.fps)));
+        return Err(Error::invalid(format!(
+            "clip '{}': fps {} is not positive",
+            clip.name, clip.fps
+        )));
     }
-    let gather = |values: &[[f32; 3]]| -> Vec<[f32; 3]> { render.position.iter().map(|&v| values[v as usize]).collect() };
+    let gather =
+        |values: &[[f32; 3]]| -> Vec<[f32; 3]> { render.position.iter().map(|&v| values[v as usize]).collect() };
     let mut b = Builder::default();
     let base = gather(&clip.frames[0]);
     let base_normals = gather(&super::normals(&clip.frames[0], clip.triangles));
     let mut attributes = serde_json::Map::new();
     attributes.insert("POSITION".into(), json!(b.floats(&base, true, Some(ARRAY_BUFFER))));
-    attributes.insert("NORMAL".into(), json!(b.floats(&base_normals, false, Some(ARRAY_BUFFER))));
+    attributes.insert(
+        "NORMAL".into(),
+        json!(b.floats(&base_normals, false, Some(ARRAY_BUFFER))),
+    );
     if let Some(uvs) = &render.uvs {
         attributes.insert("TEXCOORD_0".into(), json!(b.floats(uvs, false, Some(ARRAY_BUFFER))));
     }
@@ -117,7 +124,10 @@ pub fn glb_bytes(clip: &ExportClip) -> Result<Vec<u8>> {
             let positions = gather(frame);
             let normals = gather(&super::normals(frame, clip.triangles));
             let sub = |a: &[[f32; 3]], b: &[[f32; 3]]| -> Vec<[f32; 3]> {
-                a.iter().zip(b).map(|(p, q)| [p[0] - q[0], p[1] - q[1], p[2] - q[2]]).collect()
+                a.iter()
+                    .zip(b)
+                    .map(|(p, q)| [p[0] - q[0], p[1] - q[1], p[2] - q[2]])
+                    .collect()
             };
             let dp = b.floats(&sub(&positions, &base), true, Some(ARRAY_BUFFER));
             let dn = b.floats(&sub(&normals, &base_normals), false, Some(ARRAY_BUFFER));
@@ -131,7 +141,9 @@ pub fn glb_bytes(clip: &ExportClip) -> Result<Vec<u8>> {
     }
     let mut mesh = json!({ "name": clip.character, "primitives": [primitive] });
     if !targets.is_empty() {
-        mesh["weights"] = json!((0..frame_count).map(|f| if f == 0 { 1.0 } else { 0.0 }).collect::<Vec<f32>>());
+        mesh["weights"] = json!((0..frame_count)
+            .map(|f| if f == 0 { 1.0 } else { 0.0 })
+            .collect::<Vec<f32>>());
         mesh["extras"] = json!({ "targetNames": target_names });
     }
 
@@ -163,7 +175,11 @@ pub fn glb_bytes(clip: &ExportClip) -> Result<Vec<u8>> {
             if clip.looping {
                 key_times.push([frame_count as f32 / clip.fps]);
             }
-            let weights_input = if clip.looping { b.floats(&key_times, true, None) } else { input };
+            let weights_input = if clip.looping {
+                b.floats(&key_times, true, None)
+            } else {
+                input
+            };
             let weights: Vec<[f32; 1]> = (0..keys)
                 .flat_map(|k| (0..frame_count).map(move |t| [if t == k % frame_count { 1.0 } else { 0.0 }]))
                 .collect();
@@ -215,8 +231,12 @@ pub fn glb_bytes(clip: &ExportClip) -> Result<Vec<u8>> {
         json_bytes.push(b' ');
     }
     let total = 12 + 8 + json_bytes.len() + 8 + b.bin.len();
-    let total = u32::try_from(total)
-        .map_err(|_| Error::invalid(format!("clip '{}' needs a {total}-byte GLB; the format stops at 4 GiB", clip.name)))?;
+    let total = u32::try_from(total).map_err(|_| {
+        Error::invalid(format!(
+            "clip '{}' needs a {total}-byte GLB; the format stops at 4 GiB",
+            clip.name
+        ))
+    })?;
     let mut out = Vec::with_capacity(total as usize);
     out.extend_from_slice(b"glTF");
     out.extend_from_slice(&2u32.to_le_bytes());

@@ -28,7 +28,8 @@ pub fn pc2_bytes(clip: &ExportClip, layout: VertexLayout, frames: std::ops::Rang
         VertexLayout::Welded => clip.frames.first().map_or(0, Vec::len),
         VertexLayout::Render => clip.render.position.len(),
     };
-    let too_big = |what: &str, n: usize| Error::invalid(format!("PC2 holds at most {} {what}, the clip has {n}", i32::MAX));
+    let too_big =
+        |what: &str, n: usize| Error::invalid(format!("PC2 holds at most {} {what}, the clip has {n}", i32::MAX));
     let point_count = i32::try_from(points).map_err(|_| too_big("points", points))?;
     let sample_count = i32::try_from(frames.len()).map_err(|_| too_big("samples", frames.len()))?;
     let mut out = Vec::with_capacity(32 + frames.len() * points * 12);

@@ -10,8 +10,8 @@
 
 use super::natural_cmp;
 use crate::character::{Character, RenderLayout, Sequence};
-use std::collections::HashMap;
 use crate::error::{Context, Error, IoContext, Result};
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 /// One OBJ file's geometry.
@@ -312,7 +312,11 @@ mod tests {
         assert_eq!(m.triangles, vec![[0, 1, 2], [0, 2, 3]]);
         let render = m.render.unwrap();
         assert_eq!(render.triangles, vec![[0, 1, 2], [0, 2, 3]]);
-        assert_eq!(render.uvs.unwrap()[2], [1.0, 0.0], "v flipped to the top-down convention");
+        assert_eq!(
+            render.uvs.unwrap()[2],
+            [1.0, 0.0],
+            "v flipped to the top-down convention"
+        );
     }
 
     #[test]

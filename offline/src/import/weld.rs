@@ -106,10 +106,28 @@ pub fn weld(character: &mut Character, tolerance: f32) -> WeldReport {
 
     let before_triangles = character.triangles.len();
     let mut render = character.render_or_identity();
-    let welded: Vec<[u32; 3]> = character.triangles.iter().map(|t| t.map(|v| new_index[v as usize])).collect();
-    let keep: Vec<bool> = welded.iter().map(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2]).collect();
-    character.triangles = welded.into_iter().zip(&keep).filter(|(_, &k)| k).map(|(t, _)| t).collect();
-    render.triangles = render.triangles.into_iter().zip(&keep).filter(|(_, &k)| k).map(|(t, _)| t).collect();
+    let welded: Vec<[u32; 3]> = character
+        .triangles
+        .iter()
+        .map(|t| t.map(|v| new_index[v as usize]))
+        .collect();
+    let keep: Vec<bool> = welded
+        .iter()
+        .map(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+        .collect();
+    character.triangles = welded
+        .into_iter()
+        .zip(&keep)
+        .filter(|(_, &k)| k)
+        .map(|(t, _)| t)
+        .collect();
+    render.triangles = render
+        .triangles
+        .into_iter()
+        .zip(&keep)
+        .filter(|(_, &k)| k)
+        .map(|(t, _)| t)
+        .collect();
     for p in &mut render.position {
         *p = new_index[*p as usize];
     }

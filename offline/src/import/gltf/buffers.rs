@@ -50,15 +50,21 @@ pub(super) fn load_buffers(gltf: &gltf::Gltf, base_dir: &Path) -> Result<Vec<Vec
 
 /// An image's encoded bytes, as stored: from a buffer view, a `data:` URI or a file beside the
 /// glTF. Only PNG and JPEG (the core spec's types) are taken.
-pub(super) fn load_image(image: &gltf::Image, buffers: &[Vec<u8>], base_dir: &Path) -> Result<crate::character::Texture> {
+pub(super) fn load_image(
+    image: &gltf::Image,
+    buffers: &[Vec<u8>],
+    base_dir: &Path,
+) -> Result<crate::character::Texture> {
     let (data, declared) = match image.source() {
         gltf::image::Source::View { view, mime_type } => {
-            let buffer = buffers
-                .get(view.buffer().index())
-                .ok_or_else(|| Error::malformed(format!("image {}: no buffer {}", image.index(), view.buffer().index())))?;
+            let buffer = buffers.get(view.buffer().index()).ok_or_else(|| {
+                Error::malformed(format!("image {}: no buffer {}", image.index(), view.buffer().index()))
+            })?;
             let bytes = buffer
                 .get(view.offset()..view.offset() + view.length())
-                .ok_or_else(|| Error::malformed(format!("image {}: its buffer view runs past its buffer", image.index())))?;
+                .ok_or_else(|| {
+                    Error::malformed(format!("image {}: its buffer view runs past its buffer", image.index()))
+                })?;
             (bytes.to_vec(), Some(mime_type.to_string()))
         }
         gltf::image::Source::Uri { uri, mime_type } if uri.starts_with("data:") => {
@@ -68,13 +74,20 @@ pub(super) fn load_image(image: &gltf::Image, buffers: &[Vec<u8>], base_dir: &Pa
             let bytes = base64::engine::general_purpose::STANDARD
                 .decode(payload)
                 .map_err(|e| Error::malformed(format!("image {}: bad base64 data: {e}", image.index())))?;
-            (bytes, mime_type.map(str::to_string).or_else(|| head.strip_prefix("data:").map(str::to_string)))
+            (
+                bytes,
+                mime_type
+                    .map(str::to_string)
+                    .or_else(|| head.strip_prefix("data:").map(str::to_string)),
+            )
         }
         gltf::image::Source::Uri { uri, mime_type } => {
             let file = base_dir.join(
-                relative_uri(uri).map_err(|why| Error::malformed(format!("image {}: uri '{uri}' {why}", image.index())))?,
+                relative_uri(uri)
+                    .map_err(|why| Error::malformed(format!("image {}: uri '{uri}' {why}", image.index())))?,
             );
-            let bytes = crate::import::read_file(&file).with_context(|| format!("image {} (uri '{uri}')", image.index()))?;
+            let bytes =
+                crate::import::read_file(&file).with_context(|| format!("image {} (uri '{uri}')", image.index()))?;
             (bytes, mime_type.map(str::to_string))
         }
     };

@@ -1,5 +1,6 @@
 //! One mesh primitive's positions, morph targets, skin influences, triangles, UVs and colours.
 
+use super::accessor::{apply_texture_transform, read_f32};
 use crate::error::{Error, Result};
 use glam::Vec3;
 use gltf::mesh::Mode;
@@ -23,16 +24,32 @@ pub(super) struct Attributes {
 
 pub(super) type Primitive = (Part, Vec<[u32; 3]>, Attributes);
 
-pub(super) fn read_primitive<'a, 's, F>(node: &gltf::Node, primitive: &'a gltf::Primitive, get: &F) -> Result<Primitive>
+pub(super) fn read_primitive<'a, 's, F>(
+    node: &gltf::Node,
+    primitive: &'a gltf::Primitive,
+    get: &F,
+    buffers: &[Vec<u8>],
+) -> Result<Primitive>
 where
     F: Clone + Fn(gltf::Buffer<'a>) -> Option<&'s [u8]>,
 {
     let reader = primitive.reader(get.clone());
-    let positions: Vec<Vec3> = reader
-        .read_positions()
-        .ok_or_else(|| Error::malformed("no POSITION attribute"))?
-        .map(Vec3::from)
-        .collect();
+    let is_float = |a: &gltf::Accessor| a.data_type() == gltf::accessor::DataType::F32;
+    let position_accessor = primitive
+        .get(&gltf::Semantic::Positions)
+        .ok_or_else(|| Error::malformed("no POSITION attribute"))?;
+    let positions: Vec<Vec3> = if is_float(&position_accessor) {
+        reader
+            .read_positions()
+            .ok_or_else(|| Error::malformed("no POSITION attribute"))?
+            .map(Vec3::from)
+            .collect()
+    } else {
+        read_f32::<3>(&position_accessor, buffers)?
+            .into_iter()
+            .map(Vec3::from)
+            .collect()
+    };
     let n = positions.len();
     let indices: Vec<u32> = match reader.read_indices() {
         Some(i) => i.into_u32().collect(),
@@ -61,7 +78,17 @@ where
             )))
         }
     };
-    let uvs = reader.read_tex_coords(0).map(|t| t.into_f32().collect::<Vec<_>>());
+    let mut uvs = match primitive.get(&gltf::Semantic::TexCoords(0)) {
+        Some(a) if !is_float(&a) => Some(read_f32::<2>(&a, buffers)?),
+        _ => reader.read_tex_coords(0).map(|t| t.into_f32().collect::<Vec<_>>()),
+    };
+    // gltfpack dequantizes texture coordinates with the material's texture transform.
+    if let (Some(uvs), Some(info)) = (
+        uvs.as_mut(),
+        primitive.material().pbr_metallic_roughness().base_color_texture(),
+    ) {
+        apply_texture_transform(&info, uvs);
+    }
     if uvs.as_ref().is_some_and(|u| u.len() != n) {
         return Err(Error::malformed("TEXCOORD_0 has a different count than POSITION"));
     }
@@ -76,8 +103,17 @@ where
         return Err(Error::malformed("TEXCOORD_0 has a non-finite coordinate"));
     }
     let mut targets = Vec::new();
-    for (k, (deltas, _, _)) in reader.read_morph_targets().enumerate() {
-        let deltas: Vec<Vec3> = deltas.map(|d| d.map(Vec3::from).collect()).unwrap_or_default();
+    for (k, target) in primitive.morph_targets().enumerate() {
+        let deltas: Vec<Vec3> = match target.positions() {
+            None => Vec::new(),
+            Some(a) if is_float(&a) => reader
+                .read_morph_targets()
+                .nth(k)
+                .and_then(|(d, _, _)| d)
+                .map(|d| d.map(Vec3::from).collect())
+                .unwrap_or_default(),
+            Some(a) => read_f32::<3>(&a, buffers)?.into_iter().map(Vec3::from).collect(),
+        };
         if !deltas.is_empty() && deltas.len() != n {
             return Err(Error::malformed(format!(
                 "morph target {k} has {} positions for {n} vertices",

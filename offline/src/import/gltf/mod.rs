@@ -12,6 +12,7 @@
 //! Each animation of the file becomes one sequence of the character, baked at a chosen rate.
 //! A file without animations gives one single-frame sequence `rest`.
 
+mod accessor;
 mod animation;
 mod buffers;
 mod mesh;

@@ -47,19 +47,40 @@ pub(super) struct Scene {
     pub(super) animations: Vec<Animation>,
 }
 
+/// Required extensions the importer reads: quantized attributes (gltfpack's default) and the
+/// texture transform that dequantizes their UVs.
+const HANDLED_EXTENSIONS: &[&str] = &["KHR_mesh_quantization", "KHR_texture_transform"];
+
 impl Scene {
     pub(super) fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<Scene> {
         // Name an unsupported required extension before validation calls it merely invalid.
         let unchecked = gltf::Gltf::from_slice_without_validation(bytes)
             .map_err(|e| Error::malformed(format!("not a valid glTF 2.0 file: {e}")))?;
-        if let Some(ext) = unchecked.extensions_required().next() {
+        if let Some(ext) = unchecked
+            .extensions_required()
+            .find(|e| !HANDLED_EXTENSIONS.contains(e))
+        {
+            if ext == "KHR_draco_mesh_compression" {
+                return Err(Error::unsupported(
+                    "unsupported glTF feature: required extension KHR_draco_mesh_compression (Draco); \
+                     decompress the file first, e.g. `npx @gltf-transform/cli copy in.glb out.glb` \
+                     (glTF-Transform decodes Draco on read and writes plain buffers)",
+                ));
+            }
             return Err(Error::unsupported(format!(
                 "unsupported glTF feature: required extension {ext}"
             )));
         }
         check_document(unchecked.document.as_json())?;
-        let gltf =
-            gltf::Gltf::from_slice(bytes).map_err(|e| Error::malformed(format!("not a valid glTF 2.0 file: {e}")))?;
+        // The crate's validation refuses required extensions it does not know; these are
+        // handled here, so they are taken off the list it checks.
+        let gltf::Gltf { document, blob } = unchecked;
+        let mut json = document.into_json();
+        json.extensions_required
+            .retain(|e| !HANDLED_EXTENSIONS.contains(&e.as_str()));
+        let document =
+            gltf::Document::from_json(json).map_err(|e| Error::malformed(format!("not a valid glTF 2.0 file: {e}")))?;
+        let gltf = gltf::Gltf { document, blob };
         let buffers = load_buffers(&gltf, base_dir)?;
         let get = |b: gltf::Buffer| buffers.get(b.index()).map(|v| v.as_slice());
 
@@ -162,7 +183,7 @@ impl Scene {
                 let label = format!("mesh {mesh_label} primitive {}", primitive.index());
                 let offset = uvs.len() as u32;
                 let (part, prim_triangles, attributes) =
-                    read_primitive(node, &primitive, &get).with_context(|| label.clone())?;
+                    read_primitive(node, &primitive, &get, &buffers).with_context(|| label.clone())?;
                 if material.is_none() && primitive.material().index().is_some() {
                     material = Some(primitive.material());
                 }
@@ -251,8 +272,9 @@ impl Scene {
             if let (Some(info), true) = (pbr.base_color_texture(), any_uvs) {
                 if info.tex_coord() == 0 {
                     render.texture = Some(
-                        super::buffers::load_image(&info.texture().source(), &buffers, base_dir)
-                            .with_context(|| format!("material {} base colour texture", material.index().unwrap_or(0)))?,
+                        super::buffers::load_image(&info.texture().source(), &buffers, base_dir).with_context(
+                            || format!("material {} base colour texture", material.index().unwrap_or(0)),
+                        )?,
                     );
                 }
             }

@@ -19,10 +19,14 @@ use gltf::json::Root;
 pub const MAX_ELEMENTS: u64 = 1 << 26;
 
 /// Checks `root` (see the module docs). The error names the JSON path and the value.
+///
+/// With `KHR_mesh_quantization` in `extensionsUsed`, vertex attributes may also be the integer
+/// types that extension allows.
 pub(super) fn check_document(root: &Root) -> Result<()> {
+    let quantized = root.extensions_used.iter().any(|e| e == "KHR_mesh_quantization");
     check_buffers(root)?;
     check_accessors(root)?;
-    check_meshes(root)?;
+    check_meshes(root, quantized)?;
     check_nodes(root)?;
     check_skins(root)?;
     check_animations(root)?;
@@ -235,7 +239,43 @@ const SIGNED_UNIT: &[(ComponentType, bool)] = &[
     (ComponentType::U16, true),
 ];
 
-fn check_meshes(root: &Root) -> Result<()> {
+/// What `KHR_mesh_quantization` adds: positions and morph deltas as (normalized) 8/16-bit
+/// integers, normals as signed normalized ones, texture coordinates as integers too.
+const QUANTIZED_POSITION: &[(ComponentType, bool)] = &[
+    (ComponentType::F32, false),
+    (ComponentType::I8, false),
+    (ComponentType::I8, true),
+    (ComponentType::U8, false),
+    (ComponentType::U8, true),
+    (ComponentType::I16, false),
+    (ComponentType::I16, true),
+    (ComponentType::U16, false),
+    (ComponentType::U16, true),
+];
+const QUANTIZED_NORMAL: &[(ComponentType, bool)] = &[
+    (ComponentType::F32, false),
+    (ComponentType::I8, true),
+    (ComponentType::I16, true),
+];
+const QUANTIZED_DELTA: &[(ComponentType, bool)] = &[
+    (ComponentType::F32, false),
+    (ComponentType::I8, false),
+    (ComponentType::I8, true),
+    (ComponentType::I16, false),
+    (ComponentType::I16, true),
+];
+
+fn check_meshes(root: &Root, quantized: bool) -> Result<()> {
+    let (position, normal, texcoord, delta) = if quantized {
+        (
+            QUANTIZED_POSITION,
+            QUANTIZED_NORMAL,
+            QUANTIZED_POSITION,
+            QUANTIZED_DELTA,
+        )
+    } else {
+        (FLOAT, FLOAT, UNIT, FLOAT)
+    };
     for (m, mesh) in root.meshes.iter().enumerate() {
         let mut target_count = None;
         for (p, prim) in mesh.primitives.iter().enumerate() {
@@ -248,9 +288,10 @@ fn check_meshes(root: &Root) -> Result<()> {
                 };
                 let path = || at(format!("attributes.{name}"));
                 let (types, comps): (&[Type], _) = match semantic {
-                    Checked::Valid(Semantic::Positions) | Checked::Valid(Semantic::Normals) => (&[Type::Vec3], FLOAT),
-                    Checked::Valid(Semantic::Tangents) => (&[Type::Vec4], FLOAT),
-                    Checked::Valid(Semantic::TexCoords(_)) => (&[Type::Vec2], UNIT),
+                    Checked::Valid(Semantic::Positions) => (&[Type::Vec3], position),
+                    Checked::Valid(Semantic::Normals) => (&[Type::Vec3], normal),
+                    Checked::Valid(Semantic::Tangents) => (&[Type::Vec4], normal),
+                    Checked::Valid(Semantic::TexCoords(_)) => (&[Type::Vec2], texcoord),
                     Checked::Valid(Semantic::Colors(_)) => (&[Type::Vec3, Type::Vec4], UNIT),
                     Checked::Valid(Semantic::Joints(_)) => (&[Type::Vec4], JOINTS),
                     Checked::Valid(Semantic::Weights(_)) => (&[Type::Vec4], UNIT),
@@ -289,7 +330,8 @@ fn check_meshes(root: &Root) -> Result<()> {
                 ] {
                     if let Some(index) = index {
                         let path = || at(format!("targets[{t}].{name}"));
-                        let acc = accessor_of(root, index.value(), &path, &[Type::Vec3], FLOAT)?;
+                        let comps = if name == "POSITION" { delta } else { normal };
+                        let acc = accessor_of(root, index.value(), &path, &[Type::Vec3], comps)?;
                         if vertices.is_some_and(|n| n != acc.count.0) {
                             return Err(Error::malformed(format!(
                                 "{} has {} elements; the primitive has {} vertices",
