@@ -72,12 +72,13 @@ pub fn clip_obj_text(clip: &ExportClip, f: usize, layout: VertexLayout) -> Strin
     let world = clip.world_frame(f);
     let normals = super::normals(&world, clip.triangles);
     let render = clip.render;
-    let (positions, normals, triangles): (Vec<[f32; 3]>, Vec<[f32; 3]>, &[[u32; 3]]) = match layout {
+    let (positions, normals, triangles) = match layout {
         VertexLayout::Welded => (world, normals, clip.triangles),
         VertexLayout::Render => (
+            // One `v` and `vn` per render vertex, faces in render vertices.
             render.position.iter().map(|&v| world[v as usize]).collect(),
             render.position.iter().map(|&v| normals[v as usize]).collect(),
-            &render.triangles,
+            render.triangles.as_slice(),
         ),
     };
     let colors = match layout {

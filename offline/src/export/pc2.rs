@@ -55,9 +55,12 @@ pub fn write_pc2(clip: &ExportClip, layout: VertexLayout, frames: std::ops::Rang
     surfpack_formats::write::write_atomic(path, &bytes).at("cannot write", path)
 }
 
-/// A PC2 file read back: `(start frame, sample rate, frames of points)`. For tests and tools;
-/// errors say what is wrong.
-pub fn read_pc2(bytes: &[u8]) -> Result<(f32, f32, Vec<Vec<[f32; 3]>>)> {
+/// Every sample's points, frame after frame.
+pub type Samples = Vec<Vec<[f32; 3]>>;
+
+/// A PC2 file read back: `(start frame, sample rate, samples)`. For tests and tools; errors say
+/// what is wrong.
+pub fn read_pc2(bytes: &[u8]) -> Result<(f32, f32, Samples)> {
     if bytes.len() < 32 || &bytes[..12] != SIGNATURE {
         return Err(Error::malformed("not a PC2 file (no POINTCACHE2 signature)"));
     }
