@@ -35,6 +35,7 @@ mod pack;
 mod playback;
 mod render;
 pub mod root;
+pub mod script;
 mod space;
 
 #[cfg(feature = "std")]
