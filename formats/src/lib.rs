@@ -38,9 +38,9 @@ pub use message::{ArchiveError, Message};
 pub use pack::{
     ArchivedBlendCorrections, ArchivedBridge, ArchivedClip, ArchivedLearnedBasis, ArchivedMotion, ArchivedPackContents,
     ArchivedParametricSpace, ArchivedPositionEncoding, ArchivedPredictivePositions, ArchivedQuantizedPositions,
-    ArchivedTopology, ArchivedTransition, BlendCorrections, Bridge, Clip, LearnedBasis, Motion, PackContents,
-    ParameterAxis, ParametricSpace, PositionEncoding, PredictivePositions, QuantizedPositions, RootKey, Topology,
-    Transition,
+    ArchivedRenderLayout, ArchivedTexture, ArchivedTopology, ArchivedTransition, BlendCorrections, Bridge, Clip,
+    LearnedBasis, Motion, PackContents, ParameterAxis, ParametricSpace, PositionEncoding, PredictivePositions,
+    QuantizedPositions, RenderLayout, RootKey, Texture, Topology, Transition,
 };
 pub use read::{validate, Checksum, MAX_ANGLE, MAX_FPS, MAX_MAGNITUDE, MAX_SECONDS, MIN_FPS};
 

@@ -9,8 +9,8 @@ use crate::header::{Header, HEADER_LEN, PAYLOAD_ALIGN};
 use crate::message::{message, ArchiveError, Message};
 use crate::pack::{
     ArchivedClip, ArchivedLearnedBasis, ArchivedMotion, ArchivedPackContents, ArchivedParametricSpace,
-    ArchivedPositionEncoding, ArchivedPredictivePositions, ArchivedQuantizedPositions, ArchivedRootKey,
-    ArchivedTopology, ArchivedTransition,
+    ArchivedPositionEncoding, ArchivedPredictivePositions, ArchivedQuantizedPositions, ArchivedRenderLayout,
+    ArchivedRootKey, ArchivedTopology, ArchivedTransition,
 };
 use crate::PackError;
 use rkyv::rend::f32_le;
@@ -366,22 +366,76 @@ fn check_topology(t: &ArchivedTopology) -> Check {
             return Err(message!("triangle {i} uses vertex {v}, but there are {n} vertices"));
         }
     }
-    if let Some(uvs) = t.uvs.as_ref() {
-        if uvs.len() as u64 != n as u64 {
-            return Err(message!("{} texture coordinates for {n} vertices", uvs.len()));
-        }
-        bounded("uvs", uvs.iter().flat_map(|uv| uv.iter()), MAX_MAGNITUDE)?;
+    if let Some(render) = t.render.as_ref() {
+        check_render(t, render)?;
     }
-    if let Some(map) = t.source_vertices.as_ref() {
-        if map.is_empty() {
+    Ok(())
+}
+
+/// The render layout agrees with the topology corner by corner, and every attribute a player
+/// reads is bounded (colours in `0..=1`).
+fn check_render(t: &ArchivedTopology, r: &ArchivedRenderLayout) -> Check {
+    let n = t.vertex_count.to_native();
+    let count = r.position.len() as u64;
+    if let Some((i, v)) = r
+        .position
+        .iter()
+        .map(|v| v.to_native())
+        .enumerate()
+        .find(|&(_, v)| v >= n)
+    {
+        return Err(message!(
+            "render layout: render vertex {i} shows vertex {v}, but there are {n} vertices"
+        ));
+    }
+    expect_len(
+        "render layout: render triangles",
+        r.triangles.len(),
+        t.triangles.len() as u64,
+    )?;
+    for (i, (rt, tri)) in r.triangles.iter().zip(t.triangles.iter()).enumerate() {
+        for c in 0..3 {
+            let rv = rt[c].to_native() as u64;
+            if rv >= count {
+                return Err(message!(
+                    "render layout: triangle {i} uses render vertex {rv}, but there are {count}"
+                ));
+            }
+            if r.position[rv as usize] != tri[c] {
+                return Err(message!(
+                    "render layout: triangle {i} corner {c}: render vertex {rv} shows vertex {}, the triangle has {}",
+                    r.position[rv as usize].to_native(),
+                    tri[c].to_native()
+                ));
+            }
+        }
+    }
+    if let Some(uvs) = r.uvs.as_ref() {
+        expect_len("render layout: texture coordinates", uvs.len(), count)?;
+        bounded("render layout: uvs", uvs.iter().flatten(), MAX_MAGNITUDE)?;
+    }
+    let unit = |v: &f32_le| (0.0..=1.0).contains(&v.to_native());
+    if let Some(colors) = r.colors.as_ref() {
+        expect_len("render layout: colours", colors.len(), count)?;
+        if let Some((i, _)) = colors.iter().enumerate().find(|(_, c)| !c.iter().all(unit)) {
+            return Err(message!("render layout: colour {i} has a channel outside 0..=1"));
+        }
+    }
+    if !r.base_color.iter().all(unit) {
+        return Err(message!("render layout: a base colour channel is outside 0..=1"));
+    }
+    if let Some(texture) = r.texture.as_ref() {
+        if !matches!(texture.mime_type.as_str(), "image/png" | "image/jpeg") {
             return Err(message!(
-                "source_vertices is present but empty (absent means the pack's own layout)"
+                "render layout: texture type '{}' is not image/png or image/jpeg",
+                texture.mime_type.as_str()
             ));
         }
-        if let Some((i, v)) = map.iter().map(|v| v.to_native()).enumerate().find(|&(_, v)| v >= n) {
-            return Err(message!(
-                "source vertex {i} maps to vertex {v}, but there are {n} vertices"
-            ));
+        if texture.data.is_empty() {
+            return Err(message!("render layout: the texture has no bytes"));
+        }
+        if r.uvs.is_none() {
+            return Err(message!("render layout: a texture without texture coordinates"));
         }
     }
     Ok(())

@@ -128,15 +128,20 @@ fn a_clip_grid_that_overflows_is_refused_at_open() {
 }
 
 #[test]
-fn an_empty_source_vertex_map_is_refused() {
-    // Item 7: an empty `source_vertices` passed and `export --source-layout` wrote an OBJ of
-    // faces `f 0/0 0/0 0/0` and no vertices.
+fn an_empty_render_layout_is_refused() {
+    // Item 7: an empty source-vertex map passed and `export --source-layout` wrote an OBJ of
+    // faces `f 0/0 0/0 0/0` and no vertices. Format 5 keeps the source's layout as a render
+    // layout; one with no render vertices but triangles that use them is refused.
     let mut pack = pack_contents(true);
-    pack.topology.source_vertices = Some(vec![]);
+    pack.topology.render = Some(surfpack_formats::pack::RenderLayout {
+        position: vec![],
+        triangles: pack.topology.triangles.clone(),
+        ..Default::default()
+    });
     assert_refused(
         &pack,
-        "empty source_vertices",
-        "inconsistent topology: source_vertices is present but empty",
+        "empty render layout",
+        "inconsistent topology: render layout: triangle 0 uses render vertex",
     );
 }
 

@@ -203,8 +203,8 @@ pub fn import_clips(manifest: &Manifest, progress: &dyn Progress) -> Result<(Cha
                     }
                     character.sequences.push(seq);
                 }
-                if character.uvs.is_none() {
-                    character.uvs = clip.uvs;
+                if character.render.is_none() {
+                    character.render = clip.render;
                 }
             }
         }
@@ -231,8 +231,7 @@ fn character_of_reference(manifest: &Manifest) -> Result<Character> {
         name: String::new(),
         vertex_count: mesh.positions.len(),
         triangles: mesh.triangles,
-        uvs: mesh.uvs,
-        source_vertices: None,
+        render: mesh.render,
         sequences: Vec::new(),
     })
 }

@@ -24,7 +24,12 @@ pub struct PackDescription {
     /// The runtime memory playing the pack takes besides its bytes (`Pack::footprint`).
     pub runtime_memory: RuntimeMemory,
     pub has_uvs: bool,
-    /// Vertices of the source before welding, if it was welded.
+    /// Whether the source's vertices carry colours (`COLOR_0`, OBJ `v x y z r g b`).
+    pub has_colors: bool,
+    /// Whether the pack stores a base-colour texture (its mime type).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub texture: Option<String>,
+    /// Vertices of the source (its render layout, split at seams), when the pack keeps it.
     pub source_vertex_count: Option<usize>,
     pub bases: usize,
     pub sections: Vec<Section>,
@@ -66,7 +71,8 @@ impl From<surfpack_runtime::Footprint> for RuntimeMemory {
 /// Bytes of one part of the pack (the archive adds a little framing around them).
 #[derive(Debug, Clone, Serialize)]
 pub struct Section {
-    /// `header`, `triangles`, `uvs`, `source_vertices`, `bases`, `spaces`, `transitions`, `clip`.
+    /// `header`, `triangles`, `render_layout`, `uvs`, `colors`, `texture`, `bases`, `spaces`,
+    /// `transitions`, `clip`.
     pub kind: String,
     /// The clip's name for `clip` sections.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -165,8 +171,11 @@ impl PackDescription {
         let header = Header::parse(mapped.bytes())?;
         let archive = pack.archive();
         let topology = &archive.topology;
-        let uv_count = topology.uvs.as_ref().map_or(0, |u| u.len());
-        let source_count = topology.source_vertices.as_ref().map(|s| s.len());
+        let render = topology.render.as_ref();
+        let uv_count = render.and_then(|r| r.uvs.as_ref()).map_or(0, |u| u.len());
+        let color_count = render.and_then(|r| r.colors.as_ref()).map_or(0, |c| c.len());
+        let texture = render.and_then(|r| r.texture.as_ref());
+        let source_count = render.map(|r| r.position.len());
         let section = |kind: &str, count: Option<usize>, bytes: usize| Section {
             kind: kind.to_string(),
             name: None,
@@ -201,8 +210,14 @@ impl PackDescription {
         let mut sections = vec![
             section("header", None, surfpack_formats::HEADER_LEN),
             section("triangles", None, pack.triangle_count() * 12),
+            section(
+                "render_layout",
+                source_count,
+                source_count.unwrap_or(0) * 4 + render.map_or(0, |r| r.triangles.len() * 12),
+            ),
             section("uvs", None, uv_count * 8),
-            section("source_vertices", None, source_count.unwrap_or(0) * 4),
+            section("colors", None, color_count * 16),
+            section("texture", None, texture.map_or(0, |t| t.data.len())),
             section("bases", Some(archive.bases.len()), bases_bytes),
             section("spaces", Some(archive.spaces.len()), spaces_bytes),
             section(
@@ -263,6 +278,8 @@ impl PackDescription {
             scratch_bytes: pack.scratch_len() * 4,
             runtime_memory: pack.footprint().into(),
             has_uvs: uv_count > 0,
+            has_colors: color_count > 0,
+            texture: texture.map(|t| t.mime_type.to_string()),
             source_vertex_count: source_count,
             bases: archive.bases.len(),
             sections,

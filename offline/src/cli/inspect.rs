@@ -51,8 +51,20 @@ fn print_text(d: &PackDescription) {
     println!("           reads at most {} pack bytes per frame", m.touched_per_frame);
     println!("  triangles {}", d.triangle_count);
     match d.source_vertex_count {
-        Some(n) => println!("  welded   from {n} source vertices"),
-        None => println!("  welded   no"),
+        Some(n) => {
+            let mut kept = Vec::new();
+            if d.has_uvs {
+                kept.push("uvs".to_string());
+            }
+            if d.has_colors {
+                kept.push("colours".to_string());
+            }
+            if let Some(t) = &d.texture {
+                kept.push(format!("texture {t}"));
+            }
+            println!("  source   {n} vertices as the source split them ({})", kept.join(", "));
+        }
+        None => println!("  source   no render layout"),
     }
     println!("  sections");
     for s in &d.sections {

@@ -6,7 +6,7 @@ use super::buffers::load_buffers;
 use super::mesh::{read_primitive, Part};
 use super::validate::{check_document, check_sparse_indices};
 use super::{animation_name, GltfOptions};
-use crate::character::{Character, Sequence};
+use crate::character::{Character, RenderLayout, Sequence};
 use crate::error::{Context, Error, Result};
 use glam::{Mat4, Quat, Vec3};
 use gltf::animation::Property;
@@ -42,25 +42,47 @@ pub(super) struct Scene {
     pub(super) parts: Vec<Part>,
     pub(super) skins: Vec<Skin>,
     pub(super) triangles: Vec<[u32; 3]>,
-    pub(super) uvs: Option<Vec<[f32; 2]>>,
+    /// One render vertex per vertex of the file, with its attributes and the material's base colour.
+    pub(super) render: RenderLayout,
     pub(super) animations: Vec<Animation>,
 }
+
+/// Required extensions the importer reads: quantized attributes (gltfpack's default) and the
+/// texture transform that dequantizes their UVs.
+const HANDLED_EXTENSIONS: &[&str] = &["KHR_mesh_quantization", "KHR_texture_transform"];
 
 impl Scene {
     pub(super) fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<Scene> {
         // Name an unsupported required extension before validation calls it merely invalid.
         let unchecked = gltf::Gltf::from_slice_without_validation(bytes)
             .map_err(|e| Error::malformed(format!("not a valid glTF 2.0 file: {e}")))?;
-        if let Some(ext) = unchecked.extensions_required().next() {
+        if let Some(ext) = unchecked
+            .extensions_required()
+            .find(|e| !HANDLED_EXTENSIONS.contains(e))
+        {
+            if ext == "KHR_draco_mesh_compression" {
+                return Err(Error::unsupported(
+                    "unsupported glTF feature: required extension KHR_draco_mesh_compression (Draco); \
+                     decompress the file first, e.g. `npx @gltf-transform/cli copy in.glb out.glb` \
+                     (glTF-Transform decodes Draco on read and writes plain buffers)",
+                ));
+            }
             return Err(Error::unsupported(format!(
                 "unsupported glTF feature: required extension {ext}"
             )));
         }
         check_document(unchecked.document.as_json())?;
-        let gltf =
-            gltf::Gltf::from_slice(bytes).map_err(|e| Error::malformed(format!("not a valid glTF 2.0 file: {e}")))?;
+        // The crate's validation refuses required extensions it does not know; these are
+        // handled here, so they are taken off the list it checks.
+        let gltf::Gltf { document, blob } = unchecked;
+        let mut json = document.into_json();
+        json.extensions_required
+            .retain(|e| !HANDLED_EXTENSIONS.contains(&e.as_str()));
+        let document =
+            gltf::Document::from_json(json).map_err(|e| Error::malformed(format!("not a valid glTF 2.0 file: {e}")))?;
+        let gltf = gltf::Gltf { document, blob };
         let buffers = load_buffers(&gltf, base_dir)?;
-        check_sparse_indices(unchecked.document.as_json(), &buffers)?;
+        check_sparse_indices(gltf.document.as_json(), &buffers)?;
         let get = |b: gltf::Buffer| buffers.get(b.index()).map(|v| v.as_slice());
 
         let node_count = gltf.nodes().count();
@@ -143,6 +165,8 @@ impl Scene {
         let mut parts = Vec::new();
         let mut triangles = Vec::new();
         let mut uvs: Vec<Option<[f32; 2]>> = Vec::new();
+        let mut colors: Vec<Option<[f32; 4]>> = Vec::new();
+        let mut material: Option<gltf::Material> = None;
         let mut used_skins: Vec<usize> = Vec::new();
         for &n in &scene_order {
             let node = &nodes[n];
@@ -159,17 +183,25 @@ impl Scene {
             for primitive in mesh.primitives() {
                 let label = format!("mesh {mesh_label} primitive {}", primitive.index());
                 let offset = uvs.len() as u32;
-                let (part, prim_triangles, prim_uvs) =
-                    read_primitive(node, &primitive, &get).with_context(|| label.clone())?;
+                let (part, prim_triangles, attributes) =
+                    read_primitive(node, &primitive, &get, &buffers).with_context(|| label.clone())?;
+                if material.is_none() && primitive.material().index().is_some() {
+                    material = Some(primitive.material());
+                }
                 if let Some(s) = part.skin {
                     if !used_skins.contains(&s) {
                         used_skins.push(s);
                     }
                 }
                 triangles.extend(prim_triangles.into_iter().map(|t| t.map(|v| v + offset)));
-                match prim_uvs {
+                let count = part.positions.len();
+                match attributes.uvs {
                     Some(t) => uvs.extend(t.into_iter().map(Some)),
-                    None => uvs.extend(std::iter::repeat_n(None, part.positions.len())),
+                    None => uvs.extend(std::iter::repeat_n(None, count)),
+                }
+                match attributes.colors {
+                    Some(c) => colors.extend(c.into_iter().map(Some)),
+                    None => colors.extend(std::iter::repeat_n(None, count)),
                 }
                 parts.push(part);
             }
@@ -229,7 +261,25 @@ impl Scene {
             }
         }
 
-        let uvs = uvs.iter().copied().collect::<Option<Vec<_>>>();
+        // A primitive without an attribute that others have gets a neutral value for it.
+        let any_uvs = uvs.iter().any(Option::is_some);
+        let any_colors = colors.iter().any(Option::is_some);
+        let mut render = crate::character::identity_layout(uvs.len(), &triangles);
+        render.uvs = any_uvs.then(|| uvs.iter().map(|t| t.unwrap_or([0.0, 0.0])).collect());
+        render.colors = any_colors.then(|| colors.iter().map(|c| c.unwrap_or([1.0; 4])).collect());
+        if let Some(material) = material {
+            let pbr = material.pbr_metallic_roughness();
+            render.base_color = pbr.base_color_factor().map(|c| c.clamp(0.0, 1.0));
+            if let (Some(info), true) = (pbr.base_color_texture(), any_uvs) {
+                if info.tex_coord() == 0 {
+                    render.texture = Some(
+                        super::buffers::load_image(&info.texture().source(), &buffers, base_dir).with_context(
+                            || format!("material {} base colour texture", material.index().unwrap_or(0)),
+                        )?,
+                    );
+                }
+            }
+        }
         Ok(Scene {
             rest,
             parent,
@@ -238,7 +288,7 @@ impl Scene {
             parts,
             skins,
             triangles,
-            uvs,
+            render,
             animations,
         })
     }
@@ -286,8 +336,7 @@ impl Scene {
             name: name.to_string(),
             vertex_count: self.parts.iter().map(|p| p.positions.len()).sum(),
             triangles: self.triangles.clone(),
-            uvs: self.uvs.clone(),
-            source_vertices: None,
+            render: Some(self.render.clone()),
             sequences,
         })
     }
