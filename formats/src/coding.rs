@@ -36,6 +36,32 @@ pub const FLAG_NEIGHBOUR: u32 = 1;
 pub const FLAG_ORDER2: u32 = 2;
 /// Every flag bit defined.
 pub const FLAGS: u32 = FLAG_NEIGHBOUR | FLAG_ORDER2;
+/// Most modes a pack's [`crate::DisplacementModes`] may have (bounds the scratch they decode
+/// into).
+pub const MAX_MODES: u32 = 256;
+/// Mode integers lie in `[-MODE_LIMIT, MODE_LIMIT]` (they are kept as `i16`).
+pub const MODE_LIMIT: i32 = 32767;
+/// Stride of the modes' prediction: the same axis of the vertex before.
+pub const MODE_STRIDE: usize = 3;
+
+/// Displacement streams (modes and weights, format version 6) are the key-frame stream of
+/// predictive positions with a stride: value `i` is `value[i - stride] + r[i]` (`0 + r[i]` for
+/// `i < stride`), `r` the residuals of one stream (value `i` with state `i % STATES`). Modes use
+/// [`MODE_STRIDE`], weights the pack's rank (the same mode in the row before). This is the
+/// reference decoder (the runtime's is faster); it clamps value `i` to `[-limit(i), limit(i)]`
+/// as the runtime does, predictions included.
+pub fn strided_values(
+    residuals: impl IntoIterator<Item = i32>,
+    stride: usize,
+    limit: impl Fn(usize) -> i32,
+    out: &mut [i32],
+) {
+    for (i, r) in residuals.into_iter().enumerate().take(out.len()) {
+        let predicted = if i >= stride { out[i - stride] } else { 0 };
+        let l = limit(i);
+        out[i] = predicted.wrapping_add(r).clamp(-l, l);
+    }
+}
 
 /// Zigzag: 0, -1, 1, -2, 2, ... to 0, 1, 2, 3, 4, ...
 #[inline]

@@ -29,6 +29,8 @@ pub mod coding;
 pub mod header;
 pub mod message;
 pub mod pack;
+#[cfg(feature = "alloc")]
+pub mod rans;
 mod read;
 #[cfg(feature = "alloc")]
 pub mod write;
@@ -36,11 +38,12 @@ pub mod write;
 pub use header::{Header, FORMAT_VERSION, HEADER_LEN, MAGIC, PAYLOAD_ALIGN};
 pub use message::{ArchiveError, Message};
 pub use pack::{
-    ArchivedBlendCorrections, ArchivedBridge, ArchivedClip, ArchivedLearnedBasis, ArchivedMotion, ArchivedPackContents,
-    ArchivedParametricSpace, ArchivedPositionEncoding, ArchivedPredictivePositions, ArchivedQuantizedPositions,
-    ArchivedRenderLayout, ArchivedTexture, ArchivedTopology, ArchivedTransition, BlendCorrections, Bridge, Clip,
-    LearnedBasis, Motion, PackContents, ParameterAxis, ParametricSpace, PositionEncoding, PredictivePositions,
-    QuantizedPositions, RenderLayout, RootKey, Texture, Topology, Transition,
+    ArchivedBlendCorrections, ArchivedBridge, ArchivedClip, ArchivedDisplacementModes, ArchivedLearnedBasis,
+    ArchivedMotion, ArchivedPackContents, ArchivedParametricSpace, ArchivedPositionEncoding,
+    ArchivedPredictivePositions, ArchivedQuantizedPositions, ArchivedRenderLayout, ArchivedTexture, ArchivedTopology,
+    ArchivedTransition, BlendCorrections, Bridge, Clip, DisplacementModes, LearnedBasis, Motion, PackContents,
+    ParameterAxis, ParametricSpace, PositionEncoding, PredictivePositions, QuantizedPositions, RenderLayout, RootKey,
+    Texture, Topology, Transition,
 };
 pub use read::{validate, Checksum, MAX_ANGLE, MAX_FPS, MAX_MAGNITUDE, MAX_SECONDS, MIN_FPS};
 

@@ -1,4 +1,4 @@
-//! The pack's contents (format version 5). The owned types here are what the builder fills in;
+//! The pack's contents (format version 6). The owned types here are what the builder fills in;
 //! rkyv derives the `Archived*` twins the runtime reads in place.
 //!
 //! Versioning rule: a change to any type in this file changes the archive layout, so it bumps
@@ -7,6 +7,8 @@
 //! transitions); each is a list that is empty when the pack has none. Version 5 replaced the
 //! per-vertex `uvs` and the `source_vertices` map by the [`RenderLayout`]: split render vertices
 //! with texture coordinates, colours and a base-colour texture, kept exactly as the source had them.
+//! Version 6 codes correction tables and bridges as weights over one [`DisplacementModes`] basis
+//! per pack (issue 12).
 
 #[cfg(not(feature = "alloc"))]
 use crate::absent::{String, Vec};
@@ -31,6 +33,44 @@ pub struct PackContents {
     pub spaces: Vec<ParametricSpace>,
     /// Precomputed transition points between motions (clips and spaces).
     pub transitions: Vec<Transition>,
+    /// The displacement bases correction tables and bridges are coded against (the builder
+    /// gives each space's table its own and the bridges one); each used by at least one.
+    pub displacements: Vec<DisplacementModes>,
+}
+
+/// Displacement modes shared by correction tables and bridges of a pack: a displacement
+/// (a correction sample, a bridge frame) is `sum_j w_j * mode_j`, `3 * vertex_count` values
+/// (xyz interleaved per vertex). Corrections and bridges are smooth in parameter and phase, so
+/// a few modes span them all (the leading right singular vectors of every stored
+/// displacement). Mode value `c` of mode `j` is `mode_steps[j] * m_j[c]`, a weight is
+/// `weight_step * w`, for integers coded with [`crate::coding`]'s rANS stream
+/// ([`crate::coding::strided_values`] gives the prediction).
+#[derive(Archive)]
+#[cfg_attr(feature = "alloc", derive(Serialize, Deserialize, Debug, Clone, PartialEq, Default))]
+#[rkyv(derive(Debug))]
+pub struct DisplacementModes {
+    /// Number of modes `r`, at least 1 and at most [`crate::coding::MAX_MODES`].
+    pub rank: u32,
+    /// Grid step of each mode's values (`r` entries; minor modes get coarser grids); finite,
+    /// > 0.
+    pub mode_steps: Vec<f32>,
+    /// Decoded integers of mode `j` are clamped to `[-mode_limits[j], mode_limits[j]]` (the
+    /// largest the encoder stored; `r` entries, each at most [`crate::coding::MODE_LIMIT`]).
+    pub mode_limits: Vec<u16>,
+    /// Grid step of weights; finite, > 0.
+    pub weight_step: f32,
+    /// Decoded integer weights are clamped to `[-weight_limit, weight_limit]` (the largest the
+    /// encoder stored), so that any stream displaces by a bounded amount.
+    pub weight_limit: u32,
+    /// Symbol frequencies of the modes' stream ([`crate::coding::SYMBOLS`] entries summing to
+    /// `1 << SCALE_BITS`).
+    pub mode_frequencies: Vec<u16>,
+    /// Symbol frequencies of every weight stream of the pack.
+    pub weight_frequencies: Vec<u16>,
+    /// One stream of `r * 3n` integers, mode after mode, each predicted from the value three
+    /// before (the same axis of the previous vertex, across modes too); decoded values are
+    /// clamped to their mode's limit.
+    pub modes: Vec<u16>,
 }
 
 /// The triangle topology shared by every frame of every clip.
@@ -242,16 +282,19 @@ pub struct ParametricSpace {
 
 /// Nonlinear-minus-linear blend differences on a regular lattice: `samples_per_cell`
 /// subdivisions per grid cell and axis (10 = weight step 0.1), at `phase_keys` evenly spaced
-/// phases. Sample `s` (row-major over the lattice), key `k`: `3 * vertex_count` i16 values
-/// (xyz interleaved per vertex), scaled by `scale[s * phase_keys + k] / 32767`.
+/// phases. Sample `s` (row-major over the lattice), key `k` is row `s * phase_keys + k`: a
+/// displacement given by its `r` weights over one of the pack's [`DisplacementModes`].
 #[derive(Archive)]
 #[cfg_attr(feature = "alloc", derive(Serialize, Deserialize, Debug, Clone, PartialEq))]
 #[rkyv(derive(Debug))]
 pub struct BlendCorrections {
     pub samples_per_cell: u32,
     pub phase_keys: u32,
-    pub scale: Vec<f32>,
-    pub data: Vec<i16>,
+    /// Index of the [`PackContents::displacements`] basis the weights refer to.
+    pub basis: u32,
+    /// One rANS stream of `rows * r` integer weights, row after row, each predicted from the
+    /// same mode's weight in the row before (stride `r`).
+    pub weights: Vec<u16>,
 }
 
 /// A precomputed transition point (paper section V-B).
@@ -288,21 +331,17 @@ pub struct Transition {
 /// interpolated linearly, in the target's root-relative coordinates; after the last frame the
 /// displacement is zero (the edit has faded out, so the target plays unchanged).
 ///
-/// The frames are stored as a few displacement modes (the leading singular vectors of the
-/// frames' displacements) and per-frame mode weights: frame `k` is
-/// `sum_j weights[k * r + j] * mode_scale[j] * modes[j] / 32767`.
+/// The frames are weights over one of the pack's [`DisplacementModes`]: frame `k` is row `k`.
 #[derive(Archive)]
 #[cfg_attr(feature = "alloc", derive(Serialize, Deserialize, Debug, Clone, PartialEq))]
 #[rkyv(derive(Debug))]
 pub struct Bridge {
     pub fps: f32,
     pub frame_count: u32,
-    /// Per mode, the value of its largest component (`r` entries).
-    pub mode_scale: Vec<f32>,
-    /// `r * 3n` values, xyz interleaved per vertex.
-    pub modes: Vec<i16>,
-    /// `frame_count * r` mode weights.
-    pub weights: Vec<f32>,
+    /// Index of the [`PackContents::displacements`] basis the weights refer to.
+    pub basis: u32,
+    /// One rANS stream of `frame_count * r` integer weights, coded as [`BlendCorrections::weights`].
+    pub weights: Vec<u16>,
 }
 
 impl Clip {

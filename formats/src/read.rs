@@ -103,6 +103,123 @@ fn check_semantics(root: &ArchivedPackContents) -> Result<(), PackError> {
     for (i, t) in root.transitions.iter().enumerate() {
         check_transition(root, t).map_err(|r| section("transition", i, "", r))?;
     }
+    check_displacements(root).map_err(|reason| PackError::InconsistentSection {
+        section: message!("displacement modes"),
+        reason,
+    })?;
+    Ok(())
+}
+
+/// Most weights (rows times rank, over every table and bridge) a pack may decode: the scratch
+/// they take is bounded whatever the (tiny) streams claim.
+pub const MAX_WEIGHTS: u64 = 1 << 24;
+
+/// Rows of a correction table (`samples * phase_keys`) of space `s`, as validated.
+fn correction_rows(s: &crate::pack::ArchivedParametricSpace) -> u64 {
+    let Some(c) = s.corrections.as_ref() else { return 0 };
+    let [g0, g1] = s.grid.map(|g| g.to_native() as u64);
+    let spc = c.samples_per_cell.to_native() as u64;
+    let lattice = |g: u64| g.saturating_sub(1).saturating_mul(spc).saturating_add(1);
+    lattice(g0)
+        .saturating_mul(lattice(g1))
+        .saturating_mul(c.phase_keys.to_native() as u64)
+}
+
+/// Every table and bridge names an existing basis and every basis is used; a basis has a rank
+/// in `1..=MAX_MODES`, positive finite steps, valid tables, and a largest displacement within
+/// `MAX_MAGNITUDE`: every decoded integer of mode `j` is clamped to `mode_limits[j]` and weight
+/// to `weight_limit`, so a row displaces a coordinate by at most `sum_j mode_steps[j] *
+/// mode_limits[j] * weight_limit * weight_step`, and corrections and bridge frames are convex
+/// mixes of rows. The weights all decode into scratch: at most `MAX_WEIGHTS` of them.
+fn check_displacements(root: &ArchivedPackContents) -> Check {
+    let bases = root.displacements.len();
+    let users = root
+        .spaces
+        .iter()
+        .filter_map(|s| {
+            s.corrections
+                .as_ref()
+                .map(|c| (c.basis.to_native(), correction_rows(s)))
+        })
+        .chain(
+            root.transitions
+                .iter()
+                .filter_map(|t| t.bridge.as_ref())
+                .map(|b| (b.basis.to_native(), b.frame_count.to_native() as u64)),
+        );
+    let mut weights = 0u64;
+    for (basis, rows) in users.clone() {
+        let Some(d) = root.displacements.get(basis as usize) else {
+            return Err(message!(
+                "a table or bridge refers to basis {basis}, the pack has {bases}"
+            ));
+        };
+        weights = weights.saturating_add(rows.saturating_mul(d.rank.to_native() as u64));
+    }
+    if weights > MAX_WEIGHTS {
+        return Err(message!("{weights} weights to decode, more than {MAX_WEIGHTS}"));
+    }
+    for (b, d) in root.displacements.iter().enumerate() {
+        if !users.clone().any(|(basis, _)| basis as usize == b) {
+            return Err(message!("basis {b}: no correction table or bridge uses it"));
+        }
+        check_basis_modes(d).map_err(|reason| message!("basis {b}: {reason}"))?;
+    }
+    Ok(())
+}
+
+fn check_basis_modes(d: &crate::pack::ArchivedDisplacementModes) -> Check {
+    let rank = d.rank.to_native();
+    if rank == 0 || rank > coding::MAX_MODES {
+        return Err(message!("rank {rank} is not in 1..={}", coding::MAX_MODES));
+    }
+    expect_len("mode_steps", d.mode_steps.len(), rank as u64)?;
+    expect_len("mode_limits", d.mode_limits.len(), rank as u64)?;
+    if let Some(j) = d
+        .mode_limits
+        .iter()
+        .position(|l| l.to_native() as i32 > coding::MODE_LIMIT)
+    {
+        return Err(message!(
+            "mode_limits[{j}] = {} is more than {}",
+            d.mode_limits[j].to_native(),
+            coding::MODE_LIMIT
+        ));
+    }
+    let steps = d.mode_steps.iter().map(|s| s.to_native());
+    for (what, step) in steps.enumerate().chain([(usize::MAX, d.weight_step.to_native())]) {
+        if !(step > 0.0 && step <= MAX_MAGNITUDE) {
+            return Err(match what {
+                usize::MAX => message!("weight_step = {step:e} is not in (0, {MAX_MAGNITUDE:e}]"),
+                j => message!("mode_steps[{j}] = {step:e} is not in (0, {MAX_MAGNITUDE:e}]"),
+            });
+        }
+    }
+    for (what, table) in [
+        ("mode_frequencies", &d.mode_frequencies),
+        ("weight_frequencies", &d.weight_frequencies),
+    ] {
+        if !coding::valid_table(table.iter().map(|f| f.to_native())) {
+            return Err(message!(
+                "{what} is not {} frequencies summing to {}",
+                coding::SYMBOLS,
+                1u32 << coding::SCALE_BITS
+            ));
+        }
+    }
+    let largest = d
+        .mode_steps
+        .iter()
+        .zip(d.mode_limits.iter())
+        .map(|(s, l)| s.to_native() as f64 * l.to_native() as f64)
+        .sum::<f64>()
+        * d.weight_limit.to_native() as f64
+        * d.weight_step.to_native() as f64;
+    if largest > MAX_MAGNITUDE as f64 {
+        return Err(message!(
+            "a row can displace a coordinate by {largest:.4e} (sum of mode_steps x mode_limits, times weight_limit x weight_step), more than {MAX_MAGNITUDE:e}"
+        ));
+    }
     Ok(())
 }
 
@@ -265,12 +382,13 @@ fn check_space(root: &ArchivedPackContents, s: &ArchivedParametricSpace) -> Chec
                 "corrections need at least one sample per cell and one phase key"
             ));
         }
-        let samples = ((g0 - 1) * spc + 1) * ((g1 - 1) * spc + 1);
-        expect_len("correction scales", c.scale.len(), samples * keys)?;
-        let n3 = root.topology.vertex_count.to_native() as u64 * 3;
-        expect_len("correction data", c.data.len(), samples * keys * n3)?;
-        // A correction is a convex mix of stored ones, each at most its scale in magnitude.
-        bounded("correction scale", c.scale.iter(), MAX_MAGNITUDE)?;
+        // The lattice's rows are weights over the displacement modes, bounded there
+        // (check_displacements); an absurd lattice is refused before its size overflows.
+        if spc > 1 << 16 || keys > 1 << 16 {
+            return Err(message!(
+                "corrections of {spc} samples per cell x {keys} phase keys: more than 65536 of either"
+            ));
+        }
     }
     Ok(())
 }
@@ -321,28 +439,7 @@ fn check_transition(root: &ArchivedPackContents, t: &ArchivedTransition) -> Chec
             return Err(message!("bridge of 0 frames"));
         }
         check_fps("bridge frame rate", b.fps.to_native())?;
-        let rank = b.mode_scale.len() as u64;
-        let n3 = root.topology.vertex_count.to_native() as u64 * 3;
-        expect_len("bridge modes", b.modes.len(), rank * n3)?;
-        expect_len("bridge weights", b.weights.len(), frames * rank)?;
-        all_finite("bridge mode_scale", b.mode_scale.iter())?;
-        all_finite("bridge weights", b.weights.iter())?;
-        // Frame k displaces a coordinate by at most sum_j |weight[k, j] * mode_scale[j]|
-        // (modes are i16 / 32767); frames between are convex mixes of two.
-        if rank > 0 {
-            for (k, w) in b.weights.chunks_exact(rank as usize).enumerate() {
-                let largest: f64 = w
-                    .iter()
-                    .zip(b.mode_scale.iter())
-                    .map(|(w, s)| (w.to_native() as f64 * s.to_native() as f64).abs())
-                    .sum();
-                if largest.is_nan() || largest > MAX_MAGNITUDE as f64 {
-                    return Err(message!(
-                        "bridge frame {k} can displace a vertex by {largest:.4e}, more than {MAX_MAGNITUDE:e}"
-                    ));
-                }
-            }
-        }
+        // Its frames are weights over the displacement modes, bounded there.
     }
     Ok(())
 }

@@ -262,3 +262,72 @@ fn default_permissions() -> Option<std::fs::Permissions> {
 fn default_permissions() -> Option<std::fs::Permissions> {
     None
 }
+
+/// The zigzag residuals of `values` predicted from the value `stride` before (see
+/// [`crate::coding::strided_values`]; the values must lie within its clamp).
+pub fn strided_residuals(values: &[i32], stride: usize) -> Vec<u32> {
+    (0..values.len())
+        .map(|i| {
+            let predicted = if i >= stride { values[i - stride] } else { 0 };
+            crate::coding::zigzag(values[i].wrapping_sub(predicted))
+        })
+        .collect()
+}
+
+/// Codes a pack's displacement basis: `modes` (`rank * 3n` integers, within
+/// `+-MODE_LIMIT`) and one block of `rows * rank` integer weights per correction table and
+/// bridge, in pack order. Returns the basis and each block's stream.
+pub fn code_displacements(
+    rank: usize,
+    mode_steps: &[f32],
+    weight_step: f32,
+    modes: &[i32],
+    blocks: &[Vec<i32>],
+) -> (crate::DisplacementModes, Vec<Vec<u16>>) {
+    use crate::rans::{count, encode_frame, Table};
+    let mode_residuals = strided_residuals(modes, crate::coding::MODE_STRIDE);
+    let mut counts = [0u64; crate::coding::SYMBOLS];
+    count(&mode_residuals, &mut counts);
+    let mode_table = Table::from_counts(&counts);
+    let mut mode_data = Vec::new();
+    encode_frame(&mode_residuals, &mode_table, &mut mode_data);
+    let residuals: Vec<Vec<u32>> = blocks.iter().map(|b| strided_residuals(b, rank.max(1))).collect();
+    let mut counts = [0u64; crate::coding::SYMBOLS];
+    for r in &residuals {
+        count(r, &mut counts);
+    }
+    let weight_table = Table::from_counts(&counts);
+    let streams = residuals
+        .iter()
+        .map(|r| {
+            let mut data = Vec::new();
+            encode_frame(r, &weight_table, &mut data);
+            data
+        })
+        .collect();
+    let weight_limit = blocks.iter().flatten().map(|w| w.unsigned_abs()).max().unwrap_or(0);
+    let n3 = modes.len() / rank.max(1);
+    let mode_limits = (0..rank)
+        .map(|j| {
+            let m = modes[j * n3..(j + 1) * n3]
+                .iter()
+                .map(|q| q.unsigned_abs())
+                .max()
+                .unwrap_or(0);
+            m.min(crate::coding::MODE_LIMIT as u32) as u16
+        })
+        .collect();
+    (
+        crate::DisplacementModes {
+            rank: rank as u32,
+            mode_steps: mode_steps.to_vec(),
+            mode_limits,
+            weight_step,
+            weight_limit,
+            mode_frequencies: mode_table.frequencies.to_vec(),
+            weight_frequencies: weight_table.frequencies.to_vec(),
+            modes: mode_data,
+        },
+        streams,
+    )
+}

@@ -161,16 +161,16 @@ fn a_future_version_is_refused_with_both_versions() {
 }
 
 #[test]
-fn version_3_and_4_packs_are_refused_naming_both_versions() {
-    // Version 3 had no coded clips, version 4 no render layout; their packs are rebuilt, not
-    // read (docs/FORMAT.md).
-    for old in [3u32, 4] {
+fn version_3_to_5_packs_are_refused_naming_both_versions() {
+    // Version 3 had no coded clips, version 4 no render layout, version 5 raw correction
+    // tables and bridges; their packs are rebuilt, not read (docs/FORMAT.md).
+    for old in [3u32, 4, 5] {
         let mut bytes = encode_pack(&small_pack());
         bytes[8..12].copy_from_slice(&old.to_le_bytes());
         let err = validate(&aligned_copy(&bytes), Checksum::Verify).unwrap_err();
         assert_eq!(
             err.to_string(),
-            format!("unsupported version {old}, this build reads 5")
+            format!("unsupported version {old}, this build reads 6")
         );
     }
 }
@@ -400,43 +400,51 @@ fn sections_are_checked_against_the_pack() {
 
     let mut pack = ok.clone();
     let n3 = pack.topology.vertex_count as usize * 3;
+    let modes: Vec<i32> = (0..2 * n3).map(|i| i as i32 % 5 - 2).collect();
+    let (basis, streams) =
+        surfpack_formats::write::code_displacements(2, &[0.01, 0.02], 0.5, &modes, &[vec![2, 1, 1, 0, 0, 0]]);
     pack.transitions[0].bridge = Some(surfpack_formats::Bridge {
         fps: 30.0,
         frame_count: 3,
-        mode_scale: vec![0.1, 0.05],
-        modes: vec![0; 2 * n3],
-        weights: vec![1.0, 0.5, 0.5, 0.25, 0.2, 0.0],
+        basis: 0,
+        weights: streams[0].clone(),
     });
+    // A bridge needs its basis.
+    let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "inconsistent displacement modes: a table or bridge refers to basis 0, the pack has 0"
+    );
+    pack.displacements.push(basis);
     assert!(validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).is_ok());
-    pack.transitions[0].bridge.as_mut().unwrap().modes.pop();
+    pack.displacements[0].mode_steps.pop();
     let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
     assert_eq!(
         err.to_string(),
-        format!(
-            "inconsistent transition 0: bridge modes has {} entries, expected {}",
-            2 * n3 - 1,
-            2 * n3
-        )
+        "inconsistent displacement modes: basis 0: mode_steps has 1 entries, expected 2"
     );
-    pack.transitions[0].bridge = Some(surfpack_formats::Bridge {
-        fps: 30.0,
-        frame_count: 3,
-        mode_scale: vec![0.1],
-        modes: vec![0; n3],
-        weights: vec![1.0, f32::NAN, 0.0],
-    });
+    pack.displacements[0].mode_steps.push(f32::NAN);
     let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
     assert_eq!(
         err.to_string(),
-        "inconsistent transition 0: bridge weights[1] = NaN is not finite"
+        "inconsistent displacement modes: basis 0: mode_steps[1] = NaN is not in (0, 1e6]"
     );
-    pack.transitions[0].bridge = Some(surfpack_formats::Bridge {
-        fps: 0.0,
-        frame_count: 1,
-        mode_scale: vec![0.1],
-        modes: vec![0; n3],
-        weights: vec![1.0],
-    });
+    pack.displacements[0].mode_steps[1] = 0.02;
+    pack.displacements[0].rank = 0;
+    let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "inconsistent displacement modes: basis 0: rank 0 is not in 1..=256"
+    );
+    pack.displacements[0].rank = 2;
+    pack.transitions[0].bridge.as_mut().unwrap().frame_count = u32::MAX;
+    let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "inconsistent displacement modes: 8589934590 weights to decode, more than 16777216"
+    );
+    pack.transitions[0].bridge.as_mut().unwrap().frame_count = 3;
+    pack.transitions[0].bridge.as_mut().unwrap().fps = 0.0;
     let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
     assert_eq!(
         err.to_string(),

@@ -9,7 +9,7 @@ use surfpack_formats::{PackContents, Topology, HEADER_LEN};
 #[test]
 fn archived_layout_is_the_documented_one() {
     type Root = ArchivedPackContents;
-    assert_eq!((size_of::<Root>(), align_of::<Root>()), (132, 4));
+    assert_eq!((size_of::<Root>(), align_of::<Root>()), (140, 4));
     assert_eq!(
         [
             offset_of!(Root, name),
@@ -17,9 +17,10 @@ fn archived_layout_is_the_documented_one() {
             offset_of!(Root, clips),
             offset_of!(Root, bases),
             offset_of!(Root, spaces),
-            offset_of!(Root, transitions)
+            offset_of!(Root, transitions),
+            offset_of!(Root, displacements)
         ],
-        [0, 8, 100, 108, 116, 124]
+        [0, 8, 100, 108, 116, 124, 132]
     );
     assert_eq!(size_of::<ArchivedTopology>(), 92);
     assert_eq!(
@@ -121,7 +122,7 @@ fn section_layouts_are_the_documented_ones() {
         [0, 8, 12, 16]
     );
     type S = ArchivedParametricSpace;
-    assert_eq!(size_of::<S>(), 104);
+    assert_eq!(size_of::<S>(), 100);
     assert_eq!(
         [
             offset_of!(S, name),
@@ -139,18 +140,33 @@ fn section_layouts_are_the_documented_ones() {
         [0, 8, 16, 24, 32, 36, 44, 52, 60, 68, 76]
     );
     type C = ArchivedBlendCorrections;
-    assert_eq!(size_of::<C>(), 24);
+    assert_eq!(size_of::<C>(), 20);
     assert_eq!(
         [
             offset_of!(C, samples_per_cell),
             offset_of!(C, phase_keys),
-            offset_of!(C, scale),
-            offset_of!(C, data)
+            offset_of!(C, basis),
+            offset_of!(C, weights)
         ],
-        [0, 4, 8, 16]
+        [0, 4, 8, 12]
+    );
+    type D = ArchivedDisplacementModes;
+    assert_eq!((size_of::<D>(), align_of::<D>()), (52, 4));
+    assert_eq!(
+        [
+            offset_of!(D, rank),
+            offset_of!(D, mode_steps),
+            offset_of!(D, mode_limits),
+            offset_of!(D, weight_step),
+            offset_of!(D, weight_limit),
+            offset_of!(D, mode_frequencies),
+            offset_of!(D, weight_frequencies),
+            offset_of!(D, modes)
+        ],
+        [0, 4, 12, 20, 24, 28, 36, 44]
     );
     type T = ArchivedTransition;
-    assert_eq!(size_of::<T>(), 96);
+    assert_eq!(size_of::<T>(), 84);
     assert_eq!(
         [
             offset_of!(T, from),
@@ -168,16 +184,15 @@ fn section_layouts_are_the_documented_ones() {
         [0, 8, 16, 20, 28, 36, 40, 48, 52, 56, 60]
     );
     type Br = ArchivedBridge;
-    assert_eq!(size_of::<Br>(), 32);
+    assert_eq!(size_of::<Br>(), 20);
     assert_eq!(
         [
             offset_of!(Br, fps),
             offset_of!(Br, frame_count),
-            offset_of!(Br, mode_scale),
-            offset_of!(Br, modes),
+            offset_of!(Br, basis),
             offset_of!(Br, weights)
         ],
-        [0, 4, 8, 16, 24]
+        [0, 4, 8, 12]
     );
 }
 
@@ -224,7 +239,7 @@ fn a_reader_following_the_spec_finds_the_data() {
             String::from_utf8(p[start..start + len].to_vec()).unwrap()
         }
     };
-    let root = p.len() - 132;
+    let root = p.len() - 140;
     assert_eq!(string_at(root), "a character name longer than eight bytes");
     assert_eq!(u32_at(root + 8), 3); // vertex_count
     assert_eq!(u32_at(root + 8 + 4 + 4), 1); // triangles.len
@@ -277,7 +292,7 @@ fn fixture_position(f: usize, v: usize) -> [f32; 3] {
 fn a_reader_following_the_spec_decodes_predictive_positions() {
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/coded.pack")).unwrap();
     assert_eq!(&bytes[0..8], b"SURFPACK");
-    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 5);
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 6);
     let p = &bytes[HEADER_LEN..];
     let u16_at = |o: usize| u16::from_le_bytes(p[o..o + 2].try_into().unwrap());
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
@@ -286,7 +301,7 @@ fn a_reader_following_the_spec_decodes_predictive_positions() {
     let target = |o: usize| (o as i64 + i32_at(o) as i64) as usize;
     // A Vec field at `o`: (first element, length).
     let vec_at = |o: usize| (target(o), u32_at(o + 4) as usize);
-    let root = p.len() - 132;
+    let root = p.len() - 140;
     let n = u32_at(root + 8) as usize;
     assert_eq!(n, 40);
     let clip = target(root + 100);
@@ -392,4 +407,178 @@ fn a_reader_following_the_spec_decodes_predictive_positions() {
             }
         }
     }
+}
+
+/// The residuals of one rANS stream of `count` values with frequencies `freq`, as
+/// docs/FORMAT.md describes ("The rANS stream"): `word(i)` is the stream's word `i` (0 past the
+/// end).
+fn spec_residuals(word: impl Fn(usize) -> u32, freq: &[u32], count: usize) -> Vec<i32> {
+    let mut x: Vec<u32> = (0..4).map(|j| word(2 * j) | (word(2 * j + 1) << 16)).collect();
+    let mut cursor = 8;
+    let mut next = |x: &mut u32| {
+        if *x < 65536 {
+            *x = (*x << 16) | word(cursor);
+            cursor += 1;
+        }
+    };
+    let mut residuals = Vec::new();
+    for c in 0..count {
+        let x = &mut x[c % 4];
+        let slot = *x & 4095;
+        let (mut s, mut start) = (0, 0);
+        while slot >= start + freq[s] {
+            start += freq[s];
+            s += 1;
+        }
+        *x = freq[s] * (*x >> 12) + slot - start;
+        next(x);
+        let z = if s < 16 {
+            s as u32
+        } else {
+            let b = s as u32 - 12;
+            let mut extra = 0;
+            let mut shift = 0;
+            while shift < b {
+                let k = (b - shift).min(16);
+                extra |= (*x & ((1 << k) - 1)) << shift;
+                *x >>= k;
+                next(x);
+                shift += k;
+            }
+            (1 << b) | extra
+        };
+        residuals.push(((z >> 1) as i32) ^ -((z & 1) as i32));
+    }
+    residuals
+}
+
+/// A pack with a correction table and a bridge on two bases, read and decoded with raw offsets
+/// as docs/FORMAT.md ("Displacement modes") describes.
+#[test]
+fn a_reader_following_the_spec_decodes_displacements() {
+    use surfpack_formats::write::code_displacements;
+    let n = 5usize;
+    let n3 = 3 * n;
+    // Basis 0: two modes, with a large value (escape symbols) and negative ones.
+    let modes0: Vec<i32> = (0..2 * n3)
+        .map(|i| (i as i32 * 37 % 23) - 11 + if i == 7 { 9000 } else { 0 })
+        .collect();
+    let table_weights: Vec<i32> = (0..6).flat_map(|r| [r * 3 - 4, 100 - r]).collect();
+    let (b0, s0) = code_displacements(2, &[0.25, 0.5], 0.125, &modes0, &[table_weights.clone()]);
+    // Basis 1: one mode, a bridge of 3 frames.
+    let modes1: Vec<i32> = (0..n3).map(|i| i as i32 - 7).collect();
+    let bridge_weights = vec![8, 4, 1];
+    let (b1, s1) = code_displacements(1, &[0.01], 1.0, &modes1, &[bridge_weights.clone()]);
+    let space = ParametricSpace {
+        name: "s".into(),
+        sources: vec![0, 0],
+        grid: [2, 1],
+        parameters: vec![],
+        phase_samples: 1,
+        phase_to_frame: vec![],
+        cycle_duration: vec![],
+        root_path: vec![],
+        inverse_grid: [0, 0],
+        inverse_map: vec![],
+        corrections: Some(BlendCorrections {
+            samples_per_cell: 2,
+            phase_keys: 2,
+            basis: 0,
+            weights: s0[0].clone(),
+        }),
+    };
+    let transition = Transition {
+        from: Motion::Clip(0),
+        to: Motion::Clip(0),
+        source_phase: 0.0,
+        source_u_min: [0.0; 2],
+        source_u_max: [0.0; 2],
+        target_phase: 0.0,
+        target_u: [0.0; 2],
+        window: 1,
+        cost: 0.0,
+        align_yaw: 0.0,
+        bridge: Some(Bridge {
+            fps: 30.0,
+            frame_count: 3,
+            basis: 1,
+            weights: s1[0].clone(),
+        }),
+    };
+    let bytes = encode_pack(&PackContents {
+        name: "d".into(),
+        topology: Topology {
+            vertex_count: n as u32,
+            triangles: vec![[0, 1, 2]],
+            render: None,
+        },
+        spaces: vec![space],
+        transitions: vec![transition],
+        displacements: vec![b0, b1],
+        ..Default::default()
+    });
+    let p = &bytes[HEADER_LEN..];
+    let u16_at = |o: usize| u16::from_le_bytes(p[o..o + 2].try_into().unwrap());
+    let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
+    let i32_at = |o: usize| i32::from_le_bytes(p[o..o + 4].try_into().unwrap());
+    let f32_at = |o: usize| f32::from_le_bytes(p[o..o + 4].try_into().unwrap());
+    let target = |o: usize| (o as i64 + i32_at(o) as i64) as usize;
+    let vec_at = |o: usize| (target(o), u32_at(o + 4) as usize);
+    let root = p.len() - 140;
+    let (bases, count) = vec_at(root + 132);
+    assert_eq!(count, 2);
+    // Decodes basis `b`: (rank, mode steps, mode integers, weight step, weight limit, weight table).
+    let basis = |b: usize| {
+        let d = bases + 52 * b;
+        let rank = u32_at(d) as usize;
+        let (steps, len) = vec_at(d + 4);
+        assert_eq!(len, rank);
+        let steps: Vec<f32> = (0..rank).map(|j| f32_at(steps + 4 * j)).collect();
+        let (limits, _) = vec_at(d + 12);
+        let limits: Vec<i32> = (0..rank).map(|j| u16_at(limits + 2 * j) as i32).collect();
+        let table = |o: usize| {
+            let (at, len) = vec_at(o);
+            assert_eq!(len, 44);
+            (0..len).map(|s| u16_at(at + 2 * s) as u32).collect::<Vec<u32>>()
+        };
+        let (mode_table, weight_table) = (table(d + 28), table(d + 36));
+        let (words, len) = vec_at(d + 44);
+        let word = |i: usize| if i < len { u16_at(words + 2 * i) as u32 } else { 0 };
+        let r = spec_residuals(word, &mode_table, rank * n3);
+        let mut q = vec![0i32; rank * n3];
+        for i in 0..rank * n3 {
+            let predicted = if i >= 3 { q[i - 3] } else { 0 };
+            let l = limits[i / n3];
+            q[i] = predicted.wrapping_add(r[i]).clamp(-l, l);
+        }
+        (rank, steps, q, f32_at(d + 20), u32_at(d + 24) as i32, weight_table)
+    };
+    let weights =
+        |o: usize, rows: usize, (rank, _, _, _, limit, table): &(usize, Vec<f32>, Vec<i32>, f32, i32, Vec<u32>)| {
+            let (words, len) = vec_at(o);
+            let word = |i: usize| if i < len { u16_at(words + 2 * i) as u32 } else { 0 };
+            let r = spec_residuals(word, table, rows * rank);
+            let mut w = vec![0i32; rows * rank];
+            for i in 0..rows * rank {
+                let predicted = if i >= *rank { w[i - rank] } else { 0 };
+                w[i] = predicted.wrapping_add(r[i]).clamp(-limit, *limit);
+            }
+            w
+        };
+    let (b0, b1) = (basis(0), basis(1));
+    assert_eq!((b0.0, b1.0), (2, 1));
+    assert_eq!(b0.2, modes0);
+    assert_eq!(b1.2, modes1);
+    assert_eq!((b0.1.clone(), b0.3), (vec![0.25, 0.5], 0.125));
+    // The space's table: (grid 2 - 1) * 2 + 1 = 3 samples x 2 keys = 6 rows.
+    let space = target(root + 116);
+    assert_eq!(p[space + 76], 1); // corrections: Some
+    let c = space + 80;
+    assert_eq!([u32_at(c), u32_at(c + 4), u32_at(c + 8)], [2, 2, 0]);
+    assert_eq!(weights(c + 12, 6, &b0), table_weights);
+    let t = target(root + 124);
+    assert_eq!(p[t + 60], 1); // bridge: Some
+    let br = t + 64;
+    assert_eq!((f32_at(br), u32_at(br + 4), u32_at(br + 8)), (30.0, 3, 1));
+    assert_eq!(weights(br + 12, 3, &b1), bridge_weights);
 }

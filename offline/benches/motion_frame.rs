@@ -93,7 +93,7 @@ fn frame(c: &mut Criterion) {
     let n = pack.vertex_count();
     let (controller, _) = mid_transition(&pack);
     let (mut out, mut scratch) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
-    let mut decode = surfpack_runtime::ScratchBuffer::new(n);
+    let mut decode = surfpack_runtime::ScratchBuffer::for_pack(&pack);
     let touched = n * (2 * 2 * 6 + 2 * 2 * 6 + 2 * 6 + 2 * 12);
     let mut group = c.benchmark_group("motion frame, 10,000 vertices");
     group.throughput(Throughput::Bytes(touched as u64));
@@ -116,14 +116,10 @@ fn frame(c: &mut Criterion) {
     let seamless = Pack::from_bytes(&seamless).unwrap();
     let (controller, transition) = mid_transition(&seamless);
     assert!(controller.bridging());
-    let rank = seamless
-        .transition(transition)
-        .unwrap()
-        .bridge
-        .as_ref()
-        .unwrap()
-        .mode_scale
-        .len();
+    let basis = seamless.transition(transition).unwrap().bridge.as_ref().unwrap().basis;
+    let rank = seamless.archive().displacements[basis.to_native() as usize]
+        .rank
+        .to_native() as usize;
     println!("seamless transition {transition}: a bridge of {rank} modes");
     let touched_seamless = touched + n * rank * 6;
     let mut group = c.benchmark_group("motion frame, 10,000 vertices, seamless");

@@ -51,6 +51,9 @@ pub(crate) const fn scratch_words(vertex_count: usize, sources: usize) -> usize 
 pub struct Scratch<'s> {
     words: &'s mut [u32],
     slot_words: usize,
+    /// Words at the end of `words` the pack's displacement modes and weights decode into
+    /// (set by [`Scratch::bind`]; the slots come before).
+    reserved: usize,
     /// Slot of source 0: a controller samples the motion it leaves from slot
     /// `MAX_SOURCES / 2` on ([`Scratch::starting_at_slot`]).
     first_slot: usize,
@@ -62,6 +65,7 @@ impl<'s> Scratch<'s> {
         Scratch {
             words,
             slot_words: slot_words(vertex_count),
+            reserved: 0,
             first_slot: 0,
         }
     }
@@ -71,6 +75,7 @@ impl<'s> Scratch<'s> {
         Scratch {
             words: &mut [],
             slot_words: 0,
+            reserved: 0,
             first_slot: 0,
         }
     }
@@ -79,7 +84,7 @@ impl<'s> Scratch<'s> {
     pub fn slots(&self) -> usize {
         self.words
             .len()
-            .saturating_sub(IDENTITY_WORDS)
+            .saturating_sub(IDENTITY_WORDS + self.reserved)
             .checked_div(self.slot_words)
             .unwrap_or(0)
     }
@@ -90,23 +95,103 @@ impl<'s> Scratch<'s> {
         Scratch {
             words: self.words,
             slot_words: self.slot_words,
+            reserved: self.reserved,
             first_slot: self.first_slot + first,
         }
     }
 
-    /// Forgets cached frames if they belong to another pack.
-    pub(crate) fn bind(&mut self, pack: u64) {
-        if self.slots() == 0 {
+    /// Forgets cached frames and decoded displacements if they belong to another pack, and
+    /// keeps the last `reserved` words for the pack's displacements.
+    pub(crate) fn bind(&mut self, pack: u64, reserved: usize) {
+        self.reserved = if self.words.len() >= IDENTITY_WORDS + reserved {
+            reserved
+        } else {
+            0
+        };
+        if self.words.len() < IDENTITY_WORDS {
             return;
         }
         let stored = self.words[0] as u64 | (self.words[1] as u64) << 32;
         if stored != pack {
             self.words[0] = pack as u32;
             self.words[1] = (pack >> 32) as u32;
-            for slot in self.words[IDENTITY_WORDS..].chunks_exact_mut(self.slot_words) {
-                slot[0] = 0;
+            let end = self.words.len() - self.reserved;
+            if self.slot_words > 0 {
+                for slot in self.words[IDENTITY_WORDS..end].chunks_exact_mut(self.slot_words) {
+                    slot[0] = 0;
+                }
+            }
+            if self.reserved > 0 {
+                self.words[end] = 0;
             }
         }
+    }
+
+    /// Basis `basis` of the pack's displacement modes and every table's and bridge's weights,
+    /// all decoded into the reserved words on first use (once per pack and scratch:
+    /// `sum r * 3n + rows * r` values, [`crate::Pack::scratch_len`]).
+    pub(crate) fn displacements<'p>(
+        &mut self,
+        pack: &crate::Pack<'p>,
+        basis: usize,
+    ) -> Result<Displacements<'_, 'p>, SampleError> {
+        let needed = displacement_words(pack);
+        self.bind(pack.identity(), needed);
+        let bases = &pack.archive().displacements;
+        let Some(d) = bases.get(basis).filter(|_| needed > 0 && self.reserved == needed) else {
+            return Err(SampleError::ScratchTooSmall {
+                found: self.words.len(),
+                expected: IDENTITY_WORDS + needed,
+            });
+        };
+        let n3 = pack.vertex_count() * 3;
+        let at = self.words.len() - needed;
+        let region = &mut self.words[at..];
+        let (state, rest) = region.split_at_mut(1);
+        let (table, rest) = rest.split_at_mut(TABLE_WORDS);
+        let all_modes: usize = bases.iter().map(|b| mode_words(b, n3)).sum();
+        let (modes, weights) = rest.split_at_mut(all_modes);
+        let weights = as_i32_mut(weights);
+        if state[0] != 1 {
+            let table: &mut Table = table.first_chunk_mut().expect("sized by displacement_words");
+            let mut at = 0;
+            for b in bases.iter() {
+                let words = &mut modes[at..at + mode_words(b, n3)];
+                at += words.len();
+                let len = b.rank.to_native() as usize * n3;
+                // SAFETY: u32 words viewed as twice as many i16 (alignment 4 >= 2, every bit
+                // pattern valid); the borrow is unique.
+                let out: &mut [i16] = unsafe { core::slice::from_raw_parts_mut(words.as_mut_ptr().cast(), len) };
+                build_table(b.mode_frequencies.as_slice(), table);
+                let reader = Reader::new(crate::decode::native_u16(b.modes.as_slice()));
+                decode_modes(reader, table, n3, b.mode_limits.as_slice(), out);
+            }
+            let mut at = 0;
+            for (basis, stream) in weight_streams(pack) {
+                let Some(b) = bases.get(basis) else { continue };
+                let rank = b.rank.to_native() as usize;
+                let len = stream.rows * rank;
+                build_table(b.weight_frequencies.as_slice(), table);
+                let limit = b.weight_limit.to_native().min(i32::MAX as u32) as i32;
+                let reader = Reader::new(crate::decode::native_u16(stream.words));
+                decode_weights(reader, table, rank, limit, &mut weights[at..at + len]);
+                at += len;
+            }
+            state[0] = 1;
+        }
+        let first: usize = bases[..basis].iter().map(|b| mode_words(b, n3)).sum();
+        let rank = d.rank.to_native() as usize;
+        let words = &modes[first..first + mode_words(d, n3)];
+        // SAFETY: as above, shared.
+        let modes: &[i16] = unsafe { core::slice::from_raw_parts(words.as_ptr().cast(), rank * n3) };
+        Ok(Displacements {
+            modes,
+            weights,
+            rank,
+            n3,
+            mode_steps: d.mode_steps.as_slice(),
+            weight_step: d.weight_step.to_native(),
+        })
     }
 
     /// The cache of source `source` (sources beyond [`Scratch::slots`] share slots).
@@ -120,6 +205,168 @@ impl<'s> Scratch<'s> {
         }
         let at = IDENTITY_WORDS + ((self.first_slot + source) % slots) * self.slot_words;
         Ok(&mut self.words[at..at + self.slot_words])
+    }
+}
+
+/// One block of coded weights: a correction table's or a bridge's.
+pub(crate) struct WeightStream<'a> {
+    pub rows: usize,
+    pub words: &'a [u16_le],
+}
+
+/// The pack's weight streams (with their basis) in the order their weights decode: correction
+/// tables by space, then bridges by transition.
+pub(crate) fn weight_streams<'a>(pack: &crate::Pack<'a>) -> impl Iterator<Item = (usize, WeightStream<'a>)> + 'a {
+    let root = pack.archive();
+    let tables = root.spaces.iter().filter_map(|s| {
+        let c = s.corrections.as_ref()?;
+        Some((
+            c.basis.to_native() as usize,
+            WeightStream {
+                rows: correction_rows(s),
+                words: c.weights.as_slice(),
+            },
+        ))
+    });
+    let bridges = root.transitions.iter().filter_map(|t| {
+        let b = t.bridge.as_ref()?;
+        Some((
+            b.basis.to_native() as usize,
+            WeightStream {
+                rows: b.frame_count.to_native() as usize,
+                words: b.weights.as_slice(),
+            },
+        ))
+    });
+    tables.chain(bridges)
+}
+
+/// A table or bridge whose weights are wanted.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Block {
+    Table(usize),
+    Bridge(usize),
+}
+
+/// The basis of `block` and the index of its first weight (`None` when it has none).
+pub(crate) fn block_weights(pack: &crate::Pack<'_>, block: Block) -> Option<(usize, usize)> {
+    let root = pack.archive();
+    let rank = |basis: u32| {
+        root.displacements
+            .get(basis as usize)
+            .map_or(0, |d| d.rank.to_native() as usize)
+    };
+    let mut at = 0;
+    for (i, s) in root.spaces.iter().enumerate() {
+        if let Some(c) = s.corrections.as_ref() {
+            if block == Block::Table(i) {
+                return Some((c.basis.to_native() as usize, at));
+            }
+            at += correction_rows(s) * rank(c.basis.to_native());
+        }
+    }
+    for (i, t) in root.transitions.iter().enumerate() {
+        if let Some(b) = t.bridge.as_ref() {
+            if block == Block::Bridge(i) {
+                return Some((b.basis.to_native() as usize, at));
+            }
+            at += b.frame_count.to_native() as usize * rank(b.basis.to_native());
+        }
+    }
+    None
+}
+
+/// Words one basis's modes take as `i16`.
+fn mode_words(d: &surfpack_formats::ArchivedDisplacementModes, n3: usize) -> usize {
+    (d.rank.to_native() as usize * n3).div_ceil(2)
+}
+
+/// Rows of space `s`'s correction table: lattice samples times phase keys.
+pub(crate) fn correction_rows(s: &surfpack_formats::ArchivedParametricSpace) -> usize {
+    let Some(c) = s.corrections.as_ref() else { return 0 };
+    let [g0, g1] = s.grid.map(|g| g.to_native() as usize);
+    let spc = c.samples_per_cell.to_native() as usize;
+    ((g0 - 1) * spc + 1) * ((g1 - 1) * spc + 1) * c.phase_keys.to_native() as usize
+}
+
+/// Words of scratch the pack's displacements take: a state word, a decoding table, each
+/// basis's modes as `i16` and every weight as `i32` (0 without displacements).
+pub(crate) fn displacement_words(pack: &crate::Pack<'_>) -> usize {
+    let bases = &pack.archive().displacements;
+    if bases.is_empty() {
+        return 0;
+    }
+    let n3 = pack.vertex_count() * 3;
+    let modes: usize = bases.iter().map(|b| mode_words(b, n3)).sum();
+    let weights: usize = weight_streams(pack)
+        .map(|(basis, s)| s.rows * bases.get(basis).map_or(0, |b| b.rank.to_native() as usize))
+        .sum();
+    1 + TABLE_WORDS + modes + weights
+}
+
+/// A pack's decoded displacement modes and weights (in caller scratch).
+pub(crate) struct Displacements<'a, 'p> {
+    modes: &'a [i16],
+    weights: &'a [i32],
+    rank: usize,
+    n3: usize,
+    mode_steps: &'p [surfpack_formats::rkyv::rend::f32_le],
+    weight_step: f32,
+}
+
+impl Displacements<'_, '_> {
+    /// `out += sum_j coefficients[j] * weight_step * mode_steps[j] * mode_j`, skipping zero
+    /// coefficients: `coefficients` are sums of integer weights times blend factors.
+    pub(crate) fn add(&self, coefficients: &[f32], out: &mut [[f32; 3]]) {
+        for (j, (&c, step)) in coefficients.iter().zip(self.mode_steps).enumerate().take(self.rank) {
+            if c != 0.0 {
+                let factor = c * (self.weight_step * step.to_native());
+                crate::decode::add_scaled(&self.modes[j * self.n3..(j + 1) * self.n3], factor, out);
+            }
+        }
+    }
+
+    /// `coefficients[j] += factor * weight(row, j)` for the `row`th row of the weights starting
+    /// at `first` (the block of one table or bridge).
+    pub(crate) fn accumulate(&self, first: usize, row: usize, factor: f32, coefficients: &mut [f32]) {
+        let at = first + row * self.rank;
+        if let Some(w) = self.weights.get(at..at + self.rank) {
+            for (c, &w) in coefficients.iter_mut().zip(w) {
+                *c += factor * w as f32;
+            }
+        }
+    }
+
+    pub(crate) fn rank(&self) -> usize {
+        self.rank
+    }
+}
+
+/// The modes' stream: each integer predicted from the one three before (the same axis of the
+/// vertex before), clamped to its mode's limit (docs/FORMAT.md, "Displacement modes").
+fn decode_modes(mut reader: Reader<'_>, table: &Table, n3: usize, limits: &[u16_le], out: &mut [i16]) {
+    for i in 0..out.len() {
+        // One stream: the first vertex of a mode is predicted from the last of the mode before.
+        let predicted = match i.checked_sub(coding::MODE_STRIDE) {
+            Some(p) => out[p] as i32,
+            None => 0,
+        };
+        let limit = limits
+            .get(i / n3)
+            .map_or(0, |l| (l.to_native() as i32).min(coding::MODE_LIMIT));
+        let q = predicted.wrapping_add(unzigzag(reader.value(i % STATES, table)));
+        out[i] = q.clamp(-limit, limit) as i16;
+    }
+}
+
+/// A weight stream: each integer predicted from the same mode's in the row before (stride
+/// `rank`), clamped to `+-limit`.
+fn decode_weights(mut reader: Reader<'_>, table: &Table, rank: usize, limit: i32, out: &mut [i32]) {
+    for i in 0..out.len() {
+        let predicted = if i >= rank { out[i - rank] } else { 0 };
+        out[i] = predicted
+            .wrapping_add(unzigzag(reader.value(i % STATES, table)))
+            .clamp(-limit, limit);
     }
 }
 

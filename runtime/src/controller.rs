@@ -6,7 +6,6 @@
 //! bounded size; no allocation; deterministic.
 
 use crate::codec::MAX_SOURCES;
-use crate::decode::add_scaled_i16;
 use crate::pack::motion_of;
 use crate::root::{self, World};
 use crate::{MotionView, Pack, SampleError, Scratch};
@@ -479,11 +478,11 @@ impl Controller {
             }
         }
         sample_state(pack, &self.current, decode, out)?;
-        add_bridge(pack, self.bridge, out);
+        add_bridge(pack, self.bridge, decode, out)?;
         to_world(self.current.world.relative_to(origin), out);
         if let Some(b) = self.blend {
             sample_state(pack, &b.from, &mut decode.starting_at_slot(MAX_SOURCES / 2), scratch)?;
-            add_bridge(pack, b.from_bridge, scratch);
+            add_bridge(pack, b.from_bridge, decode, scratch)?;
             to_world(b.from.world.relative_to(origin), scratch);
             let a = b.progress;
             for (o, s) in out.iter_mut().zip(scratch.iter()) {
@@ -571,32 +570,36 @@ fn step_bridge(pack: &Pack<'_>, bridge: Option<ActiveBridge>, dt: f32) -> Option
 }
 
 /// Adds a bridge's displacement at its current time to root-relative positions `out`,
-/// interpolating linearly between its frames (and into zero after the last).
-fn add_bridge(pack: &Pack<'_>, bridge: Option<ActiveBridge>, out: &mut [[f32; 3]]) {
-    let Some(b) = bridge else { return };
-    let Some(data) = pack.transition(b.transition as usize).and_then(|t| t.bridge.as_ref()) else {
-        return;
+/// interpolating linearly between its frames (and into zero after the last). Its weights and
+/// the pack's displacement modes decode into `decode` on first use.
+fn add_bridge(
+    pack: &Pack<'_>,
+    bridge: Option<ActiveBridge>,
+    decode: &mut Scratch<'_>,
+    out: &mut [[f32; 3]],
+) -> Result<(), SampleError> {
+    let Some(b) = bridge else { return Ok(()) };
+    let index = b.transition as usize;
+    let Some(data) = pack.transition(index).and_then(|t| t.bridge.as_ref()) else {
+        return Ok(());
+    };
+    let Some((basis, first)) = crate::codec::block_weights(pack, crate::codec::Block::Bridge(index)) else {
+        return Ok(());
     };
     let frames = data.frame_count.to_native() as usize;
-    let rank = data.mode_scale.len();
-    let n3 = out.len() * 3;
     let x = (b.elapsed * data.fps.to_native()).max(0.0);
     let i0 = x as usize;
     let t = x - i0 as f32;
-    let weight = |k: usize, j: usize| {
-        if k < frames {
-            data.weights[k * rank + j].to_native()
-        } else {
-            0.0
-        }
-    };
-    for j in 0..rank {
-        let w = weight(i0, j) * (1.0 - t) + weight(i0 + 1, j) * t;
-        if w != 0.0 {
-            let factor = w * data.mode_scale[j].to_native() / 32767.0;
-            add_scaled_i16(&data.modes[j * n3..(j + 1) * n3], factor, out);
+    let d = decode.displacements(pack, basis)?;
+    let mut coefficients = [0.0f32; surfpack_formats::coding::MAX_MODES as usize];
+    let coefficients = &mut coefficients[..d.rank()];
+    for (k, w) in [(i0, 1.0 - t), (i0 + 1, t)] {
+        if k < frames && w != 0.0 {
+            d.accumulate(first, k, w, coefficients);
         }
     }
+    d.add(coefficients, out);
+    Ok(())
 }
 
 /// Root-relative positions of one motion state.

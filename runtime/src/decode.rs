@@ -2,7 +2,7 @@
 //! integer grid) and adding corrections. They walk 12 coordinates (4 vertices) at a time so
 //! per-axis constants line up with SIMD lanes; fixed-size views drop bounds checks and the compiler vectorizes the body.
 
-use surfpack_formats::rkyv::rend::{i16_le, u16_le};
+use surfpack_formats::rkyv::rend::u16_le;
 use surfpack_formats::ArchivedQuantizedPositions;
 
 #[cfg(target_endian = "big")]
@@ -109,8 +109,7 @@ pub(crate) fn blend_grid<const ACCUMULATE: bool>(fa: &[i32], fb: &[i32], weights
 }
 
 /// `out += factor * q` over interleaved i16 values (one entry per coordinate).
-pub(crate) fn add_scaled_i16(data: &[i16_le], factor: f32, out: &mut [[f32; 3]]) {
-    let data = native_i16(data);
+pub(crate) fn add_scaled(data: &[i16], factor: f32, out: &mut [[f32; 3]]) {
     let out = &mut out.as_flattened_mut()[..data.len()];
     let mut o = out.chunks_exact_mut(LANES);
     let mut d = data.chunks_exact(LANES);
@@ -130,10 +129,4 @@ pub(crate) fn native_u16(data: &[u16_le]) -> &[u16] {
     // SAFETY: on a little-endian target (enforced above) `u16_le` is a transparent wrapper of
     // `u16` with the same size and alignment, so the slice reinterprets in place.
     unsafe { core::slice::from_raw_parts(data.as_ptr().cast::<u16>(), data.len()) }
-}
-
-/// Views archived little-endian i16s as native i16s.
-fn native_i16(data: &[i16_le]) -> &[i16] {
-    // SAFETY: as for `native_u16`.
-    unsafe { core::slice::from_raw_parts(data.as_ptr().cast::<i16>(), data.len()) }
 }

@@ -21,10 +21,13 @@ pub struct Footprint {
     pub vertex_buffer_bytes: usize,
     /// Pack bytes one controller frame reads at most in steady playback (output rate at least
     /// the clips' rate, so at most one new stored frame per source): per source its two u16
-    /// frames or one coded frame's stream, a space's eight correction samples, a bridge's
-    /// modes; twice that during a transition's blend. A jump back to a key frame reads up to
+    /// frames or one coded frame's stream, a space's eight correction rows of weights, a
+    /// bridge's two; twice that during a transition's blend. A jump back to a key frame reads up to
     /// `key_interval` coded frames per source once.
     pub touched_per_frame: usize,
+    /// Scratch bytes of decoded displacement modes one controller frame reads at most: every
+    /// mode (i16) for the correction table and the bridge of each of the two motions.
+    pub displacement_bytes_per_frame: usize,
 }
 
 impl Footprint {
@@ -39,6 +42,13 @@ impl Pack<'_> {
     pub fn footprint(&self) -> Footprint {
         let n = self.vertex_count();
         let root = self.archive();
+        // The largest basis bounds what one table or bridge reads.
+        let rank = root
+            .displacements
+            .iter()
+            .map(|d| d.rank.to_native() as usize)
+            .max()
+            .unwrap_or(0);
         let frame_bytes = |clip: usize| -> usize {
             match root.clips.get(clip).map(|c| &c.positions) {
                 Some(ArchivedPositionEncoding::QuantizedU16(_)) => 2 * 6 * n,
@@ -68,7 +78,8 @@ impl Pack<'_> {
                     }
                 }
                 let blended: usize = largest.iter().sum();
-                let corrections = s.corrections.as_ref().map_or(0, |_| 8 * 6 * n);
+                // Corrections are decoded once into scratch: per frame, eight rows of weights.
+                let corrections = s.corrections.as_ref().map_or(0, |_| 8 * 4 * rank);
                 blended + corrections
             })
             .max()
@@ -77,9 +88,12 @@ impl Pack<'_> {
             .transitions
             .iter()
             .filter_map(|t| t.bridge.as_ref())
-            .map(|b| b.modes.len() * 2 + b.mode_scale.len() * 4 + 2 * b.mode_scale.len() * 4)
+            .map(|_| 2 * 4 * rank)
             .max()
             .unwrap_or(0);
+        // Scratch (not pack bytes) a frame reads for displacements: every mode (i16) once per
+        // correction table and bridge applied, for each of the two motions of a blend.
+        let modes = 2 * 2 * rank * 3 * n * 2;
         Footprint {
             pack_bytes: self.byte_len(),
             controller_bytes: core::mem::size_of::<Controller>(),
@@ -87,6 +101,7 @@ impl Pack<'_> {
             scratch_bytes: self.scratch_len() * 4,
             vertex_buffer_bytes: 2 * 12 * n,
             touched_per_frame: 2 * (clips.max(spaces) + bridge),
+            displacement_bytes_per_frame: modes,
         }
     }
 }

@@ -88,17 +88,20 @@ impl<'a> Pack<'a> {
     }
 
     /// `u32` words of [`Scratch`] to sample any motion of this pack, transitions included
-    /// ([`MAX_SOURCES`] sources at once); 0 when every clip is on the plain u16 grid.
+    /// ([`MAX_SOURCES`] sources at once, and the displacement modes and weights of its
+    /// correction tables and bridges); 0 when every clip is on the plain u16 grid and there
+    /// are no tables or bridges.
     pub fn scratch_len(&self) -> usize {
         let coded = self
             .root
             .clips
             .iter()
             .any(|c| matches!(c.positions, ArchivedPositionEncoding::Predictive(_)));
-        if coded {
-            scratch_words(self.vertex_count(), MAX_SOURCES)
-        } else {
-            0
+        let displacements = crate::codec::displacement_words(self);
+        match (coded, displacements) {
+            (true, d) => scratch_words(self.vertex_count(), MAX_SOURCES) + d,
+            (false, 0) => 0,
+            (false, d) => scratch_words(self.vertex_count(), 0) + d,
         }
     }
 
@@ -118,10 +121,11 @@ impl<'a> Pack<'a> {
 
     /// Parametric space `index`, if there is one.
     pub fn space(&self, index: usize) -> Option<SpaceView<'a>> {
-        self.root
-            .spaces
-            .get(index)
-            .map(|space| SpaceView { space, pack: *self })
+        self.root.spaces.get(index).map(|space| SpaceView {
+            space,
+            pack: *self,
+            index,
+        })
     }
 
     /// Motion `motion` (a clip or a space), if the pack has it.
@@ -281,7 +285,7 @@ impl<'a> ClipView<'a> {
                 frames: count,
             });
         }
-        scratch.bind(self.pack.identity());
+        scratch.bind(self.pack.identity(), crate::codec::displacement_words(&self.pack));
         blend_clip::<ACCUMULATE>(self.index, self.clip, n, frames, weight, scratch, source, out)
     }
 }

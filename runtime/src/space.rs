@@ -2,8 +2,8 @@
 //! blend (linear blend of time-aligned sources plus precomputed nonlinear corrections), cycle
 //! duration and root path.
 
-use crate::decode::add_scaled_i16;
 use crate::{root, Pack, SampleError, Scratch};
+use surfpack_formats::coding;
 use surfpack_formats::{ArchivedParametricSpace, RootKey};
 
 /// Up to four weighted sources (bilinear on the source grid).
@@ -26,6 +26,7 @@ impl Weights {
 pub struct SpaceView<'a> {
     pub(crate) space: &'a ArchivedParametricSpace,
     pub(crate) pack: Pack<'a>,
+    pub(crate) index: usize,
 }
 
 /// Splits `x` in `[0, cells]` (clamped; NaN counts as 0) into a cell index and the fraction
@@ -229,31 +230,44 @@ impl<'a> SpaceView<'a> {
                 clip.blend::<true>(frames, wt, scratch, s, out)?;
             }
         }
-        self.add_correction(u, phase, out);
-        Ok(())
+        self.add_correction(u, phase, scratch, out)
     }
 
     /// Adds the correction at blend coordinate `u` and `phase` to `out`: bilinear over the
     /// correction lattice, linear between the two nearest phase keys (wrapping round the cycle
     /// of a looping space only, [`correction_keys`]).
-    fn add_correction(&self, u: [f32; 2], phase: f32, out: &mut [[f32; 3]]) {
+    fn add_correction(
+        &self,
+        u: [f32; 2],
+        phase: f32,
+        scratch: &mut Scratch<'_>,
+        out: &mut [[f32; 3]],
+    ) -> Result<(), SampleError> {
         let Some(c) = self.space.corrections.as_ref() else {
-            return;
+            return Ok(());
         };
-        let n = self.pack.vertex_count();
+        let Some((basis, first)) = crate::codec::block_weights(&self.pack, crate::codec::Block::Table(self.index))
+        else {
+            return Ok(());
+        };
+        let d = scratch.displacements(&self.pack, basis)?;
         let [g0, g1] = self.grid();
         let spc = c.samples_per_cell.to_native() as usize;
         let keys = c.phase_keys.to_native() as usize;
         let lattice = [(g0 - 1) * spc + 1, (g1 - 1) * spc + 1];
         let (k0, k1, g) = correction_keys(phase, keys, self.looping());
+        // The eight rows' weights mix into one weight per mode; then one pass per mode.
+        let mut coefficients = [0.0f32; coding::MAX_MODES as usize];
+        let coefficients = &mut coefficients[..d.rank()];
         for (sample, ws) in bilinear([u[0] * spc as f32, u[1] * spc as f32], lattice) {
             for (k, wk) in [(k0, 1.0 - g), (k1, g)] {
-                let index = sample * keys + k;
-                let factor = ws * wk * c.scale[index].to_native() / 32767.0;
+                let factor = ws * wk;
                 if factor != 0.0 {
-                    add_scaled_i16(&c.data[index * 3 * n..(index + 1) * 3 * n], factor, out);
+                    d.accumulate(first, sample * keys + k, factor, coefficients);
                 }
             }
         }
+        d.add(coefficients, out);
+        Ok(())
     }
 }

@@ -76,23 +76,53 @@ fn root_paths_of_1e30_are_refused() {
 }
 
 #[test]
-fn bridge_weights_and_mode_scales_of_1e30_are_refused() {
-    // Item 4: bridge weights or mode scales of 1e30 gave coordinates near 1e30.
+fn displacement_steps_and_limits_that_reach_1e30_are_refused() {
+    // Item 4 (format 6): bridges and corrections are weights over coded modes; any field that
+    // would let a row displace a vertex beyond 1e6 is refused, naming it.
     let ok = with_bridges_contents();
+    assert_eq!(ok.displacements.len(), 2, "a basis for the table, one for the bridges");
     let mut pack = ok.clone();
-    pack.transitions[0].bridge.as_mut().unwrap().weights[1] = 1e30;
+    pack.displacements[1].weight_step = 1e30;
     assert_refused(
         &pack,
-        "bridge weight",
-        "transition 0: bridge frame 0 can displace a vertex by 3.0000e28",
+        "weight step",
+        "displacement modes: basis 1: weight_step = 1e30 is not in (0, 1e6]",
     );
     let mut pack = ok.clone();
-    pack.transitions[2].bridge.as_mut().unwrap().mode_scale[0] = 1e30;
+    pack.displacements[1].mode_steps[0] = 1e30;
+    assert_refused(&pack, "mode step", "basis 1: mode_steps[0] = 1e30 is not in (0, 1e6]");
+    let mut pack = ok.clone();
+    pack.displacements[0].mode_steps[0] = 1e5;
+    pack.displacements[0].weight_limit = 1 << 30;
     assert_refused(
         &pack,
-        "mode scale",
-        "transition 2: bridge frame 0 can displace a vertex by 1.",
+        "weight limit",
+        "basis 0: a row can displace a coordinate by 1.0737e14",
     );
+    let mut pack = ok.clone();
+    pack.displacements[1].mode_limits[1] = 40000;
+    assert_refused(
+        &pack,
+        "mode limit",
+        "basis 1: mode_limits[1] = 40000 is more than 32767",
+    );
+    let mut pack = ok.clone();
+    pack.displacements[0].mode_frequencies[0] += 1;
+    assert_refused(
+        &pack,
+        "mode table",
+        "basis 0: mode_frequencies is not 44 frequencies summing to 4096",
+    );
+    let mut pack = ok.clone();
+    pack.transitions[1].bridge.as_mut().unwrap().basis = 7;
+    assert_refused(
+        &pack,
+        "basis index",
+        "a table or bridge refers to basis 7, the pack has 2",
+    );
+    let mut pack = ok.clone();
+    pack.displacements.push(pack.displacements[1].clone());
+    assert_refused(&pack, "unused basis", "basis 2: no correction table or bridge uses it");
     let mut pack = ok;
     pack.transitions[2].bridge.as_mut().unwrap().fps = 1e30;
     assert_refused(
@@ -103,10 +133,46 @@ fn bridge_weights_and_mode_scales_of_1e30_are_refused() {
 }
 
 #[test]
-fn correction_scales_of_1e30_are_refused() {
-    let mut pack = pack_contents(true);
-    pack.spaces[0].corrections.as_mut().unwrap().scale[5] = 1e30;
-    assert_refused(&pack, "correction scale", "correction scale[5] = 1e30");
+fn corrupt_weight_and_mode_streams_play_bounded() {
+    // Streams are not parsed at open: garbage decodes, clamped to the stored limits, so the
+    // largest displacement stays within what open checked.
+    let mut pack = with_bridges_contents();
+    for w in pack.spaces[0].corrections.as_mut().unwrap().weights.iter_mut() {
+        *w = w.wrapping_mul(31).wrapping_add(7);
+    }
+    for w in pack.displacements[1].modes.iter_mut() {
+        *w ^= 0x5a5a;
+    }
+    let bytes = aligned_copy(&encode_pack(&pack));
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    let mut scratch = ScratchBuffer::for_pack(&pack);
+    let mut out = vec![[0.0f32; 3]; pack.vertex_count()];
+    let space = pack.space(0).unwrap();
+    for u in [0.0, 0.35, 1.0] {
+        space.sample([u, 0.0], 0.3, &mut scratch.get(), &mut out).unwrap();
+        // The table's basis: one mode of limit 1, step 0.001, weights at most 10: 0.01 m.
+        let clean = pack_bytes(true);
+        let clean = Pack::from_bytes(&clean).unwrap();
+        let mut expected = vec![[0.0f32; 3]; clean.vertex_count()];
+        clean
+            .space(0)
+            .unwrap()
+            .sample([u, 0.0], 0.3, &mut ScratchBuffer::for_pack(&clean).get(), &mut expected)
+            .unwrap();
+        for (o, e) in out.iter().zip(&expected) {
+            assert!((0..3).all(|a| (o[a] - e[a]).abs() <= 0.0201), "{o:?} vs {e:?}");
+        }
+    }
+    let mut controller = Controller::new(&pack, Motion::Space(0), ControllerConfig::default()).unwrap();
+    let mut blend = vec![[0.0f32; 3]; pack.vertex_count()];
+    controller.request(&pack, Motion::Clip(2));
+    for _ in 0..120 {
+        controller.advance(&pack, 1.0 / 30.0);
+        controller
+            .sample(&pack, &mut out, &mut blend, &mut scratch.get())
+            .unwrap();
+        assert!(out.iter().flatten().all(|v| v.is_finite() && v.abs() < 100.0));
+    }
 }
 
 #[test]

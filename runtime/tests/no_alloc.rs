@@ -65,6 +65,8 @@ fn ten_thousand_controller_frames_with_transitions_allocate_nothing() {
     let mut out = vec![[0.0f32; 3]; common::VERTICES];
     let mut scratch = vec![[0.0f32; 3]; common::VERTICES];
     let jump = pack.find_motion("jump").unwrap();
+    // The caller's decoding scratch (the bridges' and the table's modes decode into it once).
+    let mut decode = ScratchBuffer::for_pack(&pack);
 
     let (mut started, mut bridged) = (0, 0);
     let ((), allocations) = allocations_during(|| {
@@ -81,8 +83,7 @@ fn ten_thousand_controller_frames_with_transitions_allocate_nothing() {
                 c.request(&pack, to);
             }
             c.advance(&pack, 1.0 / 60.0);
-            c.sample(&pack, &mut out, &mut scratch, &mut ScratchBuffer::for_pack(&pack).get())
-                .unwrap();
+            c.sample(&pack, &mut out, &mut scratch, &mut decode.get()).unwrap();
             bridged += c.bridging() as u32;
             while let Some(e) = c.poll_event() {
                 started += matches!(e, surfpack_runtime::Event::Started { .. }) as u32;

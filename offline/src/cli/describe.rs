@@ -191,21 +191,14 @@ impl PackDescription {
             .spaces
             .iter()
             .map(|s| {
-                let corrections = s
-                    .corrections
-                    .as_ref()
-                    .map_or(0, |c| c.scale.len() * 4 + c.data.len() * 2);
+                let corrections = s.corrections.as_ref().map_or(0, |c| c.weights.len() * 2);
                 s.phase_to_frame.len() * 4 + s.root_path.len() * 16 + s.inverse_map.len() * 8 + corrections
             })
             .sum();
         let bridge_bytes: usize = archive
             .transitions
             .iter()
-            .filter_map(|t| {
-                t.bridge
-                    .as_ref()
-                    .map(|b| b.mode_scale.len() * 4 + b.modes.len() * 2 + b.weights.len() * 4)
-            })
+            .filter_map(|t| t.bridge.as_ref().map(|b| b.weights.len() * 2))
             .sum();
         let mut sections = vec![
             section("header", None, surfpack_formats::HEADER_LEN),
@@ -224,6 +217,16 @@ impl PackDescription {
                 "transitions",
                 Some(archive.transitions.len()),
                 archive.transitions.len() * std::mem::size_of::<surfpack_formats::ArchivedTransition>() + bridge_bytes,
+            ),
+            // The basis every table's and bridge's weights (counted above) refer to.
+            section(
+                "displacement_modes",
+                Some(archive.displacements.iter().map(|d| d.rank.to_native() as usize).sum()),
+                archive
+                    .displacements
+                    .iter()
+                    .map(|d| d.modes.len() * 2 + (d.mode_frequencies.len() + d.weight_frequencies.len()) * 2)
+                    .sum(),
             ),
         ];
         let mut clips = Vec::new();

@@ -12,7 +12,8 @@
 //!
 //! The encoding is chosen per clip: the plain u16 grid stays where it is smaller.
 
-pub mod rans;
+pub mod displacements;
+pub use surfpack_formats::rans;
 
 use crate::character::{Character, Sequence};
 use rans::Table;

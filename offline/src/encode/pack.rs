@@ -28,7 +28,7 @@ pub fn encode_character(character: &Character) -> Result<(Vec<u8>, PackReport)> 
 /// all frames; 0 keeps the lossless u16 grid).
 pub fn encode_character_with(character: &Character, tolerance: f32) -> Result<(Vec<u8>, PackReport)> {
     let clips = quantize_character(character, tolerance)?;
-    encode_pack_contents(character, clips, Vec::new(), Vec::new())
+    encode_pack_contents(character, clips, Vec::new(), Vec::new(), Vec::new())
 }
 
 /// The clips of `character`, quantized, and the largest quantization error.
@@ -97,6 +97,7 @@ pub fn encode_pack_contents(
     clips: QuantizedClips,
     spaces: Vec<ParametricSpace>,
     transitions: Vec<Transition>,
+    displacements: Vec<surfpack_formats::DisplacementModes>,
 ) -> Result<(Vec<u8>, PackReport)> {
     let n = character.vertex_count;
     let pack = PackContents {
@@ -109,6 +110,7 @@ pub fn encode_pack_contents(
         clips: clips.clips,
         spaces,
         transitions,
+        displacements,
         ..Default::default()
     };
     let bytes = write::encode_pack(&pack);

@@ -2,14 +2,15 @@
 //! precomputed on a lattice of blend coordinates (`samples_per_cell` per grid cell and axis,
 //! 10 = weight step 0.1) at `phase_keys` evenly spaced phases, stored as its difference from the
 //! runtime's linear blend at the same point (small numbers, i16 with one scale per sample and
-//! key). The runtime adds the interpolated differences to its linear blend.
+//! key); the pack codes them against its shared displacement modes
+//! ([`crate::codec::displacements`]). The runtime adds the interpolated differences to its
+//! linear blend.
 //!
 //! The lattice is refined (step halved in the blend coordinate, or phase keys doubled, whichever
 //! the error points at) until the hybrid blend is within a tolerance of the full nonlinear blend
 //! at probe points between the samples: cell midpoints, mid-key phases and random points.
 
 use crate::error::{Error, Result};
-use surfpack_formats::BlendCorrections;
 use surfpack_runtime::{correction_key_phase, correction_keys, MotionView, Pack, ScratchBuffer, SpaceView, Weights};
 
 /// A full (offline) nonlinear blend of time-aligned source meshes.
@@ -33,15 +34,20 @@ pub struct TableReport {
     /// The tolerance, in units of the bounding-box diagonal.
     pub tolerance: f32,
     /// Largest vertex distance between the hybrid and the full nonlinear blend at the probe
-    /// points, in units of the bounding-box diagonal.
+    /// points, in units of the bounding-box diagonal, with the table as the pack codes it.
     pub max_error: f32,
+    /// The same with the table before coding.
+    pub uncoded_error: f32,
+    /// Largest vertex error of the coded table's rows against the computed ones, in units of
+    /// the bounding-box diagonal.
+    pub coding_error: f32,
     /// The error at blend-coordinate midpoints, at mid-key phases and at random points.
     pub probe_errors: [f32; 3],
     /// Same for the plain linear blend (what the corrections buy).
     pub max_linear_error: f32,
     /// Largest correction, in units of the bounding-box diagonal.
     pub max_correction: f32,
-    /// Bytes of correction data.
+    /// Bytes of the table's coded weights (the pack's shared modes not counted).
     pub bytes: usize,
     /// Whether the tolerance was met before the refinement limits.
     pub converged: bool,
@@ -150,6 +156,50 @@ impl Table {
     }
 }
 
+/// A correction lattice before coding: row `sample * phase_keys + key`, `3n` values each.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RawCorrections {
+    pub samples_per_cell: u32,
+    pub phase_keys: u32,
+    pub looping: bool,
+    pub columns: usize,
+    pub rows: usize,
+    pub diffs: Vec<Vec<f32>>,
+}
+
+impl RawCorrections {
+    fn table(&self, diffs: Vec<Vec<f32>>) -> Table {
+        Table {
+            spc: self.samples_per_cell as usize,
+            keys: self.phase_keys as usize,
+            looping: self.looping,
+            columns: self.columns,
+            rows: self.rows,
+            diffs,
+        }
+    }
+}
+
+/// The hybrid-vs-nonlinear errors of space `index` of `linear_pack` (whose space has no
+/// corrections: the runtime's blend there is the linear one) with correction rows `diffs` laid
+/// out as `raw`'s (e.g. as decoded from the pack): weights, phase and random probes, in units of
+/// the bounding-box diagonal.
+pub fn measure(
+    linear_pack: &Pack<'_>,
+    index: usize,
+    blender: &dyn NonlinearBlend,
+    raw: &RawCorrections,
+    diffs: Vec<Vec<f32>>,
+) -> Result<[f32; 3]> {
+    let Some(space) = linear_pack.space(index) else {
+        return Err(Error::solve(format!("no space {index}")));
+    };
+    let n = linear_pack.vertex_count();
+    let diag = bbox_diagonal(&source_meshes(&space, 0.0, n)[0]);
+    let errors = probe(&space, blender, &raw.table(diffs), n)?;
+    Ok([errors.u / diag, errors.phase / diag, errors.random / diag])
+}
+
 /// Builds the corrections of space `index` of `pack` (which must not have corrections yet: the
 /// runtime's blend there is the linear one) with `blender`, refined until the hybrid blend is
 /// within `tolerance` (fraction of the bounding-box diagonal) of the nonlinear one.
@@ -158,7 +208,7 @@ pub fn build_corrections(
     index: usize,
     blender: &dyn NonlinearBlend,
     tolerance: f32,
-) -> Result<(BlendCorrections, TableReport)> {
+) -> Result<(RawCorrections, TableReport)> {
     let Some(space) = pack.space(index) else {
         return Err(Error::solve(format!("no space {index}")));
     };
@@ -328,35 +378,35 @@ fn quantize(
     probes: [f32; 3],
     linear: f32,
     converged: bool,
-) -> (BlendCorrections, TableReport) {
-    let mut scale = Vec::with_capacity(table.diffs.len());
-    let mut data = Vec::with_capacity(table.diffs.len() * table.diffs.first().map_or(0, Vec::len));
-    let mut largest = 0.0f32;
-    for d in &table.diffs {
-        let m = d.iter().fold(0.0f32, |m, v| m.max(v.abs()));
-        largest = largest.max(m);
-        scale.push(m);
-        let inv = if m > 0.0 { 32767.0 / m } else { 0.0 };
-        data.extend(d.iter().map(|v| (v * inv).round().clamp(-32767.0, 32767.0) as i16));
-    }
-    let bytes = data.len() * 2 + scale.len() * 4;
+) -> (RawCorrections, TableReport) {
+    let largest = table
+        .diffs
+        .iter()
+        .flat_map(|d| d.chunks_exact(3))
+        .map(|c| (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt())
+        .fold(0.0f32, f32::max);
     let report = TableReport {
         samples_per_cell: table.spc as u32,
         phase_keys: table.keys as u32,
         tolerance,
         max_error: probes[0].max(probes[1]).max(probes[2]),
         probe_errors: probes,
+        uncoded_error: probes[0].max(probes[1]).max(probes[2]),
         max_linear_error: linear,
         max_correction: largest / diag,
-        bytes,
+        // Filled in once the pack's displacements are coded.
+        bytes: 0,
+        coding_error: 0.0,
         converged,
     };
     (
-        BlendCorrections {
+        RawCorrections {
             samples_per_cell: table.spc as u32,
             phase_keys: table.keys as u32,
-            scale,
-            data,
+            looping: table.looping,
+            columns: table.columns,
+            rows: table.rows,
+            diffs: table.diffs,
         },
         report,
     )

@@ -11,14 +11,12 @@
 //! The target itself is shared by every transition into it, so the edit is not baked into it:
 //! each bridged transition stores its edit as displacements from the target
 //! ([`surfpack_formats::Bridge`]), which the runtime adds while they last. The displacement
-//! frames are nearly a fade of one shape, so they are stored as their few leading singular
-//! vectors (modes, i16) and per-frame weights: the least rank that reproduces every frame within
-//! [`SeamlessSettings::tolerance`].
+//! frames are nearly a fade of one shape: the pack codes them as weights over its shared
+//! displacement modes ([`crate::codec::displacements`]) within [`SeamlessSettings::tolerance`].
 //!
 //! Everything is computed on the runtime's own output, as the transition search is.
 
 use crate::error::{Context, Error, Result};
-use faer::Mat;
 use glam::DVec3;
 use surfpack_formats::{Bridge, Transition};
 use surfpack_runtime::{root, MotionView, Pack, ScratchBuffer};
@@ -77,10 +75,14 @@ pub struct BridgeReport {
     /// Largest displacement of the key frame (source pose minus target pose), in scene units.
     pub largest_edit: f32,
     pub frames: usize,
-    /// Displacement modes stored, and the largest error of the stored frames (scene units).
+    /// Displacement modes of the pack's basis, and the largest error of the coded frames
+    /// (scene units); set when the pack's displacements are coded.
     pub rank: usize,
     pub max_error: f32,
 }
+
+/// A bridge's displacement frames before coding (one block of the pack's displacements).
+pub type BridgeFrames = crate::codec::displacements::RawBlock;
 
 /// Adds a bridge to every transition of the pairs in `pairs` whose best similarity is below
 /// `settings.below`. `triangles` is the pack's topology (for the Poisson stitch).
@@ -90,24 +92,26 @@ pub fn add_bridges(
     transitions: &mut [Transition],
     pairs: &[PairReport],
     settings: &SeamlessSettings,
-) -> Result<Vec<BridgeReport>> {
+) -> Result<(Vec<BridgeReport>, Vec<BridgeFrames>)> {
     let mut reports = Vec::new();
+    let mut frames = Vec::new();
     for pair in pairs.iter().filter(|p| p.best_similarity < settings.below) {
         for index in pair.transitions() {
             let t = &mut transitions[index];
-            let (bridge, largest_edit, max_error) = make_bridge(pack, triangles, t, settings)
+            let (bridge, block, largest_edit) = make_bridge(pack, triangles, t, settings)
                 .with_context(|| format!("seamless transition {} -> {}", pair.from_name, pair.to_name))?;
             reports.push(BridgeReport {
                 transition: index,
                 largest_edit,
                 frames: bridge.frame_count as usize,
-                rank: bridge.mode_scale.len(),
-                max_error,
+                rank: 0,
+                max_error: 0.0,
             });
             t.bridge = Some(bridge);
+            frames.push(block);
         }
     }
-    Ok(reports)
+    Ok((reports, frames))
 }
 
 /// Where a transition's target plays `k` frames after the transition starts: its phase, held
@@ -128,14 +132,14 @@ fn source_u(t: &Transition) -> [f32; 2] {
     core::array::from_fn(|a| 0.5 * (t.source_u_min[a] + t.source_u_max[a]))
 }
 
-/// The bridge of one transition, the largest displacement of its key frame and the largest
-/// error of the stored frames.
+/// The bridge of one transition (its weights still to code), its displacement frames and the
+/// largest displacement of its key frame.
 fn make_bridge(
     pack: &Pack<'_>,
     triangles: &[[u32; 3]],
     t: &Transition,
     settings: &SeamlessSettings,
-) -> Result<(Bridge, f32, f32)> {
+) -> Result<(Bridge, BridgeFrames, f32)> {
     let frames = settings.frames;
     let n = pack.vertex_count();
     let (to, from) = (motion_view(pack, t.to)?, motion_view(pack, t.from)?);
@@ -192,8 +196,23 @@ fn make_bridge(
     )
     .context("propagating the key-frame edit")?;
     let tolerance = settings.tolerance * diagonal(&target);
-    let (bridge, max_error) = compress(&edited_frames, &target, fps, tolerance)?;
-    Ok((bridge, largest_edit, max_error))
+    let rows: Vec<Vec<f32>> = edited_frames
+        .iter()
+        .zip(&target)
+        .map(|(e, o)| {
+            e.iter()
+                .zip(o)
+                .flat_map(|(e, o)| [e[0] - o[0], e[1] - o[1], e[2] - o[2]])
+                .collect()
+        })
+        .collect();
+    let bridge = Bridge {
+        fps,
+        frame_count: rows.len() as u32,
+        basis: 0,
+        weights: Vec::new(),
+    };
+    Ok((bridge, BridgeFrames { rows, tolerance }, largest_edit))
 }
 
 /// The key frame by eq. 7: `reference` (the target's frame) deformed in the space learned from
@@ -243,118 +262,4 @@ fn diagonal(frames: &[Vec<[f32; 3]>]) -> f32 {
         }
     }
     (0..3).map(|k| (hi[k] - lo[k]).powi(2)).sum::<f32>().sqrt()
-}
-
-/// Stores the displacements `edited - original` as the least number of singular modes (i16,
-/// scaled by their largest component) whose reconstruction is within `tolerance` everywhere.
-fn compress(edited: &[Vec<[f32; 3]>], original: &[Vec<[f32; 3]>], fps: f32, tolerance: f32) -> Result<(Bridge, f32)> {
-    let (frames, n3) = (edited.len(), original[0].len() * 3);
-    let d = Mat::<f64>::from_fn(frames, n3, |k, i| {
-        (edited[k][i / 3][i % 3] - original[k][i / 3][i % 3]) as f64
-    });
-    let svd = d
-        .thin_svd()
-        .map_err(|e| Error::solve(format!("SVD of the displacements: {e:?}")))?;
-    let (u, s, v) = (svd.U(), svd.S().column_vector(), svd.V());
-    let mut bridge = Bridge {
-        fps,
-        frame_count: frames as u32,
-        mode_scale: Vec::new(),
-        modes: Vec::new(),
-        weights: Vec::new(),
-    };
-    let mut reconstruction = vec![0.0f64; frames * n3];
-    let mut max_error = f32::INFINITY;
-    for j in 0..frames.min(n3) {
-        // Mode j carries its singular value; weights are the left singular vector.
-        let mode: Vec<f64> = (0..n3).map(|i| v[(i, j)] * s[j]).collect();
-        let scale = mode.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        if scale == 0.0 {
-            break;
-        }
-        let quantized: Vec<i16> = mode.iter().map(|x| (x / scale * 32767.0).round() as i16).collect();
-        for k in 0..frames {
-            let w = u[(k, j)] as f32;
-            // The runtime's arithmetic: f32 weight times f32 scale, times the i16 value.
-            let factor = (w * scale as f32 / 32767.0) as f64;
-            for (r, &q) in reconstruction[k * n3..(k + 1) * n3].iter_mut().zip(&quantized) {
-                *r += factor * q as f64;
-            }
-        }
-        bridge.mode_scale.push(scale as f32);
-        bridge.modes.extend_from_slice(&quantized);
-        max_error = (0..frames * n3)
-            .map(|i| (reconstruction[i] - d[(i / n3, i % n3)]).abs())
-            .fold(0.0f64, f64::max) as f32;
-        if max_error <= tolerance {
-            break;
-        }
-    }
-    let rank = bridge.mode_scale.len();
-    bridge.weights = (0..frames)
-        .flat_map(|k| (0..rank).map(move |j| u[(k, j)] as f32))
-        .collect();
-    Ok((bridge, max_error))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Decodes a bridge frame the way the runtime does.
-    fn decode(b: &Bridge, k: usize, n3: usize) -> Vec<f32> {
-        let r = b.mode_scale.len();
-        let mut out = vec![0.0f32; n3];
-        for j in 0..r {
-            let factor = b.weights[k * r + j] * b.mode_scale[j] / 32767.0;
-            for (o, &q) in out.iter_mut().zip(&b.modes[j * n3..(j + 1) * n3]) {
-                *o += q as f32 * factor;
-            }
-        }
-        out
-    }
-
-    fn frames_of(f: impl Fn(usize, usize) -> [f32; 3], frames: usize, n: usize) -> Vec<Vec<[f32; 3]>> {
-        (0..frames).map(|k| (0..n).map(|v| f(k, v)).collect()).collect()
-    }
-
-    #[test]
-    fn a_fading_shape_is_one_mode_and_a_richer_edit_keeps_its_tolerance() {
-        let (frames, n) = (11, 200);
-        let original = frames_of(|k, v| [v as f32 * 0.01, k as f32 * 0.1, 0.0], frames, n);
-        let shape = |v: usize| [(v as f32 * 0.3).sin(), (v as f32 * 0.17).cos(), 0.5];
-        // Edited = original + fade(k) * shape: rank one.
-        let fade = |k: usize| 1.0 - (k as f32 / frames as f32).powi(2);
-        let edited = frames_of(
-            |k, v| core::array::from_fn(|i| original[k][v][i] + fade(k) * shape(v)[i]),
-            frames,
-            n,
-        );
-        let (bridge, error) = compress(&edited, &original, 30.0, 1e-3).unwrap();
-        assert_eq!(bridge.mode_scale.len(), 1);
-        assert!(error <= 1e-3, "{error}");
-        // Each vertex moving on its own schedule: more modes, still within the tolerance.
-        let edited = frames_of(
-            |k, v| {
-                let phase = (k as f32 * 0.4 + v as f32 * 0.05).sin();
-                core::array::from_fn(|i| original[k][v][i] + fade(k) * phase * shape(v)[i])
-            },
-            frames,
-            n,
-        );
-        let (bridge, error) = compress(&edited, &original, 30.0, 1e-3).unwrap();
-        let rank = bridge.mode_scale.len();
-        assert!(rank > 1 && rank <= frames, "rank {rank}");
-        assert!(error <= 1e-3, "{error}");
-        for k in 0..frames {
-            let decoded = decode(&bridge, k, n * 3);
-            for (i, d) in decoded.iter().enumerate() {
-                let expected = edited[k][i / 3][i % 3] - original[k][i / 3][i % 3];
-                assert!(
-                    (d - expected).abs() <= 1e-3 + 1e-6,
-                    "frame {k} value {i}: {d} vs {expected}"
-                );
-            }
-        }
-    }
 }

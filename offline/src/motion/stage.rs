@@ -3,17 +3,19 @@
 //! [`crate::build::pipeline`] when the manifest has `[[space]]` or `[transitions]`.
 
 use crate::character::Character;
+use crate::codec::displacements::{code_blocks, decode_blocks, RawBlock};
 use crate::encode::{encode_pack_contents, quantize_character, PackReport, QuantizedClips};
 use crate::error::{Context, Error, OrFail, Result};
 use crate::motion::blend::PoissonBlend;
-use crate::motion::blend_table::build_corrections;
+
+use crate::motion::blend_table::{build_corrections, RawCorrections};
 use crate::motion::parameter_map::{build_parameter_map, ParameterMap};
 use crate::motion::pose_distance::DEFAULT_VELOCITY_WEIGHT;
-use crate::motion::seamless::{add_bridges, BridgeReport, SeamlessSettings};
+use crate::motion::seamless::{add_bridges, BridgeFrames, BridgeReport, SeamlessSettings};
 use crate::motion::space::{prepare_space, PreparedSpace};
 use crate::motion::spec::{SpaceEntry, TransitionsSection};
 use crate::motion::transitions::{find_transitions, PairReport, TransitionSettings};
-use surfpack_formats::{write, Motion, ParametricSpace, Transition};
+use surfpack_formats::{write, BlendCorrections, DisplacementModes, Motion, ParametricSpace, Transition};
 use surfpack_runtime::Pack;
 
 /// What the motion stage built.
@@ -24,6 +26,96 @@ pub struct MotionSummary {
     pub transitions: usize,
     /// The transitions given a seamless variant (pairs below `seamless_below`).
     pub bridges: Vec<BridgeReport>,
+    /// How the correction tables and bridges were coded, when the pack has any.
+    pub displacements: Option<DisplacementSummary>,
+}
+
+/// The pack's displacement bases (corrections and bridges, issue 12).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DisplacementSummary {
+    /// Modes of each basis (one per space's table, then one for the bridges).
+    pub ranks: Vec<usize>,
+    /// Bytes of the coded modes and of every table's and bridge's weights.
+    pub mode_bytes: usize,
+    pub weight_bytes: usize,
+    /// Largest vertex error of any coded row, absolute.
+    pub max_error: f32,
+}
+
+/// Fraction of a blend table's own tolerance its coding may add (at the lattice samples; the
+/// hybrid error is re-measured with the coded table).
+pub const TABLE_CODING_FRACTION: f32 = 0.05;
+
+/// A table or bridge as coded: its basis, the decoded rows and their largest error (absolute).
+struct CodedBlock {
+    basis: usize,
+    rows: Vec<Vec<f32>>,
+    max_error: f32,
+    bytes: usize,
+}
+
+/// Codes the correction tables `tables` (by space, each with its absolute tolerance) against a
+/// basis of their own each and the bridge frames `bridges` (by transition) against one basis
+/// for all, fills in their weight streams and returns the bases and the coded blocks (tables,
+/// then bridges).
+fn code_displacements(
+    spaces: &mut [ParametricSpace],
+    transitions: &mut [Transition],
+    tables: &[Option<(RawCorrections, f32)>],
+    bridges: &[(usize, BridgeFrames)],
+    n3: usize,
+) -> Result<(Vec<DisplacementModes>, Vec<CodedBlock>)> {
+    let mut groups: Vec<Vec<RawBlock>> = Vec::new();
+    for (t, tolerance) in tables.iter().flatten() {
+        groups.push(vec![RawBlock {
+            rows: t.diffs.clone(),
+            tolerance: *tolerance,
+        }]);
+    }
+    if !bridges.is_empty() {
+        groups.push(bridges.iter().map(|(_, b)| b.clone()).collect());
+    }
+    let mut bases = Vec::new();
+    let mut blocks = Vec::new();
+    let mut streams = Vec::new();
+    for group in &groups {
+        let coded = code_blocks(group, n3)?;
+        let rows: Vec<usize> = group.iter().map(|b| b.rows.len()).collect();
+        let views: Vec<&[u16]> = coded.streams.iter().map(Vec::as_slice).collect();
+        let decoded = decode_blocks(&coded.modes, &views, &rows, n3);
+        for ((rows, stream), max_error) in decoded.into_iter().zip(&coded.streams).zip(&coded.max_errors) {
+            blocks.push(CodedBlock {
+                basis: bases.len(),
+                rows,
+                max_error: *max_error,
+                bytes: stream.len() * 2,
+            });
+            streams.push(stream.clone());
+        }
+        bases.push(coded.modes);
+    }
+    let mut next = blocks.iter().zip(streams);
+    for (space, t) in spaces.iter_mut().zip(tables) {
+        if let Some((t, _)) = t {
+            let (block, weights) = next.next().expect("a stream per block");
+            space.corrections = Some(BlendCorrections {
+                samples_per_cell: t.samples_per_cell,
+                phase_keys: t.phase_keys,
+                basis: block.basis as u32,
+                weights,
+            });
+        }
+    }
+    for (index, _) in bridges {
+        let (block, weights) = next.next().expect("a stream per block");
+        let bridge = transitions[*index]
+            .bridge
+            .as_mut()
+            .or_fail(Error::inconsistent, "internal error: bridge missing")?;
+        bridge.basis = block.basis as u32;
+        bridge.weights = weights;
+    }
+    Ok((bases, blocks))
 }
 
 /// One parametric space of a build.
@@ -51,8 +143,15 @@ fn encode(
     clips: &QuantizedClips,
     spaces: &[ParametricSpace],
     transitions: &[Transition],
+    displacements: &[DisplacementModes],
 ) -> Result<(Vec<u8>, PackReport)> {
-    encode_pack_contents(character, clips.clone(), spaces.to_vec(), transitions.to_vec())
+    encode_pack_contents(
+        character,
+        clips.clone(),
+        spaces.to_vec(),
+        transitions.to_vec(),
+        displacements.to_vec(),
+    )
 }
 
 /// Builds the spaces and transitions the `[[space]]` entries and `[transitions]` section ask
@@ -91,21 +190,30 @@ pub fn encode_motion_sections_at(
     let clips = quantize_character(character, tolerance)?;
     let mut spaces: Vec<ParametricSpace> = prepared.iter().map(|p| p.space.clone()).collect();
     let mut summaries = Vec::new();
+    // Tables are coded to a twentieth of their own tolerance, bridges to theirs.
+    let diagonal = crate::codec::bounds(character).1;
+    let n3 = character.vertex_count * 3;
+    let mut tables: Vec<Option<(RawCorrections, f32)>> = vec![None; spaces.len()];
+    let mut displacements: Vec<DisplacementModes> = Vec::new();
+    let mut blenders = Vec::new();
     for (i, (entry, prep)) in space_entries.iter().zip(&prepared).enumerate() {
         let label = format!("[[space]] '{}'", entry.name);
         let corrections = if entry.nonlinear {
-            let (bytes, _) = encode(character, &clips, &spaces, &[])?;
+            let (bytes, _) = encode(character, &clips, &spaces, &[], &displacements)?;
             let aligned = open(&bytes)?;
             let pack = Pack::from_bytes(&aligned).map_err(|e| Error::invalid(format!("internal error: {e}")))?;
             let tolerance = entry.tolerance.unwrap_or(crate::motion::spec::DEFAULT_TOLERANCE);
             let blender = PoissonBlend::new(character.vertex_count, &character.triangles)?;
             let (table, report) = build_corrections(&pack, i, &blender, tolerance).with_context(|| label.clone())?;
-            spaces[i].corrections = Some(table);
+            tables[i] = Some((table, TABLE_CODING_FRACTION * tolerance * diagonal));
+            // Later stages play the table as the pack codes it.
+            displacements = code_displacements(&mut spaces, &mut [], &tables, &[], n3)?.0;
+            blenders.push((i, blender));
             Some(report)
         } else {
             None
         };
-        let (bytes, _) = encode(character, &clips, &spaces, &[])?;
+        let (bytes, _) = encode(character, &clips, &spaces, &[], &displacements)?;
         let aligned = open(&bytes)?;
         let pack = Pack::from_bytes(&aligned).map_err(|e| Error::invalid(format!("internal error: {e}")))?;
         let space = pack
@@ -142,9 +250,10 @@ pub fn encode_motion_sections_at(
     let mut transitions = Vec::new();
     let mut pairs = Vec::new();
     let mut bridges = Vec::new();
+    let mut bridge_frames: Vec<(usize, BridgeFrames)> = Vec::new();
     if let Some(section) = transition_section {
         progress.stage("transitions", 2);
-        let (bytes, _) = encode(character, &clips, &spaces, &[])?;
+        let (bytes, _) = encode(character, &clips, &spaces, &[], &displacements)?;
         let aligned = open(&bytes)?;
         let pack = Pack::from_bytes(&aligned).map_err(|e| Error::invalid(format!("internal error: {e}")))?;
         let motions = match &section.motions {
@@ -181,16 +290,63 @@ pub fn encode_motion_sections_at(
             tolerance: crate::motion::seamless::DEFAULT_BRIDGE_TOLERANCE,
             edit: section.seamless_edit,
         };
-        bridges = add_bridges(&pack, &character.triangles, &mut transitions, &pairs, &seamless)?;
+        let (reports, frames) = add_bridges(&pack, &character.triangles, &mut transitions, &pairs, &seamless)?;
+        bridge_frames = reports.iter().map(|r| r.transition).zip(frames).collect();
+        bridges = reports;
         progress.step("seamless variants");
         progress.finish();
     }
-    let (bytes, report) = encode(character, &clips, &spaces, &transitions)?;
+    // The final coding: every table and bridge against one basis.
+    let (bases, coded) = code_displacements(&mut spaces, &mut transitions, &tables, &bridge_frames, n3)?;
+    let mut displacement_summary = None;
+    if !bases.is_empty() {
+        // The hybrid error re-measured with the tables as coded, against the linear blend.
+        let linear: Vec<ParametricSpace> = spaces
+            .iter()
+            .cloned()
+            .map(|mut s| {
+                s.corrections = None;
+                s
+            })
+            .collect();
+        let (bytes, _) = encode(character, &clips, &linear, &[], &Vec::new())?;
+        let aligned = open(&bytes)?;
+        let linear_pack = Pack::from_bytes(&aligned).map_err(|e| Error::invalid(format!("internal error: {e}")))?;
+        let mut blocks = coded.iter();
+        for (i, table) in tables.iter().enumerate() {
+            let Some((table, _)) = table else { continue };
+            let block = blocks.next().expect("a block per table");
+            let blender = &blenders.iter().find(|(s, _)| *s == i).expect("a blender per table").1;
+            let probes = crate::motion::blend_table::measure(&linear_pack, i, blender, table, block.rows.clone())?;
+            if let Some(report) = summaries[i].corrections.as_mut() {
+                report.probe_errors = probes;
+                report.max_error = probes[0].max(probes[1]).max(probes[2]);
+                report.coding_error = block.max_error / diagonal;
+                report.bytes = block.bytes;
+            }
+        }
+        for (report, block) in bridges.iter_mut().zip(blocks) {
+            report.rank = bases[block.basis].rank as usize;
+            report.max_error = block.max_error;
+        }
+        displacement_summary = Some(DisplacementSummary {
+            ranks: bases.iter().map(|b| b.rank as usize).collect(),
+            mode_bytes: bases
+                .iter()
+                .map(|b| b.modes.len() * 2 + (b.mode_frequencies.len() + b.weight_frequencies.len()) * 2)
+                .sum(),
+            weight_bytes: coded.iter().map(|b| b.bytes).sum(),
+            max_error: coded.iter().map(|b| b.max_error).fold(0.0, f32::max),
+        });
+    }
+    displacements = bases;
+    let (bytes, report) = encode(character, &clips, &spaces, &transitions, &displacements)?;
     let summary = MotionSummary {
         spaces: summaries,
         transitions: transitions.len(),
         pairs,
         bridges,
+        displacements: displacement_summary,
     };
     Ok((bytes, report, summary))
 }

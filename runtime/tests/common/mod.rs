@@ -2,7 +2,7 @@
 //! the controller tests.
 #![allow(dead_code)]
 
-use surfpack_formats::write::{aligned_copy, encode_pack, quantize_clip, AlignedBytes};
+use surfpack_formats::write::{aligned_copy, code_displacements, encode_pack, quantize_clip, AlignedBytes};
 use surfpack_formats::{
     BlendCorrections, Motion, PackContents, ParameterAxis, ParametricSpace, RootKey, Topology, Transition,
 };
@@ -56,40 +56,52 @@ pub fn pack_bytes(with_corrections: bool) -> AlignedBytes {
 
 pub const BRIDGE_FRAMES: usize = 4;
 
-/// The two displacement modes of the test bridges at vertex `v`, and their largest components.
-fn bridge_modes(v: usize) -> [[f32; 3]; 2] {
-    [[0.05, -0.02 * (v % 3) as f32, 0.0], [0.0, 0.0, 0.03 * (v % 2) as f32]]
+/// The two displacement modes of the test bridges at vertex `v`, in hundredths of a metre
+/// (exact on the modes' grid of 0.01).
+fn bridge_modes(v: usize) -> [[i32; 3]; 2] {
+    [[5, -2 * (v % 3) as i32, 0], [0, 0, 3 * (v % 2) as i32]]
 }
-const MODE_SCALE: [f32; 2] = [0.05, 0.03];
+const MODE_STEP: f32 = 0.01;
 
-/// The mode weights of bridge frame `k`: a linear and a quadratic fade.
-fn bridge_weights(k: usize) -> [f32; 2] {
-    let fade = 1.0 - k as f32 / BRIDGE_FRAMES as f32;
-    [fade, fade * fade]
+/// The mode weights of bridge frame `k` in sixteenths: a linear and a quadratic fade (exact on
+/// the weights' grid of 1/16 for 4 frames).
+fn bridge_weights(k: usize) -> [i32; 2] {
+    let fade = (BRIDGE_FRAMES - k) as i32 * 4;
+    [fade, fade * fade / 16]
 }
+const WEIGHT_STEP: f32 = 1.0 / 16.0;
 
 /// The displacement of bridge frame `k` at vertex `v` (see [`with_bridges`]).
 pub fn bridge_displacement(k: usize, v: usize) -> [f32; 3] {
     let (m, w) = (bridge_modes(v), bridge_weights(k));
-    core::array::from_fn(|i| w[0] * m[0][i] + w[1] * m[1][i])
+    core::array::from_fn(|i| {
+        (w[0] as f32 * WEIGHT_STEP) * (m[0][i] as f32 * MODE_STEP)
+            + (w[1] as f32 * WEIGHT_STEP) * (m[1][i] as f32 * MODE_STEP)
+    })
 }
 
-/// The pack with a bridge on every transition: [`bridge_displacement`], as two quantized modes.
+/// The pack with a bridge on every transition: [`bridge_displacement`], as two coded modes of
+/// a basis of their own.
 pub fn with_bridges(mut pack: PackContents) -> AlignedBytes {
-    let modes: Vec<i16> = (0..2)
-        .flat_map(|j| {
-            (0..VERTICES).flat_map(move |v| bridge_modes(v)[j].map(|x| (x / MODE_SCALE[j] * 32767.0).round() as i16))
-        })
+    let modes: Vec<i32> = (0..2)
+        .flat_map(|j| (0..VERTICES).flat_map(move |v| bridge_modes(v)[j]))
         .collect();
-    for t in &mut pack.transitions {
+    let blocks: Vec<Vec<i32>> = pack
+        .transitions
+        .iter()
+        .map(|_| (0..BRIDGE_FRAMES).flat_map(bridge_weights).collect())
+        .collect();
+    let (basis, streams) = code_displacements(2, &[MODE_STEP; 2], WEIGHT_STEP, &modes, &blocks);
+    let index = pack.displacements.len() as u32;
+    for (t, weights) in pack.transitions.iter_mut().zip(streams) {
         t.bridge = Some(surfpack_formats::Bridge {
             fps: FPS,
             frame_count: BRIDGE_FRAMES as u32,
-            mode_scale: MODE_SCALE.to_vec(),
-            modes: modes.clone(),
-            weights: (0..BRIDGE_FRAMES).flat_map(bridge_weights).collect(),
+            basis: index,
+            weights,
         });
     }
+    pack.displacements.push(basis);
     aligned_copy(&encode_pack(&pack))
 }
 
@@ -120,24 +132,19 @@ pub fn pack_contents(with_corrections: bool) -> PackContents {
         .collect();
     // Equal 1 s cycles: speed is linear in u, so the inverse map is a straight line.
     let inverse_map = vec![[0.0, 0.0], [1.0, 0.0]];
+    // 11 samples (step 0.1) x 2 phase keys; sample s adds s * 0.001 m to every x: one mode
+    // (x = 0.001 everywhere), weight s.
+    let mut displacements = Vec::new();
     let corrections = with_corrections.then(|| {
-        // 11 samples (step 0.1) x 2 phase keys; sample s adds s * 0.001 m to every x.
-        let samples = 11;
-        let mut scale = Vec::new();
-        let mut data = Vec::new();
-        for s in 0..samples {
-            for _k in 0..2 {
-                scale.push(s as f32 * 0.001);
-                for _v in 0..VERTICES {
-                    data.extend_from_slice(&[32767i16, 0, 0]);
-                }
-            }
-        }
+        let modes: Vec<i32> = (0..VERTICES).flat_map(|_| [1, 0, 0]).collect();
+        let weights: Vec<i32> = (0..11).flat_map(|s| [s, s]).collect();
+        let (basis, mut streams) = code_displacements(1, &[0.001], 1.0, &modes, &[weights]);
+        displacements.push(basis);
         BlendCorrections {
             samples_per_cell: 10,
             phase_keys: 2,
-            scale,
-            data,
+            basis: 0,
+            weights: streams.remove(0),
         }
     });
     let space = ParametricSpace {
@@ -186,6 +193,7 @@ pub fn pack_contents(with_corrections: bool) -> PackContents {
         clips,
         spaces: vec![space],
         transitions,
+        displacements,
         ..Default::default()
     }
 }

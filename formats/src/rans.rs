@@ -1,8 +1,10 @@
-//! The rANS coder of predictive clips (the decoder is `surfpack-runtime`'s `codec.rs`): static
+//! The rANS coder of predictive clips and displacement modes (with `alloc`; the decoder is
+//! `surfpack-runtime`'s `codec.rs`): static
 //! frequency tables normalized to `1 << SCALE_BITS`, and one stream per frame with
 //! [`STATES`] interleaved states, written backwards so the decoder reads forwards.
 
-use surfpack_formats::coding::{symbol_of, EXTRA_CHUNK_BITS, RANS_L, SCALE_BITS, STATES, SYMBOLS};
+use crate::coding::{symbol_of, EXTRA_CHUNK_BITS, RANS_L, SCALE_BITS, STATES, SYMBOLS};
+use alloc::vec::Vec;
 
 /// A frequency table and the cumulative starts the coder needs.
 #[derive(Debug, Clone, PartialEq)]
@@ -33,7 +35,7 @@ impl Table {
                     .iter()
                     .enumerate()
                     .filter(|(_, &f)| sum < scale as i64 || f > 1)
-                    .max_by_key(|(s, &f)| (f, std::cmp::Reverse(*s)))
+                    .max_by_key(|(s, &f)| (f, core::cmp::Reverse(*s)))
                     .expect("a symbol above frequency 1 exists while the sum is too large");
                 let delta = if sum < scale as i64 { 1 } else { -1 };
                 let room = if delta > 0 {

@@ -1,0 +1,350 @@
+//! Coding a pack's correction tables and bridges (issue 12): every stored displacement (a
+//! table's lattice sample at one phase key, a bridge frame) is a row of `3n` values; all rows of
+//! the pack share one basis of modes, the leading right singular vectors of the stacked rows
+//! (they are smooth in parameter and phase, so few modes span them), and each row keeps only its
+//! weights. Modes and weights are quantized on uniform grids and coded with the clip codec's
+//! rANS stream, predicted from the vertex before (modes) and the row before (weights)
+//! (`surfpack_formats::coding::strided_values`, `docs/FORMAT.md`).
+//!
+//! Error bound: each block (a table or a bridge) has its own tolerance on the vertex distance;
+//! the rank is the least whose truncation keeps every row within half of it, then the grids are
+//! refined until every decoded row is within all of it (measured, not estimated).
+
+use crate::error::{Error, Result};
+use faer::Mat;
+use surfpack_formats::coding::{MAX_MODES, MODE_LIMIT, MODE_STRIDE};
+use surfpack_formats::{write, DisplacementModes};
+
+/// Share of a row's tolerance the rank's truncation may take (the grids take the rest).
+const TRUNCATION_SHARE: f64 = 0.6;
+
+/// The displacements of one correction table or bridge: rows of `3n` values (xyz interleaved),
+/// and the largest vertex error allowed when coding them (absolute).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RawBlock {
+    pub rows: Vec<Vec<f32>>,
+    pub tolerance: f32,
+}
+
+/// A pack's coded displacements.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CodedBlocks {
+    pub modes: DisplacementModes,
+    /// Each block's weight stream, in the order given.
+    pub streams: Vec<Vec<u16>>,
+    /// Each block's largest vertex error after decoding (absolute).
+    pub max_errors: Vec<f32>,
+}
+
+impl CodedBlocks {
+    /// Bytes of the coded basis (the modes' stream and tables).
+    pub fn mode_bytes(&self) -> usize {
+        self.modes.modes.len() * 2 + (self.modes.mode_frequencies.len() + self.modes.weight_frequencies.len()) * 2
+    }
+}
+
+fn vertex_error(a: &[f64], b: &[f32]) -> f64 {
+    a.chunks_exact(3)
+        .zip(b.chunks_exact(3))
+        .map(|(p, q)| (0..3).map(|i| (p[i] - q[i] as f64).powi(2)).sum::<f64>().sqrt())
+        .fold(0.0, f64::max)
+}
+
+/// Codes `blocks` (rows of `n3` values each) against one shared basis.
+pub fn code_blocks(blocks: &[RawBlock], n3: usize) -> Result<CodedBlocks> {
+    let rows: Vec<(&[f32], f64)> = blocks
+        .iter()
+        .flat_map(|b| b.rows.iter().map(move |r| (r.as_slice(), b.tolerance as f64)))
+        .collect();
+    if rows.is_empty() || n3 == 0 || rows.iter().any(|(r, _)| r.len() != n3) {
+        return Err(Error::solve(format!(
+            "internal error: displacement rows of the wrong length (expected {n3})"
+        )));
+    }
+    if let Some(bad) = rows.iter().position(|(r, _)| r.iter().any(|v| !v.is_finite())) {
+        return Err(Error::solve(format!("displacement row {bad} is not finite")));
+    }
+    let m = Mat::<f64>::from_fn(rows.len(), n3, |i, c| rows[i].0[c] as f64);
+    let svd = m
+        .thin_svd()
+        .map_err(|e| Error::solve(format!("SVD of the displacements: {e:?}")))?;
+    let (u, s, v) = (svd.U(), svd.S().column_vector(), svd.V());
+    let most = rows.len().min(n3).min(MAX_MODES as usize);
+    // The least rank whose truncation keeps every row within half its tolerance.
+    let mut reconstruction = vec![vec![0.0f64; n3]; rows.len()];
+    let mut rank = 0;
+    while rank < most {
+        let j = rank;
+        if s[j] <= 0.0 {
+            break;
+        }
+        for (i, r) in reconstruction.iter_mut().enumerate() {
+            let w = u[(i, j)] * s[j];
+            if w != 0.0 {
+                for (c, x) in r.iter_mut().enumerate() {
+                    *x += w * v[(c, j)];
+                }
+            }
+        }
+        rank += 1;
+        if rows
+            .iter()
+            .zip(&reconstruction)
+            .all(|((row, tol), r)| vertex_error(r, row) <= TRUNCATION_SHARE * tol)
+        {
+            break;
+        }
+    }
+    let rank = rank.max(1);
+    let weights: Vec<Vec<f64>> = (0..rows.len())
+        .map(|i| (0..rank).map(|j| u[(i, j)] * s[j]).collect())
+        .collect();
+    // Each mode on its own grid: an error of `step` in mode j reaches a coordinate times the
+    // row's weight, so modes whose weights are small (the minor ones) get coarse grids and
+    // round mostly to zero. Weights share one grid; they reach a coordinate through unit-norm
+    // modes.
+    let largest_weight: Vec<f64> = (0..rank)
+        .map(|j| {
+            weights
+                .iter()
+                .map(|w| w[j].abs())
+                .fold(0.0f64, f64::max)
+                .max(f64::MIN_POSITIVE)
+        })
+        .collect();
+    let largest_mode: Vec<f64> = (0..rank)
+        .map(|j| {
+            (0..n3)
+                .map(|c| v[(c, j)].abs())
+                .fold(0.0f64, f64::max)
+                .max(f64::MIN_POSITIVE)
+        })
+        .collect();
+    let tightest = rows
+        .iter()
+        .map(|(_, t)| *t)
+        .fold(f64::INFINITY, f64::min)
+        .max(f64::MIN_POSITIVE);
+    let mut fineness = 1.0f64;
+    let mut best = None;
+    for _ in 0..24 {
+        let mode_steps: Vec<f64> = (0..rank)
+            .map(|j| {
+                (tightest * fineness / (rank as f64).sqrt() / largest_weight[j])
+                    .max(largest_mode[j] / MODE_LIMIT as f64)
+            })
+            .collect();
+        let weight_step = tightest * fineness * (n3 as f64 / rank as f64).sqrt() * 0.5;
+        let qm: Vec<i32> = (0..rank)
+            .flat_map(|j| (0..n3).map(move |c| (j, c)))
+            .map(|(j, c)| (v[(c, j)] / mode_steps[j]).round() as i32)
+            .collect();
+        let qw: Vec<Vec<i32>> = weights
+            .iter()
+            .map(|w| w.iter().map(|x| (x / weight_step).round() as i32).collect())
+            .collect();
+        let mut ok = true;
+        let mut errors = vec![0.0f64; rows.len()];
+        let mut decoded = vec![0.0f64; n3];
+        for (i, ((row, tol), w)) in rows.iter().zip(&qw).enumerate() {
+            decoded.fill(0.0);
+            for (j, &wj) in w.iter().enumerate() {
+                if wj != 0 {
+                    let f = wj as f64 * weight_step * mode_steps[j];
+                    for (x, &q) in decoded.iter_mut().zip(&qm[j * n3..(j + 1) * n3]) {
+                        *x += f * q as f64;
+                    }
+                }
+            }
+            errors[i] = vertex_error(&decoded, row);
+            ok &= errors[i] <= *tol;
+        }
+        best = Some((mode_steps, weight_step, qm, qw, errors));
+        if ok {
+            break;
+        }
+        fineness /= 1.6;
+    }
+    let (mode_steps, weight_step, qm, qw, errors) = best.expect("at least one try");
+    let mode_steps: Vec<f32> = mode_steps.iter().map(|&s| s as f32).collect();
+    let mut at = 0;
+    let mut blocks_q = Vec::with_capacity(blocks.len());
+    let mut max_errors = Vec::with_capacity(blocks.len());
+    for b in blocks {
+        let range = at..at + b.rows.len();
+        blocks_q.push(qw[range.clone()].iter().flatten().copied().collect::<Vec<i32>>());
+        max_errors.push(errors[range].iter().copied().fold(0.0, f64::max) as f32);
+        at += b.rows.len();
+    }
+    let (modes, streams) = write::code_displacements(rank, &mode_steps, weight_step as f32, &qm, &blocks_q);
+    Ok(CodedBlocks {
+        modes,
+        streams,
+        max_errors,
+    })
+}
+
+/// Decodes a pack's displacement rows as the runtime does: the streams by the reference
+/// decoder, then `sum_j w_j * (weight_step * mode_steps[j]) * m_j` in `f32`. One `Vec` of rows per
+/// stream, `rows[k]` rows each.
+pub fn decode_blocks(modes: &DisplacementModes, streams: &[&[u16]], rows: &[usize], n3: usize) -> Vec<Vec<Vec<f32>>> {
+    use surfpack_formats::coding::{strided_values, SYMBOLS};
+    let rank = modes.rank as usize;
+    let mut qm = vec![0i32; rank * n3];
+    let symbols = |words: &[u16], table: &[u16], count: usize| -> Vec<i32> { reference_residuals(words, table, count) };
+    strided_values(
+        symbols(&modes.modes, &modes.mode_frequencies, rank * n3),
+        MODE_STRIDE,
+        |i| modes.mode_limits[i / n3] as i32,
+        &mut qm,
+    );
+    debug_assert_eq!(modes.mode_frequencies.len(), SYMBOLS);
+    streams
+        .iter()
+        .zip(rows)
+        .map(|(words, &count)| {
+            let mut qw = vec![0i32; count * rank];
+            let limit = modes.weight_limit.min(i32::MAX as u32) as i32;
+            strided_values(
+                symbols(words, &modes.weight_frequencies, count * rank),
+                rank,
+                |_| limit,
+                &mut qw,
+            );
+            qw.chunks_exact(rank.max(1))
+                .map(|w| {
+                    let mut out = vec![0.0f32; n3];
+                    for (j, &wj) in w.iter().enumerate() {
+                        let f = wj as f32 * (modes.weight_step * modes.mode_steps[j]);
+                        for (o, &q) in out.iter_mut().zip(&qm[j * n3..(j + 1) * n3]) {
+                            *o += q as f32 * f;
+                        }
+                    }
+                    out
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The residuals of one stream, decoded as docs/FORMAT.md describes (the reference decoder:
+/// plain, slow, written from the page).
+pub fn reference_residuals(words: &[u16], frequencies: &[u16], count: usize) -> Vec<i32> {
+    use surfpack_formats::coding::{extra_bits, unzigzag, value_of, RANS_L, SCALE_BITS, STATES};
+    let word = |i: usize| words.get(i).map_or(0u32, |&w| w as u32);
+    let mut states: [u32; STATES] = core::array::from_fn(|j| word(2 * j) | (word(2 * j + 1) << 16));
+    let mut next = 2 * STATES;
+    let mut starts = vec![0u32; frequencies.len() + 1];
+    for (s, &f) in frequencies.iter().enumerate() {
+        starts[s + 1] = starts[s] + f as u32;
+    }
+    let mask = (1u32 << SCALE_BITS) - 1;
+    let renormalize = |x: u32, next: &mut usize| {
+        if x < RANS_L {
+            let w = word(*next);
+            *next += 1;
+            (x << 16) | w
+        } else {
+            x
+        }
+    };
+    (0..count)
+        .map(|i| {
+            let x = states[i % STATES];
+            let slot = x & mask;
+            let s = (0..frequencies.len())
+                .find(|&s| starts[s] <= slot && slot < starts[s + 1])
+                .unwrap_or(0);
+            let f = frequencies[s] as u32;
+            let mut x = renormalize(f * (x >> SCALE_BITS) + slot - starts[s], &mut next);
+            let k = extra_bits(s as u32);
+            let mut bits = 0;
+            let mut shift = 0;
+            while shift < k {
+                let c = (k - shift).min(16);
+                bits |= (x & ((1 << c) - 1)) << shift;
+                x = renormalize(x >> c, &mut next);
+                shift += c;
+            }
+            states[i % STATES] = x;
+            unzigzag(value_of(s as u32, bits))
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn block(rows: usize, n3: usize, tolerance: f32, f: impl Fn(usize, usize) -> f32) -> RawBlock {
+        RawBlock {
+            rows: (0..rows).map(|i| (0..n3).map(|c| f(i, c)).collect()).collect(),
+            tolerance,
+        }
+    }
+
+    fn largest_error(a: &[f32], b: &[f32]) -> f32 {
+        a.chunks_exact(3)
+            .zip(b.chunks_exact(3))
+            .map(|(p, q)| (0..3).map(|i| (p[i] - q[i]).powi(2)).sum::<f32>().sqrt())
+            .fold(0.0, f32::max)
+    }
+
+    #[test]
+    fn decoded_rows_are_within_each_blocks_tolerance_and_smooth_rows_need_few_modes() {
+        let n3 = 3 * 300;
+        // A table smooth in its two row indices (a fade of two shapes), and a bridge that
+        // fades a third shape out, with a tighter tolerance.
+        let shape = |c: usize, k: f32| ((c as f32 * 0.037 * k).sin() + 0.3 * (c as f32 * 0.011).cos()) * 0.05;
+        let table = block(40, n3, 2e-4, |i, c| {
+            let (s, k) = ((i / 8) as f32 / 4.0, (i % 8) as f32 / 8.0);
+            s * (1.0 - s) * (shape(c, 1.0) * (6.28 * k).cos() + shape(c, 2.0) * (6.28 * k).sin())
+        });
+        let bridge = block(11, n3, 5e-5, |k, c| (1.0 - k as f32 / 11.0).powi(2) * shape(c, 3.0));
+        let coded = code_blocks(&[table.clone(), bridge.clone()], n3).unwrap();
+        assert!(coded.modes.rank <= 6, "rank {}", coded.modes.rank);
+        let streams: Vec<&[u16]> = coded.streams.iter().map(Vec::as_slice).collect();
+        let decoded = decode_blocks(&coded.modes, &streams, &[40, 11], n3);
+        for (b, (d, reported)) in [table, bridge].iter().zip(decoded.iter().zip(&coded.max_errors)) {
+            let worst = b
+                .rows
+                .iter()
+                .zip(d)
+                .map(|(r, d)| largest_error(r, d))
+                .fold(0.0, f32::max);
+            assert!(worst <= b.tolerance * 1.001, "{worst} > {}", b.tolerance);
+            assert!(
+                (worst - reported).abs() <= 1e-3 * b.tolerance + 1e-7,
+                "{worst} vs {reported}"
+            );
+        }
+        // Smaller than the i16 rows they replace by far.
+        let bytes: usize = coded.mode_bytes() + coded.streams.iter().map(|s| s.len() * 2).sum::<usize>();
+        assert!(bytes * 10 < 51 * n3 * 2, "{bytes} bytes");
+    }
+
+    #[test]
+    fn rough_rows_still_decode_within_tolerance() {
+        // Rows of pseudo-random values: no low rank, so (nearly) every mode is kept.
+        let n3 = 3 * 20;
+        let mut seed = 12345u32;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            (seed >> 8) as f32 / (1u32 << 24) as f32 - 0.5
+        };
+        let rows: Vec<Vec<f32>> = (0..30).map(|_| (0..n3).map(|_| next()).collect()).collect();
+        let b = RawBlock { rows, tolerance: 1e-3 };
+        let coded = code_blocks(std::slice::from_ref(&b), n3).unwrap();
+        assert!(coded.modes.rank >= 20, "rank {}", coded.modes.rank);
+        let decoded = decode_blocks(&coded.modes, &[&coded.streams[0]], &[30], n3);
+        let worst = b
+            .rows
+            .iter()
+            .zip(&decoded[0])
+            .map(|(r, d)| largest_error(r, d))
+            .fold(0.0, f32::max);
+        assert!(worst <= 1e-3 * 1.001, "{worst}");
+    }
+}
