@@ -163,7 +163,7 @@ pub fn code_blocks(blocks: &[RawBlock], n3: usize) -> Result<CodedBlocks> {
         if ok {
             break;
         }
-        fineness /= 1.6;
+        fineness /= 1.25;
     }
     let (mode_steps, weight_step, qm, qw, errors) = best.expect("at least one try");
     let mode_steps: Vec<f32> = mode_steps.iter().map(|&s| s as f32).collect();
