@@ -151,6 +151,10 @@ pub struct App<'p> {
     paused: bool,
     events: VecDeque<AppEvent>,
     event_count: u64,
+    /// The world point render coordinates are relative to: rebased by whole
+    /// [`REBASE_SNAP`]s as the character walks away, so `f32` positions, the camera and the
+    /// ground stay precise however far it goes (the controller's placement is `f64`).
+    origin: [f64; 3],
     /// Ground height in the character's root space (lowest point over all clips).
     ground_y: f32,
     /// What the camera looks at, in the character's root space.
@@ -164,6 +168,13 @@ pub struct App<'p> {
     hud_lines: [String; HUD_LINES],
     hud_used: usize,
 }
+
+/// How far (on the ground, per axis) the character may get from the render origin before it
+/// rebases: `f32` keeps 1e-4 units of precision at this distance.
+pub const REBASE_DISTANCE: f32 = 1000.0;
+/// The render origin moves in whole multiples of this: a multiple of every grid spacing up to
+/// 1000 units ([`grid_spacing`] gives 1, 2 or 5 times a power of ten).
+pub const REBASE_SNAP: f64 = 1000.0;
 
 /// `p` placed by `root`.
 fn place(root: RootKey, p: Vec3) -> Vec3 {
@@ -230,6 +241,7 @@ impl<'p> App<'p> {
             paused: false,
             events: VecDeque::with_capacity(RECENT_EVENTS),
             event_count: 0,
+            origin: [0.0; 3],
             ground_y: min.y,
             focus_local: Vec3::ZERO,
             camera: OrbitCamera::framing((min + max) * 0.5, (max - min).length() * 0.5),
@@ -319,7 +331,58 @@ impl<'p> App<'p> {
                     .expect("the player plays a clip of this pack");
                 compose(*offset, clip_root(&clip, player.frame_position()))
             }
-            Playback::Controlled(c) => c.controller.world_root(),
+            Playback::Controlled(c) => c.controller.world().relative_to(self.origin),
+        }
+    }
+
+    /// Moves the character by `offset` in the world (as if it had walked there; a kiosk's
+    /// starting place). Render coordinates rebase to follow it.
+    pub fn translate(&mut self, offset: [f64; 3]) {
+        if offset.iter().any(|v| !v.is_finite() || v.abs() > 1e12) {
+            return;
+        }
+        match &mut self.playback {
+            Playback::Clips {
+                offset: clip_offset, ..
+            } => {
+                // A clip's placement is f32 in render coordinates: the origin takes the whole
+                // snaps (the grid stays fixed in the world), the placement the rest.
+                let snapped = offset.map(|v| (v / REBASE_SNAP).round() * REBASE_SNAP);
+                for i in 0..3 {
+                    self.origin[i] += snapped[i];
+                    clip_offset.translation[i] += (offset[i] - snapped[i]) as f32;
+                }
+            }
+            Playback::Controlled(c) => c.controller.translate(offset),
+        }
+        self.rebase();
+        self.reset_camera();
+    }
+
+    /// The world point that render coordinates (positions, camera, ground) are relative to.
+    pub fn render_origin(&self) -> [f64; 3] {
+        self.origin
+    }
+
+    /// Keeps render coordinates near the character: when it is more than [`REBASE_DISTANCE`]
+    /// from the render origin on the ground, the origin moves by whole [`REBASE_SNAP`]s (a
+    /// multiple of every grid spacing, so the grid stays fixed in the world) and whatever is
+    /// held in render coordinates moves back by as much.
+    fn rebase(&mut self) {
+        let root = self.world_root().translation;
+        if root[0].abs().max(root[2].abs()) <= REBASE_DISTANCE {
+            return;
+        }
+        let snap = |v: f32| (v as f64 / REBASE_SNAP).round() * REBASE_SNAP;
+        let shift = [snap(root[0]), 0.0, snap(root[2])];
+        for (o, s) in self.origin.iter_mut().zip(shift) {
+            *o += s;
+        }
+        let delta = Vec3::new(shift[0] as f32, 0.0, shift[2] as f32);
+        self.camera.target -= delta;
+        if let Playback::Clips { offset, .. } = &mut self.playback {
+            offset.translation[0] -= delta.x;
+            offset.translation[2] -= delta.z;
         }
     }
 
@@ -611,6 +674,7 @@ impl<'p> App<'p> {
         // The camera looks at the centre of the character's bounding box: smoothed in root
         // space (poses and motion changes move it gently), then placed by the exact root, so a
         // running character stays centred instead of trailing behind.
+        self.rebase();
         let (lo, hi) = self.bounds;
         self.focus_local = smooth_towards(self.focus_local, (lo + hi) * 0.5, dt);
         self.camera.target = place(self.world_root(), self.focus_local);
@@ -650,9 +714,13 @@ impl<'p> App<'p> {
                 let _ = player.sample(&self.pack, &mut self.decode.get(), &mut self.positions);
             }
             Playback::Controlled(c) => {
-                let _ = c
-                    .controller
-                    .sample(&self.pack, &mut self.positions, &mut c.scratch, &mut self.decode.get());
+                let _ = c.controller.sample_relative_to(
+                    self.origin,
+                    &self.pack,
+                    &mut self.positions,
+                    &mut c.scratch,
+                    &mut self.decode.get(),
+                );
             }
         }
         self.bounds = self.local_bounds();
@@ -678,6 +746,8 @@ impl<'p> App<'p> {
                 center: Vec3::new(below.x, self.ground_y, below.z),
                 half_extent: size * 4.0,
                 spacing: grid_spacing(size),
+                // The world's axes, drawn where they are (render coordinates start there).
+                axes: self.origin == [0.0; 3],
             };
             image.draw_ground(&view_proj, &ground);
             let spread = Vec3::new(hi.x - lo.x, 0.0, hi.z - lo.z).length();

@@ -84,6 +84,8 @@ pub struct Ground {
     pub half_extent: f32,
     /// Distance between grid lines, metres.
     pub spacing: f32,
+    /// Whether the lines through the origin are the world's axes (highlighted).
+    pub axes: bool,
 }
 
 const GROUND_COLOR: Rgb = rgb(74, 80, 88);
@@ -236,7 +238,7 @@ impl Rasterizer {
         for k in -count..=count {
             let x = x0 + k as f32 * s;
             let z = z0 + k as f32 * s;
-            let on_axis = |v: f32| v.abs() < s * 0.5;
+            let on_axis = |v: f32| ground.axes && v.abs() < s * 0.5;
             let color_x = if on_axis(x) { GRID_AXIS_COLOR } else { GRID_COLOR };
             let color_z = if on_axis(z) { GRID_AXIS_COLOR } else { GRID_COLOR };
             self.line_3d(
@@ -602,6 +604,7 @@ mod tests {
             center: Vec3::ZERO,
             half_extent: 10.0,
             spacing: 1.0,
+            axes: true,
         };
         r.draw_ground(&cam, &ground);
         // The bottom row looks at the ground just ahead of the camera.

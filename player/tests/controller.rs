@@ -292,3 +292,57 @@ fn scripts_naming_what_the_pack_lacks_are_refused_with_their_line() {
         assert_eq!(e.line, text.lines().count());
     }
 }
+
+#[test]
+fn a_character_a_month_of_walking_away_renders_as_precisely_as_at_the_origin() {
+    // Issue 14 (long runs): 30 days at 1.5 m/s is about 3.9e6 m. An f32 world coordinate there
+    // has a step of 0.25 m; the player samples relative to a rebased f64 origin instead, so the
+    // frame, the camera and the picture are the same as near the origin.
+    let far = [3_000_123.4, 0.0, -2_500_456.7];
+    let run = |offset: Option<[f64; 3]>| {
+        let mut app = App::new(demo()).unwrap();
+        app.view.ground = false;
+        app.view.hud = false;
+        if let Some(offset) = offset {
+            app.translate(offset);
+        }
+        let mut image = Rasterizer::new(160, 120);
+        for _ in 0..45 {
+            app.tick(1.0 / FPS);
+            app.render(&mut image);
+        }
+        let root = app.model_root();
+        let local: Vec<[f32; 3]> = app.positions().iter().map(|p| transform_point(root, *p)).collect();
+        let origin = app.render_origin();
+        let camera = app.camera.target;
+        (local, origin, camera, image.pixels().to_vec())
+    };
+    let (near, near_origin, near_camera, near_image) = run(None);
+    let (away, away_origin, away_camera, away_image) = run(Some(far));
+    assert_eq!(near_origin, [0.0; 3]);
+    // The render origin followed the character, in whole snaps.
+    for k in [0, 2] {
+        let d = away_origin[k] - far[k];
+        assert!(d.abs() <= 1000.0, "origin {away_origin:?} is not near {far:?}");
+        assert_eq!(away_origin[k] % surfpack_player::app::REBASE_SNAP, 0.0);
+    }
+    // Positions in render coordinates: the same frame shifted by what the origin did not take.
+    let shift: Vec<f32> = (0..3).map(|k| (far[k] - away_origin[k]) as f32).collect();
+    let mut worst = 0.0f32;
+    for (a, b) in near.iter().zip(&away) {
+        for k in 0..3 {
+            worst = worst.max((b[k] - shift[k] - a[k]).abs());
+        }
+    }
+    assert!(worst < 1e-3, "positions differ by {worst} m a month away");
+    for k in 0..3 {
+        let d = away_camera[k] - shift[k] - near_camera[k];
+        assert!(d.abs() < 1e-3, "camera target differs by {d} m on axis {k}");
+    }
+    // The same picture, give or take a few pixels on edges (the shift is not a whole pixel).
+    let sky = Rasterizer::new(160, 120);
+    let drawn = near_image.iter().zip(sky.pixels()).filter(|(a, b)| a != b).count();
+    assert!(drawn > 500, "the character covers {drawn} pixels");
+    let differing = near_image.iter().zip(&away_image).filter(|(a, b)| a != b).count();
+    assert!(differing * 100 < near_image.len(), "{differing} pixels differ");
+}

@@ -434,6 +434,24 @@ impl Controller {
         self.world().to_root_key()
     }
 
+    /// Moves the character by `offset` in the world (e.g. to its starting place in a scene),
+    /// keeping its motion, phase and any blend. A non-finite offset, or one that would take it
+    /// beyond `1e12` units of the world's origin, is ignored.
+    pub fn translate(&mut self, offset: [f64; 3]) {
+        let moved = |w: World| World {
+            translation: core::array::from_fn(|i| w.translation[i] + offset[i]),
+            yaw: w.yaw,
+        };
+        let far = |w: World| w.translation.iter().any(|t| !t.is_finite() || t.abs() > 1e12);
+        if far(moved(self.current.world)) || self.blend.is_some_and(|b| far(moved(b.from.world))) {
+            return;
+        }
+        self.current.world = moved(self.current.world);
+        if let Some(b) = self.blend.as_mut() {
+            b.from.world = moved(b.from.world);
+        }
+    }
+
     /// The world placement of the character's root now, in `f64` (precise after weeks of
     /// walking). A camera that follows the character rebases its origin near it and samples
     /// with [`Controller::sample_relative_to`].
