@@ -57,14 +57,20 @@ fn builds_killed_at_random_moments_leave_the_old_pack_and_the_next_build_cleans_
     let old = std::fs::read(&pack).unwrap();
 
     let mut rng = 0x1234_5678_9abc_def0u64;
-    let (mut killed, mut finished, mut left_temps) = (0, 0, 0);
-    for k in 0..kills {
+    let (mut killed, mut finished, mut left_temps, mut runs) = (0, 0, 0, 0);
+    // The fastest build seen so far: kill moments are drawn within it, so that (nearly) every
+    // run is a kill; `SURFPACK_KILLS` counts kills, not runs.
+    let mut fastest = full;
+    while killed < kills && runs < 4 * kills {
+        let k = runs;
+        runs += 1;
         rng ^= rng << 13;
         rng ^= rng >> 7;
         rng ^= rng << 17;
-        // Half anywhere in the build, half around its end (the write and rename).
+        // Half anywhere in the build, half near its end (the write and rename).
         let x = (rng % 1000) as f64 / 1000.0;
-        let delay = full.mul_f64(if k % 2 == 0 { 1.1 * x } else { 0.85 + 0.3 * x });
+        let delay = fastest.mul_f64(if k % 2 == 0 { 0.98 * x } else { 0.8 + 0.18 * x });
+        let started = Instant::now();
         let mut child = Command::new(env!("CARGO_BIN_EXE_surfpack"))
             .args(["build", d.join("new.toml").to_str().unwrap(), "-o", pack_arg, "--quiet"])
             .stdout(Stdio::null())
@@ -82,6 +88,7 @@ fn builds_killed_at_random_moments_leave_the_old_pack_and_the_next_build_cleans_
         };
         if status.success() {
             finished += 1;
+            fastest = fastest.min(started.elapsed());
         }
         left_temps += temporaries(d).len();
         let now = std::fs::read(&pack).unwrap();
@@ -92,7 +99,7 @@ fn builds_killed_at_random_moments_leave_the_old_pack_and_the_next_build_cleans_
             std::fs::write(&pack, &old).unwrap();
         }
     }
-    println!("{kills} runs: {killed} killed, {finished} finished first; {left_temps} temporaries seen after kills");
+    println!("{runs} runs: {killed} killed, {finished} finished first; {left_temps} temporaries seen after kills");
     let o = surfpack(&["build", d.join("new.toml").to_str().unwrap(), "-o", pack_arg, "--quiet"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(
@@ -102,5 +109,8 @@ fn builds_killed_at_random_moments_leave_the_old_pack_and_the_next_build_cleans_
     );
     let o = surfpack(&["verify", pack_arg]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(killed > 0, "no build was killed (a build takes {full:?})");
+    assert!(
+        killed >= kills / 2,
+        "{killed} of {runs} builds killed (a build takes {full:?})"
+    );
 }
