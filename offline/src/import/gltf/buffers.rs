@@ -1,13 +1,24 @@
 //! The file's buffers (the GLB binary chunk, data URIs and files beside the glTF) and images.
 
+use super::meshopt;
 use crate::error::{Context, Error, Result};
 use base64::Engine as _;
 use std::path::Path;
 
-/// The bytes of every buffer: the GLB blob, `data:` URIs, or files next to the glTF.
+/// The bytes of every buffer: the GLB blob, `data:` URIs, or files next to the glTF; then the
+/// meshopt-compressed buffer views decoded into their buffers ([`super::meshopt`]), so accessors
+/// read plain data whatever the file's compression.
 pub(super) fn load_buffers(gltf: &gltf::Gltf, base_dir: &Path) -> Result<Vec<Vec<u8>>> {
+    let root = gltf.document.as_json();
+    let placeholder = meshopt::placeholder_buffers(root, gltf.blob.is_some());
+    let mut zeroed = meshopt::allocate_placeholders(root, &placeholder)?;
     let mut out = Vec::new();
     for buffer in gltf.buffers() {
+        // A fallback buffer holds no data of its own (its file, if named, is not read).
+        if let Some(data) = zeroed.get_mut(buffer.index()).and_then(Option::take) {
+            out.push(data);
+            continue;
+        }
         let data = match buffer.source() {
             gltf::buffer::Source::Bin => gltf.blob.clone().ok_or_else(|| {
                 Error::malformed(format!(
@@ -45,6 +56,7 @@ pub(super) fn load_buffers(gltf: &gltf::Gltf, base_dir: &Path) -> Result<Vec<Vec
         }
         out.push(data);
     }
+    meshopt::decode_views(root, &mut out, &placeholder)?;
     Ok(out)
 }
 

@@ -16,6 +16,7 @@ mod accessor;
 mod animation;
 mod buffers;
 mod mesh;
+mod meshopt;
 mod scene;
 mod validate;
 

@@ -47,9 +47,15 @@ pub(super) struct Scene {
     pub(super) animations: Vec<Animation>,
 }
 
-/// Required extensions the importer reads: quantized attributes (gltfpack's default) and the
-/// texture transform that dequantizes their UVs.
-const HANDLED_EXTENSIONS: &[&str] = &["KHR_mesh_quantization", "KHR_texture_transform"];
+/// Required extensions the importer reads: quantized attributes (gltfpack's default), the
+/// texture transform that dequantizes their UVs, and meshopt-compressed buffer views
+/// (`gltfpack -c`, decoded in [`super::meshopt`]).
+const HANDLED_EXTENSIONS: &[&str] = &[
+    "KHR_mesh_quantization",
+    "KHR_texture_transform",
+    "EXT_meshopt_compression",
+    "KHR_meshopt_compression",
+];
 
 impl Scene {
     pub(super) fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<Scene> {
