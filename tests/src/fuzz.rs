@@ -409,8 +409,9 @@ pub enum Source {
     Manifest(Vec<String>, String),
 }
 
-/// Seed sources: the synthetic glTF of [`crate::synthetic`], its GLB form, a small OBJ sequence
-/// and a manifest with an edit, a space and transitions over OBJ clips.
+/// Seed sources: the synthetic glTF of [`crate::synthetic`], its GLB form, a small OBJ sequence,
+/// a manifest with an edit, a space and transitions over OBJ clips, and two meshopt-compressed
+/// GLBs from `tests/data`.
 pub fn seed_sources() -> Vec<Source> {
     let doc = crate::synthetic::document();
     let glb = glb_of(&doc);
@@ -429,13 +430,22 @@ pub fn seed_sources() -> Vec<Source> {
     };
     let frames: Vec<String> = (0..6).map(obj).collect();
     let manifest = "[character]\nname = \"fuzz\"\n\n[[clip]]\nname = \"walk\"\nsource = { obj = \"walk/*.obj\" }\nfps = 30\nloop = true\n\n[[clip]]\nname = \"run\"\nsource = { obj = \"walk/*.obj\" }\nfps = 45\nloop = true\n\n[[clip]]\nname = \"wave\"\nsource = { obj = \"walk/*.obj\" }\nfps = 24\n\n[[space]]\nname = \"loco\"\nclips = [\"walk\", \"run\"]\nparameter = \"speed\"\nvalues = [1.0, 2.0]\n\n[transitions]\nwindow = 3\n".to_string();
+    let meshopt =
+        |name: &str| Source::Glb(std::fs::read(crate::repo_data(name)).expect("tests/data is in the repository"));
     vec![
         Source::Gltf(doc),
         Source::Glb(glb),
         Source::Obj(frames.clone()),
         Source::Manifest(frames, manifest),
+        // gltfpack output: meshopt-compressed streams (EXT over float geometry, KHR over
+        // quantized attributes), so mutations reach meshoptimizer's decoders.
+        meshopt("synthetic.meshopt.glb"),
+        meshopt("synthetic.meshopt-khr.glb"),
     ]
 }
+
+/// What [`seed_sources`]' entry `i` is, for failure messages.
+pub const SEED_KINDS: [&str; 6] = ["gltf", "glb", "obj", "manifest", "meshopt glb", "meshopt-khr glb"];
 
 /// The GLB form of a glTF document whose one buffer is a data URI.
 fn glb_of(doc: &serde_json::Value) -> Vec<u8> {
@@ -770,7 +780,7 @@ pub fn fuzz_sources(cases: u64, seed: u64, watchdog: &Watchdog) -> Tally {
         watchdog.stop();
         tally.slowest = tally.slowest.max(start.elapsed());
         tally.cases += 1;
-        let kind = ["gltf", "glb", "obj", "manifest"][which];
+        let kind = SEED_KINDS[which];
         match result {
             Ok(Ok(true)) => tally.accepted += 1,
             Ok(Ok(false)) => tally.rejected += 1,

@@ -1,6 +1,7 @@
 //! gltfpack output against its source: `KHR_mesh_quantization` + `EXT_meshopt_compression`
 //! (`gltfpack -cc`, with the QUATERNION and EXPONENTIAL filters) of the skinned Fox, and
-//! `KHR_meshopt_compression` (`gltfpack -c -ce khr`) of the synthetic morph/skin/rigid scene.
+//! `KHR_meshopt_compression` (`gltfpack -c -ce khr`) and `KHR_mesh_quantization` alone (plain
+//! `gltfpack`) of the synthetic morph/skin/rigid scene, and broken or mutated compressed views.
 //!
 //! gltfpack reorders and deduplicates vertices and triangles (vertex cache and fetch
 //! optimization), so vertices are matched by their whole trajectory: each decoded vertex to the
@@ -245,4 +246,183 @@ fn synthetic_khr_meshopt_matches_the_source_within_gltfpack_quantization() {
         c.position,
         c.diagonal
     );
+}
+
+#[test]
+fn synthetic_quantized_without_compression_matches_the_source() {
+    // `gltfpack -af 0`: KHR_mesh_quantization alone (gltfpack's default output has no
+    // compression), the same data as the KHR test above without the meshopt layer, so both
+    // must give the same frames exactly.
+    let clips = ["linear", "step"];
+    let source = keep(load(&repo_data("synthetic.gltf"), &options()).unwrap(), &clips);
+    let quantized = keep(load(&repo_data("synthetic.quantized.glb"), &options()).unwrap(), &clips);
+    let c = compare(&source, &quantized);
+    println!(
+        "synthetic (quantized only): position error {} ({:.2e} of the diagonal {})",
+        c.position,
+        c.position / c.diagonal,
+        c.diagonal
+    );
+    assert!(
+        c.position <= QUANTIZED_BOUND * c.diagonal,
+        "{} of {}",
+        c.position,
+        c.diagonal
+    );
+    let compressed = keep(
+        load(&repo_data("synthetic.meshopt-khr.glb"), &options()).unwrap(),
+        &clips,
+    );
+    // The triangle codec may start a triangle at another corner (same winding).
+    let rotated = |c: &Character| -> Vec<[u32; 3]> {
+        c.triangles
+            .iter()
+            .map(|t| {
+                let r = (0..3).min_by_key(|&k| t[k]).unwrap();
+                [t[r], t[(r + 1) % 3], t[(r + 2) % 3]]
+            })
+            .collect()
+    };
+    assert_eq!(rotated(&quantized), rotated(&compressed));
+    assert_eq!(quantized.sequences, compressed.sequences, "decompression adds nothing");
+}
+
+/// A GLB's JSON and BIN chunks.
+fn glb_chunks(bytes: &[u8]) -> (serde_json::Value, Vec<u8>) {
+    let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let json = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
+    let at = 20 + json_len;
+    let bin_len = u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()) as usize;
+    (json, bytes[at + 8..at + 8 + bin_len].to_vec())
+}
+
+/// A GLB of `json` and `bin` (chunks padded to 4 bytes).
+fn glb_bytes(json: &serde_json::Value, bin: &[u8]) -> Vec<u8> {
+    let mut j = serde_json::to_vec(json).unwrap();
+    while j.len() % 4 != 0 {
+        j.push(b' ');
+    }
+    let mut b = bin.to_vec();
+    while b.len() % 4 != 0 {
+        b.push(0);
+    }
+    let mut out = Vec::new();
+    out.extend(b"glTF");
+    out.extend(2u32.to_le_bytes());
+    out.extend(((12 + 8 + j.len() + 8 + b.len()) as u32).to_le_bytes());
+    out.extend((j.len() as u32).to_le_bytes());
+    out.extend(b"JSON");
+    out.extend(&j);
+    out.extend((b.len() as u32).to_le_bytes());
+    out.extend(b"BIN\0");
+    out.extend(&b);
+    out
+}
+
+/// The first view compressed with `mode` (and `filter`, if given).
+fn view_with(json: &serde_json::Value, mode: &str, filter: Option<&str>) -> usize {
+    json["bufferViews"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .position(|v| {
+            let e = &v["extensions"]["EXT_meshopt_compression"];
+            e["mode"] == mode && filter.is_none_or(|f| e["filter"] == f)
+        })
+        .unwrap()
+}
+
+#[test]
+fn bad_compressed_views_name_the_file_and_the_view() {
+    let dir = tempfile::tempdir().unwrap();
+    let (json, bin) = glb_chunks(&std::fs::read(repo_data("Fox.meshopt.glb")).unwrap());
+    let error = |json: &serde_json::Value, bin: &[u8]| {
+        let path = dir.path().join("broken fox.glb");
+        std::fs::write(&path, glb_bytes(json, bin)).unwrap();
+        let e = format!("{:#}", load(&path, &options()).expect_err("should be refused"));
+        assert!(e.contains("broken fox.glb"), "names the file: {e}");
+        e
+    };
+    // A truncated stream: the quaternion view's compressed range cut short.
+    let q = view_with(&json, "ATTRIBUTES", Some("QUATERNION"));
+    let mut j = json.clone();
+    let len = j["bufferViews"][q]["extensions"]["EXT_meshopt_compression"]["byteLength"]
+        .as_u64()
+        .unwrap();
+    j["bufferViews"][q]["extensions"]["EXT_meshopt_compression"]["byteLength"] = (len - 7).into();
+    let e = error(&j, &bin);
+    assert!(
+        e.contains(&format!("bufferViews[{q}].extensions.EXT_meshopt_compression"))
+            && e.contains("truncated or corrupt"),
+        "{e}"
+    );
+    // A corrupt stream: the index stream's header byte overwritten.
+    let t = view_with(&json, "TRIANGLES", None);
+    let at = json["bufferViews"][t]["extensions"]["EXT_meshopt_compression"]["byteOffset"]
+        .as_u64()
+        .unwrap() as usize;
+    let mut b = bin.clone();
+    b[at] = 0x00;
+    let e = error(&json, &b);
+    assert!(
+        e.contains(&format!("bufferViews[{t}]")) && e.contains("truncated or corrupt"),
+        "{e}"
+    );
+    // A wrong byteStride and a wrong count.
+    let mut j = json.clone();
+    j["bufferViews"][q]["extensions"]["EXT_meshopt_compression"]["byteStride"] = 4.into();
+    let e = error(&j, &bin);
+    assert!(e.contains("does not fit the Quaternion filter"), "{e}");
+    let mut j = json.clone();
+    let count = j["bufferViews"][t]["extensions"]["EXT_meshopt_compression"]["count"]
+        .as_u64()
+        .unwrap();
+    j["bufferViews"][t]["extensions"]["EXT_meshopt_compression"]["count"] = (count - 3).into();
+    let e = error(&j, &bin);
+    assert!(e.contains("is not the buffer view's byteLength"), "{e}");
+    // The extension left out of extensionsRequired (it is optional then) still decodes.
+    let mut j = json.clone();
+    j["extensionsRequired"] = serde_json::json!(["KHR_mesh_quantization"]);
+    let path = dir.path().join("not required.glb");
+    std::fs::write(&path, glb_bytes(&j, &bin)).unwrap();
+    assert!(load(&path, &options()).is_ok());
+}
+
+#[test]
+fn mutated_compressed_streams_decode_or_are_refused_without_panicking() {
+    // Random bytes of the BIN chunk (where the compressed streams are) overwritten: each case
+    // imports or is refused with a message; meshoptimizer's decoders are built for untrusted
+    // input, and garbage they decode (indices out of range, NaN) must be caught downstream.
+    let dir = tempfile::tempdir().unwrap();
+    let mut rng = surfpack_tests::fuzz::Rng(99);
+    let (mut imported, mut refused) = (0, 0);
+    for name in ["Fox.meshopt.glb", "synthetic.meshopt.glb", "synthetic.meshopt-khr.glb"] {
+        let (json, bin) = glb_chunks(&std::fs::read(repo_data(name)).unwrap());
+        for case in 0..60 {
+            let mut b = bin.clone();
+            for _ in 0..1 + rng.below(4) {
+                let at = rng.below(b.len());
+                b[at] = rng.word() as u8;
+            }
+            let path = dir.path().join("case.glb");
+            std::fs::write(&path, glb_bytes(&json, &b)).unwrap();
+            let result = std::panic::catch_unwind(|| load(&path, &options()));
+            match result {
+                Ok(Ok(c)) => {
+                    if surfpack_offline::build::pipeline::check_finite(&c).is_ok() {
+                        imported += 1;
+                    } else {
+                        refused += 1;
+                    }
+                }
+                Ok(Err(e)) => {
+                    assert!(!e.to_string().trim().is_empty(), "{name} case {case}: an empty message");
+                    refused += 1;
+                }
+                Err(_) => panic!("{name} case {case}: the importer panicked"),
+            }
+        }
+    }
+    println!("mutated compressed streams: {imported} imported, {refused} refused");
+    assert!(refused > 0 && imported > 0, "{imported} imported, {refused} refused");
 }
