@@ -30,11 +30,13 @@ struct Comparison {
     first_frame: f32,
     /// Largest UV component error.
     uv: f32,
+    /// Largest colour channel error (when both have colours).
+    color: f32,
     diagonal: f32,
 }
 
 /// Matches `decoded`'s vertices to `source`'s (module docs), checks the triangles are the same
-/// set with the same winding, and measures positions and UVs.
+/// set with the same winding, and measures positions, UVs and colours.
 fn compare(source: &Character, decoded: &Character) -> Comparison {
     let names = |c: &Character| c.sequences.iter().map(|s| s.name.clone()).collect::<Vec<_>>();
     assert_eq!(names(source), names(decoded), "the same animations");
@@ -58,13 +60,39 @@ fn compare(source: &Character, decoded: &Character) -> Comparison {
     let src: Vec<Vec<f32>> = (0..source.vertex_count)
         .map(|v| trajectory(source, &frames, v))
         .collect();
-    let uv = |c: &Character, v: usize| c.render.as_ref().and_then(|r| r.uvs.as_ref()).map(|u| u[v]);
-    // The first source vertex with the same trajectory and UV stands for all its copies (the Fox
-    // is a triangle soup: each corner is its own vertex).
+    // UVs and colours take part only when both have them (gltfpack drops texture coordinates
+    // no texture uses, as in the Horse, unless given -kv).
+    let uvs_in_both = [source, decoded]
+        .iter()
+        .all(|c| c.render.as_ref().is_some_and(|r| r.uvs.is_some()));
+    let colors_in_both = [source, decoded]
+        .iter()
+        .all(|c| c.render.as_ref().is_some_and(|r| r.colors.is_some()));
+    let uv = |c: &Character, v: usize| {
+        c.render
+            .as_ref()
+            .and_then(|r| r.uvs.as_ref())
+            .filter(|_| uvs_in_both)
+            .map(|u| u[v])
+    };
+    let color = |c: &Character, v: usize| {
+        c.render
+            .as_ref()
+            .and_then(|r| r.colors.as_ref())
+            .filter(|_| colors_in_both)
+            .map(|k| k[v])
+    };
+    let attributes = |c: &Character, v: usize| -> Vec<f32> {
+        let mut a = uv(c, v).map(|u| u.to_vec()).unwrap_or_default();
+        a.extend(color(c, v).unwrap_or_default());
+        a
+    };
+    // The first source vertex with the same trajectory and attributes stands for all its
+    // copies (the Fox is a triangle soup: each corner is its own vertex).
     let canonical: Vec<usize> = (0..source.vertex_count)
         .map(|v| {
             (0..=v)
-                .find(|&w| src[w] == src[v] && uv(source, w) == uv(source, v))
+                .find(|&w| src[w] == src[v] && attributes(source, w) == attributes(source, v))
                 .unwrap()
         })
         .collect();
@@ -72,6 +100,7 @@ fn compare(source: &Character, decoded: &Character) -> Comparison {
         position: 0.0,
         first_frame: 0.0,
         uv: 0.0,
+        color: 0.0,
         diagonal: diagonal(&source.sequences[0].frames[0]),
     };
     let mut matched = Vec::with_capacity(decoded.vertex_count);
@@ -79,11 +108,12 @@ fn compare(source: &Character, decoded: &Character) -> Comparison {
         let t = trajectory(decoded, &frames, v);
         let d2 = |w: usize| -> f32 {
             let pos: f32 = src[w].iter().zip(&t).map(|(a, b)| (a - b) * (a - b)).sum();
-            let uv = match (uv(source, w), uv(decoded, v)) {
-                (Some(a), Some(b)) => (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2),
-                _ => 0.0,
-            };
-            pos + uv * worst.diagonal * worst.diagonal
+            let attr: f32 = attributes(source, w)
+                .iter()
+                .zip(&attributes(decoded, v))
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum();
+            pos + attr * worst.diagonal * worst.diagonal
         };
         let best = (0..source.vertex_count)
             .filter(|&w| canonical[w] == w)
@@ -98,6 +128,9 @@ fn compare(source: &Character, decoded: &Character) -> Comparison {
         worst.first_frame = worst.first_frame.max(first);
         if let (Some(a), Some(b)) = (uv(source, best), uv(decoded, v)) {
             worst.uv = worst.uv.max((a[0] - b[0]).abs()).max((a[1] - b[1]).abs());
+        }
+        if let (Some(a), Some(b)) = (color(source, best), color(decoded, v)) {
+            worst.color = (0..4).fold(worst.color, |m, k| m.max((a[k] - b[k]).abs()));
         }
         matched.push(best);
     }
@@ -119,7 +152,7 @@ fn compare(source: &Character, decoded: &Character) -> Comparison {
         .collect();
     a.sort();
     b.sort();
-    let differ = a.iter().zip(&b).filter(|(x, y)| x != y).count();
+    let differ = a.iter().filter(|x| b.binary_search(x).is_err()).count();
     assert!(
         a.len() == b.len() && differ == 0,
         "the same triangles with the same winding: {} vs {} triangles, {differ} differ",
@@ -146,6 +179,9 @@ fn keep(mut c: Character, names: &[&str]) -> Character {
 /// Half a step of gltfpack's default 12-bit texture coordinates over a unit range (`-vt 12`),
 /// plus f32 rounding of the dequantization.
 const UV_BOUND: f32 = 0.5 / 4095.0 + 1e-6;
+
+/// Half a step of gltfpack's default 8-bit colours (`-vc 8`), plus f32 rounding.
+const COLOR_BOUND: f32 = 0.5 / 255.0 + 1e-6;
 
 /// What gltfpack's default quantization may move a vertex, as a fraction of the bounding-box
 /// diagonal. The dominant term is the 12-bit rotations (`-ar 12`): three quaternion components
@@ -285,6 +321,61 @@ fn synthetic_quantized_without_compression_matches_the_source() {
     };
     assert_eq!(rotated(&quantized), rotated(&compressed));
     assert_eq!(quantized.sequences, compressed.sequences, "decompression adds nothing");
+}
+
+#[test]
+fn shared_files_through_gltfpack_cc_when_both_are_present() {
+    // With `GLTFPACK` naming a gltfpack binary (`npm install --prefix /tmp/gp gltfpack`), the
+    // third-party files of ../shared/data go through `gltfpack -cc` here and are compared with
+    // their sources like the Fox above. Skipped with a note otherwise (CI has no gltfpack).
+    let Some(tool) = std::env::var_os("GLTFPACK") else {
+        println!("note: GLTFPACK not set; skipping the gltfpack -cc round trips of ../shared/data");
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    for name in [
+        "threejs-horse-morph/Horse.glb",
+        "threejs-parrot-morph/Parrot.glb",
+        "khronos-morphstresstest/MorphStressTest.gltf",
+        "khronos-fox-skinned/Fox.glb",
+    ] {
+        let Some(path) = surfpack_tests::shared_data(name) else {
+            continue;
+        };
+        let out = dir.path().join("cc.glb");
+        let status = std::process::Command::new(&tool)
+            .args(["-cc", "-i"])
+            .arg(&path)
+            .arg("-o")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(
+            status.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&status.stderr)
+        );
+        let source = load(&path, &options()).unwrap();
+        let decoded = load(&out, &options()).unwrap();
+        let c = compare(&source, &decoded);
+        println!(
+            "{name} -cc ({} bytes): position error {} ({:.2e} of the diagonal {}), UV error {}, colour error {}",
+            std::fs::metadata(&out).unwrap().len(),
+            c.position,
+            c.position / c.diagonal,
+            c.diagonal,
+            c.uv,
+            c.color
+        );
+        assert!(c.color <= COLOR_BOUND, "{name}: colour error {}", c.color);
+        assert!(
+            c.position <= QUANTIZED_BOUND * c.diagonal,
+            "{name}: {} of {}",
+            c.position,
+            c.diagonal
+        );
+        assert!(c.uv <= UV_BOUND, "{name}: UV error {}", c.uv);
+    }
 }
 
 /// A GLB's JSON and BIN chunks.
