@@ -11,10 +11,10 @@
 //! plays and the same vertex of the source, over every frame, divided by the diagonal of the
 //! bounding box of all frames. Every source is baked at 30 fps.
 //!
-//! gltfpack's error is measured by decoding its output back (`gltfpack -noq` on the `-cc`
-//! file writes plain floats), baking that with the same importer, and matching each source
-//! vertex to the output vertex that follows it most closely (gltfpack reorders and dedupes
-//! vertices). The pack is built at gltfpack's error as its tolerance (the default tolerance when
+//! gltfpack's error is measured by importing its `-cc` output with the same importer (which
+//! decodes meshopt compression and dequantizes), baking it the same way, and matching each
+//! source vertex to the output vertex that follows it most closely (gltfpack reorders and
+//! dedupes vertices). The pack is built at gltfpack's error as its tolerance (the default tolerance when
 //! gltfpack was not run), so the bytes compare at no larger error. The performer's captures (the demo clips) have no glTF export yet: their
 //! row has the pack columns only.
 
@@ -162,16 +162,9 @@ fn measure_pack(source: &Character, diagonal: f64, tolerance: f32) -> Result<(us
 fn measure_gltfpack(tool: &Path, path: &Path, source: &Character, diagonal: f64, dir: &Path) -> Result<(usize, f64)> {
     let stem = path.file_stem().unwrap().to_string_lossy();
     let packed = dir.join(format!("{stem}.cc.glb"));
-    let decoded = dir.join(format!("{stem}.decoded.glb"));
     run(Command::new(tool).arg("-i").arg(path).arg("-o").arg(&packed).arg("-cc"))?;
-    run(Command::new(tool)
-        .arg("-i")
-        .arg(&packed)
-        .arg("-o")
-        .arg(&decoded)
-        .arg("-noq"))?;
     let bytes = std::fs::metadata(&packed)?.len() as usize;
-    let played = load(&decoded)?;
+    let played = load(&packed)?;
     if played.sequences.len() != source.sequences.len() {
         bail!(
             "{stem}: gltfpack output has {} animations, the source {}",
