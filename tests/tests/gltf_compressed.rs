@@ -477,6 +477,19 @@ fn bad_compressed_views_name_the_file_and_the_view() {
     let path = dir.path().join("not required.glb");
     std::fs::write(&path, glb_bytes(&j, &bin)).unwrap();
     assert!(load(&path, &options()).is_ok());
+    // A fallback buffer naming a file (`gltfpack -cf`) is not read: the file may be absent.
+    let mut j = json.clone();
+    let fallback = j["buffers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .position(|b| b["extensions"]["EXT_meshopt_compression"]["fallback"] == true)
+        .unwrap();
+    j["buffers"][fallback]["uri"] = "Fox.fallback.bin".into();
+    let path = dir.path().join("cf.glb");
+    std::fs::write(&path, glb_bytes(&j, &bin)).unwrap();
+    let with_uri = load(&path, &options()).unwrap();
+    assert_eq!(with_uri, load(&repo_data("Fox.meshopt.glb"), &options()).unwrap());
 }
 
 #[test]
