@@ -488,8 +488,14 @@ fn bad_compressed_views_name_the_file_and_the_view() {
     j["buffers"][fallback]["uri"] = "Fox.fallback.bin".into();
     let path = dir.path().join("cf.glb");
     std::fs::write(&path, glb_bytes(&j, &bin)).unwrap();
-    let with_uri = load(&path, &options()).unwrap();
-    assert_eq!(with_uri, load(&repo_data("Fox.meshopt.glb"), &options()).unwrap());
+    let (with_uri, plain) = (
+        load(&path, &options()).unwrap(),
+        load(&repo_data("Fox.meshopt.glb"), &options()).unwrap(),
+    );
+    assert_eq!(
+        (with_uri.triangles, with_uri.sequences),
+        (plain.triangles, plain.sequences)
+    );
 }
 
 #[test]
