@@ -241,7 +241,7 @@ fn check_layout(c: &Compressed, view: &gltf::json::buffer::View, what: &dyn Fn()
     let bad = |why: String| Err(Error::malformed(format!("{}: {why}", what())));
     let stride = c.stride;
     match c.mode {
-        Mode::Attributes if stride == 0 || stride % 4 != 0 || stride > 256 => {
+        Mode::Attributes if stride == 0 || !stride.is_multiple_of(4) || stride > 256 => {
             return bad(format!(
                 "byteStride = {stride}, but ATTRIBUTES needs a multiple of 4 up to 256"
             ))
@@ -249,7 +249,7 @@ fn check_layout(c: &Compressed, view: &gltf::json::buffer::View, what: &dyn Fn()
         Mode::Triangles | Mode::Indices if stride != 2 && stride != 4 => {
             return bad(format!("byteStride = {stride}, but index data needs 2 or 4"))
         }
-        Mode::Triangles if c.count % 3 != 0 => {
+        Mode::Triangles if !c.count.is_multiple_of(3) => {
             return bad(format!("count = {} is not a multiple of 3 (TRIANGLES)", c.count))
         }
         Mode::Triangles | Mode::Indices if c.filter != Filter::None => {
@@ -261,7 +261,7 @@ fn check_layout(c: &Compressed, view: &gltf::json::buffer::View, what: &dyn Fn()
         Filter::None => true,
         Filter::Octahedral | Filter::Color => stride == 4 || stride == 8,
         Filter::Quaternion => stride == 8,
-        Filter::Exponential => stride % 4 == 0,
+        Filter::Exponential => stride.is_multiple_of(4),
     };
     if !filter_ok {
         return bad(format!("byteStride = {stride} does not fit the {:?} filter", c.filter));
