@@ -416,6 +416,38 @@ fn performer_writes_a_rig_its_captures_and_the_ground_truth_of_a_bvh_clip() {
 }
 
 #[test]
+fn one_shot_build_of_gltfpack_cc_output_plays_like_the_source() {
+    // `gltfpack -cc` of the Fox (meshopt-compressed, quantized) builds in one shot to the same
+    // clips and the same welded surface as the source, with gltfpack's deduplicated vertices
+    // and the texture as its render layout.
+    let dir = tempfile::tempdir().unwrap();
+    let open = |glb: &Path, name: &str| {
+        let pack = dir.path().join(name);
+        let o = surfpack(&["build", glb.to_str().unwrap(), "-o", pack.to_str().unwrap(), "--quiet"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        surfpack_formats::write::aligned_copy(&std::fs::read(&pack).unwrap()).to_vec()
+    };
+    let (cc, source) = (
+        open(&fox().with_file_name("Fox.meshopt.glb"), "cc.pack"),
+        open(&fox(), "source.pack"),
+    );
+    let (cc, source) = (
+        surfpack_runtime::Pack::from_bytes(&cc).unwrap(),
+        surfpack_runtime::Pack::from_bytes(&source).unwrap(),
+    );
+    let names = |p: &surfpack_runtime::Pack| {
+        (0..p.clip_count())
+            .map(|i| p.clip(i).unwrap().name().to_string())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(names(&cc), names(&source));
+    assert_eq!(cc.vertex_count(), source.vertex_count(), "welds to the same surface");
+    let render = cc.render().expect("the render layout");
+    assert_eq!(render.vertex_count(), 434, "gltfpack's deduplicated vertices");
+    assert!(render.texture().is_some_and(|(mime, _)| mime == "image/png"));
+}
+
+#[test]
 fn one_shot_build_of_a_glb_then_export_to_glb_and_pc2() {
     let dir = tempfile::tempdir().unwrap();
     let pack = dir.path().join("fox.pack");
