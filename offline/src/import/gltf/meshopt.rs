@@ -66,8 +66,8 @@ fn extension_of(others: Option<&serde_json::Map<String, Value>>) -> Option<(&'st
 }
 
 /// Which buffers hold no data of their own and take decoded views: tagged `fallback: true`, or
-/// with no URI and not the GLB binary chunk (buffer 0 of a `.glb`). Empty when the file does not
-/// use the extension.
+/// with no URI and not the GLB binary chunk (buffer 0 of a `.glb`). None when the file does not
+/// list the extension in `extensionsUsed`.
 pub(super) fn placeholder_buffers(root: &Root, has_blob: bool) -> Vec<bool> {
     let used = root.extensions_used.iter().any(|e| EXTENSIONS.contains(&e.as_str()));
     root.buffers
@@ -93,8 +93,8 @@ pub(super) fn allocate_placeholders(root: &Root, placeholder: &[bool]) -> Result
         .iter()
         .zip(placeholder)
         .filter(|(_, &p)| p)
-        .map(|(b, _)| b.byte_length.0)
-        .sum();
+        // Saturating: hostile lengths must not overflow the sum.
+        .fold(0u64, |sum, (b, _)| sum.saturating_add(b.byte_length.0));
     if total > MAX_FALLBACK_BYTES {
         return Err(Error::malformed(format!(
             "the meshopt fallback buffers declare {total} bytes, above the import limit of {MAX_FALLBACK_BYTES}"
@@ -133,7 +133,7 @@ pub(super) fn decode_views(root: &Root, buffers: &mut [Vec<u8>], placeholder: &[
                 buffers.len()
             )));
         }
-        if placeholder[c.buffer] {
+        if placeholder.get(c.buffer).copied().unwrap_or(false) {
             return Err(Error::malformed(format!(
                 "{}.buffer = {} is a fallback buffer, which holds no compressed data",
                 what(),
@@ -652,7 +652,7 @@ mod tests {
         let doc = json!({
             "asset": { "version": "2.0" },
             "extensionsUsed": ["EXT_meshopt_compression"],
-            "buffers": [{ "byteLength": 4 }, { "byteLength": MAX_FALLBACK_BYTES + 1 }],
+            "buffers": [{ "byteLength": 4 }, { "byteLength": MAX_FALLBACK_BYTES + 1 }, { "byteLength": u64::MAX }],
         });
         let root: Root = serde_json::from_value(doc).unwrap();
         let e = allocate_placeholders(&root, &placeholder_buffers(&root, true))
