@@ -107,6 +107,19 @@ fn fox_blend_table_meets_its_tolerance_and_the_blend_is_continuous_in_phase() {
     let table = summary.spaces[0].corrections.clone().unwrap();
     println!("Fox table: {table:?}");
     assert!(table.converged && table.max_error <= table.tolerance, "{table:?}");
+    // The pack codes the table (format 6) within 5% of its tolerance at the samples, and the
+    // hybrid error re-measured with the coded table moves by less than that.
+    assert!(
+        table.coding_error > 0.0 && table.coding_error <= 0.05 * table.tolerance,
+        "{table:?}"
+    );
+    assert!(
+        (table.max_error - table.uncoded_error).abs() <= 0.05 * table.tolerance,
+        "{table:?}"
+    );
+    let displacements = summary.displacements.clone().unwrap();
+    assert_eq!(displacements.ranks.len(), 1, "one basis for the table");
+    println!("Fox table coded: {displacements:?}");
     // The nonlinear blend halfway between walk and run, over the cycle in steps of 1/1024.
     let bytes = aligned_copy(&bytes);
     let pack = Pack::from_bytes(&bytes).unwrap();

@@ -47,12 +47,14 @@ pub struct RuntimeMemory {
     /// A `Controller` (a lone `ClipPlayer` needs `clip_player_state`).
     pub controller_state: usize,
     pub clip_player_state: usize,
-    /// Caller scratch for coded clips (as `scratch_bytes`).
+    /// Caller scratch for coded clips and the decoded displacement bases (as `scratch_bytes`).
     pub scratch: usize,
     /// The output buffer and the one for the motion a transition leaves (12 bytes per vertex each).
     pub vertex_buffers: usize,
     /// Pack bytes one controller frame reads at most in steady playback.
     pub touched_per_frame: usize,
+    /// Scratch bytes of decoded displacement modes one controller frame reads at most.
+    pub displacement_bytes_per_frame: usize,
 }
 
 impl From<surfpack_runtime::Footprint> for RuntimeMemory {
@@ -64,6 +66,7 @@ impl From<surfpack_runtime::Footprint> for RuntimeMemory {
             scratch: f.scratch_bytes,
             vertex_buffers: f.vertex_buffer_bytes,
             touched_per_frame: f.touched_per_frame,
+            displacement_bytes_per_frame: f.displacement_bytes_per_frame,
         }
     }
 }

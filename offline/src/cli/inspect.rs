@@ -48,7 +48,10 @@ fn print_text(d: &PackDescription) {
         "  runtime  {} bytes besides the pack: controller state {} (a clip player {}), scratch {}, vertex buffers {}",
         m.total, m.controller_state, m.clip_player_state, m.scratch, m.vertex_buffers
     );
-    println!("           reads at most {} pack bytes per frame", m.touched_per_frame);
+    println!(
+        "           reads at most {} pack bytes per frame, and {} bytes of decoded displacement modes from scratch",
+        m.touched_per_frame, m.displacement_bytes_per_frame
+    );
     println!("  triangles {}", d.triangle_count);
     match d.source_vertex_count {
         Some(n) => {

@@ -46,6 +46,12 @@ pub struct DisplacementSummary {
 /// hybrid error is re-measured with the coded table).
 pub const TABLE_CODING_FRACTION: f32 = 0.05;
 
+/// Fraction of a bridge's seamless tolerance its coding may take. Format 5 truncated each
+/// bridge's own SVD at the whole tolerance; the whole is kept: at half, the Fox pack grew from
+/// 224 to 239 KB and the transition smoothness figures of `tests/motion.rs` and
+/// `tests/motion_fox.rs` did not change (0.0869 m, 5.31 units/frame^2; 9.43 -> 9.34).
+pub const BRIDGE_CODING_FRACTION: f32 = 1.0;
+
 /// A table or bridge as coded: its basis, the decoded rows and their largest error (absolute).
 struct CodedBlock {
     basis: usize,
@@ -73,7 +79,15 @@ fn code_displacements(
         }]);
     }
     if !bridges.is_empty() {
-        groups.push(bridges.iter().map(|(_, b)| b.clone()).collect());
+        groups.push(
+            bridges
+                .iter()
+                .map(|(_, b)| RawBlock {
+                    rows: b.rows.clone(),
+                    tolerance: BRIDGE_CODING_FRACTION * b.tolerance,
+                })
+                .collect(),
+        );
     }
     let mut bases = Vec::new();
     let mut blocks = Vec::new();
