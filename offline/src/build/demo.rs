@@ -196,11 +196,12 @@ impl fmt::Display for DemoReport {
             match &space.corrections {
                 Some(t) => writeln!(
                     f,
-                    ", corrections {} per cell x {} keys ({:.1} MB), error {:.1e} of the diagonal (linear {:.1e})",
+                    ", corrections {} per cell x {} keys ({} bytes of weights), error {:.3e} of the diagonal as coded ({:.3e} before coding; linear {:.1e})",
                     t.samples_per_cell,
                     t.phase_keys,
-                    t.bytes as f64 / 1e6,
+                    t.bytes,
                     t.max_error,
+                    t.uncoded_error,
                     t.max_linear_error
                 )?,
                 None => writeln!(f, ", linear")?,
@@ -213,6 +214,13 @@ impl fmt::Display for DemoReport {
             self.motion.pairs.len(),
             self.motion.bridges.len()
         )?;
+        if let Some(d) = &self.motion.displacements {
+            writeln!(
+                f,
+                "  displacement bases of {:?} modes: {} bytes of modes, {} bytes of weights",
+                d.ranks, d.mode_bytes, d.weight_bytes
+            )?;
+        }
         writeln!(
             f,
             "{} bytes, largest quantization error {:.2} mm, built in {:.2} s",

@@ -118,11 +118,12 @@ pub fn run(args: Args) -> Result<()> {
             println!("  at the sources       {}", sources.join(", "));
             if let Some(c) = &s.corrections {
                 println!(
-                    "  corrections          {} per cell x {} phase keys, {} bytes; hybrid error {:.2e} (weights {:.1e}, phase {:.1e}, random {:.1e}; linear {:.2e}) of the diagonal{}",
+                    "  corrections          {} per cell x {} phase keys, {} bytes of weights; hybrid error {:.3e} as coded, {:.3e} before (weights {:.1e}, phase {:.1e}, random {:.1e}; linear {:.2e}) of the diagonal{}",
                     c.samples_per_cell,
                     c.phase_keys,
                     c.bytes,
                     c.max_error,
+                    c.uncoded_error,
                     c.probe_errors[0],
                     c.probe_errors[1],
                     c.probe_errors[2],
@@ -149,16 +150,21 @@ pub fn run(args: Args) -> Result<()> {
                 );
             }
             if !m.bridges.is_empty() {
-                let ranks = m.bridges.iter().map(|b| b.rank);
-                let (lo, hi) = (ranks.clone().min().unwrap_or(0), ranks.max().unwrap_or(0));
+                let rank = m.bridges.iter().map(|b| b.rank).max().unwrap_or(0);
                 let error = m.bridges.iter().map(|b| b.max_error).fold(0.0f32, f32::max);
                 let edit = m.bridges.iter().map(|b| b.largest_edit).fold(0.0f32, f32::max);
                 println!(
-                    "seamless variants: {} over {} frames, {lo}..{hi} modes each, largest edit {edit:.3e}, largest stored error {error:.3e}",
+                    "seamless variants: {} over {} frames on one basis of {rank} modes, largest edit {edit:.3e}, largest coded error {error:.3e}",
                     m.bridges.len(),
                     m.bridges[0].frames
                 );
             }
+        }
+        if let Some(d) = &m.displacements {
+            println!(
+                "displacement bases: {:?} modes, {} bytes of modes, {} bytes of weights, largest coded error {:.3e}",
+                d.ranks, d.mode_bytes, d.weight_bytes, d.max_error
+            );
         }
         println!();
     }
