@@ -464,11 +464,11 @@ fn a_reader_following_the_spec_decodes_displacements() {
         .map(|i| (i as i32 * 37 % 23) - 11 + if i == 7 { 9000 } else { 0 })
         .collect();
     let table_weights: Vec<i32> = (0..6).flat_map(|r| [r * 3 - 4, 100 - r]).collect();
-    let (b0, s0) = code_displacements(2, &[0.25, 0.5], 0.125, &modes0, &[table_weights.clone()]);
+    let (b0, s0) = code_displacements(2, &[0.25, 0.5], 0.125, &modes0, std::slice::from_ref(&table_weights));
     // Basis 1: one mode, a bridge of 3 frames.
     let modes1: Vec<i32> = (0..n3).map(|i| i as i32 - 7).collect();
     let bridge_weights = vec![8, 4, 1];
-    let (b1, s1) = code_displacements(1, &[0.01], 1.0, &modes1, &[bridge_weights.clone()]);
+    let (b1, s1) = code_displacements(1, &[0.01], 1.0, &modes1, std::slice::from_ref(&bridge_weights));
     let space = ParametricSpace {
         name: "s".into(),
         sources: vec![0, 0],

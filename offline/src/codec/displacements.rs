@@ -298,7 +298,9 @@ mod tests {
         let shape = |c: usize, k: f32| ((c as f32 * 0.037 * k).sin() + 0.3 * (c as f32 * 0.011).cos()) * 0.05;
         let table = block(40, n3, 2e-4, |i, c| {
             let (s, k) = ((i / 8) as f32 / 4.0, (i % 8) as f32 / 8.0);
-            s * (1.0 - s) * (shape(c, 1.0) * (6.28 * k).cos() + shape(c, 2.0) * (6.28 * k).sin())
+            s * (1.0 - s)
+                * (shape(c, 1.0) * (std::f32::consts::TAU * k).cos()
+                    + shape(c, 2.0) * (std::f32::consts::TAU * k).sin())
         });
         let bridge = block(11, n3, 5e-5, |k, c| (1.0 - k as f32 / 11.0).powi(2) * shape(c, 3.0));
         let coded = code_blocks(&[table.clone(), bridge.clone()], n3).unwrap();
