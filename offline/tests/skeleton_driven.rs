@@ -192,3 +192,83 @@ fn a_rig_that_does_not_fit_and_bad_clips_are_refused_by_name() {
     let e = format!("{:#}", Bvh::load(&path).unwrap_err());
     assert!(e.contains("cut.bvh") && e.contains("unexpected end of file"), "{e}");
 }
+
+/// The pose-space corrective (an addition to the paper, `drive/pose_corrective.rs`) learned from
+/// the performer's walk, jump and idle with their skeleton poses, judged on its run, which it was
+/// never learned from (faster, with deeper knee and elbow bends), driven from the run as a BVH
+/// clip: `learned` (eq. 7 toward the corrected skinning) beats plain skinning, the old `learned`
+/// and keeps the knees and elbows fuller than skinning. Needs no ../shared data.
+#[test]
+fn corrected_learned_beats_skinning_on_a_held_out_clip() {
+    use surfpack_offline::drive::{PoseCorrective, DEFAULT_RIDGE};
+    let p = performer();
+    let rig = p.rig().unwrap();
+    let options = CaptureOptions::default();
+    let learned_from = [
+        ("walk", Motion::Gait { speed: 1.4 }),
+        ("jump", Motion::Jump { height: 0.4 }),
+        ("idle", Motion::Idle),
+    ];
+    let library: Vec<_> = learned_from
+        .iter()
+        .map(|(name, m)| (p.capture(name, m, &options), p.capture_poses(m, options.fps)))
+        .collect();
+    let old = CapturedSpace::learn(
+        &rig,
+        library.iter().flat_map(|(s, _)| s.frames.iter().map(|f| f.as_slice())),
+        0.95,
+    )
+    .unwrap();
+    let corrective = PoseCorrective::learn(
+        &rig,
+        library
+            .iter()
+            .flat_map(|(s, poses)| s.frames.iter().map(|f| f.as_slice()).zip(poses.iter().cloned())),
+        DEFAULT_RIDGE,
+    )
+    .unwrap();
+    assert_eq!(
+        corrective.example_count,
+        library.iter().map(|(s, _)| s.frames.len()).sum::<usize>()
+    );
+    let new = old.clone().with_corrective(corrective);
+    let run = Bvh::parse(&p.motion_bvh(&Motion::Gait { speed: 3.0 }, 30.0)).unwrap();
+    let truth = p.capture_bvh("truth", &run, &options).unwrap();
+    let samples = retarget(&run, &[], &rig.skeleton, &rig.roles, 30.0).unwrap().samples;
+    let poses: Vec<_> = samples.iter().map(root_relative).collect();
+    let constraints = select_constraints(&rig, &ConstraintRule::default());
+    let all: Vec<usize> = (0..p.vertex_count()).collect();
+    let body: Vec<usize> = (0..p.vertex_count())
+        .filter(|&v| p.secondary.garment[v] < 0.5)
+        .collect();
+    let measure = |label: &str, deform: Deform, space: &CapturedSpace| {
+        let driver = SkeletonDriver::new(&rig, deform, Some(space), &constraints, DEFAULT_CONSTRAINT_WEIGHT).unwrap();
+        let clip = driver.clip("driven", &samples, 30.0).unwrap();
+        let row = Row {
+            body: driven_errors(p, &truth, &clip, &poses, &body),
+            all: driven_errors(p, &truth, &clip, &poses, &all),
+        };
+        eprintln!(
+            "held-out run {label:14}: body RMS {:.3}% max {:.2}% | all RMS {:.3}% | knee/elbow volume loss {:.1}% ({} bent)",
+            100.0 * row.body.rms,
+            100.0 * row.body.max,
+            100.0 * row.all.rms,
+            100.0 * row.all.volume_loss,
+            row.all.bent_samples
+        );
+        row
+    };
+    let lbs = measure("lbs", Deform::Lbs, &old);
+    let learned_old = measure("learned (old)", Deform::Learned, &old);
+    let corrected = measure("lbs-corrective", Deform::LbsCorrective, &new);
+    let learned = measure("learned (new)", Deform::Learned, &new);
+    assert!(lbs.all.bent_samples > 10, "the run bends knees and elbows");
+    assert!(learned.body.rms < 0.7 * lbs.body.rms, "body RMS");
+    assert!(
+        learned.body.rms < learned_old.body.rms,
+        "body RMS against the old learned"
+    );
+    assert!(learned.body.max < lbs.body.max, "body max");
+    assert!(learned.all.volume_loss < 0.7 * lbs.all.volume_loss, "knee/elbow volume");
+    assert!(corrected.body.rms < lbs.body.rms, "the corrective alone");
+}

@@ -6,10 +6,14 @@
 
 pub mod constraints;
 pub mod local_basis;
+pub mod pose_corrective;
 pub mod skeleton_driver;
 pub mod skinned_frames;
 pub mod spec;
 pub mod stage;
 
 pub use constraints::{select_constraints, ConstraintRule};
-pub use skeleton_driver::{root_relative, CapturedSpace, Deform, SkeletonDriver, DEFAULT_CONSTRAINT_WEIGHT};
+pub use pose_corrective::{fit_pose, PoseCorrective, DEFAULT_RIDGE};
+pub use skeleton_driver::{
+    root_relative, CapturedSpace, Deform, SkeletonDriver, DEFAULT_CONSTRAINT_WEIGHT, DEFAULT_DATA_WEIGHT,
+};

@@ -15,6 +15,7 @@ use std::sync::Arc;
 use glam::{DQuat, DVec3};
 
 use super::local_basis::LocalFrameBasis;
+use super::pose_corrective::PoseCorrective;
 use super::skinned_frames::SkinnedFrameSolver;
 use crate::character::{RootKey, Sequence};
 use crate::edit::basis::{BasisError, LearnedBasis};
@@ -39,14 +40,20 @@ pub enum Deform {
     LearnedSkinned,
     /// Plain Laplacian editing toward the constraints (eq. 4, with rotation updates).
     Laplacian,
-    /// Linear blend skinning alone.
+    /// Linear blend skinning alone (the baseline: no learning).
     Lbs,
+    /// Skinning with the captured clips' pose-space corrective ([`super::pose_corrective`]), no
+    /// eq. 7: what the corrective alone does.
+    LbsCorrective,
 }
 
 impl Deform {
     /// Whether the method uses the captured clips' learned space.
     pub fn learns(self) -> bool {
-        matches!(self, Deform::Learned | Deform::LearnedWorld | Deform::LearnedSkinned)
+        matches!(
+            self,
+            Deform::Learned | Deform::LearnedWorld | Deform::LearnedSkinned | Deform::LbsCorrective
+        )
     }
 
     /// The manifest's name of the method.
@@ -57,12 +64,18 @@ impl Deform {
             Deform::LearnedSkinned => "learned-skinned",
             Deform::Laplacian => "laplacian",
             Deform::Lbs => "lbs",
+            Deform::LbsCorrective => "lbs-corrective",
         }
     }
 }
 
 /// Default weight of the constraint vertices (the diagonal of Wc).
 pub const DEFAULT_CONSTRAINT_WEIGHT: f64 = 10.0;
+
+/// Default weight of the corrected-skinning data term of `learned` (every vertex that is not a
+/// constraint), a tenth of the constraints': chosen by leaving one captured clip out
+/// (`examples/skeleton_corrective.rs`), not on the MoCap clips judged.
+pub const DEFAULT_DATA_WEIGHT: f64 = 1.0;
 
 /// The learned spaces of a character's captured clips relative to the rig's reference mesh.
 #[derive(Debug, Clone)]
@@ -71,6 +84,12 @@ pub struct CapturedSpace {
     pub world: Arc<LearnedBasis>,
     /// In per-vertex local frames.
     pub local: LocalFrameBasis,
+    /// The pose-dependent shape skinning lacks, learned from the same frames and their skeleton
+    /// poses (an addition to the paper); `learned` and `lbs-corrective` skin with it when present.
+    pub corrective: Option<PoseCorrective>,
+    /// Weight of the corrected-skinning data term on the vertices that are not constraints
+    /// (with a corrective; [`DEFAULT_DATA_WEIGHT`]).
+    pub data_weight: f64,
 }
 
 impl CapturedSpace {
@@ -88,7 +107,17 @@ impl CapturedSpace {
                 variance,
             )?),
             local: LocalFrameBasis::learn(&rig.reference, &rig.triangles, examples, variance)?,
+            corrective: None,
+            data_weight: DEFAULT_DATA_WEIGHT,
         })
+    }
+
+    /// The space with `corrective`.
+    pub fn with_corrective(self, corrective: PoseCorrective) -> Self {
+        CapturedSpace {
+            corrective: Some(corrective),
+            ..self
+        }
     }
 }
 
@@ -103,11 +132,18 @@ enum Solver {
     Lbs,
 }
 
+/// How the driver skins: plainly, or with the learned pose corrective.
+enum Skinning {
+    Plain,
+    Corrected(Box<PoseCorrective>),
+}
+
 /// A factored skeleton-driven deformer for one rig, method and constraint set.
 pub struct SkeletonDriver<'a> {
     rig: &'a Rig,
     constraints: Vec<usize>,
     solver: Solver,
+    skinning: Skinning,
 }
 
 impl<'a> SkeletonDriver<'a> {
@@ -121,9 +157,30 @@ impl<'a> SkeletonDriver<'a> {
         weight: f64,
     ) -> Result<Self, EditError> {
         let no_space = || EditError::Singular("learned deformation needs the captured clips' space".into());
-        let constraints = Constraints::new(constraint_vertices, weight, &[], weight);
+        // With the corrective, `learned` also pulls every other vertex toward the corrected
+        // skinning (a data term of weight `data_weight`, an addition to the paper): eq. 7 toward
+        // the constraints alone cannot know the shape around the joints, which the corrective
+        // learned from the captures does.
+        let data_weight = space
+            .filter(|s| deform == Deform::Learned && s.corrective.is_some())
+            .map_or(0.0, |s| s.data_weight);
+        let others: Vec<usize> = if data_weight > 0.0 {
+            let set: std::collections::HashSet<usize> = constraint_vertices.iter().copied().collect();
+            (0..rig.reference.len()).filter(|v| !set.contains(v)).collect()
+        } else {
+            Vec::new()
+        };
+        let constraints = Constraints::new(constraint_vertices, weight, &others, data_weight);
+        let corrected = || -> Result<Skinning, EditError> {
+            let corrective = space.ok_or_else(no_space)?.corrective.clone();
+            Ok(corrective.map_or(Skinning::Plain, |c| Skinning::Corrected(Box::new(c))))
+        };
+        let skinning = match deform {
+            Deform::Learned | Deform::LbsCorrective => corrected()?,
+            _ => Skinning::Plain,
+        };
         let solver = match deform {
-            Deform::Lbs => Solver::Lbs,
+            Deform::Lbs | Deform::LbsCorrective => Solver::Lbs,
             Deform::Laplacian => Solver::Laplacian(Box::new(LaplacianEditor::new(
                 &rig.reference,
                 &rig.triangles,
@@ -153,6 +210,7 @@ impl<'a> SkeletonDriver<'a> {
             rig,
             constraints: constraints.vertices,
             solver,
+            skinning,
         })
     }
 
@@ -163,7 +221,10 @@ impl<'a> SkeletonDriver<'a> {
 
     /// The mesh in `pose` (same coordinates as the pose).
     pub fn frame(&self, pose: &Pose) -> Result<Vec<DVec3>, EditError> {
-        let skinned = self.rig.skin(pose);
+        let skinned = match &self.skinning {
+            Skinning::Plain => self.rig.skin(pose),
+            Skinning::Corrected(c) => c.skin(self.rig, pose),
+        };
         let targets: Vec<DVec3> = self.constraints.iter().map(|&v| skinned[v]).collect();
         match &self.solver {
             Solver::Lbs => Ok(skinned),

@@ -28,6 +28,15 @@ impl Performer {
         self.skeleton.to_bvh_motion(&poses, 1.0 / fps)
     }
 
+    /// The skeleton poses of the frames [`Performer::capture`] gives for `motion` at `fps`, each
+    /// relative to its frame's root as the captured frames are: what a capture studio's skeleton
+    /// tracking would record alongside the surfaces.
+    pub fn capture_poses(&self, motion: &super::Motion, fps: f64) -> Vec<crate::rig::Pose> {
+        (0..motion.frame_count(&self.skeleton, fps))
+            .map(|f| crate::drive::root_relative(&motion.sample(&self.skeleton, fps, f as f64 / fps)))
+            .collect()
+    }
+
     /// A rig of the rest mesh from [`rig_bvh`](Self::rig_bvh), as a user would make it: read
     /// back from the BVH text, bone-heat weights on the rest mesh (knowing nothing of the coat
     /// tail, the pose-dependent shape or the dynamics).
