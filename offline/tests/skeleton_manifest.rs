@@ -26,8 +26,8 @@ fn hop() -> Motion {
     Motion::Jump { height: 0.15 }
 }
 
-/// `surfpack performer`'s files in `dir`: rest.obj, rig.bvh, walk/ and jump/ (world space), and
-/// hop.bvh, MoCap of the hop.
+/// `surfpack performer`'s files in `dir`: rest.obj, rig.bvh, walk/ and jump/ (world space) with
+/// walk.bvh and jump.bvh (their poses), and hop.bvh, MoCap of the hop.
 fn write_performer(dir: &Path) {
     let p = performer();
     let rest: Vec<[f32; 3]> = p.mesh.positions.iter().map(|v| v.as_vec3().to_array()).collect();
@@ -51,6 +51,9 @@ fn write_performer(dir: &Path) {
         write_obj_frames(&character, seq, &dir.join(&seq.name), &|f| format!("{f:04}.obj")).unwrap();
     }
     std::fs::write(dir.join("hop.bvh"), p.motion_bvh(&hop(), 30.0)).unwrap();
+    // The captures' skeleton tracks, for `[rig] poses`.
+    std::fs::write(dir.join("walk.bvh"), p.motion_bvh(&Motion::Gait { speed: 1.4 }, 30.0)).unwrap();
+    std::fs::write(dir.join("jump.bvh"), p.motion_bvh(&Motion::Jump { height: 0.4 }, 30.0)).unwrap();
 }
 
 fn manifest(deform: &str) -> String {
@@ -266,4 +269,64 @@ fn a_rig_with_only_skeleton_driven_clips_needs_no_captures_unless_it_learns() {
         build(dir.path(), &text.replace("laplacian", "learned"), &out).unwrap_err()
     );
     assert!(e.contains("learns from the captured clips"), "{e}");
+}
+
+/// `[rig] poses`: the captures' skeleton tracks teach the pose corrective (an addition to the
+/// paper, docs/SKELETON.md); `learned` then skins with it and beats itself without it, and
+/// skinning; poses naming no captured clip, or not frame for frame, are refused by name.
+#[test]
+fn captured_poses_in_the_manifest_teach_the_pose_corrective() {
+    let dir = tempfile::tempdir().unwrap();
+    write_performer(dir.path());
+    let d = dir.path();
+    let truth = performer()
+        .capture_bvh(
+            "hop",
+            &Bvh::load(&d.join("hop.bvh")).unwrap(),
+            &CaptureOptions::default(),
+        )
+        .unwrap();
+    let with_poses = |deform: &str| {
+        manifest(deform).replace(
+            "weights = \"bone-heat\"\n",
+            "weights = \"bone-heat\"\nposes = { walk = \"walk.bvh\", jump = \"jump.bvh\" }\n",
+        )
+    };
+    let mut errors = Vec::new();
+    for (label, text) in [
+        ("lbs", manifest("lbs")),
+        ("learned without poses", manifest("learned")),
+        ("lbs-corrective", with_poses("lbs-corrective")),
+        ("learned with poses", with_poses("learned")),
+    ] {
+        let out = d.join("p.pack");
+        let summary = build(d, &text, &out).unwrap();
+        let driven = summary.driven.as_ref().unwrap();
+        let captured: usize = summary.clips.iter().filter(|c| c.name != "hop").map(|c| c.frames).sum();
+        let expected = if text.contains("poses =") { captured } else { 0 };
+        assert_eq!(driven.corrective_frames, expected, "{label}");
+        let error = rms_error(&truth.frames, &decoded(&out, 1));
+        eprintln!("hop, {label}: RMS {:.3}% of the diagonal", 100.0 * error);
+        errors.push(error);
+    }
+    assert!(errors[3] < errors[1], "{errors:?}");
+    assert!(errors[3] < 0.85 * errors[0], "{errors:?}");
+    assert!(errors[2] < errors[0], "{errors:?}");
+    // Refused by name.
+    let out = d.join("p.pack");
+    let e = format!(
+        "{:#}",
+        build(d, &with_poses("learned").replace("walk = ", "sprint = "), &out).unwrap_err()
+    );
+    assert!(e.contains("poses.sprint") && e.contains("no captured"), "{e}");
+    let e = format!(
+        "{:#}",
+        build(d, &with_poses("learned").replace("\"walk.bvh\"", "\"hop.bvh\""), &out).unwrap_err()
+    );
+    assert!(
+        e.contains("poses.walk 'hop.bvh'") && e.contains("frame for frame"),
+        "{e}"
+    );
+    let e = format!("{:#}", build(d, &manifest("lbs-corrective"), &out).unwrap_err());
+    assert!(e.contains("clip 'hop'") && e.contains("[rig] poses"), "{e}");
 }

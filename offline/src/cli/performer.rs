@@ -29,8 +29,8 @@ pub struct Args {
 const OWN: [&str; 4] = ["walk", "run", "jump", "idle"];
 
 /// Writes OUT/rest.obj (the reference mesh), OUT/rig.bvh (the skeleton in the mesh's
-/// coordinates, rest pose as frame 0), OUT/{walk,run,jump,idle}/NNNN.obj (world space, 30 fps)
-/// and per --bvh OUT/NAME/NNNN.obj and OUT/NAME.bvh (a copy of the clip).
+/// coordinates, rest pose as frame 0), OUT/{walk,run,jump,idle}/NNNN.obj (world space, 30 fps),
+/// OUT/{walk,run,jump,idle}.bvh (their skeleton poses, frame for frame) and per --bvh OUT/NAME/NNNN.obj and OUT/NAME.bvh (a copy of the clip).
 pub fn run(args: Args) -> Result<()> {
     if args.bvh.len() != args.name.len() {
         bail!(
@@ -93,6 +93,12 @@ pub fn run(args: Args) -> Result<()> {
         .zip(&motions)
         .map(|(name, motion)| performer.capture(name, motion, &options))
         .collect();
+    // Each capture's skeleton track, frame for frame: `[rig] poses` of a manifest.
+    for (name, motion) in OWN.iter().zip(&motions) {
+        let path = args.out.join(format!("{name}.bvh"));
+        std::fs::write(&path, performer.motion_bvh(motion, options.fps))
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
     for ((bvh, name), path) in clips.iter().zip(&args.name).zip(&args.bvh) {
         let seq = performer
             .capture_bvh(name, bvh, &options)

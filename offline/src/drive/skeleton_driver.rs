@@ -270,19 +270,14 @@ impl<'a> SkeletonDriver<'a> {
 
 /// The sample's pose in its root's space (what a clip stores).
 pub fn root_relative(sample: &MotionSample) -> Pose {
-    let to_root = DQuat::from_rotation_y(-sample.root_yaw);
+    relative_to_root(&sample.pose, sample.root_translation, sample.root_yaw)
+}
+
+/// `pose` in the space of a root at `translation` with heading `yaw`.
+pub fn relative_to_root(pose: &Pose, translation: DVec3, yaw: f64) -> Pose {
+    let to_root = DQuat::from_rotation_y(-yaw);
     Pose {
-        rotations: sample
-            .pose
-            .rotations
-            .iter()
-            .map(|&q| (to_root * q).normalize())
-            .collect(),
-        positions: sample
-            .pose
-            .positions
-            .iter()
-            .map(|&p| to_root * (p - sample.root_translation))
-            .collect(),
+        rotations: pose.rotations.iter().map(|&q| (to_root * q).normalize()).collect(),
+        positions: pose.positions.iter().map(|&p| to_root * (p - translation)).collect(),
     }
 }

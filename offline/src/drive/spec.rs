@@ -9,6 +9,7 @@
 //! weights = "bone-heat"                     # the only kind so far
 //! map = { "Hip" = "hips" }                  # optional: skeleton joint -> humanoid role
 //! variance = 0.95                           # optional: of the captured clips' space kept
+//! poses = { walk = "perf/walk.bvh" }         # optional: a captured clip's skeleton track
 //! constraints = { fraction = 0.15, min_weight = 0.9, bone_margin = 0.2, weight = 10.0 }  # optional
 //!
 //! [[clip]]
@@ -45,6 +46,10 @@ pub struct RigSection {
     pub variance: Option<f64>,
     #[serde(default)]
     pub constraints: ConstraintSpec,
+    /// Captured clip name -> a BVH of the skeleton's poses during that capture, frame for frame
+    /// (the capture's skeleton tracking): the pose corrective learns from these clips.
+    #[serde(default)]
+    pub poses: BTreeMap<String, String>,
 }
 
 /// The reference mesh: an OBJ file, or one frame of a captured clip.
@@ -179,6 +184,13 @@ impl RigSection {
         if let Some(w) = c.weight {
             if !(w.is_finite() && w > 0.0) {
                 return bad(format!("constraints weight = {w} must be a positive number"));
+            }
+        }
+        if let Some(names) = captured {
+            if let Some(clip) = self.poses.keys().find(|c| !names.contains(c)) {
+                return bad(format!(
+                    "poses.{clip}: no captured [[clip]] (OBJ or glTF) has that name"
+                ));
             }
         }
         if let (ReferenceSpec::Clip { clip, .. }, Some(names)) = (&self.reference, captured) {

@@ -12,7 +12,8 @@ use std::time::Instant;
 use glam::DVec3;
 
 use super::constraints::select_constraints;
-use super::skeleton_driver::{CapturedSpace, Deform, SkeletonDriver};
+use super::pose_corrective::{PoseCorrective, DEFAULT_RIDGE};
+use super::skeleton_driver::{relative_to_root, CapturedSpace, Deform, SkeletonDriver};
 use super::spec::{BvhSource, ReferenceSpec, RigSection};
 use crate::character::{Character, Sequence};
 use crate::error::{Context, Error, Result};
@@ -55,6 +56,8 @@ pub struct DriveSummary {
     pub constraints: usize,
     /// Components of the learned space (0 when no clip uses it).
     pub components: usize,
+    /// Captured frames the pose corrective learned from (0: no `[rig] poses`, no corrective).
+    pub corrective_frames: usize,
     pub clips: Vec<DrivenSummary>,
 }
 
@@ -163,10 +166,28 @@ pub fn drive_clips(
             space.local.basis.len()
         ));
         progress.finish();
+        let space = if section.poses.is_empty() {
+            space
+        } else {
+            progress.stage("corrective", 1);
+            let corrective = learn_corrective(section, character, &rig, resolve)?;
+            progress.step(&format!("{} frames with poses", corrective.example_count));
+            progress.finish();
+            space.with_corrective(corrective)
+        };
         Some(space)
     } else {
         None
     };
+    if let Some(job) = jobs
+        .iter()
+        .find(|j| j.deform == Deform::LbsCorrective && space.as_ref().is_none_or(|s| s.corrective.is_none()))
+    {
+        return Err(Error::invalid(format!(
+            "{}: deform = \"lbs-corrective\" learns from captured clips with their skeleton poses; name them in [rig] poses = {{ clip = \"clip.bvh\" }}",
+            job.label
+        )));
+    }
     let constraints = select_constraints(&rig, &section.rule());
     if constraints.is_empty() {
         return Err(Error::inconsistent(
@@ -215,7 +236,58 @@ pub fn drive_clips(
         DriveSummary {
             constraints: constraints.len(),
             components: space.as_ref().map_or(0, |s| s.local.basis.len()),
+            corrective_frames: space
+                .as_ref()
+                .and_then(|s| s.corrective.as_ref())
+                .map_or(0, |c| c.example_count),
             clips,
         },
     ))
+}
+
+/// The pose corrective of the captured clips named in `[rig] poses`, each frame paired with the
+/// pose of its BVH (retargeted onto the rig at the clip's rate; in the clip's root space when the
+/// clip stores root motion, else world space as the frames are).
+fn learn_corrective(
+    section: &RigSection,
+    character: &Character,
+    rig: &Rig,
+    resolve: &dyn Fn(&str) -> PathBuf,
+) -> Result<PoseCorrective> {
+    let mut pairs: Vec<(&[[f32; 3]], crate::rig::Pose)> = Vec::new();
+    for (clip, written) in &section.poses {
+        let label = format!("[rig] poses.{clip} '{written}'");
+        let seq = character
+            .sequence(clip)
+            .ok_or_else(|| Error::invalid(format!("{label}: no captured clip is called '{clip}'")))?;
+        let bvh = Bvh::load(&resolve(written)).with_context(|| label.clone())?;
+        let samples = retarget(&bvh, &[], &rig.skeleton, &rig.roles, seq.fps as f64)
+            .map_err(Error::from)
+            .with_context(|| label.clone())?
+            .samples;
+        if samples.len() != seq.frames.len() {
+            return Err(Error::inconsistent(format!(
+                "{label}: {} frames at {} fps, but the clip has {} frames (the poses must be the capture's, frame for frame)",
+                samples.len(),
+                seq.fps,
+                seq.frames.len()
+            )));
+        }
+        for (f, (frame, sample)) in seq.frames.iter().zip(samples).enumerate() {
+            let pose = match seq.root_motion.as_ref().and_then(|keys| keys.get(f)) {
+                Some(k) => {
+                    let t = DVec3::new(
+                        k.translation[0] as f64,
+                        k.translation[1] as f64,
+                        k.translation[2] as f64,
+                    );
+                    relative_to_root(&sample.pose, t, k.yaw as f64)
+                }
+                None => sample.pose,
+            };
+            pairs.push((frame.as_slice(), pose));
+        }
+    }
+    PoseCorrective::learn(rig, pairs, DEFAULT_RIDGE)
+        .map_err(|e| Error::solve(format!("learning the pose corrective of [rig] poses: {e}")))
 }
