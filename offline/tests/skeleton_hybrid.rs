@@ -55,6 +55,8 @@ fn character(dir: &std::path::Path) -> Character {
         map: Default::default(),
         variance: None,
         constraints: Default::default(),
+        // No skeleton tracks: the transitions' figures are those of eq. 7 toward skinning.
+        poses: Default::default(),
     };
     let job = DriveJob {
         label: "hop".into(),
