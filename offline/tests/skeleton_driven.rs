@@ -16,15 +16,18 @@ fn performer() -> &'static Performer {
     P.get_or_init(|| Performer::new(2000).unwrap())
 }
 
-/// The captured library: walk, run, jump, idle.
-fn captures(p: &Performer) -> Vec<surfpack_offline::Sequence> {
+/// The captured library: walk, run, jump, idle, each with its skeleton poses.
+fn captures(p: &Performer) -> Vec<(surfpack_offline::Sequence, Vec<surfpack_offline::rig::Pose>)> {
     let options = CaptureOptions::default();
-    vec![
-        p.capture("walk", &Motion::Gait { speed: 1.4 }, &options),
-        p.capture("run", &Motion::Gait { speed: 3.0 }, &options),
-        p.capture("jump", &Motion::Jump { height: 0.4 }, &options),
-        p.capture("idle", &Motion::Idle, &options),
+    [
+        ("walk", Motion::Gait { speed: 1.4 }),
+        ("run", Motion::Gait { speed: 3.0 }),
+        ("jump", Motion::Jump { height: 0.4 }),
+        ("idle", Motion::Idle),
     ]
+    .iter()
+    .map(|(name, m)| (p.capture(name, m, &options), p.capture_poses(m, options.fps)))
+    .collect()
 }
 
 /// Errors of one method on one clip: over the body (coat tail excluded) and over all vertices.
@@ -44,10 +47,21 @@ fn learned_deformation_on_clips_never_captured() {
     let library = captures(p);
     let space = CapturedSpace::learn(
         &rig,
-        library.iter().flat_map(|s| s.frames.iter().map(|f| f.as_slice())),
+        library.iter().flat_map(|(s, _)| s.frames.iter().map(|f| f.as_slice())),
         0.95,
     )
     .unwrap();
+    // With the pose corrective of the captures (an addition to the paper).
+    let corrected = space.clone().with_corrective(
+        surfpack_offline::drive::PoseCorrective::learn(
+            &rig,
+            library
+                .iter()
+                .flat_map(|(s, poses)| s.frames.iter().map(|f| f.as_slice()).zip(poses.iter().cloned())),
+            surfpack_offline::drive::DEFAULT_RIDGE,
+        )
+        .unwrap(),
+    );
     let constraints = select_constraints(&rig, &ConstraintRule::default());
     eprintln!(
         "{} vertices, local basis of {} components, world basis of {}, {} constraints",
@@ -66,11 +80,13 @@ fn learned_deformation_on_clips_never_captured() {
         .filter(|&v| p.secondary.garment[v] < 0.5)
         .collect();
     let methods = [
-        Deform::Lbs,
-        Deform::Laplacian,
-        Deform::LearnedWorld,
-        Deform::Learned,
-        Deform::LearnedSkinned,
+        ("lbs", Deform::Lbs, &space),
+        ("laplacian", Deform::Laplacian, &space),
+        ("learned-world", Deform::LearnedWorld, &space),
+        ("learned (old)", Deform::Learned, &space),
+        ("learned-skinned", Deform::LearnedSkinned, &space),
+        ("lbs-corrective", Deform::LbsCorrective, &corrected),
+        ("learned (new)", Deform::Learned, &corrected),
     ];
     // Two walks (near the captured gaits), a kick and a hop (far from them); two conventions.
     for (file, far_from_captures) in [
@@ -84,10 +100,10 @@ fn learned_deformation_on_clips_never_captured() {
         let retargeted = retarget(&bvh, &[], &rig.skeleton, &rig.roles, 30.0).unwrap();
         let poses: Vec<_> = retargeted.samples.iter().map(root_relative).collect();
         let mut rows = Vec::new();
-        for deform in methods {
+        for (label, deform, space) in methods {
             let started = std::time::Instant::now();
             let driver =
-                SkeletonDriver::new(&rig, deform, Some(&space), &constraints, DEFAULT_CONSTRAINT_WEIGHT).unwrap();
+                SkeletonDriver::new(&rig, deform, Some(space), &constraints, DEFAULT_CONSTRAINT_WEIGHT).unwrap();
             let factored = started.elapsed();
             let clip = driver.clip("driven", &retargeted.samples, 30.0).unwrap();
             assert_eq!(clip.frames.len(), truth.frames.len(), "{file}");
@@ -97,8 +113,7 @@ fn learned_deformation_on_clips_never_captured() {
                 all: driven_errors(p, &truth, &clip, &poses, &all),
             };
             eprintln!(
-                "{file} {:13}: body RMS {:.3}% max {:.2}% | all RMS {:.3}% max {:.2}% of the diagonal | knee/elbow volume loss {:.1}% ({} bent) | factor {:?}, {:?}/frame",
-                deform.name(),
+                "{file} {label:15}: body RMS {:.3}% max {:.2}% | all RMS {:.3}% max {:.2}% of the diagonal | knee/elbow volume loss {:.1}% ({} bent) | factor {:?}, {:?}/frame",
                 100.0 * row.body.rms,
                 100.0 * row.body.max,
                 100.0 * row.all.rms,
@@ -110,9 +125,18 @@ fn learned_deformation_on_clips_never_captured() {
             );
             rows.push(row);
         }
-        let [lbs, laplacian, world, learned] = [&rows[0], &rows[1], &rows[2], &rows[3]];
-        // Learned editing in local frames beats plain Laplacian editing and the world-oriented
-        // learned space everywhere (measured at 2,036 vertices: body RMS 0.73% to 1.27% against
+        let [lbs, laplacian, world, learned, new] = [&rows[0], &rows[1], &rows[2], &rows[3], &rows[6]];
+        // With the pose corrective, learned is the lowest of all (measured at 2,036 vertices:
+        // body RMS 0.32% to 0.56% against skinning's 0.56% to 1.44%), its largest error too,
+        // and it loses less volume at the knees and elbows than skinning (0.8% to 13.2% against
+        // 14.5% to 27.8%).
+        for (other, row) in rows.iter().enumerate().filter(|(i, _)| *i != 6) {
+            assert!(new.body.rms < row.body.rms, "{file}: against method {other}");
+        }
+        assert!(new.body.max < lbs.body.max, "{file}");
+        assert!(new.all.volume_loss < 0.7 * lbs.all.volume_loss, "{file}");
+        // Without it, learned editing in local frames beats plain Laplacian editing and the
+        // world-oriented learned space everywhere (measured at 2,036 vertices: body RMS 0.73% to 1.27% against
         // 1.33% to 1.77% and 1.32% to 2.11%).
         assert!(learned.body.rms < 0.9 * laplacian.body.rms, "{file}");
         assert!(learned.body.rms < 0.9 * world.body.rms, "{file}");
