@@ -333,6 +333,9 @@ fn performer_writes_a_rig_its_captures_and_the_ground_truth_of_a_bvh_clip() {
         let count = std::fs::read_dir(out.join(clip)).unwrap().count();
         assert_eq!(count, frames, "{clip}");
         assert!(out.join(clip).join("0000.obj").is_file());
+        // Its skeleton track, frame for frame (for [rig] poses).
+        let track = Bvh::load(&out.join(format!("{clip}.bvh"))).unwrap();
+        assert_eq!(track.frame_count(), frames, "{clip}.bvh");
     }
     // rig.bvh and rest.obj make a rig that fits (its skeleton in the mesh's coordinates).
     let bvh = Bvh::load(&out.join("rig.bvh")).unwrap();

@@ -79,8 +79,16 @@ pub fn run(args: Args) -> Result<()> {
     println!("{:<24} {:>12}", "bytes", r.bytes);
     if let Some(d) = &summary.driven {
         println!();
+        let corrective = if d.corrective_frames > 0 {
+            format!(
+                ", pose corrective of {} captured frames with poses",
+                d.corrective_frames
+            )
+        } else {
+            String::new()
+        };
         println!(
-            "skeleton-driven: {} constraints, learned space of {} components",
+            "skeleton-driven: {} constraints, learned space of {} components{corrective}",
             d.constraints, d.components
         );
         for c in &d.clips {
