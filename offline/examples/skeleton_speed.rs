@@ -11,7 +11,8 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use surfpack_offline::drive::{
-    root_relative, select_constraints, CapturedSpace, ConstraintRule, Deform, SkeletonDriver,
+    root_relative, select_constraints, CapturedSpace, ConstraintRule, Deform, PoseCorrective, SkeletonDriver,
+    DEFAULT_RIDGE,
 };
 use surfpack_offline::edit::laplacian_edit::{ConstrainedSystem, Constraints, SystemKind};
 use surfpack_offline::edit::learned_edit::LearnedEditor;
@@ -46,12 +47,32 @@ fn main() {
         )
         .unwrap();
         let learn = ms(t);
+        // The pose corrective of the same captures with their skeleton poses.
+        let t = Instant::now();
+        let motions = [
+            Motion::Gait { speed: 1.4 },
+            Motion::Gait { speed: 3.0 },
+            Motion::Jump { height: 0.4 },
+            Motion::Idle,
+        ];
+        let poses: Vec<_> = motions.iter().flat_map(|m| p.capture_poses(m, options.fps)).collect();
+        let corrective = PoseCorrective::learn(
+            &rig,
+            library
+                .iter()
+                .flat_map(|s| s.frames.iter().map(|f| f.as_slice()))
+                .zip(poses),
+            DEFAULT_RIDGE,
+        )
+        .unwrap();
+        let learn_corrective = ms(t);
+        let corrected = space.clone().with_corrective(corrective);
         let constraints = select_constraints(&rig, &ConstraintRule::default());
         let bvh = Bvh::parse(&p.motion_bvh(&Motion::Jump { height: 0.25 }, 30.0)).unwrap();
         let samples = retarget(&bvh, &[], &rig.skeleton, &rig.roles, 30.0).unwrap().samples;
         let samples = &samples[..samples.len().min(30)];
         println!(
-            "{} vertices ({} requested), {} constraints, local space of {} components (learned from {} frames in {learn:.0} ms); set-up {:.1} s",
+            "{} vertices ({} requested), {} constraints, local space of {} components (learned from {} frames in {learn:.0} ms), pose corrective in {learn_corrective:.0} ms; set-up {:.1} s",
             rig.reference.len(),
             target,
             constraints.len(),
@@ -59,23 +80,22 @@ fn main() {
             library.iter().map(|s| s.frames.len()).sum::<usize>(),
             started.elapsed().as_secs_f64()
         );
-        for deform in [
-            Deform::Lbs,
-            Deform::Laplacian,
-            Deform::LearnedWorld,
-            Deform::Learned,
-            Deform::LearnedSkinned,
+        for (label, deform, space) in [
+            ("lbs", Deform::Lbs, &space),
+            ("laplacian", Deform::Laplacian, &space),
+            ("learned-world", Deform::LearnedWorld, &space),
+            ("learned, no poses", Deform::Learned, &space),
+            ("learned-skinned", Deform::LearnedSkinned, &space),
+            ("lbs-corrective", Deform::LbsCorrective, &corrected),
+            ("learned, poses", Deform::Learned, &corrected),
         ] {
             let t = Instant::now();
-            let driver = SkeletonDriver::new(&rig, deform, Some(&space), &constraints, 10.0).unwrap();
+            let driver = SkeletonDriver::new(&rig, deform, Some(space), &constraints, 10.0).unwrap();
             let factor = ms(t);
             let t = Instant::now();
             let clip = driver.clip("hop", samples, 30.0).unwrap();
             let per_frame = ms(t) / clip.frames.len() as f64;
-            println!(
-                "  {:13} factor once {factor:8.1} ms, then {per_frame:8.2} ms per frame",
-                deform.name()
-            );
+            println!("  {label:17} factor once {factor:8.1} ms, then {per_frame:8.2} ms per frame");
         }
         // The learned method's per-frame steps, as SkeletonDriver::frame runs them.
         let cons = Constraints::new(&constraints, 10.0, &[], 10.0);
