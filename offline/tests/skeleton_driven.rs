@@ -296,3 +296,83 @@ fn corrected_learned_beats_skinning_on_a_held_out_clip() {
     assert!(learned.all.volume_loss < 0.7 * lbs.all.volume_loss, "knee/elbow volume");
     assert!(corrected.body.rms < lbs.body.rms, "the corrective alone");
 }
+
+/// The corrective on made-up captures whose only shape beyond skinning is known: frames that
+/// are plain skinning teach it nothing, and a bulge at the left knee that grows with the knee's
+/// bend (linear in `R - I`, as the corrective models it) is learned from the walk and the run and
+/// given back on the jump's poses, never learned from. Bad input is an error, not a panic.
+#[test]
+fn the_corrective_learns_what_skinning_lacks_and_nothing_else() {
+    use surfpack_offline::drive::{PoseCorrective, DEFAULT_RIDGE};
+    let p = performer();
+    let rig = p.rig().unwrap();
+    let poses = |m: Motion| p.capture_poses(&m, 30.0);
+    let learned_from: Vec<_> = [poses(Motion::Gait { speed: 1.4 }), poses(Motion::Gait { speed: 3.0 })].concat();
+    let judged = poses(Motion::Jump { height: 0.4 });
+    let f32s = |x: Vec<glam::DVec3>| -> Vec<[f32; 3]> { x.iter().map(|v| v.as_vec3().to_array()).collect() };
+    let learn = |frames: &[Vec<[f32; 3]>]| {
+        PoseCorrective::learn(
+            &rig,
+            frames.iter().map(|f| f.as_slice()).zip(learned_from.iter().cloned()),
+            DEFAULT_RIDGE,
+        )
+    };
+    // Plain skinning: no correction anywhere.
+    let skinned: Vec<_> = learned_from.iter().map(|q| f32s(rig.skin(q))).collect();
+    let nothing = learn(&skinned).unwrap();
+    for pose in &judged {
+        let largest = nothing
+            .offsets(&rig, pose)
+            .iter()
+            .map(|d| d.length())
+            .fold(0.0, f64::max);
+        assert!(largest < 1e-5, "{largest}");
+    }
+    // A bulge of 5 cm per unit of -trace(R_knee - I) (1 at 60 degrees of bend) around the knee.
+    let knee = rig.skeleton.index("lower_leg_l").unwrap();
+    let thigh = rig.skeleton.index("upper_leg_l").unwrap();
+    let centre = rig.skeleton.joints[knee].rest;
+    let near: Vec<usize> = (0..rig.reference.len())
+        .filter(|&v| rig.weights.weight(v, knee) > 0.2 && rig.weights.weight(v, thigh) > 0.2)
+        .collect();
+    assert!(near.len() > 20, "{} vertices around the knee", near.len());
+    let bulged = |pose: &surfpack_offline::rig::Pose| {
+        let local = rig.skeleton.local_rotations(pose)[knee];
+        let bend = 3.0
+            - glam::DMat3::from_quat(local)
+                .to_cols_array()
+                .iter()
+                .step_by(4)
+                .sum::<f64>();
+        let mut rest = rig.reference.clone();
+        for &v in &near {
+            rest[v] += (rig.reference[v] - centre).normalize() * 0.05 * bend;
+        }
+        rig.weights.skin(&rig.skeleton, &rest, pose)
+    };
+    let frames: Vec<_> = learned_from.iter().map(|q| f32s(bulged(q))).collect();
+    let corrective = learn(&frames).unwrap();
+    let (mut worst, mut largest) = (0.0f64, 0.0f64);
+    for pose in &judged {
+        let truth = bulged(pose);
+        let plain = rig.skin(pose);
+        let ours = corrective.skin(&rig, pose);
+        for &v in &near {
+            worst = worst.max(ours[v].distance(truth[v]));
+            largest = largest.max(plain[v].distance(truth[v]));
+        }
+    }
+    eprintln!("knee bulge on the jump: skinning misses by up to {largest:.4} m, the corrective by {worst:.4} m");
+    assert!(largest > 0.02, "the jump bends the knee: {largest}");
+    assert!(worst < 0.1 * largest, "{worst} against {largest}");
+    // Bad input.
+    let short = vec![[0.0f32; 3]; 10];
+    let e = PoseCorrective::learn(&rig, [(short.as_slice(), judged[0].clone())], DEFAULT_RIDGE).unwrap_err();
+    assert!(e.to_string().contains("has 10 vertices"), "{e}");
+    let none: [(&[[f32; 3]], surfpack_offline::rig::Pose); 0] = [];
+    assert!(PoseCorrective::learn(&rig, none, DEFAULT_RIDGE).is_err());
+    assert!(
+        learn(&frames).is_ok()
+            && PoseCorrective::learn(&rig, [(frames[0].as_slice(), learned_from[0].clone())], 0.0).is_err()
+    );
+}
