@@ -232,6 +232,15 @@ mod tests {
         );
         let e = rig.check(Some(&["run".to_string()])).unwrap_err().to_string();
         assert!(e.contains("no captured [[clip]]"), "{e}");
+        // The captures' skeleton tracks.
+        let rig: RigSection = toml::from_str(
+            "reference = { obj = \"rest.obj\" }\nskeleton = { bvh = \"rig.bvh\" }\nposes = { walk = \"walk.bvh\" }\n",
+        )
+        .unwrap();
+        assert_eq!(rig.poses.get("walk").map(String::as_str), Some("walk.bvh"));
+        rig.check(Some(&["walk".to_string()])).unwrap();
+        let e = rig.check(Some(&["run".to_string()])).unwrap_err().to_string();
+        assert!(e.contains("poses.walk") && e.contains("no captured [[clip]]"), "{e}");
     }
 
     #[test]
