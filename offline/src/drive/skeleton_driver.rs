@@ -5,7 +5,11 @@
 //! learned from the character's captured clips (reference = the rig's reference mesh), in
 //! per-vertex local frames ([`super::local_basis`]); for `learned-world`, eq. 7 with the space as
 //! the paper learns it, in world orientation; for `laplacian`, plain Laplacian editing (eq. 4
-//! with rotation updates) toward the same targets. The constraint set is fixed for a clip, so the
+//! with rotation updates) toward the same targets. With a pose corrective in the space (learned
+//! from the captures and their skeleton poses, [`super::pose_corrective`], an addition to the
+//! paper), `learned` skins with it instead: its targets, its one-ring rotations and a data term
+//! on every other vertex come from the corrected skinning; `lbs-corrective` is that skinning
+//! alone; `lbs` stays plain skinning, the baseline. The constraint set is fixed for a clip, so the
 //! sparse system is factored once ([`SkeletonDriver::new`]; for `learned-world` the Woodbury
 //! terms too); per frame `learned` recomputes only its rank-l Woodbury terms (3l solves with the
 //! factor), then every method costs one solve.
@@ -29,7 +33,8 @@ use crate::rig::Rig;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Deform {
-    /// Eq. 7 in the learned space of the captured clips, in per-vertex local frames.
+    /// Eq. 7 in the learned space of the captured clips, in per-vertex local frames; toward the
+    /// corrected skinning when the space has a pose corrective.
     #[default]
     Learned,
     /// Eq. 7 in the learned space as the paper builds it (world orientation).
