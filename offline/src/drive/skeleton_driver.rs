@@ -16,7 +16,7 @@
 
 use std::sync::Arc;
 
-use glam::{DQuat, DVec3};
+use glam::DVec3;
 
 use super::local_basis::LocalFrameBasis;
 use super::pose_corrective::PoseCorrective;
@@ -26,6 +26,7 @@ use crate::edit::basis::{BasisError, LearnedBasis};
 use crate::edit::laplacian_edit::{ConstrainedSystem, Constraints, EditError, LaplacianEditor, SystemKind};
 use crate::edit::learned_edit::LearnedEditor;
 use crate::geometry::laplacian;
+pub use crate::rig::skeleton::relative_to_root;
 use crate::rig::skeleton::{MotionSample, Pose};
 use crate::rig::Rig;
 
@@ -276,13 +277,4 @@ impl<'a> SkeletonDriver<'a> {
 /// The sample's pose in its root's space (what a clip stores).
 pub fn root_relative(sample: &MotionSample) -> Pose {
     relative_to_root(&sample.pose, sample.root_translation, sample.root_yaw)
-}
-
-/// `pose` in the space of a root at `translation` with heading `yaw`.
-pub fn relative_to_root(pose: &Pose, translation: DVec3, yaw: f64) -> Pose {
-    let to_root = DQuat::from_rotation_y(-yaw);
-    Pose {
-        rotations: pose.rotations.iter().map(|&q| (to_root * q).normalize()).collect(),
-        positions: pose.positions.iter().map(|&p| to_root * (p - translation)).collect(),
-    }
 }

@@ -33,7 +33,10 @@ impl Performer {
     /// tracking would record alongside the surfaces.
     pub fn capture_poses(&self, motion: &super::Motion, fps: f64) -> Vec<crate::rig::Pose> {
         (0..motion.frame_count(&self.skeleton, fps))
-            .map(|f| crate::drive::root_relative(&motion.sample(&self.skeleton, fps, f as f64 / fps)))
+            .map(|f| {
+                let s = motion.sample(&self.skeleton, fps, f as f64 / fps);
+                crate::rig::skeleton::relative_to_root(&s.pose, s.root_translation, s.root_yaw)
+            })
             .collect()
     }
 

@@ -64,6 +64,15 @@ pub struct MotionSample {
     pub root_yaw: f64,
 }
 
+/// `pose` in the space of a root at `translation` with heading `yaw`.
+pub fn relative_to_root(pose: &Pose, translation: DVec3, yaw: f64) -> Pose {
+    let to_root = DQuat::from_rotation_y(-yaw);
+    Pose {
+        rotations: pose.rotations.iter().map(|&q| (to_root * q).normalize()).collect(),
+        positions: pose.positions.iter().map(|&p| to_root * (p - translation)).collect(),
+    }
+}
+
 impl RigSkeleton {
     pub fn len(&self) -> usize {
         self.joints.len()
