@@ -11,6 +11,7 @@ use crate::camera::{smooth_towards, OrbitCamera};
 use crate::hud;
 use crate::input::{action_for, Action, Input, BINDINGS};
 use crate::raster::{Ground, Rasterizer, Shading};
+use crate::surface::Surface;
 use glam::{Mat4, Quat, Vec3};
 use std::collections::VecDeque;
 use std::fmt::Write as _;
@@ -167,6 +168,9 @@ pub struct App<'p> {
     notice: Option<String>,
     hud_lines: [String; HUD_LINES],
     hud_used: usize,
+    /// The pack's render layout with its colours and decoded texture, when it has one to
+    /// colour with; `None` draws the plain albedo.
+    surface: Option<Surface>,
 }
 
 /// How far (on the ground, per axis) the character may get from the render origin before it
@@ -229,6 +233,13 @@ impl<'p> App<'p> {
             min = min.min(Vec3::from_array(lo));
             max = max.max(Vec3::from_array(hi));
         }
+        let (surface, notice) = match pack.render() {
+            Some(render) => Surface::open(render),
+            None => (None, None),
+        };
+        if let Some(notice) = &notice {
+            eprintln!("pack '{}': {notice}", pack.name());
+        }
         let mut app = App {
             pack,
             triangles: pack.triangles().collect(),
@@ -253,10 +264,11 @@ impl<'p> App<'p> {
             },
             shading: Shading::default(),
             quit: false,
-            notice: None,
+            notice,
             // Room for the longest lines, so the HUD does not allocate frame after frame.
             hud_lines: std::array::from_fn(|_| String::with_capacity(HUD_LINE_CAPACITY)),
             hud_used: 0,
+            surface,
         };
         app.sample_positions();
         app.reset_camera();
@@ -265,6 +277,11 @@ impl<'p> App<'p> {
 
     pub fn pack(&self) -> &Pack<'p> {
         &self.pack
+    }
+
+    /// The render layout being drawn (colours, texture), if the pack has one to colour with.
+    pub fn surface(&self) -> Option<&Surface> {
+        self.surface.as_ref()
     }
 
     /// The clip player, for a pack of plain clips.
@@ -753,15 +770,28 @@ impl<'p> App<'p> {
             let spread = Vec3::new(hi.x - lo.x, 0.0, hi.z - lo.z).length();
             image.draw_shadow(&view_proj, ground.center, (spread * 0.45).max(size * 0.15));
         }
-        image.draw_mesh(
-            &view_proj,
-            &placement_matrix(self.model_root()),
-            &self.positions,
-            &self.normals,
-            &self.triangles,
-            &self.shading,
-            self.view.wireframe,
-        );
+        let model = placement_matrix(self.model_root());
+        match &self.surface {
+            Some(surface) => image.draw_surface(
+                &view_proj,
+                &model,
+                &self.positions,
+                &self.normals,
+                &self.triangles,
+                surface,
+                &self.shading,
+                self.view.wireframe,
+            ),
+            None => image.draw_mesh(
+                &view_proj,
+                &model,
+                &self.positions,
+                &self.normals,
+                &self.triangles,
+                &self.shading,
+                self.view.wireframe,
+            ),
+        }
         let t3 = Instant::now();
         StageTimes {
             sample: t1 - t0,

@@ -6,7 +6,7 @@
 //! sheet), [`window`] (minifb), [`app`] (the player state and its frame, over the runtime's
 //! motion controller or clip player), [`demo`] (the demo pack), [`shapes`] (known meshes for
 //! tests), [`kiosk`] (looping and attract-mode scripts, watching the pack file),
-//! [`antialias`] (supersampled edges).
+//! [`antialias`] (supersampled edges), [`surface`] (vertex colours and the base-colour texture).
 #![forbid(unsafe_code)]
 
 pub mod antialias;
@@ -21,6 +21,7 @@ pub mod raster;
 pub mod record;
 pub mod script;
 pub mod shapes;
+pub mod surface;
 pub mod window;
 
 pub use app::App;

@@ -6,6 +6,7 @@
 //! per pixel. All buffers are sized once ([`Rasterizer::new`], [`Rasterizer::reserve_vertices`]);
 //! drawing a frame allocates nothing.
 
+use crate::surface::Surface;
 use glam::{Mat4, Vec3, Vec4};
 
 /// Colours are `0x00RRGGBB`, the layout minifb presents.
@@ -37,21 +38,80 @@ impl Default for Shading {
     }
 }
 
-/// A vertex after projection: screen position (pixels, y down), depth in 0..1 and one
-/// interpolated attribute (light intensity, or blob opacity).
+/// What the rasterizer interpolates over a triangle: one `f32` (light intensity, or blob
+/// opacity, interpolated affinely in screen space as the plain path always has) or a
+/// surface's [`Attributes`] (perspective-correct).
+trait Varying: Copy {
+    /// The value a fraction `t` of the way to `to` (near-plane clipping, in clip space).
+    fn lerp(self, to: Self, t: f32) -> Self;
+    /// The value the screen interpolates, for a vertex at `1 / w = inv_w`.
+    fn project(self, inv_w: f32) -> Self;
+    fn scale(self, s: f32) -> Self;
+    /// `w[0] * a + w[1] * b + w[2] * c`.
+    fn blend(a: Self, b: Self, c: Self, w: &[f32; 3]) -> Self;
+}
+
+impl Varying for f32 {
+    #[inline]
+    fn lerp(self, to: f32, t: f32) -> f32 {
+        self + (to - self) * t
+    }
+    #[inline]
+    fn project(self, _: f32) -> f32 {
+        self
+    }
+    #[inline]
+    fn scale(self, s: f32) -> f32 {
+        self * s
+    }
+    #[inline]
+    fn blend(a: f32, b: f32, c: f32, w: &[f32; 3]) -> f32 {
+        w[0] * a + w[1] * b + w[2] * c
+    }
+}
+
+/// A surface vertex's attributes: light, linear RGB, texture coordinate and `q`, all divided
+/// by `w` once projected ([`Varying::project`]) so that screen-space interpolation followed
+/// by a division by the interpolated `q = 1 / w` is perspective-correct.
 #[derive(Debug, Clone, Copy)]
-struct ScreenVertex {
+pub(crate) struct Attributes([f32; ATTRIBUTES]);
+
+const ATTRIBUTES: usize = 7;
+
+impl Varying for Attributes {
+    #[inline]
+    fn lerp(self, to: Attributes, t: f32) -> Attributes {
+        Attributes(core::array::from_fn(|i| self.0[i] + (to.0[i] - self.0[i]) * t))
+    }
+    #[inline]
+    fn project(self, inv_w: f32) -> Attributes {
+        self.scale(inv_w)
+    }
+    #[inline]
+    fn scale(self, s: f32) -> Attributes {
+        Attributes(self.0.map(|v| v * s))
+    }
+    #[inline]
+    fn blend(a: Attributes, b: Attributes, c: Attributes, w: &[f32; 3]) -> Attributes {
+        Attributes(core::array::from_fn(|i| w[0] * a.0[i] + w[1] * b.0[i] + w[2] * c.0[i]))
+    }
+}
+
+/// A vertex after projection: screen position (pixels, y down), depth in 0..1 and its
+/// interpolated attribute.
+#[derive(Debug, Clone, Copy)]
+struct ScreenVertex<A = f32> {
     x: f32,
     y: f32,
     z: f32,
-    a: f32,
+    a: A,
 }
 
 /// A vertex in clip space with its attribute, before the perspective divide.
 #[derive(Debug, Clone, Copy)]
-struct ClipVertex {
+struct ClipVertex<A = f32> {
     p: Vec4,
-    a: f32,
+    a: A,
 }
 
 /// Which way a triangle has to face to be drawn.
@@ -172,17 +232,7 @@ impl Rasterizer {
         shading: &Shading,
         wireframe: bool,
     ) {
-        assert_eq!(positions.len(), normals.len(), "one normal per position");
-        self.reserve_vertices(positions.len());
-        let mvp = *view_proj * *model;
-        // The light in model space, so normals need no transform (model is rigid).
-        let to_light = model.inverse().transform_vector3(shading.to_light).normalize_or_zero();
-        let diffuse = 1.0 - shading.ambient;
-        for (i, (p, n)) in positions.iter().zip(normals).enumerate() {
-            self.clip[i] = mvp * Vec4::new(p[0], p[1], p[2], 1.0);
-            let lambert = Vec3::from_array(*n).dot(to_light).max(0.0);
-            self.light[i] = shading.ambient + diffuse * lambert;
-        }
+        self.project_vertices(view_proj, model, positions, normals, shading);
         // One colour per intensity level, so a pixel costs one multiply and a lookup.
         let albedo = shading.albedo.map(|c| c.clamp(0.0, 1.0) * 255.0);
         let mut palette = [0 as Rgb; 256];
@@ -200,19 +250,93 @@ impl Rasterizer {
             });
         }
         if wireframe {
-            for t in triangles {
-                let [a, b, c] = t.map(|v| self.clip[v as usize]);
-                // Only the edges of visible faces; skip any triangle crossing the near plane.
-                if a.z < 0.0 || b.z < 0.0 || c.z < 0.0 {
-                    continue;
+            self.draw_wireframe(triangles);
+        }
+    }
+
+    /// Clip-space positions and light intensities (ambient + Lambert) of the mesh's vertices.
+    fn project_vertices(
+        &mut self,
+        view_proj: &Mat4,
+        model: &Mat4,
+        positions: &[[f32; 3]],
+        normals: &[[f32; 3]],
+        shading: &Shading,
+    ) {
+        assert_eq!(positions.len(), normals.len(), "one normal per position");
+        self.reserve_vertices(positions.len());
+        let mvp = *view_proj * *model;
+        // The light in model space, so normals need no transform (model is rigid).
+        let to_light = model.inverse().transform_vector3(shading.to_light).normalize_or_zero();
+        let diffuse = 1.0 - shading.ambient;
+        for (i, (p, n)) in positions.iter().zip(normals).enumerate() {
+            self.clip[i] = mvp * Vec4::new(p[0], p[1], p[2], 1.0);
+            let lambert = Vec3::from_array(*n).dot(to_light).max(0.0);
+            self.light[i] = shading.ambient + diffuse * lambert;
+        }
+    }
+
+    /// Draws a mesh with its render layout (issue 15): like [`Rasterizer::draw_mesh`], but
+    /// each pixel is the perspective-correct interpolation of the render vertices' linear
+    /// colours (times the base colour), times the texture sampled at the interpolated texture
+    /// coordinate when there is one, times the Gouraud light, encoded to sRGB. `positions`,
+    /// `normals` and `triangles` are the welded mesh (smooth normals across UV seams, and the
+    /// wireframe); `shading.albedo` is not used.
+    #[allow(clippy::too_many_arguments)]
+    pub fn draw_surface(
+        &mut self,
+        view_proj: &Mat4,
+        model: &Mat4,
+        positions: &[[f32; 3]],
+        normals: &[[f32; 3]],
+        triangles: &[[u32; 3]],
+        surface: &Surface,
+        shading: &Shading,
+        wireframe: bool,
+    ) {
+        self.project_vertices(view_proj, model, positions, normals, shading);
+        let has_uvs = !surface.uvs.is_empty();
+        for t in &surface.triangles {
+            let corners = t.map(|r| {
+                let r = r as usize;
+                let v = surface.position[r] as usize;
+                let [cr, cg, cb] = surface.colors[r];
+                let [u, w] = if has_uvs { surface.uvs[r] } else { [0.0; 2] };
+                ClipVertex {
+                    p: self.clip[v],
+                    a: Attributes([self.light[v], cr, cg, cb, u, w, 1.0]),
                 }
-                let [sa, sb, sc] = [a, b, c].map(|p| self.to_screen(ClipVertex { p, a: 0.0 }));
-                if signed_area(&sa, &sb, &sc) >= 0.0 {
-                    continue;
+            });
+            self.fill_clipped(corners, Facing::Front, |color, depth, z, a: Attributes| {
+                if z < *depth {
+                    *depth = z;
+                    let [light, r, g, b, u, v, q] = a.0;
+                    let inv_q = 1.0 / q;
+                    let albedo = surface.albedo([r * inv_q, g * inv_q, b * inv_q], [u * inv_q, v * inv_q]);
+                    let l = light * inv_q;
+                    *color = surface.encode(albedo.map(|c| c * l));
                 }
-                for (u, v) in [(sa, sb), (sb, sc), (sc, sa)] {
-                    self.screen_line(u, v, WIRE_COLOR, 2e-4);
-                }
+            });
+        }
+        if wireframe {
+            self.draw_wireframe(triangles);
+        }
+    }
+
+    /// The edges of the front faces, over what is drawn.
+    fn draw_wireframe(&mut self, triangles: &[[u32; 3]]) {
+        for t in triangles {
+            let [a, b, c] = t.map(|v| self.clip[v as usize]);
+            // Only the edges of visible faces; skip any triangle crossing the near plane.
+            if a.z < 0.0 || b.z < 0.0 || c.z < 0.0 {
+                continue;
+            }
+            let [sa, sb, sc] = [a, b, c].map(|p| self.to_screen(ClipVertex { p, a: 0.0 }));
+            if signed_area(&sa, &sb, &sc) >= 0.0 {
+                continue;
+            }
+            for (u, v) in [(sa, sb), (sb, sc), (sc, sa)] {
+                self.screen_line(u, v, WIRE_COLOR, 2e-4);
             }
         }
     }
@@ -312,18 +436,23 @@ impl Rasterizer {
         }
     }
 
-    fn to_screen(&self, v: ClipVertex) -> ScreenVertex {
+    fn to_screen<A: Varying>(&self, v: ClipVertex<A>) -> ScreenVertex<A> {
         let inv_w = 1.0 / v.p.w;
         ScreenVertex {
             x: (v.p.x * inv_w * 0.5 + 0.5) * self.width as f32,
             y: (0.5 - v.p.y * inv_w * 0.5) * self.height as f32,
             z: v.p.z * inv_w,
-            a: v.a,
+            a: v.a.project(inv_w),
         }
     }
 
     /// Clips a clip-space triangle against the near plane (z >= 0), then fills what remains.
-    fn fill_clipped<F: FnMut(&mut Rgb, &mut f32, f32, f32)>(&mut self, tri: [ClipVertex; 3], facing: Facing, shade: F) {
+    fn fill_clipped<A: Varying, F: FnMut(&mut Rgb, &mut f32, f32, A)>(
+        &mut self,
+        tri: [ClipVertex<A>; 3],
+        facing: Facing,
+        shade: F,
+    ) {
         let inside = tri.map(|v| v.p.z >= 0.0);
         if inside == [true; 3] {
             let [a, b, c] = tri.map(|v| self.to_screen(v));
@@ -346,7 +475,7 @@ impl Rasterizer {
                 let t = cur.p.z / (cur.p.z - next.p.z);
                 poly[n] = ClipVertex {
                     p: cur.p + (next.p - cur.p) * t,
-                    a: cur.a + (next.a - cur.a) * t,
+                    a: cur.a.lerp(next.a, t),
                 };
                 n += 1;
             }
@@ -360,11 +489,11 @@ impl Rasterizer {
 
     /// Fills one screen-space triangle. `shade(color, depth, z, attribute)` decides what a
     /// covered pixel becomes (and does its own depth test).
-    fn fill<F: FnMut(&mut Rgb, &mut f32, f32, f32)>(
+    fn fill<A: Varying, F: FnMut(&mut Rgb, &mut f32, f32, A)>(
         &mut self,
-        a: ScreenVertex,
-        b: ScreenVertex,
-        c: ScreenVertex,
+        a: ScreenVertex<A>,
+        b: ScreenVertex<A>,
+        c: ScreenVertex<A>,
         facing: Facing,
         mut shade: F,
     ) {
@@ -391,8 +520,9 @@ impl Rasterizer {
         }
         let (x0, x1, y0, y1) = (min_x as usize, max_x as usize, min_y as usize, max_y as usize);
         // Edge function of edge (p, q) at point s: positive on the inside.
-        let edge =
-            |p: &ScreenVertex, q: &ScreenVertex, sx: f32, sy: f32| (q.x - p.x) * (sy - p.y) - (q.y - p.y) * (sx - p.x);
+        let edge = |p: &ScreenVertex<A>, q: &ScreenVertex<A>, sx: f32, sy: f32| {
+            (q.x - p.x) * (sy - p.y) - (q.y - p.y) * (sx - p.x)
+        };
         let (px, py) = (x0 as f32 + 0.5, y0 as f32 + 0.5);
         // w0 weighs a (edge b->c), w1 weighs b (edge c->a), w2 weighs c (edge a->b).
         let mut row = [edge(&b, &c, px, py), edge(&c, &a, px, py), edge(&a, &b, px, py)];
@@ -400,7 +530,7 @@ impl Rasterizer {
         let dy = [c.x - b.x, a.x - c.x, b.x - a.x];
         let inv_area = 1.0 / area;
         let (za, zb, zc) = (a.z * inv_area, b.z * inv_area, c.z * inv_area);
-        let (aa, ab, ac) = (a.a * inv_area, b.a * inv_area, c.a * inv_area);
+        let (aa, ab, ac) = (a.a.scale(inv_area), b.a.scale(inv_area), c.a.scale(inv_area));
         let (width, span_max) = (self.width, (x1 - x0) as f32);
         for y in y0..y1 {
             // Each edge function is linear along the row: solve for the pixels where all three
@@ -428,7 +558,7 @@ impl Rasterizer {
                 for (color, depth) in colors.iter_mut().zip(depths.iter_mut()) {
                     if w[0] >= 0.0 && w[1] >= 0.0 && w[2] >= 0.0 {
                         let z = w[0] * za + w[1] * zb + w[2] * zc;
-                        let attr = w[0] * aa + w[1] * ab + w[2] * ac;
+                        let attr = A::blend(aa, ab, ac, &w);
                         shade(color, depth, z, attr);
                     }
                     w[0] += dx[0];
@@ -496,7 +626,7 @@ impl Rasterizer {
 }
 
 /// Twice the signed area of a screen triangle (positive when clockwise on screen).
-fn signed_area(a: &ScreenVertex, b: &ScreenVertex, c: &ScreenVertex) -> f32 {
+fn signed_area<A>(a: &ScreenVertex<A>, b: &ScreenVertex<A>, c: &ScreenVertex<A>) -> f32 {
     (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x)
 }
 

@@ -1,0 +1,270 @@
+//! A pack's render layout made ready to draw (issue 15): per render vertex the position vertex
+//! it shows, its linear colour times the base colour and its texture coordinate, and the
+//! base-colour texture decoded once at open into texels with a linear lookup. Everything is
+//! sized here, so drawing a frame allocates nothing.
+//!
+//! Colours are linear (glTF `COLOR_0`, `baseColorFactor`), and glTF base-colour textures are
+//! sRGB-encoded (glTF 2.0 spec, section 3.9.2 "Metallic-Roughness Material"): texels are
+//! decoded to linear, multiplied with the colour and the light, and the product is encoded to
+//! sRGB for the framebuffer (IEC 61966-2-1 transfer function).
+
+use surfpack_runtime::RenderView;
+
+/// Largest texture side the player decodes (a 16384 x 16384 RGBA image is 1 GiB decoded).
+pub const MAX_TEXTURE_SIDE: u32 = 8192;
+
+/// Entries of the linear to sRGB table: 12 bits keep every 8-bit sRGB level reachable (the
+/// steepest step, near black, is 1 / 12.92 per 1/255).
+const ENCODE_LEVELS: usize = 4096;
+
+/// The base-colour image, decoded.
+pub struct Texture {
+    width: usize,
+    height: usize,
+    /// `0x00RRGGBB`, sRGB-encoded as stored, row 0 at the top (glTF `v = 0`).
+    texels: Vec<u32>,
+}
+
+impl Texture {
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// Decodes PNG bytes (any bit depth and colour type; alpha is ignored: the player draws
+    /// opaque surfaces).
+    pub fn decode_png(bytes: &[u8]) -> Result<Texture, String> {
+        let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes));
+        decoder.set_transformations(png::Transformations::normalize_to_color8());
+        let mut reader = decoder.read_info().map_err(|e| format!("not a readable PNG ({e})"))?;
+        let (w, h) = (reader.info().width, reader.info().height);
+        if w == 0 || h == 0 || w > MAX_TEXTURE_SIDE || h > MAX_TEXTURE_SIDE {
+            return Err(format!("{w}x{h} pixels (at most {MAX_TEXTURE_SIDE} a side)"));
+        }
+        let size = reader
+            .output_buffer_size()
+            .ok_or_else(|| format!("{w}x{h} pixels is too large to decode"))?;
+        let mut buf = vec![0u8; size];
+        let info = reader
+            .next_frame(&mut buf)
+            .map_err(|e| format!("the PNG's pixels do not decode ({e})"))?;
+        let channels = info.color_type.samples();
+        let (width, height) = (info.width as usize, info.height as usize);
+        let mut texels = Vec::with_capacity(width * height);
+        for row in buf.chunks(info.line_size).take(height) {
+            for px in row.chunks_exact(channels).take(width) {
+                let (r, g, b) = if channels >= 3 {
+                    (px[0], px[1], px[2])
+                } else {
+                    (px[0], px[0], px[0])
+                };
+                texels.push(crate::raster::rgb(r, g, b));
+            }
+        }
+        if texels.len() != width * height {
+            return Err(format!("the PNG holds fewer pixels than its {width}x{height}"));
+        }
+        Ok(Texture { width, height, texels })
+    }
+
+    /// Bilinear sample at `(u, v)` with wrap = repeat (glTF's default sampler), linear RGB.
+    #[inline]
+    fn sample(&self, u: f32, v: f32, to_linear: &[f32; 256]) -> [f32; 3] {
+        let (x0, tx) = floor_split(u * self.width as f32 - 0.5);
+        let (y0, ty) = floor_split(v * self.height as f32 - 0.5);
+        let (w, h) = (self.width as i64, self.height as i64);
+        let (xa, xb) = (x0.rem_euclid(w) as usize, (x0 + 1).rem_euclid(w) as usize);
+        let (ya, yb) = (y0.rem_euclid(h) as usize, (y0 + 1).rem_euclid(h) as usize);
+        let at = |x: usize, y: usize| {
+            let c = self.texels[y * self.width + x];
+            [
+                to_linear[(c >> 16) as usize & 0xff],
+                to_linear[(c >> 8) as usize & 0xff],
+                to_linear[c as usize & 0xff],
+            ]
+        };
+        let (a, b, c, d) = (at(xa, ya), at(xb, ya), at(xa, yb), at(xb, yb));
+        core::array::from_fn(|i| {
+            let top = a[i] + (b[i] - a[i]) * tx;
+            let bottom = c[i] + (d[i] - c[i]) * tx;
+            top + (bottom - top) * ty
+        })
+    }
+}
+
+/// `(floor(f), f - floor(f))` without `floorf` (a libm call without SSE4.1). Texture
+/// coordinates are at most 1e6 (`formats::read::MAX_MAGNITUDE`) times a side of at most
+/// [`MAX_TEXTURE_SIDE`], well inside `i64`; NaN gives 0.
+#[inline]
+fn floor_split(f: f32) -> (i64, f32) {
+    let i = f as i64;
+    let i = if (i as f32) > f { i - 1 } else { i };
+    (i, f - i as f32)
+}
+
+/// The render layout of a pack, ready for [`crate::raster::Rasterizer::draw_surface`].
+pub struct Surface {
+    /// Per render vertex, the position vertex it shows.
+    pub(crate) position: Vec<u32>,
+    /// Render triangles, in the pack's triangle order.
+    pub(crate) triangles: Vec<[u32; 3]>,
+    /// Per render vertex, linear RGB times the base colour (the base colour alone without
+    /// vertex colours).
+    pub(crate) colors: Vec<[f32; 3]>,
+    /// Per render vertex texture coordinates; empty without a (decoded) texture.
+    pub(crate) uvs: Vec<[f32; 2]>,
+    pub(crate) texture: Option<Texture>,
+    /// sRGB level (0..=255) to linear.
+    to_linear: [f32; 256],
+    /// Linear `0..=1` in [`ENCODE_LEVELS`] steps to an 8-bit sRGB level.
+    to_srgb: Vec<u8>,
+}
+
+/// sRGB-encoded `0..=1` to linear (IEC 61966-2-1).
+pub fn srgb_to_linear(c: f32) -> f32 {
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// Linear `0..=1` to sRGB-encoded (IEC 61966-2-1).
+pub fn linear_to_srgb(l: f32) -> f32 {
+    if l <= 0.003_130_8 {
+        l * 12.92
+    } else {
+        1.055 * l.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+impl Surface {
+    /// The surface `render` describes, and a line for the HUD when its texture could not be
+    /// decoded (the surface is then drawn with its colours and base colour only). `None` when
+    /// the layout has nothing to colour with (no colours, no texture, a white base colour):
+    /// such a pack is drawn like one without a layout.
+    pub fn open(render: RenderView<'_>) -> (Option<Surface>, Option<String>) {
+        let base = render.base_color();
+        if !render.has_colors() && render.texture().is_none() && base[..3] == [1.0; 3] {
+            return (None, None);
+        }
+        let n = render.vertex_count();
+        let position = (0..n).map(|r| render.position_of(r)).collect();
+        let colors = (0..n)
+            .map(|r| {
+                let c = render.color(r).unwrap_or([1.0; 4]);
+                [c[0] * base[0], c[1] * base[1], c[2] * base[2]]
+            })
+            .collect();
+        let (texture, notice) = match render.texture() {
+            None => (None, None),
+            Some((mime, bytes)) => {
+                let decoded = match mime {
+                    "image/png" => Texture::decode_png(bytes),
+                    other => Err(format!("{other} is not decoded by this player (PNG only)")),
+                };
+                match decoded {
+                    Ok(t) => (Some(t), None),
+                    Err(why) => (None, Some(format!("texture not drawn: {why}; showing the base colour"))),
+                }
+            }
+        };
+        let uvs = if texture.is_some() {
+            (0..n).map(|r| render.uv(r).unwrap_or([0.0; 2])).collect()
+        } else {
+            Vec::new()
+        };
+        let surface = Surface {
+            position,
+            triangles: render.triangles().collect(),
+            colors,
+            uvs,
+            texture,
+            to_linear: core::array::from_fn(|i| srgb_to_linear(i as f32 / 255.0)),
+            to_srgb: (0..ENCODE_LEVELS)
+                .map(|i| (linear_to_srgb(i as f32 / (ENCODE_LEVELS - 1) as f32) * 255.0 + 0.5) as u8)
+                .collect(),
+        };
+        (Some(surface), notice)
+    }
+
+    /// The decoded texture, if the layout has one that decoded.
+    pub fn texture(&self) -> Option<&Texture> {
+        self.texture.as_ref()
+    }
+
+    /// Number of render vertices.
+    pub fn vertex_count(&self) -> usize {
+        self.position.len()
+    }
+
+    /// The linear colour of a pixel with texture coordinate `uv` and interpolated vertex colour
+    /// `color` (the texture is sampled only when there is one).
+    #[inline]
+    pub(crate) fn albedo(&self, color: [f32; 3], uv: [f32; 2]) -> [f32; 3] {
+        match &self.texture {
+            Some(t) => {
+                let s = t.sample(uv[0], uv[1], &self.to_linear);
+                [color[0] * s[0], color[1] * s[1], color[2] * s[2]]
+            }
+            None => color,
+        }
+    }
+
+    /// Linear RGB to the framebuffer's sRGB `0x00RRGGBB`.
+    #[inline]
+    pub(crate) fn encode(&self, linear: [f32; 3]) -> crate::raster::Rgb {
+        let level = |l: f32| {
+            let i = (l.clamp(0.0, 1.0) * (ENCODE_LEVELS - 1) as f32 + 0.5) as usize;
+            self.to_srgb[i.min(ENCODE_LEVELS - 1)]
+        };
+        crate::raster::rgb(level(linear[0]), level(linear[1]), level(linear[2]))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn srgb_round_trips_every_level() {
+        for level in 0..=255u8 {
+            let l = srgb_to_linear(level as f32 / 255.0);
+            assert_eq!((linear_to_srgb(l) * 255.0 + 0.5) as u8, level);
+        }
+    }
+
+    #[test]
+    fn floor_split_floors_negative_and_positive() {
+        assert_eq!(floor_split(2.25), (2, 0.25));
+        assert_eq!(floor_split(-0.25), (-1, 0.75));
+        assert_eq!(floor_split(-3.0), (-3, 0.0));
+        assert_eq!(floor_split(f32::NAN).0, 0);
+    }
+
+    #[test]
+    fn sampling_wraps_and_blends_between_texels() {
+        // 2x1: black | white. Texel centres at u = 0.25 and 0.75; u = 0 lies half way between
+        // the last texel (wrapped) and the first.
+        let t = Texture {
+            width: 2,
+            height: 1,
+            texels: vec![0x000000, 0xffffff],
+        };
+        let lut: [f32; 256] = core::array::from_fn(|i| i as f32 / 255.0);
+        assert_eq!(t.sample(0.25, 0.5, &lut), [0.0; 3]);
+        assert_eq!(t.sample(0.75, 0.5, &lut), [1.0; 3]);
+        assert_eq!(t.sample(1.75, 0.5, &lut), [1.0; 3], "repeat");
+        assert_eq!(t.sample(-0.25, 0.5, &lut), [1.0; 3], "repeat below 0");
+        assert_eq!(t.sample(0.0, 0.5, &lut), [0.5; 3]);
+    }
+
+    #[test]
+    fn a_bad_png_is_an_error_not_a_panic() {
+        assert!(Texture::decode_png(b"not a png").is_err());
+        assert!(Texture::decode_png(&[]).is_err());
+    }
+}
