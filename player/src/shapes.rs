@@ -1,6 +1,6 @@
 //! Known meshes for tests and benchmarks (a UV sphere, a cube) and packs built from them.
 
-use surfpack_formats::{write, PackContents, Topology};
+use surfpack_formats::{write, PackContents, RenderLayout, Texture, Topology};
 
 /// A mesh: positions and counter-clockwise (outward-facing) triangles.
 #[derive(Debug, Clone, PartialEq)]
@@ -70,6 +70,72 @@ pub fn cube(half: f32) -> Mesh {
 /// Pack bytes holding `mesh` in clips that deform it over time: "pulse" (uniform breathing)
 /// and "wave" (a travelling bulge), each `frames` frames at 30 fps, looping.
 pub fn animated_pack(name: &str, mesh: &Mesh, frames: usize) -> Vec<u8> {
+    animated_pack_with(name, mesh, frames, None)
+}
+
+/// [`animated_pack`] with a render layout of one render vertex per position: colours from
+/// blue at the bottom to red at the top, texture coordinates by longitude and latitude
+/// (twice round in `u`, so the texture repeats) and `texture` (PNG bytes) when given.
+pub fn colored_pack(name: &str, mesh: &Mesh, frames: usize, texture: Option<Vec<u8>>) -> Vec<u8> {
+    let (lo, hi) = mesh
+        .positions
+        .iter()
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p[1]), hi.max(p[1]))
+        });
+    let colors = mesh
+        .positions
+        .iter()
+        .map(|p| {
+            let t = ((p[1] - lo) / (hi - lo).max(1e-6)).clamp(0.0, 1.0);
+            [t, 0.2, 1.0 - t, 1.0]
+        })
+        .collect();
+    let uvs = mesh
+        .positions
+        .iter()
+        .map(|p| {
+            let len = glam::Vec3::from_array(*p).length().max(1e-6);
+            let u = p[2].atan2(p[0]) / std::f32::consts::PI + 1.0;
+            let v = (p[1] / len).clamp(-1.0, 1.0).acos() / std::f32::consts::PI;
+            [u, v]
+        })
+        .collect();
+    let render = RenderLayout {
+        position: (0..mesh.positions.len() as u32).collect(),
+        triangles: mesh.triangles.clone(),
+        uvs: Some(uvs),
+        colors: Some(colors),
+        base_color: [1.0; 4],
+        texture: texture.map(|data| Texture {
+            mime_type: "image/png".into(),
+            data,
+        }),
+    };
+    animated_pack_with(name, mesh, frames, Some(render))
+}
+
+/// A `size` x `size` RGB PNG of `cells` x `cells` squares, light grey and dark orange.
+pub fn checker_png(size: u32, cells: u32) -> Vec<u8> {
+    let cell = (size / cells.max(1)).max(1);
+    let mut data = Vec::with_capacity((size * size * 3) as usize);
+    for y in 0..size {
+        for x in 0..size {
+            let light = ((x / cell) + (y / cell)) % 2 == 0;
+            data.extend_from_slice(if light { &[220, 220, 210] } else { &[180, 70, 20] });
+        }
+    }
+    let mut out = Vec::new();
+    let mut encoder = png::Encoder::new(&mut out, size, size);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header().expect("PNG header into memory");
+    writer.write_image_data(&data).expect("PNG data into memory");
+    writer.finish().expect("PNG end into memory");
+    out
+}
+
+fn animated_pack_with(name: &str, mesh: &Mesh, frames: usize, render: Option<RenderLayout>) -> Vec<u8> {
     let n = mesh.positions.len();
     let animate = |f: usize, wave: bool| -> Vec<[f32; 3]> {
         let phase = std::f32::consts::TAU * f as f32 / frames as f32;
@@ -100,7 +166,7 @@ pub fn animated_pack(name: &str, mesh: &Mesh, frames: usize) -> Vec<u8> {
         topology: Topology {
             vertex_count: n as u32,
             triangles: mesh.triangles.clone(),
-            render: None,
+            render,
         },
         clips,
         ..PackContents::default()

@@ -80,3 +80,26 @@ fn frames_under_the_controller_with_transitions_allocate_nothing() {
         "{blending} {pending} {events}"
     );
 }
+
+#[test]
+fn frames_of_a_coloured_textured_pack_allocate_nothing() {
+    // Vertex colours, texture coordinates and a checker texture, with the wireframe on.
+    let mesh = shapes::uv_sphere(0.6, 16, 32);
+    let bytes = shapes::colored_pack("c", &mesh, 24, Some(shapes::checker_png(64, 8)));
+    let bytes = surfpack_formats::write::aligned_copy(&bytes);
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    let mut app = App::new(pack).unwrap();
+    assert!(app.surface().and_then(|s| s.texture()).is_some(), "{:?}", app.notice());
+    app.apply(&Input::Key(Key::W));
+    let mut image = Rasterizer::new(200, 150);
+    app.render(&mut image);
+    let ((), allocations) = allocations_during(|| {
+        for _ in 0..300 {
+            app.tick(1.0 / 30.0);
+            app.apply(&Input::Orbit { yaw: 2.0, pitch: 0.1 });
+            app.render(&mut image);
+        }
+    });
+    assert_eq!(allocations, 0, "{allocations} allocations in 300 frames");
+    assert!(image.count_pixels_not(0) > 0);
+}
