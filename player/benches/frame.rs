@@ -6,6 +6,9 @@
 //! controller (locomotion space, a transition requested every 20 frames, so about a quarter of
 //! the frames blend two motions). Then the whole frame of the demo under the controller at
 //! 960x540 and 1920x1080, without anti-aliasing and with 2x2 supersampling (`--aa 2`).
+//! Last, the Khronos Fox (tests/data/Fox.glb, built in one shot) at 960x540 with its
+//! base-colour texture and without its render layout (plain albedo), to price the textured
+//! surface path (issue 15).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::time::Duration;
@@ -80,6 +83,52 @@ fn bench_sizes(c: &mut Criterion, pack_bytes: &[u8]) {
     group.finish();
 }
 
+/// The Fox with and without its texture: whole frames at 960x540, no anti-aliasing and 2x2.
+fn bench_fox(c: &mut Criterion) {
+    let dir = std::env::temp_dir().join(format!("surfpack-bench-fox-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let fox = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data/Fox.glb");
+    let out = dir.join("fox.pack");
+    let manifest = surfpack_offline::build::manifest::Manifest::for_source(&fox).expect("Fox manifest");
+    surfpack_offline::build::build_manifest(&manifest, &out, &surfpack_offline::progress::Silent).expect("Fox builds");
+    let textured = std::fs::read(&out).expect("Fox pack");
+    let _ = std::fs::remove_dir_all(&dir);
+    // The same pack without its render layout: what the player drew before issue 15.
+    let archived = surfpack_formats::validate(
+        &surfpack_formats::write::aligned_copy(&textured),
+        surfpack_formats::Checksum::Verify,
+    )
+    .map(|a| {
+        surfpack_formats::rkyv::deserialize::<surfpack_formats::PackContents, surfpack_formats::rkyv::rancor::Error>(a)
+            .expect("deserializes")
+    })
+    .expect("Fox pack validates");
+    let mut plain = archived;
+    plain.topology.render = None;
+    let plain = surfpack_formats::write::encode_pack(&plain);
+    let mut group = c.benchmark_group("fox_960x540");
+    for (name, bytes) in [("textured", &textured), ("plain", &plain)] {
+        let bytes = surfpack_formats::write::aligned_copy(bytes);
+        let pack = Pack::from_bytes(&bytes).expect("Fox pack validates");
+        let mut app = App::new(pack).expect("pack has clips");
+        assert_eq!(app.surface().and_then(|s| s.texture()).is_some(), name == "textured");
+        for factor in [1, 2] {
+            let mut target = FrameTarget::new(960, 540, factor);
+            group.bench_function(format!("{name}_aa{factor}"), |b| {
+                b.iter_custom(|iters| {
+                    let mut sum = Duration::ZERO;
+                    for _ in 0..iters {
+                        app.tick(1.0 / 60.0);
+                        sum += target.render(&mut app).total();
+                    }
+                    sum
+                })
+            });
+        }
+    }
+    group.finish();
+}
+
 fn frame(c: &mut Criterion) {
     // 2 * 100 * (51 - 1) = 10,000 triangles, 5,002 vertices.
     let mesh = shapes::uv_sphere(1.0, 51, 100);
@@ -98,6 +147,7 @@ fn frame(c: &mut Criterion) {
     let (bytes, _, _) = demo::encode_demo(&mut character).expect("demo with motion encodes");
     bench_pack(c, "demo_controller", &bytes, Some(20));
     bench_sizes(c, &bytes);
+    bench_fox(c);
 }
 
 criterion_group!(benches, frame);

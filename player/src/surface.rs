@@ -70,6 +70,39 @@ impl Texture {
         Ok(Texture { width, height, texels })
     }
 
+    /// Decodes JPEG bytes (baseline and progressive, `zune-jpeg`) to RGB.
+    pub fn decode_jpeg(bytes: &[u8]) -> Result<Texture, String> {
+        use zune_jpeg::zune_core::{colorspace::ColorSpace, options::DecoderOptions};
+        let side = MAX_TEXTURE_SIDE as usize;
+        let options = DecoderOptions::default()
+            .jpeg_set_out_colorspace(ColorSpace::RGB)
+            .set_max_width(side)
+            .set_max_height(side);
+        let mut decoder = zune_jpeg::JpegDecoder::new_with_options(std::io::Cursor::new(bytes), options);
+        let pixels = decoder.decode().map_err(|e| format!("not a readable JPEG ({e:?})"))?;
+        let info = decoder.info().ok_or("the JPEG has no frame header")?;
+        let (width, height) = (info.width as usize, info.height as usize);
+        let channels = match decoder.output_colorspace() {
+            Some(c) => c.num_components(),
+            None => 3,
+        };
+        if width == 0 || height == 0 || pixels.len() < width * height * channels || channels == 0 {
+            return Err(format!("the JPEG holds fewer pixels than its {width}x{height}"));
+        }
+        let texels = pixels
+            .chunks_exact(channels)
+            .take(width * height)
+            .map(|px| {
+                if channels >= 3 {
+                    crate::raster::rgb(px[0], px[1], px[2])
+                } else {
+                    crate::raster::rgb(px[0], px[0], px[0])
+                }
+            })
+            .collect();
+        Ok(Texture { width, height, texels })
+    }
+
     /// Bilinear sample at `(u, v)` with wrap = repeat (glTF's default sampler), linear RGB.
     #[inline]
     fn sample(&self, u: f32, v: f32, to_linear: &[f32; 256]) -> [f32; 3] {
@@ -164,7 +197,8 @@ impl Surface {
             Some((mime, bytes)) => {
                 let decoded = match mime {
                     "image/png" => Texture::decode_png(bytes),
-                    other => Err(format!("{other} is not decoded by this player (PNG only)")),
+                    "image/jpeg" => Texture::decode_jpeg(bytes),
+                    other => Err(format!("{other} is not decoded by this player (PNG and JPEG only)")),
                 };
                 match decoded {
                     Ok(t) => (Some(t), None),
@@ -266,5 +300,8 @@ mod tests {
     fn a_bad_png_is_an_error_not_a_panic() {
         assert!(Texture::decode_png(b"not a png").is_err());
         assert!(Texture::decode_png(&[]).is_err());
+        assert!(Texture::decode_jpeg(b"not a jpeg").is_err());
+        assert!(Texture::decode_jpeg(&[0xff, 0xd8, 0xff]).is_err());
+        assert!(Texture::decode_jpeg(&[]).is_err());
     }
 }

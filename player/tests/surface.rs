@@ -203,7 +203,21 @@ fn checker_at(x: f32, z: f32) -> [u8; 3] {
 
 #[test]
 fn a_checker_texture_shows_its_cells_where_they_project() {
-    let (bytes, positions) = floor_pack("image/png", checker_png(), [1.0; 4]);
+    checker_cells_where_they_project("image/png", checker_png(), 1);
+}
+
+#[test]
+fn a_jpeg_checker_texture_shows_its_cells_too() {
+    // tests/data/checker.jpg: the same 64 x 64 checker as `checker_png`, saved by Pillow at
+    // quality 95 without chroma subsampling (806 bytes); JPEG is lossy, so a few levels off.
+    let jpeg = std::fs::read(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/checker.jpg")).unwrap();
+    checker_cells_where_they_project("image/jpeg", jpeg, 8);
+}
+
+/// Draws the floor quad with a checker texture (`CHECKER_A`/`CHECKER_B` cells, as encoded in
+/// `data`) and checks each of its 16 cells' centres shows its colour within `tolerance` levels.
+fn checker_cells_where_they_project(mime: &str, data: Vec<u8>, tolerance: u8) {
+    let (bytes, positions) = floor_pack(mime, data, [1.0; 4]);
     let pack = Pack::from_bytes(&bytes).unwrap();
     // A low, oblique view: the far cells are much smaller on screen than the near ones, so
     // affine (not perspective-correct) interpolation would put their centres elsewhere.
@@ -220,7 +234,7 @@ fn a_checker_texture_shows_its_cells_where_they_project() {
             let expect = checker_at(x, z);
             let got = image.pixels()[py * size + px];
             let got = [(got >> 16) as u8, (got >> 8) as u8, got as u8];
-            let close = got.iter().zip(expect).all(|(&g, e)| g.abs_diff(e) <= 1);
+            let close = got.iter().zip(expect).all(|(&g, e)| g.abs_diff(e) <= tolerance);
             assert!(
                 close,
                 "cell ({cx}, {cz}) at pixel ({px}, {py}): {got:?}, expected {expect:?}"
@@ -253,11 +267,12 @@ fn a_texture_that_does_not_decode_falls_back_to_the_base_colour_with_a_notice() 
         .count();
     assert!(blue > 500, "{blue} blue pixels");
 
-    // A JPEG is not decoded by this player: the same fallback, saying so.
+    // A truncated JPEG: the same fallback.
     let (bytes, _) = floor_pack("image/jpeg", vec![0xff, 0xd8, 0xff], [0.0, 0.0, 1.0, 1.0]);
     let pack = Pack::from_bytes(&bytes).unwrap();
-    let (_, notice) = Surface::open(pack.render().unwrap());
-    assert!(notice.unwrap().contains("image/jpeg"));
+    let (surface, notice) = Surface::open(pack.render().unwrap());
+    assert!(notice.unwrap().contains("JPEG"));
+    assert!(surface.unwrap().texture().is_none());
 }
 
 #[test]
