@@ -121,7 +121,7 @@ pub fn checker_png(size: u32, cells: u32) -> Vec<u8> {
     let mut data = Vec::with_capacity((size * size * 3) as usize);
     for y in 0..size {
         for x in 0..size {
-            let light = ((x / cell) + (y / cell)) % 2 == 0;
+            let light = ((x / cell) + (y / cell)).is_multiple_of(2);
             data.extend_from_slice(if light { &[220, 220, 210] } else { &[180, 70, 20] });
         }
     }
