@@ -108,9 +108,13 @@ impl Texture {
     fn sample(&self, u: f32, v: f32, to_linear: &[f32; 256]) -> [f32; 3] {
         let (x0, tx) = floor_split(u * self.width as f32 - 0.5);
         let (y0, ty) = floor_split(v * self.height as f32 - 0.5);
-        let (w, h) = (self.width as i64, self.height as i64);
-        let (xa, xb) = (x0.rem_euclid(w) as usize, (x0 + 1).rem_euclid(w) as usize);
-        let (ya, yb) = (y0.rem_euclid(h) as usize, (y0 + 1).rem_euclid(h) as usize);
+        // Wrap = repeat; the neighbour wraps without a second division.
+        let (xa, ya) = (
+            x0.rem_euclid(self.width as i64) as usize,
+            y0.rem_euclid(self.height as i64) as usize,
+        );
+        let xb = if xa + 1 == self.width { 0 } else { xa + 1 };
+        let yb = if ya + 1 == self.height { 0 } else { ya + 1 };
         let at = |x: usize, y: usize| {
             let c = self.texels[y * self.width + x];
             [
