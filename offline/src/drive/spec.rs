@@ -9,6 +9,7 @@
 //! weights = "bone-heat"                     # the only kind so far
 //! map = { "Hip" = "hips" }                  # optional: skeleton joint -> humanoid role
 //! variance = 0.95                           # optional: of the captured clips' space kept
+//! poses = { walk = "perf/walk.bvh" }         # optional: a captured clip's skeleton track
 //! constraints = { fraction = 0.15, min_weight = 0.9, bone_margin = 0.2, weight = 10.0 }  # optional
 //!
 //! [[clip]]
@@ -45,6 +46,10 @@ pub struct RigSection {
     pub variance: Option<f64>,
     #[serde(default)]
     pub constraints: ConstraintSpec,
+    /// Captured clip name -> a BVH of the skeleton's poses during that capture, frame for frame
+    /// (the capture's skeleton tracking): the pose corrective learns from these clips.
+    #[serde(default)]
+    pub poses: BTreeMap<String, String>,
 }
 
 /// The reference mesh: an OBJ file, or one frame of a captured clip.
@@ -181,6 +186,13 @@ impl RigSection {
                 return bad(format!("constraints weight = {w} must be a positive number"));
             }
         }
+        if let Some(names) = captured {
+            if let Some(clip) = self.poses.keys().find(|c| !names.contains(c)) {
+                return bad(format!(
+                    "poses.{clip}: no captured [[clip]] (OBJ or glTF) has that name"
+                ));
+            }
+        }
         if let (ReferenceSpec::Clip { clip, .. }, Some(names)) = (&self.reference, captured) {
             if !names.contains(clip) {
                 return bad(format!(
@@ -220,6 +232,15 @@ mod tests {
         );
         let e = rig.check(Some(&["run".to_string()])).unwrap_err().to_string();
         assert!(e.contains("no captured [[clip]]"), "{e}");
+        // The captures' skeleton tracks.
+        let rig: RigSection = toml::from_str(
+            "reference = { obj = \"rest.obj\" }\nskeleton = { bvh = \"rig.bvh\" }\nposes = { walk = \"walk.bvh\" }\n",
+        )
+        .unwrap();
+        assert_eq!(rig.poses.get("walk").map(String::as_str), Some("walk.bvh"));
+        rig.check(Some(&["walk".to_string()])).unwrap();
+        let e = rig.check(Some(&["run".to_string()])).unwrap_err().to_string();
+        assert!(e.contains("poses.walk") && e.contains("no captured [[clip]]"), "{e}");
     }
 
     #[test]
