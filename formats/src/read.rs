@@ -582,6 +582,10 @@ fn check_quantized(q: &ArchivedQuantizedPositions, frames: u64, vertex_count: u6
 /// leaving a frame's stream and clamps what it decodes to the clip's bounds (a corrupt stream
 /// decodes to wrong positions inside the bounds, never out of bounds), and the checksum catches
 /// corruption.
+/// The most grid steps a predictive clip's bounds may lie from its origin (2^30: grid
+/// coordinates and the decoder's clamp range stay within an i32).
+const MAX_GRID_STEPS: f64 = (1u64 << 30) as f64;
+
 fn check_predictive(p: &ArchivedPredictivePositions, frames: u64) -> Check {
     let step = p.step.to_native();
     bounded("min", p.min.iter(), MAX_MAGNITUDE)?;
@@ -596,6 +600,20 @@ fn check_predictive(p: &ArchivedPredictivePositions, frames: u64) -> Check {
     }
     if !(step > 0.0 && step <= MAX_MAGNITUDE) {
         return Err(message!("grid step {step:e} is not in (0, {MAX_MAGNITUDE:e}]"));
+    }
+    // The decoder clamps grid coordinates to the bounds in steps; those must be finite numbers
+    // of steps that fit an i32 (a tiny step made them infinite, and inf * 0 gave NaN).
+    for a in 0..3 {
+        let o = p.origin[a].to_native() as f64;
+        let reach = (p.min[a].to_native() as f64 - o)
+            .abs()
+            .max((p.max[a].to_native() as f64 - o).abs())
+            / step as f64;
+        if reach.is_nan() || reach > MAX_GRID_STEPS {
+            return Err(message!(
+                "grid step {step:e} puts the bounds of axis {a} {reach:e} steps from the origin (at most {MAX_GRID_STEPS:e})"
+            ));
+        }
     }
     if p.key_interval.to_native() == 0 {
         return Err(message!("key frame interval 0"));

@@ -466,3 +466,27 @@ fn sections_are_checked_against_the_pack() {
         "inconsistent learned basis 0: components has 11 entries, expected 12"
     );
 }
+
+#[test]
+fn found_by_the_long_fuzz_run_a_subnormal_grid_step_is_refused() {
+    // 2026-12-16, seed 2 case 175548 and 19 more: a predictive clip's step mutated to 6.3e-44
+    // passed `step > 0`; the decoder's clamp range (bounds in steps) became infinite, and
+    // inf * 0 played NaN. Opening now refuses bounds more than 2^30 steps from the origin.
+    let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/coded.pack")).unwrap();
+    let aligned = aligned_copy(&bytes);
+    let root = validate(&aligned, Checksum::Verify).unwrap();
+    let mut pack: PackContents =
+        surfpack_formats::rkyv::deserialize::<PackContents, surfpack_formats::rkyv::rancor::Error>(root).unwrap();
+    let index = pack
+        .clips
+        .iter()
+        .position(|c| matches!(c.positions, surfpack_formats::PositionEncoding::Predictive(_)))
+        .expect("coded.pack has a predictive clip");
+    for step in [6.3e-44, 1e-30] {
+        if let surfpack_formats::PositionEncoding::Predictive(p) = &mut pack.clips[index].positions {
+            p.step = step;
+        }
+        let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).expect_err("refused");
+        assert!(err.to_string().contains("steps from the origin"), "{err}");
+    }
+}

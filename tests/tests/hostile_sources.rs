@@ -188,3 +188,30 @@ fn a_last_key_at_a_billion_seconds_is_refused_before_allocating() {
     assert_eq!(err.kind(), ErrorKind::Invalid, "{err}");
     assert!(err.to_string().contains("[limits] frames"), "{err}");
 }
+
+#[test]
+fn found_by_the_long_fuzz_run_an_accessor_of_count_0_is_refused() {
+    // The gltf crate reads an accessor with `count - 1`: count 0 overflowed (a panic in builds
+    // with overflow checks). Seed 3, source case 353 of the 2026-12-16 run.
+    refused(
+        |d| d["accessors"][0]["count"] = json!(0),
+        ErrorKind::Malformed,
+        "accessors[0]: count = 0",
+    );
+}
+
+#[test]
+fn found_by_the_long_fuzz_run_a_glb_declaring_less_than_its_header_is_refused() {
+    // The gltf crate subtracts the 12-byte header from the declared length unchecked.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("short.glb");
+    let mut bytes = b"glTF".to_vec();
+    bytes.extend_from_slice(&2u32.to_le_bytes());
+    bytes.extend_from_slice(&4u32.to_le_bytes());
+    bytes.extend_from_slice(&[0; 16]);
+    std::fs::write(&path, &bytes).unwrap();
+    let result = std::panic::catch_unwind(|| load(&path, &GltfOptions::default()));
+    let err = result.expect("no panic").expect_err("refused");
+    assert_eq!(err.kind(), ErrorKind::Malformed, "{err}");
+    assert!(err.to_string().contains("declares a length of 4 bytes"), "{err}");
+}

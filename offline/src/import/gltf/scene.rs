@@ -59,6 +59,15 @@ const HANDLED_EXTENSIONS: &[&str] = &[
 
 impl Scene {
     pub(super) fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<Scene> {
+        // The gltf crate subtracts the 12-byte header from the GLB's declared length unchecked.
+        if bytes.len() >= 12 && bytes.starts_with(b"glTF") {
+            let length = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
+            if length < 12 {
+                return Err(Error::malformed(format!(
+                    "not a valid glTF 2.0 file: the GLB header declares a length of {length} bytes, less than the header's 12"
+                )));
+            }
+        }
         // Name an unsupported required extension before validation calls it merely invalid.
         let unchecked = gltf::Gltf::from_slice_without_validation(bytes)
             .map_err(|e| Error::malformed(format!("not a valid glTF 2.0 file: {e}")))?;

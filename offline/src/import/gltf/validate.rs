@@ -181,6 +181,10 @@ fn check_accessors(root: &Root) -> Result<()> {
             return Err(Error::malformed(format!("{}: unknown componentType or type", path())));
         };
         let count = acc.count.0;
+        // The spec's minimum; the gltf crate computes `count - 1` when it reads one.
+        if count == 0 {
+            return Err(Error::malformed(format!("{}: count = 0 (at least 1)", path())));
+        }
         if count > MAX_ELEMENTS {
             return Err(Error::malformed(format!(
                 "{}: count = {count} is above the import limit of {MAX_ELEMENTS} elements",
