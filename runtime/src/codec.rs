@@ -135,7 +135,7 @@ impl<'s> Scratch<'s> {
         pack: &crate::Pack<'p>,
         basis: usize,
     ) -> Result<Displacements<'_, 'p>, SampleError> {
-        let needed = displacement_words(pack);
+        let needed = pack.displacement_words();
         self.bind(pack.identity(), needed);
         let bases = &pack.archive().displacements;
         let Some(d) = bases.get(basis).filter(|_| needed > 0 && self.reserved == needed) else {
@@ -291,6 +291,7 @@ pub(crate) fn correction_rows(s: &surfpack_formats::ArchivedParametricSpace) -> 
 
 /// Words of scratch the pack's displacements take: a state word, a decoding table, each
 /// basis's modes as `i16` and every weight as `i32` (0 without displacements).
+/// Counted once at open ([`crate::Pack::displacement_words`]).
 pub(crate) fn displacement_words(pack: &crate::Pack<'_>) -> usize {
     let bases = &pack.archive().displacements;
     if bases.is_empty() {

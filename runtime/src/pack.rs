@@ -14,6 +14,9 @@ pub struct Pack<'a> {
     byte_len: usize,
     /// The header's payload checksum (with the root's address it tells packs apart).
     checksum: u64,
+    /// Scratch words the decoded displacement modes and weights take (counted once at open:
+    /// every coded sample needs it, and counting walks every table and bridge).
+    displacement_words: usize,
 }
 
 impl<'a> Pack<'a> {
@@ -26,11 +29,19 @@ impl<'a> Pack<'a> {
     /// Like [`Pack::from_bytes`], choosing whether to hash the payload.
     pub fn from_bytes_with(bytes: &'a [u8], checksum: Checksum) -> Result<Self, PackError> {
         let root = surfpack_formats::validate(bytes, checksum)?;
-        Ok(Pack {
+        let mut pack = Pack {
             root,
             byte_len: bytes.len(),
             checksum: surfpack_formats::Header::parse(bytes)?.checksum,
-        })
+            displacement_words: 0,
+        };
+        pack.displacement_words = crate::codec::displacement_words(&pack);
+        Ok(pack)
+    }
+
+    /// Scratch words of the decoded displacement modes and weights ([`Pack::scratch_len`]).
+    pub(crate) fn displacement_words(&self) -> usize {
+        self.displacement_words
     }
 
     /// The archived root, for tools that need every field.
@@ -97,7 +108,7 @@ impl<'a> Pack<'a> {
             .clips
             .iter()
             .any(|c| matches!(c.positions, ArchivedPositionEncoding::Predictive(_)));
-        let displacements = crate::codec::displacement_words(self);
+        let displacements = self.displacement_words;
         match (coded, displacements) {
             (true, d) => scratch_words(self.vertex_count(), MAX_SOURCES) + d,
             (false, 0) => 0,
@@ -285,7 +296,7 @@ impl<'a> ClipView<'a> {
                 frames: count,
             });
         }
-        scratch.bind(self.pack.identity(), crate::codec::displacement_words(&self.pack));
+        scratch.bind(self.pack.identity(), self.pack.displacement_words());
         blend_clip::<ACCUMULATE>(self.index, self.clip, n, frames, weight, scratch, source, out)
     }
 }
