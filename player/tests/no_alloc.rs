@@ -12,11 +12,9 @@ use surfpack_player::raster::Rasterizer;
 use surfpack_player::shapes;
 use surfpack_runtime::Pack;
 
-#[test]
-fn rendering_frames_allocates_nothing() {
-    let bytes = surfpack_formats::write::aligned_copy(&shapes::animated_pack("a", &shapes::uv_sphere(0.6, 16, 32), 24));
-    let pack = Pack::from_bytes(&bytes).unwrap();
-    let mut app = App::new(pack).unwrap();
+/// 300 frames with the wireframe on and the camera orbiting, after a first frame: no allocation,
+/// and something drawn.
+fn assert_orbiting_wireframe_frames_allocate_nothing(app: &mut App<'_>) {
     app.apply(&Input::Key(Key::W));
     let mut image = Rasterizer::new(200, 150);
     app.render(&mut image);
@@ -29,6 +27,14 @@ fn rendering_frames_allocates_nothing() {
     });
     assert_eq!(allocations, 0, "{allocations} allocations in 300 frames");
     assert!(image.count_pixels_not(0) > 0);
+}
+
+#[test]
+fn rendering_frames_allocates_nothing() {
+    let bytes = surfpack_formats::write::aligned_copy(&shapes::animated_pack("a", &shapes::uv_sphere(0.6, 16, 32), 24));
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    let mut app = App::new(pack).unwrap();
+    assert_orbiting_wireframe_frames_allocate_nothing(&mut app);
 }
 
 #[test]
@@ -90,16 +96,5 @@ fn frames_of_a_coloured_textured_pack_allocate_nothing() {
     let pack = Pack::from_bytes(&bytes).unwrap();
     let mut app = App::new(pack).unwrap();
     assert!(app.surface().and_then(|s| s.texture()).is_some(), "{:?}", app.notice());
-    app.apply(&Input::Key(Key::W));
-    let mut image = Rasterizer::new(200, 150);
-    app.render(&mut image);
-    let ((), allocations) = allocations_during(|| {
-        for _ in 0..300 {
-            app.tick(1.0 / 30.0);
-            app.apply(&Input::Orbit { yaw: 2.0, pitch: 0.1 });
-            app.render(&mut image);
-        }
-    });
-    assert_eq!(allocations, 0, "{allocations} allocations in 300 frames");
-    assert!(image.count_pixels_not(0) > 0);
+    assert_orbiting_wireframe_frames_allocate_nothing(&mut app);
 }
