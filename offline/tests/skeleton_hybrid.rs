@@ -13,14 +13,13 @@ use surfpack_offline::drive::spec::{ReferenceSpec, RigSection, SkeletonSpec};
 use surfpack_offline::drive::stage::{drive_clips, DriveJob};
 use surfpack_offline::drive::Deform;
 use surfpack_offline::export::obj::{obj_text, ObjFrame};
-use surfpack_offline::motion::script::{parse_script, run_script};
 use surfpack_offline::motion::seamless::SeamlessEdit;
 use surfpack_offline::motion::spec::{SpaceEntry, TransitionsSection};
 use surfpack_offline::motion::stage::{encode_motion_sections, MotionSummary};
 use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
 use surfpack_offline::progress::Silent;
 use surfpack_offline::Character;
-use surfpack_runtime::{ControllerConfig, Event, Pack};
+use surfpack_runtime::{Event, Pack};
 
 const FPS: f32 = 30.0;
 
@@ -90,18 +89,7 @@ type Frames = Vec<Vec<[f32; 3]>>;
 
 /// World frames of `script`, and the frames where transitions start and finish.
 fn play(pack: &Pack<'_>, script: &str, frames: usize) -> (Frames, Vec<(usize, usize)>) {
-    let script = parse_script(script).unwrap();
-    let mut out = Vec::new();
-    let events = run_script(pack, &script, FPS, frames, ControllerConfig::default(), |_, p, c| {
-        let root = c.world_root();
-        out.push(
-            p.iter()
-                .map(|&q| surfpack_runtime::root::transform_point(root, q))
-                .collect(),
-        );
-        Ok(())
-    })
-    .unwrap();
+    let (out, events) = common::play_world(pack, script, FPS, frames);
     let started = events.iter().filter(|e| matches!(e.event, Event::Started { .. }));
     let finished = events.iter().filter(|e| matches!(e.event, Event::Finished { .. }));
     (out, started.zip(finished).map(|(s, f)| (s.frame, f.frame)).collect())

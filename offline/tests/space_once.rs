@@ -9,29 +9,17 @@ use common::largest_step;
 use surfpack_formats::write::aligned_copy;
 use surfpack_offline::motion::blend::PoissonBlend;
 use surfpack_offline::motion::blend_table::nonlinear_at;
-use surfpack_offline::motion::script::{parse_script, run_script, LoggedEvent};
+use surfpack_offline::motion::script::LoggedEvent;
 use surfpack_offline::motion::spec::{SpaceEntry, TransitionsSection};
 use surfpack_offline::motion::stage::encode_motion_sections;
 use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
 use surfpack_offline::progress::Silent;
-use surfpack_runtime::{ControllerConfig, Event, Pack, ScratchBuffer};
+use surfpack_runtime::{Event, Pack, ScratchBuffer};
 
 const FPS: f32 = 30.0;
 
 fn play(pack: &Pack<'_>, script: &str, frames: usize) -> (Vec<Vec<[f32; 3]>>, Vec<LoggedEvent>) {
-    let script = parse_script(script).unwrap();
-    let mut out = Vec::new();
-    let events = run_script(pack, &script, FPS, frames, ControllerConfig::default(), |_, p, c| {
-        let root = c.world_root();
-        out.push(
-            p.iter()
-                .map(|&q| surfpack_runtime::root::transform_point(root, q))
-                .collect(),
-        );
-        Ok(())
-    })
-    .unwrap();
-    (out, events)
+    common::play_world(pack, script, FPS, frames)
 }
 
 #[test]

@@ -49,3 +49,29 @@ pub fn diagonal(frame: &[[f32; 3]]) -> f32 {
         .fold([f32::MIN; 3], |m, p| core::array::from_fn(|k| m[k].max(p[k])));
     largest_step(&[lo], &[hi])
 }
+
+/// The world-space frames `script` plays on `pack` at `fps` (`run_script` samples in world
+/// space: nothing to place), and the controller's events.
+pub fn play_world(
+    pack: &surfpack_runtime::Pack<'_>,
+    script: &str,
+    fps: f32,
+    frames: usize,
+) -> (Vec<Vec<[f32; 3]>>, Vec<surfpack_offline::motion::script::LoggedEvent>) {
+    use surfpack_offline::motion::script::{parse_script, run_script};
+    let script = parse_script(script).unwrap();
+    let mut out = Vec::new();
+    let events = run_script(
+        pack,
+        &script,
+        fps,
+        frames,
+        surfpack_runtime::ControllerConfig::default(),
+        |_, p, _| {
+            out.push(p.to_vec());
+            Ok(())
+        },
+    )
+    .unwrap();
+    (out, events)
+}
