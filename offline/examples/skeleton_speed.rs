@@ -4,10 +4,10 @@
 //! The performer's captured walk, run, jump and idle are the learned space; the clip is a hop
 //! it was never captured doing (MoCap of its own skeleton), driven with each method. For
 //! `learned` the per-frame path is split into its steps: skinning, the one-ring rotations of the
-//! skinned mesh, turning the space into them, the Woodbury terms (3l solves with the factor),
-//! and the final solve.
+//! skinned mesh, turning the space into them, and eq. 7 (forward half solves of 3l + 3 columns,
+//! the capacitance, a backward half solve of 3). Each method runs on one thread and on every
+//! core (frames are independent once factored).
 
-use std::sync::Arc;
 use std::time::Instant;
 
 use surfpack_offline::drive::{
@@ -15,7 +15,7 @@ use surfpack_offline::drive::{
     DEFAULT_RIDGE,
 };
 use surfpack_offline::edit::laplacian_edit::{ConstrainedSystem, Constraints, SystemKind};
-use surfpack_offline::edit::learned_edit::LearnedEditor;
+use surfpack_offline::edit::learned_edit::solve_in_space;
 use surfpack_offline::geometry::laplacian;
 use surfpack_offline::import::bvh::Bvh;
 use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
@@ -28,6 +28,7 @@ fn ms(t: Instant) -> f64 {
 fn main() {
     let sizes: Vec<usize> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
     let sizes = if sizes.is_empty() { vec![5000, 8000] } else { sizes };
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     for target in sizes {
         let started = Instant::now();
         let p = Performer::new(target).unwrap();
@@ -93,9 +94,14 @@ fn main() {
             let driver = SkeletonDriver::new(&rig, deform, Some(space), &constraints, 10.0).unwrap();
             let factor = ms(t);
             let t = Instant::now();
-            let clip = driver.clip("hop", samples, 30.0).unwrap();
-            let per_frame = ms(t) / clip.frames.len() as f64;
-            println!("  {label:17} factor once {factor:8.1} ms, then {per_frame:8.2} ms per frame");
+            let clip = driver.clip_on("hop", samples, 30.0, 1).unwrap();
+            let one = ms(t) / clip.frames.len() as f64;
+            let t = Instant::now();
+            let clip = driver.clip_on("hop", samples, 30.0, threads).unwrap();
+            let all = ms(t) / clip.frames.len() as f64;
+            println!(
+                "  {label:17} factor once {factor:8.1} ms, then {one:8.2} ms per frame on one thread, {all:8.2} ms on {threads}"
+            );
         }
         // The learned method's per-frame steps, as SkeletonDriver::frame runs them.
         let cons = Constraints::new(&constraints, 10.0, &[], 10.0);
@@ -105,38 +111,31 @@ fn main() {
             SystemKind::Biharmonic,
         )
         .unwrap();
-        let mut steps = [0.0f64; 6];
+        let mut steps = [0.0f64; 4];
+        let mut rotations = Vec::new();
         for s in samples {
             let pose = root_relative(s);
             let t = Instant::now();
             let skinned = rig.skin(&pose);
             steps[0] += ms(t);
             let t = Instant::now();
-            let rotations = space.local.vertex_rotations(&skinned);
+            rotations = space.local.vertex_rotations_near(&skinned, &rotations);
             steps[1] += ms(t);
             let t = Instant::now();
-            let turned = space.local.turned(&rotations);
+            let turned = space.local.turned_rows(&rotations);
             steps[2] += ms(t);
-            let t = Instant::now();
-            let copy = system.clone();
-            steps[3] += ms(t);
-            let t = Instant::now();
-            let editor = LearnedEditor::with_system(copy, Arc::new(turned)).unwrap();
-            steps[4] += ms(t);
             let targets: Vec<_> = cons.vertices.iter().map(|&v| skinned[v]).collect();
             let t = Instant::now();
-            editor.solve(&targets).unwrap();
-            steps[5] += ms(t);
+            solve_in_space(&system, &turned, &targets).unwrap();
+            steps[3] += ms(t);
         }
         let k = samples.len() as f64;
         println!(
-            "  learned per frame: skinning {:.2} ms, ring rotations {:.2} ms, turning the space {:.2} ms, copying the factor {:.2} ms, Woodbury terms {:.2} ms, solve {:.2} ms",
+            "  learned per frame, one thread: skinning {:.2} ms, ring rotations {:.2} ms, turning the space {:.2} ms, eq. 7 (3l + 3 forward half solves, the capacitance, 3 backward) {:.2} ms",
             steps[0] / k,
             steps[1] / k,
             steps[2] / k,
             steps[3] / k,
-            steps[4] / k,
-            steps[5] / k
         );
     }
 }

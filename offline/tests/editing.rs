@@ -8,7 +8,7 @@ use faer::prelude::Solve;
 use glam::DVec3;
 use surfpack_offline::edit::basis::{stack, BasisCache, LearnedBasis};
 use surfpack_offline::edit::laplacian_edit::{Constraints, LaplacianEditor};
-use surfpack_offline::edit::learned_edit::LearnedEditor;
+use surfpack_offline::edit::learned_edit::{solve_in_space, LearnedEditor, SpaceRows};
 use surfpack_offline::edit::propagate::Propagation;
 use surfpack_offline::edit::sequence_edit::{edit_sequence, EditSettings, HandleMotion, KeyEdit};
 use surfpack_offline::fixtures::limb::{self, LimbSpec};
@@ -173,6 +173,19 @@ fn learned_solve_is_exact() {
     }
     println!("Woodbury vs dense solve: max difference {max:.2e}");
     assert!(max < 1e-8, "Woodbury solve differs from the dense solve by {max}");
+    // The one-frame form (half solves, no stored Z) gives the same solution.
+    let once = solve_in_space(editor.system(), &SpaceRows::from_basis(&basis), &targets).unwrap();
+    let mut max_once: f64 = 0.0;
+    for v in 0..n {
+        for cix in 0..3 {
+            max_once = max_once.max((once[v][cix] - dense[(cix * n + v, 0)]).abs());
+        }
+    }
+    println!("half-solve form vs dense solve: max difference {max_once:.2e}");
+    assert!(
+        max_once < 1e-8,
+        "solve_in_space differs from the dense solve by {max_once}"
+    );
 }
 
 #[test]

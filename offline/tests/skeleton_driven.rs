@@ -295,6 +295,30 @@ fn corrected_learned_beats_skinning_on_a_held_out_clip() {
     assert!(learned.body.max < lbs.body.max, "body max");
     assert!(learned.all.volume_loss < 0.7 * lbs.all.volume_loss, "knee/elbow volume");
     assert!(corrected.body.rms < lbs.body.rms, "the corrective alone");
+
+    // Frames made on several threads (each run of frames starting its rotation fits afresh) are
+    // the frames made on one, frame after frame: the solve is exact, not iterated from the last.
+    let driver = SkeletonDriver::new(
+        &rig,
+        Deform::Learned,
+        Some(&new),
+        &constraints,
+        DEFAULT_CONSTRAINT_WEIGHT,
+    )
+    .unwrap();
+    let part = &samples[..samples.len().min(12)];
+    let one = driver.clip_on("driven", part, 30.0, 1).unwrap();
+    let three = driver.clip_on("driven", part, 30.0, 3).unwrap();
+    let single = driver.frame(&root_relative(&part[7])).unwrap();
+    let mut gap = 0.0f32;
+    for (a, b) in one.frames.iter().flatten().zip(three.frames.iter().flatten()) {
+        gap = gap.max((0..3).map(|c| (a[c] - b[c]).abs()).fold(0.0, f32::max));
+    }
+    for (a, b) in one.frames[7].iter().zip(&single) {
+        gap = gap.max((0..3).map(|c| (a[c] as f64 - b[c]).abs() as f32).fold(0.0, f32::max));
+    }
+    assert_eq!(one.frames.len(), three.frames.len());
+    assert!(gap < 1e-5, "frames differ by {gap} m between one and three threads");
 }
 
 /// The corrective on made-up captures whose only shape beyond skinning is known: frames that

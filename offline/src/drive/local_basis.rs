@@ -13,11 +13,12 @@
 //! factor does not).
 
 use crate::geometry::laplacian::vertex_neighbours;
-use glam::{DMat3, DQuat, DVec3};
+use glam::{DMat3, DVec3};
 
-use crate::edit::basis::{stack, unstack, BasisError, LearnedBasis};
+use crate::edit::basis::{BasisError, LearnedBasis};
+use crate::edit::learned_edit::SpaceRows;
 use crate::geometry::laplacian::{self, SparseMatrix};
-use crate::geometry::polar::closest_rotation;
+use crate::geometry::polar::closest_rotation_matrix_near;
 
 /// A learned space of rotation-free differential coordinates relative to one reference mesh.
 #[derive(Debug, Clone)]
@@ -55,6 +56,12 @@ impl LocalFrameBasis {
     /// Per vertex, the rotation that best maps the reference one-ring's edges onto those of
     /// `positions` (least squares; a proper rotation even for a folded ring).
     pub fn vertex_rotations(&self, positions: &[DVec3]) -> Vec<DMat3> {
+        self.vertex_rotations_near(positions, &[])
+    }
+
+    /// [`vertex_rotations`](Self::vertex_rotations), faster given rotations near the answer
+    /// (the previous frame's, one per vertex; empty for none): the same rotations.
+    pub fn vertex_rotations_near(&self, positions: &[DVec3], near: &[DMat3]) -> Vec<DMat3> {
         (0..positions.len())
             .map(|i| {
                 let mut m = DMat3::ZERO;
@@ -63,28 +70,37 @@ impl LocalFrameBasis {
                     let rest = self.reference[j as usize] - self.reference[i];
                     m += outer(e, rest);
                 }
-                let q: DQuat = closest_rotation(&m);
-                DMat3::from_quat(q)
+                closest_rotation_matrix_near(&m, near.get(i).unwrap_or(&DMat3::IDENTITY))
             })
             .collect()
     }
 
     /// The space turned into `rotations` (one per vertex): `R delta_bar'` and `R E'`, a world
-    /// space for eq. 7. Its columns stay orthonormal.
-    pub fn turned(&self, rotations: &[DMat3]) -> LearnedBasis {
+    /// space for eq. 7 (its columns stay orthonormal), laid out vertex by vertex for
+    /// [`crate::edit::learned_edit::solve_in_space`].
+    pub fn turned_rows(&self, rotations: &[DMat3]) -> SpaceRows {
         let n = self.reference.len();
-        let turn = |stacked: &[f64]| {
-            let points = unstack(stacked);
-            let turned: Vec<DVec3> = points.iter().zip(rotations).map(|(p, r)| *r * *p).collect();
-            stack(&turned)
-        };
-        let dim = 3 * n;
-        let mean = turn(&self.basis.mean);
-        let mut vectors = Vec::with_capacity(self.basis.vectors.len());
-        for k in 0..self.basis.len() {
-            vectors.extend(turn(&self.basis.vectors[k * dim..(k + 1) * dim]));
+        let l = self.basis.len();
+        let (dim, w) = (3 * n, SpaceRows::width(l));
+        let vectors: Vec<&[f64]> = self.basis.vectors.chunks_exact(dim).take(l).collect();
+        let mut rows = vec![0.0; n * w];
+        for (i, (r, row)) in rotations.iter().zip(rows.chunks_exact_mut(w)).enumerate() {
+            for (k, e) in vectors.iter().enumerate() {
+                let p = *r * DVec3::new(e[i], e[n + i], e[2 * n + i]);
+                row[k] = p.x;
+                row[l + k] = p.y;
+                row[2 * l + k] = p.z;
+            }
+            let mean = &self.basis.mean;
+            let p = *r * DVec3::new(mean[i], mean[n + i], mean[2 * n + i]);
+            row[3 * l..].copy_from_slice(&[p.x, p.y, p.z]);
         }
-        LearnedBasis::from_parts(n, mean, vectors, self.basis.kept_variance)
+        // Turning each vertex's coordinates by a rotation keeps every dot product.
+        let mean_weights = vectors
+            .iter()
+            .map(|e| e.iter().zip(&self.basis.mean).map(|(e, m)| e * m).sum())
+            .collect();
+        SpaceRows::new(n, l, rows, mean_weights)
     }
 }
 

@@ -16,7 +16,7 @@
 
 use std::sync::Arc;
 
-use glam::DVec3;
+use glam::{DMat3, DVec3};
 
 use super::local_basis::LocalFrameBasis;
 use super::pose_corrective::PoseCorrective;
@@ -24,7 +24,7 @@ use super::skinned_frames::SkinnedFrameSolver;
 use crate::character::{RootKey, Sequence};
 use crate::edit::basis::{BasisError, LearnedBasis};
 use crate::edit::laplacian_edit::{ConstrainedSystem, Constraints, EditError, LaplacianEditor, SystemKind};
-use crate::edit::learned_edit::LearnedEditor;
+use crate::edit::learned_edit::{solve_in_space, LearnedEditor};
 use crate::geometry::laplacian;
 pub use crate::rig::skeleton::relative_to_root;
 use crate::rig::skeleton::{MotionSample, Pose};
@@ -227,6 +227,13 @@ impl<'a> SkeletonDriver<'a> {
 
     /// The mesh in `pose` (same coordinates as the pose).
     pub fn frame(&self, pose: &Pose) -> Result<Vec<DVec3>, EditError> {
+        self.frame_after(pose, &mut Vec::new())
+    }
+
+    /// [`frame`](Self::frame) for the frame after one whose one-ring rotations `rotations` holds
+    /// (empty for none); leaves this frame's there. The same mesh, made faster along a clip
+    /// (`learned` fits a rotation per vertex, and starts from the previous one).
+    pub fn frame_after(&self, pose: &Pose, rotations: &mut Vec<DMat3>) -> Result<Vec<DVec3>, EditError> {
         let skinned = match &self.skinning {
             Skinning::Plain => self.rig.skin(pose),
             Skinning::Corrected(c) => c.skin(self.rig, pose),
@@ -239,20 +246,60 @@ impl<'a> SkeletonDriver<'a> {
             Solver::LearnedSkinned(solver) => solver.solve(pose, &targets),
             Solver::Learned { system, local } => {
                 // The space turned into the skinned mesh's local rotations.
-                let turned = local.turned(&local.vertex_rotations(&skinned));
-                LearnedEditor::with_system(system.clone(), Arc::new(turned))?.solve(&targets)
+                *rotations = local.vertex_rotations_near(&skinned, rotations);
+                solve_in_space(system, &local.turned_rows(rotations), &targets)
             }
         }
     }
 
     /// A clip of `samples` at `fps`: each frame deformed in its root's space (the pose moved by
     /// the inverse of its root translation and heading), with the roots as root motion.
+    ///
+    /// Frames are independent once the system is factored, so they are made on every core
+    /// (contiguous runs of frames per thread; the result does not depend on the thread count).
     pub fn clip(&self, name: &str, samples: &[MotionSample], fps: f64) -> Result<Sequence, EditError> {
-        let mut frames = Vec::with_capacity(samples.len());
-        for s in samples {
-            let positions = self.frame(&root_relative(s))?;
-            frames.push(positions.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect());
-        }
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+        self.clip_on(name, samples, fps, threads)
+    }
+
+    /// [`clip`](Self::clip) on at most `threads` threads.
+    pub fn clip_on(
+        &self,
+        name: &str,
+        samples: &[MotionSample],
+        fps: f64,
+        threads: usize,
+    ) -> Result<Sequence, EditError> {
+        let run = |part: &[MotionSample]| -> Result<Vec<Vec<[f32; 3]>>, EditError> {
+            let mut rotations = Vec::new();
+            part.iter()
+                .map(|s| {
+                    let positions = self.frame_after(&root_relative(s), &mut rotations)?;
+                    Ok(positions.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect())
+                })
+                .collect()
+        };
+        let threads = threads.clamp(1, samples.len().max(1));
+        let frames: Vec<Vec<[f32; 3]>> = if threads == 1 {
+            run(samples)?
+        } else {
+            let chunk = samples.len().div_ceil(threads);
+            let parts: Vec<Result<Vec<Vec<[f32; 3]>>, EditError>> = std::thread::scope(|scope| {
+                let handles: Vec<_> = samples
+                    .chunks(chunk)
+                    .map(|part| scope.spawn(move || run(part)))
+                    .collect();
+                handles
+                    .into_iter()
+                    .map(|h| h.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)))
+                    .collect()
+            });
+            let mut frames = Vec::with_capacity(samples.len());
+            for part in parts {
+                frames.extend(part?);
+            }
+            frames
+        };
         let root_motion = samples
             .iter()
             .map(|s| RootKey {

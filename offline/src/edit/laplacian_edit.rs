@@ -171,6 +171,26 @@ impl ConstrainedSystem {
         self.laplacian.nrows()
     }
 
+    /// Where the factor's ordering puts each vertex's row ([`SparseCholesky::order`]).
+    pub fn order(&self) -> Option<&[usize]> {
+        self.factor.order()
+    }
+
+    /// The first half of [`solve_in_place`](Self::solve_in_place), for right-hand sides already
+    /// in [`order`](Self::order) (see [`SparseCholesky::forward_ordered_in_place`]).
+    pub fn forward_ordered_in_place(&self, rhs: &mut [f64], columns: usize) {
+        let n = self.vertex_count();
+        self.factor
+            .forward_ordered_in_place(MatMut::from_column_major_slice_mut(rhs, n, columns));
+    }
+
+    /// The second half of [`solve_in_place`](Self::solve_in_place).
+    pub fn backward_in_place(&self, rhs: &mut [f64], columns: usize) {
+        let n = self.vertex_count();
+        self.factor
+            .backward_in_place(MatMut::from_column_major_slice_mut(rhs, n, columns));
+    }
+
     /// Solves in place for `columns` stacked right-hand sides of n entries each.
     pub fn solve_in_place(&self, rhs: &mut [f64], columns: usize) {
         let n = self.vertex_count();

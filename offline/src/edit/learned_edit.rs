@@ -191,6 +191,156 @@ impl LearnedEditor {
     }
 }
 
+/// A learned space laid out vertex by vertex, for [`solve_in_space`]: row `i` holds component
+/// `k`'s coordinate `a` at vertex `i` (at `a * len + k`), then the mean's three coordinates, so
+/// that `L` applied to every column at once reads contiguous rows.
+#[derive(Debug, Clone)]
+pub struct SpaceRows {
+    vertex_count: usize,
+    len: usize,
+    rows: Vec<f64>,
+    /// `e_k . delta_bar` per component (unchanged when the space is turned vertex by vertex).
+    mean_weights: Vec<f64>,
+}
+
+impl SpaceRows {
+    /// Rows of `width(len)` values per vertex, and `e_k . delta_bar` per component.
+    pub fn new(vertex_count: usize, len: usize, rows: Vec<f64>, mean_weights: Vec<f64>) -> Self {
+        assert_eq!(rows.len(), vertex_count * Self::width(len), "one row per vertex");
+        assert_eq!(mean_weights.len(), len, "one mean weight per component");
+        SpaceRows {
+            vertex_count,
+            len,
+            rows,
+            mean_weights,
+        }
+    }
+
+    /// Values per row for a space of `len` components.
+    pub fn width(len: usize) -> usize {
+        3 * len + 3
+    }
+
+    /// `basis` as it is (not turned).
+    pub fn from_basis(basis: &LearnedBasis) -> Self {
+        let n = basis.vertex_count();
+        let l = basis.len();
+        let (dim, w) = (3 * n, Self::width(l));
+        let mut rows = vec![0.0; n * w];
+        for (k, e) in basis.vectors.chunks_exact(dim.max(1)).enumerate().take(l) {
+            for a in 0..3 {
+                for i in 0..n {
+                    rows[i * w + a * l + k] = e[a * n + i];
+                }
+            }
+        }
+        for a in 0..3 {
+            for i in 0..n {
+                rows[i * w + 3 * l + a] = basis.mean[a * n + i];
+            }
+        }
+        let mean_weights = basis
+            .vectors
+            .chunks_exact(dim.max(1))
+            .take(l)
+            .map(|e| e.iter().zip(&basis.mean).map(|(e, m)| e * m).sum())
+            .collect();
+        Self::new(n, l, rows, mean_weights)
+    }
+}
+
+/// Eq. 7 once, in a space that changes with every frame (the local-frame space turned into a
+/// driven frame's rotations, [`crate::drive::LocalFrameBasis::turned_rows`]), over an already
+/// factored `L^2 + Wc^2` of the reference.
+///
+/// Same solution as `LearnedEditor::with_system(system, basis).solve(targets)`, without the
+/// editor's stored `Z = S^-1 B` (3l full solves) or a copy of the factor: with
+/// `S = P^T G G^T P`, one forward half solve `F = G^-1 P [B | y]` gives the capacitance
+/// `C = I - F_B^T F_B` and `B^T S^-1 y = F_B^T F_y`, and one backward half solve of three columns,
+/// `x = P^T G^-T (F_y + F_B C^-1 F_B^T F_y)`, finishes: 3l + 3 forward columns and 3 backward
+/// ones where the editor takes 3l + 3 full solves.
+pub fn solve_in_space(
+    system: &ConstrainedSystem,
+    space: &SpaceRows,
+    targets: &[DVec3],
+) -> Result<Vec<DVec3>, EditError> {
+    let constraints = &system.constraints;
+    if targets.len() != constraints.len() {
+        return Err(EditError::TargetCount {
+            expected: constraints.len(),
+            found: targets.len(),
+        });
+    }
+    let n = system.vertex_count();
+    if space.vertex_count != n {
+        return Err(EditError::BasisSize {
+            expected: n,
+            found: space.vertex_count,
+        });
+    }
+    let l = space.len;
+    let w = SpaceRows::width(l);
+    let lap = &system.laplacian;
+    // [B | L delta_bar] = L [E | delta_bar], column-major n x w: each row of L (L is symmetric,
+    // so a column) gathers whole rows of the space, then is stored across the columns.
+    // Rows go straight to the factor's order, so the forward half solve needs no copy.
+    let order = system.order();
+    let place = |i: usize| order.map_or(i, |o| o[i]);
+    let mut m = vec![0.0; n * w];
+    let mut acc = vec![0.0; w];
+    for i in 0..n {
+        acc.fill(0.0);
+        for (j, v) in lap.row_idx_of_col(i).zip(lap.val_of_col(i)) {
+            let row = &space.rows[j * w..(j + 1) * w];
+            acc.iter_mut().zip(row).for_each(|(a, r)| *a += v * r);
+        }
+        let p = place(i);
+        for (c, a) in acc.iter().enumerate() {
+            m[c * n + p] = *a;
+        }
+    }
+    // y = L P delta_bar + Wc^2 Xc, with L P delta_bar = L delta_bar - sum_k (e_k . delta_bar) L e_k.
+    let y_start = n * 3 * l;
+    {
+        let (fb, y) = m.split_at_mut(y_start);
+        for (k, &r) in space.mean_weights.iter().enumerate() {
+            for a in 0..3 {
+                let b = &fb[(a * l + k) * n..(a * l + k + 1) * n];
+                y[a * n..(a + 1) * n].iter_mut().zip(b).for_each(|(y, b)| *y -= r * b);
+            }
+        }
+        for ((&v, &wt), t) in constraints.vertices.iter().zip(&constraints.weights).zip(targets) {
+            let (w2, v) = (wt * wt, place(v));
+            y[v] += w2 * t.x;
+            y[n + v] += w2 * t.y;
+            y[2 * n + v] += w2 * t.z;
+        }
+    }
+    system.forward_ordered_in_place(&mut m, w);
+    let (fb, fy) = m.split_at_mut(y_start);
+    if l > 0 {
+        let mut c = Mat::<f64>::identity(l, l);
+        let mut g = Mat::<f64>::zeros(l, 1);
+        for a in 0..3 {
+            let f = MatRef::from_column_major_slice(&fb[a * l * n..(a + 1) * l * n], n, l);
+            let fya = MatRef::from_column_major_slice(&fy[a * n..(a + 1) * n], n, 1);
+            matmul(c.as_mut(), Accum::Add, f.transpose(), f, -1.0, Par::Seq);
+            matmul(g.as_mut(), Accum::Add, f.transpose(), fya, 1.0, Par::Seq);
+        }
+        let capacitance = c
+            .llt(Side::Lower)
+            .map_err(|e| EditError::Singular(format!("capacitance: {e:?}")))?;
+        capacitance.solve_in_place(g.as_mut());
+        for a in 0..3 {
+            let f = MatRef::from_column_major_slice(&fb[a * l * n..(a + 1) * l * n], n, l);
+            let dst = MatMut::from_column_major_slice_mut(&mut fy[a * n..(a + 1) * n], n, 1);
+            matmul(dst, Accum::Add, f, g.as_ref(), 1.0, Par::Seq);
+        }
+    }
+    system.backward_in_place(fy, 3);
+    Ok(unstack(fy))
+}
+
 /// Applies L to each n-block of a stacked 3n vector.
 fn apply_blocks(lap: &SparseMatrix, stacked: &[f64]) -> Vec<f64> {
     let n = lap.nrows();

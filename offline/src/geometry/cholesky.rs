@@ -9,7 +9,11 @@
 use std::sync::Arc;
 
 use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, LltRef, SymbolicCholesky};
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, supernodal, LltRef, SymbolicCholesky, SymbolicCholeskyRaw,
+};
+use faer::sparse::linalg::triangular_solve;
+use faer::sparse::SparseColMatRef;
 use faer::{Conj, MatMut, Par, Side};
 
 use crate::geometry::laplacian::SparseMatrix;
@@ -87,5 +91,162 @@ impl SparseCholesky {
         let s = &self.symbolic.analysis;
         let mut buffer = MemBuffer::new(s.solve_in_place_scratch::<f64>(rhs.ncols(), Par::Seq));
         LltRef::new(s, &self.values).solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(&mut buffer));
+    }
+
+    /// The first half of a solve: with `A = P^T G G^T P`, replaces `rhs` by `G^-1 P rhs`.
+    /// [`backward_in_place`](Self::backward_in_place) finishes it. Products of two forward halves
+    /// are products in `A^-1`'s inner product (`b^T A^-1 c = (G^-1 P b)^T (G^-1 P c)`), which is
+    /// how a Woodbury capacitance is formed with half the work of full solves.
+    pub fn forward_in_place(&self, mut rhs: MatMut<'_, f64>) {
+        let s = &self.symbolic.analysis;
+        if let Some(perm) = s.perm() {
+            let fwd = perm.arrays().0;
+            let mut column = vec![0.0; rhs.nrows()];
+            for j in 0..rhs.ncols() {
+                for (i, f) in fwd.iter().enumerate() {
+                    column[i] = rhs[(*f, j)];
+                }
+                for (i, v) in column.iter().enumerate() {
+                    rhs[(i, j)] = *v;
+                }
+            }
+        }
+        self.forward_ordered_in_place(rhs);
+    }
+
+    /// Where the factor's ordering puts each row (`P` as an array: row `i` of `b` is row
+    /// `order[i]` of `P b`); `None` for no reordering. A caller that writes its right-hand sides
+    /// in this order can call [`forward_ordered_in_place`](Self::forward_ordered_in_place) and skip
+    /// the copy.
+    pub fn order(&self) -> Option<&[usize]> {
+        self.symbolic.analysis.perm().map(|p| p.arrays().1)
+    }
+
+    /// [`forward_in_place`](Self::forward_in_place) of a right-hand side already in
+    /// [`order`](Self::order): `G^-1 rhs`.
+    pub fn forward_ordered_in_place(&self, rhs: MatMut<'_, f64>) {
+        match self.symbolic.analysis.raw() {
+            SymbolicCholeskyRaw::Simplicial(symbolic) => {
+                let g = SparseColMatRef::<'_, usize, f64>::new(symbolic.factor(), &self.values);
+                triangular_solve::solve_lower_triangular_in_place(g, Conj::No, rhs, Par::Seq);
+            }
+            SymbolicCholeskyRaw::Supernodal(symbolic) => {
+                let mut buffer = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), Par::Seq));
+                supernodal::SupernodalLltRef::new(symbolic, &self.values).l_solve_with_conj(
+                    Conj::No,
+                    rhs,
+                    Par::Seq,
+                    MemStack::new(&mut buffer),
+                );
+            }
+        }
+    }
+
+    /// The second half of a solve: replaces `rhs` by `P^T G^-T rhs`, so that
+    /// `backward(forward(b)) = A^-1 b`.
+    pub fn backward_in_place(&self, mut rhs: MatMut<'_, f64>) {
+        let s = &self.symbolic.analysis;
+        match s.raw() {
+            SymbolicCholeskyRaw::Simplicial(symbolic) => {
+                let g = SparseColMatRef::<'_, usize, f64>::new(symbolic.factor(), &self.values);
+                triangular_solve::solve_lower_triangular_transpose_in_place(g, Conj::No, rhs.as_mut(), Par::Seq);
+            }
+            SymbolicCholeskyRaw::Supernodal(symbolic) => {
+                let mut buffer = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), Par::Seq));
+                supernodal::SupernodalLltRef::new(symbolic, &self.values).l_transpose_solve_with_conj(
+                    Conj::No,
+                    rhs.as_mut(),
+                    Par::Seq,
+                    MemStack::new(&mut buffer),
+                );
+            }
+        }
+        if let Some(perm) = s.perm() {
+            let inv = perm.arrays().1;
+            let mut column = vec![0.0; rhs.nrows()];
+            for j in 0..rhs.ncols() {
+                for (i, v) in inv.iter().enumerate() {
+                    column[i] = rhs[(*v, j)];
+                }
+                for (i, v) in column.iter().enumerate() {
+                    rhs[(i, j)] = *v;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::sparse::{SparseColMat, Triplet};
+    use faer::Mat;
+
+    /// `K^T K + I` for the 5-point grid Laplacian K of a `side x side` grid: sparse, SPD, and
+    /// dense enough in its factor that faer goes supernodal for the larger sides.
+    fn grid_biharmonic(side: usize) -> SparseMatrix {
+        let n = side * side;
+        let id = |x: usize, y: usize| y * side + x;
+        let mut dense_rows: Vec<std::collections::BTreeMap<usize, f64>> = vec![Default::default(); n];
+        let mut k: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+        for y in 0..side {
+            for x in 0..side {
+                let i = id(x, y);
+                let mut row = vec![(i, 4.0)];
+                if x > 0 {
+                    row.push((id(x - 1, y), -1.0));
+                }
+                if x + 1 < side {
+                    row.push((id(x + 1, y), -1.0));
+                }
+                if y > 0 {
+                    row.push((id(x, y - 1), -1.0));
+                }
+                if y + 1 < side {
+                    row.push((id(x, y + 1), -1.0));
+                }
+                k[i] = row;
+            }
+        }
+        // (K^T K)_ij = sum_r K_ri K_rj; K is symmetric.
+        for row in &k {
+            for &(i, a) in row {
+                for &(j, b) in row {
+                    *dense_rows[i].entry(j).or_insert(0.0) += a * b;
+                }
+            }
+        }
+        let mut triplets = Vec::new();
+        for (i, row) in dense_rows.iter().enumerate() {
+            for (&j, &v) in row {
+                triplets.push(Triplet::new(i, j, v + if i == j { 1.0 } else { 0.0 }));
+            }
+        }
+        SparseColMat::try_new_from_triplets(n, n, &triplets).unwrap()
+    }
+
+    #[test]
+    fn forward_then_backward_is_a_solve_and_forward_products_are_the_inverse_inner_product() {
+        for side in [6, 40] {
+            let a = grid_biharmonic(side);
+            let n = side * side;
+            let factor = SparseCholesky::factor(&SymbolicFactor::analyse(&a).unwrap(), &a).unwrap();
+            let b = Mat::<f64>::from_fn(n, 3, |i, j| ((i * 7 + j * 13) % 17) as f64 - 8.0);
+            let mut full = b.clone();
+            factor.solve_in_place(full.as_mut());
+            let mut halves = b.clone();
+            factor.forward_in_place(halves.as_mut());
+            let forward = halves.clone();
+            factor.backward_in_place(halves.as_mut());
+            let scale = full.norm_max();
+            assert!((&halves - &full).norm_max() <= 1e-10 * scale, "side {side}");
+            // b_0^T A^-1 b_1 from the forward halves alone.
+            let direct: f64 = (0..n).map(|i| b[(i, 0)] * full[(i, 1)]).sum();
+            let halves: f64 = (0..n).map(|i| forward[(i, 0)] * forward[(i, 1)]).sum();
+            assert!(
+                (direct - halves).abs() <= 1e-9 * direct.abs().max(1.0),
+                "side {side}: {direct} vs {halves}"
+            );
+        }
     }
 }

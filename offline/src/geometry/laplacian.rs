@@ -244,12 +244,18 @@ pub fn differential_coordinates(laplacian: &SparseMatrix, positions: &[DVec3]) -
 /// `L v` for a column of scalars.
 pub fn apply(laplacian: &SparseMatrix, values: &[f64]) -> Vec<f64> {
     let mut out = vec![0.0; values.len()];
+    apply_to(laplacian, values, &mut out);
+    out
+}
+
+/// [`apply`] into `out` (overwritten), without allocating.
+pub fn apply_to(laplacian: &SparseMatrix, values: &[f64], out: &mut [f64]) {
+    out.fill(0.0);
     for (col, &x) in values.iter().enumerate() {
         for (row, value) in laplacian.row_idx_of_col(col).zip(laplacian.val_of_col(col)) {
             out[row] += value * x;
         }
     }
-    out
 }
 
 /// Sorted, distinct one-ring neighbours of every vertex.

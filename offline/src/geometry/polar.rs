@@ -109,6 +109,46 @@ pub fn closest_rotation(m: &DMat3) -> DQuat {
     }
 }
 
+/// [`closest_rotation`] as a matrix, faster where `M` is well inside the proper maps (the common
+/// case: a one-ring or a cluster that is not folded): there `det M > 0` and the polar rotation is
+/// the maximiser, found by [`polar_decomposition`]'s Newton iteration in a few steps instead of
+/// Horn's 4x4 eigenproblem (a one-ring's edges are nearly coplanar, so its M is close to
+/// singular, yet Newton converges for any non-singular M). At a fold (`det M` within 1e-9 of
+/// `|M|^3` of zero) or beyond it, Horn's method as before. The two agree to rounding where both
+/// apply.
+pub fn closest_rotation_matrix(m: &DMat3) -> DMat3 {
+    closest_rotation_matrix_near(m, &DMat3::IDENTITY)
+}
+
+/// [`closest_rotation_matrix`], given a rotation `near` the answer (the same ring's rotation in
+/// the previous frame): the polar rotation of `near^T M` is close to the identity, so Newton
+/// needs a few steps instead of the several from `M` itself; `near * polar(near^T M) = polar(M)`,
+/// the same maximiser.
+pub fn closest_rotation_matrix_near(m: &DMat3, near: &DMat3) -> DMat3 {
+    let size = frobenius(m);
+    if size.is_finite() && size > 0.0 && m.determinant() > 1e-9 * size * size * size {
+        *near * polar_rotation(&(near.transpose() * *m))
+    } else {
+        DMat3::from_quat(closest_rotation(m))
+    }
+}
+
+/// The rotation of `T = R S` for `det T > 0` ([`polar_decomposition`] without S).
+fn polar_rotation(t: &DMat3) -> DMat3 {
+    let mut r = *t;
+    for _ in 0..30 {
+        let inv_t = r.inverse().transpose();
+        let gamma = (frobenius(&inv_t) / frobenius(&r)).sqrt();
+        let next = (r * gamma + inv_t * (1.0 / gamma)) * 0.5;
+        let change = frobenius(&(next - r));
+        r = next;
+        if change < 1e-13 {
+            break;
+        }
+    }
+    r
+}
+
 fn frobenius(m: &DMat3) -> f64 {
     (m.x_axis.length_squared() + m.y_axis.length_squared() + m.z_axis.length_squared()).sqrt()
 }
@@ -153,6 +193,33 @@ mod tests {
             reflection.determinant() < 0.0,
             "the polar factor of a folded map is a reflection"
         );
+    }
+
+    #[test]
+    fn the_fast_path_agrees_with_horn_on_either_side_of_its_threshold() {
+        let rot = DQuat::from_axis_angle(DVec3::new(-0.3, 1.0, 0.4).normalize(), 1.7);
+        let flat = [1e-3, 1e-5, 1e-7, 1e-9, -1e-9, -1e-7, -1e-5, -1e-3];
+        for z in (0..=40).map(|k| 1.0 - k as f64 * 0.05).chain(flat) {
+            // From well proper (det ~ 1) through nearly flat (a one-ring) and the threshold
+            // (det = 1e-9 |M|^3) to folded.
+            let m = DMat3::from_quat(rot)
+                * DMat3::from_cols(
+                    DVec3::new(1.3, 0.2, 0.0),
+                    DVec3::new(0.1, 0.9, 0.05),
+                    DVec3::new(0.0, 0.02, z),
+                );
+            let fast = closest_rotation_matrix(&m);
+            let horn = DMat3::from_quat(closest_rotation(&m));
+            let gap = (fast - horn).abs().to_cols_array().into_iter().fold(0.0, f64::max);
+            assert!(gap < 1e-9, "z = {z}: {gap}");
+            assert!((fast.determinant() - 1.0).abs() < 1e-12);
+            // Started from a rotation near the answer, or far from it: the same rotation.
+            for near in [rot * DQuat::from_rotation_x(0.1), DQuat::from_rotation_y(2.5)] {
+                let warm = closest_rotation_matrix_near(&m, &DMat3::from_quat(near));
+                let gap = (warm - horn).abs().to_cols_array().into_iter().fold(0.0, f64::max);
+                assert!(gap < 1e-9, "z = {z}, near {near:?}: {gap}");
+            }
+        }
     }
 
     #[test]
