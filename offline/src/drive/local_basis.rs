@@ -27,6 +27,8 @@ pub struct LocalFrameBasis {
     neighbours: Vec<Vec<u32>>,
     /// The space of turned-back coordinates (`delta_bar'`, `E'`).
     pub basis: LearnedBasis,
+    /// The same space vertex by vertex, which [`turned_rows`](Self::turned_rows) turns.
+    rows: SpaceRows,
 }
 
 impl LocalFrameBasis {
@@ -43,12 +45,14 @@ impl LocalFrameBasis {
             reference: reference.to_vec(),
             neighbours: vertex_neighbours(n, triangles),
             basis: LearnedBasis::from_parts(n, vec![0.0; 3 * n], Vec::new(), 1.0),
+            rows: SpaceRows::new(n, 0, vec![0.0; 3 * n], Vec::new()),
         };
         // Each example's coordinates turned back by its one-ring rotations.
         let basis = LearnedBasis::learn_mapped(&lap, examples, variance, |positions, delta| {
             let rotations = local.vertex_rotations(positions);
             delta.iter().zip(&rotations).map(|(d, r)| r.transpose() * *d).collect()
         })?;
+        local.rows = SpaceRows::from_basis(&basis);
         local.basis = basis;
         Ok(local)
     }
@@ -80,27 +84,25 @@ impl LocalFrameBasis {
     /// [`crate::edit::learned_edit::solve_in_space`].
     pub fn turned_rows(&self, rotations: &[DMat3]) -> SpaceRows {
         let n = self.reference.len();
-        let l = self.basis.len();
-        let (dim, w) = (3 * n, SpaceRows::width(l));
-        let vectors: Vec<&[f64]> = self.basis.vectors.chunks_exact(dim).take(l).collect();
+        let l = self.rows.len();
+        let w = SpaceRows::width(l);
         let mut rows = vec![0.0; n * w];
-        for (i, (r, row)) in rotations.iter().zip(rows.chunks_exact_mut(w)).enumerate() {
-            for (k, e) in vectors.iter().enumerate() {
-                let p = *r * DVec3::new(e[i], e[n + i], e[2 * n + i]);
-                row[k] = p.x;
-                row[l + k] = p.y;
-                row[2 * l + k] = p.z;
+        for ((r, from), to) in rotations
+            .iter()
+            .zip(self.rows.rows().chunks_exact(w))
+            .zip(rows.chunks_exact_mut(w))
+        {
+            for k in 0..l {
+                let p = *r * DVec3::new(from[k], from[l + k], from[2 * l + k]);
+                to[k] = p.x;
+                to[l + k] = p.y;
+                to[2 * l + k] = p.z;
             }
-            let mean = &self.basis.mean;
-            let p = *r * DVec3::new(mean[i], mean[n + i], mean[2 * n + i]);
-            row[3 * l..].copy_from_slice(&[p.x, p.y, p.z]);
+            let p = *r * DVec3::new(from[3 * l], from[3 * l + 1], from[3 * l + 2]);
+            to[3 * l..].copy_from_slice(&[p.x, p.y, p.z]);
         }
         // Turning each vertex's coordinates by a rotation keeps every dot product.
-        let mean_weights = vectors
-            .iter()
-            .map(|e| e.iter().zip(&self.basis.mean).map(|(e, m)| e * m).sum())
-            .collect();
-        SpaceRows::new(n, l, rows, mean_weights)
+        SpaceRows::new(n, l, rows, self.rows.mean_weights().to_vec())
     }
 }
 

@@ -221,6 +221,26 @@ impl SpaceRows {
         3 * len + 3
     }
 
+    /// Number of components.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether the space has no components.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The rows, [`width`](Self::width) values per vertex.
+    pub fn rows(&self) -> &[f64] {
+        &self.rows
+    }
+
+    /// `e_k . delta_bar` per component.
+    pub fn mean_weights(&self) -> &[f64] {
+        &self.mean_weights
+    }
+
     /// `basis` as it is (not turned).
     pub fn from_basis(basis: &LearnedBasis) -> Self {
         let n = basis.vertex_count();
