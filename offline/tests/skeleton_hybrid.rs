@@ -46,10 +46,7 @@ fn character(dir: &std::path::Path) -> Character {
     std::fs::write(dir.join("hop.bvh"), p.motion_bvh(&Motion::Jump { height: 0.25 }, 30.0)).unwrap();
     let rig = RigSection {
         reference: ReferenceSpec::Obj { obj: "rest.obj".into() },
-        skeleton: SkeletonSpec {
-            bvh: "rig.bvh".into(),
-            scale: None,
-        },
+        skeleton: SkeletonSpec::bvh("rig.bvh"),
         weights: Default::default(),
         map: Default::default(),
         variance: None,

@@ -1,6 +1,6 @@
 //! `surfpack performer --out DIR [--vertices N] [--bvh FILE --name NAME]...`: test data for
 //! skeleton-driven clips (docs/SKELETON.md): the synthetic performer's rest mesh, its skeleton
-//! as BVH, its own captures, and its ground truth of MoCap clips (with a copy of each clip
+//! as BVH and as a skinned glTF (`rig.glb`, its own weights), its own captures, and its ground truth of MoCap clips (with a copy of each clip
 //! beside it, for a manifest's `source = { bvh = ... }`).
 
 use anyhow::{bail, Context, Result};
@@ -29,7 +29,8 @@ pub struct Args {
 const OWN: [&str; 4] = ["walk", "run", "jump", "idle"];
 
 /// Writes OUT/rest.obj (the reference mesh), OUT/rig.bvh (the skeleton in the mesh's
-/// coordinates, rest pose as frame 0), OUT/{walk,run,jump,idle}/NNNN.obj (world space, 30 fps),
+/// coordinates, rest pose as frame 0), OUT/rig.glb (the rest mesh skinned to the skeleton with
+/// the performer's own weights), OUT/{walk,run,jump,idle}/NNNN.obj (world space, 30 fps),
 /// OUT/{walk,run,jump,idle}.bvh (their skeleton poses, frame for frame) and per --bvh OUT/NAME/NNNN.obj and OUT/NAME.bvh (a copy of the clip).
 pub fn run(args: Args) -> Result<()> {
     if args.bvh.len() != args.name.len() {
@@ -68,12 +69,15 @@ pub fn run(args: Args) -> Result<()> {
     std::fs::write(&rest_path, text).with_context(|| format!("cannot write {}", rest_path.display()))?;
     let rig_path = args.out.join("rig.bvh");
     std::fs::write(&rig_path, performer.rig_bvh()).with_context(|| format!("cannot write {}", rig_path.display()))?;
+    let glb_path = args.out.join("rig.glb");
+    std::fs::write(&glb_path, performer.rig_glb()?).with_context(|| format!("cannot write {}", glb_path.display()))?;
     println!(
-        "performer: {} vertices, {} triangles; {} and {}",
+        "performer: {} vertices, {} triangles; {}, {} and {}",
         performer.vertex_count(),
         performer.triangles().len(),
         rest_path.display(),
-        rig_path.display()
+        rig_path.display(),
+        glb_path.display()
     );
     let options = CaptureOptions::default();
     let motions = [

@@ -4,9 +4,12 @@
 //! ```toml
 //! [rig]
 //! reference = { obj = "perf/rest.obj" }     # or { clip = "walk", frame = 0 }
-//! skeleton = { bvh = "perf/rig.bvh" }       # its zero pose placed in the reference mesh;
-//!                                           # optional scale = 0.01 (mesh units per BVH unit)
-//! weights = "bone-heat"                     # the only kind so far
+//! skeleton = { bvh = "perf/rig.bvh" }       # its zero pose placed in the reference mesh; or
+//!                                           # { gltf = "perf/rig.glb", skin = 0 }: a skin's
+//!                                           # joints in its bind pose (skin optional with one);
+//!                                           # optional scale = 0.01 (mesh units per file unit)
+//! weights = "bone-heat"                     # or "gltf": the skin's weights, matched onto the
+//!                                           # reference by position (needs skeleton = { gltf })
 //! map = { "Hip" = "hips" }                  # optional: skeleton joint -> humanoid role
 //! variance = 0.95                           # optional: of the captured clips' space kept
 //! poses = { walk = "perf/walk.bvh" }         # optional: a captured clip's skeleton track
@@ -84,13 +87,69 @@ impl TryFrom<ReferenceKeys> for ReferenceSpec {
     }
 }
 
-/// The rig's skeleton: a BVH file whose zero pose sits in the reference mesh.
+/// The rig's skeleton: a BVH file whose zero pose sits in the reference mesh, or a glTF skin in
+/// its bind pose.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(try_from = "SkeletonKeys")]
+pub struct SkeletonSpec {
+    pub source: SkeletonSource,
+    /// Mesh units per file unit (default 1).
+    pub scale: Option<f64>,
+}
+
+/// Where the rig's joints come from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SkeletonSource {
+    /// A BVH file's zero pose.
+    Bvh(String),
+    /// A glTF skin's joints in their bind pose; `skin` picks one of several.
+    Gltf { gltf: String, skin: Option<usize> },
+}
+
+impl SkeletonSpec {
+    /// `{ bvh = "path" }`, scale 1.
+    pub fn bvh(path: &str) -> SkeletonSpec {
+        SkeletonSpec {
+            source: SkeletonSource::Bvh(path.into()),
+            scale: None,
+        }
+    }
+
+    /// The file as written.
+    pub fn file(&self) -> &str {
+        match &self.source {
+            SkeletonSource::Bvh(p) | SkeletonSource::Gltf { gltf: p, .. } => p,
+        }
+    }
+}
+
+/// `skeleton` as written, checked into a [`SkeletonSpec`] so a wrong key is named.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct SkeletonSpec {
-    pub bvh: String,
-    /// Mesh units per BVH unit (default 1).
-    pub scale: Option<f64>,
+struct SkeletonKeys {
+    bvh: Option<String>,
+    gltf: Option<String>,
+    skin: Option<usize>,
+    scale: Option<f64>,
+}
+
+impl TryFrom<SkeletonKeys> for SkeletonSpec {
+    type Error = String;
+
+    fn try_from(k: SkeletonKeys) -> Result<SkeletonSpec, String> {
+        let source = match (k.bvh, k.gltf, k.skin) {
+            (Some(bvh), None, None) => SkeletonSource::Bvh(bvh),
+            (None, Some(gltf), skin) => SkeletonSource::Gltf { gltf, skin },
+            (Some(_), None, Some(_)) => return Err("skeleton key 'skin' only applies to { gltf = ... }".into()),
+            _ => {
+                return Err(
+                    "skeleton is { bvh = \"rig.bvh\" } or { gltf = \"rig.glb\", skin = N } (skin optional; scale = S for either)"
+                        .into(),
+                )
+            }
+        };
+        Ok(SkeletonSpec { source, scale: k.scale })
+    }
 }
 
 /// Where the skinning weights come from.
@@ -100,6 +159,9 @@ pub enum WeightsSpec {
     /// Bone-heat weights on the reference mesh ([`crate::rig::weights`]).
     #[default]
     BoneHeat,
+    /// The glTF skin's own weights (needs `skeleton = { gltf = ... }`), carried onto the
+    /// reference mesh by position ([`crate::rig::gltf_weights`]).
+    Gltf,
 }
 
 /// Overrides of the automatic constraint rule ([`ConstraintRule`]) and the constraints' weight.
@@ -163,6 +225,12 @@ impl RigSection {
                 return bad(format!("skeleton scale = {s} must be a positive number"));
             }
         }
+        if self.weights == WeightsSpec::Gltf && !matches!(self.skeleton.source, SkeletonSource::Gltf { .. }) {
+            return bad(format!(
+                "weights = \"gltf\" takes the glTF skin's weights, so it needs skeleton = {{ gltf = \"rig.glb\" }} (the skeleton is '{}')",
+                self.skeleton.file()
+            ));
+        }
         if let Some(v) = self.variance {
             if !(v > 0.0 && v <= 1.0) {
                 return bad(format!("variance = {v} must be in (0, 1]"));
@@ -216,6 +284,7 @@ mod tests {
         .unwrap();
         assert_eq!(rig.reference, ReferenceSpec::Obj { obj: "rest.obj".into() });
         assert_eq!(rig.skeleton.scale, Some(0.01));
+        assert_eq!(rig.skeleton.source, SkeletonSource::Bvh("rig.bvh".into()));
         assert_eq!(rig.weights, WeightsSpec::BoneHeat);
         assert_eq!(rig.overrides(), [("Hip".to_string(), "hips".to_string())]);
         assert_eq!(rig.rule().fraction, 0.2);
@@ -244,10 +313,39 @@ mod tests {
     }
 
     #[test]
+    fn skeleton_from_bvh_or_gltf_and_its_wrong_keys() {
+        let rig: RigSection = toml::from_str(
+            "reference = { obj = \"rest.obj\" }\nskeleton = { gltf = \"rig.glb\", skin = 1, scale = 0.01 }\nweights = \"gltf\"\n",
+        )
+        .unwrap();
+        assert_eq!(
+            rig.skeleton.source,
+            SkeletonSource::Gltf {
+                gltf: "rig.glb".into(),
+                skin: Some(1)
+            }
+        );
+        assert_eq!(rig.skeleton.scale, Some(0.01));
+        assert_eq!(rig.weights, WeightsSpec::Gltf);
+        rig.check(None).unwrap();
+        for (skeleton, says) in [
+            ("{ bvh = \"a.bvh\", skin = 0 }", "'skin' only applies"),
+            ("{ bvh = \"a.bvh\", gltf = \"a.glb\" }", "skeleton is { bvh"),
+            ("{ gltf = \"a.glb\", skni = 0 }", "skni"),
+            ("{}", "skeleton is { bvh"),
+        ] {
+            let text = format!("reference = {{ obj = \"rest.obj\" }}\nskeleton = {skeleton}\n");
+            let e = toml::from_str::<RigSection>(&text).unwrap_err().to_string();
+            assert!(e.contains(says), "{skeleton}: {e}");
+        }
+    }
+
+    #[test]
     fn bad_settings_are_named() {
         let base = "skeleton = { bvh = \"rig.bvh\" }\n";
         for (extra, says) in [
-            ("weights = \"gltf\"", "unknown variant `gltf`"),
+            ("weights = \"heat\"", "unknown variant `heat`"),
+            ("weights = \"gltf\"", "needs skeleton = { gltf"),
             ("variance = 1.5", "variance = 1.5"),
             ("constraints = { fraction = 0 }", "fraction = 0"),
             ("constraints = { weigth = 3 }", "weigth"),

@@ -4,7 +4,8 @@
 //! spaces, transitions, encoding, export) treats it like any clip.
 //!
 //! Everything that can be refused is checked before the first clip is driven: the rig (reference
-//! mesh, skeleton, fit), every BVH file (readable, frames, joints mapped).
+//! mesh, skeleton from a BVH or a glTF skin, weights, fit), every BVH file (readable, frames,
+//! joints mapped).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -14,11 +15,13 @@ use glam::DVec3;
 use super::constraints::select_constraints;
 use super::pose_corrective::{PoseCorrective, DEFAULT_RIDGE};
 use super::skeleton_driver::{relative_to_root, CapturedSpace, Deform, SkeletonDriver};
-use super::spec::{BvhSource, ReferenceSpec, RigSection};
+use super::spec::{BvhSource, ReferenceSpec, RigSection, SkeletonSource, WeightsSpec};
 use crate::character::{Character, Sequence};
 use crate::error::{Context, Error, Result};
 use crate::import::bvh::Bvh;
+use crate::import::gltf::load_skin;
 use crate::progress::Progress;
+use crate::rig::gltf_weights::weights_by_position;
 use crate::rig::retarget::retarget;
 use crate::rig::{Convention, Rig, RigSkeleton};
 
@@ -96,18 +99,48 @@ pub fn load_rig(section: &RigSection, character: &Character, resolve: &dyn Fn(&s
             (positions.clone(), character.triangles.clone())
         }
     };
-    let written = &section.skeleton.bvh;
-    let bvh = Bvh::load(&resolve(written)).with_context(|| format!("[rig] skeleton '{written}'"))?;
-    let skeleton = RigSkeleton::from_bvh(&bvh, section.skeleton.scale.unwrap_or(1.0))
-        .map_err(Error::from)
-        .with_context(|| format!("[rig] skeleton '{written}'"))?;
+    let written = section.skeleton.file();
+    let scale = section.skeleton.scale.unwrap_or(1.0);
     let reference: Vec<DVec3> = reference
         .iter()
         .map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
         .collect();
-    Rig::new(reference, triangles, skeleton, &section.overrides())
-        .map_err(Error::from)
-        .with_context(|| format!("[rig] skeleton '{written}' in the reference mesh"))
+    let label = || format!("[rig] skeleton '{written}'");
+    let (skeleton, skin) = match &section.skeleton.source {
+        SkeletonSource::Bvh(_) => {
+            let bvh = Bvh::load(&resolve(written)).with_context(label)?;
+            let skeleton = RigSkeleton::from_bvh(&bvh, scale)
+                .map_err(Error::from)
+                .with_context(label)?;
+            (skeleton, None)
+        }
+        SkeletonSource::Gltf { skin, .. } => {
+            let skin = load_skin(&resolve(written), *skin).with_context(label)?;
+            let skeleton = RigSkeleton::from_gltf_skin(&skin, scale)
+                .map_err(Error::from)
+                .with_context(label)?;
+            (skeleton, Some(skin))
+        }
+    };
+    let in_mesh = || format!("[rig] skeleton '{written}' in the reference mesh");
+    match (section.weights, skin) {
+        (WeightsSpec::BoneHeat, _) => Rig::new(reference, triangles, skeleton, &section.overrides())
+            .map_err(Error::from)
+            .with_context(in_mesh),
+        (WeightsSpec::Gltf, Some(skin)) => {
+            // The skin's bind-pose mesh in the reference's units, its weights matched by position.
+            let positions: Vec<DVec3> = skin.positions.iter().map(|&p| p * scale).collect();
+            let weights = weights_by_position(&reference, &positions, &skin.influences)
+                .map_err(Error::from)
+                .with_context(|| format!("[rig] weights = \"gltf\" of skin {} of '{written}'", skin.index))?;
+            Rig::with_weights(reference, triangles, skeleton, &section.overrides(), weights)
+                .map_err(Error::from)
+                .with_context(in_mesh)
+        }
+        (WeightsSpec::Gltf, None) => Err(Error::invalid(format!(
+            "[rig] weights = \"gltf\" takes the glTF skin's weights, so it needs skeleton = {{ gltf = \"rig.glb\" }} (the skeleton is '{written}')"
+        ))),
+    }
 }
 
 /// Makes the frames of every job with the rig of `section`, learning the space from every frame

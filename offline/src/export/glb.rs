@@ -226,17 +226,22 @@ pub fn glb_bytes(clip: &ExportClip) -> Result<Vec<u8>> {
         doc["samplers"] = json!([{ "magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 10497 }]);
         doc["textures"] = json!([{ "source": 0, "sampler": 0 }]);
     }
-    let mut json_bytes = serde_json::to_vec(&doc).map_err(|e| Error::invalid(format!("glTF JSON: {e}")))?;
+    container(&doc, b.bin, &clip.name)
+}
+
+/// The GLB framing of `doc` and its binary chunk (padded to 4 bytes: JSON with spaces, BIN
+/// with zeros); `name` says which clip or mesh is too big for the format.
+fn container(doc: &Value, mut bin: Vec<u8>, name: &str) -> Result<Vec<u8>> {
+    while !bin.len().is_multiple_of(4) {
+        bin.push(0);
+    }
+    let mut json_bytes = serde_json::to_vec(doc).map_err(|e| Error::invalid(format!("glTF JSON: {e}")))?;
     while !json_bytes.len().is_multiple_of(4) {
         json_bytes.push(b' ');
     }
-    let total = 12 + 8 + json_bytes.len() + 8 + b.bin.len();
-    let total = u32::try_from(total).map_err(|_| {
-        Error::invalid(format!(
-            "clip '{}' needs a {total}-byte GLB; the format stops at 4 GiB",
-            clip.name
-        ))
-    })?;
+    let total = 12 + 8 + json_bytes.len() + 8 + bin.len();
+    let total = u32::try_from(total)
+        .map_err(|_| Error::invalid(format!("'{name}' needs a {total}-byte GLB; the format stops at 4 GiB")))?;
     let mut out = Vec::with_capacity(total as usize);
     out.extend_from_slice(b"glTF");
     out.extend_from_slice(&2u32.to_le_bytes());
@@ -244,9 +249,9 @@ pub fn glb_bytes(clip: &ExportClip) -> Result<Vec<u8>> {
     out.extend_from_slice(&(json_bytes.len() as u32).to_le_bytes());
     out.extend_from_slice(b"JSON");
     out.extend_from_slice(&json_bytes);
-    out.extend_from_slice(&(b.bin.len() as u32).to_le_bytes());
+    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
     out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&b.bin);
+    out.extend_from_slice(&bin);
     Ok(out)
 }
 
@@ -254,4 +259,158 @@ pub fn glb_bytes(clip: &ExportClip) -> Result<Vec<u8>> {
 pub fn write_glb(clip: &ExportClip, path: &Path) -> Result<()> {
     let bytes = glb_bytes(clip)?;
     surfpack_formats::write::write_atomic(path, &bytes).at("cannot write", path)
+}
+
+const UNSIGNED_SHORT: u32 = 5123;
+
+/// One joint of [`SkinnedRest`]: its world placement in the rest (bind) pose.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SkinnedJoint {
+    pub name: String,
+    /// Index of the parent joint (parents come first); `None` for the root.
+    pub parent: Option<usize>,
+    /// World rotation of the joint's frame in the rest pose.
+    pub rotation: glam::DQuat,
+    /// World position of the joint in the rest pose.
+    pub translation: glam::DVec3,
+}
+
+/// A mesh skinned to a skeleton, in its rest pose, with no animation: what a rig exported from
+/// a DCC tool looks like (`surfpack performer`'s `rig.glb`).
+#[derive(Debug, Clone, Copy)]
+pub struct SkinnedRest<'a> {
+    pub name: &'a str,
+    /// Rest-pose positions (the bind pose: skinning at rest gives them back).
+    pub positions: &'a [[f32; 3]],
+    pub triangles: &'a [[u32; 3]],
+    pub joints: &'a [SkinnedJoint],
+    /// Per vertex four (joint, weight) influences summing to one (zero weights unused).
+    pub influences: &'a [[(u32, f64); 4]],
+}
+
+/// The `.glb` bytes of `rest`: node 0 the skinned mesh (at the origin, as the spec wants of a
+/// skinned mesh's node), nodes 1.. the joints with their local rest transforms, one skin whose
+/// inverse bind matrices invert the joints' world matrices as the nodes compose them (from the
+/// f32 values written, so skinning the file at rest gives the stored positions to f32 round-off).
+/// `JOINTS_0` unsigned shorts, `WEIGHTS_0` floats renormalised in f32.
+pub fn skinned_rest_glb(rest: &SkinnedRest) -> Result<Vec<u8>> {
+    use glam::DMat4;
+    let n = rest.positions.len();
+    if n == 0 || rest.triangles.is_empty() {
+        return Err(Error::invalid(format!(
+            "'{}' has no vertices or no triangles",
+            rest.name
+        )));
+    }
+    if rest.influences.len() != n {
+        return Err(Error::invalid(format!(
+            "'{}': {} influences for {n} vertices",
+            rest.name,
+            rest.influences.len()
+        )));
+    }
+    let joint_count = rest.joints.len();
+    if joint_count == 0 || joint_count > u16::MAX as usize {
+        return Err(Error::invalid(format!("'{}': {joint_count} joints", rest.name)));
+    }
+    if let Some((j, _)) = rest
+        .joints
+        .iter()
+        .enumerate()
+        .find(|(j, joint)| joint.parent.is_some_and(|p| p >= *j) || (*j > 0) != joint.parent.is_some())
+    {
+        return Err(Error::invalid(format!(
+            "'{}': joint {j} is not after its parent, or is a second root",
+            rest.name
+        )));
+    }
+    // Local transforms as written (f32), and the world matrices they compose to.
+    let mut local: Vec<(glam::Quat, glam::Vec3)> = Vec::with_capacity(joint_count);
+    let mut world: Vec<DMat4> = Vec::with_capacity(joint_count);
+    for joint in rest.joints {
+        let (r, t) = match joint.parent {
+            None => (joint.rotation, joint.translation),
+            Some(p) => {
+                let pr = rest.joints[p].rotation;
+                (
+                    (pr.inverse() * joint.rotation).normalize(),
+                    pr.inverse() * (joint.translation - rest.joints[p].translation),
+                )
+            }
+        };
+        let (r, t) = (r.as_quat().normalize(), t.as_vec3());
+        local.push((r, t));
+        let m = DMat4::from_rotation_translation(r.as_dquat(), t.as_dvec3());
+        world.push(joint.parent.map_or(m, |p| world[p] * m));
+    }
+    let mut b = Builder::default();
+    let mut attributes = serde_json::Map::new();
+    attributes.insert(
+        "POSITION".into(),
+        json!(b.floats(rest.positions, true, Some(ARRAY_BUFFER))),
+    );
+    let mut joints_bytes = Vec::with_capacity(n * 8);
+    let mut weights = Vec::with_capacity(n);
+    for (v, inf) in rest.influences.iter().enumerate() {
+        let sum: f32 = inf.iter().map(|e| e.1.max(0.0) as f32).sum();
+        if !(sum > 0.0) || inf.iter().any(|e| e.1 > 0.0 && e.0 as usize >= joint_count) {
+            return Err(Error::invalid(format!(
+                "'{}': vertex {v} has no weight or a joint out of range",
+                rest.name
+            )));
+        }
+        let mut w = [0.0f32; 4];
+        for (k, e) in inf.iter().enumerate() {
+            let used = e.1 > 0.0;
+            // An unused slot names joint 0 (the validator refuses a joint listed twice with weight).
+            joints_bytes.extend_from_slice(&(if used { e.0 as u16 } else { 0 }).to_le_bytes());
+            w[k] = if used { e.1 as f32 / sum } else { 0.0 };
+        }
+        weights.push(w);
+    }
+    let view = b.view(&joints_bytes, Some(ARRAY_BUFFER));
+    b.accessors
+        .push(json!({ "bufferView": view, "componentType": UNSIGNED_SHORT, "count": n, "type": "VEC4" }));
+    attributes.insert("JOINTS_0".into(), json!(b.accessors.len() - 1));
+    attributes.insert("WEIGHTS_0".into(), json!(b.floats(&weights, false, Some(ARRAY_BUFFER))));
+    let indices = b.indices(rest.triangles);
+    let ibm_bytes: Vec<u8> = world
+        .iter()
+        .flat_map(|m| m.inverse().as_mat4().to_cols_array())
+        .flat_map(|c| c.to_le_bytes())
+        .collect();
+    let view = b.view(&ibm_bytes, None);
+    b.accessors
+        .push(json!({ "bufferView": view, "componentType": FLOAT, "count": joint_count, "type": "MAT4" }));
+    let ibm = b.accessors.len() - 1;
+
+    let mut nodes = vec![json!({ "name": rest.name, "mesh": 0, "skin": 0 })];
+    for (j, joint) in rest.joints.iter().enumerate() {
+        let (r, t) = local[j];
+        let mut node = json!({
+            "name": joint.name,
+            "rotation": r.to_array(),
+            "translation": t.to_array(),
+        });
+        let children: Vec<usize> = (0..joint_count)
+            .filter(|&c| rest.joints[c].parent == Some(j))
+            .map(|c| c + 1)
+            .collect();
+        if !children.is_empty() {
+            node["children"] = json!(children);
+        }
+        nodes.push(node);
+    }
+    let doc = json!({
+        "asset": { "version": "2.0", "generator": concat!("surfpack ", env!("CARGO_PKG_VERSION")) },
+        "scene": 0,
+        "scenes": [{ "nodes": [0, 1] }],
+        "nodes": nodes,
+        "meshes": [{ "name": rest.name, "primitives": [{ "attributes": attributes, "indices": indices, "mode": 4 }] }],
+        "skins": [{ "name": format!("{} skeleton", rest.name), "inverseBindMatrices": ibm, "joints": (1..=joint_count).collect::<Vec<_>>(), "skeleton": 1 }],
+        "buffers": [{ "byteLength": b.bin.len().next_multiple_of(4) }],
+        "bufferViews": b.views,
+        "accessors": b.accessors,
+    });
+    container(&doc, b.bin, rest.name)
 }

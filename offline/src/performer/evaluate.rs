@@ -17,6 +17,34 @@ impl Performer {
         self.skeleton.to_bvh()
     }
 
+    /// The performer's rest mesh skinned to its skeleton with its own skinning weights (the
+    /// coat tail's blend to the hips included), as a `.glb` with no animation: what `surfpack
+    /// performer` writes as `rig.glb`, for `skeleton = { gltf = ... }` and `weights = "gltf"`.
+    /// Each joint's frame is turned so that its bone points along its local +Y (as Blender
+    /// exports bones), so the inverse bind matrices carry rotation as well as translation.
+    pub fn rig_glb(&self) -> crate::error::Result<Vec<u8>> {
+        use crate::export::glb::{skinned_rest_glb, SkinnedJoint, SkinnedRest};
+        let joints: Vec<SkinnedJoint> = (0..self.skeleton.len())
+            .map(|j| {
+                let joint = &self.skeleton.joints[j];
+                SkinnedJoint {
+                    name: joint.name.clone(),
+                    parent: joint.parent,
+                    rotation: DQuat::from_rotation_arc(DVec3::Y, self.skeleton.rest_direction(j)),
+                    translation: joint.rest,
+                }
+            })
+            .collect();
+        let positions: Vec<[f32; 3]> = self.mesh.positions.iter().map(|p| p.as_vec3().to_array()).collect();
+        skinned_rest_glb(&SkinnedRest {
+            name: "performer",
+            positions: &positions,
+            triangles: &self.mesh.triangles,
+            joints: &joints,
+            influences: &self.weights.influences,
+        })
+    }
+
     /// One capture of `motion` (see [`Performer::capture`]) as MoCap of the performer's
     /// skeleton: a BVH clip of the skeleton of [`rig_bvh`](Self::rig_bvh), at `fps`, world
     /// space. Retargeted onto the performer it gives back the motion's poses.

@@ -3,11 +3,13 @@
 //!
 //! One part per file: [`skeleton`] (joints, poses, a skeleton from BVH), [`humanoid`] (roles and
 //! the joint names of common conventions), [`retarget`] (a BVH clip onto the rig's skeleton),
-//! [`weights`] (bone-heat skinning weights, linear blend skinning), [`fit`] (does the skeleton
+//! [`weights`] (bone-heat skinning weights, linear blend skinning), [`gltf_weights`] (a glTF
+//! skin's weights carried onto the reference mesh by position), [`fit`] (does the skeleton
 //! fit the mesh), [`local_basis`] (the learned space in per-vertex local frames), [`constraints`] (where skinning is trustworthy), [`drive`] (skeleton-driven
 //! deformation: learned eq. 7, plain Laplacian, or skinning alone).
 
 pub mod fit;
+pub mod gltf_weights;
 pub mod humanoid;
 pub mod retarget;
 pub mod skeleton;
@@ -42,6 +44,20 @@ pub enum RigError {
     Outside { outside: Vec<String>, joints: usize },
     #[error("the reference mesh has {found} vertices, the character {expected}")]
     VertexCount { expected: usize, found: usize },
+    #[error(
+        "reference vertex {vertex} at ({:.6}, {:.6}, {:.6}) is {nearest:.3e} from the nearest vertex of the skin's mesh (tolerance {tolerance:.3e}): weights = \"gltf\" needs the reference mesh to be the skin's bind-pose mesh",
+        position.x, position.y, position.z
+    )]
+    NotSkinMesh {
+        vertex: usize,
+        position: DVec3,
+        nearest: f64,
+        tolerance: f64,
+    },
+    #[error("vertex {vertex} of the skin's mesh has no positive weight")]
+    NoWeight { vertex: usize },
+    #[error("{found} skinning weights for a reference mesh of {expected} vertices")]
+    WeightCount { expected: usize, found: usize },
 }
 
 impl From<RigError> for crate::error::Error {
@@ -49,7 +65,12 @@ impl From<RigError> for crate::error::Error {
         use crate::error::{Error, ErrorKind};
         let kind = match e {
             RigError::Skeleton(_) => ErrorKind::Malformed,
-            RigError::Scale { .. } | RigError::Outside { .. } | RigError::VertexCount { .. } => ErrorKind::Inconsistent,
+            RigError::Scale { .. }
+            | RigError::Outside { .. }
+            | RigError::VertexCount { .. }
+            | RigError::NotSkinMesh { .. }
+            | RigError::WeightCount { .. } => ErrorKind::Inconsistent,
+            RigError::NoWeight { .. } => ErrorKind::Malformed,
             _ => ErrorKind::Invalid,
         };
         Error::wrap(kind, e)
@@ -81,6 +102,46 @@ impl Rig {
         let roles = RoleMap::new(&names, overrides)?;
         fit::check_fit(&reference, &triangles, &skeleton)?;
         let weights = weights::bone_heat_weights(&reference, &triangles, &skeleton.bones());
+        Ok(Rig {
+            reference,
+            triangles,
+            skeleton,
+            roles,
+            weights,
+        })
+    }
+
+    /// Rigs `reference` with `skeleton` and the given `weights` (one entry per reference vertex,
+    /// joints indexing `skeleton`), e.g. a glTF skin's ([`gltf_weights`]); roles and fit as
+    /// [`Rig::new`].
+    pub fn with_weights(
+        reference: Vec<DVec3>,
+        triangles: Vec<[u32; 3]>,
+        skeleton: RigSkeleton,
+        overrides: &[(String, String)],
+        weights: SkinWeights,
+    ) -> Result<Rig, RigError> {
+        if weights.influences.len() != reference.len() {
+            return Err(RigError::WeightCount {
+                expected: reference.len(),
+                found: weights.influences.len(),
+            });
+        }
+        if let Some(bad) = weights
+            .influences
+            .iter()
+            .flatten()
+            .find(|e| e.0 as usize >= skeleton.len())
+        {
+            return Err(RigError::Skeleton(format!(
+                "a weight names joint {}, the skeleton has {}",
+                bad.0,
+                skeleton.len()
+            )));
+        }
+        let names: Vec<&str> = skeleton.joints.iter().map(|j| j.name.as_str()).collect();
+        let roles = RoleMap::new(&names, overrides)?;
+        fit::check_fit(&reference, &triangles, &skeleton)?;
         Ok(Rig {
             reference,
             triangles,

@@ -1,5 +1,5 @@
 //! A character's skeleton: named joints with rest positions in the reference mesh's coordinates,
-//! world poses, forward kinematics, and reading one from a BVH hierarchy.
+//! world poses, forward kinematics, and reading one from a BVH hierarchy or a glTF skin.
 //!
 //! Rest orientations are world-aligned (identity), as in a BVH zero pose: a pose's rotation of a
 //! joint is its world rotation relative to the rest pose.
@@ -171,6 +171,59 @@ impl RigSkeleton {
                     (None, [only]) => rest[*only],
                     (None, many) => {
                         let score = |c: usize| bvh.joints[c].offset.try_normalize().map_or(-2.0, |d| d.dot(along));
+                        let best = many
+                            .iter()
+                            .copied()
+                            .max_by(|&a, &b| score(a).total_cmp(&score(b)).then(b.cmp(&a)))
+                            .expect("several children");
+                        rest[best]
+                    }
+                };
+                RigJoint {
+                    name: j.name.clone(),
+                    parent: j.parent,
+                    rest: rest[i],
+                    tail,
+                }
+            })
+            .collect();
+        Ok(RigSkeleton { joints })
+    }
+}
+
+/// A leaf joint of a glTF skin (which has no end sites) gets a bone along its parent's, this
+/// fraction of the parent's length: a bone of no length would have no direction, and retargeting
+/// aims each role's bone (a hand, the head, the toes) where the source's points; half the
+/// parent's length keeps the tail inside the mesh for hands and toes.
+pub const GLTF_LEAF_FRACTION: f64 = 0.5;
+
+impl RigSkeleton {
+    /// The skeleton of a glTF skin ([`crate::import::gltf::load_skin`]) in its bind pose, scaled
+    /// by `scale` (mesh units per file unit): each joint at its bind-pose translation, the tail
+    /// at its only child, or of several children the one continuing the chain (the rule of
+    /// [`RigSkeleton::from_bvh`]), and for a leaf along the parent's bone
+    /// ([`GLTF_LEAF_FRACTION`]). The bind rotations do not enter: rest orientations are the
+    /// identity in this model (module docs), a pose's rotation being relative to the rest pose.
+    pub fn from_gltf_skin(skin: &crate::import::gltf::GltfSkin, scale: f64) -> Result<RigSkeleton, RigError> {
+        if skin.joints.is_empty() {
+            return Err(RigError::Skeleton(format!("skin {} has no joints", skin.index)));
+        }
+        let rest: Vec<DVec3> = skin.joints.iter().map(|j| j.bind.w_axis.truncate() * scale).collect();
+        let joints = skin
+            .joints
+            .iter()
+            .enumerate()
+            .map(|(i, j)| {
+                let children: Vec<usize> = (0..skin.joints.len())
+                    .filter(|&c| skin.joints[c].parent == Some(i))
+                    .collect();
+                let offset = j.parent.map(|p| rest[i] - rest[p]);
+                let along = offset.and_then(DVec3::try_normalize).unwrap_or(DVec3::Y);
+                let tail = match children.as_slice() {
+                    [] => rest[i] + offset.unwrap_or(DVec3::ZERO) * GLTF_LEAF_FRACTION,
+                    [only] => rest[*only],
+                    many => {
+                        let score = |c: usize| (rest[c] - rest[i]).try_normalize().map_or(-2.0, |d| d.dot(along));
                         let best = many
                             .iter()
                             .copied()

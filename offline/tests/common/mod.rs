@@ -1,6 +1,8 @@
 //! Measures on played frames shared by the motion tests.
 #![allow(dead_code)]
 
+pub mod glb_rules;
+
 /// Largest per-vertex distance between two frames.
 pub fn largest_step(a: &[[f32; 3]], b: &[[f32; 3]]) -> f32 {
     a.iter()

@@ -18,11 +18,13 @@ mod buffers;
 mod mesh;
 mod meshopt;
 mod scene;
+mod skin;
 mod validate;
 
 pub use validate::MAX_ELEMENTS;
 
 pub use animation::bake_times;
+pub use skin::{load_skin, GltfSkin, SkinJoint};
 
 use crate::character::Character;
 use crate::error::{Context, Error, Result};

@@ -21,7 +21,7 @@ pub(super) struct Trs {
 }
 
 impl Trs {
-    fn matrix(&self) -> Mat4 {
+    pub(super) fn matrix(&self) -> Mat4 {
         Mat4::from_scale_rotation_translation(self.scale, self.rotation, self.translation)
     }
 }
@@ -29,11 +29,15 @@ impl Trs {
 pub(super) struct Skin {
     pub(super) joints: Vec<usize>,
     pub(super) inverse_bind: Vec<Mat4>,
+    /// Whether the file gives `inverseBindMatrices` (else they are identities, as the spec says).
+    pub(super) given_inverse_bind: bool,
 }
 
 /// Everything needed to evaluate the file at any time.
 pub(super) struct Scene {
     pub(super) rest: Vec<Trs>,
+    /// Node names (`None` for an unnamed node).
+    pub(super) names: Vec<Option<String>>,
     pub(super) parent: Vec<Option<usize>>,
     /// Nodes ordered so that a parent comes before its children.
     pub(super) order: Vec<usize>,
@@ -228,7 +232,9 @@ impl Scene {
         let mut skins = Vec::new();
         for skin in gltf.skins() {
             let joints: Vec<usize> = skin.joints().map(|j| j.index()).collect();
-            let inverse_bind = match skin.reader(get).read_inverse_bind_matrices() {
+            let given = skin.reader(get).read_inverse_bind_matrices();
+            let given_inverse_bind = given.is_some();
+            let inverse_bind = match given {
                 Some(m) => m.map(|m| Mat4::from_cols_array_2d(&m)).collect(),
                 None => vec![Mat4::IDENTITY; joints.len()],
             };
@@ -240,7 +246,11 @@ impl Scene {
                     joints.len()
                 )));
             }
-            skins.push(Skin { joints, inverse_bind });
+            skins.push(Skin {
+                joints,
+                inverse_bind,
+                given_inverse_bind,
+            });
         }
         for part in &parts {
             if let Some(s) = part.skin {
@@ -297,6 +307,7 @@ impl Scene {
         }
         Ok(Scene {
             rest,
+            names: nodes.iter().map(|n| n.name().map(str::to_string)).collect(),
             parent,
             order,
             rest_weights,
@@ -361,7 +372,7 @@ impl Scene {
         self.parts.iter().map(|p| p.positions.len()).sum()
     }
 
-    fn evaluate(&self, anim: Option<usize>, t: f32) -> Vec<[f32; 3]> {
+    pub(super) fn evaluate(&self, anim: Option<usize>, t: f32) -> Vec<[f32; 3]> {
         let mut trs = self.rest.clone();
         let mut weights = self.rest_weights.clone();
         if let Some(a) = anim {
