@@ -358,7 +358,14 @@ fn performer_writes_a_rig_its_captures_and_the_ground_truth_of_a_bvh_clip() {
         })
         .collect();
     let skeleton = RigSkeleton::from_bvh(&bvh, 1.0).unwrap();
-    Rig::new(positions, triangles, skeleton, &[]).unwrap();
+    Rig::new(positions.clone(), triangles.clone(), skeleton, &[]).unwrap();
+    // So do rig.glb and rest.obj, the skin's weights found on every vertex of the OBJ text.
+    let skin = surfpack_offline::import::gltf::load_skin(&out.join("rig.glb"), None).unwrap();
+    let weights =
+        surfpack_offline::rig::gltf_weights::weights_by_position(&positions, &skin.positions, &skin.influences)
+            .unwrap();
+    let skeleton = RigSkeleton::from_gltf_skin(&skin, 1.0).unwrap();
+    Rig::with_weights(positions, triangles, skeleton, &[], weights).unwrap();
     // A MoCap clip (here the rig itself, one frame) becomes ground-truth frames under its name.
     let rig_bvh = out.join("rig.bvh");
     let o = surfpack(&[

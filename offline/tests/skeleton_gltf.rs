@@ -261,25 +261,37 @@ fn a_clip_through_the_gltf_rig_matches_the_bvh_rig_and_skins_with_the_performers
     assert!(gltf_error < 0.5 * bvh_error, "{gltf_error} vs {bvh_error}");
 }
 
-/// A copy of a GLB without its animations: its single clip `rest` is the nodes' rest pose.
-fn without_animations(bytes: &[u8]) -> Vec<u8> {
+/// A GLB's JSON and binary chunk.
+fn split_glb(bytes: &[u8]) -> (serde_json::Value, Vec<u8>) {
     let u32_at = |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().unwrap()) as usize;
     let json_len = u32_at(12);
-    let mut doc: serde_json::Value = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
-    doc.as_object_mut().unwrap().remove("animations");
-    let mut json = serde_json::to_vec(&doc).unwrap();
+    let doc = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
+    let bin_len = u32_at(20 + json_len);
+    (doc, bytes[28 + json_len..28 + json_len + bin_len].to_vec())
+}
+
+fn join_glb(doc: &serde_json::Value, bin: &[u8]) -> Vec<u8> {
+    let mut json = serde_json::to_vec(doc).unwrap();
     while json.len() % 4 != 0 {
         json.push(b' ');
     }
-    let bin = &bytes[20 + json_len..];
     let mut out = b"glTF".to_vec();
     out.extend(2u32.to_le_bytes());
-    out.extend(((12 + 8 + json.len() + bin.len()) as u32).to_le_bytes());
+    out.extend(((12 + 8 + json.len() + 8 + bin.len()) as u32).to_le_bytes());
     out.extend((json.len() as u32).to_le_bytes());
     out.extend(b"JSON");
     out.extend(&json);
+    out.extend((bin.len() as u32).to_le_bytes());
+    out.extend(b"BIN\0");
     out.extend(bin);
     out
+}
+
+/// A copy of a GLB without its animations: its single clip `rest` is the nodes' rest pose.
+fn without_animations(bytes: &[u8]) -> Vec<u8> {
+    let (mut doc, bin) = split_glb(bytes);
+    doc.as_object_mut().unwrap().remove("animations");
+    join_glb(&doc, &bin)
 }
 
 #[test]
@@ -446,4 +458,73 @@ fn bad_gltf_rigs_are_refused_by_name_and_the_pack_stays() {
     );
     refused(&manifest("{ gltf = \"rig.glb\", joint = 1 }", "gltf"), &["joint"]);
     refused(&manifest("{ gltf = \"none.glb\" }", "gltf"), &["none.glb"]);
+    // scale applies to a glTF skeleton as to a BVH one: in centimetres it does not fit.
+    refused(
+        &manifest("{ gltf = \"rig.glb\", scale = 100 }", "bone-heat"),
+        &["[rig] skeleton 'rig.glb'", "times the mesh's height"],
+    );
+}
+
+#[test]
+fn skins_that_cannot_be_a_skeleton_are_refused_naming_the_file_and_the_joint() {
+    let dir = tempfile::tempdir().unwrap();
+    let (doc, bin) = split_glb(&performer().rig_glb().unwrap());
+    let refused = |name: &str, doc: &serde_json::Value, bin: &[u8], skin: Option<usize>, says: &[&str]| {
+        let path = dir.path().join(name);
+        std::fs::write(&path, join_glb(doc, bin)).unwrap();
+        let e = format!("{:#}", load_skin(&path, skin).unwrap_err());
+        for s in says.iter().chain(&[name]) {
+            assert!(e.contains(s), "expected '{s}' in: {e}");
+        }
+    };
+    // Two skins (the second used by no mesh): one must be chosen, and the unused one has no mesh.
+    let mut two = doc.clone();
+    let copy = two["skins"][0].clone();
+    two["skins"].as_array_mut().unwrap().push(copy);
+    refused("two.glb", &two, &bin, None, &["2 skins", "skin = N"]);
+    refused("two.glb", &two, &bin, Some(1), &["skin 1 is used by no mesh"]);
+    let path = dir.path().join("two.glb");
+    assert_eq!(load_skin(&path, Some(0)).unwrap().joints.len(), 21);
+    // The legs cut off the hips into roots of their own.
+    let mut roots = doc.clone();
+    let hips = 1;
+    let legs: Vec<serde_json::Value> = roots["nodes"][hips]["children"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| {
+            let name = roots["nodes"][c.as_u64().unwrap() as usize]["name"].as_str().unwrap();
+            name.starts_with("upper_leg")
+        })
+        .cloned()
+        .collect();
+    assert_eq!(legs.len(), 2);
+    roots["nodes"][hips]["children"]
+        .as_array_mut()
+        .unwrap()
+        .retain(|c| !legs.contains(c));
+    roots["scenes"][0]["nodes"].as_array_mut().unwrap().extend(legs);
+    refused(
+        "roots.glb",
+        &roots,
+        &bin,
+        None,
+        &["3 root joints", "hips", "upper_leg_l", "upper_leg_r"],
+    );
+    // A flat and a non-finite inverse bind matrix, of the third joint of the skin's list.
+    let ibm = doc["skins"][0]["inverseBindMatrices"].as_u64().unwrap() as usize;
+    let view = doc["accessors"][ibm]["bufferView"].as_u64().unwrap() as usize;
+    let start = doc["bufferViews"][view]["byteOffset"].as_u64().unwrap() as usize + 2 * 64;
+    let third = doc["nodes"][doc["skins"][0]["joints"][2].as_u64().unwrap() as usize]["name"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let mut flat = bin.clone();
+    for k in 0..12 {
+        flat[start + 4 * k..start + 4 * k + 4].copy_from_slice(&0.0f32.to_le_bytes());
+    }
+    refused("flat.glb", &doc, &flat, None, &[&third, "cannot be inverted"]);
+    let mut nan = bin.clone();
+    nan[start..start + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    refused("nan.glb", &doc, &nan, None, &[&third, "not finite"]);
 }
