@@ -14,7 +14,7 @@ use glam::DVec3;
 use surfpack_offline::build::build_manifest;
 use surfpack_offline::build::manifest::Manifest;
 use surfpack_offline::drive::root_relative;
-use surfpack_offline::export::obj::{obj_text, ObjFrame};
+use surfpack_offline::export::obj::{obj_text, write_obj_frames, ObjFrame};
 use surfpack_offline::import::bvh::Bvh;
 use surfpack_offline::import::gltf::{self, load_skin, GltfOptions};
 use surfpack_offline::import::weld::{default_tolerance, weld};
@@ -186,6 +186,53 @@ fn the_performers_rig_glb_reads_back_as_its_skeleton_and_its_own_weights() {
         }
     }
     assert!(worst < 1e-6, "weights differ by {worst}");
+}
+
+/// `learned` (eq. 7 toward skinned constraints in the space of the captured walk and jump)
+/// through either rig: the skin's weights choose other constraints and skin them closer to the
+/// truth.
+#[test]
+fn learned_through_the_gltf_rig_against_the_bvh_rig() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write_performer(d);
+    let p = performer();
+    let options = CaptureOptions::default();
+    let character = p.character(
+        "performer",
+        vec![
+            p.capture("walk", &Motion::Gait { speed: 1.4 }, &options),
+            p.capture("jump", &Motion::Jump { height: 0.4 }, &options),
+        ],
+    );
+    for seq in &character.sequences {
+        write_obj_frames(&character, seq, &d.join(&seq.name), &|f| format!("{f:04}.obj")).unwrap();
+    }
+    let captured = "\n[[clip]]\nname = \"walk\"\nsource = { obj = \"walk/\" }\nloop = true\n\n[[clip]]\nname = \"jump\"\nsource = { obj = \"jump/\" }\n";
+    let bvh = Bvh::load(&d.join("hop.bvh")).unwrap();
+    let truth = p.capture_bvh("hop", &bvh, &options).unwrap();
+    let mut errors = Vec::new();
+    let mut frames = Vec::new();
+    for (skeleton, weights) in [(GLTF, "gltf"), (BVH, "bone-heat")] {
+        let text = manifest(skeleton, weights).replace("deform = \"lbs\"", "deform = \"learned\"") + captured;
+        let out = d.join(format!("{weights}.pack"));
+        let summary = build(d, &text, &out).unwrap();
+        let names: Vec<&str> = summary.clips.iter().map(|c| c.name.as_str()).collect();
+        assert_eq!(names, ["hop", "walk", "jump"]);
+        let driven = decoded(&out, 0);
+        errors.push(rms(&truth.frames, &driven));
+        frames.push(driven);
+    }
+    let between = rms(&frames[1], &frames[0]);
+    eprintln!(
+        "hop, learned, RMS in % of the diagonal against the truth: glTF rig {:.3}, BVH rig {:.3}; between them {:.3}",
+        100.0 * errors[0],
+        100.0 * errors[1],
+        100.0 * between
+    );
+    // Measured at 2,036 vertices: glTF rig 0.961%, BVH rig 2.284%, between them 2.438%.
+    assert!(errors[0] < 0.6 * errors[1], "{errors:?}");
+    assert!(between < 0.04, "{between}");
 }
 
 #[test]

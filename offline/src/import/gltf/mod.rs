@@ -11,6 +11,8 @@
 //!
 //! Each animation of the file becomes one sequence of the character, baked at a chosen rate.
 //! A file without animations gives one single-frame sequence `rest`.
+//!
+//! [`load_skin`] reads one skin as a rig's skeleton and weights instead (`skin.rs`).
 
 mod accessor;
 mod animation;
