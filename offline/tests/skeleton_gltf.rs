@@ -319,7 +319,7 @@ fn split_glb(bytes: &[u8]) -> (serde_json::Value, Vec<u8>) {
 
 fn join_glb(doc: &serde_json::Value, bin: &[u8]) -> Vec<u8> {
     let mut json = serde_json::to_vec(doc).unwrap();
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
     let mut out = b"glTF".to_vec();

@@ -226,7 +226,7 @@ pub fn glb_bytes(clip: &ExportClip) -> Result<Vec<u8>> {
         doc["samplers"] = json!([{ "magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 10497 }]);
         doc["textures"] = json!([{ "source": 0, "sampler": 0 }]);
     }
-    container(&doc, b.bin, &clip.name)
+    container(&doc, b.bin, clip.name)
 }
 
 /// The GLB framing of `doc` and its binary chunk (padded to 4 bytes: JSON with spaces, BIN
@@ -353,7 +353,7 @@ pub fn skinned_rest_glb(rest: &SkinnedRest) -> Result<Vec<u8>> {
     let mut weights = Vec::with_capacity(n);
     for (v, inf) in rest.influences.iter().enumerate() {
         let sum: f32 = inf.iter().map(|e| e.1.max(0.0) as f32).sum();
-        if !(sum > 0.0) || inf.iter().any(|e| e.1 > 0.0 && e.0 as usize >= joint_count) {
+        if sum.is_nan() || sum <= 0.0 || inf.iter().any(|e| e.1 > 0.0 && e.0 as usize >= joint_count) {
             return Err(Error::invalid(format!(
                 "'{}': vertex {v} has no weight or a joint out of range",
                 rest.name

@@ -84,7 +84,7 @@ fn top_influences(list: &[(u32, f64)]) -> Option<[(u32, f64); MAX_INFLUENCES]> {
     merged.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
     merged.truncate(MAX_INFLUENCES);
     let sum: f64 = merged.iter().map(|e| e.1).sum();
-    if merged.is_empty() || !(sum > 0.0) {
+    if merged.is_empty() || sum <= 0.0 {
         return None;
     }
     let mut out = [(0u32, 0.0f64); MAX_INFLUENCES];

@@ -118,7 +118,7 @@ fn read_skin(scene: &Scene, chosen: Option<usize>) -> Result<GltfSkin> {
                 .fold(0.0, f64::max);
             let det = ibm.determinant();
             let bind = ibm.inverse();
-            if !(det.abs() > 1e-12 * size.powi(3)) || !bind.is_finite() {
+            if det.is_nan() || det.abs() <= 1e-12 * size.powi(3) || !bind.is_finite() {
                 return Err(Error::malformed(format!(
                     "skin {index}: the inverse bind matrix of joint '{name}' cannot be inverted (determinant {det:e})"
                 )));
