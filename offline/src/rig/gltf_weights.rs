@@ -25,6 +25,12 @@ pub fn weights_by_position(
     positions: &[DVec3],
     influences: &[Vec<(u32, f64)>],
 ) -> Result<SkinWeights, RigError> {
+    if influences.len() != positions.len() {
+        return Err(RigError::WeightCount {
+            expected: positions.len(),
+            found: influences.len(),
+        });
+    }
     let (lo, hi) = reference
         .iter()
         .fold((DVec3::MAX, DVec3::MIN), |(lo, hi), &p| (lo.min(p), hi.max(p)));

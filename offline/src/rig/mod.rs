@@ -56,7 +56,7 @@ pub enum RigError {
     },
     #[error("vertex {vertex} of the skin's mesh has no positive weight")]
     NoWeight { vertex: usize },
-    #[error("{found} skinning weights for a reference mesh of {expected} vertices")]
+    #[error("{found} skinning weights for a mesh of {expected} vertices")]
     WeightCount { expected: usize, found: usize },
 }
 
