@@ -575,3 +575,32 @@ fn skins_that_cannot_be_a_skeleton_are_refused_naming_the_file_and_the_joint() {
     nan[start..start + 4].copy_from_slice(&f32::NAN.to_le_bytes());
     refused("nan.glb", &doc, &nan, None, &[&third, "not finite"]);
 }
+
+/// A skin without inverse bind matrices (identities, glTF 2.0 5.28): its joints sit at the
+/// nodes' rest pose, and its mesh is the stored positions skinned there, as a viewer shows it.
+#[test]
+fn a_skin_without_inverse_bind_matrices_takes_the_nodes_rest_pose() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut doc, bin) = split_glb(&performer().rig_glb().unwrap());
+    doc["skins"][0].as_object_mut().unwrap().remove("inverseBindMatrices");
+    let path = dir.path().join("no_ibm.glb");
+    std::fs::write(&path, join_glb(&doc, &bin)).unwrap();
+    let skin = load_skin(&path, None).unwrap();
+    let skeleton = RigSkeleton::from_gltf_skin(&skin, 1.0).unwrap();
+    let from_bvh = RigSkeleton::from_bvh(&Bvh::parse(&performer().rig_bvh()).unwrap(), 1.0).unwrap();
+    for (g, b) in skeleton.joints.iter().zip(&from_bvh.joints) {
+        assert!(g.rest.distance(b.rest) < 1e-5, "{}", g.name);
+    }
+    let shown = gltf::load(&path, &GltfOptions::default()).unwrap();
+    let frame = &shown.sequences[0].frames[0];
+    let moved = skin
+        .positions
+        .iter()
+        .zip(&performer().mesh.positions)
+        .map(|(a, b)| a.distance(*b))
+        .fold(0.0, f64::max);
+    assert!(moved > 0.1, "identity inverse binds move the stored mesh ({moved})");
+    for (a, b) in skin.positions.iter().zip(frame) {
+        assert!(a.distance(DVec3::new(b[0] as f64, b[1] as f64, b[2] as f64)) < 1e-9);
+    }
+}
