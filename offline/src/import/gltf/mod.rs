@@ -11,6 +11,8 @@
 //!
 //! Each animation of the file becomes one sequence of the character, baked at a chosen rate.
 //! A file without animations gives one single-frame sequence `rest`.
+//!
+//! [`load_skin`] reads one skin as a rig's skeleton and weights instead (`skin.rs`).
 
 mod accessor;
 mod animation;
@@ -18,11 +20,13 @@ mod buffers;
 mod mesh;
 mod meshopt;
 mod scene;
+mod skin;
 mod validate;
 
 pub use validate::MAX_ELEMENTS;
 
 pub use animation::bake_times;
+pub use skin::{load_skin, GltfSkin, SkinJoint};
 
 use crate::character::Character;
 use crate::error::{Context, Error, Result};
