@@ -674,6 +674,7 @@ pub fn build_source(source: &Source, dir: &Path, rng: &mut Rng) -> Result<bool, 
         Source::Gltf(doc) => {
             let path = dir.join("case.gltf");
             std::fs::write(&path, serde_json::to_vec(doc).unwrap()).unwrap();
+            rig_from_skin(&path)?;
             match load(&path, &GltfOptions::default()) {
                 Ok(c) => surfpack_offline::build::pipeline::check_finite(&c).map_or_else(refused, |_| Ok(true)),
                 Err(e) => refused(e),
@@ -682,6 +683,7 @@ pub fn build_source(source: &Source, dir: &Path, rng: &mut Rng) -> Result<bool, 
         Source::Glb(bytes) => {
             let path = dir.join("case.glb");
             std::fs::write(&path, bytes).unwrap();
+            rig_from_skin(&path)?;
             match load(&path, &GltfOptions::default()) {
                 Ok(c) => surfpack_offline::build::pipeline::check_finite(&c).map_or_else(refused, |_| Ok(true)),
                 Err(e) => refused(e),
@@ -726,6 +728,31 @@ fn write_frames(folder: &Path, frames: &[String]) {
 }
 
 /// A mutated copy of `source`.
+/// The rig path of `[rig] skeleton = { gltf }` with `weights = "gltf"` on a (mutated) glTF file:
+/// its skin read, a skeleton made of it, its weights carried onto its own bind-pose mesh. Refusals
+/// must say something; a panic is caught by the caller.
+fn rig_from_skin(path: &Path) -> Result<(), String> {
+    use surfpack_offline::rig::{gltf_weights::weights_by_position, RigSkeleton};
+    let said = |text: String| {
+        if text.trim().is_empty() {
+            Err("an empty error message".to_string())
+        } else {
+            Ok(())
+        }
+    };
+    let skin = match surfpack_offline::import::gltf::load_skin(path, None) {
+        Ok(skin) => skin,
+        Err(e) => return said(e.to_string()),
+    };
+    if let Err(e) = RigSkeleton::from_gltf_skin(&skin, 1.0) {
+        return said(e.to_string());
+    }
+    match weights_by_position(&skin.positions, &skin.positions, &skin.influences) {
+        Ok(_) => Ok(()),
+        Err(e) => said(e.to_string()),
+    }
+}
+
 pub fn mutate_source(source: &Source, rng: &mut Rng) -> Source {
     let mut s = source.clone();
     match &mut s {
