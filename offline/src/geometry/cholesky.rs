@@ -100,16 +100,7 @@ impl SparseCholesky {
     pub fn forward_in_place(&self, mut rhs: MatMut<'_, f64>) {
         let s = &self.symbolic.analysis;
         if let Some(perm) = s.perm() {
-            let fwd = perm.arrays().0;
-            let mut column = vec![0.0; rhs.nrows()];
-            for j in 0..rhs.ncols() {
-                for (i, f) in fwd.iter().enumerate() {
-                    column[i] = rhs[(*f, j)];
-                }
-                for (i, v) in column.iter().enumerate() {
-                    rhs[(i, j)] = *v;
-                }
-            }
+            gather_rows(rhs.as_mut(), perm.arrays().0);
         }
         self.forward_ordered_in_place(rhs);
     }
@@ -162,16 +153,20 @@ impl SparseCholesky {
             }
         }
         if let Some(perm) = s.perm() {
-            let inv = perm.arrays().1;
-            let mut column = vec![0.0; rhs.nrows()];
-            for j in 0..rhs.ncols() {
-                for (i, v) in inv.iter().enumerate() {
-                    column[i] = rhs[(*v, j)];
-                }
-                for (i, v) in column.iter().enumerate() {
-                    rhs[(i, j)] = *v;
-                }
-            }
+            gather_rows(rhs, perm.arrays().1);
+        }
+    }
+}
+
+/// Row `i` of `rhs` becomes its row `from[i]`, in every column.
+fn gather_rows(mut rhs: MatMut<'_, f64>, from: &[usize]) {
+    let mut column = vec![0.0; rhs.nrows()];
+    for j in 0..rhs.ncols() {
+        for (c, &f) in column.iter_mut().zip(from) {
+            *c = rhs[(f, j)];
+        }
+        for (i, v) in column.iter().enumerate() {
+            rhs[(i, j)] = *v;
         }
     }
 }

@@ -20,17 +20,7 @@ pub fn polar_decomposition(t: &DMat3) -> (DMat3, DMat3) {
     if !det.is_finite() || det.abs() < 1e-300 {
         return (DMat3::IDENTITY, *t);
     }
-    let mut r = *t;
-    for _ in 0..30 {
-        let inv_t = r.inverse().transpose();
-        let gamma = (frobenius(&inv_t) / frobenius(&r)).sqrt();
-        let next = (r * gamma + inv_t * (1.0 / gamma)) * 0.5;
-        let change = frobenius(&(next - r));
-        r = next;
-        if change < 1e-13 {
-            break;
-        }
-    }
+    let r = polar_rotation(t);
     let s = r.transpose() * *t;
     // Symmetrise away rounding.
     let s = (s + s.transpose()) * 0.5;

@@ -98,9 +98,7 @@ impl Rig {
         skeleton: RigSkeleton,
         overrides: &[(String, String)],
     ) -> Result<Rig, RigError> {
-        let names: Vec<&str> = skeleton.joints.iter().map(|j| j.name.as_str()).collect();
-        let roles = RoleMap::new(&names, overrides)?;
-        fit::check_fit(&reference, &triangles, &skeleton)?;
+        let roles = roles_of_fitting(&reference, &triangles, &skeleton, overrides)?;
         let weights = weights::bone_heat_weights(&reference, &triangles, &skeleton.bones());
         Ok(Rig {
             reference,
@@ -139,9 +137,7 @@ impl Rig {
                 skeleton.len()
             )));
         }
-        let names: Vec<&str> = skeleton.joints.iter().map(|j| j.name.as_str()).collect();
-        let roles = RoleMap::new(&names, overrides)?;
-        fit::check_fit(&reference, &triangles, &skeleton)?;
+        let roles = roles_of_fitting(&reference, &triangles, &skeleton, overrides)?;
         Ok(Rig {
             reference,
             triangles,
@@ -155,4 +151,18 @@ impl Rig {
     pub fn skin(&self, pose: &Pose) -> Vec<DVec3> {
         self.weights.skin(&self.skeleton, &self.reference, pose)
     }
+}
+
+/// The skeleton's humanoid roles (`overrides` first, [`RoleMap::new`]), once it is known to fit
+/// the mesh.
+fn roles_of_fitting(
+    reference: &[DVec3],
+    triangles: &[[u32; 3]],
+    skeleton: &RigSkeleton,
+    overrides: &[(String, String)],
+) -> Result<RoleMap, RigError> {
+    let names: Vec<&str> = skeleton.joints.iter().map(|j| j.name.as_str()).collect();
+    let roles = RoleMap::new(&names, overrides)?;
+    fit::check_fit(reference, triangles, skeleton)?;
+    Ok(roles)
 }

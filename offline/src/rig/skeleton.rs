@@ -169,15 +169,7 @@ impl RigSkeleton {
                     (Some(end), _) => rest[i] + end * scale,
                     (None, []) => rest[i],
                     (None, [only]) => rest[*only],
-                    (None, many) => {
-                        let score = |c: usize| bvh.joints[c].offset.try_normalize().map_or(-2.0, |d| d.dot(along));
-                        let best = many
-                            .iter()
-                            .copied()
-                            .max_by(|&a, &b| score(a).total_cmp(&score(b)).then(b.cmp(&a)))
-                            .expect("several children");
-                        rest[best]
-                    }
+                    (None, many) => rest[chain_child(many, along, |c| bvh.joints[c].offset)],
                 };
                 RigJoint {
                     name: j.name.clone(),
@@ -189,6 +181,18 @@ impl RigSkeleton {
             .collect();
         Ok(RigSkeleton { joints })
     }
+}
+
+/// Of a joint's several `children`, the one continuing its chain: the child whose offset from the
+/// joint (`offset(c)`) points most nearly `along` (the joint's own offset from its parent, or up
+/// for a root); ties to the first listed.
+fn chain_child(children: &[usize], along: DVec3, offset: impl Fn(usize) -> DVec3) -> usize {
+    let score = |c: usize| offset(c).try_normalize().map_or(-2.0, |d| d.dot(along));
+    children
+        .iter()
+        .copied()
+        .max_by(|&a, &b| score(a).total_cmp(&score(b)).then(b.cmp(&a)))
+        .unwrap_or(children[0])
 }
 
 /// A leaf joint of a glTF skin (which has no end sites) gets a bone along its parent's, this
@@ -222,15 +226,7 @@ impl RigSkeleton {
                 let tail = match children.as_slice() {
                     [] => rest[i] + offset.unwrap_or(DVec3::ZERO) * GLTF_LEAF_FRACTION,
                     [only] => rest[*only],
-                    many => {
-                        let score = |c: usize| (rest[c] - rest[i]).try_normalize().map_or(-2.0, |d| d.dot(along));
-                        let best = many
-                            .iter()
-                            .copied()
-                            .max_by(|&a, &b| score(a).total_cmp(&score(b)).then(b.cmp(&a)))
-                            .expect("several children");
-                        rest[best]
-                    }
+                    many => rest[chain_child(many, along, |c| rest[c] - rest[i])],
                 };
                 RigJoint {
                     name: j.name.clone(),
