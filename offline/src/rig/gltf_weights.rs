@@ -17,6 +17,13 @@ use std::collections::HashMap;
 /// different files (f32 glTF, OBJ text), not a different mesh.
 pub const MATCH_TOLERANCE: f64 = 1e-5;
 
+/// Most distinct skin-mesh vertices one matching cell (a cube of the tolerance's side) may hold:
+/// a real mesh has one or two there; a file with thousands would make matching quadratic.
+pub const MAX_PER_CELL: usize = 64;
+
+/// Largest cell coordinate (cells of the tolerance's side from the reference's corner).
+const CELL_LIMIT: f64 = (1u64 << 40) as f64;
+
 /// The weights of the skin mesh (`positions`, per vertex `(joint, weight)` influences) on every
 /// vertex of `reference`: the heaviest [`MAX_INFLUENCES`] of the matched skin vertex, renormalised
 /// (non-positive and non-finite weights dropped, a joint listed twice summed).
@@ -36,13 +43,30 @@ pub fn weights_by_position(
         .fold((DVec3::MAX, DVec3::MIN), |(lo, hi), &p| (lo.min(p), hi.max(p)));
     let diagonal = if reference.is_empty() { 0.0 } else { (hi - lo).length() };
     let tolerance = (MATCH_TOLERANCE * diagonal).max(1e-12);
+    // Cells counted from the reference's corner and clamped, so a skin vertex however far away
+    // (or not finite) gets a cell whose neighbours can still be named without overflow.
     let cell = |p: DVec3| {
-        let c = (p / tolerance).floor();
+        let c = ((p - lo) / tolerance)
+            .floor()
+            .clamp(DVec3::splat(-CELL_LIMIT), DVec3::splat(CELL_LIMIT));
         (c.x as i64, c.y as i64, c.z as i64)
     };
     let mut grid: HashMap<(i64, i64, i64), Vec<u32>> = HashMap::with_capacity(positions.len());
     for (i, &p) in positions.iter().enumerate() {
-        grid.entry(cell(p)).or_default().push(i as u32);
+        let list = grid.entry(cell(p)).or_default();
+        // A vertex at exactly the place of an earlier one (a seam) could never be chosen: ties
+        // go to the lower index.
+        if list.iter().any(|&j| positions[j as usize] == p) {
+            continue;
+        }
+        if list.len() >= MAX_PER_CELL {
+            return Err(RigError::CrowdedSkinMesh {
+                position: p,
+                limit: MAX_PER_CELL,
+                tolerance,
+            });
+        }
+        list.push(i as u32);
     }
     let mut out = Vec::with_capacity(reference.len());
     for (v, &p) in reference.iter().enumerate() {
@@ -134,5 +158,19 @@ mod tests {
             "{e}"
         );
         assert!(e.to_string().contains("bind-pose mesh"), "{e}");
+        // Vertices far outside the reference (or not finite) are simply not matched (the fuzzer
+        // found `i64::MAX + 1` here), and a mesh crowded into one spot is refused by name.
+        let far = [
+            DVec3::ZERO,
+            DVec3::splat(1e300),
+            DVec3::splat(f64::NAN),
+            DVec3::splat(-1e300),
+        ];
+        let one = vec![vec![(0, 1.0)]; far.len()];
+        let w = weights_by_position(&[DVec3::ZERO, DVec3::splat(1e-300)], &far, &one).unwrap();
+        assert_eq!(w.influences.len(), 2);
+        let crowd: Vec<DVec3> = (0..200).map(|k| DVec3::new(k as f64 * 1e-9, 0.0, 0.0)).collect();
+        let e = weights_by_position(&[DVec3::ZERO, DVec3::X], &crowd, &vec![vec![(0, 1.0)]; 200]).unwrap_err();
+        assert!(matches!(e, RigError::CrowdedSkinMesh { .. }), "{e}");
     }
 }

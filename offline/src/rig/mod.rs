@@ -54,6 +54,15 @@ pub enum RigError {
         nearest: f64,
         tolerance: f64,
     },
+    #[error(
+        "the skin's mesh has more than {limit} distinct vertices within {tolerance:.3e} of ({:.6}, {:.6}, {:.6}): not a mesh whose weights can be matched by position",
+        position.x, position.y, position.z
+    )]
+    CrowdedSkinMesh {
+        position: DVec3,
+        limit: usize,
+        tolerance: f64,
+    },
     #[error("vertex {vertex} of the skin's mesh has no positive weight")]
     NoWeight { vertex: usize },
     #[error("{found} skinning weights for a mesh of {expected} vertices")]
@@ -69,6 +78,7 @@ impl From<RigError> for crate::error::Error {
             | RigError::Outside { .. }
             | RigError::VertexCount { .. }
             | RigError::NotSkinMesh { .. }
+            | RigError::CrowdedSkinMesh { .. }
             | RigError::WeightCount { .. } => ErrorKind::Inconsistent,
             RigError::NoWeight { .. } => ErrorKind::Malformed,
             _ => ErrorKind::Invalid,
