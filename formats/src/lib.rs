@@ -1,6 +1,8 @@
-//! The surfpack pack format: a 32-byte header, then an rkyv archive read in place.
+//! The surfpack pack format: a 48-byte header, an rkyv archive read in place (the index), then
+//! the bulk section of big `u16` streams the archive points into.
 //!
 //! - [`header`]: magic, version, flags, payload length and xxh3-64 checksum.
+//! - [`bulk`]: the bulk section and the spans the archive keeps of it.
 //! - [`pack`]: the archived contents (topology, clips, quantized or coded positions).
 //! - [`coding`]: residuals, alphabet and rANS stream of coded positions, shared by coder and decoder.
 //! - [`validate`]: checks any `&[u8]` once and hands back the zero-copy root.
@@ -25,6 +27,7 @@ pub use rkyv;
 
 #[cfg(not(feature = "alloc"))]
 mod absent;
+pub mod bulk;
 pub mod coding;
 pub mod header;
 pub mod message;
@@ -35,6 +38,9 @@ mod read;
 #[cfg(feature = "alloc")]
 pub mod write;
 
+#[cfg(feature = "alloc")]
+pub use bulk::contents;
+pub use bulk::{ArchivedSpan, Span};
 pub use header::{Header, FORMAT_VERSION, HEADER_LEN, MAGIC, PAYLOAD_ALIGN};
 pub use message::{ArchiveError, Message};
 pub use pack::{
@@ -45,7 +51,9 @@ pub use pack::{
     ParameterAxis, ParametricSpace, PositionEncoding, PredictivePositions, QuantizedPositions, RenderLayout, RootKey,
     Texture, Topology, Transition,
 };
-pub use read::{validate, Checksum, MAX_ANGLE, MAX_FPS, MAX_MAGNITUDE, MAX_SECONDS, MIN_FPS};
+pub use read::{
+    validate, validate_archive, validate_parts, Checksum, MAX_ANGLE, MAX_FPS, MAX_MAGNITUDE, MAX_SECONDS, MIN_FPS,
+};
 
 /// Everything that can be wrong with a pack's bytes.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -60,8 +68,14 @@ pub enum PackError {
     Truncated { expected: u64, found: u64 },
     /// More bytes than the header announces.
     TrailingBytes { expected: u64, found: u64 },
+    /// The header's archive and bulk section do not fit its payload.
+    BadSections { reason: Message },
     /// The payload is not 16-byte aligned in memory (offset from alignment given).
     Misaligned { offset: u8 },
+    /// A streaming reader's buffer for the archive is smaller than the archive.
+    IndexBufferTooSmall { needed: u64, found: u64 },
+    /// A streaming reader's storage failed to read `len` bytes at `offset`.
+    Storage { offset: u64, len: u64 },
     /// The payload's xxh3-64 differs from the header's.
     ChecksumMismatch { stored: u64, computed: u64 },
     /// The archive is not a well-formed pack of this version; `reason` names the failed check
@@ -96,6 +110,12 @@ impl core::fmt::Display for PackError {
             PackError::TrailingBytes { expected, found } => {
                 write!(f, "trailing bytes: expected {expected} bytes, found {found}")
             }
+            PackError::BadSections { reason } => write!(f, "bad header sections: {reason}"),
+            PackError::IndexBufferTooSmall { needed, found } => write!(
+                f,
+                "the archive (index) takes {needed} bytes, the buffer given for it has {found}"
+            ),
+            PackError::Storage { offset, len } => write!(f, "storage failed to read {len} bytes at offset {offset}"),
             PackError::Misaligned { offset } => {
                 write!(
                     f,

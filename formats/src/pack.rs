@@ -1,4 +1,4 @@
-//! The pack's contents (format version 6). The owned types here are what the builder fills in;
+//! The pack's contents (format version 7). The owned types here are what the builder fills in;
 //! rkyv derives the `Archived*` twins the runtime reads in place.
 //!
 //! Versioning rule: a change to any type in this file changes the archive layout, so it bumps
@@ -8,10 +8,13 @@
 //! per-vertex `uvs` and the `source_vertices` map by the [`RenderLayout`]: split render vertices
 //! with texture coordinates, colours and a base-colour texture, kept exactly as the source had them.
 //! Version 6 codes correction tables and bridges as weights over one [`DisplacementModes`] basis
-//! per pack (issue 12).
+//! per pack (issue 12). Version 7 moved the big `u16` streams (clip frames, modes, weights) out
+//! of the archive into the bulk section after it ([`crate::bulk`]), so a pack plays without a
+//! memory map.
 
 #[cfg(not(feature = "alloc"))]
 use crate::absent::{String, Vec};
+use crate::bulk::InBulk;
 #[cfg(feature = "alloc")]
 use alloc::{string::String, vec::Vec};
 use rkyv::Archive;
@@ -69,7 +72,8 @@ pub struct DisplacementModes {
     pub weight_frequencies: Vec<u16>,
     /// One stream of `r * 3n` integers, mode after mode, each predicted from the value three
     /// before (the same axis of the previous vertex, across modes too); decoded values are
-    /// clamped to their mode's limit.
+    /// clamped to their mode's limit. In the bulk section.
+    #[rkyv(with = InBulk)]
     pub modes: Vec<u16>,
 }
 
@@ -166,6 +170,8 @@ pub struct QuantizedPositions {
     pub min: [f32; 3],
     /// `(max - min) / 65535` per axis; finite and non-negative.
     pub step: [f32; 3],
+    /// In the bulk section.
+    #[rkyv(with = InBulk)]
     pub data: Vec<u16>,
 }
 
@@ -199,7 +205,8 @@ pub struct PredictivePositions {
     /// Frame `f`'s stream is `data[frame_offsets[f]..frame_offsets[f + 1]]` (`frame_count + 1`
     /// entries, from 0 to `data.len()`).
     pub frame_offsets: Vec<u32>,
-    /// The streams, 16-bit words.
+    /// The streams, 16-bit words, in the bulk section.
+    #[rkyv(with = InBulk)]
     pub data: Vec<u16>,
 }
 
@@ -293,7 +300,8 @@ pub struct BlendCorrections {
     /// Index of the [`PackContents::displacements`] basis the weights refer to.
     pub basis: u32,
     /// One rANS stream of `rows * r` integer weights, row after row, each predicted from the
-    /// same mode's weight in the row before (stride `r`).
+    /// same mode's weight in the row before (stride `r`). In the bulk section.
+    #[rkyv(with = InBulk)]
     pub weights: Vec<u16>,
 }
 
@@ -341,6 +349,8 @@ pub struct Bridge {
     /// Index of the [`PackContents::displacements`] basis the weights refer to.
     pub basis: u32,
     /// One rANS stream of `frame_count * r` integer weights, coded as [`BlendCorrections::weights`].
+    /// In the bulk section.
+    #[rkyv(with = InBulk)]
     pub weights: Vec<u16>,
 }
 
@@ -366,13 +376,6 @@ impl ArchivedQuantizedPositions {
     pub fn max_step(&self) -> f32 {
         let s = self.step.map(|v| v.to_native());
         s[0].max(s[1]).max(s[2])
-    }
-
-    /// Decodes one position.
-    #[inline]
-    pub fn decode(&self, index: usize) -> [f32; 3] {
-        let d = &self.data[index * 3..index * 3 + 3];
-        core::array::from_fn(|a| self.min[a].to_native() + d[a].to_native() as f32 * self.step[a].to_native())
     }
 }
 

@@ -40,13 +40,14 @@ pub enum Checksum {
 
 /// Checks `bytes` (a whole pack file) and returns its archived root.
 pub fn validate(bytes: &[u8], checksum: Checksum) -> Result<&ArchivedPackContents, PackError> {
+    validate_parts(bytes, checksum).map(|(root, _)| root)
+}
+
+/// Checks `bytes` (a whole pack file) and returns its archived root and its bulk section (the
+/// bytes every [`crate::ArchivedSpan`] of the root lies in).
+pub fn validate_parts(bytes: &[u8], checksum: Checksum) -> Result<(&ArchivedPackContents, &[u8]), PackError> {
     let header = Header::parse(bytes)?;
     let payload = &bytes[HEADER_LEN..];
-    if !(payload.as_ptr() as usize).is_multiple_of(PAYLOAD_ALIGN) {
-        return Err(PackError::Misaligned {
-            offset: (payload.as_ptr() as usize % PAYLOAD_ALIGN) as u8,
-        });
-    }
     if checksum == Checksum::Verify {
         let computed = crate::header::checksum(payload);
         if computed != header.checksum {
@@ -56,15 +57,40 @@ pub fn validate(bytes: &[u8], checksum: Checksum) -> Result<&ArchivedPackContent
             });
         }
     }
-    let root = rkyv::api::low::access::<ArchivedPackContents, ArchiveError>(payload)
+    // `Header::parse` checked that both sections lie inside the payload.
+    let archive = &payload[..header.archive_len as usize];
+    let bulk = &payload[header.bulk_offset() as usize..];
+    Ok((validate_archive(archive, &header)?, bulk))
+}
+
+/// Checks a pack's archive alone (the first `header.archive_len` bytes of its payload, 16-byte
+/// aligned in memory), including that every span lies in the header's bulk section, and returns
+/// its root. A streaming reader calls this on the archive it loaded; the bulk section's bytes are
+/// not needed (validation reads only their lengths; the decoder reads any bytes in bounds).
+pub fn validate_archive<'a>(archive: &'a [u8], header: &Header) -> Result<&'a ArchivedPackContents, PackError> {
+    if !(archive.as_ptr() as usize).is_multiple_of(PAYLOAD_ALIGN) {
+        return Err(PackError::Misaligned {
+            offset: (archive.as_ptr() as usize % PAYLOAD_ALIGN) as u8,
+        });
+    }
+    if archive.len() as u64 != header.archive_len {
+        return Err(PackError::BadSections {
+            reason: message!(
+                "the archive has {} bytes, the header says {}",
+                archive.len(),
+                header.archive_len
+            ),
+        });
+    }
+    let root = rkyv::api::low::access::<ArchivedPackContents, ArchiveError>(archive)
         .map_err(|e| PackError::InvalidArchive { reason: e.0 })?;
-    check_semantics(root)?;
+    check_semantics(root, header.bulk_len() / 2)?;
     Ok(root)
 }
 
 type Check = Result<(), Message>;
 
-fn check_semantics(root: &ArchivedPackContents) -> Result<(), PackError> {
+fn check_semantics(root: &ArchivedPackContents, bulk_words: u64) -> Result<(), PackError> {
     check_topology(&root.topology).map_err(|reason| PackError::InconsistentTopology { reason })?;
     let vertex_count = root.topology.vertex_count.to_native() as u64;
     for (i, clip) in root.clips.iter().enumerate() {
@@ -72,7 +98,7 @@ fn check_semantics(root: &ArchivedPackContents) -> Result<(), PackError> {
             clip: message!("{}", clip.name.as_str()),
             reason,
         };
-        check_clip(clip, vertex_count).map_err(named)?;
+        check_clip(clip, vertex_count, bulk_words).map_err(named)?;
         if root.clips[..i].iter().any(|c| c.name == clip.name) {
             return Err(named(message!("two clips have this name")));
         }
@@ -90,7 +116,7 @@ fn check_semantics(root: &ArchivedPackContents) -> Result<(), PackError> {
     }
     for (i, space) in root.spaces.iter().enumerate() {
         let name = space.name.as_str();
-        check_space(root, space).map_err(|r| section("parametric space", i, name, r))?;
+        check_space(root, space, bulk_words).map_err(|r| section("parametric space", i, name, r))?;
         if root.spaces[..i].iter().any(|s| s.name == space.name) {
             return Err(section(
                 "parametric space",
@@ -101,9 +127,9 @@ fn check_semantics(root: &ArchivedPackContents) -> Result<(), PackError> {
         }
     }
     for (i, t) in root.transitions.iter().enumerate() {
-        check_transition(root, t).map_err(|r| section("transition", i, "", r))?;
+        check_transition(root, t, bulk_words).map_err(|r| section("transition", i, "", r))?;
     }
-    check_displacements(root).map_err(|reason| PackError::InconsistentSection {
+    check_displacements(root, bulk_words).map_err(|reason| PackError::InconsistentSection {
         section: message!("displacement modes"),
         reason,
     })?;
@@ -131,7 +157,7 @@ fn correction_rows(s: &crate::pack::ArchivedParametricSpace) -> u64 {
 /// to `weight_limit`, so a row displaces a coordinate by at most `sum_j mode_steps[j] *
 /// mode_limits[j] * weight_limit * weight_step`, and corrections and bridge frames are convex
 /// mixes of rows. The weights all decode into scratch: at most `MAX_WEIGHTS` of them.
-fn check_displacements(root: &ArchivedPackContents) -> Check {
+fn check_displacements(root: &ArchivedPackContents, bulk_words: u64) -> Check {
     let bases = root.displacements.len();
     let users = root
         .spaces
@@ -163,12 +189,12 @@ fn check_displacements(root: &ArchivedPackContents) -> Check {
         if !users.clone().any(|(basis, _)| basis as usize == b) {
             return Err(message!("basis {b}: no correction table or bridge uses it"));
         }
-        check_basis_modes(d).map_err(|reason| message!("basis {b}: {reason}"))?;
+        check_basis_modes(d, bulk_words).map_err(|reason| message!("basis {b}: {reason}"))?;
     }
     Ok(())
 }
 
-fn check_basis_modes(d: &crate::pack::ArchivedDisplacementModes) -> Check {
+fn check_basis_modes(d: &crate::pack::ArchivedDisplacementModes, bulk_words: u64) -> Check {
     let rank = d.rank.to_native();
     if rank == 0 || rank > coding::MAX_MODES {
         return Err(message!("rank {rank} is not in 1..={}", coding::MAX_MODES));
@@ -207,6 +233,7 @@ fn check_basis_modes(d: &crate::pack::ArchivedDisplacementModes) -> Check {
             ));
         }
     }
+    check_span("modes", &d.modes, bulk_words)?;
     let largest = d
         .mode_steps
         .iter()
@@ -309,7 +336,7 @@ fn check_basis(root: &ArchivedPackContents, b: &ArchivedLearnedBasis) -> Check {
     all_finite("variance_kept", [&b.variance_kept])
 }
 
-fn check_space(root: &ArchivedPackContents, s: &ArchivedParametricSpace) -> Check {
+fn check_space(root: &ArchivedPackContents, s: &ArchivedParametricSpace, bulk_words: u64) -> Check {
     let [g0, g1] = s.grid.map(|g| g.to_native() as u64);
     if g0 == 0 || g1 == 0 || g0 * g1 != s.sources.len() as u64 {
         return Err(message!(
@@ -375,6 +402,7 @@ fn check_space(root: &ArchivedPackContents, s: &ArchivedParametricSpace) -> Chec
         return Err(message!("inverse_map[{e}] = {u:?} leaves the source grid"));
     }
     if let Some(c) = s.corrections.as_ref() {
+        check_span("correction weights", &c.weights, bulk_words)?;
         let spc = c.samples_per_cell.to_native() as u64;
         let keys = c.phase_keys.to_native() as u64;
         if spc == 0 || keys == 0 {
@@ -393,7 +421,7 @@ fn check_space(root: &ArchivedPackContents, s: &ArchivedParametricSpace) -> Chec
     Ok(())
 }
 
-fn check_transition(root: &ArchivedPackContents, t: &ArchivedTransition) -> Check {
+fn check_transition(root: &ArchivedPackContents, t: &ArchivedTransition, bulk_words: u64) -> Check {
     let exists = |m: &ArchivedMotion| match m {
         ArchivedMotion::Clip(i) => (i.to_native() as usize) < root.clips.len(),
         ArchivedMotion::Space(i) => (i.to_native() as usize) < root.spaces.len(),
@@ -434,6 +462,7 @@ fn check_transition(root: &ArchivedPackContents, t: &ArchivedTransition) -> Chec
         return Err(message!("a blend window of 0 frames"));
     }
     if let Some(b) = t.bridge.as_ref() {
+        check_span("bridge weights", &b.weights, bulk_words)?;
         let frames = b.frame_count.to_native() as u64;
         if frames == 0 {
             return Err(message!("bridge of 0 frames"));
@@ -538,7 +567,19 @@ fn check_render(t: &ArchivedTopology, r: &ArchivedRenderLayout) -> Check {
     Ok(())
 }
 
-fn check_clip(clip: &ArchivedClip, vertex_count: u64) -> Check {
+/// A span lies inside the bulk section of `bulk_words` words.
+fn check_span(what: &str, span: &crate::ArchivedSpan, bulk_words: u64) -> Check {
+    if span.range_in(bulk_words).is_none() {
+        return Err(message!(
+            "{what}: words {} + {} run past the bulk section's {bulk_words}",
+            span.offset.to_native(),
+            span.len.to_native()
+        ));
+    }
+    Ok(())
+}
+
+fn check_clip(clip: &ArchivedClip, vertex_count: u64, bulk_words: u64) -> Check {
     check_fps("frame rate", clip.fps.to_native())?;
     let frames = clip.frame_count.to_native() as u64;
     if frames == 0 {
@@ -551,14 +592,14 @@ fn check_clip(clip: &ArchivedClip, vertex_count: u64) -> Check {
         check_root_keys("root_motion", keys.iter())?;
     }
     match &clip.positions {
-        ArchivedPositionEncoding::QuantizedU16(q) => check_quantized(q, frames, vertex_count),
-        ArchivedPositionEncoding::Predictive(p) => check_predictive(p, frames),
+        ArchivedPositionEncoding::QuantizedU16(q) => check_quantized(q, frames, vertex_count, bulk_words),
+        ArchivedPositionEncoding::Predictive(p) => check_predictive(p, frames, bulk_words),
     }
 }
 
 /// Every value the grid can decode to, `min + q * step` for `q` in `0..=65535`, within
 /// [`MAX_MAGNITUDE`].
-fn check_quantized(q: &ArchivedQuantizedPositions, frames: u64, vertex_count: u64) -> Check {
+fn check_quantized(q: &ArchivedQuantizedPositions, frames: u64, vertex_count: u64, bulk_words: u64) -> Check {
     for a in 0..3 {
         let (min, step) = (q.min[a].to_native(), q.step[a].to_native());
         let top = min as f64 + 65535.0 * step as f64;
@@ -568,11 +609,12 @@ fn check_quantized(q: &ArchivedQuantizedPositions, frames: u64, vertex_count: u6
             ));
         }
     }
-    let expected = frames * vertex_count * 3;
-    if q.data.len() as u64 != expected {
+    check_span("quantized values", &q.data, bulk_words)?;
+    let expected = frames.saturating_mul(vertex_count).saturating_mul(3);
+    if q.data.words() != expected {
         return Err(message!(
             "{} quantized values, expected {expected} ({frames} frames x {vertex_count} vertices x 3)",
-            q.data.len()
+            q.data.words()
         ));
     }
     Ok(())
@@ -586,7 +628,7 @@ fn check_quantized(q: &ArchivedQuantizedPositions, frames: u64, vertex_count: u6
 /// coordinates and the decoder's clamp range stay within an i32).
 const MAX_GRID_STEPS: f64 = (1u64 << 30) as f64;
 
-fn check_predictive(p: &ArchivedPredictivePositions, frames: u64) -> Check {
+fn check_predictive(p: &ArchivedPredictivePositions, frames: u64, bulk_words: u64) -> Check {
     let step = p.step.to_native();
     bounded("min", p.min.iter(), MAX_MAGNITUDE)?;
     bounded("max", p.max.iter(), MAX_MAGNITUDE)?;
@@ -632,7 +674,8 @@ fn check_predictive(p: &ArchivedPredictivePositions, frames: u64) -> Check {
     }
     expect_len("frame offsets", p.frame_offsets.len(), frames + 1)?;
     let offsets = &p.frame_offsets;
-    let words = p.data.len() as u64;
+    check_span("frame streams", &p.data, bulk_words)?;
+    let words = p.data.words();
     if offsets[0].to_native() != 0 || offsets[frames as usize].to_native() as u64 != words {
         return Err(message!("frame offsets do not run from 0 to the {words} stream words"));
     }

@@ -147,19 +147,55 @@ pub fn quantize_clip(
     })
 }
 
-/// Serializes `pack` and frames it with a header: the bytes of a pack file.
+/// Serializes `pack` and frames it with a header: the bytes of a pack file (header, archive,
+/// padding, bulk section).
 ///
 /// Does not check the contents; a reader's [`crate::validate`] does. Tests use that to build
 /// inconsistent packs on purpose.
 pub fn encode_pack(pack: &PackContents) -> Vec<u8> {
-    let payload = rkyv::to_bytes::<rkyv::rancor::Error>(pack).expect("serializing into memory cannot fail");
-    frame_payload(&payload)
+    let parts = rkyv::api::high::to_bytes_in::<_, rkyv::rancor::Error>(pack, PackWriter::default())
+        .expect("serializing into memory cannot fail");
+    let mut payload = Vec::with_capacity(parts.archive.len() + 16 + 2 * parts.bulk.len());
+    payload.extend_from_slice(&parts.archive);
+    payload.resize(payload.len().div_ceil(crate::PAYLOAD_ALIGN) * crate::PAYLOAD_ALIGN, 0);
+    payload.extend(parts.bulk.iter().flat_map(|w| w.to_le_bytes()));
+    frame_payload(&payload, parts.archive.len())
 }
 
-/// Prepends the header to an archive payload.
-pub fn frame_payload(payload: &[u8]) -> Vec<u8> {
+/// The writer [`encode_pack`] serializes into: the archive, and the bulk section that
+/// [`crate::bulk::InBulk`] fields append their words to as they are serialized (in field order,
+/// so each clip's frames are one run).
+#[derive(Default)]
+struct PackWriter {
+    archive: Vec<u8>,
+    bulk: Vec<u16>,
+}
+
+impl rkyv::ser::Positional for PackWriter {
+    fn pos(&self) -> usize {
+        self.archive.len()
+    }
+}
+
+impl<E> rkyv::ser::Writer<E> for PackWriter {
+    fn write(&mut self, bytes: &[u8]) -> Result<(), E> {
+        self.archive.extend_from_slice(bytes);
+        Ok(())
+    }
+}
+
+impl<A, S, E> crate::bulk::BulkSink for rkyv::rancor::Strategy<rkyv::ser::Serializer<PackWriter, A, S>, E> {
+    fn append_bulk(&mut self, words: &[u16]) -> usize {
+        let at = self.writer.bulk.len();
+        self.writer.bulk.extend_from_slice(words);
+        at
+    }
+}
+
+/// Prepends the header to a payload whose first `archive_len` bytes are the archive.
+pub fn frame_payload(payload: &[u8], archive_len: usize) -> Vec<u8> {
     let mut out = Vec::with_capacity(crate::HEADER_LEN + payload.len());
-    out.extend_from_slice(&Header::for_payload(payload).to_bytes());
+    out.extend_from_slice(&Header::for_payload(payload, archive_len).to_bytes());
     out.extend_from_slice(payload);
     out
 }

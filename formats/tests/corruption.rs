@@ -67,8 +67,8 @@ impl Rng {
 fn the_intact_pack_is_accepted_and_reads_back() {
     let pack = small_pack();
     let bytes = aligned_copy(&encode_pack(&pack));
-    let root = validate(&bytes, Checksum::Verify).expect("intact pack");
-    let back: PackContents = rkyv::deserialize::<PackContents, rkyv::rancor::Error>(root).unwrap();
+    validate(&bytes, Checksum::Verify).expect("intact pack");
+    let back: PackContents = surfpack_formats::contents(&bytes, Checksum::Verify).unwrap();
     assert_eq!(back, pack);
 }
 
@@ -147,30 +147,31 @@ fn bad_magic_is_named() {
 #[test]
 fn a_future_version_is_refused_with_both_versions() {
     let mut bytes = encode_pack(&small_pack());
-    bytes[8..12].copy_from_slice(&7u32.to_le_bytes());
+    bytes[8..12].copy_from_slice(&8u32.to_le_bytes());
     let err = validate(&aligned_copy(&bytes), Checksum::Verify).unwrap_err();
     assert_eq!(
         err,
         PackError::UnsupportedVersion {
-            found: 7,
+            found: 8,
             supported: FORMAT_VERSION
         }
     );
     let msg = err.to_string();
-    assert_eq!(msg, format!("unsupported version 7, this build reads {FORMAT_VERSION}"));
+    assert_eq!(msg, format!("unsupported version 8, this build reads {FORMAT_VERSION}"));
 }
 
 #[test]
-fn version_3_to_5_packs_are_refused_naming_both_versions() {
+fn version_3_to_6_packs_are_refused_naming_both_versions() {
     // Version 3 had no coded clips, version 4 no render layout, version 5 raw correction
-    // tables and bridges; their packs are rebuilt, not read (docs/FORMAT.md).
-    for old in [3u32, 4, 5] {
+    // tables and bridges, version 6 its streams inside the archive; their packs are rebuilt, not
+    // read (docs/FORMAT.md).
+    for old in [3u32, 4, 5, 6] {
         let mut bytes = encode_pack(&small_pack());
         bytes[8..12].copy_from_slice(&old.to_le_bytes());
         let err = validate(&aligned_copy(&bytes), Checksum::Verify).unwrap_err();
         assert_eq!(
             err.to_string(),
-            format!("unsupported version {old}, this build reads 6")
+            format!("unsupported version {old}, this build reads 7")
         );
     }
 }
@@ -202,8 +203,9 @@ fn garbage_with_a_valid_checksum_is_an_invalid_archive() {
     let mut rng = Rng(42);
     let mut invalid = 0;
     for _ in 0..200 {
-        let payload: Vec<u8> = (0..64 + rng.below(512)).map(|_| rng.next() as u8).collect();
-        let buf = aligned_copy(&frame_payload(&payload));
+        // A whole number of 16-byte blocks, all archive (an empty bulk section).
+        let payload: Vec<u8> = (0..16 * (4 + rng.below(32))).map(|_| rng.next() as u8).collect();
+        let buf = aligned_copy(&frame_payload(&payload, payload.len()));
         match validate(&buf, Checksum::Verify) {
             Err(PackError::InvalidArchive { reason }) => {
                 assert!(!reason.is_empty());
@@ -213,7 +215,7 @@ fn garbage_with_a_valid_checksum_is_an_invalid_archive() {
         }
     }
     assert_eq!(invalid, 200);
-    let err = validate(&aligned_copy(&frame_payload(&[0u8; 3])), Checksum::Verify).unwrap_err();
+    let err = validate(&aligned_copy(&frame_payload(&[0u8; 16], 3)), Checksum::Verify).unwrap_err();
     assert!(err.to_string().starts_with("invalid archive: "), "{err}");
 }
 
@@ -474,9 +476,7 @@ fn found_by_the_long_fuzz_run_a_subnormal_grid_step_is_refused() {
     // inf * 0 played NaN. Opening now refuses bounds more than 2^30 steps from the origin.
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/coded.pack")).unwrap();
     let aligned = aligned_copy(&bytes);
-    let root = validate(&aligned, Checksum::Verify).unwrap();
-    let mut pack: PackContents =
-        surfpack_formats::rkyv::deserialize::<PackContents, surfpack_formats::rkyv::rancor::Error>(root).unwrap();
+    let mut pack: PackContents = surfpack_formats::contents(&aligned, Checksum::Verify).unwrap();
     let index = pack
         .clips
         .iter()

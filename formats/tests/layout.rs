@@ -239,7 +239,13 @@ fn a_reader_following_the_spec_finds_the_data() {
             String::from_utf8(p[start..start + len].to_vec()).unwrap()
         }
     };
-    let root = p.len() - 140;
+    // The archive is the first `archive_len` bytes of the payload (header bytes 32..40), its
+    // root the last 140; the bulk section starts at the next multiple of 16.
+    let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
+    let root = archive_len - 140;
+    let bulk = archive_len.div_ceil(16) * 16;
+    // A span at `o` of the bulk section: (first byte in the payload, words).
+    let span_at = |o: usize| (bulk + 2 * u32_at(o) as usize, u32_at(o + 4) as usize);
     assert_eq!(string_at(root), "a character name longer than eight bytes");
     assert_eq!(u32_at(root + 8), 3); // vertex_count
     assert_eq!(u32_at(root + 8 + 4 + 4), 1); // triangles.len
@@ -273,7 +279,7 @@ fn a_reader_following_the_spec_finds_the_data() {
     assert_eq!(f32_at(q + 12), 1.0 / 65535.0); // step x
     assert_eq!(u32_at(q + 24 + 4), 18); // 2 frames x 3 vertices x 3
     assert_eq!(u32_at(root + 108 + 4), 0); // no bases
-    let data = target(q + 24);
+    let (data, _) = span_at(q + 24);
     let x_of_frame1 = u16::from_le_bytes([p[data + 18], p[data + 19]]);
     assert_eq!(x_of_frame1, 65535);
 }
@@ -292,7 +298,7 @@ fn fixture_position(f: usize, v: usize) -> [f32; 3] {
 fn a_reader_following_the_spec_decodes_predictive_positions() {
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/coded.pack")).unwrap();
     assert_eq!(&bytes[0..8], b"SURFPACK");
-    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 6);
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 7);
     let p = &bytes[HEADER_LEN..];
     let u16_at = |o: usize| u16::from_le_bytes(p[o..o + 2].try_into().unwrap());
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
@@ -301,7 +307,13 @@ fn a_reader_following_the_spec_decodes_predictive_positions() {
     let target = |o: usize| (o as i64 + i32_at(o) as i64) as usize;
     // A Vec field at `o`: (first element, length).
     let vec_at = |o: usize| (target(o), u32_at(o + 4) as usize);
-    let root = p.len() - 140;
+    // The archive is the first `archive_len` bytes of the payload (header bytes 32..40), its
+    // root the last 140; the bulk section starts at the next multiple of 16.
+    let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
+    let root = archive_len - 140;
+    let bulk = archive_len.div_ceil(16) * 16;
+    // A span at `o` of the bulk section: (first byte in the payload, words).
+    let span_at = |o: usize| (bulk + 2 * u32_at(o) as usize, u32_at(o + 4) as usize);
     let n = u32_at(root + 8) as usize;
     assert_eq!(n, 40);
     let clip = target(root + 100);
@@ -323,7 +335,7 @@ fn a_reader_following_the_spec_decodes_predictive_positions() {
     let (key_table, inter_table) = (table(e + 48), table(e + 56));
     let (offsets, offsets_len) = vec_at(e + 64);
     assert_eq!(offsets_len, frames + 1);
-    let (data, _) = vec_at(e + 72);
+    let (data, _) = span_at(e + 72);
 
     let mut q = vec![vec![0i32; 3 * n]; frames];
     for f in 0..frames {
@@ -524,7 +536,13 @@ fn a_reader_following_the_spec_decodes_displacements() {
     let f32_at = |o: usize| f32::from_le_bytes(p[o..o + 4].try_into().unwrap());
     let target = |o: usize| (o as i64 + i32_at(o) as i64) as usize;
     let vec_at = |o: usize| (target(o), u32_at(o + 4) as usize);
-    let root = p.len() - 140;
+    // The archive is the first `archive_len` bytes of the payload (header bytes 32..40), its
+    // root the last 140; the bulk section starts at the next multiple of 16.
+    let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
+    let root = archive_len - 140;
+    let bulk = archive_len.div_ceil(16) * 16;
+    // A span at `o` of the bulk section: (first byte in the payload, words).
+    let span_at = |o: usize| (bulk + 2 * u32_at(o) as usize, u32_at(o + 4) as usize);
     let (bases, count) = vec_at(root + 132);
     assert_eq!(count, 2);
     // Decodes basis `b`: (rank, mode steps, mode integers, weight step, weight limit, weight table).
@@ -542,7 +560,7 @@ fn a_reader_following_the_spec_decodes_displacements() {
             (0..len).map(|s| u16_at(at + 2 * s) as u32).collect::<Vec<u32>>()
         };
         let (mode_table, weight_table) = (table(d + 28), table(d + 36));
-        let (words, len) = vec_at(d + 44);
+        let (words, len) = span_at(d + 44);
         let word = |i: usize| if i < len { u16_at(words + 2 * i) as u32 } else { 0 };
         let r = spec_residuals(word, &mode_table, rank * n3);
         let mut q = vec![0i32; rank * n3];
@@ -555,7 +573,7 @@ fn a_reader_following_the_spec_decodes_displacements() {
     };
     let weights =
         |o: usize, rows: usize, (rank, _, _, _, limit, table): &(usize, Vec<f32>, Vec<i32>, f32, i32, Vec<u32>)| {
-            let (words, len) = vec_at(o);
+            let (words, len) = span_at(o);
             let word = |i: usize| if i < len { u16_at(words + 2 * i) as u32 } else { 0 };
             let r = spec_residuals(word, table, rows * rank);
             let mut w = vec![0i32; rows * rank];

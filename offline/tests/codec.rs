@@ -27,8 +27,7 @@ fn distance(a: [f32; 3], b: [f32; 3]) -> f32 {
 
 fn contents(bytes: &[u8]) -> PackContents {
     let aligned = aligned_copy(bytes);
-    let archived = surfpack_formats::validate(&aligned, Checksum::Verify).unwrap();
-    surfpack_formats::rkyv::deserialize::<PackContents, surfpack_formats::rkyv::rancor::Error>(archived).unwrap()
+    surfpack_formats::contents(&aligned, Checksum::Verify).unwrap()
 }
 
 #[test]

@@ -94,14 +94,10 @@ fn bench_fox(c: &mut Criterion) {
     let textured = std::fs::read(&out).expect("Fox pack");
     let _ = std::fs::remove_dir_all(&dir);
     // The same pack without its render layout: what the player drew before issue 15.
-    let archived = surfpack_formats::validate(
+    let archived = surfpack_formats::contents(
         &surfpack_formats::write::aligned_copy(&textured),
         surfpack_formats::Checksum::Verify,
     )
-    .map(|a| {
-        surfpack_formats::rkyv::deserialize::<surfpack_formats::PackContents, surfpack_formats::rkyv::rancor::Error>(a)
-            .expect("deserializes")
-    })
     .expect("Fox pack validates");
     let mut plain = archived;
     plain.topology.render = None;

@@ -9,10 +9,38 @@
 //! corrupt stream decodes to wrong positions, never out of bounds.
 
 use crate::decode::GridWeights;
+use crate::storage::{Bulk, Stream};
 use crate::SampleError;
 use surfpack_formats::coding::{self, unzigzag, value_of, EXTRA_CHUNK_BITS, RANS_L, SCALE_BITS, STATES};
 use surfpack_formats::rkyv::rend::u16_le;
 use surfpack_formats::{ArchivedClip, ArchivedPositionEncoding, ArchivedPredictivePositions};
+
+/// Runs `$body` with `$reader` reading `$stream` (a [`Stream`]), once per kind of stream so each
+/// decoding loop is compiled for its source; a paged stream reports a missing page or a failed
+/// read as the result.
+macro_rules! with_reader {
+    ($stream:expr, |$reader:ident| $body:expr) => {
+        match $stream {
+            Stream::Mapped(words) => {
+                let $reader = Reader::new(words);
+                $body;
+                Ok(())
+            }
+            Stream::Paged(mut paged) => {
+                if paged.no_page() {
+                    Err(SampleError::PageTooSmall {
+                        found: 0,
+                        needed: MIN_PAGE_WORDS,
+                    })
+                } else {
+                    let $reader = Reader::new(&mut paged);
+                    $body;
+                    paged.result()
+                }
+            }
+        }
+    };
+}
 
 /// Sources a [`crate::Controller`] samples at once at most: two motions (during a blend) of up
 /// to four sources each. [`crate::Pack::scratch_len`] is sized for this many.
@@ -28,6 +56,8 @@ const BUFFERS: usize = 3;
 /// One decoding entry per slot (see [`build_table`]).
 const TABLE_WORDS: usize = SLOTS_PER_TABLE;
 const NO_FRAME: u32 = u32::MAX;
+/// Fewest words a page buffer may have: one 4-vertex block of two u16 frames.
+pub const MIN_PAGE_WORDS: usize = 24;
 
 /// `u32` words of scratch one source needs for a pack of `vertex_count` vertices.
 pub(crate) const fn slot_words(vertex_count: usize) -> usize {
@@ -50,6 +80,8 @@ pub(crate) const fn scratch_words(vertex_count: usize, sources: usize) -> usize 
 #[derive(Debug)]
 pub struct Scratch<'s> {
     words: &'s mut [u32],
+    /// Where a pack read from storage pages its streams in ([`Scratch::with_page`]).
+    page: &'s mut [u16],
     slot_words: usize,
     /// Words at the end of `words` the pack's displacement modes and weights decode into
     /// (set by [`Scratch::bind`]; the slots come before).
@@ -64,16 +96,25 @@ impl<'s> Scratch<'s> {
     pub fn new(vertex_count: usize, words: &'s mut [u32]) -> Scratch<'s> {
         Scratch {
             words,
+            page: &mut [],
             slot_words: slot_words(vertex_count),
             reserved: 0,
             first_slot: 0,
         }
     }
 
+    /// The same scratch with a page buffer, which a pack opened with
+    /// [`crate::Pack::from_storage`] reads its streams through (any length of at least
+    /// [`MIN_PAGE_WORDS`]; longer means fewer, larger reads). Memory-mapped packs ignore it.
+    pub fn with_page(self, page: &'s mut [u16]) -> Scratch<'s> {
+        Scratch { page, ..self }
+    }
+
     /// No scratch, for packs whose clips are all on the plain grid.
     pub fn empty() -> Scratch<'static> {
         Scratch {
             words: &mut [],
+            page: &mut [],
             slot_words: 0,
             reserved: 0,
             first_slot: 0,
@@ -94,6 +135,7 @@ impl<'s> Scratch<'s> {
     pub(crate) fn starting_at_slot(&mut self, first: usize) -> Scratch<'_> {
         Scratch {
             words: self.words,
+            page: self.page,
             slot_words: self.slot_words,
             reserved: self.reserved,
             first_slot: self.first_slot + first,
@@ -154,6 +196,8 @@ impl<'s> Scratch<'s> {
         let weights = as_i32_mut(weights);
         if state[0] != 1 {
             let table: &mut Table = table.first_chunk_mut().expect("sized by displacement_words");
+            let bulk = pack.bulk();
+            let page = &mut *self.page;
             let mut at = 0;
             for b in bases.iter() {
                 let words = &mut modes[at..at + mode_words(b, n3)];
@@ -163,8 +207,10 @@ impl<'s> Scratch<'s> {
                 // pattern valid); the borrow is unique.
                 let out: &mut [i16] = unsafe { core::slice::from_raw_parts_mut(words.as_mut_ptr().cast(), len) };
                 build_table(b.mode_frequencies.as_slice(), table);
-                let reader = Reader::new(crate::decode::native_u16(b.modes.as_slice()));
-                decode_modes(reader, table, n3, b.mode_limits.as_slice(), out);
+                let limits = b.mode_limits.as_slice();
+                let stream = bulk.stream(&b.modes, 0..usize::MAX, &mut *page);
+                let read: Result<(), SampleError> = with_reader!(stream, |r| decode_modes(r, table, n3, limits, out));
+                read?;
             }
             let mut at = 0;
             for (basis, stream) in weight_streams(pack) {
@@ -173,8 +219,11 @@ impl<'s> Scratch<'s> {
                 let len = stream.rows * rank;
                 build_table(b.weight_frequencies.as_slice(), table);
                 let limit = b.weight_limit.to_native().min(i32::MAX as u32) as i32;
-                let reader = Reader::new(crate::decode::native_u16(stream.words));
-                decode_weights(reader, table, rank, limit, &mut weights[at..at + len]);
+                let out = &mut weights[at..at + len];
+                let stream = bulk.stream(stream.span, 0..usize::MAX, &mut *page);
+                let read: Result<(), SampleError> =
+                    with_reader!(stream, |r| decode_weights(r, table, rank, limit, out));
+                read?;
                 at += len;
             }
             state[0] = 1;
@@ -194,8 +243,9 @@ impl<'s> Scratch<'s> {
         })
     }
 
-    /// The cache of source `source` (sources beyond [`Scratch::slots`] share slots).
-    fn slot(&mut self, source: usize, vertex_count: usize) -> Result<&mut [u32], SampleError> {
+    /// The cache of source `source` (sources beyond [`Scratch::slots`] share slots), and the
+    /// page buffer.
+    fn slot_and_page(&mut self, source: usize, vertex_count: usize) -> Result<(&mut [u32], &mut [u16]), SampleError> {
         let slots = self.slots();
         if slots == 0 || self.slot_words != slot_words(vertex_count) {
             return Err(SampleError::ScratchTooSmall {
@@ -204,14 +254,14 @@ impl<'s> Scratch<'s> {
             });
         }
         let at = IDENTITY_WORDS + ((self.first_slot + source) % slots) * self.slot_words;
-        Ok(&mut self.words[at..at + self.slot_words])
+        Ok((&mut self.words[at..at + self.slot_words], &mut *self.page))
     }
 }
 
 /// One block of coded weights: a correction table's or a bridge's.
 pub(crate) struct WeightStream<'a> {
     pub rows: usize,
-    pub words: &'a [u16_le],
+    pub span: &'a surfpack_formats::ArchivedSpan,
 }
 
 /// The pack's weight streams (with their basis) in the order their weights decode: correction
@@ -224,7 +274,7 @@ pub(crate) fn weight_streams<'a>(pack: &crate::Pack<'a>) -> impl Iterator<Item =
             c.basis.to_native() as usize,
             WeightStream {
                 rows: correction_rows(s),
-                words: c.weights.as_slice(),
+                span: &c.weights,
             },
         ))
     });
@@ -234,7 +284,7 @@ pub(crate) fn weight_streams<'a>(pack: &crate::Pack<'a>) -> impl Iterator<Item =
             b.basis.to_native() as usize,
             WeightStream {
                 rows: b.frame_count.to_native() as usize,
-                words: b.weights.as_slice(),
+                span: &b.weights,
             },
         ))
     });
@@ -345,7 +395,7 @@ impl Displacements<'_, '_> {
 
 /// The modes' stream: each integer predicted from the one three before (the same axis of the
 /// vertex before), clamped to its mode's limit (docs/FORMAT.md, "Displacement modes").
-fn decode_modes(mut reader: Reader<'_>, table: &Table, n3: usize, limits: &[u16_le], out: &mut [i16]) {
+fn decode_modes<W: Words>(mut reader: Reader<W>, table: &Table, n3: usize, limits: &[u16_le], out: &mut [i16]) {
     for i in 0..out.len() {
         // One stream: the first vertex of a mode is predicted from the last of the mode before.
         let predicted = match i.checked_sub(coding::MODE_STRIDE) {
@@ -362,7 +412,7 @@ fn decode_modes(mut reader: Reader<'_>, table: &Table, n3: usize, limits: &[u16_
 
 /// A weight stream: each integer predicted from the same mode's in the row before (stride
 /// `rank`), clamped to `+-limit`.
-fn decode_weights(mut reader: Reader<'_>, table: &Table, rank: usize, limit: i32, out: &mut [i32]) {
+fn decode_weights<W: Words>(mut reader: Reader<W>, table: &Table, rank: usize, limit: i32, out: &mut [i32]) {
     for i in 0..out.len() {
         let predicted = if i >= rank { out[i - rank] } else { 0 };
         out[i] = predicted
@@ -376,15 +426,28 @@ fn decode_weights(mut reader: Reader<'_>, table: &Table, rank: usize, limit: i32
 #[derive(Debug, Clone)]
 pub struct ScratchBuffer {
     words: std::vec::Vec<u32>,
+    page: std::vec::Vec<u16>,
     vertex_count: usize,
 }
+
+/// The page buffer [`ScratchBuffer::for_pack`] gives a pack read from storage: 16 KiB.
+#[cfg(feature = "std")]
+pub const DEFAULT_PAGE_WORDS: usize = 8192;
 
 #[cfg(feature = "std")]
 impl ScratchBuffer {
     /// Enough scratch to sample any motion of `pack`.
     pub fn for_pack(pack: &crate::Pack<'_>) -> ScratchBuffer {
+        let page = if pack.is_streamed() { DEFAULT_PAGE_WORDS } else { 0 };
+        Self::with_page_words(pack, page)
+    }
+
+    /// Enough scratch to sample any motion of `pack`, with a page buffer of `page_words` words
+    /// (for a pack read from storage; [`MIN_PAGE_WORDS`] at least).
+    pub fn with_page_words(pack: &crate::Pack<'_>, page_words: usize) -> ScratchBuffer {
         ScratchBuffer {
             words: std::vec![0; pack.scratch_len()],
+            page: std::vec![0; page_words],
             vertex_count: pack.vertex_count(),
         }
     }
@@ -393,13 +456,14 @@ impl ScratchBuffer {
     pub fn new(vertex_count: usize) -> ScratchBuffer {
         ScratchBuffer {
             words: std::vec![0; scratch_words(vertex_count, MAX_SOURCES)],
+            page: std::vec::Vec::new(),
             vertex_count,
         }
     }
 
     /// The scratch view (its cache persists across views).
     pub fn get(&mut self) -> Scratch<'_> {
-        Scratch::new(self.vertex_count, &mut self.words)
+        Scratch::new(self.vertex_count, &mut self.words).with_page(&mut self.page)
     }
 }
 
@@ -407,6 +471,7 @@ impl ScratchBuffer {
 /// `source` picks the scratch slot.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn blend_clip<const ACCUMULATE: bool>(
+    bulk: Bulk<'_>,
     clip_index: usize,
     clip: &ArchivedClip,
     vertex_count: usize,
@@ -418,10 +483,42 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
 ) -> Result<(), SampleError> {
     match &clip.positions {
         ArchivedPositionEncoding::QuantizedU16(q) => {
-            crate::decode::blend_frames::<ACCUMULATE>(q, vertex_count, a, b, t, weight, out);
+            let len = vertex_count * 3;
+            let out = &mut out.as_flattened_mut()[..len];
+            let (fa, fb) = (a * len..(a + 1) * len, b * len..(b + 1) * len);
+            match bulk {
+                Bulk::Mapped(_) => {
+                    let (Stream::Mapped(fa), Stream::Mapped(fb)) =
+                        (bulk.stream(&q.data, fa, &mut []), bulk.stream(&q.data, fb, &mut []))
+                    else {
+                        unreachable!("a mapped pack's streams are in memory")
+                    };
+                    crate::decode::blend_frames::<ACCUMULATE>(q, fa, fb, t, weight, out);
+                }
+                Bulk::Streamed { .. } => {
+                    // Both frames a chunk at a time through the page (chunks of whole
+                    // 4-vertex blocks, so the kernel's lanes stay on their axes).
+                    let page = &mut *scratch.page;
+                    let chunk = page.len() / 2 / 12 * 12;
+                    if chunk == 0 {
+                        return Err(SampleError::PageTooSmall {
+                            found: page.len(),
+                            needed: MIN_PAGE_WORDS,
+                        });
+                    }
+                    let (pa, pb) = page.split_at_mut(chunk);
+                    for (k, out) in out.chunks_mut(chunk).enumerate() {
+                        let at = k * chunk;
+                        let (ca, cb) = (&mut pa[..out.len()], &mut pb[..out.len()]);
+                        bulk.read_into(&q.data, fa.start + at, ca)?;
+                        bulk.read_into(&q.data, fb.start + at, cb)?;
+                        crate::decode::blend_frames::<ACCUMULATE>(q, ca, cb, t, weight, out);
+                    }
+                }
+            }
         }
         ArchivedPositionEncoding::Predictive(p) => {
-            let slot = scratch.slot(source, vertex_count)?;
+            let (slot, page) = scratch.slot_and_page(source, vertex_count)?;
             let (header, rest) = slot.split_at_mut(HEADER_WORDS);
             let (tables, frames) = rest.split_at_mut(2 * TABLE_WORDS);
             if header[0] != clip_index as u32 + 1 {
@@ -435,8 +532,10 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
                 tables,
                 frames,
                 len: vertex_count * 3,
+                bulk,
+                page,
             };
-            let ia = cache.ensure(p, a, None);
+            let ia = cache.ensure(p, a, None)?;
             let (origin, step) = (p.origin.map(|o| o.to_native()), p.step.to_native());
             // Grid coordinates clamp to the clip's bounds (one step of slack): a stream that
             // decodes to garbage still gives positions inside them (docs/FORMAT.md).
@@ -451,11 +550,10 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
                 if let Some((prev, prev2)) = cache.predecessors(p, b) {
                     let into = Cache::free([Some(prev), prev2, None]);
                     let mut sink = BlendInto::<ACCUMULATE> { out, weights };
-                    cache.decode(p, b, Some(prev), prev2, into, &mut sink);
-                    return Ok(());
+                    return cache.decode(p, b, Some(prev), prev2, into, &mut sink);
                 }
             }
-            let ib = cache.ensure(p, b, Some(ia));
+            let ib = cache.ensure(p, b, Some(ia))?;
             // Decoding `b` from its key frame (when `a` was cached but the frame before it was
             // not) decodes `a` again on the way, possibly into another buffer.
             let ia = cache.find(a).unwrap_or(ia);
@@ -473,15 +571,17 @@ pub(crate) struct GridRange {
     pub hi: [f32; 3],
 }
 
-/// A slot's tables and three frame buffers.
-struct Cache<'a> {
+/// A slot's tables and three frame buffers, and where the clip's streams are read from.
+struct Cache<'a, 'b> {
     header: &'a mut [u32],
     tables: &'a mut [u32],
     frames: &'a mut [u32],
     len: usize,
+    bulk: Bulk<'b>,
+    page: &'a mut [u16],
 }
 
-impl Cache<'_> {
+impl Cache<'_, '_> {
     fn buffer(&self, i: usize) -> &[i32] {
         as_i32(&self.frames[i * self.len..(i + 1) * self.len])
     }
@@ -517,34 +617,35 @@ impl Cache<'_> {
     /// pair's first frame `a`), `f` is `a + 1` or a key frame, as [`crate::playback`]'s frame
     /// pairs are, and frame `a` stays in some buffer (`keep`, or the one before the last when
     /// `f` had to be decoded from its key frame).
-    fn ensure(&mut self, p: &ArchivedPredictivePositions, f: usize, keep: Option<usize>) -> usize {
+    fn ensure(&mut self, p: &ArchivedPredictivePositions, f: usize, keep: Option<usize>) -> Result<usize, SampleError> {
         if let Some(i) = self.find(f) {
-            return i;
+            return Ok(i);
         }
         let key = f - f % p.key_interval.to_native() as usize;
         let order2 = p.flags.to_native() & coding::FLAG_ORDER2 != 0;
         if let Some((prev, prev2)) = self.predecessors(p, f) {
             let into = Self::free([Some(prev), prev2, keep]);
-            self.decode(p, f, Some(prev), prev2, into, &mut Keep);
-            return into;
+            self.decode(p, f, Some(prev), prev2, into, &mut Keep)?;
+            return Ok(into);
         }
         // From the key frame forwards: at most `key_interval` frames. With `keep` (frame `a` =
         // `f - 1`, whose predecessor is gone) the chain passes through `a` again and leaves it
         // in the buffer before the last.
         let mut last = Self::free([keep, None, None]);
-        self.decode(p, key, None, None, last, &mut Keep);
+        self.decode(p, key, None, None, last, &mut Keep)?;
         let mut before = None;
         for g in key + 1..=f {
             let into = Self::free([Some(last), before, None]);
-            self.decode(p, g, Some(last), before.filter(|_| order2), into, &mut Keep);
+            self.decode(p, g, Some(last), before.filter(|_| order2), into, &mut Keep)?;
             before = Some(last);
             last = into;
         }
-        last
+        Ok(last)
     }
 
     /// Decodes frame `f` into buffer `into` from the frames before it in buffers `previous` and
-    /// `before` (inter frames), handing each decoded block of an inter frame to `sink`.
+    /// `before` (inter frames), handing each decoded block of an inter frame to `sink`. A failed
+    /// read leaves the buffer marked empty.
     fn decode(
         &mut self,
         p: &ArchivedPredictivePositions,
@@ -553,20 +654,46 @@ impl Cache<'_> {
         before: Option<usize>,
         into: usize,
         sink: &mut impl Sink,
-    ) {
+    ) -> Result<(), SampleError> {
         let offsets = &p.frame_offsets;
-        let words = &p.data.as_slice()[offsets[f].to_native() as usize..offsets[f + 1].to_native() as usize];
+        let words = offsets[f].to_native() as usize..offsets[f + 1].to_native() as usize;
+        let stream = self.bulk.stream(&p.data, words, &mut *self.page);
+        self.header[1 + into] = NO_FRAME;
+        let (tables, frames, len) = (&*self.tables, &mut *self.frames, self.len);
+        let read: Result<(), SampleError> = with_reader!(stream, |reader| decode_frame(
+            reader,
+            (tables, frames, len),
+            p,
+            f,
+            (previous, before, into),
+            sink
+        ));
+        if read.is_ok() {
+            self.header[1 + into] = f as u32;
+        }
+        read
+    }
+}
+
+/// [`Cache::decode`] from `reader`, with the slot's tables and frame buffers (`len` words each).
+#[inline(always)]
+fn decode_frame<W: Words>(
+    reader: Reader<W>,
+    (tables, frames, len): (&[u32], &mut [u32], usize),
+    p: &ArchivedPredictivePositions,
+    f: usize,
+    (previous, before, into): (Option<usize>, Option<usize>, usize),
+    sink: &mut impl Sink,
+) {
+    {
         let is_key = f.is_multiple_of(p.key_interval.to_native() as usize);
         let table = if is_key {
-            &self.tables[..TABLE_WORDS]
+            &tables[..TABLE_WORDS]
         } else {
-            &self.tables[TABLE_WORDS..]
+            &tables[TABLE_WORDS..]
         };
         let table: &Table = table.first_chunk().expect("a slot holds two tables");
-        // By value into the decoding loops: a local reader keeps its states in registers.
-        let reader = Reader::new(crate::decode::native_u16(words));
-        let len = self.len;
-        let (b0, rest) = self.frames.split_at_mut(len);
+        let (b0, rest) = frames.split_at_mut(len);
         let (b1, b2) = rest.split_at_mut(len);
         let b2 = &mut b2[..len];
         let (out, others): (&mut [u32], [(usize, &[u32]); 2]) = match into {
@@ -583,33 +710,52 @@ impl Cache<'_> {
         let order2 = p.flags.to_native() & coding::FLAG_ORDER2 != 0;
         match (is_key, view(previous), view(before)) {
             (false, Some(prev), Some(prev2)) if order2 => match neighbour {
-                true => decode_inter::<true, true>(reader, table, prev, prev2, out, sink),
-                false => decode_inter::<false, true>(reader, table, prev, prev2, out, sink),
+                true => decode_inter::<W, true, true>(reader, table, prev, prev2, out, sink),
+                false => decode_inter::<W, false, true>(reader, table, prev, prev2, out, sink),
             },
             (false, Some(prev), _) => match neighbour {
-                true => decode_inter::<true, false>(reader, table, prev, prev, out, sink),
-                false => decode_inter::<false, false>(reader, table, prev, prev, out, sink),
+                true => decode_inter::<W, true, false>(reader, table, prev, prev, out, sink),
+                false => decode_inter::<W, false, false>(reader, table, prev, prev, out, sink),
             },
             _ => decode_key(reader, table, out),
         }
-        self.header[1 + into] = f as u32;
+    }
+}
+
+/// Where a [`Reader`]'s words come from: a slice in memory, or a stream paged in from storage.
+trait Words {
+    /// Word `i` (0 past the end).
+    fn word(&mut self, i: usize) -> u32;
+}
+
+impl Words for &[u16] {
+    #[inline(always)]
+    fn word(&mut self, i: usize) -> u32 {
+        self.get(i).map_or(0, |&w| w as u32)
+    }
+}
+
+impl Words for &mut crate::storage::Paged<'_, '_> {
+    #[inline(always)]
+    fn word(&mut self, i: usize) -> u32 {
+        crate::storage::Paged::word(self, i) as u32
     }
 }
 
 /// A frame's stream: the states, then the renormalization words, read in order.
-struct Reader<'a> {
-    words: &'a [u16],
+struct Reader<W: Words> {
+    words: W,
     next: usize,
     states: [u32; STATES],
 }
 
-impl<'a> Reader<'a> {
-    fn new(words: &'a [u16]) -> Self {
-        let word = |i: usize| words.get(i).map_or(0, |&w| w as u32);
+impl<W: Words> Reader<W> {
+    fn new(mut words: W) -> Self {
+        let states = core::array::from_fn(|j| words.word(2 * j) | (words.word(2 * j + 1) << 16));
         Reader {
             words,
             next: 2 * STATES,
-            states: core::array::from_fn(|j| word(2 * j) | (word(2 * j + 1) << 16)),
+            states,
         }
     }
 
@@ -617,7 +763,7 @@ impl<'a> Reader<'a> {
     /// branch: whether a state renormalizes is close to random, a branch would mispredict.
     #[inline(always)]
     fn renormalized(&mut self, x: u32) -> u32 {
-        let w = self.words.get(self.next).map_or(0, |&w| w as u32);
+        let w = self.words.word(self.next);
         let low = x < RANS_L;
         self.next += low as usize;
         if low {
@@ -717,7 +863,7 @@ macro_rules! unrolled {
 }
 
 /// Key frame: each coordinate predicted from the same axis of the vertex before.
-fn decode_key(mut reader: Reader<'_>, table: &Table, out: &mut [i32]) {
+fn decode_key<W: Words>(mut reader: Reader<W>, table: &Table, out: &mut [i32]) {
     let mut previous = [0i32; 3];
     let mut blocks = out.chunks_exact_mut(12);
     for block in &mut blocks {
@@ -766,8 +912,8 @@ impl<const ACCUMULATE: bool> Sink for BlendInto<'_, ACCUMULATE> {
 /// Inter frame: each coordinate's motion since the previous frame beyond the predicted one
 /// (`ORDER2`: the motion from `prev2` to `prev` continues), itself predicted (`NEIGHBOUR`) from
 /// the same axis of the vertex before.
-fn decode_inter<const NEIGHBOUR: bool, const ORDER2: bool>(
-    mut reader: Reader<'_>,
+fn decode_inter<W: Words, const NEIGHBOUR: bool, const ORDER2: bool>(
+    mut reader: Reader<W>,
     table: &Table,
     prev: &[i32],
     prev2: &[i32],

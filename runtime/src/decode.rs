@@ -2,7 +2,6 @@
 //! integer grid) and adding corrections. They walk 12 coordinates (4 vertices) at a time so
 //! per-axis constants line up with SIMD lanes; fixed-size views drop bounds checks and the compiler vectorizes the body.
 
-use surfpack_formats::rkyv::rend::u16_le;
 use surfpack_formats::ArchivedQuantizedPositions;
 
 #[cfg(target_endian = "big")]
@@ -10,22 +9,19 @@ compile_error!("surfpack-runtime reads little-endian packs in place; big-endian 
 
 const LANES: usize = 12;
 
-/// `out (+)= weight * ((1 - t) * frame a + t * frame b)`, decoded from u16. With `ACCUMULATE`
-/// false `out` is overwritten, otherwise added to.
+/// `out (+)= weight * ((1 - t) * fa + t * fb)`, decoded from u16 grid values of `q` (the same
+/// coordinates of two frames; `out` starts at a multiple of 12 coordinates, so lane `i` is axis
+/// `i % 3`). With `ACCUMULATE` false `out` is overwritten, otherwise added to.
 pub(crate) fn blend_frames<const ACCUMULATE: bool>(
     q: &ArchivedQuantizedPositions,
-    vertex_count: usize,
-    a: usize,
-    b: usize,
+    fa: &[u16],
+    fb: &[u16],
     t: f32,
     weight: f32,
-    out: &mut [[f32; 3]],
+    out: &mut [f32],
 ) {
-    let len = vertex_count * 3;
-    let data = native_u16(q.data.as_slice());
-    let fa = &data[a * len..(a + 1) * len];
-    let fb = &data[b * len..(b + 1) * len];
-    let out = &mut out.as_flattened_mut()[..len];
+    let len = out.len().min(fa.len()).min(fb.len());
+    let (fa, fb, out) = (&fa[..len], &fb[..len], &mut out[..len]);
     let min: [f32; LANES] = core::array::from_fn(|i| q.min[i % 3].to_native() * weight);
     let wa: [f32; LANES] = core::array::from_fn(|i| q.step[i % 3].to_native() * (1.0 - t) * weight);
     let wb: [f32; LANES] = core::array::from_fn(|i| q.step[i % 3].to_native() * t * weight);
@@ -122,11 +118,4 @@ pub(crate) fn add_scaled(data: &[i16], factor: f32, out: &mut [[f32; 3]]) {
     for (o, &q) in o.into_remainder().iter_mut().zip(d.remainder()) {
         *o += q as f32 * factor;
     }
-}
-
-/// Views archived little-endian u16s as native u16s.
-pub(crate) fn native_u16(data: &[u16_le]) -> &[u16] {
-    // SAFETY: on a little-endian target (enforced above) `u16_le` is a transparent wrapper of
-    // `u16` with the same size and alignment, so the slice reinterprets in place.
-    unsafe { core::slice::from_raw_parts(data.as_ptr().cast::<u16>(), data.len()) }
 }

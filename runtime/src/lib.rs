@@ -40,10 +40,11 @@ mod render;
 pub mod root;
 pub mod script;
 mod space;
+mod storage;
 
+pub use codec::{Scratch, MAX_SOURCES, MIN_PAGE_WORDS};
 #[cfg(feature = "std")]
-pub use codec::ScratchBuffer;
-pub use codec::{Scratch, MAX_SOURCES};
+pub use codec::{ScratchBuffer, DEFAULT_PAGE_WORDS};
 pub use controller::{Controller, ControllerConfig, Event, MotionState, EVENT_CAPACITY};
 #[cfg(feature = "std")]
 pub use mapped::{MappedPack, OpenError};
@@ -54,5 +55,6 @@ pub use pack::{motion_of, ClipView, Pack};
 pub use playback::{ClipPlayer, EndMode, SampleError};
 pub use render::RenderView;
 pub use space::{correction_key_phase, correction_keys, SpaceView, Weights};
+pub use storage::{ReadAt, StorageError};
 pub use surfpack_formats as formats;
 pub use surfpack_formats::{Motion, PackError, RootKey};

@@ -11,6 +11,9 @@ use surfpack_formats::ArchivedPositionEncoding;
 pub struct Footprint {
     /// The pack's size.
     pub pack_bytes: usize,
+    /// The archive (index): what [`Pack::from_storage`] keeps in memory besides the page buffer;
+    /// a mapped pack reads it in place.
+    pub index_bytes: usize,
     /// A [`Controller`] (motions, spaces and transitions); a lone [`ClipPlayer`] is less.
     pub controller_bytes: usize,
     /// A [`ClipPlayer`].
@@ -19,7 +22,8 @@ pub struct Footprint {
     pub scratch_bytes: usize,
     /// The two vertex buffers [`Controller::sample`] writes (output and the motion being left).
     pub vertex_buffer_bytes: usize,
-    /// Pack bytes one controller frame reads at most in steady playback (output rate at least
+    /// Pack bytes one controller frame reads at most in steady playback (read through the page
+    /// buffer when streamed) (output rate at least
     /// the clips' rate, so at most one new stored frame per source): per source its two u16
     /// frames or one coded frame's stream, a space's eight correction rows of weights, a
     /// bridge's two; twice that during a transition's blend. A jump back to a key frame reads up to
@@ -34,6 +38,12 @@ impl Footprint {
     /// State, scratch and vertex buffers: the runtime's own memory (the pack aside).
     pub fn runtime_bytes(&self) -> usize {
         self.controller_bytes + self.scratch_bytes + self.vertex_buffer_bytes
+    }
+
+    /// All the memory playing from storage takes ([`Pack::from_storage`]): the runtime's own,
+    /// the index and a page buffer of `page_bytes`.
+    pub fn streamed_bytes(&self, page_bytes: usize) -> usize {
+        self.runtime_bytes() + self.index_bytes + page_bytes
     }
 }
 
@@ -96,6 +106,7 @@ impl Pack<'_> {
         let modes = 2 * 2 * rank * 3 * n * 2;
         Footprint {
             pack_bytes: self.byte_len(),
+            index_bytes: self.index_len(),
             controller_bytes: core::mem::size_of::<Controller>(),
             clip_player_bytes: core::mem::size_of::<ClipPlayer>(),
             scratch_bytes: self.scratch_len() * 4,

@@ -1,17 +1,22 @@
 //! A validated, zero-copy view of a pack.
 
 use crate::codec::{blend_clip, scratch_words, Scratch, MAX_SOURCES};
+use crate::storage::Bulk;
 use crate::{MotionView, SampleError, SpaceView};
 use surfpack_formats::{
     ArchivedClip, ArchivedMotion, ArchivedPackContents, ArchivedPositionEncoding, ArchivedTransition, Checksum, Motion,
     PackError, RootKey,
 };
 
-/// A pack whose bytes passed validation. Cheap to copy; borrows the bytes.
+/// A pack whose bytes passed validation. Cheap to copy; borrows the bytes (or, opened with
+/// [`Pack::from_storage`], the archive and the storage).
 #[derive(Clone, Copy)]
 pub struct Pack<'a> {
     root: &'a ArchivedPackContents,
+    bulk: Bulk<'a>,
     byte_len: usize,
+    /// Bytes of the archive (the index a streaming reader keeps in memory).
+    index_len: usize,
     /// The header's payload checksum (with the root's address it tells packs apart).
     checksum: u64,
     /// Scratch words the decoded displacement modes and weights take (counted once at open:
@@ -28,15 +33,51 @@ impl<'a> Pack<'a> {
 
     /// Like [`Pack::from_bytes`], choosing whether to hash the payload.
     pub fn from_bytes_with(bytes: &'a [u8], checksum: Checksum) -> Result<Self, PackError> {
-        let root = surfpack_formats::validate(bytes, checksum)?;
+        let (root, bulk) = surfpack_formats::validate_parts(bytes, checksum)?;
+        let header = surfpack_formats::Header::parse(bytes)?;
+        // The bulk section starts at a multiple of 16 from the (16-byte aligned) archive.
+        let words = bulk_words(bulk);
+        Ok(Pack::new(
+            root,
+            Bulk::Mapped(words),
+            bytes.len(),
+            header.checksum,
+            header.archive_len as usize,
+        ))
+    }
+
+    pub(crate) fn new(
+        root: &'a ArchivedPackContents,
+        bulk: Bulk<'a>,
+        byte_len: usize,
+        checksum: u64,
+        index_len: usize,
+    ) -> Self {
         let mut pack = Pack {
             root,
-            byte_len: bytes.len(),
-            checksum: surfpack_formats::Header::parse(bytes)?.checksum,
+            bulk,
+            byte_len,
+            index_len,
+            checksum,
             displacement_words: 0,
         };
         pack.displacement_words = crate::codec::displacement_words(&pack);
-        Ok(pack)
+        pack
+    }
+
+    /// Where the bulk streams are read from.
+    pub(crate) fn bulk(&self) -> Bulk<'a> {
+        self.bulk
+    }
+
+    /// Whether the pack reads its streams from storage ([`Pack::from_storage`]) rather than memory.
+    pub fn is_streamed(&self) -> bool {
+        matches!(self.bulk, Bulk::Streamed { .. })
+    }
+
+    /// Bytes of the archive: what [`Pack::from_storage`] keeps in memory.
+    pub fn index_len(&self) -> usize {
+        self.index_len
     }
 
     /// Scratch words of the decoded displacement modes and weights ([`Pack::scratch_len`]).
@@ -189,6 +230,19 @@ impl<'a> Pack<'a> {
     }
 }
 
+/// The bulk section's bytes as `u16` words (little-endian targets only, see `decode.rs`).
+fn bulk_words(bytes: &[u8]) -> &[u16] {
+    // `validate_parts` gives a section that starts 16-byte aligned and has an even length; should
+    // a caller's slice not be aligned, `align_to` gives no words and every stream reads empty.
+    // SAFETY: every bit pattern is a valid u16; `align_to` keeps alignment and bounds.
+    let (head, words, _) = unsafe { bytes.align_to::<u16>() };
+    if head.is_empty() {
+        words
+    } else {
+        &[]
+    }
+}
+
 /// The owned [`Motion`] of an archived one.
 pub fn motion_of(m: &ArchivedMotion) -> Motion {
     match m {
@@ -297,6 +351,16 @@ impl<'a> ClipView<'a> {
             });
         }
         scratch.bind(self.pack.identity(), self.pack.displacement_words());
-        blend_clip::<ACCUMULATE>(self.index, self.clip, n, frames, weight, scratch, source, out)
+        blend_clip::<ACCUMULATE>(
+            self.pack.bulk(),
+            self.index,
+            self.clip,
+            n,
+            frames,
+            weight,
+            scratch,
+            source,
+            out,
+        )
     }
 }

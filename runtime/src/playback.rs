@@ -22,6 +22,12 @@ pub enum SampleError {
     NoSuchFrame { frame: usize, frames: usize },
     /// The scratch holds no slot for this pack's coded clips ([`crate::Pack::scratch_len`]).
     ScratchTooSmall { found: usize, expected: usize },
+    /// A pack read from storage needs a page buffer in the scratch of at least `needed` words
+    /// ([`crate::Scratch::with_page`]).
+    PageTooSmall { found: usize, needed: usize },
+    /// The storage of a pack opened with [`crate::Pack::from_storage`] failed to read `len`
+    /// bytes at `offset` (the frame decoded from zeros instead).
+    Storage { offset: u64, len: u64 },
 }
 
 impl core::fmt::Display for SampleError {
@@ -36,6 +42,11 @@ impl core::fmt::Display for SampleError {
                 f,
                 "scratch of {found} words holds no decoding slot ({expected} words each for this pack)"
             ),
+            SampleError::PageTooSmall { found, needed } => write!(
+                f,
+                "a pack read from storage needs a page buffer of at least {needed} words, the scratch has {found}"
+            ),
+            SampleError::Storage { offset, len } => write!(f, "storage failed to read {len} bytes at offset {offset}"),
         }
     }
 }

@@ -26,8 +26,7 @@ fn assert_refused(pack: &PackContents, what: &str, expected: &str) {
 
 fn with_bridges_contents() -> PackContents {
     let bytes = with_bridges(pack_contents(true));
-    let root = surfpack_formats::validate(&bytes, Checksum::Verify).unwrap();
-    surfpack_formats::rkyv::deserialize::<PackContents, surfpack_formats::rkyv::rancor::Error>(root).unwrap()
+    surfpack_formats::contents(&bytes, Checksum::Verify).unwrap()
 }
 
 #[test]

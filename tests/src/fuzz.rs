@@ -268,7 +268,14 @@ pub fn mutate_pack(seed: &[u8], rng: &mut Rng) -> Vec<u8> {
         bytes.truncate(keep);
     }
     if !rng.chance(3) {
-        let header = Header::for_payload(&bytes[HEADER_LEN..]);
+        // The archive's length as the seed's header has it (sometimes nudged or random).
+        let mut archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
+        if rng.chance(2) {
+            archive_len = rng.word() as usize;
+        } else if rng.chance(2) {
+            archive_len = (archive_len as i64 + rng.below(33) as i64 - 16).max(0) as usize;
+        }
+        let header = Header::for_payload(&bytes[HEADER_LEN..], archive_len);
         bytes[..HEADER_LEN].copy_from_slice(&header.to_bytes());
     }
     bytes

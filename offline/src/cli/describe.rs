@@ -194,14 +194,14 @@ impl PackDescription {
             .spaces
             .iter()
             .map(|s| {
-                let corrections = s.corrections.as_ref().map_or(0, |c| c.weights.len() * 2);
+                let corrections = s.corrections.as_ref().map_or(0, |c| c.weights.words() as usize * 2);
                 s.phase_to_frame.len() * 4 + s.root_path.len() * 16 + s.inverse_map.len() * 8 + corrections
             })
             .sum();
         let bridge_bytes: usize = archive
             .transitions
             .iter()
-            .filter_map(|t| t.bridge.as_ref().map(|b| b.weights.len() * 2))
+            .filter_map(|t| t.bridge.as_ref().map(|b| b.weights.words() as usize * 2))
             .sum();
         let mut sections = vec![
             section("header", None, surfpack_formats::HEADER_LEN),
@@ -228,7 +228,7 @@ impl PackDescription {
                 archive
                     .displacements
                     .iter()
-                    .map(|d| d.modes.len() * 2 + (d.mode_frequencies.len() + d.weight_frequencies.len()) * 2)
+                    .map(|d| d.modes.words() as usize * 2 + (d.mode_frequencies.len() + d.weight_frequencies.len()) * 2)
                     .sum(),
             ),
         ];
@@ -236,11 +236,11 @@ impl PackDescription {
         for i in 0..pack.clip_count() {
             let clip = pack.clip(i).expect("index below clip_count");
             let (encoding, key_interval, positions) = match clip.encoding() {
-                ArchivedPositionEncoding::QuantizedU16(q) => ("u16", None, q.data.len() * 2),
+                ArchivedPositionEncoding::QuantizedU16(q) => ("u16", None, q.data.words() as usize * 2),
                 ArchivedPositionEncoding::Predictive(p) => (
                     "predictive",
                     Some(p.key_interval.to_native()),
-                    p.data.len() * 2
+                    p.data.words() as usize * 2
                         + p.frame_offsets.len() * 4
                         + (p.key_frequencies.len() + p.inter_frequencies.len()) * 2,
                 ),

@@ -135,12 +135,9 @@ pub fn add_bases(bytes: &[u8], bases: Vec<surfpack_formats::LearnedBasis>) -> Re
     if bases.is_empty() {
         return Ok(bytes.to_vec());
     }
-    use surfpack_formats::rkyv;
     let aligned = write::aligned_copy(bytes);
-    let archived = surfpack_formats::validate(&aligned, surfpack_formats::Checksum::Verify)
+    let mut contents: PackContents = surfpack_formats::contents(&aligned, surfpack_formats::Checksum::Verify)
         .map_err(|e| Error::invalid(format!("internal error: encoded pack does not validate: {e}")))?;
-    let mut contents = rkyv::deserialize::<PackContents, rkyv::rancor::Error>(archived)
-        .map_err(|e| Error::invalid(format!("internal error: pack does not read back: {e}")))?;
     contents.bases.extend(bases);
     let bytes = write::encode_pack(&contents);
     surfpack_formats::validate(&write::aligned_copy(&bytes), surfpack_formats::Checksum::Verify)
