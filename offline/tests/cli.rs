@@ -149,7 +149,7 @@ fn verify_accepts_a_sound_pack_and_rejects_corrupt_ones_in_one_line() {
         (bytes[..20].to_vec(), "truncated"),
         (Vec::new(), "bad magic"),
     ];
-    for offset in [40, bytes.len() / 2, bytes.len() - 3] {
+    for offset in [56, bytes.len() / 2, bytes.len() - 3] {
         let mut flipped = bytes.clone();
         flipped[offset] ^= 0x10;
         cases.push((flipped, "checksum mismatch"));

@@ -1,9 +1,12 @@
 //! `surfpack demo` end to end: it builds a pack that `surfpack verify` accepts, writes OBJ frames
-//! on request that read back as the same surface, and refuses a bad resolution with a reason.
+//! on request that read back as the same surface, plays the same frames from its file without a
+//! map as mapped, and refuses a bad resolution with a reason.
 
 use std::process::{Command, Output};
 use surfpack_offline::build::demo;
 use surfpack_offline::import::obj;
+use surfpack_runtime::formats::Checksum;
+use surfpack_runtime::{Controller, ControllerConfig, MappedPack, Motion, Pack, ReadAt, ScratchBuffer};
 
 fn surfpack(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_surfpack"))
@@ -61,6 +64,82 @@ fn demo_builds_a_pack_that_verifies_and_obj_frames_that_read_back() {
             assert!((p[k] - expected[k]).abs() < 1e-5, "vertex {v}: {p:?} vs {expected:?}");
         }
     }
+
+    streaming_plays_the_mapped_frames(&pack);
+}
+
+/// Storage that counts the bytes it reads (a file read with positioned reads, no map).
+struct CountingFile {
+    file: std::fs::File,
+    bytes_read: std::cell::Cell<u64>,
+}
+
+impl ReadAt for CountingFile {
+    fn size(&self) -> u64 {
+        self.file.size()
+    }
+    fn read_at(&self, offset: u64, buf: &mut [u8]) -> Result<(), surfpack_runtime::StorageError> {
+        self.bytes_read.set(self.bytes_read.get() + buf.len() as u64);
+        self.file.read_at(offset, buf)
+    }
+}
+
+/// The demo pack played from its file without a map, through a 64 KiB page buffer, gives the
+/// frames of the mapped pack bit for bit: every motion of the graph requested in turn with the
+/// locomotion parameter swept, 40 s at 60 Hz.
+fn streaming_plays_the_mapped_frames(path: &std::path::Path) {
+    const PAGE_WORDS: usize = 32 * 1024;
+    let run = |pack: &Pack, scratch: &mut ScratchBuffer, store: Option<&CountingFile>| {
+        let first = pack.graph_motions().next().unwrap();
+        let mut c = Controller::new(pack, first, ControllerConfig::default()).unwrap();
+        let n = pack.vertex_count();
+        let (mut out, mut blend) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
+        let motions: Vec<Motion> = pack.graph_motions().collect();
+        let (mut frames, mut most_read) = (Vec::new(), 0u64);
+        for frame in 0..2400usize {
+            if frame % 150 == 0 {
+                c.request(pack, motions[(frame / 150) % motions.len()]);
+            }
+            c.set_parameter([0.5 + 3.0 * ((frame as f32) * 0.004).sin().abs(), 0.0]);
+            let before = store.map_or(0, |s| s.bytes_read.get());
+            c.advance(pack, 1.0 / 60.0);
+            c.sample(pack, &mut out, &mut blend, &mut scratch.get()).unwrap();
+            // Frame 0 decodes the displacement bases once; after it, steady playback.
+            if frame > 0 {
+                most_read = most_read.max(store.map_or(0, |s| s.bytes_read.get()) - before);
+            }
+            if frame % 4 == 0 {
+                frames.extend(out.iter().flat_map(|p| p.map(f32::to_bits)));
+            }
+        }
+        (frames, most_read)
+    };
+    let mapped = MappedPack::open(path).unwrap();
+    let (expected, _) = run(&mapped.pack(), &mut ScratchBuffer::for_pack(&mapped.pack()), None);
+    let store = CountingFile {
+        file: std::fs::File::open(path).unwrap(),
+        bytes_read: Default::default(),
+    };
+    let mut index = vec![0u8; mapped.pack().index_len() + 16];
+    let mut page = vec![0u16; PAGE_WORDS];
+    let pack = Pack::from_storage(&store, &mut index, &mut page, Checksum::Verify).unwrap();
+    let opened = store.bytes_read.get();
+    let mut scratch = ScratchBuffer::with_page_words(&pack, PAGE_WORDS);
+    let (frames, most_read) = run(&pack, &mut scratch, Some(&store));
+    assert!(
+        frames == expected,
+        "the streamed demo pack played other frames than the mapped one"
+    );
+    let f = pack.footprint();
+    println!(
+        "demo streamed through a {} KiB page: same frames as mapped; index {} bytes, open read {opened} bytes (checksum), \
+         then {} bytes in 2400 frames, at most {most_read} in one frame after the first (Footprint::touched_per_frame {}); memory {} bytes (state, scratch, vertex buffers, index, page)",
+        2 * PAGE_WORDS / 1024,
+        pack.index_len(),
+        store.bytes_read.get() - opened,
+        f.touched_per_frame,
+        f.streamed_bytes(2 * PAGE_WORDS)
+    );
 }
 
 #[test]

@@ -20,8 +20,9 @@ pub trait ReadAt {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct StorageError;
 
-/// Bytes in memory read as storage (tests, and packs already in RAM).
-impl ReadAt for [u8] {
+/// Bytes in memory read as storage (tests, and packs already in RAM): pass `&bytes` of a
+/// `bytes: &[u8]`.
+impl ReadAt for &[u8] {
     fn size(&self) -> u64 {
         self.len() as u64
     }

@@ -10,8 +10,9 @@ use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+use surfpack_formats::Checksum;
 use surfpack_formats::{Header, HEADER_LEN, MAX_MAGNITUDE};
-use surfpack_runtime::{ClipPlayer, Controller, ControllerConfig, Motion, Pack, ScratchBuffer};
+use surfpack_runtime::{ClipPlayer, Controller, ControllerConfig, Motion, Pack, ScratchBuffer, MIN_PAGE_WORDS};
 
 /// splitmix64: small, fast and deterministic, so a failing case reproduces from its seed.
 #[derive(Clone)]
@@ -287,6 +288,13 @@ pub fn mutate_pack(seed: &[u8], rng: &mut Rng) -> Vec<u8> {
 /// `Err` with what went wrong otherwise.
 pub fn open_and_play(bytes: &[u8], rng: &mut Rng, frames: usize) -> Result<bool, String> {
     let aligned = surfpack_formats::write::aligned_copy(bytes);
+    // The same bytes read from storage without a map, through a page of a random size: they
+    // must open exactly when the mapped bytes do and play the same bits.
+    let store: &[u8] = &aligned;
+    let page_words = [MIN_PAGE_WORDS, 61, 4096][rng.below(3)];
+    let mut page = vec![0u16; page_words];
+    let mut index = vec![0u8; aligned.len() + 16];
+    let streamed = Pack::from_storage(&store, &mut index, &mut page, Checksum::Verify);
     let pack = match Pack::from_bytes(&aligned[..]) {
         Ok(p) => p,
         Err(e) => {
@@ -294,15 +302,38 @@ pub fn open_and_play(bytes: &[u8], rng: &mut Rng, frames: usize) -> Result<bool,
             if text.contains("without error information") || text.trim().is_empty() {
                 return Err(format!("unexplained rejection: {text}"));
             }
-            return Ok(false);
+            return match streamed {
+                Ok(_) => Err(format!("opened from storage, refused in memory: {text}")),
+                Err(_) => Ok(false),
+            };
         }
     };
+    let streamed = streamed.map_err(|e| format!("opened in memory, refused from storage: {e}"))?;
     let n = pack.vertex_count();
     if n > 1 << 20 {
         return Err(format!("accepted a pack of {n} vertices"));
     }
+    let mapped_frames = play(&pack, &mut ScratchBuffer::for_pack(&pack), &mut rng.clone(), frames)?;
+    let streamed_frames = play(
+        &streamed,
+        &mut ScratchBuffer::with_page_words(&streamed, page_words),
+        rng,
+        frames,
+    )
+    .map_err(|e| format!("from storage: {e}"))?;
+    if mapped_frames != streamed_frames {
+        return Err(format!(
+            "played other frames from storage (page of {page_words} words) than in memory"
+        ));
+    }
+    Ok(true)
+}
+
+/// [`open_and_play`]'s playing; returns the bits of every frame sampled.
+fn play(pack: &Pack, scratch: &mut ScratchBuffer, rng: &mut Rng, frames: usize) -> Result<Vec<u32>, String> {
+    let n = pack.vertex_count();
     let (mut out, mut blend) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
-    let mut scratch = ScratchBuffer::for_pack(&pack);
+    let mut bits = Vec::new();
     let bound = 3.0 * MAX_MAGNITUDE;
     let check = |points: &[[f32; 3]], reach: f64, what: &str| -> Result<(), String> {
         match points
@@ -315,15 +346,16 @@ pub fn open_and_play(bytes: &[u8], rng: &mut Rng, frames: usize) -> Result<bool,
         }
     };
     for clip in 0..pack.clip_count().min(4) {
-        let mut p = ClipPlayer::new(&pack, clip).ok_or("clip vanished")?;
+        let mut p = ClipPlayer::new(pack, clip).ok_or("clip vanished")?;
         for _ in 0..frames.min(8) {
             if rng.chance(20) {
                 p.set_rate(rng.float());
             }
             p.advance(if rng.chance(30) { rng.float() } else { 1.0 / 60.0 });
-            p.sample(&pack, &mut scratch.get(), &mut out)
+            p.sample(pack, &mut scratch.get(), &mut out)
                 .map_err(|e| format!("clip {clip}: {e}"))?;
             check(&out, 0.0, "clip player")?;
+            bits.extend(out.iter().flatten().map(|c| c.to_bits()));
         }
     }
     let motions: Vec<Motion> = pack.motions().take(6).collect();
@@ -337,17 +369,17 @@ pub fn open_and_play(bytes: &[u8], rng: &mut Rng, frames: usize) -> Result<bool,
         } else {
             ControllerConfig::default()
         };
-        let mut c = Controller::new(&pack, start, config).ok_or("motion vanished")?;
+        let mut c = Controller::new(pack, start, config).ok_or("motion vanished")?;
         for _ in 0..frames {
             match rng.below(10) {
                 0 => c.set_parameter([rng.float(), rng.float()]),
-                1 => c.request(&pack, motions[rng.below(motions.len())]),
+                1 => c.request(pack, motions[rng.below(motions.len())]),
                 2 if rng.chance(10) => c.set_rate(rng.float()),
                 _ => {}
             }
             let dt = if rng.chance(10) { rng.float() } else { 1.0 / 60.0 };
-            c.advance(&pack, dt);
-            c.sample(&pack, &mut out, &mut blend, &mut scratch.get())
+            c.advance(pack, dt);
+            c.sample(pack, &mut out, &mut blend, &mut scratch.get())
                 .map_err(|e| format!("controller: {e}"))?;
             let w = c.world();
             if !(w.translation.iter().all(|t| t.is_finite()) && w.yaw.is_finite()) {
@@ -355,9 +387,10 @@ pub fn open_and_play(bytes: &[u8], rng: &mut Rng, frames: usize) -> Result<bool,
             }
             let reach = w.translation.iter().fold(0.0f64, |m, t| m.max(t.abs()));
             check(&out, reach, "controller")?;
+            bits.extend(out.iter().flatten().map(|c| c.to_bits()));
         }
     }
-    Ok(true)
+    Ok(bits)
 }
 
 /// Runs `cases` mutated packs from `seeds`.

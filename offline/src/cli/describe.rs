@@ -55,6 +55,11 @@ pub struct RuntimeMemory {
     pub touched_per_frame: usize,
     /// Scratch bytes of decoded displacement modes one controller frame reads at most.
     pub displacement_bytes_per_frame: usize,
+    /// The archive (index), which playing from storage without a map keeps in memory.
+    pub index_bytes: usize,
+    /// All the memory playing from storage takes with the default 16 KiB page buffer
+    /// (`total` + index + page).
+    pub streamed_total: usize,
 }
 
 impl From<surfpack_runtime::Footprint> for RuntimeMemory {
@@ -67,6 +72,8 @@ impl From<surfpack_runtime::Footprint> for RuntimeMemory {
             vertex_buffers: f.vertex_buffer_bytes,
             touched_per_frame: f.touched_per_frame,
             displacement_bytes_per_frame: f.displacement_bytes_per_frame,
+            index_bytes: f.index_bytes,
+            streamed_total: f.streamed_bytes(2 * surfpack_runtime::DEFAULT_PAGE_WORDS),
         }
     }
 }

@@ -52,6 +52,12 @@ fn print_text(d: &PackDescription) {
         "           reads at most {} pack bytes per frame, and {} bytes of decoded displacement modes from scratch",
         m.touched_per_frame, m.displacement_bytes_per_frame
     );
+    println!(
+        "           from storage without a map: {} bytes (the above, the {}-byte index and a {}-byte page)",
+        m.streamed_total,
+        m.index_bytes,
+        2 * surfpack_runtime::DEFAULT_PAGE_WORDS
+    );
     println!("  triangles {}", d.triangle_count);
     match d.source_vertex_count {
         Some(n) => {
