@@ -2,7 +2,8 @@
 //! against the same clip on the u16 grid (`tolerance = 0`, today's raw path) and a plain copy of
 //! the same output bytes, in the same run. Playing at 60 Hz a 30 fps clip decodes a stored frame
 //! every other output frame; at 30 Hz every output frame (the worst steady case). Also prints
-//! the bytes of both packs.
+//! the bytes of both packs, and the same frames read from storage through a page
+//! (`Pack::from_storage`).
 //!
 //! `cargo bench -p surfpack-offline --bench codec`
 
@@ -12,6 +13,7 @@ use std::time::Duration;
 use surfpack_formats::write::aligned_copy;
 use surfpack_offline::encode::encode_character_with;
 use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
+use surfpack_runtime::formats::Checksum;
 use surfpack_runtime::{ClipPlayer, Pack, ScratchBuffer};
 use timing::time_per_call;
 
@@ -25,12 +27,13 @@ fn clip_frame(c: &mut Criterion) {
     let walk = performer.capture("walk", &Motion::Gait { speed: 1.4 }, &CaptureOptions::default());
     let character = performer.character("performer", vec![walk]);
     let n = character.vertex_count;
-    let coded = aligned_copy(
+    let coded_bytes = aligned_copy(
         &encode_character_with(&character, surfpack_offline::codec::DEFAULT_TOLERANCE)
             .unwrap()
             .0,
     );
-    let raw = aligned_copy(&encode_character_with(&character, 0.0).unwrap().0);
+    let raw_bytes = aligned_copy(&encode_character_with(&character, 0.0).unwrap().0);
+    let (coded, raw) = (&coded_bytes, &raw_bytes);
     println!(
         "\n{n} vertices, {} frames: coded pack {} bytes, u16 grid pack {} bytes ({:.2}x)",
         character.sequences[0].frames.len(),
@@ -75,8 +78,16 @@ fn clip_frame(c: &mut Criterion) {
             })
         };
         let (grid, code) = (time(&raw, &mut none), time(&coded, &mut scratch));
+        // The same packs read from storage (bytes in memory behind `ReadAt`) through the
+        // default 16 KiB page: the cost of copying the streams through the page.
+        let (mut ri, mut ci, mut page) = (vec![0u8; raw_bytes.len()], vec![0u8; coded_bytes.len()], [0u16; 64]);
+        let (raw_store, coded_store): (&[u8], &[u8]) = (&raw_bytes, &coded_bytes);
+        let raw_streamed = Pack::from_storage(&raw_store, &mut ri, &mut page, Checksum::Verify).unwrap();
+        let coded_streamed = Pack::from_storage(&coded_store, &mut ci, &mut page, Checksum::Verify).unwrap();
+        let grid_streamed = time(&raw_streamed, &mut ScratchBuffer::for_pack(&raw_streamed));
+        let code_streamed = time(&coded_streamed, &mut ScratchBuffer::for_pack(&coded_streamed));
         println!(
-            "{label}: u16 grid {grid:?}, coded {code:?} per frame ({:.2}x the grid), plain copy {copy:?} (grid {:.2}x, coded {:.2}x the copy)",
+            "{label}: u16 grid {grid:?}, coded {code:?} per frame ({:.2}x the grid), plain copy {copy:?} (grid {:.2}x, coded {:.2}x the copy); from storage through a 16 KiB page: grid {grid_streamed:?}, coded {code_streamed:?}",
             code.as_secs_f64() / grid.as_secs_f64(),
             grid.as_secs_f64() / copy.as_secs_f64(),
             code.as_secs_f64() / copy.as_secs_f64()

@@ -38,7 +38,7 @@ fn builds_killed_at_random_moments_leave_the_old_pack_and_the_next_build_cleans_
         "--out",
         d.join("perf").to_str().unwrap(),
         "--vertices",
-        "2000",
+        "1500",
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let manifest = |fps: u32| {

@@ -331,10 +331,11 @@ fn demo_pack_builds_and_validates() {
     );
     // ensure_demo_pack keeps a current pack, rebuilds a broken one and an old cache that holds the
     // clips only (what earlier versions built).
+    // (At 2,000 vertices, as above: the player's first run builds the full resolution.)
     assert!(!demo::ensure_demo_pack(&report.path).unwrap());
     let broken = dir.path().join("broken.pack");
     std::fs::write(&broken, b"not a pack").unwrap();
-    assert!(demo::ensure_demo_pack(&broken).unwrap());
+    assert!(demo::ensure_demo_pack_with(&broken, 2000).unwrap());
     let bytes = std::fs::read(&broken).unwrap();
     let aligned = surfpack_formats::write::aligned_copy(&bytes);
     let rebuilt = surfpack_runtime::Pack::from_bytes(&aligned).unwrap();
@@ -342,7 +343,10 @@ fn demo_pack_builds_and_validates() {
     let old = dir.path().join("old.pack");
     let character = demo::demo_character(2000).unwrap();
     surfpack_offline::encode::write_character(&character, &old).unwrap();
-    assert!(demo::ensure_demo_pack(&old).unwrap(), "a clips-only cache is rebuilt");
+    assert!(
+        demo::ensure_demo_pack_with(&old, 2000).unwrap(),
+        "a clips-only cache is rebuilt"
+    );
     assert!(!demo::ensure_demo_pack(&old).unwrap());
 }
 

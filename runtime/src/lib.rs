@@ -18,6 +18,25 @@
 //! player.sample(&pack, &mut scratch, &mut positions).unwrap();
 //! # }
 //! ```
+//!
+//! Without a memory map (storage that only reads by position, e.g. an SD card), the pack's
+//! archive goes into a caller buffer and its streams are read through a page buffer:
+//!
+//! ```no_run
+//! # #[cfg(all(feature = "std", unix))] {
+//! use surfpack_runtime::{formats::Checksum, ClipPlayer, Pack, Scratch};
+//! let file = std::fs::File::open("demo.pack").unwrap(); // any `ReadAt`
+//! let mut index = vec![0u8; 256 * 1024]; // at least the archive (`surfpack inspect` prints it)
+//! let mut page = [0u16; 8192]; // 16 KiB; any length of at least MIN_PAGE_WORDS
+//! let pack = Pack::from_storage(&file, &mut index, &mut page, Checksum::Verify).unwrap();
+//! let mut words = vec![0u32; pack.scratch_len()];
+//! let mut scratch = Scratch::new(pack.vertex_count(), &mut words).with_page(&mut page);
+//! let mut player = ClipPlayer::new(&pack, 0).unwrap();
+//! let mut positions = vec![[0.0f32; 3]; pack.vertex_count()];
+//! player.advance(1.0 / 60.0);
+//! player.sample(&pack, &mut scratch, &mut positions).unwrap();
+//! # }
+//! ```
 #![no_std]
 // Errors carry their text in fixed buffers (no allocator), a few hundred bytes on the error path.
 #![allow(clippy::result_large_err)]

@@ -157,6 +157,11 @@ fn is_current_demo(bytes: &[u8]) -> bool {
 /// that validates and has the demo's space and transitions, otherwise builds one there. Returns
 /// whether it built.
 pub fn ensure_demo_pack(path: &Path) -> Result<bool> {
+    ensure_demo_pack_with(path, DEMO_VERTICES)
+}
+
+/// [`ensure_demo_pack`] building at about `vertices` vertices (tests use fewer).
+pub fn ensure_demo_pack_with(path: &Path, vertices: usize) -> Result<bool> {
     if std::fs::read(path).is_ok_and(|bytes| is_current_demo(&bytes)) {
         return Ok(false);
     }
@@ -165,7 +170,7 @@ pub fn ensure_demo_pack(path: &Path) -> Result<bool> {
         .filter(|d| !d.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).at("cannot create", dir)?;
-    let mut character = demo_character(DEMO_VERTICES)?;
+    let mut character = demo_character(vertices)?;
     let (bytes, _, _) = encode_demo(&mut character)?;
     surfpack_formats::write::write_atomic(path, &bytes).at("cannot write", path)?;
     Ok(true)
