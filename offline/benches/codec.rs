@@ -41,8 +41,8 @@ fn clip_frame(c: &mut Criterion) {
         raw.len(),
         coded.len() as f64 / raw.len() as f64
     );
-    let coded = Pack::from_bytes(&coded).unwrap();
-    let raw = Pack::from_bytes(&raw).unwrap();
+    let coded = Pack::from_bytes(coded).unwrap();
+    let raw = Pack::from_bytes(raw).unwrap();
     let mut scratch = ScratchBuffer::for_pack(&coded);
     let mut none = ScratchBuffer::for_pack(&raw);
     let mut out = vec![[0.0f32; 3]; n];

@@ -122,6 +122,7 @@ fn frame(c: &mut Criterion) {
         .to_native() as usize;
     println!("seamless transition {transition}: a bridge of {rank} modes");
     let touched_seamless = touched + n * rank * 6;
+    let mut decode = surfpack_runtime::ScratchBuffer::for_pack(&seamless);
     let mut group = c.benchmark_group("motion frame, 10,000 vertices, seamless");
     group.throughput(Throughput::Bytes(touched_seamless as u64));
     group.bench_function("controller sample: hybrid blend + active seamless transition", |b| {

@@ -162,7 +162,7 @@ pub fn run(args: Args) -> Result<()> {
                 let error = m.bridges.iter().map(|b| b.max_error).fold(0.0f32, f32::max);
                 let edit = m.bridges.iter().map(|b| b.largest_edit).fold(0.0f32, f32::max);
                 println!(
-                    "seamless variants: {} over {} frames on one basis of {rank} modes, largest edit {edit:.3e}, largest coded error {error:.3e}",
+                    "seamless variants: {} over {} frames, up to {rank} displacement modes each, largest edit {edit:.3e}, largest coded error {error:.3e}",
                     m.bridges.len(),
                     m.bridges[0].frames
                 );

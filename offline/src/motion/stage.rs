@@ -53,12 +53,15 @@ pub const TABLE_CODING_FRACTION: f32 = 0.05;
 pub const BRIDGE_CODING_FRACTION: f32 = 1.0;
 
 /// Whether all bridges of a pack share one basis (smaller packs) or each has its own (fewer
-/// modes read per frame while a bridge plays). Measured 2026-12-16 (`surfpack demo`,
-/// `surfpack build examples/fox_motion.toml`, `surfpack inspect`): shared, the demo is 2,271,916
-/// bytes with 5.05 MB of scratch and at most 10.4 MB of decoded modes read per frame (84 modes
-/// per bridge), the Fox 224,244 bytes; one basis per bridge (2 to 9 modes each): 2,573,352
-/// bytes, 7.14 MB of scratch, 2.2 MB read per frame, and 280,532 bytes.
-pub const BRIDGES_SHARE_A_BASIS: bool = true;
+/// modes applied per frame while a bridge plays). Each bridge has its own: a shared basis made
+/// every bridge frame apply all of its modes, and one controller frame during a seamless
+/// transition took 4.87 ms instead of 77 us (`cargo bench -p surfpack-offline --bench
+/// motion_frame`, 10,000 vertices, 2026-12-16). Sizes (`surfpack demo`, `surfpack build
+/// examples/fox_motion.toml`, `surfpack inspect`): shared, the demo is 2,271,930 bytes with
+/// 5.05 MB of scratch and up to 10.4 MB of decoded modes read per frame (84 modes), the Fox
+/// 224 KB; one basis per bridge (2 to 9 modes each): 2,573,350 bytes, 7.14 MB of scratch,
+/// 2.2 MB read per frame, and 280,562 bytes.
+pub const BRIDGES_SHARE_A_BASIS: bool = false;
 
 /// A table or bridge as coded: its basis, the decoded rows and their largest error (absolute).
 struct CodedBlock {
