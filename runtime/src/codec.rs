@@ -209,8 +209,7 @@ impl<'s> Scratch<'s> {
                 build_table(b.mode_frequencies.as_slice(), table);
                 let limits = b.mode_limits.as_slice();
                 let stream = bulk.stream(&b.modes, 0..usize::MAX, &mut *page);
-                let read: Result<(), SampleError> = with_reader!(stream, |r| decode_modes(r, table, n3, limits, out));
-                read?;
+                with_reader!(stream, |r| decode_modes(r, table, n3, limits, out))?;
             }
             let mut at = 0;
             for (basis, stream) in weight_streams(pack) {
@@ -221,9 +220,7 @@ impl<'s> Scratch<'s> {
                 let limit = b.weight_limit.to_native().min(i32::MAX as u32) as i32;
                 let out = &mut weights[at..at + len];
                 let stream = bulk.stream(stream.span, 0..usize::MAX, &mut *page);
-                let read: Result<(), SampleError> =
-                    with_reader!(stream, |r| decode_weights(r, table, rank, limit, out));
-                read?;
+                with_reader!(stream, |r| decode_weights(r, table, rank, limit, out))?;
                 at += len;
             }
             state[0] = 1;
@@ -486,16 +483,9 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
             let len = vertex_count * 3;
             let out = &mut out.as_flattened_mut()[..len];
             let (fa, fb) = (a * len..(a + 1) * len, b * len..(b + 1) * len);
-            match bulk {
-                Bulk::Mapped(_) => {
-                    let (Stream::Mapped(fa), Stream::Mapped(fb)) =
-                        (bulk.stream(&q.data, fa, &mut []), bulk.stream(&q.data, fb, &mut []))
-                    else {
-                        unreachable!("a mapped pack's streams are in memory")
-                    };
-                    crate::decode::blend_frames::<ACCUMULATE>(q, fa, fb, t, weight, out);
-                }
-                Bulk::Streamed { .. } => {
+            match (bulk.in_memory(&q.data, fa.clone()), bulk.in_memory(&q.data, fb.clone())) {
+                (Some(fa), Some(fb)) => crate::decode::blend_frames::<ACCUMULATE>(q, fa, fb, t, weight, out),
+                _ => {
                     // Both frames a chunk at a time through the page (chunks of whole
                     // 4-vertex blocks, so the kernel's lanes stay on their axes).
                     let page = &mut *scratch.page;
@@ -676,6 +666,7 @@ impl Cache<'_, '_> {
 }
 
 /// [`Cache::decode`] from `reader`, with the slot's tables and frame buffers (`len` words each).
+/// The reader goes by value into the decoding loops: a local reader keeps its states in registers.
 #[inline(always)]
 fn decode_frame<W: Words>(
     reader: Reader<W>,
@@ -685,40 +676,38 @@ fn decode_frame<W: Words>(
     (previous, before, into): (Option<usize>, Option<usize>, usize),
     sink: &mut impl Sink,
 ) {
-    {
-        let is_key = f.is_multiple_of(p.key_interval.to_native() as usize);
-        let table = if is_key {
-            &tables[..TABLE_WORDS]
-        } else {
-            &tables[TABLE_WORDS..]
-        };
-        let table: &Table = table.first_chunk().expect("a slot holds two tables");
-        let (b0, rest) = frames.split_at_mut(len);
-        let (b1, b2) = rest.split_at_mut(len);
-        let b2 = &mut b2[..len];
-        let (out, others): (&mut [u32], [(usize, &[u32]); 2]) = match into {
-            0 => (b0, [(1, b1), (2, b2)]),
-            1 => (b1, [(0, b0), (2, b2)]),
-            _ => (b2, [(0, b0), (1, b1)]),
-        };
-        let view = |i: Option<usize>| {
-            i.and_then(|i| others.iter().find(|(j, _)| *j == i))
-                .map(|(_, s)| as_i32(s))
-        };
-        let out = as_i32_mut(out);
-        let neighbour = p.flags.to_native() & coding::FLAG_NEIGHBOUR != 0;
-        let order2 = p.flags.to_native() & coding::FLAG_ORDER2 != 0;
-        match (is_key, view(previous), view(before)) {
-            (false, Some(prev), Some(prev2)) if order2 => match neighbour {
-                true => decode_inter::<W, true, true>(reader, table, prev, prev2, out, sink),
-                false => decode_inter::<W, false, true>(reader, table, prev, prev2, out, sink),
-            },
-            (false, Some(prev), _) => match neighbour {
-                true => decode_inter::<W, true, false>(reader, table, prev, prev, out, sink),
-                false => decode_inter::<W, false, false>(reader, table, prev, prev, out, sink),
-            },
-            _ => decode_key(reader, table, out),
-        }
+    let is_key = f.is_multiple_of(p.key_interval.to_native() as usize);
+    let table = if is_key {
+        &tables[..TABLE_WORDS]
+    } else {
+        &tables[TABLE_WORDS..]
+    };
+    let table: &Table = table.first_chunk().expect("a slot holds two tables");
+    let (b0, rest) = frames.split_at_mut(len);
+    let (b1, b2) = rest.split_at_mut(len);
+    let b2 = &mut b2[..len];
+    let (out, others): (&mut [u32], [(usize, &[u32]); 2]) = match into {
+        0 => (b0, [(1, b1), (2, b2)]),
+        1 => (b1, [(0, b0), (2, b2)]),
+        _ => (b2, [(0, b0), (1, b1)]),
+    };
+    let view = |i: Option<usize>| {
+        i.and_then(|i| others.iter().find(|(j, _)| *j == i))
+            .map(|(_, s)| as_i32(s))
+    };
+    let out = as_i32_mut(out);
+    let neighbour = p.flags.to_native() & coding::FLAG_NEIGHBOUR != 0;
+    let order2 = p.flags.to_native() & coding::FLAG_ORDER2 != 0;
+    match (is_key, view(previous), view(before)) {
+        (false, Some(prev), Some(prev2)) if order2 => match neighbour {
+            true => decode_inter::<W, true, true>(reader, table, prev, prev2, out, sink),
+            false => decode_inter::<W, false, true>(reader, table, prev, prev2, out, sink),
+        },
+        (false, Some(prev), _) => match neighbour {
+            true => decode_inter::<W, true, false>(reader, table, prev, prev, out, sink),
+            false => decode_inter::<W, false, false>(reader, table, prev, prev, out, sink),
+        },
+        _ => decode_key(reader, table, out),
     }
 }
 

@@ -50,8 +50,8 @@ impl ReadAt for std::fs::File {
 pub(crate) enum Bulk<'a> {
     /// In memory (a map or a buffer): the section's words.
     Mapped(&'a [u16]),
-    /// In storage from byte `at`, `words` words long.
-    Streamed { store: &'a dyn ReadAt, at: u64, words: u64 },
+    /// In storage from byte `at` (its spans were checked against its length at open).
+    Streamed { store: &'a dyn ReadAt, at: u64 },
 }
 
 /// The words of one stream, wherever they are.
@@ -61,38 +61,44 @@ pub(crate) enum Stream<'a, 'p> {
 }
 
 impl<'a> Bulk<'a> {
-    /// Words `range` (relative to `span`'s start, clipped to it) of `span`, read through `page`
-    /// when streamed. Spans were checked against the section at open, so a mapped one is in
-    /// bounds; an empty stream results otherwise.
+    /// Words `range` of `span` (relative to its start, clipped to it) when the section is in
+    /// memory; `None` when it is in storage.
+    pub(crate) fn in_memory(&self, span: &ArchivedSpan, range: core::ops::Range<usize>) -> Option<&'a [u16]> {
+        let (first, len) = clipped(span, range);
+        match *self {
+            // Spans were checked against the section at open; `get` keeps a caller's odd slice
+            // (no words at all) in bounds too.
+            Bulk::Mapped(words) => Some(words.get(first..first + len).unwrap_or(&[])),
+            Bulk::Streamed { .. } => None,
+        }
+    }
+
+    /// Words `range` of `span` (relative to its start, clipped to it), read through `page` when
+    /// the section is in storage.
     pub(crate) fn stream<'p>(
         &self,
         span: &ArchivedSpan,
         range: core::ops::Range<usize>,
         page: &'p mut [u16],
     ) -> Stream<'a, 'p> {
-        let len = span.words() as usize;
-        let (start, end) = (range.start.min(len), range.end.clamp(range.start.min(len), len));
-        let first = span.offset.to_native() as usize + start;
-        match *self {
-            Bulk::Mapped(words) => Stream::Mapped(words.get(first..first + (end - start)).unwrap_or(&[])),
-            Bulk::Streamed { store, at, words } => Stream::Paged(Paged {
-                store,
-                at: at + 2 * first as u64,
-                len: if (first + (end - start)) as u64 <= words {
-                    end - start
-                } else {
-                    0
-                },
-                page,
-                first: 0,
-                filled: 0,
-                failed: None,
-            }),
+        if let Some(words) = self.in_memory(span, range.clone()) {
+            return Stream::Mapped(words);
         }
+        let (first, len) = clipped(span, range);
+        let Bulk::Streamed { store, at } = *self else {
+            unreachable!("a section not in memory is in storage")
+        };
+        Stream::Paged(Paged {
+            store,
+            at: at + 2 * first as u64,
+            len,
+            page,
+            first: 0,
+            filled: 0,
+            failed: None,
+        })
     }
-}
 
-impl Bulk<'_> {
     /// Reads words `start..start + out.len()` of `span` into `out` (zeros past its end).
     pub(crate) fn read_into(
         &self,
@@ -100,31 +106,35 @@ impl Bulk<'_> {
         start: usize,
         out: &mut [u16],
     ) -> Result<(), crate::SampleError> {
-        let len = span.words() as usize;
-        let n = out.len().min(len.saturating_sub(start));
+        let (first, n) = clipped(span, start..start + out.len());
         out[n..].fill(0);
-        let first = span.offset.to_native() as usize + start;
         match *self {
             Bulk::Mapped(words) => {
                 let src = words.get(first..first + n).unwrap_or(&[]);
                 out[..src.len()].copy_from_slice(src);
+                Ok(())
             }
-            Bulk::Streamed { store, at, .. } => {
-                let offset = at + 2 * first as u64;
-                let buf = words_as_bytes(&mut out[..n]);
-                if store.read_at(offset, buf).is_err() {
-                    return Err(crate::SampleError::Storage {
-                        offset,
-                        len: buf.len() as u64,
-                    });
-                }
-                for w in &mut out[..n] {
-                    *w = u16::from_le(*w);
-                }
-            }
+            Bulk::Streamed { store, at } => read_words(store, at + 2 * first as u64, &mut out[..n])
+                .map_err(|(offset, len)| crate::SampleError::Storage { offset, len }),
         }
-        Ok(())
     }
+}
+
+/// The first section word and the number of words of `range` (relative to `span`'s start)
+/// clipped to the span.
+fn clipped(span: &ArchivedSpan, range: core::ops::Range<usize>) -> (usize, usize) {
+    let len = span.words() as usize;
+    let end = range.end.min(len);
+    let start = range.start.min(end);
+    (span.offset.to_native() as usize + start, end - start)
+}
+
+/// Fills `out` with the little-endian words at byte `offset` of `store` (the runtime only builds
+/// for little-endian targets, see `decode.rs`, so the bytes are the words); on failure, the read's
+/// offset and length.
+fn read_words(store: &dyn ReadAt, offset: u64, out: &mut [u16]) -> Result<(), (u64, u64)> {
+    let bytes = words_as_bytes(out);
+    store.read_at(offset, bytes).map_err(|_| (offset, bytes.len() as u64))
 }
 
 /// A stream read through a page buffer as it is decoded: a read of up to the page's length each
@@ -160,14 +170,10 @@ impl Paged<'_, '_> {
     #[cold]
     fn load(&mut self, i: usize) {
         let n = self.page.len().min(self.len - i);
-        let offset = self.at + 2 * i as u64;
-        let buf = words_as_bytes(&mut self.page[..n]);
-        if self.store.read_at(offset, buf).is_err() {
-            self.failed.get_or_insert((offset, 2 * n as u64));
-            buf.fill(0);
-        }
-        for w in &mut self.page[..n] {
-            *w = u16::from_le(*w);
+        let page = &mut self.page[..n];
+        if let Err(failed) = read_words(self.store, self.at + 2 * i as u64, page) {
+            self.failed.get_or_insert(failed);
+            page.fill(0);
         }
         self.first = i;
         self.filled = n;
@@ -198,8 +204,8 @@ impl<'a> Pack<'a> {
     /// Opens a pack from `store` without mapping it: reads the header and the archive (the
     /// index) into `index`, which must hold [`Header::archive_len`] bytes after its first 16-byte
     /// aligned address, and validates them as [`Pack::from_bytes`] does. With
-    /// [`Checksum::Verify`] the whole payload is read once through `page` (any length; longer
-    /// means fewer reads) and hashed. Sampling then reads the bulk streams through the page
+    /// [`Checksum::Verify`] the rest of the payload is read once through `page` (any length;
+    /// longer means fewer reads) and hashed with the archive. Sampling then reads the bulk streams through the page
     /// buffer of the scratch ([`crate::Scratch::with_page`]).
     pub fn from_storage(
         store: &'a dyn ReadAt,
@@ -227,7 +233,7 @@ impl<'a> Pack<'a> {
         let archive = &mut index[..archive_len as usize];
         read(store, HEADER_LEN as u64, archive)?;
         if checksum == Checksum::Verify {
-            let computed = hash_payload(store, &header, page)?;
+            let computed = hash_payload(store, &header, archive, page)?;
             if computed != header.checksum {
                 return Err(PackError::ChecksumMismatch {
                     stored: header.checksum,
@@ -240,7 +246,6 @@ impl<'a> Pack<'a> {
         let bulk = Bulk::Streamed {
             store,
             at: HEADER_LEN as u64 + header.bulk_offset(),
-            words: header.bulk_len() / 2,
         };
         Ok(Pack::new(
             root,
@@ -259,8 +264,9 @@ fn read(store: &dyn ReadAt, offset: u64, buf: &mut [u8]) -> Result<(), PackError
     })
 }
 
-/// xxh3-64 of the payload, read through `page` (the header's own 48 bytes when it is empty).
-fn hash_payload(store: &dyn ReadAt, header: &Header, page: &mut [u16]) -> Result<u64, PackError> {
+/// xxh3-64 of the payload: the archive already in memory, the rest read through `page` (the
+/// header's own 48 bytes when it is empty).
+fn hash_payload(store: &dyn ReadAt, header: &Header, archive: &[u8], page: &mut [u16]) -> Result<u64, PackError> {
     let mut fallback = [0u8; HEADER_LEN];
     let buf: &mut [u8] = if page.is_empty() {
         &mut fallback
@@ -268,7 +274,8 @@ fn hash_payload(store: &dyn ReadAt, header: &Header, page: &mut [u16]) -> Result
         words_as_bytes(page)
     };
     let mut hasher = surfpack_formats::header::PayloadHasher::default();
-    let mut at = 0u64;
+    hasher.update(archive);
+    let mut at = archive.len() as u64;
     while at < header.payload_len {
         let n = (header.payload_len - at).min(buf.len() as u64) as usize;
         read(store, HEADER_LEN as u64 + at, &mut buf[..n])?;

@@ -162,6 +162,13 @@ fn opening_from_storage_checks_what_opening_bytes_checks() {
         .err()
         .unwrap();
     assert!(matches!(err, PackError::ChecksumMismatch { .. }), "{err}");
+    // So does one in the archive, which is hashed from the index buffer rather than read again.
+    let mut damaged = bytes.to_vec();
+    damaged[surfpack_formats::HEADER_LEN + 20] ^= 0x01;
+    let err = Pack::from_storage(&CountingStore::new(&damaged), &mut index, &mut page, Checksum::Verify)
+        .err()
+        .unwrap();
+    assert!(matches!(err, PackError::ChecksumMismatch { .. }), "{err}");
     // A truncated file is refused by its length before anything is read into the index.
     let err = Pack::from_storage(
         &CountingStore::new(&bytes[..bytes.len() - 10]),
