@@ -29,6 +29,7 @@ pub use rkyv;
 mod absent;
 pub mod bulk;
 pub mod coding;
+pub mod compact;
 pub mod header;
 pub mod message;
 pub mod pack;
@@ -41,6 +42,7 @@ pub mod write;
 #[cfg(feature = "alloc")]
 pub use bulk::contents;
 pub use bulk::{ArchivedSpan, Span};
+pub use compact::{ArchivedIndexList, ArchivedPaletteList, IndexList, PaletteList};
 pub use header::{Header, FORMAT_VERSION, HEADER_LEN, MAGIC, PAYLOAD_ALIGN};
 pub use message::{ArchiveError, Message};
 pub use pack::{

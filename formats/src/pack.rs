@@ -1,4 +1,4 @@
-//! The pack's contents (format version 7). The owned types here are what the builder fills in;
+//! The pack's contents (format version 8). The owned types here are what the builder fills in;
 //! rkyv derives the `Archived*` twins the runtime reads in place.
 //!
 //! Versioning rule: a change to any type in this file changes the archive layout, so it bumps
@@ -10,13 +10,17 @@
 //! Version 6 codes correction tables and bridges as weights over one [`DisplacementModes`] basis
 //! per pack (issue 12). Version 7 moved the big `u16` streams (clip frames, modes, weights) out
 //! of the archive into the bulk section after it ([`crate::bulk`]), so a pack plays without a
-//! memory map.
+//! memory map. Version 8 stores the topology and render layout compactly ([`crate::compact`]):
+//! indices in the fewest bytes, attributes as palettes, the welded triangles only when there is
+//! no render layout to give them.
 
 #[cfg(not(feature = "alloc"))]
 use crate::absent::{String, Vec};
 use crate::bulk::InBulk;
+use crate::compact::{Compact, Paletted};
 #[cfg(feature = "alloc")]
 use alloc::{string::String, vec::Vec};
+use rkyv::with::Map;
 use rkyv::Archive;
 #[cfg(feature = "alloc")]
 use rkyv::{Deserialize, Serialize};
@@ -83,28 +87,62 @@ pub struct DisplacementModes {
 #[rkyv(derive(Debug))]
 pub struct Topology {
     pub vertex_count: u32,
-    /// Counter-clockwise triangles, indices below `vertex_count`.
+    /// Counter-clockwise triangles, indices below `vertex_count`. Empty when `render` is present
+    /// and the builder left them out ([`Topology::new`]): triangle `i` is then the render
+    /// triangle `i`'s corners' positions ([`Topology::welded_triangles`]).
+    #[rkyv(with = Compact)]
     pub triangles: Vec<[u32; 3]>,
     /// How the source drew the surface: its own vertices (split at UV and colour seams) with
     /// their attributes. `None` when the source had no attributes and was not welded.
     pub render: Option<RenderLayout>,
 }
 
+#[cfg(feature = "alloc")]
+impl Topology {
+    /// A topology that stores its triangles once: in render vertices when there is a render
+    /// layout (whose position map gives the welded triangles back), else as they are.
+    pub fn new(vertex_count: u32, triangles: Vec<[u32; 3]>, render: Option<RenderLayout>) -> Self {
+        let triangles = if render.is_some() { Vec::new() } else { triangles };
+        Topology {
+            vertex_count,
+            triangles,
+            render,
+        }
+    }
+
+    /// The welded triangles, whether stored or given by the render layout.
+    pub fn welded_triangles(&self) -> Vec<[u32; 3]> {
+        match &self.render {
+            Some(r) if self.triangles.is_empty() => r
+                .triangles
+                .iter()
+                .map(|t| t.map(|c| r.position[c as usize]))
+                .collect(),
+            _ => self.triangles.clone(),
+        }
+    }
+}
+
 /// The source's vertex layout, kept beside the welded topology the algorithms use: render
 /// vertex `r` shows position vertex `position[r]` with its own texture coordinate and colour,
-/// so seams and colours come back out exactly.
+/// so seams and colours come back out exactly. Archived compactly ([`crate::compact`]): indices
+/// in the fewest bytes, attributes as a palette when that is smaller.
 #[derive(Archive)]
 #[cfg_attr(feature = "alloc", derive(Serialize, Deserialize, Debug, Clone, PartialEq, Default))]
 #[rkyv(derive(Debug))]
 pub struct RenderLayout {
     /// Per render vertex, the position vertex it shows (below `vertex_count`).
+    #[rkyv(with = Compact)]
     pub position: Vec<u32>,
-    /// Triangle `i` of [`Topology::triangles`] drawn with render vertices: the same count, and
-    /// corner `c` shows position `Topology::triangles[i][c]`.
+    /// Triangle `i` of the topology drawn with render vertices: corner `c` shows position
+    /// `Topology::triangles[i][c]` (when those are stored: the same count).
+    #[rkyv(with = Compact)]
     pub triangles: Vec<[u32; 3]>,
     /// Texture coordinates per render vertex (glTF convention: `v = 0` is the image's top row).
+    #[rkyv(with = Map<Paletted>)]
     pub uvs: Option<Vec<[f32; 2]>>,
     /// Linear RGBA colour per render vertex, each channel in `0..=1`.
+    #[rkyv(with = Map<Paletted>)]
     pub colors: Option<Vec<[f32; 4]>>,
     /// Linear RGBA factor the surface colour is multiplied by (glTF `baseColorFactor`).
     pub base_color: [f32; 4],

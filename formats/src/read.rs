@@ -84,14 +84,14 @@ pub fn validate_archive<'a>(archive: &'a [u8], header: &Header) -> Result<&'a Ar
     }
     let root = rkyv::api::low::access::<ArchivedPackContents, ArchiveError>(archive)
         .map_err(|e| PackError::InvalidArchive { reason: e.0 })?;
-    check_semantics(root, header.bulk_len() / 2)?;
+    check_semantics(root, header.archive_len, header.bulk_len() / 2)?;
     Ok(root)
 }
 
 type Check = Result<(), Message>;
 
-fn check_semantics(root: &ArchivedPackContents, bulk_words: u64) -> Result<(), PackError> {
-    check_topology(&root.topology).map_err(|reason| PackError::InconsistentTopology { reason })?;
+fn check_semantics(root: &ArchivedPackContents, archive_len: u64, bulk_words: u64) -> Result<(), PackError> {
+    check_topology(&root.topology, archive_len).map_err(|reason| PackError::InconsistentTopology { reason })?;
     let vertex_count = root.topology.vertex_count.to_native() as u64;
     for (i, clip) in root.clips.iter().enumerate() {
         let named = |reason| PackError::InconsistentClip {
@@ -473,77 +473,123 @@ fn check_transition(root: &ArchivedPackContents, t: &ArchivedTransition, bulk_wo
     Ok(())
 }
 
-fn check_topology(t: &ArchivedTopology) -> Check {
+fn check_topology(t: &ArchivedTopology, archive_len: u64) -> Check {
     let n = t.vertex_count.to_native();
     if n == 0 {
         return Err(message!("vertex count is 0"));
     }
+    let well_formed = |what: &str, list: &crate::ArchivedIndexList| well_formed(what, list, archive_len);
+    well_formed("triangles", &t.triangles)?;
+    // The welded triangles are stored, or given by the render layout's.
+    let corners = match t.render.as_ref() {
+        Some(r) if t.triangles.is_empty() => {
+            well_formed("render layout: render triangles", &r.triangles)?;
+            r.triangles.len() as u64
+        }
+        _ => t.triangles.len() as u64,
+    };
     // Every vertex can be a corner of a triangle, so the file's own bytes bound what a reader
     // must allocate for a frame (coded clips do not otherwise tie the count to their size).
-    let corners = 3 * t.triangles.len() as u64;
     if n as u64 > corners {
         return Err(message!(
             "vertex count {n} is more than the {corners} corners of its {} triangles",
-            t.triangles.len()
+            corners / 3
         ));
     }
-    for (i, tri) in t.triangles.iter().enumerate() {
-        if let Some(v) = tri.iter().map(|v| v.to_native()).find(|&v| v >= n) {
-            return Err(message!("triangle {i} uses vertex {v}, but there are {n} vertices"));
-        }
+    if let Some(c) = t.triangles.iter().position(|v| v >= n) {
+        return Err(message!(
+            "triangle {} uses vertex {}, but there are {n} vertices",
+            c / 3,
+            t.triangles.get(c)
+        ));
     }
     if let Some(render) = t.render.as_ref() {
-        check_render(t, render)?;
+        check_render(t, render, corners, archive_len)?;
+    }
+    Ok(())
+}
+
+/// An index list's width and length are consistent, it holds whole triangles when it is a
+/// triangle list, and one stored in no bytes (entry `i` is `i`) has no more entries than the
+/// archive has bytes, so that what a reader allocates per entry stays bounded by the file.
+fn well_formed(what: &str, list: &crate::ArchivedIndexList, archive_len: u64) -> Check {
+    if !list.is_well_formed() {
+        return Err(message!(
+            "{what}: {} bytes do not hold {} entries of {} bytes",
+            list.bytes.len(),
+            list.len(),
+            list.width
+        ));
+    }
+    if list.width == 0 && list.len() as u64 > archive_len {
+        return Err(message!(
+            "{what}: {} entries stored in no bytes, more than the archive's {archive_len} bytes",
+            list.len()
+        ));
+    }
+    if what.ends_with("triangles") && list.len() % 3 != 0 {
+        return Err(message!("{what}: {} corners are not whole triangles", list.len()));
+    }
+    Ok(())
+}
+
+/// A palette list is well formed, has `count` entries, and each names one of its values.
+fn check_palette<const N: usize>(
+    what: &str,
+    list: &crate::ArchivedPaletteList<N>,
+    count: u64,
+    archive_len: u64,
+) -> Check {
+    well_formed(what, &list.index, archive_len)?;
+    expect_len(what, list.len(), count)?;
+    let values = list.values.len() as u32;
+    if let Some(i) = list.index.iter().position(|v| v >= values) {
+        return Err(message!(
+            "{what}: render vertex {i} names value {}, but there are {values}",
+            list.index.get(i)
+        ));
     }
     Ok(())
 }
 
 /// The render layout agrees with the topology corner by corner, and every attribute a player
 /// reads is bounded (colours in `0..=1`).
-fn check_render(t: &ArchivedTopology, r: &ArchivedRenderLayout) -> Check {
+fn check_render(t: &ArchivedTopology, r: &ArchivedRenderLayout, corners: u64, archive_len: u64) -> Check {
     let n = t.vertex_count.to_native();
+    let well_formed = |what: &str, list: &crate::ArchivedIndexList| well_formed(what, list, archive_len);
+    well_formed("render layout: position map", &r.position)?;
+    well_formed("render layout: render triangles", &r.triangles)?;
     let count = r.position.len() as u64;
-    if let Some((i, v)) = r
-        .position
-        .iter()
-        .map(|v| v.to_native())
-        .enumerate()
-        .find(|&(_, v)| v >= n)
-    {
+    if let Some(i) = r.position.iter().position(|v| v >= n) {
         return Err(message!(
-            "render layout: render vertex {i} shows vertex {v}, but there are {n} vertices"
+            "render layout: render vertex {i} shows vertex {}, but there are {n} vertices",
+            r.position.get(i)
         ));
     }
-    expect_len(
-        "render layout: render triangles",
-        r.triangles.len(),
-        t.triangles.len() as u64,
-    )?;
-    for (i, (rt, tri)) in r.triangles.iter().zip(t.triangles.iter()).enumerate() {
-        for c in 0..3 {
-            let rv = rt[c].to_native() as u64;
-            if rv >= count {
-                return Err(message!(
-                    "render layout: triangle {i} uses render vertex {rv}, but there are {count}"
-                ));
-            }
-            if r.position[rv as usize] != tri[c] {
-                return Err(message!(
-                    "render layout: triangle {i} corner {c}: render vertex {rv} shows vertex {}, the triangle has {}",
-                    r.position[rv as usize].to_native(),
-                    tri[c].to_native()
-                ));
-            }
+    expect_len("render layout: render triangle corners", r.triangles.len(), corners)?;
+    for (c, rv) in r.triangles.iter().enumerate() {
+        let (i, corner) = (c / 3, c % 3);
+        if rv as u64 >= count {
+            return Err(message!(
+                "render layout: triangle {i} uses render vertex {rv}, but there are {count}"
+            ));
+        }
+        let shown = r.position.get(rv as usize);
+        if !t.triangles.is_empty() && shown != t.triangles.get(c) {
+            return Err(message!(
+                "render layout: triangle {i} corner {corner}: render vertex {rv} shows vertex {shown}, the triangle has {}",
+                t.triangles.get(c)
+            ));
         }
     }
     if let Some(uvs) = r.uvs.as_ref() {
-        expect_len("render layout: texture coordinates", uvs.len(), count)?;
-        bounded("render layout: uvs", uvs.iter().flatten(), MAX_MAGNITUDE)?;
+        check_palette("render layout: texture coordinates", uvs, count, archive_len)?;
+        bounded("render layout: uvs", uvs.values.iter().flatten(), MAX_MAGNITUDE)?;
     }
     let unit = |v: &f32_le| (0.0..=1.0).contains(&v.to_native());
     if let Some(colors) = r.colors.as_ref() {
-        expect_len("render layout: colours", colors.len(), count)?;
-        if let Some((i, _)) = colors.iter().enumerate().find(|(_, c)| !c.iter().all(unit)) {
+        check_palette("render layout: colours", colors, count, archive_len)?;
+        if let Some((i, _)) = colors.values.iter().enumerate().find(|(_, c)| !c.iter().all(unit)) {
             return Err(message!("render layout: colour {i} has a channel outside 0..=1"));
         }
     }
@@ -689,4 +735,43 @@ fn check_predictive(p: &ArchivedPredictivePositions, frames: u64, bulk_words: u6
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::IndexList;
+    use alloc::vec;
+
+    fn archived(list: &IndexList) -> rkyv::util::AlignedVec {
+        rkyv::to_bytes::<rkyv::rancor::Error>(list).unwrap()
+    }
+
+    #[test]
+    fn index_lists_must_hold_their_entries_and_an_identity_is_bounded_by_the_archive() {
+        let check = |list: IndexList, archive_len: u64| {
+            let bytes = archived(&list);
+            let a = rkyv::access::<crate::ArchivedIndexList, rkyv::rancor::Error>(&bytes).unwrap();
+            well_formed("triangles", a, archive_len).map_err(|m| alloc::string::ToString::to_string(m.as_str()))
+        };
+        let list = |width, count, bytes| IndexList { width, count, bytes };
+        assert!(check(list(1, 3, vec![0, 1, 2]), 100).is_ok());
+        assert_eq!(
+            check(list(3, 1, vec![0, 1, 2]), 100).unwrap_err(),
+            "triangles: 3 bytes do not hold 1 entries of 3 bytes"
+        );
+        assert_eq!(
+            check(list(2, 3, vec![0; 4]), 100).unwrap_err(),
+            "triangles: 4 bytes do not hold 3 entries of 2 bytes"
+        );
+        assert_eq!(
+            check(list(1, 2, vec![0; 2]), 100).unwrap_err(),
+            "triangles: 2 corners are not whole triangles"
+        );
+        assert!(check(list(0, 99, vec![]), 100).is_ok());
+        assert_eq!(
+            check(list(0, 3_000_000_000, vec![]), 100).unwrap_err(),
+            "triangles: 3000000000 entries stored in no bytes, more than the archive's 100 bytes"
+        );
+    }
 }

@@ -147,31 +147,31 @@ fn bad_magic_is_named() {
 #[test]
 fn a_future_version_is_refused_with_both_versions() {
     let mut bytes = encode_pack(&small_pack());
-    bytes[8..12].copy_from_slice(&8u32.to_le_bytes());
+    bytes[8..12].copy_from_slice(&9u32.to_le_bytes());
     let err = validate(&aligned_copy(&bytes), Checksum::Verify).unwrap_err();
     assert_eq!(
         err,
         PackError::UnsupportedVersion {
-            found: 8,
+            found: 9,
             supported: FORMAT_VERSION
         }
     );
     let msg = err.to_string();
-    assert_eq!(msg, format!("unsupported version 8, this build reads {FORMAT_VERSION}"));
+    assert_eq!(msg, format!("unsupported version 9, this build reads {FORMAT_VERSION}"));
 }
 
 #[test]
-fn version_3_to_6_packs_are_refused_naming_both_versions() {
+fn version_3_to_7_packs_are_refused_naming_both_versions() {
     // Version 3 had no coded clips, version 4 no render layout, version 5 raw correction
-    // tables and bridges, version 6 its streams inside the archive; their packs are rebuilt, not
-    // read (docs/FORMAT.md).
-    for old in [3u32, 4, 5, 6] {
+    // tables and bridges, version 6 its streams inside the archive, version 7 its topology and
+    // render layout in u32 and f32 lists; their packs are rebuilt, not read (docs/FORMAT.md).
+    for old in [3u32, 4, 5, 6, 7] {
         let mut bytes = encode_pack(&small_pack());
         bytes[8..12].copy_from_slice(&old.to_le_bytes());
         let err = validate(&aligned_copy(&bytes), Checksum::Verify).unwrap_err();
         assert_eq!(
             err.to_string(),
-            format!("unsupported version {old}, this build reads 7")
+            format!("unsupported version {old}, this build reads 8")
         );
     }
 }
@@ -298,7 +298,7 @@ fn out_of_range_indices_are_inconsistent_topology() {
     assert!(render_err(&|r| {
         r.triangles.pop();
     })
-    .contains("render triangles has 3 entries, expected 4"));
+    .contains("render triangle corners has 9 entries, expected 12"));
 }
 
 #[test]
@@ -489,4 +489,40 @@ fn found_by_the_long_fuzz_run_a_subnormal_grid_step_is_refused() {
         let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).expect_err("refused");
         assert!(err.to_string().contains("steps from the origin"), "{err}");
     }
+}
+
+#[test]
+fn a_render_layout_keeps_the_triangles_once_and_the_attributes_compactly() {
+    // Format 8: with a render layout the welded triangles are left out (the position map gives
+    // them back), indices take one byte here, and the five equal colours one palette entry.
+    let full = small_pack();
+    let mut pack = small_pack();
+    let t = &full.topology;
+    pack.topology = Topology::new(t.vertex_count, t.triangles.clone(), t.render.clone());
+    let bytes = aligned_copy(&encode_pack(&pack));
+    let root = validate(&bytes, Checksum::Verify).unwrap();
+    let stored = &root.topology;
+    assert!(stored.triangles.is_empty());
+    let render = stored.render.as_ref().unwrap();
+    assert_eq!((render.position.width, render.triangles.width), (1, 1));
+    let colors = render.colors.as_ref().unwrap();
+    assert_eq!((colors.values.len(), colors.index.width, colors.len()), (1, 1, 5));
+    // Five distinct texture coordinates: a palette would be larger, so they are kept in order.
+    let uvs = render.uvs.as_ref().unwrap();
+    assert_eq!((uvs.values.len(), uvs.index.width), (5, 0));
+    // Everything reads back as it went in, bit for bit.
+    let back: PackContents = surfpack_formats::contents(&bytes, Checksum::Verify).unwrap();
+    assert_eq!(back.topology.render, t.render);
+    assert_eq!(back.topology.welded_triangles(), t.triangles);
+    assert!(bytes.len() < aligned_copy(&encode_pack(&full)).len());
+
+    // Left out, the welded triangles still bound the vertex count by their corners.
+    let mut few = pack;
+    let r = few.topology.render.as_mut().unwrap();
+    r.triangles.truncate(1);
+    let err = validate(&aligned_copy(&encode_pack(&few)), Checksum::Verify).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "inconsistent topology: vertex count 4 is more than the 3 corners of its 1 triangles"
+    );
 }

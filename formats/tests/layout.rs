@@ -4,12 +4,12 @@
 use core::mem::{align_of, offset_of, size_of};
 use surfpack_formats::pack::*;
 use surfpack_formats::write::{encode_pack, quantize_clip};
-use surfpack_formats::{PackContents, Topology, HEADER_LEN};
+use surfpack_formats::{ArchivedIndexList, ArchivedPaletteList, PackContents, Topology, HEADER_LEN};
 
 #[test]
 fn archived_layout_is_the_documented_one() {
     type Root = ArchivedPackContents;
-    assert_eq!((size_of::<Root>(), align_of::<Root>()), (140, 4));
+    assert_eq!((size_of::<Root>(), align_of::<Root>()), (196, 4));
     assert_eq!(
         [
             offset_of!(Root, name),
@@ -20,19 +20,31 @@ fn archived_layout_is_the_documented_one() {
             offset_of!(Root, transitions),
             offset_of!(Root, displacements)
         ],
-        [0, 8, 100, 108, 116, 124, 132]
+        [0, 8, 156, 164, 172, 180, 188]
     );
-    assert_eq!(size_of::<ArchivedTopology>(), 92);
+    assert_eq!(size_of::<ArchivedTopology>(), 148);
     assert_eq!(
         [
             offset_of!(ArchivedTopology, vertex_count),
             offset_of!(ArchivedTopology, triangles),
             offset_of!(ArchivedTopology, render)
         ],
-        [0, 4, 12]
+        [0, 4, 20]
     );
+    // Index lists and palettes (format 8, docs/FORMAT.md "Compact lists").
+    assert_eq!((size_of::<ArchivedIndexList>(), align_of::<ArchivedIndexList>()), (16, 4));
+    assert_eq!(
+        [
+            offset_of!(ArchivedIndexList, width),
+            offset_of!(ArchivedIndexList, count),
+            offset_of!(ArchivedIndexList, bytes)
+        ],
+        [0, 4, 8]
+    );
+    type P = ArchivedPaletteList<2>;
+    assert_eq!((size_of::<P>(), offset_of!(P, values), offset_of!(P, index)), (24, 0, 8));
     type R = ArchivedRenderLayout;
-    assert_eq!((size_of::<R>(), align_of::<R>()), (76, 4));
+    assert_eq!((size_of::<R>(), align_of::<R>()), (124, 4));
     assert_eq!(
         [
             offset_of!(R, position),
@@ -42,7 +54,7 @@ fn archived_layout_is_the_documented_one() {
             offset_of!(R, base_color),
             offset_of!(R, texture)
         ],
-        [0, 8, 16, 28, 40, 56]
+        [0, 16, 32, 60, 88, 104]
     );
     assert_eq!(size_of::<ArchivedTexture>(), 16);
     assert_eq!(
@@ -203,21 +215,22 @@ fn a_reader_following_the_spec_finds_the_data() {
     let refs: Vec<&[[f32; 3]]> = frames.iter().map(|f| f.as_slice()).collect();
     let bytes = encode_pack(&PackContents {
         name: "a character name longer than eight bytes".into(),
-        topology: Topology {
-            vertex_count: 3,
-            triangles: vec![[0, 1, 2]],
-            render: Some(RenderLayout {
+        // With a render layout the welded triangles are left out (Topology::new).
+        topology: Topology::new(
+            3,
+            vec![[0, 1, 2]],
+            Some(RenderLayout {
                 position: vec![0, 1, 2, 2],
                 triangles: vec![[0, 1, 3]],
                 uvs: Some(vec![[0.0, 0.0], [1.0, 0.0], [0.5, 1.0], [0.25, 0.75]]),
-                colors: None,
+                colors: Some(vec![[1.0, 0.5, 0.0, 1.0]; 4]),
                 base_color: [1.0, 0.5, 0.25, 1.0],
                 texture: Some(Texture {
                     mime_type: "image/png".into(),
                     data: vec![0x89, b'P', b'N', b'G'],
                 }),
             }),
-        },
+        ),
         clips: vec![quantize_clip("walk", 30.0, true, 3, &refs, None).unwrap().clip],
         ..Default::default()
     });
@@ -240,34 +253,49 @@ fn a_reader_following_the_spec_finds_the_data() {
         }
     };
     // The archive is the first `archive_len` bytes of the payload (header bytes 32..40), its
-    // root the last 140; the bulk section starts at the next multiple of 16.
+    // root the last 196; the bulk section starts at the next multiple of 16.
     let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
-    let root = archive_len - 140;
+    let root = archive_len - 196;
     let bulk = archive_len.div_ceil(16) * 16;
     // A span at `o` of the bulk section: (first byte in the payload, words).
     let span_at = |o: usize| (bulk + 2 * u32_at(o) as usize, u32_at(o + 4) as usize);
     assert_eq!(string_at(root), "a character name longer than eight bytes");
     assert_eq!(u32_at(root + 8), 3); // vertex_count
-    assert_eq!(u32_at(root + 8 + 4 + 4), 1); // triangles.len
-    let tris = target(root + 8 + 4);
-    assert_eq!([u32_at(tris), u32_at(tris + 4), u32_at(tris + 8)], [0, 1, 2]);
-    let render = root + 8 + 16;
-    assert_eq!(p[root + 8 + 12], 1); // render: Some
-    assert_eq!(u32_at(render + 4), 4); // position.len
-    assert_eq!(u32_at(target(render) + 12), 2); // render vertex 3 shows vertex 2
-    let rt = target(render + 8);
-    assert_eq!([u32_at(rt), u32_at(rt + 4), u32_at(rt + 8)], [0, 1, 3]);
-    assert_eq!(p[render + 16], 1); // uvs: Some
-    let uvs = target(render + 20);
-    assert_eq!([f32_at(uvs + 24), f32_at(uvs + 28)], [0.25, 0.75]);
-    assert_eq!(p[render + 28], 0); // colors: None
-    assert_eq!(f32_at(render + 40 + 4), 0.5); // base colour green
-    assert_eq!(p[render + 56], 1); // texture: Some
-    assert_eq!(string_at(render + 60), "image/png");
-    assert_eq!(u32_at(render + 60 + 8 + 4), 4); // texture bytes
-    assert_eq!(p[target(render + 68) + 1], b'P');
-    assert_eq!(u32_at(root + 100 + 4), 1); // clips.len
-    let clip = target(root + 100);
+    // An index list at `o`: entry `i`.
+    let index_at = |o: usize, i: usize| match p[o] {
+        0 => i as u32,
+        1 => p[target(o + 8) + i] as u32,
+        2 => u16::from_le_bytes([p[target(o + 8) + 2 * i], p[target(o + 8) + 2 * i + 1]]) as u32,
+        4 => u32_at(target(o + 8) + 4 * i),
+        w => panic!("width {w}"),
+    };
+    assert_eq!(u32_at(root + 8 + 4 + 4), 0); // triangles.count: given by the render layout
+    let render = root + 8 + 24;
+    assert_eq!(p[root + 8 + 20], 1); // render: Some
+    assert_eq!((p[render], u32_at(render + 4)), (1, 4)); // position: 1 byte each, 4 entries
+    assert_eq!(index_at(render, 3), 2); // render vertex 3 shows vertex 2
+    let rt = render + 16;
+    assert_eq!(u32_at(rt + 4), 3); // one triangle's corners
+    assert_eq!([0, 1, 2].map(|c| index_at(rt, c)), [0, 1, 3]);
+    // The welded triangle: the corners' positions.
+    assert_eq!([0, 1, 2].map(|c| index_at(render, index_at(rt, c) as usize)), [0, 1, 2]);
+    assert_eq!(p[render + 32], 1); // uvs: Some
+    let uvs = render + 36;
+    assert_eq!((u32_at(uvs + 4), p[uvs + 8]), (4, 0)); // four distinct values, in order
+    let uv3 = target(uvs) + 8 * index_at(uvs + 8, 3) as usize;
+    assert_eq!([f32_at(uv3), f32_at(uv3 + 4)], [0.25, 0.75]);
+    assert_eq!(p[render + 60], 1); // colors: Some
+    let colors = render + 64;
+    assert_eq!((u32_at(colors + 4), p[colors + 8], u32_at(colors + 12)), (1, 1, 4)); // a palette of one
+    let color2 = target(colors) + 16 * index_at(colors + 8, 2) as usize;
+    assert_eq!(f32_at(color2 + 4), 0.5);
+    assert_eq!(f32_at(render + 88 + 4), 0.5); // base colour green
+    assert_eq!(p[render + 104], 1); // texture: Some
+    assert_eq!(string_at(render + 108), "image/png");
+    assert_eq!(u32_at(render + 108 + 8 + 4), 4); // texture bytes
+    assert_eq!(p[target(render + 116) + 1], b'P');
+    assert_eq!(u32_at(root + 156 + 4), 1); // clips.len
+    let clip = target(root + 156);
     assert_eq!(string_at(clip), "walk");
     assert_eq!(f32_at(clip + 8), 30.0);
     assert_eq!(u32_at(clip + 12), 2);
@@ -278,7 +306,7 @@ fn a_reader_following_the_spec_finds_the_data() {
     assert_eq!(f32_at(q), 0.0); // min x
     assert_eq!(f32_at(q + 12), 1.0 / 65535.0); // step x
     assert_eq!(u32_at(q + 24 + 4), 18); // 2 frames x 3 vertices x 3
-    assert_eq!(u32_at(root + 108 + 4), 0); // no bases
+    assert_eq!(u32_at(root + 164 + 4), 0); // no bases
     let (data, _) = span_at(q + 24);
     let x_of_frame1 = u16::from_le_bytes([p[data + 18], p[data + 19]]);
     assert_eq!(x_of_frame1, 65535);
@@ -298,7 +326,7 @@ fn fixture_position(f: usize, v: usize) -> [f32; 3] {
 fn a_reader_following_the_spec_decodes_predictive_positions() {
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/coded.pack")).unwrap();
     assert_eq!(&bytes[0..8], b"SURFPACK");
-    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 7);
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 8);
     let p = &bytes[HEADER_LEN..];
     let u16_at = |o: usize| u16::from_le_bytes(p[o..o + 2].try_into().unwrap());
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
@@ -308,15 +336,15 @@ fn a_reader_following_the_spec_decodes_predictive_positions() {
     // A Vec field at `o`: (first element, length).
     let vec_at = |o: usize| (target(o), u32_at(o + 4) as usize);
     // The archive is the first `archive_len` bytes of the payload (header bytes 32..40), its
-    // root the last 140; the bulk section starts at the next multiple of 16.
+    // root the last 196; the bulk section starts at the next multiple of 16.
     let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
-    let root = archive_len - 140;
+    let root = archive_len - 196;
     let bulk = archive_len.div_ceil(16) * 16;
     // A span at `o` of the bulk section: (first byte in the payload, words).
     let span_at = |o: usize| (bulk + 2 * u32_at(o) as usize, u32_at(o + 4) as usize);
     let n = u32_at(root + 8) as usize;
     assert_eq!(n, 40);
-    let clip = target(root + 100);
+    let clip = target(root + 156);
     let frames = u32_at(clip + 12) as usize;
     assert_eq!(frames, 40);
     assert_eq!(u32_at(clip + 36 + 40), 32, "frames 0 and 32 are key frames");
@@ -537,13 +565,13 @@ fn a_reader_following_the_spec_decodes_displacements() {
     let target = |o: usize| (o as i64 + i32_at(o) as i64) as usize;
     let vec_at = |o: usize| (target(o), u32_at(o + 4) as usize);
     // The archive is the first `archive_len` bytes of the payload (header bytes 32..40), its
-    // root the last 140; the bulk section starts at the next multiple of 16.
+    // root the last 196; the bulk section starts at the next multiple of 16.
     let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
-    let root = archive_len - 140;
+    let root = archive_len - 196;
     let bulk = archive_len.div_ceil(16) * 16;
     // A span at `o` of the bulk section: (first byte in the payload, words).
     let span_at = |o: usize| (bulk + 2 * u32_at(o) as usize, u32_at(o + 4) as usize);
-    let (bases, count) = vec_at(root + 132);
+    let (bases, count) = vec_at(root + 188);
     assert_eq!(count, 2);
     // Decodes basis `b`: (rank, mode steps, mode integers, weight step, weight limit, weight table).
     let basis = |b: usize| {
@@ -589,12 +617,12 @@ fn a_reader_following_the_spec_decodes_displacements() {
     assert_eq!(b1.2, modes1);
     assert_eq!((b0.1.clone(), b0.3), (vec![0.25, 0.5], 0.125));
     // The space's table: (grid 2 - 1) * 2 + 1 = 3 samples x 2 keys = 6 rows.
-    let space = target(root + 116);
+    let space = target(root + 172);
     assert_eq!(p[space + 76], 1); // corrections: Some
     let c = space + 80;
     assert_eq!([u32_at(c), u32_at(c + 4), u32_at(c + 8)], [2, 2, 0]);
     assert_eq!(weights(c + 12, 6, &b0), table_weights);
-    let t = target(root + 124);
+    let t = target(root + 180);
     assert_eq!(p[t + 60], 1); // bridge: Some
     let br = t + 64;
     assert_eq!((f32_at(br), u32_at(br + 4), u32_at(br + 8)), (30.0, 3, 1));

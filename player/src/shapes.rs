@@ -163,11 +163,7 @@ fn animated_pack_with(name: &str, mesh: &Mesh, frames: usize, render: Option<Ren
         .collect();
     let pack = PackContents {
         name: name.to_string(),
-        topology: Topology {
-            vertex_count: n as u32,
-            triangles: mesh.triangles.clone(),
-            render,
-        },
+        topology: Topology::new(n as u32, mesh.triangles.clone(), render),
         clips,
         ..PackContents::default()
     };

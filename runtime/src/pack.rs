@@ -105,18 +105,30 @@ impl<'a> Pack<'a> {
     }
 
     pub fn triangle_count(&self) -> usize {
-        self.root.topology.triangles.len()
+        let t = &self.root.topology;
+        match t.render.as_ref() {
+            Some(r) if t.triangles.is_empty() => r.triangles.len() / 3,
+            _ => t.triangles.len() / 3,
+        }
     }
 
-    /// Triangle `i` as vertex indices (all below [`Pack::vertex_count`]).
+    /// Triangle `i` as vertex indices (all below [`Pack::vertex_count`]). A pack with a render
+    /// layout stores its triangles once, in render vertices; they are mapped back here.
     #[inline]
     pub fn triangle(&self, i: usize) -> [u32; 3] {
-        self.root.topology.triangles[i].map(|v| v.to_native())
+        let t = &self.root.topology;
+        match t.render.as_ref() {
+            Some(r) if t.triangles.is_empty() => {
+                [0, 1, 2].map(|c| r.position.get(r.triangles.get(3 * i + c) as usize))
+            }
+            _ => [0, 1, 2].map(|c| t.triangles.get(3 * i + c)),
+        }
     }
 
     /// All triangles as vertex indices.
     pub fn triangles(&self) -> impl ExactSizeIterator<Item = [u32; 3]> + 'a {
-        self.root.topology.triangles.iter().map(|t| t.map(|v| v.to_native()))
+        let pack = *self;
+        (0..self.triangle_count()).map(move |i| pack.triangle(i))
     }
 
     /// The source's render layout (split vertices with texture coordinates and colours), when

@@ -19,18 +19,19 @@ impl<'a> RenderView<'a> {
     /// The position vertex render vertex `r` shows (below `Pack::vertex_count`).
     #[inline]
     pub fn position_of(&self, r: usize) -> u32 {
-        self.layout.position[r].to_native()
+        self.layout.position.get(r)
     }
 
     /// Triangle `i` (the pack's triangle `i`) in render vertices.
     #[inline]
     pub fn triangle(&self, i: usize) -> [u32; 3] {
-        self.layout.triangles[i].map(|v| v.to_native())
+        [0, 1, 2].map(|c| self.layout.triangles.get(3 * i + c))
     }
 
     /// All triangles in render vertices, in the pack's triangle order.
     pub fn triangles(&self) -> impl ExactSizeIterator<Item = [u32; 3]> + 'a {
-        self.layout.triangles.iter().map(|t| t.map(|v| v.to_native()))
+        let view = *self;
+        (0..self.layout.triangles.len() / 3).map(move |i| view.triangle(i))
     }
 
     /// Whether render vertices have texture coordinates.
@@ -42,7 +43,7 @@ impl<'a> RenderView<'a> {
     #[inline]
     pub fn uv(&self, r: usize) -> Option<[f32; 2]> {
         let uvs = self.layout.uvs.as_ref()?;
-        uvs.get(r).map(|t| t.map(|c| c.to_native()))
+        (r < uvs.len()).then(|| uvs.get(r))
     }
 
     /// Whether render vertices have colours.
@@ -54,7 +55,7 @@ impl<'a> RenderView<'a> {
     #[inline]
     pub fn color(&self, r: usize) -> Option<[f32; 4]> {
         let colors = self.layout.colors.as_ref()?;
-        colors.get(r).map(|c| c.map(|v| v.to_native()))
+        (r < colors.len()).then(|| colors.get(r))
     }
 
     /// Linear RGBA factor of the surface colour (1 when the source set none).

@@ -24,16 +24,8 @@ fn build_and_compare(dir: &Path, manifest_text: &str, source: &Path, fps: f32) -
     let diag = diagonal(&reference.positions(None, 0.0));
     let mapped = MappedPack::open(&out).unwrap();
     let pack = mapped.pack();
-    let map: Vec<u32> = pack
-        .archive()
-        .topology
-        .render
-        .as_ref()
-        .expect("glTF builds weld by default")
-        .position
-        .iter()
-        .map(|v| v.to_native())
-        .collect();
+    let render = pack.render().expect("glTF builds weld by default");
+    let map: Vec<u32> = (0..render.vertex_count()).map(|r| render.position_of(r)).collect();
     let mut positions = vec![[0.0f32; 3]; pack.vertex_count()];
     // (source animation, first kept frame) of each clip, in pack order.
     let sources: Vec<(String, usize)> = manifest

@@ -182,8 +182,13 @@ impl PackDescription {
         let archive = pack.archive();
         let topology = &archive.topology;
         let render = topology.render.as_ref();
-        let uv_count = render.and_then(|r| r.uvs.as_ref()).map_or(0, |u| u.len());
-        let color_count = render.and_then(|r| r.colors.as_ref()).map_or(0, |c| c.len());
+        // Stored bytes of the compact lists (surfpack_formats::compact).
+        let uv_bytes = render
+            .and_then(|r| r.uvs.as_ref())
+            .map_or(0, |u| u.values.len() * 8 + u.index.bytes.len());
+        let color_bytes = render
+            .and_then(|r| r.colors.as_ref())
+            .map_or(0, |c| c.values.len() * 16 + c.index.bytes.len());
         let texture = render.and_then(|r| r.texture.as_ref());
         let source_count = render.map(|r| r.position.len());
         let section = |kind: &str, count: Option<usize>, bytes: usize| Section {
@@ -212,14 +217,14 @@ impl PackDescription {
             .sum();
         let mut sections = vec![
             section("header", None, surfpack_formats::HEADER_LEN),
-            section("triangles", None, pack.triangle_count() * 12),
+            section("triangles", None, topology.triangles.bytes.len()),
             section(
                 "render_layout",
                 source_count,
-                source_count.unwrap_or(0) * 4 + render.map_or(0, |r| r.triangles.len() * 12),
+                render.map_or(0, |r| r.position.bytes.len() + r.triangles.bytes.len()),
             ),
-            section("uvs", None, uv_count * 8),
-            section("colors", None, color_count * 16),
+            section("uvs", None, uv_bytes),
+            section("colors", None, color_bytes),
             section("texture", None, texture.map_or(0, |t| t.data.len())),
             section("bases", Some(archive.bases.len()), bases_bytes),
             section("spaces", Some(archive.spaces.len()), spaces_bytes),
@@ -290,8 +295,8 @@ impl PackDescription {
             triangle_count: pack.triangle_count(),
             scratch_bytes: pack.scratch_len() * 4,
             runtime_memory: pack.footprint().into(),
-            has_uvs: uv_count > 0,
-            has_colors: color_count > 0,
+            has_uvs: render.is_some_and(|r| r.uvs.as_ref().is_some_and(|u| !u.is_empty())),
+            has_colors: render.is_some_and(|r| r.colors.as_ref().is_some_and(|c| !c.is_empty())),
             texture: texture.map(|t| t.mime_type.to_string()),
             source_vertex_count: source_count,
             bases: archive.bases.len(),

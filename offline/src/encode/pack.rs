@@ -102,11 +102,7 @@ pub fn encode_pack_contents(
     let n = character.vertex_count;
     let pack = PackContents {
         name: character.name.clone(),
-        topology: Topology {
-            vertex_count: n as u32,
-            triangles: character.triangles.clone(),
-            render: character.render.clone(),
-        },
+        topology: Topology::new(n as u32, character.triangles.clone(), character.render.clone()),
         clips: clips.clips,
         spaces,
         transitions,
