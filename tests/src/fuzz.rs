@@ -182,6 +182,7 @@ pub fn seed_packs() -> &'static [Vec<u8>] {
     SEEDS.get_or_init(|| {
         use surfpack_offline::build::demo;
         use surfpack_offline::fixtures::tube::Tube;
+        use surfpack_offline::encode::encode_character_with;
         use surfpack_offline::motion::stage::encode_motion_sections_at;
         let mut seeds =
             vec![
@@ -217,6 +218,23 @@ pub fn seed_packs() -> &'static [Vec<u8>] {
             .expect("tube motion sections");
             seeds.push(bytes);
         }
+        // Format 8's compact lists: a painted tube (colours from a palette, every render vertex
+        // its own position: an index list of width 0) and the Fox (texture coordinates as a
+        // palette, a triangle soup's corners, a two-byte position map, a texture).
+        let mut painted = Tube { rings: 8, segments: 6 }.character("painted");
+        let mut layout = surfpack_offline::character::identity_layout(painted.vertex_count, &painted.triangles);
+        let palette = [[1.0, 0.5, 0.0, 1.0], [0.2, 0.4, 0.6, 1.0], [0.0, 0.0, 0.0, 0.5]];
+        layout.colors = Some((0..painted.vertex_count).map(|v| palette[v % 3]).collect());
+        painted.render = Some(layout);
+        seeds.push(encode_character_with(&painted, 1e-3).expect("painted tube").0);
+        let fox = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/Fox.glb");
+        let mut fox = surfpack_offline::import::gltf::load(&fox, &Default::default()).expect("tests/data/Fox.glb");
+        let tolerance = surfpack_offline::import::weld::default_tolerance(&fox);
+        surfpack_offline::import::weld::weld(&mut fox, tolerance);
+        fox.sequences.truncate(1);
+        fox.sequences[0].frames.truncate(4);
+        seeds.push(encode_character_with(&fox, 1e-3).expect("Fox").0);
+        // The large demo-like seed stays last (fuzz_packs picks it one case in ten).
         seeds.push(encode(
             demo::demo_character(SEED_VERTICES).expect("demo performer"),
             1e-3,
@@ -313,6 +331,10 @@ pub fn open_and_play(bytes: &[u8], rng: &mut Rng, frames: usize) -> Result<bool,
     if n > 1 << 20 {
         return Err(format!("accepted a pack of {n} vertices"));
     }
+    let layout = walk_layout(&pack)?;
+    if walk_layout(&streamed)? != layout {
+        return Err("read another topology or render layout from storage than in memory".into());
+    }
     let mapped_frames = play(&pack, &mut ScratchBuffer::for_pack(&pack), &mut rng.clone(), frames)?;
     let streamed_frames = play(
         &streamed,
@@ -327,6 +349,48 @@ pub fn open_and_play(bytes: &[u8], rng: &mut Rng, frames: usize) -> Result<bool,
         ));
     }
     Ok(true)
+}
+
+/// Reads every triangle and every render vertex's attributes of an accepted pack, as a player
+/// or an exporter does, and checks each index is in range; returns a digest of what it read.
+fn walk_layout(pack: &Pack) -> Result<u64, String> {
+    let n = pack.vertex_count() as u32;
+    let mut digest = 0u64;
+    let mut mix = |v: u32| digest = (digest ^ v as u64).wrapping_mul(0x0100_0000_01b3);
+    for (i, t) in pack.triangles().enumerate() {
+        if let Some(c) = t.iter().find(|&&c| c >= n) {
+            return Err(format!("triangle {i} of an accepted pack uses vertex {c} of {n}"));
+        }
+        t.iter().for_each(|&c| mix(c));
+    }
+    let Some(render) = pack.render() else {
+        return Ok(digest);
+    };
+    let count = render.vertex_count();
+    if render.triangles().len() != pack.triangle_count() {
+        return Err("an accepted render layout has another triangle count".into());
+    }
+    for (i, t) in render.triangles().enumerate() {
+        if let Some(c) = t.iter().find(|&&c| c as usize >= count) {
+            return Err(format!("render triangle {i} of an accepted pack uses render vertex {c} of {count}"));
+        }
+        if t.map(|c| render.position_of(c as usize)) != pack.triangle(i) {
+            return Err(format!("render triangle {i} does not show triangle {i}"));
+        }
+    }
+    for r in 0..count {
+        mix(render.position_of(r));
+        let uv = render.uv(r).unwrap_or([0.0; 2]);
+        let color = render.color(r).unwrap_or([1.0; 4]);
+        if !uv.iter().all(|c| c.is_finite()) || !color.iter().all(|c| (0.0..=1.0).contains(c)) {
+            return Err(format!("render vertex {r} of an accepted pack: uv {uv:?}, colour {color:?}"));
+        }
+        uv.iter().chain(&color).for_each(|c| mix(c.to_bits()));
+    }
+    if render.has_uvs() != render.uv(0).is_some() || render.has_colors() != render.color(0).is_some() {
+        return Err("an accepted render layout's attributes are missing at render vertex 0".into());
+    }
+    Ok(digest)
 }
 
 /// [`open_and_play`]'s playing; returns the bits of every frame sampled.
