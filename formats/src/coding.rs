@@ -41,15 +41,11 @@ pub const FLAGS: u32 = FLAG_NEIGHBOUR | FLAG_ORDER2;
 pub const MAX_MODES: u32 = 256;
 /// Mode integers lie in `[-MODE_LIMIT, MODE_LIMIT]` (they are kept as `i16`).
 pub const MODE_LIMIT: i32 = 32767;
-/// Stride of the modes' prediction: the same axis of the vertex before.
-pub const MODE_STRIDE: usize = 3;
-
-/// Displacement streams (modes and weights, format version 6) are the key-frame stream of
-/// predictive positions with a stride: value `i` is `value[i - stride] + r[i]` (`0 + r[i]` for
-/// `i < stride`), `r` the residuals of one stream (value `i` with state `i % STATES`). Modes use
-/// [`MODE_STRIDE`], weights the pack's rank (the same mode in the row before). This is the
-/// reference decoder (the runtime's is faster); it clamps value `i` to `[-limit(i), limit(i)]`
-/// as the runtime does, predictions included.
+/// Weight streams (format version 6) are the key-frame stream of predictive positions with a
+/// stride: value `i` is `value[i - stride] + r[i]` (`0 + r[i]` for `i < stride`), `r` the
+/// residuals of one stream (value `i` with state `i % STATES`); weights use the pack's rank (the
+/// same mode in the row before). This is the reference decoder (the runtime's is faster); it
+/// clamps value `i` to `[-limit(i), limit(i)]` as the runtime does, predictions included.
 pub fn strided_values(
     residuals: impl IntoIterator<Item = i32>,
     stride: usize,
@@ -58,6 +54,37 @@ pub fn strided_values(
 ) {
     for (i, r) in residuals.into_iter().enumerate().take(out.len()) {
         let predicted = if i >= stride { out[i - stride] } else { 0 };
+        let l = limit(i);
+        out[i] = predicted.wrapping_add(r).clamp(-l, l);
+    }
+}
+
+/// The prediction of mode integer `i` (mode `i / 3n`, vertex `i % 3n / 3`, axis `i % 3`) from
+/// the modes decoded so far (format version 8): the same mode and axis at the vertex's parent
+/// (`parents[v] < v`), 0 for vertex 0.
+#[inline]
+pub fn mode_prediction(decoded: &[i32], i: usize, n3: usize, parents: impl Fn(usize) -> usize) -> i32 {
+    let (mode, c) = (i / n3, i % n3);
+    let (v, axis) = (c / 3, c % 3);
+    if v == 0 {
+        0
+    } else {
+        decoded[mode * n3 + 3 * parents(v) + axis]
+    }
+}
+
+/// The reference decoder of a modes stream: value `i` is [`mode_prediction`] plus residual
+/// `i`, clamped to `[-limit(i), limit(i)]` as the runtime does (docs/FORMAT.md, "Displacement
+/// modes").
+pub fn parented_modes(
+    residuals: impl IntoIterator<Item = i32>,
+    n3: usize,
+    parents: impl Fn(usize) -> usize,
+    limit: impl Fn(usize) -> i32,
+    out: &mut [i32],
+) {
+    for (i, r) in residuals.into_iter().enumerate().take(out.len()) {
+        let predicted = mode_prediction(out, i, n3, &parents);
         let l = limit(i);
         out[i] = predicted.wrapping_add(r).clamp(-l, l);
     }

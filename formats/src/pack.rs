@@ -41,8 +41,14 @@ pub struct PackContents {
     /// Precomputed transition points between motions (clips and spaces).
     pub transitions: Vec<Transition>,
     /// The displacement bases correction tables and bridges are coded against (the builder
-    /// gives each space's table its own and the bridges one); each used by at least one.
+    /// gives each space's table its own and each bridge its own); each used by at least one.
     pub displacements: Vec<DisplacementModes>,
+    /// Per vertex, the earlier vertex whose mode values predict its own in every displacement
+    /// basis (entry `v` below `v`; entry 0 is 0, and vertex 0 is predicted as 0). The builder
+    /// picks, among each vertex's earlier mesh neighbours, the one that predicts best. Empty
+    /// when there are no displacement bases.
+    #[rkyv(with = Compact)]
+    pub mode_parents: Vec<u32>,
 }
 
 /// Displacement modes shared by correction tables and bridges of a pack: a displacement
@@ -51,7 +57,8 @@ pub struct PackContents {
 /// a few modes span them all (the leading right singular vectors of every stored
 /// displacement). Mode value `c` of mode `j` is `mode_steps[j] * m_j[c]`, a weight is
 /// `weight_step * w`, for integers coded with [`crate::coding`]'s rANS stream
-/// ([`crate::coding::strided_values`] gives the prediction).
+/// ([`crate::coding::parented_modes`] and [`crate::coding::strided_values`] give the
+/// predictions).
 #[derive(Archive)]
 #[cfg_attr(feature = "alloc", derive(Serialize, Deserialize, Debug, Clone, PartialEq, Default))]
 #[rkyv(derive(Debug))]
@@ -74,9 +81,9 @@ pub struct DisplacementModes {
     pub mode_frequencies: Vec<u16>,
     /// Symbol frequencies of every weight stream of the pack.
     pub weight_frequencies: Vec<u16>,
-    /// One stream of `r * 3n` integers, mode after mode, each predicted from the value three
-    /// before (the same axis of the previous vertex, across modes too); decoded values are
-    /// clamped to their mode's limit. In the bulk section.
+    /// One stream of `r * 3n` integers, mode after mode, each predicted from the same axis of
+    /// the vertex's parent ([`PackContents::mode_parents`]); decoded values are clamped to their
+    /// mode's limit. In the bulk section.
     #[rkyv(with = InBulk)]
     pub modes: Vec<u16>,
 }

@@ -185,6 +185,18 @@ fn check_displacements(root: &ArchivedPackContents, bulk_words: u64) -> Check {
     if weights > MAX_WEIGHTS {
         return Err(message!("{weights} weights to decode, more than {MAX_WEIGHTS}"));
     }
+    let parents = &root.mode_parents;
+    if !parents.is_well_formed() {
+        return Err(message!("mode parents: the bytes do not hold their entries"));
+    }
+    let expected = if bases == 0 { 0 } else { root.topology.vertex_count.to_native() as u64 };
+    expect_len("mode parents", parents.len(), expected)?;
+    if let Some(v) = (0..parents.len()).find(|&v| parents.get(v) as usize >= v.max(1)) {
+        return Err(message!(
+            "mode parents: vertex {v} is predicted from vertex {}, not an earlier one",
+            parents.get(v)
+        ));
+    }
     for (b, d) in root.displacements.iter().enumerate() {
         if !users.clone().any(|(basis, _)| basis as usize == b) {
             return Err(message!("basis {b}: no correction table or bridge uses it"));

@@ -299,6 +299,23 @@ fn default_permissions() -> Option<std::fs::Permissions> {
     None
 }
 
+/// Mode parents that predict each vertex from the vertex before ([`crate::PackContents::mode_parents`]
+/// for a pack whose builder knows no mesh).
+pub fn previous_vertex_parents(vertex_count: usize) -> Vec<u32> {
+    (0..vertex_count as u32).map(|v| v.saturating_sub(1)).collect()
+}
+
+/// The zigzag residuals of `modes` (`3n` integers a mode) predicted from each vertex's parent
+/// (see [`crate::coding::parented_modes`]; the values must lie within its clamp).
+pub fn parented_residuals(modes: &[i32], n3: usize, parents: &[u32]) -> Vec<u32> {
+    (0..modes.len())
+        .map(|i| {
+            let predicted = crate::coding::mode_prediction(modes, i, n3, |v| parents[v] as usize);
+            crate::coding::zigzag(modes[i].wrapping_sub(predicted))
+        })
+        .collect()
+}
+
 /// The zigzag residuals of `values` predicted from the value `stride` before (see
 /// [`crate::coding::strided_values`]; the values must lie within its clamp).
 pub fn strided_residuals(values: &[i32], stride: usize) -> Vec<u32> {
@@ -311,17 +328,20 @@ pub fn strided_residuals(values: &[i32], stride: usize) -> Vec<u32> {
 }
 
 /// Codes a pack's displacement basis: `modes` (`rank * 3n` integers, within
-/// `+-MODE_LIMIT`) and one block of `rows * rank` integer weights per correction table and
-/// bridge, in pack order. Returns the basis and each block's stream.
+/// `+-MODE_LIMIT`), predicted from the pack's `parents` (one per vertex,
+/// [`crate::PackContents::mode_parents`]), and one block of `rows * rank` integer weights per
+/// correction table and bridge, in pack order. Returns the basis and each block's stream.
 pub fn code_displacements(
     rank: usize,
     mode_steps: &[f32],
     weight_step: f32,
-    modes: &[i32],
+    (modes, parents): (&[i32], &[u32]),
     blocks: &[Vec<i32>],
 ) -> (crate::DisplacementModes, Vec<Vec<u16>>) {
     use crate::rans::{count, encode_frame, Table};
-    let mode_residuals = strided_residuals(modes, crate::coding::MODE_STRIDE);
+    let n3 = 3 * parents.len();
+    assert_eq!(modes.len(), rank * n3, "rank modes of 3 integers per parent");
+    let mode_residuals = parented_residuals(modes, n3, parents);
     let mut counts = [0u64; crate::coding::SYMBOLS];
     count(&mode_residuals, &mut counts);
     let mode_table = Table::from_counts(&counts);
@@ -342,7 +362,6 @@ pub fn code_displacements(
         })
         .collect();
     let weight_limit = blocks.iter().flatten().map(|w| w.unsigned_abs()).max().unwrap_or(0);
-    let n3 = modes.len() / rank.max(1);
     let mode_limits = (0..rank)
         .map(|j| {
             let m = modes[j * n3..(j + 1) * n3]

@@ -403,8 +403,14 @@ fn sections_are_checked_against_the_pack() {
     let mut pack = ok.clone();
     let n3 = pack.topology.vertex_count as usize * 3;
     let modes: Vec<i32> = (0..2 * n3).map(|i| i as i32 % 5 - 2).collect();
-    let (basis, streams) =
-        surfpack_formats::write::code_displacements(2, &[0.01, 0.02], 0.5, &modes, &[vec![2, 1, 1, 0, 0, 0]]);
+    let parents = surfpack_formats::write::previous_vertex_parents(n3 / 3);
+    let (basis, streams) = surfpack_formats::write::code_displacements(
+        2,
+        &[0.01, 0.02],
+        0.5,
+        (&modes, &parents),
+        &[vec![2, 1, 1, 0, 0, 0]],
+    );
     pack.transitions[0].bridge = Some(surfpack_formats::Bridge {
         fps: 30.0,
         frame_count: 3,
@@ -418,6 +424,20 @@ fn sections_are_checked_against_the_pack() {
         "inconsistent displacement modes: a table or bridge refers to basis 0, the pack has 0"
     );
     pack.displacements.push(basis);
+    // Its modes need a parent per vertex, each an earlier vertex (format 8).
+    let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        format!("inconsistent displacement modes: mode parents has 0 entries, expected {}", n3 / 3)
+    );
+    pack.mode_parents = parents.clone();
+    pack.mode_parents[2] = 2;
+    let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "inconsistent displacement modes: mode parents: vertex 2 is predicted from vertex 2, not an earlier one"
+    );
+    pack.mode_parents = parents;
     assert!(validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).is_ok());
     pack.displacements[0].mode_steps.pop();
     let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();

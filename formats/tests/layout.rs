@@ -9,7 +9,7 @@ use surfpack_formats::{ArchivedIndexList, ArchivedPaletteList, PackContents, Top
 #[test]
 fn archived_layout_is_the_documented_one() {
     type Root = ArchivedPackContents;
-    assert_eq!((size_of::<Root>(), align_of::<Root>()), (196, 4));
+    assert_eq!((size_of::<Root>(), align_of::<Root>()), (212, 4));
     assert_eq!(
         [
             offset_of!(Root, name),
@@ -18,9 +18,10 @@ fn archived_layout_is_the_documented_one() {
             offset_of!(Root, bases),
             offset_of!(Root, spaces),
             offset_of!(Root, transitions),
-            offset_of!(Root, displacements)
+            offset_of!(Root, displacements),
+            offset_of!(Root, mode_parents)
         ],
-        [0, 8, 156, 164, 172, 180, 188]
+        [0, 8, 156, 164, 172, 180, 188, 196]
     );
     assert_eq!(size_of::<ArchivedTopology>(), 148);
     assert_eq!(
@@ -253,9 +254,9 @@ fn a_reader_following_the_spec_finds_the_data() {
         }
     };
     // The archive is the first `archive_len` bytes of the payload (header bytes 32..40), its
-    // root the last 196; the bulk section starts at the next multiple of 16.
+    // root the last 212; the bulk section starts at the next multiple of 16.
     let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
-    let root = archive_len - 196;
+    let root = archive_len - 212;
     let bulk = archive_len.div_ceil(16) * 16;
     // A span at `o` of the bulk section: (first byte in the payload, words).
     let span_at = |o: usize| (bulk + 2 * u32_at(o) as usize, u32_at(o + 4) as usize);
@@ -336,9 +337,9 @@ fn a_reader_following_the_spec_decodes_predictive_positions() {
     // A Vec field at `o`: (first element, length).
     let vec_at = |o: usize| (target(o), u32_at(o + 4) as usize);
     // The archive is the first `archive_len` bytes of the payload (header bytes 32..40), its
-    // root the last 196; the bulk section starts at the next multiple of 16.
+    // root the last 212; the bulk section starts at the next multiple of 16.
     let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
-    let root = archive_len - 196;
+    let root = archive_len - 212;
     let bulk = archive_len.div_ceil(16) * 16;
     // A span at `o` of the bulk section: (first byte in the payload, words).
     let span_at = |o: usize| (bulk + 2 * u32_at(o) as usize, u32_at(o + 4) as usize);
@@ -504,11 +505,25 @@ fn a_reader_following_the_spec_decodes_displacements() {
         .map(|i| (i as i32 * 37 % 23) - 11 + if i == 7 { 9000 } else { 0 })
         .collect();
     let table_weights: Vec<i32> = (0..6).flat_map(|r| [r * 3 - 4, 100 - r]).collect();
-    let (b0, s0) = code_displacements(2, &[0.25, 0.5], 0.125, &modes0, std::slice::from_ref(&table_weights));
+    // Each vertex's modes are predicted from its parent's (vertex 0 from 0).
+    let parents = vec![0u32, 0, 1, 0, 2];
+    let (b0, s0) = code_displacements(
+        2,
+        &[0.25, 0.5],
+        0.125,
+        (&modes0, &parents),
+        std::slice::from_ref(&table_weights),
+    );
     // Basis 1: one mode, a bridge of 3 frames.
     let modes1: Vec<i32> = (0..n3).map(|i| i as i32 - 7).collect();
     let bridge_weights = vec![8, 4, 1];
-    let (b1, s1) = code_displacements(1, &[0.01], 1.0, &modes1, std::slice::from_ref(&bridge_weights));
+    let (b1, s1) = code_displacements(
+        1,
+        &[0.01],
+        1.0,
+        (&modes1, &parents),
+        std::slice::from_ref(&bridge_weights),
+    );
     let space = ParametricSpace {
         name: "s".into(),
         sources: vec![0, 0],
@@ -555,6 +570,7 @@ fn a_reader_following_the_spec_decodes_displacements() {
         spaces: vec![space],
         transitions: vec![transition],
         displacements: vec![b0, b1],
+        mode_parents: parents.clone(),
         ..Default::default()
     });
     let p = &bytes[HEADER_LEN..];
@@ -565,14 +581,19 @@ fn a_reader_following_the_spec_decodes_displacements() {
     let target = |o: usize| (o as i64 + i32_at(o) as i64) as usize;
     let vec_at = |o: usize| (target(o), u32_at(o + 4) as usize);
     // The archive is the first `archive_len` bytes of the payload (header bytes 32..40), its
-    // root the last 196; the bulk section starts at the next multiple of 16.
+    // root the last 212; the bulk section starts at the next multiple of 16.
     let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
-    let root = archive_len - 196;
+    let root = archive_len - 212;
     let bulk = archive_len.div_ceil(16) * 16;
     // A span at `o` of the bulk section: (first byte in the payload, words).
     let span_at = |o: usize| (bulk + 2 * u32_at(o) as usize, u32_at(o + 4) as usize);
     let (bases, count) = vec_at(root + 188);
     assert_eq!(count, 2);
+    // mode_parents: an index list at 196, one byte per vertex here.
+    assert_eq!((p[root + 196], u32_at(root + 196 + 4)), (1, n as u32));
+    let (parent_bytes, _) = vec_at(root + 196 + 8);
+    let parent = |v: usize| p[parent_bytes + v] as usize;
+    assert_eq!((0..n).map(|v| parent(v) as u32).collect::<Vec<_>>(), parents);
     // Decodes basis `b`: (rank, mode steps, mode integers, weight step, weight limit, weight table).
     let basis = |b: usize| {
         let d = bases + 52 * b;
@@ -593,8 +614,9 @@ fn a_reader_following_the_spec_decodes_displacements() {
         let r = spec_residuals(word, &mode_table, rank * n3);
         let mut q = vec![0i32; rank * n3];
         for i in 0..rank * n3 {
-            let predicted = if i >= 3 { q[i - 3] } else { 0 };
-            let l = limits[i / n3];
+            let (j, v, a) = (i / n3, i % n3 / 3, i % 3);
+            let predicted = if v == 0 { 0 } else { q[j * n3 + 3 * parent(v) + a] };
+            let l = limits[j];
             q[i] = predicted.wrapping_add(r[i]).clamp(-l, l);
         }
         (rank, steps, q, f32_at(d + 20), u32_at(d + 24) as i32, weight_table)

@@ -13,7 +13,7 @@ use crate::storage::{Bulk, Stream};
 use crate::SampleError;
 use surfpack_formats::coding::{self, unzigzag, value_of, EXTRA_CHUNK_BITS, RANS_L, SCALE_BITS, STATES};
 use surfpack_formats::rkyv::rend::u16_le;
-use surfpack_formats::{ArchivedClip, ArchivedPositionEncoding, ArchivedPredictivePositions};
+use surfpack_formats::{ArchivedClip, ArchivedIndexList, ArchivedPositionEncoding, ArchivedPredictivePositions};
 
 /// Runs `$body` with `$reader` reading `$stream` (a [`Stream`]), once per kind of stream so each
 /// decoding loop is compiled for its source; a paged stream reports a missing page or a failed
@@ -197,6 +197,7 @@ impl<'s> Scratch<'s> {
         if state[0] != 1 {
             let table: &mut Table = table.first_chunk_mut().expect("sized by displacement_words");
             let bulk = pack.bulk();
+            let parents = &pack.archive().mode_parents;
             let page = &mut *self.page;
             let mut at = 0;
             for b in bases.iter() {
@@ -209,7 +210,7 @@ impl<'s> Scratch<'s> {
                 build_table(b.mode_frequencies.as_slice(), table);
                 let limits = b.mode_limits.as_slice();
                 let stream = bulk.stream(&b.modes, 0..usize::MAX, &mut *page);
-                with_reader!(stream, |r| decode_modes(r, table, n3, limits, out))?;
+                with_reader!(stream, |r| decode_modes(r, table, (n3, parents), limits, out))?;
             }
             let mut at = 0;
             for (basis, stream) in weight_streams(pack) {
@@ -390,20 +391,32 @@ impl Displacements<'_, '_> {
     }
 }
 
-/// The modes' stream: each integer predicted from the one three before (the same axis of the
-/// vertex before), clamped to its mode's limit (docs/FORMAT.md, "Displacement modes").
-fn decode_modes<W: Words>(mut reader: Reader<W>, table: &Table, n3: usize, limits: &[u16_le], out: &mut [i16]) {
-    for i in 0..out.len() {
-        // One stream: the first vertex of a mode is predicted from the last of the mode before.
-        let predicted = match i.checked_sub(coding::MODE_STRIDE) {
-            Some(p) => out[p] as i32,
-            None => 0,
-        };
+/// The modes' stream: each integer predicted from the same mode and axis at the vertex's parent
+/// (0 at vertex 0), clamped to its mode's limit (docs/FORMAT.md, "Displacement modes").
+fn decode_modes<W: Words>(
+    mut reader: Reader<W>,
+    table: &Table,
+    (n3, parents): (usize, &ArchivedIndexList),
+    limits: &[u16_le],
+    out: &mut [i16],
+) {
+    let mut i = 0;
+    for (mode, values) in out.chunks_exact_mut(n3.max(1)).enumerate() {
         let limit = limits
-            .get(i / n3)
+            .get(mode)
             .map_or(0, |l| (l.to_native() as i32).min(coding::MODE_LIMIT));
-        let q = predicted.wrapping_add(unzigzag(reader.value(i % STATES, table)));
-        out[i] = q.clamp(-limit, limit) as i16;
+        for c in 0..values.len() {
+            let v = c / 3;
+            // Validation: parents[v] < v, so the parent's values are decoded.
+            let predicted = if v == 0 {
+                0
+            } else {
+                values[3 * parents.get(v) as usize + c % 3] as i32
+            };
+            let q = predicted.wrapping_add(unzigzag(reader.value(i % STATES, table)));
+            values[c] = q.clamp(-limit, limit) as i16;
+            i += 1;
+        }
     }
 }
 

@@ -3,8 +3,8 @@
 //! the pack share one basis of modes, the leading right singular vectors of the stacked rows
 //! (they are smooth in parameter and phase, so few modes span them), and each row keeps only its
 //! weights. Modes and weights are quantized on uniform grids and coded with the clip codec's
-//! rANS stream, predicted from the vertex before (modes) and the row before (weights)
-//! (`surfpack_formats::coding::strided_values`, `docs/FORMAT.md`).
+//! rANS stream, predicted from an earlier mesh neighbour (modes, [`mode_parents`]) and the row
+//! before (weights) (`surfpack_formats::coding`, `docs/FORMAT.md`).
 //!
 //! Error bound: each block (a table or a bridge) has its own tolerance on the vertex distance;
 //! the rank is the least whose truncation keeps every row within half of it, then the grids are
@@ -12,7 +12,7 @@
 
 use crate::error::{Error, Result};
 use faer::Mat;
-use surfpack_formats::coding::{MAX_MODES, MODE_LIMIT, MODE_STRIDE};
+use surfpack_formats::coding::{MAX_MODES, MODE_LIMIT};
 use surfpack_formats::{write, DisplacementModes};
 
 /// Share of a row's tolerance the rank's truncation may take (the grids take the rest).
@@ -50,8 +50,92 @@ fn vertex_error(a: &[f64], b: &[f32]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Codes `blocks` (rows of `n3` values each) against one shared basis.
+/// One group's displacements quantized: the basis's rank, grids and integer modes, each block's
+/// integer weights and largest decoded error. Entropy coding waits for the pack's mode parents
+/// ([`mode_parents`]), which are chosen on every group's modes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QuantizedBlocks {
+    rank: usize,
+    mode_steps: Vec<f32>,
+    weight_step: f32,
+    /// `rank * n3` integers, mode after mode.
+    modes: Vec<i32>,
+    /// Per block, `rows * rank` integers.
+    weights: Vec<Vec<i32>>,
+    max_errors: Vec<f32>,
+}
+
+impl QuantizedBlocks {
+    /// The entropy-coded basis and weight streams, modes predicted from `parents`.
+    pub fn code(&self, parents: &[u32]) -> CodedBlocks {
+        let (modes, streams) = write::code_displacements(
+            self.rank,
+            &self.mode_steps,
+            self.weight_step,
+            (&self.modes, parents),
+            &self.weights,
+        );
+        CodedBlocks {
+            modes,
+            streams,
+            max_errors: self.max_errors.clone(),
+        }
+    }
+}
+
+/// Codes `blocks` (rows of `n3` values each) against one shared basis, each vertex's modes
+/// predicted from the vertex before (what a caller without a mesh can do).
 pub fn code_blocks(blocks: &[RawBlock], n3: usize) -> Result<CodedBlocks> {
+    Ok(quantize_blocks(blocks, n3)?.code(&write::previous_vertex_parents(n3 / 3)))
+}
+
+/// Per vertex, the earlier mesh neighbour whose mode integers predict its own best over every
+/// group (the sum of `log2(1 + |residual|)`, about the bits they cost); the vertex before for a
+/// vertex with no earlier neighbour, 0 for vertex 0 ([`surfpack_formats::PackContents::mode_parents`]).
+/// Predicting from a neighbour instead of the vertex before cut the demo's modes by a quarter
+/// (order-0 estimate, 2026-12-16: 1.17 MB to 0.88 MB), the Fox's by a fifth.
+pub fn mode_parents(vertex_count: usize, triangles: &[[u32; 3]], groups: &[QuantizedBlocks]) -> Vec<u32> {
+    let n3 = 3 * vertex_count;
+    let mut earlier: Vec<Vec<u32>> = vec![Vec::new(); vertex_count];
+    for t in triangles {
+        for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            let (lo, hi) = (a.min(b), a.max(b));
+            if lo != hi && (hi as usize) < vertex_count {
+                earlier[hi as usize].push(lo);
+            }
+        }
+    }
+    let cost = |v: usize, u: usize| -> f64 {
+        groups
+            .iter()
+            .flat_map(|g| g.modes.chunks_exact(n3.max(1)))
+            .map(|m| {
+                (0..3)
+                    .map(|a| ((m[3 * v + a] as f64 - m[3 * u + a] as f64).abs() + 1.0).log2())
+                    .sum::<f64>()
+            })
+            .sum()
+    };
+    (0..vertex_count)
+        .map(|v| {
+            let mut candidates = std::mem::take(&mut earlier[v]);
+            candidates.sort_unstable();
+            candidates.dedup();
+            match v {
+                0 => 0,
+                _ if candidates.is_empty() => v as u32 - 1,
+                _ => candidates
+                    .into_iter()
+                    .map(|u| (cost(v, u as usize), u))
+                    .min_by(|a, b| a.0.total_cmp(&b.0).then(b.1.cmp(&a.1)))
+                    .map_or(v as u32 - 1, |(_, u)| u),
+            }
+        })
+        .collect()
+}
+
+/// Quantizes `blocks` (rows of `n3` values each) against one shared basis.
+pub fn quantize_blocks(blocks: &[RawBlock], n3: usize) -> Result<QuantizedBlocks> {
     let rows: Vec<(&[f32], f64)> = blocks
         .iter()
         .flat_map(|b| b.rows.iter().map(move |r| (r.as_slice(), b.tolerance as f64)))
@@ -176,25 +260,33 @@ pub fn code_blocks(blocks: &[RawBlock], n3: usize) -> Result<CodedBlocks> {
         max_errors.push(errors[range].iter().copied().fold(0.0, f64::max) as f32);
         at += b.rows.len();
     }
-    let (modes, streams) = write::code_displacements(rank, &mode_steps, weight_step as f32, &qm, &blocks_q);
-    Ok(CodedBlocks {
-        modes,
-        streams,
+    Ok(QuantizedBlocks {
+        rank,
+        mode_steps,
+        weight_step: weight_step as f32,
+        modes: qm,
+        weights: blocks_q,
         max_errors,
     })
 }
 
 /// Decodes a pack's displacement rows as the runtime does: the streams by the reference
-/// decoder, then `sum_j w_j * (weight_step * mode_steps[j]) * m_j` in `f32`. One `Vec` of rows per
-/// stream, `rows[k]` rows each.
-pub fn decode_blocks(modes: &DisplacementModes, streams: &[&[u16]], rows: &[usize], n3: usize) -> Vec<Vec<Vec<f32>>> {
-    use surfpack_formats::coding::{strided_values, SYMBOLS};
+/// decoder (modes predicted from `parents`), then `sum_j w_j * (weight_step * mode_steps[j]) *
+/// m_j` in `f32`. One `Vec` of rows per stream, `rows[k]` rows each.
+pub fn decode_blocks(
+    (modes, parents): (&DisplacementModes, &[u32]),
+    streams: &[&[u16]],
+    rows: &[usize],
+    n3: usize,
+) -> Vec<Vec<Vec<f32>>> {
+    use surfpack_formats::coding::{parented_modes, strided_values, SYMBOLS};
     let rank = modes.rank as usize;
     let mut qm = vec![0i32; rank * n3];
     let symbols = |words: &[u16], table: &[u16], count: usize| -> Vec<i32> { reference_residuals(words, table, count) };
-    strided_values(
+    parented_modes(
         symbols(&modes.modes, &modes.mode_frequencies, rank * n3),
-        MODE_STRIDE,
+        n3,
+        |v| parents[v] as usize,
         |i| modes.mode_limits[i / n3] as i32,
         &mut qm,
     );
@@ -306,7 +398,8 @@ mod tests {
         let coded = code_blocks(&[table.clone(), bridge.clone()], n3).unwrap();
         assert!(coded.modes.rank <= 6, "rank {}", coded.modes.rank);
         let streams: Vec<&[u16]> = coded.streams.iter().map(Vec::as_slice).collect();
-        let decoded = decode_blocks(&coded.modes, &streams, &[40, 11], n3);
+        let parents = write::previous_vertex_parents(n3 / 3);
+        let decoded = decode_blocks((&coded.modes, &parents), &streams, &[40, 11], n3);
         for (b, (d, reported)) in [table, bridge].iter().zip(decoded.iter().zip(&coded.max_errors)) {
             let worst = b
                 .rows
@@ -340,7 +433,8 @@ mod tests {
         let b = RawBlock { rows, tolerance: 1e-3 };
         let coded = code_blocks(std::slice::from_ref(&b), n3).unwrap();
         assert!(coded.modes.rank >= 20, "rank {}", coded.modes.rank);
-        let decoded = decode_blocks(&coded.modes, &[&coded.streams[0]], &[30], n3);
+        let parents = write::previous_vertex_parents(n3 / 3);
+        let decoded = decode_blocks((&coded.modes, &parents), &[&coded.streams[0]], &[30], n3);
         let worst = b
             .rows
             .iter()

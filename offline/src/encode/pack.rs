@@ -28,7 +28,7 @@ pub fn encode_character(character: &Character) -> Result<(Vec<u8>, PackReport)> 
 /// all frames; 0 keeps the lossless u16 grid).
 pub fn encode_character_with(character: &Character, tolerance: f32) -> Result<(Vec<u8>, PackReport)> {
     let clips = quantize_character(character, tolerance)?;
-    encode_pack_contents(character, clips, Vec::new(), Vec::new(), Vec::new())
+    encode_pack_contents(character, clips, Vec::new(), Vec::new(), CodedDisplacements::default())
 }
 
 /// The clips of `character`, quantized, and the largest quantization error.
@@ -90,6 +90,14 @@ pub fn quantize_character(character: &Character, tolerance: f32) -> Result<Quant
     Ok(QuantizedClips { clips, max_error })
 }
 
+/// A pack's displacement bases and the parents their modes are predicted from
+/// ([`surfpack_formats::PackContents::mode_parents`]; empty without bases).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CodedDisplacements {
+    pub bases: Vec<surfpack_formats::DisplacementModes>,
+    pub parents: Vec<u32>,
+}
+
 /// Assembles a pack from `character`'s topology, its quantized clips and the motion sections
 /// (parametric spaces, transitions), and checks that the runtime would accept it.
 pub fn encode_pack_contents(
@@ -97,7 +105,7 @@ pub fn encode_pack_contents(
     clips: QuantizedClips,
     spaces: Vec<ParametricSpace>,
     transitions: Vec<Transition>,
-    displacements: Vec<surfpack_formats::DisplacementModes>,
+    displacements: CodedDisplacements,
 ) -> Result<(Vec<u8>, PackReport)> {
     let n = character.vertex_count;
     let pack = PackContents {
@@ -106,7 +114,8 @@ pub fn encode_pack_contents(
         clips: clips.clips,
         spaces,
         transitions,
-        displacements,
+        displacements: displacements.bases,
+        mode_parents: displacements.parents,
         ..Default::default()
     };
     let bytes = write::encode_pack(&pack);

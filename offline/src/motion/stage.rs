@@ -3,8 +3,8 @@
 //! [`crate::build::pipeline`] when the manifest has `[[space]]` or `[transitions]`.
 
 use crate::character::Character;
-use crate::codec::displacements::{code_blocks, decode_blocks, RawBlock};
-use crate::encode::{encode_pack_contents, quantize_character, PackReport, QuantizedClips};
+use crate::codec::displacements::{decode_blocks, mode_parents, quantize_blocks, RawBlock};
+use crate::encode::{encode_pack_contents, quantize_character, CodedDisplacements, PackReport, QuantizedClips};
 use crate::error::{Context, Error, OrFail, Result};
 use crate::motion::blend::PoissonBlend;
 
@@ -15,7 +15,7 @@ use crate::motion::seamless::{add_bridges, BridgeFrames, BridgeReport, SeamlessS
 use crate::motion::space::{prepare_space, PreparedSpace};
 use crate::motion::spec::{SpaceEntry, TransitionsSection};
 use crate::motion::transitions::{find_transitions, PairReport, TransitionSettings};
-use surfpack_formats::{write, BlendCorrections, DisplacementModes, Motion, ParametricSpace, Transition};
+use surfpack_formats::{write, BlendCorrections, Motion, ParametricSpace, Transition};
 use surfpack_runtime::Pack;
 
 /// What the motion stage built.
@@ -76,12 +76,13 @@ struct CodedBlock {
 /// for all, fills in their weight streams and returns the bases and the coded blocks (tables,
 /// then bridges).
 fn code_displacements(
+    character: &Character,
     spaces: &mut [ParametricSpace],
     transitions: &mut [Transition],
     tables: &[Option<(RawCorrections, f32)>],
     bridges: &[(usize, BridgeFrames)],
-    n3: usize,
-) -> Result<(Vec<DisplacementModes>, Vec<CodedBlock>)> {
+) -> Result<(CodedDisplacements, Vec<CodedBlock>)> {
+    let n3 = 3 * character.vertex_count;
     let mut groups: Vec<Vec<RawBlock>> = Vec::new();
     for (t, tolerance) in tables.iter().flatten() {
         groups.push(vec![RawBlock {
@@ -98,14 +99,24 @@ fn code_displacements(
     } else if !bridges.is_empty() {
         groups.push(bridge_blocks.collect());
     }
+    let quantized = groups
+        .iter()
+        .map(|group| quantize_blocks(group, n3))
+        .collect::<Result<Vec<_>>>()?;
+    // One set of parents for every basis, chosen on all of their modes.
+    let parents = if groups.is_empty() {
+        Vec::new()
+    } else {
+        mode_parents(character.vertex_count, &character.triangles, &quantized)
+    };
     let mut bases = Vec::new();
     let mut blocks = Vec::new();
     let mut streams = Vec::new();
-    for group in &groups {
-        let coded = code_blocks(group, n3)?;
+    for (group, q) in groups.iter().zip(&quantized) {
+        let coded = q.code(&parents);
         let rows: Vec<usize> = group.iter().map(|b| b.rows.len()).collect();
         let views: Vec<&[u16]> = coded.streams.iter().map(Vec::as_slice).collect();
-        let decoded = decode_blocks(&coded.modes, &views, &rows, n3);
+        let decoded = decode_blocks((&coded.modes, &parents), &views, &rows, n3);
         for ((rows, stream), max_error) in decoded.into_iter().zip(&coded.streams).zip(&coded.max_errors) {
             blocks.push(CodedBlock {
                 basis: bases.len(),
@@ -138,7 +149,7 @@ fn code_displacements(
         bridge.basis = block.basis as u32;
         bridge.weights = weights;
     }
-    Ok((bases, blocks))
+    Ok((CodedDisplacements { bases, parents }, blocks))
 }
 
 /// One parametric space of a build.
@@ -166,14 +177,14 @@ fn encode(
     clips: &QuantizedClips,
     spaces: &[ParametricSpace],
     transitions: &[Transition],
-    displacements: &[DisplacementModes],
+    displacements: &CodedDisplacements,
 ) -> Result<(Vec<u8>, PackReport)> {
     encode_pack_contents(
         character,
         clips.clone(),
         spaces.to_vec(),
         transitions.to_vec(),
-        displacements.to_vec(),
+        displacements.clone(),
     )
 }
 
@@ -215,9 +226,8 @@ pub fn encode_motion_sections_at(
     let mut summaries = Vec::new();
     // Tables are coded to a twentieth of their own tolerance, bridges to theirs.
     let diagonal = crate::codec::bounds(character).1;
-    let n3 = character.vertex_count * 3;
     let mut tables: Vec<Option<(RawCorrections, f32)>> = vec![None; spaces.len()];
-    let mut displacements: Vec<DisplacementModes> = Vec::new();
+    let mut displacements = CodedDisplacements::default();
     let mut blenders = Vec::new();
     for (i, (entry, prep)) in space_entries.iter().zip(&prepared).enumerate() {
         let label = format!("[[space]] '{}'", entry.name);
@@ -230,7 +240,7 @@ pub fn encode_motion_sections_at(
             let (table, report) = build_corrections(&pack, i, &blender, tolerance).with_context(|| label.clone())?;
             tables[i] = Some((table, TABLE_CODING_FRACTION * tolerance * diagonal));
             // Later stages play the table as the pack codes it.
-            displacements = code_displacements(&mut spaces, &mut [], &tables, &[], n3)?.0;
+            displacements = code_displacements(character, &mut spaces, &mut [], &tables, &[])?.0;
             blenders.push((i, blender));
             Some(report)
         } else {
@@ -320,7 +330,9 @@ pub fn encode_motion_sections_at(
         progress.finish();
     }
     // The final coding: every table and bridge against one basis.
-    let (bases, coded) = code_displacements(&mut spaces, &mut transitions, &tables, &bridge_frames, n3)?;
+    let (coded_displacements, coded) =
+        code_displacements(character, &mut spaces, &mut transitions, &tables, &bridge_frames)?;
+    let bases = &coded_displacements.bases;
     let mut displacement_summary = None;
     if !bases.is_empty() {
         // The hybrid error re-measured with the tables as coded, against the linear blend.
@@ -332,7 +344,7 @@ pub fn encode_motion_sections_at(
                 s
             })
             .collect();
-        let (bytes, _) = encode(character, &clips, &linear, &[], &Vec::new())?;
+        let (bytes, _) = encode(character, &clips, &linear, &[], &CodedDisplacements::default())?;
         let aligned = open(&bytes)?;
         let linear_pack = Pack::from_bytes(&aligned).map_err(|e| Error::invalid(format!("internal error: {e}")))?;
         let mut blocks = coded.iter();
@@ -362,7 +374,7 @@ pub fn encode_motion_sections_at(
             max_error: coded.iter().map(|b| b.max_error).fold(0.0, f32::max),
         });
     }
-    displacements = bases;
+    displacements = coded_displacements;
     let (bytes, report) = encode(character, &clips, &spaces, &transitions, &displacements)?;
     let summary = MotionSummary {
         spaces: summaries,

@@ -2,7 +2,9 @@
 //! the controller tests.
 #![allow(dead_code)]
 
-use surfpack_formats::write::{aligned_copy, code_displacements, encode_pack, quantize_clip, AlignedBytes};
+use surfpack_formats::write::{
+    aligned_copy, code_displacements, encode_pack, previous_vertex_parents, quantize_clip, AlignedBytes,
+};
 use surfpack_formats::{
     BlendCorrections, Motion, PackContents, ParameterAxis, ParametricSpace, RootKey, Topology, Transition,
 };
@@ -91,7 +93,9 @@ pub fn with_bridges(mut pack: PackContents) -> AlignedBytes {
         .iter()
         .map(|_| (0..BRIDGE_FRAMES).flat_map(bridge_weights).collect())
         .collect();
-    let (basis, streams) = code_displacements(2, &[MODE_STEP; 2], WEIGHT_STEP, &modes, &blocks);
+    let parents = previous_vertex_parents(VERTICES);
+    let (basis, streams) = code_displacements(2, &[MODE_STEP; 2], WEIGHT_STEP, (&modes, &parents), &blocks);
+    pack.mode_parents = parents;
     let index = pack.displacements.len() as u32;
     for (t, weights) in pack.transitions.iter_mut().zip(streams) {
         t.bridge = Some(surfpack_formats::Bridge {
@@ -138,7 +142,8 @@ pub fn pack_contents(with_corrections: bool) -> PackContents {
     let corrections = with_corrections.then(|| {
         let modes: Vec<i32> = (0..VERTICES).flat_map(|_| [1, 0, 0]).collect();
         let weights: Vec<i32> = (0..11).flat_map(|s| [s, s]).collect();
-        let (basis, mut streams) = code_displacements(1, &[0.001], 1.0, &modes, &[weights]);
+        let parents = previous_vertex_parents(VERTICES);
+        let (basis, mut streams) = code_displacements(1, &[0.001], 1.0, (&modes, &parents), &[weights]);
         displacements.push(basis);
         BlendCorrections {
             samples_per_cell: 10,
@@ -193,6 +198,11 @@ pub fn pack_contents(with_corrections: bool) -> PackContents {
         clips,
         spaces: vec![space],
         transitions,
+        mode_parents: if displacements.is_empty() {
+            Vec::new()
+        } else {
+            previous_vertex_parents(VERTICES)
+        },
         displacements,
         ..Default::default()
     }
