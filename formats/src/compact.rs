@@ -115,7 +115,8 @@ impl ArchivedIndexList {
     /// Whether the width is one of 0, 1, 2, 4 and the bytes hold exactly `count` entries of it
     /// (validation checks this before any [`get`](Self::get)).
     pub fn is_well_formed(&self) -> bool {
-        matches!(self.width, 0 | 1 | 2 | 4) && self.bytes.len() as u64 == self.width as u64 * self.count.to_native() as u64
+        matches!(self.width, 0 | 1 | 2 | 4)
+            && self.bytes.len() as u64 == self.width as u64 * self.count.to_native() as u64
     }
 
     /// Entry `i` (below [`len`](Self::len), of a well-formed list).

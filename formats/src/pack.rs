@@ -120,11 +120,9 @@ impl Topology {
     /// The welded triangles, whether stored or given by the render layout.
     pub fn welded_triangles(&self) -> Vec<[u32; 3]> {
         match &self.render {
-            Some(r) if self.triangles.is_empty() => r
-                .triangles
-                .iter()
-                .map(|t| t.map(|c| r.position[c as usize]))
-                .collect(),
+            Some(r) if self.triangles.is_empty() => {
+                r.triangles.iter().map(|t| t.map(|c| r.position[c as usize])).collect()
+            }
             _ => self.triangles.clone(),
         }
     }

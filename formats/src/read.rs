@@ -189,7 +189,11 @@ fn check_displacements(root: &ArchivedPackContents, bulk_words: u64) -> Check {
     if !parents.is_well_formed() {
         return Err(message!("mode parents: the bytes do not hold their entries"));
     }
-    let expected = if bases == 0 { 0 } else { root.topology.vertex_count.to_native() as u64 };
+    let expected = if bases == 0 {
+        0
+    } else {
+        root.topology.vertex_count.to_native() as u64
+    };
     expect_len("mode parents", parents.len(), expected)?;
     if let Some(v) = (0..parents.len()).find(|&v| parents.get(v) as usize >= v.max(1)) {
         return Err(message!(
@@ -539,7 +543,7 @@ fn well_formed(what: &str, list: &crate::ArchivedIndexList, archive_len: u64) ->
             list.len()
         ));
     }
-    if what.ends_with("triangles") && list.len() % 3 != 0 {
+    if what.ends_with("triangles") && !list.len().is_multiple_of(3) {
         return Err(message!("{what}: {} corners are not whole triangles", list.len()));
     }
     Ok(())

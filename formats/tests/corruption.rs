@@ -428,7 +428,10 @@ fn sections_are_checked_against_the_pack() {
     let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
     assert_eq!(
         err.to_string(),
-        format!("inconsistent displacement modes: mode parents has 0 entries, expected {}", n3 / 3)
+        format!(
+            "inconsistent displacement modes: mode parents has 0 entries, expected {}",
+            n3 / 3
+        )
     );
     pack.mode_parents = parents.clone();
     pack.mode_parents[2] = 2;

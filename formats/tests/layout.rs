@@ -33,7 +33,10 @@ fn archived_layout_is_the_documented_one() {
         [0, 4, 20]
     );
     // Index lists and palettes (format 8, docs/FORMAT.md "Compact lists").
-    assert_eq!((size_of::<ArchivedIndexList>(), align_of::<ArchivedIndexList>()), (16, 4));
+    assert_eq!(
+        (size_of::<ArchivedIndexList>(), align_of::<ArchivedIndexList>()),
+        (16, 4)
+    );
     assert_eq!(
         [
             offset_of!(ArchivedIndexList, width),
@@ -43,7 +46,10 @@ fn archived_layout_is_the_documented_one() {
         [0, 4, 8]
     );
     type P = ArchivedPaletteList<2>;
-    assert_eq!((size_of::<P>(), offset_of!(P, values), offset_of!(P, index)), (24, 0, 8));
+    assert_eq!(
+        (size_of::<P>(), offset_of!(P, values), offset_of!(P, index)),
+        (24, 0, 8)
+    );
     type R = ArchivedRenderLayout;
     assert_eq!((size_of::<R>(), align_of::<R>()), (124, 4));
     assert_eq!(
@@ -262,7 +268,7 @@ fn a_reader_following_the_spec_finds_the_data() {
     let span_at = |o: usize| (bulk + 2 * u32_at(o) as usize, u32_at(o + 4) as usize);
     assert_eq!(string_at(root), "a character name longer than eight bytes");
     assert_eq!(u32_at(root + 8), 3); // vertex_count
-    // An index list at `o`: entry `i`.
+                                     // An index list at `o`: entry `i`.
     let index_at = |o: usize, i: usize| match p[o] {
         0 => i as u32,
         1 => p[target(o + 8) + i] as u32,

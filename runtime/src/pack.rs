@@ -118,9 +118,7 @@ impl<'a> Pack<'a> {
     pub fn triangle(&self, i: usize) -> [u32; 3] {
         let t = &self.root.topology;
         match t.render.as_ref() {
-            Some(r) if t.triangles.is_empty() => {
-                [0, 1, 2].map(|c| r.position.get(r.triangles.get(3 * i + c) as usize))
-            }
+            Some(r) if t.triangles.is_empty() => [0, 1, 2].map(|c| r.position.get(r.triangles.get(3 * i + c) as usize)),
             _ => [0, 1, 2].map(|c| t.triangles.get(3 * i + c)),
         }
     }

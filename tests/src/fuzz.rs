@@ -181,8 +181,8 @@ pub fn seed_packs() -> &'static [Vec<u8>] {
     static SEEDS: std::sync::OnceLock<Vec<Vec<u8>>> = std::sync::OnceLock::new();
     SEEDS.get_or_init(|| {
         use surfpack_offline::build::demo;
-        use surfpack_offline::fixtures::tube::Tube;
         use surfpack_offline::encode::encode_character_with;
+        use surfpack_offline::fixtures::tube::Tube;
         use surfpack_offline::motion::stage::encode_motion_sections_at;
         let mut seeds =
             vec![
@@ -372,7 +372,9 @@ fn walk_layout(pack: &Pack) -> Result<u64, String> {
     }
     for (i, t) in render.triangles().enumerate() {
         if let Some(c) = t.iter().find(|&&c| c as usize >= count) {
-            return Err(format!("render triangle {i} of an accepted pack uses render vertex {c} of {count}"));
+            return Err(format!(
+                "render triangle {i} of an accepted pack uses render vertex {c} of {count}"
+            ));
         }
         if t.map(|c| render.position_of(c as usize)) != pack.triangle(i) {
             return Err(format!("render triangle {i} does not show triangle {i}"));
@@ -383,7 +385,9 @@ fn walk_layout(pack: &Pack) -> Result<u64, String> {
         let uv = render.uv(r).unwrap_or([0.0; 2]);
         let color = render.color(r).unwrap_or([1.0; 4]);
         if !uv.iter().all(|c| c.is_finite()) || !color.iter().all(|c| (0.0..=1.0).contains(c)) {
-            return Err(format!("render vertex {r} of an accepted pack: uv {uv:?}, colour {color:?}"));
+            return Err(format!(
+                "render vertex {r} of an accepted pack: uv {uv:?}, colour {color:?}"
+            ));
         }
         uv.iter().chain(&color).for_each(|c| mix(c.to_bits()));
     }
