@@ -170,8 +170,11 @@ impl<'s> Scratch<'s> {
     }
 
     /// Basis `basis` of the pack's displacement modes and every table's and bridge's weights,
-    /// all decoded into the reserved words on first use (once per pack and scratch:
-    /// `sum r * 3n + rows * r` values, [`crate::Pack::scratch_len`]).
+    /// decoded into the reserved words ([`crate::Pack::scratch_len`]): the weights and the
+    /// bases of correction tables on first use (once per pack and scratch), a basis only
+    /// bridges use when a bridge on it first plays, into one of [`BRIDGE_SLOTS`] slots (the
+    /// one used least recently gives way), so the scratch holds two bridges' modes instead of
+    /// every bridge's.
     pub(crate) fn displacements<'p>(
         &mut self,
         pack: &crate::Pack<'p>,
@@ -187,30 +190,26 @@ impl<'s> Scratch<'s> {
             });
         };
         let n3 = pack.vertex_count() * 3;
+        let layout = DisplacementLayout::of(pack);
         let at = self.words.len() - needed;
         let region = &mut self.words[at..];
         let (state, rest) = region.split_at_mut(1);
         let (table, rest) = rest.split_at_mut(TABLE_WORDS);
-        let all_modes: usize = bases.iter().map(|b| mode_words(b, n3)).sum();
-        let (modes, weights) = rest.split_at_mut(all_modes);
+        let (tags, rest) = rest.split_at_mut(2 * BRIDGE_SLOTS);
+        let (weights, rest) = rest.split_at_mut(layout.weights);
+        let (resident, slots) = rest.split_at_mut(layout.resident);
         let weights = as_i32_mut(weights);
+        let table: &mut Table = table.first_chunk_mut().expect("sized by displacement_words");
+        let bulk = pack.bulk();
+        let parents = &pack.archive().mode_parents;
+        let page = &mut *self.page;
         if state[0] != 1 {
-            let table: &mut Table = table.first_chunk_mut().expect("sized by displacement_words");
-            let bulk = pack.bulk();
-            let parents = &pack.archive().mode_parents;
-            let page = &mut *self.page;
+            tags.fill(0);
             let mut at = 0;
-            for b in bases.iter() {
-                let words = &mut modes[at..at + mode_words(b, n3)];
+            for (_, b) in bases.iter().enumerate().filter(|(i, _)| DisplacementLayout::is_resident(pack, *i)) {
+                let words = &mut resident[at..at + mode_words(b, n3)];
                 at += words.len();
-                let len = b.rank.to_native() as usize * n3;
-                // SAFETY: u32 words viewed as twice as many i16 (alignment 4 >= 2, every bit
-                // pattern valid); the borrow is unique.
-                let out: &mut [i16] = unsafe { core::slice::from_raw_parts_mut(words.as_mut_ptr().cast(), len) };
-                build_table(b.mode_frequencies.as_slice(), table);
-                let limits = b.mode_limits.as_slice();
-                let stream = bulk.stream(&b.modes, 0..usize::MAX, &mut *page);
-                with_reader!(stream, |r| decode_modes(r, table, (n3, parents), limits, out))?;
+                decode_basis(bulk, (b, n3, parents), words, table, page)?;
             }
             let mut at = 0;
             for (basis, stream) in weight_streams(pack) {
@@ -226,10 +225,41 @@ impl<'s> Scratch<'s> {
             }
             state[0] = 1;
         }
-        let first: usize = bases[..basis].iter().map(|b| mode_words(b, n3)).sum();
+        let len = mode_words(d, n3);
+        let words: &[u32] = if DisplacementLayout::is_resident(pack, basis) {
+            let first: usize = bases
+                .iter()
+                .enumerate()
+                .take(basis)
+                .filter(|(i, _)| DisplacementLayout::is_resident(pack, *i))
+                .map(|(_, b)| mode_words(b, n3))
+                .sum();
+            &resident[first..first + len]
+        } else {
+            // tags[2 s] = basis + 1 held by slot s (0: empty), tags[2 s + 1] = 1 if it was
+            // used last.
+            let slot_len = layout.slot;
+            let tag = basis as u32 + 1;
+            let s = match (0..BRIDGE_SLOTS).find(|&s| tags[2 * s] == tag) {
+                Some(s) => s,
+                None => {
+                    let s = (0..BRIDGE_SLOTS).find(|&s| tags[2 * s + 1] == 0).unwrap_or(0);
+                    // Empty until decoded, so a failed read decodes again next time.
+                    tags[2 * s] = 0;
+                    let words = &mut slots[s * slot_len..s * slot_len + len];
+                    decode_basis(bulk, (d, n3, parents), words, table, page)?;
+                    tags[2 * s] = tag;
+                    s
+                }
+            };
+            for other in 0..BRIDGE_SLOTS {
+                tags[2 * other + 1] = (other == s) as u32;
+            }
+            &slots[s * slot_len..s * slot_len + len]
+        };
         let rank = d.rank.to_native() as usize;
-        let words = &modes[first..first + mode_words(d, n3)];
-        // SAFETY: as above, shared.
+        // SAFETY: u32 words viewed as twice as many i16 (alignment 4 >= 2, every bit pattern
+        // valid), shared.
         let modes: &[i16] = unsafe { core::slice::from_raw_parts(words.as_ptr().cast(), rank * n3) };
         Ok(Displacements {
             modes,
@@ -337,20 +367,59 @@ pub(crate) fn correction_rows(s: &surfpack_formats::ArchivedParametricSpace) -> 
     ((g0 - 1) * spc + 1) * ((g1 - 1) * spc + 1) * c.phase_keys.to_native() as usize
 }
 
-/// Words of scratch the pack's displacements take: a state word, a decoding table, each
-/// basis's modes as `i16` and every weight as `i32` (0 without displacements).
-/// Counted once at open ([`crate::Pack::displacement_words`]).
+/// Bridge bases (those no correction table uses) decoded at once: a controller frame plays at
+/// most two bridges (the one it transitions on and the one of the motion it leaves).
+pub const BRIDGE_SLOTS: usize = 2;
+
+/// Where a pack's displacements lie in the reserved scratch words: after a state word, a
+/// decoding table and the slots' tags, every weight (`i32`), then the bases correction tables
+/// use (`i16` modes, decoded together), then [`BRIDGE_SLOTS`] slots of `slot` words for the
+/// other bases.
+struct DisplacementLayout {
+    weights: usize,
+    resident: usize,
+    slot: usize,
+}
+
+impl DisplacementLayout {
+    fn of(pack: &crate::Pack<'_>) -> Self {
+        let bases = &pack.archive().displacements;
+        let n3 = pack.vertex_count() * 3;
+        let weights = weight_streams(pack)
+            .map(|(basis, s)| s.rows * bases.get(basis).map_or(0, |b| b.rank.to_native() as usize))
+            .sum();
+        let (mut resident, mut slot) = (0, 0);
+        for (i, b) in bases.iter().enumerate() {
+            if Self::is_resident(pack, i) {
+                resident += mode_words(b, n3);
+            } else {
+                slot = slot.max(mode_words(b, n3));
+            }
+        }
+        DisplacementLayout { weights, resident, slot }
+    }
+
+    /// Whether basis `basis` is decoded with the weights: a correction table uses it.
+    fn is_resident(pack: &crate::Pack<'_>, basis: usize) -> bool {
+        pack.archive()
+            .spaces
+            .iter()
+            .filter_map(|s| s.corrections.as_ref())
+            .any(|c| c.basis.to_native() as usize == basis)
+    }
+
+    fn words(&self) -> usize {
+        1 + TABLE_WORDS + 2 * BRIDGE_SLOTS + self.weights + self.resident + BRIDGE_SLOTS * self.slot
+    }
+}
+
+/// Words of scratch the pack's displacements take ([`DisplacementLayout`]; 0 without
+/// displacements). Counted once at open ([`crate::Pack::displacement_words`]).
 pub(crate) fn displacement_words(pack: &crate::Pack<'_>) -> usize {
-    let bases = &pack.archive().displacements;
-    if bases.is_empty() {
+    if pack.archive().displacements.is_empty() {
         return 0;
     }
-    let n3 = pack.vertex_count() * 3;
-    let modes: usize = bases.iter().map(|b| mode_words(b, n3)).sum();
-    let weights: usize = weight_streams(pack)
-        .map(|(basis, s)| s.rows * bases.get(basis).map_or(0, |b| b.rank.to_native() as usize))
-        .sum();
-    1 + TABLE_WORDS + modes + weights
+    DisplacementLayout::of(pack).words()
 }
 
 /// A pack's decoded displacement modes and weights (in caller scratch).
@@ -389,6 +458,24 @@ impl Displacements<'_, '_> {
     pub(crate) fn rank(&self) -> usize {
         self.rank
     }
+}
+
+/// Decodes basis `b`'s modes (`rank * n3` integers) into `words` as `i16`.
+fn decode_basis(
+    bulk: Bulk<'_>,
+    (b, n3, parents): (&surfpack_formats::ArchivedDisplacementModes, usize, &ArchivedIndexList),
+    words: &mut [u32],
+    table: &mut Table,
+    page: &mut [u16],
+) -> Result<(), SampleError> {
+    let len = b.rank.to_native() as usize * n3;
+    // SAFETY: u32 words viewed as twice as many i16 (alignment 4 >= 2, every bit pattern
+    // valid); the borrow is unique.
+    let out: &mut [i16] = unsafe { core::slice::from_raw_parts_mut(words.as_mut_ptr().cast(), len) };
+    build_table(b.mode_frequencies.as_slice(), table);
+    let limits = b.mode_limits.as_slice();
+    let stream = bulk.stream(&b.modes, 0..usize::MAX, page);
+    with_reader!(stream, |r| decode_modes(r, table, (n3, parents), limits, out))
 }
 
 /// The modes' stream: each integer predicted from the same mode and axis at the vertex's parent

@@ -363,3 +363,59 @@ fn the_graph_motions_are_those_transitions_join() {
         pack.motions().collect::<Vec<_>>()
     );
 }
+
+/// A bridge basis decodes when a bridge on it first plays, into one of two slots (the table's
+/// basis stays decoded): the scratch does not grow with the number of bridge bases, and frames
+/// played through one scratch across many transitions are the frames of a fresh scratch each
+/// frame (which decodes everything anew).
+#[test]
+fn bridge_bases_share_two_slots_and_play_the_same_frames_as_a_fresh_scratch() {
+    let bytes = with_bridge_bases(pack_contents(true));
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    assert_eq!(pack.archive().displacements.len(), 1 + pack.transition_count());
+    assert!(pack.transition_count() >= 3, "more bridge bases than slots");
+    // Fewer transitions keep the scratch's size: two slots of the largest bridge basis.
+    let mut fewer = pack_contents(true);
+    fewer.transitions.truncate(2);
+    let fewer_bytes = with_bridge_bases(fewer);
+    let fewer = Pack::from_bytes(&fewer_bytes).unwrap();
+    let weights = |p: &Pack| (p.transition_count() * BRIDGE_FRAMES * 2) as isize;
+    assert_eq!(
+        pack.scratch_len() as isize - weights(&pack),
+        fewer.scratch_len() as isize - weights(&fewer),
+        "scratch beyond the weights"
+    );
+
+    let jump = pack.find_motion("jump").unwrap();
+    let mut kept = ScratchBuffer::for_pack(&pack);
+    let mut a = Controller::new(&pack, Motion::Space(0), ControllerConfig::default()).unwrap();
+    let mut b = Controller::new(&pack, Motion::Space(0), ControllerConfig::default()).unwrap();
+    let (mut pa, mut pb, mut blend) = (
+        vec![[0.0f32; 3]; VERTICES],
+        vec![[0.0f32; 3]; VERTICES],
+        vec![[0.0f32; 3]; VERTICES],
+    );
+    let mut started = std::collections::BTreeSet::new();
+    for frame in 0..900 {
+        if frame % 150 == 10 {
+            let to = if frame % 300 == 10 { jump } else { Motion::Space(0) };
+            a.request(&pack, to);
+            b.request(&pack, to);
+        }
+        for c in [&mut a, &mut b] {
+            c.set_parameter([1.2 + (frame % 97) as f32 * 0.02, 0.0]);
+            c.advance(&pack, DT);
+        }
+        while let Some(e) = a.poll_event() {
+            if let Event::Started { transition, .. } = e {
+                started.insert(transition);
+            }
+        }
+        a.sample(&pack, &mut pa, &mut blend, &mut kept.get()).unwrap();
+        b.sample(&pack, &mut pb, &mut blend, &mut ScratchBuffer::for_pack(&pack).get())
+            .unwrap();
+        let bits = |p: &[[f32; 3]]| p.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&pa), bits(&pb), "frame {frame}");
+    }
+    assert!(started.len() >= 3, "bridges played: {started:?}");
+}

@@ -109,6 +109,35 @@ pub fn with_bridges(mut pack: PackContents) -> AlignedBytes {
     aligned_copy(&encode_pack(&pack))
 }
 
+/// The pack with a bridge on every transition, each on a basis of its own of two modes: bridge
+/// `t`'s are [`bridge_displacement`]'s scaled by `t + 1`, so they differ and stay on the grid.
+pub fn with_bridge_bases(mut pack: PackContents) -> AlignedBytes {
+    let parents = previous_vertex_parents(VERTICES);
+    let weights: Vec<i32> = (0..BRIDGE_FRAMES).flat_map(bridge_weights).collect();
+    for t in 0..pack.transitions.len() {
+        let scale = t as i32 + 1;
+        let modes: Vec<i32> = (0..2)
+            .flat_map(|j| (0..VERTICES).flat_map(move |v| bridge_modes(v)[j].map(|m| m * scale)))
+            .collect();
+        let (basis, streams) = code_displacements(
+            2,
+            &[MODE_STEP; 2],
+            WEIGHT_STEP,
+            (&modes, &parents),
+            std::slice::from_ref(&weights),
+        );
+        pack.transitions[t].bridge = Some(surfpack_formats::Bridge {
+            fps: FPS,
+            frame_count: BRIDGE_FRAMES as u32,
+            basis: pack.displacements.len() as u32,
+            weights: streams[0].clone(),
+        });
+        pack.displacements.push(basis);
+    }
+    pack.mode_parents = parents;
+    aligned_copy(&encode_pack(&pack))
+}
+
 pub fn pack_contents(with_corrections: bool) -> PackContents {
     let mut clips = Vec::new();
     for (name, speed, looping) in [("walk", WALK, true), ("run", RUN, true), ("jump", 0.0, false)] {
