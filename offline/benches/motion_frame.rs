@@ -11,7 +11,7 @@
 //! f32 output buffers written (12 bytes per vertex each). A seamless transition also reads its
 //! bridge's displacement modes (6 bytes per vertex each).
 
-use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use std::hint::black_box;
 use std::path::Path;
 use surfpack_formats::write::aligned_copy;
@@ -132,15 +132,80 @@ fn frame(c: &mut Criterion) {
                 .unwrap()
         })
     });
+    // The first frame on a bridge whose basis is not in the scratch's two bridge slots (they
+    // hold two other bridges' bases): its modes decode first.
+    let basis_of = |t: usize| {
+        seamless
+            .transition(t)
+            .unwrap()
+            .bridge
+            .as_ref()
+            .unwrap()
+            .basis
+            .to_native()
+    };
+    let mut others = Vec::new();
+    for frames in (30..300).step_by(7) {
+        let (c, t) = mid_transition_after(&seamless, frames);
+        if basis_of(t) != basis_of(transition) && others.iter().all(|(_, o)| basis_of(*o) != basis_of(t)) {
+            others.push((c, t));
+        }
+        if others.len() == 2 {
+            break;
+        }
+    }
+    if others.len() == 2 {
+        // After a frame of another transition through the same scratch (its frames fill the
+        // clip caches, so both cases decode the sources from their key frames), the target's
+        // basis out of the slots ([target, o0, o1]: o1 evicts it) or in one ([o0, target, o1]):
+        // the difference is decoding the basis.
+        let mut warmed = |order: [usize; 3]| {
+            let mut warm = surfpack_runtime::ScratchBuffer::for_pack(&seamless);
+            for k in order {
+                let c = if k == 2 { &controller } else { &others[k].0 };
+                c.sample(&seamless, &mut out, &mut scratch, &mut warm.get()).unwrap();
+            }
+            warm
+        };
+        for (label, warm) in [
+            (
+                "first frame after another transition's, its basis decoded into a slot",
+                warmed([2, 0, 1]),
+            ),
+            (
+                "first frame after another transition's, its basis already in a slot",
+                warmed([0, 2, 1]),
+            ),
+        ] {
+            group.bench_function(label, |b| {
+                b.iter_batched(
+                    || warm.clone(),
+                    |mut decode| {
+                        controller
+                            .sample(&seamless, black_box(&mut out), &mut scratch, &mut decode.get())
+                            .unwrap()
+                    },
+                    BatchSize::LargeInput,
+                )
+            });
+        }
+    } else {
+        println!("fewer than three bridge bases: the first-frame case is not measured");
+    }
     group.finish();
 }
 
 /// A controller in the middle of a transition from the space (between lattice samples and
 /// between phase keys) into the jump.
 fn mid_transition(pack: &Pack<'_>) -> (Controller, usize) {
+    mid_transition_after(pack, 90)
+}
+
+/// [`mid_transition`], requested after `frames` frames in the space.
+fn mid_transition_after(pack: &Pack<'_>, frames: usize) -> (Controller, usize) {
     let mut controller = Controller::new(pack, Motion::Space(0), ControllerConfig::default()).unwrap();
     controller.set_parameter([2.17, 0.0]);
-    for _ in 0..90 {
+    for _ in 0..frames {
         controller.advance(pack, 1.0 / 60.0);
     }
     controller.request(pack, Motion::Clip(2));

@@ -206,7 +206,11 @@ impl<'s> Scratch<'s> {
         if state[0] != 1 {
             tags.fill(0);
             let mut at = 0;
-            for (_, b) in bases.iter().enumerate().filter(|(i, _)| DisplacementLayout::is_resident(pack, *i)) {
+            for (_, b) in bases
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| DisplacementLayout::is_resident(pack, *i))
+            {
                 let words = &mut resident[at..at + mode_words(b, n3)];
                 at += words.len();
                 decode_basis(bulk, (b, n3, parents), words, table, page)?;
@@ -396,7 +400,11 @@ impl DisplacementLayout {
                 slot = slot.max(mode_words(b, n3));
             }
         }
-        DisplacementLayout { weights, resident, slot }
+        DisplacementLayout {
+            weights,
+            resident,
+            slot,
+        }
     }
 
     /// Whether basis `basis` is decoded with the weights: a correction table uses it.
