@@ -150,9 +150,9 @@ impl<'a> Pack<'a> {
     }
 
     /// `u32` words of [`Scratch`] to sample any motion of this pack, transitions included
-    /// ([`MAX_SOURCES`] sources at once, and the displacement modes and weights of its
-    /// correction tables and bridges); 0 when every clip is on the plain u16 grid and there
-    /// are no tables or bridges.
+    /// ([`MAX_SOURCES`] sources at once, the displacement modes of its correction tables, every
+    /// weight, and two slots for bridge bases, which decode when a bridge on them first plays);
+    /// 0 when every clip is on the plain u16 grid and there are no tables or bridges.
     pub fn scratch_len(&self) -> usize {
         let coded = self
             .root

@@ -59,7 +59,8 @@ pub const BRIDGE_CODING_FRACTION: f32 = 1.0;
 /// motion_frame`, 10,000 vertices, 2026-12-16). Sizes (`surfpack demo`, `surfpack build
 /// examples/fox_motion.toml`, `surfpack inspect`): shared, the demo is 2,271,930 bytes with
 /// 5.05 MB of scratch and up to 10.4 MB of decoded modes read per frame (84 modes), the Fox
-/// 224 KB; one basis per bridge (2 to 9 modes each): 2,573,350 bytes, 7.14 MB of scratch,
+/// 224 KB; one basis per bridge (2 to 9 modes each): 2,573,350 bytes, 7.14 MB of scratch (2.76 MB
+/// since bridge bases decode into two slots when they first play, format 8),
 /// 2.2 MB read per frame, and 280,562 bytes.
 pub const BRIDGES_SHARE_A_BASIS: bool = false;
 
