@@ -57,7 +57,10 @@ impl IndexList {
             0x100..=0xffff => 2,
             _ => 4,
         };
-        let bytes = values.iter().flat_map(|v| v.to_le_bytes()[..width].to_vec()).collect();
+        let mut bytes = Vec::with_capacity(values.len() * width);
+        for v in values {
+            bytes.extend_from_slice(&v.to_le_bytes()[..width]);
+        }
         IndexList {
             width: width as u8,
             count,
