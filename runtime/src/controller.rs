@@ -589,7 +589,7 @@ fn step_bridge(pack: &Pack<'_>, bridge: Option<ActiveBridge>, dt: f32) -> Option
 
 /// Adds a bridge's displacement at its current time to root-relative positions `out`,
 /// interpolating linearly between its frames (and into zero after the last). Its weights and
-/// the pack's displacement modes decode into `decode` on first use.
+/// its basis's modes decode into `decode` on first use (the basis into one of two bridge slots).
 fn add_bridge(
     pack: &Pack<'_>,
     bridge: Option<ActiveBridge>,
