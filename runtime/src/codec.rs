@@ -190,7 +190,7 @@ impl<'s> Scratch<'s> {
             });
         };
         let n3 = pack.vertex_count() * 3;
-        let layout = DisplacementLayout::of(pack);
+        let layout = pack.displacements();
         let at = self.words.len() - needed;
         let region = &mut self.words[at..];
         let (state, rest) = region.split_at_mut(1);
@@ -205,15 +205,11 @@ impl<'s> Scratch<'s> {
         let page = &mut *self.page;
         if state[0] != 1 {
             tags.fill(0);
-            let mut at = 0;
-            for (_, b) in bases
-                .iter()
-                .enumerate()
-                .filter(|(i, _)| DisplacementLayout::is_resident(pack, *i))
-            {
-                let words = &mut resident[at..at + mode_words(b, n3)];
-                at += words.len();
-                decode_basis(bulk, (b, n3, parents), words, table, page)?;
+            for (b, &first) in bases.iter().zip(&layout.resident_at) {
+                if first != NOT_RESIDENT {
+                    let words = &mut resident[first..first + mode_words(b, n3)];
+                    decode_basis(bulk, (b, n3, parents), words, table, page)?;
+                }
             }
             let mut at = 0;
             for (basis, stream) in weight_streams(pack) {
@@ -230,14 +226,8 @@ impl<'s> Scratch<'s> {
             state[0] = 1;
         }
         let len = mode_words(d, n3);
-        let words: &[u32] = if DisplacementLayout::is_resident(pack, basis) {
-            let first: usize = bases
-                .iter()
-                .enumerate()
-                .take(basis)
-                .filter(|(i, _)| DisplacementLayout::is_resident(pack, *i))
-                .map(|(_, b)| mode_words(b, n3))
-                .sum();
+        let first = layout.resident_at.get(basis).copied().unwrap_or(NOT_RESIDENT);
+        let words: &[u32] = if first != NOT_RESIDENT {
             &resident[first..first + len]
         } else {
             // tags[2 s] = basis + 1 held by slot s (0: empty), tags[2 s + 1] = 1 if it was
@@ -375,59 +365,77 @@ pub(crate) fn correction_rows(s: &surfpack_formats::ArchivedParametricSpace) -> 
 /// most two bridges (the one it transitions on and the one of the motion it leaves).
 pub const BRIDGE_SLOTS: usize = 2;
 
+/// Most displacement bases whose place in scratch a pack keeps (a basis beyond these decodes
+/// into the bridge slots, whoever uses it). Bounds [`DisplacementLayout`] without an allocator.
+pub const MAX_RESIDENT_BASES: usize = 64;
+
+/// [`DisplacementLayout::resident_at`] of a basis that decodes into a bridge slot.
+const NOT_RESIDENT: usize = usize::MAX;
+
 /// Where a pack's displacements lie in the reserved scratch words: after a state word, a
 /// decoding table and the slots' tags, every weight (`i32`), then the bases correction tables
 /// use (`i16` modes, decoded together), then [`BRIDGE_SLOTS`] slots of `slot` words for the
-/// other bases.
-struct DisplacementLayout {
+/// other bases. Laid out once at open ([`crate::Pack`]).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct DisplacementLayout {
     weights: usize,
     resident: usize,
     slot: usize,
+    /// Per basis (the first [`MAX_RESIDENT_BASES`]), its first word in the resident part, or
+    /// [`NOT_RESIDENT`].
+    resident_at: [usize; MAX_RESIDENT_BASES],
+    any: bool,
+}
+
+impl Default for DisplacementLayout {
+    fn default() -> Self {
+        DisplacementLayout {
+            weights: 0,
+            resident: 0,
+            slot: 0,
+            resident_at: [NOT_RESIDENT; MAX_RESIDENT_BASES],
+            any: false,
+        }
+    }
 }
 
 impl DisplacementLayout {
-    fn of(pack: &crate::Pack<'_>) -> Self {
-        let bases = &pack.archive().displacements;
+    pub(crate) fn of(pack: &crate::Pack<'_>) -> Self {
+        let root = pack.archive();
+        let bases = &root.displacements;
         let n3 = pack.vertex_count() * 3;
-        let weights = weight_streams(pack)
-            .map(|(basis, s)| s.rows * bases.get(basis).map_or(0, |b| b.rank.to_native() as usize))
-            .sum();
-        let (mut resident, mut slot) = (0, 0);
+        let mut layout = DisplacementLayout {
+            weights: weight_streams(pack)
+                .map(|(basis, s)| s.rows * bases.get(basis).map_or(0, |b| b.rank.to_native() as usize))
+                .sum(),
+            any: !bases.is_empty(),
+            ..Default::default()
+        };
         for (i, b) in bases.iter().enumerate() {
-            if Self::is_resident(pack, i) {
-                resident += mode_words(b, n3);
-            } else {
-                slot = slot.max(mode_words(b, n3));
+            // Resident: a correction table uses it (tables play on every frame of their space).
+            let table = root
+                .spaces
+                .iter()
+                .filter_map(|s| s.corrections.as_ref())
+                .any(|c| c.basis.to_native() as usize == i);
+            match layout.resident_at.get_mut(i) {
+                Some(at) if table => {
+                    *at = layout.resident;
+                    layout.resident += mode_words(b, n3);
+                }
+                _ => layout.slot = layout.slot.max(mode_words(b, n3)),
             }
         }
-        DisplacementLayout {
-            weights,
-            resident,
-            slot,
+        layout
+    }
+
+    /// Words of scratch the pack's displacements take (0 without displacements).
+    pub(crate) fn words(&self) -> usize {
+        match self.any {
+            true => 1 + TABLE_WORDS + 2 * BRIDGE_SLOTS + self.weights + self.resident + BRIDGE_SLOTS * self.slot,
+            false => 0,
         }
     }
-
-    /// Whether basis `basis` is decoded with the weights: a correction table uses it.
-    fn is_resident(pack: &crate::Pack<'_>, basis: usize) -> bool {
-        pack.archive()
-            .spaces
-            .iter()
-            .filter_map(|s| s.corrections.as_ref())
-            .any(|c| c.basis.to_native() as usize == basis)
-    }
-
-    fn words(&self) -> usize {
-        1 + TABLE_WORDS + 2 * BRIDGE_SLOTS + self.weights + self.resident + BRIDGE_SLOTS * self.slot
-    }
-}
-
-/// Words of scratch the pack's displacements take ([`DisplacementLayout`]; 0 without
-/// displacements). Counted once at open ([`crate::Pack::displacement_words`]).
-pub(crate) fn displacement_words(pack: &crate::Pack<'_>) -> usize {
-    if pack.archive().displacements.is_empty() {
-        return 0;
-    }
-    DisplacementLayout::of(pack).words()
 }
 
 /// A pack's decoded displacement modes and weights (in caller scratch).

@@ -19,9 +19,10 @@ pub struct Pack<'a> {
     index_len: usize,
     /// The header's payload checksum (with the root's address it tells packs apart).
     checksum: u64,
-    /// Scratch words the decoded displacement modes and weights take (counted once at open:
-    /// every coded sample needs it, and counting walks every table and bridge).
-    displacement_words: usize,
+    /// Where the decoded displacement modes and weights lie in scratch (laid out once at open:
+    /// every frame that applies a table or bridge needs it, and laying out walks every table
+    /// and bridge).
+    displacements: crate::codec::DisplacementLayout,
 }
 
 impl<'a> Pack<'a> {
@@ -59,9 +60,9 @@ impl<'a> Pack<'a> {
             byte_len,
             index_len,
             checksum,
-            displacement_words: 0,
+            displacements: Default::default(),
         };
-        pack.displacement_words = crate::codec::displacement_words(&pack);
+        pack.displacements = crate::codec::DisplacementLayout::of(&pack);
         pack
     }
 
@@ -80,9 +81,14 @@ impl<'a> Pack<'a> {
         self.index_len
     }
 
+    /// Where the decoded displacement modes and weights lie in scratch.
+    pub(crate) fn displacements(&self) -> &crate::codec::DisplacementLayout {
+        &self.displacements
+    }
+
     /// Scratch words of the decoded displacement modes and weights ([`Pack::scratch_len`]).
     pub(crate) fn displacement_words(&self) -> usize {
-        self.displacement_words
+        self.displacements.words()
     }
 
     /// The archived root, for tools that need every field.
@@ -159,7 +165,7 @@ impl<'a> Pack<'a> {
             .clips
             .iter()
             .any(|c| matches!(c.positions, ArchivedPositionEncoding::Predictive(_)));
-        let displacements = self.displacement_words;
+        let displacements = self.displacement_words();
         match (coded, displacements) {
             (true, d) => scratch_words(self.vertex_count(), MAX_SOURCES) + d,
             (false, 0) => 0,
