@@ -204,18 +204,14 @@ impl Indices for Vec<[u32; 3]> {
 #[cfg(not(feature = "alloc"))]
 impl<T> Indices for Vec<T> {}
 
+// The resolver keeps the list serialization built, so resolving needs no second pass (and
+// without `alloc`, where nothing serializes, the list and so the resolver cannot exist).
 impl<F: Indices> ArchiveWith<F> for Compact {
     type Archived = ArchivedIndexList;
-    type Resolver = IndexListResolver;
+    type Resolver = (IndexList, IndexListResolver);
 
-    #[cfg(feature = "alloc")]
-    fn resolve_with(field: &F, resolver: Self::Resolver, out: Place<ArchivedIndexList>) {
-        IndexList::new(&field.flat()).resolve(resolver, out);
-    }
-
-    #[cfg(not(feature = "alloc"))]
-    fn resolve_with(_: &F, _: Self::Resolver, _: Place<ArchivedIndexList>) {
-        unreachable!("without alloc nothing is serialized")
+    fn resolve_with(_: &F, (list, resolver): Self::Resolver, out: Place<ArchivedIndexList>) {
+        list.resolve(resolver, out);
     }
 }
 
@@ -226,7 +222,9 @@ where
     IndexList: rkyv::Serialize<S>,
 {
     fn serialize_with(field: &F, serializer: &mut S) -> Result<Self::Resolver, S::Error> {
-        rkyv::Serialize::serialize(&IndexList::new(&field.flat()), serializer)
+        let list = IndexList::new(&field.flat());
+        let resolver = rkyv::Serialize::serialize(&list, serializer)?;
+        Ok((list, resolver))
     }
 }
 
@@ -253,16 +251,10 @@ where
 
 impl<const N: usize> ArchiveWith<Vec<[f32; N]>> for Paletted {
     type Archived = ArchivedPaletteList<N>;
-    type Resolver = <PaletteList<N> as Archive>::Resolver;
+    type Resolver = (PaletteList<N>, <PaletteList<N> as Archive>::Resolver);
 
-    #[cfg(feature = "alloc")]
-    fn resolve_with(field: &Vec<[f32; N]>, resolver: Self::Resolver, out: Place<ArchivedPaletteList<N>>) {
-        PaletteList::new(field).resolve(resolver, out);
-    }
-
-    #[cfg(not(feature = "alloc"))]
-    fn resolve_with(_: &Vec<[f32; N]>, _: Self::Resolver, _: Place<ArchivedPaletteList<N>>) {
-        unreachable!("without alloc nothing is serialized")
+    fn resolve_with(_: &Vec<[f32; N]>, (list, resolver): Self::Resolver, out: Place<ArchivedPaletteList<N>>) {
+        list.resolve(resolver, out);
     }
 }
 
@@ -273,7 +265,9 @@ where
     PaletteList<N>: rkyv::Serialize<S>,
 {
     fn serialize_with(field: &Vec<[f32; N]>, serializer: &mut S) -> Result<Self::Resolver, S::Error> {
-        rkyv::Serialize::serialize(&PaletteList::new(field), serializer)
+        let list = PaletteList::new(field);
+        let resolver = rkyv::Serialize::serialize(&list, serializer)?;
+        Ok((list, resolver))
     }
 }
 

@@ -129,7 +129,7 @@ fn check_semantics(root: &ArchivedPackContents, archive_len: u64, bulk_words: u6
     for (i, t) in root.transitions.iter().enumerate() {
         check_transition(root, t, bulk_words).map_err(|r| section("transition", i, "", r))?;
     }
-    check_displacements(root, bulk_words).map_err(|reason| PackError::InconsistentSection {
+    check_displacements(root, archive_len, bulk_words).map_err(|reason| PackError::InconsistentSection {
         section: message!("displacement modes"),
         reason,
     })?;
@@ -157,7 +157,7 @@ fn correction_rows(s: &crate::pack::ArchivedParametricSpace) -> u64 {
 /// to `weight_limit`, so a row displaces a coordinate by at most `sum_j mode_steps[j] *
 /// mode_limits[j] * weight_limit * weight_step`, and corrections and bridge frames are convex
 /// mixes of rows. The weights all decode into scratch: at most `MAX_WEIGHTS` of them.
-fn check_displacements(root: &ArchivedPackContents, bulk_words: u64) -> Check {
+fn check_displacements(root: &ArchivedPackContents, archive_len: u64, bulk_words: u64) -> Check {
     let bases = root.displacements.len();
     let users = root
         .spaces
@@ -186,9 +186,7 @@ fn check_displacements(root: &ArchivedPackContents, bulk_words: u64) -> Check {
         return Err(message!("{weights} weights to decode, more than {MAX_WEIGHTS}"));
     }
     let parents = &root.mode_parents;
-    if !parents.is_well_formed() {
-        return Err(message!("mode parents: the bytes do not hold their entries"));
-    }
+    well_formed("mode parents", parents, archive_len)?;
     let expected = if bases == 0 {
         0
     } else {
@@ -494,14 +492,11 @@ fn check_topology(t: &ArchivedTopology, archive_len: u64) -> Check {
     if n == 0 {
         return Err(message!("vertex count is 0"));
     }
-    let well_formed = |what: &str, list: &crate::ArchivedIndexList| well_formed(what, list, archive_len);
-    well_formed("triangles", &t.triangles)?;
-    // The welded triangles are stored, or given by the render layout's.
+    triangle_list("triangles", &t.triangles, archive_len)?;
+    // The welded triangles are stored, or given by the render layout's (checked in
+    // check_render).
     let corners = match t.render.as_ref() {
-        Some(r) if t.triangles.is_empty() => {
-            well_formed("render layout: render triangles", &r.triangles)?;
-            r.triangles.len() as u64
-        }
+        Some(r) if t.triangles.is_empty() => r.triangles.len() as u64,
         _ => t.triangles.len() as u64,
     };
     // Every vertex can be a corner of a triangle, so the file's own bytes bound what a reader
@@ -525,9 +520,18 @@ fn check_topology(t: &ArchivedTopology, archive_len: u64) -> Check {
     Ok(())
 }
 
-/// An index list's width and length are consistent, it holds whole triangles when it is a
-/// triangle list, and one stored in no bytes (entry `i` is `i`) has no more entries than the
-/// archive has bytes, so that what a reader allocates per entry stays bounded by the file.
+/// [`well_formed`], and the list holds whole triangles.
+fn triangle_list(what: &str, list: &crate::ArchivedIndexList, archive_len: u64) -> Check {
+    well_formed(what, list, archive_len)?;
+    if !list.len().is_multiple_of(3) {
+        return Err(message!("{what}: {} corners are not whole triangles", list.len()));
+    }
+    Ok(())
+}
+
+/// An index list's width and length are consistent, and one stored in no bytes (entry `i` is
+/// `i`) has no more entries than the archive has bytes, so that what a reader allocates per
+/// entry stays bounded by the file.
 fn well_formed(what: &str, list: &crate::ArchivedIndexList, archive_len: u64) -> Check {
     if !list.is_well_formed() {
         return Err(message!(
@@ -542,9 +546,6 @@ fn well_formed(what: &str, list: &crate::ArchivedIndexList, archive_len: u64) ->
             "{what}: {} entries stored in no bytes, more than the archive's {archive_len} bytes",
             list.len()
         ));
-    }
-    if what.ends_with("triangles") && !list.len().is_multiple_of(3) {
-        return Err(message!("{what}: {} corners are not whole triangles", list.len()));
     }
     Ok(())
 }
@@ -572,9 +573,8 @@ fn check_palette<const N: usize>(
 /// reads is bounded (colours in `0..=1`).
 fn check_render(t: &ArchivedTopology, r: &ArchivedRenderLayout, corners: u64, archive_len: u64) -> Check {
     let n = t.vertex_count.to_native();
-    let well_formed = |what: &str, list: &crate::ArchivedIndexList| well_formed(what, list, archive_len);
-    well_formed("render layout: position map", &r.position)?;
-    well_formed("render layout: render triangles", &r.triangles)?;
+    well_formed("render layout: position map", &r.position, archive_len)?;
+    triangle_list("render layout: render triangles", &r.triangles, archive_len)?;
     let count = r.position.len() as u64;
     if let Some(i) = r.position.iter().position(|v| v >= n) {
         return Err(message!(
@@ -768,7 +768,7 @@ mod tests {
         let check = |list: IndexList, archive_len: u64| {
             let bytes = archived(&list);
             let a = rkyv::access::<crate::ArchivedIndexList, rkyv::rancor::Error>(&bytes).unwrap();
-            well_formed("triangles", a, archive_len).map_err(|m| alloc::string::ToString::to_string(m.as_str()))
+            triangle_list("triangles", a, archive_len).map_err(|m| alloc::string::ToString::to_string(m.as_str()))
         };
         let list = |width, count, bytes| IndexList { width, count, bytes };
         assert!(check(list(1, 3, vec![0, 1, 2]), 100).is_ok());
