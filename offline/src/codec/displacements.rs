@@ -83,17 +83,12 @@ impl QuantizedBlocks {
     }
 }
 
-/// Codes `blocks` (rows of `n3` values each) against one shared basis, each vertex's modes
-/// predicted from the vertex before (what a caller without a mesh can do).
-pub fn code_blocks(blocks: &[RawBlock], n3: usize) -> Result<CodedBlocks> {
-    Ok(quantize_blocks(blocks, n3)?.code(&write::previous_vertex_parents(n3 / 3)))
-}
-
 /// Per vertex, the earlier mesh neighbour whose mode integers predict its own best over every
 /// group (the sum of `log2(1 + |residual|)`, about the bits they cost); the vertex before for a
 /// vertex with no earlier neighbour, 0 for vertex 0 ([`surfpack_formats::PackContents::mode_parents`]).
-/// Predicting from a neighbour instead of the vertex before cut the demo's modes by a quarter
-/// (order-0 estimate, 2026-12-16: 1.17 MB to 0.88 MB), the Fox's by a fifth.
+/// Predicting from a neighbour instead of the vertex before cut the demo's modes from 1,177,864
+/// to 884,154 bytes and the Fox motion pack's from 127,852 to 100,734 (`surfpack inspect`,
+/// 2026-12-16).
 pub fn mode_parents(vertex_count: usize, triangles: &[[u32; 3]], groups: &[QuantizedBlocks]) -> Vec<u32> {
     let n3 = 3 * vertex_count;
     let mut earlier: Vec<Vec<u32>> = vec![Vec::new(); vertex_count];
@@ -395,10 +390,12 @@ mod tests {
                     + shape(c, 2.0) * (std::f32::consts::TAU * k).sin())
         });
         let bridge = block(11, n3, 5e-5, |k, c| (1.0 - k as f32 / 11.0).powi(2) * shape(c, 3.0));
-        let coded = code_blocks(&[table.clone(), bridge.clone()], n3).unwrap();
+        let parents = write::previous_vertex_parents(n3 / 3);
+        let coded = quantize_blocks(&[table.clone(), bridge.clone()], n3)
+            .unwrap()
+            .code(&parents);
         assert!(coded.modes.rank <= 6, "rank {}", coded.modes.rank);
         let streams: Vec<&[u16]> = coded.streams.iter().map(Vec::as_slice).collect();
-        let parents = write::previous_vertex_parents(n3 / 3);
         let decoded = decode_blocks((&coded.modes, &parents), &streams, &[40, 11], n3);
         for (b, (d, reported)) in [table, bridge].iter().zip(decoded.iter().zip(&coded.max_errors)) {
             let worst = b
@@ -431,9 +428,9 @@ mod tests {
         };
         let rows: Vec<Vec<f32>> = (0..30).map(|_| (0..n3).map(|_| next()).collect()).collect();
         let b = RawBlock { rows, tolerance: 1e-3 };
-        let coded = code_blocks(std::slice::from_ref(&b), n3).unwrap();
-        assert!(coded.modes.rank >= 20, "rank {}", coded.modes.rank);
         let parents = write::previous_vertex_parents(n3 / 3);
+        let coded = quantize_blocks(std::slice::from_ref(&b), n3).unwrap().code(&parents);
+        assert!(coded.modes.rank >= 20, "rank {}", coded.modes.rank);
         let decoded = decode_blocks((&coded.modes, &parents), &[&coded.streams[0]], &[30], n3);
         let worst = b
             .rows
@@ -442,5 +439,75 @@ mod tests {
             .map(|(r, d)| largest_error(r, d))
             .fold(0.0, f32::max);
         assert!(worst <= 1e-3 * 1.001, "{worst}");
+    }
+
+    #[test]
+    fn mode_parents_are_earlier_neighbours_and_code_a_smooth_field_smaller() {
+        // A 40 x 40 grid with its vertices numbered in a scrambled order, so the vertex before
+        // is mostly far away; a smooth displacement field.
+        let side = 40usize;
+        let order: Vec<usize> = {
+            let mut o: Vec<usize> = (0..side * side).collect();
+            o.sort_by_key(|&g| ((g % side) * 7919 + g / side * 104729) % (side * side));
+            o
+        };
+        let id = |x: usize, y: usize| order.iter().position(|&g| g == y * side + x).unwrap() as u32;
+        let mut triangles = Vec::new();
+        for y in 0..side - 1 {
+            for x in 0..side - 1 {
+                let (a, b, c, d) = (id(x, y), id(x + 1, y), id(x, y + 1), id(x + 1, y + 1));
+                triangles.push([a, b, d]);
+                triangles.push([a, d, c]);
+            }
+        }
+        let n = side * side;
+        let n3 = 3 * n;
+        let mut at = vec![(0.0f32, 0.0f32); n];
+        for y in 0..side {
+            for x in 0..side {
+                at[id(x, y) as usize] = (x as f32 / side as f32, y as f32 / side as f32);
+            }
+        }
+        let field = |k: f32| -> Vec<f32> {
+            at.iter()
+                .flat_map(|&(x, y)| [(k * x).sin() * 0.05, (k * y).cos() * 0.05, x * y * 0.01 * k])
+                .collect()
+        };
+        let b = RawBlock {
+            rows: (1..9).map(|k| field(k as f32)).collect(),
+            tolerance: 1e-4,
+        };
+        let q = quantize_blocks(std::slice::from_ref(&b), n3).unwrap();
+        let parents = mode_parents(n, &triangles, std::slice::from_ref(&q));
+        assert_eq!(parents.len(), n);
+        assert_eq!(parents[0], 0);
+        let mut neighbours = std::collections::HashSet::new();
+        for t in &triangles {
+            for (u, v) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+                neighbours.insert((u.min(v), u.max(v)));
+            }
+        }
+        for (v, &p) in parents.iter().enumerate().skip(1) {
+            assert!((p as usize) < v, "vertex {v} predicted from {p}");
+            let has_earlier = neighbours.iter().any(|&(a, c)| c as usize == v && (a as usize) < v);
+            assert!(
+                !has_earlier || neighbours.contains(&(p, v as u32)),
+                "vertex {v}: {p} is not a neighbour"
+            );
+        }
+        let by_parents = q.code(&parents);
+        let by_previous = q.code(&write::previous_vertex_parents(n));
+        assert!(
+            by_parents.mode_bytes() < by_previous.mode_bytes(),
+            "{} vs {} bytes",
+            by_parents.mode_bytes(),
+            by_previous.mode_bytes()
+        );
+        // The same integers come back either way.
+        let decode = |c: &CodedBlocks, p: &[u32]| decode_blocks((&c.modes, p), &[&c.streams[0]], &[8], n3);
+        assert_eq!(
+            decode(&by_parents, &parents),
+            decode(&by_previous, &write::previous_vertex_parents(n))
+        );
     }
 }
