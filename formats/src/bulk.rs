@@ -113,6 +113,9 @@ pub fn contents(bytes: &[u8], checksum: crate::Checksum) -> Result<crate::PackCo
         match (&mut clip.positions, &archived.positions) {
             (PositionEncoding::QuantizedU16(q), ArchivedPositionEncoding::QuantizedU16(a)) => q.data = words(&a.data),
             (PositionEncoding::Predictive(p), ArchivedPositionEncoding::Predictive(a)) => p.data = words(&a.data),
+            (PositionEncoding::Skinned(s), ArchivedPositionEncoding::Skinned(a)) => {
+                s.points.data = words(&a.points.data)
+            }
             _ => unreachable!("deserialization keeps each clip's encoding"),
         }
     }

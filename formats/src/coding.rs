@@ -39,6 +39,10 @@ pub const FLAGS: u32 = FLAG_NEIGHBOUR | FLAG_ORDER2;
 /// Most modes a pack's [`crate::DisplacementModes`] may have (bounds the scratch they decode
 /// into).
 pub const MAX_MODES: u32 = 256;
+/// Most joints a [`crate::Skin`] may have.
+pub const MAX_JOINTS: u32 = 1024;
+/// Most influences per vertex of a [`crate::Skin`].
+pub const MAX_INFLUENCES: u32 = 4;
 /// Mode integers lie in `[-MODE_LIMIT, MODE_LIMIT]` (they are kept as `i16`).
 pub const MODE_LIMIT: i32 = 32767;
 /// Weight streams (format version 6) are the key-frame stream of predictive positions with a

@@ -48,10 +48,11 @@ pub use message::{ArchiveError, Message};
 pub use pack::{
     ArchivedBlendCorrections, ArchivedBridge, ArchivedClip, ArchivedDisplacementModes, ArchivedLearnedBasis,
     ArchivedMotion, ArchivedPackContents, ArchivedParametricSpace, ArchivedPositionEncoding,
-    ArchivedPredictivePositions, ArchivedQuantizedPositions, ArchivedRenderLayout, ArchivedTexture, ArchivedTopology,
-    ArchivedTransition, BlendCorrections, Bridge, Clip, DisplacementModes, LearnedBasis, Motion, PackContents,
-    ParameterAxis, ParametricSpace, PositionEncoding, PredictivePositions, QuantizedPositions, RenderLayout, RootKey,
-    Texture, Topology, Transition,
+    ArchivedPredictivePositions, ArchivedQuantizedPositions, ArchivedRenderLayout, ArchivedSkin,
+    ArchivedSkinnedPositions, ArchivedTexture, ArchivedTopology, ArchivedTransition, BlendCorrections, Bridge, Clip,
+    DisplacementModes, LearnedBasis, Motion, PackContents, ParameterAxis, ParametricSpace, PositionEncoding,
+    PredictivePositions, QuantizedPositions, RenderLayout, RootKey, Skin, SkinnedPositions, Texture, Topology,
+    Transition,
 };
 pub use read::{
     validate, validate_archive, validate_parts, Checksum, MAX_ANGLE, MAX_FPS, MAX_MAGNITUDE, MAX_SECONDS, MIN_FPS,

@@ -1,4 +1,4 @@
-//! The pack's contents (format version 8). The owned types here are what the builder fills in;
+//! The pack's contents (format version 9). The owned types here are what the builder fills in;
 //! rkyv derives the `Archived*` twins the runtime reads in place.
 //!
 //! Versioning rule: a change to any type in this file changes the archive layout, so it bumps
@@ -12,7 +12,8 @@
 //! of the archive into the bulk section after it ([`crate::bulk`]), so a pack plays without a
 //! memory map. Version 8 stores the topology and render layout compactly ([`crate::compact`]):
 //! indices in the fewest bytes, attributes as palettes, the welded triangles only when there is
-//! no render layout to give them.
+//! no render layout to give them. Version 9 added skinned clips ([`SkinnedPositions`] over the
+//! pack's [`Skin`]): a skinned source's joints per frame instead of its vertices.
 
 #[cfg(not(feature = "alloc"))]
 use crate::absent::{String, Vec};
@@ -49,6 +50,41 @@ pub struct PackContents {
     /// when there are no displacement bases.
     #[rkyv(with = Compact)]
     pub mode_parents: Vec<u32>,
+    /// How skinned clips ([`PositionEncoding::Skinned`]) place the vertices; `None` when no clip
+    /// is skinned.
+    pub skin: Option<Skin>,
+}
+
+/// Linear blend skinning of the character, the form a skinned source (a glTF skin) has: vertex
+/// `v` of a skinned clip's frame is `sum_k weight_vk * M_j(v, k) * bind_v` for the affine maps
+/// `M_j` of the joints at that frame. Each `M_j` is given by where it puts four fixed reference
+/// points `r_ji` (a box corner and one extent along each axis from it, around the vertices the
+/// joint moves), so with the bind position written in the box's coordinates,
+/// `bind_v = r_j0 + sum_i c_vji * (r_ji - r_j0)`, `M_j * bind_v = P_j0 + sum_i c_vji * (P_ji -
+/// P_j0)` where `P_ji = M_j * r_ji`: the runtime needs only the `P` a clip's frame stores, each
+/// vertex's coordinates `c` in the bind pose's box and each joint's box in those coordinates
+/// (`joint_boxes`), never the points `r` themselves.
+#[derive(Archive)]
+#[cfg_attr(feature = "alloc", derive(Serialize, Deserialize, Debug, Clone, PartialEq, Default))]
+#[rkyv(derive(Debug))]
+pub struct Skin {
+    /// Joints each skinned clip moves, 1 to [`crate::coding::MAX_JOINTS`]; at most
+    /// `3 * vertex_count / 16` (the points of a clip's frames decode in one source's scratch).
+    pub joint_count: u32,
+    /// Influences per vertex, 1 to [`crate::coding::MAX_INFLUENCES`] (unused ones have weight 0).
+    pub influences: u32,
+    /// Per vertex its bind coordinates `c_v = bind[3 v + i] / 65535`, `i` in 0..3.
+    pub bind: Vec<u16>,
+    /// Per vertex its `influences` joints, each below `joint_count`.
+    #[rkyv(with = Compact)]
+    pub joints: Vec<u32>,
+    /// Per vertex its `influences` weights, `weights[influences * v + k] / 65535`.
+    pub weights: Vec<u16>,
+    /// Per joint `[a0, a1, a2, b0, b1, b2]`: its four points surround the vertices it moves
+    /// rather than the whole bind pose, and a vertex's coordinates in the joint's own
+    /// tetrahedron are `a_i + b_i * c_vi`; so with `D_i = P_ji - P_j0`,
+    /// `M_j * bind_v = (P_j0 + sum_i a_i D_i) + sum_i c_vi * (b_i D_i)`.
+    pub joint_boxes: Vec<[f32; 6]>,
 }
 
 /// Displacement modes shared by correction tables and bridges of a pack: a displacement
@@ -202,6 +238,27 @@ pub enum PositionEncoding {
     QuantizedU16(QuantizedPositions),
     /// Quantized to an error bound, predicted and entropy coded (see [`crate::coding`]).
     Predictive(PredictivePositions),
+    /// The joints of the pack's [`Skin`] per frame (version 9).
+    Skinned(SkinnedPositions),
+}
+
+/// A skinned clip: per frame, where every joint of the pack's [`Skin`] puts the four reference
+/// points, as a predictive clip of `4 * joint_count` points (point `4 j + i` is `P_ji`). A
+/// blend of two frames blends the points first: skinning is linear in them, so that is the
+/// blend of the two frames' vertices.
+#[derive(Archive)]
+#[cfg_attr(feature = "alloc", derive(Serialize, Deserialize, Debug, Clone, PartialEq))]
+#[rkyv(derive(Debug))]
+pub struct SkinnedPositions {
+    /// Bounds of the decoded vertex positions; every decoded vertex is clamped into them (so a
+    /// corrupt pack still decodes inside them).
+    pub min: [f32; 3],
+    pub max: [f32; 3],
+    /// The largest coordinate error the builder measured between the decoded clip and its
+    /// source (the bound a grid step gives other encodings; finite, >= 0).
+    pub max_error: f32,
+    /// The joints' points, frame by frame.
+    pub points: PredictivePositions,
 }
 
 /// `value = min[axis] + q * step[axis]`, `q` in `0..=65535`. Frame-major: frame `f`, vertex `v`,
@@ -403,6 +460,7 @@ impl Clip {
         match &self.positions {
             PositionEncoding::QuantizedU16(q) => q.max_step(),
             PositionEncoding::Predictive(p) => p.step,
+            PositionEncoding::Skinned(s) => 2.0 * s.max_error,
         }
     }
 }
@@ -441,6 +499,7 @@ impl ArchivedClip {
         match &self.positions {
             ArchivedPositionEncoding::QuantizedU16(q) => q.max_step(),
             ArchivedPositionEncoding::Predictive(p) => p.step.to_native(),
+            ArchivedPositionEncoding::Skinned(s) => 2.0 * s.max_error.to_native(),
         }
     }
 

@@ -93,12 +93,18 @@ type Check = Result<(), Message>;
 fn check_semantics(root: &ArchivedPackContents, archive_len: u64, bulk_words: u64) -> Result<(), PackError> {
     check_topology(&root.topology, archive_len).map_err(|reason| PackError::InconsistentTopology { reason })?;
     let vertex_count = root.topology.vertex_count.to_native() as u64;
+    if let Some(skin) = root.skin.as_ref() {
+        check_skin(skin, vertex_count, archive_len).map_err(|reason| PackError::InconsistentSection {
+            section: message!("skin"),
+            reason,
+        })?;
+    }
     for (i, clip) in root.clips.iter().enumerate() {
         let named = |reason| PackError::InconsistentClip {
             clip: message!("{}", clip.name.as_str()),
             reason,
         };
-        check_clip(clip, vertex_count, bulk_words).map_err(named)?;
+        check_clip(clip, vertex_count, root.skin.as_ref(), bulk_words).map_err(named)?;
         if root.clips[..i].iter().any(|c| c.name == clip.name) {
             return Err(named(message!("two clips have this name")));
         }
@@ -641,7 +647,51 @@ fn check_span(what: &str, span: &crate::ArchivedSpan, bulk_words: u64) -> Check 
     Ok(())
 }
 
-fn check_clip(clip: &ArchivedClip, vertex_count: u64, bulk_words: u64) -> Check {
+/// A skin has `1..=MAX_JOINTS` joints, few enough for their points to decode in one source's
+/// scratch (`16 * joints <= 3 * vertex_count`), `1..=MAX_INFLUENCES` influences, every list of
+/// its length, every joint in range, and per vertex weights summing to at most 1 (65535).
+/// Bind coordinates are any u16: a decoded vertex is clamped to its clip's bounds anyway.
+fn check_skin(skin: &crate::ArchivedSkin, vertex_count: u64, archive_len: u64) -> Check {
+    let joints = skin.joint_count.to_native() as u64;
+    if !(1..=coding::MAX_JOINTS as u64).contains(&joints) {
+        return Err(message!("{joints} joints, not 1 to {}", coding::MAX_JOINTS));
+    }
+    if 16 * joints > 3 * vertex_count {
+        return Err(message!(
+            "{joints} joints for {vertex_count} vertices: more than 3/16 of them (their points would not decode in a source's scratch)"
+        ));
+    }
+    let k = skin.influences.to_native() as u64;
+    if !(1..=coding::MAX_INFLUENCES as u64).contains(&k) {
+        return Err(message!(
+            "{k} influences per vertex, not 1 to {}",
+            coding::MAX_INFLUENCES
+        ));
+    }
+    expect_len("bind coordinates", skin.bind.len(), 3 * vertex_count)?;
+    well_formed("skin joints", &skin.joints, archive_len)?;
+    expect_len("skin joints", skin.joints.len(), k * vertex_count)?;
+    expect_len("skin weights", skin.weights.len(), k * vertex_count)?;
+    if let Some(i) = skin.joints.iter().position(|j| j as u64 >= joints) {
+        return Err(message!(
+            "vertex {} names joint {}, the skin has {joints}",
+            i as u64 / k,
+            skin.joints.get(i)
+        ));
+    }
+    expect_len("joint boxes", skin.joint_boxes.len(), joints)?;
+    bounded("joint boxes", skin.joint_boxes.iter().flatten(), MAX_MAGNITUDE)?;
+    if let Some(v) = skin
+        .weights
+        .chunks_exact(k as usize)
+        .position(|w| w.iter().map(|w| w.to_native() as u32).sum::<u32>() > 65535)
+    {
+        return Err(message!("vertex {v}'s weights sum to more than 1"));
+    }
+    Ok(())
+}
+
+fn check_clip(clip: &ArchivedClip, vertex_count: u64, skin: Option<&crate::ArchivedSkin>, bulk_words: u64) -> Check {
     check_fps("frame rate", clip.fps.to_native())?;
     let frames = clip.frame_count.to_native() as u64;
     if frames == 0 {
@@ -656,6 +706,21 @@ fn check_clip(clip: &ArchivedClip, vertex_count: u64, bulk_words: u64) -> Check 
     match &clip.positions {
         ArchivedPositionEncoding::QuantizedU16(q) => check_quantized(q, frames, vertex_count, bulk_words),
         ArchivedPositionEncoding::Predictive(p) => check_predictive(p, frames, bulk_words),
+        ArchivedPositionEncoding::Skinned(s) => {
+            if skin.is_none() {
+                return Err(message!("a skinned clip in a pack without a skin"));
+            }
+            bounded("skinned min", s.min.iter(), MAX_MAGNITUDE)?;
+            bounded("skinned max", s.max.iter(), MAX_MAGNITUDE)?;
+            bounded("skinned max error", [&s.max_error], MAX_MAGNITUDE)?;
+            if s.max_error.to_native() < 0.0 {
+                return Err(message!("skinned max error {:e} is negative", s.max_error.to_native()));
+            }
+            if let Some(a) = (0..3).find(|&a| !(s.min[a].to_native() <= s.max[a].to_native())) {
+                return Err(message!("skinned bounds on axis {a} run backwards"));
+            }
+            check_predictive(&s.points, frames, bulk_words).map_err(|m| message!("joint points: {m}"))
+        }
     }
 }
 

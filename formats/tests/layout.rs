@@ -9,7 +9,7 @@ use surfpack_formats::{ArchivedIndexList, ArchivedPaletteList, PackContents, Top
 #[test]
 fn archived_layout_is_the_documented_one() {
     type Root = ArchivedPackContents;
-    assert_eq!((size_of::<Root>(), align_of::<Root>()), (212, 4));
+    assert_eq!((size_of::<Root>(), align_of::<Root>()), (264, 4));
     assert_eq!(
         [
             offset_of!(Root, name),
@@ -19,9 +19,36 @@ fn archived_layout_is_the_documented_one() {
             offset_of!(Root, spaces),
             offset_of!(Root, transitions),
             offset_of!(Root, displacements),
-            offset_of!(Root, mode_parents)
+            offset_of!(Root, mode_parents),
+            offset_of!(Root, skin)
         ],
-        [0, 8, 156, 164, 172, 180, 188, 196]
+        [0, 8, 156, 164, 172, 180, 188, 196, 212]
+    );
+    // Skins (format 9, docs/FORMAT.md "Skinned clips"); the root's `skin` is an option: a tag
+    // byte, the skin at +4.
+    type S = ArchivedSkin;
+    assert_eq!((size_of::<S>(), align_of::<S>()), (48, 4));
+    assert_eq!(
+        [
+            offset_of!(S, joint_count),
+            offset_of!(S, influences),
+            offset_of!(S, bind),
+            offset_of!(S, joints),
+            offset_of!(S, weights),
+            offset_of!(S, joint_boxes)
+        ],
+        [0, 4, 8, 16, 32, 40]
+    );
+    type K = ArchivedSkinnedPositions;
+    assert_eq!(size_of::<K>(), 108);
+    assert_eq!(
+        [
+            offset_of!(K, min),
+            offset_of!(K, max),
+            offset_of!(K, max_error),
+            offset_of!(K, points)
+        ],
+        [0, 12, 24, 28]
     );
     assert_eq!(size_of::<ArchivedTopology>(), 148);
     assert_eq!(
@@ -71,7 +98,7 @@ fn archived_layout_is_the_documented_one() {
         ],
         [0, 8]
     );
-    assert_eq!(size_of::<ArchivedClip>(), 116);
+    assert_eq!(size_of::<ArchivedClip>(), 144);
     assert_eq!(
         [
             offset_of!(ArchivedClip, name),
@@ -84,7 +111,7 @@ fn archived_layout_is_the_documented_one() {
         [0, 8, 12, 16, 20, 32]
     );
     assert_eq!(size_of::<ArchivedRootKey>(), 16);
-    assert_eq!(size_of::<ArchivedPositionEncoding>(), 84);
+    assert_eq!(size_of::<ArchivedPositionEncoding>(), 112);
     assert_eq!(size_of::<ArchivedQuantizedPositions>(), 32);
     assert_eq!(
         [
@@ -260,9 +287,9 @@ fn a_reader_following_the_spec_finds_the_data() {
         }
     };
     // The archive is the first `archive_len` bytes of the payload (header bytes 32..40), its
-    // root the last 212; the bulk section starts at the next multiple of 16.
+    // root the last 264; the bulk section starts at the next multiple of 16.
     let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
-    let root = archive_len - 212;
+    let root = archive_len - 264;
     let bulk = archive_len.div_ceil(16) * 16;
     // A span at `o` of the bulk section: (first byte in the payload, words).
     let span_at = |o: usize| (bulk + 2 * u32_at(o) as usize, u32_at(o + 4) as usize);
@@ -333,30 +360,165 @@ fn fixture_position(f: usize, v: usize) -> [f32; 3] {
 fn a_reader_following_the_spec_decodes_predictive_positions() {
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/coded.pack")).unwrap();
     assert_eq!(&bytes[0..8], b"SURFPACK");
-    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 8);
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 9);
+    let p = &bytes[HEADER_LEN..];
+    let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
+    let i32_at = |o: usize| i32::from_le_bytes(p[o..o + 4].try_into().unwrap());
+    let target = |o: usize| (o as i64 + i32_at(o) as i64) as usize;
+    // The archive is the first `archive_len` bytes of the payload (header bytes 32..40), its
+    // root the last 264; the bulk section starts at the next multiple of 16.
+    let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
+    let root = archive_len - 264;
+    let bulk = archive_len.div_ceil(16) * 16;
+    let n = u32_at(root + 8) as usize;
+    assert_eq!(n, 40);
+    assert_eq!(p[root + 212], 0, "no skin");
+    let clip = target(root + 156);
+    let frames = u32_at(clip + 12) as usize;
+    assert_eq!(frames, 40);
+    assert_eq!(u32_at(clip + 36 + 40), 32, "frames 0 and 32 are key frames");
+    assert_eq!(p[clip + 32], 1, "Predictive");
+    let (q, origin, step) = spec_predictive(p, bulk, clip + 36, n);
+    // Every coordinate within half a step of the source (plus float rounding).
+    for (f, frame) in q.iter().enumerate() {
+        for v in 0..n {
+            let want = fixture_position(f, v);
+            for a in 0..3 {
+                let got = origin[a] + frame[3 * v + a] as f32 * step;
+                assert!(
+                    (got - want[a]).abs() <= 0.5 * step * 1.001,
+                    "frame {f} vertex {v} axis {a}: {got} vs {}",
+                    want[a]
+                );
+            }
+        }
+    }
+}
+
+/// The skinned fixture's source (offline/tests/codec.rs has the same formula and writes
+/// tests/data/skinned.pack from it at tolerance 1e-3): a strip of 120 vertices along x bending
+/// at x = 30 about z, joint 1's weight rising from 0 at x = 24 to 1 at x = 36.
+fn skinned_fixture_position(f: usize, v: usize) -> [f32; 3] {
+    let (x, y) = ((v / 2) as f32, (v % 2) as f32);
+    let w1 = ((x - 24.0) / 12.0).clamp(0.0, 1.0);
+    let (s, c) = (0.03 * f as f32).sin_cos();
+    let (dx, dy) = (x - 30.0, y - 0.5);
+    let bent = [30.0 + c * dx - s * dy, 0.5 + s * dx + c * dy];
+    [(1.0 - w1) * x + w1 * bent[0], (1.0 - w1) * y + w1 * bent[1], 0.0]
+}
+
+/// Decodes the skinned clip of tests/data/skinned.pack the way docs/FORMAT.md describes
+/// ("Skinned clips"), with raw offsets and no code of this crate.
+#[test]
+fn a_reader_following_the_spec_decodes_skinned_positions() {
+    let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/skinned.pack")).unwrap();
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 9);
     let p = &bytes[HEADER_LEN..];
     let u16_at = |o: usize| u16::from_le_bytes(p[o..o + 2].try_into().unwrap());
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
     let i32_at = |o: usize| i32::from_le_bytes(p[o..o + 4].try_into().unwrap());
     let f32_at = |o: usize| f32::from_le_bytes(p[o..o + 4].try_into().unwrap());
     let target = |o: usize| (o as i64 + i32_at(o) as i64) as usize;
-    // A Vec field at `o`: (first element, length).
     let vec_at = |o: usize| (target(o), u32_at(o + 4) as usize);
-    // The archive is the first `archive_len` bytes of the payload (header bytes 32..40), its
-    // root the last 212; the bulk section starts at the next multiple of 16.
     let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
-    let root = archive_len - 212;
+    let root = archive_len - 264;
     let bulk = archive_len.div_ceil(16) * 16;
-    // A span at `o` of the bulk section: (first byte in the payload, words).
-    let span_at = |o: usize| (bulk + 2 * u32_at(o) as usize, u32_at(o + 4) as usize);
     let n = u32_at(root + 8) as usize;
-    assert_eq!(n, 40);
+    assert_eq!(n, 120);
+    // The skin: an option at root + 212 (tag 1, the skin at + 4).
+    assert_eq!(p[root + 212], 1, "a skin");
+    let skin = root + 216;
+    let joints = u32_at(skin) as usize;
+    let k = u32_at(skin + 4) as usize;
+    assert_eq!((joints, k), (2, 2));
+    let (bind, bind_len) = vec_at(skin + 8);
+    assert_eq!(bind_len, 3 * n);
+    // An index list: width, count, bytes.
+    let width = p[skin + 16] as usize;
+    assert_eq!(u32_at(skin + 20) as usize, k * n);
+    let (joint_bytes, _) = vec_at(skin + 24);
+    let joint = |i: usize| match width {
+        0 => i,
+        1 => p[joint_bytes + i] as usize,
+        2 => u16_at(joint_bytes + 2 * i) as usize,
+        _ => u32_at(joint_bytes + 4 * i) as usize,
+    };
+    let (weights, _) = vec_at(skin + 32);
+    let (boxes, boxes_len) = vec_at(skin + 40);
+    assert_eq!(boxes_len, joints);
+    // The clip: Skinned is variant 2 of the encoding (tag at clip + 32, value at + 36).
     let clip = target(root + 156);
-    let frames = u32_at(clip + 12) as usize;
-    assert_eq!(frames, 40);
-    assert_eq!(u32_at(clip + 36 + 40), 32, "frames 0 and 32 are key frames");
-    assert_eq!(p[clip + 32], 1, "Predictive");
+    assert_eq!(p[clip + 32], 2, "Skinned");
     let e = clip + 36;
+    let (min, max) = (
+        [f32_at(e), f32_at(e + 4), f32_at(e + 8)],
+        [f32_at(e + 12), f32_at(e + 16), f32_at(e + 20)],
+    );
+    let max_error = f32_at(e + 24);
+    let (q, origin, step) = spec_predictive(p, bulk, e + 28, 4 * joints);
+    let frames = u32_at(clip + 12) as usize;
+    assert_eq!(q.len(), frames);
+    let unit = 1.0 / 65535.0;
+    let mut worst = 0.0f32;
+    for (f, frame) in q.iter().enumerate() {
+        // Each joint's points, then its map of bind coordinates.
+        let maps: Vec<[f32; 12]> = (0..joints)
+            .map(|j| {
+                let point = |i: usize, a: usize| origin[a] + frame[3 * (4 * j + i) + a] as f32 * step;
+                let b: Vec<f32> = (0..6).map(|i| f32_at(boxes + 24 * j + 4 * i)).collect();
+                let mut m = [0.0f32; 12];
+                for a in 0..3 {
+                    let d = [1, 2, 3].map(|i| point(i, a) - point(0, a));
+                    m[a] = point(0, a) + b[0] * d[0] + b[1] * d[1] + b[2] * d[2];
+                    for i in 0..3 {
+                        m[3 * (i + 1) + a] = b[3 + i] * d[i];
+                    }
+                }
+                m
+            })
+            .collect();
+        for v in 0..n {
+            let c = [0, 1, 2].map(|i| u16_at(bind + 2 * (3 * v + i)) as f32 * unit);
+            let mut got = [0.0f32; 3];
+            for i in k * v..k * v + k {
+                let w = u16_at(weights + 2 * i) as f32 * unit;
+                let m = &maps[joint(i)];
+                for a in 0..3 {
+                    got[a] += w * (m[a] + c[0] * m[3 + a] + c[1] * m[6 + a] + c[2] * m[9 + a]);
+                }
+            }
+            let want = skinned_fixture_position(f, v);
+            for a in 0..3 {
+                assert!(
+                    (min[a]..=max[a]).contains(&got[a]),
+                    "frame {f} vertex {v} outside the bounds"
+                );
+            }
+            let d = (0..3).map(|a| (got[a] - want[a]).powi(2)).sum::<f32>().sqrt();
+            worst = worst.max(d);
+            for a in 0..3 {
+                assert!(
+                    (got[a] - want[a]).abs() <= max_error * 1.001,
+                    "frame {f} vertex {v}: more than the stated error"
+                );
+            }
+        }
+    }
+    // Tolerance 1e-3 of the diagonal of all frames (over 60 units).
+    assert!(worst <= 0.06, "largest vertex error {worst}");
+    assert!(worst > 0.0, "a lossy grid leaves some error");
+}
+
+/// Decodes the predictive positions at payload offset `e` (`n` points a frame) the way
+/// docs/FORMAT.md describes: the grid integers of every frame, the origin and the step.
+fn spec_predictive(p: &[u8], bulk: usize, e: usize, n: usize) -> (Vec<Vec<i32>>, [f32; 3], f32) {
+    let u16_at = |o: usize| u16::from_le_bytes(p[o..o + 2].try_into().unwrap());
+    let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
+    let i32_at = |o: usize| i32::from_le_bytes(p[o..o + 4].try_into().unwrap());
+    let f32_at = |o: usize| f32::from_le_bytes(p[o..o + 4].try_into().unwrap());
+    let target = |o: usize| (o as i64 + i32_at(o) as i64) as usize;
+    let vec_at = |o: usize| (target(o), u32_at(o + 4) as usize);
+    let span_at = |o: usize| (bulk + 2 * u32_at(o) as usize, u32_at(o + 4) as usize);
     let origin = [f32_at(e + 24), f32_at(e + 28), f32_at(e + 32)];
     let step = f32_at(e + 36);
     let key_interval = u32_at(e + 40) as usize;
@@ -369,9 +531,8 @@ fn a_reader_following_the_spec_decodes_predictive_positions() {
     };
     let (key_table, inter_table) = (table(e + 48), table(e + 56));
     let (offsets, offsets_len) = vec_at(e + 64);
-    assert_eq!(offsets_len, frames + 1);
+    let frames = offsets_len - 1;
     let (data, _) = span_at(e + 72);
-
     let mut q = vec![vec![0i32; 3 * n]; frames];
     for f in 0..frames {
         let (first, end) = (u32_at(offsets + 4 * f) as usize, u32_at(offsets + 4 * f + 4) as usize);
@@ -387,42 +548,7 @@ fn a_reader_following_the_spec_decodes_predictive_positions() {
         } else {
             &inter_table
         };
-        let mut x: Vec<u32> = (0..4).map(|j| word(2 * j) | (word(2 * j + 1) << 16)).collect();
-        let mut cursor = 8;
-        let mut next = |x: &mut u32| {
-            if *x < 65536 {
-                *x = (*x << 16) | word(cursor);
-                cursor += 1;
-            }
-        };
-        let mut residuals = Vec::new();
-        for c in 0..3 * n {
-            let x = &mut x[c % 4];
-            let slot = *x & 4095;
-            let (mut s, mut start) = (0, 0);
-            while slot >= start + freq[s] {
-                start += freq[s];
-                s += 1;
-            }
-            *x = freq[s] * (*x >> 12) + slot - start;
-            next(x);
-            let z = if s < 16 {
-                s as u32
-            } else {
-                let b = s as u32 - 12;
-                let mut extra = 0;
-                let mut shift = 0;
-                while shift < b {
-                    let k = (b - shift).min(16);
-                    extra |= (*x & ((1 << k) - 1)) << shift;
-                    *x >>= k;
-                    next(x);
-                    shift += k;
-                }
-                (1 << b) | extra
-            };
-            residuals.push(((z >> 1) as i32) ^ -((z & 1) as i32));
-        }
+        let residuals = spec_residuals(word, freq, 3 * n);
         let mut d = [0i32; 3];
         for c in 0..3 * n {
             let (v, a) = (c / 3, c % 3);
@@ -440,20 +566,7 @@ fn a_reader_following_the_spec_decodes_predictive_positions() {
             };
         }
     }
-    // Every coordinate within half a step of the source (plus float rounding).
-    for (f, frame) in q.iter().enumerate() {
-        for v in 0..n {
-            let want = fixture_position(f, v);
-            for a in 0..3 {
-                let got = origin[a] + frame[3 * v + a] as f32 * step;
-                assert!(
-                    (got - want[a]).abs() <= 0.5 * step * 1.001,
-                    "frame {f} vertex {v} axis {a}: {got} vs {}",
-                    want[a]
-                );
-            }
-        }
-    }
+    (q, origin, step)
 }
 
 /// The residuals of one rANS stream of `count` values with frequencies `freq`, as
@@ -587,9 +700,9 @@ fn a_reader_following_the_spec_decodes_displacements() {
     let target = |o: usize| (o as i64 + i32_at(o) as i64) as usize;
     let vec_at = |o: usize| (target(o), u32_at(o + 4) as usize);
     // The archive is the first `archive_len` bytes of the payload (header bytes 32..40), its
-    // root the last 212; the bulk section starts at the next multiple of 16.
+    // root the last 264; the bulk section starts at the next multiple of 16.
     let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
-    let root = archive_len - 212;
+    let root = archive_len - 264;
     let bulk = archive_len.div_ceil(16) * 16;
     // A span at `o` of the bulk section: (first byte in the payload, words).
     let span_at = |o: usize| (bulk + 2 * u32_at(o) as usize, u32_at(o + 4) as usize);

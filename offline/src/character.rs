@@ -22,7 +22,26 @@ pub struct Character {
     /// back exactly. `None` when the source had none and was not welded.
     pub render: Option<RenderLayout>,
     pub sequences: Vec<Sequence>,
+    /// How the source placed the vertices when it was skinned (a glTF skin): sequences that
+    /// still carry their [`Sequence::joints`] can be stored as joints per frame instead of
+    /// vertices. `None` for every other source.
+    pub skinning: Option<Skinning>,
 }
+
+/// Linear blend skinning as a skinned source has it: vertex `v` at frame `f` of a sequence with
+/// [`Sequence::joints`] is `sum over (j, w) in influences[v] of w * joints[f][j] * bind[v]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Skinning {
+    pub joint_count: usize,
+    /// Each vertex before skinning.
+    pub bind: Vec<[f32; 3]>,
+    /// Each vertex's joints and weights (as the source gave them, zero weights left out).
+    pub influences: Vec<Vec<(u32, f32)>>,
+}
+
+/// A joint's affine map at one frame, column-major 3 x 4: the images of the x, y and z axes,
+/// then the translation.
+pub type JointPose = [f32; 12];
 
 /// One captured or generated motion of a character.
 #[derive(Debug, Clone, PartialEq)]
@@ -36,6 +55,10 @@ pub struct Sequence {
     pub frames: Vec<Vec<[f32; 3]>>,
     /// Optional root placement per frame (same length as `frames`).
     pub root_motion: Option<Vec<RootKey>>,
+    /// The skinned source's joints per frame ([`Character::skinning`]; same length as
+    /// `frames`). A stage that changes the frames drops them; the encoder uses them only where
+    /// skinning reproduces the frames within the tolerance.
+    pub joints: Option<Vec<Vec<JointPose>>>,
 }
 
 impl Character {

@@ -207,11 +207,13 @@ fn fixture_character() -> Character {
         })
         .collect();
     Character {
+        skinning: None,
         name: "fixture".into(),
         vertex_count: 40,
         triangles: (0..38).map(|i| [i, i + 1, i + 2]).collect(),
         render: None,
         sequences: vec![surfpack_offline::Sequence {
+            joints: None,
             name: "wave".into(),
             fps: 30.0,
             looping: false,
@@ -229,6 +231,104 @@ fn the_reference_reader_fixture_is_what_the_encoder_writes() {
         PositionEncoding::Predictive(_)
     ));
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../formats/tests/data/coded.pack");
+    if std::env::var_os("SURFPACK_WRITE_FIXTURES").is_some() {
+        std::fs::write(&path, &bytes).unwrap();
+    }
+    let stored = std::fs::read(&path).unwrap();
+    assert!(
+        stored == bytes,
+        "{} is not what the encoder writes now; rerun with SURFPACK_WRITE_FIXTURES=1 and check layout.rs",
+        path.display()
+    );
+}
+
+/// The skinned fixture `formats/tests/layout.rs` decodes with its reference reader: a strip of
+/// 120 vertices along x, bending at x = 30 about z by 0.03 radians a frame over 60 frames, joint
+/// 1's weight rising from 0 at x = 24 to 1 at x = 36 (`layout.rs` has the same formula).
+fn skinned_fixture_character() -> Character {
+    let n = 120;
+    let bind: Vec<[f32; 3]> = (0..n).map(|v| [(v / 2) as f32, (v % 2) as f32, 0.0]).collect();
+    let influences: Vec<Vec<(u32, f32)>> = bind
+        .iter()
+        .map(|b| {
+            let w1 = ((b[0] - 24.0) / 12.0).clamp(0.0, 1.0);
+            [(0u32, 1.0 - w1), (1, w1)]
+                .into_iter()
+                .filter(|&(_, w)| w != 0.0)
+                .collect()
+        })
+        .collect();
+    let pose = |f: usize| -> Vec<[f32; 12]> {
+        let (s, c) = (0.03 * f as f32).sin_cos();
+        // Rotation about z through (12, 0.5): translation = pivot - R pivot.
+        let (px, py) = (30.0f32, 0.5f32);
+        let t = [px - (c * px - s * py), py - (s * px + c * py), 0.0];
+        vec![
+            [1., 0., 0., 0., 1., 0., 0., 0., 1., 0., 0., 0.],
+            [c, s, 0., -s, c, 0., 0., 0., 1., t[0], t[1], t[2]],
+        ]
+    };
+    let frames: Vec<Vec<[f32; 3]>> = (0..60)
+        .map(|f| {
+            let (s, c) = (0.03 * f as f32).sin_cos();
+            bind.iter()
+                .map(|b| {
+                    let (x, y) = (b[0], b[1]);
+                    let w1 = ((x - 24.0) / 12.0).clamp(0.0, 1.0);
+                    let (dx, dy) = (x - 30.0, y - 0.5);
+                    let bent = [30.0 + c * dx - s * dy, 0.5 + s * dx + c * dy];
+                    [(1.0 - w1) * x + w1 * bent[0], (1.0 - w1) * y + w1 * bent[1], 0.0]
+                })
+                .collect()
+        })
+        .collect();
+    assert!(surfpack_offline::codec::skin::reproduces(
+        &surfpack_offline::character::Skinning {
+            joint_count: 2,
+            bind: bind.clone(),
+            influences: influences.clone(),
+        },
+        &(0..60).map(pose).collect::<Vec<_>>(),
+        &frames,
+        1e-4
+    ));
+    Character {
+        skinning: Some(surfpack_offline::character::Skinning {
+            joint_count: 2,
+            bind,
+            influences,
+        }),
+        name: "bend".into(),
+        vertex_count: n,
+        triangles: (0..n as u32 - 2)
+            .map(|i| {
+                if i % 2 == 0 {
+                    [i, i + 2, i + 1]
+                } else {
+                    [i, i + 1, i + 2]
+                }
+            })
+            .collect(),
+        render: None,
+        sequences: vec![surfpack_offline::Sequence {
+            joints: Some((0..60).map(pose).collect()),
+            name: "bend".into(),
+            fps: 30.0,
+            looping: false,
+            frames,
+            root_motion: None,
+        }],
+    }
+}
+
+#[test]
+fn the_skinned_reference_fixture_is_what_the_encoder_writes() {
+    let (bytes, _) = encode_character_with(&skinned_fixture_character(), 1e-3).unwrap();
+    assert!(matches!(
+        contents(&bytes).clips[0].positions,
+        PositionEncoding::Skinned(_)
+    ));
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../formats/tests/data/skinned.pack");
     if std::env::var_os("SURFPACK_WRITE_FIXTURES").is_some() {
         std::fs::write(&path, &bytes).unwrap();
     }

@@ -411,6 +411,7 @@ fn character_with_bow() -> Character {
     let mut c = character();
     let frames = 30;
     c.sequences.push(Sequence {
+        joints: None,
         name: "bow".into(),
         fps: FPS,
         looping: false,

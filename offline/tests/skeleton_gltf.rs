@@ -457,6 +457,7 @@ fn bad_gltf_rigs_are_refused_by_name_and_the_pack_stays() {
     let plain = performer().character(
         "performer",
         vec![surfpack_offline::Sequence {
+            joints: None,
             name: "rest".into(),
             fps: 30.0,
             looping: false,

@@ -13,7 +13,9 @@ use crate::storage::{Bulk, Stream};
 use crate::SampleError;
 use surfpack_formats::coding::{self, unzigzag, value_of, EXTRA_CHUNK_BITS, RANS_L, SCALE_BITS, STATES};
 use surfpack_formats::rkyv::rend::u16_le;
-use surfpack_formats::{ArchivedClip, ArchivedIndexList, ArchivedPositionEncoding, ArchivedPredictivePositions};
+use surfpack_formats::{
+    ArchivedClip, ArchivedIndexList, ArchivedPositionEncoding, ArchivedPredictivePositions, ArchivedSkin,
+};
 
 /// Runs `$body` with `$reader` reading `$stream` (a [`Stream`]), once per kind of stream so each
 /// decoding loop is compiled for its source; a paged stream reports a missing page or a failed
@@ -592,6 +594,7 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
     weight: f32,
     scratch: &mut Scratch<'_>,
     source: usize,
+    skin: Option<&ArchivedSkin>,
     out: &mut [[f32; 3]],
 ) -> Result<(), SampleError> {
     match &clip.positions {
@@ -625,48 +628,79 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
         }
         ArchivedPositionEncoding::Predictive(p) => {
             let (slot, page) = scratch.slot_and_page(source, vertex_count)?;
-            let (header, rest) = slot.split_at_mut(HEADER_WORDS);
-            let (tables, frames) = rest.split_at_mut(2 * TABLE_WORDS);
-            if header[0] != clip_index as u32 + 1 {
-                build_table(p.key_frequencies.as_slice(), &mut tables[..TABLE_WORDS]);
-                build_table(p.inter_frequencies.as_slice(), &mut tables[TABLE_WORDS..]);
-                header[0] = clip_index as u32 + 1;
-                header[1..].fill(NO_FRAME);
-            }
-            let mut cache = Cache {
-                header,
-                tables,
-                frames,
-                len: vertex_count * 3,
-                bulk,
-                page,
-            };
-            let ia = cache.ensure(p, a, None)?;
-            let (origin, step) = (p.origin.map(|o| o.to_native()), p.step.to_native());
-            // Grid coordinates clamp to the clip's bounds (one step of slack): a stream that
-            // decodes to garbage still gives positions inside them (docs/FORMAT.md).
-            let range = GridRange {
-                lo: core::array::from_fn(|a| libm::floorf((p.min[a].to_native() - origin[a]) / step) - 1.0),
-                hi: core::array::from_fn(|a| libm::ceilf((p.max[a].to_native() - origin[a]) / step) + 1.0),
-            };
-            let weights = GridWeights::new(origin, step, range, t, weight);
             let out = &mut out.as_flattened_mut()[..vertex_count * 3];
-            // Playing on, `b = a + 1` is new: decode it and blend in the same pass.
-            if cache.find(b).is_none() && b == a + 1 {
-                if let Some((prev, prev2)) = cache.predecessors(p, b) {
-                    let into = Cache::free([Some(prev), prev2, None]);
-                    let mut sink = BlendInto::<ACCUMULATE> { out, weights };
-                    return cache.decode(p, b, Some(prev), prev2, into, &mut sink);
-                }
-            }
-            let ib = cache.ensure(p, b, Some(ia))?;
-            // Decoding `b` from its key frame (when `a` was cached but the frame before it was
-            // not) decodes `a` again on the way, possibly into another buffer.
-            let ia = cache.find(a).unwrap_or(ia);
-            let (fa, fb) = (cache.buffer(ia), cache.buffer(ib));
-            crate::decode::blend_grid::<ACCUMULATE>(fa, fb, &weights, out);
+            blend_predictive::<ACCUMULATE>(bulk, clip_index, p, (a, b, t), weight, (slot, page), out)?;
+        }
+        ArchivedPositionEncoding::Skinned(s) => {
+            // A validated pack has a skin when a clip is skinned.
+            let Some(skin) = skin else {
+                return Err(SampleError::NoSuchClip { clip: clip_index });
+            };
+            // The joints' points decode like a predictive clip of `4 * joints` points in the
+            // front of the slot and blend into the `12 * joints` words after them (validation
+            // keeps `48 * joints` within the `9 * vertex_count` words of a slot's frames).
+            let points = 12 * skin.joint_count.to_native() as usize;
+            let (slot, page) = scratch.slot_and_page(source, vertex_count)?;
+            let (cache, rest) = slot.split_at_mut(HEADER_WORDS + 2 * TABLE_WORDS + BUFFERS * points);
+            let blended = as_f32_mut(&mut rest[..points]);
+            blend_predictive::<false>(bulk, clip_index, &s.points, (a, b, t), weight, (cache, page), blended)?;
+            crate::skin::skin_vertices::<ACCUMULATE>(skin, s, weight, blended, out);
         }
     }
+    Ok(())
+}
+
+/// `out (+)= weight * ((1 - t) * frame a + t * frame b)` of predictive positions `p`
+/// (`out.len()` coordinates a frame), decoding through `slot` (its header, tables and three
+/// frame buffers of `out.len()` words each) and `page`.
+fn blend_predictive<const ACCUMULATE: bool>(
+    bulk: Bulk<'_>,
+    clip_index: usize,
+    p: &ArchivedPredictivePositions,
+    (a, b, t): (usize, usize, f32),
+    weight: f32,
+    (slot, page): (&mut [u32], &mut [u16]),
+    out: &mut [f32],
+) -> Result<(), SampleError> {
+    let (header, rest) = slot.split_at_mut(HEADER_WORDS);
+    let (tables, frames) = rest.split_at_mut(2 * TABLE_WORDS);
+    if header[0] != clip_index as u32 + 1 {
+        build_table(p.key_frequencies.as_slice(), &mut tables[..TABLE_WORDS]);
+        build_table(p.inter_frequencies.as_slice(), &mut tables[TABLE_WORDS..]);
+        header[0] = clip_index as u32 + 1;
+        header[1..].fill(NO_FRAME);
+    }
+    let mut cache = Cache {
+        header,
+        tables,
+        frames,
+        len: out.len(),
+        bulk,
+        page,
+    };
+    let ia = cache.ensure(p, a, None)?;
+    let (origin, step) = (p.origin.map(|o| o.to_native()), p.step.to_native());
+    // Grid coordinates clamp to the clip's bounds (one step of slack): a stream that
+    // decodes to garbage still gives positions inside them (docs/FORMAT.md).
+    let range = GridRange {
+        lo: core::array::from_fn(|a| libm::floorf((p.min[a].to_native() - origin[a]) / step) - 1.0),
+        hi: core::array::from_fn(|a| libm::ceilf((p.max[a].to_native() - origin[a]) / step) + 1.0),
+    };
+    let weights = GridWeights::new(origin, step, range, t, weight);
+    // Playing on, `b = a + 1` is new: decode it and blend in the same pass.
+    if cache.find(b).is_none() && b == a + 1 {
+        if let Some((prev, prev2)) = cache.predecessors(p, b) {
+            let into = Cache::free([Some(prev), prev2, None]);
+            let mut sink = BlendInto::<ACCUMULATE> { out, weights };
+            return cache.decode(p, b, Some(prev), prev2, into, &mut sink);
+        }
+    }
+    let ib = cache.ensure(p, b, Some(ia))?;
+    // Decoding `b` from its key frame (when `a` was cached but the frame before it was
+    // not) decodes `a` again on the way, possibly into another buffer.
+    let ia = cache.find(a).unwrap_or(ia);
+    let (fa, fb) = (cache.buffer(ia), cache.buffer(ib));
+    crate::decode::blend_grid::<ACCUMULATE>(fa, fb, &weights, out);
     Ok(())
 }
 
@@ -1059,6 +1093,11 @@ fn decode_inter<W: Words, const NEIGHBOUR: bool, const ORDER2: bool>(
 fn as_i32(words: &[u32]) -> &[i32] {
     // SAFETY: i32 and u32 have the same size and alignment and every bit pattern is valid.
     unsafe { core::slice::from_raw_parts(words.as_ptr().cast(), words.len()) }
+}
+
+fn as_f32_mut(words: &mut [u32]) -> &mut [f32] {
+    // SAFETY: f32 and u32 have the same size and alignment and every bit pattern is valid.
+    unsafe { core::slice::from_raw_parts_mut(words.as_mut_ptr().cast(), words.len()) }
 }
 
 fn as_i32_mut(words: &mut [u32]) -> &mut [i32] {

@@ -58,6 +58,7 @@ mod playback;
 mod render;
 pub mod root;
 pub mod script;
+mod skin;
 mod space;
 mod storage;
 

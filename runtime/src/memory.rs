@@ -62,14 +62,14 @@ impl Pack<'_> {
         let frame_bytes = |clip: usize| -> usize {
             match root.clips.get(clip).map(|c| &c.positions) {
                 Some(ArchivedPositionEncoding::QuantizedU16(_)) => 2 * 6 * n,
-                Some(ArchivedPositionEncoding::Predictive(p)) => {
-                    let offsets = p.frame_offsets.as_slice();
-                    let largest = offsets
-                        .windows(2)
-                        .map(|w| w[1].to_native().saturating_sub(w[0].to_native()) as usize)
-                        .max()
-                        .unwrap_or(0);
-                    2 * largest
+                Some(ArchivedPositionEncoding::Predictive(p)) => 2 * largest_stream(p),
+                // The points' stream, and the whole skin (read every frame).
+                Some(ArchivedPositionEncoding::Skinned(s)) => {
+                    let skin = root
+                        .skin
+                        .as_ref()
+                        .map_or(0, |k| 2 * (k.bind.len() + k.weights.len()) + k.joints.bytes.len());
+                    2 * largest_stream(&s.points) + skin
                 }
                 None => 0,
             }
@@ -115,4 +115,14 @@ impl Pack<'_> {
             displacement_bytes_per_frame: modes,
         }
     }
+}
+
+/// Words of the longest frame stream of `p`.
+fn largest_stream(p: &surfpack_formats::ArchivedPredictivePositions) -> usize {
+    p.frame_offsets
+        .as_slice()
+        .windows(2)
+        .map(|w| w[1].to_native().saturating_sub(w[0].to_native()) as usize)
+        .max()
+        .unwrap_or(0)
 }

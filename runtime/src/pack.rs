@@ -164,7 +164,7 @@ impl<'a> Pack<'a> {
             .root
             .clips
             .iter()
-            .any(|c| matches!(c.positions, ArchivedPositionEncoding::Predictive(_)));
+            .any(|c| !matches!(c.positions, ArchivedPositionEncoding::QuantizedU16(_)));
         let displacements = self.displacement_words();
         match (coded, displacements) {
             (true, d) => scratch_words(self.vertex_count(), MAX_SOURCES) + d,
@@ -331,6 +331,7 @@ impl<'a> ClipView<'a> {
                 (min, core::array::from_fn(|a| min[a] + step[a] * 65535.0))
             }
             ArchivedPositionEncoding::Predictive(p) => (p.min.map(|v| v.to_native()), p.max.map(|v| v.to_native())),
+            ArchivedPositionEncoding::Skinned(s) => (s.min.map(|v| v.to_native()), s.max.map(|v| v.to_native())),
         }
     }
     /// Decodes stored frame `frame` into `out` (one entry per vertex).
@@ -376,6 +377,7 @@ impl<'a> ClipView<'a> {
             weight,
             scratch,
             source,
+            self.pack.archive().skin.as_ref(),
             out,
         )
     }

@@ -206,6 +206,11 @@ pub fn import_clips(manifest: &Manifest, progress: &dyn Progress) -> Result<(Cha
                 if character.render.is_none() {
                     character.render = clip.render;
                 }
+                // Joints mean something only under one skinning: sources skinned differently
+                // (or not at all) keep their vertices.
+                if character.skinning != clip.skinning {
+                    character.skinning = None;
+                }
             }
         }
     }
@@ -228,6 +233,7 @@ fn character_of_reference(manifest: &Manifest) -> Result<Character> {
     };
     let mesh = import::obj::load_frame(&manifest.resolve(obj)).with_context(|| format!("[rig] reference '{obj}'"))?;
     Ok(Character {
+        skinning: None,
         name: String::new(),
         vertex_count: mesh.positions.len(),
         triangles: mesh.triangles,
@@ -301,6 +307,9 @@ fn import_clip(manifest: &Manifest, entry: &ClipEntry, progress: &dyn Progress) 
             seq.frames = seq.frames[first..=last].to_vec();
             if let Some(root) = &mut seq.root_motion {
                 *root = root[first..=last].to_vec();
+            }
+            if let Some(joints) = &mut seq.joints {
+                *joints = joints[first..=last].to_vec();
             }
         }
     }

@@ -226,6 +226,14 @@ impl PackDescription {
             section("uvs", None, uv_bytes),
             section("colors", None, color_bytes),
             section("texture", None, texture.map_or(0, |t| t.data.len())),
+            section(
+                "skin",
+                archive.skin.as_ref().map(|s| s.joint_count.to_native() as usize),
+                archive
+                    .skin
+                    .as_ref()
+                    .map_or(0, |s| 2 * (s.bind.len() + s.weights.len()) + s.joints.bytes.len()),
+            ),
             section("bases", Some(archive.bases.len()), bases_bytes),
             section("spaces", Some(archive.spaces.len()), spaces_bytes),
             section(
@@ -249,12 +257,13 @@ impl PackDescription {
             let clip = pack.clip(i).expect("index below clip_count");
             let (encoding, key_interval, positions) = match clip.encoding() {
                 ArchivedPositionEncoding::QuantizedU16(q) => ("u16", None, q.data.words() as usize * 2),
-                ArchivedPositionEncoding::Predictive(p) => (
-                    "predictive",
-                    Some(p.key_interval.to_native()),
-                    p.data.words() as usize * 2
-                        + p.frame_offsets.len() * 4
-                        + (p.key_frequencies.len() + p.inter_frequencies.len()) * 2,
+                ArchivedPositionEncoding::Predictive(p) => {
+                    ("predictive", Some(p.key_interval.to_native()), predictive_bytes(p))
+                }
+                ArchivedPositionEncoding::Skinned(s) => (
+                    "skinned",
+                    Some(s.points.key_interval.to_native()),
+                    predictive_bytes(&s.points),
                 ),
             };
             let root = if clip.has_root_motion() {
@@ -558,4 +567,9 @@ pub struct VerifyDescription {
     /// Frames decoded.
     pub frames: Option<usize>,
     pub vertex_count: Option<usize>,
+}
+
+/// Bytes of a predictive clip's arrays.
+fn predictive_bytes(p: &surfpack_formats::ArchivedPredictivePositions) -> usize {
+    p.data.words() as usize * 2 + p.frame_offsets.len() * 4 + (p.key_frequencies.len() + p.inter_frequencies.len()) * 2
 }

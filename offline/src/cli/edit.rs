@@ -105,6 +105,7 @@ fn character_from_pack(mapped: &MappedPack) -> Result<(Character, Vec<UsedBasis>
             .map(|f| clip.root_key(f))
             .collect::<Option<Vec<_>>>();
         sequences.push(Sequence {
+            joints: None,
             name: clip.name().to_string(),
             fps: clip.fps(),
             looping: clip.looping(),
@@ -113,6 +114,7 @@ fn character_from_pack(mapped: &MappedPack) -> Result<(Character, Vec<UsedBasis>
         });
     }
     let character = Character {
+        skinning: None,
         name: pack.name().to_string(),
         vertex_count: n,
         triangles: pack.triangles().collect(),

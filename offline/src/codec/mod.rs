@@ -10,9 +10,11 @@
 //!   ([`coding::FLAG_NEIGHBOUR`]); the encoder keeps whichever is smallest for the clip.
 //! - Entropy coding: [`rans`], static per-clip tables for key and inter frames.
 //!
-//! The encoding is chosen per clip: the plain u16 grid stays where it is smaller.
+//! The encoding is chosen per clip: the plain u16 grid stays where it is smaller, and a skinned
+//! source's clips are stored as joints per frame ([`skin`]) where that is smaller still.
 
 pub mod displacements;
+pub mod skin;
 pub use surfpack_formats::rans;
 
 use crate::character::{Character, Sequence};
@@ -170,8 +172,11 @@ fn encode_with(q: &[Vec<i32>], grid: &Grid, k: usize, predictor: (bool, bool)) -
 pub fn encoded_bytes(encoding: &PositionEncoding) -> usize {
     match encoding {
         PositionEncoding::QuantizedU16(q) => q.data.len() * 2,
-        PositionEncoding::Predictive(p) => {
-            p.data.len() * 2 + p.frame_offsets.len() * 4 + (p.key_frequencies.len() + p.inter_frequencies.len()) * 2
-        }
+        PositionEncoding::Predictive(p) => predictive_bytes(p),
+        PositionEncoding::Skinned(s) => predictive_bytes(&s.points),
     }
+}
+
+fn predictive_bytes(p: &PredictivePositions) -> usize {
+    p.data.len() * 2 + p.frame_offsets.len() * 4 + (p.key_frequencies.len() + p.inter_frequencies.len()) * 2
 }

@@ -312,6 +312,7 @@ impl<'a> SkeletonDriver<'a> {
             })
             .collect();
         Ok(Sequence {
+            joints: None,
             name: name.to_string(),
             fps: fps as f32,
             looping: false,

@@ -82,6 +82,7 @@ pub fn apply_edits_with(
         let frames =
             edit_sequence(&imported, sequence, &keys, &edit.settings()?, cache).with_context(|| label.clone())?;
         character.sequences.push(Sequence {
+            joints: None,
             name: edit.output.clone(),
             fps: source.fps,
             looping: source.looping,

@@ -36,6 +36,8 @@ pub fn encode_character_with(character: &Character, tolerance: f32) -> Result<(V
 pub struct QuantizedClips {
     pub clips: Vec<Clip>,
     pub max_error: f32,
+    /// The skin of the clips stored skinned ([`surfpack_formats::PositionEncoding::Skinned`]).
+    pub skin: Option<surfpack_formats::Skin>,
 }
 
 /// Quantizes every sequence of `character` to `tolerance` (see [`encode_character_with`]) and
@@ -62,7 +64,7 @@ pub fn quantize_character(character: &Character, tolerance: f32) -> Result<Quant
         )));
     }
     let mut clips = Vec::with_capacity(character.sequences.len());
-    let mut max_error = 0.0f32;
+    let mut errors = Vec::with_capacity(character.sequences.len());
     for seq in &character.sequences {
         let frame_refs: Vec<&[[f32; 3]]> = seq.frames.iter().map(|f| f.as_slice()).collect();
         let encoded = write::quantize_clip(
@@ -84,10 +86,40 @@ pub fn quantize_character(character: &Character, tolerance: f32) -> Result<Quant
                 clip_error = error;
             }
         }
-        max_error = max_error.max(clip_error);
+        errors.push(clip_error);
         clips.push(clip);
     }
-    Ok(QuantizedClips { clips, max_error })
+    // Skinned clips where they save more than the skin costs.
+    let skinned = grid
+        .as_ref()
+        .and_then(|g| crate::codec::skin::skinned_clips(character, g.max_error, crate::codec::DEFAULT_KEY_INTERVAL));
+    let mut skin = None;
+    if let Some(skinned) = skinned {
+        let bytes = |e: &PositionEncoding| crate::codec::encoded_bytes(e) as i64;
+        let saved: i64 = skinned
+            .clips
+            .iter()
+            .zip(&clips)
+            .filter_map(|(s, clip)| {
+                let s = s.as_ref()?;
+                Some(bytes(&clip.positions) - bytes(&PositionEncoding::Skinned(s.0.clone())))
+            })
+            .filter(|&d| d > 0)
+            .sum();
+        if saved > skinned.skin_bytes() as i64 {
+            for ((s, clip), error) in skinned.clips.into_iter().zip(&mut clips).zip(&mut errors) {
+                let Some((positions, e)) = s else { continue };
+                let positions = PositionEncoding::Skinned(positions);
+                if bytes(&positions) < bytes(&clip.positions) {
+                    clip.positions = positions;
+                    *error = e;
+                }
+            }
+            skin = Some(skinned.skin);
+        }
+    }
+    let max_error = errors.into_iter().fold(0.0f32, f32::max);
+    Ok(QuantizedClips { clips, max_error, skin })
 }
 
 /// A pack's displacement bases and the parents their modes are predicted from
@@ -116,6 +148,7 @@ pub fn encode_pack_contents(
         transitions,
         displacements: displacements.bases,
         mode_parents: displacements.parents,
+        skin: clips.skin,
         ..Default::default()
     };
     let bytes = write::encode_pack(&pack);

@@ -254,11 +254,13 @@ pub fn load_sequence_with_progress(
         on_frame(f + 1, files.len());
     }
     Ok(Character {
+        skinning: None,
         name: name.to_string(),
         vertex_count: first.positions.len(),
         triangles: first.triangles,
         render: first.render,
         sequences: vec![Sequence {
+            joints: None,
             name: name.to_string(),
             fps,
             looping,

@@ -137,6 +137,11 @@ pub fn weld(character: &mut Character, tolerance: f32) -> WeldReport {
             *frame = representatives.iter().map(|&r| frame[r]).collect();
         }
     }
+    // A representative's skinning stands for its group: they coincide in every frame.
+    if let Some(skin) = &mut character.skinning {
+        skin.bind = representatives.iter().map(|&r| skin.bind[r]).collect();
+        skin.influences = representatives.iter().map(|&r| skin.influences[r].clone()).collect();
+    }
     character.vertex_count = representatives.len();
     WeldReport {
         vertices_before: n,
@@ -163,11 +168,13 @@ mod tests {
             ]
         };
         Character {
+            skinning: None,
             name: "soup".into(),
             vertex_count: 6,
             triangles: vec![[0, 1, 2], [3, 4, 5]],
             render: None,
             sequences: vec![Sequence {
+                joints: None,
                 name: "s".into(),
                 fps: 30.0,
                 looping: false,

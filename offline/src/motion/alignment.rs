@@ -306,6 +306,9 @@ pub fn rotate_loop(seq: &mut Sequence, start: usize) {
         return;
     }
     seq.frames.rotate_left(start);
+    if let Some(joints) = &mut seq.joints {
+        joints.rotate_left(start);
+    }
     if let Some(keys) = &mut seq.root_motion {
         let end = root_at_frame_of(keys, true, n as f64);
         let rotated: Vec<RootKey> = (0..n)
@@ -373,6 +376,7 @@ mod tests {
             })
             .collect();
         Sequence {
+            joints: None,
             name: name.into(),
             fps,
             looping,

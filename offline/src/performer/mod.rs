@@ -221,6 +221,7 @@ impl Performer {
             })
             .collect();
         Sequence {
+            joints: None,
             name: name.to_string(),
             fps: fps as f32,
             looping,
@@ -232,6 +233,7 @@ impl Performer {
     /// A character with the performer's topology and the given sequences.
     pub fn character(&self, name: &str, sequences: Vec<Sequence>) -> Character {
         Character {
+            skinning: None,
             name: name.to_string(),
             vertex_count: self.vertex_count(),
             triangles: self.mesh.triangles.clone(),

@@ -6,7 +6,7 @@ use super::buffers::load_buffers;
 use super::mesh::{read_primitive, Part};
 use super::validate::{check_document, check_sparse_indices};
 use super::{animation_name, GltfOptions};
-use crate::character::{Character, RenderLayout, Sequence};
+use crate::character::{Character, JointPose, RenderLayout, Sequence, Skinning};
 use crate::error::{Context, Error, Result};
 use glam::{Mat4, Quat, Vec3};
 use gltf::animation::Property;
@@ -32,6 +32,17 @@ pub(super) struct Skin {
     /// Whether the file gives `inverseBindMatrices` (else they are identities, as the spec says).
     pub(super) given_inverse_bind: bool,
 }
+
+/// What moves a joint of the scene's skinned form ([`Scene::skinning`]): a joint of a skin
+/// (`world(joint) * inverse_bind`), or the node of an unskinned part (its world transform).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+enum JointSource {
+    Skin { skin: usize, joint: usize },
+    Node(usize),
+}
+
+/// Most influences a vertex may have for the scene to have a skinned form (the pack format's).
+const MAX_INFLUENCES: usize = surfpack_formats::coding::MAX_INFLUENCES as usize;
 
 /// Everything needed to evaluate the file at any time.
 pub(super) struct Scene {
@@ -326,8 +337,15 @@ impl Scene {
         on_frame: &mut dyn FnMut(&str, usize, usize),
     ) -> Result<Character> {
         let mut sequences = Vec::new();
+        let skinned = self.skinning();
+        let joints = |anim: Option<usize>, times: &[f32]| {
+            skinned
+                .as_ref()
+                .map(|(_, sources)| times.iter().map(|&t| self.joint_poses(anim, t, sources)).collect())
+        };
         if self.animations.is_empty() {
             sequences.push(Sequence {
+                joints: joints(None, &[0.0]),
                 name: "rest".into(),
                 fps: options.fps,
                 looping: options.looping,
@@ -351,6 +369,7 @@ impl Scene {
                 on_frame(&anim.name, f + 1, times.len());
             }
             sequences.push(Sequence {
+                joints: joints(Some(i), &times),
                 name: anim.name.clone(),
                 fps: options.fps,
                 looping: options.looping,
@@ -359,6 +378,7 @@ impl Scene {
             });
         }
         Ok(Character {
+            skinning: skinned.map(|(skinning, _)| skinning),
             name: name.to_string(),
             vertex_count: self.parts.iter().map(|p| p.positions.len()).sum(),
             triangles: self.triangles.clone(),
@@ -367,12 +387,13 @@ impl Scene {
         })
     }
 
-    /// All vertex positions at time `t` of animation `anim` (`None`: the rest pose).
     fn vertex_count(&self) -> usize {
         self.parts.iter().map(|p| p.positions.len()).sum()
     }
 
-    pub(super) fn evaluate(&self, anim: Option<usize>, t: f32) -> Vec<[f32; 3]> {
+    /// Every node's world transform and morph weights at time `t` of animation `anim` (`None`:
+    /// the rest pose).
+    fn nodes_at(&self, anim: Option<usize>, t: f32) -> (Vec<Mat4>, Vec<Vec<f32>>) {
         let mut trs = self.rest.clone();
         let mut weights = self.rest_weights.clone();
         if let Some(a) = anim {
@@ -400,6 +421,74 @@ impl Scene {
                 None => local,
             };
         }
+        (world, weights)
+    }
+
+    /// The scene as linear blend skinning of its stored positions (every part skinned, or
+    /// rigid under its node), with what moves each joint; `None` when a part has morph targets
+    /// (skinning alone cannot give them) or a vertex has more than [`MAX_INFLUENCES`] influences.
+    fn skinning(&self) -> Option<(Skinning, Vec<JointSource>)> {
+        if self.parts.iter().any(|p| p.targets.iter().any(|d| !d.is_empty())) {
+            return None;
+        }
+        let mut sources: Vec<JointSource> = Vec::new();
+        let mut index = std::collections::HashMap::new();
+        let mut joint = |source: JointSource| -> u32 {
+            *index.entry(source).or_insert_with(|| {
+                sources.push(source);
+                sources.len() as u32 - 1
+            })
+        };
+        let (mut bind, mut influences) = (Vec::new(), Vec::new());
+        for part in &self.parts {
+            for (v, p) in part.positions.iter().enumerate() {
+                bind.push(p.to_array());
+                influences.push(match part.skin {
+                    Some(skin) => {
+                        let list = &part.influences[v];
+                        if list.len() > MAX_INFLUENCES {
+                            return None;
+                        }
+                        list.iter()
+                            .map(|&(j, w)| (joint(JointSource::Skin { skin, joint: j }), w))
+                            .collect()
+                    }
+                    None => vec![(joint(JointSource::Node(part.node)), 1.0)],
+                });
+            }
+        }
+        let skinning = Skinning {
+            joint_count: sources.len(),
+            bind,
+            influences,
+        };
+        Some((skinning, sources))
+    }
+
+    /// The affine map of each joint of the skinned form at time `t` of animation `anim`.
+    fn joint_poses(&self, anim: Option<usize>, t: f32, sources: &[JointSource]) -> Vec<JointPose> {
+        let (world, _) = self.nodes_at(anim, t);
+        sources
+            .iter()
+            .map(|source| {
+                let m = match *source {
+                    JointSource::Skin { skin, joint } => {
+                        let s = &self.skins[skin];
+                        world[s.joints[joint]] * s.inverse_bind[joint]
+                    }
+                    JointSource::Node(n) => world[n],
+                };
+                let c = m.to_cols_array();
+                [
+                    c[0], c[1], c[2], c[4], c[5], c[6], c[8], c[9], c[10], c[12], c[13], c[14],
+                ]
+            })
+            .collect()
+    }
+
+    /// All vertex positions at time `t` of animation `anim` (`None`: the rest pose).
+    pub(super) fn evaluate(&self, anim: Option<usize>, t: f32) -> Vec<[f32; 3]> {
+        let (world, weights) = self.nodes_at(anim, t);
         let joint_matrices: Vec<Vec<Mat4>> = self
             .skins
             .iter()

@@ -1,0 +1,381 @@
+//! Skinned clips (issue 12, "skinned sources stay skinned"): a clip of a skinned source stored
+//! as its joints per frame, which the runtime skins, instead of its vertices.
+//!
+//! Each joint's affine map `M` is stored as the images `P_i = M r_i` of four reference points:
+//! the bind pose's bounding-box corner `r0` and `r_i = r0 + extent_i e_i`, so a vertex's bind
+//! coordinates `c` (its place in that box, `[0, 1]` per axis, a u16 each) give
+//! `M bind = P_0 + sum_i c_i (P_i - P_0)`. The points of every frame are a predictive clip of
+//! `4 * joints` points (`super::encode_clip`), on a grid fine enough that the skinned vertices
+//! stay within the tolerance. A point error `e` moves a vertex by at most
+//! `(|1 - sum c| + sum c) e` (at most `5 e`, inside the box), but errors rarely line up so: the
+//! grid starts at the tolerance and gets finer until the decoded clip, skinned the runtime's way,
+//! is within the tolerance of every source frame (or the clip keeps its vertices).
+
+use super::{encode_clip, Grid};
+use crate::character::{Character, JointPose, Sequence, Skinning};
+use surfpack_formats::coding::{MAX_INFLUENCES, MAX_JOINTS};
+use surfpack_formats::{Skin, SkinnedPositions, MAX_MAGNITUDE};
+
+/// The pack's [`Skin`] and, per sequence, its skinned encoding and largest coordinate error
+/// (`None` for a sequence without joints, or one skinning cannot reproduce within the
+/// tolerance).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SkinnedClips {
+    pub skin: Skin,
+    pub clips: Vec<Option<(SkinnedPositions, f32)>>,
+}
+
+impl SkinnedClips {
+    /// Bytes the skin takes in a pack (paid once, whichever clips use it).
+    pub fn skin_bytes(&self) -> usize {
+        let width = match self.skin.joint_count {
+            0..=255 => 1,
+            256..=65535 => 2,
+            _ => 4,
+        };
+        2 * (self.skin.bind.len() + self.skin.weights.len()) + width * self.skin.joints.len()
+    }
+}
+
+/// Grids tried, each `REFINE` times the one before, before a clip keeps its vertices (the
+/// last is finer than the worst case, `1 / 5` of the tolerance, needs).
+const ATTEMPTS: usize = 10;
+const REFINE: f32 = 0.75;
+
+/// The skinned form of `character`'s sequences that have joints, each within `max_error` (a
+/// vertex distance) of its frames; `None` when the character has no skinning or the pack format
+/// cannot hold it (more than [`MAX_JOINTS`] joints, or more than `3 / 16` of the vertex count,
+/// or more than [`MAX_INFLUENCES`] influences).
+pub fn skinned_clips(character: &Character, max_error: f32, key_interval: u32) -> Option<SkinnedClips> {
+    let skinning = character.skinning.as_ref()?;
+    let n = character.vertex_count;
+    let joints = skinning.joint_count;
+    let k = skinning.influences.iter().map(Vec::len).max().unwrap_or(0).max(1);
+    if skinning.bind.len() != n
+        || skinning.influences.len() != n
+        || joints == 0
+        || joints > MAX_JOINTS as usize
+        || 16 * joints > 3 * n
+        || k > MAX_INFLUENCES as usize
+        || skinning
+            .influences
+            .iter()
+            .flatten()
+            .any(|&(j, w)| j as usize >= joints || !w.is_finite())
+        || !(max_error > 0.0)
+    {
+        return None;
+    }
+    let frame = ReferenceBox::around(&skinning.bind)?;
+    // Each joint's points around the vertices it moves: a joint turning moves points near it
+    // less than points across the whole body.
+    let mut moved: Vec<Vec<[f32; 3]>> = vec![Vec::new(); joints];
+    for (b, list) in skinning.bind.iter().zip(&skinning.influences) {
+        for &(j, w) in list {
+            if w != 0.0 {
+                moved[j as usize].push(*b);
+            }
+        }
+    }
+    let boxes: Vec<ReferenceBox> = moved.iter().map(|m| ReferenceBox::around(m).unwrap_or(frame)).collect();
+    let skin = Skin {
+        joint_count: joints as u32,
+        influences: k as u32,
+        bind: skinning
+            .bind
+            .iter()
+            .flat_map(|b| {
+                frame
+                    .coordinates(*b)
+                    .map(|c| (c * 65535.0).round().clamp(0.0, 65535.0) as u16)
+            })
+            .collect(),
+        joints: skinning
+            .influences
+            .iter()
+            .flat_map(|list| (0..k).map(|i| list.get(i).map_or(0, |&(j, _)| j)))
+            .collect(),
+        weights: skinning
+            .influences
+            .iter()
+            .flat_map(|list| quantized_weights(list, k))
+            .collect(),
+        joint_boxes: boxes
+            .iter()
+            .map(|b| {
+                let mut f = [0.0f32; 6];
+                for a in 0..3 {
+                    f[a] = (frame.corner[a] - b.corner[a]) / b.extent[a];
+                    f[3 + a] = frame.extent[a] / b.extent[a];
+                }
+                f
+            })
+            .collect(),
+    };
+    let decoder = Decoder::new(&skin);
+    let clips = character
+        .sequences
+        .iter()
+        .map(|seq| {
+            let poses = seq.joints.as_ref()?;
+            if poses.len() != seq.frames.len() || poses.iter().any(|p| p.len() != joints) {
+                return None;
+            }
+            encode_skinned(seq, poses, &boxes, &decoder, max_error, key_interval)
+        })
+        .collect();
+    Some(SkinnedClips { skin, clips })
+}
+
+/// The four reference points: the bounding box's min corner and one step of its extent along
+/// each axis from it.
+#[derive(Debug, Clone, Copy)]
+struct ReferenceBox {
+    corner: [f32; 3],
+    extent: [f32; 3],
+}
+
+impl ReferenceBox {
+    fn around(points: &[[f32; 3]]) -> Option<ReferenceBox> {
+        let mut lo = [f32::INFINITY; 3];
+        let mut hi = [f32::NEG_INFINITY; 3];
+        for p in points {
+            for a in 0..3 {
+                lo[a] = lo[a].min(p[a]);
+                hi[a] = hi[a].max(p[a]);
+            }
+        }
+        let largest = (0..3).map(|a| hi[a] - lo[a]).fold(0.0f32, f32::max);
+        if !(largest.is_finite() && lo.iter().all(|l| l.is_finite())) {
+            return None;
+        }
+        // A flat axis still needs a point off it (any positive extent maps it exactly).
+        let floor = if largest > 0.0 { largest * 1e-3 } else { 1.0 };
+        Some(ReferenceBox {
+            corner: lo,
+            extent: core::array::from_fn(|a| (hi[a] - lo[a]).max(floor)),
+        })
+    }
+
+    /// `b`'s place in the box, per axis.
+    fn coordinates(&self, b: [f32; 3]) -> [f32; 3] {
+        core::array::from_fn(|a| (b[a] - self.corner[a]) / self.extent[a])
+    }
+
+    /// Reference point `i`: the corner, then one extent along x, y, z.
+    fn point(&self, i: usize) -> [f32; 3] {
+        let mut p = self.corner;
+        if i > 0 {
+            p[i - 1] += self.extent[i - 1];
+        }
+        p
+    }
+}
+
+/// `k` weights of `list` in 65535ths, summing to the nearest 65535th of its sum (at most 1):
+/// each rounded down, the rest given to the largest remainders.
+fn quantized_weights(list: &[(u32, f32)], k: usize) -> Vec<u16> {
+    let scaled: Vec<f64> = (0..k)
+        .map(|i| list.get(i).map_or(0.0, |&(_, w)| (w.max(0.0) as f64) * 65535.0))
+        .collect();
+    let target = (scaled.iter().sum::<f64>().round() as i64).clamp(0, 65535);
+    let mut q: Vec<i64> = scaled.iter().map(|s| s.floor() as i64).collect();
+    let mut order: Vec<usize> = (0..k).collect();
+    order.sort_by(|&a, &b| (scaled[b] - scaled[b].floor()).total_cmp(&(scaled[a] - scaled[a].floor())));
+    let mut rest = target - q.iter().sum::<i64>();
+    for &i in order.iter().cycle().take(4 * k) {
+        if rest == 0 {
+            break;
+        }
+        let step = rest.signum();
+        if (0..=65535).contains(&(q[i] + step)) {
+            q[i] += step;
+            rest -= step;
+        }
+    }
+    q.into_iter().map(|w| w.clamp(0, 65535) as u16).collect()
+}
+
+/// The skin as the runtime reads it (`runtime/src/skin.rs`), to decode candidates the same way.
+struct Decoder {
+    k: usize,
+    bind: Vec<[f32; 3]>,
+    influences: Vec<(usize, f32)>,
+    joint_boxes: Vec<[f32; 6]>,
+}
+
+impl Decoder {
+    fn new(skin: &Skin) -> Decoder {
+        const UNIT: f32 = 1.0 / 65535.0;
+        Decoder {
+            k: skin.influences as usize,
+            bind: skin
+                .bind
+                .chunks_exact(3)
+                .map(|c| [c[0] as f32 * UNIT, c[1] as f32 * UNIT, c[2] as f32 * UNIT])
+                .collect(),
+            influences: skin
+                .joints
+                .iter()
+                .zip(&skin.weights)
+                .map(|(&j, &w)| (j as usize, w as f32 * UNIT))
+                .collect(),
+            joint_boxes: skin.joint_boxes.clone(),
+        }
+    }
+
+    /// Every vertex of a frame from its joints' points (12 per joint, `P_0..P_3`).
+    fn skin(&self, points: &[f32], out: &mut Vec<[f32; 3]>) {
+        let relative: Vec<f32> = points
+            .chunks_exact(12)
+            .zip(&self.joint_boxes)
+            .flat_map(|(m, f)| joint_map(m.try_into().expect("12 per joint"), f))
+            .collect();
+        out.clear();
+        for (v, c) in self.bind.iter().enumerate() {
+            let mut p = [0.0f32; 3];
+            for &(j, w) in &self.influences[self.k * v..self.k * v + self.k] {
+                let m = &relative[12 * j..12 * j + 12];
+                for a in 0..3 {
+                    p[a] += w * (m[a] + c[0] * m[3 + a] + c[1] * m[6 + a] + c[2] * m[9 + a]);
+                }
+            }
+            out.push(p);
+        }
+    }
+}
+
+/// A joint's points `P_0..P_3` (around its own box) as the map of the skin's bind coordinates:
+/// `base, col_0, col_1, col_2` with `M bind = base + sum_i c_i col_i`
+/// (`runtime/src/skin.rs::joint_map`, the same arithmetic).
+fn joint_map(p: &[f32; 12], f: &[f32; 6]) -> [f32; 12] {
+    let mut m = [0.0f32; 12];
+    for a in 0..3 {
+        let d = [p[3 + a] - p[a], p[6 + a] - p[a], p[9 + a] - p[a]];
+        m[a] = p[a] + f[0] * d[0] + f[1] * d[1] + f[2] * d[2];
+        for i in 0..3 {
+            m[3 * (i + 1) + a] = f[3 + i] * d[i];
+        }
+    }
+    m
+}
+
+fn transform(m: &JointPose, p: [f32; 3]) -> [f32; 3] {
+    core::array::from_fn(|a| {
+        (m[a] as f64 * p[0] as f64 + m[3 + a] as f64 * p[1] as f64 + m[6 + a] as f64 * p[2] as f64 + m[9 + a] as f64)
+            as f32
+    })
+}
+
+/// One sequence's points on successively finer grids until its skinned frames are within
+/// `max_error` of the source's.
+fn encode_skinned(
+    seq: &Sequence,
+    poses: &[Vec<JointPose>],
+    boxes: &[ReferenceBox],
+    decoder: &Decoder,
+    max_error: f32,
+    key_interval: u32,
+) -> Option<(SkinnedPositions, f32)> {
+    let points: Vec<Vec<[f32; 3]>> = poses
+        .iter()
+        .map(|pose| {
+            pose.iter()
+                .zip(boxes)
+                .flat_map(|(m, b)| [0, 1, 2, 3].map(|i| transform(m, b.point(i))))
+                .collect()
+        })
+        .collect();
+    let mut origin = [f32::INFINITY; 3];
+    for p in points.iter().flatten() {
+        if !p.iter().all(|c| c.is_finite() && c.abs() <= MAX_MAGNITUDE) {
+            return None;
+        }
+        for a in 0..3 {
+            origin[a] = origin[a].min(p[a]);
+        }
+    }
+    let points_seq = Sequence {
+        name: seq.name.clone(),
+        fps: seq.fps,
+        looping: seq.looping,
+        frames: points,
+        root_motion: None,
+        joints: None,
+    };
+    // Rounding errors rarely line up the worst way: start at the tolerance itself and refine.
+    let mut error = max_error;
+    let mut decoded = Vec::new();
+    let mut vertices = Vec::new();
+    for _ in 0..ATTEMPTS {
+        let step = 2.0 * error / 3f32.sqrt() * 0.999;
+        let grid = Grid {
+            origin,
+            step,
+            max_error: error,
+        };
+        let (coded, _) = encode_clip(&points_seq, &grid, key_interval);
+        let (mut worst, mut worst_coordinate) = (0.0f32, 0.0f32);
+        let (mut min, mut max) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+        for (f, source) in points_seq.frames.iter().enumerate() {
+            decoded.clear();
+            for p in source {
+                for a in 0..3 {
+                    let q = ((p[a] - origin[a]) / step).round();
+                    decoded.push(origin[a] + q * step);
+                }
+            }
+            decoder.skin(&decoded, &mut vertices);
+            for (v, s) in vertices.iter().zip(&seq.frames[f]) {
+                let d2: f32 = (0..3).map(|a| (v[a] - s[a]).powi(2)).sum();
+                worst = worst.max(d2.sqrt());
+                for a in 0..3 {
+                    worst_coordinate = worst_coordinate.max((v[a] - s[a]).abs());
+                    min[a] = min[a].min(v[a]);
+                    max[a] = max[a].max(v[a]);
+                }
+            }
+        }
+        if !worst.is_finite() {
+            return None;
+        }
+        if worst <= max_error {
+            return Some((
+                SkinnedPositions {
+                    min,
+                    max,
+                    max_error: worst_coordinate,
+                    points: coded,
+                },
+                worst_coordinate,
+            ));
+        }
+        error *= REFINE;
+    }
+    None
+}
+
+/// Whether skinning `skinning` by `poses` gives `frames` (within `tolerance`, a vertex
+/// distance): what a source's skinned form must satisfy.
+pub fn reproduces(skinning: &Skinning, poses: &[Vec<JointPose>], frames: &[Vec<[f32; 3]>], tolerance: f32) -> bool {
+    poses.len() == frames.len()
+        && poses.iter().zip(frames).all(|(pose, frame)| {
+            frame.len() == skinning.bind.len()
+                && skinning
+                    .bind
+                    .iter()
+                    .zip(&skinning.influences)
+                    .zip(frame)
+                    .all(|((b, list), s)| {
+                        let mut p = [0.0f32; 3];
+                        for &(j, w) in list {
+                            let Some(m) = pose.get(j as usize) else { return false };
+                            let t = transform(m, *b);
+                            for a in 0..3 {
+                                p[a] += w * t[a];
+                            }
+                        }
+                        (0..3).map(|a| (p[a] - s[a]).powi(2)).sum::<f32>().sqrt() <= tolerance
+                    })
+        })
+}
