@@ -343,6 +343,16 @@ impl<'a> ClipView<'a> {
     ) -> Result<(), SampleError> {
         self.blend::<false>((frame, frame, 0.0), 1.0, scratch, 0, out)
     }
+    /// `(1 - t) * frame a + t * frame b` for `(a, b, t)` into `out` (one entry per vertex): what
+    /// playing between two stored frames shows.
+    pub fn sample_frames(
+        &self,
+        frames: (usize, usize, f32),
+        scratch: &mut Scratch<'_>,
+        out: &mut [[f32; 3]],
+    ) -> Result<(), SampleError> {
+        self.blend::<false>(frames, 1.0, scratch, 0, out)
+    }
     /// `out (+)= weight * ((1 - t) * frame a + t * frame b)` for `(a, b, t)`, decoding through
     /// scratch slot `source` when the clip is coded.
     pub(crate) fn blend<const ACCUMULATE: bool>(

@@ -344,7 +344,9 @@ fn encode_skinned(
                 SkinnedPositions {
                     min,
                     max,
-                    max_error: worst_coordinate,
+                    // The runtime blends the points in another order: a few ulps of the
+                    // largest coordinate on top.
+                    max_error: worst_coordinate + 8.0 * f32::EPSILON * magnitude(min, max),
                     points: coded,
                 },
                 worst_coordinate,
@@ -353,6 +355,11 @@ fn encode_skinned(
         error *= REFINE;
     }
     None
+}
+
+/// The largest coordinate magnitude within the bounds `min..max`.
+fn magnitude(min: [f32; 3], max: [f32; 3]) -> f32 {
+    (0..3).map(|a| min[a].abs().max(max[a].abs())).fold(0.0, f32::max)
 }
 
 /// Whether skinning `skinning` by `poses` gives `frames` (within `tolerance`, a vertex

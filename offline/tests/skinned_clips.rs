@@ -1,0 +1,160 @@
+//! Skinned sources stay skinned (issue 12): the Fox's clips are stored as its joints per frame,
+//! decode within the tolerance of every baked frame, blend like their vertices, and play the
+//! same from storage as mapped.
+
+use surfpack_formats::write::aligned_copy;
+use surfpack_formats::{Checksum, PositionEncoding};
+use surfpack_offline::character::Character;
+use surfpack_offline::codec::{self, skin::reproduces};
+use surfpack_offline::encode::encode_character_with;
+use surfpack_offline::import::{self, gltf::GltfOptions};
+use surfpack_runtime::{Pack, ScratchBuffer};
+
+fn fox() -> Character {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data/Fox.glb");
+    let mut fox = import::gltf::load(&path, &GltfOptions::default()).unwrap();
+    let tolerance = import::weld::default_tolerance(&fox);
+    import::weld::weld(&mut fox, tolerance);
+    fox
+}
+
+fn diagonal(character: &Character) -> f32 {
+    codec::bounds(character).1
+}
+
+#[test]
+fn the_fox_imports_with_a_skinned_form_that_gives_its_baked_frames() {
+    let fox = fox();
+    let skinning = fox.skinning.as_ref().expect("the Fox is skinned");
+    assert_eq!(
+        skinning.bind.len(),
+        fox.vertex_count,
+        "welding keeps the skin per vertex"
+    );
+    assert!(skinning.joint_count > 1);
+    let bound = 1e-5 * diagonal(&fox);
+    for seq in &fox.sequences {
+        let joints = seq.joints.as_ref().expect("every animation keeps its joints");
+        assert!(reproduces(skinning, joints, &seq.frames, bound), "{}", seq.name);
+    }
+    // A pose from another clip does not give this one's frames: the check can fail.
+    let (walk, run) = (&fox.sequences[1], &fox.sequences[2]);
+    let n = walk.frames.len().min(run.frames.len());
+    assert!(!reproduces(
+        skinning,
+        &run.joints.as_ref().unwrap()[..n],
+        &walk.frames[..n],
+        bound
+    ));
+}
+
+#[test]
+fn morph_target_sources_have_no_skinned_form() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data/synthetic.gltf");
+    let c = import::gltf::load(&path, &GltfOptions::default()).unwrap();
+    assert!(c.skinning.is_none());
+    assert!(c.sequences.iter().all(|s| s.joints.is_none()));
+}
+
+#[test]
+fn skinned_fox_clips_are_smaller_and_play_within_the_tolerance() {
+    let fox = fox();
+    let tolerance = codec::DEFAULT_TOLERANCE;
+    let (bytes, report) = encode_character_with(&fox, tolerance).unwrap();
+    let mut vertices_only = fox.clone();
+    vertices_only.skinning = None;
+    let (plain, _) = encode_character_with(&vertices_only, tolerance).unwrap();
+    println!(
+        "Fox: {} bytes with skinned clips, {} with coded vertices ({:.2}x)",
+        bytes.len(),
+        plain.len(),
+        bytes.len() as f64 / plain.len() as f64
+    );
+    assert!(bytes.len() < plain.len());
+    let aligned = aligned_copy(&bytes);
+    let contents = surfpack_formats::contents(&aligned, Checksum::Verify).unwrap();
+    assert!(contents.skin.is_some());
+    assert!(contents
+        .clips
+        .iter()
+        .all(|c| matches!(c.positions, PositionEncoding::Skinned(_))));
+
+    let pack = Pack::from_bytes(&aligned).unwrap();
+    let mut scratch = ScratchBuffer::for_pack(&pack);
+    let mut out = vec![[0.0f32; 3]; pack.vertex_count()];
+    let bound = tolerance * diagonal(&fox);
+    let mut worst = 0.0f32;
+    for (c, seq) in fox.sequences.iter().enumerate() {
+        let clip = pack.clip(c).unwrap();
+        for (f, frame) in seq.frames.iter().enumerate() {
+            clip.decode_frame(f, &mut scratch.get(), &mut out).unwrap();
+            for (v, (got, want)) in out.iter().zip(frame).enumerate() {
+                let d = (0..3).map(|a| (got[a] - want[a]).powi(2)).sum::<f32>().sqrt();
+                assert!(d <= bound * 1.0001, "{} frame {f} vertex {v}: {d} > {bound}", seq.name);
+                for a in 0..3 {
+                    // The stated error (half the "step") holds too.
+                    assert!((got[a] - want[a]).abs() <= 0.5 * clip.max_step() * 1.0001);
+                }
+                worst = worst.max(d);
+            }
+        }
+    }
+    assert!(worst > 0.0 && report.max_quantization_error > 0.0);
+    println!("largest vertex error {worst:.3e} of {bound:.3e} allowed");
+}
+
+#[test]
+fn a_blend_of_two_skinned_frames_is_the_blend_of_their_vertices() {
+    let fox = fox();
+    let (bytes, _) = encode_character_with(&fox, codec::DEFAULT_TOLERANCE).unwrap();
+    let aligned = aligned_copy(&bytes);
+    let pack = Pack::from_bytes(&aligned).unwrap();
+    let mut scratch = ScratchBuffer::for_pack(&pack);
+    let n = pack.vertex_count();
+    let clip = pack.clip(1).unwrap();
+    let (mut a, mut b, mut mid) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
+    clip.decode_frame(5, &mut scratch.get(), &mut a).unwrap();
+    clip.decode_frame(6, &mut scratch.get(), &mut b).unwrap();
+    clip.sample_frames((5, 6, 0.25), &mut scratch.get(), &mut mid).unwrap();
+    let scale = diagonal(&fox);
+    for v in 0..n {
+        for k in 0..3 {
+            let want = 0.75 * a[v][k] + 0.25 * b[v][k];
+            assert!(
+                (mid[v][k] - want).abs() <= 1e-5 * scale,
+                "vertex {v}: {} vs {want}",
+                mid[v][k]
+            );
+        }
+    }
+}
+
+#[test]
+fn skinned_clips_play_the_same_from_storage_as_mapped() {
+    let fox = fox();
+    let (bytes, _) = encode_character_with(&fox, codec::DEFAULT_TOLERANCE).unwrap();
+    let aligned = aligned_copy(&bytes);
+    let mapped = Pack::from_bytes(&aligned).unwrap();
+    let store: &[u8] = &bytes;
+    let mut index = vec![0u8; bytes.len()];
+    let mut page = [0u16; 64];
+    let streamed = Pack::from_storage(&store, &mut index, &mut page, Checksum::Verify).unwrap();
+    let n = mapped.vertex_count();
+    let (mut m, mut s) = (ScratchBuffer::for_pack(&mapped), ScratchBuffer::for_pack(&streamed));
+    let (mut a, mut b) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
+    for c in 0..mapped.clip_count() {
+        let (cm, cs) = (mapped.clip(c).unwrap(), streamed.clip(c).unwrap());
+        for f in 0..cm.frame_count() {
+            let next = (f + 1).min(cm.frame_count() - 1);
+            cm.sample_frames((f, next, 0.5), &mut m.get(), &mut a).unwrap();
+            cs.sample_frames((f, next, 0.5), &mut s.get(), &mut b).unwrap();
+            assert!(
+                a.iter()
+                    .flatten()
+                    .zip(b.iter().flatten())
+                    .all(|(x, y)| x.to_bits() == y.to_bits()),
+                "clip {c} frame {f}"
+            );
+        }
+    }
+}
