@@ -553,3 +553,62 @@ fn a_render_layout_keeps_the_triangles_once_and_the_attributes_compactly() {
         "inconsistent topology: vertex count 4 is more than the 3 corners of its 1 triangles"
     );
 }
+
+#[test]
+fn a_damaged_skin_is_refused_naming_what_is_wrong() {
+    let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/skinned.pack")).unwrap();
+    let aligned = aligned_copy(&bytes);
+    let good: PackContents = surfpack_formats::contents(&aligned, Checksum::Verify).unwrap();
+    assert!(good.skin.is_some());
+    type Damage = fn(&mut PackContents);
+    let cases: [(Damage, &str); 9] = [
+        (
+            |p| p.skin.as_mut().unwrap().joints[5] = 2,
+            "skin: vertex 2 names joint 2, the skin has 2",
+        ),
+        (
+            |p| p.skin.as_mut().unwrap().weights[1] = 1,
+            "skin: vertex 0's weights sum to more than 1",
+        ),
+        (
+            |p| p.skin.as_mut().unwrap().joint_count = 0,
+            "skin: 0 joints, not 1 to 1024",
+        ),
+        (
+            |p| p.skin.as_mut().unwrap().joint_count = 23,
+            "skin: 23 joints for 120 vertices",
+        ),
+        (
+            |p| p.skin.as_mut().unwrap().influences = 5,
+            "skin: 5 influences per vertex, not 1 to 4",
+        ),
+        (
+            |p| {
+                p.skin.as_mut().unwrap().bind.pop();
+            },
+            "skin: bind coordinates has 359 entries, expected 360",
+        ),
+        (
+            |p| p.skin.as_mut().unwrap().joint_boxes[1][4] = f32::NAN,
+            "skin: joint boxes[10] = NaN is not finite",
+        ),
+        (
+            |p| p.skin = None,
+            "clip 'bend': a skinned clip in a pack without a skin",
+        ),
+        (
+            |p| {
+                if let surfpack_formats::PositionEncoding::Skinned(s) = &mut p.clips[0].positions {
+                    s.max[1] = f32::INFINITY;
+                }
+            },
+            "skinned max[1] = inf",
+        ),
+    ];
+    for (damage, expected) in cases {
+        let mut pack = good.clone();
+        damage(&mut pack);
+        let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).expect_err(expected);
+        assert!(err.to_string().contains(expected), "{expected}: {err}");
+    }
+}

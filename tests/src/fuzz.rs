@@ -173,8 +173,8 @@ fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
 /// Vertices of the demo-like seed pack (the performer meshes cleanly from about 2000).
 pub const SEED_VERTICES: usize = 2000;
 
-/// Seed packs, built in-process once per process: the coded fixture
-/// (`formats/tests/data/coded.pack`), a small walking tube (48 vertices: a locomotion space,
+/// Seed packs, built in-process once per process: the coded and skinned fixtures
+/// (`formats/tests/data/coded.pack`, `skinned.pack`), a small walking tube (48 vertices: a locomotion space,
 /// transitions and bridges) on the u16 grid and coded, and the demo-like performer
 /// ([`SEED_VERTICES`], coded; the last seed).
 pub fn seed_packs() -> &'static [Vec<u8>] {
@@ -234,6 +234,11 @@ pub fn seed_packs() -> &'static [Vec<u8>] {
         fox.sequences.truncate(1);
         fox.sequences[0].frames.truncate(4);
         seeds.push(encode_character_with(&fox, 1e-3).expect("Fox").0);
+        // Format 9's skinned clips: the reference reader's skinned fixture (a bending strip).
+        seeds.push(
+            std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("../formats/tests/data/skinned.pack"))
+                .expect("formats/tests/data/skinned.pack"),
+        );
         // The large demo-like seed stays last (fuzz_packs picks it one case in ten).
         seeds.push(encode(
             demo::demo_character(SEED_VERTICES).expect("demo performer"),
