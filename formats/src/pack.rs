@@ -71,14 +71,19 @@ pub struct Skin {
     /// Joints each skinned clip moves, 1 to [`crate::coding::MAX_JOINTS`]; at most
     /// `3 * vertex_count / 16` (the points of a clip's frames decode in one source's scratch).
     pub joint_count: u32,
-    /// Influences per vertex, 1 to [`crate::coding::MAX_INFLUENCES`] (unused ones have weight 0).
+    /// Most influences of a vertex, 1 to [`crate::coding::MAX_INFLUENCES`].
     pub influences: u32,
     /// Per vertex its bind coordinates `c_v = bind[3 v + i] / 65535`, `i` in 0..3.
     pub bind: Vec<u16>,
-    /// Per vertex its `influences` joints, each below `joint_count`.
+    /// Per vertex how many joints move it, 1 to `influences`.
+    #[rkyv(with = Compact)]
+    pub counts: Vec<u32>,
+    /// Every vertex's joints, vertex after vertex (`counts[v]` each), each below `joint_count`.
     #[rkyv(with = Compact)]
     pub joints: Vec<u32>,
-    /// Per vertex its `influences` weights, `weights[influences * v + k] / 65535`.
+    /// Every vertex's weights but its last, vertex after vertex (`counts[v] - 1` each), in
+    /// 65535ths summing to at most 65535; the last is what makes them 65535 (so a vertex of one
+    /// joint stores none).
     pub weights: Vec<u16>,
     /// Per joint `[a0, a1, a2, b0, b1, b2]`: its four points surround the vertices it moves
     /// rather than the whole bind pose, and a vertex's coordinates in the joint's own

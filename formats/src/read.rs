@@ -648,9 +648,10 @@ fn check_span(what: &str, span: &crate::ArchivedSpan, bulk_words: u64) -> Check 
 }
 
 /// A skin has `1..=MAX_JOINTS` joints, few enough for their points to decode in one source's
-/// scratch (`16 * joints <= 3 * vertex_count`), `1..=MAX_INFLUENCES` influences, every list of
-/// its length, every joint in range, and per vertex weights summing to at most 1 (65535).
-/// Bind coordinates are any u16: a decoded vertex is clamped to its clip's bounds anyway.
+/// scratch (`16 * joints <= 3 * vertex_count`), `1..=MAX_INFLUENCES` influences, a count in
+/// `1..=influences` per vertex, joint and weight lists as long as the counts say, every joint in
+/// range, and per vertex stored weights summing to at most 1 (65535). Bind coordinates are any
+/// u16: a decoded vertex is clamped to its clip's bounds anyway.
 fn check_skin(skin: &crate::ArchivedSkin, vertex_count: u64, archive_len: u64) -> Check {
     let joints = skin.joint_count.to_native() as u64;
     if !(1..=coding::MAX_JOINTS as u64).contains(&joints) {
@@ -669,25 +670,34 @@ fn check_skin(skin: &crate::ArchivedSkin, vertex_count: u64, archive_len: u64) -
         ));
     }
     expect_len("bind coordinates", skin.bind.len(), 3 * vertex_count)?;
+    well_formed("skin counts", &skin.counts, archive_len)?;
     well_formed("skin joints", &skin.joints, archive_len)?;
-    expect_len("skin joints", skin.joints.len(), k * vertex_count)?;
-    expect_len("skin weights", skin.weights.len(), k * vertex_count)?;
+    expect_len("skin counts", skin.counts.len(), vertex_count)?;
+    if let Some(v) = skin.counts.iter().position(|c| !(1..=k).contains(&(c as u64))) {
+        return Err(message!(
+            "vertex {v} has {} influences, not 1 to {k}",
+            skin.counts.get(v)
+        ));
+    }
+    let total: u64 = skin.counts.iter().map(|c| c as u64).sum();
+    expect_len("skin joints", skin.joints.len(), total)?;
+    expect_len("skin weights", skin.weights.len(), total - vertex_count)?;
     if let Some(i) = skin.joints.iter().position(|j| j as u64 >= joints) {
         return Err(message!(
-            "vertex {} names joint {}, the skin has {joints}",
-            i as u64 / k,
+            "influence {i} names joint {}, the skin has {joints}",
             skin.joints.get(i)
         ));
     }
+    let mut at = 0usize;
+    for (v, c) in skin.counts.iter().enumerate() {
+        let stored = &skin.weights[at..at + c as usize - 1];
+        at += c as usize - 1;
+        if stored.iter().map(|w| w.to_native() as u32).sum::<u32>() > 65535 {
+            return Err(message!("vertex {v}'s weights sum to more than 1"));
+        }
+    }
     expect_len("joint boxes", skin.joint_boxes.len(), joints)?;
     bounded("joint boxes", skin.joint_boxes.iter().flatten(), MAX_MAGNITUDE)?;
-    if let Some(v) = skin
-        .weights
-        .chunks_exact(k as usize)
-        .position(|w| w.iter().map(|w| w.to_native() as u32).sum::<u32>() > 65535)
-    {
-        return Err(message!("vertex {v}'s weights sum to more than 1"));
-    }
     Ok(())
 }
 
@@ -716,7 +726,7 @@ fn check_clip(clip: &ArchivedClip, vertex_count: u64, skin: Option<&crate::Archi
             if s.max_error.to_native() < 0.0 {
                 return Err(message!("skinned max error {:e} is negative", s.max_error.to_native()));
             }
-            if let Some(a) = (0..3).find(|&a| !(s.min[a].to_native() <= s.max[a].to_native())) {
+            if let Some(a) = (0..3).find(|&a| s.min[a].to_native() > s.max[a].to_native()) {
                 return Err(message!("skinned bounds on axis {a} run backwards"));
             }
             check_predictive(&s.points, frames, bulk_words).map_err(|m| message!("joint points: {m}"))

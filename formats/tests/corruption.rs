@@ -561,14 +561,24 @@ fn a_damaged_skin_is_refused_naming_what_is_wrong() {
     let good: PackContents = surfpack_formats::contents(&aligned, Checksum::Verify).unwrap();
     assert!(good.skin.is_some());
     type Damage = fn(&mut PackContents);
-    let cases: [(Damage, &str); 9] = [
+    let cases: [(Damage, &str); 11] = [
         (
             |p| p.skin.as_mut().unwrap().joints[5] = 2,
-            "skin: vertex 2 names joint 2, the skin has 2",
+            "skin: influence 5 names joint 2, the skin has 2",
         ),
         (
-            |p| p.skin.as_mut().unwrap().weights[1] = 1,
-            "skin: vertex 0's weights sum to more than 1",
+            |p| {
+                p.skin.as_mut().unwrap().weights.pop();
+            },
+            "skin: skin weights has",
+        ),
+        (
+            |p| p.skin.as_mut().unwrap().counts[7] = 3,
+            "skin: vertex 7 has 3 influences, not 1 to 2",
+        ),
+        (
+            |p| p.skin.as_mut().unwrap().counts[7] = 0,
+            "skin: vertex 7 has 0 influences, not 1 to 2",
         ),
         (
             |p| p.skin.as_mut().unwrap().joint_count = 0,

@@ -9,7 +9,7 @@ use surfpack_formats::{ArchivedIndexList, ArchivedPaletteList, PackContents, Top
 #[test]
 fn archived_layout_is_the_documented_one() {
     type Root = ArchivedPackContents;
-    assert_eq!((size_of::<Root>(), align_of::<Root>()), (264, 4));
+    assert_eq!((size_of::<Root>(), align_of::<Root>()), (280, 4));
     assert_eq!(
         [
             offset_of!(Root, name),
@@ -27,17 +27,18 @@ fn archived_layout_is_the_documented_one() {
     // Skins (format 9, docs/FORMAT.md "Skinned clips"); the root's `skin` is an option: a tag
     // byte, the skin at +4.
     type S = ArchivedSkin;
-    assert_eq!((size_of::<S>(), align_of::<S>()), (48, 4));
+    assert_eq!((size_of::<S>(), align_of::<S>()), (64, 4));
     assert_eq!(
         [
             offset_of!(S, joint_count),
             offset_of!(S, influences),
             offset_of!(S, bind),
+            offset_of!(S, counts),
             offset_of!(S, joints),
             offset_of!(S, weights),
             offset_of!(S, joint_boxes)
         ],
-        [0, 4, 8, 16, 32, 40]
+        [0, 4, 8, 16, 32, 48, 56]
     );
     type K = ArchivedSkinnedPositions;
     assert_eq!(size_of::<K>(), 108);
@@ -287,9 +288,9 @@ fn a_reader_following_the_spec_finds_the_data() {
         }
     };
     // The archive is the first `archive_len` bytes of the payload (header bytes 32..40), its
-    // root the last 264; the bulk section starts at the next multiple of 16.
+    // root the last 280; the bulk section starts at the next multiple of 16.
     let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
-    let root = archive_len - 264;
+    let root = archive_len - 280;
     let bulk = archive_len.div_ceil(16) * 16;
     // A span at `o` of the bulk section: (first byte in the payload, words).
     let span_at = |o: usize| (bulk + 2 * u32_at(o) as usize, u32_at(o + 4) as usize);
@@ -366,9 +367,9 @@ fn a_reader_following_the_spec_decodes_predictive_positions() {
     let i32_at = |o: usize| i32::from_le_bytes(p[o..o + 4].try_into().unwrap());
     let target = |o: usize| (o as i64 + i32_at(o) as i64) as usize;
     // The archive is the first `archive_len` bytes of the payload (header bytes 32..40), its
-    // root the last 264; the bulk section starts at the next multiple of 16.
+    // root the last 280; the bulk section starts at the next multiple of 16.
     let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
-    let root = archive_len - 264;
+    let root = archive_len - 280;
     let bulk = archive_len.div_ceil(16) * 16;
     let n = u32_at(root + 8) as usize;
     assert_eq!(n, 40);
@@ -421,7 +422,7 @@ fn a_reader_following_the_spec_decodes_skinned_positions() {
     let target = |o: usize| (o as i64 + i32_at(o) as i64) as usize;
     let vec_at = |o: usize| (target(o), u32_at(o + 4) as usize);
     let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
-    let root = archive_len - 264;
+    let root = archive_len - 280;
     let bulk = archive_len.div_ceil(16) * 16;
     let n = u32_at(root + 8) as usize;
     assert_eq!(n, 120);
@@ -429,22 +430,26 @@ fn a_reader_following_the_spec_decodes_skinned_positions() {
     assert_eq!(p[root + 212], 1, "a skin");
     let skin = root + 216;
     let joints = u32_at(skin) as usize;
-    let k = u32_at(skin + 4) as usize;
-    assert_eq!((joints, k), (2, 2));
+    assert_eq!((joints, u32_at(skin + 4)), (2, 2), "two joints, at most two a vertex");
     let (bind, bind_len) = vec_at(skin + 8);
     assert_eq!(bind_len, 3 * n);
-    // An index list: width, count, bytes.
-    let width = p[skin + 16] as usize;
-    assert_eq!(u32_at(skin + 20) as usize, k * n);
-    let (joint_bytes, _) = vec_at(skin + 24);
-    let joint = |i: usize| match width {
-        0 => i,
-        1 => p[joint_bytes + i] as usize,
-        2 => u16_at(joint_bytes + 2 * i) as usize,
-        _ => u32_at(joint_bytes + 4 * i) as usize,
+    // Index lists: width, count, bytes.
+    let list = |o: usize| {
+        let (width, count, (bytes, _)) = (p[o] as usize, u32_at(o + 4) as usize, vec_at(o + 8));
+        (0..count)
+            .map(|i| match width {
+                0 => i,
+                1 => p[bytes + i] as usize,
+                2 => u16_at(bytes + 2 * i) as usize,
+                _ => u32_at(bytes + 4 * i) as usize,
+            })
+            .collect::<Vec<usize>>()
     };
-    let (weights, _) = vec_at(skin + 32);
-    let (boxes, boxes_len) = vec_at(skin + 40);
+    let (counts, joint) = (list(skin + 16), list(skin + 32));
+    assert_eq!(counts.len(), n);
+    assert_eq!(joint.len(), counts.iter().sum::<usize>());
+    let (weights, _) = vec_at(skin + 48);
+    let (boxes, boxes_len) = vec_at(skin + 56);
     assert_eq!(boxes_len, joints);
     // The clip: Skinned is variant 2 of the encoding (tag at clip + 32, value at + 36).
     let clip = target(root + 156);
@@ -459,6 +464,14 @@ fn a_reader_following_the_spec_decodes_skinned_positions() {
     let frames = u32_at(clip + 12) as usize;
     assert_eq!(q.len(), frames);
     let unit = 1.0 / 65535.0;
+    let first_joint: Vec<usize> = counts
+        .iter()
+        .scan(0, |at, &c| Some(std::mem::replace(at, *at + c)))
+        .collect();
+    let first_weight: Vec<usize> = counts
+        .iter()
+        .scan(0, |at, &c| Some(std::mem::replace(at, *at + c - 1)))
+        .collect();
     let mut worst = 0.0f32;
     for (f, frame) in q.iter().enumerate() {
         // Each joint's points, then its map of bind coordinates.
@@ -480,9 +493,18 @@ fn a_reader_following_the_spec_decodes_skinned_positions() {
         for v in 0..n {
             let c = [0, 1, 2].map(|i| u16_at(bind + 2 * (3 * v + i)) as f32 * unit);
             let mut got = [0.0f32; 3];
-            for i in k * v..k * v + k {
-                let w = u16_at(weights + 2 * i) as f32 * unit;
-                let m = &maps[joint(i)];
+            let mut rest = 65535u32;
+            for i in 0..counts[v] {
+                // The last weight is what the stored ones leave of 65535.
+                let w = if i + 1 < counts[v] {
+                    let w = u16_at(weights + 2 * (first_weight[v] + i)) as u32;
+                    rest -= w;
+                    w
+                } else {
+                    rest
+                };
+                let w = w as f32 * unit;
+                let m = &maps[joint[first_joint[v] + i]];
                 for a in 0..3 {
                     got[a] += w * (m[a] + c[0] * m[3 + a] + c[1] * m[6 + a] + c[2] * m[9 + a]);
                 }
@@ -700,9 +722,9 @@ fn a_reader_following_the_spec_decodes_displacements() {
     let target = |o: usize| (o as i64 + i32_at(o) as i64) as usize;
     let vec_at = |o: usize| (target(o), u32_at(o + 4) as usize);
     // The archive is the first `archive_len` bytes of the payload (header bytes 32..40), its
-    // root the last 264; the bulk section starts at the next multiple of 16.
+    // root the last 280; the bulk section starts at the next multiple of 16.
     let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
-    let root = archive_len - 264;
+    let root = archive_len - 280;
     let bulk = archive_len.div_ceil(16) * 16;
     // A span at `o` of the bulk section: (first byte in the payload, words).
     let span_at = |o: usize| (bulk + 2 * u32_at(o) as usize, u32_at(o + 4) as usize);

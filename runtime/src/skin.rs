@@ -41,20 +41,35 @@ pub(crate) fn skin_vertices<const ACCUMULATE: bool>(
         core::array::from_fn(|a| (clip.min[a].to_native() * weight).min(clip.max[a].to_native() * weight)),
         core::array::from_fn(|a| (clip.min[a].to_native() * weight).max(clip.max[a].to_native() * weight)),
     );
-    let k = skin.influences.to_native() as usize;
-    let (bind, weights, joints) = (skin.bind.as_slice(), skin.weights.as_slice(), &skin.joints);
+    let (bind, weights, joints, counts) = (
+        skin.bind.as_slice(),
+        skin.weights.as_slice(),
+        &skin.joints,
+        &skin.counts,
+    );
     let none = [0.0f32; 12];
+    // Validation made the lists as long as the counts say: the fallbacks are never taken.
+    let (mut at_joint, mut at_weight) = (0usize, 0usize);
     for (v, (o, c)) in out.iter_mut().zip(bind.chunks_exact(3)).enumerate() {
         let c = [
             c[0].to_native() as f32 * UNIT,
             c[1].to_native() as f32 * UNIT,
             c[2].to_native() as f32 * UNIT,
         ];
+        let count = counts.get(v) as usize;
         let mut p = [0.0f32; 3];
-        for i in k * v..k * v + k {
-            let w = weights.get(i).map_or(0, |w| w.to_native()) as f32 * UNIT;
-            let j = joints.get(i) as usize;
-            // Joints were validated below the joint count: the fallback is never taken.
+        // The last weight is what the others leave of 65535.
+        let mut rest = 65535u32;
+        for k in 0..count {
+            let w = if k + 1 < count {
+                let w = weights.get(at_weight + k).map_or(0, |w| w.to_native()) as u32;
+                rest = rest.saturating_sub(w);
+                w
+            } else {
+                rest
+            };
+            let w = w as f32 * UNIT;
+            let j = joints.get(at_joint + k) as usize;
             let m: &[f32; 12] = points
                 .get(12 * j..12 * j + 12)
                 .and_then(|m| m.try_into().ok())
@@ -63,6 +78,8 @@ pub(crate) fn skin_vertices<const ACCUMULATE: bool>(
                 p[a] += w * (m[a] + c[0] * m[3 + a] + c[1] * m[6 + a] + c[2] * m[9 + a]);
             }
         }
+        at_joint += count;
+        at_weight += count.saturating_sub(1);
         for a in 0..3 {
             // `max` then `min`, not `clamp`: that panics on NaN bounds.
             let q = p[a].max(lo[a]).min(hi[a]);

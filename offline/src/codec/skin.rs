@@ -33,7 +33,12 @@ impl SkinnedClips {
             256..=65535 => 2,
             _ => 4,
         };
-        2 * (self.skin.bind.len() + self.skin.weights.len()) + width * self.skin.joints.len()
+        let counts = if self.skin.influences > 1 {
+            self.skin.counts.len()
+        } else {
+            0
+        };
+        2 * (self.skin.bind.len() + self.skin.weights.len()) + width * self.skin.joints.len() + counts
     }
 }
 
@@ -62,7 +67,8 @@ pub fn skinned_clips(character: &Character, max_error: f32, key_interval: u32) -
             .iter()
             .flatten()
             .any(|&(j, w)| j as usize >= joints || !w.is_finite())
-        || !(max_error > 0.0)
+        || max_error.is_nan()
+        || max_error <= 0.0
     {
         return None;
     }
@@ -90,15 +96,24 @@ pub fn skinned_clips(character: &Character, max_error: f32, key_interval: u32) -
                     .map(|c| (c * 65535.0).round().clamp(0.0, 65535.0) as u16)
             })
             .collect(),
+        counts: skinning
+            .influences
+            .iter()
+            .map(|list| list.len().max(1) as u32)
+            .collect(),
         joints: skinning
             .influences
             .iter()
-            .flat_map(|list| (0..k).map(|i| list.get(i).map_or(0, |&(j, _)| j)))
+            .flat_map(|list| (0..list.len().max(1)).map(|i| list.get(i).map_or(0, |&(j, _)| j)))
             .collect(),
         weights: skinning
             .influences
             .iter()
-            .flat_map(|list| quantized_weights(list, k))
+            .flat_map(|list| {
+                let mut w = quantized_weights(list, list.len().max(1));
+                w.pop();
+                w
+            })
             .collect(),
         joint_boxes: boxes
             .iter()
@@ -172,54 +187,71 @@ impl ReferenceBox {
     }
 }
 
-/// `k` weights of `list` in 65535ths, summing to the nearest 65535th of its sum (at most 1):
-/// each rounded down, the rest given to the largest remainders.
+/// `k` weights of `list` in 65535ths summing to 65535 (the format stores all but the last):
+/// each rounded down, the rest given to the largest remainders. A source whose weights do not
+/// sum to 1 decodes a little off and the tolerance check decides.
 fn quantized_weights(list: &[(u32, f32)], k: usize) -> Vec<u16> {
-    let scaled: Vec<f64> = (0..k)
-        .map(|i| list.get(i).map_or(0.0, |&(_, w)| (w.max(0.0) as f64) * 65535.0))
+    let raw: Vec<f64> = (0..k)
+        .map(|i| list.get(i).map_or(0.0, |&(_, w)| w.max(0.0) as f64))
         .collect();
-    let target = (scaled.iter().sum::<f64>().round() as i64).clamp(0, 65535);
+    let sum: f64 = raw.iter().sum();
+    let scaled: Vec<f64> = if sum > 0.0 {
+        raw.iter().map(|w| w / sum * 65535.0).collect()
+    } else {
+        (0..k).map(|i| if i == 0 { 65535.0 } else { 0.0 }).collect()
+    };
     let mut q: Vec<i64> = scaled.iter().map(|s| s.floor() as i64).collect();
     let mut order: Vec<usize> = (0..k).collect();
     order.sort_by(|&a, &b| (scaled[b] - scaled[b].floor()).total_cmp(&(scaled[a] - scaled[a].floor())));
-    let mut rest = target - q.iter().sum::<i64>();
+    let mut rest = 65535 - q.iter().sum::<i64>();
     for &i in order.iter().cycle().take(4 * k) {
-        if rest == 0 {
+        if rest <= 0 {
             break;
         }
-        let step = rest.signum();
-        if (0..=65535).contains(&(q[i] + step)) {
-            q[i] += step;
-            rest -= step;
-        }
+        q[i] += 1;
+        rest -= 1;
     }
     q.into_iter().map(|w| w.clamp(0, 65535) as u16).collect()
 }
 
 /// The skin as the runtime reads it (`runtime/src/skin.rs`), to decode candidates the same way.
 struct Decoder {
-    k: usize,
     bind: Vec<[f32; 3]>,
-    influences: Vec<(usize, f32)>,
+    /// Per vertex its joints and weights (the last weight made up to 65535 as the runtime does).
+    influences: Vec<Vec<(usize, f32)>>,
     joint_boxes: Vec<[f32; 6]>,
 }
 
 impl Decoder {
     fn new(skin: &Skin) -> Decoder {
         const UNIT: f32 = 1.0 / 65535.0;
+        let (mut joints, mut weights) = (skin.joints.iter(), skin.weights.iter());
+        let influences = skin
+            .counts
+            .iter()
+            .map(|&count| {
+                let mut rest = 65535u32;
+                (0..count)
+                    .map(|k| {
+                        let w = if k + 1 < count {
+                            let w = *weights.next().expect("counts - 1 weights") as u32;
+                            rest = rest.saturating_sub(w);
+                            w
+                        } else {
+                            rest
+                        };
+                        (*joints.next().expect("counts joints") as usize, w as f32 * UNIT)
+                    })
+                    .collect()
+            })
+            .collect();
         Decoder {
-            k: skin.influences as usize,
             bind: skin
                 .bind
                 .chunks_exact(3)
                 .map(|c| [c[0] as f32 * UNIT, c[1] as f32 * UNIT, c[2] as f32 * UNIT])
                 .collect(),
-            influences: skin
-                .joints
-                .iter()
-                .zip(&skin.weights)
-                .map(|(&j, &w)| (j as usize, w as f32 * UNIT))
-                .collect(),
+            influences,
             joint_boxes: skin.joint_boxes.clone(),
         }
     }
@@ -232,9 +264,9 @@ impl Decoder {
             .flat_map(|(m, f)| joint_map(m.try_into().expect("12 per joint"), f))
             .collect();
         out.clear();
-        for (v, c) in self.bind.iter().enumerate() {
+        for (c, list) in self.bind.iter().zip(&self.influences) {
             let mut p = [0.0f32; 3];
-            for &(j, w) in &self.influences[self.k * v..self.k * v + self.k] {
+            for &(j, w) in list {
                 let m = &relative[12 * j..12 * j + 12];
                 for a in 0..3 {
                     p[a] += w * (m[a] + c[0] * m[3 + a] + c[1] * m[6 + a] + c[2] * m[9 + a]);
