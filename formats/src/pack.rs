@@ -69,7 +69,8 @@ pub struct PackContents {
 #[rkyv(derive(Debug))]
 pub struct Skin {
     /// Joints each skinned clip moves, 1 to [`crate::coding::MAX_JOINTS`]; at most
-    /// `3 * vertex_count / 16` (the points of a clip's frames decode in one source's scratch).
+    /// `9 * vertex_count / 52` (a clip's points and the joints' maps decode in one source's
+    /// scratch: 36 + 16 words a joint, of its `9 * vertex_count`).
     pub joint_count: u32,
     /// Most influences of a vertex, 1 to [`crate::coding::MAX_INFLUENCES`].
     pub influences: u32,

@@ -648,7 +648,7 @@ fn check_span(what: &str, span: &crate::ArchivedSpan, bulk_words: u64) -> Check 
 }
 
 /// A skin has `1..=MAX_JOINTS` joints, few enough for their points to decode in one source's
-/// scratch (`16 * joints <= 3 * vertex_count`), `1..=MAX_INFLUENCES` influences, a count in
+/// scratch (`52 * joints <= 9 * vertex_count`), `1..=MAX_INFLUENCES` influences, a count in
 /// `1..=influences` per vertex, joint and weight lists as long as the counts say, every joint in
 /// range, and per vertex stored weights summing to at most 1 (65535). Bind coordinates are any
 /// u16: a decoded vertex is clamped to its clip's bounds anyway.
@@ -657,9 +657,9 @@ fn check_skin(skin: &crate::ArchivedSkin, vertex_count: u64, archive_len: u64) -
     if !(1..=coding::MAX_JOINTS as u64).contains(&joints) {
         return Err(message!("{joints} joints, not 1 to {}", coding::MAX_JOINTS));
     }
-    if 16 * joints > 3 * vertex_count {
+    if 52 * joints > 9 * vertex_count {
         return Err(message!(
-            "{joints} joints for {vertex_count} vertices: more than 3/16 of them (their points would not decode in a source's scratch)"
+            "{joints} joints for {vertex_count} vertices: more than 9/52 of them (their points would not decode in a source's scratch)"
         ));
     }
     let k = skin.influences.to_native() as u64;

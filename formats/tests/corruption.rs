@@ -585,8 +585,8 @@ fn a_damaged_skin_is_refused_naming_what_is_wrong() {
             "skin: 0 joints, not 1 to 1024",
         ),
         (
-            |p| p.skin.as_mut().unwrap().joint_count = 23,
-            "skin: 23 joints for 120 vertices",
+            |p| p.skin.as_mut().unwrap().joint_count = 21,
+            "skin: 21 joints for 120 vertices",
         ),
         (
             |p| p.skin.as_mut().unwrap().influences = 5,

@@ -1,6 +1,7 @@
 //! One clip frame at 10,000 vertices, decode included: the coded clip (the default tolerance)
 //! against the same clip on the u16 grid (`tolerance = 0`, today's raw path) and a plain copy of
-//! the same output bytes, in the same run. Playing at 60 Hz a 30 fps clip decodes a stored frame
+//! the same output bytes, in the same run; and a skinned clip (the walk captured with skinning
+//! alone, stored as its joints) against that clip on the u16 grid. Playing at 60 Hz a 30 fps clip decodes a stored frame
 //! every other output frame; at 30 Hz every output frame (the worst steady case). Also prints
 //! the bytes of both packs, and the same frames read from storage through a page
 //! (`Pack::from_storage`).
@@ -61,6 +62,51 @@ fn clip_frame(c: &mut Criterion) {
             });
         }
     }
+    // A skinned clip: the same walk captured with skinning alone (no pose shape, no dynamics),
+    // stored as its joints per frame, against that clip on the u16 grid.
+    let lbs = CaptureOptions {
+        dynamics: false,
+        pose_shape: false,
+        ..Default::default()
+    };
+    let lbs_walk = performer.capture("walk", &Motion::Gait { speed: 1.4 }, &lbs);
+    let lbs_character = performer.character("performer", vec![lbs_walk]);
+    let skinned_bytes = aligned_copy(
+        &encode_character_with(&lbs_character, surfpack_offline::codec::DEFAULT_TOLERANCE)
+            .unwrap()
+            .0,
+    );
+    let mut lbs_vertices = lbs_character.clone();
+    lbs_vertices.skinning = None;
+    let lbs_raw_bytes = aligned_copy(&encode_character_with(&lbs_vertices, 0.0).unwrap().0);
+    let skinned = Pack::from_bytes(&skinned_bytes).unwrap();
+    assert!(matches!(
+        skinned.clip(0).unwrap().encoding(),
+        surfpack_runtime::formats::ArchivedPositionEncoding::Skinned(_)
+    ));
+    let lbs_raw = Pack::from_bytes(&lbs_raw_bytes).unwrap();
+    println!(
+        "skinning alone: skinned pack {} bytes ({} joints), u16 grid pack {} bytes",
+        skinned_bytes.len(),
+        skinned.archive().skin.as_ref().map_or(0, |s| s.joint_count.to_native()),
+        lbs_raw_bytes.len()
+    );
+    let mut skinned_scratch = ScratchBuffer::for_pack(&skinned);
+    let mut lbs_none = ScratchBuffer::for_pack(&lbs_raw);
+    for (label, dt) in [("60 Hz", 1.0 / 60.0), ("30 Hz", 1.0 / 30.0)] {
+        for (name, pack, scratch) in [
+            ("skinning alone, u16 grid", &lbs_raw, &mut lbs_none),
+            ("skinning alone, skinned", &skinned, &mut skinned_scratch),
+        ] {
+            let mut player = ClipPlayer::new(pack, 0).unwrap();
+            group.bench_function(format!("{name}, advancing at {label}"), |b| {
+                b.iter(|| {
+                    player.advance(dt);
+                    player.sample(pack, &mut scratch.get(), black_box(&mut out)).unwrap()
+                })
+            });
+        }
+    }
     group.bench_function("plain copy of the output bytes", |b| {
         b.iter(|| black_box(&mut out).copy_from_slice(black_box(&source)))
     });
@@ -86,6 +132,12 @@ fn clip_frame(c: &mut Criterion) {
         let coded_streamed = Pack::from_storage(&coded_store, &mut ci, &mut page, Checksum::Verify).unwrap();
         let grid_streamed = time(&raw_streamed, &mut ScratchBuffer::for_pack(&raw_streamed));
         let code_streamed = time(&coded_streamed, &mut ScratchBuffer::for_pack(&coded_streamed));
+        let lbs_grid = time(&lbs_raw, &mut lbs_none);
+        let lbs_skinned = time(&skinned, &mut skinned_scratch);
+        println!(
+            "{label}: skinning alone: u16 grid {lbs_grid:?}, skinned {lbs_skinned:?} per frame ({:.2}x the grid)",
+            lbs_skinned.as_secs_f64() / lbs_grid.as_secs_f64()
+        );
         println!(
             "{label}: u16 grid {grid:?}, coded {code:?} per frame ({:.2}x the grid), plain copy {copy:?} (grid {:.2}x, coded {:.2}x the copy); from storage through a 16 KiB page: grid {grid_streamed:?}, coded {code_streamed:?}",
             code.as_secs_f64() / grid.as_secs_f64(),

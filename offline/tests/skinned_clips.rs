@@ -158,3 +158,54 @@ fn skinned_clips_play_the_same_from_storage_as_mapped() {
         }
     }
 }
+
+#[test]
+fn the_performer_captured_with_skinning_alone_stays_skinned() {
+    use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
+    let performer = Performer::new(2000).unwrap();
+    let lbs = CaptureOptions {
+        dynamics: false,
+        pose_shape: false,
+        ..Default::default()
+    };
+    let walk = performer.capture("walk", &Motion::Gait { speed: 1.4 }, &lbs);
+    let character = performer.character("lbs", vec![walk]);
+    let skinning = character.skinning.as_ref().expect("skinning alone keeps the joints");
+    let seq = &character.sequences[0];
+    let bound = 1e-5 * diagonal(&character);
+    assert!(reproduces(skinning, seq.joints.as_ref().unwrap(), &seq.frames, bound));
+    let (bytes, _) = encode_character_with(&character, codec::DEFAULT_TOLERANCE).unwrap();
+    let mut plain = character.clone();
+    plain.skinning = None;
+    let (plain, _) = encode_character_with(&plain, codec::DEFAULT_TOLERANCE).unwrap();
+    println!(
+        "performer walk, {} vertices, {} frames: {} bytes skinned, {} coded vertices",
+        character.vertex_count,
+        seq.frames.len(),
+        bytes.len(),
+        plain.len()
+    );
+    assert!(bytes.len() < plain.len());
+    let aligned = aligned_copy(&bytes);
+    let pack = Pack::from_bytes(&aligned).unwrap();
+    assert!(matches!(
+        pack.clip(0).unwrap().encoding(),
+        surfpack_formats::ArchivedPositionEncoding::Skinned(_)
+    ));
+    let mut scratch = ScratchBuffer::for_pack(&pack);
+    let mut out = vec![[0.0f32; 3]; pack.vertex_count()];
+    let allowed = codec::DEFAULT_TOLERANCE * diagonal(&character) * 1.0001;
+    for (f, frame) in seq.frames.iter().enumerate() {
+        pack.clip(0)
+            .unwrap()
+            .decode_frame(f, &mut scratch.get(), &mut out)
+            .unwrap();
+        for (got, want) in out.iter().zip(frame) {
+            let d = (0..3).map(|a| (got[a] - want[a]).powi(2)).sum::<f32>().sqrt();
+            assert!(d <= allowed, "frame {f}: {d} > {allowed}");
+        }
+    }
+    // With the secondary dynamics the surface is no longer skinning alone: no joints kept.
+    let moving = performer.capture("walk", &Motion::Gait { speed: 1.4 }, &CaptureOptions::default());
+    assert!(moving.joints.is_none());
+}

@@ -637,14 +637,24 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
                 return Err(SampleError::NoSuchClip { clip: clip_index });
             };
             // The joints' points decode like a predictive clip of `4 * joints` points in the
-            // front of the slot and blend into the `12 * joints` words after them (validation
-            // keeps `48 * joints` within the `9 * vertex_count` words of a slot's frames).
-            let points = 12 * skin.joint_count.to_native() as usize;
+            // front of the slot and blend into the words after them, where they become the
+            // joints' maps (validation keeps the `36 + 16` words a joint takes within the
+            // `9 * vertex_count` words of a slot's frames).
+            let joints = skin.joint_count.to_native() as usize;
+            let points = 12 * joints;
             let (slot, page) = scratch.slot_and_page(source, vertex_count)?;
             let (cache, rest) = slot.split_at_mut(HEADER_WORDS + 2 * TABLE_WORDS + BUFFERS * points);
-            let blended = as_f32_mut(&mut rest[..points]);
-            blend_predictive::<false>(bulk, clip_index, &s.points, (a, b, t), weight, (cache, page), blended)?;
-            crate::skin::skin_vertices::<ACCUMULATE>(skin, s, weight, blended, out);
+            let maps = as_f32_mut(&mut rest[..crate::skin::MAP_WORDS * joints]);
+            blend_predictive::<false>(
+                bulk,
+                clip_index,
+                &s.points,
+                (a, b, t),
+                weight,
+                (cache, page),
+                &mut maps[..points],
+            )?;
+            crate::skin::skin_vertices::<ACCUMULATE>(skin, s, weight, maps, out);
         }
     }
     Ok(())

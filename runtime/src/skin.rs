@@ -6,15 +6,20 @@
 //! Skinning is linear in the points, so the caller blends two frames' points (and the source's
 //! weight) first and this skins once: the blend of the two frames' vertices, for the cost of one.
 
+use glam::{Vec3A, Vec4};
 use surfpack_formats::{ArchivedSkin, ArchivedSkinnedPositions};
 
 /// `u16` bind coordinates and weights are fractions of this.
 const UNIT: f32 = 1.0 / 65535.0;
 
-/// `out (+)= ` the skinned vertices for joint points `points` (12 per joint: `P_j0..P_j3`, as
-/// blended and weighted by `weight`, rewritten in place to the map of bind coordinates:
-/// `base, b_0 D_0, b_1 D_1, b_2 D_2`). Every
-/// vertex is clamped into the clip's bounds (times `weight`), so corrupt points or bind
+/// Words of scratch a joint's map takes: `base, col_0, col_1, col_2`, four lanes each (the
+/// fourth 0), so that a vertex's four multiply-adds per joint are vector operations.
+pub(crate) const MAP_WORDS: usize = 16;
+
+/// `out (+)= ` the skinned vertices for joint points `points`: the first `12 * joints` words
+/// hold each joint's `P_j0..P_j3` as blended and weighted by `weight`, rewritten in place to the
+/// joints' maps of bind coordinates ([`MAP_WORDS`] each: `base, b_0 D_0, b_1 D_1, b_2 D_2`).
+/// Every vertex is clamped into the clip's bounds (times `weight`), so corrupt points or bind
 /// coordinates still decode inside them.
 pub(crate) fn skin_vertices<const ACCUMULATE: bool>(
     skin: &ArchivedSkin,
@@ -23,67 +28,61 @@ pub(crate) fn skin_vertices<const ACCUMULATE: bool>(
     points: &mut [f32],
     out: &mut [[f32; 3]],
 ) {
-    for (joint, f) in points.chunks_exact_mut(12).zip(skin.joint_boxes.iter()) {
-        let f = f.map(|v| v.to_native());
+    let joints = skin.joint_count.to_native() as usize;
+    let boxes = skin.joint_boxes.as_slice();
+    // Backwards, so that a joint's 16 words never overwrite points not yet read (joint `j`'s
+    // map starts at 16 j, at or after its own points at 12 j, past every earlier joint's).
+    for j in (0..joints.min(points.len() / MAP_WORDS)).rev() {
+        let p: [f32; 12] = core::array::from_fn(|i| points[12 * j + i]);
+        let f = boxes.get(j).map_or([0.0; 6], |f| f.map(|v| v.to_native()));
+        let map = &mut points[MAP_WORDS * j..MAP_WORDS * (j + 1)];
         for a in 0..3 {
-            let d = [
-                joint[3 + a] - joint[a],
-                joint[6 + a] - joint[a],
-                joint[9 + a] - joint[a],
-            ];
-            joint[a] += f[0] * d[0] + f[1] * d[1] + f[2] * d[2];
+            let d = [p[3 + a] - p[a], p[6 + a] - p[a], p[9 + a] - p[a]];
+            map[a] = p[a] + f[0] * d[0] + f[1] * d[1] + f[2] * d[2];
             for i in 0..3 {
-                joint[3 * (i + 1) + a] = f[3 + i] * d[i];
+                map[4 * (i + 1) + a] = f[3 + i] * d[i];
             }
         }
+        for i in 0..4 {
+            map[4 * i + 3] = 0.0;
+        }
     }
-    let (lo, hi): ([f32; 3], [f32; 3]) = (
-        core::array::from_fn(|a| (clip.min[a].to_native() * weight).min(clip.max[a].to_native() * weight)),
-        core::array::from_fn(|a| (clip.min[a].to_native() * weight).max(clip.max[a].to_native() * weight)),
-    );
-    let (bind, weights, joints, counts) = (
-        skin.bind.as_slice(),
-        skin.weights.as_slice(),
-        &skin.joints,
-        &skin.counts,
-    );
-    let none = [0.0f32; 12];
+    let maps: &[f32] = &points[..(joints * MAP_WORDS).min(points.len())];
+    let bound = |f: fn(f32, f32) -> f32| {
+        Vec3A::from_array(core::array::from_fn(|a| {
+            f(clip.min[a].to_native() * weight, clip.max[a].to_native() * weight)
+        }))
+    };
+    let (lo, hi) = (bound(f32::min), bound(f32::max));
+    let none = [0.0f32; MAP_WORDS];
     // Validation made the lists as long as the counts say: the fallbacks are never taken.
-    let (mut at_joint, mut at_weight) = (0usize, 0usize);
-    for (v, (o, c)) in out.iter_mut().zip(bind.chunks_exact(3)).enumerate() {
-        let c = [
-            c[0].to_native() as f32 * UNIT,
-            c[1].to_native() as f32 * UNIT,
-            c[2].to_native() as f32 * UNIT,
-        ];
-        let count = counts.get(v) as usize;
-        let mut p = [0.0f32; 3];
+    let (mut joint_at, mut weights) = (skin.joints.iter(), skin.weights.iter());
+    let bind = skin.bind.as_slice().chunks_exact(3);
+    for ((o, c), count) in out.iter_mut().zip(bind).zip(skin.counts.iter()) {
+        let c = [c[0], c[1], c[2]].map(|c| c.to_native() as f32 * UNIT);
+        let mut p = Vec4::ZERO;
         // The last weight is what the others leave of 65535.
         let mut rest = 65535u32;
         for k in 0..count {
             let w = if k + 1 < count {
-                let w = weights.get(at_weight + k).map_or(0, |w| w.to_native()) as u32;
-                rest = rest.saturating_sub(w);
+                let w = weights.next().map_or(0, |w| w.to_native() as u32).min(rest);
+                rest -= w;
                 w
             } else {
                 rest
             };
-            let w = w as f32 * UNIT;
-            let j = joints.get(at_joint + k) as usize;
-            let m: &[f32; 12] = points
-                .get(12 * j..12 * j + 12)
-                .and_then(|m| m.try_into().ok())
-                .unwrap_or(&none);
-            for a in 0..3 {
-                p[a] += w * (m[a] + c[0] * m[3 + a] + c[1] * m[6 + a] + c[2] * m[9 + a]);
-            }
+            let j = joint_at.next().unwrap_or(0) as usize;
+            let m = maps.get(MAP_WORDS * j..MAP_WORDS * (j + 1)).unwrap_or(&none);
+            let column = |i: usize| Vec4::from_slice(&m[4 * i..4 * i + 4]);
+            let moved = column(0) + c[0] * column(1) + c[1] * column(2) + c[2] * column(3);
+            p += (w as f32 * UNIT) * moved;
         }
-        at_joint += count;
-        at_weight += count.saturating_sub(1);
-        for a in 0..3 {
-            // `max` then `min`, not `clamp`: that panics on NaN bounds.
-            let q = p[a].max(lo[a]).min(hi[a]);
-            o[a] = if ACCUMULATE { o[a] + q } else { q };
-        }
+        // `max` then `min`, not `clamp`: that asserts on NaN bounds.
+        let q = Vec3A::from_vec4(p).max(lo).min(hi);
+        *o = if ACCUMULATE {
+            (Vec3A::from_array(*o) + q).to_array()
+        } else {
+            q.to_array()
+        };
     }
 }

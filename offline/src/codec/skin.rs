@@ -49,7 +49,7 @@ const REFINE: f32 = 0.75;
 
 /// The skinned form of `character`'s sequences that have joints, each within `max_error` (a
 /// vertex distance) of its frames; `None` when the character has no skinning or the pack format
-/// cannot hold it (more than [`MAX_JOINTS`] joints, or more than `3 / 16` of the vertex count,
+/// cannot hold it (more than [`MAX_JOINTS`] joints, or more than `9 / 52` of the vertex count,
 /// or more than [`MAX_INFLUENCES`] influences).
 pub fn skinned_clips(character: &Character, max_error: f32, key_interval: u32) -> Option<SkinnedClips> {
     let skinning = character.skinning.as_ref()?;
@@ -60,7 +60,7 @@ pub fn skinned_clips(character: &Character, max_error: f32, key_interval: u32) -
         || skinning.influences.len() != n
         || joints == 0
         || joints > MAX_JOINTS as usize
-        || 16 * joints > 3 * n
+        || 52 * joints > 9 * n
         || k > MAX_INFLUENCES as usize
         || skinning
             .influences

@@ -29,8 +29,9 @@ pub use dynamics::SecondaryMotion;
 pub use motion::{Motion, MotionSample};
 pub use skeleton::{Pose, Skeleton};
 
-use crate::character::{Character, RootKey, Sequence};
+use crate::character::{Character, JointPose, RootKey, Sequence, Skinning};
 use crate::error::Result;
+use crate::rig::skeleton::JointRest;
 use crate::rig::weights::{self, SkinWeights};
 use glam::{DQuat, DVec3};
 use pose_shape::PoseShape;
@@ -208,6 +209,9 @@ impl Performer {
                     .collect()
             })
             .collect();
+        // Skinning alone (no pose shape, no dynamics) is what the joints give exactly.
+        let joints = (!options.pose_shape && !options.dynamics)
+            .then(|| samples.iter().skip(skip).map(|s| self.joint_poses(s)).collect());
         let root_motion = samples
             .iter()
             .skip(skip)
@@ -221,7 +225,7 @@ impl Performer {
             })
             .collect();
         Sequence {
-            joints: None,
+            joints,
             name: name.to_string(),
             fps: fps as f32,
             looping,
@@ -230,10 +234,51 @@ impl Performer {
         }
     }
 
+    /// Each joint's rigid motion in `sample` as an affine map of rest positions to the frame's
+    /// root-relative coordinates (what [`Performer::skin`] does, then the move to the root).
+    fn joint_poses(&self, sample: &MotionSample) -> Vec<JointPose> {
+        let to_root = DQuat::from_rotation_y(-sample.root_yaw);
+        (0..sample.pose.rotations.len())
+            .map(|j| {
+                let rotation = to_root * sample.pose.rotations[j];
+                let rest = self.skeleton.joint_rest(j);
+                let t = to_root * (sample.pose.positions[j] - sample.root_translation) - rotation * rest;
+                let [x, y, z] = [DVec3::X, DVec3::Y, DVec3::Z].map(|e| rotation * e);
+                [x.x, x.y, x.z, y.x, y.y, y.z, z.x, z.y, z.z, t.x, t.y, t.z].map(|v| v as f32)
+            })
+            .collect()
+    }
+
+    /// The performer's linear blend skinning: its rest mesh and bone-heat weights.
+    pub fn skinning(&self) -> Skinning {
+        Skinning {
+            joint_count: self.skeleton.joints.len(),
+            bind: self
+                .mesh
+                .positions
+                .iter()
+                .map(|p| [p.x as f32, p.y as f32, p.z as f32])
+                .collect(),
+            influences: self
+                .weights
+                .influences
+                .iter()
+                .map(|list| {
+                    list.iter()
+                        .filter(|&&(_, w)| w != 0.0)
+                        .map(|&(j, w)| (j, w as f32))
+                        .collect()
+                })
+                .collect(),
+        }
+    }
+
     /// A character with the performer's topology and the given sequences.
+    /// Sequences captured with skinning alone keep their joints, and the character its
+    /// [`Performer::skinning`].
     pub fn character(&self, name: &str, sequences: Vec<Sequence>) -> Character {
         Character {
-            skinning: None,
+            skinning: sequences.iter().any(|s| s.joints.is_some()).then(|| self.skinning()),
             name: name.to_string(),
             vertex_count: self.vertex_count(),
             triangles: self.mesh.triangles.clone(),
