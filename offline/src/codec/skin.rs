@@ -42,16 +42,25 @@ impl SkinnedClips {
     }
 }
 
+/// Frames between key frames of a skinned clip's points for `joints` joints: as many as keep a
+/// jump (which decodes from the key frame before it) within about 32,768 coordinates, what one
+/// frame of a 10,000-vertex clip decodes, from [`super::DEFAULT_KEY_INTERVAL`] to 128. A frame
+/// of points is `12 * joints` coordinates, so the Fox (22 joints) gets 124: 2% of its pack
+/// against every 32 frames.
+pub fn key_interval(joints: usize) -> u32 {
+    (32_768 / (12 * joints.max(1))).clamp(super::DEFAULT_KEY_INTERVAL as usize, 128) as u32
+}
+
 /// Grids tried, each `REFINE` times the one before, before a clip keeps its vertices (the
 /// last is finer than the worst case, `1 / 5` of the tolerance, needs).
 const ATTEMPTS: usize = 10;
 const REFINE: f32 = 0.75;
 
 /// The skinned form of `character`'s sequences that have joints, each within `max_error` (a
-/// vertex distance) of its frames; `None` when the character has no skinning or the pack format
+/// vertex distance) of its frames, key frames every [`key_interval`] frames; `None` when the character has no skinning or the pack format
 /// cannot hold it (more than [`MAX_JOINTS`] joints, or more than `9 / 52` of the vertex count,
 /// or more than [`MAX_INFLUENCES`] influences).
-pub fn skinned_clips(character: &Character, max_error: f32, key_interval: u32) -> Option<SkinnedClips> {
+pub fn skinned_clips(character: &Character, max_error: f32) -> Option<SkinnedClips> {
     let skinning = character.skinning.as_ref()?;
     let n = character.vertex_count;
     let joints = skinning.joint_count;
@@ -136,7 +145,7 @@ pub fn skinned_clips(character: &Character, max_error: f32, key_interval: u32) -
             if poses.len() != seq.frames.len() || poses.iter().any(|p| p.len() != joints) {
                 return None;
             }
-            encode_skinned(seq, poses, &boxes, &decoder, max_error, key_interval)
+            encode_skinned(seq, poses, &boxes, &decoder, max_error, key_interval(joints))
         })
         .collect();
     Some(SkinnedClips { skin, clips })

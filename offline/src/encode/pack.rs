@@ -92,7 +92,7 @@ pub fn quantize_character(character: &Character, tolerance: f32) -> Result<Quant
     // Skinned clips where they save more than the skin costs.
     let skinned = grid
         .as_ref()
-        .and_then(|g| crate::codec::skin::skinned_clips(character, g.max_error, crate::codec::DEFAULT_KEY_INTERVAL));
+        .and_then(|g| crate::codec::skin::skinned_clips(character, g.max_error));
     let mut skin = None;
     if let Some(skinned) = skinned {
         let bytes = |e: &PositionEncoding| crate::codec::encoded_bytes(e) as i64;
