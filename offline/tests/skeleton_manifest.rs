@@ -330,3 +330,52 @@ fn captured_poses_in_the_manifest_teach_the_pose_corrective() {
     let e = format!("{:#}", build(d, &manifest("lbs-corrective"), &out).unwrap_err());
     assert!(e.contains("clip 'hop'") && e.contains("[rig] poses"), "{e}");
 }
+
+#[test]
+fn a_skinning_alone_clip_is_stored_as_the_rigs_joints() {
+    let dir = tempfile::tempdir().unwrap();
+    write_performer(dir.path());
+    let out = dir.path().join("lbs.pack");
+    // At the default tolerance (not the lossless grid the other tests use).
+    let text = manifest("lbs").replace("tolerance = 0\n", "");
+    build(dir.path(), &text, &out).unwrap();
+    let bytes = surfpack_formats::write::aligned_copy(&std::fs::read(&out).unwrap());
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    let encodings: Vec<&str> = (0..3)
+        .map(|c| match pack.clip(c).unwrap().encoding() {
+            surfpack_formats::ArchivedPositionEncoding::Skinned(_) => "skinned",
+            surfpack_formats::ArchivedPositionEncoding::Predictive(_) => "predictive",
+            surfpack_formats::ArchivedPositionEncoding::QuantizedU16(_) => "u16",
+        })
+        .collect();
+    assert_eq!(
+        encodings,
+        ["predictive", "skinned", "predictive"],
+        "the captures keep their vertices"
+    );
+    let p = performer();
+    let rig = p.rig().unwrap();
+    let bvh = Bvh::load(&dir.path().join("hop.bvh")).unwrap();
+    let samples = retarget(&bvh, &[], &rig.skeleton, &rig.roles, 30.0).unwrap().samples;
+    let frames = decoded(&out, 1);
+    let mut worst = 0.0f32;
+    for (f, frame) in frames.iter().enumerate() {
+        let skinned = rig.skin(&root_relative(&samples[f]));
+        for (s, d) in skinned.iter().zip(frame) {
+            worst = worst.max(s.as_vec3().distance(glam::Vec3::from_array(*d)));
+        }
+    }
+    // Within the default tolerance of the diagonal of every clip's bounds (and f32 rounding).
+    let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
+    for c in 0..3 {
+        let (a, b) = pack.clip(c).unwrap().bounds();
+        for k in 0..3 {
+            lo[k] = lo[k].min(a[k]);
+            hi[k] = hi[k].max(b[k]);
+        }
+    }
+    let diagonal = (0..3).map(|k| (hi[k] - lo[k]).powi(2)).sum::<f32>().sqrt();
+    let bound = surfpack_offline::codec::DEFAULT_TOLERANCE * diagonal + 1e-5;
+    assert!(worst <= bound, "largest vertex error {worst} m > {bound}");
+    eprintln!("hop as the rig's joints: largest vertex error {worst:.2e} m of {bound:.2e}");
+}

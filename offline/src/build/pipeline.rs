@@ -158,7 +158,14 @@ fn drive_clips(
         }
     }
     let resolve = |written: &str| manifest.resolve(written);
-    let (sequences, summary) = crate::drive::stage::drive_clips(rig, character, &resolve, &jobs, progress)?;
+    let (mut sequences, summary) = crate::drive::stage::drive_clips(rig, character, &resolve, &jobs, progress)?;
+    // `deform = "lbs"` clips keep the rig's joints, unless the captured clips are skinned
+    // differently (one skinning per pack).
+    match (&character.skinning, &summary.skinning) {
+        (None, Some(skinning)) => character.skinning = Some(skinning.clone()),
+        (Some(own), Some(rig)) if own != rig => sequences.iter_mut().for_each(|s| s.joints = None),
+        _ => {}
+    }
     for (k, seq) in sequences.into_iter().enumerate().rev() {
         character.sequences.insert(slots[k], seq);
     }

@@ -300,6 +300,14 @@ impl<'a> SkeletonDriver<'a> {
             }
             frames
         };
+        // Plain skinning is what the rig's joints give exactly: the clip keeps them, so a pack
+        // can store it as its joints ([`crate::codec::skin`]).
+        let joints = matches!((&self.solver, &self.skinning), (Solver::Lbs, Skinning::Plain)).then(|| {
+            samples
+                .iter()
+                .map(|s| self.rig.joint_poses(&root_relative(s)))
+                .collect()
+        });
         let root_motion = samples
             .iter()
             .map(|s| RootKey {
@@ -312,7 +320,7 @@ impl<'a> SkeletonDriver<'a> {
             })
             .collect();
         Ok(Sequence {
-            joints: None,
+            joints,
             name: name.to_string(),
             fps: fps as f32,
             looping: false,

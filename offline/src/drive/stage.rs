@@ -62,6 +62,8 @@ pub struct DriveSummary {
     /// Captured frames the pose corrective learned from (0: no `[rig] poses`, no corrective).
     pub corrective_frames: usize,
     pub clips: Vec<DrivenSummary>,
+    /// The rig's skinning, when a clip kept its joints (`deform = "lbs"`).
+    pub skinning: Option<crate::character::Skinning>,
 }
 
 /// Reads the rig of `section` for `character` (its captured clips; may have none when the
@@ -264,6 +266,7 @@ pub fn drive_clips(
         sequences.push(seq);
     }
     progress.finish();
+    let skinning = sequences.iter().any(|s| s.joints.is_some()).then(|| rig.skinning());
     Ok((
         sequences,
         DriveSummary {
@@ -273,6 +276,7 @@ pub fn drive_clips(
                 .as_ref()
                 .and_then(|s| s.corrective.as_ref())
                 .map_or(0, |c| c.example_count),
+            skinning,
             clips,
         },
     ))
