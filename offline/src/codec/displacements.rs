@@ -66,6 +66,11 @@ pub struct QuantizedBlocks {
 }
 
 impl QuantizedBlocks {
+    /// Modes of the basis.
+    pub fn rank(&self) -> usize {
+        self.rank
+    }
+
     /// The entropy-coded basis and weight streams, modes predicted from `parents`.
     pub fn code(&self, parents: &[u32]) -> CodedBlocks {
         let (modes, streams) = write::code_displacements(

@@ -3,7 +3,7 @@
 //! [`crate::build::pipeline`] when the manifest has `[[space]]` or `[transitions]`.
 
 use crate::character::Character;
-use crate::codec::displacements::{decode_blocks, mode_parents, quantize_blocks, RawBlock};
+use crate::codec::displacements::{decode_blocks, mode_parents, quantize_blocks, QuantizedBlocks, RawBlock};
 use crate::encode::{encode_pack_contents, quantize_character, CodedDisplacements, PackReport, QuantizedClips};
 use crate::error::{Context, Error, OrFail, Result};
 use crate::motion::blend::PoissonBlend;
@@ -52,8 +52,9 @@ pub const TABLE_CODING_FRACTION: f32 = 0.05;
 /// `tests/motion_fox.rs` did not change (0.0869 m, 5.31 units/frame^2; 9.43 -> 9.34).
 pub const BRIDGE_CODING_FRACTION: f32 = 1.0;
 
-/// Whether all bridges of a pack share one basis (smaller packs) or each has its own (fewer
-/// modes applied per frame while a bridge plays). Each bridge has its own: a shared basis made
+/// Whether all bridges of a pack share one basis (smaller packs) or the bridges of each
+/// transition pair share one as long as it stays within [`SHARED_BRIDGE_BYTES`] (fewer modes
+/// applied per frame while a bridge plays). The latter: one basis for all made
 /// every bridge frame apply all of its modes, and one controller frame during a seamless
 /// transition took 4.87 ms instead of 77 us (`cargo bench -p surfpack-offline --bench
 /// motion_frame`, 10,000 vertices, 2026-12-16). Sizes (`surfpack demo`, `surfpack build
@@ -61,7 +62,9 @@ pub const BRIDGE_CODING_FRACTION: f32 = 1.0;
 /// 5.05 MB of scratch and up to 10.4 MB of decoded modes read per frame (84 modes), the Fox
 /// 224 KB; one basis per bridge (2 to 9 modes each): 2,573,350 bytes, 7.14 MB of scratch (2.76 MB
 /// since bridge bases decode into two slots when they first play, format 8),
-/// 2.2 MB read per frame, and 280,562 bytes.
+/// 2.2 MB read per frame, and 280,562 bytes. A basis per transition pair within the budget:
+/// the Fox motion pack 198,224 -> 144,538 bytes (format 9; bridge bases of 34 and 20 modes
+/// instead of 48 of 3 to 9).
 pub const BRIDGES_SHARE_A_BASIS: bool = false;
 
 /// A table or bridge as coded: its basis, the decoded rows and their largest error (absolute).
@@ -84,26 +87,44 @@ fn code_displacements(
     bridges: &[(usize, BridgeFrames)],
 ) -> Result<(CodedDisplacements, Vec<CodedBlock>)> {
     let n3 = 3 * character.vertex_count;
-    let mut groups: Vec<Vec<RawBlock>> = Vec::new();
-    for (t, tolerance) in tables.iter().flatten() {
-        groups.push(vec![RawBlock {
+    // Every block, tables then bridges (the order of the returned blocks).
+    let mut raw: Vec<RawBlock> = tables
+        .iter()
+        .flatten()
+        .map(|(t, tolerance)| RawBlock {
             rows: t.diffs.clone(),
             tolerance: *tolerance,
-        }]);
-    }
-    let bridge_blocks = bridges.iter().map(|(_, b)| RawBlock {
+        })
+        .collect();
+    let table_count = raw.len();
+    raw.extend(bridges.iter().map(|(_, b)| RawBlock {
         rows: b.rows.clone(),
         tolerance: BRIDGE_CODING_FRACTION * b.tolerance,
-    });
-    if !BRIDGES_SHARE_A_BASIS {
-        groups.extend(bridge_blocks.map(|b| vec![b]));
-    } else if !bridges.is_empty() {
-        groups.push(bridge_blocks.collect());
+    }));
+    // Each table its own basis; bridges share one per transition pair where it stays small.
+    let mut groups: Vec<(Vec<usize>, QuantizedBlocks)> = Vec::new();
+    for t in 0..table_count {
+        groups.push((vec![t], quantize_blocks(&raw[t..t + 1], n3)?));
     }
-    let quantized = groups
-        .iter()
-        .map(|group| quantize_blocks(group, n3))
-        .collect::<Result<Vec<_>>>()?;
+    let bridge_ids: Vec<usize> = (table_count..raw.len()).collect();
+    let pairs: Vec<Vec<usize>> = if BRIDGES_SHARE_A_BASIS {
+        vec![bridge_ids]
+    } else {
+        let mut pairs: Vec<((Motion, Motion), Vec<usize>)> = Vec::new();
+        for id in bridge_ids {
+            let t = &transitions[bridges[id - table_count].0];
+            let key = (t.from, t.to);
+            match pairs.iter_mut().find(|(k, _)| *k == key) {
+                Some((_, ids)) => ids.push(id),
+                None => pairs.push((key, vec![id])),
+            }
+        }
+        pairs.into_iter().map(|(_, ids)| ids).collect()
+    };
+    for ids in pairs.into_iter().filter(|ids| !ids.is_empty()) {
+        shared_bridge_bases(&raw, ids, n3, &mut groups)?;
+    }
+    let (groups, quantized): (Vec<Vec<usize>>, Vec<QuantizedBlocks>) = groups.into_iter().unzip();
     // One set of parents for every basis, chosen on all of their modes.
     let parents = if groups.is_empty() {
         Vec::new()
@@ -111,24 +132,27 @@ fn code_displacements(
         mode_parents(character.vertex_count, &character.triangles, &quantized)
     };
     let mut bases = Vec::new();
-    let mut blocks = Vec::new();
-    let mut streams = Vec::new();
-    for (group, q) in groups.iter().zip(&quantized) {
+    let mut coded_blocks: Vec<Option<(CodedBlock, Vec<u16>)>> = (0..raw.len()).map(|_| None).collect();
+    for (ids, q) in groups.iter().zip(&quantized) {
         let coded = q.code(&parents);
-        let rows: Vec<usize> = group.iter().map(|b| b.rows.len()).collect();
+        let rows: Vec<usize> = ids.iter().map(|&id| raw[id].rows.len()).collect();
         let views: Vec<&[u16]> = coded.streams.iter().map(Vec::as_slice).collect();
         let decoded = decode_blocks((&coded.modes, &parents), &views, &rows, n3);
-        for ((rows, stream), max_error) in decoded.into_iter().zip(&coded.streams).zip(&coded.max_errors) {
-            blocks.push(CodedBlock {
+        for (((&id, rows), stream), max_error) in ids.iter().zip(decoded).zip(&coded.streams).zip(&coded.max_errors) {
+            let block = CodedBlock {
                 basis: bases.len(),
                 rows,
                 max_error: *max_error,
                 bytes: stream.len() * 2,
-            });
-            streams.push(stream.clone());
+            };
+            coded_blocks[id] = Some((block, stream.clone()));
         }
         bases.push(coded.modes);
     }
+    let (blocks, streams): (Vec<CodedBlock>, Vec<Vec<u16>>) = coded_blocks
+        .into_iter()
+        .map(|b| b.expect("every block is in a group"))
+        .unzip();
     let mut next = blocks.iter().zip(streams);
     for (space, t) in spaces.iter_mut().zip(tables) {
         if let Some((t, _)) = t {
@@ -151,6 +175,54 @@ fn code_displacements(
         bridge.weights = weights;
     }
     Ok((CodedDisplacements { bases, parents }, blocks))
+}
+
+/// Bytes a basis shared by several bridges may take decoded (`6 * vertex_count` a mode): a
+/// bridge frame applies every mode of its basis, and the controller's two bridge slots are each
+/// as large as the largest bridge basis, so sharing trades the modes' bytes for work per frame
+/// and scratch. 64 KiB: the Fox's 290 vertices may share up to 37 modes (its bridges share
+/// bases of 34 and 20: the pack 198,224 -> 144,538 bytes), the demo's 5,136 vertices 2 (the
+/// size of its bridge bases, so they stay as they were: at 256 KiB its bridges shared up to 8
+/// modes, which saved 6 KB of its 2.2 MB and took 250 KB more memory streamed at 2,000
+/// vertices).
+pub const SHARED_BRIDGE_BYTES: usize = 64 * 1024;
+
+/// Most modes a basis shared by several bridges may have at `vertex_count` vertices
+/// ([`SHARED_BRIDGE_BYTES`], at most 64).
+pub fn max_shared_bridge_rank(vertex_count: usize) -> usize {
+    (SHARED_BRIDGE_BYTES / (6 * vertex_count.max(1))).min(64)
+}
+
+/// Bases for the bridges `ids` (of one transition pair, in order), the fewest modes in all: one
+/// for all when it has at most [`max_shared_bridge_rank`] modes and fewer than the best bases of
+/// each half have together, else those (down to a basis per bridge).
+fn shared_bridge_bases(
+    raw: &[RawBlock],
+    ids: Vec<usize>,
+    n3: usize,
+    groups: &mut Vec<(Vec<usize>, QuantizedBlocks)>,
+) -> Result<()> {
+    groups.extend(fewest_modes(raw, ids, n3)?.0);
+    Ok(())
+}
+
+/// [`shared_bridge_bases`]'s choice for `ids` and its modes in all.
+#[allow(clippy::type_complexity)]
+fn fewest_modes(raw: &[RawBlock], ids: Vec<usize>, n3: usize) -> Result<(Vec<(Vec<usize>, QuantizedBlocks)>, usize)> {
+    let blocks: Vec<RawBlock> = ids.iter().map(|&id| raw[id].clone()).collect();
+    let shared = quantize_blocks(&blocks, n3)?;
+    let rank = shared.rank();
+    if ids.len() == 1 {
+        return Ok((vec![(ids, shared)], rank));
+    }
+    let (first, second) = ids.split_at(ids.len() / 2);
+    let (mut split, a) = fewest_modes(raw, first.to_vec(), n3)?;
+    let (rest, b) = fewest_modes(raw, second.to_vec(), n3)?;
+    if rank <= max_shared_bridge_rank(n3 / 3) && rank < a + b {
+        return Ok((vec![(ids, shared)], rank));
+    }
+    split.extend(rest);
+    Ok((split, a + b))
 }
 
 /// One parametric space of a build.
