@@ -54,29 +54,73 @@ pub(crate) fn skin_vertices<const ACCUMULATE: bool>(
         }))
     };
     let (lo, hi) = (bound(f32::min), bound(f32::max));
+    // One-byte counts and joints (up to 256 joints) read straight from their bytes; any other
+    // widths through the lists.
+    let (counts, joints) = (&skin.counts, &skin.joints);
+    if counts.width == 1 && joints.width == 1 {
+        let (c, j) = (counts.bytes.as_slice(), joints.bytes.as_slice());
+        skin_each::<ACCUMULATE>(
+            skin,
+            maps,
+            (lo, hi),
+            |v| c.get(v).map_or(0, |&c| c as u32),
+            |i| j.get(i).map_or(0, |&j| j as u32),
+            out,
+        );
+    } else {
+        let (nc, nj) = (counts.len(), joints.len());
+        skin_each::<ACCUMULATE>(
+            skin,
+            maps,
+            (lo, hi),
+            |v| if v < nc { counts.get(v) } else { 0 },
+            |i| if i < nj { joints.get(i) } else { 0 },
+            out,
+        );
+    }
+}
+
+/// The vertex loop of [`skin_vertices`], with vertex `v`'s joint count `count(v)` and the
+/// `i`-th joint of the skin `joint(i)`.
+#[inline(always)]
+fn skin_each<const ACCUMULATE: bool>(
+    skin: &ArchivedSkin,
+    maps: &[f32],
+    (lo, hi): (Vec3A, Vec3A),
+    count: impl Fn(usize) -> u32,
+    joint: impl Fn(usize) -> u32,
+    out: &mut [[f32; 3]],
+) {
     let none = [0.0f32; MAP_WORDS];
     // Validation made the lists as long as the counts say: the fallbacks are never taken.
-    let (mut joint_at, mut weights) = (skin.joints.iter(), skin.weights.iter());
+    let weights = skin.weights.as_slice();
+    let (mut at_joint, mut at_weight) = (0usize, 0usize);
     let bind = skin.bind.as_slice().chunks_exact(3);
-    for ((o, c), count) in out.iter_mut().zip(bind).zip(skin.counts.iter()) {
+    for (v, (o, c)) in out.iter_mut().zip(bind).enumerate() {
         let c = [c[0], c[1], c[2]].map(|c| c.to_native() as f32 * UNIT);
+        let n = count(v) as usize;
         let mut p = Vec4::ZERO;
         // The last weight is what the others leave of 65535.
         let mut rest = 65535u32;
-        for k in 0..count {
-            let w = if k + 1 < count {
-                let w = weights.next().map_or(0, |w| w.to_native() as u32).min(rest);
+        for k in 0..n {
+            let w = if k + 1 < n {
+                let w = weights.get(at_weight + k).map_or(0, |w| w.to_native() as u32).min(rest);
                 rest -= w;
                 w
             } else {
                 rest
             };
-            let j = joint_at.next().unwrap_or(0) as usize;
-            let m = maps.get(MAP_WORDS * j..MAP_WORDS * (j + 1)).unwrap_or(&none);
-            let column = |i: usize| Vec4::from_slice(&m[4 * i..4 * i + 4]);
+            let j = joint(at_joint + k) as usize;
+            let m: &[f32; MAP_WORDS] = maps
+                .get(MAP_WORDS * j..MAP_WORDS * (j + 1))
+                .and_then(|m| m.try_into().ok())
+                .unwrap_or(&none);
+            let column = |i: usize| Vec4::new(m[4 * i], m[4 * i + 1], m[4 * i + 2], m[4 * i + 3]);
             let moved = column(0) + c[0] * column(1) + c[1] * column(2) + c[2] * column(3);
             p += (w as f32 * UNIT) * moved;
         }
+        at_joint += n;
+        at_weight += n.saturating_sub(1);
         // `max` then `min`, not `clamp`: that asserts on NaN bounds.
         let q = Vec3A::from_vec4(p).max(lo).min(hi);
         *o = if ACCUMULATE {
