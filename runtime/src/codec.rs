@@ -827,10 +827,21 @@ fn decode_frame<W: Words>(
     }
 }
 
+/// Words [`Reader::values`] reads from: a group of [`STATES`] values takes at most 12 (a
+/// symbol's renormalization and two extra-bits chunks' each), and a power of two lets an index
+/// be masked into bounds instead of checked.
+const WINDOW: usize = 16;
+/// [`Reader::block`] and [`Reader::values_one_at_a_time`] are written for four states.
+const _: () = assert!(STATES == 4 && 3 * STATES <= WINDOW && EXTRA_CHUNK_BITS == 16);
+
 /// Where a [`Reader`]'s words come from: a slice in memory, or a stream paged in from storage.
 trait Words {
     /// Word `i` (0 past the end).
     fn word(&mut self, i: usize) -> u32;
+
+    /// Words `i..i + WINDOW` when they are all in the stream and at hand (`None`: read them
+    /// one at a time with [`Words::word`]).
+    fn window(&mut self, i: usize) -> Option<&[u16; WINDOW]>;
 }
 
 impl Words for &[u16] {
@@ -838,12 +849,22 @@ impl Words for &[u16] {
     fn word(&mut self, i: usize) -> u32 {
         self.get(i).map_or(0, |&w| w as u32)
     }
+
+    #[inline(always)]
+    fn window(&mut self, i: usize) -> Option<&[u16; WINDOW]> {
+        self.get(i..)?.first_chunk()
+    }
 }
 
 impl Words for &mut crate::storage::Paged<'_, '_> {
     #[inline(always)]
     fn word(&mut self, i: usize) -> u32 {
         crate::storage::Paged::word(self, i) as u32
+    }
+
+    #[inline(always)]
+    fn window(&mut self, _: usize) -> Option<&[u16; WINDOW]> {
+        None
     }
 }
 
@@ -909,6 +930,61 @@ impl<W: Words> Reader<W> {
         }
     }
 
+    /// The values of one block of 12 coordinates (three groups).
+    #[inline(always)]
+    fn block(&mut self, table: &Table) -> [u32; 12] {
+        let (a, b, c) = (self.values(table), self.values(table), self.values(table));
+        let mut out = [0u32; 12];
+        out[..4].copy_from_slice(&a);
+        out[4..8].copy_from_slice(&b);
+        out[8..].copy_from_slice(&c);
+        out
+    }
+
+    /// The next value of each state in turn (one group of coordinates), as [`Reader::value`]
+    /// for states `0..STATES` gives them, reading the words from one window of the stream.
+    /// A direct symbol (most of them) takes one branch-free renormalization; extra bits take
+    /// a branch, which [`extra_bits`] follows.
+    #[inline(always)]
+    fn values(&mut self, table: &Table) -> [u32; STATES] {
+        let Some(window) = self.words.window(self.next) else {
+            // Near the end of the stream: word by word.
+            return self.values_one_at_a_time(table);
+        };
+        let mut at = 0;
+        let mut values = [0u32; STATES];
+        for (state, value) in self.states.iter_mut().zip(&mut values) {
+            let x = *state;
+            let entry = table[(x & SLOT_MASK) as usize];
+            let x = (entry >> FREQUENCY_SHIFT) * (x >> SCALE_BITS) + ((entry >> OFFSET_SHIFT) & SLOT_MASK);
+            let symbol = entry & SYMBOL_MASK;
+            let low = x < RANS_L;
+            let x = core::hint::select_unpredictable(low, x << 16 | window[at % WINDOW] as u32, x);
+            at += low as usize;
+            // A direct symbol's second renormalization (of no bits) reads nothing unless the
+            // state is still below `RANS_L` (only in a corrupt stream).
+            (*state, *value) = if symbol < coding::DIRECT_SYMBOLS && x >= RANS_L {
+                (x, symbol)
+            } else {
+                extra_bits(x, symbol, window, &mut at)
+            };
+        }
+        self.next += at;
+        values
+    }
+
+    /// [`Reader::values`] through [`Reader::value`] (rare: kept out of the decoding loop).
+    #[cold]
+    #[inline(never)]
+    fn values_one_at_a_time(&mut self, table: &Table) -> [u32; STATES] {
+        [
+            self.value(0, table),
+            self.value(1, table),
+            self.value(2, table),
+            self.value(3, table),
+        ]
+    }
+
     /// A value of more than [`EXTRA_CHUNK_BITS`] extra bits, read lowest chunk first.
     #[inline(always)]
     fn escaped(&mut self, s: usize, symbol: u32) -> u32 {
@@ -924,6 +1000,42 @@ impl<W: Words> Reader<W> {
         }
         value_of(symbol, bits)
     }
+}
+
+/// The extra bits of `symbol` from state `x` (renormalized after the symbol) and the words of
+/// `window` from `at` on: the new state and the zigzag value, as [`Reader::value`] reads them.
+#[inline(always)]
+fn extra_bits(x: u32, symbol: u32, window: &[u16; WINDOW], at: &mut usize) -> (u32, u32) {
+    let count = coding::extra_bits(symbol);
+    if count > EXTRA_CHUNK_BITS {
+        return escaped_bits(x, symbol, window, at);
+    }
+    let bits = x & ((1 << count) - 1);
+    let x = x >> count;
+    let low = x < RANS_L;
+    let x = core::hint::select_unpredictable(low, x << 16 | window[*at % WINDOW] as u32, x);
+    *at += low as usize;
+    (x, if count == 0 { symbol } else { 1 << count | bits })
+}
+
+/// [`extra_bits`] of more than [`EXTRA_CHUNK_BITS`] bits, lowest chunk first (rare).
+#[cold]
+#[inline(never)]
+fn escaped_bits(mut x: u32, symbol: u32, window: &[u16; WINDOW], at: &mut usize) -> (u32, u32) {
+    let count = coding::extra_bits(symbol);
+    let mut bits = 0;
+    let mut shift = 0;
+    while shift < count {
+        let k = (count - shift).min(EXTRA_CHUNK_BITS);
+        bits |= (x & ((1 << k) - 1)) << shift;
+        x >>= k;
+        if x < RANS_L {
+            x = x << 16 | window[*at % WINDOW] as u32;
+            *at += 1;
+        }
+        shift += k;
+    }
+    (x, value_of(symbol, bits))
 }
 
 /// A decoding table: entry `slot` of a symbol of frequency `f` starting at `start` is
@@ -972,8 +1084,9 @@ fn decode_key<W: Words>(mut reader: Reader<W>, table: &Table, out: &mut [i32]) {
     let mut previous = [0i32; 3];
     let mut blocks = out.chunks_exact_mut(12);
     for block in &mut blocks {
+        let values = reader.block(table);
         unrolled!(|i| {
-            let q = previous[i % 3].wrapping_add(unzigzag(reader.value(i % STATES, table)));
+            let q = previous[i % 3].wrapping_add(unzigzag(values[i]));
             block[i] = q;
             previous[i % 3] = q;
         });
@@ -1034,8 +1147,9 @@ fn decode_inter<W: Words, const NEIGHBOUR: bool, const ORDER2: bool>(
             old.try_into().unwrap(),
             older.try_into().unwrap(),
         );
+        let values = reader.block(table);
         unrolled!(|i| {
-            let r = unzigzag(reader.value(i % STATES, table));
+            let r = unzigzag(values[i]);
             let d = if NEIGHBOUR { motion[i % 3].wrapping_add(r) } else { r };
             let m = if ORDER2 { old[i].wrapping_sub(older[i]) } else { 0 };
             block[i] = old[i].wrapping_add(m).wrapping_add(d);
@@ -1064,4 +1178,101 @@ fn as_i32(words: &[u32]) -> &[i32] {
 fn as_i32_mut(words: &mut [u32]) -> &mut [i32] {
     // SAFETY: as for `as_i32`; the borrow is unique.
     unsafe { core::slice::from_raw_parts_mut(words.as_mut_ptr().cast(), words.len()) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// xorshift64*: the same pseudo-random words on every run.
+    struct Rng(u64);
+
+    impl Rng {
+        fn next(&mut self) -> u64 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
+        }
+
+        fn below(&mut self, n: u64) -> u64 {
+            self.next() % n
+        }
+    }
+
+    /// A valid frequency table: a few symbols share the range, weighted towards small ones,
+    /// with escapes (more than 16 extra bits) and single-symbol tables among them.
+    fn frequencies(rng: &mut Rng) -> [u16; coding::SYMBOLS] {
+        let mut f = [0u16; coding::SYMBOLS];
+        let mut left = 1u32 << SCALE_BITS;
+        let used = 1 + rng.below(coding::SYMBOLS as u64) as usize;
+        for _ in 0..used {
+            let s = match rng.below(3) {
+                0 => rng.below(coding::DIRECT_SYMBOLS as u64) as usize,
+                1 => rng.below(coding::SYMBOLS as u64) as usize,
+                _ => rng.below(4) as usize,
+            };
+            let take = (1 + rng.below(left as u64) as u32).min(left);
+            f[s] += take as u16;
+            left -= take;
+            if left == 0 {
+                break;
+            }
+        }
+        f[0] += left as u16;
+        f
+    }
+
+    /// `n` values of a stream read group by group ([`Reader::block`] and [`Reader::values`])
+    /// and value by value ([`Reader::value`]) agree, and so do the readers after them.
+    fn agree(words: &[u16], table: &Table, n: usize) {
+        let (mut fast, mut slow) = (Reader::new(words), Reader::new(words));
+        let mut i = 0;
+        while i + 12 <= n {
+            let block = fast.block(table);
+            for (j, &v) in block.iter().enumerate() {
+                assert_eq!(v, slow.value(j % STATES, table), "value {}", i + j);
+            }
+            i += 12;
+        }
+        while i + STATES <= n {
+            let group = fast.values(table);
+            for (s, &v) in group.iter().enumerate() {
+                assert_eq!(v, slow.value(s, table), "value {}", i + s);
+            }
+            i += STATES;
+        }
+        assert_eq!((fast.states, fast.next), (slow.states, slow.next));
+    }
+
+    #[test]
+    fn reading_a_group_at_once_gives_the_values_one_at_a_time_does() {
+        let mut rng = Rng(0x5eed_1234_abcd_0001);
+        let mut table = [0u32; TABLE_WORDS];
+        let mut words = [0u16; 600];
+        for round in 0..3000 {
+            let f = frequencies(&mut rng);
+            let f: [u16_le; coding::SYMBOLS] = f.map(u16_le::from_native);
+            build_table(&f, &mut table);
+            // Random words: states anywhere (below `RANS_L` too, as in a corrupt stream),
+            // sometimes mostly zeros or ones.
+            let kind = rng.below(4);
+            for w in words.iter_mut() {
+                let base = match kind {
+                    0 => 0,
+                    1 => u16::MAX,
+                    _ => rng.next() as u16,
+                };
+                let flip = (rng.below(8) == 0) as u16 * rng.next() as u16;
+                *w = base ^ flip;
+            }
+            let len = rng.below(words.len() as u64) as usize;
+            let n = 4 * rng.below(200) as usize;
+            agree(&words[..len], &table, n);
+            if round % 3 == 0 {
+                // Every slot at frequency 0 (a table that is all padding).
+                agree(&words[..len], &[0; TABLE_WORDS], n);
+            }
+        }
+    }
 }
