@@ -33,7 +33,7 @@ macro_rules! with_reader {
                         needed: MIN_PAGE_WORDS,
                     })
                 } else {
-                    let $reader = Reader::new(&mut paged);
+                    let $reader = Reader::new(Buffered::new(&mut paged));
                     $body;
                     paged.result()
                 }
@@ -831,7 +831,7 @@ fn decode_frame<W: Words>(
 /// symbol's renormalization and two extra-bits chunks' each), and a power of two lets an index
 /// be masked into bounds instead of checked.
 const WINDOW: usize = 16;
-/// [`Reader::block`] and [`Reader::values_one_at_a_time`] are written for four states.
+/// [`Reader::block`] and [`values_one_at_a_time`] are written for four states.
 const _: () = assert!(STATES == 4 && 3 * STATES <= WINDOW && EXTRA_CHUNK_BITS == 16);
 
 /// Where a [`Reader`]'s words come from: a slice in memory, or a stream paged in from storage.
@@ -842,6 +842,18 @@ trait Words {
     /// Words `i..i + WINDOW` when they are all in the stream and at hand (`None`: read them
     /// one at a time with [`Words::word`]).
     fn window(&mut self, i: usize) -> Option<&[u16; WINDOW]>;
+}
+
+impl<W: Words> Words for &mut W {
+    #[inline(always)]
+    fn word(&mut self, i: usize) -> u32 {
+        (**self).word(i)
+    }
+
+    #[inline(always)]
+    fn window(&mut self, i: usize) -> Option<&[u16; WINDOW]> {
+        (**self).window(i)
+    }
 }
 
 impl Words for &[u16] {
@@ -856,16 +868,70 @@ impl Words for &[u16] {
     }
 }
 
-impl Words for &mut crate::storage::Paged<'_, '_> {
+/// A stream paged in from storage, its next words copied into a buffer so that a group's
+/// words are one window as in memory. It reads the stream's words in order as the page does
+/// (so the page loads at the same words); past the stream's end they are 0.
+struct Buffered<'r, 'a, 'p> {
+    paged: &'r mut crate::storage::Paged<'a, 'p>,
+    buffer: [u16; BUFFERED],
+    /// Stream index of `buffer[0]`; at first [`NOTHING_BUFFERED`], which no index is within a
+    /// buffer of.
+    first: usize,
+}
+
+/// Words [`Buffered`] copies at a time.
+const BUFFERED: usize = 64;
+/// [`Buffered::first`] before the first copy: `i - NOTHING_BUFFERED` (wrapping) is far above
+/// [`BUFFERED`] for any stream index `i`.
+const NOTHING_BUFFERED: usize = usize::MAX / 2;
+
+impl<'r, 'a, 'p> Buffered<'r, 'a, 'p> {
+    fn new(paged: &'r mut crate::storage::Paged<'a, 'p>) -> Self {
+        Buffered {
+            paged,
+            buffer: [0; BUFFERED],
+            first: NOTHING_BUFFERED,
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn fill(&mut self, i: usize) {
+        for (k, w) in self.buffer.iter_mut().enumerate() {
+            *w = self.paged.word(i.saturating_add(k));
+        }
+        self.first = i;
+    }
+}
+
+impl Words for Buffered<'_, '_, '_> {
     #[inline(always)]
     fn word(&mut self, i: usize) -> u32 {
-        crate::storage::Paged::word(self, i) as u32
+        self.paged.word(i) as u32
     }
 
     #[inline(always)]
-    fn window(&mut self, _: usize) -> Option<&[u16; WINDOW]> {
-        None
+    fn window(&mut self, i: usize) -> Option<&[u16; WINDOW]> {
+        if i.wrapping_sub(self.first) > BUFFERED - WINDOW {
+            self.fill(i);
+        }
+        self.buffer[i.wrapping_sub(self.first)..].first_chunk()
     }
+}
+
+/// `body` for `i` = 0 to 11 written out: constant indices keep the four rANS states and the
+/// per-axis predictions in registers (a loop indexes them in memory).
+macro_rules! unrolled {
+    (|$i:ident| $body:block) => {{
+        unrolled!(@ $i $body; 0 1 2 3 4 5 6 7 8 9 10 11)
+    }};
+    (@ $i:ident $body:block; $($n:literal)*) => {{
+        $({
+            #[allow(non_upper_case_globals)]
+            const $i: usize = $n;
+            $body
+        })*
+    }};
 }
 
 /// A frame's stream: the states, then the renormalization words, read in order.
@@ -949,40 +1015,33 @@ impl<W: Words> Reader<W> {
     fn values(&mut self, table: &Table) -> [u32; STATES] {
         let Some(window) = self.words.window(self.next) else {
             // Near the end of the stream: word by word.
-            return self.values_one_at_a_time(table);
+            let (values, states, next) = values_one_at_a_time(&mut self.words, self.next, self.states, table);
+            (self.states, self.next) = (states, next);
+            return values;
         };
         let mut at = 0;
         let mut values = [0u32; STATES];
-        for (state, value) in self.states.iter_mut().zip(&mut values) {
-            let x = *state;
-            let entry = table[(x & SLOT_MASK) as usize];
-            let x = (entry >> FREQUENCY_SHIFT) * (x >> SCALE_BITS) + ((entry >> OFFSET_SHIFT) & SLOT_MASK);
-            let symbol = entry & SYMBOL_MASK;
-            let low = x < RANS_L;
-            let x = core::hint::select_unpredictable(low, x << 16 | window[at % WINDOW] as u32, x);
-            at += low as usize;
-            // A direct symbol's second renormalization (of no bits) reads nothing unless the
-            // state is still below `RANS_L` (only in a corrupt stream).
-            (*state, *value) = if symbol < coding::DIRECT_SYMBOLS && x >= RANS_L {
-                (x, symbol)
-            } else {
-                extra_bits(x, symbol, window, &mut at)
-            };
-        }
+        // Constant indices (not a loop): the states stay in registers.
+        unrolled!(@ s {
+            {
+                let x = self.states[s];
+                let entry = table[(x & SLOT_MASK) as usize];
+                let x = (entry >> FREQUENCY_SHIFT) * (x >> SCALE_BITS) + ((entry >> OFFSET_SHIFT) & SLOT_MASK);
+                let symbol = entry & SYMBOL_MASK;
+                let low = x < RANS_L;
+                let x = core::hint::select_unpredictable(low, x << 16 | window[at % WINDOW] as u32, x);
+                at += low as usize;
+                // A direct symbol's second renormalization (of no bits) reads nothing unless
+                // the state is still below `RANS_L` (only in a corrupt stream).
+                (self.states[s], values[s], at) = if symbol < coding::DIRECT_SYMBOLS && x >= RANS_L {
+                    (x, symbol, at)
+                } else {
+                    extra_bits(x, symbol, window, at)
+                };
+            }
+        }; 0 1 2 3);
         self.next += at;
         values
-    }
-
-    /// [`Reader::values`] through [`Reader::value`] (rare: kept out of the decoding loop).
-    #[cold]
-    #[inline(never)]
-    fn values_one_at_a_time(&mut self, table: &Table) -> [u32; STATES] {
-        [
-            self.value(0, table),
-            self.value(1, table),
-            self.value(2, table),
-            self.value(3, table),
-        ]
     }
 
     /// A value of more than [`EXTRA_CHUNK_BITS`] extra bits, read lowest chunk first.
@@ -1002,10 +1061,32 @@ impl<W: Words> Reader<W> {
     }
 }
 
+/// [`Reader::values`] through [`Reader::value`], for a reader's words, next word and states
+/// (rare: kept out of the decoding loop, and given the states by value so that they stay in
+/// registers there). The values, then the states and next word after them.
+#[cold]
+#[inline(never)]
+fn values_one_at_a_time<W: Words>(
+    words: &mut W,
+    next: usize,
+    states: [u32; STATES],
+    table: &Table,
+) -> ([u32; STATES], [u32; STATES], usize) {
+    let mut reader = Reader { words, next, states };
+    let values = [
+        reader.value(0, table),
+        reader.value(1, table),
+        reader.value(2, table),
+        reader.value(3, table),
+    ];
+    (values, reader.states, reader.next)
+}
+
 /// The extra bits of `symbol` from state `x` (renormalized after the symbol) and the words of
-/// `window` from `at` on: the new state and the zigzag value, as [`Reader::value`] reads them.
+/// `window` from `at` on, as [`Reader::value`] reads them: the new state, the zigzag value and
+/// the next word.
 #[inline(always)]
-fn extra_bits(x: u32, symbol: u32, window: &[u16; WINDOW], at: &mut usize) -> (u32, u32) {
+fn extra_bits(x: u32, symbol: u32, window: &[u16; WINDOW], at: usize) -> (u32, u32, usize) {
     let count = coding::extra_bits(symbol);
     if count > EXTRA_CHUNK_BITS {
         return escaped_bits(x, symbol, window, at);
@@ -1013,15 +1094,18 @@ fn extra_bits(x: u32, symbol: u32, window: &[u16; WINDOW], at: &mut usize) -> (u
     let bits = x & ((1 << count) - 1);
     let x = x >> count;
     let low = x < RANS_L;
-    let x = core::hint::select_unpredictable(low, x << 16 | window[*at % WINDOW] as u32, x);
-    *at += low as usize;
-    (x, if count == 0 { symbol } else { 1 << count | bits })
+    let x = core::hint::select_unpredictable(low, x << 16 | window[at % WINDOW] as u32, x);
+    (
+        x,
+        if count == 0 { symbol } else { 1 << count | bits },
+        at + low as usize,
+    )
 }
 
 /// [`extra_bits`] of more than [`EXTRA_CHUNK_BITS`] bits, lowest chunk first (rare).
 #[cold]
 #[inline(never)]
-fn escaped_bits(mut x: u32, symbol: u32, window: &[u16; WINDOW], at: &mut usize) -> (u32, u32) {
+fn escaped_bits(mut x: u32, symbol: u32, window: &[u16; WINDOW], mut at: usize) -> (u32, u32, usize) {
     let count = coding::extra_bits(symbol);
     let mut bits = 0;
     let mut shift = 0;
@@ -1030,12 +1114,12 @@ fn escaped_bits(mut x: u32, symbol: u32, window: &[u16; WINDOW], at: &mut usize)
         bits |= (x & ((1 << k) - 1)) << shift;
         x >>= k;
         if x < RANS_L {
-            x = x << 16 | window[*at % WINDOW] as u32;
-            *at += 1;
+            x = x << 16 | window[at % WINDOW] as u32;
+            at += 1;
         }
         shift += k;
     }
-    (x, value_of(symbol, bits))
+    (x, value_of(symbol, bits), at)
 }
 
 /// A decoding table: entry `slot` of a symbol of frequency `f` starting at `start` is
@@ -1062,21 +1146,6 @@ fn build_table(frequencies: &[u16_le], table: &mut [u32]) {
         at = end;
     }
     table[at..].fill(0);
-}
-
-/// `body` for `i` = 0 to 11 written out: constant indices keep the four rANS states and the
-/// per-axis predictions in registers (a loop indexes them in memory).
-macro_rules! unrolled {
-    (|$i:ident| $body:block) => {{
-        unrolled!(@ $i $body; 0 1 2 3 4 5 6 7 8 9 10 11)
-    }};
-    (@ $i:ident $body:block; $($n:literal)*) => {{
-        $({
-            #[allow(non_upper_case_globals)]
-            const $i: usize = $n;
-            $body
-        })*
-    }};
 }
 
 /// Key frame: each coordinate predicted from the same axis of the vertex before.
