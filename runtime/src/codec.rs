@@ -869,8 +869,9 @@ impl Words for &[u16] {
 }
 
 /// A stream paged in from storage, its next words copied into a buffer so that a group's
-/// words are one window as in memory. It reads the stream's words in order as the page does
-/// (so the page loads at the same words); past the stream's end they are 0.
+/// words are one window as in memory. Every word is read from the page once, in order (up to
+/// 63 words ahead of the decoder), so the page loads at the same words as when the decoder read
+/// them one at a time; past the stream's end they are 0.
 struct Buffered<'r, 'a, 'p> {
     paged: &'r mut crate::storage::Paged<'a, 'p>,
     buffer: [u16; BUFFERED],
@@ -879,7 +880,7 @@ struct Buffered<'r, 'a, 'p> {
     first: usize,
 }
 
-/// Words [`Buffered`] copies at a time.
+/// Words [`Buffered`] holds.
 const BUFFERED: usize = 64;
 /// [`Buffered::first`] before the first copy: `i - NOTHING_BUFFERED` (wrapping) is far above
 /// [`BUFFERED`] for any stream index `i`.
@@ -894,11 +895,21 @@ impl<'r, 'a, 'p> Buffered<'r, 'a, 'p> {
         }
     }
 
+    /// Makes the buffer start at word `i`: the words it holds from `i` on move to its front,
+    /// the rest are read after them.
     #[cold]
     #[inline(never)]
     fn fill(&mut self, i: usize) {
-        for (k, w) in self.buffer.iter_mut().enumerate() {
-            *w = self.paged.word(i.saturating_add(k));
+        let kept = match i.wrapping_sub(self.first) {
+            at if at < BUFFERED => {
+                self.buffer.copy_within(at.., 0);
+                BUFFERED - at
+            }
+            _ => 0,
+        };
+        let from = i.saturating_add(kept);
+        for (k, w) in self.buffer[kept..].iter_mut().enumerate() {
+            *w = self.paged.word(from.saturating_add(k));
         }
         self.first = i;
     }
@@ -907,7 +918,10 @@ impl<'r, 'a, 'p> Buffered<'r, 'a, 'p> {
 impl Words for Buffered<'_, '_, '_> {
     #[inline(always)]
     fn word(&mut self, i: usize) -> u32 {
-        self.paged.word(i) as u32
+        match self.buffer.get(i.wrapping_sub(self.first)) {
+            Some(&w) => w as u32,
+            None => self.paged.word(i) as u32,
+        }
     }
 
     #[inline(always)]
