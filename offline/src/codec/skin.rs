@@ -1,15 +1,17 @@
 //! Skinned clips (issue 12, "skinned sources stay skinned"): a clip of a skinned source stored
 //! as its joints per frame, which the runtime skins, instead of its vertices.
 //!
-//! Each joint's affine map `M` is stored as the images `P_i = M r_i` of four reference points:
-//! the bind pose's bounding-box corner `r0` and `r_i = r0 + extent_i e_i`, so a vertex's bind
-//! coordinates `c` (its place in that box, `[0, 1]` per axis, a u16 each) give
-//! `M bind = P_0 + sum_i c_i (P_i - P_0)`. The points of every frame are a predictive clip of
-//! `4 * joints` points (`super::encode_clip`), on a grid fine enough that the skinned vertices
-//! stay within the tolerance. A point error `e` moves a vertex by at most
-//! `(|1 - sum c| + sum c) e` (at most `5 e`, inside the box), but errors rarely line up so: the
-//! grid starts at the tolerance and gets finer until the decoded clip, skinned the runtime's way,
-//! is within the tolerance of every source frame (or the clip keeps its vertices).
+//! Each joint's affine map `M` is stored as the images `P_i = M r_i` of four reference points
+//! around the vertices the joint moves: their bounding-box corner `r0` and `r_i = r0 + extent_i
+//! e_i` (a joint turning moves points near it less than points across the body). A vertex's bind
+//! coordinates `c` are its place in the whole bind pose's box (`[0, 1]` per axis, a u16 each);
+//! the joint's box in those coordinates (`Skin::joint_boxes`) turns them into the joint's own,
+//! `c_j`, and `M bind = P_0 + sum_i c_ji (P_i - P_0)`. The points of every frame are a predictive
+//! clip of `4 * joints` points (`super::encode_clip`), on a grid fine enough that the skinned
+//! vertices stay within the tolerance. A point error `e` moves a vertex by at most
+//! `(|1 - sum c_j| + sum c_j) e` (at most `5 e` inside the joint's box), but errors rarely line up
+//! so: the grid starts at the tolerance and gets finer until the decoded clip, skinned the
+//! runtime's way, is within the tolerance of every source frame (or the clip keeps its vertices).
 
 use super::{encode_clip, Grid};
 use crate::character::{Character, JointPose, Sequence, Skinning};
@@ -426,4 +428,38 @@ pub fn reproduces(skinning: &Skinning, poses: &[Vec<JointPose>], frames: &[Vec<[
                         (0..3).map(|a| (p[a] - s[a]).powi(2)).sum::<f32>().sqrt() <= tolerance
                     })
         })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn weights_quantize_to_65535ths_summing_to_one_each_within_one_of_exact() {
+        for list in [
+            vec![(0, 1.0)],
+            vec![(0, 0.5), (3, 0.5)],
+            vec![(1, 0.3333), (2, 0.3333), (5, 0.3334)],
+            vec![(0, 0.1), (1, 0.2), (2, 0.3), (3, 0.4)],
+            vec![(0, 0.7), (1, 0.2)],
+        ] {
+            let q = quantized_weights(&list, list.len());
+            assert_eq!(q.iter().map(|&w| w as u32).sum::<u32>(), 65535, "{list:?}: {q:?}");
+            let sum: f32 = list.iter().map(|(_, w)| w).sum();
+            for ((_, w), &q) in list.iter().zip(&q) {
+                assert!((w / sum * 65535.0 - q as f32).abs() <= 1.0, "{list:?}: {q:?}");
+            }
+        }
+        // No weight at all: the first joint takes it.
+        assert_eq!(quantized_weights(&[], 1), [65535]);
+    }
+
+    #[test]
+    fn a_flat_box_still_has_an_extent_on_every_axis() {
+        let b = ReferenceBox::around(&[[0.0, 0.0, 5.0], [2.0, 1.0, 5.0]]).unwrap();
+        assert_eq!(b.corner, [0.0, 0.0, 5.0]);
+        assert!(b.extent[2] > 0.0 && b.extent[0] == 2.0 && b.extent[1] == 1.0);
+        assert_eq!(b.coordinates([2.0, 0.5, 5.0]), [1.0, 0.5, 0.0]);
+        assert!(ReferenceBox::around(&[[f32::NAN, 0.0, 0.0]]).is_none());
+    }
 }
