@@ -338,7 +338,13 @@ fn a_skinning_alone_clip_is_stored_as_the_rigs_joints() {
     let out = dir.path().join("lbs.pack");
     // At the default tolerance (not the lossless grid the other tests use).
     let text = manifest("lbs").replace("tolerance = 0\n", "");
-    build(dir.path(), &text, &out).unwrap();
+    let summary = build(dir.path(), &text, &out).unwrap();
+    let reported: Vec<&str> = summary.clips.iter().map(|c| c.encoding).collect();
+    assert_eq!(
+        reported,
+        ["predictive", "skinned", "predictive"],
+        "the build reports what it stored"
+    );
     let bytes = surfpack_formats::write::aligned_copy(&std::fs::read(&out).unwrap());
     let pack = Pack::from_bytes(&bytes).unwrap();
     let encodings: Vec<&str> = (0..3)

@@ -14,7 +14,7 @@ use crate::import::{self, gltf::GltfOptions, weld::WeldReport};
 use crate::motion::stage::{encode_motion_sections_at, MotionSummary};
 use crate::progress::Progress;
 use std::path::Path;
-use surfpack_formats::write;
+use surfpack_formats::{write, ArchivedPositionEncoding};
 use surfpack_runtime::{Pack, ScratchBuffer};
 
 /// What a build produced.
@@ -39,6 +39,8 @@ pub struct ClipSummary {
     pub looping: bool,
     /// Largest |decoded by the runtime - source| over every coordinate of the clip.
     pub max_error: f32,
+    /// How the pack stores the clip: `u16`, `predictive` or `skinned`.
+    pub encoding: &'static str,
 }
 
 /// Builds the pack `manifest` describes and writes it to `out`. On any error `out` is left as
@@ -390,6 +392,11 @@ fn decoded_errors(character: &Character, bytes: &[u8]) -> Result<Vec<ClipSummary
             fps: seq.fps,
             looping: seq.looping,
             max_error,
+            encoding: match clip.encoding() {
+                ArchivedPositionEncoding::QuantizedU16(_) => "u16",
+                ArchivedPositionEncoding::Predictive(_) => "predictive",
+                ArchivedPositionEncoding::Skinned(_) => "skinned",
+            },
         });
     }
     Ok(out)

@@ -51,17 +51,18 @@ pub fn run(args: Args) -> Result<()> {
     println!("built {} in {:.2} s", args.out.display(), start.elapsed().as_secs_f64());
     println!();
     println!(
-        "{:<24} {:>7} {:>7} {:>5} {:>12}",
+        "{:<24} {:>7} {:>7} {:>5} {:>12}  stored as",
         "clip", "frames", "fps", "loop", "max error"
     );
     for c in &summary.clips {
         println!(
-            "{:<24} {:>7} {:>7.2} {:>5} {:>12.3e}",
+            "{:<24} {:>7} {:>7.2} {:>5} {:>12.3e}  {}",
             c.name,
             c.frames,
             c.fps,
             if c.looping { "yes" } else { "no" },
-            c.max_error
+            c.max_error,
+            c.encoding
         );
     }
     println!();

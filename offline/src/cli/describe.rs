@@ -461,6 +461,8 @@ pub struct BuiltClip {
     pub looping: bool,
     /// Largest |decoded by the runtime - source| over every coordinate of the clip.
     pub max_error: f32,
+    /// How the pack stores the clip: `u16`, `predictive` or `skinned`.
+    pub encoding: String,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -543,6 +545,7 @@ impl BuildDescription {
                     fps: c.fps,
                     looping: c.looping,
                     max_error: c.max_error,
+                    encoding: c.encoding.to_string(),
                 })
                 .collect(),
             welded_from: summary.weld.as_ref().map(|w| w.vertices_before),
