@@ -486,6 +486,13 @@ impl ArchivedQuantizedPositions {
     }
 }
 
+impl ArchivedSkin {
+    /// Bytes of the skin's per-vertex lists (what a skinned frame reads besides its points).
+    pub fn list_bytes(&self) -> usize {
+        2 * (self.bind.len() + self.weights.len()) + self.joints.bytes.len() + self.counts.bytes.len()
+    }
+}
+
 impl ArchivedClip {
     /// Duration in seconds as played: a looping clip includes the step from the last frame back
     /// to the first.

@@ -230,16 +230,7 @@ fn the_reference_reader_fixture_is_what_the_encoder_writes() {
         contents(&bytes).clips[0].positions,
         PositionEncoding::Predictive(_)
     ));
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../formats/tests/data/coded.pack");
-    if std::env::var_os("SURFPACK_WRITE_FIXTURES").is_some() {
-        std::fs::write(&path, &bytes).unwrap();
-    }
-    let stored = std::fs::read(&path).unwrap();
-    assert!(
-        stored == bytes,
-        "{} is not what the encoder writes now; rerun with SURFPACK_WRITE_FIXTURES=1 and check layout.rs",
-        path.display()
-    );
+    same_as_fixture(&bytes, "coded.pack");
 }
 
 /// The skinned fixture `formats/tests/layout.rs` decodes with its reference reader: a strip of
@@ -328,9 +319,16 @@ fn the_skinned_reference_fixture_is_what_the_encoder_writes() {
         contents(&bytes).clips[0].positions,
         PositionEncoding::Skinned(_)
     ));
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../formats/tests/data/skinned.pack");
+    same_as_fixture(&bytes, "skinned.pack");
+}
+
+/// `bytes` are `formats/tests/data/<name>` (written there with `SURFPACK_WRITE_FIXTURES=1`).
+fn same_as_fixture(bytes: &[u8], name: &str) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../formats/tests/data")
+        .join(name);
     if std::env::var_os("SURFPACK_WRITE_FIXTURES").is_some() {
-        std::fs::write(&path, &bytes).unwrap();
+        std::fs::write(&path, bytes).unwrap();
     }
     let stored = std::fs::read(&path).unwrap();
     assert!(

@@ -65,10 +65,7 @@ impl Pack<'_> {
                 Some(ArchivedPositionEncoding::Predictive(p)) => 2 * largest_stream(p),
                 // The points' stream, and the whole skin (read every frame).
                 Some(ArchivedPositionEncoding::Skinned(s)) => {
-                    let skin = root.skin.as_ref().map_or(0, |k| {
-                        2 * (k.bind.len() + k.weights.len()) + k.joints.bytes.len() + k.counts.bytes.len()
-                    });
-                    2 * largest_stream(&s.points) + skin
+                    2 * largest_stream(&s.points) + root.skin.as_ref().map_or(0, |k| k.list_bytes())
                 }
                 None => 0,
             }

@@ -229,9 +229,7 @@ impl PackDescription {
             section(
                 "skin",
                 archive.skin.as_ref().map(|s| s.joint_count.to_native() as usize),
-                archive.skin.as_ref().map_or(0, |s| {
-                    2 * (s.bind.len() + s.weights.len()) + s.joints.bytes.len() + s.counts.bytes.len()
-                }),
+                archive.skin.as_ref().map_or(0, |s| s.list_bytes()),
             ),
             section("bases", Some(archive.bases.len()), bases_bytes),
             section("spaces", Some(archive.spaces.len()), spaces_bytes),

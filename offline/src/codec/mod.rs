@@ -177,6 +177,7 @@ pub fn encoded_bytes(encoding: &PositionEncoding) -> usize {
     }
 }
 
-fn predictive_bytes(p: &PredictivePositions) -> usize {
+/// Bytes of a predictive clip's arrays.
+pub fn predictive_bytes(p: &PredictivePositions) -> usize {
     p.data.len() * 2 + p.frame_offsets.len() * 4 + (p.key_frequencies.len() + p.inter_frequencies.len()) * 2
 }

@@ -16,7 +16,7 @@
 
 use std::sync::Arc;
 
-use glam::{DMat3, DVec3};
+use glam::{DMat3, DQuat, DVec3};
 
 use super::local_basis::LocalFrameBasis;
 use super::pose_corrective::PoseCorrective;
@@ -303,9 +303,9 @@ impl<'a> SkeletonDriver<'a> {
         // Plain skinning is what the rig's joints give exactly: the clip keeps them, so a pack
         // can store it as its joints ([`crate::codec::skin`]).
         let joints = matches!((&self.solver, &self.skinning), (Solver::Lbs, Skinning::Plain)).then(|| {
-            samples
-                .iter()
-                .map(|s| self.rig.joint_poses(&root_relative(s)))
+            let poses = samples.iter().map(root_relative);
+            poses
+                .map(|p| p.joint_poses(&self.rig.skeleton, DQuat::IDENTITY, DVec3::ZERO))
                 .collect()
         });
         let root_motion = samples

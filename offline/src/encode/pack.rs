@@ -95,23 +95,22 @@ pub fn quantize_character(character: &Character, tolerance: f32) -> Result<Quant
         .and_then(|g| crate::codec::skin::skinned_clips(character, g.max_error));
     let mut skin = None;
     if let Some(skinned) = skinned {
-        let bytes = |e: &PositionEncoding| crate::codec::encoded_bytes(e) as i64;
-        let saved: i64 = skinned
+        // What skinning saves per clip (0 where it does not).
+        let savings: Vec<usize> = skinned
             .clips
             .iter()
             .zip(&clips)
-            .filter_map(|(s, clip)| {
-                let s = s.as_ref()?;
-                Some(bytes(&clip.positions) - bytes(&PositionEncoding::Skinned(s.0.clone())))
+            .map(|(s, clip)| {
+                s.as_ref().map_or(0, |(s, _)| {
+                    let skinned = crate::codec::predictive_bytes(&s.points);
+                    crate::codec::encoded_bytes(&clip.positions).saturating_sub(skinned)
+                })
             })
-            .filter(|&d| d > 0)
-            .sum();
-        if saved > skinned.skin_bytes() as i64 {
-            for ((s, clip), error) in skinned.clips.into_iter().zip(&mut clips).zip(&mut errors) {
-                let Some((positions, e)) = s else { continue };
-                let positions = PositionEncoding::Skinned(positions);
-                if bytes(&positions) < bytes(&clip.positions) {
-                    clip.positions = positions;
+            .collect();
+        if savings.iter().sum::<usize>() > skinned.skin_bytes() {
+            for (((s, clip), error), saved) in skinned.clips.into_iter().zip(&mut clips).zip(&mut errors).zip(savings) {
+                if let (Some((positions, e)), true) = (s, saved > 0) {
+                    clip.positions = PositionEncoding::Skinned(positions);
                     *error = e;
                 }
             }

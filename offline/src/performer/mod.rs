@@ -29,9 +29,8 @@ pub use dynamics::SecondaryMotion;
 pub use motion::{Motion, MotionSample};
 pub use skeleton::{Pose, Skeleton};
 
-use crate::character::{Character, JointPose, RootKey, Sequence, Skinning};
+use crate::character::{Character, RootKey, Sequence, Skinning};
 use crate::error::Result;
-use crate::rig::skeleton::JointRest;
 use crate::rig::weights::{self, SkinWeights};
 use glam::{DQuat, DVec3};
 use pose_shape::PoseShape;
@@ -210,8 +209,14 @@ impl Performer {
             })
             .collect();
         // Skinning alone (no pose shape, no dynamics) is what the joints give exactly.
-        let joints = (!options.pose_shape && !options.dynamics)
-            .then(|| samples.iter().skip(skip).map(|s| self.joint_poses(s)).collect());
+        let joints = (!options.pose_shape && !options.dynamics).then(|| {
+            // Frames are stored relative to each frame's root.
+            let to_root = |s: &MotionSample| DQuat::from_rotation_y(-s.root_yaw);
+            let poses = samples.iter().skip(skip);
+            poses
+                .map(|s| s.pose.joint_poses(&self.skeleton, to_root(s), s.root_translation))
+                .collect()
+        });
         let root_motion = samples
             .iter()
             .skip(skip)
@@ -234,43 +239,9 @@ impl Performer {
         }
     }
 
-    /// Each joint's rigid motion in `sample` as an affine map of rest positions to the frame's
-    /// root-relative coordinates (what [`Performer::skin`] does, then the move to the root).
-    fn joint_poses(&self, sample: &MotionSample) -> Vec<JointPose> {
-        let to_root = DQuat::from_rotation_y(-sample.root_yaw);
-        (0..sample.pose.rotations.len())
-            .map(|j| {
-                let rotation = to_root * sample.pose.rotations[j];
-                let rest = self.skeleton.joint_rest(j);
-                let t = to_root * (sample.pose.positions[j] - sample.root_translation) - rotation * rest;
-                let [x, y, z] = [DVec3::X, DVec3::Y, DVec3::Z].map(|e| rotation * e);
-                [x.x, x.y, x.z, y.x, y.y, y.z, z.x, z.y, z.z, t.x, t.y, t.z].map(|v| v as f32)
-            })
-            .collect()
-    }
-
     /// The performer's linear blend skinning: its rest mesh and bone-heat weights.
     pub fn skinning(&self) -> Skinning {
-        Skinning {
-            joint_count: self.skeleton.joints.len(),
-            bind: self
-                .mesh
-                .positions
-                .iter()
-                .map(|p| [p.x as f32, p.y as f32, p.z as f32])
-                .collect(),
-            influences: self
-                .weights
-                .influences
-                .iter()
-                .map(|list| {
-                    list.iter()
-                        .filter(|&&(_, w)| w != 0.0)
-                        .map(|&(j, w)| (j, w as f32))
-                        .collect()
-                })
-                .collect(),
-        }
+        self.weights.skinning(&self.mesh.positions, self.skeleton.joints.len())
     }
 
     /// A character with the performer's topology and the given sequences.

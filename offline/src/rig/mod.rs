@@ -19,9 +19,8 @@ pub use humanoid::{Convention, RoleMap};
 pub use skeleton::{MotionSample, Pose, RigSkeleton};
 pub use weights::SkinWeights;
 
-use crate::character::{JointPose, Skinning};
+use crate::character::Skinning;
 use glam::DVec3;
-use skeleton::JointRest;
 
 /// Errors of rigging and retargeting.
 #[derive(Debug, thiserror::Error)]
@@ -166,38 +165,7 @@ impl Rig {
 
     /// [`Rig::skin`] as a character's [`Skinning`]: the reference mesh and the weights.
     pub fn skinning(&self) -> Skinning {
-        Skinning {
-            joint_count: self.skeleton.len(),
-            bind: self
-                .reference
-                .iter()
-                .map(|p| [p.x as f32, p.y as f32, p.z as f32])
-                .collect(),
-            influences: self
-                .weights
-                .influences
-                .iter()
-                .map(|list| {
-                    list.iter()
-                        .filter(|&&(_, w)| w != 0.0)
-                        .map(|&(j, w)| (j, w as f32))
-                        .collect()
-                })
-                .collect(),
-        }
-    }
-
-    /// Each joint's motion in `pose` as the affine map [`Rig::skin`] applies to the reference
-    /// positions it moves: `p -> position_j + rotation_j (p - rest_j)`.
-    pub fn joint_poses(&self, pose: &Pose) -> Vec<JointPose> {
-        (0..self.skeleton.len().min(pose.rotations.len()))
-            .map(|j| {
-                let rotation = pose.rotations[j];
-                let t = pose.positions[j] - rotation * self.skeleton.joint_rest(j);
-                let [x, y, z] = [DVec3::X, DVec3::Y, DVec3::Z].map(|e| rotation * e);
-                [x.x, x.y, x.z, y.x, y.y, y.z, z.x, z.y, z.z, t.x, t.y, t.z].map(|v| v as f32)
-            })
-            .collect()
+        self.weights.skinning(&self.reference, self.skeleton.len())
     }
 }
 

@@ -5,6 +5,7 @@
 //! joint is its world rotation relative to the rest pose.
 
 use super::RigError;
+use crate::character::JointPose;
 use crate::import::bvh::Bvh;
 use glam::{DQuat, DVec3};
 
@@ -51,6 +52,19 @@ impl Pose {
     /// Where a point attached rigidly to `joint` in the rest pose goes in this pose.
     pub fn transform_point(&self, skeleton: &impl JointRest, joint: usize, rest_point: DVec3) -> DVec3 {
         self.positions[joint] + self.rotations[joint] * (rest_point - skeleton.joint_rest(joint))
+    }
+
+    /// Each joint's [`Pose::transform_point`] as an affine map of rest positions, seen from a
+    /// frame that puts world point `p` at `to_frame * (p - origin)` (identity and zero: world).
+    pub fn joint_poses(&self, skeleton: &impl JointRest, to_frame: DQuat, origin: DVec3) -> Vec<JointPose> {
+        (0..self.rotations.len().min(self.positions.len()))
+            .map(|j| {
+                let rotation = to_frame * self.rotations[j];
+                let t = to_frame * (self.positions[j] - origin) - rotation * skeleton.joint_rest(j);
+                let [x, y, z] = [DVec3::X, DVec3::Y, DVec3::Z].map(|e| rotation * e);
+                [x.x, x.y, x.z, y.x, y.y, y.z, z.x, z.y, z.z, t.x, t.y, t.z].map(|v| v as f32)
+            })
+            .collect()
     }
 }
 

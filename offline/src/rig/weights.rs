@@ -8,6 +8,7 @@
 //! construction; we keep the four largest per vertex and renormalise.
 
 use super::skeleton::{JointRest, Pose};
+use crate::character::Skinning;
 use glam::DVec3;
 
 /// Influences per vertex kept after diffusion.
@@ -108,6 +109,24 @@ impl SkinWeights {
     }
 
     /// Linear blend skinning of rest positions into `pose`.
+    /// These weights over `rest` as a character's [`Skinning`] (zero weights left out).
+    pub fn skinning(&self, rest: &[DVec3], joint_count: usize) -> Skinning {
+        Skinning {
+            joint_count,
+            bind: rest.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect(),
+            influences: self
+                .influences
+                .iter()
+                .map(|list| {
+                    list.iter()
+                        .filter(|&&(_, w)| w != 0.0)
+                        .map(|&(j, w)| (j, w as f32))
+                        .collect()
+                })
+                .collect(),
+        }
+    }
+
     pub fn skin(&self, skeleton: &impl JointRest, rest: &[DVec3], pose: &Pose) -> Vec<DVec3> {
         rest.iter()
             .zip(&self.influences)
