@@ -34,8 +34,12 @@ pub const FLAG_NEIGHBOUR: u32 = 1;
 /// Flag bit of [`crate::PredictivePositions::flags`]: inter frames two or more after their key
 /// frame predict each vertex to keep its previous motion (constant velocity).
 pub const FLAG_ORDER2: u32 = 2;
+/// Flag bit of [`crate::PredictivePositions::flags`] (format version 10): "the vertex before"
+/// of key frames and of [`FLAG_NEIGHBOUR`] is the vertex's parent
+/// ([`crate::PackContents::vertex_parents`], an earlier mesh neighbour) instead of `v - 1`.
+pub const FLAG_PARENTS: u32 = 4;
 /// Every flag bit defined.
-pub const FLAGS: u32 = FLAG_NEIGHBOUR | FLAG_ORDER2;
+pub const FLAGS: u32 = FLAG_NEIGHBOUR | FLAG_ORDER2 | FLAG_PARENTS;
 /// Most modes a pack's [`crate::DisplacementModes`] may have (bounds the scratch they decode
 /// into).
 pub const MAX_MODES: u32 = 256;

@@ -1,4 +1,4 @@
-//! The pack's contents (format version 9). The owned types here are what the builder fills in;
+//! The pack's contents (format version 10). The owned types here are what the builder fills in;
 //! rkyv derives the `Archived*` twins the runtime reads in place.
 //!
 //! Versioning rule: a change to any type in this file changes the archive layout, so it bumps
@@ -44,12 +44,13 @@ pub struct PackContents {
     /// The displacement bases correction tables and bridges are coded against (the builder
     /// gives each space's table its own and each bridge its own); each used by at least one.
     pub displacements: Vec<DisplacementModes>,
-    /// Per vertex, the earlier vertex whose mode values predict its own in every displacement
-    /// basis (entry `v` below `v`; entry 0 is 0, and vertex 0 is predicted as 0). The builder
-    /// picks, among each vertex's earlier mesh neighbours, the one that predicts best. Empty
-    /// when there are no displacement bases.
+    /// Per vertex, the earlier vertex its values are predicted from: the mode values of every
+    /// displacement basis, and the positions and motions of predictive clips with
+    /// [`crate::coding::FLAG_PARENTS`] (format 10). Entry `v` is below `v`; entry 0 is 0, and vertex 0 is
+    /// predicted as 0. The builder picks, among each vertex's earlier mesh neighbours, the one
+    /// that predicts best. Empty when nothing uses it.
     #[rkyv(with = Compact)]
-    pub mode_parents: Vec<u32>,
+    pub vertex_parents: Vec<u32>,
     /// How skinned clips ([`PositionEncoding::Skinned`]) place the vertices; `None` when no clip
     /// is skinned.
     pub skin: Option<Skin>,
@@ -124,7 +125,7 @@ pub struct DisplacementModes {
     /// Symbol frequencies of every weight stream of the pack.
     pub weight_frequencies: Vec<u16>,
     /// One stream of `r * 3n` integers, mode after mode, each predicted from the same axis of
-    /// the vertex's parent ([`PackContents::mode_parents`]); decoded values are clamped to their
+    /// the vertex's parent ([`PackContents::vertex_parents`]); decoded values are clamped to their
     /// mode's limit. In the bulk section.
     #[rkyv(with = InBulk)]
     pub modes: Vec<u16>,

@@ -93,6 +93,11 @@ type Check = Result<(), Message>;
 fn check_semantics(root: &ArchivedPackContents, archive_len: u64, bulk_words: u64) -> Result<(), PackError> {
     check_topology(&root.topology, archive_len).map_err(|reason| PackError::InconsistentTopology { reason })?;
     let vertex_count = root.topology.vertex_count.to_native() as u64;
+    check_parents(&root.vertex_parents, vertex_count, archive_len).map_err(|reason| PackError::InconsistentSection {
+        section: message!("vertex parents"),
+        reason,
+    })?;
+    let parents = root.vertex_parents.len() as u64;
     if let Some(skin) = root.skin.as_ref() {
         check_skin(skin, vertex_count, archive_len).map_err(|reason| PackError::InconsistentSection {
             section: message!("skin"),
@@ -104,7 +109,7 @@ fn check_semantics(root: &ArchivedPackContents, archive_len: u64, bulk_words: u6
             clip: message!("{}", clip.name.as_str()),
             reason,
         };
-        check_clip(clip, vertex_count, root.skin.as_ref(), bulk_words).map_err(named)?;
+        check_clip(clip, (vertex_count, parents), root.skin.as_ref(), bulk_words).map_err(named)?;
         if root.clips[..i].iter().any(|c| c.name == clip.name) {
             return Err(named(message!("two clips have this name")));
         }
@@ -135,7 +140,7 @@ fn check_semantics(root: &ArchivedPackContents, archive_len: u64, bulk_words: u6
     for (i, t) in root.transitions.iter().enumerate() {
         check_transition(root, t, bulk_words).map_err(|r| section("transition", i, "", r))?;
     }
-    check_displacements(root, archive_len, bulk_words).map_err(|reason| PackError::InconsistentSection {
+    check_displacements(root, bulk_words).map_err(|reason| PackError::InconsistentSection {
         section: message!("displacement modes"),
         reason,
     })?;
@@ -163,7 +168,7 @@ fn correction_rows(s: &crate::pack::ArchivedParametricSpace) -> u64 {
 /// to `weight_limit`, so a row displaces a coordinate by at most `sum_j mode_steps[j] *
 /// mode_limits[j] * weight_limit * weight_step`, and corrections and bridge frames are convex
 /// mixes of rows. The weights all decode into scratch: at most `MAX_WEIGHTS` of them.
-fn check_displacements(root: &ArchivedPackContents, archive_len: u64, bulk_words: u64) -> Check {
+fn check_displacements(root: &ArchivedPackContents, bulk_words: u64) -> Check {
     let bases = root.displacements.len();
     let users = root
         .spaces
@@ -191,18 +196,11 @@ fn check_displacements(root: &ArchivedPackContents, archive_len: u64, bulk_words
     if weights > MAX_WEIGHTS {
         return Err(message!("{weights} weights to decode, more than {MAX_WEIGHTS}"));
     }
-    let parents = &root.mode_parents;
-    well_formed("mode parents", parents, archive_len)?;
-    let expected = if bases == 0 {
-        0
-    } else {
-        root.topology.vertex_count.to_native() as u64
-    };
-    expect_len("mode parents", parents.len(), expected)?;
-    if let Some(v) = (0..parents.len()).find(|&v| parents.get(v) as usize >= v.max(1)) {
+    if bases > 0 && root.vertex_parents.len() as u64 != root.topology.vertex_count.to_native() as u64 {
         return Err(message!(
-            "mode parents: vertex {v} is predicted from vertex {}, not an earlier one",
-            parents.get(v)
+            "{bases} bases need a parent per vertex, the pack has {} for {} vertices",
+            root.vertex_parents.len(),
+            root.topology.vertex_count.to_native()
         ));
     }
     for (b, d) in root.displacements.iter().enumerate() {
@@ -701,7 +699,28 @@ fn check_skin(skin: &crate::ArchivedSkin, vertex_count: u64, archive_len: u64) -
     Ok(())
 }
 
-fn check_clip(clip: &ArchivedClip, vertex_count: u64, skin: Option<&crate::ArchivedSkin>, bulk_words: u64) -> Check {
+/// The vertex parents are empty or one per vertex, each vertex's an earlier one (vertex 0's is 0).
+fn check_parents(parents: &crate::ArchivedIndexList, vertex_count: u64, archive_len: u64) -> Check {
+    well_formed("vertex parents", parents, archive_len)?;
+    if !parents.is_empty() {
+        expect_len("vertex parents", parents.len(), vertex_count)?;
+    }
+    if let Some(v) = (0..parents.len()).find(|&v| parents.get(v) as usize >= v.max(1)) {
+        return Err(message!(
+            "vertex {v} is predicted from vertex {}, not an earlier one",
+            parents.get(v)
+        ));
+    }
+    Ok(())
+}
+
+/// `(vertex_count, parents)`: the pack's vertices and how many vertex parents it has.
+fn check_clip(
+    clip: &ArchivedClip,
+    (vertex_count, parents): (u64, u64),
+    skin: Option<&crate::ArchivedSkin>,
+    bulk_words: u64,
+) -> Check {
     check_fps("frame rate", clip.fps.to_native())?;
     let frames = clip.frame_count.to_native() as u64;
     if frames == 0 {
@@ -715,7 +734,14 @@ fn check_clip(clip: &ArchivedClip, vertex_count: u64, skin: Option<&crate::Archi
     }
     match &clip.positions {
         ArchivedPositionEncoding::QuantizedU16(q) => check_quantized(q, frames, vertex_count, bulk_words),
-        ArchivedPositionEncoding::Predictive(p) => check_predictive(p, frames, bulk_words),
+        ArchivedPositionEncoding::Predictive(p) => {
+            if p.flags.to_native() & coding::FLAG_PARENTS != 0 && parents != vertex_count {
+                return Err(message!(
+                    "predicted from vertex parents, the pack has {parents} for {vertex_count} vertices"
+                ));
+            }
+            check_predictive(p, frames, bulk_words)
+        }
         ArchivedPositionEncoding::Skinned(s) => {
             if skin.is_none() {
                 return Err(message!("a skinned clip in a pack without a skin"));
@@ -728,6 +754,9 @@ fn check_clip(clip: &ArchivedClip, vertex_count: u64, skin: Option<&crate::Archi
             }
             if let Some(a) = (0..3).find(|&a| s.min[a].to_native() > s.max[a].to_native()) {
                 return Err(message!("skinned bounds on axis {a} run backwards"));
+            }
+            if s.points.flags.to_native() & coding::FLAG_PARENTS != 0 {
+                return Err(message!("joint points: predicted from vertex parents, but they are not vertices"));
             }
             check_predictive(&s.points, frames, bulk_words).map_err(|m| message!("joint points: {m}"))
         }

@@ -299,7 +299,7 @@ fn default_permissions() -> Option<std::fs::Permissions> {
     None
 }
 
-/// Mode parents that predict each vertex from the vertex before ([`crate::PackContents::mode_parents`]
+/// Mode parents that predict each vertex from the vertex before ([`crate::PackContents::vertex_parents`]
 /// for a pack whose builder knows no mesh).
 pub fn previous_vertex_parents(vertex_count: usize) -> Vec<u32> {
     (0..vertex_count as u32).map(|v| v.saturating_sub(1)).collect()
@@ -329,7 +329,7 @@ pub fn strided_residuals(values: &[i32], stride: usize) -> Vec<u32> {
 
 /// Codes a pack's displacement basis: `modes` (`rank * 3n` integers, within
 /// `+-MODE_LIMIT`), predicted from the pack's `parents` (one per vertex,
-/// [`crate::PackContents::mode_parents`]), and one block of `rows * rank` integer weights per
+/// [`crate::PackContents::vertex_parents`]), and one block of `rows * rank` integer weights per
 /// correction table and bridge, in pack order. Returns the basis and each block's stream.
 pub fn code_displacements(
     rank: usize,

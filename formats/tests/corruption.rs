@@ -147,35 +147,35 @@ fn bad_magic_is_named() {
 #[test]
 fn a_future_version_is_refused_with_both_versions() {
     let mut bytes = encode_pack(&small_pack());
-    bytes[8..12].copy_from_slice(&10u32.to_le_bytes());
+    bytes[8..12].copy_from_slice(&11u32.to_le_bytes());
     let err = validate(&aligned_copy(&bytes), Checksum::Verify).unwrap_err();
     assert_eq!(
         err,
         PackError::UnsupportedVersion {
-            found: 10,
+            found: 11,
             supported: FORMAT_VERSION
         }
     );
     let msg = err.to_string();
     assert_eq!(
         msg,
-        format!("unsupported version 10, this build reads {FORMAT_VERSION}")
+        format!("unsupported version 11, this build reads {FORMAT_VERSION}")
     );
 }
 
 #[test]
-fn version_3_to_8_packs_are_refused_naming_both_versions() {
+fn version_3_to_9_packs_are_refused_naming_both_versions() {
     // Version 3 had no coded clips, version 4 no render layout, version 5 raw correction
     // tables and bridges, version 6 its streams inside the archive, version 7 its topology and
-    // render layout in u32 and f32 lists, version 8 no skin; their packs are rebuilt, not read
-    // (docs/FORMAT.md).
-    for old in [3u32, 4, 5, 6, 7, 8] {
+    // render layout in u32 and f32 lists, version 8 no skin, version 9 no clips predicted from
+    // vertex parents; their packs are rebuilt, not read (docs/FORMAT.md).
+    for old in [3u32, 4, 5, 6, 7, 8, 9] {
         let mut bytes = encode_pack(&small_pack());
         bytes[8..12].copy_from_slice(&old.to_le_bytes());
         let err = validate(&aligned_copy(&bytes), Checksum::Verify).unwrap_err();
         assert_eq!(
             err.to_string(),
-            format!("unsupported version {old}, this build reads 9")
+            format!("unsupported version {old}, this build reads 10")
         );
     }
 }
@@ -433,18 +433,28 @@ fn sections_are_checked_against_the_pack() {
     assert_eq!(
         err.to_string(),
         format!(
-            "inconsistent displacement modes: mode parents has 0 entries, expected {}",
+            "inconsistent displacement modes: 1 bases need a parent per vertex, the pack has 0 for {} vertices",
             n3 / 3
         )
     );
-    pack.mode_parents = parents.clone();
-    pack.mode_parents[2] = 2;
+    pack.vertex_parents = parents.clone();
+    pack.vertex_parents[2] = 2;
     let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
     assert_eq!(
         err.to_string(),
-        "inconsistent displacement modes: mode parents: vertex 2 is predicted from vertex 2, not an earlier one"
+        "inconsistent vertex parents: vertex 2 is predicted from vertex 2, not an earlier one"
     );
-    pack.mode_parents = parents;
+    pack.vertex_parents = parents[1..].to_vec();
+    let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        format!(
+            "inconsistent vertex parents: vertex parents has {} entries, expected {}",
+            n3 / 3 - 1,
+            n3 / 3
+        )
+    );
+    pack.vertex_parents = parents;
     assert!(validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).is_ok());
     pack.displacements[0].mode_steps.pop();
     let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
@@ -621,4 +631,31 @@ fn a_damaged_skin_is_refused_naming_what_is_wrong() {
         let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).expect_err(expected);
         assert!(err.to_string().contains(expected), "{expected}: {err}");
     }
+}
+
+#[test]
+fn a_clip_predicted_from_vertex_parents_needs_them_and_joint_points_never_are() {
+    // Format 10: coded.pack's clip is predicted from vertex parents.
+    let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/coded.pack")).unwrap();
+    let mut pack: PackContents = surfpack_formats::contents(&aligned_copy(&bytes), Checksum::Verify).unwrap();
+    let n = pack.topology.vertex_count;
+    pack.vertex_parents.clear();
+    let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        format!("inconsistent clip 'wave': predicted from vertex parents, the pack has 0 for {n} vertices")
+    );
+    let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/skinned.pack")).unwrap();
+    let mut pack: PackContents = surfpack_formats::contents(&aligned_copy(&bytes), Checksum::Verify).unwrap();
+    pack.vertex_parents = (0..pack.topology.vertex_count).map(|v| v.saturating_sub(1)).collect();
+    assert!(validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).is_ok());
+    let surfpack_formats::PositionEncoding::Skinned(s) = &mut pack.clips[0].positions else {
+        panic!("skinned.pack's clip is skinned");
+    };
+    s.points.flags |= surfpack_formats::coding::FLAG_PARENTS;
+    let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "inconsistent clip 'bend': joint points: predicted from vertex parents, but they are not vertices"
+    );
 }

@@ -19,7 +19,7 @@ fn archived_layout_is_the_documented_one() {
             offset_of!(Root, spaces),
             offset_of!(Root, transitions),
             offset_of!(Root, displacements),
-            offset_of!(Root, mode_parents),
+            offset_of!(Root, vertex_parents),
             offset_of!(Root, skin)
         ],
         [0, 8, 156, 164, 172, 180, 188, 196, 212]
@@ -348,11 +348,12 @@ fn a_reader_following_the_spec_finds_the_data() {
 }
 
 /// The fixture's source positions (offline/tests/codec.rs has the same formula and writes
-/// tests/data/coded.pack from it at tolerance 1e-3).
+/// tests/data/coded.pack from it at tolerance 1e-3): a strip whose vertex `v` sits at place
+/// `7 v mod 40`, so the clip is predicted from vertex parents.
 fn fixture_position(f: usize, v: usize) -> [f32; 3] {
-    let (f, v) = (f as f32, v as f32);
-    let jump = if f == 3.0 && v == 2.0 { 40.0 } else { 0.0 };
-    [v + 0.1 * f, (v * 0.7 + f * 0.3).sin() + jump, 0.05 * f * v]
+    let (f, u) = (f as f32, ((7 * v) % 40) as f32);
+    let jump = if f == 3.0 && u == 2.0 { 40.0 } else { 0.0 };
+    [u + 0.1 * f, (u * 0.7 + f * 0.3).sin() + jump, 0.05 * f * u]
 }
 
 /// Decodes the predictive clip of tests/data/coded.pack the way docs/FORMAT.md describes, with
@@ -361,7 +362,7 @@ fn fixture_position(f: usize, v: usize) -> [f32; 3] {
 fn a_reader_following_the_spec_decodes_predictive_positions() {
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/coded.pack")).unwrap();
     assert_eq!(&bytes[0..8], b"SURFPACK");
-    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 9);
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 10);
     let p = &bytes[HEADER_LEN..];
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
     let i32_at = |o: usize| i32::from_le_bytes(p[o..o + 4].try_into().unwrap());
@@ -379,7 +380,8 @@ fn a_reader_following_the_spec_decodes_predictive_positions() {
     assert_eq!(frames, 40);
     assert_eq!(u32_at(clip + 36 + 40), 32, "frames 0 and 32 are key frames");
     assert_eq!(p[clip + 32], 1, "Predictive");
-    let (q, origin, step) = spec_predictive(p, bulk, clip + 36, n);
+    assert_eq!(u32_at(clip + 36 + 44) & 4, 4, "predicted from vertex parents");
+    let (q, origin, step) = spec_predictive(p, (bulk, root), clip + 36, n);
     // Every coordinate within half a step of the source (plus float rounding).
     for (f, frame) in q.iter().enumerate() {
         for v in 0..n {
@@ -413,7 +415,7 @@ fn skinned_fixture_position(f: usize, v: usize) -> [f32; 3] {
 #[test]
 fn a_reader_following_the_spec_decodes_skinned_positions() {
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/skinned.pack")).unwrap();
-    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 9);
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 10);
     let p = &bytes[HEADER_LEN..];
     let u16_at = |o: usize| u16::from_le_bytes(p[o..o + 2].try_into().unwrap());
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
@@ -460,7 +462,7 @@ fn a_reader_following_the_spec_decodes_skinned_positions() {
         [f32_at(e + 12), f32_at(e + 16), f32_at(e + 20)],
     );
     let max_error = f32_at(e + 24);
-    let (q, origin, step) = spec_predictive(p, bulk, e + 28, 4 * joints);
+    let (q, origin, step) = spec_predictive(p, (bulk, root), e + 28, 4 * joints);
     let frames = u32_at(clip + 12) as usize;
     assert_eq!(q.len(), frames);
     let unit = 1.0 / 65535.0;
@@ -533,7 +535,7 @@ fn a_reader_following_the_spec_decodes_skinned_positions() {
 
 /// Decodes the predictive positions at payload offset `e` (`n` points a frame) the way
 /// docs/FORMAT.md describes: the grid integers of every frame, the origin and the step.
-fn spec_predictive(p: &[u8], bulk: usize, e: usize, n: usize) -> (Vec<Vec<i32>>, [f32; 3], f32) {
+fn spec_predictive(p: &[u8], (bulk, root): (usize, usize), e: usize, n: usize) -> (Vec<Vec<i32>>, [f32; 3], f32) {
     let u16_at = |o: usize| u16::from_le_bytes(p[o..o + 2].try_into().unwrap());
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
     let i32_at = |o: usize| i32::from_le_bytes(p[o..o + 4].try_into().unwrap());
@@ -546,6 +548,16 @@ fn spec_predictive(p: &[u8], bulk: usize, e: usize, n: usize) -> (Vec<Vec<i32>>,
     let key_interval = u32_at(e + 40) as usize;
     let neighbour = u32_at(e + 44) & 1 == 1;
     let order2 = u32_at(e + 44) & 2 == 2;
+    // With flag 4, "the vertex before" is the vertex's parent: the root's vertex_parents, an
+    // index list at 196 (width, count, bytes).
+    let parents: Option<Vec<usize>> = (u32_at(e + 44) & 4 == 4).then(|| {
+        let (width, count, (bytes, _)) = (p[root + 196] as usize, u32_at(root + 200) as usize, vec_at(root + 204));
+        assert_eq!(count, n);
+        (0..count)
+            .map(|v| (0..width).map(|k| (p[bytes + width * v + k] as usize) << (8 * k)).sum())
+            .collect()
+    });
+    let before = |v: usize| parents.as_ref().map_or(v - 1, |p| p[v]);
     let table = |o: usize| {
         let (at, len) = vec_at(o);
         assert_eq!(len, 44);
@@ -571,20 +583,21 @@ fn spec_predictive(p: &[u8], bulk: usize, e: usize, n: usize) -> (Vec<Vec<i32>>,
             &inter_table
         };
         let residuals = spec_residuals(word, freq, 3 * n);
-        let mut d = [0i32; 3];
+        // The motion of every coordinate beyond the predicted one (inter frames).
+        let mut d = vec![0i32; 3 * n];
         for c in 0..3 * n {
             let (v, a) = (c / 3, c % 3);
             q[f][c] = if f % key_interval == 0 {
-                (if v == 0 { 0 } else { q[f][c - 3] }).wrapping_add(residuals[c])
+                (if v == 0 { 0 } else { q[f][3 * before(v) + a] }).wrapping_add(residuals[c])
             } else {
-                let motion = residuals[c].wrapping_add(if neighbour { d[a] } else { 0 });
-                d[a] = motion;
+                let predicted = if neighbour && v > 0 { d[3 * before(v) + a] } else { 0 };
+                d[c] = residuals[c].wrapping_add(predicted);
                 let m = if order2 && f % key_interval >= 2 {
                     q[f - 1][c].wrapping_sub(q[f - 2][c])
                 } else {
                     0
                 };
-                q[f - 1][c].wrapping_add(m).wrapping_add(motion)
+                q[f - 1][c].wrapping_add(m).wrapping_add(d[c])
             };
         }
     }
@@ -711,7 +724,7 @@ fn a_reader_following_the_spec_decodes_displacements() {
         spaces: vec![space],
         transitions: vec![transition],
         displacements: vec![b0, b1],
-        mode_parents: parents.clone(),
+        vertex_parents: parents.clone(),
         ..Default::default()
     });
     let p = &bytes[HEADER_LEN..];
@@ -730,7 +743,7 @@ fn a_reader_following_the_spec_decodes_displacements() {
     let span_at = |o: usize| (bulk + 2 * u32_at(o) as usize, u32_at(o + 4) as usize);
     let (bases, count) = vec_at(root + 188);
     assert_eq!(count, 2);
-    // mode_parents: an index list at 196, one byte per vertex here.
+    // vertex_parents: an index list at 196, one byte per vertex here.
     assert_eq!((p[root + 196], u32_at(root + 196 + 4)), (1, n as u32));
     let (parent_bytes, _) = vec_at(root + 196 + 8);
     let parent = |v: usize| p[parent_bytes + v] as usize;

@@ -194,14 +194,18 @@ fn a_corrupt_stream_decodes_to_something_without_panicking() {
 /// The small coded pack `formats/tests/layout.rs` decodes with its reference reader (written
 /// from docs/FORMAT.md alone): 40 vertices, 40 frames (two key frames), vertex 2 jumping far
 /// at frame 3 (escape symbols). `layout.rs` has the same formula.
+/// A strip of 40 vertices whose numbers jump 7 places along it (vertex `v` sits at place
+/// `7 v mod 40`), so the vertex before is a poor predictor and the clip uses vertex parents.
 fn fixture_character() -> Character {
+    let place = |v: u32| (7 * v) % 40;
+    let vertex_at = |u: u32| (23 * u) % 40; // 7 * 23 = 1 (mod 40)
     let frames = (0..40)
         .map(|f| {
             (0..40)
                 .map(|v| {
-                    let (f, v) = (f as f32, v as f32);
-                    let jump = if f == 3.0 && v == 2.0 { 40.0 } else { 0.0 };
-                    [v + 0.1 * f, (v * 0.7 + f * 0.3).sin() + jump, 0.05 * f * v]
+                    let (f, u) = (f as f32, place(v) as f32);
+                    let jump = if f == 3.0 && u == 2.0 { 40.0 } else { 0.0 };
+                    [u + 0.1 * f, (u * 0.7 + f * 0.3).sin() + jump, 0.05 * f * u]
                 })
                 .collect()
         })
@@ -210,7 +214,7 @@ fn fixture_character() -> Character {
         skinning: None,
         name: "fixture".into(),
         vertex_count: 40,
-        triangles: (0..38).map(|i| [i, i + 1, i + 2]).collect(),
+        triangles: (0..38).map(|i| [vertex_at(i), vertex_at(i + 1), vertex_at(i + 2)]).collect(),
         render: None,
         sequences: vec![surfpack_offline::Sequence {
             joints: None,
@@ -226,10 +230,20 @@ fn fixture_character() -> Character {
 #[test]
 fn the_reference_reader_fixture_is_what_the_encoder_writes() {
     let (bytes, _) = encode_character_with(&fixture_character(), 1e-3).unwrap();
-    assert!(matches!(
-        contents(&bytes).clips[0].positions,
-        PositionEncoding::Predictive(_)
-    ));
+    let pack = contents(&bytes);
+    let PositionEncoding::Predictive(p) = &pack.clips[0].positions else {
+        panic!("not predictive");
+    };
+    // The vertex before is 7 places away along the strip: the clip is predicted from parents,
+    // each an earlier neighbour on the strip.
+    assert_ne!(p.flags & surfpack_formats::coding::FLAG_PARENTS, 0);
+    assert_eq!(pack.vertex_parents.len(), 40);
+    let place = |v: u32| (7 * v) % 40;
+    for (v, &parent) in pack.vertex_parents.iter().enumerate().skip(1) {
+        assert!((parent as usize) < v);
+        let gap = place(v as u32).abs_diff(place(parent));
+        assert!(gap <= 2 || parent == v as u32 - 1, "vertex {v}: parent {parent}");
+    }
     same_as_fixture(&bytes, "coded.pack");
 }
 

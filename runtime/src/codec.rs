@@ -14,7 +14,7 @@ use crate::SampleError;
 use surfpack_formats::coding::{self, unzigzag, value_of, EXTRA_CHUNK_BITS, RANS_L, SCALE_BITS, STATES};
 use surfpack_formats::rkyv::rend::u16_le;
 use surfpack_formats::{
-    ArchivedClip, ArchivedIndexList, ArchivedPositionEncoding, ArchivedPredictivePositions, ArchivedSkin,
+    ArchivedClip, ArchivedIndexList, ArchivedPositionEncoding, ArchivedPredictivePositions,
 };
 
 /// Runs `$body` with `$reader` reading `$stream` (a [`Stream`]), once per kind of stream so each
@@ -203,7 +203,7 @@ impl<'s> Scratch<'s> {
         let weights = as_i32_mut(weights);
         let table: &mut Table = table.first_chunk_mut().expect("sized by displacement_words");
         let bulk = pack.bulk();
-        let parents = &pack.archive().mode_parents;
+        let parents = &pack.archive().vertex_parents;
         let page = &mut *self.page;
         if state[0] != 1 {
             tags.fill(0);
@@ -594,7 +594,7 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
     weight: f32,
     scratch: &mut Scratch<'_>,
     source: usize,
-    skin: Option<&ArchivedSkin>,
+    pack: &surfpack_formats::ArchivedPackContents,
     out: &mut [[f32; 3]],
 ) -> Result<(), SampleError> {
     match &clip.positions {
@@ -629,11 +629,12 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
         ArchivedPositionEncoding::Predictive(p) => {
             let (slot, page) = scratch.slot_and_page(source, vertex_count)?;
             let out = &mut out.as_flattened_mut()[..vertex_count * 3];
-            blend_predictive::<ACCUMULATE>(bulk, clip_index, p, (a, b, t), weight, (slot, page), out)?;
+            let parents = &pack.vertex_parents;
+            blend_predictive::<ACCUMULATE>((bulk, parents), clip_index, p, (a, b, t), weight, (slot, page), out)?;
         }
         ArchivedPositionEncoding::Skinned(s) => {
             // A validated pack has a skin when a clip is skinned.
-            let Some(skin) = skin else {
+            let Some(skin) = pack.skin.as_ref() else {
                 return Err(SampleError::NoSuchClip { clip: clip_index });
             };
             // The joints' points decode like a predictive clip of `4 * joints` points in the
@@ -645,8 +646,9 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
             let (slot, page) = scratch.slot_and_page(source, vertex_count)?;
             let (cache, rest) = slot.split_at_mut(HEADER_WORDS + 2 * TABLE_WORDS + BUFFERS * points);
             let maps = as_f32_mut(&mut rest[..crate::skin::MAP_WORDS * joints]);
+            // Joint points are not vertices: never predicted from vertex parents (validation).
             blend_predictive::<false>(
-                bulk,
+                (bulk, &pack.vertex_parents),
                 clip_index,
                 &s.points,
                 (a, b, t),
@@ -664,7 +666,7 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
 /// (`out.len()` coordinates a frame), decoding through `slot` (its header, tables and three
 /// frame buffers of `out.len()` words each) and `page`.
 fn blend_predictive<const ACCUMULATE: bool>(
-    bulk: Bulk<'_>,
+    (bulk, parents): (Bulk<'_>, &ArchivedIndexList),
     clip_index: usize,
     p: &ArchivedPredictivePositions,
     (a, b, t): (usize, usize, f32),
@@ -686,6 +688,7 @@ fn blend_predictive<const ACCUMULATE: bool>(
         frames,
         len: out.len(),
         bulk,
+        parents,
         page,
     };
     let ia = cache.ensure(p, a, None)?;
@@ -728,6 +731,8 @@ struct Cache<'a, 'b> {
     frames: &'a mut [u32],
     len: usize,
     bulk: Bulk<'b>,
+    /// The pack's vertex parents ([`coding::FLAG_PARENTS`]).
+    parents: &'b ArchivedIndexList,
     page: &'a mut [u16],
 }
 
@@ -810,9 +815,10 @@ impl Cache<'_, '_> {
         let stream = self.bulk.stream(&p.data, words, &mut *self.page);
         self.header[1 + into] = NO_FRAME;
         let (tables, frames, len) = (&*self.tables, &mut *self.frames, self.len);
+        let parents = self.parents;
         let read: Result<(), SampleError> = with_reader!(stream, |reader| decode_frame(
             reader,
-            (tables, frames, len),
+            (tables, frames, len, parents),
             p,
             f,
             (previous, before, into),
@@ -830,7 +836,7 @@ impl Cache<'_, '_> {
 #[inline(always)]
 fn decode_frame<W: Words>(
     reader: Reader<W>,
-    (tables, frames, len): (&[u32], &mut [u32], usize),
+    (tables, frames, len, parents): (&[u32], &mut [u32], usize, &ArchivedIndexList),
     p: &ArchivedPredictivePositions,
     f: usize,
     (previous, before, into): (Option<usize>, Option<usize>, usize),
@@ -858,16 +864,72 @@ fn decode_frame<W: Words>(
     let out = as_i32_mut(out);
     let neighbour = p.flags.to_native() & coding::FLAG_NEIGHBOUR != 0;
     let order2 = p.flags.to_native() & coding::FLAG_ORDER2 != 0;
-    match (is_key, view(previous), view(before)) {
+    // Validation gives a clip with FLAG_PARENTS a parent per vertex (of width 1, 2 or 4, each
+    // below its vertex); anything else decodes as without, never out of bounds.
+    let listed = p.flags.to_native() & coding::FLAG_PARENTS != 0 && 3 * parents.len() == out.len();
+    let bytes = parents.bytes.as_slice();
+    match (listed, parents.width) {
+        (true, 1) => decode_frame_with(reader, table, &Listed::<1>(bytes), (is_key, neighbour, order2), (view(previous), view(before)), out, sink),
+        (true, 2) => decode_frame_with(reader, table, &Listed::<2>(bytes), (is_key, neighbour, order2), (view(previous), view(before)), out, sink),
+        (true, 4) => decode_frame_with(reader, table, &Listed::<4>(bytes), (is_key, neighbour, order2), (view(previous), view(before)), out, sink),
+        _ => match (is_key, view(previous), view(before)) {
+            (false, Some(prev), Some(prev2)) if order2 => match neighbour {
+                true => decode_inter::<W, true, true>(reader, table, prev, prev2, out, sink),
+                false => decode_inter::<W, false, true>(reader, table, prev, prev2, out, sink),
+            },
+            (false, Some(prev), _) => match neighbour {
+                true => decode_inter::<W, true, false>(reader, table, prev, prev, out, sink),
+                false => decode_inter::<W, false, false>(reader, table, prev, prev, out, sink),
+            },
+            _ => decode_key(reader, table, out),
+        },
+    }
+}
+
+/// [`decode_frame`] of a clip predicted from vertex parents ([`coding::FLAG_PARENTS`]): the
+/// inter frames without the neighbour do not use them.
+#[inline(always)]
+fn decode_frame_with<W: Words, P: Parents>(
+    reader: Reader<W>,
+    table: &Table,
+    parents: &P,
+    (is_key, neighbour, order2): (bool, bool, bool),
+    (previous, before): (Option<&[i32]>, Option<&[i32]>),
+    out: &mut [i32],
+    sink: &mut impl Sink,
+) {
+    match (is_key, previous, before) {
         (false, Some(prev), Some(prev2)) if order2 => match neighbour {
-            true => decode_inter::<W, true, true>(reader, table, prev, prev2, out, sink),
+            true => decode_inter_parented::<W, P, true>(reader, table, parents, prev, prev2, out, sink),
             false => decode_inter::<W, false, true>(reader, table, prev, prev2, out, sink),
         },
         (false, Some(prev), _) => match neighbour {
-            true => decode_inter::<W, true, false>(reader, table, prev, prev, out, sink),
+            true => decode_inter_parented::<W, P, false>(reader, table, parents, prev, prev, out, sink),
             false => decode_inter::<W, false, false>(reader, table, prev, prev, out, sink),
         },
-        _ => decode_key(reader, table, out),
+        _ => decode_key_parented(reader, table, parents, out),
+    }
+}
+
+/// Where a vertex's values are predicted from ([`coding::FLAG_PARENTS`]).
+trait Parents {
+    /// The parent of vertex `v >= 1` (an earlier vertex in a validated pack).
+    fn of(&self, v: usize) -> usize;
+}
+
+/// The pack's vertex parents, `WIDTH` little-endian bytes each, the width dispatched once per
+/// frame rather than per entry.
+struct Listed<'a, const WIDTH: usize>(&'a [u8]);
+
+impl<const WIDTH: usize> Parents for Listed<'_, WIDTH> {
+    #[inline(always)]
+    fn of(&self, v: usize) -> usize {
+        let b = &self.0[WIDTH * v..WIDTH * v + WIDTH];
+        match WIDTH {
+            1 => b[0] as usize,
+            2 => u16::from_le_bytes([b[0], b[1]]) as usize,
+            _ => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize,
+        }
     }
 }
 
@@ -1295,6 +1357,77 @@ fn decode_inter<W: Words, const NEIGHBOUR: bool, const ORDER2: bool>(
         motion[i % 3] = d;
     }
     sink.block(done, &prev[done..done + tail.len()], tail);
+}
+
+/// Key frame predicted from vertex parents: each coordinate from the same axis of the vertex's
+/// parent (0 for vertex 0).
+fn decode_key_parented<W: Words, P: Parents>(mut reader: Reader<W>, table: &Table, parents: &P, out: &mut [i32]) {
+    let n = out.len() / 3;
+    let mut v = 0;
+    while v + 4 <= n {
+        let values = reader.block(table);
+        for j in 0..4 {
+            let at = 3 * (v + j);
+            let from = if v + j == 0 { None } else { Some(3 * parents.of(v + j)) };
+            for a in 0..3 {
+                let predicted = from.map_or(0, |p| out[p + a]);
+                out[at + a] = predicted.wrapping_add(unzigzag(values[3 * j + a]));
+            }
+        }
+        v += 4;
+    }
+    for (i, c) in (3 * v..out.len()).enumerate() {
+        let vertex = c / 3;
+        let predicted = if vertex == 0 { 0 } else { out[3 * parents.of(vertex) + c % 3] };
+        out[c] = predicted.wrapping_add(unzigzag(reader.value(i % STATES, table)));
+    }
+}
+
+/// Inter frame with the neighbour predicted from vertex parents: a coordinate's motion beyond
+/// the predicted one (`ORDER2`: the motion from `prev2` to `prev` continues) is predicted from
+/// the same axis of its parent's.
+fn decode_inter_parented<W: Words, P: Parents, const ORDER2: bool>(
+    mut reader: Reader<W>,
+    table: &Table,
+    parents: &P,
+    prev: &[i32],
+    prev2: &[i32],
+    out: &mut [i32],
+    sink: &mut impl Sink,
+) {
+    let len = out.len().min(prev.len()).min(prev2.len());
+    let n = len / 3;
+    // The motion of coordinate `c` beyond the predicted one, from the decoded frames.
+    let motion = |out: &[i32], c: usize| {
+        let m = if ORDER2 { prev[c].wrapping_sub(prev2[c]) } else { 0 };
+        out[c].wrapping_sub(prev[c]).wrapping_sub(m)
+    };
+    let mut v = 0;
+    while v + 4 <= n {
+        let values = reader.block(table);
+        for j in 0..4 {
+            let at = 3 * (v + j);
+            let from = if v + j == 0 { None } else { Some(3 * parents.of(v + j)) };
+            for a in 0..3 {
+                let c = at + a;
+                let predicted = from.map_or(0, |p| motion(out, p + a));
+                let d = predicted.wrapping_add(unzigzag(values[3 * j + a]));
+                let m = if ORDER2 { prev[c].wrapping_sub(prev2[c]) } else { 0 };
+                out[c] = prev[c].wrapping_add(m).wrapping_add(d);
+            }
+        }
+        sink.block(3 * v, &prev[3 * v..3 * v + 12], &out[3 * v..3 * v + 12]);
+        v += 4;
+    }
+    let done = 3 * v;
+    for (i, c) in (done..len).enumerate() {
+        let vertex = c / 3;
+        let predicted = if vertex == 0 { 0 } else { motion(out, 3 * parents.of(vertex) + c % 3) };
+        let d = predicted.wrapping_add(unzigzag(reader.value(i % STATES, table)));
+        let m = if ORDER2 { prev[c].wrapping_sub(prev2[c]) } else { 0 };
+        out[c] = prev[c].wrapping_add(m).wrapping_add(d);
+    }
+    sink.block(done, &prev[done..len], &out[done..len]);
 }
 
 fn as_i32(words: &[u32]) -> &[i32] {

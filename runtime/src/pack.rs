@@ -387,7 +387,7 @@ impl<'a> ClipView<'a> {
             weight,
             scratch,
             source,
-            self.pack.archive().skin.as_ref(),
+            self.pack.archive(),
             out,
         )
     }

@@ -3,7 +3,7 @@
 //! the pack share one basis of modes, the leading right singular vectors of the stacked rows
 //! (they are smooth in parameter and phase, so few modes span them), and each row keeps only its
 //! weights. Modes and weights are quantized on uniform grids and coded with the clip codec's
-//! rANS stream, predicted from an earlier mesh neighbour (modes, [`mode_parents`]) and the row
+//! rANS stream, predicted from an earlier mesh neighbour (modes, [`super::parents`]) and the row
 //! before (weights) (`surfpack_formats::coding`, `docs/FORMAT.md`).
 //!
 //! Error bound: each block (a table or a bridge) has its own tolerance on the vertex distance;
@@ -16,7 +16,7 @@ use surfpack_formats::coding::{MAX_MODES, MODE_LIMIT};
 use surfpack_formats::{write, DisplacementModes};
 
 /// Share of a row's tolerance the rank's truncation may take (the grids take the rest).
-const TRUNCATION_SHARE: f64 = 0.6;
+const TRUNCATION_SHARE: f64 = 0.95;
 
 /// The displacements of one correction table or bridge: rows of `3n` values (xyz interleaved),
 /// and the largest vertex error allowed when coding them (absolute).
@@ -88,50 +88,18 @@ impl QuantizedBlocks {
     }
 }
 
-/// Per vertex, the earlier mesh neighbour whose mode integers predict its own best over every
-/// group (the sum of `log2(1 + |residual|)`, about the bits they cost); the vertex before for a
-/// vertex with no earlier neighbour, 0 for vertex 0 ([`surfpack_formats::PackContents::mode_parents`]).
-/// Predicting from a neighbour instead of the vertex before cut the demo's modes from 1,177,864
-/// to 884,154 bytes and the Fox motion pack's from 127,852 to 100,734 (`surfpack inspect`,
-/// 2026-12-16).
+/// Vertex parents chosen on every group's modes alone ([`super::parents`]), for packs whose
+/// clips do not use them. Predicting from a neighbour instead of the vertex before cut the demo's
+/// modes from 1,177,864 to 884,154 bytes and the Fox motion pack's from 127,852 to 100,734
+/// (`surfpack inspect`, 2026-12-16).
 pub fn mode_parents(vertex_count: usize, triangles: &[[u32; 3]], groups: &[QuantizedBlocks]) -> Vec<u32> {
-    let n3 = 3 * vertex_count;
-    let mut earlier: Vec<Vec<u32>> = vec![Vec::new(); vertex_count];
-    for t in triangles {
-        for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
-            let (lo, hi) = (a.min(b), a.max(b));
-            if lo != hi && (hi as usize) < vertex_count {
-                earlier[hi as usize].push(lo);
-            }
+    let mut costs = super::parents::ParentCosts::new(vertex_count, triangles);
+    for g in groups {
+        for mode in g.modes.chunks_exact((3 * vertex_count).max(1)) {
+            costs.add(mode);
         }
     }
-    let cost = |v: usize, u: usize| -> f64 {
-        groups
-            .iter()
-            .flat_map(|g| g.modes.chunks_exact(n3.max(1)))
-            .map(|m| {
-                (0..3)
-                    .map(|a| ((m[3 * v + a] as f64 - m[3 * u + a] as f64).abs() + 1.0).log2())
-                    .sum::<f64>()
-            })
-            .sum()
-    };
-    (0..vertex_count)
-        .map(|v| {
-            let mut candidates = std::mem::take(&mut earlier[v]);
-            candidates.sort_unstable();
-            candidates.dedup();
-            match v {
-                0 => 0,
-                _ if candidates.is_empty() => v as u32 - 1,
-                _ => candidates
-                    .into_iter()
-                    .map(|u| (cost(v, u as usize), u))
-                    .min_by(|a, b| a.0.total_cmp(&b.0).then(b.1.cmp(&a.1)))
-                    .map_or(v as u32 - 1, |(_, u)| u),
-            }
-        })
-        .collect()
+    costs.choose()
 }
 
 /// Quantizes `blocks` (rows of `n3` values each) against one shared basis.

@@ -14,6 +14,7 @@
 //! source's clips are stored as joints per frame ([`skin`]) where that is smaller still.
 
 pub mod displacements;
+pub mod parents;
 pub mod skin;
 pub use surfpack_formats::rans;
 
@@ -93,46 +94,107 @@ fn quantize(seq: &Sequence, grid: &Grid) -> (Vec<Vec<i32>>, f32, [[f32; 3]; 2]) 
     (frames, max_error, bounds)
 }
 
+/// How a clip's frames are predicted: the inter frames' neighbour and constant velocity
+/// ([`coding::FLAG_NEIGHBOUR`], [`coding::FLAG_ORDER2`]), and the vertex "before" each vertex
+/// (`None`: `v - 1`; else the pack's vertex parents, [`coding::FLAG_PARENTS`]).
+#[derive(Clone, Copy)]
+struct Predictor<'a> {
+    neighbour: bool,
+    order2: bool,
+    parents: Option<&'a [u32]>,
+}
+
+impl Predictor<'_> {
+    fn flags(&self) -> u32 {
+        let flag = |on: bool, bit: u32| if on { bit } else { 0 };
+        flag(self.neighbour, coding::FLAG_NEIGHBOUR)
+            | flag(self.order2, coding::FLAG_ORDER2)
+            | flag(self.parents.is_some(), coding::FLAG_PARENTS)
+    }
+
+    /// The vertex vertex `v >= 1` is predicted from.
+    fn before(&self, v: usize) -> usize {
+        self.parents.map_or(v - 1, |p| p[v] as usize)
+    }
+}
+
 /// The zigzag residuals of frame `f` (see `surfpack_formats::coding`).
-fn residuals(q: &[Vec<i32>], f: usize, key_interval: usize, (neighbour, order2): (bool, bool), out: &mut Vec<u32>) {
+fn residuals(q: &[Vec<i32>], f: usize, key_interval: usize, predictor: Predictor, out: &mut Vec<u32>) {
     out.clear();
     let frame = &q[f];
-    if f.is_multiple_of(key_interval) {
-        let mut previous = [0i32; 3];
-        for (c, &v) in frame.iter().enumerate() {
-            out.push(zigzag(v.wrapping_sub(previous[c % 3])));
-            previous[c % 3] = v;
+    let n = frame.len() / 3;
+    let spatial = |field: &[i32], out: &mut Vec<u32>| {
+        for v in 0..n {
+            for a in 0..3 {
+                let predicted = if v == 0 { 0 } else { field[3 * predictor.before(v) + a] };
+                out.push(zigzag(field[3 * v + a].wrapping_sub(predicted)));
+            }
         }
+    };
+    if f.is_multiple_of(key_interval) {
+        spatial(frame, out);
     } else {
         let before = &q[f - 1];
         // Constant velocity needs the frame before that inside the same run from the key frame.
-        let older = (order2 && f % key_interval >= 2).then(|| &q[f - 2]);
-        let mut motion = [0i32; 3];
-        for (c, (&v, &b)) in frame.iter().zip(before).enumerate() {
-            let m = older.map_or(0, |o| b.wrapping_sub(o[c]));
-            let d = v.wrapping_sub(b).wrapping_sub(m);
-            let predicted = if neighbour { motion[c % 3] } else { 0 };
-            out.push(zigzag(d.wrapping_sub(predicted)));
-            motion[c % 3] = d;
+        let older = (predictor.order2 && f % key_interval >= 2).then(|| &q[f - 2]);
+        let motion: Vec<i32> = (0..frame.len())
+            .map(|c| {
+                let m = older.map_or(0, |o| before[c].wrapping_sub(o[c]));
+                frame[c].wrapping_sub(before[c]).wrapping_sub(m)
+            })
+            .collect();
+        if predictor.neighbour {
+            spatial(&motion, out);
+        } else {
+            out.extend(motion.iter().map(|&d| zigzag(d)));
         }
     }
 }
 
 /// Codes `seq` on `grid` with key frames every `key_interval` frames, trying the inter
 /// predictors (with and without the neighbour, with and without constant velocity) and keeping
-/// the smallest. Also returns the largest coordinate error.
-pub fn encode_clip(seq: &Sequence, grid: &Grid, key_interval: u32) -> (PredictivePositions, f32) {
+/// the smallest; with `parents` (one per vertex, each below its vertex), every prediction from
+/// "the vertex before" is from the vertex's parent instead. Also returns the largest coordinate
+/// error.
+pub fn encode_clip(seq: &Sequence, grid: &Grid, key_interval: u32, parents: Option<&[u32]>) -> (PredictivePositions, f32) {
     let (q, max_error, [min, max]) = quantize(seq, grid);
     let k = key_interval.max(1) as usize;
+    let parents = parents.filter(|p| p.len() == seq.frames.first().map_or(0, Vec::len));
     let best = [(true, true), (true, false), (false, true), (false, false)]
         .into_iter()
-        .map(|predictor| encode_with(&q, grid, k, predictor))
+        .map(|(neighbour, order2)| {
+            let predictor = Predictor {
+                neighbour,
+                order2,
+                parents,
+            };
+            encode_with(&q, grid, k, predictor)
+        })
         .min_by_key(|p| p.data.len())
-        .expect("two candidates");
+        .expect("four candidates");
     (PredictivePositions { min, max, ..best }, max_error)
 }
 
-fn encode_with(q: &[Vec<i32>], grid: &Grid, k: usize, predictor: (bool, bool)) -> PredictivePositions {
+/// Vertex parents for `character`'s clips on `grid`: chosen on what the clip codec predicts,
+/// the positions of key frames (every [`DEFAULT_KEY_INTERVAL`]) and the motion of the others.
+pub fn clip_parents(character: &Character, grid: &Grid) -> Vec<u32> {
+    let mut costs = parents::ParentCosts::new(character.vertex_count, &character.triangles);
+    let k = DEFAULT_KEY_INTERVAL as usize;
+    for seq in &character.sequences {
+        let (q, _, _) = quantize(seq, grid);
+        for f in 0..q.len() {
+            if f % k == 0 {
+                costs.add(&q[f]);
+            } else {
+                let motion: Vec<i32> = q[f].iter().zip(&q[f - 1]).map(|(a, b)| a.wrapping_sub(*b)).collect();
+                costs.add(&motion);
+            }
+        }
+    }
+    costs.choose()
+}
+
+fn encode_with(q: &[Vec<i32>], grid: &Grid, k: usize, predictor: Predictor) -> PredictivePositions {
     let mut key_counts = [0u64; SYMBOLS];
     let mut inter_counts = [0u64; SYMBOLS];
     let mut values = Vec::new();
@@ -160,7 +222,7 @@ fn encode_with(q: &[Vec<i32>], grid: &Grid, k: usize, predictor: (bool, bool)) -
         origin: grid.origin,
         step: grid.step,
         key_interval: k as u32,
-        flags: if predictor.0 { coding::FLAG_NEIGHBOUR } else { 0 } | if predictor.1 { coding::FLAG_ORDER2 } else { 0 },
+        flags: predictor.flags(),
         key_frequencies: key.frequencies.to_vec(),
         inter_frequencies: inter.frequencies.to_vec(),
         frame_offsets,

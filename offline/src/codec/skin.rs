@@ -357,7 +357,7 @@ fn encode_skinned(
             step,
             max_error: error,
         };
-        let (coded, _) = encode_clip(&points_seq, &grid, key_interval);
+        let (coded, _) = encode_clip(&points_seq, &grid, key_interval, None);
         let (mut worst, mut worst_coordinate) = (0.0f32, 0.0f32);
         let (mut min, mut max) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
         for (f, source) in points_seq.frames.iter().enumerate() {

@@ -38,6 +38,9 @@ pub struct QuantizedClips {
     pub max_error: f32,
     /// The skin of the clips stored skinned ([`surfpack_formats::PositionEncoding::Skinned`]).
     pub skin: Option<surfpack_formats::Skin>,
+    /// The vertex parents the clips with [`surfpack_formats::coding::FLAG_PARENTS`] are
+    /// predicted from (empty when none is); displacement modes are predicted from them too.
+    pub parents: Vec<u32>,
 }
 
 /// Quantizes every sequence of `character` to `tolerance` (see [`encode_character_with`]) and
@@ -63,8 +66,12 @@ pub fn quantize_character(character: &Character, tolerance: f32) -> Result<Quant
             character.name
         )));
     }
+    // Vertex parents where predicting from a mesh neighbour instead of the vertex before saves
+    // more than the list costs.
+    let parents = grid.as_ref().map(|g| crate::codec::clip_parents(character, g));
     let mut clips = Vec::with_capacity(character.sequences.len());
     let mut errors = Vec::with_capacity(character.sequences.len());
+    let mut parented = Vec::with_capacity(character.sequences.len());
     for seq in &character.sequences {
         let frame_refs: Vec<&[[f32; 3]]> = seq.frames.iter().map(|f| f.as_slice()).collect();
         let encoded = write::quantize_clip(
@@ -78,16 +85,26 @@ pub fn quantize_character(character: &Character, tolerance: f32) -> Result<Quant
         .with_context(|| format!("character '{}'", character.name))?;
         let mut clip = encoded.clip;
         let mut clip_error = encoded.max_error;
+        let mut with_parents = None;
         if let Some(grid) = &grid {
-            let (coded, error) = crate::codec::encode_clip(seq, grid, crate::codec::DEFAULT_KEY_INTERVAL);
+            let key = crate::codec::DEFAULT_KEY_INTERVAL;
+            let (coded, error) = crate::codec::encode_clip(seq, grid, key, None);
             let coded = PositionEncoding::Predictive(coded);
             if crate::codec::encoded_bytes(&coded) < crate::codec::encoded_bytes(&clip.positions) {
                 clip.positions = coded;
                 clip_error = error;
             }
+            if let Some(parents) = &parents {
+                let (coded, error) = crate::codec::encode_clip(seq, grid, key, Some(parents));
+                let coded = PositionEncoding::Predictive(coded);
+                if crate::codec::encoded_bytes(&coded) < crate::codec::encoded_bytes(&clip.positions) {
+                    with_parents = Some((coded, error));
+                }
+            }
         }
         errors.push(clip_error);
         clips.push(clip);
+        parented.push(with_parents);
     }
     // Skinned clips where they save more than the skin costs.
     let skinned = grid
@@ -117,12 +134,37 @@ pub fn quantize_character(character: &Character, tolerance: f32) -> Result<Quant
             skin = Some(skinned.skin);
         }
     }
+    // Then vertex parents, for the clips not skinned.
+    let saved: usize = parented
+        .iter()
+        .zip(&clips)
+        .filter(|(_, c)| !matches!(c.positions, PositionEncoding::Skinned(_)))
+        .filter_map(|(p, c)| p.as_ref().map(|(p, _)| crate::codec::encoded_bytes(&c.positions) - crate::codec::encoded_bytes(p)))
+        .sum();
+    let list_bytes = parents.as_ref().map_or(0, |p| surfpack_formats::IndexList::new(p).bytes.len());
+    let parents = match parents {
+        Some(parents) if saved > list_bytes => {
+            for ((clip, error), p) in clips.iter_mut().zip(&mut errors).zip(parented) {
+                if let (Some((positions, e)), false) = (p, matches!(clip.positions, PositionEncoding::Skinned(_))) {
+                    clip.positions = positions;
+                    *error = e;
+                }
+            }
+            parents
+        }
+        _ => Vec::new(),
+    };
     let max_error = errors.into_iter().fold(0.0f32, f32::max);
-    Ok(QuantizedClips { clips, max_error, skin })
+    Ok(QuantizedClips {
+        clips,
+        max_error,
+        skin,
+        parents,
+    })
 }
 
 /// A pack's displacement bases and the parents their modes are predicted from
-/// ([`surfpack_formats::PackContents::mode_parents`]; empty without bases).
+/// ([`surfpack_formats::PackContents::vertex_parents`]; empty without bases).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct CodedDisplacements {
     pub bases: Vec<surfpack_formats::DisplacementModes>,
@@ -139,6 +181,11 @@ pub fn encode_pack_contents(
     displacements: CodedDisplacements,
 ) -> Result<(Vec<u8>, PackReport)> {
     let n = character.vertex_count;
+    if !clips.parents.is_empty() && !displacements.parents.is_empty() && clips.parents != displacements.parents {
+        return Err(Error::inconsistent(
+            "internal error: the clips and the displacement modes are predicted from different vertex parents",
+        ));
+    }
     let pack = PackContents {
         name: character.name.clone(),
         topology: Topology::new(n as u32, character.triangles.clone(), character.render.clone()),
@@ -146,7 +193,11 @@ pub fn encode_pack_contents(
         spaces,
         transitions,
         displacements: displacements.bases,
-        mode_parents: displacements.parents,
+        vertex_parents: if clips.parents.is_empty() {
+            displacements.parents
+        } else {
+            clips.parents
+        },
         skin: clips.skin,
         ..Default::default()
     };

@@ -80,7 +80,7 @@ struct CodedBlock {
 /// for all, fills in their weight streams and returns the bases and the coded blocks (tables,
 /// then bridges).
 fn code_displacements(
-    character: &Character,
+    (character, clip_parents): (&Character, &[u32]),
     spaces: &mut [ParametricSpace],
     transitions: &mut [Transition],
     tables: &[Option<(RawCorrections, f32)>],
@@ -125,9 +125,12 @@ fn code_displacements(
         shared_bridge_bases(&raw, ids, n3, &mut groups)?;
     }
     let (groups, quantized): (Vec<Vec<usize>>, Vec<QuantizedBlocks>) = groups.into_iter().unzip();
-    // One set of parents for every basis, chosen on all of their modes.
+    // One set of parents for every basis and clip: the clips' where they use them, else chosen
+    // on all of the modes.
     let parents = if groups.is_empty() {
         Vec::new()
+    } else if !clip_parents.is_empty() {
+        clip_parents.to_vec()
     } else {
         mode_parents(character.vertex_count, &character.triangles, &quantized)
     };
@@ -313,7 +316,7 @@ pub fn encode_motion_sections_at(
             let (table, report) = build_corrections(&pack, i, &blender, tolerance).with_context(|| label.clone())?;
             tables[i] = Some((table, TABLE_CODING_FRACTION * tolerance * diagonal));
             // Later stages play the table as the pack codes it.
-            displacements = code_displacements(character, &mut spaces, &mut [], &tables, &[])?.0;
+            displacements = code_displacements((character, &clips.parents), &mut spaces, &mut [], &tables, &[])?.0;
             blenders.push((i, blender));
             Some(report)
         } else {
@@ -404,7 +407,7 @@ pub fn encode_motion_sections_at(
     }
     // The final coding: every table and bridge against one basis.
     let (coded_displacements, coded) =
-        code_displacements(character, &mut spaces, &mut transitions, &tables, &bridge_frames)?;
+        code_displacements((character, &clips.parents), &mut spaces, &mut transitions, &tables, &bridge_frames)?;
     let bases = &coded_displacements.bases;
     let mut displacement_summary = None;
     if !bases.is_empty() {

@@ -95,7 +95,7 @@ pub fn with_bridges(mut pack: PackContents) -> AlignedBytes {
         .collect();
     let parents = previous_vertex_parents(VERTICES);
     let (basis, streams) = code_displacements(2, &[MODE_STEP; 2], WEIGHT_STEP, (&modes, &parents), &blocks);
-    pack.mode_parents = parents;
+    pack.vertex_parents = parents;
     let index = pack.displacements.len() as u32;
     for (t, weights) in pack.transitions.iter_mut().zip(streams) {
         t.bridge = Some(surfpack_formats::Bridge {
@@ -134,7 +134,7 @@ pub fn with_bridge_bases(mut pack: PackContents) -> AlignedBytes {
         });
         pack.displacements.push(basis);
     }
-    pack.mode_parents = parents;
+    pack.vertex_parents = parents;
     aligned_copy(&encode_pack(&pack))
 }
 
@@ -227,7 +227,7 @@ pub fn pack_contents(with_corrections: bool) -> PackContents {
         clips,
         spaces: vec![space],
         transitions,
-        mode_parents: if displacements.is_empty() {
+        vertex_parents: if displacements.is_empty() {
             Vec::new()
         } else {
             previous_vertex_parents(VERTICES)
