@@ -15,8 +15,10 @@
 //! decodes meshopt compression and dequantizes), baking it the same way, and matching each
 //! source vertex to the output vertex that follows it most closely (gltfpack reorders and
 //! dedupes vertices). The pack is built at gltfpack's error as its tolerance (the default tolerance when
-//! gltfpack was not run), so the bytes compare at no larger error. The performer's captures (the demo clips) have no glTF export yet: their
-//! row has the pack columns only.
+//! gltfpack was not run), so the bytes compare at no larger error. The performer's captures (the
+//! demo clips) are compared one clip at a time, in world space: the clip exported as `surfpack
+//! export --format glb` writes it (one morph target per frame) for gltfpack, a pack of that clip
+//! alone for surfpack.
 
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
@@ -72,17 +74,41 @@ fn main() -> Result<()> {
             gltfpack: gp,
         });
     }
+    // The performer's captures, one clip at a time (a pack of that clip, gltfpack on the clip
+    // exported as a glb of one morph target per frame), in world space so both hold the same
+    // frames.
     let performer = surfpack_offline::build::demo::demo_character(surfpack_offline::build::demo::DEMO_VERTICES)?;
-    let diagonal = diagonal(&performer);
-    let (pack_bytes, pack_error) = measure_pack(&performer, diagonal, surfpack_offline::codec::DEFAULT_TOLERANCE)?;
-    rows.push(Row {
-        name: "performer (demo clips)".into(),
-        vertices: performer.vertex_count,
-        frames: performer.sequences.iter().map(|s| s.frames.len()).sum(),
-        pack_bytes,
-        pack_error,
-        gltfpack: None,
-    });
+    let render = performer.render_or_identity();
+    for seq in &performer.sequences {
+        let export = surfpack_offline::export::ExportClip::of(&performer, seq, &render);
+        let mut clip = performer.clone();
+        let mut world = seq.clone();
+        world.frames = (0..seq.frames.len()).map(|f| export.world_frame(f)).collect();
+        world.root_motion = None;
+        world.joints = None;
+        clip.sequences = vec![world];
+        let diagonal = diagonal(&clip);
+        let gp = match &gltfpack {
+            Some(tool) => {
+                let path = scratch.path().join(format!("performer_{}.glb", seq.name));
+                let render = clip.render_or_identity();
+                let export = surfpack_offline::export::ExportClip::of(&clip, &clip.sequences[0], &render);
+                surfpack_offline::export::glb::write_glb(&export, &path)?;
+                Some(measure_gltfpack(tool, &path, &clip, diagonal, scratch.path())?)
+            }
+            None => None,
+        };
+        let tolerance = gp.map_or(surfpack_offline::codec::DEFAULT_TOLERANCE, |(_, e)| e as f32);
+        let (pack_bytes, pack_error) = measure_pack(&clip, diagonal, tolerance)?;
+        rows.push(Row {
+            name: format!("performer {}", seq.name),
+            vertices: clip.vertex_count,
+            frames: seq.frames.len(),
+            pack_bytes,
+            pack_error,
+            gltfpack: gp,
+        });
+    }
 
     println!("| source | vertices | frames | pack bytes | pack error | bits/vertex/frame | gltfpack -cc bytes | gltfpack error | pack / gltfpack |");
     println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|");

@@ -4,10 +4,13 @@
 //!
 //! - Quantization: one uniform grid for the whole character, step `2 e / sqrt(3)` for a
 //!   tolerance `e` on the vertex distance, so every vertex decodes within `e` of its source.
-//! - Prediction: key frames every `key_interval` frames from the previous vertex, the other
+//! - Prediction: key frames every `key_interval` frames from the vertex before, the other
 //!   frames from the previous frame, optionally continuing its motion
-//!   ([`coding::FLAG_ORDER2`]) and with the previous vertex's motion
-//!   ([`coding::FLAG_NEIGHBOUR`]); the encoder keeps whichever is smallest for the clip.
+//!   ([`coding::FLAG_ORDER2`]) and with the motion of the vertex before
+//!   ([`coding::FLAG_NEIGHBOUR`]); the encoder keeps whichever is smallest for the clip. "The
+//!   vertex before" is `v - 1`, or the vertex's parent, an earlier mesh neighbour
+//!   ([`coding::FLAG_PARENTS`], [`parents`], [`clip_parents`]) where the pack's clips save more
+//!   than the list costs (the demo's clips 18% smaller).
 //! - Entropy coding: [`rans`], static per-clip tables for key and inter frames.
 //!
 //! The encoding is chosen per clip: the plain u16 grid stays where it is smaller, and a skinned
