@@ -1385,7 +1385,8 @@ fn decode_key_parented<W: Words, P: Parents>(mut reader: Reader<W>, table: &Tabl
 
 /// Inter frame with the neighbour predicted from vertex parents: a coordinate's motion beyond
 /// the predicted one (`ORDER2`: the motion from `prev2` to `prev` continues) is predicted from
-/// the same axis of its parent's.
+/// the same axis of its parent's. Two passes: the motions first, in `out` (one load of the
+/// parent's a coordinate), then the frame from them, a block at a time into `sink`.
 fn decode_inter_parented<W: Words, P: Parents, const ORDER2: bool>(
     mut reader: Reader<W>,
     table: &Table,
@@ -1396,38 +1397,40 @@ fn decode_inter_parented<W: Words, P: Parents, const ORDER2: bool>(
     sink: &mut impl Sink,
 ) {
     let len = out.len().min(prev.len()).min(prev2.len());
+    let out = &mut out[..len];
     let n = len / 3;
-    // The motion of coordinate `c` beyond the predicted one, from the decoded frames.
-    let motion = |out: &[i32], c: usize| {
-        let m = if ORDER2 { prev[c].wrapping_sub(prev2[c]) } else { 0 };
-        out[c].wrapping_sub(prev[c]).wrapping_sub(m)
-    };
     let mut v = 0;
     while v + 4 <= n {
         let values = reader.block(table);
         for j in 0..4 {
             let at = 3 * (v + j);
-            let from = if v + j == 0 { None } else { Some(3 * parents.of(v + j)) };
-            for a in 0..3 {
-                let c = at + a;
-                let predicted = from.map_or(0, |p| motion(out, p + a));
-                let d = predicted.wrapping_add(unzigzag(values[3 * j + a]));
-                let m = if ORDER2 { prev[c].wrapping_sub(prev2[c]) } else { 0 };
-                out[c] = prev[c].wrapping_add(m).wrapping_add(d);
+            if v + j == 0 {
+                for a in 0..3 {
+                    out[a] = unzigzag(values[a]);
+                }
+            } else {
+                let from = 3 * parents.of(v + j);
+                for a in 0..3 {
+                    out[at + a] = out[from + a].wrapping_add(unzigzag(values[3 * j + a]));
+                }
             }
         }
-        sink.block(3 * v, &prev[3 * v..3 * v + 12], &out[3 * v..3 * v + 12]);
         v += 4;
     }
-    let done = 3 * v;
-    for (i, c) in (done..len).enumerate() {
+    for (i, c) in (3 * v..len).enumerate() {
         let vertex = c / 3;
-        let predicted = if vertex == 0 { 0 } else { motion(out, 3 * parents.of(vertex) + c % 3) };
-        let d = predicted.wrapping_add(unzigzag(reader.value(i % STATES, table)));
-        let m = if ORDER2 { prev[c].wrapping_sub(prev2[c]) } else { 0 };
-        out[c] = prev[c].wrapping_add(m).wrapping_add(d);
+        let predicted = if vertex == 0 { 0 } else { out[3 * parents.of(vertex) + c % 3] };
+        out[c] = predicted.wrapping_add(unzigzag(reader.value(i % STATES, table)));
     }
-    sink.block(done, &prev[done..len], &out[done..len]);
+    let mut at = 0;
+    for ((block, old), older) in out.chunks_mut(12).zip(prev.chunks(12)).zip(prev2.chunks(12)) {
+        for ((q, &o), &oo) in block.iter_mut().zip(old).zip(older) {
+            let m = if ORDER2 { o.wrapping_sub(oo) } else { 0 };
+            *q = o.wrapping_add(m).wrapping_add(*q);
+        }
+        sink.block(at, old, block);
+        at += block.len();
+    }
 }
 
 fn as_i32(words: &[u32]) -> &[i32] {
