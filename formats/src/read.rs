@@ -93,9 +93,11 @@ type Check = Result<(), Message>;
 fn check_semantics(root: &ArchivedPackContents, archive_len: u64, bulk_words: u64) -> Result<(), PackError> {
     check_topology(&root.topology, archive_len).map_err(|reason| PackError::InconsistentTopology { reason })?;
     let vertex_count = root.topology.vertex_count.to_native() as u64;
-    check_parents(&root.vertex_parents, vertex_count, archive_len).map_err(|reason| PackError::InconsistentSection {
-        section: message!("vertex parents"),
-        reason,
+    check_parents(&root.vertex_parents, vertex_count, archive_len).map_err(|reason| {
+        PackError::InconsistentSection {
+            section: message!("vertex parents"),
+            reason,
+        }
     })?;
     let parents = root.vertex_parents.len() as u64;
     if let Some(skin) = root.skin.as_ref() {
@@ -756,7 +758,9 @@ fn check_clip(
                 return Err(message!("skinned bounds on axis {a} run backwards"));
             }
             if s.points.flags.to_native() & coding::FLAG_PARENTS != 0 {
-                return Err(message!("joint points: predicted from vertex parents, but they are not vertices"));
+                return Err(message!(
+                    "joint points: predicted from vertex parents, but they are not vertices"
+                ));
             }
             check_predictive(&s.points, frames, bulk_words).map_err(|m| message!("joint points: {m}"))
         }

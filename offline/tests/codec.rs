@@ -214,7 +214,9 @@ fn fixture_character() -> Character {
         skinning: None,
         name: "fixture".into(),
         vertex_count: 40,
-        triangles: (0..38).map(|i| [vertex_at(i), vertex_at(i + 1), vertex_at(i + 2)]).collect(),
+        triangles: (0..38)
+            .map(|i| [vertex_at(i), vertex_at(i + 1), vertex_at(i + 2)])
+            .collect(),
         render: None,
         sequences: vec![surfpack_offline::Sequence {
             joints: None,

@@ -13,9 +13,7 @@ use crate::storage::{Bulk, Stream};
 use crate::SampleError;
 use surfpack_formats::coding::{self, unzigzag, value_of, EXTRA_CHUNK_BITS, RANS_L, SCALE_BITS, STATES};
 use surfpack_formats::rkyv::rend::u16_le;
-use surfpack_formats::{
-    ArchivedClip, ArchivedIndexList, ArchivedPositionEncoding, ArchivedPredictivePositions,
-};
+use surfpack_formats::{ArchivedClip, ArchivedIndexList, ArchivedPositionEncoding, ArchivedPredictivePositions};
 
 /// Runs `$body` with `$reader` reading `$stream` (a [`Stream`]), once per kind of stream so each
 /// decoding loop is compiled for its source; a paged stream reports a missing page or a failed
@@ -869,9 +867,33 @@ fn decode_frame<W: Words>(
     let listed = p.flags.to_native() & coding::FLAG_PARENTS != 0 && 3 * parents.len() == out.len();
     let bytes = parents.bytes.as_slice();
     match (listed, parents.width) {
-        (true, 1) => decode_frame_with(reader, table, &Listed::<1>(bytes), (is_key, neighbour, order2), (view(previous), view(before)), out, sink),
-        (true, 2) => decode_frame_with(reader, table, &Listed::<2>(bytes), (is_key, neighbour, order2), (view(previous), view(before)), out, sink),
-        (true, 4) => decode_frame_with(reader, table, &Listed::<4>(bytes), (is_key, neighbour, order2), (view(previous), view(before)), out, sink),
+        (true, 1) => decode_frame_with(
+            reader,
+            table,
+            &Listed::<1>(bytes),
+            (is_key, neighbour, order2),
+            (view(previous), view(before)),
+            out,
+            sink,
+        ),
+        (true, 2) => decode_frame_with(
+            reader,
+            table,
+            &Listed::<2>(bytes),
+            (is_key, neighbour, order2),
+            (view(previous), view(before)),
+            out,
+            sink,
+        ),
+        (true, 4) => decode_frame_with(
+            reader,
+            table,
+            &Listed::<4>(bytes),
+            (is_key, neighbour, order2),
+            (view(previous), view(before)),
+            out,
+            sink,
+        ),
         _ => match (is_key, view(previous), view(before)) {
             (false, Some(prev), Some(prev2)) if order2 => match neighbour {
                 true => decode_inter::<W, true, true>(reader, table, prev, prev2, out, sink),
@@ -1378,7 +1400,11 @@ fn decode_key_parented<W: Words, P: Parents>(mut reader: Reader<W>, table: &Tabl
     }
     for (i, c) in (3 * v..out.len()).enumerate() {
         let vertex = c / 3;
-        let predicted = if vertex == 0 { 0 } else { out[3 * parents.of(vertex) + c % 3] };
+        let predicted = if vertex == 0 {
+            0
+        } else {
+            out[3 * parents.of(vertex) + c % 3]
+        };
         out[c] = predicted.wrapping_add(unzigzag(reader.value(i % STATES, table)));
     }
 }
@@ -1419,7 +1445,11 @@ fn decode_inter_parented<W: Words, P: Parents, const ORDER2: bool>(
     }
     for (i, c) in (3 * v..len).enumerate() {
         let vertex = c / 3;
-        let predicted = if vertex == 0 { 0 } else { out[3 * parents.of(vertex) + c % 3] };
+        let predicted = if vertex == 0 {
+            0
+        } else {
+            out[3 * parents.of(vertex) + c % 3]
+        };
         out[c] = predicted.wrapping_add(unzigzag(reader.value(i % STATES, table)));
     }
     let mut at = 0;

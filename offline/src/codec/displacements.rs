@@ -15,8 +15,16 @@ use faer::Mat;
 use surfpack_formats::coding::{MAX_MODES, MODE_LIMIT};
 use surfpack_formats::{write, DisplacementModes};
 
-/// Share of a row's tolerance the rank's truncation may take (the grids take the rest).
-const TRUNCATION_SHARE: f64 = 0.95;
+/// Share of a correction table row's tolerance the rank's truncation may take (the grids take
+/// the rest).
+pub const TABLE_TRUNCATION_SHARE: f64 = 0.6;
+
+/// The same for a bridge row. Fewer modes on finer grids code the demo's bridges smaller:
+/// `surfpack demo` at a share of 0.6 for tables and bridges, 2,024,912 bytes; 0.75: 2,007,250;
+/// 0.85: 2,000,984; 0.92: 1,993,088; 0.96: 1,988,826 (format 10, 2026-12-17). Every row stays
+/// within its whole tolerance either way (the grids are refined until it does); tables keep 0.6,
+/// at 0.95 the Fox motion pack's hybrid error went from 1.695e-3 to 1.710e-3.
+pub const BRIDGE_TRUNCATION_SHARE: f64 = 0.95;
 
 /// The displacements of one correction table or bridge: rows of `3n` values (xyz interleaved),
 /// and the largest vertex error allowed when coding them (absolute).
@@ -24,6 +32,9 @@ const TRUNCATION_SHARE: f64 = 0.95;
 pub struct RawBlock {
     pub rows: Vec<Vec<f32>>,
     pub tolerance: f32,
+    /// Share of `tolerance` the basis's truncation may take ([`TABLE_TRUNCATION_SHARE`],
+    /// [`BRIDGE_TRUNCATION_SHARE`]).
+    pub truncation_share: f64,
 }
 
 /// A pack's coded displacements.
@@ -108,6 +119,8 @@ pub fn quantize_blocks(blocks: &[RawBlock], n3: usize) -> Result<QuantizedBlocks
         .iter()
         .flat_map(|b| b.rows.iter().map(move |r| (r.as_slice(), b.tolerance as f64)))
         .collect();
+    // The truncation of a shared basis keeps within the least share of its blocks.
+    let share = blocks.iter().map(|b| b.truncation_share).fold(1.0f64, f64::min);
     if rows.is_empty() || n3 == 0 || rows.iter().any(|(r, _)| r.len() != n3) {
         return Err(Error::solve(format!(
             "internal error: displacement rows of the wrong length (expected {n3})"
@@ -142,7 +155,7 @@ pub fn quantize_blocks(blocks: &[RawBlock], n3: usize) -> Result<QuantizedBlocks
         if rows
             .iter()
             .zip(&reconstruction)
-            .all(|((row, tol), r)| vertex_error(r, row) <= TRUNCATION_SHARE * tol)
+            .all(|((row, tol), r)| vertex_error(r, row) <= share * tol)
         {
             break;
         }
@@ -338,6 +351,7 @@ mod tests {
 
     fn block(rows: usize, n3: usize, tolerance: f32, f: impl Fn(usize, usize) -> f32) -> RawBlock {
         RawBlock {
+            truncation_share: TABLE_TRUNCATION_SHARE,
             rows: (0..rows).map(|i| (0..n3).map(|c| f(i, c)).collect()).collect(),
             tolerance,
         }
@@ -400,7 +414,11 @@ mod tests {
             (seed >> 8) as f32 / (1u32 << 24) as f32 - 0.5
         };
         let rows: Vec<Vec<f32>> = (0..30).map(|_| (0..n3).map(|_| next()).collect()).collect();
-        let b = RawBlock { rows, tolerance: 1e-3 };
+        let b = RawBlock {
+            truncation_share: TABLE_TRUNCATION_SHARE,
+            rows,
+            tolerance: 1e-3,
+        };
         let parents = write::previous_vertex_parents(n3 / 3);
         let coded = quantize_blocks(std::slice::from_ref(&b), n3).unwrap().code(&parents);
         assert!(coded.modes.rank >= 20, "rank {}", coded.modes.rank);
@@ -447,6 +465,7 @@ mod tests {
                 .collect()
         };
         let b = RawBlock {
+            truncation_share: TABLE_TRUNCATION_SHARE,
             rows: (1..9).map(|k| field(k as f32)).collect(),
             tolerance: 1e-4,
         };

@@ -159,7 +159,12 @@ fn residuals(q: &[Vec<i32>], f: usize, key_interval: usize, predictor: Predictor
 /// the smallest; with `parents` (one per vertex, each below its vertex), every prediction from
 /// "the vertex before" is from the vertex's parent instead. Also returns the largest coordinate
 /// error.
-pub fn encode_clip(seq: &Sequence, grid: &Grid, key_interval: u32, parents: Option<&[u32]>) -> (PredictivePositions, f32) {
+pub fn encode_clip(
+    seq: &Sequence,
+    grid: &Grid,
+    key_interval: u32,
+    parents: Option<&[u32]>,
+) -> (PredictivePositions, f32) {
     let (q, max_error, [min, max]) = quantize(seq, grid);
     let k = key_interval.max(1) as usize;
     let parents = parents.filter(|p| p.len() == seq.frames.first().map_or(0, Vec::len));

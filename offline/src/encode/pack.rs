@@ -139,9 +139,14 @@ pub fn quantize_character(character: &Character, tolerance: f32) -> Result<Quant
         .iter()
         .zip(&clips)
         .filter(|(_, c)| !matches!(c.positions, PositionEncoding::Skinned(_)))
-        .filter_map(|(p, c)| p.as_ref().map(|(p, _)| crate::codec::encoded_bytes(&c.positions) - crate::codec::encoded_bytes(p)))
+        .filter_map(|(p, c)| {
+            p.as_ref()
+                .map(|(p, _)| crate::codec::encoded_bytes(&c.positions) - crate::codec::encoded_bytes(p))
+        })
         .sum();
-    let list_bytes = parents.as_ref().map_or(0, |p| surfpack_formats::IndexList::new(p).bytes.len());
+    let list_bytes = parents
+        .as_ref()
+        .map_or(0, |p| surfpack_formats::IndexList::new(p).bytes.len());
     let parents = match parents {
         Some(parents) if saved > list_bytes => {
             for ((clip, error), p) in clips.iter_mut().zip(&mut errors).zip(parented) {

@@ -212,7 +212,15 @@ fn make_bridge(
         basis: 0,
         weights: Vec::new(),
     };
-    Ok((bridge, BridgeFrames { rows, tolerance }, largest_edit))
+    Ok((
+        bridge,
+        BridgeFrames {
+            rows,
+            tolerance,
+            truncation_share: crate::codec::displacements::BRIDGE_TRUNCATION_SHARE,
+        },
+        largest_edit,
+    ))
 }
 
 /// The key frame by eq. 7: `reference` (the target's frame) deformed in the space learned from

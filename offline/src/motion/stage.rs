@@ -92,12 +92,14 @@ fn code_displacements(
         .iter()
         .flatten()
         .map(|(t, tolerance)| RawBlock {
+            truncation_share: crate::codec::displacements::TABLE_TRUNCATION_SHARE,
             rows: t.diffs.clone(),
             tolerance: *tolerance,
         })
         .collect();
     let table_count = raw.len();
     raw.extend(bridges.iter().map(|(_, b)| RawBlock {
+        truncation_share: crate::codec::displacements::BRIDGE_TRUNCATION_SHARE,
         rows: b.rows.clone(),
         tolerance: BRIDGE_CODING_FRACTION * b.tolerance,
     }));
@@ -406,8 +408,13 @@ pub fn encode_motion_sections_at(
         progress.finish();
     }
     // The final coding: every table and bridge against one basis.
-    let (coded_displacements, coded) =
-        code_displacements((character, &clips.parents), &mut spaces, &mut transitions, &tables, &bridge_frames)?;
+    let (coded_displacements, coded) = code_displacements(
+        (character, &clips.parents),
+        &mut spaces,
+        &mut transitions,
+        &tables,
+        &bridge_frames,
+    )?;
     let bases = &coded_displacements.bases;
     let mut displacement_summary = None;
     if !bases.is_empty() {
