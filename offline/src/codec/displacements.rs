@@ -82,6 +82,13 @@ impl QuantizedBlocks {
         self.rank
     }
 
+    /// Adds what predicting each of its modes (`n3` values each) from each candidate parent costs.
+    pub fn add_costs(&self, costs: &mut super::parents::ParentCosts, n3: usize) {
+        for mode in self.modes.chunks_exact(n3.max(1)) {
+            costs.add(mode);
+        }
+    }
+
     /// The entropy-coded basis and weight streams, modes predicted from `parents`.
     pub fn code(&self, parents: &[u32]) -> CodedBlocks {
         let (modes, streams) = write::code_displacements(
@@ -106,9 +113,7 @@ impl QuantizedBlocks {
 pub fn mode_parents(vertex_count: usize, triangles: &[[u32; 3]], groups: &[QuantizedBlocks]) -> Vec<u32> {
     let mut costs = super::parents::ParentCosts::new(vertex_count, triangles);
     for g in groups {
-        for mode in g.modes.chunks_exact((3 * vertex_count).max(1)) {
-            costs.add(mode);
-        }
+        g.add_costs(&mut costs, 3 * vertex_count);
     }
     costs.choose()
 }

@@ -9,7 +9,7 @@
 //!   ([`coding::FLAG_ORDER2`]) and with the motion of the vertex before
 //!   ([`coding::FLAG_NEIGHBOUR`]); the encoder keeps whichever is smallest for the clip. "The
 //!   vertex before" is `v - 1`, or the vertex's parent, an earlier mesh neighbour
-//!   ([`coding::FLAG_PARENTS`], [`parents`], [`clip_parents`]) where the pack's clips save more
+//!   ([`coding::FLAG_PARENTS`], [`parents`], [`clip_parent_costs`]) where the pack's clips save more
 //!   than the list costs (the demo's clips 18% smaller).
 //! - Entropy coding: [`rans`], static per-clip tables for key and inter frames.
 //!
@@ -183,9 +183,10 @@ pub fn encode_clip(
     (PredictivePositions { min, max, ..best }, max_error)
 }
 
-/// Vertex parents for `character`'s clips on `grid`: chosen on what the clip codec predicts,
-/// the positions of key frames (every [`DEFAULT_KEY_INTERVAL`]) and the motion of the others.
-pub fn clip_parents(character: &Character, grid: &Grid) -> Vec<u32> {
+/// What predicting `character`'s clips on `grid` from each candidate parent costs: the positions
+/// of key frames (every [`DEFAULT_KEY_INTERVAL`]) and the motion of the others, what the clip
+/// codec predicts ([`parents::ParentCosts::choose`] gives the clips' vertex parents).
+pub fn clip_parent_costs(character: &Character, grid: &Grid) -> parents::ParentCosts {
     let mut costs = parents::ParentCosts::new(character.vertex_count, &character.triangles);
     let k = DEFAULT_KEY_INTERVAL as usize;
     for seq in &character.sequences {
@@ -199,7 +200,7 @@ pub fn clip_parents(character: &Character, grid: &Grid) -> Vec<u32> {
             }
         }
     }
-    costs.choose()
+    costs
 }
 
 fn encode_with(q: &[Vec<i32>], grid: &Grid, k: usize, predictor: Predictor) -> PredictivePositions {

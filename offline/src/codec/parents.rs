@@ -9,7 +9,7 @@
 //! `log2(1 + |residual|)` standing in for the coded bits.
 
 /// The cost of each candidate parent of each vertex, summed over the fields added so far.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ParentCosts {
     /// Per vertex, its earlier neighbours and their costs.
     candidates: Vec<Vec<(u32, f64)>>,

@@ -41,6 +41,9 @@ pub struct QuantizedClips {
     /// The vertex parents the clips with [`surfpack_formats::coding::FLAG_PARENTS`] are
     /// predicted from (empty when none is); displacement modes are predicted from them too.
     pub parents: Vec<u32>,
+    /// What each candidate parent costs the clips, when they use parents (the motion stage adds
+    /// the modes' costs and chooses again, [`reparent_clips`]).
+    pub parent_costs: Option<crate::codec::parents::ParentCosts>,
 }
 
 /// Quantizes every sequence of `character` to `tolerance` (see [`encode_character_with`]) and
@@ -68,7 +71,8 @@ pub fn quantize_character(character: &Character, tolerance: f32) -> Result<Quant
     }
     // Vertex parents where predicting from a mesh neighbour instead of the vertex before saves
     // more than the list costs.
-    let parents = grid.as_ref().map(|g| crate::codec::clip_parents(character, g));
+    let costs = grid.as_ref().map(|g| crate::codec::clip_parent_costs(character, g));
+    let parents = costs.as_ref().map(|c| c.choose());
     let mut clips = Vec::with_capacity(character.sequences.len());
     let mut errors = Vec::with_capacity(character.sequences.len());
     let mut parented = Vec::with_capacity(character.sequences.len());
@@ -147,7 +151,7 @@ pub fn quantize_character(character: &Character, tolerance: f32) -> Result<Quant
     let list_bytes = parents
         .as_ref()
         .map_or(0, |p| surfpack_formats::IndexList::new(p).bytes.len());
-    let parents = match parents {
+    let (parents, parent_costs) = match parents {
         Some(parents) if saved > list_bytes => {
             for ((clip, error), p) in clips.iter_mut().zip(&mut errors).zip(parented) {
                 if let (Some((positions, e)), false) = (p, matches!(clip.positions, PositionEncoding::Skinned(_))) {
@@ -155,9 +159,9 @@ pub fn quantize_character(character: &Character, tolerance: f32) -> Result<Quant
                     *error = e;
                 }
             }
-            parents
+            (parents, costs)
         }
-        _ => Vec::new(),
+        _ => (Vec::new(), None),
     };
     let max_error = errors.into_iter().fold(0.0f32, f32::max);
     Ok(QuantizedClips {
@@ -165,7 +169,25 @@ pub fn quantize_character(character: &Character, tolerance: f32) -> Result<Quant
         max_error,
         skin,
         parents,
+        parent_costs,
     })
+}
+
+/// Codes the clips of `clips` that are predicted from vertex parents again from `parents` (a
+/// choice that also weighs the displacement modes predicted from the same list).
+pub fn reparent_clips(character: &Character, clips: &mut QuantizedClips, tolerance: f32, parents: Vec<u32>) {
+    let Some(grid) = crate::codec::grid(character, tolerance) else {
+        return;
+    };
+    for (clip, seq) in clips.clips.iter_mut().zip(&character.sequences) {
+        if let PositionEncoding::Predictive(p) = &clip.positions {
+            if p.flags & surfpack_formats::coding::FLAG_PARENTS != 0 {
+                let (coded, _) = crate::codec::encode_clip(seq, &grid, p.key_interval, Some(&parents));
+                clip.positions = PositionEncoding::Predictive(coded);
+            }
+        }
+    }
+    clips.parents = parents;
 }
 
 /// A pack's displacement bases and the parents their modes are predicted from

@@ -4,6 +4,7 @@
 
 use crate::character::Character;
 use crate::codec::displacements::{decode_blocks, mode_parents, quantize_blocks, QuantizedBlocks, RawBlock};
+use crate::codec::parents::ParentCosts;
 use crate::encode::{encode_pack_contents, quantize_character, CodedDisplacements, PackReport, QuantizedClips};
 use crate::error::{Context, Error, OrFail, Result};
 use crate::motion::blend::PoissonBlend;
@@ -79,8 +80,11 @@ struct CodedBlock {
 /// basis of their own each and the bridge frames `bridges` (by transition) against one basis
 /// for all, fills in their weight streams and returns the bases and the coded blocks (tables,
 /// then bridges).
+/// `clip_parents` are the clips' vertex parents (empty when they use none): the modes use them
+/// too, or, with `clip_costs`, a choice weighing the clips' and the modes' costs (the clips are
+/// then coded again from it, [`crate::encode::reparent_clips`]).
 fn code_displacements(
-    (character, clip_parents): (&Character, &[u32]),
+    (character, clip_parents, clip_costs): (&Character, &[u32], Option<&ParentCosts>),
     spaces: &mut [ParametricSpace],
     transitions: &mut [Transition],
     tables: &[Option<(RawCorrections, f32)>],
@@ -131,6 +135,12 @@ fn code_displacements(
     // on all of the modes.
     let parents = if groups.is_empty() {
         Vec::new()
+    } else if let (false, Some(costs)) = (clip_parents.is_empty(), clip_costs) {
+        let mut costs = costs.clone();
+        for q in &quantized {
+            q.add_costs(&mut costs, 3 * character.vertex_count);
+        }
+        costs.choose()
     } else if !clip_parents.is_empty() {
         clip_parents.to_vec()
     } else {
@@ -299,7 +309,7 @@ pub fn encode_motion_sections_at(
     for entry in space_entries {
         prepared.push(prepare_space(character, &entry.definition())?);
     }
-    let clips = quantize_character(character, tolerance)?;
+    let mut clips = quantize_character(character, tolerance)?;
     let mut spaces: Vec<ParametricSpace> = prepared.iter().map(|p| p.space.clone()).collect();
     let mut summaries = Vec::new();
     // Tables are coded to a twentieth of their own tolerance, bridges to theirs.
@@ -318,7 +328,8 @@ pub fn encode_motion_sections_at(
             let (table, report) = build_corrections(&pack, i, &blender, tolerance).with_context(|| label.clone())?;
             tables[i] = Some((table, TABLE_CODING_FRACTION * tolerance * diagonal));
             // Later stages play the table as the pack codes it.
-            displacements = code_displacements((character, &clips.parents), &mut spaces, &mut [], &tables, &[])?.0;
+            displacements =
+                code_displacements((character, &clips.parents, None), &mut spaces, &mut [], &tables, &[])?.0;
             blenders.push((i, blender));
             Some(report)
         } else {
@@ -409,7 +420,7 @@ pub fn encode_motion_sections_at(
     }
     // The final coding: every table and bridge against one basis.
     let (coded_displacements, coded) = code_displacements(
-        (character, &clips.parents),
+        (character, &clips.parents, clips.parent_costs.as_ref()),
         &mut spaces,
         &mut transitions,
         &tables,
@@ -458,6 +469,9 @@ pub fn encode_motion_sections_at(
         });
     }
     displacements = coded_displacements;
+    if !clips.parents.is_empty() && !displacements.parents.is_empty() && clips.parents != displacements.parents {
+        crate::encode::reparent_clips(character, &mut clips, tolerance, displacements.parents.clone());
+    }
     let (bytes, report) = encode(character, &clips, &spaces, &transitions, &displacements)?;
     let summary = MotionSummary {
         spaces: summaries,
