@@ -19,7 +19,7 @@ use surfpack_offline::build::build_manifest;
 use surfpack_offline::build::manifest::Manifest;
 use surfpack_offline::fixtures::tube::Tube;
 use surfpack_offline::motion::spec::{SpaceEntry, TransitionsSection};
-use surfpack_offline::motion::stage::encode_motion_sections;
+use surfpack_offline::motion::stage::encode_motion_sections_at;
 use surfpack_offline::motion::transitions::average_wait;
 use surfpack_offline::progress::Silent;
 use surfpack_offline::Character;
@@ -39,6 +39,11 @@ fn build(candidates: u32) -> Vec<u8> {
 
 /// `seamless_below = 1` gives every transition a seamless variant (a bridge).
 fn build_with(candidates: u32, seamless_below: f32) -> Vec<u8> {
+    build_at(candidates, seamless_below, surfpack_offline::codec::DEFAULT_TOLERANCE)
+}
+
+/// At clip tolerance `tolerance` (0: the raw u16 grid, the clips as they were before the codec).
+fn build_at(candidates: u32, seamless_below: f32, tolerance: f32) -> Vec<u8> {
     let mut c = character();
     let space = SpaceEntry {
         // Loose: the table stays at step 0.1 and the first phase keys, enough for timing.
@@ -50,7 +55,7 @@ fn build_with(candidates: u32, seamless_below: f32) -> Vec<u8> {
         seamless_below,
         ..Default::default()
     };
-    encode_motion_sections(&mut c, &[space], Some(&transitions), &Silent)
+    encode_motion_sections_at(&mut c, &[space], Some(&transitions), tolerance, &Silent)
         .unwrap()
         .0
 }
@@ -104,6 +109,41 @@ fn frame(c: &mut Criterion) {
                 .unwrap()
         })
     });
+    // The same frame with the clips on the raw u16 grid (tolerance 0): what the codec costs.
+    let grid = aligned_copy(&build_at(4, 0.0, 0.0));
+    let grid = Pack::from_bytes(&grid).unwrap();
+    let (grid_controller, _) = mid_transition(&grid);
+    let mut grid_decode = surfpack_runtime::ScratchBuffer::for_pack(&grid);
+    println!(
+        "tube10k: pack {} bytes with coded clips, {} with u16 clips",
+        bytes.len(),
+        grid.byte_len()
+    );
+    group.bench_function("controller sample, u16 grid clips: hybrid blend + active transition", |b| {
+        b.iter(|| {
+            grid_controller
+                .sample(&grid, black_box(&mut out), &mut scratch, &mut grid_decode.get())
+                .unwrap()
+        })
+    });
+    // Playing on at 30 Hz (every sample needs new frames of both sources: coded clips decode
+    // one stored frame each), the hybrid blend alone, 60 consecutive states in turn.
+    for (label, pack) in [
+        ("controller sample advancing at 30 Hz: hybrid blend, coded clips", &pack),
+        ("controller sample advancing at 30 Hz: hybrid blend, u16 grid clips", &grid),
+    ] {
+        let states = advancing(pack, 60);
+        let mut decode = surfpack_runtime::ScratchBuffer::for_pack(pack);
+        let mut i = 0;
+        group.bench_function(label, |b| {
+            b.iter(|| {
+                i = (i + 1) % states.len();
+                states[i]
+                    .sample(pack, black_box(&mut out), &mut scratch, &mut decode.get())
+                    .unwrap()
+            })
+        });
+    }
     let source = vec![1u8; touched];
     let mut target = vec![0u8; touched];
     group.bench_function("plain copy of the same bytes", |b| {
@@ -193,6 +233,18 @@ fn frame(c: &mut Criterion) {
         println!("fewer than three bridge bases: the first-frame case is not measured");
     }
     group.finish();
+}
+
+/// `count` consecutive states of a controller playing the space at 30 Hz.
+fn advancing(pack: &Pack<'_>, count: usize) -> Vec<Controller> {
+    let mut controller = Controller::new(pack, Motion::Space(0), ControllerConfig::default()).unwrap();
+    controller.set_parameter([2.17, 0.0]);
+    (0..count)
+        .map(|_| {
+            controller.advance(pack, 1.0 / 30.0);
+            controller.clone()
+        })
+        .collect()
 }
 
 /// A controller in the middle of a transition from the space (between lattice samples and

@@ -1425,25 +1425,19 @@ fn decode_inter_parented<W: Words, P: Parents, const ORDER2: bool>(
     let len = out.len().min(prev.len()).min(prev2.len());
     let out = &mut out[..len];
     let n = len / 3;
-    // A vertex whose parent is the vertex before takes its motion from a register: a chain of
-    // such vertices would otherwise wait on a store and a load per vertex.
-    let mut last = [0i32; 3];
     let mut v = 0;
     while v + 4 <= n {
         let values = reader.block(table);
         for j in 0..4 {
-            let vertex = v + j;
-            let at = 3 * vertex;
-            let from = if vertex == 0 { vertex } else { parents.of(vertex) };
-            if vertex == 0 || from + 1 == vertex {
+            let at = 3 * (v + j);
+            if v + j == 0 {
                 for a in 0..3 {
-                    last[a] = last[a].wrapping_add(unzigzag(values[3 * j + a]));
-                    out[at + a] = last[a];
+                    out[a] = unzigzag(values[a]);
                 }
             } else {
+                let from = 3 * parents.of(v + j);
                 for a in 0..3 {
-                    last[a] = out[3 * from + a].wrapping_add(unzigzag(values[3 * j + a]));
-                    out[at + a] = last[a];
+                    out[at + a] = out[from + a].wrapping_add(unzigzag(values[3 * j + a]));
                 }
             }
         }
