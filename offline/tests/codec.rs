@@ -37,10 +37,13 @@ fn every_frame_decodes_within_the_tolerance_and_smaller_than_the_u16_grid() {
     let tolerance = 1e-4;
     let (coded, _) = encode_character_with(&character, tolerance).unwrap();
     let (raw, _) = encode_character_with(&character, 0.0).unwrap();
-    assert!(
-        matches!(contents(&coded).clips[0].positions, PositionEncoding::Predictive(_)),
-        "the limb is not coded"
-    );
+    let PositionEncoding::Predictive(p) = &contents(&coded).clips[0].positions else {
+        panic!("the limb is not coded");
+    };
+    // Format 10: predicted from vertex parents (so the decoder's parented paths are the ones
+    // checked here and below).
+    println!("limb: coding flags {:#x}", p.flags);
+    assert_ne!(p.flags & surfpack_formats::coding::FLAG_PARENTS, 0);
     assert!(matches!(
         contents(&raw).clips[0].positions,
         PositionEncoding::QuantizedU16(_)

@@ -252,3 +252,56 @@ pub fn encoded_bytes(encoding: &PositionEncoding) -> usize {
 pub fn predictive_bytes(p: &PredictivePositions) -> usize {
     p.data.len() * 2 + p.frame_offsets.len() * 4 + (p.key_frequencies.len() + p.inter_frequencies.len()) * 2
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fixtures::limb::{limb_character, LimbSpec};
+    use surfpack_formats::write::{aligned_copy, encode_pack, quantize_clip};
+    use surfpack_formats::{PackContents, Topology};
+    use surfpack_runtime::{Pack, ScratchBuffer};
+
+    #[test]
+    fn every_predictor_with_and_without_parents_decodes_to_the_grid_in_the_runtime() {
+        let character = limb_character(&LimbSpec::with_vertex_count(300, 40));
+        let seq = &character.sequences[0];
+        let g = grid(&character, 1e-4).unwrap();
+        let (q, _, _) = quantize(seq, &g);
+        let parents = clip_parent_costs(&character, &g).choose();
+        let refs: Vec<&[[f32; 3]]> = seq.frames.iter().map(|f| f.as_slice()).collect();
+        let n = character.vertex_count;
+        for (neighbour, order2, listed) in (0..8).map(|k| (k & 1 != 0, k & 2 != 0, k & 4 != 0)) {
+            let predictor = Predictor {
+                neighbour,
+                order2,
+                parents: listed.then_some(parents.as_slice()),
+            };
+            // Key frames every 7 frames: every path (key, one after, order 2) many times.
+            let coded = encode_with(&q, &g, 7, predictor);
+            let mut clip = quantize_clip(&seq.name, seq.fps, false, n, &refs, None).unwrap().clip;
+            clip.positions = PositionEncoding::Predictive(PredictivePositions {
+                min: [-1e3; 3],
+                max: [1e3; 3],
+                ..coded
+            });
+            let pack = PackContents {
+                name: "limb".into(),
+                topology: Topology::new(n as u32, character.triangles.clone(), None),
+                clips: vec![clip],
+                vertex_parents: if listed { parents.clone() } else { Vec::new() },
+                ..Default::default()
+            };
+            let bytes = aligned_copy(&encode_pack(&pack));
+            let pack = Pack::from_bytes(&bytes).unwrap();
+            let mut scratch = ScratchBuffer::for_pack(&pack);
+            let mut out = vec![[0.0f32; 3]; n];
+            for (f, frame) in q.iter().enumerate() {
+                pack.clip(0).unwrap().decode_frame(f, &mut scratch.get(), &mut out).unwrap();
+                for (c, &want) in frame.iter().enumerate() {
+                    let got = ((out[c / 3][c % 3] - g.origin[c % 3]) / g.step).round() as i32;
+                    assert_eq!(got, want, "{:?}: frame {f} coordinate {c}", (neighbour, order2, listed));
+                }
+            }
+        }
+    }
+}
