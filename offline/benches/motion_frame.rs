@@ -119,18 +119,24 @@ fn frame(c: &mut Criterion) {
         bytes.len(),
         grid.byte_len()
     );
-    group.bench_function("controller sample, u16 grid clips: hybrid blend + active transition", |b| {
-        b.iter(|| {
-            grid_controller
-                .sample(&grid, black_box(&mut out), &mut scratch, &mut grid_decode.get())
-                .unwrap()
-        })
-    });
+    group.bench_function(
+        "controller sample, u16 grid clips: hybrid blend + active transition",
+        |b| {
+            b.iter(|| {
+                grid_controller
+                    .sample(&grid, black_box(&mut out), &mut scratch, &mut grid_decode.get())
+                    .unwrap()
+            })
+        },
+    );
     // Playing on at 30 Hz (every sample needs new frames of both sources: coded clips decode
     // one stored frame each), the hybrid blend alone, 60 consecutive states in turn.
     for (label, pack) in [
         ("controller sample advancing at 30 Hz: hybrid blend, coded clips", &pack),
-        ("controller sample advancing at 30 Hz: hybrid blend, u16 grid clips", &grid),
+        (
+            "controller sample advancing at 30 Hz: hybrid blend, u16 grid clips",
+            &grid,
+        ),
     ] {
         let states = advancing(pack, 60);
         let mut decode = surfpack_runtime::ScratchBuffer::for_pack(pack);

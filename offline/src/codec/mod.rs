@@ -296,7 +296,10 @@ mod tests {
             let mut scratch = ScratchBuffer::for_pack(&pack);
             let mut out = vec![[0.0f32; 3]; n];
             for (f, frame) in q.iter().enumerate() {
-                pack.clip(0).unwrap().decode_frame(f, &mut scratch.get(), &mut out).unwrap();
+                pack.clip(0)
+                    .unwrap()
+                    .decode_frame(f, &mut scratch.get(), &mut out)
+                    .unwrap();
                 for (c, &want) in frame.iter().enumerate() {
                     let got = ((out[c / 3][c % 3] - g.origin[c % 3]) / g.step).round() as i32;
                     assert_eq!(got, want, "{:?}: frame {f} coordinate {c}", (neighbour, order2, listed));
