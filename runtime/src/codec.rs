@@ -1452,15 +1452,29 @@ fn decode_inter_parented<W: Words, P: Parents, const ORDER2: bool>(
         };
         out[c] = predicted.wrapping_add(unzigzag(reader.value(i % STATES, table)));
     }
-    let mut at = 0;
-    for ((block, old), older) in out.chunks_mut(12).zip(prev.chunks(12)).zip(prev2.chunks(12)) {
-        for ((q, &o), &oo) in block.iter_mut().zip(old).zip(older) {
-            let m = if ORDER2 { o.wrapping_sub(oo) } else { 0 };
-            *q = o.wrapping_add(m).wrapping_add(*q);
+    // Fixed-size blocks: no bounds checks, vectorized.
+    let done = len - len % 12;
+    let blocks = out[..done]
+        .chunks_exact_mut(12)
+        .zip(prev[..done].chunks_exact(12))
+        .zip(prev2[..done].chunks_exact(12));
+    for (at, ((block, old), older)) in blocks.enumerate() {
+        let (block, old, older): (&mut [i32; 12], &[i32; 12], &[i32; 12]) = (
+            block.try_into().unwrap(),
+            old.try_into().unwrap(),
+            older.try_into().unwrap(),
+        );
+        for i in 0..12 {
+            let m = if ORDER2 { old[i].wrapping_sub(older[i]) } else { 0 };
+            block[i] = old[i].wrapping_add(m).wrapping_add(block[i]);
         }
-        sink.block(at, old, block);
-        at += block.len();
+        sink.block(12 * at, old, block);
     }
+    for c in done..len {
+        let m = if ORDER2 { prev[c].wrapping_sub(prev2[c]) } else { 0 };
+        out[c] = prev[c].wrapping_add(m).wrapping_add(out[c]);
+    }
+    sink.block(done, &prev[done..len], &out[done..len]);
 }
 
 fn as_i32(words: &[u32]) -> &[i32] {
