@@ -94,6 +94,19 @@ fn inspect_json_names_spaces_parameters_and_the_transition_graph() {
         .map(|s| s["name"].as_str().unwrap())
         .collect();
     assert_eq!(clips, ["walk", "run", "jump"]);
+    // Format 10: the vertex parents the modes (and here the clips) are predicted from, one per
+    // vertex, and each clip says whether it uses them.
+    let parents = sections.iter().find(|s| s["kind"] == "vertex_parents").unwrap();
+    let vertices = doc["vertex_count"].as_u64().unwrap();
+    assert_eq!(parents["count"], vertices);
+    assert!(parents["bytes"].as_u64().unwrap() >= vertices, "{parents}");
+    let parented = doc["clips"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["vertex_parents"] == true)
+        .count();
+    assert!(parented > 0, "{}", doc["clips"]);
     // The text form shows the same space and graph.
     let text = String::from_utf8_lossy(&surfpack(&["inspect", pack.to_str().unwrap()]).stdout).into_owned();
     assert!(
@@ -101,6 +114,7 @@ fn inspect_json_names_spaces_parameters_and_the_transition_graph() {
         "{text}"
     );
     assert!(text.contains("best similarity"), "{text}");
+    assert!(text.contains("predictive from vertex parents"), "{text}");
 }
 
 #[test]

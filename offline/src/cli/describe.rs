@@ -105,11 +105,14 @@ pub struct ClipInfo {
     pub bounds: Bounds,
     /// Largest quantization step of the clip's grid (the error bound is half of it).
     pub max_quantization_step: f32,
-    /// `u16` (a plain grid) or `predictive` (the clip codec).
+    /// `u16` (a plain grid), `predictive` (the clip codec) or `skinned` (joints per frame).
     pub encoding: String,
     /// For predictive clips: a key frame every this many frames.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub key_interval: Option<u32>,
+    /// A predictive clip predicted from the pack's vertex parents (format 10) rather than from
+    /// the vertex before.
+    pub vertex_parents: bool,
     pub bytes: usize,
 }
 
@@ -238,6 +241,12 @@ impl PackDescription {
                 Some(archive.transitions.len()),
                 archive.transitions.len() * std::mem::size_of::<surfpack_formats::ArchivedTransition>() + bridge_bytes,
             ),
+            // Per vertex, the earlier vertex modes and parented clips are predicted from.
+            section(
+                "vertex_parents",
+                Some(archive.vertex_parents.len()),
+                archive.vertex_parents.bytes.len(),
+            ),
             // The basis every table's and bridge's weights (counted above) refer to.
             section(
                 "displacement_modes",
@@ -252,6 +261,13 @@ impl PackDescription {
         let mut clips = Vec::new();
         for i in 0..pack.clip_count() {
             let clip = pack.clip(i).expect("index below clip_count");
+            let parented = |p: &surfpack_formats::ArchivedPredictivePositions| {
+                p.flags.to_native() & surfpack_formats::coding::FLAG_PARENTS != 0
+            };
+            let vertex_parents = match clip.encoding() {
+                ArchivedPositionEncoding::Predictive(p) => parented(p),
+                _ => false,
+            };
             let (encoding, key_interval, positions) = match clip.encoding() {
                 ArchivedPositionEncoding::QuantizedU16(q) => ("u16", None, q.data.words() as usize * 2),
                 ArchivedPositionEncoding::Predictive(p) => {
@@ -286,6 +302,7 @@ impl PackDescription {
                 max_quantization_step: clip.max_step(),
                 encoding: encoding.to_string(),
                 key_interval,
+                vertex_parents,
                 bytes: positions + root,
             });
         }

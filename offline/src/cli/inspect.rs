@@ -86,8 +86,9 @@ fn print_text(d: &PackDescription) {
     }
     println!("  clips");
     for c in &d.clips {
+        let from = if c.vertex_parents { " from vertex parents" } else { "" };
         let encoding = match c.key_interval {
-            Some(k) => format!("{}, key every {k}", c.encoding),
+            Some(k) => format!("{}{from}, key every {k}", c.encoding),
             None => c.encoding.clone(),
         };
         println!(
