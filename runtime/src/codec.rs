@@ -42,6 +42,30 @@ macro_rules! with_reader {
     };
 }
 
+/// Runs `$body` with `$parents` the pack's vertex parents as a [`Listed`] of their width (the
+/// width dispatched once, not per entry), or `$otherwise` when the list has no such width
+/// (empty: validation gives every user of the list a parent per vertex).
+macro_rules! with_parents {
+    ($list:expr, |$parents:ident| $body:expr, $otherwise:expr) => {{
+        let bytes = $list.bytes.as_slice();
+        match $list.width {
+            1 => {
+                let $parents = &Listed::<1>(bytes);
+                $body
+            }
+            2 => {
+                let $parents = &Listed::<2>(bytes);
+                $body
+            }
+            4 => {
+                let $parents = &Listed::<4>(bytes);
+                $body
+            }
+            _ => $otherwise,
+        }
+    }};
+}
+
 /// Sources a [`crate::Controller`] samples at once at most: two motions (during a blend) of up
 /// to four sources each. [`crate::Pack::scratch_len`] is sized for this many.
 pub const MAX_SOURCES: usize = 8;
@@ -491,15 +515,19 @@ fn decode_basis(
     build_table(b.mode_frequencies.as_slice(), table);
     let limits = b.mode_limits.as_slice();
     let stream = bulk.stream(&b.modes, 0..usize::MAX, page);
-    with_reader!(stream, |r| decode_modes(r, table, (n3, parents), limits, out))
+    with_parents!(
+        parents,
+        |listed| with_reader!(stream, |r| decode_modes(r, table, (n3, listed), limits, out)),
+        Ok(())
+    )
 }
 
 /// The modes' stream: each integer predicted from the same mode and axis at the vertex's parent
 /// (0 at vertex 0), clamped to its mode's limit (docs/FORMAT.md, "Displacement modes").
-fn decode_modes<W: Words>(
+fn decode_modes<W: Words, P: Parents>(
     mut reader: Reader<W>,
     table: &Table,
-    (n3, parents): (usize, &ArchivedIndexList),
+    (n3, parents): (usize, &P),
     limits: &[u16_le],
     out: &mut [i16],
 ) {
@@ -514,7 +542,7 @@ fn decode_modes<W: Words>(
             let predicted = if v == 0 {
                 0
             } else {
-                values[3 * parents.get(v) as usize + c % 3] as i32
+                values[3 * parents.of(v) + c % 3] as i32
             };
             let q = predicted.wrapping_add(unzigzag(reader.value(i % STATES, table)));
             values[c] = q.clamp(-limit, limit) as i16;
@@ -860,76 +888,39 @@ fn decode_frame<W: Words>(
             .map(|(_, s)| as_i32(s))
     };
     let out = as_i32_mut(out);
-    let neighbour = p.flags.to_native() & coding::FLAG_NEIGHBOUR != 0;
-    let order2 = p.flags.to_native() & coding::FLAG_ORDER2 != 0;
-    // Validation gives a clip with FLAG_PARENTS a parent per vertex (of width 1, 2 or 4, each
-    // below its vertex); anything else decodes as without, never out of bounds.
-    let listed = p.flags.to_native() & coding::FLAG_PARENTS != 0 && 3 * parents.len() == out.len();
-    let bytes = parents.bytes.as_slice();
-    match (listed, parents.width) {
-        (true, 1) => decode_frame_with(
-            reader,
-            table,
-            &Listed::<1>(bytes),
-            (is_key, neighbour, order2),
-            (view(previous), view(before)),
-            out,
-            sink,
-        ),
-        (true, 2) => decode_frame_with(
-            reader,
-            table,
-            &Listed::<2>(bytes),
-            (is_key, neighbour, order2),
-            (view(previous), view(before)),
-            out,
-            sink,
-        ),
-        (true, 4) => decode_frame_with(
-            reader,
-            table,
-            &Listed::<4>(bytes),
-            (is_key, neighbour, order2),
-            (view(previous), view(before)),
-            out,
-            sink,
-        ),
-        _ => match (is_key, view(previous), view(before)) {
-            (false, Some(prev), Some(prev2)) if order2 => match neighbour {
-                true => decode_inter::<W, true, true>(reader, table, prev, prev2, out, sink),
-                false => decode_inter::<W, false, true>(reader, table, prev, prev2, out, sink),
+    let flags = p.flags.to_native();
+    let (neighbour, order2) = (flags & coding::FLAG_NEIGHBOUR != 0, flags & coding::FLAG_ORDER2 != 0);
+    // An inter frame: the frame before, the one before that (itself without order 2) and order 2.
+    let inter = match (is_key, view(previous), view(before)) {
+        (false, Some(prev), Some(prev2)) if order2 => Some((prev, prev2, true)),
+        (false, Some(prev), _) => Some((prev, prev, false)),
+        _ => None,
+    };
+    // Validation gives a clip with FLAG_PARENTS a parent per vertex (each below its vertex);
+    // anything else decodes as without, never out of bounds.
+    let parented = flags & coding::FLAG_PARENTS != 0 && 3 * parents.len() == out.len();
+    match inter {
+        // The inter frames without the neighbour predict nothing from another vertex.
+        Some((prev, prev2, true)) if !neighbour => {
+            decode_inter::<W, false, true>(reader, table, prev, prev2, out, sink)
+        }
+        Some((prev, prev2, false)) if !neighbour => {
+            decode_inter::<W, false, false>(reader, table, prev, prev2, out, sink)
+        }
+        _ if parented => with_parents!(
+            parents,
+            |listed| match inter {
+                Some((prev, prev2, true)) =>
+                    decode_inter_parented::<W, _, true>(reader, table, listed, prev, prev2, out, sink),
+                Some((prev, prev2, false)) =>
+                    decode_inter_parented::<W, _, false>(reader, table, listed, prev, prev2, out, sink),
+                None => decode_key_parented(reader, table, listed, out),
             },
-            (false, Some(prev), _) => match neighbour {
-                true => decode_inter::<W, true, false>(reader, table, prev, prev, out, sink),
-                false => decode_inter::<W, false, false>(reader, table, prev, prev, out, sink),
-            },
-            _ => decode_key(reader, table, out),
-        },
-    }
-}
-
-/// [`decode_frame`] of a clip predicted from vertex parents ([`coding::FLAG_PARENTS`]): the
-/// inter frames without the neighbour do not use them.
-#[inline(always)]
-fn decode_frame_with<W: Words, P: Parents>(
-    reader: Reader<W>,
-    table: &Table,
-    parents: &P,
-    (is_key, neighbour, order2): (bool, bool, bool),
-    (previous, before): (Option<&[i32]>, Option<&[i32]>),
-    out: &mut [i32],
-    sink: &mut impl Sink,
-) {
-    match (is_key, previous, before) {
-        (false, Some(prev), Some(prev2)) if order2 => match neighbour {
-            true => decode_inter_parented::<W, P, true>(reader, table, parents, prev, prev2, out, sink),
-            false => decode_inter::<W, false, true>(reader, table, prev, prev2, out, sink),
-        },
-        (false, Some(prev), _) => match neighbour {
-            true => decode_inter_parented::<W, P, false>(reader, table, parents, prev, prev, out, sink),
-            false => decode_inter::<W, false, false>(reader, table, prev, prev, out, sink),
-        },
-        _ => decode_key_parented(reader, table, parents, out),
+            decode_key(reader, table, out)
+        ),
+        Some((prev, prev2, true)) => decode_inter::<W, true, true>(reader, table, prev, prev2, out, sink),
+        Some((prev, prev2, false)) => decode_inter::<W, true, false>(reader, table, prev, prev2, out, sink),
+        None => decode_key(reader, table, out),
     }
 }
 
