@@ -4,7 +4,6 @@
 
 use crate::character::Character;
 use crate::codec::displacements::{decode_blocks, mode_parents, quantize_blocks, QuantizedBlocks, RawBlock};
-use crate::codec::parents::ParentCosts;
 use crate::encode::{encode_pack_contents, quantize_character, CodedDisplacements, PackReport, QuantizedClips};
 use crate::error::{Context, Error, OrFail, Result};
 use crate::motion::blend::PoissonBlend;
@@ -80,11 +79,11 @@ struct CodedBlock {
 /// basis of their own each and the bridge frames `bridges` (by transition) against one basis
 /// for all, fills in their weight streams and returns the bases and the coded blocks (tables,
 /// then bridges).
-/// `clip_parents` are the clips' vertex parents (empty when they use none): the modes use them
-/// too, or, with `clip_costs`, a choice weighing the clips' and the modes' costs (the clips are
-/// then coded again from it, [`crate::encode::reparent_clips`]).
+/// Where `clips` use vertex parents the modes use them too, or with `joint` a choice weighing
+/// the clips' and the modes' costs (the clips are then coded again from it,
+/// [`crate::encode::reparent_clips`]).
 fn code_displacements(
-    (character, clip_parents, clip_costs): (&Character, &[u32], Option<&ParentCosts>),
+    (character, clips, joint): (&Character, &QuantizedClips, bool),
     spaces: &mut [ParametricSpace],
     transitions: &mut [Transition],
     tables: &[Option<(RawCorrections, f32)>],
@@ -135,16 +134,16 @@ fn code_displacements(
     // on all of the modes.
     let parents = if groups.is_empty() {
         Vec::new()
-    } else if let (false, Some(costs)) = (clip_parents.is_empty(), clip_costs) {
+    } else if clips.parents.is_empty() {
+        mode_parents(character.vertex_count, &character.triangles, &quantized)
+    } else if let (true, Some(costs)) = (joint, &clips.parent_costs) {
         let mut costs = costs.clone();
         for q in &quantized {
             q.add_costs(&mut costs, 3 * character.vertex_count);
         }
         costs.choose()
-    } else if !clip_parents.is_empty() {
-        clip_parents.to_vec()
     } else {
-        mode_parents(character.vertex_count, &character.triangles, &quantized)
+        clips.parents.clone()
     };
     let mut bases = Vec::new();
     let mut coded_blocks: Vec<Option<(CodedBlock, Vec<u16>)>> = (0..raw.len()).map(|_| None).collect();
@@ -328,8 +327,7 @@ pub fn encode_motion_sections_at(
             let (table, report) = build_corrections(&pack, i, &blender, tolerance).with_context(|| label.clone())?;
             tables[i] = Some((table, TABLE_CODING_FRACTION * tolerance * diagonal));
             // Later stages play the table as the pack codes it.
-            displacements =
-                code_displacements((character, &clips.parents, None), &mut spaces, &mut [], &tables, &[])?.0;
+            displacements = code_displacements((character, &clips, false), &mut spaces, &mut [], &tables, &[])?.0;
             blenders.push((i, blender));
             Some(report)
         } else {
@@ -420,7 +418,7 @@ pub fn encode_motion_sections_at(
     }
     // The final coding: every table and bridge against one basis.
     let (coded_displacements, coded) = code_displacements(
-        (character, &clips.parents, clips.parent_costs.as_ref()),
+        (character, &clips, true),
         &mut spaces,
         &mut transitions,
         &tables,
