@@ -47,10 +47,10 @@ pub use header::{Header, FORMAT_VERSION, HEADER_LEN, MAGIC, PAYLOAD_ALIGN};
 pub use message::{ArchiveError, Message};
 pub use pack::{
     ArchivedBlendCorrections, ArchivedBridge, ArchivedClip, ArchivedDisplacementModes, ArchivedLearnedBasis,
-    ArchivedMotion, ArchivedPackContents, ArchivedParametricSpace, ArchivedPositionEncoding,
+    ArchivedModalPositions, ArchivedMotion, ArchivedPackContents, ArchivedParametricSpace, ArchivedPositionEncoding,
     ArchivedPredictivePositions, ArchivedQuantizedPositions, ArchivedRenderLayout, ArchivedSkin,
     ArchivedSkinnedPositions, ArchivedTexture, ArchivedTopology, ArchivedTransition, BlendCorrections, Bridge, Clip,
-    DisplacementModes, LearnedBasis, Motion, PackContents, ParameterAxis, ParametricSpace, PositionEncoding,
+    DisplacementModes, LearnedBasis, ModalPositions, Motion, PackContents, ParameterAxis, ParametricSpace, PositionEncoding,
     PredictivePositions, QuantizedPositions, RenderLayout, RootKey, Skin, SkinnedPositions, Texture, Topology,
     Transition,
 };

@@ -1,4 +1,4 @@
-//! The pack's contents (format version 10). The owned types here are what the builder fills in;
+//! The pack's contents (format version 11). The owned types here are what the builder fills in;
 //! rkyv derives the `Archived*` twins the runtime reads in place.
 //!
 //! Versioning rule: a change to any type in this file changes the archive layout, so it bumps
@@ -13,7 +13,9 @@
 //! memory map. Version 8 stores the topology and render layout compactly ([`crate::compact`]):
 //! indices in the fewest bytes, attributes as palettes, the welded triangles only when there is
 //! no render layout to give them. Version 9 added skinned clips ([`SkinnedPositions`] over the
-//! pack's [`Skin`]): a skinned source's joints per frame instead of its vertices.
+//! pack's [`Skin`]): a skinned source's joints per frame instead of its vertices. Version 10
+//! shares the vertex parents between displacement modes and predictive clips. Version 11 added
+//! modal clips ([`ModalPositions`]): a mean frame and weights over a displacement basis.
 
 #[cfg(not(feature = "alloc"))]
 use crate::absent::{String, Vec};
@@ -41,8 +43,9 @@ pub struct PackContents {
     pub spaces: Vec<ParametricSpace>,
     /// Precomputed transition points between motions (clips and spaces).
     pub transitions: Vec<Transition>,
-    /// The displacement bases correction tables and bridges are coded against (the builder
-    /// gives each space's table its own and each bridge its own); each used by at least one.
+    /// The displacement bases correction tables, bridges and modal clips are coded against (the
+    /// builder gives each space's table and each modal clip its own; bridges share some); each
+    /// used by at least one.
     pub displacements: Vec<DisplacementModes>,
     /// Per vertex, the earlier vertex its values are predicted from: the mode values of every
     /// displacement basis, and the positions and motions of predictive clips with
@@ -94,8 +97,8 @@ pub struct Skin {
     pub joint_boxes: Vec<[f32; 6]>,
 }
 
-/// Displacement modes shared by correction tables and bridges of a pack: a displacement
-/// (a correction sample, a bridge frame) is `sum_j w_j * mode_j`, `3 * vertex_count` values
+/// Displacement modes shared by correction tables, bridges and modal clips of a pack: a
+/// displacement (a correction sample, a bridge frame, a modal clip's frame less its mean) is `sum_j w_j * mode_j`, `3 * vertex_count` values
 /// (xyz interleaved per vertex). Corrections and bridges are smooth in parameter and phase, so
 /// a few modes span them all (the leading right singular vectors of every stored
 /// displacement). Mode value `c` of mode `j` is `mode_steps[j] * m_j[c]`, a weight is
@@ -122,7 +125,7 @@ pub struct DisplacementModes {
     /// Symbol frequencies of the modes' stream ([`crate::coding::SYMBOLS`] entries summing to
     /// `1 << SCALE_BITS`).
     pub mode_frequencies: Vec<u16>,
-    /// Symbol frequencies of every weight stream of the pack.
+    /// Symbol frequencies of every weight stream on this basis.
     pub weight_frequencies: Vec<u16>,
     /// One stream of `r * 3n` integers, mode after mode, each predicted from the same axis of
     /// the vertex's parent ([`PackContents::vertex_parents`]); decoded values are clamped to their
@@ -247,6 +250,33 @@ pub enum PositionEncoding {
     Predictive(PredictivePositions),
     /// The joints of the pack's [`Skin`] per frame (version 9).
     Skinned(SkinnedPositions),
+    /// A mean frame plus per-frame weights over one of the pack's [`DisplacementModes`]
+    /// (version 11): for clips of low rank, such as a glTF source's morph targets.
+    Modal(ModalPositions),
+}
+
+/// A clip of low rank (format 11): frame `f` is the mean frame plus `sum_j w_fj * mode_j` over
+/// the modes of one of the pack's [`DisplacementModes`] bases, the way correction tables and
+/// bridges are stored. A morph-target source is exactly such a clip (its frames mix a few
+/// target shapes), and the decoder blends two frames' weights before applying the modes once.
+#[derive(Archive)]
+#[cfg_attr(feature = "alloc", derive(Serialize, Deserialize, Debug, Clone, PartialEq))]
+#[rkyv(derive(Debug))]
+pub struct ModalPositions {
+    /// Bounds of the clip's positions (for culling and cameras).
+    pub min: [f32; 3],
+    pub max: [f32; 3],
+    /// The largest vertex distance the builder measured between the decoded clip and its source
+    /// (finite, >= 0).
+    pub max_error: f32,
+    /// The mean frame: a predictive clip of one (key) frame on a grid of its own.
+    pub mean: PredictivePositions,
+    /// Index of the [`PackContents::displacements`] basis the weights refer to.
+    pub basis: u32,
+    /// One rANS stream of `frame_count * r` integer weights, coded as
+    /// [`BlendCorrections::weights`]. In the bulk section.
+    #[rkyv(with = InBulk)]
+    pub weights: Vec<u16>,
 }
 
 /// A skinned clip: per frame, where every joint of the pack's [`Skin`] puts the four reference
@@ -468,6 +498,7 @@ impl Clip {
             PositionEncoding::QuantizedU16(q) => q.max_step(),
             PositionEncoding::Predictive(p) => p.step,
             PositionEncoding::Skinned(s) => 2.0 * s.max_error,
+            PositionEncoding::Modal(m) => 2.0 * m.max_error,
         }
     }
 }
@@ -514,6 +545,7 @@ impl ArchivedClip {
             ArchivedPositionEncoding::QuantizedU16(q) => q.max_step(),
             ArchivedPositionEncoding::Predictive(p) => p.step.to_native(),
             ArchivedPositionEncoding::Skinned(s) => 2.0 * s.max_error.to_native(),
+            ArchivedPositionEncoding::Modal(m) => 2.0 * m.max_error.to_native(),
         }
     }
 

@@ -164,12 +164,12 @@ fn correction_rows(s: &crate::pack::ArchivedParametricSpace) -> u64 {
         .saturating_mul(c.phase_keys.to_native() as u64)
 }
 
-/// Every table and bridge names an existing basis and every basis is used; a basis has a rank
+/// Every table, bridge and modal clip names an existing basis and every basis is used; a basis has a rank
 /// in `1..=MAX_MODES`, positive finite steps, valid tables, and a largest displacement within
 /// `MAX_MAGNITUDE`: every decoded integer of mode `j` is clamped to `mode_limits[j]` and weight
 /// to `weight_limit`, so a row displaces a coordinate by at most `sum_j mode_steps[j] *
-/// mode_limits[j] * weight_limit * weight_step`, and corrections and bridge frames are convex
-/// mixes of rows. The weights all decode into scratch: at most `MAX_WEIGHTS` of them.
+/// mode_limits[j] * weight_limit * weight_step`, and corrections, bridge frames and a modal
+/// clip's samples (less the mean) are convex mixes of rows. The weights all decode into scratch: at most `MAX_WEIGHTS` of them.
 fn check_displacements(root: &ArchivedPackContents, bulk_words: u64) -> Check {
     let bases = root.displacements.len();
     let users = root
@@ -185,12 +185,16 @@ fn check_displacements(root: &ArchivedPackContents, bulk_words: u64) -> Check {
                 .iter()
                 .filter_map(|t| t.bridge.as_ref())
                 .map(|b| (b.basis.to_native(), b.frame_count.to_native() as u64)),
-        );
+        )
+        .chain(root.clips.iter().filter_map(|c| match &c.positions {
+            ArchivedPositionEncoding::Modal(m) => Some((m.basis.to_native(), c.frame_count.to_native() as u64)),
+            _ => None,
+        }));
     let mut weights = 0u64;
     for (basis, rows) in users.clone() {
         let Some(d) = root.displacements.get(basis as usize) else {
             return Err(message!(
-                "a table or bridge refers to basis {basis}, the pack has {bases}"
+                "a table, bridge or modal clip refers to basis {basis}, the pack has {bases}"
             ));
         };
         weights = weights.saturating_add(rows.saturating_mul(d.rank.to_native() as u64));
@@ -207,7 +211,7 @@ fn check_displacements(root: &ArchivedPackContents, bulk_words: u64) -> Check {
     }
     for (b, d) in root.displacements.iter().enumerate() {
         if !users.clone().any(|(basis, _)| basis as usize == b) {
-            return Err(message!("basis {b}: no correction table or bridge uses it"));
+            return Err(message!("basis {b}: no correction table, bridge or modal clip uses it"));
         }
         check_basis_modes(d, bulk_words).map_err(|reason| message!("basis {b}: {reason}"))?;
     }
@@ -763,6 +767,25 @@ fn check_clip(
                 ));
             }
             check_predictive(&s.points, frames, bulk_words).map_err(|m| message!("joint points: {m}"))
+        }
+        ArchivedPositionEncoding::Modal(m) => {
+            // The basis and the weights' count are checked with the other displacements.
+            bounded("modal min", m.min.iter(), MAX_MAGNITUDE)?;
+            bounded("modal max", m.max.iter(), MAX_MAGNITUDE)?;
+            bounded("modal max error", [&m.max_error], MAX_MAGNITUDE)?;
+            if m.max_error.to_native() < 0.0 {
+                return Err(message!("modal max error {:e} is negative", m.max_error.to_native()));
+            }
+            if let Some(a) = (0..3).find(|&a| m.min[a].to_native() > m.max[a].to_native()) {
+                return Err(message!("modal bounds on axis {a} run backwards"));
+            }
+            if m.mean.flags.to_native() & coding::FLAG_PARENTS != 0 && parents != vertex_count {
+                return Err(message!(
+                    "mean frame: predicted from vertex parents, the pack has {parents} for {vertex_count} vertices"
+                ));
+            }
+            check_span("modal weights", &m.weights, bulk_words)?;
+            check_predictive(&m.mean, 1, bulk_words).map_err(|e| message!("mean frame: {e}"))
         }
     }
 }

@@ -304,14 +304,14 @@ impl<'s> Scratch<'s> {
     }
 }
 
-/// One block of coded weights: a correction table's or a bridge's.
+/// One block of coded weights: a correction table's, a bridge's or a modal clip's.
 pub(crate) struct WeightStream<'a> {
     pub rows: usize,
     pub span: &'a surfpack_formats::ArchivedSpan,
 }
 
 /// The pack's weight streams (with their basis) in the order their weights decode: correction
-/// tables by space, then bridges by transition.
+/// tables by space, then bridges by transition, then modal clips by clip.
 pub(crate) fn weight_streams<'a>(pack: &crate::Pack<'a>) -> impl Iterator<Item = (usize, WeightStream<'a>)> + 'a {
     let root = pack.archive();
     let tables = root.spaces.iter().filter_map(|s| {
@@ -334,14 +334,25 @@ pub(crate) fn weight_streams<'a>(pack: &crate::Pack<'a>) -> impl Iterator<Item =
             },
         ))
     });
-    tables.chain(bridges)
+    let modal = root.clips.iter().filter_map(|c| match &c.positions {
+        ArchivedPositionEncoding::Modal(m) => Some((
+            m.basis.to_native() as usize,
+            WeightStream {
+                rows: c.frame_count.to_native() as usize,
+                span: &m.weights,
+            },
+        )),
+        _ => None,
+    });
+    tables.chain(bridges).chain(modal)
 }
 
-/// A table or bridge whose weights are wanted.
+/// A table, bridge or modal clip whose weights are wanted.
 #[derive(Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Block {
     Table(usize),
     Bridge(usize),
+    Clip(usize),
 }
 
 /// The basis of `block` and the index of its first weight (`None` when it has none).
@@ -367,6 +378,14 @@ pub(crate) fn block_weights(pack: &crate::Pack<'_>, block: Block) -> Option<(usi
                 return Some((b.basis.to_native() as usize, at));
             }
             at += b.frame_count.to_native() as usize * rank(b.basis.to_native());
+        }
+    }
+    for (i, c) in root.clips.iter().enumerate() {
+        if let ArchivedPositionEncoding::Modal(m) = &c.positions {
+            if block == Block::Clip(i) {
+                return Some((m.basis.to_native() as usize, at));
+            }
+            at += c.frame_count.to_native() as usize * rank(m.basis.to_native());
         }
     }
     None
@@ -436,14 +455,19 @@ impl DisplacementLayout {
             ..Default::default()
         };
         for (i, b) in bases.iter().enumerate() {
-            // Resident: a correction table uses it (tables play on every frame of their space).
+            // Resident: a correction table or a modal clip uses it (they play on every frame of
+            // their space or clip, up to four at once in a blend, too many for the bridge slots).
             let table = root
                 .spaces
                 .iter()
                 .filter_map(|s| s.corrections.as_ref())
                 .any(|c| c.basis.to_native() as usize == i);
+            let modal = root
+                .clips
+                .iter()
+                .any(|c| matches!(&c.positions, ArchivedPositionEncoding::Modal(m) if m.basis.to_native() as usize == i));
             match layout.resident_at.get_mut(i) {
-                Some(at) if table => {
+                Some(at) if table || modal => {
                     *at = layout.resident;
                     layout.resident += mode_words(b, n3);
                 }
@@ -612,17 +636,16 @@ impl ScratchBuffer {
 /// `source` picks the scratch slot.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn blend_clip<const ACCUMULATE: bool>(
-    bulk: Bulk<'_>,
+    whole: &crate::Pack<'_>,
     clip_index: usize,
     clip: &ArchivedClip,
-    vertex_count: usize,
     (a, b, t): (usize, usize, f32),
     weight: f32,
     scratch: &mut Scratch<'_>,
     source: usize,
-    pack: &surfpack_formats::ArchivedPackContents,
     out: &mut [[f32; 3]],
 ) -> Result<(), SampleError> {
+    let (bulk, pack, vertex_count) = (whole.bulk(), whole.archive(), whole.vertex_count());
     match &clip.positions {
         ArchivedPositionEncoding::QuantizedU16(q) => {
             let len = vertex_count * 3;
@@ -683,6 +706,27 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
                 &mut maps[..points],
             )?;
             crate::skin::skin_vertices::<ACCUMULATE>(skin, s, weight, maps, out);
+        }
+        ArchivedPositionEncoding::Modal(m) => {
+            // The mean is a one-frame predictive clip (decoded once into the source's slot),
+            // then the two frames' weights blend before the modes apply once:
+            // `weight * (mean + sum_j ((1 - t) w_aj + t w_bj) mode_j)`.
+            let (slot, page) = scratch.slot_and_page(source, vertex_count)?;
+            let flat = &mut out.as_flattened_mut()[..vertex_count * 3];
+            let parents = &pack.vertex_parents;
+            blend_predictive::<ACCUMULATE>((bulk, parents), clip_index, &m.mean, (0, 0, 0.0), weight, (slot, page), flat)?;
+            let Some((basis, first)) = block_weights(whole, Block::Clip(clip_index)) else {
+                return Err(SampleError::NoSuchClip { clip: clip_index });
+            };
+            let d = scratch.displacements(whole, basis)?;
+            let mut coefficients = [0.0f32; coding::MAX_MODES as usize];
+            let coefficients = &mut coefficients[..d.rank()];
+            for (row, w) in [(a, weight * (1.0 - t)), (b, weight * t)] {
+                if w != 0.0 {
+                    d.accumulate(first, row, w, coefficients);
+                }
+            }
+            d.add(coefficients, out);
         }
     }
     Ok(())

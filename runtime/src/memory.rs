@@ -67,6 +67,9 @@ impl Pack<'_> {
                 Some(ArchivedPositionEncoding::Skinned(s)) => {
                     2 * largest_stream(&s.points) + root.skin.as_ref().map_or(0, |k| k.list_bytes())
                 }
+                // The mean decodes once into scratch and the weights with the tables: per
+                // frame, two rows of weights.
+                Some(ArchivedPositionEncoding::Modal(_)) => 2 * 4 * rank,
                 None => 0,
             }
         };
@@ -98,8 +101,10 @@ impl Pack<'_> {
             .max()
             .unwrap_or(0);
         // Scratch (not pack bytes) a frame reads for displacements: every mode (i16) once per
-        // correction table and bridge applied, for each of the two motions of a blend.
-        let modes = 2 * 2 * rank * 3 * n * 2;
+        // correction table, bridge and modal source (up to four a blend) applied, for each of
+        // the two motions of a blend.
+        let modal = root.clips.iter().any(|c| matches!(c.positions, ArchivedPositionEncoding::Modal(_)));
+        let modes = 2 * (2 + if modal { MAX_SOURCES / 2 } else { 0 }) * rank * 3 * n * 2;
         Footprint {
             pack_bytes: self.byte_len(),
             index_bytes: self.index_len(),

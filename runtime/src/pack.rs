@@ -332,6 +332,7 @@ impl<'a> ClipView<'a> {
             }
             ArchivedPositionEncoding::Predictive(p) => (p.min.map(|v| v.to_native()), p.max.map(|v| v.to_native())),
             ArchivedPositionEncoding::Skinned(s) => (s.min.map(|v| v.to_native()), s.max.map(|v| v.to_native())),
+            ArchivedPositionEncoding::Modal(m) => (m.min.map(|v| v.to_native()), m.max.map(|v| v.to_native())),
         }
     }
     /// Decodes stored frame `frame` into `out` (one entry per vertex).
@@ -378,17 +379,6 @@ impl<'a> ClipView<'a> {
             });
         }
         scratch.bind(self.pack.identity(), self.pack.displacement_words());
-        blend_clip::<ACCUMULATE>(
-            self.pack.bulk(),
-            self.index,
-            self.clip,
-            n,
-            frames,
-            weight,
-            scratch,
-            source,
-            self.pack.archive(),
-            out,
-        )
+        blend_clip::<ACCUMULATE>(&self.pack, self.index, self.clip, frames, weight, scratch, source, out)
     }
 }

@@ -396,6 +396,7 @@ fn decoded_errors(character: &Character, bytes: &[u8]) -> Result<Vec<ClipSummary
                 ArchivedPositionEncoding::QuantizedU16(_) => "u16",
                 ArchivedPositionEncoding::Predictive(_) => "predictive",
                 ArchivedPositionEncoding::Skinned(_) => "skinned",
+                ArchivedPositionEncoding::Modal(_) => "modal",
             },
         });
     }

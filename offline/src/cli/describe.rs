@@ -247,7 +247,8 @@ impl PackDescription {
                 Some(archive.vertex_parents.len()),
                 archive.vertex_parents.bytes.len(),
             ),
-            // The basis every table's and bridge's weights (counted above) refer to.
+            // The bases every table's, bridge's and modal clip's weights (counted above and with
+            // the clips) refer to.
             section(
                 "displacement_modes",
                 Some(archive.displacements.iter().map(|d| d.rank.to_native() as usize).sum()),
@@ -266,6 +267,7 @@ impl PackDescription {
             };
             let vertex_parents = match clip.encoding() {
                 ArchivedPositionEncoding::Predictive(p) => parented(p),
+                ArchivedPositionEncoding::Modal(m) => parented(&m.mean),
                 _ => false,
             };
             let (encoding, key_interval, positions) = match clip.encoding() {
@@ -278,6 +280,10 @@ impl PackDescription {
                     Some(s.points.key_interval.to_native()),
                     predictive_bytes(&s.points),
                 ),
+                // The mean and the weights; the clip's modes are under displacement_modes.
+                ArchivedPositionEncoding::Modal(m) => {
+                    ("modal", None, predictive_bytes(&m.mean) + m.weights.words() as usize * 2)
+                }
             };
             let root = if clip.has_root_motion() {
                 clip.frame_count() * 16

@@ -82,6 +82,11 @@ impl QuantizedBlocks {
         self.rank
     }
 
+    /// Each block's largest vertex error after decoding (absolute).
+    pub fn max_errors(&self) -> &[f32] {
+        &self.max_errors
+    }
+
     /// Adds what predicting each of its modes (`n3` values each) from each candidate parent costs.
     pub fn add_costs(&self, costs: &mut super::parents::ParentCosts, n3: usize) {
         for mode in self.modes.chunks_exact(n3.max(1)) {
@@ -120,6 +125,12 @@ pub fn mode_parents(vertex_count: usize, triangles: &[[u32; 3]], groups: &[Quant
 
 /// Quantizes `blocks` (rows of `n3` values each) against one shared basis.
 pub fn quantize_blocks(blocks: &[RawBlock], n3: usize) -> Result<QuantizedBlocks> {
+    Ok(quantize_blocks_up_to(blocks, n3, None)?.expect("no rank limit"))
+}
+
+/// [`quantize_blocks`] with at most `max_rank` modes: `None` when more would be needed to keep
+/// every row within its tolerance (checked before the grids are searched, the costly part).
+pub fn quantize_blocks_up_to(blocks: &[RawBlock], n3: usize, max_rank: Option<usize>) -> Result<Option<QuantizedBlocks>> {
     let rows: Vec<(&[f32], f64)> = blocks
         .iter()
         .flat_map(|b| b.rows.iter().map(move |r| (r.as_slice(), b.tolerance as f64)))
@@ -140,12 +151,16 @@ pub fn quantize_blocks(blocks: &[RawBlock], n3: usize) -> Result<QuantizedBlocks
         .map_err(|e| Error::solve(format!("SVD of the displacements: {e:?}")))?;
     let (u, s, v) = (svd.U(), svd.S().column_vector(), svd.V());
     let most = rows.len().min(n3).min(MAX_MODES as usize);
-    // The least rank whose truncation keeps every row within half its tolerance.
+    let most = max_rank.map_or(most, |m| most.min(m));
+    // The least rank whose truncation keeps every row within its share of the tolerance.
     let mut reconstruction = vec![vec![0.0f64; n3]; rows.len()];
     let mut rank = 0;
+    let mut truncated_within = false;
     while rank < most {
         let j = rank;
         if s[j] <= 0.0 {
+            // The modes so far span every row.
+            truncated_within = true;
             break;
         }
         for (i, r) in reconstruction.iter_mut().enumerate() {
@@ -162,8 +177,12 @@ pub fn quantize_blocks(blocks: &[RawBlock], n3: usize) -> Result<QuantizedBlocks
             .zip(&reconstruction)
             .all(|((row, tol), r)| vertex_error(r, row) <= share * tol)
         {
+            truncated_within = true;
             break;
         }
+    }
+    if max_rank.is_some() && !truncated_within {
+        return Ok(None);
     }
     let rank = rank.max(1);
     let weights: Vec<Vec<f64>> = (0..rows.len())
@@ -246,14 +265,14 @@ pub fn quantize_blocks(blocks: &[RawBlock], n3: usize) -> Result<QuantizedBlocks
         max_errors.push(errors[range].iter().copied().fold(0.0, f64::max) as f32);
         at += b.rows.len();
     }
-    Ok(QuantizedBlocks {
+    Ok(Some(QuantizedBlocks {
         rank,
         mode_steps,
         weight_step: weight_step as f32,
         modes: qm,
         weights: blocks_q,
         max_errors,
-    })
+    }))
 }
 
 /// Decodes a pack's displacement rows as the runtime does: the streams by the reference

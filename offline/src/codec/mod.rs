@@ -13,10 +13,12 @@
 //!   than the list costs (the demo's clips 18% smaller).
 //! - Entropy coding: [`rans`], static per-clip tables for key and inter frames.
 //!
-//! The encoding is chosen per clip: the plain u16 grid stays where it is smaller, and a skinned
-//! source's clips are stored as joints per frame ([`skin`]) where that is smaller still.
+//! The encoding is chosen per clip: the plain u16 grid stays where it is smaller, a skinned
+//! source's clips are stored as joints per frame ([`skin`]) where that is smaller still, and a
+//! clip of low rank (morph targets) as a mean and weights over modes of its own ([`modal`]).
 
 pub mod displacements;
+pub mod modal;
 pub mod parents;
 pub mod skin;
 pub use surfpack_formats::rans;
@@ -245,6 +247,8 @@ pub fn encoded_bytes(encoding: &PositionEncoding) -> usize {
         PositionEncoding::QuantizedU16(q) => q.data.len() * 2,
         PositionEncoding::Predictive(p) => predictive_bytes(p),
         PositionEncoding::Skinned(s) => predictive_bytes(&s.points),
+        // The clip's arrays; its basis is counted with the pack's displacements.
+        PositionEncoding::Modal(m) => predictive_bytes(&m.mean) + m.weights.len() * 2,
     }
 }
 

@@ -44,6 +44,9 @@ pub struct QuantizedClips {
     /// What each candidate parent costs the clips, when they use parents (the motion stage adds
     /// the modes' costs and chooses again, [`reparent_clips`]).
     pub parent_costs: Option<crate::codec::parents::ParentCosts>,
+    /// The clips stored modal (by index; their positions are placeholders until the pack's
+    /// vertex parents are final and [`encode_pack_contents`] codes them).
+    pub modal: Vec<(usize, crate::codec::modal::ModalClip)>,
 }
 
 /// Quantizes every sequence of `character` to `tolerance` (see [`encode_character_with`]) and
@@ -138,7 +141,32 @@ pub fn quantize_character(character: &Character, tolerance: f32) -> Result<Quant
             skin = Some(skinned.skin);
         }
     }
-    // Then vertex parents, for the clips not skinned.
+    // Then modal clips (morph targets) where a mean and modes of their own are smaller than the
+    // clip's best other encoding (their modes predicted from the candidate parents).
+    let mut modal = Vec::new();
+    if let (Some(grid), Some(candidate)) = (&grid, &parents) {
+        for (i, seq) in character.sequences.iter().enumerate() {
+            if matches!(clips[i].positions, PositionEncoding::Skinned(_)) {
+                continue;
+            }
+            let Some(m) = crate::codec::modal::ModalClip::quantize(seq, grid)
+                .with_context(|| format!("character '{}': clip '{}'", character.name, seq.name))?
+            else {
+                continue;
+            };
+            let best = parented[i]
+                .as_ref()
+                .map_or(usize::MAX, |(p, _)| crate::codec::encoded_bytes(p))
+                .min(crate::codec::encoded_bytes(&clips[i].positions));
+            if m.bytes(candidate) < best {
+                clips[i].positions = m.placeholder();
+                errors[i] = m.max_error;
+                parented[i] = None;
+                modal.push((i, m));
+            }
+        }
+    }
+    // Then vertex parents, for the clips not skinned (a modal clip's modes need them).
     let saved: usize = parented
         .iter()
         .zip(&clips)
@@ -152,7 +180,7 @@ pub fn quantize_character(character: &Character, tolerance: f32) -> Result<Quant
         .as_ref()
         .map_or(0, |p| surfpack_formats::IndexList::new(p).bytes.len());
     let (parents, parent_costs) = match parents {
-        Some(parents) if saved > list_bytes => {
+        Some(parents) if saved > list_bytes || !modal.is_empty() => {
             for ((clip, error), p) in clips.iter_mut().zip(&mut errors).zip(parented) {
                 if let (Some((positions, e)), false) = (p, matches!(clip.positions, PositionEncoding::Skinned(_))) {
                     clip.positions = positions;
@@ -170,6 +198,7 @@ pub fn quantize_character(character: &Character, tolerance: f32) -> Result<Quant
         skin,
         parents,
         parent_costs,
+        modal,
     })
 }
 
@@ -213,18 +242,30 @@ pub fn encode_pack_contents(
             "internal error: the clips and the displacement modes are predicted from different vertex parents",
         ));
     }
+    let vertex_parents = if clips.parents.is_empty() {
+        displacements.parents
+    } else {
+        clips.parents
+    };
+    // Modal clips get their bases after the tables' and bridges'.
+    let mut bases = displacements.bases;
+    let mut clip_list = clips.clips;
+    for (i, modal) in &clips.modal {
+        if vertex_parents.len() != n {
+            return Err(Error::inconsistent("internal error: modal clips without vertex parents"));
+        }
+        let (positions, basis) = modal.finish(bases.len() as u32, &vertex_parents);
+        clip_list[*i].positions = positions;
+        bases.push(basis);
+    }
     let pack = PackContents {
         name: character.name.clone(),
         topology: Topology::new(n as u32, character.triangles.clone(), character.render.clone()),
-        clips: clips.clips,
+        clips: clip_list,
         spaces,
         transitions,
-        displacements: displacements.bases,
-        vertex_parents: if clips.parents.is_empty() {
-            displacements.parents
-        } else {
-            clips.parents
-        },
+        displacements: bases,
+        vertex_parents,
         skin: clips.skin,
         ..Default::default()
     };
