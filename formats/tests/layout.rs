@@ -347,7 +347,7 @@ fn a_reader_following_the_spec_finds_the_data() {
     assert_eq!(x_of_frame1, 65535);
 }
 
-/// The fixture's source positions (offline/tests/codec.rs has the same formula and writes
+/// The fixture's source positions (offline/tests/all/codec.rs has the same formula and writes
 /// tests/data/coded.pack from it at tolerance 1e-3): a strip whose vertex `v` sits at place
 /// `7 v mod 40`, so the clip is predicted from vertex parents.
 fn fixture_position(f: usize, v: usize) -> [f32; 3] {
@@ -398,7 +398,7 @@ fn a_reader_following_the_spec_decodes_predictive_positions() {
     }
 }
 
-/// The skinned fixture's source (offline/tests/codec.rs has the same formula and writes
+/// The skinned fixture's source (offline/tests/all/codec.rs has the same formula and writes
 /// tests/data/skinned.pack from it at tolerance 1e-3): a strip of 120 vertices along x bending
 /// at x = 30 about z, joint 1's weight rising from 0 at x = 24 to 1 at x = 36.
 fn skinned_fixture_position(f: usize, v: usize) -> [f32; 3] {

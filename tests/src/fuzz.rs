@@ -2,7 +2,7 @@
 //! sources (glTF JSON and binary chunks, OBJ, manifests) through the builder. Each case runs
 //! under `catch_unwind` (a panic is counted, with its message and case) and a watchdog thread
 //! (a case that runs past the time limit is a hang: reported, then the process exits). The
-//! long runs are `cargo run --release -p surfpack-tests --example fuzz`; `tests/tests/fuzz.rs`
+//! long runs are `cargo run --release -p surfpack-tests --example fuzz`; `tests/tests/all/fuzz.rs`
 //! runs a few thousand cases.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};

@@ -1,4 +1,4 @@
-//! Shared helpers for surfpack's end-to-end tests (the tests themselves are in `tests/tests/`).
+//! Shared helpers for surfpack's end-to-end tests (the tests themselves are in `tests/tests/all/`).
 //!
 //! - [`shared_data`] / [`repo_data`]: where test files live.
 //! - [`reference`](mod@reference): an independent evaluator of glTF animations, written separately from the

@@ -2,7 +2,7 @@
 //! (examples/fox_motion.toml, on the repository's copy of Fox.glb), built and played through
 //! `surfpack play`.
 
-mod common;
+use crate::common;
 
 use common::{centroid, diagonal, largest_step, max_acceleration};
 use std::path::Path;

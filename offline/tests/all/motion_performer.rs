@@ -2,7 +2,7 @@
 //! and running at 3.5 m/s, blended to an intermediate speed, compared with the performer
 //! captured at that speed. About 2,000 vertices.
 
-mod common;
+use crate::common;
 
 use common::diagonal;
 use surfpack_formats::write::aligned_copy;

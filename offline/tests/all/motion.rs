@@ -2,7 +2,7 @@
 //! (an inextensible rod with rings around it) that "walks" and "runs" with root motion, plus a
 //! jump. Built with the offline motion stage, played with the runtime controller.
 
-mod common;
+use crate::common;
 
 use common::{centroid, largest_step, max_acceleration, max_step_over};
 use surfpack_formats::write::aligned_copy;

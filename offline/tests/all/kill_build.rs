@@ -1,7 +1,7 @@
 //! `kill -9` at random moments of `surfpack build`, then one build to completion: every killed
 //! build leaves the old pack byte-identical (or, if it got as far as the rename, a new pack that
 //! opens), and the final build removes every leftover temporary file and writes a pack that
-//! verifies. `SURFPACK_KILLS=100 cargo test -p surfpack-offline --test kill_build` runs the long
+//! verifies. `SURFPACK_KILLS=100 cargo test -p surfpack-offline --test all -- kill_build::` runs the long
 //! version (figures in the closing note); the suite runs 10.
 
 use std::path::Path;

@@ -3,7 +3,7 @@
 //! driven from MoCap through its rig with the learned space), joined by transitions both ways;
 //! played by the runtime controller, with and without seamless editing.
 
-mod common;
+use crate::common;
 
 use std::path::PathBuf;
 

@@ -3,7 +3,7 @@
 //! from its first phase to its last, holds its last frame, its corrections do not wrap from the
 //! landing back to the take-off, and it hands over to the next motion.
 
-mod common;
+use crate::common;
 
 use common::largest_step;
 use surfpack_formats::write::aligned_copy;

@@ -4,7 +4,7 @@
 //! the Khronos Fox's skin carried onto its welded mesh, and every way such a rig can be wrong,
 //! refused by name with an existing pack left intact. No ../shared data needed.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::sync::OnceLock;

@@ -3,7 +3,7 @@
 //! error. The `.glb` is read back with an independent reader (the `gltf` crate) and checked
 //! against the Khronos validator's rules that can be checked here.
 
-mod common;
+use crate::common;
 
 use common::glb_rules::check_validator_rules;
 use std::path::Path;
