@@ -116,6 +116,10 @@ pub fn contents(bytes: &[u8], checksum: crate::Checksum) -> Result<crate::PackCo
             (PositionEncoding::Skinned(s), ArchivedPositionEncoding::Skinned(a)) => {
                 s.points.data = words(&a.points.data)
             }
+            (PositionEncoding::Modal(m), ArchivedPositionEncoding::Modal(a)) => {
+                m.mean.data = words(&a.mean.data);
+                m.weights = words(&a.weights);
+            }
             _ => unreachable!("deserialization keeps each clip's encoding"),
         }
     }

@@ -50,9 +50,9 @@ pub use pack::{
     ArchivedModalPositions, ArchivedMotion, ArchivedPackContents, ArchivedParametricSpace, ArchivedPositionEncoding,
     ArchivedPredictivePositions, ArchivedQuantizedPositions, ArchivedRenderLayout, ArchivedSkin,
     ArchivedSkinnedPositions, ArchivedTexture, ArchivedTopology, ArchivedTransition, BlendCorrections, Bridge, Clip,
-    DisplacementModes, LearnedBasis, ModalPositions, Motion, PackContents, ParameterAxis, ParametricSpace, PositionEncoding,
-    PredictivePositions, QuantizedPositions, RenderLayout, RootKey, Skin, SkinnedPositions, Texture, Topology,
-    Transition,
+    DisplacementModes, LearnedBasis, ModalPositions, Motion, PackContents, ParameterAxis, ParametricSpace,
+    PositionEncoding, PredictivePositions, QuantizedPositions, RenderLayout, RootKey, Skin, SkinnedPositions, Texture,
+    Topology, Transition,
 };
 pub use read::{
     validate, validate_archive, validate_parts, Checksum, MAX_ANGLE, MAX_FPS, MAX_MAGNITUDE, MAX_SECONDS, MIN_FPS,

@@ -147,35 +147,36 @@ fn bad_magic_is_named() {
 #[test]
 fn a_future_version_is_refused_with_both_versions() {
     let mut bytes = encode_pack(&small_pack());
-    bytes[8..12].copy_from_slice(&11u32.to_le_bytes());
+    bytes[8..12].copy_from_slice(&12u32.to_le_bytes());
     let err = validate(&aligned_copy(&bytes), Checksum::Verify).unwrap_err();
     assert_eq!(
         err,
         PackError::UnsupportedVersion {
-            found: 11,
+            found: 12,
             supported: FORMAT_VERSION
         }
     );
     let msg = err.to_string();
     assert_eq!(
         msg,
-        format!("unsupported version 11, this build reads {FORMAT_VERSION}")
+        format!("unsupported version 12, this build reads {FORMAT_VERSION}")
     );
 }
 
 #[test]
-fn version_3_to_9_packs_are_refused_naming_both_versions() {
+fn version_3_to_10_packs_are_refused_naming_both_versions() {
     // Version 3 had no coded clips, version 4 no render layout, version 5 raw correction
     // tables and bridges, version 6 its streams inside the archive, version 7 its topology and
     // render layout in u32 and f32 lists, version 8 no skin, version 9 no clips predicted from
-    // vertex parents; their packs are rebuilt, not read (docs/FORMAT.md).
-    for old in [3u32, 4, 5, 6, 7, 8, 9] {
+    // vertex parents, version 10 no modal clips; their packs are rebuilt, not read
+    // (docs/FORMAT.md).
+    for old in [3u32, 4, 5, 6, 7, 8, 9, 10] {
         let mut bytes = encode_pack(&small_pack());
         bytes[8..12].copy_from_slice(&old.to_le_bytes());
         let err = validate(&aligned_copy(&bytes), Checksum::Verify).unwrap_err();
         assert_eq!(
             err.to_string(),
-            format!("unsupported version {old}, this build reads 10")
+            format!("unsupported version {old}, this build reads 11")
         );
     }
 }
@@ -658,4 +659,57 @@ fn a_clip_predicted_from_vertex_parents_needs_them_and_joint_points_never_are() 
         err.to_string(),
         "inconsistent clip 'bend': joint points: predicted from vertex parents, but they are not vertices"
     );
+}
+
+#[test]
+fn a_modal_clip_needs_its_basis_and_sane_bounds() {
+    // Format 11: modal.pack's clip is a mean and weights over basis 0.
+    let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/modal.pack")).unwrap();
+    let good: PackContents = surfpack_formats::contents(&aligned_copy(&bytes), Checksum::Verify).unwrap();
+    fn modal(p: &mut PackContents) -> &mut surfpack_formats::ModalPositions {
+        match &mut p.clips[0].positions {
+            surfpack_formats::PositionEncoding::Modal(m) => m,
+            _ => panic!("modal.pack's clip is modal"),
+        }
+    }
+    let cases: Vec<(fn(&mut PackContents), &str)> = vec![
+        (
+            |p| modal(p).basis = 5,
+            "a table, bridge or modal clip refers to basis 5, the pack has 1",
+        ),
+        (
+            |p| {
+                let extra = p.displacements[0].clone();
+                p.displacements.push(extra);
+            },
+            "basis 1: no correction table, bridge or modal clip uses it",
+        ),
+        (|p| modal(p).max_error = -1.0, "modal max error -1e0 is negative"),
+        (|p| modal(p).max_error = f32::NAN, "modal max error"),
+        (
+            |p| {
+                let m = modal(p);
+                m.min[2] = m.max[2] + 1.0;
+            },
+            "modal bounds on axis 2 run backwards",
+        ),
+        (|p| modal(p).min[0] = f32::INFINITY, "modal min"),
+        (
+            |p| {
+                modal(p).mean.frame_offsets.pop();
+            },
+            "mean frame",
+        ),
+    ];
+    for (damage, expected) in cases {
+        let mut pack = good.clone();
+        damage(&mut pack);
+        let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).expect_err(expected);
+        assert!(err.to_string().contains(expected), "{expected}: {err}");
+    }
+    // A weights' stream cut short still opens: streams are not parsed at open (the decoder
+    // reads zeros past the end and clamps to the basis's limits).
+    let mut short = good.clone();
+    modal(&mut short).weights.truncate(1);
+    assert!(validate(&aligned_copy(&encode_pack(&short)), Checksum::Verify).is_ok());
 }

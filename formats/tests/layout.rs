@@ -99,7 +99,7 @@ fn archived_layout_is_the_documented_one() {
         ],
         [0, 8]
     );
-    assert_eq!(size_of::<ArchivedClip>(), 144);
+    assert_eq!(size_of::<ArchivedClip>(), 156);
     assert_eq!(
         [
             offset_of!(ArchivedClip, name),
@@ -112,7 +112,21 @@ fn archived_layout_is_the_documented_one() {
         [0, 8, 12, 16, 20, 32]
     );
     assert_eq!(size_of::<ArchivedRootKey>(), 16);
-    assert_eq!(size_of::<ArchivedPositionEncoding>(), 112);
+    assert_eq!(size_of::<ArchivedPositionEncoding>(), 124);
+    // Modal clips (format 11, docs/FORMAT.md "Modal clips").
+    type M = ArchivedModalPositions;
+    assert_eq!((size_of::<M>(), align_of::<M>()), (120, 4));
+    assert_eq!(
+        [
+            offset_of!(M, min),
+            offset_of!(M, max),
+            offset_of!(M, max_error),
+            offset_of!(M, mean),
+            offset_of!(M, basis),
+            offset_of!(M, weights)
+        ],
+        [0, 12, 24, 28, 108, 112]
+    );
     assert_eq!(size_of::<ArchivedQuantizedPositions>(), 32);
     assert_eq!(
         [
@@ -349,11 +363,13 @@ fn a_reader_following_the_spec_finds_the_data() {
 
 /// The fixture's source positions (offline/tests/all/codec.rs has the same formula and writes
 /// tests/data/coded.pack from it at tolerance 1e-3): a strip whose vertex `v` sits at place
-/// `7 v mod 40`, so the clip is predicted from vertex parents.
+/// `7 v mod 40`, so the clip is predicted from vertex parents, with a bump travelling along it
+/// (a clip of high rank: a smooth one would be stored modal).
 fn fixture_position(f: usize, v: usize) -> [f32; 3] {
     let (f, u) = (f as f32, ((7 * v) % 40) as f32);
     let jump = if f == 3.0 && u == 2.0 { 40.0 } else { 0.0 };
-    [u + 0.1 * f, (u * 0.7 + f * 0.3).sin() + jump, 0.05 * f * u]
+    let bump = 2.0 * (-(u - f).powi(2) / 4.0).exp();
+    [u + 0.1 * f, (u * 0.7 + f * 0.3).sin() + jump + bump, 0.05 * f * u]
 }
 
 /// Decodes the predictive clip of tests/data/coded.pack the way docs/FORMAT.md describes, with
@@ -362,7 +378,7 @@ fn fixture_position(f: usize, v: usize) -> [f32; 3] {
 fn a_reader_following_the_spec_decodes_predictive_positions() {
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/coded.pack")).unwrap();
     assert_eq!(&bytes[0..8], b"SURFPACK");
-    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 10);
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 11);
     let p = &bytes[HEADER_LEN..];
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
     let i32_at = |o: usize| i32::from_le_bytes(p[o..o + 4].try_into().unwrap());
@@ -415,7 +431,7 @@ fn skinned_fixture_position(f: usize, v: usize) -> [f32; 3] {
 #[test]
 fn a_reader_following_the_spec_decodes_skinned_positions() {
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/skinned.pack")).unwrap();
-    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 10);
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 11);
     let p = &bytes[HEADER_LEN..];
     let u16_at = |o: usize| u16::from_le_bytes(p[o..o + 2].try_into().unwrap());
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
@@ -803,4 +819,112 @@ fn a_reader_following_the_spec_decodes_displacements() {
     let br = t + 64;
     assert_eq!((f32_at(br), u32_at(br + 4), u32_at(br + 8)), (30.0, 3, 1));
     assert_eq!(weights(br + 12, 3, &b1), bridge_weights);
+}
+
+/// The modal fixture's source (offline/tests/all/codec.rs has the same formula and writes
+/// tests/data/modal.pack from it at tolerance 1e-3): 40 vertices along x, 30 frames of a mean
+/// plus two shapes.
+fn modal_fixture_position(f: usize, v: usize) -> [f32; 3] {
+    let (t, u) = (f as f32 * 0.2, v as f32);
+    [u, (0.3 * u).sin() * (1.0 + 0.5 * t.sin()), 0.1 * u * (2.0 * t).cos()]
+}
+
+/// Decodes the modal clip of tests/data/modal.pack the way docs/FORMAT.md describes ("Modal
+/// clips"), with raw offsets and no code of this crate: the mean as a one-frame predictive clip,
+/// then the clip's weights over its basis.
+#[test]
+fn a_reader_following_the_spec_decodes_modal_positions() {
+    let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/modal.pack")).unwrap();
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 11);
+    let p = &bytes[HEADER_LEN..];
+    let u16_at = |o: usize| u16::from_le_bytes(p[o..o + 2].try_into().unwrap());
+    let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
+    let i32_at = |o: usize| i32::from_le_bytes(p[o..o + 4].try_into().unwrap());
+    let f32_at = |o: usize| f32::from_le_bytes(p[o..o + 4].try_into().unwrap());
+    let target = |o: usize| (o as i64 + i32_at(o) as i64) as usize;
+    let vec_at = |o: usize| (target(o), u32_at(o + 4) as usize);
+    let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
+    let root = archive_len - 280;
+    let bulk = archive_len.div_ceil(16) * 16;
+    let span_at = |o: usize| (bulk + 2 * u32_at(o) as usize, u32_at(o + 4) as usize);
+    let n = u32_at(root + 8) as usize;
+    let n3 = 3 * n;
+    assert_eq!(n, 40);
+    let (clip, clips) = vec_at(root + 156);
+    assert_eq!(clips, 1);
+    let frames = u32_at(clip + 12) as usize;
+    assert_eq!(frames, 30);
+    // Modal is variant 3 of the encoding (tag at clip + 32, value at + 36).
+    assert_eq!(p[clip + 32], 3, "modal");
+    let m = clip + 36;
+    let (mean, origin, step) = spec_predictive(p, (bulk, root), m + 28, n);
+    assert_eq!(mean.len(), 1, "the mean is one frame");
+    let basis = u32_at(m + 108) as usize;
+    // The vertex parents (an index list at root + 196: width, count, bytes).
+    let (width, (parent_bytes, _)) = (p[root + 196] as usize, vec_at(root + 196 + 8));
+    let parent = |v: usize| match width {
+        1 => p[parent_bytes + v] as usize,
+        2 => u16_at(parent_bytes + 2 * v) as usize,
+        _ => u32_at(parent_bytes + 4 * v) as usize,
+    };
+    // The basis (52 bytes each, from root + 188): modes predicted from the parent's.
+    let (bases, _) = vec_at(root + 188);
+    let d = bases + 52 * basis;
+    let rank = u32_at(d) as usize;
+    let (steps, _) = vec_at(d + 4);
+    let (limits, _) = vec_at(d + 12);
+    let table = |o: usize| {
+        let (at, len) = vec_at(o);
+        (0..len).map(|s| u16_at(at + 2 * s) as u32).collect::<Vec<u32>>()
+    };
+    let (words, len) = span_at(d + 44);
+    let r = spec_residuals(
+        |i| if i < len { u16_at(words + 2 * i) as u32 } else { 0 },
+        &table(d + 28),
+        rank * n3,
+    );
+    let mut modes = vec![0i32; rank * n3];
+    for i in 0..rank * n3 {
+        let (j, v, a) = (i / n3, i % n3 / 3, i % 3);
+        let predicted = if v == 0 { 0 } else { modes[j * n3 + 3 * parent(v) + a] };
+        let l = u16_at(limits + 2 * j) as i32;
+        modes[i] = predicted.wrapping_add(r[i]).clamp(-l, l);
+    }
+    // The weights: `frames * rank`, each predicted from the same mode's weight a frame before.
+    let (weight_step, limit) = (f32_at(d + 20), u32_at(d + 24) as i32);
+    let (words, len) = span_at(m + 112);
+    let r = spec_residuals(
+        |i| if i < len { u16_at(words + 2 * i) as u32 } else { 0 },
+        &table(d + 36),
+        frames * rank,
+    );
+    let mut w = vec![0i32; frames * rank];
+    for i in 0..frames * rank {
+        let predicted = if i >= rank { w[i - rank] } else { 0 };
+        w[i] = predicted.wrapping_add(r[i]).clamp(-limit, limit);
+    }
+    // Frame f = mean + sum_j w[f][j] * (weight_step * mode_steps[j]) * m_j, within the stated
+    // error of the source.
+    let max_error = f32_at(m + 24);
+    let mut largest = 0.0f32;
+    for f in 0..frames {
+        for v in 0..n {
+            let want = modal_fixture_position(f, v);
+            let mut d2 = 0.0f32;
+            for a in 0..3 {
+                let c = 3 * v + a;
+                let mut x = origin[a] + mean[0][c] as f32 * step;
+                for j in 0..rank {
+                    x += w[f * rank + j] as f32 * (weight_step * f32_at(steps + 4 * j)) * modes[j * n3 + c] as f32;
+                }
+                d2 += (x - want[a]).powi(2);
+            }
+            largest = largest.max(d2.sqrt());
+        }
+    }
+    assert!(
+        largest <= max_error * 1.001,
+        "largest error {largest:e}, stated {max_error:e}"
+    );
+    assert!(max_error > 0.0 && max_error < 0.05, "{max_error}");
 }

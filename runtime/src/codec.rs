@@ -462,10 +462,9 @@ impl DisplacementLayout {
                 .iter()
                 .filter_map(|s| s.corrections.as_ref())
                 .any(|c| c.basis.to_native() as usize == i);
-            let modal = root
-                .clips
-                .iter()
-                .any(|c| matches!(&c.positions, ArchivedPositionEncoding::Modal(m) if m.basis.to_native() as usize == i));
+            let modal = root.clips.iter().any(
+                |c| matches!(&c.positions, ArchivedPositionEncoding::Modal(m) if m.basis.to_native() as usize == i),
+            );
             match layout.resident_at.get_mut(i) {
                 Some(at) if table || modal => {
                     *at = layout.resident;
@@ -714,7 +713,15 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
             let (slot, page) = scratch.slot_and_page(source, vertex_count)?;
             let flat = &mut out.as_flattened_mut()[..vertex_count * 3];
             let parents = &pack.vertex_parents;
-            blend_predictive::<ACCUMULATE>((bulk, parents), clip_index, &m.mean, (0, 0, 0.0), weight, (slot, page), flat)?;
+            blend_predictive::<ACCUMULATE>(
+                (bulk, parents),
+                clip_index,
+                &m.mean,
+                (0, 0, 0.0),
+                weight,
+                (slot, page),
+                flat,
+            )?;
             let Some((basis, first)) = block_weights(whole, Block::Clip(clip_index)) else {
                 return Err(SampleError::NoSuchClip { clip: clip_index });
             };

@@ -173,8 +173,8 @@ fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
 /// Vertices of the demo-like seed pack (the performer meshes cleanly from about 2000).
 pub const SEED_VERTICES: usize = 2000;
 
-/// Seed packs, built in-process once per process: the coded and skinned fixtures
-/// (`formats/tests/data/coded.pack`, `skinned.pack`), a small walking tube (48 vertices: a locomotion space,
+/// Seed packs, built in-process once per process: the coded, skinned and modal fixtures
+/// (`formats/tests/data/coded.pack`, `skinned.pack`, `modal.pack`), a small walking tube (48 vertices: a locomotion space,
 /// transitions and bridges) on the u16 grid and coded, and the demo-like performer
 /// ([`SEED_VERTICES`], coded; the last seed).
 pub fn seed_packs() -> &'static [Vec<u8>] {
@@ -238,6 +238,11 @@ pub fn seed_packs() -> &'static [Vec<u8>] {
         seeds.push(
             std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("../formats/tests/data/skinned.pack"))
                 .expect("formats/tests/data/skinned.pack"),
+        );
+        // Format 11's modal clips: the reference reader's modal fixture (a swaying strip).
+        seeds.push(
+            std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("../formats/tests/data/modal.pack"))
+                .expect("formats/tests/data/modal.pack"),
         );
         // The large demo-like seed stays last (fuzz_packs picks it one case in ten).
         seeds.push(encode(

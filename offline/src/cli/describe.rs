@@ -281,9 +281,11 @@ impl PackDescription {
                     predictive_bytes(&s.points),
                 ),
                 // The mean and the weights; the clip's modes are under displacement_modes.
-                ArchivedPositionEncoding::Modal(m) => {
-                    ("modal", None, predictive_bytes(&m.mean) + m.weights.words() as usize * 2)
-                }
+                ArchivedPositionEncoding::Modal(m) => (
+                    "modal",
+                    None,
+                    predictive_bytes(&m.mean) + m.weights.words() as usize * 2,
+                ),
             };
             let root = if clip.has_root_motion() {
                 clip.frame_count() * 16

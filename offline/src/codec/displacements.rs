@@ -130,7 +130,11 @@ pub fn quantize_blocks(blocks: &[RawBlock], n3: usize) -> Result<QuantizedBlocks
 
 /// [`quantize_blocks`] with at most `max_rank` modes: `None` when more would be needed to keep
 /// every row within its tolerance (checked before the grids are searched, the costly part).
-pub fn quantize_blocks_up_to(blocks: &[RawBlock], n3: usize, max_rank: Option<usize>) -> Result<Option<QuantizedBlocks>> {
+pub fn quantize_blocks_up_to(
+    blocks: &[RawBlock],
+    n3: usize,
+    max_rank: Option<usize>,
+) -> Result<Option<QuantizedBlocks>> {
     let rows: Vec<(&[f32], f64)> = blocks
         .iter()
         .flat_map(|b| b.rows.iter().map(move |r| (r.as_slice(), b.tolerance as f64)))

@@ -9,7 +9,7 @@
 //! Error bound: the rows are each frame less the *decoded* mean, so the mean's grid error is
 //! absorbed by the modes and the only error is the basis's (measured on every frame).
 
-use super::displacements::{quantize_blocks_up_to, RawBlock, QuantizedBlocks, TABLE_TRUNCATION_SHARE};
+use super::displacements::{quantize_blocks_up_to, QuantizedBlocks, RawBlock, TABLE_TRUNCATION_SHARE};
 use super::Grid;
 use crate::character::Sequence;
 use crate::error::Result;
@@ -183,7 +183,9 @@ mod tests {
         let rest = c.sequences[0].frames[0].clone();
         let mut state = 0x9e37_79b9_7f4a_7c15u64;
         let mut next = move || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((state >> 40) as f32 / (1u64 << 24) as f32) - 0.5
         };
         let shapes: Vec<Vec<[f32; 3]>> = (0..3)
@@ -248,7 +250,8 @@ mod tests {
             clip.decode_frame(f, &mut scratch.get(), &mut out).unwrap();
             clip.decode_frame(f + 1, &mut scratch.get(), &mut next).unwrap();
             let mut between = vec![[0.0f32; 3]; n];
-            clip.sample_frames((f, f + 1, 0.3), &mut scratch.get(), &mut between).unwrap();
+            clip.sample_frames((f, f + 1, 0.3), &mut scratch.get(), &mut between)
+                .unwrap();
             for v in 0..n {
                 let want: [f32; 3] = core::array::from_fn(|a| 0.7 * out[v][a] + 0.3 * next[v][a]);
                 assert!(distance(between[v], want) <= 1e-5, "frame {f} vertex {v}");

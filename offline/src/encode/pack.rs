@@ -252,7 +252,9 @@ pub fn encode_pack_contents(
     let mut clip_list = clips.clips;
     for (i, modal) in &clips.modal {
         if vertex_parents.len() != n {
-            return Err(Error::inconsistent("internal error: modal clips without vertex parents"));
+            return Err(Error::inconsistent(
+                "internal error: modal clips without vertex parents",
+            ));
         }
         let (positions, basis) = modal.finish(bases.len() as u32, &vertex_parents);
         clip_list[*i].positions = positions;

@@ -155,8 +155,8 @@ fn verify_accepts_a_sound_pack_and_rejects_corrupt_ones_in_one_line() {
         cases.push((flipped, "checksum mismatch"));
     }
     let mut version = bytes.clone();
-    version[8] = 11;
-    cases.push((version, "unsupported version 11"));
+    version[8] = 12;
+    cases.push((version, "unsupported version 12"));
     for (content, reason) in cases {
         std::fs::write(&bad, &content).unwrap();
         let o = surfpack(&["verify", bad.to_str().unwrap()]);

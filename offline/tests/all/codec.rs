@@ -9,7 +9,8 @@ use surfpack_offline::fixtures::limb::{limb_character, LimbSpec};
 use surfpack_runtime::{ClipPlayer, Pack, Scratch, ScratchBuffer};
 
 /// The flexing limb with a teleport in the middle of its clip (large residuals: the escape
-/// symbols and their extra bits).
+/// symbols and their extra bits), and a jitter of about 20 times the tolerance so it is not of
+/// low rank (a smooth flex would be stored modal, `codec::modal`).
 fn limb() -> Character {
     let mut c = limb_character(&LimbSpec::with_vertex_count(600, 70));
     let frames = &mut c.sequences[0].frames;
@@ -18,7 +19,25 @@ fn limb() -> Character {
             p[0] += 3.0;
         }
     }
+    for (f, frame) in frames.iter_mut().enumerate() {
+        for (v, p) in frame.iter_mut().enumerate() {
+            p[1] += 5e-3 * jitter(f, v);
+        }
+    }
     c
+}
+
+/// A deterministic value in `[-0.5, 0.5)` per frame and vertex (formats/tests/layout.rs has the
+/// same): noise, so a clip is of full rank.
+fn jitter(f: usize, v: usize) -> f32 {
+    // lowbias32 (a multiply alone would give a sawtooth of a linear phase: of low rank).
+    let mut x = (f * 4096 + v) as u32;
+    x ^= x >> 16;
+    x = x.wrapping_mul(0x7feb_352d);
+    x ^= x >> 15;
+    x = x.wrapping_mul(0x846c_a68b);
+    x ^= x >> 16;
+    (x >> 8) as f32 / 16_777_216.0 - 0.5
 }
 
 fn distance(a: [f32; 3], b: [f32; 3]) -> f32 {
@@ -198,7 +217,8 @@ fn a_corrupt_stream_decodes_to_something_without_panicking() {
 /// from docs/FORMAT.md alone): 40 vertices, 40 frames (two key frames), vertex 2 jumping far
 /// at frame 3 (escape symbols). `layout.rs` has the same formula.
 /// A strip of 40 vertices whose numbers jump 7 places along it (vertex `v` sits at place
-/// `7 v mod 40`), so the vertex before is a poor predictor and the clip uses vertex parents.
+/// `7 v mod 40`), so the vertex before is a poor predictor and the clip uses vertex parents; a
+/// bump travels along it (a clip of high rank: a smooth one would be stored modal).
 fn fixture_character() -> Character {
     let place = |v: u32| (7 * v) % 40;
     let vertex_at = |u: u32| (23 * u) % 40; // 7 * 23 = 1 (mod 40)
@@ -208,7 +228,11 @@ fn fixture_character() -> Character {
                 .map(|v| {
                     let (f, u) = (f as f32, place(v) as f32);
                     let jump = if f == 3.0 && u == 2.0 { 40.0 } else { 0.0 };
-                    [u + 0.1 * f, (u * 0.7 + f * 0.3).sin() + jump, 0.05 * f * u]
+                    [
+                        u + 0.1 * f,
+                        (u * 0.7 + f * 0.3).sin() + jump + 2.0 * (-(u - f).powi(2) / 4.0).exp(),
+                        0.05 * f * u,
+                    ]
                 })
                 .collect()
         })
@@ -339,6 +363,68 @@ fn the_skinned_reference_fixture_is_what_the_encoder_writes() {
         PositionEncoding::Skinned(_)
     ));
     same_as_fixture(&bytes, "skinned.pack");
+}
+
+/// The modal fixture's source (formats/tests/layout.rs has the same formula and decodes
+/// tests/data/modal.pack, written from it at tolerance 1e-3): a strip of 40 vertices whose
+/// frames are the mean plus two shapes, `y` swelling with `sin` and `z` tilting with `cos` of
+/// time: rank 2 about the mean, as a morph-target source is.
+fn modal_fixture_position(f: usize, v: usize) -> [f32; 3] {
+    let (t, u) = (f as f32 * 0.2, v as f32);
+    [u, (0.3 * u).sin() * (1.0 + 0.5 * t.sin()), 0.1 * u * (2.0 * t).cos()]
+}
+
+#[test]
+fn the_modal_reference_fixture_is_what_the_encoder_writes() {
+    let n = 40;
+    let character = Character {
+        skinning: None,
+        name: "modal".into(),
+        vertex_count: n,
+        triangles: (0..n as u32 - 2)
+            .map(|i| {
+                if i % 2 == 0 {
+                    [i, i + 1, i + 2]
+                } else {
+                    [i, i + 2, i + 1]
+                }
+            })
+            .collect(),
+        render: None,
+        sequences: vec![surfpack_offline::Sequence {
+            joints: None,
+            name: "sway".into(),
+            fps: 30.0,
+            looping: true,
+            frames: (0..30)
+                .map(|f| (0..n).map(|v| modal_fixture_position(f, v)).collect())
+                .collect(),
+            root_motion: None,
+        }],
+    };
+    let tolerance = 1e-3;
+    let (bytes, _) = encode_character_with(&character, tolerance).unwrap();
+    let PositionEncoding::Modal(m) = &contents(&bytes).clips[0].positions else {
+        panic!("not modal");
+    };
+    assert_eq!(contents(&bytes).displacements[m.basis as usize].rank, 2);
+    // The runtime plays every frame within the tolerance.
+    let aligned = aligned_copy(&bytes);
+    let pack = Pack::from_bytes(&aligned).unwrap();
+    let bound = tolerance * codec::bounds(&character).1;
+    let mut scratch = ScratchBuffer::for_pack(&pack);
+    let mut out = vec![[0.0f32; 3]; n];
+    for (f, frame) in character.sequences[0].frames.iter().enumerate() {
+        pack.clip(0)
+            .unwrap()
+            .decode_frame(f, &mut scratch.get(), &mut out)
+            .unwrap();
+        for (v, (got, want)) in out.iter().zip(frame).enumerate() {
+            let d = (0..3).map(|a| (got[a] - want[a]).powi(2)).sum::<f32>().sqrt();
+            assert!(d <= bound, "frame {f} vertex {v}: {d:e} over {bound:e}");
+        }
+    }
+    same_as_fixture(&bytes, "modal.pack");
 }
 
 /// `bytes` are `formats/tests/data/<name>` (written there with `SURFPACK_WRITE_FIXTURES=1`).

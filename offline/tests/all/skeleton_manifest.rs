@@ -352,6 +352,7 @@ fn a_skinning_alone_clip_is_stored_as_the_rigs_joints() {
             surfpack_formats::ArchivedPositionEncoding::Skinned(_) => "skinned",
             surfpack_formats::ArchivedPositionEncoding::Predictive(_) => "predictive",
             surfpack_formats::ArchivedPositionEncoding::QuantizedU16(_) => "u16",
+            surfpack_formats::ArchivedPositionEncoding::Modal(_) => "modal",
         })
         .collect();
     assert_eq!(
