@@ -672,7 +672,8 @@ fn a_modal_clip_needs_its_basis_and_sane_bounds() {
             _ => panic!("modal.pack's clip is modal"),
         }
     }
-    let cases: Vec<(fn(&mut PackContents), &str)> = vec![
+    type Damage = fn(&mut PackContents);
+    let cases: [(Damage, &str); 7] = [
         (
             |p| modal(p).basis = 5,
             "a table, bridge or modal clip refers to basis 5, the pack has 1",

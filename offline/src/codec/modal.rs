@@ -91,7 +91,7 @@ impl ModalClip {
             return Ok(None);
         };
         let max_error = blocks.max_errors()[0];
-        if !(max_error <= tolerance) {
+        if max_error.is_nan() || max_error > tolerance {
             return Ok(None);
         }
         let mut bounds = [[f32::INFINITY; 3], [f32::NEG_INFINITY; 3]];
