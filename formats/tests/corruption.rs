@@ -426,7 +426,7 @@ fn sections_are_checked_against_the_pack() {
     let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
     assert_eq!(
         err.to_string(),
-        "inconsistent displacement modes: a table or bridge refers to basis 0, the pack has 0"
+        "inconsistent displacement modes: a table, bridge or modal clip refers to basis 0, the pack has 0"
     );
     pack.displacements.push(basis);
     // Its modes need a parent per vertex, each an earlier vertex (format 8).

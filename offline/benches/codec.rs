@@ -6,6 +6,9 @@
 //! the bytes of both packs, and the same frames read from storage through a page
 //! (`Pack::from_storage`).
 //!
+//! And a morph-target clip (the rest pose plus twelve smooth shapes mixed per frame, as a glTF
+//! morph source is) stored modal (format 11), against that clip on the u16 grid.
+//!
 //! `cargo bench -p surfpack-offline --bench codec`
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
@@ -107,6 +110,29 @@ fn clip_frame(c: &mut Criterion) {
             });
         }
     }
+    // A morph-target clip, stored modal.
+    let morph = morph_character(&character, 12);
+    let modal_bytes = aligned_copy(
+        &encode_character_with(&morph, surfpack_offline::codec::DEFAULT_TOLERANCE)
+            .unwrap()
+            .0,
+    );
+    let morph_raw_bytes = aligned_copy(&encode_character_with(&morph, 0.0).unwrap().0);
+    let modal = Pack::from_bytes(&modal_bytes).unwrap();
+    let morph_raw = Pack::from_bytes(&morph_raw_bytes).unwrap();
+    let surfpack_runtime::formats::ArchivedPositionEncoding::Modal(m) = modal.clip(0).unwrap().encoding() else {
+        panic!("the morph clip is not modal");
+    };
+    let modes = modal.archive().displacements[m.basis.to_native() as usize]
+        .rank
+        .to_native();
+    println!(
+        "morph targets: modal pack {} bytes ({modes} modes), u16 grid pack {} bytes",
+        modal_bytes.len(),
+        morph_raw_bytes.len()
+    );
+    let mut modal_scratch = ScratchBuffer::for_pack(&modal);
+    let mut morph_none = ScratchBuffer::for_pack(&morph_raw);
     group.bench_function("plain copy of the output bytes", |b| {
         b.iter(|| black_box(&mut out).copy_from_slice(black_box(&source)))
     });
@@ -132,6 +158,11 @@ fn clip_frame(c: &mut Criterion) {
         let coded_streamed = Pack::from_storage(&coded_store, &mut ci, &mut page, Checksum::Verify).unwrap();
         let grid_streamed = time(&raw_streamed, &mut ScratchBuffer::for_pack(&raw_streamed));
         let code_streamed = time(&coded_streamed, &mut ScratchBuffer::for_pack(&coded_streamed));
+        let (morph_grid, morph_modal) = (time(&morph_raw, &mut morph_none), time(&modal, &mut modal_scratch));
+        println!(
+            "{label}: morph targets: u16 grid {morph_grid:?}, modal {morph_modal:?} per frame ({:.2}x the grid)",
+            morph_modal.as_secs_f64() / morph_grid.as_secs_f64()
+        );
         let lbs_grid = time(&lbs_raw, &mut lbs_none);
         let lbs_skinned = time(&skinned, &mut skinned_scratch);
         println!(
@@ -145,6 +176,40 @@ fn clip_frame(c: &mut Criterion) {
             code.as_secs_f64() / copy.as_secs_f64()
         );
     }
+}
+
+/// `character`'s first frame plus `shapes` smooth displacements of about 2% of its size, mixed
+/// by per-frame weights: a clip of rank `shapes` about its mean.
+fn morph_character(
+    character: &surfpack_offline::character::Character,
+    shapes: usize,
+) -> surfpack_offline::character::Character {
+    let rest = character.sequences[0].frames[0].clone();
+    let frames = character.sequences[0].frames.len();
+    let size = surfpack_offline::codec::bounds(character).1;
+    let mut morph = character.clone();
+    morph.skinning = None;
+    let seq = &mut morph.sequences[0];
+    seq.joints = None;
+    seq.root_motion = None;
+    seq.frames = (0..frames)
+        .map(|f| {
+            let weights: Vec<f32> = (0..shapes)
+                .map(|k| (std::f32::consts::TAU * f as f32 * (k + 1) as f32 / frames as f32 + k as f32).sin())
+                .collect();
+            rest.iter()
+                .map(|p| {
+                    let mut q = *p;
+                    for (k, w) in weights.iter().enumerate() {
+                        let s = 0.02 * size / shapes as f32 * (p[(k + 1) % 3] * (k + 2) as f32 * 3.0 / size).sin();
+                        q[k % 3] += w * s;
+                    }
+                    q
+                })
+                .collect()
+        })
+        .collect();
+    morph
 }
 
 criterion_group!(benches, clip_frame);

@@ -117,11 +117,15 @@ fn displacement_steps_and_limits_that_reach_1e30_are_refused() {
     assert_refused(
         &pack,
         "basis index",
-        "a table or bridge refers to basis 7, the pack has 2",
+        "a table, bridge or modal clip refers to basis 7, the pack has 2",
     );
     let mut pack = ok.clone();
     pack.displacements.push(pack.displacements[1].clone());
-    assert_refused(&pack, "unused basis", "basis 2: no correction table or bridge uses it");
+    assert_refused(
+        &pack,
+        "unused basis",
+        "basis 2: no correction table, bridge or modal clip uses it",
+    );
     let mut pack = ok;
     pack.transitions[2].bridge.as_mut().unwrap().fps = 1e30;
     assert_refused(

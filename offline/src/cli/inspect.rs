@@ -89,7 +89,7 @@ fn print_text(d: &PackDescription) {
         let from = if c.vertex_parents { " from vertex parents" } else { "" };
         let encoding = match c.key_interval {
             Some(k) => format!("{}{from}, key every {k}", c.encoding),
-            None => c.encoding.clone(),
+            None => format!("{}{from}", c.encoding),
         };
         println!(
             "    {:<20} {:>5} frames  {:>6.2} fps  {:>6.3} s  loop {:<5}  bounds {} .. {}  {encoding}",

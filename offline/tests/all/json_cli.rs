@@ -107,6 +107,12 @@ fn inspect_json_names_spaces_parameters_and_the_transition_graph() {
         .filter(|c| c["vertex_parents"] == true)
         .count();
     assert!(parented > 0, "{}", doc["clips"]);
+    // Format 11: the tube's clips are smooth (of low rank): stored modal.
+    assert!(
+        doc["clips"].as_array().unwrap().iter().all(|c| c["encoding"] == "modal"),
+        "{}",
+        doc["clips"]
+    );
     // The text form shows the same space and graph.
     let text = String::from_utf8_lossy(&surfpack(&["inspect", pack.to_str().unwrap()]).stdout).into_owned();
     assert!(
@@ -114,7 +120,7 @@ fn inspect_json_names_spaces_parameters_and_the_transition_graph() {
         "{text}"
     );
     assert!(text.contains("best similarity"), "{text}");
-    assert!(text.contains("predictive from vertex parents"), "{text}");
+    assert!(text.contains(" from vertex parents"), "{text}");
 }
 
 #[test]
