@@ -109,7 +109,11 @@ fn inspect_json_names_spaces_parameters_and_the_transition_graph() {
     assert!(parented > 0, "{}", doc["clips"]);
     // Format 11: the tube's clips are smooth (of low rank): stored modal.
     assert!(
-        doc["clips"].as_array().unwrap().iter().all(|c| c["encoding"] == "modal"),
+        doc["clips"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|c| c["encoding"] == "modal"),
         "{}",
         doc["clips"]
     );
