@@ -114,8 +114,16 @@ fn frame(c: &mut Criterion) {
     let grid = Pack::from_bytes(&grid).unwrap();
     let (grid_controller, _) = mid_transition(&grid);
     let mut grid_decode = surfpack_runtime::ScratchBuffer::for_pack(&grid);
+    let encodings: Vec<&str> = (0..pack.clip_count())
+        .map(|c| match pack.clip(c).unwrap().encoding() {
+            surfpack_runtime::formats::ArchivedPositionEncoding::QuantizedU16(_) => "u16",
+            surfpack_runtime::formats::ArchivedPositionEncoding::Predictive(_) => "predictive",
+            surfpack_runtime::formats::ArchivedPositionEncoding::Skinned(_) => "skinned",
+            surfpack_runtime::formats::ArchivedPositionEncoding::Modal(_) => "modal",
+        })
+        .collect();
     println!(
-        "tube10k: pack {} bytes with coded clips, {} with u16 clips",
+        "tube10k: pack {} bytes with coded clips ({encodings:?}), {} with u16 clips",
         bytes.len(),
         grid.byte_len()
     );
