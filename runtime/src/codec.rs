@@ -204,6 +204,17 @@ impl<'s> Scratch<'s> {
         pack: &crate::Pack<'p>,
         basis: usize,
     ) -> Result<Displacements<'_, 'p>, SampleError> {
+        Ok(self.split_displacements(pack, basis)?.2)
+    }
+
+    /// [`Scratch::displacements`], with the words before the reserved ones (the identity and the
+    /// slots) and the page buffer, for a source that decodes into its slot with the modes.
+    #[allow(clippy::type_complexity)]
+    fn split_displacements<'p>(
+        &mut self,
+        pack: &crate::Pack<'p>,
+        basis: usize,
+    ) -> Result<(&mut [u32], &mut [u16], Displacements<'_, 'p>), SampleError> {
         let needed = pack.displacement_words();
         self.bind(pack.identity(), needed);
         let bases = &pack.archive().displacements;
@@ -216,7 +227,7 @@ impl<'s> Scratch<'s> {
         let n3 = pack.vertex_count() * 3;
         let layout = pack.displacements();
         let at = self.words.len() - needed;
-        let region = &mut self.words[at..];
+        let (front, region) = self.words.split_at_mut(at);
         let (state, rest) = region.split_at_mut(1);
         let (table, rest) = rest.split_at_mut(TABLE_WORDS);
         let (tags, rest) = rest.split_at_mut(2 * BRIDGE_SLOTS);
@@ -279,19 +290,19 @@ impl<'s> Scratch<'s> {
         // SAFETY: u32 words viewed as twice as many i16 (alignment 4 >= 2, every bit pattern
         // valid), shared.
         let modes: &[i16] = unsafe { core::slice::from_raw_parts(words.as_ptr().cast(), rank * n3) };
-        Ok(Displacements {
+        let displacements = Displacements {
             modes,
             weights,
             rank,
             n3,
             mode_steps: d.mode_steps.as_slice(),
             weight_step: d.weight_step.to_native(),
-        })
+        };
+        Ok((front, page, displacements))
     }
 
-    /// The cache of source `source` (sources beyond [`Scratch::slots`] share slots), and the
-    /// page buffer.
-    fn slot_and_page(&mut self, source: usize, vertex_count: usize) -> Result<(&mut [u32], &mut [u16]), SampleError> {
+    /// Where source `source`'s slot lies in the words.
+    fn slot_range(&self, source: usize, vertex_count: usize) -> Result<core::ops::Range<usize>, SampleError> {
         let slots = self.slots();
         if slots == 0 || self.slot_words != slot_words(vertex_count) {
             return Err(SampleError::ScratchTooSmall {
@@ -300,7 +311,14 @@ impl<'s> Scratch<'s> {
             });
         }
         let at = IDENTITY_WORDS + ((self.first_slot + source) % slots) * self.slot_words;
-        Ok((&mut self.words[at..at + self.slot_words], &mut *self.page))
+        Ok(at..at + self.slot_words)
+    }
+
+    /// The cache of source `source` (sources beyond [`Scratch::slots`] share slots), and the
+    /// page buffer.
+    fn slot_and_page(&mut self, source: usize, vertex_count: usize) -> Result<(&mut [u32], &mut [u16]), SampleError> {
+        let range = self.slot_range(source, vertex_count)?;
+        Ok((&mut self.words[range], &mut *self.page))
     }
 }
 
@@ -707,36 +725,107 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
             crate::skin::skin_vertices::<ACCUMULATE>(skin, s, weight, maps, out);
         }
         ArchivedPositionEncoding::Modal(m) => {
-            // The mean is a one-frame predictive clip (decoded once into the source's slot),
-            // then the two frames' weights blend before the modes apply once:
-            // `weight * (mean + sum_j ((1 - t) w_aj + t w_bj) mode_j)`.
-            let (slot, page) = scratch.slot_and_page(source, vertex_count)?;
-            let flat = &mut out.as_flattened_mut()[..vertex_count * 3];
-            let parents = &pack.vertex_parents;
-            blend_predictive::<ACCUMULATE>(
-                (bulk, parents),
-                clip_index,
-                &m.mean,
-                (0, 0, 0.0),
-                weight,
-                (slot, page),
-                flat,
-            )?;
             let Some((basis, first)) = block_weights(whole, Block::Clip(clip_index)) else {
                 return Err(SampleError::NoSuchClip { clip: clip_index });
             };
-            let d = scratch.displacements(whole, basis)?;
-            let mut coefficients = [0.0f32; coding::MAX_MODES as usize];
-            let coefficients = &mut coefficients[..d.rank()];
-            for (row, w) in [(a, weight * (1.0 - t)), (b, weight * t)] {
-                if w != 0.0 {
-                    d.accumulate(first, row, w, coefficients);
-                }
-            }
-            d.add(coefficients, out);
+            let range = scratch.slot_range(source, vertex_count)?;
+            let (front, page, d) = scratch.split_displacements(whole, basis)?;
+            let slot = &mut front[range];
+            let flat = &mut out.as_flattened_mut()[..vertex_count * 3];
+            let stream = (bulk, &pack.vertex_parents, clip_index);
+            blend_modal::<ACCUMULATE>(stream, m, (&d, first), (a, b, t), weight, (slot, page), flat)?;
         }
     }
     Ok(())
+}
+
+/// `out (+)= weight * ((1 - t) * frame a + t * frame b)` of modal positions `m` (weights from
+/// row `first` of `d`), through `slot`: the mean decodes as a one-frame predictive clip into
+/// its first buffer (once), a frame is the mean plus its weights times the modes in one of the
+/// other two buffers (`f32`, tagged `frame + 1` in the header's last two words), so sampling
+/// the same pair again, or the next pair at a higher output rate, decodes nothing.
+fn blend_modal<const ACCUMULATE: bool>(
+    (bulk, parents, clip_index): (Bulk<'_>, &ArchivedIndexList, usize),
+    m: &surfpack_formats::ArchivedModalPositions,
+    (d, first): (&Displacements<'_, '_>, usize),
+    (a, b, t): (usize, usize, f32),
+    weight: f32,
+    (slot, page): (&mut [u32], &mut [u16]),
+    out: &mut [f32],
+) -> Result<(), SampleError> {
+    let n3 = out.len();
+    let p = &m.mean;
+    let (header, rest) = slot.split_at_mut(HEADER_WORDS);
+    let (tables, frames) = rest.split_at_mut(2 * TABLE_WORDS);
+    if header[0] != clip_index as u32 + 1 {
+        build_table(p.key_frequencies.as_slice(), &mut tables[..TABLE_WORDS]);
+        build_table(p.inter_frequencies.as_slice(), &mut tables[TABLE_WORDS..]);
+        header[0] = clip_index as u32 + 1;
+        header[1..].fill(NO_FRAME);
+    }
+    // A decoded frame's tag: never 0, the mean's (frame 0 of its predictive clip).
+    let tag = |f: usize| f as u32 + 1;
+    let mut buffer_of = [0usize; 2];
+    for (k, f) in [a, b].into_iter().enumerate() {
+        if let Some(i) = (0..BUFFERS).find(|&i| header[1 + i] == tag(f)) {
+            buffer_of[k] = i;
+            continue;
+        }
+        // The mean's grid integers (decoded once), then the frame into a buffer that holds
+        // neither them nor frame `a`.
+        let mut cache = Cache {
+            header: &mut *header,
+            tables: &mut *tables,
+            frames: &mut *frames,
+            len: n3,
+            bulk,
+            parents,
+            page: &mut *page,
+        };
+        let mean = cache.ensure(p, 0, None)?;
+        let Some(i) = (0..BUFFERS).find(|&i| i != mean && (k == 0 || i != buffer_of[0])) else {
+            return Err(SampleError::NoSuchClip { clip: clip_index });
+        };
+        header[1 + i] = NO_FRAME;
+        let (mean, into) = read_and_write(frames, n3, mean, i);
+        let into = as_f32_mut(into);
+        let range = GridRange {
+            lo: core::array::from_fn(|a| {
+                libm::floorf((p.min[a].to_native() - p.origin[a].to_native()) / p.step.to_native()) - 1.0
+            }),
+            hi: core::array::from_fn(|a| {
+                libm::ceilf((p.max[a].to_native() - p.origin[a].to_native()) / p.step.to_native()) + 1.0
+            }),
+        };
+        let grid = GridWeights::new(p.origin.map(|o| o.to_native()), p.step.to_native(), range, 0.0, 1.0);
+        let mean = as_i32(mean);
+        crate::decode::blend_grid::<false>(mean, mean, &grid, into);
+        let mut coefficients = [0.0f32; coding::MAX_MODES as usize];
+        let coefficients = &mut coefficients[..d.rank()];
+        d.accumulate(first, f, 1.0, coefficients);
+        d.add(coefficients, into.as_chunks_mut::<3>().0);
+        header[1 + i] = tag(f);
+        buffer_of[k] = i;
+    }
+    let fa = as_f32(&frames[buffer_of[0] * n3..(buffer_of[0] + 1) * n3]);
+    let fb = as_f32(&frames[buffer_of[1] * n3..(buffer_of[1] + 1) * n3]);
+    let (wa, wb) = (weight * (1.0 - t), weight * t);
+    for ((o, &x), &y) in out.iter_mut().zip(fa).zip(fb) {
+        let v = wa * x + wb * y;
+        *o = if ACCUMULATE { *o + v } else { v };
+    }
+    Ok(())
+}
+
+/// Buffer `r` (to read) and buffer `w` (to write, `w != r`) of `len` words each in `frames`.
+fn read_and_write(frames: &mut [u32], len: usize, r: usize, w: usize) -> (&[u32], &mut [u32]) {
+    if r < w {
+        let (lo, hi) = frames.split_at_mut(w * len);
+        (&lo[r * len..(r + 1) * len], &mut hi[..len])
+    } else {
+        let (lo, hi) = frames.split_at_mut(r * len);
+        (&hi[..len], &mut lo[w * len..(w + 1) * len])
+    }
 }
 
 /// `out (+)= weight * ((1 - t) * frame a + t * frame b)` of predictive positions `p`
@@ -1521,6 +1610,11 @@ fn decode_inter_parented<W: Words, P: Parents, const ORDER2: bool>(
 
 fn as_i32(words: &[u32]) -> &[i32] {
     // SAFETY: i32 and u32 have the same size and alignment and every bit pattern is valid.
+    unsafe { core::slice::from_raw_parts(words.as_ptr().cast(), words.len()) }
+}
+
+fn as_f32(words: &[u32]) -> &[f32] {
+    // SAFETY: f32 and u32 have the same size and alignment and every bit pattern is valid.
     unsafe { core::slice::from_raw_parts(words.as_ptr().cast(), words.len()) }
 }
 

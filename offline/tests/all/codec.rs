@@ -92,11 +92,23 @@ fn every_frame_decodes_within_the_tolerance_and_smaller_than_the_u16_grid() {
 
 #[test]
 fn any_order_of_access_gives_the_same_bits_as_playing_forwards() {
-    let character = limb();
-    let (bytes, _) = encode_character_with(&character, 2e-4).unwrap();
+    any_order_of_access_gives_the_same_bits(&limb(), "predictive");
+    // The flex without its jitter is smooth: stored modal (its frames cached in the slot).
+    let smooth = limb_character(&LimbSpec::with_vertex_count(600, 70));
+    any_order_of_access_gives_the_same_bits(&smooth, "modal");
+}
+
+fn any_order_of_access_gives_the_same_bits(character: &Character, encoding: &str) {
+    let (bytes, _) = encode_character_with(character, 2e-4).unwrap();
     let aligned = aligned_copy(&bytes);
     let pack = Pack::from_bytes(&aligned).unwrap();
     let clip = pack.clip(0).unwrap();
+    let stored = match clip.encoding() {
+        surfpack_formats::ArchivedPositionEncoding::Predictive(_) => "predictive",
+        surfpack_formats::ArchivedPositionEncoding::Modal(_) => "modal",
+        _ => "other",
+    };
+    assert_eq!(stored, encoding);
     let frames = clip.frame_count();
     let n = pack.vertex_count();
     let mut forwards = Vec::new();
