@@ -740,10 +740,10 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
 }
 
 /// `out (+)= weight * ((1 - t) * frame a + t * frame b)` of modal positions `m` (weights from
-/// row `first` of `d`), through `slot`: the mean decodes as a one-frame predictive clip into
-/// its first buffer (once), a frame is the mean plus its weights times the modes in one of the
-/// other two buffers (`f32`, tagged `frame + 1` in the header's last two words), so sampling
-/// the same pair again, or the next pair at a higher output rate, decodes nothing.
+/// row `first` of `d`), through `slot`: the mean decodes as a one-frame predictive clip into a
+/// buffer (once, as grid integers), a frame is the mean plus its weights times the modes in one
+/// of the other two buffers (`f32`, its header word holding `frame + 1`), so sampling the same
+/// pair again, or the next pair at a higher output rate than the clip's, applies no modes.
 fn blend_modal<const ACCUMULATE: bool>(
     (bulk, parents, clip_index): (Bulk<'_>, &ArchivedIndexList, usize),
     m: &surfpack_formats::ArchivedModalPositions,
