@@ -744,7 +744,6 @@ fn a_reader_following_the_spec_decodes_displacements() {
         ..Default::default()
     });
     let p = &bytes[HEADER_LEN..];
-    let u16_at = |o: usize| u16::from_le_bytes(p[o..o + 2].try_into().unwrap());
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
     let i32_at = |o: usize| i32::from_le_bytes(p[o..o + 4].try_into().unwrap());
     let f32_at = |o: usize| f32::from_le_bytes(p[o..o + 4].try_into().unwrap());
@@ -755,8 +754,6 @@ fn a_reader_following_the_spec_decodes_displacements() {
     let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
     let root = archive_len - 280;
     let bulk = archive_len.div_ceil(16) * 16;
-    // A span at `o` of the bulk section: (first byte in the payload, words).
-    let span_at = |o: usize| (bulk + 2 * u32_at(o) as usize, u32_at(o + 4) as usize);
     let (bases, count) = vec_at(root + 188);
     assert_eq!(count, 2);
     // vertex_parents: an index list at 196, one byte per vertex here.
@@ -764,50 +761,13 @@ fn a_reader_following_the_spec_decodes_displacements() {
     let (parent_bytes, _) = vec_at(root + 196 + 8);
     let parent = |v: usize| p[parent_bytes + v] as usize;
     assert_eq!((0..n).map(|v| parent(v) as u32).collect::<Vec<_>>(), parents);
-    // Decodes basis `b`: (rank, mode steps, mode integers, weight step, weight limit, weight table).
-    let basis = |b: usize| {
-        let d = bases + 52 * b;
-        let rank = u32_at(d) as usize;
-        let (steps, len) = vec_at(d + 4);
-        assert_eq!(len, rank);
-        let steps: Vec<f32> = (0..rank).map(|j| f32_at(steps + 4 * j)).collect();
-        let (limits, _) = vec_at(d + 12);
-        let limits: Vec<i32> = (0..rank).map(|j| u16_at(limits + 2 * j) as i32).collect();
-        let table = |o: usize| {
-            let (at, len) = vec_at(o);
-            assert_eq!(len, 44);
-            (0..len).map(|s| u16_at(at + 2 * s) as u32).collect::<Vec<u32>>()
-        };
-        let (mode_table, weight_table) = (table(d + 28), table(d + 36));
-        let (words, len) = span_at(d + 44);
-        let word = |i: usize| if i < len { u16_at(words + 2 * i) as u32 } else { 0 };
-        let r = spec_residuals(word, &mode_table, rank * n3);
-        let mut q = vec![0i32; rank * n3];
-        for i in 0..rank * n3 {
-            let (j, v, a) = (i / n3, i % n3 / 3, i % 3);
-            let predicted = if v == 0 { 0 } else { q[j * n3 + 3 * parent(v) + a] };
-            let l = limits[j];
-            q[i] = predicted.wrapping_add(r[i]).clamp(-l, l);
-        }
-        (rank, steps, q, f32_at(d + 20), u32_at(d + 24) as i32, weight_table)
-    };
-    let weights =
-        |o: usize, rows: usize, (rank, _, _, _, limit, table): &(usize, Vec<f32>, Vec<i32>, f32, i32, Vec<u32>)| {
-            let (words, len) = span_at(o);
-            let word = |i: usize| if i < len { u16_at(words + 2 * i) as u32 } else { 0 };
-            let r = spec_residuals(word, table, rows * rank);
-            let mut w = vec![0i32; rows * rank];
-            for i in 0..rows * rank {
-                let predicted = if i >= *rank { w[i - rank] } else { 0 };
-                w[i] = predicted.wrapping_add(r[i]).clamp(-limit, *limit);
-            }
-            w
-        };
+    let basis = |b: usize| spec_basis(p, bulk, bases + 52 * b, n3, parent);
+    let weights = |o: usize, rows: usize, b: &SpecBasis| spec_weights(p, bulk, o, rows, b);
     let (b0, b1) = (basis(0), basis(1));
-    assert_eq!((b0.0, b1.0), (2, 1));
-    assert_eq!(b0.2, modes0);
-    assert_eq!(b1.2, modes1);
-    assert_eq!((b0.1.clone(), b0.3), (vec![0.25, 0.5], 0.125));
+    assert_eq!((b0.rank, b1.rank), (2, 1));
+    assert_eq!(b0.modes, modes0);
+    assert_eq!(b1.modes, modes1);
+    assert_eq!((b0.mode_steps.clone(), b0.weight_step), (vec![0.25, 0.5], 0.125));
     // The space's table: (grid 2 - 1) * 2 + 1 = 3 samples x 2 keys = 6 rows.
     let space = target(root + 172);
     assert_eq!(p[space + 76], 1); // corrections: Some
@@ -819,6 +779,75 @@ fn a_reader_following_the_spec_decodes_displacements() {
     let br = t + 64;
     assert_eq!((f32_at(br), u32_at(br + 4), u32_at(br + 8)), (30.0, 3, 1));
     assert_eq!(weights(br + 12, 3, &b1), bridge_weights);
+}
+
+/// A displacement basis as decoded by [`spec_basis`].
+struct SpecBasis {
+    rank: usize,
+    mode_steps: Vec<f32>,
+    /// `rank * n3` mode integers, mode after mode.
+    modes: Vec<i32>,
+    weight_step: f32,
+    weight_limit: i32,
+    weight_table: Vec<u32>,
+}
+
+/// Decodes the `DisplacementModes` at payload offset `d` (its modes predicted from `parent`)
+/// the way docs/FORMAT.md ("Displacement modes") describes; `bulk` is the bulk section's start.
+fn spec_basis(p: &[u8], bulk: usize, d: usize, n3: usize, parent: impl Fn(usize) -> usize) -> SpecBasis {
+    let u16_at = |o: usize| u16::from_le_bytes(p[o..o + 2].try_into().unwrap());
+    let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
+    let i32_at = |o: usize| i32::from_le_bytes(p[o..o + 4].try_into().unwrap());
+    let f32_at = |o: usize| f32::from_le_bytes(p[o..o + 4].try_into().unwrap());
+    let vec_at = |o: usize| ((o as i64 + i32_at(o) as i64) as usize, u32_at(o + 4) as usize);
+    let span_at = |o: usize| (bulk + 2 * u32_at(o) as usize, u32_at(o + 4) as usize);
+    let rank = u32_at(d) as usize;
+    let (steps, len) = vec_at(d + 4);
+    assert_eq!(len, rank);
+    let mode_steps: Vec<f32> = (0..rank).map(|j| f32_at(steps + 4 * j)).collect();
+    let (limits, _) = vec_at(d + 12);
+    let limits: Vec<i32> = (0..rank).map(|j| u16_at(limits + 2 * j) as i32).collect();
+    let table = |o: usize| {
+        let (at, len) = vec_at(o);
+        assert_eq!(len, 44);
+        (0..len).map(|s| u16_at(at + 2 * s) as u32).collect::<Vec<u32>>()
+    };
+    let (mode_table, weight_table) = (table(d + 28), table(d + 36));
+    let (words, len) = span_at(d + 44);
+    let word = |i: usize| if i < len { u16_at(words + 2 * i) as u32 } else { 0 };
+    let r = spec_residuals(word, &mode_table, rank * n3);
+    let mut modes = vec![0i32; rank * n3];
+    for i in 0..rank * n3 {
+        let (j, v, a) = (i / n3, i % n3 / 3, i % 3);
+        let predicted = if v == 0 { 0 } else { modes[j * n3 + 3 * parent(v) + a] };
+        let l = limits[j];
+        modes[i] = predicted.wrapping_add(r[i]).clamp(-l, l);
+    }
+    SpecBasis {
+        rank,
+        mode_steps,
+        modes,
+        weight_step: f32_at(d + 20),
+        weight_limit: u32_at(d + 24) as i32,
+        weight_table,
+    }
+}
+
+/// The `rows * rank` weights of the stream whose span is at payload offset `o`, each predicted
+/// from the same mode's weight a row before (docs/FORMAT.md, "Displacement modes").
+fn spec_weights(p: &[u8], bulk: usize, o: usize, rows: usize, b: &SpecBasis) -> Vec<i32> {
+    let u16_at = |o: usize| u16::from_le_bytes(p[o..o + 2].try_into().unwrap());
+    let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
+    let (words, len) = (bulk + 2 * u32_at(o) as usize, u32_at(o + 4) as usize);
+    let word = |i: usize| if i < len { u16_at(words + 2 * i) as u32 } else { 0 };
+    let (rank, limit) = (b.rank, b.weight_limit);
+    let r = spec_residuals(word, &b.weight_table, rows * rank);
+    let mut w = vec![0i32; rows * rank];
+    for i in 0..rows * rank {
+        let predicted = if i >= rank { w[i - rank] } else { 0 };
+        w[i] = predicted.wrapping_add(r[i]).clamp(-limit, limit);
+    }
+    w
 }
 
 /// The modal fixture's source (offline/tests/all/codec.rs has the same formula and writes
@@ -846,7 +875,6 @@ fn a_reader_following_the_spec_decodes_modal_positions() {
     let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
     let root = archive_len - 280;
     let bulk = archive_len.div_ceil(16) * 16;
-    let span_at = |o: usize| (bulk + 2 * u32_at(o) as usize, u32_at(o + 4) as usize);
     let n = u32_at(root + 8) as usize;
     let n3 = 3 * n;
     assert_eq!(n, 40);
@@ -867,42 +895,12 @@ fn a_reader_following_the_spec_decodes_modal_positions() {
         2 => u16_at(parent_bytes + 2 * v) as usize,
         _ => u32_at(parent_bytes + 4 * v) as usize,
     };
-    // The basis (52 bytes each, from root + 188): modes predicted from the parent's.
+    // The basis (52 bytes each, from root + 188): modes predicted from the parent's; the
+    // weights, `frames * rank`, each from the same mode's weight a frame before.
     let (bases, _) = vec_at(root + 188);
-    let d = bases + 52 * basis;
-    let rank = u32_at(d) as usize;
-    let (steps, _) = vec_at(d + 4);
-    let (limits, _) = vec_at(d + 12);
-    let table = |o: usize| {
-        let (at, len) = vec_at(o);
-        (0..len).map(|s| u16_at(at + 2 * s) as u32).collect::<Vec<u32>>()
-    };
-    let (words, len) = span_at(d + 44);
-    let r = spec_residuals(
-        |i| if i < len { u16_at(words + 2 * i) as u32 } else { 0 },
-        &table(d + 28),
-        rank * n3,
-    );
-    let mut modes = vec![0i32; rank * n3];
-    for i in 0..rank * n3 {
-        let (j, v, a) = (i / n3, i % n3 / 3, i % 3);
-        let predicted = if v == 0 { 0 } else { modes[j * n3 + 3 * parent(v) + a] };
-        let l = u16_at(limits + 2 * j) as i32;
-        modes[i] = predicted.wrapping_add(r[i]).clamp(-l, l);
-    }
-    // The weights: `frames * rank`, each predicted from the same mode's weight a frame before.
-    let (weight_step, limit) = (f32_at(d + 20), u32_at(d + 24) as i32);
-    let (words, len) = span_at(m + 112);
-    let r = spec_residuals(
-        |i| if i < len { u16_at(words + 2 * i) as u32 } else { 0 },
-        &table(d + 36),
-        frames * rank,
-    );
-    let mut w = vec![0i32; frames * rank];
-    for i in 0..frames * rank {
-        let predicted = if i >= rank { w[i - rank] } else { 0 };
-        w[i] = predicted.wrapping_add(r[i]).clamp(-limit, limit);
-    }
+    let basis = spec_basis(p, bulk, bases + 52 * basis, n3, parent);
+    let (rank, modes) = (basis.rank, &basis.modes);
+    let w = spec_weights(p, bulk, m + 112, frames, &basis);
     // Frame f = mean + sum_j w[f][j] * (weight_step * mode_steps[j]) * m_j, within the stated
     // error of the source.
     let max_error = f32_at(m + 24);
@@ -915,7 +913,7 @@ fn a_reader_following_the_spec_decodes_modal_positions() {
                 let c = 3 * v + a;
                 let mut x = origin[a] + mean[0][c] as f32 * step;
                 for j in 0..rank {
-                    x += w[f * rank + j] as f32 * (weight_step * f32_at(steps + 4 * j)) * modes[j * n3 + c] as f32;
+                    x += w[f * rank + j] as f32 * (basis.weight_step * basis.mode_steps[j]) * modes[j * n3 + c] as f32;
                 }
                 d2 += (x - want[a]).powi(2);
             }

@@ -755,14 +755,7 @@ fn blend_modal<const ACCUMULATE: bool>(
 ) -> Result<(), SampleError> {
     let n3 = out.len();
     let p = &m.mean;
-    let (header, rest) = slot.split_at_mut(HEADER_WORDS);
-    let (tables, frames) = rest.split_at_mut(2 * TABLE_WORDS);
-    if header[0] != clip_index as u32 + 1 {
-        build_table(p.key_frequencies.as_slice(), &mut tables[..TABLE_WORDS]);
-        build_table(p.inter_frequencies.as_slice(), &mut tables[TABLE_WORDS..]);
-        header[0] = clip_index as u32 + 1;
-        header[1..].fill(NO_FRAME);
-    }
+    let (header, tables, frames) = bind_slot(slot, p, clip_index);
     // A decoded frame's tag: never 0, the mean's (frame 0 of its predictive clip).
     let tag = |f: usize| f as u32 + 1;
     let mut buffer_of = [0usize; 2];
@@ -789,15 +782,7 @@ fn blend_modal<const ACCUMULATE: bool>(
         header[1 + i] = NO_FRAME;
         let (mean, into) = read_and_write(frames, n3, mean, i);
         let into = as_f32_mut(into);
-        let range = GridRange {
-            lo: core::array::from_fn(|a| {
-                libm::floorf((p.min[a].to_native() - p.origin[a].to_native()) / p.step.to_native()) - 1.0
-            }),
-            hi: core::array::from_fn(|a| {
-                libm::ceilf((p.max[a].to_native() - p.origin[a].to_native()) / p.step.to_native()) + 1.0
-            }),
-        };
-        let grid = GridWeights::new(p.origin.map(|o| o.to_native()), p.step.to_native(), range, 0.0, 1.0);
+        let grid = grid_weights(p, 0.0, 1.0);
         let mean = as_i32(mean);
         crate::decode::blend_grid::<false>(mean, mean, &grid, into);
         let mut coefficients = [0.0f32; coding::MAX_MODES as usize];
@@ -840,14 +825,7 @@ fn blend_predictive<const ACCUMULATE: bool>(
     (slot, page): (&mut [u32], &mut [u16]),
     out: &mut [f32],
 ) -> Result<(), SampleError> {
-    let (header, rest) = slot.split_at_mut(HEADER_WORDS);
-    let (tables, frames) = rest.split_at_mut(2 * TABLE_WORDS);
-    if header[0] != clip_index as u32 + 1 {
-        build_table(p.key_frequencies.as_slice(), &mut tables[..TABLE_WORDS]);
-        build_table(p.inter_frequencies.as_slice(), &mut tables[TABLE_WORDS..]);
-        header[0] = clip_index as u32 + 1;
-        header[1..].fill(NO_FRAME);
-    }
+    let (header, tables, frames) = bind_slot(slot, p, clip_index);
     let mut cache = Cache {
         header,
         tables,
@@ -858,14 +836,7 @@ fn blend_predictive<const ACCUMULATE: bool>(
         page,
     };
     let ia = cache.ensure(p, a, None)?;
-    let (origin, step) = (p.origin.map(|o| o.to_native()), p.step.to_native());
-    // Grid coordinates clamp to the clip's bounds (one step of slack): a stream that
-    // decodes to garbage still gives positions inside them (docs/FORMAT.md).
-    let range = GridRange {
-        lo: core::array::from_fn(|a| libm::floorf((p.min[a].to_native() - origin[a]) / step) - 1.0),
-        hi: core::array::from_fn(|a| libm::ceilf((p.max[a].to_native() - origin[a]) / step) + 1.0),
-    };
-    let weights = GridWeights::new(origin, step, range, t, weight);
+    let weights = grid_weights(p, t, weight);
     // Playing on, `b = a + 1` is new: decode it and blend in the same pass.
     if cache.find(b).is_none() && b == a + 1 {
         if let Some((prev, prev2)) = cache.predecessors(p, b) {
@@ -881,6 +852,36 @@ fn blend_predictive<const ACCUMULATE: bool>(
     let (fa, fb) = (cache.buffer(ia), cache.buffer(ib));
     crate::decode::blend_grid::<ACCUMULATE>(fa, fb, &weights, out);
     Ok(())
+}
+
+/// The slot's header, tables and frame buffers for predictive positions `p` of clip
+/// `clip_index`: the tables built and every frame forgotten when the slot held another clip.
+fn bind_slot<'s>(
+    slot: &'s mut [u32],
+    p: &ArchivedPredictivePositions,
+    clip_index: usize,
+) -> (&'s mut [u32], &'s mut [u32], &'s mut [u32]) {
+    let (header, rest) = slot.split_at_mut(HEADER_WORDS);
+    let (tables, frames) = rest.split_at_mut(2 * TABLE_WORDS);
+    if header[0] != clip_index as u32 + 1 {
+        build_table(p.key_frequencies.as_slice(), &mut tables[..TABLE_WORDS]);
+        build_table(p.inter_frequencies.as_slice(), &mut tables[TABLE_WORDS..]);
+        header[0] = clip_index as u32 + 1;
+        header[1..].fill(NO_FRAME);
+    }
+    (header, tables, frames)
+}
+
+/// How grid integers of `p` become positions, `weight * ((1 - t) a + t b)`: grid coordinates
+/// clamp to the clip's bounds (one step of slack), so a stream that decodes to garbage still
+/// gives positions inside them (docs/FORMAT.md).
+fn grid_weights(p: &ArchivedPredictivePositions, t: f32, weight: f32) -> GridWeights {
+    let (origin, step) = (p.origin.map(|o| o.to_native()), p.step.to_native());
+    let range = GridRange {
+        lo: core::array::from_fn(|a| libm::floorf((p.min[a].to_native() - origin[a]) / step) - 1.0),
+        hi: core::array::from_fn(|a| libm::ceilf((p.max[a].to_native() - origin[a]) / step) + 1.0),
+    };
+    GridWeights::new(origin, step, range, t, weight)
 }
 
 /// The grid coordinates a clip's positions may take, per axis (as `f32`).

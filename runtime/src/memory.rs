@@ -101,13 +101,13 @@ impl Pack<'_> {
             .max()
             .unwrap_or(0);
         // Scratch (not pack bytes) a frame reads for displacements: every mode (i16) once per
-        // correction table, bridge and modal source (up to four a blend) applied, for each of
-        // the two motions of a blend.
+        // correction table and bridge applied, and per modal source (up to four a blend) once
+        // per new frame, two after a jump, for each of the two motions of a blend.
         let modal = root
             .clips
             .iter()
             .any(|c| matches!(c.positions, ArchivedPositionEncoding::Modal(_)));
-        let modes = 2 * (2 + if modal { MAX_SOURCES / 2 } else { 0 }) * rank * 3 * n * 2;
+        let modes = 2 * (2 + if modal { MAX_SOURCES } else { 0 }) * rank * 3 * n * 2;
         Footprint {
             pack_bytes: self.byte_len(),
             index_bytes: self.index_len(),

@@ -27,8 +27,8 @@ const MEAN_GRID_FRACTION: f32 = 0.25;
 /// mean's and the modes' prediction waits for them; [`ModalClip::finish`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModalClip {
-    /// The mean frame as decoded (on `mean_grid`).
-    pub mean: Vec<[f32; 3]>,
+    /// The mean frame, a clip of one frame (coded on `mean_grid`).
+    pub mean: Sequence,
     pub mean_grid: Grid,
     /// The frames less the decoded mean, quantized against their basis.
     pub blocks: QuantizedBlocks,
@@ -60,15 +60,20 @@ impl ModalClip {
             max_error: grid.max_error * MEAN_GRID_FRACTION,
             ..*grid
         };
-        let decoded_mean: Vec<[f32; 3]> = mean
-            .iter()
-            .map(|m| {
-                core::array::from_fn(|a| {
-                    let value = (m[a] / frames.len() as f64) as f32;
-                    let q = ((value - mean_grid.origin[a]) / mean_grid.step).round();
-                    mean_grid.origin[a] + q * mean_grid.step
-                })
-            })
+        let count = frames.len() as f64;
+        let mean = Sequence {
+            name: String::new(),
+            fps: 1.0,
+            looping: false,
+            frames: vec![mean.iter().map(|m| m.map(|x| (x / count) as f32)).collect()],
+            root_motion: None,
+            joints: None,
+        };
+        // The mean as the runtime decodes it, on the codec's grid.
+        let (grid_mean, _, _) = super::quantize(&mean, &mean_grid);
+        let decoded_mean: Vec<[f32; 3]> = grid_mean[0]
+            .chunks_exact(3)
+            .map(|q| core::array::from_fn(|a| mean_grid.origin[a] + q[a] as f32 * mean_grid.step))
             .collect();
         let rows = frames
             .iter()
@@ -102,7 +107,7 @@ impl ModalClip {
             }
         }
         Ok(Some(ModalClip {
-            mean: decoded_mean,
+            mean,
             mean_grid,
             blocks,
             max_error,
@@ -113,19 +118,11 @@ impl ModalClip {
     /// The mean frame coded as a one-frame predictive clip, from `parents` where that is
     /// smaller.
     fn mean_positions(&self, parents: &[u32]) -> PredictivePositions {
-        let seq = Sequence {
-            name: String::new(),
-            fps: 1.0,
-            looping: false,
-            frames: vec![self.mean.clone()],
-            root_motion: None,
-            joints: None,
-        };
-        let (plain, _) = super::encode_clip(&seq, &self.mean_grid, 1, None);
-        if parents.len() != self.mean.len() {
+        let (plain, _) = super::encode_clip(&self.mean, &self.mean_grid, 1, None);
+        if parents.len() != self.mean.frames[0].len() {
             return plain;
         }
-        let (parented, _) = super::encode_clip(&seq, &self.mean_grid, 1, Some(parents));
+        let (parented, _) = super::encode_clip(&self.mean, &self.mean_grid, 1, Some(parents));
         if parented.data.len() < plain.data.len() {
             parented
         } else {
@@ -155,13 +152,26 @@ impl ModalClip {
         (PositionEncoding::Modal(positions), coded.modes)
     }
 
-    /// A placeholder with the clip's bounds and error until [`ModalClip::finish`].
+    /// A placeholder with the clip's bounds and error until [`ModalClip::finish`] (nothing
+    /// coded: the mean's streams wait for the pack's parents).
     pub fn placeholder(&self) -> PositionEncoding {
+        let g = &self.mean_grid;
         PositionEncoding::Modal(ModalPositions {
             min: self.bounds[0],
             max: self.bounds[1],
             max_error: self.max_error,
-            mean: self.mean_positions(&[]),
+            mean: PredictivePositions {
+                min: self.bounds[0],
+                max: self.bounds[1],
+                origin: g.origin,
+                step: g.step,
+                key_interval: 1,
+                flags: 0,
+                key_frequencies: Vec::new(),
+                inter_frequencies: Vec::new(),
+                frame_offsets: Vec::new(),
+                data: Vec::new(),
+            },
             basis: u32::MAX,
             weights: Vec::new(),
         })

@@ -250,12 +250,12 @@ pub fn encode_pack_contents(
     // Modal clips get their bases after the tables' and bridges'.
     let mut bases = displacements.bases;
     let mut clip_list = clips.clips;
+    if !clips.modal.is_empty() && vertex_parents.len() != n {
+        return Err(Error::inconsistent(
+            "internal error: modal clips without vertex parents",
+        ));
+    }
     for (i, modal) in &clips.modal {
-        if vertex_parents.len() != n {
-            return Err(Error::inconsistent(
-                "internal error: modal clips without vertex parents",
-            ));
-        }
         let (positions, basis) = modal.finish(bases.len() as u32, &vertex_parents);
         clip_list[*i].positions = positions;
         bases.push(basis);
