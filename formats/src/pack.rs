@@ -258,7 +258,8 @@ pub enum PositionEncoding {
 /// A clip of low rank (format 11): frame `f` is the mean frame plus `sum_j w_fj * mode_j` over
 /// the modes of one of the pack's [`DisplacementModes`] bases, the way correction tables and
 /// bridges are stored. A morph-target source is exactly such a clip (its frames mix a few
-/// target shapes), and the decoder blends two frames' weights before applying the modes once.
+/// target shapes). The runtime keeps a source's two decoded frames in its scratch slot, so only
+/// a new frame applies the modes.
 #[derive(Archive)]
 #[cfg_attr(feature = "alloc", derive(Serialize, Deserialize, Debug, Clone, PartialEq))]
 #[rkyv(derive(Debug))]

@@ -15,8 +15,10 @@ use crate::character::Sequence;
 use crate::error::Result;
 use surfpack_formats::{ModalPositions, PositionEncoding, PredictivePositions};
 
-/// Most modes a modal clip may have: decoding a frame applies every mode once (`3n`
-/// multiply-adds each), so 32 modes cost a frame about what decoding a predictive frame does.
+/// Most modes a modal clip may have: decoding a new frame applies every mode once (`3n`
+/// multiply-adds each). The codec bench's morph clip (13 modes, 10,266 vertices) decodes a new
+/// frame in 64 us where the predictive walk takes 94 us (release, 2026-12-23); 32 modes bound
+/// the work at about two and a half times the 13 modes'.
 pub const MAX_MODAL_RANK: usize = 32;
 
 /// The mean frame's grid step over the clip grid's: finer, so the mean's rounding (the same in
