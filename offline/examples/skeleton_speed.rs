@@ -15,8 +15,8 @@ use surfpack_offline::drive::{
     DEFAULT_RIDGE,
 };
 use surfpack_offline::edit::laplacian_edit::{ConstrainedSystem, Constraints, SystemKind};
-use surfpack_offline::edit::learned_edit::solve_in_space;
-use surfpack_offline::geometry::laplacian;
+use surfpack_offline::edit::learned_edit::{solve_in_space_with, SolveScratch};
+use surfpack_offline::geometry::{laplacian, row_solve};
 use surfpack_offline::import::bvh::Bvh;
 use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
 use surfpack_offline::rig::retarget::retarget;
@@ -112,7 +112,43 @@ fn main() {
         )
         .unwrap();
         let mut steps = [0.0f64; 4];
+        // The forward half solve of 3l + 3 columns two ways, same right-hand sides, same run:
+        // faer's column by column, and the row solve eq. 7 uses (geometry/row_solve.rs).
+        {
+            let n = rig.reference.len();
+            let w = 3 * space.local.basis.len() + 3;
+            let stride = w.div_ceil(row_solve::LANES) * row_solve::LANES;
+            let columns: Vec<f64> = (0..n * w).map(|i| ((i * 7919) % 1000) as f64 * 1e-3).collect();
+            let mut rows = vec![0.0; n * stride];
+            for c in 0..w {
+                for i in 0..n {
+                    rows[i * stride + c] = columns[c * n + i];
+                }
+            }
+            let (mut by_columns, mut by_rows) = (columns.clone(), rows.clone());
+            let repeats = 10;
+            let t = Instant::now();
+            for _ in 0..repeats {
+                by_columns.copy_from_slice(&columns);
+                system.forward_ordered_in_place(&mut by_columns, w);
+            }
+            let faer = ms(t) / repeats as f64;
+            let t = Instant::now();
+            for _ in 0..repeats {
+                by_rows.copy_from_slice(&rows);
+                system.forward_ordered_rows_in_place(&mut by_rows, stride);
+            }
+            let row_solve = ms(t) / repeats as f64;
+            let gap = (0..n * w)
+                .map(|k| (by_rows[(k % n) * stride + k / n] - by_columns[k]).abs())
+                .fold(0.0, f64::max);
+            println!(
+                "  forward half solve of {w} columns: faer {faer:.2} ms, row solve {row_solve:.2} ms ({:.2}x; largest difference {gap:.1e})",
+                faer / row_solve
+            );
+        }
         let mut rotations = Vec::new();
+        let (mut turned_buffer, mut scratch) = (None, SolveScratch::default());
         for s in samples {
             let pose = root_relative(s);
             let t = Instant::now();
@@ -122,11 +158,12 @@ fn main() {
             rotations = space.local.vertex_rotations_near(&skinned, &rotations);
             steps[1] += ms(t);
             let t = Instant::now();
-            let turned = space.local.turned_rows(&rotations);
+            let turned = turned_buffer.get_or_insert_with(|| space.local.turned_rows(&rotations));
+            space.local.turn_into(&rotations, turned);
             steps[2] += ms(t);
             let targets: Vec<_> = cons.vertices.iter().map(|&v| skinned[v]).collect();
             let t = Instant::now();
-            solve_in_space(&system, &turned, &targets).unwrap();
+            solve_in_space_with(&system, turned, &targets, &mut scratch).unwrap();
             steps[3] += ms(t);
         }
         let k = samples.len() as f64;

@@ -83,14 +83,22 @@ impl LocalFrameBasis {
     /// space for eq. 7 (its columns stay orthonormal), laid out vertex by vertex for
     /// [`crate::edit::learned_edit::solve_in_space`].
     pub fn turned_rows(&self, rotations: &[DMat3]) -> SpaceRows {
-        let n = self.reference.len();
+        let mut turned = self.rows.clone();
+        self.turn_into(rotations, &mut turned);
+        turned
+    }
+
+    /// [`turned_rows`](Self::turned_rows) written over `turned`, a space of this one's shape
+    /// (an earlier frame's), so a clip's frames reuse one buffer.
+    pub fn turn_into(&self, rotations: &[DMat3], turned: &mut SpaceRows) {
         let l = self.rows.len();
         let w = SpaceRows::width(l);
-        let mut rows = vec![0.0; n * w];
+        assert_eq!(turned.rows().len(), self.rows.rows().len(), "a space of this shape");
+        assert_eq!(turned.len(), l, "a space of this shape");
         for ((r, from), to) in rotations
             .iter()
             .zip(self.rows.rows().chunks_exact(w))
-            .zip(rows.chunks_exact_mut(w))
+            .zip(turned.rows_mut().chunks_exact_mut(w))
         {
             for k in 0..l {
                 let p = *r * DVec3::new(from[k], from[l + k], from[2 * l + k]);
@@ -101,8 +109,8 @@ impl LocalFrameBasis {
             let p = *r * DVec3::new(from[3 * l], from[3 * l + 1], from[3 * l + 2]);
             to[3 * l..].copy_from_slice(&[p.x, p.y, p.z]);
         }
-        // Turning each vertex's coordinates by a rotation keeps every dot product.
-        SpaceRows::new(n, l, rows, self.rows.mean_weights().to_vec())
+        // Turning each vertex's coordinates by a rotation keeps every dot product, so the mean
+        // weights stay.
     }
 }
 

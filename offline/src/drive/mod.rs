@@ -15,5 +15,5 @@ pub mod stage;
 pub use constraints::{select_constraints, ConstraintRule};
 pub use pose_corrective::{fit_pose, PoseCorrective, DEFAULT_RIDGE};
 pub use skeleton_driver::{
-    root_relative, CapturedSpace, Deform, SkeletonDriver, DEFAULT_CONSTRAINT_WEIGHT, DEFAULT_DATA_WEIGHT,
+    root_relative, CapturedSpace, Deform, FrameState, SkeletonDriver, DEFAULT_CONSTRAINT_WEIGHT, DEFAULT_DATA_WEIGHT,
 };

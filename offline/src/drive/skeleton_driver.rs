@@ -24,7 +24,7 @@ use super::skinned_frames::SkinnedFrameSolver;
 use crate::character::{RootKey, Sequence};
 use crate::edit::basis::{BasisError, LearnedBasis};
 use crate::edit::laplacian_edit::{ConstrainedSystem, Constraints, EditError, LaplacianEditor, SystemKind};
-use crate::edit::learned_edit::{solve_in_space, LearnedEditor};
+use crate::edit::learned_edit::{solve_in_space_with, LearnedEditor, SolveScratch, SpaceRows};
 use crate::geometry::laplacian;
 pub use crate::rig::skeleton::relative_to_root;
 use crate::rig::skeleton::{MotionSample, Pose};
@@ -152,6 +152,15 @@ pub struct SkeletonDriver<'a> {
     skinning: Skinning,
 }
 
+/// What one thread keeps from frame to frame of a clip ([`SkeletonDriver::frame_after`]): the
+/// previous frame's one-ring rotations (Newton's start) and the learned method's buffers.
+#[derive(Debug, Default)]
+pub struct FrameState {
+    rotations: Vec<DMat3>,
+    turned: Option<SpaceRows>,
+    scratch: SolveScratch,
+}
+
 impl<'a> SkeletonDriver<'a> {
     /// Factors the system once. `space` (learned relative to `rig.reference`) is needed for the
     /// learned methods only.
@@ -227,13 +236,14 @@ impl<'a> SkeletonDriver<'a> {
 
     /// The mesh in `pose` (same coordinates as the pose).
     pub fn frame(&self, pose: &Pose) -> Result<Vec<DVec3>, EditError> {
-        self.frame_after(pose, &mut Vec::new())
+        self.frame_after(pose, &mut FrameState::default())
     }
 
-    /// [`frame`](Self::frame) for the frame after one whose one-ring rotations `rotations` holds
-    /// (empty for none); leaves this frame's there. The same mesh, made faster along a clip
-    /// (`learned` fits a rotation per vertex, and starts from the previous one).
-    pub fn frame_after(&self, pose: &Pose, rotations: &mut Vec<DMat3>) -> Result<Vec<DVec3>, EditError> {
+    /// [`frame`](Self::frame) for the frame after the one `state` was last used for (a new
+    /// state for none); leaves this frame's there. The same mesh, made faster along a clip
+    /// (`learned` fits a rotation per vertex and starts from the previous one, and reuses its
+    /// buffers).
+    pub fn frame_after(&self, pose: &Pose, state: &mut FrameState) -> Result<Vec<DVec3>, EditError> {
         let skinned = match &self.skinning {
             Skinning::Plain => self.rig.skin(pose),
             Skinning::Corrected(c) => c.skin(self.rig, pose),
@@ -246,8 +256,15 @@ impl<'a> SkeletonDriver<'a> {
             Solver::LearnedSkinned(solver) => solver.solve(pose, &targets),
             Solver::Learned { system, local } => {
                 // The space turned into the skinned mesh's local rotations.
-                *rotations = local.vertex_rotations_near(&skinned, rotations);
-                solve_in_space(system, &local.turned_rows(rotations), &targets)
+                state.rotations = local.vertex_rotations_near(&skinned, &state.rotations);
+                let turned = match &mut state.turned {
+                    Some(turned) => {
+                        local.turn_into(&state.rotations, turned);
+                        turned
+                    }
+                    empty => empty.insert(local.turned_rows(&state.rotations)),
+                };
+                solve_in_space_with(system, turned, &targets, &mut state.scratch)
             }
         }
     }
@@ -271,10 +288,10 @@ impl<'a> SkeletonDriver<'a> {
         threads: usize,
     ) -> Result<Sequence, EditError> {
         let run = |part: &[MotionSample]| -> Result<Vec<Vec<[f32; 3]>>, EditError> {
-            let mut rotations = Vec::new();
+            let mut state = FrameState::default();
             part.iter()
                 .map(|s| {
-                    let positions = self.frame_after(&root_relative(s), &mut rotations)?;
+                    let positions = self.frame_after(&root_relative(s), &mut state)?;
                     Ok(positions.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect())
                 })
                 .collect()

@@ -171,6 +171,12 @@ impl ConstrainedSystem {
         self.laplacian.nrows()
     }
 
+    /// [`forward_ordered_in_place`](Self::forward_ordered_in_place) of right-hand sides kept row
+    /// by row ([`SparseCholesky::forward_ordered_rows_in_place`]).
+    pub fn forward_ordered_rows_in_place(&self, rhs: &mut [f64], stride: usize) {
+        self.factor.forward_ordered_rows_in_place(rhs, stride);
+    }
+
     /// Where the factor's ordering puts each vertex's row ([`SparseCholesky::order`]).
     pub fn order(&self) -> Option<&[usize]> {
         self.factor.order()

@@ -19,6 +19,7 @@ use glam::DVec3;
 use crate::edit::basis::{unstack, LearnedBasis};
 use crate::edit::laplacian_edit::{ConstrainedSystem, Constraints, EditError, SharedAnalysis, SystemKind};
 use crate::geometry::laplacian::{self, SparseMatrix, TriangleGradients};
+use crate::geometry::row_solve;
 
 /// A learned-space editor for one reference geometry, basis and constraint set.
 #[derive(Debug)]
@@ -236,6 +237,11 @@ impl SpaceRows {
         &self.rows
     }
 
+    /// The rows to overwrite in place (a space turned into each frame's rotations reuses one).
+    pub fn rows_mut(&mut self) -> &mut [f64] {
+        &mut self.rows
+    }
+
     /// `e_k . delta_bar` per component.
     pub fn mean_weights(&self) -> &[f64] {
         &self.mean_weights
@@ -284,6 +290,25 @@ pub fn solve_in_space(
     space: &SpaceRows,
     targets: &[DVec3],
 ) -> Result<Vec<DVec3>, EditError> {
+    solve_in_space_with(system, space, targets, &mut SolveScratch::default())
+}
+
+/// Buffers [`solve_in_space_with`] keeps between frames (one per thread). At 8k vertices the
+/// right-hand sides are 4 MB: allocated fresh each frame, the pages' first touch cost the
+/// two-core run half its speed-up.
+#[derive(Debug, Default)]
+pub struct SolveScratch {
+    rows: Vec<f64>,
+    columns: Vec<f64>,
+}
+
+/// [`solve_in_space`] with buffers kept in `scratch`: the same solution.
+pub fn solve_in_space_with(
+    system: &ConstrainedSystem,
+    space: &SpaceRows,
+    targets: &[DVec3],
+    scratch: &mut SolveScratch,
+) -> Result<Vec<DVec3>, EditError> {
     let constraints = &system.constraints;
     if targets.len() != constraints.len() {
         return Err(EditError::TargetCount {
@@ -301,49 +326,45 @@ pub fn solve_in_space(
     let l = space.len;
     let w = SpaceRows::width(l);
     let lap = &system.laplacian;
-    // [B | L delta_bar] = L [E | delta_bar], column-major n x w: each row of L (L is symmetric,
-    // so a column) gathers whole rows of the space, then is stored across the columns.
-    // Rows go straight to the factor's order, so the forward half solve needs no copy.
+    // [B | L delta_bar] = L [E | delta_bar], n x w kept row by row (rows `stride` apart, padded
+    // for the row solve): each row of L (L is symmetric, so a column) gathers whole rows of the
+    // space. Rows go straight to the factor's order, so the forward half solve needs no copy.
+    let stride = w.div_ceil(row_solve::LANES) * row_solve::LANES;
     let order = system.order();
     let place = |i: usize| order.map_or(i, |o| o[i]);
-    let mut m = vec![0.0; n * w];
-    let mut acc = vec![0.0; w];
+    let m = &mut scratch.rows;
+    m.clear();
+    m.resize(n * stride, 0.0);
     for i in 0..n {
-        acc.fill(0.0);
+        let p = place(i);
+        let acc = &mut m[p * stride..p * stride + w];
         for (j, v) in lap.row_idx_of_col(i).zip(lap.val_of_col(i)) {
             let row = &space.rows[j * w..(j + 1) * w];
             acc.iter_mut().zip(row).for_each(|(a, r)| *a += v * r);
         }
-        let p = place(i);
-        for (c, a) in acc.iter().enumerate() {
-            m[c * n + p] = *a;
-        }
-    }
-    // y = L P delta_bar + Wc^2 Xc, with L P delta_bar = L delta_bar - sum_k (e_k . delta_bar) L e_k.
-    let y_start = n * 3 * l;
-    {
-        let (fb, y) = m.split_at_mut(y_start);
+        // y = L P delta_bar + Wc^2 Xc, with L P delta_bar = L delta_bar - sum_k (e_k . delta_bar) L e_k.
+        let (fb, y) = acc.split_at_mut(3 * l);
         for (k, &r) in space.mean_weights.iter().enumerate() {
-            for a in 0..3 {
-                let b = &fb[(a * l + k) * n..(a * l + k + 1) * n];
-                y[a * n..(a + 1) * n].iter_mut().zip(b).for_each(|(y, b)| *y -= r * b);
+            for (a, y) in y.iter_mut().enumerate() {
+                *y -= r * fb[a * l + k];
             }
         }
-        for ((&v, &wt), t) in constraints.vertices.iter().zip(&constraints.weights).zip(targets) {
-            let (w2, v) = (wt * wt, place(v));
-            y[v] += w2 * t.x;
-            y[n + v] += w2 * t.y;
-            y[2 * n + v] += w2 * t.z;
-        }
     }
-    system.forward_ordered_in_place(&mut m, w);
-    let (fb, fy) = m.split_at_mut(y_start);
+    for ((&v, &wt), t) in constraints.vertices.iter().zip(&constraints.weights).zip(targets) {
+        let (w2, v) = (wt * wt, place(v));
+        let y = &mut m[v * stride + 3 * l..v * stride + w];
+        y[0] += w2 * t.x;
+        y[1] += w2 * t.y;
+        y[2] += w2 * t.z;
+    }
+    system.forward_ordered_rows_in_place(m, stride);
+    // g = C^-1 F_B^T F_y with the capacitance C = I - F_B^T F_B (sums over the coordinates).
+    let mut g = Mat::<f64>::zeros(l, 1);
     if l > 0 {
         let mut c = Mat::<f64>::identity(l, l);
-        let mut g = Mat::<f64>::zeros(l, 1);
         for a in 0..3 {
-            let f = MatRef::from_column_major_slice(&fb[a * l * n..(a + 1) * l * n], n, l);
-            let fya = MatRef::from_column_major_slice(&fy[a * n..(a + 1) * n], n, 1);
+            let f = MatRef::from_row_major_slice_with_stride(&m[a * l..], n, l, stride);
+            let fya = MatRef::from_row_major_slice_with_stride(&m[3 * l + a..], n, 1, stride);
             matmul(c.as_mut(), Accum::Add, f.transpose(), f, -1.0, Par::Seq);
             matmul(g.as_mut(), Accum::Add, f.transpose(), fya, 1.0, Par::Seq);
         }
@@ -351,10 +372,15 @@ pub fn solve_in_space(
             .llt(Side::Lower)
             .map_err(|e| EditError::Singular(format!("capacitance: {e:?}")))?;
         capacitance.solve_in_place(g.as_mut());
+    }
+    // F_y + F_B g: three columns for the backward half solve.
+    let fy = &mut scratch.columns;
+    fy.clear();
+    fy.resize(3 * n, 0.0);
+    for (i, row) in m.chunks_exact(stride).enumerate() {
         for a in 0..3 {
-            let f = MatRef::from_column_major_slice(&fb[a * l * n..(a + 1) * l * n], n, l);
-            let dst = MatMut::from_column_major_slice_mut(&mut fy[a * n..(a + 1) * n], n, 1);
-            matmul(dst, Accum::Add, f, g.as_ref(), 1.0, Par::Seq);
+            let fb = &row[a * l..(a + 1) * l];
+            fy[a * n + i] = row[3 * l + a] + fb.iter().enumerate().map(|(k, f)| f * g[(k, 0)]).sum::<f64>();
         }
     }
     system.backward_in_place(fy, 3);

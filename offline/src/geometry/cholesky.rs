@@ -17,6 +17,7 @@ use faer::sparse::SparseColMatRef;
 use faer::{Conj, MatMut, Par, Side};
 
 use crate::geometry::laplacian::SparseMatrix;
+use crate::geometry::row_solve;
 
 /// The symbolic analysis of one sparsity pattern, shareable between factorisations.
 #[derive(Debug, Clone)]
@@ -133,6 +134,48 @@ impl SparseCholesky {
         }
     }
 
+    /// [`forward_ordered_in_place`](Self::forward_ordered_in_place) of right-hand sides kept
+    /// row by row: `rhs` holds n rows of `stride` values ([`row_solve::LANES`] divides `stride`),
+    /// rows in [`order`](Self::order). Faster for many columns ([`row_solve`]).
+    pub fn forward_ordered_rows_in_place(&self, rhs: &mut [f64], stride: usize) {
+        self.forward_ordered_rows_with(row_solve::Kernel::detect(), rhs, stride);
+    }
+
+    /// [`forward_ordered_rows_in_place`](Self::forward_ordered_rows_in_place) with a given
+    /// kernel (tests run each one the CPU has).
+    pub fn forward_ordered_rows_with(&self, kernel: row_solve::Kernel, rhs: &mut [f64], stride: usize) {
+        let n = rhs.len() / stride.max(1);
+        match self.symbolic.analysis.raw() {
+            SymbolicCholeskyRaw::Simplicial(symbolic) => {
+                // Each column a supernode of one: its first entry is the diagonal.
+                let (col_ptr, row_idx) = (symbolic.col_ptr(), symbolic.row_idx());
+                let supernodes = (0..n).map(|j| {
+                    let (from, to) = (col_ptr[j], col_ptr[j + 1]);
+                    debug_assert_eq!(row_idx[from], j, "the diagonal comes first");
+                    row_solve::Supernode {
+                        start: j,
+                        size: 1,
+                        pattern: &row_idx[from + 1..to],
+                        values: &self.values[from..to],
+                    }
+                });
+                row_solve::forward_with(kernel, supernodes, rhs, stride);
+            }
+            SymbolicCholeskyRaw::Supernodal(symbolic) => {
+                let begin = symbolic.supernode_begin();
+                let end = symbolic.supernode_end();
+                let values = symbolic.col_ptr_for_val();
+                let supernodes = (0..symbolic.n_supernodes()).map(|s| row_solve::Supernode {
+                    start: begin[s],
+                    size: end[s] - begin[s],
+                    pattern: symbolic.supernode(s).pattern(),
+                    values: &self.values[values[s]..values[s + 1]],
+                });
+                row_solve::forward_with(kernel, supernodes, rhs, stride);
+            }
+        }
+    }
+
     /// The second half of a solve: replaces `rhs` by `P^T G^-T rhs`, so that
     /// `backward(forward(b)) = A^-1 b`.
     pub fn backward_in_place(&self, mut rhs: MatMut<'_, f64>) {
@@ -242,6 +285,48 @@ mod tests {
                 (direct - halves).abs() <= 1e-9 * direct.abs().max(1.0),
                 "side {side}: {direct} vs {halves}"
             );
+        }
+    }
+
+    #[test]
+    fn the_row_solve_is_the_column_solve() {
+        // Side 6 factors simplicially, 40 supernodally; 37 columns pad to a stride of 64.
+        for side in [6, 40] {
+            let a = grid_biharmonic(side);
+            let n = side * side;
+            let factor = SparseCholesky::factor(&SymbolicFactor::analyse(&a).unwrap(), &a).unwrap();
+            let w: usize = 37;
+            let stride = w.div_ceil(row_solve::LANES) * row_solve::LANES;
+            let b = Mat::<f64>::from_fn(n, w, |i, j| ((i * 7 + j * 13) % 17) as f64 - 8.0);
+            let mut by_columns = b.clone();
+            factor.forward_ordered_in_place(by_columns.as_mut());
+            let mut rows = vec![0.0; n * stride];
+            for i in 0..n {
+                for j in 0..w {
+                    rows[i * stride + j] = b[(i, j)];
+                }
+            }
+            let scale = by_columns.norm_max();
+            let kernels = [
+                row_solve::Kernel::Avx512,
+                row_solve::Kernel::Avx2,
+                row_solve::Kernel::Portable,
+            ];
+            for kernel in kernels.into_iter().filter(|k| k.available()) {
+                let mut rows = rows.clone();
+                factor.forward_ordered_rows_with(kernel, &mut rows, stride);
+                for i in 0..n {
+                    for j in 0..w {
+                        let gap = (rows[i * stride + j] - by_columns[(i, j)]).abs();
+                        assert!(
+                            gap <= 1e-12 * scale,
+                            "{kernel:?}, side {side}, row {i}, column {j}: {gap}"
+                        );
+                    }
+                    // The padding stays zero.
+                    assert!(rows[i * stride + w..(i + 1) * stride].iter().all(|&v| v == 0.0));
+                }
+            }
         }
     }
 }

@@ -6,4 +6,5 @@ pub mod cholesky;
 pub mod laplacian;
 pub mod measures;
 pub mod polar;
+pub mod row_solve;
 pub mod selection;

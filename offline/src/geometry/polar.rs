@@ -2,7 +2,7 @@
 //! per-triangle deformation gradients into rotation and scale/shear (eq. 10-13 and the rotation
 //! update of plain Laplacian editing), and the rotation nearest to any 3x3 matrix.
 
-use glam::{DMat3, DQuat};
+use glam::{DMat3, DQuat, DVec3};
 
 /// Per-triangle deformation gradient: the linear map taking the rest triangle frame
 /// (`triangle_frame` rows: two edges and the unit normal) to the deformed one.
@@ -117,10 +117,58 @@ pub fn closest_rotation_matrix(m: &DMat3) -> DMat3 {
 pub fn closest_rotation_matrix_near(m: &DMat3, near: &DMat3) -> DMat3 {
     let size = frobenius(m);
     if size.is_finite() && size > 0.0 && m.determinant() > 1e-9 * size * size * size {
-        *near * polar_rotation(&(near.transpose() * *m))
+        newton_on_rotations(m, near).unwrap_or_else(|| *near * polar_rotation(&(near.transpose() * *m)))
     } else {
         DMat3::from_quat(closest_rotation(m))
     }
+}
+
+/// The maximiser of `trace(R^T M)` by Newton's method on the rotations, from `start`: with
+/// `Y = R^T M`, `f(R exp[w]) = f(R) + g.w - w^T H w / 2 + ...` where `g` is the axial vector of
+/// `Y - Y^T` and `H = trace(Y) I - sym(Y)`, so each step turns `R` by `H^-1 g` (quadratic
+/// convergence; about three 3x3 products a step). Started from the previous frame's rotation a
+/// ring needs two or three steps where the polar iteration from `start^T M` needs about eight
+/// (the ring is nearly flat, so `M` is nearly singular). `None` where `start` is too far for
+/// Newton (a step over a radian, or `H` not positive definite: not near the maximum),
+/// so the caller falls back to the polar iteration.
+fn newton_on_rotations(m: &DMat3, start: &DMat3) -> Option<DMat3> {
+    let mut r = *start;
+    for _ in 0..8 {
+        let y = r.transpose() * *m;
+        // y.col(j)[i] is Y_ij.
+        let (c0, c1, c2) = (y.x_axis, y.y_axis, y.z_axis);
+        let g = DVec3::new(c1.z - c2.y, c2.x - c0.z, c0.y - c1.x);
+        let trace = c0.x + c1.y + c2.z;
+        let sym = (y + y.transpose()) * 0.5;
+        let h = DMat3::from_diagonal(DVec3::splat(trace)) - sym;
+        // Positive definite: the leading minors are positive.
+        let minor = h.x_axis.x * h.y_axis.y - h.y_axis.x * h.x_axis.y;
+        let det = h.determinant();
+        if !(h.x_axis.x > 0.0 && minor > 0.0 && det > 0.0) {
+            return None;
+        }
+        let w = h.inverse() * g;
+        let angle = w.length();
+        if angle.is_nan() || angle >= 1.0 {
+            return None;
+        }
+        // The rotation of the unit quaternion (1, w/2) normalised: exp([w]) to second order
+        // (its angle is 2 atan(|w| / 2)), enough for Newton's quadratic convergence, without
+        // trigonometry.
+        let (x, yq, z) = (w.x * 0.5, w.y * 0.5, w.z * 0.5);
+        let k = 2.0 / (1.0 + x * x + yq * yq + z * z);
+        let turn = DMat3::from_cols(
+            DVec3::new(1.0 - k * (yq * yq + z * z), k * (x * yq + z), k * (x * z - yq)),
+            DVec3::new(k * (x * yq - z), 1.0 - k * (x * x + z * z), k * (yq * z + x)),
+            DVec3::new(k * (x * z + yq), k * (yq * z - x), 1.0 - k * (x * x + yq * yq)),
+        );
+        r *= turn;
+        // The next step would be about angle^2: below rounding.
+        if angle < 1e-9 {
+            return Some(r);
+        }
+    }
+    None
 }
 
 /// The rotation of `T = R S` for `det T > 0` ([`polar_decomposition`] without S).
@@ -146,7 +194,6 @@ fn frobenius(m: &DMat3) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use glam::DVec3;
 
     #[test]
     fn closest_rotation_is_the_polar_rotation_and_stays_proper_through_a_fold() {
