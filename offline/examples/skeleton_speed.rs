@@ -6,7 +6,7 @@
 //! `learned` the per-frame path is split into its steps: skinning, the one-ring rotations of the
 //! skinned mesh, turning the space into them, and eq. 7 (forward half solves of 3l + 3 columns,
 //! the capacitance, a backward half solve of 3). Each method runs on one thread and on every
-//! core (frames are independent once factored).
+//! core (frames are independent once factored), each the fastest of three runs.
 
 use std::time::Instant;
 
@@ -93,12 +93,17 @@ fn main() {
             let t = Instant::now();
             let driver = SkeletonDriver::new(&rig, deform, Some(space), &constraints, 10.0).unwrap();
             let factor = ms(t);
-            let t = Instant::now();
-            let clip = driver.clip_on("hop", samples, 30.0, 1).unwrap();
-            let one = ms(t) / clip.frames.len() as f64;
-            let t = Instant::now();
-            let clip = driver.clip_on("hop", samples, 30.0, threads).unwrap();
-            let all = ms(t) / clip.frames.len() as f64;
+            // The machine's speed drifts (up to 2x within minutes): one thread and all cores
+            // alternate three times, and the fastest of each is kept.
+            let (mut one, mut all) = (f64::INFINITY, f64::INFINITY);
+            for _ in 0..3 {
+                let t = Instant::now();
+                let clip = driver.clip_on("hop", samples, 30.0, 1).unwrap();
+                one = one.min(ms(t) / clip.frames.len() as f64);
+                let t = Instant::now();
+                let clip = driver.clip_on("hop", samples, 30.0, threads).unwrap();
+                all = all.min(ms(t) / clip.frames.len() as f64);
+            }
             println!(
                 "  {label:17} factor once {factor:8.1} ms, then {one:8.2} ms per frame on one thread, {all:8.2} ms on {threads}"
             );

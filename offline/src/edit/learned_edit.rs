@@ -336,14 +336,15 @@ pub fn solve_in_space_with(
     m.clear();
     m.resize(n * stride, 0.0);
     for i in 0..n {
-        let p = place(i);
-        let acc = &mut m[p * stride..p * stride + w];
+        let acc = &mut m[place(i) * stride..place(i) * stride + w];
         for (j, v) in lap.row_idx_of_col(i).zip(lap.val_of_col(i)) {
             let row = &space.rows[j * w..(j + 1) * w];
             acc.iter_mut().zip(row).for_each(|(a, r)| *a += v * r);
         }
+    }
+    for row in m.chunks_exact_mut(stride) {
         // y = L P delta_bar + Wc^2 Xc, with L P delta_bar = L delta_bar - sum_k (e_k . delta_bar) L e_k.
-        let (fb, y) = acc.split_at_mut(3 * l);
+        let (fb, y) = row[..w].split_at_mut(3 * l);
         for (k, &r) in space.mean_weights.iter().enumerate() {
             for (a, y) in y.iter_mut().enumerate() {
                 *y -= r * fb[a * l + k];

@@ -163,8 +163,8 @@ fn newton_on_rotations(m: &DMat3, start: &DMat3) -> Option<DMat3> {
             DVec3::new(k * (x * z + yq), k * (yq * z - x), 1.0 - k * (x * x + yq * yq)),
         );
         r *= turn;
-        // The next step would be about angle^2: below rounding.
-        if angle < 1e-9 {
+        // The next step would be about angle^2 (times H's condition): below 1e-12.
+        if angle < 1e-7 {
             return Some(r);
         }
     }
