@@ -23,8 +23,11 @@ use crate::geometry::polar::closest_rotation_matrix_near;
 /// A learned space of rotation-free differential coordinates relative to one reference mesh.
 #[derive(Debug, Clone)]
 pub struct LocalFrameBasis {
-    reference: Vec<DVec3>,
-    neighbours: Vec<Vec<u32>>,
+    /// Vertex i's one-ring is `ring[ring_start[i]..ring_start[i + 1]]`, with the reference's
+    /// edges to it in `rest_edges` (the same order): flat, for the per-frame fit.
+    ring_start: Vec<usize>,
+    ring: Vec<u32>,
+    rest_edges: Vec<DVec3>,
     /// The space of turned-back coordinates (`delta_bar'`, `E'`).
     pub basis: LearnedBasis,
     /// The same space vertex by vertex, which [`turned_rows`](Self::turned_rows) turns.
@@ -41,9 +44,21 @@ impl LocalFrameBasis {
     ) -> Result<Self, BasisError> {
         let lap: SparseMatrix = laplacian::laplacian(reference, triangles);
         let n = reference.len();
+        let neighbours = vertex_neighbours(n, triangles);
+        let mut ring_start = Vec::with_capacity(n + 1);
+        ring_start.push(0);
+        let (mut ring, mut rest_edges) = (Vec::new(), Vec::new());
+        for (i, around) in neighbours.iter().enumerate() {
+            for &j in around {
+                ring.push(j);
+                rest_edges.push(reference[j as usize] - reference[i]);
+            }
+            ring_start.push(ring.len());
+        }
         let mut local = LocalFrameBasis {
-            reference: reference.to_vec(),
-            neighbours: vertex_neighbours(n, triangles),
+            ring_start,
+            ring,
+            rest_edges,
             basis: LearnedBasis::from_parts(n, vec![0.0; 3 * n], Vec::new(), 1.0),
             rows: SpaceRows::new(n, 0, vec![0.0; 3 * n], Vec::new()),
         };
@@ -68,11 +83,10 @@ impl LocalFrameBasis {
     pub fn vertex_rotations_near(&self, positions: &[DVec3], near: &[DMat3]) -> Vec<DMat3> {
         (0..positions.len())
             .map(|i| {
+                let (from, to) = (self.ring_start[i], self.ring_start[i + 1]);
                 let mut m = DMat3::ZERO;
-                for &j in &self.neighbours[i] {
-                    let e = positions[j as usize] - positions[i];
-                    let rest = self.reference[j as usize] - self.reference[i];
-                    m += outer(e, rest);
+                for (&j, rest) in self.ring[from..to].iter().zip(&self.rest_edges[from..to]) {
+                    m += outer(positions[j as usize] - positions[i], *rest);
                 }
                 closest_rotation_matrix_near(&m, near.get(i).unwrap_or(&DMat3::IDENTITY))
             })

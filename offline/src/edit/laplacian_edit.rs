@@ -177,6 +177,12 @@ impl ConstrainedSystem {
         self.factor.forward_ordered_rows_in_place(rhs, stride);
     }
 
+    /// The backward half for three right-hand sides as rows of four, in the factor's order
+    /// ([`SparseCholesky::backward_ordered_narrow_in_place`]).
+    pub fn backward_ordered_narrow_in_place(&self, rhs: &mut [[f64; 4]]) {
+        self.factor.backward_ordered_narrow_in_place(rhs);
+    }
+
     /// Where the factor's ordering puts each vertex's row ([`SparseCholesky::order`]).
     pub fn order(&self) -> Option<&[usize]> {
         self.factor.order()

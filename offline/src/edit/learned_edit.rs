@@ -299,7 +299,7 @@ pub fn solve_in_space(
 #[derive(Debug, Default)]
 pub struct SolveScratch {
     rows: Vec<f64>,
-    columns: Vec<f64>,
+    columns: Vec<[f64; 4]>,
 }
 
 /// [`solve_in_space`] with buffers kept in `scratch`: the same solution.
@@ -332,24 +332,24 @@ pub fn solve_in_space_with(
     let stride = w.div_ceil(row_solve::LANES) * row_solve::LANES;
     let order = system.order();
     let place = |i: usize| order.map_or(i, |o| o[i]);
+    // Every row is written whole below (padding included), so the buffer needs no clearing.
     let m = &mut scratch.rows;
-    m.clear();
     m.resize(n * stride, 0.0);
+    let mut acc = vec![0.0; stride];
     for i in 0..n {
-        let acc = &mut m[place(i) * stride..place(i) * stride + w];
+        acc.fill(0.0);
         for (j, v) in lap.row_idx_of_col(i).zip(lap.val_of_col(i)) {
             let row = &space.rows[j * w..(j + 1) * w];
             acc.iter_mut().zip(row).for_each(|(a, r)| *a += v * r);
         }
-    }
-    for row in m.chunks_exact_mut(stride) {
         // y = L P delta_bar + Wc^2 Xc, with L P delta_bar = L delta_bar - sum_k (e_k . delta_bar) L e_k.
-        let (fb, y) = row[..w].split_at_mut(3 * l);
+        let (fb, y) = acc[..w].split_at_mut(3 * l);
         for (k, &r) in space.mean_weights.iter().enumerate() {
             for (a, y) in y.iter_mut().enumerate() {
                 *y -= r * fb[a * l + k];
             }
         }
+        m[place(i) * stride..(place(i) + 1) * stride].copy_from_slice(&acc);
     }
     for ((&v, &wt), t) in constraints.vertices.iter().zip(&constraints.weights).zip(targets) {
         let (w2, v) = (wt * wt, place(v));
@@ -374,18 +374,25 @@ pub fn solve_in_space_with(
             .map_err(|e| EditError::Singular(format!("capacitance: {e:?}")))?;
         capacitance.solve_in_place(g.as_mut());
     }
-    // F_y + F_B g: three columns for the backward half solve.
+    // F_y + F_B g, three columns kept as rows of four for the backward half solve, which
+    // leaves vertex i's position in row place(i).
     let fy = &mut scratch.columns;
     fy.clear();
-    fy.resize(3 * n, 0.0);
-    for (i, row) in m.chunks_exact(stride).enumerate() {
-        for a in 0..3 {
+    fy.extend(m.chunks_exact(stride).map(|row| {
+        let mut x = [0.0; 4];
+        for (a, x) in x.iter_mut().take(3).enumerate() {
             let fb = &row[a * l..(a + 1) * l];
-            fy[a * n + i] = row[3 * l + a] + fb.iter().enumerate().map(|(k, f)| f * g[(k, 0)]).sum::<f64>();
+            *x = row[3 * l + a] + fb.iter().enumerate().map(|(k, f)| f * g[(k, 0)]).sum::<f64>();
         }
-    }
-    system.backward_in_place(fy, 3);
-    Ok(unstack(fy))
+        x
+    }));
+    system.backward_ordered_narrow_in_place(fy);
+    Ok((0..n)
+        .map(|i| {
+            let x = fy[place(i)];
+            DVec3::new(x[0], x[1], x[2])
+        })
+        .collect())
 }
 
 /// Applies L to each n-block of a stacked 3n vector.

@@ -144,12 +144,25 @@ impl SparseCholesky {
     /// [`forward_ordered_rows_in_place`](Self::forward_ordered_rows_in_place) with a given
     /// kernel (tests run each one the CPU has).
     pub fn forward_ordered_rows_with(&self, kernel: row_solve::Kernel, rhs: &mut [f64], stride: usize) {
-        let n = rhs.len() / stride.max(1);
+        row_solve::forward_with(kernel, self.supernodes(), rhs, stride);
+    }
+
+    /// The second half of a solve for three right-hand sides kept as rows of four (the fourth
+    /// ignored), in the factor's order as [`forward_ordered_rows_in_place`] leaves them:
+    /// `G^-T x`, still in that order (vertex `i` is row [`order`](Self::order)`[i]`).
+    ///
+    /// [`forward_ordered_rows_in_place`]: Self::forward_ordered_rows_in_place
+    pub fn backward_ordered_narrow_in_place(&self, rhs: &mut [[f64; 4]]) {
+        row_solve::backward_narrow(self.supernodes(), rhs);
+    }
+
+    /// The factor as supernodes in elimination order (a simplicial factor's columns as
+    /// supernodes of one; each column's first entry is its diagonal).
+    fn supernodes(&self) -> Box<dyn DoubleEndedIterator<Item = row_solve::Supernode<'_>> + '_> {
         match self.symbolic.analysis.raw() {
             SymbolicCholeskyRaw::Simplicial(symbolic) => {
-                // Each column a supernode of one: its first entry is the diagonal.
                 let (col_ptr, row_idx) = (symbolic.col_ptr(), symbolic.row_idx());
-                let supernodes = (0..n).map(|j| {
+                Box::new((0..col_ptr.len() - 1).map(move |j| {
                     let (from, to) = (col_ptr[j], col_ptr[j + 1]);
                     debug_assert_eq!(row_idx[from], j, "the diagonal comes first");
                     row_solve::Supernode {
@@ -158,20 +171,20 @@ impl SparseCholesky {
                         pattern: &row_idx[from + 1..to],
                         values: &self.values[from..to],
                     }
-                });
-                row_solve::forward_with(kernel, supernodes, rhs, stride);
+                }))
             }
             SymbolicCholeskyRaw::Supernodal(symbolic) => {
-                let begin = symbolic.supernode_begin();
-                let end = symbolic.supernode_end();
-                let values = symbolic.col_ptr_for_val();
-                let supernodes = (0..symbolic.n_supernodes()).map(|s| row_solve::Supernode {
+                let (begin, end, values) = (
+                    symbolic.supernode_begin(),
+                    symbolic.supernode_end(),
+                    symbolic.col_ptr_for_val(),
+                );
+                Box::new((0..symbolic.n_supernodes()).map(move |s| row_solve::Supernode {
                     start: begin[s],
                     size: end[s] - begin[s],
                     pattern: symbolic.supernode(s).pattern(),
                     values: &self.values[values[s]..values[s + 1]],
-                });
-                row_solve::forward_with(kernel, supernodes, rhs, stride);
+                }))
             }
         }
     }
@@ -325,6 +338,28 @@ mod tests {
                     }
                     // The padding stays zero.
                     assert!(rows[i * stride + w..(i + 1) * stride].iter().all(|&v| v == 0.0));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_narrow_backward_is_the_column_backward_in_the_factors_order() {
+        for side in [6, 40] {
+            let a = grid_biharmonic(side);
+            let n = side * side;
+            let factor = SparseCholesky::factor(&SymbolicFactor::analyse(&a).unwrap(), &a).unwrap();
+            let b = Mat::<f64>::from_fn(n, 3, |i, j| ((i * 5 + j * 11) % 13) as f64 - 6.0);
+            let mut by_columns = b.clone();
+            factor.backward_in_place(by_columns.as_mut());
+            let mut rows: Vec<[f64; 4]> = (0..n).map(|i| [b[(i, 0)], b[(i, 1)], b[(i, 2)], 0.0]).collect();
+            factor.backward_ordered_narrow_in_place(&mut rows);
+            let scale = by_columns.norm_max();
+            for i in 0..n {
+                let at = factor.order().map_or(i, |o| o[i]);
+                for j in 0..3 {
+                    let gap = (rows[at][j] - by_columns[(i, j)]).abs();
+                    assert!(gap <= 1e-12 * scale, "side {side}, row {i}, column {j}: {gap}");
                 }
             }
         }

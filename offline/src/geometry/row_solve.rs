@@ -67,37 +67,36 @@ pub fn forward_with<'a>(kernel: Kernel, supernodes: impl Iterator<Item = Superno
         "row stride {stride} is not a multiple of {LANES}"
     );
     assert!(kernel.available(), "{kernel:?} is not available on this CPU");
-    let mut below = Vec::new();
     for s in supernodes {
         match kernel {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: the CPU has the features the function is compiled for (checked above).
-            Kernel::Avx512 => unsafe { supernode_avx512(&s, x, stride, &mut below) },
+            Kernel::Avx512 => unsafe { supernode_avx512(&s, x, stride) },
             #[cfg(target_arch = "x86_64")]
             // SAFETY: as above.
-            Kernel::Avx2 => unsafe { supernode_avx2(&s, x, stride, &mut below) },
-            _ => supernode::<false>(&s, x, stride, &mut below),
+            Kernel::Avx2 => unsafe { supernode_avx2(&s, x, stride) },
+            _ => supernode::<false>(&s, x, stride),
         }
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,fma")]
-unsafe fn supernode_avx512(s: &Supernode, x: &mut [f64], stride: usize, below: &mut Vec<f64>) {
-    supernode::<true>(s, x, stride, below)
+unsafe fn supernode_avx512(s: &Supernode, x: &mut [f64], stride: usize) {
+    supernode::<true>(s, x, stride)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn supernode_avx2(s: &Supernode, x: &mut [f64], stride: usize, below: &mut Vec<f64>) {
-    supernode::<true>(s, x, stride, below)
+unsafe fn supernode_avx2(s: &Supernode, x: &mut [f64], stride: usize) {
+    supernode::<true>(s, x, stride)
 }
 
 /// One supernode: forward substitution in its diagonal block, then the update of the rows below.
 /// `FUSED`: multiply-adds as one instruction (where the CPU has FMA; a software `mul_add` would
 /// be slow).
 #[inline(always)]
-fn supernode<const FUSED: bool>(s: &Supernode, x: &mut [f64], stride: usize, below: &mut Vec<f64>) {
+fn supernode<const FUSED: bool>(s: &Supernode, x: &mut [f64], stride: usize) {
     let (start, size) = (s.start, s.size);
     let rows = size + s.pattern.len();
     let l = |r: usize, c: usize| s.values[c * rows + r];
@@ -119,13 +118,8 @@ fn supernode<const FUSED: bool>(s: &Supernode, x: &mut [f64], stride: usize, bel
     if s.pattern.is_empty() {
         return;
     }
-    // The rows below, two at a time: row values of L gathered once (the factor is column-major).
-    below.clear();
-    below.extend(
-        (0..s.pattern.len())
-            .flat_map(|p| (0..size).map(move |c| (p, c)))
-            .map(|(p, c)| l(size + p, c)),
-    );
+    // The rows below, two at a time; L_pc of pattern row p is values[c * rows + size + p].
+    let below = |p: usize, c: usize| s.values[c * rows + size + p];
     let (head, tail) = x.split_at_mut((start + size) * stride);
     let top = &head[start * stride..];
     // Every pattern row comes after the supernode's columns.
@@ -133,13 +127,12 @@ fn supernode<const FUSED: bool>(s: &Supernode, x: &mut [f64], stride: usize, bel
     let mut p = 0;
     while p + 1 < s.pattern.len() {
         let (i0, i1) = (row(s.pattern[p]), row(s.pattern[p + 1]));
-        let (l0, l1) = (&below[p * size..(p + 1) * size], &below[(p + 1) * size..(p + 2) * size]);
         for k in (0..stride).step_by(LANES) {
             let mut a0: [f64; LANES] = tail[i0 + k..i0 + k + LANES].try_into().unwrap();
             let mut a1: [f64; LANES] = tail[i1 + k..i1 + k + LANES].try_into().unwrap();
             for c in 0..size {
                 let xc: &[f64; LANES] = top[c * stride + k..c * stride + k + LANES].try_into().unwrap();
-                let (m0, m1) = (l0[c], l1[c]);
+                let (m0, m1) = (below(p, c), below(p + 1, c));
                 for t in 0..LANES {
                     a0[t] = madd::<FUSED>(-m0, xc[t], a0[t]);
                     a1[t] = madd::<FUSED>(-m1, xc[t], a1[t]);
@@ -152,10 +145,10 @@ fn supernode<const FUSED: bool>(s: &Supernode, x: &mut [f64], stride: usize, bel
     }
     if p < s.pattern.len() {
         let i0 = row(s.pattern[p]);
-        let l0 = &below[p * size..(p + 1) * size];
         for k in (0..stride).step_by(LANES) {
             let mut a0: [f64; LANES] = tail[i0 + k..i0 + k + LANES].try_into().unwrap();
-            for (c, &m0) in l0.iter().enumerate() {
+            for c in 0..size {
+                let m0 = below(p, c);
                 let xc: &[f64; LANES] = top[c * stride + k..c * stride + k + LANES].try_into().unwrap();
                 for t in 0..LANES {
                     a0[t] = madd::<FUSED>(-m0, xc[t], a0[t]);
@@ -173,5 +166,60 @@ fn madd<const FUSED: bool>(a: f64, b: f64, c: f64) -> f64 {
         a.mul_add(b, c)
     } else {
         a * b + c
+    }
+}
+
+/// `x <- G^-T x` for the supernodes given in order (walked in reverse), three right-hand sides
+/// kept as one row of four per unknown (the fourth is padding): eq. 7's final backward half
+/// solve. faer's general solve spends most of its time on per-supernode temporaries at three
+/// columns; on rows each entry of the factor costs one short multiply-add.
+pub fn backward_narrow<'a>(supernodes: impl DoubleEndedIterator<Item = Supernode<'a>>, x: &mut [[f64; 4]]) {
+    let kernel = Kernel::detect();
+    for s in supernodes.rev() {
+        match kernel {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: the CPU has the features the function is compiled for.
+            Kernel::Avx512 | Kernel::Avx2 => unsafe { backward_supernode_avx2(&s, x) },
+            _ => backward_supernode::<false>(&s, x),
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn backward_supernode_avx2(s: &Supernode, x: &mut [[f64; 4]]) {
+    backward_supernode::<true>(s, x)
+}
+
+/// One supernode of [`backward_narrow`].
+#[inline(always)]
+fn backward_supernode<const FUSED: bool>(s: &Supernode, x: &mut [[f64; 4]]) {
+    let (start, size) = (s.start, s.size);
+    let rows = size + s.pattern.len();
+    let l = |r: usize, c: usize| s.values[c * rows + r];
+    // x_top -= L_bot^T x[pattern]: each pattern row read once, the supernode's rows (a few
+    // hundred bytes) stay in L1 as the accumulators.
+    let (head, tail) = x.split_at_mut(start + size);
+    let top = &mut head[start..];
+    for (p, &i) in s.pattern.iter().enumerate() {
+        let xi = tail[i - start - size];
+        for (c, acc) in top.iter_mut().enumerate() {
+            let v = l(size + p, c);
+            for t in 0..4 {
+                acc[t] = madd::<FUSED>(-v, xi[t], acc[t]);
+            }
+        }
+    }
+    // The diagonal block's transpose, an upper triangle: the last unknown first.
+    for c in (0..size).rev() {
+        let mut acc = x[start + c];
+        for r in c + 1..size {
+            let (v, xr) = (l(r, c), x[start + r]);
+            for t in 0..4 {
+                acc[t] = madd::<FUSED>(-v, xr[t], acc[t]);
+            }
+        }
+        let d = 1.0 / l(c, c);
+        x[start + c] = acc.map(|a| a * d);
     }
 }
