@@ -104,13 +104,15 @@ fn without_heading(q: DQuat) -> DQuat {
 
 /// Per vertex, `sum_j w_j R_j`: how skinning maps a rest-pose offset of the vertex.
 fn blended_rotations(rig: &Rig, pose: &Pose) -> Vec<DMat3> {
+    // Each joint's matrix once, not once per vertex it skins.
+    let joints: Vec<DMat3> = pose.rotations.iter().map(|&q| DMat3::from_quat(q)).collect();
     rig.weights
         .influences
         .iter()
         .map(|inf| {
-            inf.iter().filter(|e| e.1 != 0.0).fold(DMat3::ZERO, |m, &(j, w)| {
-                m + DMat3::from_quat(pose.rotations[j as usize]) * w
-            })
+            inf.iter()
+                .filter(|e| e.1 != 0.0)
+                .fold(DMat3::ZERO, |m, &(j, w)| m + joints[j as usize] * w)
         })
         .collect()
 }
@@ -228,15 +230,16 @@ impl PoseCorrective {
     /// The rest-pose offsets of every vertex in `pose`.
     pub fn offsets(&self, rig: &Rig, pose: &Pose) -> Vec<DVec3> {
         let features = pose_features(rig, pose);
-        let mut gathered = Vec::new();
         self.joints
             .iter()
             .zip(&self.coefficients)
             .map(|(js, c)| {
-                gather(&features, js, &mut gathered);
-                gathered.iter().enumerate().fold(DVec3::ZERO, |d, (r, f)| {
-                    d + DVec3::new(c[3 * r], c[3 * r + 1], c[3 * r + 2]) * *f
-                })
+                // The features of the vertex's joints in order (what `gather` lays out), each
+                // with its three coefficients.
+                let gathered = js.iter().flat_map(|&j| features[j as usize]);
+                gathered
+                    .zip(c.chunks_exact(3))
+                    .fold(DVec3::ZERO, |d, (f, c)| d + DVec3::new(c[0], c[1], c[2]) * f)
             })
             .collect()
     }
