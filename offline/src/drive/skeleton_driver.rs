@@ -255,7 +255,13 @@ impl<'a> SkeletonDriver<'a> {
             Solver::LearnedWorld(editor) => editor.solve(&targets),
             Solver::LearnedSkinned(solver) => solver.solve(pose, &targets),
             Solver::Learned { system, local } => {
-                // The space turned into the skinned mesh's local rotations.
+                // The space turned into the skinned mesh's local rotations, found by Newton from
+                // the previous frame's, or for a clip's first frame (or a thread's) from each
+                // vertex's heaviest bone's rotation, which is the answer where one bone skins
+                // the ring alone.
+                if state.rotations.len() != skinned.len() {
+                    state.rotations = self.heaviest_bone_rotations(pose);
+                }
                 state.rotations = local.vertex_rotations_near(&skinned, &state.rotations);
                 let turned = match &mut state.turned {
                     Some(turned) => {
@@ -267,6 +273,22 @@ impl<'a> SkeletonDriver<'a> {
                 solve_in_space_with(system, turned, &targets, &mut state.scratch)
             }
         }
+    }
+
+    /// Per vertex, the rotation of the bone with the largest skinning weight in `pose`.
+    fn heaviest_bone_rotations(&self, pose: &Pose) -> Vec<DMat3> {
+        let bones: Vec<DMat3> = pose.rotations.iter().map(|&q| DMat3::from_quat(q)).collect();
+        self.rig
+            .weights
+            .influences
+            .iter()
+            .map(|inf| {
+                inf.iter()
+                    .max_by(|a, b| a.1.total_cmp(&b.1))
+                    .and_then(|&(j, _)| bones.get(j as usize).copied())
+                    .unwrap_or(DMat3::IDENTITY)
+            })
+            .collect()
     }
 
     /// A clip of `samples` at `fps`: each frame deformed in its root's space (the pose moved by
