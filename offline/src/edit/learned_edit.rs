@@ -344,10 +344,8 @@ pub fn solve_in_space_with(
         }
         // y = L P delta_bar + Wc^2 Xc, with L P delta_bar = L delta_bar - sum_k (e_k . delta_bar) L e_k.
         let (fb, y) = acc[..w].split_at_mut(3 * l);
-        for (k, &r) in space.mean_weights.iter().enumerate() {
-            for (a, y) in y.iter_mut().enumerate() {
-                *y -= r * fb[a * l + k];
-            }
+        for (y, fb) in y.iter_mut().zip(fb.chunks_exact(l.max(1))) {
+            *y -= fb.iter().zip(&space.mean_weights).map(|(f, r)| f * r).sum::<f64>();
         }
         m[place(i) * stride..(place(i) + 1) * stride].copy_from_slice(&acc);
     }
