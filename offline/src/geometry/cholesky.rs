@@ -276,12 +276,17 @@ mod tests {
         SparseColMat::try_new_from_triplets(n, n, &triplets).unwrap()
     }
 
+    /// [`grid_biharmonic`] factored, and its size.
+    fn grid_factor(side: usize) -> (SparseCholesky, usize) {
+        let a = grid_biharmonic(side);
+        let factor = SparseCholesky::factor(&SymbolicFactor::analyse(&a).unwrap(), &a).unwrap();
+        (factor, side * side)
+    }
+
     #[test]
     fn forward_then_backward_is_a_solve_and_forward_products_are_the_inverse_inner_product() {
         for side in [6, 40] {
-            let a = grid_biharmonic(side);
-            let n = side * side;
-            let factor = SparseCholesky::factor(&SymbolicFactor::analyse(&a).unwrap(), &a).unwrap();
+            let (factor, n) = grid_factor(side);
             let b = Mat::<f64>::from_fn(n, 3, |i, j| ((i * 7 + j * 13) % 17) as f64 - 8.0);
             let mut full = b.clone();
             factor.solve_in_place(full.as_mut());
@@ -305,9 +310,7 @@ mod tests {
     fn the_row_solve_is_the_column_solve() {
         // Side 6 factors simplicially, 40 supernodally; 37 columns pad to a stride of 64.
         for side in [6, 40] {
-            let a = grid_biharmonic(side);
-            let n = side * side;
-            let factor = SparseCholesky::factor(&SymbolicFactor::analyse(&a).unwrap(), &a).unwrap();
+            let (factor, n) = grid_factor(side);
             let w: usize = 37;
             let stride = w.div_ceil(row_solve::LANES) * row_solve::LANES;
             let b = Mat::<f64>::from_fn(n, w, |i, j| ((i * 7 + j * 13) % 17) as f64 - 8.0);
@@ -346,9 +349,7 @@ mod tests {
     #[test]
     fn the_narrow_backward_is_the_column_backward_in_the_factors_order() {
         for side in [6, 40] {
-            let a = grid_biharmonic(side);
-            let n = side * side;
-            let factor = SparseCholesky::factor(&SymbolicFactor::analyse(&a).unwrap(), &a).unwrap();
+            let (factor, n) = grid_factor(side);
             let b = Mat::<f64>::from_fn(n, 3, |i, j| ((i * 5 + j * 11) % 13) as f64 - 6.0);
             let mut by_columns = b.clone();
             factor.backward_in_place(by_columns.as_mut());

@@ -56,12 +56,8 @@ impl Kernel {
     }
 }
 
-/// `x <- G^-1 x` for the supernodes in order; `x` row-major with `stride` values per row.
-pub fn forward<'a>(supernodes: impl Iterator<Item = Supernode<'a>>, x: &mut [f64], stride: usize) {
-    forward_with(Kernel::detect(), supernodes, x, stride);
-}
-
-/// [`forward`] with a given kernel, which must be [`available`](Kernel::available).
+/// `x <- G^-1 x` for the supernodes in order, `x` row-major with `stride` values per row, with
+/// `kernel`, which must be [`available`](Kernel::available) ([`Kernel::detect`] is the fastest).
 pub fn forward_with<'a>(kernel: Kernel, supernodes: impl Iterator<Item = Supernode<'a>>, x: &mut [f64], stride: usize) {
     assert!(
         stride.is_multiple_of(LANES),
