@@ -130,9 +130,8 @@ pub fn closest_rotation_matrix_near(m: &DMat3, near: &DMat3) -> DMat3 {
 /// ring took 2.9 steps on average (counted at 8,234 vertices, stopping at 1e-9 rad), where the
 /// polar iteration from `start^T M` converges slowly because a nearly flat ring's `M` is nearly
 /// singular; the skeleton-driven rotations went from 3.8-4.0 to 1.5-2.1 ms per frame. `None`
-/// where `start` is too far for
-/// Newton (a step over a radian, or `H` not positive definite: not near the maximum),
-/// so the caller falls back to the polar iteration.
+/// where `start` is too far for Newton (a step over a radian, or `H` not positive definite: not
+/// near the maximum), so the caller falls back to the polar iteration.
 fn newton_on_rotations(m: &DMat3, start: &DMat3) -> Option<DMat3> {
     let mut r = *start;
     for _ in 0..8 {
