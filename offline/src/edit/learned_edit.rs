@@ -335,20 +335,7 @@ pub fn solve_in_space_with(
     // Every row is written whole below (padding included), so the buffer needs no clearing.
     let m = &mut scratch.rows;
     m.resize(n * stride, 0.0);
-    let mut acc = vec![0.0; stride];
-    for i in 0..n {
-        acc.fill(0.0);
-        for (j, v) in lap.row_idx_of_col(i).zip(lap.val_of_col(i)) {
-            let row = &space.rows[j * w..(j + 1) * w];
-            acc.iter_mut().zip(row).for_each(|(a, r)| *a += v * r);
-        }
-        // y = L P delta_bar + Wc^2 Xc, with L P delta_bar = L delta_bar - sum_k (e_k . delta_bar) L e_k.
-        let (fb, y) = acc[..w].split_at_mut(3 * l);
-        for (y, fb) in y.iter_mut().zip(fb.chunks_exact(l.max(1))) {
-            *y -= fb.iter().zip(&space.mean_weights).map(|(f, r)| f * r).sum::<f64>();
-        }
-        m[place(i) * stride..(place(i) + 1) * stride].copy_from_slice(&acc);
-    }
+    multiply_rows(lap, space, order, m, stride);
     for ((&v, &wt), t) in constraints.vertices.iter().zip(&constraints.weights).zip(targets) {
         let (w2, v) = (wt * wt, place(v));
         let y = &mut m[v * stride + 3 * l..v * stride + w];
@@ -391,6 +378,53 @@ pub fn solve_in_space_with(
             DVec3::new(x[0], x[1], x[2])
         })
         .collect())
+}
+
+/// `[B | y] = L [E | delta_bar]` with the mean projected out of `y`, rows written in the factor's
+/// order (`stride` apart). About 3.6 M multiply-adds a frame at 8k vertices: compiled for AVX2
+/// where the CPU has it (four values a vector instead of baseline x86-64's two), 1.14-1.2 ->
+/// 0.83 ms a frame at 8,234 vertices.
+fn multiply_rows(lap: &SparseMatrix, space: &SpaceRows, order: Option<&[usize]>, m: &mut [f64], stride: usize) {
+    match row_solve::Kernel::detect() {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: the CPU has AVX2 and FMA (`detect` checked them, or AVX-512F, which implies them).
+        row_solve::Kernel::Avx512 | row_solve::Kernel::Avx2 => unsafe {
+            multiply_rows_avx2(lap, space, order, m, stride)
+        },
+        _ => multiply_rows_portable(lap, space, order, m, stride),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn multiply_rows_avx2(lap: &SparseMatrix, space: &SpaceRows, order: Option<&[usize]>, m: &mut [f64], stride: usize) {
+    multiply_rows_portable(lap, space, order, m, stride)
+}
+
+#[inline(always)]
+fn multiply_rows_portable(
+    lap: &SparseMatrix,
+    space: &SpaceRows,
+    order: Option<&[usize]>,
+    m: &mut [f64],
+    stride: usize,
+) {
+    let (l, w) = (space.len, SpaceRows::width(space.len));
+    let mut acc = vec![0.0; stride];
+    for i in 0..lap.ncols() {
+        acc.fill(0.0);
+        for (j, v) in lap.row_idx_of_col(i).zip(lap.val_of_col(i)) {
+            let row = &space.rows[j * w..(j + 1) * w];
+            acc.iter_mut().zip(row).for_each(|(a, r)| *a += v * r);
+        }
+        // y = L P delta_bar + Wc^2 Xc, with L P delta_bar = L delta_bar - sum_k (e_k . delta_bar) L e_k.
+        let (fb, y) = acc[..w].split_at_mut(3 * l);
+        for (y, fb) in y.iter_mut().zip(fb.chunks_exact(l.max(1))) {
+            *y -= fb.iter().zip(&space.mean_weights).map(|(f, r)| f * r).sum::<f64>();
+        }
+        let at = order.map_or(i, |o| o[i]);
+        m[at * stride..(at + 1) * stride].copy_from_slice(&acc);
+    }
 }
 
 /// Applies L to each n-block of a stacked 3n vector.
