@@ -10,9 +10,10 @@ use std::sync::Arc;
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, supernodal, LltRef, SymbolicCholesky, SymbolicCholeskyRaw,
+    factorize_symbolic_cholesky, supernodal, CholeskySymbolicParams, LltRef, SymbolicCholesky, SymbolicCholeskyRaw,
 };
 use faer::sparse::linalg::triangular_solve;
+use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::SparseColMatRef;
 use faer::{Conj, MatMut, Par, Side};
 
@@ -35,11 +36,23 @@ pub struct SparseCholesky {
 }
 
 impl SymbolicFactor {
-    /// Orders (AMD) and analyses the pattern of `matrix` (its lower triangle is used).
+    /// Orders (AMD) and analyses the pattern of `matrix` (its lower triangle is used), always
+    /// supernodal: faer's heuristic picks the simplicial factor for the performer's mesh at
+    /// 5,136 vertices, where eq. 7's 51-column forward solve then took 1.4-2.3x as long as with
+    /// supernodes (2.27 -> 1.07-1.37 ms), and the factorisation 1.4-1.8x.
     pub fn analyse(matrix: &SparseMatrix) -> Result<Self, String> {
-        let analysis =
-            factorize_symbolic_cholesky(matrix.symbolic(), Side::Lower, Default::default(), Default::default())
-                .map_err(|e| format!("{e:?}"))?;
+        Self::analyse_as(matrix, SupernodalThreshold::FORCE_SUPERNODAL)
+    }
+
+    /// [`analyse`](Self::analyse) with faer's choice between simplicial and supernodal factors
+    /// (the tests keep the simplicial paths covered).
+    fn analyse_as(matrix: &SparseMatrix, threshold: SupernodalThreshold) -> Result<Self, String> {
+        let params = CholeskySymbolicParams {
+            supernodal_flop_ratio_threshold: threshold,
+            ..Default::default()
+        };
+        let analysis = factorize_symbolic_cholesky(matrix.symbolic(), Side::Lower, Default::default(), params)
+            .map_err(|e| format!("{e:?}"))?;
         let pattern = (
             matrix.symbolic().col_ptr().to_vec(),
             matrix.symbolic().row_idx().to_vec(),
@@ -277,9 +290,19 @@ mod tests {
     }
 
     /// [`grid_biharmonic`] factored, and its size.
+    /// The factor of a `side` x `side` grid's biharmonic system: simplicial below side 10.
     fn grid_factor(side: usize) -> (SparseCholesky, usize) {
         let a = grid_biharmonic(side);
-        let factor = SparseCholesky::factor(&SymbolicFactor::analyse(&a).unwrap(), &a).unwrap();
+        let threshold = if side < 10 {
+            SupernodalThreshold::FORCE_SIMPLICIAL
+        } else {
+            SupernodalThreshold::FORCE_SUPERNODAL
+        };
+        let factor = SparseCholesky::factor(&SymbolicFactor::analyse_as(&a, threshold).unwrap(), &a).unwrap();
+        assert_eq!(
+            matches!(factor.symbolic.analysis.raw(), SymbolicCholeskyRaw::Simplicial(_)),
+            side < 10
+        );
         (factor, side * side)
     }
 
