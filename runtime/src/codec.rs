@@ -517,11 +517,23 @@ impl Displacements<'_, '_> {
     /// `out += sum_j coefficients[j] * weight_step * mode_steps[j] * mode_j`, skipping zero
     /// coefficients: `coefficients` are sums of integer weights times blend factors.
     pub(crate) fn add(&self, coefficients: &[f32], out: &mut [[f32; 3]]) {
+        // Up to `MODE_GROUP` modes a pass over `out`, so each coordinate is loaded and stored
+        // once a group instead of once a mode (the same sums in the same order).
+        let mut group: [(&[i16], f32); crate::decode::MODE_GROUP] = [(&[], 0.0); crate::decode::MODE_GROUP];
+        let mut len = 0;
         for (j, (&c, step)) in coefficients.iter().zip(self.mode_steps).enumerate().take(self.rank) {
             if c != 0.0 {
                 let factor = c * (self.weight_step * step.to_native());
-                crate::decode::add_scaled(&self.modes[j * self.n3..(j + 1) * self.n3], factor, out);
+                group[len] = (&self.modes[j * self.n3..(j + 1) * self.n3], factor);
+                len += 1;
+                if len == group.len() {
+                    crate::decode::add_scaled_group(&group, out);
+                    len = 0;
+                }
             }
+        }
+        if len > 0 {
+            crate::decode::add_scaled_group(&group[..len], out);
         }
     }
 

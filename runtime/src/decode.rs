@@ -104,18 +104,100 @@ pub(crate) fn blend_grid<const ACCUMULATE: bool>(fa: &[i32], fb: &[i32], weights
     }
 }
 
-/// `out += factor * q` over interleaved i16 values (one entry per coordinate).
-pub(crate) fn add_scaled(data: &[i16], factor: f32, out: &mut [[f32; 3]]) {
-    let out = &mut out.as_flattened_mut()[..data.len()];
-    let mut o = out.chunks_exact_mut(LANES);
-    let mut d = data.chunks_exact(LANES);
-    for (o, q) in (&mut o).zip(&mut d) {
-        let (o, q): (&mut [f32; LANES], &[i16; LANES]) = (o.try_into().unwrap(), q.try_into().unwrap());
-        for i in 0..LANES {
-            o[i] += q[i] as f32 * factor;
+/// Modes [`add_scaled_group`] adds in one pass.
+pub(crate) const MODE_GROUP: usize = 8;
+
+/// Coordinates a pass of [`add_scaled_group`] keeps in registers.
+const BLOCK: usize = 24;
+
+/// `out += sum_j factor_j * q_j` over interleaved i16 values (one entry per coordinate; each
+/// `q_j` covers a prefix of `out`), the modes added in order to each coordinate held in
+/// registers, so `out` is loaded and stored once a group instead of once a mode. The same sums
+/// in the same order on every CPU; compiled for AVX2 too where the CPU has it (one instruction
+/// widens eight i16 where baseline x86-64 takes three for four), which the sum of 13 modes at
+/// 10k vertices, a new modal frame, is bound by.
+pub(crate) fn add_scaled_group(modes: &[(&[i16], f32)], out: &mut [[f32; 3]]) {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2() {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { add_scaled_group_avx2(modes, out) };
+    }
+    add_scaled_group_portable(modes, out)
+}
+
+/// Whether the CPU runs AVX2: detected once (with `std`), or as compiled for (without).
+#[cfg(target_arch = "x86_64")]
+fn has_avx2() -> bool {
+    #[cfg(feature = "std")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        cfg!(target_feature = "avx2")
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn add_scaled_group_avx2(modes: &[(&[i16], f32)], out: &mut [[f32; 3]]) {
+    add_scaled_group_portable(modes, out)
+}
+
+#[inline(always)]
+fn add_scaled_group_portable(modes: &[(&[i16], f32)], out: &mut [[f32; 3]]) {
+    let len = modes.iter().map(|(q, _)| q.len()).min().unwrap_or(0);
+    let out = &mut out.as_flattened_mut()[..len];
+    let blocks = len / BLOCK;
+    for (b, o) in out.chunks_exact_mut(BLOCK).enumerate() {
+        let o: &mut [f32; BLOCK] = o.try_into().unwrap();
+        let mut acc = *o;
+        for &(q, factor) in modes {
+            let q: &[i16; BLOCK] = q[b * BLOCK..(b + 1) * BLOCK].try_into().unwrap();
+            for i in 0..BLOCK {
+                acc[i] += q[i] as f32 * factor;
+            }
+        }
+        *o = acc;
+    }
+    for (i, o) in out.iter_mut().enumerate().skip(blocks * BLOCK) {
+        for &(q, factor) in modes {
+            *o += q[i] as f32 * factor;
         }
     }
-    for (o, &q) in o.into_remainder().iter_mut().zip(d.remainder()) {
-        *o += q as f32 * factor;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_group_of_modes_adds_the_same_values_as_one_mode_at_a_time() {
+        // 13 modes over 1,001 vertices: full blocks and a remainder, zero and negative factors.
+        let len = 3 * 1001;
+        let modes: [[i16; 3 * 1001]; 13] =
+            core::array::from_fn(|j| core::array::from_fn(|i| ((i * 7919 + j * 104_729) % 65_521) as i32 as i16));
+        let factors: [f32; 13] = core::array::from_fn(|j| (j as f32 - 6.0) * 1.37e-4);
+        let start: [[f32; 3]; 1001] = core::array::from_fn(|v| [v as f32, -(v as f32) * 0.5, 0.25]);
+        // One mode at a time, as the runtime did before groups.
+        let mut one_by_one = start;
+        for (q, &f) in modes.iter().zip(&factors) {
+            for (o, &q) in one_by_one.as_flattened_mut()[..len].iter_mut().zip(q) {
+                *o += q as f32 * f;
+            }
+        }
+        let pairs: [(&[i16], f32); 13] = core::array::from_fn(|j| (&modes[j][..], factors[j]));
+        for group in [1, 5, MODE_GROUP] {
+            let mut grouped = start;
+            for chunk in pairs.chunks(group) {
+                add_scaled_group(chunk, &mut grouped);
+            }
+            assert_eq!(grouped, one_by_one, "groups of {group}");
+            let mut portable = start;
+            for chunk in pairs.chunks(group) {
+                add_scaled_group_portable(chunk, &mut portable);
+            }
+            assert_eq!(portable, one_by_one, "groups of {group}, portable");
+        }
     }
 }
