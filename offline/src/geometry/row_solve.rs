@@ -6,11 +6,11 @@
 //! supernode's below-diagonal rows is `x_i -= sum_c L_ic x_c` over whole rows: contiguous, so each
 //! row's accumulator stays in vector registers across the supernode's columns, every `x_c` load
 //! serves two target rows, and the factor is read where it lies. faer's general solve takes the
-//! columns through a temporary and a scatter; here the same arithmetic runs 1.5 to 2.4 times as
-//! fast for the 60 columns at 8,234 vertices, and 1.4 to 2.9 times for the 51 at 5,136, where the
-//! factor is simplicial and each column a supernode of one (`cargo run --release -p
-//! surfpack-offline --example skeleton_speed`). The kernels are compiled for AVX-512 and AVX2
-//! and chosen at run time; [`backward_narrow`] is the backward half for three columns.
+//! columns through a temporary and a scatter; here the same arithmetic runs 1.6 to 2.4 times as
+//! fast for the 60 columns at 8,234 vertices, and 1.7 to 2.2 times for the 51 at 5,136 (`cargo
+//! run --release -p surfpack-offline --example skeleton_speed`; a simplicial factor, each
+//! column a supernode of one, also works, but 2x slower). The kernels are compiled for AVX-512
+//! and AVX2 and chosen at run time; [`backward_narrow`] is the backward half for three columns.
 
 /// Row strides are a multiple of this many values: one pass over a row's accumulators.
 pub const LANES: usize = 32;
