@@ -80,6 +80,8 @@ const BUFFERS: usize = 3;
 /// One decoding entry per slot (see [`build_table`]).
 const TABLE_WORDS: usize = SLOTS_PER_TABLE;
 const NO_FRAME: u32 = u32::MAX;
+/// The tag of a modal clip's buffer holding its mean as positions (`f32`), no frame's tag.
+const MEAN_POSITIONS: u32 = u32::MAX - 1;
 /// Fewest words a page buffer may have: one 4-vertex block of two u16 frames.
 pub const MIN_PAGE_WORDS: usize = 24;
 
@@ -517,6 +519,17 @@ impl Displacements<'_, '_> {
     /// `out += sum_j coefficients[j] * weight_step * mode_steps[j] * mode_j`, skipping zero
     /// coefficients: `coefficients` are sums of integer weights times blend factors.
     pub(crate) fn add(&self, coefficients: &[f32], out: &mut [[f32; 3]]) {
+        self.sum(None, coefficients, out)
+    }
+
+    /// `out = base + sum_j ...` as [`add`](Self::add) (the same values as copying `base` into
+    /// `out` and adding), in one pass where there are at most [`crate::decode::MODE_GROUP`]
+    /// modes.
+    pub(crate) fn add_to(&self, base: &[[f32; 3]], coefficients: &[f32], out: &mut [[f32; 3]]) {
+        self.sum(Some(base), coefficients, out)
+    }
+
+    fn sum(&self, mut base: Option<&[[f32; 3]]>, coefficients: &[f32], out: &mut [[f32; 3]]) {
         // Up to `MODE_GROUP` modes a pass over `out`, so each coordinate is loaded and stored
         // once a group instead of once a mode (the same sums in the same order).
         let mut group: [(&[i16], f32); crate::decode::MODE_GROUP] = [(&[], 0.0); crate::decode::MODE_GROUP];
@@ -527,13 +540,13 @@ impl Displacements<'_, '_> {
                 group[len] = (&self.modes[j * self.n3..(j + 1) * self.n3], factor);
                 len += 1;
                 if len == group.len() {
-                    crate::decode::add_scaled_group(&group, out);
+                    crate::decode::add_scaled_group(base.take(), &group, out);
                     len = 0;
                 }
             }
         }
-        if len > 0 {
-            crate::decode::add_scaled_group(&group[..len], out);
+        if len > 0 || base.is_some() {
+            crate::decode::add_scaled_group(base, &group[..len], out);
         }
     }
 
@@ -753,9 +766,10 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
 
 /// `out (+)= weight * ((1 - t) * frame a + t * frame b)` of modal positions `m` (weights from
 /// row `first` of `d`), through `slot`: the mean decodes as a one-frame predictive clip into a
-/// buffer (once, as grid integers), a frame is the mean plus its weights times the modes in one
-/// of the other two buffers (`f32`, its header word holding `frame + 1`), so sampling the same
-/// pair again, or the next pair at a higher output rate than the clip's, applies no modes.
+/// buffer once and is turned into positions there (`f32`, tagged [`MEAN_POSITIONS`]); a frame
+/// is the mean plus its weights times the modes, in one pass, in one of the other two buffers
+/// (`f32`, its header word holding `frame + 1`), so sampling the same pair again, or the next
+/// pair at a higher output rate than the clip's, applies no modes.
 fn blend_modal<const ACCUMULATE: bool>(
     (bulk, parents, clip_index): (Bulk<'_>, &ArchivedIndexList, usize),
     m: &surfpack_formats::ArchivedModalPositions,
@@ -768,7 +782,8 @@ fn blend_modal<const ACCUMULATE: bool>(
     let n3 = out.len();
     let p = &m.mean;
     let (header, tables, frames) = bind_slot(slot, p, clip_index);
-    // A decoded frame's tag: never 0, the mean's (frame 0 of its predictive clip).
+    // A decoded frame's tag: never 0 (the mean's grid integers, frame 0 of its predictive clip)
+    // nor MEAN_POSITIONS.
     let tag = |f: usize| f as u32 + 1;
     let mut buffer_of = [0usize; 2];
     for (k, f) in [a, b].into_iter().enumerate() {
@@ -776,31 +791,42 @@ fn blend_modal<const ACCUMULATE: bool>(
             buffer_of[k] = i;
             continue;
         }
-        // The mean's grid integers (decoded once), then the frame into a buffer that holds
-        // neither them nor frame `a`.
-        let mut cache = Cache {
-            header: &mut *header,
-            tables: &mut *tables,
-            frames: &mut *frames,
-            len: n3,
-            bulk,
-            parents,
-            page: &mut *page,
+        // The mean as positions (decoded and turned once), then the frame into a buffer that
+        // holds neither it nor frame `a`.
+        let mean = match (0..BUFFERS).find(|&i| header[1 + i] == MEAN_POSITIONS) {
+            Some(i) => i,
+            None => {
+                let mut cache = Cache {
+                    header: &mut *header,
+                    tables: &mut *tables,
+                    frames: &mut *frames,
+                    len: n3,
+                    bulk,
+                    parents,
+                    page: &mut *page,
+                };
+                let i = cache.ensure(p, 0, None)?;
+                crate::decode::grid_to_positions_in_place(
+                    &mut frames[i * n3..(i + 1) * n3],
+                    &grid_weights(p, 0.0, 1.0),
+                );
+                header[1 + i] = MEAN_POSITIONS;
+                i
+            }
         };
-        let mean = cache.ensure(p, 0, None)?;
         let Some(i) = (0..BUFFERS).find(|&i| i != mean && (k == 0 || i != buffer_of[0])) else {
             return Err(SampleError::NoSuchClip { clip: clip_index });
         };
         header[1 + i] = NO_FRAME;
         let (mean, into) = read_and_write(frames, n3, mean, i);
-        let into = as_f32_mut(into);
-        let grid = grid_weights(p, 0.0, 1.0);
-        let mean = as_i32(mean);
-        crate::decode::blend_grid::<false>(mean, mean, &grid, into);
         let mut coefficients = [0.0f32; coding::MAX_MODES as usize];
         let coefficients = &mut coefficients[..d.rank()];
         d.accumulate(first, f, 1.0, coefficients);
-        d.add(coefficients, into.as_chunks_mut::<3>().0);
+        d.add_to(
+            as_f32(mean).as_chunks::<3>().0,
+            coefficients,
+            as_f32_mut(into).as_chunks_mut::<3>().0,
+        );
         header[1 + i] = tag(f);
         buffer_of[k] = i;
     }

@@ -110,19 +110,19 @@ pub(crate) const MODE_GROUP: usize = 8;
 /// Coordinates a pass of [`add_scaled_group`] keeps in registers.
 const BLOCK: usize = 24;
 
-/// `out += sum_j factor_j * q_j` over interleaved i16 values (one entry per coordinate; each
-/// `q_j` covers a prefix of `out`), the modes added in order to each coordinate held in
-/// registers, so `out` is loaded and stored once a group instead of once a mode. The same sums
-/// in the same order on every CPU; compiled for AVX2 too where the CPU has it (one instruction
-/// widens eight i16 where baseline x86-64 takes three for four), which the sum of 13 modes at
-/// 10k vertices, a new modal frame, is bound by.
-pub(crate) fn add_scaled_group(modes: &[(&[i16], f32)], out: &mut [[f32; 3]]) {
+/// `out = (base or out) + sum_j factor_j * q_j` over interleaved i16 values (one entry per
+/// coordinate; each `q_j` covers `out`), the modes added in order to each coordinate held in
+/// registers, so `out` is loaded and stored once a group instead of once a mode, and a new modal
+/// frame (the mean plus its modes) is one pass. The same sums in the same order on every CPU;
+/// compiled for AVX2 too where the CPU has it (one instruction widens eight i16 where baseline
+/// x86-64 takes three for four), which the sum of 13 modes at 10k vertices is bound by.
+pub(crate) fn add_scaled_group(base: Option<&[[f32; 3]]>, modes: &[(&[i16], f32)], out: &mut [[f32; 3]]) {
     #[cfg(target_arch = "x86_64")]
     if has_avx2() {
         // SAFETY: the CPU has AVX2 (checked just above).
-        return unsafe { add_scaled_group_avx2(modes, out) };
+        return unsafe { add_scaled_group_avx2(base, modes, out) };
     }
-    add_scaled_group_portable(modes, out)
+    add_scaled_group_portable(base, modes, out)
 }
 
 /// Whether the CPU runs AVX2: detected once (with `std`), or as compiled for (without).
@@ -140,18 +140,27 @@ fn has_avx2() -> bool {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn add_scaled_group_avx2(modes: &[(&[i16], f32)], out: &mut [[f32; 3]]) {
-    add_scaled_group_portable(modes, out)
+fn add_scaled_group_avx2(base: Option<&[[f32; 3]]>, modes: &[(&[i16], f32)], out: &mut [[f32; 3]]) {
+    add_scaled_group_portable(base, modes, out)
 }
 
 #[inline(always)]
-fn add_scaled_group_portable(modes: &[(&[i16], f32)], out: &mut [[f32; 3]]) {
-    let len = modes.iter().map(|(q, _)| q.len()).min().unwrap_or(0);
-    let out = &mut out.as_flattened_mut()[..len];
+fn add_scaled_group_portable(base: Option<&[[f32; 3]]>, modes: &[(&[i16], f32)], out: &mut [[f32; 3]]) {
+    let out = out.as_flattened_mut();
+    let base = base.map(|b| b.as_flattened());
+    let len = modes
+        .iter()
+        .map(|(q, _)| q.len())
+        .chain(base.map(|b| b.len()))
+        .fold(out.len(), usize::min);
+    let out = &mut out[..len];
     let blocks = len / BLOCK;
     for (b, o) in out.chunks_exact_mut(BLOCK).enumerate() {
         let o: &mut [f32; BLOCK] = o.try_into().unwrap();
-        let mut acc = *o;
+        let mut acc = match base {
+            Some(base) => *<&[f32; BLOCK]>::try_from(&base[b * BLOCK..(b + 1) * BLOCK]).unwrap(),
+            None => *o,
+        };
         for &(q, factor) in modes {
             let q: &[i16; BLOCK] = q[b * BLOCK..(b + 1) * BLOCK].try_into().unwrap();
             for i in 0..BLOCK {
@@ -161,8 +170,28 @@ fn add_scaled_group_portable(modes: &[(&[i16], f32)], out: &mut [[f32; 3]]) {
         *o = acc;
     }
     for (i, o) in out.iter_mut().enumerate().skip(blocks * BLOCK) {
+        let mut acc = base.map_or(*o, |b| b[i]);
         for &(q, factor) in modes {
-            *o += q[i] as f32 * factor;
+            acc += q[i] as f32 * factor;
+        }
+        *o = acc;
+    }
+}
+
+/// Grid integers (a decoded frame, `i32` words) turned into positions (`f32` words) in place,
+/// with [`GridWeights::blend`]'s arithmetic for the pair (frame, frame): the same values as
+/// [`blend_grid`] of the frame with itself.
+pub(crate) fn grid_to_positions_in_place(words: &mut [u32], weights: &GridWeights) {
+    for chunk in words.chunks_mut(LANES) {
+        let mut q = [0i32; LANES];
+        let mut v = [0.0f32; LANES];
+        let n = chunk.len();
+        for (q, &w) in q.iter_mut().zip(&*chunk) {
+            *q = w as i32;
+        }
+        weights.blend::<false>(&q[..n], &q[..n], &mut v[..n]);
+        for (w, v) in chunk.iter_mut().zip(v) {
+            *w = v.to_bits();
         }
     }
 }
@@ -190,14 +219,24 @@ mod tests {
         for group in [1, 5, MODE_GROUP] {
             let mut grouped = start;
             for chunk in pairs.chunks(group) {
-                add_scaled_group(chunk, &mut grouped);
+                add_scaled_group(None, chunk, &mut grouped);
             }
             assert_eq!(grouped, one_by_one, "groups of {group}");
             let mut portable = start;
             for chunk in pairs.chunks(group) {
-                add_scaled_group_portable(chunk, &mut portable);
+                add_scaled_group_portable(None, chunk, &mut portable);
             }
             assert_eq!(portable, one_by_one, "groups of {group}, portable");
+            // From a base (a new modal frame: the mean plus its modes), whatever `out` held.
+            let mut from_base = [[f32::NAN; 3]; 1001];
+            let mut base = Some(&start[..]);
+            for chunk in pairs.chunks(group) {
+                add_scaled_group(base.take(), chunk, &mut from_base);
+            }
+            assert_eq!(from_base, one_by_one, "groups of {group}, from a base");
         }
+        let mut copied = [[f32::NAN; 3]; 1001];
+        add_scaled_group(Some(&start), &[], &mut copied);
+        assert_eq!(copied, start, "no modes: the base");
     }
 }
