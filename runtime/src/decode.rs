@@ -127,7 +127,7 @@ pub(crate) fn add_scaled_group(base: Option<&[[f32; 3]]>, modes: &[(&[i16], f32)
 
 /// Whether the CPU runs AVX2: detected once (with `std`), or as compiled for (without).
 #[cfg(target_arch = "x86_64")]
-fn has_avx2() -> bool {
+pub(crate) fn has_avx2() -> bool {
     #[cfg(feature = "std")]
     {
         std::arch::is_x86_feature_detected!("avx2")
