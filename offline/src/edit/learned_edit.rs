@@ -385,14 +385,12 @@ pub fn solve_in_space_with(
 /// where the CPU has it (four values a vector instead of baseline x86-64's two), 1.14-1.2 ->
 /// 0.83 ms a frame at 8,234 vertices.
 fn multiply_rows(lap: &SparseMatrix, space: &SpaceRows, order: Option<&[usize]>, m: &mut [f64], stride: usize) {
-    match row_solve::Kernel::detect() {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: the CPU has AVX2 and FMA (`detect` checked them, or AVX-512F, which implies them).
-        row_solve::Kernel::Avx512 | row_solve::Kernel::Avx2 => unsafe {
-            multiply_rows_avx2(lap, space, order, m, stride)
-        },
-        _ => multiply_rows_portable(lap, space, order, m, stride),
+    #[cfg(target_arch = "x86_64")]
+    if row_solve::Kernel::detect().has_avx2_fma() {
+        // SAFETY: the CPU has AVX2 and FMA (checked just above).
+        return unsafe { multiply_rows_avx2(lap, space, order, m, stride) };
     }
+    multiply_rows_portable(lap, space, order, m, stride)
 }
 
 #[cfg(target_arch = "x86_64")]

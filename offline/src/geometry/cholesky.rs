@@ -39,7 +39,7 @@ impl SymbolicFactor {
     /// Orders (AMD) and analyses the pattern of `matrix` (its lower triangle is used), always
     /// supernodal: faer's heuristic picks the simplicial factor for the performer's mesh at
     /// 5,136 vertices, where eq. 7's 51-column forward solve then took 1.4-2.3x as long as with
-    /// supernodes (2.27 -> 1.07-1.37 ms), and the factorisation 1.4-1.8x.
+    /// supernodes (2.27 -> 1.07-1.37 ms), and the factorisation 1.4-2.1x as long.
     pub fn analyse(matrix: &SparseMatrix) -> Result<Self, String> {
         Self::analyse_as(matrix, SupernodalThreshold::FORCE_SUPERNODAL)
     }
@@ -289,8 +289,7 @@ mod tests {
         SparseColMat::try_new_from_triplets(n, n, &triplets).unwrap()
     }
 
-    /// [`grid_biharmonic`] factored, and its size.
-    /// The factor of a `side` x `side` grid's biharmonic system: simplicial below side 10.
+    /// [`grid_biharmonic`] factored (simplicial below side 10, supernodal from it), and its size.
     fn grid_factor(side: usize) -> (SparseCholesky, usize) {
         let a = grid_biharmonic(side);
         let threshold = if side < 10 {

@@ -110,8 +110,8 @@ pub fn closest_rotation_matrix(m: &DMat3) -> DMat3 {
 /// [`closest_rotation_matrix`], given a rotation `near` the answer (the same ring's rotation in
 /// the previous frame): Newton on the rotations from `near` takes a few steps. It maximises
 /// `trace(R^T M)` over the rotations whatever the sign of `det M`, so a nearly flat ring whose
-/// `M` is folded (about one ring in ten on the performer: `det M` changes sign with the ring's
-/// small out-of-plane part) takes it too instead of Horn's 4x4 eigenproblem, which made up about
+/// `M` is folded or all but (`det M` below 1e-9 `|M|^3`, about one ring in ten on the performer:
+/// it changes sign with the ring's small out-of-plane part) takes it too instead of Horn's 4x4 eigenproblem, which made up about
 /// 40% of the rotations' time (1.65 -> 1.02 ms per frame at 8,234 vertices). Where Newton gives
 /// up, the polar rotation (`near * polar(near^T M) = polar(M)`, for `det M > 0`) or Horn.
 pub fn closest_rotation_matrix_near(m: &DMat3, near: &DMat3) -> DMat3 {

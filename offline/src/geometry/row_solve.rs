@@ -47,6 +47,12 @@ impl Kernel {
         Kernel::Portable
     }
 
+    /// Whether code compiled for AVX2 and FMA runs on a CPU of this kernel (AVX-512F implies
+    /// both), for the builder's other vector loops.
+    pub fn has_avx2_fma(self) -> bool {
+        matches!(self, Kernel::Avx512 | Kernel::Avx2)
+    }
+
     /// Whether this CPU runs it.
     pub fn available(self) -> bool {
         matches!(
