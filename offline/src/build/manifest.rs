@@ -83,6 +83,9 @@ pub struct CharacterSection {
     /// Store the learned bases the `[[edit]]` entries used in the pack, for `surfpack edit` to
     /// reuse later. Default false: the runtime never reads them.
     pub keep_bases: Option<bool>,
+    /// Keep the source's texture coordinates when it has no texture for them to sample. Default
+    /// false: they are dropped, as gltfpack drops unused vertex attributes (its `-kv` keeps them).
+    pub keep_uvs: Option<bool>,
 }
 
 /// One `[[clip]]` entry.
@@ -263,6 +266,11 @@ impl Manifest {
     /// Whether the edits' learned bases go into the pack (default no).
     pub fn keep_bases(&self) -> bool {
         self.character.keep_bases.unwrap_or(false)
+    }
+
+    /// Whether texture coordinates stay in the pack when the source has no texture (default no).
+    pub fn keep_uvs(&self) -> bool {
+        self.character.keep_uvs.unwrap_or(false)
     }
 
     fn check(&self) -> Result<()> {

@@ -99,6 +99,9 @@ pub fn build_character_with(
     progress: &dyn Progress,
 ) -> Result<(Character, Option<WeldReport>, Option<DriveSummary>)> {
     let (mut character, slots) = import_clips(manifest, progress)?;
+    if !manifest.keep_uvs() {
+        drop_unused_uvs(&mut character);
+    }
     let weld = if manifest.weld() {
         progress.stage("weld", 1);
         let tolerance = manifest
@@ -178,6 +181,14 @@ fn clip_label(i: usize, entry: &ClipEntry) -> String {
     match &entry.name {
         Some(name) => format!("[[clip]] #{} (clip '{name}', source '{}')", i + 1, entry.source.path()),
         None => format!("[[clip]] #{} (source '{}')", i + 1, entry.source.path()),
+    }
+}
+
+/// Drops the render layout's texture coordinates when there is no texture for them to sample
+/// (`[character] keep_uvs = true` keeps them): nothing the pack draws uses them.
+fn drop_unused_uvs(character: &mut Character) {
+    if let Some(render) = character.render.as_mut().filter(|r| r.texture.is_none()) {
+        render.uvs = None;
     }
 }
 

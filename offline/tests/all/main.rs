@@ -27,3 +27,4 @@ mod skeleton_hybrid;
 mod skeleton_manifest;
 mod skinned_clips;
 mod space_once;
+mod uvs;
