@@ -6,6 +6,14 @@
 //! index per render vertex when that is smaller (captured characters are often painted in a
 //! handful of flat colours); values are compared bit for bit, so what comes back is what went in.
 //!
+//! Lists read only in order (the triangles, the palettes' indices; format version 12) may
+//! instead be **coded** (`width = 3`, [`CODED`]): each entry is either one of the last
+//! [`RECENT`] distinct entries (its place in that most-recently-used list) or its difference
+//! from one past the largest entry so far, and those values are rANS-coded with the clips' alphabet
+//! ([`crate::coding`]). A mesh's triangles reuse the vertices of the triangles just before, so
+//! this takes about a third of two bytes a corner. A coded list is read with
+//! [`ArchivedIndexList::iter`]; [`ArchivedIndexList::get`] decodes from the start.
+//!
 //! In the owned types the fields stay plain vectors; [`Compact`] and [`Paletted`] are the rkyv
 //! wrappers that archive them compactly, and deserialize them back to the same vectors.
 
@@ -16,16 +24,22 @@ use alloc::vec::Vec;
 use rkyv::with::ArchiveWith;
 use rkyv::{Archive, Place};
 
-/// Unsigned integers in `width` bytes each (little-endian), or none when entry `i` is `i`.
+/// The width of a coded list (see the module docs).
+pub const CODED: u8 = 3;
+/// Distinct entries a coded list's most-recently-used list holds.
+pub const RECENT: usize = 8;
+
+/// Unsigned integers in `width` bytes each (little-endian), or none when entry `i` is `i`, or
+/// coded ([`CODED`]).
 #[derive(Archive)]
 #[cfg_attr(feature = "alloc", derive(rkyv::Serialize, Debug, Clone, PartialEq))]
 #[rkyv(derive(Debug))]
 pub struct IndexList {
-    /// Bytes per entry: 0 (entry `i` is `i`), 1, 2 or 4.
+    /// Bytes per entry: 0 (entry `i` is `i`), 1, 2 or 4; or [`CODED`].
     pub width: u8,
     /// Number of entries.
     pub count: u32,
-    /// `count * width` bytes.
+    /// `count * width` bytes; for a coded list its frequencies and rANS words.
     pub bytes: Vec<u8>,
 }
 
@@ -70,6 +84,111 @@ impl IndexList {
 }
 
 #[cfg(feature = "alloc")]
+impl IndexList {
+    /// The list of `values` for a field read only in order: coded when that is smaller than
+    /// [`IndexList::new`]'s fewest bytes (never for the identity, which takes none).
+    pub fn sequential(values: &[u32]) -> Self {
+        let plain = IndexList::new(values);
+        if plain.width == 0 {
+            return plain;
+        }
+        match coded_bytes(values) {
+            Some(bytes) if bytes.len() < plain.bytes.len() => IndexList {
+                width: CODED,
+                count: plain.count,
+                bytes,
+            },
+            _ => plain,
+        }
+    }
+}
+
+/// The values a coded list's rANS stream carries for `values` (see [`Recent`]), or `None` when
+/// one does not fit (entries more than 2^31 apart).
+#[cfg(feature = "alloc")]
+fn recent_values(values: &[u32]) -> Option<Vec<u32>> {
+    let mut recent = Recent::default();
+    values
+        .iter()
+        .map(|&v| {
+            let z = match recent.place_of(v) {
+                Some(r) => r as u32,
+                None => {
+                    let d = i32::try_from(v as i64 - recent.next_new as i64).ok()?;
+                    (RECENT as u32).checked_add(crate::coding::zigzag(d))?
+                }
+            };
+            recent.take(z, v);
+            Some(z)
+        })
+        .collect()
+}
+
+/// A coded list's bytes: the number `n` of frequencies stored, the frequencies of symbols
+/// `0..n` (u16, little-endian; the others 0), then the rANS words.
+#[cfg(feature = "alloc")]
+fn coded_bytes(values: &[u32]) -> Option<Vec<u8>> {
+    let z = recent_values(values)?;
+    let mut counts = [0u64; crate::coding::SYMBOLS];
+    crate::rans::count(&z, &mut counts);
+    let table = crate::rans::Table::from_counts(&counts);
+    let n = table.frequencies.iter().rposition(|&f| f > 0).map_or(1, |s| s + 1);
+    let mut words = Vec::new();
+    crate::rans::encode_frame(&z, &table, &mut words);
+    let mut bytes = Vec::with_capacity(1 + 2 * n + 2 * words.len());
+    bytes.push(n as u8);
+    for f in &table.frequencies[..n] {
+        bytes.extend_from_slice(&f.to_le_bytes());
+    }
+    for w in words {
+        bytes.extend_from_slice(&w.to_le_bytes());
+    }
+    Some(bytes)
+}
+
+/// The most-recently-used list of a coded list's decoder and encoder: the last [`RECENT`]
+/// distinct entries, most recent first, and one past the largest entry so far.
+#[derive(Default, Clone, Copy)]
+struct Recent {
+    entries: [u32; RECENT],
+    len: usize,
+    next_new: u64,
+}
+
+impl Recent {
+    #[cfg(feature = "alloc")]
+    fn place_of(&self, v: u32) -> Option<usize> {
+        self.entries[..self.len].iter().position(|&e| e == v)
+    }
+
+    /// The entry value `z` codes (`None`: a place past the list's end or a difference out of
+    /// range, only in a corrupt list), and the list updated.
+    fn decode(&mut self, z: u32) -> Option<u32> {
+        let v = if (z as usize) < RECENT {
+            *self.entries[..self.len].get(z as usize)?
+        } else {
+            let d = crate::coding::unzigzag(z - RECENT as u32) as i64;
+            u32::try_from(self.next_new as i64 + d).ok()?
+        };
+        self.take(z, v);
+        Some(v)
+    }
+
+    /// `v` (coded as `z`) becomes the most recent entry.
+    fn take(&mut self, z: u32, v: u32) {
+        let from = if (z as usize) < RECENT {
+            z as usize
+        } else {
+            self.len = (self.len + 1).min(RECENT);
+            self.len - 1
+        };
+        self.entries.copy_within(0..from, 1);
+        self.entries[0] = v;
+        self.next_new = self.next_new.max(v as u64 + 1);
+    }
+}
+
+#[cfg(feature = "alloc")]
 impl<const N: usize> PaletteList<N> {
     /// `values` as a palette and an index when that is smaller, else as they are.
     pub fn new(values: &[[f32; N]]) -> Self {
@@ -84,7 +203,7 @@ impl<const N: usize> PaletteList<N> {
                 })
             })
             .collect();
-        let paletted = IndexList::new(&index);
+        let paletted = IndexList::sequential(&index);
         let palette_bytes = distinct.len() * 4 * N + paletted.bytes.len();
         if palette_bytes < values.len() * 4 * N {
             PaletteList {
@@ -115,14 +234,24 @@ impl ArchivedIndexList {
         self.len() == 0
     }
 
-    /// Whether the width is one of 0, 1, 2, 4 and the bytes hold exactly `count` entries of it
-    /// (validation checks this before any [`get`](Self::get)).
+    /// Whether the width is one of 0, 1, 2, 4 and the bytes hold exactly `count` entries of it,
+    /// or the list is coded with a valid frequency table (validation checks this before any
+    /// [`get`](Self::get)).
     pub fn is_well_formed(&self) -> bool {
+        if self.width == CODED {
+            return self.coded_table().is_some();
+        }
         matches!(self.width, 0 | 1 | 2 | 4)
             && self.bytes.len() as u64 == self.width as u64 * self.count.to_native() as u64
     }
 
-    /// Entry `i` (below [`len`](Self::len), of a well-formed list).
+    /// Whether the list is coded (read it in order: [`iter`](Self::iter)).
+    pub fn is_coded(&self) -> bool {
+        self.width == CODED
+    }
+
+    /// Entry `i` (below [`len`](Self::len), of a well-formed list). A coded list decodes from
+    /// its start: read those with [`iter`](Self::iter).
     #[inline]
     pub fn get(&self, i: usize) -> u32 {
         let b = self.bytes.as_slice();
@@ -130,13 +259,47 @@ impl ArchivedIndexList {
             0 => i as u32,
             1 => b[i] as u32,
             2 => u16::from_le_bytes([b[2 * i], b[2 * i + 1]]) as u32,
+            CODED => self.iter().nth(i).unwrap_or(u32::MAX),
             _ => u32::from_le_bytes([b[4 * i], b[4 * i + 1], b[4 * i + 2], b[4 * i + 3]]),
         }
     }
 
-    /// Every entry in order.
-    pub fn iter(&self) -> impl ExactSizeIterator<Item = u32> + '_ {
-        (0..self.len()).map(move |i| self.get(i))
+    /// Every entry in order. An entry a corrupt coded list cannot give is `u32::MAX`, which
+    /// validation's bounds refuse.
+    pub fn iter(&self) -> Entries<'_> {
+        let coded = if self.width == CODED {
+            self.coded_table().map(|(start, words)| Decoder::new(start, words))
+        } else {
+            None
+        };
+        Entries {
+            list: self,
+            at: 0,
+            coded,
+        }
+    }
+
+    /// A coded list's cumulative frequencies (`start[s]`, `start[SYMBOLS]` = `1 << SCALE_BITS`)
+    /// and its words, when its table is valid.
+    fn coded_table(&self) -> Option<([u16; crate::coding::SYMBOLS + 1], &[u8])> {
+        let b = self.bytes.as_slice();
+        let n = *b.first()? as usize;
+        if !(1..=crate::coding::SYMBOLS).contains(&n) || b.len() < 1 + 2 * n {
+            return None;
+        }
+        let mut start = [0u16; crate::coding::SYMBOLS + 1];
+        let mut at = 0u32;
+        for s in 0..crate::coding::SYMBOLS {
+            start[s] = at as u16;
+            if s < n {
+                at += u16::from_le_bytes([b[1 + 2 * s], b[2 + 2 * s]]) as u32;
+                if at > 1 << crate::coding::SCALE_BITS {
+                    return None;
+                }
+            }
+        }
+        start[crate::coding::SYMBOLS] = at as u16;
+        (at == 1 << crate::coding::SCALE_BITS).then_some((start, &b[1 + 2 * n..]))
     }
 
     /// The largest entry (0 for an empty list).
@@ -145,6 +308,104 @@ impl ArchivedIndexList {
             0 => self.count.to_native().saturating_sub(1),
             _ => self.iter().max().unwrap_or(0),
         }
+    }
+}
+
+/// The entries of an [`ArchivedIndexList`] in order ([`ArchivedIndexList::iter`]).
+pub struct Entries<'a> {
+    list: &'a ArchivedIndexList,
+    at: usize,
+    coded: Option<Decoder<'a>>,
+}
+
+impl Iterator for Entries<'_> {
+    type Item = u32;
+
+    #[inline]
+    fn next(&mut self) -> Option<u32> {
+        if self.at >= self.list.len() {
+            return None;
+        }
+        let v = match self.coded.as_mut() {
+            Some(d) => d.next(self.at),
+            None if self.list.width == CODED => u32::MAX,
+            None => self.list.get(self.at),
+        };
+        self.at += 1;
+        Some(v)
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        let left = self.list.len() - self.at.min(self.list.len());
+        (left, Some(left))
+    }
+}
+
+impl ExactSizeIterator for Entries<'_> {}
+
+/// The sequential decoder of a coded list: the rANS stream of
+/// [`crate::rans::encode_frame`] (16-bit little-endian words, the first eight the states;
+/// a word past the end reads as 0), then [`Recent`].
+struct Decoder<'a> {
+    start: [u16; crate::coding::SYMBOLS + 1],
+    words: &'a [u8],
+    next: usize,
+    states: [u32; crate::coding::STATES],
+    recent: Recent,
+}
+
+impl<'a> Decoder<'a> {
+    fn new(start: [u16; crate::coding::SYMBOLS + 1], words: &'a [u8]) -> Self {
+        let mut d = Decoder {
+            start,
+            words,
+            next: 0,
+            states: [0; crate::coding::STATES],
+            recent: Recent::default(),
+        };
+        for j in 0..crate::coding::STATES {
+            d.states[j] = d.word() | d.word() << 16;
+        }
+        d
+    }
+
+    fn word(&mut self) -> u32 {
+        let i = 2 * self.next;
+        self.next += 1;
+        match self.words.get(i..i + 2) {
+            Some(w) => u16::from_le_bytes([w[0], w[1]]) as u32,
+            None => 0,
+        }
+    }
+
+    fn renormalized(&mut self, x: u32) -> u32 {
+        if x < crate::coding::RANS_L {
+            x << 16 | self.word()
+        } else {
+            x
+        }
+    }
+
+    /// Entry `i`.
+    fn next(&mut self, i: usize) -> u32 {
+        use crate::coding::{extra_bits, value_of, EXTRA_CHUNK_BITS, SCALE_BITS, STATES, SYMBOLS};
+        let j = i % STATES;
+        let x = self.states[j];
+        let slot = (x & ((1 << SCALE_BITS) - 1)) as u16;
+        // The symbol whose range holds the slot (symbols of frequency 0 have empty ranges).
+        let s = (0..SYMBOLS).find(|&s| self.start[s + 1] > slot).unwrap_or(SYMBOLS - 1);
+        let f = (self.start[s + 1] - self.start[s]) as u32;
+        let mut x = self.renormalized(f * (x >> SCALE_BITS) + slot as u32 - self.start[s] as u32);
+        let count = extra_bits(s as u32);
+        let (mut bits, mut shift) = (0u32, 0);
+        while shift < count {
+            let k = (count - shift).min(EXTRA_CHUNK_BITS);
+            bits |= (x & ((1 << k) - 1)) << shift;
+            x = self.renormalized(x >> k);
+            shift += k;
+        }
+        self.states[j] = x;
+        self.recent.decode(value_of(s as u32, bits)).unwrap_or(u32::MAX)
     }
 }
 
@@ -168,15 +429,37 @@ impl<const N: usize> ArchivedPaletteList<N> {
         self.len() == 0
     }
 
-    /// Entry `i` (below [`len`](Self::len), of a validated list).
+    /// Entry `i` (below [`len`](Self::len), of a validated list). The index may be coded:
+    /// read every entry with [`iter`](Self::iter).
     #[inline]
     pub fn get(&self, i: usize) -> [f32; N] {
-        self.values[self.index.get(i) as usize].map(|c| c.to_native())
+        self.value(self.index.get(i))
+    }
+
+    /// Every entry in order (of a validated list).
+    pub fn iter(&self) -> impl ExactSizeIterator<Item = [f32; N]> + '_ {
+        self.index.iter().map(|p| self.value(p))
+    }
+
+    /// Palette value `p` (the first for a place out of range, which validation refuses).
+    fn value(&self, p: u32) -> [f32; N] {
+        let values = self.values.as_slice();
+        values
+            .get(p as usize)
+            .or(values.first())
+            .map_or([0.0; N], |v| v.map(|c| c.to_native()))
     }
 }
 
-/// rkyv wrapper: a `Vec<u32>` or `Vec<[u32; 3]>` archived as an [`IndexList`] (corners flattened).
-pub struct Compact;
+/// rkyv wrapper: a `Vec<u32>` or `Vec<[u32; 3]>` archived as an [`IndexList`] (corners
+/// flattened), coded ([`IndexList::sequential`]) when `IN_ORDER` (a field read only in order).
+pub struct CompactList<const IN_ORDER: bool>;
+
+/// [`CompactList`] for a field read at any place: plain widths only.
+pub type Compact = CompactList<false>;
+
+/// [`CompactList`] for a field read only in order: coded when smaller.
+pub type InOrder = CompactList<true>;
 
 /// rkyv wrapper: a `Vec<[f32; N]>` archived as a [`PaletteList`].
 pub struct Paletted;
@@ -206,7 +489,7 @@ impl<T> Indices for Vec<T> {}
 
 // The resolver keeps the list serialization built, so resolving needs no second pass (and
 // without `alloc`, where nothing serializes, the list and so the resolver cannot exist).
-impl<F: Indices> ArchiveWith<F> for Compact {
+impl<F: Indices, const IN_ORDER: bool> ArchiveWith<F> for CompactList<IN_ORDER> {
     type Archived = ArchivedIndexList;
     type Resolver = (IndexList, IndexListResolver);
 
@@ -216,20 +499,24 @@ impl<F: Indices> ArchiveWith<F> for Compact {
 }
 
 #[cfg(feature = "alloc")]
-impl<F: Indices, S> rkyv::with::SerializeWith<F, S> for Compact
+impl<F: Indices, S, const IN_ORDER: bool> rkyv::with::SerializeWith<F, S> for CompactList<IN_ORDER>
 where
     S: rkyv::rancor::Fallible + ?Sized,
     IndexList: rkyv::Serialize<S>,
 {
     fn serialize_with(field: &F, serializer: &mut S) -> Result<Self::Resolver, S::Error> {
-        let list = IndexList::new(&field.flat());
+        let list = if IN_ORDER {
+            IndexList::sequential(&field.flat())
+        } else {
+            IndexList::new(&field.flat())
+        };
         let resolver = rkyv::Serialize::serialize(&list, serializer)?;
         Ok((list, resolver))
     }
 }
 
 #[cfg(feature = "alloc")]
-impl<D> rkyv::with::DeserializeWith<ArchivedIndexList, Vec<u32>, D> for Compact
+impl<D, const IN_ORDER: bool> rkyv::with::DeserializeWith<ArchivedIndexList, Vec<u32>, D> for CompactList<IN_ORDER>
 where
     D: rkyv::rancor::Fallible + ?Sized,
 {
@@ -239,7 +526,7 @@ where
 }
 
 #[cfg(feature = "alloc")]
-impl<D> rkyv::with::DeserializeWith<ArchivedIndexList, Vec<[u32; 3]>, D> for Compact
+impl<D, const IN_ORDER: bool> rkyv::with::DeserializeWith<ArchivedIndexList, Vec<[u32; 3]>, D> for CompactList<IN_ORDER>
 where
     D: rkyv::rancor::Fallible + ?Sized,
 {
@@ -277,7 +564,7 @@ where
     D: rkyv::rancor::Fallible + ?Sized,
 {
     fn deserialize_with(field: &ArchivedPaletteList<N>, _: &mut D) -> Result<Vec<[f32; N]>, D::Error> {
-        Ok((0..field.len()).map(|i| field.get(i)).collect())
+        Ok(field.iter().collect())
     }
 }
 
@@ -294,6 +581,73 @@ mod tests {
         let wide = IndexList::new(&[70_000, 1]);
         assert_eq!((wide.width, wide.bytes.len()), (4, 8));
         assert_eq!(IndexList::new(&[]).width, 0);
+    }
+
+    /// A strip of `n` triangles over `n + 2` vertices, as a mesh's corners go.
+    fn strip(n: u32) -> Vec<u32> {
+        (0..n).flat_map(|i| [i, i + 1, i + 2]).collect()
+    }
+
+    fn archived(list: &IndexList) -> rkyv::util::AlignedVec {
+        rkyv::to_bytes::<rkyv::rancor::Error>(list).unwrap()
+    }
+
+    #[test]
+    fn coded_lists_give_back_every_entry_in_fewer_bytes() {
+        let mut rng = 0x9e37_79b9_7f4a_7c15u64;
+        let mut random = |n: u64| {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng % n) as u32
+        };
+        let lists: Vec<Vec<u32>> = vec![
+            strip(500),
+            (0..3000).map(|_| random(7)).collect(),
+            (0..900).map(|_| random(70_000)).collect(),
+            vec![5, 5, 5, 0, 4_000_000_000, 3, 4_000_000_000],
+            vec![9],
+        ];
+        for values in &lists {
+            let list = IndexList::sequential(values);
+            let bytes = archived(&list);
+            let a = rkyv::access::<ArchivedIndexList, rkyv::rancor::Error>(&bytes).unwrap();
+            assert!(a.is_well_formed());
+            assert_eq!(a.iter().collect::<Vec<_>>(), *values, "width {}", list.width);
+            assert_eq!(a.iter().len(), values.len());
+            assert_eq!(a.get(values.len() / 2), values[values.len() / 2]);
+            assert!(list.bytes.len() <= IndexList::new(values).bytes.len());
+        }
+        let strip = IndexList::sequential(&strip(500));
+        assert_eq!(strip.width, CODED, "a strip's corners are coded");
+        assert!(strip.bytes.len() * 4 < 1500 * 2, "{} bytes", strip.bytes.len());
+        assert_eq!(
+            IndexList::sequential(&[0, 1, 2]).width,
+            0,
+            "the identity takes no bytes"
+        );
+    }
+
+    #[test]
+    fn a_corrupt_coded_list_gives_out_of_range_entries_and_never_panics() {
+        let list = IndexList::sequential(&strip(200));
+        for cut in 0..list.bytes.len() {
+            for flip in [0u8, 0x5a, 0xff] {
+                let mut broken = list.clone();
+                broken.bytes.truncate(cut.max(1));
+                if let Some(b) = broken.bytes.get_mut(cut / 2) {
+                    *b ^= flip;
+                }
+                let bytes = archived(&broken);
+                let a = rkyv::access::<ArchivedIndexList, rkyv::rancor::Error>(&bytes).unwrap();
+                // Decoded or refused, but in bounds and as long as the count says.
+                if a.is_well_formed() {
+                    assert_eq!(a.iter().count(), 600);
+                } else {
+                    assert!(a.iter().all(|v| v == u32::MAX));
+                }
+            }
+        }
     }
 
     #[test]

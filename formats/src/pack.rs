@@ -20,7 +20,7 @@
 #[cfg(not(feature = "alloc"))]
 use crate::absent::{String, Vec};
 use crate::bulk::InBulk;
-use crate::compact::{Compact, Paletted};
+use crate::compact::{Compact, InOrder, Paletted};
 #[cfg(feature = "alloc")]
 use alloc::{string::String, vec::Vec};
 use rkyv::with::Map;
@@ -142,8 +142,9 @@ pub struct Topology {
     pub vertex_count: u32,
     /// Counter-clockwise triangles, indices below `vertex_count`. Empty when `render` is present
     /// and the builder left them out ([`Topology::new`]): triangle `i` is then the render
-    /// triangle `i`'s corners' positions ([`Topology::welded_triangles`]).
-    #[rkyv(with = Compact)]
+    /// triangle `i`'s corners' positions ([`Topology::welded_triangles`]). Read in order (may be
+    /// coded).
+    #[rkyv(with = InOrder)]
     pub triangles: Vec<[u32; 3]>,
     /// How the source drew the surface: its own vertices (split at UV and colour seams) with
     /// their attributes. `None` when the source had no attributes and was not welded.
@@ -186,8 +187,9 @@ pub struct RenderLayout {
     #[rkyv(with = Compact)]
     pub position: Vec<u32>,
     /// Triangle `i` of the topology drawn with render vertices: corner `c` shows position
-    /// `Topology::triangles[i][c]` (when those are stored: the same count).
-    #[rkyv(with = Compact)]
+    /// `Topology::triangles[i][c]` (when those are stored: the same count). Read in order (may
+    /// be coded).
+    #[rkyv(with = InOrder)]
     pub triangles: Vec<[u32; 3]>,
     /// Texture coordinates per render vertex (glTF convention: `v = 0` is the image's top row).
     #[rkyv(with = Map<Paletted>)]

@@ -530,19 +530,41 @@ fn check_topology(t: &ArchivedTopology, archive_len: u64) -> Check {
     Ok(())
 }
 
-/// [`well_formed`], and the list holds whole triangles.
+/// [`in_order`], and the list holds whole triangles.
 fn triangle_list(what: &str, list: &crate::ArchivedIndexList, archive_len: u64) -> Check {
-    well_formed(what, list, archive_len)?;
+    in_order(what, list, archive_len)?;
     if !list.len().is_multiple_of(3) {
         return Err(message!("{what}: {} corners are not whole triangles", list.len()));
     }
     Ok(())
 }
 
-/// An index list's width and length are consistent, and one stored in no bytes (entry `i` is
-/// `i`) has no more entries than the archive has bytes, so that what a reader allocates per
-/// entry stays bounded by the file.
+/// A list read only in order: [`well_formed`], or coded with a valid table and at most eight
+/// entries per archive byte (so that decoding it at open, and what a reader allocates, stay
+/// bounded by the file).
+fn in_order(what: &str, list: &crate::ArchivedIndexList, archive_len: u64) -> Check {
+    if !list.is_coded() {
+        return well_formed(what, list, archive_len);
+    }
+    if !list.is_well_formed() {
+        return Err(message!("{what}: a coded list without a valid frequency table"));
+    }
+    if list.len() as u64 > 8 * archive_len {
+        return Err(message!(
+            "{what}: {} coded entries, more than eight per byte of the archive's {archive_len}",
+            list.len()
+        ));
+    }
+    Ok(())
+}
+
+/// An index list's width and length are consistent (a list read at any place is never coded),
+/// and one stored in no bytes (entry `i` is `i`) has no more entries than the archive has
+/// bytes, so that what a reader allocates per entry stays bounded by the file.
 fn well_formed(what: &str, list: &crate::ArchivedIndexList, archive_len: u64) -> Check {
+    if list.is_coded() {
+        return Err(message!("{what}: a coded list where entries are read at any place"));
+    }
     if !list.is_well_formed() {
         return Err(message!(
             "{what}: {} bytes do not hold {} entries of {} bytes",
@@ -567,7 +589,7 @@ fn check_palette<const N: usize>(
     count: u64,
     archive_len: u64,
 ) -> Check {
-    well_formed(what, &list.index, archive_len)?;
+    in_order(what, &list.index, archive_len)?;
     expect_len(what, list.len(), count)?;
     let values = list.values.len() as u32;
     if let Some(i) = list.index.iter().position(|v| v >= values) {
@@ -593,6 +615,8 @@ fn check_render(t: &ArchivedTopology, r: &ArchivedRenderLayout, corners: u64, ar
         ));
     }
     expect_len("render layout: render triangle corners", r.triangles.len(), corners)?;
+    // Both lists in order (either may be coded); the stored welded triangles when there are.
+    let mut stored = t.triangles.iter();
     for (c, rv) in r.triangles.iter().enumerate() {
         let (i, corner) = (c / 3, c % 3);
         if rv as u64 >= count {
@@ -601,10 +625,9 @@ fn check_render(t: &ArchivedTopology, r: &ArchivedRenderLayout, corners: u64, ar
             ));
         }
         let shown = r.position.get(rv as usize);
-        if !t.triangles.is_empty() && shown != t.triangles.get(c) {
+        if let Some(welded) = stored.next().filter(|&w| w != shown) {
             return Err(message!(
-                "render layout: triangle {i} corner {corner}: render vertex {rv} shows vertex {shown}, the triangle has {}",
-                t.triangles.get(c)
+                "render layout: triangle {i} corner {corner}: render vertex {rv} shows vertex {shown}, the triangle has {welded}"
             ));
         }
     }
@@ -904,8 +927,27 @@ mod tests {
         let list = |width, count, bytes| IndexList { width, count, bytes };
         assert!(check(list(1, 3, vec![0, 1, 2]), 100).is_ok());
         assert_eq!(
+            check(list(5, 1, vec![0, 1, 2, 3, 4]), 100).unwrap_err(),
+            "triangles: 5 bytes do not hold 1 entries of 5 bytes"
+        );
+        // Width 3 is a coded list: it needs a frequency table, and at most eight entries per
+        // archive byte; where entries are read at any place it is refused.
+        assert_eq!(
             check(list(3, 1, vec![0, 1, 2]), 100).unwrap_err(),
-            "triangles: 3 bytes do not hold 1 entries of 3 bytes"
+            "triangles: a coded list without a valid frequency table"
+        );
+        let coded = IndexList::sequential(&(0..300).flat_map(|i| [i, i + 1, i + 2]).collect::<vec::Vec<_>>());
+        assert_eq!(coded.width, crate::compact::CODED);
+        assert!(check(coded.clone(), 1000).is_ok());
+        assert_eq!(
+            check(coded.clone(), 100).unwrap_err(),
+            "triangles: 900 coded entries, more than eight per byte of the archive's 100"
+        );
+        let bytes = archived(&coded);
+        let a = rkyv::access::<crate::ArchivedIndexList, rkyv::rancor::Error>(&bytes).unwrap();
+        assert_eq!(
+            well_formed("vertex parents", a, 1000).unwrap_err().as_str(),
+            "vertex parents: a coded list where entries are read at any place"
         );
         assert_eq!(
             check(list(2, 3, vec![0; 4]), 100).unwrap_err(),

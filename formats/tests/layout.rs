@@ -378,7 +378,7 @@ fn fixture_position(f: usize, v: usize) -> [f32; 3] {
 fn a_reader_following_the_spec_decodes_predictive_positions() {
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/coded.pack")).unwrap();
     assert_eq!(&bytes[0..8], b"SURFPACK");
-    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 11);
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 12);
     let p = &bytes[HEADER_LEN..];
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
     let i32_at = |o: usize| i32::from_le_bytes(p[o..o + 4].try_into().unwrap());
@@ -431,7 +431,7 @@ fn skinned_fixture_position(f: usize, v: usize) -> [f32; 3] {
 #[test]
 fn a_reader_following_the_spec_decodes_skinned_positions() {
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/skinned.pack")).unwrap();
-    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 11);
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 12);
     let p = &bytes[HEADER_LEN..];
     let u16_at = |o: usize| u16::from_le_bytes(p[o..o + 2].try_into().unwrap());
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
@@ -864,7 +864,7 @@ fn modal_fixture_position(f: usize, v: usize) -> [f32; 3] {
 #[test]
 fn a_reader_following_the_spec_decodes_modal_positions() {
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/modal.pack")).unwrap();
-    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 11);
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 12);
     let p = &bytes[HEADER_LEN..];
     let u16_at = |o: usize| u16::from_le_bytes(p[o..o + 2].try_into().unwrap());
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
@@ -925,4 +925,77 @@ fn a_reader_following_the_spec_decodes_modal_positions() {
         "largest error {largest:e}, stated {max_error:e}"
     );
     assert!(max_error > 0.0 && max_error < 0.05, "{max_error}");
+}
+
+/// The entries of a coded index list (`width = 3`) from its `bytes` and `count`, as
+/// docs/FORMAT.md ("Compact lists") describes, with [`spec_residuals`] for its rANS stream.
+fn spec_coded_list(bytes: &[u8], count: usize) -> Vec<u32> {
+    let k = bytes[0] as usize;
+    let mut freq = vec![0u32; 44];
+    for (s, f) in freq.iter_mut().enumerate().take(k) {
+        *f = u16::from_le_bytes([bytes[1 + 2 * s], bytes[2 + 2 * s]]) as u32;
+    }
+    assert_eq!(freq.iter().sum::<u32>(), 4096);
+    let words = &bytes[1 + 2 * k..];
+    let word = |i: usize| {
+        words
+            .get(2 * i..2 * i + 2)
+            .map_or(0, |w| u16::from_le_bytes([w[0], w[1]]) as u32)
+    };
+    // spec_residuals undoes the zigzag step; a coded list's values are `z` themselves.
+    let values = spec_residuals(word, &freq, count)
+        .into_iter()
+        .map(|r| ((r << 1) ^ (r >> 31)) as u32);
+    let (mut recent, mut next) = (Vec::<u32>::new(), 0i64);
+    values
+        .map(|z| {
+            let entry = if z < 8 {
+                recent.remove(z as usize)
+            } else {
+                let d = (((z - 8) >> 1) as i64) ^ -(((z - 8) & 1) as i64);
+                u32::try_from(next + d).unwrap()
+            };
+            recent.insert(0, entry);
+            recent.truncate(8);
+            next = next.max(entry as i64 + 1);
+            entry
+        })
+        .collect()
+}
+
+/// A pack whose triangles are a long strip: the builder codes them, and a reader following
+/// docs/FORMAT.md gets every corner back with raw offsets and no code of this crate.
+#[test]
+fn a_reader_following_the_spec_decodes_coded_triangles() {
+    let n = 302u32;
+    let triangles: Vec<[u32; 3]> = (0..n - 2).map(|i| [i, i + 1 + i % 2, i + 2 - i % 2]).collect();
+    let frames = [
+        vec![[0.0f32, 1.0, 2.0]; n as usize],
+        vec![[1.0f32, 1.0, 2.0]; n as usize],
+    ];
+    let refs: Vec<&[[f32; 3]]> = frames.iter().map(|f| f.as_slice()).collect();
+    let bytes = encode_pack(&PackContents {
+        name: "strip".into(),
+        topology: Topology::new(n, triangles.clone(), None),
+        clips: vec![
+            quantize_clip("still", 30.0, true, n as usize, &refs, None)
+                .unwrap()
+                .clip,
+        ],
+        ..Default::default()
+    });
+    let p = &bytes[HEADER_LEN..];
+    let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
+    let target = |o: usize| (o as i64 + i32::from_le_bytes(p[o..o + 4].try_into().unwrap()) as i64) as usize;
+    let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
+    let root = archive_len - 280;
+    assert_eq!(u32_at(root + 8), n); // vertex_count
+    let list = root + 8 + 4; // Topology.triangles
+    assert_eq!(p[list], 3, "coded");
+    let count = u32_at(list + 4) as usize;
+    assert_eq!(count, 3 * triangles.len());
+    let coded = &p[target(list + 8)..target(list + 8) + u32_at(list + 12) as usize];
+    assert!(coded.len() < count, "{} bytes for {count} corners", coded.len());
+    let corners = spec_coded_list(coded, count);
+    assert_eq!(corners, triangles.iter().flatten().copied().collect::<Vec<_>>());
 }

@@ -190,12 +190,11 @@ impl Surface {
         }
         let n = render.vertex_count();
         let position = (0..n).map(|r| render.position_of(r)).collect();
-        let colors = (0..n)
-            .map(|r| {
-                let c = render.color(r).unwrap_or([1.0; 4]);
-                [c[0] * base[0], c[1] * base[1], c[2] * base[2]]
-            })
-            .collect();
+        let tint = |c: [f32; 4]| [c[0] * base[0], c[1] * base[1], c[2] * base[2]];
+        let colors = match render.colors() {
+            Some(colors) => colors.map(tint).collect(),
+            None => vec![tint([1.0; 4]); n],
+        };
         let (texture, notice) = match render.texture() {
             None => (None, None),
             Some((mime, bytes)) => {
@@ -210,10 +209,10 @@ impl Surface {
                 }
             }
         };
-        let uvs = if texture.is_some() {
-            (0..n).map(|r| render.uv(r).unwrap_or([0.0; 2])).collect()
-        } else {
-            Vec::new()
+        let uvs = match render.uvs() {
+            Some(uvs) if texture.is_some() => uvs.collect(),
+            _ if texture.is_some() => vec![[0.0; 2]; n],
+            _ => Vec::new(),
         };
         let surface = Surface {
             position,

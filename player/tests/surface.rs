@@ -135,12 +135,8 @@ fn pack_render(pack: &Pack<'_>) -> RenderLayout {
     RenderLayout {
         position: (0..r.vertex_count()).map(|i| r.position_of(i)).collect(),
         triangles: r.triangles().collect(),
-        uvs: r
-            .has_uvs()
-            .then(|| (0..r.vertex_count()).map(|i| r.uv(i).unwrap()).collect()),
-        colors: r
-            .has_colors()
-            .then(|| (0..r.vertex_count()).map(|i| r.color(i).unwrap()).collect()),
+        uvs: r.uvs().map(|u| u.collect()),
+        colors: r.colors().map(|c| c.collect()),
         base_color: r.base_color(),
         texture: r.texture().map(|(mime, data)| Texture {
             mime_type: mime.into(),

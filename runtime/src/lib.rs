@@ -73,7 +73,7 @@ pub use motion::MotionView;
 pub use normals::vertex_normals;
 pub use pack::{motion_of, ClipView, Pack};
 pub use playback::{ClipPlayer, EndMode, SampleError};
-pub use render::RenderView;
+pub use render::{RenderView, Triangles};
 pub use space::{correction_key_phase, correction_keys, SpaceView, Weights};
 pub use storage::{ReadAt, StorageError};
 pub use surfpack_formats as formats;

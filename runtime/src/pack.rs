@@ -118,21 +118,15 @@ impl<'a> Pack<'a> {
         }
     }
 
-    /// Triangle `i` as vertex indices (all below [`Pack::vertex_count`]). A pack with a render
-    /// layout stores its triangles once, in render vertices; they are mapped back here.
-    #[inline]
-    pub fn triangle(&self, i: usize) -> [u32; 3] {
+    /// All triangles as vertex indices (all below [`Pack::vertex_count`]), decoded in order
+    /// (the list may be coded). A pack with a render layout stores its triangles once, in render
+    /// vertices; they are mapped back here.
+    pub fn triangles(&self) -> crate::render::Triangles<'a> {
         let t = &self.root.topology;
         match t.render.as_ref() {
-            Some(r) if t.triangles.is_empty() => [0, 1, 2].map(|c| r.position.get(r.triangles.get(3 * i + c) as usize)),
-            _ => [0, 1, 2].map(|c| t.triangles.get(3 * i + c)),
+            Some(r) if t.triangles.is_empty() => crate::render::Triangles::new(&r.triangles, Some(&r.position)),
+            _ => crate::render::Triangles::new(&t.triangles, None),
         }
-    }
-
-    /// All triangles as vertex indices.
-    pub fn triangles(&self) -> impl ExactSizeIterator<Item = [u32; 3]> + 'a {
-        let pack = *self;
-        (0..self.triangle_count()).map(move |i| pack.triangle(i))
     }
 
     /// The source's render layout (split vertices with texture coordinates and colours), when

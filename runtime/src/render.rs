@@ -2,7 +2,8 @@
 //! base-colour texture, for players and exporters. The runtime only hands out the stored values;
 //! decoding the texture image is the caller's business.
 
-use surfpack_formats::ArchivedRenderLayout;
+use surfpack_formats::compact::Entries;
+use surfpack_formats::{ArchivedIndexList, ArchivedRenderLayout};
 
 /// A validated view of a pack's render layout (see `docs/FORMAT.md`).
 #[derive(Clone, Copy)]
@@ -22,16 +23,10 @@ impl<'a> RenderView<'a> {
         self.layout.position.get(r)
     }
 
-    /// Triangle `i` (the pack's triangle `i`) in render vertices.
-    #[inline]
-    pub fn triangle(&self, i: usize) -> [u32; 3] {
-        [0, 1, 2].map(|c| self.layout.triangles.get(3 * i + c))
-    }
-
-    /// All triangles in render vertices, in the pack's triangle order.
-    pub fn triangles(&self) -> impl ExactSizeIterator<Item = [u32; 3]> + 'a {
-        let view = *self;
-        (0..self.layout.triangles.len() / 3).map(move |i| view.triangle(i))
+    /// All triangles in render vertices, in the pack's triangle order (decoded in order: the
+    /// list may be coded).
+    pub fn triangles(&self) -> Triangles<'a> {
+        Triangles::new(&self.layout.triangles, None)
     }
 
     /// Whether render vertices have texture coordinates.
@@ -39,11 +34,10 @@ impl<'a> RenderView<'a> {
         self.layout.uvs.is_some()
     }
 
-    /// Texture coordinate of render vertex `r` (glTF convention, `v = 0` at the image's top).
-    #[inline]
-    pub fn uv(&self, r: usize) -> Option<[f32; 2]> {
-        let uvs = self.layout.uvs.as_ref()?;
-        (r < uvs.len()).then(|| uvs.get(r))
+    /// Every render vertex's texture coordinate in order (glTF convention, `v = 0` at the
+    /// image's top), when there are any.
+    pub fn uvs(&self) -> Option<impl ExactSizeIterator<Item = [f32; 2]> + 'a> {
+        Some(self.layout.uvs.as_ref()?.iter())
     }
 
     /// Whether render vertices have colours.
@@ -51,11 +45,10 @@ impl<'a> RenderView<'a> {
         self.layout.colors.is_some()
     }
 
-    /// Linear RGBA colour of render vertex `r`, channels in `0..=1`.
-    #[inline]
-    pub fn color(&self, r: usize) -> Option<[f32; 4]> {
-        let colors = self.layout.colors.as_ref()?;
-        (r < colors.len()).then(|| colors.get(r))
+    /// Every render vertex's linear RGBA colour in order (channels in `0..=1`), when there are
+    /// any.
+    pub fn colors(&self) -> Option<impl ExactSizeIterator<Item = [f32; 4]> + 'a> {
+        Some(self.layout.colors.as_ref()?.iter())
     }
 
     /// Linear RGBA factor of the surface colour (1 when the source set none).
@@ -69,3 +62,40 @@ impl<'a> RenderView<'a> {
         Some((t.mime_type.as_str(), t.data.as_slice()))
     }
 }
+
+/// Triangles read in order from a list of corners (which may be coded), each corner mapped
+/// through a position map when the corners are render vertices ([`crate::Pack::triangles`]).
+pub struct Triangles<'a> {
+    corners: Entries<'a>,
+    position: Option<&'a ArchivedIndexList>,
+}
+
+impl<'a> Triangles<'a> {
+    pub(crate) fn new(corners: &'a ArchivedIndexList, position: Option<&'a ArchivedIndexList>) -> Self {
+        Triangles {
+            corners: corners.iter(),
+            position,
+        }
+    }
+}
+
+impl Iterator for Triangles<'_> {
+    type Item = [u32; 3];
+
+    #[inline]
+    fn next(&mut self) -> Option<[u32; 3]> {
+        if self.corners.len() < 3 {
+            return None;
+        }
+        let corner = |c: u32| self.position.map_or(c, |p| p.get(c as usize));
+        let t = [0; 3].map(|_| self.corners.next().unwrap_or(0));
+        Some(t.map(corner))
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        let left = self.corners.len() / 3;
+        (left, Some(left))
+    }
+}
+
+impl ExactSizeIterator for Triangles<'_> {}

@@ -380,20 +380,27 @@ fn walk_layout(pack: &Pack) -> Result<u64, String> {
     if render.triangles().len() != pack.triangle_count() {
         return Err("an accepted render layout has another triangle count".into());
     }
-    for (i, t) in render.triangles().enumerate() {
+    for (i, (t, welded)) in render.triangles().zip(pack.triangles()).enumerate() {
         if let Some(c) = t.iter().find(|&&c| c as usize >= count) {
             return Err(format!(
                 "render triangle {i} of an accepted pack uses render vertex {c} of {count}"
             ));
         }
-        if t.map(|c| render.position_of(c as usize)) != pack.triangle(i) {
+        if t.map(|c| render.position_of(c as usize)) != welded {
             return Err(format!("render triangle {i} does not show triangle {i}"));
         }
     }
+    let mut uvs = render.uvs();
+    let mut colors = render.colors();
     for r in 0..count {
         mix(render.position_of(r));
-        let uv = render.uv(r).unwrap_or([0.0; 2]);
-        let color = render.color(r).unwrap_or([1.0; 4]);
+        let uv = uvs.as_mut().map_or(Some([0.0; 2]), |u| u.next());
+        let color = colors.as_mut().map_or(Some([1.0; 4]), |c| c.next());
+        let (Some(uv), Some(color)) = (uv, color) else {
+            return Err(format!(
+                "an accepted render layout's attributes end before render vertex {r}"
+            ));
+        };
         if !uv.iter().all(|c| c.is_finite()) || !color.iter().all(|c| (0.0..=1.0).contains(c)) {
             return Err(format!(
                 "render vertex {r} of an accepted pack: uv {uv:?}, colour {color:?}"
@@ -401,8 +408,8 @@ fn walk_layout(pack: &Pack) -> Result<u64, String> {
         }
         uv.iter().chain(&color).for_each(|c| mix(c.to_bits()));
     }
-    if render.has_uvs() != render.uv(0).is_some() || render.has_colors() != render.color(0).is_some() {
-        return Err("an accepted render layout's attributes are missing at render vertex 0".into());
+    if render.has_uvs() != render.uvs().is_some() || render.has_colors() != render.colors().is_some() {
+        return Err("an accepted render layout's attributes are missing".into());
     }
     Ok(digest)
 }

@@ -3,7 +3,9 @@
 use crate::character::Character;
 use crate::error::{Context, Error, IoContext, Result};
 use std::path::Path;
-use surfpack_formats::{write, Clip, PackContents, ParametricSpace, PositionEncoding, Topology, Transition};
+use surfpack_formats::{
+    write, Clip, PackContents, ParametricSpace, PositionEncoding, RenderLayout, Topology, Transition,
+};
 
 /// Figures about a pack just encoded.
 #[derive(Debug, Clone, PartialEq)]
@@ -262,7 +264,11 @@ pub fn encode_pack_contents(
     }
     let pack = PackContents {
         name: character.name.clone(),
-        topology: Topology::new(n as u32, character.triangles.clone(), character.render.clone()),
+        topology: Topology::new(
+            n as u32,
+            character.triangles.clone(),
+            character.render.clone().map(merge_identical_render_vertices),
+        ),
         clips: clip_list,
         spaces,
         transitions,
@@ -309,4 +315,50 @@ pub fn write_character(character: &Character, path: &Path) -> Result<PackReport>
     let (bytes, report) = encode_character(character)?;
     write::write_atomic(path, &bytes).at("cannot write", path)?;
     Ok(report)
+}
+
+/// `layout` with render vertices that show the same vertex with the same attributes (compared
+/// bit for bit) merged into one, in order of first use, as gltfpack reindexes: a triangle soup's
+/// corners that only repeated their vertex and colour become shared render vertices, which the
+/// coded render triangles take few bytes for. Every corner shows what it showed.
+fn merge_identical_render_vertices(layout: RenderLayout) -> RenderLayout {
+    let n = layout.position.len();
+    let key = |r: usize| {
+        let uv = layout.uvs.as_ref().and_then(|u| u.get(r)).map(|v| v.map(f32::to_bits));
+        let color = layout
+            .colors
+            .as_ref()
+            .and_then(|c| c.get(r))
+            .map(|v| v.map(f32::to_bits));
+        (layout.position[r], uv, color)
+    };
+    let mut first = std::collections::HashMap::with_capacity(n);
+    let mut kept = Vec::new();
+    let renumber: Vec<u32> = (0..n)
+        .map(|r| {
+            *first.entry(key(r)).or_insert_with(|| {
+                kept.push(r);
+                (kept.len() - 1) as u32
+            })
+        })
+        .collect();
+    if kept.len() == n {
+        return layout;
+    }
+    RenderLayout {
+        position: kept.iter().map(|&r| layout.position[r]).collect(),
+        triangles: layout
+            .triangles
+            .iter()
+            .map(|t| t.map(|c| renumber.get(c as usize).copied().unwrap_or(c)))
+            .collect(),
+        uvs: layout.uvs.as_ref().map(|u| pick(u, &kept)),
+        colors: layout.colors.as_ref().map(|c| pick(c, &kept)),
+        ..layout
+    }
+}
+
+/// The entries of `values` at `kept`.
+fn pick<T: Copy>(values: &[T], kept: &[usize]) -> Vec<T> {
+    kept.iter().map(|&r| values[r]).collect()
 }

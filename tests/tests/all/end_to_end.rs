@@ -106,7 +106,9 @@ fps = 30
     assert!(pack.clip(0).unwrap().looping());
     assert!(!pack.clip(2).unwrap().looping());
     assert!(pack.vertex_count() < 400, "welded by default");
-    assert!(pack.render().is_some_and(|r| r.uv(0).is_some()));
+    assert!(pack
+        .render()
+        .is_some_and(|r| r.uvs().is_some_and(|mut u| u.next().is_some())));
 }
 
 #[test]
