@@ -50,11 +50,13 @@ pub fn diagonal(points: &[[f32; 3]]) -> f32 {
 }
 
 /// Largest coordinate difference between `baked` (welded vertices) and `source` (the file's own
-/// vertices), through the weld map when there is one.
+/// vertices), through the weld map when there is one (source vertices it maps to `u32::MAX`,
+/// on no triangle, are left out).
 pub fn max_difference(baked: &[[f32; 3]], source: &[[f32; 3]], map: Option<&[u32]>) -> f32 {
     let mut worst = 0.0f32;
     for (s, p) in source.iter().enumerate() {
         let b = match map {
+            Some(m) if m[s] == u32::MAX => continue,
             Some(m) => baked[m[s] as usize],
             None => baked[s],
         };
@@ -63,6 +65,27 @@ pub fn max_difference(baked: &[[f32; 3]], source: &[[f32; 3]], map: Option<&[u32
         }
     }
     worst
+}
+
+/// The weld map of a pack built from a glTF file: per source vertex, the pack vertex its
+/// corners show (`u32::MAX` for one on no triangle), found corner by corner (`source_corners`:
+/// [`reference::Reference::corners`]), which needs the pack to keep every source triangle in
+/// order (asserted).
+pub fn weld_map(pack: &surfpack_runtime::Pack, source_corners: &[u32], source_vertices: usize) -> Vec<u32> {
+    assert_eq!(
+        3 * pack.triangle_count(),
+        source_corners.len(),
+        "a source triangle was dropped"
+    );
+    let mut map = vec![u32::MAX; source_vertices];
+    for (&s, v) in source_corners.iter().zip(pack.triangles().flatten()) {
+        assert!(
+            map[s as usize] == u32::MAX || map[s as usize] == v,
+            "source vertex {s} is two pack vertices"
+        );
+        map[s as usize] = v;
+    }
+    map
 }
 
 /// The largest error decoding a clip may introduce: half a quantization step, plus the f32

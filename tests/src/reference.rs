@@ -80,6 +80,49 @@ impl Reference {
         out
     }
 
+    /// The source vertex of every triangle corner, in the order of [`Reference::positions`]'s
+    /// vertices (triangle lists only; a primitive without indices is a triangle soup).
+    pub fn corners(&self) -> Vec<u32> {
+        let scene = self.gltf.default_scene().or_else(|| self.gltf.scenes().next()).unwrap();
+        let (mut out, mut base) = (Vec::new(), 0u32);
+        for root in scene.nodes() {
+            self.visit_corners(root, &mut base, &mut out);
+        }
+        out
+    }
+
+    fn visit_corners(&self, node: gltf::Node, base: &mut u32, out: &mut Vec<u32>) {
+        if let Some(mesh) = node.mesh() {
+            for prim in mesh.primitives() {
+                let reader = prim.reader(|b| Some(&self.buffers[b.index()][..]));
+                let count = reader.read_positions().unwrap().len() as u32;
+                let list: Vec<u32> = match reader.read_indices() {
+                    Some(indices) => indices.into_u32().collect(),
+                    None => (0..count).collect(),
+                };
+                // Strips and fans as the spec turns them into triangles, each triangle's corners
+                // starting where the importer starts them (the same triangle either way).
+                let triangles: Vec<[u32; 3]> = match prim.mode() {
+                    gltf::mesh::Mode::TriangleStrip => (0..list.len().saturating_sub(2))
+                        .map(|i| match i % 2 {
+                            0 => [list[i], list[i + 1], list[i + 2]],
+                            _ => [list[i + 1], list[i], list[i + 2]],
+                        })
+                        .collect(),
+                    gltf::mesh::Mode::TriangleFan => (1..list.len().saturating_sub(1))
+                        .map(|i| [list[0], list[i], list[i + 1]])
+                        .collect(),
+                    _ => list.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect(),
+                };
+                out.extend(triangles.iter().flatten().map(|&i| *base + i));
+                *base += count;
+            }
+        }
+        for child in node.children() {
+            self.visit_corners(child, base, out);
+        }
+    }
+
     fn visit(&self, node: gltf::Node, anim: Option<usize>, t: f32, out: &mut Vec<[f32; 3]>) {
         if let Some(mesh) = node.mesh() {
             let weights = self.weights(&node, anim, t);

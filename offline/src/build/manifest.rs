@@ -86,6 +86,11 @@ pub struct CharacterSection {
     /// Keep the source's texture coordinates when it has no texture for them to sample. Default
     /// false: they are dropped, as gltfpack drops unused vertex attributes (its `-kv` keeps them).
     pub keep_uvs: Option<bool>,
+    /// Keep the source's own render vertices, one per file vertex in the file's order (for a
+    /// point cache exported with `--source-layout` to drive the source mesh). Default false:
+    /// corners that repeat a vertex with the same attributes share one render vertex, numbered
+    /// in order of use, as gltfpack reindexes (smaller render layouts).
+    pub keep_source_vertices: Option<bool>,
 }
 
 /// One `[[clip]]` entry.
@@ -271,6 +276,11 @@ impl Manifest {
     /// Whether texture coordinates stay in the pack when the source has no texture (default no).
     pub fn keep_uvs(&self) -> bool {
         self.character.keep_uvs.unwrap_or(false)
+    }
+
+    /// Whether the render layout keeps the source's own vertices (default no: merged).
+    pub fn keep_source_vertices(&self) -> bool {
+        self.character.keep_source_vertices.unwrap_or(false)
     }
 
     fn check(&self) -> Result<()> {

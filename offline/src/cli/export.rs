@@ -22,8 +22,9 @@ pub struct Args {
     /// File format.
     #[arg(long, value_enum, default_value_t = Format::Obj)]
     format: Format,
-    /// OBJ and PC2: one vertex per vertex of the source file (split at UV seams, as the source
-    /// had them) instead of one per pack vertex. Implied for OBJ when the pack has vertex colours.
+    /// OBJ and PC2: one vertex per render vertex of the source (split at its UV and colour
+    /// seams; corners that repeated a vertex with the same attributes share one) instead of one
+    /// per pack vertex. Implied for OBJ when the pack has vertex colours.
     #[arg(long)]
     source_layout: bool,
 }

@@ -264,11 +264,7 @@ pub fn encode_pack_contents(
     }
     let pack = PackContents {
         name: character.name.clone(),
-        topology: Topology::new(
-            n as u32,
-            character.triangles.clone(),
-            character.render.clone().map(merge_identical_render_vertices),
-        ),
+        topology: Topology::new(n as u32, character.triangles.clone(), character.render.clone()),
         clips: clip_list,
         spaces,
         transitions,
@@ -318,10 +314,12 @@ pub fn write_character(character: &Character, path: &Path) -> Result<PackReport>
 }
 
 /// `layout` with render vertices that show the same vertex with the same attributes (compared
-/// bit for bit) merged into one, in order of first use, as gltfpack reindexes: a triangle soup's
-/// corners that only repeated their vertex and colour become shared render vertices, which the
-/// coded render triangles take few bytes for. Every corner shows what it showed.
-fn merge_identical_render_vertices(layout: RenderLayout) -> RenderLayout {
+/// bit for bit) merged into one, numbered in the order the triangles first use them (unused
+/// ones last), as gltfpack reindexes: a triangle soup's corners that only repeated their vertex
+/// and colour become shared render vertices, and a corner that takes a new render vertex takes
+/// the next number, which the coded render triangles take few bits for. Every corner shows
+/// what it showed.
+pub fn merge_identical_render_vertices(layout: RenderLayout) -> RenderLayout {
     let n = layout.position.len();
     let key = |r: usize| {
         let uv = layout.uvs.as_ref().and_then(|u| u.get(r)).map(|v| v.map(f32::to_bits));
@@ -334,15 +332,17 @@ fn merge_identical_render_vertices(layout: RenderLayout) -> RenderLayout {
     };
     let mut first = std::collections::HashMap::with_capacity(n);
     let mut kept = Vec::new();
-    let renumber: Vec<u32> = (0..n)
-        .map(|r| {
-            *first.entry(key(r)).or_insert_with(|| {
+    let mut renumber = vec![u32::MAX; n];
+    let corners = layout.triangles.iter().flatten().map(|&c| c as usize);
+    for r in corners.filter(|&r| r < n).chain(0..n) {
+        if renumber[r] == u32::MAX {
+            renumber[r] = *first.entry(key(r)).or_insert_with(|| {
                 kept.push(r);
                 (kept.len() - 1) as u32
-            })
-        })
-        .collect();
-    if kept.len() == n {
+            });
+        }
+    }
+    if kept.iter().copied().eq(0..n) {
         return layout;
     }
     RenderLayout {
@@ -361,4 +361,52 @@ fn merge_identical_render_vertices(layout: RenderLayout) -> RenderLayout {
 /// The entries of `values` at `kept`.
 fn pick<T: Copy>(values: &[T], kept: &[usize]) -> Vec<T> {
     kept.iter().map(|&r| values[r]).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// What corner `c` of `layout` shows: its vertex, texture coordinate and colour.
+    fn shown(layout: &RenderLayout, c: usize) -> (u32, Option<[f32; 2]>, Option<[f32; 4]>) {
+        let r = layout.triangles[c / 3][c % 3] as usize;
+        let uv = layout.uvs.as_ref().map(|u| u[r]);
+        let color = layout.colors.as_ref().map(|k| k[r]);
+        (layout.position[r], uv, color)
+    }
+
+    #[test]
+    fn merged_render_vertices_show_every_corner_as_before_in_order_of_use() {
+        // A soup of four triangles over a quad's four vertices, two colours, one seam in the UVs.
+        let position = vec![0, 1, 2, 0, 2, 3, 2, 1, 0, 3, 2, 0];
+        let red = [1.0, 0.0, 0.0, 1.0];
+        let blue = [0.0, 0.0, 1.0, 1.0];
+        let colors: Vec<[f32; 4]> = (0..12).map(|c| if c < 6 { red } else { blue }).collect();
+        let uvs: Vec<[f32; 2]> = (0..12).map(|c| [position[c] as f32, (c == 11) as u8 as f32]).collect();
+        let layout = RenderLayout {
+            position: position.clone(),
+            triangles: (0..4).map(|t| [3 * t, 3 * t + 1, 3 * t + 2]).collect(),
+            uvs: Some(uvs),
+            colors: Some(colors),
+            base_color: [1.0; 4],
+            texture: None,
+        };
+        let merged = merge_identical_render_vertices(layout.clone());
+        // Red 0, 1, 2, 3; blue 2, 1, 0, 3, and vertex 0 again with another texture coordinate.
+        assert_eq!(merged.position, [0, 1, 2, 3, 2, 1, 0, 3, 0]);
+        for c in 0..12 {
+            assert_eq!(shown(&merged, c), shown(&layout, c), "corner {c}");
+        }
+        // Each corner that takes a new render vertex takes the next number.
+        let mut next = 0;
+        for &r in merged.triangles.iter().flatten() {
+            assert!(r <= next);
+            next = next.max(r + 1);
+        }
+        assert_eq!(
+            merge_identical_render_vertices(merged.clone()),
+            merged,
+            "nothing left to merge"
+        );
+    }
 }

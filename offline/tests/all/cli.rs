@@ -39,11 +39,16 @@ fn fox() -> PathBuf {
 
 /// Builds the Fox (Walk and Run) into `dir/fox.pack`.
 fn build_fox(dir: &Path) -> PathBuf {
+    build_fox_with(dir, "")
+}
+
+/// [`build_fox`] with `extra` lines in `[character]`.
+fn build_fox_with(dir: &Path, extra: &str) -> PathBuf {
     let manifest = dir.join("fox.toml");
     std::fs::write(
         &manifest,
         format!(
-            "[character]\nname = \"fox\"\n[[clip]]\nname = \"walk\"\nsource = {{ gltf = {:?}, animation = \"Walk\" }}\nloop = true\n[[clip]]\nsource = {{ gltf = {:?}, animation = \"Run\" }}\nfps = 24\n",
+            "[character]\nname = \"fox\"\n{extra}\n[[clip]]\nname = \"walk\"\nsource = {{ gltf = {:?}, animation = \"Walk\" }}\nloop = true\n[[clip]]\nsource = {{ gltf = {:?}, animation = \"Run\" }}\nfps = 24\n",
             fox().display().to_string(),
             fox().display().to_string()
         ),
@@ -155,8 +160,8 @@ fn verify_accepts_a_sound_pack_and_rejects_corrupt_ones_in_one_line() {
         cases.push((flipped, "checksum mismatch"));
     }
     let mut version = bytes.clone();
-    version[8] = 12;
-    cases.push((version, "unsupported version 12"));
+    version[8] = 13;
+    cases.push((version, "unsupported version 13"));
     for (content, reason) in cases {
         std::fs::write(&bad, &content).unwrap();
         let o = surfpack(&["verify", bad.to_str().unwrap()]);
@@ -241,7 +246,8 @@ fn export_in_the_source_layout_restores_the_unwelded_vertices() {
     let o = export(&pack_path, "walk", &out, &["--frames", "7", "--source-layout"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let mesh = surfpack_offline::import::obj::load_frame(&out.join("walk_0007.obj")).unwrap();
-    // The file's own 1728 vertices (triangle soup), in the file's order, not welded.
+    // The source's render vertices, not welded: the file's 1728-corner triangle soup with the
+    // corners that repeat a vertex and its texture coordinate shared (as gltfpack reindexes).
     let source = surfpack_offline::import::gltf::load(
         &fox(),
         &surfpack_offline::import::gltf::GltfOptions {
@@ -251,7 +257,8 @@ fn export_in_the_source_layout_restores_the_unwelded_vertices() {
         },
     )
     .unwrap();
-    assert_eq!(mesh.positions.len(), 1728);
+    assert_eq!(source.vertex_count, 1728);
+    assert!(mesh.positions.len() < 1728 && mesh.positions.len() > pack_vertex_count(&pack_path));
     assert_eq!(mesh.triangles.len(), 576);
     let bytes = std::fs::read(&pack_path).unwrap();
     let aligned = surfpack_formats::write::aligned_copy(&bytes);
@@ -260,6 +267,25 @@ fn export_in_the_source_layout_restores_the_unwelded_vertices() {
     let weld_tolerance = surfpack_offline::import::weld::default_tolerance(&source);
     let bound = 0.5 * step + weld_tolerance + 4.0 * f32::EPSILON * 100.0;
     let frame = &source.sequences[0].frames[7];
+    // Corner by corner, in the file's triangle order.
+    for (t, (exported, original)) in mesh.triangles.iter().zip(&source.triangles).enumerate() {
+        for c in 0..3 {
+            let (a, b) = (mesh.positions[exported[c] as usize], frame[original[c] as usize]);
+            for k in 0..3 {
+                assert!((a[k] - b[k]).abs() <= bound, "triangle {t} corner {c}: {a:?} vs {b:?}");
+            }
+        }
+    }
+    // With `keep_source_vertices`, the file's own 1728 vertices in the file's order (a point
+    // cache of them drives the source mesh).
+    let kept_dir = dir.path().join("kept");
+    std::fs::create_dir(&kept_dir).unwrap();
+    let kept = build_fox_with(&kept_dir, "keep_source_vertices = true");
+    let out = kept_dir.join("source");
+    let o = export(&kept, "walk", &out, &["--frames", "7", "--source-layout"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mesh = surfpack_offline::import::obj::load_frame(&out.join("walk_0007.obj")).unwrap();
+    assert_eq!(mesh.positions.len(), 1728);
     for (s, (a, b)) in mesh.positions.iter().zip(frame).enumerate() {
         for k in 0..3 {
             assert!((a[k] - b[k]).abs() <= bound, "source vertex {s}: {a:?} vs {b:?}");
@@ -481,7 +507,9 @@ fn one_shot_build_of_a_glb_then_export_to_glb_and_pc2() {
     assert_eq!(p.name(), "Fox");
     assert!(p.vertex_count() < 1728, "welded, as a glTF manifest is by default");
     let render = p.render().expect("the render layout");
-    assert_eq!(render.vertex_count(), 1728);
+    // The file's 1728 corners, those that repeat a vertex and its attributes shared.
+    assert!(render.vertex_count() < 1728 && render.vertex_count() > p.vertex_count());
+    assert_eq!(render.triangles().len(), 576);
     assert!(render.texture().is_some_and(|(mime, _)| mime == "image/png"));
 
     let glb = dir.path().join("walk.glb");
@@ -510,4 +538,10 @@ fn one_shot_build_of_a_glb_then_export_to_glb_and_pc2() {
     assert!(stderr(&o).contains("not a manifest"), "{}", stderr(&o));
     let o = surfpack(&["build", "--help"]);
     assert!(stdout(&o).contains("FILE.glb"), "{}", stdout(&o));
+}
+
+/// The vertex count of the pack at `path`.
+fn pack_vertex_count(path: &Path) -> usize {
+    let aligned = surfpack_formats::write::aligned_copy(&std::fs::read(path).unwrap());
+    surfpack_runtime::Pack::from_bytes(&aligned).unwrap().vertex_count()
 }

@@ -8,7 +8,7 @@ use surfpack_offline::progress::Silent;
 use surfpack_runtime::ScratchBuffer;
 use surfpack_runtime::{ClipPlayer, MappedPack};
 use surfpack_tests::reference::Reference;
-use surfpack_tests::{diagonal, max_difference, quantization_bound, repo_data, shared_data, synthetic};
+use surfpack_tests::{diagonal, max_difference, quantization_bound, repo_data, shared_data, synthetic, weld_map};
 
 /// Builds `manifest_text` (written into `dir`), opens the pack and checks every frame of every
 /// clip, sampled through a `ClipPlayer` at the frame's time, against `reference` evaluated at
@@ -24,8 +24,8 @@ fn build_and_compare(dir: &Path, manifest_text: &str, source: &Path, fps: f32) -
     let diag = diagonal(&reference.positions(None, 0.0));
     let mapped = MappedPack::open(&out).unwrap();
     let pack = mapped.pack();
-    let render = pack.render().expect("glTF builds weld by default");
-    let map: Vec<u32> = (0..render.vertex_count()).map(|r| render.position_of(r)).collect();
+    assert!(pack.render().is_some(), "glTF builds weld by default");
+    let map = weld_map(&pack, &reference.corners(), reference.positions(None, 0.0).len());
     let mut positions = vec![[0.0f32; 3]; pack.vertex_count()];
     // (source animation, first kept frame) of each clip, in pack order.
     let sources: Vec<(String, usize)> = manifest
