@@ -156,18 +156,22 @@ fn distance(a: [f32; 3], b: [f32; 3]) -> f64 {
     (0..3).map(|i| (a[i] as f64 - b[i] as f64).powi(2)).sum::<f64>().sqrt()
 }
 
-/// Welds and encodes `source` as the builder does, plays every frame back with the runtime and
+/// Welds, compacts the render layout and encodes `source` as the builder does, plays every frame back with the runtime and
 /// returns the pack's size and largest error (relative to `diagonal`) against the unwelded
 /// source.
 fn measure_pack(source: &Character, diagonal: f64, tolerance: f32) -> Result<(usize, f64)> {
     let mut welded = source.clone();
     let weld_tolerance = import::weld::default_tolerance(&welded);
     import::weld::weld(&mut welded, weld_tolerance);
-    let (bytes, _) = surfpack_offline::encode::encode_character_with(&welded, tolerance)?;
+    // The weld map (source vertex -> vertex) before the render layout is compacted.
+    let weld_map = welded.render.as_ref().map(|r| r.position.clone());
+    let mut compacted = welded.clone();
+    surfpack_offline::build::pipeline::compact_render_layout(&mut compacted, false, false);
+    let (bytes, _) = surfpack_offline::encode::encode_character_with(&compacted, tolerance)?;
     let aligned = aligned_copy(&bytes);
     let pack = Pack::from_bytes(&aligned).map_err(|e| anyhow::anyhow!("{e}"))?;
     let identity: Vec<u32> = (0..source.vertex_count as u32).collect();
-    let map = welded.render.as_ref().map_or(&identity[..], |r| &r.position[..]);
+    let map = weld_map.as_deref().unwrap_or(&identity[..]);
     let mut decoded = vec![[0.0f32; 3]; pack.vertex_count()];
     let mut scratch = surfpack_runtime::ScratchBuffer::for_pack(&pack);
     let mut worst = 0.0f64;

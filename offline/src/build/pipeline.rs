@@ -99,9 +99,6 @@ pub fn build_character_with(
     progress: &dyn Progress,
 ) -> Result<(Character, Option<WeldReport>, Option<DriveSummary>)> {
     let (mut character, slots) = import_clips(manifest, progress)?;
-    if !manifest.keep_uvs() {
-        drop_unused_uvs(&mut character);
-    }
     let weld = if manifest.weld() {
         progress.stage("weld", 1);
         let tolerance = manifest
@@ -190,11 +187,20 @@ fn clip_label(i: usize, entry: &ClipEntry) -> String {
     }
 }
 
-/// Drops the render layout's texture coordinates when there is no texture for them to sample
-/// (`[character] keep_uvs = true` keeps them): nothing the pack draws uses them.
-fn drop_unused_uvs(character: &mut Character) {
-    if let Some(render) = character.render.as_mut().filter(|r| r.texture.is_none()) {
+/// What the build does to a (welded) character's render layout before encoding: drops its
+/// texture coordinates when there is no texture for them to sample, unless `keep_uvs` (nothing
+/// the pack draws uses them), and merges the render vertices that repeat a vertex and its
+/// attributes, unless `keep_source_vertices`
+/// ([`crate::encode::merge_identical_render_vertices`]).
+pub fn compact_render_layout(character: &mut Character, keep_uvs: bool, keep_source_vertices: bool) {
+    let Some(render) = character.render.as_mut() else {
+        return;
+    };
+    if render.texture.is_none() && !keep_uvs {
         render.uvs = None;
+    }
+    if !keep_source_vertices {
+        *render = crate::encode::merge_identical_render_vertices(std::mem::take(render));
     }
 }
 
