@@ -115,12 +115,7 @@ pub fn build_character_with(
     } else {
         None
     };
-    if !manifest.keep_source_vertices() {
-        character.render = character
-            .render
-            .take()
-            .map(crate::encode::merge_identical_render_vertices);
-    }
+    compact_render_layout(&mut character, manifest.keep_uvs(), manifest.keep_source_vertices());
     let driven = drive_clips(manifest, &mut character, &slots, progress)?;
     Ok((character, weld, driven))
 }
