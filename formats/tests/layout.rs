@@ -364,12 +364,17 @@ fn a_reader_following_the_spec_finds_the_data() {
 /// The fixture's source positions (offline/tests/all/codec.rs has the same formula and writes
 /// tests/data/coded.pack from it at tolerance 1e-3): a strip whose vertex `v` sits at place
 /// `7 v mod 40`, so the clip is predicted from vertex parents, with a bump travelling along it
-/// (a clip of high rank: a smooth one would be stored modal).
+/// and a jitter (a clip of high rank: a smooth one would be stored modal).
 fn fixture_position(f: usize, v: usize) -> [f32; 3] {
+    let jitter = 2.0 * ((((f * 40 + v) as u32).wrapping_mul(2_654_435_761) >> 24) as f32 / 255.0 - 0.5);
     let (f, u) = (f as f32, ((7 * v) % 40) as f32);
     let jump = if f == 3.0 && u == 2.0 { 40.0 } else { 0.0 };
     let bump = 2.0 * (-(u - f).powi(2) / 4.0).exp();
-    [u + 0.1 * f, (u * 0.7 + f * 0.3).sin() + jump + bump, 0.05 * f * u]
+    [
+        u + 0.1 * f,
+        (u * 0.7 + f * 0.3).sin() + jump + bump + jitter,
+        0.05 * f * u,
+    ]
 }
 
 /// Decodes the predictive clip of tests/data/coded.pack the way docs/FORMAT.md describes, with

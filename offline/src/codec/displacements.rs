@@ -123,17 +123,53 @@ pub fn mode_parents(vertex_count: usize, triangles: &[[u32; 3]], groups: &[Quant
     costs.choose()
 }
 
-/// Quantizes `blocks` (rows of `n3` values each) against one shared basis.
-pub fn quantize_blocks(blocks: &[RawBlock], n3: usize) -> Result<QuantizedBlocks> {
-    Ok(quantize_blocks_up_to(blocks, n3, None)?.expect("no rank limit"))
+/// How the modes' and weights' grids are searched: the weights' share of a row's error (their
+/// grid `weight_share * sqrt(3n / rank)` times the tightest tolerance, times the fineness), and
+/// the fineness tried first and the ratio between tries (coarsest first; the first grids that
+/// keep every row within its tolerance are taken).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GridSearch {
+    pub weight_share: f64,
+    pub coarsest: f64,
+    pub ratio: f64,
 }
 
-/// [`quantize_blocks`] with at most `max_rank` modes: `None` when more would be needed to keep
-/// every row within its tolerance (checked before the grids are searched, the costly part).
+/// Correction tables and bridges: weights on a grid half the modes' share, from fineness 1 in
+/// steps of 1.25 (their hybrid errors and transition figures in docs/BENCHMARKS.md are measured
+/// with these).
+pub const TABLE_GRIDS: GridSearch = GridSearch {
+    weight_share: 0.5,
+    coarsest: 1.0,
+    ratio: 1.25,
+};
+
+/// Modal clips: a few weights a frame against `3n` values a mode, so finer weights (a tenth)
+/// leave the modes more of the error, and a finer search from coarser grids finds the coarsest
+/// that holds. The three.js Horse 23,300 -> 20,984 bytes, the Parrot 13,266 -> 12,298 (at
+/// gltfpack's errors; weight shares 0.5, 0.2, 0.1, 0.05 gave 22,828, 21,088, 20,984, 21,062 and
+/// 13,216, 12,328, 12,298, 12,176 bytes with this search).
+pub const MODAL_GRIDS: GridSearch = GridSearch {
+    weight_share: 0.1,
+    coarsest: 4.0,
+    ratio: 1.05,
+};
+
+/// The finest fineness a search tries: [`TABLE_GRIDS`] makes 24 tries, down to 1.25^-23.
+const FINEST: f64 = 0.0059;
+
+/// Quantizes `blocks` (rows of `n3` values each) against one shared basis.
+pub fn quantize_blocks(blocks: &[RawBlock], n3: usize) -> Result<QuantizedBlocks> {
+    Ok(quantize_blocks_up_to(blocks, n3, None, &TABLE_GRIDS)?.expect("no rank limit"))
+}
+
+/// [`quantize_blocks`] with at most `max_rank` modes and the grids of `grids`: `None` when more
+/// modes would be needed to keep every row within its tolerance (checked before the grids are
+/// searched, the costly part).
 pub fn quantize_blocks_up_to(
     blocks: &[RawBlock],
     n3: usize,
     max_rank: Option<usize>,
+    grids: &GridSearch,
 ) -> Result<Option<QuantizedBlocks>> {
     let rows: Vec<(&[f32], f64)> = blocks
         .iter()
@@ -218,16 +254,16 @@ pub fn quantize_blocks_up_to(
         .map(|(_, t)| *t)
         .fold(f64::INFINITY, f64::min)
         .max(f64::MIN_POSITIVE);
-    let mut fineness = 1.0f64;
+    let mut fineness = grids.coarsest;
     let mut best = None;
-    for _ in 0..24 {
+    while best.is_none() || fineness >= FINEST {
         let mode_steps: Vec<f64> = (0..rank)
             .map(|j| {
                 (tightest * fineness / (rank as f64).sqrt() / largest_weight[j])
                     .max(largest_mode[j] / MODE_LIMIT as f64)
             })
             .collect();
-        let weight_step = tightest * fineness * (n3 as f64 / rank as f64).sqrt() * 0.5;
+        let weight_step = tightest * fineness * (n3 as f64 / rank as f64).sqrt() * grids.weight_share;
         let qm: Vec<i32> = (0..rank)
             .flat_map(|j| (0..n3).map(move |c| (j, c)))
             .map(|(j, c)| (v[(c, j)] / mode_steps[j]).round() as i32)
@@ -256,7 +292,7 @@ pub fn quantize_blocks_up_to(
         if ok {
             break;
         }
-        fineness /= 1.25;
+        fineness /= grids.ratio;
     }
     let (mode_steps, weight_step, qm, qw, errors) = best.expect("at least one try");
     let mode_steps: Vec<f32> = mode_steps.iter().map(|&s| s as f32).collect();

@@ -9,7 +9,7 @@
 //! Error bound: the rows are each frame less the *decoded* mean, so the mean's grid error is
 //! absorbed by the modes and the only error is the basis's (measured on every frame).
 
-use super::displacements::{quantize_blocks_up_to, QuantizedBlocks, RawBlock, TABLE_TRUNCATION_SHARE};
+use super::displacements::{quantize_blocks_up_to, QuantizedBlocks, RawBlock, MODAL_GRIDS, TABLE_TRUNCATION_SHARE};
 use super::Grid;
 use crate::character::Sequence;
 use crate::error::Result;
@@ -94,7 +94,9 @@ impl ModalClip {
             tolerance,
             truncation_share: TABLE_TRUNCATION_SHARE,
         };
-        let Some(blocks) = quantize_blocks_up_to(std::slice::from_ref(&block), 3 * n, Some(MAX_MODAL_RANK))? else {
+        let Some(blocks) =
+            quantize_blocks_up_to(std::slice::from_ref(&block), 3 * n, Some(MAX_MODAL_RANK), &MODAL_GRIDS)?
+        else {
             return Ok(None);
         };
         let max_error = blocks.max_errors()[0];

@@ -238,11 +238,14 @@ fn fixture_character() -> Character {
         .map(|f| {
             (0..40)
                 .map(|v| {
+                    // The same jitter as layout.rs's (a clip of high rank, stored predictive).
+                    let jitter =
+                        2.0 * ((((f * 40 + v as usize) as u32).wrapping_mul(2_654_435_761) >> 24) as f32 / 255.0 - 0.5);
                     let (f, u) = (f as f32, place(v) as f32);
                     let jump = if f == 3.0 && u == 2.0 { 40.0 } else { 0.0 };
                     [
                         u + 0.1 * f,
-                        (u * 0.7 + f * 0.3).sin() + jump + 2.0 * (-(u - f).powi(2) / 4.0).exp(),
+                        (u * 0.7 + f * 0.3).sin() + jump + 2.0 * (-(u - f).powi(2) / 4.0).exp() + jitter,
                         0.05 * f * u,
                     ]
                 })
@@ -273,7 +276,7 @@ fn the_reference_reader_fixture_is_what_the_encoder_writes() {
     let (bytes, _) = encode_character_with(&fixture_character(), 1e-3).unwrap();
     let pack = contents(&bytes);
     let PositionEncoding::Predictive(p) = &pack.clips[0].positions else {
-        panic!("not predictive");
+        panic!("not predictive: {:?}", std::mem::discriminant(&pack.clips[0].positions));
     };
     // The vertex before is 7 places away along the strip: the clip is predicted from parents,
     // each an earlier neighbour on the strip.
