@@ -9,7 +9,9 @@
 //! Error bound: the rows are each frame less the *decoded* mean, so the mean's grid error is
 //! absorbed by the modes and the only error is the basis's (measured on every frame).
 
-use super::displacements::{quantize_blocks_up_to, QuantizedBlocks, RawBlock, MODAL_GRIDS, TABLE_TRUNCATION_SHARE};
+use super::displacements::{
+    quantize_blocks_up_to, GridSearch, QuantizedBlocks, RawBlock, MODAL_GRIDS, TABLE_TRUNCATION_SHARE,
+};
 use super::Grid;
 use crate::character::Sequence;
 use crate::error::Result;
@@ -20,6 +22,11 @@ use surfpack_formats::{ModalPositions, PositionEncoding, PredictivePositions};
 /// frame in 64 us where the predictive walk takes 94 us (release, 2026-12-23); 32 modes bound
 /// the work at about two and a half times the 13 modes'.
 pub const MAX_MODAL_RANK: usize = 32;
+
+/// The weights' shares of a row's error a modal clip tries ([`GridSearch::weight_share`]),
+/// keeping the one that codes smallest: the three.js Horse codes smallest at 0.1, the Parrot at
+/// 0.05.
+const MODAL_WEIGHT_SHARES: [f64; 3] = [0.05, 0.1, 0.2];
 
 /// The mean frame's grid step over the clip grid's: finer, so the mean's rounding (the same in
 /// every row, a component of its own) stays well inside the truncation's share.
@@ -94,9 +101,27 @@ impl ModalClip {
             tolerance,
             truncation_share: TABLE_TRUNCATION_SHARE,
         };
-        let Some(blocks) =
-            quantize_blocks_up_to(std::slice::from_ref(&block), 3 * n, Some(MAX_MODAL_RANK), &MODAL_GRIDS)?
-        else {
+        // The weights' share that codes smallest (sized with the vertex before as every
+        // vertex's parent: the pack's parents are chosen later).
+        let proxy = surfpack_formats::write::previous_vertex_parents(n);
+        let mut smallest: Option<(usize, QuantizedBlocks)> = None;
+        for weight_share in MODAL_WEIGHT_SHARES {
+            let grids = GridSearch {
+                weight_share,
+                ..MODAL_GRIDS
+            };
+            let Some(blocks) =
+                quantize_blocks_up_to(std::slice::from_ref(&block), 3 * n, Some(MAX_MODAL_RANK), &grids)?
+            else {
+                return Ok(None);
+            };
+            let coded = blocks.code(&proxy);
+            let bytes = coded.mode_bytes() + coded.streams.iter().map(Vec::len).sum::<usize>() * 2;
+            if smallest.as_ref().is_none_or(|(least, _)| bytes < *least) {
+                smallest = Some((bytes, blocks));
+            }
+        }
+        let Some((_, blocks)) = smallest else {
             return Ok(None);
         };
         let max_error = blocks.max_errors()[0];
