@@ -464,6 +464,53 @@ pub type InOrder = CompactList<true>;
 /// rkyv wrapper: a `Vec<[f32; N]>` archived as a [`PaletteList`].
 pub struct Paletted;
 
+/// rkyv wrapper: the vertex parents (`parents[v] < v`, `parents[0] = 0`) archived as an
+/// [`IndexList`] of how far back each is, `v - parents[v]` (format 12; entry 0 is 0): nearby
+/// parents fit a byte where the vertices do not.
+pub struct ParentDeltas;
+
+impl ArchiveWith<Vec<u32>> for ParentDeltas {
+    type Archived = ArchivedIndexList;
+    type Resolver = (IndexList, IndexListResolver);
+
+    fn resolve_with(_: &Vec<u32>, (list, resolver): Self::Resolver, out: Place<ArchivedIndexList>) {
+        list.resolve(resolver, out);
+    }
+}
+
+#[cfg(feature = "alloc")]
+impl<S> rkyv::with::SerializeWith<Vec<u32>, S> for ParentDeltas
+where
+    S: rkyv::rancor::Fallible + ?Sized,
+    IndexList: rkyv::Serialize<S>,
+{
+    fn serialize_with(parents: &Vec<u32>, serializer: &mut S) -> Result<Self::Resolver, S::Error> {
+        // A parent at or after its vertex wraps to a huge distance, which validation refuses.
+        let deltas: Vec<u32> = parents
+            .iter()
+            .enumerate()
+            .map(|(v, &p)| (v as u32).wrapping_sub(p))
+            .collect();
+        let list = IndexList::new(&deltas);
+        let resolver = rkyv::Serialize::serialize(&list, serializer)?;
+        Ok((list, resolver))
+    }
+}
+
+#[cfg(feature = "alloc")]
+impl<D> rkyv::with::DeserializeWith<ArchivedIndexList, Vec<u32>, D> for ParentDeltas
+where
+    D: rkyv::rancor::Fallible + ?Sized,
+{
+    fn deserialize_with(field: &ArchivedIndexList, _: &mut D) -> Result<Vec<u32>, D::Error> {
+        Ok(field
+            .iter()
+            .enumerate()
+            .map(|(v, d)| (v as u32).wrapping_sub(d))
+            .collect())
+    }
+}
+
 /// The flattened entries of an index field.
 trait Indices {
     #[cfg(feature = "alloc")]

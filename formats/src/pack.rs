@@ -20,7 +20,7 @@
 #[cfg(not(feature = "alloc"))]
 use crate::absent::{String, Vec};
 use crate::bulk::InBulk;
-use crate::compact::{Compact, InOrder, Paletted};
+use crate::compact::{Compact, InOrder, Paletted, ParentDeltas};
 #[cfg(feature = "alloc")]
 use alloc::{string::String, vec::Vec};
 use rkyv::with::Map;
@@ -51,8 +51,9 @@ pub struct PackContents {
     /// displacement basis, and the positions and motions of predictive clips with
     /// [`crate::coding::FLAG_PARENTS`] (format 10). Entry `v` is below `v`; entry 0 is 0, and vertex 0 is
     /// predicted as 0. The builder picks, among each vertex's earlier mesh neighbours, the one
-    /// that predicts best. Empty when nothing uses it.
-    #[rkyv(with = Compact)]
+    /// that predicts best. Empty when nothing uses it. Archived as how far back each parent is
+    /// (`v - parent`, format 12: [`ParentDeltas`]).
+    #[rkyv(with = ParentDeltas)]
     pub vertex_parents: Vec<u32>,
     /// How skinned clips ([`PositionEncoding::Skinned`]) place the vertices; `None` when no clip
     /// is skinned.

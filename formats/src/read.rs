@@ -728,16 +728,21 @@ fn check_skin(skin: &crate::ArchivedSkin, vertex_count: u64, archive_len: u64) -
     Ok(())
 }
 
-/// The vertex parents are empty or one per vertex, each vertex's an earlier one (vertex 0's is 0).
+/// The vertex parents are empty or one per vertex, each vertex's an earlier one (vertex 0's is 0):
+/// stored as `v - parent`, 1 to `v` (0 for vertex 0).
 fn check_parents(parents: &crate::ArchivedIndexList, vertex_count: u64, archive_len: u64) -> Check {
     well_formed("vertex parents", parents, archive_len)?;
     if !parents.is_empty() {
         expect_len("vertex parents", parents.len(), vertex_count)?;
     }
-    if let Some(v) = (0..parents.len()).find(|&v| parents.get(v) as usize >= v.max(1)) {
+    let back = |v: usize| parents.get(v) as usize;
+    if !parents.is_empty() && back(0) != 0 {
+        return Err(message!("vertex 0 is predicted from {} vertices back", back(0)));
+    }
+    if let Some(v) = (1..parents.len()).find(|&v| !(1..=v).contains(&back(v))) {
         return Err(message!(
-            "vertex {v} is predicted from vertex {}, not an earlier one",
-            parents.get(v)
+            "vertex {v} is predicted from {} vertices back, not an earlier vertex",
+            back(v)
         ));
     }
     Ok(())

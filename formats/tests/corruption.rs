@@ -443,7 +443,7 @@ fn sections_are_checked_against_the_pack() {
     let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
     assert_eq!(
         err.to_string(),
-        "inconsistent vertex parents: vertex 2 is predicted from vertex 2, not an earlier one"
+        "inconsistent vertex parents: vertex 2 is predicted from 0 vertices back, not an earlier vertex"
     );
     pack.vertex_parents = parents[1..].to_vec();
     let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();

@@ -574,8 +574,13 @@ fn spec_predictive(p: &[u8], (bulk, root): (usize, usize), e: usize, n: usize) -
     let parents: Option<Vec<usize>> = (u32_at(e + 44) & 4 == 4).then(|| {
         let (width, count, (bytes, _)) = (p[root + 196] as usize, u32_at(root + 200) as usize, vec_at(root + 204));
         assert_eq!(count, n);
+        // Stored as how far back each parent is: parent = v - entry v.
         (0..count)
-            .map(|v| (0..width).map(|k| (p[bytes + width * v + k] as usize) << (8 * k)).sum())
+            .map(|v| {
+                v - (0..width)
+                    .map(|k| (p[bytes + width * v + k] as usize) << (8 * k))
+                    .sum::<usize>()
+            })
             .collect()
     });
     let before = |v: usize| parents.as_ref().map_or(v - 1, |p| p[v]);
@@ -764,7 +769,7 @@ fn a_reader_following_the_spec_decodes_displacements() {
     // vertex_parents: an index list at 196, one byte per vertex here.
     assert_eq!((p[root + 196], u32_at(root + 196 + 4)), (1, n as u32));
     let (parent_bytes, _) = vec_at(root + 196 + 8);
-    let parent = |v: usize| p[parent_bytes + v] as usize;
+    let parent = |v: usize| v - p[parent_bytes + v] as usize; // stored as v - parent
     assert_eq!((0..n).map(|v| parent(v) as u32).collect::<Vec<_>>(), parents);
     let basis = |b: usize| spec_basis(p, bulk, bases + 52 * b, n3, parent);
     let weights = |o: usize, rows: usize, b: &SpecBasis| spec_weights(p, bulk, o, rows, b);
@@ -895,10 +900,13 @@ fn a_reader_following_the_spec_decodes_modal_positions() {
     let basis = u32_at(m + 108) as usize;
     // The vertex parents (an index list at root + 196: width, count, bytes).
     let (width, (parent_bytes, _)) = (p[root + 196] as usize, vec_at(root + 196 + 8));
-    let parent = |v: usize| match width {
-        1 => p[parent_bytes + v] as usize,
-        2 => u16_at(parent_bytes + 2 * v) as usize,
-        _ => u32_at(parent_bytes + 4 * v) as usize,
+    // Stored as how far back each parent is: parent = v - entry v.
+    let parent = |v: usize| {
+        v - match width {
+            1 => p[parent_bytes + v] as usize,
+            2 => u16_at(parent_bytes + 2 * v) as usize,
+            _ => u32_at(parent_bytes + 4 * v) as usize,
+        }
     };
     // The basis (52 bytes each, from root + 188): modes predicted from the parent's; the
     // weights, `frames * rank`, each from the same mode's weight a frame before.

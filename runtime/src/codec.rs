@@ -1109,19 +1109,21 @@ trait Parents {
     fn of(&self, v: usize) -> usize;
 }
 
-/// The pack's vertex parents, `WIDTH` little-endian bytes each, the width dispatched once per
-/// frame rather than per entry.
+/// The pack's vertex parents, `WIDTH` little-endian bytes each (`v - parent`), the width
+/// dispatched once per frame rather than per entry.
 struct Listed<'a, const WIDTH: usize>(&'a [u8]);
 
 impl<const WIDTH: usize> Parents for Listed<'_, WIDTH> {
     #[inline(always)]
     fn of(&self, v: usize) -> usize {
         let b = &self.0[WIDTH * v..WIDTH * v + WIDTH];
-        match WIDTH {
+        // Stored as how far back the parent is (validated: 1 to `v`).
+        let back = match WIDTH {
             1 => b[0] as usize,
             2 => u16::from_le_bytes([b[0], b[1]]) as usize,
             _ => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize,
-        }
+        };
+        v.wrapping_sub(back)
     }
 }
 

@@ -160,7 +160,12 @@ pub fn quantize_character(character: &Character, tolerance: f32) -> Result<Quant
                 .as_ref()
                 .map_or(usize::MAX, |(p, _)| crate::codec::encoded_bytes(p))
                 .min(crate::codec::encoded_bytes(&clips[i].positions));
-            if m.bytes(candidate) < best {
+            // A quarter smaller at least: its modes stay decoded in the runtime's scratch (6
+            // bytes a vertex a mode), so a clip of high rank (a capture) that saves a little
+            // stays predictive (without this margin the demo's walk went modal: 928,036 bytes
+            // more scratch, and the pack 1,968 bytes larger with the parents it then chose);
+            // morph targets save a third or more (the three.js Horse's and Parrot's clips).
+            if 4 * m.bytes(candidate) < 3 * best {
                 clips[i].positions = m.placeholder();
                 errors[i] = m.max_error;
                 parented[i] = None;
@@ -178,9 +183,11 @@ pub fn quantize_character(character: &Character, tolerance: f32) -> Result<Quant
                 .map(|(p, _)| crate::codec::encoded_bytes(&c.positions) - crate::codec::encoded_bytes(p))
         })
         .sum();
-    let list_bytes = parents
-        .as_ref()
-        .map_or(0, |p| surfpack_formats::IndexList::new(p).bytes.len());
+    // Stored as how far back each parent is (format 12).
+    let list_bytes = parents.as_ref().map_or(0, |p| {
+        let back: Vec<u32> = p.iter().enumerate().map(|(v, &u)| (v as u32).wrapping_sub(u)).collect();
+        surfpack_formats::IndexList::new(&back).bytes.len()
+    });
     let (parents, parent_costs) = match parents {
         Some(parents) if saved > list_bytes || !modal.is_empty() => {
             for ((clip, error), p) in clips.iter_mut().zip(&mut errors).zip(parented) {
