@@ -144,6 +144,110 @@ pub fn value_of(symbol: u32, bits: u32) -> u32 {
     }
 }
 
+/// Where a [`ReferenceDecoder`] reads its 16-bit words: word `i` of the stream, 0 past its end.
+pub trait StreamWords {
+    fn word(&self, i: usize) -> u32;
+}
+
+impl StreamWords for &[u16] {
+    fn word(&self, i: usize) -> u32 {
+        self.get(i).map_or(0, |&w| w as u32)
+    }
+}
+
+/// Words stored as little-endian byte pairs (a coded index list's, `crate::compact`).
+#[derive(Clone, Copy)]
+pub struct LeWords<'a>(pub &'a [u8]);
+
+impl StreamWords for LeWords<'_> {
+    fn word(&self, i: usize) -> u32 {
+        self.0
+            .get(2 * i..2 * i + 2)
+            .map_or(0, |w| u16::from_le_bytes([w[0], w[1]]) as u32)
+    }
+}
+
+/// The cumulative starts of a frequency table (`start[s]`, then the sum at `start[SYMBOLS]`),
+/// when it is a usable one: at most [`SYMBOLS`] entries (the rest 0) summing to
+/// `1 << SCALE_BITS`.
+pub fn table_starts(frequencies: impl IntoIterator<Item = u16>) -> Option<[u32; SYMBOLS + 1]> {
+    let mut start = [0u32; SYMBOLS + 1];
+    let mut count = 0;
+    for (s, f) in frequencies.into_iter().enumerate() {
+        if s >= SYMBOLS {
+            return None;
+        }
+        start[s + 1] = start[s] + f as u32;
+        count = s + 1;
+    }
+    for s in count..SYMBOLS {
+        start[s + 1] = start[s];
+    }
+    (start[SYMBOLS] == 1 << SCALE_BITS).then_some(start)
+}
+
+/// The plain decoder of one rANS stream as docs/FORMAT.md describes it ("The rANS stream"):
+/// value `i` with state `i % STATES`, a symbol then its extra bits, lowest chunk first. The
+/// runtime's decoder is the fast one (`surfpack-runtime` `codec.rs`); this one reads coded index
+/// lists and checks the builder's streams.
+pub struct ReferenceDecoder<W: StreamWords> {
+    words: W,
+    start: [u32; SYMBOLS + 1],
+    next: usize,
+    states: [u32; STATES],
+    at: usize,
+}
+
+impl<W: StreamWords> ReferenceDecoder<W> {
+    /// A decoder of `words` with the table of cumulative starts `start` ([`table_starts`]).
+    pub fn new(words: W, start: [u32; SYMBOLS + 1]) -> Self {
+        let states = core::array::from_fn(|j| words.word(2 * j) | words.word(2 * j + 1) << 16);
+        ReferenceDecoder {
+            words,
+            start,
+            next: 2 * STATES,
+            states,
+            at: 0,
+        }
+    }
+
+    fn renormalized(&mut self, x: u32) -> u32 {
+        if x < RANS_L {
+            let w = self.words.word(self.next);
+            self.next += 1;
+            x << 16 | w
+        } else {
+            x
+        }
+    }
+
+    /// The next zigzag value.
+    pub fn value(&mut self) -> u32 {
+        let j = self.at % STATES;
+        self.at += 1;
+        let x = self.states[j];
+        let slot = x & ((1 << SCALE_BITS) - 1);
+        // The symbol whose range holds the slot (symbols of frequency 0 have empty ranges; a
+        // valid table's ranges cover every slot).
+        let s = (0..SYMBOLS).find(|&s| self.start[s + 1] > slot).unwrap_or(SYMBOLS - 1);
+        let f = self.start[s + 1] - self.start[s];
+        let mut x = self.renormalized(
+            f.wrapping_mul(x >> SCALE_BITS)
+                .wrapping_add(slot.wrapping_sub(self.start[s])),
+        );
+        let count = extra_bits(s as u32);
+        let (mut bits, mut shift) = (0u32, 0);
+        while shift < count {
+            let k = (count - shift).min(EXTRA_CHUNK_BITS);
+            bits |= (x & ((1 << k) - 1)) << shift;
+            x = self.renormalized(x >> k);
+            shift += k;
+        }
+        self.states[j] = x;
+        value_of(s as u32, bits)
+    }
+}
+
 /// Whether `frequencies` is a usable table: [`SYMBOLS`] entries summing to `1 << SCALE_BITS`.
 pub fn valid_table(frequencies: impl IntoIterator<Item = u16>) -> bool {
     let mut count = 0usize;

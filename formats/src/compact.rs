@@ -279,27 +279,14 @@ impl ArchivedIndexList {
         }
     }
 
-    /// A coded list's cumulative frequencies (`start[s]`, `start[SYMBOLS]` = `1 << SCALE_BITS`)
-    /// and its words, when its table is valid.
-    fn coded_table(&self) -> Option<([u16; crate::coding::SYMBOLS + 1], &[u8])> {
+    /// A coded list's cumulative frequencies ([`crate::coding::table_starts`]) and its words,
+    /// when its table is valid.
+    fn coded_table(&self) -> Option<([u32; crate::coding::SYMBOLS + 1], &[u8])> {
         let b = self.bytes.as_slice();
         let n = *b.first()? as usize;
-        if !(1..=crate::coding::SYMBOLS).contains(&n) || b.len() < 1 + 2 * n {
-            return None;
-        }
-        let mut start = [0u16; crate::coding::SYMBOLS + 1];
-        let mut at = 0u32;
-        for s in 0..crate::coding::SYMBOLS {
-            start[s] = at as u16;
-            if s < n {
-                at += u16::from_le_bytes([b[1 + 2 * s], b[2 + 2 * s]]) as u32;
-                if at > 1 << crate::coding::SCALE_BITS {
-                    return None;
-                }
-            }
-        }
-        start[crate::coding::SYMBOLS] = at as u16;
-        (at == 1 << crate::coding::SCALE_BITS).then_some((start, &b[1 + 2 * n..]))
+        let frequencies = b.get(1..1 + 2 * n).filter(|_| n >= 1)?;
+        let start = crate::coding::table_starts(frequencies.chunks_exact(2).map(|f| u16::from_le_bytes([f[0], f[1]])))?;
+        Some((start, &b[1 + 2 * n..]))
     }
 
     /// The largest entry (0 for an empty list).
@@ -327,7 +314,7 @@ impl Iterator for Entries<'_> {
             return None;
         }
         let v = match self.coded.as_mut() {
-            Some(d) => d.next(self.at),
+            Some(d) => d.next(),
             None if self.list.width == CODED => u32::MAX,
             None => self.list.get(self.at),
         };
@@ -343,69 +330,24 @@ impl Iterator for Entries<'_> {
 
 impl ExactSizeIterator for Entries<'_> {}
 
-/// The sequential decoder of a coded list: the rANS stream of
-/// [`crate::rans::encode_frame`] (16-bit little-endian words, the first eight the states;
-/// a word past the end reads as 0), then [`Recent`].
+/// The sequential decoder of a coded list: its rANS stream ([`crate::coding::ReferenceDecoder`]
+/// of the words after the table), then [`Recent`].
 struct Decoder<'a> {
-    start: [u16; crate::coding::SYMBOLS + 1],
-    words: &'a [u8],
-    next: usize,
-    states: [u32; crate::coding::STATES],
+    stream: crate::coding::ReferenceDecoder<crate::coding::LeWords<'a>>,
     recent: Recent,
 }
 
 impl<'a> Decoder<'a> {
-    fn new(start: [u16; crate::coding::SYMBOLS + 1], words: &'a [u8]) -> Self {
-        let mut d = Decoder {
-            start,
-            words,
-            next: 0,
-            states: [0; crate::coding::STATES],
+    fn new(start: [u32; crate::coding::SYMBOLS + 1], words: &'a [u8]) -> Self {
+        Decoder {
+            stream: crate::coding::ReferenceDecoder::new(crate::coding::LeWords(words), start),
             recent: Recent::default(),
-        };
-        for j in 0..crate::coding::STATES {
-            d.states[j] = d.word() | d.word() << 16;
-        }
-        d
-    }
-
-    fn word(&mut self) -> u32 {
-        let i = 2 * self.next;
-        self.next += 1;
-        match self.words.get(i..i + 2) {
-            Some(w) => u16::from_le_bytes([w[0], w[1]]) as u32,
-            None => 0,
         }
     }
 
-    fn renormalized(&mut self, x: u32) -> u32 {
-        if x < crate::coding::RANS_L {
-            x << 16 | self.word()
-        } else {
-            x
-        }
-    }
-
-    /// Entry `i`.
-    fn next(&mut self, i: usize) -> u32 {
-        use crate::coding::{extra_bits, value_of, EXTRA_CHUNK_BITS, SCALE_BITS, STATES, SYMBOLS};
-        let j = i % STATES;
-        let x = self.states[j];
-        let slot = (x & ((1 << SCALE_BITS) - 1)) as u16;
-        // The symbol whose range holds the slot (symbols of frequency 0 have empty ranges).
-        let s = (0..SYMBOLS).find(|&s| self.start[s + 1] > slot).unwrap_or(SYMBOLS - 1);
-        let f = (self.start[s + 1] - self.start[s]) as u32;
-        let mut x = self.renormalized(f * (x >> SCALE_BITS) + slot as u32 - self.start[s] as u32);
-        let count = extra_bits(s as u32);
-        let (mut bits, mut shift) = (0u32, 0);
-        while shift < count {
-            let k = (count - shift).min(EXTRA_CHUNK_BITS);
-            bits |= (x & ((1 << k) - 1)) << shift;
-            x = self.renormalized(x >> k);
-            shift += k;
-        }
-        self.states[j] = x;
-        self.recent.decode(value_of(s as u32, bits)).unwrap_or(u32::MAX)
+    /// The next entry.
+    fn next(&mut self) -> u32 {
+        self.recent.decode(self.stream.value()).unwrap_or(u32::MAX)
     }
 }
 
@@ -469,6 +411,20 @@ pub struct Paletted;
 /// parents fit a byte where the vertices do not.
 pub struct ParentDeltas;
 
+#[cfg(feature = "alloc")]
+impl ParentDeltas {
+    /// The list the pack stores for `parents`. A parent at or after its vertex wraps to a huge
+    /// distance, which validation refuses.
+    pub fn list(parents: &[u32]) -> IndexList {
+        let back: Vec<u32> = parents
+            .iter()
+            .enumerate()
+            .map(|(v, &p)| (v as u32).wrapping_sub(p))
+            .collect();
+        IndexList::new(&back)
+    }
+}
+
 impl ArchiveWith<Vec<u32>> for ParentDeltas {
     type Archived = ArchivedIndexList;
     type Resolver = (IndexList, IndexListResolver);
@@ -485,13 +441,7 @@ where
     IndexList: rkyv::Serialize<S>,
 {
     fn serialize_with(parents: &Vec<u32>, serializer: &mut S) -> Result<Self::Resolver, S::Error> {
-        // A parent at or after its vertex wraps to a huge distance, which validation refuses.
-        let deltas: Vec<u32> = parents
-            .iter()
-            .enumerate()
-            .map(|(v, &p)| (v as u32).wrapping_sub(p))
-            .collect();
-        let list = IndexList::new(&deltas);
+        let list = ParentDeltas::list(parents);
         let resolver = rkyv::Serialize::serialize(&list, serializer)?;
         Ok((list, resolver))
     }

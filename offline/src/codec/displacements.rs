@@ -365,48 +365,14 @@ pub fn decode_blocks(
 }
 
 /// The residuals of one stream, decoded as docs/FORMAT.md describes (the reference decoder:
-/// plain, slow, written from the page).
+/// plain, slow, written from the page: [`surfpack_formats::coding::ReferenceDecoder`]).
 pub fn reference_residuals(words: &[u16], frequencies: &[u16], count: usize) -> Vec<i32> {
-    use surfpack_formats::coding::{extra_bits, unzigzag, value_of, RANS_L, SCALE_BITS, STATES};
-    let word = |i: usize| words.get(i).map_or(0u32, |&w| w as u32);
-    let mut states: [u32; STATES] = core::array::from_fn(|j| word(2 * j) | (word(2 * j + 1) << 16));
-    let mut next = 2 * STATES;
-    let mut starts = vec![0u32; frequencies.len() + 1];
-    for (s, &f) in frequencies.iter().enumerate() {
-        starts[s + 1] = starts[s] + f as u32;
-    }
-    let mask = (1u32 << SCALE_BITS) - 1;
-    let renormalize = |x: u32, next: &mut usize| {
-        if x < RANS_L {
-            let w = word(*next);
-            *next += 1;
-            (x << 16) | w
-        } else {
-            x
-        }
+    use surfpack_formats::coding::{table_starts, unzigzag, ReferenceDecoder};
+    let Some(start) = table_starts(frequencies.iter().copied()) else {
+        return vec![0; count];
     };
-    (0..count)
-        .map(|i| {
-            let x = states[i % STATES];
-            let slot = x & mask;
-            let s = (0..frequencies.len())
-                .find(|&s| starts[s] <= slot && slot < starts[s + 1])
-                .unwrap_or(0);
-            let f = frequencies[s] as u32;
-            let mut x = renormalize(f * (x >> SCALE_BITS) + slot - starts[s], &mut next);
-            let k = extra_bits(s as u32);
-            let mut bits = 0;
-            let mut shift = 0;
-            while shift < k {
-                let c = (k - shift).min(16);
-                bits |= (x & ((1 << c) - 1)) << shift;
-                x = renormalize(x >> c, &mut next);
-                shift += c;
-            }
-            states[i % STATES] = x;
-            unzigzag(value_of(s as u32, bits))
-        })
-        .collect()
+    let mut stream = ReferenceDecoder::new(words, start);
+    (0..count).map(|_| unzigzag(stream.value())).collect()
 }
 
 #[cfg(test)]

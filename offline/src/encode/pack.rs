@@ -183,11 +183,9 @@ pub fn quantize_character(character: &Character, tolerance: f32) -> Result<Quant
                 .map(|(p, _)| crate::codec::encoded_bytes(&c.positions) - crate::codec::encoded_bytes(p))
         })
         .sum();
-    // Stored as how far back each parent is (format 12).
-    let list_bytes = parents.as_ref().map_or(0, |p| {
-        let back: Vec<u32> = p.iter().enumerate().map(|(v, &u)| (v as u32).wrapping_sub(u)).collect();
-        surfpack_formats::IndexList::new(&back).bytes.len()
-    });
+    let list_bytes = parents
+        .as_ref()
+        .map_or(0, |p| surfpack_formats::compact::ParentDeltas::list(p).bytes.len());
     let (parents, parent_costs) = match parents {
         Some(parents) if saved > list_bytes || !modal.is_empty() => {
             for ((clip, error), p) in clips.iter_mut().zip(&mut errors).zip(parented) {
