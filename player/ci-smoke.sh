@@ -14,11 +14,15 @@ fi
 frames=60
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-cargo build -q -p surfpack-player --bin surfpack-player
+# The same build as `cargo test --workspace` (features unified across the workspace and its
+# tests), so after .ci/run's test step this builds nothing; `cargo build -p surfpack-player`
+# would resolve the player's features alone and rebuild the builder (the step took 188 s in CI, 42 s without the rebuild).
+cargo test -q --workspace --no-run
+player="${CARGO_TARGET_DIR:-target}/debug/surfpack-player"
 # The README's demo command: no pack given, so the demo pack is built on first run (here in
 # a temporary folder) and played in a window.
 out=$(SURFPACK_DEMO_PACK="$tmp/demo.pack" timeout 300 xvfb-run -a -s "-screen 0 1024x768x24" \
-    cargo run -q -p surfpack-player -- --size 640x360 --smoke-frames "$frames" 2>&1) || {
+    "$player" --size 640x360 --smoke-frames "$frames" 2>&1) || {
     echo "$out"
     echo "ci-smoke: the player failed under Xvfb" >&2
     exit 1
