@@ -28,6 +28,8 @@ use rkyv::{Archive, Place};
 pub const CODED: u8 = 3;
 /// Distinct entries a coded list's most-recently-used list holds.
 pub const RECENT: usize = 8;
+/// The width of a first-use list (format 13; see [`IndexList::random_access`]).
+pub const FIRST_USE: u8 = 6;
 
 /// Unsigned integers in `width` bytes each (little-endian), or none when entry `i` is `i`, or
 /// coded ([`CODED`]).
@@ -35,7 +37,7 @@ pub const RECENT: usize = 8;
 #[cfg_attr(feature = "alloc", derive(rkyv::Serialize, Debug, Clone, PartialEq))]
 #[rkyv(derive(Debug))]
 pub struct IndexList {
-    /// Bytes per entry: 0 (entry `i` is `i`), 1, 2 or 4; or [`CODED`].
+    /// Bytes per entry: 0 (entry `i` is `i`), 1, 2 or 4; or [`CODED`] or [`FIRST_USE`].
     pub width: u8,
     /// Number of entries.
     pub count: u32,
@@ -85,6 +87,67 @@ impl IndexList {
 
 #[cfg(feature = "alloc")]
 impl IndexList {
+    /// The list of `values` for a field read at any place: [`IndexList::new`], or a
+    /// **first-use list** ([`FIRST_USE`], format 13) when that is smaller. A first-use list
+    /// suits a map whose entries mostly take the next value not taken yet (a render layout's
+    /// position map when the vertices are numbered in the order the render vertices first show
+    /// them): one bit per entry says whether it does (then its value is the number of such
+    /// entries before it, a popcount), and only the other entries are stored, in `w` bytes.
+    /// Layout: `w` (1, 2 or 4), then per block of 64 entries a little-endian u64 of those bits
+    /// (bit `i % 64` of block `i / 64`), then per block the count of set bits before it (`w`
+    /// bytes each), then the other entries in order (`w` bytes each).
+    pub fn random_access(values: &[u32]) -> Self {
+        let plain = IndexList::new(values);
+        if plain.width == 0 {
+            return plain;
+        }
+        let first_use = IndexList::first_use(values);
+        if first_use.bytes.len() < plain.bytes.len() {
+            first_use
+        } else {
+            plain
+        }
+    }
+
+    /// `values` as a first-use list ([`IndexList::random_access`]).
+    fn first_use(values: &[u32]) -> Self {
+        let blocks = values.len().div_ceil(64);
+        let mut bits = alloc::vec![0u64; blocks];
+        let mut before = Vec::with_capacity(blocks);
+        let mut others = Vec::new();
+        let mut taken = 0u32;
+        for (i, &v) in values.iter().enumerate() {
+            if i % 64 == 0 {
+                before.push(taken);
+            }
+            if v == taken {
+                bits[i / 64] |= 1 << (i % 64);
+                taken += 1;
+            } else {
+                others.push(v);
+            }
+        }
+        let largest = others.iter().chain(&before).copied().max().unwrap_or(0);
+        let width: usize = match largest {
+            0..=0xff => 1,
+            0x100..=0xffff => 2,
+            _ => 4,
+        };
+        let mut bytes = Vec::with_capacity(1 + blocks * (8 + width) + others.len() * width);
+        bytes.push(width as u8);
+        for b in bits {
+            bytes.extend_from_slice(&b.to_le_bytes());
+        }
+        for v in before.iter().chain(&others) {
+            bytes.extend_from_slice(&v.to_le_bytes()[..width]);
+        }
+        IndexList {
+            width: FIRST_USE,
+            count: values.len() as u32,
+            bytes,
+        }
+    }
+
     /// The list of `values` for a field read only in order: coded when that is smaller than
     /// [`IndexList::new`]'s fewest bytes (never for the identity, which takes none).
     pub fn sequential(values: &[u32]) -> Self {
@@ -241,6 +304,9 @@ impl ArchivedIndexList {
         if self.width == CODED {
             return self.coded_table().is_some();
         }
+        if self.width == FIRST_USE {
+            return self.first_use_is_well_formed();
+        }
         matches!(self.width, 0 | 1 | 2 | 4)
             && self.bytes.len() as u64 == self.width as u64 * self.count.to_native() as u64
     }
@@ -260,6 +326,7 @@ impl ArchivedIndexList {
             1 => b[i] as u32,
             2 => u16::from_le_bytes([b[2 * i], b[2 * i + 1]]) as u32,
             CODED => self.iter().nth(i).unwrap_or(u32::MAX),
+            FIRST_USE => self.first_use_get(i),
             _ => u32::from_le_bytes([b[4 * i], b[4 * i + 1], b[4 * i + 2], b[4 * i + 3]]),
         }
     }
@@ -279,6 +346,47 @@ impl ArchivedIndexList {
         }
     }
 
+    /// Entry `i` of a well-formed first-use list ([`IndexList::random_access`]): the count of
+    /// first uses before it when it is one, else the next of the other entries.
+    #[inline]
+    fn first_use_get(&self, i: usize) -> u32 {
+        let b = self.bytes.as_slice();
+        let w = b[0] as usize;
+        let blocks = self.len().div_ceil(64);
+        let (block, bit) = (i / 64, i % 64);
+        let word = u64::from_le_bytes(core::array::from_fn(|k| b[1 + 8 * block + k]));
+        let counts = 1 + 8 * blocks;
+        let before = read_width(b, counts + w * block, w) + (word & ((1u64 << bit) - 1)).count_ones();
+        if word >> bit & 1 == 1 {
+            before
+        } else {
+            read_width(b, counts + w * blocks + w * (i - before as usize), w)
+        }
+    }
+
+    /// Whether a first-use list's bytes are exactly its width, bits, counts and other entries,
+    /// with no bits past its count and each block's count the set bits before it (so that
+    /// [`get`](Self::get) stays in bounds).
+    fn first_use_is_well_formed(&self) -> bool {
+        let b = self.bytes.as_slice();
+        let Some(&w) = b.first() else { return false };
+        let (w, n) = (w as usize, self.len());
+        let blocks = n.div_ceil(64);
+        if !matches!(w, 1 | 2 | 4) || b.len() < 1 + blocks * (8 + w) {
+            return false;
+        }
+        let mut taken = 0u64;
+        for block in 0..blocks {
+            let word = u64::from_le_bytes(core::array::from_fn(|k| b[1 + 8 * block + k]));
+            let used = (n - 64 * block).min(64);
+            if (used < 64 && word >> used != 0) || read_width(b, 1 + 8 * blocks + w * block, w) as u64 != taken {
+                return false;
+            }
+            taken += word.count_ones() as u64;
+        }
+        b.len() as u64 == (1 + blocks * (8 + w)) as u64 + (n as u64 - taken) * w as u64
+    }
+
     /// A coded list's cumulative frequencies ([`crate::coding::table_starts`]) and its words,
     /// when its table is valid.
     fn coded_table(&self) -> Option<([u32; crate::coding::SYMBOLS + 1], &[u8])> {
@@ -295,6 +403,16 @@ impl ArchivedIndexList {
             0 => self.count.to_native().saturating_sub(1),
             _ => self.iter().max().unwrap_or(0),
         }
+    }
+}
+
+/// The `w`-byte (1, 2 or 4) little-endian integer at `b[at..]`.
+#[inline]
+fn read_width(b: &[u8], at: usize, w: usize) -> u32 {
+    match w {
+        1 => b[at] as u32,
+        2 => u16::from_le_bytes([b[at], b[at + 1]]) as u32,
+        _ => u32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]]),
     }
 }
 
@@ -397,7 +515,7 @@ impl<const N: usize> ArchivedPaletteList<N> {
 /// flattened), coded ([`IndexList::sequential`]) when `IN_ORDER` (a field read only in order).
 pub struct CompactList<const IN_ORDER: bool>;
 
-/// [`CompactList`] for a field read at any place: plain widths only.
+/// [`CompactList`] for a field read at any place: plain widths, or a first-use list when smaller.
 pub type Compact = CompactList<false>;
 
 /// [`CompactList`] for a field read only in order: coded when smaller.
@@ -505,7 +623,7 @@ where
         let list = if IN_ORDER {
             IndexList::sequential(&field.flat())
         } else {
-            IndexList::new(&field.flat())
+            IndexList::random_access(&field.flat())
         };
         let resolver = rkyv::Serialize::serialize(&list, serializer)?;
         Ok((list, resolver))
@@ -623,6 +741,86 @@ mod tests {
             0,
             "the identity takes no bytes"
         );
+    }
+
+    /// A position map as a welded mesh numbered by first use has it: mostly the next vertex,
+    /// every `every`-th render vertex repeating an earlier one.
+    fn seam_map(n: usize, every: usize) -> Vec<u32> {
+        let mut next = 0u32;
+        (0..n)
+            .map(|r| {
+                if r % every == every - 1 && next > 0 {
+                    (r as u32 * 7919) % next
+                } else {
+                    next += 1;
+                    next - 1
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn first_use_lists_give_back_every_entry_at_any_place_when_smaller() {
+        let lists: Vec<Vec<u32>> = vec![
+            seam_map(595, 6),
+            seam_map(64, 5),
+            seam_map(65, 3),
+            seam_map(70_000, 4),
+            seam_map(1, 2),
+            vec![0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 2],
+            vec![300, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19],
+        ];
+        for values in &lists {
+            let first_use = IndexList::first_use(values);
+            let bytes = archived(&first_use);
+            let a = rkyv::access::<ArchivedIndexList, rkyv::rancor::Error>(&bytes).unwrap();
+            assert!(a.is_well_formed() && !a.is_coded());
+            for (i, &v) in values.iter().enumerate() {
+                assert_eq!(a.get(i), v, "entry {i} of {}", values.len());
+            }
+            assert_eq!(a.iter().collect::<Vec<_>>(), *values);
+            assert_eq!(a.largest(), values.iter().copied().max().unwrap_or(0));
+            let chosen = IndexList::random_access(values);
+            let plain = IndexList::new(values);
+            assert_eq!(chosen.bytes.len(), first_use.bytes.len().min(plain.bytes.len()));
+        }
+        // The Horse's shape (595 render vertices showing 496 vertices): about a quarter of two
+        // bytes an entry.
+        let horse = IndexList::random_access(&seam_map(595, 6));
+        assert_eq!(horse.width, FIRST_USE);
+        assert!(horse.bytes.len() * 3 < 595 * 2, "{} bytes", horse.bytes.len());
+        // A permutation has no first uses to speak of: plain widths.
+        let shuffled: Vec<u32> = (0..500u32).map(|i| (i * 263) % 500).collect();
+        assert_eq!(IndexList::random_access(&shuffled).width, 2);
+    }
+
+    #[test]
+    fn a_first_use_list_whose_parts_disagree_is_not_well_formed() {
+        let list = IndexList::first_use(&seam_map(200, 3));
+        let well_formed = |l: &IndexList| {
+            let bytes = archived(l);
+            rkyv::access::<ArchivedIndexList, rkyv::rancor::Error>(&bytes).unwrap().is_well_formed()
+        };
+        assert!(well_formed(&list));
+        // Any single byte changed or cut breaks the agreement of bits, counts and length (a
+        // flipped bit moves an entry between the first uses and the others).
+        for at in 0..list.bytes.len() {
+            let mut broken = list.clone();
+            broken.bytes[at] ^= 0x01;
+            let flipped_other = at >= 1 + 4 * 8 + 4 && broken.bytes[0] == 1;
+            if !flipped_other {
+                assert!(!well_formed(&broken), "byte {at} flipped");
+            }
+            let mut cut = list.clone();
+            cut.bytes.truncate(at);
+            assert!(!well_formed(&cut), "cut at {at}");
+        }
+        let mut wrong_width = list.clone();
+        wrong_width.bytes[0] = 3;
+        assert!(!well_formed(&wrong_width));
+        let mut long = list.clone();
+        long.count += 1;
+        assert!(!well_formed(&long));
     }
 
     #[test]

@@ -565,6 +565,13 @@ fn well_formed(what: &str, list: &crate::ArchivedIndexList, archive_len: u64) ->
     if list.is_coded() {
         return Err(message!("{what}: a coded list where entries are read at any place"));
     }
+    if list.width == crate::compact::FIRST_USE && !list.is_well_formed() {
+        return Err(message!(
+            "{what}: a first-use list of {} entries whose bits, counts and {} bytes disagree",
+            list.len(),
+            list.bytes.len()
+        ));
+    }
     if !list.is_well_formed() {
         return Err(message!(
             "{what}: {} bytes do not hold {} entries of {} bytes",

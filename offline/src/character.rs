@@ -91,6 +91,43 @@ impl Character {
     }
 }
 
+impl Character {
+    /// Numbers the vertices in the order the render layout's vertices first show them (those
+    /// none shows keep their order, after), so that the pack's position map is mostly "the next
+    /// vertex" (docs/FORMAT.md "First-use lists") and nearby vertices get nearby numbers (the
+    /// vertex parents then fit a byte). Every per-vertex array is permuted with them; nothing
+    /// a frame shows changes. A no-op without a render layout.
+    pub fn number_vertices_by_first_use(&mut self) {
+        let Some(render) = self.render.as_mut() else {
+            return;
+        };
+        let n = self.vertex_count;
+        let mut new_of = vec![u32::MAX; n];
+        let mut old_of = Vec::with_capacity(n);
+        for v in render.position.iter().map(|&v| v as usize).chain(0..n) {
+            if v < n && new_of[v] == u32::MAX {
+                new_of[v] = old_of.len() as u32;
+                old_of.push(v);
+            }
+        }
+        if old_of.iter().copied().eq(0..n) {
+            return;
+        }
+        let renumber = |v: &mut u32| *v = new_of.get(*v as usize).copied().unwrap_or(*v);
+        render.position.iter_mut().for_each(renumber);
+        self.triangles.iter_mut().flatten().for_each(renumber);
+        for seq in &mut self.sequences {
+            for frame in &mut seq.frames {
+                *frame = old_of.iter().map(|&v| frame[v]).collect();
+            }
+        }
+        if let Some(skin) = &mut self.skinning {
+            skin.bind = old_of.iter().map(|&v| skin.bind[v]).collect();
+            skin.influences = old_of.iter().map(|&v| std::mem::take(&mut skin.influences[v])).collect();
+        }
+    }
+}
+
 /// One render vertex per vertex, no attributes, base colour white.
 pub fn identity_layout(vertex_count: usize, triangles: &[[u32; 3]]) -> RenderLayout {
     RenderLayout {

@@ -116,6 +116,11 @@ pub fn build_character_with(
         None
     };
     compact_render_layout(&mut character, manifest.keep_uvs(), manifest.keep_source_vertices());
+    if manifest.weld() && !manifest.keep_source_vertices() {
+        // Welding numbered the vertices already (not the file's numbering): number them for the
+        // pack instead. Unwelded sources keep the file's numbering, which edit handles may use.
+        character.number_vertices_by_first_use();
+    }
     let driven = drive_clips(manifest, &mut character, &slots, progress)?;
     Ok((character, weld, driven))
 }

@@ -16,7 +16,8 @@ pub struct ParentCosts {
 }
 
 impl ParentCosts {
-    /// The candidates of a mesh of `vertex_count` vertices: every earlier vertex sharing an edge.
+    /// The candidates of a mesh of `vertex_count` vertices: every earlier vertex sharing an edge,
+    /// and the vertex before (always within a byte's reach, see [`choose`](Self::choose)).
     pub fn new(vertex_count: usize, triangles: &[[u32; 3]]) -> ParentCosts {
         let mut earlier: Vec<Vec<u32>> = vec![Vec::new(); vertex_count];
         for t in triangles {
@@ -26,6 +27,9 @@ impl ParentCosts {
                     earlier[hi as usize].push(lo);
                 }
             }
+        }
+        for (v, e) in earlier.iter_mut().enumerate().skip(1) {
+            e.push(v as u32 - 1);
         }
         let candidates = earlier
             .into_iter()
@@ -52,20 +56,48 @@ impl ParentCosts {
         }
     }
 
-    /// The cheapest candidate per vertex (the later one on a tie); the vertex before for a
-    /// vertex with no earlier neighbour, 0 for vertex 0.
+    /// The cheapest candidate per vertex (the later one on a tie), 0 for vertex 0. The pack stores how far back each
+    /// parent is in the fewest bytes that hold the farthest
+    /// ([`surfpack_formats::compact::ParentDeltas`]): where keeping every parent within 255 (or
+    /// 65,535) back costs fewer estimated bits than the byte per vertex it saves, parents
+    /// farther back give way to the cheapest within reach.
     pub fn choose(&self) -> Vec<u32> {
-        self.candidates
+        let (mut parents, mut cost) = self.choose_within(usize::MAX);
+        for reach in [65_535, 255] {
+            let farthest = parents.iter().enumerate().map(|(v, &p)| v - p as usize).max().unwrap_or(0);
+            if farthest <= reach {
+                continue;
+            }
+            let (near, near_cost) = self.choose_within(reach);
+            // One byte less per vertex (8 bits) against the costs' estimated bits.
+            if near_cost - cost < 8.0 * parents.len() as f64 {
+                (parents, cost) = (near, near_cost);
+            }
+        }
+        parents
+    }
+
+    /// [`choose`](Self::choose) among the candidates at most `reach` (at least 1) back, and the
+    /// chosen candidates' summed cost.
+    fn choose_within(&self, reach: usize) -> (Vec<u32>, f64) {
+        let mut total = 0.0;
+        let parents = self
+            .candidates
             .iter()
             .enumerate()
-            .map(|(v, candidates)| match v {
-                0 => 0,
-                _ => candidates
-                    .iter()
+            .map(|(v, candidates)| {
+                if v == 0 {
+                    return 0;
+                }
+                let near = candidates.iter().filter(|(u, _)| v - *u as usize <= reach);
+                let (u, c) = near
                     .min_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
-                    .map_or(v as u32 - 1, |&(u, _)| u),
+                    .map_or((v as u32 - 1, 0.0), |&(u, c)| (u, c));
+                total += c;
+                u
             })
-            .collect()
+            .collect();
+        (parents, total)
     }
 }
 
@@ -87,5 +119,25 @@ mod tests {
         // Vertex 4 has no earlier neighbour: the vertex before.
         assert_eq!(parents[4], 3);
         assert!(parents.iter().enumerate().skip(1).all(|(v, &p)| (p as usize) < v));
+    }
+
+    #[test]
+    fn parents_stay_within_a_byte_unless_a_far_one_saves_more_than_the_bytes() {
+        // A strip 0-1-2-...-299, and vertex 299 also a neighbour of vertex 0, 299 back, which
+        // predicts it exactly.
+        let n = 300;
+        let mut triangles: Vec<[u32; 3]> = (0..n as u32 - 2).map(|v| [v, v + 1, v + 2]).collect();
+        triangles.push([0, 1, n as u32 - 1]);
+        let mut field: Vec<i32> = (0..3 * n as i32).collect();
+        field[3 * (n - 1)..].copy_from_slice(&[0, 1, 2]);
+        let far = |fields: usize| {
+            let mut costs = ParentCosts::new(n, &triangles);
+            (0..fields).for_each(|_| costs.add(&field));
+            costs.choose()[n - 1]
+        };
+        // One field: the far parent saves about 30 bits, the second byte costs 8 a vertex.
+        assert_eq!(far(1), n as u32 - 2);
+        // Enough fields that the far parent saves more than 300 bytes.
+        assert_eq!(far(200), 0);
     }
 }
