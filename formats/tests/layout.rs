@@ -940,6 +940,85 @@ fn a_reader_following_the_spec_decodes_modal_positions() {
     assert!(max_error > 0.0 && max_error < 0.05, "{max_error}");
 }
 
+/// The entries of a first-use index list (`width = 6`) from its `bytes` and `count`, as
+/// docs/FORMAT.md ("Compact lists") describes.
+fn spec_first_use_list(bytes: &[u8], count: usize) -> Vec<u32> {
+    let w = bytes[0] as usize;
+    let blocks = count.div_ceil(64);
+    let int = |o: usize| (0..w).map(|k| (bytes[o + k] as u32) << (8 * k)).sum::<u32>();
+    let bits = |b: usize| u64::from_le_bytes(bytes[1 + 8 * b..9 + 8 * b].try_into().unwrap());
+    (0..count)
+        .map(|i| {
+            let (b, bit) = (i / 64, i % 64);
+            let k = int(1 + 8 * blocks + w * b) as usize + (bits(b) & ((1u64 << bit) - 1)).count_ones() as usize;
+            if bits(b) >> bit & 1 == 1 {
+                k as u32
+            } else {
+                int(1 + blocks * (8 + w) + w * (i - k))
+            }
+        })
+        .collect()
+}
+
+/// A pack whose render vertices repeat a vertex at a seam every fifth one, the vertices
+/// numbered in the order the render vertices first show them: the position map is a first-use
+/// list, which a reader following docs/FORMAT.md reads back at any place.
+#[test]
+fn a_reader_following_the_spec_decodes_a_first_use_position_map() {
+    let mut position = Vec::new();
+    let mut next = 0u32;
+    for r in 0..400u32 {
+        if r % 5 == 4 {
+            position.push((r * 37) % next);
+        } else {
+            position.push(next);
+            next += 1;
+        }
+    }
+    let n = next;
+    let render_triangles: Vec<[u32; 3]> = (0..398).map(|r| [r, r + 1, r + 2]).collect();
+    let welded: Vec<[u32; 3]> = render_triangles
+        .iter()
+        .map(|t| t.map(|r| position[r as usize]))
+        .collect();
+    let frames = [vec![[0.0f32, 1.0, 2.0]; n as usize], vec![[1.0f32, 1.0, 2.0]; n as usize]];
+    let refs: Vec<&[[f32; 3]]> = frames.iter().map(|f| f.as_slice()).collect();
+    let bytes = encode_pack(&PackContents {
+        name: "seams".into(),
+        topology: Topology::new(
+            n,
+            welded,
+            Some(RenderLayout {
+                position: position.clone(),
+                triangles: render_triangles,
+                uvs: None,
+                colors: None,
+                base_color: [1.0; 4],
+                texture: None,
+            }),
+        ),
+        clips: vec![
+            quantize_clip("still", 30.0, true, n as usize, &refs, None)
+                .unwrap()
+                .clip,
+        ],
+        ..Default::default()
+    });
+    let p = &bytes[HEADER_LEN..];
+    let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
+    let target = |o: usize| (o as i64 + i32::from_le_bytes(p[o..o + 4].try_into().unwrap()) as i64) as usize;
+    let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
+    let root = archive_len - 280;
+    assert_eq!(p[root + 8 + 20], 1, "render: Some");
+    let list = root + 8 + 24; // RenderLayout.position
+    assert_eq!(p[list], 6, "a first-use list");
+    let count = u32_at(list + 4) as usize;
+    assert_eq!(count, position.len());
+    let stored = &p[target(list + 8)..target(list + 8) + u32_at(list + 12) as usize];
+    assert!(stored.len() < count, "{} bytes for {count} entries", stored.len());
+    assert_eq!(spec_first_use_list(stored, count), position);
+}
+
 /// The entries of a coded index list (`width = 3`) from its `bytes` and `count`, as
 /// docs/FORMAT.md ("Compact lists") describes, with [`spec_residuals`] for its rANS stream.
 fn spec_coded_list(bytes: &[u8], count: usize) -> Vec<u32> {

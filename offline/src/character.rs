@@ -139,3 +139,56 @@ pub fn identity_layout(vertex_count: usize, triangles: &[[u32; 3]]) -> RenderLay
         texture: None,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbering_by_first_use_moves_every_per_vertex_array_and_shows_the_same_corners() {
+        // Four vertices; the render layout shows 3, 1, 3 (a seam), 0, 2 in that order.
+        let position = vec![3, 1, 3, 0, 2];
+        let render_triangles = vec![[0, 1, 3], [2, 3, 4]];
+        let triangles: Vec<[u32; 3]> = render_triangles.iter().map(|t: &[u32; 3]| t.map(|r| position[r as usize])).collect();
+        let frame = |f: f32| (0..4).map(|v| [v as f32, f, 0.0]).collect::<Vec<_>>();
+        let mut character = Character {
+            name: "quad".into(),
+            vertex_count: 4,
+            triangles,
+            render: Some(RenderLayout {
+                position,
+                triangles: render_triangles,
+                ..identity_layout(4, &[])
+            }),
+            sequences: vec![Sequence {
+                name: "a".into(),
+                fps: 30.0,
+                looping: false,
+                frames: vec![frame(0.0), frame(1.0)],
+                root_motion: None,
+                joints: None,
+            }],
+            skinning: Some(Skinning {
+                joint_count: 4,
+                bind: frame(2.0),
+                influences: (0..4).map(|v| vec![(v, 1.0)]).collect(),
+            }),
+        };
+        let before = character.clone();
+        character.number_vertices_by_first_use();
+        let render = character.render.as_ref().unwrap();
+        assert_eq!(render.position, [0, 1, 0, 2, 3], "first uses take the next number");
+        let shown = |c: &Character, t: usize, k: usize| {
+            let v = c.triangles[t][k] as usize;
+            let r = c.render.as_ref().unwrap().triangles[t][k] as usize;
+            assert_eq!(c.render.as_ref().unwrap().position[r] as usize, v);
+            let s = c.skinning.as_ref().unwrap();
+            (c.sequences[0].frames[1][v], s.bind[v], s.influences[v].clone())
+        };
+        for t in 0..2 {
+            for k in 0..3 {
+                assert_eq!(shown(&character, t, k), shown(&before, t, k), "triangle {t} corner {k}");
+            }
+        }
+    }
+}
