@@ -223,17 +223,25 @@ impl<W: StreamWords> ReferenceDecoder<W> {
 
     /// The next zigzag value.
     pub fn value(&mut self) -> u32 {
+        let start = self.start;
+        self.value_with(&start)
+    }
+
+    /// The next zigzag value, decoded with the table of cumulative starts `start` instead of
+    /// the decoder's own (a stream whose values use several tables: a triangle-coded index
+    /// list's, `crate::compact`). Value `i` still uses state `i % STATES`.
+    pub fn value_with(&mut self, start: &[u32; SYMBOLS + 1]) -> u32 {
         let j = self.at % STATES;
         self.at += 1;
         let x = self.states[j];
         let slot = x & ((1 << SCALE_BITS) - 1);
         // The symbol whose range holds the slot (symbols of frequency 0 have empty ranges; a
         // valid table's ranges cover every slot).
-        let s = (0..SYMBOLS).find(|&s| self.start[s + 1] > slot).unwrap_or(SYMBOLS - 1);
-        let f = self.start[s + 1] - self.start[s];
+        let s = (0..SYMBOLS).find(|&s| start[s + 1] > slot).unwrap_or(SYMBOLS - 1);
+        let f = start[s + 1] - start[s];
         let mut x = self.renormalized(
             f.wrapping_mul(x >> SCALE_BITS)
-                .wrapping_add(slot.wrapping_sub(self.start[s])),
+                .wrapping_add(slot.wrapping_sub(start[s])),
         );
         let count = extra_bits(s as u32);
         let (mut bits, mut shift) = (0u32, 0);

@@ -75,9 +75,23 @@ pub fn count(values: &[u32], counts: &mut [u64; SYMBOLS]) {
 /// the states first (state `j` as low word, high word), then the renormalization words in the
 /// order the decoder reads them.
 pub fn encode_frame(values: &[u32], table: &Table, out: &mut Vec<u16>) {
+    encode_each(values, |_| table, out);
+}
+
+/// Codes zigzag values `values` like [`encode_frame`], value `i` with its own table
+/// `tables[kinds[i]]` (a triangle-coded index list's ops, rotations and vertices; the decoder
+/// is `crate::coding::ReferenceDecoder::value_with`).
+pub fn encode_with_tables(values: &[u32], kinds: &[u8], tables: &[Table], out: &mut Vec<u16>) {
+    debug_assert_eq!(values.len(), kinds.len());
+    encode_each(values, |c| &tables[kinds[c] as usize], out);
+}
+
+/// The coder of [`encode_frame`] and [`encode_with_tables`]: value `c` with `table_of(c)`.
+fn encode_each<'t>(values: &[u32], table_of: impl Fn(usize) -> &'t Table, out: &mut Vec<u16>) {
     let mut states = [RANS_L; STATES];
     let mut words: Vec<u16> = Vec::with_capacity(values.len() / 4 + 2 * STATES);
     for (c, &z) in values.iter().enumerate().rev() {
+        let table = table_of(c);
         let x = &mut states[c % STATES];
         let (symbol, count, bits) = symbol_of(z);
         // The decoder reads the symbol, then the extra bits lowest chunk first: code them in
