@@ -530,8 +530,14 @@ fn check_topology(t: &ArchivedTopology, archive_len: u64) -> Check {
     Ok(())
 }
 
-/// [`in_order`], and the list holds whole triangles.
+/// [`in_order`] (triangle-coded allowed), and the list holds whole triangles.
 fn triangle_list(what: &str, list: &crate::ArchivedIndexList, archive_len: u64) -> Check {
+    if list.width == crate::compact::TRIANGLES && !list.is_well_formed() {
+        return Err(message!(
+            "{what}: a triangle-coded list without valid frequency tables or of {} corners, not whole triangles",
+            list.len()
+        ));
+    }
     in_order(what, list, archive_len)?;
     if !list.len().is_multiple_of(3) {
         return Err(message!("{what}: {} corners are not whole triangles", list.len()));
@@ -539,9 +545,9 @@ fn triangle_list(what: &str, list: &crate::ArchivedIndexList, archive_len: u64) 
     Ok(())
 }
 
-/// A list read only in order: [`well_formed`], or coded with a valid table and at most eight
-/// entries per archive byte (so that decoding it at open, and what a reader allocates, stay
-/// bounded by the file).
+/// A list read only in order: [`well_formed`], or coded (or triangle-coded) with valid tables
+/// and at most eight entries per archive byte (so that decoding it at open, and what a reader
+/// allocates, stay bounded by the file). The callers decode every entry to check its range.
 fn in_order(what: &str, list: &crate::ArchivedIndexList, archive_len: u64) -> Check {
     if !list.is_coded() {
         return well_formed(what, list, archive_len);
@@ -589,6 +595,9 @@ fn check_palette<const N: usize>(
     count: u64,
     archive_len: u64,
 ) -> Check {
+    if list.index.width == crate::compact::TRIANGLES {
+        return Err(message!("{what}: a triangle-coded list that does not hold triangles"));
+    }
     in_order(what, &list.index, archive_len)?;
     expect_len(what, list.len(), count)?;
     let values = list.values.len() as u32;
@@ -932,8 +941,8 @@ mod tests {
         let list = |width, count, bytes| IndexList { width, count, bytes };
         assert!(check(list(1, 3, vec![0, 1, 2]), 100).is_ok());
         assert_eq!(
-            check(list(5, 1, vec![0, 1, 2, 3, 4]), 100).unwrap_err(),
-            "triangles: 5 bytes do not hold 1 entries of 5 bytes"
+            check(list(6, 1, vec![0, 1, 2, 3, 4, 5]), 100).unwrap_err(),
+            "triangles: 6 bytes do not hold 1 entries of 6 bytes"
         );
         // Width 3 is a coded list: it needs a frequency table, and at most eight entries per
         // archive byte; where entries are read at any place it is refused.
@@ -962,10 +971,73 @@ mod tests {
             check(list(1, 2, vec![0; 2]), 100).unwrap_err(),
             "triangles: 2 corners are not whole triangles"
         );
+        // Width 5 is a triangle-coded list: tables and whole triangles, the same bound.
+        let grid: vec::Vec<[u32; 3]> = (0..300)
+            .flat_map(|i| [[i, i + 1, i + 301], [i + 1, i + 302, i + 301]])
+            .collect();
+        let edges = IndexList::triangles(&grid);
+        assert_eq!(edges.width, crate::compact::TRIANGLES);
+        assert!(check(edges.clone(), 1000).is_ok());
+        assert_eq!(
+            check(edges.clone(), 200).unwrap_err(),
+            "triangles: 1800 coded entries, more than eight per byte of the archive's 200"
+        );
+        assert_eq!(
+            check(list(5, 3, vec![0, 1, 2]), 100).unwrap_err(),
+            "triangles: a triangle-coded list without valid frequency tables or of 3 corners, not whole triangles"
+        );
+        assert_eq!(
+            check(
+                IndexList {
+                    count: 1799,
+                    ..edges.clone()
+                },
+                1000
+            )
+            .unwrap_err(),
+            "triangles: a triangle-coded list without valid frequency tables or of 1799 corners, not whole triangles"
+        );
+        let bytes = archived(&edges);
+        let a = rkyv::access::<crate::ArchivedIndexList, rkyv::rancor::Error>(&bytes).unwrap();
+        assert_eq!(
+            well_formed("vertex parents", a, 1000).unwrap_err().as_str(),
+            "vertex parents: a coded list where entries are read at any place"
+        );
         assert!(check(list(0, 99, vec![]), 100).is_ok());
         assert_eq!(
             check(list(0, 3_000_000_000, vec![]), 100).unwrap_err(),
             "triangles: 3000000000 entries stored in no bytes, more than the archive's 100 bytes"
         );
+    }
+
+    /// A triangle-coded list damaged anywhere opens only when every corner it decodes is a
+    /// vertex: a corrupt value decodes to `u32::MAX`, which the range check refuses.
+    #[test]
+    fn a_corrupt_triangle_coded_list_is_refused_or_in_range() {
+        let grid: vec::Vec<[u32; 3]> = (0..200)
+            .flat_map(|i| [[i, i + 1, i + 201], [i + 1, i + 202, i + 201]])
+            .collect();
+        let topology = crate::Topology::new(402, grid, None);
+        let intact = rkyv::to_bytes::<rkyv::rancor::Error>(&topology).unwrap();
+        let a = rkyv::access::<crate::pack::ArchivedTopology, rkyv::rancor::Error>(&intact).unwrap();
+        assert_eq!(a.triangles.width, crate::compact::TRIANGLES);
+        assert!(check_topology(a, 100_000).is_ok());
+        let start = a.triangles.bytes.as_ptr() as usize - intact.as_ptr() as usize;
+        let len = a.triangles.bytes.len();
+        let (mut refused, mut x) = (0, 0x1234_5678_9abc_def1u64);
+        for round in 0..2000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let mut broken = intact.clone();
+            let at = start + (x % len as u64) as usize;
+            broken[at] ^= 1 << (round % 8);
+            let a = rkyv::access::<crate::pack::ArchivedTopology, rkyv::rancor::Error>(&broken).unwrap();
+            match check_topology(a, 100_000) {
+                Ok(()) => assert!(a.triangles.iter().all(|v| v < 402)),
+                Err(_) => refused += 1,
+            }
+        }
+        assert!(refused > 1000, "{refused} of 2000 refused");
     }
 }
