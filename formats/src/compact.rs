@@ -14,6 +14,14 @@
 //! this takes about a third of two bytes a corner. A coded list is read with
 //! [`ArchivedIndexList::iter`]; [`ArchivedIndexList::get`] decodes from the start.
 //!
+//! Triangle lists may also be **triangle-coded** (`width = 5`, [`TRIANGLES`], "coded by edges";
+//! [`IndexList::triangles`]): per triangle an op says which of the last [`EDGES`] directed edges
+//! it shares with a recent triangle (then a rotation keeps its corner order, and only its third
+//! vertex is coded) or that it shares none (then three vertices), and a vertex is the next new
+//! one, one of the last [`VERTICES`], or a difference; ops, rotations and vertices each have
+//! their own frequency table. A strip-ordered grid takes about 2.5 bits a triangle. The state is
+//! bounded and decoding allocates nothing; a corrupt list decodes to `u32::MAX` entries.
+//!
 //! In the owned types the fields stay plain vectors; [`Compact`] and [`Paletted`] are the rkyv
 //! wrappers that archive them compactly, and deserialize them back to the same vectors.
 
