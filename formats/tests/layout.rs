@@ -1004,11 +1004,198 @@ fn a_reader_following_the_spec_decodes_coded_triangles() {
     let root = archive_len - 280;
     assert_eq!(u32_at(root + 8), n); // vertex_count
     let list = root + 8 + 4; // Topology.triangles
-    assert_eq!(p[list], 3, "coded");
     let count = u32_at(list + 4) as usize;
     assert_eq!(count, 3 * triangles.len());
     let coded = &p[target(list + 8)..target(list + 8) + u32_at(list + 12) as usize];
     assert!(coded.len() < count, "{} bytes for {count} corners", coded.len());
-    let corners = spec_coded_list(coded, count);
+    // Coded, or triangle-coded where that is smaller (a strip is).
+    let corners = match p[list] {
+        3 => spec_coded_list(coded, count),
+        5 => spec_triangle_list(coded, count),
+        w => panic!("width {w}: not coded"),
+    };
     assert_eq!(corners, triangles.iter().flatten().copied().collect::<Vec<_>>());
+}
+
+/// One rANS stream whose values each name their table, as docs/FORMAT.md ("The rANS stream")
+/// describes: value `i` with state `i % 4`.
+struct SpecStream<'a> {
+    words: &'a [u8],
+    x: [u32; 4],
+    cursor: usize,
+    i: usize,
+}
+
+impl<'a> SpecStream<'a> {
+    fn new(words: &'a [u8]) -> Self {
+        let mut s = SpecStream {
+            words,
+            x: [0; 4],
+            cursor: 8,
+            i: 0,
+        };
+        s.x = core::array::from_fn(|j| s.word(2 * j) | (s.word(2 * j + 1) << 16));
+        s
+    }
+
+    fn word(&self, i: usize) -> u32 {
+        self.words
+            .get(2 * i..2 * i + 2)
+            .map_or(0, |w| u16::from_le_bytes([w[0], w[1]]) as u32)
+    }
+
+    fn renormalize(&mut self, j: usize) {
+        if self.x[j] < 65536 {
+            self.x[j] = (self.x[j] << 16) | self.word(self.cursor);
+            self.cursor += 1;
+        }
+    }
+
+    /// The next value `z`, with frequencies `freq` (44 of them).
+    fn value(&mut self, freq: &[u32]) -> u32 {
+        let j = self.i % 4;
+        self.i += 1;
+        let slot = self.x[j] & 4095;
+        let (mut s, mut start) = (0, 0);
+        while slot >= start + freq[s] {
+            start += freq[s];
+            s += 1;
+        }
+        self.x[j] = freq[s] * (self.x[j] >> 12) + slot - start;
+        self.renormalize(j);
+        if s < 16 {
+            return s as u32;
+        }
+        let b = s as u32 - 12;
+        let (mut extra, mut shift) = (0, 0);
+        while shift < b {
+            let k = (b - shift).min(16);
+            extra |= (self.x[j] & ((1 << k) - 1)) << shift;
+            self.x[j] >>= k;
+            self.renormalize(j);
+            shift += k;
+        }
+        (1 << b) | extra
+    }
+}
+
+/// The corners of a triangle-coded index list (`width = 5`) from its `bytes` and `count`, as
+/// docs/FORMAT.md ("Compact lists", "Triangle-coded IndexList") describes.
+fn spec_triangle_list(bytes: &[u8], count: usize) -> Vec<u32> {
+    assert_eq!(count % 3, 0);
+    // Ops, rotations, vertices.
+    let mut at = 0;
+    let tables: Vec<Vec<u32>> = (0..3)
+        .map(|_| {
+            let k = bytes[at] as usize;
+            let mut freq = vec![0u32; 44];
+            for (s, f) in freq.iter_mut().enumerate().take(k) {
+                *f = u16::from_le_bytes([bytes[at + 1 + 2 * s], bytes[at + 2 + 2 * s]]) as u32;
+            }
+            assert_eq!(freq.iter().sum::<u32>(), 4096);
+            at += 1 + 2 * k;
+            freq
+        })
+        .collect();
+    let mut stream = SpecStream::new(&bytes[at..]);
+    let (mut edges, mut vertices) = (Vec::<(u32, u32)>::new(), Vec::<u32>::new());
+    let (mut next, mut last) = (0u64, u32::MAX);
+    let push_edge = |edges: &mut Vec<(u32, u32)>, e| {
+        edges.insert(0, e);
+        edges.truncate(15);
+    };
+    let mut vertex = |stream: &mut SpecStream| {
+        let z = stream.value(&tables[2]);
+        let v = if z == 0 {
+            u32::try_from(next).unwrap()
+        } else if z <= 12 {
+            vertices[z as usize - 1]
+        } else {
+            let u = z - 13;
+            let d = ((u >> 1) as i32) ^ -((u & 1) as i32);
+            last = last.wrapping_add(1).wrapping_add(d as u32);
+            last
+        };
+        if z == 0 || z > 12 {
+            vertices.insert(0, v);
+            vertices.truncate(12);
+        }
+        next = next.max(v as u64 + 1);
+        v
+    };
+    let mut corners = Vec::new();
+    while corners.len() < count {
+        let o = stream.value(&tables[0]);
+        if o < 15 {
+            let (p, q) = edges[o as usize];
+            let r = stream.value(&tables[1]);
+            let t = vertex(&mut stream);
+            corners.extend(match r {
+                0 => [p, q, t],
+                1 => [q, t, p],
+                2 => [t, p, q],
+                _ => panic!("rotation {r}"),
+            });
+            push_edge(&mut edges, (t, q));
+            push_edge(&mut edges, (p, t));
+        } else {
+            assert_eq!(o, 15, "op");
+            let [a, b, c] = [(); 3].map(|_| vertex(&mut stream));
+            corners.extend([a, b, c]);
+            push_edge(&mut edges, (b, a));
+            push_edge(&mut edges, (c, b));
+            push_edge(&mut edges, (a, c));
+        }
+    }
+    corners
+}
+
+/// A UV-sphere-like mesh: `rings` x `segments` quads between poles, rows in order, each quad's
+/// two triangles sharing their diagonal (a cache-friendly order), plus the pole fans.
+fn sphere(rings: u32, segments: u32) -> Vec<[u32; 3]> {
+    let at = |r: u32, s: u32| 1 + r * segments + s % segments;
+    let south = 1 + (rings + 1) * segments;
+    let mut t: Vec<[u32; 3]> = (0..segments).map(|s| [0, at(0, s + 1), at(0, s)]).collect();
+    for r in 0..rings {
+        for s in 0..segments {
+            let (a, b, c, d) = (at(r, s), at(r, s + 1), at(r + 1, s + 1), at(r + 1, s));
+            t.extend([[a, b, d], [b, c, d]]);
+        }
+    }
+    t.extend((0..segments).map(|s| [south, at(rings, s), at(rings, s + 1)]));
+    t
+}
+
+/// A reader following docs/FORMAT.md decodes a triangle-coded list to what the crate's
+/// `IndexList` gives back, for a sphere in a cache-friendly order and shuffled.
+#[test]
+fn a_reader_following_the_spec_decodes_triangle_coded_lists() {
+    use surfpack_formats::rkyv;
+    let mesh = sphere(20, 24);
+    let mut shuffled = mesh.clone();
+    let mut x = 0x9e37_79b9_7f4a_7c15u64;
+    for i in (1..shuffled.len()).rev() {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        shuffled.swap(i, (x % (i as u64 + 1)) as usize);
+        shuffled[i].rotate_left((x % 3) as usize);
+    }
+    for (name, triangles) in [("in order", &mesh), ("shuffled", &shuffled)] {
+        let list = surfpack_formats::IndexList::triangles(triangles);
+        let flat: Vec<u32> = triangles.iter().flatten().copied().collect();
+        let bytes = rkyv::to_bytes::<rkyv::rancor::Error>(&list).unwrap();
+        let a = rkyv::access::<ArchivedIndexList, rkyv::rancor::Error>(&bytes).unwrap();
+        assert_eq!(a.iter().collect::<Vec<_>>(), flat, "{name}");
+        match list.width {
+            5 => assert_eq!(spec_triangle_list(&list.bytes, flat.len()), flat, "{name}"),
+            3 => assert_eq!(spec_coded_list(&list.bytes, flat.len()), flat, "{name}"),
+            w => panic!("{name}: width {w}"),
+        }
+        if name == "in order" {
+            assert_eq!(list.width, 5, "a cache-friendly sphere is triangle-coded");
+            let bits = list.bytes.len() as f64 * 8.0 / triangles.len() as f64;
+            assert!(bits < 4.0, "{bits:.2} bits a triangle");
+        }
+    }
 }
