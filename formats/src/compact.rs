@@ -549,6 +549,9 @@ pub struct Entries<'a> {
 }
 
 /// Where [`Entries`] takes its entries from.
+// A triangle decoder's tables make its variant the largest; without `alloc` there is no box,
+// and an iterator holds one stream.
+#[allow(clippy::large_enum_variant)]
 enum Stream<'a> {
     /// The bytes, at any place.
     Plain,
@@ -1023,10 +1026,12 @@ mod tests {
         t
     }
 
+    type Triangles = Vec<[u32; 3]>;
+
     /// The three.js Horse's triangles, when /work/shared/data has it: its index buffer, and
     /// the same with corners welded by position (as the topology has them, vertices numbered in
     /// the order they are first used).
-    fn horse() -> Option<(Vec<[u32; 3]>, Vec<[u32; 3]>)> {
+    fn horse() -> Option<(Triangles, Triangles)> {
         let glb = std::fs::read("/work/shared/data/threejs-horse-morph/Horse.glb").ok()?;
         let u32_at = |o: usize| u32::from_le_bytes(glb[o..o + 4].try_into().unwrap()) as usize;
         let json = core::str::from_utf8(&glb[20..20 + u32_at(12)]).ok()?;
