@@ -1111,7 +1111,9 @@ mod tests {
             seam_map(70_000, 4),
             seam_map(1, 2),
             vec![0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 2],
-            vec![300, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19],
+            vec![
+                300, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
+            ],
         ];
         for values in &lists {
             let first_use = IndexList::first_use(values);
@@ -1142,7 +1144,9 @@ mod tests {
         let list = IndexList::first_use(&seam_map(200, 3));
         let well_formed = |l: &IndexList| {
             let bytes = archived(l);
-            rkyv::access::<ArchivedIndexList, rkyv::rancor::Error>(&bytes).unwrap().is_well_formed()
+            rkyv::access::<ArchivedIndexList, rkyv::rancor::Error>(&bytes)
+                .unwrap()
+                .is_well_formed()
         };
         assert!(well_formed(&list));
         // Any single byte changed or cut breaks the agreement of bits, counts and length (a

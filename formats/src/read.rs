@@ -565,8 +565,9 @@ fn in_order(what: &str, list: &crate::ArchivedIndexList, archive_len: u64) -> Ch
 }
 
 /// An index list's width and length are consistent (a list read at any place is never coded),
-/// and one stored in no bytes (entry `i` is `i`) has no more entries than the archive has
-/// bytes, so that what a reader allocates per entry stays bounded by the file.
+/// and one stored in no bytes (entry `i` is `i`) has at most eight entries per byte of the
+/// archive (as a coded list), so that what a reader allocates per entry stays bounded by the
+/// file.
 fn well_formed(what: &str, list: &crate::ArchivedIndexList, archive_len: u64) -> Check {
     if list.is_coded() {
         return Err(message!("{what}: a coded list where entries are read at any place"));
@@ -586,9 +587,9 @@ fn well_formed(what: &str, list: &crate::ArchivedIndexList, archive_len: u64) ->
             list.width
         ));
     }
-    if list.width == 0 && list.len() as u64 > archive_len {
+    if list.width == 0 && list.len() as u64 > 8 * archive_len {
         return Err(message!(
-            "{what}: {} entries stored in no bytes, more than the archive's {archive_len} bytes",
+            "{what}: {} entries stored in no bytes, more than eight per byte of the archive's {archive_len}",
             list.len()
         ));
     }
@@ -1018,10 +1019,10 @@ mod tests {
             well_formed("vertex parents", a, 1000).unwrap_err().as_str(),
             "vertex parents: a coded list where entries are read at any place"
         );
-        assert!(check(list(0, 99, vec![]), 100).is_ok());
+        assert!(check(list(0, 798, vec![]), 100).is_ok());
         assert_eq!(
             check(list(0, 3_000_000_000, vec![]), 100).unwrap_err(),
-            "triangles: 3000000000 entries stored in no bytes, more than the archive's 100 bytes"
+            "triangles: 3000000000 entries stored in no bytes, more than eight per byte of the archive's 100"
         );
     }
 

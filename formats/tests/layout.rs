@@ -981,7 +981,10 @@ fn a_reader_following_the_spec_decodes_a_first_use_position_map() {
         .iter()
         .map(|t| t.map(|r| position[r as usize]))
         .collect();
-    let frames = [vec![[0.0f32, 1.0, 2.0]; n as usize], vec![[1.0f32, 1.0, 2.0]; n as usize]];
+    let frames = [
+        vec![[0.0f32, 1.0, 2.0]; n as usize],
+        vec![[1.0f32, 1.0, 2.0]; n as usize],
+    ];
     let refs: Vec<&[[f32; 3]]> = frames.iter().map(|f| f.as_slice()).collect();
     let bytes = encode_pack(&PackContents {
         name: "seams".into(),

@@ -163,10 +163,12 @@ fn measure_pack(source: &Character, diagonal: f64, tolerance: f32) -> Result<(us
     let mut welded = source.clone();
     let weld_tolerance = import::weld::default_tolerance(&welded);
     import::weld::weld(&mut welded, weld_tolerance);
-    // The weld map (source vertex -> vertex) before the render layout is compacted.
+    // The weld map (source vertex -> vertex) before the render layout is compacted, then
+    // through the pack's numbering of the vertices.
     let weld_map = welded.render.as_ref().map(|r| r.position.clone());
     let mut compacted = welded.clone();
-    surfpack_offline::build::pipeline::compact_render_layout(&mut compacted, false, false);
+    let numbering = surfpack_offline::build::pipeline::compact_render_layout(&mut compacted, false, false, true);
+    let weld_map = weld_map.map(|m| m.iter().map(|&v| numbering[v as usize]).collect::<Vec<_>>());
     let (bytes, _) = surfpack_offline::encode::encode_character_with(&compacted, tolerance)?;
     let aligned = aligned_copy(&bytes);
     let pack = Pack::from_bytes(&aligned).map_err(|e| anyhow::anyhow!("{e}"))?;

@@ -96,12 +96,13 @@ impl Character {
     /// none shows keep their order, after), so that the pack's position map is mostly "the next
     /// vertex" (docs/FORMAT.md "First-use lists") and nearby vertices get nearby numbers (the
     /// vertex parents then fit a byte). Every per-vertex array is permuted with them; nothing
-    /// a frame shows changes. A no-op without a render layout.
-    pub fn number_vertices_by_first_use(&mut self) {
-        let Some(render) = self.render.as_mut() else {
-            return;
-        };
+    /// a frame shows changes. A no-op without a render layout. Returns each vertex's new
+    /// number.
+    pub fn number_vertices_by_first_use(&mut self) -> Vec<u32> {
         let n = self.vertex_count;
+        let Some(render) = self.render.as_mut() else {
+            return (0..n as u32).collect();
+        };
         let mut new_of = vec![u32::MAX; n];
         let mut old_of = Vec::with_capacity(n);
         for v in render.position.iter().map(|&v| v as usize).chain(0..n) {
@@ -111,7 +112,7 @@ impl Character {
             }
         }
         if old_of.iter().copied().eq(0..n) {
-            return;
+            return new_of;
         }
         let renumber = |v: &mut u32| *v = new_of.get(*v as usize).copied().unwrap_or(*v);
         render.position.iter_mut().for_each(renumber);
@@ -123,8 +124,12 @@ impl Character {
         }
         if let Some(skin) = &mut self.skinning {
             skin.bind = old_of.iter().map(|&v| skin.bind[v]).collect();
-            skin.influences = old_of.iter().map(|&v| std::mem::take(&mut skin.influences[v])).collect();
+            skin.influences = old_of
+                .iter()
+                .map(|&v| std::mem::take(&mut skin.influences[v]))
+                .collect();
         }
+        new_of
     }
 }
 
@@ -149,7 +154,10 @@ mod tests {
         // Four vertices; the render layout shows 3, 1, 3 (a seam), 0, 2 in that order.
         let position = vec![3, 1, 3, 0, 2];
         let render_triangles = vec![[0, 1, 3], [2, 3, 4]];
-        let triangles: Vec<[u32; 3]> = render_triangles.iter().map(|t: &[u32; 3]| t.map(|r| position[r as usize])).collect();
+        let triangles: Vec<[u32; 3]> = render_triangles
+            .iter()
+            .map(|t: &[u32; 3]| t.map(|r| position[r as usize]))
+            .collect();
         let frame = |f: f32| (0..4).map(|v| [v as f32, f, 0.0]).collect::<Vec<_>>();
         let mut character = Character {
             name: "quad".into(),
@@ -175,7 +183,8 @@ mod tests {
             }),
         };
         let before = character.clone();
-        character.number_vertices_by_first_use();
+        let new_of = character.number_vertices_by_first_use();
+        assert_eq!(new_of, [2, 1, 3, 0]);
         let render = character.render.as_ref().unwrap();
         assert_eq!(render.position, [0, 1, 0, 2, 3], "first uses take the next number");
         let shown = |c: &Character, t: usize, k: usize| {

@@ -115,12 +115,12 @@ pub fn build_character_with(
     } else {
         None
     };
-    compact_render_layout(&mut character, manifest.keep_uvs(), manifest.keep_source_vertices());
-    if manifest.weld() && !manifest.keep_source_vertices() {
-        // Welding numbered the vertices already (not the file's numbering): number them for the
-        // pack instead. Unwelded sources keep the file's numbering, which edit handles may use.
-        character.number_vertices_by_first_use();
-    }
+    compact_render_layout(
+        &mut character,
+        manifest.keep_uvs(),
+        manifest.keep_source_vertices(),
+        manifest.weld(),
+    );
     let driven = drive_clips(manifest, &mut character, &slots, progress)?;
     Ok((character, weld, driven))
 }
@@ -191,17 +191,42 @@ fn clip_label(i: usize, entry: &ClipEntry) -> String {
 /// texture coordinates when there is no texture for them to sample, unless `keep_uvs` (nothing
 /// the pack draws uses them), and merges the render vertices that repeat a vertex and its
 /// attributes, unless `keep_source_vertices`
-/// ([`crate::encode::merge_identical_render_vertices`]).
-pub fn compact_render_layout(character: &mut Character, keep_uvs: bool, keep_source_vertices: bool) {
+/// ([`crate::encode::merge_identical_render_vertices`]); and then, when the character was
+/// `welded` (so its numbering is not the file's anyway), reorders its triangles for the pack's
+/// edge codec ([`crate::encode::triangle_order`]) and numbers its vertices in the order the
+/// render vertices first show them ([`Character::number_vertices_by_first_use`]). Unwelded
+/// sources keep the file's numbering, which edit handles may use. Returns each vertex's new
+/// number.
+pub fn compact_render_layout(
+    character: &mut Character,
+    keep_uvs: bool,
+    keep_source_vertices: bool,
+    welded: bool,
+) -> Vec<u32> {
+    let identity = (0..character.vertex_count as u32).collect();
     let Some(render) = character.render.as_mut() else {
-        return;
+        return identity;
     };
     if render.texture.is_none() && !keep_uvs {
         render.uvs = None;
     }
-    if !keep_source_vertices {
+    if keep_source_vertices {
+        return identity;
+    }
+    *render = crate::encode::merge_identical_render_vertices(std::mem::take(render));
+    if !welded {
+        return identity;
+    }
+    // Walk the merged render vertices' surface for the edge codec, then number the render
+    // vertices and the vertices again in the walk's order of first use.
+    let walk = crate::encode::triangle_order::edge_walk(&render.triangles);
+    let turned = |t: [u32; 3], k: usize| [t[k], t[(k + 1) % 3], t[(k + 2) % 3]];
+    if render.triangles.len() == character.triangles.len() {
+        render.triangles = walk.iter().map(|&(t, k)| turned(render.triangles[t], k)).collect();
+        character.triangles = walk.iter().map(|&(t, k)| turned(character.triangles[t], k)).collect();
         *render = crate::encode::merge_identical_render_vertices(std::mem::take(render));
     }
+    character.number_vertices_by_first_use()
 }
 
 /// Imports every captured `[[clip]]` (OBJ, glTF) into one character and checks that they agree

@@ -64,7 +64,12 @@ impl ParentCosts {
     pub fn choose(&self) -> Vec<u32> {
         let (mut parents, mut cost) = self.choose_within(usize::MAX);
         for reach in [65_535, 255] {
-            let farthest = parents.iter().enumerate().map(|(v, &p)| v - p as usize).max().unwrap_or(0);
+            let farthest = parents
+                .iter()
+                .enumerate()
+                .map(|(v, &p)| v - p as usize)
+                .max()
+                .unwrap_or(0);
             if farthest <= reach {
                 continue;
             }

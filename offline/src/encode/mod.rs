@@ -2,5 +2,6 @@
 //! bytes, in the layout `docs/FORMAT.md` specifies.
 
 mod pack;
+pub mod triangle_order;
 
 pub use pack::*;
