@@ -147,36 +147,36 @@ fn bad_magic_is_named() {
 #[test]
 fn a_future_version_is_refused_with_both_versions() {
     let mut bytes = encode_pack(&small_pack());
-    bytes[8..12].copy_from_slice(&13u32.to_le_bytes());
+    bytes[8..12].copy_from_slice(&14u32.to_le_bytes());
     let err = validate(&aligned_copy(&bytes), Checksum::Verify).unwrap_err();
     assert_eq!(
         err,
         PackError::UnsupportedVersion {
-            found: 13,
+            found: 14,
             supported: FORMAT_VERSION
         }
     );
     let msg = err.to_string();
     assert_eq!(
         msg,
-        format!("unsupported version 13, this build reads {FORMAT_VERSION}")
+        format!("unsupported version 14, this build reads {FORMAT_VERSION}")
     );
 }
 
 #[test]
-fn version_3_to_11_packs_are_refused_naming_both_versions() {
+fn version_3_to_12_packs_are_refused_naming_both_versions() {
     // Version 3 had no coded clips, version 4 no render layout, version 5 raw correction
     // tables and bridges, version 6 its streams inside the archive, version 7 its topology and
     // render layout in u32 and f32 lists, version 8 no skin, version 9 no clips predicted from
     // vertex parents, version 10 no modal clips, version 11 no coded triangle and palette
-    // lists; their packs are rebuilt, not read (docs/FORMAT.md).
-    for old in [3u32, 4, 5, 6, 7, 8, 9, 10, 11] {
+    // lists, version 12 no first-use or triangle-coded lists; their packs are rebuilt, not read (docs/FORMAT.md).
+    for old in [3u32, 4, 5, 6, 7, 8, 9, 10, 11, 12] {
         let mut bytes = encode_pack(&small_pack());
         bytes[8..12].copy_from_slice(&old.to_le_bytes());
         let err = validate(&aligned_copy(&bytes), Checksum::Verify).unwrap_err();
         assert_eq!(
             err.to_string(),
-            format!("unsupported version {old}, this build reads 12")
+            format!("unsupported version {old}, this build reads 13")
         );
     }
 }

@@ -383,7 +383,7 @@ fn fixture_position(f: usize, v: usize) -> [f32; 3] {
 fn a_reader_following_the_spec_decodes_predictive_positions() {
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/coded.pack")).unwrap();
     assert_eq!(&bytes[0..8], b"SURFPACK");
-    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 12);
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 13);
     let p = &bytes[HEADER_LEN..];
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
     let i32_at = |o: usize| i32::from_le_bytes(p[o..o + 4].try_into().unwrap());
@@ -436,7 +436,7 @@ fn skinned_fixture_position(f: usize, v: usize) -> [f32; 3] {
 #[test]
 fn a_reader_following_the_spec_decodes_skinned_positions() {
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/skinned.pack")).unwrap();
-    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 12);
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 13);
     let p = &bytes[HEADER_LEN..];
     let u16_at = |o: usize| u16::from_le_bytes(p[o..o + 2].try_into().unwrap());
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
@@ -874,7 +874,7 @@ fn modal_fixture_position(f: usize, v: usize) -> [f32; 3] {
 #[test]
 fn a_reader_following_the_spec_decodes_modal_positions() {
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/modal.pack")).unwrap();
-    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 12);
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 13);
     let p = &bytes[HEADER_LEN..];
     let u16_at = |o: usize| u16::from_le_bytes(p[o..o + 2].try_into().unwrap());
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
