@@ -68,23 +68,69 @@ pub fn max_difference(baked: &[[f32; 3]], source: &[[f32; 3]], map: Option<&[u32
 }
 
 /// The weld map of a pack built from a glTF file: per source vertex, the pack vertex its
-/// corners show (`u32::MAX` for one on no triangle), found corner by corner (`source_corners`:
-/// [`reference::Reference::corners`]), which needs the pack to keep every source triangle in
-/// order (asserted).
-pub fn weld_map(pack: &surfpack_runtime::Pack, source_corners: &[u32], source_vertices: usize) -> Vec<u32> {
+/// corners show (`u32::MAX` for one on no triangle). The builder reorders and turns triangles
+/// (format 13), so they are matched by place: `source_frame` and `pack_frame` are the same
+/// frame of both, and a source vertex may only show a pack vertex within `tolerance` (per
+/// coordinate). Asserted: every source triangle (`source_corners`:
+/// [`reference::Reference::corners`]) is one of the pack's, turned at most, each pack triangle
+/// used once, and no source vertex shows two pack vertices.
+pub fn weld_map(
+    pack: &surfpack_runtime::Pack,
+    source_corners: &[u32],
+    (source_frame, pack_frame): (&[[f32; 3]], &[[f32; 3]]),
+    tolerance: f32,
+) -> Vec<u32> {
     assert_eq!(
         3 * pack.triangle_count(),
         source_corners.len(),
         "a source triangle was dropped"
     );
-    let mut map = vec![u32::MAX; source_vertices];
-    for (&s, v) in source_corners.iter().zip(pack.triangles().flatten()) {
-        assert!(
-            map[s as usize] == u32::MAX || map[s as usize] == v,
-            "source vertex {s} is two pack vertices"
-        );
-        map[s as usize] = v;
+    // A triangle turned to start at its least corner (its winding kept).
+    let canonical = |t: [u32; 3]| {
+        let k = (0..3).min_by_key(|&k| t[k]).unwrap();
+        [t[k], t[(k + 1) % 3], t[(k + 2) % 3]]
+    };
+    let mut left: std::collections::HashMap<[u32; 3], usize> = std::collections::HashMap::new();
+    for t in pack.triangles() {
+        *left.entry(canonical(t)).or_default() += 1;
     }
+    let near = |s: u32| -> Vec<u32> {
+        let p = source_frame[s as usize];
+        (0..pack_frame.len() as u32)
+            .filter(|&v| (0..3).all(|a| (pack_frame[v as usize][a] - p[a]).abs() <= tolerance))
+            .collect()
+    };
+    let mut candidates: std::collections::HashMap<u32, Vec<u32>> = std::collections::HashMap::new();
+    let mut map = vec![u32::MAX; source_frame.len()];
+    for (i, t) in source_corners.chunks_exact(3).enumerate() {
+        for &s in t {
+            candidates.entry(s).or_insert_with(|| near(s));
+        }
+        let options = |k: usize| -> Vec<u32> {
+            match map[t[k] as usize] {
+                u32::MAX => candidates[&t[k]].clone(),
+                v => vec![v],
+            }
+        };
+        let (a, b, c) = (options(0), options(1), options(2));
+        let (b, c) = (&b, &c);
+        let found = a
+            .iter()
+            .flat_map(|&x| b.iter().flat_map(move |&y| c.iter().map(move |&z| [x, y, z])))
+            .find(|&m| left.get(&canonical(m)).is_some_and(|&n| n > 0));
+        let Some(m) = found else {
+            panic!("source triangle {i} ({t:?}) is none of the pack's triangles");
+        };
+        *left.get_mut(&canonical(m)).unwrap() -= 1;
+        for (&s, v) in t.iter().zip(m) {
+            assert!(
+                map[s as usize] == u32::MAX || map[s as usize] == v,
+                "source vertex {s} is two pack vertices"
+            );
+            map[s as usize] = v;
+        }
+    }
+    assert!(left.values().all(|&n| n == 0), "a pack triangle is no source triangle");
     map
 }
 

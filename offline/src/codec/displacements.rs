@@ -512,9 +512,10 @@ mod tests {
         for (v, &p) in parents.iter().enumerate().skip(1) {
             assert!((p as usize) < v, "vertex {v} predicted from {p}");
             let has_earlier = neighbours.iter().any(|&(a, c)| c as usize == v && (a as usize) < v);
+            // A neighbour, or the vertex before (a candidate too since format 13).
             assert!(
-                !has_earlier || neighbours.contains(&(p, v as u32)),
-                "vertex {v}: {p} is not a neighbour"
+                !has_earlier || neighbours.contains(&(p, v as u32)) || p as usize == v - 1,
+                "vertex {v}: {p} is neither a neighbour nor the vertex before"
             );
         }
         let by_parents = q.code(&parents);

@@ -160,8 +160,8 @@ fn verify_accepts_a_sound_pack_and_rejects_corrupt_ones_in_one_line() {
         cases.push((flipped, "checksum mismatch"));
     }
     let mut version = bytes.clone();
-    version[8] = 13;
-    cases.push((version, "unsupported version 13"));
+    version[8] = 14;
+    cases.push((version, "unsupported version 14"));
     for (content, reason) in cases {
         std::fs::write(&bad, &content).unwrap();
         let o = surfpack(&["verify", bad.to_str().unwrap()]);
@@ -203,6 +203,8 @@ fn export_writes_what_plays_within_the_quantization_bound() {
     .unwrap();
     let tolerance = surfpack_offline::import::weld::default_tolerance(&source);
     surfpack_offline::import::weld::weld(&mut source, tolerance);
+    // The builder's numbering of the welded vertices (a permutation; format 13).
+    surfpack_offline::build::pipeline::compact_render_layout(&mut source, false, false, true);
     let bytes = std::fs::read(&pack_path).unwrap();
     let aligned = surfpack_formats::write::aligned_copy(&bytes);
     let pack = surfpack_runtime::Pack::from_bytes(&aligned).unwrap();
@@ -267,14 +269,24 @@ fn export_in_the_source_layout_restores_the_unwelded_vertices() {
     let weld_tolerance = surfpack_offline::import::weld::default_tolerance(&source);
     let bound = 0.5 * step + weld_tolerance + 4.0 * f32::EPSILON * 100.0;
     let frame = &source.sequences[0].frames[7];
-    // Corner by corner, in the file's triangle order.
-    for (t, (exported, original)) in mesh.triangles.iter().zip(&source.triangles).enumerate() {
-        for c in 0..3 {
-            let (a, b) = (mesh.positions[exported[c] as usize], frame[original[c] as usize]);
-            for k in 0..3 {
-                assert!((a[k] - b[k]).abs() <= bound, "triangle {t} corner {c}: {a:?} vs {b:?}");
-            }
-        }
+    // Triangle by triangle, corner by corner: the builder reorders and turns triangles (format
+    // 13), so each of the file's is found among the exported ones, each used once.
+    let close = |a: [f32; 3], b: [f32; 3]| (0..3).all(|k| (a[k] - b[k]).abs() <= bound);
+    let mut used = vec![false; mesh.triangles.len()];
+    for (t, original) in source.triangles.iter().enumerate() {
+        let found = mesh.triangles.iter().enumerate().find_map(|(e, exported)| {
+            let turn = (0..3).find(|&r| {
+                (0..3).all(|c| {
+                    close(
+                        mesh.positions[exported[(c + r) % 3] as usize],
+                        frame[original[c] as usize],
+                    )
+                })
+            });
+            turn.filter(|_| !used[e]).map(|_| e)
+        });
+        let e = found.unwrap_or_else(|| panic!("triangle {t} of the file is none of the exported ones"));
+        used[e] = true;
     }
     // With `keep_source_vertices`, the file's own 1728 vertices in the file's order (a point
     // cache of them drives the source mesh).

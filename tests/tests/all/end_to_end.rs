@@ -25,7 +25,6 @@ fn build_and_compare(dir: &Path, manifest_text: &str, source: &Path, fps: f32) -
     let mapped = MappedPack::open(&out).unwrap();
     let pack = mapped.pack();
     assert!(pack.render().is_some(), "glTF builds weld by default");
-    let map = weld_map(&pack, &reference.corners(), reference.positions(None, 0.0).len());
     let mut positions = vec![[0.0f32; 3]; pack.vertex_count()];
     // (source animation, first kept frame) of each clip, in pack order.
     let sources: Vec<(String, usize)> = manifest
@@ -40,6 +39,24 @@ fn build_and_compare(dir: &Path, manifest_text: &str, source: &Path, fps: f32) -
         })
         .collect();
     assert_eq!(sources.len(), summary.clips.len());
+    // The weld map, from the first frame of the first clip.
+    let map = {
+        let (name, first) = &sources[0];
+        let a = reference.animation(name);
+        let t = reference.time_range(a).0 + *first as f32 / fps;
+        let mut player = ClipPlayer::new(&pack, 0).unwrap();
+        player.set_time(0.0);
+        player
+            .sample(&pack, &mut ScratchBuffer::for_pack(&pack).get(), &mut positions)
+            .unwrap();
+        let allowed = quantization_bound(&pack.clip(0).unwrap()) + 1e-5 * diag + 2e-6 * diag;
+        weld_map(
+            &pack,
+            &reference.corners(),
+            (&reference.positions(Some(a), t), &positions),
+            allowed,
+        )
+    };
     let mut names = Vec::new();
     for (c, clip_summary) in summary.clips.iter().enumerate() {
         let clip = pack.clip(c).unwrap();
