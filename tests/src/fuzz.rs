@@ -220,7 +220,7 @@ pub fn seed_packs() -> &'static [Vec<u8>] {
         }
         // Format 8's compact lists: a painted tube (colours from a palette, every render vertex
         // its own position: an index list of width 0) and the Fox (texture coordinates as a
-        // palette, a triangle soup's corners, a two-byte position map, a texture).
+        // palette, a first-use position map, triangle-coded render triangles, a texture).
         let mut painted = Tube { rings: 8, segments: 6 }.character("painted");
         let mut layout = surfpack_offline::character::identity_layout(painted.vertex_count, &painted.triangles);
         let palette = [[1.0, 0.5, 0.0, 1.0], [0.2, 0.4, 0.6, 1.0], [0.0, 0.0, 0.0, 0.5]];
@@ -231,6 +231,9 @@ pub fn seed_packs() -> &'static [Vec<u8>] {
         let mut fox = surfpack_offline::import::gltf::load(&fox, &Default::default()).expect("tests/data/Fox.glb");
         let tolerance = surfpack_offline::import::weld::default_tolerance(&fox);
         surfpack_offline::import::weld::weld(&mut fox, tolerance);
+        // Format 13: the builder's triangle walk and numbering, so the seed's position map is a
+        // first-use list and its render triangles triangle-coded.
+        surfpack_offline::build::pipeline::compact_render_layout(&mut fox, false, false, true);
         fox.sequences.truncate(1);
         fox.sequences[0].frames.truncate(4);
         seeds.push(encode_character_with(&fox, 1e-3).expect("Fox").0);
