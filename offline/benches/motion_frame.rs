@@ -4,7 +4,9 @@
 //! Also prints the average wait from a request to the transition's start with 4 candidate points
 //! per pair against 1, on this character and on the Fox (examples/fox_motion.toml).
 //!
-//! `cargo bench -p surfpack-offline --bench motion_frame`
+//! `cargo bench -p surfpack-offline --bench motion_frame` (`-- demo` for the demo's frames
+//! alone: the demo pack as `surfpack demo` builds it, against the same pack with its clips on
+//! the u16 grid).
 //!
 //! Bytes touched per frame: the pack data read (2 sources x 2 frames and 2 lattice samples x 2
 //! phase keys of corrections, 6 bytes per vertex each; the target clip's 2 frames) plus the two
@@ -251,14 +253,70 @@ fn frame(c: &mut Criterion) {
 
 /// `count` consecutive states of a controller playing the space at 30 Hz.
 fn advancing(pack: &Pack<'_>, count: usize) -> Vec<Controller> {
+    advancing_at(pack, count, 30.0, [2.17, 0.0])
+}
+
+/// `count` consecutive states of a controller playing the space at `rate` Hz at `parameter`.
+fn advancing_at(pack: &Pack<'_>, count: usize, rate: f32, parameter: [f32; 2]) -> Vec<Controller> {
     let mut controller = Controller::new(pack, Motion::Space(0), ControllerConfig::default()).unwrap();
-    controller.set_parameter([2.17, 0.0]);
+    controller.set_parameter(parameter);
     (0..count)
         .map(|_| {
-            controller.advance(pack, 1.0 / 30.0);
+            controller.advance(pack, 1.0 / rate);
             controller.clone()
         })
         .collect()
+}
+
+/// One controller frame of the demo (the performer's 5,136 vertices; its clips are predictive),
+/// the locomotion space played on at 60 and at 30 Hz (a stored frame of each source decoded every
+/// other sample, or every sample), against the same pack with its clips on the u16 grid
+/// (tolerance 0) and a plain copy of the bytes a frame writes, in the same run.
+fn demo_frame(c: &mut Criterion) {
+    use surfpack_offline::build::demo;
+    let character = demo::demo_character(demo::DEMO_VERTICES).unwrap();
+    let (spaces, transitions) = demo::demo_motion_sections();
+    let encode = |tolerance: f32| {
+        let mut c = character.clone();
+        aligned_copy(
+            &encode_motion_sections_at(&mut c, &spaces, Some(&transitions), tolerance, &Silent)
+                .unwrap()
+                .0,
+        )
+    };
+    let (coded, grid) = (encode(surfpack_offline::codec::DEFAULT_TOLERANCE), encode(0.0));
+    let coded = Pack::from_bytes(&coded).unwrap();
+    let grid = Pack::from_bytes(&grid).unwrap();
+    println!(
+        "demo: pack {} bytes with coded clips, {} with u16 clips",
+        coded.byte_len(),
+        grid.byte_len()
+    );
+    let n = coded.vertex_count();
+    let (mut out, mut scratch) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
+    let mut group = c.benchmark_group("demo frame, 5,136 vertices");
+    // A speed between walk (1.4 m/s) and run (3.0): both sources and the corrections play.
+    for rate in [60.0, 30.0] {
+        for (label, pack) in [("coded clips", &coded), ("u16 grid clips", &grid)] {
+            let states = advancing_at(pack, 120, rate, [2.2, 0.0]);
+            let mut decode = surfpack_runtime::ScratchBuffer::for_pack(pack);
+            let mut i = 0;
+            group.bench_function(format!("controller sample advancing at {rate} Hz, {label}"), |b| {
+                b.iter(|| {
+                    i = (i + 1) % states.len();
+                    states[i]
+                        .sample(pack, black_box(&mut out), &mut scratch, &mut decode.get())
+                        .unwrap()
+                })
+            });
+        }
+    }
+    let written = vec![1u8; 2 * 12 * n];
+    let mut target = vec![0u8; written.len()];
+    group.bench_function("plain copy of the bytes a frame writes", |b| {
+        b.iter(|| target.copy_from_slice(black_box(&written)))
+    });
+    group.finish();
 }
 
 /// A controller in the middle of a transition from the space (between lattice samples and
@@ -289,5 +347,5 @@ fn mid_transition_after(pack: &Pack<'_>, frames: usize) -> (Controller, usize) {
     (controller, started.unwrap())
 }
 
-criterion_group!(benches, frame);
+criterion_group!(benches, frame, demo_frame);
 criterion_main!(benches);
