@@ -940,6 +940,19 @@ fn a_reader_following_the_spec_decodes_modal_positions() {
     assert!(max_error > 0.0 && max_error < 0.05, "{max_error}");
 }
 
+/// A pack of `topology` and one still clip of two frames (for the lists' reference readers).
+fn still_pack(name: &str, topology: Topology) -> Vec<u8> {
+    let n = topology.vertex_count as usize;
+    let frames = [vec![[0.0f32, 1.0, 2.0]; n], vec![[1.0f32, 1.0, 2.0]; n]];
+    let refs: Vec<&[[f32; 3]]> = frames.iter().map(|f| f.as_slice()).collect();
+    encode_pack(&PackContents {
+        name: name.into(),
+        topology,
+        clips: vec![quantize_clip("still", 30.0, true, n, &refs, None).unwrap().clip],
+        ..Default::default()
+    })
+}
+
 /// The entries of a first-use index list (`width = 6`) from its `bytes` and `count`, as
 /// docs/FORMAT.md ("Compact lists") describes.
 fn spec_first_use_list(bytes: &[u8], count: usize) -> Vec<u32> {
@@ -981,14 +994,9 @@ fn a_reader_following_the_spec_decodes_a_first_use_position_map() {
         .iter()
         .map(|t| t.map(|r| position[r as usize]))
         .collect();
-    let frames = [
-        vec![[0.0f32, 1.0, 2.0]; n as usize],
-        vec![[1.0f32, 1.0, 2.0]; n as usize],
-    ];
-    let refs: Vec<&[[f32; 3]]> = frames.iter().map(|f| f.as_slice()).collect();
-    let bytes = encode_pack(&PackContents {
-        name: "seams".into(),
-        topology: Topology::new(
+    let bytes = still_pack(
+        "seams",
+        Topology::new(
             n,
             welded,
             Some(RenderLayout {
@@ -1000,13 +1008,7 @@ fn a_reader_following_the_spec_decodes_a_first_use_position_map() {
                 texture: None,
             }),
         ),
-        clips: vec![
-            quantize_clip("still", 30.0, true, n as usize, &refs, None)
-                .unwrap()
-                .clip,
-        ],
-        ..Default::default()
-    });
+    );
     let p = &bytes[HEADER_LEN..];
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
     let target = |o: usize| (o as i64 + i32::from_le_bytes(p[o..o + 4].try_into().unwrap()) as i64) as usize;
@@ -1064,21 +1066,7 @@ fn spec_coded_list(bytes: &[u8], count: usize) -> Vec<u32> {
 fn a_reader_following_the_spec_decodes_coded_triangles() {
     let n = 302u32;
     let triangles: Vec<[u32; 3]> = (0..n - 2).map(|i| [i, i + 1 + i % 2, i + 2 - i % 2]).collect();
-    let frames = [
-        vec![[0.0f32, 1.0, 2.0]; n as usize],
-        vec![[1.0f32, 1.0, 2.0]; n as usize],
-    ];
-    let refs: Vec<&[[f32; 3]]> = frames.iter().map(|f| f.as_slice()).collect();
-    let bytes = encode_pack(&PackContents {
-        name: "strip".into(),
-        topology: Topology::new(n, triangles.clone(), None),
-        clips: vec![
-            quantize_clip("still", 30.0, true, n as usize, &refs, None)
-                .unwrap()
-                .clip,
-        ],
-        ..Default::default()
-    });
+    let bytes = still_pack("strip", Topology::new(n, triangles.clone(), None));
     let p = &bytes[HEADER_LEN..];
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
     let target = |o: usize| (o as i64 + i32::from_le_bytes(p[o..o + 4].try_into().unwrap()) as i64) as usize;
