@@ -749,6 +749,12 @@ fn check_skin(skin: &crate::ArchivedSkin, vertex_count: u64, archive_len: u64) -
 /// stored as `v - parent`, 1 to `v` (0 for vertex 0).
 fn check_parents(parents: &crate::ArchivedIndexList, vertex_count: u64, archive_len: u64) -> Check {
     well_formed("vertex parents", parents, archive_len)?;
+    // The decoders read the parents' bytes in a plain width (or none).
+    if parents.width == crate::compact::FIRST_USE {
+        return Err(message!(
+            "vertex parents: a first-use list, which only a position map may be"
+        ));
+    }
     if !parents.is_empty() {
         expect_len("vertex parents", parents.len(), vertex_count)?;
     }
@@ -1019,6 +1025,18 @@ mod tests {
             well_formed("vertex parents", a, 1000).unwrap_err().as_str(),
             "vertex parents: a coded list where entries are read at any place"
         );
+        // Vertex parents are read in a plain width: a first-use list is refused there, an
+        // identity (every parent vertex 0) is fine.
+        let first_use = IndexList::random_access(&(0..10).flat_map(|i| [2 * i, 2 * i + 1, i]).collect::<vec::Vec<_>>());
+        let bytes = archived(&first_use);
+        let a = rkyv::access::<crate::ArchivedIndexList, rkyv::rancor::Error>(&bytes).unwrap();
+        assert_eq!(
+            check_parents(a, 30, 1000).unwrap_err().as_str(),
+            "vertex parents: a first-use list, which only a position map may be"
+        );
+        let bytes = archived(&IndexList::new(&[0, 1, 2, 3]));
+        let a = rkyv::access::<crate::ArchivedIndexList, rkyv::rancor::Error>(&bytes).unwrap();
+        assert!(check_parents(a, 4, 1000).is_ok());
         assert!(check(list(0, 798, vec![]), 100).is_ok());
         assert_eq!(
             check(list(0, 3_000_000_000, vec![]), 100).unwrap_err(),

@@ -44,11 +44,17 @@ macro_rules! with_reader {
 
 /// Runs `$body` with `$parents` the pack's vertex parents as a [`Listed`] of their width (the
 /// width dispatched once, not per entry), or `$otherwise` when the list has no such width
-/// (empty: validation gives every user of the list a parent per vertex).
+/// (validation refuses those for a list that has users, and gives every user a parent per
+/// vertex).
 macro_rules! with_parents {
     ($list:expr, |$parents:ident| $body:expr, $otherwise:expr) => {{
         let bytes = $list.bytes.as_slice();
         match $list.width {
+            // No bytes: entry `v` is `v`, every parent is vertex 0 (a fan around it).
+            0 => {
+                let $parents = &Listed::<0>(bytes);
+                $body
+            }
             1 => {
                 let $parents = &Listed::<1>(bytes);
                 $body
@@ -1109,8 +1115,8 @@ trait Parents {
     fn of(&self, v: usize) -> usize;
 }
 
-/// The pack's vertex parents, `WIDTH` little-endian bytes each (`v - parent`), the width
-/// dispatched once per frame rather than per entry.
+/// The pack's vertex parents, `WIDTH` little-endian bytes each (`v - parent`; none for width 0,
+/// where entry `v` is `v`), the width dispatched once per frame rather than per entry.
 struct Listed<'a, const WIDTH: usize>(&'a [u8]);
 
 impl<const WIDTH: usize> Parents for Listed<'_, WIDTH> {
@@ -1119,6 +1125,7 @@ impl<const WIDTH: usize> Parents for Listed<'_, WIDTH> {
         let b = &self.0[WIDTH * v..WIDTH * v + WIDTH];
         // Stored as how far back the parent is (validated: 1 to `v`).
         let back = match WIDTH {
+            0 => v,
             1 => b[0] as usize,
             2 => u16::from_le_bytes([b[0], b[1]]) as usize,
             _ => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize,

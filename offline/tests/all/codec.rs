@@ -457,3 +457,66 @@ fn same_as_fixture(bytes: &[u8], name: &str) {
         path.display()
     );
 }
+
+/// A fan whose every vertex is best predicted from its centre, vertex 0: the parents' list is
+/// then the identity of "how far back" (`v - 0 = v`), which an index list stores in no bytes
+/// (width 0). The runtime decoded such packs without their parents until format 13.
+#[test]
+fn a_pack_whose_parents_are_all_vertex_0_decodes_within_the_tolerance() {
+    let ring = [[4.0f32, 0.0, 0.0], [0.0, 4.0, 0.0], [-4.0, 0.0, 0.0], [0.0, -4.0, 0.0]];
+    let frames: Vec<Vec<[f32; 3]>> = (0..40)
+        .map(|f| {
+            let t = f as f32 * 0.3;
+            let centre = [t.sin(), (1.3 * t).cos(), 0.5 * t];
+            let mut frame = vec![centre];
+            // Each ring vertex moves with the centre (plus a little noise of its own).
+            frame.extend(
+                ring.iter()
+                    .enumerate()
+                    .map(|(k, r)| [0, 1, 2].map(|a| centre[a] + r[a] + 1e-3 * jitter(f, k + 1))),
+            );
+            frame
+        })
+        .collect();
+    let character = Character {
+        name: "fan".into(),
+        vertex_count: 5,
+        triangles: vec![[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 1]],
+        render: None,
+        sequences: vec![surfpack_offline::character::Sequence {
+            name: "sway".into(),
+            fps: 30.0,
+            looping: false,
+            frames,
+            root_motion: None,
+            joints: None,
+        }],
+        skinning: None,
+    };
+    let (_, diagonal) = codec::bounds(&character);
+    let tolerance = 1e-4;
+    let (coded, _) = encode_character_with(&character, tolerance).unwrap();
+    let c = contents(&coded);
+    assert_eq!(
+        c.vertex_parents,
+        [0, 0, 0, 0, 0],
+        "every vertex predicted from the centre"
+    );
+    assert!(!matches!(c.clips[0].positions, PositionEncoding::QuantizedU16(_)));
+    let aligned = aligned_copy(&coded);
+    let pack = Pack::from_bytes(&aligned).unwrap();
+    let mut scratch = ScratchBuffer::for_pack(&pack);
+    let mut out = vec![[0.0f32; 3]; 5];
+    for (f, frame) in character.sequences[0].frames.iter().enumerate() {
+        pack.clip(0)
+            .unwrap()
+            .decode_frame(f, &mut scratch.get(), &mut out)
+            .unwrap();
+        for (v, (d, s)) in out.iter().zip(frame).enumerate() {
+            assert!(
+                distance(*d, *s) <= tolerance * diagonal,
+                "frame {f} vertex {v}: {d:?} against {s:?}"
+            );
+        }
+    }
+}
