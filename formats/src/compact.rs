@@ -49,12 +49,13 @@ pub const EDGES: usize = 15;
 /// Vertices a triangle-coded list's vertex FIFO holds.
 pub const VERTICES: usize = 12;
 /// Unsigned integers in `width` bytes each (little-endian), or none when entry `i` is `i`, or
-/// coded ([`CODED`]).
+/// coded ([`CODED`], [`TRIANGLES`]), or a first-use list ([`FIRST_USE`]).
 #[derive(Archive)]
 #[cfg_attr(feature = "alloc", derive(rkyv::Serialize, Debug, Clone, PartialEq))]
 #[rkyv(derive(Debug))]
 pub struct IndexList {
-    /// Bytes per entry: 0 (entry `i` is `i`), 1, 2 or 4; or [`CODED`] or [`FIRST_USE`].
+    /// Bytes per entry: 0 (entry `i` is `i`), 1, 2 or 4; or [`CODED`], [`TRIANGLES`] or
+    /// [`FIRST_USE`].
     pub width: u8,
     /// Number of entries.
     pub count: u32,
@@ -84,12 +85,7 @@ impl IndexList {
                 bytes: Vec::new(),
             };
         }
-        let largest = values.iter().copied().max().unwrap_or(0);
-        let width: usize = match largest {
-            0..=0xff => 1,
-            0x100..=0xffff => 2,
-            _ => 4,
-        };
+        let width = width_for(values.iter().copied().max().unwrap_or(0));
         let mut bytes = Vec::with_capacity(values.len() * width);
         for v in values {
             bytes.extend_from_slice(&v.to_le_bytes()[..width]);
@@ -144,12 +140,7 @@ impl IndexList {
                 others.push(v);
             }
         }
-        let largest = others.iter().chain(&before).copied().max().unwrap_or(0);
-        let width: usize = match largest {
-            0..=0xff => 1,
-            0x100..=0xffff => 2,
-            _ => 4,
-        };
+        let width = width_for(others.iter().chain(&before).copied().max().unwrap_or(0));
         let mut bytes = Vec::with_capacity(1 + blocks * (8 + width) + others.len() * width);
         bytes.push(width as u8);
         for b in bits {
@@ -212,18 +203,47 @@ fn coded_bytes(values: &[u32]) -> Option<Vec<u8>> {
     let mut counts = [0u64; crate::coding::SYMBOLS];
     crate::rans::count(&z, &mut counts);
     let table = crate::rans::Table::from_counts(&counts);
-    let n = table.frequencies.iter().rposition(|&f| f > 0).map_or(1, |s| s + 1);
     let mut words = Vec::new();
     crate::rans::encode_frame(&z, &table, &mut words);
-    let mut bytes = Vec::with_capacity(1 + 2 * n + 2 * words.len());
-    bytes.push(n as u8);
-    for f in &table.frequencies[..n] {
-        bytes.extend_from_slice(&f.to_le_bytes());
+    Some(coded_list_bytes(core::slice::from_ref(&table), &words))
+}
+
+/// The fewest bytes (1, 2 or 4) that hold `largest`.
+#[cfg(feature = "alloc")]
+fn width_for(largest: u32) -> usize {
+    match largest {
+        0..=0xff => 1,
+        0x100..=0xffff => 2,
+        _ => 4,
+    }
+}
+
+/// A coded or triangle-coded list's bytes: each table as the number `n` of frequencies stored
+/// and the frequencies of symbols `0..n` (u16, little-endian; the others 0), then the rANS
+/// words ([`read_table`] reads them back).
+#[cfg(feature = "alloc")]
+fn coded_list_bytes(tables: &[crate::rans::Table], words: &[u16]) -> Vec<u8> {
+    let mut bytes = Vec::with_capacity(tables.len() * (1 + 2 * crate::coding::SYMBOLS) + 2 * words.len());
+    for table in tables {
+        let n = table.frequencies.iter().rposition(|&f| f > 0).map_or(1, |s| s + 1);
+        bytes.push(n as u8);
+        for f in &table.frequencies[..n] {
+            bytes.extend_from_slice(&f.to_le_bytes());
+        }
     }
     for w in words {
         bytes.extend_from_slice(&w.to_le_bytes());
     }
-    Some(bytes)
+    bytes
+}
+
+/// The table [`coded_list_bytes`] stored at `b[at..]` as cumulative frequencies
+/// ([`crate::coding::table_starts`]), and where the bytes after it start, when it is valid.
+fn read_table(b: &[u8], at: usize) -> Option<([u32; crate::coding::SYMBOLS + 1], usize)> {
+    let n = *b.get(at)? as usize;
+    let frequencies = b.get(at + 1..at + 1 + 2 * n).filter(|_| n >= 1)?;
+    let start = crate::coding::table_starts(frequencies.chunks_exact(2).map(|f| u16::from_le_bytes([f[0], f[1]])))?;
+    Some((start, at + 1 + 2 * n))
 }
 
 /// The most-recently-used list of a coded list's decoder and encoder: the last [`RECENT`]
@@ -344,11 +364,9 @@ impl ArchivedIndexList {
         let b = self.bytes.as_slice();
         match self.width {
             0 => i as u32,
-            1 => b[i] as u32,
-            2 => u16::from_le_bytes([b[2 * i], b[2 * i + 1]]) as u32,
             CODED | TRIANGLES => self.iter().nth(i).unwrap_or(u32::MAX),
             FIRST_USE => self.first_use_get(i),
-            _ => u32::from_le_bytes([b[4 * i], b[4 * i + 1], b[4 * i + 2], b[4 * i + 3]]),
+            w => read_width(b, w as usize * i, w as usize),
         }
     }
 
@@ -416,10 +434,8 @@ impl ArchivedIndexList {
     /// when its table is valid.
     fn coded_table(&self) -> Option<([u32; crate::coding::SYMBOLS + 1], &[u8])> {
         let b = self.bytes.as_slice();
-        let n = *b.first()? as usize;
-        let frequencies = b.get(1..1 + 2 * n).filter(|_| n >= 1)?;
-        let start = crate::coding::table_starts(frequencies.chunks_exact(2).map(|f| u16::from_le_bytes([f[0], f[1]])))?;
-        Some((start, &b[1 + 2 * n..]))
+        let (start, words) = read_table(b, 0)?;
+        Some((start, &b[words..]))
     }
 
     /// The largest entry (0 for an empty list).

@@ -963,9 +963,10 @@ mod tests {
             check(list(6, 3, vec![1, 0b101, 0, 0, 0, 0, 0, 0, 0, 0]), 100).unwrap_err(),
             "triangles: a first-use list of 3 entries whose bits, counts and 10 bytes disagree"
         );
+        // Ten triangles over new vertices and one seen before each: mostly first uses.
         let first_use = IndexList::random_access(&(0..10).flat_map(|i| [2 * i, 2 * i + 1, i]).collect::<vec::Vec<_>>());
         assert_eq!(first_use.width, crate::compact::FIRST_USE);
-        assert!(check(first_use, 100).is_ok());
+        assert!(check(first_use.clone(), 100).is_ok());
         // Width 3 is a coded list: it needs a frequency table, and at most eight entries per
         // archive byte; where entries are read at any place it is refused.
         assert_eq!(
@@ -1027,7 +1028,6 @@ mod tests {
         );
         // Vertex parents are read in a plain width: a first-use list is refused there, an
         // identity (every parent vertex 0) is fine.
-        let first_use = IndexList::random_access(&(0..10).flat_map(|i| [2 * i, 2 * i + 1, i]).collect::<vec::Vec<_>>());
         let bytes = archived(&first_use);
         let a = rkyv::access::<crate::ArchivedIndexList, rkyv::rancor::Error>(&bytes).unwrap();
         assert_eq!(

@@ -86,19 +86,8 @@ fn triangle_values(triangles: &[[u32; 3]]) -> Option<(Vec<u32>, Vec<u8>)> {
     Some((values, kinds))
 }
 
-/// A frequency table as a list stores it: the number `n` of frequencies, then those of symbols
-/// `0..n` (u16, little-endian; the others 0).
-#[cfg(feature = "alloc")]
-fn push_table(table: &crate::rans::Table, bytes: &mut Vec<u8>) {
-    let n = table.frequencies.iter().rposition(|&f| f > 0).map_or(1, |s| s + 1);
-    bytes.push(n as u8);
-    for f in &table.frequencies[..n] {
-        bytes.extend_from_slice(&f.to_le_bytes());
-    }
-}
-
-/// A triangle-coded list's bytes: the tables of ops, rotations and vertices ([`push_table`]),
-/// then the rANS words.
+/// A triangle-coded list's bytes: the tables of ops, rotations and vertices, then the rANS
+/// words ([`super::coded_list_bytes`]).
 #[cfg(feature = "alloc")]
 fn triangle_bytes(triangles: &[[u32; 3]]) -> Option<Vec<u8>> {
     let (values, kinds) = triangle_values(triangles)?;
@@ -109,14 +98,7 @@ fn triangle_bytes(triangles: &[[u32; 3]]) -> Option<Vec<u8>> {
     let tables = counts.map(|c| crate::rans::Table::from_counts(&c));
     let mut words = Vec::new();
     crate::rans::encode_with_tables(&values, &kinds, &tables, &mut words);
-    let mut bytes = Vec::with_capacity(3 * 40 + 2 * words.len());
-    for t in &tables {
-        push_table(t, &mut bytes);
-    }
-    for w in words {
-        bytes.extend_from_slice(&w.to_le_bytes());
-    }
-    Some(bytes)
+    Some(super::coded_list_bytes(&tables, &words))
 }
 
 /// The state a triangle-coded list's decoder and encoder share: the last [`EDGES`] directed
@@ -226,11 +208,7 @@ impl ArchivedIndexList {
         let mut tables = [[0u32; crate::coding::SYMBOLS + 1]; KINDS];
         let mut at = 0;
         for table in &mut tables {
-            let n = *b.get(at)? as usize;
-            let frequencies = b.get(at + 1..at + 1 + 2 * n).filter(|_| n >= 1)?;
-            *table =
-                crate::coding::table_starts(frequencies.chunks_exact(2).map(|f| u16::from_le_bytes([f[0], f[1]])))?;
-            at += 1 + 2 * n;
+            (*table, at) = super::read_table(b, at)?;
         }
         Some((tables, &b[at..]))
     }
