@@ -49,6 +49,31 @@ fn contents(bytes: &[u8]) -> PackContents {
     surfpack_formats::contents(&aligned, Checksum::Verify).unwrap()
 }
 
+/// Plays every frame of clip 0 of pack `bytes` with the runtime, asserts each vertex within
+/// `bound` of `character`'s first sequence, and returns the largest distance.
+fn decoded_error(bytes: &[u8], character: &Character, bound: f32) -> f32 {
+    let aligned = aligned_copy(bytes);
+    let pack = Pack::from_bytes(&aligned).unwrap();
+    let mut scratch = ScratchBuffer::for_pack(&pack);
+    let mut out = vec![[0.0f32; 3]; pack.vertex_count()];
+    let mut worst = 0.0f32;
+    for (f, frame) in character.sequences[0].frames.iter().enumerate() {
+        pack.clip(0)
+            .unwrap()
+            .decode_frame(f, &mut scratch.get(), &mut out)
+            .unwrap();
+        for (v, (got, want)) in out.iter().zip(frame).enumerate() {
+            let d = distance(*got, *want);
+            assert!(
+                d <= bound,
+                "frame {f} vertex {v}: {got:?} against {want:?}, {d:e} over {bound:e}"
+            );
+            worst = worst.max(d);
+        }
+    }
+    worst
+}
+
 #[test]
 fn every_frame_decodes_within_the_tolerance_and_smaller_than_the_u16_grid() {
     let character = limb();
@@ -70,20 +95,7 @@ fn every_frame_decodes_within_the_tolerance_and_smaller_than_the_u16_grid() {
     println!("limb: {} bytes coded, {} on the u16 grid", coded.len(), raw.len());
     assert!(coded.len() * 3 < raw.len(), "{} vs {}", coded.len(), raw.len());
 
-    let aligned = aligned_copy(&coded);
-    let pack = Pack::from_bytes(&aligned).unwrap();
-    let mut scratch = ScratchBuffer::for_pack(&pack);
-    let mut out = vec![[0.0f32; 3]; pack.vertex_count()];
-    let mut worst = 0.0f32;
-    for (f, frame) in character.sequences[0].frames.iter().enumerate() {
-        pack.clip(0)
-            .unwrap()
-            .decode_frame(f, &mut scratch.get(), &mut out)
-            .unwrap();
-        for (d, s) in out.iter().zip(frame) {
-            worst = worst.max(distance(*d, *s));
-        }
-    }
+    let worst = decoded_error(&coded, &character, tolerance * diagonal);
     println!("largest error {:.3e} of the diagonal", worst / diagonal);
     assert!(worst <= tolerance * diagonal, "{worst} > {}", tolerance * diagonal);
     // Not far below either: the grid is as coarse as the tolerance allows.
@@ -424,21 +436,7 @@ fn the_modal_reference_fixture_is_what_the_encoder_writes() {
     };
     assert_eq!(contents(&bytes).displacements[m.basis as usize].rank, 2);
     // The runtime plays every frame within the tolerance.
-    let aligned = aligned_copy(&bytes);
-    let pack = Pack::from_bytes(&aligned).unwrap();
-    let bound = tolerance * codec::bounds(&character).1;
-    let mut scratch = ScratchBuffer::for_pack(&pack);
-    let mut out = vec![[0.0f32; 3]; n];
-    for (f, frame) in character.sequences[0].frames.iter().enumerate() {
-        pack.clip(0)
-            .unwrap()
-            .decode_frame(f, &mut scratch.get(), &mut out)
-            .unwrap();
-        for (v, (got, want)) in out.iter().zip(frame).enumerate() {
-            let d = (0..3).map(|a| (got[a] - want[a]).powi(2)).sum::<f32>().sqrt();
-            assert!(d <= bound, "frame {f} vertex {v}: {d:e} over {bound:e}");
-        }
-    }
+    decoded_error(&bytes, &character, tolerance * codec::bounds(&character).1);
     same_as_fixture(&bytes, "modal.pack");
 }
 
@@ -503,20 +501,5 @@ fn a_pack_whose_parents_are_all_vertex_0_decodes_within_the_tolerance() {
         "every vertex predicted from the centre"
     );
     assert!(!matches!(c.clips[0].positions, PositionEncoding::QuantizedU16(_)));
-    let aligned = aligned_copy(&coded);
-    let pack = Pack::from_bytes(&aligned).unwrap();
-    let mut scratch = ScratchBuffer::for_pack(&pack);
-    let mut out = vec![[0.0f32; 3]; 5];
-    for (f, frame) in character.sequences[0].frames.iter().enumerate() {
-        pack.clip(0)
-            .unwrap()
-            .decode_frame(f, &mut scratch.get(), &mut out)
-            .unwrap();
-        for (v, (d, s)) in out.iter().zip(frame).enumerate() {
-            assert!(
-                distance(*d, *s) <= tolerance * diagonal,
-                "frame {f} vertex {v}: {d:?} against {s:?}"
-            );
-        }
-    }
+    decoded_error(&coded, &character, tolerance * diagonal);
 }
