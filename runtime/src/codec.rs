@@ -22,7 +22,7 @@ macro_rules! with_reader {
     ($stream:expr, |$reader:ident| $body:expr) => {
         match $stream {
             Stream::Mapped(words) => {
-                let $reader = Reader::new(words);
+                let $reader = Reader::new(InMemory::new(words));
                 $body;
                 Ok(())
             }
@@ -616,7 +616,7 @@ fn decode_modes<W: Words, P: Parents>(
             } else {
                 values[3 * parents.of(v) + c % 3] as i32
             };
-            let q = predicted.wrapping_add(unzigzag(reader.value(i % STATES, table)));
+            let q = predicted.wrapping_add(unzigzag(reader.value_at(i, table)));
             values[c] = q.clamp(-limit, limit) as i16;
             i += 1;
         }
@@ -629,7 +629,7 @@ fn decode_weights<W: Words>(mut reader: Reader<W>, table: &Table, rank: usize, l
     for i in 0..out.len() {
         let predicted = if i >= rank { out[i - rank] } else { 0 };
         out[i] = predicted
-            .wrapping_add(unzigzag(reader.value(i % STATES, table)))
+            .wrapping_add(unzigzag(reader.value_at(i, table)))
             .clamp(-limit, limit);
     }
 }
@@ -1175,6 +1175,44 @@ impl Words for &[u16] {
     }
 }
 
+/// A stream in memory, its last words also copied into a zero-padded buffer, so that the
+/// stream's last groups read one window as the others do (words past the end are 0) instead of
+/// word by word.
+struct InMemory<'a> {
+    words: &'a [u16],
+    tail: [u16; 2 * WINDOW],
+    /// Stream index of `tail[0]`.
+    tail_start: usize,
+}
+
+impl<'a> InMemory<'a> {
+    fn new(words: &'a [u16]) -> Self {
+        let tail_start = words.len().saturating_sub(WINDOW);
+        let mut tail = [0; 2 * WINDOW];
+        tail[..words.len() - tail_start].copy_from_slice(&words[tail_start..]);
+        InMemory {
+            words,
+            tail,
+            tail_start,
+        }
+    }
+}
+
+impl Words for InMemory<'_> {
+    #[inline(always)]
+    fn word(&mut self, i: usize) -> u32 {
+        self.words.get(i).map_or(0, |&w| w as u32)
+    }
+
+    #[inline(always)]
+    fn window(&mut self, i: usize) -> Option<&[u16; WINDOW]> {
+        match self.words.get(i..).and_then(|w| w.first_chunk()) {
+            Some(window) => Some(window),
+            None => self.tail.get(i.wrapping_sub(self.tail_start)..)?.first_chunk(),
+        }
+    }
+}
+
 /// A stream paged in from storage, its next words copied into a buffer so that a group's
 /// words are one window as in memory. Every word is read from the page once, in order (up to
 /// 63 words ahead of the decoder), so the page loads at the same words as when the decoder read
@@ -1314,6 +1352,19 @@ impl<W: Words> Reader<W> {
             symbol
         } else {
             (1 << count) | bits
+        }
+    }
+
+    /// [`Reader::value`] of value `i` of the stream (state `i % STATES`). A constant state per
+    /// arm: indexing the states by a variable would keep them in memory in every loop that
+    /// decodes with this reader, not only in this one.
+    #[inline(always)]
+    fn value_at(&mut self, i: usize, table: &Table) -> u32 {
+        match i % STATES {
+            0 => self.value(0, table),
+            1 => self.value(1, table),
+            2 => self.value(2, table),
+            _ => self.value(3, table),
         }
     }
 
@@ -1482,7 +1533,7 @@ fn decode_key<W: Words>(mut reader: Reader<W>, table: &Table, out: &mut [i32]) {
         });
     }
     for (i, o) in blocks.into_remainder().iter_mut().enumerate() {
-        let q = previous[i % 3].wrapping_add(unzigzag(reader.value(i % STATES, table)));
+        let q = previous[i % 3].wrapping_add(unzigzag(reader.value_at(i, table)));
         *o = q;
         previous[i % 3] = q;
     }
@@ -1550,7 +1601,7 @@ fn decode_inter<W: Words, const NEIGHBOUR: bool, const ORDER2: bool>(
     let done = out.len() - out.len() % 12;
     let tail = &mut out[done..];
     for (i, o) in tail.iter_mut().enumerate() {
-        let r = unzigzag(reader.value(i % STATES, table));
+        let r = unzigzag(reader.value_at(i, table));
         let d = if NEIGHBOUR { motion[i % 3].wrapping_add(r) } else { r };
         let (old, older) = (prev[done + i], prev2[done + i]);
         let m = if ORDER2 { old.wrapping_sub(older) } else { 0 };
@@ -1584,7 +1635,7 @@ fn decode_key_parented<W: Words, P: Parents>(mut reader: Reader<W>, table: &Tabl
         } else {
             out[3 * parents.of(vertex) + c % 3]
         };
-        out[c] = predicted.wrapping_add(unzigzag(reader.value(i % STATES, table)));
+        out[c] = predicted.wrapping_add(unzigzag(reader.value_at(i, table)));
     }
 }
 
@@ -1607,17 +1658,25 @@ fn decode_inter_parented<W: Words, P: Parents, const ORDER2: bool>(
     let mut v = 0;
     while v + 4 <= n {
         let values = reader.block(table);
+        let (done, block) = out.split_at_mut(3 * v);
+        let block: &mut [i32; 12] = block.first_chunk_mut().expect("4 vertices left");
         for j in 0..4 {
-            let at = 3 * (v + j);
-            if v + j == 0 {
-                for a in 0..3 {
-                    out[a] = unzigzag(values[a]);
-                }
+            let r = [0, 1, 2].map(|a| unzigzag(values[3 * j + a]));
+            // The parent's motion: decoded already, in an earlier block or earlier in this one
+            // (vertex 0 has none).
+            let p = if v + j == 0 { usize::MAX } else { parents.of(v + j) };
+            let parent = if p < v {
+                done.get(3 * p..3 * p + 3).map_or([0; 3], |m| [m[0], m[1], m[2]])
             } else {
-                let from = 3 * parents.of(v + j);
-                for a in 0..3 {
-                    out[at + a] = out[from + a].wrapping_add(unzigzag(values[3 * j + a]));
+                let k = p.wrapping_sub(v);
+                if k < j {
+                    [block[3 * k], block[3 * k + 1], block[3 * k + 2]]
+                } else {
+                    [0; 3]
                 }
+            };
+            for a in 0..3 {
+                block[3 * j + a] = parent[a].wrapping_add(r[a]);
             }
         }
         v += 4;
@@ -1629,7 +1688,7 @@ fn decode_inter_parented<W: Words, P: Parents, const ORDER2: bool>(
         } else {
             out[3 * parents.of(vertex) + c % 3]
         };
-        out[c] = predicted.wrapping_add(unzigzag(reader.value(i % STATES, table)));
+        out[c] = predicted.wrapping_add(unzigzag(reader.value_at(i, table)));
     }
     // Fixed-size blocks: no bounds checks, vectorized.
     let done = len - len % 12;
@@ -1719,10 +1778,11 @@ mod tests {
         f
     }
 
-    /// `n` values of a stream read group by group ([`Reader::block`] and [`Reader::values`])
-    /// and value by value ([`Reader::value`]) agree, and so do the readers after them.
+    /// `n` values of a stream read group by group ([`Reader::block`] and [`Reader::values`],
+    /// through [`InMemory`]'s windows, the last ones from its padded tail) and value by value
+    /// ([`Reader::value`] from the plain slice) agree, and so do the readers after them.
     fn agree(words: &[u16], table: &Table, n: usize) {
-        let (mut fast, mut slow) = (Reader::new(words), Reader::new(words));
+        let (mut fast, mut slow) = (Reader::new(InMemory::new(words)), Reader::new(words));
         let mut i = 0;
         while i + 12 <= n {
             let block = fast.block(table);
@@ -1737,6 +1797,10 @@ mod tests {
                 assert_eq!(v, slow.value(s, table), "value {}", i + s);
             }
             i += STATES;
+        }
+        while i < n {
+            assert_eq!(fast.value_at(i, table), slow.value(i % STATES, table), "value {i}");
+            i += 1;
         }
         assert_eq!((fast.states, fast.next), (slow.states, slow.next));
     }
@@ -1763,7 +1827,7 @@ mod tests {
                 *w = base ^ flip;
             }
             let len = rng.below(words.len() as u64) as usize;
-            let n = 4 * rng.below(200) as usize;
+            let n = rng.below(800) as usize;
             agree(&words[..len], &table, n);
             if round % 3 == 0 {
                 // Every slot at frequency 0 (a table that is all padding).
