@@ -616,7 +616,7 @@ fn decode_modes<W: Words, P: Parents>(
             } else {
                 values[3 * parents.of(v) + c % 3] as i32
             };
-            let q = predicted.wrapping_add(unzigzag(reader.value_at(i, table)));
+            let q = predicted.wrapping_add(reader.value_at(i, table));
             values[c] = q.clamp(-limit, limit) as i16;
             i += 1;
         }
@@ -628,9 +628,7 @@ fn decode_modes<W: Words, P: Parents>(
 fn decode_weights<W: Words>(mut reader: Reader<W>, table: &Table, rank: usize, limit: i32, out: &mut [i32]) {
     for i in 0..out.len() {
         let predicted = if i >= rank { out[i - rank] } else { 0 };
-        out[i] = predicted
-            .wrapping_add(unzigzag(reader.value_at(i, table)))
-            .clamp(-limit, limit);
+        out[i] = predicted.wrapping_add(reader.value_at(i, table)).clamp(-limit, limit);
     }
 }
 
@@ -1324,42 +1322,41 @@ impl<W: Words> Reader<W> {
         }
     }
 
-    /// The next symbol of state `s`: one table read, one multiply.
+    /// The [`code`] of the next symbol of state `s`: one table read, one multiply.
     #[inline(always)]
-    fn symbol(&mut self, s: usize, table: &Table) -> u32 {
+    fn code(&mut self, s: usize, table: &Table) -> u32 {
         let x = self.states[s];
         let entry = table[(x & SLOT_MASK) as usize];
         let x = (entry >> FREQUENCY_SHIFT) * (x >> SCALE_BITS) + ((entry >> OFFSET_SHIFT) & SLOT_MASK);
         self.states[s] = self.renormalized(x);
-        entry & SYMBOL_MASK
+        entry & CODE_MASK
     }
 
-    /// The zigzag value of the next coordinate, coded with state `s`. Fine grids make values
-    /// beyond the direct symbols common, so up to [`EXTRA_CHUNK_BITS`] extra bits are read
-    /// without a branch (none for a direct symbol).
+    /// The residual of the next coordinate (its zigzag value undone), coded with state `s`: a
+    /// direct symbol's, or a symbol's and its extra bits (up to [`EXTRA_CHUNK_BITS`] at once;
+    /// fine grids make them common).
     #[inline(always)]
-    fn value(&mut self, s: usize, table: &Table) -> u32 {
-        let symbol = self.symbol(s, table);
-        let direct = symbol < coding::DIRECT_SYMBOLS;
-        let count = if direct { 0 } else { coding::extra_bits(symbol) };
+    fn value(&mut self, s: usize, table: &Table) -> i32 {
+        let code = self.code(s, table);
+        if code < EXTRA_CODES {
+            return direct_residual(code);
+        }
+        let symbol = code - (EXTRA_CODES - coding::DIRECT_SYMBOLS);
+        let count = coding::extra_bits(symbol);
         if count > EXTRA_CHUNK_BITS {
             return self.escaped(s, symbol);
         }
         let x = self.states[s];
         let bits = x & ((1 << count) - 1);
         self.states[s] = self.renormalized(x >> count);
-        if direct {
-            symbol
-        } else {
-            (1 << count) | bits
-        }
+        unzigzag((1 << count) | bits)
     }
 
     /// [`Reader::value`] of value `i` of the stream (state `i % STATES`). A constant state per
     /// arm: indexing the states by a variable would keep them in memory in every loop that
     /// decodes with this reader, not only in this one.
     #[inline(always)]
-    fn value_at(&mut self, i: usize, table: &Table) -> u32 {
+    fn value_at(&mut self, i: usize, table: &Table) -> i32 {
         match i % STATES {
             0 => self.value(0, table),
             1 => self.value(1, table),
@@ -1370,9 +1367,9 @@ impl<W: Words> Reader<W> {
 
     /// The values of one block of 12 coordinates (three groups).
     #[inline(always)]
-    fn block(&mut self, table: &Table) -> [u32; 12] {
+    fn block(&mut self, table: &Table) -> [i32; 12] {
         let (a, b, c) = (self.values(table), self.values(table), self.values(table));
-        let mut out = [0u32; 12];
+        let mut out = [0i32; 12];
         out[..4].copy_from_slice(&a);
         out[4..8].copy_from_slice(&b);
         out[8..].copy_from_slice(&c);
@@ -1382,9 +1379,9 @@ impl<W: Words> Reader<W> {
     /// The next value of each state in turn (one group of coordinates), as [`Reader::value`]
     /// for states `0..STATES` gives them, reading the words from one window of the stream.
     /// A direct symbol (most of them) takes one branch-free renormalization; extra bits take
-    /// a branch, which [`extra_bits`] follows.
+    /// a branch, which [`extra_bits`] follows (a second renormalization, after the bits).
     #[inline(always)]
-    fn values(&mut self, table: &Table) -> [u32; STATES] {
+    fn values(&mut self, table: &Table) -> [i32; STATES] {
         let Some(window) = self.words.window(self.next) else {
             // Near the end of the stream: word by word.
             let (values, states, next) = values_one_at_a_time(&mut self.words, self.next, self.states, table);
@@ -1392,23 +1389,21 @@ impl<W: Words> Reader<W> {
             return values;
         };
         let mut at = 0;
-        let mut values = [0u32; STATES];
+        let mut values = [0i32; STATES];
         // Constant indices (not a loop): the states stay in registers.
         unrolled!(@ s {
             {
                 let x = self.states[s];
                 let entry = table[(x & SLOT_MASK) as usize];
                 let x = (entry >> FREQUENCY_SHIFT) * (x >> SCALE_BITS) + ((entry >> OFFSET_SHIFT) & SLOT_MASK);
-                let symbol = entry & SYMBOL_MASK;
+                let code = entry & CODE_MASK;
                 let low = x < RANS_L;
                 let x = core::hint::select_unpredictable(low, x << 16 | window[at % WINDOW] as u32, x);
                 at += low as usize;
-                // A direct symbol's second renormalization (of no bits) reads nothing unless
-                // the state is still below `RANS_L` (only in a corrupt stream).
-                (self.states[s], values[s], at) = if symbol < coding::DIRECT_SYMBOLS && x >= RANS_L {
-                    (x, symbol, at)
+                (self.states[s], values[s], at) = if code < EXTRA_CODES {
+                    (x, direct_residual(code), at)
                 } else {
-                    extra_bits(x, symbol, window, at)
+                    extra_bits(x, code, window, at)
                 };
             }
         }; 0 1 2 3);
@@ -1418,7 +1413,7 @@ impl<W: Words> Reader<W> {
 
     /// A value of more than [`EXTRA_CHUNK_BITS`] extra bits, read lowest chunk first.
     #[inline(always)]
-    fn escaped(&mut self, s: usize, symbol: u32) -> u32 {
+    fn escaped(&mut self, s: usize, symbol: u32) -> i32 {
         let count = coding::extra_bits(symbol);
         let mut bits = 0;
         let mut shift = 0;
@@ -1429,7 +1424,7 @@ impl<W: Words> Reader<W> {
             self.states[s] = self.renormalized(x >> k);
             shift += k;
         }
-        value_of(symbol, bits)
+        unzigzag(value_of(symbol, bits))
     }
 }
 
@@ -1443,7 +1438,7 @@ fn values_one_at_a_time<W: Words>(
     next: usize,
     states: [u32; STATES],
     table: &Table,
-) -> ([u32; STATES], [u32; STATES], usize) {
+) -> ([i32; STATES], [u32; STATES], usize) {
     let mut reader = Reader { words, next, states };
     let values = [
         reader.value(0, table),
@@ -1454,11 +1449,12 @@ fn values_one_at_a_time<W: Words>(
     (values, reader.states, reader.next)
 }
 
-/// The extra bits of `symbol` from state `x` (renormalized after the symbol) and the words of
-/// `window` from `at` on, as [`Reader::value`] reads them: the new state, the zigzag value and
-/// the next word.
+/// The extra bits of the symbol of [`code`] `code` (at least [`EXTRA_CODES`]) from state `x`
+/// (renormalized after the symbol) and the words of `window` from `at` on, as [`Reader::value`]
+/// reads them: the new state, the residual and the next word.
 #[inline(always)]
-fn extra_bits(x: u32, symbol: u32, window: &[u16; WINDOW], at: usize) -> (u32, u32, usize) {
+fn extra_bits(x: u32, code: u32, window: &[u16; WINDOW], at: usize) -> (u32, i32, usize) {
+    let symbol = code - (EXTRA_CODES - coding::DIRECT_SYMBOLS);
     let count = coding::extra_bits(symbol);
     if count > EXTRA_CHUNK_BITS {
         return escaped_bits(x, symbol, window, at);
@@ -1467,17 +1463,13 @@ fn extra_bits(x: u32, symbol: u32, window: &[u16; WINDOW], at: usize) -> (u32, u
     let x = x >> count;
     let low = x < RANS_L;
     let x = core::hint::select_unpredictable(low, x << 16 | window[at % WINDOW] as u32, x);
-    (
-        x,
-        if count == 0 { symbol } else { 1 << count | bits },
-        at + low as usize,
-    )
+    (x, unzigzag(1 << count | bits), at + low as usize)
 }
 
 /// [`extra_bits`] of more than [`EXTRA_CHUNK_BITS`] bits, lowest chunk first (rare).
 #[cold]
 #[inline(never)]
-fn escaped_bits(mut x: u32, symbol: u32, window: &[u16; WINDOW], mut at: usize) -> (u32, u32, usize) {
+fn escaped_bits(mut x: u32, symbol: u32, window: &[u16; WINDOW], mut at: usize) -> (u32, i32, usize) {
     let count = coding::extra_bits(symbol);
     let mut bits = 0;
     let mut shift = 0;
@@ -1491,19 +1483,45 @@ fn escaped_bits(mut x: u32, symbol: u32, window: &[u16; WINDOW], mut at: usize) 
         }
         shift += k;
     }
-    (x, value_of(symbol, bits), at)
+    (x, unzigzag(value_of(symbol, bits)), at)
 }
 
 /// A decoding table: entry `slot` of a symbol of frequency `f` starting at `start` is
-/// `f << FREQUENCY_SHIFT | (slot - start) << OFFSET_SHIFT | symbol`, so that decoding state `x`
-/// becomes `f * (x >> SCALE_BITS) + slot - start` from one read.
+/// `f << FREQUENCY_SHIFT | (slot - start) << OFFSET_SHIFT | code(symbol)`, so that decoding
+/// state `x` becomes `f * (x >> SCALE_BITS) + slot - start` from one read.
 type Table = [u32; TABLE_WORDS];
 const SLOT_MASK: u32 = (1 << SCALE_BITS) - 1;
-const SYMBOL_MASK: u32 = 63;
+const CODE_MASK: u32 = 63;
 const OFFSET_SHIFT: u32 = 6;
 /// Frequencies reach `1 << SCALE_BITS` (a table of one symbol): 13 bits above the offset.
 const FREQUENCY_SHIFT: u32 = OFFSET_SHIFT + SCALE_BITS;
-const _: () = assert!(coding::SYMBOLS <= SYMBOL_MASK as usize + 1 && FREQUENCY_SHIFT + SCALE_BITS < 32);
+/// Codes from here on are symbols with extra bits ([`code`]).
+const EXTRA_CODES: u32 = 32;
+const _: () = assert!(
+    coding::DIRECT_SYMBOLS <= EXTRA_CODES
+        && coding::SYMBOLS - coding::DIRECT_SYMBOLS as usize + EXTRA_CODES as usize <= CODE_MASK as usize + 1
+        && FREQUENCY_SHIFT + SCALE_BITS < 32
+);
+
+/// What a table entry holds for `symbol`: a direct symbol's residual plus 8 (below
+/// [`EXTRA_CODES`]: one subtraction gives the residual, where the zigzag value would take four
+/// operations to undo), or the symbol moved up to [`EXTRA_CODES`] and on.
+fn code(symbol: u32) -> u32 {
+    if symbol < coding::DIRECT_SYMBOLS {
+        (unzigzag(symbol) + DIRECT_BIAS) as u32
+    } else {
+        symbol - coding::DIRECT_SYMBOLS + EXTRA_CODES
+    }
+}
+
+/// The largest negative direct residual's size: direct residuals are `-8..=7`.
+const DIRECT_BIAS: i32 = coding::DIRECT_SYMBOLS as i32 / 2;
+
+/// The residual of a direct symbol's [`code`].
+#[inline(always)]
+fn direct_residual(code: u32) -> i32 {
+    code as i32 - DIRECT_BIAS
+}
 
 /// Fills the decoding table of a (validated) frequency table. Slots past the frequencies' sum
 /// (none in a valid pack) get frequency 0: a corrupt stream decodes to wrong values, in bounds.
@@ -1513,7 +1531,7 @@ fn build_table(frequencies: &[u16_le], table: &mut [u32]) {
         let f = f.to_native() as usize;
         let end = (at + f).min(table.len());
         for (offset, entry) in table[at..end].iter_mut().enumerate() {
-            *entry = (f as u32) << FREQUENCY_SHIFT | (offset as u32) << OFFSET_SHIFT | s as u32;
+            *entry = (f as u32) << FREQUENCY_SHIFT | (offset as u32) << OFFSET_SHIFT | code(s as u32);
         }
         at = end;
     }
@@ -1527,13 +1545,13 @@ fn decode_key<W: Words>(mut reader: Reader<W>, table: &Table, out: &mut [i32]) {
     for block in &mut blocks {
         let values = reader.block(table);
         unrolled!(|i| {
-            let q = previous[i % 3].wrapping_add(unzigzag(values[i]));
+            let q = previous[i % 3].wrapping_add(values[i]);
             block[i] = q;
             previous[i % 3] = q;
         });
     }
     for (i, o) in blocks.into_remainder().iter_mut().enumerate() {
-        let q = previous[i % 3].wrapping_add(unzigzag(reader.value_at(i, table)));
+        let q = previous[i % 3].wrapping_add(reader.value_at(i, table));
         *o = q;
         previous[i % 3] = q;
     }
@@ -1590,7 +1608,7 @@ fn decode_inter<W: Words, const NEIGHBOUR: bool, const ORDER2: bool>(
         );
         let values = reader.block(table);
         unrolled!(|i| {
-            let r = unzigzag(values[i]);
+            let r = values[i];
             let d = if NEIGHBOUR { motion[i % 3].wrapping_add(r) } else { r };
             let m = if ORDER2 { old[i].wrapping_sub(older[i]) } else { 0 };
             block[i] = old[i].wrapping_add(m).wrapping_add(d);
@@ -1601,7 +1619,7 @@ fn decode_inter<W: Words, const NEIGHBOUR: bool, const ORDER2: bool>(
     let done = out.len() - out.len() % 12;
     let tail = &mut out[done..];
     for (i, o) in tail.iter_mut().enumerate() {
-        let r = unzigzag(reader.value_at(i, table));
+        let r = reader.value_at(i, table);
         let d = if NEIGHBOUR { motion[i % 3].wrapping_add(r) } else { r };
         let (old, older) = (prev[done + i], prev2[done + i]);
         let m = if ORDER2 { old.wrapping_sub(older) } else { 0 };
@@ -1623,7 +1641,7 @@ fn decode_key_parented<W: Words, P: Parents>(mut reader: Reader<W>, table: &Tabl
             let from = if v + j == 0 { None } else { Some(3 * parents.of(v + j)) };
             for a in 0..3 {
                 let predicted = from.map_or(0, |p| out[p + a]);
-                out[at + a] = predicted.wrapping_add(unzigzag(values[3 * j + a]));
+                out[at + a] = predicted.wrapping_add(values[3 * j + a]);
             }
         }
         v += 4;
@@ -1635,7 +1653,7 @@ fn decode_key_parented<W: Words, P: Parents>(mut reader: Reader<W>, table: &Tabl
         } else {
             out[3 * parents.of(vertex) + c % 3]
         };
-        out[c] = predicted.wrapping_add(unzigzag(reader.value_at(i, table)));
+        out[c] = predicted.wrapping_add(reader.value_at(i, table));
     }
 }
 
@@ -1661,7 +1679,7 @@ fn decode_inter_parented<W: Words, P: Parents, const ORDER2: bool>(
         let (done, block) = out.split_at_mut(3 * v);
         let block: &mut [i32; 12] = block.first_chunk_mut().expect("4 vertices left");
         for j in 0..4 {
-            let r = [0, 1, 2].map(|a| unzigzag(values[3 * j + a]));
+            let r = [0, 1, 2].map(|a| values[3 * j + a]);
             // The parent's motion: decoded already, in an earlier block or earlier in this one
             // (vertex 0 has none).
             let p = if v + j == 0 { usize::MAX } else { parents.of(v + j) };
@@ -1688,7 +1706,7 @@ fn decode_inter_parented<W: Words, P: Parents, const ORDER2: bool>(
         } else {
             out[3 * parents.of(vertex) + c % 3]
         };
-        out[c] = predicted.wrapping_add(unzigzag(reader.value_at(i, table)));
+        out[c] = predicted.wrapping_add(reader.value_at(i, table));
     }
     // Fixed-size blocks: no bounds checks, vectorized.
     let done = len - len % 12;
@@ -1832,6 +1850,45 @@ mod tests {
             if round % 3 == 0 {
                 // Every slot at frequency 0 (a table that is all padding).
                 agree(&words[..len], &[0; TABLE_WORDS], n);
+            }
+        }
+    }
+
+    /// The runtime's decoder gives the values of the plain one in `surfpack-formats`, written
+    /// from docs/FORMAT.md, on valid tables and any words (corrupt streams included): the
+    /// residual table codes, the padded tail and the skipped second renormalization of a direct
+    /// symbol change nothing a second implementation would see.
+    #[test]
+    fn the_decoder_gives_the_reference_decoders_values() {
+        let mut rng = Rng(0x5eed_1234_abcd_0002);
+        let mut table = [0u32; TABLE_WORDS];
+        let mut words = [0u16; 600];
+        for _ in 0..2000 {
+            let f = frequencies(&mut rng);
+            let start = coding::table_starts(f).expect("a valid table");
+            build_table(&f.map(u16_le::from_native), &mut table);
+            for w in words.iter_mut() {
+                *w = match rng.below(3) {
+                    0 => 0,
+                    _ => rng.next() as u16,
+                };
+            }
+            let len = rng.below(words.len() as u64) as usize;
+            let n = rng.below(800) as usize;
+            let (mut fast, mut reference) = (
+                Reader::new(InMemory::new(&words[..len])),
+                coding::ReferenceDecoder::new(&words[..len], start),
+            );
+            let mut i = 0;
+            while i + 12 <= n {
+                for (j, v) in fast.block(&table).into_iter().enumerate() {
+                    assert_eq!(v, unzigzag(reference.value()), "value {}", i + j);
+                }
+                i += 12;
+            }
+            while i < n {
+                assert_eq!(fast.value_at(i, &table), unzigzag(reference.value()), "value {i}");
+                i += 1;
             }
         }
     }
