@@ -1632,46 +1632,15 @@ fn decode_inter<W: Words, const NEIGHBOUR: bool, const ORDER2: bool>(
 /// Key frame predicted from vertex parents: each coordinate from the same axis of the vertex's
 /// parent (0 for vertex 0).
 fn decode_key_parented<W: Words, P: Parents>(mut reader: Reader<W>, table: &Table, parents: &P, out: &mut [i32]) {
-    let n = out.len() / 3;
-    let mut v = 0;
-    while v + 4 <= n {
-        let values = reader.block(table);
-        for j in 0..4 {
-            let at = 3 * (v + j);
-            let from = if v + j == 0 { None } else { Some(3 * parents.of(v + j)) };
-            for a in 0..3 {
-                let predicted = from.map_or(0, |p| out[p + a]);
-                out[at + a] = predicted.wrapping_add(values[3 * j + a]);
-            }
-        }
-        v += 4;
-    }
-    for (i, c) in (3 * v..out.len()).enumerate() {
-        let vertex = c / 3;
-        let predicted = if vertex == 0 {
-            0
-        } else {
-            out[3 * parents.of(vertex) + c % 3]
-        };
-        out[c] = predicted.wrapping_add(reader.value_at(i, table));
-    }
+    decode_from_parents(&mut reader, table, parents, out);
 }
 
-/// Inter frame with the neighbour predicted from vertex parents: a coordinate's motion beyond
-/// the predicted one (`ORDER2`: the motion from `prev2` to `prev` continues) is predicted from
-/// the same axis of its parent's. Two passes: the motions first, in `out` (one load of the
-/// parent's a coordinate), then the frame from them, a block at a time into `sink`.
-fn decode_inter_parented<W: Words, P: Parents, const ORDER2: bool>(
-    mut reader: Reader<W>,
-    table: &Table,
-    parents: &P,
-    prev: &[i32],
-    prev2: &[i32],
-    out: &mut [i32],
-    sink: &mut impl Sink,
-) {
-    let len = out.len().min(prev.len()).min(prev2.len());
-    let out = &mut out[..len];
+/// `out` from the stream's residuals, each coordinate predicted from the same axis of its
+/// vertex's parent, decoded before it (0 for vertex 0): a key frame's positions, or an inter
+/// frame's motions.
+#[inline(always)]
+fn decode_from_parents<W: Words, P: Parents>(reader: &mut Reader<W>, table: &Table, parents: &P, out: &mut [i32]) {
+    let len = out.len();
     let n = len / 3;
     let mut v = 0;
     while v + 4 <= n {
@@ -1680,8 +1649,8 @@ fn decode_inter_parented<W: Words, P: Parents, const ORDER2: bool>(
         let block: &mut [i32; 12] = block.first_chunk_mut().expect("4 vertices left");
         for j in 0..4 {
             let r = [0, 1, 2].map(|a| values[3 * j + a]);
-            // The parent's motion: decoded already, in an earlier block or earlier in this one
-            // (vertex 0 has none).
+            // The parent's values: in an earlier block or earlier in this one (vertex 0 has
+            // none, nor has a parent that is not earlier, which validation refuses).
             let p = if v + j == 0 { usize::MAX } else { parents.of(v + j) };
             let parent = if p < v {
                 done.get(3 * p..3 * p + 3).map_or([0; 3], |m| [m[0], m[1], m[2]])
@@ -1701,13 +1670,28 @@ fn decode_inter_parented<W: Words, P: Parents, const ORDER2: bool>(
     }
     for (i, c) in (3 * v..len).enumerate() {
         let vertex = c / 3;
-        let predicted = if vertex == 0 {
-            0
-        } else {
-            out[3 * parents.of(vertex) + c % 3]
-        };
+        let p = if vertex == 0 { usize::MAX } else { parents.of(vertex) };
+        let predicted = if p < vertex { out[3 * p + c % 3] } else { 0 };
         out[c] = predicted.wrapping_add(reader.value_at(i, table));
     }
+}
+
+/// Inter frame with the neighbour predicted from vertex parents: a coordinate's motion beyond
+/// the predicted one (`ORDER2`: the motion from `prev2` to `prev` continues) is predicted from
+/// the same axis of its parent's. Two passes: the motions first, in `out`
+/// ([`decode_from_parents`]), then the frame from them, a block at a time into `sink`.
+fn decode_inter_parented<W: Words, P: Parents, const ORDER2: bool>(
+    mut reader: Reader<W>,
+    table: &Table,
+    parents: &P,
+    prev: &[i32],
+    prev2: &[i32],
+    out: &mut [i32],
+    sink: &mut impl Sink,
+) {
+    let len = out.len().min(prev.len()).min(prev2.len());
+    let out = &mut out[..len];
+    decode_from_parents(&mut reader, table, parents, out);
     // Fixed-size blocks: no bounds checks, vectorized.
     let done = len - len % 12;
     let blocks = out[..done]
