@@ -1807,29 +1807,32 @@ mod tests {
         assert_eq!((fast.states, fast.next), (slow.states, slow.next));
     }
 
+    /// A random valid table, built into `table`, and random words in `words`: states anywhere
+    /// (below `RANS_L` too, as in a corrupt stream), sometimes mostly zeros or ones. The
+    /// table's frequencies, a stream length and a number of values to read.
+    fn random_case(rng: &mut Rng, table: &mut Table, words: &mut [u16]) -> ([u16; coding::SYMBOLS], usize, usize) {
+        let f = frequencies(rng);
+        build_table(&f.map(u16_le::from_native), table);
+        let kind = rng.below(4);
+        for w in words.iter_mut() {
+            let base = match kind {
+                0 => 0,
+                1 => u16::MAX,
+                _ => rng.next() as u16,
+            };
+            let flip = (rng.below(8) == 0) as u16 * rng.next() as u16;
+            *w = base ^ flip;
+        }
+        (f, rng.below(words.len() as u64) as usize, rng.below(800) as usize)
+    }
+
     #[test]
     fn reading_a_group_at_once_gives_the_values_one_at_a_time_does() {
         let mut rng = Rng(0x5eed_1234_abcd_0001);
         let mut table = [0u32; TABLE_WORDS];
         let mut words = [0u16; 600];
         for round in 0..3000 {
-            let f = frequencies(&mut rng);
-            let f: [u16_le; coding::SYMBOLS] = f.map(u16_le::from_native);
-            build_table(&f, &mut table);
-            // Random words: states anywhere (below `RANS_L` too, as in a corrupt stream),
-            // sometimes mostly zeros or ones.
-            let kind = rng.below(4);
-            for w in words.iter_mut() {
-                let base = match kind {
-                    0 => 0,
-                    1 => u16::MAX,
-                    _ => rng.next() as u16,
-                };
-                let flip = (rng.below(8) == 0) as u16 * rng.next() as u16;
-                *w = base ^ flip;
-            }
-            let len = rng.below(words.len() as u64) as usize;
-            let n = rng.below(800) as usize;
+            let (_, len, n) = random_case(&mut rng, &mut table, &mut words);
             agree(&words[..len], &table, n);
             if round % 3 == 0 {
                 // Every slot at frequency 0 (a table that is all padding).
@@ -1848,17 +1851,8 @@ mod tests {
         let mut table = [0u32; TABLE_WORDS];
         let mut words = [0u16; 600];
         for _ in 0..2000 {
-            let f = frequencies(&mut rng);
+            let (f, len, n) = random_case(&mut rng, &mut table, &mut words);
             let start = coding::table_starts(f).expect("a valid table");
-            build_table(&f.map(u16_le::from_native), &mut table);
-            for w in words.iter_mut() {
-                *w = match rng.below(3) {
-                    0 => 0,
-                    _ => rng.next() as u16,
-                };
-            }
-            let len = rng.below(words.len() as u64) as usize;
-            let n = rng.below(800) as usize;
             let (mut fast, mut reference) = (
                 Reader::new(InMemory::new(&words[..len])),
                 coding::ReferenceDecoder::new(&words[..len], start),
