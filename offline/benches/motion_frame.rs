@@ -317,6 +317,46 @@ fn demo_frame(c: &mut Criterion) {
         b.iter(|| target.copy_from_slice(black_box(&written)))
     });
     group.finish();
+    transition_frames(&coded, "coded clips");
+    transition_frames(&grid, "u16 grid clips");
+}
+
+/// The demo played through its graph at 60 Hz, a request every 150 frames as in
+/// `surfpack demo`'s smoke run, one scratch kept throughout: the mean frame, the mean of the
+/// first frames of transitions (where the target's frames decode from a key frame, and a
+/// bridge's modes on its first play) and the slowest frame, printed.
+fn transition_frames(pack: &Pack<'_>, label: &str) {
+    let n = pack.vertex_count();
+    let (mut out, mut blend) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
+    let motions: Vec<Motion> = pack.graph_motions().collect();
+    let mut decode = surfpack_runtime::ScratchBuffer::for_pack(pack);
+    let mut c = Controller::new(pack, motions[0], ControllerConfig::default()).unwrap();
+    c.set_parameter([2.2, 0.0]);
+    c.sample(pack, &mut out, &mut blend, &mut decode.get()).unwrap();
+    let (mut all, mut starts, mut slowest) = (Vec::new(), Vec::new(), std::time::Duration::ZERO);
+    for frame in 1..4800usize {
+        if frame % 150 == 0 {
+            c.request(pack, motions[(frame / 150) % motions.len()]);
+        }
+        c.advance(pack, 1.0 / 60.0);
+        let started = std::iter::from_fn(|| c.poll_event()).any(|e| matches!(e, Event::Started { .. }));
+        let t = std::time::Instant::now();
+        c.sample(pack, black_box(&mut out), &mut blend, &mut decode.get())
+            .unwrap();
+        let took = t.elapsed();
+        slowest = slowest.max(took);
+        all.push(took);
+        if started {
+            starts.push(took);
+        }
+    }
+    let mean = |d: &[std::time::Duration]| d.iter().sum::<std::time::Duration>() / d.len().max(1) as u32;
+    println!(
+        "demo through its graph at 60 Hz, {label}: mean frame {:?}, first frames of {} transitions {:?} on average, slowest frame {slowest:?}",
+        mean(&all),
+        starts.len(),
+        mean(&starts)
+    );
 }
 
 /// A controller in the middle of a transition from the space (between lattice samples and

@@ -90,6 +90,8 @@ struct ActiveBridge {
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Blend {
     from: MotionState,
+    /// The scratch slot of `from`'s first source ([`Controller::slots`] before the blend).
+    from_slots: usize,
     /// The bridge the motion being left was still playing, if any.
     from_bridge: Option<ActiveBridge>,
     /// Progress in `[0, 1]` over the window.
@@ -113,6 +115,11 @@ pub struct Controller {
     /// The bridge added to `current`, while it lasts.
     bridge: Option<ActiveBridge>,
     blend: Option<Blend>,
+    /// The scratch slot of the current motion's first source: 0 or `MAX_SOURCES / 2`. A
+    /// transition gives the new motion the other half, so the motion being left keeps the
+    /// frames it decoded: moving it would decode each of its sources again from a key frame,
+    /// up to `key_interval` frames each, all in the transition's first frame.
+    slots: usize,
     pending: Option<Pending>,
     parameter_target: [f32; 2],
     parameter: [f32; 2],
@@ -143,6 +150,7 @@ impl Controller {
             },
             bridge: None,
             blend: None,
+            slots: 0,
             pending: None,
             parameter_target: parameter,
             parameter,
@@ -409,8 +417,11 @@ impl Controller {
         }
         let fps = pack.motion(to).map_or(30.0, |m| m.fps());
         self.current = next;
+        let from_slots = self.slots;
+        self.slots = MAX_SOURCES / 2 - from_slots;
         self.blend = Some(Blend {
             from,
+            from_slots,
             from_bridge: self.bridge.take(),
             progress: 0.0,
             seconds: t.window.to_native() as f32 / fps,
@@ -464,7 +475,7 @@ impl Controller {
     /// Writes the current frame in world space (root motion applied) into `out`, using
     /// `scratch` (same length) for the motion being left during a blend. Coded clips decode
     /// through `decode` ([`Pack::scratch_len`] words: the current motion's sources use slots
-    /// 0-3, the motion being left 4-7). `f32` world coordinates: far from the world's origin
+    /// 0-3 or 4-7, the motion being left the other four). `f32` world coordinates: far from the world's origin
     /// use [`Controller::sample_relative_to`].
     pub fn sample(
         &self,
@@ -495,11 +506,11 @@ impl Controller {
                 });
             }
         }
-        sample_state(pack, &self.current, decode, out)?;
+        sample_state(pack, &self.current, &mut decode.starting_at_slot(self.slots), out)?;
         add_bridge(pack, self.bridge, decode, out)?;
         to_world(self.current.world.relative_to(origin), out);
         if let Some(b) = self.blend {
-            sample_state(pack, &b.from, &mut decode.starting_at_slot(MAX_SOURCES / 2), scratch)?;
+            sample_state(pack, &b.from, &mut decode.starting_at_slot(b.from_slots), scratch)?;
             add_bridge(pack, b.from_bridge, decode, scratch)?;
             to_world(b.from.world.relative_to(origin), scratch);
             let a = b.progress;
