@@ -121,6 +121,9 @@ pub struct Scratch<'s> {
     /// Slot of source 0: a controller samples the motion it leaves from slot
     /// `MAX_SOURCES / 2` on ([`Scratch::starting_at_slot`]).
     first_slot: usize,
+    /// Above 0, sampling only decodes ahead: at most this many frames of each predictive
+    /// source's way to the frames sampled, and writes nothing ([`Scratch::prefetching`]).
+    prefetch: usize,
 }
 
 impl<'s> Scratch<'s> {
@@ -132,6 +135,7 @@ impl<'s> Scratch<'s> {
             slot_words: slot_words(vertex_count),
             reserved: 0,
             first_slot: 0,
+            prefetch: 0,
         }
     }
 
@@ -150,6 +154,7 @@ impl<'s> Scratch<'s> {
             slot_words: 0,
             reserved: 0,
             first_slot: 0,
+            prefetch: 0,
         }
     }
 
@@ -171,7 +176,29 @@ impl<'s> Scratch<'s> {
             slot_words: self.slot_words,
             reserved: self.reserved,
             first_slot: self.first_slot + first,
+            prefetch: self.prefetch,
         }
+    }
+
+    /// The same scratch for decoding ahead: sampling through it decodes at most `frames`
+    /// frames (at least 1) of each predictive source's way to the frames it would sample,
+    /// from the last frame decoded towards them or from their key frame, and writes nothing
+    /// else. A controller waiting for a transition point decodes the target's frames so, a
+    /// few each frame, instead of all in the transition's first frame.
+    pub(crate) fn prefetching(&mut self, frames: usize) -> Scratch<'_> {
+        Scratch {
+            words: self.words,
+            page: self.page,
+            slot_words: self.slot_words,
+            reserved: self.reserved,
+            first_slot: self.first_slot,
+            prefetch: frames.max(1),
+        }
+    }
+
+    /// Whether sampling only decodes ahead ([`Scratch::prefetching`]).
+    pub(crate) fn is_prefetching(&self) -> bool {
+        self.prefetch > 0
     }
 
     /// Forgets cached frames and decoded displacements if they belong to another pack, and
@@ -692,6 +719,26 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
     out: &mut [[f32; 3]],
 ) -> Result<(), SampleError> {
     let (bulk, pack, vertex_count) = (whole.bulk(), whole.archive(), whole.vertex_count());
+    if scratch.is_prefetching() {
+        // Only predictive clips decode chains of frames (a skinned clip's points are few).
+        if let ArchivedPositionEncoding::Predictive(p) = &clip.positions {
+            let budget = scratch.prefetch;
+            let (slot, page) = scratch.slot_and_page(source, vertex_count)?;
+            let (header, tables, frames) = bind_slot(slot, p, clip_index);
+            let mut cache = Cache {
+                header,
+                tables,
+                frames,
+                len: vertex_count * 3,
+                bulk,
+                parents: &pack.vertex_parents,
+                page,
+            };
+            let left = cache.prefetch(p, a, budget)?;
+            cache.prefetch(p, b, left)?;
+        }
+        return Ok(());
+    }
     match &clip.positions {
         ArchivedPositionEncoding::QuantizedU16(q) => {
             let len = vertex_count * 3;
@@ -992,19 +1039,71 @@ impl Cache<'_, '_> {
             self.decode(p, f, Some(prev), prev2, into, &mut Keep)?;
             return Ok(into);
         }
-        // From the key frame forwards: at most `key_interval` frames. With `keep` (frame `a` =
-        // `f - 1`, whose predecessor is gone) the chain passes through `a` again and leaves it
-        // in the buffer before the last.
-        let mut last = Self::free([keep, None, None]);
-        self.decode(p, key, None, None, last, &mut Keep)?;
-        let mut before = None;
-        for g in key + 1..=f {
+        // From the latest frame the way can go on from (one decoded ahead,
+        // [`Cache::prefetch`]), else from the key frame: at most `key_interval` frames. With
+        // `keep` (frame `a` = `f - 1`, whose predecessor is gone) the way passes through `a`
+        // again and leaves it in the buffer before the last.
+        let (mut last, mut before, from) = match self.resume(p, f) {
+            Some(start) => start,
+            None => {
+                let last = Self::free([keep, None, None]);
+                self.decode(p, key, None, None, last, &mut Keep)?;
+                (last, None, key)
+            }
+        };
+        for g in from + 1..=f {
             let into = Self::free([Some(last), before, None]);
             self.decode(p, g, Some(last), before.filter(|_| order2), into, &mut Keep)?;
             before = Some(last);
             last = into;
         }
         Ok(last)
+    }
+
+    /// The latest frame `g` between `f`'s key frame and `f` that is decoded and can be
+    /// decoded on from (the frame before it is decoded too, unless `g` is the key frame or the
+    /// clip is not of order 2): its buffer, the buffer of the frame before it, and `g`.
+    fn resume(&self, p: &ArchivedPredictivePositions, f: usize) -> Option<(usize, Option<usize>, usize)> {
+        let key = f - f % p.key_interval.to_native() as usize;
+        let order2 = p.flags.to_native() & coding::FLAG_ORDER2 != 0;
+        (0..BUFFERS)
+            .filter_map(|i| {
+                let g = self.header[1 + i];
+                let g = (g != NO_FRAME).then_some(g as usize)?;
+                if g < key || g >= f {
+                    return None;
+                }
+                let before = if g > key { self.find(g - 1) } else { None };
+                (g == key || !order2 || before.is_some()).then_some((i, before, g))
+            })
+            .max_by_key(|&(_, _, g)| g)
+    }
+
+    /// Decodes at most `budget` frames of the way to frame `f` ([`Cache::ensure`]'s), and
+    /// returns what is left of the budget: 0 when `f` is still not decoded.
+    fn prefetch(&mut self, p: &ArchivedPredictivePositions, f: usize, budget: usize) -> Result<usize, SampleError> {
+        if budget == 0 || self.find(f).is_some() {
+            return Ok(budget);
+        }
+        let key = f - f % p.key_interval.to_native() as usize;
+        let order2 = p.flags.to_native() & coding::FLAG_ORDER2 != 0;
+        let (mut last, mut before, from, mut left) = match self.resume(p, f) {
+            Some((last, before, g)) => (last, before, g, budget),
+            None => {
+                let last = Self::free([None, None, None]);
+                self.decode(p, key, None, None, last, &mut Keep)?;
+                (last, None, key, budget - 1)
+            }
+        };
+        for g in from + 1..=f {
+            if left == 0 {
+                break;
+            }
+            let into = Self::free([Some(last), before, None]);
+            self.decode(p, g, Some(last), before.filter(|_| order2), into, &mut Keep)?;
+            (before, last, left) = (Some(last), into, left - 1);
+        }
+        Ok(left)
     }
 
     /// Decodes frame `f` into buffer `into` from the frames before it in buffers `previous` and
@@ -1838,6 +1937,72 @@ mod tests {
                 // Every slot at frequency 0 (a table that is all padding).
                 agree(&words[..len], &[0; TABLE_WORDS], n);
             }
+        }
+    }
+
+    /// A slot's frames stay right whatever order frames are decoded ahead and sampled in:
+    /// tests/data/coded.pack's predictive clip, frames decoded ahead a few at a time
+    /// ([`Cache::prefetch`]) and made ready ([`Cache::ensure`], which goes on from a frame
+    /// decoded ahead) in a random order, every frame a buffer holds equal to that frame decoded
+    /// in a new slot.
+    #[test]
+    #[cfg(feature = "std")]
+    fn frames_decoded_ahead_and_gone_on_from_are_the_frames_decoded_afresh() {
+        let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/../formats/tests/data/coded.pack")).unwrap();
+        let bytes = surfpack_formats::write::aligned_copy(&bytes);
+        let pack = crate::Pack::from_bytes(&bytes).unwrap();
+        let ArchivedPositionEncoding::Predictive(p) = pack.clip(0).unwrap().encoding() else {
+            panic!("coded.pack's clip is predictive");
+        };
+        let (n, frames) = (pack.vertex_count(), p.frame_offsets.len() - 1);
+        let parents = &pack.archive().vertex_parents;
+        let with_cache = |slot: &mut [u32], run: &mut dyn FnMut(&mut Cache<'_, '_>)| {
+            let (header, tables, buffers) = bind_slot(slot, p, 0);
+            let mut page = [0u16; 0];
+            let mut cache = Cache {
+                header,
+                tables,
+                frames: buffers,
+                len: 3 * n,
+                bulk: pack.bulk(),
+                parents,
+                page: &mut page,
+            };
+            run(&mut cache);
+        };
+        let afresh: std::vec::Vec<std::vec::Vec<i32>> = (0..frames)
+            .map(|f| {
+                let mut frame = std::vec::Vec::new();
+                with_cache(&mut std::vec![0u32; slot_words(n)], &mut |c| {
+                    let i = c.ensure(p, f, None).unwrap();
+                    frame = c.buffer(i).to_vec();
+                });
+                frame
+            })
+            .collect();
+        let mut rng = Rng(0x5eed_1234_abcd_0003);
+        let mut kept = std::vec![0u32; slot_words(n)];
+        for step in 0..3000 {
+            let f = rng.below(frames as u64) as usize;
+            let ahead = rng.below(3) != 0;
+            let budget = 1 + rng.below(4) as usize;
+            with_cache(&mut kept, &mut |c| {
+                if ahead {
+                    c.prefetch(p, f, budget).unwrap();
+                } else {
+                    let i = c.ensure(p, f, None).unwrap();
+                    assert_eq!(c.header[1 + i] as usize, f);
+                }
+                for i in 0..BUFFERS {
+                    let g = c.header[1 + i];
+                    if g != NO_FRAME {
+                        assert!(
+                            c.buffer(i) == afresh[g as usize],
+                            "step {step}: frame {g} in buffer {i}"
+                        );
+                    }
+                }
+            });
         }
     }
 

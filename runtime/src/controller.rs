@@ -107,6 +107,10 @@ struct Pending {
     transition: Option<u16>,
 }
 
+/// Frames each predictive source of a transition's target decodes ahead per controller frame
+/// while a request waits for the transition point ([`Controller::sample`]).
+const PREFETCH_FRAMES: usize = 2;
+
 /// The controller's whole state.
 #[derive(Debug, Clone)]
 pub struct Controller {
@@ -472,11 +476,46 @@ impl Controller {
         }
     }
 
+    /// Decodes ahead, while a request waits for its transition point with no blend running, a
+    /// few of the frames the transition's target starts on ([`PREFETCH_FRAMES`] per source and
+    /// frame), into the slots the target will sample from (the half the current motion does
+    /// not use). They decode from a key frame, up to `key_interval` frames, which would
+    /// otherwise all fall in the transition's first frame. A failed read here fails again, and
+    /// is reported, when the target samples. Not with a scratch of fewer slots than
+    /// [`MAX_SOURCES`], where the target's slots would be the current motion's.
+    fn decode_ahead(&self, pack: &Pack<'_>, decode: &mut Scratch<'_>, scratch: &mut [[f32; 3]]) {
+        let (
+            None,
+            Some(Pending {
+                to,
+                transition: Some(index),
+            }),
+        ) = (self.blend, self.pending)
+        else {
+            return;
+        };
+        if decode.slots() < MAX_SOURCES {
+            return;
+        }
+        let Some(t) = pack.transition(index as usize) else {
+            return;
+        };
+        let target = MotionState {
+            motion: to,
+            phase: t.target_phase.to_native() as f64,
+            u: [t.target_u[0].to_native(), t.target_u[1].to_native()],
+            world: self.current.world,
+        };
+        let mut ahead = decode.starting_at_slot(MAX_SOURCES / 2 - self.slots);
+        let _ = sample_state(pack, &target, &mut ahead.prefetching(PREFETCH_FRAMES), scratch);
+    }
+
     /// Writes the current frame in world space (root motion applied) into `out`, using
     /// `scratch` (same length) for the motion being left during a blend. Coded clips decode
     /// through `decode` ([`Pack::scratch_len`] words: the current motion's sources use slots
-    /// 0-3 or 4-7, the motion being left the other four). `f32` world coordinates: far from the world's origin
-    /// use [`Controller::sample_relative_to`].
+    /// 0-3 or 4-7, the motion being left, or a requested transition's target decoding ahead,
+    /// the other four). `f32` world coordinates: far from the world's origin use
+    /// [`Controller::sample_relative_to`].
     pub fn sample(
         &self,
         pack: &Pack<'_>,
@@ -509,6 +548,7 @@ impl Controller {
         sample_state(pack, &self.current, &mut decode.starting_at_slot(self.slots), out)?;
         add_bridge(pack, self.bridge, decode, out)?;
         to_world(self.current.world.relative_to(origin), out);
+        self.decode_ahead(pack, decode, scratch);
         if let Some(b) = self.blend {
             sample_state(pack, &b.from, &mut decode.starting_at_slot(b.from_slots), scratch)?;
             add_bridge(pack, b.from_bridge, decode, scratch)?;

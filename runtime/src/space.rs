@@ -230,6 +230,9 @@ impl<'a> SpaceView<'a> {
                 clip.blend::<true>(frames, wt, scratch, s, out)?;
             }
         }
+        if scratch.is_prefetching() {
+            return Ok(());
+        }
         self.add_correction(u, phase, scratch, out)
     }
 

@@ -6,7 +6,7 @@ use std::process::{Command, Output};
 use surfpack_offline::build::demo;
 use surfpack_offline::import::obj;
 use surfpack_runtime::formats::Checksum;
-use surfpack_runtime::{Controller, ControllerConfig, MappedPack, Motion, Pack, ReadAt, ScratchBuffer};
+use surfpack_runtime::{Controller, ControllerConfig, Event, MappedPack, Motion, Pack, ReadAt, ScratchBuffer};
 
 fn surfpack(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_surfpack"))
@@ -66,6 +66,46 @@ fn demo_builds_a_pack_that_verifies_and_obj_frames_that_read_back() {
     }
 
     streaming_plays_the_mapped_frames(&pack);
+    kept_scratch_plays_the_frames_of_a_fresh_one(&pack);
+}
+
+/// A controller playing the demo through its graph with one scratch kept throughout (the
+/// frames a source decoded stay, a transition's target decodes ahead while the request waits,
+/// the motion being left keeps its slots) gives, at every transition's first frame and every
+/// 20th frame, the frames of the same controller sampled with a new scratch, bit for bit.
+fn kept_scratch_plays_the_frames_of_a_fresh_one(path: &std::path::Path) {
+    let mapped = MappedPack::open(path).unwrap();
+    let pack = mapped.pack();
+    let motions: Vec<Motion> = pack.graph_motions().collect();
+    let mut c = Controller::new(&pack, motions[0], ControllerConfig::default()).unwrap();
+    let n = pack.vertex_count();
+    let mut kept = ScratchBuffer::for_pack(&pack);
+    let [mut out, mut blend, mut fresh, mut fresh_blend] = [(); 4].map(|_| vec![[0.0f32; 3]; n]);
+    let (mut started, mut compared) = (0, 0);
+    for frame in 0..1200usize {
+        if frame % 100 == 0 {
+            c.request(&pack, motions[(frame / 100) % motions.len()]);
+        }
+        c.set_parameter([0.5 + 3.0 * ((frame as f32) * 0.004).sin().abs(), 0.0]);
+        c.advance(&pack, 1.0 / 60.0);
+        let start = std::iter::from_fn(|| c.poll_event()).any(|e| matches!(e, Event::Started { .. }));
+        started += start as usize;
+        c.sample(&pack, &mut out, &mut blend, &mut kept.get()).unwrap();
+        if start || frame % 20 == 0 {
+            c.sample(
+                &pack,
+                &mut fresh,
+                &mut fresh_blend,
+                &mut ScratchBuffer::for_pack(&pack).get(),
+            )
+            .unwrap();
+            let bits = |p: &[[f32; 3]]| p.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>();
+            assert!(bits(&out) == bits(&fresh), "frame {frame} differs from a new scratch's");
+            compared += 1;
+        }
+    }
+    assert!(started >= 6, "{started} transitions started");
+    println!("kept scratch: {compared} frames the same as with a new scratch, {started} transitions");
 }
 
 /// Storage that counts the bytes it reads (a file read with positioned reads, no map).
