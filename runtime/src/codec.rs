@@ -187,12 +187,8 @@ impl<'s> Scratch<'s> {
     /// few each frame, instead of all in the transition's first frame.
     pub(crate) fn prefetching(&mut self, frames: usize) -> Scratch<'_> {
         Scratch {
-            words: self.words,
-            page: self.page,
-            slot_words: self.slot_words,
-            reserved: self.reserved,
-            first_slot: self.first_slot,
             prefetch: frames.max(1),
+            ..self.starting_at_slot(0)
         }
     }
 
@@ -723,17 +719,8 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
         // Only predictive clips decode chains of frames (a skinned clip's points are few).
         if let ArchivedPositionEncoding::Predictive(p) = &clip.positions {
             let budget = scratch.prefetch;
-            let (slot, page) = scratch.slot_and_page(source, vertex_count)?;
-            let (header, tables, frames) = bind_slot(slot, p, clip_index);
-            let mut cache = Cache {
-                header,
-                tables,
-                frames,
-                len: vertex_count * 3,
-                bulk,
-                parents: &pack.vertex_parents,
-                page,
-            };
+            let slot = scratch.slot_and_page(source, vertex_count)?;
+            let mut cache = Cache::bind((bulk, &pack.vertex_parents), clip_index, p, slot, vertex_count * 3);
             let left = cache.prefetch(p, a, budget)?;
             cache.prefetch(p, b, left)?;
         }
@@ -911,19 +898,10 @@ fn blend_predictive<const ACCUMULATE: bool>(
     p: &ArchivedPredictivePositions,
     (a, b, t): (usize, usize, f32),
     weight: f32,
-    (slot, page): (&mut [u32], &mut [u16]),
+    slot: (&mut [u32], &mut [u16]),
     out: &mut [f32],
 ) -> Result<(), SampleError> {
-    let (header, tables, frames) = bind_slot(slot, p, clip_index);
-    let mut cache = Cache {
-        header,
-        tables,
-        frames,
-        len: out.len(),
-        bulk,
-        parents,
-        page,
-    };
+    let mut cache = Cache::bind((bulk, parents), clip_index, p, slot, out.len());
     let ia = cache.ensure(p, a, None)?;
     let weights = grid_weights(p, t, weight);
     // Playing on, `b = a + 1` is new: decode it and blend in the same pass.
@@ -992,7 +970,28 @@ struct Cache<'a, 'b> {
     page: &'a mut [u16],
 }
 
-impl Cache<'_, '_> {
+impl<'a, 'b> Cache<'a, 'b> {
+    /// The cache in `slot` (and its page) of predictive positions `p` of clip `clip_index`,
+    /// frames of `len` words ([`bind_slot`]).
+    fn bind(
+        (bulk, parents): (Bulk<'b>, &'b ArchivedIndexList),
+        clip_index: usize,
+        p: &ArchivedPredictivePositions,
+        (slot, page): (&'a mut [u32], &'a mut [u16]),
+        len: usize,
+    ) -> Self {
+        let (header, tables, frames) = bind_slot(slot, p, clip_index);
+        Cache {
+            header,
+            tables,
+            frames,
+            len,
+            bulk,
+            parents,
+            page,
+        }
+    }
+
     fn buffer(&self, i: usize) -> &[i32] {
         as_i32(&self.frames[i * self.len..(i + 1) * self.len])
     }
@@ -1032,32 +1031,50 @@ impl Cache<'_, '_> {
         if let Some(i) = self.find(f) {
             return Ok(i);
         }
+        Ok(self.walk(p, f, keep, usize::MAX)?.0)
+    }
+
+    /// Decodes at most `budget` frames of the way to frame `f` ([`Cache::ensure`]'s), and
+    /// returns what is left of the budget: 0 when `f` is still not decoded.
+    fn prefetch(&mut self, p: &ArchivedPredictivePositions, f: usize, budget: usize) -> Result<usize, SampleError> {
+        if budget == 0 || self.find(f).is_some() {
+            return Ok(budget);
+        }
+        Ok(self.walk(p, f, None, budget)?.1)
+    }
+
+    /// Decodes at most `budget` (at least 1) frames of the way to frame `f`, not yet decoded:
+    /// from the latest frame the way can go on from ([`Cache::resume`]: the frame before `f`
+    /// when playing on, or one decoded ahead), else from `f`'s key frame, so at most
+    /// `key_interval` frames. The buffer of the last frame decoded and what is left of the
+    /// budget. With `keep` (frame `a` = `f - 1`, whose predecessor is gone) a way from the key
+    /// frame passes through `a` again and leaves it in the buffer before the last.
+    fn walk(
+        &mut self,
+        p: &ArchivedPredictivePositions,
+        f: usize,
+        keep: Option<usize>,
+        budget: usize,
+    ) -> Result<(usize, usize), SampleError> {
         let key = f - f % p.key_interval.to_native() as usize;
         let order2 = p.flags.to_native() & coding::FLAG_ORDER2 != 0;
-        if let Some((prev, prev2)) = self.predecessors(p, f) {
-            let into = Self::free([Some(prev), prev2, keep]);
-            self.decode(p, f, Some(prev), prev2, into, &mut Keep)?;
-            return Ok(into);
-        }
-        // From the latest frame the way can go on from (one decoded ahead,
-        // [`Cache::prefetch`]), else from the key frame: at most `key_interval` frames. With
-        // `keep` (frame `a` = `f - 1`, whose predecessor is gone) the way passes through `a`
-        // again and leaves it in the buffer before the last.
-        let (mut last, mut before, from) = match self.resume(p, f) {
-            Some(start) => start,
+        let (mut last, mut before, from, mut left) = match self.resume(p, f) {
+            Some((last, before, g)) => (last, before, g, budget),
             None => {
                 let last = Self::free([keep, None, None]);
                 self.decode(p, key, None, None, last, &mut Keep)?;
-                (last, None, key)
+                (last, None, key, budget - 1)
             }
         };
         for g in from + 1..=f {
+            if left == 0 {
+                break;
+            }
             let into = Self::free([Some(last), before, None]);
             self.decode(p, g, Some(last), before.filter(|_| order2), into, &mut Keep)?;
-            before = Some(last);
-            last = into;
+            (before, last, left) = (Some(last), into, left - 1);
         }
-        Ok(last)
+        Ok((last, left))
     }
 
     /// The latest frame `g` between `f`'s key frame and `f` that is decoded and can be
@@ -1077,33 +1094,6 @@ impl Cache<'_, '_> {
                 (g == key || !order2 || before.is_some()).then_some((i, before, g))
             })
             .max_by_key(|&(_, _, g)| g)
-    }
-
-    /// Decodes at most `budget` frames of the way to frame `f` ([`Cache::ensure`]'s), and
-    /// returns what is left of the budget: 0 when `f` is still not decoded.
-    fn prefetch(&mut self, p: &ArchivedPredictivePositions, f: usize, budget: usize) -> Result<usize, SampleError> {
-        if budget == 0 || self.find(f).is_some() {
-            return Ok(budget);
-        }
-        let key = f - f % p.key_interval.to_native() as usize;
-        let order2 = p.flags.to_native() & coding::FLAG_ORDER2 != 0;
-        let (mut last, mut before, from, mut left) = match self.resume(p, f) {
-            Some((last, before, g)) => (last, before, g, budget),
-            None => {
-                let last = Self::free([None, None, None]);
-                self.decode(p, key, None, None, last, &mut Keep)?;
-                (last, None, key, budget - 1)
-            }
-        };
-        for g in from + 1..=f {
-            if left == 0 {
-                break;
-            }
-            let into = Self::free([Some(last), before, None]);
-            self.decode(p, g, Some(last), before.filter(|_| order2), into, &mut Keep)?;
-            (before, last, left) = (Some(last), into, left - 1);
-        }
-        Ok(left)
     }
 
     /// Decodes frame `f` into buffer `into` from the frames before it in buffers `previous` and
@@ -1260,6 +1250,8 @@ impl<W: Words> Words for &mut W {
     }
 }
 
+/// The plain reading the tests compare [`InMemory`]'s padded windows with.
+#[cfg(test)]
 impl Words for &[u16] {
     #[inline(always)]
     fn word(&mut self, i: usize) -> u32 {
@@ -1957,18 +1949,8 @@ mod tests {
         let (n, frames) = (pack.vertex_count(), p.frame_offsets.len() - 1);
         let parents = &pack.archive().vertex_parents;
         let with_cache = |slot: &mut [u32], run: &mut dyn FnMut(&mut Cache<'_, '_>)| {
-            let (header, tables, buffers) = bind_slot(slot, p, 0);
             let mut page = [0u16; 0];
-            let mut cache = Cache {
-                header,
-                tables,
-                frames: buffers,
-                len: 3 * n,
-                bulk: pack.bulk(),
-                parents,
-                page: &mut page,
-            };
-            run(&mut cache);
+            run(&mut Cache::bind((pack.bulk(), parents), 0, p, (slot, &mut page), 3 * n));
         };
         let afresh: std::vec::Vec<std::vec::Vec<i32>> = (0..frames)
             .map(|f| {
@@ -2008,8 +1990,9 @@ mod tests {
 
     /// The runtime's decoder gives the values of the plain one in `surfpack-formats`, written
     /// from docs/FORMAT.md, on valid tables and any words (corrupt streams included): the
-    /// residual table codes, the padded tail and the skipped second renormalization of a direct
-    /// symbol change nothing a second implementation would see.
+    /// residual table codes and the padded tail change nothing a second implementation would
+    /// see. (Skipping a direct symbol's second renormalization changes values only on slots of
+    /// frequency 0, which a valid table has none of: this test does not reach that case.)
     #[test]
     fn the_decoder_gives_the_reference_decoders_values() {
         let mut rng = Rng(0x5eed_1234_abcd_0002);

@@ -90,8 +90,6 @@ struct ActiveBridge {
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Blend {
     from: MotionState,
-    /// The scratch slot of `from`'s first source ([`Controller::slots`] before the blend).
-    from_slots: usize,
     /// The bridge the motion being left was still playing, if any.
     from_bridge: Option<ActiveBridge>,
     /// Progress in `[0, 1]` over the window.
@@ -120,9 +118,10 @@ pub struct Controller {
     bridge: Option<ActiveBridge>,
     blend: Option<Blend>,
     /// The scratch slot of the current motion's first source: 0 or `MAX_SOURCES / 2`. A
-    /// transition gives the new motion the other half, so the motion being left keeps the
-    /// frames it decoded: moving it would decode each of its sources again from a key frame,
-    /// up to `key_interval` frames each, all in the transition's first frame.
+    /// transition gives the new motion the other half ([`Controller::other_slots`]), so the
+    /// motion being left keeps the frames it decoded there: moving it would decode each of its
+    /// sources again from a key frame, up to `key_interval` frames each, all in the
+    /// transition's first frame.
     slots: usize,
     pending: Option<Pending>,
     parameter_target: [f32; 2],
@@ -401,31 +400,16 @@ impl Controller {
     /// source's, and the blend over the transition's window begins (paper section V-B).
     fn start_transition(&mut self, pack: &Pack<'_>, index: u16, t: &ArchivedTransition, to: Motion) {
         let from = self.current;
-        let mut next = MotionState {
-            motion: to,
-            phase: t.target_phase.to_native() as f64,
-            u: [t.target_u[0].to_native(), t.target_u[1].to_native()],
-            world: from.world.then(RootKey {
-                translation: [0.0; 3],
-                yaw: t.align_yaw.to_native(),
-            }),
-        };
-        if let Motion::Space(i) = to {
-            // Take over the space at the transition's blend coordinate: set the parameter that
-            // gives it, so the target does not drift from the pose the transition was made for.
-            if let Some(space) = pack.space(i as usize) {
-                self.parameter = parameter_at(&space, next.u);
-                self.parameter_target = self.parameter;
-                next.u = space.u_for(self.parameter);
-            }
+        let (next, parameter) = entry(pack, t, to, from.world);
+        if let Some(parameter) = parameter {
+            self.parameter = parameter;
+            self.parameter_target = parameter;
         }
         let fps = pack.motion(to).map_or(30.0, |m| m.fps());
         self.current = next;
-        let from_slots = self.slots;
-        self.slots = MAX_SOURCES / 2 - from_slots;
+        self.slots = self.other_slots();
         self.blend = Some(Blend {
             from,
-            from_slots,
             from_bridge: self.bridge.take(),
             progress: 0.0,
             seconds: t.window.to_native() as f32 / fps,
@@ -476,37 +460,35 @@ impl Controller {
         }
     }
 
-    /// Decodes ahead, while a request waits for its transition point with no blend running, a
+    /// The half of the scratch's slots the current motion does not use: the motion being left
+    /// samples there during a blend, and a requested transition's target decodes ahead there.
+    fn other_slots(&self) -> usize {
+        MAX_SOURCES / 2 - self.slots
+    }
+
+    /// Decodes ahead, while a request waits for its transition point (no blend running), a
     /// few of the frames the transition's target starts on ([`PREFETCH_FRAMES`] per source and
-    /// frame), into the slots the target will sample from (the half the current motion does
-    /// not use). They decode from a key frame, up to `key_interval` frames, which would
-    /// otherwise all fall in the transition's first frame. A failed read here fails again, and
-    /// is reported, when the target samples. Not with a scratch of fewer slots than
-    /// [`MAX_SOURCES`], where the target's slots would be the current motion's.
+    /// frame), into the slots the target will sample from ([`Controller::other_slots`]). They
+    /// decode from a key frame, up to `key_interval` frames, which would otherwise all fall in
+    /// the transition's first frame. A failed read here fails again, and is reported, when the
+    /// target samples. Not with a scratch of fewer slots than [`MAX_SOURCES`], where the
+    /// target's slots would be the current motion's.
     fn decode_ahead(&self, pack: &Pack<'_>, decode: &mut Scratch<'_>, scratch: &mut [[f32; 3]]) {
-        let (
-            None,
-            Some(Pending {
-                to,
-                transition: Some(index),
-            }),
-        ) = (self.blend, self.pending)
+        let Some(Pending {
+            to,
+            transition: Some(index),
+        }) = self.pending
         else {
             return;
         };
-        if decode.slots() < MAX_SOURCES {
-            return;
-        }
-        let Some(t) = pack.transition(index as usize) else {
+        let Some(t) = pack
+            .transition(index as usize)
+            .filter(|_| decode.slots() >= MAX_SOURCES)
+        else {
             return;
         };
-        let target = MotionState {
-            motion: to,
-            phase: t.target_phase.to_native() as f64,
-            u: [t.target_u[0].to_native(), t.target_u[1].to_native()],
-            world: self.current.world,
-        };
-        let mut ahead = decode.starting_at_slot(MAX_SOURCES / 2 - self.slots);
+        let (target, _) = entry(pack, t, to, self.current.world);
+        let mut ahead = decode.starting_at_slot(self.other_slots());
         let _ = sample_state(pack, &target, &mut ahead.prefetching(PREFETCH_FRAMES), scratch);
     }
 
@@ -548,16 +530,17 @@ impl Controller {
         sample_state(pack, &self.current, &mut decode.starting_at_slot(self.slots), out)?;
         add_bridge(pack, self.bridge, decode, out)?;
         to_world(self.current.world.relative_to(origin), out);
-        self.decode_ahead(pack, decode, scratch);
-        if let Some(b) = self.blend {
-            sample_state(pack, &b.from, &mut decode.starting_at_slot(b.from_slots), scratch)?;
-            add_bridge(pack, b.from_bridge, decode, scratch)?;
-            to_world(b.from.world.relative_to(origin), scratch);
-            let a = b.progress;
-            for (o, s) in out.iter_mut().zip(scratch.iter()) {
-                for k in 0..3 {
-                    o[k] = s[k] + (o[k] - s[k]) * a;
-                }
+        let Some(b) = self.blend else {
+            self.decode_ahead(pack, decode, scratch);
+            return Ok(());
+        };
+        sample_state(pack, &b.from, &mut decode.starting_at_slot(self.other_slots()), scratch)?;
+        add_bridge(pack, b.from_bridge, decode, scratch)?;
+        to_world(b.from.world.relative_to(origin), scratch);
+        let a = b.progress;
+        for (o, s) in out.iter_mut().zip(scratch.iter()) {
+            for k in 0..3 {
+                o[k] = s[k] + (o[k] - s[k]) * a;
             }
         }
         Ok(())
@@ -577,6 +560,32 @@ fn to_world(world: RootKey, points: &mut [[f32; 3]]) {
 
 /// The parameter value at blend coordinate `u` of a space: the inverse of its inverse map,
 /// found by bisection per axis on the monotone map (a handful of lookups).
+/// Where transition `t` into `to` starts its target, after the source's placement `world`: at
+/// the transition's phase and blend coordinate, its root turned to line up with the source's.
+/// For a space, the blend coordinate is the one the parameter giving the transition's gives
+/// back, and that parameter comes too: the controller takes the space over at it, so the target
+/// does not drift from the pose the transition was made for.
+fn entry(pack: &Pack<'_>, t: &ArchivedTransition, to: Motion, world: World) -> (MotionState, Option<[f32; 2]>) {
+    let mut state = MotionState {
+        motion: to,
+        phase: t.target_phase.to_native() as f64,
+        u: [t.target_u[0].to_native(), t.target_u[1].to_native()],
+        world: world.then(RootKey {
+            translation: [0.0; 3],
+            yaw: t.align_yaw.to_native(),
+        }),
+    };
+    let Motion::Space(i) = to else {
+        return (state, None);
+    };
+    let space = pack.space(i as usize);
+    let parameter = space.as_ref().map(|space| parameter_at(space, state.u));
+    if let (Some(space), Some(p)) = (space, parameter) {
+        state.u = space.u_for(p);
+    }
+    (state, parameter)
+}
+
 fn parameter_at(space: &crate::SpaceView<'_>, u: [f32; 2]) -> [f32; 2] {
     let mut p = [0.0f32; 2];
     for a in 0..space.dimensions() {
