@@ -137,14 +137,16 @@ fn skin_each<const ACCUMULATE: bool>(
             maps,
             none: &none,
         };
-        // A constant count per arm, each loop unrolled: 12% faster at 10k vertices. The count
-        // picks the arm, and it is the same for runs of vertices, so the branch predicts well.
+        // A constant count per arm, each loop unrolled (docs/BENCHMARKS.md: 12-14% faster at
+        // 10k vertices). The count picks the arm, and it is the same for runs of vertices, so
+        // the branch predicts well.
         let p = match n {
             1 => influences.moved::<1>(1, c),
             2 => influences.moved::<2>(2, c),
             3 => influences.moved::<3>(3, c),
             4 => influences.moved::<4>(4, c),
-            _ => influences.moved::<{ usize::MAX }>(n, c),
+            // None in a validated pack.
+            _ => influences.moved::<4>(n, c),
         };
         at_joint += n;
         at_weight += n.saturating_sub(1);
@@ -171,8 +173,8 @@ struct Influences<'a, J> {
 }
 
 impl<J: Fn(usize) -> u32> Influences<'_, J> {
-    /// The vertex with bind coordinates `c` moved by its `n` influences (`N`: `n` as a
-    /// constant, or `usize::MAX` for any `n`).
+    /// The vertex with bind coordinates `c` moved by its first `n` influences, at most `N`
+    /// (`n` as a constant where it is one).
     #[inline(always)]
     fn moved<const N: usize>(&self, n: usize, c: [f32; 3]) -> Vec4 {
         let n = N.min(n);
