@@ -38,8 +38,14 @@ pub const FLAG_ORDER2: u32 = 2;
 /// of key frames and of [`FLAG_NEIGHBOUR`] is the vertex's parent
 /// ([`crate::PackContents::vertex_parents`], an earlier mesh neighbour) instead of `v - 1`.
 pub const FLAG_PARENTS: u32 = 4;
+/// Flag bit of [`crate::PredictivePositions::flags`] (format version 14): the frames from a key
+/// frame to the next share one stream (a run), so `frame_offsets` has one entry per run and one
+/// more; value `i` of a run's stream (its frames' coordinates in order) uses state
+/// `i % STATES`. Small frames (a skinned clip's joints, its only user) then pay the states once
+/// a run, not once a frame.
+pub const FLAG_RUNS: u32 = 8;
 /// Every flag bit defined.
-pub const FLAGS: u32 = FLAG_NEIGHBOUR | FLAG_ORDER2 | FLAG_PARENTS;
+pub const FLAGS: u32 = FLAG_NEIGHBOUR | FLAG_ORDER2 | FLAG_PARENTS | FLAG_RUNS;
 /// Most modes a pack's [`crate::DisplacementModes`] may have (bounds the scratch they decode
 /// into).
 pub const MAX_MODES: u32 = 256;
@@ -47,6 +53,19 @@ pub const MAX_MODES: u32 = 256;
 pub const MAX_JOINTS: u32 = 1024;
 /// Most influences per vertex of a [`crate::Skin`].
 pub const MAX_INFLUENCES: u32 = 4;
+/// Words of a source's scratch (of its `9 * vertex_count` besides the tables) a skinned clip
+/// of `joints` joints decodes in: three frames of points (four a joint, or with `shifts`, a
+/// turn a joint and a shift per translated joint), the joints' maps (16 words each), for turns
+/// a second set of maps and two frames' values, and when run-coded ([`FLAG_RUNS`]) a reader's
+/// next word and states per frame.
+pub fn skinned_words(joints: u64, shifts: Option<u64>, runs: bool) -> u64 {
+    let coords = shifts.map_or(12 * joints, |t| 3 * (joints + t));
+    3 * coords
+        + 16 * joints
+        + if shifts.is_some() { 16 * joints + 2 * coords } else { 0 }
+        + if runs { 3 * (1 + STATES as u64) } else { 0 }
+}
+
 /// Mode integers lie in `[-MODE_LIMIT, MODE_LIMIT]` (they are kept as `i16`).
 pub const MODE_LIMIT: i32 = 32767;
 /// Weight streams (format version 6) are the key-frame stream of predictive positions with a

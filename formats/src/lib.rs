@@ -46,16 +46,17 @@ pub use compact::{ArchivedIndexList, ArchivedPaletteList, IndexList, PaletteList
 pub use header::{Header, FORMAT_VERSION, HEADER_LEN, MAGIC, PAYLOAD_ALIGN};
 pub use message::{ArchiveError, Message};
 pub use pack::{
-    ArchivedBlendCorrections, ArchivedBridge, ArchivedClip, ArchivedDisplacementModes, ArchivedLearnedBasis,
+    ArchivedBlendCorrections, ArchivedBridge, ArchivedClip, ArchivedDisplacementModes, ArchivedJointTree, ArchivedLearnedBasis,
     ArchivedModalPositions, ArchivedMotion, ArchivedPackContents, ArchivedParametricSpace, ArchivedPositionEncoding,
     ArchivedPredictivePositions, ArchivedQuantizedPositions, ArchivedRenderLayout, ArchivedSkin,
     ArchivedSkinnedPositions, ArchivedTexture, ArchivedTopology, ArchivedTransition, BlendCorrections, Bridge, Clip,
-    DisplacementModes, LearnedBasis, ModalPositions, Motion, PackContents, ParameterAxis, ParametricSpace,
+    DisplacementModes, JointTree, LearnedBasis, ModalPositions, Motion, PackContents, ParameterAxis, ParametricSpace,
     PositionEncoding, PredictivePositions, QuantizedPositions, RenderLayout, RootKey, Skin, SkinnedPositions, Texture,
     Topology, Transition,
 };
 pub use read::{
     validate, validate_archive, validate_parts, Checksum, MAX_ANGLE, MAX_FPS, MAX_MAGNITUDE, MAX_SECONDS, MIN_FPS,
+    MIN_LEVER,
 };
 
 /// Everything that can be wrong with a pack's bytes.

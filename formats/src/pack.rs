@@ -96,6 +96,35 @@ pub struct Skin {
     /// tetrahedron are `a_i + b_i * c_vi`; so with `D_i = P_ji - P_j0`,
     /// `M_j * bind_v = (P_j0 + sum_i a_i D_i) + sum_i c_vi * (b_i D_i)`.
     pub joint_boxes: Vec<[f32; 6]>,
+    /// The joints as a tree (format 14), for clips whose poses are turns down it
+    /// ([`SkinnedPositions::translated`]); `None` when no clip's are.
+    pub tree: Option<JointTree>,
+}
+
+/// A tree of joints (format 14): a clip stored as turns moves joint `j` by its parent's map
+/// after a turn `R_j` about its pivot `c_j` and, for the clip's translated joints, a shift
+/// `e_j`: `M_j x = M_parent (R_j (x - c_j) + c_j + e_j)`, a root's parent being the identity.
+/// A joint's turn is small where a skeleton's bone turns (its parent carries the rest), and it
+/// is three numbers a frame against the twelve of [`Skin::joint_boxes`]' four points.
+#[derive(Archive)]
+#[cfg_attr(feature = "alloc", derive(Serialize, Deserialize, Debug, Clone, PartialEq, Default))]
+#[rkyv(derive(Debug))]
+pub struct JointTree {
+    /// Per joint how far back its parent is, `j - parent` (1 to `j`), or 0 for a root: parents
+    /// come first.
+    #[rkyv(with = Compact)]
+    pub parents: Vec<u32>,
+    /// Per joint its pivot in bind coordinates: `c_j[i] = corner[i] + extent[i] * pivots[3 j +
+    /// i] / 65535`.
+    pub pivots: Vec<u16>,
+    /// Per joint the length its turn is scaled by: a frame stores `lever_j * angle * axis`, so
+    /// one grid step turns the joint's farthest vertex about one step; in
+    /// [`crate::MIN_LEVER`]`..=`[`crate::MAX_MAGNITUDE`].
+    pub levers: Vec<f32>,
+    /// The bind pose's box: a vertex's bind position is `corner + extent * c_v` (its bind
+    /// coordinates); magnitudes at most [`crate::MAX_MAGNITUDE`], `extent >= 0`.
+    pub corner: [f32; 3],
+    pub extent: [f32; 3],
 }
 
 /// Displacement modes shared by correction tables, bridges and modal clips of a pack: a
@@ -298,8 +327,15 @@ pub struct SkinnedPositions {
     /// The largest coordinate error the builder measured between the decoded clip and its
     /// source (the bound a grid step gives other encodings; finite, >= 0).
     pub max_error: f32,
-    /// The joints' points, frame by frame.
+    /// The joints' poses frame by frame, a predictive clip: each joint's four points, or (with
+    /// `translated`) each joint's turn and then each translated joint's shift.
     pub points: PredictivePositions,
+    /// `None`: `points` holds `4 * joints` points a frame, each joint's `P_j0..P_j3`. `Some(list)`
+    /// (format 14): the poses are turns down the skin's [`JointTree`], and `points` holds
+    /// `joints + list.len()` points a frame: joint `j`'s `lever_j * angle * axis`, then the shift
+    /// `e_j` of each joint in `list` (strictly increasing; every other joint's is 0).
+    #[rkyv(with = Map<Compact>)]
+    pub translated: Option<Vec<u32>>,
 }
 
 /// `value = min[axis] + q * step[axis]`, `q` in `0..=65535`. Frame-major: frame `f`, vertex `v`,

@@ -22,6 +22,8 @@ pub const MAX_MAGNITUDE: f32 = 1.0e6;
 /// Largest magnitude of a stored heading, in radians: root paths and a transition's
 /// `align_yaw` (1,600 turns).
 pub const MAX_ANGLE: f32 = 1.0e4;
+/// Smallest lever of a [`crate::JointTree`] joint (a turn is divided by it).
+pub const MIN_LEVER: f32 = 1.0e-6;
 /// Frame rates of clips and bridges lie in `[MIN_FPS, MAX_FPS]`.
 pub const MIN_FPS: f32 = 1.0e-3;
 /// See [`MIN_FPS`].
@@ -111,7 +113,7 @@ fn check_semantics(root: &ArchivedPackContents, archive_len: u64, bulk_words: u6
             clip: message!("{}", clip.name.as_str()),
             reason,
         };
-        check_clip(clip, (vertex_count, parents), root.skin.as_ref(), bulk_words).map_err(named)?;
+        check_clip(clip, (vertex_count, parents), root.skin.as_ref(), (bulk_words, archive_len)).map_err(named)?;
         if root.clips[..i].iter().any(|c| c.name == clip.name) {
             return Err(named(message!("two clips have this name")));
         }
@@ -742,6 +744,40 @@ fn check_skin(skin: &crate::ArchivedSkin, vertex_count: u64, archive_len: u64) -
     }
     expect_len("joint boxes", skin.joint_boxes.len(), joints)?;
     bounded("joint boxes", skin.joint_boxes.iter().flatten(), MAX_MAGNITUDE)?;
+    match skin.tree.as_ref() {
+        Some(tree) => check_tree(tree, joints, archive_len).map_err(|m| message!("joint tree: {m}")),
+        None => Ok(()),
+    }
+}
+
+/// A joint tree has per joint a parent before it (or none), three pivot coordinates and a lever
+/// in `MIN_LEVER..=MAX_MAGNITUDE`, and a bounded bind box of no negative extent.
+fn check_tree(tree: &crate::ArchivedJointTree, joints: u64, archive_len: u64) -> Check {
+    well_formed("parents", &tree.parents, archive_len)?;
+    expect_len("parents", tree.parents.len(), joints)?;
+    if let Some(j) = tree.parents.iter().enumerate().position(|(j, back)| back as u64 > j as u64) {
+        return Err(message!(
+            "joint {j}'s parent is {} back, before the first joint",
+            tree.parents.get(j)
+        ));
+    }
+    expect_len("pivots", tree.pivots.len(), 3 * joints)?;
+    expect_len("levers", tree.levers.len(), joints)?;
+    if let Some(j) = tree
+        .levers
+        .iter()
+        .position(|l| !(MIN_LEVER..=MAX_MAGNITUDE).contains(&l.to_native()))
+    {
+        return Err(message!(
+            "joint {j}'s lever {:e} is not in [{MIN_LEVER:e}, {MAX_MAGNITUDE:e}]",
+            tree.levers[j].to_native()
+        ));
+    }
+    bounded("bind corner", tree.corner.iter(), MAX_MAGNITUDE)?;
+    bounded("bind extent", tree.extent.iter(), MAX_MAGNITUDE)?;
+    if let Some(a) = (0..3).find(|&a| tree.extent[a].to_native() < 0.0) {
+        return Err(message!("bind extent on axis {a} is negative"));
+    }
     Ok(())
 }
 
@@ -771,12 +807,13 @@ fn check_parents(parents: &crate::ArchivedIndexList, vertex_count: u64, archive_
     Ok(())
 }
 
-/// `(vertex_count, parents)`: the pack's vertices and how many vertex parents it has.
+/// `(vertex_count, parents)`: the pack's vertices and how many vertex parents it has;
+/// `(bulk_words, archive_len)`: the bulk section's words and the archive's bytes.
 fn check_clip(
     clip: &ArchivedClip,
     (vertex_count, parents): (u64, u64),
     skin: Option<&crate::ArchivedSkin>,
-    bulk_words: u64,
+    (bulk_words, archive_len): (u64, u64),
 ) -> Check {
     check_fps("frame rate", clip.fps.to_native())?;
     let frames = clip.frame_count.to_native() as u64;
@@ -797,12 +834,15 @@ fn check_clip(
                     "predicted from vertex parents, the pack has {parents} for {vertex_count} vertices"
                 ));
             }
+            if p.flags.to_native() & coding::FLAG_RUNS != 0 {
+                return Err(message!("frames coded in runs, which only a skinned clip's joints may be"));
+            }
             check_predictive(p, frames, bulk_words)
         }
         ArchivedPositionEncoding::Skinned(s) => {
-            if skin.is_none() {
+            let Some(skin) = skin else {
                 return Err(message!("a skinned clip in a pack without a skin"));
-            }
+            };
             bounded("skinned min", s.min.iter(), MAX_MAGNITUDE)?;
             bounded("skinned max", s.max.iter(), MAX_MAGNITUDE)?;
             bounded("skinned max error", [&s.max_error], MAX_MAGNITUDE)?;
@@ -815,6 +855,32 @@ fn check_clip(
             if s.points.flags.to_native() & coding::FLAG_PARENTS != 0 {
                 return Err(message!(
                     "joint points: predicted from vertex parents, but they are not vertices"
+                ));
+            }
+            if let Some(list) = s.translated.as_ref() {
+                // The skin is checked before the clips.
+                if skin.tree.is_none() {
+                    return Err(message!("turns down a joint tree, but the skin has none"));
+                }
+                let joints = skin.joint_count.to_native() as u64;
+                well_formed("translated joints", list, archive_len)?;
+                let mut last = None;
+                for (i, j) in list.iter().enumerate() {
+                    if j as u64 >= joints || last.is_some_and(|l| j <= l) {
+                        return Err(message!(
+                            "translated joint {i} is {j}: not below {joints} and after the one before"
+                        ));
+                    }
+                    last = Some(j);
+                }
+            }
+            let joints = skin.joint_count.to_native() as u64;
+            let shifts = s.translated.as_ref().map(|t| t.len() as u64);
+            let words = coding::skinned_words(joints, shifts, s.points.flags.to_native() & coding::FLAG_RUNS != 0);
+            if words > 9 * vertex_count {
+                return Err(message!(
+                    "its joints decode in {words} words, more than a source's {} (9 a vertex)",
+                    9 * vertex_count
                 ));
             }
             check_predictive(&s.points, frames, bulk_words).map_err(|m| message!("joint points: {m}"))
@@ -834,6 +900,9 @@ fn check_clip(
                 return Err(message!(
                     "mean frame: predicted from vertex parents, the pack has {parents} for {vertex_count} vertices"
                 ));
+            }
+            if m.mean.flags.to_native() & coding::FLAG_RUNS != 0 {
+                return Err(message!("mean frame: coded in runs, which only a skinned clip's joints may be"));
             }
             check_span("modal weights", &m.weights, bulk_words)?;
             check_predictive(&m.mean, 1, bulk_words).map_err(|e| message!("mean frame: {e}"))
@@ -916,11 +985,17 @@ fn check_predictive(p: &ArchivedPredictivePositions, frames: u64, bulk_words: u6
             ));
         }
     }
-    expect_len("frame offsets", p.frame_offsets.len(), frames + 1)?;
+    // One stream a frame, or one a run of frames from a key frame (FLAG_RUNS).
+    let streams = if p.flags.to_native() & coding::FLAG_RUNS != 0 {
+        frames.div_ceil(p.key_interval.to_native() as u64)
+    } else {
+        frames
+    };
+    expect_len("frame offsets", p.frame_offsets.len(), streams + 1)?;
     let offsets = &p.frame_offsets;
     check_span("frame streams", &p.data, bulk_words)?;
     let words = p.data.words();
-    if offsets[0].to_native() != 0 || offsets[frames as usize].to_native() as u64 != words {
+    if offsets[0].to_native() != 0 || offsets[streams as usize].to_native() as u64 != words {
         return Err(message!("frame offsets do not run from 0 to the {words} stream words"));
     }
     if let Some(f) = offsets

@@ -8,6 +8,8 @@
 //! decodes from the key frame before it, at most `key_interval` frames. Nothing is allocated; a
 //! corrupt stream decodes to wrong positions, never out of bounds.
 
+mod runs;
+
 use crate::decode::GridWeights;
 use crate::storage::{Bulk, Stream};
 use crate::SampleError;
@@ -766,26 +768,8 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
             let Some(skin) = pack.skin.as_ref() else {
                 return Err(SampleError::NoSuchClip { clip: clip_index });
             };
-            // The joints' points decode like a predictive clip of `4 * joints` points in the
-            // front of the slot and blend into the words after them, where they become the
-            // joints' maps (validation keeps the `36 + 16` words a joint takes within the
-            // `9 * vertex_count` words of a slot's frames).
-            let joints = skin.joint_count.to_native() as usize;
-            let points = 12 * joints;
             let (slot, page) = scratch.slot_and_page(source, vertex_count)?;
-            let (cache, rest) = slot.split_at_mut(HEADER_WORDS + 2 * TABLE_WORDS + BUFFERS * points);
-            let maps = as_f32_mut(&mut rest[..crate::skin::MAP_WORDS * joints]);
-            // Joint points are not vertices: never predicted from vertex parents (validation).
-            blend_predictive::<false>(
-                (bulk, &pack.vertex_parents),
-                clip_index,
-                &s.points,
-                (a, b, t),
-                weight,
-                (cache, page),
-                &mut maps[..points],
-            )?;
-            crate::skin::skin_vertices::<ACCUMULATE>(skin, s, weight, maps, out);
+            blend_skinned::<ACCUMULATE>((bulk, pack), clip_index, (skin, s), (a, b, t), weight, (slot, page), out)?;
         }
         ArchivedPositionEncoding::Modal(m) => {
             let Some((basis, first)) = block_weights(whole, Block::Clip(clip_index)) else {
@@ -799,6 +783,77 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
             blend_modal::<ACCUMULATE>(stream, m, (&d, first), (a, b, t), weight, (slot, page), flat)?;
         }
     }
+    Ok(())
+}
+
+/// `out (+)= weight * ((1 - t) * frame a + t * frame b)` of skinned positions `s` through
+/// `slot`: the joints' poses decode like a predictive clip (of `4 * joints` points, or turns
+/// down the skin's tree: a turn a joint and a shift a translated joint) at the front of the
+/// slot, the joints' maps are made after them, and the vertices are skinned once. Four points
+/// blend before they make maps (the maps are linear in them); turns make each frame's maps,
+/// which then blend. Validation keeps what a clip lays out within the slot's `9 *
+/// vertex_count` words besides its tables: three frames of points, the maps (16 words a
+/// joint), for turns a second set of maps and both frames' values, and for run-coded points
+/// the reader's states ([`runs::RUN_STATE_WORDS`]).
+#[allow(clippy::too_many_arguments)]
+fn blend_skinned<const ACCUMULATE: bool>(
+    (bulk, pack): (Bulk<'_>, &surfpack_formats::ArchivedPackContents),
+    clip_index: usize,
+    (skin, s): (&surfpack_formats::ArchivedSkin, &surfpack_formats::ArchivedSkinnedPositions),
+    (a, b, t): (usize, usize, f32),
+    weight: f32,
+    (slot, page): (&mut [u32], &mut [u16]),
+    out: &mut [[f32; 3]],
+) -> Result<(), SampleError> {
+    use crate::skin::MAP_WORDS;
+    let joints = skin.joint_count.to_native() as usize;
+    let tree = skin.tree.as_ref().zip(s.translated.as_ref());
+    let points = match tree {
+        Some((_, shifted)) => 3 * (joints + shifted.len().min(joints)),
+        None => 12 * joints,
+    };
+    let missing = SampleError::NoSuchClip { clip: clip_index };
+    let (cache, rest) = slot.split_at_mut(HEADER_WORDS + 2 * TABLE_WORDS + BUFFERS * points);
+    let rest = as_f32_mut(rest);
+    let (maps, rest) = rest.split_at_mut_checked(MAP_WORDS * joints).ok_or(missing)?;
+    let (more, saved) = rest
+        .split_at_mut_checked(if tree.is_some() { MAP_WORDS * joints + 2 * points } else { 0 })
+        .ok_or(missing)?;
+    let p = &s.points;
+    let runs = p.flags.to_native() & coding::FLAG_RUNS != 0;
+    let saved = match runs {
+        true => as_u32_mut(saved.get_mut(..runs::RUN_STATE_WORDS).ok_or(missing)?),
+        false => &mut [],
+    };
+    // Joint points are not vertices: never predicted from vertex parents (validation).
+    let mut decode = |frames: (usize, usize, f32), weight: f32, into: &mut [f32]| {
+        if runs {
+            runs::blend_runs(bulk, clip_index, p, frames, weight, (&mut *cache, &mut *page, &mut *saved), into)
+        } else {
+            let stream = (bulk, &pack.vertex_parents);
+            blend_predictive::<false>(stream, clip_index, p, frames, weight, (&mut *cache, &mut *page), into)
+        }
+    };
+    match tree {
+        None => {
+            decode((a, b, t), weight, &mut maps[..points])?;
+            crate::skin::points_to_maps(skin, maps);
+        }
+        Some((tree, shifted)) => {
+            let (other, values) = more.split_at_mut(MAP_WORDS * joints);
+            let (va, vb) = values.split_at_mut(points);
+            decode((a, a, 0.0), 1.0, va)?;
+            crate::skin::tree_maps(skin, tree, shifted, va, (1.0 - t) * weight, maps);
+            if t != 0.0 {
+                decode((b, b, 0.0), 1.0, vb)?;
+                crate::skin::tree_maps(skin, tree, shifted, vb, t * weight, other);
+                for (m, o) in maps.iter_mut().zip(&*other) {
+                    *m += *o;
+                }
+            }
+        }
+    }
+    crate::skin::skin_maps::<ACCUMULATE>(skin, s, weight, maps, out);
     Ok(())
 }
 
@@ -1819,6 +1874,11 @@ fn as_f32(words: &[u32]) -> &[f32] {
 }
 
 fn as_f32_mut(words: &mut [u32]) -> &mut [f32] {
+    // SAFETY: f32 and u32 have the same size and alignment and every bit pattern is valid.
+    unsafe { core::slice::from_raw_parts_mut(words.as_mut_ptr().cast(), words.len()) }
+}
+
+fn as_u32_mut(words: &mut [f32]) -> &mut [u32] {
     // SAFETY: f32 and u32 have the same size and alignment and every bit pattern is valid.
     unsafe { core::slice::from_raw_parts_mut(words.as_mut_ptr().cast(), words.len()) }
 }

@@ -71,6 +71,7 @@ pub use mapped::{MappedPack, OpenError};
 pub use memory::Footprint;
 pub use motion::MotionView;
 pub use normals::vertex_normals;
+pub use skin::turn;
 pub use pack::{motion_of, ClipView, Pack};
 pub use playback::{ClipPlayer, EndMode, SampleError};
 pub use render::{RenderView, Triangles};

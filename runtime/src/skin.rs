@@ -5,9 +5,13 @@
 //! vertex with bind coordinates `c` goes to `P_j0 + sum_i c_i (P_ji - P_j0)` under joint `j`.
 //! Skinning is linear in the points, so the caller blends two frames' points (and the source's
 //! weight) first and this skins once: the blend of the two frames' vertices, for the cost of one.
+//!
+//! Format 14 adds clips stored as turns down a tree of joints ([`tree_maps`]): three numbers a
+//! joint and frame instead of twelve; the caller blends the two frames' turns and this composes
+//! the maps down the tree, then skins the same way.
 
 use glam::{Vec3A, Vec4};
-use surfpack_formats::{ArchivedSkin, ArchivedSkinnedPositions};
+use surfpack_formats::{ArchivedIndexList, ArchivedJointTree, ArchivedSkin, ArchivedSkinnedPositions};
 
 /// `u16` bind coordinates and weights are fractions of this.
 const UNIT: f32 = 1.0 / 65535.0;
@@ -16,48 +20,42 @@ const UNIT: f32 = 1.0 / 65535.0;
 /// fourth 0), so that a vertex's four multiply-adds per joint are vector operations.
 pub(crate) const MAP_WORDS: usize = 16;
 
-/// `out (+)= ` the skinned vertices for joint points `points`: the first `12 * joints` words
-/// hold each joint's `P_j0..P_j3` as blended and weighted by `weight`, rewritten in place to the
-/// joints' maps of bind coordinates ([`MAP_WORDS`] each: `base, b_0 D_0, b_1 D_1, b_2 D_2`).
-/// Every vertex is clamped into the clip's bounds (times `weight`), so corrupt points or bind
-/// coordinates still decode inside them.
-pub(crate) fn skin_vertices<const ACCUMULATE: bool>(
+/// `out (+)= ` the skinned vertices for the joints' maps `maps` ([`MAP_WORDS`] each, already
+/// times `weight`). Every vertex is clamped into the clip's bounds (times `weight`), so corrupt
+/// points or bind coordinates still decode inside them.
+pub(crate) fn skin_maps<const ACCUMULATE: bool>(
     skin: &ArchivedSkin,
     clip: &ArchivedSkinnedPositions,
     weight: f32,
-    points: &mut [f32],
+    maps: &[f32],
     out: &mut [[f32; 3]],
 ) {
     #[cfg(target_arch = "x86_64")]
     if crate::decode::has_avx2() {
         // SAFETY: the CPU has AVX2 (checked just above).
-        return unsafe { skin_vertices_avx2::<ACCUMULATE>(skin, clip, weight, points, out) };
+        return unsafe { skin_maps_avx2::<ACCUMULATE>(skin, clip, weight, maps, out) };
     }
-    skin_vertices_portable::<ACCUMULATE>(skin, clip, weight, points, out)
+    skin_maps_portable::<ACCUMULATE>(skin, clip, weight, maps, out)
 }
 
-/// [`skin_vertices`] compiled for AVX2 (three-operand forms of the same 4-lane operations: the
+/// [`skin_maps`] compiled for AVX2 (three-operand forms of the same 4-lane operations: the
 /// same values, 8% faster at 10k vertices).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn skin_vertices_avx2<const ACCUMULATE: bool>(
+fn skin_maps_avx2<const ACCUMULATE: bool>(
     skin: &ArchivedSkin,
     clip: &ArchivedSkinnedPositions,
     weight: f32,
-    points: &mut [f32],
+    maps: &[f32],
     out: &mut [[f32; 3]],
 ) {
-    skin_vertices_portable::<ACCUMULATE>(skin, clip, weight, points, out)
+    skin_maps_portable::<ACCUMULATE>(skin, clip, weight, maps, out)
 }
 
-#[inline(always)]
-fn skin_vertices_portable<const ACCUMULATE: bool>(
-    skin: &ArchivedSkin,
-    clip: &ArchivedSkinnedPositions,
-    weight: f32,
-    points: &mut [f32],
-    out: &mut [[f32; 3]],
-) {
+/// Rewrites the first `12 * joints` words of `points`, each joint's `P_j0..P_j3` (as blended and
+/// weighted), in place to
+/// the joints' maps of bind coordinates ([`MAP_WORDS`] each: `base, b_0 D_0, b_1 D_1, b_2 D_2`).
+pub(crate) fn points_to_maps(skin: &ArchivedSkin, points: &mut [f32]) {
     let joints = skin.joint_count.to_native() as usize;
     let boxes = skin.joint_boxes.as_slice();
     // Backwards, so that a joint's 16 words never overwrite points not yet read (joint `j`'s
@@ -77,7 +75,121 @@ fn skin_vertices_portable<const ACCUMULATE: bool>(
             map[4 * i + 3] = 0.0;
         }
     }
-    let maps: &[f32] = &points[..(joints * MAP_WORDS).min(points.len())];
+}
+
+/// The joints' maps of bind coordinates for a frame of turns down the skin's `tree` (format 14,
+/// docs/FORMAT.md "Joint trees"), each times `weight`, into `maps` ([`MAP_WORDS`] a joint).
+/// `values` holds the frame's points: joint `j`'s `lever_j * angle * axis`, then the shift of
+/// each joint in `translated`. Joint `j`'s map is its parent's after the turn about its pivot,
+/// `M_j x = M_p (R_j (x - c_j) + c_j + e_j)`; a joint's parent comes before it, so one pass in
+/// order composes them (the maps first hold `b, A` of `M x = A x + b`, then, in a second pass,
+/// the map of bind coordinates `M (corner + extent * c)`).
+pub(crate) fn tree_maps(
+    skin: &ArchivedSkin,
+    tree: &ArchivedJointTree,
+    translated: &ArchivedIndexList,
+    values: &[f32],
+    weight: f32,
+    maps: &mut [f32],
+) {
+    let joints = (skin.joint_count.to_native() as usize).min(maps.len() / MAP_WORDS);
+    let value = |i: usize| values.get(i).copied().unwrap_or(0.0);
+    let corner = tree.corner.map(|c| c.to_native());
+    let extent = tree.extent.map(|e| e.to_native());
+    let (shifts, mut shift) = (translated.len(), 0usize);
+    let next_shifted = |k: usize| if k < shifts { translated.get(k) as usize } else { usize::MAX };
+    let mut shifted = next_shifted(0);
+    for j in 0..joints {
+        let lever = tree.levers.get(j).map_or(1.0, |l| l.to_native());
+        let turn = turn(core::array::from_fn(|a| value(3 * j + a) / lever));
+        let pivot: [f32; 3] = core::array::from_fn(|a| {
+            let q = tree.pivots.get(3 * j + a).map_or(0, |q| q.to_native());
+            corner[a] + extent[a] * (q as f32 * UNIT)
+        });
+        let mut e = [0.0f32; 3];
+        if j == shifted {
+            e = core::array::from_fn(|a| value(3 * (joints + shift) + a));
+            shift += 1;
+            shifted = next_shifted(shift);
+        }
+        // The turn about the pivot, then the shift: `R x + d`.
+        let d: [f32; 3] = core::array::from_fn(|a| {
+            pivot[a] + e[a] - (turn[0][a] * pivot[0] + turn[1][a] * pivot[1] + turn[2][a] * pivot[2])
+        });
+        let back = if j < tree.parents.len() { tree.parents.get(j) as usize } else { 0 };
+        let (columns, b) = if back == 0 || back > j {
+            (turn, d)
+        } else {
+            // After the parent's map: `A_p R x + A_p d + b_p`.
+            let parent = &maps[MAP_WORDS * (j - back)..MAP_WORDS * (j - back + 1)];
+            let ap = |k: usize, a: usize| parent[4 * (k + 1) + a];
+            let columns: [[f32; 3]; 3] = core::array::from_fn(|i| {
+                core::array::from_fn(|a| ap(0, a) * turn[i][0] + ap(1, a) * turn[i][1] + ap(2, a) * turn[i][2])
+            });
+            let b = core::array::from_fn(|a| ap(0, a) * d[0] + ap(1, a) * d[1] + ap(2, a) * d[2] + parent[a]);
+            (columns, b)
+        };
+        let map = &mut maps[MAP_WORDS * j..MAP_WORDS * (j + 1)];
+        for a in 0..3 {
+            map[a] = b[a];
+            for (i, column) in columns.iter().enumerate() {
+                map[4 * (i + 1) + a] = column[a];
+            }
+        }
+    }
+    for map in maps[..joints * MAP_WORDS].chunks_exact_mut(MAP_WORDS) {
+        for a in 0..3 {
+            let base = map[a] + map[4 + a] * corner[0] + map[8 + a] * corner[1] + map[12 + a] * corner[2];
+            map[a] = weight * base;
+            for i in 0..3 {
+                map[4 * (i + 1) + a] *= weight * extent[i];
+            }
+        }
+        for i in 0..4 {
+            map[4 * i + 3] = 0.0;
+        }
+    }
+}
+
+/// The rotation by `|v|` about `v` (Rodrigues' formula, `R = (1 - b t^2) I + a K + b v v^T`
+/// with `t = |v|`, `a = sin t / t`, `b = (1 - cos t) / t^2`, `K` the cross product by `v`), as
+/// its columns; finite for every finite `v`. (Public so that the builder checks its clips with
+/// the same arithmetic.)
+pub fn turn(v: [f32; 3]) -> [[f32; 3]; 3] {
+    let t2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+    let (a, b) = if t2 < 1e-12 {
+        (1.0, 0.5)
+    } else {
+        let t = libm::sqrtf(t2);
+        let h = libm::sinf(0.5 * t);
+        (libm::sinf(t) / t, 2.0 * h * h / t2)
+    };
+    let diagonal = 1.0 - b * t2;
+    // Column i, row r: diagonal [r == i] + a K[r][i] + b v_r v_i, K[r][i] = -eps_{r i k} v_k.
+    let k = |r: usize, i: usize| match (r, i) {
+        (1, 0) => v[2],
+        (2, 0) => -v[1],
+        (0, 1) => -v[2],
+        (2, 1) => v[0],
+        (0, 2) => v[1],
+        (1, 2) => -v[0],
+        _ => 0.0,
+    };
+    core::array::from_fn(|i| {
+        core::array::from_fn(|r| (if r == i { diagonal } else { 0.0 }) + a * k(r, i) + b * v[r] * v[i])
+    })
+}
+
+#[inline(always)]
+fn skin_maps_portable<const ACCUMULATE: bool>(
+    skin: &ArchivedSkin,
+    clip: &ArchivedSkinnedPositions,
+    weight: f32,
+    maps: &[f32],
+    out: &mut [[f32; 3]],
+) {
+    let joints = skin.joint_count.to_native() as usize;
+    let maps: &[f32] = &maps[..(joints * MAP_WORDS).min(maps.len())];
     let bound = |f: fn(f32, f32) -> f32| {
         Vec3A::from_array(core::array::from_fn(|a| {
             f(clip.min[a].to_native() * weight, clip.max[a].to_native() * weight)
@@ -235,11 +347,15 @@ mod tests {
             let (mut a, mut b) = (points.clone(), points.clone());
             let (mut out_a, mut out_b) = (std::vec![[0.5f32; 3]; n], std::vec![[0.5f32; 3]; n]);
             if accumulate {
-                skin_vertices::<true>(skin, clip, 0.7, &mut a, &mut out_a);
-                skin_vertices_portable::<true>(skin, clip, 0.7, &mut b, &mut out_b);
+                points_to_maps(skin, &mut a);
+                skin_maps::<true>(skin, clip, 0.7, &a, &mut out_a);
+                points_to_maps(skin, &mut b);
+                skin_maps_portable::<true>(skin, clip, 0.7, &b, &mut out_b);
             } else {
-                skin_vertices::<false>(skin, clip, 0.7, &mut a, &mut out_a);
-                skin_vertices_portable::<false>(skin, clip, 0.7, &mut b, &mut out_b);
+                points_to_maps(skin, &mut a);
+                skin_maps::<false>(skin, clip, 0.7, &a, &mut out_a);
+                points_to_maps(skin, &mut b);
+                skin_maps_portable::<false>(skin, clip, 0.7, &b, &mut out_b);
             }
             assert_eq!(out_a, out_b, "accumulate {accumulate}");
             assert!(out_a.iter().flatten().all(|v| v.is_finite()));

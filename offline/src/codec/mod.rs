@@ -18,6 +18,7 @@
 //! clip of low rank (morph targets) as a mean and weights over modes of its own ([`modal`]).
 
 pub mod displacements;
+pub mod joint_tree;
 pub mod modal;
 pub mod parents;
 pub mod skin;
@@ -167,6 +168,23 @@ pub fn encode_clip(
     key_interval: u32,
     parents: Option<&[u32]>,
 ) -> (PredictivePositions, f32) {
+    encode_clip_with(seq, grid, key_interval, parents, false)
+}
+
+/// [`encode_clip`] with the frames from each key frame to the next in one stream
+/// ([`surfpack_formats::coding::FLAG_RUNS`]: a skinned clip's joints, whose small frames would
+/// pay four states and an offset each), never from vertex parents.
+pub fn encode_clip_in_runs(seq: &Sequence, grid: &Grid, key_interval: u32) -> (PredictivePositions, f32) {
+    encode_clip_with(seq, grid, key_interval, None, true)
+}
+
+fn encode_clip_with(
+    seq: &Sequence,
+    grid: &Grid,
+    key_interval: u32,
+    parents: Option<&[u32]>,
+    runs: bool,
+) -> (PredictivePositions, f32) {
     let (q, max_error, [min, max]) = quantize(seq, grid);
     let k = key_interval.max(1) as usize;
     let parents = parents.filter(|p| p.len() == seq.frames.first().map_or(0, Vec::len));
@@ -178,7 +196,7 @@ pub fn encode_clip(
                 order2,
                 parents,
             };
-            encode_with(&q, grid, k, predictor)
+            encode_with(&q, grid, k, predictor, runs)
         })
         .min_by_key(|p| p.data.len())
         .expect("four candidates");
@@ -205,7 +223,7 @@ pub fn clip_parent_costs(character: &Character, grid: &Grid) -> parents::ParentC
     costs
 }
 
-fn encode_with(q: &[Vec<i32>], grid: &Grid, k: usize, predictor: Predictor) -> PredictivePositions {
+fn encode_with(q: &[Vec<i32>], grid: &Grid, k: usize, predictor: Predictor, runs: bool) -> PredictivePositions {
     let mut key_counts = [0u64; SYMBOLS];
     let mut inter_counts = [0u64; SYMBOLS];
     let mut values = Vec::new();
@@ -222,10 +240,25 @@ fn encode_with(q: &[Vec<i32>], grid: &Grid, k: usize, predictor: Predictor) -> P
     let inter = Table::from_counts(&inter_counts);
     let mut data = Vec::new();
     let mut frame_offsets = vec![0u32];
-    for f in 0..q.len() {
-        residuals(q, f, k, predictor, &mut values);
-        rans::encode_frame(&values, if f.is_multiple_of(k) { &key } else { &inter }, &mut data);
-        frame_offsets.push(data.len() as u32);
+    if runs {
+        // One stream a run: its frames' values in order, the key frame's with the key table.
+        let tables = [key.clone(), inter.clone()];
+        for start in (0..q.len()).step_by(k) {
+            let (mut run, mut kinds) = (Vec::new(), Vec::new());
+            for f in start..(start + k).min(q.len()) {
+                residuals(q, f, k, predictor, &mut values);
+                kinds.extend(std::iter::repeat_n(u8::from(f != start), values.len()));
+                run.extend_from_slice(&values);
+            }
+            rans::encode_with_tables(&run, &kinds, &tables, &mut data);
+            frame_offsets.push(data.len() as u32);
+        }
+    } else {
+        for f in 0..q.len() {
+            residuals(q, f, k, predictor, &mut values);
+            rans::encode_frame(&values, if f.is_multiple_of(k) { &key } else { &inter }, &mut data);
+            frame_offsets.push(data.len() as u32);
+        }
     }
     PredictivePositions {
         min: grid.origin,
@@ -233,7 +266,7 @@ fn encode_with(q: &[Vec<i32>], grid: &Grid, k: usize, predictor: Predictor) -> P
         origin: grid.origin,
         step: grid.step,
         key_interval: k as u32,
-        flags: predictor.flags(),
+        flags: predictor.flags() | if runs { surfpack_formats::coding::FLAG_RUNS } else { 0 },
         key_frequencies: key.frequencies.to_vec(),
         inter_frequencies: inter.frequencies.to_vec(),
         frame_offsets,
@@ -281,7 +314,7 @@ mod tests {
                 parents: listed.then_some(parents.as_slice()),
             };
             // Key frames every 7 frames: every path (key, one after, order 2) many times.
-            let coded = encode_with(&q, &g, 7, predictor);
+            let coded = encode_with(&q, &g, 7, predictor, false);
             let mut clip = quantize_clip(&seq.name, seq.fps, false, n, &refs, None).unwrap().clip;
             clip.positions = PositionEncoding::Predictive(PredictivePositions {
                 min: [-1e3; 3],

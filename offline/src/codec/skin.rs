@@ -13,9 +13,10 @@
 //! so: the grid starts at the tolerance and gets finer until the decoded clip, skinned the
 //! runtime's way, is within the tolerance of every source frame (or the clip keeps its vertices).
 
-use super::{encode_clip, Grid};
+use super::joint_tree::Tree;
+use super::{encode_clip_in_runs, Grid};
 use crate::character::{Character, JointPose, Sequence, Skinning};
-use surfpack_formats::coding::{MAX_INFLUENCES, MAX_JOINTS};
+use surfpack_formats::coding::{skinned_words, MAX_INFLUENCES, MAX_JOINTS};
 use surfpack_formats::{Skin, SkinnedPositions, MAX_MAGNITUDE};
 
 /// The pack's [`Skin`] and, per sequence, its skinned encoding and largest coordinate error
@@ -25,6 +26,8 @@ use surfpack_formats::{Skin, SkinnedPositions, MAX_MAGNITUDE};
 pub struct SkinnedClips {
     pub skin: Skin,
     pub clips: Vec<Option<(SkinnedPositions, f32)>>,
+    /// Bytes the skin's joint tree takes (0 without one).
+    tree_bytes: usize,
 }
 
 impl SkinnedClips {
@@ -40,7 +43,8 @@ impl SkinnedClips {
         } else {
             0
         };
-        2 * (self.skin.bind.len() + self.skin.weights.len()) + width * self.skin.joints.len() + counts
+        let tree = if self.skin.tree.is_some() { self.tree_bytes } else { 0 };
+        2 * (self.skin.bind.len() + self.skin.weights.len()) + width * self.skin.joints.len() + counts + tree
     }
 }
 
@@ -50,7 +54,12 @@ impl SkinnedClips {
 /// of points is `12 * joints` coordinates, so the Fox (22 joints) gets 124: 2% of its pack
 /// against every 32 frames.
 pub fn key_interval(joints: usize) -> u32 {
-    (32_768 / (12 * joints.max(1))).clamp(super::DEFAULT_KEY_INTERVAL as usize, 128) as u32
+    key_interval_for(12 * joints)
+}
+
+/// Frames between key frames for `coordinates` a frame (as [`key_interval`]).
+fn key_interval_for(coordinates: usize) -> u32 {
+    (32_768 / coordinates.max(1)).clamp(super::DEFAULT_KEY_INTERVAL as usize, 128) as u32
 }
 
 /// Grids tried, each `REFINE` times the one before, before a clip keeps its vertices (the
@@ -84,10 +93,35 @@ pub fn skinned_clips(character: &Character, max_error: f32) -> Option<SkinnedCli
         return None;
     }
     let frame = ReferenceBox::around(&skinning.bind)?;
+    fn posed(seq: &Sequence, joints: usize) -> Option<&Vec<Vec<JointPose>>> {
+        seq.joints
+            .as_ref()
+            .filter(|poses| poses.len() == seq.frames.len() && poses.iter().all(|p| p.len() == joints))
+    }
+    // Turns down a tree where every joint is rigid (format 14); the pack numbers the joints in
+    // the tree's order, parents first.
+    let clips_posed: Vec<&[Vec<JointPose>]> = character.sequences.iter().filter_map(|s| posed(s, joints)).map(Vec::as_slice).collect();
+    let tree = Tree::find(
+        &skinning.bind,
+        &skinning.influences,
+        &clips_posed,
+        (frame.corner, frame.extent),
+        max_error as f64,
+    );
+    let order: Vec<usize> = tree.as_ref().map_or_else(|| (0..joints).collect(), |t| t.order.clone());
+    let mut pack_joint = vec![0u32; joints];
+    for (k, &j) in order.iter().enumerate() {
+        pack_joint[j] = k as u32;
+    }
+    let influences: Vec<Vec<(u32, f32)>> = skinning
+        .influences
+        .iter()
+        .map(|list| list.iter().map(|&(j, w)| (pack_joint[j as usize], w)).collect())
+        .collect();
     // Each joint's points around the vertices it moves: a joint turning moves points near it
     // less than points across the whole body.
     let mut moved: Vec<Vec<[f32; 3]>> = vec![Vec::new(); joints];
-    for (b, list) in skinning.bind.iter().zip(&skinning.influences) {
+    for (b, list) in skinning.bind.iter().zip(&influences) {
         for &(j, w) in list {
             if w != 0.0 {
                 moved[j as usize].push(*b);
@@ -107,18 +141,12 @@ pub fn skinned_clips(character: &Character, max_error: f32) -> Option<SkinnedCli
                     .map(|c| (c * 65535.0).round().clamp(0.0, 65535.0) as u16)
             })
             .collect(),
-        counts: skinning
-            .influences
-            .iter()
-            .map(|list| list.len().max(1) as u32)
-            .collect(),
-        joints: skinning
-            .influences
+        counts: influences.iter().map(|list| list.len().max(1) as u32).collect(),
+        joints: influences
             .iter()
             .flat_map(|list| (0..list.len().max(1)).map(|i| list.get(i).map_or(0, |&(j, _)| j)))
             .collect(),
-        weights: skinning
-            .influences
+        weights: influences
             .iter()
             .flat_map(|list| {
                 let mut w = quantized_weights(list, list.len().max(1));
@@ -137,20 +165,37 @@ pub fn skinned_clips(character: &Character, max_error: f32) -> Option<SkinnedCli
                 f
             })
             .collect(),
+        tree: None,
     };
     let decoder = Decoder::new(&skin);
-    let clips = character
+    let clips: Vec<Option<(SkinnedPositions, f32)>> = character
         .sequences
         .iter()
         .map(|seq| {
-            let poses = seq.joints.as_ref()?;
-            if poses.len() != seq.frames.len() || poses.iter().any(|p| p.len() != joints) {
-                return None;
+            let poses = posed(seq, joints)?;
+            let in_order: Vec<Vec<JointPose>> = poses.iter().map(|p| order.iter().map(|&j| p[j]).collect()).collect();
+            let points = encode_points(seq, &in_order, &boxes, &decoder, max_error);
+            // The turns where they are smaller.
+            let turns = tree.as_ref().and_then(|t| encode_turns(seq, poses, t, &decoder, max_error));
+            match (points, turns) {
+                (Some(p), Some(t)) if skinned_bytes(&p.0) <= skinned_bytes(&t.0) => Some(p),
+                (p, t) => t.or(p),
             }
-            encode_skinned(seq, poses, &boxes, &decoder, max_error, key_interval(joints))
         })
         .collect();
-    Some(SkinnedClips { skin, clips })
+    let tree_bytes = tree.as_ref().map_or(0, Tree::bytes);
+    let skin = Skin {
+        tree: tree
+            .filter(|_| clips.iter().flatten().any(|(c, _)| c.translated.is_some()))
+            .map(|t| t.stored()),
+        ..skin
+    };
+    Some(SkinnedClips { skin, clips, tree_bytes })
+}
+
+/// Bytes a skinned clip's poses take (its stream and tables, and its translated joints).
+pub fn skinned_bytes(s: &SkinnedPositions) -> usize {
+    super::predictive_bytes(&s.points) + s.translated.as_ref().map_or(0, |t| 16 + t.len())
 }
 
 /// The four reference points: the bounding box's min corner and one step of its extent along
@@ -267,18 +312,22 @@ impl Decoder {
         }
     }
 
-    /// Every vertex of a frame from its joints' points (12 per joint, `P_0..P_3`).
-    fn skin(&self, points: &[f32], out: &mut Vec<[f32; 3]>) {
-        let relative: Vec<f32> = points
+    /// Each joint's map of bind coordinates from its points (12 per joint, `P_0..P_3`).
+    fn maps(&self, points: &[f32]) -> Vec<[f32; 12]> {
+        points
             .chunks_exact(12)
             .zip(&self.joint_boxes)
-            .flat_map(|(m, f)| joint_map(m.try_into().expect("12 per joint"), f))
-            .collect();
+            .map(|(m, f)| joint_map(m.try_into().expect("12 per joint"), f))
+            .collect()
+    }
+
+    /// Every vertex of a frame from its joints' maps of bind coordinates.
+    fn skin(&self, maps: &[[f32; 12]], out: &mut Vec<[f32; 3]>) {
         out.clear();
         for (c, list) in self.bind.iter().zip(&self.influences) {
             let mut p = [0.0f32; 3];
             for &(j, w) in list {
-                let m = &relative[12 * j..12 * j + 12];
+                let m = &maps[j];
                 for a in 0..3 {
                     p[a] += w * (m[a] + c[0] * m[3 + a] + c[1] * m[6 + a] + c[2] * m[9 + a]);
                 }
@@ -310,15 +359,14 @@ fn transform(m: &JointPose, p: [f32; 3]) -> [f32; 3] {
     })
 }
 
-/// One sequence's points on successively finer grids until its skinned frames are within
-/// `max_error` of the source's.
-fn encode_skinned(
+/// One sequence's joints as their four points each (`poses` in the pack's joint order), on the
+/// coarsest grid that keeps its skinned frames within `max_error` of the source's.
+fn encode_points(
     seq: &Sequence,
     poses: &[Vec<JointPose>],
     boxes: &[ReferenceBox],
     decoder: &Decoder,
     max_error: f32,
-    key_interval: u32,
 ) -> Option<(SkinnedPositions, f32)> {
     let points: Vec<Vec<[f32; 3]>> = poses
         .iter()
@@ -329,6 +377,55 @@ fn encode_skinned(
                 .collect()
         })
         .collect();
+    // Run-coded points (their reader states) must fit a source's scratch too.
+    if skinned_words(boxes.len() as u64, None, true) > 9 * decoder.bind.len() as u64 {
+        return None;
+    }
+    let key = key_interval(boxes.len());
+    let (coded, error) = fit_grid(seq, points, key, max_error, decoder, |d| decoder.maps(d))?;
+    Some((coded.with_translated(None), error))
+}
+
+/// One sequence's joints as turns down `tree` (`poses` in source joints), on the coarsest grid
+/// that keeps its skinned frames within `max_error` of the source's.
+fn encode_turns(
+    seq: &Sequence,
+    poses: &[Vec<JointPose>],
+    tree: &Tree,
+    decoder: &Decoder,
+    max_error: f32,
+) -> Option<(SkinnedPositions, f32)> {
+    // A shift below a fiftieth of the tolerance is left out (the error check sees it).
+    let still: f64 = std::env::var("STILL").ok().and_then(|s| s.parse().ok()).unwrap_or(0.02);
+    let (points, shifted) = tree.turns(poses, still * max_error as f64)?;
+    if skinned_words(tree.order.len() as u64, Some(shifted.len() as u64), true) > 9 * decoder.bind.len() as u64 {
+        return None;
+    }
+    let key = key_interval_for(3 * points.first().map_or(0, Vec::len));
+    let (coded, error) = fit_grid(seq, points, key, max_error, decoder, |d| tree.maps(d, &shifted))?;
+    Some((coded.with_translated(Some(shifted)), error))
+}
+
+/// A skinned clip without its form (`SkinnedPositions::translated`) yet.
+struct Fitted(SkinnedPositions);
+
+impl Fitted {
+    fn with_translated(self, translated: Option<Vec<u32>>) -> SkinnedPositions {
+        SkinnedPositions { translated, ..self.0 }
+    }
+}
+
+/// `points` (per frame, the joints' poses as the pack stores them) as a predictive clip on
+/// successively finer grids until the frames they skin to (`maps` of the decoded points) are
+/// within `max_error` of `seq`'s.
+fn fit_grid(
+    seq: &Sequence,
+    points: Vec<Vec<[f32; 3]>>,
+    key_interval: u32,
+    max_error: f32,
+    decoder: &Decoder,
+    maps: impl Fn(&[f32]) -> Vec<[f32; 12]>,
+) -> Option<(Fitted, f32)> {
     let mut origin = [f32::INFINITY; 3];
     for p in points.iter().flatten() {
         if !p.iter().all(|c| c.is_finite() && c.abs() <= MAX_MAGNITUDE) {
@@ -357,7 +454,7 @@ fn encode_skinned(
             step,
             max_error: error,
         };
-        let (coded, _) = encode_clip(&points_seq, &grid, key_interval, None);
+        let (coded, _) = encode_clip_in_runs(&points_seq, &grid, key_interval);
         let (mut worst, mut worst_coordinate) = (0.0f32, 0.0f32);
         let (mut min, mut max) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
         for (f, source) in points_seq.frames.iter().enumerate() {
@@ -368,7 +465,7 @@ fn encode_skinned(
                     decoded.push(origin[a] + q * step);
                 }
             }
-            decoder.skin(&decoded, &mut vertices);
+            decoder.skin(&maps(&decoded), &mut vertices);
             for (v, s) in vertices.iter().zip(&seq.frames[f]) {
                 let d2: f32 = (0..3).map(|a| (v[a] - s[a]).powi(2)).sum();
                 worst = worst.max(d2.sqrt());
@@ -383,15 +480,19 @@ fn encode_skinned(
             return None;
         }
         if worst <= max_error {
+            if std::env::var_os("SKIN_DEBUG").is_some() {
+                eprintln!("{} step {step:e} (tol {max_error:e}) worst {worst:e} points {} frames {} bytes {}", seq.name, points_seq.frames[0].len(), points_seq.frames.len(), super::predictive_bytes(&coded));
+            }
             return Some((
-                SkinnedPositions {
+                Fitted(SkinnedPositions {
                     min,
                     max,
                     // The runtime blends the points in another order: a few ulps of the
                     // largest coordinate on top.
                     max_error: worst_coordinate + 8.0 * f32::EPSILON * magnitude(min, max),
                     points: coded,
-                },
+                    translated: None,
+                }),
                 worst_coordinate,
             ));
         }

@@ -128,7 +128,7 @@ pub fn quantize_character(character: &Character, tolerance: f32) -> Result<Quant
             .zip(&clips)
             .map(|(s, clip)| {
                 s.as_ref().map_or(0, |(s, _)| {
-                    let skinned = crate::codec::predictive_bytes(&s.points);
+                    let skinned = crate::codec::skin::skinned_bytes(s);
                     crate::codec::encoded_bytes(&clip.positions).saturating_sub(skinned)
                 })
             })
