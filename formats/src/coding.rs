@@ -174,6 +174,12 @@ impl StreamWords for &[u16] {
     }
 }
 
+impl StreamWords for &[rkyv::rend::u16_le] {
+    fn word(&self, i: usize) -> u32 {
+        self.get(i).map_or(0, |w| w.to_native() as u32)
+    }
+}
+
 /// Words stored as little-endian byte pairs (a coded index list's, `crate::compact`).
 #[derive(Clone, Copy)]
 pub struct LeWords<'a>(pub &'a [u8]);

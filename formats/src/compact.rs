@@ -34,7 +34,9 @@ use rkyv::with::ArchiveWith;
 use rkyv::{Archive, Place};
 
 mod triangles;
+pub mod uvs;
 use triangles::TriangleDecoder;
+pub use uvs::{ArchivedUvList, UvCoded, UvEntries, UvList};
 
 /// The width of a coded list (see the module docs).
 pub const CODED: u8 = 3;

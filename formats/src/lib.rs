@@ -46,13 +46,13 @@ pub use compact::{ArchivedIndexList, ArchivedPaletteList, IndexList, PaletteList
 pub use header::{Header, FORMAT_VERSION, HEADER_LEN, MAGIC, PAYLOAD_ALIGN};
 pub use message::{ArchiveError, Message};
 pub use pack::{
-    ArchivedBlendCorrections, ArchivedBridge, ArchivedClip, ArchivedDisplacementModes, ArchivedJointTree, ArchivedLearnedBasis,
-    ArchivedModalPositions, ArchivedMotion, ArchivedPackContents, ArchivedParametricSpace, ArchivedPositionEncoding,
-    ArchivedPredictivePositions, ArchivedQuantizedPositions, ArchivedRenderLayout, ArchivedSkin,
-    ArchivedSkinnedPositions, ArchivedTexture, ArchivedTopology, ArchivedTransition, BlendCorrections, Bridge, Clip,
-    DisplacementModes, JointTree, LearnedBasis, ModalPositions, Motion, PackContents, ParameterAxis, ParametricSpace,
-    PositionEncoding, PredictivePositions, QuantizedPositions, RenderLayout, RootKey, Skin, SkinnedPositions, Texture,
-    Topology, Transition,
+    ArchivedBlendCorrections, ArchivedBridge, ArchivedClip, ArchivedDisplacementModes, ArchivedJointTree,
+    ArchivedLearnedBasis, ArchivedModalPositions, ArchivedMotion, ArchivedPackContents, ArchivedParametricSpace,
+    ArchivedPositionEncoding, ArchivedPredictivePositions, ArchivedQuantizedPositions, ArchivedRenderLayout,
+    ArchivedSkin, ArchivedSkinnedPositions, ArchivedTexture, ArchivedTopology, ArchivedTransition, BlendCorrections,
+    Bridge, Clip, DisplacementModes, JointTree, LearnedBasis, ModalPositions, Motion, PackContents, ParameterAxis,
+    ParametricSpace, PositionEncoding, PredictivePositions, QuantizedPositions, RenderLayout, RootKey, Skin,
+    SkinnedPositions, Texture, Topology, Transition,
 };
 pub use read::{
     validate, validate_archive, validate_parts, Checksum, MAX_ANGLE, MAX_FPS, MAX_MAGNITUDE, MAX_SECONDS, MIN_FPS,

@@ -20,7 +20,7 @@
 #[cfg(not(feature = "alloc"))]
 use crate::absent::{String, Vec};
 use crate::bulk::InBulk;
-use crate::compact::{Compact, InOrder, Paletted, ParentDeltas};
+use crate::compact::{Compact, InOrder, Paletted, ParentDeltas, UvCoded};
 #[cfg(feature = "alloc")]
 use alloc::{string::String, vec::Vec};
 use rkyv::with::Map;
@@ -221,8 +221,9 @@ pub struct RenderLayout {
     /// be coded).
     #[rkyv(with = InOrder)]
     pub triangles: Vec<[u32; 3]>,
-    /// Texture coordinates per render vertex (glTF convention: `v = 0` is the image's top row).
-    #[rkyv(with = Map<Paletted>)]
+    /// Texture coordinates per render vertex (glTF convention: `v = 0` is the image's top row);
+    /// coded on a power-of-two grid when they are on one (format 14, [`crate::compact::UvList`]).
+    #[rkyv(with = Map<UvCoded>)]
     pub uvs: Option<Vec<[f32; 2]>>,
     /// Linear RGBA colour per render vertex, each channel in `0..=1`.
     #[rkyv(with = Map<Paletted>)]

@@ -113,7 +113,13 @@ fn check_semantics(root: &ArchivedPackContents, archive_len: u64, bulk_words: u6
             clip: message!("{}", clip.name.as_str()),
             reason,
         };
-        check_clip(clip, (vertex_count, parents), root.skin.as_ref(), (bulk_words, archive_len)).map_err(named)?;
+        check_clip(
+            clip,
+            (vertex_count, parents),
+            root.skin.as_ref(),
+            (bulk_words, archive_len),
+        )
+        .map_err(named)?;
         if root.clips[..i].iter().any(|c| c.name == clip.name) {
             return Err(named(message!("two clips have this name")));
         }
@@ -620,6 +626,40 @@ fn check_palette<const N: usize>(
     Ok(())
 }
 
+/// Texture coordinates are a bounded palette, or a grid list (format 14) of `count` entries on
+/// a grid of at most `2^-24` with a usable table and a stream at least as long as its states
+/// (its decoded coordinates are clamped, so any stream reads bounded).
+fn check_uvs(uvs: &crate::compact::ArchivedUvList, count: u64, archive_len: u64) -> Check {
+    let what = "render layout: texture coordinates";
+    expect_len(what, uvs.len(), count)?;
+    match uvs.kind {
+        crate::compact::uvs::PALETTE => {
+            check_palette(what, &uvs.palette, count, archive_len)?;
+            bounded("render layout: uvs", uvs.palette.values.iter().flatten(), MAX_MAGNITUDE)
+        }
+        crate::compact::uvs::GRID => {
+            if uvs.bits > crate::compact::uvs::MAX_BITS {
+                return Err(message!(
+                    "{what}: a grid of 2^-{}, finer than 2^-{}",
+                    uvs.bits,
+                    crate::compact::uvs::MAX_BITS
+                ));
+            }
+            if !coding::valid_table(uvs.frequencies.iter().map(|f| f.to_native())) {
+                return Err(message!("{what}: the frequency table is not a usable one"));
+            }
+            if count > 0 && (uvs.data.len() as u64) < 2 * coding::STATES as u64 {
+                return Err(message!("{what}: the stream is shorter than its states"));
+            }
+            if !uvs.palette.is_empty() || !uvs.palette.values.is_empty() {
+                return Err(message!("{what}: a grid list with a palette"));
+            }
+            Ok(())
+        }
+        kind => Err(message!("{what}: unknown kind {kind}")),
+    }
+}
+
 /// The render layout agrees with the topology corner by corner, and every attribute a player
 /// reads is bounded (colours in `0..=1`).
 fn check_render(t: &ArchivedTopology, r: &ArchivedRenderLayout, corners: u64, archive_len: u64) -> Check {
@@ -651,8 +691,7 @@ fn check_render(t: &ArchivedTopology, r: &ArchivedRenderLayout, corners: u64, ar
         }
     }
     if let Some(uvs) = r.uvs.as_ref() {
-        check_palette("render layout: texture coordinates", uvs, count, archive_len)?;
-        bounded("render layout: uvs", uvs.values.iter().flatten(), MAX_MAGNITUDE)?;
+        check_uvs(uvs, count, archive_len)?;
     }
     let unit = |v: &f32_le| (0.0..=1.0).contains(&v.to_native());
     if let Some(colors) = r.colors.as_ref() {
@@ -755,7 +794,12 @@ fn check_skin(skin: &crate::ArchivedSkin, vertex_count: u64, archive_len: u64) -
 fn check_tree(tree: &crate::ArchivedJointTree, joints: u64, archive_len: u64) -> Check {
     well_formed("parents", &tree.parents, archive_len)?;
     expect_len("parents", tree.parents.len(), joints)?;
-    if let Some(j) = tree.parents.iter().enumerate().position(|(j, back)| back as u64 > j as u64) {
+    if let Some(j) = tree
+        .parents
+        .iter()
+        .enumerate()
+        .position(|(j, back)| back as u64 > j as u64)
+    {
         return Err(message!(
             "joint {j}'s parent is {} back, before the first joint",
             tree.parents.get(j)
@@ -835,7 +879,9 @@ fn check_clip(
                 ));
             }
             if p.flags.to_native() & coding::FLAG_RUNS != 0 {
-                return Err(message!("frames coded in runs, which only a skinned clip's joints may be"));
+                return Err(message!(
+                    "frames coded in runs, which only a skinned clip's joints may be"
+                ));
             }
             check_predictive(p, frames, bulk_words)
         }
@@ -902,7 +948,9 @@ fn check_clip(
                 ));
             }
             if m.mean.flags.to_native() & coding::FLAG_RUNS != 0 {
-                return Err(message!("mean frame: coded in runs, which only a skinned clip's joints may be"));
+                return Err(message!(
+                    "mean frame: coded in runs, which only a skinned clip's joints may be"
+                ));
             }
             check_span("modal weights", &m.weights, bulk_words)?;
             check_predictive(&m.mean, 1, bulk_words).map_err(|e| message!("mean frame: {e}"))

@@ -769,7 +769,15 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
                 return Err(SampleError::NoSuchClip { clip: clip_index });
             };
             let (slot, page) = scratch.slot_and_page(source, vertex_count)?;
-            blend_skinned::<ACCUMULATE>((bulk, pack), clip_index, (skin, s), (a, b, t), weight, (slot, page), out)?;
+            blend_skinned::<ACCUMULATE>(
+                (bulk, pack),
+                clip_index,
+                (skin, s),
+                (a, b, t),
+                weight,
+                (slot, page),
+                out,
+            )?;
         }
         ArchivedPositionEncoding::Modal(m) => {
             let Some((basis, first)) = block_weights(whole, Block::Clip(clip_index)) else {
@@ -799,7 +807,10 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
 fn blend_skinned<const ACCUMULATE: bool>(
     (bulk, pack): (Bulk<'_>, &surfpack_formats::ArchivedPackContents),
     clip_index: usize,
-    (skin, s): (&surfpack_formats::ArchivedSkin, &surfpack_formats::ArchivedSkinnedPositions),
+    (skin, s): (
+        &surfpack_formats::ArchivedSkin,
+        &surfpack_formats::ArchivedSkinnedPositions,
+    ),
     (a, b, t): (usize, usize, f32),
     weight: f32,
     (slot, page): (&mut [u32], &mut [u16]),
@@ -817,7 +828,11 @@ fn blend_skinned<const ACCUMULATE: bool>(
     let rest = as_f32_mut(rest);
     let (maps, rest) = rest.split_at_mut_checked(MAP_WORDS * joints).ok_or(missing)?;
     let (more, saved) = rest
-        .split_at_mut_checked(if tree.is_some() { MAP_WORDS * joints + 2 * points } else { 0 })
+        .split_at_mut_checked(if tree.is_some() {
+            MAP_WORDS * joints + 2 * points
+        } else {
+            0
+        })
         .ok_or(missing)?;
     let p = &s.points;
     let runs = p.flags.to_native() & coding::FLAG_RUNS != 0;
@@ -828,7 +843,15 @@ fn blend_skinned<const ACCUMULATE: bool>(
     // Joint points are not vertices: never predicted from vertex parents (validation).
     let mut decode = |frames: (usize, usize, f32), weight: f32, into: &mut [f32]| {
         if runs {
-            runs::blend_runs(bulk, clip_index, p, frames, weight, (&mut *cache, &mut *page, &mut *saved), into)
+            runs::blend_runs(
+                bulk,
+                clip_index,
+                p,
+                frames,
+                weight,
+                (&mut *cache, &mut *page, &mut *saved),
+                into,
+            )
         } else {
             let stream = (bulk, &pack.vertex_parents);
             blend_predictive::<false>(stream, clip_index, p, frames, weight, (&mut *cache, &mut *page), into)

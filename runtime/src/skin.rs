@@ -97,7 +97,13 @@ pub(crate) fn tree_maps(
     let corner = tree.corner.map(|c| c.to_native());
     let extent = tree.extent.map(|e| e.to_native());
     let (shifts, mut shift) = (translated.len(), 0usize);
-    let next_shifted = |k: usize| if k < shifts { translated.get(k) as usize } else { usize::MAX };
+    let next_shifted = |k: usize| {
+        if k < shifts {
+            translated.get(k) as usize
+        } else {
+            usize::MAX
+        }
+    };
     let mut shifted = next_shifted(0);
     for j in 0..joints {
         let lever = tree.levers.get(j).map_or(1.0, |l| l.to_native());
@@ -116,7 +122,11 @@ pub(crate) fn tree_maps(
         let d: [f32; 3] = core::array::from_fn(|a| {
             pivot[a] + e[a] - (turn[0][a] * pivot[0] + turn[1][a] * pivot[1] + turn[2][a] * pivot[2])
         });
-        let back = if j < tree.parents.len() { tree.parents.get(j) as usize } else { 0 };
+        let back = if j < tree.parents.len() {
+            tree.parents.get(j) as usize
+        } else {
+            0
+        };
         let (columns, b) = if back == 0 || back > j {
             (turn, d)
         } else {

@@ -91,6 +91,11 @@ pub struct CharacterSection {
     /// corners that repeat a vertex with the same attributes share one render vertex, numbered
     /// in order of use, as gltfpack reindexes (smaller render layouts).
     pub keep_source_vertices: Option<bool>,
+    /// Grid step of the texture coordinates, in texels of the texture: each moves by at most
+    /// half of it (a sixteenth of a texel by default; gltfpack's 12 bits are a quarter of a
+    /// texel of a 1024 image), and on the grid they take a byte or two each instead of eight. 0
+    /// keeps them exactly. Default [`crate::encode::texture_coordinates::DEFAULT_UV_STEP`].
+    pub uv_step: Option<f32>,
 }
 
 /// One `[[clip]]` entry.
@@ -283,6 +288,13 @@ impl Manifest {
         self.character.keep_source_vertices.unwrap_or(false)
     }
 
+    /// The texture coordinates' grid step in texels (0: exact).
+    pub fn uv_step(&self) -> f32 {
+        self.character
+            .uv_step
+            .unwrap_or(crate::encode::texture_coordinates::DEFAULT_UV_STEP)
+    }
+
     fn check(&self) -> Result<()> {
         if self.character.name.trim().is_empty() {
             return Err(Error::invalid("[character] name is empty"));
@@ -301,6 +313,13 @@ impl Manifest {
             if !(t.is_finite() && (0.0..0.1).contains(&t)) {
                 return Err(Error::invalid(format!(
                     "[character] tolerance = {t} must be a number in [0, 0.1) (a fraction of the bounding-box diagonal)"
+                )));
+            }
+        }
+        if let Some(step) = self.character.uv_step {
+            if !(step.is_finite() && (0.0..=1.0).contains(&step)) {
+                return Err(Error::invalid(format!(
+                    "[character] uv_step = {step} must be a number of texels in [0, 1] (0 keeps the texture coordinates exactly)"
                 )));
             }
         }

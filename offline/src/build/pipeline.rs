@@ -121,6 +121,9 @@ pub fn build_character_with(
         manifest.keep_source_vertices(),
         manifest.weld(),
     );
+    if let Some(render) = character.render.as_mut() {
+        crate::encode::texture_coordinates::snap_to_texels(render, manifest.uv_step());
+    }
     let driven = drive_clips(manifest, &mut character, &slots, progress)?;
     Ok((character, weld, driven))
 }

@@ -186,9 +186,7 @@ impl PackDescription {
         let topology = &archive.topology;
         let render = topology.render.as_ref();
         // Stored bytes of the compact lists (surfpack_formats::compact).
-        let uv_bytes = render
-            .and_then(|r| r.uvs.as_ref())
-            .map_or(0, |u| u.values.len() * 8 + u.index.bytes.len());
+        let uv_bytes = render.and_then(|r| r.uvs.as_ref()).map_or(0, |u| u.bytes());
         let color_bytes = render
             .and_then(|r| r.colors.as_ref())
             .map_or(0, |c| c.values.len() * 16 + c.index.bytes.len());

@@ -115,7 +115,11 @@ impl Tree {
         let joints = clips.iter().flat_map(|c| c.first()).map(Vec::len).next()?;
         let rigid: Vec<Vec<Vec<Rigid>>> = clips
             .iter()
-            .map(|c| c.iter().map(|pose| pose.iter().map(Rigid::of).collect::<Option<Vec<_>>>()).collect())
+            .map(|c| {
+                c.iter()
+                    .map(|pose| pose.iter().map(Rigid::of).collect::<Option<Vec<_>>>())
+                    .collect()
+            })
             .collect::<Option<_>>()?;
         if rigid.iter().flatten().any(|pose| pose.len() != joints) {
             return None;
@@ -162,7 +166,10 @@ impl Tree {
                 Some(p) => pose[p].relative(&pose[j]),
                 None => pose[j],
             };
-            let runs: Vec<Vec<Rigid>> = sampled.iter().map(|c| c.iter().map(|p| relative(p)).collect()).collect();
+            let runs: Vec<Vec<Rigid>> = sampled
+                .iter()
+                .map(|c| c.iter().map(|p| relative(p)).collect())
+                .collect();
             let pivot = fit_pivot(runs.iter().flatten().copied(), centroid(j));
             let bits = |x: f64| (1.0 + x.abs() / step).log2();
             let (mut turns, mut shifts, mut shifted) = (0.0, 0.0, false);
@@ -183,7 +190,12 @@ impl Tree {
                 }
             }
             // A shifted joint pays for its shifts and a bit a value for the zeros otherwise.
-            turns + if shifted { shifts + 3.0 * runs.iter().map(Vec::len).sum::<usize>() as f64 } else { 0.0 }
+            turns
+                + if shifted {
+                    shifts + 3.0 * runs.iter().map(Vec::len).sum::<usize>() as f64
+                } else {
+                    0.0
+                }
         };
         // Prim's minimum spanning tree from the world: each step adds the joint cheapest to
         // reach from the tree (the world, or a joint in it it shares vertices with).
@@ -428,7 +440,10 @@ mod tests {
             let m = DMat3::from_cols_array_2d(&r.map(|c| c.map(f64::from)));
             let back = log(&m);
             assert!(back.distance(v) < 1e-5, "{v} -> {back}");
-            assert!((m.transpose() * m - DMat3::IDENTITY).to_cols_array().iter().all(|e| e.abs() < 1e-5));
+            assert!((m.transpose() * m - DMat3::IDENTITY)
+                .to_cols_array()
+                .iter()
+                .all(|e| e.abs() < 1e-5));
         }
     }
 

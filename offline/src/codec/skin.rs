@@ -100,7 +100,12 @@ pub fn skinned_clips(character: &Character, max_error: f32) -> Option<SkinnedCli
     }
     // Turns down a tree where every joint is rigid (format 14); the pack numbers the joints in
     // the tree's order, parents first.
-    let clips_posed: Vec<&[Vec<JointPose>]> = character.sequences.iter().filter_map(|s| posed(s, joints)).map(Vec::as_slice).collect();
+    let clips_posed: Vec<&[Vec<JointPose>]> = character
+        .sequences
+        .iter()
+        .filter_map(|s| posed(s, joints))
+        .map(Vec::as_slice)
+        .collect();
     let tree = Tree::find(
         &skinning.bind,
         &skinning.influences,
@@ -176,7 +181,9 @@ pub fn skinned_clips(character: &Character, max_error: f32) -> Option<SkinnedCli
             let in_order: Vec<Vec<JointPose>> = poses.iter().map(|p| order.iter().map(|&j| p[j]).collect()).collect();
             let points = encode_points(seq, &in_order, &boxes, &decoder, max_error);
             // The turns where they are smaller.
-            let turns = tree.as_ref().and_then(|t| encode_turns(seq, poses, t, &decoder, max_error));
+            let turns = tree
+                .as_ref()
+                .and_then(|t| encode_turns(seq, poses, t, &decoder, max_error));
             match (points, turns) {
                 (Some(p), Some(t)) if skinned_bytes(&p.0) <= skinned_bytes(&t.0) => Some(p),
                 (p, t) => t.or(p),
@@ -190,7 +197,11 @@ pub fn skinned_clips(character: &Character, max_error: f32) -> Option<SkinnedCli
             .map(|t| t.stored()),
         ..skin
     };
-    Some(SkinnedClips { skin, clips, tree_bytes })
+    Some(SkinnedClips {
+        skin,
+        clips,
+        tree_bytes,
+    })
 }
 
 /// Bytes a skinned clip's poses take (its stream and tables, and its translated joints).
@@ -481,7 +492,13 @@ fn fit_grid(
         }
         if worst <= max_error {
             if std::env::var_os("SKIN_DEBUG").is_some() {
-                eprintln!("{} step {step:e} (tol {max_error:e}) worst {worst:e} points {} frames {} bytes {}", seq.name, points_seq.frames[0].len(), points_seq.frames.len(), super::predictive_bytes(&coded));
+                eprintln!(
+                    "{} step {step:e} (tol {max_error:e}) worst {worst:e} points {} frames {} bytes {}",
+                    seq.name,
+                    points_seq.frames[0].len(),
+                    points_seq.frames.len(),
+                    super::predictive_bytes(&coded)
+                );
             }
             return Some((
                 Fitted(SkinnedPositions {

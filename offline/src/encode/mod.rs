@@ -2,6 +2,7 @@
 //! bytes, in the layout `docs/FORMAT.md` specifies.
 
 mod pack;
+pub mod texture_coordinates;
 pub mod triangle_order;
 
 pub use pack::*;

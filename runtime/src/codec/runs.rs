@@ -6,8 +6,8 @@
 //! `key_interval` frames of a few dozen values each.
 
 use super::{
-    as_i32, as_i32_mut, bind_slot, grid_weights, Buffered, InMemory, Reader, Table, Words, BUFFERS,
-    NO_FRAME, TABLE_WORDS,
+    as_i32, as_i32_mut, bind_slot, grid_weights, Buffered, InMemory, Reader, Table, Words, BUFFERS, NO_FRAME,
+    TABLE_WORDS,
 };
 use crate::storage::{Bulk, Stream};
 use crate::SampleError;
@@ -206,7 +206,11 @@ impl Runs<'_, '_> {
                 None => r.wrapping_add(if c >= 3 { out[c - 3] } else { 0 }),
                 Some(prev) => {
                     let m = prev2.map_or(0, |p2| prev[c].wrapping_sub(p2[c]));
-                    let d = if walk.neighbour { r.wrapping_add(motion_before[a]) } else { r };
+                    let d = if walk.neighbour {
+                        r.wrapping_add(motion_before[a])
+                    } else {
+                        r
+                    };
                     motion_before[a] = d;
                     prev[c].wrapping_add(m).wrapping_add(d)
                 }
