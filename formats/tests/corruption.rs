@@ -147,36 +147,37 @@ fn bad_magic_is_named() {
 #[test]
 fn a_future_version_is_refused_with_both_versions() {
     let mut bytes = encode_pack(&small_pack());
-    bytes[8..12].copy_from_slice(&14u32.to_le_bytes());
+    bytes[8..12].copy_from_slice(&15u32.to_le_bytes());
     let err = validate(&aligned_copy(&bytes), Checksum::Verify).unwrap_err();
     assert_eq!(
         err,
         PackError::UnsupportedVersion {
-            found: 14,
+            found: 15,
             supported: FORMAT_VERSION
         }
     );
     let msg = err.to_string();
     assert_eq!(
         msg,
-        format!("unsupported version 14, this build reads {FORMAT_VERSION}")
+        format!("unsupported version 15, this build reads {FORMAT_VERSION}")
     );
 }
 
 #[test]
-fn version_3_to_12_packs_are_refused_naming_both_versions() {
+fn version_3_to_13_packs_are_refused_naming_both_versions() {
     // Version 3 had no coded clips, version 4 no render layout, version 5 raw correction
     // tables and bridges, version 6 its streams inside the archive, version 7 its topology and
     // render layout in u32 and f32 lists, version 8 no skin, version 9 no clips predicted from
     // vertex parents, version 10 no modal clips, version 11 no coded triangle and palette
-    // lists, version 12 no first-use or triangle-coded lists; their packs are rebuilt, not read (docs/FORMAT.md).
-    for old in [3u32, 4, 5, 6, 7, 8, 9, 10, 11, 12] {
+    // lists, version 12 no first-use or triangle-coded lists, version 13 no joint trees, runs
+    // or grid texture coordinates; their packs are rebuilt, not read (docs/FORMAT.md).
+    for old in [3u32, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13] {
         let mut bytes = encode_pack(&small_pack());
         bytes[8..12].copy_from_slice(&old.to_le_bytes());
         let err = validate(&aligned_copy(&bytes), Checksum::Verify).unwrap_err();
         assert_eq!(
             err.to_string(),
-            format!("unsupported version {old}, this build reads 13")
+            format!("unsupported version {old}, this build reads 14")
         );
     }
 }
@@ -545,14 +546,18 @@ fn a_render_layout_keeps_the_triangles_once_and_the_attributes_compactly() {
     assert_eq!((render.position.width, render.triangles.width), (1, 1));
     let colors = render.colors.as_ref().unwrap();
     assert_eq!((colors.values.len(), colors.index.width, colors.len()), (1, 1, 5));
-    // Five distinct texture coordinates: a palette would be larger, so they are kept in order.
+    // Five distinct texture coordinates: a palette would be larger, so they are kept in order
+    // (and a grid's table alone would be larger than the five).
     let uvs = render.uvs.as_ref().unwrap();
-    assert_eq!((uvs.values.len(), uvs.index.width), (5, 0));
+    assert_eq!(uvs.kind, surfpack_formats::compact::uvs::PALETTE);
+    assert_eq!((uvs.palette.values.len(), uvs.palette.index.width), (5, 0));
     // Everything reads back as it went in, bit for bit.
     let back: PackContents = surfpack_formats::contents(&bytes, Checksum::Verify).unwrap();
     assert_eq!(back.topology.render, t.render);
     assert_eq!(back.topology.welded_triangles(), t.triangles);
-    assert!(bytes.len() < aligned_copy(&encode_pack(&full)).len());
+    // The archive (before the bulk section's padding) is the 12 triangle bytes smaller.
+    let archive_len = |b: &[u8]| u64::from_le_bytes(b[32..40].try_into().unwrap());
+    assert!(archive_len(&bytes) < archive_len(&encode_pack(&full)));
 
     // Left out, the welded triangles still bound the vertex count by their corners.
     let mut few = pack;

@@ -9,7 +9,7 @@ use surfpack_formats::{ArchivedIndexList, ArchivedPaletteList, PackContents, Top
 #[test]
 fn archived_layout_is_the_documented_one() {
     type Root = ArchivedPackContents;
-    assert_eq!((size_of::<Root>(), align_of::<Root>()), (280, 4));
+    assert_eq!((size_of::<Root>(), align_of::<Root>()), (364, 4));
     assert_eq!(
         [
             offset_of!(Root, name),
@@ -22,12 +22,12 @@ fn archived_layout_is_the_documented_one() {
             offset_of!(Root, vertex_parents),
             offset_of!(Root, skin)
         ],
-        [0, 8, 156, 164, 172, 180, 188, 196, 212]
+        [0, 8, 180, 188, 196, 204, 212, 220, 236]
     );
     // Skins (format 9, docs/FORMAT.md "Skinned clips"); the root's `skin` is an option: a tag
     // byte, the skin at +4.
     type S = ArchivedSkin;
-    assert_eq!((size_of::<S>(), align_of::<S>()), (64, 4));
+    assert_eq!((size_of::<S>(), align_of::<S>()), (124, 4));
     assert_eq!(
         [
             offset_of!(S, joint_count),
@@ -36,22 +36,37 @@ fn archived_layout_is_the_documented_one() {
             offset_of!(S, counts),
             offset_of!(S, joints),
             offset_of!(S, weights),
-            offset_of!(S, joint_boxes)
+            offset_of!(S, joint_boxes),
+            offset_of!(S, tree)
         ],
-        [0, 4, 8, 16, 32, 48, 56]
+        [0, 4, 8, 16, 32, 48, 56, 64]
+    );
+    // Joint trees (format 14, docs/FORMAT.md "Joint trees"); the skin's `tree` is an option.
+    type J = ArchivedJointTree;
+    assert_eq!((size_of::<J>(), align_of::<J>()), (56, 4));
+    assert_eq!(
+        [
+            offset_of!(J, parents),
+            offset_of!(J, pivots),
+            offset_of!(J, levers),
+            offset_of!(J, corner),
+            offset_of!(J, extent)
+        ],
+        [0, 16, 24, 32, 44]
     );
     type K = ArchivedSkinnedPositions;
-    assert_eq!(size_of::<K>(), 108);
+    assert_eq!(size_of::<K>(), 128);
     assert_eq!(
         [
             offset_of!(K, min),
             offset_of!(K, max),
             offset_of!(K, max_error),
-            offset_of!(K, points)
+            offset_of!(K, points),
+            offset_of!(K, translated)
         ],
-        [0, 12, 24, 28]
+        [0, 12, 24, 28, 108]
     );
-    assert_eq!(size_of::<ArchivedTopology>(), 148);
+    assert_eq!(size_of::<ArchivedTopology>(), 172);
     assert_eq!(
         [
             offset_of!(ArchivedTopology, vertex_count),
@@ -78,8 +93,22 @@ fn archived_layout_is_the_documented_one() {
         (size_of::<P>(), offset_of!(P, values), offset_of!(P, index)),
         (24, 0, 8)
     );
+    // Texture coordinate lists (format 14, docs/FORMAT.md "Texture coordinate lists").
+    type U = surfpack_formats::compact::ArchivedUvList;
+    assert_eq!((size_of::<U>(), align_of::<U>()), (48, 4));
+    assert_eq!(
+        [
+            offset_of!(U, kind),
+            offset_of!(U, bits),
+            offset_of!(U, palette),
+            offset_of!(U, count),
+            offset_of!(U, frequencies),
+            offset_of!(U, data)
+        ],
+        [0, 1, 4, 28, 32, 40]
+    );
     type R = ArchivedRenderLayout;
-    assert_eq!((size_of::<R>(), align_of::<R>()), (124, 4));
+    assert_eq!((size_of::<R>(), align_of::<R>()), (148, 4));
     assert_eq!(
         [
             offset_of!(R, position),
@@ -89,7 +118,7 @@ fn archived_layout_is_the_documented_one() {
             offset_of!(R, base_color),
             offset_of!(R, texture)
         ],
-        [0, 16, 32, 60, 88, 104]
+        [0, 16, 32, 84, 112, 128]
     );
     assert_eq!(size_of::<ArchivedTexture>(), 16);
     assert_eq!(
@@ -99,7 +128,7 @@ fn archived_layout_is_the_documented_one() {
         ],
         [0, 8]
     );
-    assert_eq!(size_of::<ArchivedClip>(), 156);
+    assert_eq!(size_of::<ArchivedClip>(), 164);
     assert_eq!(
         [
             offset_of!(ArchivedClip, name),
@@ -112,7 +141,7 @@ fn archived_layout_is_the_documented_one() {
         [0, 8, 12, 16, 20, 32]
     );
     assert_eq!(size_of::<ArchivedRootKey>(), 16);
-    assert_eq!(size_of::<ArchivedPositionEncoding>(), 124);
+    assert_eq!(size_of::<ArchivedPositionEncoding>(), 132);
     // Modal clips (format 11, docs/FORMAT.md "Modal clips").
     type M = ArchivedModalPositions;
     assert_eq!((size_of::<M>(), align_of::<M>()), (120, 4));
@@ -302,9 +331,9 @@ fn a_reader_following_the_spec_finds_the_data() {
         }
     };
     // The archive is the first `archive_len` bytes of the payload (header bytes 32..40), its
-    // root the last 280; the bulk section starts at the next multiple of 16.
+    // root the last 364; the bulk section starts at the next multiple of 16.
     let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
-    let root = archive_len - 280;
+    let root = archive_len - 364;
     let bulk = archive_len.div_ceil(16) * 16;
     // A span at `o` of the bulk section: (first byte in the payload, words).
     let span_at = |o: usize| (bulk + 2 * u32_at(o) as usize, u32_at(o + 4) as usize);
@@ -329,22 +358,24 @@ fn a_reader_following_the_spec_finds_the_data() {
     // The welded triangle: the corners' positions.
     assert_eq!([0, 1, 2].map(|c| index_at(render, index_at(rt, c) as usize)), [0, 1, 2]);
     assert_eq!(p[render + 32], 1); // uvs: Some
-    let uvs = render + 36;
+                                   // A UvList: kind 0 (a palette, at + 4), then the entries' count at + 28.
+    assert_eq!((p[render + 36], u32_at(render + 36 + 28)), (0, 4));
+    let uvs = render + 36 + 4;
     assert_eq!((u32_at(uvs + 4), p[uvs + 8]), (4, 0)); // four distinct values, in order
     let uv3 = target(uvs) + 8 * index_at(uvs + 8, 3) as usize;
     assert_eq!([f32_at(uv3), f32_at(uv3 + 4)], [0.25, 0.75]);
-    assert_eq!(p[render + 60], 1); // colors: Some
-    let colors = render + 64;
+    assert_eq!(p[render + 84], 1); // colors: Some
+    let colors = render + 88;
     assert_eq!((u32_at(colors + 4), p[colors + 8], u32_at(colors + 12)), (1, 1, 4)); // a palette of one
     let color2 = target(colors) + 16 * index_at(colors + 8, 2) as usize;
     assert_eq!(f32_at(color2 + 4), 0.5);
-    assert_eq!(f32_at(render + 88 + 4), 0.5); // base colour green
-    assert_eq!(p[render + 104], 1); // texture: Some
-    assert_eq!(string_at(render + 108), "image/png");
-    assert_eq!(u32_at(render + 108 + 8 + 4), 4); // texture bytes
-    assert_eq!(p[target(render + 116) + 1], b'P');
-    assert_eq!(u32_at(root + 156 + 4), 1); // clips.len
-    let clip = target(root + 156);
+    assert_eq!(f32_at(render + 112 + 4), 0.5); // base colour green
+    assert_eq!(p[render + 128], 1); // texture: Some
+    assert_eq!(string_at(render + 132), "image/png");
+    assert_eq!(u32_at(render + 132 + 8 + 4), 4); // texture bytes
+    assert_eq!(p[target(render + 140) + 1], b'P');
+    assert_eq!(u32_at(root + 180 + 4), 1); // clips.len
+    let clip = target(root + 180);
     assert_eq!(string_at(clip), "walk");
     assert_eq!(f32_at(clip + 8), 30.0);
     assert_eq!(u32_at(clip + 12), 2);
@@ -355,7 +386,7 @@ fn a_reader_following_the_spec_finds_the_data() {
     assert_eq!(f32_at(q), 0.0); // min x
     assert_eq!(f32_at(q + 12), 1.0 / 65535.0); // step x
     assert_eq!(u32_at(q + 24 + 4), 18); // 2 frames x 3 vertices x 3
-    assert_eq!(u32_at(root + 164 + 4), 0); // no bases
+    assert_eq!(u32_at(root + 188 + 4), 0); // no bases
     let (data, _) = span_at(q + 24);
     let x_of_frame1 = u16::from_le_bytes([p[data + 18], p[data + 19]]);
     assert_eq!(x_of_frame1, 65535);
@@ -383,26 +414,27 @@ fn fixture_position(f: usize, v: usize) -> [f32; 3] {
 fn a_reader_following_the_spec_decodes_predictive_positions() {
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/coded.pack")).unwrap();
     assert_eq!(&bytes[0..8], b"SURFPACK");
-    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 13);
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 14);
     let p = &bytes[HEADER_LEN..];
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
     let i32_at = |o: usize| i32::from_le_bytes(p[o..o + 4].try_into().unwrap());
     let target = |o: usize| (o as i64 + i32_at(o) as i64) as usize;
     // The archive is the first `archive_len` bytes of the payload (header bytes 32..40), its
-    // root the last 280; the bulk section starts at the next multiple of 16.
+    // root the last 364; the bulk section starts at the next multiple of 16.
     let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
-    let root = archive_len - 280;
+    let root = archive_len - 364;
     let bulk = archive_len.div_ceil(16) * 16;
     let n = u32_at(root + 8) as usize;
     assert_eq!(n, 40);
-    assert_eq!(p[root + 212], 0, "no skin");
-    let clip = target(root + 156);
+    assert_eq!(p[root + 236], 0, "no skin");
+    let clip = target(root + 180);
     let frames = u32_at(clip + 12) as usize;
     assert_eq!(frames, 40);
     assert_eq!(u32_at(clip + 36 + 40), 32, "frames 0 and 32 are key frames");
     assert_eq!(p[clip + 32], 1, "Predictive");
     assert_eq!(u32_at(clip + 36 + 44) & 4, 4, "predicted from vertex parents");
-    let (q, origin, step) = spec_predictive(p, (bulk, root), clip + 36, n);
+    let frames = u32_at(clip + 12) as usize;
+    let (q, origin, step) = spec_predictive(p, (bulk, root), clip + 36, n, frames);
     // Every coordinate within half a step of the source (plus float rounding).
     for (f, frame) in q.iter().enumerate() {
         for v in 0..n {
@@ -436,7 +468,7 @@ fn skinned_fixture_position(f: usize, v: usize) -> [f32; 3] {
 #[test]
 fn a_reader_following_the_spec_decodes_skinned_positions() {
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/skinned.pack")).unwrap();
-    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 13);
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 14);
     let p = &bytes[HEADER_LEN..];
     let u16_at = |o: usize| u16::from_le_bytes(p[o..o + 2].try_into().unwrap());
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
@@ -445,13 +477,13 @@ fn a_reader_following_the_spec_decodes_skinned_positions() {
     let target = |o: usize| (o as i64 + i32_at(o) as i64) as usize;
     let vec_at = |o: usize| (target(o), u32_at(o + 4) as usize);
     let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
-    let root = archive_len - 280;
+    let root = archive_len - 364;
     let bulk = archive_len.div_ceil(16) * 16;
     let n = u32_at(root + 8) as usize;
     assert_eq!(n, 120);
-    // The skin: an option at root + 212 (tag 1, the skin at + 4).
-    assert_eq!(p[root + 212], 1, "a skin");
-    let skin = root + 216;
+    // The skin: an option at root + 236 (tag 1, the skin at + 4).
+    assert_eq!(p[root + 236], 1, "a skin");
+    let skin = root + 240;
     let joints = u32_at(skin) as usize;
     assert_eq!((joints, u32_at(skin + 4)), (2, 2), "two joints, at most two a vertex");
     let (bind, bind_len) = vec_at(skin + 8);
@@ -475,7 +507,7 @@ fn a_reader_following_the_spec_decodes_skinned_positions() {
     let (boxes, boxes_len) = vec_at(skin + 56);
     assert_eq!(boxes_len, joints);
     // The clip: Skinned is variant 2 of the encoding (tag at clip + 32, value at + 36).
-    let clip = target(root + 156);
+    let clip = target(root + 180);
     assert_eq!(p[clip + 32], 2, "Skinned");
     let e = clip + 36;
     let (min, max) = (
@@ -483,8 +515,19 @@ fn a_reader_following_the_spec_decodes_skinned_positions() {
         [f32_at(e + 12), f32_at(e + 16), f32_at(e + 20)],
     );
     let max_error = f32_at(e + 24);
-    let (q, origin, step) = spec_predictive(p, (bulk, root), e + 28, 4 * joints);
     let frames = u32_at(clip + 12) as usize;
+    // Turns down the skin's joint tree (format 14): the skin's tree an option at skin + 64 (the
+    // tree at + 68), the clip's translated joints an option at + 108 (the list at + 112).
+    assert_eq!(p[skin + 64], 1, "a joint tree");
+    assert_eq!(p[e + 108], 1, "turns down the tree");
+    let tree = skin + 68;
+    let (parents, shifted) = (list(tree), list(e + 112));
+    assert_eq!(parents.len(), joints);
+    let (pivots, _) = vec_at(tree + 16);
+    let (levers, _) = vec_at(tree + 24);
+    let corner = [0, 1, 2].map(|a| f32_at(tree + 32 + 4 * a));
+    let extent = [0, 1, 2].map(|a| f32_at(tree + 44 + 4 * a));
+    let (q, origin, step) = spec_predictive(p, (bulk, root), e + 28, joints + shifted.len(), frames);
     assert_eq!(q.len(), frames);
     let unit = 1.0 / 65535.0;
     let first_joint: Vec<usize> = counts
@@ -497,17 +540,59 @@ fn a_reader_following_the_spec_decodes_skinned_positions() {
         .collect();
     let mut worst = 0.0f32;
     for (f, frame) in q.iter().enumerate() {
-        // Each joint's points, then its map of bind coordinates.
-        let maps: Vec<[f32; 12]> = (0..joints)
-            .map(|j| {
-                let point = |i: usize, a: usize| origin[a] + frame[3 * (4 * j + i) + a] as f32 * step;
-                let b: Vec<f32> = (0..6).map(|i| f32_at(boxes + 24 * j + 4 * i)).collect();
+        let value = |point: usize, a: usize| origin[a] + frame[3 * point + a] as f32 * step;
+        // Each joint's `M x = A x + b`: its parent's after the turn `R` about its pivot `c` and
+        // its shift `e`, `M_j x = M_p (R (x - c) + c + e)`.
+        let mut placed: Vec<([[f32; 3]; 3], [f32; 3])> = Vec::new();
+        for j in 0..joints {
+            let lever = f32_at(levers + 4 * j);
+            let v = [0, 1, 2].map(|a| value(j, a) / lever);
+            let t = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            let axis = if t > 0.0 { v.map(|x| x / t) } else { [1.0, 0.0, 0.0] };
+            let (sin, cos) = t.sin_cos();
+            // Rodrigues: R = cos I + sin [axis]x + (1 - cos) axis axis^T, by columns.
+            let cross = |r: usize, i: usize| match (r, i) {
+                (1, 0) => axis[2],
+                (2, 0) => -axis[1],
+                (0, 1) => -axis[2],
+                (2, 1) => axis[0],
+                (0, 2) => axis[1],
+                (1, 2) => -axis[0],
+                _ => 0.0,
+            };
+            let r: [[f32; 3]; 3] = std::array::from_fn(|i| {
+                std::array::from_fn(|row| {
+                    (if row == i { cos } else { 0.0 }) + sin * cross(row, i) + (1.0 - cos) * axis[row] * axis[i]
+                })
+            });
+            let c = [0, 1, 2].map(|a| corner[a] + extent[a] * u16_at(pivots + 2 * (3 * j + a)) as f32 * unit);
+            let shift = shifted
+                .iter()
+                .position(|&k| k == j)
+                .map_or([0.0; 3], |k| [0, 1, 2].map(|a| value(joints + k, a)));
+            let d: [f32; 3] =
+                std::array::from_fn(|a| c[a] + shift[a] - (r[0][a] * c[0] + r[1][a] * c[1] + r[2][a] * c[2]));
+            placed.push(match parents[j] {
+                0 => (r, d),
+                back => {
+                    let (ap, bp) = placed[j - back];
+                    let apply = |x: [f32; 3]| -> [f32; 3] {
+                        std::array::from_fn(|a| ap[0][a] * x[0] + ap[1][a] * x[1] + ap[2][a] * x[2])
+                    };
+                    let ad = apply(d);
+                    (r.map(apply), std::array::from_fn(|a| ad[a] + bp[a]))
+                }
+            });
+        }
+        // Each joint's map of bind coordinates: `M (corner + extent * c)`.
+        let maps: Vec<[f32; 12]> = placed
+            .iter()
+            .map(|(a, b)| {
                 let mut m = [0.0f32; 12];
-                for a in 0..3 {
-                    let d = [1, 2, 3].map(|i| point(i, a) - point(0, a));
-                    m[a] = point(0, a) + b[0] * d[0] + b[1] * d[1] + b[2] * d[2];
+                for k in 0..3 {
+                    m[k] = b[k] + a[0][k] * corner[0] + a[1][k] * corner[1] + a[2][k] * corner[2];
                     for i in 0..3 {
-                        m[3 * (i + 1) + a] = b[3 + i] * d[i];
+                        m[3 * (i + 1) + k] = a[i][k] * extent[i];
                     }
                 }
                 m
@@ -556,7 +641,13 @@ fn a_reader_following_the_spec_decodes_skinned_positions() {
 
 /// Decodes the predictive positions at payload offset `e` (`n` points a frame) the way
 /// docs/FORMAT.md describes: the grid integers of every frame, the origin and the step.
-fn spec_predictive(p: &[u8], (bulk, root): (usize, usize), e: usize, n: usize) -> (Vec<Vec<i32>>, [f32; 3], f32) {
+fn spec_predictive(
+    p: &[u8],
+    (bulk, root): (usize, usize),
+    e: usize,
+    n: usize,
+    frames: usize,
+) -> (Vec<Vec<i32>>, [f32; 3], f32) {
     let u16_at = |o: usize| u16::from_le_bytes(p[o..o + 2].try_into().unwrap());
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
     let i32_at = |o: usize| i32::from_le_bytes(p[o..o + 4].try_into().unwrap());
@@ -572,7 +663,7 @@ fn spec_predictive(p: &[u8], (bulk, root): (usize, usize), e: usize, n: usize) -
     // With flag 4, "the vertex before" is the vertex's parent: the root's vertex_parents, an
     // index list at 196 (width, count, bytes).
     let parents: Option<Vec<usize>> = (u32_at(e + 44) & 4 == 4).then(|| {
-        let (width, count, (bytes, _)) = (p[root + 196] as usize, u32_at(root + 200) as usize, vec_at(root + 204));
+        let (width, count, (bytes, _)) = (p[root + 220] as usize, u32_at(root + 224) as usize, vec_at(root + 228));
         assert_eq!(count, n);
         // Stored as how far back each parent is: parent = v - entry v.
         (0..count)
@@ -591,24 +682,43 @@ fn spec_predictive(p: &[u8], (bulk, root): (usize, usize), e: usize, n: usize) -
     };
     let (key_table, inter_table) = (table(e + 48), table(e + 56));
     let (offsets, offsets_len) = vec_at(e + 64);
-    let frames = offsets_len - 1;
+    // With flag 8 (format 14) the frames from a key frame to the next share one stream: an
+    // offset per run, the run's values in frame order, the key frame's with the key table.
+    let runs = u32_at(e + 44) & 8 == 8;
+    assert_eq!(
+        offsets_len - 1,
+        if runs { frames.div_ceil(key_interval) } else { frames }
+    );
     let (data, _) = span_at(e + 72);
-    let mut q = vec![vec![0i32; 3 * n]; frames];
-    for f in 0..frames {
-        let (first, end) = (u32_at(offsets + 4 * f) as usize, u32_at(offsets + 4 * f + 4) as usize);
-        let word = |i: usize| {
-            if first + i < end {
-                u16_at(data + 2 * (first + i)) as u32
+    let stream = |i: usize| {
+        let (first, end) = (u32_at(offsets + 4 * i) as usize, u32_at(offsets + 4 * i + 4) as usize);
+        move |w: usize| {
+            if first + w < end {
+                u16_at(data + 2 * (first + w)) as u32
             } else {
                 0
             }
-        };
+        }
+    };
+    let mut run_residuals = Vec::new();
+    let mut q = vec![vec![0i32; 3 * n]; frames];
+    for f in 0..frames {
         let freq = if f % key_interval == 0 {
             &key_table
         } else {
             &inter_table
         };
-        let residuals = spec_residuals(word, freq, 3 * n);
+        let residuals = if runs {
+            let (run, at) = (f / key_interval, f % key_interval);
+            if at == 0 {
+                let len = (frames - f).min(key_interval) * 3 * n;
+                let table = |c: usize| if c < 3 * n { &key_table[..] } else { &inter_table[..] };
+                run_residuals = spec_residuals_with(stream(run), table, len);
+            }
+            run_residuals[at * 3 * n..(at + 1) * 3 * n].to_vec()
+        } else {
+            spec_residuals(stream(f), freq, 3 * n)
+        };
         // The motion of every coordinate beyond the predicted one (inter frames).
         let mut d = vec![0i32; 3 * n];
         for c in 0..3 * n {
@@ -634,6 +744,16 @@ fn spec_predictive(p: &[u8], (bulk, root): (usize, usize), e: usize, n: usize) -
 /// docs/FORMAT.md describes ("The rANS stream"): `word(i)` is the stream's word `i` (0 past the
 /// end).
 fn spec_residuals(word: impl Fn(usize) -> u32, freq: &[u32], count: usize) -> Vec<i32> {
+    spec_residuals_with(word, |_| freq, count)
+}
+
+/// [`spec_residuals`] with value `c`'s own frequencies `freq(c)` (a run's key frame and inter
+/// frames).
+fn spec_residuals_with<'f>(
+    word: impl Fn(usize) -> u32,
+    freq_of: impl Fn(usize) -> &'f [u32],
+    count: usize,
+) -> Vec<i32> {
     let mut x: Vec<u32> = (0..4).map(|j| word(2 * j) | (word(2 * j + 1) << 16)).collect();
     let mut cursor = 8;
     let mut next = |x: &mut u32| {
@@ -644,6 +764,7 @@ fn spec_residuals(word: impl Fn(usize) -> u32, freq: &[u32], count: usize) -> Ve
     };
     let mut residuals = Vec::new();
     for c in 0..count {
+        let freq = freq_of(c);
         let x = &mut x[c % 4];
         let slot = *x & 4095;
         let (mut s, mut start) = (0, 0);
@@ -760,15 +881,15 @@ fn a_reader_following_the_spec_decodes_displacements() {
     let target = |o: usize| (o as i64 + i32_at(o) as i64) as usize;
     let vec_at = |o: usize| (target(o), u32_at(o + 4) as usize);
     // The archive is the first `archive_len` bytes of the payload (header bytes 32..40), its
-    // root the last 280; the bulk section starts at the next multiple of 16.
+    // root the last 364; the bulk section starts at the next multiple of 16.
     let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
-    let root = archive_len - 280;
+    let root = archive_len - 364;
     let bulk = archive_len.div_ceil(16) * 16;
-    let (bases, count) = vec_at(root + 188);
+    let (bases, count) = vec_at(root + 212);
     assert_eq!(count, 2);
     // vertex_parents: an index list at 196, one byte per vertex here.
-    assert_eq!((p[root + 196], u32_at(root + 196 + 4)), (1, n as u32));
-    let (parent_bytes, _) = vec_at(root + 196 + 8);
+    assert_eq!((p[root + 220], u32_at(root + 220 + 4)), (1, n as u32));
+    let (parent_bytes, _) = vec_at(root + 220 + 8);
     let parent = |v: usize| v - p[parent_bytes + v] as usize; // stored as v - parent
     assert_eq!((0..n).map(|v| parent(v) as u32).collect::<Vec<_>>(), parents);
     let basis = |b: usize| spec_basis(p, bulk, bases + 52 * b, n3, parent);
@@ -779,12 +900,12 @@ fn a_reader_following_the_spec_decodes_displacements() {
     assert_eq!(b1.modes, modes1);
     assert_eq!((b0.mode_steps.clone(), b0.weight_step), (vec![0.25, 0.5], 0.125));
     // The space's table: (grid 2 - 1) * 2 + 1 = 3 samples x 2 keys = 6 rows.
-    let space = target(root + 172);
+    let space = target(root + 196);
     assert_eq!(p[space + 76], 1); // corrections: Some
     let c = space + 80;
     assert_eq!([u32_at(c), u32_at(c + 4), u32_at(c + 8)], [2, 2, 0]);
     assert_eq!(weights(c + 12, 6, &b0), table_weights);
-    let t = target(root + 180);
+    let t = target(root + 204);
     assert_eq!(p[t + 60], 1); // bridge: Some
     let br = t + 64;
     assert_eq!((f32_at(br), u32_at(br + 4), u32_at(br + 8)), (30.0, 3, 1));
@@ -874,7 +995,7 @@ fn modal_fixture_position(f: usize, v: usize) -> [f32; 3] {
 #[test]
 fn a_reader_following_the_spec_decodes_modal_positions() {
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/modal.pack")).unwrap();
-    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 13);
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 14);
     let p = &bytes[HEADER_LEN..];
     let u16_at = |o: usize| u16::from_le_bytes(p[o..o + 2].try_into().unwrap());
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
@@ -883,23 +1004,23 @@ fn a_reader_following_the_spec_decodes_modal_positions() {
     let target = |o: usize| (o as i64 + i32_at(o) as i64) as usize;
     let vec_at = |o: usize| (target(o), u32_at(o + 4) as usize);
     let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
-    let root = archive_len - 280;
+    let root = archive_len - 364;
     let bulk = archive_len.div_ceil(16) * 16;
     let n = u32_at(root + 8) as usize;
     let n3 = 3 * n;
     assert_eq!(n, 40);
-    let (clip, clips) = vec_at(root + 156);
+    let (clip, clips) = vec_at(root + 180);
     assert_eq!(clips, 1);
     let frames = u32_at(clip + 12) as usize;
     assert_eq!(frames, 30);
     // Modal is variant 3 of the encoding (tag at clip + 32, value at + 36).
     assert_eq!(p[clip + 32], 3, "modal");
     let m = clip + 36;
-    let (mean, origin, step) = spec_predictive(p, (bulk, root), m + 28, n);
+    let (mean, origin, step) = spec_predictive(p, (bulk, root), m + 28, n, 1);
     assert_eq!(mean.len(), 1, "the mean is one frame");
     let basis = u32_at(m + 108) as usize;
-    // The vertex parents (an index list at root + 196: width, count, bytes).
-    let (width, (parent_bytes, _)) = (p[root + 196] as usize, vec_at(root + 196 + 8));
+    // The vertex parents (an index list at root + 220: width, count, bytes).
+    let (width, (parent_bytes, _)) = (p[root + 220] as usize, vec_at(root + 220 + 8));
     // Stored as how far back each parent is: parent = v - entry v.
     let parent = |v: usize| {
         v - match width {
@@ -908,9 +1029,9 @@ fn a_reader_following_the_spec_decodes_modal_positions() {
             _ => u32_at(parent_bytes + 4 * v) as usize,
         }
     };
-    // The basis (52 bytes each, from root + 188): modes predicted from the parent's; the
+    // The basis (52 bytes each, from root + 212): modes predicted from the parent's; the
     // weights, `frames * rank`, each from the same mode's weight a frame before.
-    let (bases, _) = vec_at(root + 188);
+    let (bases, _) = vec_at(root + 212);
     let basis = spec_basis(p, bulk, bases + 52 * basis, n3, parent);
     let (rank, modes) = (basis.rank, &basis.modes);
     let w = spec_weights(p, bulk, m + 112, frames, &basis);
@@ -1013,7 +1134,7 @@ fn a_reader_following_the_spec_decodes_a_first_use_position_map() {
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
     let target = |o: usize| (o as i64 + i32::from_le_bytes(p[o..o + 4].try_into().unwrap()) as i64) as usize;
     let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
-    let root = archive_len - 280;
+    let root = archive_len - 364;
     assert_eq!(p[root + 8 + 20], 1, "render: Some");
     let list = root + 8 + 24; // RenderLayout.position
     assert_eq!(p[list], 6, "a first-use list");
@@ -1071,7 +1192,7 @@ fn a_reader_following_the_spec_decodes_coded_triangles() {
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
     let target = |o: usize| (o as i64 + i32::from_le_bytes(p[o..o + 4].try_into().unwrap()) as i64) as usize;
     let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
-    let root = archive_len - 280;
+    let root = archive_len - 364;
     assert_eq!(u32_at(root + 8), n); // vertex_count
     let list = root + 8 + 4; // Topology.triangles
     let count = u32_at(list + 4) as usize;
