@@ -640,6 +640,74 @@ fn a_damaged_skin_is_refused_naming_what_is_wrong() {
 }
 
 #[test]
+fn a_damaged_joint_tree_or_run_is_refused_naming_what_is_wrong() {
+    // Format 14: skinned.pack's clip is turns down its skin's tree, its frames in runs.
+    let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/skinned.pack")).unwrap();
+    let good: PackContents = surfpack_formats::contents(&aligned_copy(&bytes), Checksum::Verify).unwrap();
+    fn tree(p: &mut PackContents) -> &mut surfpack_formats::JointTree {
+        p.skin.as_mut().unwrap().tree.as_mut().expect("skinned.pack's skin has a tree")
+    }
+    fn skinned(p: &mut PackContents) -> &mut surfpack_formats::SkinnedPositions {
+        match &mut p.clips[0].positions {
+            surfpack_formats::PositionEncoding::Skinned(s) => s,
+            _ => panic!("skinned.pack's clip is skinned"),
+        }
+    }
+    assert!(skinned(&mut good.clone()).translated.is_some());
+    assert_ne!(skinned(&mut good.clone()).points.flags & surfpack_formats::coding::FLAG_RUNS, 0);
+    type Damage = fn(&mut PackContents);
+    let cases: [(Damage, &str); 10] = [
+        (|p| tree(p).parents[0] = 1, "skin: joint tree: joint 0's parent is 1 back, before the first joint"),
+        (|p| tree(p).levers[1] = 0.0, "skin: joint tree: joint 1's lever 0e0 is not in"),
+        (|p| tree(p).levers[0] = f32::NAN, "skin: joint tree: joint 0's lever NaN is not in"),
+        (
+            |p| {
+                tree(p).pivots.pop();
+            },
+            "skin: joint tree: pivots has 5 entries, expected 6",
+        ),
+        (|p| tree(p).extent[2] = -1.0, "skin: joint tree: bind extent on axis 2 is negative"),
+        (|p| tree(p).corner[0] = f32::INFINITY, "skin: joint tree: bind corner[0] = inf"),
+        (
+            |p| p.skin.as_mut().unwrap().tree = None,
+            "clip 'bend': turns down a joint tree, but the skin has none",
+        ),
+        (
+            |p| skinned(p).translated = Some(vec![2]),
+            "clip 'bend': translated joint 0 is 2: not below 2",
+        ),
+        (
+            |p| skinned(p).translated = Some(vec![1, 1]),
+            "clip 'bend': translated joint 1 is 1: not below 2 and after the one before",
+        ),
+        (
+            |p| {
+                skinned(p).points.frame_offsets.push(u32::MAX);
+            },
+            "clip 'bend': joint points: frame offsets has",
+        ),
+    ];
+    for (damage, expected) in cases {
+        let mut pack = good.clone();
+        damage(&mut pack);
+        let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).expect_err(expected);
+        assert!(err.to_string().contains(expected), "{expected}: {err}");
+    }
+    // Runs are for a skinned clip's joints only.
+    let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/coded.pack")).unwrap();
+    let mut pack: PackContents = surfpack_formats::contents(&aligned_copy(&bytes), Checksum::Verify).unwrap();
+    let surfpack_formats::PositionEncoding::Predictive(p) = &mut pack.clips[0].positions else {
+        panic!("coded.pack's clip is predictive");
+    };
+    p.flags |= surfpack_formats::coding::FLAG_RUNS;
+    let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "inconsistent clip 'wave': frames coded in runs, which only a skinned clip's joints may be"
+    );
+}
+
+#[test]
 fn a_clip_predicted_from_vertex_parents_needs_them_and_joint_points_never_are() {
     // Format 10: coded.pack's clip is predicted from vertex parents.
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/coded.pack")).unwrap();

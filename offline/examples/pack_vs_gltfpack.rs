@@ -168,6 +168,11 @@ fn measure_pack(source: &Character, diagonal: f64, tolerance: f32) -> Result<(us
     let weld_map = welded.render.as_ref().map(|r| r.position.clone());
     let mut compacted = welded.clone();
     let numbering = surfpack_offline::build::pipeline::compact_render_layout(&mut compacted, false, false, true);
+    // As a build with the default `uv_step` does.
+    surfpack_offline::build::pipeline::snap_texture_coordinates(
+        &mut compacted,
+        surfpack_offline::encode::texture_coordinates::DEFAULT_UV_STEP,
+    );
     let weld_map = weld_map.map(|m| m.iter().map(|&v| numbering[v as usize]).collect::<Vec<_>>());
     let (bytes, _) = surfpack_offline::encode::encode_character_with(&compacted, tolerance)?;
     let aligned = aligned_copy(&bytes);

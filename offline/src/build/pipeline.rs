@@ -121,9 +121,7 @@ pub fn build_character_with(
         manifest.keep_source_vertices(),
         manifest.weld(),
     );
-    if let Some(render) = character.render.as_mut() {
-        crate::encode::texture_coordinates::snap_to_texels(render, manifest.uv_step());
-    }
+    snap_texture_coordinates(&mut character, manifest.uv_step());
     let driven = drive_clips(manifest, &mut character, &slots, progress)?;
     Ok((character, weld, driven))
 }
@@ -230,6 +228,15 @@ pub fn compact_render_layout(
         *render = crate::encode::merge_identical_render_vertices(std::mem::take(render));
     }
     character.number_vertices_by_first_use()
+}
+
+/// Puts the character's texture coordinates on the grid of `uv_step` texels of its texture
+/// ([`crate::encode::texture_coordinates::snap_to_texels`]; 0 keeps them exact), as the build
+/// does after [`compact_render_layout`].
+pub fn snap_texture_coordinates(character: &mut Character, uv_step: f32) {
+    if let Some(render) = character.render.as_mut() {
+        crate::encode::texture_coordinates::snap_to_texels(render, uv_step);
+    }
 }
 
 /// Imports every captured `[[clip]]` (OBJ, glTF) into one character and checks that they agree

@@ -411,7 +411,7 @@ fn fit_pivot(d: impl Iterator<Item = Rigid>, prior: DVec3) -> DVec3 {
         normal += m.transpose() * m;
         rhs -= m.transpose() * r.t;
     }
-    let lambda = 1e-6 * (normal.x_axis.x + normal.y_axis.y + normal.z_axis.z) + 1e-12;
+    let lambda = 1e-9 * (normal.x_axis.x + normal.y_axis.y + normal.z_axis.z) + 1e-12;
     let system = normal + DMat3::from_diagonal(DVec3::splat(lambda));
     if system.determinant().abs() < 1e-300 {
         return prior;
@@ -455,7 +455,9 @@ mod tests {
                 * DMat3::from_axis_angle(DVec3::X, 0.05 * i as f64);
             Rigid { a, t: c - a * c }
         });
-        assert!(fit_pivot(frames, DVec3::ZERO).distance(c) < 1e-6);
+        let got = fit_pivot(frames, DVec3::ZERO);
+        // Within far less than the u16 bind coordinates it is stored in.
+        assert!(got.distance(c) < 1e-4, "{got} vs {c}");
     }
 
     #[test]

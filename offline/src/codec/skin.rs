@@ -573,6 +573,71 @@ mod tests {
     }
 
     #[test]
+    fn the_foxs_turns_take_fewer_bytes_than_its_joints_points_within_the_same_tolerance() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data/Fox.glb");
+        let mut fox = crate::import::gltf::load(&path, &Default::default()).unwrap();
+        let weld = crate::import::weld::default_tolerance(&fox);
+        crate::import::weld::weld(&mut fox, weld);
+        let max_error = crate::codec::DEFAULT_TOLERANCE * crate::codec::bounds(&fox).1;
+        let skinned = skinned_clips(&fox, max_error).unwrap();
+        let tree = skinned.skin.tree.as_ref().expect("the Fox's joints are rigid");
+        // The points form of the same clips, in the tree's joint order (the same search).
+        let skinning = fox.skinning.as_ref().unwrap();
+        let frame = ReferenceBox::around(&skinning.bind).unwrap();
+        let posed: Vec<&[Vec<JointPose>]> = fox.sequences.iter().map(|s| s.joints.as_ref().unwrap().as_slice()).collect();
+        let found = Tree::find(
+            &skinning.bind,
+            &skinning.influences,
+            &posed,
+            (frame.corner, frame.extent),
+            max_error as f64,
+        )
+        .unwrap();
+        assert_eq!(found.stored(), *tree);
+        let order = found.order;
+        let decoder = Decoder::new(&skinned.skin);
+        for (seq, clip) in fox.sequences.iter().zip(&skinned.clips) {
+            let (turns, _) = clip.as_ref().unwrap();
+            assert!(turns.translated.is_some(), "{}: stored as turns", seq.name);
+            let poses: Vec<Vec<JointPose>> = seq
+                .joints
+                .as_ref()
+                .unwrap()
+                .iter()
+                .map(|p| order.iter().map(|&j| p[j]).collect())
+                .collect();
+            let own_boxes = joint_reference_boxes(&fox, &order);
+            let (points, _) = encode_points(seq, &poses, &own_boxes, &decoder, max_error).unwrap();
+            println!(
+                "{}: turns {} bytes, four points {} bytes",
+                seq.name,
+                skinned_bytes(turns),
+                skinned_bytes(&points)
+            );
+            assert!(skinned_bytes(turns) * 2 < skinned_bytes(&points), "{}", seq.name);
+        }
+    }
+
+    /// The reference boxes `skinned_clips` gives the joints, numbered by `order`.
+    fn joint_reference_boxes(character: &Character, order: &[usize]) -> Vec<ReferenceBox> {
+        let skinning = character.skinning.as_ref().unwrap();
+        let frame = ReferenceBox::around(&skinning.bind).unwrap();
+        let mut pack_joint = vec![0usize; order.len()];
+        for (k, &j) in order.iter().enumerate() {
+            pack_joint[j] = k;
+        }
+        let mut moved: Vec<Vec<[f32; 3]>> = vec![Vec::new(); order.len()];
+        for (b, list) in skinning.bind.iter().zip(&skinning.influences) {
+            for &(j, w) in list {
+                if w != 0.0 {
+                    moved[pack_joint[j as usize]].push(*b);
+                }
+            }
+        }
+        moved.iter().map(|m| ReferenceBox::around(m).unwrap_or(frame)).collect()
+    }
+
+    #[test]
     fn a_flat_box_still_has_an_extent_on_every_axis() {
         let b = ReferenceBox::around(&[[0.0, 0.0, 5.0], [2.0, 1.0, 5.0]]).unwrap();
         assert_eq!(b.corner, [0.0, 0.0, 5.0]);

@@ -209,3 +209,51 @@ fn the_performer_captured_with_skinning_alone_stays_skinned() {
     let moving = performer.capture("walk", &Motion::Gait { speed: 1.4 }, &CaptureOptions::default());
     assert!(moving.joints.is_none());
 }
+
+#[test]
+fn the_foxs_clips_are_turns_down_a_joint_tree_in_runs_and_decode_the_same_after_any_frame() {
+    let fox = fox();
+    let (bytes, _) = encode_character_with(&fox, codec::DEFAULT_TOLERANCE).unwrap();
+    let aligned = aligned_copy(&bytes);
+    let contents = surfpack_formats::contents(&aligned, Checksum::Verify).unwrap();
+    let skin = contents.skin.as_ref().unwrap();
+    let tree = skin.tree.as_ref().expect("the Fox's joint maps are rigid: a joint tree");
+    let roots = tree.parents.iter().filter(|&&back| back == 0).count();
+    println!("Fox: {} joints, {roots} roots", tree.parents.len());
+    assert!(roots >= 1 && roots < tree.parents.len(), "a tree, not every joint on its own");
+    for clip in &contents.clips {
+        let PositionEncoding::Skinned(s) = &clip.positions else {
+            panic!("clip '{}' is skinned", clip.name);
+        };
+        let shifted = s.translated.as_ref().expect("turns down the tree");
+        assert!(shifted.len() < tree.parents.len(), "few joints slide: {shifted:?}");
+        assert_ne!(s.points.flags & surfpack_formats::coding::FLAG_RUNS, 0, "frames in runs");
+    }
+    // Any order of frames, any phase: a kept scratch gives the bits a new one does (a run goes
+    // on from a saved reader only where that is the frame's way from its key frame).
+    let pack = Pack::from_bytes(&aligned).unwrap();
+    let n = pack.vertex_count();
+    let mut kept = ScratchBuffer::for_pack(&pack);
+    let (mut a, mut b) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
+    let mut rng = 0x2545_f491_4f6c_dd1du64;
+    let mut next = |m: usize| {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        (rng % m as u64) as usize
+    };
+    for step in 0..600 {
+        let c = next(pack.clip_count());
+        let clip = pack.clip(c).unwrap();
+        let frames = clip.frame_count();
+        // Mostly playing on, sometimes a jump.
+        let f = if step % 5 == 0 { next(frames) } else { (step / 5) % frames };
+        let pair = (f, (f + 1) % frames, next(100) as f32 / 100.0);
+        clip.sample_frames(pair, &mut kept.get(), &mut a).unwrap();
+        clip.sample_frames(pair, &mut ScratchBuffer::for_pack(&pack).get(), &mut b).unwrap();
+        assert!(
+            a.iter().flatten().zip(b.iter().flatten()).all(|(x, y)| x.to_bits() == y.to_bits()),
+            "step {step}: clip {c} frames {pair:?}"
+        );
+    }
+}
