@@ -560,9 +560,13 @@ impl ArchivedQuantizedPositions {
 }
 
 impl ArchivedSkin {
-    /// Bytes of the skin's per-vertex lists (what a skinned frame reads besides its points).
+    /// Bytes of the skin's per-vertex lists and joint tree (what a skinned frame reads besides
+    /// its points).
     pub fn list_bytes(&self) -> usize {
-        2 * (self.bind.len() + self.weights.len()) + self.joints.bytes.len() + self.counts.bytes.len()
+        let tree = self.tree.as_ref().map_or(0, |t| {
+            t.parents.bytes.len() + 2 * t.pivots.len() + 4 * t.levers.len() + 24
+        });
+        2 * (self.bind.len() + self.weights.len()) + self.joints.bytes.len() + self.counts.bytes.len() + tree
     }
 }
 

@@ -276,7 +276,7 @@ impl PackDescription {
                 ArchivedPositionEncoding::Skinned(s) => (
                     "skinned",
                     Some(s.points.key_interval.to_native()),
-                    predictive_bytes(&s.points),
+                    predictive_bytes(&s.points) + s.translated.as_ref().map_or(0, |t| t.bytes.len()),
                 ),
                 // The mean and the weights; the clip's modes are under displacement_modes.
                 ArchivedPositionEncoding::Modal(m) => (

@@ -407,8 +407,7 @@ fn encode_turns(
     max_error: f32,
 ) -> Option<(SkinnedPositions, f32)> {
     // A shift below a fiftieth of the tolerance is left out (the error check sees it).
-    let still: f64 = std::env::var("STILL").ok().and_then(|s| s.parse().ok()).unwrap_or(0.02);
-    let (points, shifted) = tree.turns(poses, still * max_error as f64)?;
+    let (points, shifted) = tree.turns(poses, 0.02 * max_error as f64)?;
     if skinned_words(tree.order.len() as u64, Some(shifted.len() as u64), true) > 9 * decoder.bind.len() as u64 {
         return None;
     }
@@ -491,15 +490,6 @@ fn fit_grid(
             return None;
         }
         if worst <= max_error {
-            if std::env::var_os("SKIN_DEBUG").is_some() {
-                eprintln!(
-                    "{} step {step:e} (tol {max_error:e}) worst {worst:e} points {} frames {} bytes {}",
-                    seq.name,
-                    points_seq.frames[0].len(),
-                    points_seq.frames.len(),
-                    super::predictive_bytes(&coded)
-                );
-            }
             return Some((
                 Fitted(SkinnedPositions {
                     min,
