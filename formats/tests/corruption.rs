@@ -645,7 +645,12 @@ fn a_damaged_joint_tree_or_run_is_refused_naming_what_is_wrong() {
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/skinned.pack")).unwrap();
     let good: PackContents = surfpack_formats::contents(&aligned_copy(&bytes), Checksum::Verify).unwrap();
     fn tree(p: &mut PackContents) -> &mut surfpack_formats::JointTree {
-        p.skin.as_mut().unwrap().tree.as_mut().expect("skinned.pack's skin has a tree")
+        p.skin
+            .as_mut()
+            .unwrap()
+            .tree
+            .as_mut()
+            .expect("skinned.pack's skin has a tree")
     }
     fn skinned(p: &mut PackContents) -> &mut surfpack_formats::SkinnedPositions {
         match &mut p.clips[0].positions {
@@ -654,20 +659,38 @@ fn a_damaged_joint_tree_or_run_is_refused_naming_what_is_wrong() {
         }
     }
     assert!(skinned(&mut good.clone()).translated.is_some());
-    assert_ne!(skinned(&mut good.clone()).points.flags & surfpack_formats::coding::FLAG_RUNS, 0);
+    assert_ne!(
+        skinned(&mut good.clone()).points.flags & surfpack_formats::coding::FLAG_RUNS,
+        0
+    );
     type Damage = fn(&mut PackContents);
     let cases: [(Damage, &str); 10] = [
-        (|p| tree(p).parents[0] = 1, "skin: joint tree: joint 0's parent is 1 back, before the first joint"),
-        (|p| tree(p).levers[1] = 0.0, "skin: joint tree: joint 1's lever 0e0 is not in"),
-        (|p| tree(p).levers[0] = f32::NAN, "skin: joint tree: joint 0's lever NaN is not in"),
+        (
+            |p| tree(p).parents[0] = 1,
+            "skin: joint tree: joint 0's parent is 1 back, before the first joint",
+        ),
+        (
+            |p| tree(p).levers[1] = 0.0,
+            "skin: joint tree: joint 1's lever 0e0 is not in",
+        ),
+        (
+            |p| tree(p).levers[0] = f32::NAN,
+            "skin: joint tree: joint 0's lever NaN is not in",
+        ),
         (
             |p| {
                 tree(p).pivots.pop();
             },
             "skin: joint tree: pivots has 5 entries, expected 6",
         ),
-        (|p| tree(p).extent[2] = -1.0, "skin: joint tree: bind extent on axis 2 is negative"),
-        (|p| tree(p).corner[0] = f32::INFINITY, "skin: joint tree: bind corner[0] = inf"),
+        (
+            |p| tree(p).extent[2] = -1.0,
+            "skin: joint tree: bind extent on axis 2 is negative",
+        ),
+        (
+            |p| tree(p).corner[0] = f32::INFINITY,
+            "skin: joint tree: bind corner[0] = inf",
+        ),
         (
             |p| p.skin.as_mut().unwrap().tree = None,
             "clip 'bend': turns down a joint tree, but the skin has none",

@@ -55,6 +55,13 @@ impl Rigid {
     }
 }
 
+/// A joint's map as the runtime composes it: `A x + b`, `A` by columns.
+#[derive(Debug, Clone, Copy)]
+struct Placed {
+    b: [f32; 3],
+    columns: [[f32; 3]; 3],
+}
+
 /// The rotation vector (axis times angle, angle in `0..=pi`) of a rotation matrix.
 fn log(a: &DMat3) -> DVec3 {
     let mut q = DQuat::from_mat3(a).normalize();
@@ -332,50 +339,117 @@ impl Tree {
     pub fn maps(&self, points: &[f32], shifted: &[u32]) -> Vec<[f32; 12]> {
         let joints = self.order.len();
         let value = |i: usize| points.get(i).copied().unwrap_or(0.0);
-        // `b, A` of each joint's `A x + b`.
-        let mut placed: Vec<([f32; 3], [[f32; 3]; 3])> = Vec::with_capacity(joints);
+        let mut placed: Vec<Placed> = Vec::with_capacity(joints);
         let mut shift = 0usize;
         for k in 0..joints {
-            let lever = self.levers[k];
-            let turn = surfpack_runtime::turn(core::array::from_fn(|a| value(3 * k + a) / lever));
-            let pivot = self.pivot(k);
+            let turn = core::array::from_fn(|a| value(3 * k + a));
             let mut e = [0.0f32; 3];
             if shifted.get(shift) == Some(&(k as u32)) {
                 e = core::array::from_fn(|a| value(3 * (joints + shift) + a));
                 shift += 1;
             }
-            let d: [f32; 3] = core::array::from_fn(|a| {
-                pivot[a] + e[a] - (turn[0][a] * pivot[0] + turn[1][a] * pivot[1] + turn[2][a] * pivot[2])
-            });
-            placed.push(match self.parents[k] {
-                None => (d, turn),
-                Some(p) => {
-                    let (bp, ap) = placed[p];
-                    let columns: [[f32; 3]; 3] = core::array::from_fn(|i| {
-                        core::array::from_fn(|a| ap[0][a] * turn[i][0] + ap[1][a] * turn[i][1] + ap[2][a] * turn[i][2])
-                    });
-                    let b = core::array::from_fn(|a| ap[0][a] * d[0] + ap[1][a] * d[1] + ap[2][a] * d[2] + bp[a]);
-                    (b, columns)
-                }
-            });
+            let parent = self.parents[k].map(|p| placed[p]);
+            placed.push(self.place(k, turn, e, parent));
         }
-        placed
-            .iter()
-            .map(|(b, columns)| {
-                let mut m = [0.0f32; 12];
-                for a in 0..3 {
-                    let base = b[a]
-                        + columns[0][a] * self.corner[0]
-                        + columns[1][a] * self.corner[1]
-                        + columns[2][a] * self.corner[2];
-                    m[a] = base;
-                    for i in 0..3 {
-                        m[3 * (i + 1) + a] = columns[i][a] * self.extent[i];
-                    }
-                }
-                m
+        placed.iter().map(|p| self.bind_map(p)).collect()
+    }
+
+    /// Joint `k`'s map after its decoded point `turn` (its lever times the rotation vector) and
+    /// shift `e`, below its parent's map (the runtime's arithmetic).
+    fn place(&self, k: usize, turn: [f32; 3], e: [f32; 3], parent: Option<Placed>) -> Placed {
+        let lever = self.levers[k];
+        let turn = surfpack_runtime::turn(core::array::from_fn(|a| turn[a] / lever));
+        let pivot = self.pivot(k);
+        let d: [f32; 3] = core::array::from_fn(|a| {
+            pivot[a] + e[a] - (turn[0][a] * pivot[0] + turn[1][a] * pivot[1] + turn[2][a] * pivot[2])
+        });
+        match parent {
+            None => Placed { b: d, columns: turn },
+            Some(Placed { b: bp, columns: ap }) => {
+                let columns: [[f32; 3]; 3] = core::array::from_fn(|i| {
+                    core::array::from_fn(|a| ap[0][a] * turn[i][0] + ap[1][a] * turn[i][1] + ap[2][a] * turn[i][2])
+                });
+                let b = core::array::from_fn(|a| ap[0][a] * d[0] + ap[1][a] * d[1] + ap[2][a] * d[2] + bp[a]);
+                Placed { b, columns }
+            }
+        }
+    }
+
+    /// A placed joint's map of bind coordinates, `M (corner + extent * c)`.
+    fn bind_map(&self, p: &Placed) -> [f32; 12] {
+        let mut m = [0.0f32; 12];
+        for a in 0..3 {
+            m[a] = p.b[a]
+                + p.columns[0][a] * self.corner[0]
+                + p.columns[1][a] * self.corner[1]
+                + p.columns[2][a] * self.corner[2];
+            for i in 0..3 {
+                m[3 * (i + 1) + a] = p.columns[i][a] * self.extent[i];
+            }
+        }
+        m
+    }
+
+    /// [`Tree::turns`] quantized on the grid `value = origin + q * step` in closed loop: each
+    /// joint's turn and shift are taken against its parent's map as decoded, so a parent's
+    /// rounding does not add to its children's (only where its pivot lands does). Returns the
+    /// points on the grid (the values the pack stores, exactly).
+    pub fn quantized_turns(
+        &self,
+        poses: &[Vec<JointPose>],
+        shifted: &[u32],
+        (origin, step): ([f32; 3], f32),
+    ) -> Option<Vec<Vec<[f32; 3]>>> {
+        let joints = self.order.len();
+        let on_grid = |v: DVec3| -> [f32; 3] {
+            core::array::from_fn(|a| {
+                let q = ((v[a] as f32 - origin[a]) / step).round();
+                origin[a] + q * step
             })
-            .collect()
+        };
+        let mut previous: Option<Vec<DVec3>> = None;
+        let mut frames = Vec::with_capacity(poses.len());
+        for pose in poses {
+            let rigid: Vec<Rigid> = pose.iter().map(Rigid::of).collect::<Option<_>>()?;
+            let mut placed: Vec<Placed> = Vec::with_capacity(joints);
+            let mut turns = Vec::with_capacity(joints);
+            let mut frame = vec![[0.0f32; 3]; joints + shifted.len()];
+            for k in 0..joints {
+                let target = rigid[self.order[k]];
+                let parent = self.parents[k].map(|p| placed[p]);
+                // The source's map as seen from the parent's decoded one.
+                let d = match parent {
+                    None => target,
+                    Some(p) => {
+                        let a = DMat3::from_cols_array_2d(&p.columns.map(|c| c.map(f64::from)));
+                        let inv = a.inverse();
+                        Rigid {
+                            a: inv * target.a,
+                            t: inv * (target.t - DVec3::from(p.b.map(f64::from))),
+                        }
+                    }
+                };
+                let pivot = DVec3::from(self.pivot(k).map(f64::from));
+                let lever = self.levers[k] as f64;
+                let mut v = log(&d.a);
+                if let Some(prev) = &previous {
+                    v = unwrapped(v, prev[k]);
+                }
+                let turn = on_grid(v * lever);
+                turns.push(DVec3::from(turn.map(f64::from)) / lever);
+                let mut e = [0.0f32; 3];
+                if let Some(s) = shifted.iter().position(|&j| j as usize == k) {
+                    // Where the pivot must land: the source's map of it, from the parent's.
+                    e = on_grid(d.a * pivot + d.t - pivot);
+                    frame[joints + s] = e;
+                }
+                frame[k] = turn;
+                placed.push(self.place(k, turn, e, parent));
+            }
+            previous = Some(turns);
+            frames.push(frame);
+        }
+        Some(frames)
     }
 
     /// The tree as the pack stores it.

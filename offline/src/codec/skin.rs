@@ -393,7 +393,7 @@ fn encode_points(
         return None;
     }
     let key = key_interval(boxes.len());
-    let (coded, error) = fit_grid(seq, points, key, max_error, decoder, |d| decoder.maps(d))?;
+    let (coded, error) = fit_grid(seq, points, |_, _| None, key, max_error, decoder, |d| decoder.maps(d))?;
     Some((coded.with_translated(None), error))
 }
 
@@ -412,7 +412,8 @@ fn encode_turns(
         return None;
     }
     let key = key_interval_for(3 * points.first().map_or(0, Vec::len));
-    let (coded, error) = fit_grid(seq, points, key, max_error, decoder, |d| tree.maps(d, &shifted))?;
+    let closed = |origin, step| tree.quantized_turns(poses, &shifted, (origin, step));
+    let (coded, error) = fit_grid(seq, points, closed, key, max_error, decoder, |d| tree.maps(d, &shifted))?;
     Some((coded.with_translated(Some(shifted)), error))
 }
 
@@ -427,10 +428,12 @@ impl Fitted {
 
 /// `points` (per frame, the joints' poses as the pack stores them) as a predictive clip on
 /// successively finer grids until the frames they skin to (`maps` of the decoded points) are
-/// within `max_error` of `seq`'s.
+/// within `max_error` of `seq`'s. `on_grid(origin, step)`, when it gives points, gives them on
+/// that grid to code instead (points quantized in closed loop).
 fn fit_grid(
     seq: &Sequence,
     points: Vec<Vec<[f32; 3]>>,
+    on_grid: impl Fn([f32; 3], f32) -> Option<Vec<Vec<[f32; 3]>>>,
     key_interval: u32,
     max_error: f32,
     decoder: &Decoder,
@@ -445,7 +448,7 @@ fn fit_grid(
             origin[a] = origin[a].min(p[a]);
         }
     }
-    let points_seq = Sequence {
+    let mut points_seq = Sequence {
         name: seq.name.clone(),
         fps: seq.fps,
         looping: seq.looping,
@@ -464,6 +467,9 @@ fn fit_grid(
             step,
             max_error: error,
         };
+        if let Some(frames) = on_grid(origin, step) {
+            points_seq.frames = frames;
+        }
         let (coded, _) = encode_clip_in_runs(&points_seq, &grid, key_interval);
         let (mut worst, mut worst_coordinate) = (0.0f32, 0.0f32);
         let (mut min, mut max) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
@@ -574,7 +580,11 @@ mod tests {
         // The points form of the same clips, in the tree's joint order (the same search).
         let skinning = fox.skinning.as_ref().unwrap();
         let frame = ReferenceBox::around(&skinning.bind).unwrap();
-        let posed: Vec<&[Vec<JointPose>]> = fox.sequences.iter().map(|s| s.joints.as_ref().unwrap().as_slice()).collect();
+        let posed: Vec<&[Vec<JointPose>]> = fox
+            .sequences
+            .iter()
+            .map(|s| s.joints.as_ref().unwrap().as_slice())
+            .collect();
         let found = Tree::find(
             &skinning.bind,
             &skinning.influences,

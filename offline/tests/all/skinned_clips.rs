@@ -217,17 +217,27 @@ fn the_foxs_clips_are_turns_down_a_joint_tree_in_runs_and_decode_the_same_after_
     let aligned = aligned_copy(&bytes);
     let contents = surfpack_formats::contents(&aligned, Checksum::Verify).unwrap();
     let skin = contents.skin.as_ref().unwrap();
-    let tree = skin.tree.as_ref().expect("the Fox's joint maps are rigid: a joint tree");
+    let tree = skin
+        .tree
+        .as_ref()
+        .expect("the Fox's joint maps are rigid: a joint tree");
     let roots = tree.parents.iter().filter(|&&back| back == 0).count();
     println!("Fox: {} joints, {roots} roots", tree.parents.len());
-    assert!(roots >= 1 && roots < tree.parents.len(), "a tree, not every joint on its own");
+    assert!(
+        roots >= 1 && roots < tree.parents.len(),
+        "a tree, not every joint on its own"
+    );
     for clip in &contents.clips {
         let PositionEncoding::Skinned(s) = &clip.positions else {
             panic!("clip '{}' is skinned", clip.name);
         };
         let shifted = s.translated.as_ref().expect("turns down the tree");
         assert!(shifted.len() < tree.parents.len(), "few joints slide: {shifted:?}");
-        assert_ne!(s.points.flags & surfpack_formats::coding::FLAG_RUNS, 0, "frames in runs");
+        assert_ne!(
+            s.points.flags & surfpack_formats::coding::FLAG_RUNS,
+            0,
+            "frames in runs"
+        );
     }
     // Any order of frames, any phase: a kept scratch gives the bits a new one does (a run goes
     // on from a saved reader only where that is the frame's way from its key frame).
@@ -247,12 +257,20 @@ fn the_foxs_clips_are_turns_down_a_joint_tree_in_runs_and_decode_the_same_after_
         let clip = pack.clip(c).unwrap();
         let frames = clip.frame_count();
         // Mostly playing on, sometimes a jump.
-        let f = if step % 5 == 0 { next(frames) } else { (step / 5) % frames };
+        let f = if step % 5 == 0 {
+            next(frames)
+        } else {
+            (step / 5) % frames
+        };
         let pair = (f, (f + 1) % frames, next(100) as f32 / 100.0);
         clip.sample_frames(pair, &mut kept.get(), &mut a).unwrap();
-        clip.sample_frames(pair, &mut ScratchBuffer::for_pack(&pack).get(), &mut b).unwrap();
+        clip.sample_frames(pair, &mut ScratchBuffer::for_pack(&pack).get(), &mut b)
+            .unwrap();
         assert!(
-            a.iter().flatten().zip(b.iter().flatten()).all(|(x, y)| x.to_bits() == y.to_bits()),
+            a.iter()
+                .flatten()
+                .zip(b.iter().flatten())
+                .all(|(x, y)| x.to_bits() == y.to_bits()),
             "step {step}: clip {c} frames {pair:?}"
         );
     }

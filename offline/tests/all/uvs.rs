@@ -52,13 +52,27 @@ fn fox_uvs(extra: &str) -> (Vec<[f32; 2]>, Vec<[f32; 2]>, u8) {
     let pack = mapped.pack();
     let render = pack.render().unwrap();
     let uvs: Vec<[f32; 2]> = render.uvs().unwrap().collect();
-    let kind = pack.archive().topology.render.as_ref().unwrap().uvs.as_ref().unwrap().kind;
+    let kind = pack
+        .archive()
+        .topology
+        .render
+        .as_ref()
+        .unwrap()
+        .uvs
+        .as_ref()
+        .unwrap()
+        .kind;
     // Per corner, in the pack's triangle order.
     let corners: Vec<[f32; 2]> = render.triangles().flatten().map(|r| uvs[r as usize]).collect();
     let source = surfpack_offline::import::gltf::load(std::path::Path::new(fox), &Default::default()).unwrap();
     let layout = source.render.unwrap();
     let source_uvs = layout.uvs.unwrap();
-    let mut source_corners: Vec<[f32; 2]> = layout.triangles.iter().flatten().map(|&r| source_uvs[r as usize]).collect();
+    let mut source_corners: Vec<[f32; 2]> = layout
+        .triangles
+        .iter()
+        .flatten()
+        .map(|&r| source_uvs[r as usize])
+        .collect();
     // The pack reorders triangles: compare the corners as sorted sets.
     let mut packed = corners;
     let key = |u: &[f32; 2]| (u[0].to_bits(), u[1].to_bits());
@@ -75,14 +89,20 @@ fn texture_coordinates_move_at_most_a_sixteenth_of_a_texel_and_code_as_a_grid() 
     let (packed, source, kind) = fox_uvs("");
     assert_eq!(kind, GRID);
     assert_eq!(packed.len(), source.len());
-    assert!(packed.iter().flatten().all(|c| (c * 8192.0).fract() == 0.0), "on the grid");
+    assert!(
+        packed.iter().flatten().all(|c| (c * 8192.0).fract() == 0.0),
+        "on the grid"
+    );
     // Every source corner has a packed one within half a step on each axis, and every packed
     // corner a source one.
     let apart = |p: &[f32; 2], s: &[f32; 2]| (p[0] - s[0]).abs().max((p[1] - s[1]).abs());
     let nearest = |u: &[f32; 2], among: &[[f32; 2]]| among.iter().map(|v| apart(u, v)).fold(f32::INFINITY, f32::min);
     let worst = source.iter().map(|s| nearest(s, &packed)).fold(0.0f32, f32::max);
     let worst_back = packed.iter().map(|p| nearest(p, &source)).fold(0.0f32, f32::max);
-    assert!(worst.max(worst_back) <= 0.5 / 8192.0 + 1e-7, "moved {worst} / {worst_back}");
+    assert!(
+        worst.max(worst_back) <= 0.5 / 8192.0 + 1e-7,
+        "moved {worst} / {worst_back}"
+    );
     assert!(worst > 0.0, "the source's coordinates are off the grid");
     // uv_step = 0 keeps them exactly (a palette).
     let (exact, source, kind) = fox_uvs("uv_step = 0");
@@ -94,5 +114,9 @@ fn texture_coordinates_move_at_most_a_sixteenth_of_a_texel_and_code_as_a_grid() 
 fn a_uv_step_out_of_range_is_refused_naming_it() {
     let text = "[character]\nname = \"quad\"\nuv_step = 2\n[[clip]]\nsource = { obj = \"frames\" }\n";
     let err = Manifest::parse(text, std::path::Path::new(".")).unwrap_err();
-    assert!(err.to_string().contains("uv_step = 2 must be a number of texels in [0, 1]"), "{err}");
+    assert!(
+        err.to_string()
+            .contains("uv_step = 2 must be a number of texels in [0, 1]"),
+        "{err}"
+    );
 }
