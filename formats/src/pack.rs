@@ -200,7 +200,7 @@ pub struct RenderLayout {
     pub colors: Option<Vec<[f32; 4]>>,
     /// Linear RGBA factor the surface colour is multiplied by (glTF `baseColorFactor`).
     pub base_color: [f32; 4],
-    /// The base-colour image as the source stored it (PNG or JPEG bytes), sampled at `uvs`.
+    /// The base-colour image (PNG, JPEG or lossless WebP bytes), sampled at `uvs`.
     pub texture: Option<Texture>,
 }
 
@@ -209,7 +209,7 @@ pub struct RenderLayout {
 #[cfg_attr(feature = "alloc", derive(Serialize, Deserialize, Debug, Clone, PartialEq, Default))]
 #[rkyv(derive(Debug))]
 pub struct Texture {
-    /// `image/png` or `image/jpeg`.
+    /// `image/png`, `image/jpeg` or `image/webp`.
     pub mime_type: String,
     pub data: Vec<u8>,
 }

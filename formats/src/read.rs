@@ -663,9 +663,9 @@ fn check_render(t: &ArchivedTopology, r: &ArchivedRenderLayout, corners: u64, ar
         return Err(message!("render layout: a base colour channel is outside 0..=1"));
     }
     if let Some(texture) = r.texture.as_ref() {
-        if !matches!(texture.mime_type.as_str(), "image/png" | "image/jpeg") {
+        if !matches!(texture.mime_type.as_str(), "image/png" | "image/jpeg" | "image/webp") {
             return Err(message!(
-                "render layout: texture type '{}' is not image/png or image/jpeg",
+                "render layout: texture type '{}' is not image/png, image/jpeg or image/webp",
                 texture.mime_type.as_str()
             ));
         }

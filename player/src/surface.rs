@@ -103,6 +103,34 @@ impl Texture {
         Ok(Texture { width, height, texels })
     }
 
+    /// Decodes WebP bytes (`image-webp`: lossless VP8L, as the builder writes, and lossy VP8) to
+    /// RGB; alpha is ignored, as for PNG.
+    pub fn decode_webp(bytes: &[u8]) -> Result<Texture, String> {
+        let mut decoder = image_webp::WebPDecoder::new(std::io::Cursor::new(bytes))
+            .map_err(|e| format!("not a readable WebP ({e})"))?;
+        let (w, h) = decoder.dimensions();
+        if w == 0 || h == 0 || w > MAX_TEXTURE_SIDE || h > MAX_TEXTURE_SIDE {
+            return Err(format!("{w}x{h} pixels (at most {MAX_TEXTURE_SIDE} a side)"));
+        }
+        let channels = if decoder.has_alpha() { 4 } else { 3 };
+        let size = decoder
+            .output_buffer_size()
+            .ok_or_else(|| format!("{w}x{h} pixels is too large to decode"))?;
+        let mut buf = vec![0u8; size];
+        decoder
+            .read_image(&mut buf)
+            .map_err(|e| format!("the WebP's pixels do not decode ({e})"))?;
+        let texels = buf
+            .chunks_exact(channels)
+            .map(|px| crate::raster::rgb(px[0], px[1], px[2]))
+            .collect();
+        Ok(Texture {
+            width: w as usize,
+            height: h as usize,
+            texels,
+        })
+    }
+
     /// Bilinear sample at `(u, v)` with wrap = repeat (glTF's default sampler), linear RGB.
     #[inline]
     fn sample(&self, u: f32, v: f32, to_linear: &[f32; 256]) -> [f32; 3] {
@@ -201,7 +229,10 @@ impl Surface {
                 let decoded = match mime {
                     "image/png" => Texture::decode_png(bytes),
                     "image/jpeg" => Texture::decode_jpeg(bytes),
-                    other => Err(format!("{other} is not decoded by this player (PNG and JPEG only)")),
+                    "image/webp" => Texture::decode_webp(bytes),
+                    other => Err(format!(
+                        "{other} is not decoded by this player (PNG, JPEG and WebP only)"
+                    )),
                 };
                 match decoded {
                     Ok(t) => (Some(t), None),

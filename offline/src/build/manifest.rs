@@ -91,6 +91,10 @@ pub struct CharacterSection {
     /// corners that repeat a vertex with the same attributes share one render vertex, numbered
     /// in order of use, as gltfpack reindexes (smaller render layouts).
     pub keep_source_vertices: Option<bool>,
+    /// Keep the source texture's own bytes. Default false: a PNG texture is stored as lossless
+    /// WebP when that is smaller, with exactly the same pixels
+    /// ([`crate::codec::texture::lossless_webp`]); a JPEG always stays as it is.
+    pub keep_texture_encoding: Option<bool>,
 }
 
 /// One `[[clip]]` entry.
@@ -283,6 +287,12 @@ impl Manifest {
         self.character.keep_source_vertices.unwrap_or(false)
     }
 
+    /// Whether the texture keeps the source's bytes (default no: a PNG becomes a smaller
+    /// lossless WebP where there is one).
+    pub fn keep_texture_encoding(&self) -> bool {
+        self.character.keep_texture_encoding.unwrap_or(false)
+    }
+
     fn check(&self) -> Result<()> {
         if self.character.name.trim().is_empty() {
             return Err(Error::invalid("[character] name is empty"));
@@ -465,6 +475,21 @@ source = { obj = "frames/*.obj" }
             .unwrap_err()
             .to_string();
         assert!(err.contains("no [[clip]]"), "{err}");
+    }
+
+    #[test]
+    fn keep_texture_encoding_is_a_boolean_off_by_default() {
+        assert!(!Manifest::parse(GOOD, Path::new("")).unwrap().keep_texture_encoding());
+        let kept = GOOD.replace("weld = true", "weld = true\nkeep_texture_encoding = true");
+        assert!(Manifest::parse(&kept, Path::new("")).unwrap().keep_texture_encoding());
+        let wrong = GOOD.replace("weld = true", "weld = true\nkeep_texture_encoding = \"png\"");
+        let err = Manifest::parse(&wrong, Path::new("")).unwrap_err();
+        assert_eq!(err.kind(), crate::ErrorKind::Invalid);
+        let err = err.to_string();
+        assert!(
+            err.contains("keep_texture_encoding") && err.contains("expected a boolean"),
+            "{err}"
+        );
     }
 
     #[test]

@@ -6,6 +6,7 @@
 
 use crate::build::manifest::{ClipEntry, Manifest, Source};
 use crate::character::Character;
+use crate::codec::texture::Kept;
 use crate::drive::spec::ReferenceSpec;
 use crate::drive::stage::{DriveJob, DriveSummary};
 use crate::encode::{encode_character_with, PackReport};
@@ -47,42 +48,73 @@ pub struct ClipSummary {
 /// it was.
 pub fn build_manifest(manifest: &Manifest, out: &Path, progress: &dyn Progress) -> Result<BuildSummary> {
     let (mut character, weld, driven) = build_character_with(manifest, progress)?;
-    let bases = crate::edit::stage::apply_edits(&mut character, &manifest.edits, progress)?;
-    let (bytes, report, motion) = if manifest.spaces.is_empty() && manifest.transitions.is_none() {
-        progress.stage("encode", 1);
-        let (bytes, report) = encode_character_with(&character, manifest.tolerance())?;
-        progress.step("encoded");
-        progress.finish();
-        (bytes, report, None)
-    } else {
-        // Spaces and transitions are computed on the pack as it will play.
-        let (bytes, report, motion) = encode_motion_sections_at(
-            &mut character,
-            &manifest.spaces,
-            manifest.transitions.as_ref(),
-            manifest.tolerance(),
-            progress,
-        )?;
-        (bytes, report, Some(motion))
+    // A PNG texture is encoded as lossless WebP on a thread of its own while the clips are
+    // encoded (libwebp at its greatest effort takes most of a second on the Fox's 1024 x 1024),
+    // and goes into the pack after, when it is smaller with the same pixels.
+    let png = match character.render.as_ref().and_then(|r| r.texture.as_ref()) {
+        Some(t) if t.mime_type == "image/png" && !manifest.keep_texture_encoding() => Some(t.clone()),
+        _ => None,
     };
-    // Bases are only for later offline edits (`surfpack edit`): stored when asked.
-    let bytes = if manifest.keep_bases() {
-        let bases = bases
-            .iter()
-            .map(|b| crate::build::bases::to_pack(b.clip, b.frame, &b.basis))
-            .collect();
-        crate::encode::add_bases(&bytes, bases)?
-    } else {
-        bytes
-    };
-    let clips = decoded_errors(&character, &bytes)?;
-    write::write_atomic(out, &bytes).at("cannot write", out)?;
-    Ok(BuildSummary {
-        report,
-        weld,
-        clips,
-        motion,
-        driven,
+    std::thread::scope(|scope| {
+        let recoding = png
+            .as_ref()
+            .map(|t| scope.spawn(move || crate::codec::texture::lossless_webp(t)));
+        let bases = crate::edit::stage::apply_edits(&mut character, &manifest.edits, progress)?;
+        let (bytes, mut report, motion) = if manifest.spaces.is_empty() && manifest.transitions.is_none() {
+            progress.stage("encode", 1);
+            let (bytes, report) = encode_character_with(&character, manifest.tolerance())?;
+            progress.step("encoded");
+            progress.finish();
+            (bytes, report, None)
+        } else {
+            // Spaces and transitions are computed on the pack as it will play.
+            let (bytes, report, motion) = encode_motion_sections_at(
+                &mut character,
+                &manifest.spaces,
+                manifest.transitions.as_ref(),
+                manifest.tolerance(),
+                progress,
+            )?;
+            (bytes, report, Some(motion))
+        };
+        // Bases are only for later offline edits (`surfpack edit`): stored when asked.
+        let mut bytes = if manifest.keep_bases() {
+            let bases = bases
+                .iter()
+                .map(|b| crate::build::bases::to_pack(b.clip, b.frame, &b.basis))
+                .collect();
+            crate::encode::add_bases(&bytes, bases)?
+        } else {
+            bytes
+        };
+        if let (Some(recoding), Some(png)) = (recoding, &png) {
+            progress.stage("texture", 1);
+            let recoded = recoding
+                .join()
+                .unwrap_or_else(|_| Err(Kept::EncoderFailed("the encoding thread panicked".into())));
+            match recoded {
+                Ok(webp) => {
+                    progress.step(&format!(
+                        "PNG {} -> lossless WebP {} bytes",
+                        png.data.len(),
+                        webp.data.len()
+                    ));
+                    bytes = crate::encode::replace_texture(&bytes, webp)?;
+                    report.bytes = bytes.len();
+                }
+                Err(kept) => progress.step(&kept.to_string()),
+            }
+            progress.finish();
+        }
+        let clips = decoded_errors(&character, &bytes)?;
+        write::write_atomic(out, &bytes).at("cannot write", out)?;
+        Ok(BuildSummary {
+            report,
+            weld,
+            clips,
+            motion,
+            driven,
+        })
     })
 }
 

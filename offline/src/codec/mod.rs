@@ -21,6 +21,7 @@ pub mod displacements;
 pub mod modal;
 pub mod parents;
 pub mod skin;
+pub mod texture;
 pub use surfpack_formats::rans;
 
 use crate::character::{Character, Sequence};

@@ -310,6 +310,27 @@ pub fn add_bases(bytes: &[u8], bases: Vec<surfpack_formats::LearnedBasis>) -> Re
     Ok(bytes)
 }
 
+/// `bytes` (an encoded pack) with `texture` in place of its texture: the pack is read back and
+/// encoded again, so the clips can be encoded while the texture is.
+pub fn replace_texture(bytes: &[u8], texture: surfpack_formats::Texture) -> Result<Vec<u8>> {
+    let aligned = write::aligned_copy(bytes);
+    let mut contents: PackContents = surfpack_formats::contents(&aligned, surfpack_formats::Checksum::Verify)
+        .map_err(|e| Error::invalid(format!("internal error: encoded pack does not validate: {e}")))?;
+    let Some(render) = contents.topology.render.as_mut().filter(|r| r.texture.is_some()) else {
+        return Err(Error::invalid(
+            "internal error: the encoded pack has no texture to replace",
+        ));
+    };
+    render.texture = Some(texture);
+    let bytes = write::encode_pack(&contents);
+    surfpack_formats::validate(&write::aligned_copy(&bytes), surfpack_formats::Checksum::Verify).map_err(|e| {
+        Error::invalid(format!(
+            "internal error: pack with its WebP texture does not validate: {e}"
+        ))
+    })?;
+    Ok(bytes)
+}
+
 /// Encodes `character` and writes it to `path` atomically (the old file, if any, stays intact
 /// on any error).
 pub fn write_character(character: &Character, path: &Path) -> Result<PackReport> {

@@ -1,10 +1,11 @@
 //! glTF 2.0 binaries (`.glb`) that play a clip in three.js, Blender and engines: one mesh in the
 //! source's render layout (its own vertices with `TEXCOORD_0`, `COLOR_0`, the base-colour
-//! texture), and one morph target per frame driven by a `LINEAR` weights animation that puts
-//! weight 1 on frame `k` at time `k / fps`. Linear blending between consecutive targets is
-//! linear interpolation between frames, so the file plays what the pack stores. A looping clip
-//! gets one more key, back on frame 0, at `frames / fps`. Root motion becomes the node's
-//! translation and rotation (yaw about +Y) channels, so morph targets stay root-relative.
+//! texture, a WebP one written as a PNG of its pixels), and one morph target per frame driven
+//! by a `LINEAR` weights animation that puts weight 1 on frame `k` at time `k / fps`. Linear
+//! blending between consecutive targets is linear interpolation between frames, so the file
+//! plays what the pack stores. A looping clip gets one more key, back on frame 0, at
+//! `frames / fps`. Root motion becomes the node's translation and rotation (yaw about +Y)
+//! channels, so morph targets stay root-relative.
 //!
 //! What the Khronos validator checks and the writer keeps: every accessor in its own 4-byte
 //! aligned buffer view inside the one buffer; `min`/`max` on every `POSITION` accessor (morph
@@ -158,8 +159,22 @@ pub fn glb_bytes(clip: &ExportClip) -> Result<Vec<u8>> {
     });
     let mut images = Vec::new();
     if let (Some(texture), Some(_)) = (&render.texture, &render.uvs) {
-        let view = b.view(&texture.data, None);
-        images.push(json!({ "bufferView": view, "mimeType": texture.mime_type }));
+        // glTF's core takes PNG and JPEG only: a WebP texture goes out as a PNG of its pixels,
+        // so three.js and Blender read the file without EXT_texture_webp.
+        let png;
+        let (data, mime_type) = if texture.mime_type == "image/webp" {
+            png = crate::codec::texture::webp_to_png(&texture.data).map_err(|why| {
+                Error::malformed(format!(
+                    "clip '{}': the pack's WebP texture does not decode: {why}",
+                    clip.name
+                ))
+            })?;
+            (png.as_slice(), "image/png")
+        } else {
+            (texture.data.as_slice(), texture.mime_type.as_str())
+        };
+        let view = b.view(data, None);
+        images.push(json!({ "bufferView": view, "mimeType": mime_type }));
         material["pbrMetallicRoughness"]["baseColorTexture"] = json!({ "index": 0 });
     }
 
