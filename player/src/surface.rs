@@ -18,6 +18,7 @@ pub const MAX_TEXTURE_SIDE: u32 = 8192;
 const ENCODE_LEVELS: usize = 4096;
 
 /// The base-colour image, decoded.
+#[derive(PartialEq)]
 pub struct Texture {
     width: usize,
     height: usize,
@@ -328,6 +329,54 @@ mod tests {
         assert_eq!(t.sample(1.75, 0.5, &lut), [1.0; 3], "repeat");
         assert_eq!(t.sample(-0.25, 0.5, &lut), [1.0; 3], "repeat below 0");
         assert_eq!(t.sample(0.0, 0.5, &lut), [0.5; 3]);
+    }
+
+    #[test]
+    fn a_lossless_webp_decodes_to_its_exact_texels() {
+        // tests/data/checker.webp: the 64 x 64 checker of `tests/surface.rs` (230, 40, 20 at the
+        // top left and bottom right, 20, 200, 60 elsewhere), saved lossless by Pillow with
+        // libwebp 1.6.0 at method 6 (52 bytes: a two-colour palette).
+        let t = Texture::decode_webp(include_bytes!("../tests/data/checker.webp")).unwrap();
+        assert_eq!((t.width(), t.height()), (64, 64));
+        for y in 0..64 {
+            for x in 0..64 {
+                let expect = if (x < 32) == (y < 32) {
+                    crate::raster::rgb(230, 40, 20)
+                } else {
+                    crate::raster::rgb(20, 200, 60)
+                };
+                assert_eq!(t.texels[y * 64 + x], expect, "texel ({x}, {y})");
+            }
+        }
+        // With alpha (image-webp's own encoder here): RGB kept, alpha ignored as for PNG.
+        let rgba: Vec<u8> = (0..16u8 * 8).flat_map(|i| [i, 255 - i, i / 2, i % 3 * 100]).collect();
+        let mut bytes = Vec::new();
+        image_webp::WebPEncoder::new(&mut bytes)
+            .encode(&rgba, 16, 8, image_webp::ColorType::Rgba8)
+            .unwrap();
+        let t = Texture::decode_webp(&bytes).unwrap();
+        assert_eq!((t.width(), t.height()), (16, 8));
+        let expect: Vec<u32> = rgba
+            .chunks_exact(4)
+            .map(|p| crate::raster::rgb(p[0], p[1], p[2]))
+            .collect();
+        assert_eq!(t.texels, expect);
+    }
+
+    #[test]
+    fn a_bad_webp_is_an_error_not_a_panic() {
+        let good = include_bytes!("../tests/data/checker.webp");
+        // Its VP8L chunk is 31 bytes: the last byte of the file is RIFF's padding, not needed.
+        for cut in 0..good.len() - 1 {
+            assert!(Texture::decode_webp(&good[..cut]).is_err(), "cut at {cut}");
+        }
+        assert!(Texture::decode_webp(b"RIFF\x20\0\0\0WEBPVP8L").is_err());
+        // Any byte flipped: an error or some texels, never a panic.
+        for i in 0..good.len() {
+            let mut bad = good.to_vec();
+            bad[i] ^= 0xa5;
+            let _ = Texture::decode_webp(&bad);
+        }
     }
 
     #[test]

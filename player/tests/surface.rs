@@ -1,7 +1,8 @@
 //! The player draws a pack's render layout (issue 15): vertex colours split at a seam stay
 //! apart, a checker texture shows both its colours where its cells project (perspective-
-//! correct, repeating), a texture that does not decode falls back to the base colour with a
-//! notice, and the Fox's texture shows its white and dark brown where the plain albedo has none.
+//! correct, repeating; PNG, JPEG and lossless WebP), a texture that does not decode falls back
+//! to the base colour with a notice, and the Fox's texture (stored as WebP, decoding to the
+//! source PNG's texels) shows its white and dark brown where the plain albedo has none.
 
 use glam::camera::rh::{proj::directx::perspective, view::look_at_mat4};
 use glam::{Mat4, Vec3, Vec4};
@@ -210,6 +211,14 @@ fn a_jpeg_checker_texture_shows_its_cells_too() {
     checker_cells_where_they_project("image/jpeg", jpeg, 8);
 }
 
+#[test]
+fn a_lossless_webp_checker_texture_shows_its_cells_exactly() {
+    // tests/data/checker.webp: the same 64 x 64 checker, saved lossless by Pillow (libwebp 1.6.0,
+    // method 6): the same tolerance as the PNG.
+    let webp = std::fs::read(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/checker.webp")).unwrap();
+    checker_cells_where_they_project("image/webp", webp, 1);
+}
+
 /// Draws the floor quad with a checker texture (`CHECKER_A`/`CHECKER_B` cells, as encoded in
 /// `data`) and checks each of its 16 cells' centres shows its colour within `tolerance` levels.
 fn checker_cells_where_they_project(mime: &str, data: Vec<u8>, tolerance: u8) {
@@ -282,8 +291,26 @@ fn the_fox_shows_its_texture() {
     let bytes = write::aligned_copy(&std::fs::read(&out).unwrap());
     let _ = std::fs::remove_dir_all(&dir);
     let pack = Pack::from_bytes(&bytes).unwrap();
+    // The builder stores the Fox's PNG as a smaller lossless WebP: the player decodes it to the
+    // texels of the source's PNG.
+    let (mime, data) = pack.render().unwrap().texture().unwrap();
+    assert_eq!(mime, "image/webp");
+    let source = surfpack_offline::import::gltf::load(
+        &fox,
+        &surfpack_offline::import::gltf::GltfOptions {
+            animation: Some("Walk".into()),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let png = source.render.unwrap().texture.unwrap();
+    assert_eq!(png.mime_type, "image/png");
+    assert!(data.len() < png.data.len());
+    let from_png = surfpack_player::surface::Texture::decode_png(&png.data).unwrap();
+    let from_webp = surfpack_player::surface::Texture::decode_webp(data).unwrap();
+    assert!(from_webp == from_png, "the WebP's texels are the PNG's");
     let mut app = App::new(pack).unwrap();
-    let texture = app.surface().and_then(|s| s.texture()).expect("the Fox's PNG decodes");
+    let texture = app.surface().and_then(|s| s.texture()).expect("the Fox's WebP decodes");
     assert_eq!((texture.width(), texture.height()), (1024, 1024));
     app.view.ground = false;
     app.shading.ambient = 1.0;

@@ -324,6 +324,61 @@ fn export_in_the_source_layout_restores_the_unwelded_vertices() {
     assert!(stderr(&o).contains("no source vertex layout"), "{}", stderr(&o));
 }
 
+/// The texture of the pack at `path`: its mime type and bytes.
+fn pack_texture(path: &Path) -> (String, Vec<u8>) {
+    let bytes = surfpack_formats::write::aligned_copy(&std::fs::read(path).unwrap());
+    let pack = surfpack_runtime::Pack::from_bytes(&bytes).unwrap();
+    let (mime, data) = pack.render().unwrap().texture().expect("the Fox's pack has a texture");
+    (mime.to_string(), data.to_vec())
+}
+
+#[test]
+fn the_fox_texture_is_a_smaller_lossless_webp_of_the_same_pixels_unless_kept() {
+    use crate::common::pixels::{fox_texture, png_rgba, webp_rgba};
+    let source = fox_texture();
+    assert_eq!(source.mime_type, "image/png");
+    let dir = tempfile::tempdir().unwrap();
+    let pack = build_fox(dir.path());
+    let (mime, data) = pack_texture(&pack);
+    assert_eq!(mime, "image/webp");
+    println!(
+        "Fox texture: PNG {} bytes, lossless WebP {}",
+        source.data.len(),
+        data.len()
+    );
+    // libwebp -z 9 makes 17,324 bytes of the 26,764: a third smaller.
+    assert!(
+        3 * data.len() < 2 * source.data.len(),
+        "{} vs {}",
+        data.len(),
+        source.data.len()
+    );
+    let (w, h, pixels) = png_rgba(&source.data);
+    assert_eq!((w, h), (1024, 1024));
+    assert!(webp_rgba(&data) == (w, h, pixels), "the WebP's pixels are the PNG's");
+    let text = stdout(&surfpack(&["inspect", pack.to_str().unwrap()]));
+    assert!(text.contains("texture image/webp"), "{text}");
+    // Kept: the source's bytes as they came.
+    let kept_dir = dir.path().join("kept");
+    std::fs::create_dir(&kept_dir).unwrap();
+    let kept = build_fox_with(&kept_dir, "keep_texture_encoding = true");
+    let (mime, data) = pack_texture(&kept);
+    assert_eq!(mime, "image/png");
+    assert!(
+        data == source.data,
+        "keep_texture_encoding keeps the source's PNG bytes"
+    );
+    // The packs differ by the textures' sizes (and the archive's alignment padding).
+    let size = |p: &Path| std::fs::metadata(p).unwrap().len() as i64;
+    let saved = source.data.len() as i64 - pack_texture(&pack).1.len() as i64;
+    assert!(
+        (size(&kept) - size(&pack) - saved).abs() <= 16,
+        "{} {} {saved}",
+        size(&kept),
+        size(&pack)
+    );
+}
+
 #[test]
 fn failed_build_exits_non_zero_and_keeps_the_old_pack() {
     let dir = tempfile::tempdir().unwrap();

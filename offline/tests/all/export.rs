@@ -435,6 +435,35 @@ fn the_fox_comes_back_with_every_uv_and_its_texture_in_glb_and_obj() {
 }
 
 #[test]
+fn a_webp_texture_goes_out_to_glb_as_a_png_of_the_same_pixels() {
+    use common::pixels::{fox_texture, png_rgba};
+    let fox = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data/Fox.glb");
+    let text = format!(
+        "[character]\nname = \"fox\"\n[[clip]]\nname = \"walk\"\nsource = {{ gltf = {:?}, animation = \"Walk\" }}\nloop = true\n",
+        fox.display().to_string()
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("fox.pack");
+    let manifest = surfpack_offline::build::manifest::Manifest::parse(&text, dir.path()).unwrap();
+    surfpack_offline::build::build_manifest(&manifest, &out, &surfpack_offline::progress::Silent).unwrap();
+    let bytes = aligned_copy(&std::fs::read(&out).unwrap());
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    assert_eq!(pack.render().unwrap().texture().unwrap().0, "image/webp");
+    let decoded = DecodedClip::decode(&pack, 0, 0..2).unwrap();
+    let glb_bytes = glb::glb_bytes(&decoded.as_export()).unwrap();
+    check_validator_rules(&glb_bytes);
+    let gltf = gltf::Gltf::from_slice(&glb_bytes).unwrap();
+    let image = gltf.images().next().expect("the texture is exported");
+    let gltf::image::Source::View { mime_type, .. } = image.source() else {
+        panic!("the image is in the buffer")
+    };
+    assert_eq!(mime_type, "image/png", "glTF's core types only");
+    assert!(gltf.extensions_used().next().is_none(), "no EXT_texture_webp");
+    let png = read_glb(&glb_bytes).image.unwrap();
+    assert!(png_rgba(&png) == png_rgba(&fox_texture().data), "the source's pixels");
+}
+
+#[test]
 fn the_horse_keeps_its_vertex_colours_through_the_pack() {
     let Some(data) = surfpack_offline::fixtures::shared_data_dir() else {
         eprintln!("skipped: no shared data (Horse.glb)");

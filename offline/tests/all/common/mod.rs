@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod glb_rules;
+pub mod pixels;
 
 /// Largest per-vertex distance between two frames.
 pub fn largest_step(a: &[[f32; 3]], b: &[[f32; 3]]) -> f32 {
