@@ -169,6 +169,12 @@ fn measure_pack(source: &Character, diagonal: f64, tolerance: f32) -> Result<(us
     let mut compacted = welded.clone();
     let numbering = surfpack_offline::build::pipeline::compact_render_layout(&mut compacted, false, false, true);
     let weld_map = weld_map.map(|m| m.iter().map(|&v| numbering[v as usize]).collect::<Vec<_>>());
+    // The texture as the builder stores it: a PNG as lossless WebP where that is smaller.
+    if let Some(texture) = compacted.render.as_mut().and_then(|r| r.texture.as_mut()) {
+        if let Ok(webp) = surfpack_offline::codec::texture::lossless_webp(texture) {
+            *texture = webp;
+        }
+    }
     let (bytes, _) = surfpack_offline::encode::encode_character_with(&compacted, tolerance)?;
     let aligned = aligned_copy(&bytes);
     let pack = Pack::from_bytes(&aligned).map_err(|e| anyhow::anyhow!("{e}"))?;
