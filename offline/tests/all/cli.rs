@@ -522,7 +522,7 @@ fn performer_writes_a_rig_its_captures_and_the_ground_truth_of_a_bvh_clip() {
 fn one_shot_build_of_gltfpack_cc_output_plays_like_the_source() {
     // `gltfpack -cc` of the Fox (meshopt-compressed, quantized) builds in one shot to the same
     // clips and the same welded surface as the source, with gltfpack's deduplicated vertices
-    // and the texture as its render layout.
+    // and the texture (gltfpack's PNG, stored as lossless WebP) as its render layout.
     let dir = tempfile::tempdir().unwrap();
     let open = |glb: &Path, name: &str| {
         let pack = dir.path().join(name);
@@ -547,7 +547,7 @@ fn one_shot_build_of_gltfpack_cc_output_plays_like_the_source() {
     assert_eq!(cc.vertex_count(), source.vertex_count(), "welds to the same surface");
     let render = cc.render().expect("the render layout");
     assert_eq!(render.vertex_count(), 434, "gltfpack's deduplicated vertices");
-    assert!(render.texture().is_some_and(|(mime, _)| mime == "image/png"));
+    assert!(render.texture().is_some_and(|(mime, _)| mime == "image/webp"));
 }
 
 #[test]
@@ -577,7 +577,8 @@ fn one_shot_build_of_a_glb_then_export_to_glb_and_pc2() {
     // The file's 1728 corners, those that repeat a vertex and its attributes shared.
     assert!(render.vertex_count() < 1728 && render.vertex_count() > p.vertex_count());
     assert_eq!(render.triangles().len(), 576);
-    assert!(render.texture().is_some_and(|(mime, _)| mime == "image/png"));
+    // The source's PNG is stored as lossless WebP, and exported as PNG again.
+    assert!(render.texture().is_some_and(|(mime, _)| mime == "image/webp"));
 
     let glb = dir.path().join("walk.glb");
     let o = export(&pack, "Walk", &glb, &["--format", "glb"]);
@@ -588,6 +589,14 @@ fn one_shot_build_of_a_glb_then_export_to_glb_and_pc2() {
     let prim = gltf.meshes().next().unwrap().primitives().next().unwrap();
     assert_eq!(prim.morph_targets().count(), frames);
     assert_eq!(gltf.animations().next().unwrap().name(), Some("Walk"));
+    let image = gltf.images().next().expect("the texture");
+    assert!(matches!(
+        image.source(),
+        gltf::image::Source::View {
+            mime_type: "image/png",
+            ..
+        }
+    ));
 
     let o = export(&pack, "Walk", dir.path(), &["--format", "pc2"]);
     assert!(o.status.success(), "{}", stderr(&o));
