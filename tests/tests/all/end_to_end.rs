@@ -262,10 +262,18 @@ fn builds_report_stages_and_per_frame_progress() {
     build_manifest(&manifest, &dir.path().join("fox.pack"), &recorder).unwrap();
     let events = recorder.0.into_inner();
     let stages: Vec<&String> = events.iter().filter(|e| e.starts_with("stage")).collect();
-    assert_eq!(stages, ["stage import 3", "stage weld 1", "stage encode 1"]);
+    assert_eq!(
+        stages,
+        ["stage import 3", "stage weld 1", "stage encode 1", "stage texture 1"]
+    );
     assert!(
         events.contains(&"detail ../tests/data/Fox.glb 'Walk': frame 21/21".to_string()),
         "{events:?}"
     );
-    assert_eq!(events.iter().filter(|e| e.starts_with("step")).count(), 3 + 1 + 1);
+    assert_eq!(events.iter().filter(|e| e.starts_with("step")).count(), 3 + 1 + 1 + 1);
+    // The texture stage says what it made of the Fox's PNG.
+    assert!(
+        events.iter().any(|e| e.starts_with("step PNG 26764 -> lossless WebP ")),
+        "{events:?}"
+    );
 }
