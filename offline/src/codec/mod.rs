@@ -22,6 +22,7 @@ pub mod joint_tree;
 pub mod modal;
 pub mod parents;
 pub mod skin;
+pub mod texture;
 pub use surfpack_formats::rans;
 
 use crate::character::{Character, Sequence};

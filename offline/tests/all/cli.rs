@@ -324,6 +324,61 @@ fn export_in_the_source_layout_restores_the_unwelded_vertices() {
     assert!(stderr(&o).contains("no source vertex layout"), "{}", stderr(&o));
 }
 
+/// The texture of the pack at `path`: its mime type and bytes.
+fn pack_texture(path: &Path) -> (String, Vec<u8>) {
+    let bytes = surfpack_formats::write::aligned_copy(&std::fs::read(path).unwrap());
+    let pack = surfpack_runtime::Pack::from_bytes(&bytes).unwrap();
+    let (mime, data) = pack.render().unwrap().texture().expect("the Fox's pack has a texture");
+    (mime.to_string(), data.to_vec())
+}
+
+#[test]
+fn the_fox_texture_is_a_smaller_lossless_webp_of_the_same_pixels_unless_kept() {
+    use crate::common::pixels::{fox_texture, png_rgba, webp_rgba};
+    let source = fox_texture();
+    assert_eq!(source.mime_type, "image/png");
+    let dir = tempfile::tempdir().unwrap();
+    let pack = build_fox(dir.path());
+    let (mime, data) = pack_texture(&pack);
+    assert_eq!(mime, "image/webp");
+    println!(
+        "Fox texture: PNG {} bytes, lossless WebP {}",
+        source.data.len(),
+        data.len()
+    );
+    // libwebp -z 9 makes 17,324 bytes of the 26,764: a third smaller.
+    assert!(
+        3 * data.len() < 2 * source.data.len(),
+        "{} vs {}",
+        data.len(),
+        source.data.len()
+    );
+    let (w, h, pixels) = png_rgba(&source.data);
+    assert_eq!((w, h), (1024, 1024));
+    assert!(webp_rgba(&data) == (w, h, pixels), "the WebP's pixels are the PNG's");
+    let text = stdout(&surfpack(&["inspect", pack.to_str().unwrap()]));
+    assert!(text.contains("texture image/webp"), "{text}");
+    // Kept: the source's bytes as they came.
+    let kept_dir = dir.path().join("kept");
+    std::fs::create_dir(&kept_dir).unwrap();
+    let kept = build_fox_with(&kept_dir, "keep_texture_encoding = true");
+    let (mime, data) = pack_texture(&kept);
+    assert_eq!(mime, "image/png");
+    assert!(
+        data == source.data,
+        "keep_texture_encoding keeps the source's PNG bytes"
+    );
+    // The packs differ by the textures' sizes (and the archive's alignment padding).
+    let size = |p: &Path| std::fs::metadata(p).unwrap().len() as i64;
+    let saved = source.data.len() as i64 - pack_texture(&pack).1.len() as i64;
+    assert!(
+        (size(&kept) - size(&pack) - saved).abs() <= 16,
+        "{} {} {saved}",
+        size(&kept),
+        size(&pack)
+    );
+}
+
 #[test]
 fn failed_build_exits_non_zero_and_keeps_the_old_pack() {
     let dir = tempfile::tempdir().unwrap();
@@ -467,7 +522,7 @@ fn performer_writes_a_rig_its_captures_and_the_ground_truth_of_a_bvh_clip() {
 fn one_shot_build_of_gltfpack_cc_output_plays_like_the_source() {
     // `gltfpack -cc` of the Fox (meshopt-compressed, quantized) builds in one shot to the same
     // clips and the same welded surface as the source, with gltfpack's deduplicated vertices
-    // and the texture as its render layout.
+    // and the texture (gltfpack's PNG, stored as lossless WebP) as its render layout.
     let dir = tempfile::tempdir().unwrap();
     let open = |glb: &Path, name: &str| {
         let pack = dir.path().join(name);
@@ -492,7 +547,7 @@ fn one_shot_build_of_gltfpack_cc_output_plays_like_the_source() {
     assert_eq!(cc.vertex_count(), source.vertex_count(), "welds to the same surface");
     let render = cc.render().expect("the render layout");
     assert_eq!(render.vertex_count(), 434, "gltfpack's deduplicated vertices");
-    assert!(render.texture().is_some_and(|(mime, _)| mime == "image/png"));
+    assert!(render.texture().is_some_and(|(mime, _)| mime == "image/webp"));
 }
 
 #[test]
@@ -522,7 +577,8 @@ fn one_shot_build_of_a_glb_then_export_to_glb_and_pc2() {
     // The file's 1728 corners, those that repeat a vertex and its attributes shared.
     assert!(render.vertex_count() < 1728 && render.vertex_count() > p.vertex_count());
     assert_eq!(render.triangles().len(), 576);
-    assert!(render.texture().is_some_and(|(mime, _)| mime == "image/png"));
+    // The source's PNG is stored as lossless WebP, and exported as PNG again.
+    assert!(render.texture().is_some_and(|(mime, _)| mime == "image/webp"));
 
     let glb = dir.path().join("walk.glb");
     let o = export(&pack, "Walk", &glb, &["--format", "glb"]);
@@ -533,6 +589,14 @@ fn one_shot_build_of_a_glb_then_export_to_glb_and_pc2() {
     let prim = gltf.meshes().next().unwrap().primitives().next().unwrap();
     assert_eq!(prim.morph_targets().count(), frames);
     assert_eq!(gltf.animations().next().unwrap().name(), Some("Walk"));
+    let image = gltf.images().next().expect("the texture");
+    assert!(matches!(
+        image.source(),
+        gltf::image::Source::View {
+            mime_type: "image/png",
+            ..
+        }
+    ));
 
     let o = export(&pack, "Walk", dir.path(), &["--format", "pc2"]);
     assert!(o.status.success(), "{}", stderr(&o));
