@@ -170,9 +170,11 @@ pub fn turn(v: [f32; 3]) -> [[f32; 3]; 3] {
     let (a, b) = if t2 < 1e-12 {
         (1.0, 0.5)
     } else {
+        // One sine and cosine of the half angle: sin t = 2 sin(t/2) cos(t/2), 1 - cos t =
+        // 2 sin^2(t/2) (no cancellation for small t).
         let t = libm::sqrtf(t2);
-        let h = libm::sinf(0.5 * t);
-        (libm::sinf(t) / t, 2.0 * h * h / t2)
+        let (sh, ch) = libm::sincosf(0.5 * t);
+        (2.0 * sh * ch / t, 2.0 * sh * sh / t2)
     };
     let diagonal = 1.0 - b * t2;
     // Column i, row r: diagonal [r == i] + a K[r][i] + b v_r v_i, K[r][i] = -eps_{r i k} v_k.
