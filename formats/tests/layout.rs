@@ -504,7 +504,7 @@ fn a_reader_following_the_spec_decodes_skinned_positions() {
     assert_eq!(counts.len(), n);
     assert_eq!(joint.len(), counts.iter().sum::<usize>());
     let (weights, _) = vec_at(skin + 48);
-    let (boxes, boxes_len) = vec_at(skin + 56);
+    let (_, boxes_len) = vec_at(skin + 56);
     assert_eq!(boxes_len, joints);
     // The clip: Skinned is variant 2 of the encoding (tag at clip + 32, value at + 36).
     let clip = target(root + 180);

@@ -161,6 +161,9 @@ pub struct UvEntries<'a> {
     from: From<'a>,
 }
 
+// Like `Entries`: a coded index's decoder makes the palette variant the larger; without `alloc`
+// there is no box, and an iterator holds one of the two.
+#[allow(clippy::large_enum_variant)]
 enum From<'a> {
     Palette(Entries<'a>, &'a ArchivedPaletteList<2>),
     Grid {

@@ -55,6 +55,9 @@ impl Rigid {
     }
 }
 
+/// Per frame, the points a clip stores.
+pub type Frames = Vec<Vec<[f32; 3]>>;
+
 /// A joint's map as the runtime composes it: `A x + b`, `A` by columns.
 #[derive(Debug, Clone, Copy)]
 struct Placed {
@@ -286,7 +289,7 @@ impl Tree {
     /// A clip's frames as turns (`poses[f][j]` in source joints): per frame the points the pack
     /// stores, each joint's `lever * angle * axis` and then the shifts of the joints returned
     /// (those whose shift ever exceeds `still`). `None` when a joint is not rigid.
-    pub fn turns(&self, poses: &[Vec<JointPose>], still: f64) -> Option<(Vec<Vec<[f32; 3]>>, Vec<u32>)> {
+    pub fn turns(&self, poses: &[Vec<JointPose>], still: f64) -> Option<(Frames, Vec<u32>)> {
         let joints = self.order.len();
         let mut turns: Vec<Vec<DVec3>> = Vec::with_capacity(poses.len());
         let mut shifts: Vec<Vec<DVec3>> = Vec::with_capacity(poses.len());
@@ -399,7 +402,7 @@ impl Tree {
         poses: &[Vec<JointPose>],
         shifted: &[u32],
         (origin, step): ([f32; 3], f32),
-    ) -> Option<Vec<Vec<[f32; 3]>>> {
+    ) -> Option<Frames> {
         let joints = self.order.len();
         let on_grid = |v: DVec3| -> [f32; 3] {
             core::array::from_fn(|a| {

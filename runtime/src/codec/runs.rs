@@ -124,7 +124,7 @@ impl Runs<'_, '_> {
             key,
             to: f,
             keep,
-            from: resume.map(|(i, before, g)| (i, before, g)),
+            from: resume,
             order2,
             neighbour: p.flags.to_native() & coding::FLAG_NEIGHBOUR != 0,
         };
