@@ -1390,3 +1390,68 @@ fn a_reader_following_the_spec_decodes_triangle_coded_lists() {
         }
     }
 }
+
+/// Texture coordinates on a power-of-two grid (format 14, docs/FORMAT.md "Compact lists",
+/// `UvList` kind 1), read with raw offsets: the residuals from the render vertex before.
+#[test]
+fn a_reader_following_the_spec_decodes_grid_texture_coordinates() {
+    // 200 render vertices along a chart, on the grid of 2^-13 (an eighth of a texel of 1024).
+    let n = 200usize;
+    let uvs: Vec<[f32; 2]> = (0..n)
+        .map(|r| [(1000 + 5 * r) as f32 / 8192.0, (3000 + (r * 37) % 50) as f32 / 8192.0])
+        .collect();
+    let frames = [vec![[0.0f32, 1.0, 2.0]; 3]];
+    let refs: Vec<&[[f32; 3]]> = frames.iter().map(|f| f.as_slice()).collect();
+    let bytes = encode_pack(&PackContents {
+        name: "uvs".into(),
+        topology: Topology::new(
+            3,
+            vec![[0, 1, 2]],
+            Some(RenderLayout {
+                position: (0..n as u32).map(|r| r % 3).collect(),
+                triangles: vec![[0, 1, 2]],
+                uvs: Some(uvs.clone()),
+                colors: None,
+                base_color: [1.0; 4],
+                texture: None,
+            }),
+        ),
+        clips: vec![quantize_clip("still", 30.0, false, 3, &refs, None).unwrap().clip],
+        ..Default::default()
+    });
+    let p = &bytes[HEADER_LEN..];
+    let u16_at = |o: usize| u16::from_le_bytes(p[o..o + 2].try_into().unwrap());
+    let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
+    let i32_at = |o: usize| i32::from_le_bytes(p[o..o + 4].try_into().unwrap());
+    let target = |o: usize| (o as i64 + i32_at(o) as i64) as usize;
+    let vec_at = |o: usize| (target(o), u32_at(o + 4) as usize);
+    let archive_len = u64::from_le_bytes(bytes[32..40].try_into().unwrap()) as usize;
+    let root = archive_len - 364;
+    assert_eq!(p[root + 8 + 20], 1, "render: Some");
+    let render = root + 8 + 24;
+    assert_eq!(p[render + 32], 1, "uvs: Some");
+    let list = render + 36;
+    // kind 1 (a grid) of 2^-bits, `count` entries, the table and the stream.
+    let (kind, bits, count) = (p[list], p[list + 1] as u32, u32_at(list + 28) as usize);
+    assert_eq!((kind, bits, count), (1, 13, n));
+    let (table, table_len) = vec_at(list + 32);
+    assert_eq!(table_len, 44);
+    let freq: Vec<u32> = (0..44).map(|s| u16_at(table + 2 * s) as u32).collect();
+    let (data, words) = vec_at(list + 40);
+    let word = |i: usize| if i < words { u16_at(data + 2 * i) as u32 } else { 0 };
+    let residuals = spec_residuals(word, &freq, 2 * count);
+    let mut q = [0i32; 2];
+    for (r, want) in uvs.iter().enumerate() {
+        for a in 0..2 {
+            q[a] = q[a].wrapping_add(residuals[2 * r + a]);
+            let got = q[a] as f32 / (1u32 << bits) as f32;
+            assert_eq!(got, want[a], "render vertex {r} axis {a}");
+        }
+    }
+    // Far fewer bytes than two f32 each.
+    assert!(
+        2 * words + 2 * table_len < n * 8 / 3,
+        "{} bytes",
+        2 * words + 2 * table_len
+    );
+}

@@ -1076,7 +1076,7 @@ impl<'a, 'b> Cache<'a, 'b> {
 
     /// The buffer holding frame `f`, if any.
     fn find(&self, f: usize) -> Option<usize> {
-        (0..BUFFERS).find(|&i| self.header[1 + i] != NO_FRAME && self.header[1 + i] as usize == f)
+        buffer_of(self.header, f)
     }
 
     /// A buffer none of `used` names.
@@ -1155,23 +1155,9 @@ impl<'a, 'b> Cache<'a, 'b> {
         Ok((last, left))
     }
 
-    /// The latest frame `g` between `f`'s key frame and `f` that is decoded and can be
-    /// decoded on from (the frame before it is decoded too, unless `g` is the key frame or the
-    /// clip is not of order 2): its buffer, the buffer of the frame before it, and `g`.
+    /// [`resume_point`] of the slot.
     fn resume(&self, p: &ArchivedPredictivePositions, f: usize) -> Option<(usize, Option<usize>, usize)> {
-        let key = f - f % p.key_interval.to_native() as usize;
-        let order2 = p.flags.to_native() & coding::FLAG_ORDER2 != 0;
-        (0..BUFFERS)
-            .filter_map(|i| {
-                let g = self.header[1 + i];
-                let g = (g != NO_FRAME).then_some(g as usize)?;
-                if g < key || g >= f {
-                    return None;
-                }
-                let before = if g > key { self.find(g - 1) } else { None };
-                (g == key || !order2 || before.is_some()).then_some((i, before, g))
-            })
-            .max_by_key(|&(_, _, g)| g)
+        resume_point(self.header, p, f)
     }
 
     /// Decodes frame `f` into buffer `into` from the frames before it in buffers `previous` and
@@ -1205,6 +1191,30 @@ impl<'a, 'b> Cache<'a, 'b> {
         }
         read
     }
+}
+
+/// The buffer whose header word (`header[1 + i]`) names frame `f`, if any.
+fn buffer_of(header: &[u32], f: usize) -> Option<usize> {
+    (0..BUFFERS).find(|&i| header[1 + i] != NO_FRAME && header[1 + i] as usize == f)
+}
+
+/// The latest frame `g` between `f`'s key frame and `f` that a slot (its `header`) holds and
+/// can be decoded on from (the frame before it is held too, unless `g` is the key frame or the
+/// clip is not of order 2): its buffer, the buffer of the frame before it, and `g`.
+fn resume_point(header: &[u32], p: &ArchivedPredictivePositions, f: usize) -> Option<(usize, Option<usize>, usize)> {
+    let key = f - f % p.key_interval.to_native().max(1) as usize;
+    let order2 = p.flags.to_native() & coding::FLAG_ORDER2 != 0;
+    (0..BUFFERS)
+        .filter_map(|i| {
+            let g = header[1 + i];
+            let g = (g != NO_FRAME).then_some(g as usize)?;
+            if g < key || g >= f {
+                return None;
+            }
+            let before = if g > key { buffer_of(header, g - 1) } else { None };
+            (g == key || !order2 || before.is_some()).then_some((i, before, g))
+        })
+        .max_by_key(|&(_, _, g)| g)
 }
 
 /// [`Cache::decode`] from `reader`, with the slot's tables and frame buffers (`len` words each).

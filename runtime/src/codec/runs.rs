@@ -6,8 +6,8 @@
 //! `key_interval` frames of a few dozen values each.
 
 use super::{
-    as_i32, as_i32_mut, bind_slot, grid_weights, Buffered, InMemory, Reader, Table, Words, BUFFERS, NO_FRAME,
-    TABLE_WORDS,
+    as_i32, as_i32_mut, bind_slot, buffer_of, grid_weights, resume_point, Buffered, InMemory, Reader, Table, Words,
+    BUFFERS, NO_FRAME, TABLE_WORDS,
 };
 use crate::storage::{Bulk, Stream};
 use crate::SampleError;
@@ -79,7 +79,7 @@ impl Runs<'_, '_> {
     }
 
     fn find(&self, f: usize) -> Option<usize> {
-        (0..BUFFERS).find(|&i| self.header[1 + i] != NO_FRAME && self.header[1 + i] as usize == f)
+        buffer_of(self.header, f)
     }
 
     /// Makes frame `f` one of the buffers (keeping buffer `keep`) and returns which: goes on
@@ -98,17 +98,7 @@ impl Runs<'_, '_> {
         let k = p.key_interval.to_native().max(1) as usize;
         let (key, run) = (f - f % k, f / k);
         let order2 = p.flags.to_native() & coding::FLAG_ORDER2 != 0;
-        let resume = (0..BUFFERS)
-            .filter_map(|i| {
-                let g = self.header[1 + i];
-                let g = (g != NO_FRAME).then_some(g as usize)?;
-                if g < key || g >= f {
-                    return None;
-                }
-                let before = if g > key { self.find(g - 1) } else { None };
-                (!order2 || g == key || before.is_some()).then_some((i, before, g))
-            })
-            .max_by_key(|&(_, _, g)| g);
+        let resume = resume_point(self.header, p, f);
         let offsets = &p.frame_offsets;
         let words = match (offsets.get(run), offsets.get(run + 1)) {
             (Some(s), Some(e)) => s.to_native() as usize..e.to_native() as usize,
