@@ -93,26 +93,9 @@ pub fn skinned_clips(character: &Character, max_error: f32) -> Option<SkinnedCli
         return None;
     }
     let frame = ReferenceBox::around(&skinning.bind)?;
-    fn posed(seq: &Sequence, joints: usize) -> Option<&Vec<Vec<JointPose>>> {
-        seq.joints
-            .as_ref()
-            .filter(|poses| poses.len() == seq.frames.len() && poses.iter().all(|p| p.len() == joints))
-    }
     // Turns down a tree where every joint is rigid (format 14); the pack numbers the joints in
     // the tree's order, parents first.
-    let clips_posed: Vec<&[Vec<JointPose>]> = character
-        .sequences
-        .iter()
-        .filter_map(|s| posed(s, joints))
-        .map(Vec::as_slice)
-        .collect();
-    let tree = Tree::find(
-        &skinning.bind,
-        &skinning.influences,
-        &clips_posed,
-        (frame.corner, frame.extent),
-        max_error as f64,
-    );
+    let tree = joint_tree(character, skinning, frame, max_error);
     let order: Vec<usize> = tree.as_ref().map_or_else(|| (0..joints).collect(), |t| t.order.clone());
     let mut pack_joint = vec![0u32; joints];
     for (k, &j) in order.iter().enumerate() {
@@ -202,6 +185,31 @@ pub fn skinned_clips(character: &Character, max_error: f32) -> Option<SkinnedCli
         clips,
         tree_bytes,
     })
+}
+
+/// A sequence's joints per frame, when it has them for every frame and joint.
+fn posed(seq: &Sequence, joints: usize) -> Option<&Vec<Vec<JointPose>>> {
+    seq.joints
+        .as_ref()
+        .filter(|poses| poses.len() == seq.frames.len() && poses.iter().all(|p| p.len() == joints))
+}
+
+/// The joint tree of `character`'s skinned sequences (in the bind pose's box `frame`), when its
+/// joints are rigid in every frame.
+fn joint_tree(character: &Character, skinning: &Skinning, frame: ReferenceBox, max_error: f32) -> Option<Tree> {
+    let posed: Vec<&[Vec<JointPose>]> = character
+        .sequences
+        .iter()
+        .filter_map(|s| posed(s, skinning.joint_count))
+        .map(Vec::as_slice)
+        .collect();
+    Tree::find(
+        &skinning.bind,
+        &skinning.influences,
+        &posed,
+        (frame.corner, frame.extent),
+        max_error as f64,
+    )
 }
 
 /// Bytes a skinned clip's poses take (its stream and tables, and its translated joints).
@@ -580,19 +588,7 @@ mod tests {
         // The points form of the same clips, in the tree's joint order (the same search).
         let skinning = fox.skinning.as_ref().unwrap();
         let frame = ReferenceBox::around(&skinning.bind).unwrap();
-        let posed: Vec<&[Vec<JointPose>]> = fox
-            .sequences
-            .iter()
-            .map(|s| s.joints.as_ref().unwrap().as_slice())
-            .collect();
-        let found = Tree::find(
-            &skinning.bind,
-            &skinning.influences,
-            &posed,
-            (frame.corner, frame.extent),
-            max_error as f64,
-        )
-        .unwrap();
+        let found = joint_tree(&fox, skinning, frame, max_error).unwrap();
         assert_eq!(found.stored(), *tree);
         let order = found.order;
         let decoder = Decoder::new(&skinned.skin);
