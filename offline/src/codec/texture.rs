@@ -1,6 +1,7 @@
 //! The pack's base-colour texture, made smaller without changing a pixel (issue 12): a PNG is
-//! decoded and encoded again as lossless WebP with libwebp at its greatest effort (`cwebp -z 9`:
-//! method 6, quality 100), and the WebP is kept only when it is smaller and decodes, with
+//! decoded and encoded again as lossless WebP with libwebp at `cwebp -z 5` (method 4, quality
+//! 50: on the Fox's texture 17,260 bytes in 0.2 s, where the greatest effort, `-z 9`, gives
+//! 17,324 in 1.5 s), and the WebP is kept only when it is smaller and decodes, with
 //! `image-webp` (the player's decoder), to exactly the PNG's pixels. Anything else (a JPEG, a
 //! PNG this does not take, an encoder failure, a larger WebP) keeps the source's bytes: the
 //! build never fails here.
@@ -175,7 +176,7 @@ fn decode_png(bytes: &[u8]) -> Result<Pixels, Kept> {
     })
 }
 
-/// `image`'s pixels as lossless WebP, libwebp at `-z 9` (method 6, quality 100); with alpha,
+/// `image`'s pixels as lossless WebP, libwebp at `-z 5` (method 4, quality 50); with alpha,
 /// `exact` (the colour under a transparent pixel stays as it is).
 fn encode_webp(image: &Pixels) -> Result<Vec<u8>, String> {
     use libwebp_sys as webp;
@@ -203,9 +204,10 @@ fn encode_webp(image: &Pixels) -> Result<Vec<u8>, String> {
             return Err("libwebp's ABI does not match its header".into());
         }
         let mut config = config.assume_init();
-        // `cwebp -z 9`: lossless, method 6, quality 100 (the most effort, the smallest file).
-        if webp::WebPConfigLosslessPreset(&mut config, 9) == 0 {
-            return Err("no lossless preset 9".into());
+        // `cwebp -z 5`: lossless, method 4, quality 50 (a lossless WebP's size is not monotonic
+        // in the effort: on the Fox's texture it is smaller than `-z 9`'s, eight times faster).
+        if webp::WebPConfigLosslessPreset(&mut config, 5) == 0 {
+            return Err("no lossless preset 5".into());
         }
         config.exact = image.alpha as _;
         config.thread_level = 1;

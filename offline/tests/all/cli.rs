@@ -346,7 +346,7 @@ fn the_fox_texture_is_a_smaller_lossless_webp_of_the_same_pixels_unless_kept() {
         source.data.len(),
         data.len()
     );
-    // libwebp -z 9 makes 17,324 bytes of the 26,764: a third smaller.
+    // libwebp -z 5 makes 17,260 bytes of the 26,764: a third smaller.
     assert!(
         3 * data.len() < 2 * source.data.len(),
         "{} vs {}",
