@@ -366,15 +366,17 @@ impl Controller {
         }
     }
 
+    /// The pending request's target and the transition chosen for it, once one is.
+    fn scheduled(&self) -> Option<(Motion, u16)> {
+        let pending = self.pending?;
+        Some((pending.to, pending.transition?))
+    }
+
     /// Starts the scheduled transition when the phase has just passed its source point
     /// (`before` is the phase before this step), or when a held clip waits at its end for a
     /// point there.
     fn start_transition_if_due(&mut self, pack: &Pack<'_>, before: f64) {
-        let Some(Pending {
-            to,
-            transition: Some(index),
-        }) = self.pending
-        else {
+        let Some((to, index)) = self.scheduled() else {
             return;
         };
         let Some(t) = pack.transition(index as usize) else {
@@ -474,11 +476,7 @@ impl Controller {
     /// target samples. Not with a scratch of fewer slots than [`MAX_SOURCES`], where the
     /// target's slots would be the current motion's.
     fn decode_ahead(&self, pack: &Pack<'_>, decode: &mut Scratch<'_>, scratch: &mut [[f32; 3]]) {
-        let Some(Pending {
-            to,
-            transition: Some(index),
-        }) = self.pending
-        else {
+        let Some((to, index)) = self.scheduled() else {
             return;
         };
         let Some(t) = pack

@@ -6,8 +6,8 @@
 //! `key_interval` frames of a few dozen values each.
 
 use super::{
-    as_i32, as_i32_mut, bind_slot, buffer_of, grid_weights, resume_point, Buffered, InMemory, Reader, Table, Words,
-    BUFFERS, NO_FRAME, TABLE_WORDS,
+    as_i32, as_i32_mut, bind_slot, buffer_of, grid_weights, resume_point, Buffered, Cache, InMemory, Reader, Table,
+    Words, BUFFERS, NO_FRAME, TABLE_WORDS,
 };
 use crate::storage::{Bulk, Stream};
 use crate::SampleError;
@@ -141,18 +141,17 @@ impl Runs<'_, '_> {
     /// Decodes the frames of `walk` with `reader` (at the start of the first one), saving the
     /// reader after each; the buffer of the last.
     fn walk<W: Words>(&mut self, mut reader: Reader<W>, walk: &Walk) -> usize {
-        let free = |used: [Option<usize>; 2]| (0..BUFFERS).find(|&i| !used.contains(&Some(i))).unwrap_or(0);
         let (mut last, mut before, mut g) = match walk.from {
             Some(from) => from,
             None => {
-                let into = free([walk.keep, None]);
+                let into = Cache::free([walk.keep, None, None]);
                 self.decode(&mut reader, walk, walk.key, None, None, into);
                 (into, None, walk.key)
             }
         };
         while g < walk.to {
             g += 1;
-            let into = free([Some(last), before]);
+            let into = Cache::free([Some(last), before, None]);
             // Constant velocity from the third frame of a run on.
             let older = before.filter(|_| walk.order2 && g - 1 > walk.key);
             self.decode(&mut reader, walk, g, Some(last), older, into);
