@@ -44,8 +44,118 @@ pub const FLAG_PARENTS: u32 = 4;
 /// `i % STATES`. Small frames (a skinned clip's joints, its only user) then pay the states once
 /// a run, not once a frame.
 pub const FLAG_RUNS: u32 = 8;
+/// Flag bit of [`crate::PredictivePositions::flags`] (format version 15): frames are coded with
+/// prefix codes (canonical Huffman codes, [`canonical_codes`]) in [`PREFIX_PARTS`] parts instead
+/// of rANS, and `key_frequencies` / `inter_frequencies` hold the symbols' code lengths. A
+/// decoder reads several symbols from one table lookup ([`PREFIX_BITS`] bits of the stream),
+/// where rANS takes a lookup and a multiply per symbol: the predictive clips' frames decode
+/// several times faster for 1-4% more bytes. Not with [`FLAG_RUNS`].
+pub const FLAG_PREFIX: u32 = 16;
 /// Every flag bit defined.
-pub const FLAGS: u32 = FLAG_NEIGHBOUR | FLAG_ORDER2 | FLAG_PARENTS | FLAG_RUNS;
+pub const FLAGS: u32 = FLAG_NEIGHBOUR | FLAG_ORDER2 | FLAG_PARENTS | FLAG_RUNS | FLAG_PREFIX;
+/// The longest prefix code, in bits ([`FLAG_PREFIX`]): a decoder's lookup of this many bits
+/// always holds a whole code.
+pub const PREFIX_BITS: u32 = 11;
+/// Parts a prefix-coded frame's values are split into, each its own bit stream, so that a
+/// decoder can follow several at once.
+pub const PREFIX_PARTS: usize = 4;
+/// Words before a prefix-coded frame's bit data: the byte offsets of parts `1..PREFIX_PARTS`
+/// in it, a `u32` each (low word first).
+pub const PREFIX_HEADER_WORDS: usize = 2 * (PREFIX_PARTS - 1);
+
+/// Values in each part of a prefix-coded frame of `values` values ([`FLAG_PREFIX`]): part `j`
+/// holds values `j * P .. min((j + 1) * P, values)`.
+#[inline]
+pub fn prefix_part_len(values: usize) -> usize {
+    values.div_ceil(PREFIX_PARTS)
+}
+
+/// The canonical prefix codes of code lengths `lengths` (one per symbol, 0 for an unused one),
+/// each code's value read most significant bit first: codes are given in order of length, then
+/// of symbol, counting up from 0 and doubling at each longer length (as DEFLATE's). `None`
+/// when the lengths are not a usable code: more than [`SYMBOLS`] entries, a length above
+/// [`PREFIX_BITS`], none used, or more codes than the lengths leave room for (the sum of
+/// `2^-length` above 1).
+pub fn canonical_codes(lengths: impl IntoIterator<Item = u16>) -> Option<[u16; SYMBOLS]> {
+    let mut len = [0u16; SYMBOLS];
+    for (s, l) in lengths.into_iter().enumerate() {
+        if s >= SYMBOLS || l as u32 > PREFIX_BITS {
+            return None;
+        }
+        len[s] = l;
+    }
+    let room: u32 = len
+        .iter()
+        .filter(|&&l| l > 0)
+        .map(|&l| 1u32 << (PREFIX_BITS - l as u32))
+        .sum();
+    if room == 0 || room > 1 << PREFIX_BITS {
+        return None;
+    }
+    let mut codes = [0u16; SYMBOLS];
+    let mut code = 0u32;
+    for l in 1..=PREFIX_BITS as u16 {
+        for s in 0..SYMBOLS {
+            if len[s] == l {
+                codes[s] = code as u16;
+                code += 1;
+            }
+        }
+        code <<= 1;
+    }
+    Some(codes)
+}
+
+/// The plain decoder of one part of a prefix-coded frame as docs/FORMAT.md describes it
+/// ("Prefix-coded frames"): bit `k` of the part is bit `k % 8` of its byte `k / 8`; a symbol's
+/// code comes most significant bit first, then its extra bits, lowest first. Bits past the
+/// frame's words read as 0. The runtime's decoder is the fast one (`surfpack-runtime`
+/// `codec/prefix.rs`).
+pub struct PrefixReference<W: StreamWords> {
+    words: W,
+    /// The next bit, counted from the frame's first word.
+    bit: u64,
+    lengths: [u16; SYMBOLS],
+    codes: [u16; SYMBOLS],
+}
+
+impl<W: StreamWords> PrefixReference<W> {
+    /// A decoder of part `part` of the prefix-coded frame `words` with the code lengths
+    /// `lengths` ([`canonical_codes`]; `None` when they are not a usable code).
+    pub fn new(words: W, part: usize, lengths: [u16; SYMBOLS]) -> Option<Self> {
+        let codes = canonical_codes(lengths)?;
+        let start = match part {
+            0 => 0,
+            j => (words.word(2 * (j - 1)) | words.word(2 * (j - 1) + 1) << 16) as u64,
+        };
+        Some(PrefixReference {
+            words,
+            bit: 16 * PREFIX_HEADER_WORDS as u64 + 8 * start,
+            lengths,
+            codes,
+        })
+    }
+
+    fn bit(&mut self) -> u32 {
+        let b = self.bit;
+        self.bit += 1;
+        self.words.word((b / 16) as usize) >> (b % 16) & 1
+    }
+
+    /// The next zigzag value, or `None` where the bits are no symbol's code.
+    pub fn value(&mut self) -> Option<u32> {
+        let mut code = 0u32;
+        for l in 1..=PREFIX_BITS as u16 {
+            code = code << 1 | self.bit();
+            if let Some(s) = (0..SYMBOLS).find(|&s| self.lengths[s] == l && self.codes[s] as u32 == code) {
+                let count = extra_bits(s as u32);
+                let bits = (0..count).fold(0u32, |bits, i| bits | self.bit() << i);
+                return Some(value_of(s as u32, bits));
+            }
+        }
+        None
+    }
+}
 /// Most modes a pack's [`crate::DisplacementModes`] may have (bounds the scratch they decode
 /// into).
 pub const MAX_MODES: u32 = 256;

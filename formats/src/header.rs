@@ -19,7 +19,7 @@ use crate::PackError;
 /// The eight bytes every pack starts with.
 pub const MAGIC: [u8; 8] = *b"SURFPACK";
 /// The only format version this build reads and writes.
-pub const FORMAT_VERSION: u32 = 14;
+pub const FORMAT_VERSION: u32 = 15;
 /// Size of the header in bytes (a multiple of 16).
 pub const HEADER_LEN: usize = 48;
 /// Alignment the payload must have in memory.

@@ -34,6 +34,8 @@ pub mod header;
 pub mod message;
 pub mod pack;
 #[cfg(feature = "alloc")]
+pub mod prefix;
+#[cfg(feature = "alloc")]
 pub mod rans;
 mod read;
 #[cfg(feature = "alloc")]

@@ -1024,8 +1024,20 @@ fn check_predictive(p: &ArchivedPredictivePositions, frames: u64, bulk_words: u6
     if p.flags.to_native() & !coding::FLAGS != 0 {
         return Err(message!("unknown coding flags {:#x}", p.flags.to_native()));
     }
+    let prefix = p.flags.to_native() & coding::FLAG_PREFIX != 0;
+    if prefix && p.flags.to_native() & coding::FLAG_RUNS != 0 {
+        return Err(message!("prefix-coded frames in runs (runs are rANS-coded only)"));
+    }
     for (name, table) in [("key", &p.key_frequencies), ("inter", &p.inter_frequencies)] {
-        if !coding::valid_table(table.iter().map(|f| f.to_native())) {
+        if prefix {
+            if table.len() != coding::SYMBOLS || coding::canonical_codes(table.iter().map(|l| l.to_native())).is_none() {
+                return Err(message!(
+                    "{name} code lengths are not {} lengths of at most {} bits that make a prefix code",
+                    coding::SYMBOLS,
+                    coding::PREFIX_BITS
+                ));
+            }
+        } else if !coding::valid_table(table.iter().map(|f| f.to_native())) {
             return Err(message!(
                 "{name} frequency table has {} entries or does not sum to {}",
                 table.len(),
@@ -1046,14 +1058,17 @@ fn check_predictive(p: &ArchivedPredictivePositions, frames: u64, bulk_words: u6
     if offsets[0].to_native() != 0 || offsets[streams as usize].to_native() as u64 != words {
         return Err(message!("frame offsets do not run from 0 to the {words} stream words"));
     }
+    // A rANS stream starts with its states, a prefix-coded frame with its parts' offsets.
+    let (header, what) = if prefix {
+        (coding::PREFIX_HEADER_WORDS as u64, "parts' offsets")
+    } else {
+        (2 * coding::STATES as u64, "states")
+    };
     if let Some(f) = offsets
         .windows(2)
-        .position(|w| (w[1].to_native() as u64) < w[0].to_native() as u64 + 2 * coding::STATES as u64)
+        .position(|w| (w[1].to_native() as u64) < w[0].to_native() as u64 + header)
     {
-        return Err(message!(
-            "frame {f}'s stream is shorter than its {} states",
-            coding::STATES
-        ));
+        return Err(message!("frame {f}'s stream is shorter than its {header} words of {what}"));
     }
     Ok(())
 }

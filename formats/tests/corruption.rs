@@ -164,20 +164,20 @@ fn a_future_version_is_refused_with_both_versions() {
 }
 
 #[test]
-fn version_3_to_13_packs_are_refused_naming_both_versions() {
+fn version_3_to_14_packs_are_refused_naming_both_versions() {
     // Version 3 had no coded clips, version 4 no render layout, version 5 raw correction
     // tables and bridges, version 6 its streams inside the archive, version 7 its topology and
     // render layout in u32 and f32 lists, version 8 no skin, version 9 no clips predicted from
     // vertex parents, version 10 no modal clips, version 11 no coded triangle and palette
     // lists, version 12 no first-use or triangle-coded lists, version 13 no joint trees, runs
-    // or grid texture coordinates; their packs are rebuilt, not read (docs/FORMAT.md).
-    for old in [3u32, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13] {
+    // or grid texture coordinates, version 14 no prefix-coded clips; their packs are rebuilt, not read (docs/FORMAT.md).
+    for old in [3u32, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14] {
         let mut bytes = encode_pack(&small_pack());
         bytes[8..12].copy_from_slice(&old.to_le_bytes());
         let err = validate(&aligned_copy(&bytes), Checksum::Verify).unwrap_err();
         assert_eq!(
             err.to_string(),
-            format!("unsupported version {old}, this build reads 14")
+            format!("unsupported version {old}, this build reads 15")
         );
     }
 }

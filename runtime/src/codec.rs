@@ -8,6 +8,7 @@
 //! decodes from the key frame before it, at most `key_interval` frames. Nothing is allocated; a
 //! corrupt stream decodes to wrong positions, never out of bounds.
 
+mod prefix;
 mod runs;
 
 use crate::decode::GridWeights;
@@ -87,6 +88,8 @@ const HEADER_WORDS: usize = 4;
 const BUFFERS: usize = 3;
 /// One decoding entry per slot (see [`build_table`]).
 const TABLE_WORDS: usize = SLOTS_PER_TABLE;
+// A prefix code's decoding table takes the place of a rANS one.
+const _: () = assert!(prefix::TABLE_WORDS == TABLE_WORDS);
 const NO_FRAME: u32 = u32::MAX;
 /// The tag of a modal clip's buffer holding its mean as positions (`f32`), no frame's tag.
 const MEAN_POSITIONS: u32 = u32::MAX - 1;
@@ -1009,8 +1012,14 @@ fn bind_slot<'s>(
     let (header, rest) = slot.split_at_mut(HEADER_WORDS);
     let (tables, frames) = rest.split_at_mut(2 * TABLE_WORDS);
     if header[0] != clip_index as u32 + 1 {
-        build_table(p.key_frequencies.as_slice(), &mut tables[..TABLE_WORDS]);
-        build_table(p.inter_frequencies.as_slice(), &mut tables[TABLE_WORDS..]);
+        let (key, inter) = tables.split_at_mut(TABLE_WORDS);
+        if p.flags.to_native() & coding::FLAG_PREFIX != 0 {
+            prefix::build_table(p.key_frequencies.as_slice(), key);
+            prefix::build_table(p.inter_frequencies.as_slice(), inter);
+        } else {
+            build_table(p.key_frequencies.as_slice(), key);
+            build_table(p.inter_frequencies.as_slice(), inter);
+        }
         header[0] = clip_index as u32 + 1;
         header[1..].fill(NO_FRAME);
     }
@@ -1178,14 +1187,31 @@ impl<'a, 'b> Cache<'a, 'b> {
         self.header[1 + into] = NO_FRAME;
         let (tables, frames, len) = (&*self.tables, &mut *self.frames, self.len);
         let parents = self.parents;
-        let read: Result<(), SampleError> = with_reader!(stream, |reader| decode_frame(
-            reader,
-            (tables, frames, len, parents),
-            p,
-            f,
-            (previous, before, into),
-            sink
-        ));
+        let read: Result<(), SampleError> = if p.flags.to_native() & coding::FLAG_PREFIX != 0 {
+            // The residuals first, into the frame's buffer; the predictions then take them from there.
+            let mut read = Ok(());
+            decode_frame(
+                |table, out| {
+                    read = prefix::residuals(stream, table, out);
+                    InPlace
+                },
+                (tables, frames, len, parents),
+                p,
+                f,
+                (previous, before, into),
+                sink,
+            );
+            read
+        } else {
+            with_reader!(stream, |reader| decode_frame(
+                |table, _| Entropy { reader, table },
+                (tables, frames, len, parents),
+                p,
+                f,
+                (previous, before, into),
+                sink
+            ))
+        };
         if read.is_ok() {
             self.header[1 + into] = f as u32;
         }
@@ -1220,9 +1246,9 @@ fn resume_point(header: &[u32], p: &ArchivedPredictivePositions, f: usize) -> Op
 /// [`Cache::decode`] from `reader`, with the slot's tables and frame buffers (`len` words each).
 /// The reader goes by value into the decoding loops: a local reader keeps its states in registers.
 #[inline(always)]
-fn decode_frame<W: Words>(
-    reader: Reader<W>,
-    (tables, frames, len, parents): (&[u32], &mut [u32], usize, &ArchivedIndexList),
+fn decode_frame<'t, R: Residuals>(
+    residuals: impl FnOnce(&'t Table, &mut [i32]) -> R,
+    (tables, frames, len, parents): (&'t [u32], &mut [u32], usize, &ArchivedIndexList),
     p: &ArchivedPredictivePositions,
     f: usize,
     (previous, before, into): (Option<usize>, Option<usize>, usize),
@@ -1248,6 +1274,7 @@ fn decode_frame<W: Words>(
             .map(|(_, s)| as_i32(s))
     };
     let out = as_i32_mut(out);
+    let reader = residuals(table, out);
     let flags = p.flags.to_native();
     let (neighbour, order2) = (flags & coding::FLAG_NEIGHBOUR != 0, flags & coding::FLAG_ORDER2 != 0);
     // An inter frame: the frame before, the one before that (itself without order 2) and order 2.
@@ -1261,26 +1288,20 @@ fn decode_frame<W: Words>(
     let parented = flags & coding::FLAG_PARENTS != 0 && 3 * parents.len() == out.len();
     match inter {
         // The inter frames without the neighbour predict nothing from another vertex.
-        Some((prev, prev2, true)) if !neighbour => {
-            decode_inter::<W, false, true>(reader, table, prev, prev2, out, sink)
-        }
-        Some((prev, prev2, false)) if !neighbour => {
-            decode_inter::<W, false, false>(reader, table, prev, prev2, out, sink)
-        }
+        Some((prev, prev2, true)) if !neighbour => decode_inter::<R, false, true>(reader, prev, prev2, out, sink),
+        Some((prev, prev2, false)) if !neighbour => decode_inter::<R, false, false>(reader, prev, prev2, out, sink),
         _ if parented => with_parents!(
             parents,
             |listed| match inter {
-                Some((prev, prev2, true)) =>
-                    decode_inter_parented::<W, _, true>(reader, table, listed, prev, prev2, out, sink),
-                Some((prev, prev2, false)) =>
-                    decode_inter_parented::<W, _, false>(reader, table, listed, prev, prev2, out, sink),
-                None => decode_key_parented(reader, table, listed, out),
+                Some((prev, prev2, true)) => decode_inter_parented::<R, _, true>(reader, listed, prev, prev2, out, sink),
+                Some((prev, prev2, false)) => decode_inter_parented::<R, _, false>(reader, listed, prev, prev2, out, sink),
+                None => decode_key_parented(reader, listed, out),
             },
-            decode_key(reader, table, out)
+            decode_key(reader, out)
         ),
-        Some((prev, prev2, true)) => decode_inter::<W, true, true>(reader, table, prev, prev2, out, sink),
-        Some((prev, prev2, false)) => decode_inter::<W, true, false>(reader, table, prev, prev2, out, sink),
-        None => decode_key(reader, table, out),
+        Some((prev, prev2, true)) => decode_inter::<R, true, true>(reader, prev, prev2, out, sink),
+        Some((prev, prev2, false)) => decode_inter::<R, true, false>(reader, prev, prev2, out, sink),
+        None => decode_key(reader, out),
     }
 }
 
@@ -1718,11 +1739,11 @@ fn build_table(frequencies: &[u16_le], table: &mut [u32]) {
 }
 
 /// Key frame: each coordinate predicted from the same axis of the vertex before.
-fn decode_key<W: Words>(mut reader: Reader<W>, table: &Table, out: &mut [i32]) {
+fn decode_key<R: Residuals>(mut reader: R, out: &mut [i32]) {
     let mut previous = [0i32; 3];
     let mut blocks = out.chunks_exact_mut(12);
     for block in &mut blocks {
-        let values = reader.block(table);
+        let values = reader.block((&*block).try_into().expect("12 values"));
         unrolled!(|i| {
             let q = previous[i % 3].wrapping_add(values[i]);
             block[i] = q;
@@ -1730,9 +1751,65 @@ fn decode_key<W: Words>(mut reader: Reader<W>, table: &Table, out: &mut [i32]) {
         });
     }
     for (i, o) in blocks.into_remainder().iter_mut().enumerate() {
-        let q = previous[i % 3].wrapping_add(reader.value_at(i, table));
+        let q = previous[i % 3].wrapping_add(reader.value_at(i, *o));
         *o = q;
         previous[i % 3] = q;
+    }
+}
+
+/// Where a frame's residuals come from, in order: a rANS stream decoded as the frame is
+/// ([`Entropy`]), or the frame's buffer itself, which a prefix-coded frame's residuals fill
+/// first ([`InPlace`]).
+trait Residuals {
+    /// The next 12 residuals; `current` is what the frame's buffer holds at their place.
+    fn block(&mut self, current: &[i32; 12]) -> [i32; 12];
+    /// Residual `i` of the frame's last values (fewer than a block, `i` counted from the first
+    /// of them, which starts a group of states); `current` as for [`Residuals::block`].
+    fn value_at(&mut self, i: usize, current: i32) -> i32;
+}
+
+/// A rANS stream and its table.
+struct Entropy<'t, W: Words> {
+    reader: Reader<W>,
+    table: &'t Table,
+}
+
+impl<W: Words> Residuals for Entropy<'_, W> {
+    #[inline(always)]
+    fn block(&mut self, _: &[i32; 12]) -> [i32; 12] {
+        self.reader.block(self.table)
+    }
+
+    #[inline(always)]
+    fn value_at(&mut self, i: usize, _: i32) -> i32 {
+        self.reader.value_at(i, self.table)
+    }
+}
+
+/// Residuals already in the frame's buffer.
+struct InPlace;
+
+impl Residuals for InPlace {
+    #[inline(always)]
+    fn block(&mut self, current: &[i32; 12]) -> [i32; 12] {
+        *current
+    }
+
+    #[inline(always)]
+    fn value_at(&mut self, _: usize, current: i32) -> i32 {
+        current
+    }
+}
+
+impl<R: Residuals> Residuals for &mut R {
+    #[inline(always)]
+    fn block(&mut self, current: &[i32; 12]) -> [i32; 12] {
+        (**self).block(current)
+    }
+
+    #[inline(always)]
+    fn value_at(&mut self, i: usize, current: i32) -> i32 {
+        (**self).value_at(i, current)
     }
 }
 
@@ -1768,9 +1845,8 @@ impl<const ACCUMULATE: bool> Sink for BlendInto<'_, ACCUMULATE> {
 /// Inter frame: each coordinate's motion since the previous frame beyond the predicted one
 /// (`ORDER2`: the motion from `prev2` to `prev` continues), itself predicted (`NEIGHBOUR`) from
 /// the same axis of the vertex before.
-fn decode_inter<W: Words, const NEIGHBOUR: bool, const ORDER2: bool>(
-    mut reader: Reader<W>,
-    table: &Table,
+fn decode_inter<R: Residuals, const NEIGHBOUR: bool, const ORDER2: bool>(
+    mut reader: R,
     prev: &[i32],
     prev2: &[i32],
     out: &mut [i32],
@@ -1785,7 +1861,7 @@ fn decode_inter<W: Words, const NEIGHBOUR: bool, const ORDER2: bool>(
             old.try_into().unwrap(),
             older.try_into().unwrap(),
         );
-        let values = reader.block(table);
+        let values = reader.block(block);
         unrolled!(|i| {
             let r = values[i];
             let d = if NEIGHBOUR { motion[i % 3].wrapping_add(r) } else { r };
@@ -1798,7 +1874,7 @@ fn decode_inter<W: Words, const NEIGHBOUR: bool, const ORDER2: bool>(
     let done = out.len() - out.len() % 12;
     let tail = &mut out[done..];
     for (i, o) in tail.iter_mut().enumerate() {
-        let r = reader.value_at(i, table);
+        let r = reader.value_at(i, *o);
         let d = if NEIGHBOUR { motion[i % 3].wrapping_add(r) } else { r };
         let (old, older) = (prev[done + i], prev2[done + i]);
         let m = if ORDER2 { old.wrapping_sub(older) } else { 0 };
@@ -1810,22 +1886,22 @@ fn decode_inter<W: Words, const NEIGHBOUR: bool, const ORDER2: bool>(
 
 /// Key frame predicted from vertex parents: each coordinate from the same axis of the vertex's
 /// parent (0 for vertex 0).
-fn decode_key_parented<W: Words, P: Parents>(mut reader: Reader<W>, table: &Table, parents: &P, out: &mut [i32]) {
-    decode_from_parents(&mut reader, table, parents, out);
+fn decode_key_parented<R: Residuals, P: Parents>(mut reader: R, parents: &P, out: &mut [i32]) {
+    decode_from_parents(&mut reader, parents, out);
 }
 
 /// `out` from the stream's residuals, each coordinate predicted from the same axis of its
 /// vertex's parent, decoded before it (0 for vertex 0): a key frame's positions, or an inter
 /// frame's motions.
 #[inline(always)]
-fn decode_from_parents<W: Words, P: Parents>(reader: &mut Reader<W>, table: &Table, parents: &P, out: &mut [i32]) {
+fn decode_from_parents<R: Residuals, P: Parents>(reader: &mut R, parents: &P, out: &mut [i32]) {
     let len = out.len();
     let n = len / 3;
     let mut v = 0;
     while v + 4 <= n {
-        let values = reader.block(table);
         let (done, block) = out.split_at_mut(3 * v);
         let block: &mut [i32; 12] = block.first_chunk_mut().expect("4 vertices left");
+        let values = reader.block(block);
         for j in 0..4 {
             let r = [0, 1, 2].map(|a| values[3 * j + a]);
             // The parent's values: in an earlier block or earlier in this one (vertex 0 has
@@ -1851,7 +1927,7 @@ fn decode_from_parents<W: Words, P: Parents>(reader: &mut Reader<W>, table: &Tab
         let vertex = c / 3;
         let p = if vertex == 0 { usize::MAX } else { parents.of(vertex) };
         let predicted = if p < vertex { out[3 * p + c % 3] } else { 0 };
-        out[c] = predicted.wrapping_add(reader.value_at(i, table));
+        out[c] = predicted.wrapping_add(reader.value_at(i, out[c]));
     }
 }
 
@@ -1859,9 +1935,8 @@ fn decode_from_parents<W: Words, P: Parents>(reader: &mut Reader<W>, table: &Tab
 /// the predicted one (`ORDER2`: the motion from `prev2` to `prev` continues) is predicted from
 /// the same axis of its parent's. Two passes: the motions first, in `out`
 /// ([`decode_from_parents`]), then the frame from them, a block at a time into `sink`.
-fn decode_inter_parented<W: Words, P: Parents, const ORDER2: bool>(
-    mut reader: Reader<W>,
-    table: &Table,
+fn decode_inter_parented<R: Residuals, P: Parents, const ORDER2: bool>(
+    mut reader: R,
     parents: &P,
     prev: &[i32],
     prev2: &[i32],
@@ -1870,7 +1945,7 @@ fn decode_inter_parented<W: Words, P: Parents, const ORDER2: bool>(
 ) {
     let len = out.len().min(prev.len()).min(prev2.len());
     let out = &mut out[..len];
-    decode_from_parents(&mut reader, table, parents, out);
+    decode_from_parents(&mut reader, parents, out);
     // Fixed-size blocks: no bounds checks, vectorized.
     let done = len - len % 12;
     let blocks = out[..done]

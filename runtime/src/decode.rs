@@ -138,6 +138,19 @@ pub(crate) fn has_avx2() -> bool {
     }
 }
 
+/// Whether the CPU runs AVX2 and BMI2, as [`has_avx2`].
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn has_avx2_bmi2() -> bool {
+    #[cfg(feature = "std")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("bmi2")
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        cfg!(all(target_feature = "avx2", target_feature = "bmi2"))
+    }
+}
+
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn add_scaled_group_avx2(base: Option<&[[f32; 3]]>, modes: &[(&[i16], f32)], out: &mut [[f32; 3]]) {

@@ -27,6 +27,7 @@ pub use surfpack_formats::rans;
 
 use crate::character::{Character, Sequence};
 use rans::Table;
+use surfpack_formats::prefix::{self, PrefixTable};
 use surfpack_formats::coding::{self, zigzag, SYMBOLS};
 use surfpack_formats::{PositionEncoding, PredictivePositions};
 
@@ -237,13 +238,11 @@ fn encode_with(q: &[Vec<i32>], grid: &Grid, k: usize, predictor: Predictor, runs
         };
         rans::count(&values, counts);
     }
-    let key = Table::from_counts(&key_counts);
-    let inter = Table::from_counts(&inter_counts);
     let mut data = Vec::new();
     let mut frame_offsets = vec![0u32];
-    if runs {
-        // One stream a run: its frames' values in order, the key frame's with the key table.
-        let tables = [key.clone(), inter.clone()];
+    let (key_frequencies, inter_frequencies, coding_flag) = if runs {
+        // One rANS stream a run: its frames' values in order, the key frame's with the key table.
+        let tables = [Table::from_counts(&key_counts), Table::from_counts(&inter_counts)];
         for start in (0..q.len()).step_by(k) {
             let (mut run, mut kinds) = (Vec::new(), Vec::new());
             for f in start..(start + k).min(q.len()) {
@@ -254,22 +253,29 @@ fn encode_with(q: &[Vec<i32>], grid: &Grid, k: usize, predictor: Predictor, runs
             rans::encode_with_tables(&run, &kinds, &tables, &mut data);
             frame_offsets.push(data.len() as u32);
         }
+        let [key, inter] = tables;
+        (key.frequencies.to_vec(), inter.frequencies.to_vec(), coding::FLAG_RUNS)
     } else {
+        // Prefix codes: several residuals a table lookup in the runtime, where rANS takes a
+        // lookup and a multiply each (docs/BENCHMARKS.md).
+        let tables = [&key_counts, &inter_counts].map(PrefixTable::from_counts);
         for f in 0..q.len() {
             residuals(q, f, k, predictor, &mut values);
-            rans::encode_frame(&values, if f.is_multiple_of(k) { &key } else { &inter }, &mut data);
+            prefix::encode_frame(&values, &tables[usize::from(!f.is_multiple_of(k))], &mut data);
             frame_offsets.push(data.len() as u32);
         }
-    }
+        let [key, inter] = tables;
+        (key.lengths.to_vec(), inter.lengths.to_vec(), coding::FLAG_PREFIX)
+    };
     PredictivePositions {
         min: grid.origin,
         max: grid.origin,
         origin: grid.origin,
         step: grid.step,
         key_interval: k as u32,
-        flags: predictor.flags() | if runs { surfpack_formats::coding::FLAG_RUNS } else { 0 },
-        key_frequencies: key.frequencies.to_vec(),
-        inter_frequencies: inter.frequencies.to_vec(),
+        flags: predictor.flags() | coding_flag,
+        key_frequencies,
+        inter_frequencies,
         frame_offsets,
         data,
     }

@@ -1,0 +1,410 @@
+//! Prefix-coded frames (format version 15, `coding::FLAG_PREFIX`, docs/FORMAT.md "Prefix-coded
+//! frames"): a frame's residuals from its [`coding::PREFIX_PARTS`] bit streams, several codes
+//! a table lookup.
+//!
+//! The table has an entry per [`coding::PREFIX_BITS`]-bit window of a stream: the residuals of
+//! the whole codes (with their extra bits) that start the window, up to seven, each in
+//! `-128..=127`, and the bits they take. A rANS symbol costs a lookup, a multiply and a
+//! renormalization; here most lookups give four or more residuals (docs/BENCHMARKS.md). A window
+//! whose first code does not fit (a long code with its extra bits, or a large residual) takes
+//! the slow path, one value decoded from the code's symbol. Four parts decode side by side, so
+//! their chains of dependent lookups overlap.
+
+use crate::storage::{Paged, Stream};
+use crate::SampleError;
+use surfpack_formats::coding::{
+    canonical_codes, extra_bits, prefix_part_len, unzigzag, value_of, PREFIX_BITS, PREFIX_HEADER_WORDS,
+    PREFIX_PARTS, SYMBOLS,
+};
+use surfpack_formats::rkyv::rend::u16_le;
+
+/// Entries of a decoding table, one per window of [`PREFIX_BITS`] bits.
+const ENTRIES: usize = 1 << PREFIX_BITS;
+/// Words a decoding table takes: two a entry (`lo`, `hi`).
+pub(crate) const TABLE_WORDS: usize = 2 * ENTRIES;
+const WINDOW_MASK: u64 = ENTRIES as u64 - 1;
+/// Most residuals one entry holds.
+const MOST_PER_ENTRY: u32 = 7;
+/// The symbol byte of a slow entry whose window starts no code (none in a valid stream).
+const NO_CODE: u32 = 0xff;
+
+/// Fills `table` ([`TABLE_WORDS`]) for the code lengths `lengths`. Entry `i` is `lo` at word
+/// `2 i` and `hi` at `2 i + 1`:
+/// - `lo` bits 0-2: how many residuals the window starts with (0: a slow entry), bits 3-6:
+///   the bits they take, bits 8-31: residuals 0-2 (`i8` each);
+/// - `hi`: residuals 3-6.
+///
+/// A slow entry holds the first code's symbol in `lo` bits 8-15 ([`NO_CODE`] for none) and its
+/// length in bits 16-23. Lengths that are no usable code (refused at open) fill the table with
+/// slow entries of no code: a stream then decodes to zeros.
+pub(crate) fn build_table(lengths: &[u16_le], table: &mut [u32]) {
+    let table = &mut table[..TABLE_WORDS];
+    let lengths: [u16; SYMBOLS] = core::array::from_fn(|s| lengths.get(s).map_or(0, |l| l.to_native()));
+    let Some(codes) = (lengths.len() == SYMBOLS)
+        .then(|| canonical_codes(lengths))
+        .flatten()
+    else {
+        for e in table.chunks_exact_mut(2) {
+            e[0] = NO_CODE << 8;
+            e[1] = 0;
+        }
+        return;
+    };
+    // First, each window's first code alone: its symbol and length, as a slow entry.
+    for e in table.chunks_exact_mut(2) {
+        e[0] = NO_CODE << 8;
+        e[1] = 0;
+    }
+    for (s, (&l, &code)) in lengths.iter().zip(&codes).enumerate() {
+        if l == 0 {
+            continue;
+        }
+        // The stream holds the code most significant bit first, from a window's lowest bit.
+        let low = (code as u32).reverse_bits() >> (32 - l as u32);
+        for high in 0..1u32 << (PREFIX_BITS - l as u32) {
+            let i = (low | high << l) as usize;
+            table[2 * i] = (s as u32) << 8 | (l as u32) << 16;
+        }
+    }
+    // Then the whole codes each window starts with. A window's later codes are read from the
+    // first-code entries of lower windows (the window shifted down), so go from the top down:
+    // those are still first-code entries.
+    for i in (0..ENTRIES).rev() {
+        let (mut taken, mut count, mut residuals) = (0u32, 0u32, 0u64);
+        while count < MOST_PER_ENTRY {
+            let rest = (i >> taken) as u32;
+            let first = table[2 * rest as usize];
+            let (s, l) = ((first >> 8) & 0xff, (first >> 16) & 0xff);
+            if s == NO_CODE {
+                break;
+            }
+            let k = extra_bits(s);
+            if taken + l + k > PREFIX_BITS {
+                break;
+            }
+            let r = unzigzag(value_of(s, (rest >> l) & ((1 << k) - 1)));
+            if !(-128..=127).contains(&r) {
+                break;
+            }
+            residuals |= ((r as u8) as u64) << (8 * count);
+            taken += l + k;
+            count += 1;
+        }
+        if count > 0 {
+            table[2 * i] = count | taken << 3 | (residuals as u32) << 8;
+            table[2 * i + 1] = (residuals >> 24) as u32;
+        }
+    }
+}
+
+/// The bit reader of one part: `buffer` holds the `count` next bits, lowest first.
+struct Bits {
+    /// The next byte to load.
+    at: usize,
+    buffer: u64,
+    count: u32,
+}
+
+impl Bits {
+    fn at(byte: usize) -> Self {
+        Bits {
+            at: byte,
+            buffer: 0,
+            count: 0,
+        }
+    }
+
+    /// At least 56 bits in the buffer, from 8 bytes that are all in `bytes` (`at + 8 <=
+    /// bytes.len()`, checked by the caller's loop).
+    #[inline(always)]
+    fn refill(&mut self, bytes: &[u8]) {
+        let word = match bytes.get(self.at..self.at + 8) {
+            Some(b) => u64::from_le_bytes(b.try_into().expect("8 bytes")),
+            None => 0,
+        };
+        self.fill_with(word);
+    }
+
+    /// [`Bits::refill`] from a byte source, 0 past its end.
+    #[inline(always)]
+    fn refill_from(&mut self, byte: &mut impl FnMut(usize) -> u8) {
+        let word = u64::from_le_bytes(core::array::from_fn(|k| byte(self.at.wrapping_add(k))));
+        self.fill_with(word);
+    }
+
+    #[inline(always)]
+    fn fill_with(&mut self, word: u64) {
+        self.buffer |= word << self.count;
+        self.at = self.at.wrapping_add((63 - self.count as usize) >> 3);
+        self.count |= 56;
+    }
+
+    #[inline(always)]
+    fn consume(&mut self, n: u32) {
+        self.buffer >>= n;
+        self.count -= n;
+    }
+}
+
+/// The next entry's residuals written to `out[at..at + 8]` (the eighth is garbage) and how many
+/// there are, or `None` for a slow entry.
+#[inline(always)]
+fn lookup(table: &[u32], bits: &mut Bits) -> (u32, u64) {
+    let i = (bits.buffer & WINDOW_MASK) as usize;
+    let lo = table[2 * i];
+    let hi = table[2 * i + 1];
+    (lo, (hi as u64) << 24 | (lo >> 8) as u64)
+}
+
+/// One value from a slow entry `lo` (the window's first code alone): its residual, after the
+/// bits it takes are consumed. A window of no code gives 0 and consumes the whole window.
+#[cold]
+#[inline(never)]
+fn slow(lo: u32, bits: &mut Bits) -> i32 {
+    let (s, l) = ((lo >> 8) & 0xff, (lo >> 16) & 0xff);
+    if s == NO_CODE || s as usize >= SYMBOLS {
+        bits.consume(PREFIX_BITS);
+        return 0;
+    }
+    // A refilled buffer holds 56 bits: the longest code (11) and extra bits (31) fit.
+    let k = extra_bits(s);
+    let extra = ((bits.buffer >> l) & ((1u64 << k) - 1)) as u32;
+    bits.consume(l + k);
+    unzigzag(value_of(s, extra))
+}
+
+/// The residuals `out` (a frame's `out.len()` values) from the prefix-coded frame `stream`
+/// with the decoding table `table` ([`build_table`]).
+pub(crate) fn residuals(stream: Stream<'_, '_>, table: &[u32], out: &mut [i32]) -> Result<(), SampleError> {
+    let table = &table[..TABLE_WORDS];
+    match stream {
+        Stream::Mapped(words) => {
+            // SAFETY: u8 has alignment 1 and every bit pattern is a valid u8; the length is
+            // exact. The pack is little-endian (the crate builds for little-endian targets only).
+            let bytes: &[u8] = unsafe { core::slice::from_raw_parts(words.as_ptr().cast(), words.len() * 2) };
+            in_memory(bytes, table, out);
+            Ok(())
+        }
+        Stream::Paged(mut paged) => {
+            if paged.no_page() {
+                return Err(SampleError::PageTooSmall {
+                    found: 0,
+                    needed: crate::codec::MIN_PAGE_WORDS,
+                });
+            }
+            paged_parts(&mut paged, table, out);
+            paged.result()
+        }
+    }
+}
+
+/// Byte offset of part `j` in the frame, from the header (`word(i)` the frame's word `i`).
+fn part_start(j: usize, word: &mut impl FnMut(usize) -> u16) -> usize {
+    let data = 2 * PREFIX_HEADER_WORDS;
+    match j {
+        0 => data,
+        j => {
+            let offset = word(2 * (j - 1)) as usize | (word(2 * (j - 1) + 1) as usize) << 16;
+            data.saturating_add(offset)
+        }
+    }
+}
+
+/// The value range of part `j` of a frame of `len` values.
+fn part_range(j: usize, len: usize) -> core::ops::Range<usize> {
+    let p = prefix_part_len(len);
+    (j * p).min(len)..((j + 1) * p).min(len)
+}
+
+/// [`in_memory_portable`], compiled for AVX2 and BMI2 where the CPU has them (the same
+/// values).
+fn in_memory(bytes: &[u8], table: &[u32], out: &mut [i32]) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::decode::has_avx2_bmi2() {
+        // SAFETY: the CPU has AVX2 and BMI2 (checked just above).
+        return unsafe { in_memory_avx2(bytes, table, out) };
+    }
+    in_memory_portable(bytes, table, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,bmi1,bmi2")]
+fn in_memory_avx2(bytes: &[u8], table: &[u32], out: &mut [i32]) {
+    in_memory_portable(bytes, table, out)
+}
+
+/// A frame in memory: the four parts side by side while each has room for a whole entry (eight
+/// values to write, eight bytes to load), then each to its end.
+#[inline(always)]
+fn in_memory_portable(bytes: &[u8], table: &[u32], out: &mut [i32]) {
+    let mut word = |i: usize| bytes.get(2 * i..2 * i + 2).map_or(0, |w| u16::from_le_bytes([w[0], w[1]]));
+    let len = out.len();
+    let mut bits: [Bits; PREFIX_PARTS] = core::array::from_fn(|j| Bits::at(part_start(j, &mut word)));
+    let mut at: [usize; PREFIX_PARTS] = core::array::from_fn(|j| part_range(j, len).start);
+    let end: [usize; PREFIX_PARTS] = core::array::from_fn(|j| part_range(j, len).end);
+    const _: () = assert!(PREFIX_PARTS == 4);
+    let [b0, b1, b2, b3] = &mut bits;
+    // LOOKUPS lookups a refill: a refilled buffer holds 56 bits, and a slow value refills
+    // before it reads its own up to 42.
+    const LOOKUPS: usize = 4;
+    const _: () = assert!(LOOKUPS as u32 * PREFIX_BITS <= 56);
+    loop {
+        let room = |at: usize, end: usize, b: &Bits| at + 8 * LOOKUPS <= end && b.at + 8 <= bytes.len();
+        if !(room(at[0], end[0], b0) && room(at[1], end[1], b1) && room(at[2], end[2], b2) && room(at[3], end[3], b3)) {
+            break;
+        }
+        b0.refill(bytes);
+        b1.refill(bytes);
+        b2.refill(bytes);
+        b3.refill(bytes);
+        for _ in 0..LOOKUPS {
+            step(table, bytes, b0, &mut at[0], out);
+            step(table, bytes, b1, &mut at[1], out);
+            step(table, bytes, b2, &mut at[2], out);
+            step(table, bytes, b3, &mut at[3], out);
+        }
+    }
+    // The parts reach their ends at different lookups: each goes on alone while it has room.
+    for j in 0..PREFIX_PARTS {
+        let b = &mut bits[j];
+        while at[j] + 8 * LOOKUPS <= end[j] && b.at + 8 <= bytes.len() {
+            b.refill(bytes);
+            for _ in 0..LOOKUPS {
+                step(table, bytes, b, &mut at[j], out);
+            }
+        }
+        let mut byte = |i: usize| bytes.get(i).copied().unwrap_or(0);
+        finish(table, b, &mut byte, at[j], end[j], out);
+    }
+}
+
+/// One lookup of a part with room for a whole entry.
+#[inline(always)]
+fn step(table: &[u32], bytes: &[u8], bits: &mut Bits, at: &mut usize, out: &mut [i32]) {
+    let (lo, residuals) = lookup(table, bits);
+    let count = lo & 7;
+    if count == 0 {
+        // Refilled before and after: the lookups that follow this refill's share count on 56 bits.
+        let mut byte = |i: usize| bytes.get(i).copied().unwrap_or(0);
+        bits.refill_from(&mut byte);
+        out[*at] = slow(lo, bits);
+        bits.refill_from(&mut byte);
+        *at += 1;
+        return;
+    }
+    let r = residuals.to_le_bytes();
+    let values: [i32; 8] = core::array::from_fn(|k| r[k] as i8 as i32);
+    if let Some(o) = out.get_mut(*at..*at + 8) {
+        o.copy_from_slice(&values);
+    }
+    *at += count as usize;
+    bits.consume((lo >> 3) & 15);
+}
+
+/// A part from value `at` to `end`, every write and read checked (a part's last entries, and a
+/// paged stream's).
+fn finish(table: &[u32], bits: &mut Bits, byte: &mut impl FnMut(usize) -> u8, mut at: usize, end: usize, out: &mut [i32]) {
+    let end = end.min(out.len());
+    while at < end {
+        bits.refill_from(byte);
+        let (lo, residuals) = lookup(table, bits);
+        let count = lo & 7;
+        if count == 0 {
+            out[at] = slow(lo, bits);
+            at += 1;
+            continue;
+        }
+        let r = residuals.to_le_bytes();
+        let n = (count as usize).min(end - at);
+        for (o, &r) in out[at..at + n].iter_mut().zip(&r) {
+            *o = r as i8 as i32;
+        }
+        at += count as usize;
+        bits.consume((lo >> 3) & 15);
+    }
+}
+
+/// A frame paged in from storage: each part in turn, so the page loads in order once a part.
+fn paged_parts(paged: &mut Paged<'_, '_>, table: &[u32], out: &mut [i32]) {
+    let len = out.len();
+    for j in 0..PREFIX_PARTS {
+        let mut word = |i: usize| paged.word(i);
+        let start = part_start(j, &mut word);
+        let mut bits = Bits::at(start);
+        let range = part_range(j, len);
+        let mut byte = |i: usize| (paged.word(i / 2) >> (8 * (i % 2))) as u8;
+        finish(table, &mut bits, &mut byte, range.start, range.end, out);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use surfpack_formats::coding::{symbol_of, PrefixReference};
+    use surfpack_formats::prefix::{encode_frame, PrefixTable};
+
+    fn rng(seed: &mut u64) -> u64 {
+        *seed ^= *seed >> 12;
+        *seed ^= *seed << 25;
+        *seed ^= *seed >> 27;
+        seed.wrapping_mul(0x2545_f491_4f6c_dd1d)
+    }
+
+    fn archived_lengths(lengths: &[u16; SYMBOLS]) -> std::vec::Vec<u16_le> {
+        lengths.iter().map(|&l| u16_le::from_native(l)).collect()
+    }
+
+    #[test]
+    fn frames_decode_to_the_reference_decoders_values() {
+        let mut seed = 0xc0de_u64;
+        let mut table = std::vec![0u32; TABLE_WORDS];
+        for case in 0..200 {
+            let n = [0, 1, 5, 12, 31, 32, 33, 100, 3000][case % 9];
+            let spread = [2, 8, 40, 300][case / 9 % 4];
+            let values: std::vec::Vec<u32> = (0..n)
+                .map(|_| match rng(&mut seed) % 20 {
+                    0 => (rng(&mut seed) >> (rng(&mut seed) % 64)) as u32,
+                    _ => (rng(&mut seed) % spread) as u32,
+                })
+                .collect();
+            let mut counts = [0u64; SYMBOLS];
+            for &z in &values {
+                counts[symbol_of(z).0 as usize] += 1;
+            }
+            let code = PrefixTable::from_counts(&counts);
+            let mut words = std::vec::Vec::new();
+            encode_frame(&values, &code, &mut words);
+            build_table(&archived_lengths(&code.lengths), &mut table);
+            let mut out = std::vec![0i32; n];
+            residuals(Stream::Mapped(&words), &table, &mut out).unwrap();
+            let p = prefix_part_len(n).max(1);
+            for j in 0..PREFIX_PARTS {
+                let mut reference = PrefixReference::new(words.as_slice(), j, code.lengths).unwrap();
+                for i in (j * p).min(n)..((j + 1) * p).min(n) {
+                    let z = reference.value().unwrap();
+                    assert_eq!(out[i], unzigzag(z), "case {case}: value {i} of {n}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn damaged_streams_and_tables_decode_in_bounds() {
+        let mut seed = 0xbad_u64;
+        let mut table = std::vec![0u32; TABLE_WORDS];
+        for case in 0..300 {
+            let mut lengths = [0u16; SYMBOLS];
+            for l in lengths.iter_mut() {
+                *l = (rng(&mut seed) % 14) as u16;
+            }
+            if case % 3 == 0 {
+                // A usable code.
+                lengths = PrefixTable::from_counts(&core::array::from_fn(|s| rng(&mut seed) % (s as u64 + 2))).lengths;
+            }
+            build_table(&archived_lengths(&lengths), &mut table);
+            let words: std::vec::Vec<u16> = (0..rng(&mut seed) % 200).map(|_| rng(&mut seed) as u16).collect();
+            let mut out = std::vec![7i32; (rng(&mut seed) % 400) as usize];
+            residuals(Stream::Mapped(&words), &table, &mut out).unwrap();
+        }
+    }
+}
