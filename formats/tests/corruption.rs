@@ -147,19 +147,19 @@ fn bad_magic_is_named() {
 #[test]
 fn a_future_version_is_refused_with_both_versions() {
     let mut bytes = encode_pack(&small_pack());
-    bytes[8..12].copy_from_slice(&15u32.to_le_bytes());
+    bytes[8..12].copy_from_slice(&16u32.to_le_bytes());
     let err = validate(&aligned_copy(&bytes), Checksum::Verify).unwrap_err();
     assert_eq!(
         err,
         PackError::UnsupportedVersion {
-            found: 15,
+            found: 16,
             supported: FORMAT_VERSION
         }
     );
     let msg = err.to_string();
     assert_eq!(
         msg,
-        format!("unsupported version 15, this build reads {FORMAT_VERSION}")
+        format!("unsupported version 16, this build reads {FORMAT_VERSION}")
     );
 }
 

@@ -414,7 +414,7 @@ fn fixture_position(f: usize, v: usize) -> [f32; 3] {
 fn a_reader_following_the_spec_decodes_predictive_positions() {
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/coded.pack")).unwrap();
     assert_eq!(&bytes[0..8], b"SURFPACK");
-    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 14);
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 15);
     let p = &bytes[HEADER_LEN..];
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
     let i32_at = |o: usize| i32::from_le_bytes(p[o..o + 4].try_into().unwrap());
@@ -433,6 +433,7 @@ fn a_reader_following_the_spec_decodes_predictive_positions() {
     assert_eq!(u32_at(clip + 36 + 40), 32, "frames 0 and 32 are key frames");
     assert_eq!(p[clip + 32], 1, "Predictive");
     assert_eq!(u32_at(clip + 36 + 44) & 4, 4, "predicted from vertex parents");
+    assert_eq!(u32_at(clip + 36 + 44) & 16, 16, "prefix-coded");
     let frames = u32_at(clip + 12) as usize;
     let (q, origin, step) = spec_predictive(p, (bulk, root), clip + 36, n, frames);
     // Every coordinate within half a step of the source (plus float rounding).
@@ -468,7 +469,7 @@ fn skinned_fixture_position(f: usize, v: usize) -> [f32; 3] {
 #[test]
 fn a_reader_following_the_spec_decodes_skinned_positions() {
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/skinned.pack")).unwrap();
-    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 14);
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 15);
     let p = &bytes[HEADER_LEN..];
     let u16_at = |o: usize| u16::from_le_bytes(p[o..o + 2].try_into().unwrap());
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
@@ -685,6 +686,8 @@ fn spec_predictive(
     // With flag 8 (format 14) the frames from a key frame to the next share one stream: an
     // offset per run, the run's values in frame order, the key frame's with the key table.
     let runs = u32_at(e + 44) & 8 == 8;
+    // With flag 16 (format 15) each frame is prefix-coded and the tables are code lengths.
+    let prefix = u32_at(e + 44) & 16 == 16;
     assert_eq!(
         offsets_len - 1,
         if runs { frames.div_ceil(key_interval) } else { frames }
@@ -716,6 +719,8 @@ fn spec_predictive(
                 run_residuals = spec_residuals_with(stream(run), table, len);
             }
             run_residuals[at * 3 * n..(at + 1) * 3 * n].to_vec()
+        } else if prefix {
+            spec_prefix_residuals(stream(f), freq, 3 * n)
         } else {
             spec_residuals(stream(f), freq, 3 * n)
         };
@@ -745,6 +750,55 @@ fn spec_predictive(
 /// end).
 fn spec_residuals(word: impl Fn(usize) -> u32, freq: &[u32], count: usize) -> Vec<i32> {
     spec_residuals_with(word, |_| freq, count)
+}
+
+/// The residuals of one prefix-coded frame of `count` values with code lengths `lengths`, as
+/// docs/FORMAT.md describes ("Prefix-coded frames"): canonical codes, four parts of
+/// `ceil(count / 4)` values from the byte offsets in the frame's first six words, bits lowest
+/// first in each byte, a code most significant bit first, then its extra bits.
+fn spec_prefix_residuals(word: impl Fn(usize) -> u32, lengths: &[u32], count: usize) -> Vec<i32> {
+    let mut codes = vec![0u32; 44];
+    let mut code = 0u32;
+    for length in 1..=11 {
+        for s in 0..44 {
+            if lengths[s] == length {
+                codes[s] = code;
+                code += 1;
+            }
+        }
+        code <<= 1;
+    }
+    let byte = |b: usize| (word(b / 2) >> (8 * (b % 2))) & 0xff;
+    let part = count.div_ceil(4);
+    let mut residuals = Vec::new();
+    for j in 0..4 {
+        let start = if j == 0 { 0 } else { word(2 * (j - 1)) | word(2 * (j - 1) + 1) << 16 } as usize;
+        let mut bit = 8 * (12 + start);
+        let mut next = || {
+            let b = byte(bit / 8) >> (bit % 8) & 1;
+            bit += 1;
+            b
+        };
+        for _ in (j * part).min(count)..((j + 1) * part).min(count) {
+            let (mut value, mut length) = (0u32, 0u32);
+            let s = loop {
+                value = value << 1 | next();
+                length += 1;
+                assert!(length <= 11, "no code matches");
+                if let Some(s) = (0..44).find(|&s| lengths[s] == length && codes[s] == value) {
+                    break s;
+                }
+            };
+            let z = if s < 16 {
+                s as u32
+            } else {
+                let b = s as u32 - 12;
+                (1 << b) | (0..b).fold(0, |extra, i| extra | next() << i)
+            };
+            residuals.push(((z >> 1) as i32) ^ -((z & 1) as i32));
+        }
+    }
+    residuals
 }
 
 /// [`spec_residuals`] with value `c`'s own frequencies `freq(c)` (a run's key frame and inter
@@ -995,7 +1049,7 @@ fn modal_fixture_position(f: usize, v: usize) -> [f32; 3] {
 #[test]
 fn a_reader_following_the_spec_decodes_modal_positions() {
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/modal.pack")).unwrap();
-    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 14);
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 15);
     let p = &bytes[HEADER_LEN..];
     let u16_at = |o: usize| u16::from_le_bytes(p[o..o + 2].try_into().unwrap());
     let u32_at = |o: usize| u32::from_le_bytes(p[o..o + 4].try_into().unwrap());
