@@ -731,6 +731,57 @@ fn a_damaged_joint_tree_or_run_is_refused_naming_what_is_wrong() {
 }
 
 #[test]
+fn damaged_prefix_codes_are_refused_naming_what_is_wrong() {
+    // Format 15: coded.pack's clip is prefix-coded, its tables code lengths.
+    let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/coded.pack")).unwrap();
+    let good: PackContents = surfpack_formats::contents(&aligned_copy(&bytes), Checksum::Verify).unwrap();
+    fn coded(p: &mut PackContents) -> &mut surfpack_formats::PredictivePositions {
+        match &mut p.clips[0].positions {
+            surfpack_formats::PositionEncoding::Predictive(p) => p,
+            _ => panic!("coded.pack's clip is predictive"),
+        }
+    }
+    assert_ne!(coded(&mut good.clone()).flags & surfpack_formats::coding::FLAG_PREFIX, 0);
+    let lengths = "code lengths are not 44 lengths of at most 11 bits that make a prefix code";
+    type Damage = fn(&mut PackContents);
+    let cases: [(Damage, String); 6] = [
+        // Too many codes: every symbol one bit long.
+        (|p| coded(p).key_frequencies.fill(1), format!("key {lengths}")),
+        (|p| coded(p).inter_frequencies[3] = 12, format!("inter {lengths}")),
+        (|p| coded(p).inter_frequencies.fill(0), format!("inter {lengths}")),
+        (
+            |p| {
+                coded(p).key_frequencies.pop();
+            },
+            format!("key {lengths}"),
+        ),
+        (
+            |p| {
+                let offsets = &mut coded(p).frame_offsets;
+                offsets[1] = offsets[0] + 5;
+            },
+            "frame 0's stream is shorter than its 6 words of parts' offsets".into(),
+        ),
+        (
+            |p| coded(p).flags |= surfpack_formats::coding::FLAG_RUNS,
+            "frames coded in runs, which only a skinned clip's joints may be".into(),
+        ),
+    ];
+    for (damage, expected) in cases {
+        let mut pack = good.clone();
+        damage(&mut pack);
+        let err = validate(&aligned_copy(&encode_pack(&pack)), Checksum::Verify).expect_err(&expected);
+        assert!(err.to_string().contains(&expected), "{expected}: {err}");
+    }
+    // An incomplete code (room left over) is a usable one.
+    let mut pack = good.clone();
+    let p = coded(&mut pack);
+    p.key_frequencies.fill(0);
+    p.key_frequencies[0] = 1;
+    assert!(surfpack_formats::coding::canonical_codes(p.key_frequencies.iter().copied()).is_some());
+}
+
+#[test]
 fn a_clip_predicted_from_vertex_parents_needs_them_and_joint_points_never_are() {
     // Format 10: coded.pack's clip is predicted from vertex parents.
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/coded.pack")).unwrap();

@@ -160,8 +160,8 @@ fn verify_accepts_a_sound_pack_and_rejects_corrupt_ones_in_one_line() {
         cases.push((flipped, "checksum mismatch"));
     }
     let mut version = bytes.clone();
-    version[8] = 15;
-    cases.push((version, "unsupported version 15"));
+    version[8] = 16;
+    cases.push((version, "unsupported version 16"));
     for (content, reason) in cases {
         std::fs::write(&bad, &content).unwrap();
         let o = surfpack(&["verify", bad.to_str().unwrap()]);
