@@ -1761,6 +1761,8 @@ fn decode_key<R: Residuals>(mut reader: R, out: &mut [i32]) {
 /// ([`Entropy`]), or the frame's buffer itself, which a prefix-coded frame's residuals fill
 /// first ([`InPlace`]).
 trait Residuals {
+    /// Whether the residuals are the frame's buffer itself ([`InPlace`]).
+    const IN_PLACE: bool = false;
     /// The next 12 residuals; `current` is what the frame's buffer holds at their place.
     fn block(&mut self, current: &[i32; 12]) -> [i32; 12];
     /// Residual `i` of the frame's last values (fewer than a block, `i` counted from the first
@@ -1790,6 +1792,8 @@ impl<W: Words> Residuals for Entropy<'_, W> {
 struct InPlace;
 
 impl Residuals for InPlace {
+    const IN_PLACE: bool = true;
+
     #[inline(always)]
     fn block(&mut self, current: &[i32; 12]) -> [i32; 12] {
         *current
@@ -1802,6 +1806,8 @@ impl Residuals for InPlace {
 }
 
 impl<R: Residuals> Residuals for &mut R {
+    const IN_PLACE: bool = R::IN_PLACE;
+
     #[inline(always)]
     fn block(&mut self, current: &[i32; 12]) -> [i32; 12] {
         (**self).block(current)
@@ -1895,6 +1901,25 @@ fn decode_key_parented<R: Residuals, P: Parents>(mut reader: R, parents: &P, out
 /// frame's motions.
 #[inline(always)]
 fn decode_from_parents<R: Residuals, P: Parents>(reader: &mut R, parents: &P, out: &mut [i32]) {
+    if R::IN_PLACE {
+        // Each vertex after its parent, read back from the buffer: no branch on where the
+        // parent is (a parent just stored comes from the store buffer).
+        let n = out.len() / 3;
+        for v in 1..n {
+            // Validation puts every parent before its vertex; any other is no prediction.
+            let p = parents.of(v);
+            if p >= v {
+                continue;
+            }
+            if let Some(&[x, y, z]) = out.get(3 * p..3 * p + 3).and_then(|m| m.first_chunk()) {
+                let o: &mut [i32; 3] = out[3 * v..3 * v + 3].first_chunk_mut().expect("vertex v");
+                o[0] = o[0].wrapping_add(x);
+                o[1] = o[1].wrapping_add(y);
+                o[2] = o[2].wrapping_add(z);
+            }
+        }
+        return;
+    }
     let len = out.len();
     let n = len / 3;
     let mut v = 0;

@@ -224,19 +224,19 @@ fn in_memory(bytes: &[u8], table: &[u32], out: &mut [i32]) {
         // SAFETY: the CPU has AVX2 and BMI2 (checked just above).
         return unsafe { in_memory_avx2(bytes, table, out) };
     }
-    in_memory_portable(bytes, table, out)
+    in_memory_portable::<false>(bytes, table, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,bmi1,bmi2")]
 fn in_memory_avx2(bytes: &[u8], table: &[u32], out: &mut [i32]) {
-    in_memory_portable(bytes, table, out)
+    in_memory_portable::<true>(bytes, table, out)
 }
 
 /// A frame in memory: the four parts side by side while each has room for a whole entry (eight
 /// values to write, eight bytes to load), then each to its end.
 #[inline(always)]
-fn in_memory_portable(bytes: &[u8], table: &[u32], out: &mut [i32]) {
+fn in_memory_portable<const AVX2: bool>(bytes: &[u8], table: &[u32], out: &mut [i32]) {
     let mut word = |i: usize| bytes.get(2 * i..2 * i + 2).map_or(0, |w| u16::from_le_bytes([w[0], w[1]]));
     let len = out.len();
     let mut bits: [Bits; PREFIX_PARTS] = core::array::from_fn(|j| Bits::at(part_start(j, &mut word)));
@@ -258,10 +258,10 @@ fn in_memory_portable(bytes: &[u8], table: &[u32], out: &mut [i32]) {
         b2.refill(bytes);
         b3.refill(bytes);
         for _ in 0..LOOKUPS {
-            step(table, bytes, b0, &mut at[0], out);
-            step(table, bytes, b1, &mut at[1], out);
-            step(table, bytes, b2, &mut at[2], out);
-            step(table, bytes, b3, &mut at[3], out);
+            step::<AVX2>(table, bytes, b0, &mut at[0], out);
+            step::<AVX2>(table, bytes, b1, &mut at[1], out);
+            step::<AVX2>(table, bytes, b2, &mut at[2], out);
+            step::<AVX2>(table, bytes, b3, &mut at[3], out);
         }
     }
     // The parts reach their ends at different lookups: each goes on alone while it has room.
@@ -270,7 +270,7 @@ fn in_memory_portable(bytes: &[u8], table: &[u32], out: &mut [i32]) {
         while at[j] + 8 * LOOKUPS <= end[j] && b.at + 8 <= bytes.len() {
             b.refill(bytes);
             for _ in 0..LOOKUPS {
-                step(table, bytes, b, &mut at[j], out);
+                step::<AVX2>(table, bytes, b, &mut at[j], out);
             }
         }
         let mut byte = |i: usize| bytes.get(i).copied().unwrap_or(0);
@@ -280,7 +280,7 @@ fn in_memory_portable(bytes: &[u8], table: &[u32], out: &mut [i32]) {
 
 /// One lookup of a part with room for a whole entry.
 #[inline(always)]
-fn step(table: &[u32], bytes: &[u8], bits: &mut Bits, at: &mut usize, out: &mut [i32]) {
+fn step<const AVX2: bool>(table: &[u32], bytes: &[u8], bits: &mut Bits, at: &mut usize, out: &mut [i32]) {
     let (lo, residuals) = lookup(table, bits);
     let count = lo & 7;
     if count == 0 {
@@ -292,13 +292,30 @@ fn step(table: &[u32], bytes: &[u8], bits: &mut Bits, at: &mut usize, out: &mut 
         *at += 1;
         return;
     }
-    let r = residuals.to_le_bytes();
-    let values: [i32; 8] = core::array::from_fn(|k| r[k] as i8 as i32);
-    if let Some(o) = out.get_mut(*at..*at + 8) {
-        o.copy_from_slice(&values);
+    if let Some(o) = out.get_mut(*at..*at + 8).and_then(|o| o.first_chunk_mut()) {
+        store8::<AVX2>(residuals, o);
     }
     *at += count as usize;
     bits.consume((lo >> 3) & 15);
+}
+
+/// The eight bytes of `residuals` as `i32`s into `out`: one sign extension with AVX2 (the
+/// caller is compiled for it when `AVX2`).
+#[inline(always)]
+fn store8<const AVX2: bool>(residuals: u64, out: &mut [i32; 8]) {
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 {
+        use core::arch::x86_64::{__m256i, _mm256_cvtepi8_epi32, _mm256_storeu_si256, _mm_cvtsi64_si128};
+        // SAFETY: only called with AVX2 from code compiled for it (`in_memory_avx2`); the
+        // store writes the 32 bytes of `out`.
+        unsafe {
+            let v = _mm256_cvtepi8_epi32(_mm_cvtsi64_si128(residuals as i64));
+            _mm256_storeu_si256(out.as_mut_ptr().cast::<__m256i>(), v);
+        }
+        return;
+    }
+    let r = residuals.to_le_bytes();
+    *out = core::array::from_fn(|k| r[k] as i8 as i32);
 }
 
 /// A part from value `at` to `end`, every write and read checked (a part's last entries, and a
