@@ -220,7 +220,9 @@ mod tests {
                 }
             }
             let bits: u64 = values.iter().map(|&z| table.cost_bits(z).unwrap() as u64).sum();
-            assert!(2 * words.len() as u64 <= 2 * PREFIX_HEADER_WORDS as u64 + bits.div_ceil(8) + PREFIX_PARTS as u64 + 1);
+            assert!(
+                2 * words.len() as u64 <= 2 * PREFIX_HEADER_WORDS as u64 + bits.div_ceil(8) + PREFIX_PARTS as u64 + 1
+            );
             assert!(values.iter().all(|&z| extra_bits(symbol_of(z).0) == symbol_of(z).1));
         }
     }

@@ -1030,7 +1030,8 @@ fn check_predictive(p: &ArchivedPredictivePositions, frames: u64, bulk_words: u6
     }
     for (name, table) in [("key", &p.key_frequencies), ("inter", &p.inter_frequencies)] {
         if prefix {
-            if table.len() != coding::SYMBOLS || coding::canonical_codes(table.iter().map(|l| l.to_native())).is_none() {
+            if table.len() != coding::SYMBOLS || coding::canonical_codes(table.iter().map(|l| l.to_native())).is_none()
+            {
                 return Err(message!(
                     "{name} code lengths are not {} lengths of at most {} bits that make a prefix code",
                     coding::SYMBOLS,
@@ -1068,7 +1069,9 @@ fn check_predictive(p: &ArchivedPredictivePositions, frames: u64, bulk_words: u6
         .windows(2)
         .position(|w| (w[1].to_native() as u64) < w[0].to_native() as u64 + header)
     {
-        return Err(message!("frame {f}'s stream is shorter than its {header} words of {what}"));
+        return Err(message!(
+            "frame {f}'s stream is shorter than its {header} words of {what}"
+        ));
     }
     Ok(())
 }

@@ -741,7 +741,10 @@ fn damaged_prefix_codes_are_refused_naming_what_is_wrong() {
             _ => panic!("coded.pack's clip is predictive"),
         }
     }
-    assert_ne!(coded(&mut good.clone()).flags & surfpack_formats::coding::FLAG_PREFIX, 0);
+    assert_ne!(
+        coded(&mut good.clone()).flags & surfpack_formats::coding::FLAG_PREFIX,
+        0
+    );
     let lengths = "code lengths are not 44 lengths of at most 11 bits that make a prefix code";
     type Damage = fn(&mut PackContents);
     let cases: [(Damage, String); 6] = [

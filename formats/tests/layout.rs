@@ -757,7 +757,7 @@ fn spec_residuals(word: impl Fn(usize) -> u32, freq: &[u32], count: usize) -> Ve
 /// `ceil(count / 4)` values from the byte offsets in the frame's first six words, bits lowest
 /// first in each byte, a code most significant bit first, then its extra bits.
 fn spec_prefix_residuals(word: impl Fn(usize) -> u32, lengths: &[u32], count: usize) -> Vec<i32> {
-    let mut codes = vec![0u32; 44];
+    let mut codes = [0u32; 44];
     let mut code = 0u32;
     for length in 1..=11 {
         for s in 0..44 {
@@ -772,7 +772,11 @@ fn spec_prefix_residuals(word: impl Fn(usize) -> u32, lengths: &[u32], count: us
     let part = count.div_ceil(4);
     let mut residuals = Vec::new();
     for j in 0..4 {
-        let start = if j == 0 { 0 } else { word(2 * (j - 1)) | word(2 * (j - 1) + 1) << 16 } as usize;
+        let start = if j == 0 {
+            0
+        } else {
+            word(2 * (j - 1)) | word(2 * (j - 1) + 1) << 16
+        } as usize;
         let mut bit = 8 * (12 + start);
         let mut next = || {
             let b = byte(bit / 8) >> (bit % 8) & 1;

@@ -1293,8 +1293,10 @@ fn decode_frame<'t, R: Residuals>(
         _ if parented => with_parents!(
             parents,
             |listed| match inter {
-                Some((prev, prev2, true)) => decode_inter_parented::<R, _, true>(reader, listed, prev, prev2, out, sink),
-                Some((prev, prev2, false)) => decode_inter_parented::<R, _, false>(reader, listed, prev, prev2, out, sink),
+                Some((prev, prev2, true)) =>
+                    decode_inter_parented::<R, _, true>(reader, listed, prev, prev2, out, sink),
+                Some((prev, prev2, false)) =>
+                    decode_inter_parented::<R, _, false>(reader, listed, prev, prev2, out, sink),
                 None => decode_key_parented(reader, listed, out),
             },
             decode_key(reader, out)

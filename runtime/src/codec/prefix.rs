@@ -13,8 +13,8 @@
 use crate::storage::{Paged, Stream};
 use crate::SampleError;
 use surfpack_formats::coding::{
-    canonical_codes, extra_bits, prefix_part_len, unzigzag, value_of, PREFIX_BITS, PREFIX_HEADER_WORDS,
-    PREFIX_PARTS, SYMBOLS,
+    canonical_codes, extra_bits, prefix_part_len, unzigzag, value_of, PREFIX_BITS, PREFIX_HEADER_WORDS, PREFIX_PARTS,
+    SYMBOLS,
 };
 use surfpack_formats::rkyv::rend::u16_le;
 
@@ -40,10 +40,7 @@ const NO_CODE: u32 = 0xff;
 pub(crate) fn build_table(lengths: &[u16_le], table: &mut [u32]) {
     let table = &mut table[..TABLE_WORDS];
     let lengths: [u16; SYMBOLS] = core::array::from_fn(|s| lengths.get(s).map_or(0, |l| l.to_native()));
-    let Some(codes) = (lengths.len() == SYMBOLS)
-        .then(|| canonical_codes(lengths))
-        .flatten()
-    else {
+    let Some(codes) = (lengths.len() == SYMBOLS).then(|| canonical_codes(lengths)).flatten() else {
         for e in table.chunks_exact_mut(2) {
             e[0] = NO_CODE << 8;
             e[1] = 0;
@@ -237,7 +234,11 @@ fn in_memory_avx2(bytes: &[u8], table: &[u32], out: &mut [i32]) {
 /// values to write, eight bytes to load), then each to its end.
 #[inline(always)]
 fn in_memory_portable<const AVX2: bool>(bytes: &[u8], table: &[u32], out: &mut [i32]) {
-    let mut word = |i: usize| bytes.get(2 * i..2 * i + 2).map_or(0, |w| u16::from_le_bytes([w[0], w[1]]));
+    let mut word = |i: usize| {
+        bytes
+            .get(2 * i..2 * i + 2)
+            .map_or(0, |w| u16::from_le_bytes([w[0], w[1]]))
+    };
     let len = out.len();
     let mut bits: [Bits; PREFIX_PARTS] = core::array::from_fn(|j| Bits::at(part_start(j, &mut word)));
     let mut at: [usize; PREFIX_PARTS] = core::array::from_fn(|j| part_range(j, len).start);
@@ -320,7 +321,14 @@ fn store8<const AVX2: bool>(residuals: u64, out: &mut [i32; 8]) {
 
 /// A part from value `at` to `end`, every write and read checked (a part's last entries, and a
 /// paged stream's).
-fn finish(table: &[u32], bits: &mut Bits, byte: &mut impl FnMut(usize) -> u8, mut at: usize, end: usize, out: &mut [i32]) {
+fn finish(
+    table: &[u32],
+    bits: &mut Bits,
+    byte: &mut impl FnMut(usize) -> u8,
+    mut at: usize,
+    end: usize,
+    out: &mut [i32],
+) {
     let end = end.min(out.len());
     while at < end {
         bits.refill_from(byte);
@@ -397,9 +405,10 @@ mod tests {
             let p = prefix_part_len(n).max(1);
             for j in 0..PREFIX_PARTS {
                 let mut reference = PrefixReference::new(words.as_slice(), j, code.lengths).unwrap();
-                for i in (j * p).min(n)..((j + 1) * p).min(n) {
+                let part = (j * p).min(n)..((j + 1) * p).min(n);
+                for (i, &got) in out[part.clone()].iter().enumerate() {
                     let z = reference.value().unwrap();
-                    assert_eq!(out[i], unzigzag(z), "case {case}: value {i} of {n}");
+                    assert_eq!(got, unzigzag(z), "case {case}: value {} of {n}", part.start + i);
                 }
             }
         }
