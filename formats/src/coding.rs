@@ -49,7 +49,7 @@ pub const FLAG_RUNS: u32 = 8;
 /// of rANS, and `key_frequencies` / `inter_frequencies` hold the symbols' code lengths. A
 /// decoder reads several symbols from one table lookup ([`PREFIX_BITS`] bits of the stream),
 /// where rANS takes a lookup and a multiply per symbol: the predictive clips' frames decode
-/// several times faster for 1-4% more bytes. Not with [`FLAG_RUNS`].
+/// about twice as fast for about 1% more bytes (docs/BENCHMARKS.md). Not with [`FLAG_RUNS`].
 pub const FLAG_PREFIX: u32 = 16;
 /// Every flag bit defined.
 pub const FLAGS: u32 = FLAG_NEIGHBOUR | FLAG_ORDER2 | FLAG_PARENTS | FLAG_RUNS | FLAG_PREFIX;
@@ -62,6 +62,40 @@ pub const PREFIX_PARTS: usize = 4;
 /// Words before a prefix-coded frame's bit data: the byte offsets of parts `1..PREFIX_PARTS`
 /// in it, a `u32` each (low word first).
 pub const PREFIX_HEADER_WORDS: usize = 2 * (PREFIX_PARTS - 1);
+/// Symbols of a prefix code ([`FLAG_PREFIX`]): the [`SYMBOLS`] of one value each (with their
+/// extra bits), then one per pair of direct values (`SYMBOLS + 16 a + b` is the zigzag values
+/// `a, b`, both below [`DIRECT_SYMBOLS`]). Pairs make the most common symbols rarer, so a
+/// whole number of bits a code fits them better (a value of 0 is half a frame's values in calm
+/// clips, which one value a code cannot take in less than a bit).
+pub const PREFIX_SYMBOLS: usize = SYMBOLS + (DIRECT_SYMBOLS * DIRECT_SYMBOLS) as usize;
+/// Words a prefix code's lengths take in `key_frequencies` / `inter_frequencies`: four bits a
+/// symbol, the lowest nibble first.
+pub const PREFIX_TABLE_WORDS: usize = PREFIX_SYMBOLS / 4;
+const _: () = assert!(PREFIX_SYMBOLS.is_multiple_of(4) && PREFIX_BITS < 16);
+
+/// The zigzag values of a pair symbol (`symbol >= SYMBOLS`), [`PREFIX_SYMBOLS`].
+#[inline]
+pub fn pair_values(symbol: u32) -> (u32, u32) {
+    let p = symbol - SYMBOLS as u32;
+    (p / DIRECT_SYMBOLS, p % DIRECT_SYMBOLS)
+}
+
+/// The code lengths stored in `words` ([`PREFIX_TABLE_WORDS`] of them, four bits a symbol),
+/// `None` for another count of words.
+pub fn prefix_lengths(words: impl IntoIterator<Item = u16>) -> Option<[u16; PREFIX_SYMBOLS]> {
+    let mut lengths = [0u16; PREFIX_SYMBOLS];
+    let mut count = 0;
+    for (i, w) in words.into_iter().enumerate() {
+        if i >= PREFIX_TABLE_WORDS {
+            return None;
+        }
+        for k in 0..4 {
+            lengths[4 * i + k] = (w >> (4 * k)) & 15;
+        }
+        count = i + 1;
+    }
+    (count == PREFIX_TABLE_WORDS).then_some(lengths)
+}
 
 /// Values in each part of a prefix-coded frame of `values` values ([`FLAG_PREFIX`]): part `j`
 /// holds values `j * P .. min((j + 1) * P, values)`.
@@ -73,13 +107,13 @@ pub fn prefix_part_len(values: usize) -> usize {
 /// The canonical prefix codes of code lengths `lengths` (one per symbol, 0 for an unused one),
 /// each code's value read most significant bit first: codes are given in order of length, then
 /// of symbol, counting up from 0 and doubling at each longer length (as DEFLATE's). `None`
-/// when the lengths are not a usable code: more than [`SYMBOLS`] entries, a length above
+/// when the lengths are not a usable code: more than [`PREFIX_SYMBOLS`] entries, a length above
 /// [`PREFIX_BITS`], none used, or more codes than the lengths leave room for (the sum of
 /// `2^-length` above 1).
-pub fn canonical_codes(lengths: impl IntoIterator<Item = u16>) -> Option<[u16; SYMBOLS]> {
-    let mut len = [0u16; SYMBOLS];
+pub fn canonical_codes(lengths: impl IntoIterator<Item = u16>) -> Option<[u16; PREFIX_SYMBOLS]> {
+    let mut len = [0u16; PREFIX_SYMBOLS];
     for (s, l) in lengths.into_iter().enumerate() {
-        if s >= SYMBOLS || l as u32 > PREFIX_BITS {
+        if s >= PREFIX_SYMBOLS || l as u32 > PREFIX_BITS {
             return None;
         }
         len[s] = l;
@@ -92,10 +126,10 @@ pub fn canonical_codes(lengths: impl IntoIterator<Item = u16>) -> Option<[u16; S
     if room == 0 || room > 1 << PREFIX_BITS {
         return None;
     }
-    let mut codes = [0u16; SYMBOLS];
+    let mut codes = [0u16; PREFIX_SYMBOLS];
     let mut code = 0u32;
     for l in 1..=PREFIX_BITS as u16 {
-        for s in 0..SYMBOLS {
+        for s in 0..PREFIX_SYMBOLS {
             if len[s] == l {
                 codes[s] = code as u16;
                 code += 1;
@@ -108,21 +142,24 @@ pub fn canonical_codes(lengths: impl IntoIterator<Item = u16>) -> Option<[u16; S
 
 /// The plain decoder of one part of a prefix-coded frame as docs/FORMAT.md describes it
 /// ("Prefix-coded frames"): bit `k` of the part is bit `k % 8` of its byte `k / 8`; a symbol's
-/// code comes most significant bit first, then its extra bits, lowest first. Bits past the
+/// code comes most significant bit first, then its extra bits, lowest first; a pair symbol's
+/// code gives two values. Bits past the
 /// frame's words read as 0. The runtime's decoder is the fast one (`surfpack-runtime`
 /// `codec/prefix.rs`).
 pub struct PrefixReference<W: StreamWords> {
     words: W,
     /// The next bit, counted from the frame's first word.
     bit: u64,
-    lengths: [u16; SYMBOLS],
-    codes: [u16; SYMBOLS],
+    lengths: [u16; PREFIX_SYMBOLS],
+    codes: [u16; PREFIX_SYMBOLS],
+    /// The second value of a pair just read.
+    pending: Option<u32>,
 }
 
 impl<W: StreamWords> PrefixReference<W> {
     /// A decoder of part `part` of the prefix-coded frame `words` with the code lengths
     /// `lengths` ([`canonical_codes`]; `None` when they are not a usable code).
-    pub fn new(words: W, part: usize, lengths: [u16; SYMBOLS]) -> Option<Self> {
+    pub fn new(words: W, part: usize, lengths: [u16; PREFIX_SYMBOLS]) -> Option<Self> {
         let codes = canonical_codes(lengths)?;
         let start = match part {
             0 => 0,
@@ -133,6 +170,7 @@ impl<W: StreamWords> PrefixReference<W> {
             bit: 16 * PREFIX_HEADER_WORDS as u64 + 8 * start,
             lengths,
             codes,
+            pending: None,
         })
     }
 
@@ -144,10 +182,18 @@ impl<W: StreamWords> PrefixReference<W> {
 
     /// The next zigzag value, or `None` where the bits are no symbol's code.
     pub fn value(&mut self) -> Option<u32> {
+        if let Some(z) = self.pending.take() {
+            return Some(z);
+        }
         let mut code = 0u32;
         for l in 1..=PREFIX_BITS as u16 {
             code = code << 1 | self.bit();
-            if let Some(s) = (0..SYMBOLS).find(|&s| self.lengths[s] == l && self.codes[s] as u32 == code) {
+            if let Some(s) = (0..PREFIX_SYMBOLS).find(|&s| self.lengths[s] == l && self.codes[s] as u32 == code) {
+                if s >= SYMBOLS {
+                    let (a, b) = pair_values(s as u32);
+                    self.pending = Some(b);
+                    return Some(a);
+                }
                 let count = extra_bits(s as u32);
                 let bits = (0..count).fold(0u32, |bits, i| bits | self.bit() << i);
                 return Some(value_of(s as u32, bits));

@@ -1030,11 +1030,11 @@ fn check_predictive(p: &ArchivedPredictivePositions, frames: u64, bulk_words: u6
     }
     for (name, table) in [("key", &p.key_frequencies), ("inter", &p.inter_frequencies)] {
         if prefix {
-            if table.len() != coding::SYMBOLS || coding::canonical_codes(table.iter().map(|l| l.to_native())).is_none()
-            {
+            let lengths = coding::prefix_lengths(table.iter().map(|l| l.to_native()));
+            if lengths.and_then(coding::canonical_codes).is_none() {
                 return Err(message!(
-                    "{name} code lengths are not {} lengths of at most {} bits that make a prefix code",
-                    coding::SYMBOLS,
+                    "{name} code lengths are not {} four-bit lengths of at most {} bits that make a prefix code",
+                    coding::PREFIX_SYMBOLS,
                     coding::PREFIX_BITS
                 ));
             }

@@ -745,12 +745,12 @@ fn damaged_prefix_codes_are_refused_naming_what_is_wrong() {
         coded(&mut good.clone()).flags & surfpack_formats::coding::FLAG_PREFIX,
         0
     );
-    let lengths = "code lengths are not 44 lengths of at most 11 bits that make a prefix code";
+    let lengths = "code lengths are not 300 four-bit lengths of at most 11 bits that make a prefix code";
     type Damage = fn(&mut PackContents);
     let cases: [(Damage, String); 6] = [
         // Too many codes: every symbol one bit long.
-        (|p| coded(p).key_frequencies.fill(1), format!("key {lengths}")),
-        (|p| coded(p).inter_frequencies[3] = 12, format!("inter {lengths}")),
+        (|p| coded(p).key_frequencies.fill(0x1111), format!("key {lengths}")),
+        (|p| coded(p).inter_frequencies[3] = 0xc, format!("inter {lengths}")),
         (|p| coded(p).inter_frequencies.fill(0), format!("inter {lengths}")),
         (
             |p| {
@@ -781,7 +781,8 @@ fn damaged_prefix_codes_are_refused_naming_what_is_wrong() {
     let p = coded(&mut pack);
     p.key_frequencies.fill(0);
     p.key_frequencies[0] = 1;
-    assert!(surfpack_formats::coding::canonical_codes(p.key_frequencies.iter().copied()).is_some());
+    let lengths = surfpack_formats::coding::prefix_lengths(p.key_frequencies.iter().copied());
+    assert!(lengths.and_then(surfpack_formats::coding::canonical_codes).is_some());
 }
 
 #[test]

@@ -676,9 +676,10 @@ fn spec_predictive(
             .collect()
     });
     let before = |v: usize| parents.as_ref().map_or(v - 1, |p| p[v]);
+    // 44 frequencies, or with flag 16 (format 15) 75 words of code lengths.
     let table = |o: usize| {
         let (at, len) = vec_at(o);
-        assert_eq!(len, 44);
+        assert_eq!(len, if u32_at(e + 44) & 16 == 16 { 75 } else { 44 });
         (0..len).map(|s| u16_at(at + 2 * s) as u32).collect::<Vec<u32>>()
     };
     let (key_table, inter_table) = (table(e + 48), table(e + 56));
@@ -752,15 +753,19 @@ fn spec_residuals(word: impl Fn(usize) -> u32, freq: &[u32], count: usize) -> Ve
     spec_residuals_with(word, |_| freq, count)
 }
 
-/// The residuals of one prefix-coded frame of `count` values with code lengths `lengths`, as
-/// docs/FORMAT.md describes ("Prefix-coded frames"): canonical codes, four parts of
-/// `ceil(count / 4)` values from the byte offsets in the frame's first six words, bits lowest
-/// first in each byte, a code most significant bit first, then its extra bits.
-fn spec_prefix_residuals(word: impl Fn(usize) -> u32, lengths: &[u32], count: usize) -> Vec<i32> {
-    let mut codes = [0u32; 44];
+/// The residuals of one prefix-coded frame of `count` values with the code lengths packed in
+/// `table` (75 words, four bits a symbol, lowest first), as docs/FORMAT.md describes
+/// ("Prefix-coded frames"): 300 symbols (44 of a value each, then 256 pairs of direct values),
+/// canonical codes, four parts of `ceil(count / 4)` values from the byte offsets in the frame's
+/// first six words, bits lowest first in each byte, a code most significant bit first, then a
+/// single value's extra bits.
+fn spec_prefix_residuals(word: impl Fn(usize) -> u32, table: &[u32], count: usize) -> Vec<i32> {
+    assert_eq!(table.len(), 75);
+    let lengths: Vec<u32> = (0..300).map(|s| table[s / 4] >> (4 * (s % 4)) & 15).collect();
+    let mut codes = [0u32; 300];
     let mut code = 0u32;
     for length in 1..=11 {
-        for s in 0..44 {
+        for s in 0..300 {
             if lengths[s] == length {
                 codes[s] = code;
                 code += 1;
@@ -770,6 +775,7 @@ fn spec_prefix_residuals(word: impl Fn(usize) -> u32, lengths: &[u32], count: us
     }
     let byte = |b: usize| (word(b / 2) >> (8 * (b % 2))) & 0xff;
     let part = count.div_ceil(4);
+    let unzigzag = |z: u32| ((z >> 1) as i32) ^ -((z & 1) as i32);
     let mut residuals = Vec::new();
     for j in 0..4 {
         let start = if j == 0 {
@@ -783,24 +789,31 @@ fn spec_prefix_residuals(word: impl Fn(usize) -> u32, lengths: &[u32], count: us
             bit += 1;
             b
         };
-        for _ in (j * part).min(count)..((j + 1) * part).min(count) {
+        let values = ((j + 1) * part).min(count) - (j * part).min(count);
+        let mut decoded = Vec::new();
+        while decoded.len() < values {
             let (mut value, mut length) = (0u32, 0u32);
             let s = loop {
                 value = value << 1 | next();
                 length += 1;
                 assert!(length <= 11, "no code matches");
-                if let Some(s) = (0..44).find(|&s| lengths[s] == length && codes[s] == value) {
+                if let Some(s) = (0..300).find(|&s| lengths[s] == length && codes[s] == value) {
                     break s;
                 }
             };
-            let z = if s < 16 {
-                s as u32
+            if s >= 44 {
+                // A pair of direct values: zigzag values (s - 44) / 16 and (s - 44) % 16.
+                decoded.push(unzigzag((s as u32 - 44) / 16));
+                decoded.push(unzigzag((s as u32 - 44) % 16));
+            } else if s < 16 {
+                decoded.push(unzigzag(s as u32));
             } else {
                 let b = s as u32 - 12;
-                (1 << b) | (0..b).fold(0, |extra, i| extra | next() << i)
-            };
-            residuals.push(((z >> 1) as i32) ^ -((z & 1) as i32));
+                decoded.push(unzigzag((1 << b) | (0..b).fold(0, |extra, i| extra | next() << i)));
+            }
         }
+        assert_eq!(decoded.len(), values, "a pair runs past part {j}'s end");
+        residuals.extend(decoded);
     }
     residuals
 }

@@ -27,8 +27,8 @@ pub use surfpack_formats::rans;
 
 use crate::character::{Character, Sequence};
 use rans::Table;
-use surfpack_formats::prefix::{self, PrefixTable};
 use surfpack_formats::coding::{self, zigzag, SYMBOLS};
+use surfpack_formats::prefix::{self, PrefixTable};
 use surfpack_formats::{PositionEncoding, PredictivePositions};
 
 /// The default tolerance: the largest vertex error as a fraction of the bounding-box diagonal
@@ -258,14 +258,39 @@ fn encode_with(q: &[Vec<i32>], grid: &Grid, k: usize, predictor: Predictor, runs
     } else {
         // Prefix codes: several residuals a table lookup in the runtime, where rANS takes a
         // lookup and a multiply each (docs/BENCHMARKS.md).
-        let tables = [&key_counts, &inter_counts].map(PrefixTable::from_counts);
+        // Every pair limit's symbols counted in one pass over the frames, the smallest kept.
+        let mut counts = vec![[[0u64; coding::PREFIX_SYMBOLS]; 2]; prefix::PAIR_LIMITS.len()];
         for f in 0..q.len() {
             residuals(q, f, k, predictor, &mut values);
-            prefix::encode_frame(&values, &tables[usize::from(!f.is_multiple_of(k))], &mut data);
+            for (limit, counts) in prefix::PAIR_LIMITS.iter().zip(&mut counts) {
+                prefix::count_symbols(&values, *limit, &mut counts[usize::from(!f.is_multiple_of(k))]);
+            }
+        }
+        let (pair_limit, tables) = prefix::PAIR_LIMITS
+            .iter()
+            .zip(&counts)
+            .map(|(&limit, counts)| (limit, counts.each_ref().map(PrefixTable::from_counts), counts))
+            .min_by_key(|(_, tables, counts)| {
+                tables
+                    .iter()
+                    .zip(counts.iter())
+                    .map(|(t, c)| t.code_bits(c))
+                    .sum::<u64>()
+            })
+            .map(|(limit, tables, _)| (limit, tables))
+            .expect("pair limits to try");
+        for f in 0..q.len() {
+            residuals(q, f, k, predictor, &mut values);
+            prefix::encode_frame(
+                &values,
+                &tables[usize::from(!f.is_multiple_of(k))],
+                pair_limit,
+                &mut data,
+            );
             frame_offsets.push(data.len() as u32);
         }
         let [key, inter] = tables;
-        (key.lengths.to_vec(), inter.lengths.to_vec(), coding::FLAG_PREFIX)
+        (key.packed_lengths(), inter.packed_lengths(), coding::FLAG_PREFIX)
     };
     PredictivePositions {
         min: grid.origin,

@@ -13,8 +13,8 @@
 use crate::storage::{Paged, Stream};
 use crate::SampleError;
 use surfpack_formats::coding::{
-    canonical_codes, extra_bits, prefix_part_len, unzigzag, value_of, PREFIX_BITS, PREFIX_HEADER_WORDS, PREFIX_PARTS,
-    SYMBOLS,
+    canonical_codes, extra_bits, pair_values, prefix_lengths, prefix_part_len, unzigzag, value_of, PREFIX_BITS,
+    PREFIX_HEADER_WORDS, PREFIX_PARTS, SYMBOLS,
 };
 use surfpack_formats::rkyv::rend::u16_le;
 
@@ -25,8 +25,8 @@ pub(crate) const TABLE_WORDS: usize = 2 * ENTRIES;
 const WINDOW_MASK: u64 = ENTRIES as u64 - 1;
 /// Most residuals one entry holds.
 const MOST_PER_ENTRY: u32 = 7;
-/// The symbol byte of a slow entry whose window starts no code (none in a valid stream).
-const NO_CODE: u32 = 0xff;
+/// The symbol of a slow entry whose window starts no code (none in a valid stream).
+const NO_CODE: u32 = 0x1ff;
 
 /// Fills `table` ([`TABLE_WORDS`]) for the code lengths `lengths`. Entry `i` is `lo` at word
 /// `2 i` and `hi` at `2 i + 1`:
@@ -34,13 +34,13 @@ const NO_CODE: u32 = 0xff;
 ///   the bits they take, bits 8-31: residuals 0-2 (`i8` each);
 /// - `hi`: residuals 3-6.
 ///
-/// A slow entry holds the first code's symbol in `lo` bits 8-15 ([`NO_CODE`] for none) and its
-/// length in bits 16-23. Lengths that are no usable code (refused at open) fill the table with
+/// A slow entry holds the first code's symbol in `lo` bits 8-16 ([`NO_CODE`] for none) and its
+/// length in bits 17-20. Lengths that are no usable code (refused at open) fill the table with
 /// slow entries of no code: a stream then decodes to zeros.
-pub(crate) fn build_table(lengths: &[u16_le], table: &mut [u32]) {
+pub(crate) fn build_table(packed: &[u16_le], table: &mut [u32]) {
     let table = &mut table[..TABLE_WORDS];
-    let lengths: [u16; SYMBOLS] = core::array::from_fn(|s| lengths.get(s).map_or(0, |l| l.to_native()));
-    let Some(codes) = (lengths.len() == SYMBOLS).then(|| canonical_codes(lengths)).flatten() else {
+    let lengths = prefix_lengths(packed.iter().map(|w| w.to_native()));
+    let Some((lengths, codes)) = lengths.and_then(|l| Some((l, canonical_codes(l)?))) else {
         for e in table.chunks_exact_mut(2) {
             e[0] = NO_CODE << 8;
             e[1] = 0;
@@ -60,7 +60,7 @@ pub(crate) fn build_table(lengths: &[u16_le], table: &mut [u32]) {
         let low = (code as u32).reverse_bits() >> (32 - l as u32);
         for high in 0..1u32 << (PREFIX_BITS - l as u32) {
             let i = (low | high << l) as usize;
-            table[2 * i] = (s as u32) << 8 | (l as u32) << 16;
+            table[2 * i] = (s as u32) << 8 | (l as u32) << 17;
         }
     }
     // Then the whole codes each window starts with. A window's later codes are read from the
@@ -71,9 +71,21 @@ pub(crate) fn build_table(lengths: &[u16_le], table: &mut [u32]) {
         while count < MOST_PER_ENTRY {
             let rest = (i >> taken) as u32;
             let first = table[2 * rest as usize];
-            let (s, l) = ((first >> 8) & 0xff, (first >> 16) & 0xff);
+            let (s, l) = ((first >> 8) & NO_CODE, (first >> 17) & 15);
             if s == NO_CODE {
                 break;
+            }
+            if s as usize >= SYMBOLS {
+                // A pair of direct values.
+                if taken + l > PREFIX_BITS || count + 2 > MOST_PER_ENTRY {
+                    break;
+                }
+                for z in <[u32; 2]>::from(pair_values(s)) {
+                    residuals |= ((unzigzag(z) as u8) as u64) << (8 * count);
+                    count += 1;
+                }
+                taken += l;
+                continue;
             }
             let k = extra_bits(s);
             if taken + l + k > PREFIX_BITS {
@@ -158,7 +170,7 @@ fn lookup(table: &[u32], bits: &mut Bits) -> (u32, u64) {
 #[cold]
 #[inline(never)]
 fn slow(lo: u32, bits: &mut Bits) -> i32 {
-    let (s, l) = ((lo >> 8) & 0xff, (lo >> 16) & 0xff);
+    let (s, l) = ((lo >> 8) & NO_CODE, (lo >> 17) & 15);
     if s == NO_CODE || s as usize >= SYMBOLS {
         bits.consume(PREFIX_BITS);
         return 0;
@@ -365,8 +377,8 @@ fn paged_parts(paged: &mut Paged<'_, '_>, table: &[u32], out: &mut [i32]) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use surfpack_formats::coding::{symbol_of, PrefixReference};
-    use surfpack_formats::prefix::{encode_frame, PrefixTable};
+    use surfpack_formats::coding::{PrefixReference, PREFIX_SYMBOLS, PREFIX_TABLE_WORDS};
+    use surfpack_formats::prefix::{count_symbols, encode_frame, PrefixTable};
 
     fn rng(seed: &mut u64) -> u64 {
         *seed ^= *seed >> 12;
@@ -375,8 +387,8 @@ mod tests {
         seed.wrapping_mul(0x2545_f491_4f6c_dd1d)
     }
 
-    fn archived_lengths(lengths: &[u16; SYMBOLS]) -> std::vec::Vec<u16_le> {
-        lengths.iter().map(|&l| u16_le::from_native(l)).collect()
+    fn archived(words: &[u16]) -> std::vec::Vec<u16_le> {
+        words.iter().map(|&l| u16_le::from_native(l)).collect()
     }
 
     #[test]
@@ -392,14 +404,13 @@ mod tests {
                     _ => (rng(&mut seed) % spread) as u32,
                 })
                 .collect();
-            let mut counts = [0u64; SYMBOLS];
-            for &z in &values {
-                counts[symbol_of(z).0 as usize] += 1;
-            }
+            let limit = [0, 4, 16][case % 3];
+            let mut counts = [0u64; PREFIX_SYMBOLS];
+            count_symbols(&values, limit, &mut counts);
             let code = PrefixTable::from_counts(&counts);
             let mut words = std::vec::Vec::new();
-            encode_frame(&values, &code, &mut words);
-            build_table(&archived_lengths(&code.lengths), &mut table);
+            encode_frame(&values, &code, limit, &mut words);
+            build_table(&archived(&code.packed_lengths()), &mut table);
             let mut out = std::vec![0i32; n];
             residuals(Stream::Mapped(&words), &table, &mut out).unwrap();
             let p = prefix_part_len(n).max(1);
@@ -419,15 +430,13 @@ mod tests {
         let mut seed = 0xbad_u64;
         let mut table = std::vec![0u32; TABLE_WORDS];
         for case in 0..300 {
-            let mut lengths = [0u16; SYMBOLS];
-            for l in lengths.iter_mut() {
-                *l = (rng(&mut seed) % 14) as u16;
-            }
+            let mut packed: std::vec::Vec<u16> = (0..PREFIX_TABLE_WORDS).map(|_| rng(&mut seed) as u16).collect();
             if case % 3 == 0 {
                 // A usable code.
-                lengths = PrefixTable::from_counts(&core::array::from_fn(|s| rng(&mut seed) % (s as u64 + 2))).lengths;
+                let counts = core::array::from_fn(|s| rng(&mut seed) % (s as u64 % 7 + 1));
+                packed = PrefixTable::from_counts(&counts).packed_lengths();
             }
-            build_table(&archived_lengths(&lengths), &mut table);
+            build_table(&archived(&packed), &mut table);
             let words: std::vec::Vec<u16> = (0..rng(&mut seed) % 200).map(|_| rng(&mut seed) as u16).collect();
             let mut out = std::vec![7i32; (rng(&mut seed) % 400) as usize];
             residuals(Stream::Mapped(&words), &table, &mut out).unwrap();
