@@ -257,9 +257,10 @@ fn in_memory_portable<const AVX2: bool>(bytes: &[u8], table: &[u32], out: &mut [
     let end: [usize; PREFIX_PARTS] = core::array::from_fn(|j| part_range(j, len).end);
     const _: () = assert!(PREFIX_PARTS == 4);
     let [b0, b1, b2, b3] = &mut bits;
-    // LOOKUPS lookups a refill: a refilled buffer holds 56 bits, and a slow value refills
+    // LOOKUPS lookups a refill (five windows of 11 bits fit the 56 a refill leaves; 4 measured
+    // 1% slower on the bench walk), and a slow value refills
     // before it reads its own up to 42.
-    const LOOKUPS: usize = 4;
+    const LOOKUPS: usize = 5;
     const _: () = assert!(LOOKUPS as u32 * PREFIX_BITS <= 56);
     loop {
         let room = |at: usize, end: usize, b: &Bits| at + 8 * LOOKUPS <= end && b.at + 8 <= bytes.len();
