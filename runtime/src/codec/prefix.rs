@@ -134,10 +134,10 @@ impl Bits {
         self.fill_with(word);
     }
 
-    /// [`Bits::refill`] from a byte source, 0 past its end.
+    /// [`Bits::refill`] from a source of the eight bytes at a stream byte (0 past the end).
     #[inline(always)]
-    fn refill_from(&mut self, byte: &mut impl FnMut(usize) -> u8) {
-        let word = u64::from_le_bytes(core::array::from_fn(|k| byte(self.at.wrapping_add(k))));
+    fn refill_from(&mut self, eight: &mut impl FnMut(usize) -> u64) {
+        let word = eight(self.at);
         self.fill_with(word);
     }
 
@@ -152,6 +152,17 @@ impl Bits {
     fn consume(&mut self, n: u32) {
         self.buffer >>= n;
         self.count -= n;
+    }
+}
+
+/// The eight bytes of `bytes` from `i` on, 0 past its end.
+#[inline(always)]
+fn eight_at(bytes: &[u8], i: usize) -> u64 {
+    match bytes.get(i..i.saturating_add(8)) {
+        Some(b) => u64::from_le_bytes(b.try_into().expect("8 bytes")),
+        None => u64::from_le_bytes(core::array::from_fn(|k| {
+            bytes.get(i.wrapping_add(k)).copied().unwrap_or(0)
+        })),
     }
 }
 
@@ -287,8 +298,7 @@ fn in_memory_portable<const AVX2: bool>(bytes: &[u8], table: &[u32], out: &mut [
                 step::<AVX2>(table, bytes, b, &mut at[j], out);
             }
         }
-        let mut byte = |i: usize| bytes.get(i).copied().unwrap_or(0);
-        finish(table, b, &mut byte, at[j], end[j], out);
+        finish(table, b, &mut |i| eight_at(bytes, i), at[j], end[j], out);
     }
 }
 
@@ -299,10 +309,10 @@ fn step<const AVX2: bool>(table: &[u32], bytes: &[u8], bits: &mut Bits, at: &mut
     let count = lo & 7;
     if count == 0 {
         // Refilled before and after: the lookups that follow this refill's share count on 56 bits.
-        let mut byte = |i: usize| bytes.get(i).copied().unwrap_or(0);
-        bits.refill_from(&mut byte);
+        let mut eight = |i: usize| eight_at(bytes, i);
+        bits.refill_from(&mut eight);
         out[*at] = slow(lo, bits);
-        bits.refill_from(&mut byte);
+        bits.refill_from(&mut eight);
         *at += 1;
         return;
     }
@@ -337,14 +347,14 @@ fn store8<const AVX2: bool>(residuals: u64, out: &mut [i32; 8]) {
 fn finish(
     table: &[u32],
     bits: &mut Bits,
-    byte: &mut impl FnMut(usize) -> u8,
+    eight: &mut impl FnMut(usize) -> u64,
     mut at: usize,
     end: usize,
     out: &mut [i32],
 ) {
     let end = end.min(out.len());
     while at < end {
-        bits.refill_from(byte);
+        bits.refill_from(eight);
         let (lo, residuals) = lookup(table, bits);
         let count = lo & 7;
         if count == 0 {
@@ -362,7 +372,8 @@ fn finish(
     }
 }
 
-/// A frame paged in from storage: each part in turn, so the page loads in order once a part.
+/// A frame paged in from storage: each part in turn, so the page loads in order once a part,
+/// its bytes copied from the page [`PAGED_BYTES`] at a time.
 fn paged_parts(paged: &mut Paged<'_, '_>, table: &[u32], out: &mut [i32]) {
     let len = out.len();
     for j in 0..PREFIX_PARTS {
@@ -370,10 +381,25 @@ fn paged_parts(paged: &mut Paged<'_, '_>, table: &[u32], out: &mut [i32]) {
         let start = part_start(j, &mut word);
         let mut bits = Bits::at(start);
         let range = part_range(j, len);
-        let mut byte = |i: usize| (paged.word(i / 2) >> (8 * (i % 2))) as u8;
-        finish(table, &mut bits, &mut byte, range.start, range.end, out);
+        let mut copied = [0u8; PAGED_BYTES];
+        // Stream byte of `copied[0]`; at first none (no byte is within a copy of it).
+        let mut first = usize::MAX / 2;
+        let mut eight = |i: usize| {
+            if i.wrapping_sub(first) > PAGED_BYTES - 8 {
+                first = i & !1;
+                for (k, pair) in copied.chunks_exact_mut(2).enumerate() {
+                    pair.copy_from_slice(&paged.word(first / 2 + k).to_le_bytes());
+                }
+            }
+            let at = i - first;
+            u64::from_le_bytes(copied[at..at + 8].try_into().expect("8 bytes"))
+        };
+        finish(table, &mut bits, &mut eight, range.start, range.end, out);
     }
 }
+
+/// Bytes of a paged frame [`paged_parts`] holds at once.
+const PAGED_BYTES: usize = 256;
 
 #[cfg(test)]
 mod tests {
