@@ -362,10 +362,15 @@ fn finish(
             at += 1;
             continue;
         }
-        let r = residuals.to_le_bytes();
-        let n = (count as usize).min(end - at);
-        for (o, &r) in out[at..at + n].iter_mut().zip(&r) {
-            *o = r as i8 as i32;
+        if let Some(o) = out[..end].get_mut(at..at + 8).and_then(|o| o.first_chunk_mut()) {
+            // Room for the whole entry (a paged part, away from its end).
+            store8::<false>(residuals, o);
+        } else {
+            let r = residuals.to_le_bytes();
+            let n = (count as usize).min(end - at);
+            for (o, &r) in out[at..at + n].iter_mut().zip(&r) {
+                *o = r as i8 as i32;
+            }
         }
         at += count as usize;
         bits.consume((lo >> 3) & 15);
