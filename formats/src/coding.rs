@@ -49,7 +49,7 @@ pub const FLAG_RUNS: u32 = 8;
 /// of rANS, and `key_frequencies` / `inter_frequencies` hold the symbols' code lengths. A
 /// decoder reads several symbols from one table lookup ([`PREFIX_BITS`] bits of the stream),
 /// where rANS takes a lookup and a multiply per symbol: the predictive clips' frames decode
-/// about twice as fast for about 1% more bytes (docs/BENCHMARKS.md). Not with [`FLAG_RUNS`].
+/// about twice as fast for 1-2% more bytes (docs/BENCHMARKS.md). Not with [`FLAG_RUNS`].
 pub const FLAG_PREFIX: u32 = 16;
 /// Every flag bit defined.
 pub const FLAGS: u32 = FLAG_NEIGHBOUR | FLAG_ORDER2 | FLAG_PARENTS | FLAG_RUNS | FLAG_PREFIX;

@@ -226,23 +226,17 @@ pub fn clip_parent_costs(character: &Character, grid: &Grid) -> parents::ParentC
 }
 
 fn encode_with(q: &[Vec<i32>], grid: &Grid, k: usize, predictor: Predictor, runs: bool) -> PredictivePositions {
-    let mut key_counts = [0u64; SYMBOLS];
-    let mut inter_counts = [0u64; SYMBOLS];
     let mut values = Vec::new();
-    for f in 0..q.len() {
-        residuals(q, f, k, predictor, &mut values);
-        let counts = if f.is_multiple_of(k) {
-            &mut key_counts
-        } else {
-            &mut inter_counts
-        };
-        rans::count(&values, counts);
-    }
     let mut data = Vec::new();
     let mut frame_offsets = vec![0u32];
     let (key_frequencies, inter_frequencies, coding_flag) = if runs {
+        let mut counts = [[0u64; SYMBOLS]; 2];
+        for f in 0..q.len() {
+            residuals(q, f, k, predictor, &mut values);
+            rans::count(&values, &mut counts[usize::from(!f.is_multiple_of(k))]);
+        }
         // One rANS stream a run: its frames' values in order, the key frame's with the key table.
-        let tables = [Table::from_counts(&key_counts), Table::from_counts(&inter_counts)];
+        let tables = counts.each_ref().map(Table::from_counts);
         for start in (0..q.len()).step_by(k) {
             let (mut run, mut kinds) = (Vec::new(), Vec::new());
             for f in start..(start + k).min(q.len()) {

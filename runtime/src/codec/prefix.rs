@@ -39,19 +39,15 @@ const NO_CODE: u32 = 0x1ff;
 /// slow entries of no code: a stream then decodes to zeros.
 pub(crate) fn build_table(packed: &[u16_le], table: &mut [u32]) {
     let table = &mut table[..TABLE_WORDS];
-    let lengths = prefix_lengths(packed.iter().map(|w| w.to_native()));
-    let Some((lengths, codes)) = lengths.and_then(|l| Some((l, canonical_codes(l)?))) else {
-        for e in table.chunks_exact_mut(2) {
-            e[0] = NO_CODE << 8;
-            e[1] = 0;
-        }
-        return;
-    };
-    // First, each window's first code alone: its symbol and length, as a slow entry.
     for e in table.chunks_exact_mut(2) {
         e[0] = NO_CODE << 8;
         e[1] = 0;
     }
+    let lengths = prefix_lengths(packed.iter().map(|w| w.to_native()));
+    let Some((lengths, codes)) = lengths.and_then(|l| Some((l, canonical_codes(l)?))) else {
+        return;
+    };
+    // First, each window's first code alone: its symbol and length, as a slow entry.
     for (s, (&l, &code)) in lengths.iter().zip(&codes).enumerate() {
         if l == 0 {
             continue;
@@ -123,15 +119,10 @@ impl Bits {
         }
     }
 
-    /// At least 56 bits in the buffer, from 8 bytes that are all in `bytes` (`at + 8 <=
-    /// bytes.len()`, checked by the caller's loop).
+    /// At least 56 bits in the buffer, from `bytes` (0 past its end).
     #[inline(always)]
     fn refill(&mut self, bytes: &[u8]) {
-        let word = match bytes.get(self.at..self.at + 8) {
-            Some(b) => u64::from_le_bytes(b.try_into().expect("8 bytes")),
-            None => 0,
-        };
-        self.fill_with(word);
+        self.fill_with(eight_at(bytes, self.at));
     }
 
     /// [`Bits::refill`] from a source of the eight bytes at a stream byte (0 past the end).
@@ -166,8 +157,8 @@ fn eight_at(bytes: &[u8], i: usize) -> u64 {
     }
 }
 
-/// The next entry's residuals written to `out[at..at + 8]` (the eighth is garbage) and how many
-/// there are, or `None` for a slow entry.
+/// The entry of the buffer's next window: its `lo` word ([`build_table`]) and its seven
+/// residual bytes (the eighth 0).
 #[inline(always)]
 fn lookup(table: &[u32], bits: &mut Bits) -> (u32, u64) {
     let i = (bits.buffer & WINDOW_MASK) as usize;
@@ -309,10 +300,9 @@ fn step<const AVX2: bool>(table: &[u32], bytes: &[u8], bits: &mut Bits, at: &mut
     let count = lo & 7;
     if count == 0 {
         // Refilled before and after: the lookups that follow this refill's share count on 56 bits.
-        let mut eight = |i: usize| eight_at(bytes, i);
-        bits.refill_from(&mut eight);
+        bits.refill(bytes);
         out[*at] = slow(lo, bits);
-        bits.refill_from(&mut eight);
+        bits.refill(bytes);
         *at += 1;
         return;
     }
