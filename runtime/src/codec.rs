@@ -1311,6 +1311,10 @@ fn decode_frame<'t, R: Residuals>(
 trait Parents {
     /// The parent of vertex `v >= 1` (an earlier vertex in a validated pack).
     fn of(&self, v: usize) -> usize;
+
+    /// `out`'s vertices (three values each), in order, each plus its parent's as already
+    /// summed: residuals become values. A parent not before its vertex adds nothing.
+    fn add_parents(&self, out: &mut [i32]);
 }
 
 /// The pack's vertex parents, `WIDTH` little-endian bytes each (`v - parent`; none for width 0,
@@ -1329,6 +1333,38 @@ impl<const WIDTH: usize> Parents for Listed<'_, WIDTH> {
             _ => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize,
         };
         v.wrapping_sub(back)
+    }
+
+    #[inline(always)]
+    fn add_parents(&self, out: &mut [i32]) {
+        let (vertices, _) = out.as_chunks_mut::<3>();
+        if WIDTH == 0 {
+            // Every parent is vertex 0.
+            if let Some((&mut first, rest)) = vertices.split_first_mut() {
+                for o in rest {
+                    *o = core::array::from_fn(|a| o[a].wrapping_add(first[a]));
+                }
+            }
+            return;
+        }
+        // The entries read in step with the vertices: no index to check but the parent's. A
+        // parent just stored comes from the store buffer; this loop is the bulk of the pass, so
+        // it carries nothing but the loads, the adds and the stores (BENCHMARKS.md).
+        let (backs, _) = self.0.as_chunks::<WIDTH>();
+        let n = vertices.len().min(backs.len());
+        for v in 1..n {
+            let b = backs[v];
+            let back = match WIDTH {
+                1 => b[0] as usize,
+                2 => u16::from_le_bytes([b[0], b[1]]) as usize,
+                _ => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize,
+            };
+            let p = v.wrapping_sub(back);
+            // Validation puts every parent before its vertex; any other is no prediction.
+            let parent = if p < v { vertices[p] } else { [0; 3] };
+            let o = &mut vertices[v];
+            *o = core::array::from_fn(|a| o[a].wrapping_add(parent[a]));
+        }
     }
 }
 
@@ -1906,20 +1942,7 @@ fn decode_from_parents<R: Residuals, P: Parents>(reader: &mut R, parents: &P, ou
     if R::IN_PLACE {
         // Each vertex after its parent, read back from the buffer: no branch on where the
         // parent is (a parent just stored comes from the store buffer).
-        let n = out.len() / 3;
-        for v in 1..n {
-            // Validation puts every parent before its vertex; any other is no prediction.
-            let p = parents.of(v);
-            if p >= v {
-                continue;
-            }
-            if let Some(&[x, y, z]) = out.get(3 * p..3 * p + 3).and_then(|m| m.first_chunk()) {
-                let o: &mut [i32; 3] = out[3 * v..3 * v + 3].first_chunk_mut().expect("vertex v");
-                o[0] = o[0].wrapping_add(x);
-                o[1] = o[1].wrapping_add(y);
-                o[2] = o[2].wrapping_add(z);
-            }
-        }
+        parents.add_parents(out);
         return;
     }
     let len = out.len();
@@ -1973,29 +1996,57 @@ fn decode_inter_parented<R: Residuals, P: Parents, const ORDER2: bool>(
     let len = out.len().min(prev.len()).min(prev2.len());
     let out = &mut out[..len];
     decode_from_parents(&mut reader, parents, out);
+    #[cfg(target_arch = "x86_64")]
+    if crate::decode::has_avx2() {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { motions_to_frame_avx2::<ORDER2>(prev, prev2, out, sink) };
+    }
+    motions_to_frame::<ORDER2, 12>(prev, prev2, out, sink)
+}
+
+/// [`motions_to_frame`] compiled for AVX2 (eight lanes where baseline x86-64 has four: the same
+/// integer sums and the same float operations in the same order, so the same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn motions_to_frame_avx2<const ORDER2: bool>(prev: &[i32], prev2: &[i32], out: &mut [i32], sink: &mut impl Sink) {
+    // Blocks of 24: three whole registers (12 takes a masked one).
+    motions_to_frame::<ORDER2, 24>(prev, prev2, out, sink)
+}
+
+/// The frame from its motions `out` (as [`decode_from_parents`] left them) and the frames
+/// before (`ORDER2`: the motion from `prev2` to `prev` continues), a block at a time into `sink`.
+#[inline(always)]
+fn motions_to_frame<const ORDER2: bool, const BLOCK: usize>(
+    prev: &[i32],
+    prev2: &[i32],
+    out: &mut [i32],
+    sink: &mut impl Sink,
+) {
+    let len = out.len().min(prev.len()).min(prev2.len());
+    let out = &mut out[..len];
     // Fixed-size blocks: no bounds checks, vectorized.
-    let done = len - len % 12;
+    let done = len - len % BLOCK;
     let blocks = out[..done]
-        .chunks_exact_mut(12)
-        .zip(prev[..done].chunks_exact(12))
-        .zip(prev2[..done].chunks_exact(12));
+        .as_chunks_mut::<BLOCK>()
+        .0
+        .iter_mut()
+        .zip(prev[..done].as_chunks::<BLOCK>().0)
+        .zip(prev2[..done].as_chunks::<BLOCK>().0);
     for (at, ((block, old), older)) in blocks.enumerate() {
-        let (block, old, older): (&mut [i32; 12], &[i32; 12], &[i32; 12]) = (
-            block.try_into().unwrap(),
-            old.try_into().unwrap(),
-            older.try_into().unwrap(),
-        );
-        for i in 0..12 {
+        for i in 0..BLOCK {
             let m = if ORDER2 { old[i].wrapping_sub(older[i]) } else { 0 };
             block[i] = old[i].wrapping_add(m).wrapping_add(block[i]);
         }
-        sink.block(12 * at, old, block);
+        sink.block(BLOCK * at, old, block);
     }
     for c in done..len {
         let m = if ORDER2 { prev[c].wrapping_sub(prev2[c]) } else { 0 };
         out[c] = prev[c].wrapping_add(m).wrapping_add(out[c]);
     }
-    sink.block(done, &prev[done..len], &out[done..len]);
+    for at in (done..len).step_by(12) {
+        let end = (at + 12).min(len);
+        sink.block(at, &prev[at..end], &out[at..end]);
+    }
 }
 
 fn as_i32(words: &[u32]) -> &[i32] {

@@ -50,9 +50,10 @@ pub(crate) fn blend_frames<const ACCUMULATE: bool>(
 /// garbage still gives positions inside the clip's bounds (docs/FORMAT.md).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct GridWeights {
-    base: [f32; LANES],
-    lo: [f32; LANES],
-    hi: [f32; LANES],
+    // Two blocks' lanes (the pattern repeats every three), for the two-block form.
+    base: [f32; 2 * LANES],
+    lo: [f32; 2 * LANES],
+    hi: [f32; 2 * LANES],
     wa: f32,
     wb: f32,
 }
@@ -68,9 +69,23 @@ impl GridWeights {
         }
     }
 
-    /// `out (+)=` the blend of one block (at most 12 coordinates, starting at a multiple of 12).
+    /// `out (+)=` the blend of one block (at most 12 coordinates, or 24, starting at a multiple of 12).
     #[inline(always)]
     pub(crate) fn blend<const ACCUMULATE: bool>(&self, qa: &[i32], qb: &[i32], out: &mut [f32]) {
+        if let (Ok(o), Ok(qa), Ok(qb)) = (
+            <&mut [f32; 2 * LANES]>::try_from(&mut *out),
+            <&[i32; 2 * LANES]>::try_from(qa),
+            <&[i32; 2 * LANES]>::try_from(qb),
+        ) {
+            // Two blocks at once (three AVX2 registers), each lane as in one.
+            for i in 0..2 * LANES {
+                let a = (qa[i] as f32).max(self.lo[i]).min(self.hi[i]);
+                let b = (qb[i] as f32).max(self.lo[i]).min(self.hi[i]);
+                let v = self.base[i] + a * self.wa + b * self.wb;
+                o[i] = if ACCUMULATE { o[i] + v } else { v };
+            }
+            return;
+        }
         if let (Ok(o), Ok(qa), Ok(qb)) = (
             <&mut [f32; LANES]>::try_from(&mut *out),
             <&[i32; LANES]>::try_from(qa),
@@ -97,10 +112,40 @@ impl GridWeights {
 /// `out (+)= weight * (origin + step * ((1 - t) * a + t * b))` over frames of integer grid
 /// coordinates (xyz interleaved), as decoded from a predictive clip.
 pub(crate) fn blend_grid<const ACCUMULATE: bool>(fa: &[i32], fb: &[i32], weights: &GridWeights, out: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2() {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { blend_grid_avx2::<ACCUMULATE>(fa, fb, weights, out) };
+    }
+    blend_grid_in::<ACCUMULATE, LANES>(fa, fb, weights, out)
+}
+
+/// [`blend_grid`] compiled for AVX2, two blocks at a time (three whole registers): the same
+/// operations on each lane, so the same bits.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn blend_grid_avx2<const ACCUMULATE: bool>(fa: &[i32], fb: &[i32], weights: &GridWeights, out: &mut [f32]) {
+    blend_grid_in::<ACCUMULATE, { 2 * LANES }>(fa, fb, weights, out)
+}
+
+#[inline(always)]
+fn blend_grid_in<const ACCUMULATE: bool, const BLOCK: usize>(
+    fa: &[i32],
+    fb: &[i32],
+    weights: &GridWeights,
+    out: &mut [f32],
+) {
     let len = fa.len().min(fb.len()).min(out.len());
-    let mut o = out[..len].chunks_mut(LANES);
-    for ((o, qa), qb) in (&mut o).zip(fa[..len].chunks(LANES)).zip(fb[..len].chunks(LANES)) {
-        weights.blend::<ACCUMULATE>(qa, qb, o);
+    let mut o = out[..len].chunks_mut(BLOCK);
+    for ((o, qa), qb) in (&mut o).zip(fa[..len].chunks(BLOCK)).zip(fb[..len].chunks(BLOCK)) {
+        if o.len() == BLOCK {
+            weights.blend::<ACCUMULATE>(qa, qb, o);
+        } else {
+            // The last, short block: a block of 12 (or fewer) at a time.
+            for ((o, qa), qb) in o.chunks_mut(LANES).zip(qa.chunks(LANES)).zip(qb.chunks(LANES)) {
+                weights.blend::<ACCUMULATE>(qa, qb, o);
+            }
+        }
     }
 }
 
