@@ -839,10 +839,17 @@ fn blend_skinned<const ACCUMULATE: bool>(
         .ok_or(missing)?;
     let p = &s.points;
     let runs = p.flags.to_native() & coding::FLAG_RUNS != 0;
-    let saved = match runs {
-        true => as_u32_mut(saved.get_mut(..runs::RUN_STATE_WORDS).ok_or(missing)?),
-        false => &mut [],
-    };
+    let (saved, spare) = saved
+        .split_at_mut_checked(if runs { runs::RUN_STATE_WORDS } else { 0 })
+        .ok_or(missing)?;
+    let (saved, spare) = (as_u32_mut(saved), as_u32_mut(spare));
+    // The skin's prepared influences after them are still this clip's only if the slot is:
+    // every other use of the slot binds it to its own clip first.
+    if cache[0] != clip_index as u32 + 1 {
+        if let Some(tag) = spare.first_mut() {
+            *tag = 0;
+        }
+    }
     // Joint points are not vertices: never predicted from vertex parents (validation).
     let mut decode = |frames: (usize, usize, f32), weight: f32, into: &mut [f32]| {
         if runs {
@@ -879,7 +886,7 @@ fn blend_skinned<const ACCUMULATE: bool>(
             }
         }
     }
-    crate::skin::skin_maps::<ACCUMULATE>(skin, s, weight, maps, out);
+    crate::skin::skin_maps::<ACCUMULATE>(skin, s, weight, maps, spare, out);
     Ok(())
 }
 

@@ -183,6 +183,19 @@ pub(crate) fn has_avx2() -> bool {
     }
 }
 
+/// Whether the CPU runs AVX2 and FMA, as [`has_avx2`].
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn has_avx2_fma() -> bool {
+    #[cfg(feature = "std")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        cfg!(all(target_feature = "avx2", target_feature = "fma"))
+    }
+}
+
 /// Whether the CPU runs AVX2 and BMI2, as [`has_avx2`].
 #[cfg(target_arch = "x86_64")]
 pub(crate) fn has_avx2_bmi2() -> bool {

@@ -20,36 +20,196 @@ const UNIT: f32 = 1.0 / 65535.0;
 /// fourth 0), so that a vertex's four multiply-adds per joint are vector operations.
 pub(crate) const MAP_WORDS: usize = 16;
 
+/// Scratch words [`skin_maps`] keeps a pack's influences in, prepared for AVX2 and FMA, for
+/// `vertex_count` vertices: a tag, then per vertex four weights (`f32`) and four map offsets
+/// (`u16`).
+pub(crate) const fn prepared_words(vertex_count: usize) -> usize {
+    1 + 6 * vertex_count
+}
+
+/// The tag of prepared influences (`spare[0]`).
+const PREPARED: u32 = 0x534b_494e;
+
 /// `out (+)= ` the skinned vertices for the joints' maps `maps` ([`MAP_WORDS`] each, already
 /// times `weight`). Every vertex is clamped into the clip's bounds (times `weight`), so corrupt
 /// points or bind coordinates still decode inside them.
+///
+/// With AVX2 and FMA, and room in `spare` ([`prepared_words`]), the skin's influences are
+/// prepared there once (four weights and map offsets a vertex, none left to work out per
+/// frame) and kept while `spare[0]` holds the tag: the caller clears it when the words may
+/// have been used for something else.
 pub(crate) fn skin_maps<const ACCUMULATE: bool>(
     skin: &ArchivedSkin,
     clip: &ArchivedSkinnedPositions,
     weight: f32,
     maps: &[f32],
+    spare: &mut [u32],
     out: &mut [[f32; 3]],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if crate::decode::has_avx2() {
-        // SAFETY: the CPU has AVX2 (checked just above).
-        return unsafe { skin_maps_avx2::<ACCUMULATE>(skin, clip, weight, maps, out) };
+    if crate::decode::has_avx2_fma() && spare.len() >= prepared_words(out.len()) {
+        let joints = (skin.joint_count.to_native() as usize).min(maps.len() / MAP_WORDS);
+        let (tag, prepared) = spare.split_at_mut(1);
+        let (weights, offsets) = prepared.split_at_mut(4 * out.len());
+        let offsets = &mut offsets[..2 * out.len()];
+        if tag[0] != PREPARED {
+            prepare_influences(skin, joints, weights, offsets);
+            tag[0] = PREPARED;
+        }
+        // SAFETY: the CPU has AVX2 and FMA (checked just above).
+        return unsafe {
+            skin_prepared::<ACCUMULATE>(skin, clip, weight, &maps[..joints * MAP_WORDS], weights, offsets, out)
+        };
     }
+    let _ = spare;
     skin_maps_portable::<ACCUMULATE>(skin, clip, weight, maps, out)
 }
 
-/// [`skin_maps`] compiled for AVX2 (three-operand forms of the same 4-lane operations: the
-/// same values, 8% faster at 10k vertices).
+/// Each vertex's four influences as [`skin_each`] takes them (the last weight what the others
+/// leave of 65535, a joint without a map weight 0, influences past the count weight 0) into
+/// `weights` (four `f32` bit patterns a vertex, whole u16 weights) and `offsets` (four `u16` a
+/// vertex, packed two a word: the influence's map at `MAP_WORDS * joint`).
+fn prepare_influences(skin: &ArchivedSkin, joints: usize, weights: &mut [u32], offsets: &mut [u32]) {
+    let listed = skin.weights.as_slice();
+    let (counts, list) = (&skin.counts, &skin.joints);
+    let (nc, nj) = (counts.len(), list.len());
+    let (mut at_joint, mut at_weight) = (0usize, 0usize);
+    let vertices = weights.chunks_exact_mut(4).zip(offsets.chunks_exact_mut(2));
+    for (v, (w, o)) in vertices.enumerate() {
+        let k = if v < nc { counts.get(v) as usize } else { 0 };
+        let used = k.min(4);
+        let mut rest = 65535u32;
+        let mut four = [(0u32, 0u32); 4];
+        for (i, slot) in four.iter_mut().enumerate().take(used) {
+            let weight = if i + 1 < used {
+                let w = listed.get(at_weight + i).map_or(0, |w| w.to_native() as u32).min(rest);
+                rest -= w;
+                w
+            } else {
+                rest
+            };
+            let j = if at_joint + i < nj {
+                list.get(at_joint + i) as usize
+            } else {
+                usize::MAX
+            };
+            *slot = if j < joints {
+                (weight, (MAP_WORDS * j) as u32)
+            } else {
+                (0, 0)
+            };
+        }
+        at_joint += k;
+        at_weight += k.saturating_sub(1);
+        for i in 0..4 {
+            w[i] = (four[i].0 as f32).to_bits();
+        }
+        o[0] = four[0].1 | four[1].1 << 16;
+        o[1] = four[2].1 | four[3].1 << 16;
+    }
+}
+
+/// [`skin_maps`] with AVX2 and FMA from prepared influences: a vertex's four weighted maps
+/// summed (two fused multiply-adds of eight lanes a map, `base | col_0` and `col_1 | col_2`, in
+/// two chains), then the vertex moved once by the sum. The portable path moves the vertex by
+/// each joint and sums the moved points; the two agree to float rounding (the test below
+/// bounds it).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn skin_maps_avx2<const ACCUMULATE: bool>(
+#[target_feature(enable = "avx2,fma")]
+fn skin_prepared<const ACCUMULATE: bool>(
     skin: &ArchivedSkin,
     clip: &ArchivedSkinnedPositions,
     weight: f32,
     maps: &[f32],
+    weights: &[u32],
+    offsets: &[u32],
     out: &mut [[f32; 3]],
 ) {
-    skin_maps_portable::<ACCUMULATE>(skin, clip, weight, maps, out)
+    use core::arch::x86_64::*;
+    let bound =
+        |f: fn(f32, f32) -> f32, a: usize| f(clip.min[a].to_native() * weight, clip.max[a].to_native() * weight);
+    let lo = _mm_setr_ps(bound(f32::min, 0), bound(f32::min, 1), bound(f32::min, 2), 0.0);
+    let hi = _mm_setr_ps(bound(f32::max, 0), bound(f32::max, 1), bound(f32::max, 2), 0.0);
+    let none = [0.0f32; MAP_WORDS];
+    // Offsets past the maps (scratch the caller changed) read no map: clamped to the last one
+    // (or to `none` without maps).
+    let (maps, last) = match maps.len().checked_sub(MAP_WORDS) {
+        Some(last) => (maps, last),
+        None => (&none[..], 0),
+    };
+    let (bind, _) = skin.bind.as_slice().as_chunks::<3>();
+    let (weights, _) = weights.as_chunks::<4>();
+    let (offsets, _) = offsets.as_chunks::<2>();
+    let n = out.len().min(bind.len()).min(weights.len()).min(offsets.len());
+    // The weights are whole u16s, so the bind coordinates carry both units: `[1, c_0, c_1,
+    // c_2]` times UNIT, with `c_i = bind_i * UNIT`.
+    let units = _mm_set1_ps(UNIT * UNIT);
+    let (spread01, spread23) = (
+        _mm256_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1),
+        _mm256_setr_epi32(2, 2, 2, 2, 3, 3, 3, 3),
+    );
+    let at = out.as_mut_ptr().cast::<f32>();
+    // `o.min(last) + MAP_WORDS <= maps.len()`: the map's 16 floats are in `maps`.
+    let map = |o: u32| -> *const f32 { maps[(o as usize).min(last)..].as_ptr() };
+    let (bind, weights, offsets) = (&bind[..n], &weights[..n], &offsets[..n]);
+    let one = _mm_setr_epi32(65535, 0, 0, 0);
+    for v in 0..n {
+        let (w, [o01, o23]) = (weights[v], offsets[v]);
+        // The three u16s as `[65535, c_0, c_1, c_2]`: eight bytes read at once (the fourth u16
+        // is the next vertex's, shifted out) but at the last vertex.
+        let c = match bind.get(v..v + 2) {
+            // SAFETY: the eight bytes from vertex v's first u16 are within `bind` (v + 1 < n).
+            Some(two) => unsafe {
+                let c = _mm_cvtepu16_epi32(_mm_loadl_epi64(two.as_ptr().cast::<__m128i>()));
+                _mm_or_si128(_mm_slli_si128::<4>(c), one)
+            },
+            None => {
+                let c = bind[v].map(|c| c.to_native() as i32);
+                _mm_setr_epi32(65535, c[0], c[1], c[2])
+            }
+        };
+        let c = _mm_mul_ps(_mm_cvtepi32_ps(c), units);
+        let c = _mm256_castps128_ps256(c);
+        let (c01, c23) = (
+            _mm256_permutevar8x32_ps(c, spread01),
+            _mm256_permutevar8x32_ps(c, spread23),
+        );
+        let m = [map(o01 & 0xffff), map(o01 >> 16), map(o23 & 0xffff), map(o23 >> 16)];
+        // SAFETY: each `m[i]` starts MAP_WORDS = 16 floats of `maps` (or `none`); the loads
+        // read 0-7 and 8-15.
+        let (sum01, sum23) = unsafe {
+            let w = w.map(|w| _mm256_set1_ps(f32::from_bits(w)));
+            let load = |i: usize, half: usize| _mm256_loadu_ps(m[i].add(8 * half));
+            // Two chains of two maps each: half the latency of one chain of four.
+            let half = |h: usize| {
+                let a = _mm256_fmadd_ps(load(1, h), w[1], _mm256_mul_ps(load(0, h), w[0]));
+                let b = _mm256_fmadd_ps(load(3, h), w[3], _mm256_mul_ps(load(2, h), w[2]));
+                _mm256_add_ps(a, b)
+            };
+            (half(0), half(1))
+        };
+        let p = _mm256_fmadd_ps(sum23, c23, _mm256_mul_ps(sum01, c01));
+        let p = _mm_add_ps(_mm256_castps256_ps128(p), _mm256_extractf128_ps::<1>(p));
+        // `max` then `min`, as `skin_each` (a NaN becomes the low bound). The fourth lane is 0.
+        let q = _mm_min_ps(_mm_max_ps(p, lo), hi);
+        // SAFETY: `v < n <= out.len()`: vertex v's three floats are in `out`, and so is the
+        // fourth a whole-register store writes when `v + 1 < n` (vertex v + 1's x, written next).
+        unsafe {
+            let o = at.add(3 * v);
+            if ACCUMULATE {
+                // Eight bytes and four: loads that never straddle the last vertex's stores.
+                let xy = _mm_castpd_ps(_mm_load_sd(o.cast::<f64>()));
+                let s = _mm_add_ps(_mm_movelh_ps(xy, _mm_load_ss(o.add(2))), q);
+                _mm_store_sd(o.cast::<f64>(), _mm_castps_pd(s));
+                _mm_store_ss(o.add(2), _mm_movehl_ps(s, s));
+            } else if v + 1 < n {
+                _mm_storeu_ps(o, q);
+            } else {
+                _mm_store_sd(o.cast::<f64>(), _mm_castps_pd(q));
+                _mm_store_ss(o.add(2), _mm_movehl_ps(q, q));
+            }
+        }
+    }
 }
 
 /// Rewrites the first `12 * joints` words of `points`, each joint's `P_j0..P_j3` (as blended and
@@ -355,21 +515,36 @@ mod tests {
         let points: std::vec::Vec<f32> = (0..joints * MAP_WORDS)
             .map(|i| ((i * 7919) % 211) as f32 * 0.01 - 1.0)
             .collect();
+        let mut spare = std::vec![0u32; prepared_words(n)];
         for accumulate in [false, true] {
             let (mut a, mut b) = (points.clone(), points.clone());
             let (mut out_a, mut out_b) = (std::vec![[0.5f32; 3]; n], std::vec![[0.5f32; 3]; n]);
             if accumulate {
                 points_to_maps(skin, &mut a);
-                skin_maps::<true>(skin, clip, 0.7, &a, &mut out_a);
+                skin_maps::<true>(skin, clip, 0.7, &a, &mut spare, &mut out_a);
                 points_to_maps(skin, &mut b);
                 skin_maps_portable::<true>(skin, clip, 0.7, &b, &mut out_b);
             } else {
                 points_to_maps(skin, &mut a);
-                skin_maps::<false>(skin, clip, 0.7, &a, &mut out_a);
+                skin_maps::<false>(skin, clip, 0.7, &a, &mut spare, &mut out_a);
                 points_to_maps(skin, &mut b);
                 skin_maps_portable::<false>(skin, clip, 0.7, &b, &mut out_b);
             }
-            assert_eq!(out_a, out_b, "accumulate {accumulate}");
+            // The same sums, rounded in another order: within a few float steps of the size.
+            let size = out_b.iter().flatten().fold(1.0f32, |m, v| m.max(v.abs()));
+            let apart = out_a
+                .iter()
+                .flatten()
+                .zip(out_b.iter().flatten())
+                .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
+            assert!(
+                apart <= 4e-6 * size,
+                "accumulate {accumulate}: {apart} apart at size {size}"
+            );
+            assert!(
+                out_a != std::vec![[0.5f32; 3]; n],
+                "accumulate {accumulate}: nothing written"
+            );
             assert!(out_a.iter().flatten().all(|v| v.is_finite()));
         }
     }

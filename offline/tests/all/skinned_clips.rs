@@ -275,3 +275,56 @@ fn the_foxs_clips_are_turns_down_a_joint_tree_in_runs_and_decode_the_same_after_
         );
     }
 }
+
+/// A skinned clip and a predictive clip taking turns in one scratch slot (`sample_frames`
+/// samples through slot 0): each frame has the bits a new scratch gives, so what the skinned
+/// clip keeps in the slot (its prepared influences) is never taken from a slot the other clip
+/// wrote over.
+#[test]
+fn a_skinned_and_a_predictive_clip_sharing_a_slot_decode_as_with_a_new_scratch() {
+    use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
+    let performer = Performer::new(2000).unwrap();
+    let lbs = CaptureOptions {
+        dynamics: false,
+        pose_shape: false,
+        ..Default::default()
+    };
+    let skinned = performer.capture("walk", &Motion::Gait { speed: 1.4 }, &lbs);
+    let moving = performer.capture("moving", &Motion::Gait { speed: 1.4 }, &CaptureOptions::default());
+    let character = performer.character("mixed", vec![skinned, moving]);
+    let (bytes, _) = encode_character_with(&character, codec::DEFAULT_TOLERANCE).unwrap();
+    let aligned = aligned_copy(&bytes);
+    let pack = Pack::from_bytes(&aligned).unwrap();
+    let kinds: Vec<bool> = (0..2)
+        .map(|c| {
+            matches!(
+                pack.clip(c).unwrap().encoding(),
+                surfpack_formats::ArchivedPositionEncoding::Skinned(_)
+            )
+        })
+        .collect();
+    assert_eq!(
+        kinds,
+        [true, false],
+        "the first clip skinned, the second coded vertices"
+    );
+    let n = pack.vertex_count();
+    let mut kept = ScratchBuffer::for_pack(&pack);
+    let (mut a, mut b) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
+    for step in 0..24 {
+        let clip = pack.clip(step % 2).unwrap();
+        let f = (step * 7) % clip.frame_count();
+        let pair = (f, (f + 1) % clip.frame_count(), 0.25);
+        clip.sample_frames(pair, &mut kept.get(), &mut a).unwrap();
+        clip.sample_frames(pair, &mut ScratchBuffer::for_pack(&pack).get(), &mut b)
+            .unwrap();
+        assert!(
+            a.iter()
+                .flatten()
+                .zip(b.iter().flatten())
+                .all(|(x, y)| x.to_bits() == y.to_bits()),
+            "step {step}: clip {} frames {pair:?}",
+            step % 2
+        );
+    }
+}
