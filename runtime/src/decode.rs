@@ -310,4 +310,35 @@ mod tests {
         add_scaled_group(Some(&start), &[], &mut copied);
         assert_eq!(copied, start, "no modes: the base");
     }
+
+    #[test]
+    fn the_dispatched_grid_blend_gives_the_portable_bits() {
+        // 1,001 vertices: whole blocks of 24 and of 12, and a short one; some values past the
+        // range (clamped), accumulating and not.
+        let len = 3 * 1001;
+        let fa: std::vec::Vec<i32> = (0..len).map(|i| ((i * 7919) % 4001) as i32 - 2000).collect();
+        let fb: std::vec::Vec<i32> = (0..len).map(|i| ((i * 104_729) % 3001) as i32 - 1400).collect();
+        let range = crate::codec::GridRange {
+            lo: [-1500.0, -1800.0, -900.0],
+            hi: [1500.0, 1200.0, 1900.0],
+        };
+        let weights = GridWeights::new([0.5, -1.25, 3.0], 1.7e-3, range, 0.375, 0.8);
+        for accumulate in [false, true] {
+            let start: std::vec::Vec<f32> = (0..len).map(|i| i as f32 * 0.01).collect();
+            let (mut dispatched, mut portable) = (start.clone(), start.clone());
+            if accumulate {
+                blend_grid::<true>(&fa, &fb, &weights, &mut dispatched);
+                blend_grid_in::<true, LANES>(&fa, &fb, &weights, &mut portable);
+            } else {
+                blend_grid::<false>(&fa, &fb, &weights, &mut dispatched);
+                blend_grid_in::<false, LANES>(&fa, &fb, &weights, &mut portable);
+            }
+            assert!(dispatched != start, "accumulate {accumulate}: nothing written");
+            let same = dispatched
+                .iter()
+                .zip(&portable)
+                .all(|(a, b)| a.to_bits() == b.to_bits());
+            assert!(same, "accumulate {accumulate}");
+        }
+    }
 }
