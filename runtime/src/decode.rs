@@ -183,19 +183,6 @@ pub(crate) fn has_avx2() -> bool {
     }
 }
 
-/// Whether the CPU runs AVX2 and FMA, as [`has_avx2`].
-#[cfg(target_arch = "x86_64")]
-pub(crate) fn has_avx2_fma() -> bool {
-    #[cfg(feature = "std")]
-    {
-        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-    }
-    #[cfg(not(feature = "std"))]
-    {
-        cfg!(all(target_feature = "avx2", target_feature = "fma"))
-    }
-}
-
 /// Whether the CPU runs AVX2 and BMI2, as [`has_avx2`].
 #[cfg(target_arch = "x86_64")]
 pub(crate) fn has_avx2_bmi2() -> bool {
@@ -315,7 +302,7 @@ mod tests {
     fn the_dispatched_grid_blend_gives_the_portable_bits() {
         // 1,001 vertices: whole blocks of 24 and of 12, and a short one; some values past the
         // range (clamped), accumulating and not.
-        let len = 3 * 1001;
+        let len: usize = 3 * 1001;
         let fa: std::vec::Vec<i32> = (0..len).map(|i| ((i * 7919) % 4001) as i32 - 2000).collect();
         let fb: std::vec::Vec<i32> = (0..len).map(|i| ((i * 104_729) % 3001) as i32 - 1400).collect();
         let range = crate::codec::GridRange {

@@ -10,7 +10,7 @@
 //! joint and frame instead of twelve; the caller blends the two frames' turns and this composes
 //! the maps down the tree, then skins the same way.
 
-use glam::{Vec3A, Vec4};
+use glam::Vec4;
 use surfpack_formats::{ArchivedIndexList, ArchivedJointTree, ArchivedSkin, ArchivedSkinnedPositions};
 
 /// `u16` bind coordinates and weights are fractions of this.
@@ -20,7 +20,7 @@ const UNIT: f32 = 1.0 / 65535.0;
 /// fourth 0), so that a vertex's four multiply-adds per joint are vector operations.
 pub(crate) const MAP_WORDS: usize = 16;
 
-/// Scratch words [`skin_maps`] keeps a pack's influences in, prepared for AVX2 and FMA, for
+/// Scratch words [`skin_maps`] keeps a pack's influences in, prepared for AVX2, for
 /// `vertex_count` vertices: a tag, then per vertex four weights (`f32`) and four map offsets
 /// (`u16`).
 pub(crate) const fn prepared_words(vertex_count: usize) -> usize {
@@ -30,14 +30,21 @@ pub(crate) const fn prepared_words(vertex_count: usize) -> usize {
 /// The tag of prepared influences (`spare[0]`).
 const PREPARED: u32 = 0x534b_494e;
 
+/// What a bind coordinate's u16 is multiplied by: the weights are summed as whole u16s, so the
+/// coordinates carry both units (and the map's base `65535 * UNIT_SQUARED`).
+const UNIT_SQUARED: f32 = UNIT * UNIT;
+
 /// `out (+)= ` the skinned vertices for the joints' maps `maps` ([`MAP_WORDS`] each, already
 /// times `weight`). Every vertex is clamped into the clip's bounds (times `weight`), so corrupt
 /// points or bind coordinates still decode inside them.
 ///
-/// With AVX2 and FMA, and room in `spare` ([`prepared_words`]), the skin's influences are
-/// prepared there once (four weights and map offsets a vertex, none left to work out per
-/// frame) and kept while `spare[0]` holds the tag: the caller clears it when the words may
-/// have been used for something else.
+/// A vertex takes four influences (those past its count weigh 0): its joints' maps, weighted,
+/// summed in two pairs, then the vertex moved once by the sum ([`moved`]). With AVX2 and room
+/// in `spare` ([`prepared_words`]), the skin's influences are prepared there once (four weights
+/// and map offsets a vertex, nothing left to work out per frame) and kept while `spare[0]`
+/// holds the tag (the caller clears it when the words may have been used for something else),
+/// and eight lanes go at once; the same operations in the same order either way, so the same
+/// bits.
 pub(crate) fn skin_maps<const ACCUMULATE: bool>(
     skin: &ArchivedSkin,
     clip: &ArchivedSkinnedPositions,
@@ -46,90 +53,198 @@ pub(crate) fn skin_maps<const ACCUMULATE: bool>(
     spare: &mut [u32],
     out: &mut [[f32; 3]],
 ) {
-    #[cfg(target_arch = "x86_64")]
-    if crate::decode::has_avx2_fma() && spare.len() >= prepared_words(out.len()) {
-        let joints = (skin.joint_count.to_native() as usize).min(maps.len() / MAP_WORDS);
+    let joints = (skin.joint_count.to_native() as usize).min(maps.len() / MAP_WORDS);
+    let maps = &maps[..joints * MAP_WORDS];
+    let bounds = bounds(clip, weight);
+    if spare.len() >= prepared_words(out.len()) {
         let (tag, prepared) = spare.split_at_mut(1);
         let (weights, offsets) = prepared.split_at_mut(4 * out.len());
         let offsets = &mut offsets[..2 * out.len()];
         if tag[0] != PREPARED {
-            prepare_influences(skin, joints, weights, offsets);
+            let mut influences = Influences::new(skin, joints);
+            let vertices = weights.chunks_exact_mut(4).zip(offsets.chunks_exact_mut(2));
+            for (v, (w, o)) in vertices.enumerate() {
+                let (weights, offsets) = influences.next(v);
+                for i in 0..4 {
+                    w[i] = weights[i].to_bits();
+                }
+                o[0] = offsets[0] | offsets[1] << 16;
+                o[1] = offsets[2] | offsets[3] << 16;
+            }
             tag[0] = PREPARED;
         }
-        // SAFETY: the CPU has AVX2 and FMA (checked just above).
-        return unsafe {
-            skin_prepared::<ACCUMULATE>(skin, clip, weight, &maps[..joints * MAP_WORDS], weights, offsets, out)
-        };
+        #[cfg(target_arch = "x86_64")]
+        if crate::decode::has_avx2() {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            return unsafe { skin_prepared::<ACCUMULATE>(skin, maps, bounds, weights, offsets, out) };
+        }
+        return skin_prepared_portable::<ACCUMULATE>(skin, maps, bounds, weights, offsets, out);
     }
     let _ = spare;
-    skin_maps_portable::<ACCUMULATE>(skin, clip, weight, maps, out)
-}
-
-/// Each vertex's four influences as [`skin_each`] takes them (the last weight what the others
-/// leave of 65535, a joint without a map weight 0, influences past the count weight 0) into
-/// `weights` (four `f32` bit patterns a vertex, whole u16 weights) and `offsets` (four `u16` a
-/// vertex, packed two a word: the influence's map at `MAP_WORDS * joint`).
-fn prepare_influences(skin: &ArchivedSkin, joints: usize, weights: &mut [u32], offsets: &mut [u32]) {
-    let listed = skin.weights.as_slice();
-    let (counts, list) = (&skin.counts, &skin.joints);
-    let (nc, nj) = (counts.len(), list.len());
-    let (mut at_joint, mut at_weight) = (0usize, 0usize);
-    let vertices = weights.chunks_exact_mut(4).zip(offsets.chunks_exact_mut(2));
-    for (v, (w, o)) in vertices.enumerate() {
-        let k = if v < nc { counts.get(v) as usize } else { 0 };
-        let used = k.min(4);
-        let mut rest = 65535u32;
-        let mut four = [(0u32, 0u32); 4];
-        for (i, slot) in four.iter_mut().enumerate().take(used) {
-            let weight = if i + 1 < used {
-                let w = listed.get(at_weight + i).map_or(0, |w| w.to_native() as u32).min(rest);
-                rest -= w;
-                w
-            } else {
-                rest
-            };
-            let j = if at_joint + i < nj {
-                list.get(at_joint + i) as usize
-            } else {
-                usize::MAX
-            };
-            *slot = if j < joints {
-                (weight, (MAP_WORDS * j) as u32)
-            } else {
-                (0, 0)
-            };
+    let (bind, _) = skin.bind.as_slice().as_chunks::<3>();
+    let none = [0.0f32; MAP_WORDS];
+    let mut influences = Influences::new(skin, joints);
+    for (v, o) in out.iter_mut().enumerate().take(bind.len()) {
+        let (w, offsets) = influences.next(v);
+        let map = |i: usize| {
+            maps.get(offsets[i] as usize..)
+                .and_then(|m| m.first_chunk::<MAP_WORDS>())
+                .unwrap_or(&none)
+        };
+        let q = moved(
+            bind[v].map(|c| c.to_native()),
+            w,
+            [map(0), map(1), map(2), map(3)],
+            bounds,
+        );
+        for a in 0..3 {
+            o[a] = if ACCUMULATE { o[a] + q[a] } else { q[a] };
         }
-        at_joint += k;
-        at_weight += k.saturating_sub(1);
-        for i in 0..4 {
-            w[i] = (four[i].0 as f32).to_bits();
-        }
-        o[0] = four[0].1 | four[1].1 << 16;
-        o[1] = four[2].1 | four[3].1 << 16;
     }
 }
 
-/// [`skin_maps`] with AVX2 and FMA from prepared influences: a vertex's four weighted maps
-/// summed (two fused multiply-adds of eight lanes a map, `base | col_0` and `col_1 | col_2`, in
-/// two chains), then the vertex moved once by the sum. The portable path moves the vertex by
-/// each joint and sums the moved points; the two agree to float rounding (the test below
-/// bounds it).
+/// The clip's bounds times `weight`, low and high per axis.
+fn bounds(clip: &ArchivedSkinnedPositions, weight: f32) -> ([f32; 3], [f32; 3]) {
+    let bound = |f: fn(f32, f32) -> f32| -> [f32; 3] {
+        core::array::from_fn(|a| f(clip.min[a].to_native() * weight, clip.max[a].to_native() * weight))
+    };
+    (bound(f32::min), bound(f32::max))
+}
+
+/// Vertex `c` (its u16 bind coordinates) moved by four weighted maps `m` (whole u16 weights
+/// `w`): `sum = (w_0 m_0 + w_1 m_1) + (w_2 m_2 + w_3 m_3)` lane by lane, then lane `l < 8` of
+/// `sum * [1, c_0, c_1, c_2]` (each spread over four lanes, times [`UNIT_SQUARED`]) plus lane
+/// `8 + l`, then lanes `a` and `4 + a` added, clamped (`max` then `min`: a NaN becomes the low
+/// bound). [`skin_prepared`] does the same operations eight lanes at a time.
+#[inline(always)]
+fn moved(c: [u16; 3], w: [f32; 4], m: [&[f32; MAP_WORDS]; 4], (lo, hi): ([f32; 3], [f32; 3])) -> [f32; 3] {
+    let spread = [65535, c[0], c[1], c[2]].map(|c| c as f32 * UNIT_SQUARED);
+    // Four lanes of the sum at a time: `sum[k]` is lanes `4 k .. 4 k + 4`.
+    let sum: [Vec4; 4] = core::array::from_fn(|k| {
+        let lanes = |i: usize| Vec4::from_slice(&m[i][4 * k..4 * k + 4]) * w[i];
+        (lanes(0) + lanes(1)) + (lanes(2) + lanes(3))
+    });
+    let low = sum[0] * spread[0] + sum[2] * spread[2];
+    let high = sum[1] * spread[1] + sum[3] * spread[3];
+    let p = low + high;
+    let (lo, hi) = (Vec4::new(lo[0], lo[1], lo[2], 0.0), Vec4::new(hi[0], hi[1], hi[2], 0.0));
+    let q = p.max(lo).min(hi);
+    [q.x, q.y, q.z]
+}
+
+/// Each vertex's four influences in turn ([`Influences::next`]), as whole u16 weights (`f32`)
+/// and map offsets (`MAP_WORDS * joint`): the last of its count's weights what the others
+/// leave of 65535, influences past the count (or past four) and joints without a map weight 0
+/// at offset 0.
+struct Influences<'a> {
+    skin: &'a ArchivedSkin,
+    /// One-byte counts and joints (up to 256 joints), read straight from their bytes; any
+    /// other widths through the lists.
+    bytes: Option<(&'a [u8], &'a [u8])>,
+    joints: usize,
+    at_joint: usize,
+    at_weight: usize,
+}
+
+impl<'a> Influences<'a> {
+    fn new(skin: &'a ArchivedSkin, joints: usize) -> Self {
+        let (counts, list) = (&skin.counts, &skin.joints);
+        let bytes = (counts.width == 1 && list.width == 1).then(|| (counts.bytes.as_slice(), list.bytes.as_slice()));
+        Influences {
+            skin,
+            bytes,
+            joints,
+            at_joint: 0,
+            at_weight: 0,
+        }
+    }
+
+    /// Vertex `v`'s, the vertices before it taken.
+    #[inline(always)]
+    fn next(&mut self, v: usize) -> ([f32; 4], [u32; 4]) {
+        let (counts, list) = (&self.skin.counts, &self.skin.joints);
+        let k = match self.bytes {
+            Some((c, _)) => c.get(v).map_or(0, |&c| c as usize),
+            None if v < counts.len() => counts.get(v) as usize,
+            None => 0,
+        };
+        let used = k.min(4);
+        let mut rest = 65535u32;
+        let (mut w, mut o) = ([0.0f32; 4], [0u32; 4]);
+        // Four slots, each chosen without a branch on the count (it changes from vertex to
+        // vertex): the values stay in registers.
+        for i in 0..4 {
+            let listed = i + 1 < used;
+            let x = self
+                .skin
+                .weights
+                .get(self.at_weight + i)
+                .map_or(0, |x| x.to_native() as u32)
+                .min(rest);
+            let x = if listed { x } else { rest };
+            rest -= if listed { x } else { 0 };
+            let at = self.at_joint + i;
+            let j = match self.bytes {
+                Some((_, j)) => j.get(at).map_or(usize::MAX, |&j| j as usize),
+                None if at < list.len() => list.get(at) as usize,
+                None => usize::MAX,
+            };
+            let ok = i < used && j < self.joints;
+            w[i] = if ok { x as f32 } else { 0.0 };
+            o[i] = if ok { (MAP_WORDS * j) as u32 } else { 0 };
+        }
+        self.at_joint += k;
+        self.at_weight += k.saturating_sub(1);
+        (w, o)
+    }
+}
+
+/// [`skin_maps`] from prepared influences, four lanes at a time ([`moved`]).
+fn skin_prepared_portable<const ACCUMULATE: bool>(
+    skin: &ArchivedSkin,
+    maps: &[f32],
+    bounds: ([f32; 3], [f32; 3]),
+    weights: &[u32],
+    offsets: &[u32],
+    out: &mut [[f32; 3]],
+) {
+    let none = [0.0f32; MAP_WORDS];
+    let (bind, _) = skin.bind.as_slice().as_chunks::<3>();
+    let (weights, _) = weights.as_chunks::<4>();
+    let (offsets, _) = offsets.as_chunks::<2>();
+    let n = out.len().min(bind.len()).min(weights.len()).min(offsets.len());
+    let (out, bind, weights, offsets) = (&mut out[..n], &bind[..n], &weights[..n], &offsets[..n]);
+    let map = |o: u32| -> &[f32; MAP_WORDS] {
+        maps.get(o as usize..)
+            .and_then(|m| m.first_chunk::<MAP_WORDS>())
+            .unwrap_or(&none)
+    };
+    for v in 0..n {
+        let ([o01, o23], w) = (offsets[v], weights[v].map(f32::from_bits));
+        let m = [map(o01 & 0xffff), map(o01 >> 16), map(o23 & 0xffff), map(o23 >> 16)];
+        let q = moved(bind[v].map(|c| c.to_native()), w, m, bounds);
+        let o = &mut out[v];
+        for a in 0..3 {
+            o[a] = if ACCUMULATE { o[a] + q[a] } else { q[a] };
+        }
+    }
+}
+
+/// [`skin_maps`] with AVX2 from prepared influences: [`moved`]'s operations eight lanes at a
+/// time (`base | col_0` and `col_1 | col_2`).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
+#[target_feature(enable = "avx2")]
 fn skin_prepared<const ACCUMULATE: bool>(
     skin: &ArchivedSkin,
-    clip: &ArchivedSkinnedPositions,
-    weight: f32,
     maps: &[f32],
+    (lo, hi): ([f32; 3], [f32; 3]),
     weights: &[u32],
     offsets: &[u32],
     out: &mut [[f32; 3]],
 ) {
     use core::arch::x86_64::*;
-    let bound =
-        |f: fn(f32, f32) -> f32, a: usize| f(clip.min[a].to_native() * weight, clip.max[a].to_native() * weight);
-    let lo = _mm_setr_ps(bound(f32::min, 0), bound(f32::min, 1), bound(f32::min, 2), 0.0);
-    let hi = _mm_setr_ps(bound(f32::max, 0), bound(f32::max, 1), bound(f32::max, 2), 0.0);
+    let lo = _mm_setr_ps(lo[0], lo[1], lo[2], 0.0);
+    let hi = _mm_setr_ps(hi[0], hi[1], hi[2], 0.0);
     let none = [0.0f32; MAP_WORDS];
     // Offsets past the maps (scratch the caller changed) read no map: clamped to the last one
     // (or to `none` without maps).
@@ -141,9 +256,7 @@ fn skin_prepared<const ACCUMULATE: bool>(
     let (weights, _) = weights.as_chunks::<4>();
     let (offsets, _) = offsets.as_chunks::<2>();
     let n = out.len().min(bind.len()).min(weights.len()).min(offsets.len());
-    // The weights are whole u16s, so the bind coordinates carry both units: `[1, c_0, c_1,
-    // c_2]` times UNIT, with `c_i = bind_i * UNIT`.
-    let units = _mm_set1_ps(UNIT * UNIT);
+    let units = _mm_set1_ps(UNIT_SQUARED);
     let (spread01, spread23) = (
         _mm256_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1),
         _mm256_setr_epi32(2, 2, 2, 2, 3, 3, 3, 3),
@@ -168,8 +281,7 @@ fn skin_prepared<const ACCUMULATE: bool>(
                 _mm_setr_epi32(65535, c[0], c[1], c[2])
             }
         };
-        let c = _mm_mul_ps(_mm_cvtepi32_ps(c), units);
-        let c = _mm256_castps128_ps256(c);
+        let c = _mm256_castps128_ps256(_mm_mul_ps(_mm_cvtepi32_ps(c), units));
         let (c01, c23) = (
             _mm256_permutevar8x32_ps(c, spread01),
             _mm256_permutevar8x32_ps(c, spread23),
@@ -179,18 +291,19 @@ fn skin_prepared<const ACCUMULATE: bool>(
         // read 0-7 and 8-15.
         let (sum01, sum23) = unsafe {
             let w = w.map(|w| _mm256_set1_ps(f32::from_bits(w)));
-            let load = |i: usize, half: usize| _mm256_loadu_ps(m[i].add(8 * half));
-            // Two chains of two maps each: half the latency of one chain of four.
+            let term = |i: usize, half: usize| _mm256_mul_ps(_mm256_loadu_ps(m[i].add(8 * half)), w[i]);
+            // Two pairs: half the latency of one chain of four.
             let half = |h: usize| {
-                let a = _mm256_fmadd_ps(load(1, h), w[1], _mm256_mul_ps(load(0, h), w[0]));
-                let b = _mm256_fmadd_ps(load(3, h), w[3], _mm256_mul_ps(load(2, h), w[2]));
-                _mm256_add_ps(a, b)
+                _mm256_add_ps(
+                    _mm256_add_ps(term(0, h), term(1, h)),
+                    _mm256_add_ps(term(2, h), term(3, h)),
+                )
             };
             (half(0), half(1))
         };
-        let p = _mm256_fmadd_ps(sum23, c23, _mm256_mul_ps(sum01, c01));
+        let p = _mm256_add_ps(_mm256_mul_ps(sum01, c01), _mm256_mul_ps(sum23, c23));
         let p = _mm_add_ps(_mm256_castps256_ps128(p), _mm256_extractf128_ps::<1>(p));
-        // `max` then `min`, as `skin_each` (a NaN becomes the low bound). The fourth lane is 0.
+        // `max` then `min`, as `moved`. The fourth lane is 0.
         let q = _mm_min_ps(_mm_max_ps(p, lo), hi);
         // SAFETY: `v < n <= out.len()`: vertex v's three floats are in `out`, and so is the
         // fourth a whole-register store writes when `v + 1 < n` (vertex v + 1's x, written next).
@@ -352,152 +465,13 @@ pub fn turn(v: [f32; 3]) -> [[f32; 3]; 3] {
     })
 }
 
-#[inline(always)]
-fn skin_maps_portable<const ACCUMULATE: bool>(
-    skin: &ArchivedSkin,
-    clip: &ArchivedSkinnedPositions,
-    weight: f32,
-    maps: &[f32],
-    out: &mut [[f32; 3]],
-) {
-    let joints = skin.joint_count.to_native() as usize;
-    let maps: &[f32] = &maps[..(joints * MAP_WORDS).min(maps.len())];
-    let bound = |f: fn(f32, f32) -> f32| {
-        Vec3A::from_array(core::array::from_fn(|a| {
-            f(clip.min[a].to_native() * weight, clip.max[a].to_native() * weight)
-        }))
-    };
-    let (lo, hi) = (bound(f32::min), bound(f32::max));
-    // One-byte counts and joints (up to 256 joints) read straight from their bytes; any other
-    // widths through the lists.
-    let (counts, joints) = (&skin.counts, &skin.joints);
-    if counts.width == 1 && joints.width == 1 {
-        let (c, j) = (counts.bytes.as_slice(), joints.bytes.as_slice());
-        skin_each::<ACCUMULATE>(
-            skin,
-            maps,
-            (lo, hi),
-            |v| c.get(v).map_or(0, |&c| c as u32),
-            |i| j.get(i).map_or(0, |&j| j as u32),
-            out,
-        );
-    } else {
-        let (nc, nj) = (counts.len(), joints.len());
-        skin_each::<ACCUMULATE>(
-            skin,
-            maps,
-            (lo, hi),
-            |v| if v < nc { counts.get(v) } else { 0 },
-            |i| if i < nj { joints.get(i) } else { 0 },
-            out,
-        );
-    }
-}
-
-/// The vertex loop of [`skin_vertices`], with vertex `v`'s joint count `count(v)` and the
-/// `i`-th joint of the skin `joint(i)`.
-#[inline(always)]
-fn skin_each<const ACCUMULATE: bool>(
-    skin: &ArchivedSkin,
-    maps: &[f32],
-    (lo, hi): (Vec3A, Vec3A),
-    count: impl Fn(usize) -> u32,
-    joint: impl Fn(usize) -> u32,
-    out: &mut [[f32; 3]],
-) {
-    let none = [0.0f32; MAP_WORDS];
-    // Validation made the lists as long as the counts say: the fallbacks are never taken.
-    let weights = skin.weights.as_slice();
-    let (mut at_joint, mut at_weight) = (0usize, 0usize);
-    let bind = skin.bind.as_slice().chunks_exact(3);
-    for (v, (o, c)) in out.iter_mut().zip(bind).enumerate() {
-        let c = [c[0], c[1], c[2]].map(|c| c.to_native() as f32 * UNIT);
-        let n = count(v) as usize;
-        let influences = Influences {
-            weights,
-            at_weight,
-            joint: &joint,
-            at_joint,
-            maps,
-            none: &none,
-        };
-        // A constant count per arm, each loop unrolled (docs/BENCHMARKS.md: 12-14% faster at
-        // 10k vertices). The count picks the arm, and it is the same for runs of vertices, so
-        // the branch predicts well.
-        let p = match n {
-            1 => influences.moved::<1>(1, c),
-            2 => influences.moved::<2>(2, c),
-            3 => influences.moved::<3>(3, c),
-            4 => influences.moved::<4>(4, c),
-            // None in a validated pack.
-            _ => influences.moved::<4>(n, c),
-        };
-        at_joint += n;
-        at_weight += n.saturating_sub(1);
-        // `max` then `min`, not `clamp`: that asserts on NaN bounds.
-        let q = Vec3A::from_vec4(p).max(lo).min(hi);
-        *o = if ACCUMULATE {
-            (Vec3A::from_array(*o) + q).to_array()
-        } else {
-            q.to_array()
-        };
-    }
-}
-
-/// Where a vertex's influences are read from: the skin's weights from `at_weight` on and
-/// joints (`joint(i)`, the skin's `i`-th) from `at_joint` on, and the joints' maps (`none` for
-/// a joint without one).
-struct Influences<'a, J> {
-    weights: &'a [surfpack_formats::rkyv::rend::u16_le],
-    at_weight: usize,
-    joint: &'a J,
-    at_joint: usize,
-    maps: &'a [f32],
-    none: &'a [f32; MAP_WORDS],
-}
-
-impl<J: Fn(usize) -> u32> Influences<'_, J> {
-    /// The vertex with bind coordinates `c` moved by its first `n` influences, at most `N`
-    /// (`n` as a constant where it is one).
-    #[inline(always)]
-    fn moved<const N: usize>(&self, n: usize, c: [f32; 3]) -> Vec4 {
-        let n = N.min(n);
-        let mut p = Vec4::ZERO;
-        // The last weight is what the others leave of 65535.
-        let mut rest = 65535u32;
-        for k in 0..n {
-            let w = if k + 1 < n {
-                let w = self
-                    .weights
-                    .get(self.at_weight + k)
-                    .map_or(0, |w| w.to_native() as u32)
-                    .min(rest);
-                rest -= w;
-                w
-            } else {
-                rest
-            };
-            let j = (self.joint)(self.at_joint + k) as usize;
-            let m: &[f32; MAP_WORDS] = self
-                .maps
-                .get(MAP_WORDS * j..MAP_WORDS * (j + 1))
-                .and_then(|m| m.try_into().ok())
-                .unwrap_or(self.none);
-            let column = |i: usize| Vec4::new(m[4 * i], m[4 * i + 1], m[4 * i + 2], m[4 * i + 3]);
-            let moved = column(0) + c[0] * column(1) + c[1] * column(2) + c[2] * column(3);
-            p += (w as f32 * UNIT) * moved;
-        }
-        p
-    }
-}
-
 #[cfg(all(test, feature = "std"))]
 mod tests {
     use super::*;
     use surfpack_formats::ArchivedPositionEncoding;
 
     #[test]
-    fn the_dispatched_skinning_gives_the_portable_values() {
+    fn the_dispatched_skinning_gives_the_portable_bits_prepared_or_not() {
         let bytes = std::fs::read(concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/../formats/tests/data/skinned.pack"
@@ -515,36 +489,38 @@ mod tests {
         let points: std::vec::Vec<f32> = (0..joints * MAP_WORDS)
             .map(|i| ((i * 7919) % 211) as f32 * 0.01 - 1.0)
             .collect();
-        let mut spare = std::vec![0u32; prepared_words(n)];
         for accumulate in [false, true] {
-            let (mut a, mut b) = (points.clone(), points.clone());
-            let (mut out_a, mut out_b) = (std::vec![[0.5f32; 3]; n], std::vec![[0.5f32; 3]; n]);
+            let mut maps = points.clone();
+            points_to_maps(skin, &mut maps);
+            let start = std::vec![[0.5f32; 3]; n];
+            let (mut out_a, mut out_b) = (start.clone(), start.clone());
+            // With room for prepared influences (the AVX2 path where the CPU has it), and
+            // without (the portable path).
+            let mut spare = std::vec![0u32; prepared_words(n)];
             if accumulate {
-                points_to_maps(skin, &mut a);
-                skin_maps::<true>(skin, clip, 0.7, &a, &mut spare, &mut out_a);
-                points_to_maps(skin, &mut b);
-                skin_maps_portable::<true>(skin, clip, 0.7, &b, &mut out_b);
+                skin_maps::<true>(skin, clip, 0.7, &maps, &mut spare, &mut out_a);
+                skin_maps::<true>(skin, clip, 0.7, &maps, &mut [], &mut out_b);
             } else {
-                points_to_maps(skin, &mut a);
-                skin_maps::<false>(skin, clip, 0.7, &a, &mut spare, &mut out_a);
-                points_to_maps(skin, &mut b);
-                skin_maps_portable::<false>(skin, clip, 0.7, &b, &mut out_b);
+                skin_maps::<false>(skin, clip, 0.7, &maps, &mut spare, &mut out_a);
+                skin_maps::<false>(skin, clip, 0.7, &maps, &mut [], &mut out_b);
             }
-            // The same sums, rounded in another order: within a few float steps of the size.
-            let size = out_b.iter().flatten().fold(1.0f32, |m, v| m.max(v.abs()));
-            let apart = out_a
-                .iter()
-                .flatten()
-                .zip(out_b.iter().flatten())
-                .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
-            assert!(
-                apart <= 4e-6 * size,
-                "accumulate {accumulate}: {apart} apart at size {size}"
+            // And from the prepared influences, four lanes at a time.
+            let mut out_c = start.clone();
+            let (weights, offsets) = spare[1..].split_at(4 * n);
+            let bounds = bounds(clip, 0.7);
+            if accumulate {
+                skin_prepared_portable::<true>(skin, &maps, bounds, weights, &offsets[..2 * n], &mut out_c);
+            } else {
+                skin_prepared_portable::<false>(skin, &maps, bounds, weights, &offsets[..2 * n], &mut out_c);
+            }
+            let bits = |o: &[[f32; 3]]| o.iter().flatten().map(|v| v.to_bits()).collect::<std::vec::Vec<_>>();
+            assert_eq!(bits(&out_a), bits(&out_b), "accumulate {accumulate}");
+            assert_eq!(
+                bits(&out_a),
+                bits(&out_c),
+                "accumulate {accumulate}, prepared, portable"
             );
-            assert!(
-                out_a != std::vec![[0.5f32; 3]; n],
-                "accumulate {accumulate}: nothing written"
-            );
+            assert!(out_a != start, "accumulate {accumulate}: nothing written");
             assert!(out_a.iter().flatten().all(|v| v.is_finite()));
         }
     }
