@@ -18,6 +18,16 @@ fn fox() -> Character {
     fox
 }
 
+/// The performer's capture options for a surface moved by its skinning alone (no pose shape,
+/// no dynamics).
+fn skinning_alone() -> surfpack_offline::performer::CaptureOptions {
+    surfpack_offline::performer::CaptureOptions {
+        dynamics: false,
+        pose_shape: false,
+        ..Default::default()
+    }
+}
+
 fn diagonal(character: &Character) -> f32 {
     codec::bounds(character).1
 }
@@ -163,11 +173,7 @@ fn skinned_clips_play_the_same_from_storage_as_mapped() {
 fn the_performer_captured_with_skinning_alone_stays_skinned() {
     use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
     let performer = Performer::new(2000).unwrap();
-    let lbs = CaptureOptions {
-        dynamics: false,
-        pose_shape: false,
-        ..Default::default()
-    };
+    let lbs = skinning_alone();
     let walk = performer.capture("walk", &Motion::Gait { speed: 1.4 }, &lbs);
     let character = performer.character("lbs", vec![walk]);
     let skinning = character.skinning.as_ref().expect("skinning alone keeps the joints");
@@ -284,11 +290,7 @@ fn the_foxs_clips_are_turns_down_a_joint_tree_in_runs_and_decode_the_same_after_
 fn a_skinned_and_a_predictive_clip_sharing_a_slot_decode_as_with_a_new_scratch() {
     use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
     let performer = Performer::new(2000).unwrap();
-    let lbs = CaptureOptions {
-        dynamics: false,
-        pose_shape: false,
-        ..Default::default()
-    };
+    let lbs = skinning_alone();
     let skinned = performer.capture("walk", &Motion::Gait { speed: 1.4 }, &lbs);
     let moving = performer.capture("moving", &Motion::Gait { speed: 1.4 }, &CaptureOptions::default());
     let character = performer.character("mixed", vec![skinned, moving]);
