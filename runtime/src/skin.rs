@@ -56,10 +56,13 @@ pub(crate) fn skin_maps<const ACCUMULATE: bool>(
     let joints = (skin.joint_count.to_native() as usize).min(maps.len() / MAP_WORDS);
     let maps = &maps[..joints * MAP_WORDS];
     let bounds = bounds(clip, weight);
-    if spare.len() >= prepared_words(out.len()) {
+    // Sized by the skin's vertices, not by `out`: the prepared influences stay laid out the
+    // same whatever buffer a call passes.
+    let n = skin.bind.len() / 3;
+    if spare.len() >= prepared_words(n) {
         let (tag, prepared) = spare.split_at_mut(1);
-        let (weights, offsets) = prepared.split_at_mut(4 * out.len());
-        let offsets = &mut offsets[..2 * out.len()];
+        let (weights, offsets) = prepared.split_at_mut(4 * n);
+        let offsets = &mut offsets[..2 * n];
         if tag[0] != PREPARED {
             let mut influences = Influences::new(skin, joints);
             let vertices = weights.chunks_exact_mut(4).zip(offsets.chunks_exact_mut(2));
