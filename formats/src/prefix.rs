@@ -277,6 +277,21 @@ mod tests {
                     assert_eq!(decoder.value(), Some(z), "case {case}, value {i}");
                 }
             }
+            // No more bytes than the codes and extra bits take, each part to a whole byte.
+            let extra: u64 = values
+                .chunks(part)
+                .flat_map(|chunk| symbols(chunk, limit))
+                .filter_map(|(_, of)| match of {
+                    [z] => Some(symbol_of(*z).1 as u64),
+                    _ => None,
+                })
+                .sum();
+            let bits = table.code_bits(&counts) + extra;
+            assert!(
+                2 * words.len() as u64 <= 2 * PREFIX_HEADER_WORDS as u64 + bits.div_ceil(8) + PREFIX_PARTS as u64 + 1,
+                "case {case}: {} words for {bits} bits",
+                words.len()
+            );
             assert!(values.iter().all(|&z| extra_bits(symbol_of(z).0) == symbol_of(z).1));
             assert_eq!(
                 crate::coding::prefix_lengths(table.packed_lengths()),

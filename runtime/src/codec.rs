@@ -2000,8 +2000,6 @@ fn decode_inter_parented<R: Residuals, P: Parents, const ORDER2: bool>(
     out: &mut [i32],
     sink: &mut impl Sink,
 ) {
-    let len = out.len().min(prev.len()).min(prev2.len());
-    let out = &mut out[..len];
     decode_from_parents(&mut reader, parents, out);
     #[cfg(target_arch = "x86_64")]
     if crate::decode::has_avx2() {
@@ -2050,10 +2048,7 @@ fn motions_to_frame<const ORDER2: bool, const BLOCK: usize>(
         let m = if ORDER2 { prev[c].wrapping_sub(prev2[c]) } else { 0 };
         out[c] = prev[c].wrapping_add(m).wrapping_add(out[c]);
     }
-    for at in (done..len).step_by(12) {
-        let end = (at + 12).min(len);
-        sink.block(at, &prev[at..end], &out[at..end]);
-    }
+    sink.block(done, &prev[done..len], &out[done..len]);
 }
 
 fn as_i32(words: &[u32]) -> &[i32] {
@@ -2268,6 +2263,63 @@ mod tests {
             while i < n {
                 assert_eq!(fast.value_at(i, &table), unzigzag(reference.value()), "value {i}");
                 i += 1;
+            }
+        }
+    }
+
+    /// A skinned clip's prepared influences (`skin.rs`) are made again once another clip has
+    /// held the slot, even where that clip left the tag standing; and damaged while the slot
+    /// still holds the clip (the caller owns the scratch), they are read in bounds.
+    #[cfg(feature = "std")]
+    #[test]
+    fn prepared_influences_are_remade_after_another_clip_held_the_slot_and_read_in_bounds_when_damaged() {
+        let bytes = std::fs::read(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../formats/tests/data/skinned.pack"
+        ))
+        .unwrap();
+        let bytes = surfpack_formats::write::aligned_copy(&bytes);
+        let pack = crate::Pack::from_bytes(&bytes).unwrap();
+        let clip = pack.clip(0).unwrap();
+        let ArchivedPositionEncoding::Skinned(s) = clip.encoding() else {
+            panic!("skinned.pack's clip is skinned");
+        };
+        let n = pack.vertex_count();
+        let pair = (0, 1, 0.5);
+        let mut scratch = ScratchBuffer::for_pack(&pack);
+        let (mut first, mut again) = (std::vec![[0.0f32; 3]; n], std::vec![[0.0f32; 3]; n]);
+        clip.sample_frames(pair, &mut scratch.get(), &mut first).unwrap();
+        let tags: std::vec::Vec<usize> = (0..scratch.words.len())
+            .filter(|&i| scratch.words[i] == crate::skin::PREPARED)
+            .collect();
+        let [tag] = tags[..] else {
+            panic!("one slot holds prepared influences: {tags:?}");
+        };
+        let slot = IDENTITY_WORDS + (tag - IDENTITY_WORDS) / slot_words(n) * slot_words(n);
+        let damage = |words: &mut [u32]| {
+            for (i, w) in words[tag + 1..tag + crate::skin::prepared_words(n)]
+                .iter_mut()
+                .enumerate()
+            {
+                *w = 0xdead_beef ^ (i as u32).wrapping_mul(0x9e37_79b9);
+            }
+        };
+        // Another clip bound the slot (its header names that clip) and wrote over the
+        // influences but not the tag.
+        scratch.words[slot] = 1000;
+        damage(&mut scratch.words);
+        clip.sample_frames(pair, &mut scratch.get(), &mut again).unwrap();
+        let bits = |o: &[[f32; 3]]| o.iter().flatten().map(|v| v.to_bits()).collect::<std::vec::Vec<_>>();
+        assert_eq!(bits(&again), bits(&first), "the influences were made again");
+        assert_eq!(scratch.words[tag], crate::skin::PREPARED);
+        // Damaged while the slot still holds the clip: taken as they are, read in bounds, and
+        // every vertex inside the clip's bounds.
+        damage(&mut scratch.words);
+        clip.sample_frames(pair, &mut scratch.get(), &mut again).unwrap();
+        assert_ne!(bits(&again), bits(&first), "the damaged influences were read");
+        for v in &again {
+            for a in 0..3 {
+                assert!((s.min[a].to_native()..=s.max[a].to_native()).contains(&v[a]), "{v:?}");
             }
         }
     }

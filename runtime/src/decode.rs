@@ -69,42 +69,48 @@ impl GridWeights {
         }
     }
 
-    /// `out (+)=` the blend of one block (at most 12 coordinates, or 24, starting at a multiple of 12).
+    /// `out (+)=` the blend of one block: at most 24 coordinates, starting at a multiple of 12
+    /// (the lanes' pattern repeats every three coordinates).
     #[inline(always)]
     pub(crate) fn blend<const ACCUMULATE: bool>(&self, qa: &[i32], qb: &[i32], out: &mut [f32]) {
-        if let (Ok(o), Ok(qa), Ok(qb)) = (
-            <&mut [f32; 2 * LANES]>::try_from(&mut *out),
-            <&[i32; 2 * LANES]>::try_from(qa),
-            <&[i32; 2 * LANES]>::try_from(qb),
-        ) {
-            // Two blocks at once (three AVX2 registers), each lane as in one.
-            for i in 0..2 * LANES {
-                let a = (qa[i] as f32).max(self.lo[i]).min(self.hi[i]);
-                let b = (qb[i] as f32).max(self.lo[i]).min(self.hi[i]);
-                let v = self.base[i] + a * self.wa + b * self.wb;
-                o[i] = if ACCUMULATE { o[i] + v } else { v };
-            }
-            return;
-        }
-        if let (Ok(o), Ok(qa), Ok(qb)) = (
-            <&mut [f32; LANES]>::try_from(&mut *out),
-            <&[i32; LANES]>::try_from(qa),
-            <&[i32; LANES]>::try_from(qb),
-        ) {
-            // Full block: fixed-size views, no bounds checks, vectorized.
-            for i in 0..LANES {
-                let a = (qa[i] as f32).max(self.lo[i]).min(self.hi[i]);
-                let b = (qb[i] as f32).max(self.lo[i]).min(self.hi[i]);
-                let v = self.base[i] + a * self.wa + b * self.wb;
-                o[i] = if ACCUMULATE { o[i] + v } else { v };
-            }
+        // Whole blocks of 24 (three AVX2 registers) or 12 as fixed-size views: no bounds
+        // checks, vectorized; a shorter one lane by lane. The same operations on each lane.
+        if self.blend_whole::<ACCUMULATE, { 2 * LANES }>(qa, qb, out)
+            || self.blend_whole::<ACCUMULATE, LANES>(qa, qb, out)
+        {
             return;
         }
         for (i, ((o, &qa), &qb)) in out.iter_mut().zip(qa).zip(qb).enumerate() {
-            let a = (qa as f32).max(self.lo[i]).min(self.hi[i]);
-            let b = (qb as f32).max(self.lo[i]).min(self.hi[i]);
-            let v = self.base[i] + a * self.wa + b * self.wb;
-            *o = if ACCUMULATE { *o + v } else { v };
+            *o = self.lane::<ACCUMULATE>(i, qa, qb, *o);
+        }
+    }
+
+    /// [`GridWeights::blend`] of a block of exactly `N` coordinates; `false` for another length.
+    #[inline(always)]
+    fn blend_whole<const ACCUMULATE: bool, const N: usize>(&self, qa: &[i32], qb: &[i32], out: &mut [f32]) -> bool {
+        let (Ok(o), Ok(qa), Ok(qb)) = (
+            <&mut [f32; N]>::try_from(out),
+            <&[i32; N]>::try_from(qa),
+            <&[i32; N]>::try_from(qb),
+        ) else {
+            return false;
+        };
+        for i in 0..N {
+            o[i] = self.lane::<ACCUMULATE>(i, qa[i], qb[i], o[i]);
+        }
+        true
+    }
+
+    /// Lane `i` of a block: grid integers `qa`, `qb` clamped, blended, added to `o` or not.
+    #[inline(always)]
+    fn lane<const ACCUMULATE: bool>(&self, i: usize, qa: i32, qb: i32, o: f32) -> f32 {
+        let a = (qa as f32).max(self.lo[i]).min(self.hi[i]);
+        let b = (qb as f32).max(self.lo[i]).min(self.hi[i]);
+        let v = self.base[i] + a * self.wa + b * self.wb;
+        if ACCUMULATE {
+            o + v
+        } else {
+            v
         }
     }
 }
@@ -138,14 +144,7 @@ fn blend_grid_in<const ACCUMULATE: bool, const BLOCK: usize>(
     let len = fa.len().min(fb.len()).min(out.len());
     let mut o = out[..len].chunks_mut(BLOCK);
     for ((o, qa), qb) in (&mut o).zip(fa[..len].chunks(BLOCK)).zip(fb[..len].chunks(BLOCK)) {
-        if o.len() == BLOCK {
-            weights.blend::<ACCUMULATE>(qa, qb, o);
-        } else {
-            // The last, short block: a block of 12 (or fewer) at a time.
-            for ((o, qa), qb) in o.chunks_mut(LANES).zip(qa.chunks(LANES)).zip(qb.chunks(LANES)) {
-                weights.blend::<ACCUMULATE>(qa, qb, o);
-            }
-        }
+        weights.blend::<ACCUMULATE>(qa, qb, o);
     }
 }
 

@@ -20,15 +20,14 @@ const UNIT: f32 = 1.0 / 65535.0;
 /// fourth 0), so that a vertex's four multiply-adds per joint are vector operations.
 pub(crate) const MAP_WORDS: usize = 16;
 
-/// Scratch words [`skin_maps`] keeps a pack's influences in, prepared for AVX2, for
-/// `vertex_count` vertices: a tag, then per vertex four weights (`f32`) and four map offsets
-/// (`u16`).
+/// Scratch words [`skin_maps`] keeps a pack's influences in, prepared, for `vertex_count`
+/// vertices: a tag, then per vertex four weights (`f32`) and four map offsets (`u16`).
 pub(crate) const fn prepared_words(vertex_count: usize) -> usize {
     1 + 6 * vertex_count
 }
 
 /// The tag of prepared influences (`spare[0]`).
-const PREPARED: u32 = 0x534b_494e;
+pub(crate) const PREPARED: u32 = 0x534b_494e;
 
 /// What a bind coordinate's u16 is multiplied by: the weights are summed as whole u16s, so the
 /// coordinates carry both units (and the map's base `65535 * UNIT_SQUARED`).
@@ -39,12 +38,12 @@ const UNIT_SQUARED: f32 = UNIT * UNIT;
 /// points or bind coordinates still decode inside them.
 ///
 /// A vertex takes four influences (those past its count weigh 0): its joints' maps, weighted,
-/// summed in two pairs, then the vertex moved once by the sum ([`moved`]). With AVX2 and room
-/// in `spare` ([`prepared_words`]), the skin's influences are prepared there once (four weights
+/// summed in two pairs, then the vertex moved once by the sum ([`moved`]). With room in
+/// `spare` ([`prepared_words`]), the skin's influences are prepared there once (four weights
 /// and map offsets a vertex, nothing left to work out per frame) and kept while `spare[0]`
-/// holds the tag (the caller clears it when the words may have been used for something else),
-/// and eight lanes go at once; the same operations in the same order either way, so the same
-/// bits.
+/// holds the tag (the caller clears it when the words may have been used for something else);
+/// with AVX2, eight lanes go at once. The same operations in the same order on every path, so
+/// the same bits.
 pub(crate) fn skin_maps<const ACCUMULATE: bool>(
     skin: &ArchivedSkin,
     clip: &ArchivedSkinnedPositions,
@@ -83,27 +82,8 @@ pub(crate) fn skin_maps<const ACCUMULATE: bool>(
         }
         return skin_prepared_portable::<ACCUMULATE>(skin, maps, bounds, weights, offsets, out);
     }
-    let _ = spare;
-    let (bind, _) = skin.bind.as_slice().as_chunks::<3>();
-    let none = [0.0f32; MAP_WORDS];
     let mut influences = Influences::new(skin, joints);
-    for (v, o) in out.iter_mut().enumerate().take(bind.len()) {
-        let (w, offsets) = influences.next(v);
-        let map = |i: usize| {
-            maps.get(offsets[i] as usize..)
-                .and_then(|m| m.first_chunk::<MAP_WORDS>())
-                .unwrap_or(&none)
-        };
-        let q = moved(
-            bind[v].map(|c| c.to_native()),
-            w,
-            [map(0), map(1), map(2), map(3)],
-            bounds,
-        );
-        for a in 0..3 {
-            o[a] = if ACCUMULATE { o[a] + q[a] } else { q[a] };
-        }
-    }
+    skin_portable::<ACCUMULATE>(skin, maps, bounds, out.len(), |v| influences.next(v), out);
 }
 
 /// The clip's bounds times `weight`, low and high per axis.
@@ -211,24 +191,46 @@ fn skin_prepared_portable<const ACCUMULATE: bool>(
     offsets: &[u32],
     out: &mut [[f32; 3]],
 ) {
-    let none = [0.0f32; MAP_WORDS];
-    let (bind, _) = skin.bind.as_slice().as_chunks::<3>();
     let (weights, _) = weights.as_chunks::<4>();
     let (offsets, _) = offsets.as_chunks::<2>();
-    let n = out.len().min(bind.len()).min(weights.len()).min(offsets.len());
-    let (out, bind, weights, offsets) = (&mut out[..n], &bind[..n], &weights[..n], &offsets[..n]);
+    let n = out.len().min(weights.len()).min(offsets.len());
+    let (weights, offsets) = (&weights[..n], &offsets[..n]);
+    let prepared = |v: usize| {
+        let [o01, o23] = offsets[v];
+        (
+            weights[v].map(f32::from_bits),
+            [o01 & 0xffff, o01 >> 16, o23 & 0xffff, o23 >> 16],
+        )
+    };
+    skin_portable::<ACCUMULATE>(skin, maps, bounds, n, prepared, out);
+}
+
+/// The first `n` vertices of [`skin_maps`], vertex `v`'s four weights and map offsets from
+/// `influences(v)`, in turn ([`moved`]).
+#[inline(always)]
+fn skin_portable<const ACCUMULATE: bool>(
+    skin: &ArchivedSkin,
+    maps: &[f32],
+    bounds: ([f32; 3], [f32; 3]),
+    n: usize,
+    mut influences: impl FnMut(usize) -> ([f32; 4], [u32; 4]),
+    out: &mut [[f32; 3]],
+) {
+    let none = [0.0f32; MAP_WORDS];
+    let (bind, _) = skin.bind.as_slice().as_chunks::<3>();
+    let n = n.min(out.len()).min(bind.len());
+    let (out, bind) = (&mut out[..n], &bind[..n]);
+    // A map past `maps` (scratch the caller changed) is none.
     let map = |o: u32| -> &[f32; MAP_WORDS] {
         maps.get(o as usize..)
             .and_then(|m| m.first_chunk::<MAP_WORDS>())
             .unwrap_or(&none)
     };
     for v in 0..n {
-        let ([o01, o23], w) = (offsets[v], weights[v].map(f32::from_bits));
-        let m = [map(o01 & 0xffff), map(o01 >> 16), map(o23 & 0xffff), map(o23 >> 16)];
-        let q = moved(bind[v].map(|c| c.to_native()), w, m, bounds);
-        let o = &mut out[v];
+        let (w, o) = influences(v);
+        let q = moved(bind[v].map(|c| c.to_native()), w, o.map(map), bounds);
         for a in 0..3 {
-            o[a] = if ACCUMULATE { o[a] + q[a] } else { q[a] };
+            out[v][a] = if ACCUMULATE { out[v][a] + q[a] } else { q[a] };
         }
     }
 }

@@ -28,6 +28,14 @@ fn skinning_alone() -> surfpack_offline::performer::CaptureOptions {
     }
 }
 
+/// Whether two decoded frames are the same bits.
+fn same_bits(a: &[[f32; 3]], b: &[[f32; 3]]) -> bool {
+    a.iter()
+        .flatten()
+        .zip(b.iter().flatten())
+        .all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
 fn diagonal(character: &Character) -> f32 {
     codec::bounds(character).1
 }
@@ -158,13 +166,7 @@ fn skinned_clips_play_the_same_from_storage_as_mapped() {
             let next = (f + 1).min(cm.frame_count() - 1);
             cm.sample_frames((f, next, 0.5), &mut m.get(), &mut a).unwrap();
             cs.sample_frames((f, next, 0.5), &mut s.get(), &mut b).unwrap();
-            assert!(
-                a.iter()
-                    .flatten()
-                    .zip(b.iter().flatten())
-                    .all(|(x, y)| x.to_bits() == y.to_bits()),
-                "clip {c} frame {f}"
-            );
+            assert!(same_bits(&a, &b), "clip {c} frame {f}");
         }
     }
 }
@@ -272,13 +274,7 @@ fn the_foxs_clips_are_turns_down_a_joint_tree_in_runs_and_decode_the_same_after_
         clip.sample_frames(pair, &mut kept.get(), &mut a).unwrap();
         clip.sample_frames(pair, &mut ScratchBuffer::for_pack(&pack).get(), &mut b)
             .unwrap();
-        assert!(
-            a.iter()
-                .flatten()
-                .zip(b.iter().flatten())
-                .all(|(x, y)| x.to_bits() == y.to_bits()),
-            "step {step}: clip {c} frames {pair:?}"
-        );
+        assert!(same_bits(&a, &b), "step {step}: clip {c} frames {pair:?}");
     }
 }
 
@@ -320,13 +316,6 @@ fn a_skinned_and_a_predictive_clip_sharing_a_slot_decode_as_with_a_new_scratch()
         clip.sample_frames(pair, &mut kept.get(), &mut a).unwrap();
         clip.sample_frames(pair, &mut ScratchBuffer::for_pack(&pack).get(), &mut b)
             .unwrap();
-        assert!(
-            a.iter()
-                .flatten()
-                .zip(b.iter().flatten())
-                .all(|(x, y)| x.to_bits() == y.to_bits()),
-            "step {step}: clip {} frames {pair:?}",
-            step % 2
-        );
+        assert!(same_bits(&a, &b), "step {step}: clip {} frames {pair:?}", step % 2);
     }
 }
