@@ -2273,12 +2273,7 @@ mod tests {
     #[cfg(feature = "std")]
     #[test]
     fn prepared_influences_are_remade_after_another_clip_held_the_slot_and_read_in_bounds_when_damaged() {
-        let bytes = std::fs::read(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../formats/tests/data/skinned.pack"
-        ))
-        .unwrap();
-        let bytes = surfpack_formats::write::aligned_copy(&bytes);
+        let bytes = crate::skin::tests::skinned_fixture();
         let pack = crate::Pack::from_bytes(&bytes).unwrap();
         let clip = pack.clip(0).unwrap();
         let ArchivedPositionEncoding::Skinned(s) = clip.encoding() else {

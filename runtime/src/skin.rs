@@ -471,18 +471,23 @@ pub fn turn(v: [f32; 3]) -> [[f32; 3]; 3] {
 }
 
 #[cfg(all(test, feature = "std"))]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use surfpack_formats::ArchivedPositionEncoding;
 
-    #[test]
-    fn the_dispatched_skinning_gives_the_portable_bits_prepared_or_not() {
+    /// The bytes of formats/tests/data/skinned.pack, aligned for `Pack::from_bytes`.
+    pub(crate) fn skinned_fixture() -> surfpack_formats::write::AlignedBytes {
         let bytes = std::fs::read(concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/../formats/tests/data/skinned.pack"
         ))
         .unwrap();
-        let bytes = surfpack_formats::write::aligned_copy(&bytes);
+        surfpack_formats::write::aligned_copy(&bytes)
+    }
+
+    #[test]
+    fn the_dispatched_skinning_gives_the_portable_bits_prepared_or_not() {
+        let bytes = skinned_fixture();
         let pack = crate::Pack::from_bytes(&bytes).unwrap();
         let skin = pack.archive().skin.as_ref().expect("skinned.pack has a skin");
         let ArchivedPositionEncoding::Skinned(clip) = pack.clip(0).unwrap().encoding() else {
