@@ -20,6 +20,8 @@ use surfpack_formats::rkyv::rend::u16_le;
 
 /// Entries of a decoding table, one per window of [`PREFIX_BITS`] bits.
 const ENTRIES: usize = 1 << PREFIX_BITS;
+/// A decoding table as the loops read it: each entry's eight bytes ([`build_table`]).
+type Table = [[u8; 8]; ENTRIES];
 /// Words a decoding table takes: two a entry (`lo`, `hi`).
 pub(crate) const TABLE_WORDS: usize = 2 * ENTRIES;
 const WINDOW_MASK: u64 = ENTRIES as u64 - 1;
@@ -28,19 +30,22 @@ const MOST_PER_ENTRY: u32 = 7;
 /// The symbol of a slow entry whose window starts no code (none in a valid stream).
 const NO_CODE: u32 = 0x1ff;
 
-/// Fills `table` ([`TABLE_WORDS`]) for the code lengths `lengths`. Entry `i` is `lo` at word
-/// `2 i` and `hi` at `2 i + 1`:
-/// - `lo` bits 0-2: how many residuals the window starts with (0: a slow entry), bits 3-6:
-///   the bits they take, bits 8-31: residuals 0-2 (`i8` each);
-/// - `hi`: residuals 3-6.
+/// Fills `table` ([`TABLE_WORDS`]) for the code lengths `lengths`. Entry `i` is the `u64` of
+/// words `2 i` (low half) and `2 i + 1`:
+/// - bits 0-55: the residuals of the whole codes the window starts with, up to seven (`i8`
+///   each, in the order they decode), so the entry's low eight bytes are stored as eight
+///   values at once (the eighth a lane written over later);
+/// - bits 56-58: how many (0: a slow entry); bits 60-63: the bits they take, so the shift
+///   that consumes them is the entry shifted down, no mask on the chain from one lookup to
+///   the next.
 ///
-/// A slow entry holds the first code's symbol in `lo` bits 8-16 ([`NO_CODE`] for none) and its
-/// length in bits 17-20. Lengths that are no usable code (refused at open) fill the table with
+/// A slow entry holds the first code's symbol in bits 0-8 ([`NO_CODE`] for none) and its
+/// length in bits 9-12. Lengths that are no usable code (refused at open) fill the table with
 /// slow entries of no code: a stream then decodes to zeros.
 pub(crate) fn build_table(packed: &[u16_le], table: &mut [u32]) {
     let table = &mut table[..TABLE_WORDS];
     for e in table.chunks_exact_mut(2) {
-        e[0] = NO_CODE << 8;
+        e[0] = NO_CODE;
         e[1] = 0;
     }
     let lengths = prefix_lengths(packed.iter().map(|w| w.to_native()));
@@ -56,7 +61,7 @@ pub(crate) fn build_table(packed: &[u16_le], table: &mut [u32]) {
         let low = (code as u32).reverse_bits() >> (32 - l as u32);
         for high in 0..1u32 << (PREFIX_BITS - l as u32) {
             let i = (low | high << l) as usize;
-            table[2 * i] = (s as u32) << 8 | (l as u32) << 17;
+            table[2 * i] = s as u32 | (l as u32) << 9;
         }
     }
     // Then the whole codes each window starts with. A window's later codes are read from the
@@ -67,7 +72,7 @@ pub(crate) fn build_table(packed: &[u16_le], table: &mut [u32]) {
         while count < MOST_PER_ENTRY {
             let rest = (i >> taken) as u32;
             let first = table[2 * rest as usize];
-            let (s, l) = ((first >> 8) & NO_CODE, (first >> 17) & 15);
+            let (s, l) = (first & NO_CODE, (first >> 9) & 15);
             if s == NO_CODE {
                 break;
             }
@@ -96,53 +101,64 @@ pub(crate) fn build_table(packed: &[u16_le], table: &mut [u32]) {
             count += 1;
         }
         if count > 0 {
-            table[2 * i] = count | taken << 3 | (residuals as u32) << 8;
-            table[2 * i + 1] = (residuals >> 24) as u32;
+            let entry = residuals | (count as u64) << 56 | (taken as u64) << 60;
+            table[2 * i] = entry as u32;
+            table[2 * i + 1] = (entry >> 32) as u32;
         }
     }
 }
 
-/// The bit reader of one part: `buffer` holds the `count` next bits, lowest first.
+/// The bit reader of one part: `buffer` holds the stream's next bits, lowest first, 56 of them
+/// after a refill with a marker bit above them, so how many were consumed since is the
+/// marker's fall (its leading zeros less 7) and the lookups keep no count; `pos` is the stream
+/// bit of the buffer's lowest bit at the last refill. At most 56 bits are consumed between
+/// refills.
+#[derive(Clone, Copy)]
 struct Bits {
-    /// The next byte to load.
-    at: usize,
+    pos: usize,
     buffer: u64,
-    count: u32,
 }
+
+/// The bit above a refilled buffer's 56.
+const MARKER: u64 = 1 << 56;
 
 impl Bits {
+    /// A reader at stream byte `byte` (past any stream when far off: the bits read are 0).
     fn at(byte: usize) -> Self {
         Bits {
-            at: byte,
-            buffer: 0,
-            count: 0,
+            pos: byte.min(usize::MAX >> 4) * 8,
+            buffer: MARKER,
         }
     }
 
-    /// At least 56 bits in the buffer, from `bytes` (0 past its end).
+    /// The stream bit of the buffer's lowest bit.
+    #[inline(always)]
+    fn position(&self) -> usize {
+        self.pos + (self.buffer.leading_zeros() as usize - 7)
+    }
+
+    /// The stream byte the next bit is in.
+    #[inline(always)]
+    fn byte(&self) -> usize {
+        self.position() >> 3
+    }
+
+    /// The next 56 bits in the buffer, from `bytes` (0 past its end).
     #[inline(always)]
     fn refill(&mut self, bytes: &[u8]) {
-        self.fill_with(eight_at(bytes, self.at));
+        self.refill_from(&mut |i| eight_at(bytes, i));
     }
 
     /// [`Bits::refill`] from a source of the eight bytes at a stream byte (0 past the end).
     #[inline(always)]
     fn refill_from(&mut self, eight: &mut impl FnMut(usize) -> u64) {
-        let word = eight(self.at);
-        self.fill_with(word);
-    }
-
-    #[inline(always)]
-    fn fill_with(&mut self, word: u64) {
-        self.buffer |= word << self.count;
-        self.at = self.at.wrapping_add((63 - self.count as usize) >> 3);
-        self.count |= 56;
+        self.pos = self.position();
+        self.buffer = (eight(self.pos >> 3) >> (self.pos & 7)) & (MARKER - 1) | MARKER;
     }
 
     #[inline(always)]
     fn consume(&mut self, n: u32) {
         self.buffer >>= n;
-        self.count -= n;
     }
 }
 
@@ -157,22 +173,30 @@ fn eight_at(bytes: &[u8], i: usize) -> u64 {
     }
 }
 
-/// The entry of the buffer's next window: its `lo` word ([`build_table`]) and its seven
-/// residual bytes (the eighth 0).
+/// The entry of the buffer's next window ([`build_table`]).
 #[inline(always)]
-fn lookup(table: &[u32], bits: &mut Bits) -> (u32, u64) {
-    let i = (bits.buffer & WINDOW_MASK) as usize;
-    let lo = table[2 * i];
-    let hi = table[2 * i + 1];
-    (lo, (hi as u64) << 24 | (lo >> 8) as u64)
+fn lookup(table: &Table, bits: &Bits) -> u64 {
+    u64::from_le_bytes(table[(bits.buffer & WINDOW_MASK) as usize])
+}
+
+/// How many residuals entry `e` gives (0: a slow entry).
+#[inline(always)]
+fn count_of(e: u64) -> usize {
+    (e >> 56) as usize & 7
+}
+
+/// The bits the residuals of a fast entry `e` take.
+#[inline(always)]
+fn taken_of(e: u64) -> u32 {
+    (e >> 60) as u32
 }
 
 /// One value from a slow entry `lo` (the window's first code alone): its residual, after the
 /// bits it takes are consumed. A window of no code gives 0 and consumes the whole window.
 #[cold]
 #[inline(never)]
-fn slow(lo: u32, bits: &mut Bits) -> i32 {
-    let (s, l) = ((lo >> 8) & NO_CODE, (lo >> 17) & 15);
+fn slow(e: u64, bits: &mut Bits) -> i32 {
+    let (s, l) = (e as u32 & NO_CODE, (e as u32 >> 9) & 15);
     if s == NO_CODE || s as usize >= SYMBOLS {
         bits.consume(PREFIX_BITS);
         return 0;
@@ -188,6 +212,9 @@ fn slow(lo: u32, bits: &mut Bits) -> i32 {
 /// with the decoding table `table` ([`build_table`]).
 pub(crate) fn residuals(stream: Stream<'_, '_>, table: &[u32], out: &mut [i32]) -> Result<(), SampleError> {
     let table = &table[..TABLE_WORDS];
+    // SAFETY: `[u8; 8]` has alignment 1 and every bit pattern is valid; `TABLE_WORDS` words
+    // are `ENTRIES` entries of eight bytes. Little-endian, as the pack (the entry's `u64`).
+    let table: &Table = unsafe { &*table.as_ptr().cast::<Table>() };
     match stream {
         Stream::Mapped(words) => {
             // SAFETY: u8 has alignment 1 and every bit pattern is a valid u8; the length is
@@ -229,7 +256,7 @@ fn part_range(j: usize, len: usize) -> core::ops::Range<usize> {
 
 /// [`in_memory_portable`], compiled for AVX2 and BMI2 where the CPU has them (the same
 /// values).
-fn in_memory(bytes: &[u8], table: &[u32], out: &mut [i32]) {
+fn in_memory(bytes: &[u8], table: &Table, out: &mut [i32]) {
     #[cfg(target_arch = "x86_64")]
     if crate::decode::has_avx2_bmi2() {
         // SAFETY: the CPU has AVX2 and BMI2 (checked just above).
@@ -240,33 +267,34 @@ fn in_memory(bytes: &[u8], table: &[u32], out: &mut [i32]) {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,bmi1,bmi2")]
-fn in_memory_avx2(bytes: &[u8], table: &[u32], out: &mut [i32]) {
+fn in_memory_avx2(bytes: &[u8], table: &Table, out: &mut [i32]) {
     in_memory_portable::<true>(bytes, table, out)
 }
 
 /// A frame in memory: the four parts side by side while each has room for a whole entry (eight
 /// values to write, eight bytes to load), then each to its end.
 #[inline(always)]
-fn in_memory_portable<const AVX2: bool>(bytes: &[u8], table: &[u32], out: &mut [i32]) {
+fn in_memory_portable<const AVX2: bool>(bytes: &[u8], table: &Table, out: &mut [i32]) {
     let mut word = |i: usize| {
         bytes
             .get(2 * i..2 * i + 2)
             .map_or(0, |w| u16::from_le_bytes([w[0], w[1]]))
     };
     let len = out.len();
-    let mut bits: [Bits; PREFIX_PARTS] = core::array::from_fn(|j| Bits::at(part_start(j, &mut word)));
-    let mut at: [usize; PREFIX_PARTS] = core::array::from_fn(|j| part_range(j, len).start);
+    let bits: [Bits; PREFIX_PARTS] = core::array::from_fn(|j| Bits::at(part_start(j, &mut word)));
+    let at: [usize; PREFIX_PARTS] = core::array::from_fn(|j| part_range(j, len).start);
     let end: [usize; PREFIX_PARTS] = core::array::from_fn(|j| part_range(j, len).end);
     const _: () = assert!(PREFIX_PARTS == 4);
-    let [b0, b1, b2, b3] = &mut bits;
-    // LOOKUPS lookups a refill (five windows of 11 bits fit the 56 a refill leaves; 4 measured
-    // 1% slower on the bench walk), and a slow value refills
-    // before it reads its own up to 42.
+    // Each part's reader and place in locals (registers) while they go side by side.
+    let [mut b0, mut b1, mut b2, mut b3] = bits;
+    let [mut a0, mut a1, mut a2, mut a3] = at;
+    // LOOKUPS lookups a refill (five windows of 11 bits fit the 56 a refill holds; 4 measured
+    // 1% slower on the bench walk), and a slow value refills before it reads its own up to 42.
     const LOOKUPS: usize = 5;
     const _: () = assert!(LOOKUPS as u32 * PREFIX_BITS <= 56);
     loop {
-        let room = |at: usize, end: usize, b: &Bits| at + 8 * LOOKUPS <= end && b.at + 8 <= bytes.len();
-        if !(room(at[0], end[0], b0) && room(at[1], end[1], b1) && room(at[2], end[2], b2) && room(at[3], end[3], b3)) {
+        let room = |at: usize, end: usize, b: &Bits| at + 8 * LOOKUPS <= end && b.byte() + 8 <= bytes.len();
+        if !(room(a0, end[0], &b0) && room(a1, end[1], &b1) && room(a2, end[2], &b2) && room(a3, end[3], &b3)) {
             break;
         }
         b0.refill(bytes);
@@ -274,43 +302,56 @@ fn in_memory_portable<const AVX2: bool>(bytes: &[u8], table: &[u32], out: &mut [
         b2.refill(bytes);
         b3.refill(bytes);
         for _ in 0..LOOKUPS {
-            step::<AVX2>(table, bytes, b0, &mut at[0], out);
-            step::<AVX2>(table, bytes, b1, &mut at[1], out);
-            step::<AVX2>(table, bytes, b2, &mut at[2], out);
-            step::<AVX2>(table, bytes, b3, &mut at[3], out);
+            step::<AVX2>(table, bytes, &mut b0, &mut a0, out);
+            step::<AVX2>(table, bytes, &mut b1, &mut a1, out);
+            step::<AVX2>(table, bytes, &mut b2, &mut a2, out);
+            step::<AVX2>(table, bytes, &mut b3, &mut a3, out);
         }
     }
     // The parts reach their ends at different lookups: each goes on alone while it has room.
-    for j in 0..PREFIX_PARTS {
-        let b = &mut bits[j];
-        while at[j] + 8 * LOOKUPS <= end[j] && b.at + 8 <= bytes.len() {
+    for (j, (mut b, mut at)) in [(b0, a0), (b1, a1), (b2, a2), (b3, a3)].into_iter().enumerate() {
+        while at + 8 * LOOKUPS <= end[j] && b.byte() + 8 <= bytes.len() {
             b.refill(bytes);
             for _ in 0..LOOKUPS {
-                step::<AVX2>(table, bytes, b, &mut at[j], out);
+                step::<AVX2>(table, bytes, &mut b, &mut at, out);
             }
         }
-        finish(table, b, &mut |i| eight_at(bytes, i), at[j], end[j], out);
+        finish(table, &mut b, &mut |i| eight_at(bytes, i), at, end[j], out);
     }
 }
 
-/// One lookup of a part with room for a whole entry.
+/// One lookup of a part with room for a whole entry (`at + 8 <= out.len()`).
 #[inline(always)]
-fn step<const AVX2: bool>(table: &[u32], bytes: &[u8], bits: &mut Bits, at: &mut usize, out: &mut [i32]) {
-    let (lo, residuals) = lookup(table, bits);
-    let count = lo & 7;
+fn step<const AVX2: bool>(table: &Table, bytes: &[u8], bits: &mut Bits, at: &mut usize, out: &mut [i32]) {
+    let e = lookup(table, bits);
+    let count = count_of(e);
     if count == 0 {
-        // Refilled before and after: the lookups that follow this refill's share count on 56 bits.
-        bits.refill(bytes);
-        out[*at] = slow(lo, bits);
-        bits.refill(bytes);
+        let value;
+        (*bits, value) = slow_refilled(e, bytes, *bits);
+        if let Some(o) = out.get_mut(*at) {
+            *o = value;
+        }
         *at += 1;
         return;
     }
-    if let Some(o) = out.get_mut(*at..*at + 8).and_then(|o| o.first_chunk_mut()) {
-        store8::<AVX2>(residuals, o);
+    // The caller's room makes the clamp a no-op; it spares the check of a range on every lookup.
+    let i = (*at).min(out.len().wrapping_sub(8));
+    if let Some(o) = out.get_mut(i..).and_then(|o| o.first_chunk_mut()) {
+        store8::<AVX2>(e, o);
     }
-    *at += count as usize;
-    bits.consume((lo >> 3) & 15);
+    *at += count;
+    bits.consume(taken_of(e));
+}
+
+/// [`slow`] refilled before and after (the lookups that follow this refill's share count on
+/// its 56 bits), out of the loop: the readers stay in registers.
+#[cold]
+#[inline(never)]
+fn slow_refilled(e: u64, bytes: &[u8], mut bits: Bits) -> (Bits, i32) {
+    bits.refill(bytes);
+    let value = slow(e, &mut bits);
+    bits.refill(bytes);
+    (bits, value)
 }
 
 /// The eight bytes of `residuals` as `i32`s into `out`: one sign extension with AVX2 (the
@@ -335,7 +376,7 @@ fn store8<const AVX2: bool>(residuals: u64, out: &mut [i32; 8]) {
 /// A part from value `at` to `end`, every write and read checked (a part's last entries, and a
 /// paged stream's).
 fn finish(
-    table: &[u32],
+    table: &Table,
     bits: &mut Bits,
     eight: &mut impl FnMut(usize) -> u64,
     mut at: usize,
@@ -345,31 +386,31 @@ fn finish(
     let end = end.min(out.len());
     while at < end {
         bits.refill_from(eight);
-        let (lo, residuals) = lookup(table, bits);
-        let count = lo & 7;
+        let e = lookup(table, bits);
+        let count = count_of(e);
         if count == 0 {
-            out[at] = slow(lo, bits);
+            out[at] = slow(e, bits);
             at += 1;
             continue;
         }
         if let Some(o) = out[..end].get_mut(at..at + 8).and_then(|o| o.first_chunk_mut()) {
             // Room for the whole entry (a paged part, away from its end).
-            store8::<false>(residuals, o);
+            store8::<false>(e, o);
         } else {
-            let r = residuals.to_le_bytes();
-            let n = (count as usize).min(end - at);
+            let r = e.to_le_bytes();
+            let n = count.min(end - at);
             for (o, &r) in out[at..at + n].iter_mut().zip(&r) {
                 *o = r as i8 as i32;
             }
         }
-        at += count as usize;
-        bits.consume((lo >> 3) & 15);
+        at += count;
+        bits.consume(taken_of(e));
     }
 }
 
 /// A frame paged in from storage: each part in turn, so the page loads in order once a part,
 /// its bytes copied from the page [`PAGED_BYTES`] at a time.
-fn paged_parts(paged: &mut Paged<'_, '_>, table: &[u32], out: &mut [i32]) {
+fn paged_parts(paged: &mut Paged<'_, '_>, table: &Table, out: &mut [i32]) {
     let len = out.len();
     for j in 0..PREFIX_PARTS {
         let mut word = |i: usize| paged.word(i);
