@@ -301,12 +301,22 @@ fn in_memory_portable<const AVX2: bool>(bytes: &[u8], table: &Table, out: &mut [
         b1.refill(bytes);
         b2.refill(bytes);
         b3.refill(bytes);
-        for _ in 0..LOOKUPS {
-            step::<AVX2>(table, bytes, &mut b0, &mut a0, out);
-            step::<AVX2>(table, bytes, &mut b1, &mut a1, out);
-            step::<AVX2>(table, bytes, &mut b2, &mut a2, out);
-            step::<AVX2>(table, bytes, &mut b3, &mut a3, out);
+        // Unrolled by hand: a loop counter would be one register too many (the readers and
+        // places of the four parts, the table and the output take them).
+        macro_rules! four {
+            () => {
+                step::<AVX2>(table, bytes, &mut b0, &mut a0, out);
+                step::<AVX2>(table, bytes, &mut b1, &mut a1, out);
+                step::<AVX2>(table, bytes, &mut b2, &mut a2, out);
+                step::<AVX2>(table, bytes, &mut b3, &mut a3, out);
+            };
         }
+        const _: () = assert!(LOOKUPS == 5);
+        four!();
+        four!();
+        four!();
+        four!();
+        four!();
     }
     // The parts reach their ends at different lookups: each goes on alone while it has room.
     for (j, (mut b, mut at)) in [(b0, a0), (b1, a1), (b2, a2), (b3, a3)].into_iter().enumerate() {
@@ -320,7 +330,9 @@ fn in_memory_portable<const AVX2: bool>(bytes: &[u8], table: &Table, out: &mut [
     }
 }
 
-/// One lookup of a part with room for a whole entry (`at + 8 <= out.len()`).
+/// One lookup of a part with room for a whole entry: `at + 8 <= out.len()`, which the
+/// callers' room keeps for their [`LOOKUPS`](in_memory_portable) lookups after checking
+/// `at + 8 * LOOKUPS` (a lookup moves `at` by at most 7).
 #[inline(always)]
 fn step<const AVX2: bool>(table: &Table, bytes: &[u8], bits: &mut Bits, at: &mut usize, out: &mut [i32]) {
     let e = lookup(table, bits);
@@ -334,11 +346,10 @@ fn step<const AVX2: bool>(table: &Table, bytes: &[u8], bits: &mut Bits, at: &mut
         *at += 1;
         return;
     }
-    // The caller's room makes the clamp a no-op; it spares the check of a range on every lookup.
-    let i = (*at).min(out.len().wrapping_sub(8));
-    if let Some(o) = out.get_mut(i..).and_then(|o| o.first_chunk_mut()) {
-        store8::<AVX2>(e, o);
-    }
+    debug_assert!(*at + 8 <= out.len());
+    // SAFETY: `at + 8 <= out.len()` (above: the callers' room, and at most 7 a lookup).
+    let o = unsafe { &mut *out.as_mut_ptr().add(*at).cast::<[i32; 8]>() };
+    store8::<AVX2>(e, o);
     *at += count;
     bits.consume(taken_of(e));
 }
