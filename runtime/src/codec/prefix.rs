@@ -137,12 +137,6 @@ impl Bits {
         self.pos + (self.buffer.leading_zeros() as usize - 7)
     }
 
-    /// The stream byte the next bit is in.
-    #[inline(always)]
-    fn byte(&self) -> usize {
-        self.position() >> 3
-    }
-
     /// The next 56 bits in the buffer, from `bytes` (0 past its end).
     #[inline(always)]
     fn refill(&mut self, bytes: &[u8]) {
@@ -153,7 +147,8 @@ impl Bits {
     #[inline(always)]
     fn refill_from(&mut self, eight: &mut impl FnMut(usize) -> u64) {
         self.pos = self.position();
-        self.buffer = (eight(self.pos >> 3) >> (self.pos & 7)) & (MARKER - 1) | MARKER;
+        // The word's bits from `pos & 7` on, the top eight cleared: shifted up, then down by 8.
+        self.buffer = (eight(self.pos >> 3) << (8 - (self.pos & 7))) >> 8 | MARKER;
     }
 
     #[inline(always)]
@@ -271,8 +266,8 @@ fn in_memory_avx2(bytes: &[u8], table: &Table, out: &mut [i32]) {
     in_memory_portable::<true>(bytes, table, out)
 }
 
-/// A frame in memory: the four parts side by side while each has room for a whole entry (eight
-/// values to write, eight bytes to load), then each to its end.
+/// A frame in memory: the four parts side by side while each has room for the eight values of
+/// a whole entry, then each to its end.
 #[inline(always)]
 fn in_memory_portable<const AVX2: bool>(bytes: &[u8], table: &Table, out: &mut [i32]) {
     let mut word = |i: usize| {
@@ -293,8 +288,9 @@ fn in_memory_portable<const AVX2: bool>(bytes: &[u8], table: &Table, out: &mut [
     const LOOKUPS: usize = 5;
     const _: () = assert!(LOOKUPS as u32 * PREFIX_BITS <= 56);
     loop {
-        let room = |at: usize, end: usize, b: &Bits| at + 8 * LOOKUPS <= end && b.byte() + 8 <= bytes.len();
-        if !(room(a0, end[0], &b0) && room(a1, end[1], &b1) && room(a2, end[2], &b2) && room(a3, end[3], &b3)) {
+        // Room for the values only: a refill past the stream's end reads zeros (more slowly).
+        let room = |at: usize, end: usize| at + 8 * LOOKUPS <= end;
+        if !(room(a0, end[0]) && room(a1, end[1]) && room(a2, end[2]) && room(a3, end[3])) {
             break;
         }
         b0.refill(bytes);
@@ -320,7 +316,7 @@ fn in_memory_portable<const AVX2: bool>(bytes: &[u8], table: &Table, out: &mut [
     }
     // The parts reach their ends at different lookups: each goes on alone while it has room.
     for (j, (mut b, mut at)) in [(b0, a0), (b1, a1), (b2, a2), (b3, a3)].into_iter().enumerate() {
-        while at + 8 * LOOKUPS <= end[j] && b.byte() + 8 <= bytes.len() {
+        while at + 8 * LOOKUPS <= end[j] {
             b.refill(bytes);
             for _ in 0..LOOKUPS {
                 step::<AVX2>(table, bytes, &mut b, &mut at, out);
