@@ -2280,6 +2280,7 @@ mod tests {
             panic!("skinned.pack's clip is skinned");
         };
         let n = pack.vertex_count();
+        let skin = pack.archive().skin.as_ref().expect("skinned.pack has a skin");
         let pair = (0, 1, 0.5);
         let mut scratch = ScratchBuffer::for_pack(&pack);
         let (mut first, mut again) = (std::vec![[0.0f32; 3]; n], std::vec![[0.0f32; 3]; n]);
@@ -2292,7 +2293,7 @@ mod tests {
         };
         let slot = IDENTITY_WORDS + (tag - IDENTITY_WORDS) / slot_words(n) * slot_words(n);
         let damage = |words: &mut [u32]| {
-            for (i, w) in words[tag + 1..tag + crate::skin::prepared_words(n)]
+            for (i, w) in words[tag + 1..tag + crate::skin::prepared_len(skin, n)]
                 .iter_mut()
                 .enumerate()
             {

@@ -20,10 +20,21 @@ const UNIT: f32 = 1.0 / 65535.0;
 /// fourth 0), so that a vertex's four multiply-adds per joint are vector operations.
 pub(crate) const MAP_WORDS: usize = 16;
 
-/// Scratch words [`skin_maps`] keeps a pack's influences in, prepared, for `vertex_count`
-/// vertices: a tag, then per vertex four weights (`f32`) and four map offsets (`u16`).
-pub(crate) const fn prepared_words(vertex_count: usize) -> usize {
-    1 + 6 * vertex_count
+/// Groups of prepared influences: the vertices taking one, two, three and four influences.
+const GROUPS: usize = 4;
+
+/// Words of a prepared vertex of `k` influences: the vertex, `k` weights (`f32`) and `k` map
+/// offsets.
+const fn entry_words(k: usize) -> usize {
+    1 + 2 * k
+}
+
+/// The scratch words [`skin_maps`] keeps `skin`'s influences in, prepared, for its `n`
+/// vertices: a tag, the vertices in each [group](entry_words), then the groups' entries (a
+/// pass over the counts).
+pub(crate) fn prepared_len(skin: &ArchivedSkin, n: usize) -> usize {
+    let mut influences = Influences::new(skin, 0);
+    1 + GROUPS + (0..n).map(|v| entry_words(influences.next(v).0)).sum::<usize>()
 }
 
 /// The tag of prepared influences (`spare[0]`).
@@ -37,13 +48,13 @@ const UNIT_SQUARED: f32 = UNIT * UNIT;
 /// times `weight`). Every vertex is clamped into the clip's bounds (times `weight`), so corrupt
 /// points or bind coordinates still decode inside them.
 ///
-/// A vertex takes four influences (those past its count weigh 0): its joints' maps, weighted,
-/// summed in two pairs, then the vertex moved once by the sum ([`moved`]). With room in
-/// `spare` ([`prepared_words`]), the skin's influences are prepared there once (four weights
-/// and map offsets a vertex, nothing left to work out per frame) and kept while `spare[0]`
-/// holds the tag (the caller clears it when the words may have been used for something else);
-/// with AVX2, eight lanes go at once. The same operations in the same order on every path, so
-/// the same bits.
+/// A vertex takes its count's influences, at most four ([`moved`]): its joints' maps, weighted,
+/// summed in pairs, then the vertex moved once by the sum. With room in `spare`
+/// ([`prepared_len`]), the skin's influences are prepared there once, grouped by how many a
+/// vertex takes (so that each group's loop does only its own work, with no branch on the
+/// count), and kept while `spare[0]` holds the tag (the caller clears it when the words may
+/// have been used for something else); with AVX2, eight lanes go at once. The same operations
+/// in the same order on every path, so the same bits.
 pub(crate) fn skin_maps<const ACCUMULATE: bool>(
     skin: &ArchivedSkin,
     clip: &ArchivedSkinnedPositions,
@@ -58,32 +69,65 @@ pub(crate) fn skin_maps<const ACCUMULATE: bool>(
     // Sized by the skin's vertices, not by `out`: the prepared influences stay laid out the
     // same whatever buffer a call passes.
     let n = skin.bind.len() / 3;
-    if spare.len() >= prepared_words(n) {
-        let (tag, prepared) = spare.split_at_mut(1);
-        let (weights, offsets) = prepared.split_at_mut(4 * n);
-        let offsets = &mut offsets[..2 * n];
-        if tag[0] != PREPARED {
-            let mut influences = Influences::new(skin, joints);
-            let vertices = weights.chunks_exact_mut(4).zip(offsets.chunks_exact_mut(2));
-            for (v, (w, o)) in vertices.enumerate() {
-                let (weights, offsets) = influences.next(v);
-                for i in 0..4 {
-                    w[i] = weights[i].to_bits();
-                }
-                o[0] = offsets[0] | offsets[1] << 16;
-                o[1] = offsets[2] | offsets[3] << 16;
-            }
-            tag[0] = PREPARED;
+    let prepared = spare.first() == Some(&PREPARED);
+    if prepared || spare.len() >= prepared_len(skin, n) {
+        if !prepared {
+            prepare(skin, joints, n, spare);
         }
+        let groups = prepared_groups(spare);
         #[cfg(target_arch = "x86_64")]
         if crate::decode::has_avx2() {
             // SAFETY: the CPU has AVX2 (checked just above).
-            return unsafe { skin_prepared::<ACCUMULATE>(skin, maps, bounds, weights, offsets, out) };
+            return unsafe { skin_prepared::<ACCUMULATE>(skin, maps, bounds, groups, out) };
         }
-        return skin_prepared_portable::<ACCUMULATE>(skin, maps, bounds, weights, offsets, out);
+        return skin_prepared_portable::<ACCUMULATE>(skin, maps, bounds, groups, out);
     }
     let mut influences = Influences::new(skin, joints);
     skin_portable::<ACCUMULATE>(skin, maps, bounds, out.len(), |v| influences.next(v), out);
+}
+
+/// Prepares the skin's influences for `n` vertices in `spare` (at least [`prepared_len`]
+/// words): the group sizes first (one pass), then each vertex's entry in its group (a second).
+fn prepare(skin: &ArchivedSkin, joints: usize, n: usize, spare: &mut [u32]) {
+    let (head, entries) = spare.split_at_mut(1 + GROUPS);
+    let mut sizes = [0usize; GROUPS];
+    let mut influences = Influences::new(skin, joints);
+    for v in 0..n {
+        sizes[influences.next(v).0 - 1] += 1;
+    }
+    let mut at = [0usize; GROUPS];
+    for g in 1..GROUPS {
+        at[g] = at[g - 1] + sizes[g - 1] * entry_words(g);
+    }
+    let mut influences = Influences::new(skin, joints);
+    for v in 0..n {
+        let (k, w, o) = influences.next(v);
+        let e = &mut entries[at[k - 1]..at[k - 1] + entry_words(k)];
+        at[k - 1] += entry_words(k);
+        e[0] = v as u32;
+        for i in 0..k {
+            e[1 + i] = w[i].to_bits();
+            e[1 + k + i] = o[i];
+        }
+    }
+    for (h, &size) in head[1..].iter_mut().zip(&sizes) {
+        *h = size as u32;
+    }
+    head[0] = PREPARED;
+}
+
+/// The prepared influences' groups ([`prepare`]): each group's words, as many whole entries
+/// as its size says and the words hold (the caller owns the scratch).
+fn prepared_groups(spare: &[u32]) -> [&[u32]; GROUPS] {
+    let (head, mut entries) = spare.split_at(1 + GROUPS);
+    core::array::from_fn(|g| {
+        let words = (head[1 + g] as usize)
+            .saturating_mul(entry_words(g + 1))
+            .min(entries.len());
+        let group;
+        (group, entries) = entries.split_at(words - words % entry_words(g + 1));
+        group
+    })
 }
 
 /// The clip's bounds times `weight`, low and high per axis.
@@ -94,18 +138,29 @@ fn bounds(clip: &ArchivedSkinnedPositions, weight: f32) -> ([f32; 3], [f32; 3]) 
     (bound(f32::min), bound(f32::max))
 }
 
-/// Vertex `c` (its u16 bind coordinates) moved by four weighted maps `m` (whole u16 weights
-/// `w`): `sum = (w_0 m_0 + w_1 m_1) + (w_2 m_2 + w_3 m_3)` lane by lane, then lane `l < 8` of
-/// `sum * [1, c_0, c_1, c_2]` (each spread over four lanes, times [`UNIT_SQUARED`]) plus lane
-/// `8 + l`, then lanes `a` and `4 + a` added, clamped (`max` then `min`: a NaN becomes the low
-/// bound). [`skin_prepared`] does the same operations eight lanes at a time.
+/// Vertex `c` (its u16 bind coordinates) moved by its `K` weighted maps `m` (whole u16 weights
+/// `w`; slots past `K` unused): lane by lane `sum = w_0 m_0`, `w_0 m_0 + w_1 m_1`,
+/// `(w_0 m_0 + w_1 m_1) + w_2 m_2` or `(w_0 m_0 + w_1 m_1) + (w_2 m_2 + w_3 m_3)`, then lane
+/// `l < 8` of `sum * [1, c_0, c_1, c_2]` (each spread over four lanes, times [`UNIT_SQUARED`])
+/// plus lane `8 + l`, then lanes `a` and `4 + a` added, clamped (`max` then `min`: a NaN becomes
+/// the low bound). [`skin_prepared`] does the same operations eight lanes at a time.
 #[inline(always)]
-fn moved(c: [u16; 3], w: [f32; 4], m: [&[f32; MAP_WORDS]; 4], (lo, hi): ([f32; 3], [f32; 3])) -> [f32; 3] {
+fn moved<const K: usize>(
+    c: [u16; 3],
+    w: [f32; 4],
+    m: [&[f32; MAP_WORDS]; 4],
+    (lo, hi): ([f32; 3], [f32; 3]),
+) -> [f32; 3] {
     let spread = [65535, c[0], c[1], c[2]].map(|c| c as f32 * UNIT_SQUARED);
     // Four lanes of the sum at a time: `sum[k]` is lanes `4 k .. 4 k + 4`.
     let sum: [Vec4; 4] = core::array::from_fn(|k| {
         let lanes = |i: usize| Vec4::from_slice(&m[i][4 * k..4 * k + 4]) * w[i];
-        (lanes(0) + lanes(1)) + (lanes(2) + lanes(3))
+        match K {
+            1 => lanes(0),
+            2 => lanes(0) + lanes(1),
+            3 => (lanes(0) + lanes(1)) + lanes(2),
+            _ => (lanes(0) + lanes(1)) + (lanes(2) + lanes(3)),
+        }
     });
     let low = sum[0] * spread[0] + sum[2] * spread[2];
     let high = sum[1] * spread[1] + sum[3] * spread[3];
@@ -115,10 +170,10 @@ fn moved(c: [u16; 3], w: [f32; 4], m: [&[f32; MAP_WORDS]; 4], (lo, hi): ([f32; 3
     [q.x, q.y, q.z]
 }
 
-/// Each vertex's four influences in turn ([`Influences::next`]), as whole u16 weights (`f32`)
-/// and map offsets (`MAP_WORDS * joint`): the last of its count's weights what the others
-/// leave of 65535, influences past the count (or past four) and joints without a map weight 0
-/// at offset 0.
+/// Each vertex's influences in turn ([`Influences::next`]): how many it takes (its count, at
+/// most four; a vertex of none takes one of weight 0), as whole u16 weights (`f32`) and map
+/// offsets (`MAP_WORDS * joint`): the last of its count's weights what the others leave of
+/// 65535, joints without a map weight 0 at offset 0, slots past the count weight 0 at offset 0.
 struct Influences<'a> {
     skin: &'a ArchivedSkin,
     /// One-byte counts and joints (up to 256 joints), read straight from their bytes; any
@@ -144,7 +199,7 @@ impl<'a> Influences<'a> {
 
     /// Vertex `v`'s, the vertices before it taken.
     #[inline(always)]
-    fn next(&mut self, v: usize) -> ([f32; 4], [u32; 4]) {
+    fn next(&mut self, v: usize) -> (usize, [f32; 4], [u32; 4]) {
         let (counts, list) = (&self.skin.counts, &self.skin.joints);
         let k = match self.bytes {
             Some((c, _)) => c.get(v).map_or(0, |&c| c as usize),
@@ -178,42 +233,76 @@ impl<'a> Influences<'a> {
         }
         self.at_joint += k;
         self.at_weight += k.saturating_sub(1);
-        (w, o)
+        (used.max(1), w, o)
     }
 }
 
-/// [`skin_maps`] from prepared influences, four lanes at a time ([`moved`]).
+/// Vertex `v`, its weights and its map offsets, from a prepared entry of `K` influences
+/// ([`entry_words`]`(K)` = `E` words).
+#[inline(always)]
+fn entry<const K: usize, const E: usize>(e: &[u32; E]) -> (usize, [f32; 4], [u32; 4]) {
+    let (mut w, mut o) = ([0.0f32; 4], [0u32; 4]);
+    for i in 0..K {
+        w[i] = f32::from_bits(e[1 + i]);
+        o[i] = e[1 + K + i];
+    }
+    (e[0] as usize, w, o)
+}
+
+/// [`skin_maps`] from prepared influences, group by group, four lanes at a time ([`moved`]).
 fn skin_prepared_portable<const ACCUMULATE: bool>(
     skin: &ArchivedSkin,
     maps: &[f32],
     bounds: ([f32; 3], [f32; 3]),
-    weights: &[u32],
-    offsets: &[u32],
+    [g1, g2, g3, g4]: [&[u32]; GROUPS],
     out: &mut [[f32; 3]],
 ) {
-    let (weights, _) = weights.as_chunks::<4>();
-    let (offsets, _) = offsets.as_chunks::<2>();
-    let n = out.len().min(weights.len()).min(offsets.len());
-    let (weights, offsets) = (&weights[..n], &offsets[..n]);
-    let prepared = |v: usize| {
-        let [o01, o23] = offsets[v];
-        (
-            weights[v].map(f32::from_bits),
-            [o01 & 0xffff, o01 >> 16, o23 & 0xffff, o23 >> 16],
-        )
-    };
-    skin_portable::<ACCUMULATE>(skin, maps, bounds, n, prepared, out);
+    const _: () = assert!(GROUPS == 4 && entry_words(1) == 3);
+    group_portable::<1, 3, ACCUMULATE>(skin, maps, bounds, g1, out);
+    group_portable::<2, 5, ACCUMULATE>(skin, maps, bounds, g2, out);
+    group_portable::<3, 7, ACCUMULATE>(skin, maps, bounds, g3, out);
+    group_portable::<4, 9, ACCUMULATE>(skin, maps, bounds, g4, out);
 }
 
-/// The first `n` vertices of [`skin_maps`], vertex `v`'s four weights and map offsets from
-/// `influences(v)`, in turn ([`moved`]).
+/// One group of prepared influences ([`skin_prepared_portable`]): vertices of `K` influences,
+/// `E` words each. A vertex past `out` (scratch the caller changed) is the last one.
+fn group_portable<const K: usize, const E: usize, const ACCUMULATE: bool>(
+    skin: &ArchivedSkin,
+    maps: &[f32],
+    bounds: ([f32; 3], [f32; 3]),
+    entries: &[u32],
+    out: &mut [[f32; 3]],
+) {
+    let none = [0.0f32; MAP_WORDS];
+    let (bind, _) = skin.bind.as_slice().as_chunks::<3>();
+    let n = out.len().min(bind.len());
+    if n == 0 {
+        return;
+    }
+    let map = |o: u32| -> &[f32; MAP_WORDS] {
+        maps.get(o as usize..)
+            .and_then(|m| m.first_chunk::<MAP_WORDS>())
+            .unwrap_or(&none)
+    };
+    for e in entries.as_chunks::<E>().0 {
+        let (v, w, o) = entry::<K, E>(e);
+        let v = v.min(n - 1);
+        let q = moved::<K>(bind[v].map(|c| c.to_native()), w, o.map(map), bounds);
+        for a in 0..3 {
+            out[v][a] = if ACCUMULATE { out[v][a] + q[a] } else { q[a] };
+        }
+    }
+}
+
+/// The first `n` vertices of [`skin_maps`], vertex `v`'s count, four weights and map offsets
+/// from `influences(v)`, in turn ([`moved`]).
 #[inline(always)]
 fn skin_portable<const ACCUMULATE: bool>(
     skin: &ArchivedSkin,
     maps: &[f32],
     bounds: ([f32; 3], [f32; 3]),
     n: usize,
-    mut influences: impl FnMut(usize) -> ([f32; 4], [u32; 4]),
+    mut influences: impl FnMut(usize) -> (usize, [f32; 4], [u32; 4]),
     out: &mut [[f32; 3]],
 ) {
     let none = [0.0f32; MAP_WORDS];
@@ -227,24 +316,46 @@ fn skin_portable<const ACCUMULATE: bool>(
             .unwrap_or(&none)
     };
     for v in 0..n {
-        let (w, o) = influences(v);
-        let q = moved(bind[v].map(|c| c.to_native()), w, o.map(map), bounds);
+        let (k, w, o) = influences(v);
+        let (c, m) = (bind[v].map(|c| c.to_native()), o.map(map));
+        let q = match k {
+            1 => moved::<1>(c, w, m, bounds),
+            2 => moved::<2>(c, w, m, bounds),
+            3 => moved::<3>(c, w, m, bounds),
+            _ => moved::<4>(c, w, m, bounds),
+        };
         for a in 0..3 {
             out[v][a] = if ACCUMULATE { out[v][a] + q[a] } else { q[a] };
         }
     }
 }
 
-/// [`skin_maps`] with AVX2 from prepared influences: [`moved`]'s operations eight lanes at a
-/// time (`base | col_0` and `col_1 | col_2`).
+/// [`skin_maps`] with AVX2 from prepared influences, group by group ([`group_avx2`]).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn skin_prepared<const ACCUMULATE: bool>(
     skin: &ArchivedSkin,
     maps: &[f32],
+    bounds: ([f32; 3], [f32; 3]),
+    [g1, g2, g3, g4]: [&[u32]; GROUPS],
+    out: &mut [[f32; 3]],
+) {
+    group_avx2::<1, 3, ACCUMULATE>(skin, maps, bounds, g1, out);
+    group_avx2::<2, 5, ACCUMULATE>(skin, maps, bounds, g2, out);
+    group_avx2::<3, 7, ACCUMULATE>(skin, maps, bounds, g3, out);
+    group_avx2::<4, 9, ACCUMULATE>(skin, maps, bounds, g4, out);
+}
+
+/// [`group_portable`] with AVX2: [`moved`]'s operations eight lanes at a time (`base | col_0`
+/// and `col_1 | col_2`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn group_avx2<const K: usize, const E: usize, const ACCUMULATE: bool>(
+    skin: &ArchivedSkin,
+    maps: &[f32],
     (lo, hi): ([f32; 3], [f32; 3]),
-    weights: &[u32],
-    offsets: &[u32],
+    entries: &[u32],
     out: &mut [[f32; 3]],
 ) {
     use core::arch::x86_64::*;
@@ -258,21 +369,22 @@ fn skin_prepared<const ACCUMULATE: bool>(
         None => (&none[..], 0),
     };
     let (bind, _) = skin.bind.as_slice().as_chunks::<3>();
-    let (weights, _) = weights.as_chunks::<4>();
-    let (offsets, _) = offsets.as_chunks::<2>();
-    let n = out.len().min(bind.len()).min(weights.len()).min(offsets.len());
+    let n = out.len().min(bind.len());
+    if n == 0 {
+        return;
+    }
     let units = _mm_set1_ps(UNIT_SQUARED);
     let (spread01, spread23) = (
         _mm256_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1),
         _mm256_setr_epi32(2, 2, 2, 2, 3, 3, 3, 3),
     );
     let at = out.as_mut_ptr().cast::<f32>();
-    // `o.min(last) + MAP_WORDS <= maps.len()`: the map's 16 floats are in `maps`.
-    let map = |o: u32| -> *const f32 { maps[(o as usize).min(last)..].as_ptr() };
-    let (bind, weights, offsets) = (&bind[..n], &weights[..n], &offsets[..n]);
+    // SAFETY: `o.min(last) + MAP_WORDS <= maps.len()`: the map's 16 floats are in `maps`.
+    let map = |o: u32| -> *const f32 { unsafe { maps.as_ptr().add((o as usize).min(last)) } };
     let one = _mm_setr_epi32(65535, 0, 0, 0);
-    for v in 0..n {
-        let (w, [o01, o23]) = (weights[v], offsets[v]);
+    for e in entries.as_chunks::<E>().0 {
+        let (v, _, o) = entry::<K, E>(e);
+        let v = v.min(n - 1);
         // The three u16s as `[65535, c_0, c_1, c_2]`: eight bytes read at once (the fourth u16
         // is the next vertex's, shifted out) but at the last vertex.
         let c = match bind.get(v..v + 2) {
@@ -291,18 +403,23 @@ fn skin_prepared<const ACCUMULATE: bool>(
             _mm256_permutevar8x32_ps(c, spread01),
             _mm256_permutevar8x32_ps(c, spread23),
         );
-        let m = [map(o01 & 0xffff), map(o01 >> 16), map(o23 & 0xffff), map(o23 >> 16)];
+        let m: [*const f32; 4] = core::array::from_fn(|i| map(o[i]));
         // SAFETY: each `m[i]` starts MAP_WORDS = 16 floats of `maps` (or `none`); the loads
         // read 0-7 and 8-15.
         let (sum01, sum23) = unsafe {
-            let w = w.map(|w| _mm256_set1_ps(f32::from_bits(w)));
+            // Each weight broadcast straight from the entry (a load, no shuffle).
+            let w: [__m256; 4] =
+                core::array::from_fn(|i| _mm256_broadcast_ss(&*e.as_ptr().add(1 + i.min(K - 1)).cast::<f32>()));
             let term = |i: usize, half: usize| _mm256_mul_ps(_mm256_loadu_ps(m[i].add(8 * half)), w[i]);
-            // Two pairs: half the latency of one chain of four.
-            let half = |h: usize| {
-                _mm256_add_ps(
+            // In pairs, as `moved`: half the latency of one chain.
+            let half = |h: usize| match K {
+                1 => term(0, h),
+                2 => _mm256_add_ps(term(0, h), term(1, h)),
+                3 => _mm256_add_ps(_mm256_add_ps(term(0, h), term(1, h)), term(2, h)),
+                _ => _mm256_add_ps(
                     _mm256_add_ps(term(0, h), term(1, h)),
                     _mm256_add_ps(term(2, h), term(3, h)),
-                )
+                ),
             };
             (half(0), half(1))
         };
@@ -310,22 +427,18 @@ fn skin_prepared<const ACCUMULATE: bool>(
         let p = _mm_add_ps(_mm256_castps256_ps128(p), _mm256_extractf128_ps::<1>(p));
         // `max` then `min`, as `moved`. The fourth lane is 0.
         let q = _mm_min_ps(_mm_max_ps(p, lo), hi);
-        // SAFETY: `v < n <= out.len()`: vertex v's three floats are in `out`, and so is the
-        // fourth a whole-register store writes when `v + 1 < n` (vertex v + 1's x, written next).
+        // SAFETY: `v < n <= out.len()`: vertex v's three floats are in `out`. Eight bytes and
+        // four: the groups' vertices are not in order, so no store reaches past the vertex.
         unsafe {
             let o = at.add(3 * v);
-            if ACCUMULATE {
-                // Eight bytes and four: loads that never straddle the last vertex's stores.
+            let q = if ACCUMULATE {
                 let xy = _mm_castpd_ps(_mm_load_sd(o.cast::<f64>()));
-                let s = _mm_add_ps(_mm_movelh_ps(xy, _mm_load_ss(o.add(2))), q);
-                _mm_store_sd(o.cast::<f64>(), _mm_castps_pd(s));
-                _mm_store_ss(o.add(2), _mm_movehl_ps(s, s));
-            } else if v + 1 < n {
-                _mm_storeu_ps(o, q);
+                _mm_add_ps(_mm_movelh_ps(xy, _mm_load_ss(o.add(2))), q)
             } else {
-                _mm_store_sd(o.cast::<f64>(), _mm_castps_pd(q));
-                _mm_store_ss(o.add(2), _mm_movehl_ps(q, q));
-            }
+                q
+            };
+            _mm_store_sd(o.cast::<f64>(), _mm_castps_pd(q));
+            _mm_store_ss(o.add(2), _mm_movehl_ps(q, q));
         }
     }
 }
@@ -506,7 +619,7 @@ pub(crate) mod tests {
             let (mut out_a, mut out_b) = (start.clone(), start.clone());
             // With room for prepared influences (the AVX2 path where the CPU has it), and
             // without (the portable path).
-            let mut spare = std::vec![0u32; prepared_words(n)];
+            let mut spare = std::vec![0u32; prepared_len(skin, n)];
             if accumulate {
                 skin_maps::<true>(skin, clip, 0.7, &maps, &mut spare, &mut out_a);
                 skin_maps::<true>(skin, clip, 0.7, &maps, &mut [], &mut out_b);
@@ -516,12 +629,15 @@ pub(crate) mod tests {
             }
             // And from the prepared influences, four lanes at a time.
             let mut out_c = start.clone();
-            let (weights, offsets) = spare[1..].split_at(4 * n);
+            let groups = prepared_groups(&spare);
+            // Every vertex in one group, and vertices of each count in the fixture.
+            let sizes: std::vec::Vec<usize> = (0..GROUPS).map(|g| groups[g].len() / entry_words(g + 1)).collect();
+            assert_eq!(sizes.iter().sum::<usize>(), n, "{sizes:?}");
             let bounds = bounds(clip, 0.7);
             if accumulate {
-                skin_prepared_portable::<true>(skin, &maps, bounds, weights, &offsets[..2 * n], &mut out_c);
+                skin_prepared_portable::<true>(skin, &maps, bounds, groups, &mut out_c);
             } else {
-                skin_prepared_portable::<false>(skin, &maps, bounds, weights, &offsets[..2 * n], &mut out_c);
+                skin_prepared_portable::<false>(skin, &maps, bounds, groups, &mut out_c);
             }
             let bits = |o: &[[f32; 3]]| o.iter().flatten().map(|v| v.to_bits()).collect::<std::vec::Vec<_>>();
             assert_eq!(bits(&out_a), bits(&out_b), "accumulate {accumulate}");
