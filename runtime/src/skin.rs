@@ -598,6 +598,87 @@ pub(crate) mod tests {
         surfpack_formats::write::aligned_copy(&bytes)
     }
 
+    /// Each group's kernel, for one to four influences (the fixture's vertices take one or two):
+    /// every vertex given `K` influences of arbitrary weights and joints, the AVX2 kernel (where
+    /// the CPU has it), the portable one and the per-vertex path give the same bits.
+    #[test]
+    fn every_group_kernel_gives_the_portable_bits() {
+        let bytes = skinned_fixture();
+        let pack = crate::Pack::from_bytes(&bytes).unwrap();
+        let skin = pack.archive().skin.as_ref().expect("skinned.pack has a skin");
+        let joints = skin.joint_count.to_native() as usize;
+        let n = pack.vertex_count();
+        let mut maps: std::vec::Vec<f32> = (0..joints * MAP_WORDS)
+            .map(|i| ((i * 7919) % 211) as f32 * 0.01 - 1.0)
+            .collect();
+        points_to_maps(skin, &mut maps);
+        let bounds = ([-1e3f32; 3], [1e3f32; 3]);
+        let influences = |k: usize, v: usize| -> ([f32; 4], [u32; 4]) {
+            let w = core::array::from_fn(|i| {
+                if i < k {
+                    (1 + (v * 31 + i * 17) % 40000) as f32
+                } else {
+                    0.0
+                }
+            });
+            let o = core::array::from_fn(|i| {
+                if i < k {
+                    (MAP_WORDS * ((v + 5 * i) % joints)) as u32
+                } else {
+                    0
+                }
+            });
+            (w, o)
+        };
+        fn run<const K: usize, const E: usize>(
+            skin: &ArchivedSkin,
+            maps: &[f32],
+            bounds: ([f32; 3], [f32; 3]),
+            n: usize,
+            influences: impl Fn(usize, usize) -> ([f32; 4], [u32; 4]),
+        ) {
+            assert_eq!(E, entry_words(K));
+            let mut entries = std::vec::Vec::new();
+            for v in 0..n {
+                let (w, o) = influences(K, v);
+                entries.push(v as u32);
+                entries.extend(w[..K].iter().map(|w| w.to_bits()));
+                entries.extend(&o[..K]);
+            }
+            let bits = |o: &[[f32; 3]]| o.iter().flatten().map(|v| v.to_bits()).collect::<std::vec::Vec<_>>();
+            let mut portable = std::vec![[0.0f32; 3]; n];
+            group_portable::<K, E, false>(skin, maps, bounds, &entries, &mut portable);
+            let mut each = std::vec![[0.0f32; 3]; n];
+            skin_portable::<false>(
+                skin,
+                maps,
+                bounds,
+                n,
+                |v| {
+                    let (w, o) = influences(K, v);
+                    (K, w, o)
+                },
+                &mut each,
+            );
+            assert_eq!(bits(&portable), bits(&each), "{K} influences: grouped and per vertex");
+            assert!(
+                portable.iter().flatten().any(|&x| x != 0.0),
+                "{K} influences: nothing written"
+            );
+            #[cfg(target_arch = "x86_64")]
+            if crate::decode::has_avx2() {
+                let mut avx2 = std::vec![[0.0f32; 3]; n];
+                // SAFETY: the CPU has AVX2 (checked just above).
+                unsafe { group_avx2::<K, E, false>(skin, maps, bounds, &entries, &mut avx2) };
+                assert_eq!(bits(&avx2), bits(&portable), "{K} influences: AVX2");
+            }
+        }
+        run::<1, 3>(skin, &maps, bounds, n, influences);
+        run::<2, 5>(skin, &maps, bounds, n, influences);
+        run::<3, 7>(skin, &maps, bounds, n, influences);
+        run::<4, 9>(skin, &maps, bounds, n, influences);
+    }
+
     #[test]
     fn the_dispatched_skinning_gives_the_portable_bits_prepared_or_not() {
         let bytes = skinned_fixture();
