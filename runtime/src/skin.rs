@@ -24,9 +24,10 @@ pub(crate) const MAP_WORDS: usize = 16;
 const GROUPS: usize = 4;
 
 /// Words of a prepared vertex of `k` influences: the vertex, `k` weights (`f32`) and `k` map
-/// offsets.
+/// offsets (`u16`, two a word, the first in the low half): seven words at most, so a skin whose
+/// vertices all take four fits where its clip does (`9 n` words of the slot).
 const fn entry_words(k: usize) -> usize {
-    1 + 2 * k
+    1 + k + k.div_ceil(2)
 }
 
 /// The scratch words [`skin_maps`] keeps `skin`'s influences in, prepared, for its `n`
@@ -105,9 +106,10 @@ fn prepare(skin: &ArchivedSkin, joints: usize, n: usize, spare: &mut [u32]) {
         let e = &mut entries[at[k - 1]..at[k - 1] + entry_words(k)];
         at[k - 1] += entry_words(k);
         e[0] = v as u32;
+        e[1 + k..].fill(0);
         for i in 0..k {
             e[1 + i] = w[i].to_bits();
-            e[1 + k + i] = o[i];
+            e[1 + k + i / 2] |= o[i] << (16 * (i % 2));
         }
     }
     for (h, &size) in head[1..].iter_mut().zip(&sizes) {
@@ -244,7 +246,12 @@ fn entry<const K: usize, const E: usize>(e: &[u32; E]) -> (usize, [f32; 4], [u32
     let (mut w, mut o) = ([0.0f32; 4], [0u32; 4]);
     for i in 0..K {
         w[i] = f32::from_bits(e[1 + i]);
-        o[i] = e[1 + K + i];
+        // A half word of its own (a 16-bit load, no shift).
+        o[i] = u16::from_le_bytes(
+            e[1 + K + i / 2].to_le_bytes()[2 * (i % 2)..][..2]
+                .try_into()
+                .expect("2 bytes"),
+        ) as u32;
     }
     (e[0] as usize, w, o)
 }
@@ -259,9 +266,9 @@ fn skin_prepared_portable<const ACCUMULATE: bool>(
 ) {
     const _: () = assert!(GROUPS == 4 && entry_words(1) == 3);
     group_portable::<1, 3, ACCUMULATE>(skin, maps, bounds, g1, out);
-    group_portable::<2, 5, ACCUMULATE>(skin, maps, bounds, g2, out);
-    group_portable::<3, 7, ACCUMULATE>(skin, maps, bounds, g3, out);
-    group_portable::<4, 9, ACCUMULATE>(skin, maps, bounds, g4, out);
+    group_portable::<2, 4, ACCUMULATE>(skin, maps, bounds, g2, out);
+    group_portable::<3, 6, ACCUMULATE>(skin, maps, bounds, g3, out);
+    group_portable::<4, 7, ACCUMULATE>(skin, maps, bounds, g4, out);
 }
 
 /// One group of prepared influences ([`skin_prepared_portable`]): vertices of `K` influences,
@@ -341,9 +348,9 @@ fn skin_prepared<const ACCUMULATE: bool>(
     out: &mut [[f32; 3]],
 ) {
     group_avx2::<1, 3, ACCUMULATE>(skin, maps, bounds, g1, out);
-    group_avx2::<2, 5, ACCUMULATE>(skin, maps, bounds, g2, out);
-    group_avx2::<3, 7, ACCUMULATE>(skin, maps, bounds, g3, out);
-    group_avx2::<4, 9, ACCUMULATE>(skin, maps, bounds, g4, out);
+    group_avx2::<2, 4, ACCUMULATE>(skin, maps, bounds, g2, out);
+    group_avx2::<3, 6, ACCUMULATE>(skin, maps, bounds, g3, out);
+    group_avx2::<4, 7, ACCUMULATE>(skin, maps, bounds, g4, out);
 }
 
 /// [`group_portable`] with AVX2: [`moved`]'s operations eight lanes at a time (`base | col_0`
@@ -643,7 +650,10 @@ pub(crate) mod tests {
                 let (w, o) = influences(K, v);
                 entries.push(v as u32);
                 entries.extend(w[..K].iter().map(|w| w.to_bits()));
-                entries.extend(&o[..K]);
+                entries.extend(
+                    (0..K.div_ceil(2))
+                        .map(|i| o[2 * i] | o.get(2 * i + 1).filter(|_| 2 * i + 1 < K).map_or(0, |o| o << 16)),
+                );
             }
             let bits = |o: &[[f32; 3]]| o.iter().flatten().map(|v| v.to_bits()).collect::<std::vec::Vec<_>>();
             let mut portable = std::vec![[0.0f32; 3]; n];
@@ -674,9 +684,9 @@ pub(crate) mod tests {
             }
         }
         run::<1, 3>(skin, &maps, bounds, n, influences);
-        run::<2, 5>(skin, &maps, bounds, n, influences);
-        run::<3, 7>(skin, &maps, bounds, n, influences);
-        run::<4, 9>(skin, &maps, bounds, n, influences);
+        run::<2, 4>(skin, &maps, bounds, n, influences);
+        run::<3, 6>(skin, &maps, bounds, n, influences);
+        run::<4, 7>(skin, &maps, bounds, n, influences);
     }
 
     #[test]
