@@ -416,28 +416,86 @@ fn finish(
 }
 
 /// A frame paged in from storage: each part in turn, so the page loads in order once a part,
-/// its bytes copied from the page [`PAGED_BYTES`] at a time.
+/// its bytes copied from the page [`PAGED_BYTES`] at a time. While the part has room, the
+/// lookups go five a refill from the copy as in memory ([`step`]); then [`finish`]. Compiled
+/// for AVX2 and BMI2 where the CPU has them (the same values).
 fn paged_parts(paged: &mut Paged<'_, '_>, table: &Table, out: &mut [i32]) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::decode::has_avx2_bmi2() {
+        // SAFETY: the CPU has AVX2 and BMI2 (checked just above).
+        return unsafe { paged_parts_avx2(paged, table, out) };
+    }
+    paged_parts_portable::<false>(paged, table, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,bmi1,bmi2")]
+fn paged_parts_avx2(paged: &mut Paged<'_, '_>, table: &Table, out: &mut [i32]) {
+    paged_parts_portable::<true>(paged, table, out)
+}
+
+/// Bytes of the stream a group of [`LOOKUPS`](in_memory_portable) lookups may read from its
+/// first byte: five slow values' 42 bits each and a refill's eight bytes, rounded up.
+const GROUP_BYTES: usize = 40;
+
+#[inline(always)]
+fn paged_parts_portable<const AVX2: bool>(paged: &mut Paged<'_, '_>, table: &Table, out: &mut [i32]) {
+    const LOOKUPS: usize = 5;
+    const _: () = assert!(5 * 42 / 8 + 8 < GROUP_BYTES && GROUP_BYTES + 8 <= PAGED_BYTES);
     let len = out.len();
     for j in 0..PREFIX_PARTS {
-        let mut word = |i: usize| paged.word(i);
-        let start = part_start(j, &mut word);
+        let start = part_start(j, &mut |i| paged.word(i));
         let mut bits = Bits::at(start);
         let range = part_range(j, len);
-        let mut copied = [0u8; PAGED_BYTES];
-        // Stream byte of `copied[0]`; at first none (no byte is within a copy of it).
-        let mut first = usize::MAX / 2;
-        let mut eight = |i: usize| {
-            if i.wrapping_sub(first) > PAGED_BYTES - 8 {
-                first = i & !1;
-                for (k, pair) in copied.chunks_exact_mut(2).enumerate() {
-                    pair.copy_from_slice(&paged.word(first / 2 + k).to_le_bytes());
-                }
-            }
-            let at = i - first;
-            u64::from_le_bytes(copied[at..at + 8].try_into().expect("8 bytes"))
+        let (mut at, end) = (range.start, range.end);
+        let mut copy = Copied {
+            bytes: [0; PAGED_BYTES],
+            // No byte is within a copy from here.
+            first: usize::MAX / 2,
         };
-        finish(table, &mut bits, &mut eight, range.start, range.end, out);
+        while at + 8 * LOOKUPS <= end {
+            // The group's reader on the copy, from its own byte: positions relative to the copy.
+            let position = bits.position();
+            copy.hold(paged, position >> 3, GROUP_BYTES);
+            let mut local = Bits {
+                pos: position - 8 * copy.first,
+                buffer: MARKER,
+            };
+            local.refill(&copy.bytes);
+            for _ in 0..LOOKUPS {
+                step::<AVX2>(table, &copy.bytes, &mut local, &mut at, out);
+            }
+            bits = Bits {
+                pos: local.pos + 8 * copy.first,
+                buffer: local.buffer,
+            };
+        }
+        let mut eight = |i: usize| {
+            copy.hold(paged, i, 8);
+            let at = i - copy.first;
+            u64::from_le_bytes(copy.bytes[at..at + 8].try_into().expect("8 bytes"))
+        };
+        finish(table, &mut bits, &mut eight, at, end, out);
+    }
+}
+
+/// A copy of [`PAGED_BYTES`] of a paged stream, from its byte `first` (even).
+struct Copied {
+    bytes: [u8; PAGED_BYTES],
+    first: usize,
+}
+
+impl Copied {
+    /// Holds the stream's bytes `i..i + ahead` (`ahead < PAGED_BYTES`), copied from the page
+    /// (from `i` on) when it did not.
+    #[inline(always)]
+    fn hold(&mut self, paged: &mut Paged<'_, '_>, i: usize, ahead: usize) {
+        if i.wrapping_sub(self.first) > PAGED_BYTES - ahead {
+            self.first = i & !1;
+            for (k, pair) in self.bytes.chunks_exact_mut(2).enumerate() {
+                pair.copy_from_slice(&paged.word(self.first / 2 + k).to_le_bytes());
+            }
+        }
     }
 }
 
