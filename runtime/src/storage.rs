@@ -153,7 +153,22 @@ pub(crate) struct Paged<'a, 'p> {
     failed: Option<(u64, u64)>,
 }
 
-impl Paged<'_, '_> {
+impl<'a, 'p> Paged<'a, 'p> {
+    /// The stream of the `len` words at byte 0 of `store`, read through `page` (for tests of
+    /// the decoders that read through one).
+    #[cfg(test)]
+    pub(crate) fn of(store: &'a dyn ReadAt, len: usize, page: &'p mut [u16]) -> Self {
+        Paged {
+            store,
+            at: 0,
+            len,
+            page,
+            first: 0,
+            filled: 0,
+            failed: None,
+        }
+    }
+
     /// Word `i` of the stream (0 past its end).
     #[inline]
     pub(crate) fn word(&mut self, i: usize) -> u16 {

@@ -541,6 +541,29 @@ mod tests {
             build_table(&archived(&code.packed_lengths()), &mut table);
             let mut out = std::vec![0i32; n];
             residuals(Stream::Mapped(&words), &table, &mut out).unwrap();
+            // The portable build (where the dispatch took AVX2) and the paged decoder, with
+            // AVX2 and without, through pages of several sizes, give the same values.
+            // SAFETY: as in `residuals`: TABLE_WORDS words are ENTRIES entries of eight bytes.
+            let entries: &Table = unsafe { &*table.as_ptr().cast::<Table>() };
+            let bytes: std::vec::Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+            let mut portable = std::vec![7i32; n];
+            in_memory_portable::<false>(&bytes, entries, &mut portable);
+            assert_eq!(portable, out, "case {case}: portable");
+            for page_words in [crate::codec::MIN_PAGE_WORDS, 37, 8192] {
+                let mut page = std::vec![0u16; page_words];
+                let store: &[u8] = &bytes;
+                let mut paged = std::vec![7i32; n];
+                residuals(
+                    Stream::Paged(Paged::of(&store, words.len(), &mut page)),
+                    &table,
+                    &mut paged,
+                )
+                .unwrap();
+                assert_eq!(paged, out, "case {case}: paged, {page_words} words");
+                let mut paged = std::vec![7i32; n];
+                paged_parts_portable::<false>(&mut Paged::of(&store, words.len(), &mut page), entries, &mut paged);
+                assert_eq!(paged, out, "case {case}: paged, portable, {page_words} words");
+            }
             let p = prefix_part_len(n).max(1);
             for j in 0..PREFIX_PARTS {
                 let mut reference = PrefixReference::new(words.as_slice(), j, code.lengths).unwrap();
