@@ -307,7 +307,7 @@ impl<'a> ClipView<'a> {
     pub fn has_root_motion(&self) -> bool {
         self.clip.root_motion.is_some()
     }
-    /// How the positions are stored (for tools; sampling goes through [`ClipView::blend`]).
+    /// How the positions are stored (for tools; sampling goes through `ClipView::blend`).
     pub fn encoding(&self) -> &'a ArchivedPositionEncoding {
         &self.clip.positions
     }

@@ -1,8 +1,8 @@
 //! Prefix-coded frames (format version 15, `coding::FLAG_PREFIX`, docs/FORMAT.md "Prefix-coded
-//! frames"): a frame's residuals from its [`coding::PREFIX_PARTS`] bit streams, several codes
+//! frames"): a frame's residuals from its [`PREFIX_PARTS`] bit streams, several codes
 //! a table lookup.
 //!
-//! The table has an entry per [`coding::PREFIX_BITS`]-bit window of a stream: the residuals of
+//! The table has an entry per [`PREFIX_BITS`]-bit window of a stream: the residuals of
 //! the whole codes (with their extra bits) that start the window, up to seven, each in
 //! `-128..=127`, and the bits they take. A rANS symbol costs a lookup, a multiply and a
 //! renormalization; here most lookups give four or more residuals (docs/BENCHMARKS.md). A window
@@ -22,6 +22,10 @@ use surfpack_formats::rkyv::rend::u16_le;
 const ENTRIES: usize = 1 << PREFIX_BITS;
 /// A decoding table as the loops read it: each entry's eight bytes ([`build_table`]).
 type Table = [[u8; 8]; ENTRIES];
+/// Lookups a refill while a part has room (five windows of 11 bits fit the 56 a refill holds; 4
+/// measured 1% slower on the bench walk); a slow value refills before it reads its own up to 42.
+const LOOKUPS: usize = 5;
+const _: () = assert!(LOOKUPS as u32 * PREFIX_BITS <= 56);
 /// Words a decoding table takes: two a entry (`lo`, `hi`).
 pub(crate) const TABLE_WORDS: usize = 2 * ENTRIES;
 const WINDOW_MASK: u64 = ENTRIES as u64 - 1;
@@ -283,10 +287,6 @@ fn in_memory_portable<const AVX2: bool>(bytes: &[u8], table: &Table, out: &mut [
     // Each part's reader and place in locals (registers) while they go side by side.
     let [mut b0, mut b1, mut b2, mut b3] = bits;
     let [mut a0, mut a1, mut a2, mut a3] = at;
-    // LOOKUPS lookups a refill (five windows of 11 bits fit the 56 a refill holds; 4 measured
-    // 1% slower on the bench walk), and a slow value refills before it reads its own up to 42.
-    const LOOKUPS: usize = 5;
-    const _: () = assert!(LOOKUPS as u32 * PREFIX_BITS <= 56);
     loop {
         // Room for the values only: a refill past the stream's end reads zeros (more slowly).
         let room = |at: usize, end: usize| at + 8 * LOOKUPS <= end;
@@ -327,7 +327,7 @@ fn in_memory_portable<const AVX2: bool>(bytes: &[u8], table: &Table, out: &mut [
 }
 
 /// One lookup of a part with room for a whole entry: `at + 8 <= out.len()`, which the
-/// callers' room keeps for their [`LOOKUPS`](in_memory_portable) lookups after checking
+/// callers' room keeps for their [`LOOKUPS`] lookups after checking
 /// `at + 8 * LOOKUPS` (a lookup moves `at` by at most 7).
 #[inline(always)]
 fn step<const AVX2: bool>(table: &Table, bytes: &[u8], bits: &mut Bits, at: &mut usize, out: &mut [i32]) {
@@ -434,14 +434,13 @@ fn paged_parts_avx2(paged: &mut Paged<'_, '_>, table: &Table, out: &mut [i32]) {
     paged_parts_portable::<true>(paged, table, out)
 }
 
-/// Bytes of the stream a group of [`LOOKUPS`](in_memory_portable) lookups may read from its
+/// Bytes of the stream a group of [`LOOKUPS`] lookups may read from its
 /// first byte: five slow values' 42 bits each and a refill's eight bytes, rounded up.
 const GROUP_BYTES: usize = 40;
 
 #[inline(always)]
 fn paged_parts_portable<const AVX2: bool>(paged: &mut Paged<'_, '_>, table: &Table, out: &mut [i32]) {
-    const LOOKUPS: usize = 5;
-    const _: () = assert!(5 * 42 / 8 + 8 < GROUP_BYTES && GROUP_BYTES + 8 <= PAGED_BYTES);
+    const _: () = assert!(LOOKUPS * 42 / 8 + 8 < GROUP_BYTES && GROUP_BYTES + 8 <= PAGED_BYTES);
     let len = out.len();
     for j in 0..PREFIX_PARTS {
         let start = part_start(j, &mut |i| paged.word(i));
