@@ -30,16 +30,35 @@ const fn entry_words(k: usize) -> usize {
     1 + k + k.div_ceil(2)
 }
 
-/// The scratch words [`skin_maps`] keeps `skin`'s influences in, prepared, for its `n`
-/// vertices: a tag, the vertices in each [group](entry_words), then the groups' entries (a
-/// pass over the counts).
-pub(crate) fn prepared_len(skin: &ArchivedSkin, n: usize) -> usize {
+/// How many of `skin`'s `n` vertices take one, two, three and four influences (a pass over
+/// the counts).
+fn group_sizes(skin: &ArchivedSkin, n: usize) -> [usize; GROUPS] {
+    let mut sizes = [0usize; GROUPS];
     let mut influences = Influences::new(skin, 0);
-    1 + GROUPS + (0..n).map(|v| entry_words(influences.next(v).0)).sum::<usize>()
+    for v in 0..n {
+        sizes[influences.next(v).0 - 1] += 1;
+    }
+    sizes
+}
+
+/// The scratch words [`skin_maps`] keeps influences in, prepared, for groups of `sizes`: a
+/// tag, the group sizes, then the groups' entries ([`entry_words`]).
+fn words_for(sizes: [usize; GROUPS]) -> usize {
+    1 + GROUPS + (0..GROUPS).map(|g| sizes[g] * entry_words(g + 1)).sum::<usize>()
+}
+
+/// The scratch words `skin`'s prepared influences take for its `n` vertices.
+#[cfg(test)]
+pub(crate) fn prepared_len(skin: &ArchivedSkin, n: usize) -> usize {
+    words_for(group_sizes(skin, n))
 }
 
 /// The tag of prepared influences (`spare[0]`).
 pub(crate) const PREPARED: u32 = 0x534b_494e;
+
+/// The tag of a spare found too small for them: the counts are not passed over again each frame
+/// (the caller clears the tag with the slot's clip, as [`PREPARED`]).
+const NO_ROOM: u32 = 0x4e4f_524d;
 
 /// What a bind coordinate's u16 is multiplied by: the weights are summed as whole u16s, so the
 /// coordinates carry both units (and the map's base `65535 * UNIT_SQUARED`).
@@ -51,7 +70,7 @@ const UNIT_SQUARED: f32 = UNIT * UNIT;
 ///
 /// A vertex takes its count's influences, at most four ([`moved`]): its joints' maps, weighted,
 /// summed in pairs, then the vertex moved once by the sum. With room in `spare`
-/// ([`prepared_len`]), the skin's influences are prepared there once, grouped by how many a
+/// ([`words_for`]), the skin's influences are prepared there once, grouped by how many a
 /// vertex takes (so that each group's loop does only its own work, with no branch on the
 /// count), and kept while `spare[0]` holds the tag (the caller clears it when the words may
 /// have been used for something else); with AVX2, eight lanes go at once. The same operations
@@ -70,32 +89,35 @@ pub(crate) fn skin_maps<const ACCUMULATE: bool>(
     // Sized by the skin's vertices, not by `out`: the prepared influences stay laid out the
     // same whatever buffer a call passes.
     let n = skin.bind.len() / 3;
-    let prepared = spare.first() == Some(&PREPARED);
-    if prepared || spare.len() >= prepared_len(skin, n) {
-        if !prepared {
-            prepare(skin, joints, n, spare);
+    // Whether the influences fit is decided once a binding of the slot (at least a tag, the
+    // sizes and three words a vertex, else no count is needed to tell).
+    let tag = spare.first().copied();
+    if tag != Some(PREPARED) && tag != Some(NO_ROOM) && spare.len() >= 1 + GROUPS + entry_words(1) * n {
+        let sizes = group_sizes(skin, n);
+        if spare.len() >= words_for(sizes) {
+            prepare(skin, joints, sizes, spare);
+        } else {
+            spare[0] = NO_ROOM;
         }
+    }
+    if spare.first() == Some(&PREPARED) {
         let groups = prepared_groups(spare);
         #[cfg(target_arch = "x86_64")]
         if crate::decode::has_avx2() {
             // SAFETY: the CPU has AVX2 (checked just above).
-            return unsafe { skin_prepared::<ACCUMULATE>(skin, maps, bounds, groups, out) };
+            return unsafe { skin_prepared_avx2::<ACCUMULATE>(skin, maps, bounds, groups, out) };
         }
-        return skin_prepared_portable::<ACCUMULATE>(skin, maps, bounds, groups, out);
+        return skin_prepared::<ACCUMULATE, false>(skin, maps, bounds, groups, out);
     }
     let mut influences = Influences::new(skin, joints);
     skin_portable::<ACCUMULATE>(skin, maps, bounds, out.len(), |v| influences.next(v), out);
 }
 
-/// Prepares the skin's influences for `n` vertices in `spare` (at least [`prepared_len`]
-/// words): the group sizes first (one pass), then each vertex's entry in its group (a second).
-fn prepare(skin: &ArchivedSkin, joints: usize, n: usize, spare: &mut [u32]) {
+/// Prepares the skin's influences, in groups of `sizes` ([`group_sizes`]), in `spare` (at least
+/// [`words_for`] them): each vertex's entry in its group.
+fn prepare(skin: &ArchivedSkin, joints: usize, sizes: [usize; GROUPS], spare: &mut [u32]) {
     let (head, entries) = spare.split_at_mut(1 + GROUPS);
-    let mut sizes = [0usize; GROUPS];
-    let mut influences = Influences::new(skin, joints);
-    for v in 0..n {
-        sizes[influences.next(v).0 - 1] += 1;
-    }
+    let n = sizes.iter().sum();
     let mut at = [0usize; GROUPS];
     for g in 1..GROUPS {
         at[g] = at[g - 1] + sizes[g - 1] * entry_words(g);
@@ -256,22 +278,51 @@ fn entry<const K: usize, const E: usize>(e: &[u32; E]) -> (usize, [f32; 4], [u32
     (e[0] as usize, w, o)
 }
 
-/// [`skin_maps`] from prepared influences, group by group, four lanes at a time ([`moved`]).
-fn skin_prepared_portable<const ACCUMULATE: bool>(
+/// [`skin_maps`] from prepared influences, group by group: each group's loop four lanes at a
+/// time ([`group_portable`]), or with `AVX2` eight ([`group_avx2`], from code compiled for it).
+#[inline(always)]
+fn skin_prepared<const ACCUMULATE: bool, const AVX2: bool>(
     skin: &ArchivedSkin,
     maps: &[f32],
     bounds: ([f32; 3], [f32; 3]),
     [g1, g2, g3, g4]: [&[u32]; GROUPS],
     out: &mut [[f32; 3]],
 ) {
-    const _: () = assert!(GROUPS == 4 && entry_words(1) == 3);
-    group_portable::<1, 3, ACCUMULATE>(skin, maps, bounds, g1, out);
-    group_portable::<2, 4, ACCUMULATE>(skin, maps, bounds, g2, out);
-    group_portable::<3, 6, ACCUMULATE>(skin, maps, bounds, g3, out);
-    group_portable::<4, 7, ACCUMULATE>(skin, maps, bounds, g4, out);
+    const _: () = assert!(GROUPS == 4 && entry_words(1) == 3 && entry_words(4) == 7);
+    macro_rules! group {
+        ($k:literal, $e:literal, $entries:expr) => {{
+            #[cfg(target_arch = "x86_64")]
+            if AVX2 {
+                // SAFETY: `AVX2` only from `skin_prepared_avx2`, which the caller chose where the
+                // CPU has AVX2.
+                unsafe { group_avx2::<$k, $e, ACCUMULATE>(skin, maps, bounds, $entries, out) };
+            } else {
+                group_portable::<$k, $e, ACCUMULATE>(skin, maps, bounds, $entries, out);
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            group_portable::<$k, $e, ACCUMULATE>(skin, maps, bounds, $entries, out);
+        }};
+    }
+    group!(1, 3, g1);
+    group!(2, 4, g2);
+    group!(3, 6, g3);
+    group!(4, 7, g4);
 }
 
-/// One group of prepared influences ([`skin_prepared_portable`]): vertices of `K` influences,
+/// [`skin_prepared`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn skin_prepared_avx2<const ACCUMULATE: bool>(
+    skin: &ArchivedSkin,
+    maps: &[f32],
+    bounds: ([f32; 3], [f32; 3]),
+    groups: [&[u32]; GROUPS],
+    out: &mut [[f32; 3]],
+) {
+    skin_prepared::<ACCUMULATE, true>(skin, maps, bounds, groups, out)
+}
+
+/// One group of prepared influences ([`skin_prepared`]): vertices of `K` influences,
 /// `E` words each. A vertex past `out` (scratch the caller changed) is the last one.
 fn group_portable<const K: usize, const E: usize, const ACCUMULATE: bool>(
     skin: &ArchivedSkin,
@@ -335,22 +386,6 @@ fn skin_portable<const ACCUMULATE: bool>(
             out[v][a] = if ACCUMULATE { out[v][a] + q[a] } else { q[a] };
         }
     }
-}
-
-/// [`skin_maps`] with AVX2 from prepared influences, group by group ([`group_avx2`]).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn skin_prepared<const ACCUMULATE: bool>(
-    skin: &ArchivedSkin,
-    maps: &[f32],
-    bounds: ([f32; 3], [f32; 3]),
-    [g1, g2, g3, g4]: [&[u32]; GROUPS],
-    out: &mut [[f32; 3]],
-) {
-    group_avx2::<1, 3, ACCUMULATE>(skin, maps, bounds, g1, out);
-    group_avx2::<2, 4, ACCUMULATE>(skin, maps, bounds, g2, out);
-    group_avx2::<3, 6, ACCUMULATE>(skin, maps, bounds, g3, out);
-    group_avx2::<4, 7, ACCUMULATE>(skin, maps, bounds, g4, out);
 }
 
 /// [`group_portable`] with AVX2: [`moved`]'s operations eight lanes at a time (`base | col_0`
@@ -718,6 +753,20 @@ pub(crate) mod tests {
                 skin_maps::<false>(skin, clip, 0.7, &maps, &mut spare, &mut out_a);
                 skin_maps::<false>(skin, clip, 0.7, &maps, &mut [], &mut out_b);
             }
+            let bits = |o: &[[f32; 3]]| o.iter().flatten().map(|v| v.to_bits()).collect::<std::vec::Vec<_>>();
+            // A spare a few words too small: marked so (the counts not passed over again), and
+            // the per-vertex path's bits, on the first frame and the next.
+            let mut small = std::vec![0u32; prepared_len(skin, n) - 1];
+            for _ in 0..2 {
+                let mut out_d = start.clone();
+                if accumulate {
+                    skin_maps::<true>(skin, clip, 0.7, &maps, &mut small, &mut out_d);
+                } else {
+                    skin_maps::<false>(skin, clip, 0.7, &maps, &mut small, &mut out_d);
+                }
+                assert_eq!(small[0], NO_ROOM);
+                assert_eq!(bits(&out_d), bits(&out_b), "accumulate {accumulate}, no room");
+            }
             // And from the prepared influences, four lanes at a time.
             let mut out_c = start.clone();
             let groups = prepared_groups(&spare);
@@ -726,11 +775,10 @@ pub(crate) mod tests {
             assert_eq!(sizes.iter().sum::<usize>(), n, "{sizes:?}");
             let bounds = bounds(clip, 0.7);
             if accumulate {
-                skin_prepared_portable::<true>(skin, &maps, bounds, groups, &mut out_c);
+                skin_prepared::<true, false>(skin, &maps, bounds, groups, &mut out_c);
             } else {
-                skin_prepared_portable::<false>(skin, &maps, bounds, groups, &mut out_c);
+                skin_prepared::<false, false>(skin, &maps, bounds, groups, &mut out_c);
             }
-            let bits = |o: &[[f32; 3]]| o.iter().flatten().map(|v| v.to_bits()).collect::<std::vec::Vec<_>>();
             assert_eq!(bits(&out_a), bits(&out_b), "accumulate {accumulate}");
             assert_eq!(
                 bits(&out_a),
