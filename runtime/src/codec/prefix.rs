@@ -190,7 +190,7 @@ fn taken_of(e: u64) -> u32 {
     (e >> 60) as u32
 }
 
-/// One value from a slow entry `lo` (the window's first code alone): its residual, after the
+/// One value from a slow entry `e` (the window's first code alone): its residual, after the
 /// bits it takes are consumed. A window of no code gives 0 and consumes the whole window.
 #[cold]
 #[inline(never)]
@@ -219,7 +219,7 @@ pub(crate) fn residuals(stream: Stream<'_, '_>, table: &[u32], out: &mut [i32]) 
             // SAFETY: u8 has alignment 1 and every bit pattern is a valid u8; the length is
             // exact. The pack is little-endian (the crate builds for little-endian targets only).
             let bytes: &[u8] = unsafe { core::slice::from_raw_parts(words.as_ptr().cast(), words.len() * 2) };
-            in_memory(bytes, table, out);
+            decode(Source::Bytes(bytes), table, out);
             Ok(())
         }
         Stream::Paged(mut paged) => {
@@ -229,7 +229,7 @@ pub(crate) fn residuals(stream: Stream<'_, '_>, table: &[u32], out: &mut [i32]) 
                     needed: crate::codec::MIN_PAGE_WORDS,
                 });
             }
-            paged_parts(&mut paged, table, out);
+            decode(Source::Paged(&mut paged), table, out);
             paged.result()
         }
     }
@@ -253,27 +253,41 @@ fn part_range(j: usize, len: usize) -> core::ops::Range<usize> {
     (j * p).min(len)..((j + 1) * p).min(len)
 }
 
-/// [`in_memory_portable`], compiled for AVX2 and BMI2 where the CPU has them (the same
-/// values).
-fn in_memory(bytes: &[u8], table: &Table, out: &mut [i32]) {
+/// Where a frame's bytes are: in memory, or paged in from storage.
+enum Source<'s, 'a, 'p> {
+    Bytes(&'s [u8]),
+    Paged(&'s mut Paged<'a, 'p>),
+}
+
+/// The frame from `source` ([`in_memory`] or [`paged_parts`]), compiled for AVX2 and BMI2 where
+/// the CPU has them (the same values).
+fn decode(source: Source<'_, '_, '_>, table: &Table, out: &mut [i32]) {
     #[cfg(target_arch = "x86_64")]
     if crate::decode::has_avx2_bmi2() {
         // SAFETY: the CPU has AVX2 and BMI2 (checked just above).
-        return unsafe { in_memory_avx2(bytes, table, out) };
+        return unsafe { decode_avx2(source, table, out) };
     }
-    in_memory_portable::<false>(bytes, table, out)
+    decode_in::<false>(source, table, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,bmi1,bmi2")]
-fn in_memory_avx2(bytes: &[u8], table: &Table, out: &mut [i32]) {
-    in_memory_portable::<true>(bytes, table, out)
+fn decode_avx2(source: Source<'_, '_, '_>, table: &Table, out: &mut [i32]) {
+    decode_in::<true>(source, table, out)
+}
+
+#[inline(always)]
+fn decode_in<const AVX2: bool>(source: Source<'_, '_, '_>, table: &Table, out: &mut [i32]) {
+    match source {
+        Source::Bytes(bytes) => in_memory::<AVX2>(bytes, table, out),
+        Source::Paged(paged) => paged_parts::<AVX2>(paged, table, out),
+    }
 }
 
 /// A frame in memory: the four parts side by side while each has room for the eight values of
 /// a whole entry, then each to its end.
 #[inline(always)]
-fn in_memory_portable<const AVX2: bool>(bytes: &[u8], table: &Table, out: &mut [i32]) {
+fn in_memory<const AVX2: bool>(bytes: &[u8], table: &Table, out: &mut [i32]) {
     let mut word = |i: usize| {
         bytes
             .get(2 * i..2 * i + 2)
@@ -317,12 +331,19 @@ fn in_memory_portable<const AVX2: bool>(bytes: &[u8], table: &Table, out: &mut [
     // The parts reach their ends at different lookups: each goes on alone while it has room.
     for (j, (mut b, mut at)) in [(b0, a0), (b1, a1), (b2, a2), (b3, a3)].into_iter().enumerate() {
         while at + 8 * LOOKUPS <= end[j] {
-            b.refill(bytes);
-            for _ in 0..LOOKUPS {
-                step::<AVX2>(table, bytes, &mut b, &mut at, out);
-            }
+            group::<AVX2>(table, bytes, &mut b, &mut at, out);
         }
         finish(table, &mut b, &mut |i| eight_at(bytes, i), at, end[j], out);
+    }
+}
+
+/// A refill of a part from `bytes`, then its [`LOOKUPS`] lookups ([`step`]: the caller checked
+/// `at + 8 * LOOKUPS <= out.len()`).
+#[inline(always)]
+fn group<const AVX2: bool>(table: &Table, bytes: &[u8], bits: &mut Bits, at: &mut usize, out: &mut [i32]) {
+    bits.refill(bytes);
+    for _ in 0..LOOKUPS {
+        step::<AVX2>(table, bytes, bits, at, out);
     }
 }
 
@@ -368,7 +389,7 @@ fn store8<const AVX2: bool>(residuals: u64, out: &mut [i32; 8]) {
     #[cfg(target_arch = "x86_64")]
     if AVX2 {
         use core::arch::x86_64::{__m256i, _mm256_cvtepi8_epi32, _mm256_storeu_si256, _mm_cvtsi64_si128};
-        // SAFETY: only called with AVX2 from code compiled for it (`in_memory_avx2`); the
+        // SAFETY: only called with AVX2 from code compiled for it (`decode_avx2`); the
         // store writes the 32 bytes of `out`.
         unsafe {
             let v = _mm256_cvtepi8_epi32(_mm_cvtsi64_si128(residuals as i64));
@@ -417,29 +438,13 @@ fn finish(
 
 /// A frame paged in from storage: each part in turn, so the page loads in order once a part,
 /// its bytes copied from the page [`PAGED_BYTES`] at a time. While the part has room, the
-/// lookups go five a refill from the copy as in memory ([`step`]); then [`finish`]. Compiled
-/// for AVX2 and BMI2 where the CPU has them (the same values).
-fn paged_parts(paged: &mut Paged<'_, '_>, table: &Table, out: &mut [i32]) {
-    #[cfg(target_arch = "x86_64")]
-    if crate::decode::has_avx2_bmi2() {
-        // SAFETY: the CPU has AVX2 and BMI2 (checked just above).
-        return unsafe { paged_parts_avx2(paged, table, out) };
-    }
-    paged_parts_portable::<false>(paged, table, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,bmi1,bmi2")]
-fn paged_parts_avx2(paged: &mut Paged<'_, '_>, table: &Table, out: &mut [i32]) {
-    paged_parts_portable::<true>(paged, table, out)
-}
-
+/// lookups go five a refill from the copy as in memory ([`group`]); then [`finish`].
 /// Bytes of the stream a group of [`LOOKUPS`] lookups may read from its
 /// first byte: five slow values' 42 bits each and a refill's eight bytes, rounded up.
 const GROUP_BYTES: usize = 40;
 
 #[inline(always)]
-fn paged_parts_portable<const AVX2: bool>(paged: &mut Paged<'_, '_>, table: &Table, out: &mut [i32]) {
+fn paged_parts<const AVX2: bool>(paged: &mut Paged<'_, '_>, table: &Table, out: &mut [i32]) {
     const _: () = assert!(LOOKUPS * 42 / 8 + 8 < GROUP_BYTES && GROUP_BYTES + 8 <= PAGED_BYTES);
     let len = out.len();
     for j in 0..PREFIX_PARTS {
@@ -460,10 +465,7 @@ fn paged_parts_portable<const AVX2: bool>(paged: &mut Paged<'_, '_>, table: &Tab
                 pos: position - 8 * copy.first,
                 buffer: MARKER,
             };
-            local.refill(&copy.bytes);
-            for _ in 0..LOOKUPS {
-                step::<AVX2>(table, &copy.bytes, &mut local, &mut at, out);
-            }
+            group::<AVX2>(table, &copy.bytes, &mut local, &mut at, out);
             bits = Bits {
                 pos: local.pos + 8 * copy.first,
                 buffer: local.buffer,
@@ -546,7 +548,7 @@ mod tests {
             let entries: &Table = unsafe { &*table.as_ptr().cast::<Table>() };
             let bytes: std::vec::Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
             let mut portable = std::vec![7i32; n];
-            in_memory_portable::<false>(&bytes, entries, &mut portable);
+            in_memory::<false>(&bytes, entries, &mut portable);
             assert_eq!(portable, out, "case {case}: portable");
             for page_words in [crate::codec::MIN_PAGE_WORDS, 37, 8192] {
                 let mut page = std::vec![0u16; page_words];
@@ -560,7 +562,7 @@ mod tests {
                 .unwrap();
                 assert_eq!(paged, out, "case {case}: paged, {page_words} words");
                 let mut paged = std::vec![7i32; n];
-                paged_parts_portable::<false>(&mut Paged::of(&store, words.len(), &mut page), entries, &mut paged);
+                paged_parts::<false>(&mut Paged::of(&store, words.len(), &mut page), entries, &mut paged);
                 assert_eq!(paged, out, "case {case}: paged, portable, {page_words} words");
             }
             let p = prefix_part_len(n).max(1);
