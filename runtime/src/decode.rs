@@ -182,6 +182,19 @@ pub(crate) fn has_avx2() -> bool {
     }
 }
 
+/// Whether the CPU runs AVX-512F and AVX2, as [`has_avx2`].
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn has_avx512() -> bool {
+    #[cfg(feature = "std")]
+    {
+        std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        cfg!(all(target_feature = "avx512f", target_feature = "avx2"))
+    }
+}
+
 /// Whether the CPU runs AVX2 and BMI2, as [`has_avx2`].
 #[cfg(target_arch = "x86_64")]
 pub(crate) fn has_avx2_bmi2() -> bool {

@@ -73,8 +73,8 @@ const UNIT_SQUARED: f32 = UNIT * UNIT;
 /// ([`words_for`]), the skin's influences are prepared there once, grouped by how many a
 /// vertex takes (so that each group's loop does only its own work, with no branch on the
 /// count), and kept while `spare[0]` holds the tag (the caller clears it when the words may
-/// have been used for something else); with AVX2, eight lanes go at once. The same operations
-/// in the same order on every path, so the same bits.
+/// have been used for something else); with AVX2, eight lanes go at once, with AVX-512 a whole
+/// map (sixteen). The same operations in the same order on every path, so the same bits.
 pub(crate) fn skin_maps<const ACCUMULATE: bool>(
     skin: &ArchivedSkin,
     clip: &ArchivedSkinnedPositions,
@@ -103,11 +103,16 @@ pub(crate) fn skin_maps<const ACCUMULATE: bool>(
     if spare.first() == Some(&PREPARED) {
         let groups = prepared_groups(spare);
         #[cfg(target_arch = "x86_64")]
+        if crate::decode::has_avx512() {
+            // SAFETY: the CPU has AVX-512F and AVX2 (checked just above).
+            return unsafe { skin_prepared_avx512::<ACCUMULATE>(skin, maps, bounds, groups, out) };
+        }
+        #[cfg(target_arch = "x86_64")]
         if crate::decode::has_avx2() {
             // SAFETY: the CPU has AVX2 (checked just above).
             return unsafe { skin_prepared_avx2::<ACCUMULATE>(skin, maps, bounds, groups, out) };
         }
-        return skin_prepared::<ACCUMULATE, false>(skin, maps, bounds, groups, out);
+        return skin_prepared::<ACCUMULATE, PORTABLE>(skin, maps, bounds, groups, out);
     }
     let mut influences = Influences::new(skin, joints);
     skin_portable::<ACCUMULATE>(skin, maps, bounds, out.len(), |v| influences.next(v), out);
@@ -278,10 +283,18 @@ fn entry<const K: usize, const E: usize>(e: &[u32; E]) -> (usize, [f32; 4], [u32
     (e[0] as usize, w, o)
 }
 
+/// The kernels [`skin_prepared`] runs: baseline, AVX2 or AVX-512 (from code compiled for it).
+const PORTABLE: u8 = 0;
+#[cfg(target_arch = "x86_64")]
+const AVX2: u8 = 1;
+#[cfg(target_arch = "x86_64")]
+const AVX512: u8 = 2;
+
 /// [`skin_maps`] from prepared influences, group by group: each group's loop four lanes at a
-/// time ([`group_portable`]), or with `AVX2` eight ([`group_avx2`], from code compiled for it).
+/// time ([`group_portable`]), eight with [`AVX2`] ([`group_avx2`]) or sixteen with [`AVX512`]
+/// ([`group_avx512`]).
 #[inline(always)]
-fn skin_prepared<const ACCUMULATE: bool, const AVX2: bool>(
+fn skin_prepared<const ACCUMULATE: bool, const SIMD: u8>(
     skin: &ArchivedSkin,
     maps: &[f32],
     bounds: ([f32; 3], [f32; 3]),
@@ -292,7 +305,11 @@ fn skin_prepared<const ACCUMULATE: bool, const AVX2: bool>(
     macro_rules! group {
         ($k:literal, $e:literal, $entries:expr) => {{
             #[cfg(target_arch = "x86_64")]
-            if AVX2 {
+            if SIMD == AVX512 {
+                // SAFETY: `AVX512` only from `skin_prepared_avx512`, which the caller chose where
+                // the CPU has AVX-512F and AVX2.
+                unsafe { group_avx512::<$k, $e, ACCUMULATE>(skin, maps, bounds, $entries, out) };
+            } else if SIMD == AVX2 {
                 // SAFETY: `AVX2` only from `skin_prepared_avx2`, which the caller chose where the
                 // CPU has AVX2.
                 unsafe { group_avx2::<$k, $e, ACCUMULATE>(skin, maps, bounds, $entries, out) };
@@ -319,7 +336,20 @@ fn skin_prepared_avx2<const ACCUMULATE: bool>(
     groups: [&[u32]; GROUPS],
     out: &mut [[f32; 3]],
 ) {
-    skin_prepared::<ACCUMULATE, true>(skin, maps, bounds, groups, out)
+    skin_prepared::<ACCUMULATE, AVX2>(skin, maps, bounds, groups, out)
+}
+
+/// [`skin_prepared`] compiled for AVX-512F.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2")]
+fn skin_prepared_avx512<const ACCUMULATE: bool>(
+    skin: &ArchivedSkin,
+    maps: &[f32],
+    bounds: ([f32; 3], [f32; 3]),
+    groups: [&[u32]; GROUPS],
+    out: &mut [[f32; 3]],
+) {
+    skin_prepared::<ACCUMULATE, AVX512>(skin, maps, bounds, groups, out)
 }
 
 /// One group of prepared influences ([`skin_prepared`]): vertices of `K` influences,
@@ -471,6 +501,92 @@ fn group_avx2<const K: usize, const E: usize, const ACCUMULATE: bool>(
         let q = _mm_min_ps(_mm_max_ps(p, lo), hi);
         // SAFETY: `v < n <= out.len()`: vertex v's three floats are in `out`. Eight bytes and
         // four: the groups' vertices are not in order, so no store reaches past the vertex.
+        unsafe {
+            let o = at.add(3 * v);
+            let q = if ACCUMULATE {
+                let xy = _mm_castpd_ps(_mm_load_sd(o.cast::<f64>()));
+                _mm_add_ps(_mm_movelh_ps(xy, _mm_load_ss(o.add(2))), q)
+            } else {
+                q
+            };
+            _mm_store_sd(o.cast::<f64>(), _mm_castps_pd(q));
+            _mm_store_ss(o.add(2), _mm_movehl_ps(q, q));
+        }
+    }
+}
+
+/// [`group_avx2`] with AVX-512: a map's 16 lanes (`base | col_0 | col_1 | col_2`) in one
+/// register, so a term is one multiply where AVX2 takes two. The same operations lane by lane
+/// as [`moved`] (the halves added as AVX2 adds them), so the same bits.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2")]
+#[inline]
+fn group_avx512<const K: usize, const E: usize, const ACCUMULATE: bool>(
+    skin: &ArchivedSkin,
+    maps: &[f32],
+    (lo, hi): ([f32; 3], [f32; 3]),
+    entries: &[u32],
+    out: &mut [[f32; 3]],
+) {
+    use core::arch::x86_64::*;
+    let lo = _mm_setr_ps(lo[0], lo[1], lo[2], 0.0);
+    let hi = _mm_setr_ps(hi[0], hi[1], hi[2], 0.0);
+    let none = [0.0f32; MAP_WORDS];
+    // Offsets past the maps (scratch the caller changed) read no map, as `group_avx2`.
+    let (maps, last) = match maps.len().checked_sub(MAP_WORDS) {
+        Some(last) => (maps, last),
+        None => (&none[..], 0),
+    };
+    let (bind, _) = skin.bind.as_slice().as_chunks::<3>();
+    let n = out.len().min(bind.len());
+    if n == 0 {
+        return;
+    }
+    let units = _mm_set1_ps(UNIT_SQUARED);
+    let spread = _mm512_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3);
+    let at = out.as_mut_ptr().cast::<f32>();
+    // SAFETY: `o.min(last) + MAP_WORDS <= maps.len()`: the map's 16 floats are in `maps`.
+    let map = |o: u32| -> *const f32 { unsafe { maps.as_ptr().add((o as usize).min(last)) } };
+    let one = _mm_setr_epi32(65535, 0, 0, 0);
+    for e in entries.as_chunks::<E>().0 {
+        let (v, _, o) = entry::<K, E>(e);
+        let v = v.min(n - 1);
+        // `[65535, c_0, c_1, c_2]`, as `group_avx2`.
+        let c = match bind.get(v..v + 2) {
+            // SAFETY: the eight bytes from vertex v's first u16 are within `bind` (v + 1 < n).
+            Some(two) => unsafe {
+                let c = _mm_cvtepu16_epi32(_mm_loadl_epi64(two.as_ptr().cast::<__m128i>()));
+                _mm_or_si128(_mm_slli_si128::<4>(c), one)
+            },
+            None => {
+                let c = bind[v].map(|c| c.to_native() as i32);
+                _mm_setr_epi32(65535, c[0], c[1], c[2])
+            }
+        };
+        let c = _mm512_castps128_ps512(_mm_mul_ps(_mm_cvtepi32_ps(c), units));
+        let c = _mm512_permutexvar_ps(spread, c);
+        let m: [*const f32; 4] = core::array::from_fn(|i| map(o[i]));
+        // SAFETY: each `m[i]` starts MAP_WORDS = 16 floats of `maps` (or `none`).
+        let sum = unsafe {
+            let term = |i: usize| {
+                let w = _mm512_set1_ps(*e.as_ptr().add(1 + i.min(K - 1)).cast::<f32>());
+                _mm512_mul_ps(_mm512_loadu_ps(m[i]), w)
+            };
+            match K {
+                1 => term(0),
+                2 => _mm512_add_ps(term(0), term(1)),
+                3 => _mm512_add_ps(_mm512_add_ps(term(0), term(1)), term(2)),
+                _ => _mm512_add_ps(_mm512_add_ps(term(0), term(1)), _mm512_add_ps(term(2), term(3))),
+            }
+        };
+        // Lanes `l` and `8 + l` of `sum * c` added, then `a` and `4 + a`: `group_avx2`'s
+        // `sum01 * c01 + sum23 * c23` and its halves.
+        let p = _mm512_mul_ps(sum, c);
+        let high = _mm256_castpd_ps(_mm512_extractf64x4_pd::<1>(_mm512_castps_pd(p)));
+        let p = _mm256_add_ps(_mm512_castps512_ps256(p), high);
+        let p = _mm_add_ps(_mm256_castps256_ps128(p), _mm256_extractf128_ps::<1>(p));
+        let q = _mm_min_ps(_mm_max_ps(p, lo), hi);
+        // SAFETY: `v < n <= out.len()`, as `group_avx2`.
         unsafe {
             let o = at.add(3 * v);
             let q = if ACCUMULATE {
@@ -717,6 +833,15 @@ pub(crate) mod tests {
                 unsafe { group_avx2::<K, E, false>(skin, maps, bounds, &entries, &mut avx2) };
                 assert_eq!(bits(&avx2), bits(&portable), "{K} influences: AVX2");
             }
+            #[cfg(target_arch = "x86_64")]
+            if crate::decode::has_avx512() {
+                let mut avx512 = std::vec![[0.0f32; 3]; n];
+                // SAFETY: the CPU has AVX-512F and AVX2 (checked just above).
+                unsafe { group_avx512::<K, E, false>(skin, maps, bounds, &entries, &mut avx512) };
+                assert_eq!(bits(&avx512), bits(&portable), "{K} influences: AVX-512");
+            } else {
+                std::println!("skipped: AVX-512 kernel (the CPU has no AVX-512F)");
+            }
         }
         run::<1, 3>(skin, &maps, bounds, n, influences);
         run::<2, 4>(skin, &maps, bounds, n, influences);
@@ -775,9 +900,9 @@ pub(crate) mod tests {
             assert_eq!(sizes.iter().sum::<usize>(), n, "{sizes:?}");
             let bounds = bounds(clip, 0.7);
             if accumulate {
-                skin_prepared::<true, false>(skin, &maps, bounds, groups, &mut out_c);
+                skin_prepared::<true, PORTABLE>(skin, &maps, bounds, groups, &mut out_c);
             } else {
-                skin_prepared::<false, false>(skin, &maps, bounds, groups, &mut out_c);
+                skin_prepared::<false, PORTABLE>(skin, &maps, bounds, groups, &mut out_c);
             }
             assert_eq!(bits(&out_a), bits(&out_b), "accumulate {accumulate}");
             assert_eq!(
