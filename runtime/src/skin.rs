@@ -426,9 +426,95 @@ fn skin_portable<const ACCUMULATE: bool>(
 fn group_avx2<const K: usize, const E: usize, const ACCUMULATE: bool>(
     skin: &ArchivedSkin,
     maps: &[f32],
+    bounds: ([f32; 3], [f32; 3]),
+    entries: &[u32],
+    out: &mut [[f32; 3]],
+) {
+    use core::arch::x86_64::*;
+    let (spread01, spread23) = (
+        _mm256_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1),
+        _mm256_setr_epi32(2, 2, 2, 2, 3, 3, 3, 3),
+    );
+    group_x86::<K, E, ACCUMULATE>(skin, maps, bounds, entries, out, |e, m, c| {
+        let c = _mm256_castps128_ps256(c);
+        let (c01, c23) = (
+            _mm256_permutevar8x32_ps(c, spread01),
+            _mm256_permutevar8x32_ps(c, spread23),
+        );
+        // SAFETY: each `m[i]` starts MAP_WORDS = 16 floats (`group_x86`); the loads read 0-7
+        // and 8-15.
+        let (sum01, sum23) = unsafe {
+            // Each weight broadcast straight from the entry (a load, no shuffle).
+            let w: [__m256; 4] =
+                core::array::from_fn(|i| _mm256_broadcast_ss(&*e.as_ptr().add(1 + i.min(K - 1)).cast::<f32>()));
+            let term = |i: usize, half: usize| _mm256_mul_ps(_mm256_loadu_ps(m[i].add(8 * half)), w[i]);
+            // In pairs, as `moved`: half the latency of one chain.
+            let half = |h: usize| match K {
+                1 => term(0, h),
+                2 => _mm256_add_ps(term(0, h), term(1, h)),
+                3 => _mm256_add_ps(_mm256_add_ps(term(0, h), term(1, h)), term(2, h)),
+                _ => _mm256_add_ps(
+                    _mm256_add_ps(term(0, h), term(1, h)),
+                    _mm256_add_ps(term(2, h), term(3, h)),
+                ),
+            };
+            (half(0), half(1))
+        };
+        _mm256_add_ps(_mm256_mul_ps(sum01, c01), _mm256_mul_ps(sum23, c23))
+    })
+}
+
+/// [`group_avx2`] with AVX-512: a map's 16 lanes (`base | col_0 | col_1 | col_2`) in one
+/// register, so a term is one multiply where AVX2 takes two. The same operations lane by lane
+/// (lanes `l` and `8 + l` of `sum * c` added as AVX2 adds `sum01 * c01` and `sum23 * c23`),
+/// so the same bits.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2")]
+#[inline]
+fn group_avx512<const K: usize, const E: usize, const ACCUMULATE: bool>(
+    skin: &ArchivedSkin,
+    maps: &[f32],
+    bounds: ([f32; 3], [f32; 3]),
+    entries: &[u32],
+    out: &mut [[f32; 3]],
+) {
+    use core::arch::x86_64::*;
+    let spread = _mm512_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3);
+    group_x86::<K, E, ACCUMULATE>(skin, maps, bounds, entries, out, |e, m, c| {
+        let c = _mm512_permutexvar_ps(spread, _mm512_castps128_ps512(c));
+        // SAFETY: each `m[i]` starts MAP_WORDS = 16 floats (`group_x86`).
+        let sum = unsafe {
+            let term = |i: usize| {
+                let w = _mm512_set1_ps(*e.as_ptr().add(1 + i.min(K - 1)).cast::<f32>());
+                _mm512_mul_ps(_mm512_loadu_ps(m[i]), w)
+            };
+            match K {
+                1 => term(0),
+                2 => _mm512_add_ps(term(0), term(1)),
+                3 => _mm512_add_ps(_mm512_add_ps(term(0), term(1)), term(2)),
+                _ => _mm512_add_ps(_mm512_add_ps(term(0), term(1)), _mm512_add_ps(term(2), term(3))),
+            }
+        };
+        let p = _mm512_mul_ps(sum, c);
+        let high = _mm256_castpd_ps(_mm512_extractf64x4_pd::<1>(_mm512_castps_pd(p)));
+        _mm256_add_ps(_mm512_castps512_ps256(p), high)
+    })
+}
+
+/// The loop [`group_avx2`] and [`group_avx512`] share: for each entry, its vertex's bind
+/// coordinates as `[65535, c_0, c_1, c_2]` times [`UNIT_SQUARED`] and its maps (16 floats each)
+/// given to `lanes`, which gives lanes `0..8` of [`moved`]'s `sum * [1, c_0, c_1, c_2]` plus
+/// lanes `8..16`; then lanes `a` and `4 + a` added, clamped and stored.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn group_x86<const K: usize, const E: usize, const ACCUMULATE: bool>(
+    skin: &ArchivedSkin,
+    maps: &[f32],
     (lo, hi): ([f32; 3], [f32; 3]),
     entries: &[u32],
     out: &mut [[f32; 3]],
+    mut lanes: impl FnMut(&[u32; E], [*const f32; 4], core::arch::x86_64::__m128) -> core::arch::x86_64::__m256,
 ) {
     use core::arch::x86_64::*;
     let lo = _mm_setr_ps(lo[0], lo[1], lo[2], 0.0);
@@ -446,10 +532,6 @@ fn group_avx2<const K: usize, const E: usize, const ACCUMULATE: bool>(
         return;
     }
     let units = _mm_set1_ps(UNIT_SQUARED);
-    let (spread01, spread23) = (
-        _mm256_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1),
-        _mm256_setr_epi32(2, 2, 2, 2, 3, 3, 3, 3),
-    );
     let at = out.as_mut_ptr().cast::<f32>();
     // SAFETY: `o.min(last) + MAP_WORDS <= maps.len()`: the map's 16 floats are in `maps`.
     let map = |o: u32| -> *const f32 { unsafe { maps.as_ptr().add((o as usize).min(last)) } };
@@ -470,123 +552,13 @@ fn group_avx2<const K: usize, const E: usize, const ACCUMULATE: bool>(
                 _mm_setr_epi32(65535, c[0], c[1], c[2])
             }
         };
-        let c = _mm256_castps128_ps256(_mm_mul_ps(_mm_cvtepi32_ps(c), units));
-        let (c01, c23) = (
-            _mm256_permutevar8x32_ps(c, spread01),
-            _mm256_permutevar8x32_ps(c, spread23),
-        );
-        let m: [*const f32; 4] = core::array::from_fn(|i| map(o[i]));
-        // SAFETY: each `m[i]` starts MAP_WORDS = 16 floats of `maps` (or `none`); the loads
-        // read 0-7 and 8-15.
-        let (sum01, sum23) = unsafe {
-            // Each weight broadcast straight from the entry (a load, no shuffle).
-            let w: [__m256; 4] =
-                core::array::from_fn(|i| _mm256_broadcast_ss(&*e.as_ptr().add(1 + i.min(K - 1)).cast::<f32>()));
-            let term = |i: usize, half: usize| _mm256_mul_ps(_mm256_loadu_ps(m[i].add(8 * half)), w[i]);
-            // In pairs, as `moved`: half the latency of one chain.
-            let half = |h: usize| match K {
-                1 => term(0, h),
-                2 => _mm256_add_ps(term(0, h), term(1, h)),
-                3 => _mm256_add_ps(_mm256_add_ps(term(0, h), term(1, h)), term(2, h)),
-                _ => _mm256_add_ps(
-                    _mm256_add_ps(term(0, h), term(1, h)),
-                    _mm256_add_ps(term(2, h), term(3, h)),
-                ),
-            };
-            (half(0), half(1))
-        };
-        let p = _mm256_add_ps(_mm256_mul_ps(sum01, c01), _mm256_mul_ps(sum23, c23));
+        let c = _mm_mul_ps(_mm_cvtepi32_ps(c), units);
+        let p = lanes(e, core::array::from_fn(|i| map(o[i])), c);
         let p = _mm_add_ps(_mm256_castps256_ps128(p), _mm256_extractf128_ps::<1>(p));
         // `max` then `min`, as `moved`. The fourth lane is 0.
         let q = _mm_min_ps(_mm_max_ps(p, lo), hi);
         // SAFETY: `v < n <= out.len()`: vertex v's three floats are in `out`. Eight bytes and
         // four: the groups' vertices are not in order, so no store reaches past the vertex.
-        unsafe {
-            let o = at.add(3 * v);
-            let q = if ACCUMULATE {
-                let xy = _mm_castpd_ps(_mm_load_sd(o.cast::<f64>()));
-                _mm_add_ps(_mm_movelh_ps(xy, _mm_load_ss(o.add(2))), q)
-            } else {
-                q
-            };
-            _mm_store_sd(o.cast::<f64>(), _mm_castps_pd(q));
-            _mm_store_ss(o.add(2), _mm_movehl_ps(q, q));
-        }
-    }
-}
-
-/// [`group_avx2`] with AVX-512: a map's 16 lanes (`base | col_0 | col_1 | col_2`) in one
-/// register, so a term is one multiply where AVX2 takes two. The same operations lane by lane
-/// as [`moved`] (the halves added as AVX2 adds them), so the same bits.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2")]
-#[inline]
-fn group_avx512<const K: usize, const E: usize, const ACCUMULATE: bool>(
-    skin: &ArchivedSkin,
-    maps: &[f32],
-    (lo, hi): ([f32; 3], [f32; 3]),
-    entries: &[u32],
-    out: &mut [[f32; 3]],
-) {
-    use core::arch::x86_64::*;
-    let lo = _mm_setr_ps(lo[0], lo[1], lo[2], 0.0);
-    let hi = _mm_setr_ps(hi[0], hi[1], hi[2], 0.0);
-    let none = [0.0f32; MAP_WORDS];
-    // Offsets past the maps (scratch the caller changed) read no map, as `group_avx2`.
-    let (maps, last) = match maps.len().checked_sub(MAP_WORDS) {
-        Some(last) => (maps, last),
-        None => (&none[..], 0),
-    };
-    let (bind, _) = skin.bind.as_slice().as_chunks::<3>();
-    let n = out.len().min(bind.len());
-    if n == 0 {
-        return;
-    }
-    let units = _mm_set1_ps(UNIT_SQUARED);
-    let spread = _mm512_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3);
-    let at = out.as_mut_ptr().cast::<f32>();
-    // SAFETY: `o.min(last) + MAP_WORDS <= maps.len()`: the map's 16 floats are in `maps`.
-    let map = |o: u32| -> *const f32 { unsafe { maps.as_ptr().add((o as usize).min(last)) } };
-    let one = _mm_setr_epi32(65535, 0, 0, 0);
-    for e in entries.as_chunks::<E>().0 {
-        let (v, _, o) = entry::<K, E>(e);
-        let v = v.min(n - 1);
-        // `[65535, c_0, c_1, c_2]`, as `group_avx2`.
-        let c = match bind.get(v..v + 2) {
-            // SAFETY: the eight bytes from vertex v's first u16 are within `bind` (v + 1 < n).
-            Some(two) => unsafe {
-                let c = _mm_cvtepu16_epi32(_mm_loadl_epi64(two.as_ptr().cast::<__m128i>()));
-                _mm_or_si128(_mm_slli_si128::<4>(c), one)
-            },
-            None => {
-                let c = bind[v].map(|c| c.to_native() as i32);
-                _mm_setr_epi32(65535, c[0], c[1], c[2])
-            }
-        };
-        let c = _mm512_castps128_ps512(_mm_mul_ps(_mm_cvtepi32_ps(c), units));
-        let c = _mm512_permutexvar_ps(spread, c);
-        let m: [*const f32; 4] = core::array::from_fn(|i| map(o[i]));
-        // SAFETY: each `m[i]` starts MAP_WORDS = 16 floats of `maps` (or `none`).
-        let sum = unsafe {
-            let term = |i: usize| {
-                let w = _mm512_set1_ps(*e.as_ptr().add(1 + i.min(K - 1)).cast::<f32>());
-                _mm512_mul_ps(_mm512_loadu_ps(m[i]), w)
-            };
-            match K {
-                1 => term(0),
-                2 => _mm512_add_ps(term(0), term(1)),
-                3 => _mm512_add_ps(_mm512_add_ps(term(0), term(1)), term(2)),
-                _ => _mm512_add_ps(_mm512_add_ps(term(0), term(1)), _mm512_add_ps(term(2), term(3))),
-            }
-        };
-        // Lanes `l` and `8 + l` of `sum * c` added, then `a` and `4 + a`: `group_avx2`'s
-        // `sum01 * c01 + sum23 * c23` and its halves.
-        let p = _mm512_mul_ps(sum, c);
-        let high = _mm256_castpd_ps(_mm512_extractf64x4_pd::<1>(_mm512_castps_pd(p)));
-        let p = _mm256_add_ps(_mm512_castps512_ps256(p), high);
-        let p = _mm_add_ps(_mm256_castps256_ps128(p), _mm256_extractf128_ps::<1>(p));
-        let q = _mm_min_ps(_mm_max_ps(p, lo), hi);
-        // SAFETY: `v < n <= out.len()`, as `group_avx2`.
         unsafe {
             let o = at.add(3 * v);
             let q = if ACCUMULATE {
