@@ -30,18 +30,19 @@ const _: () = assert!(LOOKUPS as u32 * PREFIX_BITS <= 56);
 pub(crate) const TABLE_WORDS: usize = 2 * ENTRIES;
 const WINDOW_MASK: u64 = ENTRIES as u64 - 1;
 /// Most residuals one entry holds.
-const MOST_PER_ENTRY: u32 = 7;
+const MOST_PER_ENTRY: u32 = 6;
 /// The symbol of a slow entry whose window starts no code (none in a valid stream).
 const NO_CODE: u32 = 0x1ff;
 
 /// Fills `table` ([`TABLE_WORDS`]) for the code lengths `lengths`. Entry `i` is the `u64` of
 /// words `2 i` (low half) and `2 i + 1`:
-/// - bits 0-55: the residuals of the whole codes the window starts with, up to seven (`i8`
-///   each, in the order they decode), so the entry's low eight bytes are stored as eight
-///   values at once (the eighth a lane written over later);
-/// - bits 56-58: how many (0: a slow entry); bits 60-63: the bits they take, so the shift
-///   that consumes them is the entry shifted down, no mask on the chain from one lookup to
-///   the next.
+/// - bits 0-3: the bits the residuals take, so the shift that consumes them is by the entry
+///   itself (a shift takes its count's low six bits): nothing between the entry's load and
+///   the next window on the chain from one lookup to the next;
+/// - bits 8-55: the residuals of the whole codes the window starts with, up to six (`i8` each,
+///   in the order they decode), stored as eight values at once (the last two lanes written
+///   over later);
+/// - bits 61-63: how many (0: a slow entry), one shift from the entry.
 ///
 /// A slow entry holds the first code's symbol in bits 0-8 ([`NO_CODE`] for none) and its
 /// length in bits 9-12. Lengths that are no usable code (refused at open) fill the table with
@@ -105,7 +106,7 @@ pub(crate) fn build_table(packed: &[u16_le], table: &mut [u32]) {
             count += 1;
         }
         if count > 0 {
-            let entry = residuals | (count as u64) << 56 | (taken as u64) << 60;
+            let entry = taken as u64 | residuals << 8 | (count as u64) << 61;
             table[2 * i] = entry as u32;
             table[2 * i + 1] = (entry >> 32) as u32;
         }
@@ -181,13 +182,14 @@ fn lookup(table: &Table, bits: &Bits) -> u64 {
 /// How many residuals entry `e` gives (0: a slow entry).
 #[inline(always)]
 fn count_of(e: u64) -> usize {
-    (e >> 56) as usize & 7
+    (e >> 61) as usize
 }
 
 /// The bits the residuals of a fast entry `e` take.
 #[inline(always)]
 fn taken_of(e: u64) -> u32 {
-    (e >> 60) as u32
+    // The shift's own mask: the compiler shifts by the entry itself.
+    e as u32 & 63
 }
 
 /// One value from a slow entry `e` (the window's first code alone): its residual, after the
@@ -366,7 +368,7 @@ fn step<const AVX2: bool>(table: &Table, bytes: &[u8], bits: &mut Bits, at: &mut
     debug_assert!(*at + 8 <= out.len());
     // SAFETY: `at + 8 <= out.len()` (above: the callers' room, and at most 7 a lookup).
     let o = unsafe { &mut *out.as_mut_ptr().add(*at).cast::<[i32; 8]>() };
-    store8::<AVX2>(e, o);
+    store8::<AVX2>(e >> 8, o);
     *at += count;
     bits.consume(taken_of(e));
 }
@@ -423,9 +425,9 @@ fn finish(
         }
         if let Some(o) = out[..end].get_mut(at..at + 8).and_then(|o| o.first_chunk_mut()) {
             // Room for the whole entry (a paged part, away from its end).
-            store8::<false>(e, o);
+            store8::<false>(e >> 8, o);
         } else {
-            let r = e.to_le_bytes();
+            let r = (e >> 8).to_le_bytes();
             let n = count.min(end - at);
             for (o, &r) in out[at..at + n].iter_mut().zip(&r) {
                 *o = r as i8 as i32;
