@@ -3,7 +3,7 @@
 //! a table lookup.
 //!
 //! The table has an entry per [`PREFIX_BITS`]-bit window of a stream: the residuals of
-//! the whole codes (with their extra bits) that start the window, up to seven, each in
+//! the whole codes (with their extra bits) that start the window, up to six, each in
 //! `-128..=127`, and the bits they take. A rANS symbol costs a lookup, a multiply and a
 //! renormalization; here most lookups give four or more residuals (docs/BENCHMARKS.md). A window
 //! whose first code does not fit (a long code with its extra bits, or a large residual) takes
