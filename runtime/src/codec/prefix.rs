@@ -330,12 +330,62 @@ fn in_memory<const AVX2: bool>(bytes: &[u8], table: &Table, out: &mut [i32]) {
         four!();
         four!();
     }
-    // The parts reach their ends at different lookups: each goes on alone while it has room.
-    for (j, (mut b, mut at)) in [(b0, a0), (b1, a1), (b2, a2), (b3, a3)].into_iter().enumerate() {
-        while at + 8 * LOOKUPS <= end[j] {
-            group::<AVX2>(table, bytes, &mut b, &mut at, out);
+    // The parts run out of room at different lookups (their values take different bits): the
+    // others go on side by side, three, then two, then one (a part alone is a single chain of
+    // lookups: about a seventh of a frame's lookups, a third of its time, when they went on one
+    // by one), then each to its end.
+    let mut parts = [(b0, a0, end[0]), (b1, a1, end[1]), (b2, a2, end[2]), (b3, a3, end[3])];
+    loop {
+        let mut live = [0; PREFIX_PARTS];
+        let mut n = 0;
+        for (j, &(_, at, end)) in parts.iter().enumerate() {
+            if at + 8 * LOOKUPS <= end {
+                live[n] = j;
+                n += 1;
+            }
         }
-        finish(table, &mut b, &mut |i| eight_at(bytes, i), at, end[j], out);
+        match n {
+            0 => break,
+            1 => {
+                let (b, at, end) = &mut parts[live[0]];
+                while *at + 8 * LOOKUPS <= *end {
+                    group::<AVX2>(table, bytes, b, at, out);
+                }
+            }
+            2 => side_by_side::<2, AVX2>(table, bytes, &mut parts, [live[0], live[1]], out),
+            _ => side_by_side::<3, AVX2>(table, bytes, &mut parts, [live[0], live[1], live[2]], out),
+        }
+    }
+    for (mut b, at, end) in parts {
+        finish(table, &mut b, &mut |i| eight_at(bytes, i), at, end, out);
+    }
+}
+
+/// Parts `which` of `parts` (reader, place, end) side by side while each has room, a refill
+/// of each then [`LOOKUPS`] lookups of each in turn.
+#[inline(always)]
+fn side_by_side<const N: usize, const AVX2: bool>(
+    table: &Table,
+    bytes: &[u8],
+    parts: &mut [(Bits, usize, usize); PREFIX_PARTS],
+    which: [usize; N],
+    out: &mut [i32],
+) {
+    let mut bits: [Bits; N] = which.map(|j| parts[j].0);
+    let mut at: [usize; N] = which.map(|j| parts[j].1);
+    let end: [usize; N] = which.map(|j| parts[j].2);
+    while (0..N).all(|k| at[k] + 8 * LOOKUPS <= end[k]) {
+        for b in &mut bits {
+            b.refill(bytes);
+        }
+        for _ in 0..LOOKUPS {
+            for k in 0..N {
+                step::<AVX2>(table, bytes, &mut bits[k], &mut at[k], out);
+            }
+        }
+    }
+    for (k, &j) in which.iter().enumerate() {
+        (parts[j].0, parts[j].1) = (bits[k], at[k]);
     }
 }
 
