@@ -48,7 +48,8 @@ macro_rules! with_reader {
 /// Runs `$body` with `$parents` the pack's vertex parents as a [`Listed`] of their width (the
 /// width dispatched once, not per entry), or `$otherwise` when the list has no such width
 /// (validation refuses those for a list that has users, and gives every user a parent per
-/// vertex).
+/// vertex). `$list` is the validated pack's `vertex_parents`, never another list: [`Listed`]
+/// relies on validation's every entry `1..=v`.
 macro_rules! with_parents {
     ($list:expr, |$parents:ident| $body:expr, $otherwise:expr) => {{
         let bytes = $list.bytes.as_slice();
@@ -1320,12 +1321,14 @@ trait Parents {
     fn of(&self, v: usize) -> usize;
 
     /// `out`'s vertices (three values each), in order, each plus its parent's as already
-    /// summed: residuals become values. A parent not before its vertex adds nothing.
+    /// summed: residuals become values. Every parent is before its vertex (validation).
     fn add_parents(&self, out: &mut [i32]);
 }
 
 /// The pack's vertex parents, `WIDTH` little-endian bytes each (`v - parent`; none for width 0,
-/// where entry `v` is `v`), the width dispatched once per frame rather than per entry.
+/// where entry `v` is `v`), the width dispatched once per frame rather than per entry. Only
+/// ever the validated pack's ([`with_parents`]): [`Parents::add_parents`] relies on every entry
+/// being `1..=v`.
 struct Listed<'a, const WIDTH: usize>(&'a [u8]);
 
 impl<const WIDTH: usize> Parents for Listed<'_, WIDTH> {
@@ -1354,23 +1357,41 @@ impl<const WIDTH: usize> Parents for Listed<'_, WIDTH> {
             }
             return;
         }
-        // The entries read in step with the vertices: no index to check but the parent's. A
-        // parent just stored comes from the store buffer; this loop is the bulk of the pass, so
-        // it carries nothing but the loads, the adds and the stores (BENCHMARKS.md).
+        // The entries read in step with the vertices, four a round, and no index checked: this
+        // loop is the bulk of the pass, so it carries nothing but the loads, the adds and the
+        // stores (a parent just stored comes from the store buffer; BENCHMARKS.md).
         let (backs, _) = self.0.as_chunks::<WIDTH>();
         let n = vertices.len().min(backs.len());
-        for v in 1..n {
-            let b = backs[v];
+        if n < 2 {
+            return;
+        }
+        let at = vertices.as_mut_ptr();
+        let add = |v: usize, b: &[u8; WIDTH]| {
             let back = match WIDTH {
                 1 => b[0] as usize,
                 2 => u16::from_le_bytes([b[0], b[1]]) as usize,
                 _ => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize,
             };
-            let p = v.wrapping_sub(back);
-            // Validation puts every parent before its vertex; any other is no prediction.
-            let parent = if p < v { vertices[p] } else { [0; 3] };
-            let o = &mut vertices[v];
-            *o = core::array::from_fn(|a| o[a].wrapping_add(parent[a]));
+            debug_assert!((1..=v).contains(&back), "vertex {v}: parent {back} back");
+            // SAFETY: these are the pack's vertex parents, which validation at open
+            // (`surfpack_formats::read`, "vertex parents") gives an entry `1..=v` back for every
+            // vertex `v >= 1`, and which stay as validated while the pack lives (as everything
+            // the archive's references reach). So `v - back <= v - 1` and `v < n`: two
+            // vertices of `vertices`, the parent read before the vertex is written.
+            unsafe {
+                let parent = *at.add(v - back);
+                let o = &mut *at.add(v);
+                *o = core::array::from_fn(|a| o[a].wrapping_add(parent[a]));
+            }
+        };
+        let (rounds, rest) = backs[1..n].as_chunks::<4>();
+        for (r, four) in rounds.iter().enumerate() {
+            for (j, b) in four.iter().enumerate() {
+                add(1 + 4 * r + j, b);
+            }
+        }
+        for (j, b) in rest.iter().enumerate() {
+            add(1 + 4 * rounds.len() + j, b);
         }
     }
 }
