@@ -830,7 +830,15 @@ fn blend_skinned<const ACCUMULATE: bool>(
     let missing = SampleError::NoSuchClip { clip: clip_index };
     let (cache, rest) = slot.split_at_mut(HEADER_WORDS + 2 * TABLE_WORDS + BUFFERS * points);
     let rest = as_f32_mut(rest);
-    let (maps, rest) = rest.split_at_mut_checked(MAP_WORDS * joints).ok_or(missing)?;
+    // The maps at the slot's end, from a cache line's start: the AVX-512 kernel loads a whole map
+    // (64 bytes) at once, and a load across two lines costs two (about 8% of the kernel,
+    // BENCHMARKS.md). At the end, so that what comes before stays where it was if the scratch
+    // moves.
+    let end = rest.as_ptr() as usize + 4 * rest.len();
+    let line = (end % 64) / 4;
+    let front = rest.len().checked_sub(line + MAP_WORDS * joints).ok_or(missing)?;
+    let (rest, maps) = rest.split_at_mut(front);
+    let maps = &mut maps[..MAP_WORDS * joints];
     let (more, saved) = rest
         .split_at_mut_checked(if tree.is_some() {
             MAP_WORDS * joints + 2 * points
