@@ -60,8 +60,10 @@ pub(crate) const PREPARED: u32 = 0x534b_494e;
 /// (the caller clears the tag with the slot's clip, as [`PREPARED`]).
 const NO_ROOM: u32 = 0x4e4f_524d;
 
-/// What a bind coordinate's u16 is multiplied by: the weights are summed as whole u16s, so the
-/// coordinates carry both units (and the map's base `65535 * UNIT_SQUARED`).
+/// What the maps are multiplied by as they are made ([`points_to_maps`], [`tree_maps`]): the
+/// weights are summed as whole u16s and the bind coordinates taken as whole u16s, so the maps
+/// carry both units (and the base is weighed by 65535), leaving no multiply on each vertex's
+/// chain.
 const UNIT_SQUARED: f32 = UNIT * UNIT;
 
 /// `out (+)= ` the skinned vertices for the joints' maps `maps` ([`MAP_WORDS`] each, already
@@ -170,8 +172,8 @@ fn bounds(clip: &ArchivedSkinnedPositions, weight: f32) -> ([f32; 3], [f32; 3]) 
 /// Vertex `c` (its u16 bind coordinates) moved by its `K` weighted maps `m` (whole u16 weights
 /// `w`; slots past `K` unused): lane by lane `sum = w_0 m_0`, `w_0 m_0 + w_1 m_1`,
 /// `(w_0 m_0 + w_1 m_1) + w_2 m_2` or `(w_0 m_0 + w_1 m_1) + (w_2 m_2 + w_3 m_3)`, then lane
-/// `l < 8` of `sum * [1, c_0, c_1, c_2]` (each spread over four lanes, times [`UNIT_SQUARED`])
-/// plus lane `8 + l`, then lanes `a` and `4 + a` added, clamped (`max` then `min`: a NaN becomes
+/// `l < 8` of `sum * [65535, c_0, c_1, c_2]` (each spread over four lanes; the maps carry
+/// [`UNIT_SQUARED`]) plus lane `8 + l`, then lanes `a` and `4 + a` added, clamped (`max` then `min`: a NaN becomes
 /// the low bound). [`skin_prepared`] does the same operations eight lanes at a time.
 #[inline(always)]
 fn moved<const K: usize>(
@@ -180,7 +182,7 @@ fn moved<const K: usize>(
     m: [&[f32; MAP_WORDS]; 4],
     (lo, hi): ([f32; 3], [f32; 3]),
 ) -> [f32; 3] {
-    let spread = [65535, c[0], c[1], c[2]].map(|c| c as f32 * UNIT_SQUARED);
+    let spread = [65535, c[0], c[1], c[2]].map(|c| c as f32);
     // Four lanes of the sum at a time: `sum[k]` is lanes `4 k .. 4 k + 4`.
     let sum: [Vec4; 4] = core::array::from_fn(|k| {
         let lanes = |i: usize| Vec4::from_slice(&m[i][4 * k..4 * k + 4]) * w[i];
@@ -502,9 +504,9 @@ fn group_avx512<const K: usize, const E: usize, const ACCUMULATE: bool>(
 }
 
 /// The loop [`group_avx2`] and [`group_avx512`] share: for each entry, its vertex's bind
-/// coordinates as `[65535, c_0, c_1, c_2]` times [`UNIT_SQUARED`] and its maps (16 floats each)
-/// given to `lanes`, which gives lanes `0..8` of [`moved`]'s `sum * [1, c_0, c_1, c_2]` plus
-/// lanes `8..16`; then lanes `a` and `4 + a` added, clamped and stored.
+/// coordinates as `[65535, c_0, c_1, c_2]` and its maps (16 floats each) given to `lanes`,
+/// which gives lanes `0..8` of [`moved`]'s `sum * [65535, c_0, c_1, c_2]` plus lanes `8..16`;
+/// then lanes `a` and `4 + a` added, clamped and stored.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
@@ -531,28 +533,30 @@ fn group_x86<const K: usize, const E: usize, const ACCUMULATE: bool>(
     if n == 0 {
         return;
     }
-    let units = _mm_set1_ps(UNIT_SQUARED);
     let at = out.as_mut_ptr().cast::<f32>();
     // SAFETY: `o.min(last) + MAP_WORDS <= maps.len()`: the map's 16 floats are in `maps`.
     let map = |o: u32| -> *const f32 { unsafe { maps.as_ptr().add((o as usize).min(last)) } };
     let one = _mm_setr_epi32(65535, 0, 0, 0);
     for e in entries.as_chunks::<E>().0 {
         let (v, _, o) = entry::<K, E>(e);
-        let v = v.min(n - 1);
-        // The three u16s as `[65535, c_0, c_1, c_2]`: eight bytes read at once (the fourth u16
-        // is the next vertex's, shifted out) but at the last vertex.
-        let c = match bind.get(v..v + 2) {
-            // SAFETY: the eight bytes from vertex v's first u16 are within `bind` (v + 1 < n).
-            Some(two) => unsafe {
-                let c = _mm_cvtepu16_epi32(_mm_loadl_epi64(two.as_ptr().cast::<__m128i>()));
-                _mm_or_si128(_mm_slli_si128::<4>(c), one)
-            },
-            None => {
-                let c = bind[v].map(|c| c.to_native() as i32);
-                _mm_setr_epi32(65535, c[0], c[1], c[2])
-            }
+        // The three u16s as `[65535, c_0, c_1, c_2]`: the eight bytes that end with them read at
+        // once (the first u16 is the vertex before's, replaced), but at the first vertex and
+        // past the last (scratch the caller changed: the last vertex). The loads go from the
+        // entry's vertex straight: the bounds are a branch, off the chain.
+        let (v, c) = if v.wrapping_sub(1) < n - 1 {
+            // SAFETY: `1 <= v < n <= bind.len()`: the eight bytes from vertex v - 1's last u16
+            // are vertex v - 1's and v's.
+            let c = unsafe {
+                let at = bind.as_ptr().cast::<u16>().add(3 * v - 1);
+                _mm_cvtepu16_epi32(_mm_loadl_epi64(at.cast::<__m128i>()))
+            };
+            (v, _mm_blend_epi32::<1>(c, one))
+        } else {
+            let v = v.min(n - 1);
+            let c = bind[v].map(|c| c.to_native() as i32);
+            (v, _mm_setr_epi32(65535, c[0], c[1], c[2]))
         };
-        let c = _mm_mul_ps(_mm_cvtepi32_ps(c), units);
+        let c = _mm_cvtepi32_ps(c);
         let p = lanes(e, core::array::from_fn(|i| map(o[i])), c);
         let p = _mm_add_ps(_mm256_castps256_ps128(p), _mm256_extractf128_ps::<1>(p));
         // `max` then `min`, as `moved`. The fourth lane is 0.
@@ -587,9 +591,9 @@ pub(crate) fn points_to_maps(skin: &ArchivedSkin, points: &mut [f32]) {
         let map = &mut points[MAP_WORDS * j..MAP_WORDS * (j + 1)];
         for a in 0..3 {
             let d = [p[3 + a] - p[a], p[6 + a] - p[a], p[9 + a] - p[a]];
-            map[a] = p[a] + f[0] * d[0] + f[1] * d[1] + f[2] * d[2];
+            map[a] = (p[a] + f[0] * d[0] + f[1] * d[1] + f[2] * d[2]) * UNIT_SQUARED;
             for i in 0..3 {
-                map[4 * (i + 1) + a] = f[3 + i] * d[i];
+                map[4 * (i + 1) + a] = f[3 + i] * d[i] * UNIT_SQUARED;
             }
         }
         for i in 0..4 {
@@ -671,9 +675,9 @@ pub(crate) fn tree_maps(
     for map in maps[..joints * MAP_WORDS].chunks_exact_mut(MAP_WORDS) {
         for a in 0..3 {
             let base = map[a] + map[4 + a] * corner[0] + map[8 + a] * corner[1] + map[12 + a] * corner[2];
-            map[a] = weight * base;
+            map[a] = weight * base * UNIT_SQUARED;
             for i in 0..3 {
-                map[4 * (i + 1) + a] *= weight * extent[i];
+                map[4 * (i + 1) + a] = map[4 * (i + 1) + a] * (weight * extent[i]) * UNIT_SQUARED;
             }
         }
         for i in 0..4 {
