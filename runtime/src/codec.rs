@@ -2031,6 +2031,11 @@ fn decode_inter_parented<R: Residuals, P: Parents, const ORDER2: bool>(
 ) {
     decode_from_parents(&mut reader, parents, out);
     #[cfg(target_arch = "x86_64")]
+    if crate::decode::has_avx512() {
+        // SAFETY: the CPU has AVX-512F and AVX2 (checked just above).
+        return unsafe { motions_to_frame_avx512::<ORDER2>(prev, prev2, out, sink) };
+    }
+    #[cfg(target_arch = "x86_64")]
     if crate::decode::has_avx2() {
         // SAFETY: the CPU has AVX2 (checked just above).
         return unsafe { motions_to_frame_avx2::<ORDER2>(prev, prev2, out, sink) };
@@ -2045,6 +2050,15 @@ fn decode_inter_parented<R: Residuals, P: Parents, const ORDER2: bool>(
 fn motions_to_frame_avx2<const ORDER2: bool>(prev: &[i32], prev2: &[i32], out: &mut [i32], sink: &mut impl Sink) {
     // Blocks of 24: three whole registers (12 takes a masked one).
     motions_to_frame::<ORDER2, 24>(prev, prev2, out, sink)
+}
+
+/// [`motions_to_frame`] compiled for AVX-512F (sixteen lanes: the same sums and float
+/// operations in the same order, so the same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2")]
+fn motions_to_frame_avx512<const ORDER2: bool>(prev: &[i32], prev2: &[i32], out: &mut [i32], sink: &mut impl Sink) {
+    // Blocks of 48: three whole registers.
+    motions_to_frame::<ORDER2, 48>(prev, prev2, out, sink)
 }
 
 /// The frame from its motions `out` (as [`decode_from_parents`] left them) and the frames
@@ -2108,6 +2122,83 @@ fn as_i32_mut(words: &mut [u32]) -> &mut [i32] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The pass from a frame's motions to the frame, blended into `f32`s: the AVX2 and AVX-512
+    /// builds (where the CPU has them) give the portable build's bits, with constant velocity
+    /// and without, accumulating and not; 1,001 vertices (whole blocks of 48, 24 and 12, and a
+    /// short one), some values past the grid's range (clamped).
+    #[test]
+    fn the_motions_pass_gives_the_portable_bits() {
+        let len = 3 * 1001;
+        let value = |i: usize, k: usize| ((i * 7919 + k * 104_729) % 4001) as i32 - 2000;
+        let (prev, prev2, motions): (std::vec::Vec<i32>, std::vec::Vec<i32>, std::vec::Vec<i32>) = (
+            (0..len).map(|i| value(i, 1)).collect(),
+            (0..len).map(|i| value(i, 2)).collect(),
+            (0..len).map(|i| value(i, 3) / 8).collect(),
+        );
+        let range = GridRange {
+            lo: [-1500.0, -1800.0, -900.0],
+            hi: [1500.0, 1200.0, 1900.0],
+        };
+        let weights = GridWeights::new([0.5, -1.25, 3.0], 1.7e-3, range, 0.375, 0.8);
+        fn run<const ORDER2: bool, const ACCUMULATE: bool>(
+            which: usize,
+            (prev, prev2, motions): (&[i32], &[i32], &[i32]),
+            weights: GridWeights,
+        ) -> (std::vec::Vec<i32>, std::vec::Vec<u32>) {
+            let mut frame = motions.to_vec();
+            let mut out: std::vec::Vec<f32> = (0..frame.len()).map(|i| i as f32 * 0.01).collect();
+            let mut sink = BlendInto::<ACCUMULATE> { out: &mut out, weights };
+            match which {
+                0 => motions_to_frame::<ORDER2, 12>(prev, prev2, &mut frame, &mut sink),
+                // SAFETY: the callers check the CPU.
+                #[cfg(target_arch = "x86_64")]
+                1 => unsafe { motions_to_frame_avx2::<ORDER2>(prev, prev2, &mut frame, &mut sink) },
+                #[cfg(target_arch = "x86_64")]
+                _ => unsafe { motions_to_frame_avx512::<ORDER2>(prev, prev2, &mut frame, &mut sink) },
+                #[cfg(not(target_arch = "x86_64"))]
+                _ => unreachable!(),
+            }
+            (frame, out.iter().map(|v| v.to_bits()).collect())
+        }
+        let frames = (&prev[..], &prev2[..], &motions[..]);
+        let mut builds = std::vec![0];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if crate::decode::has_avx2() {
+                builds.push(1);
+            }
+            if crate::decode::has_avx512() {
+                builds.push(2);
+            } else {
+                std::println!("skipped: the AVX-512 build (the CPU has no AVX-512F)");
+            }
+        }
+        for &which in &builds[1..] {
+            assert_eq!(
+                run::<true, false>(which, frames, weights),
+                run::<true, false>(0, frames, weights),
+                "{which}"
+            );
+            assert_eq!(
+                run::<true, true>(which, frames, weights),
+                run::<true, true>(0, frames, weights),
+                "{which}"
+            );
+            assert_eq!(
+                run::<false, false>(which, frames, weights),
+                run::<false, false>(0, frames, weights),
+                "{which}"
+            );
+            assert_eq!(
+                run::<false, true>(which, frames, weights),
+                run::<false, true>(0, frames, weights),
+                "{which}"
+            );
+        }
+        let (frame, _) = run::<true, false>(0, frames, weights);
+        assert_eq!(frame[7], prev[7] + (prev[7] - prev2[7]) + motions[7]);
+    }
 
     /// xorshift64*: the same pseudo-random words on every run.
     struct Rng(u64);

@@ -50,10 +50,10 @@ pub(crate) fn blend_frames<const ACCUMULATE: bool>(
 /// garbage still gives positions inside the clip's bounds (docs/FORMAT.md).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct GridWeights {
-    // Two blocks' lanes (the pattern repeats every three), for the two-block form.
-    base: [f32; 2 * LANES],
-    lo: [f32; 2 * LANES],
-    hi: [f32; 2 * LANES],
+    // Four blocks' lanes (the pattern repeats every three), for the four-block form.
+    base: [f32; 4 * LANES],
+    lo: [f32; 4 * LANES],
+    hi: [f32; 4 * LANES],
     wa: f32,
     wb: f32,
 }
@@ -75,7 +75,8 @@ impl GridWeights {
     pub(crate) fn blend<const ACCUMULATE: bool>(&self, qa: &[i32], qb: &[i32], out: &mut [f32]) {
         // Whole blocks of 24 (three AVX2 registers) or 12 as fixed-size views: no bounds
         // checks, vectorized; a shorter one lane by lane. The same operations on each lane.
-        if self.blend_whole::<ACCUMULATE, { 2 * LANES }>(qa, qb, out)
+        if self.blend_whole::<ACCUMULATE, { 4 * LANES }>(qa, qb, out)
+            || self.blend_whole::<ACCUMULATE, { 2 * LANES }>(qa, qb, out)
             || self.blend_whole::<ACCUMULATE, LANES>(qa, qb, out)
         {
             return;
@@ -119,6 +120,11 @@ impl GridWeights {
 /// coordinates (xyz interleaved), as decoded from a predictive clip.
 pub(crate) fn blend_grid<const ACCUMULATE: bool>(fa: &[i32], fb: &[i32], weights: &GridWeights, out: &mut [f32]) {
     #[cfg(target_arch = "x86_64")]
+    if has_avx512() {
+        // SAFETY: the CPU has AVX-512F and AVX2 (checked just above).
+        return unsafe { blend_grid_avx512::<ACCUMULATE>(fa, fb, weights, out) };
+    }
+    #[cfg(target_arch = "x86_64")]
     if has_avx2() {
         // SAFETY: the CPU has AVX2 (checked just above).
         return unsafe { blend_grid_avx2::<ACCUMULATE>(fa, fb, weights, out) };
@@ -132,6 +138,14 @@ pub(crate) fn blend_grid<const ACCUMULATE: bool>(fa: &[i32], fb: &[i32], weights
 #[target_feature(enable = "avx2")]
 fn blend_grid_avx2<const ACCUMULATE: bool>(fa: &[i32], fb: &[i32], weights: &GridWeights, out: &mut [f32]) {
     blend_grid_in::<ACCUMULATE, { 2 * LANES }>(fa, fb, weights, out)
+}
+
+/// [`blend_grid`] compiled for AVX-512F, four blocks at a time (three whole registers): the
+/// same operations on each lane, so the same bits.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2")]
+fn blend_grid_avx512<const ACCUMULATE: bool>(fa: &[i32], fb: &[i32], weights: &GridWeights, out: &mut [f32]) {
+    blend_grid_in::<ACCUMULATE, { 4 * LANES }>(fa, fb, weights, out)
 }
 
 #[inline(always)]
