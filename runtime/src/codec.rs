@@ -2151,10 +2151,11 @@ mod tests {
             let mut sink = BlendInto::<ACCUMULATE> { out: &mut out, weights };
             match which {
                 0 => motions_to_frame::<ORDER2, 12>(prev, prev2, &mut frame, &mut sink),
-                // SAFETY: the callers check the CPU.
                 #[cfg(target_arch = "x86_64")]
+                // SAFETY: build 1 only where the CPU has AVX2 (the caller checks).
                 1 => unsafe { motions_to_frame_avx2::<ORDER2>(prev, prev2, &mut frame, &mut sink) },
                 #[cfg(target_arch = "x86_64")]
+                // SAFETY: build 2 only where the CPU has AVX-512F and AVX2 (the caller checks).
                 _ => unsafe { motions_to_frame_avx512::<ORDER2>(prev, prev2, &mut frame, &mut sink) },
                 #[cfg(not(target_arch = "x86_64"))]
                 _ => unreachable!(),
