@@ -197,6 +197,12 @@ fn taken_of(e: u64) -> u32 {
 #[cold]
 #[inline(never)]
 fn slow(e: u64, bits: &mut Bits) -> i32 {
+    slow_value(e, bits)
+}
+
+/// [`slow`] in line (in [`slow_refilled`], itself out of line: one call, not two).
+#[inline(always)]
+fn slow_value(e: u64, bits: &mut Bits) -> i32 {
     let (s, l) = (e as u32 & NO_CODE, (e as u32 >> 9) & 15);
     if s == NO_CODE || s as usize >= SYMBOLS {
         bits.consume(PREFIX_BITS);
@@ -429,7 +435,7 @@ fn step<const AVX2: bool>(table: &Table, bytes: &[u8], bits: &mut Bits, at: &mut
 #[inline(never)]
 fn slow_refilled(e: u64, bytes: &[u8], mut bits: Bits) -> (Bits, i32) {
     bits.refill(bytes);
-    let value = slow(e, &mut bits);
+    let value = slow_value(e, &mut bits);
     bits.refill(bytes);
     (bits, value)
 }
