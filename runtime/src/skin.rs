@@ -310,11 +310,11 @@ fn skin_prepared<const ACCUMULATE: bool, const SIMD: u8>(
             if SIMD == AVX512 {
                 // SAFETY: `AVX512` only from `skin_prepared_avx512`, which the caller chose where
                 // the CPU has AVX-512F and AVX2.
-                unsafe { group_avx512::<$k, $e, ACCUMULATE>(skin, maps, bounds, $entries, out) };
+                unsafe { group_avx512::<$k, $e, ACCUMULATE, ACCUMULATE>(skin, maps, bounds, $entries, out) };
             } else if SIMD == AVX2 {
                 // SAFETY: `AVX2` only from `skin_prepared_avx2`, which the caller chose where the
                 // CPU has AVX2.
-                unsafe { group_avx2::<$k, $e, ACCUMULATE>(skin, maps, bounds, $entries, out) };
+                unsafe { group_avx2::<$k, $e, ACCUMULATE, ACCUMULATE>(skin, maps, bounds, $entries, out) };
             } else {
                 group_portable::<$k, $e, ACCUMULATE>(skin, maps, bounds, $entries, out);
             }
@@ -326,6 +326,53 @@ fn skin_prepared<const ACCUMULATE: bool, const SIMD: u8>(
     group!(2, 4, g2);
     group!(3, 6, g3);
     group!(4, 7, g4);
+    // Overwriting, the SIMD kernels store the vertices unclamped and the clamp is one pass over
+    // them all after (the same `max` then `min` of the same values, so the same bits): off each
+    // vertex's chain. Adding to `out`, each vertex is clamped before it is added.
+    #[cfg(target_arch = "x86_64")]
+    if !ACCUMULATE && SIMD != PORTABLE {
+        // SAFETY: `SIMD != PORTABLE` only from code compiled for AVX2 (or AVX-512), which the
+        // caller chose where the CPU has it.
+        unsafe { clamp_all(bounds, out) };
+    }
+}
+
+/// Every vertex of `out` clamped into `bounds`, `max` with the low bound then `min` with the
+/// high one, lane by lane as [`moved`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn clamp_all((lo, hi): ([f32; 3], [f32; 3]), out: &mut [[f32; 3]]) {
+    // Eight vertices a block (24 floats, three registers), the axes' pattern repeating every
+    // three lanes; the rest one by one.
+    use core::arch::x86_64::*;
+    let lo24: [f32; 24] = core::array::from_fn(|i| lo[i % 3]);
+    let hi24: [f32; 24] = core::array::from_fn(|i| hi[i % 3]);
+    // SAFETY: each load reads eight of the 24 floats of an array, each store writes eight of
+    // the block's 24.
+    let (lo8, hi8): ([__m256; 3], [__m256; 3]) = unsafe {
+        (
+            core::array::from_fn(|k| _mm256_loadu_ps(lo24[8 * k..].as_ptr())),
+            core::array::from_fn(|k| _mm256_loadu_ps(hi24[8 * k..].as_ptr())),
+        )
+    };
+    let (blocks, rest) = out.as_flattened_mut().as_chunks_mut::<24>();
+    for block in blocks {
+        for k in 0..3 {
+            // SAFETY: as above.
+            unsafe {
+                let at = block[8 * k..].as_mut_ptr();
+                let v = _mm256_min_ps(_mm256_max_ps(_mm256_loadu_ps(at), lo8[k]), hi8[k]);
+                _mm256_storeu_ps(at, v);
+            }
+        }
+    }
+    // The rest one by one, with the same instructions (`max` returns its second operand, the
+    // bound, for a NaN).
+    for (i, v) in rest.iter_mut().enumerate() {
+        let x = _mm_set_ss(*v);
+        *v = _mm_cvtss_f32(_mm_min_ss(_mm_max_ss(x, _mm_set_ss(lo24[i])), _mm_set_ss(hi24[i])));
+    }
 }
 
 /// [`skin_prepared`] compiled for AVX2.
@@ -425,7 +472,7 @@ fn skin_portable<const ACCUMULATE: bool>(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
-fn group_avx2<const K: usize, const E: usize, const ACCUMULATE: bool>(
+fn group_avx2<const K: usize, const E: usize, const ACCUMULATE: bool, const CLAMP: bool>(
     skin: &ArchivedSkin,
     maps: &[f32],
     bounds: ([f32; 3], [f32; 3]),
@@ -437,7 +484,7 @@ fn group_avx2<const K: usize, const E: usize, const ACCUMULATE: bool>(
         _mm256_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1),
         _mm256_setr_epi32(2, 2, 2, 2, 3, 3, 3, 3),
     );
-    group_x86::<K, E, ACCUMULATE>(skin, maps, bounds, entries, out, |e, m, c| {
+    group_x86::<K, E, ACCUMULATE, CLAMP>(skin, maps, bounds, entries, out, |e, m, c| {
         let c = _mm256_castps128_ps256(c);
         let (c01, c23) = (
             _mm256_permutevar8x32_ps(c, spread01),
@@ -473,7 +520,7 @@ fn group_avx2<const K: usize, const E: usize, const ACCUMULATE: bool>(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2")]
 #[inline]
-fn group_avx512<const K: usize, const E: usize, const ACCUMULATE: bool>(
+fn group_avx512<const K: usize, const E: usize, const ACCUMULATE: bool, const CLAMP: bool>(
     skin: &ArchivedSkin,
     maps: &[f32],
     bounds: ([f32; 3], [f32; 3]),
@@ -482,7 +529,7 @@ fn group_avx512<const K: usize, const E: usize, const ACCUMULATE: bool>(
 ) {
     use core::arch::x86_64::*;
     let spread = _mm512_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3);
-    group_x86::<K, E, ACCUMULATE>(skin, maps, bounds, entries, out, |e, m, c| {
+    group_x86::<K, E, ACCUMULATE, CLAMP>(skin, maps, bounds, entries, out, |e, m, c| {
         let c = _mm512_permutexvar_ps(spread, _mm512_castps128_ps512(c));
         // SAFETY: each `m[i]` starts MAP_WORDS = 16 floats (`group_x86`).
         let sum = unsafe {
@@ -510,7 +557,7 @@ fn group_avx512<const K: usize, const E: usize, const ACCUMULATE: bool>(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
-fn group_x86<const K: usize, const E: usize, const ACCUMULATE: bool>(
+fn group_x86<const K: usize, const E: usize, const ACCUMULATE: bool, const CLAMP: bool>(
     skin: &ArchivedSkin,
     maps: &[f32],
     (lo, hi): ([f32; 3], [f32; 3]),
@@ -559,8 +606,9 @@ fn group_x86<const K: usize, const E: usize, const ACCUMULATE: bool>(
         let c = _mm_cvtepi32_ps(c);
         let p = lanes(e, core::array::from_fn(|i| map(o[i])), c);
         let p = _mm_add_ps(_mm256_castps256_ps128(p), _mm256_extractf128_ps::<1>(p));
-        // `max` then `min`, as `moved`. The fourth lane is 0.
-        let q = _mm_min_ps(_mm_max_ps(p, lo), hi);
+        // `max` then `min`, as `moved` (or by [`clamp_all`] once every group is done). The
+        // fourth lane is 0.
+        let q = if CLAMP { _mm_min_ps(_mm_max_ps(p, lo), hi) } else { p };
         // SAFETY: `v < n <= out.len()`: vertex v's three floats are in `out`. Eight bytes and
         // four: the groups' vertices are not in order, so no store reaches past the vertex.
         unsafe {
@@ -806,14 +854,14 @@ pub(crate) mod tests {
             if crate::decode::has_avx2() {
                 let mut avx2 = std::vec![[0.0f32; 3]; n];
                 // SAFETY: the CPU has AVX2 (checked just above).
-                unsafe { group_avx2::<K, E, false>(skin, maps, bounds, &entries, &mut avx2) };
+                unsafe { group_avx2::<K, E, false, true>(skin, maps, bounds, &entries, &mut avx2) };
                 assert_eq!(bits(&avx2), bits(&portable), "{K} influences: AVX2");
             }
             #[cfg(target_arch = "x86_64")]
             if crate::decode::has_avx512() {
                 let mut avx512 = std::vec![[0.0f32; 3]; n];
                 // SAFETY: the CPU has AVX-512F and AVX2 (checked just above).
-                unsafe { group_avx512::<K, E, false>(skin, maps, bounds, &entries, &mut avx512) };
+                unsafe { group_avx512::<K, E, false, true>(skin, maps, bounds, &entries, &mut avx512) };
                 assert_eq!(bits(&avx512), bits(&portable), "{K} influences: AVX-512");
             } else {
                 std::println!("skipped: AVX-512 kernel (the CPU has no AVX-512F)");
