@@ -173,8 +173,8 @@ fn bounds(clip: &ArchivedSkinnedPositions, weight: f32) -> ([f32; 3], [f32; 3]) 
 /// `w`; slots past `K` unused): lane by lane `sum = w_0 m_0`, `w_0 m_0 + w_1 m_1`,
 /// `(w_0 m_0 + w_1 m_1) + w_2 m_2` or `(w_0 m_0 + w_1 m_1) + (w_2 m_2 + w_3 m_3)`, then lane
 /// `l < 8` of `sum * [65535, c_0, c_1, c_2]` (each spread over four lanes; the maps carry
-/// [`UNIT_SQUARED`]) plus lane `8 + l`, then lanes `a` and `4 + a` added, clamped (`max` then `min`: a NaN becomes
-/// the low bound). [`skin_prepared`] does the same operations eight lanes at a time.
+/// [`UNIT_SQUARED`]) plus lane `8 + l`, then lanes `a` and `4 + a` added, clamped (`max` then
+/// `min`: a NaN becomes the low bound). [`skin_prepared`] does the same operations eight lanes at a time.
 #[inline(always)]
 fn moved<const K: usize>(
     c: [u16; 3],
@@ -331,9 +331,11 @@ fn skin_prepared<const ACCUMULATE: bool, const SIMD: u8>(
     // vertex's chain. Adding to `out`, each vertex is clamped before it is added.
     #[cfg(target_arch = "x86_64")]
     if !ACCUMULATE && SIMD != PORTABLE {
+        // The vertices the kernels write (`v < n`).
+        let n = out.len().min(skin.bind.len() / 3);
         // SAFETY: `SIMD != PORTABLE` only from code compiled for AVX2 (or AVX-512), which the
         // caller chose where the CPU has it.
-        unsafe { clamp_all(bounds, out) };
+        unsafe { clamp_all(bounds, &mut out[..n]) };
     }
 }
 
@@ -553,7 +555,8 @@ fn group_avx512<const K: usize, const E: usize, const ACCUMULATE: bool, const CL
 /// The loop [`group_avx2`] and [`group_avx512`] share: for each entry, its vertex's bind
 /// coordinates as `[65535, c_0, c_1, c_2]` and its maps (16 floats each) given to `lanes`,
 /// which gives lanes `0..8` of [`moved`]'s `sum * [65535, c_0, c_1, c_2]` plus lanes `8..16`;
-/// then lanes `a` and `4 + a` added, clamped and stored.
+/// then lanes `a` and `4 + a` added, clamped (with `CLAMP`, else left to [`clamp_all`]) and
+/// stored.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
@@ -781,8 +784,9 @@ pub(crate) mod tests {
     }
 
     /// Each group's kernel, for one to four influences (the fixture's vertices take one or two):
-    /// every vertex given `K` influences of arbitrary weights and joints, the AVX2 kernel (where
-    /// the CPU has it), the portable one and the per-vertex path give the same bits.
+    /// every vertex given `K` influences of arbitrary weights and joints, the AVX2 and AVX-512
+    /// kernels (where the CPU has them), the portable one and the per-vertex path give the same
+    /// bits. (The kernels' unclamped form, with `clamp_all` after, is the dispatched test's.)
     #[test]
     fn every_group_kernel_gives_the_portable_bits() {
         let bytes = skinned_fixture();

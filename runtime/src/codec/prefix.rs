@@ -339,7 +339,8 @@ fn in_memory<const AVX2: bool>(bytes: &[u8], table: &Table, out: &mut [i32]) {
     // The parts run out of room at different lookups (their values take different bits): the
     // others go on side by side, three, then two, then one (a part alone is a single chain of
     // lookups: about a seventh of a frame's lookups, a third of its time, when they went on one
-    // by one), then each to its end.
+    // by one), then each to its end. (The four go in the loop above rather than in
+    // `side_by_side::<4>`: with the arrays its readers lived in, the decode measured 4% slower.)
     let mut parts = [(b0, a0, end[0]), (b1, a1, end[1]), (b2, a2, end[2]), (b3, a3, end[3])];
     loop {
         let mut live = [0; PREFIX_PARTS];
@@ -352,12 +353,7 @@ fn in_memory<const AVX2: bool>(bytes: &[u8], table: &Table, out: &mut [i32]) {
         }
         match n {
             0 => break,
-            1 => {
-                let (b, at, end) = &mut parts[live[0]];
-                while *at + 8 * LOOKUPS <= *end {
-                    group::<AVX2>(table, bytes, b, at, out);
-                }
-            }
+            1 => side_by_side::<1, AVX2>(table, bytes, &mut parts, [live[0]], out),
             2 => side_by_side::<2, AVX2>(table, bytes, &mut parts, [live[0], live[1]], out),
             _ => side_by_side::<3, AVX2>(table, bytes, &mut parts, [live[0], live[1], live[2]], out),
         }
