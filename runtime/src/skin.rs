@@ -533,23 +533,52 @@ fn group_avx512<const K: usize, const E: usize, const ACCUMULATE: bool, const CL
     let spread = _mm512_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3);
     group_x86::<K, E, ACCUMULATE, CLAMP>(skin, maps, bounds, entries, out, |e, m, c| {
         let c = _mm512_permutexvar_ps(spread, _mm512_castps128_ps512(c));
-        // SAFETY: each `m[i]` starts MAP_WORDS = 16 floats (`group_x86`).
+        // SAFETY: each `m[i]` starts MAP_WORDS = 16 floats (`group_x86`); influence `i < K`'s
+        // weight is word `1 + i` of the entry's `E = entry_words(K)` (only the terms `i < K` run).
         let sum = unsafe {
-            let term = |i: usize| {
-                let w = _mm512_set1_ps(*e.as_ptr().add(1 + i.min(K - 1)).cast::<f32>());
-                _mm512_mul_ps(_mm512_loadu_ps(m[i]), w)
-            };
+            macro_rules! term {
+                ($i:literal) => {
+                    _mm512_mul_ps(
+                        broadcast_512::<{ 1 + $i }>(e.as_ptr()),
+                        _mm512_loadu_ps(m[$i]),
+                    )
+                };
+            }
             match K {
-                1 => term(0),
-                2 => _mm512_add_ps(term(0), term(1)),
-                3 => _mm512_add_ps(_mm512_add_ps(term(0), term(1)), term(2)),
-                _ => _mm512_add_ps(_mm512_add_ps(term(0), term(1)), _mm512_add_ps(term(2), term(3))),
+                1 => term!(0),
+                2 => _mm512_add_ps(term!(0), term!(1)),
+                3 => _mm512_add_ps(_mm512_add_ps(term!(0), term!(1)), term!(2)),
+                _ => _mm512_add_ps(_mm512_add_ps(term!(0), term!(1)), _mm512_add_ps(term!(2), term!(3))),
             }
         };
         let p = _mm512_mul_ps(sum, c);
         let high = _mm256_castpd_ps(_mm512_extractf64x4_pd::<1>(_mm512_castps_pd(p)));
         _mm256_add_ps(_mm512_castps512_ps256(p), high)
     })
+}
+
+/// Word `I` of entry `e` (an `f32`) in every lane: one `vbroadcastss` from memory. Written out
+/// because LLVM merges the loads of neighbouring weights into one and then shuffles them apart,
+/// two more instructions a pair on each vertex's way.
+///
+/// # Safety
+/// Word `I` of `e` is readable; the CPU has AVX-512F.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[inline]
+unsafe fn broadcast_512<const I: usize>(e: *const u32) -> core::arch::x86_64::__m512 {
+    let w;
+    // SAFETY: the caller's: word `I` of `e`, and AVX-512F.
+    unsafe {
+        core::arch::asm!(
+            "vbroadcastss {w}, dword ptr [{e} + {at}]",
+            w = lateout(zmm_reg) w,
+            e = in(reg) e,
+            at = const 4 * I,
+            options(pure, readonly, nostack, preserves_flags)
+        );
+    }
+    w
 }
 
 /// The loop [`group_avx2`] and [`group_avx512`] share: for each entry, its vertex's bind
@@ -584,13 +613,16 @@ fn group_x86<const K: usize, const E: usize, const ACCUMULATE: bool, const CLAMP
         return;
     }
     let at = out.as_mut_ptr().cast::<f32>();
+    // In `u32` (offsets are u16s, and a map past `u32::MAX` floats is never reached), so that
+    // the clamp is a compare and a move, with no widening after.
+    let last = last.min(u32::MAX as usize) as u32;
     // SAFETY: `o.min(last) + MAP_WORDS <= maps.len()`: the map's 16 floats are in `maps`.
-    let map = |o: u32| -> *const f32 { unsafe { maps.as_ptr().add((o as usize).min(last)) } };
+    let map = |o: u32| -> *const f32 { unsafe { maps.as_ptr().add(o.min(last) as usize) } };
     let one = _mm_setr_epi32(65535, 0, 0, 0);
     for e in entries.as_chunks::<E>().0 {
         let (v, _, o) = entry::<K, E>(e);
         // The three u16s as `[65535, c_0, c_1, c_2]`: the eight bytes that end with them read at
-        // once (the first u16 is the vertex before's, replaced), but at the first vertex and
+        // once (the first u16 is the vertex before's, or-ed with 65535: 65535), but at the first vertex and
         // past the last (scratch the caller changed: the last vertex). The loads go from the
         // entry's vertex straight: the bounds are a branch, off the chain.
         let (v, c) = if v.wrapping_sub(1) < n - 1 {
@@ -600,7 +632,7 @@ fn group_x86<const K: usize, const E: usize, const ACCUMULATE: bool, const CLAMP
                 let at = bind.as_ptr().cast::<u16>().add(3 * v - 1);
                 _mm_cvtepu16_epi32(_mm_loadl_epi64(at.cast::<__m128i>()))
             };
-            (v, _mm_blend_epi32::<1>(c, one))
+            (v, _mm_or_si128(c, one))
         } else {
             let v = v.min(n - 1);
             let c = bind[v].map(|c| c.to_native() as i32);
