@@ -19,7 +19,7 @@ use surfpack_offline::encode::encode_character_with;
 use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
 use surfpack_runtime::formats::Checksum;
 use surfpack_runtime::{ClipPlayer, Pack, ScratchBuffer};
-use timing::time_per_call;
+use timing::side_by_side;
 
 const VERTICES: usize = 10_000;
 
@@ -138,42 +138,74 @@ fn clip_frame(c: &mut Criterion) {
     });
     group.finish();
 
-    // The ratios, side by side in this run.
-    let budget = Duration::from_millis(700);
-    let copy = time_per_call(budget, || black_box(&mut out).copy_from_slice(black_box(&source)));
+    // The ratios, side by side in this run: the cases taking turns in rounds of about 2 ms
+    // each (`timing::side_by_side`), a ratio taken round by round.
+    let budget = Duration::from_secs(3);
     for (label, dt) in [("60 Hz", 1.0f32 / 60.0), ("30 Hz", 1.0 / 30.0)] {
-        let mut time = |pack: &Pack<'_>, scratch: &mut ScratchBuffer| {
-            let mut player = ClipPlayer::new(pack, 0).unwrap();
-            time_per_call(budget, || {
-                player.advance(dt);
-                player.sample(pack, &mut scratch.get(), black_box(&mut out)).unwrap()
-            })
-        };
-        let (grid, code) = (time(&raw, &mut none), time(&coded, &mut scratch));
         // The same packs read from storage (bytes in memory behind `ReadAt`) through the
         // default 16 KiB page: the cost of copying the streams through the page.
         let (mut ri, mut ci, mut page) = (vec![0u8; raw_bytes.len()], vec![0u8; coded_bytes.len()], [0u16; 64]);
         let (raw_store, coded_store): (&[u8], &[u8]) = (&raw_bytes, &coded_bytes);
         let raw_streamed = Pack::from_storage(&raw_store, &mut ri, &mut page, Checksum::Verify).unwrap();
         let coded_streamed = Pack::from_storage(&coded_store, &mut ci, &mut page, Checksum::Verify).unwrap();
-        let grid_streamed = time(&raw_streamed, &mut ScratchBuffer::for_pack(&raw_streamed));
-        let code_streamed = time(&coded_streamed, &mut ScratchBuffer::for_pack(&coded_streamed));
-        let (morph_grid, morph_modal) = (time(&morph_raw, &mut morph_none), time(&modal, &mut modal_scratch));
-        println!(
-            "{label}: morph targets: u16 grid {morph_grid:?}, modal {morph_modal:?} per frame ({:.2}x the grid)",
-            morph_modal.as_secs_f64() / morph_grid.as_secs_f64()
+        let (mut raw_streamed_scratch, mut coded_streamed_scratch) = (
+            ScratchBuffer::for_pack(&raw_streamed),
+            ScratchBuffer::for_pack(&coded_streamed),
         );
-        let lbs_grid = time(&lbs_raw, &mut lbs_none);
-        let lbs_skinned = time(&skinned, &mut skinned_scratch);
+        let cases: [(&Pack<'_>, &mut ScratchBuffer); 8] = [
+            (&raw, &mut none),
+            (&coded, &mut scratch),
+            (&lbs_raw, &mut lbs_none),
+            (&skinned, &mut skinned_scratch),
+            (&morph_raw, &mut morph_none),
+            (&modal, &mut modal_scratch),
+            (&raw_streamed, &mut raw_streamed_scratch),
+            (&coded_streamed, &mut coded_streamed_scratch),
+        ];
+        let out = std::cell::RefCell::new(vec![[0.0f32; 3]; n]);
+        let mut frames: Vec<Box<dyn FnMut() + '_>> = cases
+            .into_iter()
+            .map(|(pack, scratch)| {
+                let mut player = ClipPlayer::new(pack, 0).unwrap();
+                let out = &out;
+                Box::new(move || {
+                    player.advance(dt);
+                    player
+                        .sample(pack, &mut scratch.get(), black_box(&mut out.borrow_mut()[..]))
+                        .unwrap()
+                }) as Box<dyn FnMut()>
+            })
+            .collect();
+        let mut copy = || black_box(&mut out.borrow_mut()[..]).copy_from_slice(black_box(&source));
+        let [f0, f1, f2, f3, f4, f5, f6, f7] = &mut frames[..] else {
+            unreachable!("eight cases")
+        };
+        let t = side_by_side(
+            budget,
+            &mut [
+                &mut **f0, &mut **f1, &mut **f2, &mut **f3, &mut **f4, &mut **f5, &mut **f6, &mut **f7, &mut copy,
+            ],
+        );
+        let (grid, code, copy) = (t.median(0), t.median(1), t.median(8));
         println!(
-            "{label}: skinning alone: u16 grid {lbs_grid:?}, skinned {lbs_skinned:?} per frame ({:.2}x the grid)",
-            lbs_skinned.as_secs_f64() / lbs_grid.as_secs_f64()
+            "{label}: morph targets: u16 grid {:?}, modal {:?} per frame ({} the grid)",
+            t.median(4),
+            t.median(5),
+            t.ratio_text(5, 4)
         );
         println!(
-            "{label}: u16 grid {grid:?}, coded {code:?} per frame ({:.2}x the grid), plain copy {copy:?} (grid {:.2}x, coded {:.2}x the copy); from storage through a 16 KiB page: grid {grid_streamed:?}, coded {code_streamed:?}",
-            code.as_secs_f64() / grid.as_secs_f64(),
-            grid.as_secs_f64() / copy.as_secs_f64(),
-            code.as_secs_f64() / copy.as_secs_f64()
+            "{label}: skinning alone: u16 grid {:?}, skinned {:?} per frame ({} the grid)",
+            t.median(2),
+            t.median(3),
+            t.ratio_text(3, 2)
+        );
+        println!(
+            "{label}: u16 grid {grid:?}, coded {code:?} per frame ({} the grid), plain copy {copy:?} (grid {:.2}x, coded {:.2}x the copy); from storage through a 16 KiB page: grid {:?}, coded {:?}",
+            t.ratio_text(1, 0),
+            t.ratio(0, 8),
+            t.ratio(1, 8),
+            t.median(6),
+            t.median(7)
         );
     }
 }

@@ -26,6 +26,10 @@ use surfpack_offline::motion::transitions::average_wait;
 use surfpack_offline::progress::Silent;
 use surfpack_offline::Character;
 use surfpack_runtime::{Controller, ControllerConfig, Event, Motion, Pack};
+use timing::side_by_side;
+
+#[path = "../../runtime/benches/support/timing.rs"]
+mod timing;
 
 fn character() -> Character {
     Tube {
@@ -285,8 +289,9 @@ fn demo_frame(c: &mut Criterion) {
         )
     };
     let (coded, grid) = (encode(surfpack_offline::codec::DEFAULT_TOLERANCE), encode(0.0));
-    let coded = Pack::from_bytes(&coded).unwrap();
-    let grid = Pack::from_bytes(&grid).unwrap();
+    // Leaked, so that the side-by-side frames below can own their states.
+    let coded: &'static Pack<'static> = Box::leak(Box::new(Pack::from_bytes(Box::leak(Box::new(coded))).unwrap()));
+    let grid: &'static Pack<'static> = Box::leak(Box::new(Pack::from_bytes(Box::leak(Box::new(grid))).unwrap()));
     println!(
         "demo: pack {} bytes with coded clips, {} with u16 clips",
         coded.byte_len(),
@@ -297,7 +302,7 @@ fn demo_frame(c: &mut Criterion) {
     let mut group = c.benchmark_group("demo frame, 5,136 vertices");
     // A speed between walk (1.4 m/s) and run (3.0): both sources and the corrections play.
     for rate in [60.0, 30.0] {
-        for (label, pack) in [("coded clips", &coded), ("u16 grid clips", &grid)] {
+        for (label, pack) in [("coded clips", coded), ("u16 grid clips", grid)] {
             let states = advancing_at(pack, 120, rate, [2.2, 0.0]);
             let mut decode = surfpack_runtime::ScratchBuffer::for_pack(pack);
             let mut i = 0;
@@ -317,8 +322,37 @@ fn demo_frame(c: &mut Criterion) {
         b.iter(|| target.copy_from_slice(black_box(&written)))
     });
     group.finish();
-    transition_frames(&coded, "coded clips");
-    transition_frames(&grid, "u16 grid clips");
+    // The ratios, side by side: the cases taking turns in rounds of about 2 ms each
+    // (`timing::side_by_side`), a ratio taken round by round.
+    for rate in [60.0, 30.0] {
+        let frame = |pack: &'static Pack<'static>| {
+            let states = advancing_at(pack, 120, rate, [2.2, 0.0]);
+            let (mut out, mut scratch) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
+            let mut decode = surfpack_runtime::ScratchBuffer::for_pack(pack);
+            let mut i = 0;
+            move || {
+                i = (i + 1) % states.len();
+                states[i]
+                    .sample(pack, black_box(&mut out), &mut scratch, &mut decode.get())
+                    .unwrap()
+            }
+        };
+        let (mut grid_frame, mut coded_frame) = (frame(grid), frame(coded));
+        let mut copy = || target.copy_from_slice(black_box(&written));
+        let t = side_by_side(
+            std::time::Duration::from_secs(3),
+            &mut [&mut grid_frame, &mut coded_frame, &mut copy],
+        );
+        println!(
+            "demo, controller frame at {rate} Hz: u16 grid clips {:?}, coded clips {:?} ({} the grid), plain copy {:?}",
+            t.median(0),
+            t.median(1),
+            t.ratio_text(1, 0),
+            t.median(2)
+        );
+    }
+    transition_frames(coded, "coded clips");
+    transition_frames(grid, "u16 grid clips");
 }
 
 /// The demo played through its graph at 60 Hz, a request every 150 frames as in

@@ -1,6 +1,9 @@
-//! The timing helper the side-by-side ratios of the benches share (runtime/benches/sample.rs and
-//! offline/benches/codec.rs): criterion reports each case alone; this times several cases in the
-//! same run, so their ratio is not skewed by a machine busy at another moment.
+//! The timing helpers the side-by-side ratios of the benches share (runtime/benches/sample.rs,
+//! offline/benches/codec.rs and offline/benches/motion_frame.rs): criterion reports each case
+//! alone; these time several cases in the same run, so their ratio is not skewed by a machine
+//! busy at another moment.
+
+#![allow(dead_code)] // Each bench uses what it needs.
 
 use std::time::{Duration, Instant};
 
@@ -13,4 +16,69 @@ pub fn time_per_call(budget: Duration, mut f: impl FnMut()) -> Duration {
         calls += 1;
     }
     start.elapsed() / calls.max(1)
+}
+
+/// What [`side_by_side`] measured: each round's time per call of every case.
+pub struct SideBySide<const N: usize> {
+    rounds: Vec<[Duration; N]>,
+}
+
+/// The cases taking turns, in rounds of about 2 ms of each, over about `budget` in all: a
+/// machine busy for a moment (this one has phases of seconds to minutes where compute-bound
+/// loops take half as long again) slows the cases of the same round alike, and a ratio is
+/// taken round by round ([`SideBySide::ratio_text`]).
+pub fn side_by_side<const N: usize>(budget: Duration, cases: &mut [&mut dyn FnMut(); N]) -> SideBySide<N> {
+    let share = Duration::from_millis(2);
+    // Calls a round: as many as take about `share`, from one warm call.
+    let calls: [u32; N] = core::array::from_fn(|i| {
+        cases[i]();
+        let t = Instant::now();
+        cases[i]();
+        let once = t.elapsed().max(Duration::from_nanos(1));
+        (share.as_nanos() / once.as_nanos()).clamp(1, 1_000_000) as u32
+    });
+    let mut rounds: Vec<[Duration; N]> = Vec::new();
+    let start = Instant::now();
+    while start.elapsed() < budget || rounds.len() < 3 {
+        rounds.push(core::array::from_fn(|i| {
+            let t = Instant::now();
+            for _ in 0..calls[i] {
+                cases[i]();
+            }
+            t.elapsed() / calls[i]
+        }));
+    }
+    SideBySide { rounds }
+}
+
+impl<const N: usize> SideBySide<N> {
+    /// The `q` quantile of `f` over the rounds.
+    fn quantile(&self, q: f64, f: impl Fn(&[Duration; N]) -> f64) -> f64 {
+        let mut v: Vec<f64> = self.rounds.iter().map(f).collect();
+        v.sort_by(f64::total_cmp);
+        v[((v.len() - 1) as f64 * q).round() as usize]
+    }
+
+    /// Case `i`'s median time per call over the rounds.
+    pub fn median(&self, i: usize) -> Duration {
+        Duration::from_secs_f64(self.quantile(0.5, |r| r[i].as_secs_f64()))
+    }
+
+    /// Case `i`'s time over case `base`'s, round by round: the median over the rounds.
+    pub fn ratio(&self, i: usize, base: usize) -> f64 {
+        self.quantile(0.5, |r| r[i].as_secs_f64() / r[base].as_secs_f64())
+    }
+
+    /// [`SideBySide::ratio`] as `1.84x (1.80-1.95x over 120 rounds)`: the median and the 10th
+    /// to 90th percentiles.
+    pub fn ratio_text(&self, i: usize, base: usize) -> String {
+        let r = |q: f64| self.quantile(q, |r| r[i].as_secs_f64() / r[base].as_secs_f64());
+        format!(
+            "{:.2}x ({:.2}-{:.2}x over {} rounds)",
+            r(0.5),
+            r(0.1),
+            r(0.9),
+            self.rounds.len()
+        )
+    }
 }
