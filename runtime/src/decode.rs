@@ -165,22 +165,32 @@ fn blend_grid_in<const ACCUMULATE: bool, const BLOCK: usize>(
 /// Modes [`add_scaled_group`] adds in one pass.
 pub(crate) const MODE_GROUP: usize = 8;
 
-/// Coordinates a pass of [`add_scaled_group`] keeps in registers.
+/// Coordinates a pass of [`add_scaled_group`] keeps in registers: three AVX2 registers, or six
+/// baseline ones.
 const BLOCK: usize = 24;
+/// [`BLOCK`] with AVX-512: three registers.
+#[cfg(target_arch = "x86_64")]
+const BLOCK_512: usize = 48;
 
 /// `out = (base or out) + sum_j factor_j * q_j` over interleaved i16 values (one entry per
 /// coordinate; each `q_j` covers `out`), the modes added in order to each coordinate held in
 /// registers, so `out` is loaded and stored once a group instead of once a mode, and a new modal
 /// frame (the mean plus its modes) is one pass. The same sums in the same order on every CPU;
 /// compiled for AVX2 too where the CPU has it (one instruction widens eight i16 where baseline
-/// x86-64 takes three for four), which the sum of 13 modes at 10k vertices is bound by.
+/// x86-64 takes three for four), which the sum of 13 modes at 10k vertices is bound by, and
+/// for AVX-512 (sixteen lanes: half the instructions again).
 pub(crate) fn add_scaled_group(base: Option<&[[f32; 3]]>, modes: &[(&[i16], f32)], out: &mut [[f32; 3]]) {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx512() {
+        // SAFETY: the CPU has AVX-512F and AVX2 (checked just above).
+        return unsafe { add_scaled_group_avx512(base, modes, out) };
+    }
     #[cfg(target_arch = "x86_64")]
     if has_avx2() {
         // SAFETY: the CPU has AVX2 (checked just above).
         return unsafe { add_scaled_group_avx2(base, modes, out) };
     }
-    add_scaled_group_portable(base, modes, out)
+    add_scaled_group_portable::<BLOCK>(base, modes, out)
 }
 
 /// Whether the CPU runs AVX2: detected once (with `std`), or as compiled for (without).
@@ -225,11 +235,23 @@ pub(crate) fn has_avx2_bmi2() -> bool {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn add_scaled_group_avx2(base: Option<&[[f32; 3]]>, modes: &[(&[i16], f32)], out: &mut [[f32; 3]]) {
-    add_scaled_group_portable(base, modes, out)
+    add_scaled_group_portable::<BLOCK>(base, modes, out)
 }
 
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2")]
+fn add_scaled_group_avx512(base: Option<&[[f32; 3]]>, modes: &[(&[i16], f32)], out: &mut [[f32; 3]]) {
+    add_scaled_group_portable::<BLOCK_512>(base, modes, out)
+}
+
+/// [`add_scaled_group`] `BLOCK` coordinates a block (each coordinate's sum the same whatever
+/// the block: the base, then each mode in order).
 #[inline(always)]
-fn add_scaled_group_portable(base: Option<&[[f32; 3]]>, modes: &[(&[i16], f32)], out: &mut [[f32; 3]]) {
+fn add_scaled_group_portable<const BLOCK: usize>(
+    base: Option<&[[f32; 3]]>,
+    modes: &[(&[i16], f32)],
+    out: &mut [[f32; 3]],
+) {
     let out = out.as_flattened_mut();
     let base = base.map(|b| b.as_flattened());
     let len = modes
@@ -308,9 +330,26 @@ mod tests {
             assert_eq!(grouped, one_by_one, "groups of {group}");
             let mut portable = start;
             for chunk in pairs.chunks(group) {
-                add_scaled_group_portable(None, chunk, &mut portable);
+                add_scaled_group_portable::<BLOCK>(None, chunk, &mut portable);
             }
             assert_eq!(portable, one_by_one, "groups of {group}, portable");
+            // Each x86 build the CPU runs, whichever the dispatch picks.
+            #[cfg(target_arch = "x86_64")]
+            for (name, build, runs) in [
+                ("AVX2", add_scaled_group_avx2 as unsafe fn(_, _, &mut _), has_avx2()),
+                ("AVX-512", add_scaled_group_avx512, has_avx512()),
+            ] {
+                if !runs {
+                    std::println!("groups of {group}: no {name} on this CPU, its build not checked");
+                    continue;
+                }
+                let mut built = start;
+                for chunk in pairs.chunks(group) {
+                    // SAFETY: the CPU runs the build (checked just above).
+                    unsafe { build(None, chunk, &mut built) };
+                }
+                assert_eq!(built, one_by_one, "groups of {group}, {name}");
+            }
             // From a base (a new modal frame: the mean plus its modes), whatever `out` held.
             let mut from_base = [[f32::NAN; 3]; 1001];
             let mut base = Some(&start[..]);
