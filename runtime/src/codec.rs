@@ -1393,6 +1393,34 @@ impl<const WIDTH: usize> Parents for Listed<'_, WIDTH> {
             }
         };
         let (rounds, rest) = backs[1..n].as_chunks::<4>();
+        #[cfg(target_arch = "x86_64")]
+        for (r, four) in rounds.iter().enumerate() {
+            let back = |j: usize| {
+                let b = &four[j];
+                let back = match WIDTH {
+                    1 => b[0] as usize,
+                    2 => u16::from_le_bytes([b[0], b[1]]) as usize,
+                    _ => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize,
+                };
+                debug_assert!(
+                    (1..=1 + 4 * r + j).contains(&back),
+                    "vertex {}: parent {back} back",
+                    1 + 4 * r + j
+                );
+                back
+            };
+            // SAFETY: as in `add`: vertex `v = 1 + 4 r + j` and its parent `v - back` are
+            // vertices of `vertices` (validation), and `add_parent_x86::<J>` reads the parent
+            // then reads and writes the vertex, `12 J` bytes after vertex `1 + 4 r`.
+            unsafe {
+                let o = at.add(1 + 4 * r);
+                add_parent_x86::<0>(o, back(0));
+                add_parent_x86::<1>(o, back(1));
+                add_parent_x86::<2>(o, back(2));
+                add_parent_x86::<3>(o, back(3));
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
         for (r, four) in rounds.iter().enumerate() {
             for (j, b) in four.iter().enumerate() {
                 add(1 + 4 * r + j, b);
@@ -1401,6 +1429,39 @@ impl<const WIDTH: usize> Parents for Listed<'_, WIDTH> {
         for (j, b) in rest.iter().enumerate() {
             add(1 + 4 * rounds.len() + j, b);
         }
+    }
+}
+
+/// The vertex `J` after `o` plus its parent `back` vertices before it, as
+/// [`Parents::add_parents`] adds them, in ten instructions: written out because LLVM works out the
+/// parent's address twice (six instructions where three do), and this loop is bound by its
+/// instructions (BENCHMARKS.md).
+///
+/// # Safety
+/// The vertex `o + J` and the vertex `back` before it are readable (and the first writable).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn add_parent_x86<const J: usize>(o: *mut [i32; 3], back: usize) {
+    // SAFETY: the caller's; the parent's 12 bytes are at `o + 12 J - 12 back`, read before the
+    // vertex's are written; the adds wrap, as `i32::wrapping_add`.
+    unsafe {
+        core::arch::asm!(
+            "lea {b}, [{b} + 2*{b}]",
+            "neg {b}",
+            "movq {p}, qword ptr [{o} + 4*{b} + {d}]",
+            "mov {z:e}, dword ptr [{o} + 4*{b} + {d} + 8]",
+            "movq {x}, qword ptr [{o} + {d}]",
+            "paddd {x}, {p}",
+            "movq qword ptr [{o} + {d}], {x}",
+            "add dword ptr [{o} + {d} + 8], {z:e}",
+            o = in(reg) o,
+            b = inout(reg) back => _,
+            d = const 12 * J,
+            p = out(xmm_reg) _,
+            x = out(xmm_reg) _,
+            z = out(reg) _,
+            options(nostack),
+        );
     }
 }
 
