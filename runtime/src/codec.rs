@@ -82,8 +82,14 @@ pub const MAX_SOURCES: usize = 8;
 
 const SLOTS_PER_TABLE: usize = 1 << SCALE_BITS;
 /// Slot header: clip + 1 (0 = empty), the frame in each of the three buffers (`u32::MAX` =
-/// none).
-const HEADER_WORDS: usize = 4;
+/// none), and the words between the header and the tables ([`bind_slot`]).
+const HEADER_WORDS: usize = 5;
+/// The header word of the words before the tables.
+const PAD: usize = 4;
+/// Words a slot keeps besides its header, tables and frames, so that the tables and frames can
+/// start where the output's 64-byte lines do (at most 15 words before the tables, each frame's
+/// buffer a whole number of 16 words: [`frame_stride`]).
+const ALIGN_SLACK: usize = 64;
 /// Decoded frames kept per source: the pair being interpolated and the one before (for
 /// [`coding::FLAG_ORDER2`]).
 const BUFFERS: usize = 3;
@@ -99,8 +105,21 @@ pub const MIN_PAGE_WORDS: usize = 24;
 
 /// `u32` words of scratch one source needs for a pack of `vertex_count` vertices.
 pub(crate) const fn slot_words(vertex_count: usize) -> usize {
-    HEADER_WORDS + 2 * TABLE_WORDS + BUFFERS * 3 * vertex_count
+    HEADER_WORDS + 2 * TABLE_WORDS + BUFFERS * 3 * vertex_count + ALIGN_SLACK
 }
+
+/// Words from one frame buffer to the next for frames of `len` words: a whole number of 64-byte
+/// lines, so that the buffers all start at the same place in a line as the first.
+const fn frame_stride(len: usize) -> usize {
+    len.next_multiple_of(16)
+}
+
+/// Words a slot's header, tables and three frame buffers of `len` words take, whatever their
+/// alignment ([`bind_slot`]).
+const fn cache_words(len: usize) -> usize {
+    HEADER_WORDS + 15 + 2 * TABLE_WORDS + BUFFERS * frame_stride(len)
+}
+const _: () = assert!(15 + BUFFERS * 15 <= ALIGN_SLACK && (2 * TABLE_WORDS).is_multiple_of(16));
 
 /// Words in front of the slots: the identity of the pack the cached frames belong to.
 const IDENTITY_WORDS: usize = 2;
@@ -726,7 +745,14 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
         if let ArchivedPositionEncoding::Predictive(p) = &clip.positions {
             let budget = scratch.prefetch;
             let slot = scratch.slot_and_page(source, vertex_count)?;
-            let mut cache = Cache::bind((bulk, &pack.vertex_parents), clip_index, p, slot, vertex_count * 3);
+            let align_to = out.as_ptr() as usize;
+            let mut cache = Cache::bind(
+                (bulk, &pack.vertex_parents),
+                clip_index,
+                p,
+                slot,
+                (vertex_count * 3, align_to),
+            );
             let left = cache.prefetch(p, a, budget)?;
             cache.prefetch(p, b, left)?;
         }
@@ -828,7 +854,7 @@ fn blend_skinned<const ACCUMULATE: bool>(
         None => 12 * joints,
     };
     let missing = SampleError::NoSuchClip { clip: clip_index };
-    let (cache, rest) = slot.split_at_mut(HEADER_WORDS + 2 * TABLE_WORDS + BUFFERS * points);
+    let (cache, rest) = slot.split_at_mut(cache_words(points));
     let rest = as_f32_mut(rest);
     // The maps at the slot's end, from a cache line's start: the AVX-512 kernel loads a whole map
     // (64 bytes) at once, and a load across two lines costs two (about 8% of the kernel,
@@ -916,7 +942,8 @@ fn blend_modal<const ACCUMULATE: bool>(
 ) -> Result<(), SampleError> {
     let n3 = out.len();
     let p = &m.mean;
-    let (header, tables, frames) = bind_slot(slot, p, clip_index);
+    let (header, tables, frames) = bind_slot(slot, p, clip_index, out.as_ptr() as usize);
+    let stride = frame_stride(n3);
     // A decoded frame's tag: never 0 (the mean's grid integers, frame 0 of its predictive clip)
     // nor MEAN_POSITIONS.
     let tag = |f: usize| f as u32 + 1;
@@ -941,10 +968,7 @@ fn blend_modal<const ACCUMULATE: bool>(
                     page: &mut *page,
                 };
                 let i = cache.ensure(p, 0, None)?;
-                crate::decode::grid_to_positions_in_place(
-                    &mut frames[i * n3..(i + 1) * n3],
-                    &grid_weights(p, 0.0, 1.0),
-                );
+                crate::decode::grid_to_positions_in_place(&mut frames[i * stride..][..n3], &grid_weights(p, 0.0, 1.0));
                 header[1 + i] = MEAN_POSITIONS;
                 i
             }
@@ -953,7 +977,7 @@ fn blend_modal<const ACCUMULATE: bool>(
             return Err(SampleError::NoSuchClip { clip: clip_index });
         };
         header[1 + i] = NO_FRAME;
-        let (mean, into) = read_and_write(frames, n3, mean, i);
+        let (mean, into) = read_and_write(frames, (n3, stride), mean, i);
         let mut coefficients = [0.0f32; coding::MAX_MODES as usize];
         let coefficients = &mut coefficients[..d.rank()];
         d.accumulate(first, f, 1.0, coefficients);
@@ -965,8 +989,8 @@ fn blend_modal<const ACCUMULATE: bool>(
         header[1 + i] = tag(f);
         buffer_of[k] = i;
     }
-    let fa = as_f32(&frames[buffer_of[0] * n3..(buffer_of[0] + 1) * n3]);
-    let fb = as_f32(&frames[buffer_of[1] * n3..(buffer_of[1] + 1) * n3]);
+    let fa = as_f32(&frames[buffer_of[0] * stride..][..n3]);
+    let fb = as_f32(&frames[buffer_of[1] * stride..][..n3]);
     let (wa, wb) = (weight * (1.0 - t), weight * t);
     for ((o, &x), &y) in out.iter_mut().zip(fa).zip(fb) {
         let v = wa * x + wb * y;
@@ -975,14 +999,15 @@ fn blend_modal<const ACCUMULATE: bool>(
     Ok(())
 }
 
-/// Buffer `r` (to read) and buffer `w` (to write, `w != r`) of `len` words each in `frames`.
-fn read_and_write(frames: &mut [u32], len: usize, r: usize, w: usize) -> (&[u32], &mut [u32]) {
+/// Buffer `r` (to read) and buffer `w` (to write, `w != r`) of `len` words each in `frames`,
+/// `stride` words apart.
+fn read_and_write(frames: &mut [u32], (len, stride): (usize, usize), r: usize, w: usize) -> (&[u32], &mut [u32]) {
     if r < w {
-        let (lo, hi) = frames.split_at_mut(w * len);
-        (&lo[r * len..(r + 1) * len], &mut hi[..len])
+        let (lo, hi) = frames.split_at_mut(w * stride);
+        (&lo[r * stride..][..len], &mut hi[..len])
     } else {
-        let (lo, hi) = frames.split_at_mut(r * len);
-        (&hi[..len], &mut lo[w * len..(w + 1) * len])
+        let (lo, hi) = frames.split_at_mut(r * stride);
+        (&hi[..len], &mut lo[w * stride..][..len])
     }
 }
 
@@ -998,7 +1023,7 @@ fn blend_predictive<const ACCUMULATE: bool>(
     slot: (&mut [u32], &mut [u16]),
     out: &mut [f32],
 ) -> Result<(), SampleError> {
-    let mut cache = Cache::bind((bulk, parents), clip_index, p, slot, out.len());
+    let mut cache = Cache::bind((bulk, parents), clip_index, p, slot, (out.len(), out.as_ptr() as usize));
     let ia = cache.ensure(p, a, None)?;
     let weights = grid_weights(p, t, weight);
     // Playing on, `b = a + 1` is new: decode it and blend in the same pass.
@@ -1020,14 +1045,27 @@ fn blend_predictive<const ACCUMULATE: bool>(
 
 /// The slot's header, tables and frame buffers for predictive positions `p` of clip
 /// `clip_index`: the tables built and every frame forgotten when the slot held another clip.
+/// The frames (`frame_stride(len)` words apart, the first at `frames[0]`) and the tables before
+/// them start where `align_to` (the output's address) does in a 64-byte line, so that the passes
+/// over a frame load and store whole lines; where is chosen when the slot is bound and kept in
+/// the header ([`PAD`], at most 15 words: a slot whose scratch moved since still decodes the
+/// same, its lines split).
 fn bind_slot<'s>(
     slot: &'s mut [u32],
     p: &ArchivedPredictivePositions,
     clip_index: usize,
+    align_to: usize,
 ) -> (&'s mut [u32], &'s mut [u32], &'s mut [u32]) {
     let (header, rest) = slot.split_at_mut(HEADER_WORDS);
-    let (tables, frames) = rest.split_at_mut(2 * TABLE_WORDS);
-    if header[0] != clip_index as u32 + 1 {
+    let bound = header[0] == clip_index as u32 + 1;
+    if !bound {
+        // The words to skip for the tables (and so the frames, a whole number of lines after
+        // them) to start where the output does in a line.
+        header[PAD] = (align_to.wrapping_sub(rest.as_ptr() as usize) % 64 / 4) as u32;
+    }
+    let pad = (header[PAD] as usize).min(15);
+    let (tables, frames) = rest[pad..].split_at_mut(2 * TABLE_WORDS);
+    if !bound {
         let (key, inter) = tables.split_at_mut(TABLE_WORDS);
         if p.flags.to_native() & coding::FLAG_PREFIX != 0 {
             prefix::build_table(p.key_frequencies.as_slice(), key);
@@ -1037,7 +1075,7 @@ fn bind_slot<'s>(
             build_table(p.inter_frequencies.as_slice(), inter);
         }
         header[0] = clip_index as u32 + 1;
-        header[1..].fill(NO_FRAME);
+        header[1..1 + BUFFERS].fill(NO_FRAME);
     }
     (header, tables, frames)
 }
@@ -1081,9 +1119,9 @@ impl<'a, 'b> Cache<'a, 'b> {
         clip_index: usize,
         p: &ArchivedPredictivePositions,
         (slot, page): (&'a mut [u32], &'a mut [u16]),
-        len: usize,
+        (len, align_to): (usize, usize),
     ) -> Self {
-        let (header, tables, frames) = bind_slot(slot, p, clip_index);
+        let (header, tables, frames) = bind_slot(slot, p, clip_index, align_to);
         Cache {
             header,
             tables,
@@ -1096,7 +1134,7 @@ impl<'a, 'b> Cache<'a, 'b> {
     }
 
     fn buffer(&self, i: usize) -> &[i32] {
-        as_i32(&self.frames[i * self.len..(i + 1) * self.len])
+        as_i32(&self.frames[i * frame_stride(self.len)..][..self.len])
     }
 
     /// The buffer holding frame `f`, if any.
@@ -1277,9 +1315,10 @@ fn decode_frame<'t, R: Residuals>(
         &tables[TABLE_WORDS..]
     };
     let table: &Table = table.first_chunk().expect("a slot holds two tables");
-    let (b0, rest) = frames.split_at_mut(len);
-    let (b1, b2) = rest.split_at_mut(len);
-    let b2 = &mut b2[..len];
+    let stride = frame_stride(len);
+    let (b0, rest) = frames.split_at_mut(stride);
+    let (b1, b2) = rest.split_at_mut(stride);
+    let (b0, b1, b2) = (&mut b0[..len], &mut b1[..len], &mut b2[..len]);
     let (out, others): (&mut [u32], [(usize, &[u32]); 2]) = match into {
         0 => (b0, [(1, b1), (2, b2)]),
         1 => (b1, [(0, b0), (2, b2)]),
@@ -2133,24 +2172,35 @@ fn motions_to_frame<const ORDER2: bool, const BLOCK: usize>(
 ) {
     let len = out.len().min(prev.len()).min(prev2.len());
     let out = &mut out[..len];
+    let one = |c: usize, out: &mut [i32]| {
+        let m = if ORDER2 { prev[c].wrapping_sub(prev2[c]) } else { 0 };
+        out[c] = prev[c].wrapping_add(m).wrapping_add(out[c]);
+    };
+    // The blocks from where the frame starts a line (the output starts where it does:
+    // `bind_slot`), so that each register loads and stores one line; the coordinates before
+    // one by one.
+    let head = crate::decode::to_line(out.as_ptr() as usize).min(len);
+    for c in 0..head {
+        one(c, out);
+    }
+    sink.block(0, &prev[..head], &out[..head]);
     // Fixed-size blocks: no bounds checks, vectorized.
-    let done = len - len % BLOCK;
-    let blocks = out[..done]
+    let done = head + (len - head) / BLOCK * BLOCK;
+    let blocks = out[head..done]
         .as_chunks_mut::<BLOCK>()
         .0
         .iter_mut()
-        .zip(prev[..done].as_chunks::<BLOCK>().0)
-        .zip(prev2[..done].as_chunks::<BLOCK>().0);
+        .zip(prev[head..done].as_chunks::<BLOCK>().0)
+        .zip(prev2[head..done].as_chunks::<BLOCK>().0);
     for (at, ((block, old), older)) in blocks.enumerate() {
         for i in 0..BLOCK {
             let m = if ORDER2 { old[i].wrapping_sub(older[i]) } else { 0 };
             block[i] = old[i].wrapping_add(m).wrapping_add(block[i]);
         }
-        sink.block(BLOCK * at, old, block);
+        sink.block(head + BLOCK * at, old, block);
     }
     for c in done..len {
-        let m = if ORDER2 { prev[c].wrapping_sub(prev2[c]) } else { 0 };
-        out[c] = prev[c].wrapping_add(m).wrapping_add(out[c]);
+        one(c, out);
     }
     sink.block(done, &prev[done..len], &out[done..len]);
 }
@@ -2380,7 +2430,13 @@ mod tests {
         let parents = &pack.archive().vertex_parents;
         let with_cache = |slot: &mut [u32], run: &mut dyn FnMut(&mut Cache<'_, '_>)| {
             let mut page = [0u16; 0];
-            run(&mut Cache::bind((pack.bulk(), parents), 0, p, (slot, &mut page), 3 * n));
+            run(&mut Cache::bind(
+                (pack.bulk(), parents),
+                0,
+                p,
+                (slot, &mut page),
+                (3 * n, 0),
+            ));
         };
         let afresh: std::vec::Vec<std::vec::Vec<i32>> = (0..frames)
             .map(|f| {

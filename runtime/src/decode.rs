@@ -156,10 +156,28 @@ fn blend_grid_in<const ACCUMULATE: bool, const BLOCK: usize>(
     out: &mut [f32],
 ) {
     let len = fa.len().min(fb.len()).min(out.len());
-    let mut o = out[..len].chunks_mut(BLOCK);
-    for ((o, qa), qb) in (&mut o).zip(fa[..len].chunks(BLOCK)).zip(fb[..len].chunks(BLOCK)) {
+    // The blocks from where `out` starts a line (the frames start where it does: `bind_slot`).
+    let head = to_line(out.as_ptr() as usize).min(len);
+    let (out_head, out) = out[..len].split_at_mut(head);
+    weights.blend::<ACCUMULATE>(&fa[..head], &fb[..head], out_head);
+    let mut o = out.chunks_mut(BLOCK);
+    for ((o, qa), qb) in (&mut o)
+        .zip(fa[head..len].chunks(BLOCK))
+        .zip(fb[head..len].chunks(BLOCK))
+    {
         weights.blend::<ACCUMULATE>(qa, qb, o);
     }
+}
+
+/// Coordinates before the first at or after `at` (an address of 4-byte coordinates) that starts
+/// a 64-byte line and a vertex (a multiple of 3, so that a block's lanes stay on their axes):
+/// the passes over a frame go in whole lines from there, one load or store a register (a
+/// register across two lines costs two). At most 47.
+pub(crate) fn to_line(at: usize) -> usize {
+    // `h = r (mod 16)`, the words to the line's start, and `h = 0 (mod 3)`: `h = r + 16 k` with
+    // `k = -r (mod 3)`, as 16 is 1 (mod 3).
+    let r = (64 - at % 64) % 64 / 4;
+    r + 16 * ((3 - r % 3) % 3)
 }
 
 /// Modes [`add_scaled_group`] adds in one pass.

@@ -6,8 +6,8 @@
 //! `key_interval` frames of a few dozen values each.
 
 use super::{
-    as_i32, as_i32_mut, bind_slot, buffer_of, grid_weights, resume_point, Buffered, Cache, InMemory, Reader, Table,
-    Words, BUFFERS, NO_FRAME, TABLE_WORDS,
+    as_i32, as_i32_mut, bind_slot, buffer_of, frame_stride, grid_weights, resume_point, Buffered, Cache, InMemory,
+    Reader, Table, Words, BUFFERS, NO_FRAME, TABLE_WORDS,
 };
 use crate::storage::{Bulk, Stream};
 use crate::SampleError;
@@ -35,7 +35,7 @@ pub(crate) fn blend_runs(
     out: &mut [f32],
 ) -> Result<(), SampleError> {
     let len = out.len();
-    let (header, tables, frames) = bind_slot(slot, p, clip_index);
+    let (header, tables, frames) = bind_slot(slot, p, clip_index, out.as_ptr() as usize);
     let mut runs = Runs {
         clip_index,
         header,
@@ -75,7 +75,7 @@ struct Runs<'a, 'b> {
 
 impl Runs<'_, '_> {
     fn buffer(&self, i: usize) -> &[i32] {
-        as_i32(&self.frames[i * self.len..(i + 1) * self.len])
+        as_i32(&self.frames[i * frame_stride(self.len)..][..self.len])
     }
 
     fn find(&self, f: usize) -> Option<usize> {
@@ -177,9 +177,10 @@ impl Runs<'_, '_> {
             .first_chunk()
             .expect("a slot holds two tables");
         let mut views: [&mut [u32]; BUFFERS] = {
-            let (b0, rest) = self.frames.split_at_mut(len);
-            let (b1, rest) = rest.split_at_mut(len);
-            [b0, b1, &mut rest[..len]]
+            let stride = frame_stride(len);
+            let (b0, rest) = self.frames.split_at_mut(stride);
+            let (b1, rest) = rest.split_at_mut(stride);
+            [&mut b0[..len], &mut b1[..len], &mut rest[..len]]
         };
         let out = as_i32_mut(core::mem::take(&mut views[into]));
         let view = |i: Option<usize>| i.filter(|&i| i != into).map(|i| as_i32(&*views[i]));
