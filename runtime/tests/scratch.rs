@@ -63,3 +63,29 @@ fn frames_are_the_same_bits_whatever_the_alignment_and_after_the_scratch_moves()
         }
     }
 }
+
+/// Each frame of a play, sampled through the scratch that sampled the frames before it and
+/// through a fresh one, is the same bits: what a slot keeps from one sample to the next (decoded
+/// frames, a skinned clip's prepared influences and a joint tree's maps) changes nothing.
+#[test]
+fn a_warm_scratch_gives_a_fresh_ones_frames() {
+    for name in ["coded.pack", "modal.pack", "skinned.pack"] {
+        let bytes = fixture(name);
+        let pack = Pack::from_bytes(&bytes).unwrap();
+        let (n, len) = (pack.vertex_count(), pack.scratch_len());
+        let (mut warm, mut player) = (vec![0u32; len], ClipPlayer::new(&pack, 0).unwrap());
+        let (mut a, mut b) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
+        // Steps of a 60th, a 45th and a 30th of a second, and a jump back now and then.
+        for frame in 0..90 {
+            if frame % 29 == 28 {
+                player = ClipPlayer::new(&pack, 0).unwrap();
+            }
+            player.advance([1.0 / 60.0, 1.0 / 45.0, 1.0 / 30.0][frame % 3]);
+            player.sample(&pack, &mut Scratch::new(n, &mut warm), &mut a).unwrap();
+            let mut fresh = vec![0u32; len];
+            player.sample(&pack, &mut Scratch::new(n, &mut fresh), &mut b).unwrap();
+            let bits = |v: &[[f32; 3]]| v.as_flattened().iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert!(bits(&a) == bits(&b), "{name}: frame {frame}");
+        }
+    }
+}
