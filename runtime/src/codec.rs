@@ -829,10 +829,11 @@ pub(crate) fn blend_clip<const ACCUMULATE: bool>(
 /// down the skin's tree: a turn a joint and a shift a translated joint) at the front of the
 /// slot, the joints' maps are made after them, and the vertices are skinned once. Four points
 /// blend before they make maps (the maps are linear in them); turns make each frame's maps,
-/// which then blend. Validation keeps what a clip lays out within the slot's `9 *
-/// vertex_count` words besides its tables: three frames of points, the maps (16 words a
-/// joint), for turns a second set of maps and both frames' values, and for run-coded points
-/// the reader's states ([`runs::RUN_STATE_WORDS`]).
+/// which then blend (one frame's kept for the next sample). Validation keeps what a clip lays
+/// out within the slot's `9 * vertex_count` words besides its tables: three frames of points,
+/// the maps (16 words a joint), for turns a second set of maps and room for two frames' values
+/// (the kept maps, their frame's tag and one frame's values take them), and for run-coded
+/// points the reader's states ([`runs::RUN_STATE_WORDS`]).
 #[allow(clippy::too_many_arguments)]
 fn blend_skinned<const ACCUMULATE: bool>(
     (bulk, pack): (Bulk<'_>, &surfpack_formats::ArchivedPackContents),
