@@ -174,7 +174,8 @@ fn bounds(clip: &ArchivedSkinnedPositions, weight: f32) -> ([f32; 3], [f32; 3]) 
 /// `(w_0 m_0 + w_1 m_1) + w_2 m_2` or `(w_0 m_0 + w_1 m_1) + (w_2 m_2 + w_3 m_3)`, then lane
 /// `l < 8` of `sum * [65535, c_0, c_1, c_2]` (each spread over four lanes; the maps carry
 /// [`UNIT_SQUARED`]) plus lane `8 + l`, then lanes `a` and `4 + a` added, clamped (`max` then
-/// `min`: a NaN becomes the low bound). [`skin_prepared`] does the same operations eight lanes at a time.
+/// `min`: a NaN becomes the low bound). [`skin_prepared`] does the same operations eight lanes
+/// at a time.
 #[inline(always)]
 fn moved<const K: usize>(
     c: [u16; 3],
@@ -310,11 +311,11 @@ fn skin_prepared<const ACCUMULATE: bool, const SIMD: u8>(
             if SIMD == AVX512 {
                 // SAFETY: `AVX512` only from `skin_prepared_avx512`, which the caller chose where
                 // the CPU has AVX-512F and AVX2.
-                unsafe { group_avx512::<$k, $e, ACCUMULATE, ACCUMULATE>(skin, maps, bounds, $entries, out) };
+                unsafe { group_avx512::<$k, $e, ACCUMULATE>(skin, maps, bounds, $entries, out) };
             } else if SIMD == AVX2 {
                 // SAFETY: `AVX2` only from `skin_prepared_avx2`, which the caller chose where the
                 // CPU has AVX2.
-                unsafe { group_avx2::<$k, $e, ACCUMULATE, ACCUMULATE>(skin, maps, bounds, $entries, out) };
+                unsafe { group_avx2::<$k, $e, ACCUMULATE>(skin, maps, bounds, $entries, out) };
             } else {
                 group_portable::<$k, $e, ACCUMULATE>(skin, maps, bounds, $entries, out);
             }
@@ -474,7 +475,7 @@ fn skin_portable<const ACCUMULATE: bool>(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
-fn group_avx2<const K: usize, const E: usize, const ACCUMULATE: bool, const CLAMP: bool>(
+fn group_avx2<const K: usize, const E: usize, const ACCUMULATE: bool>(
     skin: &ArchivedSkin,
     maps: &[f32],
     bounds: ([f32; 3], [f32; 3]),
@@ -486,7 +487,7 @@ fn group_avx2<const K: usize, const E: usize, const ACCUMULATE: bool, const CLAM
         _mm256_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1),
         _mm256_setr_epi32(2, 2, 2, 2, 3, 3, 3, 3),
     );
-    group_x86::<K, E, ACCUMULATE, CLAMP>(skin, maps, bounds, entries, out, |e, m, c| {
+    group_x86::<K, E, ACCUMULATE>(skin, maps, bounds, entries, out, |e, m, c| {
         let c = _mm256_castps128_ps256(c);
         let (c01, c23) = (
             _mm256_permutevar8x32_ps(c, spread01),
@@ -522,7 +523,7 @@ fn group_avx2<const K: usize, const E: usize, const ACCUMULATE: bool, const CLAM
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2")]
 #[inline]
-fn group_avx512<const K: usize, const E: usize, const ACCUMULATE: bool, const CLAMP: bool>(
+fn group_avx512<const K: usize, const E: usize, const ACCUMULATE: bool>(
     skin: &ArchivedSkin,
     maps: &[f32],
     bounds: ([f32; 3], [f32; 3]),
@@ -531,7 +532,7 @@ fn group_avx512<const K: usize, const E: usize, const ACCUMULATE: bool, const CL
 ) {
     use core::arch::x86_64::*;
     let spread = _mm512_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3);
-    group_x86::<K, E, ACCUMULATE, CLAMP>(skin, maps, bounds, entries, out, |e, m, c| {
+    group_x86::<K, E, ACCUMULATE>(skin, maps, bounds, entries, out, |e, m, c| {
         let c = _mm512_permutexvar_ps(spread, _mm512_castps128_ps512(c));
         // SAFETY: each `m[i]` starts MAP_WORDS = 16 floats (`group_x86`); influence `i < K`'s
         // weight is word `1 + i` of the entry's `E = entry_words(K)` (only the terms `i < K` run).
@@ -584,12 +585,13 @@ unsafe fn broadcast_512<const I: usize>(e: *const u32) -> core::arch::x86_64::__
 /// The loop [`group_avx2`] and [`group_avx512`] share: for each entry, its vertex's bind
 /// coordinates as `[65535, c_0, c_1, c_2]` and its maps (16 floats each) given to `lanes`,
 /// which gives lanes `0..8` of [`moved`]'s `sum * [65535, c_0, c_1, c_2]` plus lanes `8..16`;
-/// then lanes `a` and `4 + a` added, clamped (with `CLAMP`, else left to [`clamp_all`]) and
+/// then lanes `a` and `4 + a` added, clamped when adding to `out` (overwriting, left to
+/// [`clamp_all`]) and
 /// stored.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
-fn group_x86<const K: usize, const E: usize, const ACCUMULATE: bool, const CLAMP: bool>(
+fn group_x86<const K: usize, const E: usize, const ACCUMULATE: bool>(
     skin: &ArchivedSkin,
     maps: &[f32],
     (lo, hi): ([f32; 3], [f32; 3]),
@@ -622,9 +624,9 @@ fn group_x86<const K: usize, const E: usize, const ACCUMULATE: bool, const CLAMP
     for e in entries.as_chunks::<E>().0 {
         let (v, _, o) = entry::<K, E>(e);
         // The three u16s as `[65535, c_0, c_1, c_2]`: the eight bytes that end with them read at
-        // once (the first u16 is the vertex before's, or-ed with 65535: 65535), but at the first vertex and
-        // past the last (scratch the caller changed: the last vertex). The loads go from the
-        // entry's vertex straight: the bounds are a branch, off the chain.
+        // once (the first u16 is the vertex before's, or-ed with 65535: 65535), but at the first
+        // vertex and past the last (scratch the caller changed: the last vertex). The loads go
+        // from the entry's vertex straight: the bounds are a branch, off the chain.
         let (v, c) = if v.wrapping_sub(1) < n - 1 {
             // SAFETY: `1 <= v < n <= bind.len()`: the eight bytes from vertex v - 1's last u16
             // are vertex v - 1's and v's.
@@ -641,9 +643,13 @@ fn group_x86<const K: usize, const E: usize, const ACCUMULATE: bool, const CLAMP
         let c = _mm_cvtepi32_ps(c);
         let p = lanes(e, core::array::from_fn(|i| map(o[i])), c);
         let p = _mm_add_ps(_mm256_castps256_ps128(p), _mm256_extractf128_ps::<1>(p));
-        // `max` then `min`, as `moved` (or by [`clamp_all`] once every group is done). The
-        // fourth lane is 0.
-        let q = if CLAMP { _mm_min_ps(_mm_max_ps(p, lo), hi) } else { p };
+        // `max` then `min`, as `moved`, before the vertex is added to `out` (overwriting, by
+        // [`clamp_all`] once every group is done). The fourth lane is 0.
+        let q = if ACCUMULATE {
+            _mm_min_ps(_mm_max_ps(p, lo), hi)
+        } else {
+            p
+        };
         // SAFETY: `v < n <= out.len()`: vertex v's three floats are in `out`. Eight bytes and
         // four: the groups' vertices are not in order, so no store reaches past the vertex.
         unsafe {
@@ -818,7 +824,8 @@ pub(crate) mod tests {
     /// Each group's kernel, for one to four influences (the fixture's vertices take one or two):
     /// every vertex given `K` influences of arbitrary weights and joints, the AVX2 and AVX-512
     /// kernels (where the CPU has them), the portable one and the per-vertex path give the same
-    /// bits. (The kernels' unclamped form, with `clamp_all` after, is the dispatched test's.)
+    /// bits (the SIMD kernels overwriting, so with `clamp_all` after them, as `skin_prepared` runs
+    /// them).
     #[test]
     fn every_group_kernel_gives_the_portable_bits() {
         let bytes = skinned_fixture();
@@ -890,14 +897,20 @@ pub(crate) mod tests {
             if crate::decode::has_avx2() {
                 let mut avx2 = std::vec![[0.0f32; 3]; n];
                 // SAFETY: the CPU has AVX2 (checked just above).
-                unsafe { group_avx2::<K, E, false, true>(skin, maps, bounds, &entries, &mut avx2) };
+                unsafe {
+                    group_avx2::<K, E, false>(skin, maps, bounds, &entries, &mut avx2);
+                    clamp_all(bounds, &mut avx2);
+                }
                 assert_eq!(bits(&avx2), bits(&portable), "{K} influences: AVX2");
             }
             #[cfg(target_arch = "x86_64")]
             if crate::decode::has_avx512() {
                 let mut avx512 = std::vec![[0.0f32; 3]; n];
                 // SAFETY: the CPU has AVX-512F and AVX2 (checked just above).
-                unsafe { group_avx512::<K, E, false, true>(skin, maps, bounds, &entries, &mut avx512) };
+                unsafe {
+                    group_avx512::<K, E, false>(skin, maps, bounds, &entries, &mut avx512);
+                    clamp_all(bounds, &mut avx512);
+                }
                 assert_eq!(bits(&avx512), bits(&portable), "{K} influences: AVX-512");
             } else {
                 std::println!("skipped: AVX-512 kernel (the CPU has no AVX-512F)");
