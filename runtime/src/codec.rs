@@ -879,21 +879,14 @@ fn blend_skinned<const ACCUMULATE: bool>(
         .split_at_mut_checked(if runs { runs::RUN_STATE_WORDS } else { 0 })
         .ok_or(missing)?;
     let (saved, spare) = (as_u32_mut(saved), as_u32_mut(spare));
-    // Turns: one frame's maps at weight 1, kept with the frame's tag (`frame + 1`, 0 for none)
-    // for the next sample, then room for a frame's values.
-    let (kept, rest) = more.split_at_mut(if tree.is_some() { MAP_WORDS * joints } else { 0 });
-    let (kept_tag, values) = rest.split_at_mut(if tree.is_some() { 1 } else { 0 });
-    let (kept_tag, values) = (
-        as_u32_mut(kept_tag),
-        &mut values[..if tree.is_some() { points } else { 0 }],
-    );
-    // The skin's prepared influences after them, and the kept maps, are still this clip's only
-    // if the slot is: every other use of the slot binds it to its own clip first.
-    if cache[0] != clip_index as u32 + 1 {
+    // The skin's prepared influences after them, and a joint tree's kept maps (in `more`), are
+    // still this clip's only if the slot is: every other use of the slot binds it to its own
+    // clip first.
+    let slot_bound = cache[0] == clip_index as u32 + 1;
+    if !slot_bound {
         if let Some(tag) = spare.first_mut() {
             *tag = 0;
         }
-        kept_tag.fill(0);
     }
     // Joint points are not vertices: never predicted from vertex parents (validation).
     let mut decode = |frames: (usize, usize, f32), weight: f32, into: &mut [f32]| {
@@ -918,43 +911,48 @@ fn blend_skinned<const ACCUMULATE: bool>(
             crate::skin::points_to_maps(skin, maps);
         }
         Some((tree, shifted)) => {
+            // One frame's maps at weight 1, kept with the frame's tag (`frame + 1`, 0 for none)
+            // for the next sample, then room for a frame's values.
+            let (kept, rest) = more.split_at_mut(MAP_WORDS * joints);
+            let (kept_tag, values) = rest.split_at_mut(1);
+            let (kept_tag, values) = (&mut as_u32_mut(kept_tag)[0], &mut values[..points]);
+            if !slot_bound {
+                *kept_tag = 0;
+            }
             // Each frame's maps at weight 1, then `(1 - t) * weight` of frame a's plus
             // `t * weight` of frame b's: the same operations whichever frame's maps were kept,
             // so the same bits. Playing on, the frame kept is the next sample's `a` (or, at a
             // higher output rate than the clip's, its `b`): each frame's turns make maps once.
             let tag = |f: usize| f as u32 + 1;
-            let kept_frame = kept_tag.first().copied().unwrap_or(0);
             let (wa, wb) = ((1.0 - t) * weight, t * weight);
+            // Frame `f`'s maps into `into`. (Into the kept ones, the tag is cleared first, so that
+            // a failed read keeps none.)
             let mut make = |f: usize, into: &mut [f32]| -> Result<(), SampleError> {
                 decode((f, f, 0.0), 1.0, &mut *values)?;
                 crate::skin::tree_maps(skin, tree, shifted, values, 1.0, into);
                 Ok(())
             };
-            if kept_frame == tag(a) {
-                for (m, k) in maps.iter_mut().zip(&*kept) {
-                    *m = wa * *k;
-                }
-            } else {
-                // Frame a's maps where they are needed: into the kept ones unless those are
-                // frame b's.
-                let keep_b = t != 0.0 && kept_frame == tag(b);
-                if keep_b {
-                    make(a, maps)?;
-                } else {
-                    kept_tag.fill(0);
-                    make(a, kept)?;
-                    kept_tag.fill(tag(a));
-                    maps.copy_from_slice(kept);
-                }
+            if *kept_tag != tag(a) && t != 0.0 && *kept_tag == tag(b) {
+                // Frame b's are kept: frame a's straight into `maps`.
+                make(a, maps)?;
                 for m in maps.iter_mut() {
                     *m *= wa;
                 }
+            } else {
+                if *kept_tag != tag(a) {
+                    *kept_tag = 0;
+                    make(a, kept)?;
+                    *kept_tag = tag(a);
+                }
+                for (m, k) in maps.iter_mut().zip(&*kept) {
+                    *m = wa * *k;
+                }
             }
             if t != 0.0 {
-                if kept_tag.first().copied() != Some(tag(b)) {
-                    kept_tag.fill(0);
+                if *kept_tag != tag(b) {
+                    *kept_tag = 0;
                     make(b, kept)?;
-                    kept_tag.fill(tag(b));
+                    *kept_tag = tag(b);
                 }
                 for (m, k) in maps.iter_mut().zip(&*kept) {
                     *m += wb * *k;
