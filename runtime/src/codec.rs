@@ -2326,26 +2326,22 @@ mod tests {
             }
         }
         for &which in &builds[1..] {
-            assert_eq!(
-                run::<true, false>(which, frames, weights),
-                run::<true, false>(0, frames, weights),
-                "{which}"
-            );
-            assert_eq!(
-                run::<true, true>(which, frames, weights),
-                run::<true, true>(0, frames, weights),
-                "{which}"
-            );
-            assert_eq!(
-                run::<false, false>(which, frames, weights),
-                run::<false, false>(0, frames, weights),
-                "{which}"
-            );
-            assert_eq!(
-                run::<false, true>(which, frames, weights),
-                run::<false, true>(0, frames, weights),
-                "{which}"
-            );
+            // Each of order 2 or not and accumulating or not, against the portable build.
+            macro_rules! same {
+                ($order2:literal, $accumulate:literal) => {
+                    assert_eq!(
+                        run::<$order2, $accumulate>(which, frames, weights),
+                        run::<$order2, $accumulate>(0, frames, weights),
+                        "build {which}, order 2 {}, accumulating {}",
+                        $order2,
+                        $accumulate
+                    )
+                };
+            }
+            same!(true, false);
+            same!(true, true);
+            same!(false, false);
+            same!(false, true);
         }
         let (frame, _) = run::<true, false>(0, frames, weights);
         assert_eq!(frame[7], prev[7] + (prev[7] - prev2[7]) + motions[7]);

@@ -69,12 +69,13 @@ impl GridWeights {
         }
     }
 
-    /// `out (+)=` the blend of one block: at most 24 coordinates, starting at a multiple of 12
-    /// (the lanes' pattern repeats every three coordinates).
+    /// `out (+)=` the blend of one block: at most 48 coordinates, starting at a vertex's first
+    /// (a multiple of 3: lane `i` is axis `i % 3`).
     #[inline(always)]
     pub(crate) fn blend<const ACCUMULATE: bool>(&self, qa: &[i32], qb: &[i32], out: &mut [f32]) {
-        // Whole blocks of 24 (three AVX2 registers) or 12 as fixed-size views: no bounds
-        // checks, vectorized; a shorter one lane by lane. The same operations on each lane.
+        // Whole blocks of 48 (three AVX-512 registers), 24 (three AVX2 ones) or 12 as fixed-size
+        // views: no bounds checks, vectorized; any other length lane by lane. The same
+        // operations on each lane.
         if self.blend_whole::<ACCUMULATE, { 4 * LANES }>(qa, qb, out)
             || self.blend_whole::<ACCUMULATE, { 2 * LANES }>(qa, qb, out)
             || self.blend_whole::<ACCUMULATE, LANES>(qa, qb, out)
