@@ -176,16 +176,12 @@ fn clip_frame(c: &mut Criterion) {
                 }) as Box<dyn FnMut()>
             })
             .collect();
-        let mut copy = || black_box(&mut out.borrow_mut()[..]).copy_from_slice(black_box(&source));
-        let [f0, f1, f2, f3, f4, f5, f6, f7] = &mut frames[..] else {
-            unreachable!("eight cases")
-        };
-        let t = side_by_side(
-            budget,
-            &mut [
-                &mut **f0, &mut **f1, &mut **f2, &mut **f3, &mut **f4, &mut **f5, &mut **f6, &mut **f7, &mut copy,
-            ],
-        );
+        // Case 8: a plain copy of the output bytes.
+        frames.push(Box::new(|| {
+            black_box(&mut out.borrow_mut()[..]).copy_from_slice(black_box(&source))
+        }));
+        let mut cases: Vec<&mut dyn FnMut()> = frames.iter_mut().map(|f| &mut **f as &mut dyn FnMut()).collect();
+        let t = side_by_side(budget, &mut cases);
         let (grid, code, copy) = (t.median(0), t.median(1), t.median(8));
         println!(
             "{label}: morph targets: u16 grid {:?}, modal {:?} per frame ({} the grid)",

@@ -289,9 +289,8 @@ fn demo_frame(c: &mut Criterion) {
         )
     };
     let (coded, grid) = (encode(surfpack_offline::codec::DEFAULT_TOLERANCE), encode(0.0));
-    // Leaked, so that the side-by-side frames below can own their states.
-    let coded: &'static Pack<'static> = Box::leak(Box::new(Pack::from_bytes(Box::leak(Box::new(coded))).unwrap()));
-    let grid: &'static Pack<'static> = Box::leak(Box::new(Pack::from_bytes(Box::leak(Box::new(grid))).unwrap()));
+    let coded = Pack::from_bytes(&coded).unwrap();
+    let grid = Pack::from_bytes(&grid).unwrap();
     println!(
         "demo: pack {} bytes with coded clips, {} with u16 clips",
         coded.byte_len(),
@@ -302,7 +301,7 @@ fn demo_frame(c: &mut Criterion) {
     let mut group = c.benchmark_group("demo frame, 5,136 vertices");
     // A speed between walk (1.4 m/s) and run (3.0): both sources and the corrections play.
     for rate in [60.0, 30.0] {
-        for (label, pack) in [("coded clips", coded), ("u16 grid clips", grid)] {
+        for (label, pack) in [("coded clips", &coded), ("u16 grid clips", &grid)] {
             let states = advancing_at(pack, 120, rate, [2.2, 0.0]);
             let mut decode = surfpack_runtime::ScratchBuffer::for_pack(pack);
             let mut i = 0;
@@ -325,19 +324,7 @@ fn demo_frame(c: &mut Criterion) {
     // The ratios, side by side: the cases taking turns in rounds of about 2 ms each
     // (`timing::side_by_side`), a ratio taken round by round.
     for rate in [60.0, 30.0] {
-        let frame = |pack: &'static Pack<'static>| {
-            let states = advancing_at(pack, 120, rate, [2.2, 0.0]);
-            let (mut out, mut scratch) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
-            let mut decode = surfpack_runtime::ScratchBuffer::for_pack(pack);
-            let mut i = 0;
-            move || {
-                i = (i + 1) % states.len();
-                states[i]
-                    .sample(pack, black_box(&mut out), &mut scratch, &mut decode.get())
-                    .unwrap()
-            }
-        };
-        let (mut grid_frame, mut coded_frame) = (frame(grid), frame(coded));
+        let (mut grid_frame, mut coded_frame) = (controller_frames(&grid, rate), controller_frames(&coded, rate));
         let mut copy = || target.copy_from_slice(black_box(&written));
         let t = side_by_side(
             std::time::Duration::from_secs(3),
@@ -351,8 +338,24 @@ fn demo_frame(c: &mut Criterion) {
             t.median(2)
         );
     }
-    transition_frames(coded, "coded clips");
-    transition_frames(grid, "u16 grid clips");
+    transition_frames(&coded, "coded clips");
+    transition_frames(&grid, "u16 grid clips");
+}
+
+/// One controller frame of `pack` a call, the locomotion space played on at `rate` Hz at a
+/// speed between walk and run (both sources and the corrections play), as the demo bench's.
+fn controller_frames<'p>(pack: &'p Pack<'p>, rate: f32) -> impl FnMut() + 'p {
+    let states = advancing_at(pack, 120, rate, [2.2, 0.0]);
+    let n = pack.vertex_count();
+    let (mut out, mut scratch) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
+    let mut decode = surfpack_runtime::ScratchBuffer::for_pack(pack);
+    let mut i = 0;
+    move || {
+        i = (i + 1) % states.len();
+        states[i]
+            .sample(pack, black_box(&mut out), &mut scratch, &mut decode.get())
+            .unwrap()
+    }
 }
 
 /// The demo played through its graph at 60 Hz, a request every 150 frames as in

@@ -19,42 +19,50 @@ pub fn time_per_call(budget: Duration, mut f: impl FnMut()) -> Duration {
 }
 
 /// What [`side_by_side`] measured: each round's time per call of every case.
-pub struct SideBySide<const N: usize> {
-    rounds: Vec<[Duration; N]>,
+pub struct SideBySide {
+    rounds: Vec<Vec<Duration>>,
 }
 
 /// The cases taking turns, in rounds of about 2 ms of each, over about `budget` in all: a
 /// machine busy for a moment (this one has phases of seconds to minutes where compute-bound
 /// loops take half as long again) slows the cases of the same round alike, and a ratio is
 /// taken round by round ([`SideBySide::ratio_text`]).
-pub fn side_by_side<const N: usize>(budget: Duration, cases: &mut [&mut dyn FnMut(); N]) -> SideBySide<N> {
+pub fn side_by_side(budget: Duration, cases: &mut [&mut dyn FnMut()]) -> SideBySide {
     let share = Duration::from_millis(2);
     // Calls a round: as many as take about `share`, from one warm call.
-    let calls: [u32; N] = core::array::from_fn(|i| {
-        cases[i]();
-        let t = Instant::now();
-        cases[i]();
-        let once = t.elapsed().max(Duration::from_nanos(1));
-        (share.as_nanos() / once.as_nanos()).clamp(1, 1_000_000) as u32
-    });
-    let mut rounds: Vec<[Duration; N]> = Vec::new();
+    let calls: Vec<u32> = cases
+        .iter_mut()
+        .map(|case| {
+            case();
+            let t = Instant::now();
+            case();
+            let once = t.elapsed().max(Duration::from_nanos(1));
+            (share.as_nanos() / once.as_nanos()).clamp(1, 1_000_000) as u32
+        })
+        .collect();
+    let mut rounds = Vec::new();
     let start = Instant::now();
     while start.elapsed() < budget || rounds.len() < 3 {
-        rounds.push(core::array::from_fn(|i| {
-            let t = Instant::now();
-            for _ in 0..calls[i] {
-                cases[i]();
-            }
-            t.elapsed() / calls[i]
-        }));
+        let round = cases
+            .iter_mut()
+            .zip(&calls)
+            .map(|(case, &calls)| {
+                let t = Instant::now();
+                for _ in 0..calls {
+                    case();
+                }
+                t.elapsed() / calls
+            })
+            .collect();
+        rounds.push(round);
     }
     SideBySide { rounds }
 }
 
-impl<const N: usize> SideBySide<N> {
+impl SideBySide {
     /// The `q` quantile of `f` over the rounds.
-    fn quantile(&self, q: f64, f: impl Fn(&[Duration; N]) -> f64) -> f64 {
-        let mut v: Vec<f64> = self.rounds.iter().map(f).collect();
+    fn quantile(&self, q: f64, f: impl Fn(&[Duration]) -> f64) -> f64 {
+        let mut v: Vec<f64> = self.rounds.iter().map(|r| f(r)).collect();
         v.sort_by(f64::total_cmp);
         v[((v.len() - 1) as f64 * q).round() as usize]
     }
