@@ -114,6 +114,20 @@ const fn frame_stride(len: usize) -> usize {
     len.next_multiple_of(16)
 }
 
+/// Where buffer `i` of frames of `len` words lies in a slot's frames.
+fn buffer_range(i: usize, len: usize) -> core::ops::Range<usize> {
+    let at = i * frame_stride(len);
+    at..at + len
+}
+
+/// The [`BUFFERS`] frame buffers of `len` words in a slot's `frames`, each its own borrow.
+fn split_buffers(frames: &mut [u32], len: usize) -> [&mut [u32]; BUFFERS] {
+    let stride = frame_stride(len);
+    let (b0, rest) = frames.split_at_mut(stride);
+    let (b1, b2) = rest.split_at_mut(stride);
+    [&mut b0[..len], &mut b1[..len], &mut b2[..len]]
+}
+
 /// Words a slot's header, tables and three frame buffers of `len` words take, whatever their
 /// alignment ([`bind_slot`]).
 const fn cache_words(len: usize) -> usize {
@@ -982,7 +996,6 @@ fn blend_modal<const ACCUMULATE: bool>(
     let n3 = out.len();
     let p = &m.mean;
     let (header, tables, frames) = bind_slot(slot, p, clip_index, out.as_ptr() as usize);
-    let stride = frame_stride(n3);
     // A decoded frame's tag: never 0 (the mean's grid integers, frame 0 of its predictive clip)
     // nor MEAN_POSITIONS.
     let tag = |f: usize| f as u32 + 1;
@@ -1007,7 +1020,7 @@ fn blend_modal<const ACCUMULATE: bool>(
                     page: &mut *page,
                 };
                 let i = cache.ensure(p, 0, None)?;
-                crate::decode::grid_to_positions_in_place(&mut frames[i * stride..][..n3], &grid_weights(p, 0.0, 1.0));
+                crate::decode::grid_to_positions_in_place(&mut frames[buffer_range(i, n3)], &grid_weights(p, 0.0, 1.0));
                 header[1 + i] = MEAN_POSITIONS;
                 i
             }
@@ -1016,7 +1029,9 @@ fn blend_modal<const ACCUMULATE: bool>(
             return Err(SampleError::NoSuchClip { clip: clip_index });
         };
         header[1 + i] = NO_FRAME;
-        let (mean, into) = read_and_write(frames, (n3, stride), mean, i);
+        let mut buffers = split_buffers(frames, n3);
+        let into = core::mem::take(&mut buffers[i]);
+        let mean = &*buffers[mean];
         let mut coefficients = [0.0f32; coding::MAX_MODES as usize];
         let coefficients = &mut coefficients[..d.rank()];
         d.accumulate(first, f, 1.0, coefficients);
@@ -1028,26 +1043,14 @@ fn blend_modal<const ACCUMULATE: bool>(
         header[1 + i] = tag(f);
         buffer_of[k] = i;
     }
-    let fa = as_f32(&frames[buffer_of[0] * stride..][..n3]);
-    let fb = as_f32(&frames[buffer_of[1] * stride..][..n3]);
+    let fa = as_f32(&frames[buffer_range(buffer_of[0], n3)]);
+    let fb = as_f32(&frames[buffer_range(buffer_of[1], n3)]);
     let (wa, wb) = (weight * (1.0 - t), weight * t);
     for ((o, &x), &y) in out.iter_mut().zip(fa).zip(fb) {
         let v = wa * x + wb * y;
         *o = if ACCUMULATE { *o + v } else { v };
     }
     Ok(())
-}
-
-/// Buffer `r` (to read) and buffer `w` (to write, `w != r`) of `len` words each in `frames`,
-/// `stride` words apart.
-fn read_and_write(frames: &mut [u32], (len, stride): (usize, usize), r: usize, w: usize) -> (&[u32], &mut [u32]) {
-    if r < w {
-        let (lo, hi) = frames.split_at_mut(w * stride);
-        (&lo[r * stride..][..len], &mut hi[..len])
-    } else {
-        let (lo, hi) = frames.split_at_mut(r * stride);
-        (&hi[..len], &mut lo[w * stride..][..len])
-    }
 }
 
 /// `out (+)= weight * ((1 - t) * frame a + t * frame b)` of predictive positions `p`
@@ -1173,7 +1176,7 @@ impl<'a, 'b> Cache<'a, 'b> {
     }
 
     fn buffer(&self, i: usize) -> &[i32] {
-        as_i32(&self.frames[i * frame_stride(self.len)..][..self.len])
+        as_i32(&self.frames[buffer_range(i, self.len)])
     }
 
     /// The buffer holding frame `f`, if any.
@@ -1354,10 +1357,7 @@ fn decode_frame<'t, R: Residuals>(
         &tables[TABLE_WORDS..]
     };
     let table: &Table = table.first_chunk().expect("a slot holds two tables");
-    let stride = frame_stride(len);
-    let (b0, rest) = frames.split_at_mut(stride);
-    let (b1, b2) = rest.split_at_mut(stride);
-    let (b0, b1, b2) = (&mut b0[..len], &mut b1[..len], &mut b2[..len]);
+    let [b0, b1, b2] = split_buffers(frames, len);
     let (out, others): (&mut [u32], [(usize, &[u32]); 2]) = match into {
         0 => (b0, [(1, b1), (2, b2)]),
         1 => (b1, [(0, b0), (2, b2)]),
@@ -1420,13 +1420,10 @@ struct Listed<'a, const WIDTH: usize>(&'a [u8]);
 impl<const WIDTH: usize> Parents for Listed<'_, WIDTH> {
     #[inline(always)]
     fn of(&self, v: usize) -> usize {
-        let b = &self.0[WIDTH * v..WIDTH * v + WIDTH];
         // Stored as how far back the parent is (validated: 1 to `v`).
-        let back = match WIDTH {
-            0 => v,
-            1 => b[0] as usize,
-            2 => u16::from_le_bytes([b[0], b[1]]) as usize,
-            _ => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize,
+        let back = match self.0[WIDTH * v..WIDTH * v + WIDTH].first_chunk::<WIDTH>() {
+            Some(b) if WIDTH > 0 => back_of(b),
+            _ => v,
         };
         v.wrapping_sub(back)
     }
@@ -1453,11 +1450,7 @@ impl<const WIDTH: usize> Parents for Listed<'_, WIDTH> {
         }
         let at = vertices.as_mut_ptr();
         let add = |v: usize, b: &[u8; WIDTH]| {
-            let back = match WIDTH {
-                1 => b[0] as usize,
-                2 => u16::from_le_bytes([b[0], b[1]]) as usize,
-                _ => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize,
-            };
+            let back = back_of(b);
             debug_assert!((1..=v).contains(&back), "vertex {v}: parent {back} back");
             // SAFETY: these are the pack's vertex parents, which validation at open
             // (`surfpack_formats::read`, "vertex parents") gives an entry `1..=v` back for every
@@ -1474,12 +1467,7 @@ impl<const WIDTH: usize> Parents for Listed<'_, WIDTH> {
         #[cfg(target_arch = "x86_64")]
         for (r, four) in rounds.iter().enumerate() {
             let back = |j: usize| {
-                let b = &four[j];
-                let back = match WIDTH {
-                    1 => b[0] as usize,
-                    2 => u16::from_le_bytes([b[0], b[1]]) as usize,
-                    _ => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize,
-                };
+                let back = back_of(&four[j]);
                 debug_assert!(
                     (1..=1 + 4 * r + j).contains(&back),
                     "vertex {}: parent {back} back",
@@ -1510,10 +1498,22 @@ impl<const WIDTH: usize> Parents for Listed<'_, WIDTH> {
     }
 }
 
+/// How far back entry `b` of [`Listed`] (`WIDTH` little-endian bytes, `WIDTH > 0`) puts its
+/// vertex's parent.
+#[inline(always)]
+fn back_of<const WIDTH: usize>(b: &[u8; WIDTH]) -> usize {
+    match WIDTH {
+        1 => b[0] as usize,
+        2 => u16::from_le_bytes([b[0], b[1]]) as usize,
+        _ => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize,
+    }
+}
+
 /// The vertex `J` after `o` plus its parent `back` vertices before it, as
 /// [`Parents::add_parents`] adds them, in ten instructions: written out because LLVM works out the
-/// parent's address twice (six instructions where three do), and this loop is bound by its
-/// instructions (BENCHMARKS.md).
+/// parent's address twice (six instructions where three do). Where parents are far back the
+/// loop is bound by its instructions; where a parent is the vertex just summed, by the store it
+/// waits on (about 11 cycles; BENCHMARKS.md, "the vertex parents' chains through memory").
 ///
 /// # Safety
 /// The vertex `o + J` and the vertex `back` before it are readable (and the first writable).

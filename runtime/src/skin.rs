@@ -585,9 +585,8 @@ unsafe fn broadcast_512<const I: usize>(e: *const u32) -> core::arch::x86_64::__
 /// The loop [`group_avx2`] and [`group_avx512`] share: for each entry, its vertex's bind
 /// coordinates as `[65535, c_0, c_1, c_2]` and its maps (16 floats each) given to `lanes`,
 /// which gives lanes `0..8` of [`moved`]'s `sum * [65535, c_0, c_1, c_2]` plus lanes `8..16`;
-/// then lanes `a` and `4 + a` added, clamped when adding to `out` (overwriting, left to
-/// [`clamp_all`]) and
-/// stored.
+/// then lanes `a` and `4 + a` added, clamped when adding to `out` (when overwriting it, that is
+/// left to [`clamp_all`]), and stored.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]

@@ -6,8 +6,8 @@
 //! `key_interval` frames of a few dozen values each.
 
 use super::{
-    as_i32, as_i32_mut, bind_slot, buffer_of, frame_stride, grid_weights, resume_point, Buffered, Cache, InMemory,
-    Reader, Table, Words, BUFFERS, NO_FRAME, TABLE_WORDS,
+    as_i32, as_i32_mut, bind_slot, buffer_of, buffer_range, grid_weights, resume_point, split_buffers, Buffered, Cache,
+    InMemory, Reader, Table, Words, BUFFERS, NO_FRAME, TABLE_WORDS,
 };
 use crate::storage::{Bulk, Stream};
 use crate::SampleError;
@@ -75,7 +75,7 @@ struct Runs<'a, 'b> {
 
 impl Runs<'_, '_> {
     fn buffer(&self, i: usize) -> &[i32] {
-        as_i32(&self.frames[i * frame_stride(self.len)..][..self.len])
+        as_i32(&self.frames[buffer_range(i, self.len)])
     }
 
     fn find(&self, f: usize) -> Option<usize> {
@@ -176,12 +176,7 @@ impl Runs<'_, '_> {
         let table: &Table = self.tables[if is_key { 0 } else { TABLE_WORDS }..]
             .first_chunk()
             .expect("a slot holds two tables");
-        let mut views: [&mut [u32]; BUFFERS] = {
-            let stride = frame_stride(len);
-            let (b0, rest) = self.frames.split_at_mut(stride);
-            let (b1, rest) = rest.split_at_mut(stride);
-            [&mut b0[..len], &mut b1[..len], &mut rest[..len]]
-        };
+        let mut views = split_buffers(self.frames, len);
         let out = as_i32_mut(core::mem::take(&mut views[into]));
         let view = |i: Option<usize>| i.filter(|&i| i != into).map(|i| as_i32(&*views[i]));
         let (prev, prev2) = (view(previous), view(older));
