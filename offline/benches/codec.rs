@@ -56,13 +56,8 @@ fn clip_frame(c: &mut Criterion) {
     group.throughput(Throughput::Elements(n as u64));
     for (label, dt) in [("60 Hz", 1.0 / 60.0), ("30 Hz", 1.0 / 30.0)] {
         for (name, pack, scratch) in [("u16 grid", &raw, &mut none), ("coded", &coded, &mut scratch)] {
-            let mut player = ClipPlayer::new(pack, 0).unwrap();
-            group.bench_function(format!("{name}, advancing at {label}"), |b| {
-                b.iter(|| {
-                    player.advance(dt);
-                    player.sample(pack, &mut scratch.get(), black_box(&mut out)).unwrap()
-                })
-            });
+            let mut frame = clip_frames(pack, scratch, dt);
+            group.bench_function(format!("{name}, advancing at {label}"), |b| b.iter(&mut frame));
         }
     }
     // A skinned clip: the same walk captured with skinning alone (no pose shape, no dynamics),
@@ -101,13 +96,8 @@ fn clip_frame(c: &mut Criterion) {
             ("skinning alone, u16 grid", &lbs_raw, &mut lbs_none),
             ("skinning alone, skinned", &skinned, &mut skinned_scratch),
         ] {
-            let mut player = ClipPlayer::new(pack, 0).unwrap();
-            group.bench_function(format!("{name}, advancing at {label}"), |b| {
-                b.iter(|| {
-                    player.advance(dt);
-                    player.sample(pack, &mut scratch.get(), black_box(&mut out)).unwrap()
-                })
-            });
+            let mut frame = clip_frames(pack, scratch, dt);
+            group.bench_function(format!("{name}, advancing at {label}"), |b| b.iter(&mut frame));
         }
     }
     // A morph-target clip, stored modal.
@@ -152,36 +142,22 @@ fn clip_frame(c: &mut Criterion) {
             ScratchBuffer::for_pack(&raw_streamed),
             ScratchBuffer::for_pack(&coded_streamed),
         );
-        let cases: [(&Pack<'_>, &mut ScratchBuffer); 8] = [
-            (&raw, &mut none),
-            (&coded, &mut scratch),
-            (&lbs_raw, &mut lbs_none),
-            (&skinned, &mut skinned_scratch),
-            (&morph_raw, &mut morph_none),
-            (&modal, &mut modal_scratch),
-            (&raw_streamed, &mut raw_streamed_scratch),
-            (&coded_streamed, &mut coded_streamed_scratch),
-        ];
-        let out = std::cell::RefCell::new(vec![[0.0f32; 3]; n]);
-        let mut frames: Vec<Box<dyn FnMut() + '_>> = cases
-            .into_iter()
-            .map(|(pack, scratch)| {
-                let mut player = ClipPlayer::new(pack, 0).unwrap();
-                let out = &out;
-                Box::new(move || {
-                    player.advance(dt);
-                    player
-                        .sample(pack, &mut scratch.get(), black_box(&mut out.borrow_mut()[..]))
-                        .unwrap()
-                }) as Box<dyn FnMut()>
-            })
-            .collect();
-        // Case 8: a plain copy of the output bytes.
-        frames.push(Box::new(|| {
-            black_box(&mut out.borrow_mut()[..]).copy_from_slice(black_box(&source))
-        }));
-        let mut cases: Vec<&mut dyn FnMut()> = frames.iter_mut().map(|f| &mut **f as &mut dyn FnMut()).collect();
-        let t = side_by_side(budget, &mut cases);
+        let mut copy = || black_box(&mut out).copy_from_slice(black_box(&source));
+        let t = side_by_side(
+            budget,
+            &mut [
+                &mut clip_frames(&raw, &mut none, dt),
+                &mut clip_frames(&coded, &mut scratch, dt),
+                &mut clip_frames(&lbs_raw, &mut lbs_none, dt),
+                &mut clip_frames(&skinned, &mut skinned_scratch, dt),
+                &mut clip_frames(&morph_raw, &mut morph_none, dt),
+                &mut clip_frames(&modal, &mut modal_scratch, dt),
+                &mut clip_frames(&raw_streamed, &mut raw_streamed_scratch, dt),
+                &mut clip_frames(&coded_streamed, &mut coded_streamed_scratch, dt),
+                // Case 8: a plain copy of the output bytes.
+                &mut copy,
+            ],
+        );
         let (grid, code, copy) = (t.median(0), t.median(1), t.median(8));
         println!(
             "{label}: morph targets: u16 grid {:?}, modal {:?} per frame ({} the grid)",
@@ -203,6 +179,17 @@ fn clip_frame(c: &mut Criterion) {
             t.median(6),
             t.median(7)
         );
+    }
+}
+
+/// One frame of clip 0 of `pack` a call, played on `dt` seconds a frame through `scratch`, into an
+/// output of its own.
+fn clip_frames<'p>(pack: &'p Pack<'p>, scratch: &'p mut ScratchBuffer, dt: f32) -> impl FnMut() + 'p {
+    let mut player = ClipPlayer::new(pack, 0).unwrap();
+    let mut out = vec![[0.0f32; 3]; pack.vertex_count()];
+    move || {
+        player.advance(dt);
+        player.sample(pack, &mut scratch.get(), black_box(&mut out)).unwrap()
     }
 }
 

@@ -297,21 +297,12 @@ fn demo_frame(c: &mut Criterion) {
         grid.byte_len()
     );
     let n = coded.vertex_count();
-    let (mut out, mut scratch) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
     let mut group = c.benchmark_group("demo frame, 5,136 vertices");
-    // A speed between walk (1.4 m/s) and run (3.0): both sources and the corrections play.
     for rate in [60.0, 30.0] {
         for (label, pack) in [("coded clips", &coded), ("u16 grid clips", &grid)] {
-            let states = advancing_at(pack, 120, rate, [2.2, 0.0]);
-            let mut decode = surfpack_runtime::ScratchBuffer::for_pack(pack);
-            let mut i = 0;
+            let mut frame = controller_frames(pack, rate);
             group.bench_function(format!("controller sample advancing at {rate} Hz, {label}"), |b| {
-                b.iter(|| {
-                    i = (i + 1) % states.len();
-                    states[i]
-                        .sample(pack, black_box(&mut out), &mut scratch, &mut decode.get())
-                        .unwrap()
-                })
+                b.iter(&mut frame)
             });
         }
     }
@@ -343,7 +334,7 @@ fn demo_frame(c: &mut Criterion) {
 }
 
 /// One controller frame of `pack` a call, the locomotion space played on at `rate` Hz at a
-/// speed between walk and run (both sources and the corrections play), as the demo bench's.
+/// speed between walk (1.4 m/s) and run (3.0), so that both sources and the corrections play.
 fn controller_frames<'p>(pack: &'p Pack<'p>, rate: f32) -> impl FnMut() + 'p {
     let states = advancing_at(pack, 120, rate, [2.2, 0.0]);
     let n = pack.vertex_count();

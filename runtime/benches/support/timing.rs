@@ -72,15 +72,20 @@ impl SideBySide {
         Duration::from_secs_f64(self.quantile(0.5, |r| r[i].as_secs_f64()))
     }
 
+    /// The `q` quantile over the rounds of case `i`'s time over case `base`'s in the round.
+    fn ratio_at(&self, q: f64, i: usize, base: usize) -> f64 {
+        self.quantile(q, |r| r[i].as_secs_f64() / r[base].as_secs_f64())
+    }
+
     /// Case `i`'s time over case `base`'s, round by round: the median over the rounds.
     pub fn ratio(&self, i: usize, base: usize) -> f64 {
-        self.quantile(0.5, |r| r[i].as_secs_f64() / r[base].as_secs_f64())
+        self.ratio_at(0.5, i, base)
     }
 
     /// [`SideBySide::ratio`] as `1.84x (1.80-1.95x over 120 rounds)`: the median and the 10th
     /// to 90th percentiles.
     pub fn ratio_text(&self, i: usize, base: usize) -> String {
-        let r = |q: f64| self.quantile(q, |r| r[i].as_secs_f64() / r[base].as_secs_f64());
+        let r = |q: f64| self.ratio_at(q, i, base);
         format!(
             "{:.2}x ({:.2}-{:.2}x over {} rounds)",
             r(0.5),
