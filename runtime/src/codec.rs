@@ -2276,7 +2276,9 @@ mod tests {
     /// The pass from a frame's motions to the frame, blended into `f32`s: the AVX2 and AVX-512
     /// builds (where the CPU has them) give the portable build's bits, with constant velocity
     /// and without, accumulating and not; 1,001 vertices (whole blocks of 48, 24 and 12, and a
-    /// short one), some values past the grid's range (clamped).
+    /// short one), some values past the grid's range (clamped). And at every place of the
+    /// frame and the output in a 64-byte line (the blocks then start at other coordinates,
+    /// `to_line`), each build gives the bits it gives at a line's start.
     #[test]
     fn the_motions_pass_gives_the_portable_bits() {
         let len = 3 * 1001;
@@ -2296,21 +2298,37 @@ mod tests {
             (prev, prev2, motions): (&[i32], &[i32], &[i32]),
             weights: GridWeights,
         ) -> (std::vec::Vec<i32>, std::vec::Vec<u32>) {
-            let mut frame = motions.to_vec();
-            let mut out: std::vec::Vec<f32> = (0..frame.len()).map(|i| i as f32 * 0.01).collect();
-            let mut sink = BlendInto::<ACCUMULATE> { out: &mut out, weights };
+            run_at::<ORDER2, ACCUMULATE>(which, (prev, prev2, motions), weights, 0)
+        }
+        /// [`run`] with the frame and the output `shift` words after a line's start.
+        fn run_at<const ORDER2: bool, const ACCUMULATE: bool>(
+            which: usize,
+            (prev, prev2, motions): (&[i32], &[i32], &[i32]),
+            weights: GridWeights,
+            shift: usize,
+        ) -> (std::vec::Vec<i32>, std::vec::Vec<u32>) {
+            let len = motions.len();
+            let mut frame_words = std::vec![0i32; len + 32];
+            let at = frame_words.as_ptr().align_offset(64) + shift;
+            let frame = &mut frame_words[at..at + len];
+            frame.copy_from_slice(motions);
+            let mut out_words = std::vec![0f32; len + 32];
+            let at = out_words.as_ptr().align_offset(64) + shift;
+            let out = &mut out_words[at..at + len];
+            out.iter_mut().enumerate().for_each(|(i, o)| *o = i as f32 * 0.01);
+            let mut sink = BlendInto::<ACCUMULATE> { out, weights };
             match which {
-                0 => motions_to_frame::<ORDER2, 12>(prev, prev2, &mut frame, &mut sink),
+                0 => motions_to_frame::<ORDER2, 12>(prev, prev2, frame, &mut sink),
                 #[cfg(target_arch = "x86_64")]
                 // SAFETY: build 1 only where the CPU has AVX2 (the caller checks).
-                1 => unsafe { motions_to_frame_avx2::<ORDER2>(prev, prev2, &mut frame, &mut sink) },
+                1 => unsafe { motions_to_frame_avx2::<ORDER2>(prev, prev2, frame, &mut sink) },
                 #[cfg(target_arch = "x86_64")]
                 // SAFETY: build 2 only where the CPU has AVX-512F and AVX2 (the caller checks).
-                _ => unsafe { motions_to_frame_avx512::<ORDER2>(prev, prev2, &mut frame, &mut sink) },
+                _ => unsafe { motions_to_frame_avx512::<ORDER2>(prev, prev2, frame, &mut sink) },
                 #[cfg(not(target_arch = "x86_64"))]
                 _ => unreachable!(),
             }
-            (frame, out.iter().map(|v| v.to_bits()).collect())
+            (frame.to_vec(), sink.out.iter().map(|v| v.to_bits()).collect())
         }
         let frames = (&prev[..], &prev2[..], &motions[..]);
         let mut builds = std::vec![0];
@@ -2342,6 +2360,15 @@ mod tests {
             same!(true, true);
             same!(false, false);
             same!(false, true);
+        }
+        for &which in &builds {
+            for shift in 1..16 {
+                assert_eq!(
+                    run_at::<true, true>(which, frames, weights, shift),
+                    run_at::<true, true>(which, frames, weights, 0),
+                    "build {which}, frame and output {shift} words into a line"
+                );
+            }
         }
         let (frame, _) = run::<true, false>(0, frames, weights);
         assert_eq!(frame[7], prev[7] + (prev[7] - prev2[7]) + motions[7]);
