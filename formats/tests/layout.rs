@@ -394,16 +394,18 @@ fn a_reader_following_the_spec_finds_the_data() {
 
 /// The fixture's source positions (offline/tests/all/codec.rs has the same formula and writes
 /// tests/data/coded.pack from it at tolerance 1e-3): a strip whose vertex `v` sits at place
-/// `7 v mod 40`, so the clip is predicted from vertex parents, with a bump travelling along it
-/// and a jitter (a clip of high rank: a smooth one would be stored modal).
+/// `7 v mod 40`, so the clip is predicted from vertex parents, with a bump travelling along it,
+/// a jitter (a clip of high rank: a smooth one would be stored modal) and the whole strip lifted
+/// by a random amount each frame (so each vertex's motion is predicted from its parent's).
 fn fixture_position(f: usize, v: usize) -> [f32; 3] {
     let jitter = 2.0 * ((((f * 40 + v) as u32).wrapping_mul(2_654_435_761) >> 24) as f32 / 255.0 - 0.5);
+    let lift = 8.0 * (((f as u32 + 1000).wrapping_mul(2_654_435_761) >> 24) as f32 / 255.0 - 0.5);
     let (f, u) = (f as f32, ((7 * v) % 40) as f32);
     let jump = if f == 3.0 && u == 2.0 { 40.0 } else { 0.0 };
     let bump = 2.0 * (-(u - f).powi(2) / 4.0).exp();
     [
         u + 0.1 * f,
-        (u * 0.7 + f * 0.3).sin() + jump + bump + jitter,
+        (u * 0.7 + f * 0.3).sin() + jump + bump + jitter + lift,
         0.05 * f * u,
     ]
 }
@@ -433,6 +435,11 @@ fn a_reader_following_the_spec_decodes_predictive_positions() {
     assert_eq!(u32_at(clip + 36 + 40), 32, "frames 0 and 32 are key frames");
     assert_eq!(p[clip + 32], 1, "Predictive");
     assert_eq!(u32_at(clip + 36 + 44) & 4, 4, "predicted from vertex parents");
+    assert_eq!(
+        u32_at(clip + 36 + 44) & 1,
+        1,
+        "motions predicted from the parents' motions"
+    );
     assert_eq!(u32_at(clip + 36 + 44) & 16, 16, "prefix-coded");
     let frames = u32_at(clip + 12) as usize;
     let (q, origin, step) = spec_predictive(p, (bulk, root), clip + 36, n, frames);

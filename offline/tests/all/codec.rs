@@ -88,6 +88,8 @@ fn every_frame_decodes_within_the_tolerance_and_smaller_than_the_u16_grid() {
     // checked here and below).
     println!("limb: coding flags {:#x}", p.flags);
     assert_ne!(p.flags & surfpack_formats::coding::FLAG_PARENTS, 0);
+    // The strip moves together: each vertex's motion is predicted from its parent's.
+    assert_ne!(p.flags & surfpack_formats::coding::FLAG_NEIGHBOUR, 0);
     assert!(matches!(
         contents(&raw).clips[0].positions,
         PositionEncoding::QuantizedU16(_)
@@ -242,7 +244,9 @@ fn a_corrupt_stream_decodes_to_something_without_panicking() {
 /// at frame 3 (escape symbols). `layout.rs` has the same formula.
 /// A strip of 40 vertices whose numbers jump 7 places along it (vertex `v` sits at place
 /// `7 v mod 40`), so the vertex before is a poor predictor and the clip uses vertex parents; a
-/// bump travels along it (a clip of high rank: a smooth one would be stored modal).
+/// bump travels along it (a clip of high rank: a smooth one would be stored modal), and the whole
+/// strip is lifted by a random amount each frame, so each vertex's motion is predicted from its
+/// parent's (`FLAG_NEIGHBOUR`: the runtime's tests then reach its parented inter frames).
 fn fixture_character() -> Character {
     let place = |v: u32| (7 * v) % 40;
     let vertex_at = |u: u32| (23 * u) % 40; // 7 * 23 = 1 (mod 40)
@@ -253,11 +257,15 @@ fn fixture_character() -> Character {
                     // The same jitter as layout.rs's (a clip of high rank, stored predictive).
                     let jitter =
                         2.0 * ((((f * 40 + v as usize) as u32).wrapping_mul(2_654_435_761) >> 24) as f32 / 255.0 - 0.5);
+                    // The whole strip lifted by a random amount each frame (the same as
+                    // layout.rs's): the vertices move together, so the clip predicts each
+                    // vertex's motion from its parent's (`FLAG_NEIGHBOUR`).
+                    let lift = 8.0 * (((f as u32 + 1000).wrapping_mul(2_654_435_761) >> 24) as f32 / 255.0 - 0.5);
                     let (f, u) = (f as f32, place(v) as f32);
                     let jump = if f == 3.0 && u == 2.0 { 40.0 } else { 0.0 };
                     [
                         u + 0.1 * f,
-                        (u * 0.7 + f * 0.3).sin() + jump + 2.0 * (-(u - f).powi(2) / 4.0).exp() + jitter,
+                        (u * 0.7 + f * 0.3).sin() + jump + 2.0 * (-(u - f).powi(2) / 4.0).exp() + jitter + lift,
                         0.05 * f * u,
                     ]
                 })
@@ -285,7 +293,8 @@ fn fixture_character() -> Character {
 
 #[test]
 fn the_reference_reader_fixture_is_what_the_encoder_writes() {
-    let (bytes, _) = encode_character_with(&fixture_character(), 1e-3).unwrap();
+    let character = fixture_character();
+    let (bytes, _) = encode_character_with(&character, 1e-3).unwrap();
     let pack = contents(&bytes);
     let PositionEncoding::Predictive(p) = &pack.clips[0].positions else {
         panic!("not predictive: {:?}", std::mem::discriminant(&pack.clips[0].positions));
@@ -293,6 +302,8 @@ fn the_reference_reader_fixture_is_what_the_encoder_writes() {
     // The vertex before is 7 places away along the strip: the clip is predicted from parents,
     // each an earlier neighbour on the strip.
     assert_ne!(p.flags & surfpack_formats::coding::FLAG_PARENTS, 0);
+    // The strip moves together: each vertex's motion is predicted from its parent's.
+    assert_ne!(p.flags & surfpack_formats::coding::FLAG_NEIGHBOUR, 0);
     assert_eq!(pack.vertex_parents.len(), 40);
     let place = |v: u32| (7 * v) % 40;
     for (v, &parent) in pack.vertex_parents.iter().enumerate().skip(1) {
@@ -300,6 +311,8 @@ fn the_reference_reader_fixture_is_what_the_encoder_writes() {
         let gap = place(v as u32).abs_diff(place(parent));
         assert!(gap <= 2 || parent == v as u32 - 1, "vertex {v}: parent {parent}");
     }
+    // The runtime plays every frame within the tolerance (its parented inter frames).
+    decoded_error(&bytes, &character, 1e-3 * codec::bounds(&character).1);
     same_as_fixture(&bytes, "coded.pack");
 }
 
