@@ -131,6 +131,16 @@ fn clip_frame(c: &mut Criterion) {
     // The ratios, side by side in this run: the cases taking turns in rounds of about 2 ms
     // each (`timing::side_by_side`), a ratio taken round by round.
     let budget = Duration::from_secs(3);
+    // Each case's place in the rounds (the order of the closures below).
+    const GRID: usize = 0;
+    const CODED: usize = 1;
+    const SKIN_GRID: usize = 2;
+    const SKINNED: usize = 3;
+    const MORPH_GRID: usize = 4;
+    const MODAL: usize = 5;
+    const GRID_STREAMED: usize = 6;
+    const CODED_STREAMED: usize = 7;
+    const COPY: usize = 8;
     for (label, dt) in [("60 Hz", 1.0f32 / 60.0), ("30 Hz", 1.0 / 30.0)] {
         // The same packs read from storage (bytes in memory behind `ReadAt`) through the
         // default 16 KiB page: the cost of copying the streams through the page.
@@ -154,30 +164,29 @@ fn clip_frame(c: &mut Criterion) {
                 &mut clip_frames(&modal, &mut modal_scratch, dt),
                 &mut clip_frames(&raw_streamed, &mut raw_streamed_scratch, dt),
                 &mut clip_frames(&coded_streamed, &mut coded_streamed_scratch, dt),
-                // Case 8: a plain copy of the output bytes.
                 &mut copy,
             ],
         );
-        let (grid, code, copy) = (t.median(0), t.median(1), t.median(8));
+        let (grid, code, copy) = (t.median(GRID), t.median(CODED), t.median(COPY));
         println!(
             "{label}: morph targets: u16 grid {:?}, modal {:?} per frame ({} the grid)",
-            t.median(4),
-            t.median(5),
-            t.ratio_text(5, 4)
+            t.median(MORPH_GRID),
+            t.median(MODAL),
+            t.ratio_text(MODAL, MORPH_GRID)
         );
         println!(
             "{label}: skinning alone: u16 grid {:?}, skinned {:?} per frame ({} the grid)",
-            t.median(2),
-            t.median(3),
-            t.ratio_text(3, 2)
+            t.median(SKIN_GRID),
+            t.median(SKINNED),
+            t.ratio_text(SKINNED, SKIN_GRID)
         );
         println!(
             "{label}: u16 grid {grid:?}, coded {code:?} per frame ({} the grid), plain copy {copy:?} (grid {:.2}x, coded {:.2}x the copy); from storage through a 16 KiB page: grid {:?}, coded {:?}",
-            t.ratio_text(1, 0),
-            t.ratio(0, 8),
-            t.ratio(1, 8),
-            t.median(6),
-            t.median(7)
+            t.ratio_text(CODED, GRID),
+            t.ratio(GRID, COPY),
+            t.ratio(CODED, COPY),
+            t.median(GRID_STREAMED),
+            t.median(CODED_STREAMED)
         );
     }
 }
