@@ -30,27 +30,142 @@ const fn entry_words(k: usize) -> usize {
     1 + k + k.div_ceil(2)
 }
 
-/// How many of `skin`'s `n` vertices take one, two, three and four influences (a pass over
-/// the counts).
-fn group_sizes(skin: &ArchivedSkin, n: usize) -> [usize; GROUPS] {
-    let mut sizes = [0usize; GROUPS];
-    let mut influences = Influences::new(skin, 0);
-    for v in 0..n {
-        sizes[influences.next(v).0 - 1] += 1;
+/// Vertices of a chunk: vertices that take the same joints in the same order, skinned side by
+/// side ([`chunk_kernel`]), each lane one vertex.
+const LANES: usize = 16;
+
+/// Words of a chunk of vertices of `k` influences: the joints' `k` map offsets (four words,
+/// those past `k` 0), the [`LANES`] vertices, their weights (`f32`, influence by influence)
+/// and their bind coordinates (`u16`, two a word: the x of every vertex, then y, then z). At
+/// most seven words a vertex, as a vertex's own entry ([`entry_words`]).
+const fn chunk_words(k: usize) -> usize {
+    4 + LANES + k * LANES + 3 * LANES / 2
+}
+
+/// Words of the prepared influences' head: the tag, then per count the vertices with entries of
+/// their own and the chunks.
+const HEAD_WORDS: usize = 1 + 2 * GROUPS;
+
+/// How the prepared influences are laid out: per count (one to four influences) how many
+/// vertices have entries of their own ([`entry_words`]) and how many chunks there are
+/// ([`chunk_words`]).
+#[derive(Clone, Copy, PartialEq, Debug)]
+struct Layout {
+    entries: [usize; GROUPS],
+    chunks: [usize; GROUPS],
+}
+
+impl Layout {
+    /// The scratch words the prepared influences take: the head, the entries group by group,
+    /// then the chunks.
+    fn words(&self) -> usize {
+        HEAD_WORDS
+            + (0..GROUPS)
+                .map(|g| self.entries[g] * entry_words(g + 1) + self.chunks[g] * chunk_words(g + 1))
+                .sum::<usize>()
     }
-    sizes
+
+    /// Every one of `n` vertices in an entry of its own, by count (a pass over the counts).
+    fn entries_only(skin: &ArchivedSkin, n: usize) -> Self {
+        let mut entries = [0usize; GROUPS];
+        let mut influences = Influences::new(skin, 0);
+        for v in 0..n {
+            entries[influences.next(v).0 - 1] += 1;
+        }
+        Layout {
+            entries,
+            chunks: [0; GROUPS],
+        }
+    }
 }
 
-/// The scratch words [`skin_maps`] keeps influences in, prepared, for groups of `sizes`: a
-/// tag, the group sizes, then the groups' entries ([`entry_words`]).
-fn words_for(sizes: [usize; GROUPS]) -> usize {
-    1 + GROUPS + (0..GROUPS).map(|g| sizes[g] * entry_words(g + 1)).sum::<usize>()
+/// Whether chunks are planned: where their kernel is [`chunks_avx512`] (half the time of the
+/// vertices one by one on the bench's walk, docs/BENCHMARKS.md). Compiled for AVX2 or
+/// baseline, [`chunk_kernel`] took twice their time: it is there for any prepared scratch (the
+/// caller's), not for speed.
+fn chunks_pay() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return crate::decode::has_avx512();
+    #[cfg(not(target_arch = "x86_64"))]
+    false
 }
 
-/// The scratch words `skin`'s prepared influences take for its `n` vertices.
+/// Words a joint set of the table [`plan`] keeps while it prepares: its key (two words of map
+/// offsets and the count), its vertices, its first chunk and the vertices placed so far.
+const SET_WORDS: usize = 8;
+
+/// The joint sets' table for `n` vertices: a power of two of [`SET_WORDS`]-word sets, at least
+/// twice as many as `n / 16` (more distinct sets than that leave few whole chunks).
+fn table_sets(n: usize) -> usize {
+    (n / 8).max(16).next_power_of_two()
+}
+
+/// The influences of `n` vertices, `(count, map offsets)`, as a set's key.
+fn set_key(k: usize, o: [u32; 4]) -> [u32; 3] {
+    [o[0] | o[1] << 16, o[2] | o[3] << 16, k as u32]
+}
+
+/// The set of `key` in `table` (`sets` of [`SET_WORDS`] words, a power of two): its place,
+/// found or claimed (a set of count 0 is free). `None` when the table is full.
+fn find_set(table: &mut [u32], sets: usize, key: [u32; 3]) -> Option<usize> {
+    let hash = (key[0].wrapping_mul(0x9e37_79b1) ^ key[1].wrapping_mul(0x85eb_ca77) ^ key[2]).wrapping_mul(0xc2b2_ae3d);
+    let mut at = (hash >> 7) as usize & (sets - 1);
+    for _ in 0..sets {
+        let set = &mut table[SET_WORDS * at..SET_WORDS * (at + 1)];
+        if set[2] == 0 {
+            set[..3].copy_from_slice(&key);
+            return Some(at);
+        }
+        if set[..3] == key {
+            return Some(at);
+        }
+        at = (at + 1) & (sets - 1);
+    }
+    None
+}
+
+/// The layout of `skin`'s `n` vertices in `spare`: the vertices of each joint set (the same
+/// joints in the same order) in whole chunks, the rest in entries of their own. Counts the
+/// sets in a table at the end of `spare`, where it stays for [`prepare`]; `None` (entries
+/// only) when the table or the layout with it does not fit.
+fn plan(skin: &ArchivedSkin, joints: usize, n: usize, spare: &mut [u32]) -> Option<Layout> {
+    let sets = table_sets(n);
+    let at = spare.len().checked_sub(SET_WORDS * sets)?;
+    let table = &mut spare[at..];
+    table.fill(0);
+    let mut influences = Influences::new(skin, joints);
+    for v in 0..n {
+        let (k, _, o) = influences.next(v);
+        let s = find_set(table, sets, set_key(k, o))?;
+        table[SET_WORDS * s + 3] += 1;
+    }
+    // Each set's whole chunks after those of the sets before it of its count; its other
+    // vertices in entries.
+    let mut layout = Layout {
+        entries: [0; GROUPS],
+        chunks: [0; GROUPS],
+    };
+    for set in table.chunks_exact_mut(SET_WORDS) {
+        let (k, size) = (set[2] as usize, set[3] as usize);
+        if k == 0 {
+            continue;
+        }
+        set[4] = layout.chunks[k - 1] as u32;
+        set[5] = 0;
+        layout.chunks[k - 1] += size / LANES;
+        layout.entries[k - 1] += size % LANES;
+    }
+    (layout.words() <= at).then_some(layout)
+}
+
+/// The scratch words `skin`'s prepared influences take for its `n` vertices (with room for
+/// the table as they are prepared).
 #[cfg(test)]
 pub(crate) fn prepared_len(skin: &ArchivedSkin, n: usize) -> usize {
-    words_for(group_sizes(skin, n))
+    let joints = skin.joint_count.to_native() as usize;
+    let mut spare = std::vec![0u32; 9 * n + SET_WORDS * table_sets(n)];
+    let layout = plan(skin, joints, n, &mut spare).expect("room for the plan");
+    layout.words() + SET_WORDS * table_sets(n)
 }
 
 /// The tag of prepared influences (`spare[0]`).
@@ -72,11 +187,13 @@ const UNIT_SQUARED: f32 = UNIT * UNIT;
 ///
 /// A vertex takes its count's influences, at most four ([`moved`]): its joints' maps, weighted,
 /// summed in pairs, then the vertex moved once by the sum. With room in `spare`
-/// ([`words_for`]), the skin's influences are prepared there once, grouped by how many a
-/// vertex takes (so that each group's loop does only its own work, with no branch on the
-/// count), and kept while `spare[0]` holds the tag (the caller clears it when the words may
-/// have been used for something else); with AVX2, eight lanes go at once, with AVX-512 a whole
-/// map (sixteen). The same operations in the same order on every path, so the same bits.
+/// ([`Layout::words`]), the skin's influences are prepared there once and kept while `spare[0]`
+/// holds the tag (the caller clears it when the words may have been used for something else):
+/// the vertices that share their joints (the same ones in the same order) in chunks of
+/// [`LANES`], skinned side by side ([`chunk_kernel`]), the others grouped by how many
+/// influences they take (so that each group's loop does only its own work, with no branch on
+/// the count), with AVX2 eight lanes of a vertex at once, with AVX-512 a whole map (sixteen).
+/// The same operations in the same order on every path, so the same bits.
 pub(crate) fn skin_maps<const ACCUMULATE: bool>(
     skin: &ArchivedSkin,
     clip: &ArchivedSkinnedPositions,
@@ -94,71 +211,127 @@ pub(crate) fn skin_maps<const ACCUMULATE: bool>(
     // Whether the influences fit is decided once a binding of the slot (at least a tag, the
     // sizes and three words a vertex, else no count is needed to tell).
     let tag = spare.first().copied();
-    if tag != Some(PREPARED) && tag != Some(NO_ROOM) && spare.len() >= 1 + GROUPS + entry_words(1) * n {
-        let sizes = group_sizes(skin, n);
-        if spare.len() >= words_for(sizes) {
-            prepare(skin, joints, sizes, spare);
-        } else {
-            spare[0] = NO_ROOM;
+    if tag != Some(PREPARED) && tag != Some(NO_ROOM) && spare.len() >= HEAD_WORDS + entry_words(1) * n {
+        let table = spare.len() - SET_WORDS * table_sets(n).min(spare.len() / SET_WORDS);
+        match chunks_pay().then(|| plan(skin, joints, n, spare)).flatten() {
+            Some(layout) => {
+                let (spare, table) = spare.split_at_mut(table);
+                prepare(skin, joints, layout, spare, Some(table));
+            }
+            None => {
+                let layout = Layout::entries_only(skin, n);
+                if spare.len() >= layout.words() {
+                    prepare(skin, joints, layout, spare, None);
+                } else {
+                    spare[0] = NO_ROOM;
+                }
+            }
         }
     }
     if spare.first() == Some(&PREPARED) {
-        let groups = prepared_groups(spare);
+        let prepared = prepared(spare);
         #[cfg(target_arch = "x86_64")]
         if crate::decode::has_avx512() {
             // SAFETY: the CPU has AVX-512F and AVX2 (checked just above).
-            return unsafe { skin_prepared_avx512::<ACCUMULATE>(skin, maps, bounds, groups, out) };
+            return unsafe { skin_prepared_avx512::<ACCUMULATE>(skin, maps, bounds, prepared, out) };
         }
         #[cfg(target_arch = "x86_64")]
         if crate::decode::has_avx2() {
             // SAFETY: the CPU has AVX2 (checked just above).
-            return unsafe { skin_prepared_avx2::<ACCUMULATE>(skin, maps, bounds, groups, out) };
+            return unsafe { skin_prepared_avx2::<ACCUMULATE>(skin, maps, bounds, prepared, out) };
         }
-        return skin_prepared::<ACCUMULATE, PORTABLE>(skin, maps, bounds, groups, out);
+        return skin_prepared::<ACCUMULATE, PORTABLE>(skin, maps, bounds, prepared, out);
     }
     let mut influences = Influences::new(skin, joints);
     skin_portable::<ACCUMULATE>(skin, maps, bounds, out.len(), |v| influences.next(v), out);
 }
 
-/// Prepares the skin's influences, in groups of `sizes` ([`group_sizes`]), in `spare` (at least
-/// [`words_for`] them): each vertex's entry in its group.
-fn prepare(skin: &ArchivedSkin, joints: usize, sizes: [usize; GROUPS], spare: &mut [u32]) {
-    let (head, entries) = spare.split_at_mut(1 + GROUPS);
-    let n = sizes.iter().sum();
-    let mut at = [0usize; GROUPS];
-    for g in 1..GROUPS {
-        at[g] = at[g - 1] + sizes[g - 1] * entry_words(g);
+/// Prepares the skin's influences in `spare` as `layout` says ([`plan`]; at least
+/// [`Layout::words`] words): each vertex in its set's next chunk lane while the set's whole
+/// chunks have room (`table`, the plan's sets), else in an entry of its own in its count's group.
+fn prepare(skin: &ArchivedSkin, joints: usize, layout: Layout, spare: &mut [u32], mut table: Option<&mut [u32]>) {
+    let (head, words) = spare.split_at_mut(HEAD_WORDS);
+    let (bind, _) = skin.bind.as_slice().as_chunks::<3>();
+    // Where each count's entries and chunks start: the entries group by group, then the chunks.
+    let (mut entry_at, mut chunks_at) = ([0usize; GROUPS], [0usize; GROUPS]);
+    let mut at = 0;
+    for (g, start) in entry_at.iter_mut().enumerate() {
+        *start = at;
+        at += layout.entries[g] * entry_words(g + 1);
     }
+    for (g, start) in chunks_at.iter_mut().enumerate() {
+        *start = at;
+        at += layout.chunks[g] * chunk_words(g + 1);
+    }
+    // The chunks' bind coordinates are or-ed in, two a word.
+    words[chunks_at[0]..at].fill(0);
+    let sets = table.as_ref().map_or(0, |t| t.len() / SET_WORDS);
     let mut influences = Influences::new(skin, joints);
-    for v in 0..n {
+    for (v, coordinates) in bind.iter().enumerate() {
         let (k, w, o) = influences.next(v);
-        let e = &mut entries[at[k - 1]..at[k - 1] + entry_words(k)];
-        at[k - 1] += entry_words(k);
-        e[0] = v as u32;
-        e[1 + k..].fill(0);
-        for i in 0..k {
-            e[1 + i] = w[i].to_bits();
-            e[1 + k + i / 2] |= o[i] << (16 * (i % 2));
+        // The set's next lane, while its whole chunks have room.
+        let lane = table.as_deref_mut().and_then(|table| {
+            let s = find_set(table, sets, set_key(k, o))?;
+            let set = &mut table[SET_WORDS * s..SET_WORDS * (s + 1)];
+            let placed = set[5] as usize;
+            (placed < set[3] as usize / LANES * LANES).then(|| {
+                set[5] += 1;
+                (set[4] as usize + placed / LANES, placed % LANES)
+            })
+        });
+        match lane {
+            Some((c, l)) => {
+                let chunk = &mut words[chunks_at[k - 1] + c * chunk_words(k)..][..chunk_words(k)];
+                chunk[..k].copy_from_slice(&o[..k]);
+                chunk[4 + l] = v as u32;
+                for i in 0..k {
+                    chunk[4 + LANES + i * LANES + l] = w[i].to_bits();
+                }
+                for (a, &c) in coordinates.iter().enumerate() {
+                    let i = a * LANES + l;
+                    chunk[4 + LANES + k * LANES + i / 2] |= (c.to_native() as u32) << (16 * (i % 2));
+                }
+            }
+            None => {
+                let e = &mut words[entry_at[k - 1]..entry_at[k - 1] + entry_words(k)];
+                entry_at[k - 1] += entry_words(k);
+                e[0] = v as u32;
+                e[1 + k..].fill(0);
+                for i in 0..k {
+                    e[1 + i] = w[i].to_bits();
+                    e[1 + k + i / 2] |= o[i] << (16 * (i % 2));
+                }
+            }
         }
     }
-    for (h, &size) in head[1..].iter_mut().zip(&sizes) {
-        *h = size as u32;
+    for g in 0..GROUPS {
+        head[1 + g] = layout.entries[g] as u32;
+        head[1 + GROUPS + g] = layout.chunks[g] as u32;
     }
     head[0] = PREPARED;
 }
 
-/// The prepared influences' groups ([`prepare`]): each group's words, as many whole entries
-/// as its size says and the words hold (the caller owns the scratch).
-fn prepared_groups(spare: &[u32]) -> [&[u32]; GROUPS] {
-    let (head, mut entries) = spare.split_at(1 + GROUPS);
-    core::array::from_fn(|g| {
-        let words = (head[1 + g] as usize)
-            .saturating_mul(entry_words(g + 1))
-            .min(entries.len());
-        let group;
-        (group, entries) = entries.split_at(words - words % entry_words(g + 1));
-        group
-    })
+/// The prepared influences ([`prepare`]): each count's entries, then each count's chunks, as
+/// many whole ones as the head says and the words hold (the caller owns the scratch).
+fn prepared(spare: &[u32]) -> Prepared<'_> {
+    let (head, mut words) = spare.split_at(HEAD_WORDS.min(spare.len()));
+    let mut take = |count: u32, size: usize| {
+        let n = (count as usize).saturating_mul(size).min(words.len());
+        let taken;
+        (taken, words) = words.split_at(n - n % size);
+        taken
+    };
+    let count = |i: usize| head.get(i).copied().unwrap_or(0);
+    let entries = core::array::from_fn(|g| take(count(1 + g), entry_words(g + 1)));
+    let chunks = core::array::from_fn(|g| take(count(1 + GROUPS + g), chunk_words(g + 1)));
+    Prepared { entries, chunks }
+}
+
+/// The prepared influences' words: per count, the entries and the chunks.
+#[derive(Clone, Copy)]
+struct Prepared<'a> {
+    entries: [&'a [u32]; GROUPS],
+    chunks: [&'a [u32]; GROUPS],
 }
 
 /// The clip's bounds times `weight`, low and high per axis.
@@ -301,10 +474,11 @@ fn skin_prepared<const ACCUMULATE: bool, const SIMD: u8>(
     skin: &ArchivedSkin,
     maps: &[f32],
     bounds: ([f32; 3], [f32; 3]),
-    [g1, g2, g3, g4]: [&[u32]; GROUPS],
+    prepared: Prepared<'_>,
     out: &mut [[f32; 3]],
 ) {
     const _: () = assert!(GROUPS == 4 && entry_words(1) == 3 && entry_words(4) == 7);
+    let [g1, g2, g3, g4] = prepared.entries;
     macro_rules! group {
         ($k:literal, $e:literal, $entries:expr) => {{
             #[cfg(target_arch = "x86_64")]
@@ -327,6 +501,33 @@ fn skin_prepared<const ACCUMULATE: bool, const SIMD: u8>(
     group!(2, 4, g2);
     group!(3, 6, g3);
     group!(4, 7, g4);
+    // The chunks, clamped on the way where no pass clamps after (below).
+    let clamp = ACCUMULATE || SIMD == PORTABLE;
+    let [c1, c2, c3, c4] = prepared.chunks;
+    macro_rules! chunks {
+        ($k:literal, $chunks:expr) => {
+            #[cfg(target_arch = "x86_64")]
+            if SIMD == AVX512 {
+                // SAFETY: `AVX512` only from `skin_prepared_avx512`, which the caller chose where
+                // the CPU has AVX-512F and AVX2.
+                unsafe { chunks_avx512::<$k, ACCUMULATE>(skin, maps, bounds, $chunks, out) };
+            } else if clamp {
+                chunk_kernel::<$k, ACCUMULATE, true>(skin, maps, bounds, $chunks, out)
+            } else {
+                chunk_kernel::<$k, ACCUMULATE, false>(skin, maps, bounds, $chunks, out)
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            if clamp {
+                chunk_kernel::<$k, ACCUMULATE, true>(skin, maps, bounds, $chunks, out)
+            } else {
+                chunk_kernel::<$k, ACCUMULATE, false>(skin, maps, bounds, $chunks, out)
+            }
+        };
+    }
+    chunks!(1, c1);
+    chunks!(2, c2);
+    chunks!(3, c3);
+    chunks!(4, c4);
     // Overwriting, the SIMD kernels store the vertices unclamped and the clamp is one pass over
     // them all after (the same `max` then `min` of the same values, so the same bits): off each
     // vertex's chain. Adding to `out`, each vertex is clamped before it is added.
@@ -385,10 +586,10 @@ fn skin_prepared_avx2<const ACCUMULATE: bool>(
     skin: &ArchivedSkin,
     maps: &[f32],
     bounds: ([f32; 3], [f32; 3]),
-    groups: [&[u32]; GROUPS],
+    prepared: Prepared<'_>,
     out: &mut [[f32; 3]],
 ) {
-    skin_prepared::<ACCUMULATE, AVX2>(skin, maps, bounds, groups, out)
+    skin_prepared::<ACCUMULATE, AVX2>(skin, maps, bounds, prepared, out)
 }
 
 /// [`skin_prepared`] compiled for AVX-512F.
@@ -398,10 +599,217 @@ fn skin_prepared_avx512<const ACCUMULATE: bool>(
     skin: &ArchivedSkin,
     maps: &[f32],
     bounds: ([f32; 3], [f32; 3]),
-    groups: [&[u32]; GROUPS],
+    prepared: Prepared<'_>,
     out: &mut [[f32; 3]],
 ) {
-    skin_prepared::<ACCUMULATE, AVX512>(skin, maps, bounds, groups, out)
+    skin_prepared::<ACCUMULATE, AVX512>(skin, maps, bounds, prepared, out)
+}
+
+/// The chunks of vertices of `K` influences ([`chunk_words`]), [`LANES`] vertices side by
+/// side: [`moved`]'s operations in its order, lane by lane, so the same bits. The joints' map
+/// elements are the same in every lane (one broadcast each), so a chunk takes about a third of
+/// the instructions of its vertices one by one. `CLAMP`: each vertex clamped before it is
+/// stored (or added); otherwise left to [`clamp_all`]. A vertex or map past `out` or `maps`
+/// (scratch the caller changed) is the last vertex, or no map.
+#[inline(always)]
+fn chunk_kernel<const K: usize, const ACCUMULATE: bool, const CLAMP: bool>(
+    skin: &ArchivedSkin,
+    maps: &[f32],
+    (lo, hi): ([f32; 3], [f32; 3]),
+    chunks: &[u32],
+    out: &mut [[f32; 3]],
+) {
+    let n = out.len().min(skin.bind.len() / 3);
+    if n == 0 {
+        return;
+    }
+    let none = [0.0f32; MAP_WORDS];
+    let map = |o: u32| -> &[f32; MAP_WORDS] {
+        maps.get(o as usize..)
+            .and_then(|m| m.first_chunk::<MAP_WORDS>())
+            .unwrap_or(&none)
+    };
+    let (lo, hi) = (Vec4::new(lo[0], lo[1], lo[2], 0.0), Vec4::new(hi[0], hi[1], hi[2], 0.0));
+    for chunk in chunks.chunks_exact(chunk_words(K)) {
+        let m: [&[f32; MAP_WORDS]; K] = core::array::from_fn(|i| map(chunk[i]));
+        let (vertices, rest) = chunk[4..].split_at(LANES);
+        let (weights, bind) = rest.split_at(K * LANES);
+        let w: [&[u32; LANES]; K] =
+            core::array::from_fn(|i| weights[i * LANES..].first_chunk().expect("a chunk's weights"));
+        // SAFETY: u16 has half u32's alignment and every bit pattern is valid; the crate builds
+        // for little-endian targets only, so u16 `i` is the half `i % 2` of word `i / 2`.
+        let bind: &[u16] = unsafe { core::slice::from_raw_parts(bind.as_ptr().cast::<u16>(), 2 * bind.len()) };
+        let c: [&[u16; LANES]; 3] = core::array::from_fn(|a| bind[a * LANES..].first_chunk().expect("a chunk's bind"));
+        // Lane by lane, a loop the compiler runs a register of lanes at a time.
+        let mut p = [[0.0f32; LANES]; 3];
+        for l in 0..LANES {
+            let c = [c[0][l] as f32, c[1][l] as f32, c[2][l] as f32];
+            for (a, p) in p.iter_mut().enumerate() {
+                // Component `k` (base, col_0, col_1, col_2) of axis `a` of the weighted maps' sum.
+                let sum = |k: usize| {
+                    let t = |i: usize| m[i][4 * k + a] * f32::from_bits(w[i][l]);
+                    match K {
+                        1 => t(0),
+                        2 => t(0) + t(1),
+                        3 => (t(0) + t(1)) + t(2),
+                        _ => (t(0) + t(1)) + (t(2) + t(3)),
+                    }
+                };
+                p[l] = (sum(0) * 65535.0 + sum(2) * c[1]) + (sum(1) * c[0] + sum(3) * c[2]);
+            }
+        }
+        for (l, &v) in vertices.iter().enumerate() {
+            let v = (v as usize).min(n - 1);
+            let q = Vec4::new(p[0][l], p[1][l], p[2][l], 0.0);
+            let q = if CLAMP { q.max(lo).min(hi) } else { q };
+            let o = &mut out[v];
+            *o = if ACCUMULATE {
+                [o[0] + q.x, o[1] + q.y, o[2] + q.z]
+            } else {
+                [q.x, q.y, q.z]
+            };
+        }
+    }
+}
+
+/// [`chunk_kernel`] with AVX-512: a chunk's sixteen vertices one register an axis (the same
+/// operations lane by lane, so the same bits), turned into a register a vertex by eight
+/// shuffles and stored eight bytes and four (the chunk's vertices are not in order, so no
+/// store reaches past its vertex). Clamped before it is added when adding to `out`; when
+/// overwriting it, that is left to [`clamp_all`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2")]
+#[inline]
+fn chunks_avx512<const K: usize, const ACCUMULATE: bool>(
+    skin: &ArchivedSkin,
+    maps: &[f32],
+    (lo, hi): ([f32; 3], [f32; 3]),
+    chunks: &[u32],
+    out: &mut [[f32; 3]],
+) {
+    use core::arch::x86_64::*;
+    let n = out.len().min(skin.bind.len() / 3);
+    if n == 0 {
+        return;
+    }
+    let none = [0.0f32; MAP_WORDS];
+    // Offsets past the maps (scratch the caller changed) read no map: clamped to the last one
+    // (or to `none` without maps).
+    let (maps, last) = match maps.len().checked_sub(MAP_WORDS) {
+        Some(last) => (maps, last),
+        None => (&none[..], 0),
+    };
+    let (lo, hi) = (
+        _mm_setr_ps(lo[0], lo[1], lo[2], 0.0),
+        _mm_setr_ps(hi[0], hi[1], hi[2], 0.0),
+    );
+    let at = out.as_mut_ptr().cast::<f32>();
+    let unit = _mm512_set1_ps(65535.0);
+    for chunk in chunks.chunks_exact(chunk_words(K)) {
+        let e = chunk.as_ptr();
+        // (Macros, not closures: closures are not compiled for the function's features.)
+        let mut p = [zero_512(); 3];
+        // SAFETY: `o.min(last) + MAP_WORDS <= maps.len()`; the chunk's `chunk_words(K)` words
+        // hold its weights (16 a joint from word 20) and its bind coordinates (48 u16s after).
+        unsafe {
+            let mut m = [maps.as_ptr(); 4];
+            let mut w = [zero_512(); 4];
+            for i in 0..K {
+                m[i] = maps.as_ptr().add((chunk[i] as usize).min(last));
+                w[i] = _mm512_loadu_ps(e.add(4 + LANES + i * LANES).cast());
+            }
+            let bind = e.add(4 + LANES + K * LANES).cast::<u16>();
+            let mut c = [zero_512(); 3];
+            for (a, c) in c.iter_mut().enumerate() {
+                *c = _mm512_cvtepi32_ps(_mm512_cvtepu16_epi32(_mm256_loadu_si256(bind.add(a * LANES).cast())));
+            }
+            macro_rules! t {
+                ($i:expr, $k:expr, $a:expr) => {
+                    _mm512_mul_ps(_mm512_set1_ps(*m[$i].add(4 * $k + $a)), w[$i])
+                };
+            }
+            macro_rules! sum {
+                ($k:expr, $a:expr) => {
+                    match K {
+                        1 => t!(0, $k, $a),
+                        2 => _mm512_add_ps(t!(0, $k, $a), t!(1, $k, $a)),
+                        3 => _mm512_add_ps(_mm512_add_ps(t!(0, $k, $a), t!(1, $k, $a)), t!(2, $k, $a)),
+                        _ => _mm512_add_ps(
+                            _mm512_add_ps(t!(0, $k, $a), t!(1, $k, $a)),
+                            _mm512_add_ps(t!(2, $k, $a), t!(3, $k, $a)),
+                        ),
+                    }
+                };
+            }
+            for (a, p) in p.iter_mut().enumerate() {
+                let low = _mm512_add_ps(_mm512_mul_ps(sum!(0, a), unit), _mm512_mul_ps(sum!(2, a), c[1]));
+                let high = _mm512_add_ps(_mm512_mul_ps(sum!(1, a), c[0]), _mm512_mul_ps(sum!(3, a), c[2]));
+                *p = _mm512_add_ps(low, high);
+            }
+        }
+        // Lane `j` (of four) of `q[r]` is vertex `4 j + r`'s `[x, y, z, 0]`.
+        let zero = _mm512_setzero_ps();
+        let (xy_low, xy_high) = (_mm512_unpacklo_ps(p[0], p[1]), _mm512_unpackhi_ps(p[0], p[1]));
+        let (z_low, z_high) = (_mm512_unpacklo_ps(p[2], zero), _mm512_unpackhi_ps(p[2], zero));
+        let (xy_low, xy_high, z_low, z_high) = (
+            _mm512_castps_pd(xy_low),
+            _mm512_castps_pd(xy_high),
+            _mm512_castps_pd(z_low),
+            _mm512_castps_pd(z_high),
+        );
+        let q = [
+            _mm512_castpd_ps(_mm512_unpacklo_pd(xy_low, z_low)),
+            _mm512_castpd_ps(_mm512_unpackhi_pd(xy_low, z_low)),
+            _mm512_castpd_ps(_mm512_unpacklo_pd(xy_high, z_high)),
+            _mm512_castpd_ps(_mm512_unpackhi_pd(xy_high, z_high)),
+        ];
+        let vertex: [__m128; LANES] = [
+            _mm512_extractf32x4_ps::<0>(q[0]),
+            _mm512_extractf32x4_ps::<0>(q[1]),
+            _mm512_extractf32x4_ps::<0>(q[2]),
+            _mm512_extractf32x4_ps::<0>(q[3]),
+            _mm512_extractf32x4_ps::<1>(q[0]),
+            _mm512_extractf32x4_ps::<1>(q[1]),
+            _mm512_extractf32x4_ps::<1>(q[2]),
+            _mm512_extractf32x4_ps::<1>(q[3]),
+            _mm512_extractf32x4_ps::<2>(q[0]),
+            _mm512_extractf32x4_ps::<2>(q[1]),
+            _mm512_extractf32x4_ps::<2>(q[2]),
+            _mm512_extractf32x4_ps::<2>(q[3]),
+            _mm512_extractf32x4_ps::<3>(q[0]),
+            _mm512_extractf32x4_ps::<3>(q[1]),
+            _mm512_extractf32x4_ps::<3>(q[2]),
+            _mm512_extractf32x4_ps::<3>(q[3]),
+        ];
+        for (l, &q) in vertex.iter().enumerate() {
+            let v = (chunk[4 + l] as usize).min(n - 1);
+            let q = if ACCUMULATE {
+                _mm_min_ps(_mm_max_ps(q, lo), hi)
+            } else {
+                q
+            };
+            // SAFETY: `v < n <= out.len()`: vertex v's three floats are in `out`.
+            unsafe {
+                let o = at.add(3 * v);
+                let q = if ACCUMULATE {
+                    let xy = _mm_castpd_ps(_mm_load_sd(o.cast::<f64>()));
+                    _mm_add_ps(_mm_movelh_ps(xy, _mm_load_ss(o.add(2))), q)
+                } else {
+                    q
+                };
+                _mm_store_sd(o.cast::<f64>(), _mm_castps_pd(q));
+                _mm_store_ss(o.add(2), _mm_movehl_ps(q, q));
+            }
+        }
+    }
+}
+
+/// A zeroed AVX-512 register's value (for arrays filled after).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn zero_512() -> core::arch::x86_64::__m512 {
+    // SAFETY: an all-zero bit pattern is a valid `__m512`.
+    unsafe { core::mem::zeroed() }
 }
 
 /// One group of prepared influences ([`skin_prepared`]): vertices of `K` influences,
@@ -921,6 +1329,133 @@ pub(crate) mod tests {
         run::<4, 7>(skin, &maps, bounds, n, influences);
     }
 
+    /// The chunk kernel for one to four influences, portable, AVX2 and AVX-512 (where the CPU
+    /// has them), overwriting and adding: chunks of the fixture's vertices with arbitrary
+    /// weights and joints (a chunk's joints its own) give the per-vertex path's bits.
+    #[test]
+    fn every_chunk_kernel_gives_the_per_vertex_bits() {
+        let bytes = skinned_fixture();
+        let pack = crate::Pack::from_bytes(&bytes).unwrap();
+        let skin = pack.archive().skin.as_ref().expect("skinned.pack has a skin");
+        let joints = skin.joint_count.to_native() as usize;
+        let n = pack.vertex_count() / LANES * LANES;
+        let mut maps: std::vec::Vec<f32> = (0..joints * MAP_WORDS)
+            .map(|i| ((i * 7919) % 211) as f32 * 0.01 - 1.0)
+            .collect();
+        points_to_maps(skin, &mut maps);
+        let bounds = ([-1e3f32, -2.0, -1e3], [1e3f32, 1e3, 3.0]);
+        // Vertex `v`'s weights, and its chunk's joints.
+        let influences = |k: usize, v: usize| -> ([f32; 4], [u32; 4]) {
+            let w = core::array::from_fn(|i| {
+                if i < k {
+                    (1 + (v * 31 + i * 17) % 40000) as f32
+                } else {
+                    0.0
+                }
+            });
+            let o = core::array::from_fn(|i| {
+                if i < k {
+                    (MAP_WORDS * ((v / LANES + 5 * i) % joints)) as u32
+                } else {
+                    0
+                }
+            });
+            (w, o)
+        };
+        let bind = skin.bind.as_slice();
+        let bits = |o: &[[f32; 3]]| o.iter().flatten().map(|v| v.to_bits()).collect::<std::vec::Vec<_>>();
+        for k in 1..=GROUPS {
+            // The chunks of every `LANES` vertices in turn, the vertices backwards in each.
+            let mut words = std::vec![0u32; n / LANES * chunk_words(k)];
+            for (c, chunk) in words.chunks_exact_mut(chunk_words(k)).enumerate() {
+                chunk[..k].copy_from_slice(&influences(k, LANES * c).1[..k]);
+                for l in 0..LANES {
+                    let v = LANES * c + LANES - 1 - l;
+                    chunk[4 + l] = v as u32;
+                    for i in 0..k {
+                        chunk[4 + LANES + i * LANES + l] = influences(k, v).0[i].to_bits();
+                    }
+                    for a in 0..3 {
+                        let i = a * LANES + l;
+                        chunk[4 + LANES + k * LANES + i / 2] |= (bind[3 * v + a].to_native() as u32) << (16 * (i % 2));
+                    }
+                }
+            }
+            let mut chunks: [&[u32]; GROUPS] = [&[]; GROUPS];
+            chunks[k - 1] = &words;
+            let prepared = Prepared {
+                entries: [&[]; GROUPS],
+                chunks,
+            };
+            for accumulate in [false, true] {
+                let start: std::vec::Vec<[f32; 3]> = (0..n).map(|v| [0.5, v as f32 * 0.01, -0.25]).collect();
+                let mut each = start.clone();
+                let per_vertex = |v: usize| {
+                    let (w, o) = influences(k, v);
+                    (k, w, o)
+                };
+                if accumulate {
+                    skin_portable::<true>(skin, &maps, bounds, n, per_vertex, &mut each);
+                } else {
+                    skin_portable::<false>(skin, &maps, bounds, n, per_vertex, &mut each);
+                }
+                assert!(each != start, "{k} influences: nothing written");
+                let mut builds: std::vec::Vec<(&str, std::vec::Vec<[f32; 3]>)> = std::vec::Vec::new();
+                let mut run = |name: &'static str, f: &dyn Fn(&mut [[f32; 3]])| {
+                    let mut out = start.clone();
+                    f(&mut out);
+                    builds.push((name, out));
+                };
+                if accumulate {
+                    run("portable", &|o| {
+                        skin_prepared::<true, PORTABLE>(skin, &maps, bounds, prepared, o)
+                    });
+                } else {
+                    run("portable", &|o| {
+                        skin_prepared::<false, PORTABLE>(skin, &maps, bounds, prepared, o)
+                    });
+                }
+                #[cfg(target_arch = "x86_64")]
+                if crate::decode::has_avx2() {
+                    if accumulate {
+                        // SAFETY: the CPU has AVX2 (checked above).
+                        run("AVX2", &|o| unsafe {
+                            skin_prepared_avx2::<true>(skin, &maps, bounds, prepared, o)
+                        });
+                    } else {
+                        // SAFETY: the CPU has AVX2 (checked above).
+                        run("AVX2", &|o| unsafe {
+                            skin_prepared_avx2::<false>(skin, &maps, bounds, prepared, o)
+                        });
+                    }
+                }
+                #[cfg(target_arch = "x86_64")]
+                if crate::decode::has_avx512() {
+                    if accumulate {
+                        // SAFETY: the CPU has AVX-512F and AVX2 (checked above).
+                        run("AVX-512", &|o| unsafe {
+                            skin_prepared_avx512::<true>(skin, &maps, bounds, prepared, o)
+                        });
+                    } else {
+                        // SAFETY: the CPU has AVX-512F and AVX2 (checked above).
+                        run("AVX-512", &|o| unsafe {
+                            skin_prepared_avx512::<false>(skin, &maps, bounds, prepared, o)
+                        });
+                    }
+                } else {
+                    std::println!("skipped: AVX-512 chunk kernel (the CPU has no AVX-512F)");
+                }
+                for (name, out) in &builds {
+                    assert_eq!(
+                        bits(out),
+                        bits(&each),
+                        "{k} influences, {name}, accumulate {accumulate}"
+                    );
+                }
+            }
+        }
+    }
+
     #[test]
     fn the_dispatched_skinning_gives_the_portable_bits_prepared_or_not() {
         let bytes = skinned_fixture();
@@ -951,30 +1486,52 @@ pub(crate) mod tests {
                 skin_maps::<false>(skin, clip, 0.7, &maps, &mut [], &mut out_b);
             }
             let bits = |o: &[[f32; 3]]| o.iter().flatten().map(|v| v.to_bits()).collect::<std::vec::Vec<_>>();
-            // A spare a few words too small: marked so (the counts not passed over again), and
-            // the per-vertex path's bits, on the first frame and the next.
-            let mut small = std::vec![0u32; prepared_len(skin, n) - 1];
-            for _ in 0..2 {
-                let mut out_d = start.clone();
-                if accumulate {
-                    skin_maps::<true>(skin, clip, 0.7, &maps, &mut small, &mut out_d);
-                } else {
-                    skin_maps::<false>(skin, clip, 0.7, &maps, &mut small, &mut out_d);
+            // A spare a word too small for the chunks (and the table they are planned in): the
+            // influences in entries alone. A word too small for those: marked so (the counts not
+            // passed over again). The per-vertex path's bits either way, on the first frame and
+            // the next.
+            let entries_len = Layout::entries_only(skin, n).words();
+            assert!(entries_len < prepared_len(skin, n) - 1);
+            for (len, tag) in [(prepared_len(skin, n) - 1, PREPARED), (entries_len - 1, NO_ROOM)] {
+                let mut small = std::vec![0u32; len];
+                for _ in 0..2 {
+                    let mut out_d = start.clone();
+                    if accumulate {
+                        skin_maps::<true>(skin, clip, 0.7, &maps, &mut small, &mut out_d);
+                    } else {
+                        skin_maps::<false>(skin, clip, 0.7, &maps, &mut small, &mut out_d);
+                    }
+                    assert_eq!(small[0], tag);
+                    assert_eq!(bits(&out_d), bits(&out_b), "accumulate {accumulate}, {len} words");
                 }
-                assert_eq!(small[0], NO_ROOM);
-                assert_eq!(bits(&out_d), bits(&out_b), "accumulate {accumulate}, no room");
+                if tag == PREPARED {
+                    assert!(prepared(&small).chunks.iter().all(|c| c.is_empty()), "no chunks");
+                }
             }
             // And from the prepared influences, four lanes at a time.
             let mut out_c = start.clone();
-            let groups = prepared_groups(&spare);
-            // Every vertex in one group, and vertices of each count in the fixture.
-            let sizes: std::vec::Vec<usize> = (0..GROUPS).map(|g| groups[g].len() / entry_words(g + 1)).collect();
-            assert_eq!(sizes.iter().sum::<usize>(), n, "{sizes:?}");
+            let prepared = prepared(&spare);
+            // Every vertex in one entry or chunk lane; the fixture's vertices that take joint 0
+            // alone, both or joint 1 alone (48, 22 and 50) in whole chunks (3, 1 and 3) and
+            // entries (6 of two joints, 2 of one).
+            let entries: std::vec::Vec<usize> = (0..GROUPS)
+                .map(|g| prepared.entries[g].len() / entry_words(g + 1))
+                .collect();
+            let chunks: std::vec::Vec<usize> = (0..GROUPS)
+                .map(|g| prepared.chunks[g].len() / chunk_words(g + 1))
+                .collect();
+            assert_eq!(entries.iter().sum::<usize>() + LANES * chunks.iter().sum::<usize>(), n);
+            if chunks_pay() {
+                assert_eq!((&entries[..2], &chunks[..2]), (&[2, 6][..], &[6, 1][..]));
+            } else {
+                std::println!("skipped: chunks (the CPU has no AVX-512F, so none are planned)");
+                assert_eq!((&entries[..2], &chunks[..2]), (&[98, 22][..], &[0, 0][..]));
+            }
             let bounds = bounds(clip, 0.7);
             if accumulate {
-                skin_prepared::<true, PORTABLE>(skin, &maps, bounds, groups, &mut out_c);
+                skin_prepared::<true, PORTABLE>(skin, &maps, bounds, prepared, &mut out_c);
             } else {
-                skin_prepared::<false, PORTABLE>(skin, &maps, bounds, groups, &mut out_c);
+                skin_prepared::<false, PORTABLE>(skin, &maps, bounds, prepared, &mut out_c);
             }
             assert_eq!(bits(&out_a), bits(&out_b), "accumulate {accumulate}");
             assert_eq!(
