@@ -105,12 +105,17 @@ fn set_key(k: usize, o: [u32; 4]) -> [u32; 3] {
     [o[0] | o[1] << 16, o[2] | o[3] << 16, k as u32]
 }
 
+/// Places [`find_set`] looks at for a key before it gives up: the work of planning stays
+/// linear in the vertices whatever the joints (a skin whose sets crowd the table is skinned
+/// from entries alone).
+const MOST_PROBES: usize = 32;
+
 /// The set of `key` in `table` (`sets` of [`SET_WORDS`] words, a power of two): its place,
-/// found or claimed (a set of count 0 is free). `None` when the table is full.
+/// found or claimed (a set of count 0 is free). `None` when [`MOST_PROBES`] places are others'.
 fn find_set(table: &mut [u32], sets: usize, key: [u32; 3]) -> Option<usize> {
     let hash = (key[0].wrapping_mul(0x9e37_79b1) ^ key[1].wrapping_mul(0x85eb_ca77) ^ key[2]).wrapping_mul(0xc2b2_ae3d);
     let mut at = (hash >> 7) as usize & (sets - 1);
-    for _ in 0..sets {
+    for _ in 0..sets.min(MOST_PROBES) {
         let set = &mut table[SET_WORDS * at..SET_WORDS * (at + 1)];
         if set[2] == 0 {
             set[..3].copy_from_slice(&key);
@@ -1327,6 +1332,47 @@ pub(crate) mod tests {
         run::<2, 4>(skin, &maps, bounds, n, influences);
         run::<3, 6>(skin, &maps, bounds, n, influences);
         run::<4, 7>(skin, &maps, bounds, n, influences);
+    }
+
+    /// The joint sets' table finds each set it claimed again, and gives up on a key once
+    /// [`MOST_PROBES`] places are others' (a full table), rather than searching on.
+    #[test]
+    fn the_sets_table_finds_what_it_claimed_and_gives_up_when_crowded() {
+        // Fewer places than `MOST_PROBES`: every one is looked at.
+        let sets = 16;
+        let mut table = std::vec![0u32; SET_WORDS * sets];
+        let key = |j: u32| set_key(2, [16 * j, 16 * (j + 1), 0, 0]);
+        let places: std::vec::Vec<usize> = (0..sets as u32)
+            .map(|j| find_set(&mut table, sets, key(j)).expect("room"))
+            .collect();
+        let mut distinct = places.clone();
+        distinct.sort();
+        distinct.dedup();
+        assert_eq!(distinct.len(), sets, "every set its own place");
+        for (j, &at) in places.iter().enumerate() {
+            assert_eq!(find_set(&mut table, sets, key(j as u32)), Some(at));
+        }
+        assert_eq!(find_set(&mut table, sets, key(1000)), None, "a full table");
+        // A larger table filled until a key finds no place: only after `MOST_PROBES` places in
+        // a row are taken, and what was claimed is found again.
+        let sets = 4 * MOST_PROBES;
+        let mut table = std::vec![0u32; SET_WORDS * sets];
+        let mut claimed = std::vec::Vec::new();
+        for j in 0.. {
+            match find_set(&mut table, sets, key(j)) {
+                Some(at) => claimed.push((j, at)),
+                None => break,
+            }
+        }
+        assert!(claimed.len() >= MOST_PROBES, "{} claimed", claimed.len());
+        let taken = |at: usize| table[SET_WORDS * (at % sets) + 2] != 0;
+        let run = (0..sets)
+            .map(|start| (0..MOST_PROBES).take_while(|&i| taken(start + i)).count())
+            .max();
+        assert_eq!(run, Some(MOST_PROBES), "gave up only on a full run");
+        for (j, at) in claimed {
+            assert_eq!(find_set(&mut table, sets, key(j)), Some(at));
+        }
     }
 
     /// The chunk kernel for one to four influences, portable, AVX2 and AVX-512 (where the CPU
