@@ -80,12 +80,12 @@ impl Layout {
 }
 
 /// Whether chunks are planned: where their kernel is [`chunks_avx512`] (half the time of the
-/// vertices one by one on the bench's walk, docs/BENCHMARKS.md). Compiled for AVX2 or
-/// baseline, [`chunk_kernel`] took twice their time: it is there for any prepared scratch (the
-/// caller's), not for speed.
+/// vertices one by one on the bench's walk) or [`chunks_avx2`] (three quarters of it;
+/// docs/BENCHMARKS.md). Compiled for baseline x86-64, [`chunk_kernel`] took twice their time:
+/// it is there to read any prepared scratch (the caller's), not for speed.
 fn chunks_pay() -> bool {
     #[cfg(target_arch = "x86_64")]
-    return crate::decode::has_avx512();
+    return crate::decode::has_avx2();
     #[cfg(not(target_arch = "x86_64"))]
     false
 }
@@ -516,6 +516,10 @@ fn skin_prepared<const ACCUMULATE: bool, const SIMD: u8>(
                 // SAFETY: `AVX512` only from `skin_prepared_avx512`, which the caller chose where
                 // the CPU has AVX-512F and AVX2.
                 unsafe { chunks_avx512::<$k, ACCUMULATE>(skin, maps, bounds, $chunks, out) };
+            } else if SIMD == AVX2 {
+                // SAFETY: `AVX2` only from `skin_prepared_avx2`, which the caller chose where the
+                // CPU has AVX2.
+                unsafe { chunks_avx2::<$k, ACCUMULATE>(skin, maps, bounds, $chunks, out) };
             } else if clamp {
                 chunk_kernel::<$k, ACCUMULATE, true>(skin, maps, bounds, $chunks, out)
             } else {
@@ -787,25 +791,147 @@ fn chunks_avx512<const K: usize, const ACCUMULATE: bool>(
             _mm512_extractf32x4_ps::<3>(q[3]),
         ];
         for (l, &q) in vertex.iter().enumerate() {
-            let v = (chunk[4 + l] as usize).min(n - 1);
-            let q = if ACCUMULATE {
-                _mm_min_ps(_mm_max_ps(q, lo), hi)
-            } else {
-                q
-            };
-            // SAFETY: `v < n <= out.len()`: vertex v's three floats are in `out`.
+            // SAFETY: `out` has `n >= 1` vertices from `at`.
+            unsafe { store_vertex::<ACCUMULATE>(at, n, chunk[4 + l], q, (lo, hi)) };
+        }
+    }
+}
+
+/// [`chunks_avx512`] with AVX2: each chunk as two halves of eight vertices (the same
+/// operations lane by lane, so the same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn chunks_avx2<const K: usize, const ACCUMULATE: bool>(
+    skin: &ArchivedSkin,
+    maps: &[f32],
+    (lo, hi): ([f32; 3], [f32; 3]),
+    chunks: &[u32],
+    out: &mut [[f32; 3]],
+) {
+    use core::arch::x86_64::*;
+    let n = out.len().min(skin.bind.len() / 3);
+    if n == 0 {
+        return;
+    }
+    let none = [0.0f32; MAP_WORDS];
+    // Offsets past the maps (scratch the caller changed) read no map, as `chunks_avx512`.
+    let (maps, last) = match maps.len().checked_sub(MAP_WORDS) {
+        Some(last) => (maps, last),
+        None => (&none[..], 0),
+    };
+    let (lo, hi) = (
+        _mm_setr_ps(lo[0], lo[1], lo[2], 0.0),
+        _mm_setr_ps(hi[0], hi[1], hi[2], 0.0),
+    );
+    let at = out.as_mut_ptr().cast::<f32>();
+    let unit = _mm256_set1_ps(65535.0);
+    for chunk in chunks.chunks_exact(chunk_words(K)) {
+        let e = chunk.as_ptr();
+        for half in 0..2 {
+            // (Macros, not closures: closures are not compiled for the function's features.)
+            let mut p = [_mm256_setzero_ps(); 3];
+            // SAFETY: as `chunks_avx512`, eight lanes from lane `8 half`.
             unsafe {
-                let o = at.add(3 * v);
-                let q = if ACCUMULATE {
-                    let xy = _mm_castpd_ps(_mm_load_sd(o.cast::<f64>()));
-                    _mm_add_ps(_mm_movelh_ps(xy, _mm_load_ss(o.add(2))), q)
-                } else {
-                    q
-                };
-                _mm_store_sd(o.cast::<f64>(), _mm_castps_pd(q));
-                _mm_store_ss(o.add(2), _mm_movehl_ps(q, q));
+                let mut m = [maps.as_ptr(); 4];
+                let mut w = [_mm256_setzero_ps(); 4];
+                for i in 0..K {
+                    m[i] = maps.as_ptr().add((chunk[i] as usize).min(last));
+                    w[i] = _mm256_loadu_ps(e.add(4 + LANES + i * LANES + 8 * half).cast());
+                }
+                let bind = e.add(4 + LANES + K * LANES).cast::<u16>();
+                let mut c = [_mm256_setzero_ps(); 3];
+                for (a, c) in c.iter_mut().enumerate() {
+                    let u = _mm_loadu_si128(bind.add(a * LANES + 8 * half).cast());
+                    *c = _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(u));
+                }
+                macro_rules! t {
+                    ($i:expr, $k:expr, $a:expr) => {
+                        _mm256_mul_ps(_mm256_set1_ps(*m[$i].add(4 * $k + $a)), w[$i])
+                    };
+                }
+                macro_rules! sum {
+                    ($k:expr, $a:expr) => {
+                        match K {
+                            1 => t!(0, $k, $a),
+                            2 => _mm256_add_ps(t!(0, $k, $a), t!(1, $k, $a)),
+                            3 => _mm256_add_ps(_mm256_add_ps(t!(0, $k, $a), t!(1, $k, $a)), t!(2, $k, $a)),
+                            _ => _mm256_add_ps(
+                                _mm256_add_ps(t!(0, $k, $a), t!(1, $k, $a)),
+                                _mm256_add_ps(t!(2, $k, $a), t!(3, $k, $a)),
+                            ),
+                        }
+                    };
+                }
+                for (a, p) in p.iter_mut().enumerate() {
+                    let low = _mm256_add_ps(_mm256_mul_ps(sum!(0, a), unit), _mm256_mul_ps(sum!(2, a), c[1]));
+                    let high = _mm256_add_ps(_mm256_mul_ps(sum!(1, a), c[0]), _mm256_mul_ps(sum!(3, a), c[2]));
+                    *p = _mm256_add_ps(low, high);
+                }
+            }
+            // Lane `j` (of two) of `q[r]` is the half's vertex `4 j + r`.
+            let zero = _mm256_setzero_ps();
+            let (xy_low, xy_high) = (
+                _mm256_castps_pd(_mm256_unpacklo_ps(p[0], p[1])),
+                _mm256_castps_pd(_mm256_unpackhi_ps(p[0], p[1])),
+            );
+            let (z_low, z_high) = (
+                _mm256_castps_pd(_mm256_unpacklo_ps(p[2], zero)),
+                _mm256_castps_pd(_mm256_unpackhi_ps(p[2], zero)),
+            );
+            let q = [
+                _mm256_castpd_ps(_mm256_unpacklo_pd(xy_low, z_low)),
+                _mm256_castpd_ps(_mm256_unpackhi_pd(xy_low, z_low)),
+                _mm256_castpd_ps(_mm256_unpacklo_pd(xy_high, z_high)),
+                _mm256_castpd_ps(_mm256_unpackhi_pd(xy_high, z_high)),
+            ];
+            let vertex: [__m128; 8] = [
+                _mm256_castps256_ps128(q[0]),
+                _mm256_castps256_ps128(q[1]),
+                _mm256_castps256_ps128(q[2]),
+                _mm256_castps256_ps128(q[3]),
+                _mm256_extractf128_ps::<1>(q[0]),
+                _mm256_extractf128_ps::<1>(q[1]),
+                _mm256_extractf128_ps::<1>(q[2]),
+                _mm256_extractf128_ps::<1>(q[3]),
+            ];
+            for (l, &q) in vertex.iter().enumerate() {
+                // SAFETY: `out` has `n >= 1` vertices from `at`.
+                unsafe { store_vertex::<ACCUMULATE>(at, n, chunk[4 + 8 * half + l], q, (lo, hi)) };
             }
         }
+    }
+}
+
+/// Stores `q`'s first three lanes as vertex `v` (the last of `n` if past them) of the output
+/// at `at`: clamped into `(lo, hi)` (`max` then `min`) and added to what is there when
+/// `ACCUMULATE`. Eight bytes and four, so that no store reaches past the vertex.
+///
+/// # Safety
+/// `at` points to `n >= 1` vertices of three `f32`s.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn store_vertex<const ACCUMULATE: bool>(
+    at: *mut f32,
+    n: usize,
+    v: u32,
+    q: core::arch::x86_64::__m128,
+    (lo, hi): (core::arch::x86_64::__m128, core::arch::x86_64::__m128),
+) {
+    use core::arch::x86_64::*;
+    let v = (v as usize).min(n - 1);
+    // SAFETY: `v < n`: vertex v's three floats are at `at + 3 v` (the caller's).
+    unsafe {
+        let o = at.add(3 * v);
+        let q = if ACCUMULATE {
+            let q = _mm_min_ps(_mm_max_ps(q, lo), hi);
+            let xy = _mm_castpd_ps(_mm_load_sd(o.cast::<f64>()));
+            _mm_add_ps(_mm_movelh_ps(xy, _mm_load_ss(o.add(2))), q)
+        } else {
+            q
+        };
+        _mm_store_sd(o.cast::<f64>(), _mm_castps_pd(q));
+        _mm_store_ss(o.add(2), _mm_movehl_ps(q, q));
     }
 }
 
@@ -1570,7 +1696,7 @@ pub(crate) mod tests {
             if chunks_pay() {
                 assert_eq!((&entries[..2], &chunks[..2]), (&[2, 6][..], &[6, 1][..]));
             } else {
-                std::println!("skipped: chunks (the CPU has no AVX-512F, so none are planned)");
+                std::println!("skipped: chunks (the CPU has no AVX2, so none are planned)");
                 assert_eq!((&entries[..2], &chunks[..2]), (&[98, 22][..], &[0, 0][..]));
             }
             let bounds = bounds(clip, 0.7);
