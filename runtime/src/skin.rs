@@ -681,98 +681,138 @@ fn chunk_kernel<const K: usize, const ACCUMULATE: bool, const CLAMP: bool>(
     }
 }
 
+/// `maps` as the SIMD kernels read them: offsets past the maps (scratch the caller changed)
+/// read no map, clamped to the last one (or to [`NO_MAP`] without maps). Gives the maps and the
+/// last offset.
+#[cfg(target_arch = "x86_64")]
+fn maps_or_none(maps: &[f32]) -> (&[f32], usize) {
+    match maps.len().checked_sub(MAP_WORDS) {
+        Some(last) => (maps, last),
+        None => (&NO_MAP[..], 0),
+    }
+}
+
+/// The map of no joint.
+#[cfg(target_arch = "x86_64")]
+static NO_MAP: [f32; MAP_WORDS] = [0.0; MAP_WORDS];
+
+/// Axis `$a` of a chunk's vertices, a register of lanes (the chunk kernels' one formula, as
+/// [`chunk_kernel`]): the `$k` weighted maps' components summed in `moved`'s pairs
+/// ([`chunk_sum`]), then `(base 65535 + col_1 c_1) + (col_0 c_0 + col_2 c_2)`. `$mul`, `$add`
+/// and `$set1` are the register width's multiply, add and broadcast; `$m` the joints' maps, `$w`
+/// their weights, `$c` the bind coordinates, `$unit` 65535 in every lane. (Macros, not
+/// closures: closures are not compiled for the kernels' target features.)
+#[cfg(target_arch = "x86_64")]
+macro_rules! chunk_axis {
+    ($mul:ident, $add:ident, $set1:ident, $k:expr, $m:expr, $w:expr, $c:expr, $unit:expr, $a:expr) => {{
+        let low = $add(
+            $mul(chunk_sum!($mul, $add, $set1, $k, $m, $w, 0, $a), $unit),
+            $mul(chunk_sum!($mul, $add, $set1, $k, $m, $w, 2, $a), $c[1]),
+        );
+        let high = $add(
+            $mul(chunk_sum!($mul, $add, $set1, $k, $m, $w, 1, $a), $c[0]),
+            $mul(chunk_sum!($mul, $add, $set1, $k, $m, $w, 3, $a), $c[2]),
+        );
+        $add(low, high)
+    }};
+}
+
+/// Component `$j` (base, col_0, col_1, col_2) of axis `$a` of a chunk's `$k` weighted maps:
+/// each term a map element broadcast times the joint's weights, summed in `moved`'s pairs.
+#[cfg(target_arch = "x86_64")]
+macro_rules! chunk_sum {
+    ($mul:ident, $add:ident, $set1:ident, $k:expr, $m:expr, $w:expr, $j:expr, $a:expr) => {
+        match $k {
+            1 => $mul($set1(*$m[0].add(4 * $j + $a)), $w[0]),
+            2 => $add(
+                $mul($set1(*$m[0].add(4 * $j + $a)), $w[0]),
+                $mul($set1(*$m[1].add(4 * $j + $a)), $w[1]),
+            ),
+            3 => $add(
+                $add(
+                    $mul($set1(*$m[0].add(4 * $j + $a)), $w[0]),
+                    $mul($set1(*$m[1].add(4 * $j + $a)), $w[1]),
+                ),
+                $mul($set1(*$m[2].add(4 * $j + $a)), $w[2]),
+            ),
+            _ => $add(
+                $add(
+                    $mul($set1(*$m[0].add(4 * $j + $a)), $w[0]),
+                    $mul($set1(*$m[1].add(4 * $j + $a)), $w[1]),
+                ),
+                $add(
+                    $mul($set1(*$m[2].add(4 * $j + $a)), $w[2]),
+                    $mul($set1(*$m[3].add(4 * $j + $a)), $w[3]),
+                ),
+            ),
+        }
+    };
+}
+
+/// A chunk's three axis registers `$p` as four registers of `[x, y, z, 0]` quads: lane `j` (of
+/// the width's 128-bit lanes) of quad register `r` is the vertex `4 j + r` of the registers'
+/// lanes (two unpacks of single floats, then two of pairs). `$zero` is the width's zero; the
+/// idents are its unpacks and casts.
+#[cfg(target_arch = "x86_64")]
+macro_rules! vertex_quads {
+    ($lo_ps:ident, $hi_ps:ident, $lo_pd:ident, $hi_pd:ident, $ps_pd:ident, $pd_ps:ident, $zero:expr, $p:expr) => {{
+        let (p, zero) = ($p, $zero);
+        let (xy_low, xy_high) = ($ps_pd($lo_ps(p[0], p[1])), $ps_pd($hi_ps(p[0], p[1])));
+        let (z_low, z_high) = ($ps_pd($lo_ps(p[2], zero)), $ps_pd($hi_ps(p[2], zero)));
+        [
+            $pd_ps($lo_pd(xy_low, z_low)),
+            $pd_ps($hi_pd(xy_low, z_low)),
+            $pd_ps($lo_pd(xy_high, z_high)),
+            $pd_ps($hi_pd(xy_high, z_high)),
+        ]
+    }};
+}
+
 /// [`chunk_kernel`] with AVX-512: a chunk's sixteen vertices one register an axis (the same
 /// operations lane by lane, so the same bits), turned into a register a vertex by eight
-/// shuffles and stored eight bytes and four (the chunk's vertices are not in order, so no
-/// store reaches past its vertex). Clamped before it is added when adding to `out`; when
-/// overwriting it, that is left to [`clamp_all`].
+/// shuffles ([`chunks_x86`] stores them).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2")]
 #[inline]
 fn chunks_avx512<const K: usize, const ACCUMULATE: bool>(
     skin: &ArchivedSkin,
     maps: &[f32],
-    (lo, hi): ([f32; 3], [f32; 3]),
+    bounds: ([f32; 3], [f32; 3]),
     chunks: &[u32],
     out: &mut [[f32; 3]],
 ) {
     use core::arch::x86_64::*;
-    let n = out.len().min(skin.bind.len() / 3);
-    if n == 0 {
-        return;
-    }
-    let none = [0.0f32; MAP_WORDS];
-    // Offsets past the maps (scratch the caller changed) read no map: clamped to the last one
-    // (or to `none` without maps).
-    let (maps, last) = match maps.len().checked_sub(MAP_WORDS) {
-        Some(last) => (maps, last),
-        None => (&none[..], 0),
-    };
-    let (lo, hi) = (
-        _mm_setr_ps(lo[0], lo[1], lo[2], 0.0),
-        _mm_setr_ps(hi[0], hi[1], hi[2], 0.0),
-    );
-    let at = out.as_mut_ptr().cast::<f32>();
     let unit = _mm512_set1_ps(65535.0);
-    for chunk in chunks.chunks_exact(chunk_words(K)) {
-        let e = chunk.as_ptr();
-        // (Macros, not closures: closures are not compiled for the function's features.)
+    chunks_x86::<K, ACCUMULATE>(skin, maps, bounds, chunks, out, |e, m| {
         let mut p = [zero_512(); 3];
-        // SAFETY: `o.min(last) + MAP_WORDS <= maps.len()`; the chunk's `chunk_words(K)` words
-        // hold its weights (16 a joint from word 20) and its bind coordinates (48 u16s after).
+        // SAFETY: the chunk's `chunk_words(K)` words from `e` hold its weights (16 a joint from
+        // word 20) and its bind coordinates (48 u16s after); each `m[i < K]` starts a map.
         unsafe {
-            let mut m = [maps.as_ptr(); 4];
             let mut w = [zero_512(); 4];
-            for i in 0..K {
-                m[i] = maps.as_ptr().add((chunk[i] as usize).min(last));
-                w[i] = _mm512_loadu_ps(e.add(4 + LANES + i * LANES).cast());
+            for (i, w) in w.iter_mut().enumerate().take(K) {
+                *w = _mm512_loadu_ps(e.add(4 + LANES + i * LANES).cast());
             }
             let bind = e.add(4 + LANES + K * LANES).cast::<u16>();
             let mut c = [zero_512(); 3];
             for (a, c) in c.iter_mut().enumerate() {
                 *c = _mm512_cvtepi32_ps(_mm512_cvtepu16_epi32(_mm256_loadu_si256(bind.add(a * LANES).cast())));
             }
-            macro_rules! t {
-                ($i:expr, $k:expr, $a:expr) => {
-                    _mm512_mul_ps(_mm512_set1_ps(*m[$i].add(4 * $k + $a)), w[$i])
-                };
-            }
-            macro_rules! sum {
-                ($k:expr, $a:expr) => {
-                    match K {
-                        1 => t!(0, $k, $a),
-                        2 => _mm512_add_ps(t!(0, $k, $a), t!(1, $k, $a)),
-                        3 => _mm512_add_ps(_mm512_add_ps(t!(0, $k, $a), t!(1, $k, $a)), t!(2, $k, $a)),
-                        _ => _mm512_add_ps(
-                            _mm512_add_ps(t!(0, $k, $a), t!(1, $k, $a)),
-                            _mm512_add_ps(t!(2, $k, $a), t!(3, $k, $a)),
-                        ),
-                    }
-                };
-            }
             for (a, p) in p.iter_mut().enumerate() {
-                let low = _mm512_add_ps(_mm512_mul_ps(sum!(0, a), unit), _mm512_mul_ps(sum!(2, a), c[1]));
-                let high = _mm512_add_ps(_mm512_mul_ps(sum!(1, a), c[0]), _mm512_mul_ps(sum!(3, a), c[2]));
-                *p = _mm512_add_ps(low, high);
+                *p = chunk_axis!(_mm512_mul_ps, _mm512_add_ps, _mm512_set1_ps, K, m, w, c, unit, a);
             }
         }
         // Lane `j` (of four) of `q[r]` is vertex `4 j + r`'s `[x, y, z, 0]`.
-        let zero = _mm512_setzero_ps();
-        let (xy_low, xy_high) = (_mm512_unpacklo_ps(p[0], p[1]), _mm512_unpackhi_ps(p[0], p[1]));
-        let (z_low, z_high) = (_mm512_unpacklo_ps(p[2], zero), _mm512_unpackhi_ps(p[2], zero));
-        let (xy_low, xy_high, z_low, z_high) = (
-            _mm512_castps_pd(xy_low),
-            _mm512_castps_pd(xy_high),
-            _mm512_castps_pd(z_low),
-            _mm512_castps_pd(z_high),
+        let q = vertex_quads!(
+            _mm512_unpacklo_ps,
+            _mm512_unpackhi_ps,
+            _mm512_unpacklo_pd,
+            _mm512_unpackhi_pd,
+            _mm512_castps_pd,
+            _mm512_castpd_ps,
+            _mm512_setzero_ps(),
+            p
         );
-        let q = [
-            _mm512_castpd_ps(_mm512_unpacklo_pd(xy_low, z_low)),
-            _mm512_castpd_ps(_mm512_unpackhi_pd(xy_low, z_low)),
-            _mm512_castpd_ps(_mm512_unpacklo_pd(xy_high, z_high)),
-            _mm512_castpd_ps(_mm512_unpackhi_pd(xy_high, z_high)),
-        ];
-        let vertex: [__m128; LANES] = [
+        [
             _mm512_extractf32x4_ps::<0>(q[0]),
             _mm512_extractf32x4_ps::<0>(q[1]),
             _mm512_extractf32x4_ps::<0>(q[2]),
@@ -789,12 +829,8 @@ fn chunks_avx512<const K: usize, const ACCUMULATE: bool>(
             _mm512_extractf32x4_ps::<3>(q[1]),
             _mm512_extractf32x4_ps::<3>(q[2]),
             _mm512_extractf32x4_ps::<3>(q[3]),
-        ];
-        for (l, &q) in vertex.iter().enumerate() {
-            // SAFETY: `out` has `n >= 1` vertices from `at`.
-            unsafe { store_vertex::<ACCUMULATE>(at, n, chunk[4 + l], q, (lo, hi)) };
-        }
-    }
+        ]
+    })
 }
 
 /// [`chunks_avx512`] with AVX2: each chunk as two halves of eight vertices (the same
@@ -805,39 +841,21 @@ fn chunks_avx512<const K: usize, const ACCUMULATE: bool>(
 fn chunks_avx2<const K: usize, const ACCUMULATE: bool>(
     skin: &ArchivedSkin,
     maps: &[f32],
-    (lo, hi): ([f32; 3], [f32; 3]),
+    bounds: ([f32; 3], [f32; 3]),
     chunks: &[u32],
     out: &mut [[f32; 3]],
 ) {
     use core::arch::x86_64::*;
-    let n = out.len().min(skin.bind.len() / 3);
-    if n == 0 {
-        return;
-    }
-    let none = [0.0f32; MAP_WORDS];
-    // Offsets past the maps (scratch the caller changed) read no map, as `chunks_avx512`.
-    let (maps, last) = match maps.len().checked_sub(MAP_WORDS) {
-        Some(last) => (maps, last),
-        None => (&none[..], 0),
-    };
-    let (lo, hi) = (
-        _mm_setr_ps(lo[0], lo[1], lo[2], 0.0),
-        _mm_setr_ps(hi[0], hi[1], hi[2], 0.0),
-    );
-    let at = out.as_mut_ptr().cast::<f32>();
     let unit = _mm256_set1_ps(65535.0);
-    for chunk in chunks.chunks_exact(chunk_words(K)) {
-        let e = chunk.as_ptr();
-        for half in 0..2 {
-            // (Macros, not closures: closures are not compiled for the function's features.)
+    chunks_x86::<K, ACCUMULATE>(skin, maps, bounds, chunks, out, |e, m| {
+        let mut vertex = [_mm_setzero_ps(); LANES];
+        for (half, vertex) in vertex.chunks_exact_mut(8).enumerate() {
             let mut p = [_mm256_setzero_ps(); 3];
             // SAFETY: as `chunks_avx512`, eight lanes from lane `8 half`.
             unsafe {
-                let mut m = [maps.as_ptr(); 4];
                 let mut w = [_mm256_setzero_ps(); 4];
-                for i in 0..K {
-                    m[i] = maps.as_ptr().add((chunk[i] as usize).min(last));
-                    w[i] = _mm256_loadu_ps(e.add(4 + LANES + i * LANES + 8 * half).cast());
+                for (i, w) in w.iter_mut().enumerate().take(K) {
+                    *w = _mm256_loadu_ps(e.add(4 + LANES + i * LANES + 8 * half).cast());
                 }
                 let bind = e.add(4 + LANES + K * LANES).cast::<u16>();
                 let mut c = [_mm256_setzero_ps(); 3];
@@ -845,60 +863,68 @@ fn chunks_avx2<const K: usize, const ACCUMULATE: bool>(
                     let u = _mm_loadu_si128(bind.add(a * LANES + 8 * half).cast());
                     *c = _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(u));
                 }
-                macro_rules! t {
-                    ($i:expr, $k:expr, $a:expr) => {
-                        _mm256_mul_ps(_mm256_set1_ps(*m[$i].add(4 * $k + $a)), w[$i])
-                    };
-                }
-                macro_rules! sum {
-                    ($k:expr, $a:expr) => {
-                        match K {
-                            1 => t!(0, $k, $a),
-                            2 => _mm256_add_ps(t!(0, $k, $a), t!(1, $k, $a)),
-                            3 => _mm256_add_ps(_mm256_add_ps(t!(0, $k, $a), t!(1, $k, $a)), t!(2, $k, $a)),
-                            _ => _mm256_add_ps(
-                                _mm256_add_ps(t!(0, $k, $a), t!(1, $k, $a)),
-                                _mm256_add_ps(t!(2, $k, $a), t!(3, $k, $a)),
-                            ),
-                        }
-                    };
-                }
                 for (a, p) in p.iter_mut().enumerate() {
-                    let low = _mm256_add_ps(_mm256_mul_ps(sum!(0, a), unit), _mm256_mul_ps(sum!(2, a), c[1]));
-                    let high = _mm256_add_ps(_mm256_mul_ps(sum!(1, a), c[0]), _mm256_mul_ps(sum!(3, a), c[2]));
-                    *p = _mm256_add_ps(low, high);
+                    *p = chunk_axis!(_mm256_mul_ps, _mm256_add_ps, _mm256_set1_ps, K, m, w, c, unit, a);
                 }
             }
             // Lane `j` (of two) of `q[r]` is the half's vertex `4 j + r`.
-            let zero = _mm256_setzero_ps();
-            let (xy_low, xy_high) = (
-                _mm256_castps_pd(_mm256_unpacklo_ps(p[0], p[1])),
-                _mm256_castps_pd(_mm256_unpackhi_ps(p[0], p[1])),
+            let q = vertex_quads!(
+                _mm256_unpacklo_ps,
+                _mm256_unpackhi_ps,
+                _mm256_unpacklo_pd,
+                _mm256_unpackhi_pd,
+                _mm256_castps_pd,
+                _mm256_castpd_ps,
+                _mm256_setzero_ps(),
+                p
             );
-            let (z_low, z_high) = (
-                _mm256_castps_pd(_mm256_unpacklo_ps(p[2], zero)),
-                _mm256_castps_pd(_mm256_unpackhi_ps(p[2], zero)),
-            );
-            let q = [
-                _mm256_castpd_ps(_mm256_unpacklo_pd(xy_low, z_low)),
-                _mm256_castpd_ps(_mm256_unpackhi_pd(xy_low, z_low)),
-                _mm256_castpd_ps(_mm256_unpacklo_pd(xy_high, z_high)),
-                _mm256_castpd_ps(_mm256_unpackhi_pd(xy_high, z_high)),
-            ];
-            let vertex: [__m128; 8] = [
-                _mm256_castps256_ps128(q[0]),
-                _mm256_castps256_ps128(q[1]),
-                _mm256_castps256_ps128(q[2]),
-                _mm256_castps256_ps128(q[3]),
-                _mm256_extractf128_ps::<1>(q[0]),
-                _mm256_extractf128_ps::<1>(q[1]),
-                _mm256_extractf128_ps::<1>(q[2]),
-                _mm256_extractf128_ps::<1>(q[3]),
-            ];
-            for (l, &q) in vertex.iter().enumerate() {
-                // SAFETY: `out` has `n >= 1` vertices from `at`.
-                unsafe { store_vertex::<ACCUMULATE>(at, n, chunk[4 + 8 * half + l], q, (lo, hi)) };
+            for r in 0..4 {
+                vertex[r] = _mm256_castps256_ps128(q[r]);
+                vertex[4 + r] = _mm256_extractf128_ps::<1>(q[r]);
             }
+        }
+        vertex
+    })
+}
+
+/// The loop [`chunks_avx512`] and [`chunks_avx2`] share: for each chunk, its joints' maps (an
+/// offset past the maps, scratch the caller changed, reads the last one or none) given with the
+/// chunk to `lanes`, which gives the chunk's vertices as `[x, y, z, 0]`; each then stored as its
+/// vertex (clamped and added when `ACCUMULATE`; when overwriting, the clamp is left to
+/// [`clamp_all`]), eight bytes and four: the chunk's vertices are not in order, so no store
+/// reaches past its vertex.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn chunks_x86<const K: usize, const ACCUMULATE: bool>(
+    skin: &ArchivedSkin,
+    maps: &[f32],
+    (lo, hi): ([f32; 3], [f32; 3]),
+    chunks: &[u32],
+    out: &mut [[f32; 3]],
+    mut lanes: impl FnMut(*const u32, [*const f32; 4]) -> [core::arch::x86_64::__m128; LANES],
+) {
+    use core::arch::x86_64::*;
+    let n = out.len().min(skin.bind.len() / 3);
+    if n == 0 {
+        return;
+    }
+    let (maps, last) = maps_or_none(maps);
+    let (lo, hi) = (
+        _mm_setr_ps(lo[0], lo[1], lo[2], 0.0),
+        _mm_setr_ps(hi[0], hi[1], hi[2], 0.0),
+    );
+    let at = out.as_mut_ptr().cast::<f32>();
+    for chunk in chunks.chunks_exact(chunk_words(K)) {
+        let mut m = [maps.as_ptr(); 4];
+        for (i, m) in m.iter_mut().enumerate().take(K) {
+            // SAFETY: `o.min(last) + MAP_WORDS <= maps.len()`.
+            *m = unsafe { maps.as_ptr().add((chunk[i] as usize).min(last)) };
+        }
+        let vertex = lanes(chunk.as_ptr(), m);
+        for (l, &q) in vertex.iter().enumerate() {
+            // SAFETY: `out` has `n >= 1` vertices from `at`.
+            unsafe { store_vertex::<ACCUMULATE>(at, n, chunk[4 + l], q, (lo, hi)) };
         }
     }
 }
@@ -1140,13 +1166,7 @@ fn group_x86<const K: usize, const E: usize, const ACCUMULATE: bool>(
     use core::arch::x86_64::*;
     let lo = _mm_setr_ps(lo[0], lo[1], lo[2], 0.0);
     let hi = _mm_setr_ps(hi[0], hi[1], hi[2], 0.0);
-    let none = [0.0f32; MAP_WORDS];
-    // Offsets past the maps (scratch the caller changed) read no map: clamped to the last one
-    // (or to `none` without maps).
-    let (maps, last) = match maps.len().checked_sub(MAP_WORDS) {
-        Some(last) => (maps, last),
-        None => (&none[..], 0),
-    };
+    let (maps, last) = maps_or_none(maps);
     let (bind, _) = skin.bind.as_slice().as_chunks::<3>();
     let n = out.len().min(bind.len());
     if n == 0 {
