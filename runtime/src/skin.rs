@@ -698,7 +698,7 @@ static NO_MAP: [f32; MAP_WORDS] = [0.0; MAP_WORDS];
 
 /// Axis `$a` of a chunk's vertices, a register of lanes (the chunk kernels' one formula, as
 /// [`chunk_kernel`]): the `$k` weighted maps' components summed in `moved`'s pairs
-/// ([`chunk_sum`]), then `(base 65535 + col_1 c_1) + (col_0 c_0 + col_2 c_2)`. `$mul`, `$add`
+/// (`chunk_sum!`), then `(base 65535 + col_1 c_1) + (col_0 c_0 + col_2 c_2)`. `$mul`, `$add`
 /// and `$set1` are the register width's multiply, add and broadcast; `$m` the joints' maps, `$w`
 /// their weights, `$c` the bind coordinates, `$unit` 65535 in every lane. (Macros, not
 /// closures: closures are not compiled for the kernels' target features.)
