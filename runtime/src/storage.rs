@@ -194,6 +194,19 @@ impl<'a, 'p> Paged<'a, 'p> {
         self.filled = n;
     }
 
+    /// The whole stream in the page, read at once where it fits (one read, or none when the page
+    /// holds it already); `None` where it does not fit. After a failed read its words are 0
+    /// ([`Paged::result`] tells).
+    pub(crate) fn whole(&mut self) -> Option<&[u16]> {
+        if self.len > self.page.len() {
+            return None;
+        }
+        if self.len > 0 && (self.first != 0 || self.filled < self.len) {
+            self.load(0);
+        }
+        Some(&self.page[..self.len])
+    }
+
     /// The first failed read as a sampling error.
     pub(crate) fn result(&self) -> Result<(), crate::SampleError> {
         match self.failed {

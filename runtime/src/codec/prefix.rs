@@ -224,10 +224,7 @@ pub(crate) fn residuals(stream: Stream<'_, '_>, table: &[u32], out: &mut [i32]) 
     let table: &Table = unsafe { &*table.as_ptr().cast::<Table>() };
     match stream {
         Stream::Mapped(words) => {
-            // SAFETY: u8 has alignment 1 and every bit pattern is a valid u8; the length is
-            // exact. The pack is little-endian (the crate builds for little-endian targets only).
-            let bytes: &[u8] = unsafe { core::slice::from_raw_parts(words.as_ptr().cast(), words.len() * 2) };
-            decode(Source::Bytes(bytes), table, out);
+            decode(Source::Bytes(words_as_bytes(words)), table, out);
             Ok(())
         }
         Stream::Paged(mut paged) => {
@@ -237,10 +234,22 @@ pub(crate) fn residuals(stream: Stream<'_, '_>, table: &[u32], out: &mut [i32]) 
                     needed: crate::codec::MIN_PAGE_WORDS,
                 });
             }
-            decode(Source::Paged(&mut paged), table, out);
+            // A frame that fits the page is read at once and decodes as in memory, its four
+            // parts side by side; a larger one a part at a time through the page.
+            match paged.whole() {
+                Some(words) => decode(Source::Bytes(words_as_bytes(words)), table, out),
+                None => decode(Source::Paged(&mut paged), table, out),
+            }
             paged.result()
         }
     }
+}
+
+/// A frame's words as its bytes.
+fn words_as_bytes(words: &[u16]) -> &[u8] {
+    // SAFETY: u8 has alignment 1 and every bit pattern is a valid u8; the length is exact. The
+    // pack is little-endian (the crate builds for little-endian targets only).
+    unsafe { core::slice::from_raw_parts(words.as_ptr().cast(), words.len() * 2) }
 }
 
 /// Byte offset of part `j` in the frame, from the header (`word(i)` the frame's word `i`).
