@@ -948,6 +948,27 @@ pub(crate) mod tests {
         surfpack_formats::write::aligned_copy(&bytes)
     }
 
+    /// Arbitrary maps for `skin`'s joints: each joint's four reference points moved apart.
+    pub(crate) fn arbitrary_maps(skin: &ArchivedSkin) -> std::vec::Vec<f32> {
+        let joints = skin.joint_count.to_native() as usize;
+        let mut maps: std::vec::Vec<f32> = (0..joints * MAP_WORDS)
+            .map(|i| ((i * 7919) % 211) as f32 * 0.01 - 1.0)
+            .collect();
+        points_to_maps(skin, &mut maps);
+        maps
+    }
+
+    /// Arbitrary whole u16 weights of vertex `v`'s first `k` influences (0 past them).
+    pub(crate) fn arbitrary_weights(k: usize, v: usize) -> [f32; 4] {
+        core::array::from_fn(|i| {
+            if i < k {
+                (1 + (v * 31 + i * 17) % 40000) as f32
+            } else {
+                0.0
+            }
+        })
+    }
+
     /// Each group's kernel, for one to four influences (the fixture's vertices take one or two):
     /// every vertex given `K` influences of arbitrary weights and joints, the AVX2 and AVX-512
     /// kernels (where the CPU has them), the portable one and the per-vertex path give the same
@@ -960,19 +981,10 @@ pub(crate) mod tests {
         let skin = pack.archive().skin.as_ref().expect("skinned.pack has a skin");
         let joints = skin.joint_count.to_native() as usize;
         let n = pack.vertex_count();
-        let mut maps: std::vec::Vec<f32> = (0..joints * MAP_WORDS)
-            .map(|i| ((i * 7919) % 211) as f32 * 0.01 - 1.0)
-            .collect();
-        points_to_maps(skin, &mut maps);
+        let maps = arbitrary_maps(skin);
         let bounds = ([-1e3f32; 3], [1e3f32; 3]);
         let influences = |k: usize, v: usize| -> ([f32; 4], [u32; 4]) {
-            let w = core::array::from_fn(|i| {
-                if i < k {
-                    (1 + (v * 31 + i * 17) % 40000) as f32
-                } else {
-                    0.0
-                }
-            });
+            let w = arbitrary_weights(k, v);
             let o = core::array::from_fn(|i| {
                 if i < k {
                     (MAP_WORDS * ((v + 5 * i) % joints)) as u32

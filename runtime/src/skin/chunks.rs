@@ -452,7 +452,7 @@ fn zero_512() -> core::arch::x86_64::__m512 {
 
 #[cfg(all(test, feature = "std"))]
 mod tests {
-    use super::super::tests::skinned_fixture;
+    use super::super::tests::{arbitrary_maps, arbitrary_weights, skinned_fixture};
     use super::super::*;
     use super::*;
 
@@ -507,20 +507,11 @@ mod tests {
         let skin = pack.archive().skin.as_ref().expect("skinned.pack has a skin");
         let joints = skin.joint_count.to_native() as usize;
         let n = pack.vertex_count() / LANES * LANES;
-        let mut maps: std::vec::Vec<f32> = (0..joints * MAP_WORDS)
-            .map(|i| ((i * 7919) % 211) as f32 * 0.01 - 1.0)
-            .collect();
-        points_to_maps(skin, &mut maps);
+        let maps = arbitrary_maps(skin);
         let bounds = ([-1e3f32, -2.0, -1e3], [1e3f32, 1e3, 3.0]);
         // Vertex `v`'s weights, and its chunk's joints.
         let influences = |k: usize, v: usize| -> ([f32; 4], [u32; 4]) {
-            let w = core::array::from_fn(|i| {
-                if i < k {
-                    (1 + (v * 31 + i * 17) % 40000) as f32
-                } else {
-                    0.0
-                }
-            });
+            let w = arbitrary_weights(k, v);
             let o = core::array::from_fn(|i| {
                 if i < k {
                     (MAP_WORDS * ((v / LANES + 5 * i) % joints)) as u32
