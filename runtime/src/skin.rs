@@ -12,7 +12,7 @@
 
 mod chunks;
 
-use chunks::{chunk_kernel, chunk_words, chunks_pay, find_set, plan, set_key, table_sets, LANES, SET_WORDS};
+use chunks::{chunk_kernel, chunk_words, chunks_pay, next_lane, plan, put_in_chunk, table_sets, SET_WORDS};
 #[cfg(target_arch = "x86_64")]
 use chunks::{chunks_avx2, chunks_avx512};
 use glam::Vec4;
@@ -77,9 +77,9 @@ impl Layout {
 #[cfg(test)]
 pub(crate) fn prepared_len(skin: &ArchivedSkin, n: usize) -> usize {
     let joints = skin.joint_count.to_native() as usize;
-    let mut spare = std::vec![0u32; 9 * n + SET_WORDS * table_sets(n)];
-    let layout = plan(skin, joints, n, &mut spare).expect("room for the plan");
-    layout.words() + SET_WORDS * table_sets(n)
+    let mut table = std::vec![0u32; SET_WORDS * table_sets(n)];
+    let layout = plan(skin, joints, n, &mut table).expect("a table with room for the sets");
+    layout.words() + table.len()
 }
 
 /// The tag of prepared influences (`spare[0]`).
@@ -104,7 +104,7 @@ const UNIT_SQUARED: f32 = UNIT * UNIT;
 /// ([`Layout::words`]), the skin's influences are prepared there once and kept while `spare[0]`
 /// holds the tag (the caller clears it when the words may have been used for something else):
 /// the vertices that share their joints (the same ones in the same order) in chunks of
-/// [`LANES`], skinned side by side ([`chunk_kernel`]), the others grouped by how many
+/// [`chunks::LANES`], skinned side by side ([`chunk_kernel`]), the others grouped by how many
 /// influences they take (so that each group's loop does only its own work, with no branch on
 /// the count), with AVX2 eight lanes of a vertex at once, with AVX-512 a whole map (sixteen).
 /// The same operations in the same order on every path, so the same bits.
@@ -126,19 +126,27 @@ pub(crate) fn skin_maps<const ACCUMULATE: bool>(
     // sizes and three words a vertex, else no count is needed to tell).
     let tag = spare.first().copied();
     if tag != Some(PREPARED) && tag != Some(NO_ROOM) && spare.len() >= HEAD_WORDS + entry_words(1) * n {
-        let table = spare.len() - SET_WORDS * table_sets(n).min(spare.len() / SET_WORDS);
-        match chunks_pay().then(|| plan(skin, joints, n, spare)).flatten() {
-            Some(layout) => {
-                let (spare, table) = spare.split_at_mut(table);
-                prepare(skin, joints, layout, spare, Some(table));
-            }
-            None => {
-                let layout = Layout::entries_only(skin, n);
-                if spare.len() >= layout.words() {
-                    prepare(skin, joints, layout, spare, None);
-                } else {
-                    spare[0] = NO_ROOM;
+        // In chunks where they pay, the sets counted in a table at the spare's end; else (or
+        // without room for the table and the chunks before it) in entries alone.
+        let in_chunks = match spare.len().checked_sub(SET_WORDS * table_sets(n)) {
+            Some(at) if chunks_pay() => {
+                let (front, table) = spare.split_at_mut(at);
+                match plan(skin, joints, n, table) {
+                    Some(layout) if layout.words() <= front.len() => {
+                        prepare(skin, joints, layout, front, Some(table));
+                        true
+                    }
+                    _ => false,
                 }
+            }
+            _ => false,
+        };
+        if !in_chunks {
+            let layout = Layout::entries_only(skin, n);
+            if spare.len() >= layout.words() {
+                prepare(skin, joints, layout, spare, None);
+            } else {
+                spare[0] = NO_ROOM;
             }
         }
     }
@@ -162,7 +170,8 @@ pub(crate) fn skin_maps<const ACCUMULATE: bool>(
 
 /// Prepares the skin's influences in `spare` as `layout` says ([`plan`]; at least
 /// [`Layout::words`] words): each vertex in its set's next chunk lane while the set's whole
-/// chunks have room (`table`, the plan's sets), else in an entry of its own in its count's group.
+/// chunks have room (`table`, the plan's sets: [`next_lane`]), else in an entry of its own in
+/// its count's group.
 fn prepare(skin: &ArchivedSkin, joints: usize, layout: Layout, spare: &mut [u32], mut table: Option<&mut [u32]>) {
     let (head, words) = spare.split_at_mut(HEAD_WORDS);
     let (bind, _) = skin.bind.as_slice().as_chunks::<3>();
@@ -179,32 +188,13 @@ fn prepare(skin: &ArchivedSkin, joints: usize, layout: Layout, spare: &mut [u32]
     }
     // The chunks' bind coordinates are or-ed in, two a word.
     words[chunks_at[0]..at].fill(0);
-    let sets = table.as_ref().map_or(0, |t| t.len() / SET_WORDS);
     let mut influences = Influences::new(skin, joints);
     for (v, coordinates) in bind.iter().enumerate() {
         let (k, w, o) = influences.next(v);
-        // The set's next lane, while its whole chunks have room.
-        let lane = table.as_deref_mut().and_then(|table| {
-            let s = find_set(table, sets, set_key(k, o))?;
-            let set = &mut table[SET_WORDS * s..SET_WORDS * (s + 1)];
-            let placed = set[5] as usize;
-            (placed < set[3] as usize / LANES * LANES).then(|| {
-                set[5] += 1;
-                (set[4] as usize + placed / LANES, placed % LANES)
-            })
-        });
-        match lane {
+        match table.as_deref_mut().and_then(|table| next_lane(table, k, o)) {
             Some((c, l)) => {
                 let chunk = &mut words[chunks_at[k - 1] + c * chunk_words(k)..][..chunk_words(k)];
-                chunk[..k].copy_from_slice(&o[..k]);
-                chunk[4 + l] = v as u32;
-                for i in 0..k {
-                    chunk[4 + LANES + i * LANES + l] = w[i].to_bits();
-                }
-                for (a, &c) in coordinates.iter().enumerate() {
-                    let i = a * LANES + l;
-                    chunk[4 + LANES + k * LANES + i / 2] |= (c.to_native() as u32) << (16 * (i % 2));
-                }
+                put_in_chunk(chunk, k, l, v, (w, o), coordinates.map(|c| c.to_native()));
             }
             None => {
                 let e = &mut words[entry_at[k - 1]..entry_at[k - 1] + entry_words(k)];
@@ -415,8 +405,7 @@ fn skin_prepared<const ACCUMULATE: bool, const SIMD: u8>(
     group!(2, 4, g2);
     group!(3, 6, g3);
     group!(4, 7, g4);
-    // The chunks, clamped on the way where no pass clamps after (below).
-    let clamp = ACCUMULATE || SIMD == PORTABLE;
+    // Then the chunks, the same way.
     let [c1, c2, c3, c4] = prepared.chunks;
     macro_rules! chunks {
         ($k:literal, $chunks:expr) => {
@@ -429,17 +418,11 @@ fn skin_prepared<const ACCUMULATE: bool, const SIMD: u8>(
                 // SAFETY: `AVX2` only from `skin_prepared_avx2`, which the caller chose where the
                 // CPU has AVX2.
                 unsafe { chunks_avx2::<$k, ACCUMULATE>(skin, maps, bounds, $chunks, out) };
-            } else if clamp {
-                chunk_kernel::<$k, ACCUMULATE, true>(skin, maps, bounds, $chunks, out)
             } else {
-                chunk_kernel::<$k, ACCUMULATE, false>(skin, maps, bounds, $chunks, out)
+                chunk_kernel::<$k, ACCUMULATE>(skin, maps, bounds, $chunks, out)
             }
             #[cfg(not(target_arch = "x86_64"))]
-            if clamp {
-                chunk_kernel::<$k, ACCUMULATE, true>(skin, maps, bounds, $chunks, out)
-            } else {
-                chunk_kernel::<$k, ACCUMULATE, false>(skin, maps, bounds, $chunks, out)
-            }
+            chunk_kernel::<$k, ACCUMULATE>(skin, maps, bounds, $chunks, out);
         };
     }
     chunks!(1, c1);
@@ -770,26 +753,38 @@ fn group_x86<const K: usize, const E: usize, const ACCUMULATE: bool>(
         let c = _mm_cvtepi32_ps(c);
         let p = lanes(e, core::array::from_fn(|i| map(o[i])), c);
         let p = _mm_add_ps(_mm256_castps256_ps128(p), _mm256_extractf128_ps::<1>(p));
-        // `max` then `min`, as `moved`, before the vertex is added to `out` (overwriting, by
-        // [`clamp_all`] once every group is done). The fourth lane is 0.
+        // The fourth lane is 0.
+        // SAFETY: `v < n <= out.len()`: vertex v's three floats are in `out`.
+        unsafe { store_vertex::<ACCUMULATE>(at.add(3 * v), p, (lo, hi)) };
+    }
+}
+
+/// Stores `q`'s first three lanes at `o` (a vertex of the output): clamped into `(lo, hi)`
+/// (`max` then `min`, as `moved`) and added to what is there when `ACCUMULATE` (overwriting,
+/// the clamp is left to [`clamp_all`]). Eight bytes and four: the groups' and the chunks'
+/// vertices are not in order, so no store reaches past the vertex.
+///
+/// # Safety
+/// `o` points to three `f32`s.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn store_vertex<const ACCUMULATE: bool>(
+    o: *mut f32,
+    q: core::arch::x86_64::__m128,
+    (lo, hi): (core::arch::x86_64::__m128, core::arch::x86_64::__m128),
+) {
+    use core::arch::x86_64::*;
+    // SAFETY: the caller's: three floats at `o`.
+    unsafe {
         let q = if ACCUMULATE {
-            _mm_min_ps(_mm_max_ps(p, lo), hi)
+            let q = _mm_min_ps(_mm_max_ps(q, lo), hi);
+            let xy = _mm_castpd_ps(_mm_load_sd(o.cast::<f64>()));
+            _mm_add_ps(_mm_movelh_ps(xy, _mm_load_ss(o.add(2))), q)
         } else {
-            p
+            q
         };
-        // SAFETY: `v < n <= out.len()`: vertex v's three floats are in `out`. Eight bytes and
-        // four: the groups' vertices are not in order, so no store reaches past the vertex.
-        unsafe {
-            let o = at.add(3 * v);
-            let q = if ACCUMULATE {
-                let xy = _mm_castpd_ps(_mm_load_sd(o.cast::<f64>()));
-                _mm_add_ps(_mm_movelh_ps(xy, _mm_load_ss(o.add(2))), q)
-            } else {
-                q
-            };
-            _mm_store_sd(o.cast::<f64>(), _mm_castps_pd(q));
-            _mm_store_ss(o.add(2), _mm_movehl_ps(q, q));
-        }
+        _mm_store_sd(o.cast::<f64>(), _mm_castps_pd(q));
+        _mm_store_ss(o.add(2), _mm_movehl_ps(q, q));
     }
 }
 
@@ -1125,7 +1120,10 @@ pub(crate) mod tests {
             let chunks: std::vec::Vec<usize> = (0..GROUPS)
                 .map(|g| prepared.chunks[g].len() / chunk_words(g + 1))
                 .collect();
-            assert_eq!(entries.iter().sum::<usize>() + LANES * chunks.iter().sum::<usize>(), n);
+            assert_eq!(
+                entries.iter().sum::<usize>() + chunks::LANES * chunks.iter().sum::<usize>(),
+                n
+            );
             if chunks_pay() {
                 assert_eq!((&entries[..2], &chunks[..2]), (&[2, 6][..], &[6, 1][..]));
             } else {

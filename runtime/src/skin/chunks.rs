@@ -9,7 +9,7 @@
 //! reading of any prepared scratch.
 
 #[cfg(target_arch = "x86_64")]
-use super::maps_or_none;
+use super::{maps_or_none, store_vertex};
 use super::{Influences, Layout, GROUPS, MAP_WORDS};
 use glam::Vec4;
 use surfpack_formats::ArchivedSkin;
@@ -19,11 +19,40 @@ use surfpack_formats::ArchivedSkin;
 pub(super) const LANES: usize = 16;
 
 /// Words of a chunk of vertices of `k` influences: the joints' `k` map offsets (four words,
-/// those past `k` 0), the [`LANES`] vertices, their weights (`f32`, influence by influence)
-/// and their bind coordinates (`u16`, two a word: the x of every vertex, then y, then z). At
-/// most seven words a vertex, as a vertex's own entry ([`super::entry_words`]).
+/// those past `k` 0), the [`LANES`] vertices ([`VERTICES_AT`]), their weights (`f32`, influence
+/// by influence, [`weights_at`]) and their bind coordinates (`u16`, two a word: the x of every
+/// vertex, then y, then z, [`bind_at`]). At most seven words a vertex, as a vertex's own entry
+/// ([`super::entry_words`]).
 pub(super) const fn chunk_words(k: usize) -> usize {
-    4 + LANES + k * LANES + 3 * LANES / 2
+    bind_at(k) + 3 * LANES / 2
+}
+
+/// Word of a chunk where its vertices start, after the four map offsets.
+const VERTICES_AT: usize = 4;
+
+/// Word of a chunk where its vertices' weights of influence `i` start.
+const fn weights_at(i: usize) -> usize {
+    VERTICES_AT + LANES + i * LANES
+}
+
+/// Word of a chunk of `k` influences where its bind coordinates start.
+const fn bind_at(k: usize) -> usize {
+    weights_at(k)
+}
+
+/// Vertex `v` into lane `l` of `chunk` (of `k` influences, zeroed before its first vertex: the
+/// bind coordinates are or-ed in): the chunk's map offsets `o` (the same for every lane), the
+/// vertex's weights `w` and its bind coordinates `c`.
+pub(super) fn put_in_chunk(chunk: &mut [u32], k: usize, l: usize, v: usize, (w, o): ([f32; 4], [u32; 4]), c: [u16; 3]) {
+    chunk[..k].copy_from_slice(&o[..k]);
+    chunk[VERTICES_AT + l] = v as u32;
+    for i in 0..k {
+        chunk[weights_at(i) + l] = w[i].to_bits();
+    }
+    for (a, &c) in c.iter().enumerate() {
+        let i = a * LANES + l;
+        chunk[bind_at(k) + i / 2] |= (c as u32) << (16 * (i % 2));
+    }
 }
 
 /// Whether chunks are planned: where their kernel is [`chunks_avx512`] (half the time of the
@@ -37,9 +66,18 @@ pub(super) fn chunks_pay() -> bool {
     false
 }
 
-/// Words a joint set of the table [`plan`] keeps while it prepares: its key (two words of map
-/// offsets and the count), its vertices, its first chunk and the vertices placed so far.
+/// Words a joint set of the table [`plan`] keeps while the influences are prepared: its key
+/// (two words of map offsets, then the count: 0 for a free place), its vertices ([`SIZE`]), its
+/// first chunk among its count's ([`FIRST_CHUNK`]) and its vertices placed so far ([`PLACED`]).
 pub(super) const SET_WORDS: usize = 8;
+/// Word of a set: the key's count (0: the place is free).
+const COUNT: usize = 2;
+/// Word of a set: how many vertices take it.
+const SIZE: usize = 3;
+/// Word of a set: its first chunk among those of its count.
+const FIRST_CHUNK: usize = 4;
+/// Word of a set: how many of its vertices [`next_lane`] has placed.
+const PLACED: usize = 5;
 
 /// The joint sets' table for `n` vertices: a power of two of [`SET_WORDS`]-word sets, at least
 /// twice as many as `n / 16` (more distinct sets than that leave few whole chunks).
@@ -47,8 +85,8 @@ pub(super) fn table_sets(n: usize) -> usize {
     (n / 8).max(16).next_power_of_two()
 }
 
-/// The influences of `n` vertices, `(count, map offsets)`, as a set's key.
-pub(super) fn set_key(k: usize, o: [u32; 4]) -> [u32; 3] {
+/// A vertex's influences, its count `k` and its map offsets `o`, as a set's key.
+fn set_key(k: usize, o: [u32; 4]) -> [u32; 3] {
     [o[0] | o[1] << 16, o[2] | o[3] << 16, k as u32]
 }
 
@@ -59,12 +97,12 @@ const MOST_PROBES: usize = 32;
 
 /// The set of `key` in `table` (`sets` of [`SET_WORDS`] words, a power of two): its place,
 /// found or claimed (a set of count 0 is free). `None` when [`MOST_PROBES`] places are others'.
-pub(super) fn find_set(table: &mut [u32], sets: usize, key: [u32; 3]) -> Option<usize> {
+fn find_set(table: &mut [u32], sets: usize, key: [u32; 3]) -> Option<usize> {
     let hash = (key[0].wrapping_mul(0x9e37_79b1) ^ key[1].wrapping_mul(0x85eb_ca77) ^ key[2]).wrapping_mul(0xc2b2_ae3d);
     let mut at = (hash >> 7) as usize & (sets - 1);
     for _ in 0..sets.min(MOST_PROBES) {
         let set = &mut table[SET_WORDS * at..SET_WORDS * (at + 1)];
-        if set[2] == 0 {
+        if set[COUNT] == 0 {
             set[..3].copy_from_slice(&key);
             return Some(at);
         }
@@ -76,20 +114,18 @@ pub(super) fn find_set(table: &mut [u32], sets: usize, key: [u32; 3]) -> Option<
     None
 }
 
-/// The layout of `skin`'s `n` vertices in `spare`: the vertices of each joint set (the same
-/// joints in the same order) in whole chunks, the rest in entries of their own. Counts the
-/// sets in a table at the end of `spare`, where it stays for [`super::prepare`]; `None` (entries
-/// only) when the table or the layout with it does not fit.
-pub(super) fn plan(skin: &ArchivedSkin, joints: usize, n: usize, spare: &mut [u32]) -> Option<Layout> {
-    let sets = table_sets(n);
-    let at = spare.len().checked_sub(SET_WORDS * sets)?;
-    let table = &mut spare[at..];
+/// The layout of `skin`'s `n` vertices: the vertices of each joint set (the same joints in the
+/// same order) in whole chunks, the rest in entries of their own. Counts the sets in `table`
+/// ([`table_sets`]`(n)` sets of [`SET_WORDS`]), where they stay for [`next_lane`] as the
+/// influences are prepared; `None` (entries alone) when the sets crowd it.
+pub(super) fn plan(skin: &ArchivedSkin, joints: usize, n: usize, table: &mut [u32]) -> Option<Layout> {
+    let sets = table.len() / SET_WORDS;
     table.fill(0);
     let mut influences = Influences::new(skin, joints);
     for v in 0..n {
         let (k, _, o) = influences.next(v);
         let s = find_set(table, sets, set_key(k, o))?;
-        table[SET_WORDS * s + 3] += 1;
+        table[SET_WORDS * s + SIZE] += 1;
     }
     // Each set's whole chunks after those of the sets before it of its count; its other
     // vertices in entries.
@@ -98,26 +134,38 @@ pub(super) fn plan(skin: &ArchivedSkin, joints: usize, n: usize, spare: &mut [u3
         chunks: [0; GROUPS],
     };
     for set in table.chunks_exact_mut(SET_WORDS) {
-        let (k, size) = (set[2] as usize, set[3] as usize);
+        let (k, size) = (set[COUNT] as usize, set[SIZE] as usize);
         if k == 0 {
             continue;
         }
-        set[4] = layout.chunks[k - 1] as u32;
-        set[5] = 0;
+        set[FIRST_CHUNK] = layout.chunks[k - 1] as u32;
+        set[PLACED] = 0;
         layout.chunks[k - 1] += size / LANES;
         layout.entries[k - 1] += size % LANES;
     }
-    (layout.words() <= at).then_some(layout)
+    Some(layout)
 }
 
-/// The chunks of vertices of `K` influences ([`chunk_words`]), [`LANES`] vertices side by
-/// side: [`super::moved`]'s operations in its order, lane by lane, so the same bits. The joints' map
-/// elements are the same in every lane (one broadcast each), so a chunk takes about a third of
-/// the instructions of its vertices one by one. `CLAMP`: each vertex clamped before it is
-/// stored (or added); otherwise left to [`super::clamp_all`]. A vertex or map past `out` or `maps`
-/// (scratch the caller changed) is the last vertex, or no map.
+/// Where the next vertex of influences `(k, o)` goes, `table` being [`plan`]'s: `(chunk,
+/// lane)` among its count's chunks while its set's whole chunks have room; `None` then (an
+/// entry of its own).
+pub(super) fn next_lane(table: &mut [u32], k: usize, o: [u32; 4]) -> Option<(usize, usize)> {
+    let s = find_set(table, table.len() / SET_WORDS, set_key(k, o))?;
+    let set = &mut table[SET_WORDS * s..SET_WORDS * (s + 1)];
+    let placed = set[PLACED] as usize;
+    (placed < set[SIZE] as usize / LANES * LANES).then(|| {
+        set[PLACED] += 1;
+        (set[FIRST_CHUNK] as usize + placed / LANES, placed % LANES)
+    })
+}
+
+/// The chunks of vertices of `K` influences ([`chunk_words`]), portable: [`super::moved`]'s
+/// operations in its order, lane by lane, so the same bits, each vertex clamped before it is
+/// stored (or added). A vertex or map past `out` or `maps` (scratch the caller changed) is the
+/// last vertex, or no map. (Where chunks are planned, [`chunks_avx512`] or [`chunks_avx2`] skin
+/// them; this reads whatever prepared scratch the portable build is given.)
 #[inline(always)]
-pub(super) fn chunk_kernel<const K: usize, const ACCUMULATE: bool, const CLAMP: bool>(
+pub(super) fn chunk_kernel<const K: usize, const ACCUMULATE: bool>(
     skin: &ArchivedSkin,
     maps: &[f32],
     (lo, hi): ([f32; 3], [f32; 3]),
@@ -137,15 +185,15 @@ pub(super) fn chunk_kernel<const K: usize, const ACCUMULATE: bool, const CLAMP: 
     let (lo, hi) = (Vec4::new(lo[0], lo[1], lo[2], 0.0), Vec4::new(hi[0], hi[1], hi[2], 0.0));
     for chunk in chunks.chunks_exact(chunk_words(K)) {
         let m: [&[f32; MAP_WORDS]; K] = core::array::from_fn(|i| map(chunk[i]));
-        let (vertices, rest) = chunk[4..].split_at(LANES);
-        let (weights, bind) = rest.split_at(K * LANES);
+        let vertices = &chunk[VERTICES_AT..weights_at(0)];
+        let bind = &chunk[bind_at(K)..];
         let w: [&[u32; LANES]; K] =
-            core::array::from_fn(|i| weights[i * LANES..].first_chunk().expect("a chunk's weights"));
+            core::array::from_fn(|i| chunk[weights_at(i)..].first_chunk().expect("a chunk's weights"));
         // SAFETY: u16 has half u32's alignment and every bit pattern is valid; the crate builds
         // for little-endian targets only, so u16 `i` is the half `i % 2` of word `i / 2`.
         let bind: &[u16] = unsafe { core::slice::from_raw_parts(bind.as_ptr().cast::<u16>(), 2 * bind.len()) };
         let c: [&[u16; LANES]; 3] = core::array::from_fn(|a| bind[a * LANES..].first_chunk().expect("a chunk's bind"));
-        // Lane by lane, a loop the compiler runs a register of lanes at a time.
+        // Lane by lane.
         let mut p = [[0.0f32; LANES]; 3];
         for l in 0..LANES {
             let c = [c[0][l] as f32, c[1][l] as f32, c[2][l] as f32];
@@ -166,7 +214,7 @@ pub(super) fn chunk_kernel<const K: usize, const ACCUMULATE: bool, const CLAMP: 
         for (l, &v) in vertices.iter().enumerate() {
             let v = (v as usize).min(n - 1);
             let q = Vec4::new(p[0][l], p[1][l], p[2][l], 0.0);
-            let q = if CLAMP { q.max(lo).min(hi) } else { q };
+            let q = q.max(lo).min(hi);
             let o = &mut out[v];
             *o = if ACCUMULATE {
                 [o[0] + q.x, o[1] + q.y, o[2] + q.z]
@@ -181,8 +229,8 @@ pub(super) fn chunk_kernel<const K: usize, const ACCUMULATE: bool, const CLAMP: 
 /// [`chunk_kernel`]): the `$k` weighted maps' components summed in `moved`'s pairs
 /// (`chunk_sum!`), then `(base 65535 + col_1 c_1) + (col_0 c_0 + col_2 c_2)`. `$mul`, `$add`
 /// and `$set1` are the register width's multiply, add and broadcast; `$m` the joints' maps, `$w`
-/// their weights, `$c` the bind coordinates, `$unit` 65535 in every lane. (Macros, not
-/// closures: closures are not compiled for the kernels' target features.)
+/// their weights, `$c` the bind coordinates, `$unit` 65535 in every lane. (A macro: the two
+/// register widths share the formula, each with its own intrinsics.)
 #[cfg(target_arch = "x86_64")]
 macro_rules! chunk_axis {
     ($mul:ident, $add:ident, $set1:ident, $k:expr, $m:expr, $w:expr, $c:expr, $unit:expr, $a:expr) => {{
@@ -265,16 +313,17 @@ pub(super) fn chunks_avx512<const K: usize, const ACCUMULATE: bool>(
     use core::arch::x86_64::*;
     let unit = _mm512_set1_ps(65535.0);
     chunks_x86::<K, ACCUMULATE>(skin, maps, bounds, chunks, out, |e, m| {
-        let mut p = [zero_512(); 3];
-        // SAFETY: the chunk's `chunk_words(K)` words from `e` hold its weights (16 a joint from
-        // word 20) and its bind coordinates (48 u16s after); each `m[i < K]` starts a map.
+        let mut p = [_mm512_setzero_ps(); 3];
+        // SAFETY: the chunk's `chunk_words(K)` words from `e` hold its weights (`LANES` an
+        // influence from `weights_at(0)`) and its bind coordinates (`3 LANES` u16s from
+        // `bind_at(K)`); each `m[i < K]` starts a map.
         unsafe {
-            let mut w = [zero_512(); 4];
+            let mut w = [_mm512_setzero_ps(); 4];
             for (i, w) in w.iter_mut().enumerate().take(K) {
-                *w = _mm512_loadu_ps(e.add(4 + LANES + i * LANES).cast());
+                *w = _mm512_loadu_ps(e.add(weights_at(i)).cast());
             }
-            let bind = e.add(4 + LANES + K * LANES).cast::<u16>();
-            let mut c = [zero_512(); 3];
+            let bind = e.add(bind_at(K)).cast::<u16>();
+            let mut c = [_mm512_setzero_ps(); 3];
             for (a, c) in c.iter_mut().enumerate() {
                 *c = _mm512_cvtepi32_ps(_mm512_cvtepu16_epi32(_mm256_loadu_si256(bind.add(a * LANES).cast())));
             }
@@ -336,9 +385,9 @@ pub(super) fn chunks_avx2<const K: usize, const ACCUMULATE: bool>(
             unsafe {
                 let mut w = [_mm256_setzero_ps(); 4];
                 for (i, w) in w.iter_mut().enumerate().take(K) {
-                    *w = _mm256_loadu_ps(e.add(4 + LANES + i * LANES + 8 * half).cast());
+                    *w = _mm256_loadu_ps(e.add(weights_at(i) + 8 * half).cast());
                 }
-                let bind = e.add(4 + LANES + K * LANES).cast::<u16>();
+                let bind = e.add(bind_at(K)).cast::<u16>();
                 let mut c = [_mm256_setzero_ps(); 3];
                 for (a, c) in c.iter_mut().enumerate() {
                     let u = _mm_loadu_si128(bind.add(a * LANES + 8 * half).cast());
@@ -403,51 +452,12 @@ fn chunks_x86<const K: usize, const ACCUMULATE: bool>(
             *m = unsafe { maps.as_ptr().add((chunk[i] as usize).min(last)) };
         }
         let vertex = lanes(chunk.as_ptr(), m);
-        for (l, &q) in vertex.iter().enumerate() {
-            // SAFETY: `out` has `n >= 1` vertices from `at`.
-            unsafe { store_vertex::<ACCUMULATE>(at, n, chunk[4 + l], q, (lo, hi)) };
+        for (&v, &q) in chunk[VERTICES_AT..].iter().zip(&vertex) {
+            let v = (v as usize).min(n - 1);
+            // SAFETY: `v < n <= out.len()`: vertex v's three floats are in `out`.
+            unsafe { store_vertex::<ACCUMULATE>(at.add(3 * v), q, (lo, hi)) };
         }
     }
-}
-
-/// Stores `q`'s first three lanes as vertex `v` (the last of `n` if past them) of the output
-/// at `at`: clamped into `(lo, hi)` (`max` then `min`) and added to what is there when
-/// `ACCUMULATE`. Eight bytes and four, so that no store reaches past the vertex.
-///
-/// # Safety
-/// `at` points to `n >= 1` vertices of three `f32`s.
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-unsafe fn store_vertex<const ACCUMULATE: bool>(
-    at: *mut f32,
-    n: usize,
-    v: u32,
-    q: core::arch::x86_64::__m128,
-    (lo, hi): (core::arch::x86_64::__m128, core::arch::x86_64::__m128),
-) {
-    use core::arch::x86_64::*;
-    let v = (v as usize).min(n - 1);
-    // SAFETY: `v < n`: vertex v's three floats are at `at + 3 v` (the caller's).
-    unsafe {
-        let o = at.add(3 * v);
-        let q = if ACCUMULATE {
-            let q = _mm_min_ps(_mm_max_ps(q, lo), hi);
-            let xy = _mm_castpd_ps(_mm_load_sd(o.cast::<f64>()));
-            _mm_add_ps(_mm_movelh_ps(xy, _mm_load_ss(o.add(2))), q)
-        } else {
-            q
-        };
-        _mm_store_sd(o.cast::<f64>(), _mm_castps_pd(q));
-        _mm_store_ss(o.add(2), _mm_movehl_ps(q, q));
-    }
-}
-
-/// A zeroed AVX-512 register's value (for arrays filled after).
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-fn zero_512() -> core::arch::x86_64::__m512 {
-    // SAFETY: an all-zero bit pattern is a valid `__m512`.
-    unsafe { core::mem::zeroed() }
 }
 
 #[cfg(all(test, feature = "std"))]
@@ -487,7 +497,7 @@ mod tests {
             }
         }
         assert!(claimed.len() >= MOST_PROBES, "{} claimed", claimed.len());
-        let taken = |at: usize| table[SET_WORDS * (at % sets) + 2] != 0;
+        let taken = |at: usize| table[SET_WORDS * (at % sets) + COUNT] != 0;
         let run = (0..sets)
             .map(|start| (0..MOST_PROBES).take_while(|&i| taken(start + i)).count())
             .max();
@@ -521,23 +531,15 @@ mod tests {
             });
             (w, o)
         };
-        let bind = skin.bind.as_slice();
+        let (bind, _) = skin.bind.as_slice().as_chunks::<3>();
         let bits = |o: &[[f32; 3]]| o.iter().flatten().map(|v| v.to_bits()).collect::<std::vec::Vec<_>>();
         for k in 1..=GROUPS {
             // The chunks of every `LANES` vertices in turn, the vertices backwards in each.
             let mut words = std::vec![0u32; n / LANES * chunk_words(k)];
             for (c, chunk) in words.chunks_exact_mut(chunk_words(k)).enumerate() {
-                chunk[..k].copy_from_slice(&influences(k, LANES * c).1[..k]);
                 for l in 0..LANES {
                     let v = LANES * c + LANES - 1 - l;
-                    chunk[4 + l] = v as u32;
-                    for i in 0..k {
-                        chunk[4 + LANES + i * LANES + l] = influences(k, v).0[i].to_bits();
-                    }
-                    for a in 0..3 {
-                        let i = a * LANES + l;
-                        chunk[4 + LANES + k * LANES + i / 2] |= (bind[3 * v + a].to_native() as u32) << (16 * (i % 2));
-                    }
+                    put_in_chunk(chunk, k, l, v, influences(k, v), bind[v].map(|c| c.to_native()));
                 }
             }
             let mut chunks: [&[u32]; GROUPS] = [&[]; GROUPS];
