@@ -133,7 +133,7 @@ fn clipped(span: &ArchivedSpan, range: core::ops::Range<usize>) -> (usize, usize
 /// for little-endian targets, see `decode.rs`, so the bytes are the words); on failure, the read's
 /// offset and length.
 fn read_words(store: &dyn ReadAt, offset: u64, out: &mut [u16]) -> Result<(), (u64, u64)> {
-    let bytes = words_as_bytes(out);
+    let bytes = words_as_bytes_mut(out);
     store.read_at(offset, bytes).map_err(|_| (offset, bytes.len() as u64))
 }
 
@@ -222,10 +222,17 @@ impl<'a, 'p> Paged<'a, 'p> {
 }
 
 /// `u16` words as their bytes (for reading into them).
-fn words_as_bytes(words: &mut [u16]) -> &mut [u8] {
+fn words_as_bytes_mut(words: &mut [u16]) -> &mut [u8] {
     // SAFETY: u8 has alignment 1 and every bit pattern is a valid u8 and u16; the length is
     // exact and the borrow unique.
     unsafe { core::slice::from_raw_parts_mut(words.as_mut_ptr().cast(), words.len() * 2) }
+}
+
+/// `u16` words as their bytes (a stream's, for a decoder that reads bytes).
+pub(crate) fn words_as_bytes(words: &[u16]) -> &[u8] {
+    // SAFETY: u8 has alignment 1 and every bit pattern is a valid u8; the length is exact. The
+    // pack is little-endian (the crate builds for little-endian targets only).
+    unsafe { core::slice::from_raw_parts(words.as_ptr().cast(), words.len() * 2) }
 }
 
 impl<'a> Pack<'a> {
@@ -299,7 +306,7 @@ fn hash_payload(store: &dyn ReadAt, header: &Header, archive: &[u8], page: &mut 
     let buf: &mut [u8] = if page.is_empty() {
         &mut fallback
     } else {
-        words_as_bytes(page)
+        words_as_bytes_mut(page)
     };
     let mut hasher = surfpack_formats::header::PayloadHasher::default();
     hasher.update(archive);

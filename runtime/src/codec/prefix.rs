@@ -10,7 +10,7 @@
 //! the slow path, one value decoded from the code's symbol. Four parts decode side by side, so
 //! their chains of dependent lookups overlap.
 
-use crate::storage::{Paged, Stream};
+use crate::storage::{words_as_bytes, Paged, Stream};
 use crate::SampleError;
 use surfpack_formats::coding::{
     canonical_codes, extra_bits, pair_values, prefix_lengths, prefix_part_len, unzigzag, value_of, PREFIX_BITS,
@@ -243,13 +243,6 @@ pub(crate) fn residuals(stream: Stream<'_, '_>, table: &[u32], out: &mut [i32]) 
             paged.result()
         }
     }
-}
-
-/// A frame's words as its bytes.
-fn words_as_bytes(words: &[u16]) -> &[u8] {
-    // SAFETY: u8 has alignment 1 and every bit pattern is a valid u8; the length is exact. The
-    // pack is little-endian (the crate builds for little-endian targets only).
-    unsafe { core::slice::from_raw_parts(words.as_ptr().cast(), words.len() * 2) }
 }
 
 /// Byte offset of part `j` in the frame, from the header (`word(i)` the frame's word `i`).
