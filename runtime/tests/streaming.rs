@@ -133,10 +133,15 @@ fn a_streamed_coded_clip_decodes_the_mapped_frames() {
         let mut page = vec![0u16; page_words];
         let pack = Pack::from_storage(&store, &mut index, &mut page, Checksum::Verify).unwrap();
         let mut scratch = ScratchBuffer::with_page_words(&pack, page_words);
+        let opened = store.reads.get();
         assert_eq!(
             clip_frames_of(&pack, &mut scratch),
             expected,
             "page of {page_words} words"
+        );
+        println!(
+            "page {page_words} words: the frames read in {} reads",
+            store.reads.get() - opened
         );
     }
 }
