@@ -88,7 +88,9 @@ fn every_frame_decodes_within_the_tolerance_and_smaller_than_the_u16_grid() {
     // checked here and below).
     println!("limb: coding flags {:#x}", p.flags);
     assert_ne!(p.flags & surfpack_formats::coding::FLAG_PARENTS, 0);
-    // The strip moves together: each vertex's motion is predicted from its parent's.
+    // The limb's vertices move with their neighbours (its bend, and the jump of frames 40-44):
+    // each vertex's motion is predicted from its parent's, so the decoder's parented inter
+    // frames are checked below too.
     assert_ne!(p.flags & surfpack_formats::coding::FLAG_NEIGHBOUR, 0);
     assert!(matches!(
         contents(&raw).clips[0].positions,
