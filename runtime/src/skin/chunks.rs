@@ -57,8 +57,9 @@ pub(super) fn put_in_chunk(chunk: &mut [u32], k: usize, l: usize, v: usize, (w, 
 
 /// Whether chunks are planned: where their kernel is [`chunks_avx512`] (half the time of the
 /// vertices one by one on the bench's walk) or [`chunks_avx2`] (three quarters of it;
-/// docs/BENCHMARKS.md). Compiled for baseline x86-64, [`chunk_kernel`] took twice their time:
-/// it is there to read any prepared scratch (the caller's), not for speed.
+/// docs/BENCHMARKS.md). Plain lane loops like [`chunk_kernel`]'s, even compiled for AVX-512,
+/// took twice the time of the vertices one by one: it is there to read any prepared scratch
+/// (the caller's), not for speed.
 pub(super) fn chunks_pay() -> bool {
     #[cfg(target_arch = "x86_64")]
     return crate::decode::has_avx2();
