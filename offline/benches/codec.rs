@@ -131,16 +131,6 @@ fn clip_frame(c: &mut Criterion) {
     // The ratios, side by side in this run: the cases taking turns in rounds of about 2 ms
     // each (`timing::side_by_side`), a ratio taken round by round.
     let budget = Duration::from_secs(3);
-    // Each case's place in the rounds (the order of the closures below).
-    const GRID: usize = 0;
-    const CODED: usize = 1;
-    const SKIN_GRID: usize = 2;
-    const SKINNED: usize = 3;
-    const MORPH_GRID: usize = 4;
-    const MODAL: usize = 5;
-    const GRID_STREAMED: usize = 6;
-    const CODED_STREAMED: usize = 7;
-    const COPY: usize = 8;
     for (label, dt) in [("60 Hz", 1.0f32 / 60.0), ("30 Hz", 1.0 / 30.0)] {
         // The same packs read from storage (bytes in memory behind `ReadAt`) through the
         // default 16 KiB page: the cost of copying the streams through the page.
@@ -156,37 +146,43 @@ fn clip_frame(c: &mut Criterion) {
         let t = side_by_side(
             budget,
             &mut [
-                &mut clip_frames(&raw, &mut none, dt),
-                &mut clip_frames(&coded, &mut scratch, dt),
-                &mut clip_frames(&lbs_raw, &mut lbs_none, dt),
-                &mut clip_frames(&skinned, &mut skinned_scratch, dt),
-                &mut clip_frames(&morph_raw, &mut morph_none, dt),
-                &mut clip_frames(&modal, &mut modal_scratch, dt),
-                &mut clip_frames(&raw_streamed, &mut raw_streamed_scratch, dt),
-                &mut clip_frames(&coded_streamed, &mut coded_streamed_scratch, dt),
-                &mut copy,
+                ("grid", &mut clip_frames(&raw, &mut none, dt)),
+                ("coded", &mut clip_frames(&coded, &mut scratch, dt)),
+                ("skinning alone, grid", &mut clip_frames(&lbs_raw, &mut lbs_none, dt)),
+                ("skinned", &mut clip_frames(&skinned, &mut skinned_scratch, dt)),
+                ("morph, grid", &mut clip_frames(&morph_raw, &mut morph_none, dt)),
+                ("modal", &mut clip_frames(&modal, &mut modal_scratch, dt)),
+                (
+                    "grid, streamed",
+                    &mut clip_frames(&raw_streamed, &mut raw_streamed_scratch, dt),
+                ),
+                (
+                    "coded, streamed",
+                    &mut clip_frames(&coded_streamed, &mut coded_streamed_scratch, dt),
+                ),
+                ("copy", &mut copy),
             ],
         );
-        let (grid, code, copy) = (t.median(GRID), t.median(CODED), t.median(COPY));
+        let (grid, code, copy) = (t.median("grid"), t.median("coded"), t.median("copy"));
         println!(
             "{label}: morph targets: u16 grid {:?}, modal {:?} per frame ({} the grid)",
-            t.median(MORPH_GRID),
-            t.median(MODAL),
-            t.ratio_text(MODAL, MORPH_GRID)
+            t.median("morph, grid"),
+            t.median("modal"),
+            t.ratio_text("modal", "morph, grid")
         );
         println!(
             "{label}: skinning alone: u16 grid {:?}, skinned {:?} per frame ({} the grid)",
-            t.median(SKIN_GRID),
-            t.median(SKINNED),
-            t.ratio_text(SKINNED, SKIN_GRID)
+            t.median("skinning alone, grid"),
+            t.median("skinned"),
+            t.ratio_text("skinned", "skinning alone, grid")
         );
         println!(
             "{label}: u16 grid {grid:?}, coded {code:?} per frame ({} the grid), plain copy {copy:?} (grid {:.2}x, coded {:.2}x the copy); from storage through a 16 KiB page: grid {:?}, coded {:?}",
-            t.ratio_text(CODED, GRID),
-            t.ratio(GRID, COPY),
-            t.ratio(CODED, COPY),
-            t.median(GRID_STREAMED),
-            t.median(CODED_STREAMED)
+            t.ratio_text("coded", "grid"),
+            t.ratio("grid", "copy"),
+            t.ratio("coded", "copy"),
+            t.median("grid, streamed"),
+            t.median("coded, streamed")
         );
     }
 }

@@ -319,14 +319,18 @@ fn demo_frame(c: &mut Criterion) {
         let mut copy = || target.copy_from_slice(black_box(&written));
         let t = side_by_side(
             std::time::Duration::from_secs(3),
-            &mut [&mut grid_frame, &mut coded_frame, &mut copy],
+            &mut [
+                ("grid", &mut grid_frame),
+                ("coded", &mut coded_frame),
+                ("copy", &mut copy),
+            ],
         );
         println!(
             "demo, controller frame at {rate} Hz: u16 grid clips {:?}, coded clips {:?} ({} the grid), plain copy {:?}",
-            t.median(0),
-            t.median(1),
-            t.ratio_text(1, 0),
-            t.median(2)
+            t.median("grid"),
+            t.median("coded"),
+            t.ratio_text("coded", "grid"),
+            t.median("copy")
         );
     }
     transition_frames(&coded, "coded clips");

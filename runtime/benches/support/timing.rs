@@ -18,21 +18,23 @@ pub fn time_per_call(budget: Duration, mut f: impl FnMut()) -> Duration {
     start.elapsed() / calls.max(1)
 }
 
-/// What [`side_by_side`] measured: each round's time per call of every case.
+/// What [`side_by_side`] measured: each round's time per call of every case, and the cases'
+/// names (a case is asked for by its name).
 pub struct SideBySide {
+    names: Vec<&'static str>,
     rounds: Vec<Vec<Duration>>,
 }
 
 /// The cases taking turns, in rounds of about 2 ms of each, over about `budget` in all: a
 /// machine busy for a moment (this one has phases of seconds to minutes where compute-bound
 /// loops take half as long again) slows the cases of the same round alike, and a ratio is
-/// taken round by round ([`SideBySide::ratio_text`]).
-pub fn side_by_side(budget: Duration, cases: &mut [&mut dyn FnMut()]) -> SideBySide {
+/// taken round by round ([`SideBySide::ratio_text`]). Each case comes with its name.
+pub fn side_by_side(budget: Duration, cases: &mut [(&'static str, &mut dyn FnMut())]) -> SideBySide {
     let share = Duration::from_millis(2);
     // Calls a round: as many as take about `share`, from one warm call.
     let calls: Vec<u32> = cases
         .iter_mut()
-        .map(|case| {
+        .map(|(_, case)| {
             case();
             let t = Instant::now();
             case();
@@ -46,7 +48,7 @@ pub fn side_by_side(budget: Duration, cases: &mut [&mut dyn FnMut()]) -> SideByS
         let round = cases
             .iter_mut()
             .zip(&calls)
-            .map(|(case, &calls)| {
+            .map(|((_, case), &calls)| {
                 let t = Instant::now();
                 for _ in 0..calls {
                     case();
@@ -56,10 +58,19 @@ pub fn side_by_side(budget: Duration, cases: &mut [&mut dyn FnMut()]) -> SideByS
             .collect();
         rounds.push(round);
     }
-    SideBySide { rounds }
+    let names = cases.iter().map(|(name, _)| *name).collect();
+    SideBySide { names, rounds }
 }
 
 impl SideBySide {
+    /// The place of case `name` in the rounds (a name no case has is the bench's own mistake).
+    fn index(&self, name: &str) -> usize {
+        self.names
+            .iter()
+            .position(|n| *n == name)
+            .unwrap_or_else(|| panic!("no case named {name:?} among {:?}", self.names))
+    }
+
     /// The `q` quantile of `f` over the rounds.
     fn quantile(&self, q: f64, f: impl Fn(&[Duration]) -> f64) -> f64 {
         let mut v: Vec<f64> = self.rounds.iter().map(|r| f(r)).collect();
@@ -67,25 +78,27 @@ impl SideBySide {
         v[((v.len() - 1) as f64 * q).round() as usize]
     }
 
-    /// Case `i`'s median time per call over the rounds.
-    pub fn median(&self, i: usize) -> Duration {
+    /// Case `name`'s median time per call over the rounds.
+    pub fn median(&self, name: &str) -> Duration {
+        let i = self.index(name);
         Duration::from_secs_f64(self.quantile(0.5, |r| r[i].as_secs_f64()))
     }
 
-    /// The `q` quantile over the rounds of case `i`'s time over case `base`'s in the round.
-    fn ratio_at(&self, q: f64, i: usize, base: usize) -> f64 {
-        self.quantile(q, |r| r[i].as_secs_f64() / r[base].as_secs_f64())
+    /// The `q` quantile over the rounds of case `name`'s time over case `base`'s in the round.
+    fn ratio_at(&self, q: f64, name: &str, base: &str) -> f64 {
+        let (i, b) = (self.index(name), self.index(base));
+        self.quantile(q, |r| r[i].as_secs_f64() / r[b].as_secs_f64())
     }
 
-    /// Case `i`'s time over case `base`'s, round by round: the median over the rounds.
-    pub fn ratio(&self, i: usize, base: usize) -> f64 {
-        self.ratio_at(0.5, i, base)
+    /// Case `name`'s time over case `base`'s, round by round: the median over the rounds.
+    pub fn ratio(&self, name: &str, base: &str) -> f64 {
+        self.ratio_at(0.5, name, base)
     }
 
     /// [`SideBySide::ratio`] as `1.84x (1.80-1.95x over 120 rounds)`: the median and the 10th
     /// to 90th percentiles.
-    pub fn ratio_text(&self, i: usize, base: usize) -> String {
-        let r = |q: f64| self.ratio_at(q, i, base);
+    pub fn ratio_text(&self, name: &str, base: &str) -> String {
+        let r = |q: f64| self.ratio_at(q, name, base);
         format!(
             "{:.2}x ({:.2}-{:.2}x over {} rounds)",
             r(0.5),
