@@ -518,8 +518,16 @@ fn maps_or_none(maps: &[f32]) -> (&[f32], usize) {
 }
 
 /// The map of no joint.
-#[cfg(target_arch = "x86_64")]
 static NO_MAP: [f32; MAP_WORDS] = [0.0; MAP_WORDS];
+
+/// The map at offset `o` of `maps`, as the portable kernels read it: an offset past the maps
+/// (scratch the caller changed) is no map.
+#[inline(always)]
+fn map_at(maps: &[f32], o: u32) -> &[f32; MAP_WORDS] {
+    maps.get(o as usize..)
+        .and_then(|m| m.first_chunk::<MAP_WORDS>())
+        .unwrap_or(&NO_MAP)
+}
 
 /// One group of prepared influences ([`skin_prepared`]): vertices of `K` influences,
 /// `E` words each. A vertex past `out` (scratch the caller changed) is the last one.
@@ -530,21 +538,15 @@ fn group_portable<const K: usize, const E: usize, const ACCUMULATE: bool>(
     entries: &[u32],
     out: &mut [[f32; 3]],
 ) {
-    let none = [0.0f32; MAP_WORDS];
     let (bind, _) = skin.bind.as_slice().as_chunks::<3>();
     let n = out.len().min(bind.len());
     if n == 0 {
         return;
     }
-    let map = |o: u32| -> &[f32; MAP_WORDS] {
-        maps.get(o as usize..)
-            .and_then(|m| m.first_chunk::<MAP_WORDS>())
-            .unwrap_or(&none)
-    };
     for e in entries.as_chunks::<E>().0 {
         let (v, w, o) = entry::<K, E>(e);
         let v = v.min(n - 1);
-        let q = moved::<K>(bind[v].map(|c| c.to_native()), w, o.map(map), bounds);
+        let q = moved::<K>(bind[v].map(|c| c.to_native()), w, o.map(|o| map_at(maps, o)), bounds);
         for a in 0..3 {
             out[v][a] = if ACCUMULATE { out[v][a] + q[a] } else { q[a] };
         }
@@ -562,19 +564,12 @@ fn skin_portable<const ACCUMULATE: bool>(
     mut influences: impl FnMut(usize) -> (usize, [f32; 4], [u32; 4]),
     out: &mut [[f32; 3]],
 ) {
-    let none = [0.0f32; MAP_WORDS];
     let (bind, _) = skin.bind.as_slice().as_chunks::<3>();
     let n = n.min(out.len()).min(bind.len());
     let (out, bind) = (&mut out[..n], &bind[..n]);
-    // A map past `maps` (scratch the caller changed) is none.
-    let map = |o: u32| -> &[f32; MAP_WORDS] {
-        maps.get(o as usize..)
-            .and_then(|m| m.first_chunk::<MAP_WORDS>())
-            .unwrap_or(&none)
-    };
     for v in 0..n {
         let (k, w, o) = influences(v);
-        let (c, m) = (bind[v].map(|c| c.to_native()), o.map(map));
+        let (c, m) = (bind[v].map(|c| c.to_native()), o.map(|o| map_at(maps, o)));
         let q = match k {
             1 => moved::<1>(c, w, m, bounds),
             2 => moved::<2>(c, w, m, bounds),

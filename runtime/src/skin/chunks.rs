@@ -8,9 +8,9 @@
 //! them out); [`chunks_avx512`] and [`chunks_avx2`] skin them, [`chunk_kernel`] is the portable
 //! reading of any prepared scratch.
 
+use super::{map_at, Influences, Layout, GROUPS, MAP_WORDS};
 #[cfg(target_arch = "x86_64")]
 use super::{maps_or_none, store_vertex};
-use super::{Influences, Layout, GROUPS, MAP_WORDS};
 use glam::Vec4;
 use surfpack_formats::ArchivedSkin;
 
@@ -177,15 +177,9 @@ pub(super) fn chunk_kernel<const K: usize, const ACCUMULATE: bool>(
     if n == 0 {
         return;
     }
-    let none = [0.0f32; MAP_WORDS];
-    let map = |o: u32| -> &[f32; MAP_WORDS] {
-        maps.get(o as usize..)
-            .and_then(|m| m.first_chunk::<MAP_WORDS>())
-            .unwrap_or(&none)
-    };
     let (lo, hi) = (Vec4::new(lo[0], lo[1], lo[2], 0.0), Vec4::new(hi[0], hi[1], hi[2], 0.0));
     for chunk in chunks.chunks_exact(chunk_words(K)) {
-        let m: [&[f32; MAP_WORDS]; K] = core::array::from_fn(|i| map(chunk[i]));
+        let m: [&[f32; MAP_WORDS]; K] = core::array::from_fn(|i| map_at(maps, chunk[i]));
         let vertices = &chunk[VERTICES_AT..weights_at(0)];
         let bind = &chunk[bind_at(K)..];
         let w: [&[u32; LANES]; K] =
