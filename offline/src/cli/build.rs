@@ -169,6 +169,15 @@ pub fn run(args: Args) -> Result<()> {
                 );
             }
         }
+        for (name, k) in &m.key_intervals {
+            println!(
+                "clip '{name}': a key frame every {} frames, so a transition's first frame decodes at most {} of its frames ({} with one every {})",
+                k.interval,
+                k.farthest,
+                k.farthest_by_default,
+                surfpack_offline::codec::DEFAULT_KEY_INTERVAL
+            );
+        }
         if let Some(d) = &m.displacements {
             println!(
                 "displacement bases: {:?} modes, {} bytes of modes, {} bytes of weights, largest coded error {:.3e}",

@@ -19,6 +19,7 @@
 
 pub mod displacements;
 pub mod joint_tree;
+pub mod key_frames;
 pub mod modal;
 pub mod parents;
 pub mod skin;

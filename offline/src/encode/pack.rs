@@ -226,6 +226,62 @@ pub fn reparent_clips(character: &Character, clips: &mut QuantizedClips, toleran
     clips.parents = parents;
 }
 
+/// Codes the predictive clips that `transitions` enter again with the key interval that puts
+/// their entries nearest after a key frame ([`crate::codec::key_frames`]); the decoded frames
+/// stay the same. Returns, per clip recoded or kept at the default, its name and the choice.
+pub fn key_clips_for_entries(
+    character: &Character,
+    clips: &mut QuantizedClips,
+    tolerance: f32,
+    spaces: &[ParametricSpace],
+    transitions: &[Transition],
+) -> Vec<(String, crate::codec::key_frames::KeyChoice<()>)> {
+    use crate::codec::key_frames::{choose_interval, entries, KeyChoice};
+    let Some(grid) = crate::codec::grid(character, tolerance) else {
+        return Vec::new();
+    };
+    let mut chosen = Vec::new();
+    let entries = entries(&character.sequences, spaces, transitions);
+    for ((clip, seq), e) in clips.clips.iter_mut().zip(&character.sequences).zip(&entries) {
+        let PositionEncoding::Predictive(p) = &clip.positions else {
+            continue;
+        };
+        let runs = p.flags & surfpack_formats::coding::FLAG_RUNS != 0;
+        if e.frames.is_empty() || runs || p.key_interval != crate::codec::DEFAULT_KEY_INTERVAL {
+            continue;
+        }
+        let parents = (p.flags & surfpack_formats::coding::FLAG_PARENTS != 0).then_some(clips.parents.as_slice());
+        let offsets = &p.frame_offsets;
+        let frame_bytes = |f: usize| match (offsets.get(f), offsets.get(f + 1)) {
+            (Some(&a), Some(&b)) => 2 * b.saturating_sub(a) as usize,
+            _ => 0,
+        };
+        let default = (p.clone(), crate::codec::predictive_bytes(p));
+        let choice = choose_interval(e, default, frame_bytes, |k| {
+            let (coded, _) = crate::codec::encode_clip(seq, &grid, k, parents);
+            let bytes = crate::codec::predictive_bytes(&coded);
+            (coded, bytes)
+        });
+        let KeyChoice {
+            interval,
+            farthest,
+            farthest_by_default,
+            coded,
+        } = choice;
+        clip.positions = PositionEncoding::Predictive(coded);
+        chosen.push((
+            seq.name.clone(),
+            KeyChoice {
+                interval,
+                farthest,
+                farthest_by_default,
+                coded: (),
+            },
+        ));
+    }
+    chosen
+}
+
 /// A pack's displacement bases and the parents their modes are predicted from
 /// ([`surfpack_formats::PackContents::vertex_parents`]; empty without bases).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -434,5 +490,88 @@ mod tests {
             merged,
             "nothing left to merge"
         );
+    }
+}
+
+#[cfg(test)]
+mod key_tests {
+    use super::*;
+    use crate::performer::{CaptureOptions, Motion as Gait, Performer};
+    use surfpack_formats::Motion;
+    use surfpack_runtime::{Pack, ScratchBuffer};
+
+    fn into_clip_at(frame: f32, span: usize) -> Transition {
+        Transition {
+            from: Motion::Clip(0),
+            to: Motion::Clip(0),
+            source_phase: 0.0,
+            source_u_min: [0.0; 2],
+            source_u_max: [0.0; 2],
+            target_phase: frame / span as f32,
+            target_u: [0.0; 2],
+            window: 4,
+            cost: 0.0,
+            align_yaw: 0.0,
+            bridge: None,
+        }
+    }
+
+    /// Every stored frame of clip 0 of `bytes`, as the runtime decodes it.
+    fn frames(bytes: &[u8]) -> Vec<Vec<[f32; 3]>> {
+        let bytes = write::aligned_copy(bytes);
+        let pack = Pack::from_bytes(&bytes).unwrap();
+        let clip = pack.clip(0).unwrap();
+        let mut scratch = ScratchBuffer::for_pack(&pack);
+        (0..clip.frame_count())
+            .map(|f| {
+                let mut out = vec![[0.0f32; 3]; pack.vertex_count()];
+                clip.decode_frame(f, &mut scratch.get(), &mut out).unwrap();
+                out
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_clip_keyed_for_its_entries_decodes_to_the_same_frames_with_its_entry_after_a_key_frame() {
+        // A captured walk (predictive: its coat and soft tissue follow no skin), 45 frames.
+        let performer = Performer::new(1500).unwrap();
+        let options = CaptureOptions {
+            fps: 45.0,
+            ..CaptureOptions::default()
+        };
+        let walk = performer.capture("walk", &Gait::Gait { speed: 1.4 }, &options);
+        let character = performer.character("performer", vec![walk]);
+        let seq = &character.sequences[0];
+        let span = if seq.looping {
+            seq.frames.len()
+        } else {
+            seq.frames.len() - 1
+        };
+        let tolerance = crate::codec::DEFAULT_TOLERANCE;
+        let clips = quantize_character(&character, tolerance).unwrap();
+        let PositionEncoding::Predictive(p) = &clips.clips[0].positions else {
+            panic!("the walk is predictive");
+        };
+        assert_eq!(p.key_interval, crate::codec::DEFAULT_KEY_INTERVAL);
+        let mut keyed = clips.clone();
+        // Frames 30 and 31: 31 frames from key frame 0, then one; from key frame 30 at 30.
+        let chosen = key_clips_for_entries(&character, &mut keyed, tolerance, &[], &[into_clip_at(30.5, span)]);
+        assert_eq!(chosen.len(), 1);
+        let (name, choice) = &chosen[0];
+        assert_eq!(name, &seq.name);
+        assert_eq!(
+            (choice.farthest_by_default, choice.interval, choice.farthest),
+            (32, 30, 2)
+        );
+        let PositionEncoding::Predictive(q) = &keyed.clips[0].positions else {
+            panic!("still predictive");
+        };
+        assert_eq!(q.key_interval, 30);
+        let pack = |clips: QuantizedClips| {
+            encode_pack_contents(&character, clips, vec![], vec![], CodedDisplacements::default())
+                .unwrap()
+                .0
+        };
+        assert_eq!(frames(&pack(keyed)), frames(&pack(clips)));
     }
 }

@@ -28,6 +28,8 @@ pub struct MotionSummary {
     pub bridges: Vec<BridgeReport>,
     /// How the correction tables and bridges were coded, when the pack has any.
     pub displacements: Option<DisplacementSummary>,
+    /// The key intervals of the clips transitions enter (`codec::key_frames`), by clip name.
+    pub key_intervals: Vec<(String, crate::codec::key_frames::KeyChoice<()>)>,
 }
 
 /// The pack's displacement bases (corrections and bridges, issue 12).
@@ -470,6 +472,8 @@ pub fn encode_motion_sections_at(
     if !clips.parents.is_empty() && !displacements.parents.is_empty() && clips.parents != displacements.parents {
         crate::encode::reparent_clips(character, &mut clips, tolerance, displacements.parents.clone());
     }
+    // Last, as the parents are final: the frames stay the same, only where key frames are.
+    let key_intervals = crate::encode::key_clips_for_entries(character, &mut clips, tolerance, &spaces, &transitions);
     let (bytes, report) = encode(character, &clips, &spaces, &transitions, &displacements)?;
     let summary = MotionSummary {
         spaces: summaries,
@@ -477,6 +481,7 @@ pub fn encode_motion_sections_at(
         pairs,
         bridges,
         displacements: displacement_summary,
+        key_intervals,
     };
     Ok((bytes, report, summary))
 }
