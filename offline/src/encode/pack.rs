@@ -534,7 +534,7 @@ mod key_tests {
     #[test]
     fn a_clip_keyed_for_its_entries_decodes_to_the_same_frames_with_its_entry_after_a_key_frame() {
         // A captured walk (predictive: its coat and soft tissue follow no skin), 45 frames.
-        let performer = Performer::new(1500).unwrap();
+        let performer = Performer::new(2000).unwrap();
         let options = CaptureOptions {
             fps: 45.0,
             ..CaptureOptions::default()

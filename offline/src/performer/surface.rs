@@ -377,9 +377,11 @@ pub struct SurfaceMesh {
 /// closed manifold component without degenerate triangles; should a grid placement produce a
 /// non-manifold spot (two sheets within one cell), the grid is shifted and meshed again.
 pub fn mesh_performer(shape: &BodyShape, target_vertices: usize) -> Result<SurfaceMesh> {
-    if !(500..=200_000).contains(&target_vertices) {
+    if !PERFORMER_VERTICES.contains(&target_vertices) {
         return Err(Error::solve(format!(
-            "performer resolution {target_vertices} vertices is outside 500..=200000"
+            "performer resolution {target_vertices} vertices is outside {}..={} (coarser cells fold the surface where the limbs are thin)",
+            PERFORMER_VERTICES.start(),
+            PERFORMER_VERTICES.end()
         )));
     }
     let field = |p: DVec3| shape.field(p);
@@ -388,9 +390,13 @@ pub fn mesh_performer(shape: &BodyShape, target_vertices: usize) -> Result<Surfa
     let coarse = surface_nets(&field, shape.bounds(coarse_cell), coarse_cell, DVec3::ZERO);
     let cell = coarse_cell * (coarse.positions.len() as f64 / target_vertices as f64).sqrt();
     let mut last_problem = String::new();
-    for attempt in 0..12 {
-        // Deterministic shifts of the grid, a fraction of a cell each time.
-        let k = attempt as f64;
+    // Twelve deterministic shifts of the grid, a fraction of a cell each time; then, where none
+    // meshed (near the smallest resolutions, one target in a few), the same with cells 3% and 6%
+    // smaller (a few percent more vertices). A resolution that meshes at the first size gives
+    // the same mesh as before the other sizes were tried.
+    for attempt in 0..36 {
+        let cell = cell * [1.0, 0.97, 0.94][attempt / 12];
+        let k = (attempt % 12) as f64;
         let shift = DVec3::new((k * 0.37).fract(), (k * 0.61).fract(), (k * 0.23).fract()) * cell;
         let mut mesh = surface_nets(&field, shape.bounds(2.0 * cell), cell, shift);
         relax_onto_surface(&mut mesh, &field, 6);
@@ -410,6 +416,12 @@ pub fn mesh_performer(shape: &BodyShape, target_vertices: usize) -> Result<Surfa
         "could not mesh the performer at {target_vertices} vertices as one closed manifold: {last_problem}"
     )))
 }
+
+/// The target vertex counts [`mesh_performer`] accepts. Below about 1,700 the cells are too
+/// coarse for the arms and fingers: every grid shift folds triangles inwards or leaves slivers
+/// (targets 500 to 1,650 all failed but 1,300, 1,500 and 1,650; every target tried from 1,700
+/// up meshed; docs/PERFORMER.md).
+pub const PERFORMER_VERTICES: core::ops::RangeInclusive<usize> = 1_700..=200_000;
 
 /// Smallest triangle angle [`mesh_performer`] accepts.
 pub const MIN_ANGLE_DEGREES: f64 = 5.0;

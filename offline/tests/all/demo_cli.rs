@@ -189,7 +189,7 @@ fn demo_refuses_a_bad_resolution() {
     assert!(!run.status.success());
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(
-        stderr.contains("10 vertices") && stderr.contains("500..=200000"),
+        stderr.contains("10 vertices") && stderr.contains("1700..=200000"),
         "{stderr}"
     );
     assert!(!dir.path().join(demo::DEMO_PACK_FILE).exists());

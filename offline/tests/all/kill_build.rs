@@ -38,7 +38,7 @@ fn builds_killed_at_random_moments_leave_the_old_pack_and_the_next_build_cleans_
         "--out",
         d.join("perf").to_str().unwrap(),
         "--vertices",
-        "1500",
+        "1700",
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let manifest = |fps: u32| {

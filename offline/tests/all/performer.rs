@@ -72,6 +72,26 @@ fn mesh_is_one_closed_manifold_surface_without_degenerate_triangles() {
 }
 
 #[test]
+fn the_smallest_resolutions_mesh_or_are_refused_with_the_range() {
+    // 1,750 meshes at none of the twelve grid shifts of its cell size, only with cells 3-6%
+    // smaller (docs/PERFORMER.md): a few percent more vertices, one sound surface.
+    let p = Performer::new(1750).unwrap();
+    let check = MeshCheck::of(&p.mesh.positions, p.triangles());
+    assert!(check.is_closed_manifold() && check.components == 1, "{check:?}");
+    assert!(check.min_angle_degrees > 5.0, "{check:?}");
+    assert!((1750..=1950).contains(&check.vertices), "{} vertices", check.vertices);
+    // Below the range, no shift and no size meshes: refused at once, the range named.
+    let refused = Performer::new(1000)
+        .err()
+        .expect("1,000 vertices is refused")
+        .to_string();
+    assert!(
+        refused.contains("1000 vertices") && refused.contains("1700..=200000"),
+        "{refused}"
+    );
+}
+
+#[test]
 fn every_frame_has_the_topology_and_stays_in_one_piece() {
     let p = performer();
     let rest_edges: Vec<(usize, usize, f64)> = p
