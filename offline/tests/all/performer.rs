@@ -81,10 +81,10 @@ fn the_smallest_resolutions_mesh_or_are_refused_with_the_range() {
     assert!(check.min_angle_degrees > 5.0, "{check:?}");
     assert!((1750..=1950).contains(&check.vertices), "{} vertices", check.vertices);
     // Below the range, no shift and no size meshes: refused at once, the range named.
-    let refused = Performer::new(1000)
-        .err()
-        .expect("1,000 vertices is refused")
-        .to_string();
+    let Err(refused) = Performer::new(1000) else {
+        panic!("1,000 vertices meshed");
+    };
+    let refused = refused.to_string();
     assert!(
         refused.contains("1000 vertices") && refused.contains("1700..=200000"),
         "{refused}"
