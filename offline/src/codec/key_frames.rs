@@ -215,17 +215,18 @@ mod tests {
         assert_eq!(decoded_on_entry(&held, f64::NAN, 32), 2);
     }
 
-    /// A clip whose key frames cost five inter frames (50 bytes against 10): within the slack,
-    /// one key frame more than the default's.
-    fn sizes(n: usize) -> impl Fn(u32) -> ((), usize) {
-        move |k| ((), (0..n).map(|f| if f % k as usize == 0 { 50 } else { 10 }).sum())
+    /// The bytes of a clip of `n` frames whose key frames take `key` bytes and the others
+    /// `inter`, at each interval.
+    fn sizes(n: usize, key: usize, inter: usize) -> impl Fn(u32) -> ((), usize) + Copy {
+        move |k| ((), (0..n).map(|f| if f % k as usize == 0 { key } else { inter }).sum())
     }
 
     #[test]
     fn the_interval_brings_the_farthest_entry_near_a_key_frame_within_the_slack() {
         // The demo's idle clip: entries after frame 59 and 115.
         let e = idle(&[59.5, 60.5, 115.5, 116.5, 118.5, 119.5]);
-        let code = sizes(120);
+        // Key frames five inter frames: within the slack, one key frame more than the default's.
+        let code = sizes(120, 50, 10);
         let default = code(DEFAULT_KEY_INTERVAL);
         let choice = choose_interval(&e, default, |f| if f % 32 == 0 { 50 } else { 10 }, &code);
         // Frame 60 is 28 after key frame 32.
@@ -243,15 +244,8 @@ mod tests {
     #[test]
     fn the_default_stays_when_key_frames_cost_too_much_or_nothing_enters() {
         let e = idle(&[115.5, 118.5]);
-        // Key frames 100 times an inter frame: one more is more than 5%.
-        let dear = |k: u32| {
-            (
-                (),
-                (0..120)
-                    .map(|f| if f % k as usize == 0 { 1000 } else { 1 })
-                    .sum::<usize>(),
-            )
-        };
+        // Key frames 1,000 times an inter frame: one more is far more than 5%.
+        let dear = sizes(120, 1000, 1);
         let choice = choose_interval(&e, dear(32), |f| if f % 32 == 0 { 1000 } else { 1 }, dear);
         assert_eq!((choice.interval, choice.farthest), (DEFAULT_KEY_INTERVAL, 24));
         let none = choose_interval(&idle(&[]), ((), 1), |_| 1, |_| panic!("nothing to code"));
@@ -262,14 +256,7 @@ mod tests {
     fn an_estimate_that_misses_is_caught_by_the_coded_bytes() {
         let e = idle(&[115.5, 118.5]);
         // The frame sizes say key frames are cheap; the coding says otherwise.
-        let dear = |k: u32| {
-            (
-                (),
-                (0..120)
-                    .map(|f| if f % k as usize == 0 { 1000 } else { 1 })
-                    .sum::<usize>(),
-            )
-        };
+        let dear = sizes(120, 1000, 1);
         let mut coded = 0;
         let choice = choose_interval(
             &e,

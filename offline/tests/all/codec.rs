@@ -518,3 +518,62 @@ fn a_pack_whose_parents_are_all_vertex_0_decodes_within_the_tolerance() {
     assert!(!matches!(c.clips[0].positions, PositionEncoding::QuantizedU16(_)));
     decoded_error(&coded, &character, tolerance * diagonal);
 }
+
+/// A transition into clip 0 of a pack whose clip spans `span` frames, entering at `frame`.
+fn into_clip_at(frame: f32, span: usize) -> surfpack_formats::Transition {
+    use surfpack_formats::Motion;
+    surfpack_formats::Transition {
+        from: Motion::Clip(0),
+        to: Motion::Clip(0),
+        source_phase: 0.0,
+        source_u_min: [0.0; 2],
+        source_u_max: [0.0; 2],
+        target_phase: frame / span as f32,
+        target_u: [0.0; 2],
+        window: 4,
+        cost: 0.0,
+        align_yaw: 0.0,
+        bridge: None,
+    }
+}
+
+#[test]
+fn a_clip_keyed_for_its_entries_decodes_to_the_same_frames_with_its_entry_after_a_key_frame() {
+    use surfpack_offline::encode::{
+        encode_pack_contents, key_clips_for_entries, quantize_character, CodedDisplacements,
+    };
+    let character = limb();
+    let seq = &character.sequences[0];
+    let span = if seq.looping {
+        seq.frames.len()
+    } else {
+        seq.frames.len() - 1
+    };
+    let tolerance = codec::DEFAULT_TOLERANCE;
+    let clips = quantize_character(&character, tolerance).unwrap();
+    let PositionEncoding::Predictive(p) = &clips.clips[0].positions else {
+        panic!("the jittered limb is predictive");
+    };
+    assert_eq!(p.key_interval, codec::DEFAULT_KEY_INTERVAL);
+    let mut keyed = clips.clone();
+    // Frames 30 and 31: 31 frames from key frame 0, then one; from a key frame at 30, two.
+    let chosen = key_clips_for_entries(&character, &mut keyed, tolerance, &[], &[into_clip_at(30.5, span)]);
+    assert_eq!(chosen.len(), 1);
+    let (name, choice) = &chosen[0];
+    assert_eq!(name, &seq.name);
+    assert_eq!(
+        (choice.farthest_by_default, choice.interval, choice.farthest),
+        (32, 30, 2)
+    );
+    let PositionEncoding::Predictive(q) = &keyed.clips[0].positions else {
+        panic!("still predictive");
+    };
+    assert_eq!(q.key_interval, 30);
+    let pack = |clips| {
+        encode_pack_contents(&character, clips, vec![], vec![], CodedDisplacements::default())
+            .unwrap()
+            .0
+    };
+    let frames = |bytes: Vec<u8>| crate::common::decoded_frames(&bytes, 0);
+    assert_eq!(frames(pack(keyed)), frames(pack(clips)));
+}

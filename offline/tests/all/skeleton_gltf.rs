@@ -23,7 +23,6 @@ use surfpack_offline::progress::Silent;
 use surfpack_offline::rig::gltf_weights::weights_by_position;
 use surfpack_offline::rig::retarget::retarget;
 use surfpack_offline::rig::{RigError, RigSkeleton};
-use surfpack_runtime::{Pack, ScratchBuffer};
 
 fn performer() -> &'static Performer {
     static P: OnceLock<Performer> = OnceLock::new();
@@ -81,17 +80,7 @@ fn build(dir: &Path, text: &str, out: &Path) -> surfpack_offline::Result<surfpac
 }
 
 fn decoded(pack_path: &Path, index: usize) -> Vec<Vec<[f32; 3]>> {
-    let bytes = surfpack_formats::write::aligned_copy(&std::fs::read(pack_path).unwrap());
-    let pack = Pack::from_bytes(&bytes).unwrap();
-    let clip = pack.clip(index).unwrap();
-    let mut scratch = ScratchBuffer::for_pack(&pack);
-    (0..clip.frame_count())
-        .map(|f| {
-            let mut out = vec![[0.0f32; 3]; pack.vertex_count()];
-            clip.decode_frame(f, &mut scratch.get(), &mut out).unwrap();
-            out
-        })
-        .collect()
+    crate::common::decoded_frames(&std::fs::read(pack_path).unwrap(), index)
 }
 
 fn diagonal(frame: &[[f32; 3]]) -> f64 {

@@ -14,7 +14,7 @@ use surfpack_offline::import::bvh::Bvh;
 use surfpack_offline::performer::{CaptureOptions, Motion, Performer};
 use surfpack_offline::progress::Silent;
 use surfpack_offline::rig::retarget::retarget;
-use surfpack_runtime::{Pack, ScratchBuffer};
+use surfpack_runtime::Pack;
 
 fn performer() -> &'static Performer {
     static P: OnceLock<Performer> = OnceLock::new();
@@ -95,17 +95,7 @@ fn build(dir: &Path, text: &str, out: &Path) -> surfpack_offline::Result<surfpac
 
 /// Every frame of clip `index` of the pack, decoded.
 fn decoded(pack_path: &Path, index: usize) -> Vec<Vec<[f32; 3]>> {
-    let bytes = surfpack_formats::write::aligned_copy(&std::fs::read(pack_path).unwrap());
-    let pack = Pack::from_bytes(&bytes).unwrap();
-    let clip = pack.clip(index).unwrap();
-    let mut scratch = ScratchBuffer::for_pack(&pack);
-    (0..clip.frame_count())
-        .map(|f| {
-            let mut out = vec![[0.0f32; 3]; pack.vertex_count()];
-            clip.decode_frame(f, &mut scratch.get(), &mut out).unwrap();
-            out
-        })
-        .collect()
+    crate::common::decoded_frames(&std::fs::read(pack_path).unwrap(), index)
 }
 
 /// RMS over vertices, mean over frames, in units of the first ground-truth frame's diagonal.

@@ -4,6 +4,23 @@
 pub mod glb_rules;
 pub mod pixels;
 
+use surfpack_runtime::{Pack, ScratchBuffer};
+
+/// Every stored frame of clip `index` of the pack `bytes`, as the runtime decodes it.
+pub fn decoded_frames(bytes: &[u8], index: usize) -> Vec<Vec<[f32; 3]>> {
+    let bytes = surfpack_formats::write::aligned_copy(bytes);
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    let clip = pack.clip(index).unwrap();
+    let mut scratch = ScratchBuffer::for_pack(&pack);
+    (0..clip.frame_count())
+        .map(|f| {
+            let mut out = vec![[0.0f32; 3]; pack.vertex_count()];
+            clip.decode_frame(f, &mut scratch.get(), &mut out).unwrap();
+            out
+        })
+        .collect()
+}
+
 /// Largest per-vertex distance between two frames.
 pub fn largest_step(a: &[[f32; 3]], b: &[[f32; 3]]) -> f32 {
     a.iter()
