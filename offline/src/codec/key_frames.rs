@@ -89,6 +89,25 @@ pub struct KeyChoice<T> {
     pub coded: T,
 }
 
+impl<T> KeyChoice<T> {
+    /// The coding, and the choice without it (for a report).
+    pub fn take_coded(self) -> (T, KeyChoice<()>) {
+        let KeyChoice {
+            interval,
+            farthest,
+            farthest_by_default,
+            coded,
+        } = self;
+        let report = KeyChoice {
+            interval,
+            farthest,
+            farthest_by_default,
+            coded: (),
+        };
+        (coded, report)
+    }
+}
+
 /// Frames the first sample at fractional frame `at` decodes, key frames every `interval`: the
 /// two frames around `at` as the runtime samples them (`playback::frame_pair`), the first from
 /// the key frame at or before it, then the second (the next frame, or the first frame, a key
@@ -213,6 +232,60 @@ mod tests {
         };
         assert_eq!(decoded_on_entry(&held, 90.0, 32), 84 - 64 + 1);
         assert_eq!(decoded_on_entry(&held, f64::NAN, 32), 2);
+    }
+
+    #[test]
+    fn entries_are_a_clips_target_phase_over_its_span_and_a_spaces_at_each_source() {
+        let seq = |frames: usize, looping: bool| Sequence {
+            name: "s".into(),
+            fps: 30.0,
+            looping,
+            frames: vec![vec![[0.0; 3]]; frames],
+            root_motion: None,
+            joints: None,
+        };
+        let space = ParametricSpace {
+            name: "loco".into(),
+            sources: vec![0, 1],
+            grid: [2, 1],
+            parameters: vec![],
+            phase_samples: 4,
+            // Source 0 covers 20 frames a cycle, source 1 ten.
+            phase_to_frame: vec![0.0, 5.0, 10.0, 15.0, 20.0, 0.0, 2.5, 5.0, 7.5, 10.0],
+            cycle_duration: vec![0.7, 0.35],
+            root_path: vec![],
+            inverse_grid: [2, 1],
+            inverse_map: vec![[0.0, 0.0], [1.0, 0.0]],
+            corrections: None,
+        };
+        let into = |to: Motion, phase: f32| Transition {
+            from: Motion::Clip(2),
+            to,
+            source_phase: 0.0,
+            source_u_min: [0.0; 2],
+            source_u_max: [0.0; 2],
+            target_phase: phase,
+            target_u: [0.0; 2],
+            window: 4,
+            cost: 0.0,
+            align_yaw: 0.0,
+            bridge: None,
+        };
+        let transitions = [
+            into(Motion::Space(0), 0.375),
+            into(Motion::Clip(2), 0.5),
+            into(Motion::Clip(1), 0.5),
+            // Neither is in the pack: no entry.
+            into(Motion::Clip(7), 0.5),
+            into(Motion::Space(3), 0.5),
+        ];
+        let e = entries(&[seq(20, true), seq(10, true), seq(11, false)], &[space], &transitions);
+        // Phase 0.375 is sample 1.5: halfway from frame 5 to 10 of source 0, 2.5 to 5 of source 1.
+        assert_eq!(e[0].frames, vec![7.5]);
+        assert_eq!(e[1].frames, vec![3.75, 5.0]);
+        // A held clip's phase spans its frames less one.
+        assert_eq!(e[2].frames, vec![5.0]);
+        assert_eq!((e[2].frame_count, e[2].looping), (11, false));
     }
 
     /// The bytes of a clip of `n` frames whose key frames take `key` bytes and the others

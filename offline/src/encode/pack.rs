@@ -228,7 +228,8 @@ pub fn reparent_clips(character: &Character, clips: &mut QuantizedClips, toleran
 
 /// Codes the predictive clips that `transitions` enter again with the key interval that puts
 /// their entries nearest after a key frame ([`crate::codec::key_frames`]); the decoded frames
-/// stay the same. Returns, per clip recoded or kept at the default, its name and the choice.
+/// stay the same. Returns the choice for each clip transitions enter (the default kept
+/// included), by name.
 pub fn key_clips_for_entries(
     character: &Character,
     clips: &mut QuantizedClips,
@@ -236,7 +237,7 @@ pub fn key_clips_for_entries(
     spaces: &[ParametricSpace],
     transitions: &[Transition],
 ) -> Vec<(String, crate::codec::key_frames::KeyChoice<()>)> {
-    use crate::codec::key_frames::{choose_interval, entries, KeyChoice};
+    use crate::codec::key_frames::{choose_interval, entries};
     let Some(grid) = crate::codec::grid(character, tolerance) else {
         return Vec::new();
     };
@@ -262,22 +263,9 @@ pub fn key_clips_for_entries(
             let bytes = crate::codec::predictive_bytes(&coded);
             (coded, bytes)
         });
-        let KeyChoice {
-            interval,
-            farthest,
-            farthest_by_default,
-            coded,
-        } = choice;
+        let (coded, report) = choice.take_coded();
         clip.positions = PositionEncoding::Predictive(coded);
-        chosen.push((
-            seq.name.clone(),
-            KeyChoice {
-                interval,
-                farthest,
-                farthest_by_default,
-                coded: (),
-            },
-        ));
+        chosen.push((seq.name.clone(), report));
     }
     chosen
 }

@@ -375,7 +375,8 @@ pub struct SurfaceMesh {
 
 /// Meshes the performer with about `target_vertices` vertices. The result is checked to be one
 /// closed manifold component without degenerate triangles; should a grid placement produce a
-/// non-manifold spot (two sheets within one cell), the grid is shifted and meshed again.
+/// non-manifold spot (two sheets within one cell), the grid is shifted and meshed again, and
+/// after twelve shifts the cells are made a little smaller.
 pub fn mesh_performer(shape: &BodyShape, target_vertices: usize) -> Result<SurfaceMesh> {
     if !PERFORMER_VERTICES.contains(&target_vertices) {
         return Err(Error::solve(format!(
@@ -392,8 +393,8 @@ pub fn mesh_performer(shape: &BodyShape, target_vertices: usize) -> Result<Surfa
     let mut last_problem = String::new();
     // Twelve deterministic shifts of the grid, a fraction of a cell each time; then, where none
     // meshed (near the smallest resolutions, one target in a few), the same with cells 3% and 6%
-    // smaller (a few percent more vertices). A resolution that meshes at the first size gives
-    // the same mesh as before the other sizes were tried.
+    // smaller (a few percent more vertices). The target's own size goes first, so a target that
+    // meshes at it gets the mesh it always had.
     for attempt in 0..36 {
         let cell = cell * [1.0, 0.97, 0.94][attempt / 12];
         let k = (attempt % 12) as f64;
