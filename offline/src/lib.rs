@@ -1,6 +1,6 @@
 //! surfpack-offline: the builder. Turns captured or generated surface motion into packs.
 //!
-//! The library comes first; the `surfpack` command line (src/main.rs, [`cli`]) is a thin layer
+//! The library comes first; the `surfpack` command line (src/main.rs, `cli`) is a thin layer
 //! over it (the binary's `cli` module, not part of the library). The folders are the stages of the data flow, and each only uses the ones listed
 //! before it (ARCHITECTURE.md states the rule):
 //!

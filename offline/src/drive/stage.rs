@@ -28,7 +28,7 @@ use crate::rig::{Convention, Rig, RigSkeleton};
 /// One skeleton-driven clip to make.
 #[derive(Debug, Clone)]
 pub struct DriveJob {
-    /// How errors name the clip (e.g. "[[clip]] #3 (clip 'dance', source 'dance.bvh')").
+    /// How errors name the clip (e.g. `[[clip]] #3 (clip 'dance', source 'dance.bvh')`).
     pub label: String,
     pub name: String,
     pub source: BvhSource,

@@ -276,7 +276,7 @@ impl SpaceRows {
 }
 
 /// Eq. 7 once, in a space that changes with every frame (the local-frame space turned into a
-/// driven frame's rotations, [`crate::drive::LocalFrameBasis::turned_rows`]), over an already
+/// driven frame's rotations, [`crate::drive::local_basis::LocalFrameBasis::turned_rows`]), over an already
 /// factored `L^2 + Wc^2` of the reference.
 ///
 /// Same solution as `LearnedEditor::with_system(system, basis).solve(targets)`, without the

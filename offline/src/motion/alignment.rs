@@ -1,5 +1,5 @@
 //! Time alignment of the sources of a parametric space to one common cycle (paper section IV and
-//! its refs. [8]-[10]): cycle detection for captures that hold several cycles, dynamic time
+//! its refs. \[8\]-\[10\]): cycle detection for captures that hold several cycles, dynamic time
 //! warping (DTW) of every source against the first on the shape + motion distance, and the tables
 //! a pack stores: `phase_to_frame`, cycle durations and root paths.
 //!

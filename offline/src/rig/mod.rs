@@ -5,7 +5,7 @@
 //! the joint names of common conventions), [`retarget`] (a BVH clip onto the rig's skeleton),
 //! [`weights`] (bone-heat skinning weights, linear blend skinning), [`gltf_weights`] (a glTF
 //! skin's weights carried onto the reference mesh by position), [`fit`] (does the skeleton
-//! fit the mesh), [`local_basis`] (the learned space in per-vertex local frames), [`constraints`] (where skinning is trustworthy), [`drive`] (skeleton-driven
+//! fit the mesh), [`crate::drive::local_basis`] (the learned space in per-vertex local frames), [`crate::drive::constraints`] (where skinning is trustworthy), [`crate::drive`] (skeleton-driven
 //! deformation: learned eq. 7, plain Laplacian, or skinning alone).
 
 pub mod fit;
