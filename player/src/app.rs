@@ -177,7 +177,7 @@ pub struct App<'p> {
 /// rebases: `f32` keeps 1e-4 units of precision at this distance.
 pub const REBASE_DISTANCE: f32 = 1000.0;
 /// The render origin moves in whole multiples of this: a multiple of every grid spacing up to
-/// 1000 units ([`grid_spacing`] gives 1, 2 or 5 times a power of ten).
+/// 1000 units (`grid_spacing` gives 1, 2 or 5 times a power of ten).
 pub const REBASE_SNAP: f64 = 1000.0;
 
 /// `p` placed by `root`.
