@@ -72,7 +72,7 @@ pub use memory::Footprint;
 pub use motion::MotionView;
 pub use normals::vertex_normals;
 pub use pack::{motion_of, ClipView, Pack};
-pub use playback::{ClipPlayer, EndMode, SampleError};
+pub use playback::{frame_pair, ClipPlayer, EndMode, SampleError};
 pub use render::{RenderView, Triangles};
 pub use skin::turn;
 pub use space::{correction_key_phase, correction_keys, SpaceView, Weights};

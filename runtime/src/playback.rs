@@ -154,8 +154,11 @@ impl ClipPlayer {
 }
 
 /// The two stored frames around fractional frame `f` of a clip with `n` frames, and the weight
-/// of the second: a looping clip wraps from its last frame to its first, a held one clamps.
-pub(crate) fn frame_pair(n: usize, looping: bool, f: f64) -> (usize, usize, f32) {
+/// of the second: a looping clip wraps from its last frame to its first, a held one clamps (a
+/// clip of no frames counts as one). Public so that the builder plans with the frames the
+/// runtime samples (`surfpack_offline::codec::key_frames`).
+pub fn frame_pair(n: usize, looping: bool, f: f64) -> (usize, usize, f32) {
+    let n = n.max(1);
     // NaN counts as 0; a looping clip wraps first, so any huge or infinite f stays in range.
     let f = f.max(0.0);
     let f = match (looping, f.is_finite()) {

@@ -220,14 +220,7 @@ impl fmt::Display for DemoReport {
             self.motion.bridges.len()
         )?;
         for (name, k) in &self.motion.key_intervals {
-            writeln!(
-                f,
-                "  clip {name}: a key frame every {} frames, so a transition's first frame decodes at most {} of its frames ({} with one every {})",
-                k.interval,
-                k.farthest,
-                k.farthest_by_default,
-                crate::codec::DEFAULT_KEY_INTERVAL
-            )?;
+            writeln!(f, "  clip {name}: {k}")?;
         }
         if let Some(d) = &self.motion.displacements {
             writeln!(

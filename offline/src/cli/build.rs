@@ -170,13 +170,7 @@ pub fn run(args: Args) -> Result<()> {
             }
         }
         for (name, k) in &m.key_intervals {
-            println!(
-                "clip '{name}': a key frame every {} frames, so a transition's first frame decodes at most {} of its frames ({} with one every {})",
-                k.interval,
-                k.farthest,
-                k.farthest_by_default,
-                surfpack_offline::codec::DEFAULT_KEY_INTERVAL
-            );
+            println!("clip '{name}': {k}");
         }
         if let Some(d) = &m.displacements {
             println!(

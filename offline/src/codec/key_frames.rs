@@ -108,28 +108,24 @@ impl<T> KeyChoice<T> {
     }
 }
 
+impl<T> std::fmt::Display for KeyChoice<T> {
+    /// How `surfpack build` and `surfpack demo` report the choice.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "a key frame every {} frames, so a transition's first frame decodes at most {} of its frames ({} with one every {DEFAULT_KEY_INTERVAL})",
+            self.interval, self.farthest, self.farthest_by_default
+        )
+    }
+}
+
 /// Frames the first sample at fractional frame `at` decodes, key frames every `interval`: the
-/// two frames around `at` as the runtime samples them (`playback::frame_pair`), the first from
+/// two frames around `at` as the runtime samples them ([`surfpack_runtime::frame_pair`]), the first from
 /// the key frame at or before it, then the second (the next frame, or the first frame, a key
 /// frame, where a looping clip wraps).
 pub fn decoded_on_entry(e: &Entries, at: f64, interval: u32) -> usize {
-    let n = e.frame_count.max(1);
-    let k = interval.max(1) as usize;
-    let f = at.max(0.0);
-    let f = match (e.looping, f.is_finite()) {
-        (true, true) => f % n as f64,
-        (true, false) => 0.0,
-        (false, _) => f.min(n as f64),
-    };
-    let i0 = f.floor() as usize;
-    let (a, b) = if e.looping {
-        (i0 % n, (i0 + 1) % n)
-    } else if i0 >= n - 1 {
-        (n - 1, n - 1)
-    } else {
-        (i0, i0 + 1)
-    };
-    a % k + 1 + usize::from(b != a)
+    let (a, b, _) = surfpack_runtime::frame_pair(e.frame_count, e.looping, at);
+    a % interval.max(1) as usize + 1 + usize::from(b != a)
 }
 
 /// The most and the mean frames the entries decode at `interval`.
@@ -163,19 +159,18 @@ pub fn choose_interval<T>(
     }
     let budget = default_bytes as f64 * (1.0 + BYTES_SLACK);
     // The default's key and inter frames, on average, for an estimate of another interval.
-    let is_key = |f: usize, k: usize| f.is_multiple_of(k);
     let mean = |key: bool| {
         let frames: Vec<usize> = (0..n)
-            .filter(|&f| is_key(f, DEFAULT_KEY_INTERVAL as usize) == key)
+            .filter(|&f| f.is_multiple_of(DEFAULT_KEY_INTERVAL as usize) == key)
             .map(&frame_bytes)
             .collect();
         frames.iter().sum::<usize>() as f64 / frames.len().max(1) as f64
     };
     let (key_bytes, inter_bytes) = (mean(true), mean(false));
+    // Key frames every `k` of `n` frames: `n.div_ceil(k)`.
     let estimate = |k: usize| {
-        let keys = (0..n).filter(|&f| is_key(f, k)).count() as f64;
-        let defaults = (0..n).filter(|&f| is_key(f, DEFAULT_KEY_INTERVAL as usize)).count() as f64;
-        default_bytes as f64 + (keys - defaults) * (key_bytes - inter_bytes)
+        let more = n.div_ceil(k) as f64 - n.div_ceil(DEFAULT_KEY_INTERVAL as usize) as f64;
+        default_bytes as f64 + more * (key_bytes - inter_bytes)
     };
     // Intervals of `n` frames or more all hold one key frame: the default's case.
     let mut candidates: Vec<(u32, usize, f64)> = (SHORTEST_INTERVAL..DEFAULT_KEY_INTERVAL)

@@ -247,8 +247,9 @@ pub fn key_clips_for_entries(
         let PositionEncoding::Predictive(p) = &clip.positions else {
             continue;
         };
-        let runs = p.flags & surfpack_formats::coding::FLAG_RUNS != 0;
-        if e.frames.is_empty() || runs || p.key_interval != crate::codec::DEFAULT_KEY_INTERVAL {
+        // Vertex clips only (a skinned clip's joints are `Skinned`), once (a clip keyed here keeps
+        // its interval).
+        if e.frames.is_empty() || p.key_interval != crate::codec::DEFAULT_KEY_INTERVAL {
             continue;
         }
         let parents = (p.flags & surfpack_formats::coding::FLAG_PARENTS != 0).then_some(clips.parents.as_slice());

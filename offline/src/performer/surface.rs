@@ -392,7 +392,7 @@ pub fn mesh_performer(shape: &BodyShape, target_vertices: usize) -> Result<Surfa
     let cell = coarse_cell * (coarse.positions.len() as f64 / target_vertices as f64).sqrt();
     let mut last_problem = String::new();
     // Twelve deterministic shifts of the grid, a fraction of a cell each time; then, where none
-    // meshed (near the smallest resolutions, one target in a few), the same with cells 3% and 6%
+    // meshed (near the smallest resolutions: 1,750, for one), the same with cells 3% and 6%
     // smaller (a few percent more vertices). The target's own size goes first, so a target that
     // meshes at it gets the mesh it always had.
     for attempt in 0..36 {
@@ -420,8 +420,8 @@ pub fn mesh_performer(shape: &BodyShape, target_vertices: usize) -> Result<Surfa
 
 /// The target vertex counts [`mesh_performer`] accepts. Below about 1,700 the cells are too
 /// coarse for the arms and fingers: every grid shift folds triangles inwards or leaves slivers
-/// (targets 500 to 1,650 all failed but 1,300, 1,500 and 1,650; every target tried from 1,700
-/// up meshed; docs/PERFORMER.md).
+/// (of the targets 1,000 to 1,650 in steps of 50 all failed but 1,300, 1,500 and 1,650, and
+/// 500, 600 and 800 failed too; every target tried from 1,700 up meshed; docs/PERFORMER.md).
 pub const PERFORMER_VERTICES: core::ops::RangeInclusive<usize> = 1_700..=200_000;
 
 /// Smallest triangle angle [`mesh_performer`] accepts.
