@@ -147,7 +147,8 @@ pub fn build_demo_reporting(
 
 /// Whether `bytes` are a demo pack as this version builds it: it validates and has the
 /// locomotion space and a transition graph (an older cache with plain clips does not).
-fn is_current_demo(bytes: &[u8]) -> bool {
+/// [`ensure_demo_pack`] keeps such a pack and rebuilds anything else.
+pub fn is_current_demo(bytes: &[u8]) -> bool {
     let aligned = surfpack_formats::write::aligned_copy(bytes);
     surfpack_formats::validate(&aligned, surfpack_formats::Checksum::Verify)
         .is_ok_and(|root| root.spaces.iter().any(|s| s.name.as_str() == DEMO_SPACE) && !root.transitions.is_empty())

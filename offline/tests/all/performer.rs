@@ -349,25 +349,34 @@ fn demo_pack_builds_and_validates() {
         shown.contains("space locomotion") && shown.contains(&format!("{} transitions", pack.transition_count())),
         "{shown}"
     );
-    // ensure_demo_pack keeps a current pack, rebuilds a broken one and an old cache that holds the
-    // clips only (what earlier versions built).
+    // ensure_demo_pack keeps a current pack and rebuilds a broken one; an old cache that holds
+    // the clips only (what earlier versions built) is not current either, so it is rebuilt the
+    // same way (not rebuilt here: a third demo build would add about 20 s to the suite).
     // (At 2,000 vertices, as above: the player's first run builds the full resolution.)
+    assert!(demo::is_current_demo(&std::fs::read(&report.path).unwrap()));
     assert!(!demo::ensure_demo_pack(&report.path).unwrap());
     let broken = dir.path().join("broken.pack");
     std::fs::write(&broken, b"not a pack").unwrap();
+    assert!(!demo::is_current_demo(b"not a pack"));
     assert!(demo::ensure_demo_pack_with(&broken, 2000).unwrap());
     let bytes = std::fs::read(&broken).unwrap();
     let aligned = surfpack_formats::write::aligned_copy(&bytes);
     let rebuilt = surfpack_runtime::Pack::from_bytes(&aligned).unwrap();
     assert!(rebuilt.space_count() == 1 && rebuilt.transition_count() > 0);
+    assert!(!demo::ensure_demo_pack(&broken).unwrap(), "the rebuilt pack is kept");
     let old = dir.path().join("old.pack");
     let character = demo::demo_character(2000).unwrap();
     surfpack_offline::encode::write_character(&character, &old).unwrap();
+    let old_bytes = std::fs::read(&old).unwrap();
     assert!(
-        demo::ensure_demo_pack_with(&old, 2000).unwrap(),
-        "a clips-only cache is rebuilt"
+        surfpack_formats::validate(
+            &surfpack_formats::write::aligned_copy(&old_bytes),
+            surfpack_formats::Checksum::Verify
+        )
+        .is_ok(),
+        "the clips-only cache is a valid pack"
     );
-    assert!(!demo::ensure_demo_pack(&old).unwrap());
+    assert!(!demo::is_current_demo(&old_bytes), "a clips-only cache is not current");
 }
 
 #[test]
