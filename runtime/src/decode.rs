@@ -212,9 +212,13 @@ pub(crate) fn add_scaled_group(base: Option<&[[f32; 3]]>, modes: &[(&[i16], f32)
     add_scaled_group_portable::<BLOCK>(base, modes, out)
 }
 
-/// Whether the CPU runs AVX2: detected once (with `std`), or as compiled for (without).
+/// Whether the CPU runs AVX2: detected once (with `std`), or as compiled for (without). Never
+/// with the `baseline-kernels` feature, which times the kernels a CPU without AVX2 runs.
 #[cfg(target_arch = "x86_64")]
 pub(crate) fn has_avx2() -> bool {
+    if cfg!(feature = "baseline-kernels") {
+        return false;
+    }
     #[cfg(feature = "std")]
     {
         std::arch::is_x86_feature_detected!("avx2")
@@ -228,6 +232,9 @@ pub(crate) fn has_avx2() -> bool {
 /// Whether the CPU runs AVX-512F and AVX2, as [`has_avx2`].
 #[cfg(target_arch = "x86_64")]
 pub(crate) fn has_avx512() -> bool {
+    if cfg!(feature = "baseline-kernels") {
+        return false;
+    }
     #[cfg(feature = "std")]
     {
         std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx2")
@@ -241,6 +248,9 @@ pub(crate) fn has_avx512() -> bool {
 /// Whether the CPU runs AVX2 and BMI2, as [`has_avx2`].
 #[cfg(target_arch = "x86_64")]
 pub(crate) fn has_avx2_bmi2() -> bool {
+    if cfg!(feature = "baseline-kernels") {
+        return false;
+    }
     #[cfg(feature = "std")]
     {
         std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("bmi2")
