@@ -439,22 +439,51 @@ fn slow_refilled(e: u64, bytes: &[u8], mut bits: Bits) -> (Bits, i32) {
 }
 
 /// The eight bytes of `residuals` as `i32`s into `out`: one sign extension with AVX2 (the
-/// caller is compiled for it when `AVX2`).
+/// caller is compiled for it when `AVX2`), four SSE2 operations on any other x86-64 (the
+/// eight scalar extensions and stores the compiler makes of the portable form took the decode
+/// from 12 to 22 us a frame there; BENCHMARKS.md), three NEON widenings on AArch64.
 #[inline(always)]
 fn store8<const AVX2: bool>(residuals: u64, out: &mut [i32; 8]) {
     #[cfg(target_arch = "x86_64")]
-    if AVX2 {
-        use core::arch::x86_64::{__m256i, _mm256_cvtepi8_epi32, _mm256_storeu_si256, _mm_cvtsi64_si128};
-        // SAFETY: only called with AVX2 from code compiled for it (`decode_avx2`); the
-        // store writes the 32 bytes of `out`.
-        unsafe {
-            let v = _mm256_cvtepi8_epi32(_mm_cvtsi64_si128(residuals as i64));
-            _mm256_storeu_si256(out.as_mut_ptr().cast::<__m256i>(), v);
+    {
+        use core::arch::x86_64::{
+            __m128i, __m256i, _mm256_cvtepi8_epi32, _mm256_storeu_si256, _mm_cvtsi64_si128, _mm_srai_epi32,
+            _mm_storeu_si128, _mm_unpackhi_epi16, _mm_unpacklo_epi16, _mm_unpacklo_epi8,
+        };
+        // SAFETY: SSE2 is part of x86-64.
+        let v = unsafe { _mm_cvtsi64_si128(residuals as i64) };
+        if AVX2 {
+            // SAFETY: only called with AVX2 from code compiled for it (`decode_avx2`); the
+            // store writes the 32 bytes of `out`.
+            unsafe { _mm256_storeu_si256(out.as_mut_ptr().cast::<__m256i>(), _mm256_cvtepi8_epi32(v)) };
+            return;
         }
-        return;
+        // Each byte spread to the top of its lane, then shifted down with its sign.
+        // SAFETY: SSE2 is part of x86-64; the two stores write the 32 bytes of `out`.
+        unsafe {
+            let w = _mm_unpacklo_epi8(v, v);
+            let (lo, hi) = (_mm_unpacklo_epi16(w, w), _mm_unpackhi_epi16(w, w));
+            _mm_storeu_si128(out.as_mut_ptr().cast::<__m128i>(), _mm_srai_epi32(lo, 24));
+            _mm_storeu_si128(out.as_mut_ptr().add(4).cast::<__m128i>(), _mm_srai_epi32(hi, 24));
+        }
     }
-    let r = residuals.to_le_bytes();
-    *out = core::array::from_fn(|k| r[k] as i8 as i32);
+    #[cfg(target_arch = "aarch64")]
+    {
+        use core::arch::aarch64::{vcreate_s8, vget_low_s16, vmovl_high_s16, vmovl_s16, vmovl_s8, vst1q_s32};
+        // Two widenings with NEON (every AArch64), where the compiler's form of the portable
+        // loop takes a dozen instructions.
+        // SAFETY: NEON is part of AArch64; the two stores write the 32 bytes of `out`.
+        unsafe {
+            let w = vmovl_s8(vcreate_s8(residuals));
+            vst1q_s32(out.as_mut_ptr(), vmovl_s16(vget_low_s16(w)));
+            vst1q_s32(out.as_mut_ptr().add(4), vmovl_high_s16(w));
+        }
+    }
+    #[cfg(not(any(target_arch = "x86_64", target_arch = "aarch64")))]
+    {
+        let r = residuals.to_le_bytes();
+        *out = core::array::from_fn(|k| r[k] as i8 as i32);
+    }
 }
 
 /// A part from value `at` to `end`, every write and read checked (a part's last entries, and a
