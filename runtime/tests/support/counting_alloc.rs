@@ -1,5 +1,6 @@
 //! A counting global allocator for the zero-allocation tests of the runtime and the player
-//! (`#[path]`-included by each `no_alloc.rs`, which makes it that test binary's allocator).
+//! (`#[path]`-included by the runtime's `no_alloc.rs` and the player's `tests/all/main.rs`,
+//! which makes it that test binary's allocator).
 //! Counts per thread: the test harness and other tests allocate on other threads at any time.
 
 #![deny(clippy::undocumented_unsafe_blocks)]

@@ -2,10 +2,7 @@
 //! nothing once the app and image exist, for plain clips and under the motion controller with
 //! transitions, requests, frame steps and the HUD: a counting global allocator watches.
 
-#[path = "../../runtime/tests/support/counting_alloc.rs"]
-mod counting_alloc;
-
-use counting_alloc::allocations_during;
+use crate::counting_alloc::allocations_during;
 use surfpack_player::app::App;
 use surfpack_player::input::{Input, Key};
 use surfpack_player::raster::Rasterizer;
@@ -39,11 +36,7 @@ fn rendering_frames_allocates_nothing() {
 
 #[test]
 fn frames_under_the_controller_with_transitions_allocate_nothing() {
-    // The demo pack (locomotion space, jump, idle, transitions) at a low resolution.
-    let mut character = surfpack_offline::build::demo::demo_character(2000).unwrap();
-    let (bytes, _, _) = surfpack_offline::build::demo::encode_demo(&mut character).unwrap();
-    let bytes = surfpack_formats::write::aligned_copy(&bytes);
-    let pack = Pack::from_bytes(&bytes).unwrap();
+    let pack = crate::demo();
     let mut app = App::new(pack).unwrap();
     app.apply(&Input::Key(Key::W));
     let mut image = Rasterizer::new(200, 150);

@@ -3,9 +3,8 @@
 //! transitions that the HUD and the events follow, stepping back restores the exact state, and
 //! one script gives the same bytes on every run.
 
+use crate::demo;
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
-use surfpack_formats::write::AlignedBytes;
 use surfpack_player::app::AppEvent;
 use surfpack_player::headless::{self, Control, HeadlessOptions};
 use surfpack_player::input::{Input, Key};
@@ -13,20 +12,9 @@ use surfpack_player::raster::Rasterizer;
 use surfpack_player::script::Script;
 use surfpack_player::App;
 use surfpack_runtime::root::transform_point;
-use surfpack_runtime::{Event, Motion, Pack};
+use surfpack_runtime::{Event, Motion};
 
 const FPS: f32 = 30.0;
-
-/// The demo pack at a low resolution (built once per test binary).
-fn demo() -> Pack<'static> {
-    static BYTES: OnceLock<AlignedBytes> = OnceLock::new();
-    let bytes = BYTES.get_or_init(|| {
-        let mut character = surfpack_offline::build::demo::demo_character(2000).unwrap();
-        let (bytes, _, _) = surfpack_offline::build::demo::encode_demo(&mut character).unwrap();
-        surfpack_formats::write::aligned_copy(&bytes)
-    });
-    Pack::from_bytes(bytes).unwrap()
-}
 
 fn temp_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("surfpack-player-ctl-{}-{name}", std::process::id()));
