@@ -92,63 +92,77 @@ fn play(pack: &Pack<'_>, script: &str, frames: usize) -> (Frames, Vec<(usize, us
     (out, started.zip(finished).map(|(s, f)| (s.frame, f.frame)).collect())
 }
 
+/// The character, built once for the three tests below (they differ in the build only); its
+/// files are read while it is built, so their directory goes with the closure.
+fn shared_character() -> Character {
+    static CHARACTER: std::sync::OnceLock<Character> = std::sync::OnceLock::new();
+    CHARACTER
+        .get_or_init(|| character(tempfile::tempdir().unwrap().path()))
+        .clone()
+}
+
 #[test]
 fn locomotion_and_a_skeleton_driven_clip_link_both_ways_without_a_jump() {
-    let dir = tempfile::tempdir().unwrap();
-    let character = character(dir.path());
-    let mut report = Vec::new();
-    for (label, below, edit) in [
-        ("plain", 0.0, SeamlessEdit::Learned),
-        ("seamless, key by eq. 7", 1.0, SeamlessEdit::Learned),
-        ("seamless, key replaced", 1.0, SeamlessEdit::Replace),
-    ] {
-        let (bytes, summary) = build(character.clone(), below, edit);
-        let bytes = aligned_copy(&bytes);
-        let pack = Pack::from_bytes(&bytes).unwrap();
-        let pairs: Vec<String> = summary
+    link_both_ways("plain", 0.0, SeamlessEdit::Learned);
+}
+
+#[test]
+fn seamless_transitions_keyed_by_eq_7_link_locomotion_and_the_driven_clip() {
+    link_both_ways("seamless, key by eq. 7", 1.0, SeamlessEdit::Learned);
+}
+
+#[test]
+fn seamless_transitions_with_the_key_replaced_link_locomotion_and_the_driven_clip() {
+    link_both_ways("seamless, key replaced", 1.0, SeamlessEdit::Replace);
+}
+
+/// Builds the graph with `seamless_below` and `edit`, then plays locomotion -> hop -> locomotion:
+/// both transitions are found, and no per-vertex step across them is more than twice the
+/// largest inside the clips.
+fn link_both_ways(label: &str, below: f32, edit: SeamlessEdit) {
+    let (bytes, summary) = build(shared_character(), below, edit);
+    let bytes = aligned_copy(&bytes);
+    let pack = Pack::from_bytes(&bytes).unwrap();
+    let pairs: Vec<String> = summary
+        .pairs
+        .iter()
+        .map(|p| format!("{} -> {} {:.3}", p.from_name, p.to_name, p.best_similarity))
+        .collect();
+    assert!(
+        summary
             .pairs
             .iter()
-            .map(|p| format!("{} -> {} {:.3}", p.from_name, p.to_name, p.best_similarity))
-            .collect();
-        assert!(
-            summary
-                .pairs
-                .iter()
-                .any(|p| p.from_name == "locomotion" && p.to_name == "hop"),
-            "{pairs:?}"
-        );
-        assert!(
-            summary
-                .pairs
-                .iter()
-                .any(|p| p.from_name == "hop" && p.to_name == "locomotion"),
-            "{pairs:?}"
-        );
-        assert_eq!(summary.bridges.is_empty(), below == 0.0);
-        // Inside the clips: walking at the speed used, and the hop alone.
-        let (walking, _) = play(&pack, "0 play locomotion\n0 param speed 1.6\n", 90);
-        let (hopping, _) = play(&pack, "0 play hop\n", 60);
-        let inside = max_step_over(&walking[30..]).max(max_step_over(&hopping));
-        let script = "0 play locomotion\n0 param speed 1.6\n1.0 goto hop\n3.2 goto locomotion\n";
-        let (frames, transitions) = play(&pack, script, 200);
-        assert_eq!(transitions.len(), 2, "locomotion -> hop -> locomotion: {transitions:?}");
-        let bridge = 2 * 5 + 1;
-        let across: Vec<f32> = transitions
+            .any(|p| p.from_name == "locomotion" && p.to_name == "hop"),
+        "{pairs:?}"
+    );
+    assert!(
+        summary
+            .pairs
             .iter()
-            .map(|&(s, f)| max_step_over(&frames[s - 1..(f.max(s + bridge) + 2).min(frames.len())]))
-            .collect();
-        eprintln!(
-            "{label}: largest per-vertex step into the hop {:.4} m, back to locomotion {:.4} m, inside the clips {inside:.4} m ({} bridges; {})",
-            across[0],
-            across[1],
-            summary.bridges.len(),
-            pairs.join(", ")
-        );
-        report.push((label, across, inside));
-    }
-    for (label, across, inside) in &report {
-        for a in across {
-            assert!(*a <= 2.0 * inside, "{label}: across {a} inside {inside}");
-        }
+            .any(|p| p.from_name == "hop" && p.to_name == "locomotion"),
+        "{pairs:?}"
+    );
+    assert_eq!(summary.bridges.is_empty(), below == 0.0);
+    // Inside the clips: walking at the speed used, and the hop alone.
+    let (walking, _) = play(&pack, "0 play locomotion\n0 param speed 1.6\n", 90);
+    let (hopping, _) = play(&pack, "0 play hop\n", 60);
+    let inside = max_step_over(&walking[30..]).max(max_step_over(&hopping));
+    let script = "0 play locomotion\n0 param speed 1.6\n1.0 goto hop\n3.2 goto locomotion\n";
+    let (frames, transitions) = play(&pack, script, 200);
+    assert_eq!(transitions.len(), 2, "locomotion -> hop -> locomotion: {transitions:?}");
+    let bridge = 2 * 5 + 1;
+    let across: Vec<f32> = transitions
+        .iter()
+        .map(|&(s, f)| max_step_over(&frames[s - 1..(f.max(s + bridge) + 2).min(frames.len())]))
+        .collect();
+    eprintln!(
+        "{label}: largest per-vertex step into the hop {:.4} m, back to locomotion {:.4} m, inside the clips {inside:.4} m ({} bridges; {})",
+        across[0],
+        across[1],
+        summary.bridges.len(),
+        pairs.join(", ")
+    );
+    for a in &across {
+        assert!(*a <= 2.0 * inside, "{label}: across {a} inside {inside}");
     }
 }
