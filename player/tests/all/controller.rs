@@ -3,10 +3,9 @@
 //! transitions that the HUD and the events follow, stepping back restores the exact state, and
 //! one script gives the same bytes on every run.
 
-use crate::demo;
-use std::path::{Path, PathBuf};
+use crate::{demo, options, temp_dir};
 use surfpack_player::app::AppEvent;
-use surfpack_player::headless::{self, Control, HeadlessOptions};
+use surfpack_player::headless::{self, Control};
 use surfpack_player::input::{Input, Key};
 use surfpack_player::raster::Rasterizer;
 use surfpack_player::script::Script;
@@ -15,25 +14,6 @@ use surfpack_runtime::root::transform_point;
 use surfpack_runtime::{Event, Motion};
 
 const FPS: f32 = 30.0;
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("surfpack-player-ctl-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn options(out: &Path, frames: usize) -> HeadlessOptions {
-    HeadlessOptions {
-        frames,
-        out_dir: out.to_path_buf(),
-        width: 160,
-        height: 120,
-        fps: FPS,
-        antialias: 1,
-        script_mode: Default::default(),
-    }
-}
 
 /// Centroid of the frame rendered last, in the world.
 fn world_centroid(app: &App<'_>) -> [f32; 3] {
@@ -239,7 +219,7 @@ fn one_script_on_the_demo_gives_identical_bytes() {
     let pack = demo();
     let script = Script::parse(SCRIPT).unwrap();
     script.check(&pack).unwrap();
-    let dir = temp_dir("determinism");
+    let dir = temp_dir("demo-determinism");
     let run = |out: &str| {
         let mut app = App::new(pack).unwrap();
         let report = headless::render(&mut app, &options(&dir.join(out), 80), Control::Script(&script), None).unwrap();

@@ -1,7 +1,8 @@
 //! The player left running: one script dialect with `surfpack play` (the same file gives the
 //! same motion states in both), and `--watch` switching to a rebuilt pack only when it is valid.
 
-use std::path::{Path, PathBuf};
+use crate::temp_dir;
+use std::path::Path;
 use surfpack_offline::fixtures::tube::Tube;
 use surfpack_offline::motion::script::{parse_script, run_script};
 use surfpack_offline::motion::spec::{SpaceEntry, TransitionsSection};
@@ -22,13 +23,6 @@ fn tube_pack(name: &str, rings: usize) -> Vec<u8> {
     let (bytes, _, _) =
         encode_motion_sections(&mut character, &[space], Some(&TransitionsSection::default()), &Silent).unwrap();
     bytes
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("surfpack-player-kiosk-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
 
 fn options(out: &Path, frames: usize) -> HeadlessOptions {

@@ -13,9 +13,25 @@ mod surface;
 #[path = "../../../runtime/tests/support/counting_alloc.rs"]
 mod counting_alloc;
 
+use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 use surfpack_formats::write::AlignedBytes;
+use surfpack_player::headless::HeadlessOptions;
 use surfpack_runtime::Pack;
+
+/// A fresh, empty directory for `name` (unique across the binary's tests) in the system's
+/// temporary directory.
+pub fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("surfpack-player-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Headless rendering of `frames` frames at 160 x 120 and 30 fps into `out`.
+pub fn options(out: &Path, frames: usize) -> HeadlessOptions {
+    HeadlessOptions::new(frames, out, 160, 120)
+}
 
 /// The demo pack (locomotion space, jump, idle, transitions) at a low resolution, built once
 /// for the binary.

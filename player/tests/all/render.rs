@@ -2,11 +2,12 @@
 //! byte-identical output for one script, scripts and recordings that drive the player,
 //! non-empty frames of an animated pack, and the command line's messages.
 
+use crate::{options, temp_dir};
 use glam::camera::rh::{proj::directx::perspective, view::look_at_mat4};
 use glam::{Mat4, Vec3};
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use surfpack_player::headless::{self, Control, HeadlessOptions};
+use surfpack_player::headless::{self, Control};
 use surfpack_player::raster::{rgb, Rasterizer, Shading};
 use surfpack_player::record::Recording;
 use surfpack_player::script::Script;
@@ -15,13 +16,6 @@ use surfpack_player::App;
 use surfpack_runtime::{vertex_normals, Pack};
 
 /// A fresh, empty folder under the system temp dir.
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("surfpack-player-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 /// Pixels a mesh covers seen from `eye` looking at the origin (60 degree vertical fov).
 fn covered_pixels(mesh: &Mesh, eye: Vec3, size: usize) -> usize {
     let mut image = Rasterizer::new(size, size);
@@ -94,18 +88,6 @@ fn write_test_pack(dir: &Path) -> PathBuf {
     let path = dir.join("sphere.pack");
     std::fs::write(&path, bytes).unwrap();
     path
-}
-
-fn options(out: &Path, frames: usize) -> HeadlessOptions {
-    HeadlessOptions {
-        frames,
-        out_dir: out.to_path_buf(),
-        width: 160,
-        height: 120,
-        fps: 30.0,
-        antialias: 1,
-        script_mode: Default::default(),
-    }
 }
 
 fn read_all(paths: &[PathBuf]) -> Vec<Vec<u8>> {
