@@ -229,35 +229,29 @@ pub(crate) fn has_avx2() -> bool {
     }
 }
 
-/// Whether the CPU runs AVX-512F and AVX2, as [`has_avx2`].
+/// Whether the CPU runs AVX-512F and AVX2, as [`has_avx2`] (so never with `baseline-kernels`).
 #[cfg(target_arch = "x86_64")]
 pub(crate) fn has_avx512() -> bool {
-    if cfg!(feature = "baseline-kernels") {
-        return false;
-    }
     #[cfg(feature = "std")]
     {
-        std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx2")
+        has_avx2() && std::arch::is_x86_feature_detected!("avx512f")
     }
     #[cfg(not(feature = "std"))]
     {
-        cfg!(all(target_feature = "avx512f", target_feature = "avx2"))
+        has_avx2() && cfg!(target_feature = "avx512f")
     }
 }
 
-/// Whether the CPU runs AVX2 and BMI2, as [`has_avx2`].
+/// Whether the CPU runs AVX2 and BMI2, as [`has_avx2`] (so never with `baseline-kernels`).
 #[cfg(target_arch = "x86_64")]
 pub(crate) fn has_avx2_bmi2() -> bool {
-    if cfg!(feature = "baseline-kernels") {
-        return false;
-    }
     #[cfg(feature = "std")]
     {
-        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("bmi2")
+        has_avx2() && std::arch::is_x86_feature_detected!("bmi2")
     }
     #[cfg(not(feature = "std"))]
     {
-        cfg!(all(target_feature = "avx2", target_feature = "bmi2"))
+        has_avx2() && cfg!(target_feature = "bmi2")
     }
 }
 

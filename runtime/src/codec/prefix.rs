@@ -470,8 +470,8 @@ fn store8<const AVX2: bool>(residuals: u64, out: &mut [i32; 8]) {
     #[cfg(target_arch = "aarch64")]
     {
         use core::arch::aarch64::{vcreate_s8, vget_low_s16, vmovl_high_s16, vmovl_s16, vmovl_s8, vst1q_s32};
-        // Two widenings with NEON (every AArch64), where the compiler's form of the portable
-        // loop takes a dozen instructions.
+        // Bytes to halves, then each half to words, with NEON (every AArch64): three widenings
+        // where the compiler's form of the portable loop takes a dozen instructions.
         // SAFETY: NEON is part of AArch64; the two stores write the 32 bytes of `out`.
         unsafe {
             let w = vmovl_s8(vcreate_s8(residuals));
